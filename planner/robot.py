@@ -1,0 +1,407 @@
+"""Robot models: the built-in arms and users' own URDF/MJCF files, loaded through one path.
+
+MuJoCo's compiler parses every description; :func:`load_robot` then extracts the one
+kinematic chain the planner works with (base frame to tool frame, five revolute joints) and
+the joint limits, optionally replaced by a user's measured travel in LeRobot degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from xml.etree.ElementTree import Element, ParseError, SubElement, tostring
+
+import defusedxml.ElementTree as SafeET
+import mujoco
+import numpy as np
+from defusedxml import DefusedXmlException
+
+from .chain import JOINT_ROLES, KinematicChain, extract_chain
+from .errors import JointLimitError, RobotFileError, TopologyError, UnknownFrame, UnknownRobot
+from .kinematics import fk, fk_position_axis, joint_frames
+
+__all__ = ["Robot", "load_robot", "BUILTIN_ROBOTS", "builtin_robot_names"]
+
+_MAX_FILE_BYTES = 20_000_000
+_TOOL_FRAME_GUESSES = ("tool", "gripper_frame_link", "gripperframe", "gripper_tcp")
+
+
+@dataclass(frozen=True)
+class _Builtin:
+    file: str
+    base_body: str
+    tool_frame: str
+    title: str
+    arm_prefix: str = ""
+
+
+BUILTIN_ROBOTS: dict[str, _Builtin] = {
+    "so101": _Builtin("so101.xml", "base_link", "tool", "SO-101 follower arm"),
+    "so100": _Builtin("so100.xml", "base", "tool", "SO-100 arm"),
+    "koch": _Builtin("koch.xml", "base_link", "tool", "Koch v1.1 follower arm"),
+    "lekiwi": _Builtin(
+        "lekiwi.xml", "arm_base_link", "arm_tool", "LeKiwi: SO-101 arm on three omniwheels", "arm_"
+    ),
+}
+
+
+def builtin_robot_names() -> tuple[str, ...]:
+    return tuple(BUILTIN_ROBOTS)
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A loaded arm: its MuJoCo model, its kinematic chain and its joint limits.
+
+    Attributes:
+        name: built-in name, or the file's stem.
+        source: "builtin:<name>" or the path of the file it was loaded from.
+        model: the compiled MuJoCo model (collision geometry, the whole scene of the file).
+        chain: the base-to-tool chain the planner computes with.
+        lower: (5,) lower joint limits [rad].
+        upper: (5,) upper joint limits [rad].
+        T_world_base: (4, 4) pose of the robot base frame in the world (identity unless the
+            arm sits on a mobile base).
+        base_pose: (x [m], y [m], yaw [rad]) of a mobile base in the world, or None.
+    """
+
+    name: str
+    source: str
+    model: mujoco.MjModel = field(repr=False)
+    chain: KinematicChain = field(repr=False)
+    lower: np.ndarray
+    upper: np.ndarray
+    T_world_base: np.ndarray = field(repr=False)
+    base_pose: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for attr in ("lower", "upper", "T_world_base"):
+            a = np.array(getattr(self, attr), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, attr, a)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The model's names of the five chain joints (LeRobot motor names for built-ins)."""
+        return self.chain.joint_names
+
+    @property
+    def tool_frame(self) -> str:
+        return self.chain.tool_frame
+
+    @property
+    def base_frame(self) -> str:
+        return self.chain.base_body
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """(N, 5) [rad] -> (N, 4, 4) ``T_base_tool``; see :func:`planner.kinematics.fk`."""
+        return fk(self.chain, q)
+
+    def fk_position_axis(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return fk_position_axis(self.chain, q)
+
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        return joint_frames(self.chain, q)
+
+    def joint_index(self, name: str) -> int:
+        """Index in the chain of a joint given by its model name or its LeRobot role."""
+        if name in self.joint_names:
+            return self.joint_names.index(name)
+        if name in JOINT_ROLES:
+            return JOINT_ROLES.index(name)
+        raise JointLimitError(
+            f"unknown joint {name!r} for robot {self.name!r}; joints are: "
+            f"{', '.join(self.joint_names)}"
+        )
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
+
+    def random_configurations(self, n: int, seed: int = 0) -> np.ndarray:
+        """(n, 5) configurations drawn uniformly inside the joint limits [rad]."""
+        rng = np.random.default_rng(seed)
+        return rng.uniform(self.lower, self.upper, size=(n, 5))
+
+    def with_limits(self, limits_deg: Mapping[str, tuple[float, float]]) -> Robot:
+        """A copy with some joint limits replaced (LeRobot degrees; names or roles)."""
+        lower, upper = self.lower.copy(), self.upper.copy()
+        for name, bounds in limits_deg.items():
+            i = self.joint_index(name)
+            try:
+                lo, hi = (float(b) for b in bounds)
+            except (TypeError, ValueError):
+                raise JointLimitError(
+                    f"limits for {name!r} must be two numbers [min_deg, max_deg], got {bounds!r}"
+                ) from None
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                raise JointLimitError(f"limits for {name!r} must be finite, got [{lo}, {hi}]")
+            if lo >= hi:
+                raise JointLimitError(
+                    f"limits for {name!r}: min {lo:g} deg must be below max {hi:g} deg"
+                )
+            if hi - lo > 360.0 + 1e-9:
+                raise JointLimitError(
+                    f"limits for {name!r} span {hi - lo:g} deg; a joint turns at most 360 deg"
+                )
+            lower[i], upper[i] = math.radians(lo), math.radians(hi)
+        return Robot(
+            self.name, self.source, self.model, self.chain, lower, upper, self.T_world_base,
+            self.base_pose,
+        )
+
+    def with_base_pose(self, x: float, y: float, yaw: float) -> Robot:
+        """A copy whose mobile base stands at (x [m], y [m], yaw [rad]) in the world."""
+        if self.base_pose is None:
+            raise TopologyError(f"robot {self.name!r} has no mobile base to move")
+        for label, v in (("x", x), ("y", y), ("yaw", yaw)):
+            if not math.isfinite(float(v)):
+                raise JointLimitError(f"base pose {label} must be finite, got {v!r}")
+        model = _copy_model(self.model)
+        _set_base_pose(model, float(x), float(y), float(yaw))
+        return Robot(
+            self.name, self.source, model, self.chain, self.lower, self.upper,
+            _body_pose_in_world(model, self.base_frame), (float(x), float(y), float(yaw)),
+        )
+
+
+def _copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    import copy
+
+    return copy.deepcopy(model)
+
+
+def _set_base_pose(model: mujoco.MjModel, x: float, y: float, yaw: float) -> None:
+    bid = model.body("lekiwi_base").id
+    model.body_pos[bid] = [x, y, 0.0]
+    model.body_quat[bid] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def _body_pose_in_world(model: mujoco.MjModel, body: str) -> np.ndarray:
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    bid = model.body(body).id
+    T = np.eye(4)
+    T[:3, :3] = data.xmat[bid].reshape(3, 3)
+    T[:3, 3] = data.xpos[bid]
+    return T
+
+
+def _frame_names(model: mujoco.MjModel) -> list[str]:
+    bodies = [model.body(i).name for i in range(1, model.nbody)]
+    sites = [model.site(i).name for i in range(model.nsite)]
+    return [n for n in sites + bodies if n]
+
+
+def _limits_from_model(model: mujoco.MjModel, chain: KinematicChain):
+    lower, upper = np.empty(5), np.empty(5)
+    for i, name in enumerate(chain.joint_names):
+        j = model.joint(name).id
+        if model.jnt_limited[j]:
+            lower[i], upper[i] = model.jnt_range[j]
+        else:  # a continuous joint: one full turn covers every orientation
+            lower[i], upper[i] = -math.pi, math.pi
+    return lower, upper
+
+
+# --------------------------------------------------------------------------- file loading
+
+
+def _read_xml(path: Path) -> Element:
+    if not path.exists():
+        raise RobotFileError(f"robot file not found: {path}")
+    if not path.is_file():
+        raise RobotFileError(f"robot file is not a regular file: {path}")
+    size = path.stat().st_size
+    if size > _MAX_FILE_BYTES:
+        raise RobotFileError(
+            f"{path}: {size} bytes is too large for a robot description "
+            f"(limit {_MAX_FILE_BYTES} bytes)"
+        )
+    try:
+        text = path.read_bytes()
+        return SafeET.fromstring(text, forbid_dtd=True, forbid_entities=True)
+    except DefusedXmlException as exc:
+        raise RobotFileError(
+            f"{path}: rejected XML with a DTD, entities or external references ({type(exc).__name__})"
+        ) from None
+    except ParseError as exc:
+        raise RobotFileError(f"{path}: malformed XML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotFileError(f"{path}: cannot be read ({exc})") from None
+
+
+def _has_mesh(geometry_parent: Element) -> bool:
+    return geometry_parent.find("./geometry/mesh") is not None
+
+
+def _prepare_urdf(root: Element) -> str:
+    """Drop visuals and mesh collisions (the mesh files are not needed) and ask MuJoCo to
+    keep every link as a body, so fixed tool frames such as gripper_frame_link survive."""
+    for link in root.findall("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+        for collision in link.findall("collision"):
+            if _has_mesh(collision):
+                link.remove(collision)
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    mj = SubElement(root, "mujoco")
+    SubElement(
+        mj,
+        "compiler",
+        fusestatic="false",
+        discardvisual="true",
+        strippath="true",
+        balanceinertia="true",
+        boundmass="1e-6",
+        boundinertia="1e-9",
+    )
+    return tostring(root, encoding="unicode")
+
+
+def _prepare_mjcf(root: Element, path: Path) -> str:
+    """Strip mesh, height-field, skin and texture assets and the geoms that use them."""
+    if root.find(".//include") is not None:
+        raise RobotFileError(
+            f"{path}: <include> is not supported; load the file that holds the robot itself"
+        )
+    for parent in root.iter():
+        for child in list(parent):
+            tag = child.tag
+            if tag in ("mesh", "hfield", "skin", "texture") and parent.tag == "asset":
+                parent.remove(child)
+            elif tag in ("geom", "site") and (
+                child.get("type") in ("mesh", "hfield", "sdf") or child.get("mesh") is not None
+                or child.get("hfield") is not None
+            ):
+                parent.remove(child)
+            elif tag == "skin":
+                parent.remove(child)
+    for material in root.iter("material"):
+        material.attrib.pop("texture", None)
+    for geom_default in root.iter("geom"):
+        if geom_default.get("type") == "mesh":  # a default class
+            geom_default.attrib.pop("type")
+    compiler = root.find("compiler")
+    if compiler is None:
+        compiler = Element("compiler")
+        root.insert(0, compiler)
+    for attr in ("meshdir", "texturedir", "assetdir"):
+        compiler.attrib.pop(attr, None)
+    compiler.set("boundmass", compiler.get("boundmass", "1e-6"))
+    compiler.set("boundinertia", compiler.get("boundinertia", "1e-9"))
+    return tostring(root, encoding="unicode")
+
+
+def _compile(xml: str, where: str) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "unknown error"
+        raise RobotFileError(f"{where}: MuJoCo could not compile it: {first}") from None
+
+
+def _root_body_of(model: mujoco.MjModel, frame: str) -> str:
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, frame)
+    b = int(model.site_bodyid[sid]) if sid >= 0 else model.body(frame).id
+    while b != 0 and int(model.body_parentid[b]) != 0:
+        b = int(model.body_parentid[b])
+    return model.body(b).name
+
+
+def _builtin_model(spec: _Builtin) -> mujoco.MjModel:
+    models = resources.files("planner") / "models"
+    main = mujoco.MjSpec.from_string((models / spec.file).read_text())
+    if spec.arm_prefix:
+        arm = mujoco.MjSpec.from_string((models / "so101.xml").read_text())
+        main.attach(arm, prefix=spec.arm_prefix, site=main.site("arm_mount"))
+    return main.compile()
+
+
+def load_robot(
+    robot: str | Path,
+    tool_frame: str | None = None,
+    *,
+    base_frame: str | None = None,
+    limits: Mapping[str, tuple[float, float]] | None = None,
+    base_pose: tuple[float, float, float] | None = None,
+) -> Robot:
+    """Load a built-in robot by name or a user's URDF/MJCF file.
+
+    Args:
+        robot: a built-in name (``so101``, ``so100``, ``koch``, ``lekiwi``) or a path to a
+            ``.urdf`` or ``.xml`` (MJCF) file. Mesh files it names need not exist.
+        tool_frame: site or body (URDF link) that is the tool frame. Built-ins have one;
+            for files it defaults to the first of tool, gripper_frame_link, gripperframe,
+            gripper_tcp found in the file.
+        base_frame: body (URDF link) that is the robot base frame; defaults to the root
+            body of the tool's tree.
+        limits: joint limits to replace, ``{joint: (min_deg, max_deg)}`` in LeRobot degrees;
+            joints by model name or LeRobot role (``shoulder_pan``...).
+        base_pose: (x [m], y [m], yaw [rad]) of a mobile base (LeKiwi) in the world.
+
+    Raises:
+        UnknownRobot, RobotFileError, UnknownFrame, TopologyError, JointLimitError.
+    """
+    name = str(robot)
+    if name in BUILTIN_ROBOTS:
+        spec = BUILTIN_ROBOTS[name]
+        model = _builtin_model(spec)
+        source = f"builtin:{name}"
+        tool = tool_frame or spec.tool_frame
+        base = base_frame or spec.base_body
+        where = f"built-in robot {name!r}"
+    else:
+        looks_like_path = any(ch in name for ch in "/\\.") or Path(name).exists()
+        if not looks_like_path:
+            raise UnknownRobot(name, BUILTIN_ROBOTS)
+        path = Path(name)
+        root = _read_xml(path)
+        if root.tag == "robot":
+            xml = _prepare_urdf(root)
+        elif root.tag == "mujoco":
+            xml = _prepare_mjcf(root, path)
+        else:
+            raise RobotFileError(
+                f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)"
+            )
+        model = _compile(xml, str(path))
+        source = str(path)
+        name = path.stem
+        where = str(path)
+        frames = _frame_names(model)
+        if tool_frame is None:
+            tool = next((g for g in _TOOL_FRAME_GUESSES if g in frames), None)
+            if tool is None:
+                raise UnknownFrame("(none given)", frames, where)
+        else:
+            tool = tool_frame
+        if tool not in frames:
+            raise UnknownFrame(tool, frames, where)
+        base = base_frame or _root_body_of(model, tool)
+
+    frames = _frame_names(model)
+    if tool not in frames:
+        raise UnknownFrame(tool, frames, where)
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base) < 0:
+        bodies = [model.body(i).name for i in range(1, model.nbody)]
+        raise UnknownFrame(base, bodies, where)
+    chain = extract_chain(model, tool, base)
+    lower, upper = _limits_from_model(model, chain)
+    if np.any(lower >= upper):
+        bad = chain.joint_names[int(np.argmax(lower >= upper))]
+        raise JointLimitError(f"{where}: joint {bad!r} has its lower limit above its upper limit")
+    has_base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "lekiwi_base") >= 0
+    result = Robot(
+        name, source, model, chain, lower, upper, _body_pose_in_world(model, base),
+        (0.0, 0.0, 0.0) if has_base else None,
+    )
+    if limits:
+        result = result.with_limits(limits)
+    if base_pose is not None:
+        result = result.with_base_pose(*base_pose)
+    return result
