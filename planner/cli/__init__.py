@@ -1,0 +1,55 @@
+"""The ``planner`` command."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from ..errors import PlannerError
+from . import describe
+from ._common import ArgumentParser, HelpFormatter
+
+__all__ = ["main", "build_parser"]
+
+_SUBCOMMANDS = [describe]
+
+_DESCRIPTION = """\
+Motion and fixture planner for five-joint hobby arms (SO-100, SO-101, Koch v1.1, LeKiwi).
+
+These arms cannot choose the azimuth of their approach: everything past shoulder_pan moves
+in one vertical plane. The planner tells you, per task, what the arm can do and how to
+change the setup so that the task becomes possible.
+"""
+
+_EPILOG = """\
+exit status: 0 done, 2 bad input (one line on stderr saying what is wrong).
+run 'planner COMMAND --help' for each command's options and a worked example.
+"""
+
+
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(
+        prog="planner", description=_DESCRIPTION, epilog=_EPILOG, formatter_class=HelpFormatter
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
+    sub.required = True
+    for module in _SUBCOMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args))
+    except PlannerError as exc:
+        sys.stderr.write(f"planner {args.command}: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write(f"planner {args.command}: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

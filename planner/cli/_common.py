@@ -1,0 +1,70 @@
+"""Pieces every subcommand shares: robot options, output, one-line errors."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from ..errors import InputError
+from ..robot import Robot, builtin_robot_names, load_robot
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit status 2) that point at --help."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("robot")
+    group.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help=f"built-in robot: {', '.join(builtin_robot_names())} (default so101)",
+    )
+    group.add_argument(
+        "--urdf",
+        default=None,
+        metavar="PATH",
+        help="load your own URDF or MJCF file instead of a built-in (mesh files may be absent)",
+    )
+    group.add_argument(
+        "--tool-frame",
+        default=None,
+        metavar="NAME",
+        help="tool site or link in --urdf (default: gripper_frame_link, gripper_tcp, ... if present)",
+    )
+
+
+def robot_from_args(args: argparse.Namespace) -> Robot:
+    if args.urdf is not None and args.robot is not None:
+        raise InputError("give either --robot NAME or --urdf PATH, not both")
+    if args.urdf is not None:
+        return load_robot(args.urdf, tool_frame=args.tool_frame)
+    if args.tool_frame is not None:
+        raise InputError("--tool-frame goes with --urdf PATH; built-in robots have their own")
+    return load_robot(args.robot or "so101")
+
+
+def finite_vector(values: Sequence[float], name: str, nonzero: bool = False) -> list[float]:
+    out = [float(v) for v in values]
+    if not all(math.isfinite(v) for v in out):
+        raise InputError(f"{name} must be finite numbers, got {' '.join(map(str, values))}")
+    if nonzero and math.sqrt(sum(v * v for v in out)) < 1e-12:
+        raise InputError(f"{name} must not be the zero vector")
+    return out
+
+
+def print_json(obj: Any) -> None:
+    json.dump(obj, sys.stdout, indent=2, sort_keys=False, allow_nan=False)
+    sys.stdout.write("\n")
