@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 from planner import load_robot
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference"
+
+def _find_reference() -> Path:
+    """The public reference descriptions: $PLANNER_REFERENCE, or ../shared/reference beside
+    the checkout (they are test data only, never shipped or copied into the project)."""
+    if os.environ.get("PLANNER_REFERENCE"):
+        return Path(os.environ["PLANNER_REFERENCE"])
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        candidate = parent / "shared" / "reference"
+        if candidate.is_dir():
+            return candidate
+    return here.parents[2] / "shared" / "reference"
+
+
+REFERENCE = _find_reference()
 
 
 @pytest.fixture(scope="session")
