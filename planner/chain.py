@@ -133,9 +133,7 @@ def extract_chain(model: mujoco.MjModel, tool_frame: str, base_body: str) -> Kin
     acc = np.eye(4)
     for body in path:
         acc = acc @ _pose(model.body_pos[body], model.body_quat[body])
-        jnt_ids = range(
-            model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]
-        )
+        jnt_ids = range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body])
         for j in jnt_ids:
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
             if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:

@@ -125,7 +125,9 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
     tol = math.degrees(PARALLEL_TOL_RAD)
     issues = []
     if angles["lift_vs_elbow"] > tol:
-        issues.append(f"elbow_flex axis is {angles['lift_vs_elbow']:.3f} deg off the shoulder_lift axis")
+        issues.append(
+            f"elbow_flex axis is {angles['lift_vs_elbow']:.3f} deg off the shoulder_lift axis"
+        )
     if angles["lift_vs_wrist_flex"] > tol:
         issues.append(
             f"wrist_flex axis is {angles['lift_vs_wrist_flex']:.3f} deg off the shoulder_lift axis"
@@ -149,9 +151,7 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
         pan_point = p_pan
     n = a_lift / np.linalg.norm(a_lift)
     p_tool = F0[5, :3, 3]
-    lateral = {
-        f"{JOINT_ROLES[i]}_frame": float((origins[i] - p_pan) @ n) for i in (1, 2, 3)
-    }
+    lateral = {f"{JOINT_ROLES[i]}_frame": float((origins[i] - p_pan) @ n) for i in (1, 2, 3)}
     lateral["wrist_roll_axis"] = float((origins[4] - p_pan) @ n)
     lateral["tool_point"] = float((p_tool - p_pan) @ n)
 

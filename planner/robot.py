@@ -149,7 +149,13 @@ class Robot:
                 )
             lower[i], upper[i] = math.radians(lo), math.radians(hi)
         return Robot(
-            self.name, self.source, self.model, self.chain, lower, upper, self.T_world_base,
+            self.name,
+            self.source,
+            self.model,
+            self.chain,
+            lower,
+            upper,
+            self.T_world_base,
             self.base_pose,
         )
 
@@ -163,8 +169,14 @@ class Robot:
         model = _copy_model(self.model)
         _set_base_pose(model, float(x), float(y), float(yaw))
         return Robot(
-            self.name, self.source, model, self.chain, self.lower, self.upper,
-            _body_pose_in_world(model, self.base_frame), (float(x), float(y), float(yaw)),
+            self.name,
+            self.source,
+            model,
+            self.chain,
+            self.lower,
+            self.upper,
+            _body_pose_in_world(model, self.base_frame),
+            (float(x), float(y), float(yaw)),
         )
 
 
@@ -275,7 +287,8 @@ def _prepare_mjcf(root: Element, path: Path) -> str:
             if tag in ("mesh", "hfield", "skin", "texture") and parent.tag == "asset":
                 parent.remove(child)
             elif tag in ("geom", "site") and (
-                child.get("type") in ("mesh", "hfield", "sdf") or child.get("mesh") is not None
+                child.get("type") in ("mesh", "hfield", "sdf")
+                or child.get("mesh") is not None
                 or child.get("hfield") is not None
             ):
                 parent.remove(child)
@@ -397,7 +410,13 @@ def load_robot(
         raise JointLimitError(f"{where}: joint {bad!r} has its lower limit above its upper limit")
     has_base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "lekiwi_base") >= 0
     result = Robot(
-        name, source, model, chain, lower, upper, _body_pose_in_world(model, base),
+        name,
+        source,
+        model,
+        chain,
+        lower,
+        upper,
+        _body_pose_in_world(model, base),
         (0.0, 0.0, 0.0) if has_base else None,
     )
     if limits:

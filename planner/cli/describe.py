@@ -60,7 +60,10 @@ def run(args: argparse.Namespace) -> int:
         ax = g.joint_axes_at_zero[name]
         lo, hi = g.joint_limits_deg[name]
         t.add_row(
-            name, "(" + ", ".join(f"{a:+.3f}" for a in ax) + ")", f"{lo:.1f}", f"{hi:.1f}",
+            name,
+            "(" + ", ".join(f"{a:+.3f}" for a in ax) + ")",
+            f"{lo:.1f}",
+            f"{hi:.1f}",
             f"{hi - lo:.1f}",
         )
     console.print(t)
@@ -70,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
     f.add_column("value", justify="right")
     px, py = g.pan_axis_point_m
     f.add_row("pan axis crosses z = 0 at", f"({px:.5f}, {py:.5f}) m")
-    f.add_row("arm-plane normal at zero", "(" + ", ".join(f"{a:+.4f}" for a in g.arm_plane_normal) + ")")
+    f.add_row(
+        "arm-plane normal at zero", "(" + ", ".join(f"{a:+.4f}" for a in g.arm_plane_normal) + ")"
+    )
     for k, v in g.lateral_offsets_m.items():
         f.add_row(f"lateral offset: {k.replace('_', ' ')}", _mm(v))
     f.add_row("tool point off the wrist_roll axis", _mm(g.tool_offset_from_roll_axis_m))
