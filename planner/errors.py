@@ -17,6 +17,7 @@ __all__ = [
     "TopologyError",
     "JointLimitError",
     "SolverError",
+    "ProblemFileError",
 ]
 
 
@@ -72,3 +73,19 @@ class JointLimitError(PlannerError):
 
 class SolverError(PlannerError):
     """A numerical solver failed and there is no verified answer to return."""
+
+
+class ProblemFileError(PlannerError, ValueError):
+    """A problem (task) file is missing, malformed or invalid.
+
+    The message is one line, ``FILE: KEY.PATH: what is wrong; what was expected``.
+
+    Attributes:
+        file: the problem file as the user named it.
+        key: the key path inside it (``targets[1].approach.axis``), or "" for the file.
+    """
+
+    def __init__(self, file: str, key: str, message: str) -> None:
+        self.file = str(file)
+        self.key = key
+        super().__init__(f"{self.file}: {key}: {message}" if key else f"{self.file}: {message}")
