@@ -310,6 +310,43 @@ def _prepare_mjcf(root: Element, path: Path) -> str:
     return tostring(root, encoding="unicode")
 
 
+def _number(text: str | None, default: float) -> float | None:
+    try:
+        return default if text is None else float(text)
+    except ValueError:
+        return None  # not a number: MuJoCo's compiler reports it
+
+
+def _file_limits(root: Element) -> list[tuple[str, float, float]]:
+    """Joint limits as the file writes them (URDF <limit>, MJCF range): (name, lo, hi)."""
+    limits = []
+    for joint in root.iter("joint"):
+        name = joint.get("name", "(unnamed)")
+        if root.tag == "robot":
+            limit = joint.find("limit")
+            if joint.get("type") not in ("revolute", "prismatic") or limit is None:
+                continue
+            lo, hi = _number(limit.get("lower"), 0.0), _number(limit.get("upper"), 0.0)
+        else:
+            parts = (joint.get("range") or "").split()
+            if len(parts) != 2:
+                continue
+            lo, hi = _number(parts[0], 0.0), _number(parts[1], 0.0)
+        if lo is not None and hi is not None:
+            limits.append((name, lo, hi))
+    return limits
+
+
+def _check_file_limits(limits: list[tuple[str, float, float]], where: str) -> None:
+    # MuJoCo's URDF reader silently drops a limit whose lower bound is above its upper
+    # bound (the joint would load as unlimited), so the file's own numbers are checked.
+    for name, lo, hi in limits:
+        if lo > hi:
+            raise JointLimitError(
+                f"{where}: joint {name!r} has its lower limit {lo:g} above its upper limit {hi:g}"
+            )
+
+
 def _compile(xml: str, where: str) -> mujoco.MjModel:
     try:
         return mujoco.MjModel.from_xml_string(xml)
@@ -368,6 +405,7 @@ def load_robot(
         tool = tool_frame or spec.tool_frame
         base = base_frame or spec.base_body
         where = f"built-in robot {name!r}"
+        file_limits_by_name: dict[str, tuple[float, float]] = {}
     else:
         looks_like_path = any(ch in name for ch in "/\\.") or Path(name).exists()
         if not looks_like_path:
@@ -382,6 +420,9 @@ def load_robot(
             raise RobotFileError(
                 f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)"
             )
+        file_limits = _file_limits(root)
+        _check_file_limits(file_limits, str(path))
+        file_limits_by_name = {n: (lo, hi) for n, lo, hi in file_limits}
         model = _compile(xml, str(path))
         source = str(path)
         name = path.stem
@@ -405,6 +446,13 @@ def load_robot(
         raise UnknownFrame(base, bodies, where)
     chain = extract_chain(model, tool, base)
     lower, upper = _limits_from_model(model, chain)
+    for joint in chain.joint_names:
+        lo, hi = file_limits_by_name.get(joint, (0.0, 1.0))
+        if lo == hi:  # MuJoCo drops such a limit too; a chain joint cannot be locked
+            raise JointLimitError(
+                f"{where}: joint {joint!r} has equal lower and upper limits ({lo:g}); "
+                "a joint of the arm needs lower < upper"
+            )
     if np.any(lower >= upper):
         bad = chain.joint_names[int(np.argmax(lower >= upper))]
         raise JointLimitError(f"{where}: joint {bad!r} has its lower limit above its upper limit")
