@@ -259,6 +259,14 @@ def _prepare_urdf(root: Element) -> str:
         for collision in link.findall("collision"):
             if _has_mesh(collision):
                 link.remove(collision)
+    for limit in root.findall("joint/limit"):
+        lo, hi = _number(limit.get("lower"), 0.0), _number(limit.get("upper"), 0.0)
+        if lo is not None and lo == hi:
+            # MuJoCo ignores such a limit anyway, but warns on stderr and into a
+            # MUJOCO_LOG.TXT in the working directory; load_robot reports it if it is an
+            # arm joint.
+            limit.attrib.pop("lower", None)
+            limit.attrib.pop("upper", None)
     for old in root.findall("mujoco"):
         root.remove(old)
     mj = SubElement(root, "mujoco")
@@ -412,17 +420,14 @@ def load_robot(
             raise UnknownRobot(name, BUILTIN_ROBOTS)
         path = Path(name)
         root = _read_xml(path)
-        if root.tag == "robot":
-            xml = _prepare_urdf(root)
-        elif root.tag == "mujoco":
-            xml = _prepare_mjcf(root, path)
-        else:
+        if root.tag not in ("robot", "mujoco"):
             raise RobotFileError(
                 f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)"
             )
         file_limits = _file_limits(root)
         _check_file_limits(file_limits, str(path))
         file_limits_by_name = {n: (lo, hi) for n, lo, hi in file_limits}
+        xml = _prepare_urdf(root) if root.tag == "robot" else _prepare_mjcf(root, path)
         model = _compile(xml, str(path))
         source = str(path)
         name = path.stem
