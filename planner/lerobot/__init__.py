@@ -1,0 +1,56 @@
+"""LeRobot interop: calibration files, unit conversions, measured limits, datasets.
+
+- :mod:`~planner.lerobot.calibration`: LeRobot calibration JSON files.
+- :mod:`~planner.lerobot.units`: radians <-> LeRobot degrees <-> normalised -100..100 and
+  the gripper's 0..100, with LeRobot's own formulas.
+- :mod:`~planner.lerobot.limits`: joint and tool-point limits measured with
+  ``lerobot-find-joint-limits``.
+- :mod:`~planner.lerobot.dataset`: recorded datasets (pyarrow, the ``lerobot`` extra).
+- :mod:`~planner.lerobot.tool_track`: batched FK over every recorded frame.
+"""
+
+from .calibration import Calibration, MotorCalibration, load_calibration
+from .dataset import (
+    Dataset,
+    DatasetInfo,
+    Episode,
+    FeatureMap,
+    NaNRowsError,
+    Track,
+    load_dataset_info,
+    map_features,
+    read_dataset,
+)
+from .errors import CalibrationError, DatasetError, LimitsFileError, MissingDependency
+from .limits import MeasuredLimits, load_limits, parse_limits
+from .tool_track import tool_track
+from .units import DEFAULT_MAX_RES, LeRobotUnits, NormMode, motor_names, raw_to_value, value_to_raw
+
+__all__ = [
+    "Calibration",
+    "CalibrationError",
+    "DEFAULT_MAX_RES",
+    "Dataset",
+    "DatasetError",
+    "DatasetInfo",
+    "Episode",
+    "FeatureMap",
+    "LeRobotUnits",
+    "LimitsFileError",
+    "MeasuredLimits",
+    "MissingDependency",
+    "MotorCalibration",
+    "NaNRowsError",
+    "NormMode",
+    "Track",
+    "load_calibration",
+    "load_dataset_info",
+    "load_limits",
+    "map_features",
+    "motor_names",
+    "parse_limits",
+    "raw_to_value",
+    "read_dataset",
+    "tool_track",
+    "value_to_raw",
+]

@@ -1,0 +1,574 @@
+"""Reading recorded LeRobot datasets into the planner's joint angles.
+
+The layout (``LeRobotDataset`` v3.0; v2.x differs only in its ``data_path``)::
+
+    DATASET/
+      meta/info.json                         fps, total_episodes, features and their names
+      meta/episodes/chunk-000/file-000.parquet   per-episode metadata (not needed here)
+      data/chunk-000/file-000.parquet        one row per frame: observation.state, action,
+      data/chunk-000/file-001.parquet        episode_index, frame_index, timestamp, ...
+
+``info.json`` names the entries of the vector features, e.g. ``observation.state`` of an
+SO-101 is ``shoulder_pan.pos, shoulder_lift.pos, elbow_flex.pos, wrist_flex.pos,
+wrist_roll.pos, gripper.pos``; a LeKiwi's is ``arm_shoulder_pan.pos ... arm_gripper.pos,
+x.vel, y.vel, theta.vel``. The reader maps those names onto the robot's joints (by
+LeRobot motor name, :func:`planner.lerobot.units.motor_names`), converts the arm to radians
+with :class:`~planner.lerobot.units.LeRobotUnits`, keeps the gripper in its 0..100 units,
+and turns the base's ``theta.vel`` from LeRobot's deg/s into rad/s (``x.vel``, ``y.vel``
+are m/s already).
+
+pyarrow is an optional dependency (the ``lerobot`` extra), imported when a dataset is read.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..robot import Robot
+from .calibration import Calibration
+from .errors import DatasetError, MissingDependency
+from .units import LeRobotUnits, NormMode, motor_names
+
+__all__ = [
+    "DatasetInfo",
+    "FeatureMap",
+    "Track",
+    "Episode",
+    "Dataset",
+    "NaNRowsError",
+    "load_dataset_info",
+    "map_features",
+    "read_dataset",
+]
+
+INFO_PATH = "meta/info.json"
+V3_DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+V2_DATA_PATH = "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet"
+STATE = "observation.state"
+ACTION = "action"
+BASE_VELOCITY_NAMES = ("x.vel", "y.vel", "theta.vel")
+_REQUIRED_COLUMNS = ("episode_index", "frame_index", "timestamp")
+_MAX_LISTED = 10
+
+
+def _pyarrow():
+    try:
+        import pyarrow as pa
+        import pyarrow.compute  # noqa: F401  (loads pa.compute, used for null rows)
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise MissingDependency(
+            "reading LeRobot datasets needs pyarrow, which is not installed: "
+            "pip install 'fiveaxis-planner[lerobot]'"
+        ) from None
+    return pa, pq
+
+
+def _listing(items: Sequence[Any], more: int = 0) -> str:
+    shown = ", ".join(str(i) for i in items[:_MAX_LISTED])
+    rest = len(items) - min(len(items), _MAX_LISTED) + more
+    return shown + (f" and {rest} more" if rest > 0 else "")
+
+
+# --------------------------------------------------------------------------- metadata
+
+
+@dataclass(frozen=True)
+class DatasetInfo:
+    """What ``meta/info.json`` says, and the data files found.
+
+    Attributes:
+        root: the dataset folder.
+        codebase_version: LeRobot's dataset format version (``"v3.0"``).
+        robot_type: LeRobot's robot type (``"so101_follower"``), or None.
+        fps: frames per second.
+        total_episodes: number of episodes the metadata lists.
+        total_frames: number of frames the metadata lists (None when absent).
+        features: the ``features`` object (name -> dtype, shape, names).
+        data_files: the data parquet files, in order.
+    """
+
+    root: Path
+    codebase_version: str
+    robot_type: str | None
+    fps: float
+    total_episodes: int
+    total_frames: int | None
+    features: Mapping[str, Mapping[str, Any]] = field(repr=False)
+    data_files: tuple[Path, ...] = field(repr=False)
+
+    def feature_names(self, key: str) -> tuple[str, ...]:
+        """The entry names of a vector feature (``observation.state``, ``action``)."""
+        if key not in self.features:
+            raise DatasetError(
+                f"{self.root}: info.json has no feature {key!r}; features are: "
+                f"{', '.join(self.features)}"
+            )
+        ft = self.features[key]
+        names = ft.get("names") if isinstance(ft, Mapping) else None
+        if isinstance(names, Mapping) and len(names) == 1:  # v2.0: {"motors": [...]}
+            names = next(iter(names.values()))
+        if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+            raise DatasetError(
+                f"{self.root}: info.json feature {key!r} has no list of entry names (got {names!r})"
+            )
+        shape = ft.get("shape")
+        if isinstance(shape, (list, tuple)) and len(shape) == 1 and shape[0] != len(names):
+            raise DatasetError(
+                f"{self.root}: info.json feature {key!r} has shape {list(shape)} but "
+                f"{len(names)} names"
+            )
+        return tuple(names)
+
+
+def _glob_pattern(template: str) -> str:
+    return re.sub(r"\{[^}]*\}", "*", template)
+
+
+def load_dataset_info(root: str | Path) -> DatasetInfo:
+    """Read ``meta/info.json`` and find the data files.
+
+    Raises:
+        DatasetError: the folder is missing, is not a LeRobot dataset (names the missing
+            file), or its metadata is malformed.
+    """
+    r = Path(root).expanduser()
+    if not r.exists():
+        raise DatasetError(f"dataset folder not found: {r}")
+    if not r.is_dir():
+        raise DatasetError(f"{r} is not a folder; a LeRobot dataset is a folder with {INFO_PATH}")
+    info_file = r / INFO_PATH
+    if not info_file.is_file():
+        raise DatasetError(f"{r} is not a LeRobot dataset: {INFO_PATH} is missing")
+    try:
+        info = json.loads(info_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DatasetError(f"{info_file}: cannot be read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{info_file}: not valid JSON ({exc})") from None
+    if not isinstance(info, Mapping):
+        raise DatasetError(f"{info_file}: must be a JSON object")
+    for key in ("features", "fps", "total_episodes"):
+        if key not in info:
+            raise DatasetError(f"{info_file}: no {key!r} entry (a LeRobot info.json has it)")
+    features = info["features"]
+    if not isinstance(features, Mapping):
+        raise DatasetError(f"{info_file}: 'features' must be an object")
+    fps = info["fps"]
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not fps > 0:
+        raise DatasetError(f"{info_file}: fps must be a positive number, got {fps!r}")
+    total = info["total_episodes"]
+    if isinstance(total, bool) or not isinstance(total, int) or total < 0:
+        raise DatasetError(f"{info_file}: total_episodes must be a whole number, got {total!r}")
+    version = str(info.get("codebase_version", "v3.0"))
+    template = info.get("data_path") or (V2_DATA_PATH if version.startswith("v2") else V3_DATA_PATH)
+    pattern = _glob_pattern(str(template))
+    files = tuple(sorted(p for p in r.glob(pattern) if p.is_file()))
+    if not files:
+        example = str(template).format(
+            chunk_index=0, file_index=0, episode_chunk=0, episode_index=0
+        )
+        raise DatasetError(
+            f"{r} is not a complete LeRobot dataset: no data files match {pattern} "
+            f"(expected e.g. {example})"
+        )
+    total_frames = info.get("total_frames")
+    return DatasetInfo(
+        root=r,
+        codebase_version=version,
+        robot_type=info.get("robot_type"),
+        fps=float(fps),
+        total_episodes=int(total),
+        total_frames=int(total_frames) if isinstance(total_frames, int) else None,
+        features=dict(features),
+        data_files=files,
+    )
+
+
+# --------------------------------------------------------------------------- feature names
+
+
+@dataclass(frozen=True)
+class FeatureMap:
+    """Where the robot's joints sit in one vector feature.
+
+    Attributes:
+        key: the feature (``observation.state`` or ``action``).
+        names: its entry names, from info.json.
+        arm: column of each of the five arm joints, chain order.
+        gripper: column of the gripper, or None when the feature has none.
+        base_velocity: columns of x.vel, y.vel, theta.vel, or None.
+    """
+
+    key: str
+    names: tuple[str, ...]
+    arm: tuple[int, ...]
+    gripper: int | None
+    base_velocity: tuple[int, int, int] | None
+
+    @property
+    def width(self) -> int:
+        return len(self.names)
+
+
+def _find(names: Sequence[str], motor: str) -> int | None:
+    for candidate in (f"{motor}.pos", motor):
+        if candidate in names:
+            return names.index(candidate)
+    return None
+
+
+def map_features(info: DatasetInfo, robot: Robot, key: str = STATE) -> FeatureMap:
+    """Map a vector feature's entry names onto the robot's joints.
+
+    Raises:
+        DatasetError: the names do not include the robot's arm joints (the message lists
+            what the robot needs and what the dataset has).
+    """
+    names = info.feature_names(key)
+    motors = motor_names(robot)
+    arm = [_find(names, m) for m in motors[:5]]
+    if any(i is None for i in arm):
+        missing = [m for m, i in zip(motors[:5], arm, strict=True) if i is None]
+        hint = ""
+        if all(_find(names, f"arm_{m}") is not None for m in missing):
+            hint = " (it is a LeKiwi dataset: use --robot lekiwi)"
+        elif all(m.startswith("arm_") and _find(names, m[4:]) is not None for m in missing):
+            hint = " (it is a bare-arm dataset, not a LeKiwi one: use --robot so101 or so100)"
+        kind = f" of robot_type {info.robot_type!r}" if info.robot_type else ""
+        raise DatasetError(
+            f"{info.root}: {key} names do not match robot {robot.name!r}: it needs "
+            f"{', '.join(m + '.pos' for m in motors[:5])} but the dataset{kind} has "
+            f"{', '.join(names)}{hint}"
+        )
+    base = [names.index(n) if n in names else None for n in BASE_VELOCITY_NAMES]
+    return FeatureMap(
+        key=key,
+        names=names,
+        arm=tuple(int(i) for i in arm if i is not None),
+        gripper=_find(names, motors[5]),
+        base_velocity=tuple(base) if all(i is not None for i in base) else None,  # type: ignore[arg-type]
+    )
+
+
+# --------------------------------------------------------------------------- results
+
+
+def _frozen(a: np.ndarray | None) -> np.ndarray | None:
+    if a is not None:
+        a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Track:
+    """One vector feature of an episode, in the planner's units.
+
+    Attributes:
+        q: (N, 5) arm joint angles [rad], LeRobot motor order.
+        gripper: (N,) gripper values in LeRobot's 0..100 units, or None.
+        base_velocity: (N, 3) base velocity (vx [m/s], vy [m/s], omega [rad/s]) in the
+            base frame, or None.
+    """
+
+    q: np.ndarray
+    gripper: np.ndarray | None = None
+    base_velocity: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One recorded episode.
+
+    Attributes:
+        index: its ``episode_index``.
+        frame_index: (N,) ``frame_index`` of each frame.
+        timestamp: (N,) time of each frame [s] from the episode's start.
+        state: the ``observation.state`` track (what the arm did).
+        action: the ``action`` track (what was commanded), or None.
+    """
+
+    index: int
+    frame_index: np.ndarray
+    timestamp: np.ndarray
+    state: Track
+    action: Track | None = None
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.frame_index.shape[0])
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A dataset read for one robot: its episodes and all frames in one block.
+
+    Attributes:
+        info: the metadata.
+        units: the units the joint values were converted with.
+        episodes: the episodes read, by increasing index.
+        state_map: where the joints sit in ``observation.state``.
+        action_map: where they sit in ``action`` (None when there is no action).
+        q: (N, 5) [rad] every frame's ``observation.state`` arm angles, episodes one after
+            another (the episodes' ``state.q`` are views into it), for batched FK.
+        starts: (E + 1,) row where each episode starts in :attr:`q`, then N.
+    """
+
+    info: DatasetInfo
+    units: LeRobotUnits
+    episodes: tuple[Episode, ...]
+    state_map: FeatureMap
+    action_map: FeatureMap | None
+    q: np.ndarray = field(repr=False)
+    starts: np.ndarray = field(repr=False)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.q.shape[0])
+
+    @property
+    def episode_indices(self) -> tuple[int, ...]:
+        return tuple(e.index for e in self.episodes)
+
+    def episode(self, index: int) -> Episode:
+        for e in self.episodes:
+            if e.index == index:
+                return e
+        raise DatasetError(
+            f"episode {index} was not read; episodes are: {_listing(self.episode_indices)}"
+        )
+
+
+class NaNRowsError(DatasetError):
+    """Frames whose joint values are NaN or missing; nothing is dropped silently.
+
+    Attributes:
+        feature: the feature with the bad values.
+        frames: ``(episode_index, frame_index)`` of every bad frame.
+    """
+
+    def __init__(self, root: Path, feature: str, frames: list[tuple[int, int]]) -> None:
+        self.feature = feature
+        self.frames = frames
+        listed = _listing([f"{e}:{f}" for e, f in frames])
+        super().__init__(
+            f"{root}: {feature} has NaN or missing joint values in {len(frames)} frames "
+            f"(episode:frame) {listed}; fix or remove those frames"
+        )
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _matrix(pa, column, width: int, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """A list column -> (n, width) float64 values and an (n,) mask of null rows."""
+    arr = column.combine_chunks() if hasattr(column, "combine_chunks") else column
+    t = arr.type
+    if pa.types.is_fixed_size_list(t):
+        if t.list_size != width:
+            raise DatasetError(f"{where}: rows have {t.list_size} values, info.json names {width}")
+    elif pa.types.is_list(t) or pa.types.is_large_list(t):
+        lengths = np.diff(np.asarray(arr.offsets))
+        valid = ~np.asarray(arr.is_null()) if arr.null_count else np.ones(len(arr), bool)
+        bad = np.flatnonzero(valid & (lengths != width))
+        if bad.size:
+            raise DatasetError(
+                f"{where}: row {int(bad[0])} has {int(lengths[bad[0]])} values, "
+                f"info.json names {width}"
+            )
+    else:
+        raise DatasetError(f"{where}: expected a list of numbers per row, got type {t}")
+    null_rows = np.asarray(arr.is_null()) if arr.null_count else np.zeros(len(arr), bool)
+    if arr.null_count:
+        out = np.full((len(arr), width), np.nan)
+        present = pa.compute.filter(arr, pa.array(~null_rows))
+        out[~null_rows] = present.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)
+        return out, null_rows
+    values = arr.flatten().to_numpy(zero_copy_only=False)
+    return values.reshape(-1, width).astype(float, copy=False), null_rows
+
+
+def _read_files(info: DatasetInfo, keys: list[tuple[str, int]]):
+    pa, pq = _pyarrow()
+
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in _REQUIRED_COLUMNS}
+    mats: dict[str, list[np.ndarray]] = {k: [] for k, _ in keys}
+    wanted = list(_REQUIRED_COLUMNS) + [k for k, _ in keys]
+    for path in info.data_files:
+        rel = path.relative_to(info.root)
+        try:
+            schema = pq.read_schema(path)
+            absent = [c for c in wanted if c not in schema.names]
+            if absent:
+                raise DatasetError(
+                    f"{info.root}: {rel} has no column {absent[0]!r}; its columns are: "
+                    f"{', '.join(schema.names)}"
+                )
+            table = pq.read_table(path, columns=wanted)
+        except (OSError, pa.ArrowException) as exc:
+            raise DatasetError(
+                f"{info.root}: {rel} is not a readable parquet file ({exc})"
+            ) from None
+        for c in _REQUIRED_COLUMNS:
+            col = table.column(c)
+            if col.null_count:
+                row = int(np.flatnonzero(np.asarray(col.is_null()))[0])
+                raise DatasetError(f"{info.root}: {rel}: {c} is missing in row {row}")
+            cols[c].append(col.to_numpy())
+        for key, width in keys:
+            m, _ = _matrix(pa, table.column(key), width, f"{info.root}: {rel}: {key}")
+            mats[key].append(m)
+    out = {c: np.concatenate(v) for c, v in cols.items()}
+    out.update({k: np.concatenate(v) for k, v in mats.items()})
+    return out
+
+
+def _track(values: np.ndarray, fmap: FeatureMap, units: LeRobotUnits) -> Track:
+    q = units.to_radians(values[:, list(fmap.arm)])
+    gripper = values[:, fmap.gripper].copy() if fmap.gripper is not None else None
+    base = None
+    if fmap.base_velocity is not None:
+        base = values[:, list(fmap.base_velocity)].copy()
+        base[:, 2] = np.radians(base[:, 2])  # LeRobot records theta.vel in deg/s
+    return Track(_frozen(q), _frozen(gripper), _frozen(base))  # type: ignore[arg-type]
+
+
+def _used_columns(fmap: FeatureMap) -> list[int]:
+    cols = list(fmap.arm)
+    if fmap.gripper is not None:
+        cols.append(fmap.gripper)
+    if fmap.base_velocity is not None:
+        cols.extend(fmap.base_velocity)
+    return cols
+
+
+def read_dataset(
+    root: str | Path,
+    robot: Robot,
+    *,
+    units: LeRobotUnits | None = None,
+    mode: NormMode | str | None = None,
+    calibration: Calibration | str | Path | None = None,
+    episodes: Iterable[int] | None = None,
+) -> Dataset:
+    """Read a LeRobot dataset for ``robot``: per-episode joint angles in radians.
+
+    Args:
+        root: the dataset folder (the one holding ``meta/`` and ``data/``).
+        robot: the robot that recorded it; its joints are matched by LeRobot motor name.
+        units: how to convert the values; default :meth:`LeRobotUnits.for_robot` with
+            ``mode`` and ``calibration`` (degrees for SO arms and LeKiwi, -100..100 with a
+            calibration for Koch).
+        mode: the arm's unit mode when ``units`` is not given.
+        calibration: the robot's calibration (or its path) when ``units`` is not given.
+        episodes: the episode indices to read (default: all).
+
+    Returns:
+        A :class:`Dataset`; ``observation.state`` gives each episode's ``state`` track,
+        ``action`` (when recorded) its ``action`` track.
+
+    Raises:
+        DatasetError: not a LeRobot dataset (names the missing file), feature names that
+            do not match the robot, episodes that are not there, malformed columns.
+        NaNRowsError: NaN or missing joint values, with every bad (episode, frame).
+        MissingDependency: pyarrow is not installed.
+        CalibrationError: ``mode``/``calibration`` do not fit the robot.
+    """
+    info = load_dataset_info(root)
+    if units is None:
+        units = LeRobotUnits.for_robot(robot, mode, calibration)
+    state_map = map_features(info, robot, STATE)
+    action_map = map_features(info, robot, ACTION) if ACTION in info.features else None
+    keys = [(STATE, state_map.width)]
+    if action_map is not None:
+        keys.append((ACTION, action_map.width))
+    data = _read_files(info, keys)
+
+    ep = data["episode_index"].astype(np.int64, copy=False)
+    fr = data["frame_index"].astype(np.int64, copy=False)
+    present = np.unique(ep)
+    if episodes is None:
+        expected = np.arange(info.total_episodes)
+        if present.shape != expected.shape or np.any(present != expected):
+            missing = np.setdiff1d(expected, present).tolist()
+            extra = np.setdiff1d(present, expected).tolist()
+            detail = (
+                f"missing: {_listing(missing)}" if missing else f"unexpected: {_listing(extra)}"
+            )
+            raise DatasetError(
+                f"{info.root}: info.json lists {info.total_episodes} episodes but the data "
+                f"files hold {present.size} ({detail})"
+            )
+        keep = None
+    else:
+        wanted = sorted({int(e) for e in episodes})
+        absent = [e for e in wanted if e not in set(present.tolist())]
+        if absent:
+            raise DatasetError(
+                f"{info.root}: no episode {absent[0]}; the dataset has episodes "
+                f"{_listing(present.tolist())}"
+            )
+        keep = np.isin(ep, wanted)
+        if keep.all():
+            keep = None
+
+    order = None
+    dep, dfr = np.diff(ep), np.diff(fr)
+    if not np.all((dep > 0) | ((dep == 0) & (dfr > 0))):
+        order = np.lexsort((fr, ep))
+    index = (
+        order if keep is None else (np.flatnonzero(keep) if order is None else order[keep[order]])
+    )
+
+    def take(a: np.ndarray) -> np.ndarray:
+        return a if index is None else a[index]
+
+    ep, fr = take(ep), take(fr)
+    same = (np.diff(ep) == 0) & (np.diff(fr) == 0)
+    if same.any():
+        i = int(np.flatnonzero(same)[0])
+        raise DatasetError(
+            f"{info.root}: frame {int(fr[i])} of episode {int(ep[i])} appears more than once"
+        )
+    ts = take(data["timestamp"]).astype(float, copy=False)
+    tracks_in = {STATE: take(data[STATE])}
+    if action_map is not None:
+        tracks_in[ACTION] = take(data[ACTION])
+
+    for key, fmap in ((STATE, state_map), (ACTION, action_map)):
+        if fmap is None:
+            continue
+        bad = np.flatnonzero(np.isnan(tracks_in[key][:, _used_columns(fmap)]).any(axis=1))
+        if bad.size:
+            raise NaNRowsError(info.root, key, [(int(ep[i]), int(fr[i])) for i in bad])
+
+    state = _track(tracks_in[STATE], state_map, units)
+    action = _track(tracks_in[ACTION], action_map, units) if action_map is not None else None
+    _frozen(ep)
+    _frozen(fr)
+    _frozen(ts)
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(ep)) + 1, [ep.shape[0]]]).astype(np.int64)
+    out = []
+    for a, b in zip(starts[:-1], starts[1:], strict=True):
+        sl = slice(int(a), int(b))
+
+        def cut(t: Track | None, sl: slice = sl) -> Track | None:
+            if t is None:
+                return None
+            return Track(
+                t.q[sl],
+                None if t.gripper is None else t.gripper[sl],
+                None if t.base_velocity is None else t.base_velocity[sl],
+            )
+
+        out.append(
+            Episode(int(ep[a]), fr[sl], ts[sl], cut(state), cut(action))  # type: ignore[arg-type]
+        )
+    return Dataset(info, units, tuple(out), state_map, action_map, state.q, _frozen(starts))  # type: ignore[arg-type]
