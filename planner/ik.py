@@ -1,0 +1,506 @@
+"""Exact weighted inverse kinematics: the CasADi NLP, its solvers, and the result.
+
+The problem, for a target tool point p* [m] and a required approach a* (unit):
+
+    minimise    w_p |p(q) - p*|^2 + w_a |a(q) - a*|^2 + w_r |x(q) - x*|^2 + w_q |q - q_ref|^2
+    subject to  lower <= q <= upper                     (and p(q) = p* in exact mode)
+
+with p(q) the tool point, a(q) the tool (approach) axis and x(q) the jaw direction (tool x),
+the last two terms optional. :func:`build_ik_nlp` builds it as a CasADi NLP; IPOPT solves it.
+The default solver runs a projected Newton method with the exact Hessian of the same cost
+on all seeds at once (a few hundred microseconds), checks the first-order optimality
+conditions of the result, and hands any seed that does not pass to IPOPT.
+
+Seeds come from the analytic branches (:mod:`planner.approach`): the best exact-position
+configuration of every pan/roll/elbow branch, which is where the weighted optimum lies for
+any target the arm can reach; for targets out of reach, from a fixed spread of postures
+aimed at the target.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .analytic import PlanarArm, planar_arm
+from .approach import ApproachSet, ExactApproach, best_approach
+from .errors import InputError, SolverError
+from .kinematics import fk_casadi, joint_frames
+from .robot import Robot
+
+__all__ = ["IKResult", "solve_ik", "build_ik_nlp", "DEFAULT_WEIGHTS"]
+
+DEFAULT_WEIGHTS = (1000.0, 1.0)
+"""(w_p [1/m^2], w_a): 1 mm of position costs as much as 1.8 deg of approach."""
+
+_LIMIT_TOL = 1e-9
+_KKT_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """The answer of :func:`solve_ik`.
+
+    Attributes:
+        q: (5,) joint angles [rad], LeRobot motor order.
+        joint_names: the robot's names of those joints.
+        tool_point: (3,) [m] and tool_axis (3,) attained, base frame.
+        position_error_m: |p(q) - p*|.
+        approach_error_rad: angle from the attained axis to the required set.
+        lower_bound_rad: certified lower bound on the approach error with the tool point
+            exactly on the target (inf when no configuration reaches it).
+        exact_error_rad: the approach error attained with the tool point exactly on target.
+        azimuth_error_rad: the part of the exact-position error that no pitch removes.
+        reachable: whether the tool point can be put exactly on the target.
+        distance_to_reach_m: how far the target is from the closest reachable point
+            (0 when reachable).
+        active_limits: joints at a limit, as "name.min" / "name.max".
+        status: "optimal", "out_of_reach" (the best the arm can do, the target being out of
+            reach), or "inaccurate" (the optimality check did not pass; best verified
+            answer).
+        solver: "newton" or "ipopt".
+        cost: the objective value.
+        solve_time_s: wall time of the solve.
+    """
+
+    q: np.ndarray
+    joint_names: tuple[str, ...]
+    tool_point: np.ndarray
+    tool_axis: np.ndarray
+    position_error_m: float
+    approach_error_rad: float
+    lower_bound_rad: float
+    exact_error_rad: float
+    azimuth_error_rad: float
+    reachable: bool
+    distance_to_reach_m: float
+    active_limits: tuple[str, ...]
+    status: str
+    solver: str
+    cost: float
+    solve_time_s: float
+
+    @property
+    def approach_error_deg(self) -> float:
+        return math.degrees(self.approach_error_rad)
+
+    @property
+    def lower_bound_deg(self) -> float:
+        return math.degrees(self.lower_bound_rad)
+
+    @property
+    def position_error_mm(self) -> float:
+        return 1000.0 * self.position_error_m
+
+
+# ----------------------------------------------------------------------------- helpers
+
+_ARMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _arm(robot: Robot) -> PlanarArm:
+    arm = _ARMS.get(robot)
+    if arm is None:
+        arm = planar_arm(robot)
+        _ARMS[robot] = arm
+    return arm
+
+
+def _vec3(v, name: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise InputError(f"{name} must be three finite numbers, got {v!r}")
+    return a
+
+
+def _as_set(approach) -> ApproachSet:
+    if isinstance(approach, ApproachSet):
+        return approach
+    a = _vec3(approach, "approach axis")
+    if np.linalg.norm(a) < 1e-12:
+        raise InputError("approach axis must not be the zero vector")
+    return ApproachSet.single(a)
+
+
+def _weights(weights) -> tuple[float, float]:
+    try:
+        wp, wa = (float(w) for w in weights)
+    except (TypeError, ValueError):
+        raise InputError(f"weights must be two numbers WP WA, got {weights!r}") from None
+    if not (math.isfinite(wp) and math.isfinite(wa)) or wp <= 0 or wa <= 0:
+        raise InputError(f"weights must be finite and > 0, got {wp:g} {wa:g}")
+    return wp, wa
+
+
+# ----------------------------------------------------------------------- the NLP itself
+
+
+def build_ik_nlp(robot: Robot, exact_position: bool = False) -> dict:
+    """The weighted IK problem as a CasADi NLP with parameters.
+
+    Parameters ``P`` (16,): p* (3), a* (3), x* (3), q_ref (5), then w_p, w_a... packed as
+    ``[p*, a*, x*, q_ref, w_p, w_a, w_r, w_q]`` (17 values in all). In exact mode the
+    constraint ``p(q) - p* = 0`` is added and w_p is unused.
+
+    Returns:
+        dict with ``nlp`` (x, p, f, g), ``lbg``/``ubg`` and the bounds ``lbx``/``ubx``.
+    """
+    f = fk_casadi(robot.chain)
+    q = ca.SX.sym("q", 5)
+    P = ca.SX.sym("P", 17)
+    T = f(q)
+    p, a, x = T[:3, 3], T[:3, 2], T[:3, 0]
+    ps, as_, xs, qref = P[0:3], P[3:6], P[6:9], P[9:14]
+    wp, wa, wr, wq = P[14], P[15], P[16], 0
+    cost = wa * ca.sumsqr(a - as_) + wr * ca.sumsqr(x - xs)
+    nlp = {"x": q, "p": P}
+    if exact_position:
+        nlp["g"] = p - ps
+        lbg = ubg = np.zeros(3)
+    else:
+        cost = cost + wp * ca.sumsqr(p - ps)
+        lbg = ubg = np.zeros(0)
+    del wq, qref
+    nlp["f"] = cost
+    return {
+        "nlp": nlp,
+        "lbg": lbg,
+        "ubg": ubg,
+        "lbx": robot.lower.copy(),
+        "ubx": robot.upper.copy(),
+    }
+
+
+_IPOPT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _ipopt_solver(robot: Robot, exact_position: bool):
+    cache = _IPOPT.setdefault(robot, {})
+    if exact_position not in cache:
+        prob = build_ik_nlp(robot, exact_position)
+        opts = {
+            "ipopt.print_level": 0,
+            "print_time": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": 1e-12,
+            "ipopt.acceptable_tol": 1e-9,
+            "ipopt.max_iter": 300,
+        }
+        cache[exact_position] = (ca.nlpsol("ik", "ipopt", prob["nlp"], opts), prob)
+    return cache[exact_position]
+
+
+# ------------------------------------------------------------------ the Newton solver
+
+
+def _terms(robot: Robot, Q: np.ndarray, ps, as_, xs, wp, wa, wr):
+    """Cost, gradient and exact Hessian of the weighted cost for a batch Q (B, 5)."""
+    F = joint_frames(robot.chain, Q)  # (B, 6, 4, 4)
+    z = F[:, :5, :3, 2]  # joint axes
+    o = F[:, :5, :3, 3]  # joint origins
+    p = F[:, 5, :3, 3]
+    a = F[:, 5, :3, 2]
+    x = F[:, 5, :3, 0]
+    rp, ra, rx = p - ps, a - as_, x - xs
+    cost = wp * np.einsum("bi,bi->b", rp, rp) + wa * np.einsum("bi,bi->b", ra, ra)
+    Jp = np.cross(z, p[:, None, :] - o)  # (B, 5, 3): column i is dp/dq_i
+    Ja = np.cross(z, a[:, None, :])
+    grad = 2 * wp * np.einsum("bij,bj->bi", Jp, rp) + 2 * wa * np.einsum("bij,bj->bi", Ja, ra)
+    # second-order terms: for i <= j, d2v/dq_i dq_j = z_i x (dv/dq_j), so
+    # r . d2v/dq_i dq_j = (r x z_i) . dv/dq_j.
+    Sp = np.einsum("bik,bjk->bij", np.cross(rp[:, None, :], z), Jp)
+    Sa = np.einsum("bik,bjk->bij", np.cross(ra[:, None, :], z), Ja)
+    iu = np.triu(np.ones((5, 5), bool))
+    H = 2 * wp * (np.einsum("bik,bjk->bij", Jp, Jp)) + 2 * wa * np.einsum("bik,bjk->bij", Ja, Ja)
+    S = 2 * wp * Sp + 2 * wa * Sa
+    S = np.where(iu, S, np.swapaxes(S, 1, 2))
+    H = H + S
+    if wr > 0:
+        Jx = np.cross(z, x[:, None, :])
+        cost = cost + wr * np.einsum("bi,bi->b", rx, rx)
+        grad = grad + 2 * wr * np.einsum("bij,bj->bi", Jx, rx)
+        Sx = np.einsum("bik,bjk->bij", np.cross(rx[:, None, :], z), Jx)
+        Sx = np.where(iu, Sx, np.swapaxes(Sx, 1, 2))
+        H = H + 2 * wr * (np.einsum("bik,bjk->bij", Jx, Jx) + Sx)
+    return cost, grad, H
+
+
+def _cost(robot, Q, ps, as_, xs, wp, wa, wr):
+    F = joint_frames(robot.chain, Q)
+    p, a, x = F[:, 5, :3, 3], F[:, 5, :3, 2], F[:, 5, :3, 0]
+    c = wp * np.sum((p - ps) ** 2, 1) + wa * np.sum((a - as_) ** 2, 1)
+    if wr > 0:
+        c = c + wr * np.sum((x - xs) ** 2, 1)
+    return c
+
+
+def _projected_gradient(g, Q, lo, hi):
+    at_lo = (Q <= lo + _LIMIT_TOL) & (g > 0)
+    at_hi = (Q >= hi - _LIMIT_TOL) & (g < 0)
+    return np.where(at_lo | at_hi, 0.0, g)
+
+
+def _newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=50):
+    """Projected Newton with exact Hessian and backtracking, on a batch of seeds."""
+    lo, hi = robot.lower, robot.upper
+    Q = np.clip(np.array(Q, dtype=float), lo, hi)
+    B = len(Q)
+    active = np.ones(B, bool)
+    cost = _cost(robot, Q, ps, as_, xs, wp, wa, wr)
+    scale = wp + wa + wr
+    for _ in range(iters):
+        idx = np.nonzero(active)[0]
+        if len(idx) == 0:
+            break
+        c, g, H = _terms(robot, Q[idx], ps, as_, xs, wp, wa, wr)
+        pg = _projected_gradient(g, Q[idx], lo, hi)
+        done = np.max(np.abs(pg), axis=1) < _KKT_TOL * scale
+        active[idx[done]] = False
+        keep = ~done
+        idx, g, H, pg, c = idx[keep], g[keep], H[keep], pg[keep], c[keep]
+        if len(idx) == 0:
+            break
+        free = pg != 0.0
+        # reduced Newton system on the free variables; regularise if not positive definite
+        Hf = np.where(free[:, :, None] & free[:, None, :], H, 0.0)
+        Hf = Hf + np.where(free, 0.0, 1.0)[:, :, None] * np.eye(5)
+        w = np.linalg.eigvalsh(Hf)
+        shift = np.maximum(0.0, 1e-8 * scale - w.min(axis=1))
+        Hf = Hf + shift[:, None, None] * np.eye(5)
+        d = -np.linalg.solve(Hf, (g * free)[..., None])[..., 0]
+        # backtracking line search on the projected path
+        t = np.ones(len(idx))
+        Qi = Q[idx]
+        accepted = np.zeros(len(idx), bool)
+        new_q = Qi.copy()
+        new_c = c.copy()
+        for _ in range(30):
+            trial = np.clip(Qi + t[:, None] * d, lo, hi)
+            ct = _cost(robot, trial, ps, as_, xs, wp, wa, wr)
+            decrease = np.einsum("bi,bi->b", g, trial - Qi)
+            ok = ~accepted & (ct <= c + 1e-4 * decrease + 1e-15 * scale)
+            new_q[ok], new_c[ok] = trial[ok], ct[ok]
+            accepted |= ok
+            if accepted.all():
+                break
+            t = np.where(accepted, t, 0.5 * t)
+        stalled = ~accepted | (np.max(np.abs(new_q - Qi), axis=1) < 1e-15)
+        Q[idx] = new_q
+        cost[idx] = new_c
+        active[idx[stalled]] = False
+    c, g, _ = _terms(robot, Q, ps, as_, xs, wp, wa, wr)
+    pg = _projected_gradient(g, Q, lo, hi)
+    kkt = np.max(np.abs(pg), axis=1) / scale
+    return Q, c, kkt
+
+
+def _ipopt(robot, Q, ps, as_, xs, wp, wa, wr, exact_position=False):
+    solver, prob = _ipopt_solver(robot, exact_position)
+    P = np.concatenate([ps, as_, xs, np.zeros(5), [wp, wa, wr]])
+    out_q, out_c, out_ok = [], [], []
+    for q0 in Q:
+        sol = solver(x0=q0, p=P, lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+        st = solver.stats()
+        out_q.append(np.array(sol["x"]).reshape(-1))
+        out_c.append(float(sol["f"]))
+        out_ok.append(bool(st.get("success", False)))
+    return np.array(out_q), np.array(out_c), np.array(out_ok)
+
+
+def _spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
+    """Postures aimed at the target's azimuth: a coarse spread over the flex joints."""
+    arm = _arm(robot)
+    pan_pt = arm.A0[:3, 3]
+    # pan that puts the arm plane through p, found numerically on a grid (model-agnostic)
+    lo, hi = robot.lower, robot.upper
+    pans = np.linspace(lo[0], hi[0], 73)
+    fr = np.linspace(0.15, 0.85, 4)
+    grid = np.array(np.meshgrid(fr, fr, fr, indexing="ij")).reshape(3, -1).T
+    flex = lo[1:4] + grid * (hi[1:4] - lo[1:4])
+    d = p - pan_pt
+    best_pan = pans[0]
+    # the tool point's azimuth at zero flex: try every pan sample and keep the one whose
+    # tool point is closest in azimuth to the target
+    Q = np.zeros((len(pans), 5))
+    Q[:, 0] = pans
+    pos = robot.fk_position_axis(Q)[0] - pan_pt
+    ang = np.arctan2(pos[:, 1], pos[:, 0]) - math.atan2(d[1], d[0])
+    best_pan = pans[int(np.argmin(np.abs(np.remainder(ang + math.pi, 2 * math.pi) - math.pi)))]
+    seeds = np.zeros((len(flex), 5))
+    seeds[:, 0] = best_pan
+    seeds[:, 1:4] = flex
+    seeds[:, 4] = 0.5 * (lo[4] + hi[4])
+    return seeds
+
+
+def _active(robot: Robot, q: np.ndarray) -> tuple[str, ...]:
+    out = []
+    for name, v, lo, hi in zip(robot.joint_names, q, robot.lower, robot.upper, strict=True):
+        if v <= lo + 1e-7:
+            out.append(f"{name}.min")
+        elif v >= hi - 1e-7:
+            out.append(f"{name}.max")
+    return tuple(out)
+
+
+def solve_ik(
+    robot: Robot,
+    target,
+    approach,
+    weights=DEFAULT_WEIGHTS,
+    *,
+    exact_position: bool = False,
+    roll_weight: float = 0.0,
+    solver: str = "auto",
+    exact: ExactApproach | None = None,
+) -> IKResult:
+    """The best configuration for a target point and a required approach.
+
+    Args:
+        robot: the arm.
+        target: (3,) tool point [m], base frame.
+        approach: a unit axis (3,) or an :class:`ApproachSet`.
+        weights: (w_p, w_a) of the weighted cost; ignored in exact mode but for w_a.
+        exact_position: put the tool point exactly on the target (hard constraint) and
+            minimise the approach error alone.
+        roll_weight: weight w_r of the jaw-direction term (needs an approach set with
+            ``jaw``).
+        solver: "auto" (Newton with exact Hessian on all seeds, IPOPT for any that fails
+            the optimality check), "ipopt" (IPOPT from every seed), or "newton".
+        exact: a precomputed :func:`best_approach` result for this target and set.
+
+    Returns:
+        IKResult. A target out of reach gives status "out_of_reach" with the distance.
+    """
+    t0 = time.perf_counter()
+    p = _vec3(target, "target")
+    aset = _as_set(approach)
+    wp, wa = _weights(weights)
+    if solver not in ("auto", "ipopt", "newton"):
+        raise InputError(f"unknown solver {solver!r}; use auto, ipopt or newton")
+    wr = float(roll_weight)
+    if not math.isfinite(wr) or wr < 0:
+        raise InputError(f"roll weight must be finite and >= 0, got {roll_weight!r}")
+    xs = aset.jaw if aset.jaw is not None else np.zeros(3)
+    if aset.jaw is None:
+        wr = 0.0
+    arm = _arm(robot)
+    ex = exact if exact is not None else best_approach(arm, p, aset)
+
+    if exact_position:
+        if not ex.reachable:
+            dist = _distance_to_reach(robot, p)
+            return _result(
+                robot,
+                p,
+                aset,
+                ex,
+                _nearest_q(robot, p),
+                "out_of_reach",
+                "newton",
+                math.nan,
+                t0,
+                dist,
+            )
+        return _result(robot, p, aset, ex, ex.q, "optimal", "analytic", math.nan, t0, 0.0)
+
+    seeds = [q for q in ex.seeds] if ex.reachable else []
+    if not seeds:
+        seeds = list(_spread_seeds(robot, p))
+    Q = np.array(seeds)
+    a_star = aset.axis if aset.kind in ("axis", "free_roll", "vertical_any_yaw") else None
+    used = "newton"
+    for _outer in range(8):
+        if a_star is not None:
+            targets = np.broadcast_to(a_star, Q.shape[:1] + (3,))
+        else:  # sets: the nearest member of the set to each seed's axis
+            axes = robot.fk_position_axis(Q)[1]
+            targets = np.array([aset.nearest(ax) for ax in axes])
+        Qn = np.empty_like(Q)
+        cn = np.empty(len(Q))
+        kk = np.empty(len(Q))
+        for i in range(len(Q)):  # each seed has its own target axis in the set case
+            if solver == "ipopt":
+                qq, cc, okk = _ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
+                Qn[i], cn[i], kk[i] = qq[0], cc[0], 0.0 if okk[0] else 1.0
+                used = "ipopt"
+        if solver != "ipopt":
+            if a_star is not None:
+                Qn, cn, kk = _newton(robot, Q, p, a_star, xs, wp, wa, wr)
+            else:
+                for i in range(len(Q)):
+                    qq, cc, k1 = _newton(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
+                    Qn[i], cn[i], kk[i] = qq[0], cc[0], k1[0]
+            bad = kk > _KKT_TOL * 10
+            if solver == "auto" and bad.any():
+                qq, cc, okk = _ipopt(
+                    robot,
+                    Qn[bad],
+                    p,
+                    targets[0] if a_star is not None else targets[bad][0],
+                    xs,
+                    wp,
+                    wa,
+                    wr,
+                )
+                Qn[bad], cn[bad] = qq, cc
+                kk[bad] = np.where(okk, 0.0, kk[bad])
+                used = "newton+ipopt"
+        moved = np.max(np.abs(Qn - Q)) if len(Q) else 0.0
+        Q = Qn
+        if a_star is not None or moved < 1e-12:
+            break
+    # evaluate the true cost (distance to the set) for each candidate, keep the best
+    pos, axes = robot.fk_position_axis(Q)
+    dset = aset.distance(axes)
+    true_cost = wp * np.sum((pos - p) ** 2, 1) + wa * (2 - 2 * np.cos(dset))
+    j = int(np.argmin(true_cost))
+    status = "optimal" if kk[j] <= _KKT_TOL * 10 else "inaccurate"
+    dist = 0.0
+    if not ex.reachable:
+        status = "out_of_reach" if status == "optimal" else status
+        dist = _distance_to_reach(robot, p)
+    return _result(robot, p, aset, ex, Q[j], status, used, float(true_cost[j]), t0, dist)
+
+
+def _nearest_q(robot: Robot, p: np.ndarray) -> np.ndarray:
+    seeds = _spread_seeds(robot, p)
+    Q, c, _ = _newton(robot, seeds, p, np.array([1.0, 0, 0]), np.zeros(3), 1.0, 1e-9, 0.0)
+    return Q[int(np.argmin(c))]
+
+
+def _distance_to_reach(robot: Robot, p: np.ndarray) -> float:
+    q = _nearest_q(robot, p)
+    return float(np.linalg.norm(robot.fk_position_axis(q)[0] - p))
+
+
+def _result(robot, p, aset, ex, q, status, solver, cost, t0, dist) -> IKResult:
+    pos, axis = robot.fk_position_axis(q)
+    return IKResult(
+        q=np.array(q, dtype=float),
+        joint_names=robot.joint_names,
+        tool_point=pos,
+        tool_axis=axis,
+        position_error_m=float(np.linalg.norm(pos - p)),
+        approach_error_rad=float(aset.distance(axis)),
+        lower_bound_rad=float(ex.lower_bound_rad),
+        exact_error_rad=float(ex.error_rad),
+        azimuth_error_rad=float(ex.azimuth_error_rad),
+        reachable=bool(ex.reachable),
+        distance_to_reach_m=float(dist),
+        active_limits=_active(robot, q),
+        status=status,
+        solver=solver,
+        cost=float(cost),
+        solve_time_s=time.perf_counter() - t0,
+    )
+
+
+def _check_solver_error(ok: bool, message: str) -> None:
+    if not ok:
+        raise SolverError(message)
