@@ -44,16 +44,29 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="tool site or link in --urdf (default: gripper_frame_link, gripper_tcp, ... if present)",
     )
+    group.add_argument(
+        "--limits",
+        default=None,
+        metavar="FILE",
+        help="joint limits measured with lerobot-find-joint-limits (TOML or JSON, LeRobot "
+        "degrees); they replace the model's limits",
+    )
 
 
 def robot_from_args(args: argparse.Namespace) -> Robot:
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     if args.urdf is not None:
-        return load_robot(args.urdf, tool_frame=args.tool_frame)
-    if args.tool_frame is not None:
+        robot = load_robot(args.urdf, tool_frame=args.tool_frame)
+    elif args.tool_frame is not None:
         raise InputError("--tool-frame goes with --urdf PATH; built-in robots have their own")
-    return load_robot(args.robot or "so101")
+    else:
+        robot = load_robot(args.robot or "so101")
+    if getattr(args, "limits", None) is not None:
+        from ..lerobot.limits import load_limits
+
+        robot = load_limits(args.limits).apply(robot)
+    return robot
 
 
 def finite_vector(values: Sequence[float], name: str, nonzero: bool = False) -> list[float]:

@@ -6,7 +6,7 @@
 - :mod:`~planner.lerobot.limits`: joint and tool-point limits measured with
   ``lerobot-find-joint-limits``.
 - :mod:`~planner.lerobot.dataset`: recorded datasets (pyarrow, the ``lerobot`` extra).
-- :mod:`~planner.lerobot.tool_track`: batched FK over every recorded frame.
+- :mod:`~planner.lerobot.batch_fk`: batched FK over every recorded frame.
 """
 
 from .calibration import Calibration, MotorCalibration, load_calibration
@@ -23,7 +23,7 @@ from .dataset import (
 )
 from .errors import CalibrationError, DatasetError, LimitsFileError, MissingDependency
 from .limits import MeasuredLimits, load_limits, parse_limits
-from .tool_track import tool_track
+from .batch_fk import tool_track
 from .units import DEFAULT_MAX_RES, LeRobotUnits, NormMode, motor_names, raw_to_value, value_to_raw
 
 __all__ = [
