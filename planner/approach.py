@@ -179,6 +179,14 @@ class ExactApproach:
     pan_intervals_rad: tuple[tuple[float, float], ...] = field(default=())
     seeds: tuple[np.ndarray, ...] = field(default=(), repr=False)
 
+    @property
+    def pan_half_width_rad(self) -> float:
+        """Half the widest reachable pan interval: how far the arm plane can turn about
+        the radial direction with the tool point on the target."""
+        return (
+            max((b - a) / 2 for a, b in self.pan_intervals_rad) if self.pan_intervals_rad else 0.0
+        )
+
 
 def _margins(arm: PlanarArm, p1: np.ndarray, g: np.ndarray, beta: np.ndarray):
     """Limit margins (..., 2) for both elbow branches, and the configurations' q1..q3.

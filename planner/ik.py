@@ -57,6 +57,8 @@ class IKResult:
         exact_error_rad: the approach error attained with the tool point exactly on target.
         azimuth_error_rad: the part of the exact-position error that no pitch removes.
         reachable: whether the tool point can be put exactly on the target.
+        pan_half_width_rad: how far the arm plane can turn either side of the radial
+            direction with the tool point on the target.
         distance_to_reach_m: how far the target is from the closest reachable point
             (0 when reachable).
         active_limits: joints at a limit, as "name.min" / "name.max".
@@ -78,6 +80,7 @@ class IKResult:
     exact_error_rad: float
     azimuth_error_rad: float
     reachable: bool
+    pan_half_width_rad: float
     distance_to_reach_m: float
     active_limits: tuple[str, ...]
     status: str
@@ -492,6 +495,7 @@ def _result(robot, p, aset, ex, q, status, solver, cost, t0, dist) -> IKResult:
         exact_error_rad=float(ex.error_rad),
         azimuth_error_rad=float(ex.azimuth_error_rad),
         reachable=bool(ex.reachable),
+        pan_half_width_rad=float(ex.pan_half_width_rad),
         distance_to_reach_m=float(dist),
         active_limits=_active(robot, q),
         status=status,

@@ -1,0 +1,263 @@
+"""planner ik and planner sweep: the best approach for a target, and how it degrades."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from ..errors import InputError
+from ..explain import explain_ik
+from ..ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+from ..robot import Robot
+from ..sweep import DEFAULT_OFFSETS_DEG, azimuth_sweep
+from ._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    finite_vector,
+    print_json,
+    robot_from_args,
+)
+
+IK_HELP = "best joint configuration for a target point and approach axis"
+IK_EPILOG = """\
+examples:
+  planner ik --robot so101 --target 0.3388 0 0.15 --approach 1 0 0
+  planner ik --robot so101 --target 0.3388 0 0.15 --approach 0.866 0.5 0 --json
+  planner ik --robot so101 --target 0.25 0 0.05 --approach 0 0 -1 --exact-position
+
+The target is the tool point [m] in the robot base frame; the approach is the direction
+the gripper travels into the part (normalised). Weighted mode minimises
+WP |p - p*|^2 + WA |a - a*|^2 (p in metres); --exact-position keeps the tool point on
+the target and minimises the approach error alone.
+
+JSON keys: q_deg (LeRobot joint names, LeRobot degrees), position_error_mm,
+approach_error_deg, lower_bound_deg (certified bound with the tool point exactly on the
+target), exact_error_deg, azimuth_error_deg, reachable, distance_to_reach_mm,
+active_limits, status (optimal | out_of_reach | inaccurate), solver, tool_point_m,
+tool_axis, solve_time_ms, explanation.
+
+exit status: 0 done (also when the target is out of reach: status says so), 2 bad input.
+"""
+
+SWEEP_HELP = "approach error against the approach's azimuth offset from radial"
+SWEEP_EPILOG = """\
+examples:
+  planner sweep --robot so101 --target 0.3388 0 0.15
+  planner sweep --robot so101 --target 0.3388 0 0.15 --offsets 0 30 --json
+  planner sweep --robot so101 --target 0.3388 0 0.15 --plot sweep.png
+
+Each row asks for a horizontal approach turned by OFFSET degrees (counter-clockwise seen
+from above) from the radial direction through the pan axis, and solves the weighted IK.
+
+JSON: a list of rows with offset_deg, position_error_mm, approach_error_deg,
+lower_bound_deg (exact-position bound), exact_error_deg, q_deg (LeRobot names), status.
+
+exit status: 0 done, 2 bad input.
+"""
+
+
+def _add_weights(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--weights",
+        nargs=2,
+        type=float,
+        metavar=("WP", "WA"),
+        default=list(DEFAULT_WEIGHTS),
+        help="weights of position [1/m^2] and approach-axis error (default 1000 1)",
+    )
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "ik", help=IK_HELP, description=IK_HELP, epilog=IK_EPILOG, formatter_class=HelpFormatter
+    )
+    add_robot_arguments(p)
+    p.add_argument(
+        "--target",
+        nargs=3,
+        type=float,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="tool point [m], base frame",
+    )
+    p.add_argument(
+        "--approach",
+        nargs=3,
+        type=float,
+        required=True,
+        metavar=("AX", "AY", "AZ"),
+        help="approach axis (normalised)",
+    )
+    _add_weights(p)
+    p.add_argument(
+        "--exact-position", action="store_true", help="keep the tool point exactly on the target"
+    )
+    p.add_argument(
+        "--solver",
+        choices=("auto", "ipopt", "newton"),
+        default="auto",
+        help="NLP solver (default auto: Newton, IPOPT where the optimality check fails)",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(run=run_ik)
+
+    s = sub.add_parser(
+        "sweep",
+        help=SWEEP_HELP,
+        description=SWEEP_HELP,
+        epilog=SWEEP_EPILOG,
+        formatter_class=HelpFormatter,
+    )
+    add_robot_arguments(s)
+    s.add_argument(
+        "--target",
+        nargs=3,
+        type=float,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="tool point [m], base frame",
+    )
+    s.add_argument(
+        "--offsets",
+        nargs="+",
+        type=float,
+        default=list(DEFAULT_OFFSETS_DEG),
+        metavar="DEG",
+        help="azimuth offsets from radial [deg] (default 0 5 10 20 30 45 60 90)",
+    )
+    _add_weights(s)
+    s.add_argument(
+        "--solver", choices=("auto", "ipopt", "newton"), default="auto", help="NLP solver"
+    )
+    s.add_argument("--json", action="store_true", help="print the rows as JSON")
+    s.add_argument("--plot", metavar="FILE.png", help="save a plot of error against offset")
+    s.set_defaults(run=run_sweep)
+
+
+def q_deg(robot: Robot, q: np.ndarray) -> dict[str, float]:
+    return {n: math.degrees(float(v)) for n, v in zip(robot.joint_names, q, strict=True)}
+
+
+def ik_dict(robot: Robot, r: IKResult) -> dict:
+    return {
+        "q_deg": q_deg(robot, r.q),
+        "position_error_mm": r.position_error_mm,
+        "approach_error_deg": r.approach_error_deg,
+        "lower_bound_deg": r.lower_bound_deg if math.isfinite(r.lower_bound_rad) else None,
+        "exact_error_deg": math.degrees(r.exact_error_rad)
+        if math.isfinite(r.exact_error_rad)
+        else None,
+        "azimuth_error_deg": math.degrees(r.azimuth_error_rad)
+        if math.isfinite(r.azimuth_error_rad)
+        else None,
+        "reachable": r.reachable,
+        "distance_to_reach_mm": 1000.0 * r.distance_to_reach_m,
+        "active_limits": list(r.active_limits),
+        "status": r.status,
+        "solver": r.solver,
+        "tool_point_m": [float(x) for x in r.tool_point],
+        "tool_axis": [float(x) for x in r.tool_axis],
+        "solve_time_ms": 1000.0 * r.solve_time_s,
+    }
+
+
+def _fmt(v, spec=".2f") -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def run_ik(args: argparse.Namespace) -> int:
+    robot = robot_from_args(args)
+    target = finite_vector(args.target, "--target")
+    approach = finite_vector(args.approach, "--approach", nonzero=True)
+    weights = finite_vector(args.weights, "--weights")
+    r = solve_ik(
+        robot, target, approach, weights, exact_position=args.exact_position, solver=args.solver
+    )
+    text = explain_ik(robot, np.array(target), r, None if args.exact_position else weights)
+    if args.json:
+        d = ik_dict(robot, r)
+        d["explanation"] = text
+        print_json(d)
+        return 0
+    c = Console()
+    t = Table(title=f"{robot.name}: target {target} m, approach {approach}")
+    t.add_column("figure")
+    t.add_column("value", justify="right")
+    t.add_row("status", r.status)
+    t.add_row("position error", f"{r.position_error_mm:.3f} mm")
+    t.add_row("approach error", f"{r.approach_error_deg:.3f} deg")
+    t.add_row("exact-position error", _fmt(math.degrees(r.exact_error_rad), ".3f") + " deg")
+    t.add_row("certified lower bound (exact position)", _fmt(r.lower_bound_deg, ".3f") + " deg")
+    if not r.reachable:
+        t.add_row("distance to reach", f"{1000 * r.distance_to_reach_m:.1f} mm")
+    t.add_row("active limits", ", ".join(r.active_limits) or "none")
+    for name, v in q_deg(robot, r.q).items():
+        t.add_row(f"{name} (deg)", f"{v:.2f}")
+    c.print(t)
+    c.print(text)
+    return 0
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    robot = robot_from_args(args)
+    target = finite_vector(args.target, "--target")
+    weights = finite_vector(args.weights, "--weights")
+    offsets = finite_vector(args.offsets, "--offsets")
+    if args.plot is not None:
+        from ..plots import check_output_path
+
+        check_output_path(args.plot, ".png")
+    rows = azimuth_sweep(robot, target, offsets, weights, solver=args.solver)
+    data = [
+        {
+            "offset_deg": row.offset_deg,
+            "position_error_mm": row.result.position_error_mm,
+            "approach_error_deg": row.result.approach_error_deg,
+            "lower_bound_deg": row.result.lower_bound_deg
+            if math.isfinite(row.result.lower_bound_rad)
+            else None,
+            "exact_error_deg": math.degrees(row.result.exact_error_rad)
+            if math.isfinite(row.result.exact_error_rad)
+            else None,
+            "q_deg": q_deg(robot, row.result.q),
+            "status": row.result.status,
+        }
+        for row in rows
+    ]
+    if args.plot is not None:
+        from ..plots import plot_sweep
+
+        plot_sweep(args.plot, robot.name, target, data)
+    if args.json:
+        print_json(data)
+        return 0
+    c = Console()
+    t = Table(
+        title=f"{robot.name}: horizontal approach at {target} m, weights {weights[0]:g} : {weights[1]:g}"
+    )
+    for col in (
+        "offset [deg]",
+        "position error [mm]",
+        "approach error [deg]",
+        "exact-position bound [deg]",
+        "status",
+    ):
+        t.add_column(col, justify="right")
+    for d in data:
+        t.add_row(
+            f"{d['offset_deg']:g}",
+            f"{d['position_error_mm']:.2f}",
+            f"{d['approach_error_deg']:.1f}",
+            _fmt(d["lower_bound_deg"], ".1f"),
+            d["status"],
+        )
+    c.print(t)
+    worst = max(rows, key=lambda r: r.offset_deg)
+    c.print(explain_ik(robot, np.array(target), worst.result, weights))
+    if args.plot:
+        c.print(f"plot written to {args.plot}")
+    return 0
