@@ -240,10 +240,10 @@ def run_sweep(args: argparse.Namespace) -> int:
         title=f"{robot.name}: horizontal approach at {target} m, weights {weights[0]:g} : {weights[1]:g}"
     )
     for col in (
-        "offset [deg]",
-        "position error [mm]",
-        "approach error [deg]",
-        "exact-position bound [deg]",
+        "offset (deg)",
+        "position error (mm)",
+        "approach error (deg)",
+        "exact-position bound (deg)",
         "status",
     ):
         t.add_column(col, justify="right")
