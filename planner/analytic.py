@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -81,6 +82,22 @@ class PlanarArm:
     lower: np.ndarray
     upper: np.ndarray
 
+    @cached_property
+    def _planar_constants(self) -> tuple[float, ...]:
+        """(lu^2 + lv^2, 1 / (2 lu lv), angle(v) - angle(u), ux, uy, vx, vy) of the
+        two-link part."""
+        ux, uy, vx, vy = (float(x) for x in (self.u[0], self.u[1], self.v[0], self.v[1]))
+        lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+        return (
+            lu * lu + lv * lv,
+            1.0 / (2 * lu * lv),
+            math.atan2(vy, vx) - math.atan2(uy, ux),
+            ux,
+            uy,
+            vx,
+            vy,
+        )
+
     # g_z(q4) = K0 + Kc cos q4 + Ks sin q4 ; h_z(q4) = H0 + Hc cos q4 + Hs sin q4
     @property
     def lateral_coeffs(self) -> tuple[float, float, float]:
@@ -100,17 +117,25 @@ class PlanarArm:
             float(m[1] * b[0] - m[0] * b[1]),
         )
 
+    def _M_rz(self, q4: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(n, 3) M Rz(q4) v for a constant vector v."""
+        c, s = np.cos(q4), np.sin(q4)
+        x = c * v[0] - s * v[1]
+        y = s * v[0] + c * v[1]
+        M = self.M
+        return np.outer(x, M[:, 0]) + np.outer(y, M[:, 1]) + v[2] * M[:, 2]
+
     def g(self, q4: np.ndarray) -> np.ndarray:
         """(n, 3) wrist_flex -> tool point at beta = 0."""
-        return self.w + np.einsum("ij,njk,k->ni", self.M, _rz(np.asarray(q4)), self.t5)
+        return self.w + self._M_rz(np.asarray(q4, dtype=float).reshape(-1), self.t5)
 
     def h(self, q4: np.ndarray) -> np.ndarray:
         """(n, 3) tool axis at beta = 0."""
-        return np.einsum("ij,njk,k->ni", self.M, _rz(np.asarray(q4)), self.b5)
+        return self._M_rz(np.asarray(q4, dtype=float).reshape(-1), self.b5)
 
     def J1_point(self, q0: np.ndarray, p: np.ndarray) -> np.ndarray:
         """(n, 3) a base-frame point p (3,) in J1 coordinates for pan angles q0 (n,)."""
-        x0 = np.linalg.solve(self.A0[:3, :3], p - self.A0[:3, 3])
+        x0 = self.A0[:3, :3].T @ (p - self.A0[:3, 3])
         c, s = np.cos(q0), np.sin(q0)
         xr = np.stack([c * x0[0] + s * x0[1], -s * x0[0] + c * x0[1], np.full_like(c, x0[2])], -1)
         return xr @ self.A1inv[:3, :3].T + self.A1inv[:3, 3]

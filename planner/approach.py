@@ -24,18 +24,20 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .analytic import PlanarArm, _rz, pan_intervals, planar_arm, roll_roots, wrap_into
+from .analytic import TWO_PI, PlanarArm, _rz, pan_intervals, planar_arm, roll_roots, wrap_into
 from .errors import InputError
 from .robot import Robot
 
 __all__ = ["ApproachSet", "ExactApproach", "best_approach", "axis_distance"]
 
-_N_PAN = 65  # pan samples per reachable pan interval
+_N_PAN = 33  # pan samples per reachable pan interval
 _N_BETA = 90  # beta samples on a circle, to find the arcs the joint limits leave
 _ZOOM_ROUNDS = 12
 _ZOOM_POINTS = 9
 _PAN_TOL = 2e-5  # [rad] final width of the pan bracket
-_BISECT = 22  # bisection steps on an arc end: 4 deg / 2**22
+_BISECT = 40  # most steps on an arc end (false position first, then bisection to 1e-10 rad)
+_FALSE_POSITION = 5
+_BISECT_FIRST = 6
 
 
 def _unit(v, name: str) -> np.ndarray:
@@ -188,8 +190,12 @@ class ExactApproach:
         )
 
 
-def _margins(arm: PlanarArm, p1: np.ndarray, g: np.ndarray, beta: np.ndarray):
-    """Limit margins (..., 2) for both elbow branches, and the configurations' q1..q3.
+_ELBOWS = np.array([1.0, -1.0])
+
+
+def _margins(arm: PlanarArm, p1: np.ndarray, g: np.ndarray, beta: np.ndarray, want_q=True):
+    """Limit margins (..., 2) for both elbow branches, and the configurations' q1..q3
+    (..., 2, 3) when ``want_q``.
 
     p1, g: (..., 3) the target in J1 and the wrist-to-tool vector at beta = 0, broadcast
     against beta (...). A margin is >= 0 exactly when the branch is real and inside limits.
@@ -197,34 +203,81 @@ def _margins(arm: PlanarArm, p1: np.ndarray, g: np.ndarray, beta: np.ndarray):
     cb, sb = np.cos(beta), np.sin(beta)
     Wx = p1[..., 0] - (cb * g[..., 0] - sb * g[..., 1])
     Wy = p1[..., 1] - (sb * g[..., 0] + cb * g[..., 1])
-    ux, uy, vx, vy = arm.u[0], arm.u[1], arm.v[0], arm.v[1]
-    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
-    c = (Wx * Wx + Wy * Wy - lu * lu - lv * lv) / (2.0 * lu * lv)
+    k = arm._planar_constants
+    c = (Wx * Wx + Wy * Wy - k[0]) * k[1]
     real_margin = 1.0 - np.abs(c)
-    delta = math.atan2(vy, vx) - math.atan2(uy, ux)
-    acc = np.arccos(np.clip(c, -1.0, 1.0))
-    angW = np.arctan2(Wy, Wx)
-    out_m, out_q = [], []
+    phi = np.arccos(np.clip(c, -1.0, 1.0))[..., None] * _ELBOWS - k[2]
+    cp, sp = np.cos(phi), np.sin(phi)
+    ux, uy, vx, vy = k[3], k[4], k[5], k[6]
+    q1 = np.arctan2(Wy, Wx)[..., None] - np.arctan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
+    q3 = arm.s3 * (np.asarray(beta)[..., None] - q1 - phi)
     lo, hi = arm.lower, arm.upper
-    for elbow in (1.0, -1.0):
-        phi = elbow * acc - delta
-        ex = ux + np.cos(phi) * vx - np.sin(phi) * vy
-        ey = uy + np.sin(phi) * vx + np.cos(phi) * vy
-        q1 = angW - np.arctan2(ey, ex)
-        q2 = arm.s2 * phi
-        q3 = arm.s3 * (beta - q1 - phi)
-        m = real_margin
-        qs = []
-        for i, qi in ((1, q1), (2, q2), (3, q3)):
-            y, _ = wrap_into(qi, float(lo[i]), float(hi[i]))
-            m = np.minimum(m, np.minimum(y - lo[i], hi[i] - y))
-            qs.append(y)
-        out_m.append(m)
-        out_q.append(np.stack(qs, -1))
-    return np.stack(out_m, -1), np.stack(out_q, -2)
+    m = real_margin[..., None]
+    qs = []
+    mid = 0.5 * (lo + hi)
+    for i, qi in ((1, q1), (2, arm.s2 * phi), (3, q3)):
+        # the representative nearest the middle of the range: the margin is then
+        # continuous in beta (its 2 pi jump falls outside the range)
+        y = mid[i] + np.mod(qi - mid[i] + math.pi, TWO_PI) - math.pi
+        m = np.minimum(m, np.minimum(y - lo[i], hi[i] - y))
+        qs.append(y)
+    return m, (np.stack(qs, -1) if want_q else None)
 
 
-def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None):
+def _arc_ends(arm, p1, g, a, b, a_feas):
+    """Shrink brackets [a, b] of the beta where feasibility changes (a feasible iff
+    a_feas) to below 1e-10 rad: Illinois false position on the largest margin (which is
+    continuous in beta, with kinks where the limiting joint changes: a few bisection
+    steps first bring each bracket inside one smooth piece), a probe that closes the bracket round its estimate, and
+    bisection for any bracket still open. Returns the final brackets."""
+
+    def f(beta):
+        m, _ = _margins(arm, p1, g, beta, want_q=False)
+        return m.max(-1)
+
+    for _ in range(_BISECT_FIRST):  # into one smooth piece of the margin
+        c = 0.5 * (a + b)
+        same = (f(c) >= 0) == a_feas
+        a, b = np.where(same, c, a), np.where(same, b, c)
+    fa, fb = f(a), f(b)
+    side = np.zeros(len(a))
+    last = 0.5 * (a + b)
+    for _ in range(_FALSE_POSITION):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = b - fb * (b - a) / (fb - fa)
+        bad = ~np.isfinite(c) | (c <= np.minimum(a, b)) | (c >= np.maximum(a, b))
+        c = np.where(bad, 0.5 * (a + b), c)
+        fc = f(c)
+        same = (fc >= 0) == a_feas
+        fb = np.where(same & (side == 1), 0.5 * fb, fb)
+        fa = np.where(~same & (side == -1), 0.5 * fa, fa)
+        a, fa = np.where(same, c, a), np.where(same, fc, fa)
+        b, fb = np.where(same, b, c), np.where(same, fb, fc)
+        side = np.where(same, 1, -1)
+        last = c
+        if np.all(np.abs(b - a) < 1e-10):
+            return a, b
+    # probe just past the last estimate, towards whichever end is farther
+    open_ = np.abs(b - a) >= 1e-10
+    toward_b = np.abs(b - last) > np.abs(a - last)
+    probe = last + np.where(toward_b, 1.0, -1.0) * np.sign(b - a) * 5e-11
+    probe = np.clip(probe, np.minimum(a, b), np.maximum(a, b))
+    same = (f(probe) >= 0) == a_feas
+    # 'last' is an endpoint already; the probe replaces the other one when it crosses
+    at_a = last == a
+    new_a = np.where(open_ & ~at_a & same, probe, a)
+    new_b = np.where(open_ & at_a & ~same, probe, b)
+    a, b = new_a, new_b
+    for _ in range(_BISECT):
+        if np.all(np.abs(b - a) < 1e-10):
+            break
+        c = 0.5 * (a + b)
+        same = (f(c) >= 0) == a_feas
+        a, b = np.where(same, c, a), np.where(same, b, c)
+    return a, b
+
+
+def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None, slack_out=None):
     """Smallest distance to a set over the feasible part of each beta circle.
 
     One row per (pan, roll, set): q0, q4, alpha, sym (n,) and the set centres c (n, 3).
@@ -249,7 +302,7 @@ def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None):
     r = np.arccos(np.clip(ratio, -1.0, 1.0))
     cands = np.stack([b0, b0 + math.pi, b0 + r, b0 - r], -1)
     cands[:, 2:] = np.where(has_roots[:, None], cands[:, 2:], np.nan)
-    mm, _ = _margins(arm, p1[:, None], g[:, None], cands)
+    mm, _ = _margins(arm, p1[:, None], g[:, None], cands, want_q=False)
     ok = (mm.max(-1) >= 0) & ~np.isnan(cands)
 
     def dist(beta):
@@ -274,10 +327,12 @@ def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None):
         hopeless = ~resolved & (d_free >= floor[group])
         best_d[hopeless] = np.inf
         resolved = resolved | hopeless
+    if slack_out is None:
+        slack_out = [0.0]
     todo = np.nonzero(~resolved)[0]
     if len(todo):
         grid = np.linspace(-math.pi, math.pi, _N_BETA, endpoint=False)
-        M, _ = _margins(arm, p1[todo, None], g[todo, None], grid[None, :])
+        M, _ = _margins(arm, p1[todo, None], g[todo, None], grid[None, :], want_q=False)
         feas = M.max(-1) >= 0
         ii, jj = np.nonzero(feas != np.roll(feas, -1, axis=1))
         if len(ii):
@@ -285,12 +340,9 @@ def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None):
             b_beta = a_beta + 2 * math.pi / _N_BETA
             a_feas = feas[ii, jj]
             rows_t = todo[ii]
-            for _ in range(_BISECT):
-                mid = 0.5 * (a_beta + b_beta)
-                m2, _ = _margins(arm, p1[rows_t], g[rows_t], mid)
-                same = (m2.max(-1) >= 0) == a_feas
-                a_beta = np.where(same, mid, a_beta)
-                b_beta = np.where(same, b_beta, mid)
+            a_beta, b_beta = _arc_ends(arm, p1[rows_t], g[rows_t], a_beta, b_beta, a_feas)
+            nonlocal_slack = float(np.max(np.abs(b_beta - a_beta)))
+            slack_out[0] = max(slack_out[0], nonlocal_slack)
             edge = np.where(a_feas, a_beta, b_beta)[:, None]
             t = C[rows_t, None] + A[rows_t, None] * np.cos(edge - b0[rows_t, None])
             th = np.arccos(np.clip(t, -1, 1))[:, 0]
@@ -362,6 +414,8 @@ def best_approach(
     syms = np.array([st.symmetric for st in sets])
     azimuth = [_azimuth_error(arm, st, intervals) if intervals else math.inf for st in sets]
 
+    arc_slack = [0.0]
+
     def evaluate(q0, set_idx, root_idx=None):
         """Rows for every (pan sample, valid roll root) of each set; returns the rows and
         their best distances and betas."""
@@ -373,7 +427,15 @@ def best_approach(
         rr, cc = np.nonzero(valid)
         k = set_idx[rr]
         d, b = _best_on_circles(
-            arm, p, q0[rr], roots[rr, cc], centres[k], alphas[k], syms[k], group=k
+            arm,
+            p,
+            q0[rr],
+            roots[rr, cc],
+            centres[k],
+            alphas[k],
+            syms[k],
+            group=k,
+            slack_out=arc_slack,
         )
         return q0[rr], roots[rr, cc], cc, k, d, b
 
@@ -443,7 +505,7 @@ def best_approach(
             results.append(replace(unreachable, azimuth_error_rad=azimuth[k]))
             continue
         val, q0b, q4b, bb = best[k][0:4]
-        slack = (best[k][7] - best[k][6]) + 2 * math.pi / _N_BETA / 2**_BISECT
+        slack = (best[k][7] - best[k][6]) + arc_slack[0]
         q, axis = _configuration(arm, p, q0b, q4b, bb)
         results.append(
             ExactApproach(

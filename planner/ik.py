@@ -201,6 +201,14 @@ def _ipopt_solver(robot: Robot, exact_position: bool):
 # ------------------------------------------------------------------ the Newton solver
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis with broadcasting (np.cross is slow on small
+    arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
 def _terms(robot: Robot, Q: np.ndarray, ps, as_, xs, wp, wa, wr):
     """Cost, gradient and exact Hessian of the weighted cost for a batch Q (B, 5)."""
     F = joint_frames(robot.chain, Q)  # (B, 6, 4, 4)
@@ -211,23 +219,23 @@ def _terms(robot: Robot, Q: np.ndarray, ps, as_, xs, wp, wa, wr):
     x = F[:, 5, :3, 0]
     rp, ra, rx = p - ps, a - as_, x - xs
     cost = wp * np.einsum("bi,bi->b", rp, rp) + wa * np.einsum("bi,bi->b", ra, ra)
-    Jp = np.cross(z, p[:, None, :] - o)  # (B, 5, 3): column i is dp/dq_i
-    Ja = np.cross(z, a[:, None, :])
+    Jp = _cross(z, p[:, None, :] - o)  # (B, 5, 3): column i is dp/dq_i
+    Ja = _cross(z, a[:, None, :])
     grad = 2 * wp * np.einsum("bij,bj->bi", Jp, rp) + 2 * wa * np.einsum("bij,bj->bi", Ja, ra)
     # second-order terms: for i <= j, d2v/dq_i dq_j = z_i x (dv/dq_j), so
     # r . d2v/dq_i dq_j = (r x z_i) . dv/dq_j.
-    Sp = np.einsum("bik,bjk->bij", np.cross(rp[:, None, :], z), Jp)
-    Sa = np.einsum("bik,bjk->bij", np.cross(ra[:, None, :], z), Ja)
+    Sp = np.einsum("bik,bjk->bij", _cross(rp[:, None, :], z), Jp)
+    Sa = np.einsum("bik,bjk->bij", _cross(ra[:, None, :], z), Ja)
     iu = np.triu(np.ones((5, 5), bool))
     H = 2 * wp * (np.einsum("bik,bjk->bij", Jp, Jp)) + 2 * wa * np.einsum("bik,bjk->bij", Ja, Ja)
     S = 2 * wp * Sp + 2 * wa * Sa
     S = np.where(iu, S, np.swapaxes(S, 1, 2))
     H = H + S
     if wr > 0:
-        Jx = np.cross(z, x[:, None, :])
+        Jx = _cross(z, x[:, None, :])
         cost = cost + wr * np.einsum("bi,bi->b", rx, rx)
         grad = grad + 2 * wr * np.einsum("bij,bj->bi", Jx, rx)
-        Sx = np.einsum("bik,bjk->bij", np.cross(rx[:, None, :], z), Jx)
+        Sx = np.einsum("bik,bjk->bij", _cross(rx[:, None, :], z), Jx)
         Sx = np.where(iu, Sx, np.swapaxes(Sx, 1, 2))
         H = H + 2 * wr * (np.einsum("bik,bjk->bij", Jx, Jx) + Sx)
     return cost, grad, H
@@ -248,57 +256,52 @@ def _projected_gradient(g, Q, lo, hi):
     return np.where(at_lo | at_hi, 0.0, g)
 
 
-def _newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=50):
-    """Projected Newton with exact Hessian and backtracking, on a batch of seeds."""
+def _newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
+    """Projected Newton with exact Hessian and backtracking, on a batch of seeds.
+
+    ps, as_, xs: (3,) or (B, 3) targets (one per seed allowed). Returns the final
+    configurations (B, 5), their costs and their scaled first-order optimality residuals
+    (the largest projected-gradient component divided by the sum of weights).
+    """
     lo, hi = robot.lower, robot.upper
     Q = np.clip(np.array(Q, dtype=float), lo, hi)
     B = len(Q)
-    active = np.ones(B, bool)
-    cost = _cost(robot, Q, ps, as_, xs, wp, wa, wr)
+    ps, as_, xs = (np.broadcast_to(v, (B, 3)) for v in (ps, as_, xs))
     scale = wp + wa + wr
+    c, g, H = _terms(robot, Q, ps, as_, xs, wp, wa, wr)
+    kkt = np.max(np.abs(_projected_gradient(g, Q, lo, hi)), axis=1) / scale
+    active = kkt >= _KKT_TOL
+    eye = np.eye(5)
     for _ in range(iters):
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
             break
-        c, g, H = _terms(robot, Q[idx], ps, as_, xs, wp, wa, wr)
-        pg = _projected_gradient(g, Q[idx], lo, hi)
-        done = np.max(np.abs(pg), axis=1) < _KKT_TOL * scale
-        active[idx[done]] = False
-        keep = ~done
-        idx, g, H, pg, c = idx[keep], g[keep], H[keep], pg[keep], c[keep]
-        if len(idx) == 0:
-            break
-        free = pg != 0.0
-        # reduced Newton system on the free variables; regularise if not positive definite
-        Hf = np.where(free[:, :, None] & free[:, None, :], H, 0.0)
-        Hf = Hf + np.where(free, 0.0, 1.0)[:, :, None] * np.eye(5)
-        w = np.linalg.eigvalsh(Hf)
-        shift = np.maximum(0.0, 1e-8 * scale - w.min(axis=1))
-        Hf = Hf + shift[:, None, None] * np.eye(5)
-        d = -np.linalg.solve(Hf, (g * free)[..., None])[..., 0]
-        # backtracking line search on the projected path
+        Qi, gi, Hi, ci = Q[idx], g[idx], H[idx], c[idx]
+        free = _projected_gradient(gi, Qi, lo, hi) != 0.0
+        Hf = np.where(free[:, :, None] & free[:, None, :], Hi, 0.0) + (~free)[:, :, None] * eye
+        w = np.linalg.eigvalsh(Hf)[:, 0]
+        Hf = Hf + np.maximum(0.0, 1e-8 * scale - w)[:, None, None] * eye
+        d = -np.linalg.solve(Hf, (gi * free)[..., None])[..., 0]
         t = np.ones(len(idx))
-        Qi = Q[idx]
-        accepted = np.zeros(len(idx), bool)
-        new_q = Qi.copy()
-        new_c = c.copy()
-        for _ in range(30):
-            trial = np.clip(Qi + t[:, None] * d, lo, hi)
-            ct = _cost(robot, trial, ps, as_, xs, wp, wa, wr)
-            decrease = np.einsum("bi,bi->b", g, trial - Qi)
-            ok = ~accepted & (ct <= c + 1e-4 * decrease + 1e-15 * scale)
-            new_q[ok], new_c[ok] = trial[ok], ct[ok]
-            accepted |= ok
-            if accepted.all():
+        todo = np.arange(len(idx))
+        for _ls in range(40):
+            trial = np.clip(Qi[todo] + t[todo, None] * d[todo], lo, hi)
+            ct, gt, Ht = _terms(
+                robot, trial, ps[idx[todo]], as_[idx[todo]], xs[idx[todo]], wp, wa, wr
+            )
+            dec = np.einsum("bi,bi->b", gi[todo], trial - Qi[todo])
+            ok = ct <= ci[todo] + 1e-4 * dec + 1e-15 * scale
+            rows = idx[todo[ok]]
+            Q[rows], c[rows], g[rows], H[rows] = trial[ok], ct[ok], gt[ok], Ht[ok]
+            moved = np.max(np.abs(trial[ok] - Qi[todo[ok]]), axis=1) if ok.any() else np.zeros(0)
+            kk = np.max(np.abs(_projected_gradient(gt[ok], trial[ok], lo, hi)), axis=1) / scale
+            active[rows] = (kk >= _KKT_TOL) & (moved > 1e-15)
+            todo = todo[~ok]
+            if len(todo) == 0:
                 break
-            t = np.where(accepted, t, 0.5 * t)
-        stalled = ~accepted | (np.max(np.abs(new_q - Qi), axis=1) < 1e-15)
-        Q[idx] = new_q
-        cost[idx] = new_c
-        active[idx[stalled]] = False
-    c, g, _ = _terms(robot, Q, ps, as_, xs, wp, wa, wr)
-    pg = _projected_gradient(g, Q, lo, hi)
-    kkt = np.max(np.abs(pg), axis=1) / scale
+            t[todo] *= 0.5
+        active[idx[todo]] = False  # no decrease found: stalled at a (local) optimum
+    kkt = np.max(np.abs(_projected_gradient(g, Q, lo, hi)), axis=1) / scale
     return Q, c, kkt
 
 
