@@ -1,17 +1,49 @@
-"""Approach trajectories: scene assembly in MuJoCo, planning with mink, replay, export."""
+"""Approach trajectories: scene assembly in MuJoCo, planning with mink, replay, export.
+
+The flow::
+
+    scene = Scene(table=Table(), obstacles=(Obstacle.box("fixture", ...),))
+    sm = build_scene(robot, scene)                       # MjSpec: robot + table + obstacles
+    traj = plan_trajectory(sm, GraspTask(p, a, 0.03), q_goal=q_exact)   # mink
+    report = replay(sm, traj)                            # MuJoCo kinematics, mj_geomDistance
+"""
 
 from .assembly import SceneModel, build_scene
 from .errors import NoProgressError, ObstacleError, OutputExistsError, UnreachablePoseError
+from .plan import Phase, PlannerSettings, PlanStats, Trajectory, build_limits, plan_trajectory
+from .replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
 from .scene import Obstacle, Scene, Table
+from .speed import (
+    PLANNING_SPEED_FRACTION,
+    STS3215_NO_LOAD_SPEED_RAD_S,
+    XL430_NO_LOAD_SPEED_RAD_S,
+    joint_speed_limits,
+)
+from .task import GraspTask
 
 __all__ = [
+    "AcceptanceCriteria",
+    "GraspTask",
     "NoProgressError",
+    "ObjectClearance",
     "Obstacle",
     "ObstacleError",
     "OutputExistsError",
+    "PLANNING_SPEED_FRACTION",
+    "Phase",
+    "PlanStats",
+    "PlannerSettings",
+    "ReplayReport",
+    "STS3215_NO_LOAD_SPEED_RAD_S",
     "Scene",
     "SceneModel",
     "Table",
+    "Trajectory",
     "UnreachablePoseError",
+    "XL430_NO_LOAD_SPEED_RAD_S",
+    "build_limits",
     "build_scene",
+    "joint_speed_limits",
+    "plan_trajectory",
+    "replay",
 ]

@@ -1,0 +1,812 @@
+"""Trajectory generation with mink: start -> pre-grasp -> straight approach -> (retreat).
+
+One mink step is one sample of the plan (``dt = 1 / rate_hz``): each step solves mink's
+differential-IK QP
+
+    min_dq  sum_i |W_i (J_i dq + e_i)|^2 + damping |dq|^2
+    s.t.    ConfigurationLimit, VelocityLimit (|dq_j| <= v_j dt),
+            CollisionAvoidanceLimit (arm vs scene, arm vs itself)
+
+and integrates ``dq``. The velocity limit is therefore exact for the sampled plan.
+
+Phases:
+
+1. Goal. The final configuration ``q_goal`` is the caller's (exact IK gives it) or, when
+   none is given, mink's own static solution (several seeds, the weighted cost
+   ``1000 |p - p*|^2 + |a - a*|^2``). It must be clear of the scene.
+2. Approach, planned backwards: from ``q_goal`` the tool target moves out along the
+   achieved approach axis ``a_g`` (the tool z at ``q_goal``, the static optimum) by the
+   pre-grasp distance, on a minimum-jerk time law; the reversed samples are the approach,
+   so the plan ends exactly at ``q_goal`` and the pre-grasp configuration is on the same
+   IK branch. The tool task is a FrameTask with full position cost and an orientation
+   target that is the current orientation turned by the smallest rotation taking the tool z
+   onto ``a_g``: its error has no component about the tool z, and with the roll weight at
+   zero the jaw's roll is left free (a PostureTask towards ``q_goal`` settles it). When the
+   task holds the roll, the target is ``q_goal``'s full orientation instead.
+3. Transfer: from the start configuration to the pre-grasp configuration along a
+   minimum-jerk joint-space reference whose peak speed is 90 % of the limit, tracked by a
+   PostureTask under the same limits, so obstacles deflect it; then it settles on the
+   pre-grasp configuration.
+4. Optional dwell at the grasp and straight retreat (the approach's tracking, outward).
+
+Failures raise: :class:`ObstacleError` (an obstacle at the goal or in the way, named),
+:class:`UnreachablePoseError` (the pre-grasp or the grasp out of reach),
+:class:`NoProgressError` (mink stalls for another reason).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import mink
+import mujoco
+import numpy as np
+
+from ..errors import InputError, JointLimitError
+from .assembly import SceneModel
+from .errors import NoProgressError, ObstacleError, UnreachablePoseError
+from .speed import PLANNING_SPEED_FRACTION, joint_speed_limits
+from .task import GraspTask
+
+__all__ = ["PlannerSettings", "Phase", "PlanStats", "Trajectory", "plan_trajectory", "build_limits"]
+
+# Task weights: mink's cost multiplies the error, so these square into the weighted-IK
+# objective 1000 |p - p*|^2 [m] + |a - a*|^2 that the rest of the planner uses.
+_POSITION_COST = math.sqrt(1000.0)
+_AXIS_COST = 1.0
+_POSTURE_COST = 1e-3
+_TRANSFER_POSTURE_COST = 1.0
+_DAMPING = 1e-9
+_COLLISION_DAMPING = 0.5  # share of the gap to the clearance a step may close
+
+_TRACK_LATERAL_TOL = 5e-4  # the planner's own line-tracking check [m] (acceptance: 1 mm)
+_TRACK_ALONG_TOL = 1e-3  # lag or lead along the line [m]
+_TRACK_AXIS_TOL = math.radians(0.5)
+_MIN_TRANSFER_S = 0.5
+_TRANSFER_REFERENCE_SPEED = 0.9  # share of the joint speed limit the reference may use
+_MAX_RETIMES = 3
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """How a trajectory is planned.
+
+    Attributes:
+        rate_hz: samples per second of the plan; one mink step per sample.
+        speed_fraction: share of the servos' no-load speed used as the joint speed limit
+            (see :mod:`planner.trajectory.speed`).
+        max_joint_speed: an explicit joint speed limit [rad/s] instead of the fraction.
+        approach_speed: peak tool speed on the approach and retreat lines [m/s]; the
+            minimum-jerk law reaches it half way (duration = 1.875 * distance / speed).
+        approach_duration: duration of the approach [s], instead of ``approach_speed``.
+        dwell: time held at the grasp before the retreat [s].
+        clearance: smallest distance the arm keeps from the scene [m].
+        collision_margin: extra distance mink keeps on top of ``clearance`` [m], for the
+            motion between two samples.
+        self_clearance: smallest distance between non-adjacent arm links [m].
+        detection_distance: distance below which a geom pair enters the QP [m].
+        collision_avoidance: False plans without CollisionAvoidanceLimit (benchmarks).
+        solver: qpsolvers backend for mink's QP.
+        max_settle_steps: steps allowed after the transfer reference ends.
+    """
+
+    rate_hz: float = 30.0
+    speed_fraction: float = PLANNING_SPEED_FRACTION
+    max_joint_speed: float | None = None
+    approach_speed: float = 0.05
+    approach_duration: float | None = None
+    dwell: float = 0.0
+    clearance: float = 0.005
+    collision_margin: float = 0.002
+    self_clearance: float = 0.001
+    detection_distance: float = 0.04
+    collision_avoidance: bool = True
+    solver: str = "daqp"
+    max_settle_steps: int = 150
+
+    def __post_init__(self) -> None:
+        for name in ("rate_hz", "approach_speed", "detection_distance"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise InputError(f"planner setting {name} must be > 0, got {v!r}")
+        for name in ("dwell", "clearance", "collision_margin", "self_clearance"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise InputError(f"planner setting {name} must be >= 0, got {v!r}")
+        if self.approach_duration is not None and not (
+            math.isfinite(self.approach_duration) and self.approach_duration > 0
+        ):
+            raise InputError(f"approach duration must be > 0 s, got {self.approach_duration!r}")
+        if self.detection_distance <= self.clearance + self.collision_margin:
+            raise InputError(
+                "collision detection distance must exceed clearance + margin, got "
+                f"{self.detection_distance} <= {self.clearance + self.collision_margin}"
+            )
+        if self.solver not in mink_solvers():
+            raise InputError(
+                f"unknown QP solver {self.solver!r}; installed: {', '.join(mink_solvers())}"
+            )
+
+
+def mink_solvers() -> tuple[str, ...]:
+    import qpsolvers
+
+    return tuple(qpsolvers.available_solvers)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of the plan: samples ``start`` to ``stop`` inclusive (neighbouring phases
+    share their boundary sample)."""
+
+    name: str
+    start: int
+    stop: int
+
+
+@dataclass(frozen=True)
+class PlanStats:
+    """Bookkeeping of the planner (what it did, not what the plan achieves).
+
+    Attributes:
+        mink_steps: QP steps taken, goal search included.
+        goal_source: "given" or "mink".
+        approach_duration: duration of the approach after any retiming [s].
+        retimes: how often the approach was slowed down because a joint hit its speed limit.
+        wall_time: planning time [s].
+    """
+
+    mink_steps: int
+    goal_source: str
+    approach_duration: float
+    retimes: int
+    wall_time: float
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A planned joint trajectory, uniformly sampled.
+
+    Attributes:
+        robot: robot name.
+        joint_names: the chain joints (model names), LeRobot motor order.
+        dt: sample period [s].
+        t: (N,) sample times [s], ``t[i] = i * dt``.
+        q: (N, 5) joint angles [rad].
+        phases: transfer, approach, then dwell and retreat when planned.
+        task: the grasp task.
+        q_start, q_pre, q_goal: (5,) start, pre-grasp and goal configurations [rad].
+        speed_limit: (5,) joint speed limits the plan respects [rad/s].
+        settings: the planner settings used.
+        stats: planner bookkeeping.
+    """
+
+    robot: str
+    joint_names: tuple[str, ...]
+    dt: float
+    t: np.ndarray = field(repr=False)
+    q: np.ndarray = field(repr=False)
+    phases: tuple[Phase, ...]
+    task: GraspTask = field(repr=False)
+    q_start: np.ndarray = field(repr=False)
+    q_pre: np.ndarray = field(repr=False)
+    q_goal: np.ndarray = field(repr=False)
+    speed_limit: np.ndarray = field(repr=False)
+    settings: PlannerSettings = field(repr=False)
+    stats: PlanStats
+
+    def __post_init__(self) -> None:
+        for name in ("t", "q", "q_start", "q_pre", "q_goal", "speed_limit"):
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def phase(self, name: str) -> Phase:
+        for p in self.phases:
+            if p.name == name:
+                return p
+        raise InputError(
+            f"no phase {name!r} in this trajectory; phases: {', '.join(p.name for p in self.phases)}"
+        )
+
+    def phase_names(self) -> np.ndarray:
+        """(N,) the phase of each sample (a boundary sample belongs to the later phase)."""
+        out = np.empty(len(self.t), dtype=object)
+        for p in self.phases:
+            out[p.start : p.stop + 1] = p.name
+        return out
+
+
+def _collision_gain(dt: float) -> float:
+    """mink's CollisionAvoidanceLimit bounds the QP's displacement dq by
+    ``gain * (d - d_min) / dt`` (a velocity-damper bound on a displacement), so its own
+    gain must be scaled by dt for the approach per step to be ``_COLLISION_DAMPING`` of the
+    remaining gap whatever the step length."""
+    return _COLLISION_DAMPING * dt
+
+
+def build_limits(
+    sm: SceneModel, settings: PlannerSettings, speed_limit: np.ndarray
+) -> dict[str, mink.Limit]:
+    """The mink limits of a plan at ``dt = 1 / settings.rate_hz``, by name:
+    ``configuration``, ``velocity`` and, with collision avoidance on, ``scene_collision``
+    and ``self_collision``."""
+    model = sm.model
+    limits: dict[str, mink.Limit] = {
+        "configuration": mink.ConfigurationLimit(model, gain=0.95),
+        "velocity": mink.VelocityLimit(
+            model, {n: float(v) for n, v in zip(sm.joint_names, speed_limit, strict=True)}
+        ),
+    }
+    if settings.collision_avoidance and sm.scene_pairs:
+        limits["scene_collision"] = mink.CollisionAvoidanceLimit(
+            model,
+            [([a], [b]) for a, b in sm.scene_pairs],
+            gain=_collision_gain(1.0 / settings.rate_hz),
+            minimum_distance_from_collisions=settings.clearance + settings.collision_margin,
+            collision_detection_distance=settings.detection_distance,
+        )
+    if settings.collision_avoidance and sm.self_pairs:
+        limits["self_collision"] = mink.CollisionAvoidanceLimit(
+            model,
+            [([a], [b]) for a, b in sm.self_pairs],
+            gain=_collision_gain(1.0 / settings.rate_hz),
+            minimum_distance_from_collisions=settings.self_clearance,
+            collision_detection_distance=settings.detection_distance,
+        )
+    return limits
+
+
+def _min_jerk(s: float) -> float:
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    # np.cross costs ~10 us on 3-vectors; this is called a few times per mink step.
+    return np.array(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    )
+
+
+def _rotation_onto(z: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """The smallest rotation (3, 3) that turns unit z onto unit a (Rodrigues)."""
+    axis = _cross(z, a)
+    s = math.sqrt(float(axis @ axis))
+    c = max(-1.0, min(1.0, float(z @ a)))
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # Opposite: turn by pi about any axis perpendicular to z.
+        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        axis = _cross(z, helper)
+        axis /= np.linalg.norm(axis)
+        return 2.0 * np.outer(axis, axis) - np.eye(3)
+    k = axis / s
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def _angle(u: np.ndarray, v: np.ndarray) -> float:
+    w = _cross(u, v)
+    return math.atan2(math.sqrt(float(w @ w)), float(u @ v))
+
+
+class _Mink:
+    """mink's configuration, tasks and limits for one scene model."""
+
+    def __init__(self, sm: SceneModel, settings: PlannerSettings, speed_limit: np.ndarray):
+        self.sm = sm
+        self.settings = settings
+        self.dt = 1.0 / settings.rate_hz
+        self.speed_limit = speed_limit
+        self.model = sm.model
+        self.cfg = mink.Configuration(sm.model)
+        self.adr = np.array(sm.qpos_adr)
+        kind = (
+            mujoco.mjtObj.mjOBJ_SITE if sm.tool_frame_type == "site" else mujoco.mjtObj.mjOBJ_BODY
+        )
+        tool_id = mujoco.mj_name2id(sm.model, kind, sm.tool_frame)
+        self.tool_site = tool_id if sm.tool_frame_type == "site" else -1
+        self.tool_body = tool_id
+        self.frame = mink.FrameTask(
+            sm.tool_frame,
+            sm.tool_frame_type,
+            position_cost=_POSITION_COST,
+            orientation_cost=[_AXIS_COST, _AXIS_COST, 0.0],
+        )
+        self.posture = mink.PostureTask(sm.model, cost=_POSTURE_COST)
+        self.joint_posture = mink.PostureTask(sm.model, cost=_TRANSFER_POSTURE_COST)
+        self.limits = build_limits(sm, settings, speed_limit)
+        self.static_limits = [
+            lim for k, lim in self.limits.items() if k in ("configuration", "scene_collision")
+        ]
+        self.all_limits = list(self.limits.values())
+        self.collision_limits = [
+            lim for lim in self.all_limits if isinstance(lim, mink.CollisionAvoidanceLimit)
+        ]
+        self.steps = 0
+        self.T_base_world = np.linalg.inv(sm.T_world_base)
+
+    # -- state ---------------------------------------------------------------------------
+    def set_q(self, q: np.ndarray) -> None:
+        qpos = self.model.qpos0.copy()
+        qpos[self.adr] = q
+        self.cfg.update(qpos)
+
+    def q(self) -> np.ndarray:
+        return self.cfg.q[self.adr].copy()
+
+    def qpos_of(self, q: np.ndarray) -> np.ndarray:
+        qpos = self.model.qpos0.copy()
+        qpos[self.adr] = q
+        return qpos
+
+    def tool_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tool position (3,) and rotation (3, 3) in the world at the current configuration."""
+        d = self.cfg.data
+        if self.tool_site >= 0:
+            return d.site_xpos[self.tool_site].copy(), d.site_xmat[self.tool_site].reshape(3, 3)
+        return d.xpos[self.tool_body].copy(), d.xmat[self.tool_body].reshape(3, 3)
+
+    # -- one step --------------------------------------------------------------------------
+    def step(self, tasks, limits, dt: float, phase: str) -> np.ndarray:
+        for lim in self.collision_limits:
+            lim.gain = _collision_gain(dt)
+        try:
+            v = mink.solve_ik(
+                self.cfg, tasks, dt, self.settings.solver, damping=_DAMPING, limits=limits
+            )
+        except mink.NoSolutionFound:
+            self.raise_blocked(phase, "mink's QP has no solution")
+        self.cfg.integrate_inplace(v, dt)
+        self.steps += 1
+        return self.q()
+
+    def set_tool_target(self, p_w: np.ndarray, a_w: np.ndarray, R_full: np.ndarray | None):
+        # The FrameTask error is a body twist: its third rotation component is the turn
+        # about the tool z. A roll-free target (the current orientation tilted onto a_w)
+        # makes that component zero, and its zero weight leaves the roll to the posture.
+        if R_full is None:
+            _, R = self.tool_world()
+            R_t = _rotation_onto(R[:, 2], a_w) @ R
+            self.frame.set_orientation_cost([_AXIS_COST, _AXIS_COST, 0.0])
+        else:
+            R_t = R_full
+            self.frame.set_orientation_cost([_AXIS_COST, _AXIS_COST, _AXIS_COST])
+        T = np.eye(4)
+        T[:3, :3] = R_t
+        T[:3, 3] = p_w
+        self.frame.set_target(mink.SE3.from_matrix(T))
+
+    # -- diagnosis ---------------------------------------------------------------------------
+    def closest_pair(self, margin: bool = True) -> tuple[float, int, int] | None:
+        """(distance beyond what it must keep [m], arm geom, other geom) of the tightest
+        collision pair at the current configuration, or None without pairs. ``margin``
+        adds the planning margin to the scene clearance."""
+        sm, st = self.sm, self.settings
+        pairs = tuple(sm.scene_pairs) + tuple(sm.self_pairs)
+        if not pairs:
+            return None
+        d = sm.distances(self.cfg.data, pairs, st.detection_distance)
+        n_scene = len(sm.scene_pairs)
+        need = np.full(len(pairs), st.self_clearance)
+        need[:n_scene] = st.clearance + (st.collision_margin if margin else 0.0)
+        i = int(np.argmin(d - need))
+        g1, g2 = pairs[i]
+        if i >= n_scene:  # a self pair: the arm geom further along the chain is "the arm"
+            arm = set(sm.arm_geoms)
+            if g1 not in arm or (g2 in arm and sm.model.geom_bodyid[g2] > sm.model.geom_bodyid[g1]):
+                g1, g2 = g2, g1
+        return float(d[i] - need[i]), g1, g2
+
+    def blocking_obstacle(self, slack: float = 5e-4) -> tuple[str, str, float] | None:
+        """(object, arm geom, distance [m]) of a collision constraint that is active, or None."""
+        hit = self.closest_pair()
+        if hit is None or hit[0] > slack:
+            return None
+        _, arm, other = hit
+        dist = float(self.sm.distances(self.cfg.data, ((arm, other),), 1.0)[0])
+        return self.sm.geom_label(other), self.sm.geom_label(arm), dist
+
+    def raise_blocked(self, phase: str, what: str, remaining: float = math.nan) -> None:
+        hit = self.blocking_obstacle()
+        if hit is not None:
+            obj, arm, dist = hit
+            who = f"{obj!r}" if obj in self.sm.object_geoms else f"the arm's own {obj}"
+            raise ObstacleError(
+                f"{phase}: {who} blocks the way: the arm's {arm} stays {dist * 1000:.2f} mm "
+                f"from it (clearance {self.clearance_for(obj) * 1000:.1f} mm) and mink cannot "
+                f"get past ({what})",
+                obstacle=obj,
+                arm_geom=arm,
+                phase=phase,
+                distance_m=dist,
+            )
+        raise NoProgressError(
+            f"{phase}: mink makes no progress ({what}); {remaining:.4f} rad still to go",
+            phase=phase,
+            remaining_rad=remaining,
+        )
+
+    def clearance_for(self, obj: str) -> float:
+        """The clearance a scene object (or, for robot parts, the arm itself) must keep."""
+        if obj in self.sm.object_geoms:
+            return self.settings.clearance
+        return self.settings.self_clearance
+
+    def pair_violation(self) -> tuple[str, str, float] | None:
+        """(object, arm geom, distance) of the pair furthest inside its clearance (scene
+        pairs: ``clearance``, self pairs: ``self_clearance``) at the current configuration."""
+        hit = self.closest_pair(margin=False)
+        if hit is None or hit[0] >= 0.0:
+            return None
+        _, arm, other = hit
+        dist = float(self.sm.distances(self.cfg.data, ((arm, other),), 1.0)[0])
+        return self.sm.geom_label(other), self.sm.geom_label(arm), dist
+
+    def joints_at_limit(self, tol: float = 2e-3) -> list[str]:
+        q = self.q()
+        lo, hi = self.sm.lower, self.sm.upper
+        return [
+            f"{n} at its {'lower' if q[i] - lo[i] < tol else 'upper'} limit "
+            f"{math.degrees(lo[i] if q[i] - lo[i] < tol else hi[i]):.1f} deg"
+            for i, n in enumerate(self.sm.joint_names)
+            if q[i] - lo[i] < tol or hi[i] - q[i] < tol
+        ]
+
+    def check_clear(self, q: np.ndarray, phase: str, need: float) -> None:
+        """Raise ObstacleError when the arm at q is closer than ``need`` to the scene."""
+        if not self.sm.scene_pairs:
+            return
+        self.set_q(q)
+        d = self.sm.distances(self.cfg.data, self.sm.scene_pairs, 1.0)
+        i = int(np.argmin(d))
+        if d[i] < need - 1e-9:
+            a, b = self.sm.scene_pairs[i]
+            obj, arm = self.sm.geom_label(b), self.sm.geom_label(a)
+            how = "overlaps it by" if d[i] < 0 else "is only"
+            amount = abs(d[i]) * 1000
+            raise ObstacleError(
+                f"{phase}: {obj!r} is in the way: at the {phase} configuration the arm's {arm} "
+                f"{how} {amount:.1f} mm{'' if d[i] < 0 else ' from it'} "
+                f"(clearance {need * 1000:.1f} mm)",
+                obstacle=obj,
+                arm_geom=arm,
+                phase=phase,
+                distance_m=float(d[i]),
+            )
+
+
+def _check_q(q, robot_lower, robot_upper, names, what: str) -> np.ndarray:
+    try:
+        arr = np.array(q, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be five joint angles [rad], got {q!r}") from None
+    if arr.shape != (5,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} must be five finite joint angles [rad], got {q!r}")
+    bad = np.where((arr < robot_lower - 1e-9) | (arr > robot_upper + 1e-9))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise JointLimitError(
+            f"{what}: {names[i]} = {math.degrees(arr[i]):.2f} deg is outside its limits "
+            f"[{math.degrees(robot_lower[i]):.2f}, {math.degrees(robot_upper[i]):.2f}] deg"
+        )
+    return arr
+
+
+def _solve_goal(mk: _Mink, task: GraspTask, seeds: list[np.ndarray]) -> np.ndarray:
+    """mink's static solution of the grasp (no exact IK given): Gauss-Newton steps
+    (dt = 1, gain 1) from each seed under the joint limits and the scene's collision limit;
+    the best by the weighted cost."""
+    T_wb = mk.sm.T_world_base
+    p_w = T_wb[:3, :3] @ task.position + T_wb[:3, 3]
+    a_w = T_wb[:3, :3] @ task.approach
+    best, best_cost = None, math.inf
+    for seed in seeds:
+        mk.set_q(seed)
+        mk.posture.set_target(mk.qpos_of(seed))
+        prev = math.inf
+        for _ in range(60):
+            mk.set_tool_target(p_w, a_w, None)
+            mk.step([mk.frame, mk.posture], mk.static_limits, 1.0, "goal")
+            p, R = mk.tool_world()
+            cost = 1000.0 * float(np.sum((p - p_w) ** 2)) + float(np.sum((R[:, 2] - a_w) ** 2))
+            if prev - cost < 1e-14:
+                break
+            prev = cost
+        if cost < best_cost:
+            best, best_cost = mk.q(), cost
+    assert best is not None
+    mk.set_q(best)
+    p, R = mk.tool_world()
+    err = float(np.linalg.norm(p - p_w))
+    if err > task.position_tolerance:
+        limits = mk.joints_at_limit()
+        why = f" ({'; '.join(limits)})" if limits else ""
+        raise UnreachablePoseError(
+            f"goal: the grasp point ({', '.join(f'{v:.3f}' for v in task.position)}) m is out "
+            f"of reach: the closest mink gets is {err * 1000:.1f} mm away with the axis "
+            f"{math.degrees(_angle(R[:, 2], a_w)):.1f} deg off{why}",
+            phase="goal",
+            position_error_m=err,
+            axis_error_deg=math.degrees(_angle(R[:, 2], a_w)),
+        )
+    return best
+
+
+@dataclass
+class _LineResult:
+    samples: np.ndarray  # (k + 1, 5) followed so far [rad]
+    status: str  # "ok", "saturated" (a joint at its speed limit) or "off_line"
+    back: float = 0.0  # how far along the line the tool got [m]
+    lateral: float = 0.0
+    axis_error: float = 0.0
+    at_limit: tuple[str, ...] = ()
+    violation: tuple[str, str, float, float] | None = None  # object, arm geom, d, back
+
+
+def _track_line(
+    mk: _Mink,
+    q_from: np.ndarray,
+    distance: float,
+    duration: float,
+    hold_roll: bool,
+    limits: list,
+    phase: str,
+    watch_pairs: bool = False,
+) -> _LineResult:
+    """From q_from, move the tool straight back along its own z by ``distance`` on a
+    minimum-jerk law over ``duration``, one mink step per sample.
+
+    With ``watch_pairs`` (used without the collision limits, to find what blocks the
+    line), the first sample where a collision pair comes closer than its clearance is
+    recorded in ``violation``."""
+    mk.set_q(q_from)
+    p0, R0 = mk.tool_world()
+    a = R0[:, 2].copy()
+    R0 = R0.copy()
+    mk.posture.set_target(mk.qpos_of(q_from))
+    K = max(1, math.ceil(duration / mk.dt - 1e-9))
+    dq_max = mk.speed_limit * mk.dt
+    out = [q_from.copy()]
+    tasks = [mk.frame, mk.posture]
+    violation = None
+    for k in range(1, K + 1):
+        s = _min_jerk(k / K)
+        p_t = p0 - s * distance * a
+        mk.set_tool_target(p_t, a, R0 if hold_roll else None)
+        q = mk.step(tasks, limits, mk.dt, phase)
+        p, R = mk.tool_world()
+        rel = p - p0
+        back = float(-(rel @ a))
+        lateral = float(np.linalg.norm(rel + back * a))
+        along = float(abs((p - p_t) @ a))
+        axis_err = _angle(R[:, 2], a)
+        if watch_pairs and violation is None:
+            hit = mk.pair_violation()
+            if hit is not None:
+                violation = (*hit, back)
+        if lateral > _TRACK_LATERAL_TOL or along > _TRACK_ALONG_TOL or axis_err > _TRACK_AXIS_TOL:
+            if np.any(np.abs(q - out[-1]) >= 0.999 * dq_max):
+                return _LineResult(np.array(out), "saturated", back)
+            return _LineResult(
+                np.array(out),
+                "off_line",
+                max(back, 0.0),
+                lateral,
+                axis_err,
+                tuple(mk.joints_at_limit()),
+                violation,
+            )
+        out.append(q)
+    return _LineResult(np.array(out), "ok", distance, violation=violation)
+
+
+def _plan_line(
+    mk: _Mink, q_goal: np.ndarray, distance: float, phase: str, hold_roll: bool
+) -> tuple[np.ndarray, float, int]:
+    """The straight line out of the goal (the approach reversed, or the retreat),
+    slowed down when a joint reaches its speed limit; raises when it cannot be followed."""
+    st = mk.settings
+    duration = st.approach_duration
+    if duration is None or phase == "retreat":
+        duration = 1.875 * distance / st.approach_speed
+    for retime in range(_MAX_RETIMES + 1):
+        res = _track_line(mk, q_goal, distance, duration, hold_roll, mk.all_limits, phase)
+        if res.status == "ok":
+            return res.samples, duration, retime
+        if res.status == "off_line":
+            break
+        duration *= 2.0
+    else:
+        raise UnreachablePoseError(
+            f"{phase}: the straight line needs joint speeds above the limit even over "
+            f"{duration / 2:.1f} s (a singular configuration on the way?)",
+            phase=phase,
+            position_error_m=math.nan,
+            axis_error_deg=math.nan,
+        )
+    # Off the line: is it an obstacle? Follow the line again without collision avoidance
+    # and see which pair comes too close first.
+    if mk.collision_limits:
+        free = [lim for lim in mk.all_limits if lim not in mk.collision_limits]
+        probe = _track_line(
+            mk, q_goal, distance, duration, hold_roll, free, phase, watch_pairs=True
+        )
+        if probe.violation is not None and (
+            probe.status == "ok" or probe.violation[3] <= probe.back + 1e-9
+        ):
+            obj, arm, dist, back = probe.violation
+            what = f"{obj!r}" if obj in mk.sm.object_geoms else f"the arm's own {obj}"
+            raise ObstacleError(
+                f"{phase}: {what} blocks the straight {phase} line {back * 100:.1f} cm from "
+                f"the grasp: keeping to the line would bring the arm's {arm} to "
+                f"{dist * 1000:.2f} mm from it (clearance "
+                f"{mk.clearance_for(obj) * 1000:.1f} mm)",
+                obstacle=obj,
+                arm_geom=arm,
+                phase=phase,
+                distance_m=dist,
+            )
+    why = "; ".join(res.at_limit) if res.at_limit else "the arm cannot keep to the line there"
+    end = "pre-grasp" if phase == "approach" else "retreat end"
+    mk.set_q(q_goal)
+    p0, R0 = mk.tool_world()
+    p_end = mk.T_base_world[:3, :3] @ (p0 - distance * R0[:, 2]) + mk.T_base_world[:3, 3]
+    raise UnreachablePoseError(
+        f"{phase}: the {end} point ({', '.join(f'{v:.3f}' for v in p_end)}) m, "
+        f"{distance * 100:.1f} cm back along the approach axis, is out of reach: the tool "
+        f"keeps to the line only for {res.back * 100:.1f} cm ({why})",
+        phase=phase,
+        position_error_m=res.lateral,
+        axis_error_deg=math.degrees(res.axis_error),
+    )
+
+
+def _transfer(mk: _Mink, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    dq = q1 - q0
+    T = max(
+        _MIN_TRANSFER_S,
+        float(np.max(1.875 * np.abs(dq) / (_TRANSFER_REFERENCE_SPEED * mk.speed_limit))),
+    )
+    K = max(1, math.ceil(T / mk.dt - 1e-9))
+    mk.set_q(q0)
+    out = [q0.copy()]
+    tasks = [mk.joint_posture]
+    for k in range(1, K + 1):
+        mk.joint_posture.set_target(mk.qpos_of(q0 + _min_jerk(k / K) * dq))
+        out.append(mk.step(tasks, mk.all_limits, mk.dt, "transfer"))
+    mk.joint_posture.set_target(mk.qpos_of(q1))
+    remaining = float(np.max(np.abs(out[-1] - q1)))
+    history = [remaining]
+    for _ in range(mk.settings.max_settle_steps):
+        if remaining < 1e-7:
+            break
+        out.append(mk.step(tasks, mk.all_limits, mk.dt, "transfer"))
+        remaining = float(np.max(np.abs(out[-1] - q1)))
+        history.append(remaining)
+        if len(history) > 15 and history[-16] - remaining < 1e-3 * history[-16]:
+            mk.raise_blocked("transfer", "stalled before the pre-grasp configuration", remaining)
+    if remaining >= 1e-7:
+        mk.raise_blocked("transfer", "the pre-grasp configuration is not reached", remaining)
+    out[-1] = q1.copy()
+    return np.array(out)
+
+
+def plan_trajectory(
+    sm: SceneModel,
+    task: GraspTask,
+    *,
+    q_start: np.ndarray | None = None,
+    q_goal: np.ndarray | None = None,
+    settings: PlannerSettings | None = None,
+) -> Trajectory:
+    """Plan start -> pre-grasp -> straight approach -> (dwell, retreat) with mink.
+
+    Args:
+        sm: the robot and its scene (:func:`~planner.trajectory.assembly.build_scene`).
+        task: grasp point, approach axis, pre-grasp and retreat distances, tolerances.
+        q_start: (5,) start configuration [rad]; home (zeros, clipped to the limits) if None.
+        q_goal: (5,) goal configuration [rad] from exact IK; mink's own static solution if
+            None. The approach line is the tool z at ``q_goal`` (the static optimum).
+        settings: planner settings.
+
+    Returns:
+        The :class:`Trajectory`; check it with :func:`~planner.trajectory.replay.replay`.
+
+    Raises:
+        JointLimitError: start or goal outside the joint limits.
+        InputError: malformed input.
+        ObstacleError: an obstacle at the goal or blocking a phase (named).
+        UnreachablePoseError: the grasp or the pre-grasp point out of reach.
+        NoProgressError: mink stalls.
+    """
+    t0 = time.perf_counter()
+    settings = PlannerSettings() if settings is None else settings
+    if not isinstance(task, GraspTask):
+        raise InputError(f"task must be a GraspTask, got {type(task).__name__}")
+    robot = sm.robot
+    names = robot.joint_names
+    home = np.clip(np.zeros(5), robot.lower, robot.upper)
+    q_start = (
+        home
+        if q_start is None
+        else _check_q(q_start, robot.lower, robot.upper, names, "start configuration")
+    )
+    speed_limit = joint_speed_limits(robot, settings.speed_fraction, settings.max_joint_speed)
+    mk = _Mink(sm, settings, speed_limit)
+
+    # Start: it may be near the scene (mink then only moves away), not inside it.
+    mk.check_clear(q_start, "start", 0.0)
+
+    if q_goal is None:
+        seeds = [
+            q_start,
+            home,
+            np.clip(np.array([0.0, 0.5, 0.5, 1.0, 0.0]), robot.lower, robot.upper),
+        ]
+        q_goal_arr = _solve_goal(mk, task, seeds)
+        goal_source = "mink"
+    else:
+        q_goal_arr = _check_q(q_goal, robot.lower, robot.upper, names, "goal configuration")
+        goal_source = "given"
+    mk.check_clear(q_goal_arr, "goal", settings.clearance)
+
+    approach_out, approach_duration, retimes = _plan_line(
+        mk, q_goal_arr, task.pre_grasp_distance, "approach", not task.roll_free
+    )
+    approach = approach_out[::-1]
+    q_pre = approach[0].copy()
+    transfer = _transfer(mk, q_start, q_pre)
+
+    pieces = [("transfer", transfer), ("approach", approach)]
+    if task.retreat_distance is not None:
+        if task.retreat_distance == task.pre_grasp_distance and settings.approach_duration is None:
+            retreat = approach_out
+        else:
+            retreat, _, _ = _plan_line(
+                mk, q_goal_arr, task.retreat_distance, "retreat", not task.roll_free
+            )
+        if settings.dwell > 0:
+            n = max(1, round(settings.dwell * settings.rate_hz))
+            pieces.append(("dwell", np.repeat(q_goal_arr[None], n + 1, axis=0)))
+        pieces.append(("retreat", retreat))
+
+    qs = [pieces[0][1]]
+    phases = []
+    start = 0
+    for i, (name, seg) in enumerate(pieces):
+        if i > 0:
+            qs.append(seg[1:])
+        stop = start + len(seg) - 1
+        phases.append(Phase(name, start, stop))
+        start = stop
+    q = np.concatenate(qs)
+    dt = 1.0 / settings.rate_hz
+    return Trajectory(
+        robot=robot.name,
+        joint_names=names,
+        dt=dt,
+        t=np.arange(len(q)) * dt,
+        q=q,
+        phases=tuple(phases),
+        task=task,
+        q_start=q_start,
+        q_pre=q_pre,
+        q_goal=q_goal_arr,
+        speed_limit=speed_limit,
+        settings=settings,
+        stats=PlanStats(
+            mink_steps=mk.steps,
+            goal_source=goal_source,
+            approach_duration=approach_duration,
+            retimes=retimes,
+            wall_time=time.perf_counter() - t0,
+        ),
+    )

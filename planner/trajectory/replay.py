@@ -1,0 +1,486 @@
+"""Validation by replay: the plan stepped through MuJoCo's kinematics, measured afresh.
+
+Nothing here reads the planner's bookkeeping: the figures come from ``mj_kinematics`` on
+the sampled joint angles (and ``substeps`` points on the straight joint-space segment
+between every two samples, which is how a position-controlled servo moves between
+set-points) and from ``mj_geomDistance`` between the collision pairs of the scene model.
+The reference is the goal configuration's own pose (the static optimum): the approach line
+runs through its tool point along its tool z.
+
+Clearance is exact below ``clearance_cap`` (default 50 mm): a pair is measured with
+``mj_geomDistance`` wherever a cheap lower bound (the arm geom's bounding sphere against the
+scene box or cylinder itself, or two bounding spheres) says it could be closer than the
+cap; a figure equal to the cap means "at least the cap".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import mujoco
+import numpy as np
+
+from .assembly import SceneModel
+from .plan import Trajectory
+
+__all__ = ["AcceptanceCriteria", "ObjectClearance", "ReplayReport", "replay"]
+
+_CLEARANCE_RESOLUTION = 5e-5
+"""Clearances are exact to this [m] (see :func:`_clearances`)."""
+
+
+@dataclass(frozen=True)
+class AcceptanceCriteria:
+    """What a trajectory must achieve in the replay (defaults: the project's acceptance).
+
+    Attributes:
+        max_lateral_deviation: largest distance from the approach line on the final
+            approach [m].
+        max_axis_deviation_deg: largest angle between the tool z and the static optimum's
+            axis over the last ``near_distance`` of the approach [deg].
+        near_distance: the stretch before the grasp the axis criterion covers [m].
+        min_clearance: smallest distance from the arm to the scene [m].
+        max_speed_ratio: largest joint speed over its limit.
+    """
+
+    max_lateral_deviation: float = 0.001
+    max_axis_deviation_deg: float = 1.0
+    near_distance: float = 0.02
+    min_clearance: float = 0.005
+    max_speed_ratio: float = 1.0 + 1e-6
+
+
+@dataclass(frozen=True)
+class ObjectClearance:
+    """The closest the arm comes to one scene object (or, for self pairs, a robot part)."""
+
+    object: str
+    arm_geom: str
+    clearance_m: float
+    time_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayReport:
+    """Figures measured on the replayed trajectory (SI units; degrees where named).
+
+    Attributes:
+        points: configurations replayed (samples and the points between them).
+        grasp_position: (3,) tool point at the goal configuration, base frame [m].
+        approach_axis: (3,) tool z at the goal configuration (the static optimum).
+        approach_max_lateral_deviation_m: largest distance of the tool point from the
+            approach line during the final approach.
+        approach_max_axis_deviation_deg: largest angle between the tool z and the approach
+            axis during the final approach.
+        approach_near_max_axis_deviation_deg: the same over the last ``near_distance``.
+        approach_overshoot_m: how far the tool point goes past the grasp along the axis.
+        pre_grasp_error_m: distance of the approach's first tool point from the pre-grasp
+            point ``grasp - pre_grasp_distance * axis``.
+        retreat_max_lateral_deviation_m: the same on the retreat, or None without one.
+        min_clearance_m: smallest arm-to-scene distance (at most ``clearance_cap_m``).
+        min_clearance: where it happens, or None for an empty scene.
+        clearances: the closest approach to each scene object.
+        min_self_clearance_m: smallest distance between non-adjacent robot links.
+        min_self_clearance: where it happens, or None.
+        clearance_cap_m: distances at or above this are reported as this.
+        max_joint_speed_rad_s: (5,) largest |dq/dt| per joint between samples.
+        joint_speed_limit_rad_s: (5,) the limits.
+        max_speed_ratio: largest speed over its limit.
+        within_joint_limits: every sample inside the joint limits.
+        final_position_error_m: tool point at the end of the approach vs the task's point.
+        final_axis_error_deg: tool z there vs the task's approach axis.
+        meets_tolerances: both within the task's tolerances.
+        failures: the acceptance criteria that are not met, one sentence each.
+    """
+
+    points: int
+    grasp_position: np.ndarray = field(repr=False)
+    approach_axis: np.ndarray = field(repr=False)
+    approach_max_lateral_deviation_m: float
+    approach_max_axis_deviation_deg: float
+    approach_near_max_axis_deviation_deg: float
+    approach_overshoot_m: float
+    pre_grasp_error_m: float
+    retreat_max_lateral_deviation_m: float | None
+    min_clearance_m: float
+    min_clearance: ObjectClearance | None
+    clearances: tuple[ObjectClearance, ...]
+    min_self_clearance_m: float
+    min_self_clearance: ObjectClearance | None
+    clearance_cap_m: float
+    max_joint_speed_rad_s: np.ndarray = field(repr=False)
+    joint_speed_limit_rad_s: np.ndarray = field(repr=False)
+    max_speed_ratio: float
+    within_joint_limits: bool
+    final_position_error_m: float
+    final_axis_error_deg: float
+    meets_tolerances: bool
+    failures: tuple[str, ...]
+    criteria: AcceptanceCriteria = field(repr=False)
+
+    def __post_init__(self) -> None:
+        for name in (
+            "grasp_position",
+            "approach_axis",
+            "max_joint_speed_rad_s",
+            "joint_speed_limit_rad_s",
+        ):
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    @property
+    def passed(self) -> bool:
+        """Every acceptance criterion holds and the final pose meets the tolerances."""
+        return not self.failures
+
+    @property
+    def status(self) -> str:
+        """ "ok"; "outside_tolerance" (a clean trajectory to a final pose that misses the
+        task's tolerances, e.g. a static optimum with an unavoidable error); "failed"."""
+        if not self.failures:
+            return "ok"
+        only_pose = all(f.startswith("final pose") for f in self.failures)
+        return "outside_tolerance" if only_pose else "failed"
+
+    def to_dict(self) -> dict:
+        """JSON-ready figures (lists for vectors; degrees and millimetres named)."""
+        d = {
+            "status": self.status,
+            "points": self.points,
+            "grasp_position_m": self.grasp_position.tolist(),
+            "approach_axis": self.approach_axis.tolist(),
+            "approach_max_lateral_deviation_mm": self.approach_max_lateral_deviation_m * 1e3,
+            "approach_max_axis_deviation_deg": self.approach_max_axis_deviation_deg,
+            "approach_near_max_axis_deviation_deg": self.approach_near_max_axis_deviation_deg,
+            "approach_near_distance_m": self.criteria.near_distance,
+            "approach_overshoot_mm": self.approach_overshoot_m * 1e3,
+            "pre_grasp_error_mm": self.pre_grasp_error_m * 1e3,
+            "retreat_max_lateral_deviation_mm": None
+            if self.retreat_max_lateral_deviation_m is None
+            else self.retreat_max_lateral_deviation_m * 1e3,
+            "min_clearance_mm": self.min_clearance_m * 1e3,
+            "min_clearance": None if self.min_clearance is None else asdict(self.min_clearance),
+            "clearances": [asdict(c) for c in self.clearances],
+            "min_self_clearance_mm": self.min_self_clearance_m * 1e3,
+            "min_self_clearance": None
+            if self.min_self_clearance is None
+            else asdict(self.min_self_clearance),
+            "clearance_cap_mm": self.clearance_cap_m * 1e3,
+            "max_joint_speed_rad_s": self.max_joint_speed_rad_s.tolist(),
+            "joint_speed_limit_rad_s": self.joint_speed_limit_rad_s.tolist(),
+            "max_speed_ratio": self.max_speed_ratio,
+            "within_joint_limits": self.within_joint_limits,
+            "final_position_error_mm": self.final_position_error_m * 1e3,
+            "final_axis_error_deg": self.final_axis_error_deg,
+            "meets_tolerances": self.meets_tolerances,
+            "failures": list(self.failures),
+        }
+        return d
+
+
+def _angles(Z: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Angles [rad] between the rows of Z (M, 3) and the unit vector a."""
+    cross = np.linalg.norm(np.cross(Z, a), axis=1)
+    return np.arctan2(cross, Z @ a)
+
+
+def _interpolate(q: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Samples and ``substeps`` evenly spaced points between each two: (M, 5) and the
+    fractional sample index (M,) of each point."""
+    if substeps <= 0 or len(q) < 2:
+        return q.copy(), np.arange(len(q), dtype=float)
+    fr = np.arange(substeps + 1) / (substeps + 1)
+    idx = (np.arange(len(q) - 1)[:, None] + fr[None, :]).reshape(-1)
+    idx = np.append(idx, len(q) - 1)
+    lo = np.floor(idx).astype(int)
+    hi = np.minimum(lo + 1, len(q) - 1)
+    w = (idx - lo)[:, None]
+    return (1 - w) * q[lo] + w * q[hi], idx
+
+
+def _static_distance_to(model: mujoco.MjModel, g: int, centres: np.ndarray) -> np.ndarray:
+    """Distance (M,) from points to a static box or cylinder geom (else to its bounding
+    sphere), 0 inside."""
+    c = model.geom_pos[g]
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, model.geom_quat[g])
+    local = (centres - c) @ R.reshape(3, 3)
+    size = model.geom_size[g]
+    gtype = model.geom_type[g]
+    if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+        return np.linalg.norm(np.maximum(np.abs(local) - size, 0.0), axis=1)
+    if gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        radial = np.maximum(np.linalg.norm(local[:, :2], axis=1) - size[0], 0.0)
+        axial = np.maximum(np.abs(local[:, 2]) - size[1], 0.0)
+        return np.hypot(radial, axial)
+    return np.maximum(np.linalg.norm(local, axis=1) - model.geom_rbound[g], 0.0)
+
+
+def _clearances(
+    sm: SceneModel,
+    Q: np.ndarray,
+    is_sample: np.ndarray,
+    xpos: np.ndarray,
+    motion: np.ndarray,
+    times: np.ndarray,
+    pairs: tuple[tuple[int, int], ...],
+    scene: bool,
+    cap: float,
+) -> tuple[float, ObjectClearance | None, tuple[ObjectClearance, ...]]:
+    """Smallest distance of each pair over the replay points, exact to
+    ``_CLEARANCE_RESOLUTION`` below ``cap``.
+
+    1. Every sample is measured with ``mj_geomDistance`` where a cheap lower bound (the
+       arm geom's bounding sphere against the scene solid, or two bounding spheres) is
+       below the cap.
+    2. A point between samples i and i + 1 is at least ``d_i - m(i -> point)`` and
+       ``d_(i+1) - m(point -> i+1)`` away, m the summed bound on how far the pair's geoms
+       move; it is measured only when that bound is below the pair's best sample.
+    """
+    model = sm.model
+    if not pairs:
+        return cap, None, ()
+    rb = model.geom_rbound
+    arm = set(sm.arm_geoms)
+    M, n = len(Q), len(pairs)
+    lower = np.empty((M, n))
+    cum = np.concatenate([np.zeros((1, motion.shape[1])), np.cumsum(motion, axis=0)])
+    C = np.empty((M, n))
+    for j, (a, b) in enumerate(pairs):
+        if scene:  # a: arm geom (moving), b: a static scene solid
+            lower[:, j] = _static_distance_to(model, b, xpos[:, a]) - rb[a]
+            C[:, j] = cum[:, a]
+        else:
+            lower[:, j] = np.linalg.norm(xpos[:, a] - xpos[:, b], axis=1) - rb[a] - rb[b]
+            C[:, j] = cum[:, a] + cum[:, b]
+    dist = np.full((M, n), np.inf)
+    data = mujoco.MjData(model)
+    fromto = np.empty(6)
+    adr = list(sm.qpos_adr)
+
+    def measure(mask: np.ndarray) -> None:
+        rows, cols = np.nonzero(mask)
+        qpos, last = data.qpos, -1
+        for k, j in zip(rows.tolist(), cols.tolist(), strict=True):
+            if k != last:
+                qpos[adr] = Q[k]
+                mujoco.mj_kinematics(model, data)
+                last = k
+            a, b = pairs[j]
+            dist[k, j] = mujoco.mj_geomDistance(model, data, a, b, cap, fromto)
+
+    samples = np.nonzero(is_sample)[0]
+    measure(is_sample[:, None] & (lower < cap))
+    D = np.where(np.isfinite(dist[samples]), dist[samples], cap)  # (N, n) at samples
+    best = D.min(axis=0)
+    # Bounds between samples from the neighbouring samples' distances.
+    nxt = np.searchsorted(samples, np.arange(M), side="left")
+    prv = np.searchsorted(samples, np.arange(M), side="right") - 1
+    nxt = np.minimum(nxt, len(samples) - 1)
+    s0, s1 = samples[prv], samples[nxt]
+    bound = np.maximum(
+        np.maximum(D[prv] - (C - C[s0]), D[nxt] - (C[s1] - C)),
+        lower,
+    )
+    measure(~is_sample[:, None] & (bound < best[None, :] - _CLEARANCE_RESOLUTION) & (lower < cap))
+    dist = np.minimum(np.where(np.isfinite(dist), dist, cap), cap)
+
+    per_object: dict[str, ObjectClearance] = {}
+    col_min, col_arg = dist.min(axis=0), dist.argmin(axis=0)
+    for j, (a, b) in enumerate(pairs):
+        if not scene and (
+            a not in arm or (b in arm and model.geom_bodyid[b] > model.geom_bodyid[a])
+        ):
+            a, b = b, a
+        obj, arm_geom = sm.geom_label(b), sm.geom_label(a)
+        d = float(col_min[j])
+        if obj not in per_object or d < per_object[obj].clearance_m:
+            per_object[obj] = ObjectClearance(obj, arm_geom, d, float(times[col_arg[j]]))
+    overall = min(per_object.values(), key=lambda c: c.clearance_m)
+    ordered = tuple(sorted(per_object.values(), key=lambda c: c.clearance_m))
+    return overall.clearance_m, overall, ordered
+
+
+def _geom_motion(xpos: np.ndarray, xmat: np.ndarray, rbound: np.ndarray) -> np.ndarray:
+    """(M - 1, ngeom) bound on how far any point of each geom moves between two replay
+    points: |dc| + theta * rbound, theta the geom's rotation angle between them [m]."""
+    dc = np.linalg.norm(np.diff(xpos, axis=0), axis=2)
+    tr = np.einsum("kgi,kgi->kg", xmat[:-1], xmat[1:])
+    theta = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+    return dc + theta * rbound[None, :]
+
+
+def replay(
+    sm: SceneModel,
+    traj: Trajectory,
+    *,
+    substeps: int = 3,
+    clearance_cap: float = 0.05,
+    criteria: AcceptanceCriteria | None = None,
+) -> ReplayReport:
+    """Replay a trajectory in MuJoCo and measure it.
+
+    Args:
+        sm: the scene model the trajectory was planned in (or another scene to check it in).
+        traj: the trajectory.
+        substeps: points replayed on the straight joint-space segment between two samples.
+        clearance_cap: distances at or above this [m] are reported as this.
+        criteria: the acceptance thresholds (the project's defaults when None).
+
+    Returns:
+        A frozen :class:`ReplayReport`.
+    """
+    criteria = AcceptanceCriteria() if criteria is None else criteria
+    model = sm.model
+    data = mujoco.MjData(model)
+    adr = list(sm.qpos_adr)
+    task = traj.task
+
+    Q, frac = _interpolate(np.asarray(traj.q), int(substeps))
+    times = frac * traj.dt
+    M = len(Q)
+    P = np.empty((M, 3))
+    Z = np.empty((M, 3))
+    xpos = np.empty((M, model.ngeom, 3))
+    xmat = np.empty((M, model.ngeom, 9))
+    tool_site = sm.tool_frame_type == "site"
+    tool_id = model.site(sm.tool_frame).id if tool_site else model.body(sm.tool_frame).id
+    R_tool = np.empty((M, 9))
+    qpos = data.qpos
+    for k in range(M):
+        qpos[adr] = Q[k]
+        mujoco.mj_kinematics(model, data)
+        if tool_site:
+            P[k], R_tool[k] = data.site_xpos[tool_id], data.site_xmat[tool_id]
+        else:
+            P[k], R_tool[k] = data.xpos[tool_id], data.xmat[tool_id]
+        xpos[k] = data.geom_xpos
+        xmat[k] = data.geom_xmat
+    # World to base frame, in one batch.
+    R_bw = sm.T_world_base[:3, :3].T
+    P = (P - sm.T_world_base[:3, 3]) @ R_bw.T
+    Z = R_tool.reshape(M, 3, 3)[:, :, 2] @ R_bw.T
+
+    data.qpos[adr] = traj.q_goal
+    mujoco.mj_kinematics(model, data)
+    T_goal = sm.tool_pose(data)
+    p_g, a_g = T_goal[:3, 3].copy(), T_goal[:3, 2].copy()
+
+    def phase_mask(name: str) -> np.ndarray | None:
+        for ph in traj.phases:
+            if ph.name == name:
+                return (frac >= ph.start - 1e-9) & (frac <= ph.stop + 1e-9)
+        return None
+
+    app = phase_mask("approach")
+    assert app is not None
+    rel = P[app] - p_g
+    along = rel @ a_g
+    lateral = np.linalg.norm(rel - along[:, None] * a_g, axis=1)
+    axis_dev = np.degrees(_angles(Z[app], a_g))
+    near = along >= -criteria.near_distance - 1e-12
+    app_start = traj.phase("approach").start
+    pre_grasp = p_g - task.pre_grasp_distance * a_g
+    pre_err = float(np.linalg.norm(P[np.argmax(frac >= app_start - 1e-9)] - pre_grasp))
+
+    ret = phase_mask("retreat")
+    retreat_lat = None
+    if ret is not None:
+        rr = P[ret] - p_g
+        ra = rr @ a_g
+        retreat_lat = float(np.max(np.linalg.norm(rr - ra[:, None] * a_g, axis=1)))
+
+    motion = _geom_motion(xpos, xmat, model.geom_rbound)
+    is_sample = np.abs(frac - np.round(frac)) < 1e-9
+    scene_min, scene_where, per_object = _clearances(
+        sm, Q, is_sample, xpos, motion, times, sm.scene_pairs, True, clearance_cap
+    )
+    self_min, self_where, _ = _clearances(
+        sm, Q, is_sample, xpos, motion, times, sm.self_pairs, False, clearance_cap
+    )
+
+    q = np.asarray(traj.q)
+    if len(q) > 1:
+        speed = np.max(np.abs(np.diff(q, axis=0)), axis=0) / traj.dt
+    else:
+        speed = np.zeros(5)
+    limit = np.asarray(traj.speed_limit)
+    ratio = float(np.max(speed / limit))
+    inside = bool(np.all((q >= sm.lower - 1e-9) & (q <= sm.upper + 1e-9)))
+
+    i_end = traj.phase("approach").stop
+    data.qpos[adr] = q[i_end]
+    mujoco.mj_kinematics(model, data)
+    T_end = sm.tool_pose(data)
+    pos_err = float(np.linalg.norm(T_end[:3, 3] - task.position))
+    ax_err = math.degrees(float(_angles(T_end[None, :3, 2], task.approach)[0]))
+    meets = pos_err <= task.position_tolerance and ax_err <= task.axis_tolerance_deg
+
+    max_lat = float(np.max(lateral))
+    near_axis = float(np.max(axis_dev[near])) if np.any(near) else 0.0
+    failures = []
+    if max_lat > criteria.max_lateral_deviation:
+        failures.append(
+            f"approach leaves the line by {max_lat * 1e3:.3f} mm "
+            f"(allowed {criteria.max_lateral_deviation * 1e3:.3f} mm)"
+        )
+    if near_axis > criteria.max_axis_deviation_deg:
+        failures.append(
+            f"approach axis {near_axis:.3f} deg off over the last "
+            f"{criteria.near_distance * 100:.1f} cm (allowed {criteria.max_axis_deviation_deg} deg)"
+        )
+    if scene_min < criteria.min_clearance:
+        assert scene_where is not None
+        failures.append(
+            f"clearance {scene_min * 1e3:.2f} mm between {scene_where.arm_geom} and "
+            f"{scene_where.object!r} at t = {scene_where.time_s:.2f} s "
+            f"(needs {criteria.min_clearance * 1e3:.1f} mm)"
+        )
+    if self_min < 0.0:
+        assert self_where is not None
+        failures.append(
+            f"self-collision between {self_where.arm_geom} and {self_where.object} at "
+            f"t = {self_where.time_s:.2f} s"
+        )
+    if ratio > criteria.max_speed_ratio:
+        j = int(np.argmax(speed / limit))
+        failures.append(
+            f"{traj.joint_names[j]} moves at {speed[j]:.3f} rad/s, above its limit "
+            f"{limit[j]:.3f} rad/s"
+        )
+    if not inside:
+        failures.append("a sample lies outside the joint limits")
+    if not meets:
+        failures.append(
+            f"final pose misses the task: {pos_err * 1e3:.3f} mm and {ax_err:.3f} deg "
+            f"(tolerances {task.position_tolerance * 1e3:.3f} mm, {task.axis_tolerance_deg} deg)"
+        )
+
+    return ReplayReport(
+        points=M,
+        grasp_position=p_g,
+        approach_axis=a_g,
+        approach_max_lateral_deviation_m=max_lat,
+        approach_max_axis_deviation_deg=float(np.max(axis_dev)),
+        approach_near_max_axis_deviation_deg=near_axis,
+        approach_overshoot_m=max(0.0, float(np.max(along))),
+        pre_grasp_error_m=pre_err,
+        retreat_max_lateral_deviation_m=retreat_lat,
+        min_clearance_m=scene_min,
+        min_clearance=scene_where,
+        clearances=per_object,
+        min_self_clearance_m=self_min,
+        min_self_clearance=self_where,
+        clearance_cap_m=float(clearance_cap),
+        max_joint_speed_rad_s=speed,
+        joint_speed_limit_rad_s=limit,
+        max_speed_ratio=ratio,
+        within_joint_limits=inside,
+        final_position_error_m=pos_err,
+        final_axis_error_deg=ax_err,
+        meets_tolerances=meets,
+        failures=tuple(failures),
+        criteria=criteria,
+    )

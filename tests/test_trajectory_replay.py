@@ -1,0 +1,131 @@
+"""The replay measures what the joint samples do, whatever the planner believed."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import mujoco
+import numpy as np
+import pytest
+
+from planner.ik import solve_ik
+from planner.trajectory import GraspTask, Obstacle, Scene, build_scene, plan_trajectory, replay
+from planner.trajectory.replay import _CLEARANCE_RESOLUTION
+
+RADIAL = ((0.30, 0.0, 0.15), (1.0, 0.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def planned(so101):
+    box = Obstacle.box("block", (0.04, 0.3, 0.02), (0.36, 0.0, 0.29))
+    sm = build_scene(so101, Scene(obstacles=(box,)))
+    q_goal = solve_ik(so101, np.array(RADIAL[0]), np.array(RADIAL[1]), exact_position=True).q
+    traj = plan_trajectory(sm, GraspTask(*RADIAL, 0.05, retreat_distance=0.03), q_goal=q_goal)
+    return sm, traj
+
+
+def test_deviation_matches_an_independent_fk(so101, planned):
+    sm, traj = planned
+    rep = replay(sm, traj, substeps=0)
+    ph = traj.phase("approach")
+    p, a = so101.fk_position_axis(traj.q[ph.start : ph.stop + 1])
+    p_g, a_g = so101.fk_position_axis(traj.q_goal)
+    rel = p - p_g
+    lateral = np.linalg.norm(rel - (rel @ a_g)[:, None] * a_g, axis=1)
+    assert rep.approach_max_lateral_deviation_m == pytest.approx(lateral.max(), abs=1e-12)
+    angles = np.degrees(np.arccos(np.clip(a @ a_g, -1, 1)))
+    assert rep.approach_max_axis_deviation_deg == pytest.approx(angles.max(), abs=1e-5)
+
+
+def test_a_corrupted_approach_is_caught(planned):
+    sm, traj = planned
+    ph = traj.phase("approach")
+    q = np.array(traj.q)
+    q[ph.start + 5 : ph.stop - 5, 0] += 0.005  # pan off by 0.29 deg: ~1.3 mm sideways
+    rep = replay(sm, dataclasses.replace(traj, q=q))
+    assert rep.approach_max_lateral_deviation_m > 1e-3
+    assert any("leaves the line" in f for f in rep.failures)
+    assert rep.max_speed_ratio < 1.0  # the step is small enough for the speed limit
+
+
+def test_a_jump_breaks_the_speed_limit(planned):
+    sm, traj = planned
+    q = np.array(traj.q)
+    q[10:, 1] += 0.2  # 0.2 rad in one 1/30 s step: 6 rad/s
+    rep = replay(sm, dataclasses.replace(traj, q=q))
+    assert rep.max_speed_ratio > 2.0
+    assert any("shoulder_lift moves at" in f for f in rep.failures)
+    assert rep.status == "failed"
+
+
+def test_clearance_is_the_brute_force_minimum(planned):
+    sm, traj = planned
+    substeps = 3
+    rep = replay(sm, traj, substeps=substeps)
+    # Brute force: every pair at every replayed point.
+    q = np.asarray(traj.q)
+    fr = np.arange(substeps + 1) / (substeps + 1)
+    points = [q[i] * (1 - f) + q[i + 1] * f for i in range(len(q) - 1) for f in fr] + [q[-1]]
+    data = mujoco.MjData(sm.model)
+    fromto = np.empty(6)
+    best_scene, best_self = np.inf, np.inf
+    for qi in points:
+        data.qpos[:] = qi
+        mujoco.mj_kinematics(sm.model, data)
+        for a, b in sm.scene_pairs:
+            best_scene = min(best_scene, mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto))
+        for a, b in sm.self_pairs:
+            best_self = min(best_self, mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto))
+    assert rep.points == len(points)
+    assert best_scene <= rep.min_clearance_m <= best_scene + _CLEARANCE_RESOLUTION
+    assert rep.min_clearance.object == "block"  # the box above the transfer
+    assert best_self <= rep.min_self_clearance_m <= best_self + _CLEARANCE_RESOLUTION
+
+
+def test_a_collision_between_samples_is_caught(so101):
+    # Two samples clear of a thin post; the straight joint-space move between them
+    # sweeps the forearm through it.
+    post = Obstacle.cylinder("post", 0.004, 0.4, (0.18, 0.0, 0.2))
+    sm = build_scene(so101, Scene(obstacles=(post,)))
+    q_goal = solve_ik(so101, np.array(RADIAL[0]), np.array(RADIAL[1]), exact_position=True).q
+    base = plan_trajectory(build_scene(so101, Scene()), GraspTask(*RADIAL, 0.03), q_goal=q_goal)
+    q0 = np.array(q_goal)
+    q0[0] = -0.6
+    q1 = np.array(q_goal)
+    q1[0] = 0.6
+    # Both samples clear, the middle of the sweep through the post.
+    data = mujoco.MjData(sm.model)
+    pairs = [(a, b) for a, b in sm.scene_pairs if sm.geom_label(b) == "post"]
+    for qq in (q0, q1):
+        data.qpos[:] = qq
+        mujoco.mj_kinematics(sm.model, data)
+        assert min(sm.distances(data, tuple(pairs))) > 0.01
+    q = np.array([q0, q1, q1, q1])
+    traj = dataclasses.replace(
+        base,
+        q=q,
+        q_goal=q1,
+        t=np.arange(4) * base.dt,
+        phases=(
+            base.phases[0].__class__("transfer", 0, 2),
+            base.phases[1].__class__("approach", 2, 3),
+        ),
+    )
+    assert replay(sm, traj, substeps=0).min_clearance_m > 0.01
+    rep = replay(sm, traj, substeps=8)
+    assert rep.min_clearance_m < 0.0 and rep.min_clearance.object == "post"
+
+
+def test_report_to_dict_is_json_ready(planned):
+    import json
+
+    sm, traj = planned
+    d = replay(sm, traj).to_dict()
+    text = json.dumps(d, allow_nan=False)
+    assert '"status": "ok"' in text
+    for key in itertools.chain(
+        ["approach_max_lateral_deviation_mm", "min_clearance_mm", "max_speed_ratio"],
+        ["final_position_error_mm", "final_axis_error_deg", "meets_tolerances"],
+    ):
+        assert key in d
