@@ -2,7 +2,7 @@
 
 :func:`planner.kinematics.fk_position_axis` is vectorised numpy; its work on separate
 blocks of frames is independent and numpy releases the GIL inside it, so a thread pool
-over blocks uses every core without copying the joint angles.
+over small blocks uses every core without copying the joint angles.
 """
 
 from __future__ import annotations
@@ -16,7 +16,11 @@ from ..robot import Robot
 
 __all__ = ["tool_track", "default_workers"]
 
-_BLOCK = 1 << 15  # frames per task: a few hundred kB of working set per thread
+# Frames per task. Small blocks keep the working set in cache and keep each (3n, 3) @ (3, 3)
+# product below OpenBLAS's threading threshold (m * n * k <= 262144): above it OpenBLAS
+# starts its own threads inside every product, which on top of this pool oversubscribes
+# the cores (measured: 10x slower on a loaded 2-core machine).
+_BLOCK = 4096
 
 
 def default_workers() -> int:
@@ -46,7 +50,7 @@ def tool_track(
         raise ValueError(f"joint angles must have shape (N, 5), got {q.shape}")
     n = q.shape[0]
     workers = default_workers() if workers is None else max(1, int(workers))
-    if workers == 1 or n <= 2 * _BLOCK:
+    if n <= _BLOCK:
         return robot.fk_position_axis(q)
     positions = np.empty((n, 3))
     axes = np.empty((n, 3))
@@ -55,7 +59,12 @@ def tool_track(
         sl = slice(start, min(start + _BLOCK, n))
         positions[sl], axes[sl] = robot.fk_position_axis(q[sl])
 
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for _ in pool.map(work, range(0, n, _BLOCK)):
-            pass
+    starts = range(0, n, _BLOCK)
+    if workers == 1:
+        for start in starts:
+            work(start)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for _ in pool.map(work, starts):
+                pass
     return positions, axes

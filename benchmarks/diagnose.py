@@ -1,0 +1,169 @@
+"""Demonstration diagnosis throughput, FK part: read a recorded LeRobot dataset and run
+forward kinematics over every frame.
+
+A dataset of at least 1,000,000 frames is written into a temporary folder in LeRobot's
+v3.0 layout (with the test helper ``tests/lerobot_data.py``: smooth joint trajectories in
+LeRobot degrees, float32, as LeRobot records them). Then, each timed apart:
+
+- read: ``planner.lerobot.read_dataset`` (parquet files -> per-episode radians, with the
+  name mapping, NaN check and unit conversion), and the bare ``pyarrow`` read inside it;
+- FK: ``planner.lerobot.tool_track`` over all frames (batched numpy FK, one thread per
+  core), and the same FK on one thread;
+- the usual alternative: MuJoCo's ``mj_kinematics`` frame by frame (on a subsample, it is
+  slow), checked to agree with the batched FK.
+
+Target: at least 1,000,000 frames per second of FK. Absolute rates on shared machines are
+noise; the ratios are the result.
+
+    python benchmarks/diagnose.py [--robot so101] [--frames 1000000] [--episodes 1000]
+                                  [--repeats 3] [--workers N] [--loop-n 20000]
+
+Prints a table, then one JSON line with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))  # the dataset-writing helper
+
+from lerobot_data import smooth_random_episodes, write_dataset  # noqa: E402
+
+from planner import load_robot  # noqa: E402
+from planner.lerobot import read_dataset, tool_track  # noqa: E402
+from planner.lerobot.batch_fk import default_workers  # noqa: E402
+
+TARGET_PER_S = 1_000_000
+
+
+def _best(fn, repeats: int):
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def _mujoco_loop(robot, q: np.ndarray) -> np.ndarray:
+    """Tool-point positions in the base frame, one mj_kinematics call per frame."""
+    model = robot.model
+    data = mujoco.MjData(model)
+    adr = np.asarray(robot.chain.qpos_adr)
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, robot.tool_frame)
+    bid = -1 if sid >= 0 else model.body(robot.tool_frame).id
+    out = np.empty((q.shape[0], 3))
+    for i in range(q.shape[0]):
+        data.qpos[adr] = q[i]
+        mujoco.mj_kinematics(model, data)
+        out[i] = data.site_xpos[sid] if sid >= 0 else data.xpos[bid]
+    T_base_world = np.linalg.inv(robot.T_world_base)
+    return out @ T_base_world[:3, :3].T + T_base_world[:3, 3]
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="so101")
+    ap.add_argument("--frames", type=int, default=1_000_000)
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--loop-n", type=int, default=20_000)
+    args = ap.parse_args(argv)
+
+    robot = load_robot(args.robot)
+    per_episode = -(-args.frames // args.episodes)
+    workers = args.workers or default_workers()
+    with tempfile.TemporaryDirectory(prefix="planner-diagnose-bench-") as tmp:
+        t0 = time.perf_counter()
+        episodes = smooth_random_episodes(robot, args.episodes, per_episode, seed=0)
+        root = write_dataset(Path(tmp) / "ds", robot, episodes, frames_per_file=250_000)
+        write_s = time.perf_counter() - t0
+        n_files = len(list((root / "data").glob("chunk-*/file-*.parquet")))
+        size_mb = sum(p.stat().st_size for p in (root / "data").rglob("*.parquet")) / 1e6
+
+        import pyarrow.parquet as pq
+
+        files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
+        cols = ["observation.state", "action", "episode_index", "frame_index", "timestamp"]
+        pyarrow_s, _ = _best(lambda: [pq.read_table(f, columns=cols) for f in files], args.repeats)
+        read_s, ds = _best(lambda: read_dataset(root, robot), args.repeats)
+    n = ds.n_frames
+    q = ds.q
+    src = np.concatenate([e.q for e in episodes])
+    max_q_err = float(np.abs(q - src).max())  # float32 storage of degrees
+
+    fk_s, (pos, axis) = _best(lambda: tool_track(robot, q, workers=workers), args.repeats)
+    fk1_s, (pos1, _) = _best(lambda: tool_track(robot, q, workers=1), args.repeats)
+    sub = np.linspace(0, n - 1, min(args.loop_n, n)).astype(int)
+    loop_s, pos_mj = _best(lambda: _mujoco_loop(robot, q[sub]), 1)
+    err_mujoco = float(np.abs(pos_mj - pos[sub]).max())
+    err_threads = float(np.abs(pos1 - pos).max())
+
+    fk_rate = n / fk_s
+    fk1_rate = n / fk1_s
+    loop_rate = sub.size / loop_s
+    read_rate = n / read_s
+    print(
+        f"dataset: {n:,} frames in {len(ds.episodes):,} episodes, {n_files} parquet files, "
+        f"{size_mb:.1f} MB (written in {write_s:.2f} s)"
+    )
+    print(
+        f"read_dataset            {read_s:8.3f} s  {read_rate:>14,.0f} frames/s "
+        f"(pyarrow read alone {pyarrow_s:.3f} s)"
+    )
+    print(f"FK, {workers} threads           {fk_s:8.3f} s  {fk_rate:>14,.0f} frames/s")
+    print(f"FK, 1 thread            {fk1_s:8.3f} s  {fk1_rate:>14,.0f} frames/s")
+    print(f"MuJoCo loop ({sub.size:,})   {loop_s:8.3f} s  {loop_rate:>14,.0f} frames/s")
+    verdict = "meets" if fk_rate >= TARGET_PER_S else "MISSES"
+    print(
+        f"target {TARGET_PER_S:,} frames/s of FK: {verdict}; "
+        f"read + FK {read_s + fk_s:.3f} s for {n:,} frames"
+    )
+    print(
+        f"agreement: MuJoCo {err_mujoco:.1e} m, 1 vs {workers} threads {err_threads:.1e} m, "
+        f"joint angles after float32 storage {max_q_err:.1e} rad"
+    )
+
+    result = {
+        "benchmark": "diagnose_fk",
+        "robot": args.robot,
+        "python": platform.python_version(),
+        "frames": n,
+        "episodes": len(ds.episodes),
+        "parquet_files": n_files,
+        "parquet_mb": round(size_mb, 1),
+        "workers": workers,
+        "read_s": round(read_s, 4),
+        "pyarrow_read_s": round(pyarrow_s, 4),
+        "read_frames_per_s": round(read_rate),
+        "fk_s": round(fk_s, 4),
+        "fk_frames_per_s": round(fk_rate),
+        "fk_1_thread_s": round(fk1_s, 4),
+        "fk_1_thread_frames_per_s": round(fk1_rate),
+        "mujoco_loop_frames": int(sub.size),
+        "mujoco_loop_frames_per_s": round(loop_rate),
+        "fk_vs_mujoco_loop": round(fk_rate / loop_rate, 1),
+        "read_plus_fk_s": round(read_s + fk_s, 4),
+        "target_fk_frames_per_s": TARGET_PER_S,
+        "meets_target": bool(fk_rate >= TARGET_PER_S),
+        "max_abs_diff_mujoco_m": err_mujoco,
+        "max_abs_diff_threads_m": err_threads,
+        "max_abs_q_error_float32_rad": max_q_err,
+    }
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()
