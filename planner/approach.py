@@ -28,7 +28,7 @@ from .analytic import TWO_PI, PlanarArm, _rz, pan_intervals, planar_arm, roll_ro
 from .errors import InputError
 from .robot import Robot
 
-__all__ = ["ApproachSet", "ExactApproach", "best_approach", "axis_distance"]
+__all__ = ["APPROACH_KINDS", "ApproachSet", "ExactApproach", "band_distance", "best_approach"]
 
 _N_PAN = 33  # pan samples per reachable pan interval
 _N_BETA = 90  # beta samples on a circle, to find the arcs the joint limits leave
@@ -50,109 +50,168 @@ def _unit(v, name: str) -> np.ndarray:
     return a / n
 
 
-@dataclass(frozen=True)
+def _rotate(v: np.ndarray, k: np.ndarray, angle: float) -> np.ndarray:
+    """v turned about the unit axis k by angle (Rodrigues)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return v * c + np.cross(k, v) * s + k * float(k @ v) * (1 - c)
+
+
+def _any_perpendicular(v: np.ndarray) -> np.ndarray:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(v[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    w = helper - (helper @ v) * v
+    return w / np.linalg.norm(w)
+
+
+APPROACH_KINDS = ("axis", "axis_free_roll", "vertical_any_yaw", "symmetric", "cone")
+
+
+@dataclass(frozen=True, eq=False)
 class ApproachSet:
     """A required approach: the set of tool axes (approach directions) that do the task.
 
-    Kinds:
-        ``axis``: one axis; ``jaw`` optionally asks for the jaw direction (tool x) too.
-        ``free_roll``: one axis, any roll.
-        ``vertical_any_yaw``: straight down (0, 0, -1), any jaw yaw.
-        ``symmetric``: every axis at the same angle from ``about`` as ``axis`` (a cup's
-            rim approached from any side at that tilt).
-        ``cone``: any axis within ``half_angle`` [rad] of ``axis``.
+    Every kind is the band of unit axes ``a`` with
+    ``min_angle_rad <= angle(a, centre) <= max_angle_rad``, plus a roll rule:
 
-    The distance from a tool axis a to the set is ``max(0, angle(a, c) - alpha)`` for a
-    cone of half angle alpha about c (an axis is a cone of half angle 0) and
-    ``|angle(a, about) - alpha|`` for a symmetric set with alpha = angle(axis, about).
+    ======================  ==========  ===============  ======================
+    kind                    centre      angles [rad]     roll
+    ======================  ==========  ===============  ======================
+    axis                    axis        0, 0             jaw, or free
+    axis_free_roll          axis        0, 0             free
+    vertical_any_yaw        down        0, 0             free
+    symmetric               about       theta, theta     jaw turned about centre, or free
+    cone                    axis        0, half angle    free
+    ======================  ==========  ===============  ======================
+
+    The distance from a tool axis to the set is the great-circle distance
+    ``max(0, min_angle - phi, phi - max_angle)`` with ``phi = angle(a, centre)``.
+
+    Attributes:
+        kind: one of :data:`APPROACH_KINDS`.
+        axis: (3,) unit nominal axis: the one given (straight down for vertical_any_yaw).
+        centre: (3,) unit axis the angles are measured from.
+        min_angle_rad, max_angle_rad: the band's bounds [rad].
+        jaw: (3,) unit jaw line (tool x) for ``axis``/``symmetric`` (perpendicular to the
+            axis), or None (roll free).
     """
 
     kind: str
     axis: np.ndarray
-    about: np.ndarray | None = None
-    half_angle: float = 0.0
+    centre: np.ndarray
+    min_angle_rad: float = 0.0
+    max_angle_rad: float = 0.0
     jaw: np.ndarray | None = None
 
-    KINDS = ("axis", "free_roll", "vertical_any_yaw", "symmetric", "cone")
-
     def __post_init__(self) -> None:
-        if self.kind not in self.KINDS:
+        if self.kind not in APPROACH_KINDS:
             raise InputError(
-                f"unknown approach kind {self.kind!r}; kinds are: {', '.join(self.KINDS)}"
+                f"unknown approach kind {self.kind!r}; kinds are: {', '.join(APPROACH_KINDS)}"
             )
-        object.__setattr__(self, "axis", _unit(self.axis, "approach axis"))
-        if self.about is not None:
-            object.__setattr__(self, "about", _unit(self.about, "symmetry axis"))
-        if self.kind == "symmetric" and self.about is None:
-            raise InputError("a symmetric approach needs the axis it is symmetric about")
-        if self.jaw is not None:
-            jaw = _unit(self.jaw, "jaw direction")
-            jaw = jaw - (jaw @ self.axis) * self.axis
+        axis = _unit(self.axis, "approach axis")
+        centre = _unit(self.centre, "approach centre")
+        lo, hi = float(self.min_angle_rad), float(self.max_angle_rad)
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi > math.pi or lo > hi:
+            raise InputError(
+                f"approach angles must satisfy 0 <= min <= max <= 180 deg, got "
+                f"{math.degrees(lo):g} and {math.degrees(hi):g}"
+            )
+        jaw = self.jaw
+        if jaw is not None:
+            jaw = _unit(jaw, "jaw direction")
+            jaw = jaw - (jaw @ axis) * axis
             if np.linalg.norm(jaw) < 1e-9:
                 raise InputError("the jaw direction must not be parallel to the approach axis")
-            object.__setattr__(self, "jaw", jaw / np.linalg.norm(jaw))
-        h = float(self.half_angle)
-        if not math.isfinite(h) or h < 0 or h >= math.pi:
-            raise InputError(f"cone half angle must be in [0, 180) deg, got {math.degrees(h):g}")
+            jaw = jaw / np.linalg.norm(jaw)
+        for name, v in (("axis", axis), ("centre", centre), ("jaw", jaw)):
+            if v is not None:
+                v.setflags(write=False)
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "min_angle_rad", lo)
+        object.__setattr__(self, "max_angle_rad", hi)
 
     # constructors -------------------------------------------------------------------
     @classmethod
     def single(cls, axis, jaw=None) -> ApproachSet:
-        return cls("axis", axis, jaw=jaw)
+        """One axis (and the jaw direction too, if given)."""
+        return cls("axis", axis, axis, jaw=jaw)
 
     @classmethod
-    def free_roll_axis(cls, axis) -> ApproachSet:
-        return cls("free_roll", axis)
+    def free_roll(cls, axis) -> ApproachSet:
+        """One axis, any roll."""
+        return cls("axis_free_roll", axis, axis)
+
+    free_roll_axis = free_roll
 
     @classmethod
     def vertical(cls) -> ApproachSet:
-        return cls("vertical_any_yaw", np.array([0.0, 0.0, -1.0]))
+        down = np.array([0.0, 0.0, -1.0])
+        return cls("vertical_any_yaw", down, down)
 
     @classmethod
-    def symmetric_about(cls, axis, about) -> ApproachSet:
-        return cls("symmetric", axis, about=about)
+    def symmetric_about(cls, axis, about, jaw=None) -> ApproachSet:
+        """Every axis at the angle ``axis`` makes with ``about``."""
+        a, c = _unit(axis, "approach axis"), _unit(about, "symmetry axis")
+        theta = math.acos(max(-1.0, min(1.0, float(a @ c))))
+        return cls("symmetric", a, c, theta, theta, jaw=jaw)
 
     @classmethod
     def within_cone(cls, axis, half_angle_deg: float) -> ApproachSet:
-        return cls("cone", axis, half_angle=math.radians(float(half_angle_deg)))
+        h = math.radians(float(half_angle_deg))
+        if not math.isfinite(h) or h < 0 or h >= math.pi:
+            raise InputError(f"cone half angle must be in [0, 180) deg, got {half_angle_deg!r}")
+        return cls("cone", axis, axis, 0.0, h)
 
     # geometry -----------------------------------------------------------------------
     @property
-    def centre(self) -> np.ndarray:
-        return self.about if self.kind == "symmetric" else self.axis
+    def is_single_axis(self) -> bool:
+        """True when the set is one axis (whatever the roll rule)."""
+        return self.max_angle_rad == 0.0
 
     @property
-    def alpha(self) -> float:
-        if self.kind == "symmetric":
-            return float(math.acos(max(-1.0, min(1.0, float(self.axis @ self.about)))))
-        return float(self.half_angle) if self.kind == "cone" else 0.0
-
-    @property
-    def symmetric(self) -> bool:
-        return self.kind == "symmetric"
+    def roll_free(self) -> bool:
+        return self.jaw is None
 
     def distance(self, a: np.ndarray) -> np.ndarray:
-        """Angle [rad] from tool axes a (..., 3) to the set."""
-        return axis_distance(np.einsum("...i,i->...", a, self.centre), self.alpha, self.symmetric)
+        """Angle [rad] from unit tool axes a (..., 3) to the set (0 inside it)."""
+        t = np.einsum("...i,i->...", np.asarray(a, dtype=float), self.centre)
+        return band_distance(t, self.min_angle_rad, self.max_angle_rad)
 
-    def nearest(self, a: np.ndarray) -> np.ndarray:
-        """The member of the set nearest to the unit vector a (3,)."""
-        c, alpha = self.centre, self.alpha
-        theta = math.acos(max(-1.0, min(1.0, float(a @ c))))
-        if not self.symmetric and theta <= alpha:
-            return np.array(a, dtype=float)
-        perp = a - (a @ c) * c
-        n = np.linalg.norm(perp)
-        if n < 1e-12:  # a along the centre: any member will do; pick a stable one
-            return self.axis.copy()
-        perp /= n
-        return math.cos(alpha) * c + math.sin(alpha) * perp
+    error = distance
+
+    def nearest(self, axis: np.ndarray) -> np.ndarray:
+        """(3,) the member of the set closest to a unit ``axis`` (3,)."""
+        a = np.asarray(axis, dtype=float)
+        phi = math.acos(float(np.clip(a @ self.centre, -1.0, 1.0)))
+        target = min(max(phi, self.min_angle_rad), self.max_angle_rad)
+        side = a - (a @ self.centre) * self.centre
+        if np.linalg.norm(side) < 1e-12:  # on the centre line: any side will do
+            side = _any_perpendicular(self.centre)
+        side = side / np.linalg.norm(side)
+        return math.cos(target) * self.centre + math.sin(target) * side
+
+    def jaw_for(self, axis: np.ndarray) -> np.ndarray | None:
+        """(3,) the jaw line required with a member ``axis`` of the set, or None (roll free).
+
+        For ``symmetric`` the reference jaw turns about ``centre`` by the angle that takes
+        the reference axis to ``axis``; the result is made exactly perpendicular to it.
+        """
+        if self.jaw is None:
+            return None
+        a = np.asarray(axis, dtype=float)
+        jaw = np.array(self.jaw)
+        if self.kind == "symmetric":
+            u = self.axis - (self.axis @ self.centre) * self.centre
+            w = a - (a @ self.centre) * self.centre
+            if np.linalg.norm(w) > 1e-12 and np.linalg.norm(u) > 1e-12:
+                angle = math.atan2(float(np.cross(u, w) @ self.centre), float(u @ w))
+                jaw = _rotate(jaw, self.centre, angle)
+        jaw = jaw - (jaw @ a) * a
+        return jaw / np.linalg.norm(jaw)
 
 
-def axis_distance(t: np.ndarray, alpha: float, symmetric: bool) -> np.ndarray:
-    """Distance to a set from t = a . centre (see :class:`ApproachSet`)."""
-    theta = np.arccos(np.clip(t, -1.0, 1.0))
-    return np.abs(theta - alpha) if symmetric else np.maximum(0.0, theta - alpha)
+def band_distance(t: np.ndarray, lo, hi) -> np.ndarray:
+    """Distance [rad] to the band ``lo <= angle <= hi`` from t = a . centre."""
+    phi = np.arccos(np.clip(t, -1.0, 1.0))
+    return np.maximum(0.0, np.maximum(lo - phi, phi - hi))
 
 
 @dataclass(frozen=True)
@@ -277,10 +336,11 @@ def _arc_ends(arm, p1, g, a, b, a_feas):
     return a, b
 
 
-def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None, slack_out=None):
+def _best_on_circles(arm, p, q0, q4, c, lo, hi, group=None, slack_out=None):
     """Smallest distance to a set over the feasible part of each beta circle.
 
-    One row per (pan, roll, set): q0, q4, alpha, sym (n,) and the set centres c (n, 3).
+    One row per (pan, roll, set): q0, q4 (n,), the set centres c (n, 3) and band bounds
+    lo, hi (n,).
     Returns the distance (n,) (inf where no beta is feasible) and the beta attaining it.
     The unconstrained best beta (closed form) is tried first; only rows where it is
     infeasible pay for the arc ends (grid, then bisection), and of those only the rows whose
@@ -296,34 +356,30 @@ def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None, slack_out=None):
     Q = c1[:, 1] * h[:, 0] - c1[:, 0] * h[:, 1]
     A = np.hypot(P, Q)
     b0 = np.arctan2(Q, P)
+    # candidates: the nearest and farthest points of the circle from the centre, and where
+    # the circle crosses the band's two edges
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = (np.cos(alpha) - C) / A
-    has_roots = (sym | (alpha > 0)) & (np.abs(ratio) <= 1.0)
-    r = np.arccos(np.clip(ratio, -1.0, 1.0))
-    cands = np.stack([b0, b0 + math.pi, b0 + r, b0 - r], -1)
-    cands[:, 2:] = np.where(has_roots[:, None], cands[:, 2:], np.nan)
+        r_lo = np.arccos((np.cos(lo) - C) / A)
+        r_hi = np.arccos((np.cos(hi) - C) / A)
+    cands = np.stack([b0, b0 + math.pi, b0 + r_lo, b0 - r_lo, b0 + r_hi, b0 - r_hi], -1)
     mm, _ = _margins(arm, p1[:, None], g[:, None], cands, want_q=False)
     ok = (mm.max(-1) >= 0) & ~np.isnan(cands)
 
     def dist(beta):
         t = C[:, None] + A[:, None] * np.cos(beta - b0[:, None])
-        d = np.where(
-            sym[:, None],
-            np.abs(np.arccos(np.clip(t, -1, 1)) - alpha[:, None]),
-            np.maximum(0.0, np.arccos(np.clip(t, -1, 1)) - alpha[:, None]),
-        )
+        d = band_distance(t, lo[:, None], hi[:, None])
         return np.where(np.isnan(beta), np.inf, d)
 
-    dc = np.where(ok, dist(cands), np.inf)
+    d_all = dist(cands)  # the circle's unconstrained minimum is among these
+    d_free = d_all.min(axis=1)
+    dc = np.where(ok, d_all, np.inf)
     j = np.argmin(dc, axis=1)
     rows = np.arange(len(q0))
     best_d, best_b = dc[rows, j], cands[rows, j]
-    # resolved: the global minimiser on the circle is feasible
-    resolved = ok[:, 0] | (has_roots & (ok[:, 2] | ok[:, 3]))
+    resolved = best_d <= d_free + 1e-15  # a feasible candidate attains the circle's minimum
     if group is not None:
         floor = np.full(int(group.max()) + 1, np.inf)
         np.minimum.at(floor, group[resolved], best_d[resolved])
-        d_free = dist(cands[:, :1])[:, 0]  # unconstrained: a lower bound for the row
         hopeless = ~resolved & (d_free >= floor[group])
         best_d[hopeless] = np.inf
         resolved = resolved | hopeless
@@ -345,10 +401,7 @@ def _best_on_circles(arm, p, q0, q4, c, alpha, sym, group=None, slack_out=None):
             slack_out[0] = max(slack_out[0], nonlocal_slack)
             edge = np.where(a_feas, a_beta, b_beta)[:, None]
             t = C[rows_t, None] + A[rows_t, None] * np.cos(edge - b0[rows_t, None])
-            th = np.arccos(np.clip(t, -1, 1))[:, 0]
-            de = np.where(
-                sym[rows_t], np.abs(th - alpha[rows_t]), np.maximum(0.0, th - alpha[rows_t])
-            )
+            de = band_distance(t, lo[rows_t, None], hi[rows_t, None])[:, 0]
             # scatter-min into the rows
             order = np.lexsort((de, rows_t))
             first = np.ones(len(order), bool)
@@ -377,13 +430,9 @@ def _azimuth_error(arm: PlanarArm, s: ApproachSet, intervals) -> float:
         q0 = np.linspace(lo, hi, 257)
         R = arm.R_base_J1(q0)
         n = R @ n_axis  # (k, 3) plane normals in the base frame
-        sn = np.abs(n @ s.centre)  # sin of the centre's angle to the plane
-        ang = np.arcsin(np.clip(sn, 0.0, 1.0))
-        if s.symmetric:
-            # the plane's great circle meets the set's circle when ang <= alpha
-            d = np.maximum(0.0, ang - np.minimum(s.alpha, math.pi - s.alpha))
-        else:
-            d = np.maximum(0.0, ang - s.alpha)
+        ang = np.arcsin(np.clip(np.abs(n @ s.centre), 0.0, 1.0))
+        # the plane's great circle holds the angles [ang, pi - ang] from the centre
+        d = np.maximum(0.0, np.maximum(ang - s.max_angle_rad, s.min_angle_rad - (math.pi - ang)))
         best = min(best, float(d.min()) - (hi - lo) / 256)
     return max(0.0, best)
 
@@ -410,8 +459,8 @@ def best_approach(
     K = len(sets)
     intervals = pan_intervals(arm, p)
     centres = np.array([st.centre for st in sets])
-    alphas = np.array([st.alpha for st in sets])
-    syms = np.array([st.symmetric for st in sets])
+    los = np.array([st.min_angle_rad for st in sets])
+    his = np.array([st.max_angle_rad for st in sets])
     azimuth = [_azimuth_error(arm, st, intervals) if intervals else math.inf for st in sets]
 
     arc_slack = [0.0]
@@ -432,8 +481,8 @@ def best_approach(
             q0[rr],
             roots[rr, cc],
             centres[k],
-            alphas[k],
-            syms[k],
+            los[k],
+            his[k],
             group=k,
             slack_out=arc_slack,
         )

@@ -419,7 +419,7 @@ def solve_ik(
     if not seeds:
         seeds = list(_spread_seeds(robot, p))
     Q = np.array(seeds)
-    a_star = aset.axis if aset.kind in ("axis", "free_roll", "vertical_any_yaw") else None
+    a_star = aset.axis if aset.is_single_axis else None
     used = "newton"
     for _outer in range(8):
         if a_star is not None:

@@ -109,9 +109,9 @@ def _best_within_ball(robot: Robot, p, aset: ApproachSet, r: float, seeds) -> np
     best_q, best_d = None, math.inf
     for q0 in seeds:
         q = np.array(q0, dtype=float)
-        for _outer in range(6 if aset.kind in ("symmetric", "cone") else 1):
+        for _outer in range(1 if aset.is_single_axis else 6):
             a_now = robot.fk_position_axis(q)[1]
-            target = aset.nearest(a_now) if aset.kind in ("symmetric", "cone") else aset.axis
+            target = aset.axis if aset.is_single_axis else aset.nearest(a_now)
             sol = solver(
                 x0=q,
                 p=np.concatenate([p, target, [r * r]]),
