@@ -18,12 +18,10 @@ file is replaced only with ``force``, and a missing folder is an error.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,7 +31,7 @@ import numpy as np
 from ..errors import InputError
 from ..lerobot.units import motor_names
 from .assembly import SceneModel
-from .errors import OutputExistsError
+from .files import atomic_write, check_output_file
 from .plan import Trajectory
 
 __all__ = [
@@ -174,23 +172,10 @@ def tabulate(sm: SceneModel, traj: Trajectory, fps: float = DEFAULT_FPS) -> Traj
 
 
 def check_output_path(path: str | os.PathLike, force: bool = False) -> tuple[Path, str]:
-    """(path, format) for an output file, or a one-line error: unknown extension, missing
-    folder, a folder in the way, or an existing file without ``force``."""
-    p = Path(path)
-    fmt = EXPORT_FORMATS.get(p.suffix.lower())
-    if fmt is None:
-        raise InputError(
-            f"output {str(p)!r}: unknown file type {p.suffix or '(none)'!r}; "
-            f"use one of {', '.join(EXPORT_FORMATS)}"
-        )
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"output folder {str(parent)!r} does not exist (create it first)")
-    if p.is_dir():
-        raise InputError(f"output {str(p)!r} is a folder, not a file")
-    if p.exists() and not force:
-        raise OutputExistsError(f"output {str(p)!r} exists; pass --force to replace it")
-    return p, fmt
+    """(path, format) for a trajectory file, or a one-line error: unknown extension,
+    missing folder, a folder in the way, or an existing file without ``force``."""
+    p = check_output_file(path, tuple(EXPORT_FORMATS), "output", force)
+    return p, EXPORT_FORMATS[p.suffix.lower()]
 
 
 def _csv_bytes(table: TrajectoryTable) -> bytes:
@@ -249,16 +234,6 @@ def _npz_bytes(table: TrajectoryTable) -> bytes:
     return buf.getvalue()
 
 
-def _file_mode(p: Path) -> int:
-    """The mode a new file would get (mkstemp makes 0600): the old file's, or 0666 less
-    the umask."""
-    if p.exists():
-        return p.stat().st_mode & 0o777
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
 def write_trajectory(
     table: TrajectoryTable,
     path: str | os.PathLike,
@@ -288,31 +263,4 @@ def write_trajectory(
         payload = _json_bytes(table, metadata)
     else:
         payload = _npz_bytes(table)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _file_mode(p))
-        if force:
-            os.replace(tmp, p)
-        else:
-            # link() refuses to replace a file that appeared meanwhile; fall back to a
-            # checked replace where the file system has no hard links.
-            try:
-                os.link(tmp, p)
-            except FileExistsError:
-                raise OutputExistsError(
-                    f"output {str(p)!r} exists; pass --force to replace it"
-                ) from None
-            except OSError:
-                if p.exists():
-                    raise OutputExistsError(
-                        f"output {str(p)!r} exists; pass --force to replace it"
-                    ) from None
-                os.replace(tmp, p)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-    return p
+    return atomic_write(p, payload, force)

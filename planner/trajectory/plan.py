@@ -297,6 +297,24 @@ def _angle(u: np.ndarray, v: np.ndarray) -> float:
     return math.atan2(math.sqrt(float(w @ w)), float(u @ v))
 
 
+class _ActiveRows(mink.Limit):
+    """A CollisionAvoidanceLimit that passes on only its rows for pairs within the
+    detection distance: mink returns one row per pair, with ``h = inf`` for the far ones,
+    and the QP solver need not see those."""
+
+    def __init__(self, inner: mink.CollisionAvoidanceLimit):
+        self.inner = inner
+
+    def compute_qp_inequalities(self, configuration, dt):
+        c = self.inner.compute_qp_inequalities(configuration, dt)
+        if c.inactive:
+            return c
+        keep = np.isfinite(c.h)
+        if not keep.any():
+            return mink.Constraint()
+        return mink.Constraint(G=c.G[keep], h=c.h[keep])
+
+
 class _Mink:
     """mink's configuration, tasks and limits for one scene model."""
 
@@ -323,12 +341,18 @@ class _Mink:
         self.posture = mink.PostureTask(sm.model, cost=_POSTURE_COST)
         self.joint_posture = mink.PostureTask(sm.model, cost=_TRANSFER_POSTURE_COST)
         self.limits = build_limits(sm, settings, speed_limit)
-        self.static_limits = [
-            lim for k, lim in self.limits.items() if k in ("configuration", "scene_collision")
-        ]
-        self.all_limits = list(self.limits.values())
         self.collision_limits = [
-            lim for lim in self.all_limits if isinstance(lim, mink.CollisionAvoidanceLimit)
+            lim for lim in self.limits.values() if isinstance(lim, mink.CollisionAvoidanceLimit)
+        ]
+        self.all_limits = [
+            _ActiveRows(lim) if isinstance(lim, mink.CollisionAvoidanceLimit) else lim
+            for lim in self.limits.values()
+        ]
+        self.static_limits = [
+            lim
+            for lim in self.all_limits
+            if lim is self.limits["configuration"]
+            or (isinstance(lim, _ActiveRows) and lim.inner is self.limits.get("scene_collision"))
         ]
         self.steps = 0
         self.T_base_world = np.linalg.inv(sm.T_world_base)
@@ -375,10 +399,10 @@ class _Mink:
         if R_full is None:
             _, R = self.tool_world()
             R_t = _rotation_onto(R[:, 2], a_w) @ R
-            self.frame.set_orientation_cost([_AXIS_COST, _AXIS_COST, 0.0])
+            self.frame.cost[5] = 0.0  # the roll weight (mink's cost vector: 3 position, 3 rotation)
         else:
             R_t = R_full
-            self.frame.set_orientation_cost([_AXIS_COST, _AXIS_COST, _AXIS_COST])
+            self.frame.cost[5] = _AXIS_COST
         T = np.eye(4)
         T[:3, :3] = R_t
         T[:3, 3] = p_w
@@ -635,7 +659,7 @@ def _plan_line(
     # Off the line: is it an obstacle? Follow the line again without collision avoidance
     # and see which pair comes too close first.
     if mk.collision_limits:
-        free = [lim for lim in mk.all_limits if lim not in mk.collision_limits]
+        free = [lim for lim in mk.all_limits if not isinstance(lim, _ActiveRows)]
         probe = _track_line(
             mk, q_goal, distance, duration, hold_roll, free, phase, watch_pairs=True
         )

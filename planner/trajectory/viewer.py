@@ -1,0 +1,100 @@
+"""MuJoCo's interactive viewer playing a trajectory, for desktop users.
+
+Needs a display (and, on macOS, the ``mjpython`` launcher MuJoCo ships); headless machines
+get a one-line error instead of a crash.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import mujoco
+import numpy as np
+
+from ..errors import PlannerError
+from .assembly import SceneModel
+from .plan import Trajectory
+
+__all__ = ["view", "ViewerUnavailable"]
+
+
+class ViewerUnavailable(PlannerError):
+    """MuJoCo's viewer cannot open here (no display, or macOS without mjpython)."""
+
+
+def _check_display() -> None:
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise ViewerUnavailable(
+            "the viewer needs a display and none is set (DISPLAY/WAYLAND_DISPLAY); "
+            "use --plot FILE.png for a picture instead"
+        )
+
+
+def _approach_line(viewer, sm: SceneModel, traj: Trajectory) -> None:
+    """The approach line as a thin red capsule in the viewer's user scene (world frame)."""
+    data = mujoco.MjData(sm.model)
+    data.qpos[list(sm.qpos_adr)] = traj.q_goal
+    mujoco.mj_kinematics(sm.model, data)
+    T = sm.T_world_base @ sm.tool_pose(data)
+    p_g, a_g = T[:3, 3], T[:3, 2]
+    p_pre = p_g - traj.task.pre_grasp_distance * a_g
+    scn = viewer.user_scn
+    if scn.maxgeom < 1:
+        return
+    geom = scn.geoms[0]
+    mujoco.mjv_initGeom(
+        geom,
+        mujoco.mjtGeom.mjGEOM_CAPSULE,
+        np.zeros(3),
+        np.zeros(3),
+        np.eye(3).reshape(-1),
+        np.array([0.85, 0.1, 0.1, 0.8], dtype=np.float32),
+    )
+    mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.0015, p_pre, p_g)
+    scn.ngeom = 1
+
+
+def view(sm: SceneModel, traj: Trajectory, *, loop: bool = True, speed: float = 1.0) -> None:
+    """Open MuJoCo's viewer on the scene and play the trajectory in real time.
+
+    Args:
+        sm: the scene model.
+        traj: the trajectory.
+        loop: start again at the end until the window is closed.
+        speed: playback speed (1 = real time).
+
+    Raises:
+        ViewerUnavailable: no display, or the viewer cannot start on this platform.
+    """
+    _check_display()
+    try:
+        import mujoco.viewer
+    except ImportError as exc:  # pragma: no cover - part of the mujoco wheel
+        raise ViewerUnavailable(f"mujoco.viewer cannot be imported ({exc})") from None
+    model = sm.model
+    data = mujoco.MjData(model)
+    adr = list(sm.qpos_adr)
+    period = traj.dt / max(float(speed), 1e-6)
+    try:
+        handle = mujoco.viewer.launch_passive(model, data)
+    except RuntimeError as exc:  # e.g. macOS outside mjpython
+        raise ViewerUnavailable(f"MuJoCo's viewer cannot start here: {exc}") from None
+    with handle as viewer:
+        with viewer.lock():
+            _approach_line(viewer, sm, traj)
+        while viewer.is_running():
+            for q in traj.q:
+                start = time.perf_counter()
+                data.qpos[adr] = q
+                mujoco.mj_forward(model, data)
+                viewer.sync()
+                if not viewer.is_running():
+                    return
+                time.sleep(max(0.0, period - (time.perf_counter() - start)))
+            time.sleep(0.5)
+            if not loop:
+                return
