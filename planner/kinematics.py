@@ -2,7 +2,8 @@
 
 The chain is ``T_base_tool(q) = A0 Rz(q0) A1 Rz(q1) ... A4 Rz(q4) A5``. The numpy version
 works on the rotation's columns (a turn about z mixes only the first two), so a joint costs
-two scaled sums and one (3 x 3) product per configuration, done for a whole batch at once.
+two scaled sums and one (3 x 3) product per configuration, done for a whole batch at once
+(``benchmarks/fk.py`` measures it).
 """
 
 from __future__ import annotations
@@ -29,25 +30,45 @@ def _as_batch(q: np.ndarray) -> tuple[np.ndarray, bool]:
 def _chain_block(
     A: np.ndarray, q: np.ndarray, frames: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation (n, 3, 3) and position (n, 3) of the tool for one block of configurations."""
+    """Rotation (n, 3, 3) and position (n, 3) of the tool for one block of configurations.
+
+    The block is held column-major: ``M[k]`` is column k of the rotation of every
+    configuration, one contiguous (3, n) array. A turn about z mixes columns 0 and 1
+    (``c col0 + s col1``, ``c col1 - s col0``); the fixed segment after it is then one
+    (4, 3) @ (3, 3n) product that gives the three new columns and the position increment
+    together (``col'_j = sum_k A[k, j] col_k``, ``dp = sum_k a[k] col_k``). Buffers are
+    reused, so a joint costs six in-place vector operations and one BLAS call.
+
+    Returns views into the block's buffers (callers copy them out).
+    """
     n = q.shape[0]
-    c, s = np.cos(q), np.sin(q)
-    R = np.broadcast_to(A[0, :3, :3], (n, 3, 3))
-    p = np.broadcast_to(A[0, :3, 3], (n, 3))
+    qT = np.ascontiguousarray(q.T)
+    c, s = np.cos(qT), np.sin(qT)
+    Y = np.empty((4, 3, n))  # the product's output: three columns and the increment
+    M = Y[:3]
+    M[:] = A[0, :3, :3].T[:, :, None]
+    p = np.empty((3, n))
+    p[:] = A[0, :3, 3, None]
+    Rq = np.empty((3, 3, n))  # columns of R Rz(q_i)
+    tmp = np.empty((3, n))
+    G = np.empty((4, 3))
     for i in range(5):
-        ci, si = c[:, i, None], s[:, i, None]
-        col0, col1 = R[:, :, 0], R[:, :, 1]
-        Rq = np.empty((n, 3, 3))
-        Rq[:, :, 0] = ci * col0 + si * col1
-        Rq[:, :, 1] = ci * col1 - si * col0
-        Rq[:, :, 2] = R[:, :, 2]
+        ci, si = c[i], s[i]
+        np.multiply(M[0], ci, out=Rq[0])
+        np.multiply(M[1], si, out=tmp)
+        Rq[0] += tmp
+        np.multiply(M[1], ci, out=Rq[1])
+        np.multiply(M[0], si, out=tmp)
+        Rq[1] -= tmp
+        Rq[2] = M[2]
         if frames is not None:
-            frames[:, i, :3, :3] = Rq
-            frames[:, i, :3, 3] = p
-        # (n, 3, 3) @ (3, 3) as one (3n, 3) @ (3, 3) product; likewise for the offset.
-        R = (Rq.reshape(-1, 3) @ A[i + 1, :3, :3]).reshape(n, 3, 3)
-        p = p + (Rq.reshape(-1, 3) @ A[i + 1, :3, 3]).reshape(n, 3)
-    return R, p
+            frames[:, i, :3, :3] = Rq.transpose(2, 1, 0)
+            frames[:, i, :3, 3] = p.T
+        G[:3] = A[i + 1, :3, :3].T
+        G[3] = A[i + 1, :3, 3]
+        np.matmul(G, Rq.reshape(3, 3 * n), out=Y.reshape(4, 3 * n))
+        p += Y[3]
+    return M.transpose(2, 1, 0), p.T
 
 
 def fk(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
@@ -62,13 +83,15 @@ def fk(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
     """
     q2, single = _as_batch(q)
     N = q2.shape[0]
-    T = np.zeros((N, 4, 4))
-    T[:, 3, 3] = 1.0
+    T = np.empty((N, 4, 4))  # each block's pages are written once, while in cache
     for start in range(0, N, _CHUNK):
         sl = slice(start, start + _CHUNK)
         R, p = _chain_block(chain.A, q2[sl], None)
-        T[sl, :3, :3] = R
-        T[sl, :3, 3] = p
+        block = T[sl]
+        block[:, :3, :3] = R
+        block[:, :3, 3] = p
+        block[:, 3, :3] = 0.0
+        block[:, 3, 3] = 1.0
     return T[0] if single else T
 
 
