@@ -40,7 +40,9 @@ FLOAT32_RAD = 5e-7
 @pytest.fixture(scope="module")
 def demo(so101, tmp_path_factory):
     episodes, truths = demo_episodes(so101)
-    root = write_dataset(tmp_path_factory.mktemp("demo") / "ds", so101, episodes, frames_per_file=100)
+    root = write_dataset(
+        tmp_path_factory.mktemp("demo") / "ds", so101, episodes, frames_per_file=100
+    )
     return root, episodes, truths
 
 
@@ -180,7 +182,9 @@ def test_v21_layout(so101, tmp_path):
     (root / "data/chunk-000/file-000.parquet").unlink()
     ep = np.asarray(table.column("episode_index"))
     for e in range(2):
-        pq.write_table(table.filter(pa.array(ep == e)), root / f"data/chunk-000/episode_{e:06d}.parquet")
+        pq.write_table(
+            table.filter(pa.array(ep == e)), root / f"data/chunk-000/episode_{e:06d}.parquet"
+        )
     ds = read_dataset(root, so101)
     np.testing.assert_allclose(ds.episodes[1].state.q, episodes[1].q, atol=FLOAT32_RAD)
 
@@ -204,14 +208,18 @@ def test_not_a_dataset_names_the_missing_file(so101, small, tmp_path):
         read_dataset(tmp_path / "nothing", so101)
     _one_line(e)
     (small / "meta/info.json").unlink()
-    with pytest.raises(DatasetError, match=r"not a LeRobot dataset: meta/info\.json is missing") as e:
+    with pytest.raises(
+        DatasetError, match=r"not a LeRobot dataset: meta/info\.json is missing"
+    ) as e:
         read_dataset(small, so101)
     _one_line(e)
 
 
 def test_missing_data_files_are_named(so101, small):
     shutil.rmtree(small / "data")
-    with pytest.raises(DatasetError, match=r"no data files match data/chunk-\*/file-\*\.parquet") as e:
+    with pytest.raises(
+        DatasetError, match=r"no data files match data/chunk-\*/file-\*\.parquet"
+    ) as e:
         read_dataset(small, so101)
     assert "data/chunk-000/file-000.parquet" in _one_line(e)
 
@@ -236,7 +244,9 @@ def test_feature_names_that_do_not_match_the_robot(so101, lekiwi, small):
     for key in ("observation.state", "action"):
         info["features"][key]["names"] = names
     (small / "meta/info.json").write_text(json.dumps(info))
-    with pytest.raises(DatasetError, match="the dataset of robot_type 'so101_follower' has joint_1"):
+    with pytest.raises(
+        DatasetError, match="the dataset of robot_type 'so101_follower' has joint_1"
+    ):
         read_dataset(small, so101)
 
 
@@ -249,11 +259,17 @@ def test_lekiwi_dataset_read_as_an_arm(so101, lekiwi, tmp_path):
 def test_nan_rows_are_reported_with_their_indices(so101, small):
     path = small / "data/chunk-000/file-000.parquet"
     table = pq.read_table(path)
-    state = np.asarray(table.column("observation.state").combine_chunks().flatten()).reshape(-1, 6).copy()
+    state = (
+        np.asarray(table.column("observation.state").combine_chunks().flatten())
+        .reshape(-1, 6)
+        .copy()
+    )
     state[[14, 15], 2] = np.nan  # episode 1, frames 2 and 3
     state[30, 5] = np.nan  # episode 2, frame 6: the gripper
     col = pa.FixedSizeListArray.from_arrays(pa.array(state.ravel()), 6)
-    table = table.set_column(table.schema.get_field_index("observation.state"), "observation.state", col)
+    table = table.set_column(
+        table.schema.get_field_index("observation.state"), "observation.state", col
+    )
     pq.write_table(table, path)
     with pytest.raises(NaNRowsError) as e:
         read_dataset(small, so101)
@@ -273,7 +289,10 @@ def test_null_rows_are_reported(so101, small):
     mask[5] = True
     nulled = pa.FixedSizeListArray.from_arrays(col.flatten(), 6, mask=pa.array(mask))
     pq.write_table(table.set_column(i, "action", nulled), path)
-    with pytest.raises(NaNRowsError, match=r"action has NaN or missing joint values in 1 frames \(episode:frame\) 0:5"):
+    with pytest.raises(
+        NaNRowsError,
+        match=r"action has NaN or missing joint values in 1 frames \(episode:frame\) 0:5",
+    ):
         read_dataset(small, so101)
 
 
@@ -283,7 +302,9 @@ def test_missing_column_and_wrong_width(so101, small):
     pq.write_table(table.drop_columns(["frame_index"]), path)
     with pytest.raises(DatasetError, match="has no column 'frame_index'"):
         read_dataset(small, so101)
-    narrow = pa.FixedSizeListArray.from_arrays(pa.array(np.zeros(table.num_rows * 5, np.float32)), 5)
+    narrow = pa.FixedSizeListArray.from_arrays(
+        pa.array(np.zeros(table.num_rows * 5, np.float32)), 5
+    )
     i = table.schema.get_field_index("observation.state")
     pq.write_table(table.set_column(i, "observation.state", narrow), path)
     with pytest.raises(DatasetError, match="rows have 5 values, info.json names 6"):
@@ -294,7 +315,9 @@ def test_episode_count_must_match_info(so101, small):
     path = small / "data/chunk-000/file-000.parquet"
     table = pq.read_table(path)
     pq.write_table(table.filter(pa.array(np.asarray(table.column("episode_index")) != 1)), path)
-    with pytest.raises(DatasetError, match=r"lists 3 episodes but the data files hold 2 \(missing: 1\)"):
+    with pytest.raises(
+        DatasetError, match=r"lists 3 episodes but the data files hold 2 \(missing: 1\)"
+    ):
         read_dataset(small, so101)
 
 
@@ -319,7 +342,17 @@ def test_missing_pyarrow_gives_an_install_hint(so101, small, monkeypatch):
 def test_dataset_written_by_lerobot_reads_back(so101, tmp_path):
     """Needs the real ``lerobot`` package; skipped when it is not installed."""
     ld = pytest.importorskip("lerobot.datasets.lerobot_dataset")
-    names = [f"{m}.pos" for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")]
+    names = [
+        f"{m}.pos"
+        for m in (
+            "shoulder_pan",
+            "shoulder_lift",
+            "elbow_flex",
+            "wrist_flex",
+            "wrist_roll",
+            "gripper",
+        )
+    ]
     features = {
         "observation.state": {"dtype": "float32", "shape": (6,), "names": names},
         "action": {"dtype": "float32", "shape": (6,), "names": names},

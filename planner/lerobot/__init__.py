@@ -9,6 +9,7 @@
 - :mod:`~planner.lerobot.batch_fk`: batched FK over every recorded frame.
 """
 
+from .batch_fk import tool_track
 from .calibration import Calibration, MotorCalibration, load_calibration
 from .dataset import (
     Dataset,
@@ -23,7 +24,6 @@ from .dataset import (
 )
 from .errors import CalibrationError, DatasetError, LimitsFileError, MissingDependency
 from .limits import MeasuredLimits, load_limits, parse_limits
-from .batch_fk import tool_track
 from .units import DEFAULT_MAX_RES, LeRobotUnits, NormMode, motor_names, raw_to_value, value_to_raw
 
 __all__ = [
