@@ -6,12 +6,12 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import PlannerError
-from . import describe, ik
+from . import describe, ik, trajectory
 from ._common import ArgumentParser, HelpFormatter
 
 __all__ = ["main", "build_parser"]
 
-_SUBCOMMANDS = [describe, ik]
+_SUBCOMMANDS = [describe, ik, trajectory]
 
 _DESCRIPTION = """\
 Motion and fixture planner for five-joint hobby arms (SO-100, SO-101, Koch v1.1, LeKiwi).

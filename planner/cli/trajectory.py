@@ -1,0 +1,303 @@
+"""planner trajectory and planner view: a feasible approach trajectory for a problem file."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from ..errors import InputError
+from ..lerobot.units import motor_names
+from ..problem import load_problem
+from ..trajectory.assembly import build_scene
+from ..trajectory.export import DEFAULT_FPS, check_output_path, tabulate, write_trajectory
+from ..trajectory.files import check_output_file
+from ..trajectory.from_problem import request_from_problem
+from ..trajectory.plan import PlannerSettings, Trajectory, plan_trajectory
+from ..trajectory.replay import ReplayReport, replay
+from ..trajectory.speed import PLANNING_SPEED_FRACTION
+from ._common import HelpFormatter, finite_vector, print_json
+
+HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
+EPILOG = f"""\
+examples:
+  planner trajectory problems/pick.toml
+  planner trajectory problems/pick.toml --target peg --out approach.csv --fps 30
+  planner trajectory problems/pick.toml --out approach.json --plot frames.png --force
+  planner trajectory problems/pick.toml --pre-grasp-mm 40 --retreat-mm 40 --json
+
+The arm goes from the start configuration (home: every joint at LeRobot's 0 deg, or
+--start) to the pre-grasp pose PRE_GRASP_MM back along the approach axis, then straight
+into the grasp (the exact-IK configuration), then straight back out by RETREAT_MM when
+given. Joint speeds stay under {PLANNING_SPEED_FRACTION:g} of the servos' no-load speed
+(STS3215: 0.222 s/60 deg at 7.4 V).
+The plan is replayed in MuJoCo and measured: deviation from the approach line, approach
+axis over the last 2 cm, clearance to the scene, joint speeds, final pose against the
+target's tolerances.
+
+--out writes the trajectory at FPS frames a second: .csv or .json (time, LeRobot action
+names such as shoulder_pan.pos in LeRobot degrees, tool pose in the base frame) or .npz.
+Existing files are replaced only with --force.
+
+JSON keys (--json): target, robot, duration_s, samples, phases, mink_steps, goal_q_deg,
+validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
+approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
+meets_tolerances, failures, ...), out, plot.
+
+exit status: 0 planned and the replay passes, 1 planned but the replay finds a failure
+(or the final pose misses the tolerances), 2 bad input or no trajectory (an obstacle in
+the way, named; a pose out of reach; a stalled solver).
+"""
+
+VIEW_HELP = "play a problem's trajectory in MuJoCo's interactive viewer (needs a display)"
+VIEW_EPILOG = """\
+examples:
+  planner view problems/pick.toml
+  planner view problems/pick.toml --target peg --once
+
+Plans the trajectory as 'planner trajectory' does and plays it in real time; the red
+line is the approach line. Close the window to quit. On macOS run it with mjpython.
+
+exit status: 0 done, 2 bad input, no trajectory, or no display.
+"""
+
+
+def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="problem file (.toml)")
+    p.add_argument("--target", metavar="NAME", help="which target (default: the first)")
+    g = p.add_argument_group("trajectory")
+    g.add_argument(
+        "--pre-grasp-mm",
+        type=float,
+        default=30.0,
+        metavar="MM",
+        help="length of the straight approach, back along the approach axis (default 30)",
+    )
+    g.add_argument(
+        "--retreat-mm",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="straight retreat after the grasp (default: none)",
+    )
+    g.add_argument(
+        "--approach-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="duration of the straight approach (default: peak tool speed 50 mm/s)",
+    )
+    g.add_argument(
+        "--start",
+        type=float,
+        nargs=5,
+        default=None,
+        metavar="DEG",
+        help="start configuration, five joints in LeRobot degrees (default: home, all 0)",
+    )
+    g.add_argument(
+        "--speed-fraction",
+        type=float,
+        default=PLANNING_SPEED_FRACTION,
+        metavar="F",
+        help=f"share of the servos' no-load speed to plan with (default {PLANNING_SPEED_FRACTION:g})",
+    )
+    g.add_argument(
+        "--clearance-mm",
+        type=float,
+        default=5.0,
+        metavar="MM",
+        help="distance the arm keeps from the scene (default 5)",
+    )
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "trajectory", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    _add_plan_arguments(p)
+    o = p.add_argument_group("output")
+    o.add_argument("--out", metavar="PATH", help="write the trajectory: .csv, .json or .npz")
+    o.add_argument(
+        "--fps",
+        type=float,
+        default=DEFAULT_FPS,
+        metavar="N",
+        help=f"frames per second of --out (default {DEFAULT_FPS:g})",
+    )
+    o.add_argument("--plot", metavar="FILE.png", help="picture of the key frames (PNG)")
+    o.add_argument("--json", action="store_true", help="print the validation figures as JSON")
+    o.add_argument("--force", action="store_true", help="replace existing output files")
+    p.set_defaults(run=run)
+
+    v = sub.add_parser(
+        "view",
+        help=VIEW_HELP,
+        description=VIEW_HELP,
+        epilog=VIEW_EPILOG,
+        formatter_class=HelpFormatter,
+    )
+    _add_plan_arguments(v)
+    v.add_argument("--once", action="store_true", help="play once instead of looping")
+    v.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    v.set_defaults(run=run_view)
+
+
+def _positive(value: float | None, what: str, allow_none: bool = False) -> float | None:
+    if value is None and allow_none:
+        return None
+    if value is None or not math.isfinite(value) or value <= 0:
+        raise InputError(f"{what} must be > 0, got {value}")
+    return value
+
+
+def _plan(args: argparse.Namespace):
+    pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm")
+    retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True)
+    settings = PlannerSettings(
+        speed_fraction=args.speed_fraction,
+        approach_duration=_positive(args.approach_s, "--approach-s", allow_none=True),
+        clearance=_positive(args.clearance_mm, "--clearance-mm") / 1000.0,
+    )
+    problem = load_problem(args.file)
+    request = request_from_problem(
+        problem,
+        args.target,
+        pre_grasp_distance=pre / 1000.0,
+        retreat_distance=None if retreat is None else retreat / 1000.0,
+    )
+    q_start = None
+    if args.start is not None:
+        q_start = np.radians(finite_vector(args.start, "--start"))
+    sm = build_scene(request.robot, request.scene)
+    traj = plan_trajectory(
+        sm, request.task, q_start=q_start, q_goal=request.q_goal, settings=settings
+    )
+    return request, sm, traj
+
+
+def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
+    names = [f"{n}.pos" for n in motor_names(request.robot)[:5]]
+    return {
+        "target": request.target.name,
+        "robot": request.robot.name,
+        "duration_s": traj.duration,
+        "samples": len(traj.q),
+        "rate_hz": 1.0 / traj.dt,
+        "phases": [
+            {"name": p.name, "start_s": p.start * traj.dt, "stop_s": p.stop * traj.dt}
+            for p in traj.phases
+        ],
+        "mink_steps": traj.stats.mink_steps,
+        "plan_time_ms": traj.stats.wall_time * 1e3,
+        "goal_q_deg": dict(zip(names, np.degrees(traj.q_goal).tolist(), strict=True)),
+        "validation": report.to_dict(),
+    }
+
+
+def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
+    console = Console()
+    status = {"ok": "[green]ok[/green]", "outside_tolerance": "[yellow]outside tolerance[/yellow]"}
+    console.print(
+        f"[bold]{request.robot.name}[/bold], target [bold]{request.target.name}[/bold]: "
+        f"{traj.duration:.2f} s, {len(traj.q)} samples at {1 / traj.dt:g} Hz "
+        f"({', '.join(f'{p.name} {(p.stop - p.start) * traj.dt:.2f} s' for p in traj.phases)}); "
+        f"replay {status.get(report.status, '[red]failed[/red]')}"
+    )
+    c = report.criteria
+    t = Table(title="replay in MuJoCo (units in parentheses)")
+    t.add_column("figure")
+    t.add_column("value", justify="right")
+    t.add_column("required", justify="right")
+    t.add_row(
+        "largest distance from the approach line (mm)",
+        f"{report.approach_max_lateral_deviation_m * 1e3:.4f}",
+        f"<= {c.max_lateral_deviation * 1e3:g}",
+    )
+    t.add_row(
+        f"approach axis off the goal's, last {c.near_distance * 100:g} cm (deg)",
+        f"{report.approach_near_max_axis_deviation_deg:.4f}",
+        f"<= {c.max_axis_deviation_deg:g}",
+    )
+    t.add_row(
+        "approach axis off the goal's, whole approach (deg)",
+        f"{report.approach_max_axis_deviation_deg:.4f}",
+        "",
+    )
+    where = (
+        f" ({report.min_clearance.arm_geom} to {report.min_clearance.object})"
+        if report.min_clearance is not None
+        else ""
+    )
+    capped = " or more" if report.min_clearance_m >= report.clearance_cap_m else ""
+    t.add_row(
+        f"smallest clearance to the scene (mm){where}",
+        f"{report.min_clearance_m * 1e3:.2f}{capped}",
+        f">= {c.min_clearance * 1e3:g}",
+    )
+    t.add_row(
+        "smallest distance between the arm's own links (mm)",
+        f"{report.min_self_clearance_m * 1e3:.2f}",
+        "> 0",
+    )
+    j = int(np.argmax(report.max_joint_speed_rad_s / report.joint_speed_limit_rad_s))
+    t.add_row(
+        f"fastest joint against its limit ({traj.joint_names[j]}, rad/s)",
+        f"{report.max_joint_speed_rad_s[j]:.3f} of {report.joint_speed_limit_rad_s[j]:.3f}",
+        "<= 1x",
+    )
+    t.add_row(
+        "final position error (mm)",
+        f"{report.final_position_error_m * 1e3:.4f}",
+        f"<= {request.task.position_tolerance * 1e3:g}",
+    )
+    t.add_row(
+        "final approach-axis error (deg)",
+        f"{report.final_axis_error_deg:.4f}",
+        f"<= {request.task.axis_tolerance_deg:g}",
+    )
+    console.print(t)
+    for f in report.failures:
+        console.print(f"[red]- {f}[/red]")
+
+
+def run(args: argparse.Namespace) -> int:
+    fps = args.fps
+    if not math.isfinite(fps) or fps <= 0:
+        raise InputError(f"--fps must be > 0, got {fps:g}")
+    # Check the output paths before the work, so a typo costs nothing.
+    if args.out is not None:
+        check_output_path(args.out, args.force)
+    if args.plot is not None:
+        check_output_file(args.plot, (".png",), "plot", args.force)
+    request, sm, traj = _plan(args)
+    report = replay(sm, traj)
+    summary = _summary(request, traj, report)
+    if args.out is not None:
+        table = tabulate(sm, traj, fps)
+        meta = {"target": request.target.name, "validation": report.to_dict()}
+        summary["out"] = str(write_trajectory(table, args.out, force=args.force, metadata=meta))
+    if args.plot is not None:
+        from ..trajectory.picture import plot_key_frames
+
+        summary["plot"] = str(plot_key_frames(sm, traj, args.plot, force=args.force))
+    if args.json:
+        print_json(summary)
+    else:
+        _print_table(request, traj, report)
+        for key in ("out", "plot"):
+            if key in summary:
+                Console().print(f"wrote {summary[key]}")
+    return 0 if report.passed else 1
+
+
+def run_view(args: argparse.Namespace) -> int:
+    from ..trajectory.viewer import _check_display, view
+
+    _check_display()  # before the planning, so a headless machine fails at once
+    _, sm, traj = _plan(args)
+    view(sm, traj, loop=not args.once, speed=args.speed)
+    return 0

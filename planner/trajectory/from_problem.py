@@ -1,0 +1,175 @@
+"""A problem file's target and scene as a trajectory request.
+
+The mapping (all into the robot base frame, through ``robot.T_world_base``):
+
+- ``scene.table``: a box named ``table`` whose top is at ``height`` (world), over the
+  bounding box of ``region`` or, without one, 1.2 m x 1.2 m around the robot base;
+  3 cm thick.
+- ``scene.obstacles``: boxes and cylinders in their ``frame`` (world, base or a
+  workpiece); obstacles given in the frame of the workpiece being grasped are parts of it
+  (the gripper may touch them, the rest of the arm may not).
+- ``scene.turntable``: a cylinder named ``turntable`` from the table up to its top
+  ``height`` (none when its top is flush with the table).
+- ``scene.mobile_base``: the LeKiwi base pose (already in the robot from ``robot_for``).
+
+The goal configuration comes from the exact IK (:func:`planner.ik.solve_ik` with the tool
+point exactly on the target); the approach line runs along the axis it reaches, and the
+task's axis is the member of the accepted set nearest to it, so the final-pose check is the
+distance to the set.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..approach import ApproachSet
+from ..ik import IKResult, solve_ik
+from ..problem import Problem, ResolvedTarget, resolve_targets, robot_for
+from ..robot import Robot
+from .errors import UnreachablePoseError
+from .scene import Obstacle, Scene
+from .task import GraspTask
+
+__all__ = ["TrajectoryRequest", "request_from_problem", "scene_from_problem"]
+
+_DEFAULT_TABLE_HALF_M = 0.6
+_TABLE_THICKNESS_M = 0.03
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryRequest:
+    """Everything :func:`~planner.trajectory.plan.plan_trajectory` needs for one target.
+
+    Attributes:
+        problem: the problem file.
+        robot: its robot (limits and base pose applied).
+        scene: the scene in the robot base frame.
+        target: the chosen target, resolved into the base frame.
+        task: the grasp task for the planner.
+        ik: the exact-IK answer whose configuration is the goal.
+    """
+
+    problem: Problem = field(repr=False)
+    robot: Robot = field(repr=False)
+    scene: Scene
+    target: ResolvedTarget = field(repr=False)
+    task: GraspTask = field(repr=False)
+    ik: IKResult = field(repr=False)
+
+    @property
+    def q_goal(self) -> np.ndarray:
+        return np.asarray(self.ik.q)
+
+
+def _rpy_of(R: np.ndarray) -> tuple[float, float, float]:
+    """roll, pitch, yaw (fixed X, Y, Z) of a rotation matrix: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
+    if abs(R[2, 0]) < 1.0 - 1e-12:
+        roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
+        yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
+    else:  # gimbal lock: put the whole turn about z into yaw
+        roll = 0.0
+        yaw = math.atan2(-float(R[0, 1]), float(R[1, 1]))
+    return roll, pitch, yaw
+
+
+def _in_base(name, shape, size, T_base_obj, role="obstacle") -> Obstacle:
+    return Obstacle(name, shape, size, tuple(T_base_obj[:3, 3]), _rpy_of(T_base_obj[:3, :3]), role)
+
+
+def scene_from_problem(problem: Problem, robot: Robot, grasped_frame: str | None = None) -> Scene:
+    """The problem's table, obstacles and turntable as a :class:`Scene` in the base frame.
+
+    Args:
+        problem: the problem file.
+        robot: the robot (its ``T_world_base`` places the world frame).
+        grasped_frame: the frame of the target being grasped; obstacles in that workpiece
+            frame become workpiece parts.
+    """
+    T_base_world = np.linalg.inv(robot.T_world_base)
+    objects: list[Obstacle] = []
+    sc = problem.scene
+    if sc.table is not None:
+        if sc.table.region is not None:
+            xy = np.array(sc.table.region)
+            lo, hi = xy.min(axis=0), xy.max(axis=0)
+        else:
+            c = robot.T_world_base[:2, 3]
+            lo, hi = c - _DEFAULT_TABLE_HALF_M, c + _DEFAULT_TABLE_HALF_M
+        T = np.eye(4)
+        T[:3, 3] = [*(0.5 * (lo + hi)), sc.table.height - _TABLE_THICKNESS_M / 2]
+        size = (float(hi[0] - lo[0]), float(hi[1] - lo[1]), _TABLE_THICKNESS_M)
+        objects.append(_in_base("table", "box", size, T_base_world @ T))
+    workpieces = set(problem.workpieces)
+    for o in sc.obstacles:
+        if o.frame == "world":
+            T_world_frame = np.eye(4)
+        elif o.frame == "base":
+            T_world_frame = np.array(robot.T_world_base)
+        else:
+            T_world_frame = problem.T_world_workpiece(o.frame)
+        T = T_base_world @ T_world_frame @ o.T_frame_obstacle()
+        role = "workpiece" if o.frame in workpieces and o.frame == grasped_frame else "obstacle"
+        size = tuple(o.size) if o.shape == "box" else (o.radius, o.length)
+        objects.append(_in_base(o.name, o.shape, size, T, role))
+    tt = sc.turntable
+    if tt is not None and tt.height is not None and tt.height > problem.table_height + 1e-6:
+        length = tt.height - problem.table_height
+        T = np.eye(4)
+        T[:3, 3] = [tt.centre[0], tt.centre[1], problem.table_height + length / 2]
+        objects.append(_in_base("turntable", "cylinder", (tt.radius, length), T_base_world @ T))
+    return Scene(table=None, obstacles=tuple(objects))
+
+
+def _approach_set(target: ResolvedTarget) -> ApproachSet:
+    a = target.approach
+    if isinstance(a, ApproachSet):
+        return a
+    return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
+
+
+def request_from_problem(
+    problem: Problem,
+    target: str | None = None,
+    *,
+    pre_grasp_distance: float = 0.03,
+    retreat_distance: float | None = None,
+) -> TrajectoryRequest:
+    """The trajectory request for one target of a problem (the first when not named).
+
+    Raises:
+        InputError: an unknown target name.
+        UnreachablePoseError: the exact IK cannot put the tool point on the target.
+    """
+    robot = robot_for(problem)
+    targets = resolve_targets(problem, robot)
+    if target is None:
+        chosen = targets[0]
+    else:
+        problem.target(target)  # one-line error naming the targets
+        chosen = next(t for t in targets if t.name == target)
+    aset = _approach_set(chosen)
+    ik = solve_ik(robot, chosen.point, aset, exact_position=True)
+    if ik.status == "out_of_reach":
+        raise UnreachablePoseError(
+            f"target {chosen.name!r}: the tool point ({', '.join(f'{v:.3f}' for v in chosen.point)}) "
+            f"m is out of reach ({ik.distance_to_reach_m * 1000:.1f} mm beyond the workspace)",
+            phase="goal",
+            position_error_m=ik.distance_to_reach_m,
+            axis_error_deg=math.nan,
+        )
+    axis = aset.nearest(np.asarray(ik.tool_axis))
+    task = GraspTask(
+        chosen.point,
+        axis,
+        pre_grasp_distance=pre_grasp_distance,
+        retreat_distance=retreat_distance,
+        position_tolerance=chosen.tolerance_m,
+        axis_tolerance_deg=chosen.tolerance_deg,
+        roll_free=aset.roll_free,
+    )
+    scene = scene_from_problem(problem, robot, chosen.frame)
+    return TrajectoryRequest(problem, robot, scene, chosen, task, ik)

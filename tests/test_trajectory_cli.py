@@ -1,0 +1,230 @@
+"""planner trajectory and planner view, driven by problem files."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import mujoco
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.problem import load_problem
+from planner.trajectory import build_scene
+from planner.trajectory.from_problem import request_from_problem, scene_from_problem
+
+PICK = """\
+robot = "so101"
+
+[scene.table]
+height = 0.0
+
+[[scene.obstacles]]
+name = "bin"
+shape = "box"
+position = [0.18, 0.16, 0.03]
+size = [0.08, 0.08, 0.06]
+
+[[targets]]
+name = "peg"
+point = [0.25, 0.0, 0.05]
+approach = { kind = "vertical_any_yaw" }
+tolerance_deg = 1.0
+tolerance_mm = 1.0
+
+[[targets]]
+name = "push"
+point = [0.30, 0.0, 0.15]
+approach = { kind = "axis_free_roll", axis = [1, 0, 0] }
+tolerance_deg = 1.0
+tolerance_mm = 1.0
+"""
+
+BLOCKED = PICK.replace(
+    """[[targets]]
+name = "peg\"""",
+    """[[scene.obstacles]]
+name = "wall"
+shape = "box"
+position = [-0.05, 0.0, 0.2]
+size = [0.04, 0.4, 0.3]
+
+[[targets]]
+name = "peg\"""",
+)
+
+
+@pytest.fixture
+def pick(tmp_path):
+    path = tmp_path / "pick.toml"
+    path.write_text(PICK)
+    return path
+
+
+def test_trajectory_json(pick, tmp_path, capsys):
+    out = tmp_path / "approach.csv"
+    code = main(["trajectory", str(pick), "--pre-grasp-mm", "25", "--out", str(out), "--json"])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    v = doc["validation"]
+    assert doc["target"] == "peg" and v["status"] == "ok"
+    assert v["approach_max_lateral_deviation_mm"] <= 1.0
+    assert v["approach_near_max_axis_deviation_deg"] <= 1.0
+    assert v["min_clearance_mm"] >= 5.0 and v["max_speed_ratio"] <= 1.0
+    assert list(doc["goal_q_deg"]) == [
+        "shoulder_pan.pos",
+        "shoulder_lift.pos",
+        "elbow_flex.pos",
+        "wrist_flex.pos",
+        "wrist_roll.pos",
+    ]
+    assert doc["out"] == str(out)
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(np.diff(rows[:, 0]), 1 / 30, atol=1e-12)
+
+
+def test_trajectory_table_outputs_and_force(pick, tmp_path, capsys):
+    out, png = tmp_path / "a.json", tmp_path / "a.png"
+    args = ["trajectory", str(pick), "--target", "push", "--retreat-mm", "30"]
+    assert main([*args, "--out", str(out), "--plot", str(png), "--fps", "20"]) == 0
+    text = capsys.readouterr().out
+    assert "replay ok" in text and "largest distance from the approach line" in text
+    doc = json.loads(out.read_text())
+    assert doc["fps"] == 20 and doc["target"] == "push"
+    assert doc["validation"]["status"] == "ok"
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    # Existing outputs: refused without --force, before any planning.
+    assert main([*args, "--out", str(out)]) == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert main([*args, "--plot", str(png)]) == 2
+    assert main([*args, "--out", str(out), "--plot", str(png), "--force"]) == 0
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--fps", "0"], "--fps must be > 0"),
+        (["--fps", "-5"], "--fps must be > 0"),
+        (["--pre-grasp-mm", "0"], "--pre-grasp-mm must be > 0"),
+        (["--pre-grasp-mm", "-3"], "--pre-grasp-mm must be > 0"),
+        (["--out", "/nonexistent-folder/a.csv"], "does not exist"),
+        (["--out", "a.txt"], "unknown file type '.txt'"),
+        (["--target", "nope"], "no target 'nope'; targets are: peg, push"),
+        (["--start", "0", "0", "0", "120", "0"], "start configuration: wrist_flex = 120.00 deg"),
+        (["--pre-grasp-mm", "100"], "pre-grasp point .* out of reach"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(pick, capsys, extra, message):
+    import re
+
+    assert main(["trajectory", str(pick), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("planner trajectory: error: ") and err.count("\n") == 1
+    assert re.search(message, err), err
+
+
+def test_blocked_approach_names_the_obstacle(tmp_path, capsys):
+    path = tmp_path / "blocked.toml"
+    path.write_text(BLOCKED)
+    assert main(["trajectory", str(path), "--target", "push", "--pre-grasp-mm", "50"]) == 2
+    err = capsys.readouterr().err
+    assert "'wall' blocks the straight approach line" in err
+
+
+def test_missing_problem_file(tmp_path, capsys):
+    assert main(["trajectory", str(tmp_path / "none.toml")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_scene_mapping_for_a_mobile_base(tmp_path, capsys):
+    text = textwrap.dedent(
+        """\
+        robot = "lekiwi"
+
+        [workpieces.box]
+        x = 0.4
+        y = 0.1
+        yaw_deg = 30
+        z = 0.1
+
+        [scene.table]
+        height = 0.1
+        region = [[0.3, -0.4], [1.0, -0.4], [1.0, 0.6], [0.3, 0.6]]
+
+        [scene.mobile_base]
+        x = 0.1
+        y = 0.05
+        yaw_deg = 20
+
+        [[scene.obstacles]]
+        name = "lid"
+        shape = "box"
+        frame = "box"
+        position = [0.0, 0.0, 0.02]
+        size = [0.04, 0.06, 0.04]
+
+        [[scene.obstacles]]
+        name = "lamp"
+        shape = "cylinder"
+        position = [0.7, 0.4, 0.6]
+        radius = 0.03
+        length = 0.3
+
+        [[targets]]
+        name = "grip"
+        frame = "box"
+        point = [0.0, 0.0, 0.03]
+        approach = { kind = "vertical_any_yaw" }
+        tolerance_deg = 2.0
+        tolerance_mm = 2.0
+        """
+    )
+    path = tmp_path / "kiwi.toml"
+    path.write_text(text)
+    problem = load_problem(path)
+    request = request_from_problem(problem)
+    scene = scene_from_problem(problem, request.robot, "box")
+    roles = {o.name: o.role for o in scene.obstacles}
+    assert roles == {"table": "obstacle", "lid": "workpiece", "lamp": "obstacle"}
+    sm = build_scene(request.robot, scene)
+    data = mujoco.MjData(sm.model)
+    mujoco.mj_kinematics(sm.model, data)
+    # The table top is at the world height 0.1 m over the region, whatever the base pose.
+    g = sm.object_geoms["table"]
+    assert data.geom_xpos[g][2] + sm.model.geom_size[g][2] == pytest.approx(0.1, abs=1e-12)
+    np.testing.assert_allclose(data.geom_xpos[g][:2], [0.65, 0.1], atol=1e-12)
+    # The lamp is where the file puts it in the world.
+    np.testing.assert_allclose(data.geom_xpos[sm.object_geoms["lamp"]], [0.7, 0.4, 0.6], atol=1e-12)
+    # The lid sits on the workpiece frame, turned with it.
+    lid = data.geom_xpos[sm.object_geoms["lid"]]
+    np.testing.assert_allclose(lid, [0.4, 0.1, 0.12], atol=1e-12)
+    R = data.geom_xmat[sm.object_geoms["lid"]].reshape(3, 3)
+    assert np.degrees(np.arctan2(R[1, 0], R[0, 0])) == pytest.approx(30.0)
+    # The target resolves into the base frame at the workpiece's point.
+    T = request.robot.T_world_base
+    p_world = T[:3, :3] @ request.task.position + T[:3, 3]
+    np.testing.assert_allclose(p_world, [0.4, 0.1, 0.13], atol=1e-9)
+    # And the whole thing plans and replays clean; the jaws may touch the lid.
+    assert main(["trajectory", str(path), "--json"]) == 0
+
+
+def test_view_help_and_headless(pick, capsys, monkeypatch):
+    with pytest.raises(SystemExit) as info:
+        main(["view", "--help"])
+    assert info.value.code == 0
+    assert "interactive viewer" in capsys.readouterr().out
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    assert main(["view", str(pick)]) == 2
+    assert "needs a display" in capsys.readouterr().err
+
+
+def test_trajectory_help(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["trajectory", "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    for option in ("--out", "--fps", "--plot", "--json", "--force", "--pre-grasp-mm"):
+        assert option in out
