@@ -156,3 +156,10 @@ def test_bad_input_in_process_is_one_line(capsys, tmp_path):
         assert main(["describe", "--urdf", path, *extra]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.startswith("planner describe: error: "), err
+
+
+def test_bad_limits_file(tmp_path):
+    limits = tmp_path / "limits.toml"
+    limits.write_text("[joints]\nelbow_flex = [30, -30]\n")
+    out = _run(["describe", "--robot", "so101", "--limits", str(limits)])
+    _assert_one_line_error(out, "elbow_flex: min 30 is above max -30")
