@@ -134,10 +134,13 @@ class PlanarArm:
         return self._M_rz(np.asarray(q4, dtype=float).reshape(-1), self.b5)
 
     def J1_point(self, q0: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """(n, 3) a base-frame point p (3,) in J1 coordinates for pan angles q0 (n,)."""
-        x0 = self.A0[:3, :3].T @ (p - self.A0[:3, 3])
+        """(n, 3) base-frame point(s) p ((3,) or (n, 3)) in J1 coordinates for pan angles
+        q0 (n,)."""
+        x0 = (np.asarray(p, dtype=float) - self.A0[:3, 3]) @ self.A0[:3, :3]
         c, s = np.cos(q0), np.sin(q0)
-        xr = np.stack([c * x0[0] + s * x0[1], -s * x0[0] + c * x0[1], np.full_like(c, x0[2])], -1)
+        x, y = x0[..., 0], x0[..., 1]
+        z = np.broadcast_to(x0[..., 2], np.shape(c))
+        xr = np.stack([c * x + s * y, -s * x + c * y, z], -1)
         return xr @ self.A1inv[:3, :3].T + self.A1inv[:3, 3]
 
     def J1_vector(self, q0: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analytic import TWO_PI, PlanarArm, _rz, pan_intervals, planar_arm, roll_roots, wrap_into
+from .analytic import TWO_PI, PlanarArm, planar_arm, roll_roots, tool_axis, wrap_into
 from .errors import InputError
 from .robot import Robot
 
@@ -413,28 +413,262 @@ def _best_on_circles(arm, p, q0, q4, c, lo, hi, group=None, slack_out=None):
     return best_d, best_b
 
 
-def _pairs(arm, p, q0):
-    roots, valid = roll_roots(arm, p, q0)
-    Q0 = np.repeat(q0, 2)
-    Q4 = roots.reshape(-1)
-    V = valid.reshape(-1)
-    return Q0[V], Q4[V], np.tile([0, 1], len(q0))[V]
+def _pan_pieces(arm: PlanarArm, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pan angles (inside the pan limits) at which the tool point can reach each point's
+    lateral position: ``|D(q0)| <= amp`` with ``D(q0) = c0 + H cos(q0 - phase)`` the
+    lateral offset (see :func:`planner.analytic.pan_intervals`), for points P (Q, 3).
+
+    Returns lo, hi (Q, 6): up to six pieces per point, NaN where there is none.
+    """
+    Q = len(P)
+    K0, Kc, Ks = arm.lateral_coeffs
+    amp = math.hypot(Kc, Ks)
+    off = arm.u[2] + arm.v[2] + K0
+    f0 = arm.J1_point(np.zeros(Q), P)[:, 2] - off
+    f1 = arm.J1_point(np.full(Q, math.pi / 2), P)[:, 2] - off
+    f2 = arm.J1_point(np.full(Q, math.pi), P)[:, 2] - off
+    c0 = 0.5 * (f0 + f2)
+    cc, cs = f0 - c0, f1 - c0
+    H = np.hypot(cc, cs)
+    phase = np.arctan2(cs, cc)
+    L, U = float(arm.lower[0]), float(arm.upper[0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo_c = np.maximum((-amp - c0) / H, -1.0)
+        hi_c = np.minimum((amp - c0) / H, 1.0)
+    exists = lo_c <= hi_c
+    a_hi = np.arccos(np.clip(hi_c, -1, 1))
+    a_lo = np.arccos(np.clip(lo_c, -1, 1))
+    arcs = np.stack([np.stack([-a_lo, -a_hi], -1), np.stack([a_hi, a_lo], -1)], 1)  # (Q,2,2)
+    arcs = arcs + phase[:, None, None]
+    lo = np.full((Q, 6), np.nan)
+    hi = np.full((Q, 6), np.nan)
+    for i in range(2):
+        for j, k in enumerate((-1, 0, 1)):
+            a = np.maximum(arcs[:, i, 0] + k * TWO_PI, L)
+            b = np.minimum(arcs[:, i, 1] + k * TWO_PI, U)
+            good = exists & (b > a)
+            lo[:, 3 * i + j] = np.where(good, a, np.nan)
+            hi[:, 3 * i + j] = np.where(good, b, np.nan)
+    on_axis = H < 1e-15  # the lateral offset does not depend on pan
+    whole = on_axis & (np.abs(c0) <= amp)
+    lo[on_axis], hi[on_axis] = np.nan, np.nan
+    lo[whole, 0], hi[whole, 0] = L, U
+    return lo, hi
 
 
-def _azimuth_error(arm: PlanarArm, s: ApproachSet, intervals) -> float:
-    """Smallest angle between the set and the great circles of the reachable arm planes
-    (the distance that remains whatever the pitch)."""
-    best = math.inf
-    n_axis = np.array([0.0, 0.0, 1.0])  # J1 z is the plane normal
-    for lo, hi in intervals:
-        q0 = np.linspace(lo, hi, 257)
-        R = arm.R_base_J1(q0)
-        n = R @ n_axis  # (k, 3) plane normals in the base frame
-        ang = np.arcsin(np.clip(np.abs(n @ s.centre), 0.0, 1.0))
-        # the plane's great circle holds the angles [ang, pi - ang] from the centre
-        d = np.maximum(0.0, np.maximum(ang - s.max_angle_rad, s.min_angle_rad - (math.pi - ang)))
-        best = min(best, float(d.min()) - (hi - lo) / 256)
-    return max(0.0, best)
+def _azimuth_errors(arm: PlanarArm, lo_band, hi_band, centres, plo, phi) -> np.ndarray:
+    """Smallest angle between each query's set and the great circles of its reachable arm
+    planes (what remains whatever the pitch), less the sampling step."""
+    n = 65
+    t = np.linspace(0.0, 1.0, n)
+    Q = len(centres)
+    best = np.full(Q, np.inf)
+    for k in range(plo.shape[1]):
+        valid = ~np.isnan(plo[:, k])
+        if not valid.any():
+            continue
+        idx = np.nonzero(valid)[0]
+        q0 = plo[idx, k, None] + t * (phi[idx, k] - plo[idx, k])[:, None]  # (m, n)
+        R = arm.R_base_J1(q0.reshape(-1))  # (m n, 3, 3)
+        normal = R[:, :, 2].reshape(len(idx), n, 3)  # J1 z is the plane normal
+        ang = np.arcsin(np.clip(np.abs(np.einsum("mnj,mj->mn", normal, centres[idx])), 0, 1))
+        d = np.maximum(
+            0.0, np.maximum(ang - hi_band[idx, None], lo_band[idx, None] - (math.pi - ang))
+        )
+        step = (phi[idx, k] - plo[idx, k]) / (n - 1)
+        best[idx] = np.minimum(best[idx], d.min(axis=1) - step)
+    return np.maximum(0.0, best)
+
+
+def _group_argmin(groups: np.ndarray, values: np.ndarray, n_groups: int) -> np.ndarray:
+    """Index of the smallest finite value in each group (-1 where none)."""
+    out = np.full(n_groups, -1)
+    fin = np.isfinite(values)
+    if not fin.any():
+        return out
+    idx = np.nonzero(fin)[0]
+    order = idx[np.lexsort((values[idx], groups[idx]))]
+    first = np.ones(len(order), bool)
+    first[1:] = groups[order][1:] != groups[order][:-1]
+    out[groups[order][first]] = order[first]
+    return out
+
+
+def best_approaches(
+    robot: Robot | PlanarArm,
+    P: np.ndarray,
+    sets: Sequence[ApproachSet] | ApproachSet,
+    *,
+    pan_samples: int = _N_PAN,
+    seeds: bool = True,
+) -> list[ExactApproach]:
+    """:func:`best_approach` for many queries at once: point ``P[i]`` with ``sets[i]`` (one
+    set is used for every point).
+
+    Args:
+        P: (Q, 3) tool points [m], base frame.
+        sets: Q approach sets, or one.
+        pan_samples: pan samples per reachable pan piece before zooming in.
+        seeds: also return every branch's best configuration (for the weighted IK).
+    """
+    arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise InputError(f"target points must be finite (Q, 3), got shape {P.shape}")
+    Q = len(P)
+    if isinstance(sets, ApproachSet):
+        sets = [sets] * Q
+    sets = list(sets)
+    if len(sets) != Q:
+        raise InputError(f"{Q} points but {len(sets)} approach sets")
+    centres = np.array([st.centre for st in sets]).reshape(Q, 3)
+    los = np.array([st.min_angle_rad for st in sets], dtype=float)
+    his = np.array([st.max_angle_rad for st in sets], dtype=float)
+    plo, phi = _pan_pieces(arm, P)
+    azimuth = _azimuth_errors(arm, los, his, centres, plo, phi)
+    arc_slack = [0.0]
+
+    def evaluate(qi, q0, root=None):
+        roots, valid = roll_roots(arm, P[qi], q0)
+        if root is not None:
+            valid = valid & (np.arange(2)[None, :] == root[:, None])
+        rr, cc = np.nonzero(valid)
+        k = qi[rr]
+        d, b = _best_on_circles(
+            arm,
+            P[k],
+            q0[rr],
+            roots[rr, cc],
+            centres[k],
+            los[k],
+            his[k],
+            group=k,
+            slack_out=arc_slack,
+        )
+        return rr, cc, roots[rr, cc], d, b
+
+    # the pan grid over every piece of every query
+    n = max(3, int(pan_samples))
+    t = np.linspace(0.0, 1.0, n)
+    qi_list, pc_list, q0_list = [], [], []
+    for k in range(6):
+        valid = np.nonzero(~np.isnan(plo[:, k]))[0]
+        if len(valid):
+            q0k = plo[valid, k, None] + t * (phi[valid, k] - plo[valid, k])[:, None]
+            qi_list.append(np.repeat(valid, n))
+            pc_list.append(np.full(len(valid) * n, k))
+            q0_list.append(q0k.reshape(-1))
+    unreachable = [
+        ExactApproach(
+            False, math.inf, math.inf, None, None, float(azimuth[i]), _pieces_of(plo[i], phi[i])
+        )
+        for i in range(Q)
+    ]
+    if not qi_list:
+        return unreachable
+    qi = np.concatenate(qi_list)
+    pc = np.concatenate(pc_list)
+    q0 = np.concatenate(q0_list)
+    rr, root, q4, D, Bt = evaluate(qi, q0)
+    rows_q, rows_p, rows_q0 = qi[rr], pc[rr], q0[rr]
+
+    best = _group_argmin(rows_q, D, Q)
+    live = np.nonzero(best >= 0)[0]
+    val = np.full(Q, np.inf)
+    bq0, bq4, bb = np.zeros(Q), np.zeros(Q), np.zeros(Q)
+    broot, bpiece = np.zeros(Q, int), np.zeros(Q, int)
+    j = best[live]
+    val[live], bq0[live], bq4[live], bb[live] = D[j], rows_q0[j], q4[j], Bt[j]
+    broot[live], bpiece[live] = root[j], rows_p[j]
+    width = (phi[live, bpiece[live]] - plo[live, bpiece[live]]) / (n - 1)
+    blo, bhi = np.full(Q, np.nan), np.full(Q, np.nan)
+    blo[live] = np.maximum(plo[live, bpiece[live]], bq0[live] - width)
+    bhi[live] = np.minimum(phi[live, bpiece[live]], bq0[live] + width)
+
+    branch_seeds: list[list[np.ndarray]] = [[] for _ in range(Q)]
+    if seeds:
+        groups = (rows_q * 6 + rows_p) * 2 + root
+        g_best = _group_argmin(groups, D, Q * 12)
+        for gidx in np.nonzero(g_best >= 0)[0]:
+            r = g_best[gidx]
+            branch_seeds[int(rows_q[r])].extend(
+                _configurations(arm, P[rows_q[r]], float(rows_q0[r]), float(q4[r]), float(Bt[r]))
+            )
+
+    tz = np.linspace(0.0, 1.0, _ZOOM_POINTS)
+    for _ in range(_ZOOM_ROUNDS):
+        live = live[(bhi[live] - blo[live]) > _PAN_TOL]
+        if len(live) == 0:
+            break
+        qz = (blo[live, None] + tz * (bhi[live] - blo[live])[:, None]).reshape(-1)
+        qiz = np.repeat(live, _ZOOM_POINTS)
+        rz, _, q4z, Dz, Bz = evaluate(qiz, qz, np.repeat(broot[live], _ZOOM_POINTS))
+        jz = _group_argmin(qiz[rz], Dz, Q)[live]
+        for_live = jz >= 0
+        ok_rows = jz[for_live]
+        tgt = live[for_live]
+        better = Dz[ok_rows] <= val[tgt]
+        tgt, ok_rows = tgt[better], ok_rows[better]
+        val[tgt], bq0[tgt], bq4[tgt], bb[tgt] = (
+            Dz[ok_rows],
+            qz[rz[ok_rows]],
+            q4z[ok_rows],
+            Bz[ok_rows],
+        )
+        w = (bhi[live] - blo[live]) / (_ZOOM_POINTS - 1)
+        blo[live] = np.maximum(plo[live, bpiece[live]], bq0[live] - w)
+        bhi[live] = np.minimum(phi[live, bpiece[live]], bq0[live] + w)
+
+    reach = np.isfinite(val)
+    qs, axes = _configurations_many(arm, P, bq0, bq4, bb)
+    results = []
+    for i in range(Q):
+        if not reach[i] or qs[i] is None:
+            results.append(unreachable[i])
+            continue
+        slack = (bhi[i] - blo[i]) + arc_slack[0]
+        results.append(
+            ExactApproach(
+                reachable=True,
+                error_rad=float(sets[i].distance(axes[i])),
+                lower_bound_rad=max(0.0, float(val[i]) - slack),
+                q=qs[i],
+                axis=axes[i],
+                azimuth_error_rad=float(azimuth[i]),
+                pan_intervals_rad=_pieces_of(plo[i], phi[i]),
+                seeds=tuple([qs[i]] + branch_seeds[i]),
+            )
+        )
+    return results
+
+
+def _pieces_of(lo: np.ndarray, hi: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The valid pieces of one point, merged where they touch."""
+    pieces = sorted((float(a), float(b)) for a, b in zip(lo, hi, strict=True) if not np.isnan(a))
+    merged: list[tuple[float, float]] = []
+    for a, b in pieces:
+        if merged and a <= merged[-1][1] + 1e-12:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+        else:
+            merged.append((a, b))
+    return tuple(merged)
+
+
+def _configurations_many(arm: PlanarArm, P, q0, q4, beta):
+    """Configurations (elbow with the larger margin) and tool axes for rows of (point,
+    pan, roll, beta); None where no elbow branch is inside the limits."""
+    p1 = arm.J1_point(q0, P)
+    g = arm.g(q4)
+    mm, qq = _margins(arm, p1, g, beta)
+    e = np.argmax(mm, axis=1)
+    rows = np.arange(len(q0))
+    ok = mm[rows, e] >= -1e-12
+    q = np.empty((len(q0), 5))
+    q[:, 0], _ = wrap_into(q0, float(arm.lower[0]), float(arm.upper[0]))
+    q[:, 1:4] = qq[rows, e]
+    q[:, 4], _ = wrap_into(q4, float(arm.lower[4]), float(arm.upper[4]))
+    axes = tool_axis(arm, q0, q4, beta)
+    return [q[i] if ok[i] else None for i in range(len(q0))], axes
 
 
 def best_approach(
@@ -451,124 +685,12 @@ def best_approach(
         One :class:`ExactApproach` per set (or a single one for a single set).
     """
     single = isinstance(sets, ApproachSet)
-    sets = [sets] if single else list(sets)
-    arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
+    sets_l = [sets] if single else list(sets)
     p = np.asarray(p, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError(f"target point must be three finite numbers, got {p!r}")
-    K = len(sets)
-    intervals = pan_intervals(arm, p)
-    centres = np.array([st.centre for st in sets])
-    los = np.array([st.min_angle_rad for st in sets])
-    his = np.array([st.max_angle_rad for st in sets])
-    azimuth = [_azimuth_error(arm, st, intervals) if intervals else math.inf for st in sets]
-
-    arc_slack = [0.0]
-
-    def evaluate(q0, set_idx, root_idx=None):
-        """Rows for every (pan sample, valid roll root) of each set; returns the rows and
-        their best distances and betas."""
-        roots, valid = roll_roots(arm, p, q0)
-        if root_idx is not None:  # keep one root per row
-            keep = np.zeros_like(valid)
-            keep[np.arange(len(q0)), root_idx] = True
-            valid = valid & keep
-        rr, cc = np.nonzero(valid)
-        k = set_idx[rr]
-        d, b = _best_on_circles(
-            arm,
-            p,
-            q0[rr],
-            roots[rr, cc],
-            centres[k],
-            los[k],
-            his[k],
-            group=k,
-            slack_out=arc_slack,
-        )
-        return q0[rr], roots[rr, cc], cc, k, d, b
-
-    unreachable = ExactApproach(False, math.inf, math.inf, None, None, math.inf, tuple(intervals))
-    if not intervals:
-        out = [unreachable] * K
-        return out[0] if single else out
-    grid = np.concatenate([np.linspace(lo, hi, _N_PAN) for lo, hi in intervals])
-    q0s = np.tile(grid, K)
-    ks = np.repeat(np.arange(K), len(grid))
-    Q0, Q4, RT, KS, D, B = evaluate(q0s, ks)
-    seeds: list[list[np.ndarray]] = [[] for _ in range(K)]
-    iv_of = np.searchsorted(np.array([iv[0] for iv in intervals]), Q0 + 1e-12) - 1
-    for k in range(K):
-        for ivi in range(len(intervals)):
-            for root in (0, 1):
-                rows = np.nonzero((KS == k) & (RT == root) & (iv_of == ivi) & np.isfinite(D))[0]
-                if len(rows):
-                    j = rows[int(np.argmin(D[rows]))]
-                    seeds[k].extend(
-                        _configurations(arm, p, float(Q0[j]), float(Q4[j]), float(B[j]))
-                    )
-    best = []  # per set: (value, q0, q4, beta, root, interval, bracket lo, bracket hi)
-    for k in range(K):
-        rows = np.nonzero((KS == k) & np.isfinite(D))[0]
-        if len(rows) == 0:
-            best.append(None)
-            continue
-        j = rows[int(np.argmin(D[rows]))]
-        q0b = float(Q0[j])
-        iv = next(iv for iv in intervals if iv[0] - 1e-12 <= q0b <= iv[1] + 1e-12)
-        w = (iv[1] - iv[0]) / (_N_PAN - 1)
-        best.append(
-            [
-                float(D[j]),
-                q0b,
-                float(Q4[j]),
-                float(B[j]),
-                int(RT[j]),
-                iv,
-                max(iv[0], q0b - w),
-                min(iv[1], q0b + w),
-            ]
-        )
-    live = [k for k in range(K) if best[k] is not None]
-    for _ in range(_ZOOM_ROUNDS):
-        live = [k for k in live if best[k][7] - best[k][6] > _PAN_TOL]
-        if not live:
-            break
-        qz = np.concatenate([np.linspace(best[k][6], best[k][7], _ZOOM_POINTS) for k in live])
-        kz = np.repeat(np.array(live), _ZOOM_POINTS)
-        rz = np.repeat(np.array([best[k][4] for k in live]), _ZOOM_POINTS)
-        Z0, Z4, _, ZK, ZD, ZB = evaluate(qz, kz, rz)
-        for k in live:
-            rows = np.nonzero((ZK == k) & np.isfinite(ZD))[0]
-            bk = best[k]
-            w = (bk[7] - bk[6]) / (_ZOOM_POINTS - 1)
-            if len(rows):
-                j = rows[int(np.argmin(ZD[rows]))]
-                if ZD[j] <= bk[0]:
-                    bk[0:4] = [float(ZD[j]), float(Z0[j]), float(Z4[j]), float(ZB[j])]
-            bk[6], bk[7] = max(bk[5][0], bk[1] - w), min(bk[5][1], bk[1] + w)
-
-    results = []
-    for k, st in enumerate(sets):
-        if best[k] is None:
-            results.append(replace(unreachable, azimuth_error_rad=azimuth[k]))
-            continue
-        val, q0b, q4b, bb = best[k][0:4]
-        slack = (best[k][7] - best[k][6]) + arc_slack[0]
-        q, axis = _configuration(arm, p, q0b, q4b, bb)
-        results.append(
-            ExactApproach(
-                reachable=q is not None,
-                error_rad=float(st.distance(axis)) if axis is not None else math.inf,
-                lower_bound_rad=max(0.0, val - slack),
-                q=q,
-                axis=axis,
-                azimuth_error_rad=azimuth[k],
-                pan_intervals_rad=tuple(intervals),
-                seeds=tuple(([q] if q is not None else []) + seeds[k]),
-            )
-        )
-    return results[0] if single else results
+    out = best_approaches(robot, np.broadcast_to(p, (len(sets_l), 3)), sets_l)
+    return out[0] if single else out
 
 
 def _configurations(arm: PlanarArm, p, q0: float, q4: float, beta: float) -> list[np.ndarray]:
@@ -585,22 +707,3 @@ def _configurations(arm: PlanarArm, p, q0: float, q4: float, beta: float) -> lis
             q[4], _ = wrap_into(np.array(q4), float(arm.lower[4]), float(arm.upper[4]))
             out.append(q)
     return out
-
-
-def _configuration(arm: PlanarArm, p, q0: float, q4: float, beta: float):
-    """The configuration (and tool axis) for a pan, roll and beta; the elbow branch with the
-    larger limit margin."""
-    p1 = arm.J1_point(np.array([q0]), p)
-    g = arm.g(np.array([q4]))
-    mm, qq = _margins(arm, p1, g, np.array([beta]))
-    e = int(np.argmax(mm[0]))
-    if mm[0, e] < -1e-12:
-        return None, None
-    q = np.empty(5)
-    q[0], _ = wrap_into(np.array(q0), float(arm.lower[0]), float(arm.upper[0]))
-    q[1:4] = qq[0, e]
-    q[4], _ = wrap_into(np.array(q4), float(arm.lower[4]), float(arm.upper[4]))
-    h = arm.h(np.array([q4]))[0]
-    a1 = _rz(np.array(beta)) @ h
-    axis = arm.R_base_J1(np.array([q0]))[0] @ a1
-    return q, axis
