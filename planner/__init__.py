@@ -8,6 +8,7 @@ from .errors import (
     InputError,
     JointLimitError,
     PlannerError,
+    ProblemFileError,
     RobotFileError,
     SolverError,
     TopologyError,
@@ -16,6 +17,14 @@ from .errors import (
 )
 from .geometry import ArmGeometry, analyse_geometry
 from .kinematics import fk, fk_casadi, fk_position_axis, joint_frames
+from .problem import (
+    Problem,
+    ResolvedTarget,
+    load_problem,
+    parse_problem,
+    resolve_targets,
+    robot_for,
+)
 from .robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot
 
 __version__ = "0.1.0"
@@ -28,6 +37,9 @@ __all__ = [
     "JointLimitError",
     "KinematicChain",
     "PlannerError",
+    "Problem",
+    "ProblemFileError",
+    "ResolvedTarget",
     "Robot",
     "RobotFileError",
     "SolverError",
@@ -41,6 +53,10 @@ __all__ = [
     "fk_casadi",
     "fk_position_axis",
     "joint_frames",
+    "load_problem",
     "load_robot",
+    "parse_problem",
+    "resolve_targets",
+    "robot_for",
     "__version__",
 ]
