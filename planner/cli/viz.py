@@ -1,0 +1,85 @@
+"""planner viz: the interactive 3D page on localhost."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import InputError
+from ._common import HelpFormatter, add_robot_arguments, robot_from_args
+
+VIZ_HELP = "an interactive 3D page: drag a target, watch the arm and the verdict"
+VIZ_EPILOG = """\
+examples:
+  planner viz                         # the SO-101 on http://127.0.0.1:8080
+  planner viz --robot koch --port 8090
+  planner viz problems/usb_side_wall.toml
+
+The page shows the arm (its collision geometry, one colour per link), the table, the arm
+plane as a translucent sheet and a target gizmo: its origin is the tool point, its z axis
+(the arrow) the approach. Drag it: the exact IK runs on every move and the arm follows;
+the panel shows the verdict, the approach and position errors and the certified lower
+bound (the same numbers as 'planner ik' for the same input), and the arrow turns green
+(works), amber (marginal) or red (impossible). 'exact position' switches between
+'planner ik --exact-position' and the weighted trade-off; 'show map' overlays the
+exact-position error of the current approach over the arm plane. With a problem FILE the
+page shows its scene and targets (pick one in the panel), and 'fix' moves the workpiece or
+the LeKiwi base when the placement code is installed.
+
+Needs the viz extra: pip install 'fiveaxis-planner[viz]'. Stop with Ctrl-C.
+
+exit status: 0 stopped, 2 bad input (a port in use names a free one; a problem file with
+errors gives the same line as 'planner check').
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "viz", help=VIZ_HELP, description=VIZ_HELP, epilog=VIZ_EPILOG, formatter_class=HelpFormatter
+    )
+    p.add_argument(
+        "problem", nargs="?", default=None, metavar="FILE", help="a problem file (.toml) to show"
+    )
+    add_robot_arguments(p)
+    p.add_argument(
+        "--port", type=int, default=8080, metavar="N", help="port to listen on (default 8080)"
+    )
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="address to listen on (default 127.0.0.1: this machine only)",
+    )
+    p.set_defaults(run=run_viz)
+
+
+def open_app(args: argparse.Namespace):
+    """The running page for parsed arguments (bad input raises before anything listens)."""
+    from ..viz.server import VizApp, check_port, require_viser
+
+    require_viser()
+    problem = None
+    if args.problem is not None:
+        if args.robot is not None or args.urdf is not None:
+            raise InputError("give either a problem FILE or --robot/--urdf, not both")
+        from ..problem import load_problem, resolve_targets, robot_for
+
+        problem = load_problem(args.problem)
+        robot = robot_for(problem)
+        if getattr(args, "limits", None) is not None:
+            from ..lerobot.limits import load_limits
+
+            robot = load_limits(args.limits).apply(robot)
+        resolve_targets(problem, robot)
+    else:
+        robot = robot_from_args(args)
+    check_port(args.host, args.port)
+    return VizApp(robot, problem, host=args.host, port=args.port)
+
+
+def run_viz(args: argparse.Namespace) -> int:
+    app = open_app(args)
+    sys.stdout.write(f"planner viz: {app.robot.name} on {app.url} (Ctrl-C stops)\n")
+    sys.stdout.flush()
+    app.serve_forever()
+    return 0

@@ -1,0 +1,783 @@
+"""The interactive page: a viser server that answers a draggable target live.
+
+:class:`VizApp` draws the arm from its collision geometry (coloured per link), the table or
+a problem's scene, the arm plane as a translucent sheet and a target gizmo whose z axis is
+the approach arrow. Every change of the target (a drag on the page, the GUI fields, or
+:meth:`VizApp.set_target` from Python) goes to one worker thread that keeps only the newest
+request: it runs :func:`planner.viz.state.solve_view` and moves the arm, then, if no newer
+request is waiting, :func:`planner.viz.state.judge_view` and colours the arrow by the
+verdict. The numbers shown are the same as ``planner ik`` prints for the same input.
+
+viser is an optional dependency (the ``viz`` extra), imported when a server starts.
+"""
+
+from __future__ import annotations
+
+import errno
+import math
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..approach import ApproachSet
+from ..errors import InputError, PlannerError
+from ..ik import DEFAULT_WEIGHTS
+from ..lerobot.errors import MissingDependency
+from ..robot import Robot
+from .meshes import robot_geom_meshes, sheet_mesh, sphere_mesh
+from .reach import ReachSection, reach_section
+from .scene import ProblemScene, SceneItem, default_table, problem_scene
+from .state import (
+    DEFAULT_TOLERANCE_DEG,
+    DEFAULT_TOLERANCE_MM,
+    VERDICT_COLOURS,
+    ViewRequest,
+    ViewState,
+    judge_view,
+    matrix_to_wxyz,
+    plane_pose,
+    solve_view,
+    wxyz_for_axis,
+    wxyz_to_matrix,
+)
+
+__all__ = ["VizApp", "PortInUse", "require_viser", "check_port", "free_port", "DEFAULT_PORT"]
+
+DEFAULT_PORT = 8080
+_ARROW_LENGTH = 0.10  # [m] drawn behind the target: the gripper travels along it
+_SHEET = (-0.12, 0.55, -0.02, 0.50)  # arm-plane sheet extent [m]: x0, x1, z0, z1
+_START_TARGET = (0.3388, 0.0, 0.15)
+_START_APPROACH = (1.0, 0.0, 0.0)
+
+
+class PortInUse(InputError):
+    """The port asked for is taken; the message names a free one."""
+
+    def __init__(self, host: str, port: int, free: int) -> None:
+        self.host, self.port, self.free = host, port, free
+        super().__init__(
+            f"port {port} on {host} is already in use; port {free} is free: --port {free}"
+        )
+
+
+def require_viser():
+    """The viser module, or a one-line error saying how to install it."""
+    try:
+        import viser
+    except ImportError:
+        raise MissingDependency(
+            "planner viz needs viser, which is not installed: pip install 'fiveaxis-planner[viz]'"
+        ) from None
+    return viser
+
+
+def _can_bind(host: str, port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        # the same option the server's listening socket uses, so a port left in TIME_WAIT
+        # by an earlier run counts as free, as it is for the server
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            if exc.errno in (errno.EADDRINUSE, errno.EACCES):
+                return False
+            raise InputError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+    return True
+
+
+def free_port(host: str = "127.0.0.1", near: int | None = None) -> int:
+    """A port that is free on ``host`` now: the first free one after ``near`` (up to 100
+    further), else one the system picks."""
+    if near is not None:
+        for p in range(near + 1, min(near + 101, 65536)):
+            if _can_bind(host, p):
+                return p
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def check_port(host: str, port: int) -> None:
+    """Raise :class:`PortInUse` (naming a free port) if ``port`` is taken on ``host``."""
+    if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
+        raise InputError(f"--port must be an integer from 0 to 65535, got {port!r}")
+    if port != 0 and not _can_bind(host, port):
+        raise PortInUse(host, port, free_port(host, port))
+
+
+def _pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return matrix_to_wxyz(T[:3, :3]), np.array(T[:3, 3], dtype=float)
+
+
+@dataclass(frozen=True)
+class _Fix:
+    """What a fix changes: new workpiece poses (x [m], y [m], yaw [rad]) in the world,
+    or a new mobile-base pose, and a line to show."""
+
+    workpiece_poses: dict
+    base_pose: tuple[float, float, float] | None
+    summary: str
+
+
+class VizApp:
+    """A running page for one robot (and optionally one problem).
+
+    Args:
+        robot: the arm.
+        problem: a validated problem (:func:`planner.problem.load_problem`) whose scene and
+            targets to show; its robot must be ``robot`` (:func:`planner.problem.robot_for`).
+        host, port: where to listen (port 0: any free port).
+        fix: a function ``(problem, robot, target_name) -> fix result`` for the fix button,
+            or None to look for the placement code (:mod:`planner.placement`).
+        verbose: let viser print its banner and connection messages.
+
+    Raises:
+        MissingDependency: viser is not installed.
+        PortInUse: the port is taken (the message names a free one).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        problem=None,
+        *,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+        fix: Callable | None = None,
+        verbose: bool = False,
+    ) -> None:
+        viser = require_viser()
+        check_port(host, port)
+        self.robot = robot
+        self.problem = problem
+        self._scene_data: ProblemScene | None = (
+            problem_scene(problem, robot) if problem is not None else None
+        )
+        self._resolved = self._resolve() if problem is not None else []
+        self._fix_fn = fix
+        self.server = viser.ViserServer(host=host, port=port, label="planner viz", verbose=verbose)
+        if port != 0 and self.server.get_port() != port:  # taken between the check and now
+            self.server.stop()
+            raise PortInUse(host, port, free_port(host, port))
+        self.host = host
+        self.port = int(self.server.get_port())
+
+        self._cv = threading.Condition()
+        self._pending: tuple[int, ViewRequest] | None = None
+        self._busy = False
+        self._stopping = False
+        self._seq = 0
+        self._shown_seq = 0
+        self._state: ViewState | None = None
+        self._error: str | None = None
+        self._quiet = threading.local()
+        self._map_gen = 0
+        self._map_lock = threading.Lock()
+        self._map: ReachSection | None = None
+        self._workpiece_poses: dict = {}
+        self._selected: int | None = None
+        self.update_times_s: list[float] = []
+
+        with self.server.atomic():
+            self._build_scene()
+            self._build_gui()
+        self._worker = threading.Thread(target=self._work, name="planner-viz", daemon=True)
+        self._worker.start()
+        if self._resolved:
+            self._select_target(0)
+        else:
+            self._submit()
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}"
+
+    @property
+    def state(self) -> ViewState | None:
+        """The state shown now (the newest one fully drawn)."""
+        return self._state
+
+    @property
+    def error(self) -> str | None:
+        """The message shown for the last request that failed, or None."""
+        return self._error
+
+    def set_target(self, target, approach=None) -> None:
+        """Set the target (tool point [m] and approach axis, base frame) through the page's
+        GUI fields, exactly as typing them on the page does."""
+        if approach is not None:
+            self.gui_approach.value = tuple(float(v) for v in approach)
+        self.gui_target.value = tuple(float(v) for v in target)
+
+    def wait_idle(self, timeout: float = 30.0) -> ViewState | None:
+        """Wait until every request has been answered and drawn; the state shown."""
+        deadline = time.monotonic() + timeout
+        with self._cv:
+            while self._pending is not None or self._busy:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(f"planner viz: no answer within {timeout:g} s")
+                self._cv.wait(left)
+        return self._state
+
+    def wait_map(self, timeout: float = 60.0) -> ReachSection | None:
+        """Wait for the reachability map of the state shown (when the map is on)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._map_lock:
+                if self._map is not None and self._map_gen_done == self._map_gen:
+                    return self._map
+            time.sleep(0.01)
+        raise TimeoutError(f"planner viz: no map within {timeout:g} s")
+
+    def displayed(self) -> dict:
+        """The figures as the page's fields hold them (what a viewer reads)."""
+        return {
+            "verdict": self._verdict_name,
+            "status": self.gui_status.value,
+            "approach_error_deg": self.gui_approach_error.value,
+            "position_error_mm": self.gui_position_error.value,
+            "lower_bound_deg": self.gui_lower_bound.value if self.gui_lower_bound.visible else None,
+            "q_deg": {n: h.value for n, h in self.gui_joints.items()},
+            "arrow_colour": tuple(int(c) for c in self.arrow.colors.reshape(-1, 3)[0]),
+        }
+
+    def serve_forever(self) -> None:
+        try:
+            while True:
+                time.sleep(3600)
+        finally:
+            self.stop()
+
+    def stop(self) -> None:
+        with self._cv:
+            self._stopping = True
+            self._cv.notify_all()
+        with self._map_lock:
+            self._map_gen += 1
+        self._worker.join(timeout=10)
+        self.server.stop()
+
+    def __enter__(self) -> VizApp:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    # ------------------------------------------------------------------ scene
+
+    def _build_scene(self) -> None:
+        sc = self.server.scene
+        s = self.server
+        s.initial_camera.position = (0.75, -0.65, 0.55)
+        s.initial_camera.look_at = (0.15, 0.0, 0.1)
+        s.initial_camera.up = (0.0, 0.0, 1.0)
+        floor = 0.0 if self.robot.base_pose is not None else -0.0205
+        sc.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, floor))
+        # the robot, body by body
+        self.body_nodes = {}
+        for k, g in enumerate(robot_geom_meshes(self.robot)):
+            if g.body_id not in self.body_nodes:
+                self.body_nodes[g.body_id] = sc.add_frame(f"/robot/b{g.body_id}", show_axes=False)
+            sc.add_mesh_simple(f"/robot/b{g.body_id}/g{k}", g.vertices, g.faces, color=g.colour)
+        # the work cell
+        self.frame_nodes = {}
+        items: list[SceneItem] = []
+        if self._scene_data is not None:
+            items = list(self._scene_data.items)
+            frames = self._scene_data.T_world_frames
+        else:
+            table = default_table(self.robot)
+            items = [table] if table is not None else []
+            frames = {"world": np.eye(4), "base": np.array(self.robot.T_world_base)}
+        for name, T in frames.items():
+            wxyz, pos = _pose_of(T)
+            self.frame_nodes[name] = sc.add_frame(
+                f"/scene/{name}",
+                show_axes=name not in ("world", "base"),
+                axes_length=0.04,
+                axes_radius=0.002,
+                wxyz=wxyz,
+                position=pos,
+            )
+        for it in items:
+            sc.add_mesh_simple(
+                f"/scene/{it.frame}/{it.name}",
+                it.vertices,
+                it.faces,
+                color=it.colour,
+                opacity=None if it.opacity >= 1 else it.opacity,
+            )
+        if self._scene_data is not None:
+            sv, sf = sphere_mesh(0.006, 12)
+            for m in self._scene_data.targets:
+                base = f"/scene/{m.frame}/targets/{m.name}"
+                sc.add_mesh_simple(base, sv, sf, color=(60, 60, 60), position=m.point)
+                pts = np.array([[m.point - _ARROW_LENGTH * 0.6 * m.axis, m.point]])
+                sc.add_arrows(
+                    f"{base}_arrow",
+                    pts,
+                    (60, 60, 60),
+                    shaft_radius=0.002,
+                    head_radius=0.005,
+                    head_length=0.012,
+                )
+                sc.add_label(f"{base}_label", m.name, position=m.point + np.array([0, 0, 0.015]))
+        # the arm plane
+        self.plane_node = sc.add_frame("/arm_plane", show_axes=False)
+        v, f = sheet_mesh(*_SHEET)
+        sc.add_mesh_simple(
+            "/arm_plane/sheet",
+            v,
+            f,
+            color=(120, 170, 255),
+            opacity=0.18,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        # the target: gizmo, point and approach arrow (the gripper travels along +z)
+        p0, a0 = np.array(_START_TARGET), np.array(_START_APPROACH)
+        T = self.robot.T_world_base
+        self.gizmo = sc.add_transform_controls(
+            "/target",
+            scale=0.12,
+            line_width=2.0,
+            depth_test=False,
+            position=T[:3, :3] @ p0 + T[:3, 3],
+            wxyz=wxyz_for_axis(T[:3, :3] @ a0),
+        )
+        sv, sf = sphere_mesh(0.008, 16)
+        self.target_ball = sc.add_mesh_simple("/target/point", sv, sf, color=(40, 40, 40))
+        self.arrow = sc.add_arrows(
+            "/target/arrow",
+            np.array([[[0.0, 0.0, -_ARROW_LENGTH], [0.0, 0.0, -0.009]]]),
+            VERDICT_COLOURS["pending"],
+            shaft_radius=0.004,
+            head_radius=0.009,
+            head_length=0.02,
+        )
+        self.gizmo.on_update(self._on_gizmo)
+        self.map_cloud = None
+
+    # ------------------------------------------------------------------ GUI
+
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        gui.add_markdown(
+            f"**{self.robot.name}** — drag the gizmo: its origin is the tool point, its "
+            "z axis (the arrow) the approach the gripper travels along. Base frame, metres."
+        )
+        with gui.add_folder("Target"):
+            if self._resolved:
+                names = ["(dragged)"] + [t.name for t in self._resolved]
+                self.gui_problem_target = gui.add_dropdown(
+                    "problem target", names, initial_value=names[1]
+                )
+                self.gui_problem_target.on_update(self._on_problem_target)
+            self.gui_target = gui.add_vector3("point (m)", _START_TARGET, step=0.001)
+            self.gui_approach = gui.add_vector3("approach", _START_APPROACH, step=0.001)
+            self.gui_exact = gui.add_checkbox(
+                "exact position",
+                False,
+                hint="keep the tool point exactly on the target "
+                "(planner ik --exact-position); off: the weighted trade-off",
+            )
+            self.gui_weights = gui.add_vector2(
+                "weights WP WA",
+                DEFAULT_WEIGHTS,
+                step=0.1,
+                hint="weighted mode: WP |p - p*|^2 + WA |a - a*|^2, p in metres",
+            )
+            self.gui_tolerance = gui.add_vector2(
+                "tolerance deg mm",
+                (DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM),
+                step=0.1,
+                hint="the verdict's tolerances: works within them, marginal up to 10 deg",
+            )
+        with gui.add_folder("Answer"):
+            self.gui_verdict = gui.add_html(self._verdict_html("pending", ""))
+            self.gui_status = gui.add_text("status", "", disabled=True)
+            self.gui_approach_error = gui.add_number(
+                "approach error (deg)", 0.0, step=0.001, disabled=True
+            )
+            self.gui_position_error = gui.add_number(
+                "position error (mm)", 0.0, step=0.001, disabled=True
+            )
+            self.gui_lower_bound = gui.add_number(
+                "lower bound (deg)",
+                0.0,
+                step=0.001,
+                disabled=True,
+                hint="certified: no configuration with the tool point exactly on the target "
+                "does better",
+            )
+            self.gui_joints = {
+                n: gui.add_number(f"{n} (deg)", 0.0, step=0.01, disabled=True)
+                for n in self.robot.joint_names
+            }
+            self.gui_update = gui.add_text("update", "0", disabled=True)
+        with gui.add_folder("Reachability map"):
+            self.gui_map = gui.add_checkbox(
+                "show map",
+                False,
+                hint="exact-position error of this approach over the arm "
+                "plane: green within tolerance, amber up to 10 deg, red beyond",
+            )
+            self.gui_map_info = gui.add_markdown("")
+        fixable = self._can_fix()
+        self.gui_fix = gui.add_button(
+            "fix (placement / base)",
+            disabled=not fixable,
+            hint="move the workpiece or the LeKiwi base so that the target works"
+            if fixable
+            else self._fix_unavailable_reason(),
+        )
+        self.gui_fix.on_click(lambda _: self._run_fix())
+        self._verdict_name = "pending"
+        for h in (
+            self.gui_target,
+            self.gui_approach,
+            self.gui_exact,
+            self.gui_weights,
+            self.gui_tolerance,
+        ):
+            h.on_update(self._on_gui)
+        self.gui_map.on_update(lambda _: self._request_map())
+
+    @staticmethod
+    def _verdict_html(verdict: str, reason: str) -> str:
+        r, g, b = VERDICT_COLOURS[verdict]
+        text = verdict if verdict != "pending" else "judging…"
+        return (
+            f'<div style="padding:4px 8px;border-radius:4px;background:rgb({r},{g},{b});'
+            f'color:white;font-weight:600">verdict: {text}</div>'
+            f'<div style="font-size:0.85em;padding:2px 8px">{reason}</div>'
+        )
+
+    # ------------------------------------------------------------------ inputs
+
+    def _request(self) -> ViewRequest:
+        target = np.array(self.gui_target.value, dtype=float)
+        axis = np.array(self.gui_approach.value, dtype=float)
+        approach: ApproachSet | np.ndarray = axis
+        tol_deg, tol_mm = self.gui_tolerance.value
+        label = ""
+        if self._selected is not None:
+            rt = self._resolved[self._selected]
+            nominal = self._nominal_base(self._selected)
+            n = float(np.linalg.norm(axis))
+            same_axis = n > 0 and float(np.linalg.norm(axis / n - nominal)) < 1e-9
+            same_point = float(np.linalg.norm(target - rt.point)) < 1e-12
+            if same_axis:
+                approach = _solver_set(rt.approach)
+            if same_axis and same_point:
+                label = rt.name
+        return ViewRequest(
+            target=target,
+            approach=approach,
+            exact_position=bool(self.gui_exact.value),
+            weights=tuple(self.gui_weights.value),
+            tolerance_deg=tol_deg,
+            tolerance_mm=tol_mm,
+            label=label,
+        )
+
+    def _submit(self) -> None:
+        try:
+            req = self._request()
+        except PlannerError as exc:
+            self._show_error(str(exc))
+            return
+        with self._cv:
+            self._seq += 1
+            self._pending = (self._seq, req)
+            self._cv.notify_all()
+
+    def _on_gui(self, _event) -> None:
+        if getattr(self._quiet, "on", False):
+            return
+        axis = np.array(self.gui_approach.value, dtype=float)
+        target = np.array(self.gui_target.value, dtype=float)
+        if np.all(np.isfinite(target)) and np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0:
+            T = self.robot.T_world_base
+            self.gizmo.position = T[:3, :3] @ target + T[:3, 3]
+            self.gizmo.wxyz = wxyz_for_axis(T[:3, :3] @ axis, self.gizmo.wxyz)
+        self._submit()
+
+    def _on_gizmo(self, event) -> None:
+        g = event.target
+        T_bw = np.linalg.inv(self.robot.T_world_base)
+        p = T_bw[:3, :3] @ np.asarray(g.position, dtype=float) + T_bw[:3, 3]
+        a = T_bw[:3, :3] @ wxyz_to_matrix(g.wxyz)[:, 2]
+        self._quiet.on = True
+        try:
+            self.gui_target.value = tuple(float(v) for v in p)
+            self.gui_approach.value = tuple(float(v) for v in a)
+        finally:
+            self._quiet.on = False
+        self._submit()
+
+    def _nominal_base(self, i: int) -> np.ndarray:
+        rt = self._resolved[i]
+        m = self._scene_data.targets[i]
+        R = rt.T_base_frame[:3, :3]
+        a = R @ m.axis
+        return a / np.linalg.norm(a)
+
+    def _select_target(self, i: int) -> None:
+        self._selected = i
+        rt = self._resolved[i]
+        self._quiet.on = True
+        try:
+            self.gui_tolerance.value = (rt.tolerance_deg, rt.tolerance_mm)
+            self.gui_approach.value = tuple(float(v) for v in self._nominal_base(i))
+            self.gui_target.value = tuple(float(v) for v in rt.point)
+            if self.gui_problem_target.value != rt.name:
+                self.gui_problem_target.value = rt.name
+        finally:
+            self._quiet.on = False
+        self._on_gui(None)
+
+    def _on_problem_target(self, _event) -> None:
+        if getattr(self._quiet, "on", False):
+            return
+        name = self.gui_problem_target.value
+        names = [t.name for t in self._resolved]
+        if name in names:
+            self._select_target(names.index(name))
+        else:
+            self._selected = None
+            self._submit()
+
+    # ------------------------------------------------------------------ worker
+
+    def _work(self) -> None:
+        while True:
+            with self._cv:
+                while self._pending is None and not self._stopping:
+                    self._cv.wait()
+                if self._stopping:
+                    return
+                seq, req = self._pending
+                self._pending = None
+                self._busy = True
+            try:
+                t0 = time.perf_counter()
+                state = solve_view(self.robot, req)
+                self._show(state, seq)
+                self.update_times_s.append(time.perf_counter() - t0)
+                with self._cv:
+                    newer = self._pending is not None
+                if not newer:
+                    state = judge_view(self.robot, state)
+                    with self._cv:
+                        newer = self._pending is not None
+                    if not newer:
+                        self._show_verdict(state)
+                        self._request_map()
+                self._error = None
+            except PlannerError as exc:
+                self._show_error(str(exc))
+            except Exception as exc:  # keep the page alive; say what failed
+                self._show_error(f"{type(exc).__name__}: {exc}")
+            finally:
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
+
+    def _show(self, state: ViewState, seq: int) -> None:
+        with self.server.atomic():
+            for b, node in self.body_nodes.items():
+                wxyz, pos = _pose_of(state.T_world_bodies[b])
+                node.wxyz = wxyz
+                node.position = pos
+            wxyz, pos = _pose_of(state.T_world_plane)
+            self.plane_node.wxyz = wxyz
+            self.plane_node.position = pos
+            f = state.figures
+            self.gui_status.value = f["status"] + (
+                f" ({state.request.label})" if state.request.label else ""
+            )
+            self.gui_approach_error.value = f["approach_error_deg"]
+            self.gui_position_error.value = f["position_error_mm"]
+            if f["lower_bound_deg"] is None:
+                self.gui_lower_bound.visible = False
+            else:
+                self.gui_lower_bound.visible = True
+                self.gui_lower_bound.value = f["lower_bound_deg"]
+            for n, v in f["q_deg"].items():
+                self.gui_joints[n].value = v
+            self.gui_update.value = str(seq)
+            self._state = state
+            self._shown_seq = seq
+        self.server.flush()
+
+    def _show_verdict(self, state: ViewState) -> None:
+        v = state.verdict
+        with self.server.atomic():
+            self.arrow.colors = np.array([state.arrow_colour], dtype=np.uint8)
+            self.target_ball.color = state.arrow_colour
+            reason = (
+                f"best {math.degrees(v.approach_error_rad):.2f} deg at "
+                f"{1000 * v.position_error_m:.2f} mm; {v.reason_text}"
+            )
+            self.gui_verdict.content = self._verdict_html(v.verdict, reason)
+            self._verdict_name = v.verdict
+            self._state = state
+        self.server.flush()
+
+    def _show_error(self, message: str) -> None:
+        self._error = message
+        self.gui_verdict.content = (
+            '<div style="padding:4px 8px;color:rgb(214,39,40);font-weight:600">'
+            f"error: {message}</div>"
+        )
+
+    # ------------------------------------------------------------------ map
+
+    _map_gen_done = 0
+
+    def _request_map(self) -> None:
+        with self._map_lock:
+            self._map_gen += 1
+            gen = self._map_gen
+        state = self._state
+        if not self.gui_map.value or state is None:
+            if self.map_cloud is not None:
+                self.map_cloud.visible = False
+            self.gui_map_info.content = ""
+            with self._map_lock:
+                self._map, self._map_gen_done = None, gen
+            return
+        self.gui_map_info.content = "computing…"
+        T_base_plane = plane_pose(self.robot, state.q)
+        threading.Thread(
+            target=self._compute_map,
+            args=(gen, state.request.approach, T_base_plane, state.request.tolerance_deg),
+            daemon=True,
+        ).start()
+
+    def _compute_map(self, gen: int, approach, T_base_plane, tol_deg: float) -> None:
+        def cancelled() -> bool:
+            return self._map_gen != gen
+
+        try:
+            sec = reach_section(self.robot, approach, T_base_plane, cancelled=cancelled)
+        except PlannerError as exc:
+            self.gui_map_info.content = f"map failed: {exc}"
+            return
+        if sec is None or cancelled():
+            return
+        ok = sec.reachable
+        T = self.robot.T_world_base
+        pts = sec.points[ok] @ T[:3, :3].T + T[:3, 3]
+        cols = sec.colours(tol_deg)[ok]
+        with self.server.atomic():
+            if len(pts):
+                self.map_cloud = self.server.scene.add_point_cloud(
+                    "/map",
+                    pts.astype(np.float32),
+                    cols,
+                    point_size=0.014,
+                    point_shape="circle",
+                    precision="float32",
+                )
+            n_ok = int(np.sum(np.degrees(sec.error_rad[ok]) <= tol_deg))
+            self.gui_map_info.content = (
+                f"{int(ok.sum())} of {len(ok)} cells reachable, {n_ok} within {tol_deg:g} deg"
+            )
+        self.server.flush()
+        with self._map_lock:
+            if gen == self._map_gen:
+                self._map, self._map_gen_done = sec, gen
+
+    # ------------------------------------------------------------------ problems and the fix
+
+    def _resolve(self, workpiece_poses=None):
+        from ..problem import resolve_targets
+
+        return resolve_targets(self.problem, self.robot, workpiece_poses=workpiece_poses)
+
+    def _can_fix(self) -> bool:
+        return self.problem is not None and self._find_fix() is not None
+
+    def _find_fix(self) -> Callable | None:
+        if self._fix_fn is not None:
+            return self._fix_fn
+        return None
+
+    def _fix_unavailable_reason(self) -> str:
+        if self.problem is None:
+            return "load a problem file (planner viz FILE.toml) to move its workpiece or base"
+        return "the placement code (planner.placement) is not in this version"
+
+    def _run_fix(self) -> None:
+        fn = self._find_fix()
+        if fn is None or self.problem is None:
+            self._show_error(self._fix_unavailable_reason())
+            return
+        name = self._resolved[self._selected].name if self._selected is not None else None
+        try:
+            fix = fn(self.problem, self.robot, name)
+        except PlannerError as exc:
+            self._show_error(str(exc))
+            return
+        self.animate_fix(fix)
+
+    def animate_fix(self, fix: _Fix, seconds: float = 1.2, steps: int = 36) -> None:
+        """Move workpieces (and the base) to a fix's poses over ``seconds``, then answer the
+        selected target again where it now is."""
+        start = {n: (w.x, w.y, math.radians(w.yaw_deg)) for n, w in self.problem.workpieces.items()}
+        start.update(self._workpiece_poses)
+        goal = dict(start)
+        goal.update(fix.workpiece_poses)
+        base0 = self.robot.base_pose
+        for k in range(1, steps + 1):
+            s = 0.5 - 0.5 * math.cos(math.pi * k / steps)  # ease in and out
+            poses = {
+                n: tuple(a + s * (b - a) for a, b in zip(start[n], goal[n], strict=True))
+                for n in goal
+            }
+            robot = self.robot
+            if fix.base_pose is not None and base0 is not None:
+                bp = tuple(a + s * (b - a) for a, b in zip(base0, fix.base_pose, strict=True))
+                robot = self.robot.with_base_pose(*bp)
+            with self.server.atomic():
+                for n, (x, y, yaw) in poses.items():
+                    wxyz, pos = _pose_of(self.problem.T_world_workpiece(n, (x, y, yaw)))
+                    self.frame_nodes[n].wxyz = wxyz
+                    self.frame_nodes[n].position = pos
+                if robot is not self.robot and self._state is not None:
+                    from .state import body_poses
+
+                    Tb = body_poses(robot, self._state.q)
+                    for b, node in self.body_nodes.items():
+                        node.wxyz, node.position = _pose_of(Tb[b])
+                    self.frame_nodes["base"].wxyz, self.frame_nodes["base"].position = _pose_of(
+                        robot.T_world_base
+                    )
+            self.server.flush()
+            time.sleep(seconds / steps)
+        if fix.base_pose is not None and base0 is not None:
+            self.robot = self.robot.with_base_pose(*fix.base_pose)
+        self._workpiece_poses = goal
+        self._resolved = self._resolve(goal)
+        if self._selected is not None:
+            self._select_target(self._selected)
+        self.server.add_notification("fix", fix.summary, auto_close_seconds=8.0)
+
+
+def _solver_set(s) -> ApproachSet:
+    """A problem's approach set as the solvers' :class:`planner.approach.ApproachSet`."""
+    if isinstance(s, ApproachSet):
+        return s
+    return ApproachSet(
+        s.kind, s.axis, s.centre, float(s.min_angle_rad), float(s.max_angle_rad), s.jaw
+    )
