@@ -318,6 +318,56 @@ def demo_episodes(
     return episodes, truths
 
 
+def target_episodes(
+    robot: Robot,
+    target: np.ndarray,
+    required_axis: np.ndarray,
+    demos: Sequence[tuple[np.ndarray, np.ndarray | None, str]],
+    *,
+    n_approach: Sequence[int] | None = None,
+    noise_deg: float = 0.0,
+    seed: int = 0,
+) -> tuple[list[EpisodeData], list[EpisodeTruth]]:
+    """Episodes that all try one task (``target`` point, ``required_axis``).
+
+    Each demo is ``(axis, offset_m, label)``: the approach axis the human used (None: the
+    radial horizontal one at the grasp point), an offset of the grasp point from the target
+    (None: on it) and the label the data is built to have. ``n_approach`` gives each episode's approach length (its grasp frame + 1);
+    ``noise_deg`` adds Gaussian joint noise (the truth is measured on the noisy data).
+    """
+    rng = np.random.default_rng(seed)
+    episodes, truths = [], []
+    for k, (axis, offset, label) in enumerate(demos):
+        point = np.asarray(target, float) + (0.0 if offset is None else np.asarray(offset, float))
+        axis = radial_axis(robot, point) if axis is None else np.asarray(axis, float)
+        axis = axis / np.linalg.norm(axis)
+        q_grasp = solve_pose_global(robot, point, axis)
+        n = 40 if n_approach is None else int(n_approach[k])
+        ep, gf = grasp_episode(robot, q_grasp, n_approach=n)
+        q = ep.q
+        if noise_deg:
+            q = np.clip(
+                q + np.radians(noise_deg) * rng.standard_normal(q.shape), robot.lower, robot.upper
+            )
+            ep = EpisodeData(q, ep.gripper + 0.3 * rng.standard_normal(q.shape[0]))
+        p_fk, a_fk = robot.fk_position_axis(q[gf])
+        episodes.append(ep)
+        truths.append(
+            EpisodeTruth(
+                index=k,
+                grasp_frame=gf,
+                q_grasp=q[gf],
+                point_m=p_fk,
+                axis=a_fk,
+                target_m=np.asarray(target, float),
+                required_axis=np.asarray(required_axis, float),
+                approach_error_deg=angle_deg(a_fk, required_axis),
+                label=label,
+            )
+        )
+    return episodes, truths
+
+
 def smooth_random_episodes(
     robot: Robot, n_episodes: int, n_frames: int, seed: int = 0
 ) -> list[EpisodeData]:
