@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["check_output_path", "save_figure", "plot_sweep"]
+__all__ = ["check_output_path", "plot_map", "plot_sweep", "save_figure", "save_npz"]
 
 
 def check_output_path(path: str | os.PathLike, suffix: str | None = None) -> Path:
@@ -66,5 +66,64 @@ def plot_sweep(path, robot_name: str, target, rows: list[dict]) -> None:
     ax.set_title(f"{robot_name}: horizontal approach at ({', '.join(f'{t:g}' for t in target)}) m")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def save_npz(path, **arrays) -> None:
+    """np.savez to a temporary file in the same folder, renamed into place."""
+    import numpy as np
+
+    p = check_output_path(path, ".npz")
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".npz", dir=p.parent or ".")
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.replace(tmp, p)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def plot_map(path, robot_name: str, m) -> None:
+    """Heat map of the approach error with contours at 2 and 10 deg and the reach
+    boundary."""
+    import numpy as np
+
+    plt = _pyplot()
+    e = np.array(m.error_deg, dtype=float)
+    fig, ax = plt.subplots(figsize=(7.0, 5.6))
+    extent = [m.radius_m[0], m.radius_m[-1], m.height_m[0], m.height_m[-1]]
+    shown = np.clip(e, 0, 45)
+    im = ax.imshow(
+        shown,
+        origin="lower",
+        extent=extent,
+        aspect="equal",
+        cmap="viridis_r",
+        vmin=0,
+        vmax=45,
+        interpolation="nearest",
+    )
+    cb = fig.colorbar(im, ax=ax, shrink=0.85)
+    cb.set_label("approach error [deg] (clipped at 45)")
+    R, Z = np.meshgrid(m.radius_m, m.height_m)
+    fin = np.isfinite(e)
+    reach = fin if m.reachable is None else np.asarray(m.reachable, bool)
+    if reach.any() and (~reach).any():
+        ax.contour(R, Z, reach.astype(float), levels=[0.5], colors="k", linewidths=1.2)
+    if fin.sum() > 4:
+        filled = np.where(fin, e, 1e3)
+        cs = ax.contour(
+            R, Z, filled, levels=[2.0, 10.0], colors=["white", "tab:red"], linewidths=1.4
+        )
+        ax.clabel(cs, fmt={2.0: "2 deg", 10.0: "10 deg"}, fontsize=8)
+    ax.plot([], [], "k-", label="reach boundary (exact position)")
+    ax.plot([], [], "-", color="white", label="2 deg")
+    ax.plot([], [], "-", color="tab:red", label="10 deg")
+    ax.legend(loc="upper right", fontsize=8, facecolor="0.85")
+    ax.set_xlabel("radius from the pan axis [m]")
+    ax.set_ylabel("height, base frame [m]")
+    ax.set_title(f"{robot_name}: approach {m.approach}, {m.mode} mode")
     save_figure(fig, path)
     plt.close(fig)
