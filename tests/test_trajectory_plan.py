@@ -158,6 +158,26 @@ def test_obstacle_at_the_goal_is_named(so101):
     assert info.value.distance_m < 0  # the forearm passes through it
 
 
+def test_another_configuration_with_the_same_pose(so101):
+    # A post beside the jaws at the exact-IK roll: the top-down grasp is roll free, so the
+    # planner turns the jaws (another configuration, same tool point and axis).
+    q_goal = _exact_q(so101, TOP_DOWN)
+    post = Obstacle.cylinder("post", 0.006, 0.09, (0.25, -0.034, 0.045))
+    sm = build_scene(so101, Scene(obstacles=(post,)))
+    traj = plan_trajectory(sm, GraspTask(*TOP_DOWN, 0.02), q_goal=q_goal)
+    assert "another configuration" in traj.stats.goal_source
+    assert abs(traj.q_goal[4] - q_goal[4]) > 0.5
+    rep = replay(sm, traj)
+    _assert_acceptance(rep)
+    p, a = so101.fk_position_axis(q_goal)
+    np.testing.assert_allclose(rep.grasp_position, p, atol=1e-5)
+    assert np.degrees(np.arccos(min(1.0, rep.approach_axis @ a))) < 0.06
+    # Holding the roll leaves no other configuration: the post is named.
+    held = GraspTask(*TOP_DOWN, 0.02, roll_free=False)
+    with pytest.raises(ObstacleError, match="'post'"):
+        plan_trajectory(sm, held, q_goal=q_goal)
+
+
 def test_workpiece_may_touch_the_gripper_only(so101):
     # The part being grasped sits around the grasp point: the jaws may touch it.
     part = Obstacle.cylinder("part", 0.012, 0.04, (0.25, 0.0, 0.03), role="workpiece")

@@ -72,9 +72,9 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--pre-grasp-mm",
         type=float,
-        default=30.0,
+        default=20.0,
         metavar="MM",
-        help="length of the straight approach, back along the approach axis (default 30)",
+        help="length of the straight approach, back along the approach axis (default 20)",
     )
     g.add_argument(
         "--retreat-mm",

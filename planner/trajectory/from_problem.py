@@ -135,7 +135,7 @@ def request_from_problem(
     problem: Problem,
     target: str | None = None,
     *,
-    pre_grasp_distance: float = 0.03,
+    pre_grasp_distance: float = 0.02,
     retreat_distance: float | None = None,
 ) -> TrajectoryRequest:
     """The trajectory request for one target of a problem (the first when not named).

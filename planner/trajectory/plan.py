@@ -496,10 +496,13 @@ class _Mink:
             obj, arm = self.sm.geom_label(b), self.sm.geom_label(a)
             how = "overlaps it by" if d[i] < 0 else "is only"
             amount = abs(d[i]) * 1000
+            if phase == "start":
+                tail = "; start from another configuration"
+            else:
+                tail = f" (clearance {need * 1000:.1f} mm)"
             raise ObstacleError(
                 f"{phase}: {obj!r} is in the way: at the {phase} configuration the arm's {arm} "
-                f"{how} {amount:.1f} mm{'' if d[i] < 0 else ' from it'} "
-                f"(clearance {need * 1000:.1f} mm)",
+                f"{how} {amount:.1f} mm{'' if d[i] < 0 else ' from it'}{tail}",
                 obstacle=obj,
                 arm_geom=arm,
                 phase=phase,
@@ -524,29 +527,39 @@ def _check_q(q, robot_lower, robot_upper, names, what: str) -> np.ndarray:
     return arr
 
 
-def _solve_goal(mk: _Mink, task: GraspTask, seeds: list[np.ndarray]) -> np.ndarray:
-    """mink's static solution of the grasp (no exact IK given): Gauss-Newton steps
-    (dt = 1, gain 1) from each seed under the joint limits and the scene's collision limit;
-    the best by the weighted cost."""
-    T_wb = mk.sm.T_world_base
-    p_w = T_wb[:3, :3] @ task.position + T_wb[:3, 3]
-    a_w = T_wb[:3, :3] @ task.approach
-    best, best_cost = None, math.inf
+def _static_solutions(
+    mk: _Mink, p_w: np.ndarray, a_w: np.ndarray, R_full: np.ndarray | None, seeds
+) -> list[tuple[float, np.ndarray]]:
+    """(weighted cost, q) from each seed: Gauss-Newton steps of mink (dt = 1, gain 1)
+    under the joint limits and the scene's collision limit, a weak posture task towards the
+    seed settling the free roll."""
+    out = []
     for seed in seeds:
         mk.set_q(seed)
         mk.posture.set_target(mk.qpos_of(seed))
         prev = math.inf
+        cost = math.inf
         for _ in range(60):
-            mk.set_tool_target(p_w, a_w, None)
+            mk.set_tool_target(p_w, a_w, R_full)
             mk.step([mk.frame, mk.posture], mk.static_limits, 1.0, "goal")
             p, R = mk.tool_world()
             cost = 1000.0 * float(np.sum((p - p_w) ** 2)) + float(np.sum((R[:, 2] - a_w) ** 2))
+            if R_full is not None:
+                cost += float(np.sum((R[:, 0] - R_full[:, 0]) ** 2))
             if prev - cost < 1e-14:
                 break
             prev = cost
-        if cost < best_cost:
-            best, best_cost = mk.q(), cost
-    assert best is not None
+        out.append((cost, mk.q()))
+    return out
+
+
+def _solve_goal(mk: _Mink, task: GraspTask, seeds: list[np.ndarray]) -> np.ndarray:
+    """mink's static solution of the grasp (no exact IK given): the best of the seeds by
+    the weighted cost ``1000 |p - p*|^2 + |a - a*|^2``."""
+    T_wb = mk.sm.T_world_base
+    p_w = T_wb[:3, :3] @ task.position + T_wb[:3, 3]
+    a_w = T_wb[:3, :3] @ task.approach
+    _, best = min(_static_solutions(mk, p_w, a_w, None, seeds), key=lambda s: s[0])
     mk.set_q(best)
     p, R = mk.tool_world()
     err = float(np.linalg.norm(p - p_w))
@@ -562,6 +575,49 @@ def _solve_goal(mk: _Mink, task: GraspTask, seeds: list[np.ndarray]) -> np.ndarr
             axis_error_deg=math.degrees(_angle(R[:, 2], a_w)),
         )
     return best
+
+
+_SAME_POSE_POSITION_M = 1e-5
+_SAME_POSE_AXIS_RAD = 1e-3
+_DISTINCT_Q_RAD = 0.05
+
+
+def _alternative_goals(
+    mk: _Mink, q_goal: np.ndarray, hold_roll: bool, q_start: np.ndarray
+) -> list[np.ndarray]:
+    """Other configurations with the goal's tool pose (same point, same axis, and the same
+    roll when it is held): other IK branches, other rolls about a roll-free axis. Seeds:
+    the goal with wrist_roll turned, home, the start and a few fixed random configurations.
+    Sorted by joint distance from the goal."""
+    sm = mk.sm
+    mk.set_q(q_goal)
+    p_w, R = mk.tool_world()
+    R = R.copy()
+    a_w = R[:, 2].copy()
+    lo, hi = sm.lower, sm.upper
+    seeds = []
+    for turn in (math.pi / 2, -math.pi / 2, math.pi, -math.pi):
+        q = q_goal.copy()
+        q[4] = q[4] + turn
+        seeds.append(np.clip(q, lo, hi))
+    seeds += [np.clip(np.zeros(5), lo, hi), q_start]
+    rng = np.random.default_rng(0)
+    seeds += list(rng.uniform(lo, hi, size=(6, 5)))
+    found: list[np.ndarray] = []
+    for _, q in _static_solutions(mk, p_w, a_w, R if hold_roll else None, seeds):
+        mk.set_q(q)
+        p, Rq = mk.tool_world()
+        if float(np.linalg.norm(p - p_w)) > _SAME_POSE_POSITION_M:
+            continue
+        if _angle(Rq[:, 2], a_w) > _SAME_POSE_AXIS_RAD:
+            continue
+        if hold_roll and _angle(Rq[:, 0], R[:, 0]) > _SAME_POSE_AXIS_RAD:
+            continue
+        if any(np.max(np.abs(q - f)) < _DISTINCT_Q_RAD for f in [q_goal, *found]):
+            continue
+        found.append(q)
+    found.sort(key=lambda q: float(np.max(np.abs(q - q_goal))))
+    return found
 
 
 @dataclass
@@ -780,27 +836,53 @@ def plan_trajectory(
     else:
         q_goal_arr = _check_q(q_goal, robot.lower, robot.upper, names, "goal configuration")
         goal_source = "given"
-    mk.check_clear(q_goal_arr, "goal", settings.clearance)
 
-    approach_out, approach_duration, retimes = _plan_line(
-        mk, q_goal_arr, task.pre_grasp_distance, "approach", not task.roll_free
-    )
-    approach = approach_out[::-1]
-    q_pre = approach[0].copy()
-    transfer = _transfer(mk, q_start, q_pre)
+    def attempt(qg: np.ndarray):
+        mk.check_clear(qg, "goal", settings.clearance)
+        hold = not task.roll_free
+        out, duration, retimes = _plan_line(mk, qg, task.pre_grasp_distance, "approach", hold)
+        approach = out[::-1]
+        transfer = _transfer(mk, q_start, approach[0].copy())
+        pieces = [("transfer", transfer), ("approach", approach)]
+        if task.retreat_distance is not None:
+            if (
+                task.retreat_distance == task.pre_grasp_distance
+                and settings.approach_duration is None
+            ):
+                retreat = out
+            else:
+                retreat, _, _ = _plan_line(mk, qg, task.retreat_distance, "retreat", hold)
+            if settings.dwell > 0:
+                n = max(1, round(settings.dwell * settings.rate_hz))
+                pieces.append(("dwell", np.repeat(qg[None], n + 1, axis=0)))
+            pieces.append(("retreat", retreat))
+        return pieces, duration, retimes
 
-    pieces = [("transfer", transfer), ("approach", approach)]
-    if task.retreat_distance is not None:
-        if task.retreat_distance == task.pre_grasp_distance and settings.approach_duration is None:
-            retreat = approach_out
+    # The goal configuration first; when it fails (an obstacle, a line out of reach), other
+    # configurations with the same tool pose (another elbow branch, another roll about a
+    # roll-free axis) before giving up with the first reason.
+    failures = (ObstacleError, UnreachablePoseError, NoProgressError)
+    try:
+        pieces, approach_duration, retimes = attempt(q_goal_arr)
+    except failures as first:
+        alternatives = _alternative_goals(mk, q_goal_arr, not task.roll_free, q_start)
+        for qg in alternatives:
+            try:
+                pieces, approach_duration, retimes = attempt(qg)
+            except failures:
+                continue
+            q_goal_arr = qg
+            goal_source += ", another configuration with the same tool pose"
+            break
         else:
-            retreat, _, _ = _plan_line(
-                mk, q_goal_arr, task.retreat_distance, "retreat", not task.roll_free
-            )
-        if settings.dwell > 0:
-            n = max(1, round(settings.dwell * settings.rate_hz))
-            pieces.append(("dwell", np.repeat(q_goal_arr[None], n + 1, axis=0)))
-        pieces.append(("retreat", retreat))
+            if alternatives:
+                n = len(alternatives)
+                first.args = (
+                    f"{first.args[0]}; {n} other configuration{'s' if n > 1 else ''} with the "
+                    "same tool pose fail too",
+                )
+            raise first from None
+    q_pre = pieces[1][1][0].copy()
 
     qs = [pieces[0][1]]
     phases = []

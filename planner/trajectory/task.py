@@ -55,7 +55,7 @@ class GraspTask:
 
     position: np.ndarray
     approach: np.ndarray
-    pre_grasp_distance: float = 0.03
+    pre_grasp_distance: float = 0.02
     retreat_distance: float | None = None
     position_tolerance: float = 0.001
     axis_tolerance_deg: float = 1.0
