@@ -34,8 +34,7 @@ MARGINAL_DEG = 10.0
 
 REASONS = {
     "none": "within tolerance",
-    "azimuth": "azimuth locked to the arm plane: the approach has a sideways component "
-    "the arm cannot turn to",
+    "azimuth": "azimuth locked to the arm plane",
     "pitch": "pitch outside the wrist's range at that radius and height",
     "reach": "out of reach",
     "joint_limits": "joint limits",

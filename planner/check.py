@@ -1,0 +1,64 @@
+"""Checking problem files: a verdict per target."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from .approach import ApproachSet, best_approaches
+from .ik import _arm
+from .problem import load_problem, resolve_targets, robot_for
+from .verdict import Verdict, judge_target
+
+__all__ = ["TargetCheck", "check_problem"]
+
+
+@dataclass(frozen=True)
+class TargetCheck:
+    """One row of ``planner check``."""
+
+    file: str
+    target: str
+    verdict: Verdict
+    tolerance_deg: float
+    tolerance_mm: float
+
+    def to_dict(self) -> dict:
+        v = self.verdict
+        lb = math.degrees(v.lower_bound_rad) if math.isfinite(v.lower_bound_rad) else None
+        return {
+            "file": self.file,
+            "target": self.target,
+            "verdict": v.verdict,
+            "approach_error_deg": v.approach_error_deg,
+            "position_error_mm": 1000.0 * v.position_error_m,
+            "lower_bound_deg": lb,
+            "reason": v.reason_text,
+            "tolerance_deg": self.tolerance_deg,
+            "tolerance_mm": self.tolerance_mm,
+            "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
+        }
+
+
+def as_approach_set(a) -> ApproachSet:
+    """The solver's ApproachSet for a resolved target's approach."""
+    if isinstance(a, ApproachSet):
+        return a
+    return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
+
+
+def check_problem(path: str | Path) -> list[TargetCheck]:
+    """Load a problem file and judge every target in it (file order)."""
+    problem = load_problem(path)
+    robot = robot_for(problem)
+    targets = resolve_targets(problem, robot)
+    sets = [as_approach_set(t.approach) for t in targets]
+    import numpy as np
+
+    exact = best_approaches(_arm(robot), np.array([t.point for t in targets]), sets)
+    out = []
+    for t, s, ex in zip(targets, sets, exact, strict=True):
+        v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
+        out.append(TargetCheck(str(path), t.name, v, t.tolerance_deg, t.tolerance_mm))
+    return out

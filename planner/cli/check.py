@@ -1,0 +1,77 @@
+"""planner check: works, marginal or impossible, per target of each problem file."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from ..check import check_problem
+from ._common import HelpFormatter, print_json
+
+HELP = "verdict per target of problem files: works, marginal or impossible, and why"
+EPILOG = """\
+examples:
+  planner check problems/usb_socket_side_wall.toml
+  planner check problems/*.toml
+  planner check problems/pick_cube_into_bin.toml --json
+
+Per target: 'works' (within the task's tolerance), 'marginal' (within 10 deg and the
+position tolerance, but outside the task's own tolerance) or 'impossible', with the best
+approach error with the tool point inside the position tolerance, its position error, the
+certified lower bound with the tool point exactly on target, and the reason.
+
+JSON: a list of objects with file, target, verdict, approach_error_deg,
+position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg).
+
+exit status: 0 whatever the verdicts, 2 bad input (a file that does not load: nothing is
+checked).
+"""
+
+_STYLE = {"works": "green", "marginal": "yellow", "impossible": "red"}
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "check", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    p.add_argument("files", nargs="+", metavar="FILE", help="problem files (.toml)")
+    p.add_argument("--json", action="store_true", help="print the verdicts as JSON")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    rows = []
+    for f in args.files:
+        rows.extend(check_problem(f))
+    if args.json:
+        print_json([r.to_dict() for r in rows])
+        return 0
+    t = Table(title="planner check")
+    for col in (
+        "file",
+        "target",
+        "verdict",
+        "approach error (deg)",
+        "position error (mm)",
+        "bound (deg)",
+        "reason",
+    ):
+        t.add_column(col, justify="right" if "(" in col else "left", overflow="fold")
+    for r in rows:
+        d = r.to_dict()
+        lb = "-" if d["lower_bound_deg"] is None else f"{d['lower_bound_deg']:.1f}"
+        style = _STYLE[d["verdict"]]
+        t.add_row(
+            Path(d["file"]).name,
+            d["target"],
+            f"[{style}]{d['verdict']}[/{style}]",
+            f"{d['approach_error_deg']:.1f}",
+            f"{d['position_error_mm']:.1f}",
+            lb,
+            d["reason"],
+        )
+    Console().print(t)
+    return 0

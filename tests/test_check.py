@@ -1,0 +1,93 @@
+"""planner check on the shipped task library: the verdicts come out of the planner."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from planner.check import check_problem
+from planner.cli import main
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+# The expected verdict of every library task, from the geometry: top-down and radial
+# approaches work; fixed sideways and tangential ones are impossible from a fixed base.
+EXPECTED = {
+    "bottle_cap_upright.toml": {"grasp_cap": "works"},
+    "door_handle_facing_arm.toml": {"grasp_knob": "works"},
+    "fold_cloth.toml": {"pinch_left_edge": "works", "lay_on_right_edge": "works"},
+    "marker_in_cup.toml": {"grasp_marker": "works", "marker_into_cup": "works"},
+    "mug_handle_sideways.toml": {"grasp_handle": "impossible"},
+    "mug_handle_toward_base.toml": {"grasp_handle": "works"},
+    "pick_cube_into_bin.toml": {"grasp_cube": "works", "release_over_bin": "works"},
+    "stack_blocks.toml": {"grasp_block_a": "works", "place_on_block_b": "works"},
+    "usb_socket_facing_arm.toml": {"plug_in": "works"},
+    "usb_socket_side_wall.toml": {"plug_in": "impossible"},
+    "valve_tangential.toml": {"grasp_handwheel": "impossible"},
+    "wipe_radial_wall.toml": {
+        "wipe_near": "impossible",
+        "wipe_middle": "impossible",
+        "wipe_far": "impossible",
+    },
+}
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_library_verdicts(name):
+    rows = check_problem(PROBLEMS / name)
+    got = {r.target: r.verdict.verdict for r in rows}
+    assert got == EXPECTED[name]
+    for r in rows:
+        v = r.verdict
+        if v.verdict == "impossible":
+            # the error is at least the task's tolerance, and so is the certified bound
+            assert v.approach_error_deg >= r.tolerance_deg
+            assert math.degrees(v.lower_bound_rad) >= r.tolerance_deg
+            assert v.reason in ("azimuth", "pitch", "reach", "joint_limits")
+        if v.verdict == "works":
+            assert v.approach_error_deg <= r.tolerance_deg + 1e-9
+            assert 1000 * v.position_error_m <= r.tolerance_mm + 1e-6
+
+
+def test_every_shipped_file_checks(capsys):
+    files = sorted(str(p) for p in PROBLEMS.glob("*.toml"))
+    assert len(files) >= 12
+    assert main(["check", *files, "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    keys = {
+        "file",
+        "target",
+        "verdict",
+        "approach_error_deg",
+        "position_error_mm",
+        "lower_bound_deg",
+        "reason",
+    }
+    assert all(keys <= set(r) for r in rows)
+    assert {r["file"] for r in rows} == set(files)
+    assert all(r["verdict"] in ("works", "marginal", "impossible") for r in rows)
+
+
+def test_marginal_between_tolerance_and_ten_degrees(so101):
+    from planner.approach import ApproachSet
+    from planner.verdict import judge_target
+
+    o = math.radians(9.0)  # 9 deg off radial: about 7 deg remain after the slack
+    v = judge_target(
+        so101, [0.3388, 0, 0.15], ApproachSet.single([math.cos(o), math.sin(o), 0]), 5, 2
+    )
+    assert v.verdict == "marginal"
+    assert 5.0 < v.approach_error_deg <= 10.0
+    assert v.reason == "azimuth"
+
+
+def test_check_bad_file_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("robot = 'so101'\n[[targets]]\nname = 'x'\npoint = [0.3, 0, 0.1]\n")
+    assert main(["check", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.toml" in err[0]
+    assert main(["check", str(tmp_path / "missing.toml")]) == 2
