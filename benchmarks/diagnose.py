@@ -10,7 +10,9 @@ LeRobot degrees, float32, as LeRobot records them). Then, each timed apart:
 - FK: ``planner.lerobot.tool_track`` over all frames (batched numpy FK, one thread per
   core), and the same FK on one thread;
 - the usual alternative: MuJoCo's ``mj_kinematics`` frame by frame (on a subsample, it is
-  slow), checked to agree with the batched FK.
+  slow), checked to agree with the batched FK;
+- the whole diagnosis (``planner.diagnosis.diagnose_dataset``: FK, grasp moments, errors,
+  verdicts, and the exact-IK optimum at the task point) for one target.
 
 Target: at least 1,000,000 frames per second of FK. Absolute rates on shared machines are
 noise; the ratios are the result.
@@ -40,6 +42,8 @@ sys.path.insert(0, str(HERE.parent / "tests"))  # the dataset-writing helper
 from lerobot_data import smooth_random_episodes, write_dataset  # noqa: E402
 
 from planner import load_robot  # noqa: E402
+from planner.approach import ApproachSet  # noqa: E402
+from planner.diagnosis import diagnose_dataset  # noqa: E402
 from planner.lerobot import read_dataset, tool_track  # noqa: E402
 from planner.lerobot.batch_fk import default_workers  # noqa: E402
 
@@ -108,6 +112,11 @@ def main(argv: list[str] | None = None) -> dict:
     sub = np.linspace(0, n - 1, min(args.loop_n, n)).astype(int)
     loop_s, pos_mj = _best(lambda: _mujoco_loop(robot, q[sub]), 1)
     err_mujoco = float(np.abs(pos_mj - pos[sub]).max())
+    target = pos[n // 2]
+    aset = ApproachSet.free_roll(axis[n // 2])
+    diag_s, diag = _best(
+        lambda: diagnose_dataset(robot, ds, target, aset, 5.0, 5.0, workers=workers), 1
+    )
     err_threads = float(np.abs(pos1 - pos).max())
 
     fk_rate = n / fk_s
@@ -124,6 +133,10 @@ def main(argv: list[str] | None = None) -> dict:
     )
     print(f"FK, {workers} threads           {fk_s:8.3f} s  {fk_rate:>14,.0f} frames/s")
     print(f"FK, 1 thread            {fk1_s:8.3f} s  {fk1_rate:>14,.0f} frames/s")
+    print(
+        f"diagnose_dataset        {diag_s:8.3f} s  {n / diag_s:>14,.0f} frames/s "
+        f"({len(diag.episodes):,} episodes, one target)"
+    )
     print(f"MuJoCo loop ({sub.size:,})   {loop_s:8.3f} s  {loop_rate:>14,.0f} frames/s")
     verdict = "meets" if fk_rate >= TARGET_PER_S else "MISSES"
     print(
@@ -151,6 +164,8 @@ def main(argv: list[str] | None = None) -> dict:
         "fk_frames_per_s": round(fk_rate),
         "fk_1_thread_s": round(fk1_s, 4),
         "fk_1_thread_frames_per_s": round(fk1_rate),
+        "diagnose_s": round(diag_s, 4),
+        "diagnose_frames_per_s": round(n / diag_s),
         "mujoco_loop_frames": int(sub.size),
         "mujoco_loop_frames_per_s": round(loop_rate),
         "fk_vs_mujoco_loop": round(fk_rate / loop_rate, 1),

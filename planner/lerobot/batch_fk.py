@@ -16,10 +16,11 @@ from ..robot import Robot
 
 __all__ = ["tool_track", "default_workers"]
 
-# Frames per task. Small blocks keep the working set in cache and keep each (3n, 3) @ (3, 3)
-# product below OpenBLAS's threading threshold (m * n * k <= 262144): above it OpenBLAS
-# starts its own threads inside every product, which on top of this pool oversubscribes
-# the cores (measured: 10x slower on a loaded 2-core machine).
+# Frames per task. Small blocks keep the working set in cache and keep each BLAS product
+# inside the FK below OpenBLAS's threading threshold (m * n * k <= 262144; the FK's
+# largest product is (4, 3) @ (3, 3n), 36 n): above it OpenBLAS starts its own threads
+# in every product, which on top of this pool oversubscribes the cores (measured: 5-10x
+# slower on a loaded 2-core machine).
 _BLOCK = 4096
 
 
