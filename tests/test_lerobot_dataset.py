@@ -369,7 +369,11 @@ def test_dataset_written_by_lerobot_reads_back(so101, tmp_path):
     for ep in episodes:
         values = np.concatenate([np.degrees(ep.q), ep.gripper[:, None]], axis=1).astype(np.float32)
         for row in values:
-            dataset.add_frame({"observation.state": row, "action": row, "task": "pick"})
+            frame = {"observation.state": row, "action": row}
+            try:  # v3.0: the task is a key of the frame
+                dataset.add_frame({**frame, "task": "pick"})
+            except TypeError:  # v2.1: a separate argument
+                dataset.add_frame(frame, task="pick")
         dataset.save_episode()
     if hasattr(dataset, "finalize"):
         dataset.finalize()
