@@ -193,6 +193,9 @@ def _ipopt_solver(robot: Robot, exact_position: bool):
             "ipopt.tol": 1e-12,
             "ipopt.acceptable_tol": 1e-9,
             "ipopt.max_iter": 300,
+            # IPOPT relaxes bounds by 1e-8 by default: its answers left the joint limits
+            # by up to 3e-8 rad (and so beat the limits-respecting optimum by ~1e-8 in cost)
+            "ipopt.bound_relax_factor": 0.0,
         }
         cache[exact_position] = (ca.nlpsol("ik", "ipopt", prob["nlp"], opts), prob)
     return cache[exact_position]
