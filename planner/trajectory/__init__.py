@@ -3,13 +3,20 @@
 The flow::
 
     scene = Scene(table=Table(), obstacles=(Obstacle.box("fixture", ...),))
-    sm = build_scene(robot, scene)                       # MjSpec: robot + table + obstacles
-    traj = plan_trajectory(sm, GraspTask(p, a, 0.03), q_goal=q_exact)   # mink
-    report = replay(sm, traj)                            # MuJoCo kinematics, mj_geomDistance
+    sm = build_scene(robot, scene)                        # MjSpec: robot + table + obstacles
+    traj = plan_trajectory(sm, GraspTask(p, a, 0.02), q_goal=q_exact)   # mink
+    report = replay(sm, traj)                             # MuJoCo kinematics, mj_geomDistance
+    write_trajectory(tabulate(sm, traj, fps=30), "approach.csv")
+    plot_key_frames(sm, traj, "frames.png")
+
+or, from a problem file, :func:`request_from_problem` (scene, task and exact-IK goal).
 """
 
 from .assembly import SceneModel, build_scene
 from .errors import NoProgressError, ObstacleError, OutputExistsError, UnreachablePoseError
+from .export import DEFAULT_FPS, TrajectoryTable, tabulate, write_trajectory
+from .from_problem import TrajectoryRequest, request_from_problem, scene_from_problem
+from .picture import plot_key_frames
 from .plan import Phase, PlannerSettings, PlanStats, Trajectory, build_limits, plan_trajectory
 from .replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
 from .scene import Obstacle, Scene, Table
@@ -20,9 +27,11 @@ from .speed import (
     joint_speed_limits,
 )
 from .task import GraspTask
+from .viewer import ViewerUnavailable, view
 
 __all__ = [
     "AcceptanceCriteria",
+    "DEFAULT_FPS",
     "GraspTask",
     "NoProgressError",
     "ObjectClearance",
@@ -39,11 +48,20 @@ __all__ = [
     "SceneModel",
     "Table",
     "Trajectory",
+    "TrajectoryRequest",
+    "TrajectoryTable",
     "UnreachablePoseError",
+    "ViewerUnavailable",
     "XL430_NO_LOAD_SPEED_RAD_S",
     "build_limits",
     "build_scene",
     "joint_speed_limits",
     "plan_trajectory",
+    "plot_key_frames",
     "replay",
+    "request_from_problem",
+    "scene_from_problem",
+    "tabulate",
+    "view",
+    "write_trajectory",
 ]

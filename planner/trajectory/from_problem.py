@@ -21,6 +21,7 @@ distance to the set.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,7 +81,12 @@ def _in_base(name, shape, size, T_base_obj, role="obstacle") -> Obstacle:
     return Obstacle(name, shape, size, tuple(T_base_obj[:3, 3]), _rpy_of(T_base_obj[:3, :3]), role)
 
 
-def scene_from_problem(problem: Problem, robot: Robot, grasped_frame: str | None = None) -> Scene:
+def scene_from_problem(
+    problem: Problem,
+    robot: Robot,
+    grasped_frame: str | None = None,
+    workpiece_poses: Mapping[str, tuple[float, float, float]] | None = None,
+) -> Scene:
     """The problem's table, obstacles and turntable as a :class:`Scene` in the base frame.
 
     Args:
@@ -88,7 +94,10 @@ def scene_from_problem(problem: Problem, robot: Robot, grasped_frame: str | None
         robot: the robot (its ``T_world_base`` places the world frame).
         grasped_frame: the frame of the target being grasped; obstacles in that workpiece
             frame become workpiece parts.
+        workpiece_poses: ``{name: (x [m], y [m], yaw [rad])}`` instead of the workpieces'
+            current poses (a placement or turntable fix); their obstacles move with them.
     """
+    poses = dict(workpiece_poses or {})
     T_base_world = np.linalg.inv(robot.T_world_base)
     objects: list[Obstacle] = []
     sc = problem.scene
@@ -110,7 +119,7 @@ def scene_from_problem(problem: Problem, robot: Robot, grasped_frame: str | None
         elif o.frame == "base":
             T_world_frame = np.array(robot.T_world_base)
         else:
-            T_world_frame = problem.T_world_workpiece(o.frame)
+            T_world_frame = problem.T_world_workpiece(o.frame, poses.get(o.frame))
         T = T_base_world @ T_world_frame @ o.T_frame_obstacle()
         role = "workpiece" if o.frame in workpieces and o.frame == grasped_frame else "obstacle"
         size = tuple(o.size) if o.shape == "box" else (o.radius, o.length)
@@ -137,15 +146,28 @@ def request_from_problem(
     *,
     pre_grasp_distance: float = 0.02,
     retreat_distance: float | None = None,
+    workpiece_poses: Mapping[str, tuple[float, float, float]] | None = None,
+    base_pose: tuple[float, float, float] | None = None,
 ) -> TrajectoryRequest:
     """The trajectory request for one target of a problem (the first when not named).
 
+    Args:
+        problem: the problem file.
+        target: the target's name.
+        pre_grasp_distance: length of the straight approach [m].
+        retreat_distance: length of the straight retreat [m], or None.
+        workpiece_poses: ``{name: (x [m], y [m], yaw [rad])}`` for workpieces moved by a
+            fix (placement, turntable); targets and obstacles in their frames follow.
+        base_pose: (x [m], y [m], yaw [rad]) of a mobile base moved by a fix.
+
     Raises:
-        InputError: an unknown target name.
+        InputError: an unknown target or workpiece name.
         UnreachablePoseError: the exact IK cannot put the tool point on the target.
     """
     robot = robot_for(problem)
-    targets = resolve_targets(problem, robot)
+    if base_pose is not None:
+        robot = robot.with_base_pose(*base_pose)
+    targets = resolve_targets(problem, robot, workpiece_poses=workpiece_poses)
     if target is None:
         chosen = targets[0]
     else:
@@ -171,5 +193,5 @@ def request_from_problem(
         axis_tolerance_deg=chosen.tolerance_deg,
         roll_free=aset.roll_free,
     )
-    scene = scene_from_problem(problem, robot, chosen.frame)
+    scene = scene_from_problem(problem, robot, chosen.frame, workpiece_poses)
     return TrajectoryRequest(problem, robot, scene, chosen, task, ik)

@@ -485,29 +485,53 @@ class _Mink:
         ]
 
     def check_clear(self, q: np.ndarray, phase: str, need: float) -> None:
-        """Raise ObstacleError when the arm at q is closer than ``need`` to the scene."""
-        if not self.sm.scene_pairs:
-            return
+        """Raise ObstacleError when the arm at q is closer than ``need`` to the scene, or
+        when its own non-adjacent links overlap (the start) or come closer than
+        ``self_clearance`` (the goal)."""
+        sm = self.sm
         self.set_q(q)
-        d = self.sm.distances(self.cfg.data, self.sm.scene_pairs, 1.0)
-        i = int(np.argmin(d))
-        if d[i] < need - 1e-9:
-            a, b = self.sm.scene_pairs[i]
-            obj, arm = self.sm.geom_label(b), self.sm.geom_label(a)
-            how = "overlaps it by" if d[i] < 0 else "is only"
-            amount = abs(d[i]) * 1000
-            if phase == "start":
-                tail = "; start from another configuration"
-            else:
-                tail = f" (clearance {need * 1000:.1f} mm)"
-            raise ObstacleError(
-                f"{phase}: {obj!r} is in the way: at the {phase} configuration the arm's {arm} "
-                f"{how} {amount:.1f} mm{'' if d[i] < 0 else ' from it'}{tail}",
-                obstacle=obj,
-                arm_geom=arm,
-                phase=phase,
-                distance_m=float(d[i]),
+        if sm.scene_pairs:
+            d = sm.distances(self.cfg.data, sm.scene_pairs, 1.0)
+            i = int(np.argmin(d))
+            if d[i] < need - 1e-9:
+                a, b = sm.scene_pairs[i]
+                self._raise_at(
+                    phase, f"{sm.geom_label(b)!r}", sm.geom_label(b), a, float(d[i]), need
+                )
+        if sm.self_pairs:
+            need_self = 0.0 if phase == "start" else self.settings.self_clearance
+            d = sm.distances(self.cfg.data, sm.self_pairs, 1.0)
+            i = int(np.argmin(d))
+            if d[i] < need_self - 1e-9:
+                g1, g2 = sm.self_pairs[i]
+                if g1 not in sm.arm_geoms or (
+                    g2 in sm.arm_geoms and sm.model.geom_bodyid[g2] > sm.model.geom_bodyid[g1]
+                ):
+                    g1, g2 = g2, g1
+                other = sm.geom_label(g2)
+                self._raise_at(phase, f"the arm's own {other}", other, g1, float(d[i]), need_self)
+
+    def _raise_at(self, phase, who, obj, arm_geom, d, need) -> None:
+        arm = self.sm.geom_label(arm_geom)
+        how = "overlaps it by" if d < 0 else "is only"
+        near = "" if d < 0 else " from it"
+        if phase == "start":
+            tail = "; start from another configuration"
+        elif d >= 0:
+            tail = (
+                f" (clearance {need * 1000:.1f} mm; if the grasp is meant to come this "
+                "close, plan with a smaller clearance)"
             )
+        else:
+            tail = ""
+        raise ObstacleError(
+            f"{phase}: {who} is in the way: at the {phase} configuration the arm's {arm} "
+            f"{how} {abs(d) * 1000:.1f} mm{near}{tail}",
+            obstacle=obj,
+            arm_geom=arm,
+            phase=phase,
+            distance_m=d,
+        )
 
 
 def _check_q(q, robot_lower, robot_upper, names, what: str) -> np.ndarray:
