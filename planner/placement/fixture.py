@@ -1,0 +1,1063 @@
+"""Fixture placement: where to put a workpiece on the table and how to turn it.
+
+Decision: the workpiece pose (x, y, yaw) in the world. Write ``y`` for the position of the
+pan axis in the workpiece frame and ``theta`` for the yaw; the origin then stands at
+``o = c - R(theta) y`` (c: the pan axis in the world). In those variables:
+
+- every target condition is linear in ``y`` and independent of ``theta``: a radial target
+  (approach direction ``e`` in the workpiece frame, left normal ``n``, point ``p``) needs
+  ``rho = e . (p - y)`` inside its reachable interval and ``l = n . (p - y)`` inside the
+  band the roll offset allows (:mod:`planner.placement.reach`); a top-down target needs
+  ``|p - y|`` inside its reachable interval (a cone for the outer bound, a tangent line
+  for the inner one);
+- a placement error (``|dp| <= error_mm``, ``|dyaw| <= error_deg``) moves ``y`` by
+  ``-R^T dp - dyaw J y``, so it changes ``rho`` by at most ``e_p + e_yaw |n . y|`` and
+  ``l`` by at most ``e_p + e_yaw |e . y|``: linear margins (two rows each);
+- pan is linear in ``theta``;
+- the region (a convex piece ``A o <= b``) and the keep-outs (one separating edge each,
+  of the keep-out or of the footprint) are linear in ``y`` for a fixed ``theta``.
+
+So for a fixed yaw the problem is a small SOCP (cvxpy, Clarabel). The yaw is handled by
+sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k y_k`` with a trust
+region on ``d``, the step accepted on the exact merit, then a final solve at the fixed
+yaw found, which has no linearisation error. A scan of fixed-yaw programs over the yaw
+range (all solved as one block-diagonal program) gives the starting yaw; the discrete
+choices (region piece, option per target: approach sign and interval) are enumerated in
+the scan, and the keep-out sides by best-first branch and bound at the chosen yaw.
+
+Objective (maximised): the smallest reach margin ``t`` [m] after the placement error,
++ 0.1 x the lateral margin, - 0.01 x the distance moved [m] - 0.002 x the turn [rad] (ties
+go to the smaller move). Every hard row carries a slack that costs 1000 per metre, so each
+program is feasible and an infeasible placement shows up as slack, with its group named.
+
+The winner is checked with exact IK (:func:`planner.approach.best_approach`) at the
+target positions that :func:`planner.problem.resolve_targets` gives for the new pose.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..problem import Problem, resolve_targets, robot_for
+from ..robot import Robot
+from .convex import (
+    convex_pieces,
+    convex_separation,
+    halfplanes,
+    polygon_clearance,
+    signed_distance,
+)
+from .options import TargetOption, target_options
+from .program import Program, solve_blocks
+from .reach import ArmFrame, arm_frame
+from .results import FixturePlacement, SolverLog
+from .verify import check_targets
+
+__all__ = [
+    "FixtureModel",
+    "build_fixture_model",
+    "place_fixture",
+    "fixture_merit",
+    "PAN_MARGIN_RAD",
+]
+
+PAN_MARGIN_RAD = math.radians(5.0)
+"""Pan is kept this far inside its limits (plus the yaw error)."""
+
+W_LAT = 0.1
+W_MOVE = 0.01
+W_TURN = 0.002
+BIG_M = 1000.0
+T_CAP = 0.25
+TL_CAP = 0.02
+N_SCAN = 48
+SCP_ITERATIONS = 10
+MAX_NODES = 40
+FEAS_TOL = 1e-6
+_MAX_COMBOS = 48
+J = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def _rot(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+@dataclass(frozen=True, eq=False)
+class _Movable:
+    name: str
+    index: int
+    options: tuple[TargetOption, ...]
+
+
+@dataclass(eq=False)
+class FixtureModel:
+    """The placement problem of one workpiece, built (not solved).
+
+    Attributes:
+        problem, robot, frame: the problem, the arm, its pan-axis frame.
+        workpiece: the workpiece's name.
+        c_world: (2,) the pan axis in the world [m].
+        yaw_world_base: yaw of the robot base frame in the world [rad].
+        current: (x, y, yaw) now [m, m, rad].
+        region: (V, 2) the region polygon; region_pieces: [(A, b, V)] its convex pieces.
+        keep_outs: [(k, V)] convex pieces of the keep-outs (k: the keep-out's index).
+        footprint: convex pieces of the footprint in the workpiece frame, or None (its
+            origin only); footprint_radius: the largest distance of a footprint vertex
+            from the origin [m].
+        yaw_range: (lo, hi) [rad] about the current yaw, or None (any yaw).
+        error_m, error_rad: the placement error.
+        movable: the targets in the workpiece frame, with their options.
+        fixed: names of targets that do not move with the workpiece.
+    """
+
+    problem: Problem
+    robot: Robot
+    frame: ArmFrame
+    workpiece: str
+    c_world: np.ndarray
+    yaw_world_base: float
+    current: tuple[float, float, float]
+    region: np.ndarray
+    region_pieces: list
+    keep_outs: list
+    footprint: list | None
+    footprint_radius: float
+    yaw_range: tuple[float, float] | None
+    error_m: float
+    error_rad: float
+    movable: tuple[_Movable, ...]
+    fixed: tuple[str, ...]
+    precompute_s: float = 0.0
+    _stats: dict = field(
+        default_factory=lambda: {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
+    )
+
+    @property
+    def y_current(self) -> np.ndarray:
+        x, y, yaw = self.current
+        return _rot(-yaw) @ (self.c_world - np.array([x, y]))
+
+    def origin(self, y: np.ndarray, theta) -> np.ndarray:
+        """World origin(s) for pan-axis position(s) y (..., 2) in the workpiece frame."""
+        y = np.asarray(y, dtype=float)
+        th = np.asarray(theta, dtype=float)
+        c, s = np.cos(th), np.sin(th)
+        ry = np.stack([c * y[..., 0] - s * y[..., 1], s * y[..., 0] + c * y[..., 1]], -1)
+        return self.c_world - ry
+
+    def y_of(self, origin: np.ndarray, theta) -> np.ndarray:
+        o = np.asarray(origin, dtype=float)
+        th = np.asarray(theta, dtype=float)
+        d = self.c_world - o
+        c, s = np.cos(th), np.sin(th)
+        return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], -1)
+
+    def pan_of_direction(self, az_F, theta) -> np.ndarray:
+        """Pan [rad] that aims the arm plane along workpiece-frame azimuth az_F."""
+        return self.frame.pan_for_azimuth(
+            np.asarray(az_F) + np.asarray(theta) - self.yaw_world_base
+        )
+
+    def combos(self) -> list[tuple[int, tuple[int, ...]]]:
+        per = [range(len(m.options)) for m in self.movable]
+        out = []
+        for r in range(len(self.region_pieces)):
+            for opts in itertools.product(*per):
+                out.append((r, tuple(opts)))
+        if len(out) > _MAX_COMBOS:  # keep the widest intervals first
+
+            def width(c):
+                return min(
+                    m.options[i].interval[1] - m.options[i].interval[0]
+                    for m, i in zip(self.movable, c[1], strict=True)
+                )
+
+            out = sorted(out, key=width, reverse=True)[:_MAX_COMBOS]
+        return out
+
+
+def _yaw_frame_check(T: np.ndarray, what: str) -> float:
+    if abs(T[2, 2] - 1.0) > 1e-6:
+        raise InputError(
+            f"{what} is not level (its z axis is not vertical); placement needs it level"
+        )
+    return math.atan2(T[1, 0], T[0, 0])
+
+
+def build_fixture_model(
+    problem: Problem, workpiece: str | None = None, robot: Robot | None = None
+) -> FixtureModel:
+    """Build the placement problem of one workpiece that has a placement table.
+
+    Raises:
+        InputError: no workpiece with a placement table, an unknown name, or a
+            workpiece without targets.
+    """
+    movable_names = [n for n, w in problem.workpieces.items() if w.placement is not None]
+    if workpiece is None:
+        if not movable_names:
+            raise InputError(
+                f"{problem.source}: no workpiece has a placement table "
+                "([workpieces.NAME.placement]); nothing to place"
+            )
+        workpiece = movable_names[0]
+    elif workpiece not in movable_names:
+        raise InputError(
+            f"{problem.source}: workpiece {workpiece!r} has no placement table; "
+            f"movable workpieces: {', '.join(movable_names) or '(none)'}"
+        )
+    t0 = time.perf_counter()
+    robot = robot or robot_for(problem)
+    frame = arm_frame(robot)
+    w = problem.workpieces[workpiece]
+    pl = w.placement
+    T_wb = robot.T_world_base
+    yaw_wb = _yaw_frame_check(T_wb, "the robot base")
+    pan3 = T_wb @ np.array([*frame.pan_point, 0.0, 1.0])
+    c_world = pan3[:2]
+    current = (float(w.x), float(w.y), math.radians(w.yaw_deg))
+    resolved = resolve_targets(problem, robot)
+    movable, fixed = [], []
+    for t in resolved:
+        if t.frame != workpiece:
+            fixed.append(t.name)
+            continue
+        T_base_F = np.asarray(t.T_base_frame)
+        _yaw_frame_check(T_base_F, f"workpiece {workpiece!r}")
+        T_F_base = np.linalg.inv(T_base_F)
+        R = T_F_base[:3, :3]
+        pF = T_F_base[:3, :3] @ t.point + T_F_base[:3, 3]
+        aset_F = _rotate_set(t.approach, R)
+        opts = target_options(
+            robot, t.name, t.index, pF, aset_F, float(t.point[2]), t.tolerance_rad, t.tolerance_m
+        )
+        movable.append(_Movable(t.name, t.index, tuple(opts)))
+    if not movable:
+        raise InputError(
+            f"{problem.source}: workpiece {workpiece!r} carries no targets; give targets "
+            f'with frame = "{workpiece}"'
+        )
+    region = np.array(pl.region, dtype=float)
+    pieces = [(*halfplanes(P), P) for P in convex_pieces(region)]
+    keep = []
+    for k, K in enumerate(pl.keep_outs):
+        for P in convex_pieces(np.array(K, dtype=float)):
+            keep.append((k, P))
+    foot = None
+    r_foot = 0.0
+    if w.footprint is not None:
+        F = np.array(w.footprint, dtype=float)
+        foot = convex_pieces(F)
+        r_foot = float(np.max(np.linalg.norm(F, axis=1)))
+    yaw_range = None
+    if pl.yaw_range_deg is not None:
+        lo, hi = (math.radians(v) for v in pl.yaw_range_deg)
+        # the representative of the range nearest the current yaw
+        k = math.floor((current[2] - lo) / (2 * math.pi))
+        lo, hi = lo + 2 * math.pi * k, hi + 2 * math.pi * k
+        yaw_range = (lo, hi)
+    return FixtureModel(
+        problem=problem,
+        robot=robot,
+        frame=frame,
+        workpiece=workpiece,
+        c_world=c_world,
+        yaw_world_base=yaw_wb,
+        current=current,
+        region=region,
+        region_pieces=pieces,
+        keep_outs=keep,
+        footprint=foot,
+        footprint_radius=r_foot,
+        yaw_range=yaw_range,
+        error_m=pl.error_mm / 1000.0,
+        error_rad=math.radians(pl.error_deg),
+        movable=tuple(movable),
+        fixed=tuple(fixed),
+        precompute_s=time.perf_counter() - t0,
+    )
+
+
+class _RotatedSet:
+    def __init__(self, s, R):
+        self.kind = s.kind
+        self.axis = R @ np.asarray(s.axis)
+        self.centre = R @ np.asarray(s.centre)
+        self.min_angle_rad = s.min_angle_rad
+        self.max_angle_rad = s.max_angle_rad
+        self.jaw = None if s.jaw is None else R @ np.asarray(s.jaw)
+
+
+def _rotate_set(s, R):
+    return _RotatedSet(s, R)
+
+
+# ----------------------------------------------------------------------------- program
+
+
+def _names(model: FixtureModel) -> tuple[str, ...]:
+    names = ["y0", "y1", "d", "t", "tl", "mv", "tu", "s_region"]
+    for m in model.movable:
+        names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}", f"s_rob:{m.name}"]
+    for k in sorted({k for k, _ in model.keep_outs}):
+        names.append(f"s_keep:{k}")
+    return tuple(names)
+
+
+def build_program(
+    model: FixtureModel,
+    combo: tuple[int, tuple[int, ...]],
+    theta_k: float,
+    y_k: np.ndarray,
+    trust: float,
+    kappa: float,
+    edges: dict | None = None,
+    pan_cones: bool = True,
+) -> Program:
+    """The convex program at yaw theta_k (+ d, |d| <= trust, linearised about y_k).
+
+    Args:
+        model: the built problem.
+        combo: (region piece, option index per movable target).
+        theta_k: the yaw linearised about [rad]; y_k: (2,) the pan-axis position there.
+        trust: the trust region on d [rad] (0: the yaw is fixed and the program exact).
+        kappa: 1 to require robustness to the placement error, 0 for the nominal pose.
+        edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
+        pan_cones: add the (linearised) pan-limit cones of top-down targets.
+    """
+    P = Program(_names(model))
+    V = P.vec
+    Rk = _rot(theta_k)
+    gk = J @ Rk @ y_k
+    ep, eth = kappa * model.error_m, kappa * model.error_rad
+    y_idx = [P.index["y0"], P.index["y1"]]
+
+    def yrow(coef2, **extra):
+        r = V(**extra)
+        r[y_idx] += coef2
+        return r
+
+    # caps and slacks >= 0
+    P.le(V(t=1.0), T_CAP, "cap")
+    P.le(V(tl=1.0), TL_CAP, "cap")
+    for name in P.names:
+        if name.startswith("s_"):
+            P.le(V(**{name: -1.0}), 0.0, "slack")
+            P.c[P.index[name]] = -BIG_M
+    P.c[P.index["t"]] = 1.0
+    P.c[P.index["tl"]] = W_LAT
+    P.c[P.index["mv"]] = -W_MOVE
+    P.c[P.index["tu"]] = -W_TURN
+    # yaw: trust region and range
+    hi_d, lo_d = trust, trust
+    if model.yaw_range is not None:
+        hi_d = min(hi_d, model.yaw_range[1] - theta_k)
+        lo_d = min(lo_d, theta_k - model.yaw_range[0])
+    P.le(V(d=1.0), max(hi_d, 0.0), "trust")
+    P.le(V(d=-1.0), max(lo_d, 0.0), "trust")
+    # turn and move
+    dth = theta_k - model.current[2]
+    P.le(V(d=1.0, tu=-1.0), -dth, "turn")
+    P.le(V(d=-1.0, tu=-1.0), dth, "turn")
+    Vmat = np.zeros((2, P.n))
+    Vmat[:, y_idx] = -Rk
+    Vmat[:, P.index["d"]] = -gk
+    P.cone(V(mv=1.0), 0.0, Vmat, model.c_world - np.array(model.current[:2]))
+    # region: A o <= b, o = c - R_k y - d g_k
+    A, b, _ = model.region_pieces[combo[0]]
+    for a_row, b_val in zip(A, b, strict=True):
+        P.le(
+            yrow(-(a_row @ Rk), d=-(a_row @ gk), s_region=-1.0),
+            b_val - a_row @ model.c_world,
+            "region",
+        )
+    # targets
+    for m, oi in zip(model.movable, combo[1], strict=True):
+        opt = m.options[oi]
+        sr, sl, spn, srb = (f"s_{g}:{m.name}" for g in ("reach", "lat", "pan", "rob"))
+        p = opt.point
+        lo, hi = opt.interval
+        if opt.kind == "radial":
+            e, n = opt.e, opt.n
+            ep_ = float(e @ p)
+            np_ = float(n @ p)
+            bl, bh = opt.lateral_band
+            tan_tol = math.tan(min(opt.tolerance_rad, math.radians(45.0)))
+            # nominal reach (hard) and the robust margin t
+            P.le(yrow(e, **{sr: -1.0}), ep_ - lo, "reach")
+            P.le(yrow(-e, **{sr: -1.0}), hi - ep_, "reach")
+            for sg in (1.0, -1.0):
+                P.le(yrow(e + eth * sg * n, t=1.0), ep_ - lo - ep, "margin")
+                P.le(yrow(-e + eth * sg * n, t=1.0), hi - ep_ - ep, "margin")
+            # lateral band (hard) and its margin
+            P.le(yrow(-n, **{sl: -1.0}), bh - np_, "lateral")
+            P.le(yrow(n, **{sl: -1.0}), np_ - bl, "lateral")
+            P.le(yrow(n, tl=1.0), np_ - bl, "lateral_margin")
+            P.le(yrow(-n, tl=1.0), bh - np_, "lateral_margin")
+            if kappa > 0:  # within tolerance under the placement error
+                for sg in (1.0, -1.0):
+                    P.le(
+                        yrow(-n + (eth * sg + tan_tol) * e, **{srb: -1.0}),
+                        bh - np_ + tan_tol * ep_ - ep,
+                        "robust",
+                    )
+                    P.le(
+                        yrow(n + (eth * sg + tan_tol) * e, **{srb: -1.0}),
+                        np_ - bl + tan_tol * ep_ - ep,
+                        "robust",
+                    )
+            # pan: linear in d
+            az = math.atan2(e[1], e[0])
+            pan_k = float(model.pan_of_direction(az, theta_k))
+            s = model.frame.pan_sign  # d(pan)/d(theta)
+            plo, phi = model.frame.pan_limits_rad
+            off_lo, off_hi = opt.pan_offset
+            mp = PAN_MARGIN_RAD + eth
+            P.le(V(d=s, **{spn: -1.0}), phi - mp - off_hi - pan_k, "pan")
+            P.le(V(d=-s, **{spn: -1.0}), pan_k + off_lo - plo - mp, "pan")
+        else:
+            rob = ep + eth * float(np.linalg.norm(p))
+            Vm = np.zeros((2, P.n))
+            Vm[:, y_idx] = -np.eye(2)
+            # outer: |p - y| <= hi - rob - t (margin) and <= hi + s (hard)
+            P.cone(V(t=-1.0), hi - rob, Vm, p)
+            P.cone(V(**{sr: 1.0}), hi, Vm, p)
+            # inner: u . (p - y) >= lo + t + rob, u along p - y_k (a tangent line)
+            u = _annulus_direction(model, p, y_k, theta_k)
+            P.le(yrow(u, t=1.0), float(u @ p) - lo - rob, "margin")
+            P.le(yrow(u, **{sr: -1.0}), float(u @ p) - lo, "reach")
+            if pan_cones:
+                d_lo, d_hi = _pan_cone(model, opt, p, y_k, theta_k, trust, eth)
+                # cross(d_lo, p - y) >= 0 and cross(p - y, d_hi) >= 0
+                P.le(
+                    yrow(np.array([-d_lo[1], d_lo[0]]), **{spn: -1.0}),
+                    d_lo[0] * p[1] - d_lo[1] * p[0],
+                    "pan",
+                )
+                P.le(
+                    yrow(np.array([d_hi[1], -d_hi[0]]), **{spn: -1.0}),
+                    p[0] * d_hi[1] - p[1] * d_hi[0],
+                    "pan",
+                )
+    # keep-outs
+    clr = ep + eth * model.footprint_radius
+    for ki, (k, K) in enumerate(model.keep_outs):
+        if edges is None or ki not in edges:
+            continue
+        choice = edges[ki]
+        sk = f"s_keep:{k}"
+        if choice[0] == "K":
+            AK, bK = halfplanes(K)
+            mvec, beta = AK[choice[1]], bK[choice[1]]
+            feet = _foot_vertices(model)
+            for f in feet:
+                gkf = J @ Rk @ (y_k - f)
+                P.le(
+                    yrow(mvec @ Rk, d=float(mvec @ gkf), **{sk: -1.0}),
+                    float(mvec @ model.c_world + (mvec @ Rk) @ f) - beta - clr,
+                    "keep_out",
+                )
+        else:
+            Fp = model.footprint[choice[1]]
+            AF, bF = halfplanes(Fp)
+            mu, phi_ = AF[choice[2]], bF[choice[2]]
+            for v in K:
+                w = Rk.T @ (v - model.c_world)
+                P.le(
+                    yrow(-mu, d=float(mu @ (J @ w)), **{sk: -1.0}),
+                    float(mu @ w) - phi_ - clr,
+                    "keep_out",
+                )
+    return P
+
+
+def _foot_vertices(model: FixtureModel) -> np.ndarray:
+    if model.footprint is None:
+        return np.zeros((1, 2))
+    return np.unique(np.vstack(model.footprint), axis=0)
+
+
+def _annulus_direction(model, p, y_k, theta_k) -> np.ndarray:
+    v = p - y_k
+    if np.linalg.norm(v) < 1e-6:
+        v = np.array([1.0, 0.0])
+    return v / np.linalg.norm(v)
+
+
+def _pan_cone(model, opt, p, y_k, theta_k, trust, eth):
+    """Unit directions (workpiece frame) bounding the azimuths of p - y that keep pan
+    inside its limits, clipped to +-80 deg about the current direction (so the cone is
+    convex) and shrunk by the trust region."""
+    fr = model.frame
+    plo, phi = fr.pan_limits_rad
+    off_lo, off_hi = opt.pan_offset
+    mp = PAN_MARGIN_RAD + eth
+    # pan = pan_mid + s (az_base - az_mid): allowed az_base interval
+    a1 = fr.azimuth_mid_rad + (plo + mp - off_lo - fr.pan_mid_rad) / fr.pan_sign
+    a2 = fr.azimuth_mid_rad + (phi - mp - off_hi - fr.pan_mid_rad) / fr.pan_sign
+    lo_b, hi_b = min(a1, a2), max(a1, a2)
+    shift = model.yaw_world_base - theta_k  # az_F = az_base + yaw_wb - theta
+    lo_f, hi_f = lo_b + shift + trust, hi_b + shift - trust
+    v = p - y_k
+    az = math.atan2(v[1], v[0])
+    # the representative of az nearest the allowed interval's middle
+    midf = 0.5 * (lo_f + hi_f)
+    az = midf + math.remainder(az - midf, 2 * math.pi)
+    lo_c = max(lo_f, az - math.radians(80.0))
+    hi_c = min(hi_f, az + math.radians(80.0))
+    if hi_c < lo_c:  # the current direction is far outside: aim at the nearer end
+        lo_c = hi_c = lo_f if abs(az - lo_f) < abs(az - hi_f) else hi_f
+    return np.array([math.cos(lo_c), math.sin(lo_c)]), np.array([math.cos(hi_c), math.sin(hi_c)])
+
+
+# ----------------------------------------------------------------------------- merit
+
+
+def fixture_merit(
+    model: FixtureModel,
+    combo: tuple[int, tuple[int, ...]] | None,
+    origin: np.ndarray,
+    theta,
+    kappa: float,
+) -> dict:
+    """The exact objective and constraint violations at poses (vectorised).
+
+    Args:
+        model: the built problem.
+        combo: the discrete choice, or None for the best option of every target and the
+            best region piece at each pose (what a grid search over poses evaluates).
+        origin: (N, 2) workpiece origins [m]; theta: (N,) yaws [rad].
+        kappa: 1 robust, 0 nominal.
+
+    Returns:
+        dict of (N,) arrays: ``merit`` (the objective less 1000 x the violations),
+        ``t`` (reach margin), ``tl`` (lateral margin), ``violation`` (summed),
+        ``groups`` {name: (N,) violation}, ``move``, ``turn``.
+    """
+    o = np.atleast_2d(np.asarray(origin, dtype=float))
+    th = np.broadcast_to(np.asarray(theta, dtype=float), (len(o),)).copy()
+    y = model.y_of(o, th)
+    ep, eth = kappa * model.error_m, kappa * model.error_rad
+    groups: dict[str, np.ndarray] = {}
+    t_all = np.full(len(o), T_CAP)
+    tl_all = np.full(len(o), TL_CAP)
+    plo, phi = model.frame.pan_limits_rad
+    for mi, m in enumerate(model.movable):
+        choices = range(len(m.options)) if combo is None else [combo[1][mi]]
+        best = None
+        for oi in choices:
+            opt = m.options[oi]
+            lo, hi = opt.interval
+            v = opt.point - y
+            mp = PAN_MARGIN_RAD + eth
+            off_lo, off_hi = opt.pan_offset
+            if opt.kind == "radial":
+                rho = v @ opt.e
+                lat = v @ opt.n
+                bl, bh = opt.lateral_band
+                t = np.minimum(rho - lo, hi - rho) - ep - eth * np.abs(y @ opt.n)
+                reach_v = np.maximum(0, np.maximum(lo - rho, rho - hi))
+                lat_v = np.maximum(0, np.maximum(lat - bh, bl - lat))
+                tl = np.minimum(lat - bl, bh - lat)
+                pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), th)
+                rob_v = np.zeros(len(o))
+                if kappa > 0:
+                    tan_tol = math.tan(min(opt.tolerance_rad, math.radians(45.0)))
+                    wob = ep + eth * np.abs(y @ opt.e)
+                    rob_v = np.maximum(
+                        0,
+                        np.maximum(lat + wob - bh - tan_tol * rho, bl - tan_tol * rho - lat + wob),
+                    )
+            else:
+                r = np.linalg.norm(v, axis=-1)
+                rob = ep + eth * float(np.linalg.norm(opt.point))
+                t = np.minimum(r - lo, hi - r) - rob
+                reach_v = np.maximum(0, np.maximum(lo - r, r - hi))
+                lat_v = np.zeros(len(o))
+                tl = np.full(len(o), TL_CAP)
+                pan = model.pan_of_direction(np.arctan2(v[:, 1], v[:, 0]), th)
+                rob_v = np.zeros(len(o))
+            pan_v = np.maximum(
+                0, np.maximum(pan + off_hi - (phi - mp), (plo + mp) - (pan + off_lo))
+            )
+            viol = reach_v + lat_v + pan_v + rob_v
+            score = np.minimum(t, T_CAP) + W_LAT * np.minimum(tl, TL_CAP) - BIG_M * viol
+            cand = (score, t, tl, reach_v, lat_v, pan_v, rob_v)
+            if best is None:
+                best = cand
+            else:
+                better = score > best[0]
+                best = tuple(np.where(better, c, b) for c, b in zip(cand, best, strict=True))
+        _, t, tl, reach_v, lat_v, pan_v, rob_v = best
+        t_all = np.minimum(t_all, t)
+        tl_all = np.minimum(tl_all, tl)
+        groups[f"reach:{m.name}"] = reach_v
+        groups[f"lateral:{m.name}"] = lat_v
+        groups[f"pan:{m.name}"] = pan_v
+        groups[f"robust:{m.name}"] = rob_v
+    # region
+    if combo is None:
+        reg = np.min([np.max(o @ A.T - b, axis=1) for A, b, _ in model.region_pieces], axis=0)
+    else:
+        A, b, _ = model.region_pieces[combo[0]]
+        reg = np.max(o @ A.T - b, axis=1)
+    groups["region"] = np.maximum(0, reg)
+    # keep-outs: separating-axis gap of each footprint piece
+    clr = ep + eth * model.footprint_radius
+    gaps = _keep_out_gaps(model, o, th)
+    for k, gap in gaps.items():
+        groups[f"keep_out:{k}"] = np.maximum(0, clr - gap)
+    move = np.linalg.norm(o - np.array(model.current[:2]), axis=1)
+    turn = np.abs(th - model.current[2])
+    violation = sum(groups.values())
+    merit = (
+        np.minimum(t_all, T_CAP)
+        + W_LAT * np.minimum(tl_all, TL_CAP)
+        - W_MOVE * move
+        - W_TURN * turn
+        - BIG_M * violation
+    )
+    return {
+        "merit": merit,
+        "t": t_all,
+        "tl": tl_all,
+        "violation": violation,
+        "groups": groups,
+        "move": move,
+        "turn": turn,
+        "region_depth": -reg,
+    }
+
+
+def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[int, np.ndarray]:
+    """{keep-out index: (N,) smallest separating-axis gap over its pieces and the
+    footprint's pieces} [m] (positive: clear by at least that much)."""
+    out: dict[int, np.ndarray] = {}
+    c, s = np.cos(th), np.sin(th)
+    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+    for k, K in model.keep_outs:
+        AK, bK = halfplanes(K)
+        worst = np.full(len(o), np.inf)
+        for F in feet:
+            # footprint vertices in the world: (N, m, 2)
+            Fw = (
+                np.stack(
+                    [
+                        c[:, None] * F[:, 0] - s[:, None] * F[:, 1],
+                        s[:, None] * F[:, 0] + c[:, None] * F[:, 1],
+                    ],
+                    -1,
+                )
+                + o[:, None, :]
+            )
+            # keep-out normals: min over footprint vertices of m . f - b
+            g1 = np.max(np.min(np.einsum("nmk,jk->nmj", Fw, AK), axis=1) - bK, axis=1)
+            gap = g1
+            if len(F) >= 3:
+                AF, _ = halfplanes(F)
+                # footprint normals turned into the world: (N, j, 2)
+                AFw = np.stack(
+                    [
+                        c[:, None] * AF[:, 0] - s[:, None] * AF[:, 1],
+                        s[:, None] * AF[:, 0] + c[:, None] * AF[:, 1],
+                    ],
+                    -1,
+                )
+                kk = np.einsum("njk,vk->njv", AFw, K).min(axis=2)
+                ff = np.einsum("njk,nmk->njm", AFw, Fw).max(axis=2)
+                gap = np.maximum(gap, np.max(kk - ff, axis=1))
+            worst = np.minimum(worst, gap)
+        out[k] = np.minimum(out.get(k, np.inf), worst)
+    return out
+
+
+# ----------------------------------------------------------------------------- solve
+
+
+@dataclass
+class _Candidate:
+    combo: tuple
+    theta: float
+    y: np.ndarray
+    merit: float
+    edges: dict
+    info: dict
+
+
+def _solve(model: FixtureModel, programs: list[Program]):
+    sols = solve_blocks(programs)
+    model._stats["programs"] += len(programs)
+    model._stats["statuses"].append(sols[0].status)
+    return sols
+
+
+def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
+    if model.yaw_range is None:
+        thetas = model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
+    else:
+        lo, hi = model.yaw_range
+        n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
+        thetas = np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
+    centroid = model.region.mean(axis=0)
+    progs, keys = [], []
+    for combo in combos:
+        for th in thetas:
+            # linearisation point: the region's centroid as the origin
+            y_k = model.y_of(centroid, th)
+            progs.append(build_program(model, combo, float(th), y_k, 0.0, kappa, pan_cones=False))
+            keys.append((combo, float(th)))
+    sols = _solve(model, progs)
+    out = []
+    for (combo, th), sol in zip(keys, sols, strict=True):
+        if sol.x is None:
+            continue
+        y = sol.x[:2]
+        ev = fixture_merit(model, combo, model.origin(y, th)[None], th, kappa)
+        out.append(_Candidate(combo, th, y, float(ev["merit"][0]), {}, ev))
+    return out
+
+
+def _branch_keep_outs(model, cand: _Candidate, kappa: float) -> _Candidate:
+    """Best-first branch and bound over separating edges at the candidate's fixed yaw."""
+    if not model.keep_outs:
+        return cand
+    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+
+    def node_program(edges):
+        return build_program(model, cand.combo, cand.theta, cand.y, 0.0, kappa, edges)
+
+    def evaluate(sol, edges):
+        y = sol.x[:2]
+        ev = fixture_merit(model, cand.combo, model.origin(y, cand.theta)[None], cand.theta, kappa)
+        return _Candidate(cand.combo, cand.theta, y, float(ev["merit"][0]), dict(edges), ev)
+
+    def violated(c: _Candidate):
+        o = model.origin(c.y, c.theta)
+        worst, which = -FEAS_TOL, None
+        for ki, (_k, K) in enumerate(model.keep_outs):
+            if ki in c.edges:
+                continue
+            gap = _piece_gap(model, o, c.theta, K)
+            if clr - gap > worst:
+                worst, which = clr - gap, ki
+        return which
+
+    root_sol = _solve(model, [node_program({})])[0]
+    if root_sol.x is None:
+        return cand
+    root = evaluate(root_sol, {})
+    frontier = [(root_sol.objective, root)]
+    best = None
+    nodes = 1
+    while frontier and nodes < MAX_NODES:
+        frontier.sort(key=lambda t: -t[0])
+        bound, node = frontier.pop(0)
+        if best is not None and bound <= best.merit + 1e-9:
+            break
+        ki = violated(node)
+        if ki is None:
+            if best is None or node.merit > best.merit:
+                best = node
+            continue
+        _, K = model.keep_outs[ki]
+        choices = [("K", j) for j in range(len(K))]
+        if model.footprint is not None:
+            for a, F in enumerate(model.footprint):
+                choices += [("F", a, j) for j in range(len(F))]
+        kids = [dict(node.edges, **{ki: ch}) for ch in choices]
+        sols = _solve(model, [node_program(e) for e in kids])
+        nodes += len(kids)
+        for sol, e in zip(sols, kids, strict=True):
+            if sol.x is None:
+                continue
+            kid = evaluate(sol, e)
+            frontier.append((sol.objective, kid))
+    model._stats["nodes"] += nodes
+    return best if best is not None else root
+
+
+def _piece_gap(model, o, theta, K) -> float:
+    c, s = math.cos(theta), math.sin(theta)
+    R = np.array([[c, -s], [s, c]])
+    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+    worst = math.inf
+    for F in feet:
+        Fw = F @ R.T + o
+        gap = convex_separation(Fw, K)[0] if len(F) >= 3 else _point_gap(Fw[0], K)
+        worst = min(worst, gap)
+    return worst
+
+
+def _point_gap(p, K) -> float:
+    A, b = halfplanes(K)
+    return float(np.max(A @ p - b))
+
+
+def _scp(model, cand: _Candidate, kappa: float) -> _Candidate:
+    """Sequential convex programming in the yaw from a candidate, then a fixed-yaw solve."""
+    trust = math.radians(20.0)
+    cur = cand
+    for _ in range(SCP_ITERATIONS):
+        prog = build_program(model, cur.combo, cur.theta, cur.y, trust, kappa, cur.edges)
+        sol = _solve(model, [prog])[0]
+        model._stats["scp"] += 1
+        if sol.x is None:
+            break
+        d = float(sol.x[prog.index["d"]])
+        th = cur.theta + d
+        # the exact merit of the step (y re-solved exactly at the new yaw is the polish;
+        # here the step is judged as it stands)
+        y = sol.x[:2]
+        ev = fixture_merit(model, cur.combo, model.origin(y, th)[None], th, kappa)
+        merit = float(ev["merit"][0])
+        predicted = sol.objective - cur.merit
+        actual = merit - cur.merit
+        if actual >= -1e-9 and (abs(d) > 1e-7 or actual > 1e-9):
+            cur = _Candidate(cur.combo, th, y, merit, cur.edges, ev)
+            if predicted > 0 and actual > 0.75 * predicted:
+                trust = min(2 * trust, math.radians(45.0))
+            if abs(d) < 1e-5 and actual < 1e-8:
+                break
+        else:
+            trust *= 0.3
+            if trust < 1e-5:
+                break
+    # polish at the fixed yaw: exact
+    prog = build_program(model, cur.combo, cur.theta, cur.y, 0.0, kappa, cur.edges)
+    sol = _solve(model, [prog])[0]
+    if sol.x is not None:
+        y = sol.x[:2]
+        ev = fixture_merit(model, cur.combo, model.origin(y, cur.theta)[None], cur.theta, kappa)
+        if float(ev["merit"][0]) >= cur.merit - 1e-9:
+            cur = _Candidate(cur.combo, cur.theta, y, float(ev["merit"][0]), cur.edges, ev)
+    return cur
+
+
+def _pick_seeds(cands: list[_Candidate], n: int = 2) -> list[_Candidate]:
+    cands = sorted(cands, key=lambda c: -c.merit)
+    seeds: list[_Candidate] = []
+    for c in cands:
+        if all(
+            c.combo != s.combo
+            or abs(math.remainder(c.theta - s.theta, 2 * math.pi)) > math.radians(20)
+            for s in seeds
+        ):
+            seeds.append(c)
+        if len(seeds) >= n:
+            break
+    return seeds
+
+
+def _solve_kappa(model, kappa, combos) -> _Candidate | None:
+    cands = _scan(model, kappa, combos)
+    if not cands:
+        return None
+    best = None
+    for seed in _pick_seeds(cands):
+        c = _branch_keep_outs(model, seed, kappa)
+        c = _scp(model, c, kappa)
+        if best is None or c.merit > best.merit:
+            best = c
+        if best.info["violation"][0] <= FEAS_TOL:
+            break
+    return best
+
+
+def _feasible(c: _Candidate | None, robust: bool) -> bool:
+    if c is None:
+        return False
+    if c.info["violation"][0] > FEAS_TOL:
+        return False
+    return not robust or c.info["t"][0] >= -FEAS_TOL
+
+
+def place_fixture(
+    problem: Problem,
+    workpiece: str | None = None,
+    robot: Robot | None = None,
+    *,
+    verify: bool = True,
+    model: FixtureModel | None = None,
+) -> FixturePlacement:
+    """Where to put and how to turn a workpiece so that every target on it is exact.
+
+    Args:
+        problem: a problem with a workpiece that has a placement table.
+        workpiece: which one (default: the first with a placement table).
+        robot: the arm (default: :func:`planner.problem.robot_for`).
+        verify: check every target with exact IK at the new and the current pose.
+        model: a model built by :func:`build_fixture_model` (skips building it again).
+
+    Returns:
+        :class:`~planner.placement.results.FixturePlacement`; status "infeasible" with a
+        reason when no pose makes every target exact.
+    """
+    t0 = time.perf_counter()
+    model = model or build_fixture_model(problem, workpiece, robot)
+    model._stats = {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
+    robot = model.robot
+    empty = [m.name for m in model.movable if not m.options]
+    if empty:
+        return _infeasible(model, t0, _no_option_reason(model, empty[0]))
+    combos = model.combos()
+    robust_wanted = model.error_m > 0 or model.error_rad > 0
+    best, status = None, "infeasible"
+    if robust_wanted:
+        best = _solve_kappa(model, 1.0, combos)
+        if _feasible(best, True):
+            status = "optimal"
+    if status == "infeasible":
+        nominal = _solve_kappa(model, 0.0, combos)
+        if _feasible(nominal, False):
+            best = nominal
+            status = "not_robust" if robust_wanted else "optimal"
+        elif nominal is not None:
+            best = nominal
+    if best is None:
+        return _infeasible(model, t0, "no program could be solved")
+    if status == "infeasible":
+        return _infeasible(model, t0, _reason(model, best), best)
+    kappa = 1.0 if status == "optimal" and robust_wanted else 0.0
+    o = model.origin(best.y, best.theta)
+    pose = (float(o[0]), float(o[1]), float(best.theta))
+    margins = _margins(model, best, kappa)
+    targets, before = (), ()
+    if verify:
+        notes = {}
+        for m, oi in zip(model.movable, best.combo[1], strict=True):
+            opt = m.options[oi]
+            notes[m.name] = (opt.describe(), _option_margin(model, opt, best.y))
+        after = resolve_targets(problem, robot, workpiece_poses={model.workpiece: pose})
+        targets = check_targets(robot, after, notes)
+        before = check_targets(robot, resolve_targets(problem, robot))
+        if not all(t.within_tolerance for t in targets):
+            status = "unverified"
+    log = _log(model, t0)
+    reason = ""
+    if status == "not_robust":
+        reason = (
+            f"no pose keeps every target within tolerance under the full placement error "
+            f"({1000 * model.error_m:g} mm, {math.degrees(model.error_rad):g} deg); this pose "
+            "is exact as placed, with the margins shown"
+        )
+    return FixturePlacement(
+        status=status,
+        workpiece=model.workpiece,
+        current=model.current,
+        pose=pose,
+        margins=margins,
+        targets=targets,
+        before=before,
+        objective=best.merit,
+        reason=reason,
+        log=log,
+        error_mm=1000 * model.error_m,
+        error_deg=math.degrees(model.error_rad),
+    )
+
+
+def _option_margin(model, opt: TargetOption, y) -> float:
+    lo, hi = opt.interval
+    v = opt.point - y
+    r = float(v @ opt.e) if opt.kind == "radial" else float(np.linalg.norm(v))
+    return min(r - lo, hi - r)
+
+
+def _margins(model, c: _Candidate, kappa) -> dict:
+    o = model.origin(c.y, c.theta)
+    ev = fixture_merit(model, c.combo, o[None], c.theta, 0.0)
+    pan_m = math.inf
+    plo, phi = model.frame.pan_limits_rad
+    for m, oi in zip(model.movable, c.combo[1], strict=True):
+        opt = m.options[oi]
+        if opt.kind == "radial":
+            pan = float(model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), c.theta))
+        else:
+            v = opt.point - c.y
+            pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.theta))
+        pan_m = min(pan_m, pan + opt.pan_offset[0] - plo, phi - pan - opt.pan_offset[1])
+    keep = math.inf
+    for _k, K in model.keep_outs:
+        feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+        R = _rot(c.theta)
+        for F in feet:
+            Fw = F @ R.T + o
+            if len(F) >= 3:
+                keep = min(keep, polygon_clearance(Fw, K))
+            else:
+                keep = min(keep, signed_distance(Fw[0], K))
+    depth = -math.inf
+    for _A, _b, Vp in model.region_pieces:
+        depth = max(depth, -signed_distance(o, Vp))
+    return {
+        "reach_m": float(ev["t"][0]),
+        "reach_after_error_m": float(fixture_merit(model, c.combo, o[None], c.theta, 1.0)["t"][0]),
+        "lateral_m": float(ev["tl"][0]),
+        "pan_rad": float(pan_m),
+        "keep_out_m": float(keep),
+        "region_m": float(depth),
+    }
+
+
+def _log(model, t0) -> SolverLog:
+    st = model._stats
+    return SolverLog(
+        statuses=tuple(st["statuses"]),
+        programs=st["programs"],
+        scp_iterations=st["scp"],
+        nodes=st["nodes"],
+        time_s=time.perf_counter() - t0,
+        precompute_s=model.precompute_s,
+    )
+
+
+def _infeasible(model, t0, reason, best=None) -> FixturePlacement:
+    return FixturePlacement(
+        status="infeasible",
+        workpiece=model.workpiece,
+        current=model.current,
+        pose=None,
+        margins={},
+        targets=(),
+        before=(),
+        objective=-math.inf if best is None else best.merit,
+        reason=reason,
+        log=_log(model, t0),
+        error_mm=1000 * model.error_m,
+        error_deg=math.degrees(model.error_rad),
+    )
+
+
+def _no_option_reason(model, name) -> str:
+    return (
+        f"target {name!r}: no pose of the workpiece makes it exact: at its height the arm "
+        "cannot reach it with that approach at any distance from the pan axis (its pitch is "
+        "outside what the wrist allows there)"
+    )
+
+
+_GROUP_TEXT = {
+    "region": "the poses that make every target exact lie outside the placement region",
+    "reach": "target {n!r} cannot be brought inside its reachable distance together with the others",
+    "lateral": "target {n!r} cannot be put on the arm's radial line together with the others (their approach directions disagree)",
+    "pan": "target {n!r} would need shoulder_pan beyond its limits (within the allowed yaws)",
+    "robust": "target {n!r} does not stay within tolerance under the placement error",
+    "keep_out": "keep-out {n} covers every pose that makes the targets exact",
+}
+
+
+def _reason(model, c: _Candidate) -> str:
+    groups = c.info["groups"]
+    name, v = max(((k, float(a[0])) for k, a in groups.items()), key=lambda kv: kv[1])
+    kind, _, who = name.partition(":")
+    text = _GROUP_TEXT.get(kind, name).format(n=who)
+    unit = "deg" if kind == "pan" else "mm"
+    amount = math.degrees(v) if kind == "pan" else 1000 * v
+    return f"no placement exists: {text} (short by {amount:.1f} {unit} at the best pose found)"

@@ -1,0 +1,60 @@
+"""Exact-IK verification of a placement: every target checked where it ends up."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..approach import best_approach
+from ..ik import _arm
+from ..robot import Robot
+from .options import as_approach_set
+from .results import TargetCheck
+
+__all__ = ["check_targets"]
+
+
+def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[TargetCheck, ...]:
+    """Exact-position best approach (:func:`planner.approach.best_approach`) per target.
+
+    Args:
+        robot: the arm, posed (its ``T_world_base``) as in the placement.
+        resolved: targets in the base frame (:func:`planner.problem.resolve_targets`).
+        notes: ``{target name: (option text, reach margin [m])}`` from the optimiser.
+
+    Returns:
+        One :class:`TargetCheck` per target, in order.
+    """
+    notes = notes or {}
+    arm = _arm(robot)
+    out = []
+    for t in resolved:
+        aset = as_approach_set(t.approach)
+        ex = best_approach(arm, np.asarray(t.point, dtype=float), aset)
+        if ex.q is not None:
+            pos, _ = robot.fk_position_axis(ex.q)
+            perr = float(np.linalg.norm(pos - t.point))
+            jm = float(np.min(np.minimum(ex.q - robot.lower, robot.upper - ex.q)))
+        else:
+            perr, jm = math.inf, -math.inf
+        option, margin = notes.get(t.name, ("not moved", math.nan))
+        ok = (
+            ex.reachable
+            and math.degrees(ex.error_rad) <= t.tolerance_deg
+            and 1000 * perr <= t.tolerance_mm
+        )
+        out.append(
+            TargetCheck(
+                name=t.name,
+                approach_error_rad=float(ex.error_rad),
+                lower_bound_rad=float(ex.lower_bound_rad),
+                position_error_m=perr,
+                q=None if ex.q is None else np.array(ex.q),
+                within_tolerance=bool(ok),
+                option=option,
+                reach_margin_m=float(margin),
+                joint_margin_rad=jm,
+            )
+        )
+    return tuple(out)
