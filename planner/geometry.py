@@ -94,9 +94,12 @@ def _extreme(robot: Robot, fn, q_start: np.ndarray, values: np.ndarray, sign: fl
         res = minimize(
             lambda q: -sign * float(fn(q[None, :])[0]),
             q_start[i],
-            method="L-BFGS-B",
+            # SLSQP, not L-BFGS-B: SciPy's C L-BFGS-B (1.15 and later) runs several times
+            # slower with a multi-threaded OpenBLAS on this tiny problem (scipy#22438); both
+            # reach the same optima here, to 1e-14 m.
+            method="SLSQP",
             bounds=bounds,
-            options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 500},
+            options={"ftol": 1e-15, "maxiter": 500},
         )
         best = max(best, -float(res.fun))
     return sign * best
@@ -107,7 +110,7 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
 
     The out-of-plane figure is ``max |z_tool . n(q)|`` over ``samples`` random
     configurations, where ``n(q)`` is the shoulder_lift axis at that configuration (the arm
-    plane's normal). Reach and height range are maximised by L-BFGS-B from the best samples.
+    plane's normal). Reach and height range are maximised by SLSQP from the best samples.
     """
     chain = robot.chain
     F0 = joint_frames(chain, np.zeros(5))

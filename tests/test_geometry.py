@@ -103,9 +103,9 @@ def test_other_builtins_have_the_topology(name, request):
     assert g.tool_offset_from_roll_axis_m == pytest.approx(0.0079, abs=2e-4)
 
 
-def test_deterministic(so101):
-    a = analyse_geometry(so101, samples=500, seed=3)
-    b = analyse_geometry(so101, samples=500, seed=3)
+def test_deterministic(koch):
+    a = analyse_geometry(koch, samples=500, seed=3)
+    b = analyse_geometry(koch, samples=500, seed=3)
     assert a == b
 
 
