@@ -137,6 +137,23 @@ def test_obstacle_in_the_transfer_is_avoided(so101):
     assert any("'bar'" in f for f in rep_free.failures)
 
 
+def test_obstacle_blocking_the_transfer_is_named(so101):
+    # Start turned to the left (pan -1.5 rad); a tall wall runs out from the base between
+    # there and the grasp. mink slides along it and stalls; the wall is named, and the arm
+    # never came closer than the clearance on the way.
+    wall = Obstacle.box("wall", (0.4, 0.02, 0.5), (0.32, 0.13, 0.25))
+    sm = build_scene(so101, Scene(obstacles=(wall,)))
+    with pytest.raises(ObstacleError, match="transfer: 'wall' blocks the way") as info:
+        plan_trajectory(
+            sm,
+            GraspTask(*RADIAL, 0.02),
+            q_start=np.array([-1.5, 0.0, 0.0, 0.0, 0.0]),
+            q_goal=_exact_q(so101, RADIAL),
+        )
+    assert info.value.phase == "transfer" and info.value.obstacle == "wall"
+    assert info.value.distance_m >= 5e-3 - 1e-9
+
+
 @pytest.mark.parametrize("front", [-0.01, -0.03, -0.05])
 def test_obstacle_blocking_the_approach_is_named(so101, front):
     # A wall behind the arm: clear of the goal pose, but the radial approach's pre-grasp

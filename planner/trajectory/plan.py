@@ -297,6 +297,95 @@ def _angle(u: np.ndarray, v: np.ndarray) -> float:
     return math.atan2(math.sqrt(float(w @ w)), float(u @ v))
 
 
+class _ClearanceGuard:
+    """Checks a step's result against the hard floor: no scene pair closer than
+    ``clearance``, no self pair overlapping, unless that pair was already that close and
+    did not get closer (a start near an obstacle may move away from it).
+
+    mink's collision limit is a linearisation; around box corners and edges its witness
+    points jump, and a step can cut into an obstacle while the QP believes it slides along.
+    Pairs are measured with ``mj_geomDistance`` only where a cheap lower bound (the arm
+    geom's bounding sphere against the static scene solid, or two bounding spheres) is
+    below the floor."""
+
+    def __init__(self, sm: SceneModel, clearance: float):
+        model = sm.model
+        self.sm = sm
+        self.pairs = tuple(sm.scene_pairs) + tuple(sm.self_pairs)
+        self.need = np.array(
+            [clearance] * len(sm.scene_pairs) + [0.0] * len(sm.self_pairs), dtype=float
+        )
+        self.rb = model.geom_rbound
+        self.scene_arm = np.array([a for a, _ in sm.scene_pairs], dtype=int)
+        self.scene_obj = np.array([b for _, b in sm.scene_pairs], dtype=int)
+        self.self_a = np.array([a for a, _ in sm.self_pairs], dtype=int)
+        self.self_b = np.array([b for _, b in sm.self_pairs], dtype=int)
+        # Static scene solids: centre, rotation, half sizes, box or not.
+        objs = sorted(set(self.scene_obj.tolist()))
+        self.obj_index = {g: i for i, g in enumerate(objs)}
+        self.obj_c = np.array([model.geom_pos[g] for g in objs]).reshape(-1, 3)
+        R = []
+        for g in objs:
+            m = np.empty(9)
+            mujoco.mju_quat2Mat(m, model.geom_quat[g])
+            R.append(m.reshape(3, 3))
+        self.obj_R = np.array(R).reshape(-1, 3, 3)
+        self.obj_size = np.array([model.geom_size[g] for g in objs]).reshape(-1, 3)
+        self.obj_box = np.array(
+            [model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX for g in objs], dtype=bool
+        )
+        self.pair_obj = np.array([self.obj_index[g] for g in self.scene_obj.tolist()], dtype=int)
+        self.prev = np.full(len(self.pairs), np.inf)
+        self._fromto = np.empty(6)
+
+    def remember(self, data: mujoco.MjData) -> None:
+        """Take the configuration in ``data`` as the reference (a phase's start)."""
+        if not self.pairs:
+            return
+        lower = self._lower_bounds(data)
+        self.prev[:] = np.inf
+        for j in np.nonzero(lower < self.need)[0].tolist():
+            a, b = self.pairs[j]
+            self.prev[j] = mujoco.mj_geomDistance(self.sm.model, data, a, b, 1.0, self._fromto)
+
+    def _lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
+        xpos = data.geom_xpos
+        out = []
+        if len(self.scene_arm):
+            c = xpos[self.scene_arm]
+            k = self.pair_obj
+            local = np.einsum("nij,ni->nj", self.obj_R[k], c - self.obj_c[k])
+            size = self.obj_size[k]
+            box = np.linalg.norm(np.maximum(np.abs(local) - size, 0.0), axis=1)
+            radial = np.maximum(np.linalg.norm(local[:, :2], axis=1) - size[:, 0], 0.0)
+            cyl = np.hypot(radial, np.maximum(np.abs(local[:, 2]) - size[:, 1], 0.0))
+            out.append(np.where(self.obj_box[k], box, cyl) - self.rb[self.scene_arm])
+        if len(self.self_a):
+            d = np.linalg.norm(xpos[self.self_a] - xpos[self.self_b], axis=1)
+            out.append(d - self.rb[self.self_a] - self.rb[self.self_b])
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def check(self, data: mujoco.MjData) -> tuple[int, float] | None:
+        """None when the configuration in ``data`` is acceptable, else (pair index,
+        distance) of the worst offender; remembers the distances for the next check."""
+        if not self.pairs:
+            return None
+        lower = self._lower_bounds(data)
+        cand = np.nonzero(lower < self.need)[0]
+        now = np.full(len(self.pairs), np.inf)
+        worst = None
+        for j in cand.tolist():
+            a, b = self.pairs[j]
+            d = mujoco.mj_geomDistance(self.sm.model, data, a, b, 1.0, self._fromto)
+            now[j] = d
+            if d < self.need[j] - 1e-9 and d < self.prev[j] - 1e-7:
+                if worst is None or d - self.need[j] < worst[1] - self.need[worst[0]]:
+                    worst = (j, float(d))
+        if worst is None:
+            self.prev = now
+        return worst
+
+
 class _ActiveRows(mink.Limit):
     """A CollisionAvoidanceLimit that passes on only its rows for pairs within the
     detection distance: mink returns one row per pair, with ``h = inf`` for the far ones,
@@ -355,6 +444,10 @@ class _Mink:
             or (isinstance(lim, _ActiveRows) and lim.inner is self.limits.get("scene_collision"))
         ]
         self.steps = 0
+        self.guard = (
+            _ClearanceGuard(sm, settings.clearance) if settings.collision_avoidance else None
+        )
+        self.blocked: tuple[int, float] | None = None
         self.T_base_world = np.linalg.inv(sm.T_world_base)
 
     # -- state ---------------------------------------------------------------------------
@@ -362,6 +455,8 @@ class _Mink:
         qpos = self.model.qpos0.copy()
         qpos[self.adr] = q
         self.cfg.update(qpos)
+        if self.guard is not None:
+            self.guard.remember(self.cfg.data)
 
     def q(self) -> np.ndarray:
         return self.cfg.q[self.adr].copy()
@@ -380,16 +475,33 @@ class _Mink:
 
     # -- one step --------------------------------------------------------------------------
     def step(self, tasks, limits, dt: float, phase: str) -> np.ndarray:
-        for lim in self.collision_limits:
-            lim.gain = _collision_gain(dt)
-        try:
-            v = mink.solve_ik(
-                self.cfg, tasks, dt, self.settings.solver, damping=_DAMPING, limits=limits
-            )
-        except mink.NoSolutionFound:
-            self.raise_blocked(phase, "mink's QP has no solution")
-        self.cfg.integrate_inplace(v, dt)
-        self.steps += 1
+        """One mink step. In the planned phases the result is checked against the hard
+        clearance floor (:class:`_ClearanceGuard`); a step that cuts in is taken again with
+        half the time step (half the reach), up to three times, and else not taken
+        (``self.blocked`` says which pair stopped it)."""
+        guarded = self.guard is not None and phase != "goal"
+        qpos0 = self.cfg.q.copy() if guarded else None
+        self.blocked = None
+        h = dt
+        for _ in range(4 if guarded else 1):
+            for lim in self.collision_limits:
+                lim.gain = _collision_gain(h)
+            try:
+                v = mink.solve_ik(
+                    self.cfg, tasks, h, self.settings.solver, damping=_DAMPING, limits=limits
+                )
+            except mink.NoSolutionFound:
+                self.raise_blocked(phase, "mink's QP has no solution")
+            self.cfg.integrate_inplace(v, h)
+            self.steps += 1
+            if not guarded:
+                break
+            hit = self.guard.check(self.cfg.data)
+            if hit is None:
+                break
+            self.blocked = hit
+            self.cfg.update(qpos0)
+            h /= 2.0
         return self.q()
 
     def set_tool_target(self, p_w: np.ndarray, a_w: np.ndarray, R_full: np.ndarray | None):
@@ -457,6 +569,17 @@ class _Mink:
             phase=phase,
             remaining_rad=remaining,
         )
+
+    def guard_labels(self, j: int) -> tuple[str, str]:
+        """(other, arm geom) labels of the guard's pair j."""
+        sm = self.sm
+        g1, g2 = self.guard.pairs[j]
+        if j >= len(sm.scene_pairs) and (
+            g1 not in sm.arm_geoms
+            or (g2 in sm.arm_geoms and sm.model.geom_bodyid[g2] > sm.model.geom_bodyid[g1])
+        ):
+            g1, g2 = g2, g1
+        return sm.geom_label(g2), sm.geom_label(g1)
 
     def clearance_for(self, obj: str) -> float:
         """The clearance a scene object (or, for robot parts, the arm itself) must keep."""
@@ -689,6 +812,9 @@ def _track_line(
         p, R = mk.tool_world()
         rel = p - p0
         back = float(-(rel @ a))
+        if mk.blocked is not None and violation is None:
+            obj, arm = mk.guard_labels(mk.blocked[0])
+            violation = (obj, arm, mk.blocked[1], back)
         lateral = float(np.linalg.norm(rel + back * a))
         along = float(abs((p - p_t) @ a))
         axis_err = _angle(R[:, 2], a)
@@ -736,28 +862,29 @@ def _plan_line(
             position_error_m=math.nan,
             axis_error_deg=math.nan,
         )
-    # Off the line: is it an obstacle? Follow the line again without collision avoidance
-    # and see which pair comes too close first.
-    if mk.collision_limits:
+    # Off the line: is it an obstacle? One that stopped a step says so; else follow the
+    # line again without collision avoidance and see which pair comes too close first.
+    probe = res
+    if res.violation is None and mk.collision_limits:
         free = [lim for lim in mk.all_limits if not isinstance(lim, _ActiveRows)]
         probe = _track_line(
             mk, q_goal, distance, duration, hold_roll, free, phase, watch_pairs=True
         )
-        if probe.violation is not None and (
-            probe.status == "ok" or probe.violation[3] <= probe.back + 1e-9
-        ):
-            obj, arm, dist, back = probe.violation
-            what = f"{obj!r}" if obj in mk.sm.object_geoms else f"the arm's own {obj}"
-            raise ObstacleError(
-                f"{phase}: {what} blocks the straight {phase} line {back * 100:.1f} cm from "
-                f"the grasp: keeping to the line would bring the arm's {arm} to "
-                f"{dist * 1000:.2f} mm from it (clearance "
-                f"{mk.clearance_for(obj) * 1000:.1f} mm)",
-                obstacle=obj,
-                arm_geom=arm,
-                phase=phase,
-                distance_m=dist,
-            )
+    if probe.violation is not None and (
+        probe.status == "ok" or probe.violation[3] <= probe.back + 1e-9
+    ):
+        obj, arm, dist, back = probe.violation
+        what = f"{obj!r}" if obj in mk.sm.object_geoms else f"the arm's own {obj}"
+        raise ObstacleError(
+            f"{phase}: {what} blocks the straight {phase} line {back * 100:.1f} cm from "
+            f"the grasp: keeping to the line would bring the arm's {arm} to "
+            f"{dist * 1000:.2f} mm from it (clearance "
+            f"{mk.clearance_for(obj) * 1000:.1f} mm)",
+            obstacle=obj,
+            arm_geom=arm,
+            phase=phase,
+            distance_m=dist,
+        )
     why = "; ".join(res.at_limit) if res.at_limit else "the arm cannot keep to the line there"
     end = "pre-grasp" if phase == "approach" else "retreat end"
     mk.set_q(q_goal)
