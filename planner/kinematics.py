@@ -15,7 +15,10 @@ from .chain import KinematicChain
 
 __all__ = ["fk", "fk_position_axis", "joint_frames", "fk_casadi"]
 
-_CHUNK = 1 << 15  # configurations per block: keeps the working set in cache
+# Configurations per block: the working set stays in cache, and each block's
+# (4, 3) @ (3, 3n) product (m n k = 36 n = 147,456) stays below OpenBLAS's threshold for
+# going multi-threaded (65,536 x 4), whose thread hand-offs cost more than the product.
+_CHUNK = 1 << 12
 
 
 def _as_batch(q: np.ndarray) -> tuple[np.ndarray, bool]:
