@@ -40,6 +40,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -76,8 +77,9 @@ W_TURN = 0.002
 BIG_M = 1000.0
 T_CAP = 0.25
 TL_CAP = 0.02
-N_SCAN = 48
+N_SCAN = 24
 SCP_ITERATIONS = 10
+SCP_TOL = 1e-6  # [m of merit] an SCP step must promise at least this much
 MAX_NODES = 40
 FEAS_TOL = 1e-6
 _MAX_COMBOS = 48
@@ -135,9 +137,31 @@ class FixtureModel:
     movable: tuple[_Movable, ...]
     fixed: tuple[str, ...]
     precompute_s: float = 0.0
-    _stats: dict = field(
-        default_factory=lambda: {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
-    )
+    _stats: dict = field(default_factory=dict)
+    _static: dict = field(default_factory=dict)
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        return _names(self)
+
+    @cached_property
+    def slack_index(self) -> np.ndarray:
+        return np.array([i for i, n in enumerate(self.names) if n.startswith("s_")])
+
+    @cached_property
+    def foot_vertices(self) -> np.ndarray:
+        """(m, 2) the footprint's vertices in the workpiece frame (the origin if none)."""
+        if self.footprint is None:
+            return np.zeros((1, 2))
+        return np.unique(np.vstack(self.footprint), axis=0)
+
+    @cached_property
+    def keep_out_planes(self) -> list:
+        return [halfplanes(K) for _, K in self.keep_outs]
+
+    @cached_property
+    def footprint_planes(self) -> list:
+        return [halfplanes(F) for F in (self.footprint or [])]
 
     @property
     def y_current(self) -> np.ndarray:
@@ -311,6 +335,23 @@ def _names(model: FixtureModel) -> tuple[str, ...]:
     return tuple(names)
 
 
+class _Rows:
+    """Rows over the program's variables with the pan-axis position y as a 2-vector."""
+
+    def __init__(self, P: Program):
+        self.P = P
+        self.iy = [P.index["y0"], P.index["y1"]]
+
+    def add(self, Y, h, label, **extra) -> None:
+        """Rows ``Y y + sum(extra[name] * x[name]) <= h`` (Y: (k, 2))."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        G = np.zeros((len(Y), self.P.n))
+        G[:, self.iy] = Y
+        for name, coef in extra.items():
+            G[:, self.P.index[name]] += coef
+        self.P.le(G, h, label)
+
+
 def build_program(
     model: FixtureModel,
     combo: tuple[int, tuple[int, ...]],
@@ -321,7 +362,7 @@ def build_program(
     edges: dict | None = None,
     pan_cones: bool = True,
 ) -> Program:
-    """The convex program at yaw theta_k (+ d, |d| <= trust, linearised about y_k).
+    """The convex program at yaw theta_k + d (|d| <= trust, linearised about y_k).
 
     Args:
         model: the built problem.
@@ -332,156 +373,166 @@ def build_program(
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
     """
-    P = Program(_names(model))
-    V = P.vec
+    names = model.names
+    P = Program(names)
+    I = P.index
+    R = _Rows(P)
     Rk = _rot(theta_k)
     gk = J @ Rk @ y_k
     ep, eth = kappa * model.error_m, kappa * model.error_rad
-    y_idx = [P.index["y0"], P.index["y1"]]
-
-    def yrow(coef2, **extra):
-        r = V(**extra)
-        r[y_idx] += coef2
-        return r
-
-    # caps and slacks >= 0
-    P.le(V(t=1.0), T_CAP, "cap")
-    P.le(V(tl=1.0), TL_CAP, "cap")
-    for name in P.names:
-        if name.startswith("s_"):
-            P.le(V(**{name: -1.0}), 0.0, "slack")
-            P.c[P.index[name]] = -BIG_M
-    P.c[P.index["t"]] = 1.0
-    P.c[P.index["tl"]] = W_LAT
-    P.c[P.index["mv"]] = -W_MOVE
-    P.c[P.index["tu"]] = -W_TURN
-    # yaw: trust region and range
-    hi_d, lo_d = trust, trust
+    slack = model.slack_index
+    G = np.zeros((len(slack), P.n))
+    G[np.arange(len(slack)), slack] = -1.0
+    P.le(G, 0.0, "slack")
+    P.c[slack] = -BIG_M
+    P.c[I["t"]], P.c[I["tl"]], P.c[I["mv"]], P.c[I["tu"]] = 1.0, W_LAT, -W_MOVE, -W_TURN
+    hi_d = lo_d = trust
     if model.yaw_range is not None:
         hi_d = min(hi_d, model.yaw_range[1] - theta_k)
         lo_d = min(lo_d, theta_k - model.yaw_range[0])
-    P.le(V(d=1.0), max(hi_d, 0.0), "trust")
-    P.le(V(d=-1.0), max(lo_d, 0.0), "trust")
-    # turn and move
     dth = theta_k - model.current[2]
-    P.le(V(d=1.0, tu=-1.0), -dth, "turn")
-    P.le(V(d=-1.0, tu=-1.0), dth, "turn")
-    Vmat = np.zeros((2, P.n))
-    Vmat[:, y_idx] = -Rk
-    Vmat[:, P.index["d"]] = -gk
-    P.cone(V(mv=1.0), 0.0, Vmat, model.c_world - np.array(model.current[:2]))
-    # region: A o <= b, o = c - R_k y - d g_k
+    R.add(
+        np.zeros((6, 2)),
+        [T_CAP, TL_CAP, max(hi_d, 0.0), max(lo_d, 0.0), -dth, dth],
+        "bounds",
+        t=np.array([1, 0, 0, 0, 0, 0.0]),
+        tl=np.array([0, 1, 0, 0, 0, 0.0]),
+        d=np.array([0, 0, 1, -1, 1, -1.0]),
+        tu=np.array([0, 0, 0, 0, -1, -1.0]),
+    )
+    Vm = np.zeros((2, P.n))
+    Vm[:, R.iy] = -Rk
+    Vm[:, I["d"]] = -gk
+    P.cone(np.eye(P.n)[I["mv"]], 0.0, Vm, model.c_world - np.array(model.current[:2]))
+    # region: A o <= b with o = c - R_k y - d g_k
     A, b, _ = model.region_pieces[combo[0]]
-    for a_row, b_val in zip(A, b, strict=True):
-        P.le(
-            yrow(-(a_row @ Rk), d=-(a_row @ gk), s_region=-1.0),
-            b_val - a_row @ model.c_world,
-            "region",
-        )
-    # targets
+    R.add(-(A @ Rk), b - A @ model.c_world, "region", d=-(A @ gk), s_region=-1.0)
     for m, oi in zip(model.movable, combo[1], strict=True):
-        opt = m.options[oi]
-        sr, sl, spn, srb = (f"s_{g}:{m.name}" for g in ("reach", "lat", "pan", "rob"))
-        p = opt.point
-        lo, hi = opt.interval
-        if opt.kind == "radial":
-            e, n = opt.e, opt.n
-            ep_ = float(e @ p)
-            np_ = float(n @ p)
-            bl, bh = opt.lateral_band
-            tan_tol = math.tan(min(opt.tolerance_rad, math.radians(45.0)))
-            # nominal reach (hard) and the robust margin t
-            P.le(yrow(e, **{sr: -1.0}), ep_ - lo, "reach")
-            P.le(yrow(-e, **{sr: -1.0}), hi - ep_, "reach")
-            for sg in (1.0, -1.0):
-                P.le(yrow(e + eth * sg * n, t=1.0), ep_ - lo - ep, "margin")
-                P.le(yrow(-e + eth * sg * n, t=1.0), hi - ep_ - ep, "margin")
-            # lateral band (hard) and its margin
-            P.le(yrow(-n, **{sl: -1.0}), bh - np_, "lateral")
-            P.le(yrow(n, **{sl: -1.0}), np_ - bl, "lateral")
-            P.le(yrow(n, tl=1.0), np_ - bl, "lateral_margin")
-            P.le(yrow(-n, tl=1.0), bh - np_, "lateral_margin")
-            if kappa > 0:  # within tolerance under the placement error
-                for sg in (1.0, -1.0):
-                    P.le(
-                        yrow(-n + (eth * sg + tan_tol) * e, **{srb: -1.0}),
-                        bh - np_ + tan_tol * ep_ - ep,
-                        "robust",
-                    )
-                    P.le(
-                        yrow(n + (eth * sg + tan_tol) * e, **{srb: -1.0}),
-                        np_ - bl + tan_tol * ep_ - ep,
-                        "robust",
-                    )
-            # pan: linear in d
-            az = math.atan2(e[1], e[0])
-            pan_k = float(model.pan_of_direction(az, theta_k))
-            s = model.frame.pan_sign  # d(pan)/d(theta)
-            plo, phi = model.frame.pan_limits_rad
-            off_lo, off_hi = opt.pan_offset
-            mp = PAN_MARGIN_RAD + eth
-            P.le(V(d=s, **{spn: -1.0}), phi - mp - off_hi - pan_k, "pan")
-            P.le(V(d=-s, **{spn: -1.0}), pan_k + off_lo - plo - mp, "pan")
-        else:
-            rob = ep + eth * float(np.linalg.norm(p))
-            Vm = np.zeros((2, P.n))
-            Vm[:, y_idx] = -np.eye(2)
-            # outer: |p - y| <= hi - rob - t (margin) and <= hi + s (hard)
-            P.cone(V(t=-1.0), hi - rob, Vm, p)
-            P.cone(V(**{sr: 1.0}), hi, Vm, p)
-            # inner: u . (p - y) >= lo + t + rob, u along p - y_k (a tangent line)
-            u = _annulus_direction(model, p, y_k, theta_k)
-            P.le(yrow(u, t=1.0), float(u @ p) - lo - rob, "margin")
-            P.le(yrow(u, **{sr: -1.0}), float(u @ p) - lo, "reach")
-            if pan_cones:
-                d_lo, d_hi = _pan_cone(model, opt, p, y_k, theta_k, trust, eth)
-                # cross(d_lo, p - y) >= 0 and cross(p - y, d_hi) >= 0
-                P.le(
-                    yrow(np.array([-d_lo[1], d_lo[0]]), **{spn: -1.0}),
-                    d_lo[0] * p[1] - d_lo[1] * p[0],
-                    "pan",
-                )
-                P.le(
-                    yrow(np.array([d_hi[1], -d_hi[0]]), **{spn: -1.0}),
-                    p[0] * d_hi[1] - p[1] * d_hi[0],
-                    "pan",
-                )
+        _target_rows(model, R, m, m.options[oi], theta_k, y_k, trust, ep, eth, kappa, pan_cones)
     # keep-outs
     clr = ep + eth * model.footprint_radius
+    feet = model.foot_vertices
     for ki, (k, K) in enumerate(model.keep_outs):
         if edges is None or ki not in edges:
             continue
         choice = edges[ki]
         sk = f"s_keep:{k}"
         if choice[0] == "K":
-            AK, bK = halfplanes(K)
+            AK, bK = model.keep_out_planes[ki]
             mvec, beta = AK[choice[1]], bK[choice[1]]
-            feet = _foot_vertices(model)
-            for f in feet:
-                gkf = J @ Rk @ (y_k - f)
-                P.le(
-                    yrow(mvec @ Rk, d=float(mvec @ gkf), **{sk: -1.0}),
-                    float(mvec @ model.c_world + (mvec @ Rk) @ f) - beta - clr,
-                    "keep_out",
-                )
+            mR = mvec @ Rk
+            dcoef = (J @ Rk @ (y_k[None, :] - feet).T).T @ mvec
+            R.add(
+                np.repeat(mR[None], len(feet), 0),
+                mvec @ model.c_world + feet @ mR - beta - clr,
+                "keep_out",
+                d=dcoef,
+                **{sk: -1.0},
+            )
         else:
-            Fp = model.footprint[choice[1]]
-            AF, bF = halfplanes(Fp)
+            AF, bF = model.footprint_planes[choice[1]]
             mu, phi_ = AF[choice[2]], bF[choice[2]]
-            for v in K:
-                w = Rk.T @ (v - model.c_world)
-                P.le(
-                    yrow(-mu, d=float(mu @ (J @ w)), **{sk: -1.0}),
-                    float(mu @ w) - phi_ - clr,
-                    "keep_out",
-                )
+            W = (K - model.c_world) @ Rk  # rows: R_k^T (v - c)
+            R.add(
+                np.repeat(-mu[None], len(K), 0),
+                W @ mu - phi_ - clr,
+                "keep_out",
+                d=(W @ J.T) @ mu,
+                **{sk: -1.0},
+            )
     return P
 
 
-def _foot_vertices(model: FixtureModel) -> np.ndarray:
-    if model.footprint is None:
-        return np.zeros((1, 2))
-    return np.unique(np.vstack(model.footprint), axis=0)
+def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, pan_cones):
+    P = R.P
+    sr, sl, spn, srb = (f"s_{g}:{m.name}" for g in ("reach", "lat", "pan", "rob"))
+    p = opt.point
+    lo, hi = opt.interval
+    if opt.kind == "radial":
+        key = (m.name, id(opt), kappa)
+        static = model._static.get(key)
+        if static is None:
+            before = len(P.blocks)
+            _radial_static_rows(R, opt, ep, eth, kappa, sr, sl, srb)
+            model._static[key] = P.blocks[before:]
+        else:
+            P.blocks.extend(static)
+        e = opt.e
+        # pan: linear in d
+        pan_k = float(model.pan_of_direction(math.atan2(e[1], e[0]), theta_k))
+        s = model.frame.pan_sign  # d(pan) / d(theta)
+        plo, phi = model.frame.pan_limits_rad
+        off_lo, off_hi = opt.pan_offset
+        mp = PAN_MARGIN_RAD + eth
+        R.add(
+            np.zeros((2, 2)),
+            [phi - mp - off_hi - pan_k, pan_k + off_lo - plo - mp],
+            "pan",
+            d=np.array([s, -s]),
+            **{spn: -1.0},
+        )
+        return
+    _annulus_rows(model, R, opt, p, lo, hi, y_k, theta_k, trust, ep, eth, pan_cones, sr, spn)
+
+
+def _radial_static_rows(R: _Rows, opt, ep, eth, kappa, sr, sl, srb):
+    """The rows of a radial target that depend on neither the yaw nor the iterate."""
+    p = opt.point
+    lo, hi = opt.interval
+    if True:
+        e, n = opt.e, opt.n
+        ep_, np_ = float(e @ p), float(n @ p)
+        bl, bh = opt.lateral_band
+        tan_tol = math.tan(min(opt.tolerance_rad, math.radians(45.0)))
+        # nominal reach (hard), then the margin t after the placement error
+        R.add(np.array([e, -e]), [ep_ - lo, hi - ep_], "reach", **{sr: -1.0})
+        R.add(
+            np.array([e + eth * n, e - eth * n, -e + eth * n, -e - eth * n]),
+            [ep_ - lo - ep, ep_ - lo - ep, hi - ep_ - ep, hi - ep_ - ep],
+            "margin",
+            t=1.0,
+        )
+        # the lateral band (hard) and the lateral margin
+        R.add(np.array([-n, n]), [bh - np_, np_ - bl], "lateral", **{sl: -1.0})
+        R.add(np.array([n, -n]), [np_ - bl, bh - np_], "lateral_margin", tl=1.0)
+        if kappa > 0:  # within tolerance under the placement error
+            R.add(
+                np.array(
+                    [
+                        -n + (eth + tan_tol) * e,
+                        -n + (-eth + tan_tol) * e,
+                        n + (eth + tan_tol) * e,
+                        n + (-eth + tan_tol) * e,
+                    ]
+                ),
+                [bh - np_ + tan_tol * ep_ - ep] * 2 + [np_ - bl + tan_tol * ep_ - ep] * 2,
+                "robust",
+                **{srb: -1.0},
+            )
+
+
+def _annulus_rows(model, R, opt, p, lo, hi, y_k, theta_k, trust, ep, eth, pan_cones, sr, spn):
+    P = R.P
+    rob = ep + eth * float(np.linalg.norm(p))
+    Vm = np.zeros((2, P.n))
+    Vm[:, R.iy] = -np.eye(2)
+    a_t = np.zeros(P.n)
+    a_t[P.index["t"]] = -1.0
+    a_s = np.zeros(P.n)
+    a_s[P.index[sr]] = 1.0
+    P.cone(a_t, hi - rob, Vm, p)  # |p - y| <= hi - rob - t
+    P.cone(a_s, hi, Vm, p)  # |p - y| <= hi + s
+    u = _annulus_direction(model, p, y_k, theta_k)  # inner bound: a tangent line
+    R.add(u, float(u @ p) - lo - rob, "margin", t=1.0)
+    R.add(u, float(u @ p) - lo, "reach", **{sr: -1.0})
+    if pan_cones:
+        d_lo, d_hi = _pan_cone(model, opt, p, y_k, theta_k, trust, eth)
+        R.add(
+            np.array([[-d_lo[1], d_lo[0]], [d_hi[1], -d_hi[0]]]),
+            [d_lo[0] * p[1] - d_lo[1] * p[0], p[0] * d_hi[1] - p[1] * d_hi[0]],
+            "pan",
+            **{spn: -1.0},
+        )
 
 
 def _annulus_direction(model, p, y_k, theta_k) -> np.ndarray:
@@ -642,10 +693,10 @@ def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[i
     out: dict[int, np.ndarray] = {}
     c, s = np.cos(th), np.sin(th)
     feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    for k, K in model.keep_outs:
-        AK, bK = halfplanes(K)
+    for ki, (k, K) in enumerate(model.keep_outs):
+        AK, bK = model.keep_out_planes[ki]
         worst = np.full(len(o), np.inf)
-        for F in feet:
+        for fi, F in enumerate(feet):
             # footprint vertices in the world: (N, m, 2)
             Fw = (
                 np.stack(
@@ -661,7 +712,7 @@ def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[i
             g1 = np.max(np.min(np.einsum("nmk,jk->nmj", Fw, AK), axis=1) - bK, axis=1)
             gap = g1
             if len(F) >= 3:
-                AF, _ = halfplanes(F)
+                AF, _ = model.footprint_planes[fi]
                 # footprint normals turned into the world: (N, j, 2)
                 AFw = np.stack(
                     [
@@ -689,103 +740,128 @@ class _Candidate:
     merit: float
     edges: dict
     info: dict
+    bound: float = math.inf
 
 
-def _solve(model: FixtureModel, programs: list[Program]):
-    sols = solve_blocks(programs)
+def _solve(model: FixtureModel, programs: list[Program], cached: bool = True):
+    sols = solve_blocks(programs, cached)
     model._stats["programs"] += len(programs)
+    model._stats["calls"] += 1
     model._stats["statuses"].append(sols[0].status)
     return sols
 
 
-def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
+def _evaluate(model, combo, ys, thetas, kappa, edges=None, bounds=None) -> list[_Candidate]:
+    """Candidates with their exact merit, for pan-axis positions ys (N, 2) at yaws (N,)."""
+    ys = np.atleast_2d(ys)
+    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
+    ev = fixture_merit(model, combo, model.origin(ys, thetas), thetas, kappa)
+    out = []
+    for i in range(len(ys)):
+        info = {
+            k: (
+                v[i : i + 1]
+                if isinstance(v, np.ndarray)
+                else {g: a[i : i + 1] for g, a in v.items()}
+            )
+            for k, v in ev.items()
+        }
+        out.append(
+            _Candidate(
+                combo,
+                float(thetas[i]),
+                ys[i].copy(),
+                float(ev["merit"][i]),
+                dict(edges or {}),
+                info,
+                math.inf if bounds is None else float(bounds[i]),
+            )
+        )
+    return out
+
+
+def _scan_thetas(model) -> np.ndarray:
     if model.yaw_range is None:
-        thetas = model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
-    else:
-        lo, hi = model.yaw_range
-        n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
-        thetas = np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
+        return model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
+    lo, hi = model.yaw_range
+    n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
+    return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
+
+
+def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
+    """Fixed-yaw programs over a grid of yaws and every discrete choice, keep-outs left
+    out (a relaxation), all solved in one block-diagonal call."""
+    thetas = _scan_thetas(model)
     centroid = model.region.mean(axis=0)
     progs, keys = [], []
     for combo in combos:
         for th in thetas:
-            # linearisation point: the region's centroid as the origin
-            y_k = model.y_of(centroid, th)
+            y_k = model.y_of(centroid, th)  # linearise the inner bounds about the centroid
             progs.append(build_program(model, combo, float(th), y_k, 0.0, kappa, pan_cones=False))
             keys.append((combo, float(th)))
-    sols = _solve(model, progs)
+    sols = _solve(model, progs, cached=False)
     out = []
-    for (combo, th), sol in zip(keys, sols, strict=True):
-        if sol.x is None:
-            continue
-        y = sol.x[:2]
-        ev = fixture_merit(model, combo, model.origin(y, th)[None], th, kappa)
-        out.append(_Candidate(combo, th, y, float(ev["merit"][0]), {}, ev))
+    for combo in combos:
+        idx = [i for i, k in enumerate(keys) if k[0] == combo and sols[i].x is not None]
+        if idx:
+            ys = np.array([sols[i].x[:2] for i in idx])
+            ths = np.array([keys[i][1] for i in idx])
+            out += _evaluate(model, combo, ys, ths, kappa, bounds=[sols[i].objective for i in idx])
     return out
 
 
-def _branch_keep_outs(model, cand: _Candidate, kappa: float) -> _Candidate:
-    """Best-first branch and bound over separating edges at the candidate's fixed yaw."""
-    if not model.keep_outs:
-        return cand
+def _clear_of(model, c: _Candidate, kappa: float):
+    """The keep-out piece the candidate violates most (not yet constrained), or None."""
     clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+    o = model.origin(c.y, c.theta)
+    worst, which = FEAS_TOL, None
+    for ki, (_k, K) in enumerate(model.keep_outs):
+        if ki in c.edges:
+            continue
+        short = clr - _piece_gap(model, o, c.theta, K)
+        if short > worst:
+            worst, which = short, ki
+    return which
 
-    def node_program(edges):
-        return build_program(model, cand.combo, cand.theta, cand.y, 0.0, kappa, edges)
 
-    def evaluate(sol, edges):
-        y = sol.x[:2]
-        ev = fixture_merit(model, cand.combo, model.origin(y, cand.theta)[None], cand.theta, kappa)
-        return _Candidate(cand.combo, cand.theta, y, float(ev["merit"][0]), dict(edges), ev)
-
-    def violated(c: _Candidate):
-        o = model.origin(c.y, c.theta)
-        worst, which = -FEAS_TOL, None
-        for ki, (_k, K) in enumerate(model.keep_outs):
-            if ki in c.edges:
-                continue
-            gap = _piece_gap(model, o, c.theta, K)
-            if clr - gap > worst:
-                worst, which = clr - gap, ki
-        return which
-
-    root_sol = _solve(model, [node_program({})])[0]
-    if root_sol.x is None:
-        return cand
-    root = evaluate(root_sol, {})
-    frontier = [(root_sol.objective, root)]
+def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
+    """Best-first branch and bound over the separating edge of each keep-out, at the
+    candidate's fixed yaw; the root is the candidate itself (its program has no keep-out
+    rows, so its objective bounds every node below it)."""
+    if not model.keep_outs or _clear_of(model, root, kappa) is None:
+        return root
+    frontier = [root]
     best = None
-    nodes = 1
+    nodes = 0
     while frontier and nodes < MAX_NODES:
-        frontier.sort(key=lambda t: -t[0])
-        bound, node = frontier.pop(0)
-        if best is not None and bound <= best.merit + 1e-9:
+        frontier.sort(key=lambda c: -c.bound)
+        node = frontier.pop(0)
+        if best is not None and node.bound <= best.merit + 1e-9:
             break
-        ki = violated(node)
+        ki = _clear_of(model, node, kappa)
         if ki is None:
             if best is None or node.merit > best.merit:
                 best = node
             continue
-        _, K = model.keep_outs[ki]
+        K = model.keep_outs[ki][1]
         choices = [("K", j) for j in range(len(K))]
-        if model.footprint is not None:
-            for a, F in enumerate(model.footprint):
-                choices += [("F", a, j) for j in range(len(F))]
+        for a, F in enumerate(model.footprint or []):
+            choices += [("F", a, j) for j in range(len(F))]
         kids = [dict(node.edges, **{ki: ch}) for ch in choices]
-        sols = _solve(model, [node_program(e) for e in kids])
+        progs = [build_program(model, node.combo, node.theta, node.y, 0.0, kappa, e) for e in kids]
+        sols = _solve(model, progs)
         nodes += len(kids)
         for sol, e in zip(sols, kids, strict=True):
-            if sol.x is None:
-                continue
-            kid = evaluate(sol, e)
-            frontier.append((sol.objective, kid))
+            if sol.x is not None:
+                frontier += _evaluate(
+                    model, node.combo, sol.x[:2], node.theta, kappa, e, [sol.objective]
+                )
     model._stats["nodes"] += nodes
     return best if best is not None else root
 
 
 def _piece_gap(model, o, theta, K) -> float:
-    c, s = math.cos(theta), math.sin(theta)
-    R = np.array([[c, -s], [s, c]])
+    R = _rot(theta)
     feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
     worst = math.inf
     for F in feet:
@@ -800,44 +876,56 @@ def _point_gap(p, K) -> float:
     return float(np.max(A @ p - b))
 
 
-def _scp(model, cand: _Candidate, kappa: float) -> _Candidate:
-    """Sequential convex programming in the yaw from a candidate, then a fixed-yaw solve."""
-    trust = math.radians(20.0)
-    cur = cand
+def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
+    """Sequential convex programming in the yaw from several candidates in lock step (one
+    block-diagonal solve per iteration), then a fixed-yaw solve of each (no
+    linearisation left)."""
+    cur = list(cands)
+    trust = [math.radians(20.0)] * len(cur)
+    live = list(range(len(cur)))
     for _ in range(SCP_ITERATIONS):
-        prog = build_program(model, cur.combo, cur.theta, cur.y, trust, kappa, cur.edges)
-        sol = _solve(model, [prog])[0]
-        model._stats["scp"] += 1
-        if sol.x is None:
+        if not live:
             break
-        d = float(sol.x[prog.index["d"]])
-        th = cur.theta + d
-        # the exact merit of the step (y re-solved exactly at the new yaw is the polish;
-        # here the step is judged as it stands)
-        y = sol.x[:2]
-        ev = fixture_merit(model, cur.combo, model.origin(y, th)[None], th, kappa)
-        merit = float(ev["merit"][0])
-        predicted = sol.objective - cur.merit
-        actual = merit - cur.merit
-        if actual >= -1e-9 and (abs(d) > 1e-7 or actual > 1e-9):
-            cur = _Candidate(cur.combo, th, y, merit, cur.edges, ev)
-            if predicted > 0 and actual > 0.75 * predicted:
-                trust = min(2 * trust, math.radians(45.0))
-            if abs(d) < 1e-5 and actual < 1e-8:
-                break
-        else:
-            trust *= 0.3
-            if trust < 1e-5:
-                break
-    # polish at the fixed yaw: exact
-    prog = build_program(model, cur.combo, cur.theta, cur.y, 0.0, kappa, cur.edges)
-    sol = _solve(model, [prog])[0]
-    if sol.x is not None:
-        y = sol.x[:2]
-        ev = fixture_merit(model, cur.combo, model.origin(y, cur.theta)[None], cur.theta, kappa)
-        if float(ev["merit"][0]) >= cur.merit - 1e-9:
-            cur = _Candidate(cur.combo, cur.theta, y, float(ev["merit"][0]), cur.edges, ev)
-    return cur
+        progs = [
+            build_program(
+                model, cur[i].combo, cur[i].theta, cur[i].y, trust[i], kappa, cur[i].edges
+            )
+            for i in live
+        ]
+        sols = _solve(model, progs)
+        model._stats["scp"] += 1
+        still = []
+        for i, prog, sol in zip(live, progs, sols, strict=True):
+            if sol.x is None:
+                continue
+            d = float(sol.x[prog.index["d"]])
+            th = cur[i].theta + d
+            new = _evaluate(model, cur[i].combo, sol.x[:2], th, kappa, cur[i].edges)[0]
+            predicted = sol.objective - cur[i].merit
+            actual = new.merit - cur[i].merit
+            if predicted < SCP_TOL:  # nothing left to gain within the trust region
+                continue
+            if actual >= -1e-12:
+                cur[i] = new
+                if actual > 0.75 * predicted:
+                    trust[i] = min(2 * trust[i], math.radians(45.0))
+                if actual > SCP_TOL:
+                    still.append(i)
+            else:
+                trust[i] *= 0.3
+                if trust[i] > 1e-4:
+                    still.append(i)
+        live = still
+    progs = [build_program(model, c.combo, c.theta, c.y, 0.0, kappa, c.edges) for c in cur]
+    sols = _solve(model, progs)
+    out = []
+    for c, sol in zip(cur, sols, strict=True):
+        if sol.x is not None:
+            new = _evaluate(model, c.combo, sol.x[:2], c.theta, kappa, c.edges)[0]
+            if new.merit >= c.merit - 1e-9:
+                c = new
+        out.append(c)
+    return out
 
 
 def _pick_seeds(cands: list[_Candidate], n: int = 2) -> list[_Candidate]:
@@ -859,15 +947,9 @@ def _solve_kappa(model, kappa, combos) -> _Candidate | None:
     cands = _scan(model, kappa, combos)
     if not cands:
         return None
-    best = None
-    for seed in _pick_seeds(cands):
-        c = _branch_keep_outs(model, seed, kappa)
-        c = _scp(model, c, kappa)
-        if best is None or c.merit > best.merit:
-            best = c
-        if best.info["violation"][0] <= FEAS_TOL:
-            break
-    return best
+    seeds = [_branch_keep_outs(model, s, kappa) for s in _pick_seeds(cands)]
+    done = _scp(model, seeds, kappa)
+    return max(done, key=lambda c: c.merit)
 
 
 def _feasible(c: _Candidate | None, robust: bool) -> bool:
@@ -901,7 +983,7 @@ def place_fixture(
     """
     t0 = time.perf_counter()
     model = model or build_fixture_model(problem, workpiece, robot)
-    model._stats = {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
+    model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
     robot = model.robot
     empty = [m.name for m in model.movable if not m.options]
     if empty:

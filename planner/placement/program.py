@@ -1,18 +1,24 @@
-"""A small linear/second-order-cone program, built row by row and solved with cvxpy.
+"""A small linear/second-order-cone program, built in blocks of rows and solved with cvxpy.
 
-The placement problems have a handful of variables and a few dozen rows, so they are
+The placement problems have about a dozen variables and a few dozen rows, so they are
 assembled as ``G x <= h`` plus second-order cones ``||V x + v|| <= a . x + a0`` and handed
-to cvxpy (Clarabel) as one matrix constraint each: cvxpy's compile time then stays small.
-Several independent programs of the same kind can be stacked into one block-diagonal
-program (:func:`solve_blocks`), which solves them all in one call.
+to cvxpy (Clarabel) as one matrix constraint and one cone constraint per cone size.
 
-Building and solving stay apart: :class:`Program` holds the data (a test can inspect it),
-:meth:`Program.solve` solves it.
+Two ways to solve:
+
+- :func:`solve_blocks` stacks independent programs into one block-diagonal program and
+  solves them in one call (the yaw scan: a few dozen fixed-yaw programs at once);
+- :meth:`Program.solve` solves one program through a cvxpy problem whose data are
+  parameters (DPP), cached by the program's shape: sequential convex programming
+  re-solves programs of one shape many times, and cvxpy then skips canonicalisation.
+
+Building and solving stay apart: :class:`Program` holds the data (a test can inspect it).
 """
 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -25,6 +31,7 @@ __all__ = ["Program", "Solution", "solve_blocks", "SOLVER"]
 
 SOLVER = "CLARABEL"
 _OK = ("optimal", "optimal_inaccurate")
+_CACHE_SIZE = 32
 
 
 @dataclass
@@ -32,17 +39,14 @@ class Program:
     """maximise ``c . x`` subject to ``G x <= h`` and cones ``||V x + v|| <= a . x + a0``.
 
     Attributes:
-        names: the variables' names (their order is x's).
-        rows, rhs: the linear rows.
-        cones: (a, a0, V, v) per cone.
+        names: the variables' names (their order is x's); ``index`` maps them.
+        blocks: the linear rows as (G (k, n), h (k,), label) blocks.
+        cones: (a (n,), a0, V (k, n), v (k,)) per cone.
         c: (n,) the objective (maximised).
-        labels: one label per linear row (which constraint group it belongs to).
     """
 
     names: tuple[str, ...]
-    rows: list[np.ndarray] = field(default_factory=list)
-    rhs: list[float] = field(default_factory=list)
-    labels: list[str] = field(default_factory=list)
+    blocks: list[tuple[np.ndarray, np.ndarray, str]] = field(default_factory=list)
     cones: list[tuple[np.ndarray, float, np.ndarray, np.ndarray]] = field(default_factory=list)
     c: np.ndarray | None = None
 
@@ -55,17 +59,14 @@ class Program:
     def n(self) -> int:
         return len(self.names)
 
-    def vec(self, **coeffs: float) -> np.ndarray:
-        v = np.zeros(self.n)
-        for k, val in coeffs.items():
-            v[self.index[k]] += val
-        return v
+    def zeros(self, k: int = 1) -> np.ndarray:
+        return np.zeros((k, self.n))
 
-    def le(self, row: np.ndarray, rhs: float, label: str = "") -> None:
-        """Add ``row . x <= rhs``."""
-        self.rows.append(np.asarray(row, dtype=float))
-        self.rhs.append(float(rhs))
-        self.labels.append(label)
+    def le(self, G: np.ndarray, h, label: str = "") -> None:
+        """Add the rows ``G x <= h`` (G: (n,) or (k, n))."""
+        G = np.atleast_2d(np.asarray(G, dtype=float))
+        h = np.atleast_1d(np.asarray(h, dtype=float))
+        self.blocks.append((G, np.broadcast_to(h, (len(G),)).copy(), label))
 
     def cone(self, a: np.ndarray, a0: float, V: np.ndarray, v: np.ndarray) -> None:
         """Add ``||V x + v|| <= a . x + a0``."""
@@ -73,81 +74,150 @@ class Program:
             (np.asarray(a, float), float(a0), np.asarray(V, float), np.asarray(v, float))
         )
 
-    def matrices(self):
-        G = np.array(self.rows) if self.rows else np.zeros((0, self.n))
-        return G, np.array(self.rhs)
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """(G, h, row labels)."""
+        if not self.blocks:
+            return np.zeros((0, self.n)), np.zeros(0), []
+        G = np.vstack([b[0] for b in self.blocks])
+        h = np.concatenate([b[1] for b in self.blocks])
+        labels = [b[2] for b in self.blocks for _ in range(len(b[0]))]
+        return G, h, labels
 
     def solve(self) -> Solution:
-        return solve_blocks([self])[0]
+        """Solve through a cached parametrised cvxpy problem of this shape."""
+        return _solve_cached([self])[0]
 
 
 @dataclass(frozen=True)
 class Solution:
-    """One program's answer: ``x`` (None unless the status is optimal), the objective,
-    cvxpy's status and the solver's time."""
+    """One program's answer: ``x`` (None unless solved), the objective, cvxpy's status
+    and the wall time of the call."""
 
     x: np.ndarray | None
     objective: float
     status: str
     solve_time_s: float
 
-    def __getitem__(self, name_index):
-        return self.x[name_index]
+
+_PARAMETRISED: OrderedDict = OrderedDict()
 
 
-def solve_blocks(programs: list[Program]) -> list[Solution]:
-    """Solve independent programs together as one block-diagonal program.
+def _signature(p: Program) -> tuple:
+    m = sum(len(b[1]) for b in p.blocks)
+    return (p.n, m, tuple(len(v) for _, _, _, v in p.cones))
 
-    Every block must be bounded; an infeasible block makes the whole solve infeasible, so
-    blocks are built elastic (slack variables on every hard row) by their callers.
-    """
+
+def _parametrised(programs: list[Program]):
+    """The cached cvxpy problem for programs of these shapes (built on first use)."""
+    key = tuple(_signature(p) for p in programs)
+    entry = _PARAMETRISED.get(key)
+    if entry is not None:
+        _PARAMETRISED.move_to_end(key)
+        return entry
+    blocks = []
+    cons = []
+    objective = 0
+    for n, m, dims in key:
+        x = cp.Variable(n)
+        Gp, hp, cpar = cp.Parameter((m, n)), cp.Parameter(m), cp.Parameter(n)
+        cons.append(Gp @ x <= hp)
+        cone_params = []
+        for k in dims:
+            ap, a0p = cp.Parameter(n), cp.Parameter()
+            Vp, vp = cp.Parameter((k, n)), cp.Parameter(k)
+            cons.append(cp.SOC(ap @ x + a0p, Vp @ x + vp))
+            cone_params.append((ap, a0p, Vp, vp))
+        objective = objective + cpar @ x
+        blocks.append((x, Gp, hp, cpar, cone_params))
+    entry = (cp.Problem(cp.Maximize(objective), cons), blocks)
+    _PARAMETRISED[key] = entry
+    if len(_PARAMETRISED) > _CACHE_SIZE:
+        _PARAMETRISED.popitem(last=False)
+    return entry
+
+
+def _solve_cached(programs: list[Program]) -> list[Solution]:
     t0 = time.perf_counter()
-    sizes = [p.n for p in programs]
-    offsets = np.concatenate([[0], np.cumsum(sizes)])
-    N = int(offsets[-1])
-    Gs, hs, cs = [], [], []
-    cone_a, cone_a0, cone_V, cone_v, cone_dim = [], [], [], [], []
-    for p, off in zip(programs, offsets[:-1], strict=True):
-        G, h = p.matrices()
-        Gs.append(sp.csr_matrix(G))
-        hs.append(h)
-        cs.append(p.c)
-        for a, a0, V, v in p.cones:
-            row = np.zeros(N)
-            row[off : off + p.n] = a
-            Vb = np.zeros((len(v), N))
-            Vb[:, off : off + p.n] = V
-            cone_a.append(row)
-            cone_a0.append(a0)
-            cone_V.append(Vb)
-            cone_v.append(v)
-            cone_dim.append(len(v))
-    x = cp.Variable(N)
-    G = sp.block_diag(Gs, format="csr")
-    constraints = [G @ x <= np.concatenate(hs)]
-    if cone_a:
-        dims = set(cone_dim)
-        if len(dims) == 1:
-            A = sp.csr_matrix(np.array(cone_a))
-            k = dims.pop()
-            V = sp.csr_matrix(np.vstack(cone_V))
-            X = cp.reshape(V @ x + np.concatenate(cone_v), (len(cone_a), k), order="C")
-            constraints.append(cp.SOC(A @ x + np.array(cone_a0), X, axis=1))
+    problem, blocks = _parametrised(programs)
+    for p, (_x, Gp, hp, cpar, cone_params) in zip(programs, blocks, strict=True):
+        G, h, _ = p.matrices()
+        Gp.value, hp.value, cpar.value = G, h, p.c
+        for (ap, a0p, Vp, vp), (a, a0, V, v) in zip(cone_params, p.cones, strict=True):
+            ap.value, a0p.value, Vp.value, vp.value = a, a0, V, v
+    _run(problem)
+    elapsed = time.perf_counter() - t0
+    out = []
+    for p, (x, *_rest) in zip(programs, blocks, strict=True):
+        if problem.status in _OK and x.value is not None:
+            xv = np.array(x.value)
+            out.append(Solution(xv, float(p.c @ xv), problem.status, elapsed))
         else:
-            for a, a0, V, v in zip(cone_a, cone_a0, cone_V, cone_v, strict=True):
-                constraints.append(cp.SOC(a @ x + a0, V @ x + v))
-    problem = cp.Problem(cp.Maximize(np.concatenate(cs) @ x), constraints)
+            out.append(Solution(None, -np.inf, problem.status, elapsed))
+    return out
+
+
+def _run(problem: cp.Problem) -> None:
     try:
         problem.solve(solver=SOLVER)
     except cp.error.SolverError as exc:
         raise SolverError(f"{SOLVER} failed on a placement program: {exc}") from None
+
+
+def solve_blocks(programs: list[Program], cached: bool = True) -> list[Solution]:
+    """Solve independent programs together as one block-diagonal program.
+
+    With ``cached``, through a parametrised cvxpy problem kept for programs of these
+    shapes (fast when the same shapes come again); else built afresh with sparse data.
+    An infeasible block makes the whole solve infeasible, so blocks are built elastic
+    (slack variables on every hard row) by their callers.
+    """
+    if cached:
+        return _solve_cached(programs)
+    t0 = time.perf_counter()
+    sizes = np.array([p.n for p in programs])
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    N = int(offsets[-1])
+    rows, cols, vals, hs = [], [], [], []
+    r0 = 0
+    by_dim: dict[int, list] = {}
+    for p, off in zip(programs, offsets[:-1], strict=True):
+        G, h, _ = p.matrices()
+        i, j = np.nonzero(G)
+        rows.append(i + r0)
+        cols.append(j + off)
+        vals.append(G[i, j])
+        hs.append(h)
+        r0 += len(h)
+        for a, a0, V, v in p.cones:
+            by_dim.setdefault(len(v), []).append((off, p.n, a, a0, V, v))
+    G = sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r0, N)
+    )
+    x = cp.Variable(N)
+    constraints = [G @ x <= np.concatenate(hs)]
+    for k, items in by_dim.items():
+        m = len(items)
+        A = np.zeros((m, N))
+        Vb = np.zeros((m * k, N))
+        a0 = np.empty(m)
+        vb = np.empty(m * k)
+        for c_i, (off, n, a, a0_, V, v) in enumerate(items):
+            A[c_i, off : off + n] = a
+            a0[c_i] = a0_
+            Vb[c_i * k : (c_i + 1) * k, off : off + n] = V
+            vb[c_i * k : (c_i + 1) * k] = v
+        X = cp.reshape(sp.csc_matrix(Vb) @ x + vb, (m, k), order="C")
+        constraints.append(cp.SOC(sp.csc_matrix(A) @ x + a0, X, axis=1))
+    c = np.concatenate([p.c for p in programs])
+    problem = cp.Problem(cp.Maximize(c @ x), constraints)
+    _run(problem)
     elapsed = time.perf_counter() - t0
     out = []
-    status = problem.status
+    ok = problem.status in _OK and x.value is not None
     for p, off in zip(programs, offsets[:-1], strict=True):
-        if status in _OK and x.value is not None:
+        if ok:
             xb = np.array(x.value[off : off + p.n])
-            out.append(Solution(xb, float(p.c @ xb), status, elapsed))
+            out.append(Solution(xb, float(p.c @ xb), problem.status, elapsed))
         else:
-            out.append(Solution(None, -np.inf, status, elapsed))
+            out.append(Solution(None, -np.inf, problem.status, elapsed))
     return out
