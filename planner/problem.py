@@ -284,7 +284,7 @@ class Approach(_Table):
                 raise _fail(
                     f"not used by approach kind {self.kind!r}, which takes {uses}{extra}", key
                 )
-        if self.jaw is not None:
+        if self.jaw is not None and self.axis is not None:
             off = abs(90.0 - _angle_deg(self.axis, self.jaw))
             if off > _JAW_PERPENDICULAR_TOL_DEG:
                 raise _fail(
@@ -292,7 +292,7 @@ class Approach(_Table):
                     f"deg); it is {off:.1f} deg off",
                     "jaw",
                 )
-        if self.kind == "symmetric":
+        if self.kind == "symmetric" and self.axis is not None and self.about is not None:
             a = _angle_deg(self.axis, self.about)
             if a < _PARALLEL_TOL_DEG or a > 180.0 - _PARALLEL_TOL_DEG:
                 raise _fail(
@@ -662,7 +662,7 @@ class Problem(_Table):
                         "carries",
                         i,
                     )
-        if self.robot.is_builtin:
+        if self.robot.name is not None:
             spec = BUILTIN_ROBOTS[self.robot.name]
             joints = (*JOINT_ROLES, *(spec.arm_prefix + r for r in JOINT_ROLES if spec.arm_prefix))
             for name, (lo, hi) in self.joint_limits_deg.items():
@@ -816,9 +816,12 @@ def robot_for(problem: Problem) -> Robot:
             or a mobile base is given for a robot without one.
     """
     spec = problem.robot
+    source = spec.name if spec.name is not None else spec.urdf
+    if source is None:  # only a model built without validation gets here
+        raise ProblemFileError(problem.source, "robot", "give a built-in name or a urdf file")
     try:
         robot = load_robot(
-            spec.name if spec.name is not None else spec.urdf,
+            source,
             tool_frame=spec.tool_frame,
             base_frame=spec.base_frame,
         )
@@ -949,16 +952,23 @@ def _resolve_approach(a: Approach, R: np.ndarray, R_base_world: np.ndarray) -> A
     def turn(v: tuple[float, float, float] | None) -> np.ndarray | None:
         return None if v is None else R @ np.array(v, dtype=float)
 
+    def needed(v: Any, key: str) -> Any:
+        if v is None:  # only a model built without validation gets here
+            raise InputError(f"approach kind {a.kind!r} needs {key}")
+        return v
+
     if a.kind == "vertical_any_yaw":
         down = R_base_world @ _DOWN
         return ApproachSet(a.kind, down, down)
+    axis = needed(turn(a.axis), "axis")
     if a.kind == "symmetric":
-        return ApproachSet.symmetric_about(turn(a.axis), turn(a.about), jaw=turn(a.jaw))
+        about = needed(turn(a.about), "about")
+        return ApproachSet.symmetric_about(axis, about, jaw=turn(a.jaw))
     if a.kind == "cone":
-        return ApproachSet.within_cone(turn(a.axis), a.half_angle_deg)
+        return ApproachSet.within_cone(axis, needed(a.half_angle_deg, "half_angle_deg"))
     if a.kind == "axis_free_roll":
-        return ApproachSet.free_roll(turn(a.axis))
-    return ApproachSet.single(turn(a.axis), jaw=turn(a.jaw))
+        return ApproachSet.free_roll(axis)
+    return ApproachSet.single(axis, jaw=turn(a.jaw))
 
 
 # --------------------------------------------------------------------------- maths
@@ -1109,7 +1119,8 @@ def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
         )
     elif kind == "literal_error":
         choices = re.findall(r"'([^']*)'", str(ctx.get("expected", "")))
-        hint = _suggest(err.get("input"), choices) if isinstance(err.get("input"), str) else ""
+        given = err.get("input")
+        hint = _suggest(given, choices) if isinstance(given, str) else ""
         message = f"expected one of {', '.join(choices)}, got {got}{hint}"
     elif kind == "value_error":
         message = str(ctx.get("error", err["msg"]))
