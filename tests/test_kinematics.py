@@ -3,6 +3,9 @@ CasADi and MuJoCo backends against each other."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
@@ -247,3 +250,20 @@ def test_fk_shapes_and_single_configuration(so101):
 def test_fk_rejects_wrong_shapes(so101, bad):
     with pytest.raises(ValueError, match=r"shape \(5,\) or \(N, 5\)"):
         fk(so101.chain, bad)
+
+
+def test_readme_zero_mapping_matches_the_reference_files(reference_dir):
+    """The README's table of zeros and names is the mapping these tests use (1e-12 rad)."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    rows = re.findall(
+        r"^\| `(\w+)` \| `(\w+)` \| ([-\d.]+) \| `(\w+)` \| ([-\d.]+) \|$", readme, re.M
+    )
+    assert [r[0] for r in rows] == [*REFERENCES["koch"][2], "gripper"]
+    so100 = read_urdf(reference_dir / "so100/so100.urdf")
+    koch = read_urdf(reference_dir / REFERENCES["koch"][0])
+    koch_names = {**REFERENCES["koch"][2], "gripper": "joint_6"}
+    for planner_name, so100_name, so100_mid, koch_name, koch_mid in rows:
+        assert so100_name == planner_name
+        assert koch_name == koch_names[planner_name]
+        assert float(so100_mid) == pytest.approx(so100.joints[so100_name].middle, abs=1e-12)
+        assert float(koch_mid) == pytest.approx(koch.joints[koch_name].middle, abs=1e-12)
