@@ -1,0 +1,887 @@
+"""LeKiwi base pose: where to park the base so that every world-fixed target is exact.
+
+Decision: the base pose (x, y, yaw) on the floor. Write ``c`` for the arm's pan axis in
+the world; it stands ``R(yaw) c_b`` from the base centre ``b`` (``c_b``: the pan axis in
+the base body's frame, 0.067 m ahead of the centre on the LeKiwi). A target fixed in the
+world is exact when, for an option of :mod:`planner.placement.options` (in the world
+frame), ``rho = e . (P - c)`` lies in its reachable interval and ``l = n . (P - c)`` in
+the lateral band (radial), or ``|P - c|`` in its interval (top-down): all linear or
+conic in ``c``. Pan is linear in the yaw for a radial target (linearised in ``c`` for a
+top-down one).
+
+Objective (minimised): the travel ``|b - b0| + r_base |yaw - yaw0|`` (r_base = 0.125 m,
+LeRobot's base radius: the wheels' travel for the turn) + the largest
+departure of pan from the middle of its range [rad] x 0.25 m/rad - 0.05 x the reach margin (up to 0.1 m). A
+reach margin of at least two standard deviations of the odometry position error (or
+20 mm, whichever is more) is asked for with a penalty of 10 per metre short. The base
+footprint (a disc, radius from the model's wheels) stays clear of every keep-out by one
+separating half-plane per keep-out: an edge of the keep-out chosen by branch and bound,
+then in each SCP iteration the tangent to the keep-out at the point nearest the iterate
+(so the disc can slide round corners). The base centre stays in the region if one is
+given.
+
+``b = c - R(yaw) c_b`` is the one non-convex relation; it is linearised in the yaw with a
+trust region (SCP), after a scan of fixed-yaw programs, and the final program at the yaw
+found is exact. The winner is checked with exact IK at the moved base
+(``Robot.with_base_pose``), and the odometry spread is predicted and sampled
+(:mod:`planner.placement.odometry`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import mujoco
+import numpy as np
+
+from ..errors import InputError
+from ..problem import Problem, resolve_targets, robot_for
+from ..robot import Robot
+from .convex import convex_pieces, halfplanes, signed_distance
+from .fixture import PAN_MARGIN_RAD, _rot, _rotate_set, _yaw_frame_check
+from .odometry import odometry_spread
+from .options import TargetOption, target_options
+from .program import Program, solve_blocks
+from .reach import ArmFrame, arm_frame
+from .results import BasePlacement, SolverLog
+from .verify import check_targets
+
+__all__ = ["BaseModel", "build_base_model", "place_base", "base_merit", "footprint_radius"]
+
+R_BASE = 0.125
+W_PAN = 0.25
+W_T = 0.05
+W_SHORT = 10.0
+T_MIN = 0.02
+T_CAP = 0.1
+TL_CAP = 0.02
+W_LAT = 0.01
+BIG_M = 1000.0
+N_SCAN = 24
+SCP_ITERATIONS = 10
+SCP_TOL = 1e-6
+MAX_NODES = 40
+FEAS_TOL = 1e-6
+J = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def footprint_radius(robot: Robot) -> float:
+    """The base footprint's radius [m]: the farthest horizontal extent from the base
+    centre of any geom of the base and its wheels (not the arm), from the model."""
+    model = robot.model
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "lekiwi_base") < 0:
+        raise InputError(f"robot {robot.name!r} has no mobile base")
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    root = model.body("lekiwi_base").id
+    R0 = data.xmat[root].reshape(3, 3)
+    p0 = data.xpos[root]
+    arm = robot.chain.base_body
+    arm_id = model.body(arm).id
+    best = 0.0
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        # the geom's body must hang from the base, not from the arm
+        chain, k = [], b
+        while k not in (0, root):
+            chain.append(k)
+            k = int(model.body_parentid[k])
+        if k != root or arm_id in chain or b == arm_id or model.body(b).name.startswith("arm_"):
+            continue
+        R = data.geom_xmat[g].reshape(3, 3)
+        c = data.geom_xpos[g]
+        size = model.geom_size[g]
+        typ = model.geom_type[g]
+        if typ == mujoco.mjtGeom.mjGEOM_CYLINDER or typ == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            t = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+            ring = np.column_stack([size[0] * np.cos(t), size[0] * np.sin(t), np.zeros_like(t)])
+            pts = np.vstack([ring + [0, 0, size[1]], ring - [0, 0, size[1]]])
+            if typ == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                pts = np.vstack([pts, [[0, 0, size[1] + size[0]], [0, 0, -size[1] - size[0]]]])
+        elif typ == mujoco.mjtGeom.mjGEOM_BOX:
+            pts = np.array(list(itertools.product(*[(-s, s) for s in size[:3]])))
+        elif typ == mujoco.mjtGeom.mjGEOM_SPHERE:
+            t = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+            pts = np.column_stack([size[0] * np.cos(t), size[0] * np.sin(t), np.zeros_like(t)])
+        else:
+            pts = np.zeros((1, 3))
+            pts += model.geom_rbound[g]
+        w = pts @ R.T + c - p0
+        local = w @ R0
+        best = max(best, float(np.max(np.hypot(local[:, 0], local[:, 1]))))
+    return best
+
+
+@dataclass(frozen=True, eq=False)
+class _Fixed:
+    name: str
+    index: int
+    options: tuple[TargetOption, ...]
+
+
+@dataclass(eq=False)
+class BaseModel:
+    """The base-pose problem, built (not solved).
+
+    Attributes:
+        problem, robot, frame: the problem, the robot at its current base pose, the arm.
+        current: (x, y, yaw) of the base now [m, m, rad].
+        c_body: (2,) the pan axis in the base body's frame [m].
+        yaw_body_base: yaw of the arm's base frame in the base body's frame [rad].
+        footprint_radius: the base footprint's radius [m].
+        region_pieces: convex pieces of the region (or one huge square when none).
+        keep_outs: [(k, V)] convex pieces of the keep-outs.
+        targets: the world-fixed targets and their options (world frame).
+        riding: names of targets given in the robot base frame (they ride along).
+        odometry: (x [m], y [m], yaw [rad]) standard deviations, or None.
+        t_required: the reach margin asked for [m].
+    """
+
+    problem: Problem
+    robot: Robot
+    frame: ArmFrame
+    current: tuple[float, float, float]
+    c_body: np.ndarray
+    yaw_body_base: float
+    footprint_radius: float
+    region: np.ndarray | None
+    region_pieces: list
+    keep_outs: list
+    targets: tuple[_Fixed, ...]
+    riding: tuple[str, ...]
+    odometry: tuple[float, float, float] | None
+    t_required: float
+    precompute_s: float = 0.0
+    _stats: dict = field(default_factory=dict)
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        names = ["c0", "c1", "d", "t", "tl", "tr", "tu", "pm", "s_region", "s_short"]
+        for m in self.targets:
+            names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}"]
+        for k in sorted({k for k, _ in self.keep_outs}):
+            names.append(f"s_keep:{k}")
+        return tuple(names)
+
+    @cached_property
+    def slack_index(self) -> np.ndarray:
+        return np.array(
+            [i for i, n in enumerate(self.names) if n.startswith("s_") and n != "s_short"]
+        )
+
+    @cached_property
+    def keep_out_planes(self) -> list:
+        return [halfplanes(K) for _, K in self.keep_outs]
+
+    def base_of(self, c: np.ndarray, yaw) -> np.ndarray:
+        """Base centre(s) (N, 2) for pan-axis position(s) c (N, 2) at yaw(s)."""
+        c = np.atleast_2d(c)
+        yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (len(c),))
+        co, si = np.cos(yaw), np.sin(yaw)
+        cb = self.c_body
+        return c - np.column_stack([co * cb[0] - si * cb[1], si * cb[0] + co * cb[1]])
+
+    def pan_axis_of(self, b: np.ndarray, yaw) -> np.ndarray:
+        b = np.atleast_2d(b)
+        yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (len(b),))
+        co, si = np.cos(yaw), np.sin(yaw)
+        cb = self.c_body
+        return b + np.column_stack([co * cb[0] - si * cb[1], si * cb[0] + co * cb[1]])
+
+    def pan_of(self, az_world, yaw):
+        """Pan [rad] that aims the arm plane along a world azimuth with the base at yaw."""
+        return self.frame.pan_for_azimuth(
+            np.asarray(az_world) - np.asarray(yaw) - self.yaw_body_base
+        )
+
+    def combos(self):
+        per = [range(len(m.options)) for m in self.targets]
+        return [(r, o) for r in range(len(self.region_pieces)) for o in itertools.product(*per)]
+
+
+def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
+    """Build the base-pose problem of a LeKiwi problem file.
+
+    Raises:
+        InputError: no ``[scene.mobile_base]``, or no target fixed in the world.
+    """
+    mb = problem.scene.mobile_base
+    if mb is None:
+        raise InputError(
+            f"{problem.source}: no [scene.mobile_base]; 'planner base' needs a LeKiwi problem "
+            "with the base's current pose"
+        )
+    t0 = time.perf_counter()
+    robot = robot or robot_for(problem)
+    frame = arm_frame(robot)
+    cur = (float(mb.x), float(mb.y), math.radians(mb.yaw_deg))
+    c, s = math.cos(cur[2]), math.sin(cur[2])
+    T_wbody = np.eye(4)
+    T_wbody[:2, :2] = [[c, -s], [s, c]]
+    T_wbody[:2, 3] = cur[:2]
+    T_body_base = np.linalg.inv(T_wbody) @ robot.T_world_base
+    yaw_bb = _yaw_frame_check(T_body_base, "the arm on the base")
+    c_body = (T_body_base @ np.array([*frame.pan_point, 0.0, 1.0]))[:2]
+    T_wb = robot.T_world_base
+    resolved = resolve_targets(problem, robot)
+    fixed, riding = [], []
+    for t in resolved:
+        if t.frame == "base":
+            riding.append(t.name)
+            continue
+        Pw = T_wb[:3, :3] @ t.point + T_wb[:3, 3]
+        opts = target_options(
+            robot,
+            t.name,
+            t.index,
+            Pw,
+            _rotate_set(t.approach, T_wb[:3, :3]),
+            float(t.point[2]),
+            t.tolerance_rad,
+            t.tolerance_m,
+        )
+        fixed.append(_Fixed(t.name, t.index, tuple(opts)))
+    if not fixed:
+        raise InputError(
+            f"{problem.source}: every target is given in the robot's base frame, so moving "
+            'the base changes nothing; give the targets in frame = "world" (or a workpiece)'
+        )
+    region = None if mb.region is None else np.array(mb.region, dtype=float)
+    if region is None:
+        big = 1e3
+        pieces_v = [np.array([[-big, -big], [big, -big], [big, big], [-big, big]])]
+    else:
+        pieces_v = convex_pieces(region)
+    pieces = [(*halfplanes(P), P) for P in pieces_v]
+    keep = []
+    for k, K in enumerate(mb.keep_outs):
+        for P in convex_pieces(np.array(K, dtype=float)):
+            keep.append((k, P))
+    odo = None
+    t_req = T_MIN
+    if mb.odometry_std is not None:
+        o = mb.odometry_std
+        odo = (o.x_mm / 1000.0, o.y_mm / 1000.0, math.radians(o.yaw_deg))
+        t_req = max(T_MIN, 2.0 * math.hypot(odo[0], odo[1]))
+    return BaseModel(
+        problem=problem,
+        robot=robot,
+        frame=frame,
+        current=cur,
+        c_body=c_body,
+        yaw_body_base=yaw_bb,
+        footprint_radius=footprint_radius(robot),
+        region=region,
+        region_pieces=pieces,
+        keep_outs=keep,
+        targets=tuple(fixed),
+        riding=tuple(riding),
+        odometry=odo,
+        t_required=min(t_req, T_CAP),
+        precompute_s=time.perf_counter() - t0,
+    )
+
+
+# ----------------------------------------------------------------------------- program
+
+
+def build_base_program(
+    model: BaseModel,
+    combo,
+    yaw_k: float,
+    c_k: np.ndarray,
+    trust: float,
+    edges: dict | None = None,
+) -> Program:
+    """The convex program at yaw yaw_k + d (|d| <= trust), linearised about c_k."""
+    P = Program(model.names)
+    I = P.index
+    n = P.n
+    ic = [I["c0"], I["c1"]]
+
+    def add(C2, h, label, **extra):
+        C2 = np.atleast_2d(np.asarray(C2, dtype=float))
+        G = np.zeros((len(C2), n))
+        G[:, ic] = C2
+        for name, coef in extra.items():
+            G[:, I[name]] += coef
+        P.le(G, h, label)
+
+    Rk = _rot(yaw_k)
+    rcb = Rk @ model.c_body
+    g = J @ rcb  # d(R c_b)/d(yaw)
+    sl = model.slack_index
+    G = np.zeros((len(sl), n))
+    G[np.arange(len(sl)), sl] = -1.0
+    P.le(G, 0.0, "slack")
+    P.le(np.eye(n)[I["s_short"]] * -1.0, 0.0, "slack")
+    P.c[sl] = -BIG_M
+    P.c[I["s_short"]] = -W_SHORT
+    P.c[I["tr"]], P.c[I["tu"]], P.c[I["pm"]] = -1.0, -R_BASE, -W_PAN
+    P.c[I["t"]], P.c[I["tl"]] = W_T, W_LAT
+    dyaw = yaw_k - model.current[2]
+    add(
+        np.zeros((7, 2)),
+        [T_CAP, TL_CAP, trust, trust, -dyaw, dyaw, -model.t_required],
+        "bounds",
+        t=np.array([1, 0, 0, 0, 0, 0, -1.0]),
+        tl=np.array([0, 1, 0, 0, 0, 0, 0.0]),
+        d=np.array([0, 0, 1, -1, 1, -1, 0.0]),
+        tu=np.array([0, 0, 0, 0, -1, -1, 0.0]),
+        s_short=np.array([0, 0, 0, 0, 0, 0, -1.0]),
+    )
+    # b = c - R_k c_b - d g;  travel |b - b0| <= tr
+    V = np.zeros((2, n))
+    V[:, ic] = np.eye(2)
+    V[:, I["d"]] = -g
+    P.cone(np.eye(n)[I["tr"]], 0.0, V, -rcb - np.array(model.current[:2]))
+    A, b, _ = model.region_pieces[combo[0]]
+    add(A, b + A @ rcb, "region", d=-(A @ g), s_region=-1.0)
+    plo, phi = model.frame.pan_limits_rad
+    s_pan = model.frame.pan_sign
+    pmid = model.frame.pan_mid_rad
+    for m, oi in zip(model.targets, combo[1], strict=True):
+        opt = m.options[oi]
+        sr, sla, spn = f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}"
+        p = opt.point
+        lo, hi = opt.interval
+        off_lo, off_hi = opt.pan_offset
+        if opt.kind == "radial":
+            e, nn = opt.e, opt.n
+            ep, np_ = float(e @ p), float(nn @ p)
+            bl, bh = opt.lateral_band
+            add(np.array([e, -e]), [ep - lo, hi - ep], "reach", **{sr: -1.0})
+            add(np.array([e, -e]), [ep - lo, hi - ep], "margin", t=1.0)
+            add(np.array([-nn, nn]), [bh - np_, np_ - bl], "lateral", **{sla: -1.0})
+            add(np.array([nn, -nn]), [np_ - bl, bh - np_], "lateral_margin", tl=1.0)
+            pan_k = float(model.pan_of(math.atan2(e[1], e[0]), yaw_k))
+            dp = -s_pan  # d(pan)/d(yaw)
+            add(
+                np.zeros((4, 2)),
+                [
+                    phi - PAN_MARGIN_RAD - off_hi - pan_k,
+                    pan_k + off_lo - plo - PAN_MARGIN_RAD,
+                    pmid - pan_k,
+                    pan_k - pmid,
+                ],
+                "pan",
+                d=np.array([dp, -dp, dp, -dp]),
+                **{spn: np.array([-1.0, -1.0, 0, 0])},
+                pm=np.array([0, 0, -1.0, -1.0]),
+            )
+        else:
+            Vm = np.zeros((2, n))
+            Vm[:, ic] = -np.eye(2)
+            a_t = np.zeros(n)
+            a_t[I["t"]] = -1.0
+            a_s = np.zeros(n)
+            a_s[I[sr]] = 1.0
+            P.cone(a_t, hi, Vm, p)
+            P.cone(a_s, hi, Vm, p)
+            v = p - c_k
+            r = float(np.linalg.norm(v))
+            u = v / r if r > 1e-9 else np.array([1.0, 0.0])
+            add(u, float(u @ p) - lo, "margin", t=1.0)
+            add(u, float(u @ p) - lo, "reach", **{sr: -1.0})
+            # pan, linearised in c about c_k: az(p - c), d az / d c = -(-v_y, v_x) / r^2
+            az = math.atan2(v[1], v[0])
+            pan_k = float(model.pan_of(az, yaw_k))
+            grad = -np.array([-v[1], v[0]]) / max(r * r, 1e-12) * s_pan
+            dp = -s_pan
+            cst = pan_k - grad @ c_k  # pan ~ cst + grad . c + dp d
+            add(
+                np.array([grad, -grad, grad, -grad]),
+                [
+                    phi - PAN_MARGIN_RAD - off_hi - cst,
+                    cst + off_lo - plo - PAN_MARGIN_RAD,
+                    pmid - cst,
+                    cst - pmid,
+                ],
+                "pan",
+                d=np.array([dp, -dp, dp, -dp]),
+                **{spn: np.array([-1.0, -1.0, 0, 0])},
+                pm=np.array([0, 0, -1.0, -1.0]),
+            )
+    # keep-outs: n . b >= beta + radius
+    rad = model.footprint_radius
+    for ki, (k, _K) in enumerate(model.keep_outs):
+        if edges is None or ki not in edges:
+            continue
+        ch = edges[ki]
+        if ch[0] == "K":
+            AK, bK = model.keep_out_planes[ki]
+            nv, beta = AK[ch[1]], bK[ch[1]]
+        else:
+            nv, beta = ch[1], ch[2]
+        # -n . (c - R_k c_b - d g) <= -beta - rad
+        add(-nv, -beta - rad - nv @ rcb, "keep_out", d=float(nv @ g), **{f"s_keep:{k}": -1.0})
+    return P
+
+
+# ----------------------------------------------------------------------------- merit
+
+
+def _point_polygon_distance(Pts: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Signed distance (N,) from points to a convex polygon (negative inside)."""
+    A, b = halfplanes(K)
+    inside = Pts @ A.T - b  # (N, m)
+    depth = inside.max(axis=1)
+    a, bb = K, np.roll(K, -1, axis=0)
+    ab = bb - a
+    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    t = np.clip(np.einsum("nmk,mk->nm", Pts[:, None, :] - a[None], ab) / L2, 0, 1)
+    proj = a[None] + t[..., None] * ab[None]
+    d = np.sqrt(np.min(np.sum((proj - Pts[:, None, :]) ** 2, axis=2), axis=1))
+    return np.where(depth <= 0, depth, d)
+
+
+def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
+    """The exact objective (maximised: minus the cost) and violations at base poses.
+
+    Args:
+        combo: the discrete choice, or None for the best option of each target and the
+            best region piece at each pose.
+        b: (N, 2) base centres [m]; yaw: (N,) [rad].
+    """
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (len(b),)).copy()
+    c = model.pan_axis_of(b, yaw)
+    plo, phi = model.frame.pan_limits_rad
+    pmid = model.frame.pan_mid_rad
+    groups: dict[str, np.ndarray] = {}
+    t_all = np.full(len(b), T_CAP)
+    tl_all = np.full(len(b), TL_CAP)
+    pm_all = np.zeros(len(b))
+    for mi, m in enumerate(model.targets):
+        choices = range(len(m.options)) if combo is None else [combo[1][mi]]
+        best = None
+        for oi in choices:
+            opt = m.options[oi]
+            lo, hi = opt.interval
+            v = opt.point - c
+            if opt.kind == "radial":
+                rho, lat = v @ opt.e, v @ opt.n
+                bl, bh = opt.lateral_band
+                t = np.minimum(rho - lo, hi - rho)
+                reach_v = np.maximum(0, np.maximum(lo - rho, rho - hi))
+                lat_v = np.maximum(0, np.maximum(lat - bh, bl - lat))
+                tl = np.minimum(lat - bl, bh - lat)
+                pan = model.pan_of(math.atan2(opt.e[1], opt.e[0]), yaw)
+            else:
+                r = np.linalg.norm(v, axis=1)
+                t = np.minimum(r - lo, hi - r)
+                reach_v = np.maximum(0, np.maximum(lo - r, r - hi))
+                lat_v = np.zeros(len(b))
+                tl = np.full(len(b), TL_CAP)
+                pan = model.pan_of(np.arctan2(v[:, 1], v[:, 0]), yaw)
+            off_lo, off_hi = opt.pan_offset
+            pan_v = np.maximum(
+                0,
+                np.maximum(
+                    pan + off_hi - (phi - PAN_MARGIN_RAD), plo + PAN_MARGIN_RAD - pan - off_lo
+                ),
+            )
+            pm = np.abs(pan - pmid)
+            viol = reach_v + lat_v + pan_v
+            score = (
+                W_T * np.minimum(t, T_CAP)
+                + W_LAT * np.minimum(tl, TL_CAP)
+                - W_PAN * pm
+                - BIG_M * viol
+            )
+            cand = (score, t, tl, pm, reach_v, lat_v, pan_v)
+            if best is None:
+                best = cand
+            else:
+                better = score > best[0]
+                best = tuple(np.where(better, x, y) for x, y in zip(cand, best, strict=True))
+        _, t, tl, pm, reach_v, lat_v, pan_v = best
+        t_all = np.minimum(t_all, t)
+        tl_all = np.minimum(tl_all, tl)
+        pm_all = np.maximum(pm_all, pm)
+        groups[f"reach:{m.name}"] = reach_v
+        groups[f"lateral:{m.name}"] = lat_v
+        groups[f"pan:{m.name}"] = pan_v
+    if combo is None:
+        reg = np.min([np.max(b @ A.T - bb, axis=1) for A, bb, _ in model.region_pieces], axis=0)
+    else:
+        A, bb, _ = model.region_pieces[combo[0]]
+        reg = np.max(b @ A.T - bb, axis=1)
+    groups["region"] = np.maximum(0, reg)
+    clear = {}
+    for _ki, (k, K) in enumerate(model.keep_outs):
+        d = _point_polygon_distance(b, K)
+        clear[k] = np.minimum(clear.get(k, np.inf), d)
+    for k, d in clear.items():
+        groups[f"keep_out:{k}"] = np.maximum(0, model.footprint_radius - d)
+    travel = np.linalg.norm(b - np.array(model.current[:2]), axis=1)
+    turn = np.abs(yaw - model.current[2])
+    violation = sum(groups.values())
+    short = np.maximum(0, model.t_required - t_all)
+    merit = (
+        -travel
+        - R_BASE * turn
+        - W_PAN * pm_all
+        + W_T * np.minimum(t_all, T_CAP)
+        + W_LAT * np.minimum(tl_all, TL_CAP)
+        - W_SHORT * short
+        - BIG_M * violation
+    )
+    return {
+        "merit": merit,
+        "t": t_all,
+        "tl": tl_all,
+        "pm": pm_all,
+        "travel": travel + R_BASE * turn,
+        "violation": violation,
+        "groups": groups,
+        "clearance": min(clear.values()) - model.footprint_radius
+        if clear
+        else np.full(len(b), np.inf),
+    }
+
+
+# ----------------------------------------------------------------------------- solve
+
+
+@dataclass
+class _Cand:
+    combo: tuple
+    yaw: float
+    c: np.ndarray
+    merit: float
+    edges: dict
+    info: dict
+    bound: float = math.inf
+
+
+def _solve(model, progs, cached=True):
+    sols = solve_blocks(progs, cached)
+    model._stats["programs"] += len(progs)
+    model._stats["statuses"].append(sols[0].status)
+    return sols
+
+
+def _evaluate(model, combo, c, yaw, edges=None, bound=math.inf) -> _Cand:
+    b = model.base_of(np.atleast_2d(c), yaw)
+    ev = base_merit(model, combo, b, yaw)
+    return _Cand(
+        combo,
+        float(yaw),
+        np.array(c, dtype=float).reshape(2),
+        float(ev["merit"][0]),
+        dict(edges or {}),
+        ev,
+        bound,
+    )
+
+
+def _scan(model: BaseModel) -> list[_Cand]:
+    yaws = model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
+    # the yaws that put pan at the middle of its range for each radial option
+    for m in model.targets:
+        for opt in m.options:
+            if opt.kind == "radial":
+                az = math.atan2(opt.e[1], opt.e[0])
+                y = az - model.yaw_body_base - model.frame.azimuth_mid_rad
+                yaws = np.append(
+                    yaws, model.current[2] + math.remainder(y - model.current[2], 2 * math.pi)
+                )
+    c_now = model.pan_axis_of(np.array(model.current[:2]), model.current[2])[0]
+    progs, keys = [], []
+    for combo in model.combos():
+        for y in yaws:
+            progs.append(build_base_program(model, combo, float(y), c_now, 0.0))
+            keys.append((combo, float(y)))
+    sols = _solve(model, progs, cached=False)
+    out = []
+    for (combo, y), sol in zip(keys, sols, strict=True):
+        if sol.x is not None:
+            out.append(_evaluate(model, combo, sol.x[:2], y, bound=sol.objective))
+    return out
+
+
+def _violated_keep_out(model, cand: _Cand):
+    b = model.base_of(cand.c, cand.yaw)
+    worst, which = FEAS_TOL, None
+    for ki, (_k, K) in enumerate(model.keep_outs):
+        if ki in cand.edges:
+            continue
+        short = model.footprint_radius - float(_point_polygon_distance(b, K)[0])
+        if short > worst:
+            worst, which = short, ki
+    return which
+
+
+def _branch(model, root: _Cand) -> _Cand:
+    if not model.keep_outs or _violated_keep_out(model, root) is None:
+        return root
+    frontier, best, nodes = [root], None, 0
+    while frontier and nodes < MAX_NODES:
+        frontier.sort(key=lambda c: -c.bound)
+        node = frontier.pop(0)
+        if best is not None and node.bound <= best.merit + 1e-9:
+            break
+        ki = _violated_keep_out(model, node)
+        if ki is None:
+            if best is None or node.merit > best.merit:
+                best = node
+            continue
+        kids = [dict(node.edges, **{ki: ("K", j)}) for j in range(len(model.keep_outs[ki][1]))]
+        sols = _solve(
+            model, [build_base_program(model, node.combo, node.yaw, node.c, 0.0, e) for e in kids]
+        )
+        nodes += len(kids)
+        for sol, e in zip(sols, kids, strict=True):
+            if sol.x is not None:
+                frontier.append(_evaluate(model, node.combo, sol.x[:2], node.yaw, e, sol.objective))
+    model._stats["nodes"] += nodes
+    return best if best is not None else root
+
+
+def _tangent_edges(model, cand: _Cand) -> dict:
+    """Replace each chosen keep-out edge by the tangent at the point nearest the base
+    (valid for a convex keep-out the base is outside of)."""
+    out = dict(cand.edges)
+    b = model.base_of(cand.c, cand.yaw)[0]
+    for ki in list(out):
+        K = model.keep_outs[ki][1]
+        if signed_distance(b, K) <= 1e-9:
+            continue
+        a, bb = K, np.roll(K, -1, axis=0)
+        ab = bb - a
+        t = np.clip(np.einsum("ij,ij->i", b - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+        proj = a + t[:, None] * ab
+        j = int(np.argmin(np.linalg.norm(proj - b, axis=1)))
+        q = proj[j]
+        nv = (b - q) / np.linalg.norm(b - q)
+        out[ki] = ("N", nv, float(nv @ q))
+    return out
+
+
+def _scp(model, cands: list[_Cand]) -> list[_Cand]:
+    cur = list(cands)
+    trust = [math.radians(20.0)] * len(cur)
+    live = list(range(len(cur)))
+    for _ in range(SCP_ITERATIONS):
+        if not live:
+            break
+        progs = []
+        for i in live:
+            cur[i] = _Cand(
+                cur[i].combo,
+                cur[i].yaw,
+                cur[i].c,
+                cur[i].merit,
+                _tangent_edges(model, cur[i]),
+                cur[i].info,
+            )
+            progs.append(
+                build_base_program(
+                    model, cur[i].combo, cur[i].yaw, cur[i].c, trust[i], cur[i].edges
+                )
+            )
+        sols = _solve(model, progs)
+        model._stats["scp"] += 1
+        still = []
+        for i, prog, sol in zip(live, progs, sols, strict=True):
+            if sol.x is None:
+                continue
+            d = float(sol.x[prog.index["d"]])
+            new = _evaluate(model, cur[i].combo, sol.x[:2], cur[i].yaw + d, cur[i].edges)
+            predicted = sol.objective - cur[i].merit
+            actual = new.merit - cur[i].merit
+            if predicted < SCP_TOL:
+                continue
+            if actual >= -1e-12:
+                cur[i] = new
+                if actual > 0.75 * predicted:
+                    trust[i] = min(2 * trust[i], math.radians(45.0))
+                if actual > SCP_TOL:
+                    still.append(i)
+            else:
+                trust[i] *= 0.3
+                if trust[i] > 1e-4:
+                    still.append(i)
+        live = still
+    progs = []
+    for i, c in enumerate(cur):
+        cur[i] = _Cand(c.combo, c.yaw, c.c, c.merit, _tangent_edges(model, c), c.info)
+        progs.append(
+            build_base_program(model, cur[i].combo, cur[i].yaw, cur[i].c, 0.0, cur[i].edges)
+        )
+    sols = _solve(model, progs)
+    out = []
+    for c, sol in zip(cur, sols, strict=True):
+        if sol.x is not None:
+            new = _evaluate(model, c.combo, sol.x[:2], c.yaw, c.edges)
+            if new.merit >= c.merit - 1e-9:
+                c = new
+        out.append(c)
+    return out
+
+
+def _seeds(cands: list[_Cand], n: int = 2) -> list[_Cand]:
+    seeds: list[_Cand] = []
+    for c in sorted(cands, key=lambda c: -c.merit):
+        if all(
+            c.combo != s.combo or abs(math.remainder(c.yaw - s.yaw, 2 * math.pi)) > math.radians(20)
+            for s in seeds
+        ):
+            seeds.append(c)
+        if len(seeds) >= n:
+            break
+    return seeds
+
+
+def place_base(
+    problem: Problem,
+    robot: Robot | None = None,
+    *,
+    verify: bool = True,
+    model: BaseModel | None = None,
+    samples: int = 2000,
+    seed: int = 0,
+) -> BasePlacement:
+    """Where to park the LeKiwi base so that every world-fixed target is exact.
+
+    Args:
+        problem: a LeKiwi problem with ``[scene.mobile_base]``.
+        robot: the robot at its current base pose (default :func:`robot_for`).
+        verify: check every target with exact IK at the new pose, and run the odometry
+            Monte Carlo when the file gives standard deviations.
+        model: a model from :func:`build_base_model` (skips building it again).
+        samples, seed: the Monte Carlo run.
+
+    Returns:
+        :class:`~planner.placement.results.BasePlacement`.
+    """
+    t0 = time.perf_counter()
+    model = model or build_base_model(problem, robot)
+    model._stats = {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
+    rad = model.footprint_radius
+    empty = [m.name for m in model.targets if not m.options]
+    if empty:
+        return _infeasible(
+            model,
+            t0,
+            f"target {empty[0]!r}: at its height the arm cannot reach it with that approach at "
+            "any distance from the pan axis, wherever the base stands",
+        )
+    cands = _scan(model)
+    if not cands:
+        return _infeasible(model, t0, "no program could be solved")
+    seeds = [_branch(model, s) for s in _seeds(cands)]
+    done = _scp(model, seeds)
+    best = max(done, key=lambda c: c.merit)
+    if best.info["violation"][0] > FEAS_TOL:
+        return _infeasible(model, t0, _reason(model, best))
+    b = model.base_of(best.c, best.yaw)[0]
+    pose = (float(b[0]), float(b[1]), float(best.yaw))
+    ev = best.info
+    pans = []
+    for m, oi in zip(model.targets, best.combo[1], strict=True):
+        opt = m.options[oi]
+        if opt.kind == "radial":
+            pans.append(float(model.pan_of(math.atan2(opt.e[1], opt.e[0]), best.yaw)))
+        else:
+            v = opt.point - best.c
+            pans.append(float(model.pan_of(math.atan2(v[1], v[0]), best.yaw)))
+    plo, phi = model.frame.pan_limits_rad
+    depth = -math.inf
+    for _A, _b, Vp in model.region_pieces:
+        depth = max(depth, -signed_distance(b, Vp))
+    margins = {
+        "reach_m": float(ev["t"][0]),
+        "reach_required_m": model.t_required,
+        "lateral_m": float(ev["tl"][0]),
+        "pan_rad": float(min(min(p - plo, phi - p) for p in pans)),
+        "pan_from_middle_rad": float(ev["pm"][0]),
+        "keep_out_m": float(ev["clearance"][0]),
+        "region_m": float(depth) if model.region is not None else math.inf,
+    }
+    status = "optimal" if ev["t"][0] >= model.t_required - 1e-6 else "not_robust"
+    targets, before, spread = (), (), None
+    if verify:
+        moved = model.robot.with_base_pose(*pose)
+        after = resolve_targets(problem, moved)
+        notes = {}
+        for m, oi in zip(model.targets, best.combo[1], strict=True):
+            opt = m.options[oi]
+            v = opt.point - best.c
+            r = float(v @ opt.e) if opt.kind == "radial" else float(np.linalg.norm(v))
+            notes[m.name] = (opt.describe(), min(r - opt.interval[0], opt.interval[1] - r))
+        targets = check_targets(moved, after, notes)
+        before = check_targets(model.robot, resolve_targets(problem, model.robot))
+        if not all(t.within_tolerance for t in targets):
+            status = "unverified"
+        if model.odometry is not None:
+            qs = [t.q for t in targets]
+            spread = odometry_spread(moved, after, qs, model.odometry, samples=samples, seed=seed)
+    reason = ""
+    if status == "not_robust":
+        reason = (
+            f"the best pose keeps only {1000 * ev['t'][0]:.1f} mm of reach margin, less than the "
+            f"{1000 * model.t_required:.0f} mm asked for (two standard deviations of the odometry)"
+        )
+    return BasePlacement(
+        status=status,
+        current=model.current,
+        pose=pose,
+        travel_m=float(ev["travel"][0]),
+        pan_rad=tuple(pans),
+        margins=margins,
+        footprint_radius_m=rad,
+        targets=targets,
+        before=before,
+        spread=spread,
+        reason=reason,
+        log=_log(model, t0),
+    )
+
+
+def _log(model, t0) -> SolverLog:
+    st = model._stats
+    return SolverLog(
+        tuple(st["statuses"]),
+        st["programs"],
+        st["scp"],
+        st["nodes"],
+        time.perf_counter() - t0,
+        model.precompute_s,
+    )
+
+
+def _infeasible(model, t0, reason) -> BasePlacement:
+    return BasePlacement(
+        status="infeasible",
+        current=model.current,
+        pose=None,
+        travel_m=math.nan,
+        pan_rad=(),
+        margins={},
+        footprint_radius_m=model.footprint_radius,
+        reason=f"no base pose works: {reason}",
+        log=_log(model, t0),
+    )
+
+
+_GROUP_TEXT = {
+    "region": "the base poses that make every target exact lie outside the floor region",
+    "reach": "target {n!r} cannot be brought inside its reachable distance together with the others",
+    "lateral": "target {n!r} cannot be put on the arm's radial line together with the others",
+    "pan": "target {n!r} would need shoulder_pan beyond its limits",
+    "keep_out": "keep-out {n} blocks every base pose from which the targets are exact (footprint radius {r:.0f} mm)",
+}
+
+
+def _reason(model, c: _Cand) -> str:
+    name, v = max(((k, float(a[0])) for k, a in c.info["groups"].items()), key=lambda kv: kv[1])
+    kind, _, who = name.partition(":")
+    text = _GROUP_TEXT.get(kind, name).format(n=who, r=1000 * model.footprint_radius)
+    unit, amount = ("deg", math.degrees(v)) if kind == "pan" else ("mm", 1000 * v)
+    return f"{text} (short by {amount:.1f} {unit} at the best pose found)"
