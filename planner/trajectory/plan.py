@@ -7,7 +7,11 @@ differential-IK QP
     s.t.    ConfigurationLimit, VelocityLimit (|dq_j| <= v_j dt),
             CollisionAvoidanceLimit (arm vs scene, arm vs itself)
 
-and integrates ``dq``. The velocity limit is therefore exact for the sampled plan.
+and integrates ``dq``. The velocity limit is therefore exact for the sampled plan. mink's
+collision bound is ``gain * (d - d_min) / dt`` on a displacement, so its gain is scaled by
+``dt`` (half the remaining gap per step), and every step's result is checked against the
+hard clearance (a linearised bound can cut into a box corner): a step that cuts in is
+retaken with half the reach, or refused.
 
 Phases:
 
@@ -22,12 +26,17 @@ Phases:
    target that is the current orientation turned by the smallest rotation taking the tool z
    onto ``a_g``: its error has no component about the tool z, and with the roll weight at
    zero the jaw's roll is left free (a PostureTask towards ``q_goal`` settles it). When the
-   task holds the roll, the target is ``q_goal``'s full orientation instead.
+   task holds the roll, the target is ``q_goal``'s full orientation instead. (mink 1.3's
+   AxisAlignTask is the same rank-two task; the FrameTask form works with older mink too.)
 3. Transfer: from the start configuration to the pre-grasp configuration along a
    minimum-jerk joint-space reference whose peak speed is 90 % of the limit, tracked by a
    PostureTask under the same limits, so obstacles deflect it; then it settles on the
    pre-grasp configuration.
 4. Optional dwell at the grasp and straight retreat (the approach's tracking, outward).
+
+When the goal configuration fails (an obstacle, a line out of reach), the other
+configurations with the same tool pose are tried (another roll about a roll-free axis,
+another elbow) before the first failure is raised.
 
 Failures raise: :class:`ObstacleError` (an obstacle at the goal or in the way, named),
 :class:`UnreachablePoseError` (the pre-grasp or the grasp out of reach),
