@@ -228,3 +228,23 @@ def test_trajectory_help(capsys):
     out = capsys.readouterr().out
     for option in ("--out", "--fps", "--plot", "--json", "--force", "--pre-grasp-mm"):
         assert option in out
+
+
+def test_fix_poses_from_the_command_line(capsys):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "problems" / "fix_placement_usb_side_socket.toml"
+    if not path.exists():
+        pytest.skip("problem file not shipped")
+    assert main(["trajectory", str(path), "--json"]) == 1  # the tangential static optimum
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["validation"]["status"] == "outside_tolerance"
+    fixed = ["trajectory", str(path), "--workpiece-pose", "hub", "0.40", "0", "90", "--json"]
+    assert main(fixed) == 0
+    assert json.loads(capsys.readouterr().out)["validation"]["status"] == "ok"
+    assert main(["trajectory", str(path), "--workpiece-pose", "cup", "0", "0", "0"]) == 2
+    assert "has no workpiece 'cup'; workpieces are: hub" in capsys.readouterr().err
+    assert main(["trajectory", str(path), "--workpiece-pose", "hub", "a", "0", "0"]) == 2
+    assert "X Y YAW_DEG must be numbers" in capsys.readouterr().err
+    assert main(["trajectory", str(path), "--base-pose", "0", "0", "0"]) == 2
+    assert "no mobile base" in capsys.readouterr().err

@@ -28,6 +28,7 @@ examples:
   planner trajectory problems/pick.toml --target peg --out approach.csv --fps 30
   planner trajectory problems/pick.toml --out approach.json --plot frames.png --force
   planner trajectory problems/pick.toml --pre-grasp-mm 40 --retreat-mm 40 --json
+  planner trajectory problems/hub.toml --workpiece-pose hub 0.40 0 90   (after a fix)
 
 The arm goes from the start configuration (home: every joint at LeRobot's 0 deg, or
 --start) to the pre-grasp pose PRE_GRASP_MM back along the approach axis, then straight
@@ -99,6 +100,23 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         help="start configuration, five joints in LeRobot degrees (default: home, all 0)",
     )
     g.add_argument(
+        "--workpiece-pose",
+        nargs=4,
+        action="append",
+        default=None,
+        metavar=("NAME", "X", "Y", "YAW_DEG"),
+        help="put a workpiece elsewhere (a placement or turntable fix): x, y [m], yaw [deg] in "
+        "the world; targets and obstacles in its frame move with it (repeatable)",
+    )
+    g.add_argument(
+        "--base-pose",
+        type=float,
+        nargs=3,
+        default=None,
+        metavar=("X", "Y", "YAW_DEG"),
+        help="put the LeKiwi base elsewhere (a base fix): x, y [m], yaw [deg] in the world",
+    )
+    g.add_argument(
         "--speed-fraction",
         type=float,
         default=PLANNING_SPEED_FRACTION,
@@ -163,11 +181,26 @@ def _plan(args: argparse.Namespace):
         clearance=_positive(args.clearance_mm, "--clearance-mm") / 1000.0,
     )
     problem = load_problem(args.file)
+    poses = {}
+    for name, *xyz in args.workpiece_pose or ():
+        try:
+            x, y, yaw = finite_vector([float(v) for v in xyz], f"--workpiece-pose {name}")
+        except ValueError:
+            raise InputError(
+                f"--workpiece-pose {name}: X Y YAW_DEG must be numbers, got {' '.join(xyz)}"
+            ) from None
+        poses[name] = (x, y, math.radians(yaw))
+    base = None
+    if args.base_pose is not None:
+        x, y, yaw = finite_vector(args.base_pose, "--base-pose")
+        base = (x, y, math.radians(yaw))
     request = request_from_problem(
         problem,
         args.target,
         pre_grasp_distance=pre / 1000.0,
         retreat_distance=None if retreat is None else retreat / 1000.0,
+        workpiece_poses=poses or None,
+        base_pose=base,
     )
     q_start = None
     if args.start is not None:
