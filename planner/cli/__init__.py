@@ -6,14 +6,14 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import PlannerError
-from . import describe, diagnose, ik, trajectory, viz
-from . import check
+from . import base as base_cmd
+from . import check, describe, diagnose, ik, place, trajectory, viz
 from . import map as map_cmd
 from ._common import ArgumentParser, HelpFormatter
 
 __all__ = ["main", "build_parser"]
 
-_SUBCOMMANDS = [describe, ik, map_cmd, check, trajectory, viz, diagnose]
+_SUBCOMMANDS = [describe, ik, map_cmd, check, place, base_cmd, trajectory, viz, diagnose]
 
 _DESCRIPTION = """\
 Motion and fixture planner for five-joint hobby arms (SO-100, SO-101, Koch v1.1, LeKiwi).

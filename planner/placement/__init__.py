@@ -1,0 +1,52 @@
+"""The outer optimiser: fixture placement, turntable angle and LeKiwi base pose.
+
+Each solver makes the required approach radial or vertical, verifies the winner with
+exact IK, and says why when nothing works:
+
+- :func:`place_fixture`: where to put and how to turn a workpiece on the table (SOCPs in
+  cvxpy/Clarabel, SCP in the yaw, branch and bound over keep-out sides);
+- :func:`choose_turntable_angle`: the turntable angle (closed form, then bisection on the
+  exact IK);
+- :func:`place_base`: where to park the LeKiwi base (the same machinery), with the
+  odometry spread (:func:`odometry_spread`);
+- :func:`fix_for`: whichever of these the problem file allows (for ``planner check``).
+"""
+
+from .base import build_base_model, footprint_radius, place_base
+from .fix import Fix, fix_for, fix_kinds, fixes_for
+from .fixture import build_fixture_model, place_fixture
+from .odometry import odometry_spread
+from .reach import RadialReach, radial_reach
+from .results import (
+    STATUSES,
+    BasePlacement,
+    FixturePlacement,
+    OdometrySpread,
+    SolverLog,
+    TargetCheck,
+    TurntableSolution,
+)
+from .turntable import choose_turntable_angle
+
+__all__ = [
+    "BasePlacement",
+    "Fix",
+    "FixturePlacement",
+    "OdometrySpread",
+    "RadialReach",
+    "STATUSES",
+    "SolverLog",
+    "TargetCheck",
+    "TurntableSolution",
+    "build_base_model",
+    "build_fixture_model",
+    "choose_turntable_angle",
+    "fix_for",
+    "fix_kinds",
+    "fixes_for",
+    "footprint_radius",
+    "odometry_spread",
+    "place_base",
+    "place_fixture",
+    "radial_reach",
+]

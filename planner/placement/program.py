@@ -8,9 +8,11 @@ Two ways to solve:
 
 - :func:`solve_blocks` stacks independent programs into one block-diagonal program and
   solves them in one call (the yaw scan: a few dozen fixed-yaw programs at once);
-- :meth:`Program.solve` solves one program through a cvxpy problem whose data are
-  parameters (DPP), cached by the program's shape: sequential convex programming
-  re-solves programs of one shape many times, and cvxpy then skips canonicalisation.
+- programs of a shape that keeps coming back (sequential convex programming re-solves
+  programs of one shape many times, and a benchmark re-solves whole problems) go through
+  a cvxpy problem whose data are parameters (DPP), cached by shape, so that cvxpy skips
+  canonicalisation; the first few of a shape are built afresh (compiling a parametrised
+  problem costs more than a few fresh builds).
 
 Building and solving stay apart: :class:`Program` holds the data (a test can inspect it).
 """
@@ -84,8 +86,8 @@ class Program:
         return G, h, labels
 
     def solve(self) -> Solution:
-        """Solve through a cached parametrised cvxpy problem of this shape."""
-        return _solve_cached([self])[0]
+        """Solve (through a cached parametrised cvxpy problem once this shape recurs)."""
+        return solve_blocks([self])[0]
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,8 @@ class Solution:
 
 
 _PARAMETRISED: OrderedDict = OrderedDict()
+_SEEN: dict = {}
+_PARAMETRISE_AFTER = 8  # solves of one shape before it pays to compile it with parameters
 
 
 def _signature(p: Program) -> tuple:
@@ -171,7 +175,9 @@ def solve_blocks(programs: list[Program], cached: bool = True) -> list[Solution]
     An infeasible block makes the whole solve infeasible, so blocks are built elastic
     (slack variables on every hard row) by their callers.
     """
-    if cached:
+    key = tuple(_signature(p) for p in programs)
+    _SEEN[key] = _SEEN.get(key, 0) + 1
+    if cached and (key in _PARAMETRISED or _SEEN[key] >= _PARAMETRISE_AFTER):
         return _solve_cached(programs)
     t0 = time.perf_counter()
     sizes = np.array([p.n for p in programs])

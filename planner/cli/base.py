@@ -1,0 +1,77 @@
+"""planner base: where to park the LeKiwi base so that every target is exact."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..plots import check_output_path
+from ..problem import load_problem, robot_for
+from ._common import HelpFormatter, print_json
+
+HELP = "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread"
+EPILOG = """\
+examples:
+  planner base problems/fix_lekiwi_wall_socket.toml
+  planner base problems/fix_lekiwi_valve.toml --json
+  planner base problems/fix_lekiwi_valve.toml --plot base.png
+
+The base is driven to the pose (x, y, yaw) that makes every target fixed in the world
+radial (or top-down) and reachable, with the least travel from where it stands and pan
+near the middle of its range, its footprint clear of [scene.mobile_base] keep_outs. With
+odometry_std given, the spread of the tool point and of the approach error is predicted
+(linearised) and checked by a Monte Carlo run (--samples, seeded) through the model.
+
+JSON: one object: kind "base", status (optimal | not_robust | infeasible | unverified),
+reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
+(reach_mm, lateral_mm, pan_deg, pan_from_middle_deg, keep_out_mm, ...),
+footprint_radius_mm, residual_after / residual_before (approach_error_deg,
+position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
+approach_rms_deg, ...), targets, and solver (cvxpy statuses, programs, time_ms).
+
+exit status: 0 done (also when no pose exists: status says so), 2 bad input.
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "base", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    p.add_argument("file", metavar="FILE", help="problem file (.toml) with [scene.mobile_base]")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=2000,
+        metavar="N",
+        help="Monte Carlo samples of the odometry error (default 2000, seed 0)",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import InputError
+    from ..placement.base import build_base_model, place_base
+    from ..placement.plot import plot_base
+    from ..placement.report import result_dict, result_lines
+
+    if args.plot is not None:
+        check_output_path(args.plot, ".png")
+    if args.samples < 1:
+        raise InputError(f"--samples must be at least 1, got {args.samples}")
+    problem = load_problem(args.file)
+    if problem.scene.mobile_base is None:
+        raise InputError(
+            f"{args.file}: no [scene.mobile_base]; 'planner base' needs a LeKiwi problem with "
+            "the base's current pose (use 'planner place' for fixtures and turntables)"
+        )
+    robot = robot_for(problem)
+    model = build_base_model(problem, robot)
+    result = place_base(problem, model=model, samples=args.samples)
+    if args.plot is not None:
+        plot_base(args.plot, problem, robot, result, model)
+    if args.json:
+        print_json(result_dict(result, robot.joint_names, args.file))
+    else:
+        print("\n".join(result_lines(result, args.file)))
+    return 0

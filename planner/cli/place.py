@@ -1,0 +1,92 @@
+"""planner place: where to put a workpiece, or which angle a turntable should show."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import InputError
+from ..plots import check_output_path
+from ..problem import load_problem, robot_for
+from ._common import HelpFormatter, print_json
+
+HELP = "fixture placement and turntable angle that make every target exact"
+EPILOG = """\
+examples:
+  planner place problems/fix_placement_usb_side_socket.toml
+  planner place problems/fix_turntable_mug_sideways.toml --json
+  planner place problems/fix_placement_usb_side_socket.toml --plot placement.png
+
+A workpiece with a [workpieces.NAME.placement] table is moved and turned inside its
+region, clear of the keep-outs, so that every target on it becomes radial (or top-down)
+and reachable with the most margin, robust to the stated placement error. A turntable
+([scene.turntable]) is turned to the feasible angle nearest the one it shows now. The
+answer is checked with exact IK at the new pose.
+
+JSON: a list with one object per fix: kind (fixture | turntable), status (optimal |
+not_robust | infeasible | unverified), reason, the pose (x_m, y_m, yaw_deg) or angle_deg,
+the feasible intervals (turntable), margins (reach_mm, lateral_mm, pan_deg, keep_out_mm,
+...), residual_after / residual_before (approach_error_deg, position_error_mm), targets
+(per target: approach_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and
+solver (cvxpy statuses, programs, time_ms).
+
+exit status: 0 done (also when no placement exists: status says so), 2 bad input.
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "place", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    p.add_argument("file", metavar="FILE", help="problem file (.toml)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..placement.fixture import build_fixture_model, place_fixture
+    from ..placement.plot import plot_fixture, plot_turntable
+    from ..placement.report import result_dict, result_lines
+    from ..placement.turntable import choose_turntable_angle
+
+    if args.plot is not None:
+        check_output_path(args.plot, ".png")
+    problem = load_problem(args.file)
+    movable = [n for n, w in problem.workpieces.items() if w.placement is not None]
+    tt = problem.scene.turntable
+    if not movable and tt is None:
+        hint = (
+            "; for the LeKiwi base use 'planner base'"
+            if problem.scene.mobile_base is not None
+            else ""
+        )
+        raise InputError(
+            f"{args.file}: nothing to place: no workpiece has a [workpieces.NAME.placement] "
+            f"table and there is no [scene.turntable]{hint}"
+        )
+    robot = robot_for(problem)
+    results = []
+    for name in movable:
+        model = build_fixture_model(problem, name, robot)
+        results.append((place_fixture(problem, model=model), model))
+    if tt is not None:
+        results.append((choose_turntable_angle(problem, robot), None))
+    if args.plot is not None:
+        for i, (res, model) in enumerate(results):
+            path = args.plot if i == 0 else _numbered(args.plot, i)
+            if model is not None:
+                plot_fixture(path, problem, robot, res, model)
+            else:
+                plot_turntable(path, problem, robot, res)
+    if args.json:
+        print_json([result_dict(r, robot.joint_names, args.file) for r, _ in results])
+    else:
+        for r, _ in results:
+            print("\n".join(result_lines(r, args.file)))
+    return 0
+
+
+def _numbered(path: str, i: int) -> str:
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}-{i + 1}{p.suffix}"))

@@ -1,0 +1,123 @@
+"""The fix for a problem file: what to move so that its targets become exact.
+
+:func:`fix_for` looks at what the file allows (a workpiece with a placement table, a
+turntable, a LeKiwi base) and runs the matching solver. ``planner check`` calls it to
+print the fix next to a marginal or impossible verdict.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..problem import Problem, robot_for
+from ..robot import Robot
+from .base import place_base
+from .fixture import place_fixture
+from .results import BasePlacement, FixturePlacement, TurntableSolution
+from .turntable import choose_turntable_angle
+
+__all__ = ["Fix", "fix_for", "fixes_for", "fix_kinds"]
+
+
+@dataclass(frozen=True)
+class Fix:
+    """One fix: what kind, the solver's result, and its summary in words.
+
+    Attributes:
+        kind: "fixture", "turntable" or "base".
+        result: the solver's result object.
+    """
+
+    kind: str
+    result: FixturePlacement | TurntableSolution | BasePlacement
+
+    @property
+    def feasible(self) -> bool:
+        return self.result.feasible
+
+    @property
+    def status(self) -> str:
+        return self.result.status
+
+    def targets(self) -> tuple:
+        return self.result.targets
+
+    def summary(self) -> str:
+        """One line: the move, and the worst residual error after it."""
+        r = self.result
+        if not r.feasible:
+            return r.reason
+        after = _residual(r.targets)
+        if self.kind == "fixture":
+            x, y, yaw = r.pose
+            what = (
+                f"put {r.workpiece!r} at x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
+                f"(move {1000 * r.move_m:.0f} mm, turn {math.degrees(r.turn_rad):+.1f} deg)"
+            )
+        elif self.kind == "turntable":
+            what = (
+                f"turn the turntable to {r.angle_deg:.1f} deg ({r.rotation_deg:+.1f} deg from "
+                f"{r.current_deg:g} deg)"
+            )
+        else:
+            x, y, yaw = r.pose
+            what = (
+                f"drive the base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
+                f"(travel {r.travel_m:.2f} m)"
+            )
+        return f"{what}; then {after}"
+
+
+def _residual(checks) -> str:
+    if not checks:
+        return "(not verified)"
+    a = max(math.degrees(t.approach_error_rad) for t in checks)
+    p = max(1000 * t.position_error_m for t in checks)
+    return f"approach error {a:.2f} deg, position error {p:.2f} mm (exact IK)"
+
+
+def fix_kinds(problem: Problem) -> list[str]:
+    """What the file allows moving: any of "fixture", "turntable", "base"."""
+    kinds = []
+    if any(w.placement is not None for w in problem.workpieces.values()):
+        kinds.append("fixture")
+    if problem.scene.turntable is not None:
+        kinds.append("turntable")
+    if problem.scene.mobile_base is not None:
+        kinds.append("base")
+    return kinds
+
+
+def fixes_for(problem: Problem, robot: Robot | None = None) -> list[Fix]:
+    """Every fix the file allows (one per movable workpiece, turntable, base)."""
+    kinds = fix_kinds(problem)
+    if not kinds:
+        return []
+    robot = robot or robot_for(problem)
+    out = []
+    if "fixture" in kinds:
+        for name, w in problem.workpieces.items():
+            if w.placement is not None:
+                out.append(Fix("fixture", place_fixture(problem, name, robot)))
+    if "turntable" in kinds:
+        out.append(Fix("turntable", choose_turntable_angle(problem, robot)))
+    if "base" in kinds:
+        out.append(Fix("base", place_base(problem, robot)))
+    return out
+
+
+def fix_for(problem: Problem, robot: Robot | None = None) -> Fix | None:
+    """The fix the file allows, or None when it allows none.
+
+    With several (say a movable workpiece and a turntable), the first feasible one in the
+    order fixture, turntable, base; if none is feasible, the first (its ``reason`` says
+    why it fails).
+    """
+    fixes = fixes_for(problem, robot)
+    if not fixes:
+        return None
+    for f in fixes:
+        if f.feasible:
+            return f
+    return fixes[0]

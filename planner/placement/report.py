@@ -1,0 +1,183 @@
+"""Results as JSON-ready dictionaries and as human-readable lines (units in the names)."""
+
+from __future__ import annotations
+
+import math
+
+from .results import BasePlacement, FixturePlacement, TurntableSolution
+
+__all__ = ["result_dict", "result_lines"]
+
+
+def _r(v, nd=4):
+    if v is None:
+        return None
+    v = float(v)
+    return round(v, nd) if math.isfinite(v) else None
+
+
+def _deg(v):
+    return None if v is None or not math.isfinite(v) else round(math.degrees(v), 4)
+
+
+def _mm(v):
+    return None if v is None or not math.isfinite(v) else round(1000 * v, 3)
+
+
+def _pose(p):
+    if p is None:
+        return None
+    return {"x_m": _r(p[0], 5), "y_m": _r(p[1], 5), "yaw_deg": _deg(p[2])}
+
+
+def _residual(checks):
+    if not checks:
+        return None
+    return {
+        "approach_error_deg": _r(max(math.degrees(t.approach_error_rad) for t in checks), 5),
+        "position_error_mm": _r(max(1000 * t.position_error_m for t in checks), 5),
+        "all_within_tolerance": all(t.within_tolerance for t in checks),
+    }
+
+
+def _margins(m: dict) -> dict:
+    out = {}
+    for k, v in m.items():
+        if k.endswith("_m"):
+            out[k[:-2] + "_mm"] = _mm(v)
+        elif k.endswith("_rad"):
+            out[k[:-4] + "_deg"] = _deg(v)
+        else:
+            out[k] = v
+    return out
+
+
+def result_dict(result, joint_names, source: str = "") -> dict:
+    """A fixture, turntable or base result as a dictionary (SI at the edges: mm, deg)."""
+    common = {
+        "file": source,
+        "status": result.status,
+        "feasible": bool(result.feasible),
+        "reason": result.reason,
+    }
+    after = [t.to_dict(joint_names) for t in result.targets]
+    before = [t.to_dict(joint_names) for t in result.before]
+    log = result.log.to_dict() if result.log is not None else None
+    if isinstance(result, FixturePlacement):
+        return {
+            **common,
+            "kind": "fixture",
+            "workpiece": result.workpiece,
+            "current_pose": _pose(result.current),
+            "pose": _pose(result.pose),
+            "move_mm": _mm(result.move_m),
+            "turn_deg": _deg(result.turn_rad),
+            "placement_error": {"mm": result.error_mm, "deg": result.error_deg},
+            "margins": _margins(result.margins),
+            "residual_after": _residual(result.targets),
+            "residual_before": _residual(result.before),
+            "targets": after,
+            "targets_before": before,
+            "solver": log,
+        }
+    if isinstance(result, TurntableSolution):
+        return {
+            **common,
+            "kind": "turntable",
+            "current_angle_deg": result.current_deg,
+            "angle_deg": _r(result.angle_deg),
+            "rotation_deg": _r(result.rotation_deg),
+            "feasible_intervals_deg": [[_r(a), _r(b)] for a, b in result.intervals_deg],
+            "margin_deg": _r(result.margin_deg),
+            "margins": _margins(result.margins),
+            "residual_after": _residual(result.targets),
+            "residual_before": _residual(result.before),
+            "targets": after,
+            "targets_before": before,
+            "solver": log,
+        }
+    if isinstance(result, BasePlacement):
+        return {
+            **common,
+            "kind": "base",
+            "current_pose": _pose(result.current),
+            "pose": _pose(result.pose),
+            "travel_m": _r(result.travel_m),
+            "pan_deg": [_deg(p) for p in result.pan_rad],
+            "footprint_radius_mm": _mm(result.footprint_radius_m),
+            "margins": _margins(result.margins),
+            "residual_after": _residual(result.targets),
+            "residual_before": _residual(result.before),
+            "odometry": result.spread.to_dict() if result.spread is not None else None,
+            "targets": after,
+            "targets_before": before,
+            "solver": log,
+        }
+    raise TypeError(f"not a placement result: {type(result).__name__}")
+
+
+def result_lines(result, source: str = "") -> list[str]:
+    """The result in a few lines of text."""
+    d = result_dict(result, ("",) * 5, source)
+    lines = []
+    head = f"{source}: " if source else ""
+    if not result.feasible:
+        return [f"{head}{d['kind']}: {result.status}: {result.reason}"]
+    if d["kind"] == "fixture":
+        p, c = d["pose"], d["current_pose"]
+        lines.append(
+            f"{head}move {d['workpiece']!r} from ({c['x_m']:.3f}, {c['y_m']:.3f}) m, "
+            f"{c['yaw_deg']:.1f} deg to ({p['x_m']:.3f}, {p['y_m']:.3f}) m, {p['yaw_deg']:.1f} deg "
+            f"(move {d['move_mm']:.0f} mm, turn {d['turn_deg']:+.1f} deg) [{result.status}]"
+        )
+    elif d["kind"] == "turntable":
+        lines.append(
+            f"{head}turn the turntable from {d['current_angle_deg']:g} deg to "
+            f"{d['angle_deg']:.2f} deg ({d['rotation_deg']:+.2f} deg) [{result.status}]; "
+            "feasible angles: "
+            + ", ".join(f"{a:.1f}..{b:.1f}" for a, b in d["feasible_intervals_deg"])
+            + " deg"
+        )
+    else:
+        p, c = d["pose"], d["current_pose"]
+        lines.append(
+            f"{head}drive the base from ({c['x_m']:.3f}, {c['y_m']:.3f}) m, {c['yaw_deg']:.1f} deg "
+            f"to ({p['x_m']:.3f}, {p['y_m']:.3f}) m, {p['yaw_deg']:.1f} deg "
+            f"(travel {d['travel_m']:.3f} m, pan {', '.join(f'{v:.1f}' for v in d['pan_deg'])} deg) "
+            f"[{result.status}]"
+        )
+    m = d["margins"]
+    lines.append(
+        "  margins: " + ", ".join(f"{k} {v:.1f}" for k, v in m.items() if isinstance(v, float))
+    )
+    for before, after in zip(
+        result.before or [None] * len(result.targets), result.targets, strict=False
+    ):
+        b = (
+            f"{math.degrees(before.approach_error_rad):.2f} deg"
+            if before is not None and math.isfinite(before.approach_error_rad)
+            else "unreachable"
+        )
+        lines.append(
+            f"  {after.name}: approach error {b} -> {math.degrees(after.approach_error_rad):.3f} deg, "
+            f"position error {1000 * after.position_error_m:.3f} mm "
+            f"({'within' if after.within_tolerance else 'OUTSIDE'} tolerance; {after.option})"
+        )
+    if isinstance(result, BasePlacement) and result.spread is not None:
+        s = result.spread
+        lines.append(
+            f"  odometry (std {1000 * s.std[0]:g} mm, {1000 * s.std[1]:g} mm, "
+            f"{math.degrees(s.std[2]):g} deg): tool point RMS {1000 * s.position_rms_m:.1f} mm "
+            f"predicted, {1000 * s.mc_position_rms_m:.1f} mm Monte Carlo (p95 "
+            f"{1000 * s.mc_position_p95_m:.1f}); approach RMS {math.degrees(s.approach_rms_rad):.2f} "
+            f"deg predicted, {math.degrees(s.mc_approach_rms_rad):.2f} deg Monte Carlo "
+            f"({s.samples} samples, seed {s.seed})"
+        )
+    if result.reason:
+        lines.append(f"  note: {result.reason}")
+    if result.log is not None:
+        lines.append(
+            f"  solver: {result.log.programs} programs in {len(result.log.statuses)} calls, "
+            f"{1000 * result.log.time_s:.0f} ms"
+        )
+    return lines
