@@ -51,3 +51,20 @@ def reference_dir() -> Path:
     if not REFERENCE.is_dir():
         pytest.skip(f"reference descriptions not found at {REFERENCE}")
     return REFERENCE
+
+
+def pytest_terminal_summary(terminalreporter):
+    """List the files tests kept for CI (``record_property("artifact", path)``), so that
+    their paths are in the log even when output is captured or runs on xdist workers."""
+    paths = [
+        value
+        for reports in terminalreporter.stats.values()
+        for report in reports
+        if getattr(report, "when", None) == "call"
+        for key, value in getattr(report, "user_properties", ())
+        if key == "artifact"
+    ]
+    if paths:
+        terminalreporter.write_sep("-", "artifacts")
+        for path in paths:
+            terminalreporter.write_line(f"artifact: {path}")

@@ -49,7 +49,7 @@ __all__ = ["VizApp", "PortInUse", "require_viser", "check_port", "free_port", "D
 
 DEFAULT_PORT = 8080
 _ARROW_LENGTH = 0.10  # [m] drawn behind the target: the gripper travels along it
-_SHEET = (-0.12, 0.55, -0.02, 0.50)  # arm-plane sheet extent [m]: x0, x1, z0, z1
+_SHEET = (-0.08, 0.48, 0.0, 0.42)  # arm-plane sheet extent [m]: x0, x1, z0, z1
 _START_TARGET = (0.3388, 0.0, 0.15)
 _START_APPROACH = (1.0, 0.0, 0.0)
 
@@ -133,7 +133,9 @@ class VizApp:
         host, port: where to listen (port 0: any free port).
         fix: a function ``(problem, robot, target_name) -> fix result`` for the fix button,
             or None to look for the placement code (:mod:`planner.placement`).
-        verbose: let viser print its banner and connection messages.
+        environment_map: light the scene with viser's image-based lighting (nicer, but each
+            frame costs several times more where WebGL renders in software).
+        verbose: let viser print connection messages.
 
     Raises:
         MissingDependency: viser is not installed.
@@ -148,6 +150,7 @@ class VizApp:
         host: str = "127.0.0.1",
         port: int = DEFAULT_PORT,
         fix: Callable | None = None,
+        environment_map: bool = False,
         verbose: bool = False,
     ) -> None:
         viser = require_viser()
@@ -159,6 +162,7 @@ class VizApp:
         )
         self._resolved = self._resolve() if problem is not None else []
         self._fix_fn = fix
+        self._environment_map = environment_map
         self.server = viser.ViserServer(host=host, port=port, label="planner viz", verbose=verbose)
         if port != 0 and self.server.get_port() != port:  # taken between the check and now
             self.server.stop()
@@ -176,6 +180,7 @@ class VizApp:
         self._error: str | None = None
         self._quiet = threading.local()
         self._map_gen = 0
+        self._map_gen_done = 0
         self._map_lock = threading.Lock()
         self._map: ReachSection | None = None
         self._workpiece_poses: dict = {}
@@ -204,6 +209,11 @@ class VizApp:
         return self._state
 
     @property
+    def submitted(self) -> int:
+        """How many requests have been made; the page's answer counter reaches it."""
+        return self._seq
+
+    @property
     def error(self) -> str | None:
         """The message shown for the last request that failed, or None."""
         return self._error
@@ -227,11 +237,11 @@ class VizApp:
         return self._state
 
     def wait_map(self, timeout: float = 60.0) -> ReachSection | None:
-        """Wait for the reachability map of the state shown (when the map is on)."""
+        """Wait for the reachability map of the state shown (None when the map is off)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             with self._map_lock:
-                if self._map is not None and self._map_gen_done == self._map_gen:
+                if self._map_gen_done == self._map_gen:
                     return self._map
             time.sleep(0.01)
         raise TimeoutError(f"planner viz: no map within {timeout:g} s")
@@ -272,20 +282,37 @@ class VizApp:
 
     # ------------------------------------------------------------------ scene
 
+    def _mesh(self, name: str, vertices, faces, **kw):
+        # no shadows: they double the cost of every frame, which matters on machines that
+        # render WebGL in software
+        kw.setdefault("cast_shadow", False)
+        kw.setdefault("receive_shadow", False)
+        return self.server.scene.add_mesh_simple(name, vertices, faces, **kw)
+
     def _build_scene(self) -> None:
         sc = self.server.scene
         s = self.server
-        s.initial_camera.position = (0.75, -0.65, 0.55)
-        s.initial_camera.look_at = (0.15, 0.0, 0.1)
+        sc.configure_default_lights(cast_shadow=False)
+        if not self._environment_map:
+            sc.configure_environment_map(None)
+        s.initial_camera.position = (0.62, -0.52, 0.42)
+        s.initial_camera.look_at = (0.18, 0.0, 0.1)
         s.initial_camera.up = (0.0, 0.0, 1.0)
         floor = 0.0 if self.robot.base_pose is not None else -0.0205
-        sc.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, floor))
+        sc.add_grid(
+            "/grid",
+            width=2.0,
+            height=2.0,
+            cell_size=0.1,
+            shadow_opacity=0.0,
+            position=(0.0, 0.0, floor),
+        )
         # the robot, body by body
         self.body_nodes = {}
         for k, g in enumerate(robot_geom_meshes(self.robot)):
             if g.body_id not in self.body_nodes:
                 self.body_nodes[g.body_id] = sc.add_frame(f"/robot/b{g.body_id}", show_axes=False)
-            sc.add_mesh_simple(f"/robot/b{g.body_id}/g{k}", g.vertices, g.faces, color=g.colour)
+            self._mesh(f"/robot/b{g.body_id}/g{k}", g.vertices, g.faces, color=g.colour)
         # the work cell
         self.frame_nodes = {}
         items: list[SceneItem] = []
@@ -307,7 +334,7 @@ class VizApp:
                 position=pos,
             )
         for it in items:
-            sc.add_mesh_simple(
+            self._mesh(
                 f"/scene/{it.frame}/{it.name}",
                 it.vertices,
                 it.faces,
@@ -318,7 +345,7 @@ class VizApp:
             sv, sf = sphere_mesh(0.006, 12)
             for m in self._scene_data.targets:
                 base = f"/scene/{m.frame}/targets/{m.name}"
-                sc.add_mesh_simple(base, sv, sf, color=(60, 60, 60), position=m.point)
+                self._mesh(base, sv, sf, color=(60, 60, 60), position=m.point)
                 pts = np.array([[m.point - _ARROW_LENGTH * 0.6 * m.axis, m.point]])
                 sc.add_arrows(
                     f"{base}_arrow",
@@ -332,15 +359,13 @@ class VizApp:
         # the arm plane
         self.plane_node = sc.add_frame("/arm_plane", show_axes=False)
         v, f = sheet_mesh(*_SHEET)
-        sc.add_mesh_simple(
+        self._mesh(
             "/arm_plane/sheet",
             v,
             f,
             color=(120, 170, 255),
             opacity=0.18,
             side="double",
-            cast_shadow=False,
-            receive_shadow=False,
         )
         # the target: gizmo, point and approach arrow (the gripper travels along +z)
         p0, a0 = np.array(_START_TARGET), np.array(_START_APPROACH)
@@ -354,7 +379,7 @@ class VizApp:
             wxyz=wxyz_for_axis(T[:3, :3] @ a0),
         )
         sv, sf = sphere_mesh(0.008, 16)
-        self.target_ball = sc.add_mesh_simple("/target/point", sv, sf, color=(40, 40, 40))
+        self.target_ball = self._mesh("/target/point", sv, sf, color=(40, 40, 40))
         self.arrow = sc.add_arrows(
             "/target/arrow",
             np.array([[[0.0, 0.0, -_ARROW_LENGTH], [0.0, 0.0, -0.009]]]),
@@ -422,7 +447,7 @@ class VizApp:
                 n: gui.add_number(f"{n} (deg)", 0.0, step=0.01, disabled=True)
                 for n in self.robot.joint_names
             }
-            self.gui_update = gui.add_text("update", "0", disabled=True)
+            self.gui_update = gui.add_html(_update_html(0, math.nan))
         with gui.add_folder("Reachability map"):
             self.gui_map = gui.add_checkbox(
                 "show map",
@@ -614,21 +639,24 @@ class VizApp:
                 self.gui_lower_bound.value = f["lower_bound_deg"]
             for n, v in f["q_deg"].items():
                 self.gui_joints[n].value = v
-            self.gui_update.value = str(seq)
+            self.gui_update.content = _update_html(seq, state.ik.solve_time_s)
             self._state = state
             self._shown_seq = seq
         self.server.flush()
 
     def _show_verdict(self, state: ViewState) -> None:
         v = state.verdict
+        reason = (
+            f"best {math.degrees(v.approach_error_rad):.2f} deg at "
+            f"{1000 * v.position_error_m:.2f} mm; {v.reason_text}"
+        )
+        html = self._verdict_html(v.verdict, reason)
         with self.server.atomic():
-            self.arrow.colors = np.array([state.arrow_colour], dtype=np.uint8)
-            self.target_ball.color = state.arrow_colour
-            reason = (
-                f"best {math.degrees(v.approach_error_rad):.2f} deg at "
-                f"{1000 * v.position_error_m:.2f} mm; {v.reason_text}"
-            )
-            self.gui_verdict.content = self._verdict_html(v.verdict, reason)
+            if v.verdict != self._verdict_name:  # a new colour costs the page a frame
+                self.arrow.colors = np.array([state.arrow_colour], dtype=np.uint8)
+                self.target_ball.color = state.arrow_colour
+            if html != self.gui_verdict.content:
+                self.gui_verdict.content = html
             self._verdict_name = v.verdict
             self._state = state
         self.server.flush()
@@ -641,8 +669,6 @@ class VizApp:
         )
 
     # ------------------------------------------------------------------ map
-
-    _map_gen_done = 0
 
     def _request_map(self) -> None:
         with self._map_lock:
@@ -772,6 +798,16 @@ class VizApp:
         if self._selected is not None:
             self._select_target(self._selected)
         self.server.add_notification("fix", fix.summary, auto_close_seconds=8.0)
+
+
+def _update_html(seq: int, solve_time_s: float) -> str:
+    """The answered-request counter; ``data-planner-update`` lets a page script (the
+    benchmark) see when an answer has arrived."""
+    t = "" if not math.isfinite(solve_time_s) else f" · IK {1000 * solve_time_s:.1f} ms"
+    return (
+        f'<div data-planner-update="{seq}" style="font-size:0.8em;color:#888;'
+        f'padding:0 8px">answer {seq}{t}</div>'
+    )
 
 
 def _solver_set(s) -> ApproachSet:
