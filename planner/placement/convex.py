@@ -34,7 +34,8 @@ def _is_convex(v: np.ndarray) -> bool:
 
 
 def _point_in_triangle(p, a, b, c) -> bool:
-    return _cross(a, b, p) > _EPS and _cross(b, c, p) > _EPS and _cross(c, a, p) > _EPS
+    """Inside or on the boundary: a vertex on an ear's diagonal blocks the ear."""
+    return _cross(a, b, p) >= -_EPS and _cross(b, c, p) >= -_EPS and _cross(c, a, p) >= -_EPS
 
 
 def _triangulate(v: np.ndarray) -> list[tuple[int, int, int]]:

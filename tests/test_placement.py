@@ -1,0 +1,242 @@
+"""Fixture placement, and the acceptance check of every shipped file that allows a fix.
+
+Tolerances: the fix leaves the approach error under 0.5 deg and the tool point within
+0.5 mm (exact IK, recomputed here). After turning the scene, the objective and the margins
+agree to 1e-7 and 0.01 mm, and the pose to 1.5 mm and 0.25 deg: the optimum is flat along
+the poses that keep the target on its radial line (a 1 mm slide costs 1e-5 of merit, the
+price of moving it), and the SCP stops when a step promises less than 1e-8. Small input
+changes (1-2 mm) move the answer by at most 5 mm and 1 deg.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+
+import numpy as np
+import pytest
+from placement_helpers import (
+    PROBLEMS,
+    exact_residuals,
+    inside,
+    polygons_overlap,
+    problem_from,
+    rotate_polygon,
+    rotate_xy,
+    toml_data,
+)
+
+from planner.placement import fix_for, fix_kinds, place_fixture
+from planner.placement.convex import convex_pieces
+from planner.placement.fixture import build_fixture_model, build_program, fixture_merit
+from planner.polygon import polygon_area, validate_polygon
+from planner.problem import load_problem, resolve_targets, robot_for
+
+SIDE = "fix_placement_usb_side_socket.toml"
+PAN_AXIS = (0.0388353, 0.0)  # SO-101, reference figures
+
+
+def _fixable():
+    out = []
+    for f in sorted(glob.glob(str(PROBLEMS / "*.toml"))):
+        if fix_kinds(load_problem(f)):
+            out.append(f)
+    return out
+
+
+@pytest.fixture(scope="module")
+def side():
+    problem = load_problem(PROBLEMS / SIDE)
+    robot = robot_for(problem)
+    return problem, robot, place_fixture(problem, robot=robot)
+
+
+def test_the_library_ships_a_fix_of_every_kind():
+    kinds = {k for f in _fixable() for k in fix_kinds(load_problem(f))}
+    assert kinds == {"fixture", "turntable", "base"}
+
+
+@pytest.mark.parametrize("path", _fixable(), ids=lambda p: p.split("/")[-1])
+def test_every_shipped_fix_is_exact(path):
+    problem = load_problem(path)
+    robot = robot_for(problem)
+    fix = fix_for(problem, robot)
+    assert fix is not None and fix.feasible, fix.result.reason if fix else "no fix"
+    r = fix.result
+    if fix.kind == "fixture":
+        after = resolve_targets(problem, robot, workpiece_poses={r.workpiece: r.pose})
+        moved = robot
+    elif fix.kind == "turntable":
+        tt = problem.scene.turntable
+        poses = {
+            n: tt.carry(
+                problem.workpieces[n].x,
+                problem.workpieces[n].y,
+                math.radians(problem.workpieces[n].yaw_deg),
+                r.angle_deg,
+            )
+            for n in tt.carries
+        }
+        after = resolve_targets(problem, robot, workpiece_poses=poses)
+        moved = robot
+    else:
+        moved = robot.with_base_pose(*r.pose)
+        after = resolve_targets(problem, moved)
+    for (err_deg, pos_mm), t in zip(exact_residuals(moved, after), after, strict=True):
+        assert err_deg < 0.5, (t.name, err_deg)
+        assert pos_mm < 0.5, (t.name, pos_mm)
+    # and the fix was needed: some target was outside its tolerance before
+    before = exact_residuals(robot, resolve_targets(problem, robot))
+    assert any(
+        e > t.tolerance_deg
+        for (e, _), t in zip(before, resolve_targets(problem, robot), strict=True)
+    )
+    assert "approach error" in fix.summary()
+
+
+def test_fixture_pose_keeps_to_region_and_keep_outs(side):
+    problem, _robot, r = side
+    assert r.status == "optimal"
+    wp = problem.workpieces["hub"]
+    x, y, yaw = r.pose
+    assert inside((x, y), wp.placement.region)
+    c, s = math.cos(yaw), math.sin(yaw)
+    foot = [(x + c * fx - s * fy, y + s * fx + c * fy) for fx, fy in wp.footprint]
+    for K in wp.placement.keep_outs:
+        assert not polygons_overlap(foot, K)
+    # the margins the result claims, against the stated placement error (3 mm, 2 deg)
+    assert r.margins["keep_out_m"] > 0.003
+    assert r.margins["reach_after_error_m"] > 0
+    assert r.margins["pan_rad"] > math.radians(5)
+
+
+def test_fixture_target_ends_on_the_radial_line(side):
+    problem, robot, r = side
+    t = resolve_targets(problem, robot, workpiece_poses={"hub": r.pose})[0]
+    radial = t.point[:2] - np.array(PAN_AXIS)
+    axis = np.asarray(t.approach.axis)
+    # the required approach (horizontal) is along the radial direction, to 1 deg
+    cosang = float(radial @ axis[:2]) / (np.linalg.norm(radial) * np.linalg.norm(axis[:2]))
+    assert math.degrees(math.acos(min(1.0, cosang))) < 1.0
+
+
+def test_no_feasible_placement_is_reported(side):
+    data = toml_data(SIDE)
+    wp = data["workpieces"]["hub"]
+    wp["x"], wp["y"] = 0.65, 0.0
+    wp["placement"]["region"] = [[0.60, -0.05], [0.70, -0.05], [0.70, 0.05], [0.60, 0.05]]
+    wp["placement"]["keep_outs"] = []
+    problem = problem_from(data)
+    r = place_fixture(problem, robot=side[1])
+    assert r.status == "infeasible"
+    assert r.pose is None and not r.feasible
+    assert r.reason.startswith("no placement exists")
+    fix = fix_for(problem, side[1])
+    assert fix is not None and not fix.feasible and "no placement" in fix.summary()
+
+
+def test_a_keep_out_over_the_best_pose_is_avoided(side):
+    problem, robot, r0 = side
+    data = toml_data(SIDE)
+    x, y, _ = r0.pose
+    block = [[x - 0.06, y - 0.06], [x + 0.06, y - 0.06], [x + 0.06, y + 0.06], [x - 0.06, y + 0.06]]
+    data["workpieces"]["hub"]["placement"]["keep_outs"].append(block)
+    problem2 = problem_from(data)
+    r = place_fixture(problem2, robot=robot)
+    assert r.feasible
+    x2, y2, yaw2 = r.pose
+    c, s = math.cos(yaw2), math.sin(yaw2)
+    foot = [
+        (x2 + c * fx - s * fy, y2 + s * fx + c * fy)
+        for fx, fy in problem2.workpieces["hub"].footprint
+    ]
+    for K in problem2.workpieces["hub"].placement.keep_outs:
+        assert not polygons_overlap(foot, K)
+    assert max(math.degrees(t.approach_error_rad) for t in r.targets) < 0.5
+
+
+@pytest.mark.parametrize("angle_deg", [-12.0, 15.0])
+def test_turning_the_scene_about_the_pan_axis_turns_the_answer(side, angle_deg):
+    _problem, robot, r0 = side
+    a = math.radians(angle_deg)
+    data = toml_data(SIDE)
+    wp = data["workpieces"]["hub"]
+    wp["x"], wp["y"] = rotate_xy((wp["x"], wp["y"]), a, PAN_AXIS)
+    wp["yaw_deg"] += angle_deg
+    pl = wp["placement"]
+    pl["region"] = rotate_polygon(pl["region"], a, PAN_AXIS)
+    pl["keep_outs"] = [rotate_polygon(K, a, PAN_AXIS) for K in pl["keep_outs"]]
+    r = place_fixture(problem_from(data), robot=robot)
+    assert r.feasible
+    want = rotate_xy(r0.pose[:2], a, PAN_AXIS)
+    assert np.hypot(r.pose[0] - want[0], r.pose[1] - want[1]) < 1.5e-3
+    assert abs(math.degrees(math.remainder(r.pose[2] - r0.pose[2] - a, 2 * math.pi))) < 0.25
+    assert abs(r.objective - r0.objective) < 1e-7
+    for key in ("reach_m", "reach_after_error_m"):
+        assert abs(r.margins[key] - r0.margins[key]) < 1e-5
+
+
+@pytest.mark.parametrize(
+    "edit",
+    ["target_x", "current_pose", "region"],
+)
+def test_small_input_changes_give_small_answer_changes(side, edit):
+    _problem, robot, r0 = side
+    data = toml_data(SIDE)
+    if edit == "target_x":
+        data["targets"][0]["point"][0] += 0.001
+    elif edit == "current_pose":
+        data["workpieces"]["hub"]["x"] += 0.002
+    else:
+        data["workpieces"]["hub"]["placement"]["region"][1][0] += 0.002
+    r = place_fixture(problem_from(data), robot=robot)
+    assert r.feasible
+    assert np.hypot(r.pose[0] - r0.pose[0], r.pose[1] - r0.pose[1]) < 5e-3
+    assert abs(math.degrees(r.pose[2] - r0.pose[2])) < 1.0
+
+
+def test_the_optimiser_beats_a_grid_over_the_same_variables(side):
+    problem, robot, r = side
+    model = build_fixture_model(problem, robot=robot)
+    kappa = 1.0 if r.status == "optimal" else 0.0
+    region = np.array(problem.workpieces["hub"].placement.region)
+    xs = np.linspace(region[:, 0].min(), region[:, 0].max(), 31)
+    ys = np.linspace(region[:, 1].min(), region[:, 1].max(), 31)
+    yaws = r.current[2] + np.radians(np.arange(-180, 180, 7.5))
+    X, Y, T = np.meshgrid(xs, ys, yaws, indexing="ij")
+    ev = fixture_merit(model, None, np.column_stack([X.ravel(), Y.ravel()]), T.ravel(), kappa)
+    mine = fixture_merit(model, None, np.array([r.pose[:2]]), r.pose[2], kappa)
+    assert float(mine["merit"][0]) >= float(ev["merit"].max()) - 1e-9
+
+
+def test_the_program_is_built_apart_and_its_rows_hold_at_its_solution(side):
+    problem, robot, r = side
+    model = build_fixture_model(problem, robot=robot)
+    combo = model.combos()[0]
+    y = model.y_of(np.array(r.pose[:2]), r.pose[2])
+    prog = build_program(model, combo, r.pose[2], y, 0.0, 1.0)
+    G, h, labels = prog.matrices()
+    assert {"region", "reach", "lateral", "pan", "margin"} <= set(labels)
+    sol = prog.solve()
+    assert sol.status == "optimal"
+    assert np.all(G @ sol.x <= h + 1e-6)
+    assert abs(sol.x[prog.index["d"]]) < 1e-9  # the yaw is fixed at trust 0
+
+
+def test_convex_pieces_of_an_l_shape_cover_it():
+    L = validate_polygon([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]])
+    pieces = convex_pieces(L)
+    assert len(pieces) >= 2
+    assert abs(sum(polygon_area(p) for p in pieces) - polygon_area(L)) < 1e-12
+    rng = np.random.default_rng(0)
+    for p in rng.uniform(0, 2, size=(400, 2)):
+        assert (
+            inside(p, L) == any(inside(p, P) for P in pieces)
+            or min(abs(p[0] - 1), abs(p[1] - 1)) < 1e-9
+        )
+
+
+def test_fix_for_is_none_when_nothing_may_move():
+    problem = load_problem(PROBLEMS / "usb_socket_side_wall.toml")
+    assert fix_kinds(problem) == []
+    assert fix_for(problem) is None
