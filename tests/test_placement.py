@@ -155,6 +155,26 @@ def test_a_keep_out_over_the_best_pose_is_avoided(side):
     assert max(math.degrees(t.approach_error_rad) for t in r.targets) < 0.5
 
 
+def test_branch_and_bound_finds_a_side_of_a_keep_out(side):
+    from planner.placement import fixture as F
+
+    _problem, robot, r0 = side
+    data = toml_data(SIDE)
+    x, y, _ = r0.pose
+    block = [[x - 0.03, y - 0.03], [x + 0.03, y - 0.03], [x + 0.03, y + 0.03], [x - 0.03, y + 0.03]]
+    data["workpieces"]["hub"]["placement"]["keep_outs"].append(block)
+    model = F.build_fixture_model(problem_from(data), robot=robot)
+    model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
+    # the scan leaves keep-outs out: its best candidate at the old yaw overlaps the block
+    cands = F._scan(model, 1.0, model.combos())
+    root = min(cands, key=lambda c: abs(c.theta - r0.pose[2]))
+    assert F._clear_of(model, root, 1.0) is not None
+    node = F._branch_keep_outs(model, root, 1.0)
+    assert model._stats["nodes"] > 0 and node.edges
+    assert F._clear_of(model, node, 1.0) is None
+    assert node.merit <= root.bound + 1e-9  # the relaxation bounds the branch
+
+
 @pytest.mark.parametrize("angle_deg", [-12.0, 15.0])
 def test_turning_the_scene_about_the_pan_axis_turns_the_answer(side, angle_deg):
     _problem, robot, r0 = side

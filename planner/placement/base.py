@@ -631,7 +631,7 @@ def _branch(model, root: _Cand) -> _Cand:
             if best is None or node.merit > best.merit:
                 best = node
             continue
-        kids = [dict(node.edges, **{ki: ("K", j)}) for j in range(len(model.keep_outs[ki][1]))]
+        kids = [{**node.edges, ki: ("K", j)} for j in range(len(model.keep_outs[ki][1]))]
         sols = _solve(
             model, [build_base_program(model, node.combo, node.yaw, node.c, 0.0, e) for e in kids]
         )
@@ -644,14 +644,15 @@ def _branch(model, root: _Cand) -> _Cand:
 
 
 def _tangent_edges(model, cand: _Cand) -> dict:
-    """Replace each chosen keep-out edge by the tangent at the point nearest the base
-    (valid for a convex keep-out the base is outside of)."""
+    """The tangent at the point nearest the base, for every keep-out already chosen or
+    within 20 mm of touching the footprint (a separating line for a convex keep-out the
+    base centre is outside of)."""
     out = dict(cand.edges)
     b = model.base_of(cand.c, cand.yaw)[0]
-    for ki in list(out):
-        K = model.keep_outs[ki][1]
-        if signed_distance(b, K) <= 1e-9:
-            continue
+    for ki, (_k, K) in enumerate(model.keep_outs):
+        dist = signed_distance(b, K)
+        if dist <= 1e-9 or (ki not in out and dist > model.footprint_radius + 0.02):
+            continue  # inside (branch and bound's business) or too far to bind in a step
         a, bb = K, np.roll(K, -1, axis=0)
         ab = bb - a
         t = np.clip(np.einsum("ij,ij->i", b - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)

@@ -847,7 +847,7 @@ def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
         choices = [("K", j) for j in range(len(K))]
         for a, F in enumerate(model.footprint or []):
             choices += [("F", a, j) for j in range(len(F))]
-        kids = [dict(node.edges, **{ki: ch}) for ch in choices]
+        kids = [{**node.edges, ki: ch} for ch in choices]
         progs = [build_program(model, node.combo, node.theta, node.y, 0.0, kappa, e) for e in kids]
         sols = _solve(model, progs)
         nodes += len(kids)
@@ -858,6 +858,39 @@ def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
                 )
     model._stats["nodes"] += nodes
     return best if best is not None else root
+
+
+def _refresh_edges(model, c: _Candidate, kappa: float) -> dict:
+    """The separating edge of each keep-out near the iterate: the edge (of the keep-out
+    or of the footprint) that separates them most at the iterate, for every keep-out
+    within 20 mm of the clearance asked for (the others cannot bind within a step)."""
+    if not model.keep_outs:
+        return c.edges
+    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+    o = model.origin(c.y, c.theta)
+    R = _rot(c.theta)
+    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+    out = dict(c.edges)
+    for ki, (_k, K) in enumerate(model.keep_outs):
+        AK, bK = model.keep_out_planes[ki]
+        best, choice = -math.inf, None
+        for fi, F in enumerate(feet):
+            Fw = F @ R.T + o
+            gaps = np.min(Fw @ AK.T, axis=0) - bK  # keep-out normals
+            j = int(np.argmax(gaps))
+            if gaps[j] > best:
+                best, choice = float(gaps[j]), ("K", j)
+            if len(F) >= 3:
+                AF, _ = model.footprint_planes[fi]
+                AFw = AF @ R.T
+                g2 = np.min(K @ AFw.T, axis=0) - np.max(Fw @ AFw.T, axis=0)
+                j2 = int(np.argmax(g2))
+                if g2[j2] > best:
+                    best, choice = float(g2[j2]), ("F", fi, j2)
+        if ki in out or best < clr + 0.02:
+            if best > 0 or ki not in out:
+                out[ki] = choice
+    return out
 
 
 def _piece_gap(model, o, theta, K) -> float:
@@ -886,6 +919,10 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
     for _ in range(SCP_ITERATIONS):
         if not live:
             break
+        for i in live:
+            edges = _refresh_edges(model, cur[i], kappa)
+            if edges != cur[i].edges:  # re-judge the iterate with its new edges
+                cur[i] = _evaluate(model, cur[i].combo, cur[i].y, cur[i].theta, kappa, edges)[0]
         progs = [
             build_program(
                 model, cur[i].combo, cur[i].theta, cur[i].y, trust[i], kappa, cur[i].edges

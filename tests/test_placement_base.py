@@ -1,0 +1,139 @@
+"""LeKiwi base pose and the odometry spread.
+
+Tolerances: the footprint radius matches the wheel geometry to 1e-6 m; the found pose
+keeps the footprint clear of every keep-out (distance >= radius - 1e-6 m); turning the
+whole world about its vertical turns the pose with it to 1 mm and 0.1 deg; the linearised
+odometry spread agrees with the Monte Carlo run to 10 % (2000 samples, seed 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from placement_helpers import (
+    PROBLEMS,
+    inside,
+    point_polygon_distance,
+    problem_from,
+    rotate_polygon,
+    rotate_xy,
+    toml_data,
+)
+
+from planner.errors import InputError
+from planner.placement import footprint_radius, odometry_spread, place_base
+from planner.problem import load_problem, resolve_targets, robot_for
+
+FILES = ["fix_lekiwi_valve.toml", "fix_lekiwi_wall_socket.toml"]
+
+
+@pytest.fixture(scope="module")
+def solved():
+    out = {}
+    for f in FILES:
+        problem = load_problem(PROBLEMS / f)
+        robot = robot_for(problem)
+        out[f] = (problem, robot, place_base(problem, robot))
+    return out
+
+
+def test_footprint_radius_from_the_wheels(lekiwi):
+    # wheels 0.125 m out, 0.0508 m radius, 12.5 mm half-width, axis radial
+    assert footprint_radius(lekiwi) == pytest.approx(math.hypot(0.125 + 0.0125, 0.0508), abs=1e-6)
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_base_pose_keeps_to_region_and_keep_outs(solved, name):
+    problem, _robot, r = solved[name]
+    assert r.status == "optimal", r.reason
+    mb = problem.scene.mobile_base
+    x, y, _ = r.pose
+    assert inside((x, y), mb.region)
+    for K in mb.keep_outs:
+        assert point_polygon_distance((x, y), K) >= r.footprint_radius_m - 1e-6
+    # pan near the middle of its range, the reach margin asked for kept
+    assert all(abs(math.degrees(p)) < 5.0 for p in r.pan_rad)
+    assert r.margins["reach_m"] >= r.margins["reach_required_m"] - 1e-6
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_odometry_spread_prediction_matches_monte_carlo(solved, name):
+    _p, _r, r = solved[name]
+    s = r.spread
+    assert s is not None and s.samples == 2000 and s.checked_with_model > 0
+    assert s.mc_position_rms_m == pytest.approx(s.position_rms_m, rel=0.1)
+    assert s.mc_approach_rms_rad == pytest.approx(s.approach_rms_rad, rel=0.1)
+    # a horizontal approach turns one for one with the base: RMS = yaw std
+    assert s.approach_rms_rad == pytest.approx(s.std[2], rel=0.02)
+
+
+def test_odometry_spread_is_zero_without_error_and_rejects_negative(solved):
+    problem, robot, r = solved[FILES[1]]
+    moved = robot.with_base_pose(*r.pose)
+    after = resolve_targets(problem, moved)
+    q = [t.q for t in r.targets]
+    s = odometry_spread(moved, after, q, (0.0, 0.0, 0.0), samples=50)
+    # what is left is the planned configuration's own residual (exact IK: < 1e-5 rad)
+    assert s.mc_position_rms_m < 1e-9 and s.mc_approach_rms_rad < 1e-5
+    with pytest.raises(InputError):
+        odometry_spread(moved, after, q, (-0.001, 0.0, 0.0))
+
+
+def _turned_world(name: str, a: float) -> dict:
+    data = toml_data(name)
+    for t in data["targets"]:
+        t["point"][:2] = rotate_xy(t["point"][:2], a)
+        ax = t["approach"]
+        for key in ("axis", "jaw", "about"):
+            if key in ax:
+                ax[key][:2] = rotate_xy(ax[key][:2], a)
+    mb = data["scene"]["mobile_base"]
+    mb["x"], mb["y"] = rotate_xy((mb["x"], mb["y"]), a)
+    mb["yaw_deg"] += math.degrees(a)
+    mb["region"] = rotate_polygon(mb["region"], a)
+    mb["keep_outs"] = [rotate_polygon(K, a) for K in mb["keep_outs"]]
+    tb = data["scene"].get("table")
+    if tb and "region" in tb:
+        tb["region"] = rotate_polygon(tb["region"], a)
+    for o in data["scene"].get("obstacles", []):
+        o["position"][:2] = rotate_xy(o["position"][:2], a)
+        o.setdefault("rpy_deg", [0.0, 0.0, 0.0])[2] += math.degrees(a)
+    return data
+
+
+@pytest.mark.parametrize("angle_deg", [30.0, -75.0])
+def test_turning_the_world_turns_the_base_pose(solved, angle_deg):
+    name = FILES[0]
+    _p, robot, r0 = solved[name]
+    a = math.radians(angle_deg)
+    r = place_base(problem_from(_turned_world(name, a)), verify=False)
+    want = rotate_xy(r0.pose[:2], a)
+    assert np.hypot(r.pose[0] - want[0], r.pose[1] - want[1]) < 1e-3
+    assert abs(math.degrees(math.remainder(r.pose[2] - r0.pose[2] - a, 2 * math.pi))) < 0.1
+    assert r.travel_m == pytest.approx(r0.travel_m, abs=1e-4)
+
+
+def test_no_base_pose_when_keep_outs_wall_the_target_off(solved):
+    data = toml_data(FILES[1])
+    # a ring of keep-outs around the socket, wider than the arm's reach
+    x, y = 1.967, -0.50
+    mb = data["scene"]["mobile_base"]
+    mb["keep_outs"] = [
+        [[x - 0.6, y - 0.6], [x + 0.05, y - 0.6], [x + 0.05, y + 0.6], [x - 0.6, y + 0.6]]
+    ]
+    mb["x"], mb["y"] = 0.5, 0.5
+    r = place_base(problem_from(data), verify=False)
+    assert r.status == "infeasible" and r.pose is None
+    assert r.reason.startswith("no base pose works")
+
+
+def test_a_small_change_of_the_target_moves_the_base_a_little(solved):
+    name = FILES[1]
+    _p, _robot, r0 = solved[name]
+    data = toml_data(name)
+    data["targets"][0]["point"][1] += 0.002
+    r = place_base(problem_from(data), verify=False)
+    assert np.hypot(r.pose[0] - r0.pose[0], r.pose[1] - r0.pose[1]) < 5e-3
+    assert abs(math.degrees(r.pose[2] - r0.pose[2])) < 1.0
