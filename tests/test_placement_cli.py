@@ -1,0 +1,125 @@
+"""planner place and planner base: output, JSON, plots, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+from placement_helpers import PROBLEMS
+
+from planner.cli import main
+
+SIDE = PROBLEMS / "fix_placement_usb_side_socket.toml"
+MUG = PROBLEMS / "fix_turntable_mug_sideways.toml"
+WALL = PROBLEMS / "fix_lekiwi_wall_socket.toml"
+
+_REGION = re.compile(r"^region = \[\[0\.15, -0\.25\].*$", re.M)
+
+
+def _one_line_error(capsys, argv) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.endswith("\n") and err.count("\n") == 1, err
+    return err
+
+
+def test_place_prints_the_move_and_the_residual(capsys):
+    assert main(["place", str(SIDE)]) == 0
+    out = capsys.readouterr().out
+    assert "move 'hub'" in out and "[optimal]" in out
+    assert "-> 0.000 deg" in out
+
+
+def test_place_json_for_fixture_and_turntable(capsys, tmp_path):
+    png = tmp_path / "tt.png"
+    assert main(["place", str(MUG), "--json", "--plot", str(png)]) == 0
+    (res,) = json.loads(capsys.readouterr().out)
+    assert res["kind"] == "turntable" and res["status"] == "optimal"
+    assert res["residual_after"]["approach_error_deg"] < 0.5
+    assert res["residual_after"]["position_error_mm"] < 0.5
+    assert res["residual_before"]["approach_error_deg"] > 10
+    assert any(a <= res["angle_deg"] <= b for a, b in res["feasible_intervals_deg"])
+    assert res["solver"]["solver"] == "cvxpy/CLARABEL"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["place", str(SIDE), "--json"]) == 0
+    (fx,) = json.loads(capsys.readouterr().out)
+    assert fx["kind"] == "fixture" and set(fx["pose"]) == {"x_m", "y_m", "yaw_deg"}
+    assert fx["margins"]["reach_mm"] > 0 and fx["solver"]["statuses"]
+
+
+def test_base_json_has_the_odometry_spread(capsys, tmp_path):
+    png = tmp_path / "base.png"
+    assert main(["base", str(WALL), "--json", "--samples", "300", "--plot", str(png)]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["kind"] == "base" and res["status"] == "optimal"
+    assert res["odometry"]["monte_carlo"]["samples"] == 300
+    assert res["residual_after"]["approach_error_deg"] < 0.5
+    assert png.stat().st_size > 1000
+
+
+def _edited(tmp_path, source, pattern, replacement, name="bad.toml"):
+    text = source.read_text()
+    new, n = re.subn(pattern, replacement, text, count=1, flags=re.M)
+    assert n == 1
+    p = tmp_path / name
+    p.write_text(new)
+    return p
+
+
+@pytest.mark.parametrize(
+    "region, words",
+    [
+        ("[[0.15, -0.25], [0.45, 0.25], [0.45, -0.25], [0.15, 0.25]]", "self-intersecting"),
+        ("[[0.15, -0.25], [0.45, -0.25]]", "at least 3"),
+        ("[[0.0, 0.30], [0.10, 0.30], [0.10, 0.40], [0.0, 0.40]]", "current position"),
+        ("[[0.2, 0.0], [0.3, 0.0], [0.4, 0.0]]", "degenerate"),
+    ],
+    ids=["self_intersecting", "open", "not_containing_current", "zero_size"],
+)
+def test_bad_regions_give_one_line(capsys, tmp_path, region, words):
+    bad = _edited(tmp_path, SIDE, _REGION.pattern, f"region = {region}")
+    err = _one_line_error(capsys, ["place", str(bad)])
+    assert words in err and "region" in err
+
+
+def test_negative_odometry_std_gives_one_line(capsys, tmp_path):
+    bad = _edited(tmp_path, WALL, r"^x_mm = 10\.0$", "x_mm = -1.0")
+    err = _one_line_error(capsys, ["base", str(bad)])
+    assert "x_mm" in err and ">= 0" in err
+
+
+def test_bad_base_region_and_keep_out_polygons_give_one_line(capsys, tmp_path):
+    bad = _edited(
+        tmp_path,
+        WALL,
+        r"^region = \[\[0\.00, -1\.50\].*$",
+        "region = [[0, 0], [1, 1], [1, 0], [0, 1]]",
+    )
+    assert "self-intersecting" in _one_line_error(capsys, ["base", str(bad)])
+    bad2 = _edited(
+        tmp_path,
+        WALL,
+        r"^    \[\[1\.55, -1\.05\].*$",
+        "    [[1.55, -1.05], [1.75, -1.05]],",
+        "bad2.toml",
+    )
+    assert "at least 3" in _one_line_error(capsys, ["base", str(bad2)])
+
+
+def test_nothing_to_place_or_no_base_gives_one_line(capsys):
+    plain = PROBLEMS / "usb_socket_side_wall.toml"
+    assert "nothing to place" in _one_line_error(capsys, ["place", str(plain)])
+    assert "mobile_base" in _one_line_error(capsys, ["base", str(SIDE)])
+    assert "planner base" in _one_line_error(capsys, ["place", str(WALL)])
+
+
+def test_bad_options_give_one_line(capsys, tmp_path):
+    assert ".png" in _one_line_error(
+        capsys, ["place", str(SIDE), "--plot", str(tmp_path / "x.jpg")]
+    )
+    assert "does not exist" in _one_line_error(
+        capsys, ["place", str(SIDE), "--plot", str(tmp_path / "no" / "x.png")]
+    )
+    assert "--samples" in _one_line_error(capsys, ["base", str(WALL), "--samples", "0"])
+    assert "no such file" in _one_line_error(capsys, ["place", str(tmp_path / "missing.toml")])
