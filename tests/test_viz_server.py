@@ -166,3 +166,23 @@ def test_problem_scene_and_targets(capsys):
         )
         assert a.displayed()["verdict"] == "impossible"  # the socket faces sideways
         assert math.isfinite(a.displayed()["approach_error_deg"])
+
+
+def test_fix_button_moves_the_workpiece_and_the_target_works():
+    problem = load_problem(PROBLEMS / "fix_placement_usb_side_socket.toml")
+    with VizApp(robot_for(problem), problem, port=0) as a:
+        a.fix_seconds = 0.0
+        a.wait_idle()
+        assert a.displayed()["verdict"] == "impossible" and not a.gui_fix.disabled
+        a.gui_fix.value = True  # a click, through viser's API
+        a.wait_idle()
+        assert a.error is None
+        shown = a.displayed()
+        assert shown["verdict"] == "works"
+        assert shown["approach_error_deg"] < 0.5 and shown["position_error_mm"] < 0.5
+        ((name, (_, goal)),) = a.last_fix.workpieces.items()
+        np.testing.assert_allclose(
+            _pose(a.frame_nodes[name]), problem.T_world_workpiece(name, goal), atol=1e-12
+        )
+        rt = resolve_targets(problem, a.robot, workpiece_poses={name: goal})[0]
+        np.testing.assert_allclose(a.gizmo.position, rt.point, atol=1e-12)  # it moved along

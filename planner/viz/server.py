@@ -19,7 +19,6 @@ import socket
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,6 +27,7 @@ from ..errors import InputError, PlannerError
 from ..ik import DEFAULT_WEIGHTS
 from ..lerobot.errors import MissingDependency
 from ..robot import Robot
+from .fix import SceneMove, find_fix
 from .meshes import robot_geom_meshes, sheet_mesh, sphere_mesh
 from .reach import ReachSection, reach_section
 from .scene import ProblemScene, SceneItem, default_table, problem_scene
@@ -37,6 +37,7 @@ from .state import (
     VERDICT_COLOURS,
     ViewRequest,
     ViewState,
+    body_poses,
     judge_view,
     matrix_to_wxyz,
     plane_pose,
@@ -113,16 +114,6 @@ def _pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return matrix_to_wxyz(T[:3, :3]), np.array(T[:3, 3], dtype=float)
 
 
-@dataclass(frozen=True)
-class _Fix:
-    """What a fix changes: new workpiece poses (x [m], y [m], yaw [rad]) in the world,
-    or a new mobile-base pose, and a line to show."""
-
-    workpiece_poses: dict
-    base_pose: tuple[float, float, float] | None
-    summary: str
-
-
 class VizApp:
     """A running page for one robot (and optionally one problem).
 
@@ -131,8 +122,8 @@ class VizApp:
         problem: a validated problem (:func:`planner.problem.load_problem`) whose scene and
             targets to show; its robot must be ``robot`` (:func:`planner.problem.robot_for`).
         host, port: where to listen (port 0: any free port).
-        fix: a function ``(problem, robot, target_name) -> fix result`` for the fix button,
-            or None to look for the placement code (:mod:`planner.placement`).
+        fix: the function behind the 'fix' button, with the signature of
+            :func:`planner.viz.fix.find_fix` (the default: the placement planner).
         environment_map: light the scene with viser's image-based lighting (nicer, but each
             frame costs several times more where WebGL renders in software).
         verbose: let viser print connection messages.
@@ -171,7 +162,7 @@ class VizApp:
         self.port = int(self.server.get_port())
 
         self._cv = threading.Condition()
-        self._pending: tuple[int, ViewRequest] | None = None
+        self._pending: tuple[int, Robot, ViewRequest] | None = None
         self._busy = False
         self._stopping = False
         self._seq = 0
@@ -183,7 +174,11 @@ class VizApp:
         self._map_gen_done = 0
         self._map_lock = threading.Lock()
         self._map: ReachSection | None = None
-        self._workpiece_poses: dict = {}
+        self._workpiece_poses: dict = {}  # workpieces moved by a fix: name -> (x, y, yaw)
+        self._turntable_deg: float | None = None  # the turntable's angle after a fix
+        self._file_robot = robot  # the robot as the problem puts it (before any fix)
+        self.fix_seconds = 1.2  # how long the fix's animation takes
+        self.last_fix: SceneMove | None = None  # the last fix applied
         self._selected: int | None = None
         self.update_times_s: list[float] = []
 
@@ -282,6 +277,16 @@ class VizApp:
 
     # ------------------------------------------------------------------ scene
 
+    def _camera(self) -> tuple[np.ndarray, np.ndarray]:
+        """(look_at, position) framing the arm's base and reach, and the problem's targets."""
+        T = self.robot.T_world_base
+        pts = [T[:3, 3], T[:3, :3] @ np.array([0.35, 0.0, 0.15]) + T[:3, 3]]
+        pts += [T[:3, :3] @ rt.point + T[:3, 3] for rt in self._resolved]
+        P = np.array(pts)
+        c = 0.5 * (P.min(axis=0) + P.max(axis=0))
+        r = max(0.35, 0.5 * float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))))
+        return c, c + r * np.array([1.3, -1.1, 0.9])
+
     def _mesh(self, name: str, vertices, faces, **kw):
         # no shadows: they double the cost of every frame, which matters on machines that
         # render WebGL in software
@@ -295,8 +300,9 @@ class VizApp:
         sc.configure_default_lights(cast_shadow=False)
         if not self._environment_map:
             sc.configure_environment_map(None)
-        s.initial_camera.position = (0.62, -0.52, 0.42)
-        s.initial_camera.look_at = (0.18, 0.0, 0.1)
+        look_at, position = self._camera()
+        s.initial_camera.position = position
+        s.initial_camera.look_at = look_at
         s.initial_camera.up = (0.0, 0.0, 1.0)
         floor = 0.0 if self.robot.base_pose is not None else -0.0205
         sc.add_grid(
@@ -464,7 +470,7 @@ class VizApp:
             if fixable
             else self._fix_unavailable_reason(),
         )
-        self.gui_fix.on_click(lambda _: self._run_fix())
+        self.gui_fix.on_click(lambda _: self.run_fix())
         self._verdict_name = "pending"
         for h in (
             self.gui_target,
@@ -522,7 +528,7 @@ class VizApp:
             return
         with self._cv:
             self._seq += 1
-            self._pending = (self._seq, req)
+            self._pending = (self._seq, self.robot, req)
             self._cv.notify_all()
 
     def _on_gui(self, _event) -> None:
@@ -590,18 +596,18 @@ class VizApp:
                     self._cv.wait()
                 if self._stopping:
                     return
-                seq, req = self._pending
+                seq, robot, req = self._pending
                 self._pending = None
                 self._busy = True
             try:
                 t0 = time.perf_counter()
-                state = solve_view(self.robot, req)
+                state = solve_view(robot, req)
                 self._show(state, seq)
                 self.update_times_s.append(time.perf_counter() - t0)
                 with self._cv:
                     newer = self._pending is not None
                 if not newer:
-                    state = judge_view(self.robot, state)
+                    state = judge_view(robot, state)
                     with self._cv:
                         newer = self._pending is not None
                     if not newer:
@@ -732,72 +738,90 @@ class VizApp:
         return resolve_targets(self.problem, self.robot, workpiece_poses=workpiece_poses)
 
     def _can_fix(self) -> bool:
-        return self.problem is not None and self._find_fix() is not None
-
-    def _find_fix(self) -> Callable | None:
+        if self.problem is None:
+            return False
         if self._fix_fn is not None:
-            return self._fix_fn
-        return None
+            return True
+        from ..placement import fix_kinds
+
+        return bool(fix_kinds(self.problem))
 
     def _fix_unavailable_reason(self) -> str:
         if self.problem is None:
             return "load a problem file (planner viz FILE.toml) to move its workpiece or base"
-        return "the placement code (planner.placement) is not in this version"
+        return "nothing in this problem may move (no workpiece placement, turntable or mobile base)"
 
-    def _run_fix(self) -> None:
-        fn = self._find_fix()
-        if fn is None or self.problem is None:
+    def run_fix(self) -> SceneMove | None:
+        """Run the planner's fix for the problem and animate the scene to it (what the
+        'fix' button does); the move, or None when there is none."""
+        if not self._can_fix():
             self._show_error(self._fix_unavailable_reason())
-            return
-        name = self._resolved[self._selected].name if self._selected is not None else None
+            return None
+        self.gui_fix.disabled = True
         try:
-            fix = fn(self.problem, self.robot, name)
+            fn = self._fix_fn or find_fix
+            move = fn(
+                self.problem,
+                self._file_robot,
+                workpiece_poses=dict(self._workpiece_poses),
+                turntable_deg=self._turntable_deg,
+                base_pose=self.robot.base_pose,
+            )
+            if not move.feasible:
+                self._show_error(f"no fix: {move.summary}")
+                self._notify("no fix", move.summary)
+                return move
+            self.animate(move)
+            self.last_fix = move
+            self._notify("fix", move.summary)
+            return move
         except PlannerError as exc:
             self._show_error(str(exc))
-            return
-        self.animate_fix(fix)
+            return None
+        finally:
+            self.gui_fix.disabled = False
 
-    def animate_fix(self, fix: _Fix, seconds: float = 1.2, steps: int = 36) -> None:
-        """Move workpieces (and the base) to a fix's poses over ``seconds``, then answer the
-        selected target again where it now is."""
-        start = {n: (w.x, w.y, math.radians(w.yaw_deg)) for n, w in self.problem.workpieces.items()}
-        start.update(self._workpiece_poses)
-        goal = dict(start)
-        goal.update(fix.workpiece_poses)
-        base0 = self.robot.base_pose
+    def _notify(self, title: str, body: str) -> None:
+        for client in self.server.get_clients().values():
+            client.add_notification(title, body, auto_close_seconds=10.0)
+
+    def animate(self, move: SceneMove, seconds: float | None = None, steps: int = 30) -> None:
+        """Move the workpieces and the base along a fix's path over ``seconds`` (default
+        :attr:`fix_seconds`), then answer the selected target again where it now is."""
+        seconds = self.fix_seconds if seconds is None else float(seconds)
+        q = self._state.q if self._state is not None else np.zeros(5)
         for k in range(1, steps + 1):
             s = 0.5 - 0.5 * math.cos(math.pi * k / steps)  # ease in and out
-            poses = {
-                n: tuple(a + s * (b - a) for a, b in zip(start[n], goal[n], strict=True))
-                for n in goal
-            }
-            robot = self.robot
-            if fix.base_pose is not None and base0 is not None:
-                bp = tuple(a + s * (b - a) for a, b in zip(base0, fix.base_pose, strict=True))
-                robot = self.robot.with_base_pose(*bp)
+            bp = move.base_pose(s)
+            robot = self._file_robot.with_base_pose(*bp) if bp is not None else self.robot
             with self.server.atomic():
-                for n, (x, y, yaw) in poses.items():
-                    wxyz, pos = _pose_of(self.problem.T_world_workpiece(n, (x, y, yaw)))
+                for n, pose in move.workpiece_poses(s).items():
+                    wxyz, pos = _pose_of(self.problem.T_world_workpiece(n, pose))
                     self.frame_nodes[n].wxyz = wxyz
                     self.frame_nodes[n].position = pos
-                if robot is not self.robot and self._state is not None:
-                    from .state import body_poses
-
-                    Tb = body_poses(robot, self._state.q)
+                if bp is not None:
+                    Tb = body_poses(robot, q)
                     for b, node in self.body_nodes.items():
                         node.wxyz, node.position = _pose_of(Tb[b])
-                    self.frame_nodes["base"].wxyz, self.frame_nodes["base"].position = _pose_of(
-                        robot.T_world_base
-                    )
+                    node = self.frame_nodes["base"]
+                    node.wxyz, node.position = _pose_of(robot.T_world_base)
             self.server.flush()
-            time.sleep(seconds / steps)
-        if fix.base_pose is not None and base0 is not None:
-            self.robot = self.robot.with_base_pose(*fix.base_pose)
-        self._workpiece_poses = goal
-        self._resolved = self._resolve(goal)
+            if k < steps:
+                time.sleep(seconds / steps)
+        if move.base is not None:
+            self.robot = self._file_robot.with_base_pose(*move.base_pose(1.0))
+            look_at, position = self._camera()
+            for client in self.server.get_clients().values():  # follow the base
+                client.camera.look_at = look_at
+                client.camera.position = position
+        self._workpiece_poses.update(move.workpiece_poses(1.0))
+        if move.turntable_deg is not None:
+            self._turntable_deg = move.turntable_deg
+        self._resolved = self._resolve(self._workpiece_poses)
         if self._selected is not None:
             self._select_target(self._selected)
-        self.server.add_notification("fix", fix.summary, auto_close_seconds=8.0)
+        else:
+            self._submit()
 
 
 def _update_html(seq: int, solve_time_s: float) -> str:
