@@ -186,3 +186,35 @@ def test_fix_button_moves_the_workpiece_and_the_target_works():
         )
         rt = resolve_targets(problem, a.robot, workpiece_poses={name: goal})[0]
         np.testing.assert_allclose(a.gizmo.position, rt.point, atol=1e-12)  # it moved along
+
+
+def test_planner_viz_command_serves_the_page():
+    """`planner viz --port 0` prints its address, serves the page there, and stops on Ctrl-C."""
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner", "viz", "--robot", "koch", "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        url = None
+        for line in proc.stdout:
+            if line.startswith("planner viz: koch on "):
+                url = line.split(" on ")[1].split()[0]
+                break
+        assert url is not None and url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(url, timeout=30) as r:
+            assert r.status == 200
+            assert b"<html" in r.read().lower()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+        assert "planner viz: interrupted" in proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -13,7 +13,7 @@ VIZ_EPILOG = """\
 examples:
   planner viz                         # the SO-101 on http://127.0.0.1:8080
   planner viz --robot koch --port 8090
-  planner viz problems/usb_side_wall.toml
+  planner viz problems/fix_placement_usb_side_socket.toml
 
 The page shows the arm (its collision geometry, one colour per link), the table, the arm
 plane as a translucent sheet and a target gizmo: its origin is the tool point, its z axis
@@ -28,8 +28,8 @@ the LeKiwi base when the placement code is installed.
 
 Needs the viz extra: pip install 'fiveaxis-planner[viz]'. Stop with Ctrl-C.
 
-exit status: 0 stopped, 2 bad input (a port in use names a free one; a problem file with
-errors gives the same line as 'planner check').
+exit status: 130 stopped with Ctrl-C, 2 bad input (a port in use names a free one; a
+problem file with errors gives the same line as 'planner check').
 """
 
 

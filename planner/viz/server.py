@@ -220,7 +220,7 @@ class VizApp:
             self.gui_approach.value = tuple(float(v) for v in approach)
         self.gui_target.value = tuple(float(v) for v in target)
 
-    def wait_idle(self, timeout: float = 30.0) -> ViewState | None:
+    def wait_idle(self, timeout: float = 120.0) -> ViewState | None:
         """Wait until every request has been answered and drawn; the state shown."""
         deadline = time.monotonic() + timeout
         with self._cv:
@@ -231,7 +231,7 @@ class VizApp:
                 self._cv.wait(left)
         return self._state
 
-    def wait_map(self, timeout: float = 60.0) -> ReachSection | None:
+    def wait_map(self, timeout: float = 120.0) -> ReachSection | None:
         """Wait for the reachability map of the state shown (None when the map is off)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
