@@ -539,9 +539,11 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
         "travel": travel + R_BASE * turn,
         "violation": violation,
         "groups": groups,
-        "clearance": min(clear.values()) - model.footprint_radius
-        if clear
-        else np.full(len(b), np.inf),
+        "clearance": (
+            np.min(np.stack(list(clear.values())), axis=0) - model.footprint_radius
+            if clear
+            else np.full(len(b), np.inf)
+        ),
     }
 
 
