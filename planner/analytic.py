@@ -83,6 +83,13 @@ class PlanarArm:
     upper: np.ndarray
 
     @cached_property
+    def packed(self) -> np.ndarray:
+        """The constants as one flat array for the compiled kernels."""
+        from ._kernels import pack_arm
+
+        return pack_arm(self)
+
+    @cached_property
     def _planar_constants(self) -> tuple[float, ...]:
         """(lu^2 + lv^2, 1 / (2 lu lv), angle(v) - angle(u), ux, uy, vx, vy) of the
         two-link part."""
@@ -399,14 +406,33 @@ def analytic_ik(
                     sols.append((q0, q4))
     else:
         # a along the pan axis: every arm plane contains it, so the solutions form a
-        # one-parameter family over the pan interval; return the family's members at the
-        # middle and both ends of each interval.
-        for lo, hi in pan_intervals(arm, p):
-            for q0 in (0.5 * (lo + hi), lo, hi):
-                roots, valid = roll_roots(arm, p, np.array([q0]))
-                for root in (0, 1):
-                    if valid[0, root]:
-                        sols.append((q0, float(roots[0, root])))
+        # one-parameter family over the pan interval. Sample it (densely near the ends,
+        # where the roll moves fastest) and return, per pan interval, roll root and elbow,
+        # the feasible member nearest the interval's middle.
+        t = 0.5 * (1.0 - np.cos(np.pi * np.linspace(0.0, 1.0, 33)))
+        fam_q0, fam_q4, fam_key, fam_mid = [], [], [], []
+        for k, (lo, hi) in enumerate(pan_intervals(arm, p)):
+            q0s_k = lo + (hi - lo) * t
+            roots, valid = roll_roots(arm, p, q0s_k)
+            for root in (0, 1):
+                sel = valid[:, root]
+                fam_q0.extend(q0s_k[sel])
+                fam_q4.extend(roots[sel, root])
+                fam_key.extend([2 * k + root] * int(sel.sum()))
+                fam_mid.extend(np.abs(q0s_k[sel] - 0.5 * (lo + hi)))
+        if fam_q0:
+            q0v, q4v = np.array(fam_q0), np.array(fam_q4)
+            key, mid = np.array(fam_key), np.array(fam_mid)
+            picked = []
+            for elbow in (1.0, -1.0):
+                beta = _beta_for_axis(arm, q0v, q4v, np.broadcast_to(a, (len(q0v), 3)))
+                q, ok = solve_planar(arm, p, q0v, q4v, beta, np.full(len(q0v), elbow))
+                for kk in np.unique(key[ok]):
+                    rows = np.nonzero(ok & (key == kk))[0]
+                    picked.append(q[rows[int(np.argmin(mid[rows]))]])
+            if picked:
+                return _dedupe(np.array(picked))
+        return np.zeros((0, 5))
     if not sols:
         return np.zeros((0, 5))
     q0s = np.array([s[0] for s in sols for _ in (0, 1)])
@@ -418,14 +444,17 @@ def analytic_ik(
     # keep only those whose tool axis really is a (the lateral-axis equation holds)
     if len(q):
         ax = tool_axis(arm, q[:, 0], q[:, 4], beta[ok])
-        if E <= _VERTICAL_TOL:
-            tol = max(tol, 1e-4)
         good = np.linalg.norm(ax - a, axis=1) < tol
         q = q[good]
-    if len(q) > 1:  # drop duplicates (a vertical axis gives the same answer twice)
-        keep = [0]
-        for i in range(1, len(q)):
-            if np.min(np.max(np.abs(q[keep] - q[i]), axis=1)) > 1e-9:
-                keep.append(i)
-        q = q[keep]
-    return q
+    return _dedupe(q)
+
+
+def _dedupe(q: np.ndarray) -> np.ndarray:
+    """Drop configurations equal (1e-9 rad) to an earlier one."""
+    if len(q) <= 1:
+        return q
+    keep = [0]
+    for i in range(1, len(q)):
+        if np.min(np.max(np.abs(q[keep] - q[i]), axis=1)) > 1e-9:
+            keep.append(i)
+    return q[keep]

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import _kernels as K
 from .analytic import PlanarArm, planar_arm
 from .approach import ApproachSet, ExactApproach, best_approach
 from .errors import InputError, SolverError
@@ -260,52 +261,32 @@ def _projected_gradient(g, Q, lo, hi):
 
 
 def _newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
-    """Projected Newton with exact Hessian and backtracking, on a batch of seeds.
+    """Projected Newton with exact Hessian and backtracking, on a batch of seeds
+    (compiled: :func:`planner._kernels.newton`).
 
     ps, as_, xs: (3,) or (B, 3) targets (one per seed allowed). Returns the final
     configurations (B, 5), their costs and their scaled first-order optimality residuals
     (the largest projected-gradient component divided by the sum of weights).
     """
-    lo, hi = robot.lower, robot.upper
-    Q = np.clip(np.array(Q, dtype=float), lo, hi)
+    Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     B = len(Q)
-    ps, as_, xs = (np.broadcast_to(v, (B, 3)) for v in (ps, as_, xs))
-    scale = wp + wa + wr
-    c, g, H = _terms(robot, Q, ps, as_, xs, wp, wa, wr)
-    kkt = np.max(np.abs(_projected_gradient(g, Q, lo, hi)), axis=1) / scale
-    active = kkt >= _KKT_TOL
-    eye = np.eye(5)
-    for _ in range(iters):
-        idx = np.nonzero(active)[0]
-        if len(idx) == 0:
-            break
-        Qi, gi, Hi, ci = Q[idx], g[idx], H[idx], c[idx]
-        free = _projected_gradient(gi, Qi, lo, hi) != 0.0
-        Hf = np.where(free[:, :, None] & free[:, None, :], Hi, 0.0) + (~free)[:, :, None] * eye
-        w = np.linalg.eigvalsh(Hf)[:, 0]
-        Hf = Hf + np.maximum(0.0, 1e-8 * scale - w)[:, None, None] * eye
-        d = -np.linalg.solve(Hf, (gi * free)[..., None])[..., 0]
-        t = np.ones(len(idx))
-        todo = np.arange(len(idx))
-        for _ls in range(40):
-            trial = np.clip(Qi[todo] + t[todo, None] * d[todo], lo, hi)
-            ct, gt, Ht = _terms(
-                robot, trial, ps[idx[todo]], as_[idx[todo]], xs[idx[todo]], wp, wa, wr
-            )
-            dec = np.einsum("bi,bi->b", gi[todo], trial - Qi[todo])
-            ok = ct <= ci[todo] + 1e-4 * dec + 1e-15 * scale
-            rows = idx[todo[ok]]
-            Q[rows], c[rows], g[rows], H[rows] = trial[ok], ct[ok], gt[ok], Ht[ok]
-            moved = np.max(np.abs(trial[ok] - Qi[todo[ok]]), axis=1) if ok.any() else np.zeros(0)
-            kk = np.max(np.abs(_projected_gradient(gt[ok], trial[ok], lo, hi)), axis=1) / scale
-            active[rows] = (kk >= _KKT_TOL) & (moved > 1e-15)
-            todo = todo[~ok]
-            if len(todo) == 0:
-                break
-            t[todo] *= 0.5
-        active[idx[todo]] = False  # no decrease found: stalled at a (local) optimum
-    kkt = np.max(np.abs(_projected_gradient(g, Q, lo, hi)), axis=1) / scale
-    return Q, c, kkt
+    ps, as_, xs = (
+        np.ascontiguousarray(np.broadcast_to(v, (B, 3)), dtype=float) for v in (ps, as_, xs)
+    )
+    return K.newton_many(
+        np.ascontiguousarray(robot.chain.A),
+        robot.lower,
+        robot.upper,
+        Q,
+        ps,
+        as_,
+        xs,
+        float(wp),
+        float(wa),
+        float(wr),
+        iters,
+        _KKT_TOL,
+    )
 
 
 def _ipopt(robot, Q, ps, as_, xs, wp, wa, wr, exact_position=False):
@@ -345,6 +326,22 @@ def _spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
     seeds[:, 1:4] = flex
     seeds[:, 4] = 0.5 * (lo[4] + hi[4])
     return seeds
+
+
+_BOX: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _box_seeds(robot: Robot, n: int = 24) -> np.ndarray:
+    """n fixed quasi-random configurations (Halton) over the joint box, the pan's limits
+    included."""
+    if robot not in _BOX:
+        from scipy.stats import qmc
+
+        u = qmc.Halton(d=5, scramble=False).random(n + 1)[1:]
+        u[: n // 8, 0] = 0.0  # a few at each pan limit
+        u[n // 8 : n // 4, 0] = 1.0
+        _BOX[robot] = robot.lower + u * (robot.upper - robot.lower)
+    return _BOX[robot]
 
 
 def _active(robot: Robot, q: np.ndarray) -> tuple[str, ...]:
@@ -418,9 +415,11 @@ def solve_ik(
             )
         return _result(robot, p, aset, ex, ex.q, "optimal", "analytic", math.nan, t0, 0.0)
 
-    seeds = [q for q in ex.seeds] if ex.reachable else []
-    if not seeds:
-        seeds = list(_spread_seeds(robot, p))
+    # the exact-position branches hold the optimum whenever it stays near the target; a
+    # fixed spread over the whole joint box finds the basins where it does not (pan or
+    # roll at a limit, the tool point far off)
+    seeds = list(ex.seeds) if ex.reachable else list(_spread_seeds(robot, p))
+    seeds.extend(_box_seeds(robot))
     Q = np.array(seeds)
     a_star = aset.axis if aset.is_single_axis else None
     used = "newton"
@@ -465,7 +464,7 @@ def solve_ik(
         if a_star is not None or moved < 1e-12:
             break
     # evaluate the true cost (distance to the set) for each candidate, keep the best
-    pos, axes = robot.fk_position_axis(Q)
+    pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q))
     dset = aset.distance(axes)
     true_cost = wp * np.sum((pos - p) ** 2, 1) + wa * (2 - 2 * np.cos(dset))
     j = int(np.argmin(true_cost))
@@ -489,7 +488,10 @@ def _distance_to_reach(robot: Robot, p: np.ndarray) -> float:
 
 
 def _result(robot, p, aset, ex, q, status, solver, cost, t0, dist) -> IKResult:
-    pos, axis = robot.fk_position_axis(q)
+    pos, axis = (
+        v[0]
+        for v in K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.array([q], dtype=float))
+    )
     return IKResult(
         q=np.array(q, dtype=float),
         joint_names=robot.joint_names,

@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analytic import planar_arm, roll_roots
-from .approach import ApproachSet, _best_on_circles, _configurations_many
+from . import _kernels as K
+from .analytic import planar_arm
+from .approach import _N_BETA, ApproachSet
 from .errors import InputError
 from .ik import DEFAULT_WEIGHTS, _newton
 from .robot import Robot
@@ -147,46 +148,25 @@ def reach_map(
     P = pan_point + RR.reshape(-1, 1) * u + ZZ.reshape(-1, 1) * np.array([0.0, 0.0, 1.0])
     N = len(P)
 
-    # exact: pan 0, both roll roots, best pitch on each circle
-    q0 = np.zeros(N)
-    roots, valid = roll_roots(arm, P, q0)
+    # exact: pan 0, both roll roots, best pitch on each circle (compiled, one row a cell)
     best_d = np.full(N, np.inf)
     best_q = np.full((N, 5), np.nan)
-    chunk = 8192
-    total = 2 * N
-    done = 0
-    for k in (0, 1):
-        for s in range(0, N, chunk):
-            sl = slice(s, min(N, s + chunk))
-            m = sl.stop - sl.start
-            d, b = _best_on_circles(
-                arm,
-                P[sl],
-                q0[sl],
-                roots[sl, k],
-                np.broadcast_to(a_star, (m, 3)),
-                np.zeros(m),
-                np.zeros(m),
-            )
-            d = np.where(valid[sl, k], d, np.inf)
-            fin = np.isfinite(d)
-            if fin.any():
-                idx = np.nonzero(fin)[0]
-                qs, axes = _configurations_many(
-                    arm, P[sl][idx], q0[sl][idx], roots[sl, k][idx], b[idx]
-                )
-                for j, qq in zip(idx, qs, strict=True):
-                    if qq is None:
-                        d[j] = np.inf
-                gi = sl.start + idx
-                better = d[idx] < best_d[gi]
-                for j, gg, qq, bt in zip(idx, gi, qs, better, strict=True):
-                    if bt and qq is not None:
-                        best_d[gg] = d[j]
-                        best_q[gg] = qq
-            done += m
-            if progress is not None:
-                progress(done, total)
+    chunk = 4096
+    total = N
+    for s0 in range(0, N, chunk):
+        sl = slice(s0, min(N, s0 + chunk))
+        rows = K.fixed_pan_many(
+            arm.packed, np.ascontiguousarray(P[sl]), a_star, 0.0, 0.0, 0.0, _N_BETA
+        )
+        for j in np.nonzero(np.isfinite(rows[:, 0]))[0]:
+            out = np.empty((2, 5))
+            m = K.configurations(arm.packed, *P[s0 + j], 0.0, rows[j, 1], rows[j, 2], out)
+            e = int(np.argmax(m))
+            if m[e] >= -1e-12:
+                best_d[s0 + j] = rows[j, 0]
+                best_q[s0 + j] = out[e]
+        if progress is not None:
+            progress(sl.stop, total + 5)
     exact_err = np.where(np.isfinite(best_d), np.degrees(best_d), np.nan)
 
     if mode == "exact":
@@ -249,7 +229,7 @@ def reach_map(
             flat_sol[rows[better]] = Q[better]
             flat_cost[rows[better]] = c[better]
         if progress is not None:
-            progress(total + it + 1, total + len(passes))
+            progress(total + it + 1, total + 5)
     pos, axes = robot.fk_position_axis(sol.reshape(-1, 5))
     err = np.degrees(aset.distance(axes)).reshape(shape)
     perr = 1000 * np.linalg.norm(pos - P, axis=1).reshape(shape)

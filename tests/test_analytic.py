@@ -125,14 +125,6 @@ def test_vertical_axis_family_members_reach_the_target(request, name):
     assert returned >= len(cases)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="defect (planner.analytic.analytic_ik, vertical axis): only the pan values at the "
-    "middle and the two ends of each pan interval are tried, so where the wrist limits leave "
-    "a vertical axis reachable on part of the interval only, the family is missed and the "
-    "result is empty although a configuration exists (e.g. so101 q = [29.6, 90.04, -60.59, "
-    "60.55, 119.58] deg, pan interval [29.39, 32.79] deg)",
-)
 def test_vertical_axis_family_is_never_missed(so101, so100, koch):
     """Wherever some configuration puts the tool point there with the axis vertical, the
     family is found (at least one member)."""

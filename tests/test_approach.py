@@ -122,18 +122,13 @@ def _turn(w: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
 
 
-_UNCERTIFIED = (
-    "defect (planner.approach.best_approach): the bound is not certified (see "
-    "test_bound_below_brute_force_random); here the turned so100 target's lower bound, "
-    "38.0649 deg, is above the error attained before the turn, 38.0468 deg"
-)
 
 
 @pytest.mark.parametrize(
     "name",
     [
         "so101",
-        pytest.param("so100", marks=pytest.mark.xfail(strict=True, reason=_UNCERTIFIED)),
+        "so100",
         "koch",
     ],
 )
@@ -263,17 +258,6 @@ def test_bound_below_brute_force_at_reference_target(so101):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="defect (planner.approach.best_approach): the lower bound is not certified. "
-    "(1) feasible beta arcs narrower than the 4 deg beta grid (2 pi / _N_BETA) are never "
-    "seen, e.g. so101 at pan -2.543 deg, roll -18.48 deg the arc [-125.22, -124.72] deg "
-    "holds a 7.384 deg approach that the planner reports as >= 7.640 deg; (2) near a pan "
-    "interval end the roll root moves without bound per radian of pan (the fold of the "
-    "two roots), so the 'one radian per radian' slack is wrong and the zoom follows one "
-    "root: a dip of the other root inside the first pan bracket is missed (12.477 deg "
-    "found by SLSQP, bound 12.513 deg)",
-)
 def test_bound_below_brute_force_random(so101):
     """Random targets and axes: the certified bound is never above the exact-position brute
     force (SLSQP from 30 starts), for a single axis and a symmetric set. (Six targets keep

@@ -140,18 +140,11 @@ def _random_problems(robot, n: int, seed: int):
     return out
 
 
-_NOT_GLOBAL = (
-    "defect (planner.ik.solve_ik seeding): the weighted optimum is not found reliably. "
-    "Seeds are only the exact-position branches (or, out of reach, one posture spread at one "
-    "pan); where the weighted optimum trades position for axis in another basin (pan or roll "
-    "at a limit, far from the exact-position branches) Newton ends in a worse local minimum: "
-    "in 30 so101 problems 5 are worse than L-BFGS-B from 120 starts, by up to 1.6 in cost "
-    "(see KNOWN_MISSES)"
-)
 
 
-# Two reachable so101 problems the planner gets wrong (from a 30-problem probe): the
-# planner's q and cost, then the reference's, for the record.
+# Two reachable so101 problems whose weighted optimum lies in another basin than the
+# exact-position branches (pan at a limit, the tool point far off): the planner's q and
+# cost before its seeds spanned the joint box, then the reference's, for the record.
 KNOWN_MISSES = [
     # p* [m], a* (normalised in the test); planner 1.3423 at [36.5, -46.3, -73.8, 66.5,
     # 111.6] deg, reference 1.1757 at [-110.0, 6.2, -73.8, -71.0, -75.3] deg
@@ -162,7 +155,6 @@ KNOWN_MISSES = [
 ]
 
 
-@pytest.mark.xfail(strict=True, reason=_NOT_GLOBAL)
 def test_known_misses_are_found(so101):
     """The two problems above: the planner's cost within 1e-9 of the reference's."""
     poe = poe_arm(so101)
@@ -177,9 +169,6 @@ def test_known_misses_are_found(so101):
 
 
 @pytest.mark.slow
-# not strict: some chunks of 25 happen to hold no miss; the defect shows as XFAIL in the
-# others, and the fix as XPASS in all eight
-@pytest.mark.xfail(strict=False, reason=_NOT_GLOBAL)
 @pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_random_targets_never_worse_than_brute_force(so101, chunk):
     """200 random targets and axes (inside and near the workspace), in 8 chunks: the

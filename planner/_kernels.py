@@ -1,0 +1,699 @@
+"""Compiled inner loops (numba) of the exact-approach analysis and the Newton IK solver.
+
+The maths is the one described in :mod:`planner.analytic`, :mod:`planner.approach` and
+:mod:`planner.ik`; these kernels evaluate it one scalar at a time so that the per-query
+work (a few hundred evaluations of the closed-form planar solve) costs microseconds
+instead of the overhead of hundreds of small numpy calls. The arm's constants travel as
+one flat float64 array built by :func:`pack_arm`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_CACHE = True
+TWO_PI = 2.0 * math.pi
+
+# layout of the packed constants
+_R0, _T0, _A1IR, _A1IT, _A1R = 0, 9, 12, 21, 24
+_U, _V, _W, _M, _T5, _B5 = 33, 36, 39, 42, 51, 54
+_S2, _S3, _LO, _HI = 57, 58, 59, 64
+_K0, _KC, _KS, _UVZ = 69, 70, 71, 72
+_L2, _INV2, _DELTA = 73, 74, 75
+_SIZE = 76
+
+
+def pack_arm(arm) -> np.ndarray:
+    """The constants of a :class:`planner.analytic.PlanarArm` as one float64 array."""
+    C = np.zeros(_SIZE)
+    C[_R0 : _R0 + 9] = arm.A0[:3, :3].reshape(-1)
+    C[_T0 : _T0 + 3] = arm.A0[:3, 3]
+    C[_A1IR : _A1IR + 9] = arm.A1inv[:3, :3].reshape(-1)
+    C[_A1IT : _A1IT + 3] = arm.A1inv[:3, 3]
+    C[_A1R : _A1R + 9] = arm.A1[:3, :3].reshape(-1)
+    C[_U : _U + 3] = arm.u
+    C[_V : _V + 3] = arm.v
+    C[_W : _W + 3] = arm.w
+    C[_M : _M + 9] = arm.M.reshape(-1)
+    C[_T5 : _T5 + 3] = arm.t5
+    C[_B5 : _B5 + 3] = arm.b5
+    C[_S2], C[_S3] = arm.s2, arm.s3
+    C[_LO : _LO + 5] = arm.lower
+    C[_HI : _HI + 5] = arm.upper
+    K0, Kc, Ks = arm.lateral_coeffs
+    C[_K0], C[_KC], C[_KS] = K0, Kc, Ks
+    C[_UVZ] = arm.u[2] + arm.v[2]
+    k = arm._planar_constants
+    C[_L2], C[_INV2], C[_DELTA] = k[0], k[1], k[2]
+    return C
+
+
+# ------------------------------------------------------------------ planar building blocks
+
+
+@njit(cache=_CACHE)
+def j1_point(C, q0, px, py, pz):
+    dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
+    x = C[0] * dx + C[3] * dy + C[6] * dz
+    y = C[1] * dx + C[4] * dy + C[7] * dz
+    z = C[2] * dx + C[5] * dy + C[8] * dz
+    c, s = math.cos(q0), math.sin(q0)
+    xr, yr = c * x + s * y, -s * x + c * y
+    b = _A1IR
+    ox = C[b] * xr + C[b + 1] * yr + C[b + 2] * z + C[_A1IT]
+    oy = C[b + 3] * xr + C[b + 4] * yr + C[b + 5] * z + C[_A1IT + 1]
+    oz = C[b + 6] * xr + C[b + 7] * yr + C[b + 8] * z + C[_A1IT + 2]
+    return ox, oy, oz
+
+
+@njit(cache=_CACHE)
+def j1_vector(C, q0, ax, ay, az):
+    x = C[0] * ax + C[3] * ay + C[6] * az
+    y = C[1] * ax + C[4] * ay + C[7] * az
+    z = C[2] * ax + C[5] * ay + C[8] * az
+    c, s = math.cos(q0), math.sin(q0)
+    xr, yr = c * x + s * y, -s * x + c * y
+    b = _A1IR
+    return (
+        C[b] * xr + C[b + 1] * yr + C[b + 2] * z,
+        C[b + 3] * xr + C[b + 4] * yr + C[b + 5] * z,
+        C[b + 6] * xr + C[b + 7] * yr + C[b + 8] * z,
+    )
+
+
+@njit(cache=_CACHE)
+def plane_normal(C, q0):
+    """Base-frame z axis of J1 (the arm plane's normal) at pan q0: R0 Rz(q0) A1r e_z."""
+    nx, ny, nz = C[_A1R + 2], C[_A1R + 5], C[_A1R + 8]
+    c, s = math.cos(q0), math.sin(q0)
+    rx, ry = c * nx - s * ny, s * nx + c * ny
+    return (
+        C[0] * rx + C[1] * ry + C[2] * nz,
+        C[3] * rx + C[4] * ry + C[5] * nz,
+        C[6] * rx + C[7] * ry + C[8] * nz,
+    )
+
+
+@njit(cache=_CACHE)
+def m_rz(C, q4, base):
+    """M Rz(q4) v for the constant vector v at C[base:base+3]."""
+    c, s = math.cos(q4), math.sin(q4)
+    x = c * C[base] - s * C[base + 1]
+    y = s * C[base] + c * C[base + 1]
+    z = C[base + 2]
+    m = _M
+    return (
+        C[m] * x + C[m + 1] * y + C[m + 2] * z,
+        C[m + 3] * x + C[m + 4] * y + C[m + 5] * z,
+        C[m + 6] * x + C[m + 7] * y + C[m + 8] * z,
+    )
+
+
+@njit(cache=_CACHE)
+def wrap_mid(x, lo, hi):
+    """The representative of angle x nearest the middle of [lo, hi]."""
+    mid = 0.5 * (lo + hi)
+    y = x - mid + math.pi
+    y = y - TWO_PI * math.floor(y / TWO_PI)
+    return mid + y - math.pi
+
+
+@njit(cache=_CACHE)
+def margins(C, p1x, p1y, gx, gy, beta, out_q):
+    """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
+    their q1..q3 into out_q (2, 3)."""
+    cb, sb = math.cos(beta), math.sin(beta)
+    Wx = p1x - (cb * gx - sb * gy)
+    Wy = p1y - (sb * gx + cb * gy)
+    c = (Wx * Wx + Wy * Wy - C[_L2]) * C[_INV2]
+    real = 1.0 - abs(c)
+    acc = math.acos(min(1.0, max(-1.0, c)))
+    angW = math.atan2(Wy, Wx)
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    best0 = real
+    best1 = real
+    for e in range(2):
+        phi = (acc if e == 0 else -acc) - C[_DELTA]
+        cp, sp = math.cos(phi), math.sin(phi)
+        q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
+        q2 = C[_S2] * phi
+        q3 = C[_S3] * (beta - q1 - phi)
+        m = real
+        for i in range(3):
+            qi = q1 if i == 0 else (q2 if i == 1 else q3)
+            lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
+            y = wrap_mid(qi, lo, hi)
+            m = min(m, min(y - lo, hi - y))
+            out_q[e, i] = y
+        if e == 0:
+            best0 = m
+        else:
+            best1 = m
+    return best0, best1
+
+
+@njit(cache=_CACHE)
+def band_dist(t, lo, hi):
+    phi = math.acos(min(1.0, max(-1.0, t)))
+    return max(0.0, max(lo - phi, phi - hi))
+
+
+@njit(cache=_CACHE)
+def _feasible(C, p1x, p1y, gx, gy, beta, scratch):
+    m0, m1 = margins(C, p1x, p1y, gx, gy, beta, scratch)
+    return max(m0, m1) >= 0.0
+
+
+@njit(cache=_CACHE)
+def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack):
+    """Smallest distance to the band (lo, hi) about c over the feasible beta of one
+    (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
+    ``floor``. slack[0] collects the widest final bisection bracket."""
+    scratch = np.empty((2, 3))
+    p1x, p1y, _ = j1_point(C, q0, px, py, pz)
+    g0, g1, g2 = m_rz(C, q4, _T5)
+    gx, gy = g0 + C[_W], g1 + C[_W + 1]
+    hx, hy, hz = m_rz(C, q4, _B5)
+    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
+    Cc = c1z * hz
+    P = c1x * hx + c1y * hy
+    Q = c1y * hx - c1x * hy
+    A = math.hypot(P, Q)
+    b0 = math.atan2(Q, P)
+    cands = np.empty(6)
+    n = 2
+    cands[0], cands[1] = b0, b0 + math.pi
+    if A > 0.0:
+        for edge in (lo, hi):
+            r = (math.cos(edge) - Cc) / A
+            if abs(r) <= 1.0:
+                a = math.acos(r)
+                cands[n] = b0 + a
+                cands[n + 1] = b0 - a
+                n += 2
+    d_free = math.inf
+    best = math.inf
+    best_b = math.nan
+    for i in range(n):
+        d = band_dist(Cc + A * math.cos(cands[i] - b0), lo, hi)
+        d_free = min(d_free, d)
+        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch):
+            best, best_b = d, cands[i]
+    if best <= d_free + 1e-15:
+        return best, best_b
+    if d_free >= floor:
+        return math.inf, math.nan
+    # Between consecutive candidates the distance is monotone in beta (t = Cc + A cos is
+    # monotone there and the band distance is monotone in t away from the band's edges),
+    # so the best feasible point of each such arc is the feasible point nearest its lower
+    # end: scan from that end in steps of 2 pi / nbeta, then bisect the first change.
+    ang = np.empty(n)
+    for i in range(n):
+        x = cands[i] - b0
+        ang[i] = x - TWO_PI * math.floor(x / TWO_PI)
+    ang.sort()
+    step = TWO_PI / nbeta
+    for i in range(n):
+        s0 = ang[i]
+        s1 = ang[i + 1] if i + 1 < n else ang[0] + TWO_PI
+        if s1 - s0 < 1e-15:
+            continue
+        d0 = band_dist(Cc + A * math.cos(s0), lo, hi)
+        d1 = band_dist(Cc + A * math.cos(s1), lo, hi)
+        if min(d0, d1) >= best:
+            continue
+        start, sign = (s0, 1.0) if d0 <= d1 else (s1, -1.0)
+        length = s1 - s0
+        prev_x = start
+        x = start
+        found = False
+        while True:
+            travelled = abs(x - start)
+            if travelled >= length:
+                break
+            x = start + sign * min(length, travelled + step)
+            if _feasible(C, p1x, p1y, gx, gy, b0 + x, scratch):
+                found = True
+                break
+            prev_x = x
+        if not found:
+            continue
+        a_x, c_x = prev_x, x  # a_x infeasible, c_x feasible
+        while abs(c_x - a_x) > 1e-8:
+            mid = 0.5 * (a_x + c_x)
+            if _feasible(C, p1x, p1y, gx, gy, b0 + mid, scratch):
+                c_x = mid
+            else:
+                a_x = mid
+        slack[0] = max(slack[0], abs(c_x - a_x))
+        d = band_dist(Cc + A * math.cos(c_x), lo, hi)
+        if d < best:
+            best, best_b = d, b0 + c_x
+    return best, best_b
+
+
+@njit(cache=_CACHE)
+def _roll_root(C, q0, px, py, pz, root):
+    """Roll angle (and validity) putting the tool point at p's lateral position."""
+    _, _, p1z = j1_point(C, q0, px, py, pz)
+    amp = math.hypot(C[_KC], C[_KS])
+    ratio = (p1z - C[_UVZ] - C[_K0]) / amp
+    if abs(ratio) > 1.0 + 1e-12:
+        return 0.0, False
+    d = math.acos(min(1.0, max(-1.0, ratio)))
+    x = math.atan2(C[_KS], C[_KC]) + (d if root == 0 else -d)
+    lo, hi = C[_LO + 4], C[_HI + 4]
+    k = math.ceil((lo - x) / TWO_PI - 1e-12)
+    y = x + k * TWO_PI
+    return y, y <= hi + 1e-12
+
+
+@njit(cache=_CACHE)
+def pan_pieces(C, px, py, pz, out):
+    """Pan intervals inside the limits that reach p laterally; writes up to 6 (lo, hi)
+    rows into out and returns their number."""
+    amp = math.hypot(C[_KC], C[_KS])
+    off = C[_UVZ] + C[_K0]
+    f0 = j1_point(C, 0.0, px, py, pz)[2] - off
+    f1 = j1_point(C, 0.5 * math.pi, px, py, pz)[2] - off
+    f2 = j1_point(C, math.pi, px, py, pz)[2] - off
+    c0 = 0.5 * (f0 + f2)
+    cc, cs = f0 - c0, f1 - c0
+    H = math.hypot(cc, cs)
+    L, U = C[_LO], C[_HI]
+    if H < 1e-15:
+        if abs(c0) <= amp:
+            out[0, 0], out[0, 1] = L, U
+            return 1
+        return 0
+    lo_c = max((-amp - c0) / H, -1.0)
+    hi_c = min((amp - c0) / H, 1.0)
+    if lo_c > hi_c:
+        return 0
+    a_hi, a_lo = math.acos(hi_c), math.acos(lo_c)
+    phase = math.atan2(cs, cc)
+    n = 0
+    for i in range(2):
+        a0 = (-a_lo if i == 0 else a_hi) + phase
+        a1 = (-a_hi if i == 0 else a_lo) + phase
+        for k in (-1, 0, 1):
+            a, b = max(a0 + k * TWO_PI, L), min(a1 + k * TWO_PI, U)
+            if b > a:
+                out[n, 0], out[n, 1] = a, b
+                n += 1
+    return n
+
+
+@njit(cache=_CACHE)
+def exact_query(
+    C, px, py, pz, cx, cy, cz, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, seeds_out
+):
+    """The exact-position best approach for one (point, band) query.
+
+    Returns (value, q0, q4, beta, slack, azimuth, n_pieces): value is the smallest distance
+    found (inf when unreachable), slack bounds how much it can exceed the true minimum
+    (the last pan bracket plus the bisection tolerance). seeds_out (12, 4) receives, per
+    (piece, root), [distance, q0, q4, beta] of its best pan sample (inf where none).
+    """
+    pieces = np.empty((6, 2))
+    npc = pan_pieces(C, px, py, pz, pieces)
+    slack = np.zeros(1)
+    for i in range(12):
+        seeds_out[i, 0] = math.inf
+    az = math.inf
+    for k in range(npc):
+        a, b = pieces[k, 0], pieces[k, 1]
+        for i in range(65):
+            q0 = a + (b - a) * i / 64.0
+            nx, ny, nz = plane_normal(C, q0)
+            ang = math.asin(min(1.0, abs(nx * cx + ny * cy + nz * cz)))
+            d = max(0.0, max(ang - hi, lo - (math.pi - ang)))
+            az = min(az, d - (b - a) / 64.0)
+    az = max(0.0, az) if npc > 0 else math.inf
+    # Pan samples cluster at the piece ends, t -> a + (b - a)(1 - cos(pi t)) / 2: there the
+    # two roll roots meet and the roll angle (so the axis) moves like the square root of
+    # the distance to the end. Every local minimum of every branch's samples is then
+    # refined by zooming in on its bracket (in t).
+    vals = np.full((12, n_pan), math.inf)
+    q4s = np.zeros((12, n_pan))
+    betas = np.zeros((12, n_pan))
+    best = math.inf
+    bq0, bq4, bb = 0.0, 0.0, 0.0
+    for k in range(npc):
+        a, b = pieces[k, 0], pieces[k, 1]
+        for i in range(n_pan):
+            q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * i / (n_pan - 1)))
+            for root in range(2):
+                q4, ok = _roll_root(C, q0, px, py, pz, root)
+                if not ok:
+                    continue
+                s = k * 2 + root
+                d, beta = best_on_circle(
+                    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, math.inf, n_beta, slack
+                )
+                vals[s, i], q4s[s, i], betas[s, i] = d, q4, beta
+                if d < seeds_out[s, 0]:
+                    seeds_out[s, 0], seeds_out[s, 1] = d, q0
+                    seeds_out[s, 2], seeds_out[s, 3] = q4, beta
+                if d < best:
+                    best, bq0, bq4, bb = d, q0, q4, beta
+    if best == math.inf:
+        return best, 0.0, 0.0, 0.0, 0.0, az, npc
+    final_width = 0.0
+    for s in range(2 * npc):
+        k, root = s // 2, s % 2
+        a, b = pieces[k, 0], pieces[k, 1]
+        for i in range(n_pan):
+            v = vals[s, i]
+            if v == math.inf:
+                continue
+            left = vals[s, i - 1] if i > 0 else math.inf
+            right = vals[s, i + 1] if i + 1 < n_pan else math.inf
+            if v > left or v > right:
+                continue  # not a local minimum of this branch's samples
+            ti = i / (n_pan - 1)
+            w = 1.0 / (n_pan - 1)
+            tlo, thi = max(0.0, ti - w), min(1.0, ti + w)
+            tb, vb = ti, v
+            for _ in range(zoom_rounds):
+                qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tlo))
+                qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * thi))
+                if qb - qa <= pan_tol:
+                    break
+                for j in range(zoom_points):
+                    t = tlo + (thi - tlo) * j / (zoom_points - 1)
+                    q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * t))
+                    q4, ok = _roll_root(C, q0, px, py, pz, root)
+                    if not ok:
+                        continue
+                    d, beta = best_on_circle(
+                        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, best, n_beta, slack
+                    )
+                    if d <= vb:
+                        tb, vb = t, d
+                    if d <= best:
+                        best, bq0, bq4, bb = d, q0, q4, beta
+                w = (thi - tlo) / (zoom_points - 1)
+                tlo, thi = max(0.0, tb - w), min(1.0, tb + w)
+            qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tlo))
+            qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * thi))
+            final_width = max(final_width, qb - qa)
+    return best, bq0, bq4, bb, final_width + slack[0], az, npc
+
+
+@njit(cache=_CACHE)
+def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol):
+    """exact_query for every row; returns (Q, 7) results and (Q, 12, 4) seeds."""
+    Q = P.shape[0]
+    out = np.empty((Q, 7))
+    seeds = np.empty((Q, 12, 4))
+    for i in range(Q):
+        r = exact_query(
+            C,
+            P[i, 0],
+            P[i, 1],
+            P[i, 2],
+            centres[i, 0],
+            centres[i, 1],
+            centres[i, 2],
+            lo[i],
+            hi[i],
+            n_pan,
+            n_beta,
+            zoom_points,
+            zoom_rounds,
+            pan_tol,
+            seeds[i],
+        )
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = r[0], r[1], r[2], r[3]
+        out[i, 4], out[i, 5], out[i, 6] = r[4], r[5], float(r[6])
+    return out, seeds
+
+
+@njit(cache=_CACHE)
+def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
+    """Best distance with the pan fixed at q0 (both roll roots) for every point: (Q, 3)
+    rows of [distance, q4, beta] (inf where unreachable)."""
+    Q = P.shape[0]
+    out = np.empty((Q, 3))
+    slack = np.zeros(1)
+    for i in range(Q):
+        best, bq4, bb = math.inf, 0.0, 0.0
+        for root in range(2):
+            q4, ok = _roll_root(C, q0, P[i, 0], P[i, 1], P[i, 2], root)
+            if not ok:
+                continue
+            d, beta = best_on_circle(
+                C,
+                P[i, 0],
+                P[i, 1],
+                P[i, 2],
+                q0,
+                q4,
+                centre[0],
+                centre[1],
+                centre[2],
+                lo,
+                hi,
+                math.inf,
+                n_beta,
+                slack,
+            )
+            if d < best:
+                best, bq4, bb = d, q4, beta
+        out[i, 0], out[i, 1], out[i, 2] = best, bq4, bb
+    return out
+
+
+@njit(cache=_CACHE)
+def configurations(C, px, py, pz, q0, q4, beta, out):
+    """Both elbow branches' configurations for (pan, roll, beta): out (2, 5); returns their
+    margins (negative: outside the limits)."""
+    p1x, p1y, _ = j1_point(C, q0, px, py, pz)
+    g0, g1, _ = m_rz(C, q4, _T5)
+    qq = np.empty((2, 3))
+    m0, m1 = margins(C, p1x, p1y, g0 + C[_W], g1 + C[_W + 1], beta, qq)
+    for e in range(2):
+        out[e, 0] = wrap_mid(q0, C[_LO], C[_HI])
+        out[e, 1], out[e, 2], out[e, 3] = qq[e, 0], qq[e, 1], qq[e, 2]
+        out[e, 4] = wrap_mid(q4, C[_LO + 4], C[_HI + 4])
+    return m0, m1
+
+
+# ------------------------------------------------------------------------ Newton IK
+
+
+@njit(cache=_CACHE)
+def _frames(A, q, Z, O, R, p):
+    """Joint axes Z (5, 3), joint origins O (5, 3), tool rotation R (3, 3) and tool point
+    p (3,) for the chain A (6, 4, 4) at q (5,)."""
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = A[0, r, c]
+        p[r] = A[0, r, 3]
+    for i in range(5):
+        c, s = math.cos(q[i]), math.sin(q[i])
+        for r in range(3):
+            a0, a1 = R[r, 0], R[r, 1]
+            R[r, 0] = c * a0 + s * a1
+            R[r, 1] = c * a1 - s * a0
+        for r in range(3):
+            Z[i, r] = R[r, 2]
+            O[i, r] = p[r]
+        for r in range(3):
+            p[r] += R[r, 0] * A[i + 1, 0, 3] + R[r, 1] * A[i + 1, 1, 3] + R[r, 2] * A[i + 1, 2, 3]
+        for r in range(3):  # R = R @ A[i + 1, :3, :3], row by row
+            r0, r1, r2 = R[r, 0], R[r, 1], R[r, 2]
+            for c2 in range(3):
+                R[r, c2] = r0 * A[i + 1, 0, c2] + r1 * A[i + 1, 1, c2] + r2 * A[i + 1, 2, c2]
+
+
+@njit(cache=_CACHE)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=_CACHE)
+def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
+    """Cost; gradient g (5,) and exact Hessian H (5, 5) when want_h. work: (40, 3)
+    scratch."""
+    Z = work[0:5]
+    O = work[5:10]
+    R = work[10:13]
+    p = work[13]
+    _frames(A, q, Z, O, R, p)
+    rp = work[14]
+    ra = work[15]
+    rx = work[16]
+    for k in range(3):
+        rp[k] = p[k] - ps[k]
+        ra[k] = R[k, 2] - as_[k]
+        rx[k] = R[k, 0] - xs[k]
+    cost = wp * (rp @ rp) + wa * (ra @ ra) + (wr * (rx @ rx) if wr > 0 else 0.0)
+    if not want_h:
+        return cost
+    terms = 3 if wr > 0 else 2
+    J = work[17:32].reshape((3, 5, 3))  # per term: column i is d(vector)/dq_i
+    res = work[32:35]
+    wts = work[35]
+    for k in range(3):
+        res[0, k], res[1, k], res[2, k] = rp[k], ra[k], rx[k]
+    wts[0], wts[1], wts[2] = wp, wa, wr
+    for i in range(5):
+        dx, dy, dz = p[0] - O[i, 0], p[1] - O[i, 1], p[2] - O[i, 2]
+        J[0, i, 0], J[0, i, 1], J[0, i, 2] = _cross(Z[i, 0], Z[i, 1], Z[i, 2], dx, dy, dz)
+        J[1, i, 0], J[1, i, 1], J[1, i, 2] = _cross(
+            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 2], R[1, 2], R[2, 2]
+        )
+        J[2, i, 0], J[2, i, 1], J[2, i, 2] = _cross(
+            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
+        )
+    for i in range(5):
+        g[i] = 0.0
+        for j in range(5):
+            H[i, j] = 0.0
+    for t in range(terms):
+        w2 = 2.0 * wts[t]
+        for i in range(5):
+            g[i] += w2 * (J[t, i, 0] * res[t, 0] + J[t, i, 1] * res[t, 1] + J[t, i, 2] * res[t, 2])
+            # (r x z_i) . J_j for j >= i: the second-order part
+            c0, c1, c2 = _cross(res[t, 0], res[t, 1], res[t, 2], Z[i, 0], Z[i, 1], Z[i, 2])
+            for j in range(5):
+                gn = J[t, i, 0] * J[t, j, 0] + J[t, i, 1] * J[t, j, 1] + J[t, i, 2] * J[t, j, 2]
+                H[i, j] += w2 * gn
+                if j >= i:
+                    so = c0 * J[t, j, 0] + c1 * J[t, j, 1] + c2 * J[t, j, 2]
+                    H[i, j] += w2 * so
+                    if j > i:
+                        H[j, i] += w2 * so
+    return cost
+
+
+@njit(cache=_CACHE)
+def _pgrad_max(g, q, lo, hi):
+    m = 0.0
+    for i in range(5):
+        if (q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0):
+            continue
+        m = max(m, abs(g[i]))
+    return m
+
+
+@njit(cache=_CACHE)
+def _solve_spd(H, rhs, shift, L, x):
+    """Solve (H + shift I) x = rhs by Cholesky; False if not positive definite."""
+    n = 5
+    for i in range(n):
+        for j in range(i + 1):
+            acc = H[i, j] + (shift if i == j else 0.0)
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            if i == j:
+                if acc <= 0.0:
+                    return False
+                L[i, i] = math.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    for i in range(n):  # forward
+        acc = rhs[i]
+        for k in range(i):
+            acc -= L[i, k] * x[k]
+        x[i] = acc / L[i, i]
+    for i in range(n - 1, -1, -1):  # backward
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]
+    return True
+
+
+@njit(cache=_CACHE)
+def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
+    """Projected Newton (exact Hessian, shifted Cholesky, backtracking) from q_in; writes
+    the answer into q_out and returns (cost, scaled optimality residual)."""
+    q = np.empty(5)
+    for i in range(5):
+        q[i] = min(hi[i], max(lo[i], q_in[i]))
+    g = np.empty(5)
+    H = np.empty((5, 5))
+    gt = np.empty(5)
+    Ht = np.empty((5, 5))
+    trial = np.empty(5)
+    Hf = np.empty((5, 5))
+    rhs = np.empty(5)
+    d = np.empty(5)
+    L = np.empty((5, 5))
+    work = np.empty((40, 3))
+    scale = wp + wa + wr
+    cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+    ct = cost
+    for _ in range(iters):
+        if _pgrad_max(g, q, lo, hi) / scale < kkt_tol:
+            break
+        for i in range(5):
+            free_i = not (
+                (q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0)
+            )
+            rhs[i] = -g[i] if free_i else 0.0
+            for j in range(5):
+                free_j = not (
+                    (q[j] <= lo[j] + 1e-9 and g[j] > 0) or (q[j] >= hi[j] - 1e-9 and g[j] < 0)
+                )
+                Hf[i, j] = H[i, j] if (free_i and free_j) else (1.0 if i == j else 0.0)
+        shift = 0.0
+        while not _solve_spd(Hf, rhs, shift, L, d):
+            shift = max(2.0 * shift, 1e-8 * scale)
+        t = 1.0
+        accepted = False
+        moved = 0.0
+        for _ls in range(40):
+            dec = 0.0
+            moved = 0.0
+            for i in range(5):
+                trial[i] = min(hi[i], max(lo[i], q[i] + t * d[i]))
+                dec += g[i] * (trial[i] - q[i])
+                moved = max(moved, abs(trial[i] - q[i]))
+            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, False, work)
+            if ct <= cost + 1e-4 * dec + 1e-15 * scale:
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted or moved < 1e-15:
+            break
+        for i in range(5):
+            q[i] = trial[i]
+        cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+    for i in range(5):
+        q_out[i] = q[i]
+    return cost, _pgrad_max(g, q, lo, hi) / scale
+
+
+@njit(cache=_CACHE)
+def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
+    """newton for every row of Q (B, 5) with per-row targets (B, 3)."""
+    B = Q.shape[0]
+    out = np.empty((B, 5))
+    cost = np.empty(B)
+    kkt = np.empty(B)
+    for b in range(B):
+        c, k = newton(A, lo, hi, Q[b], PS[b], AS[b], XS[b], wp, wa, wr, iters, kkt_tol, out[b])
+        cost[b], kkt[b] = c, k
+    return out, cost, kkt
+
+
+@njit(cache=_CACHE)
+def tool_point_axis(A, Q):
+    """Tool points (B, 3) and axes (B, 3) for configurations Q (B, 5)."""
+    B = Q.shape[0]
+    pos = np.empty((B, 3))
+    axis = np.empty((B, 3))
+    work = np.empty((14, 3))
+    for b in range(B):
+        _frames(A, Q[b], work[0:5], work[5:10], work[10:13], work[13])
+        for k in range(3):
+            pos[b, k] = work[13, k]
+            axis[b, k] = work[10 + k, 2]
+    return pos, axis
