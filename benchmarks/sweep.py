@@ -237,7 +237,13 @@ def placo_rows(robot, rows, max_iters: int = 2000):
                 "approach_error_deg": deg,
             }
         )
-    return {"rows": out, "time_s": t_all, "version": getattr(placo, "__version__", "?")}, ""
+    try:
+        from importlib.metadata import version
+
+        placo_version = version("placo")
+    except Exception:  # noqa: BLE001 - only a label
+        placo_version = "?"
+    return {"rows": out, "time_s": t_all, "version": placo_version}, ""
 
 
 # ------------------------------------------------------------------------ main
