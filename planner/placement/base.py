@@ -61,7 +61,7 @@ T_CAP = 0.1
 TL_CAP = 0.02
 W_LAT = 0.01
 BIG_M = 1000.0
-N_SCAN = 24
+N_SCAN = 12
 SCP_ITERATIONS = 10
 SCP_TOL = 1e-6
 MAX_NODES = 40
@@ -425,18 +425,18 @@ def build_base_program(
 # ----------------------------------------------------------------------------- merit
 
 
-def _point_polygon_distance(Pts: np.ndarray, K: np.ndarray) -> np.ndarray:
+def _point_polygon_distance(Pts: np.ndarray, K: np.ndarray, planes=None) -> np.ndarray:
     """Signed distance (N,) from points to a convex polygon (negative inside)."""
-    A, b = halfplanes(K)
-    inside = Pts @ A.T - b  # (N, m)
-    depth = inside.max(axis=1)
-    a, bb = K, np.roll(K, -1, axis=0)
-    ab = bb - a
+    A, b = planes if planes is not None else halfplanes(K)
+    depth = (Pts @ A.T - b).max(axis=1)
+    a = K
+    ab = np.roll(K, -1, axis=0) - a
     L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    t = np.clip(np.einsum("nmk,mk->nm", Pts[:, None, :] - a[None], ab) / L2, 0, 1)
-    proj = a[None] + t[..., None] * ab[None]
-    d = np.sqrt(np.min(np.sum((proj - Pts[:, None, :]) ** 2, axis=2), axis=1))
-    return np.where(depth <= 0, depth, d)
+    rel = Pts[:, None, :] - a[None]
+    t = np.clip(np.einsum("nmk,mk->nm", rel, ab) / L2, 0, 1)
+    d = rel - t[..., None] * ab[None]
+    dist = np.sqrt(np.min(np.einsum("nmk,nmk->nm", d, d), axis=1))
+    return np.where(depth <= 0, depth, dist)
 
 
 def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
@@ -513,8 +513,8 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
         reg = np.max(b @ A.T - bb, axis=1)
     groups["region"] = np.maximum(0, reg)
     clear = {}
-    for _ki, (k, K) in enumerate(model.keep_outs):
-        d = _point_polygon_distance(b, K)
+    for ki, (k, K) in enumerate(model.keep_outs):
+        d = _point_polygon_distance(b, K, model.keep_out_planes[ki])
         clear[k] = np.minimum(clear.get(k, np.inf), d)
     for k, d in clear.items():
         groups[f"keep_out:{k}"] = np.maximum(0, model.footprint_radius - d)
@@ -601,9 +601,33 @@ def _scan(model: BaseModel) -> list[_Cand]:
             keys.append((combo, float(y)))
     sols = _solve(model, progs, cached=False)
     out = []
-    for (combo, y), sol in zip(keys, sols, strict=True):
-        if sol.x is not None:
-            out.append(_evaluate(model, combo, sol.x[:2], y, bound=sol.objective))
+    for combo in model.combos():
+        idx = [i for i, k in enumerate(keys) if k[0] == combo and sols[i].x is not None]
+        if not idx:
+            continue
+        cs = np.array([sols[i].x[:2] for i in idx])
+        ys = np.array([keys[i][1] for i in idx])
+        ev = base_merit(model, combo, model.base_of(cs, ys), ys)
+        for j, i in enumerate(idx):
+            info = {
+                k: (
+                    v[j : j + 1]
+                    if isinstance(v, np.ndarray)
+                    else {g: a[j : j + 1] for g, a in v.items()}
+                )
+                for k, v in ev.items()
+            }
+            out.append(
+                _Cand(
+                    combo,
+                    float(ys[j]),
+                    cs[j].copy(),
+                    float(ev["merit"][j]),
+                    {},
+                    info,
+                    sols[i].objective,
+                )
+            )
     return out
 
 
@@ -613,7 +637,9 @@ def _violated_keep_out(model, cand: _Cand):
     for ki, (_k, K) in enumerate(model.keep_outs):
         if ki in cand.edges:
             continue
-        short = model.footprint_radius - float(_point_polygon_distance(b, K)[0])
+        short = model.footprint_radius - float(
+            _point_polygon_distance(b, K, model.keep_out_planes[ki])[0]
+        )
         if short > worst:
             worst, which = short, ki
     return which

@@ -77,8 +77,10 @@ W_TURN = 0.002
 BIG_M = 1000.0
 T_CAP = 0.25
 TL_CAP = 0.02
-N_SCAN = 24
+N_SCAN = 18
 SCP_ITERATIONS = 16
+POLISH_MIN_STEP_RAD = 1e-5  # a last step smaller than this leaves nothing to polish
+PROX_SCALE = 0.0  # the proximal weight starts at this x W_MOVE x |y| (0: pure trust region)
 SCP_TOL = 1e-8  # [m of merit] an SCP step must promise at least this much
 MAX_NODES = 40
 FEAS_TOL = 1e-6
@@ -327,7 +329,7 @@ def _rotate_set(s, R):
 
 
 def _names(model: FixtureModel) -> tuple[str, ...]:
-    names = ["y0", "y1", "d", "t", "tl", "mv", "tu", "s_region"]
+    names = ["y0", "y1", "d", "w", "t", "tl", "mv", "tu", "s_region"]
     for m in model.movable:
         names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}", f"s_rob:{m.name}"]
     for k in sorted({k for k, _ in model.keep_outs}):
@@ -361,8 +363,13 @@ def build_program(
     kappa: float,
     edges: dict | None = None,
     pan_cones: bool = True,
+    prox: float = 0.0,
 ) -> Program:
     """The convex program at yaw theta_k + d (|d| <= trust, linearised about y_k).
+
+    With ``prox`` > 0 the objective also pays ``prox / 2 * d^2`` (through ``w >= d^2``,
+    a rotated cone): the curvature in the yaw that the linearisation leaves out, so that
+    the steps of the sequential programming do not all run to the trust region's edge.
 
     Args:
         model: the built problem.
@@ -372,6 +379,7 @@ def build_program(
         kappa: 1 to require robustness to the placement error, 0 for the nominal pose.
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
+        prox: the proximal weight on d^2 [merit / rad^2].
     """
     names = model.names
     P = Program(names)
@@ -404,6 +412,15 @@ def build_program(
     Vm[:, R.iy] = -Rk
     Vm[:, I["d"]] = -gk
     P.cone(np.eye(P.n)[I["mv"]], 0.0, Vm, model.c_world - np.array(model.current[:2]))
+    if prox > 0:  # w >= d^2:  ||(2 d, w - 1)|| <= w + 1
+        Vw = np.zeros((2, P.n))
+        Vw[0, I["d"]] = 2.0
+        Vw[1, I["w"]] = 1.0
+        P.cone(np.eye(P.n)[I["w"]], 1.0, Vw, np.array([0.0, -1.0]))
+        P.c[I["w"]] = -0.5 * prox
+        R.add(np.zeros((1, 2)), [1.0], "bounds", w=1.0)
+    else:
+        R.add(np.zeros((2, 2)), [0.0, 0.0], "bounds", w=np.array([1.0, -1.0]))
     # region: A o <= b with o = c - R_k y - d g_k
     A, b, _ = model.region_pieces[combo[0]]
     R.add(-(A @ Rk), b - A @ model.c_world, "region", d=-(A @ gk), s_region=-1.0)
@@ -915,7 +932,9 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
     linearisation left)."""
     cur = list(cands)
     trust = [math.radians(20.0)] * len(cur)
+    prox = [PROX_SCALE * W_MOVE * max(float(np.linalg.norm(c.y)), 0.1) for c in cur]
     live = list(range(len(cur)))
+    last = [trust[0]] * len(cur)
     for _ in range(SCP_ITERATIONS):
         if not live:
             break
@@ -925,7 +944,14 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
                 cur[i] = _evaluate(model, cur[i].combo, cur[i].y, cur[i].theta, kappa, edges)[0]
         progs = [
             build_program(
-                model, cur[i].combo, cur[i].theta, cur[i].y, trust[i], kappa, cur[i].edges
+                model,
+                cur[i].combo,
+                cur[i].theta,
+                cur[i].y,
+                trust[i],
+                kappa,
+                cur[i].edges,
+                prox=prox[i],
             )
             for i in live
         ]
@@ -936,6 +962,7 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
             if sol.x is None:
                 continue
             d = float(sol.x[prog.index["d"]])
+            last[i] = d
             th = cur[i].theta + d
             new = _evaluate(model, cur[i].combo, sol.x[:2], th, kappa, cur[i].edges)[0]
             predicted = sol.objective - cur[i].merit
@@ -946,23 +973,32 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
                 cur[i] = new
                 if actual > 0.75 * predicted:
                     trust[i] = min(2 * trust[i], math.radians(45.0))
+                    prox[i] *= 0.5
+                elif actual < 0.25 * predicted:
+                    prox[i] *= 4.0
                 if actual > SCP_TOL:
                     still.append(i)
             else:
                 trust[i] *= 0.3
+                prox[i] *= 4.0
                 if trust[i] > 1e-4:
                     still.append(i)
         live = still
-    progs = [build_program(model, c.combo, c.theta, c.y, 0.0, kappa, c.edges) for c in cur]
-    sols = _solve(model, progs)
-    out = []
-    for c, sol in zip(cur, sols, strict=True):
-        if sol.x is not None:
-            new = _evaluate(model, c.combo, sol.x[:2], c.theta, kappa, c.edges)[0]
-            if new.merit >= c.merit - 1e-9:
-                c = new
-        out.append(c)
-    return out
+    # a last solve at each fixed yaw (exact: no linearisation), unless the last step was
+    # already too small to leave anything to gain
+    redo = [i for i in range(len(cur)) if abs(last[i]) > POLISH_MIN_STEP_RAD]
+    if redo:
+        progs = [
+            build_program(model, cur[i].combo, cur[i].theta, cur[i].y, 0.0, kappa, cur[i].edges)
+            for i in redo
+        ]
+        for i, sol in zip(redo, _solve(model, progs), strict=True):
+            if sol.x is not None:
+                c = cur[i]
+                new = _evaluate(model, c.combo, sol.x[:2], c.theta, kappa, c.edges)[0]
+                if new.merit >= c.merit - 1e-12:
+                    cur[i] = new
+    return cur
 
 
 def _pick_seeds(cands: list[_Candidate], n: int = 2) -> list[_Candidate]:
