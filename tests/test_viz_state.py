@@ -230,3 +230,21 @@ def test_displayed_weighted_matches_solve_ik_with_a_set(so101):
     state = solve_view(so101, ViewRequest((0.22, 0.05, 0.04), aset))
     ref = solve_ik(so101, (0.22, 0.05, 0.04), aset)
     np.testing.assert_allclose(state.q, ref.q, atol=TOL)
+
+
+def test_public_names_exist():
+    import planner.viz
+
+    for name in planner.viz.__all__:
+        assert getattr(planner.viz, name) is not None, name
+
+
+def test_missing_viser_is_a_one_line_hint(monkeypatch, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "viser", None)  # `import viser` now raises ImportError
+    assert main(["viz", "--port", "0"]) == 2
+    assert capsys.readouterr().err == (
+        "planner viz: error: planner viz needs viser, which is not installed: "
+        "pip install 'fiveaxis-planner[viz]'\n"
+    )
