@@ -260,3 +260,98 @@ def test_fix_for_is_none_when_nothing_may_move():
     problem = load_problem(PROBLEMS / "usb_socket_side_wall.toml")
     assert fix_kinds(problem) == []
     assert fix_for(problem) is None
+
+
+def _tray(targets, x=0.42, y=0.0, yaw_deg=0.0):
+    return {
+        "robot": "so101",
+        "workpieces": {
+            "tray": {
+                "x": x,
+                "y": y,
+                "yaw_deg": yaw_deg,
+                "footprint": [[-0.04, -0.04], [0.04, -0.04], [0.04, 0.04], [-0.04, 0.04]],
+                "placement": {
+                    "region": [[0.10, -0.25], [0.46, -0.25], [0.46, 0.25], [0.10, 0.25]],
+                    "error_mm": 2.0,
+                    "error_deg": 1.0,
+                },
+            }
+        },
+        "targets": targets,
+    }
+
+
+def test_top_down_targets_are_brought_into_the_top_down_reach(side):
+    robot = side[1]
+    targets = [
+        {
+            "name": "grasp_block",
+            "frame": "tray",
+            "point": [0.0, 0.0, 0.015],
+            "approach": {"kind": "vertical_any_yaw"},
+            "tolerance_deg": 3.0,
+            "tolerance_mm": 2.0,
+        },
+        {
+            "name": "drop_in_cup",
+            "frame": "tray",
+            "point": [0.03, 0.02, 0.08],
+            "approach": {"kind": "cone", "axis": [0.0, 0.0, -1.0], "half_angle_deg": 15.0},
+            "tolerance_deg": 3.0,
+            "tolerance_mm": 2.0,
+        },
+    ]
+    problem = problem_from(_tray(targets))
+    before = exact_residuals(robot, resolve_targets(problem, robot))
+    assert before[0][0] > 3.0  # 0.38 m out: beyond the top-down reach at that height
+    r = place_fixture(problem, robot=robot)
+    assert r.feasible and r.status == "optimal", r.reason
+    after = resolve_targets(problem, robot, workpiece_poses={"tray": r.pose})
+    for err, pos in exact_residuals(robot, after):
+        assert err < 0.5 and pos < 0.5
+    assert inside(r.pose[:2], problem.workpieces["tray"].placement.region)
+
+
+@pytest.mark.parametrize("slot_axis_y, feasible", [(1.0, True), (-1.0, False)])
+def test_a_radial_and_a_top_down_target_on_one_workpiece(side, slot_axis_y, feasible):
+    """A button pressed from above at the tray's origin and a slot 40 mm to its side,
+    pushed along +-y. Along +y the pan axis sits beyond the button, which then lies
+    between it and the slot (both reachable); along -y the button lies 40 mm beyond the
+    slot, out of the top-down reach whenever the slot is in its radial interval."""
+    robot = side[1]
+    targets = [
+        {
+            "name": "press_button",
+            "frame": "tray",
+            "point": [0.0, 0.0, 0.03],
+            "approach": {"kind": "vertical_any_yaw"},
+            "tolerance_deg": 3.0,
+            "tolerance_mm": 2.0,
+        },
+        {
+            "name": "push_slot",
+            "frame": "tray",
+            "point": [0.0, 0.04, 0.06],
+            "approach": {"kind": "axis_free_roll", "axis": [0.0, slot_axis_y, 0.0]},
+            "tolerance_deg": 3.0,
+            "tolerance_mm": 2.0,
+        },
+    ]
+    problem = problem_from(_tray(targets, x=0.30, y=0.05, yaw_deg=0.0))
+    r = place_fixture(problem, robot=robot)
+    if not feasible:
+        assert r.status == "infeasible"
+        assert "press_button" in r.reason or "push_slot" in r.reason
+        return
+    assert r.feasible, r.reason
+    after = resolve_targets(problem, robot, workpiece_poses={"tray": r.pose})
+    for err, pos in exact_residuals(robot, after):
+        assert err < 0.5 and pos < 0.5
+
+
+def test_public_names_exist():
+    import planner.placement as pl
+
+    for name in pl.__all__:
+        assert hasattr(pl, name), name
