@@ -23,7 +23,8 @@ _U, _V, _W, _M, _T5, _B5 = 33, 36, 39, 42, 51, 54
 _S2, _S3, _LO, _HI = 57, 58, 59, 64
 _K0, _KC, _KS, _UVZ = 69, 70, 71, 72
 _L2, _INV2, _DELTA = 73, 74, 75
-_SIZE = 76
+_H0, _HC, _HS = 76, 77, 78
+_SIZE = 79
 
 
 def pack_arm(arm) -> np.ndarray:
@@ -48,6 +49,7 @@ def pack_arm(arm) -> np.ndarray:
     C[_UVZ] = arm.u[2] + arm.v[2]
     k = arm._planar_constants
     C[_L2], C[_INV2], C[_DELTA] = k[0], k[1], k[2]
+    C[_H0], C[_HC], C[_HS] = arm.axis_lateral_coeffs
     return C
 
 
@@ -257,18 +259,18 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
 
 @njit(cache=_CACHE)
 def _roll_root(C, q0, px, py, pz, root):
-    """Roll angle (and validity) putting the tool point at p's lateral position."""
+    """Roll angle putting the tool point at p's lateral position, and whether it is real
+    and inside the roll limits (beyond reach laterally: the clipped, nearest root)."""
     _, _, p1z = j1_point(C, q0, px, py, pz)
     amp = math.hypot(C[_KC], C[_KS])
     ratio = (p1z - C[_UVZ] - C[_K0]) / amp
-    if abs(ratio) > 1.0 + 1e-12:
-        return 0.0, False
+    real = abs(ratio) <= 1.0 + 1e-12
     d = math.acos(min(1.0, max(-1.0, ratio)))
     x = math.atan2(C[_KS], C[_KC]) + (d if root == 0 else -d)
     lo, hi = C[_LO + 4], C[_HI + 4]
     k = math.ceil((lo - x) / TWO_PI - 1e-12)
     y = x + k * TWO_PI
-    return y, y <= hi + 1e-12
+    return y, real and y <= hi + 1e-12
 
 
 @njit(cache=_CACHE)
@@ -697,3 +699,147 @@ def tool_point_axis(A, Q):
             pos[b, k] = work[13, k]
             axis[b, k] = work[10 + k, 2]
     return pos, axis
+
+
+# -------------------------------------------------------------- batched analytic IK
+
+
+@njit(cache=_CACHE)
+def base_from_j1(C, q0, vx, vy, vz):
+    """A J1 direction in the base frame: R0 Rz(q0) A1r v."""
+    b = _A1R
+    x = C[b] * vx + C[b + 1] * vy + C[b + 2] * vz
+    y = C[b + 3] * vx + C[b + 4] * vy + C[b + 5] * vz
+    z = C[b + 6] * vx + C[b + 7] * vy + C[b + 8] * vz
+    c, s = math.cos(q0), math.sin(q0)
+    rx, ry = c * x - s * y, s * x + c * y
+    return (
+        C[0] * rx + C[1] * ry + C[2] * z,
+        C[3] * rx + C[4] * ry + C[5] * z,
+        C[6] * rx + C[7] * ry + C[8] * z,
+    )
+
+
+@njit(cache=_CACHE)
+def analytic_query(C, px, py, pz, ax, ay, az, iters, out):
+    """Every branch putting the tool point on p with tool axis a (unit): rows of out
+    (8, 5); returns their number, or -1 when a lies along the pan axis (the family case,
+    left to the caller)."""
+    e0a = j1_vector(C, 0.0, ax, ay, az)[2]
+    e1a = j1_vector(C, 0.5 * math.pi, ax, ay, az)[2]
+    e2a = j1_vector(C, math.pi, ax, ay, az)[2]
+    e0 = 0.5 * (e0a + e2a)
+    ec, es = e0a - e0, e1a - e0
+    E = math.hypot(ec, es)
+    if E <= 1e-5:
+        return -1
+    off = C[_UVZ] + C[_K0]
+    f0 = j1_point(C, 0.0, px, py, pz)[2] - off
+    f1 = j1_point(C, 0.5 * math.pi, px, py, pz)[2] - off
+    f2 = j1_point(C, math.pi, px, py, pz)[2] - off
+    d0 = 0.5 * (f0 + f2)
+    dc, ds = f0 - d0, f1 - d0
+    H0, Hc, Hs = C[_H0], C[_HC], C[_HS]
+    Kc, Ks = C[_KC], C[_KS]
+    phase = math.atan2(es, ec)
+    n = 0
+    cfg = np.empty((2, 5))
+    for sign in range(2):
+        for root in range(2):
+            hz = 0.0
+            q0 = 0.0
+            q4 = 0.0
+            ok = True
+            for _ in range(2):  # the ideal in-plane start, once refined; Newton does the rest
+                r = (hz - e0) / E
+                if abs(r) > 1.0 + 1e-12:
+                    ok = False
+                    break
+                acr = math.acos(max(-1.0, min(1.0, r)))
+                q0 = phase + (acr if sign == 0 else -acr)
+                q0 = q0 - TWO_PI * math.floor((q0 + math.pi) / TWO_PI)
+                q4, _ = _roll_root(C, q0, px, py, pz, root)
+                hz_new = H0 + Hc * math.cos(q4) + Hs * math.sin(q4)
+                done = abs(hz_new - hz) < 1e-17
+                hz = hz_new
+                if done:
+                    break
+            if not ok:
+                continue
+            for _ in range(iters):
+                r1 = (
+                    e0
+                    + ec * math.cos(q0)
+                    + es * math.sin(q0)
+                    - (H0 + Hc * math.cos(q4) + Hs * math.sin(q4))
+                )
+                r2 = (
+                    d0
+                    + dc * math.cos(q0)
+                    + ds * math.sin(q0)
+                    - Kc * math.cos(q4)
+                    - Ks * math.sin(q4)
+                )
+                if abs(r1) < 1e-16 and abs(r2) < 1e-16:
+                    break
+                j11 = -ec * math.sin(q0) + es * math.cos(q0)
+                j12 = Hc * math.sin(q4) - Hs * math.cos(q4)
+                j21 = -dc * math.sin(q0) + ds * math.cos(q0)
+                j22 = Kc * math.sin(q4) - Ks * math.cos(q4)
+                det = j11 * j22 - j12 * j21
+                if abs(det) < 1e-300:
+                    break
+                q0 -= (r1 * j22 - r2 * j12) / det
+                q4 -= (j11 * r2 - j21 * r1) / det
+            r1 = (
+                e0
+                + ec * math.cos(q0)
+                + es * math.sin(q0)
+                - (H0 + Hc * math.cos(q4) + Hs * math.sin(q4))
+            )
+            r2 = d0 + dc * math.cos(q0) + ds * math.sin(q0) - Kc * math.cos(q4) - Ks * math.sin(q4)
+            if abs(r1) >= 1e-12 or abs(r2) >= 1e-12:
+                continue
+            a1x, a1y, _ = j1_vector(C, q0, ax, ay, az)
+            hx, hy, hz2 = m_rz(C, q4, _B5)
+            beta = math.atan2(a1y, a1x) - math.atan2(hy, hx)
+            m0, m1 = configurations(C, px, py, pz, q0, q4, beta, cfg)
+            cb, sb = math.cos(beta), math.sin(beta)
+            tx, ty, tz = base_from_j1(C, q0, cb * hx - sb * hy, sb * hx + cb * hy, hz2)
+            if (tx - ax) ** 2 + (ty - ay) ** 2 + (tz - az) ** 2 >= 1e-18:
+                continue
+            for e in range(2):
+                m = m0 if e == 0 else m1
+                if m < -1e-12:
+                    continue
+                lo4, hi4 = C[_LO + 4], C[_HI + 4]
+                if cfg[e, 4] < lo4 - 1e-12 or cfg[e, 4] > hi4 + 1e-12:
+                    continue
+                if cfg[e, 0] < C[_LO] - 1e-12 or cfg[e, 0] > C[_HI] + 1e-12:
+                    continue
+                dup = False
+                for k in range(n):
+                    dmax = 0.0
+                    for j in range(5):
+                        dmax = max(dmax, abs(out[k, j] - cfg[e, j]))
+                    if dmax <= 1e-9:
+                        dup = True
+                if not dup:
+                    for j in range(5):
+                        out[n, j] = cfg[e, j]
+                    n += 1
+    return n
+
+
+@njit(cache=_CACHE)
+def analytic_many(C, P, Aax, iters):
+    """analytic_query for every row: (Q, 8, 5) configurations (NaN beyond each row's count)
+    and the counts (Q,) (-1 for axes along the pan axis)."""
+    Q = P.shape[0]
+    out = np.full((Q, 8, 5), np.nan)
+    count = np.empty(Q, dtype=np.int64)
+    for i in range(Q):
+        count[i] = analytic_query(
+            C, P[i, 0], P[i, 1], P[i, 2], Aax[i, 0], Aax[i, 1], Aax[i, 2], iters, out[i]
+        )
+    return out, count

@@ -44,6 +44,7 @@ __all__ = [
     "solve_planar",
     "tool_axis",
     "analytic_ik",
+    "analytic_ik_many",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -388,7 +389,7 @@ def analytic_ik(
                     continue
                 # Newton on both lateral equations: exact where the alternation clips (near
                 # the fold where the two roll roots meet).
-                for _ in range(iters):
+                for _ in range(8 * iters):  # linear near the fold: a generous cap
                     f1, f2 = residual(q0, q4)
                     if abs(f1) < 1e-16 and abs(f2) < 1e-16:
                         break
@@ -402,7 +403,7 @@ def analytic_ik(
                     q0 -= (f1 * j22 - f2 * j12) / det
                     q4 -= (j11 * f2 - j21 * f1) / det
                 f1, f2 = residual(q0, q4)
-                if abs(f1) < 1e-13 and abs(f2) < 1e-13:
+                if abs(f1) < 1e-12 and abs(f2) < 1e-12:
                     sols.append((q0, q4))
     else:
         # a along the pan axis: every arm plane contains it, so the solutions form a
@@ -447,6 +448,31 @@ def analytic_ik(
         good = np.linalg.norm(ax - a, axis=1) < tol
         q = q[good]
     return _dedupe(q)
+
+
+def analytic_ik_many(arm: PlanarArm, P: np.ndarray, A: np.ndarray, iters: int = 8):
+    """:func:`analytic_ik` for many queries at once (compiled).
+
+    Args:
+        P: (Q, 3) tool points [m]; A: (Q, 3) tool axes (normalised here).
+
+    Returns:
+        (Q, 8, 5) configurations [rad], NaN beyond each query's solutions, and the number
+        of solutions per query (Q,). Axes along the pan axis (the one-parameter family)
+        are solved by :func:`analytic_ik` one at a time.
+    """
+    from . import _kernels as K
+
+    P = np.ascontiguousarray(P, dtype=float)
+    A = np.asarray(A, dtype=float)
+    A = np.ascontiguousarray(A / np.linalg.norm(A, axis=1, keepdims=True))
+    out, count = K.analytic_many(arm.packed, P, A, iters)
+    for i in np.nonzero(count < 0)[0]:
+        sols = analytic_ik(arm, P[i], A[i], iters)[:8]
+        out[i] = np.nan
+        out[i, : len(sols)] = sols
+        count[i] = len(sols)
+    return out, count
 
 
 def _dedupe(q: np.ndarray) -> np.ndarray:

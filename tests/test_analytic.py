@@ -148,3 +148,26 @@ def test_out_of_plane_axis_has_no_exact_solution(so101):
     radial = analytic_ik(arm, p, np.array([1.0, 0.0, 0.0]))
     assert len(radial) >= 1
     _check_branches(so101, poe_arm(so101), radial, p, np.array([1.0, 0.0, 0.0]), POS_TOL_M)
+
+
+def test_batched_analytic_ik_matches_per_query(so101, so100, koch):
+    """analytic_ik_many (compiled, batched) returns the same branches as analytic_ik,
+    and every branch's FK returns the target (1e-9 m, 1e-9)."""
+    from planner.analytic import analytic_ik_many
+
+    for robot in (so101, so100, koch):
+        arm = planar_arm(robot)
+        q = robot.random_configurations(300, seed=11)
+        T = robot.fk(q)
+        P, A = T[:, :3, 3], T[:, :3, 2]
+        out, count = analytic_ik_many(arm, P, A)
+        for i in range(len(q)):
+            sols = out[i, : count[i]]
+            ref = analytic_ik(arm, P[i], A[i])
+            assert count[i] == len(ref)
+            assert np.min(np.max(np.abs(sols - q[i]), axis=1)) < 1e-6  # the original is there
+            Ts = robot.fk(sols)
+            assert np.max(np.abs(Ts[:, :3, 3] - P[i])) < 1e-9
+            assert np.max(np.abs(Ts[:, :3, 2] - A[i])) < 1e-9
+            for s in ref:  # the same set of branches
+                assert np.min(np.max(np.abs(sols - s), axis=1)) < 1e-9
