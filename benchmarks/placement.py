@@ -15,7 +15,8 @@ For each kind of fix in the shipped problem files, in the same run, one thread:
    against a grid over the base pose (x, y, yaw) on a box round the targets, scored with
    :func:`planner.placement.base.base_merit`.
 
-Per solve: the median time of repeated solves from a built model (the optimiser alone:
+Per solve: the median time (wall, and this process's CPU time: on a shared machine the
+wall time also counts waiting for a core) of repeated solves from a built model (the optimiser alone:
 the reach intervals are built once with the model, and cvxpy's compiled problems are
 reused once a shape recurs), the first (cold) solve, the model build, and the exact-IK
 check; the grid's time, its best objective and the ratio of times. The solver's objective
@@ -65,13 +66,21 @@ TARGET_MS = 100.0
 _CHUNK = 400_000
 
 
-def _median_time(fn, repeats):
-    times = []
+_CPU: dict = {}
+
+
+def _median_time(fn, repeats, key=None):
+    """Median wall time of repeated calls; the median CPU time (this process) goes to
+    _CPU[key] (on a shared machine the wall time also counts waiting for a core)."""
+    times, cpus = [], []
     out = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    if key is not None:
+        _CPU[key] = statistics.median(cpus)
     return statistics.median(times), out
 
 
@@ -101,7 +110,9 @@ def bench_fixture(args):
     t0 = time.perf_counter()
     place_fixture(problem, model=model, verify=False)
     t_cold = time.perf_counter() - t0
-    t_med, r = _median_time(lambda: place_fixture(problem, model=model, verify=False), args.repeats)
+    t_med, r = _median_time(
+        lambda: place_fixture(problem, model=model, verify=False), args.repeats, "fixture"
+    )
     t0 = time.perf_counter()
     checks = check_targets(
         robot, resolve_targets(problem, robot, workpiece_poses={model.workpiece: r.pose})
@@ -124,6 +135,7 @@ def bench_fixture(args):
         "file": str(path.relative_to(ROOT)),
         "status": r.status,
         "median_ms": 1000 * t_med,
+        "median_cpu_ms": 1000 * _CPU["fixture"],
         "cold_ms": 1000 * t_cold,
         "model_build_ms": 1000 * t_build,
         "verify_ms": 1000 * t_verify,
@@ -185,6 +197,7 @@ def bench_turntable(args):
         "file": str(path.relative_to(ROOT)),
         "status": r.status,
         "median_ms": 1000 * t_med,
+        "median_cpu_ms": 1000 * _CPU["turntable"],
         "cold_ms": 1000 * t_cold,
         "verify_ms": 1000 * max(t_verify, 0.0),
         "objective_abs_rotation_deg": mine,
@@ -217,7 +230,9 @@ def bench_base(args, name):
     t0 = time.perf_counter()
     place_base(problem, model=model, verify=False)
     t_cold = time.perf_counter() - t0
-    t_med, r = _median_time(lambda: place_base(problem, model=model, verify=False), args.repeats)
+    t_med, r = _median_time(
+        lambda: place_base(problem, model=model, verify=False), args.repeats, name
+    )
     t0 = time.perf_counter()
     moved = robot.with_base_pose(*r.pose)
     checks = check_targets(moved, resolve_targets(problem, moved))
@@ -237,6 +252,7 @@ def bench_base(args, name):
         "file": str(path.relative_to(ROOT)),
         "status": r.status,
         "median_ms": 1000 * t_med,
+        "median_cpu_ms": 1000 * _CPU[name],
         "cold_ms": 1000 * t_cold,
         "model_build_ms": 1000 * t_build,
         "verify_ms": 1000 * t_verify,
@@ -278,14 +294,16 @@ def main(argv=None):
         else:
             obj = f"{v['objective']:.6f} / {v['grid_objective']:.6f}"
         print(
-            f"{k:<18}{v['median_ms']:>10.1f}{v['cold_ms']:>10.1f}{v['grid_ms']:>11.0f}"
-            f"{v['ratio_grid_over_solver']:>9.0f}  {obj}  {'ok' if v['equal_or_better'] else 'WORSE'}"
+            f"{k:<18}{v['median_ms']:>10.1f}{v['median_cpu_ms']:>8.1f}{v['cold_ms']:>9.1f}"
+            f"{v['grid_ms']:>10.0f}{v['ratio_grid_over_solver']:>7.0f}  {obj}"
+            f"  {'ok' if v['equal_or_better'] else 'WORSE'}"
         )
     result = {
         "benchmark": "placement",
         "threads": 1,
         "target_median_ms": TARGET_MS,
         "meets_time_target": all(v["median_ms"] < TARGET_MS for v in rows.values()),
+        "meets_time_target_cpu": all(v["median_cpu_ms"] < TARGET_MS for v in rows.values()),
         "all_equal_or_better": all(v["equal_or_better"] for v in rows.values()),
         **rows,
         "python": sys.version.split()[0],
