@@ -278,7 +278,7 @@ def weighted_multistart(
             jac=True,
             method="L-BFGS-B",
             bounds=bounds,
-            options={"ftol": 1e-15, "gtol": 1e-11, "maxiter": 500},
+            options={"ftol": 1e-13, "gtol": 1e-9, "maxiter": 500},
         )
         if res.fun < best_c:
             best_c, best_q = float(res.fun), res.x
