@@ -218,3 +218,20 @@ def test_planner_viz_command_serves_the_page():
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_a_drag_moves_the_fields_and_the_arm(app, so101):
+    """What a drag on the page does: viser updates the gizmo's pose and calls back."""
+    from types import SimpleNamespace
+
+    from planner.viz.state import request_from_gizmo, wxyz_for_axis
+
+    app.gui_exact.value = False
+    wxyz = wxyz_for_axis((0.8, 0.6, 0.0))
+    app.gizmo.position, app.gizmo.wxyz = (0.22, 0.17, 0.1), wxyz
+    app._on_gizmo(SimpleNamespace(target=app.gizmo, phase="update"))
+    state = app.wait_idle()
+    want = request_from_gizmo(so101, (0.22, 0.17, 0.1), wxyz)
+    np.testing.assert_allclose(app.gui_target.value, want.target, atol=1e-12)
+    np.testing.assert_allclose(app.gui_approach.value, want.approach.axis, atol=1e-12)
+    np.testing.assert_allclose(state.q, solve_view(so101, want).q, atol=TOL)

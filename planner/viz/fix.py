@@ -55,7 +55,8 @@ class SceneMove:
             tt, names, a0, a1 = self.turntable
             angle = a0 + s * (a1 - a0)
             for n in names:  # carried about the centre from where the file puts them
-                out[n] = tuple(float(v) for v in tt.carry(*self.file_poses[n], angle))
+                x, y, yaw = tt.carry(*self.file_poses[n], angle)
+                out[n] = (float(x), float(y), float(yaw))
         return out
 
     @property
@@ -99,7 +100,10 @@ def scene_move(
         return SceneMove(fix.kind, False, summary)
     if fix.kind == "fixture":
         return SceneMove(
-            "fixture", True, summary, workpieces={r.workpiece: (now[r.workpiece], tuple(r.pose))}
+            "fixture",
+            True,
+            summary,
+            workpieces={r.workpiece: (now[r.workpiece], tuple(float(v) for v in r.pose))},  # type: ignore[dict-item]
         )
     if fix.kind == "turntable":
         tt = problem.scene.turntable
@@ -113,8 +117,14 @@ def scene_move(
             file_poses=file_poses,
         )
     if fix.kind == "base":
-        start = tuple(r.current) if base_pose is None else tuple(base_pose)
-        return SceneMove("base", True, summary, base=(start, tuple(r.pose)))
+        x0, y0, yaw0 = r.current if base_pose is None else base_pose
+        x1, y1, yaw1 = r.pose
+        return SceneMove(
+            "base",
+            True,
+            summary,
+            base=((float(x0), float(y0), float(yaw0)), (float(x1), float(y1), float(yaw1))),
+        )
     raise InputError(f"unknown fix kind {fix.kind!r}; kinds are fixture, turntable, base")
 
 

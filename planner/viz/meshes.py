@@ -76,11 +76,11 @@ def _lathe(profile: np.ndarray, segments: int) -> Mesh:
     n = len(profile)
     t = np.linspace(0.0, 2 * math.pi, segments, endpoint=False)
     r, z = profile[:, 0], profile[:, 1]
-    v = np.empty((n, segments, 3))
-    v[:, :, 0] = r[:, None] * np.cos(t)[None, :]
-    v[:, :, 1] = r[:, None] * np.sin(t)[None, :]
-    v[:, :, 2] = z[:, None]
-    v = v.reshape(-1, 3)
+    grid = np.empty((n, segments, 3))
+    grid[:, :, 0] = r[:, None] * np.cos(t)[None, :]
+    grid[:, :, 1] = r[:, None] * np.sin(t)[None, :]
+    grid[:, :, 2] = z[:, None]
+    v = grid.reshape(-1, 3)
     faces = []
     for i in range(n - 1):
         for j in range(segments):

@@ -19,6 +19,7 @@ import socket
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -314,7 +315,7 @@ class VizApp:
             position=(0.0, 0.0, floor),
         )
         # the robot, body by body
-        self.body_nodes = {}
+        self.body_nodes: dict[int, Any] = {}
         for k, g in enumerate(robot_geom_meshes(self.robot)):
             if g.body_id not in self.body_nodes:
                 self.body_nodes[g.body_id] = sc.add_frame(f"/robot/b{g.body_id}", show_axes=False)
@@ -497,7 +498,7 @@ class VizApp:
     def _request(self) -> ViewRequest:
         target = np.array(self.gui_target.value, dtype=float)
         axis = np.array(self.gui_approach.value, dtype=float)
-        approach: ApproachSet | np.ndarray = axis
+        approach = ApproachSet.single(axis)  # as `planner ik --approach` makes it
         tol_deg, tol_mm = self.gui_tolerance.value
         label = ""
         if self._selected is not None:
@@ -557,6 +558,8 @@ class VizApp:
 
     def _nominal_base(self, i: int) -> np.ndarray:
         rt = self._resolved[i]
+        if self._scene_data is None:  # only problems have targets to pick
+            raise InputError("no problem loaded: there are no problem targets")
         m = self._scene_data.targets[i]
         R = rt.T_base_frame[:3, :3]
         a = R @ m.axis
@@ -596,8 +599,11 @@ class VizApp:
                     self._cv.wait()
                 if self._stopping:
                     return
-                seq, robot, req = self._pending
+                item = self._pending
                 self._pending = None
+                if item is None:
+                    continue
+                seq, robot, req = item
                 self._busy = True
             try:
                 t0 = time.perf_counter()
@@ -652,6 +658,8 @@ class VizApp:
 
     def _show_verdict(self, state: ViewState) -> None:
         v = state.verdict
+        if v is None:
+            return
         reason = (
             f"best {math.degrees(v.approach_error_rad):.2f} deg at "
             f"{1000 * v.position_error_m:.2f} mm; {v.reason_text}"
@@ -808,8 +816,9 @@ class VizApp:
             self.server.flush()
             if k < steps:
                 time.sleep(seconds / steps)
-        if move.base is not None:
-            self.robot = self._file_robot.with_base_pose(*move.base_pose(1.0))
+        end = move.base_pose(1.0)
+        if end is not None:
+            self.robot = self._file_robot.with_base_pose(*end)
             look_at, position = self._camera()
             for client in self.server.get_clients().values():  # follow the base
                 client.camera.look_at = look_at

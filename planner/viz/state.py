@@ -17,6 +17,7 @@ import math
 import threading
 import weakref
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -304,7 +305,7 @@ def _figures(robot: Robot, r: IKResult) -> dict:
 
 def solve_view(robot: Robot, request: ViewRequest) -> ViewState:
     """The exact IK for the request and everything drawn from it; no verdict yet."""
-    ex = best_approach(_arm(robot), request.target, request.approach)
+    ex = cast(ExactApproach, best_approach(_arm(robot), request.target, request.approach))
     ik = solve_ik(
         robot,
         request.target,
