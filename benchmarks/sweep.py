@@ -13,9 +13,10 @@ as bounds. Measured here, one thread pinned to one core:
    against the common practice, finite differences; the analytic-gradient ratio beside it);
 2. single weighted IK (``planner.ik.solve_ik``, one target and axis per call, the exact-
    position analysis included): median time per solve (target < 1 ms);
-3. exact-position analytic IK (``planner.analytic.analytic_ik``: every branch for a tool
-   point and axis) over many (p, a) pairs: queries per second (target >= 200,000). The
-   function takes one query per call, so this is the per-query rate;
+3. exact-position analytic IK (every branch for a tool point and axis) over many (p, a)
+   pairs: queries per second (target >= 200,000), batched with
+   ``planner.analytic.analytic_ik_many`` where it exists, and one query per call with
+   ``analytic_ik``;
 4. if ``placo`` is importable (the ``peers`` extra), LeRobot's kind of IK: a placo soft
    frame task on ``gripper_frame_link`` with position weight 1.0 and orientation weight
    0.01, solved repeatedly from the zero configuration until the joints stop moving, on the
@@ -25,7 +26,7 @@ as bounds. Measured here, one thread pinned to one core:
    the planner's.
 
     python benchmarks/sweep.py [--starts 120] [--repeats 3] [--ik-solves 100]
-                               [--analytic-n 2000] [--no-placo]
+                               [--analytic-n 2000] [--analytic-batch 100000] [--no-placo]
 
 Prints tables, then one JSON line with every figure. Absolute times on shared machines are
 noise; the ratios are the result.
@@ -53,6 +54,7 @@ import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
+from planner import analytic as _analytic  # noqa: E402
 from planner import load_robot  # noqa: E402
 from planner.analytic import analytic_ik, planar_arm  # noqa: E402
 from planner.ik import solve_ik  # noqa: E402
@@ -256,6 +258,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--repeats", type=int, default=3, help="timed planner sweeps")
     parser.add_argument("--ik-solves", type=int, default=100, help="single weighted solves")
     parser.add_argument("--analytic-n", type=int, default=2000, help="analytic IK queries")
+    parser.add_argument(
+        "--analytic-batch", type=int, default=100_000, help="batched analytic IK queries"
+    )
     parser.add_argument("--no-placo", action="store_true", help="skip the placo comparison")
     args = parser.parse_args(argv)
 
@@ -297,8 +302,25 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     n_branches = [len(analytic_ik(arm, p, a)) for p, a in zip(P, Ax, strict=True)]
     t_analytic = time.perf_counter() - t0
-    analytic_rate = args.analytic_n / t_analytic
+    per_query_rate = args.analytic_n / t_analytic
     analytic_found = sum(1 for n in n_branches if n > 0) / len(n_branches)
+    many = getattr(_analytic, "analytic_ik_many", None)  # the batched form, where it exists
+    batched_rate = None
+    batched_residual = None
+    if many is not None:
+        Qb = robot.random_configurations(args.analytic_batch, seed=8)
+        Pb, Ab = robot.fk_position_axis(Qb)
+        many(arm, Pb[:10], Ab[:10])  # compile / warm up
+        t_b, (sols, counts) = _best_time(lambda: many(arm, Pb, Ab), 2)
+        batched_rate = args.analytic_batch / t_b
+        analytic_found = float(np.mean(np.asarray(counts) > 0))
+        k = min(2000, args.analytic_batch)  # every solution of a sample reaches its target
+        flat = np.asarray(sols[:k]).reshape(-1, 5)
+        owner = np.repeat(np.arange(k), np.asarray(sols).shape[1])
+        ok = ~np.isnan(flat[:, 0])
+        pos, _ = robot.fk_position_axis(flat[ok])
+        batched_residual = float(np.abs(pos - Pb[owner[ok]]).max()) if ok.any() else None
+    analytic_rate = batched_rate if batched_rate is not None else per_query_rate
 
     # 4. placo ---------------------------------------------------------------------
     if args.no_placo:
@@ -371,10 +393,19 @@ def main(argv: list[str] | None = None) -> dict:
         f"(target < {1000 * TARGET_IK_S:g} ms: {'meets' if ik_median < TARGET_IK_S else 'MISSES'})"
     )
     print(
-        f"exact-position analytic IK: {analytic_rate:,.0f} queries/s over {args.analytic_n} "
-        f"(p, a) pairs, one query per call (target {TARGET_ANALYTIC_PER_S:,}/s: "
-        f"{'meets' if analytic_rate >= TARGET_ANALYTIC_PER_S else 'MISSES'}); "
-        f"branches found for {100 * analytic_found:.1f} % of the pairs"
+        f"exact-position analytic IK, one query per call (analytic_ik): {per_query_rate:,.0f} "
+        f"queries/s over {args.analytic_n} (p, a) pairs"
+    )
+    if batched_rate is not None:
+        print(
+            f"exact-position analytic IK, batched (analytic_ik_many): {batched_rate:,.0f} "
+            f"queries/s over {args.analytic_batch:,} pairs; largest tool-point residual of "
+            f"the solutions of 2,000 of them {batched_residual:.1e} m"
+        )
+    print(
+        f"analytic IK target {TARGET_ANALYTIC_PER_S:,}/s: "
+        f"{'meets' if analytic_rate >= TARGET_ANALYTIC_PER_S else 'MISSES'}; branches found "
+        f"for {100 * analytic_found:.1f} % of the pairs"
     )
     if peers:
         print(
@@ -406,7 +437,10 @@ def main(argv: list[str] | None = None) -> dict:
         "ik_solves": args.ik_solves,
         "meets_ik_target": bool(ik_median < TARGET_IK_S),
         "analytic_queries_per_s": analytic_rate,
-        "analytic_batched": False,
+        "analytic_per_query_per_s": per_query_rate,
+        "analytic_batched_per_s": batched_rate,
+        "analytic_batched": batched_rate is not None,
+        "analytic_batched_max_residual_m": batched_residual,
         "analytic_found_fraction": analytic_found,
         "meets_analytic_target": bool(analytic_rate >= TARGET_ANALYTIC_PER_S),
         "placo": None if not peers else {"version": peers["version"], "time_s": peers["time_s"]},
