@@ -175,6 +175,7 @@ def bench_turntable(args):
     t_med, r = _median_time(
         lambda: choose_turntable_angle(problem, robot, verify=False), args.repeats
     )
+    choose_turntable_angle(problem, robot, verify=True)  # warm the compiled kernels
     t0 = time.perf_counter()
     r_ver = choose_turntable_angle(problem, robot, verify=True)
     t_verify = time.perf_counter() - t0 - t_med
@@ -233,8 +234,9 @@ def bench_base(args, name):
     t_med, r = _median_time(
         lambda: place_base(problem, model=model, verify=False), args.repeats, name
     )
-    t0 = time.perf_counter()
     moved = robot.with_base_pose(*r.pose)
+    check_targets(moved, resolve_targets(problem, moved))  # warm the compiled kernels
+    t0 = time.perf_counter()
     checks = check_targets(moved, resolve_targets(problem, moved))
     t_verify = time.perf_counter() - t0
     mine = float(base_merit(model, None, np.array([r.pose[:2]]), r.pose[2])["merit"][0])
