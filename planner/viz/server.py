@@ -50,7 +50,8 @@ from .state import (
 __all__ = ["VizApp", "PortInUse", "require_viser", "check_port", "free_port", "DEFAULT_PORT"]
 
 DEFAULT_PORT = 8080
-_ARROW_LENGTH = 0.10  # [m] drawn behind the target: the gripper travels along it
+_ARROW_LENGTH = 0.12  # [m] drawn from the target on along the approach, into the part
+# (behind the target it would hide inside the gripper whenever the approach works)
 _SHEET = (-0.08, 0.48, 0.0, 0.42)  # arm-plane sheet extent [m]: x0, x1, z0, z1
 _START_TARGET = (0.3388, 0.0, 0.15)
 _START_APPROACH = (1.0, 0.0, 0.0)
@@ -353,7 +354,7 @@ class VizApp:
             for m in self._scene_data.targets:
                 base = f"/scene/{m.frame}/targets/{m.name}"
                 self._mesh(base, sv, sf, color=(60, 60, 60), position=m.point)
-                pts = np.array([[m.point - _ARROW_LENGTH * 0.6 * m.axis, m.point]])
+                pts = np.array([[m.point, m.point + _ARROW_LENGTH * 0.6 * m.axis]])
                 sc.add_arrows(
                     f"{base}_arrow",
                     pts,
@@ -379,7 +380,7 @@ class VizApp:
         T = self.robot.T_world_base
         self.gizmo = sc.add_transform_controls(
             "/target",
-            scale=0.12,
+            scale=0.07,
             line_width=2.0,
             depth_test=False,
             position=T[:3, :3] @ p0 + T[:3, 3],
@@ -389,11 +390,11 @@ class VizApp:
         self.target_ball = self._mesh("/target/point", sv, sf, color=(40, 40, 40))
         self.arrow = sc.add_arrows(
             "/target/arrow",
-            np.array([[[0.0, 0.0, -_ARROW_LENGTH], [0.0, 0.0, -0.009]]]),
+            np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, _ARROW_LENGTH]]]),
             VERDICT_COLOURS["pending"],
-            shaft_radius=0.004,
-            head_radius=0.009,
-            head_length=0.02,
+            shaft_radius=0.005,
+            head_radius=0.011,
+            head_length=0.025,
         )
         self.gizmo.on_update(self._on_gizmo)
         self.map_cloud = None
