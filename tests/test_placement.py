@@ -107,7 +107,7 @@ def test_fixture_pose_keeps_to_region_and_keep_outs(side):
     # the margins the result claims, against the stated placement error (3 mm, 2 deg)
     assert r.margins["keep_out_m"] > 0.003
     assert r.margins["reach_after_error_m"] > 0
-    assert r.margins["pan_rad"] > math.radians(5)
+    assert r.margins["pan_from_limits_rad"] > math.radians(5)
 
 
 def test_fixture_target_ends_on_the_radial_line(side):

@@ -23,7 +23,7 @@ odometry_std given, the spread of the tool point and of the approach error is pr
 
 JSON: one object: kind "base", status (optimal | not_robust | infeasible | unverified),
 reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
-(reach_mm, lateral_mm, pan_deg, pan_from_middle_deg, keep_out_mm, ...),
+(reach_mm, lateral_mm, pan_from_limits_deg, pan_from_middle_deg, keep_out_mm, ...),
 footprint_radius_mm, residual_after / residual_before (approach_error_deg,
 position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
 approach_rms_deg, ...), targets, and solver (cvxpy statuses, programs, time_ms).

@@ -25,7 +25,7 @@ answer is checked with exact IK at the new pose.
 
 JSON: a list with one object per fix: kind (fixture | turntable), status (optimal |
 not_robust | infeasible | unverified), reason, the pose (x_m, y_m, yaw_deg) or angle_deg,
-the feasible intervals (turntable), margins (reach_mm, lateral_mm, pan_deg, keep_out_mm,
+the feasible intervals (turntable), margins (reach_mm, lateral_mm, pan_from_limits_deg, keep_out_mm,
 ...), residual_after / residual_before (approach_error_deg, position_error_mm), targets
 (per target: approach_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and
 solver (cvxpy statuses, programs, time_ms).

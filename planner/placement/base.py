@@ -828,7 +828,7 @@ def place_base(
         "reach_m": float(ev["t"][0]),
         "reach_required_m": model.t_required,
         "lateral_m": float(ev["tl"][0]),
-        "pan_rad": float(min(min(p - plo, phi - p) for p in pans)),
+        "pan_from_limits_rad": float(min(min(p - plo, phi - p) for p in pans)),
         "pan_from_middle_rad": float(ev["pm"][0]),
         "keep_out_m": float(ev["clearance"][0]),
         "region_m": float(depth) if model.region is not None else math.inf,

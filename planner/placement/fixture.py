@@ -1155,7 +1155,7 @@ def _margins(model, c: _Candidate, kappa) -> dict:
         "reach_m": float(ev["t"][0]),
         "reach_after_error_m": float(fixture_merit(model, c.combo, o[None], c.theta, 1.0)["t"][0]),
         "lateral_m": float(ev["tl"][0]),
-        "pan_rad": float(pan_m),
+        "pan_from_limits_rad": float(pan_m),
         "keep_out_m": float(keep),
         "region_m": float(depth),
     }

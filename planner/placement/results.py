@@ -113,8 +113,9 @@ class FixturePlacement:
         workpiece: its name.
         current: (x [m], y [m], yaw [rad]) now; pose: the one found (None if infeasible).
         margins: named margins at the pose: ``reach_m`` (the smallest distance of a target
-            inside its reachable interval, after the placement error), ``lateral_m`` (inside
-            the band the roll offset allows), ``pan_rad`` (from the pan limits),
+            inside its reachable interval), ``reach_after_error_m`` (the same after the
+            worst placement error), ``lateral_m`` (inside the band the roll offset
+            allows), ``pan_from_limits_rad``,
             ``keep_out_m`` (clearance of the footprint from the nearest keep-out),
             ``region_m`` (depth of the origin inside the region).
         targets: exact-IK checks after the move, in problem order.
@@ -258,7 +259,7 @@ class BasePlacement:
         travel_m: the objective's travel: distance driven plus the wheel travel of the
             turn (base radius x |yaw change|).
         pan_rad: the pan angle of each target at the pose.
-        margins: ``reach_m``, ``lateral_m``, ``pan_rad`` (from the limits),
+        margins: ``reach_m``, ``lateral_m``, ``pan_from_limits_rad``,
             ``pan_from_middle_rad``, ``keep_out_m`` (footprint clearance), ``region_m``.
         footprint_radius_m: the base's footprint radius (from the model's wheels).
         targets / before: exact-IK checks after and before the move.
