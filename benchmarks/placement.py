@@ -173,7 +173,7 @@ def bench_turntable(args):
     choose_turntable_angle(problem, robot, verify=False)
     t_cold = time.perf_counter() - t0
     t_med, r = _median_time(
-        lambda: choose_turntable_angle(problem, robot, verify=False), args.repeats
+        lambda: choose_turntable_angle(problem, robot, verify=False), args.repeats, "turntable"
     )
     choose_turntable_angle(problem, robot, verify=True)  # warm the compiled kernels
     t0 = time.perf_counter()
@@ -288,7 +288,8 @@ def main(argv=None):
         "base_wall_socket": bench_base(args, "fix_lekiwi_wall_socket.toml"),
     }
     print(
-        f"{'solve':<18}{'median ms':>10}{'cold ms':>10}{'grid ms':>11}{'ratio':>9}  objective (solver / grid)"
+        f"{'solve':<18}{'median ms':>10}{'cpu ms':>8}{'cold ms':>9}{'grid ms':>10}{'ratio':>7}"
+        "  objective (solver / grid)"
     )
     for k, v in rows.items():
         if k == "turntable":
