@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from ..plots import check_output_path
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
             f"table and there is no [scene.turntable]{hint}"
         )
     robot = robot_for(problem)
-    results = []
+    results: list[tuple[Any, Any]] = []
     for name in movable:
         model = build_fixture_model(problem, name, robot)
         results.append((place_fixture(problem, model=model), model))

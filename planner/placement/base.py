@@ -47,7 +47,7 @@ from .odometry import odometry_spread
 from .options import TargetOption, target_options
 from .program import Program, solve_blocks
 from .reach import ArmFrame, arm_frame
-from .results import BasePlacement, SolverLog
+from .results import BasePlacement, SolverLog, TargetCheck
 from .verify import check_targets
 
 __all__ = ["BaseModel", "build_base_model", "place_base", "base_merit", "footprint_radius"]
@@ -499,6 +499,8 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
             else:
                 better = score > best[0]
                 best = tuple(np.where(better, x, y) for x, y in zip(cand, best, strict=True))
+        if best is None:
+            continue
         _, t, tl, pm, reach_v, lat_v, pan_v = best
         t_all = np.minimum(t_all, t)
         tl_all = np.minimum(tl_all, tl)
@@ -512,7 +514,7 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
         A, bb, _ = model.region_pieces[combo[0]]
         reg = np.max(b @ A.T - bb, axis=1)
     groups["region"] = np.maximum(0, reg)
-    clear = {}
+    clear: dict[int, np.ndarray] = {}
     for ki, (k, K) in enumerate(model.keep_outs):
         d = _point_polygon_distance(b, K, model.keep_out_planes[ki])
         clear[k] = np.minimum(clear.get(k, np.inf), d)
@@ -834,7 +836,9 @@ def place_base(
         "region_m": float(depth) if model.region is not None else math.inf,
     }
     status = "optimal" if ev["t"][0] >= model.t_required - 1e-6 else "not_robust"
-    targets, before, spread = (), (), None
+    targets: tuple[TargetCheck, ...] = ()
+    before: tuple[TargetCheck, ...] = ()
+    spread = None
     if verify:
         moved = model.robot.with_base_pose(*pose)
         after = resolve_targets(problem, moved)

@@ -58,7 +58,7 @@ def _triangulate(v: np.ndarray) -> list[tuple[int, int, int]]:
         else:  # only flat corners left: drop one
             idx.pop(0)
     if len(idx) == 3:
-        tris.append(tuple(idx))
+        tris.append((idx[0], idx[1], idx[2]))
     return tris
 
 

@@ -49,23 +49,25 @@ class Fix:
         if not r.feasible:
             return r.reason
         after = _residual(r.targets)
-        if self.kind == "fixture":
+        if isinstance(r, FixturePlacement) and r.pose is not None:
             x, y, yaw = r.pose
             what = (
                 f"put {r.workpiece!r} at x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
                 f"(move {1000 * r.move_m:.0f} mm, turn {math.degrees(r.turn_rad):+.1f} deg)"
             )
-        elif self.kind == "turntable":
+        elif isinstance(r, TurntableSolution):
             what = (
                 f"turn the turntable to {r.angle_deg:.1f} deg ({r.rotation_deg:+.1f} deg from "
                 f"{r.current_deg:g} deg)"
             )
-        else:
+        elif isinstance(r, BasePlacement) and r.pose is not None:
             x, y, yaw = r.pose
             what = (
                 f"drive the base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
                 f"(travel {r.travel_m:.2f} m)"
             )
+        else:
+            return r.reason
         return f"{what}; then {after}"
 
 

@@ -57,7 +57,7 @@ from .convex import (
 from .options import TargetOption, target_options
 from .program import Program, solve_blocks
 from .reach import ArmFrame, arm_frame
-from .results import FixturePlacement, SolverLog
+from .results import FixturePlacement, SolverLog, TargetCheck
 from .verify import check_targets
 
 __all__ = [
@@ -244,6 +244,8 @@ def build_fixture_model(
     frame = arm_frame(robot)
     w = problem.workpieces[workpiece]
     pl = w.placement
+    if pl is None:  # listed as movable above
+        raise InputError(f"{problem.source}: workpiece {workpiece!r} has no placement table")
     T_wb = robot.T_world_base
     yaw_wb = _yaw_frame_check(T_wb, "the robot base")
     pan3 = T_wb @ np.array([*frame.pan_point, 0.0, 1.0])
@@ -663,6 +665,8 @@ def fixture_merit(
             else:
                 better = score > best[0]
                 best = tuple(np.where(better, c, b) for c, b in zip(cand, best, strict=True))
+        if best is None:
+            continue
         _, t, tl, reach_v, lat_v, pan_v, rob_v = best
         t_all = np.minimum(t_all, t)
         tl_all = np.minimum(tl_all, tl)
@@ -861,7 +865,7 @@ def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
                 best = node
             continue
         K = model.keep_outs[ki][1]
-        choices = [("K", j) for j in range(len(K))]
+        choices: list[tuple] = [("K", j) for j in range(len(K))]
         for a, F in enumerate(model.footprint or []):
             choices += [("F", a, j) for j in range(len(F))]
         kids = [{**node.edges, ki: ch} for ch in choices]
@@ -890,7 +894,8 @@ def _refresh_edges(model, c: _Candidate, kappa: float) -> dict:
     out = dict(c.edges)
     for ki, (_k, K) in enumerate(model.keep_outs):
         AK, bK = model.keep_out_planes[ki]
-        best, choice = -math.inf, None
+        best = -math.inf
+        choice: tuple | None = None
         for fi, F in enumerate(feet):
             Fw = F @ R.T + o
             gaps = np.min(Fw @ AK.T, axis=0) - bK  # keep-out normals
@@ -1083,7 +1088,8 @@ def place_fixture(
     o = model.origin(best.y, best.theta)
     pose = (float(o[0]), float(o[1]), float(best.theta))
     margins = _margins(model, best, kappa)
-    targets, before = (), ()
+    targets: tuple[TargetCheck, ...] = ()
+    before: tuple[TargetCheck, ...] = ()
     if verify:
         notes = {}
         for m, oi in zip(model.movable, best.combo[1], strict=True):

@@ -20,6 +20,7 @@ the required set.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -53,7 +54,7 @@ def _rotz(a: np.ndarray) -> np.ndarray:
 def odometry_spread(
     robot: Robot,
     targets,
-    q: list[np.ndarray],
+    q: Sequence[np.ndarray | None],
     std: tuple[float, float, float],
     *,
     samples: int = MC_SAMPLES,

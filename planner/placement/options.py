@@ -44,7 +44,7 @@ class TargetOption:
         kind: "radial" or "annulus".
         point: (2,) the target's (x, y) in the moving frame F [m].
         z: its height in the robot base frame [m].
-        e: (2,) unit direction of the arm plane in F (radial), else None.
+        e: (2,) unit direction of the arm plane in F (radial); zeros for an annulus.
         axis: (3,) the member of the approach set this option makes exact, in F (for an
             annulus at a non-vertical pitch: the member at azimuth 0 of F).
         reach: the reachable distances for that pitch and height.
@@ -58,7 +58,7 @@ class TargetOption:
     kind: str
     point: np.ndarray
     z: float
-    e: np.ndarray | None
+    e: np.ndarray
     axis: np.ndarray
     reach: RadialReach
     interval: tuple[float, float]
@@ -170,7 +170,7 @@ def target_options(
                             "annulus",
                             p[:2].copy(),
                             z_base,
-                            None,
+                            np.zeros(2),
                             a,
                             rc,
                             iv,

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..plots import _pyplot, save_figure
 from ..problem import Problem, resolve_targets
 from .results import BasePlacement, FixturePlacement, TurntableSolution
@@ -108,6 +109,8 @@ def plot_fixture(path, problem: Problem, robot, result: FixturePlacement, model)
     _table(ax, problem)
     wp = problem.workpieces[result.workpiece]
     pl = wp.placement
+    if pl is None:
+        raise InputError(f"workpiece {result.workpiece!r} has no placement table to draw")
     _outline(ax, pl.region, color="tab:blue", ls="--", lw=1, label="placement region")
     for K in pl.keep_outs:
         _poly(ax, K, color="tab:red", alpha=0.35, label="keep-out")
@@ -115,7 +118,8 @@ def plot_fixture(path, problem: Problem, robot, result: FixturePlacement, model)
     az_lo, az_hi = _pan_range_world(robot, frame)
     for m in model.movable:
         for opt in m.options[:1]:
-            _band(ax, model.c_world, *opt.interval, az_lo, az_hi, "reachable band (required pitch)")
+            lo, hi = opt.interval
+            _band(ax, model.c_world, lo, hi, az_lo, az_hi, "reachable band (required pitch)")
     _robot(ax, robot, model.c_world)
     foot = np.array(wp.footprint) if wp.footprint is not None else None
 
@@ -160,9 +164,16 @@ def plot_turntable(path, problem: Problem, robot, result: TurntableSolution) -> 
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
     _table(ax, problem)
     tt = problem.scene.turntable
+    if tt is None:
+        raise InputError(f"{problem.source}: no turntable to draw")
     ax.add_patch(
         Circle(
-            tuple(tt.centre), tt.radius, fill=False, color="tab:purple", lw=1.5, label="turntable"
+            (tt.centre[0], tt.centre[1]),
+            tt.radius,
+            fill=False,
+            color="tab:purple",
+            lw=1.5,
+            label="turntable",
         )
     )
     frame = arm_frame(robot)
@@ -190,7 +201,8 @@ def plot_turntable(path, problem: Problem, robot, result: TurntableSolution) -> 
             ax.plot([pan[0], p[0]], [pan[1], p[1]], color="tab:purple", lw=0.6, alpha=0.6)
             lo_hi = _reach_of(robot, t)
             if lo_hi is not None:
-                _band(ax, pan, *lo_hi, az_lo, az_hi, "reachable band (required pitch)")
+                lo, hi = lo_hi
+                _band(ax, pan, lo, hi, az_lo, az_hi, "reachable band (required pitch)")
         title = f"{Path(problem.source).name}: turn to {result.angle_deg:.1f} deg ({result.rotation_deg:+.1f})"
     else:
         title = f"{Path(problem.source).name}: no turntable angle works"
@@ -217,6 +229,8 @@ def plot_base(path, problem: Problem, robot, result: BasePlacement, model) -> No
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
     _table(ax, problem)
     mb = problem.scene.mobile_base
+    if mb is None:
+        raise InputError(f"{problem.source}: no mobile base to draw")
     if mb.region is not None:
         _outline(ax, mb.region, color="tab:blue", ls="--", lw=1, label="floor region")
     for K in mb.keep_outs:
@@ -243,9 +257,8 @@ def plot_base(path, problem: Problem, robot, result: BasePlacement, model) -> No
         az_lo, az_hi = _pan_range_world(moved, frame)
         for m in model.targets:
             if m.options:
-                _band(
-                    ax, pan, *m.options[0].interval, az_lo, az_hi, "reachable band (required pitch)"
-                )
+                lo, hi = m.options[0].interval
+                _band(ax, pan, lo, hi, az_lo, az_hi, "reachable band (required pitch)")
         ax.plot(*pan, "b+", ms=10, label="pan axis (moved)")
         for t in resolve_targets(problem, moved):
             p = moved.T_world_base[:3, :3] @ t.point + moved.T_world_base[:3, 3]

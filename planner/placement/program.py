@@ -50,11 +50,11 @@ class Program:
     names: tuple[str, ...]
     blocks: list[tuple[np.ndarray, np.ndarray, str]] = field(default_factory=list)
     cones: list[tuple[np.ndarray, float, np.ndarray, np.ndarray]] = field(default_factory=list)
-    c: np.ndarray | None = None
+    c: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         self.index = {n: i for i, n in enumerate(self.names)}
-        if self.c is None:
+        if len(self.c) != len(self.names):
             self.c = np.zeros(len(self.names))
 
     @property
@@ -205,24 +205,24 @@ def solve_blocks(programs: list[Program], cached: bool = True) -> list[Solution]
         m = len(items)
         A = np.zeros((m, N))
         Vb = np.zeros((m * k, N))
-        a0 = np.empty(m)
+        a0s = np.empty(m)
         vb = np.empty(m * k)
         for c_i, (off, n, a, a0_, V, v) in enumerate(items):
             A[c_i, off : off + n] = a
-            a0[c_i] = a0_
+            a0s[c_i] = a0_
             Vb[c_i * k : (c_i + 1) * k, off : off + n] = V
             vb[c_i * k : (c_i + 1) * k] = v
         X = cp.reshape(sp.csc_matrix(Vb) @ x + vb, (m, k), order="C")
-        constraints.append(cp.SOC(sp.csc_matrix(A) @ x + a0, X, axis=1))
+        constraints.append(cp.SOC(sp.csc_matrix(A) @ x + a0s, X, axis=1))
     c = np.concatenate([p.c for p in programs])
     problem = cp.Problem(cp.Maximize(c @ x), constraints)
     _run(problem)
     elapsed = time.perf_counter() - t0
     out = []
-    ok = problem.status in _OK and x.value is not None
+    xv = x.value
     for p, off in zip(programs, offsets[:-1], strict=True):
-        if ok:
-            xb = np.array(x.value[off : off + p.n])
+        if problem.status in _OK and xv is not None:
+            xb = np.array(xv[off : off + p.n])
             out.append(Solution(xb, float(p.c @ xb), problem.status, elapsed))
         else:
             out.append(Solution(None, -np.inf, problem.status, elapsed))

@@ -219,7 +219,7 @@ def exact_pose(
         q4v = phase4 + sr * np.arccos(f)
         # the rest: alternate the axis equation (for pan) and the position one (for roll)
         hz = np.zeros((n, 4))
-        q0 = q4 = None
+        q0 = q4 = np.zeros((n, 4))
         for _ in range(4):
             q0 = _sincos_solve(EC, ES, hz - E0, sp)
             D = DC * np.cos(q0) + DS * np.sin(q0) + D0

@@ -28,13 +28,13 @@ import time
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from ..problem import Problem, resolve_targets, robot_for
 from ..robot import Robot
 from .fixture import PAN_MARGIN_RAD, _rotate_set, _yaw_frame_check
 from .options import TargetOption, target_options
 from .reach import arm_frame, exact_pose
-from .results import SolverLog, TurntableSolution
+from .results import SolverLog, TargetCheck, TurntableSolution
 from .verify import check_targets
 
 __all__ = ["turntable_angles", "choose_turntable_angle", "MARGIN_DEG", "sinusoid_at_least"]
@@ -236,10 +236,10 @@ def _option_intervals(model, ct: _Carried, opt: TargetOption):
     p = opt.point
     d = p - ct.y_c
     _, b, c = ct.linear(d)  # d . R(-yaw0 - D) w = b cos D + c sin D
-    k = float(d @ d + ct.w @ ct.w)
+    r0 = float(d @ d + ct.w @ ct.w)
     out = _intersect(
-        sinusoid_at_least(k - lo * lo, -2 * b, -2 * c, lo_r, hi_r),
-        sinusoid_at_least(hi * hi - k, 2 * b, 2 * c, lo_r, hi_r),
+        sinusoid_at_least(r0 - lo * lo, -2 * b, -2 * c, lo_r, hi_r),
+        sinusoid_at_least(hi * hi - r0, 2 * b, 2 * c, lo_r, hi_r),
     )
     return out  # pan is checked by the exact refinement
 
@@ -392,16 +392,20 @@ def choose_turntable_angle(
             log,
         )
     m = math.radians(MARGIN_DEG)
-    best, best_margin = None, 0.0
+    best: float | None = None
+    best_margin = 0.0
     for a, b in ivs:
         half = 0.5 * (b - a)
         mm = min(m, half)
         x = min(max(0.0, a + mm), b - mm)
         if best is None or abs(x) < abs(best) - 1e-12:
             best, best_margin = x, min(x - a, b - x)
+    if best is None:  # ivs is not empty
+        raise SolverError("no turntable angle chosen from non-empty intervals")
     angle = tt.angle_deg + math.degrees(best)
     margins = _margins_at(model, best)
-    targets, before = (), ()
+    targets: tuple[TargetCheck, ...] = ()
+    before: tuple[TargetCheck, ...] = ()
     status = "optimal"
     if verify:
         poses = {}

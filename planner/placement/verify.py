@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 
-from ..approach import best_approach
+from ..approach import ExactApproach, best_approach
 from ..ik import _arm
 from ..robot import Robot
 from .options import as_approach_set
@@ -31,7 +32,7 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
     out = []
     for t in resolved:
         aset = as_approach_set(t.approach)
-        ex = best_approach(arm, np.asarray(t.point, dtype=float), aset)
+        ex = cast(ExactApproach, best_approach(arm, np.asarray(t.point, dtype=float), aset))
         if ex.q is not None:
             pos, _ = robot.fk_position_axis(ex.q)
             perr = float(np.linalg.norm(pos - t.point))
