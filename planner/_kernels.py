@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _CACHE = True
 TWO_PI = 2.0 * math.pi
@@ -208,53 +208,90 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
         return best, best_b
     if d_free >= floor:
         return math.inf, math.nan
-    # Between consecutive candidates the distance is monotone in beta (t = Cc + A cos is
-    # monotone there and the band distance is monotone in t away from the band's edges),
-    # so the best feasible point of each such arc is the feasible point nearest its lower
-    # end: scan from that end in steps of 2 pi / nbeta, then bisect the first change.
-    ang = np.empty(n)
-    for i in range(n):
-        x = cands[i] - b0
-        ang[i] = x - TWO_PI * math.floor(x / TWO_PI)
-    ang.sort()
-    step = TWO_PI / nbeta
-    for i in range(n):
-        s0 = ang[i]
-        s1 = ang[i + 1] if i + 1 < n else ang[0] + TWO_PI
-        if s1 - s0 < 1e-15:
+    # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
+    # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
+    # feasibility of the circle changes only at those roots; one test between each pair
+    # of consecutive roots tells which arcs are feasible. On a feasible arc the distance
+    # is smallest at an unconstrained candidate inside it or at one of its ends.
+    roots = np.empty(40)
+    nr = _limit_roots(C, p1x, p1y, gx, gy, roots)
+    if nr == 0:
+        return best, best_b  # feasibility is the same all round: the candidates decided
+    rel = np.empty(nr)
+    for i in range(nr):
+        x = roots[i] - b0
+        rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
+    rel.sort()
+    for i in range(nr):
+        s0 = rel[i]
+        s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
+        if s1 - s0 < 1e-14:
             continue
-        d0 = band_dist(Cc + A * math.cos(s0), lo, hi)
-        d1 = band_dist(Cc + A * math.cos(s1), lo, hi)
-        if min(d0, d1) >= best:
+        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch):
             continue
-        start, sign = (s0, 1.0) if d0 <= d1 else (s1, -1.0)
-        length = s1 - s0
-        prev_x = start
-        x = start
-        found = False
-        while True:
-            travelled = abs(x - start)
-            if travelled >= length:
-                break
-            x = start + sign * min(length, travelled + step)
-            if _feasible(C, p1x, p1y, gx, gy, b0 + x, scratch):
-                found = True
-                break
-            prev_x = x
-        if not found:
-            continue
-        a_x, c_x = prev_x, x  # a_x infeasible, c_x feasible
-        while abs(c_x - a_x) > 1e-8:
-            mid = 0.5 * (a_x + c_x)
-            if _feasible(C, p1x, p1y, gx, gy, b0 + mid, scratch):
-                c_x = mid
-            else:
-                a_x = mid
-        slack[0] = max(slack[0], abs(c_x - a_x))
-        d = band_dist(Cc + A * math.cos(c_x), lo, hi)
-        if d < best:
-            best, best_b = d, b0 + c_x
+        # the arc [s0, s1] (relative to b0) is feasible: its ends, nudged inside
+        eps = min(1e-12, 0.25 * (s1 - s0))
+        for e in (s0 + eps, s1 - eps):
+            d = band_dist(Cc + A * math.cos(e), lo, hi)
+            if d < best:
+                best, best_b = d, b0 + e
+        for k in range(n):  # unconstrained candidates inside the arc
+            x = cands[k] - b0
+            x = x - TWO_PI * math.floor(x / TWO_PI)
+            if x < s0:
+                x += TWO_PI
+            if s0 <= x <= s1:
+                d = band_dist(Cc + A * math.cos(x), lo, hi)
+                if d < best:
+                    best, best_b = d, b0 + x
+    slack[0] = max(slack[0], 1e-12)
     return best, best_b
+
+
+@njit(cache=_CACHE)
+def _circle_roots(Xx, Xy, Yx, Yy, r2, out, n):
+    """Roots beta of |X - Rz(beta) Y|^2 = r2, appended to out from n; returns the new n."""
+    dot = Xx * Yx + Xy * Yy
+    crs = Xy * Yx - Xx * Yy
+    A = math.hypot(dot, crs)
+    if A < 1e-300:
+        return n
+    kappa = 0.5 * (Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy - r2)
+    ratio = kappa / A
+    if abs(ratio) > 1.0:
+        return n
+    gam = math.atan2(crs, dot)
+    d = math.acos(ratio)
+    out[n] = gam + d
+    out[n + 1] = gam - d
+    return n + 2
+
+
+@njit(cache=_CACHE)
+def _limit_roots(C, p1x, p1y, gx, gy, out):
+    """The beta at which the two-link reach or a limit of q1, q2 or q3 is met on one
+    circle (wrist point W = p1 - Rz(beta) g)."""
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+    n = 0
+    # two-link reach: |W| = lu + lv, |lu - lv|
+    n = _circle_roots(p1x, p1y, gx, gy, (lu + lv) ** 2, out, n)
+    n = _circle_roots(p1x, p1y, gx, gy, (lu - lv) ** 2, out, n)
+    for j in range(2):
+        # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
+        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
+        r2 = C[_L2] + 2.0 * lu * lv * math.cos(C[_S2] * lim + C[_DELTA])
+        if r2 >= 0.0:
+            n = _circle_roots(p1x, p1y, gx, gy, r2, out, n)
+        # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
+        lim = C[_LO + 1] if j == 0 else C[_HI + 1]
+        c, s = math.cos(lim), math.sin(lim)
+        n = _circle_roots(p1x - (c * ux - s * uy), p1y - (s * ux + c * uy), gx, gy, lv * lv, out, n)
+        # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
+        lim = C[_LO + 3] if j == 0 else C[_HI + 3]
+        c, s = math.cos(-C[_S3] * lim), math.sin(-C[_S3] * lim)
+        n = _circle_roots(p1x, p1y, gx + c * vx - s * vy, gy + s * vx + c * vy, lu * lu, out, n)
+    return n
 
 
 @njit(cache=_CACHE)
@@ -435,14 +472,15 @@ def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, p
     return out, seeds
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, parallel=True)
 def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
-    """Best distance with the pan fixed at q0 (both roll roots) for every point: (Q, 3)
-    rows of [distance, q4, beta] (inf where unreachable)."""
+    """Best distance with the pan fixed at q0 (both roll roots) for every point: (Q, 4)
+    rows of [distance, q4, beta, bisection slack] (inf where unreachable). Rows run in
+    parallel."""
     Q = P.shape[0]
-    out = np.empty((Q, 3))
-    slack = np.zeros(1)
-    for i in range(Q):
+    out = np.empty((Q, 4))
+    for i in prange(Q):
+        slack = np.zeros(1)
         best, bq4, bb = math.inf, 0.0, 0.0
         for root in range(2):
             q4, ok = _roll_root(C, q0, P[i, 0], P[i, 1], P[i, 2], root)
@@ -460,13 +498,13 @@ def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
                 centre[2],
                 lo,
                 hi,
-                math.inf,
+                best,
                 n_beta,
                 slack,
             )
             if d < best:
                 best, bq4, bb = d, q4, beta
-        out[i, 0], out[i, 1], out[i, 2] = best, bq4, bb
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = best, bq4, bb, slack[0]
     return out
 
 

@@ -477,7 +477,9 @@ def solve_ik(
 
 
 def _nearest_q(robot: Robot, p: np.ndarray) -> np.ndarray:
-    seeds = _spread_seeds(robot, p)
+    """The configuration whose tool point is closest to p (position only), from the
+    aimed postures and the spread over the whole joint box."""
+    seeds = np.vstack([_spread_seeds(robot, p), _box_seeds(robot)])
     Q, c, _ = _newton(robot, seeds, p, np.array([1.0, 0, 0]), np.zeros(3), 1.0, 1e-9, 0.0)
     return Q[int(np.argmin(c))]
 

@@ -288,15 +288,6 @@ def test_target_beyond_reach_is_a_result_with_the_distance(so101):
         assert so101.within_limits(r.q, LIMIT_TOL)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="defect (planner.ik._nearest_q / _distance_to_reach): the closest reachable point "
-    "is searched from one pan angle only (the spread seeds all share the pan whose zero-flex "
-    "tool point is nearest the target's azimuth), so behind the arm it is badly missed: at "
-    "(-0.3731, 0.1298, 0.1568) m the planner reports 335 mm, L-BFGS-B finds 53.7 mm (pan 17.5, "
-    "lift -99.0, elbow -73.8 deg, reaching over the top); the weighted cost there is 112.3 "
-    "against the reference's 3.30",
-)
 def test_distance_to_reach_behind_the_arm(so101):
     p = np.array([-0.3731, 0.1298, 0.1568])
     ref, _ = reach_multistart(poe_arm(so101), p, starts=60, seed=91)
