@@ -9,7 +9,6 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from ..errors import InputError
 from ..explain import explain_ik
 from ..ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from ..robot import Robot
