@@ -23,6 +23,7 @@ class TargetCheck:
     verdict: Verdict
     tolerance_deg: float
     tolerance_mm: float
+    fix: str | None = None
 
     def to_dict(self) -> dict:
         v = self.verdict
@@ -37,6 +38,7 @@ class TargetCheck:
             "reason": v.reason_text,
             "tolerance_deg": self.tolerance_deg,
             "tolerance_mm": self.tolerance_mm,
+            "fix": self.fix,
             "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
         }
 
@@ -48,8 +50,10 @@ def as_approach_set(a) -> ApproachSet:
     return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
 
 
-def check_problem(path: str | Path) -> list[TargetCheck]:
-    """Load a problem file and judge every target in it (file order)."""
+def check_problem(path: str | Path, fix: bool = True) -> list[TargetCheck]:
+    """Load a problem file and judge every target in it (file order); with ``fix``, the
+    file's fix (workpiece placement, turntable angle or LeKiwi base pose, when the file
+    allows one) goes next to every marginal or impossible verdict."""
     problem = load_problem(path)
     robot = robot_for(problem)
     targets = resolve_targets(problem, robot)
@@ -61,4 +65,13 @@ def check_problem(path: str | Path) -> list[TargetCheck]:
     for t, s, ex in zip(targets, sets, exact, strict=True):
         v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
         out.append(TargetCheck(str(path), t.name, v, t.tolerance_deg, t.tolerance_mm))
+    if fix and any(r.verdict.verdict != "works" for r in out):
+        from dataclasses import replace
+
+        from .placement import fix_for
+
+        f = fix_for(problem, robot)
+        if f is not None:
+            text = f.summary()
+            out = [r if r.verdict.verdict == "works" else replace(r, fix=text) for r in out]
     return out

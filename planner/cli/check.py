@@ -23,8 +23,12 @@ position tolerance, but outside the task's own tolerance) or 'impossible', with 
 approach error with the tool point inside the position tolerance, its position error, the
 certified lower bound with the tool point exactly on target, and the reason.
 
+When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
+fix is printed next to every marginal or impossible verdict.
+
 JSON: a list of objects with file, target, verdict, approach_error_deg,
-position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg).
+position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg and
+fix: the fix in words, or null).
 
 exit status: 0 whatever the verdicts, 2 bad input (a file that does not load: nothing is
 checked).
@@ -59,7 +63,12 @@ def run(args: argparse.Namespace) -> int:
         "bound (deg)",
         "reason",
     ):
-        t.add_column(col, justify="right" if "(" in col else "left", overflow="fold")
+        t.add_column(
+            col,
+            justify="right" if "(" in col else "left",
+            overflow="fold",
+            no_wrap=col in ("file", "target", "verdict"),
+        )
     for r in rows:
         d = r.to_dict()
         lb = "-" if d["lower_bound_deg"] is None else f"{d['lower_bound_deg']:.1f}"
@@ -73,5 +82,11 @@ def run(args: argparse.Namespace) -> int:
             lb,
             d["reason"],
         )
-    Console().print(t)
+    console = Console()
+    console.print(t)
+    shown = set()
+    for r in rows:
+        if r.fix and (r.file, r.fix) not in shown:
+            shown.add((r.file, r.fix))
+            console.print(f"fix for {Path(r.file).name}: {r.fix}")
     return 0
