@@ -171,31 +171,3 @@ def test_batched_analytic_ik_matches_per_query(so101, so100, koch):
             assert np.max(np.abs(Ts[:, :3, 2] - A[i])) < 1e-9
             for s in ref:  # the same set of branches
                 assert np.min(np.max(np.abs(sols - s), axis=1)) < 1e-9
-
-
-@pytest.mark.parametrize("name", ROBOTS)
-def test_batched_analytic_ik_equals_one_query_at_a_time(request, name):
-    """``analytic_ik_many`` returns the same branches as ``analytic_ik`` (as sets, 1e-9 rad),
-    NaN past each query's count, every branch reaching its target (1e-9 m, 1e-9)."""
-    from planner.analytic import analytic_ik_many
-
-    robot = _robot(request, name)
-    arm, poe = planar_arm(robot), poe_arm(robot)
-    Q = robot.random_configurations(100, seed=22)
-    P = np.empty((len(Q), 3))
-    A = np.empty((len(Q), 3))
-    for i, q in enumerate(Q):
-        P[i], A[i] = poe.position_axis(q)
-    sols, counts = analytic_ik_many(arm, P, A)
-    sols, counts = np.asarray(sols), np.asarray(counts)
-    assert sols.shape[0] == len(Q) and sols.shape[2] == 5 and counts.shape == (len(Q),)
-    for i, q in enumerate(Q):
-        one = analytic_ik(arm, P[i], A[i])
-        k = int(counts[i])
-        assert k == len(one), i
-        assert np.all(np.isnan(sols[i, k:]))
-        batch = sols[i, :k]
-        _check_branches(robot, poe, batch, P[i], A[i], POS_TOL_M)
-        for b in one:  # same set
-            assert np.min(np.max(_wrapped(batch - b), axis=1)) <= 1e-9
-        assert np.min(np.max(_wrapped(batch - q), axis=1)) <= SAME_Q_TOL
