@@ -289,6 +289,9 @@ def test_target_beyond_reach_is_a_result_with_the_distance(so101):
 
 
 def test_distance_to_reach_behind_the_arm(so101):
+    """Behind the arm the closest reachable point needs another pan and reaching over the
+    top (53.6 mm away here); searched from one pan only it came out as 335 mm. Against
+    L-BFGS-B on |p - p*| from 60 starts, 1e-6 m."""
     p = np.array([-0.3731, 0.1298, 0.1568])
     ref, _ = reach_multistart(poe_arm(so101), p, starts=60, seed=91)
     r = solve_ik(so101, p, [-0.538, 0.745, 0.394], WEIGHTS)
