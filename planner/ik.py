@@ -41,6 +41,8 @@ DEFAULT_WEIGHTS = (1000.0, 1.0)
 
 _LIMIT_TOL = 1e-9
 _KKT_TOL = 1e-9
+_BOX_STEPS = 6  # Newton steps for each box seed before the best few are kept
+_BOX_KEEP = 4
 
 
 @dataclass(frozen=True)
@@ -419,7 +421,14 @@ def solve_ik(
     # fixed spread over the whole joint box finds the basins where it does not (pan or
     # roll at a limit, the tool point far off)
     seeds = list(ex.seeds) if ex.reachable else list(_spread_seeds(robot, p))
-    seeds.extend(_box_seeds(robot))
+    if solver != "ipopt":
+        # the box spread: a few Newton steps each, and only the most promising few go on
+        box = _box_seeds(robot)
+        a_box = aset.axis if aset.is_single_axis else aset.nearest(aset.axis)
+        Qb, cb, _ = _newton(robot, box, p, a_box, xs, wp, wa, wr, iters=_BOX_STEPS)
+        seeds.extend(Qb[np.argsort(cb)[:_BOX_KEEP]])
+    else:
+        seeds.extend(_box_seeds(robot))
     Q = np.array(seeds)
     a_star = aset.axis if aset.is_single_axis else None
     used = "newton"
