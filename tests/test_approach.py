@@ -122,8 +122,6 @@ def _turn(w: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
 
 
-
-
 @pytest.mark.parametrize(
     "name",
     [
