@@ -20,6 +20,9 @@ def _find_reference() -> Path:
         candidate = parent / "shared" / "reference"
         if candidate.is_dir():
             return candidate
+    workplace = Path("/work/shared/reference")  # where this project's machines keep it
+    if workplace.is_dir():
+        return workplace
     return here.parents[2] / "shared" / "reference"
 
 
