@@ -248,3 +248,21 @@ def test_fix_poses_from_the_command_line(capsys):
     assert "X Y YAW_DEG must be numbers" in capsys.readouterr().err
     assert main(["trajectory", str(path), "--base-pose", "0", "0", "0"]) == 2
     assert "no mobile base" in capsys.readouterr().err
+
+
+def test_fix_flag(capsys):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "problems"
+    tt, none = root / "fix_turntable_mug_sideways.toml", root / "valve_tangential.toml"
+    if not (tt.exists() and none.exists()):
+        pytest.skip("problem files not shipped")
+    assert main(["trajectory", str(tt), "--fix", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["validation"]["status"] == "ok"
+    assert doc["fix"].startswith("turn the turntable to 90.0 deg")
+    assert main(["trajectory", str(none), "--fix"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the file allows no fix" in err
+    assert main(["trajectory", str(tt), "--fix", "--workpiece-pose", "mug", "0", "0", "0"]) == 2
+    assert "leave out --workpiece-pose" in capsys.readouterr().err

@@ -1,4 +1,5 @@
-"""Every shipped problem target that the exact IK reaches within its tolerances gets a
+"""Every shipped problem target that the exact IK reaches within its tolerances, as the
+file stands or with the file's fix applied (the one ``planner check`` prints), gets a
 trajectory that passes the acceptance figures in the replay, or a one-line reason naming
 what stops it (an obstacle, a joint limit on the straight line)."""
 
@@ -6,12 +7,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import planner.trajectory as trajectory
 from planner.errors import PlannerError
+from planner.placement.fix import fix_kinds
 from planner.problem import load_problem
 from planner.trajectory import (
+    NoFixError,
     ObstacleError,
     UnreachablePoseError,
     build_scene,
@@ -21,6 +25,10 @@ from planner.trajectory import (
 )
 
 PROBLEMS = sorted((Path(__file__).resolve().parents[1] / "problems").glob("*.toml"))
+
+TUCKED_DEG = (0.0, -80.0, -90.0, -90.0, 0.0)
+"""A folded arm: the start when home (every joint at 0 deg, the arm stretched out) is
+inside the scene, as on a LeKiwi driven up to a wall or a pipe."""
 
 
 def _targets():
@@ -38,15 +46,32 @@ def test_public_names_exist():
         assert hasattr(trajectory, name), name
 
 
+def _plan(sm, request):
+    try:
+        return plan_trajectory(sm, request.task, q_goal=request.q_goal)
+    except ObstacleError as exc:
+        if exc.phase != "start":
+            raise
+    return plan_trajectory(sm, request.task, q_start=np.radians(TUCKED_DEG), q_goal=request.q_goal)
+
+
 @pytest.mark.skipif(not PROBLEMS, reason="no shipped problems")
 @pytest.mark.parametrize("path, target", list(_targets()))
 def test_shipped_targets(path, target):
-    request = request_from_problem(load_problem(path), target)
+    problem = load_problem(path)
+    request = request_from_problem(problem, target)
     if request.ik.approach_error_deg > request.target.tolerance_deg:
-        pytest.skip("not feasible as the file stands (needs a fix: placement, turntable, base)")
+        if not fix_kinds(problem):
+            pytest.skip("impossible as the file stands, and the file allows no fix")
+        try:
+            request = request_from_problem(problem, target, fix=True)
+        except NoFixError as exc:
+            pytest.skip(f"impossible as the file stands, and its fix is infeasible: {exc}")
+        assert request.fix is not None and request.fix.feasible
+        assert request.ik.approach_error_deg <= request.target.tolerance_deg
     sm = build_scene(request.robot, request.scene)
     try:
-        traj = plan_trajectory(sm, request.task, q_goal=request.q_goal)
+        traj = _plan(sm, request)
     except (ObstacleError, UnreachablePoseError) as exc:
         message = str(exc)
         assert "\n" not in message
@@ -60,6 +85,32 @@ def test_shipped_targets(path, target):
     assert rep.min_clearance_m >= 5e-3
     assert rep.max_speed_ratio <= 1.0 + 1e-9
     assert rep.meets_tolerances and rep.passed, rep.failures
+
+
+def test_fix_poses_follow_the_fix():
+    """``fix=True`` puts the workpiece (fixture), the carried workpieces (turntable) or the
+    base where the fix says; a file without a fix is a one-line NoFixError."""
+    import math
+
+    root = Path(__file__).resolve().parents[1] / "problems"
+    tt_path = root / "fix_turntable_mug_sideways.toml"
+    none_path = root / "valve_tangential.toml"
+    if not (tt_path.exists() and none_path.exists()):
+        pytest.skip("problem files not shipped")
+    problem = load_problem(tt_path)
+    fix, poses, base = trajectory.fix_poses(problem)
+    tt = problem.scene.turntable
+    assert fix.kind == "turntable" and base is None
+    for name in tt.carries:
+        w = problem.workpieces[name]
+        assert poses[name] == pytest.approx(
+            tt.carry(w.x, w.y, math.radians(w.yaw_deg), fix.result.angle_deg)
+        )
+    with pytest.raises(NoFixError, match="allows no fix") as info:
+        request_from_problem(load_problem(none_path), fix=True)
+    assert "\n" not in str(info.value) and info.value.fix is None
+    with pytest.raises(PlannerError, match="not both"):
+        request_from_problem(problem, fix=True, base_pose=(0.0, 0.0, 0.0))
 
 
 def test_a_placement_fix_makes_the_side_socket_plannable():

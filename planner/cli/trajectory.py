@@ -29,6 +29,7 @@ examples:
   planner trajectory problems/pick.toml --out approach.json --plot frames.png --force
   planner trajectory problems/pick.toml --pre-grasp-mm 40 --retreat-mm 40 --json
   planner trajectory problems/hub.toml --workpiece-pose hub 0.40 0 90   (after a fix)
+  planner trajectory problems/fix_turntable_mug_sideways.toml --fix
 
 The arm goes from the start configuration (home: every joint at LeRobot's 0 deg, or
 --start) to the pre-grasp pose PRE_GRASP_MM back along the approach axis, then straight
@@ -39,18 +40,26 @@ The plan is replayed in MuJoCo and measured: deviation from the approach line, a
 axis over the last 2 cm, clearance to the scene, joint speeds, final pose against the
 target's tolerances.
 
+--fix computes the file's fix (as 'planner check' and 'planner place'/'planner base' do)
+and plans with it applied: the workpiece where the fixture placement puts it, the
+workpieces where the chosen turntable angle carries them, or the LeKiwi base where it
+drives to. A file that allows no fix, or whose fix is infeasible, is an error (exit 2).
+With a LeKiwi the home pose may be inside the scene once the base is close: give --start
+(a tucked arm such as --start 0 -80 -90 -90 0).
+
 --out writes the trajectory at FPS frames a second: .csv or .json (time, LeRobot action
 names such as shoulder_pan.pos in LeRobot degrees, tool pose in the base frame) or .npz.
 Existing files are replaced only with --force.
 
 JSON keys (--json): target, robot, duration_s, samples, phases, mink_steps, goal_q_deg,
+fix (the fix applied in words, or null),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
 meets_tolerances, failures, ...), out, plot.
 
 exit status: 0 planned and the replay passes, 1 planned but the replay finds a failure
 (or the final pose misses the tolerances), 2 bad input or no trajectory (an obstacle in
-the way, named; a pose out of reach; a stalled solver).
+the way, named; a pose out of reach; a stalled solver; --fix without a feasible fix).
 """
 
 VIEW_HELP = "play a problem's trajectory in MuJoCo's interactive viewer (needs a display)"
@@ -115,6 +124,12 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar=("X", "Y", "YAW_DEG"),
         help="put the LeKiwi base elsewhere (a base fix): x, y [m], yaw [deg] in the world",
+    )
+    g.add_argument(
+        "--fix",
+        action="store_true",
+        help="apply the file's fix first (fixture placement, turntable angle or LeKiwi base "
+        "pose, as 'planner check' finds it); not with --workpiece-pose / --base-pose",
     )
     g.add_argument(
         "--speed-fraction",
@@ -191,6 +206,10 @@ def _plan(args: argparse.Namespace):
             ) from None
         poses[name] = (x, y, math.radians(yaw))
     base = None
+    if args.fix and (poses or args.base_pose is not None):
+        raise InputError(
+            "--fix computes the poses itself; leave out --workpiece-pose / --base-pose"
+        )
     if args.base_pose is not None:
         x, y, yaw = finite_vector(args.base_pose, "--base-pose")
         base = (x, y, math.radians(yaw))
@@ -201,6 +220,7 @@ def _plan(args: argparse.Namespace):
         retreat_distance=None if retreat is None else retreat / 1000.0,
         workpiece_poses=poses or None,
         base_pose=base,
+        fix=args.fix,
     )
     q_start = None
     if args.start is not None:
@@ -227,6 +247,7 @@ def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
         "mink_steps": traj.stats.mink_steps,
         "plan_time_ms": traj.stats.wall_time * 1e3,
         "goal_q_deg": dict(zip(names, np.degrees(traj.q_goal).tolist(), strict=True)),
+        "fix": None if request.fix is None else request.fix.summary(),
         "validation": report.to_dict(),
     }
 
@@ -240,6 +261,8 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
         f"({', '.join(f'{p.name} {(p.stop - p.start) * traj.dt:.2f} s' for p in traj.phases)}); "
         f"replay {status.get(report.status, '[red]failed[/red]')}"
     )
+    if request.fix is not None:
+        console.print(f"{request.fix.kind} fix applied: {request.fix.summary()}")
     c = report.criteria
     t = Table(title="replay in MuJoCo (units in parentheses)")
     t.add_column("figure")

@@ -9,13 +9,20 @@ The flow::
     write_trajectory(tabulate(sm, traj, fps=30), "approach.csv")
     plot_key_frames(sm, traj, "frames.png")
 
-or, from a problem file, :func:`request_from_problem` (scene, task and exact-IK goal).
+or, from a problem file, :func:`request_from_problem` (scene, task and exact-IK goal;
+``fix=True`` applies the file's placement, turntable or base fix first).
 """
 
 from .assembly import SceneModel, build_scene
-from .errors import NoProgressError, ObstacleError, OutputExistsError, UnreachablePoseError
+from .errors import (
+    NoFixError,
+    NoProgressError,
+    ObstacleError,
+    OutputExistsError,
+    UnreachablePoseError,
+)
 from .export import DEFAULT_FPS, TrajectoryTable, tabulate, write_trajectory
-from .from_problem import TrajectoryRequest, request_from_problem, scene_from_problem
+from .from_problem import TrajectoryRequest, fix_poses, request_from_problem, scene_from_problem
 from .picture import plot_key_frames
 from .plan import Phase, PlannerSettings, PlanStats, Trajectory, build_limits, plan_trajectory
 from .replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
@@ -33,6 +40,7 @@ __all__ = [
     "AcceptanceCriteria",
     "DEFAULT_FPS",
     "GraspTask",
+    "NoFixError",
     "NoProgressError",
     "ObjectClearance",
     "Obstacle",
@@ -55,6 +63,7 @@ __all__ = [
     "XL430_NO_LOAD_SPEED_RAD_S",
     "build_limits",
     "build_scene",
+    "fix_poses",
     "joint_speed_limits",
     "plan_trajectory",
     "plot_key_frames",

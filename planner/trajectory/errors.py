@@ -8,7 +8,13 @@ from __future__ import annotations
 
 from ..errors import InputError, PlannerError, SolverError
 
-__all__ = ["ObstacleError", "UnreachablePoseError", "NoProgressError", "OutputExistsError"]
+__all__ = [
+    "ObstacleError",
+    "UnreachablePoseError",
+    "NoProgressError",
+    "NoFixError",
+    "OutputExistsError",
+]
 
 
 class ObstacleError(PlannerError):
@@ -61,6 +67,19 @@ class NoProgressError(SolverError):
     def __init__(self, message: str, *, phase: str, remaining_rad: float) -> None:
         self.phase = phase
         self.remaining_rad = float(remaining_rad)
+        super().__init__(message)
+
+
+class NoFixError(PlannerError):
+    """A fix was asked for, but the problem file allows none or its fix is infeasible.
+
+    Attributes:
+        fix: the infeasible :class:`~planner.placement.Fix`, or None when the file allows
+            no fix at all.
+    """
+
+    def __init__(self, message: str, *, fix=None) -> None:
+        self.fix = fix
         super().__init__(message)
 
 

@@ -12,6 +12,10 @@ The mapping (all into the robot base frame, through ``robot.T_world_base``):
   ``height`` (none when its top is flush with the table).
 - ``scene.mobile_base``: the LeKiwi base pose (already in the robot from ``robot_for``).
 
+With ``fix=True`` the file's fix (:func:`planner.placement.fix_for`, the one ``planner
+check`` prints) is applied first: a fixture placement's workpiece pose, the workpiece poses
+the chosen turntable angle carries the workpieces to, or the LeKiwi base pose.
+
 The goal configuration comes from the exact IK (:func:`planner.ik.solve_ik` with the tool
 point exactly on the target); the approach line runs along the axis it reaches, and the
 task's axis is the member of the accepted set nearest to it, so the final-pose check is the
@@ -27,14 +31,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..approach import ApproachSet
+from ..errors import InputError
 from ..ik import IKResult, solve_ik
 from ..problem import Problem, ResolvedTarget, resolve_targets, robot_for
 from ..robot import Robot
-from .errors import UnreachablePoseError
+from .errors import NoFixError, UnreachablePoseError
 from .scene import Obstacle, Scene
 from .task import GraspTask
 
-__all__ = ["TrajectoryRequest", "request_from_problem", "scene_from_problem"]
+__all__ = ["TrajectoryRequest", "fix_poses", "request_from_problem", "scene_from_problem"]
 
 _DEFAULT_TABLE_HALF_M = 0.6
 _TABLE_THICKNESS_M = 0.03
@@ -51,6 +56,7 @@ class TrajectoryRequest:
         target: the chosen target, resolved into the base frame.
         task: the grasp task for the planner.
         ik: the exact-IK answer whose configuration is the goal.
+        fix: the :class:`~planner.placement.Fix` applied (``fix=True``), else None.
     """
 
     problem: Problem = field(repr=False)
@@ -59,6 +65,7 @@ class TrajectoryRequest:
     target: ResolvedTarget = field(repr=False)
     task: GraspTask = field(repr=False)
     ik: IKResult = field(repr=False)
+    fix: object | None = field(default=None, repr=False)
 
     @property
     def q_goal(self) -> np.ndarray:
@@ -140,6 +147,46 @@ def _approach_set(target: ResolvedTarget) -> ApproachSet:
     return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
 
 
+def fix_poses(
+    problem: Problem, robot: Robot | None = None
+) -> tuple[object, dict[str, tuple[float, float, float]], tuple[float, float, float] | None]:
+    """The file's fix and the poses it sets: ``(fix, workpiece_poses, base_pose)``.
+
+    ``workpiece_poses`` is ``{name: (x [m], y [m], yaw [rad])}`` in the world (the placed
+    workpiece, or every workpiece the turntable carries to the chosen angle);
+    ``base_pose`` is the LeKiwi base's (x [m], y [m], yaw [rad]) or None.
+
+    Raises:
+        NoFixError: the file allows no fix, or its fix is infeasible (the solver's reason).
+    """
+    from ..placement import fix_for  # cvxpy: only loaded when a fix is asked for
+    from ..placement.results import BasePlacement, FixturePlacement, TurntableSolution
+
+    fix = fix_for(problem, robot)
+    if fix is None:
+        raise NoFixError(
+            f"{problem.source}: the file allows no fix (no workpiece with a placement table, "
+            "no turntable, no LeKiwi base)"
+        )
+    if not fix.feasible:
+        raise NoFixError(
+            f"{problem.source}: the {fix.kind} fix is infeasible: {fix.result.reason}", fix=fix
+        )
+    r = fix.result
+    if isinstance(r, FixturePlacement):
+        return fix, {r.workpiece: tuple(r.pose)}, None
+    if isinstance(r, TurntableSolution):
+        tt = problem.scene.turntable
+        poses = {}
+        for name in tt.carries:
+            w = problem.workpieces[name]
+            poses[name] = tt.carry(w.x, w.y, math.radians(w.yaw_deg), r.angle_deg)
+        return fix, poses, None
+    if isinstance(r, BasePlacement):
+        return fix, {}, tuple(r.pose)
+    raise NoFixError(f"{problem.source}: unknown fix kind {fix.kind!r}", fix=fix)
+
+
 def request_from_problem(
     problem: Problem,
     target: str | None = None,
@@ -148,6 +195,7 @@ def request_from_problem(
     retreat_distance: float | None = None,
     workpiece_poses: Mapping[str, tuple[float, float, float]] | None = None,
     base_pose: tuple[float, float, float] | None = None,
+    fix: bool = False,
 ) -> TrajectoryRequest:
     """The trajectory request for one target of a problem (the first when not named).
 
@@ -159,12 +207,20 @@ def request_from_problem(
         workpiece_poses: ``{name: (x [m], y [m], yaw [rad])}`` for workpieces moved by a
             fix (placement, turntable); targets and obstacles in their frames follow.
         base_pose: (x [m], y [m], yaw [rad]) of a mobile base moved by a fix.
+        fix: compute the file's fix (:func:`fix_poses`) and apply its poses; not together
+            with ``workpiece_poses`` or ``base_pose``.
 
     Raises:
-        InputError: an unknown target or workpiece name.
+        InputError: an unknown target or workpiece name; ``fix`` with explicit poses.
+        NoFixError: ``fix`` and the file allows no fix, or its fix is infeasible.
         UnreachablePoseError: the exact IK cannot put the tool point on the target.
     """
     robot = robot_for(problem)
+    applied = None
+    if fix:
+        if workpiece_poses or base_pose is not None:
+            raise InputError("give either fix or workpiece/base poses, not both")
+        applied, workpiece_poses, base_pose = fix_poses(problem, robot)
     if base_pose is not None:
         robot = robot.with_base_pose(*base_pose)
     targets = resolve_targets(problem, robot, workpiece_poses=workpiece_poses)
@@ -194,4 +250,4 @@ def request_from_problem(
         roll_free=aset.roll_free,
     )
     scene = scene_from_problem(problem, robot, chosen.frame, workpiece_poses)
-    return TrajectoryRequest(problem, robot, scene, chosen, task, ik)
+    return TrajectoryRequest(problem, robot, scene, chosen, task, ik, applied)
