@@ -41,8 +41,8 @@ DEFAULT_WEIGHTS = (1000.0, 1.0)
 
 _LIMIT_TOL = 1e-9
 _KKT_TOL = 1e-9
-_BOX_STEPS = 6  # Newton steps for each box seed before the best few are kept
-_BOX_KEEP = 4
+_BOX_STEPS = 8  # Newton steps for each box seed before the best few are kept
+_BOX_KEEP = 6
 
 
 @dataclass(frozen=True)
