@@ -42,7 +42,7 @@ VERTICAL_TOL = 1e-5
 axis itself is 2.7e-6 rad off the base frame's z)."""
 
 _STEP = 0.002  # [m] grid step of the radial sweep
-_BISECT = 11  # 2 mm / 2**11 = 1e-6 m
+_SECTIONS, _ROUNDS = 16, 3  # brackets cut into 16, three times: 2 mm / 16**3 = 0.5 um
 _LATERAL_FRACTIONS = (-0.6, 0.0, 0.6)  # of the roll offset, for vertical axes (any works)
 _BAND_FRACTION = 0.6  # the lateral band used for horizontal axes, of its full half width
 
@@ -362,10 +362,19 @@ def _intervals(frame, configs, z, a_r, a_z, r_max, combine):
     lo, hi = grid[change].copy(), grid[change + 1].copy()
     lo_ok = ok[change]
     if len(change):
-        for _ in range(_BISECT):
-            mid = 0.5 * (lo + hi)
-            same = feas(mid) == lo_ok
-            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        # multisection: every bracket cut into 16 in one vectorised solve, three times
+        # (2 mm / 16**3 = 0.5 um), instead of eleven sequential bisections
+        t = np.linspace(0.0, 1.0, _SECTIONS + 1)[1:-1]
+        for _ in range(_ROUNDS):
+            pts = lo[:, None] + t[None, :] * (hi - lo)[:, None]
+            same = feas(pts.reshape(-1)).reshape(pts.shape) == lo_ok[:, None]
+            # the first cut whose feasibility differs from the bracket's low end
+            first = np.where((~same).any(axis=1), np.argmax(~same, axis=1), len(t))
+            new_lo = np.where(first > 0, pts[np.arange(len(lo)), np.maximum(first - 1, 0)], lo)
+            new_hi = np.where(
+                first < len(t), pts[np.arange(len(lo)), np.minimum(first, len(t) - 1)], hi
+            )
+            lo, hi = new_lo, new_hi
     edges = np.where(lo_ok, lo, hi)  # the feasible side of each change
     out = []
     start = 0.0 if ok[0] else None
