@@ -763,20 +763,23 @@ def analytic_query(C, px, py, pz, ax, ay, az, iters, out):
     """Every branch putting the tool point on p with tool axis a (unit): rows of out
     (8, 5); returns their number, or -1 when a lies along the pan axis (the family case,
     left to the caller)."""
-    e0a = j1_vector(C, 0.0, ax, ay, az)[2]
-    e1a = j1_vector(C, 0.5 * math.pi, ax, ay, az)[2]
-    e2a = j1_vector(C, math.pi, ax, ay, az)[2]
-    e0 = 0.5 * (e0a + e2a)
-    ec, es = e0a - e0, e1a - e0
+    # the lateral components as sinusoids of pan, in closed form: with x = R0^T a (or
+    # R0^T (p - t0)) and r the last row of A1^-1, component = r.(Rz(-q0) x) (+ t)
+    b = _A1IR + 6
+    r20, r21, r22 = C[b], C[b + 1], C[b + 2]
+    x = C[0] * ax + C[3] * ay + C[6] * az
+    y = C[1] * ax + C[4] * ay + C[7] * az
+    z = C[2] * ax + C[5] * ay + C[8] * az
+    e0, ec, es = r22 * z, r20 * x + r21 * y, r20 * y - r21 * x
     E = math.hypot(ec, es)
     if E <= 1e-5:
         return -1
-    off = C[_UVZ] + C[_K0]
-    f0 = j1_point(C, 0.0, px, py, pz)[2] - off
-    f1 = j1_point(C, 0.5 * math.pi, px, py, pz)[2] - off
-    f2 = j1_point(C, math.pi, px, py, pz)[2] - off
-    d0 = 0.5 * (f0 + f2)
-    dc, ds = f0 - d0, f1 - d0
+    dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
+    x = C[0] * dx + C[3] * dy + C[6] * dz
+    y = C[1] * dx + C[4] * dy + C[7] * dz
+    z = C[2] * dx + C[5] * dy + C[8] * dz
+    d0 = r22 * z + C[_A1IT + 2] - (C[_UVZ] + C[_K0])
+    dc, ds = r20 * x + r21 * y, r20 * y - r21 * x
     H0, Hc, Hs = C[_H0], C[_HC], C[_HS]
     Kc, Ks = C[_KC], C[_KS]
     phase = math.atan2(es, ec)
