@@ -884,3 +884,23 @@ def analytic_many(C, P, Aax, iters):
             C, P[i, 0], P[i, 1], P[i, 2], Aax[i, 0], Aax[i, 1], Aax[i, 2], iters, out[i]
         )
     return out, count
+
+
+@njit(cache=_CACHE)
+def configurations_many(C, P, q0, q4, beta):
+    """For rows of (point, pan, roll, beta): the configuration of the elbow branch with the
+    larger margin (N, 5) and whether it is inside the limits (N,)."""
+    N = P.shape[0]
+    out = np.empty((N, 5))
+    ok = np.zeros(N, dtype=np.bool_)
+    cfg = np.empty((2, 5))
+    for i in range(N):
+        if not math.isfinite(beta[i]):
+            continue
+        m0, m1 = configurations(C, P[i, 0], P[i, 1], P[i, 2], q0[i], q4[i], beta[i], cfg)
+        e = 0 if m0 >= m1 else 1
+        if max(m0, m1) >= -1e-12:
+            ok[i] = True
+            for j in range(5):
+                out[i, j] = cfg[e, j]
+    return out, ok

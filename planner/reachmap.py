@@ -27,10 +27,12 @@ from . import _kernels as K
 from .analytic import planar_arm
 from .approach import _N_BETA, ApproachSet
 from .errors import InputError
-from .ik import DEFAULT_WEIGHTS, _newton
+from .ik import DEFAULT_WEIGHTS, _box_seeds, _newton
 from .robot import Robot
 
 __all__ = ["ReachMap", "reach_map", "map_approach", "parse_approach"]
+
+_NEAR_AXIS_M = 0.06  # cells closer to the pan axis also start from the joint-box spread
 
 
 @dataclass(frozen=True)
@@ -158,13 +160,17 @@ def reach_map(
         rows = K.fixed_pan_many(
             arm.packed, np.ascontiguousarray(P[sl]), a_star, 0.0, 0.0, 0.0, _N_BETA
         )
-        for j in np.nonzero(np.isfinite(rows[:, 0]))[0]:
-            out = np.empty((2, 5))
-            m = K.configurations(arm.packed, *P[s0 + j], 0.0, rows[j, 1], rows[j, 2], out)
-            e = int(np.argmax(m))
-            if m[e] >= -1e-12:
-                best_d[s0 + j] = rows[j, 0]
-                best_q[s0 + j] = out[e]
+        fin = np.isfinite(rows[:, 0])
+        qs, ok = K.configurations_many(
+            arm.packed,
+            np.ascontiguousarray(P[sl]),
+            np.zeros(len(rows)),
+            rows[:, 1],
+            np.where(fin, rows[:, 2], np.nan),
+        )
+        good = fin & ok
+        best_d[s0 : sl.stop][good] = rows[good, 0]
+        best_q[s0 : sl.stop][good] = qs[good]
         if progress is not None:
             progress(sl.stop, total + 5)
     exact_err = np.where(np.isfinite(best_d), np.degrees(best_d), np.nan)
@@ -230,6 +236,21 @@ def reach_map(
             flat_cost[rows[better]] = c[better]
         if progress is not None:
             progress(total + it + 1, total + 5)
+    # near the pan axis the pan is free to take any value, so the weighted optimum need
+    # not lie near pan 0 or the neighbours' answers: those cells also start from the
+    # spread over the whole joint box
+    near = np.nonzero(RR.reshape(-1) < _NEAR_AXIS_M)[0]
+    if len(near):
+        box = _box_seeds(robot)
+        rows = np.repeat(near, len(box))
+        Qb, cb, _ = _newton(
+            robot, np.tile(box, (len(near), 1)), Pg.reshape(-1, 3)[rows], a_star, zero, wp, wa, 0.0
+        )
+        flat_cost, flat_sol = cost.reshape(-1), sol.reshape(-1, 5)
+        for k, cell in enumerate(near):
+            j = k * len(box) + int(np.argmin(cb[k * len(box) : (k + 1) * len(box)]))
+            if cb[j] < flat_cost[cell] - 1e-15:
+                flat_cost[cell], flat_sol[cell] = cb[j], Qb[j]
     pos, axes = robot.fk_position_axis(sol.reshape(-1, 5))
     err = np.degrees(aset.distance(axes)).reshape(shape)
     perr = 1000 * np.linalg.norm(pos - P, axis=1).reshape(shape)
