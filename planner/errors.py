@@ -59,7 +59,8 @@ class UnknownFrame(PlannerError):
         self.name = name
         self.known = tuple(known)
         super().__init__(
-            f"unknown frame {name!r} in {where}; frames there are: {', '.join(self.known)}"
+            f"unknown frame {name!r} in {where}; frames there are: "
+            f"{', '.join(self.known) or '(none)'}"
         )
 
 

@@ -7,8 +7,10 @@ the joint limits, optionally replaced by a user's measured travel in LeRobot deg
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Mapping
+import threading
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -212,9 +214,11 @@ def _limits_from_model(model: mujoco.MjModel, chain: KinematicChain):
     lower, upper = np.empty(5), np.empty(5)
     for i, name in enumerate(chain.joint_names):
         j = model.joint(name).id
-        if model.jnt_limited[j]:
-            lower[i], upper[i] = model.jnt_range[j]
-        else:  # a continuous joint: one full turn covers every orientation
+        lo, hi = model.jnt_range[j]
+        if model.jnt_limited[j] and hi - lo < 2 * math.pi:
+            lower[i], upper[i] = lo, hi
+        else:  # continuous, or a range of a turn or more: one full turn covers every
+            # orientation (and keeps sampled angles and the analytic branches finite)
             lower[i], upper[i] = -math.pi, math.pi
     return lower, upper
 
@@ -223,11 +227,14 @@ def _limits_from_model(model: mujoco.MjModel, chain: KinematicChain):
 
 
 def _read_xml(path: Path) -> Element:
-    if not path.exists():
-        raise RobotFileError(f"robot file not found: {path}")
-    if not path.is_file():
-        raise RobotFileError(f"robot file is not a regular file: {path}")
-    size = path.stat().st_size
+    try:
+        if not path.exists():
+            raise RobotFileError(f"robot file not found: {path}")
+        if not path.is_file():
+            raise RobotFileError(f"robot file is not a regular file: {path}")
+        size = path.stat().st_size
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte in it
+        raise RobotFileError(f"robot file {str(path)[:200]!r} cannot be opened ({exc})") from None
     if size > _MAX_FILE_BYTES:
         raise RobotFileError(
             f"{path}: {size} bytes is too large for a robot description "
@@ -235,7 +242,7 @@ def _read_xml(path: Path) -> Element:
         )
     try:
         text = path.read_bytes()
-        return SafeET.fromstring(text, forbid_dtd=True, forbid_entities=True)
+        root = SafeET.fromstring(text, forbid_dtd=True, forbid_entities=True)
     except DefusedXmlException as exc:
         raise RobotFileError(
             f"{path}: rejected XML with a DTD, entities or external references ({type(exc).__name__})"
@@ -244,6 +251,81 @@ def _read_xml(path: Path) -> Element:
         raise RobotFileError(f"{path}: malformed XML ({exc})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotFileError(f"{path}: cannot be read ({exc})") from None
+    _check_document(root, path)
+    return root
+
+
+# Bounds on a description, checked before MuJoCo's compiler sees it: its XML reader and
+# compiler take time that grows faster than linearly in the number of attributes of an
+# element and of bodies (5,000 bodies: seconds; 20,000: minutes), and the serialiser
+# recurses once per level of nesting. A five-joint arm's description, scene included, is
+# far inside them (the SO-101 URDF: 3 levels, 13 links, 200 elements).
+_MAX_DEPTH = 100
+_MAX_ELEMENTS = 20_000
+_MAX_BODIES = 300
+_MAX_ATTRIBUTES = 100
+# attributes that hold names, types or paths rather than numbers
+_TEXT_ATTRIBUTES = frozenset(
+    "name class childclass type joint joint1 joint2 body body1 body2 site link parent child "
+    "material mesh hfield texture target prefix file filename model plugin instance geom "
+    "geom1 geom2 tendon actuator sensor objname refname version key value mode content_type "
+    "builtin mark".split()
+)
+_NON_FINITE = frozenset({"nan", "inf", "infinity"})
+# elements that make MuJoCo open another file (MJCF), and XInclude
+_OUTSIDE = ("include", "model")
+_XINCLUDE = "{http://www.w3.org/2001/XInclude}"
+
+
+def _check_document(root: Element, path: Path) -> None:
+    """Reject what no robot description needs and what would make loading slow or read
+    other files: nesting deeper than _MAX_DEPTH, more than _MAX_ELEMENTS elements or
+    _MAX_BODIES bodies/links, an element with more than _MAX_ATTRIBUTES attributes, a
+    number that is not finite, an element that names another file."""
+    stack = [(root, 1)]
+    count = bodies = 0
+    while stack:  # iterative: a deep document must not exhaust Python's recursion limit
+        element, depth = stack.pop()
+        count += 1
+        tag = element.tag if isinstance(element.tag, str) else ""
+        if depth > _MAX_DEPTH:
+            raise RobotFileError(
+                f"{path}: elements nested more than {_MAX_DEPTH} deep; a robot description "
+                "needs far fewer levels"
+            )
+        if count > _MAX_ELEMENTS:
+            raise RobotFileError(
+                f"{path}: more than {_MAX_ELEMENTS} XML elements; a robot description for "
+                "the planner has far fewer"
+            )
+        if tag in ("body", "link"):
+            bodies += 1
+            if bodies > _MAX_BODIES:
+                raise RobotFileError(
+                    f"{path}: more than {_MAX_BODIES} bodies or links; a five-joint arm's "
+                    "description (its scene included) has far fewer"
+                )
+        if len(element.attrib) > _MAX_ATTRIBUTES:
+            raise RobotFileError(
+                f"{path}: <{tag[:40]}> has {len(element.attrib)} attributes; at most "
+                f"{_MAX_ATTRIBUTES}"
+            )
+        if tag.startswith(_XINCLUDE) or (root.tag == "mujoco" and tag in _OUTSIDE):
+            shown = "xi:include" if tag.startswith(_XINCLUDE) else tag
+            raise RobotFileError(
+                f"{path}: <{shown}> names an outside file; the planner reads only the given "
+                "file (load the file that holds the robot itself)"
+            )
+        for key, value in element.attrib.items():
+            if key in _TEXT_ATTRIBUTES:
+                continue
+            for token in value.split():
+                if token.lower().lstrip("+-") in _NON_FINITE:
+                    raise RobotFileError(
+                        f"{path}: <{tag[:40]} {key[:40]}={value[:40]!r}>: {token[:20]!r} is "
+                        "not a finite number"
+                    )
+        stack.extend((child, depth + 1) for child in element)
 
 
 def _has_mesh(geometry_parent: Element) -> bool:
@@ -285,10 +367,6 @@ def _prepare_urdf(root: Element) -> str:
 
 def _prepare_mjcf(root: Element, path: Path) -> str:
     """Strip mesh, height-field, skin and texture assets and the geoms that use them."""
-    if root.find(".//include") is not None:
-        raise RobotFileError(
-            f"{path}: <include> is not supported; load the file that holds the robot itself"
-        )
     for parent in root.iter():
         for child in list(parent):
             tag = child.tag
@@ -316,6 +394,26 @@ def _prepare_mjcf(root: Element, path: Path) -> str:
     compiler.set("boundmass", compiler.get("boundmass", "1e-6"))
     compiler.set("boundinertia", compiler.get("boundinertia", "1e-9"))
     return tostring(root, encoding="unicode")
+
+
+_MAX_OFFSET_M = 1000.0
+
+
+def _check_chain_numbers(chain: KinematicChain, where: str) -> None:
+    """The chain's fixed transforms must be finite and of a robot's size: a file with
+    numbers such as 1e308 compiles, but its kinematics overflow to inf and NaN."""
+    if not np.all(np.isfinite(chain.A)):
+        raise RobotFileError(
+            f"{where}: the chain from {chain.base_body!r} to {chain.tool_frame!r} has frame "
+            "offsets or rotations that are not finite numbers"
+        )
+    largest = float(np.max(np.abs(chain.A[:, :3, 3])))
+    if largest > _MAX_OFFSET_M:
+        raise RobotFileError(
+            f"{where}: a frame offset of {largest:.3g} m in the chain from "
+            f"{chain.base_body!r} to {chain.tool_frame!r}; robot descriptions are in metres "
+            f"and offsets up to {_MAX_OFFSET_M:g} m"
+        )
 
 
 def _number(text: str | None, default: float) -> float | None:
@@ -349,6 +447,11 @@ def _check_file_limits(limits: list[tuple[str, float, float]], where: str) -> No
     # MuJoCo's URDF reader silently drops a limit whose lower bound is above its upper
     # bound (the joint would load as unlimited), so the file's own numbers are checked.
     for name, lo, hi in limits:
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise JointLimitError(
+                f"{where}: joint {name!r} has a limit that is not a finite number "
+                f"({lo:g}, {hi:g}); give finite limits, or make it a continuous joint"
+            )
         if lo > hi:
             raise JointLimitError(
                 f"{where}: joint {name!r} has its lower limit {lo:g} above its upper limit {hi:g}"
@@ -405,6 +508,35 @@ def load_robot(
     Raises:
         UnknownRobot, RobotFileError, UnknownFrame, TopologyError, JointLimitError.
     """
+    with _mujoco_warnings_collected():
+        return _load_robot(robot, tool_frame, base_frame, limits, base_pose)
+
+
+_WARNINGS_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _mujoco_warnings_collected() -> Iterator[list[str]]:
+    """Collect MuJoCo's warnings instead of letting it print them and append them to a
+    MUJOCO_LOG.TXT in the working directory (its default, on a user's odd inertia or
+    NaN): loading a description writes no file."""
+    collected: list[str] = []
+    with _WARNINGS_LOCK:
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(collected.append)
+        try:
+            yield collected
+        finally:
+            mujoco.set_mju_user_warning(previous)
+
+
+def _load_robot(
+    robot: str | Path,
+    tool_frame: str | None,
+    base_frame: str | None,
+    limits: Mapping[str, tuple[float, float]] | None,
+    base_pose: tuple[float, float, float] | None,
+) -> Robot:
     name = str(robot)
     if name in BUILTIN_ROBOTS:
         spec = BUILTIN_ROBOTS[name]
@@ -415,7 +547,10 @@ def load_robot(
         where = f"built-in robot {name!r}"
         file_limits_by_name: dict[str, tuple[float, float]] = {}
     else:
-        looks_like_path = any(ch in name for ch in "/\\.") or Path(name).exists()
+        try:
+            looks_like_path = any(ch in name for ch in "/\\.") or Path(name).exists()
+        except (OSError, ValueError):  # a name too long to be a path, a NUL byte
+            looks_like_path = True
         if not looks_like_path:
             raise UnknownRobot(name, BUILTIN_ROBOTS)
         path = Path(name)
@@ -449,7 +584,17 @@ def load_robot(
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base) < 0:
         bodies = [model.body(i).name for i in range(1, model.nbody)]
         raise UnknownFrame(base, bodies, where)
-    chain = extract_chain(model, tool, base)
+    try:
+        chain = extract_chain(model, tool, base)
+    except TopologyError as exc:
+        raise TopologyError(f"{where}: {exc}") from None
+    for j, adr in enumerate(chain.qpos_adr):
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, chain.joint_names[j]) < 0:
+            raise RobotFileError(
+                f"{where}: joint {j + 1} of the chain (qpos {adr}) has no name; name the "
+                "arm's five joints (the planner reports and overrides them by name)"
+            )
+    _check_chain_numbers(chain, where)
     lower, upper = _limits_from_model(model, chain)
     for joint in chain.joint_names:
         lo, hi = file_limits_by_name.get(joint, (0.0, 1.0))
