@@ -49,7 +49,6 @@ __all__ = [
 
 TWO_PI = 2.0 * math.pi
 _PARALLEL_TOL = 1e-9
-_VERTICAL_TOL = 1e-5  # |a x pan axis| below which a counts as along the pan axis
 
 
 def _rz(angle: np.ndarray) -> np.ndarray:
@@ -333,15 +332,14 @@ def _beta_for_axis(arm: PlanarArm, q0: np.ndarray, q4: np.ndarray, a: np.ndarray
     return np.arctan2(a1[:, 1], a1[:, 0]) - np.arctan2(h[:, 1], h[:, 0])
 
 
-def analytic_ik(
-    arm: PlanarArm, p: np.ndarray, a: np.ndarray, iters: int = 8, tol: float = 1e-9
-) -> np.ndarray:
+def analytic_ik(arm: PlanarArm, p: np.ndarray, a: np.ndarray, iters: int = 8) -> np.ndarray:
     """Every configuration inside the limits that puts the tool point on p with tool axis a.
 
     a must lie in an achievable arm plane (to within what the wrist_roll offset allows);
-    otherwise the result is empty. Solves the lateral equations for (pan, roll) by
-    alternating closed-form solves (their coupling is the tiny out-of-plane tilt of the
-    tool axis), then the planar part in closed form.
+    otherwise the result is empty. Solves the lateral equations for (pan, roll) from the
+    ideal in-plane start by Newton's method (their coupling is the tiny out-of-plane tilt
+    of the tool axis), then the planar part in closed form (compiled:
+    :func:`planner._kernels.analytic_query`).
 
     Args:
         p: (3,) tool point [m], base frame.
@@ -349,105 +347,46 @@ def analytic_ik(
 
     Returns:
         (k, 5) joint configurations [rad], k <= 8 (pan front/back x roll x elbow), whose
-        tool axes are within ``tol`` [rad] of a. For an axis along the pan axis (vertical)
+        tool axes are within 1e-9 of a. For an axis along the pan axis (vertical)
         the solutions form a family over pan; members of it are returned, and their axes
         are within the arm's out-of-plane residual (about 1e-5 rad) of a.
     """
+    from . import _kernels as K
+
     p = np.asarray(p, dtype=float)
     a = np.asarray(a, dtype=float)
     a = a / np.linalg.norm(a)
-    H0, Hc, Hs = arm.axis_lateral_coeffs
-    # a1_z(q0) = e0 + ec cos q0 + es sin q0 (the pan turns a about the pan axis)
-    e0, ec, es = _sinusoid(lambda q: float(arm.J1_vector(np.array([q]), a)[0, 2]))
-    E = math.hypot(ec, es)
-    sols: list[tuple[float, float]] = []
-    if E > _VERTICAL_TOL:
-        phase = math.atan2(es, ec)
-        K0, Kc, Ks = arm.lateral_coeffs
-        d0, dc, ds = _sinusoid(lambda q: float(arm.J1_point(np.array([q]), p)[0, 2]))
-        d0 -= arm.u[2] + arm.v[2] + K0
-
-        def residual(q0: float, q4: float) -> tuple[float, float]:
-            f1 = e0 + ec * math.cos(q0) + es * math.sin(q0)
-            f1 -= H0 + Hc * math.cos(q4) + Hs * math.sin(q4)
-            f2 = d0 + dc * math.cos(q0) + ds * math.sin(q0) - Kc * math.cos(q4) - Ks * math.sin(q4)
-            return f1, f2
-
-        for sign in (1.0, -1.0):  # pan in front or over the back
-            for root in (0, 1):  # the two roll angles that give the lateral position
-                hz, q0, q4 = 0.0, None, None  # start from the ideal in-plane tool axis
-                for _ in range(iters):
-                    r = (hz - e0) / E
-                    if abs(r) > 1.0 + 1e-12:
-                        q0 = None
-                        break
-                    q0 = math.remainder(phase + sign * math.acos(max(-1.0, min(1.0, r))), TWO_PI)
-                    roots, _ = roll_roots(arm, p, np.array([q0]))
-                    q4 = float(roots[0, root])
-                    hz = H0 + Hc * math.cos(q4) + Hs * math.sin(q4)
-                if q0 is None:
-                    continue
-                # Newton on both lateral equations: exact where the alternation clips (near
-                # the fold where the two roll roots meet).
-                for _ in range(8 * iters):  # linear near the fold: a generous cap
-                    f1, f2 = residual(q0, q4)
-                    if abs(f1) < 1e-16 and abs(f2) < 1e-16:
-                        break
-                    j11 = -ec * math.sin(q0) + es * math.cos(q0)
-                    j12 = Hc * math.sin(q4) - Hs * math.cos(q4)
-                    j21 = -dc * math.sin(q0) + ds * math.cos(q0)
-                    j22 = Kc * math.sin(q4) - Ks * math.cos(q4)
-                    det = j11 * j22 - j12 * j21
-                    if abs(det) < 1e-300:
-                        break
-                    q0 -= (f1 * j22 - f2 * j12) / det
-                    q4 -= (j11 * f2 - j21 * f1) / det
-                f1, f2 = residual(q0, q4)
-                if abs(f1) < 1e-12 and abs(f2) < 1e-12:
-                    sols.append((q0, q4))
-    else:
-        # a along the pan axis: every arm plane contains it, so the solutions form a
-        # one-parameter family over the pan interval. Sample it (densely near the ends,
-        # where the roll moves fastest) and return, per pan interval, roll root and elbow,
-        # the feasible member nearest the interval's middle.
-        t = 0.5 * (1.0 - np.cos(np.pi * np.linspace(0.0, 1.0, 33)))
-        fam_q0, fam_q4, fam_key, fam_mid = [], [], [], []
-        for k, (lo, hi) in enumerate(pan_intervals(arm, p)):
-            q0s_k = lo + (hi - lo) * t
-            roots, valid = roll_roots(arm, p, q0s_k)
-            for root in (0, 1):
-                sel = valid[:, root]
-                fam_q0.extend(q0s_k[sel])
-                fam_q4.extend(roots[sel, root])
-                fam_key.extend([2 * k + root] * int(sel.sum()))
-                fam_mid.extend(np.abs(q0s_k[sel] - 0.5 * (lo + hi)))
-        if fam_q0:
-            q0v, q4v = np.array(fam_q0), np.array(fam_q4)
-            key, mid = np.array(fam_key), np.array(fam_mid)
-            picked = []
-            for elbow in (1.0, -1.0):
-                beta = _beta_for_axis(arm, q0v, q4v, np.broadcast_to(a, (len(q0v), 3)))
-                q, ok = solve_planar(arm, p, q0v, q4v, beta, np.full(len(q0v), elbow))
-                for kk in np.unique(key[ok]):
-                    rows = np.nonzero(ok & (key == kk))[0]
-                    picked.append(q[rows[int(np.argmin(mid[rows]))]])
-            if picked:
-                return _dedupe(np.array(picked))
-        return np.zeros((0, 5))
-    if not sols:
-        return np.zeros((0, 5))
-    q0s = np.array([s[0] for s in sols for _ in (0, 1)])
-    q4s = np.array([s[1] for s in sols for _ in (0, 1)])
-    elbow = np.tile([1.0, -1.0], len(sols))
-    beta = _beta_for_axis(arm, q0s, q4s, a)
-    q, ok = solve_planar(arm, p, q0s, q4s, beta, elbow)
-    q = q[ok]
-    # keep only those whose tool axis really is a (the lateral-axis equation holds)
-    if len(q):
-        ax = tool_axis(arm, q[:, 0], q[:, 4], beta[ok])
-        good = np.linalg.norm(ax - a, axis=1) < tol
-        q = q[good]
-    return _dedupe(q)
+    out, count = K.analytic_many(arm.packed, p[None, :], a[None, :], iters)
+    if count[0] >= 0:  # the general case: the compiled solve (planner._kernels)
+        return out[0, : count[0]].copy()
+    # a along the pan axis: every arm plane contains it, so the solutions form a
+    # one-parameter family over the pan interval. Sample it (densely near the ends,
+    # where the roll moves fastest) and return, per pan interval, roll root and elbow,
+    # the feasible member nearest the interval's middle.
+    t = 0.5 * (1.0 - np.cos(np.pi * np.linspace(0.0, 1.0, 33)))
+    fam_q0, fam_q4, fam_key, fam_mid = [], [], [], []
+    for k, (lo, hi) in enumerate(pan_intervals(arm, p)):
+        q0s_k = lo + (hi - lo) * t
+        roots, valid = roll_roots(arm, p, q0s_k)
+        for root in (0, 1):
+            sel = valid[:, root]
+            fam_q0.extend(q0s_k[sel])
+            fam_q4.extend(roots[sel, root])
+            fam_key.extend([2 * k + root] * int(sel.sum()))
+            fam_mid.extend(np.abs(q0s_k[sel] - 0.5 * (lo + hi)))
+    if fam_q0:
+        q0v, q4v = np.array(fam_q0), np.array(fam_q4)
+        key, mid = np.array(fam_key), np.array(fam_mid)
+        picked = []
+        for elbow in (1.0, -1.0):
+            beta = _beta_for_axis(arm, q0v, q4v, np.broadcast_to(a, (len(q0v), 3)))
+            q, ok = solve_planar(arm, p, q0v, q4v, beta, np.full(len(q0v), elbow))
+            for kk in np.unique(key[ok]):
+                rows = np.nonzero(ok & (key == kk))[0]
+                picked.append(q[rows[int(np.argmin(mid[rows]))]])
+        if picked:
+            return _dedupe(np.array(picked))
+    return np.zeros((0, 5))
 
 
 def analytic_ik_many(arm: PlanarArm, P: np.ndarray, A: np.ndarray, iters: int = 8):
