@@ -40,6 +40,7 @@ DEFAULT_WEIGHTS = (1000.0, 1.0)
 """(w_p [1/m^2], w_a): 1 mm of position costs as much as 1.8 deg of approach."""
 
 _LIMIT_TOL = 1e-9
+_MAX_COORDINATE = 1e6
 _KKT_TOL = 1e-9
 _BOX_STEPS = 8  # Newton steps for each box seed before the best few are kept
 _BOX_KEEP = 6
@@ -121,6 +122,8 @@ def _vec3(v, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise InputError(f"{name} must be three finite numbers, got {v!r}")
+    if np.max(np.abs(a)) > _MAX_COORDINATE:  # squares overflow to inf beyond ~1e154
+        raise InputError(f"{name} {a.tolist()} is too large; coordinates are at most 1e6")
     return a
 
 

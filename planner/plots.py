@@ -6,6 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from ._paths import path_kind
 from .errors import InputError
 
 __all__ = ["check_output_path", "plot_map", "plot_sweep", "save_figure", "save_npz"]
@@ -17,10 +18,13 @@ def check_output_path(path: str | os.PathLike, suffix: str | None = None) -> Pat
     if suffix is not None and p.suffix.lower() != suffix:
         raise InputError(f"{p}: expected a {suffix} file name")
     folder = p.parent if str(p.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"{p}: folder {folder} does not exist")
-    if p.is_dir():
+    if path_kind(folder)[0] != "folder":
+        raise InputError(f"{str(p)[:200]}: folder {str(folder)[:200]} does not exist")
+    kind, detail = path_kind(p)
+    if kind == "folder":
         raise InputError(f"{p} is a folder; give a file name")
+    if kind == "bad_name":
+        raise InputError(f"{str(p)[:200]!r} cannot be written ({detail})")
     return p
 
 

@@ -54,6 +54,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from ._paths import path_kind
 from .approach import ApproachSet
 from .chain import JOINT_ROLES
 from .errors import InputError, PlannerError, ProblemFileError
@@ -161,7 +162,21 @@ def _name(v: str) -> str:
     return v
 
 
-Finite = Annotated[float, Strict(), AllowInfNan(False)]
+_MAX_MAGNITUDE = 1e6
+"""Largest size of any number in a problem file (metres, millimetres, degrees): beyond it
+the arithmetic of the solvers overflows (a workpiece at x = 1e300 gave inf errors)."""
+
+
+def _sane(v: float) -> float:
+    if abs(v) > _MAX_MAGNITUDE:
+        raise _fail(
+            f"{_show(v)} is too large: numbers in a problem file (metres, millimetres, "
+            f"degrees) are at most {_MAX_MAGNITUDE:g} in size"
+        )
+    return v
+
+
+Finite = Annotated[float, Strict(), AllowInfNan(False), AfterValidator(_sane)]
 Positive = Annotated[Finite, Field(gt=0)]
 NonNegative = Annotated[Finite, Field(ge=0)]
 Text = Annotated[str, Strict()]
@@ -530,12 +545,13 @@ class RobotSpec(_Table):
         path = Path(v).expanduser()
         if not path.is_absolute():
             path = base_dir / path
-        if not path.is_file():
-            raise _fail(
-                f"no such file: {path} (paths are relative to the problem file)"
-                if not path.exists()
-                else f"not a regular file: {path}"
-            )
+        kind, detail = path_kind(path)
+        if kind == "missing":
+            raise _fail(f"no such file: {path} (paths are relative to the problem file)")
+        if kind == "bad_name":
+            raise _fail(f"cannot be opened: {str(path)[:200]!r} ({detail})")
+        if kind != "file":
+            raise _fail(f"not a regular file: {path}")
         return path
 
     @model_validator(mode="after")
@@ -758,9 +774,12 @@ def load_problem(path: str | Path) -> Problem:
     """
     where = str(path)
     p = Path(path)
-    if not p.exists():
+    kind, detail = path_kind(p)
+    if kind == "missing":
         raise ProblemFileError(where, "", "no such file")
-    if not p.is_file():
+    if kind == "bad_name":
+        raise ProblemFileError(where[:200], "", f"cannot be opened ({detail})")
+    if kind != "file":
         raise ProblemFileError(where, "", "not a regular file")
     size = p.stat().st_size
     if size > _MAX_FILE_BYTES:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
 
@@ -40,13 +41,25 @@ def build_parser() -> ArgumentParser:
     return parser
 
 
+def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[name]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # reported by the subcommand, which names its own --help
+        _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return int(args.run(args))
     except PlannerError as exc:
         sys.stderr.write(f"planner {args.command}: error: {exc}\n")
+        return 2
+    except OSError as exc:  # a file or socket the system refused: permissions, disk full
+        what = exc.strerror or type(exc).__name__
+        name = f": {str(exc.filename)[:200]}" if exc.filename else ""
+        sys.stderr.write(f"planner {args.command}: error: {what}{name}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write(f"planner {args.command}: interrupted\n")

@@ -69,10 +69,20 @@ def robot_from_args(args: argparse.Namespace) -> Robot:
     return robot
 
 
+MAX_MAGNITUDE = 1e6
+"""Largest size of a number on the command line (metres, degrees): beyond it the solvers'
+arithmetic overflows (--target 1e300 0 0 gave inf errors and a JSON failure)."""
+
+
 def finite_vector(values: Sequence[float], name: str, nonzero: bool = False) -> list[float]:
     out = [float(v) for v in values]
     if not all(math.isfinite(v) for v in out):
         raise InputError(f"{name} must be finite numbers, got {' '.join(map(str, values))}")
+    if any(abs(v) > MAX_MAGNITUDE for v in out):
+        raise InputError(
+            f"{name}: {' '.join(f'{v:g}' for v in out)} is too large; numbers here are at "
+            f"most {MAX_MAGNITUDE:g} in size"
+        )
     if nonzero and math.sqrt(sum(v * v for v in out)) < 1e-12:
         raise InputError(f"{name} must not be the zero vector")
     return out

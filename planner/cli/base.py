@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot is not None:
         check_output_path(args.plot, ".png")
-    if args.samples < 1:
-        raise InputError(f"--samples must be at least 1, got {args.samples}")
+    if not 1 <= args.samples <= 1_000_000:  # 1e11 samples asked for 2 TiB of memory
+        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
     problem = load_problem(args.file)
     if problem.scene.mobile_base is None:
         raise InputError(

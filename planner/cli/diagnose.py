@@ -94,6 +94,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+_MAX_EPISODES = 1_000_000
+
+
 def parse_episodes(text: str | None) -> list[int] | None:
     """``"0,3,7"`` or ``"2-5"`` (or both, comma-separated) -> sorted episode indices."""
     if text is None:
@@ -106,13 +109,18 @@ def parse_episodes(text: str | None) -> list[int] | None:
                 a, b = (int(x) for x in part.split("-", 1))
                 if b < a:
                     raise ValueError
-                out.update(range(a, b + 1))
             else:
-                out.add(int(part))
+                a = b = int(part)
         except ValueError:
             raise InputError(
                 f"--episodes: {part!r} is not an episode index or a range like 2-5"
             ) from None
+        if b - a >= _MAX_EPISODES:  # a typo such as 0-99999999999 must not hang
+            raise InputError(
+                f"--episodes: {part!r} names {b - a + 1} episodes; at most {_MAX_EPISODES} "
+                "at a time"
+            )
+        out.update(range(a, b + 1))
     if any(e < 0 for e in out):
         raise InputError("--episodes: episode indices are >= 0")
     return sorted(out)

@@ -13,12 +13,19 @@ from ..errors import InputError
 from ..lerobot.units import motor_names
 from ..problem import load_problem
 from ..trajectory.assembly import build_scene
-from ..trajectory.export import DEFAULT_FPS, check_output_path, tabulate, write_trajectory
+from ..trajectory.export import (
+    DEFAULT_FPS,
+    MAX_FPS,
+    check_output_path,
+    tabulate,
+    write_trajectory,
+)
 from ..trajectory.files import check_output_file
 from ..trajectory.from_problem import request_from_problem
 from ..trajectory.plan import PlannerSettings, Trajectory, plan_trajectory
 from ..trajectory.replay import ReplayReport, replay
 from ..trajectory.speed import PLANNING_SPEED_FRACTION
+from ..trajectory.task import MAX_LINE_M
 from ._common import HelpFormatter, finite_vector, print_json
 
 HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
@@ -179,31 +186,53 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     v.set_defaults(run=run_view)
 
 
-def _positive(value: float | None, what: str, allow_none: bool = False) -> float | None:
+def _positive(
+    value: float | None, what: str, allow_none: bool = False, at_most: float = math.inf
+) -> float | None:
     if value is None and allow_none:
         return None
     if value is None or not math.isfinite(value) or value <= 0:
         raise InputError(f"{what} must be > 0, got {value}")
+    if value > at_most:
+        raise InputError(f"{what} must be at most {at_most:g}, got {value:g}")
     return value
 
 
+def _clearance_m(clearance_mm: float) -> float:
+    """--clearance-mm in metres; it must stay below mink's collision detection distance
+    (less its margin), else no pair of geoms would ever enter the QP."""
+    d = PlannerSettings()
+    most = 1000.0 * (d.detection_distance - d.collision_margin)
+    _positive(clearance_mm, "--clearance-mm")
+    value = float(clearance_mm)
+    if value >= most:
+        raise InputError(
+            f"--clearance-mm must be below {most:g} (the collision detection distance "
+            f"{1000 * d.detection_distance:g} mm less the {1000 * d.collision_margin:g} mm "
+            f"margin), got {value:g}"
+        )
+    return value / 1000.0
+
+
 def _plan(args: argparse.Namespace):
-    pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm")
-    retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True)
+    line_mm = 1000.0 * MAX_LINE_M
+    pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm)
+    retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
     settings = PlannerSettings(
         speed_fraction=args.speed_fraction,
         approach_duration=_positive(args.approach_s, "--approach-s", allow_none=True),
-        clearance=_positive(args.clearance_mm, "--clearance-mm") / 1000.0,
+        clearance=_clearance_m(args.clearance_mm),
     )
     problem = load_problem(args.file)
     poses = {}
     for name, *xyz in args.workpiece_pose or ():
         try:
-            x, y, yaw = finite_vector([float(v) for v in xyz], f"--workpiece-pose {name}")
+            numbers = [float(v) for v in xyz]
         except ValueError:
             raise InputError(
                 f"--workpiece-pose {name}: X Y YAW_DEG must be numbers, got {' '.join(xyz)}"
             ) from None
+        x, y, yaw = finite_vector(numbers, f"--workpiece-pose {name}")
         poses[name] = (x, y, math.radians(yaw))
     base = None
     if args.fix and (poses or args.base_pose is not None):
@@ -322,8 +351,8 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
 
 def run(args: argparse.Namespace) -> int:
     fps = args.fps
-    if not math.isfinite(fps) or fps <= 0:
-        raise InputError(f"--fps must be > 0, got {fps:g}")
+    if not math.isfinite(fps) or fps <= 0 or fps > MAX_FPS:
+        raise InputError(f"--fps must be > 0 and at most {MAX_FPS:g}, got {fps:g}")
     # Check the output paths before the work, so a typo costs nothing.
     if args.out is not None:
         check_output_path(args.out, args.force)
@@ -353,6 +382,7 @@ def run(args: argparse.Namespace) -> int:
 def run_view(args: argparse.Namespace) -> int:
     from ..trajectory.viewer import _check_display, view
 
+    _positive(args.speed, "--speed")
     _check_display()  # before the planning, so a headless machine fails at once
     _, sm, traj = _plan(args)
     view(sm, traj, loop=not args.once, speed=args.speed)

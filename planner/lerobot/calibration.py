@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._paths import path_kind
 from .errors import CalibrationError
 
 __all__ = ["MotorCalibration", "Calibration", "load_calibration"]
@@ -173,8 +174,13 @@ def load_calibration(path: str | Path) -> Calibration:
         CalibrationError: the file is missing, is not JSON, or a motor entry is malformed.
     """
     p = Path(path).expanduser()
-    if not p.is_file():
+    kind, detail = path_kind(p)
+    if kind == "missing":
         raise CalibrationError(f"calibration file not found: {p}")
+    if kind == "bad_name":
+        raise CalibrationError(f"calibration file {str(p)[:200]!r} cannot be opened ({detail})")
+    if kind != "file":
+        raise CalibrationError(f"calibration file {p} is not a regular file")
     if p.stat().st_size > _MAX_FILE_BYTES:
         raise CalibrationError(f"{p}: too large for a calibration file")
     try:

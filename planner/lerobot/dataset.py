@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from .._paths import path_kind
 from ..robot import Robot
 from .calibration import Calibration
 from .errors import DatasetError, MissingDependency
@@ -140,9 +141,12 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
             file), or its metadata is malformed.
     """
     r = Path(root).expanduser()
-    if not r.exists():
+    kind, detail = path_kind(r)
+    if kind == "missing":
         raise DatasetError(f"dataset folder not found: {r}")
-    if not r.is_dir():
+    if kind == "bad_name":
+        raise DatasetError(f"dataset folder {str(r)[:200]!r} cannot be opened ({detail})")
+    if kind != "folder":
         raise DatasetError(f"{r} is not a folder; a LeRobot dataset is a folder with {INFO_PATH}")
     info_file = r / INFO_PATH
     if not info_file.is_file():

@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from .._paths import path_kind
 from ..chain import JOINT_ROLES
 from ..errors import JointLimitError
 from ..robot import Robot
@@ -290,8 +291,13 @@ def load_limits(path: str | Path, *, calibration: Calibration | None = None) -> 
             units without a calibration.
     """
     p = Path(path).expanduser()
-    if not p.is_file():
+    kind, detail = path_kind(p)
+    if kind == "missing":
         raise LimitsFileError(f"limits file not found: {p}")
+    if kind == "bad_name":
+        raise LimitsFileError(f"limits file {str(p)[:200]!r} cannot be opened ({detail})")
+    if kind != "file":
+        raise LimitsFileError(f"limits file {p} is not a regular file")
     if p.stat().st_size > _MAX_FILE_BYTES:
         raise LimitsFileError(f"{p}: too large for a limits file")
     try:

@@ -122,7 +122,14 @@ def _check_fps(fps: float) -> float:
         raise InputError(f"fps must be a number of frames per second, got {fps!r}") from None
     if not math.isfinite(f) or f <= 0:
         raise InputError(f"fps must be > 0, got {fps!r}")
+    if f > MAX_FPS:
+        raise InputError(f"fps must be at most {MAX_FPS:g}, got {fps!r}")
     return f
+
+
+MAX_FPS = 1000.0
+"""Highest export rate [frames/s] (servo buses run at a few hundred Hz; 1e9 filled the
+memory)."""
 
 
 def tabulate(sm: SceneModel, traj: Trajectory, fps: float = DEFAULT_FPS) -> TrajectoryTable:

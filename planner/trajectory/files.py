@@ -11,6 +11,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from .._paths import path_kind
 from ..errors import InputError
 from .errors import OutputExistsError
 
@@ -29,11 +30,14 @@ def check_output_file(
             f"use one of {', '.join(suffixes)}"
         )
     parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"{what} folder {str(parent)!r} does not exist (create it first)")
-    if p.is_dir():
+    if path_kind(parent)[0] != "folder":
+        raise InputError(f"{what} folder {str(parent)[:200]!r} does not exist (create it first)")
+    kind, detail = path_kind(p)
+    if kind == "folder":
         raise InputError(f"{what} {str(p)!r} is a folder, not a file")
-    if p.exists() and not force:
+    if kind == "bad_name":
+        raise InputError(f"{what} {str(p)[:200]!r} cannot be written ({detail})")
+    if kind != "missing" and not force:
         raise OutputExistsError(f"{what} {str(p)!r} exists; pass --force to replace it")
     return p
 

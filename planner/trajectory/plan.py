@@ -78,6 +78,12 @@ _TRANSFER_REFERENCE_SPEED = 0.9  # share of the joint speed limit the reference 
 _MAX_RETIMES = 3
 
 
+MAX_RATE_HZ = 1000.0
+"""Highest plan rate [Hz]."""
+MAX_PHASE_S = 60.0
+"""Longest straight approach (or dwell) [s]: 20 mm in a minute is already a crawl."""
+
+
 @dataclass(frozen=True)
 class PlannerSettings:
     """How a trajectory is planned.
@@ -128,6 +134,14 @@ class PlannerSettings:
             math.isfinite(self.approach_duration) and self.approach_duration > 0
         ):
             raise InputError(f"approach duration must be > 0 s, got {self.approach_duration!r}")
+        # one mink step per sample: the bounds keep a plan to minutes of work, not days
+        for name, v, most in (
+            ("rate_hz", self.rate_hz, MAX_RATE_HZ),
+            ("approach_duration", self.approach_duration, MAX_PHASE_S),
+            ("dwell", self.dwell, MAX_PHASE_S),
+        ):
+            if v is not None and v > most:
+                raise InputError(f"planner setting {name} must be at most {most:g}, got {v!r}")
         if self.detection_distance <= self.clearance + self.collision_margin:
             raise InputError(
                 "collision detection distance must exceed clearance + margin, got "

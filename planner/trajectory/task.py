@@ -9,7 +9,11 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["GraspTask"]
+__all__ = ["GraspTask", "MAX_LINE_M"]
+
+MAX_LINE_M = 1.0
+"""Longest straight approach or retreat [m]: more than any of these arms reaches (a longer
+line only made the planner step along it for hours)."""
 
 
 def _vector3(values, what: str) -> np.ndarray:
@@ -22,7 +26,9 @@ def _vector3(values, what: str) -> np.ndarray:
     return v
 
 
-def _positive(value, what: str, allow_none: bool = False) -> float | None:
+def _positive(
+    value, what: str, allow_none: bool = False, at_most: float = math.inf
+) -> float | None:
     if value is None and allow_none:
         return None
     try:
@@ -31,6 +37,8 @@ def _positive(value, what: str, allow_none: bool = False) -> float | None:
         raise InputError(f"{what} must be a number, got {value!r}") from None
     if not math.isfinite(v) or v <= 0.0:
         raise InputError(f"{what} must be > 0, got {value!r}")
+    if v > at_most:
+        raise InputError(f"{what} must be at most {at_most:g}, got {value!r}")
     return v
 
 
@@ -75,12 +83,14 @@ class GraspTask:
         object.__setattr__(
             self,
             "pre_grasp_distance",
-            _positive(self.pre_grasp_distance, "pre-grasp distance [m]"),
+            _positive(self.pre_grasp_distance, "pre-grasp distance [m]", at_most=MAX_LINE_M),
         )
         object.__setattr__(
             self,
             "retreat_distance",
-            _positive(self.retreat_distance, "retreat distance [m]", allow_none=True),
+            _positive(
+                self.retreat_distance, "retreat distance [m]", allow_none=True, at_most=MAX_LINE_M
+            ),
         )
         object.__setattr__(
             self, "position_tolerance", _positive(self.position_tolerance, "position tolerance [m]")
