@@ -23,6 +23,7 @@ import functools
 import io
 import shlex
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,7 @@ from fuzzing import (
     fuzz_settings,
     hostile_numbers_text,
     hostile_strings,
+    in_directory,
     mutated_text,
 )
 from hypothesis import event, given
@@ -298,10 +300,11 @@ def test_command_lines_end_cleanly(name, files, stubbed):
         argv = [name if i == 0 else a for i, a in enumerate(argv)]
         if argv[0] != name:
             argv.insert(0, name)
-        result, out, err = _run(argv)
+        with in_directory(folder):  # relative outputs (--plot sweep.png) land there
+            result, out, err = _run(argv)
         _check(argv, result, out, err)
-        for leftover in folder.iterdir():  # the stubs stop before anything is written
-            assert leftover.name != "new.png" and not leftover.name.startswith(".new"), argv
+        for leftover in folder.iterdir():  # no temporary file of an output left behind
+            assert not leftover.name.startswith("."), (argv, leftover)
 
     run()
 
@@ -336,7 +339,8 @@ def test_arbitrary_bytes_as_arguments(text, stubbed):
     if not argv or argv[0] != "planner":
         return
     argv = argv[1:]
-    result, out, err = _run(argv)
+    with tempfile.TemporaryDirectory() as tmp, in_directory(Path(tmp)):
+        result, out, err = _run(argv)
     if not argv or argv[0] not in SUBPARSERS:
         assert result in (("exit", 2), ("exit", 0)), (argv, result, err)
         return
@@ -357,7 +361,8 @@ def test_stubs_stand_where_the_commands_call_them(stubbed, files):
         ["trajectory", problem],
         ["viz", "--port", "0"],
     ):
-        assert _run(argv)[0] == "reached", argv
+        with in_directory(files[0]):
+            assert _run(argv)[0] == "reached", argv
     assert sys.modules["planner.cli.diagnose"].diagnose_dataset is _reach
 
 
@@ -410,7 +415,8 @@ def test_extreme_values_are_refused_naming_the_option(argv, names):
     (1e11 Monte Carlo samples, 1e9 frames a second) or make the planner step for hours
     (a 1e9 mm approach line, 0-99999999999 episodes) are refused up front, by the real
     code (no stubs), with a one-line message naming the option."""
-    result, _out, err = _run(argv)
+    with tempfile.TemporaryDirectory() as tmp, in_directory(Path(tmp)):
+        result, _out, err = _run(argv)
     assert result in (2, ("exit", 2)), (argv, result, err)
     lines = err.strip().split("\n")
     assert len(lines) == 1 and lines[0].startswith(f"planner {argv[0]}: error:"), err
