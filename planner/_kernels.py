@@ -16,6 +16,10 @@ from numba import njit, prange
 
 _CACHE = True
 TWO_PI = 2.0 * math.pi
+# Least lateral reach [m] wrist_roll is taken to give. An arm whose tool point lies on the
+# roll axis has none: the pan angles that reach a point laterally are then single angles,
+# whose zero-width intervals were dropped, so every target came out unreachable.
+_AMP_MIN = 1e-12
 
 # layout of the packed constants
 _R0, _T0, _A1IR, _A1IT, _A1R = 0, 9, 12, 21, 24
@@ -299,7 +303,7 @@ def _roll_root(C, q0, px, py, pz, root):
     """Roll angle putting the tool point at p's lateral position, and whether it is real
     and inside the roll limits (beyond reach laterally: the clipped, nearest root)."""
     _, _, p1z = j1_point(C, q0, px, py, pz)
-    amp = math.hypot(C[_KC], C[_KS])
+    amp = max(math.hypot(C[_KC], C[_KS]), _AMP_MIN)
     ratio = (p1z - C[_UVZ] - C[_K0]) / amp
     real = abs(ratio) <= 1.0 + 1e-12
     d = math.acos(min(1.0, max(-1.0, ratio)))
@@ -314,7 +318,7 @@ def _roll_root(C, q0, px, py, pz, root):
 def pan_pieces(C, px, py, pz, out):
     """Pan intervals inside the limits that reach p laterally; writes up to 6 (lo, hi)
     rows into out and returns their number."""
-    amp = math.hypot(C[_KC], C[_KS])
+    amp = max(math.hypot(C[_KC], C[_KS]), _AMP_MIN)
     off = C[_UVZ] + C[_K0]
     f0 = j1_point(C, 0.0, px, py, pz)[2] - off
     f1 = j1_point(C, 0.5 * math.pi, px, py, pz)[2] - off

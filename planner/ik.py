@@ -405,19 +405,13 @@ def solve_ik(
 
     if exact_position:
         if not ex.reachable:
-            dist = _distance_to_reach(robot, p)
-            return _result(
-                robot,
-                p,
-                aset,
-                ex,
-                _nearest_q(robot, p),
-                "out_of_reach",
-                "newton",
-                math.nan,
-                t0,
-                dist,
-            )
+            q_near = _nearest_q(robot, p)
+            # the weighted optimum can be nearer: see the weighted case's distance below
+            w = solve_ik(robot, p, aset, weights, roll_weight=roll_weight, solver=solver, exact=ex)
+            if w.position_error_m < np.linalg.norm(robot.fk_position_axis(q_near)[0] - p):
+                q_near = w.q
+            dist = float(np.linalg.norm(robot.fk_position_axis(q_near)[0] - p))
+            return _result(robot, p, aset, ex, q_near, "out_of_reach", "newton", math.nan, t0, dist)
         return _result(robot, p, aset, ex, ex.q, "optimal", "analytic", math.nan, t0, 0.0)
 
     # the exact-position branches hold the optimum whenever it stays near the target; a
@@ -484,7 +478,11 @@ def solve_ik(
     dist = 0.0
     if not ex.reachable:
         status = "out_of_reach" if status == "optimal" else status
-        dist = _distance_to_reach(robot, p)
+        # the answer's own tool point is inside the reach, so the target is at most that
+        # far from it: near the reach boundary the nearest-point search stalls where the
+        # arm stretches (its Jacobian loses rank; it stopped 0.86 um short of a point the
+        # weighted answer reached to 2e-11 m)
+        dist = min(_distance_to_reach(robot, p), float(np.linalg.norm(pos[j] - p)))
     return _result(robot, p, aset, ex, Q[j], status, used, float(true_cost[j]), t0, dist)
 
 
