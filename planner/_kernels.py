@@ -225,6 +225,14 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     for i in range(nr):
         x = roots[i] - b0
         rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
+        # a root can be feasible on its own: where the joints meet their limits together
+        # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
+        # circle is that one beta, between two roots that coincide, so no arc holds it
+        m0, m1 = margins(C, p1x, p1y, gx, gy, roots[i], scratch)
+        if max(m0, m1) >= -1e-12:
+            d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
+            if d < best:
+                best, best_b = d, roots[i]
     rel.sort()
     for i in range(nr):
         s0 = rel[i]

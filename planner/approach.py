@@ -176,9 +176,17 @@ class ApproachSet:
         return self.jaw is None
 
     def distance(self, a: np.ndarray) -> np.ndarray:
-        """Angle [rad] from unit tool axes a (..., 3) to the set (0 inside it)."""
-        t = np.einsum("...i,i->...", np.asarray(a, dtype=float), self.centre)
-        return band_distance(t, self.min_angle_rad, self.max_angle_rad)
+        """Angle [rad] from unit tool axes a (..., 3) to the set (0 inside it).
+
+        The angle to the centre is ``atan2(|a x c|, a . c)``, exact down to the smallest
+        angles: ``arccos(a . c)`` cannot tell 1e-9 rad from 0 (the cosine rounds to 1;
+        its smallest non-zero answer is 1.5e-8 rad).
+        """
+        a = np.asarray(a, dtype=float)
+        c = self.centre
+        cross = np.linalg.norm(np.cross(a, c), axis=-1)
+        phi = np.arctan2(cross, np.einsum("...i,i->...", a, c))
+        return np.maximum(0.0, np.maximum(self.min_angle_rad - phi, phi - self.max_angle_rad))
 
     error = distance
 

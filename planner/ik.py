@@ -19,6 +19,7 @@ aimed at the target.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import weakref
@@ -333,6 +334,19 @@ def _spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
     return seeds
 
 
+def _corner_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
+    """The eight postures with shoulder_lift, elbow_flex and wrist_flex each at a limit,
+    aimed at the target: where those joints meet their limits together the exact-position
+    configurations can be a single isolated pose, which no sampling of the arm plane
+    finds (the weighted solve from here does)."""
+    lo, hi = robot.lower, robot.upper
+    aimed = _spread_seeds(robot, p)[0]
+    corners = np.array(np.meshgrid(*[(0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1).T
+    seeds = np.tile(aimed, (len(corners), 1))
+    seeds[:, 1:4] = lo[1:4] + corners * (hi[1:4] - lo[1:4])
+    return seeds
+
+
 _BOX: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -404,10 +418,13 @@ def solve_ik(
     ex = exact if exact is not None else best_approach(arm, p, aset)
 
     if exact_position:
+        # the weighted optimum checks the analysis: it can put the tool point on the
+        # target with a smaller error where the analysis's samples miss an isolated
+        # feasible configuration (below), and it can be nearer when out of reach
+        w = solve_ik(robot, p, aset, weights, roll_weight=roll_weight, solver=solver, exact=ex)
+        ex = _with_verified(robot, p, aset, ex, w.q[None, :])
         if not ex.reachable:
             q_near = _nearest_q(robot, p)
-            # the weighted optimum can be nearer: see the weighted case's distance below
-            w = solve_ik(robot, p, aset, weights, roll_weight=roll_weight, solver=solver, exact=ex)
             if w.position_error_m < np.linalg.norm(robot.fk_position_axis(q_near)[0] - p):
                 q_near = w.q
             dist = float(np.linalg.norm(robot.fk_position_axis(q_near)[0] - p))
@@ -420,7 +437,7 @@ def solve_ik(
     seeds = list(ex.seeds) if ex.reachable else list(_spread_seeds(robot, p))
     if solver != "ipopt":
         # the box spread: a few Newton steps each, and only the most promising few go on
-        box = _box_seeds(robot)
+        box = np.vstack([_box_seeds(robot), _corner_seeds(robot, p)])
         a_box = aset.axis if aset.is_single_axis else aset.nearest(aset.axis)
         Qb, cb, _ = _newton(robot, box, p, a_box, xs, wp, wa, wr, iters=_BOX_STEPS)
         seeds.extend(Qb[np.argsort(cb)[:_BOX_KEEP]])
@@ -474,6 +491,7 @@ def solve_ik(
     dset = aset.distance(axes)
     true_cost = wp * np.sum((pos - p) ** 2, 1) + wa * (2 - 2 * np.cos(dset))
     j = int(np.argmin(true_cost))
+    ex = _with_verified(robot, p, aset, ex, Q)
     status = "optimal" if kk[j] <= _KKT_TOL * 10 else "inaccurate"
     dist = 0.0
     if not ex.reachable:
@@ -484,6 +502,44 @@ def solve_ik(
         # weighted answer reached to 2e-11 m)
         dist = min(_distance_to_reach(robot, p), float(np.linalg.norm(pos[j] - p)))
     return _result(robot, p, aset, ex, Q[j], status, used, float(true_cost[j]), t0, dist)
+
+
+_ON_TARGET_M = 1e-10
+"""A configuration whose tool point is this close to the target [m] counts as on it."""
+
+
+def _with_verified(
+    robot: Robot, p: np.ndarray, aset: ApproachSet, ex: ExactApproach, Q: np.ndarray
+) -> ExactApproach:
+    """The exact-position answer, corrected by configurations Q (N, 5) inside the limits
+    that put the tool point on the target with a smaller approach error than it found.
+
+    The analysis samples pan and the arm plane's pitch, so a feasible set of measure zero
+    escapes it: the stretched arm at the edge of the reach, or shoulder_lift, elbow_flex
+    and wrist_flex all at a limit together (it reported 69.4 deg, "certified", for a
+    pose the arm holds exactly). A certified lower bound never exceeds an error some
+    configuration attains, so the bound comes down with it.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q))
+    on = (np.linalg.norm(pos - p, axis=1) <= _ON_TARGET_M) & robot.within_limits(Q, tol=0.0)
+    if not on.any():
+        return ex
+    d = np.where(on, aset.distance(axes), np.inf)
+    i = int(np.argmin(d))
+    if ex.reachable and d[i] >= ex.error_rad:
+        return ex
+    e = float(d[i])
+    return dataclasses.replace(
+        ex,
+        reachable=True,
+        error_rad=e,
+        lower_bound_rad=min(ex.lower_bound_rad, e),
+        q=Q[i].copy(),
+        axis=axes[i].copy(),
+        azimuth_error_rad=min(ex.azimuth_error_rad, e),
+        seeds=(Q[i].copy(), *ex.seeds),
+    )
 
 
 def _nearest_q(robot: Robot, p: np.ndarray) -> np.ndarray:

@@ -218,8 +218,10 @@ def test_exact_position_mode(so101):
         ex = best_approach(so101, TARGET, ApproachSet.single(axis))
         p, _ = poe.position_axis(r.q)
         assert np.linalg.norm(p - TARGET) <= 1e-9
-        assert r.approach_error_rad == pytest.approx(ex.error_rad, abs=1e-9)
-        assert r.lower_bound_rad == pytest.approx(ex.lower_bound_rad, abs=1e-12)
+        # the analysis' answer, or a verified better one (the weighted optimum on target)
+        assert r.approach_error_rad <= ex.error_rad + 1e-12
+        assert r.approach_error_rad == pytest.approx(ex.error_rad, abs=1e-6)
+        assert r.lower_bound_rad <= min(ex.lower_bound_rad, r.approach_error_rad) + 1e-12
 
 
 # -------------------------------------------------------------------- bad input
