@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .approach import ApproachSet, best_approaches
+from .errors import SolverError
 from .ik import _arm
 from .problem import load_problem, resolve_targets, robot_for
 from .verdict import Verdict, judge_target
@@ -39,6 +40,7 @@ class TargetCheck:
             "tolerance_deg": self.tolerance_deg,
             "tolerance_mm": self.tolerance_mm,
             "fix": self.fix,
+            "status": v.status,
             "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
         }
 
@@ -70,8 +72,11 @@ def check_problem(path: str | Path, fix: bool = True) -> list[TargetCheck]:
 
         from .placement import fix_for
 
-        f = fix_for(problem, robot)
-        if f is not None:
-            text = f.summary()
+        try:
+            f = fix_for(problem, robot)
+            text = f.summary() if f is not None else None
+        except SolverError as exc:  # the verdicts stand; the fix is not known
+            text = f"no fix found: {exc}"
+        if text is not None:
             out = [r if r.verdict.verdict == "works" else replace(r, fix=text) for r in out]
     return out

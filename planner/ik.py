@@ -189,21 +189,25 @@ def build_ik_nlp(robot: Robot, exact_position: bool = False) -> dict:
 _IPOPT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "print_time": 0,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-12,
+    "ipopt.acceptable_tol": 1e-9,
+    "ipopt.max_iter": 300,
+    # IPOPT relaxes bounds by 1e-8 by default: its answers left the joint limits by up to
+    # 3e-8 rad (and so beat the limits-respecting optimum by ~1e-8 in cost)
+    "ipopt.bound_relax_factor": 0.0,
+}
+"""IPOPT's options for the IK NLP (read when a robot's solver is first built)."""
+
+
 def _ipopt_solver(robot: Robot, exact_position: bool):
     cache = _IPOPT.setdefault(robot, {})
     if exact_position not in cache:
         prob = build_ik_nlp(robot, exact_position)
-        opts = {
-            "ipopt.print_level": 0,
-            "print_time": 0,
-            "ipopt.sb": "yes",
-            "ipopt.tol": 1e-12,
-            "ipopt.acceptable_tol": 1e-9,
-            "ipopt.max_iter": 300,
-            # IPOPT relaxes bounds by 1e-8 by default: its answers left the joint limits
-            # by up to 3e-8 rad (and so beat the limits-respecting optimum by ~1e-8 in cost)
-            "ipopt.bound_relax_factor": 0.0,
-        }
+        opts = dict(IPOPT_OPTIONS)
         cache[exact_position] = (ca.nlpsol("ik", "ipopt", prob["nlp"], opts), prob)
     return cache[exact_position]
 

@@ -55,6 +55,10 @@ class Verdict:
         reason: one of REASONS' keys; ``reason_text`` says it in words.
         q: (5,) the configuration [rad].
         ik: the weighted (1000 : 1) IK result at the same target.
+        status: "optimal", or "inaccurate" when the solver did not converge (IPOPT on the
+            position-tolerance problem, or the weighted IK): the figures are then those of
+            the best configuration found, checked by forward kinematics, an upper bound on
+            the best error; the verdict can only be too pessimistic.
     """
 
     verdict: str
@@ -66,6 +70,7 @@ class Verdict:
     reason: str
     q: np.ndarray
     ik: IKResult
+    status: str = "optimal"
 
     @property
     def reason_text(self) -> str:
@@ -77,6 +82,15 @@ class Verdict:
 
 
 _BALL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+BALL_IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "print_time": 0,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-12,
+    "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.max_iter": 200,
+}
+"""IPOPT's options for the position-tolerance NLP (read when a robot's is first built)."""
 
 
 def _ball_solver(robot: Robot):
@@ -90,24 +104,21 @@ def _ball_solver(robot: Robot):
         # the ball constraint scaled to be dimensionless, so IPOPT's constraint tolerance
         # is relative to the radius
         nlp = {"x": q, "p": P, "f": ca.sumsqr(a - P[3:6]), "g": ca.sumsqr(p - P[0:3]) / P[6] - 1}
-        opts = {
-            "ipopt.print_level": 0,
-            "print_time": 0,
-            "ipopt.sb": "yes",
-            "ipopt.tol": 1e-12,
-            "ipopt.constr_viol_tol": 1e-10,
-            "ipopt.max_iter": 200,
-        }
-        _BALL[robot] = ca.nlpsol("ball", "ipopt", nlp, opts)
+        _BALL[robot] = ca.nlpsol("ball", "ipopt", nlp, dict(BALL_IPOPT_OPTIONS))
     return _BALL[robot]
 
 
-def _best_within_ball(robot: Robot, p, aset: ApproachSet, r: float, seeds) -> np.ndarray:
-    """The configuration with the smallest approach error and the tool point within r."""
+def _best_within_ball(
+    robot: Robot, p, aset: ApproachSet, r: float, seeds
+) -> tuple[np.ndarray | None, bool]:
+    """The configuration with the smallest approach error and the tool point within r
+    (checked by forward kinematics), and whether IPOPT converged to it (else it is the
+    best configuration seen, not a local optimum)."""
     solver = _ball_solver(robot)
-    best_q, best_d = None, math.inf
+    best_q, best_d, best_ok = None, math.inf, False
     for q0 in seeds:
         q = np.array(q0, dtype=float)
+        ok = False
         for _outer in range(1 if aset.is_single_axis else 6):
             a_now = robot.fk_position_axis(q)[1]
             target = aset.axis if aset.is_single_axis else aset.nearest(a_now)
@@ -119,6 +130,7 @@ def _best_within_ball(robot: Robot, p, aset: ApproachSet, r: float, seeds) -> np
                 lbg=-np.inf,
                 ubg=0.0,
             )
+            ok = bool(solver.stats().get("success", False))
             q_new = np.clip(np.array(sol["x"]).reshape(-1), robot.lower, robot.upper)
             moved = float(np.max(np.abs(q_new - q)))
             q = q_new
@@ -128,8 +140,8 @@ def _best_within_ball(robot: Robot, p, aset: ApproachSet, r: float, seeds) -> np
         if np.linalg.norm(pos - p) <= r * (1 + 1e-6) + 1e-9:
             d = float(aset.distance(ax))
             if d < best_d:
-                best_q, best_d = q, d
-    return best_q
+                best_q, best_d, best_ok = q, d, ok
+    return best_q, best_ok
 
 
 def judge_target(
@@ -165,13 +177,15 @@ def judge_target(
             ik,
         )
     seeds = list(ex.seeds) + [ik.q]
-    q = (
+    q, converged = (
         _best_within_ball(robot, p, aset, r, seeds)
         if (ex.reachable or ik.distance_to_reach_m <= r)
-        else None
+        else (None, True)
     )
+    status = "optimal" if converged else "inaccurate"
     if q is None:  # nothing puts the tool point within tolerance
         q = ik.q
+        status = "inaccurate" if ik.status == "inaccurate" else "optimal"
         pos, ax = robot.fk_position_axis(q)
         return Verdict(
             "impossible",
@@ -183,9 +197,11 @@ def judge_target(
             "reach",
             q,
             ik,
+            status,
         )
     if ex.reachable and ex.error_rad < float(aset.distance(robot.fk_position_axis(q)[1])):
         q = ex.q  # the exact-position answer is better (the NLP stopped in a worse basin)
+        status = "optimal" if converged else status
     pos, ax = robot.fk_position_axis(q)
     err = float(aset.distance(ax))
     pos_err = float(np.linalg.norm(pos - p))
@@ -204,7 +220,16 @@ def judge_target(
         else:
             reason = "pitch"
     return Verdict(
-        verdict, err, pos_err, ex.lower_bound_rad, ex.error_rad, ex.azimuth_error_rad, reason, q, ik
+        verdict,
+        err,
+        pos_err,
+        ex.lower_bound_rad,
+        ex.error_rad,
+        ex.azimuth_error_rad,
+        reason,
+        q,
+        ik,
+        status,
     )
 
 

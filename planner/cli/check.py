@@ -27,8 +27,10 @@ When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi 
 fix is printed next to every marginal or impossible verdict.
 
 JSON: a list of objects with file, target, verdict, approach_error_deg,
-position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg and
-fix: the fix in words, or null).
+position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg,
+fix: the fix in words, or null, and status: optimal, or inaccurate when a solver did not
+converge and the figures are those of the best configuration found, so the verdict can
+only be too pessimistic).
 
 exit status: 0 whatever the verdicts, 2 bad input (a file that does not load: nothing is
 checked).
@@ -89,4 +91,10 @@ def run(args: argparse.Namespace) -> int:
         if r.fix and (r.file, r.fix) not in shown:
             shown.add((r.file, r.fix))
             console.print(f"fix for {Path(r.file).name}: {r.fix}")
+    for r in rows:
+        if r.verdict.status == "inaccurate":
+            console.print(
+                f"{Path(r.file).name} {r.target}: the solver did not converge; the figures "
+                "are the best configuration found (an upper bound on the error)"
+            )
     return 0

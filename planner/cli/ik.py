@@ -197,6 +197,12 @@ def run_ik(args: argparse.Namespace) -> int:
     for name, v in q_deg(robot, r.q).items():
         t.add_row(f"{name} (deg)", f"{v:.2f}")
     c.print(t)
+    if r.status == "inaccurate":
+        c.print(
+            "status inaccurate: the optimality check did not pass (the solver stopped "
+            "early); the figures are those of the best configuration found, checked by "
+            "forward kinematics, not a proven optimum"
+        )
     c.print(text)
     return 0
 

@@ -45,7 +45,7 @@ from .convex import convex_pieces, halfplanes, signed_distance
 from .fixture import PAN_MARGIN_RAD, _rot, _rotate_set, _yaw_frame_check
 from .odometry import odometry_spread
 from .options import TargetOption, target_options
-from .program import Program, solve_blocks
+from .program import Program, solve_blocks, unsolved
 from .reach import ArmFrame, arm_frame
 from .results import BasePlacement, SolverLog, TargetCheck
 from .verify import check_targets
@@ -805,7 +805,7 @@ def place_base(
         )
     cands = _scan(model)
     if not cands:
-        return _infeasible(model, t0, "no program could be solved")
+        raise unsolved("LeKiwi base placement", model._stats["statuses"])
     seeds = [_branch(model, s) for s in _seeds(cands)]
     done = _scp(model, seeds)
     best = max(done, key=lambda c: c.merit)

@@ -55,7 +55,7 @@ from .convex import (
     signed_distance,
 )
 from .options import TargetOption, target_options
-from .program import Program, solve_blocks
+from .program import Program, solve_blocks, unsolved
 from .reach import ArmFrame, arm_frame
 from .results import FixturePlacement, SolverLog, TargetCheck
 from .verify import check_targets
@@ -1081,7 +1081,7 @@ def place_fixture(
         elif nominal is not None:
             best = nominal
     if best is None:
-        return _infeasible(model, t0, "no program could be solved")
+        raise unsolved(f"fixture placement of {model.workpiece!r}", model._stats["statuses"])
     if status == "infeasible":
         return _infeasible(model, t0, _reason(model, best), best)
     kappa = 1.0 if status == "optimal" and robust_wanted else 0.0

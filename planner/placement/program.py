@@ -29,7 +29,7 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 
-__all__ = ["Program", "Solution", "solve_blocks", "SOLVER"]
+__all__ = ["Program", "Solution", "solve_blocks", "SOLVER", "unsolved"]
 
 SOLVER = "CLARABEL"
 _OK = ("optimal", "optimal_inaccurate")
@@ -158,6 +158,20 @@ def _solve_cached(programs: list[Program]) -> list[Solution]:
         else:
             out.append(Solution(None, -np.inf, problem.status, elapsed))
     return out
+
+
+def unsolved(what: str, statuses) -> SolverError:
+    """The error for a placement none of whose programs the solver solved.
+
+    The programs are built elastic (slack on every hard row), so each is feasible: a status
+    other than optimal means numerical trouble, not "no placement exists", and the search
+    says so rather than report an infeasible task.
+    """
+    seen = sorted(set(statuses)) or ["none"]
+    return SolverError(
+        f"{what}: {SOLVER} solved none of its convex programs (status {', '.join(seen)}); "
+        "no answer, which is not the same as no placement existing"
+    )
 
 
 def _run(problem: cp.Problem) -> None:
