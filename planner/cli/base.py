@@ -26,7 +26,9 @@ reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
 (reach_mm, lateral_mm, pan_from_limits_deg, pan_from_middle_deg, keep_out_mm, ...),
 footprint_radius_mm, residual_after / residual_before (approach_error_deg,
 position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
-approach_rms_deg, ...), targets, and solver (cvxpy statuses, programs, time_ms).
+approach_rms_deg, ...), targets, and solver (cvxpy statuses, programs, time_ms,
+reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ
+between runs; the rest is the same, byte for byte, for the same input.
 
 exit status: 0 done (also when no pose exists: status says so), 2 bad input.
 """

@@ -45,7 +45,8 @@ tolerance_deg, tolerance_mm, reachable, best_error_deg, certified_bound_deg, bes
 episodes (episode, n_frames, grasp_frame, grasp_time_s, detection, tool_point_m,
 approach_axis, position_error_mm, approach_error_deg, verdict, reason), summary (episodes,
 fine, compensating, off-target, approach_error_deg_median, approach_error_deg_max, text),
-timing_s (read, diagnose).
+timing_s (read, diagnose). timing_s is wall-clock time and differs between runs; the rest
+is the same, byte for byte, for the same input.
 
 exit status: 0 done, 2 bad input.
 """

@@ -29,7 +29,9 @@ not_robust | infeasible | unverified), reason, the pose (x_m, y_m, yaw_deg) or a
 the feasible intervals (turntable), margins (reach_mm, lateral_mm, pan_from_limits_deg, keep_out_mm,
 ...), residual_after / residual_before (approach_error_deg, position_error_mm), targets
 (per target: approach_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and
-solver (cvxpy statuses, programs, time_ms).
+solver (cvxpy statuses, programs, time_ms, reach_precompute_ms). time_ms and
+reach_precompute_ms are wall-clock times and differ between runs; the rest is the same,
+byte for byte, for the same input.
 
 exit status: 0 done (also when no placement exists: status says so), 2 bad input.
 """

@@ -58,11 +58,13 @@ With a LeKiwi the home pose may be inside the scene once the base is close: give
 names such as shoulder_pan.pos in LeRobot degrees, tool pose in the base frame) or .npz.
 Existing files are replaced only with --force.
 
-JSON keys (--json): target, robot, duration_s, samples, phases, mink_steps, goal_q_deg,
+JSON keys (--json): target, robot, duration_s, samples, rate_hz, phases, mink_steps,
+plan_time_ms, goal_q_deg,
 fix (the fix applied in words, or null),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
-meets_tolerances, failures, ...), out, plot.
+meets_tolerances, failures, ...), out, plot. plan_time_ms is wall-clock time and differs
+between runs; the rest is the same, byte for byte, for the same input.
 
 exit status: 0 planned and the replay passes, 1 planned but the replay finds a failure
 (or the final pose misses the tolerances), 2 bad input or no trajectory (an obstacle in
