@@ -18,6 +18,7 @@ __all__ = [
     "JointLimitError",
     "SolverError",
     "ProblemFileError",
+    "OutputExistsError",
 ]
 
 
@@ -90,3 +91,7 @@ class ProblemFileError(PlannerError, ValueError):
         self.file = str(file)
         self.key = key
         super().__init__(f"{self.file}: {key}: {message}" if key else f"{self.file}: {message}")
+
+
+class OutputExistsError(InputError):
+    """An output file exists already and replacing it was not asked for (``--force``)."""

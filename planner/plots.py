@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from pathlib import Path
 
+from ._files import atomic_write
 from ._paths import path_kind
-from .errors import InputError
+from .errors import InputError, OutputExistsError
 
 __all__ = ["check_output_path", "plot_map", "plot_sweep", "save_figure", "save_npz"]
 
 
-def check_output_path(path: str | os.PathLike, suffix: str | None = None) -> Path:
-    """A path whose folder exists (and with the right suffix), else a one-line error."""
+def check_output_path(
+    path: str | os.PathLike, suffix: str | None = None, force: bool = True
+) -> Path:
+    """A path whose folder exists (and with the right suffix), else a one-line error; with
+    ``force`` False, an existing file is an error too (:class:`OutputExistsError`)."""
     p = Path(path)
     if suffix is not None and p.suffix.lower() != suffix:
         raise InputError(f"{p}: expected a {suffix} file name")
@@ -25,20 +29,19 @@ def check_output_path(path: str | os.PathLike, suffix: str | None = None) -> Pat
         raise InputError(f"{p} is a folder; give a file name")
     if kind == "bad_name":
         raise InputError(f"{str(p)[:200]!r} cannot be written ({detail})")
+    if kind != "missing" and not force:
+        raise OutputExistsError(f"{p} exists; pass --force to replace it")
     return p
 
 
 def save_figure(fig, path: str | os.PathLike) -> None:
-    """Write to a temporary file in the same folder, then rename into place."""
+    """Render to memory, then write through a temporary file renamed into place
+    (:func:`planner._files.atomic_write`): an interrupted run leaves the old file or the new
+    one, and the file gets the usual permissions."""
     p = check_output_path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent or ".")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=p.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
+    atomic_write(p, buf.getvalue(), force=True, what="plot")
 
 
 def _pyplot():
@@ -75,18 +78,13 @@ def plot_sweep(path, robot_name: str, target, rows: list[dict]) -> None:
 
 
 def save_npz(path, **arrays) -> None:
-    """np.savez to a temporary file in the same folder, renamed into place."""
+    """np.savez into memory, then through a temporary file renamed into place."""
     import numpy as np
 
     p = check_output_path(path, ".npz")
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".npz", dir=p.parent or ".")
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write(p, buf.getvalue(), force=True, what="arrays")
 
 
 def plot_map(path, robot_name: str, m) -> None:

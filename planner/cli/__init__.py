@@ -64,6 +64,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"planner {args.command}: interrupted\n")
         return 130
+    except SystemError as exc:
+        # Ctrl-C inside a compiled (numba) kernel surfaces as "returned a result with an
+        # exception set", the KeyboardInterrupt at the bottom of the chain
+        if not _caused_by_interrupt(exc):
+            raise
+        sys.stderr.write(f"planner {args.command}: interrupted\n")
+        return 130
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -41,6 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", metavar="FILE", help="problem file (.toml) with [scene.mobile_base]")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
     p.add_argument(
         "--samples",
         type=int,
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from ..placement.report import result_dict, result_lines
 
     if args.plot is not None:
-        check_output_path(args.plot, ".png")
+        check_output_path(args.plot, ".png", force=args.force)
     if not 1 <= args.samples <= 1_000_000:  # 1e11 samples asked for 2 TiB of memory
         raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
     problem = load_problem(args.file)

@@ -92,6 +92,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the diagnosis as JSON")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write a picture of it")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
 
 
@@ -162,7 +163,7 @@ def _pick_target(targets, name: str | None, source: str):
 
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
-        check_output_path(args.plot, ".png")
+        check_output_path(args.plot, ".png", force=args.force)
     episodes = parse_episodes(args.episodes)
     problem = load_problem(args.task)
     robot = _robot(args, problem)

@@ -135,6 +135,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     s.add_argument("--json", action="store_true", help="print the rows as JSON")
     s.add_argument("--plot", metavar="FILE.png", help="save a plot of error against offset")
+    s.add_argument("--force", action="store_true", help="replace existing output files")
     s.set_defaults(run=run_sweep)
 
 
@@ -216,7 +217,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     if args.plot is not None:
         from ..plots import check_output_path
 
-        check_output_path(args.plot, ".png")
+        check_output_path(args.plot, ".png", force=args.force)
     rows = azimuth_sweep(robot, target, offsets, weights, solver=args.solver)
     data = [
         {

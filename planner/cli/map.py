@@ -78,22 +78,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _check_new(path: str, suffix: str, force: bool) -> None:
-    from ..errors import InputError
-
-    p = check_output_path(path, suffix)
-    if p.exists() and not force:
-        raise InputError(f"{p} exists; pass --force to replace it")
-
-
 def run(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     radius = finite_vector(args.radius, "--radius")
     height = finite_vector(args.height, "--height")
     if args.plot:
-        _check_new(args.plot, ".png", args.force)
+        check_output_path(args.plot, ".png", force=args.force)
     if args.npz:
-        _check_new(args.npz, ".npz", args.force)
+        check_output_path(args.npz, ".npz", force=args.force)
     console = Console(stderr=True)
     n_cells = (abs(radius[1] - radius[0]) / max(args.step, 1e-9) + 1) * (
         abs(height[1] - height[0]) / max(args.step, 1e-9) + 1

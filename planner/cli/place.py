@@ -44,6 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", metavar="FILE", help="problem file (.toml)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
 
 
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from ..placement.turntable import choose_turntable_angle
 
     if args.plot is not None:
-        check_output_path(args.plot, ".png")
+        check_output_path(args.plot, ".png", force=args.force)
     problem = load_problem(args.file)
     movable = [n for n, w in problem.workpieces.items() if w.placement is not None]
     tt = problem.scene.turntable

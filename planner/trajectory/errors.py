@@ -6,7 +6,7 @@ can print them as they are.
 
 from __future__ import annotations
 
-from ..errors import InputError, PlannerError, SolverError
+from ..errors import OutputExistsError, PlannerError, SolverError
 
 __all__ = [
     "ObstacleError",
@@ -81,7 +81,3 @@ class NoFixError(PlannerError):
     def __init__(self, message: str, *, fix=None) -> None:
         self.fix = fix
         super().__init__(message)
-
-
-class OutputExistsError(InputError):
-    """An output file exists already and replacing it was not asked for (``--force``)."""
