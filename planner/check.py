@@ -52,12 +52,14 @@ def as_approach_set(a) -> ApproachSet:
     return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
 
 
-def check_problem(path: str | Path, fix: bool = True) -> list[TargetCheck]:
+def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[TargetCheck]:
     """Load a problem file and judge every target in it (file order); with ``fix``, the
     file's fix (workpiece placement, turntable angle or LeKiwi base pose, when the file
     allows one) goes next to every marginal or impossible verdict."""
     problem = load_problem(path)
     robot = robot_for(problem)
+    if limits is not None:  # measured joint limits (planner.lerobot.load_limits)
+        robot = limits.apply(robot)
     targets = resolve_targets(problem, robot)
     sets = [as_approach_set(t.approach) for t in targets]
     import numpy as np

@@ -25,8 +25,10 @@ change the setup so that the task becomes possible.
 """
 
 _EPILOG = """\
-exit status: 0 done, 2 bad input (one line on stderr saying what is wrong).
-run 'planner COMMAND --help' for each command's options and a worked example.
+exit status: 0 done, 2 bad input (one line on stderr saying what is wrong), 130 stopped
+with Ctrl-C; 1 only where a command says so (planner trajectory: planned, but the replay
+finds a failure). An answer of "impossible" is a result, not an error: exit 0.
+run 'planner COMMAND --help' for each command's options, JSON keys and worked examples.
 """
 
 

@@ -44,13 +44,27 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="tool site or link in --urdf (default: gripper_frame_link, gripper_tcp, ... if present)",
     )
-    group.add_argument(
+    add_limits_argument(group)
+
+
+def add_limits_argument(parser) -> None:
+    """--limits FILE, on every subcommand that has a robot (the problem file's or --robot)."""
+    parser.add_argument(
         "--limits",
         default=None,
         metavar="FILE",
         help="joint limits measured with lerobot-find-joint-limits (TOML or JSON, LeRobot "
         "degrees); they replace the model's limits",
     )
+
+
+def with_limits(robot: Robot, limits: str | None) -> Robot:
+    """The robot with the measured limits of --limits FILE applied (unchanged without)."""
+    if limits is None:
+        return robot
+    from ..lerobot.limits import load_limits
+
+    return load_limits(limits).apply(robot)
 
 
 def robot_from_args(args: argparse.Namespace) -> Robot:
@@ -62,11 +76,7 @@ def robot_from_args(args: argparse.Namespace) -> Robot:
         raise InputError("--tool-frame goes with --urdf PATH; built-in robots have their own")
     else:
         robot = load_robot(args.robot or "so101")
-    if getattr(args, "limits", None) is not None:
-        from ..lerobot.limits import load_limits
-
-        robot = load_limits(args.limits).apply(robot)
-    return robot
+    return with_limits(robot, getattr(args, "limits", None))
 
 
 MAX_MAGNITUDE = 1e6

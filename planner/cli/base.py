@@ -6,7 +6,7 @@ import argparse
 
 from ..plots import check_output_path
 from ..problem import load_problem, robot_for
-from ._common import HelpFormatter, print_json
+from ._common import HelpFormatter, add_limits_argument, print_json, with_limits
 
 HELP = "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread"
 EPILOG = """\
@@ -22,11 +22,12 @@ odometry_std given, the spread of the tool point and of the approach error is pr
 (linearised) and checked by a Monte Carlo run (--samples, seeded) through the model.
 
 JSON: one object: kind "base", status (optimal | not_robust | infeasible | unverified),
-reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
+feasible (true for optimal and not_robust), reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
 (reach_mm, lateral_mm, pan_from_limits_deg, pan_from_middle_deg, keep_out_mm, ...),
 footprint_radius_mm, residual_after / residual_before (approach_error_deg,
 position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
-approach_rms_deg, ...), targets, and solver (cvxpy statuses, programs, time_ms,
+approach_rms_deg, ...), targets and targets_before (at the new and the current pose), and
+solver (cvxpy statuses, programs, time_ms,
 reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ
 between runs; the rest is the same, byte for byte, for the same input.
 
@@ -40,6 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file", metavar="FILE", help="problem file (.toml) with [scene.mobile_base]")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_limits_argument(p)
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.add_argument(
@@ -68,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: no [scene.mobile_base]; 'planner base' needs a LeKiwi problem with "
             "the base's current pose (use 'planner place' for fixtures and turntables)"
         )
-    robot = robot_for(problem)
+    robot = with_limits(robot_for(problem), args.limits)
     model = build_base_model(problem, robot)
     result = place_base(problem, model=model, samples=args.samples)
     if args.plot is not None:

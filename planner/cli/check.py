@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..check import check_problem
-from ._common import HelpFormatter, print_json
+from ._common import HelpFormatter, add_limits_argument, print_json
 
 HELP = "verdict per target of problem files: works, marginal or impossible, and why"
 EPILOG = """\
@@ -45,13 +45,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("files", nargs="+", metavar="FILE", help="problem files (.toml)")
     p.add_argument("--json", action="store_true", help="print the verdicts as JSON")
+    add_limits_argument(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    limits = None
+    if args.limits is not None:
+        from ..lerobot.limits import load_limits
+
+        limits = load_limits(args.limits)
     rows = []
     for f in args.files:
-        rows.extend(check_problem(f))
+        rows.extend(check_problem(f, limits=limits))
     if args.json:
         print_json([r.to_dict() for r in rows])
         return 0

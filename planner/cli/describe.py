@@ -17,6 +17,12 @@ examples:
   planner describe --robot so101
   planner describe --urdf so101_new_calib.urdf --tool-frame gripper_frame_link --json
 
+JSON keys (one object, SI units as named; the README's table says what each is): robot,
+joint_names, joint_axes_at_zero, topology_ok, topology_issues, axis_angles_deg,
+pan_axis_point_m, pan_axis_direction, arm_plane_normal, lateral_offsets_m,
+tool_offset_from_roll_axis_m, tool_along_roll_axis_m, link_lengths_m, joint_limits_deg,
+max_horizontal_reach_m, tool_height_range_m, max_out_of_plane_axis, samples.
+
 exit status: 0 done (also when the topology is not the one the planner handles; the
 report says why), 2 bad input.
 """

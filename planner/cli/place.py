@@ -9,7 +9,7 @@ from typing import Any
 from ..errors import InputError
 from ..plots import check_output_path
 from ..problem import load_problem, robot_for
-from ._common import HelpFormatter, print_json
+from ._common import HelpFormatter, add_limits_argument, print_json, with_limits
 
 HELP = "fixture placement and turntable angle that make every target exact"
 EPILOG = """\
@@ -25,10 +25,13 @@ and reachable with the most margin, robust to the stated placement error. A turn
 answer is checked with exact IK at the new pose.
 
 JSON: a list with one object per fix: kind (fixture | turntable), status (optimal |
-not_robust | infeasible | unverified), reason, the pose (x_m, y_m, yaw_deg) or angle_deg,
-the feasible intervals (turntable), margins (reach_mm, lateral_mm, pan_from_limits_deg, keep_out_mm,
-...), residual_after / residual_before (approach_error_deg, position_error_mm), targets
-(per target: approach_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and
+not_robust | infeasible | unverified), feasible (true for optimal and not_robust), reason,
+the pose (x_m, y_m, yaw_deg), or for a turntable current_angle_deg, angle_deg,
+rotation_deg, feasible_intervals_deg and margin_deg (to the nearest interval end), margins
+(reach_mm, lateral_mm, pan_from_limits_deg, keep_out_mm, ...), residual_after /
+residual_before (approach_error_deg, position_error_mm), targets and targets_before (per
+target, at the new and the current pose: approach_error_deg, position_error_mm,
+lower_bound_deg, q_deg, ...), and
 solver (cvxpy statuses, programs, time_ms, reach_precompute_ms). time_ms and
 reach_precompute_ms are wall-clock times and differ between runs; the rest is the same,
 byte for byte, for the same input.
@@ -43,6 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file", metavar="FILE", help="problem file (.toml)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_limits_argument(p)
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
@@ -69,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: nothing to place: no workpiece has a [workpieces.NAME.placement] "
             f"table and there is no [scene.turntable]{hint}"
         )
-    robot = robot_for(problem)
+    robot = with_limits(robot_for(problem), args.limits)
     results: list[tuple[Any, Any]] = []
     for name in movable:
         model = build_fixture_model(problem, name, robot)

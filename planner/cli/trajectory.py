@@ -11,7 +11,7 @@ from rich.table import Table
 
 from ..errors import InputError
 from ..lerobot.units import motor_names
-from ..problem import load_problem
+from ..problem import load_problem, robot_for
 from ..trajectory.assembly import build_scene
 from ..trajectory.export import (
     DEFAULT_FPS,
@@ -26,7 +26,7 @@ from ..trajectory.plan import PlannerSettings, Trajectory, plan_trajectory
 from ..trajectory.replay import ReplayReport, replay
 from ..trajectory.speed import PLANNING_SPEED_FRACTION
 from ..trajectory.task import MAX_LINE_M
-from ._common import HelpFormatter, finite_vector, print_json
+from ._common import HelpFormatter, add_limits_argument, finite_vector, print_json, with_limits
 
 HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
 EPILOG = f"""\
@@ -87,6 +87,7 @@ exit status: 0 done, 2 bad input, no trajectory, or no display.
 def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="problem file (.toml)")
     p.add_argument("--target", metavar="NAME", help="which target (default: the first)")
+    add_limits_argument(p)
     g = p.add_argument_group("trajectory")
     g.add_argument(
         "--pre-grasp-mm",
@@ -252,6 +253,7 @@ def _plan(args: argparse.Namespace):
         workpiece_poses=poses or None,
         base_pose=base,
         fix=args.fix,
+        robot=with_limits(robot_for(problem), args.limits),
     )
     q_start = None
     if args.start is not None:

@@ -196,6 +196,7 @@ def request_from_problem(
     workpiece_poses: Mapping[str, tuple[float, float, float]] | None = None,
     base_pose: tuple[float, float, float] | None = None,
     fix: bool = False,
+    robot: Robot | None = None,
 ) -> TrajectoryRequest:
     """The trajectory request for one target of a problem (the first when not named).
 
@@ -209,13 +210,15 @@ def request_from_problem(
         base_pose: (x [m], y [m], yaw [rad]) of a mobile base moved by a fix.
         fix: compute the file's fix (:func:`fix_poses`) and apply its poses; not together
             with ``workpiece_poses`` or ``base_pose``.
+        robot: the problem's robot as loaded by :func:`~planner.problem.robot_for`, with
+            changes such as measured joint limits (default: loaded here).
 
     Raises:
         InputError: an unknown target or workpiece name; ``fix`` with explicit poses.
         NoFixError: ``fix`` and the file allows no fix, or its fix is infeasible.
         UnreachablePoseError: the exact IK cannot put the tool point on the target.
     """
-    robot = robot_for(problem)
+    robot = robot if robot is not None else robot_for(problem)
     applied = None
     if fix:
         if workpiece_poses or base_pose is not None:
