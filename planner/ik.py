@@ -24,6 +24,7 @@ import math
 import time
 import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -189,7 +190,7 @@ def build_ik_nlp(robot: Robot, exact_position: bool = False) -> dict:
 _IPOPT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-IPOPT_OPTIONS = {
+IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,
     "print_time": 0,
     "ipopt.sb": "yes",

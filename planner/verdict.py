@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -82,7 +83,7 @@ class Verdict:
 
 
 _BALL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-BALL_IPOPT_OPTIONS = {
+BALL_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,
     "print_time": 0,
     "ipopt.sb": "yes",
