@@ -484,6 +484,71 @@ def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, p
     return out, seeds
 
 
+@njit(cache=_CACHE)
+def tool_axis_planar(C, q0, q4, beta):
+    """Base-frame tool axis R_base_J1(q0) Rz(beta) h(q4), h(q4) = M Rz(q4) b5."""
+    hx, hy, hz = m_rz(C, q4, _B5)
+    c, s = math.cos(beta), math.sin(beta)
+    return base_from_j1(C, q0, c * hx - s * hy, s * hx + c * hy, hz)
+
+
+@njit(cache=_CACHE)
+def exact_finish(C, P, out, branch, with_seeds):
+    """The configurations behind exact_many's answers: per query, the best answer's
+    configuration (the elbow branch with the larger margin) q (Q, 5), its tool axis (Q, 3)
+    and whether it is inside the limits (Q,); with_seeds, every branch's best
+    configurations seeds (Q, 25, 5) (the best answer first) and their count (Q,)."""
+    Q = P.shape[0]
+    qbest = np.zeros((Q, 5))
+    axis = np.zeros((Q, 3))
+    ok = np.zeros(Q, dtype=np.bool_)
+    seeds = np.zeros((Q, 25, 5))
+    count = np.zeros(Q, dtype=np.int64)
+    cfg = np.empty((2, 5))
+    for i in range(Q):
+        val, q0, q4, beta = out[i, 0], out[i, 1], out[i, 2], out[i, 3]
+        if not math.isfinite(val):
+            continue
+        m0, m1 = configurations(C, P[i, 0], P[i, 1], P[i, 2], q0, q4, beta, cfg)
+        e = 0 if m0 >= m1 else 1
+        if max(m0, m1) < -1e-12:
+            continue
+        ok[i] = True
+        for j in range(5):
+            qbest[i, j] = cfg[e, j]
+            seeds[i, 0, j] = cfg[e, j]
+        axis[i, 0], axis[i, 1], axis[i, 2] = tool_axis_planar(C, q0, q4, beta)
+        n = 1
+        if with_seeds:
+            for s_ in range(12):
+                if not math.isfinite(branch[i, s_, 0]):
+                    continue
+                m0, m1 = configurations(
+                    C, P[i, 0], P[i, 1], P[i, 2], branch[i, s_, 1], branch[i, s_, 2],
+                    branch[i, s_, 3], cfg
+                )
+                for e2, m in ((0, m0), (1, m1)):
+                    if m >= -1e-12:
+                        for j in range(5):
+                            seeds[i, n, j] = cfg[e2, j]
+                        n += 1
+        count[i] = n
+    return qbest, axis, ok, seeds, count
+
+
+@njit(cache=_CACHE)
+def band_distances(A, cx, cy, cz, lo, hi):
+    """Angle [rad] from each unit axis A (N, 3) to the band lo <= angle(a, c) <= hi."""
+    N = A.shape[0]
+    out = np.empty(N)
+    for i in range(N):
+        ax, ay, az = A[i, 0], A[i, 1], A[i, 2]
+        x0, x1, x2 = _cross(ax, ay, az, cx, cy, cz)
+        phi = math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), ax * cx + ay * cy + az * cz)
+        out[i] = max(0.0, max(lo - phi, phi - hi))
+    return out
+
+
 @njit(cache=_CACHE, parallel=True)
 def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
     """Best distance with the pan fixed at q0 (both roll roots) for every point: (Q, 4)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _kernels as K
-from .analytic import PlanarArm, planar_arm, tool_axis
+from .analytic import PlanarArm, planar_arm
 from .errors import InputError
 from .robot import Robot
 
@@ -184,9 +184,13 @@ class ApproachSet:
         """
         a = np.asarray(a, dtype=float)
         c = self.centre
-        cross = np.linalg.norm(np.cross(a, c), axis=-1)
-        phi = np.arctan2(cross, np.einsum("...i,i->...", a, c))
-        return np.maximum(0.0, np.maximum(self.min_angle_rad - phi, phi - self.max_angle_rad))
+        if a.shape[-1:] != (3,):
+            raise InputError(f"tool axes must have shape (..., 3), got {a.shape}")
+        flat = np.ascontiguousarray(a.reshape(-1, 3))
+        d = K.band_distances(
+            flat, c[0], c[1], c[2], self.min_angle_rad, self.max_angle_rad
+        ).reshape(a.shape[:-1])
+        return d if d.ndim else d[()]
 
     error = distance
 
@@ -275,13 +279,6 @@ def _pieces(arm: PlanarArm, p: np.ndarray) -> tuple[tuple[float, float], ...]:
     return tuple(merged)
 
 
-def _configs(arm: PlanarArm, p: np.ndarray, q0: float, q4: float, beta: float):
-    """Both elbow branches' configurations for (pan, roll, beta) and their margins."""
-    out = np.empty((2, 5))
-    m = K.configurations(arm.packed, float(p[0]), float(p[1]), float(p[2]), q0, q4, beta, out)
-    return out, m
-
-
 def best_approaches(
     robot: Robot | PlanarArm,
     P: np.ndarray,
@@ -324,36 +321,24 @@ def best_approaches(
         _ZOOM_ROUNDS,
         _PAN_TOL,
     )
+    qbest, axes, ok, seed_q, n_seeds = K.exact_finish(arm.packed, P, out, branch, bool(seeds))
     results = []
     for i in range(Q):
-        val, q0, q4, beta, slack, az = (float(x) for x in out[i, :6])
+        val, slack, az = float(out[i, 0]), float(out[i, 4]), float(out[i, 5])
         pieces = _pieces(arm, P[i])
-        q = axis = None
-        if math.isfinite(val):
-            qs, m = _configs(arm, P[i], q0, q4, beta)
-            e = int(np.argmax(m))
-            if m[e] >= -1e-12:
-                q = qs[e]
-                axis = tool_axis(arm, np.array([q0]), np.array([q4]), np.array([beta]))[0]
-        if q is None:
+        if not ok[i]:
             results.append(ExactApproach(False, math.inf, math.inf, None, None, az, pieces))
             continue
-        extra: list[np.ndarray] = []
-        if seeds:
-            for s_ in range(12):
-                if math.isfinite(branch[i, s_, 0]):
-                    qs, m = _configs(arm, P[i], *(float(x) for x in branch[i, s_, 1:4]))
-                    extra.extend(qs[e] for e in range(2) if m[e] >= -1e-12)
         results.append(
             ExactApproach(
                 reachable=True,
-                error_rad=float(sets[i].distance(axis)),
+                error_rad=float(sets[i].distance(axes[i])),
                 lower_bound_rad=max(0.0, val - slack),
-                q=q,
-                axis=axis,
+                q=qbest[i],
+                axis=axes[i],
                 azimuth_error_rad=az,
                 pan_intervals_rad=pieces,
-                seeds=tuple([q] + extra),
+                seeds=tuple(seed_q[i, : n_seeds[i]]),
             )
         )
     return results

@@ -313,30 +313,49 @@ def _ipopt(robot, Q, ps, as_, xs, wp, wa, wr, exact_position=False):
     return np.array(out_q), np.array(out_c), np.array(out_ok)
 
 
+_AIM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _aim_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per robot: pan samples over the range, the azimuth of the tool point about the pan
+    axis at each with the flex joints at zero, the pan axis point, and a coarse spread of
+    flex postures (64, 3)."""
+    table = _AIM.get(robot)
+    if table is None:
+        lo, hi = robot.lower, robot.upper
+        pan_pt = _arm(robot).A0[:3, 3]
+        pans = np.linspace(lo[0], hi[0], 73)
+        Q = np.zeros((len(pans), 5))
+        Q[:, 0] = pans
+        pos = robot.fk_position_axis(Q)[0] - pan_pt
+        azimuth = np.arctan2(pos[:, 1], pos[:, 0])
+        fr = np.linspace(0.15, 0.85, 4)
+        grid = np.array(np.meshgrid(fr, fr, fr, indexing="ij")).reshape(3, -1).T
+        flex = lo[1:4] + grid * (hi[1:4] - lo[1:4])
+        table = (pans, azimuth, pan_pt, flex)
+        _AIM[robot] = table
+    return table
+
+
+def _aimed_pan(robot: Robot, p: np.ndarray) -> float:
+    """The pan sample (of 73 over the range) that puts the tool point at zero flex closest
+    in azimuth to the target (model-agnostic)."""
+    pans, azimuth, pan_pt, _ = _aim_table(robot)
+    ang = azimuth - math.atan2(p[1] - pan_pt[1], p[0] - pan_pt[0])
+    return float(pans[int(np.argmin(np.abs(np.remainder(ang + math.pi, 2 * math.pi) - math.pi)))])
+
+
 def _spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
     """Postures aimed at the target's azimuth: a coarse spread over the flex joints."""
-    arm = _arm(robot)
-    pan_pt = arm.A0[:3, 3]
-    # pan that puts the arm plane through p, found numerically on a grid (model-agnostic)
-    lo, hi = robot.lower, robot.upper
-    pans = np.linspace(lo[0], hi[0], 73)
-    fr = np.linspace(0.15, 0.85, 4)
-    grid = np.array(np.meshgrid(fr, fr, fr, indexing="ij")).reshape(3, -1).T
-    flex = lo[1:4] + grid * (hi[1:4] - lo[1:4])
-    d = p - pan_pt
-    best_pan = pans[0]
-    # the tool point's azimuth at zero flex: try every pan sample and keep the one whose
-    # tool point is closest in azimuth to the target
-    Q = np.zeros((len(pans), 5))
-    Q[:, 0] = pans
-    pos = robot.fk_position_axis(Q)[0] - pan_pt
-    ang = np.arctan2(pos[:, 1], pos[:, 0]) - math.atan2(d[1], d[0])
-    best_pan = pans[int(np.argmin(np.abs(np.remainder(ang + math.pi, 2 * math.pi) - math.pi)))]
+    flex = _aim_table(robot)[3]
     seeds = np.zeros((len(flex), 5))
-    seeds[:, 0] = best_pan
+    seeds[:, 0] = _aimed_pan(robot, p)
     seeds[:, 1:4] = flex
-    seeds[:, 4] = 0.5 * (lo[4] + hi[4])
+    seeds[:, 4] = 0.5 * (robot.lower[4] + robot.upper[4])
     return seeds
+
+
+_CORNERS = np.array(np.meshgrid(*[(0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1).T
 
 
 def _corner_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
@@ -345,10 +364,10 @@ def _corner_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
     configurations can be a single isolated pose, which no sampling of the arm plane
     finds (the weighted solve from here does)."""
     lo, hi = robot.lower, robot.upper
-    aimed = _spread_seeds(robot, p)[0]
-    corners = np.array(np.meshgrid(*[(0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1).T
-    seeds = np.tile(aimed, (len(corners), 1))
-    seeds[:, 1:4] = lo[1:4] + corners * (hi[1:4] - lo[1:4])
+    seeds = np.empty((len(_CORNERS), 5))
+    seeds[:, 0] = _aimed_pan(robot, p)
+    seeds[:, 1:4] = lo[1:4] + _CORNERS * (hi[1:4] - lo[1:4])
+    seeds[:, 4] = 0.5 * (lo[4] + hi[4])
     return seeds
 
 
@@ -496,7 +515,7 @@ def solve_ik(
     dset = aset.distance(axes)
     true_cost = wp * np.sum((pos - p) ** 2, 1) + wa * (2 - 2 * np.cos(dset))
     j = int(np.argmin(true_cost))
-    ex = _with_verified(robot, p, aset, ex, Q)
+    ex = _with_verified(robot, p, aset, ex, Q, pos, axes, dset)
     status = "optimal" if kk[j] <= _KKT_TOL * 10 else "inaccurate"
     dist = 0.0
     if not ex.reachable:
@@ -506,7 +525,9 @@ def solve_ik(
         # arm stretches (its Jacobian loses rank; it stopped 0.86 um short of a point the
         # weighted answer reached to 2e-11 m)
         dist = min(_distance_to_reach(robot, p), float(np.linalg.norm(pos[j] - p)))
-    return _result(robot, p, aset, ex, Q[j], status, used, float(true_cost[j]), t0, dist)
+    return _result(
+        robot, p, aset, ex, Q[j], status, used, float(true_cost[j]), t0, dist, pos[j], axes[j]
+    )
 
 
 _ON_TARGET_M = 1e-10
@@ -514,7 +535,14 @@ _ON_TARGET_M = 1e-10
 
 
 def _with_verified(
-    robot: Robot, p: np.ndarray, aset: ApproachSet, ex: ExactApproach, Q: np.ndarray
+    robot: Robot,
+    p: np.ndarray,
+    aset: ApproachSet,
+    ex: ExactApproach,
+    Q: np.ndarray,
+    pos: np.ndarray | None = None,
+    axes: np.ndarray | None = None,
+    dist: np.ndarray | None = None,
 ) -> ExactApproach:
     """The exact-position answer, corrected by configurations Q (N, 5) inside the limits
     that put the tool point on the target with a smaller approach error than it found.
@@ -524,13 +552,20 @@ def _with_verified(
     and wrist_flex all at a limit together (it reported 69.4 deg, "certified", for a
     pose the arm holds exactly). A certified lower bound never exceeds an error some
     configuration attains, so the bound comes down with it.
+
+    pos, axes and dist: the tool points, axes and distances to the set of Q, when known.
     """
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q))
-    on = (np.linalg.norm(pos - p, axis=1) <= _ON_TARGET_M) & robot.within_limits(Q, tol=0.0)
+    if pos is None or axes is None:
+        pos, axes = K.tool_point_axis(
+            np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q)
+        )
+        dist = None
+    r = pos - p
+    on = (np.einsum("ij,ij->i", r, r) <= _ON_TARGET_M**2) & robot.within_limits(Q, tol=0.0)
     if not on.any():
         return ex
-    d = np.where(on, aset.distance(axes), np.inf)
+    d = np.where(on, aset.distance(axes) if dist is None else dist, np.inf)
     i = int(np.argmin(d))
     if ex.reachable and d[i] >= ex.error_rad:
         return ex
@@ -560,11 +595,16 @@ def _distance_to_reach(robot: Robot, p: np.ndarray) -> float:
     return float(np.linalg.norm(robot.fk_position_axis(q)[0] - p))
 
 
-def _result(robot, p, aset, ex, q, status, solver, cost, t0, dist) -> IKResult:
-    pos, axis = (
-        v[0]
-        for v in K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.array([q], dtype=float))
-    )
+def _result(
+    robot, p, aset, ex, q, status, solver, cost, t0, dist, pos=None, axis=None
+) -> IKResult:
+    if pos is None or axis is None:
+        pos, axis = (
+            v[0]
+            for v in K.tool_point_axis(
+                np.ascontiguousarray(robot.chain.A), np.array([q], dtype=float)
+            )
+        )
     return IKResult(
         q=np.array(q, dtype=float),
         joint_names=robot.joint_names,
