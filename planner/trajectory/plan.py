@@ -268,7 +268,7 @@ def build_limits(
         ),
     }
     if settings.collision_avoidance and sm.scene_pairs:
-        limits["scene_collision"] = mink.CollisionAvoidanceLimit(
+        limits["scene_collision"] = _CollisionLimit(
             model,
             [([a], [b]) for a, b in sm.scene_pairs],
             gain=_collision_gain(1.0 / settings.rate_hz),
@@ -276,7 +276,7 @@ def build_limits(
             collision_detection_distance=settings.detection_distance,
         )
     if settings.collision_avoidance and sm.self_pairs:
-        limits["self_collision"] = mink.CollisionAvoidanceLimit(
+        limits["self_collision"] = _CollisionLimit(
             model,
             [([a], [b]) for a, b in sm.self_pairs],
             gain=_collision_gain(1.0 / settings.rate_hz),
@@ -320,6 +320,66 @@ def _angle(u: np.ndarray, v: np.ndarray) -> float:
     return math.atan2(math.sqrt(float(w @ w)), float(u @ v))
 
 
+class _PairBounds:
+    """Cheap lower bounds (n,) on the distance of every collision pair of a scene model,
+    scene pairs first, then self pairs: the arm geom's bounding sphere against the static
+    scene solid's own box (a cylinder's bounding box; other shapes are never bounded), or
+    two bounding spheres. Memoised on ``data.qpos`` (mink's Configuration keeps the
+    kinematics in step with it), so the guard's check after a step and the collision
+    limits' broadphase before the next step share one computation."""
+
+    def __init__(self, sm: SceneModel):
+        model = sm.model
+        rb = model.geom_rbound
+        self.n_scene = len(sm.scene_pairs)
+        self.arm = np.array([a for a, _ in sm.scene_pairs], dtype=int)
+        obj = np.array([b for _, b in sm.scene_pairs], dtype=int)
+        self.obj_c = model.geom_pos[obj].reshape(-1, 3).copy()
+        R = np.empty((len(obj), 3, 3))
+        m = np.empty(9)
+        for i, g in enumerate(obj.tolist()):
+            mujoco.mju_quat2Mat(m, model.geom_quat[g])
+            R[i] = m.reshape(3, 3)
+        self.obj_R = R
+        gtype = model.geom_type[obj]
+        size = model.geom_size[obj].reshape(-1, 3).copy()
+        cyl = gtype == mujoco.mjtGeom.mjGEOM_CYLINDER
+        size[cyl] = np.column_stack([size[cyl, 0], size[cyl, 0], size[cyl, 1]])
+        self.size = size
+        unbounded = ~((gtype == mujoco.mjtGeom.mjGEOM_BOX) | cyl)
+        self.unbounded = unbounded if unbounded.any() else None  # never pruned
+        self.rb_arm = rb[self.arm]
+        self.self_a = np.array([a for a, _ in sm.self_pairs], dtype=int)
+        self.self_b = np.array([b for _, b in sm.self_pairs], dtype=int)
+        self.rb_self = rb[self.self_a] + rb[self.self_b]
+        self.index = {
+            (min(a, b), max(a, b)): j
+            for j, (a, b) in enumerate(tuple(sm.scene_pairs) + tuple(sm.self_pairs))
+        }
+        self._key: bytes | None = None
+        self._value = np.zeros(0)
+
+    def __call__(self, data: mujoco.MjData) -> np.ndarray:
+        key = data.qpos.tobytes()
+        if key == self._key:
+            return self._value
+        xpos = data.geom_xpos
+        parts = []
+        if self.n_scene:
+            local = np.einsum("ni,nij->nj", xpos[self.arm] - self.obj_c, self.obj_R)
+            gap = np.maximum(np.abs(local) - self.size, 0.0)
+            lower = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self.rb_arm
+            if self.unbounded is not None:
+                lower[self.unbounded] = -np.inf
+            parts.append(lower)
+        if len(self.self_a):
+            diff = xpos[self.self_a] - xpos[self.self_b]
+            parts.append(np.sqrt(np.einsum("ij,ij->i", diff, diff)) - self.rb_self)
+        value = np.concatenate(parts) if len(parts) > 1 else parts[0] if parts else np.zeros(0)
+        self._key, self._value = key, value
+        return value
+
+
 class _ClearanceGuard:
     """Checks a step's result against the hard floor: no scene pair closer than
     ``clearance``, no self pair overlapping, unless that pair was already that close and
@@ -327,37 +387,16 @@ class _ClearanceGuard:
 
     mink's collision limit is a linearisation; around box corners and edges its witness
     points jump, and a step can cut into an obstacle while the QP believes it slides along.
-    Pairs are measured with ``mj_geomDistance`` only where a cheap lower bound (the arm
-    geom's bounding sphere against the static scene solid, or two bounding spheres) is
-    below the floor."""
+    Pairs are measured with ``mj_geomDistance`` only where a cheap lower bound
+    (:class:`_PairBounds`) is below the floor."""
 
-    def __init__(self, sm: SceneModel, clearance: float):
-        model = sm.model
+    def __init__(self, sm: SceneModel, clearance: float, bounds: _PairBounds):
         self.sm = sm
+        self.bounds = bounds
         self.pairs = tuple(sm.scene_pairs) + tuple(sm.self_pairs)
         self.need = np.array(
             [clearance] * len(sm.scene_pairs) + [0.0] * len(sm.self_pairs), dtype=float
         )
-        self.rb = model.geom_rbound
-        self.scene_arm = np.array([a for a, _ in sm.scene_pairs], dtype=int)
-        self.scene_obj = np.array([b for _, b in sm.scene_pairs], dtype=int)
-        self.self_a = np.array([a for a, _ in sm.self_pairs], dtype=int)
-        self.self_b = np.array([b for _, b in sm.self_pairs], dtype=int)
-        # Static scene solids: centre, rotation, half sizes, box or not.
-        objs = sorted(set(self.scene_obj.tolist()))
-        self.obj_index = {g: i for i, g in enumerate(objs)}
-        self.obj_c = np.array([model.geom_pos[g] for g in objs]).reshape(-1, 3)
-        R = []
-        for g in objs:
-            m = np.empty(9)
-            mujoco.mju_quat2Mat(m, model.geom_quat[g])
-            R.append(m.reshape(3, 3))
-        self.obj_R = np.array(R).reshape(-1, 3, 3)
-        self.obj_size = np.array([model.geom_size[g] for g in objs]).reshape(-1, 3)
-        self.obj_box = np.array(
-            [model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX for g in objs], dtype=bool
-        )
-        self.pair_obj = np.array([self.obj_index[g] for g in self.scene_obj.tolist()], dtype=int)
         self.prev = np.full(len(self.pairs), np.inf)
         self._fromto = np.empty(6)
 
@@ -365,48 +404,80 @@ class _ClearanceGuard:
         """Take the configuration in ``data`` as the reference (a phase's start)."""
         if not self.pairs:
             return
-        lower = self._lower_bounds(data)
+        lower = self.bounds(data)
         self.prev[:] = np.inf
-        for j in np.nonzero(lower < self.need)[0].tolist():
+        for j in np.flatnonzero(lower < self.need).tolist():
             a, b = self.pairs[j]
             self.prev[j] = mujoco.mj_geomDistance(self.sm.model, data, a, b, 1.0, self._fromto)
-
-    def _lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
-        xpos = data.geom_xpos
-        out = []
-        if len(self.scene_arm):
-            c = xpos[self.scene_arm]
-            k = self.pair_obj
-            local = np.einsum("nij,ni->nj", self.obj_R[k], c - self.obj_c[k])
-            size = self.obj_size[k]
-            box = np.linalg.norm(np.maximum(np.abs(local) - size, 0.0), axis=1)
-            radial = np.maximum(np.linalg.norm(local[:, :2], axis=1) - size[:, 0], 0.0)
-            cyl = np.hypot(radial, np.maximum(np.abs(local[:, 2]) - size[:, 1], 0.0))
-            out.append(np.where(self.obj_box[k], box, cyl) - self.rb[self.scene_arm])
-        if len(self.self_a):
-            d = np.linalg.norm(xpos[self.self_a] - xpos[self.self_b], axis=1)
-            out.append(d - self.rb[self.self_a] - self.rb[self.self_b])
-        return np.concatenate(out) if out else np.zeros(0)
 
     def check(self, data: mujoco.MjData) -> tuple[int, float] | None:
         """None when the configuration in ``data`` is acceptable, else (pair index,
         distance) of the worst offender; remembers the distances for the next check."""
         if not self.pairs:
             return None
-        lower = self._lower_bounds(data)
-        cand = np.nonzero(lower < self.need)[0]
+        lower = self.bounds(data)
+        cand = np.flatnonzero(lower < self.need).tolist()
         now = np.full(len(self.pairs), np.inf)
         worst = None
-        for j in cand.tolist():
+        model, fromto, need, prev = self.sm.model, self._fromto, self.need, self.prev
+        for j in cand:
             a, b = self.pairs[j]
-            d = mujoco.mj_geomDistance(self.sm.model, data, a, b, 1.0, self._fromto)
+            d = mujoco.mj_geomDistance(model, data, a, b, 1.0, fromto)
             now[j] = d
-            if d < self.need[j] - 1e-9 and d < self.prev[j] - 1e-7:
-                if worst is None or d - self.need[j] < worst[1] - self.need[worst[0]]:
+            if d < need[j] - 1e-9 and d < prev[j] - 1e-7:
+                if worst is None or d - need[j] < worst[1] - need[worst[0]]:
                     worst = (j, float(d))
         if worst is None:
             self.prev = now
         return worst
+
+
+class _CollisionLimit(mink.CollisionAvoidanceLimit):
+    """mink's CollisionAvoidanceLimit with a tighter broadphase when the scene's
+    :class:`_PairBounds` are attached: a pair is skipped when its bound (for the scene's
+    static boxes and cylinders, the solid itself rather than its bounding sphere, which for
+    the table is most of the room) is at or beyond the detection distance, where
+    ``mj_geomDistance`` would return the cap and mink adds no row. The constraint is the
+    one mink builds without a broadphase; only the distance queries that cannot give a
+    row are left out."""
+
+    _bounds: _PairBounds | None = None
+    _rows: np.ndarray | None = None
+
+    def attach(self, bounds: _PairBounds) -> None:
+        rows = [bounds.index.get((min(a, b), max(a, b))) for a, b in self.geom_id_pairs]
+        if any(r is None for r in rows):
+            return  # a pair the bounds do not know: keep mink's own broadphase
+        self._bounds = bounds
+        self._rows = np.array(rows, dtype=int)
+        self.broadphase_min_pairs = 0
+
+    def any_candidate(self, data: mujoco.MjData) -> bool:
+        """False when the bounds show every pair beyond the detection distance."""
+        if self._bounds is None or self._rows is None or not self.broadphase:
+            return True
+        return bool(np.any(self._bounds(data)[self._rows] < self.collision_detection_distance))
+
+    def _broadphase_survivors(self, data: mujoco.MjData) -> np.ndarray:
+        if self._bounds is None or self._rows is None:
+            return super()._broadphase_survivors(data)
+        lower = self._bounds(data)[self._rows]
+        return np.flatnonzero(lower < self.collision_detection_distance)
+
+
+class _FixedRows(mink.Limit):
+    """A limit whose rows depend on dt only (mink's VelocityLimit): computed once per dt."""
+
+    def __init__(self, inner: mink.Limit):
+        self.inner = inner
+        self._dt: float | None = None
+        self._c: mink.Constraint | None = None
+
+    def compute_qp_inequalities(self, configuration, dt):
+        if self._c is None or dt != self._dt:
+            self._c = self.inner.compute_qp_inequalities(configuration, dt)
+            self._dt = dt
+        return self._c
 
 
 class _ActiveRows(mink.Limit):
@@ -418,7 +489,10 @@ class _ActiveRows(mink.Limit):
         self.inner = inner
 
     def compute_qp_inequalities(self, configuration, dt):
-        c = self.inner.compute_qp_inequalities(configuration, dt)
+        inner = self.inner
+        if isinstance(inner, _CollisionLimit) and not inner.any_candidate(configuration.data):
+            return mink.Constraint()  # no pair within the detection distance: no rows
+        c = inner.compute_qp_inequalities(configuration, dt)
         if c.inactive:
             return c
         keep = np.isfinite(c.h)
@@ -453,11 +527,19 @@ class _Mink:
         self.posture = mink.PostureTask(sm.model, cost=_POSTURE_COST)
         self.joint_posture = mink.PostureTask(sm.model, cost=_TRANSFER_POSTURE_COST)
         self.limits = build_limits(sm, settings, speed_limit)
+        self.bounds = _PairBounds(sm)
+        for lim in self.limits.values():
+            if isinstance(lim, _CollisionLimit):
+                lim.attach(self.bounds)
         self.collision_limits = [
             lim for lim in self.limits.values() if isinstance(lim, mink.CollisionAvoidanceLimit)
         ]
         self.all_limits = [
-            _ActiveRows(lim) if isinstance(lim, mink.CollisionAvoidanceLimit) else lim
+            _ActiveRows(lim)
+            if isinstance(lim, mink.CollisionAvoidanceLimit)
+            else _FixedRows(lim)
+            if isinstance(lim, mink.VelocityLimit)
+            else lim
             for lim in self.limits.values()
         ]
         self.static_limits = [
@@ -468,10 +550,16 @@ class _Mink:
         ]
         self.steps = 0
         self.guard = (
-            _ClearanceGuard(sm, settings.clearance) if settings.collision_avoidance else None
+            _ClearanceGuard(sm, settings.clearance, self.bounds)
+            if settings.collision_avoidance
+            else None
         )
         self.blocked: tuple[int, float] | None = None
         self.T_base_world = np.linalg.inv(sm.T_world_base)
+        self._quat = np.empty(4)
+        self._quat_now = np.empty(4)
+        self._turn = np.empty(4)
+        self._wxyz_xyz = np.empty(7)
 
     # -- state ---------------------------------------------------------------------------
     def set_q(self, q: np.ndarray) -> None:
@@ -531,17 +619,31 @@ class _Mink:
         # The FrameTask error is a body twist: its third rotation component is the turn
         # about the tool z. A roll-free target (the current orientation tilted onto a_w)
         # makes that component zero, and its zero weight leaves the roll to the posture.
+        quat = self._quat
         if R_full is None:
             _, R = self.tool_world()
-            R_t = _rotation_onto(R[:, 2], a_w) @ R
             self.frame.cost[5] = 0.0  # the roll weight (mink's cost vector: 3 position, 3 rotation)
+            z = R[:, 2]
+            c = float(z @ a_w)
+            if c > -0.5:
+                # The smallest rotation taking z onto a_w is the unit quaternion along
+                # (1 + z.a, z x a); composed with the current orientation in quaternions
+                # (the matrix form below costs ~25 us a step).
+                turn = self._turn
+                turn[0] = 1.0 + c
+                turn[1:] = _cross(z, a_w)
+                mujoco.mju_normalize4(turn)
+                mujoco.mju_mat2Quat(self._quat_now, np.ascontiguousarray(R).reshape(-1))
+                mujoco.mju_mulQuat(quat, turn, self._quat_now)
+            else:
+                R_t = _rotation_onto(z, a_w) @ R
+                mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R_t).reshape(-1))
         else:
-            R_t = R_full
             self.frame.cost[5] = _AXIS_COST
-        T = np.eye(4)
-        T[:3, :3] = R_t
-        T[:3, 3] = p_w
-        self.frame.set_target(mink.SE3.from_matrix(T))
+            mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R_full).reshape(-1))
+        self._wxyz_xyz[:4] = quat
+        self._wxyz_xyz[4:] = p_w
+        self.frame.set_target(mink.SE3(wxyz_xyz=self._wxyz_xyz))
 
     # -- diagnosis ---------------------------------------------------------------------------
     def closest_pair(self, margin: bool = True) -> tuple[float, int, int] | None:
