@@ -26,6 +26,7 @@ from placement_helpers import (
     toml_data,
 )
 
+import planner.placement.program as program
 from planner.placement import fix_for, fix_kinds, place_fixture
 from planner.placement.convex import convex_pieces
 from planner.placement.fixture import build_fixture_model, build_program, fixture_merit
@@ -241,6 +242,29 @@ def test_the_program_is_built_apart_and_its_rows_hold_at_its_solution(side):
     assert sol.status == "optimal"
     assert np.all(G @ sol.x <= h + 1e-6)
     assert abs(sol.x[prog.index["d"]]) < 1e-9  # the yaw is fixed at trust 0
+
+
+def test_compiled_programs_solve_as_built_afresh(side):
+    """A shape compiled once (cvxpy parameters, then the numbers written into Clarabel's
+    data directly) has the layout cvxpy compiles, and gives the answer of the program
+    built afresh: block-diagonal pairs at several yaws, one with the proximal cone, to
+    1e-9."""
+    problem, robot, r = side
+    model = build_fixture_model(problem, robot=robot)
+    combo = model.combos()[0]
+    y = model.y_of(np.array(r.pose[:2]), r.pose[2])
+    progs = [
+        build_program(model, combo, r.pose[2] + d, y, 0.1, 1.0, prox=p)
+        for d, p in ((0.0, 0.0), (0.4, 0.0), (-0.3, 0.0), (0.2, 0.5))
+    ]
+    for pair in (progs[:2], progs[2:]):
+        fresh = program.solve_blocks(pair, cached=False)
+        compiled = program._solve_cached(pair)
+        assert program._parametrised(pair).fast  # the layout check passed
+        for a, b in zip(compiled, fresh, strict=True):
+            assert a.status == b.status == "optimal"
+            assert abs(a.objective - b.objective) < 1e-9
+            assert np.allclose(a.x, b.x, atol=1e-9)
 
 
 def test_convex_pieces_of_an_l_shape_cover_it():

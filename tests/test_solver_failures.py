@@ -17,6 +17,7 @@ import cvxpy as cp
 import mink
 import numpy as np
 import pytest
+from cvxpy.reductions.solvers.solving_chain import SolvingChain
 
 import planner.ik as ik_module
 import planner.placement.program as program
@@ -133,13 +134,12 @@ def test_ipopt_not_converging_in_planner_check(ipopt_one_iteration):
 # ------------------------------------------------------------ convex programs
 
 
-def _clarabel_stopped_early(problem):
-    problem.solve(solver=program.SOLVER, max_iter=2)  # status user_limit
+STOPPED_EARLY = {"max_iter": 2}  # Clarabel's status: user_limit
 
 
 @pytest.fixture
 def clarabel_stopped_early(monkeypatch):
-    monkeypatch.setattr(program, "_run", _clarabel_stopped_early)
+    monkeypatch.setattr(program, "SOLVER_OPTIONS", STOPPED_EARLY)
     monkeypatch.setattr(program, "_PARAMETRISED", type(program._PARAMETRISED)())
 
 
@@ -179,7 +179,8 @@ def test_clarabel_raising_is_a_one_line_error(monkeypatch):
     def broken(self, *args, **kwargs):
         raise cp.error.SolverError("Solver 'CLARABEL' failed. Try another solver.")
 
-    monkeypatch.setattr(cp.Problem, "solve", broken)
+    monkeypatch.setattr(cp.Problem, "solve", broken)  # programs built afresh
+    monkeypatch.setattr(SolvingChain, "solve_via_data", broken)  # compiled shapes
     monkeypatch.setattr(program, "_PARAMETRISED", type(program._PARAMETRISED)())
     rc, _, err = _run(["place", str(PROBLEMS / "fix_placement_usb_side_socket.toml")])
     assert rc == 2
@@ -195,12 +196,14 @@ def test_placement_with_some_programs_unsolved_is_verified(monkeypatch):
     calls = {"n": 0}
     real = program._run
 
-    def flaky(problem):
+    def flaky(problem, compiled=None):
         calls["n"] += 1
         if calls["n"] % 2 == 0:
-            _clarabel_stopped_early(problem)
+            with monkeypatch.context() as m:
+                m.setattr(program, "SOLVER_OPTIONS", STOPPED_EARLY)
+                real(problem, compiled)
         else:
-            real(problem)
+            real(problem, compiled)
 
     monkeypatch.setattr(program, "_run", flaky)
     monkeypatch.setattr(program, "_PARAMETRISED", type(program._PARAMETRISED)())

@@ -10,9 +10,16 @@ Two ways to solve:
   solves them in one call (the yaw scan: a few dozen fixed-yaw programs at once);
 - programs of a shape that keeps coming back (sequential convex programming re-solves
   programs of one shape many times, and a benchmark re-solves whole problems) go through
-  a cvxpy problem whose data are parameters (DPP), cached by shape, so that cvxpy skips
-  canonicalisation; the first few of a shape are built afresh (compiling a parametrised
-  problem costs more than a few fresh builds).
+  a cvxpy problem whose data are parameters (DPP), compiled once per shape: cvxpy's
+  ``get_problem_data`` gives Clarabel's data and the solving chain, and each later solve
+  of the shape writes its numbers straight into Clarabel's ``A``, ``b`` and ``c``
+  (:func:`_conic_data`: the rows ``G x + s = h``, s >= 0, then per cone ``-[a; V] x + s =
+  [a0; v]``, s in the cone, the objective negated) and runs the chain's
+  ``solve_via_data`` and ``unpack_results``, so that neither canonicalisation nor cvxpy's
+  parameter stuffing is repeated. That layout is checked against the data cvxpy compiles
+  for the first program of the shape; a shape whose data differ is solved by cvxpy's
+  own ``Problem.solve`` every time. The first few programs of a shape are built afresh
+  (compiling a parametrised problem costs more than a few fresh builds).
 
 Building and solving stay apart: :class:`Program` holds the data (a test can inspect it).
 """
@@ -32,6 +39,9 @@ from ..errors import SolverError
 __all__ = ["Program", "Solution", "solve_blocks", "SOLVER", "unsolved"]
 
 SOLVER = "CLARABEL"
+SOLVER_OPTIONS: dict = {}
+"""Clarabel settings passed on every solve (empty: Clarabel's defaults); tests set
+``max_iter`` here to force a solver that stops early."""
 _OK = ("optimal", "optimal_inaccurate")
 _CACHE_SIZE = 32
 
@@ -104,6 +114,19 @@ class Solution:
 _PARAMETRISED: OrderedDict = OrderedDict()
 _SEEN: dict = {}
 _PARAMETRISE_AFTER = 8  # solves of one shape before it pays to compile it with parameters
+_LAYOUT_TOL = 1e-12  # [relative] _conic_data against the data cvxpy compiles
+
+
+@dataclass(eq=False)
+class _Compiled:
+    """A parametrised cvxpy problem for programs of some shapes, and once compiled for
+    Clarabel, its solving chain, the inverse data and the rest of the solver data
+    (``fast`` None until the first solve, False when _conic_data does not match cvxpy's
+    layout)."""
+
+    problem: cp.Problem
+    blocks: list
+    fast: tuple | bool | None = None
 
 
 def _signature(p: Program) -> tuple:
@@ -111,7 +134,7 @@ def _signature(p: Program) -> tuple:
     return (p.n, m, tuple(len(v) for _, _, _, v in p.cones))
 
 
-def _parametrised(programs: list[Program]):
+def _parametrised(programs: list[Program]) -> _Compiled:
     """The cached cvxpy problem for programs of these shapes (built on first use)."""
     key = tuple(_signature(p) for p in programs)
     entry = _PARAMETRISED.get(key)
@@ -133,25 +156,82 @@ def _parametrised(programs: list[Program]):
             cone_params.append((ap, a0p, Vp, vp))
         objective = objective + cpar @ x
         blocks.append((x, Gp, hp, cpar, cone_params))
-    entry = (cp.Problem(cp.Maximize(objective), cons), blocks)
+    entry = _Compiled(cp.Problem(cp.Maximize(objective), cons), blocks)
     _PARAMETRISED[key] = entry
     if len(_PARAMETRISED) > _CACHE_SIZE:
         _PARAMETRISED.popitem(last=False)
     return entry
 
 
-def _solve_cached(programs: list[Program]) -> list[Solution]:
-    t0 = time.perf_counter()
-    problem, blocks = _parametrised(programs)
-    for p, (_x, Gp, hp, cpar, cone_params) in zip(programs, blocks, strict=True):
+def _conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.ndarray]:
+    """Clarabel's ``A``, ``b`` and ``c`` (minimise ``c . x`` subject to ``A x + s = b``,
+    s in the cones) of the block-diagonal program, in the layout cvxpy compiles the
+    parametrised problem to: every block's linear rows, then every block's cones
+    (``s = [a . x + a0; V x + v]``), the variables block after block; each block's rows
+    stored densely over its own columns, as cvxpy stores parametrised entries."""
+    mats = [p.matrices()[:2] for p in programs]
+    m_lin = sum(len(h) for _, h in mats)
+    m_cone = sum(1 + len(v) for p in programs for _, _, _, v in p.cones)
+    N = sum(p.n for p in programs)
+    A = np.zeros((m_lin + m_cone, N))
+    b = np.empty(m_lin + m_cone)
+    r, rc, off = 0, m_lin, 0
+    for p, (G, h) in zip(programs, mats, strict=True):
+        A[r : r + len(h), off : off + p.n] = G
+        b[r : r + len(h)] = h
+        r += len(h)
+        for a, a0, V, v in p.cones:
+            A[rc, off : off + p.n] = -a
+            A[rc + 1 : rc + 1 + len(v), off : off + p.n] = -V
+            b[rc] = a0
+            b[rc + 1 : rc + 1 + len(v)] = v
+            rc += 1 + len(v)
+        off += p.n
+    return sp.csc_array(A), b, -np.concatenate([p.c for p in programs])
+
+
+def _set_parameters(entry: _Compiled, programs: list[Program]) -> None:
+    for p, (_x, Gp, hp, cpar, cone_params) in zip(programs, entry.blocks, strict=True):
         G, h, _ = p.matrices()
         Gp.value, hp.value, cpar.value = G, h, p.c
         for (ap, a0p, Vp, vp), (a, a0, V, v) in zip(cone_params, p.cones, strict=True):
             ap.value, a0p.value, Vp.value, vp.value = a, a0, V, v
-    _run(problem)
+
+
+def _compile_fast(entry: _Compiled, programs: list[Program]) -> None:
+    """Compile the entry for Clarabel with the programs' numbers in its parameters, and
+    keep the chain if _conic_data gives the same data as cvxpy."""
+    _set_parameters(entry, programs)
+    data, chain, inverse_data = entry.problem.get_problem_data(SOLVER)
+    A, b, c = _conic_data(programs)
+    same = data["A"].shape == A.shape and all(
+        np.allclose(mine, theirs, rtol=_LAYOUT_TOL, atol=_LAYOUT_TOL)
+        for mine, theirs in (
+            (A.toarray(), data["A"].toarray()),
+            (b, data["b"]),
+            (c, data["c"]),
+        )
+    )
+    rest = {k: v for k, v in data.items() if k not in ("A", "b", "c")}
+    entry.fast = (chain, inverse_data, rest) if same else False
+
+
+def _solve_cached(programs: list[Program]) -> list[Solution]:
+    t0 = time.perf_counter()
+    entry = _parametrised(programs)
+    if entry.fast is None:
+        _compile_fast(entry, programs)
+    problem = entry.problem
+    if entry.fast:
+        chain, inverse_data, rest = entry.fast
+        A, b, c = _conic_data(programs)
+        _run(problem, (chain, inverse_data, {**rest, "A": A, "b": b, "c": c}))
+    else:
+        _set_parameters(entry, programs)
+        _run(problem)
     elapsed = time.perf_counter() - t0
     out = []
-    for p, (x, *_rest) in zip(programs, blocks, strict=True):
+    for p, (x, *_rest) in zip(programs, entry.blocks, strict=True):
         if problem.status in _OK and x.value is not None:
             xv = np.array(x.value)
             out.append(Solution(xv, float(p.c @ xv), problem.status, elapsed))
@@ -174,9 +254,19 @@ def unsolved(what: str, statuses) -> SolverError:
     )
 
 
-def _run(problem: cp.Problem) -> None:
+def _run(problem: cp.Problem, compiled: tuple | None = None) -> None:
+    """Solve with Clarabel: cvxpy's ``Problem.solve``, or with ``compiled`` = (solving
+    chain, inverse data, solver data) the chain's ``solve_via_data`` on those data and
+    ``unpack_results`` (the problem's variables and status are set either way)."""
     try:
-        problem.solve(solver=SOLVER)
+        if compiled is None:
+            problem.solve(solver=SOLVER, **SOLVER_OPTIONS)
+        else:
+            chain, inverse_data, data = compiled
+            options = dict(SOLVER_OPTIONS)
+            inverse_data[-1].solver_options = options  # as Problem.solve records them
+            solution = chain.solve_via_data(problem, data, solver_opts=options)
+            problem.unpack_results(solution, chain, inverse_data)
     except cp.error.SolverError as exc:
         raise SolverError(f"{SOLVER} failed on a placement program: {exc}") from None
 
