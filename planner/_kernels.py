@@ -606,26 +606,58 @@ def configurations(C, px, py, pz, q0, q4, beta, out):
 @njit(cache=_CACHE)
 def _frames(A, q, Z, O, R, p):
     """Joint axes Z (5, 3), joint origins O (5, 3), tool rotation R (3, 3) and tool point
-    p (3,) for the chain A (6, 4, 4) at q (5,)."""
-    for r in range(3):
-        for c in range(3):
-            R[r, c] = A[0, r, c]
-        p[r] = A[0, r, 3]
+    p (3,) for the chain A (6, 4, 4) at q (5,). (The running rotation and point are kept
+    in locals: the same operations in the same order as R = R Rz(q_i) A_i+1.)"""
+    r00, r01, r02 = A[0, 0, 0], A[0, 0, 1], A[0, 0, 2]
+    r10, r11, r12 = A[0, 1, 0], A[0, 1, 1], A[0, 1, 2]
+    r20, r21, r22 = A[0, 2, 0], A[0, 2, 1], A[0, 2, 2]
+    px, py, pz = A[0, 0, 3], A[0, 1, 3], A[0, 2, 3]
+    cq0, cq1, cq2, cq3, cq4 = (math.cos(q[0]), math.cos(q[1]), math.cos(q[2]), math.cos(q[3]),
+                               math.cos(q[4]))
+    sq0, sq1, sq2, sq3, sq4 = (math.sin(q[0]), math.sin(q[1]), math.sin(q[2]), math.sin(q[3]),
+                               math.sin(q[4]))
     for i in range(5):
-        c, s = math.cos(q[i]), math.sin(q[i])
-        for r in range(3):
-            a0, a1 = R[r, 0], R[r, 1]
-            R[r, 0] = c * a0 + s * a1
-            R[r, 1] = c * a1 - s * a0
-        for r in range(3):
-            Z[i, r] = R[r, 2]
-            O[i, r] = p[r]
-        for r in range(3):
-            p[r] += R[r, 0] * A[i + 1, 0, 3] + R[r, 1] * A[i + 1, 1, 3] + R[r, 2] * A[i + 1, 2, 3]
-        for r in range(3):  # R = R @ A[i + 1, :3, :3], row by row
-            r0, r1, r2 = R[r, 0], R[r, 1], R[r, 2]
-            for c2 in range(3):
-                R[r, c2] = r0 * A[i + 1, 0, c2] + r1 * A[i + 1, 1, c2] + r2 * A[i + 1, 2, c2]
+        if i == 0:
+            c, s = cq0, sq0
+        elif i == 1:
+            c, s = cq1, sq1
+        elif i == 2:
+            c, s = cq2, sq2
+        elif i == 3:
+            c, s = cq3, sq3
+        else:
+            c, s = cq4, sq4
+        r00, r01 = c * r00 + s * r01, c * r01 - s * r00
+        r10, r11 = c * r10 + s * r11, c * r11 - s * r10
+        r20, r21 = c * r20 + s * r21, c * r21 - s * r20
+        Z[i, 0], Z[i, 1], Z[i, 2] = r02, r12, r22
+        O[i, 0], O[i, 1], O[i, 2] = px, py, pz
+        t0, t1, t2 = A[i + 1, 0, 3], A[i + 1, 1, 3], A[i + 1, 2, 3]
+        px += r00 * t0 + r01 * t1 + r02 * t2
+        py += r10 * t0 + r11 * t1 + r12 * t2
+        pz += r20 * t0 + r21 * t1 + r22 * t2
+        b00, b01, b02 = A[i + 1, 0, 0], A[i + 1, 0, 1], A[i + 1, 0, 2]
+        b10, b11, b12 = A[i + 1, 1, 0], A[i + 1, 1, 1], A[i + 1, 1, 2]
+        b20, b21, b22 = A[i + 1, 2, 0], A[i + 1, 2, 1], A[i + 1, 2, 2]
+        r00, r01, r02 = (
+            r00 * b00 + r01 * b10 + r02 * b20,
+            r00 * b01 + r01 * b11 + r02 * b21,
+            r00 * b02 + r01 * b12 + r02 * b22,
+        )
+        r10, r11, r12 = (
+            r10 * b00 + r11 * b10 + r12 * b20,
+            r10 * b01 + r11 * b11 + r12 * b21,
+            r10 * b02 + r11 * b12 + r12 * b22,
+        )
+        r20, r21, r22 = (
+            r20 * b00 + r21 * b10 + r22 * b20,
+            r20 * b01 + r21 * b11 + r22 * b21,
+            r20 * b02 + r21 * b12 + r22 * b22,
+        )
+    R[0, 0], R[0, 1], R[0, 2] = r00, r01, r02
+    R[1, 0], R[1, 1], R[1, 2] = r10, r11, r12
+    R[2, 0], R[2, 1], R[2, 2] = r20, r21, r22
+    p[0], p[1], p[2] = px, py, pz
 
 
 @njit(cache=_CACHE)
@@ -649,7 +681,11 @@ def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         rp[k] = p[k] - ps[k]
         ra[k] = R[k, 2] - as_[k]
         rx[k] = R[k, 0] - xs[k]
-    cost = wp * (rp @ rp) + wa * (ra @ ra) + (wr * (rx @ rx) if wr > 0 else 0.0)
+    cost = wp * (rp[0] * rp[0] + rp[1] * rp[1] + rp[2] * rp[2]) + wa * (
+        ra[0] * ra[0] + ra[1] * ra[1] + ra[2] * ra[2]
+    )
+    if wr > 0:
+        cost += wr * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2])
     if not want_h:
         return cost
     terms = 3 if wr > 0 else 2
@@ -728,25 +764,25 @@ def _solve_spd(H, rhs, shift, L, x):
 
 
 @njit(cache=_CACHE)
-def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
+def newton_workspace():
+    """Scratch space for newton_ws: (work (40, 3), vectors (6, 5), matrices (5, 5, 5))."""
+    return np.empty((40, 3)), np.empty((6, 5)), np.empty((5, 5, 5))
+
+
+@njit(cache=_CACHE)
+def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, ws):
     """Projected Newton (exact Hessian, shifted Cholesky, backtracking) from q_in; writes
-    the answer into q_out and returns (cost, scaled optimality residual)."""
-    q = np.empty(5)
+    the answer into q_out and returns (cost, scaled optimality residual). ws: a
+    newton_workspace()."""
+    work, vec, mat = ws
+    q, g, gt, trial, rhs, d = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
+    H, Ht, Hf, L = mat[0], mat[1], mat[2], mat[3]
     for i in range(5):
         q[i] = min(hi[i], max(lo[i], q_in[i]))
-    g = np.empty(5)
-    H = np.empty((5, 5))
-    gt = np.empty(5)
-    Ht = np.empty((5, 5))
-    trial = np.empty(5)
-    Hf = np.empty((5, 5))
-    rhs = np.empty(5)
-    d = np.empty(5)
-    L = np.empty((5, 5))
-    work = np.empty((40, 3))
     scale = wp + wa + wr
     cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
     ct = cost
+    last_shift = 0.0
     for _ in range(iters):
         if _pgrad_max(g, q, lo, hi) / scale < kkt_tol:
             break
@@ -760,11 +796,18 @@ def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
                     (q[j] <= lo[j] + 1e-9 and g[j] > 0) or (q[j] >= hi[j] - 1e-9 and g[j] < 0)
                 )
                 Hf[i, j] = H[i, j] if (free_i and free_j) else (1.0 if i == j else 0.0)
+        # the smallest shift (doubling) that makes the free Hessian positive definite,
+        # the search started from an eighth of the last one (the Hessian changes little
+        # from one step to the next: it was ~13 Cholesky tries per step from far seeds)
         shift = 0.0
-        while not _solve_spd(Hf, rhs, shift, L, d):
-            shift = max(2.0 * shift, 1e-8 * scale)
+        if not _solve_spd(Hf, rhs, 0.0, L, d):
+            shift = max(last_shift / 8.0, 1e-8 * scale)
+            while not _solve_spd(Hf, rhs, shift, L, d):
+                shift *= 2.0
+        last_shift = shift
         t = 1.0
         accepted = False
+        full = False
         moved = 0.0
         for _ls in range(40):
             dec = 0.0
@@ -773,7 +816,9 @@ def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
                 trial[i] = min(hi[i], max(lo[i], q[i] + t * d[i]))
                 dec += g[i] * (trial[i] - q[i])
                 moved = max(moved, abs(trial[i] - q[i]))
-            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, False, work)
+            # the full step is usually taken: its gradient and Hessian come with it
+            full = _ls == 0
+            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, full, work)
             if ct <= cost + 1e-4 * dec + 1e-15 * scale:
                 accepted = True
                 break
@@ -782,10 +827,25 @@ def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
             break
         for i in range(5):
             q[i] = trial[i]
-        cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+        if full:
+            cost = ct
+            for i in range(5):
+                g[i] = gt[i]
+                for j in range(5):
+                    H[i, j] = Ht[i, j]
+        else:
+            cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
     for i in range(5):
         q_out[i] = q[i]
     return cost, _pgrad_max(g, q, lo, hi) / scale
+
+
+@njit(cache=_CACHE)
+def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
+    """newton_ws with its own workspace."""
+    return newton_ws(
+        A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, newton_workspace()
+    )
 
 
 @njit(cache=_CACHE)
@@ -795,9 +855,40 @@ def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
     out = np.empty((B, 5))
     cost = np.empty(B)
     kkt = np.empty(B)
+    ws = newton_workspace()
     for b in range(B):
-        c, k = newton(A, lo, hi, Q[b], PS[b], AS[b], XS[b], wp, wa, wr, iters, kkt_tol, out[b])
+        c, k = newton_ws(
+            A, lo, hi, Q[b], PS[b], AS[b], XS[b], wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
         cost[b], kkt[b] = c, k
+    return out, cost, kkt
+
+
+@njit(cache=_CACHE)
+def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol):
+    """The weighted IK's Newton stage for one target and one axis: box_steps Newton steps
+    from every box seed Bx (m, 5), the box_keep of lowest cost then solved to the end
+    together with the seeds S (n, 5). Returns the configurations (n + keep, 5), their
+    costs and scaled optimality residuals, the seeds S first."""
+    ws = newton_workspace()
+    m = Bx.shape[0]
+    keep = min(box_keep, m)
+    n = S.shape[0]
+    Qb = np.empty((m, 5))
+    cb = np.empty(m)
+    for b in range(m):
+        cb[b], _ = newton_ws(
+            A, lo, hi, Bx[b], ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb[b], ws
+        )
+    order = np.argsort(cb, kind="mergesort")  # stable: ties keep the seeds' order
+    out = np.empty((n + keep, 5))
+    cost = np.empty(n + keep)
+    kkt = np.empty(n + keep)
+    for b in range(n + keep):
+        src = S[b] if b < n else Qb[order[b - n]]
+        cost[b], kkt[b] = newton_ws(
+            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
     return out, cost, kkt
 
 

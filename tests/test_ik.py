@@ -112,12 +112,14 @@ def test_sweep_rows_are_the_global_optimum(so101, sweep, sweep_reference):
 def test_sweep_weighted_never_worse_than_exact_position(sweep):
     """The exact-position answer is a candidate of the weighted problem (cost
     w_a |a - a*|^2 = 2 w_a (1 - cos error)), so the weighted cost is at most that, and its
-    approach error at most the exact-position error."""
+    approach error at most the exact-position error (to 1e-10 rad: at a zero-error
+    optimum the Newton solve stops at a scaled gradient of 1e-9, a cost of ~1e-21, which
+    leaves approach errors of a few 1e-11 rad either way)."""
     for row in sweep:
         r = row.result
         exact_cost = WEIGHTS[1] * 2.0 * (1.0 - math.cos(r.exact_error_rad))
         assert r.cost <= exact_cost + 1e-12
-        assert r.approach_error_rad <= r.exact_error_rad + 1e-12
+        assert r.approach_error_rad <= r.exact_error_rad + 1e-10
         assert r.lower_bound_rad <= r.exact_error_rad + 1e-12
 
 
