@@ -201,21 +201,25 @@ def _interpolate(q: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _static_distance_to(model: mujoco.MjModel, g: int, centres: np.ndarray) -> np.ndarray:
-    """Distance (M,) from points to a static box or cylinder geom (else to its bounding
-    sphere), 0 inside."""
+    """Distance (...,) from points (..., 3) to a static box or cylinder geom (else to its
+    bounding sphere), 0 inside."""
     c = model.geom_pos[g]
     R = np.empty(9)
     mujoco.mju_quat2Mat(R, model.geom_quat[g])
-    local = (centres - c) @ R.reshape(3, 3)
+    shape = centres.shape[:-1]
+    local = np.abs((centres.reshape(-1, 3) - c) @ R.reshape(3, 3))
     size = model.geom_size[g]
     gtype = model.geom_type[g]
     if gtype == mujoco.mjtGeom.mjGEOM_BOX:
-        return np.linalg.norm(np.maximum(np.abs(local) - size, 0.0), axis=1)
-    if gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        radial = np.maximum(np.linalg.norm(local[:, :2], axis=1) - size[0], 0.0)
-        axial = np.maximum(np.abs(local[:, 2]) - size[1], 0.0)
-        return np.hypot(radial, axial)
-    return np.maximum(np.linalg.norm(local, axis=1) - model.geom_rbound[g], 0.0)
+        gap = np.maximum(local - size, 0.0)
+    elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        gap = np.empty((len(local), 2))
+        gap[:, 0] = np.maximum(np.sqrt(local[:, 0] ** 2 + local[:, 1] ** 2) - size[0], 0.0)
+        gap[:, 1] = np.maximum(local[:, 2] - size[1], 0.0)
+    else:
+        d = np.sqrt(np.einsum("ij,ij->i", local, local)) - model.geom_rbound[g]
+        return np.maximum(d, 0.0).reshape(shape)
+    return np.sqrt(np.einsum("ij,ij->i", gap, gap)).reshape(shape)
 
 
 def _clearances(
@@ -228,16 +232,21 @@ def _clearances(
     pairs: tuple[tuple[int, int], ...],
     scene: bool,
     cap: float,
+    data: mujoco.MjData,
 ) -> tuple[float, ObjectClearance | None, tuple[ObjectClearance, ...]]:
-    """Smallest distance of each pair over the replay points, exact to
-    ``_CLEARANCE_RESOLUTION`` below ``cap``.
+    """Smallest distance over the replay points, exact to ``_CLEARANCE_RESOLUTION`` below
+    ``cap``: for scene pairs per scene object (and so overall), for self pairs overall
+    (the per-object tuple is then empty).
 
-    1. Every sample is measured with ``mj_geomDistance`` where a cheap lower bound (the
-       arm geom's bounding sphere against the scene solid, or two bounding spheres) is
-       below the cap.
-    2. A point between samples i and i + 1 is at least ``d_i - m(i -> point)`` and
-       ``d_(i+1) - m(point -> i+1)`` away, m the summed bound on how far the pair's geoms
-       move; it is measured only when that bound is below the pair's best sample.
+    Every point and pair has a lower bound ``L``: first the cheap one (the arm geom's
+    bounding sphere against the scene solid, or two bounding spheres), and where the pair
+    was measured with ``mj_geomDistance``, the distance. Points are taken coarse to fine
+    (every fourth sample, then every sample, then every point). A point new on a level is
+    at least ``L(k') - |C(k) - C(k')|`` away for its neighbours k' on the coarser level,
+    C the cumulative bound on how far the pair's geoms move along the replay; it is
+    measured only when its bound is below the cap and below the best distance measured so
+    far for the pair's object less the resolution. The best only goes down, so whatever is
+    left unmeasured is at least the final best less the resolution.
     """
     model = sm.model
     if not pairs:
@@ -245,23 +254,30 @@ def _clearances(
     rb = model.geom_rbound
     arm = set(sm.arm_geoms)
     M, n = len(Q), len(pairs)
-    lower = np.empty((M, n))
+    A = np.array([a for a, _ in pairs], dtype=int)
+    B = np.array([b for _, b in pairs], dtype=int)
     cum = np.concatenate([np.zeros((1, motion.shape[1])), np.cumsum(motion, axis=0)])
-    C = np.empty((M, n))
-    for j, (a, b) in enumerate(pairs):
-        if scene:  # a: arm geom (moving), b: a static scene solid
-            lower[:, j] = _static_distance_to(model, b, xpos[:, a]) - rb[a]
-            C[:, j] = cum[:, a]
-        else:
-            lower[:, j] = np.linalg.norm(xpos[:, a] - xpos[:, b], axis=1) - rb[a] - rb[b]
-            C[:, j] = cum[:, a] + cum[:, b]
-    dist = np.full((M, n), np.inf)
-    data = mujoco.MjData(model)
+    if scene:  # a: arm geom (moving), b: a static scene solid
+        lower = np.empty((M, n))
+        for b in np.unique(B).tolist():
+            cols = np.flatnonzero(B == b)
+            lower[:, cols] = _static_distance_to(model, b, xpos[:, A[cols]]) - rb[A[cols]]
+        C = cum[:, A]
+    else:
+        lower = np.linalg.norm(xpos[:, A] - xpos[:, B], axis=2) - rb[A] - rb[B]
+        C = cum[:, A] + cum[:, B]
+    # Groups whose minimum must be exact: one per scene object, one for all self pairs.
+    labels = [sm.geom_label(b) for b in B.tolist()] if scene else [""] * n
+    names = sorted(set(labels))
+    group = np.array([names.index(x) for x in labels], dtype=int)
+
+    dist = np.full((M, n), cap)  # measured distances (capped); cap where not measured
+    measured = np.zeros((M, n), dtype=bool)
+    L = lower.copy()
     fromto = np.empty(6)
     adr = list(sm.qpos_adr)
 
-    def measure(mask: np.ndarray) -> None:
-        rows, cols = np.nonzero(mask)
+    def measure(rows: np.ndarray, cols: np.ndarray) -> None:
         qpos, last = data.qpos, -1
         for k, j in zip(rows.tolist(), cols.tolist(), strict=True):
             if k != last:
@@ -270,35 +286,55 @@ def _clearances(
                 last = k
             a, b = pairs[j]
             dist[k, j] = mujoco.mj_geomDistance(model, data, a, b, cap, fromto)
+        measured[rows, cols] = True
+        L[rows, cols] = dist[rows, cols]
 
-    samples = np.nonzero(is_sample)[0]
-    measure(is_sample[:, None] & (lower < cap))
-    D = np.where(np.isfinite(dist[samples]), dist[samples], cap)  # (N, n) at samples
-    best = D.min(axis=0)
-    # Bounds between samples from the neighbouring samples' distances.
-    nxt = np.searchsorted(samples, np.arange(M), side="left")
-    prv = np.searchsorted(samples, np.arange(M), side="right") - 1
-    nxt = np.minimum(nxt, len(samples) - 1)
-    s0, s1 = samples[prv], samples[nxt]
-    bound = np.maximum(
-        np.maximum(D[prv] - (C - C[s0]), D[nxt] - (C[s1] - C)),
-        lower,
-    )
-    measure(~is_sample[:, None] & (bound < best[None, :] - _CLEARANCE_RESOLUTION) & (lower < cap))
-    dist = np.minimum(np.where(np.isfinite(dist), dist, cap), cap)
+    below_cap = lower < cap
+    samples = np.flatnonzero(is_sample)
+    stride = max(1, int(samples[1] - samples[0])) if len(samples) > 1 else 1
+    grid = None
+    for step in (4 * stride, stride, 1):
+        on = np.arange(0, M, step)
+        if on[-1] != M - 1:
+            on = np.append(on, M - 1)
+        if grid is None:
+            rows, cols = np.nonzero(below_cap[on])
+            measure(on[rows], cols)
+            grid = on
+            continue
+        new = np.setdiff1d(on, grid, assume_unique=True)
+        if not len(new):
+            continue
+        i = np.searchsorted(grid, new)  # grid[i - 1] < k < grid[i]
+        k0, k1 = grid[i - 1], grid[i]
+        bound = np.maximum(
+            L[new],
+            np.maximum(L[k0] - (C[new] - C[k0]), L[k1] - (C[k1] - C[new])),
+        )
+        L[new] = bound
+        col_best = np.where(measured, dist, cap).min(axis=0)
+        best = np.full(len(names), cap)
+        np.minimum.at(best, group, col_best)
+        rows, cols = np.nonzero(below_cap[new] & (bound < best[group] - _CLEARANCE_RESOLUTION))
+        measure(new[rows], cols)
+        grid = on
+    dist = np.minimum(dist, cap)
 
-    per_object: dict[str, ObjectClearance] = {}
     col_min, col_arg = dist.min(axis=0), dist.argmin(axis=0)
+    per_object: dict[str, ObjectClearance] = {}
     for j, (a, b) in enumerate(pairs):
         if not scene and (
             a not in arm or (b in arm and model.geom_bodyid[b] > model.geom_bodyid[a])
         ):
             a, b = b, a
         obj, arm_geom = sm.geom_label(b), sm.geom_label(a)
+        key = obj if scene else ""
         d = float(col_min[j])
-        if obj not in per_object or d < per_object[obj].clearance_m:
-            per_object[obj] = ObjectClearance(obj, arm_geom, d, float(times[col_arg[j]]))
+        if key not in per_object or d < per_object[key].clearance_m:
+            per_object[key] = ObjectClearance(obj, arm_geom, d, float(times[col_arg[j]]))
     overall = min(per_object.values(), key=lambda c: c.clearance_m)
+    if not scene:
+        return overall.clearance_m, overall, ()
     ordered = tuple(sorted(per_object.values(), key=lambda c: c.clearance_m))
     return overall.clearance_m, overall, ordered
 
@@ -395,10 +431,10 @@ def replay(
     motion = _geom_motion(xpos, xmat, model.geom_rbound)
     is_sample = np.abs(frac - np.round(frac)) < 1e-9
     scene_min, scene_where, per_object = _clearances(
-        sm, Q, is_sample, xpos, motion, times, sm.scene_pairs, True, clearance_cap
+        sm, Q, is_sample, xpos, motion, times, sm.scene_pairs, True, clearance_cap, data
     )
     self_min, self_where, _ = _clearances(
-        sm, Q, is_sample, xpos, motion, times, sm.self_pairs, False, clearance_cap
+        sm, Q, is_sample, xpos, motion, times, sm.self_pairs, False, clearance_cap, data
     )
 
     q = np.asarray(traj.q)
