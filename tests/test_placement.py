@@ -374,6 +374,71 @@ def test_a_radial_and_a_top_down_target_on_one_workpiece(side, slot_axis_y, feas
         assert err < 0.5 and pos < 0.5
 
 
+def _scan_variants():
+    """The side-wall socket as shipped, with its region out of reach, with a yaw range,
+    and the tray with a radial and a top-down target."""
+    far = toml_data(SIDE)
+    far["workpieces"]["hub"]["x"], far["workpieces"]["hub"]["y"] = 0.65, 0.0
+    far["workpieces"]["hub"]["placement"]["region"] = [
+        [0.60, -0.05], [0.70, -0.05], [0.70, 0.05], [0.60, 0.05]
+    ]  # fmt: skip
+    far["workpieces"]["hub"]["placement"]["keep_outs"] = []
+    ranged = toml_data(SIDE)
+    ranged["workpieces"]["hub"]["placement"]["yaw_range_deg"] = [-40.0, 50.0]
+    tray = _tray(
+        [
+            {
+                "name": "press_button",
+                "frame": "tray",
+                "point": [0.0, 0.0, 0.03],
+                "approach": {"kind": "vertical_any_yaw"},
+                "tolerance_deg": 3.0,
+                "tolerance_mm": 2.0,
+            },
+            {
+                "name": "push_slot",
+                "frame": "tray",
+                "point": [0.0, 0.04, 0.06],
+                "approach": {"kind": "axis_free_roll", "axis": [0.0, 1.0, 0.0]},
+                "tolerance_deg": 3.0,
+                "tolerance_mm": 2.0,
+            },
+        ],
+        x=0.30,
+        y=0.05,
+    )
+    return [toml_data(SIDE), far, ranged, tray]
+
+
+@pytest.mark.parametrize("index", range(4), ids=["side", "far", "yaw_range", "tray"])
+def test_the_scan_bounds_hold_and_pruning_keeps_the_seeds(side, monkeypatch, index):
+    """Every pose at a scan yaw has an exact merit at most the yaw's bound (20,000 random
+    origins over the region's box and 0.3 m round it, per yaw, robust and nominal, to
+    1e-12), and the scan that stops at the bounds hands the SCP the seeds that solving
+    every scan program gives (same choice and yaw, merit to 1e-7: the pairs solved
+    together differ)."""
+    from planner.placement import fixture as F
+
+    model = build_fixture_model(problem_from(_scan_variants()[index]), robot=side[1])
+    thetas = F._scan_thetas(model)
+    rng = np.random.default_rng(index)
+    lo, hi = model.region.min(axis=0) - 0.3, model.region.max(axis=0) + 0.3
+    origins = rng.uniform(lo, hi, size=(20_000, 2))
+    for kappa in (0.0, 1.0):
+        for combo in model.combos():
+            ub = F._scan_bounds(model, combo, thetas, kappa)
+            for th, bound in zip(thetas, ub, strict=True):
+                merit = fixture_merit(model, combo, origins, th, kappa)["merit"]
+                assert merit.max() <= bound + 1e-12
+        model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
+        pruned = F._pick_seeds(F._scan(model, kappa, model.combos()))
+        with monkeypatch.context() as m:
+            m.setattr(F, "_scan_bounds", lambda model, combo, th, kappa: np.full(len(th), np.inf))
+            every = F._pick_seeds(F._scan(model, kappa, model.combos()))
+        assert [(c.combo, c.theta) for c in pruned] == [(c.combo, c.theta) for c in every]
+        assert np.allclose([c.merit for c in pruned], [c.merit for c in every], atol=1e-7)
+
+
 def test_public_names_exist():
     import planner.placement as pl
 

@@ -78,6 +78,8 @@ BIG_M = 1000.0
 T_CAP = 0.25
 TL_CAP = 0.02
 N_SCAN = 18
+N_SEEDS = 2  # scan candidates (distinct combo or 20 deg apart) taken on to the SCP
+SCAN_BATCH = 2  # scan programs per solve (the shape the SCP's pairs compile)
 SCP_ITERATIONS = 16
 POLISH_MIN_STEP_RAD = 1e-5  # a last step smaller than this leaves nothing to polish
 PROX_SCALE = 0.0  # the proximal weight starts at this x W_MOVE x |y| (0: pure trust region)
@@ -618,7 +620,6 @@ def fixture_merit(
     groups: dict[str, np.ndarray] = {}
     t_all = np.full(len(o), T_CAP)
     tl_all = np.full(len(o), TL_CAP)
-    plo, phi = model.frame.pan_limits_rad
     for mi, m in enumerate(model.movable):
         choices = range(len(m.options)) if combo is None else [combo[1][mi]]
         best = None
@@ -626,8 +627,6 @@ def fixture_merit(
             opt = m.options[oi]
             lo, hi = opt.interval
             v = opt.point - y
-            mp = PAN_MARGIN_RAD + eth
-            off_lo, off_hi = opt.pan_offset
             if opt.kind == "radial":
                 rho = v @ opt.e
                 lat = v @ opt.n
@@ -654,9 +653,7 @@ def fixture_merit(
                 tl = np.full(len(o), TL_CAP)
                 pan = model.pan_of_direction(np.arctan2(v[:, 1], v[:, 0]), th)
                 rob_v = np.zeros(len(o))
-            pan_v = np.maximum(
-                0, np.maximum(pan + off_hi - (phi - mp), (plo + mp) - (pan + off_lo))
-            )
+            pan_v = _pan_violation(model, opt, pan, eth)
             viol = reach_v + lat_v + pan_v + rob_v
             score = np.minimum(t, T_CAP) + W_LAT * np.minimum(tl, TL_CAP) - BIG_M * viol
             cand = (score, t, tl, reach_v, lat_v, pan_v, rob_v)
@@ -706,6 +703,15 @@ def fixture_merit(
         "turn": turn,
         "region_depth": -reg,
     }
+
+
+def _pan_violation(model: FixtureModel, opt: TargetOption, pan, eth: float) -> np.ndarray:
+    """How far [rad] pan (aiming the arm plane at the option's target) and the option's
+    pan offsets go beyond the limits less the margin and the yaw error."""
+    plo, phi = model.frame.pan_limits_rad
+    mp = PAN_MARGIN_RAD + eth
+    off_lo, off_hi = opt.pan_offset
+    return np.maximum(0, np.maximum(pan + off_hi - (phi - mp), (plo + mp) - (pan + off_lo)))
 
 
 def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[int, np.ndarray]:
@@ -809,26 +815,72 @@ def _scan_thetas(model) -> np.ndarray:
     return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
 
 
+def _scan_bounds(model: FixtureModel, combo, thetas: np.ndarray, kappa: float) -> np.ndarray:
+    """(T,) upper bounds on the exact merit (:func:`fixture_merit`) of every pose at each
+    yaw with this discrete choice: the caps of the margins, less the turn and 1000 x a
+    lower bound on the violation.
+
+    A radial target's pan is fixed by the yaw, so its pan violation is exact. Its reach
+    and lateral violations add up to at least the distance (L1 in e, n) of y from the box
+    B where both hold; the region's rows being unit normals, the region violation moves
+    by at most that distance, so every y violates by at least the region violation of
+    the best point of B, which is at least ``max_i min_(corners v of B) A_i o(v) - b_i``.
+    The largest such bound over the radial targets counts; top-down targets and the
+    keep-outs add nothing (their violations are only known to be >= 0).
+    """
+    eth = kappa * model.error_rad
+    A, b, _ = model.region_pieces[combo[0]]
+    pan_v = np.zeros(len(thetas))
+    region_v = np.zeros(len(thetas))
+    c, s = np.cos(thetas), np.sin(thetas)
+    for m, oi in zip(model.movable, combo[1], strict=True):
+        opt = m.options[oi]
+        if opt.kind != "radial":
+            continue
+        pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), thetas)
+        pan_v = pan_v + _pan_violation(model, opt, pan, eth)
+        corners = np.array(
+            [
+                opt.point - rho * opt.e - lat * opt.n
+                for rho in opt.interval
+                for lat in opt.lateral_band
+            ]
+        )  # (4, 2): y at the corners of B
+        ox = model.c_world[0] - (c[:, None] * corners[:, 0] - s[:, None] * corners[:, 1])
+        oy = model.c_world[1] - (s[:, None] * corners[:, 0] + c[:, None] * corners[:, 1])
+        rows = ox[:, :, None] * A[:, 0] + oy[:, :, None] * A[:, 1] - b  # (T, 4, rows)
+        region_v = np.maximum(region_v, rows.min(axis=1).max(axis=1))
+    lb = pan_v + np.maximum(region_v, 0.0)
+    turn = np.abs(thetas - model.current[2])
+    return T_CAP + W_LAT * TL_CAP - W_TURN * turn - BIG_M * lb
+
+
 def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
     """Fixed-yaw programs over a grid of yaws and every discrete choice, keep-outs left
-    out (a relaxation), all solved in one block-diagonal call."""
+    out (a relaxation), solved in pairs in the order of :func:`_scan_bounds`, until no
+    program left can change the seeds :func:`_pick_seeds` takes (its bound is below the
+    last seed's merit); the candidates come back in the grid's order."""
     thetas = _scan_thetas(model)
     centroid = model.region.mean(axis=0)
-    progs, keys = [], []
-    for combo in combos:
-        for th in thetas:
+    keys = [(combo, float(th)) for combo in combos for th in thetas]
+    ub = np.concatenate([_scan_bounds(model, combo, thetas, kappa) for combo in combos])
+    order = np.argsort(-ub, kind="stable")
+    found: dict[int, _Candidate] = {}
+    for s in range(0, len(order), SCAN_BATCH):
+        seeds = _pick_seeds(list(found.values()))
+        if len(seeds) == N_SEEDS and ub[order[s]] < seeds[-1].merit:
+            break
+        batch = [int(i) for i in order[s : s + SCAN_BATCH]]
+        progs = []
+        for i in batch:
+            combo, th = keys[i]
             y_k = model.y_of(centroid, th)  # linearise the inner bounds about the centroid
-            progs.append(build_program(model, combo, float(th), y_k, 0.0, kappa, pan_cones=False))
-            keys.append((combo, float(th)))
-    sols = _solve(model, progs, cached=False)
-    out = []
-    for combo in combos:
-        idx = [i for i, k in enumerate(keys) if k[0] == combo and sols[i].x is not None]
-        if idx:
-            ys = np.array([sols[i].x[:2] for i in idx])
-            ths = np.array([keys[i][1] for i in idx])
-            out += _evaluate(model, combo, ys, ths, kappa, bounds=[sols[i].objective for i in idx])
-    return out
+            progs.append(build_program(model, combo, th, y_k, 0.0, kappa, pan_cones=False))
+        for i, sol in zip(batch, _solve(model, progs), strict=True):
+            if sol.x is not None:
+                combo, th = keys[i]
+                found[i] = _evaluate(model, combo, sol.x[:2], th, kappa, bounds=[sol.objective])[0]
+    return [found[i] for i in sorted(found)]
 
 
 def _clear_of(model, c: _Candidate, kappa: float):
@@ -1006,7 +1058,7 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
     return cur
 
 
-def _pick_seeds(cands: list[_Candidate], n: int = 2) -> list[_Candidate]:
+def _pick_seeds(cands: list[_Candidate], n: int = N_SEEDS) -> list[_Candidate]:
     cands = sorted(cands, key=lambda c: -c.merit)
     seeds: list[_Candidate] = []
     for c in cands:
