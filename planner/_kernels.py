@@ -28,7 +28,8 @@ _S2, _S3, _LO, _HI = 57, 58, 59, 64
 _K0, _KC, _KS, _UVZ = 69, 70, 71, 72
 _L2, _INV2, _DELTA = 73, 74, 75
 _H0, _HC, _HS = 76, 77, 78
-_SIZE = 79
+_AMP, _KPH = 79, 80  # the roll sinusoid's amplitude (at least _AMP_MIN) and phase
+_SIZE = 81
 
 
 def pack_arm(arm) -> np.ndarray:
@@ -54,6 +55,8 @@ def pack_arm(arm) -> np.ndarray:
     k = arm._planar_constants
     C[_L2], C[_INV2], C[_DELTA] = k[0], k[1], k[2]
     C[_H0], C[_HC], C[_HS] = arm.axis_lateral_coeffs
+    C[_AMP] = max(math.hypot(Kc, Ks), _AMP_MIN)
+    C[_KPH] = math.atan2(Ks, Kc)
     return C
 
 
@@ -311,11 +314,10 @@ def _roll_root(C, q0, px, py, pz, root):
     """Roll angle putting the tool point at p's lateral position, and whether it is real
     and inside the roll limits (beyond reach laterally: the clipped, nearest root)."""
     _, _, p1z = j1_point(C, q0, px, py, pz)
-    amp = max(math.hypot(C[_KC], C[_KS]), _AMP_MIN)
-    ratio = (p1z - C[_UVZ] - C[_K0]) / amp
+    ratio = (p1z - C[_UVZ] - C[_K0]) / C[_AMP]
     real = abs(ratio) <= 1.0 + 1e-12
     d = math.acos(min(1.0, max(-1.0, ratio)))
-    x = math.atan2(C[_KS], C[_KC]) + (d if root == 0 else -d)
+    x = C[_KPH] + (d if root == 0 else -d)
     lo, hi = C[_LO + 4], C[_HI + 4]
     k = math.ceil((lo - x) / TWO_PI - 1e-12)
     y = x + k * TWO_PI
@@ -326,7 +328,7 @@ def _roll_root(C, q0, px, py, pz, root):
 def pan_pieces(C, px, py, pz, out):
     """Pan intervals inside the limits that reach p laterally; writes up to 6 (lo, hi)
     rows into out and returns their number."""
-    amp = max(math.hypot(C[_KC], C[_KS]), _AMP_MIN)
+    amp = C[_AMP]
     off = C[_UVZ] + C[_K0]
     f0 = j1_point(C, 0.0, px, py, pz)[2] - off
     f1 = j1_point(C, 0.5 * math.pi, px, py, pz)[2] - off
@@ -975,38 +977,28 @@ def analytic_query(C, px, py, pz, ax, ay, az, iters, out):
                     break
             if not ok:
                 continue
+            c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
+            r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
+            r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
             for _ in range(iters):
-                r1 = (
-                    e0
-                    + ec * math.cos(q0)
-                    + es * math.sin(q0)
-                    - (H0 + Hc * math.cos(q4) + Hs * math.sin(q4))
-                )
-                r2 = (
-                    d0
-                    + dc * math.cos(q0)
-                    + ds * math.sin(q0)
-                    - Kc * math.cos(q4)
-                    - Ks * math.sin(q4)
-                )
                 if abs(r1) < 1e-16 and abs(r2) < 1e-16:
                     break
-                j11 = -ec * math.sin(q0) + es * math.cos(q0)
-                j12 = Hc * math.sin(q4) - Hs * math.cos(q4)
-                j21 = -dc * math.sin(q0) + ds * math.cos(q0)
-                j22 = Kc * math.sin(q4) - Ks * math.cos(q4)
+                j11 = -ec * s0 + es * c0
+                j12 = Hc * s4 - Hs * c4
+                j21 = -dc * s0 + ds * c0
+                j22 = Kc * s4 - Ks * c4
                 det = j11 * j22 - j12 * j21
                 if abs(det) < 1e-300:
                     break
-                q0 -= (r1 * j22 - r2 * j12) / det
-                q4 -= (j11 * r2 - j21 * r1) / det
-            r1 = (
-                e0
-                + ec * math.cos(q0)
-                + es * math.sin(q0)
-                - (H0 + Hc * math.cos(q4) + Hs * math.sin(q4))
-            )
-            r2 = d0 + dc * math.cos(q0) + ds * math.sin(q0) - Kc * math.cos(q4) - Ks * math.sin(q4)
+                step0 = (r1 * j22 - r2 * j12) / det
+                step4 = (j11 * r2 - j21 * r1) / det
+                q0 -= step0
+                q4 -= step4
+                c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
+                r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
+                r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
+                if abs(step0) + abs(step4) < 1e-15:  # converged to rounding
+                    break
             if abs(r1) >= 1e-12 or abs(r2) >= 1e-12:
                 continue
             a1x, a1y, _ = j1_vector(C, q0, ax, ay, az)

@@ -458,12 +458,38 @@ def solve_ik(
     # the exact-position branches hold the optimum whenever it stays near the target; a
     # fixed spread over the whole joint box finds the basins where it does not (pan or
     # roll at a limit, the tool point far off)
+    if solver != "ipopt" and aset.is_single_axis:
+        # one compiled pass: the box spread's few steps, then the Newton solves
+        box = np.vstack([_box_seeds(robot), _corner_seeds(robot, p)])
+        S = np.array(ex.seeds) if ex.reachable else _spread_seeds(robot, p)
+        Q, _, kk = K.weighted_seeds(
+            np.ascontiguousarray(robot.chain.A),
+            robot.lower,
+            robot.upper,
+            np.ascontiguousarray(S, dtype=float),
+            box,
+            p,
+            np.ascontiguousarray(aset.axis, dtype=float),
+            np.ascontiguousarray(xs, dtype=float),
+            wp,
+            wa,
+            wr,
+            _BOX_STEPS,
+            _BOX_KEEP,
+            60,
+            _KKT_TOL,
+        )
+        used = "newton"
+        if solver == "auto":
+            used = _ipopt_fallback(robot, Q, kk, p, aset.axis, xs, wp, wa, wr, used)
+        return _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa)
     seeds = list(ex.seeds) if ex.reachable else list(_spread_seeds(robot, p))
     if solver != "ipopt":
         # the box spread: a few Newton steps each, and only the most promising few go on
         box = np.vstack([_box_seeds(robot), _corner_seeds(robot, p)])
-        a_box = aset.axis if aset.is_single_axis else aset.nearest(aset.axis)
-        Qb, cb, _ = _newton(robot, box, p, a_box, xs, wp, wa, wr, iters=_BOX_STEPS)
+        Qb, cb, _ = _newton(
+            robot, box, p, aset.nearest(aset.axis), xs, wp, wa, wr, iters=_BOX_STEPS
+        )
         seeds.extend(Qb[np.argsort(cb)[:_BOX_KEEP]])
     else:
         seeds.extend(_box_seeds(robot))
@@ -484,32 +510,36 @@ def solve_ik(
                 qq, cc, okk = _ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
                 Qn[i], cn[i], kk[i] = qq[0], cc[0], 0.0 if okk[0] else 1.0
                 used = "ipopt"
-        if solver != "ipopt":
-            if a_star is not None:
-                Qn, cn, kk = _newton(robot, Q, p, a_star, xs, wp, wa, wr)
-            else:
-                for i in range(len(Q)):
-                    qq, cc, k1 = _newton(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
-                    Qn[i], cn[i], kk[i] = qq[0], cc[0], k1[0]
-            bad = kk > _KKT_TOL * 10
-            if solver == "auto" and bad.any():
-                qq, cc, okk = _ipopt(
-                    robot,
-                    Qn[bad],
-                    p,
-                    targets[0] if a_star is not None else targets[bad][0],
-                    xs,
-                    wp,
-                    wa,
-                    wr,
-                )
-                Qn[bad], cn[bad] = qq, cc
-                kk[bad] = np.where(okk, 0.0, kk[bad])
-                used = "newton+ipopt"
+        if solver != "ipopt":  # an approach set (a single axis went the way above)
+            for i in range(len(Q)):
+                qq, cc, k1 = _newton(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
+                Qn[i], cn[i], kk[i] = qq[0], cc[0], k1[0]
+            if solver == "auto":
+                bad = kk > _KKT_TOL * 10
+                target = targets[0] if a_star is not None or not bad.any() else targets[bad][0]
+                used = _ipopt_fallback(robot, Qn, kk, p, target, xs, wp, wa, wr, used)
         moved = np.max(np.abs(Qn - Q)) if len(Q) else 0.0
         Q = Qn
         if a_star is not None or moved < 1e-12:
             break
+    return _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa)
+
+
+def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
+    """Hand every Newton answer that fails the optimality check (kk) to IPOPT, in place;
+    returns the solver name to report."""
+    bad = kk > _KKT_TOL * 10
+    if not bad.any():
+        return used
+    qq, _, okk = _ipopt(robot, Q[bad], p, axis, xs, wp, wa, wr)
+    Q[bad] = qq
+    kk[bad] = np.where(okk, 0.0, kk[bad])
+    return "newton+ipopt"
+
+
+def _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa) -> IKResult:
+    """The best of the solved candidates Q (N, 5) (kk: their scaled optimality
+    residuals) by the true cost, the distance to the approach set included."""
     # evaluate the true cost (distance to the set) for each candidate, keep the best
     pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q))
     dset = aset.distance(axes)
