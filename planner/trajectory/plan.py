@@ -1,7 +1,9 @@
 """Trajectory generation with mink: start -> pre-grasp -> straight approach -> (retreat).
 
-One mink step is one sample of the plan (``dt = 1 / rate_hz``): each step solves mink's
-differential-IK QP
+One mink step is one sample of the plan (``dt = 1 / rate_hz``) on the straight lines, one
+per two samples on the joint-space transfer (the QP's time step then spans both, and the
+sample between is the midpoint of the straight joint-space segment the step integrates
+along, checked like the others): each step solves mink's differential-IK QP
 
     min_dq  sum_i |W_i (J_i dq + e_i)|^2 + damping |dq|^2
     s.t.    ConfigurationLimit, VelocityLimit (|dq_j| <= v_j dt),
@@ -30,8 +32,8 @@ Phases:
    AxisAlignTask is the same rank-two task; the FrameTask form works with older mink too.)
 3. Transfer: from the start configuration to the pre-grasp configuration along a
    minimum-jerk joint-space reference whose peak speed is 90 % of the limit, tracked by a
-   PostureTask under the same limits, so obstacles deflect it; then it settles on the
-   pre-grasp configuration.
+   PostureTask under the same limits (one mink step per two samples), so obstacles
+   deflect it; then it settles on the pre-grasp configuration (one step per sample).
 4. Optional dwell at the grasp and straight retreat (the approach's tracking, outward).
 
 When the goal configuration fails (an obstacle, a line out of reach), the other
@@ -76,6 +78,7 @@ _TRACK_AXIS_TOL = math.radians(0.5)
 _MIN_TRANSFER_S = 0.5
 _TRANSFER_REFERENCE_SPEED = 0.9  # share of the joint speed limit the reference may use
 _MAX_RETIMES = 3
+_TRANSFER_SPAN = 2  # samples per mink step on the transfer (free space: joint-space tracking)
 
 
 MAX_RATE_HZ = 1000.0
@@ -89,7 +92,7 @@ class PlannerSettings:
     """How a trajectory is planned.
 
     Attributes:
-        rate_hz: samples per second of the plan; one mink step per sample.
+        rate_hz: samples per second of the plan; one mink step per sample (two on the transfer).
         speed_fraction: share of the servos' no-load speed used as the joint speed limit
             (see :mod:`planner.trajectory.speed`).
         max_joint_speed: an explicit joint speed limit [rad/s] instead of the fraction.
@@ -288,6 +291,15 @@ def build_limits(
 
 def _min_jerk(s: float) -> float:
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def _segment(q0: np.ndarray, q1: np.ndarray, m: int) -> np.ndarray:
+    """(m, 5) the points 1/m, ..., (m - 1)/m of the straight segment q0 -> q1, then q1."""
+    if m == 1:
+        return q1[None]
+    out = q0[None, :] + (np.arange(1, m + 1)[:, None] / m) * (q1 - q0)[None, :]
+    out[-1] = q1
+    return out
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -555,6 +567,7 @@ class _Mink:
             else None
         )
         self.blocked: tuple[int, float] | None = None
+        self.span_samples = np.zeros((0, 5))  # the samples of the last step
         self.T_base_world = np.linalg.inv(sm.T_world_base)
         self._quat = np.empty(4)
         self._quat_now = np.empty(4)
@@ -585,16 +598,24 @@ class _Mink:
         return d.xpos[self.tool_body].copy(), d.xmat[self.tool_body].reshape(3, 3)
 
     # -- one step --------------------------------------------------------------------------
-    def step(self, tasks, limits, dt: float, phase: str) -> np.ndarray:
+    def step(self, tasks, limits, dt: float, phase: str, span: int = 1) -> np.ndarray:
         """One mink step. In the planned phases the result is checked against the hard
         clearance floor (:class:`_ClearanceGuard`); a step that cuts in is taken again with
         half the time step (half the reach), up to three times, and else not taken
-        (``self.blocked`` says which pair stopped it)."""
-        guarded = self.guard is not None and phase != "goal"
-        qpos0 = self.cfg.q.copy() if guarded else None
+        (``self.blocked`` says which pair stopped it).
+
+        With ``span`` > 1 the step covers that many samples (``dt`` is their total time):
+        the samples are the points ``1/span, 2/span, ..., 1`` of the straight joint-space
+        segment the step integrates along, each one checked against the floor in turn;
+        they are left in ``self.span_samples`` (span, 5)."""
+        guard = self.guard if phase != "goal" else None
+        qpos0 = self.cfg.q.copy()
+        q_from = self.q()
+        prev0 = guard.prev.copy() if guard is not None else None
         self.blocked = None
         h = dt
-        for _ in range(4 if guarded else 1):
+        samples = q_from[None]
+        for attempt in range(4 if guard is not None else 1):
             for lim in self.collision_limits:
                 lim.gain = _collision_gain(h)
             try:
@@ -605,14 +626,30 @@ class _Mink:
                 self.raise_blocked(phase, "mink's QP has no solution")
             self.cfg.integrate_inplace(v, h)
             self.steps += 1
-            if not guarded:
+            samples = _segment(q_from, self.q(), span)
+            if guard is None:
                 break
-            hit = self.guard.check(self.cfg.data)
+            hit = None
+            if span > 1:
+                q_end = self.cfg.q.copy()
+                for q in samples[:-1]:
+                    self.cfg.update(self.qpos_of(q))
+                    hit = guard.check(self.cfg.data)
+                    if hit is not None:
+                        break
+                self.cfg.update(q_end)
+            if hit is None:
+                hit = guard.check(self.cfg.data)
             if hit is None:
                 break
             self.blocked = hit
+            assert prev0 is not None
+            guard.prev = prev0.copy()
             self.cfg.update(qpos0)
             h /= 2.0
+            if attempt == 3:  # refused: the step is not taken
+                samples = np.repeat(q_from[None], span, axis=0)
+        self.span_samples = samples
         return self.q()
 
     def set_tool_target(self, p_w: np.ndarray, a_w: np.ndarray, R_full: np.ndarray | None):
@@ -1035,9 +1072,16 @@ def _transfer(mk: _Mink, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     mk.set_q(q0)
     out = [q0.copy()]
     tasks = [mk.joint_posture]
-    for k in range(1, K + 1):
+    k = 0
+    while k < K:
+        # One mink step per _TRANSFER_SPAN samples: the QP's time step is their total, so
+        # VelocityLimit bounds the whole stretch and each sample within it moves at most
+        # v dt; the samples between are on the segment, each checked by the guard.
+        m = min(_TRANSFER_SPAN, K - k)
+        k += m
         mk.joint_posture.set_target(mk.qpos_of(q0 + _min_jerk(k / K) * dq))
-        out.append(mk.step(tasks, mk.all_limits, mk.dt, "transfer"))
+        mk.step(tasks, mk.all_limits, m * mk.dt, "transfer", span=m)
+        out.extend(mk.span_samples)
     mk.joint_posture.set_target(mk.qpos_of(q1))
     remaining = float(np.max(np.abs(out[-1] - q1)))
     history = [remaining]
