@@ -48,7 +48,9 @@ Failures raise: :class:`ObstacleError` (an obstacle at the goal or in the way, n
 from __future__ import annotations
 
 import math
+import threading
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import mink
@@ -513,6 +515,34 @@ class _ActiveRows(mink.Limit):
         return mink.Constraint(G=c.G[keep], h=c.h[keep])
 
 
+_MINK_CACHE: weakref.WeakKeyDictionary[SceneModel, dict[tuple, list[_Mink]]] = (
+    weakref.WeakKeyDictionary()
+)
+_MINK_CACHE_LOCK = threading.Lock()
+
+
+def _take_mink(sm: SceneModel, settings: PlannerSettings, speed_limit: np.ndarray) -> _Mink:
+    """A :class:`_Mink` for the scene model, the settings and the speed limit: one built
+    for an earlier plan (building costs ~2 ms: mink's Configuration, the collision pairs)
+    when one is free, else a new one."""
+    key = (settings, speed_limit.tobytes())
+    with _MINK_CACHE_LOCK:
+        free = _MINK_CACHE.setdefault(sm, {}).get(key)
+        mk = free.pop() if free else None
+    if mk is None:
+        return _Mink(sm, settings, speed_limit)
+    mk.reset()
+    return mk
+
+
+def _give_back(mk: _Mink) -> None:
+    key = (mk.settings, mk.speed_limit.tobytes())
+    with _MINK_CACHE_LOCK:
+        free = _MINK_CACHE.setdefault(mk.sm, {}).setdefault(key, [])
+        if len(free) < 2:
+            free.append(mk)
+
+
 class _Mink:
     """mink's configuration, tasks and limits for one scene model."""
 
@@ -575,6 +605,15 @@ class _Mink:
         self._wxyz_xyz = np.empty(7)
 
     # -- state ---------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the last plan (the phases set the configuration and the task targets
+        before they step)."""
+        self.steps = 0
+        self.blocked = None
+        self.span_samples = np.zeros((0, 5))
+        if self.guard is not None:
+            self.guard.prev[:] = np.inf
+
     def set_q(self, q: np.ndarray) -> None:
         qpos = self.model.qpos0.copy()
         qpos[self.adr] = q
@@ -1140,7 +1179,20 @@ def plan_trajectory(
         else _check_q(q_start, robot.lower, robot.upper, names, "start configuration")
     )
     speed_limit = joint_speed_limits(robot, settings.speed_fraction, settings.max_joint_speed)
-    mk = _Mink(sm, settings, speed_limit)
+    mk = _take_mink(sm, settings, speed_limit)
+    try:
+        return _plan_with(mk, task, q_start, q_goal, t0)
+    finally:
+        _give_back(mk)
+
+
+def _plan_with(
+    mk: _Mink, task: GraspTask, q_start: np.ndarray, q_goal: np.ndarray | None, t0: float
+) -> Trajectory:
+    sm, settings, speed_limit = mk.sm, mk.settings, mk.speed_limit
+    robot = sm.robot
+    names = robot.joint_names
+    home = np.clip(np.zeros(5), robot.lower, robot.upper)
 
     # Start: it may be near the scene (mink then only moves away), not inside it.
     mk.check_clear(q_start, "start", 0.0)
