@@ -929,10 +929,10 @@ def base_from_j1(C, q0, vx, vy, vz):
 
 
 @njit(cache=_CACHE)
-def analytic_query(C, px, py, pz, ax, ay, az, iters, out):
+def analytic_query(C, px, py, pz, ax, ay, az, iters, out, cfg):
     """Every branch putting the tool point on p with tool axis a (unit): rows of out
     (8, 5); returns their number, or -1 when a lies along the pan axis (the family case,
-    left to the caller)."""
+    left to the caller). cfg: (2, 5) scratch."""
     # the lateral components as sinusoids of pan, in closed form: with x = R0^T a (or
     # R0^T (p - t0)) and r the last row of A1^-1, component = r.(Rz(-q0) x) (+ t)
     b = _A1IR + 6
@@ -954,7 +954,6 @@ def analytic_query(C, px, py, pz, ax, ay, az, iters, out):
     Kc, Ks = C[_KC], C[_KS]
     phase = math.atan2(es, ec)
     n = 0
-    cfg = np.empty((2, 5))
     for sign in range(2):
         for root in range(2):
             hz = 0.0
@@ -1039,9 +1038,10 @@ def analytic_many(C, P, Aax, iters):
     Q = P.shape[0]
     out = np.full((Q, 8, 5), np.nan)
     count = np.empty(Q, dtype=np.int64)
+    cfg = np.empty((2, 5))
     for i in range(Q):
         count[i] = analytic_query(
-            C, P[i, 0], P[i, 1], P[i, 2], Aax[i, 0], Aax[i, 1], Aax[i, 2], iters, out[i]
+            C, P[i, 0], P[i, 1], P[i, 2], Aax[i, 0], Aax[i, 1], Aax[i, 2], iters, out[i], cfg
         )
     return out, count
 

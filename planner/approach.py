@@ -47,9 +47,9 @@ _PAN_TOL = 2e-5  # [rad] final width of the pan bracket
 
 def _unit(v, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
+    if a.shape != (3,) or not np.isfinite(a).all():
         raise InputError(f"{name} must be three finite numbers, got {v!r}")
-    n = float(np.linalg.norm(a))
+    n = math.sqrt(float(a @ a))
     if n < 1e-12:
         raise InputError(f"{name} must not be the zero vector")
     return a / n
@@ -298,7 +298,7 @@ def best_approaches(
     """
     arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
     P = np.ascontiguousarray(P, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+    if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
         raise InputError(f"target points must be finite (Q, 3), got shape {P.shape}")
     Q = len(P)
     if isinstance(sets, ApproachSet):
@@ -360,7 +360,7 @@ def best_approach(
     single = isinstance(sets, ApproachSet)
     sets_l = [sets] if single else list(sets)
     p = np.asarray(p, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    if p.shape != (3,) or not np.isfinite(p).all():
         raise InputError(f"target point must be three finite numbers, got {p!r}")
     out = best_approaches(robot, np.broadcast_to(p, (len(sets_l), 3)), sets_l)
     return out[0] if single else out

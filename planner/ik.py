@@ -44,7 +44,7 @@ DEFAULT_WEIGHTS = (1000.0, 1.0)
 _LIMIT_TOL = 1e-9
 _MAX_COORDINATE = 1e6
 _KKT_TOL = 1e-9
-_BOX_STEPS = 8  # Newton steps for each box seed before the best few are kept
+_BOX_STEPS = 6  # Newton steps for each box seed before the best few are kept
 _BOX_KEEP = 6
 
 
@@ -122,9 +122,9 @@ def _arm(robot: Robot) -> PlanarArm:
 
 def _vec3(v, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
+    if a.shape != (3,) or not np.isfinite(a).all():
         raise InputError(f"{name} must be three finite numbers, got {v!r}")
-    if np.max(np.abs(a)) > _MAX_COORDINATE:  # squares overflow to inf beyond ~1e154
+    if float(np.abs(a).max()) > _MAX_COORDINATE:  # squares overflow to inf beyond ~1e154
         raise InputError(f"{name} {a.tolist()} is too large; coordinates are at most 1e6")
     return a
 

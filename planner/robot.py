@@ -121,7 +121,7 @@ class Robot:
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         q = np.asarray(q, dtype=float)
-        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
+        return ((q >= self.lower - tol) & (q <= self.upper + tol)).all(axis=-1)
 
     def random_configurations(self, n: int, seed: int = 0) -> np.ndarray:
         """(n, 5) configurations drawn uniformly inside the joint limits [rad]."""
