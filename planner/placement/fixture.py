@@ -807,6 +807,22 @@ def _evaluate(model, combo, ys, thetas, kappa, edges=None, bounds=None) -> list[
     return out
 
 
+def _evaluate_each(model, combos, ys, thetas, kappa, edges, bounds=None) -> list[_Candidate]:
+    """:func:`_evaluate` for rows with their own discrete choice and keep-out edges (one
+    merit evaluation per choice)."""
+    ys = np.atleast_2d(ys)
+    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
+    out: list = [None] * len(combos)
+    for combo in dict.fromkeys(combos):
+        idx = [i for i, c in enumerate(combos) if c == combo]
+        b = None if bounds is None else [bounds[i] for i in idx]
+        cands = _evaluate(model, combo, ys[idx], thetas[idx], kappa, None, b)
+        for i, cand in zip(idx, cands, strict=True):
+            cand.edges = dict(edges[i])
+            out[i] = cand
+    return out
+
+
 def _scan_thetas(model) -> np.ndarray:
     if model.yaw_range is None:
         return model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
@@ -876,10 +892,22 @@ def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
             combo, th = keys[i]
             y_k = model.y_of(centroid, th)  # linearise the inner bounds about the centroid
             progs.append(build_program(model, combo, th, y_k, 0.0, kappa, pan_cones=False))
-        for i, sol in zip(batch, _solve(model, progs), strict=True):
-            if sol.x is not None:
-                combo, th = keys[i]
-                found[i] = _evaluate(model, combo, sol.x[:2], th, kappa, bounds=[sol.objective])[0]
+        done = [
+            (i, sol)
+            for i, sol in zip(batch, _solve(model, progs), strict=True)
+            if sol.x is not None
+        ]
+        if done:
+            cands = _evaluate_each(
+                model,
+                [keys[i][0] for i, _ in done],
+                np.array([sol.x[:2] for _, sol in done]),
+                [keys[i][1] for i, _ in done],
+                kappa,
+                [{}] * len(done),
+                [sol.objective for _, sol in done],
+            )
+            found.update((i, c) for (i, _), c in zip(done, cands, strict=True))
     return [found[i] for i in sorted(found)]
 
 
@@ -924,11 +952,17 @@ def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
         progs = [build_program(model, node.combo, node.theta, node.y, 0.0, kappa, e) for e in kids]
         sols = _solve(model, progs)
         nodes += len(kids)
-        for sol, e in zip(sols, kids, strict=True):
-            if sol.x is not None:
-                frontier += _evaluate(
-                    model, node.combo, sol.x[:2], node.theta, kappa, e, [sol.objective]
-                )
+        done = [(sol, e) for sol, e in zip(sols, kids, strict=True) if sol.x is not None]
+        if done:
+            frontier += _evaluate_each(
+                model,
+                [node.combo] * len(done),
+                np.array([sol.x[:2] for sol, _ in done]),
+                [node.theta] * len(done),
+                kappa,
+                [e for _, e in done],
+                [sol.objective for sol, _ in done],
+            )
     model._stats["nodes"] += nodes
     return best if best is not None else root
 
@@ -1015,13 +1049,18 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
         sols = _solve(model, progs)
         model._stats["scp"] += 1
         still = []
-        for i, prog, sol in zip(live, progs, sols, strict=True):
-            if sol.x is None:
-                continue
-            d = float(sol.x[prog.index["d"]])
+        done = [(i, p, s) for i, p, s in zip(live, progs, sols, strict=True) if s.x is not None]
+        steps = [float(sol.x[prog.index["d"]]) for _, prog, sol in done]
+        news = _evaluate_each(
+            model,
+            [cur[i].combo for i, _, _ in done],
+            np.array([sol.x[:2] for _, _, sol in done]).reshape(-1, 2),
+            [cur[i].theta + d for (i, _, _), d in zip(done, steps, strict=True)],
+            kappa,
+            [cur[i].edges for i, _, _ in done],
+        )
+        for (i, _prog, sol), d, new in zip(done, steps, news, strict=True):
             last[i] = d
-            th = cur[i].theta + d
-            new = _evaluate(model, cur[i].combo, sol.x[:2], th, kappa, cur[i].edges)[0]
             predicted = sol.objective - cur[i].merit
             actual = new.merit - cur[i].merit
             if predicted < SCP_TOL:  # nothing left to gain within the trust region
@@ -1049,12 +1088,20 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
             build_program(model, cur[i].combo, cur[i].theta, cur[i].y, 0.0, kappa, cur[i].edges)
             for i in redo
         ]
-        for i, sol in zip(redo, _solve(model, progs), strict=True):
-            if sol.x is not None:
-                c = cur[i]
-                new = _evaluate(model, c.combo, sol.x[:2], c.theta, kappa, c.edges)[0]
-                if new.merit >= c.merit - 1e-12:
-                    cur[i] = new
+        done = [
+            (i, sol) for i, sol in zip(redo, _solve(model, progs), strict=True) if sol.x is not None
+        ]
+        news = _evaluate_each(
+            model,
+            [cur[i].combo for i, _ in done],
+            np.array([sol.x[:2] for _, sol in done]).reshape(-1, 2),
+            [cur[i].theta for i, _ in done],
+            kappa,
+            [cur[i].edges for i, _ in done],
+        )
+        for (i, _), new in zip(done, news, strict=True):
+            if new.merit >= cur[i].merit - 1e-12:
+                cur[i] = new
     return cur
 
 

@@ -167,8 +167,7 @@ def _conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.n
     """Clarabel's ``A``, ``b`` and ``c`` (minimise ``c . x`` subject to ``A x + s = b``,
     s in the cones) of the block-diagonal program, in the layout cvxpy compiles the
     parametrised problem to: every block's linear rows, then every block's cones
-    (``s = [a . x + a0; V x + v]``), the variables block after block; each block's rows
-    stored densely over its own columns, as cvxpy stores parametrised entries."""
+    (``s = [a . x + a0; V x + v]``), the variables block after block."""
     mats = [p.matrices()[:2] for p in programs]
     m_lin = sum(len(h) for _, h in mats)
     m_cone = sum(1 + len(v) for p in programs for _, _, _, v in p.cones)
@@ -187,6 +186,7 @@ def _conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.n
             b[rc + 1 : rc + 1 + len(v)] = v
             rc += 1 + len(v)
         off += p.n
+    # zeros left out: stored, they would enter Clarabel's factorisation (twice the time)
     return sp.csc_array(A), b, -np.concatenate([p.c for p in programs])
 
 
