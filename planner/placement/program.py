@@ -113,7 +113,7 @@ class Solution:
 
 _PARAMETRISED: OrderedDict = OrderedDict()
 _SEEN: dict = {}
-_PARAMETRISE_AFTER = 8  # solves of one shape before it pays to compile it with parameters
+_PARAMETRISE_AFTER = 3  # solves of one shape before it pays to compile it with parameters
 _LAYOUT_TOL = 1e-12  # [relative] _conic_data against the data cvxpy compiles
 
 
