@@ -466,17 +466,27 @@ class _CollisionLimit(mink.CollisionAvoidanceLimit):
         self._rows = np.array(rows, dtype=int)
         self.broadphase_min_pairs = 0
 
+    _seen: np.ndarray | None = None
+    _survivors: np.ndarray = np.zeros(0, dtype=int)
+
+    def _from_bounds(self, data: mujoco.MjData) -> np.ndarray:
+        assert self._bounds is not None and self._rows is not None
+        lower = self._bounds(data)
+        if lower is not self._seen:  # the bounds' memo hands out one array per qpos
+            self._seen = lower
+            self._survivors = np.flatnonzero(lower[self._rows] < self.collision_detection_distance)
+        return self._survivors
+
     def any_candidate(self, data: mujoco.MjData) -> bool:
         """False when the bounds show every pair beyond the detection distance."""
-        if self._bounds is None or self._rows is None or not self.broadphase:
+        if self._bounds is None or not self.broadphase:
             return True
-        return bool(np.any(self._bounds(data)[self._rows] < self.collision_detection_distance))
+        return len(self._from_bounds(data)) > 0
 
     def _broadphase_survivors(self, data: mujoco.MjData) -> np.ndarray:
-        if self._bounds is None or self._rows is None:
+        if self._bounds is None:
             return super()._broadphase_survivors(data)
-        lower = self._bounds(data)[self._rows]
-        return np.flatnonzero(lower < self.collision_detection_distance)
+        return self._from_bounds(data)
 
 
 class _FixedRows(mink.Limit):

@@ -16,6 +16,8 @@ cap; a figure equal to the cap means "at least the cap".
 from __future__ import annotations
 
 import math
+import threading
+import weakref
 from dataclasses import asdict, dataclass, field
 
 import mujoco
@@ -279,13 +281,16 @@ def _clearances(
 
     def measure(rows: np.ndarray, cols: np.ndarray) -> None:
         qpos, last = data.qpos, -1
-        for k, j in zip(rows.tolist(), cols.tolist(), strict=True):
+        kinematics, distance = mujoco.mj_kinematics, mujoco.mj_geomDistance
+        out = np.empty(len(rows))
+        for i, (k, j) in enumerate(zip(rows.tolist(), cols.tolist(), strict=True)):
             if k != last:
                 qpos[adr] = Q[k]
-                mujoco.mj_kinematics(model, data)
+                kinematics(model, data)
                 last = k
             a, b = pairs[j]
-            dist[k, j] = mujoco.mj_geomDistance(model, data, a, b, cap, fromto)
+            out[i] = distance(model, data, a, b, cap, fromto)
+        dist[rows, cols] = out
         measured[rows, cols] = True
         L[rows, cols] = dist[rows, cols]
 
@@ -369,8 +374,45 @@ def replay(
         A frozen :class:`ReplayReport`.
     """
     criteria = AcceptanceCriteria() if criteria is None else criteria
+    data = _take_data(sm)
+    try:
+        return _replay(sm, traj, data, substeps, clearance_cap, criteria)
+    finally:
+        _give_back(sm, data)
+
+
+_DATA_CACHE: weakref.WeakKeyDictionary[SceneModel, list[mujoco.MjData]] = (
+    weakref.WeakKeyDictionary()
+)
+_DATA_LOCK = threading.Lock()
+
+
+def _take_data(sm: SceneModel) -> mujoco.MjData:
+    """A free MjData of the scene model from an earlier replay (a new one costs ~0.5 ms);
+    every field the replay reads is recomputed from qpos."""
+    with _DATA_LOCK:
+        free = _DATA_CACHE.get(sm)
+        if free:
+            return free.pop()
+    return mujoco.MjData(sm.model)
+
+
+def _give_back(sm: SceneModel, data: mujoco.MjData) -> None:
+    with _DATA_LOCK:
+        free = _DATA_CACHE.setdefault(sm, [])
+        if len(free) < 2:
+            free.append(data)
+
+
+def _replay(
+    sm: SceneModel,
+    traj: Trajectory,
+    data: mujoco.MjData,
+    substeps: int,
+    clearance_cap: float,
+    criteria: AcceptanceCriteria,
+) -> ReplayReport:
     model = sm.model
-    data = mujoco.MjData(model)
     adr = list(sm.qpos_adr)
     task = traj.task
 
@@ -384,16 +426,19 @@ def replay(
     tool_site = sm.tool_frame_type == "site"
     tool_id = model.site(sm.tool_frame).id if tool_site else model.body(sm.tool_frame).id
     R_tool = np.empty((M, 9))
-    qpos = data.qpos
+    QP = np.tile(model.qpos0, (M, 1))
+    QP[:, adr] = Q
+    # The bindings build a new array view on every attribute access: take them once.
+    qpos, gpos, gmat = data.qpos, data.geom_xpos, data.geom_xmat
+    tpos, tmat = (data.site_xpos, data.site_xmat) if tool_site else (data.xpos, data.xmat)
+    kinematics = mujoco.mj_kinematics
     for k in range(M):
-        qpos[adr] = Q[k]
-        mujoco.mj_kinematics(model, data)
-        if tool_site:
-            P[k], R_tool[k] = data.site_xpos[tool_id], data.site_xmat[tool_id]
-        else:
-            P[k], R_tool[k] = data.xpos[tool_id], data.xmat[tool_id]
-        xpos[k] = data.geom_xpos
-        xmat[k] = data.geom_xmat
+        qpos[:] = QP[k]
+        kinematics(model, data)
+        P[k] = tpos[tool_id]
+        R_tool[k] = tmat[tool_id]
+        xpos[k] = gpos
+        xmat[k] = gmat
     # World to base frame, in one batch.
     R_bw = sm.T_world_base[:3, :3].T
     P = (P - sm.T_world_base[:3, 3]) @ R_bw.T
