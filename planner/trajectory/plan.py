@@ -372,12 +372,16 @@ class _PairBounds:
         }
         self._key: bytes | None = None
         self._value = np.zeros(0)
+        self._data: mujoco.MjData | None = None
+        self._data_qpos = self._data_xpos = np.zeros(0)
 
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
-        key = data.qpos.tobytes()
+        if data is not self._data:  # views taken once per data (each access builds one)
+            self._data, self._data_qpos, self._data_xpos = data, data.qpos, data.geom_xpos
+        key = self._data_qpos.tobytes()
         if key == self._key:
             return self._value
-        xpos = data.geom_xpos
+        xpos = self._data_xpos
         parts = []
         if self.n_scene:
             local = np.einsum("ni,nij->nj", xpos[self.arm] - self.obj_c, self.obj_R)
@@ -609,6 +613,13 @@ class _Mink:
         self.blocked: tuple[int, float] | None = None
         self.span_samples = np.zeros((0, 5))  # the samples of the last step
         self.T_base_world = np.linalg.inv(sm.T_world_base)
+        # The bindings build a new array view on every attribute access: take them once
+        # (cfg.data lives as long as cfg).
+        d = self.cfg.data
+        self._qpos = d.qpos
+        self._tool_pos, self._tool_mat = (
+            (d.site_xpos, d.site_xmat) if self.tool_site >= 0 else (d.xpos, d.xmat)
+        )
         self._quat = np.empty(4)
         self._quat_now = np.empty(4)
         self._turn = np.empty(4)
@@ -632,7 +643,7 @@ class _Mink:
             self.guard.remember(self.cfg.data)
 
     def q(self) -> np.ndarray:
-        return self.cfg.q[self.adr].copy()
+        return self._qpos[self.adr]  # a fancy index: a copy
 
     def qpos_of(self, q: np.ndarray) -> np.ndarray:
         qpos = self.model.qpos0.copy()
@@ -641,10 +652,7 @@ class _Mink:
 
     def tool_world(self) -> tuple[np.ndarray, np.ndarray]:
         """Tool position (3,) and rotation (3, 3) in the world at the current configuration."""
-        d = self.cfg.data
-        if self.tool_site >= 0:
-            return d.site_xpos[self.tool_site].copy(), d.site_xmat[self.tool_site].reshape(3, 3)
-        return d.xpos[self.tool_body].copy(), d.xmat[self.tool_body].reshape(3, 3)
+        return self._tool_pos[self.tool_body].copy(), self._tool_mat[self.tool_body].reshape(3, 3)
 
     # -- one step --------------------------------------------------------------------------
     def step(self, tasks, limits, dt: float, phase: str, span: int = 1) -> np.ndarray:
@@ -658,7 +666,7 @@ class _Mink:
         segment the step integrates along, each one checked against the floor in turn;
         they are left in ``self.span_samples`` (span, 5)."""
         guard = self.guard if phase != "goal" else None
-        qpos0 = self.cfg.q.copy()
+        qpos0 = self._qpos.copy()
         q_from = self.q()
         prev0 = guard.prev.copy() if guard is not None else None
         self.blocked = None
@@ -680,7 +688,7 @@ class _Mink:
                 break
             hit = None
             if span > 1:
-                q_end = self.cfg.q.copy()
+                q_end = self._qpos.copy()
                 for q in samples[:-1]:
                     self.cfg.update(self.qpos_of(q))
                     hit = guard.check(self.cfg.data)
@@ -1026,7 +1034,8 @@ def _track_line(
         if mk.blocked is not None and violation is None:
             obj, arm = mk.guard_labels(mk.blocked[0])
             violation = (obj, arm, mk.blocked[1], back)
-        lateral = float(np.linalg.norm(rel + back * a))
+        off = rel + back * a
+        lateral = math.sqrt(float(off @ off))
         along = float(abs((p - p_t) @ a))
         axis_err = _angle(R[:, 2], a)
         if watch_pairs and violation is None:
