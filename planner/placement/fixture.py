@@ -1088,18 +1088,18 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
             build_program(model, cur[i].combo, cur[i].theta, cur[i].y, 0.0, kappa, cur[i].edges)
             for i in redo
         ]
-        done = [
+        polished = [
             (i, sol) for i, sol in zip(redo, _solve(model, progs), strict=True) if sol.x is not None
         ]
         news = _evaluate_each(
             model,
-            [cur[i].combo for i, _ in done],
-            np.array([sol.x[:2] for _, sol in done]).reshape(-1, 2),
-            [cur[i].theta for i, _ in done],
+            [cur[i].combo for i, _ in polished],
+            np.array([sol.x[:2] for _, sol in polished]).reshape(-1, 2),
+            [cur[i].theta for i, _ in polished],
             kappa,
-            [cur[i].edges for i, _ in done],
+            [cur[i].edges for i, _ in polished],
         )
-        for (i, _), new in zip(done, news, strict=True):
+        for (i, _), new in zip(polished, news, strict=True):
             if new.merit >= cur[i].merit - 1e-12:
                 cur[i] = new
     return cur

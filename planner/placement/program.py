@@ -7,7 +7,7 @@ to cvxpy (Clarabel) as one matrix constraint and one cone constraint per cone si
 Two ways to solve:
 
 - :func:`solve_blocks` stacks independent programs into one block-diagonal program and
-  solves them in one call (the yaw scan: a few dozen fixed-yaw programs at once);
+  solves them in one call (the base's yaw scan: a dozen fixed-yaw programs at once);
 - programs of a shape that keeps coming back (sequential convex programming re-solves
   programs of one shape many times, and a benchmark re-solves whole problems) go through
   a cvxpy problem whose data are parameters (DPP), compiled once per shape: cvxpy's
@@ -121,12 +121,14 @@ _LAYOUT_TOL = 1e-12  # [relative] _conic_data against the data cvxpy compiles
 class _Compiled:
     """A parametrised cvxpy problem for programs of some shapes, and once compiled for
     Clarabel, its solving chain, the inverse data and the rest of the solver data
-    (``fast`` None until the first solve, False when _conic_data does not match cvxpy's
-    layout)."""
+    (``fast`` None until the first solve, empty when _conic_data does not match cvxpy's
+    layout). Solved through ``fast``, the parameters keep the first program's numbers:
+    the solve reads the data written, and the variables and status it sets are that
+    solve's."""
 
     problem: cp.Problem
     blocks: list
-    fast: tuple | bool | None = None
+    fast: tuple | None = None
 
 
 def _signature(p: Program) -> tuple:
@@ -213,7 +215,7 @@ def _compile_fast(entry: _Compiled, programs: list[Program]) -> None:
         )
     )
     rest = {k: v for k, v in data.items() if k not in ("A", "b", "c")}
-    entry.fast = (chain, inverse_data, rest) if same else False
+    entry.fast = (chain, inverse_data, rest) if same else ()
 
 
 def _solve_cached(programs: list[Program]) -> list[Solution]:
