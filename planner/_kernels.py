@@ -909,6 +909,50 @@ def tool_point_axis(A, Q):
     return pos, axis
 
 
+@njit(cache=_CACHE)
+def pick_weighted(A, lo, hi, Q, p, cx, cy, cz, blo, bhi, wp, wa, on_tol):
+    """Score candidate configurations Q (N, 5) of the weighted problem for the target p
+    and the approach band (centre c, angles blo..bhi): the true cost
+    w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)), d the angle to the band. Returns (j, v,
+    pos, axes, dist): the first candidate of least cost, the first of least d among those
+    inside the limits with the tool point within on_tol [m] of p (-1 if none), the tool
+    points and axes (N, 3) and the distances d (N,)."""
+    pos, axes = tool_point_axis(A, Q)
+    N = Q.shape[0]
+    dist = band_distances(axes, cx, cy, cz, blo, bhi)
+    best = math.inf
+    j = 0
+    v = -1
+    dv = math.inf
+    for i in range(N):
+        dx, dy, dz = pos[i, 0] - p[0], pos[i, 1] - p[1], pos[i, 2] - p[2]
+        r2 = dx * dx + dy * dy + dz * dz
+        c = wp * r2 + wa * (2.0 - 2.0 * math.cos(dist[i]))
+        if c < best:
+            best, j = c, i
+        if r2 <= on_tol * on_tol and dist[i] < dv:
+            inside = True
+            for k in range(5):
+                if Q[i, k] < lo[k] or Q[i, k] > hi[k]:
+                    inside = False
+            if inside:
+                dv, v = dist[i], i
+    return j, v, pos, axes, dist
+
+
+@njit(cache=_CACHE)
+def aimed_pan(pans, azimuth, target):
+    """The first of pans whose azimuth is closest to the angle target (wrapped)."""
+    best = math.inf
+    k = 0
+    for i in range(pans.shape[0]):
+        x = azimuth[i] - target + math.pi
+        d = abs(x - TWO_PI * math.floor(x / TWO_PI) - math.pi)
+        if d < best:
+            best, k = d, i
+    return pans[k]
+
+
 # -------------------------------------------------------------- batched analytic IK
 
 

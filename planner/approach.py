@@ -112,7 +112,8 @@ class ApproachSet:
                 f"unknown approach kind {self.kind!r}; kinds are: {', '.join(APPROACH_KINDS)}"
             )
         axis = _unit(self.axis, "approach axis")
-        centre = _unit(self.centre, "approach centre")
+        same = self.centre is self.axis  # one vector given for both (single, free roll)
+        centre = axis if same else _unit(self.centre, "approach centre")
         lo, hi = float(self.min_angle_rad), float(self.max_angle_rad)
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi > math.pi or lo > hi:
             raise InputError(

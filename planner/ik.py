@@ -314,12 +314,13 @@ def _ipopt(robot, Q, ps, as_, xs, wp, wa, wr, exact_position=False):
 
 
 _AIM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_CORNERS = np.array(np.meshgrid(*[(0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1).T
 
 
-def _aim_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _aim_table(robot: Robot) -> tuple[np.ndarray, ...]:
     """Per robot: pan samples over the range, the azimuth of the tool point about the pan
-    axis at each with the flex joints at zero, the pan axis point, and a coarse spread of
-    flex postures (64, 3)."""
+    axis at each with the flex joints at zero, the pan axis point, a coarse spread of
+    flex postures (64, 3) and the flex-limit corner postures (8, 5)."""
     table = _AIM.get(robot)
     if table is None:
         lo, hi = robot.lower, robot.upper
@@ -332,7 +333,11 @@ def _aim_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
         fr = np.linspace(0.15, 0.85, 4)
         grid = np.array(np.meshgrid(fr, fr, fr, indexing="ij")).reshape(3, -1).T
         flex = lo[1:4] + grid * (hi[1:4] - lo[1:4])
-        table = (pans, azimuth, pan_pt, flex)
+        corners = np.empty((len(_CORNERS), 5))  # the flex-limit corners, pan filled later
+        corners[:, 0] = 0.0
+        corners[:, 1:4] = lo[1:4] + _CORNERS * (hi[1:4] - lo[1:4])
+        corners[:, 4] = 0.5 * (lo[4] + hi[4])
+        table = (pans, azimuth, pan_pt, flex, corners)
         _AIM[robot] = table
     return table
 
@@ -340,9 +345,8 @@ def _aim_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 def _aimed_pan(robot: Robot, p: np.ndarray) -> float:
     """The pan sample (of 73 over the range) that puts the tool point at zero flex closest
     in azimuth to the target (model-agnostic)."""
-    pans, azimuth, pan_pt, _ = _aim_table(robot)
-    ang = azimuth - math.atan2(p[1] - pan_pt[1], p[0] - pan_pt[0])
-    return float(pans[int(np.argmin(np.abs(np.remainder(ang + math.pi, 2 * math.pi) - math.pi)))])
+    pans, azimuth, pan_pt = _aim_table(robot)[:3]
+    return K.aimed_pan(pans, azimuth, math.atan2(p[1] - pan_pt[1], p[0] - pan_pt[0]))
 
 
 def _spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
@@ -352,22 +356,6 @@ def _spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
     seeds[:, 0] = _aimed_pan(robot, p)
     seeds[:, 1:4] = flex
     seeds[:, 4] = 0.5 * (robot.lower[4] + robot.upper[4])
-    return seeds
-
-
-_CORNERS = np.array(np.meshgrid(*[(0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1).T
-
-
-def _corner_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
-    """The eight postures with shoulder_lift, elbow_flex and wrist_flex each at a limit,
-    aimed at the target: where those joints meet their limits together the exact-position
-    configurations can be a single isolated pose, which no sampling of the arm plane
-    finds (the weighted solve from here does)."""
-    lo, hi = robot.lower, robot.upper
-    seeds = np.empty((len(_CORNERS), 5))
-    seeds[:, 0] = _aimed_pan(robot, p)
-    seeds[:, 1:4] = lo[1:4] + _CORNERS * (hi[1:4] - lo[1:4])
-    seeds[:, 4] = 0.5 * (lo[4] + hi[4])
     return seeds
 
 
@@ -385,6 +373,24 @@ def _box_seeds(robot: Robot, n: int = 24) -> np.ndarray:
         u[n // 8 : n // 4, 0] = 1.0
         _BOX[robot] = robot.lower + u * (robot.upper - robot.lower)
     return _BOX[robot]
+
+
+def _box_and_corners(robot: Robot, p: np.ndarray) -> np.ndarray:
+    """The box spread and the eight corner postures aimed at p, one (n, 5) array. The
+    corners have shoulder_lift, elbow_flex and wrist_flex each at a limit: where those
+    joints meet their limits together the exact-position configurations can be a single
+    isolated pose, which no sampling of the arm plane finds (the weighted solve from
+    here does)."""
+    box = _BOX_CORNERS.get(robot)
+    if box is None:
+        box = np.vstack([_box_seeds(robot), _aim_table(robot)[4]])
+        _BOX_CORNERS[robot] = box
+    box = box.copy()
+    box[len(box) - len(_CORNERS) :, 0] = _aimed_pan(robot, p)
+    return box
+
+
+_BOX_CORNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _active(robot: Robot, q: np.ndarray) -> tuple[str, ...]:
@@ -446,7 +452,7 @@ def solve_ik(
         # target with a smaller error where the analysis's samples miss an isolated
         # feasible configuration (below), and it can be nearer when out of reach
         w = solve_ik(robot, p, aset, weights, roll_weight=roll_weight, solver=solver, exact=ex)
-        ex = _with_verified(robot, p, aset, ex, w.q[None, :])
+        ex = _corrected(robot, p, aset, ex, w.q)
         if not ex.reachable:
             q_near = _nearest_q(robot, p)
             if w.position_error_m < np.linalg.norm(robot.fk_position_axis(q_near)[0] - p):
@@ -460,7 +466,7 @@ def solve_ik(
     # roll at a limit, the tool point far off)
     if solver != "ipopt" and aset.is_single_axis:
         # one compiled pass: the box spread's few steps, then the Newton solves
-        box = np.vstack([_box_seeds(robot), _corner_seeds(robot, p)])
+        box = _box_and_corners(robot, p)
         S = np.array(ex.seeds) if ex.reachable else _spread_seeds(robot, p)
         Q, _, kk = K.weighted_seeds(
             np.ascontiguousarray(robot.chain.A),
@@ -486,7 +492,7 @@ def solve_ik(
     seeds = list(ex.seeds) if ex.reachable else list(_spread_seeds(robot, p))
     if solver != "ipopt":
         # the box spread: a few Newton steps each, and only the most promising few go on
-        box = np.vstack([_box_seeds(robot), _corner_seeds(robot, p)])
+        box = _box_and_corners(robot, p)
         Qb, cb, _ = _newton(
             robot, box, p, aset.nearest(aset.axis), xs, wp, wa, wr, iters=_BOX_STEPS
         )
@@ -540,13 +546,11 @@ def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
 def _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa) -> IKResult:
     """The best of the solved candidates Q (N, 5) (kk: their scaled optimality
     residuals) by the true cost, the distance to the approach set included."""
-    # evaluate the true cost (distance to the set) for each candidate, keep the best
-    pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q))
-    dset = aset.distance(axes)
-    true_cost = wp * np.sum((pos - p) ** 2, 1) + wa * (2 - 2 * np.cos(dset))
-    j = int(np.argmin(true_cost))
-    ex = _with_verified(robot, p, aset, ex, Q, pos, axes, dset)
+    j, v, pos, axes, dset = _pick(robot, p, aset, Q, wp, wa)
+    ex = _with_verified(ex, Q, v, dset, axes)
     status = "optimal" if kk[j] <= _KKT_TOL * 10 else "inaccurate"
+    r = pos[j] - p
+    position_error = math.sqrt(float(r @ r))
     dist = 0.0
     if not ex.reachable:
         status = "out_of_reach" if status == "optimal" else status
@@ -554,9 +558,10 @@ def _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa) -> IKResult:
         # far from it: near the reach boundary the nearest-point search stalls where the
         # arm stretches (its Jacobian loses rank; it stopped 0.86 um short of a point the
         # weighted answer reached to 2e-11 m)
-        dist = min(_distance_to_reach(robot, p), float(np.linalg.norm(pos[j] - p)))
+        dist = min(_distance_to_reach(robot, p), position_error)
+    cost = wp * float(r @ r) + wa * (2.0 - 2.0 * math.cos(float(dset[j])))
     return _result(
-        robot, p, aset, ex, Q[j], status, used, float(true_cost[j]), t0, dist, pos[j], axes[j]
+        robot, p, aset, ex, Q[j], status, used, cost, t0, dist, pos[j], axes[j], float(dset[j])
     )
 
 
@@ -564,52 +569,67 @@ _ON_TARGET_M = 1e-10
 """A configuration whose tool point is this close to the target [m] counts as on it."""
 
 
+def _pick(robot: Robot, p: np.ndarray, aset: ApproachSet, Q: np.ndarray, wp=1.0, wa=1.0):
+    """Candidates Q (N, 5) scored (compiled :func:`planner._kernels.pick_weighted`): the
+    index of least weighted cost, the index of least approach error among those inside
+    the limits with the tool point on the target (-1: none), their tool points, axes and
+    distances to the approach set."""
+    return K.pick_weighted(
+        np.ascontiguousarray(robot.chain.A),
+        robot.lower,
+        robot.upper,
+        np.ascontiguousarray(np.atleast_2d(Q), dtype=float),
+        np.ascontiguousarray(p, dtype=float),
+        float(aset.centre[0]),
+        float(aset.centre[1]),
+        float(aset.centre[2]),
+        aset.min_angle_rad,
+        aset.max_angle_rad,
+        float(wp),
+        float(wa),
+        _ON_TARGET_M,
+    )
+
+
 def _with_verified(
-    robot: Robot,
-    p: np.ndarray,
-    aset: ApproachSet,
-    ex: ExactApproach,
-    Q: np.ndarray,
-    pos: np.ndarray | None = None,
-    axes: np.ndarray | None = None,
-    dist: np.ndarray | None = None,
+    ex: ExactApproach, Q: np.ndarray, v: int, dist: np.ndarray, axes: np.ndarray
 ) -> ExactApproach:
-    """The exact-position answer, corrected by configurations Q (N, 5) inside the limits
-    that put the tool point on the target with a smaller approach error than it found.
+    """The exact-position answer, corrected by the configuration Q[v] (v from
+    :func:`_pick`: inside the limits, the tool point on the target, the least approach
+    error dist[v] of those) when it does better than the analysis found.
 
     The analysis samples pan and the arm plane's pitch, so a feasible set of measure zero
     escapes it: the stretched arm at the edge of the reach, or shoulder_lift, elbow_flex
     and wrist_flex all at a limit together (it reported 69.4 deg, "certified", for a
     pose the arm holds exactly). A certified lower bound never exceeds an error some
     configuration attains, so the bound comes down with it.
-
-    pos, axes and dist: the tool points, axes and distances to the set of Q, when known.
     """
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    if pos is None or axes is None:
-        pos, axes = K.tool_point_axis(
-            np.ascontiguousarray(robot.chain.A), np.ascontiguousarray(Q)
-        )
-        dist = None
-    r = pos - p
-    on = (np.einsum("ij,ij->i", r, r) <= _ON_TARGET_M**2) & robot.within_limits(Q, tol=0.0)
-    if not on.any():
+    if v < 0:
         return ex
-    d = np.where(on, aset.distance(axes) if dist is None else dist, np.inf)
-    i = int(np.argmin(d))
-    if ex.reachable and d[i] >= ex.error_rad:
+    e = float(dist[v])
+    if ex.reachable and e >= ex.error_rad:
         return ex
-    e = float(d[i])
+    q = np.array(Q[v], dtype=float)
     return dataclasses.replace(
         ex,
         reachable=True,
         error_rad=e,
         lower_bound_rad=min(ex.lower_bound_rad, e),
-        q=Q[i].copy(),
-        axis=axes[i].copy(),
+        q=q,
+        axis=axes[v].copy(),
         azimuth_error_rad=min(ex.azimuth_error_rad, e),
-        seeds=(Q[i].copy(), *ex.seeds),
+        seeds=(q.copy(), *ex.seeds),
     )
+
+
+def _corrected(
+    robot: Robot, p: np.ndarray, aset: ApproachSet, ex: ExactApproach, q: np.ndarray
+) -> ExactApproach:
+    """The exact-position answer ex corrected by one configuration q (5,)
+    (:func:`_with_verified`)."""
+    Q = np.asarray(q, dtype=float).reshape(1, 5)
+    _, v, _, axes, dset = _pick(robot, p, aset, Q)
+    return _with_verified(ex, Q, v, dset, axes)
 
 
 def _nearest_q(robot: Robot, p: np.ndarray) -> np.ndarray:
@@ -626,7 +646,7 @@ def _distance_to_reach(robot: Robot, p: np.ndarray) -> float:
 
 
 def _result(
-    robot, p, aset, ex, q, status, solver, cost, t0, dist, pos=None, axis=None
+    robot, p, aset, ex, q, status, solver, cost, t0, dist, pos=None, axis=None, error=None
 ) -> IKResult:
     if pos is None or axis is None:
         pos, axis = (
@@ -635,13 +655,15 @@ def _result(
                 np.ascontiguousarray(robot.chain.A), np.array([q], dtype=float)
             )
         )
+        error = None
+    r = pos - p
     return IKResult(
         q=np.array(q, dtype=float),
         joint_names=robot.joint_names,
         tool_point=pos,
         tool_axis=axis,
-        position_error_m=float(np.linalg.norm(pos - p)),
-        approach_error_rad=float(aset.distance(axis)),
+        position_error_m=math.sqrt(float(r @ r)),
+        approach_error_rad=float(aset.distance(axis)) if error is None else error,
         lower_bound_rad=float(ex.lower_bound_rad),
         exact_error_rad=float(ex.error_rad),
         azimuth_error_rad=float(ex.azimuth_error_rad),

@@ -24,7 +24,7 @@ import numpy as np
 
 from .approach import ApproachSet, ExactApproach, best_approach
 from .errors import InputError
-from .ik import IKResult, _arm, _as_set, _with_verified, solve_ik
+from .ik import IKResult, _arm, _as_set, _corrected, solve_ik
 from .kinematics import fk_casadi
 from .robot import Robot
 
@@ -163,7 +163,7 @@ def judge_target(
     aset = _as_set(approach)
     ex = exact if exact is not None else best_approach(_arm(robot), p, aset)
     ik = solve_ik(robot, p, aset, exact=ex)
-    ex = _with_verified(robot, p, aset, ex, ik.q[None, :])  # what the analysis missed
+    ex = _corrected(robot, p, aset, ex, ik.q)  # what the analysis missed
     r = tol_mm / 1000.0
     if ex.reachable and math.degrees(ex.error_rad) <= tol_deg:  # works with the point exact
         return Verdict(
