@@ -1108,3 +1108,17 @@ def configurations_many(C, P, q0, q4, beta):
             for j in range(5):
                 out[i, j] = cfg[e, j]
     return out, ok
+
+
+@njit(cache=_CACHE)
+def margins_many(C, P1, G, beta):
+    """margins for every row: P1 (n, 2+) targets and G (n, 2+) wrist-to-tool vectors at
+    beta = 0 in J1, beta (n,). Returns the margins of both elbow branches (n, 2) and their
+    q1..q3 (n, 2, 3)."""
+    n = P1.shape[0]
+    m = np.empty((n, 2))
+    q = np.empty((n, 2, 3))
+    for i in range(n):
+        m0, m1 = margins(C, P1[i, 0], P1[i, 1], G[i, 0], G[i, 1], beta[i], q[i])
+        m[i, 0], m[i, 1] = m0, m1
+    return m, q

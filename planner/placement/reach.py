@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analytic import TWO_PI, PlanarArm, planar_arm, wrap_into
+from .. import _kernels as K
+from ..analytic import PlanarArm, planar_arm, wrap_into
 from ..robot import Robot
 
 __all__ = [
@@ -115,39 +116,6 @@ def arm_frame(robot: Robot) -> ArmFrame:
     )
     _FRAMES[robot] = frame
     return frame
-
-
-_ELBOWS = np.array([1.0, -1.0])
-
-
-def _margins(arm: PlanarArm, p1: np.ndarray, g: np.ndarray, beta: np.ndarray):
-    """Joint-limit margins (n, 2) of both elbow branches and their q1..q3 (n, 2, 3).
-
-    p1, g: (n, 3) the target in J1 and the wrist-to-tool vector at beta = 0; beta (n,).
-    A margin is >= 0 exactly when the branch is real and inside the limits of
-    shoulder_lift, elbow_flex and wrist_flex: the smallest of ``1 - |cos(elbow)|`` (the
-    two-link reach) and the joints' distances from their limits [rad].
-    """
-    cb, sb = np.cos(beta), np.sin(beta)
-    Wx = p1[:, 0] - (cb * g[:, 0] - sb * g[:, 1])
-    Wy = p1[:, 1] - (sb * g[:, 0] + cb * g[:, 1])
-    k = arm._planar_constants
-    c = (Wx * Wx + Wy * Wy - k[0]) * k[1]
-    m = (1.0 - np.abs(c))[:, None]
-    phi = np.arccos(np.clip(c, -1.0, 1.0))[:, None] * _ELBOWS - k[2]
-    cp, sp = np.cos(phi), np.sin(phi)
-    ux, uy, vx, vy = k[3], k[4], k[5], k[6]
-    q1 = np.arctan2(Wy, Wx)[:, None] - np.arctan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
-    q3 = arm.s3 * (beta[:, None] - q1 - phi)
-    lo, hi = arm.lower, arm.upper
-    mid = 0.5 * (lo + hi)
-    qs = []
-    for i, qi in ((1, q1), (2, arm.s2 * phi), (3, q3)):
-        # the representative nearest the middle of the range
-        y = mid[i] + np.mod(qi - mid[i] + math.pi, TWO_PI) - math.pi
-        m = np.minimum(m, np.minimum(y - lo[i], hi[i] - y))
-        qs.append(y)
-    return m, np.stack(qs, -1)
 
 
 def _rz3(a: float) -> np.ndarray:
@@ -265,7 +233,8 @@ def exact_pose(
     h = arm.h(Q4)
     g = arm.g(Q4)
     beta = np.arctan2(a1[:, 1], a1[:, 0]) - np.arctan2(h[:, 1], h[:, 0])
-    mm, qq = _margins(arm, p1, g, beta)
+    # both elbow branches' limit margins and q1..q3 (the compiled planar solve)
+    mm, qq = K.margins_many(arm.packed, p1, g, beta)
     mm = mm.reshape(n, 4, 2)
     qq = qq.reshape(n, 4, 2, 3)
     mm = np.where(good[..., None], mm, -np.inf)
