@@ -213,6 +213,84 @@ def test_lekiwi_with_a_base_pose(lekiwi):
     np.testing.assert_allclose(rep.grasp_position, RADIAL[0], atol=1e-6)
 
 
+def test_collision_broadphase_keeps_minks_constraint(so101):
+    """The planner's collision limits skip the distance queries their pair bounds rule out;
+    the rows they give are those of mink's CollisionAvoidanceLimit without a broadphase."""
+    import mink
+
+    from planner.trajectory.plan import _ActiveRows, _Mink
+    from planner.trajectory.speed import joint_speed_limits
+
+    scene = Scene(
+        obstacles=(
+            Obstacle.box("bin", (0.08, 0.08, 0.06), (0.18, 0.16, 0.03)),
+            Obstacle.cylinder("post", 0.015, 0.12, (0.20, -0.14, 0.06)),
+        )
+    )
+    sm = build_scene(so101, scene)
+    settings = PlannerSettings()
+    mk = _Mink(sm, settings, joint_speed_limits(so101))
+    checked = {}
+    for name, pairs in (("scene_collision", sm.scene_pairs), ("self_collision", sm.self_pairs)):
+        lim = mk.limits[name]
+        plain = mink.CollisionAvoidanceLimit(
+            sm.model,
+            [([a], [b]) for a, b in pairs],
+            gain=lim.gain,
+            minimum_distance_from_collisions=lim.minimum_distance_from_collisions,
+            collision_detection_distance=lim.collision_detection_distance,
+            broadphase=False,
+        )
+        wrapped = next(w for w in mk.all_limits if isinstance(w, _ActiveRows) and w.inner is lim)
+        checked[name] = (plain, wrapped)
+
+    def rows(G, h):
+        if G is None:
+            return np.zeros((0, 6))
+        m = np.column_stack([G, h])
+        return m[np.lexsort(m.T[::-1])]
+
+    rng = np.random.default_rng(3)
+    n_rows = 0
+    for q in rng.uniform(so101.lower, so101.upper, size=(300, 5)):
+        mk.set_q(q)
+        for plain, wrapped in checked.values():
+            ref = plain.compute_qp_inequalities(mk.cfg, 1 / 30)
+            got = wrapped.compute_qp_inequalities(mk.cfg, 1 / 30)
+            keep = np.isfinite(ref.h)
+            want = rows(ref.G[keep], ref.h[keep]) if keep.any() else rows(None, None)
+            np.testing.assert_array_equal(rows(got.G, got.h), want)
+            n_rows += len(want)
+    assert n_rows > 100
+
+
+def test_a_reused_planner_setup_plans_the_same(so101, table_scene):
+    from planner.trajectory import plan as plan_module
+
+    q_goal = _exact_q(so101, RADIAL)
+    task = GraspTask(*RADIAL, pre_grasp_distance=0.05)
+    plan_module._MINK_CACHE.clear()
+    fresh = plan_trajectory(table_scene, task, q_goal=q_goal)
+    with pytest.raises(UnreachablePoseError):  # a failure in between leaves nothing behind
+        plan_trajectory(table_scene, GraspTask(*TOP_DOWN, 0.10), q_goal=_exact_q(so101, TOP_DOWN))
+    again = plan_trajectory(table_scene, task, q_goal=q_goal)
+    np.testing.assert_array_equal(again.q, fresh.q)
+    assert again.stats.mink_steps == fresh.stats.mink_steps
+
+
+def test_transfer_samples_between_steps_keep_the_limits(so101, table_scene):
+    # One mink step per two transfer samples: each sample still moves at most v dt, and
+    # the transfer ends exactly on the pre-grasp configuration.
+    q_goal = _exact_q(so101, RADIAL)
+    traj = plan_trajectory(table_scene, GraspTask(*RADIAL, 0.05), q_goal=q_goal)
+    tr = traj.phase("transfer")
+    q = traj.q[tr.start : tr.stop + 1]
+    step = np.max(np.abs(np.diff(q, axis=0)), axis=0)
+    assert np.all(step <= traj.speed_limit * traj.dt * (1 + 1e-9))
+    np.testing.assert_array_equal(q[-1], traj.q_pre)
+    assert traj.stats.mink_steps < len(traj.q) - 1
+
+
 def test_limits_are_built_from_the_servo_speed(table_scene):
     settings = PlannerSettings()
     limits = build_limits(table_scene, settings, np.full(5, 2.0))

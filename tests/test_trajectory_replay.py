@@ -70,15 +70,24 @@ def test_clearance_is_the_brute_force_minimum(planned):
     data = mujoco.MjData(sm.model)
     fromto = np.empty(6)
     best_scene, best_self = np.inf, np.inf
+    per_object: dict[str, float] = {}
     for qi in points:
         data.qpos[:] = qi
         mujoco.mj_kinematics(sm.model, data)
         for a, b in sm.scene_pairs:
-            best_scene = min(best_scene, mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto))
+            d = mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto)
+            best_scene = min(best_scene, d)
+            name = sm.geom_label(b)
+            per_object[name] = min(per_object.get(name, np.inf), d)
         for a, b in sm.self_pairs:
             best_self = min(best_self, mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto))
     assert rep.points == len(points)
     assert best_scene <= rep.min_clearance_m <= best_scene + _CLEARANCE_RESOLUTION
+    # Each object's closest approach, not only the overall one (capped at 50 mm).
+    assert {c.object for c in rep.clearances} == set(per_object)
+    for c in rep.clearances:
+        best = min(per_object[c.object], rep.clearance_cap_m)
+        assert best <= c.clearance_m <= best + _CLEARANCE_RESOLUTION, c
     assert rep.min_clearance.object == "block"  # the box above the transfer
     assert best_self <= rep.min_self_clearance_m <= best_self + _CLEARANCE_RESOLUTION
 
