@@ -21,9 +21,10 @@ So for a fixed yaw the problem is a small SOCP (cvxpy, Clarabel). The yaw is han
 sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k y_k`` with a trust
 region on ``d``, the step accepted on the exact merit, then a final solve at the fixed
 yaw found, which has no linearisation error. A scan of fixed-yaw programs over the yaw
-range (all solved as one block-diagonal program) gives the starting yaw; the discrete
-choices (region piece, option per target: approach sign and interval) are enumerated in
-the scan, and the keep-out sides by best-first branch and bound at the chosen yaw.
+range gives the starting yaws (solved in pairs from the highest of cheap upper bounds on
+their merit down, until no program left can change the seeds); the discrete choices
+(region piece, option per target: approach sign and interval) are enumerated in the
+scan, and the keep-out sides by best-first branch and bound at the chosen yaw.
 
 Objective (maximised): the smallest reach margin ``t`` [m] after the placement error,
 + 0.1 x the lateral margin, - 0.01 x the distance moved [m] - 0.002 x the turn [rad] (ties
