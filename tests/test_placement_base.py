@@ -115,16 +115,20 @@ def test_turning_the_world_turns_the_base_pose(solved, angle_deg):
     assert r.travel_m == pytest.approx(r0.travel_m, abs=1e-4)
 
 
-def test_no_base_pose_when_keep_outs_wall_the_target_off(solved):
+def _walled_off():
+    """The wall socket with a keep-out round it, wider than the arm's reach."""
     data = toml_data(FILES[1])
-    # a ring of keep-outs around the socket, wider than the arm's reach
     x, y = 1.967, -0.50
     mb = data["scene"]["mobile_base"]
     mb["keep_outs"] = [
         [[x - 0.6, y - 0.6], [x + 0.05, y - 0.6], [x + 0.05, y + 0.6], [x - 0.6, y + 0.6]]
     ]
     mb["x"], mb["y"] = 0.5, 0.5
-    r = place_base(problem_from(data), verify=False)
+    return data
+
+
+def test_no_base_pose_when_keep_outs_wall_the_target_off(solved):
+    r = place_base(problem_from(_walled_off()), verify=False)
     assert r.status == "infeasible" and r.pose is None
     assert r.reason.startswith("no base pose works")
 
@@ -137,3 +141,31 @@ def test_a_small_change_of_the_target_moves_the_base_a_little(solved):
     r = place_base(problem_from(data), verify=False)
     assert np.hypot(r.pose[0] - r0.pose[0], r.pose[1] - r0.pose[1]) < 5e-3
     assert abs(math.degrees(r.pose[2] - r0.pose[2])) < 1.0
+
+
+@pytest.mark.parametrize("index", range(3), ids=["valve", "wall_socket", "walled_off"])
+def test_the_scan_bounds_hold_and_pruning_keeps_the_seeds(monkeypatch, index):
+    """Every base pose at a yaw has an exact merit at most the yaw's bound (20,000 random
+    base centres within 1.5 m of the targets, 24 yaws, to 1e-12), and the scan that stops
+    at the bounds hands the SCP the seeds that solving every scan program gives (same
+    choice and yaw, merit to 1e-7: the pairs solved together differ)."""
+    from planner.placement import base as B
+
+    data = [toml_data(FILES[0]), toml_data(FILES[1]), _walled_off()][index]
+    problem = problem_from(data)
+    model = B.build_base_model(problem, robot_for(problem))
+    rng = np.random.default_rng(index)
+    P = np.array([m.options[0].point for m in model.targets if m.options])
+    centres = rng.uniform(P.min(axis=0) - 1.5, P.max(axis=0) + 1.5, size=(20_000, 2))
+    yaws = model.current[2] + np.linspace(-math.pi, math.pi, 24, endpoint=False)
+    for combo in model.combos():
+        ub = B._scan_bounds(model, combo, yaws)
+        for yaw, bound in zip(yaws, ub, strict=True):
+            assert B.base_merit(model, combo, centres, yaw)["merit"].max() <= bound + 1e-12
+    model._stats = {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
+    pruned = B._seeds(B._scan(model))
+    with monkeypatch.context() as m:
+        m.setattr(B, "_scan_bounds", lambda model, combo, yaws: np.full(len(yaws), np.inf))
+        every = B._seeds(B._scan(model))
+    assert [(c.combo, c.yaw) for c in pruned] == [(c.combo, c.yaw) for c in every]
+    assert np.allclose([c.merit for c in pruned], [c.merit for c in every], atol=1e-7)

@@ -42,7 +42,15 @@ from ..errors import InputError
 from ..problem import Problem, resolve_targets, robot_for
 from ..robot import Robot
 from .convex import convex_pieces, halfplanes, signed_distance
-from .fixture import PAN_MARGIN_RAD, _rot, _rotate_set, _yaw_frame_check
+from .fixture import (
+    N_SEEDS,
+    PAN_MARGIN_RAD,
+    _pan_violation,
+    _rot,
+    _rotate_set,
+    _yaw_frame_check,
+    scan_in_bound_order,
+)
 from .odometry import odometry_spread
 from .options import TargetOption, target_options
 from .program import Program, solve_blocks, unsolved
@@ -450,7 +458,6 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
     b = np.atleast_2d(np.asarray(b, dtype=float))
     yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (len(b),)).copy()
     c = model.pan_axis_of(b, yaw)
-    plo, phi = model.frame.pan_limits_rad
     pmid = model.frame.pan_mid_rad
     groups: dict[str, np.ndarray] = {}
     t_all = np.full(len(b), T_CAP)
@@ -478,13 +485,7 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
                 lat_v = np.zeros(len(b))
                 tl = np.full(len(b), TL_CAP)
                 pan = model.pan_of(np.arctan2(v[:, 1], v[:, 0]), yaw)
-            off_lo, off_hi = opt.pan_offset
-            pan_v = np.maximum(
-                0,
-                np.maximum(
-                    pan + off_hi - (phi - PAN_MARGIN_RAD), plo + PAN_MARGIN_RAD - pan - off_lo
-                ),
-            )
+            pan_v = _pan_violation(model, opt, pan, 0.0)
             pm = np.abs(pan - pmid)
             viol = reach_v + lat_v + pan_v
             score = (
@@ -584,9 +585,47 @@ def _evaluate(model, combo, c, yaw, edges=None, bound=math.inf) -> _Cand:
     )
 
 
+def _scan_bounds(model: BaseModel, combo, yaws: np.ndarray) -> np.ndarray:
+    """(Y,) upper bounds on the exact merit (:func:`base_merit`) of every base pose at
+    each yaw with this discrete choice: the caps of the margins, less the turn, and for
+    the radial targets (their pan is fixed by the yaw) the pan's departure from the
+    middle and 1000 x its violation, and the travel to the nearest pose that brings a
+    target's reach and lateral rows within reach.
+
+    The travel is 1-Lipschitz in the pan-axis position c, and a radial target's reach
+    and lateral violations add up to at least the distance (L1 in e, n) of c from the
+    box B where both hold, so travel + 1000 x those violations is at least the distance
+    from c0 (the pan axis with the base where it stands, turned to the yaw) to B.
+    """
+    pan_v = np.zeros(len(yaws))
+    pm = np.zeros(len(yaws))
+    travel = np.zeros(len(yaws))
+    c0 = model.pan_axis_of(np.repeat([model.current[:2]], len(yaws), axis=0), yaws)
+    for m, oi in zip(model.targets, combo[1], strict=True):
+        opt = m.options[oi]
+        if opt.kind != "radial":
+            continue
+        pan = model.pan_of(math.atan2(opt.e[1], opt.e[0]), yaws)
+        pan_v = pan_v + _pan_violation(model, opt, pan, 0.0)
+        pm = np.maximum(pm, np.abs(pan - model.frame.pan_mid_rad))
+        v = opt.point - c0
+        rho, lat = v @ opt.e, v @ opt.n
+        (lo, hi), (bl, bh) = opt.interval, opt.lateral_band
+        out_r = np.maximum(0, np.maximum(lo - rho, rho - hi))
+        out_l = np.maximum(0, np.maximum(bl - lat, lat - bh))
+        travel = np.maximum(travel, np.hypot(out_r, out_l))
+    turn = np.abs(yaws - model.current[2])
+    caps = W_T * T_CAP + W_LAT * TL_CAP
+    return caps - R_BASE * turn - W_PAN * pm - BIG_M * pan_v - travel
+
+
 def _scan(model: BaseModel) -> list[_Cand]:
+    """Fixed-yaw programs over a grid of yaws (and the yaws that put pan at the middle
+    of its range for each radial option) and every discrete choice, keep-outs left out,
+    solved in pairs in the order of :func:`_scan_bounds` until no program left can
+    change the seeds :func:`_seeds` takes (:func:`~planner.placement.fixture.
+    scan_in_bound_order`); the candidates come back in the grid's order."""
     yaws = model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
-    # the yaws that put pan at the middle of its range for each radial option
     for m in model.targets:
         for opt in m.options:
             if opt.kind == "radial":
@@ -596,41 +635,21 @@ def _scan(model: BaseModel) -> list[_Cand]:
                     yaws, model.current[2] + math.remainder(y - model.current[2], 2 * math.pi)
                 )
     c_now = model.pan_axis_of(np.array(model.current[:2]), model.current[2])[0]
-    progs, keys = [], []
-    for combo in model.combos():
-        for y in yaws:
-            progs.append(build_base_program(model, combo, float(y), c_now, 0.0))
-            keys.append((combo, float(y)))
-    sols = _solve(model, progs, cached=False)
-    out = []
-    for combo in model.combos():
-        idx = [i for i, k in enumerate(keys) if k[0] == combo and sols[i].x is not None]
-        if not idx:
-            continue
-        cs = np.array([sols[i].x[:2] for i in idx])
-        ys = np.array([keys[i][1] for i in idx])
-        ev = base_merit(model, combo, model.base_of(cs, ys), ys)
-        for j, i in enumerate(idx):
-            info = {
-                k: (
-                    v[j : j + 1]
-                    if isinstance(v, np.ndarray)
-                    else {g: a[j : j + 1] for g, a in v.items()}
-                )
-                for k, v in ev.items()
-            }
-            out.append(
-                _Cand(
-                    combo,
-                    float(ys[j]),
-                    cs[j].copy(),
-                    float(ev["merit"][j]),
-                    {},
-                    info,
-                    sols[i].objective,
-                )
-            )
-    return out
+    combos = model.combos()
+    keys = [(combo, float(y)) for combo in combos for y in yaws]
+    ub = np.concatenate([_scan_bounds(model, combo, yaws) for combo in combos])
+
+    def solve(batch: list[int]) -> dict[int, _Cand]:
+        progs = [build_base_program(model, keys[i][0], keys[i][1], c_now, 0.0) for i in batch]
+        out = {}
+        for i, sol in zip(batch, _solve(model, progs), strict=True):
+            if sol.x is not None:
+                combo, yaw = keys[i]
+                out[i] = _evaluate(model, combo, sol.x[:2], yaw, None, sol.objective)
+        return out
+
+    found = scan_in_bound_order(ub, solve, _seeds)
+    return [found[i] for i in sorted(found)]
 
 
 def _violated_keep_out(model, cand: _Cand):
@@ -756,7 +775,7 @@ def _scp(model, cands: list[_Cand]) -> list[_Cand]:
     return out
 
 
-def _seeds(cands: list[_Cand], n: int = 2) -> list[_Cand]:
+def _seeds(cands: list[_Cand], n: int = N_SEEDS) -> list[_Cand]:
     seeds: list[_Cand] = []
     for c in sorted(cands, key=lambda c: -c.merit):
         if all(

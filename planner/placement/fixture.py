@@ -706,9 +706,10 @@ def fixture_merit(
     }
 
 
-def _pan_violation(model: FixtureModel, opt: TargetOption, pan, eth: float) -> np.ndarray:
+def _pan_violation(model, opt: TargetOption, pan, eth: float) -> np.ndarray:
     """How far [rad] pan (aiming the arm plane at the option's target) and the option's
-    pan offsets go beyond the limits less the margin and the yaw error."""
+    pan offsets go beyond the limits less the margin and the yaw error (model: a fixture
+    or base model: its ``frame``)."""
     plo, phi = model.frame.pan_limits_rad
     mp = PAN_MARGIN_RAD + eth
     off_lo, off_hi = opt.pan_offset
@@ -872,22 +873,43 @@ def _scan_bounds(model: FixtureModel, combo, thetas: np.ndarray, kappa: float) -
     return T_CAP + W_LAT * TL_CAP - W_TURN * turn - BIG_M * lb
 
 
+def scan_in_bound_order(ub: np.ndarray, solve, seeds_of, batch: int = SCAN_BATCH) -> dict:
+    """The scan's programs solved from the highest upper bound on their merit down.
+
+    Args:
+        ub: (K,) an upper bound on the exact merit of every pose each program stands for.
+        solve: indices (a batch) -> {index: candidate} for those solved (each candidate
+            has a ``merit``).
+        seeds_of: candidates -> the seeds the search goes on with, best first, at most
+            N_SEEDS.
+        batch: programs per solve.
+
+    Returns:
+        {index: candidate} of the programs solved: enough that solving the rest could not
+        change the seeds (the next bound is below the merit of the last of N_SEEDS seeds,
+        so every candidate left sorts after it).
+    """
+    order = np.argsort(-ub, kind="stable")
+    found: dict = {}
+    for s in range(0, len(order), batch):
+        seeds = seeds_of(list(found.values()))
+        if len(seeds) == N_SEEDS and ub[order[s]] < seeds[-1].merit:
+            break
+        found.update(solve([int(i) for i in order[s : s + batch]]))
+    return found
+
+
 def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
     """Fixed-yaw programs over a grid of yaws and every discrete choice, keep-outs left
-    out (a relaxation), solved in pairs in the order of :func:`_scan_bounds`, until no
-    program left can change the seeds :func:`_pick_seeds` takes (its bound is below the
-    last seed's merit); the candidates come back in the grid's order."""
+    out (a relaxation), solved in pairs in the order of :func:`_scan_bounds` until no
+    program left can change the seeds :func:`_pick_seeds` takes
+    (:func:`scan_in_bound_order`); the candidates come back in the grid's order."""
     thetas = _scan_thetas(model)
     centroid = model.region.mean(axis=0)
     keys = [(combo, float(th)) for combo in combos for th in thetas]
     ub = np.concatenate([_scan_bounds(model, combo, thetas, kappa) for combo in combos])
-    order = np.argsort(-ub, kind="stable")
-    found: dict[int, _Candidate] = {}
-    for s in range(0, len(order), SCAN_BATCH):
-        seeds = _pick_seeds(list(found.values()))
-        if len(seeds) == N_SEEDS and ub[order[s]] < seeds[-1].merit:
-            break
-        batch = [int(i) for i in order[s : s + SCAN_BATCH]]
+
+    def solve(batch: list[int]) -> dict[int, _Candidate]:
         progs = []
         for i in batch:
             combo, th = keys[i]
@@ -898,17 +920,20 @@ def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
             for i, sol in zip(batch, _solve(model, progs), strict=True)
             if sol.x is not None
         ]
-        if done:
-            cands = _evaluate_each(
-                model,
-                [keys[i][0] for i, _ in done],
-                np.array([sol.x[:2] for _, sol in done]),
-                [keys[i][1] for i, _ in done],
-                kappa,
-                [{}] * len(done),
-                [sol.objective for _, sol in done],
-            )
-            found.update((i, c) for (i, _), c in zip(done, cands, strict=True))
+        if not done:
+            return {}
+        cands = _evaluate_each(
+            model,
+            [keys[i][0] for i, _ in done],
+            np.array([sol.x[:2] for _, sol in done]),
+            [keys[i][1] for i, _ in done],
+            kappa,
+            [{}] * len(done),
+            [sol.objective for _, sol in done],
+        )
+        return {i: c for (i, _), c in zip(done, cands, strict=True)}
+
+    found = scan_in_bound_order(ub, solve, _pick_seeds)
     return [found[i] for i in sorted(found)]
 
 
