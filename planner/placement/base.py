@@ -564,8 +564,8 @@ class _Cand:
     bound: float = math.inf
 
 
-def _solve(model, progs, cached=True):
-    sols = solve_blocks(progs, cached)
+def _solve(model, progs):
+    sols = solve_blocks(progs)
     model._stats["programs"] += len(progs)
     model._stats["statuses"].append(sols[0].status)
     return sols

@@ -772,8 +772,8 @@ class _Candidate:
     bound: float = math.inf
 
 
-def _solve(model: FixtureModel, programs: list[Program], cached: bool = True):
-    sols = solve_blocks(programs, cached)
+def _solve(model: FixtureModel, programs: list[Program]):
+    sols = solve_blocks(programs)
     model._stats["programs"] += len(programs)
     model._stats["calls"] += 1
     model._stats["statuses"].append(sols[0].status)

@@ -7,7 +7,7 @@ to cvxpy (Clarabel) as one matrix constraint and one cone constraint per cone si
 Two ways to solve:
 
 - :func:`solve_blocks` stacks independent programs into one block-diagonal program and
-  solves them in one call (the base's yaw scan: a dozen fixed-yaw programs at once);
+  solves them in one call (the scans' and the SCP's pairs of programs);
 - programs of a shape that keeps coming back (sequential convex programming re-solves
   programs of one shape many times, and a benchmark re-solves whole problems) go through
   a cvxpy problem whose data are parameters (DPP), compiled once per shape: cvxpy's
