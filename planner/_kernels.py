@@ -870,8 +870,9 @@ def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
 def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol):
     """The weighted IK's Newton stage for one target and one axis: box_steps Newton steps
     from every box seed Bx (m, 5), the box_keep of lowest cost then solved to the end
-    together with the seeds S (n, 5). Returns the configurations (n + keep, 5), their
-    costs and scaled optimality residuals, the seeds S first."""
+    together with the seeds S (n, 5), then three more from the best of those with its
+    roll at either limit and half a turn away. Returns the configurations
+    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first."""
     ws = newton_workspace()
     m = Bx.shape[0]
     keep = min(box_keep, m)
@@ -883,13 +884,35 @@ def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_kee
             A, lo, hi, Bx[b], ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb[b], ws
         )
     order = np.argsort(cb, kind="mergesort")  # stable: ties keep the seeds' order
-    out = np.empty((n + keep, 5))
-    cost = np.empty(n + keep)
-    kkt = np.empty(n + keep)
-    for b in range(n + keep):
+    m2 = n + keep
+    out = np.empty((m2 + 3, 5))
+    cost = np.empty(m2 + 3)
+    kkt = np.empty(m2 + 3)
+    for b in range(m2):
         src = S[b] if b < n else Qb[order[b - n]]
         cost[b], kkt[b] = newton_ws(
             A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
+    # the roll of the best answer turned to each end of its range and by half a turn:
+    # wrist_roll only swings the tool point's small offset about the roll axis, so the
+    # cost in it has a second minimum no seed may be near (both ends of a 320 deg range
+    # were minima, 0.002 apart, in one of 900 random problems)
+    j = 0
+    for b in range(1, m2):
+        if cost[b] < cost[j]:
+            j = b
+    src = np.empty(5)
+    for t in range(3):
+        for i in range(5):
+            src[i] = out[j, i] if m2 > 0 else 0.5 * (lo[i] + hi[i])
+        if t == 0:
+            src[4] = lo[4]
+        elif t == 1:
+            src[4] = hi[4]
+        else:
+            src[4] = wrap_mid(src[4] + math.pi, lo[4], hi[4])
+        cost[m2 + t], kkt[m2 + t] = newton_ws(
+            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[m2 + t], ws
         )
     return out, cost, kkt
 
@@ -951,6 +974,47 @@ def aimed_pan(pans, azimuth, target):
         if d < best:
             best, k = d, i
     return pans[k]
+
+
+@njit(cache=_CACHE)
+def scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, keep, sep, pool):
+    """Seeds from a table of configurations Dq (N, 5) with their tool points Dp and axes Da
+    (N, 3): the ``pool`` of least weighted cost w_p |p - ps|^2 + w_a |a - as_|^2 in order,
+    and of those the first ``keep`` that differ from every one kept before by at least
+    ``sep`` [rad] in some flex or pan joint (roll is left out: it barely moves the tool).
+    Returns (k, 5), k <= keep."""
+    N = Dq.shape[0]
+    best_c = np.full(pool, math.inf)
+    best_i = np.zeros(pool, dtype=np.int64)
+    for i in range(N):
+        dx, dy, dz = Dp[i, 0] - ps[0], Dp[i, 1] - ps[1], Dp[i, 2] - ps[2]
+        ex, ey, ez = Da[i, 0] - as_[0], Da[i, 1] - as_[1], Da[i, 2] - as_[2]
+        c = wp * (dx * dx + dy * dy + dz * dz) + wa * (ex * ex + ey * ey + ez * ez)
+        if c < best_c[pool - 1]:
+            j = pool - 1
+            while j > 0 and best_c[j - 1] > c:
+                best_c[j], best_i[j] = best_c[j - 1], best_i[j - 1]
+                j -= 1
+            best_c[j], best_i[j] = c, i
+    out = np.empty((keep, 5))
+    k = 0
+    for m in range(pool):
+        if k == keep or best_c[m] == math.inf:
+            break
+        i = best_i[m]
+        distinct = True
+        for t in range(k):
+            d = 0.0
+            for j in range(4):
+                d = max(d, abs(Dq[i, j] - out[t, j]))
+            if d < sep:
+                distinct = False
+                break
+        if distinct:
+            for j in range(5):
+                out[k, j] = Dq[i, j]
+            k += 1
+    return out[:k]
 
 
 # -------------------------------------------------------------- batched analytic IK

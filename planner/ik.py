@@ -391,6 +391,48 @@ def _box_and_corners(robot: Robot, p: np.ndarray) -> np.ndarray:
 
 
 _BOX_CORNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_TABLE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_TABLE_SIZE = 4096  # configurations in the per-robot table the scan ranks
+_SCAN_KEEP = 4  # distinct table configurations added to the box spread
+_SCAN_SEP = 0.5  # [rad] how far apart (largest pan/flex difference) they must be
+
+
+def _table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per robot: _TABLE_SIZE quasi-random configurations (Halton) over the joint box,
+    with their tool points and axes."""
+    table = _TABLE.get(robot)
+    if table is None:
+        from scipy.stats import qmc
+
+        u = qmc.Halton(d=5, scramble=False).random(_TABLE_SIZE + 1)[1:]
+        Q = np.ascontiguousarray(robot.lower + u * (robot.upper - robot.lower))
+        pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), Q)
+        table = (Q, pos, axes)
+        _TABLE[robot] = table
+    return table
+
+
+def _global_seeds(robot: Robot, p: np.ndarray, axis: np.ndarray, wp: float, wa: float):
+    """The starting points that look for the weighted optimum away from the
+    exact-position branches: the box spread, the corner postures, and the few distinct
+    configurations of a per-robot table of least cost for this target and axis (on 600
+    random problems against 120-start L-BFGS-B the table's picks found the two optima
+    the box spread alone missed: pan, shoulder_lift and wrist_flex at limits, the tool
+    point 3-9 mm off)."""
+    Dq, Dp, Da = _table(robot)
+    picks = K.scan_seeds(
+        Dq,
+        Dp,
+        Da,
+        p,
+        np.ascontiguousarray(axis, dtype=float),
+        wp,
+        wa,
+        _SCAN_KEEP,
+        _SCAN_SEP,
+        64,
+    )
+    return np.vstack([_box_and_corners(robot, p), picks])
 
 
 def _active(robot: Robot, q: np.ndarray) -> tuple[str, ...]:
@@ -466,7 +508,7 @@ def solve_ik(
     # roll at a limit, the tool point far off)
     if solver != "ipopt" and aset.is_single_axis:
         # one compiled pass: the box spread's few steps, then the Newton solves
-        box = _box_and_corners(robot, p)
+        box = _global_seeds(robot, p, aset.axis, wp, wa)
         S = np.array(ex.seeds) if ex.reachable else _spread_seeds(robot, p)
         Q, _, kk = K.weighted_seeds(
             np.ascontiguousarray(robot.chain.A),
@@ -492,10 +534,9 @@ def solve_ik(
     seeds = list(ex.seeds) if ex.reachable else list(_spread_seeds(robot, p))
     if solver != "ipopt":
         # the box spread: a few Newton steps each, and only the most promising few go on
-        box = _box_and_corners(robot, p)
-        Qb, cb, _ = _newton(
-            robot, box, p, aset.nearest(aset.axis), xs, wp, wa, wr, iters=_BOX_STEPS
-        )
+        a_box = aset.nearest(aset.axis)
+        box = _global_seeds(robot, p, a_box, wp, wa)
+        Qb, cb, _ = _newton(robot, box, p, a_box, xs, wp, wa, wr, iters=_BOX_STEPS)
         seeds.extend(Qb[np.argsort(cb)[:_BOX_KEEP]])
     else:
         seeds.extend(_box_seeds(robot))
