@@ -14,7 +14,7 @@ as bounds. Measured here, one thread pinned to one core:
 2. single weighted IK (``planner.ik.solve_ik``, one target and axis per call, the exact-
    position analysis included): median time per solve (target < 1 ms);
 3. exact-position analytic IK (every branch for a tool point and axis) over many (p, a)
-   pairs: queries per second (target >= 200,000), batched with
+   pairs: queries per second (target >= 200,000; the best of 5 timed batches), batched with
    ``planner.analytic.analytic_ik_many`` where it exists, and one query per call with
    ``analytic_ik``;
 4. if ``placo`` is importable (the ``peers`` extra), LeRobot's kind of IK: a placo soft
@@ -25,8 +25,9 @@ as bounds. Measured here, one thread pinned to one core:
    planner chose, which favours placo). Its position and approach errors are printed beside
    the planner's.
 
-    python benchmarks/sweep.py [--starts 120] [--repeats 3] [--ik-solves 100]
-                               [--analytic-n 2000] [--analytic-batch 100000] [--no-placo]
+    python benchmarks/sweep.py [--starts 120] [--repeats 3] [--ik-solves 400]
+                               [--analytic-n 2000] [--analytic-batch 100000]
+                               [--analytic-repeats 5] [--no-placo]
 
 Prints tables, then one JSON line with every figure. Absolute times on shared machines are
 noise; the ratios are the result.
@@ -256,10 +257,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--robot", default="so101")
     parser.add_argument("--starts", type=int, default=120, help="scipy starts per row")
     parser.add_argument("--repeats", type=int, default=3, help="timed planner sweeps")
-    parser.add_argument("--ik-solves", type=int, default=100, help="single weighted solves")
+    parser.add_argument("--ik-solves", type=int, default=400, help="single weighted solves")
     parser.add_argument("--analytic-n", type=int, default=2000, help="analytic IK queries")
     parser.add_argument(
         "--analytic-batch", type=int, default=100_000, help="batched analytic IK queries"
+    )
+    parser.add_argument(
+        "--analytic-repeats", type=int, default=5, help="timed batched runs (the best counts)"
     )
     parser.add_argument("--no-placo", action="store_true", help="skip the placo comparison")
     args = parser.parse_args(argv)
@@ -311,7 +315,7 @@ def main(argv: list[str] | None = None) -> dict:
         Qb = robot.random_configurations(args.analytic_batch, seed=8)
         Pb, Ab = robot.fk_position_axis(Qb)
         many(arm, Pb[:10], Ab[:10])  # compile / warm up
-        t_b, (sols, counts) = _best_time(lambda: many(arm, Pb, Ab), 2)
+        t_b, (sols, counts) = _best_time(lambda: many(arm, Pb, Ab), args.analytic_repeats)
         batched_rate = args.analytic_batch / t_b
         analytic_found = float(np.mean(np.asarray(counts) > 0))
         k = min(2000, args.analytic_batch)  # every solution of a sample reaches its target
