@@ -365,28 +365,45 @@ _BOX: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 def _box_seeds(robot: Robot, n: int = 24) -> np.ndarray:
     """n fixed quasi-random configurations (Halton) over the joint box, the pan's limits
     included."""
-    if robot not in _BOX:
+    cache = _BOX.setdefault(robot, {})
+    if n not in cache:
         from scipy.stats import qmc
 
         u = qmc.Halton(d=5, scramble=False).random(n + 1)[1:]
         u[: n // 8, 0] = 0.0  # a few at each pan limit
         u[n // 8 : n // 4, 0] = 1.0
-        _BOX[robot] = robot.lower + u * (robot.upper - robot.lower)
-    return _BOX[robot]
+        cache[n] = robot.lower + u * (robot.upper - robot.lower)
+    return cache[n]
+
+
+_BOX_HALTON = 8  # quasi-random box seeds of the weighted solve
 
 
 def _box_and_corners(robot: Robot, p: np.ndarray) -> np.ndarray:
-    """The box spread and the eight corner postures aimed at p, one (n, 5) array. The
-    corners have shoulder_lift, elbow_flex and wrist_flex each at a limit: where those
-    joints meet their limits together the exact-position configurations can be a single
-    isolated pose, which no sampling of the arm plane finds (the weighted solve from
-    here does)."""
+    """The weighted solve's spread over the joint box, one (32, 5) array: eight
+    quasi-random configurations, the eight flex corners aimed at p, and the sixteen
+    corners of the pan and flex box (roll at mid-range).
+
+    The flex corners have shoulder_lift, elbow_flex and wrist_flex each at a limit: where
+    those joints meet their limits together the exact-position configurations can be a
+    single isolated pose, which no sampling of the arm plane finds (the weighted solve
+    from here does). Far from what the arm can do, the optimum has most joints at a limit
+    (pan, shoulder_lift, elbow_flex and wrist_flex all four, 40 mm and 45 deg off, in
+    one of 1,200 random problems), the basins the box corners start in: with them in
+    place of sixteen more quasi-random seeds the planner's cost was never above
+    120-start L-BFGS-B's on those 1,200 (above it on two without them).
+    """
     box = _BOX_CORNERS.get(robot)
     if box is None:
-        box = np.vstack([_box_seeds(robot), _aim_table(robot)[4]])
+        lo, hi = robot.lower, robot.upper
+        bits = np.array(np.meshgrid(*[(0.0, 1.0)] * 4, indexing="ij")).reshape(4, -1).T
+        full = np.empty((len(bits), 5))
+        full[:, :4] = lo[:4] + bits * (hi[:4] - lo[:4])
+        full[:, 4] = 0.5 * (lo[4] + hi[4])
+        box = np.vstack([_box_seeds(robot, _BOX_HALTON), _aim_table(robot)[4], full])
         _BOX_CORNERS[robot] = box
     box = box.copy()
-    box[len(box) - len(_CORNERS) :, 0] = _aimed_pan(robot, p)
+    box[_BOX_HALTON : _BOX_HALTON + len(_CORNERS), 0] = _aimed_pan(robot, p)
     return box
 
 
