@@ -121,13 +121,18 @@ def test_fixture_target_ends_on_the_radial_line(side):
     assert math.degrees(math.acos(min(1.0, cosang))) < 1.0
 
 
-def test_no_feasible_placement_is_reported(side):
+def _out_of_reach() -> dict:
+    """The side-wall socket with its placement region beyond the arm's reach."""
     data = toml_data(SIDE)
     wp = data["workpieces"]["hub"]
     wp["x"], wp["y"] = 0.65, 0.0
     wp["placement"]["region"] = [[0.60, -0.05], [0.70, -0.05], [0.70, 0.05], [0.60, 0.05]]
     wp["placement"]["keep_outs"] = []
-    problem = problem_from(data)
+    return data
+
+
+def test_no_feasible_placement_is_reported(side):
+    problem = problem_from(_out_of_reach())
     r = place_fixture(problem, robot=side[1])
     assert r.status == "infeasible"
     assert r.pose is None and not r.feasible
@@ -337,13 +342,9 @@ def test_top_down_targets_are_brought_into_the_top_down_reach(side):
     assert inside(r.pose[:2], problem.workpieces["tray"].placement.region)
 
 
-@pytest.mark.parametrize("slot_axis_y, feasible", [(1.0, True), (-1.0, False)])
-def test_a_radial_and_a_top_down_target_on_one_workpiece(side, slot_axis_y, feasible):
-    """A button pressed from above at the tray's origin and a slot 40 mm to its side,
-    pushed along +-y. Along +y the pan axis sits beyond the button, which then lies
-    between it and the slot (both reachable); along -y the button lies 40 mm beyond the
-    slot, out of the top-down reach whenever the slot is in its radial interval."""
-    robot = side[1]
+def _button_and_slot(slot_axis_y: float) -> dict:
+    """The tray with a button pressed from above at its origin and a slot 40 mm to its
+    side pushed along y (its sign given)."""
     targets = [
         {
             "name": "press_button",
@@ -362,7 +363,17 @@ def test_a_radial_and_a_top_down_target_on_one_workpiece(side, slot_axis_y, feas
             "tolerance_mm": 2.0,
         },
     ]
-    problem = problem_from(_tray(targets, x=0.30, y=0.05, yaw_deg=0.0))
+    return _tray(targets, x=0.30, y=0.05, yaw_deg=0.0)
+
+
+@pytest.mark.parametrize("slot_axis_y, feasible", [(1.0, True), (-1.0, False)])
+def test_a_radial_and_a_top_down_target_on_one_workpiece(side, slot_axis_y, feasible):
+    """A button pressed from above at the tray's origin and a slot 40 mm to its side,
+    pushed along +-y. Along +y the pan axis sits beyond the button, which then lies
+    between it and the slot (both reachable); along -y the button lies 40 mm beyond the
+    slot, out of the top-down reach whenever the slot is in its radial interval."""
+    robot = side[1]
+    problem = problem_from(_button_and_slot(slot_axis_y))
     r = place_fixture(problem, robot=robot)
     if not feasible:
         assert r.status == "infeasible"
@@ -377,37 +388,9 @@ def test_a_radial_and_a_top_down_target_on_one_workpiece(side, slot_axis_y, feas
 def _scan_variants():
     """The side-wall socket as shipped, with its region out of reach, with a yaw range,
     and the tray with a radial and a top-down target."""
-    far = toml_data(SIDE)
-    far["workpieces"]["hub"]["x"], far["workpieces"]["hub"]["y"] = 0.65, 0.0
-    far["workpieces"]["hub"]["placement"]["region"] = [
-        [0.60, -0.05], [0.70, -0.05], [0.70, 0.05], [0.60, 0.05]
-    ]  # fmt: skip
-    far["workpieces"]["hub"]["placement"]["keep_outs"] = []
     ranged = toml_data(SIDE)
     ranged["workpieces"]["hub"]["placement"]["yaw_range_deg"] = [-40.0, 50.0]
-    tray = _tray(
-        [
-            {
-                "name": "press_button",
-                "frame": "tray",
-                "point": [0.0, 0.0, 0.03],
-                "approach": {"kind": "vertical_any_yaw"},
-                "tolerance_deg": 3.0,
-                "tolerance_mm": 2.0,
-            },
-            {
-                "name": "push_slot",
-                "frame": "tray",
-                "point": [0.0, 0.04, 0.06],
-                "approach": {"kind": "axis_free_roll", "axis": [0.0, 1.0, 0.0]},
-                "tolerance_deg": 3.0,
-                "tolerance_mm": 2.0,
-            },
-        ],
-        x=0.30,
-        y=0.05,
-    )
-    return [toml_data(SIDE), far, ranged, tray]
+    return [toml_data(SIDE), _out_of_reach(), ranged, _button_and_slot(1.0)]
 
 
 @pytest.mark.parametrize("index", range(4), ids=["side", "far", "yaw_range", "tray"])
