@@ -142,7 +142,7 @@ def _random_problems(robot, n: int, seed: int):
     return out
 
 
-# Two reachable so101 problems whose weighted optimum lies in another basin than the
+# Reachable so101 problems whose weighted optimum lies in another basin than the
 # exact-position branches (pan at a limit, the tool point far off): the planner's q and
 # cost before its seeds spanned the joint box, then the reference's, for the record.
 KNOWN_MISSES = [
@@ -152,11 +152,37 @@ KNOWN_MISSES = [
     # planner 3.6353 at [-57.0, 19.1, 96.8, 47.6, -61.7] deg, reference 2.0379 at
     # [110.0, -3.3, 24.6, 95.0, 87.5] deg
     ([-0.03302, -0.09056, 0.05071], [0.88092, 0.46391, -0.09363]),
+    # Five more, from 1,300 further random problems (generated like _random_problems):
+    # the optimum far from what the arm can do, most joints at a limit. The planner's cost
+    # before its box spread took the box corners, roll re-solves and table picks, then
+    # the reference's: 0.5431 / 0.4473 (reference at pan, shoulder_lift and wrist_flex
+    # limits), 1.0533 / 1.0507 (wrist_flex), 1.7928 / 1.7907 (wrist_roll at the other
+    # end of its range), 2.1828 / 1.8878 (pan and all three flex joints), 2.6138 / 2.3414.
+    (
+        [0.0903670435662706, 0.1280710397140907, 0.28935316411766754],
+        [-0.4284263120609017, -0.14493113617916423, 0.8918777163376778],
+    ),
+    (
+        [-0.041186987178358614, -0.042760095898704165, 0.4062229576200136],
+        [0.167737126687037, -0.961440160103952, 0.2179382363654074],
+    ),
+    (
+        [0.319770509675246, 0.06148504580660341, -0.0313819714217366],
+        [0.12962456976795242, 0.026021641502209196, 0.9912216427651304],
+    ),
+    (
+        [0.12004571656876148, -0.20388620403994956, 0.21537145178845496],
+        [-0.466230318260737, 0.5914374641423166, 0.6578989408286033],
+    ),
+    (
+        [-0.012897094091511824, 0.17925581551813388, 0.2447977420250084],
+        [-0.04307023768703158, -0.9405085223827061, 0.33702918857434494],
+    ),
 ]
 
 
 def test_known_misses_are_found(so101):
-    """The two problems above: the planner's cost within 1e-9 of the reference's."""
+    """The problems above: the planner's cost within 1e-9 of the reference's."""
     poe = poe_arm(so101)
     worse = []
     for p, a in KNOWN_MISSES:
