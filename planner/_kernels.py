@@ -526,8 +526,14 @@ def exact_finish(C, P, out, branch, with_seeds):
                 if not math.isfinite(branch[i, s_, 0]):
                     continue
                 m0, m1 = configurations(
-                    C, P[i, 0], P[i, 1], P[i, 2], branch[i, s_, 1], branch[i, s_, 2],
-                    branch[i, s_, 3], cfg
+                    C,
+                    P[i, 0],
+                    P[i, 1],
+                    P[i, 2],
+                    branch[i, s_, 1],
+                    branch[i, s_, 2],
+                    branch[i, s_, 3],
+                    cfg,
                 )
                 for e2, m in ((0, m0), (1, m1)):
                     if m >= -1e-12:
@@ -614,10 +620,20 @@ def _frames(A, q, Z, O, R, p):
     r10, r11, r12 = A[0, 1, 0], A[0, 1, 1], A[0, 1, 2]
     r20, r21, r22 = A[0, 2, 0], A[0, 2, 1], A[0, 2, 2]
     px, py, pz = A[0, 0, 3], A[0, 1, 3], A[0, 2, 3]
-    cq0, cq1, cq2, cq3, cq4 = (math.cos(q[0]), math.cos(q[1]), math.cos(q[2]), math.cos(q[3]),
-                               math.cos(q[4]))
-    sq0, sq1, sq2, sq3, sq4 = (math.sin(q[0]), math.sin(q[1]), math.sin(q[2]), math.sin(q[3]),
-                               math.sin(q[4]))
+    cq0, cq1, cq2, cq3, cq4 = (
+        math.cos(q[0]),
+        math.cos(q[1]),
+        math.cos(q[2]),
+        math.cos(q[3]),
+        math.cos(q[4]),
+    )
+    sq0, sq1, sq2, sq3, sq4 = (
+        math.sin(q[0]),
+        math.sin(q[1]),
+        math.sin(q[2]),
+        math.sin(q[3]),
+        math.sin(q[4]),
+    )
     for i in range(5):
         if i == 0:
             c, s = cq0, sq0
