@@ -49,6 +49,7 @@ from .fixture import (
     _rot,
     _rotate_set,
     _yaw_frame_check,
+    distinct_seeds,
     scan_in_bound_order,
 )
 from .odometry import odometry_spread
@@ -776,16 +777,7 @@ def _scp(model, cands: list[_Cand]) -> list[_Cand]:
 
 
 def _seeds(cands: list[_Cand], n: int = N_SEEDS) -> list[_Cand]:
-    seeds: list[_Cand] = []
-    for c in sorted(cands, key=lambda c: -c.merit):
-        if all(
-            c.combo != s.combo or abs(math.remainder(c.yaw - s.yaw, 2 * math.pi)) > math.radians(20)
-            for s in seeds
-        ):
-            seeds.append(c)
-        if len(seeds) >= n:
-            break
-    return seeds
+    return distinct_seeds(cands, lambda c: c.yaw, n)
 
 
 def place_base(

@@ -1131,19 +1131,25 @@ def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
     return cur
 
 
-def _pick_seeds(cands: list[_Candidate], n: int = N_SEEDS) -> list[_Candidate]:
-    cands = sorted(cands, key=lambda c: -c.merit)
-    seeds: list[_Candidate] = []
-    for c in cands:
+def distinct_seeds(cands: list, angle, n: int = N_SEEDS) -> list:
+    """The n scan candidates of highest merit that differ from every one taken before in
+    their discrete choices (``combo``) or by more than 20 deg in ``angle(candidate)``
+    [rad] (the fixture's or the base's yaw): the seeds taken on to the SCP."""
+    seeds: list = []
+    for c in sorted(cands, key=lambda c: -c.merit):
         if all(
             c.combo != s.combo
-            or abs(math.remainder(c.theta - s.theta, 2 * math.pi)) > math.radians(20)
+            or abs(math.remainder(angle(c) - angle(s), 2 * math.pi)) > math.radians(20)
             for s in seeds
         ):
             seeds.append(c)
         if len(seeds) >= n:
             break
     return seeds
+
+
+def _pick_seeds(cands: list[_Candidate], n: int = N_SEEDS) -> list[_Candidate]:
+    return distinct_seeds(cands, lambda c: c.theta, n)
 
 
 def _solve_kappa(model, kappa, combos) -> _Candidate | None:
