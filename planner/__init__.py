@@ -3,31 +3,34 @@
 The public API; everything else is internal.
 """
 
-from .chain import JOINT_ROLES, KinematicChain, extract_chain
-from .errors import (
-    InputError,
-    JointLimitError,
-    PlannerError,
-    ProblemFileError,
-    RobotFileError,
-    SolverError,
-    TopologyError,
-    UnknownFrame,
-    UnknownRobot,
-)
-from .geometry import ArmGeometry, analyse_geometry
-from .kinematics import fk, fk_casadi, fk_position_axis, joint_frames
-from .problem import (
-    Problem,
-    ResolvedTarget,
-    load_problem,
-    parse_problem,
-    resolve_targets,
-    robot_for,
-)
-from .robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot
+from ._startup import deferred_interrupt as _deferred_interrupt
 
-__version__ = "0.1.0"
+with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not a traceback
+    from .chain import JOINT_ROLES, KinematicChain, extract_chain
+    from .errors import (
+        InputError,
+        JointLimitError,
+        PlannerError,
+        ProblemFileError,
+        RobotFileError,
+        SolverError,
+        TopologyError,
+        UnknownFrame,
+        UnknownRobot,
+    )
+    from .geometry import ArmGeometry, analyse_geometry
+    from .kinematics import fk, fk_casadi, fk_position_axis, joint_frames
+    from .problem import (
+        Problem,
+        ResolvedTarget,
+        load_problem,
+        parse_problem,
+        resolve_targets,
+        robot_for,
+    )
+    from .robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot
+
+    __version__ = "0.1.0"
 
 __all__ = [
     "ArmGeometry",

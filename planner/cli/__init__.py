@@ -66,9 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"planner {args.command}: interrupted\n")
         return 130
-    except SystemError as exc:
+    except (SystemError, ImportError) as exc:
         # Ctrl-C inside a compiled (numba) kernel surfaces as "returned a result with an
-        # exception set", the KeyboardInterrupt at the bottom of the chain
+        # exception set", and while a C extension initialises (a lazy import) as
+        # "initialization failed": the KeyboardInterrupt at the bottom of the chain
         if not _caused_by_interrupt(exc):
             raise
         sys.stderr.write(f"planner {args.command}: interrupted\n")
