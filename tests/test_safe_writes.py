@@ -232,3 +232,21 @@ def test_sigint_during_a_large_map_leaves_the_old_or_the_new_file(tmp_path):
         outcomes.append((proc.returncode, got == new))
     assert any(rc == 130 for rc, _ in outcomes), outcomes  # some landed in the computation
     assert any(is_new for _, is_new in outcomes), outcomes  # and the late ones let it finish
+
+
+def test_ctrl_c_during_the_package_imports_waits_for_them():
+    """A SIGINT inside deferred_interrupt (the block planner/__init__.py imports its
+    compiled dependencies in) does not interrupt the block; it is raised as
+    KeyboardInterrupt when the block is done, and Python's handler is back afterwards."""
+    from planner._startup import deferred_interrupt
+
+    finished = False
+    with pytest.raises(KeyboardInterrupt):
+        with deferred_interrupt():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs between bytecodes
+            finished = True
+    assert finished
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with deferred_interrupt():  # no signal: nothing raised
+        pass
