@@ -100,6 +100,36 @@ def _grid_best(merit_fn, X, Y, T):
     return best, arg, feasible
 
 
+def _pose_grid_row(args, path, r, times, mine, grid, checks, extra=None) -> dict:
+    """The result row of a solve over a pose (x, y, yaw) against its grid: times are
+    (median, median CPU, cold, model build, verify, grid) [s], grid is (best objective,
+    its pose, feasible points, points); the solver's objective must be >= the grid's."""
+    t_med, t_cpu, t_cold, t_build, t_verify, t_grid = times
+    g_best, g_arg, g_feas, g_points = grid
+    return {
+        "file": str(path.relative_to(ROOT)),
+        "status": r.status,
+        "median_ms": 1000 * t_med,
+        "median_cpu_ms": 1000 * t_cpu,
+        "cold_ms": 1000 * t_cold,
+        "model_build_ms": 1000 * t_build,
+        "verify_ms": 1000 * t_verify,
+        "programs_per_solve": r.log.programs,
+        "objective": mine,
+        "grid_objective": g_best,
+        "grid_pose": g_arg,
+        "grid_points": int(g_points),
+        "grid_feasible_points": g_feas,
+        "grid_ms": 1000 * t_grid,
+        "ratio_grid_over_solver": t_grid / t_med,
+        "equal_or_better": bool(mine >= g_best - 1e-9),
+        **(extra or {}),
+        "approach_error_deg": max(math.degrees(c.approach_error_rad) for c in checks),
+        "position_error_mm": max(1000 * c.position_error_m for c in checks),
+        "resolution": f"{args.xy_step_mm:g} mm, {args.yaw_step_deg:g} deg",
+    }
+
+
 def bench_fixture(args):
     path = ROOT / "problems" / "fix_placement_usb_side_socket.toml"
     problem = load_problem(path)
@@ -131,27 +161,8 @@ def bench_fixture(args):
         lambda o, th: fixture_merit(model, None, o, th, kappa), X, Y, T
     )
     t_grid = time.perf_counter() - t0
-    return {
-        "file": str(path.relative_to(ROOT)),
-        "status": r.status,
-        "median_ms": 1000 * t_med,
-        "median_cpu_ms": 1000 * _CPU["fixture"],
-        "cold_ms": 1000 * t_cold,
-        "model_build_ms": 1000 * t_build,
-        "verify_ms": 1000 * t_verify,
-        "programs_per_solve": r.log.programs,
-        "objective": mine,
-        "grid_objective": g_best,
-        "grid_pose": g_arg,
-        "grid_points": int(X.size),
-        "grid_feasible_points": g_feas,
-        "grid_ms": 1000 * t_grid,
-        "ratio_grid_over_solver": t_grid / t_med,
-        "equal_or_better": bool(mine >= g_best - 1e-9),
-        "approach_error_deg": max(math.degrees(c.approach_error_rad) for c in checks),
-        "position_error_mm": max(1000 * c.position_error_m for c in checks),
-        "resolution": f"{args.xy_step_mm:g} mm, {args.yaw_step_deg:g} deg",
-    }
+    times = (t_med, _CPU["fixture"], t_cold, t_build, t_verify, t_grid)
+    return _pose_grid_row(args, path, r, times, mine, (g_best, g_arg, g_feas, X.size), checks)
 
 
 def _rule(intervals, margin):
@@ -250,28 +261,17 @@ def bench_base(args, name):
     t0 = time.perf_counter()
     g_best, g_arg, g_feas = _grid_best(lambda b, th: base_merit(model, None, b, th), X, Y, T)
     t_grid = time.perf_counter() - t0
-    return {
-        "file": str(path.relative_to(ROOT)),
-        "status": r.status,
-        "median_ms": 1000 * t_med,
-        "median_cpu_ms": 1000 * _CPU[name],
-        "cold_ms": 1000 * t_cold,
-        "model_build_ms": 1000 * t_build,
-        "verify_ms": 1000 * t_verify,
-        "programs_per_solve": r.log.programs,
-        "objective": mine,
-        "grid_objective": g_best,
-        "grid_pose": g_arg,
-        "grid_points": int(X.size),
-        "grid_feasible_points": g_feas,
-        "grid_ms": 1000 * t_grid,
-        "ratio_grid_over_solver": t_grid / t_med,
-        "equal_or_better": bool(mine >= g_best - 1e-9),
-        "travel_m": r.travel_m,
-        "approach_error_deg": max(math.degrees(c.approach_error_rad) for c in checks),
-        "position_error_mm": max(1000 * c.position_error_m for c in checks),
-        "resolution": f"{args.xy_step_mm:g} mm, {args.yaw_step_deg:g} deg",
-    }
+    times = (t_med, _CPU[name], t_cold, t_build, t_verify, t_grid)
+    return _pose_grid_row(
+        args,
+        path,
+        r,
+        times,
+        mine,
+        (g_best, g_arg, g_feas, X.size),
+        checks,
+        extra={"travel_m": r.travel_m},
+    )
 
 
 def main(argv=None):
