@@ -96,14 +96,7 @@ def j1_vector(C, q0, ax, ay, az):
 @njit(cache=_CACHE)
 def plane_normal(C, q0):
     """Base-frame z axis of J1 (the arm plane's normal) at pan q0: R0 Rz(q0) A1r e_z."""
-    nx, ny, nz = C[_A1R + 2], C[_A1R + 5], C[_A1R + 8]
-    c, s = math.cos(q0), math.sin(q0)
-    rx, ry = c * nx - s * ny, s * nx + c * ny
-    return (
-        C[0] * rx + C[1] * ry + C[2] * nz,
-        C[3] * rx + C[4] * ry + C[5] * nz,
-        C[6] * rx + C[7] * ry + C[8] * nz,
-    )
+    return base_from_j1(C, q0, 0.0, 0.0, 1.0)
 
 
 @njit(cache=_CACHE)
