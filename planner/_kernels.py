@@ -852,14 +852,6 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
 
 
 @njit(cache=_CACHE)
-def newton(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out):
-    """newton_ws with its own workspace."""
-    return newton_ws(
-        A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, newton_workspace()
-    )
-
-
-@njit(cache=_CACHE)
 def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
     """newton for every row of Q (B, 5) with per-row targets (B, 3)."""
     B = Q.shape[0]

@@ -42,22 +42,12 @@ __all__ = [
     "pan_intervals",
     "roll_roots",
     "solve_planar",
-    "tool_axis",
     "analytic_ik",
     "analytic_ik_many",
 ]
 
 TWO_PI = 2.0 * math.pi
 _PARALLEL_TOL = 1e-9
-
-
-def _rz(angle: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations about z."""
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.zeros(np.shape(angle) + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1] = c, -s, s, c
-    R[..., 2, 2] = 1.0
-    return R
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,10 +149,6 @@ class PlanarArm:
             [c * x0[..., 0] + s * x0[..., 1], -s * x0[..., 0] + c * x0[..., 1], x0[..., 2]], -1
         )
         return xr @ self.A1inv[:3, :3].T
-
-    def R_base_J1(self, q0: np.ndarray) -> np.ndarray:
-        """(n, 3, 3)."""
-        return self.A0[:3, :3] @ _rz(q0) @ self.A1[:3, :3]
 
 
 def planar_arm(robot: Robot | KinematicChain) -> PlanarArm:
@@ -315,14 +301,6 @@ def solve_planar(
         q[:, i], inside = wrap_into(qi, float(arm.lower[i]), float(arm.upper[i]))
         ok &= inside
     return q, ok
-
-
-def tool_axis(arm: PlanarArm, q0: np.ndarray, q4: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """(n, 3) tool axis in the base frame."""
-    h = arm.h(q4)
-    cb, sb = np.cos(beta), np.sin(beta)
-    a1 = np.stack([cb * h[:, 0] - sb * h[:, 1], sb * h[:, 0] + cb * h[:, 1], h[:, 2]], -1)
-    return np.einsum("nij,nj->ni", arm.R_base_J1(q0), a1)
 
 
 def _beta_for_axis(arm: PlanarArm, q0: np.ndarray, q4: np.ndarray, a: np.ndarray) -> np.ndarray:
