@@ -578,10 +578,9 @@ def solve_ik(
             for i in range(len(Q)):
                 qq, cc, k1 = _newton(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
                 Qn[i], cn[i], kk[i] = qq[0], cc[0], k1[0]
-            if solver == "auto":
-                bad = kk > _KKT_TOL * 10
-                target = targets[0] if a_star is not None or not bad.any() else targets[bad][0]
-                used = _ipopt_fallback(robot, Qn, kk, p, target, xs, wp, wa, wr, used)
+            if solver == "auto":  # IPOPT aims at the first failing seed's member of the set
+                first_bad = int(np.argmax(kk > _KKT_TOL * 10))
+                used = _ipopt_fallback(robot, Qn, kk, p, targets[first_bad], xs, wp, wa, wr, used)
         moved = np.max(np.abs(Qn - Q)) if len(Q) else 0.0
         Q = Qn
         if a_star is not None or moved < 1e-12:
