@@ -11,7 +11,7 @@ LeRobot degrees, float32, as LeRobot records them). Then, each timed apart:
   core), and the same FK on one thread;
 - the usual alternative: MuJoCo's ``mj_kinematics`` frame by frame (on a subsample, it is
   slow), checked to agree with the batched FK;
-- the whole diagnosis (``planner.diagnosis.diagnose_dataset``: FK, grasp moments, errors,
+- the whole diagnosis (``planner.lerobot.diagnosis.diagnose_dataset``: FK, grasp moments, errors,
   verdicts, and the exact-IK optimum at the task point) for one target.
 
 Target: at least 1,000,000 frames per second of FK. Absolute rates on shared machines are
@@ -43,9 +43,9 @@ from lerobot_data import smooth_random_episodes, write_dataset  # noqa: E402
 
 from planner import load_robot  # noqa: E402
 from planner.approach import ApproachSet  # noqa: E402
-from planner.diagnosis import diagnose_dataset  # noqa: E402
 from planner.lerobot import read_dataset, tool_track  # noqa: E402
 from planner.lerobot.batch_fk import default_workers  # noqa: E402
+from planner.lerobot.diagnosis import diagnose_dataset  # noqa: E402
 
 TARGET_PER_S = 1_000_000
 

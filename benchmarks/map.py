@@ -1,7 +1,7 @@
 """Reachability maps: the planner's exact and weighted maps against scipy multi-start on the
 same cells, in the same run.
 
-1. exact map: a 200 x 200 grid of one approach (``planner.reachmap.reach_map``, mode exact,
+1. exact map: a 200 x 200 grid of one approach (``planner.maps.arm_plane.reach_map``, mode exact,
    radius 0..0.398 m, height -0.10..0.298 m at 2 mm), wall time (target under 1 s, after
    the compiled kernels are loaded);
 2. weighted map: the 1000 : 1 weighted optimum over every cell of a grid, time per cell,
@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sweep import scipy_multistart  # noqa: E402
 
 from planner import load_robot  # noqa: E402
-from planner.reachmap import map_approach, parse_approach, reach_map  # noqa: E402
+from planner.maps import map_approach, parse_approach, reach_map  # noqa: E402
 
 WEIGHTS = (1000.0, 1.0)
 
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> dict:
     rng = np.random.default_rng(0)
     reach = np.argwhere(np.isfinite(w.error_deg))
     cells = reach[rng.choice(len(reach), size=min(args.sample, len(reach)), replace=False)]
-    from planner.reachmap import _plane
+    from planner.maps.arm_plane import _plane
 
     pan_point, u = _plane(robot)
     rows, t_base = [], 0.0

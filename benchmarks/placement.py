@@ -46,18 +46,16 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from planner.placement.base import base_merit, build_base_model, place_base  # noqa: E402
-from planner.placement.fixture import (  # noqa: E402
+from planner.placement import (  # noqa: E402
+    build_base_model,
     build_fixture_model,
-    fixture_merit,
+    choose_turntable_angle,
+    place_base,
     place_fixture,
 )
-from planner.placement.turntable import (  # noqa: E402
-    MARGIN_DEG,
-    _exact_ok,
-    choose_turntable_angle,
-    turntable_angles,
-)
+from planner.placement.base import base_merit  # noqa: E402
+from planner.placement.fixture import fixture_merit  # noqa: E402
+from planner.placement.turntable import MARGIN_DEG, _exact_ok, turntable_angles  # noqa: E402
 from planner.placement.verify import check_targets  # noqa: E402
 from planner.problem import load_problem, resolve_targets, robot_for  # noqa: E402
 

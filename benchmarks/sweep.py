@@ -4,7 +4,7 @@ The issue-3 sweep at (0.3388, 0, 0.15) m on the SO-101: a horizontal approach tu
 0 5 10 20 30 45 60 90 deg from radial, cost ``1000 |p - p*|^2 + |a - a*|^2``, joint limits
 as bounds. Measured here, one thread pinned to one core:
 
-1. the 8-row sweep with the planner (``planner.sweep.azimuth_sweep``) and with the common
+1. the 8-row sweep with the planner (``planner.maps.sweep.azimuth_sweep``) and with the common
    practice: scipy L-BFGS-B from 120 uniform random starts per row inside the limits, on a
    plain per-configuration numpy FK (a 4x4 product per joint and segment, as in
    ``benchmarks/fk.py``), with scipy's default finite-difference gradient; the same with an
@@ -55,11 +55,11 @@ import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
-from planner import analytic as _analytic  # noqa: E402
 from planner import load_robot  # noqa: E402
 from planner.analytic import analytic_ik, planar_arm  # noqa: E402
+from planner.analytic import planar as _analytic  # noqa: E402
 from planner.ik import solve_ik  # noqa: E402
-from planner.sweep import DEFAULT_OFFSETS_DEG, azimuth_sweep  # noqa: E402
+from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep  # noqa: E402
 
 TARGET = (0.3388, 0.0, 0.15)
 WEIGHTS = (1000.0, 1.0)

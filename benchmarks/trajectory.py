@@ -44,11 +44,11 @@ from planner.trajectory import (  # noqa: E402
     PlannerSettings,
     Scene,
     build_scene,
+    joint_speed_limits,  # noqa: E402
     plan_trajectory,
     replay,
 )
 from planner.trajectory.plan import _DAMPING, _Mink  # noqa: E402
-from planner.trajectory.speed import joint_speed_limits  # noqa: E402
 
 TARGET_S = 0.100
 GRASP = np.array([0.30, 0.0, 0.15])

@@ -112,7 +112,7 @@ def main(argv=None) -> int:
         sys.exit("benchmarks/viz.py: needs Debian's chromium: apt-get install -y chromium")
     from playwright.sync_api import sync_playwright
 
-    from planner.viz.server import VizApp
+    from planner.viz import VizApp
 
     robot = load_robot("so101")
     path = drag_path(args.updates)

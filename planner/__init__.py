@@ -3,11 +3,11 @@
 The public API; everything else is internal.
 """
 
-from ._startup import deferred_interrupt as _deferred_interrupt
+from planner._startup import deferred_interrupt as _deferred_interrupt
 
 with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not a traceback
-    from .chain import JOINT_ROLES, KinematicChain, extract_chain
-    from .errors import (
+    from planner.approach import ApproachSet, ExactApproach, best_approach, best_approaches
+    from planner.errors import (
         InputError,
         JointLimitError,
         PlannerError,
@@ -18,9 +18,25 @@ with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not
         UnknownFrame,
         UnknownRobot,
     )
-    from .geometry import ArmGeometry, analyse_geometry
-    from .kinematics import fk, fk_casadi, fk_position_axis, joint_frames
-    from .problem import (
+    from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+    from planner.kinematics import (
+        ArmGeometry,
+        analyse_geometry,
+        fk,
+        fk_casadi,
+        fk_position_axis,
+        joint_frames,
+    )
+    from planner.model import (
+        BUILTIN_ROBOTS,
+        JOINT_ROLES,
+        KinematicChain,
+        Robot,
+        builtin_robot_names,
+        extract_chain,
+        load_robot,
+    )
+    from planner.problem import (
         Problem,
         ResolvedTarget,
         load_problem,
@@ -28,12 +44,15 @@ with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not
         resolve_targets,
         robot_for,
     )
-    from .robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot
 
     __version__ = "0.1.0"
 
 __all__ = [
+    "ApproachSet",
     "ArmGeometry",
+    "DEFAULT_WEIGHTS",
+    "ExactApproach",
+    "IKResult",
     "BUILTIN_ROBOTS",
     "InputError",
     "JOINT_ROLES",
@@ -50,6 +69,8 @@ __all__ = [
     "UnknownFrame",
     "UnknownRobot",
     "analyse_geometry",
+    "best_approach",
+    "best_approaches",
     "builtin_robot_names",
     "extract_chain",
     "fk",
@@ -61,5 +82,6 @@ __all__ = [
     "parse_problem",
     "resolve_targets",
     "robot_for",
+    "solve_ik",
     "__version__",
 ]

@@ -68,7 +68,7 @@ def segments_cross(a, b, c, d) -> bool:
 
 
 def inside(point, polygon) -> bool:
-    """Ray casting, strict inside (independent of planner.polygon)."""
+    """Ray casting, strict inside (independent of planner.problem.polygon)."""
     x, y = point
     n = len(polygon)
     hit = False

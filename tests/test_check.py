@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from planner.check import check_problem
 from planner.cli import main
+from planner.verdict import check_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 

@@ -22,9 +22,9 @@ from lerobot_data import (  # noqa: E402
 from planner.approach import ApproachSet  # noqa: E402
 from planner.cli import main  # noqa: E402
 from planner.cli.diagnose import parse_episodes  # noqa: E402
-from planner.diagnosis import detect_grasp, diagnose_dataset  # noqa: E402
 from planner.errors import InputError  # noqa: E402
 from planner.lerobot import read_dataset  # noqa: E402
+from planner.lerobot.diagnosis import detect_grasp, diagnose_dataset  # noqa: E402
 
 GRASP_FRAMES = 2  # the acceptance: grasp frame within 2 frames
 APPROACH_DEG = 0.1  # and the demonstrated approach error within 0.1 deg

@@ -22,8 +22,9 @@ from scipy.optimize import minimize
 from utils import write_urdf
 
 from planner import load_robot
+from planner.analytic import planar_arm
 from planner.approach import ApproachSet, best_approach
-from planner.ik import _arm, solve_ik
+from planner.ik import solve_ik
 from planner.verdict import MARGINAL_DEG, judge_target
 
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -77,7 +78,7 @@ def test_target_on_the_pan_axis(so101):
     the azimuth part of the error is 0 and turning the required axis about the pan axis
     (within the pan range) leaves the error unchanged; the pitch part is the brute-force
     optimum. A point 1e-9 m off the axis gives the same answer."""
-    arm = _arm(so101)
+    arm = planar_arm(so101)
     c = arm.A0[:3, 3]
     p = np.array([c[0], c[1], 0.35])
     reference = None
@@ -113,7 +114,7 @@ def max_reach(so101):
     """The configuration of largest horizontal reach from the pan axis (SLSQP on FK from
     30 seeded starts, independent of the planner's IK), its tool point and axis, and the
     outward radial direction there."""
-    c = _arm(so101).A0[:3, 3]
+    c = planar_arm(so101).A0[:3, 3]
 
     def minus_radius(q):
         p, _ = so101.fk_position_axis(np.asarray(q)[None])
@@ -205,7 +206,7 @@ def test_vertical_exactly_and_1e_9_rad_off_on_the_toy(toy):
     p = np.array([0.15, 0.0, 0.05])
     _, _, qw = toy_planar_ik(0.15, 0.05, math.pi / 2, +1)
     assert qw == pytest.approx(1.0682, abs=1e-4) and qw < TOY_FLEX_LIMIT
-    arm = _arm(toy)
+    arm = planar_arm(toy)
     expected = {
         "down": (DOWN, 0.0),
         "in-plane 1e-9": (_tilted(DOWN, np.array([1.0, 0.0, 0.0]), 1e-9), 0.0),
@@ -229,7 +230,7 @@ def test_vertical_exactly_and_1e_9_rad_off_on_the_so101(so101):
     brute-force optimum, 1e-8 rad). Tilting the required axis by 1e-9 rad changes the best
     error by at most 1e-9 rad (1-Lipschitz; slack 1e-11 rad for the solver)."""
     p = np.array([0.25, 0.0, 0.05])
-    arm = _arm(so101)
+    arm = planar_arm(so101)
     down = best_approach(arm, p, ApproachSet.single(DOWN))
     _, _, axis = exact_multistart(
         poe_arm(so101), p, lambda a: (float((a - DOWN) @ (a - DOWN)), 2 * (a - DOWN)), starts=40
@@ -361,7 +362,7 @@ def test_wrist_flex_limit_decides_top_down(toy, margin_deg):
     else:
         assert expected > 0.0
     p = np.array([x, 0.0, z])
-    ex = best_approach(_arm(robot), p, ApproachSet.single(DOWN))
+    ex = best_approach(planar_arm(robot), p, ApproachSet.single(DOWN))
     assert ex.reachable
     assert ex.error_rad == pytest.approx(expected, abs=1e-9)
     assert ex.lower_bound_rad <= ex.error_rad + 1e-15
@@ -397,7 +398,7 @@ def test_tolerances_at_the_verdict_thresholds(toy, offset_deg, tolerance_deg, wa
     p = np.array([0.25, 0.0, TOY_SHOULDER_Z])  # horizontal radial: elbow 63.6 deg, wrist -31.8
     t = math.radians(offset_deg)
     a = np.array([math.cos(t), math.sin(t), 0.0])
-    ex = best_approach(_arm(toy), p, ApproachSet.single(a))
+    ex = best_approach(planar_arm(toy), p, ApproachSet.single(a))
     assert math.degrees(ex.error_rad) == pytest.approx(offset_deg, abs=1e-9)
     assert math.degrees(ex.azimuth_error_rad) == pytest.approx(offset_deg, abs=1e-6)
     v = judge_target(toy, p, a, tolerance_deg=tolerance_deg, tolerance_mm=1e-6)

@@ -41,9 +41,9 @@ from hypothesis import strategies as st
 from utils import URDF_WITH_FIVE_JOINTS
 
 import planner.cli._common as common
-import planner.problem as problem_module
+import planner.problem.load as problem_module
 from planner.cli import build_parser, main
-from planner.robot import BUILTIN_ROBOTS, load_robot
+from planner.model import BUILTIN_ROBOTS, load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
@@ -165,23 +165,21 @@ def _builtin(name: str):
 def stubbed(monkeypatch):
     """The expensive work of each command replaced by :func:`_reach`; built-in robots
     loaded once (a user's file still goes through the real loader)."""
-    import planner.check
     import planner.cli.describe
     import planner.cli.diagnose
     import planner.cli.trajectory
-    import planner.placement.base
-    import planner.placement.fixture
-    import planner.placement.turntable
-    import planner.reachmap
+    import planner.maps.arm_plane
+    import planner.placement
+    import planner.verdict.check
     import planner.viz.server
 
     for module, name in [
         (planner.cli.describe, "analyse_geometry"),
-        (planner.reachmap, "planar_arm"),
-        (planner.check, "best_approaches"),
-        (planner.placement.fixture, "build_fixture_model"),
-        (planner.placement.turntable, "choose_turntable_angle"),
-        (planner.placement.base, "build_base_model"),
+        (planner.maps.arm_plane, "planar_arm"),
+        (planner.verdict.check, "best_approaches"),
+        (planner.placement, "build_fixture_model"),
+        (planner.placement, "choose_turntable_angle"),
+        (planner.placement, "build_base_model"),
         (planner.cli.trajectory, "build_scene"),
         (planner.cli.diagnose, "diagnose_dataset"),
         (planner.viz.server, "VizApp"),

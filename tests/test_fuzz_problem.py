@@ -33,13 +33,14 @@ from hypothesis import event, given
 from hypothesis import strategies as st
 from utils import URDF_WITH_FIVE_JOINTS
 
-import planner.problem as problem_module
+import planner.problem.load as problem_module
+from planner.analytic import planar_arm
 from planner.approach import best_approach
-from planner.check import as_approach_set
 from planner.errors import PlannerError, ProblemFileError
-from planner.ik import _arm, solve_ik
+from planner.ik import solve_ik
+from planner.model import BUILTIN_ROBOTS, load_robot
 from planner.problem import load_problem, parse_problem, resolve_targets, robot_for
-from planner.robot import BUILTIN_ROBOTS, load_robot
+from planner.verdict.check import as_approach_set
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -92,7 +93,7 @@ def _check_valid(problem) -> None:
     robot = robot_for(problem)
     targets = resolve_targets(problem, robot)
     assert len(targets) == len(problem.targets) >= 1
-    arm = _arm(robot)
+    arm = planar_arm(robot)
     for t in targets:
         assert np.all(np.isfinite(t.point)), t
         assert np.all(np.isfinite(t.T_base_frame)), t

@@ -33,7 +33,7 @@ from utils import URDF_WITH_FIVE_JOINTS
 from planner import load_robot
 from planner.errors import JointLimitError, PlannerError, RobotFileError
 
-MODELS = Path(__file__).resolve().parents[1] / "planner" / "models"
+MODELS = Path(__file__).resolve().parents[1] / "planner" / "model" / "builtin"
 
 URDF_SEEDS = [URDF_WITH_FIVE_JOINTS] + [
     p.read_text()

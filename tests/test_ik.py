@@ -20,7 +20,7 @@ from planner import InputError, PlannerError, UnknownRobot, load_robot
 from planner.approach import ApproachSet, best_approach
 from planner.cli import main
 from planner.ik import solve_ik
-from planner.sweep import DEFAULT_OFFSETS_DEG, azimuth_sweep
+from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
 
 TARGET = np.array([0.3388, 0.0, 0.15])  # reference README: 0.30 m out from the pan axis
 WEIGHTS = (1000.0, 1.0)
@@ -36,7 +36,7 @@ CHUNKS = 8  # ... in this many tests, so that pytest -n 2 shares them out
 
 def _axis_at_offset(robot, offset_deg: float) -> np.ndarray:
     """The horizontal axis offset_deg counter-clockwise (from above) from radial at TARGET,
-    with the pan axis from MuJoCo (independent of planner.sweep)."""
+    with the pan axis from MuJoCo (independent of planner.maps.sweep)."""
     c = poe_arm(robot).r[0]
     d = np.array([TARGET[0] - c[0], TARGET[1] - c[1], 0.0])
     base = math.atan2(d[1], d[0]) + math.radians(offset_deg)

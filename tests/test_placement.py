@@ -27,11 +27,11 @@ from placement_helpers import (
 )
 
 import planner.placement.program as program
-from planner.placement import fix_for, fix_kinds, place_fixture
+from planner.placement import build_fixture_model, fix_for, fix_kinds, place_fixture
 from planner.placement.convex import convex_pieces
-from planner.placement.fixture import build_fixture_model, build_program, fixture_merit
-from planner.polygon import polygon_area, validate_polygon
+from planner.placement.fixture import build_program, fixture_merit
 from planner.problem import load_problem, resolve_targets, robot_for
+from planner.problem.polygon import polygon_area, validate_polygon
 
 SIDE = "fix_placement_usb_side_socket.toml"
 PAN_AXIS = (0.0388353, 0.0)  # SO-101, reference figures

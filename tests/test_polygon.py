@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner import InputError
-from planner.polygon import is_convex, point_in_polygon, polygon_area, validate_polygon
+from planner.problem.polygon import is_convex, point_in_polygon, polygon_area, validate_polygon
 
 SQUARE = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
 

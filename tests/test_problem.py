@@ -247,7 +247,7 @@ def test_world_frame_with_a_mobile_base():
     assert robot.base_pose == pytest.approx((1.0, 2.0, math.pi / 2), abs=1e-12)
     (t,) = resolve_targets(problem, robot)
     # 0.3 m ahead of the base centre, 0.2 m up; the arm's base link sits 0.0281647 m ahead
-    # of the centre and 0.0894 m above the floor (planner/models/lekiwi.xml, arm_mount)
+    # of the centre and 0.0894 m above the floor (planner/model/builtin/lekiwi.xml, arm_mount)
     np.testing.assert_allclose(t.point, [0.3 - 0.0281647, 0.0, 0.2 - 0.0894], atol=1e-9)
     np.testing.assert_allclose(t.approach.axis, [1.0, 0.0, 0.0], atol=1e-9)
 

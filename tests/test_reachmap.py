@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from planner import _kernels as K
+from planner.analytic import kernels as K
 from planner.analytic import planar_arm
 from planner.approach import ApproachSet
 from planner.cli import main
 from planner.errors import InputError
-from planner.reachmap import _plane, map_approach, parse_approach, reach_map
+from planner.maps import map_approach, parse_approach, reach_map
+from planner.maps.arm_plane import _plane
 
 
 def test_acceptance_cell_down_and_radial(so101):

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import planner._files as files_module
+import planner.io.files as files_module
 from planner.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,7 +35,7 @@ OLD = b"the old file\n"
 
 
 class _OsWith:
-    """The os module as planner._files sees it, with some functions replaced (patching
+    """The os module as planner.io.files sees it, with some functions replaced (patching
     os itself would reach every library that renames files, numba's cache among them)."""
 
     def __init__(self, **replaced):

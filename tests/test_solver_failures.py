@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 from cvxpy.reductions.solvers.solving_chain import SolvingChain
 
-import planner.ik as ik_module
+import planner.ik.nlp as ik_module
 import planner.placement.program as program
-import planner.verdict as verdict_module
+import planner.verdict.judge as verdict_module
 from planner.cli import main
 from planner.errors import PlannerError, SolverError
 from planner.ik import solve_ik
@@ -147,8 +147,7 @@ def test_placement_programs_unsolved_is_a_solver_error_not_infeasible(clarabel_s
     """Clarabel stopped after two iterations on every placement program: no placement is
     known, and the answer says so (SolverError naming the status), not 'infeasible' (which
     would claim that no placement exists: the programs are elastic, always feasible)."""
-    from planner.placement.base import place_base
-    from planner.placement.fixture import place_fixture
+    from planner.placement import place_base, place_fixture
 
     with pytest.raises(SolverError, match="solved none of its convex programs") as info:
         place_fixture(load_problem(PROBLEMS / "fix_placement_usb_side_socket.toml"))
@@ -191,7 +190,7 @@ def test_placement_with_some_programs_unsolved_is_verified(monkeypatch):
     """Every other call stopped early: the search goes on with the programs that were
     solved, and its answer is checked with exact IK: 'optimal' or 'not_robust' only when
     every target is within tolerance at the new pose, else 'unverified' or 'infeasible'."""
-    from planner.placement.fixture import place_fixture
+    from planner.placement import place_fixture
 
     calls = {"n": 0}
     real = program._run

@@ -11,8 +11,7 @@ import pytest
 
 from planner.cli import main
 from planner.problem import load_problem
-from planner.trajectory import build_scene
-from planner.trajectory.from_problem import request_from_problem, scene_from_problem
+from planner.trajectory import build_scene, request_from_problem, scene_from_problem
 
 PICK = """\
 robot = "so101"

@@ -11,8 +11,16 @@ import pytest
 
 from planner import InputError
 from planner.ik import solve_ik
-from planner.trajectory import GraspTask, OutputExistsError, Scene, build_scene, plan_trajectory
-from planner.trajectory.export import TOOL_COLUMNS, tabulate, write_trajectory
+from planner.trajectory import (
+    GraspTask,
+    OutputExistsError,
+    Scene,
+    build_scene,
+    plan_trajectory,
+    tabulate,
+    write_trajectory,
+)
+from planner.trajectory.export import TOOL_COLUMNS
 
 RADIAL = ((0.30, 0.0, 0.15), (1.0, 0.0, 0.0))
 LEROBOT_ACTIONS = (

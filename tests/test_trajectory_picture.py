@@ -11,11 +11,12 @@ from planner.trajectory import (
     Obstacle,
     OutputExistsError,
     Scene,
+    ViewerUnavailable,
     build_scene,
     plan_trajectory,
+    plot_key_frames,
+    view,
 )
-from planner.trajectory.picture import plot_key_frames
-from planner.trajectory.viewer import ViewerUnavailable, view
 
 
 @pytest.fixture(scope="module")

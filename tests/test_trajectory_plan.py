@@ -218,8 +218,8 @@ def test_collision_broadphase_keeps_minks_constraint(so101):
     the rows they give are those of mink's CollisionAvoidanceLimit without a broadphase."""
     import mink
 
+    from planner.trajectory import joint_speed_limits
     from planner.trajectory.plan import _ActiveRows, _Mink
-    from planner.trajectory.speed import joint_speed_limits
 
     scene = Scene(
         obstacles=(

@@ -12,7 +12,7 @@ import pytest
 
 import planner.trajectory as trajectory
 from planner.errors import PlannerError
-from planner.placement.fix import fix_kinds
+from planner.placement import fix_kinds
 from planner.problem import load_problem
 from planner.trajectory import (
     NoFixError,

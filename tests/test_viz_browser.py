@@ -18,7 +18,7 @@ pytest.importorskip("viser", reason="the viz extra (viser) is not installed")
 sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
 Image = pytest.importorskip("PIL.Image", reason="Pillow is not installed")
 
-from planner.viz.server import VizApp  # noqa: E402
+from planner.viz import VizApp  # noqa: E402
 
 # the flags that work on these machines (no sandbox as root, no GPU, no background traffic
 # to Google's hosts, which the closed network refuses)

@@ -10,8 +10,8 @@ import pytest
 
 from planner.errors import InputError
 from planner.problem import load_problem, resolve_targets, robot_for
+from planner.viz import ViewRequest, view_state
 from planner.viz.fix import find_fix
-from planner.viz.state import ViewRequest, view_state
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 

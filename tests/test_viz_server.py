@@ -13,8 +13,14 @@ from test_viz_state import TOL, assert_figures_match, planner_ik_json
 from planner.cli import build_parser, main
 from planner.errors import ProblemFileError
 from planner.problem import load_problem, resolve_targets, robot_for
-from planner.viz.server import PortInUse, VizApp  # imports viser only when a server starts
-from planner.viz.state import VERDICT_COLOURS, ViewRequest, solve_view, wxyz_to_matrix
+from planner.viz import (
+    VERDICT_COLOURS,
+    ViewRequest,
+    VizApp,  # imports viser only when a server starts
+    solve_view,
+)
+from planner.viz.server import PortInUse
+from planner.viz.state import wxyz_to_matrix
 
 pytest.importorskip("viser", reason="the viz extra (viser) is not installed")
 
@@ -224,7 +230,8 @@ def test_a_drag_moves_the_fields_and_the_arm(app, so101):
     """What a drag on the page does: viser updates the gizmo's pose and calls back."""
     from types import SimpleNamespace
 
-    from planner.viz.state import request_from_gizmo, wxyz_for_axis
+    from planner.viz import request_from_gizmo
+    from planner.viz.state import wxyz_for_axis
 
     app.gui_exact.value = False
     wxyz = wxyz_for_axis((0.8, 0.6, 0.0))

@@ -12,7 +12,15 @@ from planner.approach import ApproachSet, best_approach
 from planner.cli import main
 from planner.errors import InputError
 from planner.ik import solve_ik
-from planner.viz import ViewRequest, judge_view, request_from_gizmo, solve_view, view_state
+from planner.viz import (
+    VERDICT_COLOURS,
+    ViewRequest,
+    judge_view,
+    reach_section,
+    request_from_gizmo,
+    solve_view,
+    view_state,
+)
 from planner.viz.meshes import (
     box_mesh,
     capsule_mesh,
@@ -21,9 +29,7 @@ from planner.viz.meshes import (
     robot_geom_meshes,
     sphere_mesh,
 )
-from planner.viz.reach import reach_section
 from planner.viz.state import (
-    VERDICT_COLOURS,
     approach_from_wxyz,
     body_poses,
     plane_pose,

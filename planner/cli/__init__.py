@@ -6,11 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ..errors import PlannerError
-from . import base as base_cmd
-from . import check, describe, diagnose, ik, place, trajectory, viz
-from . import map as map_cmd
-from ._common import ArgumentParser, HelpFormatter
+from planner.cli import base as base_cmd
+from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
+from planner.cli import map as map_cmd
+from planner.cli._common import ArgumentParser, HelpFormatter
+from planner.errors import PlannerError
 
 __all__ = ["main", "build_parser"]
 

@@ -9,8 +9,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from ..errors import InputError
-from ..robot import Robot, builtin_robot_names, load_robot
+from planner.errors import InputError
+from planner.model import Robot, builtin_robot_names, load_robot
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -62,7 +62,7 @@ def with_limits(robot: Robot, limits: str | None) -> Robot:
     """The robot with the measured limits of --limits FILE applied (unchanged without)."""
     if limits is None:
         return robot
-    from ..lerobot.limits import load_limits
+    from planner.lerobot import load_limits
 
     return load_limits(limits).apply(robot)
 

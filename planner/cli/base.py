@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..plots import check_output_path
-from ..problem import load_problem, robot_for
-from ._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.io.plots import check_output_path
+from planner.problem import load_problem, robot_for
 
 HELP = "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread"
 EPILOG = """\
@@ -55,10 +55,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import InputError
-    from ..placement.base import build_base_model, place_base
-    from ..placement.plot import plot_base
-    from ..placement.report import result_dict, result_lines
+    from planner.errors import InputError
+    from planner.placement import build_base_model, place_base
+    from planner.placement.plot import plot_base
+    from planner.placement.report import result_dict, result_lines
 
     if args.plot is not None:
         check_output_path(args.plot, ".png", force=args.force)

@@ -8,8 +8,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from ..check import check_problem
-from ._common import HelpFormatter, add_limits_argument, print_json
+from planner.cli._common import HelpFormatter, add_limits_argument, print_json
+from planner.verdict import check_problem
 
 HELP = "verdict per target of problem files: works, marginal or impossible, and why"
 EPILOG = """\
@@ -52,7 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     limits = None
     if args.limits is not None:
-        from ..lerobot.limits import load_limits
+        from planner.lerobot import load_limits
 
         limits = load_limits(args.limits)
     rows = []

@@ -8,8 +8,8 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from ..geometry import analyse_geometry
-from ._common import HelpFormatter, add_robot_arguments, print_json, robot_from_args
+from planner.cli._common import HelpFormatter, add_robot_arguments, print_json, robot_from_args
+from planner.kinematics import analyse_geometry
 
 HELP = "measure an arm's geometry: axes, offsets, reach, the arm plane"
 EPILOG = """\

@@ -10,15 +10,13 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from ..diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
-from ..errors import InputError
-from ..lerobot.dataset import read_dataset
-from ..lerobot.limits import load_limits
-from ..lerobot.units import LeRobotUnits
-from ..plots import check_output_path
-from ..problem import load_problem, resolve_targets, robot_for
-from ..robot import Robot
-from ._common import HelpFormatter, add_robot_arguments, print_json
+from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
+from planner.errors import InputError
+from planner.io.plots import check_output_path
+from planner.lerobot import LeRobotUnits, load_limits, read_dataset
+from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
+from planner.model import Robot
+from planner.problem import load_problem, resolve_targets, robot_for
 
 HELP = "check recorded LeRobot demonstrations against a task's required approach"
 EPILOG = """\

@@ -9,17 +9,17 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from ..explain import explain_ik
-from ..ik import DEFAULT_WEIGHTS, IKResult, solve_ik
-from ..robot import Robot
-from ..sweep import DEFAULT_OFFSETS_DEG, azimuth_sweep
-from ._common import (
+from planner.cli._common import (
     HelpFormatter,
     add_robot_arguments,
     finite_vector,
     print_json,
     robot_from_args,
 )
+from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
+from planner.model import Robot
+from planner.verdict import explain_ik
 
 IK_HELP = "best joint configuration for a target point and approach axis"
 IK_EPILOG = """\
@@ -215,7 +215,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     weights = finite_vector(args.weights, "--weights")
     offsets = finite_vector(args.offsets, "--offsets")
     if args.plot is not None:
-        from ..plots import check_output_path
+        from planner.io.plots import check_output_path
 
         check_output_path(args.plot, ".png", force=args.force)
     rows = azimuth_sweep(robot, target, offsets, weights, solver=args.solver)
@@ -236,7 +236,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         for row in rows
     ]
     if args.plot is not None:
-        from ..plots import plot_sweep
+        from planner.io.plots import plot_sweep
 
         plot_sweep(args.plot, robot.name, target, data)
     if args.json:

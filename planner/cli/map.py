@@ -9,9 +9,15 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from ..plots import check_output_path
-from ..reachmap import reach_map
-from ._common import HelpFormatter, add_robot_arguments, finite_vector, print_json, robot_from_args
+from planner.cli._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    finite_vector,
+    print_json,
+    robot_from_args,
+)
+from planner.io.plots import check_output_path
+from planner.maps import reach_map
 
 HELP = "approach error over a grid of radius and height in the arm plane"
 EPILOG = """\
@@ -101,11 +107,11 @@ def run(args: argparse.Namespace) -> int:
 
         m = reach_map(robot, args.approach, args.mode, radius, height, args.step, progress=progress)
     if args.plot:
-        from ..plots import plot_map
+        from planner.io.plots import plot_map
 
         plot_map(args.plot, robot.name, m)
     if args.npz:
-        from ..plots import save_npz
+        from planner.io.plots import save_npz
 
         save_npz(
             args.npz,

@@ -6,10 +6,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
-from ..plots import check_output_path
-from ..problem import load_problem, robot_for
-from ._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.errors import InputError
+from planner.io.plots import check_output_path
+from planner.problem import load_problem, robot_for
 
 HELP = "fixture placement and turntable angle that make every target exact"
 EPILOG = """\
@@ -53,10 +53,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..placement.fixture import build_fixture_model, place_fixture
-    from ..placement.plot import plot_fixture, plot_turntable
-    from ..placement.report import result_dict, result_lines
-    from ..placement.turntable import choose_turntable_angle
+    from planner.placement import build_fixture_model, choose_turntable_angle, place_fixture
+    from planner.placement.plot import plot_fixture, plot_turntable
+    from planner.placement.report import result_dict, result_lines
 
     if args.plot is not None:
         check_output_path(args.plot, ".png", force=args.force)

@@ -9,24 +9,32 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from ..errors import InputError
-from ..lerobot.units import motor_names
-from ..problem import load_problem, robot_for
-from ..trajectory.assembly import build_scene
-from ..trajectory.export import (
+from planner.cli._common import (
+    HelpFormatter,
+    add_limits_argument,
+    finite_vector,
+    print_json,
+    with_limits,
+)
+from planner.errors import InputError
+from planner.io import check_output_file
+from planner.lerobot import motor_names
+from planner.problem import load_problem, robot_for
+from planner.trajectory import (
     DEFAULT_FPS,
-    MAX_FPS,
-    check_output_path,
+    PLANNING_SPEED_FRACTION,
+    PlannerSettings,
+    ReplayReport,
+    Trajectory,
+    build_scene,
+    plan_trajectory,
+    replay,
+    request_from_problem,
     tabulate,
     write_trajectory,
 )
-from ..trajectory.files import check_output_file
-from ..trajectory.from_problem import request_from_problem
-from ..trajectory.plan import PlannerSettings, Trajectory, plan_trajectory
-from ..trajectory.replay import ReplayReport, replay
-from ..trajectory.speed import PLANNING_SPEED_FRACTION
-from ..trajectory.task import MAX_LINE_M
-from ._common import HelpFormatter, add_limits_argument, finite_vector, print_json, with_limits
+from planner.trajectory.export import MAX_FPS, check_output_path
+from planner.trajectory.task import MAX_LINE_M
 
 HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
 EPILOG = f"""\
@@ -370,7 +378,7 @@ def run(args: argparse.Namespace) -> int:
         meta = {"target": request.target.name, "validation": report.to_dict()}
         summary["out"] = str(write_trajectory(table, args.out, force=args.force, metadata=meta))
     if args.plot is not None:
-        from ..trajectory.picture import plot_key_frames
+        from planner.trajectory import plot_key_frames
 
         summary["plot"] = str(plot_key_frames(sm, traj, args.plot, force=args.force))
     if args.json:
@@ -384,10 +392,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    from ..trajectory.viewer import _check_display, view
+    from planner.trajectory import view
+    from planner.trajectory.viewer import check_display
 
     _positive(args.speed, "--speed")
-    _check_display()  # before the planning, so a headless machine fails at once
+    check_display()  # before the planning, so a headless machine fails at once
     _, sm, traj = _plan(args)
     view(sm, traj, loop=not args.once, speed=args.speed)
     return 0

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import InputError
-from ._common import HelpFormatter, add_robot_arguments, robot_from_args
+from planner.cli._common import HelpFormatter, add_robot_arguments, robot_from_args
+from planner.errors import InputError
 
 VIZ_HELP = "an interactive 3D page: drag a target, watch the arm and the verdict"
 VIZ_EPILOG = """\
@@ -55,19 +55,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def open_app(args: argparse.Namespace):
     """The running page for parsed arguments (bad input raises before anything listens)."""
-    from ..viz.server import VizApp, check_port, require_viser
+    from planner.viz import VizApp
+    from planner.viz.server import check_port, require_viser
 
     require_viser()
     problem = None
     if args.problem is not None:
         if args.robot is not None or args.urdf is not None:
             raise InputError("give either a problem FILE or --robot/--urdf, not both")
-        from ..problem import load_problem, resolve_targets, robot_for
+        from planner.problem import load_problem, resolve_targets, robot_for
 
         problem = load_problem(args.problem)
         robot = robot_for(problem)
         if getattr(args, "limits", None) is not None:
-            from ..lerobot.limits import load_limits
+            from planner.lerobot import load_limits
 
             robot = load_limits(args.limits).apply(robot)
         resolve_targets(problem, robot)

@@ -9,9 +9,9 @@
 - :mod:`~planner.lerobot.batch_fk`: batched FK over every recorded frame.
 """
 
-from .batch_fk import tool_track
-from .calibration import Calibration, MotorCalibration, load_calibration
-from .dataset import (
+from planner.lerobot.batch_fk import tool_track
+from planner.lerobot.calibration import Calibration, MotorCalibration, load_calibration
+from planner.lerobot.dataset import (
     Dataset,
     DatasetInfo,
     Episode,
@@ -22,9 +22,21 @@ from .dataset import (
     map_features,
     read_dataset,
 )
-from .errors import CalibrationError, DatasetError, LimitsFileError, MissingDependency
-from .limits import MeasuredLimits, load_limits, parse_limits
-from .units import DEFAULT_MAX_RES, LeRobotUnits, NormMode, motor_names, raw_to_value, value_to_raw
+from planner.lerobot.errors import (
+    CalibrationError,
+    DatasetError,
+    LimitsFileError,
+    MissingDependency,
+)
+from planner.lerobot.limits import MeasuredLimits, load_limits, parse_limits
+from planner.lerobot.units import (
+    DEFAULT_MAX_RES,
+    LeRobotUnits,
+    NormMode,
+    motor_names,
+    raw_to_value,
+    value_to_raw,
+)
 
 __all__ = [
     "Calibration",

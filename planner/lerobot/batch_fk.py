@@ -12,7 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..robot import Robot
+from planner.model import Robot
 
 __all__ = ["tool_track", "default_workers"]
 

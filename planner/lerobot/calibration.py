@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .._paths import path_kind
-from .errors import CalibrationError
+from planner.io import path_kind
+from planner.lerobot.errors import CalibrationError
 
 __all__ = ["MotorCalibration", "Calibration", "load_calibration"]
 

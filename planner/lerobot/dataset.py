@@ -31,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from .._paths import path_kind
-from ..robot import Robot
-from .calibration import Calibration
-from .errors import DatasetError, MissingDependency
-from .units import LeRobotUnits, NormMode, motor_names
+from planner.io import path_kind
+from planner.lerobot.calibration import Calibration
+from planner.lerobot.errors import DatasetError, MissingDependency
+from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
+from planner.model import Robot
 
 __all__ = [
     "DatasetInfo",

@@ -5,7 +5,7 @@ All derive from :class:`planner.errors.PlannerError`, so the CLI prints them as 
 
 from __future__ import annotations
 
-from ..errors import InputError, PlannerError
+from planner.errors import InputError, PlannerError
 
 __all__ = ["CalibrationError", "LimitsFileError", "DatasetError", "MissingDependency"]
 

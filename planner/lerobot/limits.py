@@ -35,7 +35,7 @@ form names each joint (TOML or JSON with the same keys)::
 
 Normalised values are turned into LeRobot degrees with the calibration file
 (:mod:`planner.lerobot.units`); the joints then replace the model's limits through
-:meth:`planner.robot.Robot.with_limits`. The tool-point bounds are read, checked and kept
+:meth:`planner.model.robot.Robot.with_limits`. The tool-point bounds are read, checked and kept
 (:attr:`MeasuredLimits.tool_min_m`, :attr:`MeasuredLimits.tool_max_m`).
 """
 
@@ -51,13 +51,12 @@ from typing import Any
 
 import numpy as np
 
-from .._paths import path_kind
-from ..chain import JOINT_ROLES
-from ..errors import JointLimitError
-from ..robot import Robot
-from .calibration import Calibration, load_calibration
-from .errors import CalibrationError, LimitsFileError
-from .units import LeRobotUnits, NormMode, raw_to_value, value_to_raw
+from planner.errors import JointLimitError
+from planner.io import path_kind
+from planner.lerobot.calibration import Calibration, load_calibration
+from planner.lerobot.errors import CalibrationError, LimitsFileError
+from planner.lerobot.units import LeRobotUnits, NormMode, raw_to_value, value_to_raw
+from planner.model import JOINT_ROLES, Robot
 
 if sys.version_info >= (3, 11):
     import tomllib

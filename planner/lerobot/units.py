@@ -49,10 +49,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..chain import JOINT_ROLES
-from ..robot import Robot
-from .calibration import Calibration, MotorCalibration, load_calibration
-from .errors import CalibrationError
+from planner.lerobot.calibration import Calibration, MotorCalibration, load_calibration
+from planner.lerobot.errors import CalibrationError
+from planner.model import JOINT_ROLES, Robot
 
 __all__ = [
     "NormMode",

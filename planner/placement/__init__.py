@@ -12,12 +12,12 @@ exact IK, and says why when nothing works:
 - :func:`fix_for`: whichever of these the problem file allows (for ``planner check``).
 """
 
-from .base import build_base_model, footprint_radius, place_base
-from .fix import Fix, fix_for, fix_kinds, fixes_for
-from .fixture import build_fixture_model, place_fixture
-from .odometry import odometry_spread
-from .reach import RadialReach, radial_reach
-from .results import (
+from planner.placement.base import build_base_model, footprint_radius, place_base
+from planner.placement.fix import Fix, fix_for, fix_kinds, fixes_for
+from planner.placement.fixture import build_fixture_model, place_fixture
+from planner.placement.odometry import odometry_spread
+from planner.placement.reach import RadialReach, radial_reach
+from planner.placement.results import (
     STATUSES,
     BasePlacement,
     FixturePlacement,
@@ -26,7 +26,7 @@ from .results import (
     TargetCheck,
     TurntableSolution,
 )
-from .turntable import choose_turntable_angle
+from planner.placement.turntable import choose_turntable_angle
 
 __all__ = [
     "BasePlacement",

@@ -38,26 +38,25 @@ from functools import cached_property
 import mujoco
 import numpy as np
 
-from ..errors import InputError
-from ..problem import Problem, resolve_targets, robot_for
-from ..robot import Robot
-from .convex import convex_pieces, halfplanes, signed_distance
-from .fixture import (
+from planner.errors import InputError
+from planner.model import Robot
+from planner.placement.convex import convex_pieces, halfplanes, signed_distance
+from planner.placement.fixture import (
     N_SEEDS,
     PAN_MARGIN_RAD,
-    _pan_violation,
-    _rot,
-    _rotate_set,
-    _yaw_frame_check,
     distinct_seeds,
+    pan_violation,
+    rot2,
     scan_in_bound_order,
+    yaw_frame_check,
 )
-from .odometry import odometry_spread
-from .options import TargetOption, target_options
-from .program import Program, solve_blocks, unsolved
-from .reach import ArmFrame, arm_frame
-from .results import BasePlacement, SolverLog, TargetCheck
-from .verify import check_targets
+from planner.placement.odometry import odometry_spread
+from planner.placement.options import TargetOption, target_options
+from planner.placement.program import Program, solve_blocks, unsolved
+from planner.placement.reach import ArmFrame, arm_frame
+from planner.placement.results import BasePlacement, SolverLog, TargetCheck
+from planner.placement.verify import check_targets
+from planner.problem import Problem, resolve_targets, robot_for
 
 __all__ = ["BaseModel", "build_base_model", "place_base", "base_merit", "footprint_radius"]
 
@@ -233,7 +232,7 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
     T_wbody[:2, :2] = [[c, -s], [s, c]]
     T_wbody[:2, 3] = cur[:2]
     T_body_base = np.linalg.inv(T_wbody) @ robot.T_world_base
-    yaw_bb = _yaw_frame_check(T_body_base, "the arm on the base")
+    yaw_bb = yaw_frame_check(T_body_base, "the arm on the base")
     c_body = (T_body_base @ np.array([*frame.pan_point, 0.0, 1.0]))[:2]
     T_wb = robot.T_world_base
     resolved = resolve_targets(problem, robot)
@@ -248,7 +247,7 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
             t.name,
             t.index,
             Pw,
-            _rotate_set(t.approach, T_wb[:3, :3]),
+            t.approach.rotated(T_wb[:3, :3]),
             float(t.point[2]),
             t.tolerance_rad,
             t.tolerance_m,
@@ -320,7 +319,7 @@ def build_base_program(
             G[:, I[name]] += coef
         P.le(G, h, label)
 
-    Rk = _rot(yaw_k)
+    Rk = rot2(yaw_k)
     rcb = Rk @ model.c_body
     g = J @ rcb  # d(R c_b)/d(yaw)
     sl = model.slack_index
@@ -486,7 +485,7 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
                 lat_v = np.zeros(len(b))
                 tl = np.full(len(b), TL_CAP)
                 pan = model.pan_of(np.arctan2(v[:, 1], v[:, 0]), yaw)
-            pan_v = _pan_violation(model, opt, pan, 0.0)
+            pan_v = pan_violation(model, opt, pan, 0.0)
             pm = np.abs(pan - pmid)
             viol = reach_v + lat_v + pan_v
             score = (
@@ -607,7 +606,7 @@ def _scan_bounds(model: BaseModel, combo, yaws: np.ndarray) -> np.ndarray:
         if opt.kind != "radial":
             continue
         pan = model.pan_of(math.atan2(opt.e[1], opt.e[0]), yaws)
-        pan_v = pan_v + _pan_violation(model, opt, pan, 0.0)
+        pan_v = pan_v + pan_violation(model, opt, pan, 0.0)
         pm = np.maximum(pm, np.abs(pan - model.frame.pan_mid_rad))
         v = opt.point - c0
         rho, lat = v @ opt.e, v @ opt.n

@@ -3,7 +3,7 @@
 The placement programs need convex sets: a region is the union of its convex pieces (one
 program per piece), a keep-out is avoided by keeping the footprint on the far side of one
 separating line (one program per choice of line). Polygons arrive validated and
-counter-clockwise (:func:`planner.polygon.validate_polygon`).
+counter-clockwise (:func:`planner.problem.polygon.validate_polygon`).
 """
 
 from __future__ import annotations

@@ -10,12 +10,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..problem import Problem, robot_for
-from ..robot import Robot
-from .base import place_base
-from .fixture import place_fixture
-from .results import BasePlacement, FixturePlacement, TurntableSolution
-from .turntable import choose_turntable_angle
+from planner.model import Robot
+from planner.placement.base import place_base
+from planner.placement.fixture import place_fixture
+from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.placement.turntable import choose_turntable_angle
+from planner.problem import Problem, robot_for
 
 __all__ = ["Fix", "fix_for", "fixes_for", "fix_kinds"]
 

@@ -45,21 +45,21 @@ from functools import cached_property
 
 import numpy as np
 
-from ..errors import InputError
-from ..problem import Problem, resolve_targets, robot_for
-from ..robot import Robot
-from .convex import (
+from planner.errors import InputError
+from planner.model import Robot
+from planner.placement.convex import (
     convex_pieces,
     convex_separation,
     halfplanes,
     polygon_clearance,
     signed_distance,
 )
-from .options import TargetOption, target_options
-from .program import Program, solve_blocks, unsolved
-from .reach import ArmFrame, arm_frame
-from .results import FixturePlacement, SolverLog, TargetCheck
-from .verify import check_targets
+from planner.placement.options import TargetOption, target_options
+from planner.placement.program import Program, solve_blocks, unsolved
+from planner.placement.reach import ArmFrame, arm_frame
+from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
+from planner.placement.verify import check_targets
+from planner.problem import Problem, resolve_targets, robot_for
 
 __all__ = [
     "FixtureModel",
@@ -91,7 +91,7 @@ _MAX_COMBOS = 48
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
-def _rot(a: float) -> np.ndarray:
+def rot2(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s], [s, c]])
 
@@ -171,7 +171,7 @@ class FixtureModel:
     @property
     def y_current(self) -> np.ndarray:
         x, y, yaw = self.current
-        return _rot(-yaw) @ (self.c_world - np.array([x, y]))
+        return rot2(-yaw) @ (self.c_world - np.array([x, y]))
 
     def origin(self, y: np.ndarray, theta) -> np.ndarray:
         """World origin(s) for pan-axis position(s) y (..., 2) in the workpiece frame."""
@@ -212,7 +212,7 @@ class FixtureModel:
         return out
 
 
-def _yaw_frame_check(T: np.ndarray, what: str) -> float:
+def yaw_frame_check(T: np.ndarray, what: str) -> float:
     if abs(T[2, 2] - 1.0) > 1e-6:
         raise InputError(
             f"{what} is not level (its z axis is not vertical); placement needs it level"
@@ -250,7 +250,7 @@ def build_fixture_model(
     if pl is None:  # listed as movable above
         raise InputError(f"{problem.source}: workpiece {workpiece!r} has no placement table")
     T_wb = robot.T_world_base
-    yaw_wb = _yaw_frame_check(T_wb, "the robot base")
+    yaw_wb = yaw_frame_check(T_wb, "the robot base")
     pan3 = T_wb @ np.array([*frame.pan_point, 0.0, 1.0])
     c_world = pan3[:2]
     current = (float(w.x), float(w.y), math.radians(w.yaw_deg))
@@ -261,11 +261,11 @@ def build_fixture_model(
             fixed.append(t.name)
             continue
         T_base_F = np.asarray(t.T_base_frame)
-        _yaw_frame_check(T_base_F, f"workpiece {workpiece!r}")
+        yaw_frame_check(T_base_F, f"workpiece {workpiece!r}")
         T_F_base = np.linalg.inv(T_base_F)
         R = T_F_base[:3, :3]
         pF = T_F_base[:3, :3] @ t.point + T_F_base[:3, 3]
-        aset_F = _rotate_set(t.approach, R)
+        aset_F = t.approach.rotated(R)
         opts = target_options(
             robot, t.name, t.index, pF, aset_F, float(t.point[2]), t.tolerance_rad, t.tolerance_m
         )
@@ -314,20 +314,6 @@ def build_fixture_model(
         fixed=tuple(fixed),
         precompute_s=time.perf_counter() - t0,
     )
-
-
-class _RotatedSet:
-    def __init__(self, s, R):
-        self.kind = s.kind
-        self.axis = R @ np.asarray(s.axis)
-        self.centre = R @ np.asarray(s.centre)
-        self.min_angle_rad = s.min_angle_rad
-        self.max_angle_rad = s.max_angle_rad
-        self.jaw = None if s.jaw is None else R @ np.asarray(s.jaw)
-
-
-def _rotate_set(s, R):
-    return _RotatedSet(s, R)
 
 
 # ----------------------------------------------------------------------------- program
@@ -390,7 +376,7 @@ def build_program(
     P = Program(names)
     I = P.index
     R = _Rows(P)
-    Rk = _rot(theta_k)
+    Rk = rot2(theta_k)
     gk = J @ Rk @ y_k
     ep, eth = kappa * model.error_m, kappa * model.error_rad
     slack = model.slack_index
@@ -654,7 +640,7 @@ def fixture_merit(
                 tl = np.full(len(o), TL_CAP)
                 pan = model.pan_of_direction(np.arctan2(v[:, 1], v[:, 0]), th)
                 rob_v = np.zeros(len(o))
-            pan_v = _pan_violation(model, opt, pan, eth)
+            pan_v = pan_violation(model, opt, pan, eth)
             viol = reach_v + lat_v + pan_v + rob_v
             score = np.minimum(t, T_CAP) + W_LAT * np.minimum(tl, TL_CAP) - BIG_M * viol
             cand = (score, t, tl, reach_v, lat_v, pan_v, rob_v)
@@ -706,7 +692,7 @@ def fixture_merit(
     }
 
 
-def _pan_violation(model, opt: TargetOption, pan, eth: float) -> np.ndarray:
+def pan_violation(model, opt: TargetOption, pan, eth: float) -> np.ndarray:
     """How far [rad] pan (aiming the arm plane at the option's target) and the option's
     pan offsets go beyond the limits less the margin and the yaw error (model: a fixture
     or base model: its ``frame``)."""
@@ -856,7 +842,7 @@ def _scan_bounds(model: FixtureModel, combo, thetas: np.ndarray, kappa: float) -
         if opt.kind != "radial":
             continue
         pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), thetas)
-        pan_v = pan_v + _pan_violation(model, opt, pan, eth)
+        pan_v = pan_v + pan_violation(model, opt, pan, eth)
         corners = np.array(
             [
                 opt.point - rho * opt.e - lat * opt.n
@@ -1001,7 +987,7 @@ def _refresh_edges(model, c: _Candidate, kappa: float) -> dict:
         return c.edges
     clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
     o = model.origin(c.y, c.theta)
-    R = _rot(c.theta)
+    R = rot2(c.theta)
     feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
     out = dict(c.edges)
     for ki, (_k, K) in enumerate(model.keep_outs):
@@ -1028,7 +1014,7 @@ def _refresh_edges(model, c: _Candidate, kappa: float) -> dict:
 
 
 def _piece_gap(model, o, theta, K) -> float:
-    R = _rot(theta)
+    R = rot2(theta)
     feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
     worst = math.inf
     for F in feet:
@@ -1278,7 +1264,7 @@ def _margins(model, c: _Candidate, kappa) -> dict:
     keep = math.inf
     for _k, K in model.keep_outs:
         feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-        R = _rot(c.theta)
+        R = rot2(c.theta)
         for F in feet:
             Fw = F @ R.T + o
             if len(F) >= 3:

@@ -24,10 +24,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from ..robot import Robot
-from .options import as_approach_set
-from .results import OdometrySpread
+from planner.errors import InputError
+from planner.model import Robot
+from planner.placement.options import as_approach_set
+from planner.placement.results import OdometrySpread
 
 __all__ = ["odometry_spread", "MC_SAMPLES", "MC_MODEL_CHECKS"]
 

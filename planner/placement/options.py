@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..approach import ApproachSet
-from ..errors import InputError
-from ..robot import Robot
-from .reach import VERTICAL_TOL, RadialReach, radial_reach
+from planner.approach import ApproachSet
+from planner.errors import InputError
+from planner.model import Robot
+from planner.placement.reach import VERTICAL_TOL, RadialReach, radial_reach
 
 __all__ = ["TargetOption", "target_options", "as_approach_set"]
 

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..plots import _pyplot, save_figure
-from ..problem import Problem, resolve_targets
-from .results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.errors import InputError
+from planner.io.plots import pyplot, save_figure
+from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.problem import Problem, resolve_targets
 
 __all__ = ["plot_fixture", "plot_turntable", "plot_base"]
 
@@ -104,7 +104,7 @@ def _table(ax, problem: Problem):
 
 def plot_fixture(path, problem: Problem, robot, result: FixturePlacement, model) -> None:
     """Top-down picture of a fixture placement."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
     _table(ax, problem)
     wp = problem.workpieces[result.workpiece]
@@ -158,9 +158,9 @@ def plot_turntable(path, problem: Problem, robot, result: TurntableSolution) -> 
     """Top-down picture of a turntable solution."""
     from matplotlib.patches import Circle
 
-    from .reach import arm_frame
+    from planner.placement.reach import arm_frame
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
     _table(ax, problem)
     tt = problem.scene.turntable
@@ -211,8 +211,8 @@ def plot_turntable(path, problem: Problem, robot, result: TurntableSolution) -> 
 
 
 def _reach_of(robot, t):
-    from .options import as_approach_set
-    from .reach import radial_reach
+    from planner.placement.options import as_approach_set
+    from planner.placement.reach import radial_reach
 
     a = as_approach_set(t.approach).axis
     rr = radial_reach(robot, float(t.point[2]), math.hypot(a[0], a[1]), float(a[2]))
@@ -225,7 +225,7 @@ def plot_base(path, problem: Problem, robot, result: BasePlacement, model) -> No
     """Top-down picture of a LeKiwi base placement."""
     from matplotlib.patches import Circle
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
     _table(ax, problem)
     mb = problem.scene.mobile_base

@@ -34,7 +34,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import SolverError
+from planner.errors import SolverError
 
 __all__ = ["Program", "Solution", "solve_blocks", "SOLVER", "unsolved"]
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _kernels as K
-from ..analytic import PlanarArm, planar_arm, wrap_into
-from ..robot import Robot
+from planner.analytic import PlanarArm, planar_arm, wrap_into
+from planner.analytic import kernels as K
+from planner.model import Robot
 
 __all__ = [
     "RadialReach",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 
 __all__ = ["result_dict", "result_lines"]
 

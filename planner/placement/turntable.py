@@ -28,14 +28,14 @@ import time
 
 import numpy as np
 
-from ..errors import InputError, SolverError
-from ..problem import Problem, resolve_targets, robot_for
-from ..robot import Robot
-from .fixture import PAN_MARGIN_RAD, _rotate_set, _yaw_frame_check
-from .options import TargetOption, target_options
-from .reach import arm_frame, exact_pose
-from .results import SolverLog, TargetCheck, TurntableSolution
-from .verify import check_targets
+from planner.errors import InputError, SolverError
+from planner.model import Robot
+from planner.placement.fixture import PAN_MARGIN_RAD, yaw_frame_check
+from planner.placement.options import TargetOption, target_options
+from planner.placement.reach import arm_frame, exact_pose
+from planner.placement.results import SolverLog, TargetCheck, TurntableSolution
+from planner.placement.verify import check_targets
+from planner.problem import Problem, resolve_targets, robot_for
 
 __all__ = ["turntable_angles", "choose_turntable_angle", "MARGIN_DEG", "sinusoid_at_least"]
 
@@ -141,7 +141,7 @@ def turntable_angles(problem: Problem, robot: Robot | None = None):
     robot = robot or robot_for(problem)
     frame = arm_frame(robot)
     T_wb = robot.T_world_base
-    yaw_wb = _yaw_frame_check(T_wb, "the robot base")
+    yaw_wb = yaw_frame_check(T_wb, "the robot base")
     c_world = (T_wb @ np.array([*frame.pan_point, 0.0, 1.0]))[:2]
     C = np.array(tt.centre, dtype=float)
     resolved = resolve_targets(problem, robot)
@@ -154,7 +154,7 @@ def turntable_angles(problem: Problem, robot: Robot | None = None):
         o0 = np.array([wp.x, wp.y])
         yaw0 = math.radians(wp.yaw_deg)
         T_base_F = np.asarray(t.T_base_frame)
-        _yaw_frame_check(T_base_F, f"workpiece {t.frame!r}")
+        yaw_frame_check(T_base_F, f"workpiece {t.frame!r}")
         T_F_base = np.linalg.inv(T_base_F)
         pF = T_F_base[:3, :3] @ t.point + T_F_base[:3, 3]
         opts = target_options(
@@ -162,7 +162,7 @@ def turntable_angles(problem: Problem, robot: Robot | None = None):
             t.name,
             t.index,
             pF,
-            _rotate_set(t.approach, T_F_base[:3, :3]),
+            t.approach.rotated(T_F_base[:3, :3]),
             float(t.point[2]),
             t.tolerance_rad,
             t.tolerance_m,

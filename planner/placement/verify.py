@@ -7,11 +7,11 @@ from typing import cast
 
 import numpy as np
 
-from ..approach import ExactApproach, best_approach
-from ..ik import _arm
-from ..robot import Robot
-from .options import as_approach_set
-from .results import TargetCheck
+from planner.analytic import planar_arm
+from planner.approach import ExactApproach, best_approach
+from planner.model import Robot
+from planner.placement.options import as_approach_set
+from planner.placement.results import TargetCheck
 
 __all__ = ["check_targets"]
 
@@ -28,7 +28,7 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
         One :class:`TargetCheck` per target, in order.
     """
     notes = notes or {}
-    arm = _arm(robot)
+    arm = planar_arm(robot)
     out = []
     for t in resolved:
         aset = as_approach_set(t.approach)

@@ -13,28 +13,40 @@ or, from a problem file, :func:`request_from_problem` (scene, task and exact-IK 
 ``fix=True`` applies the file's placement, turntable or base fix first).
 """
 
-from .assembly import SceneModel, build_scene
-from .errors import (
+from planner.trajectory.assembly import SceneModel, build_scene
+from planner.trajectory.errors import (
     NoFixError,
     NoProgressError,
     ObstacleError,
     OutputExistsError,
     UnreachablePoseError,
 )
-from .export import DEFAULT_FPS, TrajectoryTable, tabulate, write_trajectory
-from .from_problem import TrajectoryRequest, fix_poses, request_from_problem, scene_from_problem
-from .picture import plot_key_frames
-from .plan import Phase, PlannerSettings, PlanStats, Trajectory, build_limits, plan_trajectory
-from .replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
-from .scene import Obstacle, Scene, Table
-from .speed import (
+from planner.trajectory.export import DEFAULT_FPS, TrajectoryTable, tabulate, write_trajectory
+from planner.trajectory.from_problem import (
+    TrajectoryRequest,
+    fix_poses,
+    request_from_problem,
+    scene_from_problem,
+)
+from planner.trajectory.picture import plot_key_frames
+from planner.trajectory.plan import (
+    Phase,
+    PlannerSettings,
+    PlanStats,
+    Trajectory,
+    build_limits,
+    plan_trajectory,
+)
+from planner.trajectory.replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
+from planner.trajectory.scene import Obstacle, Scene, Table
+from planner.trajectory.speed import (
     PLANNING_SPEED_FRACTION,
     STS3215_NO_LOAD_SPEED_RAD_S,
     XL430_NO_LOAD_SPEED_RAD_S,
     joint_speed_limits,
 )
-from .task import GraspTask
-from .viewer import ViewerUnavailable, view
+from planner.trajectory.task import GraspTask
+from planner.trajectory.viewer import ViewerUnavailable, view
 
 __all__ = [
     "AcceptanceCriteria",

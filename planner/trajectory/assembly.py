@@ -2,7 +2,7 @@
 MuJoCo model, built with :class:`mujoco.MjSpec`, and the collision pairs that count.
 
 The robot's description is read again from its source (the built-in MJCF or the user's
-file, meshes stripped the same way :func:`planner.robot.load_robot` strips them) so that the
+file, meshes stripped the same way :func:`planner.model.robot.load_robot` strips them) so that the
 scene model is a fresh spec; then
 
 - joints outside the five-joint chain (the gripper, LeKiwi's wheels) are removed, so the
@@ -34,9 +34,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..errors import RobotFileError
-from ..robot import BUILTIN_ROBOTS, Robot
-from .scene import Obstacle, Scene
+from planner.errors import RobotFileError
+from planner.model import BUILTIN_ROBOTS, Robot
+from planner.trajectory.scene import Obstacle, Scene
 
 __all__ = ["SceneModel", "build_scene", "SELF_PAIR_HOME_MARGIN_M"]
 
@@ -147,18 +147,18 @@ def _robot_spec(robot: Robot) -> mujoco.MjSpec:
     """A fresh spec of the robot's description, read the way load_robot reads it."""
     if robot.source.startswith("builtin:"):
         spec = BUILTIN_ROBOTS[robot.source.split(":", 1)[1]]
-        models = resources.files("planner") / "models"
+        models = resources.files("planner.model") / "builtin"
         main = mujoco.MjSpec.from_string((models / spec.file).read_text())
         if spec.arm_prefix:
             arm = mujoco.MjSpec.from_string((models / "so101.xml").read_text())
             main.attach(arm, prefix=spec.arm_prefix, site=main.site("arm_mount"))
         return main
-    # A user's file: the same stripping of meshes and visuals as planner.robot applies.
-    from ..robot import _prepare_mjcf, _prepare_urdf, _read_xml
+    # A user's file: the same stripping of meshes and visuals as planner.model.robot applies.
+    from planner.model.robot import prepare_mjcf, prepare_urdf, read_xml
 
     path = Path(robot.source)
-    root = _read_xml(path)
-    xml = _prepare_urdf(root) if root.tag == "robot" else _prepare_mjcf(root, path)
+    root = read_xml(path)
+    xml = prepare_urdf(root) if root.tag == "robot" else prepare_mjcf(root, path)
     try:
         return mujoco.MjSpec.from_string(xml)
     except ValueError as exc:

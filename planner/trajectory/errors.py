@@ -6,7 +6,7 @@ can print them as they are.
 
 from __future__ import annotations
 
-from ..errors import OutputExistsError, PlannerError, SolverError
+from planner.errors import OutputExistsError, PlannerError, SolverError
 
 __all__ = [
     "ObstacleError",

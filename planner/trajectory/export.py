@@ -28,11 +28,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..errors import InputError
-from ..lerobot.units import motor_names
-from .assembly import SceneModel
-from .files import atomic_write, check_output_file
-from .plan import Trajectory
+from planner.errors import InputError
+from planner.io import atomic_write, check_output_file
+from planner.lerobot import motor_names
+from planner.trajectory.assembly import SceneModel
+from planner.trajectory.plan import Trajectory
 
 __all__ = [
     "EXPORT_FORMATS",

@@ -30,14 +30,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..approach import ApproachSet
-from ..errors import InputError
-from ..ik import IKResult, solve_ik
-from ..problem import Problem, ResolvedTarget, resolve_targets, robot_for
-from ..robot import Robot
-from .errors import NoFixError, UnreachablePoseError
-from .scene import Obstacle, Scene
-from .task import GraspTask
+from planner.approach import ApproachSet
+from planner.errors import InputError
+from planner.ik import IKResult, solve_ik
+from planner.model import Robot
+from planner.problem import Problem, ResolvedTarget, resolve_targets, robot_for
+from planner.trajectory.errors import NoFixError, UnreachablePoseError
+from planner.trajectory.scene import Obstacle, Scene
+from planner.trajectory.task import GraspTask
 
 __all__ = ["TrajectoryRequest", "fix_poses", "request_from_problem", "scene_from_problem"]
 
@@ -159,8 +159,12 @@ def fix_poses(
     Raises:
         NoFixError: the file allows no fix, or its fix is infeasible (the solver's reason).
     """
-    from ..placement import fix_for  # cvxpy: only loaded when a fix is asked for
-    from ..placement.results import BasePlacement, FixturePlacement, TurntableSolution
+    from planner.placement import (
+        BasePlacement,
+        FixturePlacement,
+        TurntableSolution,
+        fix_for,  # cvxpy: only loaded when a fix is asked for
+    )
 
     fix = fix_for(problem, robot)
     if fix is None:

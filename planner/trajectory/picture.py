@@ -15,9 +15,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .assembly import SceneModel
-from .files import atomic_write, check_output_file
-from .plan import Trajectory
+from planner.io import atomic_write, check_output_file
+from planner.trajectory.assembly import SceneModel
+from planner.trajectory.plan import Trajectory
 
 __all__ = ["plot_key_frames"]
 

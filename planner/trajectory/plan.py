@@ -57,11 +57,11 @@ import mink
 import mujoco
 import numpy as np
 
-from ..errors import InputError, JointLimitError
-from .assembly import SceneModel
-from .errors import NoProgressError, ObstacleError, UnreachablePoseError
-from .speed import PLANNING_SPEED_FRACTION, joint_speed_limits
-from .task import GraspTask
+from planner.errors import InputError, JointLimitError
+from planner.trajectory.assembly import SceneModel
+from planner.trajectory.errors import NoProgressError, ObstacleError, UnreachablePoseError
+from planner.trajectory.speed import PLANNING_SPEED_FRACTION, joint_speed_limits
+from planner.trajectory.task import GraspTask
 
 __all__ = ["PlannerSettings", "Phase", "PlanStats", "Trajectory", "plan_trajectory", "build_limits"]
 

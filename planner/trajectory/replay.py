@@ -23,8 +23,8 @@ from dataclasses import asdict, dataclass, field
 import mujoco
 import numpy as np
 
-from .assembly import SceneModel
-from .plan import Trajectory
+from planner.trajectory.assembly import SceneModel
+from planner.trajectory.plan import Trajectory
 
 __all__ = ["AcceptanceCriteria", "ObjectClearance", "ReplayReport", "replay"]
 

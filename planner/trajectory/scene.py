@@ -14,7 +14,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..errors import InputError
+from planner.errors import InputError
 
 __all__ = ["Table", "Obstacle", "Scene", "rpy_to_matrix"]
 

@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from ..errors import InputError
-from ..robot import Robot
+from planner.errors import InputError
+from planner.model import Robot
 
 __all__ = [
     "STS3215_NO_LOAD_SPEED_RAD_S",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from planner.errors import InputError
 
 __all__ = ["GraspTask", "MAX_LINE_M"]
 

@@ -13,18 +13,18 @@ import time
 import mujoco
 import numpy as np
 
-from ..errors import PlannerError
-from .assembly import SceneModel
-from .plan import Trajectory
+from planner.errors import PlannerError
+from planner.trajectory.assembly import SceneModel
+from planner.trajectory.plan import Trajectory
 
-__all__ = ["view", "ViewerUnavailable"]
+__all__ = ["ViewerUnavailable", "check_display", "view"]
 
 
 class ViewerUnavailable(PlannerError):
     """MuJoCo's viewer cannot open here (no display, or macOS without mjpython)."""
 
 
-def _check_display() -> None:
+def check_display() -> None:
     if sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
@@ -70,7 +70,7 @@ def view(sm: SceneModel, traj: Trajectory, *, loop: bool = True, speed: float = 
     Raises:
         ViewerUnavailable: no display, or the viewer cannot start on this platform.
     """
-    _check_display()
+    check_display()
     try:
         import mujoco.viewer
     except ImportError as exc:  # pragma: no cover - part of the mujoco wheel

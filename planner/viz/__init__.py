@@ -8,8 +8,8 @@ server starts.
 
 from __future__ import annotations
 
-from .reach import ReachSection, reach_section
-from .state import (
+from planner.viz.reach import ReachSection, reach_section
+from planner.viz.state import (
     DEFAULT_TOLERANCE_DEG,
     DEFAULT_TOLERANCE_MM,
     VERDICT_COLOURS,
@@ -39,7 +39,7 @@ __all__ = [
 
 def __getattr__(name: str):
     if name == "VizApp":  # the server, and with it viser, only when asked for
-        from .server import VizApp
+        from planner.viz.server import VizApp
 
         return VizApp
     raise AttributeError(f"module 'planner.viz' has no attribute {name!r}")

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..errors import InputError
-from ..robot import Robot
+from planner.errors import InputError
+from planner.model import Robot
 
 __all__ = ["SceneMove", "find_fix", "scene_move"]
 
@@ -136,7 +136,7 @@ def find_fix(problem, robot: Robot, **now) -> SceneMove:
         InputError: the problem allows no fix (no workpiece placement, turntable or mobile
             base in the file).
     """
-    from ..placement import fix_for  # cvxpy and the placement solvers, only when asked
+    from planner.placement import fix_for  # cvxpy and the placement solvers, only when asked
 
     fix = fix_for(problem, robot)
     if fix is None:

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..errors import InputError
-from ..robot import Robot
+from planner.errors import InputError
+from planner.model import Robot
 
 __all__ = [
     "Mesh",

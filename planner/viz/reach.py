@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import approach as _approach
-from ..approach import ApproachSet, best_approach
-from ..errors import InputError
-from ..ik import _arm
-from ..robot import Robot
-from ..verdict import MARGINAL_DEG
-from .state import VERDICT_COLOURS
+from planner.analytic import planar_arm
+from planner.approach import ApproachSet, best_approach
+from planner.approach import exact as _approach
+from planner.errors import InputError
+from planner.model import Robot
+from planner.verdict import MARGINAL_DEG
+from planner.viz.state import VERDICT_COLOURS
 
 __all__ = ["ReachSection", "reach_section", "DEFAULT_RADII", "DEFAULT_HEIGHTS"]
 
@@ -99,7 +99,7 @@ def reach_section(
     R, H = np.meshgrid(r, h, indexing="ij")
     local = np.column_stack([R.ravel(), np.zeros(R.size), H.ravel()])
     points = local @ T[:3, :3].T + T[:3, 3]
-    arm = _arm(robot)
+    arm = planar_arm(robot)
     err = np.full(len(points), math.inf)
     batched = getattr(_approach, "best_approaches", None)  # the vectorised analysis, if any
     step = _CHUNK if batched is not None else 1

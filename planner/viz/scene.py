@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..robot import Robot
-from .meshes import box_mesh, cylinder_mesh, polygon_mesh
+from planner.model import Robot
+from planner.viz.meshes import box_mesh, cylinder_mesh, polygon_mesh
 
 __all__ = [
     "SceneItem",

@@ -23,16 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from ..approach import ApproachSet
-from ..errors import InputError, PlannerError
-from ..ik import DEFAULT_WEIGHTS
-from ..lerobot.errors import MissingDependency
-from ..robot import Robot
-from .fix import SceneMove, find_fix
-from .meshes import robot_geom_meshes, sheet_mesh, sphere_mesh
-from .reach import ReachSection, reach_section
-from .scene import ProblemScene, SceneItem, default_table, problem_scene
-from .state import (
+from planner.approach import ApproachSet
+from planner.errors import InputError, PlannerError
+from planner.ik import DEFAULT_WEIGHTS
+from planner.lerobot import MissingDependency
+from planner.model import Robot
+from planner.viz.fix import SceneMove, find_fix
+from planner.viz.meshes import robot_geom_meshes, sheet_mesh, sphere_mesh
+from planner.viz.reach import ReachSection, reach_section
+from planner.viz.scene import ProblemScene, SceneItem, default_table, problem_scene
+from planner.viz.state import (
     DEFAULT_TOLERANCE_DEG,
     DEFAULT_TOLERANCE_MM,
     VERDICT_COLOURS,
@@ -742,7 +742,7 @@ class VizApp:
     # ------------------------------------------------------------------ problems and the fix
 
     def _resolve(self, workpiece_poses=None):
-        from ..problem import resolve_targets
+        from planner.problem import resolve_targets
 
         return resolve_targets(self.problem, self.robot, workpiece_poses=workpiece_poses)
 
@@ -751,7 +751,7 @@ class VizApp:
             return False
         if self._fix_fn is not None:
             return True
-        from ..placement import fix_kinds
+        from planner.placement import fix_kinds
 
         return bool(fix_kinds(self.problem))
 

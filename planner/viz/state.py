@@ -22,11 +22,12 @@ from typing import cast
 import mujoco
 import numpy as np
 
-from ..approach import ApproachSet, ExactApproach, best_approach
-from ..errors import InputError
-from ..ik import DEFAULT_WEIGHTS, IKResult, _arm, solve_ik
-from ..robot import Robot
-from ..verdict import Verdict, judge_target
+from planner.analytic import planar_arm
+from planner.approach import ApproachSet, ExactApproach, best_approach
+from planner.errors import InputError
+from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+from planner.model import Robot
+from planner.verdict import Verdict, judge_target
 
 __all__ = [
     "DEFAULT_TOLERANCE_DEG",
@@ -305,7 +306,7 @@ def _figures(robot: Robot, r: IKResult) -> dict:
 
 def solve_view(robot: Robot, request: ViewRequest) -> ViewState:
     """The exact IK for the request and everything drawn from it; no verdict yet."""
-    ex = cast(ExactApproach, best_approach(_arm(robot), request.target, request.approach))
+    ex = cast(ExactApproach, best_approach(planar_arm(robot), request.target, request.approach))
     ik = solve_ik(
         robot,
         request.target,

@@ -1,0 +1,29 @@
+"""The closed-form structure of the pan + planar three-link + roll arm.
+
+- :mod:`~planner.analytic.planar`: :class:`PlanarArm` (the decomposition's constants,
+  cached per robot by :func:`planar_arm`), the lateral (pan/roll) equations and the
+  closed-form exact-position IK (:func:`analytic_ik`, :func:`analytic_ik_many`).
+- :mod:`~planner.analytic.kernels`: the same maths compiled (numba), one scalar at a time.
+"""
+
+from planner.analytic.planar import (
+    PlanarArm,
+    analytic_ik,
+    analytic_ik_many,
+    pan_intervals,
+    planar_arm,
+    roll_roots,
+    solve_planar,
+    wrap_into,
+)
+
+__all__ = [
+    "PlanarArm",
+    "analytic_ik",
+    "analytic_ik_many",
+    "pan_intervals",
+    "planar_arm",
+    "roll_roots",
+    "solve_planar",
+    "wrap_into",
+]

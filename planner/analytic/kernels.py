@@ -1,0 +1,777 @@
+"""Compiled inner loops (numba) of the analytic structure and the exact-approach analysis.
+
+The maths is the one described in :mod:`planner.analytic.planar` and :mod:`planner.approach`; these kernels evaluate it one scalar at a time so that the per-query
+work (a few hundred evaluations of the closed-form planar solve) costs microseconds
+instead of the overhead of hundreds of small numpy calls. The arm's constants travel as
+one flat float64 array built by :func:`pack_arm`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_CACHE = True
+TWO_PI = 2.0 * math.pi
+# Least lateral reach [m] wrist_roll is taken to give. An arm whose tool point lies on the
+# roll axis has none: the pan angles that reach a point laterally are then single angles,
+# whose zero-width intervals were dropped, so every target came out unreachable.
+_AMP_MIN = 1e-12
+
+# layout of the packed constants
+_R0, _T0, _A1IR, _A1IT, _A1R = 0, 9, 12, 21, 24
+_U, _V, _W, _M, _T5, _B5 = 33, 36, 39, 42, 51, 54
+_S2, _S3, _LO, _HI = 57, 58, 59, 64
+_K0, _KC, _KS, _UVZ = 69, 70, 71, 72
+_L2, _INV2, _DELTA = 73, 74, 75
+_H0, _HC, _HS = 76, 77, 78
+_AMP, _KPH = 79, 80  # the roll sinusoid's amplitude (at least _AMP_MIN) and phase
+_SIZE = 81
+
+
+def pack_arm(arm) -> np.ndarray:
+    """The constants of a :class:`planner.analytic.PlanarArm` as one float64 array."""
+    C = np.zeros(_SIZE)
+    C[_R0 : _R0 + 9] = arm.A0[:3, :3].reshape(-1)
+    C[_T0 : _T0 + 3] = arm.A0[:3, 3]
+    C[_A1IR : _A1IR + 9] = arm.A1inv[:3, :3].reshape(-1)
+    C[_A1IT : _A1IT + 3] = arm.A1inv[:3, 3]
+    C[_A1R : _A1R + 9] = arm.A1[:3, :3].reshape(-1)
+    C[_U : _U + 3] = arm.u
+    C[_V : _V + 3] = arm.v
+    C[_W : _W + 3] = arm.w
+    C[_M : _M + 9] = arm.M.reshape(-1)
+    C[_T5 : _T5 + 3] = arm.t5
+    C[_B5 : _B5 + 3] = arm.b5
+    C[_S2], C[_S3] = arm.s2, arm.s3
+    C[_LO : _LO + 5] = arm.lower
+    C[_HI : _HI + 5] = arm.upper
+    K0, Kc, Ks = arm.lateral_coeffs
+    C[_K0], C[_KC], C[_KS] = K0, Kc, Ks
+    C[_UVZ] = arm.u[2] + arm.v[2]
+    k = arm._planar_constants
+    C[_L2], C[_INV2], C[_DELTA] = k[0], k[1], k[2]
+    C[_H0], C[_HC], C[_HS] = arm.axis_lateral_coeffs
+    C[_AMP] = max(math.hypot(Kc, Ks), _AMP_MIN)
+    C[_KPH] = math.atan2(Ks, Kc)
+    return C
+
+
+# ------------------------------------------------------------------ planar building blocks
+
+
+@njit(cache=_CACHE)
+def j1_point(C, q0, px, py, pz):
+    dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
+    x = C[0] * dx + C[3] * dy + C[6] * dz
+    y = C[1] * dx + C[4] * dy + C[7] * dz
+    z = C[2] * dx + C[5] * dy + C[8] * dz
+    c, s = math.cos(q0), math.sin(q0)
+    xr, yr = c * x + s * y, -s * x + c * y
+    b = _A1IR
+    ox = C[b] * xr + C[b + 1] * yr + C[b + 2] * z + C[_A1IT]
+    oy = C[b + 3] * xr + C[b + 4] * yr + C[b + 5] * z + C[_A1IT + 1]
+    oz = C[b + 6] * xr + C[b + 7] * yr + C[b + 8] * z + C[_A1IT + 2]
+    return ox, oy, oz
+
+
+@njit(cache=_CACHE)
+def j1_vector(C, q0, ax, ay, az):
+    x = C[0] * ax + C[3] * ay + C[6] * az
+    y = C[1] * ax + C[4] * ay + C[7] * az
+    z = C[2] * ax + C[5] * ay + C[8] * az
+    c, s = math.cos(q0), math.sin(q0)
+    xr, yr = c * x + s * y, -s * x + c * y
+    b = _A1IR
+    return (
+        C[b] * xr + C[b + 1] * yr + C[b + 2] * z,
+        C[b + 3] * xr + C[b + 4] * yr + C[b + 5] * z,
+        C[b + 6] * xr + C[b + 7] * yr + C[b + 8] * z,
+    )
+
+
+@njit(cache=_CACHE)
+def plane_normal(C, q0):
+    """Base-frame z axis of J1 (the arm plane's normal) at pan q0: R0 Rz(q0) A1r e_z."""
+    return base_from_j1(C, q0, 0.0, 0.0, 1.0)
+
+
+@njit(cache=_CACHE)
+def m_rz(C, q4, base):
+    """M Rz(q4) v for the constant vector v at C[base:base+3]."""
+    c, s = math.cos(q4), math.sin(q4)
+    x = c * C[base] - s * C[base + 1]
+    y = s * C[base] + c * C[base + 1]
+    z = C[base + 2]
+    m = _M
+    return (
+        C[m] * x + C[m + 1] * y + C[m + 2] * z,
+        C[m + 3] * x + C[m + 4] * y + C[m + 5] * z,
+        C[m + 6] * x + C[m + 7] * y + C[m + 8] * z,
+    )
+
+
+@njit(cache=_CACHE)
+def wrap_mid(x, lo, hi):
+    """The representative of angle x nearest the middle of [lo, hi]."""
+    mid = 0.5 * (lo + hi)
+    y = x - mid + math.pi
+    y = y - TWO_PI * math.floor(y / TWO_PI)
+    return mid + y - math.pi
+
+
+@njit(cache=_CACHE)
+def margins(C, p1x, p1y, gx, gy, beta, out_q):
+    """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
+    their q1..q3 into out_q (2, 3)."""
+    cb, sb = math.cos(beta), math.sin(beta)
+    Wx = p1x - (cb * gx - sb * gy)
+    Wy = p1y - (sb * gx + cb * gy)
+    c = (Wx * Wx + Wy * Wy - C[_L2]) * C[_INV2]
+    real = 1.0 - abs(c)
+    acc = math.acos(min(1.0, max(-1.0, c)))
+    angW = math.atan2(Wy, Wx)
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    best0 = real
+    best1 = real
+    for e in range(2):
+        phi = (acc if e == 0 else -acc) - C[_DELTA]
+        cp, sp = math.cos(phi), math.sin(phi)
+        q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
+        q2 = C[_S2] * phi
+        q3 = C[_S3] * (beta - q1 - phi)
+        m = real
+        for i in range(3):
+            qi = q1 if i == 0 else (q2 if i == 1 else q3)
+            lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
+            y = wrap_mid(qi, lo, hi)
+            m = min(m, min(y - lo, hi - y))
+            out_q[e, i] = y
+        if e == 0:
+            best0 = m
+        else:
+            best1 = m
+    return best0, best1
+
+
+@njit(cache=_CACHE)
+def band_dist(t, lo, hi):
+    phi = math.acos(min(1.0, max(-1.0, t)))
+    return max(0.0, max(lo - phi, phi - hi))
+
+
+@njit(cache=_CACHE)
+def _feasible(C, p1x, p1y, gx, gy, beta, scratch):
+    m0, m1 = margins(C, p1x, p1y, gx, gy, beta, scratch)
+    return max(m0, m1) >= 0.0
+
+
+@njit(cache=_CACHE)
+def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack):
+    """Smallest distance to the band (lo, hi) about c over the feasible beta of one
+    (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
+    ``floor``. slack[0] collects the widest final bisection bracket."""
+    scratch = np.empty((2, 3))
+    p1x, p1y, _ = j1_point(C, q0, px, py, pz)
+    g0, g1, g2 = m_rz(C, q4, _T5)
+    gx, gy = g0 + C[_W], g1 + C[_W + 1]
+    hx, hy, hz = m_rz(C, q4, _B5)
+    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
+    Cc = c1z * hz
+    P = c1x * hx + c1y * hy
+    Q = c1y * hx - c1x * hy
+    A = math.hypot(P, Q)
+    b0 = math.atan2(Q, P)
+    cands = np.empty(6)
+    n = 2
+    cands[0], cands[1] = b0, b0 + math.pi
+    if A > 0.0:
+        for edge in (lo, hi):
+            r = (math.cos(edge) - Cc) / A
+            if abs(r) <= 1.0:
+                a = math.acos(r)
+                cands[n] = b0 + a
+                cands[n + 1] = b0 - a
+                n += 2
+    d_free = math.inf
+    best = math.inf
+    best_b = math.nan
+    for i in range(n):
+        d = band_dist(Cc + A * math.cos(cands[i] - b0), lo, hi)
+        d_free = min(d_free, d)
+        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch):
+            best, best_b = d, cands[i]
+    if best <= d_free + 1e-15:
+        return best, best_b
+    if d_free >= floor:
+        return math.inf, math.nan
+    # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
+    # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
+    # feasibility of the circle changes only at those roots; one test between each pair
+    # of consecutive roots tells which arcs are feasible. On a feasible arc the distance
+    # is smallest at an unconstrained candidate inside it or at one of its ends.
+    roots = np.empty(40)
+    nr = _limit_roots(C, p1x, p1y, gx, gy, roots)
+    if nr == 0:
+        return best, best_b  # feasibility is the same all round: the candidates decided
+    rel = np.empty(nr)
+    for i in range(nr):
+        x = roots[i] - b0
+        rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
+        # a root can be feasible on its own: where the joints meet their limits together
+        # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
+        # circle is that one beta, between two roots that coincide, so no arc holds it
+        m0, m1 = margins(C, p1x, p1y, gx, gy, roots[i], scratch)
+        if max(m0, m1) >= -1e-12:
+            d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
+            if d < best:
+                best, best_b = d, roots[i]
+    rel.sort()
+    for i in range(nr):
+        s0 = rel[i]
+        s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
+        if s1 - s0 < 1e-14:
+            continue
+        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch):
+            continue
+        # the arc [s0, s1] (relative to b0) is feasible: its ends, nudged inside
+        eps = min(1e-12, 0.25 * (s1 - s0))
+        for e in (s0 + eps, s1 - eps):
+            d = band_dist(Cc + A * math.cos(e), lo, hi)
+            if d < best:
+                best, best_b = d, b0 + e
+        for k in range(n):  # unconstrained candidates inside the arc
+            x = cands[k] - b0
+            x = x - TWO_PI * math.floor(x / TWO_PI)
+            if x < s0:
+                x += TWO_PI
+            if s0 <= x <= s1:
+                d = band_dist(Cc + A * math.cos(x), lo, hi)
+                if d < best:
+                    best, best_b = d, b0 + x
+    slack[0] = max(slack[0], 1e-12)
+    return best, best_b
+
+
+@njit(cache=_CACHE)
+def _circle_roots(Xx, Xy, Yx, Yy, r2, out, n):
+    """Roots beta of |X - Rz(beta) Y|^2 = r2, appended to out from n; returns the new n."""
+    dot = Xx * Yx + Xy * Yy
+    crs = Xy * Yx - Xx * Yy
+    A = math.hypot(dot, crs)
+    if A < 1e-300:
+        return n
+    kappa = 0.5 * (Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy - r2)
+    ratio = kappa / A
+    if abs(ratio) > 1.0:
+        return n
+    gam = math.atan2(crs, dot)
+    d = math.acos(ratio)
+    out[n] = gam + d
+    out[n + 1] = gam - d
+    return n + 2
+
+
+@njit(cache=_CACHE)
+def _limit_roots(C, p1x, p1y, gx, gy, out):
+    """The beta at which the two-link reach or a limit of q1, q2 or q3 is met on one
+    circle (wrist point W = p1 - Rz(beta) g)."""
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+    n = 0
+    # two-link reach: |W| = lu + lv, |lu - lv|
+    n = _circle_roots(p1x, p1y, gx, gy, (lu + lv) ** 2, out, n)
+    n = _circle_roots(p1x, p1y, gx, gy, (lu - lv) ** 2, out, n)
+    for j in range(2):
+        # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
+        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
+        r2 = C[_L2] + 2.0 * lu * lv * math.cos(C[_S2] * lim + C[_DELTA])
+        if r2 >= 0.0:
+            n = _circle_roots(p1x, p1y, gx, gy, r2, out, n)
+        # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
+        lim = C[_LO + 1] if j == 0 else C[_HI + 1]
+        c, s = math.cos(lim), math.sin(lim)
+        n = _circle_roots(p1x - (c * ux - s * uy), p1y - (s * ux + c * uy), gx, gy, lv * lv, out, n)
+        # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
+        lim = C[_LO + 3] if j == 0 else C[_HI + 3]
+        c, s = math.cos(-C[_S3] * lim), math.sin(-C[_S3] * lim)
+        n = _circle_roots(p1x, p1y, gx + c * vx - s * vy, gy + s * vx + c * vy, lu * lu, out, n)
+    return n
+
+
+@njit(cache=_CACHE)
+def _roll_root(C, q0, px, py, pz, root):
+    """Roll angle putting the tool point at p's lateral position, and whether it is real
+    and inside the roll limits (beyond reach laterally: the clipped, nearest root)."""
+    _, _, p1z = j1_point(C, q0, px, py, pz)
+    ratio = (p1z - C[_UVZ] - C[_K0]) / C[_AMP]
+    real = abs(ratio) <= 1.0 + 1e-12
+    d = math.acos(min(1.0, max(-1.0, ratio)))
+    x = C[_KPH] + (d if root == 0 else -d)
+    lo, hi = C[_LO + 4], C[_HI + 4]
+    k = math.ceil((lo - x) / TWO_PI - 1e-12)
+    y = x + k * TWO_PI
+    return y, real and y <= hi + 1e-12
+
+
+@njit(cache=_CACHE)
+def pan_pieces(C, px, py, pz, out):
+    """Pan intervals inside the limits that reach p laterally; writes up to 6 (lo, hi)
+    rows into out and returns their number."""
+    amp = C[_AMP]
+    off = C[_UVZ] + C[_K0]
+    f0 = j1_point(C, 0.0, px, py, pz)[2] - off
+    f1 = j1_point(C, 0.5 * math.pi, px, py, pz)[2] - off
+    f2 = j1_point(C, math.pi, px, py, pz)[2] - off
+    c0 = 0.5 * (f0 + f2)
+    cc, cs = f0 - c0, f1 - c0
+    H = math.hypot(cc, cs)
+    L, U = C[_LO], C[_HI]
+    if H < 1e-15:
+        if abs(c0) <= amp:
+            out[0, 0], out[0, 1] = L, U
+            return 1
+        return 0
+    lo_c = max((-amp - c0) / H, -1.0)
+    hi_c = min((amp - c0) / H, 1.0)
+    if lo_c > hi_c:
+        return 0
+    a_hi, a_lo = math.acos(hi_c), math.acos(lo_c)
+    phase = math.atan2(cs, cc)
+    n = 0
+    for i in range(2):
+        a0 = (-a_lo if i == 0 else a_hi) + phase
+        a1 = (-a_hi if i == 0 else a_lo) + phase
+        for k in (-1, 0, 1):
+            a, b = max(a0 + k * TWO_PI, L), min(a1 + k * TWO_PI, U)
+            if b > a:
+                out[n, 0], out[n, 1] = a, b
+                n += 1
+    return n
+
+
+@njit(cache=_CACHE)
+def exact_query(
+    C, px, py, pz, cx, cy, cz, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, seeds_out
+):
+    """The exact-position best approach for one (point, band) query.
+
+    Returns (value, q0, q4, beta, slack, azimuth, n_pieces): value is the smallest distance
+    found (inf when unreachable), slack bounds how much it can exceed the true minimum
+    (the last pan bracket plus the bisection tolerance). seeds_out (12, 4) receives, per
+    (piece, root), [distance, q0, q4, beta] of its best pan sample (inf where none).
+    """
+    pieces = np.empty((6, 2))
+    npc = pan_pieces(C, px, py, pz, pieces)
+    slack = np.zeros(1)
+    for i in range(12):
+        seeds_out[i, 0] = math.inf
+    az = math.inf
+    for k in range(npc):
+        a, b = pieces[k, 0], pieces[k, 1]
+        for i in range(65):
+            q0 = a + (b - a) * i / 64.0
+            nx, ny, nz = plane_normal(C, q0)
+            ang = math.asin(min(1.0, abs(nx * cx + ny * cy + nz * cz)))
+            d = max(0.0, max(ang - hi, lo - (math.pi - ang)))
+            az = min(az, d - (b - a) / 64.0)
+    az = max(0.0, az) if npc > 0 else math.inf
+    # Pan samples cluster at the piece ends, t -> a + (b - a)(1 - cos(pi t)) / 2: there the
+    # two roll roots meet and the roll angle (so the axis) moves like the square root of
+    # the distance to the end. Every local minimum of every branch's samples is then
+    # refined by zooming in on its bracket (in t).
+    vals = np.full((12, n_pan), math.inf)
+    q4s = np.zeros((12, n_pan))
+    betas = np.zeros((12, n_pan))
+    best = math.inf
+    bq0, bq4, bb = 0.0, 0.0, 0.0
+    for k in range(npc):
+        a, b = pieces[k, 0], pieces[k, 1]
+        for i in range(n_pan):
+            q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * i / (n_pan - 1)))
+            for root in range(2):
+                q4, ok = _roll_root(C, q0, px, py, pz, root)
+                if not ok:
+                    continue
+                s = k * 2 + root
+                d, beta = best_on_circle(
+                    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, math.inf, n_beta, slack
+                )
+                vals[s, i], q4s[s, i], betas[s, i] = d, q4, beta
+                if d < seeds_out[s, 0]:
+                    seeds_out[s, 0], seeds_out[s, 1] = d, q0
+                    seeds_out[s, 2], seeds_out[s, 3] = q4, beta
+                if d < best:
+                    best, bq0, bq4, bb = d, q0, q4, beta
+    if best == math.inf:
+        return best, 0.0, 0.0, 0.0, 0.0, az, npc
+    final_width = 0.0
+    for s in range(2 * npc):
+        k, root = s // 2, s % 2
+        a, b = pieces[k, 0], pieces[k, 1]
+        for i in range(n_pan):
+            v = vals[s, i]
+            if v == math.inf:
+                continue
+            left = vals[s, i - 1] if i > 0 else math.inf
+            right = vals[s, i + 1] if i + 1 < n_pan else math.inf
+            if v > left or v > right:
+                continue  # not a local minimum of this branch's samples
+            ti = i / (n_pan - 1)
+            w = 1.0 / (n_pan - 1)
+            tlo, thi = max(0.0, ti - w), min(1.0, ti + w)
+            tb, vb = ti, v
+            for _ in range(zoom_rounds):
+                qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tlo))
+                qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * thi))
+                if qb - qa <= pan_tol:
+                    break
+                for j in range(zoom_points):
+                    t = tlo + (thi - tlo) * j / (zoom_points - 1)
+                    q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * t))
+                    q4, ok = _roll_root(C, q0, px, py, pz, root)
+                    if not ok:
+                        continue
+                    d, beta = best_on_circle(
+                        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, best, n_beta, slack
+                    )
+                    if d <= vb:
+                        tb, vb = t, d
+                    if d <= best:
+                        best, bq0, bq4, bb = d, q0, q4, beta
+                w = (thi - tlo) / (zoom_points - 1)
+                tlo, thi = max(0.0, tb - w), min(1.0, tb + w)
+            qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tlo))
+            qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * thi))
+            final_width = max(final_width, qb - qa)
+    return best, bq0, bq4, bb, final_width + slack[0], az, npc
+
+
+@njit(cache=_CACHE)
+def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol):
+    """exact_query for every row; returns (Q, 7) results and (Q, 12, 4) seeds."""
+    Q = P.shape[0]
+    out = np.empty((Q, 7))
+    seeds = np.empty((Q, 12, 4))
+    for i in range(Q):
+        r = exact_query(
+            C,
+            P[i, 0],
+            P[i, 1],
+            P[i, 2],
+            centres[i, 0],
+            centres[i, 1],
+            centres[i, 2],
+            lo[i],
+            hi[i],
+            n_pan,
+            n_beta,
+            zoom_points,
+            zoom_rounds,
+            pan_tol,
+            seeds[i],
+        )
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = r[0], r[1], r[2], r[3]
+        out[i, 4], out[i, 5], out[i, 6] = r[4], r[5], float(r[6])
+    return out, seeds
+
+
+@njit(cache=_CACHE)
+def tool_axis_planar(C, q0, q4, beta):
+    """Base-frame tool axis R_base_J1(q0) Rz(beta) h(q4), h(q4) = M Rz(q4) b5."""
+    hx, hy, hz = m_rz(C, q4, _B5)
+    c, s = math.cos(beta), math.sin(beta)
+    return base_from_j1(C, q0, c * hx - s * hy, s * hx + c * hy, hz)
+
+
+@njit(cache=_CACHE)
+def exact_finish(C, P, out, branch, with_seeds):
+    """The configurations behind exact_many's answers: per query, the best answer's
+    configuration (the elbow branch with the larger margin) q (Q, 5), its tool axis (Q, 3)
+    and whether it is inside the limits (Q,); with_seeds, every branch's best
+    configurations seeds (Q, 25, 5) (the best answer first) and their count (Q,)."""
+    Q = P.shape[0]
+    qbest = np.zeros((Q, 5))
+    axis = np.zeros((Q, 3))
+    ok = np.zeros(Q, dtype=np.bool_)
+    seeds = np.zeros((Q, 25, 5))
+    count = np.zeros(Q, dtype=np.int64)
+    cfg = np.empty((2, 5))
+    for i in range(Q):
+        val, q0, q4, beta = out[i, 0], out[i, 1], out[i, 2], out[i, 3]
+        if not math.isfinite(val):
+            continue
+        m0, m1 = configurations(C, P[i, 0], P[i, 1], P[i, 2], q0, q4, beta, cfg)
+        e = 0 if m0 >= m1 else 1
+        if max(m0, m1) < -1e-12:
+            continue
+        ok[i] = True
+        for j in range(5):
+            qbest[i, j] = cfg[e, j]
+            seeds[i, 0, j] = cfg[e, j]
+        axis[i, 0], axis[i, 1], axis[i, 2] = tool_axis_planar(C, q0, q4, beta)
+        n = 1
+        if with_seeds:
+            for s_ in range(12):
+                if not math.isfinite(branch[i, s_, 0]):
+                    continue
+                m0, m1 = configurations(
+                    C,
+                    P[i, 0],
+                    P[i, 1],
+                    P[i, 2],
+                    branch[i, s_, 1],
+                    branch[i, s_, 2],
+                    branch[i, s_, 3],
+                    cfg,
+                )
+                for e2, m in ((0, m0), (1, m1)):
+                    if m >= -1e-12:
+                        for j in range(5):
+                            seeds[i, n, j] = cfg[e2, j]
+                        n += 1
+        count[i] = n
+    return qbest, axis, ok, seeds, count
+
+
+@njit(cache=_CACHE)
+def cross3(a0, a1, a2, b0, b1, b2):
+    """a x b, component by component."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=_CACHE)
+def band_distances(A, cx, cy, cz, lo, hi):
+    """Angle [rad] from each unit axis A (N, 3) to the band lo <= angle(a, c) <= hi."""
+    N = A.shape[0]
+    out = np.empty(N)
+    for i in range(N):
+        ax, ay, az = A[i, 0], A[i, 1], A[i, 2]
+        x0, x1, x2 = cross3(ax, ay, az, cx, cy, cz)
+        phi = math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), ax * cx + ay * cy + az * cz)
+        out[i] = max(0.0, max(lo - phi, phi - hi))
+    return out
+
+
+@njit(cache=_CACHE, parallel=True)
+def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
+    """Best distance with the pan fixed at q0 (both roll roots) for every point: (Q, 4)
+    rows of [distance, q4, beta, bisection slack] (inf where unreachable). Rows run in
+    parallel."""
+    Q = P.shape[0]
+    out = np.empty((Q, 4))
+    for i in prange(Q):
+        slack = np.zeros(1)
+        best, bq4, bb = math.inf, 0.0, 0.0
+        for root in range(2):
+            q4, ok = _roll_root(C, q0, P[i, 0], P[i, 1], P[i, 2], root)
+            if not ok:
+                continue
+            d, beta = best_on_circle(
+                C,
+                P[i, 0],
+                P[i, 1],
+                P[i, 2],
+                q0,
+                q4,
+                centre[0],
+                centre[1],
+                centre[2],
+                lo,
+                hi,
+                best,
+                n_beta,
+                slack,
+            )
+            if d < best:
+                best, bq4, bb = d, q4, beta
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = best, bq4, bb, slack[0]
+    return out
+
+
+@njit(cache=_CACHE)
+def configurations(C, px, py, pz, q0, q4, beta, out):
+    """Both elbow branches' configurations for (pan, roll, beta): out (2, 5); returns their
+    margins (negative: outside the limits)."""
+    p1x, p1y, _ = j1_point(C, q0, px, py, pz)
+    g0, g1, _ = m_rz(C, q4, _T5)
+    qq = np.empty((2, 3))
+    m0, m1 = margins(C, p1x, p1y, g0 + C[_W], g1 + C[_W + 1], beta, qq)
+    for e in range(2):
+        out[e, 0] = wrap_mid(q0, C[_LO], C[_HI])
+        out[e, 1], out[e, 2], out[e, 3] = qq[e, 0], qq[e, 1], qq[e, 2]
+        out[e, 4] = wrap_mid(q4, C[_LO + 4], C[_HI + 4])
+    return m0, m1
+
+
+# ------------------------------------------------------------------------ Newton IK
+
+
+@njit(cache=_CACHE)
+def base_from_j1(C, q0, vx, vy, vz):
+    """A J1 direction in the base frame: R0 Rz(q0) A1r v."""
+    b = _A1R
+    x = C[b] * vx + C[b + 1] * vy + C[b + 2] * vz
+    y = C[b + 3] * vx + C[b + 4] * vy + C[b + 5] * vz
+    z = C[b + 6] * vx + C[b + 7] * vy + C[b + 8] * vz
+    c, s = math.cos(q0), math.sin(q0)
+    rx, ry = c * x - s * y, s * x + c * y
+    return (
+        C[0] * rx + C[1] * ry + C[2] * z,
+        C[3] * rx + C[4] * ry + C[5] * z,
+        C[6] * rx + C[7] * ry + C[8] * z,
+    )
+
+
+@njit(cache=_CACHE)
+def analytic_query(C, px, py, pz, ax, ay, az, iters, out, cfg):
+    """Every branch putting the tool point on p with tool axis a (unit): rows of out
+    (8, 5); returns their number, or -1 when a lies along the pan axis (the family case,
+    left to the caller). cfg: (2, 5) scratch."""
+    # the lateral components as sinusoids of pan, in closed form: with x = R0^T a (or
+    # R0^T (p - t0)) and r the last row of A1^-1, component = r.(Rz(-q0) x) (+ t)
+    b = _A1IR + 6
+    r20, r21, r22 = C[b], C[b + 1], C[b + 2]
+    x = C[0] * ax + C[3] * ay + C[6] * az
+    y = C[1] * ax + C[4] * ay + C[7] * az
+    z = C[2] * ax + C[5] * ay + C[8] * az
+    e0, ec, es = r22 * z, r20 * x + r21 * y, r20 * y - r21 * x
+    E = math.hypot(ec, es)
+    if E <= 1e-5:
+        return -1
+    dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
+    x = C[0] * dx + C[3] * dy + C[6] * dz
+    y = C[1] * dx + C[4] * dy + C[7] * dz
+    z = C[2] * dx + C[5] * dy + C[8] * dz
+    d0 = r22 * z + C[_A1IT + 2] - (C[_UVZ] + C[_K0])
+    dc, ds = r20 * x + r21 * y, r20 * y - r21 * x
+    H0, Hc, Hs = C[_H0], C[_HC], C[_HS]
+    Kc, Ks = C[_KC], C[_KS]
+    phase = math.atan2(es, ec)
+    n = 0
+    for sign in range(2):
+        for root in range(2):
+            hz = 0.0
+            q0 = 0.0
+            q4 = 0.0
+            ok = True
+            for _ in range(2):  # the ideal in-plane start, once refined; Newton does the rest
+                r = (hz - e0) / E
+                if abs(r) > 1.0 + 1e-12:
+                    ok = False
+                    break
+                acr = math.acos(max(-1.0, min(1.0, r)))
+                q0 = phase + (acr if sign == 0 else -acr)
+                q0 = q0 - TWO_PI * math.floor((q0 + math.pi) / TWO_PI)
+                q4, _ = _roll_root(C, q0, px, py, pz, root)
+                hz_new = H0 + Hc * math.cos(q4) + Hs * math.sin(q4)
+                done = abs(hz_new - hz) < 1e-17
+                hz = hz_new
+                if done:
+                    break
+            if not ok:
+                continue
+            c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
+            r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
+            r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
+            for _ in range(iters):
+                if abs(r1) < 1e-16 and abs(r2) < 1e-16:
+                    break
+                j11 = -ec * s0 + es * c0
+                j12 = Hc * s4 - Hs * c4
+                j21 = -dc * s0 + ds * c0
+                j22 = Kc * s4 - Ks * c4
+                det = j11 * j22 - j12 * j21
+                if abs(det) < 1e-300:
+                    break
+                step0 = (r1 * j22 - r2 * j12) / det
+                step4 = (j11 * r2 - j21 * r1) / det
+                q0 -= step0
+                q4 -= step4
+                c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
+                r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
+                r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
+                if abs(step0) + abs(step4) < 1e-15:  # converged to rounding
+                    break
+            if abs(r1) >= 1e-12 or abs(r2) >= 1e-12:
+                continue
+            a1x, a1y, _ = j1_vector(C, q0, ax, ay, az)
+            hx, hy, hz2 = m_rz(C, q4, _B5)
+            beta = math.atan2(a1y, a1x) - math.atan2(hy, hx)
+            m0, m1 = configurations(C, px, py, pz, q0, q4, beta, cfg)
+            cb, sb = math.cos(beta), math.sin(beta)
+            tx, ty, tz = base_from_j1(C, q0, cb * hx - sb * hy, sb * hx + cb * hy, hz2)
+            if (tx - ax) ** 2 + (ty - ay) ** 2 + (tz - az) ** 2 >= 1e-18:
+                continue
+            for e in range(2):
+                m = m0 if e == 0 else m1
+                if m < -1e-12:
+                    continue
+                lo4, hi4 = C[_LO + 4], C[_HI + 4]
+                if cfg[e, 4] < lo4 - 1e-12 or cfg[e, 4] > hi4 + 1e-12:
+                    continue
+                if cfg[e, 0] < C[_LO] - 1e-12 or cfg[e, 0] > C[_HI] + 1e-12:
+                    continue
+                dup = False
+                for k in range(n):
+                    dmax = 0.0
+                    for j in range(5):
+                        dmax = max(dmax, abs(out[k, j] - cfg[e, j]))
+                    if dmax <= 1e-9:
+                        dup = True
+                if not dup:
+                    for j in range(5):
+                        out[n, j] = cfg[e, j]
+                    n += 1
+    return n
+
+
+@njit(cache=_CACHE)
+def analytic_many(C, P, Aax, iters):
+    """analytic_query for every row: (Q, 8, 5) configurations (NaN beyond each row's count)
+    and the counts (Q,) (-1 for axes along the pan axis)."""
+    Q = P.shape[0]
+    out = np.full((Q, 8, 5), np.nan)
+    count = np.empty(Q, dtype=np.int64)
+    cfg = np.empty((2, 5))
+    for i in range(Q):
+        count[i] = analytic_query(
+            C, P[i, 0], P[i, 1], P[i, 2], Aax[i, 0], Aax[i, 1], Aax[i, 2], iters, out[i], cfg
+        )
+    return out, count
+
+
+@njit(cache=_CACHE)
+def configurations_many(C, P, q0, q4, beta):
+    """For rows of (point, pan, roll, beta): the configuration of the elbow branch with the
+    larger margin (N, 5) and whether it is inside the limits (N,)."""
+    N = P.shape[0]
+    out = np.empty((N, 5))
+    ok = np.zeros(N, dtype=np.bool_)
+    cfg = np.empty((2, 5))
+    for i in range(N):
+        if not math.isfinite(beta[i]):
+            continue
+        m0, m1 = configurations(C, P[i, 0], P[i, 1], P[i, 2], q0[i], q4[i], beta[i], cfg)
+        e = 0 if m0 >= m1 else 1
+        if max(m0, m1) >= -1e-12:
+            ok[i] = True
+            for j in range(5):
+                out[i, j] = cfg[e, j]
+    return out, ok
+
+
+@njit(cache=_CACHE)
+def margins_many(C, P1, G, beta):
+    """margins for every row: P1 (n, 2+) targets and G (n, 2+) wrist-to-tool vectors at
+    beta = 0 in J1, beta (n,). Returns the margins of both elbow branches (n, 2) and their
+    q1..q3 (n, 2, 3)."""
+    n = P1.shape[0]
+    m = np.empty((n, 2))
+    q = np.empty((n, 2, 3))
+    for i in range(n):
+        m0, m1 = margins(C, P1[i, 0], P1[i, 1], G[i, 0], G[i, 1], beta[i], q[i])
+        m[i, 0], m[i, 1] = m0, m1
+    return m, q

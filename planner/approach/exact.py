@@ -1,0 +1,174 @@
+"""The best approach with the tool point exactly on the target, and its certified bound.
+
+At a fixed tool point the arm can still choose pan (inside an interval: the tool point's
+offset from the roll axis lets the arm plane turn a little, up to asin(7.9 mm / r) on the
+SO-101), the roll angle that goes with it (two roots), the planar angle beta of the wrist
+and the elbow branch. The tool axis is then ``R_base_J1(q0) Rz(beta) h(q4)`` (see
+:mod:`planner.analytic`). For a fixed pan and roll the axis sweeps a circle as beta turns,
+so its distance to a required axis is a closed-form function of beta; the joint limits cut
+that circle into arcs, whose ends are found by bisection. Minimising over pan (a grid, then
+zooming in on the best bracket) gives the smallest approach error reachable with the tool
+point exactly on the target, together with a configuration that attains it.
+
+The certified lower bound is that minimum over the reachable-axis set, less the width of
+the last pan bracket and the bisection tolerance (each bounds how much the sampled minimum
+can exceed the true one, since the axis moves at most one radian per radian of pan or
+beta). The attained error is measured on the returned configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.analytic import PlanarArm, planar_arm
+from planner.analytic import kernels as K
+from planner.approach.sets import ApproachSet
+from planner.errors import InputError
+from planner.model import Robot
+
+__all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approaches"]
+
+_N_PAN = 33  # pan samples per reachable pan interval
+N_BETA = 360  # scan step on a beta circle (1 deg) when searching for the limits' arc ends
+_ZOOM_ROUNDS = 12
+_ZOOM_POINTS = 9
+_PAN_TOL = 2e-5  # [rad] final width of the pan bracket
+
+
+@dataclass(frozen=True)
+class ExactApproach:
+    """The best approach with the tool point exactly on the target.
+
+    Attributes:
+        reachable: whether any configuration inside the limits puts the tool point there.
+        error_rad: approach error of ``q`` (measured on q) [rad]; inf when unreachable.
+        lower_bound_rad: certified lower bound on the approach error at this position.
+        q: (5,) the configuration [rad], or None.
+        axis: (3,) the tool axis it attains, or None.
+        azimuth_error_rad: the part that no pitch can remove: the smallest angle between
+            the required set and any arm plane the arm can turn to at this point.
+        pan_intervals_rad: the pan intervals that reach the point laterally.
+        seeds: the best exact-position configuration of every branch (pan interval, roll
+            root, elbow): the starting points for the weighted problem.
+    """
+
+    reachable: bool
+    error_rad: float
+    lower_bound_rad: float
+    q: np.ndarray | None
+    axis: np.ndarray | None
+    azimuth_error_rad: float
+    pan_intervals_rad: tuple[tuple[float, float], ...] = field(default=())
+    seeds: tuple[np.ndarray, ...] = field(default=(), repr=False)
+
+    @property
+    def pan_half_width_rad(self) -> float:
+        """Half the widest reachable pan interval: how far the arm plane can turn about
+        the radial direction with the tool point on the target."""
+        return (
+            max((b - a) / 2 for a, b in self.pan_intervals_rad) if self.pan_intervals_rad else 0.0
+        )
+
+
+def _pieces(arm: PlanarArm, p: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The reachable pan intervals of one point, merged where they touch."""
+    buf = np.empty((6, 2))
+    n = K.pan_pieces(arm.packed, float(p[0]), float(p[1]), float(p[2]), buf)
+    merged: list[tuple[float, float]] = []
+    for a, b in sorted((float(buf[i, 0]), float(buf[i, 1])) for i in range(n)):
+        if merged and a <= merged[-1][1] + 1e-12:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+        else:
+            merged.append((a, b))
+    return tuple(merged)
+
+
+def best_approaches(
+    robot: Robot | PlanarArm,
+    P: np.ndarray,
+    sets: Sequence[ApproachSet] | ApproachSet,
+    *,
+    pan_samples: int = _N_PAN,
+    seeds: bool = True,
+) -> list[ExactApproach]:
+    """:func:`best_approach` for many queries at once: point ``P[i]`` with ``sets[i]`` (one
+    set is used for every point).
+
+    Args:
+        P: (Q, 3) tool points [m], base frame.
+        sets: Q approach sets, or one.
+        pan_samples: pan samples per reachable pan piece before zooming in.
+        seeds: also return every branch's best configuration (for the weighted IK).
+    """
+    arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
+    P = np.ascontiguousarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
+        raise InputError(f"target points must be finite (Q, 3), got shape {P.shape}")
+    Q = len(P)
+    if isinstance(sets, ApproachSet):
+        sets = [sets] * Q
+    sets = list(sets)
+    if len(sets) != Q:
+        raise InputError(f"{Q} points but {len(sets)} approach sets")
+    centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
+    los = np.array([st.min_angle_rad for st in sets], dtype=float)
+    his = np.array([st.max_angle_rad for st in sets], dtype=float)
+    out, branch = K.exact_many(
+        arm.packed,
+        P,
+        centres,
+        los,
+        his,
+        max(3, int(pan_samples)),
+        N_BETA,
+        _ZOOM_POINTS,
+        _ZOOM_ROUNDS,
+        _PAN_TOL,
+    )
+    qbest, axes, ok, seed_q, n_seeds = K.exact_finish(arm.packed, P, out, branch, bool(seeds))
+    results = []
+    for i in range(Q):
+        val, slack, az = float(out[i, 0]), float(out[i, 4]), float(out[i, 5])
+        pieces = _pieces(arm, P[i])
+        if not ok[i]:
+            results.append(ExactApproach(False, math.inf, math.inf, None, None, az, pieces))
+            continue
+        results.append(
+            ExactApproach(
+                reachable=True,
+                error_rad=float(sets[i].distance(axes[i])),
+                lower_bound_rad=max(0.0, val - slack),
+                q=qbest[i],
+                axis=axes[i],
+                azimuth_error_rad=az,
+                pan_intervals_rad=pieces,
+                seeds=tuple(seed_q[i, : n_seeds[i]]),
+            )
+        )
+    return results
+
+
+def best_approach(
+    robot: Robot | PlanarArm, p: np.ndarray, sets: Sequence[ApproachSet] | ApproachSet
+) -> list[ExactApproach] | ExactApproach:
+    """The smallest approach error with the tool point exactly at p, for each set.
+
+    Args:
+        robot: the arm (or its :class:`~planner.analytic.PlanarArm`).
+        p: (3,) tool point [m], base frame.
+        sets: one approach set or several (they share the work for the point).
+
+    Returns:
+        One :class:`ExactApproach` per set (or a single one for a single set).
+    """
+    single = isinstance(sets, ApproachSet)
+    sets_l = [sets] if single else list(sets)
+    p = np.asarray(p, dtype=float)
+    if p.shape != (3,) or not np.isfinite(p).all():
+        raise InputError(f"target point must be three finite numbers, got {p!r}")
+    out = best_approaches(robot, np.broadcast_to(p, (len(sets_l), 3)), sets_l)
+    return out[0] if single else out

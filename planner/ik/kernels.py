@@ -1,0 +1,429 @@
+"""Compiled inner loops (numba) of the weighted IK: batched FK, the projected Newton solver
+with the exact Hessian, the box-spread pass and the candidates' scoring.
+
+The maths is the one of :mod:`planner.ik.solve`; the arm's chain travels as its (6, 4, 4)
+joint-to-joint transforms ``A``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from planner.analytic.kernels import TWO_PI, band_distances, cross3, wrap_mid
+
+_CACHE = True
+
+
+@njit(cache=_CACHE)
+def _frames(A, q, Z, O, R, p):
+    """Joint axes Z (5, 3), joint origins O (5, 3), tool rotation R (3, 3) and tool point
+    p (3,) for the chain A (6, 4, 4) at q (5,). (The running rotation and point are kept
+    in locals: the same operations in the same order as R = R Rz(q_i) A_i+1.)"""
+    r00, r01, r02 = A[0, 0, 0], A[0, 0, 1], A[0, 0, 2]
+    r10, r11, r12 = A[0, 1, 0], A[0, 1, 1], A[0, 1, 2]
+    r20, r21, r22 = A[0, 2, 0], A[0, 2, 1], A[0, 2, 2]
+    px, py, pz = A[0, 0, 3], A[0, 1, 3], A[0, 2, 3]
+    cq0, cq1, cq2, cq3, cq4 = (
+        math.cos(q[0]),
+        math.cos(q[1]),
+        math.cos(q[2]),
+        math.cos(q[3]),
+        math.cos(q[4]),
+    )
+    sq0, sq1, sq2, sq3, sq4 = (
+        math.sin(q[0]),
+        math.sin(q[1]),
+        math.sin(q[2]),
+        math.sin(q[3]),
+        math.sin(q[4]),
+    )
+    for i in range(5):
+        if i == 0:
+            c, s = cq0, sq0
+        elif i == 1:
+            c, s = cq1, sq1
+        elif i == 2:
+            c, s = cq2, sq2
+        elif i == 3:
+            c, s = cq3, sq3
+        else:
+            c, s = cq4, sq4
+        r00, r01 = c * r00 + s * r01, c * r01 - s * r00
+        r10, r11 = c * r10 + s * r11, c * r11 - s * r10
+        r20, r21 = c * r20 + s * r21, c * r21 - s * r20
+        Z[i, 0], Z[i, 1], Z[i, 2] = r02, r12, r22
+        O[i, 0], O[i, 1], O[i, 2] = px, py, pz
+        t0, t1, t2 = A[i + 1, 0, 3], A[i + 1, 1, 3], A[i + 1, 2, 3]
+        px += r00 * t0 + r01 * t1 + r02 * t2
+        py += r10 * t0 + r11 * t1 + r12 * t2
+        pz += r20 * t0 + r21 * t1 + r22 * t2
+        b00, b01, b02 = A[i + 1, 0, 0], A[i + 1, 0, 1], A[i + 1, 0, 2]
+        b10, b11, b12 = A[i + 1, 1, 0], A[i + 1, 1, 1], A[i + 1, 1, 2]
+        b20, b21, b22 = A[i + 1, 2, 0], A[i + 1, 2, 1], A[i + 1, 2, 2]
+        r00, r01, r02 = (
+            r00 * b00 + r01 * b10 + r02 * b20,
+            r00 * b01 + r01 * b11 + r02 * b21,
+            r00 * b02 + r01 * b12 + r02 * b22,
+        )
+        r10, r11, r12 = (
+            r10 * b00 + r11 * b10 + r12 * b20,
+            r10 * b01 + r11 * b11 + r12 * b21,
+            r10 * b02 + r11 * b12 + r12 * b22,
+        )
+        r20, r21, r22 = (
+            r20 * b00 + r21 * b10 + r22 * b20,
+            r20 * b01 + r21 * b11 + r22 * b21,
+            r20 * b02 + r21 * b12 + r22 * b22,
+        )
+    R[0, 0], R[0, 1], R[0, 2] = r00, r01, r02
+    R[1, 0], R[1, 1], R[1, 2] = r10, r11, r12
+    R[2, 0], R[2, 1], R[2, 2] = r20, r21, r22
+    p[0], p[1], p[2] = px, py, pz
+
+
+@njit(cache=_CACHE)
+def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
+    """Cost; gradient g (5,) and exact Hessian H (5, 5) when want_h. work: (40, 3)
+    scratch."""
+    Z = work[0:5]
+    O = work[5:10]
+    R = work[10:13]
+    p = work[13]
+    _frames(A, q, Z, O, R, p)
+    rp = work[14]
+    ra = work[15]
+    rx = work[16]
+    for k in range(3):
+        rp[k] = p[k] - ps[k]
+        ra[k] = R[k, 2] - as_[k]
+        rx[k] = R[k, 0] - xs[k]
+    cost = wp * (rp[0] * rp[0] + rp[1] * rp[1] + rp[2] * rp[2]) + wa * (
+        ra[0] * ra[0] + ra[1] * ra[1] + ra[2] * ra[2]
+    )
+    if wr > 0:
+        cost += wr * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2])
+    if not want_h:
+        return cost
+    terms = 3 if wr > 0 else 2
+    J = work[17:32].reshape((3, 5, 3))  # per term: column i is d(vector)/dq_i
+    res = work[32:35]
+    wts = work[35]
+    for k in range(3):
+        res[0, k], res[1, k], res[2, k] = rp[k], ra[k], rx[k]
+    wts[0], wts[1], wts[2] = wp, wa, wr
+    for i in range(5):
+        dx, dy, dz = p[0] - O[i, 0], p[1] - O[i, 1], p[2] - O[i, 2]
+        J[0, i, 0], J[0, i, 1], J[0, i, 2] = cross3(Z[i, 0], Z[i, 1], Z[i, 2], dx, dy, dz)
+        J[1, i, 0], J[1, i, 1], J[1, i, 2] = cross3(
+            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 2], R[1, 2], R[2, 2]
+        )
+        J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
+            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
+        )
+    for i in range(5):
+        g[i] = 0.0
+        for j in range(5):
+            H[i, j] = 0.0
+    for t in range(terms):
+        w2 = 2.0 * wts[t]
+        for i in range(5):
+            g[i] += w2 * (J[t, i, 0] * res[t, 0] + J[t, i, 1] * res[t, 1] + J[t, i, 2] * res[t, 2])
+            # (r x z_i) . J_j for j >= i: the second-order part
+            c0, c1, c2 = cross3(res[t, 0], res[t, 1], res[t, 2], Z[i, 0], Z[i, 1], Z[i, 2])
+            for j in range(5):
+                gn = J[t, i, 0] * J[t, j, 0] + J[t, i, 1] * J[t, j, 1] + J[t, i, 2] * J[t, j, 2]
+                H[i, j] += w2 * gn
+                if j >= i:
+                    so = c0 * J[t, j, 0] + c1 * J[t, j, 1] + c2 * J[t, j, 2]
+                    H[i, j] += w2 * so
+                    if j > i:
+                        H[j, i] += w2 * so
+    return cost
+
+
+@njit(cache=_CACHE)
+def _pgrad_max(g, q, lo, hi):
+    m = 0.0
+    for i in range(5):
+        if (q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0):
+            continue
+        m = max(m, abs(g[i]))
+    return m
+
+
+@njit(cache=_CACHE)
+def _solve_spd(H, rhs, shift, L, x):
+    """Solve (H + shift I) x = rhs by Cholesky; False if not positive definite."""
+    n = 5
+    for i in range(n):
+        for j in range(i + 1):
+            acc = H[i, j] + (shift if i == j else 0.0)
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            if i == j:
+                if acc <= 0.0:
+                    return False
+                L[i, i] = math.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    for i in range(n):  # forward
+        acc = rhs[i]
+        for k in range(i):
+            acc -= L[i, k] * x[k]
+        x[i] = acc / L[i, i]
+    for i in range(n - 1, -1, -1):  # backward
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]
+    return True
+
+
+@njit(cache=_CACHE)
+def newton_workspace():
+    """Scratch space for newton_ws: (work (40, 3), vectors (6, 5), matrices (5, 5, 5))."""
+    return np.empty((40, 3)), np.empty((6, 5)), np.empty((5, 5, 5))
+
+
+@njit(cache=_CACHE)
+def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, ws):
+    """Projected Newton (exact Hessian, shifted Cholesky, backtracking) from q_in; writes
+    the answer into q_out and returns (cost, scaled optimality residual). ws: a
+    newton_workspace()."""
+    work, vec, mat = ws
+    q, g, gt, trial, rhs, d = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
+    H, Ht, Hf, L = mat[0], mat[1], mat[2], mat[3]
+    for i in range(5):
+        q[i] = min(hi[i], max(lo[i], q_in[i]))
+    scale = wp + wa + wr
+    cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+    ct = cost
+    last_shift = 0.0
+    for _ in range(iters):
+        if _pgrad_max(g, q, lo, hi) / scale < kkt_tol:
+            break
+        for i in range(5):
+            free_i = not (
+                (q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0)
+            )
+            rhs[i] = -g[i] if free_i else 0.0
+            for j in range(5):
+                free_j = not (
+                    (q[j] <= lo[j] + 1e-9 and g[j] > 0) or (q[j] >= hi[j] - 1e-9 and g[j] < 0)
+                )
+                Hf[i, j] = H[i, j] if (free_i and free_j) else (1.0 if i == j else 0.0)
+        # the smallest shift (doubling) that makes the free Hessian positive definite,
+        # the search started from an eighth of the last one (the Hessian changes little
+        # from one step to the next: it was ~13 Cholesky tries per step from far seeds)
+        shift = 0.0
+        if not _solve_spd(Hf, rhs, 0.0, L, d):
+            shift = max(last_shift / 8.0, 1e-8 * scale)
+            while not _solve_spd(Hf, rhs, shift, L, d):
+                shift *= 2.0
+        last_shift = shift
+        t = 1.0
+        accepted = False
+        full = False
+        moved = 0.0
+        for _ls in range(40):
+            dec = 0.0
+            moved = 0.0
+            for i in range(5):
+                trial[i] = min(hi[i], max(lo[i], q[i] + t * d[i]))
+                dec += g[i] * (trial[i] - q[i])
+                moved = max(moved, abs(trial[i] - q[i]))
+            # the full step is usually taken: its gradient and Hessian come with it
+            full = _ls == 0
+            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, full, work)
+            if ct <= cost + 1e-4 * dec + 1e-15 * scale:
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted or moved < 1e-15:
+            break
+        for i in range(5):
+            q[i] = trial[i]
+        if full:
+            cost = ct
+            for i in range(5):
+                g[i] = gt[i]
+                for j in range(5):
+                    H[i, j] = Ht[i, j]
+        else:
+            cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+    for i in range(5):
+        q_out[i] = q[i]
+    return cost, _pgrad_max(g, q, lo, hi) / scale
+
+
+@njit(cache=_CACHE)
+def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
+    """newton for every row of Q (B, 5) with per-row targets (B, 3)."""
+    B = Q.shape[0]
+    out = np.empty((B, 5))
+    cost = np.empty(B)
+    kkt = np.empty(B)
+    ws = newton_workspace()
+    for b in range(B):
+        c, k = newton_ws(
+            A, lo, hi, Q[b], PS[b], AS[b], XS[b], wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
+        cost[b], kkt[b] = c, k
+    return out, cost, kkt
+
+
+@njit(cache=_CACHE)
+def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol):
+    """The weighted IK's Newton stage for one target and one axis: box_steps Newton steps
+    from every box seed Bx (m, 5), the box_keep of lowest cost then solved to the end
+    together with the seeds S (n, 5), then three more from the best of those with its
+    roll at either limit and half a turn away. Returns the configurations
+    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first."""
+    ws = newton_workspace()
+    m = Bx.shape[0]
+    keep = min(box_keep, m)
+    n = S.shape[0]
+    Qb = np.empty((m, 5))
+    cb = np.empty(m)
+    for b in range(m):
+        cb[b], _ = newton_ws(
+            A, lo, hi, Bx[b], ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb[b], ws
+        )
+    order = np.argsort(cb, kind="mergesort")  # stable: ties keep the seeds' order
+    m2 = n + keep
+    out = np.empty((m2 + 3, 5))
+    cost = np.empty(m2 + 3)
+    kkt = np.empty(m2 + 3)
+    for b in range(m2):
+        src = S[b] if b < n else Qb[order[b - n]]
+        cost[b], kkt[b] = newton_ws(
+            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
+    # the roll of the best answer turned to each end of its range and by half a turn:
+    # wrist_roll only swings the tool point's small offset about the roll axis, so the
+    # cost in it has a second minimum no seed may be near (both ends of a 320 deg range
+    # were minima, 0.002 apart, in one of 900 random problems)
+    j = 0
+    for b in range(1, m2):
+        if cost[b] < cost[j]:
+            j = b
+    src = np.empty(5)
+    for t in range(3):
+        for i in range(5):
+            src[i] = out[j, i] if m2 > 0 else 0.5 * (lo[i] + hi[i])
+        if t == 0:
+            src[4] = lo[4]
+        elif t == 1:
+            src[4] = hi[4]
+        else:
+            src[4] = wrap_mid(src[4] + math.pi, lo[4], hi[4])
+        cost[m2 + t], kkt[m2 + t] = newton_ws(
+            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[m2 + t], ws
+        )
+    return out, cost, kkt
+
+
+@njit(cache=_CACHE)
+def tool_point_axis(A, Q):
+    """Tool points (B, 3) and axes (B, 3) for configurations Q (B, 5)."""
+    B = Q.shape[0]
+    pos = np.empty((B, 3))
+    axis = np.empty((B, 3))
+    work = np.empty((14, 3))
+    for b in range(B):
+        _frames(A, Q[b], work[0:5], work[5:10], work[10:13], work[13])
+        for k in range(3):
+            pos[b, k] = work[13, k]
+            axis[b, k] = work[10 + k, 2]
+    return pos, axis
+
+
+@njit(cache=_CACHE)
+def pick_weighted(A, lo, hi, Q, p, cx, cy, cz, blo, bhi, wp, wa, on_tol):
+    """Score candidate configurations Q (N, 5) of the weighted problem for the target p
+    and the approach band (centre c, angles blo..bhi): the true cost
+    w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)), d the angle to the band. Returns (j, v,
+    pos, axes, dist): the first candidate of least cost, the first of least d among those
+    inside the limits with the tool point within on_tol [m] of p (-1 if none), the tool
+    points and axes (N, 3) and the distances d (N,)."""
+    pos, axes = tool_point_axis(A, Q)
+    N = Q.shape[0]
+    dist = band_distances(axes, cx, cy, cz, blo, bhi)
+    best = math.inf
+    j = 0
+    v = -1
+    dv = math.inf
+    for i in range(N):
+        dx, dy, dz = pos[i, 0] - p[0], pos[i, 1] - p[1], pos[i, 2] - p[2]
+        r2 = dx * dx + dy * dy + dz * dz
+        c = wp * r2 + wa * (2.0 - 2.0 * math.cos(dist[i]))
+        if c < best:
+            best, j = c, i
+        if r2 <= on_tol * on_tol and dist[i] < dv:
+            inside = True
+            for k in range(5):
+                if Q[i, k] < lo[k] or Q[i, k] > hi[k]:
+                    inside = False
+            if inside:
+                dv, v = dist[i], i
+    return j, v, pos, axes, dist
+
+
+@njit(cache=_CACHE)
+def aimed_pan(pans, azimuth, target):
+    """The first of pans whose azimuth is closest to the angle target (wrapped)."""
+    best = math.inf
+    k = 0
+    for i in range(pans.shape[0]):
+        x = azimuth[i] - target + math.pi
+        d = abs(x - TWO_PI * math.floor(x / TWO_PI) - math.pi)
+        if d < best:
+            best, k = d, i
+    return pans[k]
+
+
+@njit(cache=_CACHE)
+def scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, keep, sep, pool):
+    """Seeds from a table of configurations Dq (N, 5) with their tool points Dp and axes Da
+    (N, 3): the ``pool`` of least weighted cost w_p |p - ps|^2 + w_a |a - as_|^2 in order,
+    and of those the first ``keep`` that differ from every one kept before by at least
+    ``sep`` [rad] in some flex or pan joint (roll is left out: it barely moves the tool).
+    Returns (k, 5), k <= keep."""
+    N = Dq.shape[0]
+    best_c = np.full(pool, math.inf)
+    best_i = np.zeros(pool, dtype=np.int64)
+    for i in range(N):
+        dx, dy, dz = Dp[i, 0] - ps[0], Dp[i, 1] - ps[1], Dp[i, 2] - ps[2]
+        ex, ey, ez = Da[i, 0] - as_[0], Da[i, 1] - as_[1], Da[i, 2] - as_[2]
+        c = wp * (dx * dx + dy * dy + dz * dz) + wa * (ex * ex + ey * ey + ez * ez)
+        if c < best_c[pool - 1]:
+            j = pool - 1
+            while j > 0 and best_c[j - 1] > c:
+                best_c[j], best_i[j] = best_c[j - 1], best_i[j - 1]
+                j -= 1
+            best_c[j], best_i[j] = c, i
+    out = np.empty((keep, 5))
+    k = 0
+    for m in range(pool):
+        if k == keep or best_c[m] == math.inf:
+            break
+        i = best_i[m]
+        distinct = True
+        for t in range(k):
+            d = 0.0
+            for j in range(4):
+                d = max(d, abs(Dq[i, j] - out[t, j]))
+            if d < sep:
+                distinct = False
+                break
+        if distinct:
+            for j in range(5):
+                out[k, j] = Dq[i, j]
+            k += 1
+    return out[:k]
+
+
+# -------------------------------------------------------------- batched analytic IK

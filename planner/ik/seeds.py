@@ -1,0 +1,159 @@
+"""Starting points of the weighted IK's global search, per robot and per target.
+
+Besides the exact-position branches (:func:`planner.approach.best_approach`), the search
+starts from postures aimed at the target (:func:`spread_seeds`), a fixed spread over the
+joint box with its corners (:func:`box_and_corners`) and the few configurations of least
+cost from a per-robot table (:func:`global_seeds`). The tables are built once per robot.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+
+import numpy as np
+
+from planner.analytic import planar_arm
+from planner.ik import kernels as K
+from planner.model import Robot
+
+__all__ = ["aim_table", "aimed_pan", "box_and_corners", "box_seeds", "global_seeds", "spread_seeds"]
+
+
+_AIM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_CORNERS = np.array(np.meshgrid(*[(0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1).T
+
+
+def aim_table(robot: Robot) -> tuple[np.ndarray, ...]:
+    """Per robot: pan samples over the range, the azimuth of the tool point about the pan
+    axis at each with the flex joints at zero, the pan axis point, a coarse spread of
+    flex postures (64, 3) and the flex-limit corner postures (8, 5)."""
+    table = _AIM.get(robot)
+    if table is None:
+        lo, hi = robot.lower, robot.upper
+        pan_pt = planar_arm(robot).A0[:3, 3]
+        pans = np.linspace(lo[0], hi[0], 73)
+        Q = np.zeros((len(pans), 5))
+        Q[:, 0] = pans
+        pos = robot.fk_position_axis(Q)[0] - pan_pt
+        azimuth = np.arctan2(pos[:, 1], pos[:, 0])
+        fr = np.linspace(0.15, 0.85, 4)
+        grid = np.array(np.meshgrid(fr, fr, fr, indexing="ij")).reshape(3, -1).T
+        flex = lo[1:4] + grid * (hi[1:4] - lo[1:4])
+        corners = np.empty((len(_CORNERS), 5))  # the flex-limit corners, pan filled later
+        corners[:, 0] = 0.0
+        corners[:, 1:4] = lo[1:4] + _CORNERS * (hi[1:4] - lo[1:4])
+        corners[:, 4] = 0.5 * (lo[4] + hi[4])
+        table = (pans, azimuth, pan_pt, flex, corners)
+        _AIM[robot] = table
+    return table
+
+
+def aimed_pan(robot: Robot, p: np.ndarray) -> float:
+    """The pan sample (of 73 over the range) that puts the tool point at zero flex closest
+    in azimuth to the target (model-agnostic)."""
+    pans, azimuth, pan_pt = aim_table(robot)[:3]
+    return K.aimed_pan(pans, azimuth, math.atan2(p[1] - pan_pt[1], p[0] - pan_pt[0]))
+
+
+def spread_seeds(robot: Robot, p: np.ndarray) -> np.ndarray:
+    """Postures aimed at the target's azimuth: a coarse spread over the flex joints."""
+    flex = aim_table(robot)[3]
+    seeds = np.zeros((len(flex), 5))
+    seeds[:, 0] = aimed_pan(robot, p)
+    seeds[:, 1:4] = flex
+    seeds[:, 4] = 0.5 * (robot.lower[4] + robot.upper[4])
+    return seeds
+
+
+_BOX: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def box_seeds(robot: Robot, n: int = 24) -> np.ndarray:
+    """n fixed quasi-random configurations (Halton) over the joint box, the pan's limits
+    included."""
+    cache = _BOX.setdefault(robot, {})
+    if n not in cache:
+        from scipy.stats import qmc
+
+        u = qmc.Halton(d=5, scramble=False).random(n + 1)[1:]
+        u[: n // 8, 0] = 0.0  # a few at each pan limit
+        u[n // 8 : n // 4, 0] = 1.0
+        cache[n] = robot.lower + u * (robot.upper - robot.lower)
+    return cache[n]
+
+
+_BOX_HALTON = 8  # quasi-random box seeds of the weighted solve
+
+
+def box_and_corners(robot: Robot, p: np.ndarray) -> np.ndarray:
+    """The weighted solve's spread over the joint box, one (32, 5) array: eight
+    quasi-random configurations, the eight flex corners aimed at p, and the sixteen
+    corners of the pan and flex box (roll at mid-range).
+
+    The flex corners have shoulder_lift, elbow_flex and wrist_flex each at a limit: where
+    those joints meet their limits together the exact-position configurations can be a
+    single isolated pose, which no sampling of the arm plane finds (the weighted solve
+    from here does). Far from what the arm can do, the optimum has most joints at a limit
+    (pan, shoulder_lift, elbow_flex and wrist_flex all four, 40 mm and 45 deg off, in
+    one of 1,200 random problems), the basins the box corners start in: with them in
+    place of sixteen more quasi-random seeds the planner's cost was never above
+    120-start L-BFGS-B's on those 1,200 (above it on two without them).
+    """
+    box = _BOX_CORNERS.get(robot)
+    if box is None:
+        lo, hi = robot.lower, robot.upper
+        bits = np.array(np.meshgrid(*[(0.0, 1.0)] * 4, indexing="ij")).reshape(4, -1).T
+        full = np.empty((len(bits), 5))
+        full[:, :4] = lo[:4] + bits * (hi[:4] - lo[:4])
+        full[:, 4] = 0.5 * (lo[4] + hi[4])
+        box = np.vstack([box_seeds(robot, _BOX_HALTON), aim_table(robot)[4], full])
+        _BOX_CORNERS[robot] = box
+    box = box.copy()
+    box[_BOX_HALTON : _BOX_HALTON + len(_CORNERS), 0] = aimed_pan(robot, p)
+    return box
+
+
+_BOX_CORNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_TABLE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_TABLE_SIZE = 4096  # configurations in the per-robot table the scan ranks
+_SCAN_KEEP = 4  # distinct table configurations added to the box spread
+_SCAN_SEP = 0.5  # [rad] how far apart (largest pan/flex difference) they must be
+
+
+def _table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per robot: _TABLE_SIZE quasi-random configurations (Halton) over the joint box,
+    with their tool points and axes."""
+    table = _TABLE.get(robot)
+    if table is None:
+        from scipy.stats import qmc
+
+        u = qmc.Halton(d=5, scramble=False).random(_TABLE_SIZE + 1)[1:]
+        Q = np.ascontiguousarray(robot.lower + u * (robot.upper - robot.lower))
+        pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), Q)
+        table = (Q, pos, axes)
+        _TABLE[robot] = table
+    return table
+
+
+def global_seeds(robot: Robot, p: np.ndarray, axis: np.ndarray, wp: float, wa: float):
+    """The starting points that look for the weighted optimum away from the
+    exact-position branches: the box spread, the corner postures, and the few distinct
+    configurations of a per-robot table of least cost for this target and axis (on 600
+    random problems against 120-start L-BFGS-B the table's picks found the two optima
+    the box spread alone missed: pan, shoulder_lift and wrist_flex at limits, the tool
+    point 3-9 mm off)."""
+    Dq, Dp, Da = _table(robot)
+    picks = K.scan_seeds(
+        Dq,
+        Dp,
+        Da,
+        p,
+        np.ascontiguousarray(axis, dtype=float),
+        wp,
+        wa,
+        _SCAN_KEEP,
+        _SCAN_SEP,
+        64,
+    )
+    return np.vstack([box_and_corners(robot, p), picks])

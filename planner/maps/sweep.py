@@ -1,0 +1,60 @@
+"""The azimuth sweep: how the best approach degrades as the required approach turns away
+from the radial direction."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.analytic import planar_arm
+from planner.approach import ApproachSet, best_approach
+from planner.errors import InputError
+from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+from planner.model import Robot
+from planner.verdict import radial_direction
+
+__all__ = ["SweepRow", "azimuth_sweep", "DEFAULT_OFFSETS_DEG", "offset_axis"]
+
+DEFAULT_OFFSETS_DEG = (0.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0)
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    offset_deg: float
+    axis: np.ndarray
+    result: IKResult
+
+
+def offset_axis(robot: Robot, p: np.ndarray, offset_deg: float) -> np.ndarray:
+    """The horizontal approach turned by offset_deg (counter-clockwise seen from above)
+    from the radial direction through the pan axis."""
+    r = radial_direction(robot, p)
+    o = math.radians(offset_deg)
+    return np.array(
+        [math.cos(o) * r[0] - math.sin(o) * r[1], math.sin(o) * r[0] + math.cos(o) * r[1], 0.0]
+    )
+
+
+def azimuth_sweep(
+    robot: Robot,
+    target,
+    offsets_deg: Sequence[float] = DEFAULT_OFFSETS_DEG,
+    weights=DEFAULT_WEIGHTS,
+    solver: str = "auto",
+) -> list[SweepRow]:
+    """Weighted IK for a horizontal approach at each offset from radial."""
+    p = np.asarray(target, dtype=float)
+    offsets = [float(o) for o in offsets_deg]
+    if not offsets:
+        raise InputError("give at least one offset")
+    if not all(math.isfinite(o) for o in offsets):
+        raise InputError(f"offsets must be finite numbers of degrees, got {offsets_deg!r}")
+    sets = [ApproachSet.single(offset_axis(robot, p, o)) for o in offsets]
+    exact = best_approach(planar_arm(robot), p, sets)
+    return [
+        SweepRow(o, s.axis, solve_ik(robot, p, s, weights, solver=solver, exact=ex))
+        for o, s, ex in zip(offsets, sets, exact, strict=True)
+    ]

@@ -1,0 +1,660 @@
+"""Robot models: the built-in arms and users' own URDF/MJCF files, loaded through one path.
+
+MuJoCo's compiler parses every description; :func:`load_robot` then extracts the one
+kinematic chain the planner works with (base frame to tool frame, five revolute joints) and
+the joint limits, optionally replaced by a user's measured travel in LeRobot degrees.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from xml.etree.ElementTree import Element, ParseError, SubElement, tostring
+
+import defusedxml.ElementTree as SafeET
+import mujoco
+import numpy as np
+from defusedxml import DefusedXmlException
+
+from planner.errors import (
+    JointLimitError,
+    RobotFileError,
+    TopologyError,
+    UnknownFrame,
+    UnknownRobot,
+)
+from planner.kinematics import fk, fk_position_axis, joint_frames
+from planner.model.chain import JOINT_ROLES, KinematicChain, extract_chain
+
+__all__ = ["Robot", "load_robot", "BUILTIN_ROBOTS", "builtin_robot_names"]
+
+_MAX_FILE_BYTES = 20_000_000
+_TOOL_FRAME_GUESSES = ("tool", "gripper_frame_link", "gripperframe", "gripper_tcp")
+
+
+@dataclass(frozen=True)
+class _Builtin:
+    file: str
+    base_body: str
+    tool_frame: str
+    title: str
+    arm_prefix: str = ""
+
+
+BUILTIN_ROBOTS: dict[str, _Builtin] = {
+    "so101": _Builtin("so101.xml", "base_link", "tool", "SO-101 follower arm"),
+    "so100": _Builtin("so100.xml", "base", "tool", "SO-100 arm"),
+    "koch": _Builtin("koch.xml", "base_link", "tool", "Koch v1.1 follower arm"),
+    "lekiwi": _Builtin(
+        "lekiwi.xml", "arm_base_link", "arm_tool", "LeKiwi: SO-101 arm on three omniwheels", "arm_"
+    ),
+}
+
+
+def builtin_robot_names() -> tuple[str, ...]:
+    return tuple(BUILTIN_ROBOTS)
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A loaded arm: its MuJoCo model, its kinematic chain and its joint limits.
+
+    Attributes:
+        name: built-in name, or the file's stem.
+        source: "builtin:<name>" or the path of the file it was loaded from.
+        model: the compiled MuJoCo model (collision geometry, the whole scene of the file).
+        chain: the base-to-tool chain the planner computes with.
+        lower: (5,) lower joint limits [rad].
+        upper: (5,) upper joint limits [rad].
+        T_world_base: (4, 4) pose of the robot base frame in the world (identity unless the
+            arm sits on a mobile base).
+        base_pose: (x [m], y [m], yaw [rad]) of a mobile base in the world, or None.
+    """
+
+    name: str
+    source: str
+    model: mujoco.MjModel = field(repr=False)
+    chain: KinematicChain = field(repr=False)
+    lower: np.ndarray
+    upper: np.ndarray
+    T_world_base: np.ndarray = field(repr=False)
+    base_pose: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for attr in ("lower", "upper", "T_world_base"):
+            a = np.array(getattr(self, attr), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, attr, a)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The model's names of the five chain joints (LeRobot motor names for built-ins)."""
+        return self.chain.joint_names
+
+    @property
+    def tool_frame(self) -> str:
+        return self.chain.tool_frame
+
+    @property
+    def base_frame(self) -> str:
+        return self.chain.base_body
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """(N, 5) [rad] -> (N, 4, 4) ``T_base_tool``; see :func:`planner.kinematics.fk`."""
+        return fk(self.chain, q)
+
+    def fk_position_axis(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return fk_position_axis(self.chain, q)
+
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        return joint_frames(self.chain, q)
+
+    def joint_index(self, name: str) -> int:
+        """Index in the chain of a joint given by its model name or its LeRobot role."""
+        if name in self.joint_names:
+            return self.joint_names.index(name)
+        if name in JOINT_ROLES:
+            return JOINT_ROLES.index(name)
+        raise JointLimitError(
+            f"unknown joint {name!r} for robot {self.name!r}; joints are: "
+            f"{', '.join(self.joint_names)}"
+        )
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        return ((q >= self.lower - tol) & (q <= self.upper + tol)).all(axis=-1)
+
+    def random_configurations(self, n: int, seed: int = 0) -> np.ndarray:
+        """(n, 5) configurations drawn uniformly inside the joint limits [rad]."""
+        rng = np.random.default_rng(seed)
+        return rng.uniform(self.lower, self.upper, size=(n, 5))
+
+    def with_limits(self, limits_deg: Mapping[str, tuple[float, float]]) -> Robot:
+        """A copy with some joint limits replaced (LeRobot degrees; names or roles)."""
+        lower, upper = self.lower.copy(), self.upper.copy()
+        for name, bounds in limits_deg.items():
+            i = self.joint_index(name)
+            try:
+                lo, hi = (float(b) for b in bounds)
+            except (TypeError, ValueError):
+                raise JointLimitError(
+                    f"limits for {name!r} must be two numbers [min_deg, max_deg], got {bounds!r}"
+                ) from None
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                raise JointLimitError(f"limits for {name!r} must be finite, got [{lo}, {hi}]")
+            if lo >= hi:
+                raise JointLimitError(
+                    f"limits for {name!r}: min {lo:g} deg must be below max {hi:g} deg"
+                )
+            if hi - lo > 360.0 + 1e-9:
+                raise JointLimitError(
+                    f"limits for {name!r} span {hi - lo:g} deg; a joint turns at most 360 deg"
+                )
+            lower[i], upper[i] = math.radians(lo), math.radians(hi)
+        return Robot(
+            self.name,
+            self.source,
+            self.model,
+            self.chain,
+            lower,
+            upper,
+            self.T_world_base,
+            self.base_pose,
+        )
+
+    def with_base_pose(self, x: float, y: float, yaw: float) -> Robot:
+        """A copy whose mobile base stands at (x [m], y [m], yaw [rad]) in the world."""
+        if self.base_pose is None:
+            raise TopologyError(f"robot {self.name!r} has no mobile base to move")
+        for label, v in (("x", x), ("y", y), ("yaw", yaw)):
+            if not math.isfinite(float(v)):
+                raise JointLimitError(f"base pose {label} must be finite, got {v!r}")
+        model = _copy_model(self.model)
+        _set_base_pose(model, float(x), float(y), float(yaw))
+        return Robot(
+            self.name,
+            self.source,
+            model,
+            self.chain,
+            self.lower,
+            self.upper,
+            _body_pose_in_world(model, self.base_frame),
+            (float(x), float(y), float(yaw)),
+        )
+
+
+def _copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    import copy
+
+    return copy.deepcopy(model)
+
+
+def _set_base_pose(model: mujoco.MjModel, x: float, y: float, yaw: float) -> None:
+    bid = model.body("lekiwi_base").id
+    model.body_pos[bid] = [x, y, 0.0]
+    model.body_quat[bid] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def _body_pose_in_world(model: mujoco.MjModel, body: str) -> np.ndarray:
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    bid = model.body(body).id
+    T = np.eye(4)
+    T[:3, :3] = data.xmat[bid].reshape(3, 3)
+    T[:3, 3] = data.xpos[bid]
+    return T
+
+
+def _frame_names(model: mujoco.MjModel) -> list[str]:
+    bodies = [model.body(i).name for i in range(1, model.nbody)]
+    sites = [model.site(i).name for i in range(model.nsite)]
+    return [n for n in sites + bodies if n]
+
+
+def _limits_from_model(model: mujoco.MjModel, chain: KinematicChain):
+    lower, upper = np.empty(5), np.empty(5)
+    for i, name in enumerate(chain.joint_names):
+        j = model.joint(name).id
+        lo, hi = model.jnt_range[j]
+        if model.jnt_limited[j] and hi - lo < 2 * math.pi:
+            lower[i], upper[i] = lo, hi
+        else:  # continuous, or a range of a turn or more: one full turn covers every
+            # orientation (and keeps sampled angles and the analytic branches finite)
+            lower[i], upper[i] = -math.pi, math.pi
+    return lower, upper
+
+
+# --------------------------------------------------------------------------- file loading
+
+
+def read_xml(path: Path) -> Element:
+    try:
+        if not path.exists():
+            raise RobotFileError(f"robot file not found: {path}")
+        if not path.is_file():
+            raise RobotFileError(f"robot file is not a regular file: {path}")
+        size = path.stat().st_size
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte in it
+        raise RobotFileError(f"robot file {str(path)[:200]!r} cannot be opened ({exc})") from None
+    if size > _MAX_FILE_BYTES:
+        raise RobotFileError(
+            f"{path}: {size} bytes is too large for a robot description "
+            f"(limit {_MAX_FILE_BYTES} bytes)"
+        )
+    try:
+        text = path.read_bytes()
+        root = _parse_checked(text, path)
+    except DefusedXmlException as exc:
+        raise RobotFileError(
+            f"{path}: rejected XML with a DTD, entities or external references ({type(exc).__name__})"
+        ) from None
+    except ParseError as exc:
+        raise RobotFileError(f"{path}: malformed XML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotFileError(f"{path}: cannot be read ({exc})") from None
+    return root
+
+
+# Bounds on a description, checked before MuJoCo's compiler sees it: its XML reader and
+# compiler take time that grows faster than linearly in the number of attributes of an
+# element and of bodies (5,000 bodies: seconds; 20,000: minutes), and the serialiser
+# recurses once per level of nesting. A five-joint arm's description, scene included, is
+# far inside them (the SO-101 URDF: 3 levels, 13 links, 200 elements).
+_MAX_DEPTH = 100
+_MAX_ELEMENTS = 20_000
+_MAX_BODIES = 300
+_MAX_ATTRIBUTES = 100
+# attributes that hold names, types or paths rather than numbers
+_TEXT_ATTRIBUTES = frozenset(
+    "name class childclass type joint joint1 joint2 body body1 body2 site link parent child "
+    "material mesh hfield texture target prefix file filename model plugin instance geom "
+    "geom1 geom2 tendon actuator sensor objname refname version key value mode content_type "
+    "builtin mark".split()
+)
+_NON_FINITE = frozenset({"nan", "inf", "infinity"})
+# elements that make MuJoCo open another file (MJCF), and XInclude
+_OUTSIDE = ("include", "model")
+_XINCLUDE = "{http://www.w3.org/2001/XInclude}"
+
+
+class _Chunks:
+    """The document handed to the parser in pieces that double in size from 16 KiB,
+    whatever it asks for: small pieces let a document over a bound stop early, and
+    expat scans an unfinished token again with every piece, so fixed 16 KiB pieces
+    (the stdlib's) made a 1 MB start tag cost 0.38 s against 0.13 s parsed whole."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+        self._at = 0
+        self._size = 16 * 1024
+
+    def read(self, _size: int = -1) -> bytes:
+        piece = self._data[self._at : self._at + self._size]
+        self._at += len(piece)
+        self._size *= 2
+        return piece
+
+
+def _parse_checked(text: bytes, path: Path) -> Element:
+    """Parse the document (no DTD, no entities), checking each element as the parser
+    reaches it, so that a document over a bound is rejected without reading the rest
+    (300,000 elements: 1.1 s to parse in full, then rejected): nesting deeper than
+    _MAX_DEPTH, more than _MAX_ELEMENTS elements or _MAX_BODIES bodies/links, an element
+    with more than _MAX_ATTRIBUTES attributes, a number that is not finite, an element
+    that names another file."""
+    depth = count = bodies = 0
+    root_tag = None
+    root = None
+    events = SafeET.iterparse(
+        _Chunks(text), events=("start", "end"), forbid_dtd=True, forbid_entities=True
+    )
+    for event, element in events:
+        if event == "end":
+            depth -= 1
+            continue
+        depth += 1
+        count += 1
+        tag = element.tag if isinstance(element.tag, str) else ""
+        if root is None:
+            root, root_tag = element, tag
+        if depth > _MAX_DEPTH:
+            raise RobotFileError(
+                f"{path}: elements nested more than {_MAX_DEPTH} deep; a robot description "
+                "needs far fewer levels"
+            )
+        if count > _MAX_ELEMENTS:
+            raise RobotFileError(
+                f"{path}: more than {_MAX_ELEMENTS} XML elements; a robot description for "
+                "the planner has far fewer"
+            )
+        if tag in ("body", "link"):
+            bodies += 1
+            if bodies > _MAX_BODIES:
+                raise RobotFileError(
+                    f"{path}: more than {_MAX_BODIES} bodies or links; a five-joint arm's "
+                    "description (its scene included) has far fewer"
+                )
+        if len(element.attrib) > _MAX_ATTRIBUTES:
+            raise RobotFileError(
+                f"{path}: <{tag[:40]}> has {len(element.attrib)} attributes; at most "
+                f"{_MAX_ATTRIBUTES}"
+            )
+        if tag.startswith(_XINCLUDE) or (root_tag == "mujoco" and tag in _OUTSIDE):
+            shown = "xi:include" if tag.startswith(_XINCLUDE) else tag
+            raise RobotFileError(
+                f"{path}: <{shown}> names an outside file; the planner reads only the given "
+                "file (load the file that holds the robot itself)"
+            )
+        for key, value in element.attrib.items():
+            if key in _TEXT_ATTRIBUTES:
+                continue
+            for token in value.split():
+                if token.lower().lstrip("+-") in _NON_FINITE:
+                    raise RobotFileError(
+                        f"{path}: <{tag[:40]} {key[:40]}={value[:40]!r}>: {token[:20]!r} is "
+                        "not a finite number"
+                    )
+    if root is None:  # iterparse raises on an empty document; kept for the type checker
+        raise RobotFileError(f"{path}: malformed XML (no element)")
+    return root
+
+
+def _has_mesh(geometry_parent: Element) -> bool:
+    return geometry_parent.find("./geometry/mesh") is not None
+
+
+def prepare_urdf(root: Element) -> str:
+    """Drop visuals and mesh collisions (the mesh files are not needed) and ask MuJoCo to
+    keep every link as a body, so fixed tool frames such as gripper_frame_link survive."""
+    for link in root.findall("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+        for collision in link.findall("collision"):
+            if _has_mesh(collision):
+                link.remove(collision)
+    for limit in root.findall("joint/limit"):
+        lo, hi = _number(limit.get("lower"), 0.0), _number(limit.get("upper"), 0.0)
+        if lo is not None and lo == hi:
+            # MuJoCo ignores such a limit anyway, but warns on stderr and into a
+            # MUJOCO_LOG.TXT in the working directory; load_robot reports it if it is an
+            # arm joint.
+            limit.attrib.pop("lower", None)
+            limit.attrib.pop("upper", None)
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    mj = SubElement(root, "mujoco")
+    SubElement(
+        mj,
+        "compiler",
+        fusestatic="false",
+        discardvisual="true",
+        strippath="true",
+        balanceinertia="true",
+        boundmass="1e-6",
+        boundinertia="1e-9",
+    )
+    return tostring(root, encoding="unicode")
+
+
+def prepare_mjcf(root: Element, path: Path) -> str:
+    """Strip mesh, height-field, skin and texture assets and the geoms that use them."""
+    for parent in root.iter():
+        for child in list(parent):
+            tag = child.tag
+            if tag in ("mesh", "hfield", "skin", "texture") and parent.tag == "asset":
+                parent.remove(child)
+            elif tag in ("geom", "site") and (
+                child.get("type") in ("mesh", "hfield", "sdf")
+                or child.get("mesh") is not None
+                or child.get("hfield") is not None
+            ):
+                parent.remove(child)
+            elif tag == "skin":
+                parent.remove(child)
+    for material in root.iter("material"):
+        material.attrib.pop("texture", None)
+    for geom_default in root.iter("geom"):
+        if geom_default.get("type") == "mesh":  # a default class
+            geom_default.attrib.pop("type")
+    compiler = root.find("compiler")
+    if compiler is None:
+        compiler = Element("compiler")
+        root.insert(0, compiler)
+    for attr in ("meshdir", "texturedir", "assetdir"):
+        compiler.attrib.pop(attr, None)
+    compiler.set("boundmass", compiler.get("boundmass", "1e-6"))
+    compiler.set("boundinertia", compiler.get("boundinertia", "1e-9"))
+    return tostring(root, encoding="unicode")
+
+
+_MAX_OFFSET_M = 1000.0
+
+
+def _check_chain_numbers(chain: KinematicChain, where: str) -> None:
+    """The chain's fixed transforms must be finite and of a robot's size: a file with
+    numbers such as 1e308 compiles, but its kinematics overflow to inf and NaN."""
+    if not np.all(np.isfinite(chain.A)):
+        raise RobotFileError(
+            f"{where}: the chain from {chain.base_body!r} to {chain.tool_frame!r} has frame "
+            "offsets or rotations that are not finite numbers"
+        )
+    largest = float(np.max(np.abs(chain.A[:, :3, 3])))
+    if largest > _MAX_OFFSET_M:
+        raise RobotFileError(
+            f"{where}: a frame offset of {largest:.3g} m in the chain from "
+            f"{chain.base_body!r} to {chain.tool_frame!r}; robot descriptions are in metres "
+            f"and offsets up to {_MAX_OFFSET_M:g} m"
+        )
+
+
+def _number(text: str | None, default: float) -> float | None:
+    try:
+        return default if text is None else float(text)
+    except ValueError:
+        return None  # not a number: MuJoCo's compiler reports it
+
+
+def _file_limits(root: Element) -> list[tuple[str, float, float]]:
+    """Joint limits as the file writes them (URDF <limit>, MJCF range): (name, lo, hi)."""
+    limits = []
+    for joint in root.iter("joint"):
+        name = joint.get("name", "(unnamed)")
+        if root.tag == "robot":
+            limit = joint.find("limit")
+            if joint.get("type") not in ("revolute", "prismatic") or limit is None:
+                continue
+            lo, hi = _number(limit.get("lower"), 0.0), _number(limit.get("upper"), 0.0)
+        else:
+            parts = (joint.get("range") or "").split()
+            if len(parts) != 2:
+                continue
+            lo, hi = _number(parts[0], 0.0), _number(parts[1], 0.0)
+        if lo is not None and hi is not None:
+            limits.append((name, lo, hi))
+    return limits
+
+
+def _check_file_limits(limits: list[tuple[str, float, float]], where: str) -> None:
+    # MuJoCo's URDF reader silently drops a limit whose lower bound is above its upper
+    # bound (the joint would load as unlimited), so the file's own numbers are checked.
+    for name, lo, hi in limits:
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise JointLimitError(
+                f"{where}: joint {name!r} has a limit that is not a finite number "
+                f"({lo:g}, {hi:g}); give finite limits, or make it a continuous joint"
+            )
+        if lo > hi:
+            raise JointLimitError(
+                f"{where}: joint {name!r} has its lower limit {lo:g} above its upper limit {hi:g}"
+            )
+
+
+def _compile(xml: str, where: str) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "unknown error"
+        raise RobotFileError(f"{where}: MuJoCo could not compile it: {first}") from None
+
+
+def _root_body_of(model: mujoco.MjModel, frame: str) -> str:
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, frame)
+    b = int(model.site_bodyid[sid]) if sid >= 0 else model.body(frame).id
+    while b != 0 and int(model.body_parentid[b]) != 0:
+        b = int(model.body_parentid[b])
+    return model.body(b).name
+
+
+def _builtin_model(spec: _Builtin) -> mujoco.MjModel:
+    models = resources.files("planner.model") / "builtin"
+    main = mujoco.MjSpec.from_string((models / spec.file).read_text())
+    if spec.arm_prefix:
+        arm = mujoco.MjSpec.from_string((models / "so101.xml").read_text())
+        main.attach(arm, prefix=spec.arm_prefix, site=main.site("arm_mount"))
+    return main.compile()
+
+
+def load_robot(
+    robot: str | Path,
+    tool_frame: str | None = None,
+    *,
+    base_frame: str | None = None,
+    limits: Mapping[str, tuple[float, float]] | None = None,
+    base_pose: tuple[float, float, float] | None = None,
+) -> Robot:
+    """Load a built-in robot by name or a user's URDF/MJCF file.
+
+    Args:
+        robot: a built-in name (``so101``, ``so100``, ``koch``, ``lekiwi``) or a path to a
+            ``.urdf`` or ``.xml`` (MJCF) file. Mesh files it names need not exist.
+        tool_frame: site or body (URDF link) that is the tool frame. Built-ins have one;
+            for files it defaults to the first of tool, gripper_frame_link, gripperframe,
+            gripper_tcp found in the file.
+        base_frame: body (URDF link) that is the robot base frame; defaults to the root
+            body of the tool's tree.
+        limits: joint limits to replace, ``{joint: (min_deg, max_deg)}`` in LeRobot degrees;
+            joints by model name or LeRobot role (``shoulder_pan``...).
+        base_pose: (x [m], y [m], yaw [rad]) of a mobile base (LeKiwi) in the world.
+
+    Raises:
+        UnknownRobot, RobotFileError, UnknownFrame, TopologyError, JointLimitError.
+    """
+    with _mujoco_warnings_collected():
+        return _load_robot(robot, tool_frame, base_frame, limits, base_pose)
+
+
+_WARNINGS_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _mujoco_warnings_collected() -> Iterator[list[str]]:
+    """Collect MuJoCo's warnings instead of letting it print them and append them to a
+    MUJOCO_LOG.TXT in the working directory (its default, on a user's odd inertia or
+    NaN): loading a description writes no file."""
+    collected: list[str] = []
+    with _WARNINGS_LOCK:
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(collected.append)
+        try:
+            yield collected
+        finally:
+            mujoco.set_mju_user_warning(previous)
+
+
+def _load_robot(
+    robot: str | Path,
+    tool_frame: str | None,
+    base_frame: str | None,
+    limits: Mapping[str, tuple[float, float]] | None,
+    base_pose: tuple[float, float, float] | None,
+) -> Robot:
+    name = str(robot)
+    if name in BUILTIN_ROBOTS:
+        spec = BUILTIN_ROBOTS[name]
+        model = _builtin_model(spec)
+        source = f"builtin:{name}"
+        tool = tool_frame or spec.tool_frame
+        base = base_frame or spec.base_body
+        where = f"built-in robot {name!r}"
+        file_limits_by_name: dict[str, tuple[float, float]] = {}
+    else:
+        try:
+            looks_like_path = any(ch in name for ch in "/\\.") or Path(name).exists()
+        except (OSError, ValueError):  # a name too long to be a path, a NUL byte
+            looks_like_path = True
+        if not looks_like_path:
+            raise UnknownRobot(name, BUILTIN_ROBOTS)
+        path = Path(name)
+        root = read_xml(path)
+        if root.tag not in ("robot", "mujoco"):
+            raise RobotFileError(
+                f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)"
+            )
+        file_limits = _file_limits(root)
+        _check_file_limits(file_limits, str(path))
+        file_limits_by_name = {n: (lo, hi) for n, lo, hi in file_limits}
+        xml = prepare_urdf(root) if root.tag == "robot" else prepare_mjcf(root, path)
+        model = _compile(xml, str(path))
+        source = str(path)
+        name = path.stem
+        where = str(path)
+        frames = _frame_names(model)
+        if tool_frame is None:
+            tool = next((g for g in _TOOL_FRAME_GUESSES if g in frames), None)
+            if tool is None:
+                raise UnknownFrame("(none given)", frames, where)
+        else:
+            tool = tool_frame
+        if tool not in frames:
+            raise UnknownFrame(tool, frames, where)
+        base = base_frame or _root_body_of(model, tool)
+
+    frames = _frame_names(model)
+    if tool not in frames:
+        raise UnknownFrame(tool, frames, where)
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base) < 0:
+        bodies = [model.body(i).name for i in range(1, model.nbody)]
+        raise UnknownFrame(base, bodies, where)
+    try:
+        chain = extract_chain(model, tool, base)
+    except TopologyError as exc:
+        raise TopologyError(f"{where}: {exc}") from None
+    for j, adr in enumerate(chain.qpos_adr):
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, chain.joint_names[j]) < 0:
+            raise RobotFileError(
+                f"{where}: joint {j + 1} of the chain (qpos {adr}) has no name; name the "
+                "arm's five joints (the planner reports and overrides them by name)"
+            )
+    _check_chain_numbers(chain, where)
+    lower, upper = _limits_from_model(model, chain)
+    for joint in chain.joint_names:
+        lo, hi = file_limits_by_name.get(joint, (0.0, 1.0))
+        if lo == hi:  # MuJoCo drops such a limit too; a chain joint cannot be locked
+            raise JointLimitError(
+                f"{where}: joint {joint!r} has equal lower and upper limits ({lo:g}); "
+                "a joint of the arm needs lower < upper"
+            )
+    if np.any(lower >= upper):
+        bad = chain.joint_names[int(np.argmax(lower >= upper))]
+        raise JointLimitError(f"{where}: joint {bad!r} has its lower limit above its upper limit")
+    has_base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "lekiwi_base") >= 0
+    result = Robot(
+        name,
+        source,
+        model,
+        chain,
+        lower,
+        upper,
+        _body_pose_in_world(model, base),
+        (0.0, 0.0, 0.0) if has_base else None,
+    )
+    if limits:
+        result = result.with_limits(limits)
+    if base_pose is not None:
+        result = result.with_base_pose(*base_pose)
+    return result

@@ -1,0 +1,154 @@
+"""Targets resolved into the robot base frame: :func:`resolve_targets`."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planner.approach import ApproachSet
+from planner.errors import InputError
+from planner.model import Robot
+
+if sys.version_info >= (3, 11):
+    pass
+else:  # pragma: no cover - exercised on 3.10 only
+    pass
+
+from planner.problem.load import robot_for
+from planner.problem.schema import Approach, Problem
+
+__all__ = ["ResolvedTarget", "resolve_targets"]
+
+_DOWN = np.array([0.0, 0.0, -1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class ResolvedTarget:
+    """A target in the robot base frame, ready for IK.
+
+    Attributes:
+        name: the target's name.
+        index: its position in the file's ``targets``.
+        frame: the frame it was given in.
+        point: (3,) tool point [m], base frame.
+        approach: the accepted approach axes, base frame.
+        tolerance_deg: approach-axis tolerance [deg].
+        tolerance_mm: position tolerance [mm].
+        action: "grasp" or "contact".
+        T_base_frame: (4, 4) pose of the frame it was given in, in the base frame.
+    """
+
+    name: str
+    index: int
+    frame: str
+    point: np.ndarray
+    approach: ApproachSet
+    tolerance_deg: float
+    tolerance_mm: float
+    action: str
+    T_base_frame: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        for attr in ("point", "T_base_frame"):
+            a = np.array(getattr(self, attr), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, attr, a)
+
+    @property
+    def tolerance_rad(self) -> float:
+        return math.radians(self.tolerance_deg)
+
+    @property
+    def tolerance_m(self) -> float:
+        return self.tolerance_mm / 1000.0
+
+
+def resolve_targets(
+    problem: Problem,
+    robot: Robot | None = None,
+    *,
+    workpiece_poses: Mapping[str, tuple[float, float, float]] | None = None,
+) -> list[ResolvedTarget]:
+    """Every target of the problem in the robot base frame, in file order.
+
+    ``p_base = T_base_world @ T_world_frame @ p_frame`` and the same rotation for the
+    approach vectors; "straight down" is the world's -z.
+
+    Args:
+        problem: a validated problem.
+        robot: the robot whose ``T_world_base`` to use (default: :func:`robot_for`, which
+            puts a mobile base at the problem's current pose; pass
+            ``robot.with_base_pose(...)`` to try another).
+        workpiece_poses: ``{name: (x [m], y [m], yaw [rad])}`` to use instead of the
+            workpieces' current poses (for placement and turntable searches).
+
+    Raises:
+        InputError: a workpiece in ``workpiece_poses`` that the problem does not have.
+        ProblemFileError: the robot does not load (see :func:`robot_for`).
+    """
+    poses = dict(workpiece_poses or {})
+    for name in poses:
+        if name not in problem.workpieces:
+            raise InputError(
+                f"workpiece_poses: {problem.source} has no workpiece {name!r}; workpieces "
+                f"are: {', '.join(problem.workpieces) or '(none)'}"
+            )
+    if robot is None:
+        robot = robot_for(problem)
+    T_base_world = np.linalg.inv(robot.T_world_base)
+    R_base_world = T_base_world[:3, :3]
+    out = []
+    for i, t in enumerate(problem.targets):
+        if t.frame == "base":
+            T_base_frame = np.eye(4)
+        elif t.frame == "world":
+            T_base_frame = T_base_world
+        else:
+            T_base_frame = T_base_world @ problem.T_world_workpiece(t.frame, poses.get(t.frame))
+        R = T_base_frame[:3, :3]
+        point = T_base_frame[:3, :3] @ np.array(t.point) + T_base_frame[:3, 3]
+        out.append(
+            ResolvedTarget(
+                name=t.name,
+                index=i,
+                frame=t.frame,
+                point=point,
+                approach=_resolve_approach(t.approach, R, R_base_world),
+                tolerance_deg=t.tolerance_deg,
+                tolerance_mm=t.tolerance_mm,
+                action=t.action,
+                T_base_frame=T_base_frame,
+            )
+        )
+    return out
+
+
+def _resolve_approach(a: Approach, R: np.ndarray, R_base_world: np.ndarray) -> ApproachSet:
+    """The approach set of a target, turned from its frame (rotation ``R``) into the base
+    frame; "straight down" is the world's -z."""
+
+    def turn(v: tuple[float, float, float] | None) -> np.ndarray | None:
+        return None if v is None else R @ np.array(v, dtype=float)
+
+    def needed(v: Any, key: str) -> Any:
+        if v is None:  # only a model built without validation gets here
+            raise InputError(f"approach kind {a.kind!r} needs {key}")
+        return v
+
+    if a.kind == "vertical_any_yaw":
+        down = R_base_world @ _DOWN
+        return ApproachSet(a.kind, down, down)
+    axis = needed(turn(a.axis), "axis")
+    if a.kind == "symmetric":
+        about = needed(turn(a.about), "about")
+        return ApproachSet.symmetric_about(axis, about, jaw=turn(a.jaw))
+    if a.kind == "cone":
+        return ApproachSet.within_cone(axis, needed(a.half_angle_deg, "half_angle_deg"))
+    if a.kind == "axis_free_roll":
+        return ApproachSet.free_roll(axis)
+    return ApproachSet.single(axis, jaw=turn(a.jaw))

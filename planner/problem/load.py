@@ -1,0 +1,126 @@
+"""Loading problem files: read, parse as TOML and validate into a :class:`Problem`; load
+its robot with the file's limits and base pose."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import (
+    ValidationError,
+)
+
+from planner.errors import PlannerError, ProblemFileError
+from planner.io import path_kind
+from planner.model import Robot, load_robot
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+from planner.problem.messages import describe_error, primary_errors
+from planner.problem.schema import MAX_FILE_BYTES, Problem
+
+__all__ = ["load_problem", "parse_problem", "robot_for"]
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file.
+
+    Args:
+        path: a ``.toml`` file; paths inside it (``robot.urdf``) are relative to it.
+
+    Raises:
+        ProblemFileError: the file is missing, unreadable, not TOML, or not a valid
+            problem; the one-line message names the file and the key.
+    """
+    where = str(path)
+    p = Path(path)
+    kind, detail = path_kind(p)
+    if kind == "missing":
+        raise ProblemFileError(where, "", "no such file")
+    if kind == "bad_name":
+        raise ProblemFileError(where[:200], "", f"cannot be opened ({detail})")
+    if kind != "file":
+        raise ProblemFileError(where, "", "not a regular file")
+    size = p.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ProblemFileError(
+            where, "", f"{size} bytes is too large for a problem file (limit {MAX_FILE_BYTES})"
+        )
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ProblemFileError(
+            where, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
+    except OSError as exc:
+        raise ProblemFileError(where, "", f"cannot be read ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(where, "", f"malformed TOML: {exc}") from None
+    return parse_problem(data, source=where, base_dir=p.parent)
+
+
+def parse_problem(
+    data: Mapping[str, Any], source: str = "<problem>", base_dir: str | Path | None = None
+) -> Problem:
+    """Validate a problem given as a mapping (what ``tomllib`` returns).
+
+    Args:
+        data: the parsed TOML document.
+        source: the name errors are reported under.
+        base_dir: the folder relative paths are resolved against (default: the current one).
+
+    Raises:
+        ProblemFileError: one line, the first thing wrong (and how many more there are).
+    """
+    context = {"base_dir": Path(base_dir) if base_dir is not None else Path.cwd()}
+    try:
+        problem = Problem.model_validate(dict(data), context=context)
+    except ValidationError as exc:
+        errors = primary_errors(exc.errors())
+        key, message = describe_error(errors[0], Problem)
+        if len(errors) > 1:
+            message += f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
+        raise ProblemFileError(source, key, message) from None
+    problem._source = source
+    return problem
+
+
+def robot_for(problem: Problem) -> Robot:
+    """Load the problem's robot with its joint-limit overrides and mobile-base pose.
+
+    Raises:
+        ProblemFileError: the robot file does not load, a limit is invalid for its joints,
+            or a mobile base is given for a robot without one.
+    """
+    spec = problem.robot
+    source = spec.name if spec.name is not None else spec.urdf
+    if source is None:  # only a model built without validation gets here
+        raise ProblemFileError(problem.source, "robot", "give a built-in name or a urdf file")
+    try:
+        robot = load_robot(
+            source,
+            tool_frame=spec.tool_frame,
+            base_frame=spec.base_frame,
+        )
+    except PlannerError as exc:
+        raise ProblemFileError(problem.source, "robot", str(exc)) from None
+    if problem.joint_limits_deg:
+        try:
+            robot = robot.with_limits(problem.joint_limits_deg)
+        except PlannerError as exc:
+            raise ProblemFileError(problem.source, "joint_limits_deg", str(exc)) from None
+    mb = problem.scene.mobile_base
+    if mb is not None:
+        try:
+            robot = robot.with_base_pose(mb.x, mb.y, math.radians(mb.yaw_deg))
+        except PlannerError as exc:
+            raise ProblemFileError(problem.source, "scene.mobile_base", str(exc)) from None
+    return robot

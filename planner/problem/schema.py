@@ -1,0 +1,744 @@
+"""Problem files: a task for the arm, declared in TOML and validated into frozen objects.
+
+A problem names a robot, optional joint-limit overrides, one or more targets (a point, the
+set of approach axes the task accepts, and tolerances), the workpieces whose frames the
+targets may be given in, and the scene around them (table, obstacles, turntable, mobile
+base). ``problems/README.md`` documents the format with an annotated example.
+
+Building and solving stay apart: :func:`load_problem` only reads and validates,
+:func:`resolve_targets` turns the targets into numpy vectors in the robot base frame, and
+the solvers (``planner check``, placement, trajectories) take those.
+
+Frames:
+
+- ``base``: the robot base frame (the frame of the chain's base body). For the built-in
+  fixed arms: x forward, y left, z up from the base plate, which stands on the table
+  (table surface at z = 0).
+- ``world``: the model's world frame. For the built-in fixed arms it is the base frame;
+  for LeKiwi it is the floor frame in which ``scene.mobile_base`` gives the base pose.
+  Workpiece poses, the table, the turntable and (by default) obstacles are in this frame.
+- a workpiece name: the frame of that workpiece, at (x, y, z) with yaw ``yaw_deg`` about
+  the vertical in the world.
+
+Every error is a :class:`~planner.errors.ProblemFileError` with one line naming the file,
+the key path and what was expected, e.g.
+``problems/x.toml: targets[1].approach.axis: must not be the zero vector``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    AllowInfNan,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    Strict,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from planner.errors import InputError
+from planner.io import path_kind
+from planner.model import BUILTIN_ROBOTS, JOINT_ROLES
+from planner.problem.polygon import point_in_polygon, validate_polygon
+
+if sys.version_info >= (3, 11):
+    pass
+else:  # pragma: no cover - exercised on 3.10 only
+    pass
+
+from planner.problem.messages import show_value, suggest
+from planner.problem.poses import angle_deg, planar_pose, rpy_matrix
+
+__all__ = [
+    "APPROACH_KINDS",
+    "Approach",
+    "MobileBase",
+    "Obstacle",
+    "OdometryStd",
+    "Placement",
+    "Problem",
+    "RobotSpec",
+    "Scene",
+    "Table",
+    "Target",
+    "Turntable",
+    "Workpiece",
+]
+
+APPROACH_KINDS = ("axis", "axis_free_roll", "vertical_any_yaw", "symmetric", "cone")
+"""The kinds of approach set a target may require."""
+
+RESERVED_FRAMES = ("base", "world")
+MAX_FILE_BYTES = 1_000_000  # a problem file is at most this many bytes
+_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+_JAW_PERPENDICULAR_TOL_DEG = 2.0
+_PARALLEL_TOL_DEG = 1.0
+_DOWN = np.array([0.0, 0.0, -1.0])
+
+
+# --------------------------------------------------------------------------- errors
+
+
+def _fail(message: str, *at: str | int) -> PydanticCustomError:
+    """An error for a validator to raise; ``at`` is the key path below the current table."""
+    return PydanticCustomError("problem", "{message}", {"message": message, "at": at})
+
+
+# --------------------------------------------------------------------------- field types
+
+
+def _array_of(n: int, what: str):
+    def check(v: Any) -> Any:
+        if not isinstance(v, (list, tuple)):
+            raise _fail(f"expected {what}, got {show_value(v)}")
+        if len(v) != n:
+            raise _fail(f"expected {what}, got {len(v)} value{'s' if len(v) != 1 else ''}")
+        return v
+
+    return BeforeValidator(check)
+
+
+def _array(what: str):
+    def check(v: Any) -> Any:
+        if not isinstance(v, (list, tuple)):
+            raise _fail(f"expected {what}, got {show_value(v)}")
+        return v
+
+    return BeforeValidator(check)
+
+
+def _unit(v: tuple[float, float, float]) -> tuple[float, float, float]:
+    n = math.sqrt(sum(c * c for c in v))
+    if n < 1e-9:
+        raise _fail("must not be the zero vector: a direction needs a non-zero length")
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+def _increasing(v: tuple[float, float]) -> tuple[float, float]:
+    if not v[0] < v[1]:
+        raise _fail(f"expected [min, max] with min < max, got [{v[0]:g}, {v[1]:g}]")
+    return v
+
+
+def _polygon(v: tuple[tuple[float, float], ...]) -> tuple[tuple[float, float], ...]:
+    try:
+        ccw = validate_polygon(v)
+    except InputError as exc:
+        raise _fail(str(exc)) from None
+    return tuple((float(x), float(y)) for x, y in ccw)
+
+
+def _name(v: str) -> str:
+    if not _NAME_RE.match(v):
+        raise _fail(f"expected a name of letters, digits, '_', '-' or '.', got {show_value(v)}")
+    return v
+
+
+_MAX_MAGNITUDE = 1e6
+"""Largest size of any number in a problem file (metres, millimetres, degrees): beyond it
+the arithmetic of the solvers overflows (a workpiece at x = 1e300 gave inf errors)."""
+
+
+def _sane(v: float) -> float:
+    if abs(v) > _MAX_MAGNITUDE:
+        raise _fail(
+            f"{show_value(v)} is too large: numbers in a problem file (metres, millimetres, "
+            f"degrees) are at most {_MAX_MAGNITUDE:g} in size"
+        )
+    return v
+
+
+Finite = Annotated[float, Strict(), AllowInfNan(False), AfterValidator(_sane)]
+Positive = Annotated[Finite, Field(gt=0)]
+NonNegative = Annotated[Finite, Field(ge=0)]
+Text = Annotated[str, Strict()]
+Name = Annotated[str, Strict(), AfterValidator(_name)]
+Vec3 = Annotated[tuple[Finite, Finite, Finite], _array_of(3, "3 numbers [x, y, z]")]
+PositiveVec3 = Annotated[
+    tuple[Positive, Positive, Positive], _array_of(3, "3 positive numbers [x, y, z]")
+]
+Direction = Annotated[
+    tuple[Finite, Finite, Finite],
+    _array_of(3, "a direction of 3 numbers [x, y, z]"),
+    AfterValidator(_unit),
+]
+XY = Annotated[tuple[Finite, Finite], _array_of(2, "2 numbers [x, y]")]
+Range = Annotated[
+    tuple[Finite, Finite], _array_of(2, "2 numbers [min, max]"), AfterValidator(_increasing)
+]
+Polygon = Annotated[
+    tuple[XY, ...],
+    _array("a polygon: an array of [x, y] vertices"),
+    AfterValidator(_polygon),
+]
+"""A simple polygon, stored counter-clockwise without a repeated closing vertex [m]."""
+
+
+class _Table(BaseModel):
+    """A TOML table: frozen, and unknown keys are rejected with a suggestion."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            allowed = [f.alias or n for n, f in cls.model_fields.items()]
+            for key in data:
+                if key not in allowed:
+                    raise PydanticCustomError(
+                        "unknown_key",
+                        "{message}",
+                        {
+                            "message": f"unknown key{suggest(key, allowed)}; "
+                            f"keys here: {', '.join(allowed)}",
+                            "at": (key,),
+                        },
+                    )
+        return data
+
+
+def _deg_in_range(value_deg: float, lo: float, hi: float) -> bool:
+    """True when the angle lies in [lo, hi] [deg], up to whole turns."""
+    k = math.ceil((lo - value_deg) / 360.0 - 1e-12)
+    return value_deg + 360.0 * k <= hi + 1e-9
+
+
+# --------------------------------------------------------------------------- schema
+
+
+class Approach(_Table):
+    """The set of approach axes a target accepts, in the target's frame.
+
+    The approach axis is the unit direction the gripper travels along into the part at
+    contact (the tool frame's z axis). Vectors are normalised when read.
+
+    Kinds:
+        axis: exactly ``axis``; with ``jaw``, also the jaw line (the direction the two
+            fingertips close along; its sign does not matter), which fixes the roll.
+            Without ``jaw`` the roll is free.
+        axis_free_roll: exactly ``axis``, any roll about it.
+        vertical_any_yaw: straight down, (0, 0, -1) in the world, any jaw yaw.
+        symmetric: the part is symmetric about ``about``: the accepted poses are the
+            reference pose (``axis``, and ``jaw`` if given) turned about ``about`` by any
+            angle, so every axis at the same angle from ``about`` as ``axis``.
+        cone: any axis within ``half_angle_deg`` of ``axis``, any roll.
+    """
+
+    kind: Literal["axis", "axis_free_roll", "vertical_any_yaw", "symmetric", "cone"] = Field(
+        description="one of " + ", ".join(APPROACH_KINDS)
+    )
+    axis: Direction | None = Field(
+        None, description="the approach direction [x, y, z] the gripper travels into the part"
+    )
+    jaw: Direction | None = Field(
+        None, description="the jaw closing direction [x, y, z], perpendicular to axis"
+    )
+    about: Direction | None = Field(None, description="the symmetry axis [x, y, z] of the part")
+    half_angle_deg: Annotated[Finite, Field(gt=0, lt=180)] | None = Field(
+        None, description="the cone's half angle in degrees, 0 < half_angle_deg < 180"
+    )
+
+    @model_validator(mode="after")
+    def _per_kind(self) -> Approach:
+        needs = {
+            "axis": ("axis",),
+            "axis_free_roll": ("axis",),
+            "vertical_any_yaw": (),
+            "symmetric": ("axis", "about"),
+            "cone": ("axis", "half_angle_deg"),
+        }[self.kind]
+        takes = {
+            "axis": ("axis", "jaw"),
+            "axis_free_roll": ("axis",),
+            "vertical_any_yaw": (),
+            "symmetric": ("axis", "about", "jaw"),
+            "cone": ("axis", "half_angle_deg"),
+        }[self.kind]
+        for key in ("axis", "jaw", "about", "half_angle_deg"):
+            given = getattr(self, key) is not None
+            if key in needs and not given:
+                raise _fail(
+                    f"missing; approach kind {self.kind!r} needs {' and '.join(needs)}", key
+                )
+            if given and key not in takes:
+                extra = (
+                    " (it is always straight down; use kind = 'axis' for another direction)"
+                    if self.kind == "vertical_any_yaw"
+                    else ""
+                )
+                uses = ", ".join(takes) if takes else "nothing else"
+                raise _fail(
+                    f"not used by approach kind {self.kind!r}, which takes {uses}{extra}", key
+                )
+        if self.jaw is not None and self.axis is not None:
+            off = abs(90.0 - angle_deg(self.axis, self.jaw))
+            if off > _JAW_PERPENDICULAR_TOL_DEG:
+                raise _fail(
+                    f"must be perpendicular to axis (within {_JAW_PERPENDICULAR_TOL_DEG:g} "
+                    f"deg); it is {off:.1f} deg off",
+                    "jaw",
+                )
+        if self.kind == "symmetric" and self.axis is not None and self.about is not None:
+            a = angle_deg(self.axis, self.about)
+            if a < _PARALLEL_TOL_DEG or a > 180.0 - _PARALLEL_TOL_DEG:
+                raise _fail(
+                    "is parallel to about, so the set is a single axis; "
+                    "use kind = 'axis_free_roll' instead",
+                    "axis",
+                )
+        return self
+
+
+class Target(_Table):
+    """A grasp or contact target: a tool point, the approach set and the tolerances."""
+
+    name: Name = Field(description="a name for the target")
+    point: Vec3 = Field(description="the tool point [x, y, z] in metres, in `frame`")
+    frame: Name = Field(
+        "base", description="the frame of point and approach: base, world or a workpiece name"
+    )
+    approach: Approach = Field(description='an approach table such as {kind = "vertical_any_yaw"}')
+    tolerance_deg: Annotated[Finite, Field(gt=0, lt=180)] = Field(
+        description="the approach-axis tolerance in degrees, 0 < tolerance_deg < 180"
+    )
+    tolerance_mm: Positive = Field(description="the position tolerance in millimetres, > 0")
+    action: Literal["grasp", "contact"] = Field(
+        "grasp",
+        description="grasp (the gripper closes on the part) or contact (push, turn, wipe)",
+    )
+    description: Text = ""
+
+
+class Placement(_Table):
+    """Where a workpiece may be moved to (filled in by the placement optimiser)."""
+
+    region: Polygon = Field(
+        description="a polygon of [x, y] vertices in metres (world) for the workpiece origin"
+    )
+    keep_outs: tuple[Polygon, ...] = Field(
+        (), description="polygons [m] (world) that the workpiece footprint must stay out of"
+    )
+    yaw_range_deg: Range | None = Field(
+        None, description="the allowed yaw [min, max] in degrees (any yaw if absent)"
+    )
+    error_mm: NonNegative = Field(0.0, description="the placement error in millimetres, >= 0")
+    error_deg: NonNegative = Field(0.0, description="the placement yaw error in degrees, >= 0")
+
+    @field_validator("yaw_range_deg")
+    @classmethod
+    def _span(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+        if v is not None and v[1] - v[0] > 360.0 + 1e-9:
+            raise _fail(f"spans {v[1] - v[0]:g} deg; a range covers at most 360 deg")
+        return v
+
+
+class Workpiece(_Table):
+    """A part or fixture on the table; targets may be given in its frame."""
+
+    x: Finite = Field(description="the current x of the workpiece origin in metres (world)")
+    y: Finite = Field(description="the current y of the workpiece origin in metres (world)")
+    yaw_deg: Finite = Field(0.0, description="the current yaw about the vertical in degrees")
+    z: Finite | None = Field(
+        None, description="the height of the origin in metres (default: the table height)"
+    )
+    footprint: Polygon | None = Field(
+        None, description="the outline [m] in the workpiece frame (default: its origin only)"
+    )
+    placement: Placement | None = None
+    description: Text = ""
+
+    @model_validator(mode="after")
+    def _current_pose_allowed(self) -> Workpiece:
+        p = self.placement
+        if p is None:
+            return self
+        if not point_in_polygon((self.x, self.y), np.array(p.region)):
+            raise _fail(
+                f"does not contain the workpiece's current position "
+                f"({self.x:g}, {self.y:g}); the region must include where it stands now",
+                "placement",
+                "region",
+            )
+        if p.yaw_range_deg is not None and not _deg_in_range(self.yaw_deg, *p.yaw_range_deg):
+            lo, hi = p.yaw_range_deg
+            raise _fail(
+                f"[{lo:g}, {hi:g}] does not contain the current yaw_deg {self.yaw_deg:g}",
+                "placement",
+                "yaw_range_deg",
+            )
+        return self
+
+
+class Table(_Table):
+    """The table top: a horizontal surface at ``height`` in the world."""
+
+    height: Finite = Field(0.0, description="the z of the table surface in metres (world)")
+    region: Polygon | None = Field(
+        None, description="the outline of the table top, [x, y] vertices in metres (world)"
+    )
+
+
+class Obstacle(_Table):
+    """A box or cylinder the arm must not touch, named so that reports can say which."""
+
+    name: Name = Field(description="a name for the obstacle")
+    shape: Literal["box", "cylinder"] = Field(description="box or cylinder")
+    position: Vec3 = Field(description="the centre [x, y, z] in metres, in `frame`")
+    rpy_deg: Vec3 = Field(
+        (0.0, 0.0, 0.0),
+        description="the orientation [roll, pitch, yaw] in degrees (URDF convention)",
+    )
+    frame: Name = Field(
+        "world", description="the frame of position and rpy_deg: world, base or a workpiece"
+    )
+    size: PositiveVec3 | None = Field(
+        None, description="the box's full lengths [x, y, z] in metres"
+    )
+    radius: Positive | None = Field(None, description="the cylinder's radius in metres")
+    length: Positive | None = Field(
+        None, description="the cylinder's full length along its z axis in metres"
+    )
+
+    @model_validator(mode="after")
+    def _per_shape(self) -> Obstacle:
+        needs = {"box": ("size",), "cylinder": ("radius", "length")}[self.shape]
+        for key in ("size", "radius", "length"):
+            given = getattr(self, key) is not None
+            if key in needs and not given:
+                raise _fail(f"missing; a {self.shape} needs {' and '.join(needs)}", key)
+            if given and key not in needs:
+                raise _fail(f"not used by a {self.shape}, which takes {', '.join(needs)}", key)
+        return self
+
+    def T_frame_obstacle(self) -> np.ndarray:
+        """(4, 4) pose of the obstacle (centre, its own axes) in its ``frame``."""
+        T = np.eye(4)
+        T[:3, :3] = rpy_matrix(*(math.radians(a) for a in self.rpy_deg))
+        T[:3, 3] = self.position
+        return T
+
+
+class Turntable(_Table):
+    """A turntable on the table that carries workpieces about a vertical axis."""
+
+    centre: XY = Field(description="the centre [x, y] of the turntable in metres (world)")
+    radius: Positive = Field(description="the radius of the turntable top in metres")
+    height: Finite | None = Field(
+        None, description="the z of the top surface in metres (default: the table height)"
+    )
+    angle_deg: Finite = Field(0.0, description="the angle it shows now, in degrees")
+    range_deg: Range = Field(
+        (-180.0, 180.0), description="the angles it may be turned to [min, max] in degrees"
+    )
+    carries: tuple[Name, ...] = Field(
+        min_length=1, description="the names of the workpieces standing on it"
+    )
+
+    @model_validator(mode="after")
+    def _angle_in_range(self) -> Turntable:
+        lo, hi = self.range_deg
+        if hi - lo > 360.0 + 1e-9:
+            raise _fail(f"spans {hi - lo:g} deg; a range covers at most 360 deg", "range_deg")
+        if not lo - 1e-9 <= self.angle_deg <= hi + 1e-9:
+            raise _fail(
+                f"{self.angle_deg:g} deg is outside range_deg [{lo:g}, {hi:g}]", "angle_deg"
+            )
+        return self
+
+    def carry(self, x: float, y: float, yaw: float, angle_deg: float) -> tuple[float, float, float]:
+        """Where a carried pose (x [m], y [m], yaw [rad]), as it stands now, goes when the
+        turntable is turned from ``angle_deg`` now to ``angle_deg`` given [deg]."""
+        d = math.radians(angle_deg - self.angle_deg)
+        cx, cy = self.centre
+        c, s = math.cos(d), math.sin(d)
+        return (cx + c * (x - cx) - s * (y - cy), cy + s * (x - cx) + c * (y - cy), yaw + d)
+
+
+class OdometryStd(_Table):
+    """Standard deviations of the mobile base's pose error after driving."""
+
+    x_mm: NonNegative = Field(0.0, description="the standard deviation in x, mm, >= 0")
+    y_mm: NonNegative = Field(0.0, description="the standard deviation in y, mm, >= 0")
+    yaw_deg: NonNegative = Field(0.0, description="the standard deviation in yaw, deg, >= 0")
+
+
+class MobileBase(_Table):
+    """The LeKiwi base: where it stands now and where it may drive."""
+
+    x: Finite = Field(0.0, description="the current x of the base centre in metres (world)")
+    y: Finite = Field(0.0, description="the current y of the base centre in metres (world)")
+    yaw_deg: Finite = Field(0.0, description="the current heading in degrees (world)")
+    region: Polygon | None = Field(
+        None, description="the floor area [m] (world) the base centre may drive in"
+    )
+    keep_outs: tuple[Polygon, ...] = Field(
+        (), description="floor polygons [m] (world) the base footprint must stay out of"
+    )
+    odometry_std: OdometryStd | None = None
+
+    @model_validator(mode="after")
+    def _current_pose_allowed(self) -> MobileBase:
+        if self.region is not None and not point_in_polygon(
+            (self.x, self.y), np.array(self.region)
+        ):
+            raise _fail(
+                f"does not contain the base's current position ({self.x:g}, {self.y:g})",
+                "region",
+            )
+        return self
+
+
+class Scene(_Table):
+    """Everything around the arm. All optional; later planners read what they need."""
+
+    table: Table | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    turntable: Turntable | None = None
+    mobile_base: MobileBase | None = None
+
+
+class RobotSpec(_Table):
+    """The robot: a built-in by name, or a user's URDF/MJCF file with its tool frame."""
+
+    name: Text | None = Field(None, description="a built-in robot: " + ", ".join(BUILTIN_ROBOTS))
+    urdf: Path | None = Field(None, description="a URDF or MJCF file, relative to the problem file")
+    tool_frame: Text | None = Field(None, description="the tool site or link in urdf")
+    base_frame: Text | None = Field(None, description="the base body or link in urdf")
+
+    @field_validator("urdf", mode="before")
+    @classmethod
+    def _existing_file(cls, v: Any, info: ValidationInfo) -> Any:
+        if v is None:
+            return v
+        if not isinstance(v, str):
+            raise _fail(f"expected a path (a string), got {show_value(v)}")
+        base_dir = Path((info.context or {}).get("base_dir", "."))
+        path = Path(v).expanduser()
+        if not path.is_absolute():
+            path = base_dir / path
+        kind, detail = path_kind(path)
+        if kind == "missing":
+            raise _fail(f"no such file: {path} (paths are relative to the problem file)")
+        if kind == "bad_name":
+            raise _fail(f"cannot be opened: {str(path)[:200]!r} ({detail})")
+        if kind != "file":
+            raise _fail(f"not a regular file: {path}")
+        return path
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RobotSpec:
+        if self.name is None and self.urdf is None:
+            raise _fail(
+                'give a built-in name (robot = "so101") or a file '
+                '(robot = {urdf = "PATH", tool_frame = "NAME"})'
+            )
+        if self.name is not None and self.urdf is not None:
+            raise _fail("give either name or urdf, not both", "urdf")
+        if self.name is not None:
+            if self.name not in BUILTIN_ROBOTS:
+                raise _fail(
+                    f"unknown robot {self.name!r}{suggest(self.name, tuple(BUILTIN_ROBOTS))}; "
+                    f"built-in robots are: {', '.join(BUILTIN_ROBOTS)} "
+                    "(or give {urdf = PATH, tool_frame = NAME})",
+                )
+            for key in ("tool_frame", "base_frame"):
+                if getattr(self, key) is not None:
+                    raise _fail(f"goes with urdf; the built-in {self.name!r} has its own", key)
+        return self
+
+    @property
+    def is_builtin(self) -> bool:
+        return self.name is not None
+
+
+class Problem(_Table):
+    """A whole problem file, validated. Load it with :func:`load_problem`.
+
+    Attributes:
+        robot: the robot to plan for.
+        description: free text.
+        joint_limits_deg: ``{joint: (min_deg, max_deg)}`` in LeRobot degrees, by LeRobot
+            role (``shoulder_pan``...) or model joint name, replacing the model's limits.
+        workpieces: named workpieces; their names are frames targets may be given in.
+        targets: one or more targets, in file order.
+        scene: table, obstacles, turntable, mobile base.
+    """
+
+    robot: RobotSpec = Field(
+        description=(
+            f"a built-in robot name ({', '.join(BUILTIN_ROBOTS)}) or a table "
+            "{urdf = PATH, tool_frame = NAME}"
+        )
+    )
+    description: Text = ""
+    joint_limits_deg: dict[str, Range] = Field(
+        default_factory=dict,
+        description="a table {joint = [min_deg, max_deg]} in LeRobot degrees",
+    )
+    workpieces: dict[str, Workpiece] = Field(
+        default_factory=dict, description="a table of named workpiece tables"
+    )
+    targets: tuple[Target, ...] = Field(min_length=1, description="one or more [[targets]] tables")
+    scene: Scene = Field(default_factory=Scene)
+
+    _source: str = PrivateAttr(default="<problem>")
+
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _name_to_table(cls, v: Any) -> Any:
+        return {"name": v} if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _references(self) -> Problem:
+        for name in self.workpieces:
+            if name in RESERVED_FRAMES:
+                raise _fail(
+                    f"{name!r} is a reserved frame name; call the workpiece otherwise",
+                    "workpieces",
+                    name,
+                )
+            if not _NAME_RE.match(name):
+                raise _fail(
+                    "expected a name of letters, digits, '_', '-' or '.'", "workpieces", name
+                )
+        frames = (*RESERVED_FRAMES, *self.workpieces)
+        seen: dict[str, int] = {}
+        for i, t in enumerate(self.targets):
+            if t.name in seen:
+                raise _fail(
+                    f"{t.name!r} is already the name of targets[{seen[t.name]}]",
+                    "targets",
+                    i,
+                    "name",
+                )
+            seen[t.name] = i
+            if t.frame not in frames:
+                raise _fail(_unknown_frame(t.frame, frames), "targets", i, "frame")
+        seen = {}
+        for i, o in enumerate(self.scene.obstacles):
+            if o.name in seen:
+                raise _fail(
+                    f"{o.name!r} is already the name of scene.obstacles[{seen[o.name]}]",
+                    "scene",
+                    "obstacles",
+                    i,
+                    "name",
+                )
+            seen[o.name] = i
+            if o.frame not in frames:
+                raise _fail(_unknown_frame(o.frame, frames), "scene", "obstacles", i, "frame")
+        tt = self.scene.turntable
+        if tt is not None:
+            for i, name in enumerate(tt.carries):
+                if name not in self.workpieces:
+                    known = ", ".join(self.workpieces) or "(none defined)"
+                    raise _fail(
+                        f"unknown workpiece {name!r}{suggest(name, tuple(self.workpieces))}; "
+                        f"workpieces are: {known}",
+                        "scene",
+                        "turntable",
+                        "carries",
+                        i,
+                    )
+                if self.workpieces[name].placement is not None:
+                    raise _fail(
+                        f"workpiece {name!r} stands on the turntable, so it cannot also have "
+                        "a placement table; give one or the other",
+                        "scene",
+                        "turntable",
+                        "carries",
+                        i,
+                    )
+        if self.robot.name is not None:
+            spec = BUILTIN_ROBOTS[self.robot.name]
+            joints = (*JOINT_ROLES, *(spec.arm_prefix + r for r in JOINT_ROLES if spec.arm_prefix))
+            for name, (lo, hi) in self.joint_limits_deg.items():
+                if name not in joints:
+                    raise _fail(
+                        f"unknown joint{suggest(name, joints)}; joints are: "
+                        f"{', '.join(JOINT_ROLES)}",
+                        "joint_limits_deg",
+                        name,
+                    )
+                if hi - lo > 360.0 + 1e-9:
+                    raise _fail(
+                        f"spans {hi - lo:g} deg; a joint turns at most 360 deg",
+                        "joint_limits_deg",
+                        name,
+                    )
+            if self.scene.mobile_base is not None and self.robot.name != "lekiwi":
+                raise _fail(
+                    f"robot {self.robot.name!r} has no mobile base; scene.mobile_base goes "
+                    'with robot = "lekiwi"',
+                    "scene",
+                    "mobile_base",
+                )
+        return self
+
+    # ---------------------------------------------------------------- conveniences
+
+    @property
+    def source(self) -> str:
+        """The file it was loaded from, as the user named it (``<problem>`` otherwise)."""
+        return self._source
+
+    def target(self, name: str) -> Target:
+        for t in self.targets:
+            if t.name == name:
+                return t
+        raise InputError(
+            f"{self.source}: no target {name!r}; targets are: "
+            f"{', '.join(t.name for t in self.targets)}"
+        )
+
+    @property
+    def table_height(self) -> float:
+        """z of the table surface [m] in the world (0 without a table)."""
+        return self.scene.table.height if self.scene.table is not None else 0.0
+
+    def workpiece_z(self, name: str) -> float:
+        """Height [m] of a workpiece's origin: its z, else the turntable top it stands on,
+        else the table surface."""
+        w = self.workpieces[name]
+        if w.z is not None:
+            return w.z
+        tt = self.scene.turntable
+        if tt is not None and tt.height is not None and name in tt.carries:
+            return tt.height
+        return self.table_height
+
+    def T_world_workpiece(
+        self, name: str, pose: tuple[float, float, float] | None = None
+    ) -> np.ndarray:
+        """(4, 4) pose of a workpiece frame in the world.
+
+        Args:
+            name: the workpiece.
+            pose: (x [m], y [m], yaw [rad]) to use instead of its current pose.
+        """
+        if name not in self.workpieces:
+            raise InputError(
+                f"{self.source}: no workpiece {name!r}; workpieces are: "
+                f"{', '.join(self.workpieces) or '(none)'}"
+            )
+        w = self.workpieces[name]
+        x, y, yaw = pose if pose is not None else (w.x, w.y, math.radians(w.yaw_deg))
+        return planar_pose(float(x), float(y), self.workpiece_z(name), float(yaw))
+
+
+def _unknown_frame(name: str, frames: tuple[str, ...]) -> str:
+    return f"unknown frame {name!r}{suggest(name, frames)}; frames are: {', '.join(frames)}"

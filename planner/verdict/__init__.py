@@ -1,0 +1,21 @@
+"""Verdicts: works, marginal or impossible, per target, with the reason in words.
+
+- :mod:`~planner.verdict.judge`: :func:`judge_target`, the verdict on one target.
+- :mod:`~planner.verdict.check`: :func:`check_problem`, a verdict per target of a file.
+- :mod:`~planner.verdict.explain`: where an approach error comes from, in words.
+"""
+
+from planner.verdict.check import CheckRow, check_problem
+from planner.verdict.explain import explain_ik, radial_direction
+from planner.verdict.judge import MARGINAL_DEG, REASONS, Verdict, judge_target
+
+__all__ = [
+    "MARGINAL_DEG",
+    "REASONS",
+    "CheckRow",
+    "Verdict",
+    "check_problem",
+    "explain_ik",
+    "judge_target",
+    "radial_direction",
+]

@@ -1,0 +1,84 @@
+"""Checking problem files: a verdict per target."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from planner.analytic import planar_arm
+from planner.approach import ApproachSet, best_approaches
+from planner.errors import SolverError
+from planner.problem import load_problem, resolve_targets, robot_for
+from planner.verdict.judge import Verdict, judge_target
+
+__all__ = ["CheckRow", "check_problem"]
+
+
+@dataclass(frozen=True)
+class CheckRow:
+    """One row of ``planner check``."""
+
+    file: str
+    target: str
+    verdict: Verdict
+    tolerance_deg: float
+    tolerance_mm: float
+    fix: str | None = None
+
+    def to_dict(self) -> dict:
+        v = self.verdict
+        lb = math.degrees(v.lower_bound_rad) if math.isfinite(v.lower_bound_rad) else None
+        return {
+            "file": self.file,
+            "target": self.target,
+            "verdict": v.verdict,
+            "approach_error_deg": v.approach_error_deg,
+            "position_error_mm": 1000.0 * v.position_error_m,
+            "lower_bound_deg": lb,
+            "reason": v.reason_text,
+            "tolerance_deg": self.tolerance_deg,
+            "tolerance_mm": self.tolerance_mm,
+            "fix": self.fix,
+            "status": v.status,
+            "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
+        }
+
+
+def as_approach_set(a) -> ApproachSet:
+    """The solver's ApproachSet for a resolved target's approach."""
+    if isinstance(a, ApproachSet):
+        return a
+    return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
+
+
+def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[CheckRow]:
+    """Load a problem file and judge every target in it (file order); with ``fix``, the
+    file's fix (workpiece placement, turntable angle or LeKiwi base pose, when the file
+    allows one) goes next to every marginal or impossible verdict."""
+    problem = load_problem(path)
+    robot = robot_for(problem)
+    if limits is not None:  # measured joint limits (planner.lerobot.load_limits)
+        robot = limits.apply(robot)
+    targets = resolve_targets(problem, robot)
+    sets = [as_approach_set(t.approach) for t in targets]
+    import numpy as np
+
+    exact = best_approaches(planar_arm(robot), np.array([t.point for t in targets]), sets)
+    out = []
+    for t, s, ex in zip(targets, sets, exact, strict=True):
+        v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
+        out.append(CheckRow(str(path), t.name, v, t.tolerance_deg, t.tolerance_mm))
+    if fix and any(r.verdict.verdict != "works" for r in out):
+        from dataclasses import replace
+
+        from planner.placement import fix_for
+
+        try:
+            f = fix_for(problem, robot)
+            text = f.summary() if f is not None else None
+        except SolverError as exc:  # the verdicts stand; the fix is not known
+            text = f"no fix found: {exc}"
+        if text is not None:
+            out = [r if r.verdict.verdict == "works" else replace(r, fix=text) for r in out]
+    return out
