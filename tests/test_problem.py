@@ -528,13 +528,19 @@ def test_nan_and_inf(tmp_path, old, new, key, shown):
             "tolerance_deg = 5.0",
             "tolerance_deg = 0.0",
             "targets[0].tolerance_deg",
-            "must be > 0, got 0",
+            "must be >= 0.001, got 0",
+        ),
+        (  # the smallest float: it gave NaN warnings from the NLP
+            "tolerance_deg = 5.0",
+            "tolerance_deg = 5e-324",
+            "targets[0].tolerance_deg",
+            "must be >= 0.001, got 4.94066e-324",
         ),
         (
             "tolerance_deg = 5.0",
             "tolerance_deg = -2",
             "targets[0].tolerance_deg",
-            "must be > 0, got -2",
+            "must be >= 0.001, got -2",
         ),
         (
             "tolerance_deg = 5.0",
@@ -542,12 +548,18 @@ def test_nan_and_inf(tmp_path, old, new, key, shown):
             "targets[0].tolerance_deg",
             "must be < 180, got 180",
         ),
-        ("tolerance_mm = 3.0", "tolerance_mm = 0", "targets[0].tolerance_mm", "must be > 0, got 0"),
+        ("tolerance_mm = 3.0", "tolerance_mm = 0", "targets[0].tolerance_mm", "must be >= 0.001, got 0"),
+        (
+            "tolerance_mm = 3.0",
+            "tolerance_mm = 5e-324",
+            "targets[0].tolerance_mm",
+            "must be >= 0.001, got 4.94066e-324",
+        ),
         (
             "tolerance_mm = 3.0",
             "tolerance_mm = -0.5",
             "targets[0].tolerance_mm",
-            "must be > 0, got -0.5",
+            "must be >= 0.001, got -0.5",
         ),
     ],
 )
@@ -678,7 +690,7 @@ def test_duplicate_target_names(tmp_path):
         (
             '{ kind = "cone", axis = [1, 0, 0], half_angle_deg = 0 }',
             "half_angle_deg",
-            "must be > 0",
+            "must be >= 0.001",
         ),
         (
             '{ kind = "cone", axis = [1, 0, 0], half_angle_deg = 180 }',
@@ -747,7 +759,7 @@ def test_obstacle_checks(tmp_path):
     message = error_of(write(tmp_path, GOOD + box))
     assert ": scene.obstacles[0].size: missing; a box needs size" in message
     message = error_of(write(tmp_path, GOOD + box + "size = [0.1, 0.0, 0.1]\n"))
-    assert ": scene.obstacles[0].size[1]: must be > 0, got 0" in message
+    assert ": scene.obstacles[0].size[1]: must be >= 1e-06, got 0" in message
     message = error_of(write(tmp_path, GOOD + box + "size = [0.1, 0.1, 0.1]\nradius = 0.1\n"))
     assert ": scene.obstacles[0].radius: not used by a box" in message
     message = error_of(write(tmp_path, GOOD + box.replace('"box"', '"sphere"')))

@@ -4,7 +4,6 @@ its robot with the file's limits and base pose."""
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -14,14 +13,8 @@ from pydantic import (
 )
 
 from planner.errors import PlannerError, ProblemFileError
-from planner.io import path_kind
+from planner.io import DocumentError, check_tree, decode_utf8, parse_toml, path_kind, read_bounded
 from planner.model import Robot, load_robot
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
-
 from planner.problem.messages import describe_error, primary_errors
 from planner.problem.schema import MAX_FILE_BYTES, Problem
 
@@ -47,23 +40,12 @@ def load_problem(path: str | Path) -> Problem:
         raise ProblemFileError(where[:200], "", f"cannot be opened ({detail})")
     if kind != "file":
         raise ProblemFileError(where, "", "not a regular file")
-    size = p.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise ProblemFileError(
-            where, "", f"{size} bytes is too large for a problem file (limit {MAX_FILE_BYTES})"
-        )
     try:
-        text = p.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ProblemFileError(
-            where, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})"
-        ) from None
+        data = parse_toml(decode_utf8(read_bounded(p, MAX_FILE_BYTES, "a problem file")))
+    except DocumentError as exc:
+        raise ProblemFileError(where, "", str(exc)) from None
     except OSError as exc:
         raise ProblemFileError(where, "", f"cannot be read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemFileError(where, "", f"malformed TOML: {exc}") from None
     return parse_problem(data, source=where, base_dir=p.parent)
 
 
@@ -78,9 +60,14 @@ def parse_problem(
         base_dir: the folder relative paths are resolved against (default: the current one).
 
     Raises:
-        ProblemFileError: one line, the first thing wrong (and how many more there are).
+        ProblemFileError: one line, the first thing wrong (and how many more there are);
+            nesting and integer sizes are bounded as in :func:`planner.io.check_tree`.
     """
     context = {"base_dir": Path(base_dir) if base_dir is not None else Path.cwd()}
+    try:
+        check_tree(data)  # a document parsed elsewhere gets the same bounds
+    except DocumentError as exc:
+        raise ProblemFileError(source, "", str(exc)) from None
     try:
         problem = Problem.model_validate(dict(data), context=context)
     except ValidationError as exc:

@@ -15,6 +15,8 @@ from pydantic import (
     BaseModel,
 )
 
+from planner.io.documents import integer_size
+
 if sys.version_info >= (3, 11):
     pass
 else:  # pragma: no cover - exercised on 3.10 only
@@ -40,7 +42,7 @@ def show_value(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return f"{v:g}"
     if isinstance(v, int):
-        return str(v)
+        return str(v) if abs(v) < 10**15 else integer_size(v)
     if isinstance(v, str):
         s = json.dumps(v)
         return s if len(s) <= 40 else s[:37] + '..."'
@@ -91,7 +93,7 @@ def _key_path(loc: tuple[Any, ...]) -> str:
             out += f"[{part}]"
         else:
             s = str(part)
-            s = s if re.match(r"^[A-Za-z0-9_-]+$", s) else json.dumps(s)
+            s = s if re.fullmatch(r"[A-Za-z0-9_-]+", s) else json.dumps(s)[:60]
             out += ("." if out else "") + s
     return out
 

@@ -52,7 +52,7 @@ from pydantic_core import PydanticCustomError
 from planner.errors import InputError
 from planner.io import path_kind
 from planner.model import BUILTIN_ROBOTS, JOINT_ROLES
-from planner.problem.polygon import point_in_polygon, validate_polygon
+from planner.problem.polygon import MAX_POLYGON_VERTICES, point_in_polygon, validate_polygon
 
 if sys.version_info >= (3, 11):
     pass
@@ -64,6 +64,9 @@ from planner.problem.poses import angle_deg, planar_pose, rpy_matrix
 
 __all__ = [
     "APPROACH_KINDS",
+    "MIN_POSITIVE",
+    "MIN_TOLERANCE_DEG",
+    "MIN_TOLERANCE_MM",
     "Approach",
     "MobileBase",
     "Obstacle",
@@ -83,7 +86,7 @@ APPROACH_KINDS = ("axis", "axis_free_roll", "vertical_any_yaw", "symmetric", "co
 
 RESERVED_FRAMES = ("base", "world")
 MAX_FILE_BYTES = 1_000_000  # a problem file is at most this many bytes
-_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+_NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")  # used with fullmatch: no "\n" at the end
 _JAW_PERPENDICULAR_TOL_DEG = 2.0
 _PARALLEL_TOL_DEG = 1.0
 _DOWN = np.array([0.0, 0.0, -1.0])
@@ -142,7 +145,7 @@ def _polygon(v: tuple[tuple[float, float], ...]) -> tuple[tuple[float, float], .
 
 
 def _name(v: str) -> str:
-    if not _NAME_RE.match(v):
+    if not _NAME_RE.fullmatch(v):
         raise _fail(f"expected a name of letters, digits, '_', '-' or '.', got {show_value(v)}")
     return v
 
@@ -161,8 +164,17 @@ def _sane(v: float) -> float:
     return v
 
 
+MIN_POSITIVE = 1e-6
+"""Smallest value of a number that must be positive (a length [m], a radius): smaller ones
+(5e-324, say) underflow the solvers' arithmetic into NaN."""
+MIN_TOLERANCE_DEG = 1e-3
+"""Smallest approach tolerance [deg] a target may ask for (the solvers converge to about
+1e-6 deg; a tolerance of 5e-324 gave NaN warnings from the NLP)."""
+MIN_TOLERANCE_MM = 1e-3
+"""Smallest position tolerance [mm] a target may ask for (1 micrometre)."""
+
 Finite = Annotated[float, Strict(), AllowInfNan(False), AfterValidator(_sane)]
-Positive = Annotated[Finite, Field(gt=0)]
+Positive = Annotated[Finite, Field(ge=MIN_POSITIVE)]
 NonNegative = Annotated[Finite, Field(ge=0)]
 Text = Annotated[str, Strict()]
 Name = Annotated[str, Strict(), AfterValidator(_name)]
@@ -179,8 +191,15 @@ XY = Annotated[tuple[Finite, Finite], _array_of(2, "2 numbers [x, y]")]
 Range = Annotated[
     tuple[Finite, Finite], _array_of(2, "2 numbers [min, max]"), AfterValidator(_increasing)
 ]
+def _polygon_size(v: Any) -> Any:
+    if isinstance(v, (list, tuple)) and len(v) > MAX_POLYGON_VERTICES + 1:
+        raise _fail(f"a polygon has at most {MAX_POLYGON_VERTICES} vertices, got {len(v)}")
+    return v
+
+
 Polygon = Annotated[
     tuple[XY, ...],
+    BeforeValidator(_polygon_size),
     _array("a polygon: an array of [x, y] vertices"),
     AfterValidator(_polygon),
 ]
@@ -248,8 +267,9 @@ class Approach(_Table):
         None, description="the jaw closing direction [x, y, z], perpendicular to axis"
     )
     about: Direction | None = Field(None, description="the symmetry axis [x, y, z] of the part")
-    half_angle_deg: Annotated[Finite, Field(gt=0, lt=180)] | None = Field(
-        None, description="the cone's half angle in degrees, 0 < half_angle_deg < 180"
+    half_angle_deg: Annotated[Finite, Field(ge=MIN_TOLERANCE_DEG, lt=180)] | None = Field(
+        None,
+        description=f"the cone's half angle in degrees, {MIN_TOLERANCE_DEG:g} <= half_angle_deg < 180",
     )
 
     @model_validator(mode="after")
@@ -312,10 +332,13 @@ class Target(_Table):
         "base", description="the frame of point and approach: base, world or a workpiece name"
     )
     approach: Approach = Field(description='an approach table such as {kind = "vertical_any_yaw"}')
-    tolerance_deg: Annotated[Finite, Field(gt=0, lt=180)] = Field(
-        description="the approach-axis tolerance in degrees, 0 < tolerance_deg < 180"
+    tolerance_deg: Annotated[Finite, Field(ge=MIN_TOLERANCE_DEG, lt=180)] = Field(
+        description=f"the approach-axis tolerance in degrees, {MIN_TOLERANCE_DEG:g} <= "
+        "tolerance_deg < 180"
     )
-    tolerance_mm: Positive = Field(description="the position tolerance in millimetres, > 0")
+    tolerance_mm: Annotated[Finite, Field(ge=MIN_TOLERANCE_MM)] = Field(
+        description=f"the position tolerance in millimetres, >= {MIN_TOLERANCE_MM:g}"
+    )
     action: Literal["grasp", "contact"] = Field(
         "grasp",
         description="grasp (the gripper closes on the part) or contact (push, turn, wipe)",
@@ -597,6 +620,23 @@ class Problem(_Table):
 
     _source: str = PrivateAttr(default="<problem>")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _vertex_budget(cls, data: Any) -> Any:
+        """At most MAX_POLYGON_VERTICES polygon vertices in the whole file, counted before
+        any polygon is checked (each check is O(n log n); the budget bounds their sum)."""
+        total = 0
+        for at, points in _polygons_in(data):
+            total += len(points)
+            if total > MAX_POLYGON_VERTICES:
+                raise _fail(
+                    f"the polygons of this file have more than {MAX_POLYGON_VERTICES} "
+                    f"vertices in all ({total} up to here); a problem file holds at most "
+                    f"{MAX_POLYGON_VERTICES}",
+                    *at,
+                )
+        return data
+
     @field_validator("robot", mode="before")
     @classmethod
     def _name_to_table(cls, v: Any) -> Any:
@@ -611,7 +651,7 @@ class Problem(_Table):
                     "workpieces",
                     name,
                 )
-            if not _NAME_RE.match(name):
+            if not _NAME_RE.fullmatch(name):
                 raise _fail(
                     "expected a name of letters, digits, '_', '-' or '.'", "workpieces", name
                 )
@@ -643,7 +683,18 @@ class Problem(_Table):
                 raise _fail(_unknown_frame(o.frame, frames), "scene", "obstacles", i, "frame")
         tt = self.scene.turntable
         if tt is not None:
+            carried: dict[str, int] = {}
             for i, name in enumerate(tt.carries):
+                if name in carried:
+                    raise _fail(
+                        f"{name!r} is already listed as carries[{carried[name]}]; name each "
+                        "workpiece once",
+                        "scene",
+                        "turntable",
+                        "carries",
+                        i,
+                    )
+                carried[name] = i
                 if name not in self.workpieces:
                     known = ", ".join(self.workpieces) or "(none defined)"
                     raise _fail(
@@ -738,6 +789,38 @@ class Problem(_Table):
         w = self.workpieces[name]
         x, y, yaw = pose if pose is not None else (w.x, w.y, math.radians(w.yaw_deg))
         return planar_pose(float(x), float(y), self.workpiece_z(name), float(yaw))
+
+
+def _polygons_in(data: Any):
+    """(key path, vertex list) of every polygon in a raw (unvalidated) problem mapping;
+    entries of the wrong type are skipped (their own validators report them)."""
+
+    def table(d: Any, *keys: str) -> Any:
+        for k in keys:
+            d = d.get(k) if isinstance(d, dict) else None
+        return d
+
+    def one(at: tuple, v: Any):
+        if isinstance(v, (list, tuple)):
+            yield at, v
+
+    def many(at: tuple, v: Any):
+        if isinstance(v, (list, tuple)):
+            for i, poly in enumerate(v):
+                yield from one((*at, i), poly)
+
+    yield from one(("scene", "table", "region"), table(data, "scene", "table", "region"))
+    base = table(data, "scene", "mobile_base")
+    yield from one(("scene", "mobile_base", "region"), table(base, "region"))
+    yield from many(("scene", "mobile_base", "keep_outs"), table(base, "keep_outs"))
+    workpieces = table(data, "workpieces")
+    if isinstance(workpieces, dict):
+        for name, w in workpieces.items():
+            yield from one(("workpieces", name, "footprint"), table(w, "footprint"))
+            yield from one(("workpieces", name, "placement", "region"), table(w, "placement", "region"))
+            yield from many(
+                ("workpieces", name, "placement", "keep_outs"), table(w, "placement", "keep_outs")
+            )
 
 
 def _unknown_frame(name: str, frames: tuple[str, ...]) -> str:
