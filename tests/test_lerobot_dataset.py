@@ -291,7 +291,7 @@ def test_null_rows_are_reported(so101, small):
     pq.write_table(table.set_column(i, "action", nulled), path)
     with pytest.raises(
         NaNRowsError,
-        match=r"action has NaN or missing joint values in 1 frames \(episode:frame\) 0:5",
+        match=r"action has NaN, infinite or missing joint values in 1 frames \(episode:frame\) 0:5",
     ):
         read_dataset(small, so101)
 

@@ -140,7 +140,7 @@ def test_normalised_without_calibration_is_refused(tmp_path):
             PASTED + "[joints]\nelbow_flex = [0, 1]\n",
             "either a \\[joints\\] table or min_pos/max_pos",
         ),
-        ("max_pos = [", "not valid TOML"),
+        ("max_pos = [", "malformed TOML"),
     ],
 )
 def test_bad_limits_files(tmp_path, text, match):

@@ -14,6 +14,7 @@ from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
 from planner.errors import InputError
 from planner.io.plots import check_output_path
 from planner.lerobot import LeRobotUnits, load_limits, read_dataset
+from planner.lerobot.dataset import MAX_EPISODES
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.model import Robot
 from planner.problem import load_problem, resolve_targets, robot_for
@@ -94,17 +95,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-_MAX_EPISODES = 1_000_000
+_MAX_EPISODES = MAX_EPISODES  # in all, over every part of --episodes
 
 
 def parse_episodes(text: str | None) -> list[int] | None:
-    """``"0,3,7"`` or ``"2-5"`` (or both, comma-separated) -> sorted episode indices."""
+    """``"0,3,7"`` or ``"2-5"`` (or both, comma-separated) -> sorted episode indices, at
+    most :data:`planner.lerobot.dataset.MAX_EPISODES` in all (counted before any list is
+    built: twenty ranges of a million once took 20 s and 1.9 GB)."""
     if text is None:
         return None
-    out: set[int] = set()
+    spans: list[tuple[int, int]] = []
+    count = 0
     for part in text.split(","):
         part = part.strip()
+        shown = part if len(part) <= 40 else part[:37] + "..."
         try:
+            if len(part) > 40:
+                raise ValueError
             if "-" in part:
                 a, b = (int(x) for x in part.split("-", 1))
                 if b < a:
@@ -113,16 +120,20 @@ def parse_episodes(text: str | None) -> list[int] | None:
                 a = b = int(part)
         except ValueError:
             raise InputError(
-                f"--episodes: {part!r} is not an episode index or a range like 2-5"
+                f"--episodes: {shown!r} is not an episode index or a range like 2-5"
             ) from None
-        if b - a >= _MAX_EPISODES:  # a typo such as 0-99999999999 must not hang
+        if a < 0:
+            raise InputError("--episodes: episode indices are >= 0")
+        count += b - a + 1
+        if count > _MAX_EPISODES:  # a typo such as 0-99999999999 must not hang
             raise InputError(
-                f"--episodes: {part!r} names {b - a + 1} episodes; at most {_MAX_EPISODES} "
-                "at a time"
+                f"--episodes names more than {_MAX_EPISODES} episodes (at {shown!r}); at most "
+                f"{_MAX_EPISODES} at a time"
             )
+        spans.append((a, b))
+    out: set[int] = set()
+    for a, b in spans:
         out.update(range(a, b + 1))
-    if any(e < 0 for e in out):
-        raise InputError("--episodes: episode indices are >= 0")
     return sorted(out)
 
 

@@ -19,20 +19,21 @@ so it never enters the conversions; it is read and kept only for completeness.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from planner.io import path_kind
+from planner.io import DocumentError, check_tree, decode_utf8, parse_json, path_kind, read_bounded
 from planner.lerobot.errors import CalibrationError
 
 __all__ = ["MotorCalibration", "Calibration", "load_calibration"]
 
 _FIELDS = ("id", "drive_mode", "homing_offset", "range_min", "range_max")
 _MAX_FILE_BYTES = 1_000_000
+_MAX_MOTORS = 64  # LeRobot robots have 6 to 9 motors
+_MAX_STEPS = 1_000_000  # Feetech and Dynamixel encoders count 4,096 steps per turn
 
 
 @dataclass(frozen=True)
@@ -110,8 +111,17 @@ class Calibration(Mapping[str, MotorCalibration]):
                 f"calibration {source} must be a JSON object of motors "
                 f"(name -> {{{', '.join(_FIELDS)}}})"
             )
+        try:
+            check_tree(dict(data))  # a document parsed elsewhere gets the bounds of the files
+        except DocumentError as exc:
+            raise CalibrationError(f"calibration {source}: {exc}") from None
+        if len(data) > _MAX_MOTORS:
+            raise CalibrationError(
+                f"calibration {source} lists {len(data)} motors; a robot has at most {_MAX_MOTORS}"
+            )
         motors: dict[str, MotorCalibration] = {}
         for name, entry in data.items():
+            name = str(name)[:60]
             if not isinstance(entry, Mapping):
                 raise CalibrationError(
                     f"calibration {source}: motor {name!r} must be an object with "
@@ -126,13 +136,19 @@ class Calibration(Mapping[str, MotorCalibration]):
             values = {}
             for f in _FIELDS:
                 v = entry[f]
+                shown = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
                 if isinstance(v, bool) or not isinstance(v, (int, float)):
                     raise CalibrationError(
-                        f"calibration {source}: {name}.{f} must be an integer, got {v!r}"
+                        f"calibration {source}: {name}.{f} must be an integer, got {shown}"
                     )
                 if not (math.isfinite(v) and float(v).is_integer()):
                     raise CalibrationError(
-                        f"calibration {source}: {name}.{f} must be an integer, got {v!r}"
+                        f"calibration {source}: {name}.{f} must be an integer, got {shown}"
+                    )
+                if abs(v) > _MAX_STEPS:
+                    raise CalibrationError(
+                        f"calibration {source}: {name}.{f} is {v:.6g}; encoder values of a "
+                        f"LeRobot motor are at most {_MAX_STEPS} in size"
                     )
                 values[f] = int(v)
             try:
@@ -181,12 +197,10 @@ def load_calibration(path: str | Path) -> Calibration:
         raise CalibrationError(f"calibration file {str(p)[:200]!r} cannot be opened ({detail})")
     if kind != "file":
         raise CalibrationError(f"calibration file {p} is not a regular file")
-    if p.stat().st_size > _MAX_FILE_BYTES:
-        raise CalibrationError(f"{p}: too large for a calibration file")
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"{p}: cannot be read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise CalibrationError(f"{p}: not valid JSON ({exc})") from None
+        data = parse_json(decode_utf8(read_bounded(p, _MAX_FILE_BYTES, "a calibration file")))
+    except DocumentError as exc:
+        raise CalibrationError(f"{p}: {exc}") from None
+    except OSError as exc:
+        raise CalibrationError(f"{p}: cannot be read ({exc.strerror})") from None
     return Calibration.from_dict(data, str(p))

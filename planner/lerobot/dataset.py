@@ -22,8 +22,8 @@ pyarrow is an optional dependency (the ``lerobot`` extra), imported when a datas
 
 from __future__ import annotations
 
-import json
-import re
+import math
+import string
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,13 +31,16 @@ from typing import Any
 
 import numpy as np
 
-from planner.io import path_kind
+from planner.io import DocumentError, decode_utf8, parse_json, path_kind, read_bounded
 from planner.lerobot.calibration import Calibration
 from planner.lerobot.errors import DatasetError, MissingDependency
 from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
 from planner.model import Robot
 
 __all__ = [
+    "MAX_DATA_FILES",
+    "MAX_EPISODES",
+    "MAX_INFO_BYTES",
     "DatasetInfo",
     "FeatureMap",
     "Track",
@@ -57,6 +60,18 @@ ACTION = "action"
 BASE_VELOCITY_NAMES = ("x.vel", "y.vel", "theta.vel")
 _REQUIRED_COLUMNS = ("episode_index", "frame_index", "timestamp")
 _MAX_LISTED = 10
+MAX_INFO_BYTES = 4_000_000
+"""Largest ``meta/info.json`` read (LeRobot's are a few kilobytes)."""
+MAX_EPISODES = 1_000_000
+"""Most episodes a dataset's ``total_episodes`` may list (the largest public LeRobot
+datasets hold about 100,000); 1e13 once asked for 72.8 TiB."""
+MAX_DATA_FILES = 100_000
+"""Most data files a dataset may have."""
+_MAX_FPS = 10_000.0
+_TEMPLATE_FIELDS = {
+    "data_path": ("chunk_index", "file_index", "episode_chunk", "episode_index"),
+    "video_path": ("video_key", "chunk_index", "file_index", "episode_chunk", "episode_index"),
+}
 
 
 def _pyarrow():
@@ -129,8 +144,68 @@ class DatasetInfo:
         return tuple(names)
 
 
-def _glob_pattern(template: str) -> str:
-    return re.sub(r"\{[^}]*\}", "*", template)
+def _shown(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _template_glob(info_file: Path, key: str, template: Any) -> str:
+    """The glob pattern of a path template of info.json (``data_path``, ``video_path``),
+    after checking that it stays inside the dataset folder: a relative path, no ``..``, no
+    glob characters of its own, only LeRobot's placeholders, well-formed format specs.
+
+    Raises:
+        DatasetError: the template is not one of those (one line, naming what is wrong).
+    """
+    where = f"{info_file}: {key}"
+    if not isinstance(template, str) or not template or len(template) > 1000:
+        raise DatasetError(f"{where} must be a relative path template (a string), got {_shown(template)}")
+    try:
+        parts = list(string.Formatter().parse(template))
+    except ValueError as exc:
+        raise DatasetError(f"{where} {_shown(template)} is not a valid template ({exc})") from None
+    pattern = ""
+    for literal, name, spec, conversion in parts:
+        if any(c in literal for c in "*?[]\\"):
+            raise DatasetError(
+                f"{where} {_shown(template)} contains glob or escape characters; a LeRobot "
+                "template names files with {chunk_index:03d}-style placeholders only"
+            )
+        pattern += literal
+        if name is None:
+            continue
+        known = _TEMPLATE_FIELDS[key]
+        if name not in known or conversion is not None:
+            raise DatasetError(
+                f"{where} {_shown(template)} uses the placeholder {{{name[:40]}}}; "
+                f"the placeholders are: {', '.join(known)}"
+            )
+        try:
+            format(0 if name != "video_key" else "x", spec or "")
+        except ValueError:
+            raise DatasetError(
+                f"{where} {_shown(template)}: {{{name}:{spec}}} is not a valid format"
+            ) from None
+        pattern += "*"
+    parts_of = Path(pattern).parts
+    if Path(pattern).is_absolute() or pattern.startswith("~") or ".." in parts_of:
+        raise DatasetError(
+            f"{where} {_shown(template)} leads outside the dataset folder; paths in "
+            "info.json are relative to it, without '..'"
+        )
+    return pattern
+
+
+def _inside(root: Path, path: Path, what: str) -> Path:
+    """``path`` with its symbolic links resolved, if that lies inside ``root`` (resolved)."""
+    real = path.resolve()
+    top = root.resolve()
+    if real != top and top not in real.parents:
+        raise DatasetError(
+            f"{root}: {what} leads outside the dataset folder (to {str(real)[:200]}); "
+            "a dataset's files must be inside its folder"
+        )
+    return real
 
 
 def load_dataset_info(root: str | Path) -> DatasetInfo:
@@ -151,12 +226,13 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
     info_file = r / INFO_PATH
     if not info_file.is_file():
         raise DatasetError(f"{r} is not a LeRobot dataset: {INFO_PATH} is missing")
+    _inside(r, info_file, INFO_PATH)
     try:
-        info = json.loads(info_file.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{info_file}: cannot be read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"{info_file}: not valid JSON ({exc})") from None
+        info = parse_json(decode_utf8(read_bounded(info_file, MAX_INFO_BYTES, "an info.json")))
+    except DocumentError as exc:
+        raise DatasetError(f"{info_file}: {exc}") from None
+    except OSError as exc:
+        raise DatasetError(f"{info_file}: cannot be read ({exc.strerror})") from None
     if not isinstance(info, Mapping):
         raise DatasetError(f"{info_file}: must be a JSON object")
     for key in ("features", "fps", "total_episodes"):
@@ -166,17 +242,40 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
     if not isinstance(features, Mapping):
         raise DatasetError(f"{info_file}: 'features' must be an object")
     fps = info["fps"]
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not fps > 0:
-        raise DatasetError(f"{info_file}: fps must be a positive number, got {fps!r}")
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, (int, float))
+        or not (math.isfinite(fps) and 0 < fps <= _MAX_FPS)
+    ):
+        raise DatasetError(
+            f"{info_file}: fps must be a positive number of at most {_MAX_FPS:g}, got {_shown(fps)}"
+        )
     total = info["total_episodes"]
-    if isinstance(total, bool) or not isinstance(total, int) or total < 0:
-        raise DatasetError(f"{info_file}: total_episodes must be a whole number, got {total!r}")
-    version = str(info.get("codebase_version", "v3.0"))
+    if isinstance(total, bool) or not isinstance(total, int) or not 0 <= total <= MAX_EPISODES:
+        raise DatasetError(
+            f"{info_file}: total_episodes must be a whole number from 0 to {MAX_EPISODES}, "
+            f"got {_shown(total)}"
+        )
+    version = info.get("codebase_version", "v3.0")
+    if not isinstance(version, str):
+        raise DatasetError(f"{info_file}: codebase_version must be a string, got {_shown(version)}")
     template = info.get("data_path") or (V2_DATA_PATH if version.startswith("v2") else V3_DATA_PATH)
-    pattern = _glob_pattern(str(template))
-    files = tuple(sorted(p for p in r.glob(pattern) if p.is_file()))
+    pattern = _template_glob(info_file, "data_path", template)
+    if info.get("video_path") is not None:
+        _template_glob(info_file, "video_path", info["video_path"])
+    files = []
+    for p in r.glob(pattern):
+        if len(files) >= MAX_DATA_FILES:
+            raise DatasetError(
+                f"{r}: more than {MAX_DATA_FILES} files match {pattern}; a dataset has at "
+                f"most {MAX_DATA_FILES} data files"
+            )
+        if p.is_file():
+            _inside(r, p, str(p.relative_to(r)))
+            files.append(p)
+    files.sort()
     if not files:
-        example = str(template).format(
+        example = template.format(
             chunk_index=0, file_index=0, episode_chunk=0, episode_index=0
         )
         raise DatasetError(
@@ -192,7 +291,7 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
         total_episodes=int(total),
         total_frames=int(total_frames) if isinstance(total_frames, int) else None,
         features=dict(features),
-        data_files=files,
+        data_files=tuple(files),
     )
 
 
@@ -351,19 +450,22 @@ class Dataset:
 
 
 class NaNRowsError(DatasetError):
-    """Frames whose joint values are NaN or missing; nothing is dropped silently.
+    """Frames whose joint values (or timestamps) are NaN, infinite or missing; nothing is
+    dropped silently and no such frame reaches a verdict.
 
     Attributes:
         feature: the feature with the bad values.
         frames: ``(episode_index, frame_index)`` of every bad frame.
     """
 
-    def __init__(self, root: Path, feature: str, frames: list[tuple[int, int]]) -> None:
+    def __init__(
+        self, root: Path, feature: str, frames: list[tuple[int, int]], what: str = "joint values"
+    ) -> None:
         self.feature = feature
         self.frames = frames
         listed = _listing([f"{e}:{f}" for e, f in frames])
         super().__init__(
-            f"{root}: {feature} has NaN or missing joint values in {len(frames)} frames "
+            f"{root}: {feature} has NaN, infinite or missing {what} in {len(frames)} frames "
             f"(episode:frame) {listed}; fix or remove those frames"
         )
 
@@ -389,6 +491,11 @@ def _matrix(pa, column, width: int, where: str) -> tuple[np.ndarray, np.ndarray]
             )
     else:
         raise DatasetError(f"{where}: expected a list of numbers per row, got type {t}")
+    vt = t.value_type
+    if not (pa.types.is_floating(vt) or pa.types.is_integer(vt)):
+        raise DatasetError(
+            f"{where}: expected a list of numbers per row, got a list of {vt} (type {t})"
+        )
     null_rows = np.asarray(arr.is_null()) if arr.null_count else np.zeros(len(arr), bool)
     if arr.null_count:
         out = np.full((len(arr), width), np.nan)
@@ -397,6 +504,42 @@ def _matrix(pa, column, width: int, where: str) -> tuple[np.ndarray, np.ndarray]
         return out, null_rows
     values = arr.flatten().to_numpy(zero_copy_only=False)
     return values.reshape(-1, width).astype(float, copy=False), null_rows
+
+
+def _episode_list(episodes: Iterable[int], root: Path) -> np.ndarray:
+    """The requested episode indices, sorted and unique: whole numbers >= 0, at most
+    :data:`MAX_EPISODES` of them."""
+    out = []
+    for e in episodes:
+        if isinstance(e, bool) or not isinstance(e, (int, np.integer)) or not 0 <= e < 2**62:
+            raise DatasetError(f"{root}: episode indices are whole numbers >= 0, got {_shown(e)}")
+        out.append(int(e))
+        if len(out) > MAX_EPISODES:
+            raise DatasetError(f"{root}: at most {MAX_EPISODES} episodes may be asked for at once")
+    return np.unique(np.array(out, dtype=np.int64))
+
+
+def _scalar_column(pa, col, name: str, where: str) -> np.ndarray:
+    """A column of one number per row: episode_index and frame_index whole numbers from 0
+    (an integer type, or floats that are all whole: a NaN index once named episode
+    -9223372036854775808), timestamp any number type."""
+    t = col.type
+    if not (pa.types.is_integer(t) or pa.types.is_floating(t)):
+        raise DatasetError(f"{where}: {name} must hold numbers, got type {t}")
+    a = col.to_numpy()
+    if name == "timestamp":
+        return a.astype(float, copy=False)
+    if pa.types.is_floating(t):
+        bad = np.flatnonzero(~np.isfinite(a) | (a != np.round(a)) | (np.abs(a) >= 2.0**53))
+        if bad.size:
+            raise DatasetError(
+                f"{where}: {name} must hold whole numbers, got {float(a[bad[0]])!r} in row {int(bad[0])}"
+            )
+    a = a.astype(np.int64, copy=False)
+    neg = np.flatnonzero(a < 0)
+    if neg.size:
+        raise DatasetError(f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {int(neg[0])}")
+    return a
 
 
 def _read_files(info: DatasetInfo, keys: list[tuple[str, int]]):
@@ -425,7 +568,7 @@ def _read_files(info: DatasetInfo, keys: list[tuple[str, int]]):
             if col.null_count:
                 row = int(np.flatnonzero(np.asarray(col.is_null()))[0])
                 raise DatasetError(f"{info.root}: {rel}: {c} is missing in row {row}")
-            cols[c].append(col.to_numpy())
+            cols[c].append(_scalar_column(pa, col, c, f"{info.root}: {rel}"))
         for key, width in keys:
             m, _ = _matrix(pa, table.column(key), width, f"{info.root}: {rel}: {key}")
             mats[key].append(m)
@@ -495,25 +638,40 @@ def read_dataset(
         keys.append((ACTION, action_map.width))
     data = _read_files(info, keys)
 
-    ep = data["episode_index"].astype(np.int64, copy=False)
-    fr = data["frame_index"].astype(np.int64, copy=False)
+    ep = data["episode_index"]
+    fr = data["frame_index"]
+    if ep.shape[0] == 0:
+        raise DatasetError(
+            f"{info.root}: the data files hold no frames (info.json lists "
+            f"{info.total_episodes} episodes)"
+        )
     present = np.unique(ep)
     if episodes is None:
-        expected = np.arange(info.total_episodes)
-        if present.shape != expected.shape or np.any(present != expected):
-            missing = np.setdiff1d(expected, present).tolist()
-            extra = np.setdiff1d(present, expected).tolist()
+        total = info.total_episodes
+        if present.size != total or int(present[0]) != 0 or int(present[-1]) != total - 1:
+            extra = present[present >= total].tolist()
+            have = present[present < total]
+            n_missing = total - int(have.size)
+            missing: list[int] = []  # the first few, from the gaps (no 0..total array)
+            prev = -1
+            for e in [*have.tolist(), total]:
+                missing.extend(range(prev + 1, min(e, prev + 1 + _MAX_LISTED)))
+                if len(missing) >= _MAX_LISTED:
+                    break
+                prev = e
             detail = (
-                f"missing: {_listing(missing)}" if missing else f"unexpected: {_listing(extra)}"
+                f"missing: {_listing(missing, n_missing - len(missing))}"
+                if n_missing
+                else f"unexpected: {_listing(extra)}"
             )
             raise DatasetError(
-                f"{info.root}: info.json lists {info.total_episodes} episodes but the data "
+                f"{info.root}: info.json lists {total} episodes but the data "
                 f"files hold {present.size} ({detail})"
             )
         keep = None
     else:
-        wanted = sorted({int(e) for e in episodes})
-        absent = [e for e in wanted if e not in set(present.tolist())]
+        wanted = _episode_list(episodes, info.root)
+        absent = wanted[~np.isin(wanted, present)].tolist()
         if absent:
             raise DatasetError(
                 f"{info.root}: no episode {absent[0]}; the dataset has episodes "
@@ -546,15 +704,25 @@ def read_dataset(
     if action_map is not None:
         tracks_in[ACTION] = take(data[ACTION])
 
+    bad = np.flatnonzero(~np.isfinite(ts))
+    if bad.size:
+        raise NaNRowsError(info.root, "timestamp", [(int(ep[i]), int(fr[i])) for i in bad], "values")
     for key, fmap in ((STATE, state_map), (ACTION, action_map)):
         if fmap is None:
             continue
-        bad = np.flatnonzero(np.isnan(tracks_in[key][:, _used_columns(fmap)]).any(axis=1))
+        bad = np.flatnonzero(~np.isfinite(tracks_in[key][:, _used_columns(fmap)]).all(axis=1))
         if bad.size:
             raise NaNRowsError(info.root, key, [(int(ep[i]), int(fr[i])) for i in bad])
 
     state = _track(tracks_in[STATE], state_map, units)
     action = _track(tracks_in[ACTION], action_map, units) if action_map is not None else None
+    for key, t in ((STATE, state), (ACTION, action)):
+        # finite values can still overflow in the conversion to radians (1e308 degrees)
+        if t is not None and not np.all(np.isfinite(t.q)):
+            bad = np.flatnonzero(~np.isfinite(t.q).all(axis=1))
+            raise NaNRowsError(
+                info.root, key, [(int(ep[i]), int(fr[i])) for i in bad], "joint values (out of range)"
+            )
     _frozen(ep)
     _frozen(fr)
     _frozen(ts)

@@ -41,9 +41,7 @@ Normalised values are turned into LeRobot degrees with the calibration file
 
 from __future__ import annotations
 
-import json
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,22 +50,19 @@ from typing import Any
 import numpy as np
 
 from planner.errors import JointLimitError
-from planner.io import path_kind
+from planner.io import DocumentError, check_tree, decode_utf8, parse_json, parse_toml, path_kind
+from planner.io import read_bounded
 from planner.lerobot.calibration import Calibration, load_calibration
 from planner.lerobot.errors import CalibrationError, LimitsFileError
 from planner.lerobot.units import LeRobotUnits, NormMode, raw_to_value, value_to_raw
 from planner.model import JOINT_ROLES, Robot
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["MeasuredLimits", "load_limits", "parse_limits"]
 
 _KEYS = ("units", "calibration", "joints", "tool", "min_pos", "max_pos", "min_ee", "max_ee")
 _MOTOR_ORDER = (*JOINT_ROLES, "gripper")
 _MAX_FILE_BYTES = 1_000_000
+_MAX_VALUE = 1e6  # degrees, -100..100 units, metres: larger values are typos or hostile
 
 
 def _is_gripper(name: str) -> bool:
@@ -150,9 +145,15 @@ class MeasuredLimits:
             raise LimitsFileError(f"limits {self.source}: {exc}") from None
 
 
+def _shown(value: Any) -> str:
+    """A value for a message: short, one line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _pair(value: Any, where: str) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise LimitsFileError(f"{where} must be [min, max], got {value!r}")
+        raise LimitsFileError(f"{where} must be [min, max], got {_shown(value)}")
     lo, hi = (_number(v, where) for v in value)
     if lo > hi:
         raise LimitsFileError(f"{where}: min {lo:g} is above max {hi:g}")
@@ -160,15 +161,19 @@ def _pair(value: Any, where: str) -> tuple[float, float]:
 
 
 def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise LimitsFileError(f"{where} must hold finite numbers, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise LimitsFileError(f"{where} must hold finite numbers, got {_shown(v)}")
+    if isinstance(v, int) and abs(v) > _MAX_VALUE:
+        raise LimitsFileError(f"{where}: {v:.3g} is too large (at most {_MAX_VALUE:g} in size)")
+    if not math.isfinite(v) or abs(v) > _MAX_VALUE:
+        raise LimitsFileError(f"{where} must hold finite numbers of at most {_MAX_VALUE:g}, got {v!r}")
     return float(v)
 
 
 def _vector(value: Any, n: tuple[int, ...], where: str) -> list[float]:
     if not isinstance(value, (list, tuple)) or len(value) not in n:
         counts = " or ".join(str(k) for k in n)
-        raise LimitsFileError(f"{where} must be a list of {counts} numbers, got {value!r}")
+        raise LimitsFileError(f"{where} must be a list of {counts} numbers, got {_shown(value)}")
     return [_number(v, where) for v in value]
 
 
@@ -190,10 +195,14 @@ def parse_limits(
     """
     if not isinstance(data, Mapping):
         raise LimitsFileError(f"limits {source} must be a table/object, got {type(data).__name__}")
+    try:
+        check_tree(dict(data))  # a document parsed elsewhere gets the bounds of the files
+    except DocumentError as exc:
+        raise LimitsFileError(f"limits {source}: {exc}") from None
     unknown = [k for k in data if k not in _KEYS]
     if unknown:
         raise LimitsFileError(
-            f"limits {source}: unknown key {unknown[0]!r}; keys are: {', '.join(_KEYS)}"
+            f"limits {source}: unknown key {_shown(unknown[0])}; keys are: {', '.join(_KEYS)}"
         )
     try:
         mode = NormMode.parse(data.get("units", "degrees"))
@@ -205,7 +214,12 @@ def parse_limits(
             "is implied)"
         )
     if calibration is None and "calibration" in data:
-        cal_path = Path(str(data["calibration"])).expanduser()
+        if not isinstance(data["calibration"], str):
+            raise LimitsFileError(
+                f"limits {source}: calibration must be a file name (a string), got "
+                f"{_shown(data['calibration'])}"
+            )
+        cal_path = Path(data["calibration"]).expanduser()
         if not cal_path.is_absolute() and base_dir is not None:
             cal_path = base_dir / cal_path
         try:
@@ -225,7 +239,7 @@ def parse_limits(
         if not isinstance(joints, Mapping) or not joints:
             raise LimitsFileError(f"limits {source}: [joints] must map motor names to [min, max]")
         for name, value in joints.items():
-            pairs[str(name)] = _pair(value, f"limits {source}: joints.{name}")
+            pairs[str(name)] = _pair(value, f"limits {source}: joints.{str(name)[:60]}")
     elif flat:
         if "min_pos" not in data or "max_pos" not in data:
             raise LimitsFileError(f"limits {source}: min_pos and max_pos go together")
@@ -261,7 +275,7 @@ def parse_limits(
         extra = [k for k in tool if k not in ("min", "max", "frame")]
         if extra:
             raise LimitsFileError(
-                f"limits {source}: unknown key tool.{extra[0]}; keys are: min, max, frame"
+                f"limits {source}: unknown key tool.{str(extra[0])[:60]}; keys are: min, max, frame"
             )
         tool_min = _vector(tool["min"], (3,), f"limits {source}: tool.min")
         tool_max = _vector(tool["max"], (3,), f"limits {source}: tool.max")
@@ -297,25 +311,16 @@ def load_limits(path: str | Path, *, calibration: Calibration | None = None) -> 
         raise LimitsFileError(f"limits file {str(p)[:200]!r} cannot be opened ({detail})")
     if kind != "file":
         raise LimitsFileError(f"limits file {p} is not a regular file")
-    if p.stat().st_size > _MAX_FILE_BYTES:
-        raise LimitsFileError(f"{p}: too large for a limits file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LimitsFileError(f"{p}: cannot be read ({exc})") from None
     suffix = p.suffix.lower()
-    if suffix == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise LimitsFileError(f"{p}: not valid JSON ({exc})") from None
-    elif suffix == ".toml":
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise LimitsFileError(f"{p}: not valid TOML ({exc})") from None
-    else:
+    if suffix not in (".json", ".toml"):
         raise LimitsFileError(
             f"{p}: a limits file is .toml or .json, got {suffix or 'no suffix'!r}"
         )
+    try:
+        text = decode_utf8(read_bounded(p, _MAX_FILE_BYTES, "a limits file"))
+        data = parse_json(text) if suffix == ".json" else parse_toml(text)
+    except DocumentError as exc:
+        raise LimitsFileError(f"{p}: {exc}") from None
+    except OSError as exc:
+        raise LimitsFileError(f"{p}: cannot be read ({exc.strerror})") from None
     return parse_limits(data, str(p), calibration=calibration, base_dir=p.parent)
