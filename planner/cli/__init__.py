@@ -10,7 +10,9 @@ from planner.cli import base as base_cmd
 from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
 from planner.cli._common import ArgumentParser, HelpFormatter
+from planner._startup import Terminated, exit_status, stop_signals
 from planner.errors import PlannerError
+from planner.io.files import replacing
 
 __all__ = ["main", "build_parser"]
 
@@ -26,8 +28,9 @@ change the setup so that the task becomes possible.
 
 _EPILOG = """\
 exit status: 0 done, 2 bad input (one line on stderr saying what is wrong), 130 stopped
-with Ctrl-C; 1 only where a command says so (planner trajectory: planned, but the replay
-finds a failure). An answer of "impossible" is a result, not an error: exit 0.
+with Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (no partial or temporary file is left); 1 only
+where a command says so (planner trajectory: planned, but the replay finds a failure). An
+answer of "impossible" is a result, not an error: exit 0.
 run 'planner COMMAND --help' for each command's options, JSON keys and worked examples.
 """
 
@@ -53,6 +56,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
+    with stop_signals() as stop, replacing(bool(getattr(args, "force", False))):
+        rc = _run(args)
+    if stop.swallowed and rc not in (130, 129, 143):
+        # a stop raised inside a finaliser, which Python reports and ignores: the run was
+        # asked to stop, so it did not finish as asked
+        rc = _stopped(args, stop.swallowed[0])
+    return rc
+
+
+def _stopped(args: argparse.Namespace, exc: BaseException) -> int:
+    what = "interrupted" if not isinstance(exc, Terminated) else f"terminated ({exc})"
+    sys.stderr.write(f"planner {args.command}: {what}\n")
+    return exit_status(exc)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.run(args))
     except PlannerError as exc:
@@ -63,28 +82,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         name = f": {str(exc.filename)[:200]}" if exc.filename else ""
         sys.stderr.write(f"planner {args.command}: error: {what}{name}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"planner {args.command}: interrupted\n")
-        return 130
+    except (KeyboardInterrupt, Terminated) as exc:
+        return _stopped(args, exc)
     except (SystemError, ImportError) as exc:
         # Ctrl-C inside a compiled (numba) kernel surfaces as "returned a result with an
         # exception set", and while a C extension initialises (a lazy import) as
         # "initialization failed": the KeyboardInterrupt at the bottom of the chain
-        if not _caused_by_interrupt(exc):
+        stop = _stop_cause(exc)
+        if stop is None:
             raise
-        sys.stderr.write(f"planner {args.command}: interrupted\n")
-        return 130
+        return _stopped(args, stop)
 
 
-def _caused_by_interrupt(exc: BaseException) -> bool:
+def _stop_cause(exc: BaseException) -> BaseException | None:
     seen: set[int] = set()
     e: BaseException | None = exc
     while e is not None and id(e) not in seen:
-        if isinstance(e, KeyboardInterrupt):
-            return True
+        if isinstance(e, (KeyboardInterrupt, Terminated)):
+            return e
         seen.add(id(e))
         e = e.__cause__ or e.__context__
-    return False
+    return None
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,6 +9,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from planner.errors import InputError
 from planner.model import Robot, builtin_robot_names, load_robot
 
@@ -98,6 +100,28 @@ def finite_vector(values: Sequence[float], name: str, nonzero: bool = False) -> 
     return out
 
 
+def json_ready(obj: Any) -> Any:
+    """``obj`` with every NaN or infinity replaced by None (JSON's null) and numpy scalars
+    and arrays turned into Python numbers and lists: JSON has no NaN or Infinity, and a
+    reader that meets them (``NaN`` is what Python would print) fails."""
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    return obj
+
+
 def print_json(obj: Any) -> None:
-    json.dump(obj, sys.stdout, indent=2, sort_keys=False, allow_nan=False)
-    sys.stdout.write("\n")
+    """Print ``obj`` as JSON: the whole document is made first (no half document before an
+    error), with null where a number is NaN or infinite (:func:`json_ready`)."""
+    text = json.dumps(json_ready(obj), indent=2, sort_keys=False, allow_nan=False)
+    sys.stdout.write(text + "\n")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
-from planner.io.plots import check_output_path
+from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
 HELP = "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread"
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from planner.placement.report import result_dict, result_lines
 
     if args.plot is not None:
-        check_output_path(args.plot, ".png", force=args.force)
+        check_output_file(args.plot, (".png",), "plot", args.force)
     if not 1 <= args.samples <= 1_000_000:  # 1e11 samples asked for 2 TiB of memory
         raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
     problem = load_problem(args.file)

@@ -12,7 +12,7 @@ from rich.table import Table
 
 from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
 from planner.errors import InputError
-from planner.io.plots import check_output_path
+from planner.io import check_output_file
 from planner.lerobot import LeRobotUnits, load_limits, read_dataset
 from planner.lerobot.dataset import MAX_EPISODES
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
@@ -172,7 +172,7 @@ def _pick_target(targets, name: str | None, source: str):
 
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
-        check_output_path(args.plot, ".png", force=args.force)
+        check_output_file(args.plot, (".png",), "plot", args.force)
     episodes = parse_episodes(args.episodes)
     problem = load_problem(args.task)
     robot = _robot(args, problem)

@@ -215,9 +215,9 @@ def run_sweep(args: argparse.Namespace) -> int:
     weights = finite_vector(args.weights, "--weights")
     offsets = finite_vector(args.offsets, "--offsets")
     if args.plot is not None:
-        from planner.io.plots import check_output_path
+        from planner.io import check_output_file
 
-        check_output_path(args.plot, ".png", force=args.force)
+        check_output_file(args.plot, (".png",), "plot", args.force)
     rows = azimuth_sweep(robot, target, offsets, weights, solver=args.solver)
     data = [
         {

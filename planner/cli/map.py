@@ -16,7 +16,7 @@ from planner.cli._common import (
     print_json,
     robot_from_args,
 )
-from planner.io.plots import check_output_path
+from planner.io import check_output_file
 from planner.maps import reach_map
 
 HELP = "approach error over a grid of radius and height in the arm plane"
@@ -89,9 +89,9 @@ def run(args: argparse.Namespace) -> int:
     radius = finite_vector(args.radius, "--radius")
     height = finite_vector(args.height, "--height")
     if args.plot:
-        check_output_path(args.plot, ".png", force=args.force)
+        check_output_file(args.plot, (".png",), "plot", args.force)
     if args.npz:
-        check_output_path(args.npz, ".npz", force=args.force)
+        check_output_file(args.npz, (".npz",), "arrays", args.force)
     console = Console(stderr=True)
     n_cells = (abs(radius[1] - radius[0]) / max(args.step, 1e-9) + 1) * (
         abs(height[1] - height[0]) / max(args.step, 1e-9) + 1
@@ -115,11 +115,13 @@ def run(args: argparse.Namespace) -> int:
 
         save_npz(
             args.npz,
-            radius_m=m.radius_m,
-            height_m=m.height_m,
-            error_deg=m.error_deg,
-            position_error_mm=m.position_error_mm,
-            q_rad=m.q,
+            {
+                "radius_m": m.radius_m,
+                "height_m": m.height_m,
+                "error_deg": m.error_deg,
+                "position_error_mm": m.position_error_mm,
+                "q_rad": m.q,
+            },
         )
     if args.json:
 

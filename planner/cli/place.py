@@ -8,7 +8,7 @@ from typing import Any
 
 from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
 from planner.errors import InputError
-from planner.io.plots import check_output_path
+from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
 HELP = "fixture placement and turntable angle that make every target exact"
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from planner.placement.report import result_dict, result_lines
 
     if args.plot is not None:
-        check_output_path(args.plot, ".png", force=args.force)
+        check_output_file(args.plot, (".png",), "plot", args.force)
     problem = load_problem(args.file)
     movable = [n for n, w in problem.workpieces.items() if w.placement is not None]
     tt = problem.scene.turntable

@@ -1,34 +1,79 @@
-"""Output files: written to a temporary file in the target folder, then moved into place.
+"""Output files: written to a temporary file in the target folder, then published.
 
-An interrupted run (Ctrl-C, a crash, a full disk) leaves the old file or the complete new
-one, never a part: the bytes go to a temporary file next to the target, are flushed to the
-disk, and only then replace it (``os.replace`` is atomic within a folder). An existing
-file is replaced only when asked (``force``; the CLI's ``--force``), and a folder that does
-not exist is an error, not created.
+An interrupted run (Ctrl-C, SIGTERM, SIGHUP, a crash, a full disk) leaves the old file or
+the complete new one, never a part, and no temporary file: the bytes go to a temporary
+file next to the target, are flushed to the disk, and only then become the target.
+
+Publishing does not replace anything unless asked (``force``; the CLI's ``--force``): the
+temporary file is hard-linked to the target name, which fails if any entry has that name,
+a file created meanwhile by another program or another run, or a symbolic link (even one
+that points nowhere). Where the file system has no hard links, ``renameat2`` with
+``RENAME_NOREPLACE`` does the same; only where neither exists is the name checked just
+before an ``os.replace``. With ``force`` the target is replaced atomically
+(``os.replace``: a symbolic link is replaced itself, not written through). The start-up
+check (:func:`check_output_file`) gives the same error before any work, but the publish
+step is what makes it hold.
+
+Writers that take no ``force`` argument (the pictures of placement and diagnosis) follow
+:func:`replacing`, which the ``planner`` command sets from ``--force``; the default is not
+to replace.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
+import ctypes
+import ctypes.util
+import errno
+import functools
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
+from planner._startup import deferred_signals
 from planner.errors import InputError, OutputExistsError
 from planner.io.paths import path_kind
 
-__all__ = ["check_output_file", "atomic_write"]
+__all__ = ["atomic_write", "check_output_file", "publish", "replacing", "replace_outputs"]
+
+_REPLACE: contextvars.ContextVar[bool] = contextvars.ContextVar("replace_outputs", default=False)
+
+
+@contextlib.contextmanager
+def replacing(force: bool) -> Iterator[None]:
+    """Within the block, writers called without ``force`` replace existing files if and
+    only if ``force`` (the ``planner`` command runs each subcommand inside it)."""
+    token = _REPLACE.set(bool(force))
+    try:
+        yield
+    finally:
+        _REPLACE.reset(token)
+
+
+def replace_outputs(force: bool | None = None) -> bool:
+    """``force`` if given, else the policy of the enclosing :func:`replacing` (False)."""
+    return _REPLACE.get() if force is None else bool(force)
+
+
+def _exists_error(what: str, p: Path) -> OutputExistsError:
+    return OutputExistsError(f"{what} {str(p)[:200]!r} exists; pass --force to replace it")
 
 
 def check_output_file(
-    path: str | os.PathLike, suffixes: tuple[str, ...], what: str = "output", force: bool = False
+    path: str | os.PathLike,
+    suffixes: tuple[str, ...],
+    what: str = "output",
+    force: bool | None = None,
 ) -> Path:
     """The path, or a one-line error: unknown suffix, missing folder, a folder in the way,
-    or an existing file without ``force``."""
+    or an existing entry (a file, or a symbolic link even if it points nowhere) without
+    ``force`` (None: :func:`replace_outputs`)."""
     p = Path(path)
     if p.suffix.lower() not in suffixes:
         raise InputError(
-            f"{what} {str(p)!r}: unknown file type {p.suffix or '(none)'!r}; "
+            f"{what} {str(p)[:200]!r}: unknown file type {p.suffix[:20] or '(none)'!r}; "
             f"use one of {', '.join(suffixes)}"
         )
     parent = p.parent if str(p.parent) else Path(".")
@@ -36,11 +81,11 @@ def check_output_file(
         raise InputError(f"{what} folder {str(parent)[:200]!r} does not exist (create it first)")
     kind, detail = path_kind(p)
     if kind == "folder":
-        raise InputError(f"{what} {str(p)!r} is a folder, not a file")
+        raise InputError(f"{what} {str(p)[:200]!r} is a folder, not a file")
     if kind == "bad_name":
         raise InputError(f"{what} {str(p)[:200]!r} cannot be written ({detail})")
-    if kind != "missing" and not force:
-        raise OutputExistsError(f"{what} {str(p)!r} exists; pass --force to replace it")
+    if (kind != "missing" or os.path.lexists(p)) and not replace_outputs(force):
+        raise _exists_error(what, p)
     return p
 
 
@@ -53,37 +98,105 @@ def _file_mode(p: Path) -> int:
     return 0o666 & ~umask
 
 
-def atomic_write(path: Path, payload: bytes, force: bool = False, what: str = "output") -> Path:
-    """Write ``payload`` to ``path`` through a temporary file in the same folder.
+_RENAME_NOREPLACE = 1
+_AT_FDCWD = -100
+
+
+@functools.lru_cache(maxsize=1)
+def _renameat2():
+    """libc's renameat2, or None (not Linux, or a C library without it)."""
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return None
+    try:
+        return getattr(ctypes.CDLL(name, use_errno=True), "renameat2", None)
+    except OSError:
+        return None
+
+
+def _rename_noreplace(src: str, dst: str) -> bool:
+    """renameat2(RENAME_NOREPLACE): True when done, False when the system lacks it.
 
     Raises:
-        OutputExistsError: the file exists (or appeared meanwhile) and ``force`` is False.
+        FileExistsError: ``dst`` exists.
+    """
+    fn = _renameat2()
+    if fn is None:
+        return False
+    rc = fn(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), _RENAME_NOREPLACE)
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err == errno.EEXIST:
+        raise FileExistsError(err, os.strerror(err), dst)
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), dst)
+
+
+def publish(tmp: str | os.PathLike, path: str | os.PathLike, force: bool, what: str) -> None:
+    """Make the complete file ``tmp`` (in the folder of ``path``) the file ``path``.
+
+    Without ``force`` nothing that exists is replaced (see the module docstring); ``tmp``
+    is left for the caller to remove.
+
+    Raises:
+        OutputExistsError: ``path`` exists (or appeared meanwhile) and ``force`` is False.
     """
     p = Path(path)
-    fd, tmp = tempfile.mkstemp(
-        dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.", suffix=".tmp"
-    )
-    exists = OutputExistsError(f"{what} {str(p)!r} exists; pass --force to replace it")
+    if force:
+        os.replace(tmp, p)
+        return
     try:
+        os.link(tmp, p)
+        return
+    except FileExistsError:
+        raise _exists_error(what, p) from None
+    except OSError as exc:  # no hard links here (FAT, some network file systems)
+        if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EMLINK):
+            raise
+    try:
+        if _rename_noreplace(os.fspath(tmp), os.fspath(p)):
+            return
+    except FileExistsError:
+        raise _exists_error(what, p) from None
+    if os.path.lexists(p):
+        raise _exists_error(what, p)
+    os.replace(tmp, p)
+
+
+def atomic_write(
+    path: Path, payload: bytes, force: bool | None = None, what: str = "output"
+) -> Path:
+    """Write ``payload`` to ``path`` through a temporary file in the same folder.
+
+    Args:
+        force: replace an existing file; None: :func:`replace_outputs` (the CLI's
+            ``--force``, else False).
+
+    Raises:
+        OutputExistsError: the file exists (or appeared meanwhile) and replacing it was
+            not asked for.
+    """
+    p = Path(path)
+    force = replace_outputs(force)
+    fd = tmp = None
+    try:
+        with deferred_signals():  # a stop now would leave a temporary file nobody removes
+            fd, tmp = tempfile.mkstemp(
+                dir=p.parent if str(p.parent) else ".", prefix=f".{p.name[:100]}.", suffix=".tmp"
+            )
         with os.fdopen(fd, "wb") as fh:
+            fd = None  # the file object closes it
             fh.write(payload)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, _file_mode(p))
-        if force:
-            os.replace(tmp, p)
-        else:
-            # link() refuses to replace a file that appeared meanwhile; fall back to a
-            # checked replace where the file system has no hard links.
-            try:
-                os.link(tmp, p)
-            except FileExistsError:
-                raise exists from None
-            except OSError:
-                if p.exists():
-                    raise exists from None
-                os.replace(tmp, p)
+        publish(tmp, p, force, what)
     finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+        if fd is not None:
+            os.close(fd)
+        if tmp is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
     return p

@@ -4,44 +4,25 @@ from __future__ import annotations
 
 import io
 import os
-from pathlib import Path
 
-from planner.errors import InputError, OutputExistsError
-from planner.io.files import atomic_write
-from planner.io.paths import path_kind
+from planner.io.files import atomic_write, check_output_file, replace_outputs
 
-__all__ = ["check_output_path", "plot_map", "plot_sweep", "pyplot", "save_figure", "save_npz"]
+__all__ = ["FIGURE_SUFFIXES", "plot_map", "plot_sweep", "pyplot", "save_figure", "save_npz"]
 
-
-def check_output_path(
-    path: str | os.PathLike, suffix: str | None = None, force: bool = True
-) -> Path:
-    """A path whose folder exists (and with the right suffix), else a one-line error; with
-    ``force`` False, an existing file is an error too (:class:`OutputExistsError`)."""
-    p = Path(path)
-    if suffix is not None and p.suffix.lower() != suffix:
-        raise InputError(f"{p}: expected a {suffix} file name")
-    folder = p.parent if str(p.parent) else Path(".")
-    if path_kind(folder)[0] != "folder":
-        raise InputError(f"{str(p)[:200]}: folder {str(folder)[:200]} does not exist")
-    kind, detail = path_kind(p)
-    if kind == "folder":
-        raise InputError(f"{p} is a folder; give a file name")
-    if kind == "bad_name":
-        raise InputError(f"{str(p)[:200]!r} cannot be written ({detail})")
-    if kind != "missing" and not force:
-        raise OutputExistsError(f"{p} exists; pass --force to replace it")
-    return p
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+"""The picture formats :func:`save_figure` writes (matplotlib's, by the file's suffix)."""
 
 
-def save_figure(fig, path: str | os.PathLike) -> None:
-    """Render to memory, then write through a temporary file renamed into place
+def save_figure(fig, path: str | os.PathLike, force: bool | None = None) -> None:
+    """Render to memory, then publish through a temporary file
     (:func:`planner.io.files.atomic_write`): an interrupted run leaves the old file or the new
-    one, and the file gets the usual permissions."""
-    p = check_output_path(path)
+    one, an existing file is replaced only with ``force`` (None:
+    :func:`planner.io.files.replace_outputs`), and the file gets the usual permissions."""
+    force = replace_outputs(force)
+    p = check_output_file(path, FIGURE_SUFFIXES, "plot", force)
     buf = io.BytesIO()
-    fig.savefig(buf, format=p.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
-    atomic_write(p, buf.getvalue(), force=True, what="plot")
+    fig.savefig(buf, format=p.suffix.lstrip(".").lower(), dpi=120, bbox_inches="tight")
+    atomic_write(p, buf.getvalue(), force, "plot")
 
 
 def pyplot():
@@ -77,14 +58,15 @@ def plot_sweep(path, robot_name: str, target, rows: list[dict]) -> None:
     plt.close(fig)
 
 
-def save_npz(path, **arrays) -> None:
-    """np.savez into memory, then through a temporary file renamed into place."""
+def save_npz(path, arrays: dict, force: bool | None = None) -> None:
+    """np.savez into memory, then published like :func:`save_figure`."""
     import numpy as np
 
-    p = check_output_path(path, ".npz")
+    force = replace_outputs(force)
+    p = check_output_file(path, (".npz",), "arrays", force)
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    atomic_write(p, buf.getvalue(), force=True, what="arrays")
+    atomic_write(p, buf.getvalue(), force, "arrays")
 
 
 def plot_map(path, robot_name: str, m) -> None:
