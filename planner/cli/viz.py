@@ -26,6 +26,14 @@ exact-position error of the current approach over the arm plane. With a problem 
 page shows its scene and targets (pick one in the panel), and 'fix' moves the workpiece or
 the LeKiwi base when the placement code is installed.
 
+Only the page itself may drive the server: a websocket must come from the page's own
+origin (http://127.0.0.1:PORT, or localhost) and name it as Host, so that no other web
+page the browser opens can move the arm, write the answer fields or click 'fix'. Opened
+under another name (--host 0.0.0.0 and the machine's name, a proxy), allow that origin:
+  planner viz --host 0.0.0.0 --allow-origin http://mybox.local:8080
+Every message from a page is checked (shape, finite numbers, ranges; answer fields are
+not writable); one that fails is dropped with a one-line reason in the log.
+
 Needs the viz extra: pip install 'fiveaxis-planner[viz]'. Stop with Ctrl-C.
 
 exit status: 130 stopped with Ctrl-C, 2 bad input (a port in use names a free one; a
@@ -49,6 +57,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="127.0.0.1",
         metavar="ADDR",
         help="address to listen on (default 127.0.0.1: this machine only)",
+    )
+    p.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="also let pages of this origin (http://host:port) drive the page, e.g. when it "
+        "is opened under the machine's name or through a proxy; repeat for several "
+        "(default: only the page itself, at the address it listens on)",
     )
     p.set_defaults(run=run_viz)
 
@@ -75,7 +92,9 @@ def open_app(args: argparse.Namespace):
     else:
         robot = robot_from_args(args)
     check_port(args.host, args.port)
-    return VizApp(robot, problem, host=args.host, port=args.port)
+    return VizApp(
+        robot, problem, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin)
+    )
 
 
 def run_viz(args: argparse.Namespace) -> int:

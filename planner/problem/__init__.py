@@ -9,9 +9,13 @@
 
 from planner.problem.frames import ResolvedTarget, resolve_targets
 from planner.problem.load import load_problem, parse_problem, robot_for
+from planner.problem.polygon import MAX_POLYGON_VERTICES
 from planner.problem.schema import (
     APPROACH_KINDS,
     MAX_FILE_BYTES,
+    MIN_POSITIVE,
+    MIN_TOLERANCE_DEG,
+    MIN_TOLERANCE_MM,
     Approach,
     MobileBase,
     Obstacle,
@@ -29,6 +33,10 @@ from planner.problem.schema import (
 __all__ = [
     "APPROACH_KINDS",
     "MAX_FILE_BYTES",
+    "MAX_POLYGON_VERTICES",
+    "MIN_POSITIVE",
+    "MIN_TOLERANCE_DEG",
+    "MIN_TOLERANCE_MM",
     "Approach",
     "MobileBase",
     "Obstacle",

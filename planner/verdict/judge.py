@@ -29,6 +29,7 @@ from planner.ik import IKResult, as_approach_set, solve_ik
 from planner.ik.solve import corrected_exact
 from planner.kinematics import fk_casadi
 from planner.model import Robot
+from planner.problem.schema import MIN_TOLERANCE_DEG, MIN_TOLERANCE_MM
 
 __all__ = ["Verdict", "judge_target", "MARGINAL_DEG", "REASONS"]
 
@@ -157,9 +158,15 @@ def judge_target(
 ) -> Verdict:
     """The verdict for one target (tool point in the base frame [m], approach set)."""
     tol_deg, tol_mm = float(tolerance_deg), float(tolerance_mm)
-    if not (math.isfinite(tol_deg) and tol_deg > 0 and math.isfinite(tol_mm) and tol_mm > 0):
+    if not (
+        math.isfinite(tol_deg)
+        and tol_deg >= MIN_TOLERANCE_DEG
+        and math.isfinite(tol_mm)
+        and tol_mm >= MIN_TOLERANCE_MM
+    ):  # 5e-324 mm made the NLP's tolerance ball underflow (NaN)
         raise InputError(
-            f"tolerances must be finite and > 0, got {tolerance_deg!r} deg and {tolerance_mm!r} mm"
+            f"tolerances must be finite and at least {MIN_TOLERANCE_DEG:g} deg and "
+            f"{MIN_TOLERANCE_MM:g} mm, got {tolerance_deg!r} deg and {tolerance_mm!r} mm"
         )
     p = np.asarray(point, dtype=float)
     aset = as_approach_set(approach)

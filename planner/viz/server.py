@@ -14,6 +14,8 @@ viser is an optional dependency (the ``viz`` extra), imported when a server star
 from __future__ import annotations
 
 import errno
+import functools
+import logging
 import math
 import socket
 import threading
@@ -29,6 +31,7 @@ from planner.ik import DEFAULT_WEIGHTS
 from planner.lerobot import MissingDependency
 from planner.model import Robot
 from planner.viz.fix import SceneMove, find_fix
+from planner.viz.guard import InputSpec, OriginPolicy, PageGuard
 from planner.viz.meshes import robot_geom_meshes, sheet_mesh, sphere_mesh
 from planner.viz.reach import ReachSection, reach_section
 from planner.viz.scene import ProblemScene, SceneItem, default_table, problem_scene
@@ -48,6 +51,8 @@ from planner.viz.state import (
 )
 
 __all__ = ["VizApp", "PortInUse", "require_viser", "check_port", "free_port", "DEFAULT_PORT"]
+
+log = logging.getLogger("planner.viz")
 
 DEFAULT_PORT = 8080
 _ARROW_LENGTH = 0.12  # [m] drawn from the target on along the approach, into the part
@@ -126,6 +131,9 @@ class VizApp:
         host, port: where to listen (port 0: any free port).
         fix: the function behind the 'fix' button, with the signature of
             :func:`planner.viz.fix.find_fix` (the default: the placement planner).
+        allow_origins: web origins besides the page's own (``http://host:port``) whose
+            pages may connect, for a page opened under another name (a machine name,
+            a reverse proxy); see :mod:`planner.viz.guard`.
         environment_map: light the scene with viser's image-based lighting (nicer, but each
             frame costs several times more where WebGL renders in software).
         verbose: let viser print connection messages.
@@ -133,6 +141,7 @@ class VizApp:
     Raises:
         MissingDependency: viser is not installed.
         PortInUse: the port is taken (the message names a free one).
+        InputError: an origin in ``allow_origins`` is malformed.
     """
 
     def __init__(
@@ -145,9 +154,12 @@ class VizApp:
         fix: Callable | None = None,
         environment_map: bool = False,
         verbose: bool = False,
+        allow_origins: tuple[str, ...] = (),
     ) -> None:
         viser = require_viser()
         check_port(host, port)
+        OriginPolicy.for_page(host, max(port, 1), allow_origins)  # malformed origins: now
+        self.guard = PageGuard(OriginPolicy(frozenset(), frozenset()), gizmo_names=("/target",))
         self.robot = robot
         self.problem = problem
         self._scene_data: ProblemScene | None = (
@@ -156,12 +168,16 @@ class VizApp:
         self._resolved = self._resolve() if problem is not None else []
         self._fix_fn = fix
         self._environment_map = environment_map
-        self.server = viser.ViserServer(host=host, port=port, label="planner viz", verbose=verbose)
+        with self.guard.serving():
+            self.server = viser.ViserServer(
+                host=host, port=port, label="planner viz", verbose=verbose
+            )
         if port != 0 and self.server.get_port() != port:  # taken between the check and now
             self.server.stop()
             raise PortInUse(host, port, free_port(host, port))
         self.host = host
         self.port = int(self.server.get_port())
+        self.guard.policy = OriginPolicy.for_page(host, self.port, allow_origins)
 
         self._cv = threading.Condition()
         self._pending: tuple[int, Robot, ViewRequest] | None = None
@@ -183,10 +199,14 @@ class VizApp:
         self.last_fix: SceneMove | None = None  # the last fix applied
         self._selected: int | None = None
         self.update_times_s: list[float] = []
+        self._fix_lock = threading.Lock()
+        self.fix_runs = 0  # fixes computed (a click while one runs joins it)
+        self.fix_clicks_coalesced = 0
 
         with self.server.atomic():
             self._build_scene()
             self._build_gui()
+        self.guard.set_inputs(self._input_specs())
         self._worker = threading.Thread(target=self._work, name="planner-viz", daemon=True)
         self._worker.start()
         if self._resolved:
@@ -396,7 +416,7 @@ class VizApp:
             head_radius=0.011,
             head_length=0.025,
         )
-        self.gizmo.on_update(self._on_gizmo)
+        self.gizmo.on_update(_quiet_callback(self._on_gizmo))
         self.map_cloud = None
 
     # ------------------------------------------------------------------ GUI
@@ -413,7 +433,7 @@ class VizApp:
                 self.gui_problem_target = gui.add_dropdown(
                     "problem target", names, initial_value=names[1]
                 )
-                self.gui_problem_target.on_update(self._on_problem_target)
+                self.gui_problem_target.on_update(_quiet_callback(self._on_problem_target))
             self.gui_target = gui.add_vector3("point (m)", _START_TARGET, step=0.001)
             self.gui_approach = gui.add_vector3("approach", _START_APPROACH, step=0.001)
             self.gui_exact = gui.add_checkbox(
@@ -472,7 +492,7 @@ class VizApp:
             if fixable
             else self._fix_unavailable_reason(),
         )
-        self.gui_fix.on_click(lambda _: self.run_fix())
+        self.gui_fix.on_click(_quiet_callback(lambda _: self.run_fix()))
         self._verdict_name = "pending"
         for h in (
             self.gui_target,
@@ -481,8 +501,47 @@ class VizApp:
             self.gui_weights,
             self.gui_tolerance,
         ):
-            h.on_update(self._on_gui)
-        self.gui_map.on_update(lambda _: self._request_map())
+            h.on_update(_quiet_callback(self._on_gui))
+        self.gui_map.on_update(_quiet_callback(lambda _: self._request_map()))
+
+    def _input_specs(self) -> dict[str, InputSpec]:
+        """What each GUI element of the page accepts from a client, by viser uuid: the
+        inputs with their ranges, the answer fields nothing (see :mod:`planner.viz.guard`)."""
+        from planner.problem import MIN_TOLERANCE_DEG, MIN_TOLERANCE_MM
+
+        big = _MAX_TARGET_M
+        specs = [
+            (self.gui_target, InputSpec.vector("point (m)", 3, (-big,) * 3, (big,) * 3)),
+            (self.gui_approach, InputSpec.vector("approach", 3, (-1e3,) * 3, (1e3,) * 3)),
+            (self.gui_exact, InputSpec.boolean("exact position")),
+            (self.gui_weights, InputSpec.vector("weights WP WA", 2, (1e-9,) * 2, (1e12,) * 2)),
+            (
+                self.gui_tolerance,
+                InputSpec.vector(
+                    "tolerance deg mm",
+                    2,
+                    (MIN_TOLERANCE_DEG, MIN_TOLERANCE_MM),
+                    (179.999, 1e6),
+                ),
+            ),
+            (self.gui_map, InputSpec.boolean("show map")),
+            (self.gui_fix, InputSpec.button("fix", lambda: not self.gui_fix.disabled)),
+        ]
+        if self._resolved:
+            options = self.gui_problem_target
+            specs.append(
+                (options, InputSpec.choice("problem target", lambda: tuple(options.options)))
+            )
+        for h in (
+            self.gui_status,
+            self.gui_approach_error,
+            self.gui_position_error,
+            self.gui_lower_bound,
+            *self.gui_joints.values(),
+        ):
+            specs.append((h, InputSpec.output(h.label)))
+        # viser's handles know their uuid only as _impl.uuid (no public name)
+        return {h._impl.uuid: spec for h, spec in specs}
 
     @staticmethod
     def _verdict_html(verdict: str, reason: str) -> str:
@@ -762,10 +821,25 @@ class VizApp:
 
     def run_fix(self) -> SceneMove | None:
         """Run the planner's fix for the problem and animate the scene to it (what the
-        'fix' button does); the move, or None when there is none."""
+        'fix' button does); the move, or None when there is none.
+
+        One fix runs at a time: a call (a click) while one runs joins it and returns
+        None at once (counted in :attr:`fix_clicks_coalesced`); the placement solvers are
+        not safe to run side by side, and the one answer is the same anyway.
+        """
+        if not self._fix_lock.acquire(blocking=False):
+            self.fix_clicks_coalesced += 1
+            return None
+        try:
+            return self._run_fix()
+        finally:
+            self._fix_lock.release()
+
+    def _run_fix(self) -> SceneMove | None:
         if not self._can_fix():
             self._show_error(self._fix_unavailable_reason())
             return None
+        self.fix_runs += 1
         self.gui_fix.disabled = True
         try:
             fn = self._fix_fn or find_fix
@@ -832,6 +906,25 @@ class VizApp:
             self._select_target(self._selected)
         else:
             self._submit()
+
+
+_MAX_TARGET_M = 100.0
+"""Largest coordinate [m] of a target typed or dragged on the page (base frame)."""
+
+
+def _quiet_callback(fn: Callable) -> Callable:
+    """A GUI callback that never leaves a traceback in the server log: a failure is one
+    logged line (the page shows planner errors itself)."""
+
+    @functools.wraps(fn)
+    def run(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - the server must keep serving
+            log.warning("planner viz: %s failed: %s: %s", getattr(fn, "__name__", "a callback"), type(exc).__name__, " ".join(str(exc).split())[:300])
+            return None
+
+    return run
 
 
 def _update_html(seq: int, solve_time_s: float) -> str:

@@ -27,6 +27,7 @@ from planner.approach import ApproachSet, ExactApproach, best_approach
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from planner.model import Robot
+from planner.problem import MIN_TOLERANCE_DEG, MIN_TOLERANCE_MM
 from planner.verdict import Verdict, judge_target
 
 __all__ = [
@@ -166,10 +167,13 @@ class ViewRequest:
         if not (math.isfinite(wp) and math.isfinite(wa) and wp > 0 and wa > 0):
             raise InputError(f"weights must be finite and > 0, got {wp:g} {wa:g}")
         object.__setattr__(self, "weights", (wp, wa))
-        for name in ("tolerance_deg", "tolerance_mm"):
+        for name, least in (
+            ("tolerance_deg", MIN_TOLERANCE_DEG),
+            ("tolerance_mm", MIN_TOLERANCE_MM),
+        ):
             v = float(getattr(self, name))
-            if not (math.isfinite(v) and v > 0):
-                raise InputError(f"{name} must be finite and > 0, got {v!r}")
+            if not (math.isfinite(v) and v >= least):
+                raise InputError(f"{name} must be finite and >= {least:g}, got {v!r}")
             object.__setattr__(self, name, v)
         if self.solver not in ("auto", "ipopt", "newton"):
             raise InputError(f"unknown solver {self.solver!r}; use auto, ipopt or newton")
