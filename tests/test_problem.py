@@ -548,7 +548,12 @@ def test_nan_and_inf(tmp_path, old, new, key, shown):
             "targets[0].tolerance_deg",
             "must be < 180, got 180",
         ),
-        ("tolerance_mm = 3.0", "tolerance_mm = 0", "targets[0].tolerance_mm", "must be >= 0.001, got 0"),
+        (
+            "tolerance_mm = 3.0",
+            "tolerance_mm = 0",
+            "targets[0].tolerance_mm",
+            "must be >= 0.001, got 0",
+        ),
         (
             "tolerance_mm = 3.0",
             "tolerance_mm = 5e-324",

@@ -6,11 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from planner._startup import Terminated, exit_status, stop_signals
 from planner.cli import base as base_cmd
 from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
 from planner.cli._common import ArgumentParser, HelpFormatter
-from planner._startup import Terminated, exit_status, stop_signals
 from planner.errors import PlannerError
 from planner.io.files import replacing
 

@@ -159,7 +159,9 @@ def _template_glob(info_file: Path, key: str, template: Any) -> str:
     """
     where = f"{info_file}: {key}"
     if not isinstance(template, str) or not template or len(template) > 1000:
-        raise DatasetError(f"{where} must be a relative path template (a string), got {_shown(template)}")
+        raise DatasetError(
+            f"{where} must be a relative path template (a string), got {_shown(template)}"
+        )
     try:
         parts = list(string.Formatter().parse(template))
     except ValueError as exc:
@@ -275,9 +277,7 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
             files.append(p)
     files.sort()
     if not files:
-        example = template.format(
-            chunk_index=0, file_index=0, episode_chunk=0, episode_index=0
-        )
+        example = template.format(chunk_index=0, file_index=0, episode_chunk=0, episode_index=0)
         raise DatasetError(
             f"{r} is not a complete LeRobot dataset: no data files match {pattern} "
             f"(expected e.g. {example})"
@@ -538,7 +538,9 @@ def _scalar_column(pa, col, name: str, where: str) -> np.ndarray:
     a = a.astype(np.int64, copy=False)
     neg = np.flatnonzero(a < 0)
     if neg.size:
-        raise DatasetError(f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {int(neg[0])}")
+        raise DatasetError(
+            f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {int(neg[0])}"
+        )
     return a
 
 
@@ -706,7 +708,9 @@ def read_dataset(
 
     bad = np.flatnonzero(~np.isfinite(ts))
     if bad.size:
-        raise NaNRowsError(info.root, "timestamp", [(int(ep[i]), int(fr[i])) for i in bad], "values")
+        raise NaNRowsError(
+            info.root, "timestamp", [(int(ep[i]), int(fr[i])) for i in bad], "values"
+        )
     for key, fmap in ((STATE, state_map), (ACTION, action_map)):
         if fmap is None:
             continue
@@ -721,7 +725,10 @@ def read_dataset(
         if t is not None and not np.all(np.isfinite(t.q)):
             bad = np.flatnonzero(~np.isfinite(t.q).all(axis=1))
             raise NaNRowsError(
-                info.root, key, [(int(ep[i]), int(fr[i])) for i in bad], "joint values (out of range)"
+                info.root,
+                key,
+                [(int(ep[i]), int(fr[i])) for i in bad],
+                "joint values (out of range)",
             )
     _frozen(ep)
     _frozen(fr)

@@ -50,8 +50,15 @@ from typing import Any
 import numpy as np
 
 from planner.errors import JointLimitError
-from planner.io import DocumentError, check_tree, decode_utf8, parse_json, parse_toml, path_kind
-from planner.io import read_bounded
+from planner.io import (
+    DocumentError,
+    check_tree,
+    decode_utf8,
+    parse_json,
+    parse_toml,
+    path_kind,
+    read_bounded,
+)
 from planner.lerobot.calibration import Calibration, load_calibration
 from planner.lerobot.errors import CalibrationError, LimitsFileError
 from planner.lerobot.units import LeRobotUnits, NormMode, raw_to_value, value_to_raw
@@ -166,7 +173,9 @@ def _number(v: Any, where: str) -> float:
     if isinstance(v, int) and abs(v) > _MAX_VALUE:
         raise LimitsFileError(f"{where}: {v:.3g} is too large (at most {_MAX_VALUE:g} in size)")
     if not math.isfinite(v) or abs(v) > _MAX_VALUE:
-        raise LimitsFileError(f"{where} must hold finite numbers of at most {_MAX_VALUE:g}, got {v!r}")
+        raise LimitsFileError(
+            f"{where} must hold finite numbers of at most {_MAX_VALUE:g}, got {v!r}"
+        )
     return float(v)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
+from collections import Counter
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -595,6 +596,15 @@ def _load_robot(
             raise RobotFileError(
                 f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)"
             )
+        if root.tag == "robot":  # MuJoCo drops a repeated joint name without a word
+            for kind in ("link", "joint"):
+                counts = Counter(e.get("name") for e in root.findall(kind))
+                twice = next((n for n, c in counts.items() if c > 1), None)
+                if twice is not None:
+                    raise RobotFileError(
+                        f"{path}: {counts[twice]} {kind}s are named {str(twice)[:80]!r}; "
+                        f"each {kind} of a URDF needs a name of its own"
+                    )
         file_limits = _file_limits(root)
         _check_file_limits(file_limits, str(path))
         file_limits_by_name = {n: (lo, hi) for n, lo, hi in file_limits}

@@ -152,7 +152,6 @@ def _first_crossing(v: np.ndarray) -> tuple[int, int] | None:
 
     active: list[int] = []  # edges the sweep line crosses, bottom to top
     for p in sorted(set(starts) | set(ends)):
-
         px, py = p
 
         def side(f: int, p: tuple[float, float] = p, px: float = px, py: float = py) -> int:

@@ -191,6 +191,8 @@ XY = Annotated[tuple[Finite, Finite], _array_of(2, "2 numbers [x, y]")]
 Range = Annotated[
     tuple[Finite, Finite], _array_of(2, "2 numbers [min, max]"), AfterValidator(_increasing)
 ]
+
+
 def _polygon_size(v: Any) -> Any:
     if isinstance(v, (list, tuple)) and len(v) > MAX_POLYGON_VERTICES + 1:
         raise _fail(f"a polygon has at most {MAX_POLYGON_VERTICES} vertices, got {len(v)}")
@@ -817,7 +819,9 @@ def _polygons_in(data: Any):
     if isinstance(workpieces, dict):
         for name, w in workpieces.items():
             yield from one(("workpieces", name, "footprint"), table(w, "footprint"))
-            yield from one(("workpieces", name, "placement", "region"), table(w, "placement", "region"))
+            yield from one(
+                ("workpieces", name, "placement", "region"), table(w, "placement", "region")
+            )
             yield from many(
                 ("workpieces", name, "placement", "keep_outs"), table(w, "placement", "keep_outs")
             )

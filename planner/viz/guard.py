@@ -124,7 +124,9 @@ class OriginPolicy:
         names = {h}
         if _is_loopback(h):
             names.update(_LOOPBACK_NAMES)
-        origins = {normalise_origin(f"http://{n}:{port}") for n in names if n not in ("0.0.0.0", "[::]")}
+        origins = {
+            normalise_origin(f"http://{n}:{port}") for n in names if n not in ("0.0.0.0", "[::]")
+        }
         origins.update(normalise_origin(o) for o in allow)
         hosts = {o.split("://", 1)[1] for o in origins}
         return cls(frozenset(origins), frozenset(hosts))
@@ -296,7 +298,9 @@ class PageGuard:
             ),
         ):
             if msg.name not in self.gizmo_names:
-                raise Refused(f"{kind} for {str(msg.name)[:60]!r}, which is not a gizmo of the page")
+                raise Refused(
+                    f"{kind} for {str(msg.name)[:60]!r}, which is not a gizmo of the page"
+                )
             if isinstance(msg, m.TransformControlsUpdateMessage):
                 wxyz = _numbers(msg.wxyz, 4, "gizmo orientation")
                 if math.sqrt(sum(c * c for c in wxyz)) < 1e-6:
@@ -326,7 +330,11 @@ class PageGuard:
             raise Refused(f"a write to {spec.name!r}, an answer field, not an input")
         updates = msg.updates
         if not isinstance(updates, dict) or set(updates) != {"value"}:
-            keys = ", ".join(sorted(str(k)[:30] for k in updates)) if isinstance(updates, dict) else "?"
+            keys = (
+                ", ".join(sorted(str(k)[:30] for k in updates))
+                if isinstance(updates, dict)
+                else "?"
+            )
             raise Refused(f"a GUI update of {spec.name!r} may set its value only, got {keys}")
         spec.check(updates["value"])
 
@@ -378,7 +386,9 @@ class PageGuard:
         self._count(reason.split(",")[0][:60])
         conn._planner_logged += 1
         if conn._planner_logged <= MAX_LOGGED_PER_CLIENT:
-            log.warning("planner viz: ignored a message from client %d: %s", conn._planner_client, reason)
+            log.warning(
+                "planner viz: ignored a message from client %d: %s", conn._planner_client, reason
+            )
         elif conn._planner_logged == MAX_LOGGED_PER_CLIENT + 1:
             log.warning(
                 "planner viz: client %d keeps sending messages the page does not take; "
@@ -401,7 +411,9 @@ class PageGuard:
                     handler,
                     *args,
                     process_request=self.process_request(process_request),
-                    create_connection=self.connection_class(create_connection or ws.ServerConnection),
+                    create_connection=self.connection_class(
+                        create_connection or ws.ServerConnection
+                    ),
                     **kw,
                 )
 

@@ -921,7 +921,12 @@ def _quiet_callback(fn: Callable) -> Callable:
         try:
             return fn(*args, **kwargs)
         except Exception as exc:  # noqa: BLE001 - the server must keep serving
-            log.warning("planner viz: %s failed: %s: %s", getattr(fn, "__name__", "a callback"), type(exc).__name__, " ".join(str(exc).split())[:300])
+            log.warning(
+                "planner viz: %s failed: %s: %s",
+                getattr(fn, "__name__", "a callback"),
+                type(exc).__name__,
+                " ".join(str(exc).split())[:300],
+            )
             return None
 
     return run
