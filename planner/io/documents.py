@@ -218,6 +218,13 @@ def parse_toml(text: str) -> dict[str, Any]:
     Raises:
         DocumentError: ``malformed TOML: ...`` or a bound exceeded.
     """
+    m = _LONG_DOTTED_KEY.search(text) if text.count(".") >= MAX_DEPTH else None
+    if m is not None:  # tomllib's memory grows with the square of a dotted key's length
+        line = text.count("\n", 0, m.start()) + 1
+        raise DocumentError(
+            f"a dotted key of more than {MAX_DEPTH} parts at line {line}; tables nest at "
+            f"most {MAX_DEPTH} levels"
+        )
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -237,3 +244,9 @@ def parse_toml(text: str) -> dict[str, Any]:
 
 
 _LONG_DIGITS = re.compile(r"[0-9_]{4000,}")
+_KEY_PART = r"""(?:[A-Za-z0-9_-]++|"(?:[^"\\\n]|\\.)*+"|'[^'\n]*+')"""
+_LONG_DOTTED_KEY = re.compile(
+    r"""(?<![A-Za-z0-9_"'-])(?:""" + _KEY_PART + r"[ \t]*+\.[ \t]*+){" + str(MAX_DEPTH) + "}"
+)
+"""MAX_DEPTH key parts joined by dots (possessive, starting at a part: linear time). It
+may also match inside a string, which a problem file has no reason to hold."""

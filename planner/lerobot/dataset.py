@@ -41,6 +41,7 @@ __all__ = [
     "MAX_DATA_FILES",
     "MAX_EPISODES",
     "MAX_INFO_BYTES",
+    "MAX_JOINT_VALUE",
     "DatasetInfo",
     "FeatureMap",
     "Track",
@@ -67,6 +68,9 @@ MAX_EPISODES = 1_000_000
 datasets hold about 100,000); 1e13 once asked for 72.8 TiB."""
 MAX_DATA_FILES = 100_000
 """Most data files a dataset may have."""
+MAX_JOINT_VALUE = 1e5
+"""Largest size of a recorded value the reader uses (LeRobot degrees, -100..100 units,
+the gripper's 0..100, base velocities): beyond it a value is corrupt, not a pose."""
 _MAX_FPS = 10_000.0
 _TEMPLATE_FIELDS = {
     "data_path": ("chunk_index", "file_index", "episode_chunk", "episode_index"),
@@ -459,13 +463,18 @@ class NaNRowsError(DatasetError):
     """
 
     def __init__(
-        self, root: Path, feature: str, frames: list[tuple[int, int]], what: str = "joint values"
+        self,
+        root: Path,
+        feature: str,
+        frames: list[tuple[int, int]],
+        what: str = "joint values",
+        problem: str = "NaN, infinite or missing",
     ) -> None:
         self.feature = feature
         self.frames = frames
         listed = _listing([f"{e}:{f}" for e, f in frames])
         super().__init__(
-            f"{root}: {feature} has NaN, infinite or missing {what} in {len(frames)} frames "
+            f"{root}: {feature} has {problem} {what} in {len(frames)} frames "
             f"(episode:frame) {listed}; fix or remove those frames"
         )
 
@@ -718,18 +727,19 @@ def read_dataset(
         if bad.size:
             raise NaNRowsError(info.root, key, [(int(ep[i]), int(fr[i])) for i in bad])
 
-    state = _track(tracks_in[STATE], state_map, units)
-    action = _track(tracks_in[ACTION], action_map, units) if action_map is not None else None
-    for key, t in ((STATE, state), (ACTION, action)):
-        # finite values can still overflow in the conversion to radians (1e308 degrees)
-        if t is not None and not np.all(np.isfinite(t.q)):
-            bad = np.flatnonzero(~np.isfinite(t.q).all(axis=1))
+        used = tracks_in[key][:, _used_columns(fmap)]
+        bad = np.flatnonzero((np.abs(used) > MAX_JOINT_VALUE).any(axis=1))
+        if bad.size:  # finite garbage (1e308 degrees) would reach a verdict as a pose
             raise NaNRowsError(
                 info.root,
                 key,
                 [(int(ep[i]), int(fr[i])) for i in bad],
-                "joint values (out of range)",
+                f"joint values (beyond ±{MAX_JOINT_VALUE:g} in LeRobot units)",
+                "out-of-range",
             )
+
+    state = _track(tracks_in[STATE], state_map, units)
+    action = _track(tracks_in[ACTION], action_map, units) if action_map is not None else None
     _frozen(ep)
     _frozen(fr)
     _frozen(ts)

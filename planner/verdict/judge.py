@@ -29,7 +29,6 @@ from planner.ik import IKResult, as_approach_set, solve_ik
 from planner.ik.solve import corrected_exact
 from planner.kinematics import fk_casadi
 from planner.model import Robot
-from planner.problem.schema import MIN_TOLERANCE_DEG, MIN_TOLERANCE_MM
 
 __all__ = ["Verdict", "judge_target", "MARGINAL_DEG", "REASONS"]
 
@@ -148,6 +147,11 @@ def _best_within_ball(
     return best_q, best_ok
 
 
+_LEAST_TOLERANCE = 1e-6
+"""Smallest tolerance [deg] and [mm] the verdict takes: below it the NLP's tolerance ball
+underflows (5e-324 mm gave NaN); task files and the page ask for at least 1e-3."""
+
+
 def judge_target(
     robot: Robot,
     point,
@@ -158,15 +162,13 @@ def judge_target(
 ) -> Verdict:
     """The verdict for one target (tool point in the base frame [m], approach set)."""
     tol_deg, tol_mm = float(tolerance_deg), float(tolerance_mm)
+    least = _LEAST_TOLERANCE
     if not (
-        math.isfinite(tol_deg)
-        and tol_deg >= MIN_TOLERANCE_DEG
-        and math.isfinite(tol_mm)
-        and tol_mm >= MIN_TOLERANCE_MM
-    ):  # 5e-324 mm made the NLP's tolerance ball underflow (NaN)
+        math.isfinite(tol_deg) and tol_deg >= least and math.isfinite(tol_mm) and tol_mm >= least
+    ):
         raise InputError(
-            f"tolerances must be finite and at least {MIN_TOLERANCE_DEG:g} deg and "
-            f"{MIN_TOLERANCE_MM:g} mm, got {tolerance_deg!r} deg and {tolerance_mm!r} mm"
+            f"tolerances must be finite and at least {least:g} deg and {least:g} mm, got "
+            f"{tolerance_deg!r} deg and {tolerance_mm!r} mm"
         )
     p = np.asarray(point, dtype=float)
     aset = as_approach_set(approach)
