@@ -127,7 +127,7 @@ def check_tree(data: Any) -> Any:
         DocumentError: nesting deeper than :data:`MAX_DEPTH`, or an integer beyond
             :data:`MAX_INT` (the message gives the key path).
     """
-    stack: list[tuple[Any, int]] = [(data, 0)]
+    stack: list[tuple[Any, int]] = [([data], -1)]  # a list around it: a bare value too
     while stack:
         node, depth = stack.pop()
         values = node.values() if type(node) is dict else node
@@ -150,6 +150,8 @@ def check_tree(data: Any) -> Any:
 
 def _path_to(data: Any, target: Any) -> list[str | int]:
     """The key path of the first value that is ``target`` (by identity), for a message."""
+    if data is target or type(data) not in (dict, list, tuple):
+        return []
     stack: list[tuple[Any, list[str | int]]] = [(data, [])]
     while stack:
         node, path = stack.pop()

@@ -192,7 +192,8 @@ def _template_glob(info_file: Path, key: str, template: Any) -> str:
             raise DatasetError(
                 f"{where} {_shown(template)}: {{{name}:{spec}}} is not a valid format"
             ) from None
-        pattern += "*"
+        if not pattern.endswith("*"):  # placeholders side by side: one wildcard ("**" recurses)
+            pattern += "*"
     parts_of = Path(pattern).parts
     if Path(pattern).is_absolute() or pattern.startswith("~") or ".." in parts_of:
         raise DatasetError(
@@ -200,6 +201,17 @@ def _template_glob(info_file: Path, key: str, template: Any) -> str:
             "info.json are relative to it, without '..'"
         )
     return pattern
+
+
+def _glob(root: Path, pattern: str, info_file: Path):
+    """``root.glob(pattern)``, with pathlib's refusals (an empty part) as one-line errors."""
+    try:
+        yield from root.glob(pattern)
+    except (ValueError, IndexError) as exc:
+        raise DatasetError(
+            f"{info_file}: data_path gives the pattern {pattern!r}, which "
+            f"cannot be searched ({exc})"
+        ) from None
 
 
 def _inside(root: Path, path: Path, what: str) -> Path:
@@ -269,8 +281,12 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
     pattern = _template_glob(info_file, "data_path", template)
     if info.get("video_path") is not None:
         _template_glob(info_file, "video_path", info["video_path"])
+    if not pattern.endswith(".parquet") or not Path(pattern).stem:
+        raise DatasetError(
+            f"{info_file}: data_path {_shown(template)} does not name .parquet files"
+        )
     files = []
-    for p in r.glob(pattern):
+    for p in _glob(r, pattern, info_file):
         if len(files) >= MAX_DATA_FILES:
             raise DatasetError(
                 f"{r}: more than {MAX_DATA_FILES} files match {pattern}; a dataset has at "
