@@ -103,7 +103,14 @@ def test_sweep_accepts_what_the_pairwise_test_accepts(pts, scale):
     and the direct comparison of every pair agree."""
     scaled = [(x * scale, y * scale) for x, y in pts]
     want = simple_by_pairs(pts)
-    area = abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1]))) / 2
+    area = (
+        abs(
+            sum(
+                x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1], strict=True)
+            )
+        )
+        / 2
+    )
     assume(not 0.5e-6 <= area * scale * scale <= 2e-6)  # the area bound's own rounding
     if area * scale * scale < 1e-6:
         want = False
@@ -116,7 +123,9 @@ def test_sweep_on_star_shaped_outlines_with_swaps(n, seed, swaps):
     rng = np.random.default_rng(seed)
     angles = np.sort(rng.uniform(0, 2 * np.pi, n))
     radii = rng.uniform(0.3, 1.0, n)
-    pts = [(float(r * math.cos(a)), float(r * math.sin(a))) for a, r in zip(angles, radii)]
+    pts = [
+        (float(r * math.cos(a)), float(r * math.sin(a))) for a, r in zip(angles, radii, strict=True)
+    ]
     for _ in range(swaps):
         i, j = rng.integers(0, n, 2)
         pts[i], pts[j] = pts[j], pts[i]
