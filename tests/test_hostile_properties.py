@@ -275,44 +275,47 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
     robot, root = small_dataset
     work = tmp_path_factory.mktemp("nfcase") / "ds"
     shutil.copytree(root, work)
-    files = sorted((work / "data").rglob("*.parquet"))
-    want = set()
+    final = {(row, col if column != "timestamp" else 0): x for row, col, x in edits}
+    non_finite, too_big = set(), set()
     offset = 0
-    for path in files:
+    for path in sorted((work / "data").rglob("*.parquet")):
         t = pq.read_table(path)
         n = t.num_rows
         ep = np.asarray(t.column("episode_index"))
         fr = np.asarray(t.column("frame_index"))
         if column == "timestamp":
-            v = np.asarray(t.column("timestamp"), dtype=np.float64).copy()
-            for row, _, value in edits:
-                if offset <= row < offset + n and not (math.isfinite(value)):
-                    v[row - offset] = value
-                    want.add((int(ep[row - offset]), int(fr[row - offset])))
-            new = pa.array(v)
+            v = np.asarray(t.column("timestamp"), dtype=np.float64).copy()[:, None]
         else:
             a = t.column(column).combine_chunks()
             v = np.asarray(a.flatten()).reshape(n, -1).astype(np.float64)
-            for row, col, value in edits:
-                if offset <= row < offset + n:
-                    v[row - offset, col] = value
-                    want.add((int(ep[row - offset]), int(fr[row - offset])))
+        for (row, col), x in final.items():
+            if offset <= row < offset + n:
+                v[row - offset, col] = x
+                frame = (int(ep[row - offset]), int(fr[row - offset]))
+                if not math.isfinite(x):
+                    non_finite.add(frame)
+                elif column != "timestamp":
+                    too_big.add(frame)
+        if column == "timestamp":
+            new = pa.array(v[:, 0])
+        else:
             new = pa.FixedSizeListArray.from_arrays(pa.array(v.ravel()), v.shape[1])
         pq.write_table(t.set_column(t.schema.get_field_index(column), column, new), path)
         offset += n
-    if not want:  # an edit the column does not take (a finite timestamp): reads fine
+    if not (non_finite or too_big):  # a finite timestamp, however large: read as it is
         assert read_dataset(work, robot).n_frames == 36
         return
     with pytest.raises(NaNRowsError) as info:
         read_dataset(work, robot)
     assert_one_line_error(info.value)
     assert info.value.feature == column
-    # the first check that fails reports all its frames: non-finite before out-of-range
-    got = set(info.value.frames)
-    assert got <= want and got, (got, want)
-    finite_only = [(r, c) for r, c, x in edits if not math.isfinite(x)]
-    if finite_only or column == "timestamp":
+    # every bad frame, by (episode, frame); the non-finite ones first
+    if non_finite:
+        assert set(info.value.frames) == non_finite
         assert "NaN, infinite or missing" in str(info.value)
+    else:
+        assert set(info.value.frames) == too_big
+        assert "out-of-range" in str(info.value)
 
 
 @fuzz_settings(0.05)

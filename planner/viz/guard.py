@@ -134,13 +134,16 @@ class OriginPolicy:
     def refusal(self, headers) -> str | None:
         """Why a request with these headers is refused, or None when it is accepted: a
         websocket upgrade needs an accepted Origin, every request an accepted Host."""
-        host = (headers.get("Host") or "").strip().lower()
+        hosts, origins = _all(headers, "Host"), _all(headers, "Origin")
+        if len(hosts) != 1 or len(origins) > 1:
+            return f"{len(hosts)} Host and {len(origins)} Origin headers (one each is the rule)"
+        host = hosts[0].strip().lower()
         if host and ":" not in host.rsplit("]", 1)[-1]:
             host += ":80"
         if host not in self.hosts:
             return f"Host {host[:100]!r} is not this page's"
-        origin = headers.get("Origin")
-        upgrade = (headers.get("Upgrade") or "").lower() == "websocket"
+        origin = origins[0] if origins else None
+        upgrade = any(v.lower() == "websocket" for v in _all(headers, "Upgrade"))
         if origin is None:
             return "a websocket without an Origin header" if upgrade else None
         try:
@@ -152,7 +155,42 @@ class OriginPolicy:
         return None
 
 
+def _all(headers, name: str) -> list[str]:
+    """Every value of a header (websockets' Headers, or a plain mapping in tests)."""
+    if hasattr(headers, "get_all"):
+        return list(headers.get_all(name))
+    v = headers.get(name)
+    return [] if v is None else [v]
+
+
 # ----------------------------------------------------------------------- messages
+
+_FIELDS: dict[str, dict[str, bool]] = {
+    "GuiUpdateMessage": {"uuid": True, "updates": True},
+    "TransformControlsUpdateMessage": {
+        "name": True,
+        "wxyz": True,
+        "position": True,
+        "owner": False,
+    },
+    "TransformControlsDragStartMessage": {"name": True, "owner": False},
+    "TransformControlsDragEndMessage": {"name": True, "owner": False},
+    "ViewerCameraMessage": {
+        k: True
+        for k in (
+            "wxyz",
+            "position",
+            "fov",
+            "near",
+            "far",
+            "image_height",
+            "image_width",
+            "look_at",
+            "up_direction",
+        )
+    },
+}
+"""The messages a client may send, with their fields (True: required)."""
 
 
 class Refused(Exception):
@@ -276,59 +314,70 @@ class PageGuard:
         return self._messages
 
     def check(self, raw: Any) -> Any:
-        """The decoded message if a client may send ``raw``, else raise :class:`Refused`."""
+        """The message if a client may send ``raw``, else raise :class:`Refused`.
+
+        The wire form (msgpack of a mapping with a ``type``) is checked first, field by
+        field, so that viser's decoder (which warns on stderr about a field of the wrong
+        type, and raises on a missing or an extra one) only ever sees messages it takes.
+        """
         if not isinstance(raw, (bytes, bytearray)):
             raise Refused("a text frame; the page sends binary viser messages")
         if len(raw) > MAX_MESSAGE_BYTES:
             raise Refused(f"a message of {len(raw)} bytes (at most {MAX_MESSAGE_BYTES})")
-        m = self._viser_messages()
+        import msgspec
+
         try:
-            msg = m.Message.deserialize(bytes(raw))
+            d = msgspec.msgpack.decode(bytes(raw))
         except Exception as exc:  # noqa: BLE001 - any decoding failure is a refusal
             raise Refused(f"not a viser message ({type(exc).__name__})") from None
-        kind = type(msg).__name__
-        if isinstance(msg, m.GuiUpdateMessage):
-            self._gui_update(msg)
-        elif isinstance(
-            msg,
-            (
-                m.TransformControlsUpdateMessage,
-                m.TransformControlsDragStartMessage,
-                m.TransformControlsDragEndMessage,
-            ),
-        ):
-            if msg.name not in self.gizmo_names:
-                raise Refused(
-                    f"{kind} for {str(msg.name)[:60]!r}, which is not a gizmo of the page"
-                )
-            if isinstance(msg, m.TransformControlsUpdateMessage):
-                wxyz = _numbers(msg.wxyz, 4, "gizmo orientation")
+        if not isinstance(d, dict) or not isinstance(d.get("type"), str):
+            raise Refused("not a viser message (no type)")
+        kind = d["type"][:60]
+        fields = _FIELDS.get(kind)
+        if fields is None:
+            raise Refused(f"a {kind}, which the page does not take")
+        keys = set(d) - {"type"}
+        required = {k for k, need in fields.items() if need}
+        if not required <= keys <= set(fields):
+            odd = sorted(str(k)[:30] for k in (keys ^ required) - (keys & set(fields)))
+            raise Refused(f"a {kind} with the wrong fields ({', '.join(odd)})")
+        if kind == "GuiUpdateMessage":
+            self._gui_update(d)
+        elif kind.startswith("TransformControls"):
+            name = d["name"]
+            if not isinstance(name, str) or name not in self.gizmo_names:
+                raise Refused(f"{kind} for {str(name)[:60]!r}, which is not a gizmo of the page")
+            if not isinstance(d.get("owner", ""), str):
+                raise Refused(f"{kind} with an owner that is not a string")
+            if kind == "TransformControlsUpdateMessage":
+                wxyz = _numbers(d["wxyz"], 4, "gizmo orientation")
                 if math.sqrt(sum(c * c for c in wxyz)) < 1e-6:
                     raise Refused("gizmo orientation is not a rotation (a zero quaternion)")
-                _numbers(msg.position, 3, "gizmo position", _MAX_COORDINATE)
-        elif isinstance(msg, m.ViewerCameraMessage):
-            _numbers(msg.wxyz, 4, "camera orientation")
-            _numbers(msg.position, 3, "camera position", 1e4)
-            _numbers(msg.look_at, 3, "camera look_at", 1e4)
-            _numbers(msg.up_direction, 3, "camera up_direction")
+                _numbers(d["position"], 3, "gizmo position", _MAX_COORDINATE)
+        elif kind == "ViewerCameraMessage":
+            _numbers(d["wxyz"], 4, "camera orientation")
+            _numbers(d["position"], 3, "camera position", 1e4)
+            _numbers(d["look_at"], 3, "camera look_at", 1e4)
+            _numbers(d["up_direction"], 3, "camera up_direction")
             for name in ("fov", "near", "far"):
-                if not 0 < _finite(getattr(msg, name), f"camera {name}") <= 1e6:
+                if not 0 < _finite(d[name], f"camera {name}") <= 1e6:
                     raise Refused(f"camera {name} must be positive")
             for name in ("image_width", "image_height"):
-                v = getattr(msg, name)
+                v = d[name]
                 if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 100_000:
                     raise Refused(f"camera {name} must be a whole number of pixels")
-        else:
-            raise Refused(f"a {kind}, which the page does not take")
-        return msg
+        try:
+            return self._viser_messages().Message.deserialize(bytes(raw))
+        except Exception as exc:  # noqa: BLE001 - what viser cannot decode is refused too
+            raise Refused(f"not a viser message ({type(exc).__name__})") from None
 
-    def _gui_update(self, msg) -> None:
-        spec = self.inputs.get(msg.uuid) if isinstance(msg.uuid, str) else None
+    def _gui_update(self, d: dict) -> None:
+        spec = self.inputs.get(d["uuid"]) if isinstance(d["uuid"], str) else None
         if spec is None:
             raise Refused("a GUI update for an element that is not an input of the page")
         if spec.check is None:
             raise Refused(f"a write to {spec.name!r}, an answer field, not an input")
-        updates = msg.updates
+        updates = d["updates"]
         if not isinstance(updates, dict) or set(updates) != {"value"}:
             keys = (
                 ", ".join(sorted(str(k)[:30] for k in updates))
@@ -348,7 +397,10 @@ class PageGuard:
         host with HTTP 403, then hand the others to ``inner`` (viser's file server)."""
 
         def process(connection, request):
-            reason = self.policy.refusal(request.headers)
+            try:
+                reason = self.policy.refusal(request.headers)
+            except Exception as exc:  # noqa: BLE001 - a request we cannot read is refused
+                reason = f"unreadable headers ({type(exc).__name__})"
             if reason is not None:
                 self.handshakes_refused += 1
                 log.warning("planner viz: refused a connection: %s", reason)

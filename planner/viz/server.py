@@ -525,7 +525,8 @@ class VizApp:
                 ),
             ),
             (self.gui_map, InputSpec.boolean("show map")),
-            (self.gui_fix, InputSpec.button("fix", lambda: not self.gui_fix.disabled)),
+            # clicks while a fix runs go through, and join it (run_fix coalesces them)
+            (self.gui_fix, InputSpec.button("fix", self._can_fix)),
         ]
         if self._resolved:
             options = self.gui_problem_target
