@@ -9,15 +9,16 @@
   (a temporary file created and its name kept, so that it is removed whatever happens).
 - :class:`stop_signals`: what the ``planner`` command runs inside: SIGTERM and SIGHUP raise
   :class:`Terminated` (so ``finally`` blocks run and temporary files go), exit status
-  128 + the signal number (143, 129); and a KeyboardInterrupt or Terminated that Python
-  would swallow, because it was raised inside a ``__del__`` method (llvmlite's and
-  numba's finalisers dispose of compiled types there, "Exception ignored in ..."), is
-  raised again in the main thread and counted, so the run ends as interrupted instead of
-  finishing with exit status 0.
+  128 + the signal number (143, 129); every stop signal is recorded, so that a stop a
+  library turns into its own error (CasADi's RuntimeError for a Ctrl-C inside IPOPT), or
+  one Python swallows because it was raised inside a ``__del__`` method (llvmlite's and
+  numba's finalisers dispose of compiled types there, "Exception ignored in ..."), still
+  ends the run as stopped instead of with a traceback or exit status 0.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -122,23 +123,39 @@ class deferred_interrupt(deferred_signals):  # noqa: N801
 
 
 class stop_signals:  # noqa: N801 - used as a context manager, like a function
-    """SIGTERM and SIGHUP raise :class:`Terminated` within the block, and a stop that
-    Python would swallow inside a ``__del__`` method is raised again in the main thread.
+    """Within the block SIGINT raises KeyboardInterrupt and SIGTERM and SIGHUP raise
+    :class:`Terminated`, and every such signal is recorded: a stop that a library turns
+    into its own error (CasADi reports a Ctrl-C inside IPOPT as a RuntimeError), or that
+    Python swallows inside a ``__del__`` method, still ends the run as stopped.
+
+    Only handlers that are Python's defaults are replaced (a SIGHUP ignored under
+    ``nohup`` stays ignored), and only in the main thread.
 
     Attributes:
+        received: the stop signals received during the block, in order.
         swallowed: the KeyboardInterrupt or Terminated exceptions Python reported as
-            "ignored" (raised in a finaliser) during the block; the caller ends the run as
-            stopped if there are any, whatever else happened.
+            "ignored" (raised in a finaliser) during the block; each is raised again in
+            the main thread.
     """
 
     def __init__(self) -> None:
         self._previous: dict[int, object] = {}
         self._hook = None
+        self.received: list[int] = []
         self.swallowed: list[BaseException] = []
 
-    @staticmethod
-    def _terminate(signum, frame) -> None:  # noqa: ARG004 - the signal handler signature
+    def _stop(self, signum, frame) -> None:  # noqa: ARG002 - the signal handler signature
+        self.received.append(signum)
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
         raise Terminated(signum)
+
+    def stop(self) -> BaseException | None:
+        """The stop that ended the run: the first signal received, as its exception."""
+        if not self.received:
+            return None
+        s = self.received[0]
+        return KeyboardInterrupt() if s == signal.SIGINT else Terminated(s)
 
     def _unraisable(self, info) -> None:
         exc = info.exc_value
@@ -146,7 +163,11 @@ class stop_signals:  # noqa: N801 - used as a context manager, like a function
             self.swallowed.append(exc)
             signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
             if not sys.is_finalizing():
-                signal.raise_signal(signum)  # again, where the main thread can act on it
+                # again, once this hook has returned (a stop raised inside it is reported
+                # and dropped too); a timer thread sends it a moment later
+                again = threading.Timer(0.01, os.kill, (os.getpid(), signum))
+                again.daemon = True
+                again.start()
             return
         assert self._hook is not None
         self._hook(info)
@@ -154,8 +175,9 @@ class stop_signals:  # noqa: N801 - used as a context manager, like a function
     def __enter__(self) -> stop_signals:
         if _in_main_thread():
             for s in _STOP_SIGNALS:
-                if s != signal.SIGINT and signal.getsignal(s) in (signal.SIG_DFL, None):
-                    self._previous[s] = signal.signal(s, self._terminate)
+                default = signal.default_int_handler if s == signal.SIGINT else signal.SIG_DFL
+                if signal.getsignal(s) is default:
+                    self._previous[s] = signal.signal(s, self._stop)
         self._hook = sys.unraisablehook
         sys.unraisablehook = self._unraisable
         return self

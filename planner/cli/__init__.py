@@ -57,41 +57,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     with stop_signals() as stop, replacing(bool(getattr(args, "force", False))):
-        rc = _run(args)
-    if stop.swallowed and rc not in (130, 129, 143):
-        # a stop raised inside a finaliser, which Python reports and ignores: the run was
+        rc = _run(args, stop)
+    asked = stop.stop()
+    if asked is not None and rc != exit_status(asked):
+        # a stop that a library swallowed (or Python, inside a finaliser): the run was
         # asked to stop, so it did not finish as asked
-        rc = _stopped(args, stop.swallowed[0])
+        rc = _stopped(args, asked)
     return rc
 
 
 def _stopped(args: argparse.Namespace, exc: BaseException) -> int:
     what = "interrupted" if not isinstance(exc, Terminated) else f"terminated ({exc})"
     sys.stderr.write(f"planner {args.command}: {what}\n")
+    sys.stderr.flush()
     return exit_status(exc)
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace, stop: stop_signals) -> int:
     try:
         return int(args.run(args))
-    except PlannerError as exc:
-        sys.stderr.write(f"planner {args.command}: error: {exc}\n")
-        return 2
-    except OSError as exc:  # a file or socket the system refused: permissions, disk full
+    except (PlannerError, OSError) as exc:
+        if stop.stop() is not None:  # the error is what a library made of the stop
+            return _stopped(args, stop.stop())
+        if isinstance(exc, PlannerError):
+            sys.stderr.write(f"planner {args.command}: error: {exc}\n")
+            return 2
+        # a file or socket the system refused: permissions, disk full
         what = exc.strerror or type(exc).__name__
         name = f": {str(exc.filename)[:200]}" if exc.filename else ""
         sys.stderr.write(f"planner {args.command}: error: {what}{name}\n")
         return 2
     except (KeyboardInterrupt, Terminated) as exc:
-        return _stopped(args, exc)
-    except (SystemError, ImportError) as exc:
-        # Ctrl-C inside a compiled (numba) kernel surfaces as "returned a result with an
-        # exception set", and while a C extension initialises (a lazy import) as
-        # "initialization failed": the KeyboardInterrupt at the bottom of the chain
-        stop = _stop_cause(exc)
-        if stop is None:
+        return _stopped(args, stop.stop() or exc)
+    except Exception as exc:
+        # Ctrl-C inside a compiled (numba) kernel surfaces as SystemError "returned a
+        # result with an exception set", while a C extension initialises as ImportError
+        # "initialization failed", inside IPOPT as CasADi's RuntimeError: a stop signal
+        # received, or a KeyboardInterrupt at the bottom of the chain, says it was a stop
+        cause = stop.stop() or _stop_cause(exc)
+        if cause is None:
             raise
-        return _stopped(args, stop)
+        return _stopped(args, cause)
 
 
 def _stop_cause(exc: BaseException) -> BaseException | None:
