@@ -16,6 +16,7 @@ from planner.cli._common import (
     print_json,
     robot_from_args,
 )
+from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
 from planner.model import Robot
@@ -58,6 +59,10 @@ lower_bound_deg (exact-position bound), exact_error_deg, q_deg (LeRobot names), 
 
 exit status: 0 done, 2 bad input.
 """
+
+
+MAX_OFFSETS = 1000
+"""Most azimuth offsets one sweep solves."""
 
 
 def _add_weights(p: argparse.ArgumentParser) -> None:
@@ -127,7 +132,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=list(DEFAULT_OFFSETS_DEG),
         metavar="DEG",
-        help="azimuth offsets from radial [deg] (default 0 5 10 20 30 45 60 90)",
+        help="azimuth offsets from radial [deg], at most 1000 (default 0 5 10 20 30 45 60 90)",
     )
     _add_weights(s)
     s.add_argument(
@@ -214,6 +219,8 @@ def run_sweep(args: argparse.Namespace) -> int:
     target = finite_vector(args.target, "--target")
     weights = finite_vector(args.weights, "--weights")
     offsets = finite_vector(args.offsets, "--offsets")
+    if len(offsets) > MAX_OFFSETS:  # each is a solve: 20,000 offsets took 44 s
+        raise InputError(f"--offsets: at most {MAX_OFFSETS} values, got {len(offsets)}")
     if args.plot is not None:
         from planner.io import check_output_file
 

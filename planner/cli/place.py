@@ -62,6 +62,9 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem(args.file)
     movable = [n for n, w in problem.workpieces.items() if w.placement is not None]
     tt = problem.scene.turntable
+    if args.plot is not None:  # one picture per fix: every name checked before any work
+        for i in range(1, len(movable) + (tt is not None)):
+            check_output_file(_numbered(args.plot, i), (".png",), "plot", args.force)
     if not movable and tt is None:
         hint = (
             "; for the LeKiwi base use 'planner base'"

@@ -72,6 +72,7 @@ MAX_JOINT_VALUE = 1e5
 """Largest size of a recorded value the reader uses (LeRobot degrees, -100..100 units,
 the gripper's 0..100, base velocities): beyond it a value is corrupt, not a pose."""
 _MAX_FPS = 10_000.0
+_MAX_WILDCARD_PARTS = 3  # path components of data_path with placeholders
 _TEMPLATE_FIELDS = {
     "data_path": ("chunk_index", "file_index", "episode_chunk", "episode_index"),
     "video_path": ("video_key", "chunk_index", "file_index", "episode_chunk", "episode_index"),
@@ -195,6 +196,13 @@ def _template_glob(info_file: Path, key: str, template: Any) -> str:
         if not pattern.endswith("*"):  # placeholders side by side: one wildcard ("**" recurses)
             pattern += "*"
     parts_of = Path(pattern).parts
+    if sum("*" in part for part in parts_of) > _MAX_WILDCARD_PARTS or len(parts_of) > 16:
+        # each wildcard folder level multiplies the folders searched (two symbolic links
+        # back up in a folder doubled them per level)
+        raise DatasetError(
+            f"{where} {_shown(template)} has more than {_MAX_WILDCARD_PARTS} folder levels "
+            "with placeholders (LeRobot's have one: data/chunk-NNN/)"
+        )
     if Path(pattern).is_absolute() or pattern.startswith("~") or ".." in parts_of:
         raise DatasetError(
             f"{where} {_shown(template)} leads outside the dataset folder; paths in "

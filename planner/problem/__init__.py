@@ -13,6 +13,8 @@ from planner.problem.polygon import MAX_POLYGON_VERTICES
 from planner.problem.schema import (
     APPROACH_KINDS,
     MAX_FILE_BYTES,
+    MAX_OBSTACLES,
+    MAX_TARGETS,
     MIN_POSITIVE,
     MIN_TOLERANCE_DEG,
     MIN_TOLERANCE_MM,
@@ -33,7 +35,9 @@ from planner.problem.schema import (
 __all__ = [
     "APPROACH_KINDS",
     "MAX_FILE_BYTES",
+    "MAX_OBSTACLES",
     "MAX_POLYGON_VERTICES",
+    "MAX_TARGETS",
     "MIN_POSITIVE",
     "MIN_TOLERANCE_DEG",
     "MIN_TOLERANCE_MM",

@@ -147,6 +147,9 @@ def describe_error(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[str, 
         message = f"expected at least {n} entr{'y' if n == 1 else 'ies'}, got {have}" + (
             f" ({desc})" if desc else ""
         )
+    elif kind == "too_long":
+        n, have = ctx.get("max_length", 0), ctx.get("actual_length", 0)
+        message = f"expected at most {n} entr{'y' if n == 1 else 'ies'}, got {have}"
     elif kind == "literal_error":
         choices = re.findall(r"'([^']*)'", str(ctx.get("expected", "")))
         given = err.get("input")

@@ -64,6 +64,8 @@ from planner.problem.poses import angle_deg, planar_pose, rpy_matrix
 
 __all__ = [
     "APPROACH_KINDS",
+    "MAX_OBSTACLES",
+    "MAX_TARGETS",
     "MIN_POSITIVE",
     "MIN_TOLERANCE_DEG",
     "MIN_TOLERANCE_MM",
@@ -164,6 +166,10 @@ def _sane(v: float) -> float:
     return v
 
 
+MAX_TARGETS = 100
+"""Most targets a problem file may hold (``planner check`` solves each: about 50 ms)."""
+MAX_OBSTACLES = 200
+"""Most obstacles a problem file may hold (each is a collision body of the trajectory)."""
 MIN_POSITIVE = 1e-6
 """Smallest value of a number that must be positive (a length [m], a radius): smaller ones
 (5e-324, say) underflow the solvers' arithmetic into NaN."""
@@ -531,7 +537,11 @@ class Scene(_Table):
     """Everything around the arm. All optional; later planners read what they need."""
 
     table: Table | None = None
-    obstacles: tuple[Obstacle, ...] = ()
+    obstacles: tuple[Obstacle, ...] = Field(
+        (),
+        max_length=MAX_OBSTACLES,
+        description=f"[[scene.obstacles]] tables (at most {MAX_OBSTACLES})",
+    )
     turntable: Turntable | None = None
     mobile_base: MobileBase | None = None
 
@@ -617,7 +627,11 @@ class Problem(_Table):
     workpieces: dict[str, Workpiece] = Field(
         default_factory=dict, description="a table of named workpiece tables"
     )
-    targets: tuple[Target, ...] = Field(min_length=1, description="one or more [[targets]] tables")
+    targets: tuple[Target, ...] = Field(
+        min_length=1,
+        max_length=MAX_TARGETS,
+        description=f"one or more [[targets]] tables (at most {MAX_TARGETS})",
+    )
     scene: Scene = Field(default_factory=Scene)
 
     _source: str = PrivateAttr(default="<problem>")
@@ -698,7 +712,7 @@ class Problem(_Table):
                     )
                 carried[name] = i
                 if name not in self.workpieces:
-                    known = ", ".join(self.workpieces) or "(none defined)"
+                    known = _names(self.workpieces) or "(none defined)"
                     raise _fail(
                         f"unknown workpiece {name!r}{suggest(name, tuple(self.workpieces))}; "
                         f"workpieces are: {known}",
@@ -827,5 +841,12 @@ def _polygons_in(data: Any):
             )
 
 
+def _names(names, limit: int = 20) -> str:
+    """At most ``limit`` names for a message, then how many more."""
+    names = list(names)
+    shown = ", ".join(n[:60] for n in names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
 def _unknown_frame(name: str, frames: tuple[str, ...]) -> str:
-    return f"unknown frame {name!r}{suggest(name, frames)}; frames are: {', '.join(frames)}"
+    return f"unknown frame {name[:60]!r}{suggest(name, frames)}; frames are: {_names(frames)}"
