@@ -211,6 +211,6 @@ def test_diagnose_bad_input(scenes, so101, tmp_path, capsys):
     kiwi = write_dataset(tmp_path / "kiwi", so101, smooth_random_episodes(so101, 1, 5), names=None)
     lekiwi_task = _task(tmp_path / "k.toml", point, required, robot="lekiwi")
     assert "use --robot so101 or so100" in err(str(kiwi), "--task", str(lekiwi_task))
-    assert "expected a .png" in err(
+    assert "unknown file type '.jpg'; use one of .png" in err(
         str(root), "--task", str(task), "--plot", str(tmp_path / "d.jpg")
     )

@@ -176,6 +176,10 @@ def test_policy_of_a_loopback_page():
     assert refusal(host="box.local:8080", origin="http://box.local:8080", **ws) is None
     with pytest.raises(InputError, match="is not http"):
         OriginPolicy.for_page("127.0.0.1", 8080, ("javascript:alert(1)",))
+    # all interfaces: this machine's loopback names, and the names given
+    every = OriginPolicy.for_page("0.0.0.0", 8080, ("http://box.local:8080",))
+    assert every.origins == p.origins
+    assert OriginPolicy.for_page("192.168.1.5", 80).origins == {"http://192.168.1.5:80"}
 
 
 def test_foreign_origins_and_hosts_are_refused_at_the_handshake(app, caplog):

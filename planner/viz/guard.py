@@ -60,6 +60,8 @@ MAX_LOGGED_PER_CLIENT = 20
 """Refused messages logged per client; later ones are counted, not logged."""
 _MAX_COORDINATE = 100.0  # [m] gizmo positions and camera poses
 _LOOPBACK_NAMES = ("localhost", "127.0.0.1", "[::1]")
+_ANY_ADDRESS = ("0.0.0.0", "[::]", "")
+_ANY_ADDRESS = ("0.0.0.0", "[::]", "")
 
 
 # ----------------------------------------------------------------------- origins
@@ -112,8 +114,9 @@ class OriginPolicy:
 
     @classmethod
     def for_page(cls, host: str, port: int, allow: Sequence[str] = ()) -> OriginPolicy:
-        """The page's own origin for a server on ``host:port`` (for a loopback address
-        also localhost, 127.0.0.1 and [::1]), plus the origins in ``allow``.
+        """The page's own origin for a server on ``host:port`` (for a loopback address, or
+        all interfaces, also localhost, 127.0.0.1 and [::1]), plus the origins in ``allow``
+        (the page opened under another name: the machine's, a proxy's).
 
         Raises:
             InputError: an origin in ``allow`` is malformed.
@@ -122,11 +125,9 @@ class OriginPolicy:
         if ":" in h and not h.startswith("["):
             h = f"[{h}]"
         names = {h}
-        if _is_loopback(h):
+        if _is_loopback(h) or h in _ANY_ADDRESS:  # all interfaces include loopback
             names.update(_LOOPBACK_NAMES)
-        origins = {
-            normalise_origin(f"http://{n}:{port}") for n in names if n not in ("0.0.0.0", "[::]")
-        }
+        origins = {normalise_origin(f"http://{n}:{port}") for n in names if n not in _ANY_ADDRESS}
         origins.update(normalise_origin(o) for o in allow)
         hosts = {o.split("://", 1)[1] for o in origins}
         return cls(frozenset(origins), frozenset(hosts))
