@@ -48,7 +48,7 @@ from planner.trajectory import (  # noqa: E402
     plan_trajectory,
     replay,
 )
-from planner.trajectory.plan import _DAMPING, _Mink  # noqa: E402
+from planner.trajectory.mink_session import DAMPING, MinkSession  # noqa: E402
 
 TARGET_S = 0.100
 GRASP = np.array([0.30, 0.0, 0.15])
@@ -80,7 +80,7 @@ def _interleaved(fns: dict, repeats: int) -> tuple[dict, dict, dict, dict]:
 def _step_cost(sm, settings: PlannerSettings, q_goal: np.ndarray, steps: int) -> float:
     """Median cost [s] of one mink step of the approach tracking (tasks and limits as the
     planner sets them), the tool target moving 1 mm a step along the line."""
-    mk = _Mink(sm, settings, joint_speed_limits(sm.robot))
+    mk = MinkSession(sm, settings, joint_speed_limits(sm.robot))
     mk.set_q(q_goal)
     p0, R0 = mk.tool_world()
     a = R0[:, 2].copy()
@@ -91,7 +91,7 @@ def _step_cost(sm, settings: PlannerSettings, q_goal: np.ndarray, steps: int) ->
         mk.set_tool_target(p0 - 0.001 * (k + 1) * a, a, None)
         t0 = time.perf_counter()
         v = mink.solve_ik(
-            mk.cfg, tasks, mk.dt, settings.solver, damping=_DAMPING, limits=mk.all_limits
+            mk.cfg, tasks, mk.dt, settings.solver, damping=DAMPING, limits=mk.all_limits
         )
         mk.cfg.integrate_inplace(v, mk.dt)
         times.append(time.perf_counter() - t0)

@@ -219,7 +219,8 @@ def test_collision_broadphase_keeps_minks_constraint(so101):
     import mink
 
     from planner.trajectory import joint_speed_limits
-    from planner.trajectory.plan import _ActiveRows, _Mink
+    from planner.trajectory.limits import ActiveRows
+    from planner.trajectory.mink_session import MinkSession
 
     scene = Scene(
         obstacles=(
@@ -229,7 +230,7 @@ def test_collision_broadphase_keeps_minks_constraint(so101):
     )
     sm = build_scene(so101, scene)
     settings = PlannerSettings()
-    mk = _Mink(sm, settings, joint_speed_limits(so101))
+    mk = MinkSession(sm, settings, joint_speed_limits(so101))
     checked = {}
     for name, pairs in (("scene_collision", sm.scene_pairs), ("self_collision", sm.self_pairs)):
         lim = mk.limits[name]
@@ -241,7 +242,7 @@ def test_collision_broadphase_keeps_minks_constraint(so101):
             collision_detection_distance=lim.collision_detection_distance,
             broadphase=False,
         )
-        wrapped = next(w for w in mk.all_limits if isinstance(w, _ActiveRows) and w.inner is lim)
+        wrapped = next(w for w in mk.all_limits if isinstance(w, ActiveRows) and w.inner is lim)
         checked[name] = (plain, wrapped)
 
     def rows(G, h):
@@ -265,11 +266,11 @@ def test_collision_broadphase_keeps_minks_constraint(so101):
 
 
 def test_a_reused_planner_setup_plans_the_same(so101, table_scene):
-    from planner.trajectory import plan as plan_module
+    from planner.trajectory.mink_session import clear_sessions
 
     q_goal = _exact_q(so101, RADIAL)
     task = GraspTask(*RADIAL, pre_grasp_distance=0.05)
-    plan_module._MINK_CACHE.clear()
+    clear_sessions()
     fresh = plan_trajectory(table_scene, task, q_goal=q_goal)
     with pytest.raises(UnreachablePoseError):  # a failure in between leaves nothing behind
         plan_trajectory(table_scene, GraspTask(*TOP_DOWN, 0.10), q_goal=_exact_q(so101, TOP_DOWN))
@@ -340,3 +341,18 @@ def test_bad_goal_and_settings(table_scene):
         PlannerSettings(solver="nope")
     with pytest.raises(InputError, match="approach axis"):
         GraspTask((0.3, 0, 0.1), (0, 0, 0))
+
+
+def test_mink_has_the_broadphase_hook_the_collision_limit_narrows():
+    """trajectory/limits.py overrides mink's broadphase hook: pyproject pins the mink
+    versions that have it, and this fails loudly on one that does not."""
+    import inspect
+
+    import mink
+
+    from planner.trajectory.limits import CollisionLimit
+
+    hook = mink.CollisionAvoidanceLimit._broadphase_survivors
+    assert list(inspect.signature(hook).parameters) == ["self", "data"]
+    assert CollisionLimit._broadphase_survivors is not hook
+    assert "broadphase_min_pairs" in inspect.getsource(mink.CollisionAvoidanceLimit.__init__)

@@ -28,17 +28,13 @@ from planner.trajectory.from_problem import (
     request_from_problem,
     scene_from_problem,
 )
+from planner.trajectory.limits import build_limits
 from planner.trajectory.picture import plot_key_frames
-from planner.trajectory.plan import (
-    Phase,
-    PlannerSettings,
-    PlanStats,
-    Trajectory,
-    build_limits,
-    plan_trajectory,
-)
+from planner.trajectory.plan import plan_trajectory
 from planner.trajectory.replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
+from planner.trajectory.result import Phase, PlanStats, Trajectory
 from planner.trajectory.scene import Obstacle, Scene, Table
+from planner.trajectory.settings import PlannerSettings
 from planner.trajectory.speed import (
     PLANNING_SPEED_FRACTION,
     STS3215_NO_LOAD_SPEED_RAD_S,

@@ -32,7 +32,7 @@ from planner.errors import InputError
 from planner.io import atomic_write, check_output_file
 from planner.lerobot import motor_names
 from planner.trajectory.assembly import SceneModel
-from planner.trajectory.plan import Trajectory
+from planner.trajectory.result import Trajectory
 
 __all__ = [
     "EXPORT_FORMATS",

@@ -17,7 +17,7 @@ import numpy as np
 
 from planner.io import atomic_write, check_output_file
 from planner.trajectory.assembly import SceneModel
-from planner.trajectory.plan import Trajectory
+from planner.trajectory.result import Trajectory
 
 __all__ = ["plot_key_frames"]
 

@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from planner.trajectory.assembly import SceneModel
-from planner.trajectory.plan import Trajectory
+from planner.trajectory.result import Trajectory
 
 __all__ = ["AcceptanceCriteria", "ObjectClearance", "ReplayReport", "replay"]
 
@@ -378,7 +378,7 @@ def replay(
     try:
         return _replay(sm, traj, data, substeps, clearance_cap, criteria)
     finally:
-        _give_back(sm, data)
+        give_back(sm, data)
 
 
 _DATA_CACHE: weakref.WeakKeyDictionary[SceneModel, list[mujoco.MjData]] = (
@@ -397,7 +397,7 @@ def _take_data(sm: SceneModel) -> mujoco.MjData:
     return mujoco.MjData(sm.model)
 
 
-def _give_back(sm: SceneModel, data: mujoco.MjData) -> None:
+def give_back(sm: SceneModel, data: mujoco.MjData) -> None:
     with _DATA_LOCK:
         free = _DATA_CACHE.setdefault(sm, [])
         if len(free) < 2:

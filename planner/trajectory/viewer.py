@@ -15,7 +15,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.trajectory.assembly import SceneModel
-from planner.trajectory.plan import Trajectory
+from planner.trajectory.result import Trajectory
 
 __all__ = ["ViewerUnavailable", "check_display", "view"]
 
