@@ -233,8 +233,6 @@ def test_fix_poses_from_the_command_line(capsys):
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "problems" / "fix_placement_usb_side_socket.toml"
-    if not path.exists():
-        pytest.skip("problem file not shipped")
     assert main(["trajectory", str(path), "--json"]) == 1  # the tangential static optimum
     doc = json.loads(capsys.readouterr().out)
     assert doc["validation"]["status"] == "outside_tolerance"
@@ -254,8 +252,6 @@ def test_fix_flag(capsys):
 
     root = Path(__file__).resolve().parents[1] / "problems"
     tt, none = root / "fix_turntable_mug_sideways.toml", root / "valve_tangential.toml"
-    if not (tt.exists() and none.exists()):
-        pytest.skip("problem files not shipped")
     assert main(["trajectory", str(tt), "--fix", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["validation"]["status"] == "ok"

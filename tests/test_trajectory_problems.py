@@ -17,33 +17,62 @@ from planner.problem import load_problem
 from planner.trajectory import (
     NoFixError,
     ObstacleError,
-    UnreachablePoseError,
     build_scene,
     plan_trajectory,
     replay,
     request_from_problem,
 )
 
-PROBLEMS = sorted((Path(__file__).resolve().parents[1] / "problems").glob("*.toml"))
+ROOT = Path(__file__).resolve().parents[1] / "problems"
+PROBLEMS = sorted(ROOT.glob("*.toml"))
 
 TUCKED_DEG = (0.0, -80.0, -90.0, -90.0, 0.0)
 """A folded arm: the start when home (every joint at 0 deg, the arm stretched out) is
 inside the scene, as on a LeKiwi driven up to a wall or a pipe."""
 
 
-def _targets():
-    for path in PROBLEMS:
-        try:
-            problem = load_problem(path)
-        except PlannerError:  # another module's concern; test_problem covers the files
-            continue
-        for t in problem.targets:
-            yield pytest.param(path, t.name, id=f"{path.stem}:{t.name}")
+EXPECTED = {
+    ("bottle_cap_upright", "grasp_cap"): "plans_as_is",
+    ("door_handle_facing_arm", "grasp_knob"): "plans_as_is",
+    ("fix_lekiwi_valve", "grasp_handwheel"): "plans_fix",
+    ("fix_lekiwi_wall_socket", "plug_in"): "plans_fix",
+    ("fix_placement_usb_side_socket", "plug_in"): "plans_fix",
+    ("fix_turntable_mug_sideways", "grasp_handle"): "plans_fix",
+    ("fold_cloth", "pinch_left_edge"): "plans_as_is",
+    ("fold_cloth", "lay_on_right_edge"): "plans_as_is",
+    ("marker_in_cup", "grasp_marker"): "plans_as_is",
+    ("marker_in_cup", "marker_into_cup"): "plans_as_is",
+    ("mug_handle_sideways", "grasp_handle"): "no_fix",
+    ("mug_handle_toward_base", "grasp_handle"): "plans_as_is",
+    ("pick_cube_into_bin", "grasp_cube"): "plans_as_is",
+    ("pick_cube_into_bin", "release_over_bin"): "plans_as_is",
+    ("stack_blocks", "grasp_block_a"): "plans_as_is",
+    ("stack_blocks", "place_on_block_b"): "plans_as_is",
+    ("usb_socket_facing_arm", "plug_in"): "plans_as_is",
+    ("usb_socket_side_wall", "plug_in"): "no_fix",
+    ("valve_tangential", "grasp_handwheel"): "no_fix",
+    ("wipe_radial_wall", "wipe_near"): "no_fix",
+    ("wipe_radial_wall", "wipe_middle"): "no_fix",
+    ("wipe_radial_wall", "wipe_far"): "no_fix",
+}
+"""Each shipped target's outcome: "plans_as_is" (within its tolerances as the file stands,
+and the trajectory replays clean), "plans_fix" (beyond them as the file stands; the fix
+``planner check`` prints brings it within, and the trajectory then replays clean) or
+"no_fix" (impossible as the file stands, and the file allows no fix: the request with
+``fix=True`` is a one-line NoFixError)."""
+
+
+def _shipped_targets() -> set[tuple[str, str]]:
+    return {(p.stem, t.name) for p in PROBLEMS for t in load_problem(p).targets}
 
 
 def test_public_names_exist():
     for name in trajectory.__all__:
         assert hasattr(trajectory, name), name
+
+
+def test_every_shipped_target_has_an_expected_outcome():
+    assert set(EXPECTED) == _shipped_targets()
 
 
 def _plan(sm, request):
@@ -55,31 +84,26 @@ def _plan(sm, request):
     return plan_trajectory(sm, request.task, q_start=np.radians(TUCKED_DEG), q_goal=request.q_goal)
 
 
-@pytest.mark.skipif(not PROBLEMS, reason="no shipped problems")
-@pytest.mark.parametrize("path, target", list(_targets()))
-def test_shipped_targets(path, target):
-    problem = load_problem(path)
+@pytest.mark.parametrize(
+    "stem, target, outcome", [pytest.param(*k, v, id=f"{k[0]}:{k[1]}") for k, v in EXPECTED.items()]
+)
+def test_shipped_targets(stem, target, outcome):
+    problem = load_problem(ROOT / f"{stem}.toml")
     request = request_from_problem(problem, target)
-    if request.ik.approach_error_deg > request.target.tolerance_deg:
-        if not fix_kinds(problem):
-            pytest.skip("impossible as the file stands, and the file allows no fix")
-        try:
-            request = request_from_problem(problem, target, fix=True)
-        except NoFixError as exc:
-            pytest.skip(f"impossible as the file stands, and its fix is infeasible: {exc}")
+    within = request.ik.approach_error_deg <= request.target.tolerance_deg
+    assert within == (outcome == "plans_as_is")
+    if outcome == "no_fix":
+        assert not fix_kinds(problem)
+        with pytest.raises(NoFixError, match="allows no fix") as info:
+            request_from_problem(problem, target, fix=True)
+        assert "\n" not in str(info.value)
+        return
+    if outcome == "plans_fix":
+        request = request_from_problem(problem, target, fix=True)
         assert request.fix is not None and request.fix.feasible
         assert request.ik.approach_error_deg <= request.target.tolerance_deg
     sm = build_scene(request.robot, request.scene)
-    try:
-        traj = _plan(sm, request)
-    except (ObstacleError, UnreachablePoseError) as exc:
-        message = str(exc)
-        assert "\n" not in message
-        assert ("'" in message) or ("limit" in message)  # names the obstacle or the joint
-        pytest.xfail(
-            f"no straight {request.task.pre_grasp_distance * 1000:.0f} mm approach: {message}"
-        )
-    rep = replay(sm, traj)
+    rep = replay(sm, _plan(sm, request))
     assert rep.approach_max_lateral_deviation_m <= 1e-3
     assert rep.approach_near_max_axis_deviation_deg <= 1.0
     assert rep.min_clearance_m >= 5e-3
@@ -95,8 +119,6 @@ def test_fix_poses_follow_the_fix():
     root = Path(__file__).resolve().parents[1] / "problems"
     tt_path = root / "fix_turntable_mug_sideways.toml"
     none_path = root / "valve_tangential.toml"
-    if not (tt_path.exists() and none_path.exists()):
-        pytest.skip("problem files not shipped")
     problem = load_problem(tt_path)
     fix, poses, base = trajectory.fix_poses(problem)
     tt = problem.scene.turntable
@@ -120,8 +142,6 @@ def test_a_placement_fix_makes_the_side_socket_plannable():
     import math
 
     path = Path(__file__).resolve().parents[1] / "problems" / "fix_placement_usb_side_socket.toml"
-    if not path.exists():
-        pytest.skip("problem file not shipped")
     problem = load_problem(path)
     as_is = request_from_problem(problem)
     assert as_is.ik.approach_error_deg > 45
@@ -138,8 +158,6 @@ def test_a_placement_fix_makes_the_side_socket_plannable():
 def test_goal_self_collision_is_named(so101):
     """A goal whose forearm runs into the shoulder servo is reported as the arm itself."""
     path = Path(__file__).resolve().parents[1] / "problems" / "fix_placement_usb_side_socket.toml"
-    if not path.exists():
-        pytest.skip("problem file not shipped")
     import math
 
     req = request_from_problem(
