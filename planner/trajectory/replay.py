@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 import mujoco
 import numpy as np
 
+from planner.settings import ReplayStatus
 from planner.trajectory.assembly import SceneModel
 from planner.trajectory.result import Trajectory
 
@@ -138,13 +139,13 @@ class ReplayReport:
         return not self.failures
 
     @property
-    def status(self) -> str:
+    def status(self) -> ReplayStatus:
         """ "ok"; "outside_tolerance" (a clean trajectory to a final pose that misses the
         task's tolerances, e.g. a static optimum with an unavoidable error); "failed"."""
         if not self.failures:
-            return "ok"
+            return ReplayStatus.OK
         only_pose = all(f.startswith("final pose") for f in self.failures)
-        return "outside_tolerance" if only_pose else "failed"
+        return ReplayStatus.OUTSIDE_TOLERANCE if only_pose else ReplayStatus.FAILED
 
     def to_dict(self) -> dict:
         """JSON-ready figures (lists for vectors; degrees and millimetres named)."""

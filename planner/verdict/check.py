@@ -10,6 +10,7 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet, best_approaches
 from planner.errors import SolverError
 from planner.problem import load_problem, resolve_targets, robot_for
+from planner.settings import TargetVerdict
 from planner.verdict.judge import Verdict, judge_target
 
 __all__ = ["CheckRow", "check_problem"]
@@ -69,7 +70,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
     for t, s, ex in zip(targets, sets, exact, strict=True):
         v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
         out.append(CheckRow(str(path), t.name, v, t.tolerance_deg, t.tolerance_mm))
-    if fix and any(r.verdict.verdict != "works" for r in out):
+    if fix and any(r.verdict.verdict != TargetVerdict.WORKS for r in out):
         from dataclasses import replace
 
         from planner.placement import fix_for
@@ -80,5 +81,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
         except SolverError as exc:  # the verdicts stand; the fix is not known
             text = f"no fix found: {exc}"
         if text is not None:
-            out = [r if r.verdict.verdict == "works" else replace(r, fix=text) for r in out]
+            out = [
+                r if r.verdict.verdict == TargetVerdict.WORKS else replace(r, fix=text) for r in out
+            ]
     return out

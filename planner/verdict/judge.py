@@ -29,6 +29,7 @@ from planner.ik import IKResult, as_approach_set, solve_ik
 from planner.ik.solve import corrected_exact
 from planner.kinematics import fk_casadi
 from planner.model import Robot
+from planner.settings import IKStatus, TargetVerdict
 
 __all__ = ["Verdict", "judge_target", "MARGINAL_DEG", "REASONS"]
 
@@ -169,7 +170,7 @@ def judge_target(
     r = tol_mm / 1000.0
     if ex.reachable and math.degrees(ex.error_rad) <= tol_deg:  # works with the point exact
         return Verdict(
-            "works",
+            TargetVerdict.WORKS,
             ex.error_rad,
             0.0,
             ex.lower_bound_rad,
@@ -185,13 +186,13 @@ def judge_target(
         if (ex.reachable or ik.distance_to_reach_m <= r)
         else (None, True)
     )
-    status = "optimal" if converged else "inaccurate"
+    status = IKStatus.OPTIMAL if converged else IKStatus.INACCURATE
     if q is None:  # nothing puts the tool point within tolerance
         q = ik.q
-        status = "inaccurate" if ik.status == "inaccurate" else "optimal"
+        status = IKStatus.INACCURATE if ik.status == IKStatus.INACCURATE else IKStatus.OPTIMAL
         pos, ax = robot.fk_position_axis(q)
         return Verdict(
-            "impossible",
+            TargetVerdict.IMPOSSIBLE,
             float(aset.distance(ax)),
             float(np.linalg.norm(pos - p)),
             ex.lower_bound_rad,
@@ -204,15 +205,15 @@ def judge_target(
         )
     if ex.reachable and ex.error_rad < float(aset.distance(robot.fk_position_axis(q)[1])):
         q = ex.q  # the exact-position answer is better (the NLP stopped in a worse basin)
-        status = "optimal" if converged else status
+        status = IKStatus.OPTIMAL if converged else status
     pos, ax = robot.fk_position_axis(q)
     err = float(aset.distance(ax))
     pos_err = float(np.linalg.norm(pos - p))
     deg = math.degrees(err)
     if deg <= tol_deg:
-        verdict, reason = "works", "none"
+        verdict, reason = TargetVerdict.WORKS, "none"
     else:
-        verdict = "marginal" if deg <= MARGINAL_DEG else "impossible"
+        verdict = TargetVerdict.MARGINAL if deg <= MARGINAL_DEG else TargetVerdict.IMPOSSIBLE
         az = math.degrees(ex.azimuth_error_rad) if math.isfinite(ex.azimuth_error_rad) else 0.0
         if not ex.reachable:
             reason = "reach"
