@@ -217,7 +217,11 @@ def test_view_help_and_headless(pick, capsys, monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr("sys.platform", "linux")
     assert main(["view", str(pick)]) == 2
-    assert "needs a display" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "needs a display" in err and err.count("\n") == 1
+    # the suggestion is a command that exists, and it runs as printed
+    suggested = err.split("for a picture instead: ", 1)[1].split()
+    assert suggested[:3] == ["planner", "trajectory", str(pick)] and suggested[3] == "--plot"
 
 
 def test_trajectory_help(capsys):

@@ -393,10 +393,15 @@ def run(args: argparse.Namespace) -> int:
 
 def run_view(args: argparse.Namespace) -> int:
     from planner.trajectory import view
-    from planner.trajectory.viewer import check_display
+    from planner.trajectory.viewer import ViewerUnavailable, check_display
 
     _positive(args.speed, "--speed")
-    check_display()  # before the planning, so a headless machine fails at once
+    try:
+        check_display()  # before the planning, so a headless machine fails at once
+    except ViewerUnavailable as exc:
+        raise ViewerUnavailable(
+            f"{exc}; for a picture instead: planner trajectory {args.file} --plot FILE.png"
+        ) from None
     _, sm, traj = _plan(args)
     view(sm, traj, loop=not args.once, speed=args.speed)
     return 0

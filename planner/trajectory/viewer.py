@@ -29,8 +29,7 @@ def check_display() -> None:
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
         raise ViewerUnavailable(
-            "the viewer needs a display and none is set (DISPLAY/WAYLAND_DISPLAY); "
-            "use --plot FILE.png for a picture instead"
+            "the viewer needs a display and none is set (DISPLAY/WAYLAND_DISPLAY)"
         )
 
 
