@@ -5,8 +5,12 @@ Every frame holds the time, the joint positions under LeRobot's action names
 mode, and the tool pose in the robot base frame computed by MuJoCo from those joint
 values. The built-in models put each joint's zero at LeRobot's degree-mode zero and turn it
 the same way, so ``deg = rad * 180 / pi`` (for a user's own description that holds only if
-its zero is LeRobot's too). SO arms and LeKiwi record in degrees by default; Koch needs
-``use_degrees=True``. The gripper is not planned and has no column.
+its zero is LeRobot's too). Replaying needs the arm in LeRobot's degree mode
+(``use_degrees=True``: the default of the SO arms from lerobot 0.4.4 on; Koch and, before
+lerobot 0.6, LeKiwi need it set). After the joints comes ``gripper.pos`` (``arm_gripper.pos``
+on LeKiwi) in LeRobot's 0..100, scheduled by a :class:`~planner.trajectory.gripper.GripperPlan`
+(open on the way in, closing at a grasp while the arm dwells, held for a contact); the JSON
+file holds its timing.
 
 Frames are ``t_k = k / fps`` up to the first one at or after the end, the trajectory held at
 its last sample after the end; between samples the joints move in a straight line (as the
@@ -31,7 +35,11 @@ import numpy as np
 from planner.errors import InputError
 from planner.io import atomic_write, check_output_file
 from planner.lerobot import motor_names
+from planner.lerobot.dataset import BASE_VELOCITY_NAMES
+from planner.lerobot.export import LeRobotEpisode, write_lerobot_dataset
+from planner.lerobot.robot_types import BIMANUAL_ARMS, robot_type_for
 from planner.trajectory.assembly import SceneModel
+from planner.trajectory.gripper import GripperPlan, GripperSchedule, schedule_gripper
 from planner.trajectory.plan import Trajectory
 
 __all__ = [
@@ -41,6 +49,8 @@ __all__ = [
     "tabulate",
     "write_trajectory",
     "check_output_path",
+    "lerobot_names",
+    "write_lerobot",
 ]
 
 DEFAULT_FPS = 30.0
@@ -62,10 +72,15 @@ class TrajectoryTable:
         timestamp: (K,) [s].
         joint_columns: the LeRobot action names of the five joints.
         q: (K, 5) joint positions [rad].
+        gripper_column: the LeRobot name of the gripper (``gripper.pos``).
+        gripper: (K,) gripper command in LeRobot's 0..100 (0 closed).
+        gripper_schedule: the gripper's timing.
         tool_position: (K, 3) tool point in the robot base frame [m].
         tool_quat: (K, 4) tool orientation in the base frame, unit quaternion (w, x, y, z).
         phase: (K,) the phase each frame belongs to.
         base_frame: name of the robot base frame.
+        base_velocity_columns: LeKiwi's ``x.vel``, ``y.vel``, ``theta.vel`` (the base is
+            parked: zero in every frame); empty for a fixed arm.
     """
 
     robot: str
@@ -73,13 +88,17 @@ class TrajectoryTable:
     timestamp: np.ndarray = field(repr=False)
     joint_columns: tuple[str, ...]
     q: np.ndarray = field(repr=False)
+    gripper_column: str
+    gripper: np.ndarray = field(repr=False)
+    gripper_schedule: GripperSchedule
     tool_position: np.ndarray = field(repr=False)
     tool_quat: np.ndarray = field(repr=False)
     phase: np.ndarray = field(repr=False)
     base_frame: str
+    base_velocity_columns: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("timestamp", "q", "tool_position", "tool_quat"):
+        for name in ("timestamp", "q", "gripper", "tool_position", "tool_quat"):
             a = np.array(getattr(self, name), dtype=float)
             a.setflags(write=False)
             object.__setattr__(self, name, a)
@@ -95,13 +114,20 @@ class TrajectoryTable:
     @property
     def columns(self) -> tuple[str, ...]:
         """The CSV columns, in order."""
-        return ("timestamp", "frame_index") + self.joint_columns + TOOL_COLUMNS
+        return (
+            ("timestamp", "frame_index") + self.joint_columns + (self.gripper_column,) + TOOL_COLUMNS
+        )
+
+    @property
+    def action(self) -> np.ndarray:
+        """(K, 6) the LeRobot action of every frame: five joints [deg], gripper [0..100]."""
+        return np.column_stack([self.q_deg, self.gripper])
 
     def matrix(self) -> np.ndarray:
         """(K, len(columns)) the numeric table of the CSV."""
         K = len(self.timestamp)
         return np.column_stack(
-            [self.timestamp, np.arange(K), self.q_deg, self.tool_position, self.tool_quat]
+            [self.timestamp, np.arange(K), self.action, self.tool_position, self.tool_quat]
         )
 
     def phase_ranges(self) -> list[dict]:
@@ -132,13 +158,26 @@ MAX_FPS = 1000.0
 memory)."""
 
 
-def tabulate(sm: SceneModel, traj: Trajectory, fps: float = DEFAULT_FPS) -> TrajectoryTable:
+def tabulate(
+    sm: SceneModel,
+    traj: Trajectory,
+    fps: float = DEFAULT_FPS,
+    gripper: GripperPlan | None = None,
+) -> TrajectoryTable:
     """Resample a trajectory at ``fps`` and compute the tool pose of every frame in MuJoCo.
 
+    Args:
+        sm: the scene model the trajectory was planned in.
+        traj: the trajectory.
+        fps: frames per second.
+        gripper: the gripper plan (default: ``GripperPlan("contact")``, held open at 50).
+
     Raises:
-        InputError: fps is not a positive number.
+        InputError: fps is not a positive number; a grasp on a plan without a dwell long
+            enough for the gripper to close.
     """
     fps = _check_fps(fps)
+    schedule = schedule_gripper(traj, gripper if gripper is not None else GripperPlan("contact"))
     T = traj.duration
     K = int(math.ceil(T * fps - 1e-9)) + 1
     t = np.arange(K) / fps
@@ -164,17 +203,21 @@ def tabulate(sm: SceneModel, traj: Trajectory, fps: float = DEFAULT_FPS) -> Traj
         T_base_tool = sm.tool_pose(data)
         pos[k] = T_base_tool[:3, 3]
         mujoco.mju_mat2Quat(quat[k], T_base_tool[:3, :3].reshape(-1))
-    joint_columns = tuple(f"{n}.pos" for n in motor_names(sm.robot)[:5])
+    motors = motor_names(sm.robot)
     return TrajectoryTable(
         robot=traj.robot,
         fps=fps,
         timestamp=t,
-        joint_columns=joint_columns,
+        joint_columns=tuple(f"{n}.pos" for n in motors[:5]),
         q=q,
+        gripper_column=f"{motors[5]}.pos",
+        gripper=schedule.values(t),
+        gripper_schedule=schedule,
         tool_position=pos,
         tool_quat=quat,
         phase=phase,
         base_frame=sm.robot.base_frame,
+        base_velocity_columns=BASE_VELOCITY_NAMES if sm.robot.base_pose is not None else (),
     )
 
 
@@ -203,15 +246,18 @@ def _json_bytes(table: TrajectoryTable, metadata: dict | None) -> bytes:
         "units": {
             "timestamp": "s",
             "joints": "deg (LeRobot degree mode)",
+            "gripper": "LeRobot range_0_100 (0 closed, 100 open)",
             "tool position": "m",
             "tool quaternion": "w, x, y, z",
         },
         "columns": list(table.columns),
         "phases": table.phase_ranges(),
+        "gripper": table.gripper_schedule.to_dict(),
         "frames": {
             "timestamp": table.timestamp.tolist(),
             "frame_index": list(range(len(table.timestamp))),
             **{c: table.q_deg[:, i].tolist() for i, c in enumerate(table.joint_columns)},
+            table.gripper_column: table.gripper.tolist(),
             **{c: v.tolist() for c, v in zip(TOOL_COLUMNS, _tool_columns(table), strict=True)},
         },
     }
@@ -232,6 +278,8 @@ def _npz_bytes(table: TrajectoryTable) -> bytes:
         q_rad=table.q,
         q_deg=table.q_deg,
         joint_columns=np.array(table.joint_columns),
+        gripper=table.gripper,
+        gripper_column=np.array(table.gripper_column),
         tool_position=table.tool_position,
         tool_quat_wxyz=table.tool_quat,
         phase=table.phase,
@@ -271,3 +319,81 @@ def write_trajectory(
     else:
         payload = _npz_bytes(table)
     return atomic_write(p, payload, force)
+
+
+def lerobot_names(table: TrajectoryTable, arm: str | None = None) -> list[str]:
+    """The names of the dataset's ``action`` and ``observation.state``, as the robot's
+    LeRobot driver names them: the five joints and the gripper (``.pos``), then LeKiwi's
+    base velocities; with ``arm`` (``left``/``right``) those of LeRobot's bimanual SO
+    follower, both arms (``left_shoulder_pan.pos`` ... ``right_gripper.pos``)."""
+    one = [*table.joint_columns, table.gripper_column, *table.base_velocity_columns]
+    if arm is None:
+        return one
+    return [f"{side}_{n}" for side in BIMANUAL_ARMS for n in one]
+
+
+def _bimanual_robot(table: TrajectoryTable, arm: str | None) -> None:
+    if arm is None:
+        return
+    if arm not in BIMANUAL_ARMS:
+        raise InputError(f"arm must be one of {', '.join(BIMANUAL_ARMS)}, got {arm!r}")
+    if robot_type_for(table.robot, bimanual=True) != "bi_so_follower":
+        raise InputError(
+            f"LeRobot's bimanual robot is two SO arms (bi_so_follower); robot {table.robot!r} "
+            "has none"
+        )
+
+
+def write_lerobot(
+    tables: list[tuple[TrajectoryTable, str]],
+    root: str | os.PathLike,
+    *,
+    arm: str | None = None,
+    force: bool = False,
+) -> Path:
+    """Write plans as the episodes of one LeRobot v3.0 dataset (one episode per table).
+
+    Each frame's ``action`` and ``observation.state`` are the plan's command: the joints
+    in LeRobot degrees, ``gripper.pos`` in 0..100 (LeKiwi: then its parked base's zero
+    velocities). With ``arm`` the dataset is LeRobot's bimanual SO follower's and the plan
+    moves that arm; the other one holds its home pose (every joint at 0 deg, the gripper
+    at the plan's opening).
+
+    Args:
+        tables: ``(table, task text)`` per episode; one robot and one fps for all.
+        root: the dataset folder (its parent must exist).
+        arm: ``left`` or ``right`` for a bimanual dataset, else None.
+        force: replace an existing dataset folder.
+
+    Raises:
+        InputError: tables of different robots or rates, an fps that is not whole, a bad
+            arm, a folder in the way.
+        OutputExistsError: the folder exists and ``force`` is False.
+    """
+    if not tables:
+        raise InputError("no trajectory to write")
+    first = tables[0][0]
+    for t, _ in tables[1:]:
+        if t.robot != first.robot or t.fps != first.fps:
+            raise InputError("the episodes of one dataset share their robot and fps")
+    _bimanual_robot(first, arm)
+    if first.fps != int(first.fps):
+        raise InputError(f"a LeRobot dataset's fps is a whole number, got {first.fps:g}")
+    episodes = []
+    for t, task in tables:
+        values = np.column_stack(
+            [t.action, np.zeros((len(t.timestamp), len(t.base_velocity_columns)))]
+        )
+        if arm is not None:
+            home = np.zeros_like(values)
+            home[:, 5] = t.gripper_schedule.plan.open_pct
+            values = np.column_stack([values, home] if arm == "left" else [home, values])
+        episodes.append(LeRobotEpisode(task, values))
+    return write_lerobot_dataset(
+        root,
+        episodes,
+        names=lerobot_names(first, arm),
+        fps=int(first.fps),
+        robot_type=robot_type_for(first.robot, bimanual=arm is not None),
+        force=force,
+    )

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from planner.ik import IKResult, solve_ik
 from planner.model import Robot
 from planner.problem import Problem, ResolvedTarget, resolve_targets, robot_for
 from planner.trajectory.errors import NoFixError, UnreachablePoseError
+from planner.trajectory.gripper import GripperPlan
 from planner.trajectory.scene import Obstacle, Scene
 from planner.trajectory.task import GraspTask
 
@@ -57,6 +58,7 @@ class TrajectoryRequest:
         task: the grasp task for the planner.
         ik: the exact-IK answer whose configuration is the goal.
         fix: the :class:`~planner.placement.Fix` applied (``fix=True``), else None.
+        gripper: the gripper plan; its action is the target's (``grasp`` or ``contact``).
     """
 
     problem: Problem = field(repr=False)
@@ -66,10 +68,21 @@ class TrajectoryRequest:
     task: GraspTask = field(repr=False)
     ik: IKResult = field(repr=False)
     fix: object | None = field(default=None, repr=False)
+    gripper: GripperPlan = field(default_factory=GripperPlan)
 
     @property
     def q_goal(self) -> np.ndarray:
         return np.asarray(self.ik.q)
+
+    @property
+    def task_text(self) -> str:
+        """The task in words, as LeRobot stores it: the target's description, else the
+        problem's, else the action and the target's name."""
+        target = self.problem.target(self.target.name)
+        for text in (target.description, self.problem.description):
+            if text and text.strip():
+                return " ".join(text.split())
+        return f"{self.target.action} {self.target.name}"
 
 
 def _rpy_of(R: np.ndarray) -> tuple[float, float, float]:
@@ -201,6 +214,7 @@ def request_from_problem(
     base_pose: tuple[float, float, float] | None = None,
     fix: bool = False,
     robot: Robot | None = None,
+    gripper: GripperPlan | None = None,
 ) -> TrajectoryRequest:
     """The trajectory request for one target of a problem (the first when not named).
 
@@ -216,6 +230,8 @@ def request_from_problem(
             with ``workpiece_poses`` or ``base_pose``.
         robot: the problem's robot as loaded by :func:`~planner.problem.robot_for`, with
             changes such as measured joint limits (default: loaded here).
+        gripper: opening, closed command and closing time (default :class:`GripperPlan`);
+            its action is set to the target's.
 
     Raises:
         InputError: an unknown target or workpiece name; ``fix`` with explicit poses.
@@ -257,4 +273,5 @@ def request_from_problem(
         roll_free=aset.roll_free,
     )
     scene = scene_from_problem(problem, robot, chosen.frame, workpiece_poses)
-    return TrajectoryRequest(problem, robot, scene, chosen, task, ik, applied)
+    grip = replace(gripper if gripper is not None else GripperPlan(), action=chosen.action)
+    return TrajectoryRequest(problem, robot, scene, chosen, task, ik, applied, grip)

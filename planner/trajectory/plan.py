@@ -34,7 +34,8 @@ Phases:
    minimum-jerk joint-space reference whose peak speed is 90 % of the limit, tracked by a
    PostureTask under the same limits (one mink step per two samples), so obstacles
    deflect it; then it settles on the pre-grasp configuration (one step per sample).
-4. Optional dwell at the grasp and straight retreat (the approach's tracking, outward).
+4. Optional dwell at the grasp (where the gripper closes) and straight retreat (the
+   approach's tracking, outward).
 
 When the goal configuration fails (an obstacle, a line out of reach), the other
 configurations with the same tool pose are tried (another roll about a roll-free axis,
@@ -101,7 +102,8 @@ class PlannerSettings:
         approach_speed: peak tool speed on the approach and retreat lines [m/s]; the
             minimum-jerk law reaches it half way (duration = 1.875 * distance / speed).
         approach_duration: duration of the approach [s], instead of ``approach_speed``.
-        dwell: time held at the grasp before the retreat [s].
+        dwell: time held still at the grasp, before any retreat [s] (rounded up to whole
+            samples); a grasp's gripper closes in it.
         clearance: smallest distance the arm keeps from the scene [m].
         collision_margin: extra distance mink keeps on top of ``clearance`` [m], for the
             motion between two samples.
@@ -1243,9 +1245,10 @@ def _plan_with(
                 retreat = out
             else:
                 retreat, _, _ = _plan_line(mk, qg, task.retreat_distance, "retreat", hold)
-            if settings.dwell > 0:
-                n = max(1, round(settings.dwell * settings.rate_hz))
-                pieces.append(("dwell", np.repeat(qg[None], n + 1, axis=0)))
+        if settings.dwell > 0:  # with or without a retreat (the gripper closes in it)
+            n = max(1, math.ceil(settings.dwell * settings.rate_hz - 1e-9))
+            pieces.append(("dwell", np.repeat(qg[None], n + 1, axis=0)))
+        if task.retreat_distance is not None:
             pieces.append(("retreat", retreat))
         return pieces, duration, retimes
 

@@ -1,0 +1,156 @@
+"""The gripper over a plan: open on the way in, closing at a grasp, held for a contact.
+
+The gripper is not planned in MuJoCo (the arm's collision geometry has no jaws); its
+command is scheduled on the plan's phases, in LeRobot's ``gripper.pos`` units (the
+``range_0_100`` mode of every LeRobot arm: 0 closed, 100 open):
+
+- ``grasp``: at ``open_pct`` from the start to the end of the approach; then, while the
+  arm holds still at the grasp (the plan's ``dwell`` phase), a straight ramp to
+  ``closed_pct`` over ``close_s``; closed from there on (the retreat carries the part).
+- ``contact`` (push, turn, wipe): held at ``open_pct`` for the whole plan.
+
+A grasp needs a dwell of at least ``close_s`` (``PlannerSettings(dwell=...)``): closing
+while the arm moves would drag the part.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.errors import InputError
+
+__all__ = ["GRIPPER_ACTIONS", "GripperPlan", "GripperSchedule", "schedule_gripper"]
+
+GRIPPER_ACTIONS = ("grasp", "contact")
+MAX_CLOSE_S = 10.0
+"""Longest closing time [s] (an STS3215 closes the SO-101's jaw in well under a second)."""
+
+
+def _pct(value, what: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number from 0 to 100, got {value!r}") from None
+    if not math.isfinite(v) or not 0.0 <= v <= 100.0:
+        raise InputError(f"{what} must be from 0 to 100 (LeRobot's gripper.pos), got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class GripperPlan:
+    """What the gripper does over a plan.
+
+    Attributes:
+        action: ``"grasp"`` (closes at the grasp) or ``"contact"`` (held open).
+        open_pct: opening on the way in, LeRobot's gripper.pos (0 closed .. 100 open).
+        closed_pct: the command once closed (grasp only); 0 presses the jaws on the part.
+        close_s: how long the closing takes [s] (grasp only).
+    """
+
+    action: str = "grasp"
+    open_pct: float = 50.0
+    closed_pct: float = 0.0
+    close_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.action not in GRIPPER_ACTIONS:
+            raise InputError(
+                f"gripper action must be one of {', '.join(GRIPPER_ACTIONS)}, got {self.action!r}"
+            )
+        object.__setattr__(self, "open_pct", _pct(self.open_pct, "gripper opening"))
+        object.__setattr__(self, "closed_pct", _pct(self.closed_pct, "closed gripper command"))
+        try:
+            c = float(self.close_s)
+        except (TypeError, ValueError):
+            raise InputError(f"closing time must be a number of seconds, got {self.close_s!r}") from None
+        if not math.isfinite(c) or not 0.0 < c <= MAX_CLOSE_S:
+            raise InputError(
+                f"closing time must be > 0 and at most {MAX_CLOSE_S:g} s, got {self.close_s!r}"
+            )
+        object.__setattr__(self, "close_s", c)
+        if self.action == "grasp" and self.closed_pct >= self.open_pct:
+            raise InputError(
+                f"a grasp closes the gripper: the closed command ({self.closed_pct:g}) must be "
+                f"below the opening ({self.open_pct:g}); 0 is closed, 100 open"
+            )
+
+    @property
+    def dwell_s(self) -> float:
+        """The hold at the grasp the plan needs for this gripper [s] (0 for a contact)."""
+        return self.close_s if self.action == "grasp" else 0.0
+
+
+@dataclass(frozen=True)
+class GripperSchedule:
+    """A gripper plan placed on a trajectory's time line.
+
+    Attributes:
+        plan: the gripper plan.
+        close_start_s: when the closing starts (the arm reaches the grasp) [s], or None
+            for a contact.
+        close_stop_s: when the gripper is closed [s], or None for a contact.
+    """
+
+    plan: GripperPlan
+    close_start_s: float | None
+    close_stop_s: float | None
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        """(K,) gripper.pos at times ``t`` [s] (LeRobot 0..100)."""
+        t = np.asarray(t, dtype=float)
+        p = self.plan
+        if self.close_start_s is None:
+            return np.full(t.shape, p.open_pct)
+        s = np.clip((t - self.close_start_s) / p.close_s, 0.0, 1.0)
+        return p.open_pct + (p.closed_pct - p.open_pct) * s
+
+    def to_dict(self) -> dict:
+        p = self.plan
+        return {
+            "action": p.action,
+            "open_pct": p.open_pct,
+            "closed_pct": p.closed_pct if p.action == "grasp" else None,
+            "close_start_s": None if self.close_start_s is None else round(self.close_start_s, 9),
+            "close_stop_s": None if self.close_stop_s is None else round(self.close_stop_s, 9),
+        }
+
+    def describe(self) -> str:
+        """One line for tables and pictures."""
+        p = self.plan
+        if self.close_start_s is None:
+            return f"gripper held at {p.open_pct:g} (contact)"
+        return (
+            f"gripper open at {p.open_pct:g}, closes to {p.closed_pct:g} from "
+            f"{self.close_start_s:.2f} s to {self.close_stop_s:.2f} s"
+        )
+
+
+def schedule_gripper(traj, plan: GripperPlan) -> GripperSchedule:
+    """Place ``plan`` on the phases of ``traj``.
+
+    Args:
+        traj: a :class:`~planner.trajectory.plan.Trajectory`.
+        plan: the gripper plan.
+
+    Raises:
+        InputError: a grasp on a plan without a dwell of at least ``plan.close_s``.
+    """
+    if plan.action == "contact":
+        return GripperSchedule(plan, None, None)
+    names = [ph.name for ph in traj.phases]
+    if "dwell" not in names:
+        raise InputError(
+            f"closing the gripper takes {plan.close_s:g} s with the arm still at the grasp; "
+            "the plan has no dwell (plan with a dwell of at least that)"
+        )
+    d = traj.phase("dwell")
+    start, stop = d.start * traj.dt, d.stop * traj.dt
+    if stop - start < plan.close_s - 1e-9:
+        raise InputError(
+            f"closing the gripper takes {plan.close_s:g} s but the plan dwells at the grasp "
+            f"for {stop - start:g} s (plan with a dwell of at least that)"
+        )
+    return GripperSchedule(plan, start, start + plan.close_s)
