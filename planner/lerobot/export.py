@@ -20,7 +20,8 @@ robot driver (``{"dtype": "float32", "shape": [6], "names": [...]}``) followed b
 ``DEFAULT_FEATURES``; ``info.json`` is ``create_empty_dataset_info`` with the totals
 filled in. The statistics are lerobot's keys (``min``, ``max``, ``mean``, ``std``,
 ``count``, ``q01``, ``q10``, ``q50``, ``q90``, ``q99``); quantiles come from the frames
-themselves (lerobot estimates them from histograms), and those of several episodes are
+themselves (the inverse of the empirical distribution, which lerobot estimates from a
+histogram; they agree to its bin width), and those of several episodes are
 combined as lerobot does (count-weighted).
 
 pyarrow is the ``lerobot`` extra, imported when a dataset is written.
@@ -140,7 +141,7 @@ def _feature_stats(x: np.ndarray) -> dict[str, np.ndarray]:
     if m.shape[0] < 2:  # lerobot: quantiles of a single frame are its mean
         qs = [out["mean"].copy() for _ in QUANTILES]
     else:
-        qs = list(np.quantile(m.astype(np.float64), QUANTILES, axis=0))
+        qs = list(np.quantile(m.astype(np.float64), QUANTILES, axis=0, method="inverted_cdf"))
     for q, v in zip(QUANTILES, qs, strict=True):
         out[f"q{int(q * 100):02d}"] = np.asarray(v)
     return out
@@ -333,7 +334,8 @@ def write_lerobot_dataset(
             arrays.append(pa.array(values))
         else:
             flat = pa.array(np.ascontiguousarray(values).reshape(-1))
-            arrays.append(pa.FixedSizeListArray.from_arrays(flat, width))
+            kind = pa.list_(pa.field("element", flat.type), width)  # as datasets 4 names it
+            arrays.append(pa.FixedSizeListArray.from_arrays(flat, type=kind))
     data = pa.Table.from_arrays(arrays, names=list(features)).replace_schema_metadata(
         {"huggingface": _hf_features(features)}
     )
