@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 from rich.console import Console
@@ -19,6 +21,8 @@ from planner.cli._common import (
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.lerobot import motor_names
+from planner.lerobot.export import check_dataset_folder, valid_repo_id
+from planner.lerobot.robot_types import BIMANUAL_ARMS
 from planner.problem import load_problem, robot_for
 from planner.trajectory import (
     DEFAULT_FPS,
@@ -33,7 +37,8 @@ from planner.trajectory import (
     tabulate,
     write_trajectory,
 )
-from planner.trajectory.export import MAX_FPS, check_output_path
+from planner.trajectory.export import MAX_FPS, check_output_path, write_lerobot
+from planner.trajectory.gripper import GripperPlan
 from planner.trajectory.task import MAX_LINE_M
 
 HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
@@ -45,11 +50,15 @@ examples:
   planner trajectory problems/pick.toml --pre-grasp-mm 40 --retreat-mm 40 --json
   planner trajectory problems/hub.toml --workpiece-pose hub 0.40 0 90   (after a fix)
   planner trajectory problems/fix_turntable_mug_sideways.toml --fix
+  planner trajectory problems/pick.toml --lerobot ~/datasets/pick_plan --repo-id me/pick_plan
+  planner trajectory problems/pick.toml --rrd plan.rrd
 
 The arm goes from the start configuration (home: every joint at LeRobot's 0 deg, or
 --start) to the pre-grasp pose PRE_GRASP_MM back along the approach axis, then straight
-into the grasp (the exact-IK configuration), then straight back out by RETREAT_MM when
-given. Joint speeds stay under {PLANNING_SPEED_FRACTION:g} of the servos' no-load speed
+into the grasp (the exact-IK configuration), then, for a grasp target, holds still
+while the gripper closes (--gripper-close-s), then straight back out by RETREAT_MM when
+given. The gripper (LeRobot's gripper.pos, 0 closed .. 100 open) is at --gripper-open on
+the way in and closes to --gripper-closed at a grasp target; a contact target holds it. Joint speeds stay under {PLANNING_SPEED_FRACTION:g} of the servos' no-load speed
 (STS3215: 0.222 s/60 deg at 7.4 V).
 The plan is replayed in MuJoCo and measured: deviation from the approach line, approach
 axis over the last 2 cm, clearance to the scene, joint speeds, final pose against the
@@ -63,15 +72,24 @@ With a LeKiwi the home pose may be inside the scene once the base is close: give
 (a tucked arm such as --start 0 -80 -90 -90 0).
 
 --out writes the trajectory at FPS frames a second: .csv or .json (time, LeRobot action
-names such as shoulder_pan.pos in LeRobot degrees, tool pose in the base frame) or .npz.
-Existing files are replaced only with --force.
+names such as shoulder_pan.pos in LeRobot degrees, gripper.pos, tool pose in the base
+frame; the JSON file also holds the gripper's timing) or .npz.
+--lerobot writes it as one episode of a LeRobot v3.0 dataset folder (the layout lerobot
+0.4 records; action and observation.state as the robot's LeRobot driver names them), to
+replay on the arm with 'lerobot-replay --dataset.repo_id=REPO_ID --dataset.root=DIR
+--dataset.episode=0' with the follower in degree mode (use_degrees=true); --arm left|right
+writes LeRobot's bimanual SO follower (bi_so_follower) with the plan on that arm.
+--rrd writes a rerun recording (the rerun extra): the arm over time, the tool path, the
+approach axes, the target, the scene and the gripper. Existing files and dataset folders
+are replaced only with --force.
 
 JSON keys (--json): target, robot, duration_s, samples, rate_hz, phases, mink_steps,
 plan_time_ms, goal_q_deg,
 fix (the fix applied in words, or null),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
-meets_tolerances, failures, ...), out, plot. plan_time_ms is wall-clock time and differs
+meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_s,
+close_stop_s), out, plot, lerobot, rrd. plan_time_ms is wall-clock time and differs
 between runs; the rest is the same, byte for byte, for the same input.
 
 exit status: 0 planned and the replay passes, 1 planned but the replay finds a failure
@@ -163,6 +181,29 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         metavar="MM",
         help="distance the arm keeps from the scene (default 5)",
     )
+    d = GripperPlan()
+    gr = p.add_argument_group("gripper (LeRobot's gripper.pos: 0 closed .. 100 open)")
+    gr.add_argument(
+        "--gripper-open",
+        type=float,
+        default=d.open_pct,
+        metavar="PCT",
+        help=f"opening on the way in (default {d.open_pct:g})",
+    )
+    gr.add_argument(
+        "--gripper-closed",
+        type=float,
+        default=d.closed_pct,
+        metavar="PCT",
+        help=f"command once closed at a grasp target (default {d.closed_pct:g})",
+    )
+    gr.add_argument(
+        "--gripper-close-s",
+        type=float,
+        default=d.close_s,
+        metavar="S",
+        help=f"time the gripper takes to close, the arm still at the grasp (default {d.close_s:g})",
+    )
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -179,6 +220,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help=f"frames per second of --out (default {DEFAULT_FPS:g})",
     )
+    o.add_argument(
+        "--lerobot",
+        metavar="DIR",
+        help="write the plan as a LeRobot v3.0 dataset folder (one episode)",
+    )
+    o.add_argument(
+        "--repo-id",
+        default=None,
+        metavar="NAME",
+        help="the dataset's name for lerobot-replay's --dataset.repo_id (default: "
+        "local/ and the folder's name)",
+    )
+    o.add_argument(
+        "--arm",
+        choices=BIMANUAL_ARMS,
+        default=None,
+        help="write a bimanual SO follower dataset (bi_so_follower) with the plan on this arm",
+    )
+    o.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording (the rerun extra)")
     o.add_argument("--plot", metavar="FILE.png", help="picture of the key frames (PNG)")
     o.add_argument("--json", action="store_true", help="print the validation figures as JSON")
     o.add_argument("--force", action="store_true", help="replace existing output files")
@@ -209,6 +269,20 @@ def _positive(
     return value
 
 
+def _gripper(args: argparse.Namespace) -> GripperPlan:
+    """The gripper options as a plan (grasp: the action is the target's, set later)."""
+    for flag, value in (("--gripper-open", args.gripper_open), ("--gripper-closed", args.gripper_closed)):
+        if not (math.isfinite(value) and 0.0 <= value <= 100.0):
+            raise InputError(f"{flag} must be from 0 to 100 (LeRobot's gripper.pos), got {value:g}")
+    _positive(args.gripper_close_s, "--gripper-close-s")
+    if args.gripper_closed >= args.gripper_open:
+        raise InputError(
+            f"--gripper-closed ({args.gripper_closed:g}) must be below --gripper-open "
+            f"({args.gripper_open:g}): 0 is closed, 100 open"
+        )
+    return GripperPlan("grasp", args.gripper_open, args.gripper_closed, args.gripper_close_s)
+
+
 def _clearance_m(clearance_mm: float) -> float:
     """--clearance-mm in metres; it must stay below mink's collision detection distance
     (less its margin), else no pair of geoms would ever enter the QP."""
@@ -234,6 +308,7 @@ def _plan(args: argparse.Namespace):
         approach_duration=_positive(args.approach_s, "--approach-s", allow_none=True),
         clearance=_clearance_m(args.clearance_mm),
     )
+    gripper = _gripper(args)
     problem = load_problem(args.file)
     poses = {}
     for name, *xyz in args.workpiece_pose or ():
@@ -262,7 +337,9 @@ def _plan(args: argparse.Namespace):
         base_pose=base,
         fix=args.fix,
         robot=with_limits(robot_for(problem), args.limits),
+        gripper=gripper,
     )
+    settings = replace(settings, dwell=request.gripper.dwell_s)
     q_start = None
     if args.start is not None:
         q_start = np.radians(finite_vector(args.start, "--start"))
@@ -290,6 +367,7 @@ def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
         "goal_q_deg": dict(zip(names, np.degrees(traj.q_goal).tolist(), strict=True)),
         "fix": None if request.fix is None else request.fix.summary(),
         "validation": report.to_dict(),
+        "gripper": None,
     }
 
 
@@ -370,24 +448,59 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.out, args.force)
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
+    if args.arm is not None and args.lerobot is None:
+        raise InputError("--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR")
+    if args.repo_id is not None and args.lerobot is None:
+        raise InputError("--repo-id names a --lerobot dataset; give --lerobot DIR")
+    if args.lerobot is not None:
+        if fps != int(fps):
+            raise InputError(f"--fps must be a whole number for --lerobot (LeRobot stores it so), got {fps:g}")
+        check_dataset_folder(args.lerobot, args.force)
+        repo_id = valid_repo_id(args.repo_id or f"local/{Path(args.lerobot).expanduser().name}")
+    if args.rrd is not None:
+        from planner.recording import check_rrd_path, require_rerun
+
+        check_rrd_path(args.rrd, args.force)
+        require_rerun()
     request, sm, traj = _plan(args)
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
+    table = tabulate(sm, traj, fps, request.gripper)
+    summary["gripper"] = table.gripper_schedule.to_dict()
     if args.out is not None:
-        table = tabulate(sm, traj, fps)
         meta = {"target": request.target.name, "validation": report.to_dict()}
         summary["out"] = str(write_trajectory(table, args.out, force=args.force, metadata=meta))
+    if args.lerobot is not None:
+        root = write_lerobot([(table, request.task_text)], args.lerobot, arm=args.arm, force=args.force)
+        summary["lerobot"] = {
+            "root": str(root),
+            "repo_id": repo_id,
+            "episode": 0,
+            "task": request.task_text,
+            "replay": _replay_command(request.robot.name, args.arm, repo_id, root),
+        }
+    if args.rrd is not None:
+        from planner.recording import record_plan
+
+        summary["rrd"] = str(record_plan(args.rrd, sm, traj, table, request, force=args.force))
     if args.plot is not None:
         from planner.trajectory import plot_key_frames
 
-        summary["plot"] = str(plot_key_frames(sm, traj, args.plot, force=args.force))
+        summary["plot"] = str(
+            plot_key_frames(sm, traj, args.plot, force=args.force, gripper=table.gripper_schedule)
+        )
     if args.json:
         print_json(summary)
     else:
         _print_table(request, traj, report)
-        for key in ("out", "plot"):
+        Console().print(table.gripper_schedule.describe())
+        for key in ("out", "rrd", "plot"):
             if key in summary:
                 Console().print(f"wrote {summary[key]}")
+        if "lerobot" in summary:
+            lr = summary["lerobot"]
+            Console().print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:")
+            Console().print(lr["replay"], soft_wrap=True, markup=False, highlight=False)
     return 0 if report.passed else 1
 
 
@@ -400,3 +513,27 @@ def run_view(args: argparse.Namespace) -> int:
     _, sm, traj = _plan(args)
     view(sm, traj, loop=not args.once, speed=args.speed)
     return 0
+
+
+_REPLAY_TYPES = {"so101": "so101_follower", "so100": "so100_follower", "koch": "koch_follower"}
+
+
+def _replay_command(robot: str, arm: str | None, repo_id: str, root) -> str:
+    """The lerobot-replay command line for the written episode (the port is the user's)."""
+    if arm is not None:
+        robot_args = (
+            "--robot.type=bi_so_follower --robot.left_arm_config.port=PORT_LEFT "
+            "--robot.left_arm_config.use_degrees=true --robot.right_arm_config.port=PORT_RIGHT "
+            "--robot.right_arm_config.use_degrees=true --robot.id=ID"
+        )
+    elif robot == "lekiwi":  # the host on the robot runs with --robot.use_degrees=true
+        robot_args = "--robot.type=lekiwi_client --robot.remote_ip=IP --robot.id=ID"
+    else:
+        robot_args = (
+            f"--robot.type={_REPLAY_TYPES.get(robot, robot)} --robot.port=PORT "
+            "--robot.use_degrees=true --robot.id=ID"
+        )
+    return (
+        f"lerobot-replay {robot_args} --dataset.repo_id={repo_id} "
+        f"--dataset.root={root} --dataset.episode=0"
+    )

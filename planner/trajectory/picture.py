@@ -122,6 +122,7 @@ def plot_key_frames(
     *,
     title: str | None = None,
     force: bool = False,
+    gripper=None,
 ) -> Path:
     """Draw the arm at start, pre-grasp and grasp with the approach line, as a PNG.
 
@@ -131,6 +132,8 @@ def plot_key_frames(
         path: a ``.png`` file; its folder must exist.
         title: the figure title (default: robot and grasp point).
         force: replace an existing file.
+        gripper: the gripper's :class:`~planner.trajectory.gripper.GripperSchedule`, named
+            under the title (its timing), or None.
 
     Returns:
         The path written.
@@ -256,11 +259,14 @@ def plot_key_frames(
     ax_top.set_ylabel("y [m]")
     ax_top.set_title("top view")
     ax_side.legend(loc="upper left", fontsize=8)
-    fig.suptitle(
+    heading = (
         title
         or f"{sm.robot.name}: grasp at ({', '.join(f'{v:.3f}' for v in p_g)}) m, "
         f"approach ({', '.join(f'{v:+.2f}' for v in a_g)}), {traj.duration:.2f} s"
     )
+    if gripper is not None:
+        heading += f"\n{gripper.describe()} (LeRobot gripper.pos, 0 closed)"
+    fig.suptitle(heading)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
