@@ -6,12 +6,22 @@ the axis held, the gripper closes at a known frame, then the tool lifts. planner
 gives the tool pose of every frame, so the truth of each episode (grasp frame, tool point,
 approach axis, approach error against a required axis) is known exactly.
 
-The files follow LeRobotDataset v3.0: ``meta/info.json`` (as LeRobot's
-``create_empty_dataset_info`` with the totals filled in), ``meta/tasks.parquet``,
-``meta/episodes/chunk-000/file-000.parquet``, ``meta/stats.json`` and
-``data/chunk-XXX/file-YYY.parquet`` with fixed-size list columns ``observation.state`` and
-``action`` (float32) and the scalar columns ``timestamp`` (float32), ``frame_index``,
-``episode_index``, ``index``, ``task_index`` (int64). pyarrow is imported only to write.
+Two layouts, as the lerobot releases write them:
+
+- v3.0 (lerobot 0.4.x): ``meta/info.json`` (LeRobot's ``create_empty_dataset_info`` with the
+  totals filled in), ``meta/tasks.parquet``, ``meta/episodes/chunk-000/file-000.parquet``,
+  ``meta/stats.json`` and ``data/chunk-XXX/file-YYY.parquet`` (several episodes a file);
+- v2.1 (lerobot 0.3.x): ``meta/info.json`` (with ``total_chunks``, ``total_videos``),
+  ``meta/episodes.jsonl``, ``meta/episodes_stats.jsonl``, ``meta/tasks.jsonl`` and one
+  ``data/chunk-000/episode_NNNNNN.parquet`` per episode.
+
+Both hold fixed-size list columns ``observation.state`` and ``action`` (float32) and the
+scalar columns ``timestamp`` (float32), ``frame_index``, ``episode_index``, ``index``,
+``task_index`` (int64). The robot types are each release's (``so_follower`` from 0.4.3,
+``so101_follower``/``so100_follower`` before; ``bi_so_follower``/``bi_so100_follower`` for
+two SO arms, their names prefixed ``left_``/``right_``). With ``servo_steps`` the values are
+what servos report: whole encoder steps turned into the unit mode. pyarrow is imported
+only to write.
 """
 
 from __future__ import annotations
@@ -25,9 +35,15 @@ from pathlib import Path
 import numpy as np
 
 from planner import Robot
-from planner.lerobot import LeRobotUnits, motor_names
+from planner.lerobot import LeRobotUnits, motor_names, raw_to_value, value_to_raw
 
-ROBOT_TYPES = {
+ROBOT_TYPES = {  # what lerobot 0.4.4 writes
+    "so101": "so_follower",
+    "so100": "so_follower",
+    "koch": "koch_follower",
+    "lekiwi": "lekiwi_client",
+}
+ROBOT_TYPES_03 = {  # what lerobot 0.3.x (v2.1) and 0.4.0-0.4.2 write
     "so101": "so101_follower",
     "so100": "so100_follower",
     "koch": "koch_follower",
@@ -389,14 +405,30 @@ def smooth_random_episodes(
 # --------------------------------------------------------------------------- writing
 
 
-def feature_names(robot: Robot) -> list[str]:
-    names = [f"{m}.pos" for m in motor_names(robot)]
+def feature_names(robot: Robot, prefix: str = "") -> list[str]:
+    names = [f"{prefix}{m}.pos" for m in motor_names(robot)]
     if robot.base_pose is not None:
         names += ["x.vel", "y.vel", "theta.vel"]
     return names
 
 
-def _values(robot: Robot, units: LeRobotUnits, ep: EpisodeData) -> np.ndarray:
+def servo_values(units: LeRobotUnits, values: np.ndarray) -> np.ndarray:
+    """The arm columns (..., :5) as servos report them: whole encoder steps in ``units``'
+    mode (degrees: ``(raw - mid) * 360 / 4095`` with the calibration's mid, or mid 2047
+    without one)."""
+    out = np.array(values, dtype=float)
+    if units.calibration is None:
+        out[..., :5] = np.round(out[..., :5] * units.max_res / 360.0) * 360.0 / units.max_res
+        return out
+    kw = {"max_res": units.max_res, "apply_drive_mode": units.apply_drive_mode}
+    for j, name in enumerate(units.motors):
+        cal = units.calibration[name]
+        raw = np.round(value_to_raw(out[..., j], cal, units.mode, **kw))
+        out[..., j] = raw_to_value(raw, cal, units.mode, **kw)
+    return out
+
+
+def _values(robot: Robot, units: LeRobotUnits, ep: EpisodeData, servo_steps: bool) -> np.ndarray:
     cols = [units.from_radians(ep.q), np.asarray(ep.gripper, float)[:, None]]
     if robot.base_pose is not None:
         base = (
@@ -406,7 +438,8 @@ def _values(robot: Robot, units: LeRobotUnits, ep: EpisodeData) -> np.ndarray:
         )
         base[:, 2] = np.degrees(base[:, 2])  # LeRobot records theta.vel in deg/s
         cols.append(base)
-    return np.concatenate(cols, axis=1)
+    out = np.concatenate(cols, axis=1)
+    return servo_values(units, out) if servo_steps else out
 
 
 def _vector_column(values: np.ndarray):
@@ -438,36 +471,95 @@ def write_dataset(
     with_action: bool = True,
     task: str = "pick up the part",
     names: Sequence[str] | None = None,
+    robot_type: str | None = None,
+    layout: str = "v3.0",
+    servo_steps: bool = False,
 ) -> Path:
-    """Write ``episodes`` as a LeRobotDataset v3.0 folder at ``root``.
+    """Write ``episodes`` as a LeRobot dataset folder at ``root``.
 
     The values are written in LeRobot units (``units``, default degrees for the robot).
     ``action`` is the state ``action_lead`` frames later (what the leader commanded).
-    A new data file starts at the first episode boundary after ``frames_per_file`` frames.
-    ``names`` overrides the feature names written into info.json.
+    In v3.0 a new data file starts at the first episode boundary after ``frames_per_file``
+    frames; v2.1 has a file per episode. ``names`` overrides the feature names written
+    into info.json, ``robot_type`` the robot type (default: lerobot 0.4.4's for v3.0,
+    0.3.x's for v2.1).
     """
+    units = units or LeRobotUnits.for_robot(robot, "degrees")
+    states = [_values(robot, units, ep, servo_steps) for ep in episodes]
+    if robot_type is None:
+        robot_type = (ROBOT_TYPES if layout.startswith("v3") else ROBOT_TYPES_03).get(
+            robot.name, robot.name
+        )
+    return _write(
+        Path(root),
+        states,
+        list(names) if names is not None else feature_names(robot),
+        fps=fps,
+        frames_per_file=frames_per_file,
+        action_lead=action_lead,
+        with_action=with_action,
+        task=task,
+        robot_type=robot_type,
+        layout=layout,
+    )
+
+
+def write_bimanual_dataset(
+    root: Path,
+    robot: Robot,
+    left: Sequence[EpisodeData],
+    right: Sequence[EpisodeData],
+    *,
+    units: LeRobotUnits | None = None,
+    robot_type: str = "bi_so_follower",
+    layout: str = "v3.0",
+    **kw,
+) -> Path:
+    """A bimanual SO follower's dataset: ``left_...`` then ``right_...`` entries, each arm
+    recording its own episodes (``left[i]`` and ``right[i]`` have the same length)."""
+    units = units or LeRobotUnits.for_robot(robot, "degrees")
+    states = []
+    for a, b in zip(left, right, strict=True):
+        states.append(
+            np.concatenate([_values(robot, units, a, False), _values(robot, units, b, False)], 1)
+        )
+    names = feature_names(robot, "left_") + feature_names(robot, "right_")
+    return _write(Path(root), states, names, robot_type=robot_type, layout=layout, **kw)
+
+
+def _write(
+    root: Path,
+    states: list[np.ndarray],
+    names: list[str],
+    *,
+    fps: int = 30,
+    frames_per_file: int = 1_000_000,
+    action_lead: int = 1,
+    with_action: bool = True,
+    task: str = "pick up the part",
+    robot_type: str | None,
+    layout: str,
+) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    units = units or LeRobotUnits.for_robot(robot, "degrees")
-    root = Path(root)
+    if layout not in ("v3.0", "v2.1"):
+        raise ValueError(f"layout is v3.0 or v2.1, got {layout!r}")
+    v2 = layout == "v2.1"
     (root / "meta" / "episodes" / "chunk-000").mkdir(parents=True, exist_ok=True)
-    names = list(names) if names is not None else feature_names(robot)
     width = len(names)
-
     files: list[list] = [[]]
     in_file = 0
     index = 0
     ep_rows = []
     all_state, all_action = [], []
-    for e, ep in enumerate(episodes):
-        state = _values(robot, units, ep)
+    for e, state in enumerate(states):
         if state.shape[1] != width:
             raise ValueError(f"{width} names but {state.shape[1]} values per frame")
         n = state.shape[0]
         lead = np.minimum(np.arange(n) + action_lead, n - 1)
         action = state[lead]
-        if in_file >= frames_per_file:
+        if in_file >= frames_per_file or (v2 and e > 0):
             files.append([])
             in_file = 0
         columns = {
@@ -498,17 +590,13 @@ def write_dataset(
         index += n
 
     for i, tables in enumerate(files):
-        path = root / "data" / f"chunk-{i // 1000:03d}" / f"file-{i % 1000:03d}.parquet"
+        if v2:
+            path = root / "data" / f"chunk-{i // 1000:03d}" / f"episode_{i:06d}.parquet"
+        else:
+            path = root / "data" / f"chunk-{i // 1000:03d}" / f"file-{i % 1000:03d}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
         pq.write_table(pa.concat_tables(tables), path)
 
-    pq.write_table(
-        pa.Table.from_pylist(ep_rows), root / "meta" / "episodes" / "chunk-000" / "file-000.parquet"
-    )
-    pq.write_table(
-        pa.table({"task_index": pa.array([0], pa.int64()), "__index_level_0__": pa.array([task])}),
-        root / "meta" / "tasks.parquet",
-    )
     vector = {"dtype": "float32", "shape": [width], "names": names}
     features = {}
     if with_action:
@@ -522,24 +610,64 @@ def write_dataset(
         ("task_index", "int64"),
     ):
         features[key] = {"dtype": dtype, "shape": [1], "names": None}
-    info = {
-        "codebase_version": "v3.0",
-        "robot_type": ROBOT_TYPES.get(robot.name, robot.name),
-        "total_episodes": len(episodes),
-        "total_frames": index,
-        "total_tasks": 1,
-        "chunks_size": 1000,
-        "data_files_size_in_mb": 100,
-        "video_files_size_in_mb": 200,
-        "fps": fps,
-        "splits": {"train": f"0:{len(episodes)}"},
-        "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
-        "video_path": None,
-        "features": features,
-    }
+    n_eps = len(states)
+    if v2:
+        info = {
+            "codebase_version": "v2.1",
+            "robot_type": robot_type,
+            "total_episodes": n_eps,
+            "total_frames": index,
+            "total_tasks": 1,
+            "total_videos": 0,
+            "total_chunks": (n_eps - 1) // 1000 + 1,
+            "chunks_size": 1000,
+            "fps": fps,
+            "splits": {"train": f"0:{n_eps}"},
+            "data_path": "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet",
+            "video_path": None,
+            "features": features,
+        }
+        (root / "meta" / "episodes" / "chunk-000").rmdir()  # v2.1 has no meta/episodes/
+        (root / "meta" / "episodes").rmdir()
+        lines = [json.dumps({k: r[k] for k in ("episode_index", "tasks", "length")}) for r in ep_rows]
+        (root / "meta" / "episodes.jsonl").write_text("\n".join(lines) + "\n")
+        stats_lines = []
+        for e, (st, ac) in enumerate(zip(all_state, all_action, strict=True)):
+            stats = {"observation.state": _stats(st)}
+            if with_action:
+                stats["action"] = _stats(ac)
+            stats_lines.append(json.dumps({"episode_index": e, "stats": stats}))
+        (root / "meta" / "episodes_stats.jsonl").write_text("\n".join(stats_lines) + "\n")
+        (root / "meta" / "tasks.jsonl").write_text(json.dumps({"task_index": 0, "task": task}) + "\n")
+    else:
+        pq.write_table(
+            pa.Table.from_pylist(ep_rows),
+            root / "meta" / "episodes" / "chunk-000" / "file-000.parquet",
+        )
+        pq.write_table(
+            pa.table(
+                {"task_index": pa.array([0], pa.int64()), "__index_level_0__": pa.array([task])}
+            ),
+            root / "meta" / "tasks.parquet",
+        )
+        info = {
+            "codebase_version": "v3.0",
+            "robot_type": robot_type,
+            "total_episodes": n_eps,
+            "total_frames": index,
+            "total_tasks": 1,
+            "chunks_size": 1000,
+            "data_files_size_in_mb": 100,
+            "video_files_size_in_mb": 200,
+            "fps": fps,
+            "splits": {"train": f"0:{n_eps}"},
+            "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
+            "video_path": None,
+            "features": features,
+        }
+        stats = {"observation.state": _stats(np.concatenate(all_state))}
+        if with_action:
+            stats["action"] = _stats(np.concatenate(all_action))
+        (root / "meta" / "stats.json").write_text(json.dumps(stats, indent=4))
     (root / "meta" / "info.json").write_text(json.dumps(info, indent=4))
-    stats = {"observation.state": _stats(np.concatenate(all_state))}
-    if with_action:
-        stats["action"] = _stats(np.concatenate(all_action))
-    (root / "meta" / "stats.json").write_text(json.dumps(stats, indent=4))
     return root

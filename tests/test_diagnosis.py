@@ -210,7 +210,12 @@ def test_diagnose_bad_input(scenes, so101, tmp_path, capsys):
     assert "no target 'x'" in err(str(root), "--task", str(tmp_path / "two.toml"), "--target", "x")
     kiwi = write_dataset(tmp_path / "kiwi", so101, smooth_random_episodes(so101, 1, 5), names=None)
     lekiwi_task = _task(tmp_path / "k.toml", point, required, robot="lekiwi")
-    assert "use --robot so101 or so100" in err(str(kiwi), "--task", str(lekiwi_task))
+    assert "recorded with robot_type 'so_follower' (so101 or so100) but the task is for " in err(
+        str(kiwi), "--task", str(lekiwi_task)
+    )
+    assert "use --robot so101 or so100" in err(
+        str(kiwi), "--task", str(lekiwi_task), "--robot", "lekiwi"
+    )
     assert "expected a .png" in err(
         str(root), "--task", str(task), "--plot", str(tmp_path / "d.jpg")
     )

@@ -50,7 +50,7 @@ def test_layout_and_info(demo):
     root, episodes, _ = demo
     info = load_dataset_info(root)
     assert info.codebase_version == "v3.0"
-    assert info.robot_type == "so101_follower"
+    assert info.robot_type == "so_follower"
     assert info.fps == 30.0
     assert info.total_episodes == len(episodes)
     assert len(info.data_files) == 3  # 66-frame episodes, a new file after 100 frames
@@ -245,7 +245,7 @@ def test_feature_names_that_do_not_match_the_robot(so101, lekiwi, small):
         info["features"][key]["names"] = names
     (small / "meta/info.json").write_text(json.dumps(info))
     with pytest.raises(
-        DatasetError, match="the dataset of robot_type 'so101_follower' has joint_1"
+        DatasetError, match="the dataset of robot_type 'so_follower' has joint_1"
     ):
         read_dataset(small, so101)
 

@@ -7,13 +7,22 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
 from planner.errors import InputError
 from planner.io.plots import check_output_path
-from planner.lerobot import LeRobotUnits, load_limits, read_dataset
+from planner.lerobot import LeRobotUnits, load_dataset_info, load_limits, read_dataset
+from planner.lerobot.dataset import DatasetInfo
+from planner.lerobot.robot_types import (
+    BIMANUAL_ARMS,
+    UnitsEvidence,
+    lerobot_type,
+    recorded_units,
+)
+from planner.lerobot.units import NormMode
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.model import Robot
 from planner.problem import load_problem, resolve_targets, robot_for
@@ -23,7 +32,8 @@ EPILOG = """\
 examples:
   planner diagnose ~/datasets/pick_socket --task problems/socket.toml
   planner diagnose DATASET --robot so101 --task task.toml --episodes 0,3,7 --json
-  planner diagnose DATASET --task task.toml --robot koch --calibration koch.json --plot d.png
+  planner diagnose DATASET --task task.toml --units range_m100_100 --calibration koch.json
+  planner diagnose BIMANUAL_DATASET --task left_task.toml --arm left --rrd demo.rrd
 
 For every episode: batched FK over every frame; the grasp moment (the start of the
 gripper's closing after the approach, or the frame nearest the task point when the gripper
@@ -34,16 +44,29 @@ task's approach set and the position error; and a verdict:
                 (certified bound above the tolerance): more data will not help
   off-target    misses the task point, or misses an approach the arm could make
 
-The robot is the task file's unless --robot/--urdf names it (they must agree). Joint values
-are LeRobot degrees for SO arms and LeKiwi, -100..100 for Koch (needs --calibration);
---units overrides.
+The robot is the task file's; --robot/--urdf must name the same one. info.json's
+robot_type must fit it (so_follower, so101_follower, so100_follower: SO arms; koch_follower;
+lekiwi, lekiwi_client; bi_so_follower, bi_so100_follower: two SO arms), else it is an
+error; --robot NAME overrides a wrong robot_type. Of a bimanual dataset --arm left|right
+picks one arm (left_shoulder_pan.pos ...): the task's robot is that arm, its base pose the
+task file's.
 
-JSON keys: dataset, robot, target, units, target_point_m, approach_kind, approach_axis,
+Units of the arm joints (info.json does not record them): --units says; else the data
+proves degrees (a value beyond +-100, or servo readings all on the degree mode's step of
+360/4095 deg); else the default of the lerobot releases that wrote that robot_type and
+format: degrees for so_follower (lerobot 0.4.4 on), -100..100 for koch_follower and for
+so100_follower/so101_follower in v3.0 (lerobot 0.4.0-0.4.2, needs --calibration). An SO
+arm's v2.x dataset (lerobot 0.3.x, whose SO followers defaulted to use_degrees=false) and a
+LeKiwi dataset (-100..100 before lerobot 0.6) need --units unless the data proves them:
+--units degrees, or --units range_m100_100 --calibration FILE. The JSON's units_basis
+says which rule decided.
+
+JSON keys: dataset, robot, robot_type, arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
 tolerance_deg, tolerance_mm, reachable, best_error_deg, certified_bound_deg, best_q_deg,
 episodes (episode, n_frames, grasp_frame, grasp_time_s, detection, tool_point_m,
 approach_axis, position_error_mm, approach_error_deg, verdict, reason), summary (episodes,
 fine, compensating, off-target, approach_error_deg_median, approach_error_deg_max, text),
-timing_s (read, diagnose). timing_s is wall-clock time and differs between runs; the rest
+timing_s (read, diagnose), rrd. timing_s is wall-clock time and differs between runs; the rest
 is the same, byte for byte, for the same input.
 
 exit status: 0 done, 2 bad input.
@@ -88,7 +111,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         choices=("down", "up"),
         help="whether closing the gripper lowers its 0..100 value (default: down)",
     )
+    p.add_argument(
+        "--arm",
+        choices=BIMANUAL_ARMS,
+        default=None,
+        help="the arm of a bimanual dataset (bi_so_follower) to check",
+    )
     p.add_argument("--json", action="store_true", help="print the diagnosis as JSON")
+    p.add_argument("--rrd", default=None, metavar="FILE.rrd", help="write a rerun recording of it")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write a picture of it")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
@@ -159,17 +189,99 @@ def _pick_target(targets, name: str | None, source: str):
     )
 
 
+def _check_robot_type(args: argparse.Namespace, info: DatasetInfo, robot: Robot) -> None:
+    """info.json's robot_type against the task's robot and --arm (--robot overrides)."""
+    t = lerobot_type(info.robot_type)
+    if t is not None and t.bimanual and args.arm is None:
+        raise InputError(
+            f"{info.root}: a bimanual dataset (robot_type {t.name!r}): choose one arm with "
+            "--arm left or --arm right (the task's robot is that arm, its base pose the "
+            "task file's)"
+        )
+    if args.arm is not None and t is not None and not t.bimanual:
+        raise InputError(
+            f"{info.root}: --arm picks an arm of a bimanual dataset, but robot_type "
+            f"{t.name!r} has one arm; leave out --arm"
+        )
+    if t is None or args.robot is not None or robot.name not in _BUILTIN:
+        return
+    if robot.name not in t.robots:
+        raise InputError(
+            f"{info.root}: recorded with robot_type {t.name!r} ({' or '.join(t.robots)}) but "
+            f"the task is for {robot.name!r}; use a task for that robot, or pass --robot "
+            f"{robot.name} if the dataset's robot_type is wrong"
+        )
+
+
+_BUILTIN = ("so100", "so101", "koch", "lekiwi")
+
+
+def _units(args, info: DatasetInfo, robot: Robot, episodes):
+    """(units, basis, dataset or None): --units, else the proof in the data, else the
+    default of the releases that wrote this robot_type, else a one-line refusal."""
+    if args.units is not None:
+        return LeRobotUnits.for_robot(robot, args.units, args.calibration), "given (--units)", None
+    evidence = recorded_units(info.codebase_version, info.robot_type)
+    if evidence.mode is NormMode.DEGREES:
+        return LeRobotUnits.for_robot(robot, "degrees", args.calibration), evidence.basis, None
+    if evidence.mode is NormMode.RANGE_M100_100 and args.calibration is not None:
+        units = LeRobotUnits.for_robot(robot, "range_m100_100", args.calibration)
+        return units, evidence.basis, None
+    # Read as degrees; keep it only if the data proves it.
+    degrees = LeRobotUnits.for_robot(robot, "degrees", args.calibration)
+    dataset = read_dataset(
+        info.root, robot, units=degrees, episodes=episodes, arm_prefix=args.arm
+    )
+    proven = recorded_units(info.codebase_version, info.robot_type, np.degrees(dataset.q))
+    if proven.proven:
+        return degrees, proven.basis, dataset
+    raise InputError(_refusal(info, evidence))
+
+
+def _refusal(info: DatasetInfo, evidence: UnitsEvidence) -> str:
+    t = lerobot_type(info.robot_type)
+    what = f"a {t.name} dataset ({info.codebase_version})" if t else f"a {info.codebase_version} dataset"
+    if evidence.mode is NormMode.RANGE_M100_100:
+        why = f"{t.history}" if t else evidence.basis
+        return (
+            f"{info.root}: {what} holds the arm joints in -100..100 by default ({why}), and "
+            "nothing in it says otherwise; give --units range_m100_100 --calibration FILE, or "
+            "--units degrees if it was recorded with use_degrees=true"
+        )
+    return (
+        f"{info.root}: cannot tell the arm joints' units of {what}: {evidence.basis}; give "
+        "--units degrees, or --units range_m100_100 --calibration FILE"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_path(args.plot, ".png", force=args.force)
+    if args.rrd is not None:
+        from planner.recording import check_rrd_path, require_rerun
+
+        check_rrd_path(args.rrd, args.force)
+        require_rerun()
     episodes = parse_episodes(args.episodes)
     problem = load_problem(args.task)
     robot = _robot(args, problem)
     target = _pick_target(resolve_targets(problem, robot), args.target, problem.source)
-    units = LeRobotUnits.for_robot(robot, args.units, args.calibration)
 
     t0 = time.perf_counter()
-    dataset = read_dataset(args.dataset, robot, units=units, episodes=episodes)
+    info = load_dataset_info(args.dataset)
+    _check_robot_type(args, info, robot)
+    units, basis, dataset = _units(args, info, robot, episodes)
+    if dataset is None:
+        dataset = read_dataset(
+            info.root, robot, units=units, episodes=episodes, arm_prefix=args.arm
+        )
+    if units.mode is NormMode.RANGE_M100_100:
+        peak = float(np.abs(units.from_radians(dataset.q)).max()) if dataset.n_frames else 0.0
+        if peak > 100.0 + 1e-3:
+            raise InputError(
+                f"{info.root}: arm values reach {peak:.1f}, beyond -100..100: they are not "
+                "range_m100_100; try --units degrees"
+            )
     t1 = time.perf_counter()
     diagnosis = diagnose_dataset(
         robot,
@@ -183,18 +295,33 @@ def run(args: argparse.Namespace) -> int:
     t2 = time.perf_counter()
     if args.plot is not None:
         plot_diagnosis(args.plot, diagnosis, title=f"{robot.name}: {target.name}")
+    rrd = None
+    if args.rrd is not None:
+        from planner.recording import record_diagnosis
+        from planner.trajectory import scene_from_problem
+
+        scene = scene_from_problem(problem, robot, target.frame)
+        rrd = str(record_diagnosis(args.rrd, robot, dataset, diagnosis, scene, force=args.force))
     if args.json:
         out = {
             "dataset": str(dataset.info.root),
             "robot": robot.name,
+            "robot_type": info.robot_type,
+            "arm": args.arm,
             "target": target.name,
             "units": units.mode.value,
+            "units_basis": basis,
             **diagnosis.to_dict(),
             "timing_s": {"read": round(t1 - t0, 4), "diagnose": round(t2 - t1, 4)},
         }
+        if rrd is not None:
+            out["rrd"] = rrd
         print_json(out)
         return 0
     _print(robot, target.name, dataset.n_frames, diagnosis)
+    Console().print(f"units: {units.mode.value} ({basis})")
+    if rrd is not None:
+        Console().print(f"wrote {rrd}")
     return 0
 
 

@@ -34,6 +34,7 @@ import numpy as np
 from planner.io import path_kind
 from planner.lerobot.calibration import Calibration
 from planner.lerobot.errors import DatasetError, MissingDependency
+from planner.lerobot.robot_types import BIMANUAL_ARMS
 from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
 from planner.model import Robot
 
@@ -229,8 +230,17 @@ def _find(names: Sequence[str], motor: str) -> int | None:
     return None
 
 
-def map_features(info: DatasetInfo, robot: Robot, key: str = STATE) -> FeatureMap:
+def map_features(
+    info: DatasetInfo, robot: Robot, key: str = STATE, arm_prefix: str | None = None
+) -> FeatureMap:
     """Map a vector feature's entry names onto the robot's joints.
+
+    Args:
+        info: the dataset's metadata.
+        robot: the arm.
+        key: the feature (``observation.state`` or ``action``).
+        arm_prefix: one arm of a bimanual dataset (``left``, ``right``): its entries are
+            ``left_shoulder_pan.pos`` ... ``left_gripper.pos``.
 
     Raises:
         DatasetError: the names do not include the robot's arm joints (the message lists
@@ -238,11 +248,16 @@ def map_features(info: DatasetInfo, robot: Robot, key: str = STATE) -> FeatureMa
     """
     names = info.feature_names(key)
     motors = motor_names(robot)
+    if arm_prefix:
+        motors = tuple(f"{arm_prefix}_{m}" for m in motors)
     arm = [_find(names, m) for m in motors[:5]]
     if any(i is None for i in arm):
         missing = [m for m, i in zip(motors[:5], arm, strict=True) if i is None]
         hint = ""
-        if all(_find(names, f"arm_{m}") is not None for m in missing):
+        sides = [s for s in BIMANUAL_ARMS if all(_find(names, f"{s}_{m}") is not None for m in missing)]
+        if sides and not arm_prefix:
+            hint = f" (it is a bimanual dataset: choose an arm, {' or '.join(sides)})"
+        elif all(_find(names, f"arm_{m}") is not None for m in missing):
             hint = " (it is a LeKiwi dataset: use --robot lekiwi)"
         elif all(m.startswith("arm_") and _find(names, m[4:]) is not None for m in missing):
             hint = " (it is a bare-arm dataset, not a LeKiwi one: use --robot so101 or so100)"
@@ -461,6 +476,7 @@ def read_dataset(
     mode: NormMode | str | None = None,
     calibration: Calibration | str | Path | None = None,
     episodes: Iterable[int] | None = None,
+    arm_prefix: str | None = None,
 ) -> Dataset:
     """Read a LeRobot dataset for ``robot``: per-episode joint angles in radians.
 
@@ -473,6 +489,7 @@ def read_dataset(
         mode: the arm's unit mode when ``units`` is not given.
         calibration: the robot's calibration (or its path) when ``units`` is not given.
         episodes: the episode indices to read (default: all).
+        arm_prefix: one arm of a bimanual dataset (``left`` or ``right``), else None.
 
     Returns:
         A :class:`Dataset`; ``observation.state`` gives each episode's ``state`` track,
@@ -488,8 +505,8 @@ def read_dataset(
     info = load_dataset_info(root)
     if units is None:
         units = LeRobotUnits.for_robot(robot, mode, calibration)
-    state_map = map_features(info, robot, STATE)
-    action_map = map_features(info, robot, ACTION) if ACTION in info.features else None
+    state_map = map_features(info, robot, STATE, arm_prefix)
+    action_map = map_features(info, robot, ACTION, arm_prefix) if ACTION in info.features else None
     keys = [(STATE, state_map.width)]
     if action_map is not None:
         keys.append((ACTION, action_map.width))
