@@ -219,3 +219,200 @@ def test_diagnose_bad_input(scenes, so101, tmp_path, capsys):
     assert "expected a .png" in err(
         str(root), "--task", str(task), "--plot", str(tmp_path / "d.jpg")
     )
+
+
+# --------------------------------------------------------------------------- lerobot's layouts
+
+
+@pytest.fixture(scope="module")
+def feasible(scenes):
+    """The feasible scene's episodes (built once) and its task."""
+    root, task, truths, point, required = scenes["feasible"]
+    return task, truths, point, required
+
+
+def _episodes(robot, point, required, n=(40, 33, 52, 45)):
+    aside = np.array([0.0, 0.04, 0.0])
+    demos = [
+        (required, None, "fine"),
+        (_tilt(required, 1.5), None, "fine"),
+        (_tilt(required, 15.0), None, "off-target"),
+        (None, aside, "off-target"),
+    ]
+    return target_episodes(robot, point, required, demos, n_approach=list(n), noise_deg=0.05, seed=3)
+
+
+def _verdicts(argv, capsys) -> dict:
+    assert main(["diagnose", *argv, "--json"]) == 0, capsys.readouterr().err
+    return json.loads(capsys.readouterr().out)
+
+
+def _err(argv, capsys) -> str:
+    assert main(["diagnose", *argv]) == 2
+    e = capsys.readouterr().err
+    assert e.count("\n") == 1 and "Traceback" not in e, e
+    return e
+
+
+def _exact(out: dict, truths) -> None:
+    assert [e["verdict"] for e in out["episodes"]] == [t.label for t in truths]
+    for e, t in zip(out["episodes"], truths, strict=True):
+        assert abs(e["grasp_frame"] - t.grasp_frame) <= GRASP_FRAMES
+        assert abs(e["approach_error_deg"] - t.approach_error_deg) <= APPROACH_DEG
+
+
+@pytest.fixture(scope="module")
+def layouts(so101, tmp_path_factory):
+    """One set of episodes (the feasible task), written as lerobot 0.3.x and 0.4.x do, in
+    both unit modes (range_m100_100 with the SO-101 calibration)."""
+    from lerobot_data import SO101_CALIBRATION, write_calibration
+
+    from planner.lerobot import LeRobotUnits
+
+    base = tmp_path_factory.mktemp("layouts")
+    c = pan_axis_point(so101)
+    point = np.array([c[0] + 0.30, c[1], 0.15])
+    required = radial_axis(so101, point)
+    episodes, truths = _episodes(so101, point, required)
+    cal = write_calibration(base / "so101.json", SO101_CALIBRATION)
+    deg = LeRobotUnits.for_robot(so101, "degrees")
+    rng = LeRobotUnits.for_robot(so101, "range_m100_100", cal)
+    out = {"task": _task(base / "task.toml", point, required), "truths": truths, "cal": cal}
+    for name, kw in {
+        "v21_deg": {"layout": "v2.1", "units": deg},
+        "v21_range": {"layout": "v2.1", "units": rng},
+        "v21_servo_deg": {"layout": "v2.1", "units": deg, "servo_steps": True},
+        "v30_range_040": {"layout": "v3.0", "units": rng, "robot_type": "so101_follower"},
+        "v30_deg_044": {"layout": "v3.0", "units": deg},
+        "v30_koch": {"layout": "v3.0", "units": deg, "robot_type": "koch_follower"},
+        "v30_so100": {"layout": "v3.0", "units": deg, "robot_type": "so100_follower"},
+    }.items():
+        out[name] = write_dataset(base / name, so101, episodes, frames_per_file=100, **kw)
+    return out
+
+
+def test_v21_so_dataset_without_units_is_refused(layouts, capsys):
+    task = str(layouts["task"])
+    for name in ("v21_deg", "v21_range"):
+        e = _err([str(layouts[name]), "--task", task], capsys)
+        assert "a so101_follower dataset (v2.1) holds the arm joints in -100..100 by default" in e
+        assert "lerobot 0.3.x to 0.4.2 record the SO arms in -100..100 unless use_degrees=true" in e
+        assert "--units range_m100_100 --calibration FILE" in e and "--units degrees" in e
+    # the same refusal for v3.0 datasets of lerobot 0.4.0-0.4.2 (so101_follower, -100..100)
+    assert "(v3.0) holds the arm joints in -100..100" in _err(
+        [str(layouts["v30_range_040"]), "--task", task], capsys
+    )
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "units", "basis"),
+    [
+        ("v21_deg", ["--units", "degrees"], "degrees", "given (--units)"),
+        ("v21_range", ["--units", "range_m100_100", "--calibration", "CAL"], "range_m100_100", "given"),
+        ("v21_servo_deg", [], "degrees", "sits on the degree mode's servo step"),
+        ("v30_range_040", ["--calibration", "CAL"], "range_m100_100", "default of so101_follower"),
+        ("v30_deg_044", [], "degrees", "default of so_follower from lerobot 0.4.4 on"),
+    ],
+)
+def test_both_unit_modes_in_both_layouts(layouts, name, argv, units, basis, capsys):
+    argv = [str(layouts["cal"]) if a == "CAL" else a for a in argv]
+    out = _verdicts([str(layouts[name]), "--task", str(layouts["task"]), *argv], capsys)
+    assert out["units"] == units and basis in out["units_basis"]
+    _exact(out, layouts["truths"])
+
+
+def test_values_beyond_100_are_degrees(layouts, so101, tmp_path, capsys):
+    task = str(layouts["task"])
+    wide = smooth_random_episodes(so101, 2, 200, seed=4)  # joints swing beyond +-100 deg
+    root = write_dataset(tmp_path / "wide", so101, wide, layout="v2.1")
+    peak = max(float(np.abs(np.degrees(e.q)).max()) for e in wide)
+    assert peak > 110.0
+    out = _verdicts([str(root), "--task", task], capsys)
+    assert out["units"] == "degrees" and out["units_basis"].startswith(f"arm values reach {peak:.1f}")
+    # read as -100..100 they would be out of that mode's range: refused
+    e = _err([str(root), "--task", task, "--units", "range_m100_100", "--calibration", str(layouts["cal"])], capsys)
+    assert f"arm values reach {peak:.1f}, beyond -100..100: they are not range_m100_100" in e
+
+
+def test_robot_types_of_each_arm(layouts, so101, tmp_path, capsys):
+    task = str(layouts["task"])
+    e = _err([str(layouts["v30_koch"]), "--task", task], capsys)
+    assert "recorded with robot_type 'koch_follower' (koch) but the task is for 'so101'" in e
+    assert "--robot so101 if the dataset's robot_type is wrong" in e
+    _exact(_verdicts([str(layouts["v30_koch"]), "--task", task, "--robot", "so101", "--units", "degrees"], capsys), layouts["truths"])
+    assert "(so100) but the task is for 'so101'" in _err([str(layouts["v30_so100"]), "--task", task], capsys)
+    # so_follower is either SO arm
+    so100_task = tmp_path / "so100.toml"
+    so100_task.write_text(layouts["task"].read_text().replace('robot = "so101"', 'robot = "so100"'))
+    assert main(["diagnose", str(layouts["v30_deg_044"]), "--task", str(so100_task), "--json"]) == 0
+    capsys.readouterr()
+    # LeKiwi: -100..100 before lerobot 0.6, degrees after: say which
+    from lerobot_data import EpisodeData
+
+    lekiwi = load_robot_cached("lekiwi")
+    small = [EpisodeData(0.3 * e.q, e.gripper) for e in smooth_random_episodes(lekiwi, 1, 40)]
+    kiwi = write_dataset(tmp_path / "kiwi", lekiwi, small)  # within +-100: nothing proves it
+    kiwi_task = _task(tmp_path / "k.toml", [0.3, 0.0, 0.1], [1.0, 0.0, 0.0], robot="lekiwi")
+    e = _err([str(kiwi), "--task", str(kiwi_task)], capsys)
+    assert "cannot tell the arm joints' units of a lekiwi_client dataset (v3.0)" in e
+    assert "lerobot before 0.6 records LeKiwi in -100..100" in e
+
+
+def load_robot_cached(name):
+    from planner import load_robot
+
+    return load_robot(name)
+
+
+@pytest.fixture(scope="module")
+def bimanual(so101, tmp_path_factory):
+    """A bi_so_follower dataset: the left arm does the feasible task's episodes, the right
+    arm the infeasible one's (each in its own base frame)."""
+    from lerobot_data import write_bimanual_dataset
+
+    base = tmp_path_factory.mktemp("bimanual")
+    c = pan_axis_point(so101)
+    point = np.array([c[0] + 0.30, c[1], 0.15])
+    radial = radial_axis(so101, point)
+    left, left_truths = _episodes(so101, point, radial)
+    n = [len(e.q) for e in left]
+    sideways = turn_about_z(radial, 30.0)
+    demos = [(radial, None, "compensating")] * 4
+    right, right_truths = [], []
+    for k in range(4):
+        # each right episode as long as the left one (one frame index for both arms)
+        eps, tr = target_episodes(so101, point, sideways, [demos[k]], n_approach=[n[k] - 26])
+        right += eps
+        right_truths += tr
+    for r, l in zip(right, left, strict=True):
+        assert len(r.q) == len(l.q)
+    out = {
+        "v30": write_bimanual_dataset(base / "bi", so101, left, right, frames_per_file=100),
+        "v21": write_bimanual_dataset(
+            base / "bi21", so101, left, right, robot_type="bi_so100_follower", layout="v2.1"
+        ),
+        "left": (_task(base / "left.toml", point, radial), left_truths),
+        "right": (_task(base / "right.toml", point, sideways), right_truths),
+    }
+    return out
+
+
+def test_bimanual_pick_an_arm(bimanual, capsys):
+    root = str(bimanual["v30"])
+    for arm in ("left", "right"):
+        task, truths = bimanual[arm]
+        out = _verdicts([root, "--task", str(task), "--arm", arm], capsys)
+        assert out["arm"] == arm and out["robot_type"] == "bi_so_follower"
+        _exact(out, truths)
+    task, _ = bimanual["left"]
+    e = _err([root, "--task", str(task)], capsys)
+    assert "a bimanual dataset (robot_type 'bi_so_follower'): choose one arm with --arm left or --arm right" in e
+    # lerobot 0.3.x's bimanual SO-100 (v2.1): -100..100 by default, and an SO-100
+    assert "(so100) but the task is for 'so101'" in _err([str(bimanual["v21"]), "--task", str(task), "--arm", "left"], capsys)
+    out = _verdicts([str(bimanual["v21"]), "--task", str(task), "--arm", "left", "--robot", "so101", "--units", "degrees"], capsys)
+    _exact(out, bimanual["left"][1])
+
+
+def test_arm_on_a_one_arm_dataset(layouts, capsys):
+    e = _err([str(layouts["v30_deg_044"]), "--task", str(layouts["task"]), "--arm", "left"], capsys)
+    assert "--arm picks an arm of a bimanual dataset, but robot_type 'so_follower' has one arm" in e
