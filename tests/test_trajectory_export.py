@@ -64,15 +64,16 @@ def test_csv_loads_names_columns_and_replays(planned, tmp_path):
         n.replace(".", "") for n in LEROBOT_ACTIONS
     )  # genfromtxt drops the dots; the header itself is checked below
     header = path.read_text().splitlines()[0].split(",")
-    assert header == ["timestamp", "frame_index", *LEROBOT_ACTIONS, *TOOL_COLUMNS]
+    assert header == ["timestamp", "frame_index", *LEROBOT_ACTIONS, "gripper.pos", *TOOL_COLUMNS]
     raw = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_allclose(np.diff(raw[:, 0]), 1 / 30, atol=1e-11)
     assert raw[-1, 0] >= traj.duration - 1e-9
     q_deg = raw[:, 2:7]
     np.testing.assert_allclose(q_deg, table.q * 180 / math.pi, atol=1e-8)
+    np.testing.assert_allclose(raw[:, 7], 50.0)  # the default gripper: held open at 50
     pos, quat = _replay_tool(sm, q_deg)
-    np.testing.assert_allclose(pos, raw[:, 7:10], atol=1e-6)
-    dots = np.abs(np.sum(quat * raw[:, 10:14], axis=1))  # q and -q are one rotation
+    np.testing.assert_allclose(pos, raw[:, 8:11], atol=1e-6)
+    dots = np.abs(np.sum(quat * raw[:, 11:15], axis=1))  # q and -q are one rotation
     np.testing.assert_allclose(dots, 1.0, atol=1e-9)
     # The last frame is the last sample of the plan (the retreat's end).
     np.testing.assert_allclose(np.radians(q_deg[-1]), traj.q[-1], atol=1e-9)

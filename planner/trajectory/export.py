@@ -195,14 +195,25 @@ def tabulate(
     model = sm.model
     data = mujoco.MjData(model)
     adr = list(sm.qpos_adr)
-    pos = np.empty((K, 3))
-    quat = np.empty((K, 4))
+    # MuJoCo's kinematics frame by frame (the tool in the world), then into the base frame
+    # in one go: T_base_tool = inv(T_world_base) @ T_world_tool, as sm.tool_pose does.
+    site = sm.tool_frame_type == "site"
+    i = model.site(sm.tool_frame).id if site else model.body(sm.tool_frame).id
+    xpos, xmat = (data.site_xpos, data.site_xmat) if site else (data.xpos, data.xmat)
+    p_world = np.empty((K, 3))
+    R_world = np.empty((K, 9))
     for k in range(K):
         data.qpos[adr] = q[k]
         mujoco.mj_kinematics(model, data)
-        T_base_tool = sm.tool_pose(data)
-        pos[k] = T_base_tool[:3, 3]
-        mujoco.mju_mat2Quat(quat[k], T_base_tool[:3, :3].reshape(-1))
+        p_world[k] = xpos[i]
+        R_world[k] = xmat[i]
+    T_wb = np.asarray(sm.T_world_base)
+    R_bw = T_wb[:3, :3].T
+    pos = (p_world - T_wb[:3, 3]) @ R_bw.T
+    R_base = np.einsum("ij,kjl->kil", R_bw, R_world.reshape(K, 3, 3))
+    quat = np.empty((K, 4))
+    for k in range(K):
+        mujoco.mju_mat2Quat(quat[k], R_base[k].reshape(-1))
     motors = motor_names(sm.robot)
     return TrajectoryTable(
         robot=traj.robot,
