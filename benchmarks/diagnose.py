@@ -14,11 +14,16 @@ LeRobot degrees, float32, as LeRobot records them). Then, each timed apart:
 - the whole diagnosis (``planner.lerobot.diagnosis.diagnose_dataset``: FK, grasp moments, errors,
   verdicts, and the exact-IK optimum at the task point) for one target.
 
-Target: at least 1,000,000 frames per second of FK. Absolute rates on shared machines are
-noise; the ratios are the result.
+- ``diagnose --rrd``: reading ``--rrd-frames`` frames of it (whole episodes), the
+  diagnosis and the rerun recording (:func:`planner.recording.record_diagnosis`: the arm,
+  the errors over time, the axes at every grasp), where rerun-sdk is installed.
+
+Targets: at least 1,000,000 frames per second of FK; ``diagnose --rrd`` on 100,000 frames
+under 5 s. Absolute rates on shared machines are noise; the ratios are the result.
 
     python benchmarks/diagnose.py [--robot so101] [--frames 1000000] [--episodes 1000]
                                   [--repeats 3] [--workers N] [--loop-n 20000]
+                                  [--rrd-frames 100000]
 
 Prints a table, then one JSON line with the figures.
 """
@@ -48,6 +53,34 @@ from planner.lerobot.batch_fk import default_workers  # noqa: E402
 from planner.lerobot.diagnosis import diagnose_dataset  # noqa: E402
 
 TARGET_PER_S = 1_000_000
+RRD_TARGET_S = 5.0
+
+
+def _rrd(robot, root: Path, per_episode: int, frames: int, path: Path) -> dict | None:
+    """Read ``frames`` frames (whole episodes), diagnose them and write the recording."""
+    try:
+        import rerun  # noqa: F401
+    except ImportError:
+        return None
+    from planner.recording import record_diagnosis
+
+    t0 = time.perf_counter()
+    ds = read_dataset(root, robot, episodes=range(-(-frames // per_episode)))
+    t1 = time.perf_counter()
+    target = robot.fk_position_axis(ds.q[ds.n_frames // 2])
+    diag = diagnose_dataset(robot, ds, target[0], ApproachSet.free_roll(target[1]), 5.0, 5.0)
+    t2 = time.perf_counter()
+    record_diagnosis(path, robot, ds, diag)
+    t3 = time.perf_counter()
+    return {
+        "frames": ds.n_frames,
+        "episodes": len(ds.episodes),
+        "read_s": round(t1 - t0, 4),
+        "diagnose_s": round(t2 - t1, 4),
+        "record_s": round(t3 - t2, 4),
+        "total_s": round(t3 - t0, 4),
+        "mb": round(path.stat().st_size / 1e6, 2),
+    }
 
 
 def _best(fn, repeats: int):
@@ -83,6 +116,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--loop-n", type=int, default=20_000)
+    ap.add_argument("--rrd-frames", type=int, default=100_000)
     args = ap.parse_args(argv)
 
     robot = load_robot(args.robot)
@@ -102,6 +136,7 @@ def main(argv: list[str] | None = None) -> dict:
         cols = ["observation.state", "action", "episode_index", "frame_index", "timestamp"]
         pyarrow_s, _ = _best(lambda: [pq.read_table(f, columns=cols) for f in files], args.repeats)
         read_s, ds = _best(lambda: read_dataset(root, robot), args.repeats)
+        rrd = _rrd(robot, root, per_episode, args.rrd_frames, Path(tmp) / "d.rrd")
     n = ds.n_frames
     q = ds.q
     src = np.concatenate([e.q for e in episodes])
@@ -147,6 +182,15 @@ def main(argv: list[str] | None = None) -> dict:
         f"agreement: MuJoCo {err_mujoco:.1e} m, 1 vs {workers} threads {err_threads:.1e} m, "
         f"joint angles after float32 storage {max_q_err:.1e} rad"
     )
+    if rrd is None:
+        print("diagnose --rrd: rerun-sdk is not installed; not measured")
+    else:
+        verdict_rrd = "meets" if rrd["total_s"] < RRD_TARGET_S else "MISSES"
+        print(
+            f"diagnose --rrd on {rrd['frames']:,} frames: read {rrd['read_s']:.3f} s, diagnose "
+            f"{rrd['diagnose_s']:.3f} s, recording {rrd['record_s']:.3f} s ({rrd['mb']:.1f} MB); "
+            f"total {rrd['total_s']:.3f} s, target {RRD_TARGET_S:g} s: {verdict_rrd}"
+        )
 
     result = {
         "benchmark": "diagnose_fk",
@@ -175,6 +219,9 @@ def main(argv: list[str] | None = None) -> dict:
         "max_abs_diff_mujoco_m": err_mujoco,
         "max_abs_diff_threads_m": err_threads,
         "max_abs_q_error_float32_rad": max_q_err,
+        "rrd": rrd,
+        "rrd_target_s": RRD_TARGET_S,
+        "rrd_meets_target": None if rrd is None else bool(rrd["total_s"] < RRD_TARGET_S),
     }
     print(json.dumps(result))
     return result
