@@ -32,9 +32,10 @@ calibrated range)::
 
 and the planner's angle is ``q = deg * pi / 180``: the built-in models put each joint's
 zero at LeRobot's degree-mode zero and turn it the same way, as LeRobot's own kinematics
-does when it feeds ``np.deg2rad(deg)`` to ``so101_new_calib.urdf``. SO arms and LeKiwi
-record in degrees by default (``use_degrees=True``), Koch in ``range_m100_100``
-(``use_degrees=False``), which needs the calibration file to become an angle.
+does when it feeds ``np.deg2rad(deg)`` to ``so101_new_calib.urdf``. :meth:`LeRobotUnits.for_robot`
+defaults to degrees for SO arms and LeKiwi and to ``range_m100_100`` for Koch (which needs
+the calibration file to become an angle); which mode a recording holds depends on the
+lerobot release that made it (:mod:`planner.lerobot.robot_types`).
 
 The conversions here are continuous: no clamping and no rounding to whole steps, so
 round trips are exact to floating-point rounding. (LeRobot clamps into the calibrated
