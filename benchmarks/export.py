@@ -134,7 +134,9 @@ def main(argv: list[str] | None = None) -> dict:
     tabulate(sm, traj, FPS, gripper)
     tab_s = time.perf_counter() - t0
 
-    print(f"plan: {traj.duration:.2f} s, {frames} frames at {FPS} fps ({len(names)} values a frame)")
+    print(
+        f"plan: {traj.duration:.2f} s, {frames} frames at {FPS} fps ({len(names)} values a frame)"
+    )
     print(f"dataset (tabulate + write_lerobot)  {med['dataset'] * 1e3:8.2f} ms  ({size_kb:.0f} kB)")
     print(f"csv (tabulate + write_trajectory)   {med['csv'] * 1e3:8.2f} ms")
     print(f"tabulate alone                      {tab_s * 1e3:8.2f} ms")
@@ -146,7 +148,9 @@ def main(argv: list[str] | None = None) -> dict:
     else:
         print("lerobot: not installed (it needs torch); no comparison in this run")
     verdict = "meets" if med["dataset"] < TARGET_S else "MISSES"
-    print(f"target: a {PLAN_S:g} s plan at {FPS} fps as a dataset under {TARGET_S * 1e3:g} ms: {verdict}")
+    print(
+        f"target: a {PLAN_S:g} s plan at {FPS} fps as a dataset under {TARGET_S * 1e3:g} ms: {verdict}"
+    )
     result = {
         "benchmark": "export",
         "python": platform.python_version(),
@@ -158,7 +162,9 @@ def main(argv: list[str] | None = None) -> dict:
         "dataset_kb": round(size_kb, 1),
         "dataset_vs_csv": round(med["dataset"] / med["csv"], 2),
         "lerobot_ms": round(med["lerobot"] * 1e3, 3) if "lerobot" in med else None,
-        "lerobot_vs_dataset": round(med["lerobot"] / med["dataset"], 2) if "lerobot" in med else None,
+        "lerobot_vs_dataset": round(med["lerobot"] / med["dataset"], 2)
+        if "lerobot" in med
+        else None,
         "target_ms": TARGET_S * 1e3,
         "meets_target": bool(med["dataset"] < TARGET_S),
     }

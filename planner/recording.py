@@ -68,7 +68,9 @@ def _recording(path: str | os.PathLike, name: str, force: bool):
     """A rerun recording stream saving to a temporary file beside ``path``."""
     rr = require_rerun()
     p = check_rrd_path(path, force)
-    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.", suffix=".rrd")
+    fd, tmp = tempfile.mkstemp(
+        dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.", suffix=".rrd"
+    )
     os.close(fd)
     rec = rr.RecordingStream(application_id="fiveaxis-planner", recording_id=name)
     try:
@@ -105,26 +107,35 @@ def _log_arm(rr, rec, prefix: str, robot, q: np.ndarray, frames: np.ndarray, fps
     n, k = P.shape[0], P.shape[1]
     idx = _columns(rr, frames, fps)
     rec.send_columns(
-        f"{prefix}/arm/links", indexes=idx, columns=rr.LineStrips3D.columns(strips=P).partition([1] * n)
+        f"{prefix}/arm/links",
+        indexes=idx,
+        columns=rr.LineStrips3D.columns(strips=P).partition([1] * n),
     )
     rec.send_columns(
         f"{prefix}/arm/joints",
         indexes=idx,
         columns=rr.Points3D.columns(positions=P.reshape(-1, 3)).partition([k] * n),
     )
-    rec.log(
-        f"{prefix}/tool_path", rr.LineStrips3D([P[:, -1]], colors=[[40, 40, 40]]), static=True
-    )
+    rec.log(f"{prefix}/tool_path", rr.LineStrips3D([P[:, -1]], colors=[[40, 40, 40]]), static=True)
 
 
 def _scalars(rr, rec, entity: str, values: np.ndarray, frames: np.ndarray, fps: float) -> None:
     v = np.asarray(values, dtype=np.float64)
-    rec.send_columns(entity, indexes=_columns(rr, frames, fps), columns=rr.Scalars.columns(scalars=v))
+    rec.send_columns(
+        entity, indexes=_columns(rr, frames, fps), columns=rr.Scalars.columns(scalars=v)
+    )
 
 
 def _quat_xyzw(rpy: Iterable[float]) -> list[float]:
     r, p, y = (0.5 * float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     return [
         sr * cp * cy - cr * sp * sy,
         cr * sp * cy + sr * cp * sy,
@@ -161,7 +172,9 @@ def _log_scene(rr, rec, scene) -> None:
 def _log_task(rr, rec, prefix: str, point: np.ndarray, required: np.ndarray) -> None:
     p = np.asarray(point, dtype=float)
     a = np.asarray(required, dtype=float)
-    rec.log(f"{prefix}/target", rr.Points3D([p], radii=[0.004], colors=[[220, 40, 40]]), static=True)
+    rec.log(
+        f"{prefix}/target", rr.Points3D([p], radii=[0.004], colors=[[220, 40, 40]]), static=True
+    )
     rec.log(
         f"{prefix}/grasp/required_axis",
         rr.Arrows3D(origins=[p - ARROW_M * a], vectors=[ARROW_M * a], colors=[[220, 40, 40]]),
@@ -195,11 +208,15 @@ def record_plan(path, sm, traj, table, request, *, force: bool = False) -> Path:
         p_g, a_g = robot.fk_position_axis(q_goal)
         rec.log(
             "base/grasp/achieved_axis",
-            rr.Arrows3D(origins=[p_g - ARROW_M * a_g], vectors=[ARROW_M * a_g], colors=[[40, 160, 60]]),
+            rr.Arrows3D(
+                origins=[p_g - ARROW_M * a_g], vectors=[ARROW_M * a_g], colors=[[40, 160, 60]]
+            ),
             static=True,
         )
         required = np.asarray(request.task.approach, dtype=float)
-        err = np.degrees(np.arctan2(np.linalg.norm(np.cross(axes, required), axis=1), axes @ required))
+        err = np.degrees(
+            np.arctan2(np.linalg.norm(np.cross(axes, required), axis=1), axes @ required)
+        )
         _scalars(rr, rec, "plot/approach_error_deg", err, frames, table.fps)
         _scalars(rr, rec, "plot/gripper", table.gripper, frames, table.fps)
     return Path(path)
@@ -243,7 +260,9 @@ def record_diagnosis(path, robot, dataset, diagnosis, scene=None, *, force: bool
             _scalars(rr, rec, f"{prefix}/plot/approach_error_deg", err_deg[sl], frames, fps)
             _scalars(rr, rec, f"{prefix}/plot/position_error_mm", pos_mm[sl], frames, fps)
             p, ax = np.asarray(e.tool_point_m), np.asarray(e.approach_axis)
-            colour = {"fine": [40, 160, 60], "compensating": [230, 160, 30]}.get(e.verdict, [220, 40, 40])
+            colour = {"fine": [40, 160, 60], "compensating": [230, 160, 30]}.get(
+                e.verdict, [220, 40, 40]
+            )
             rec.log(
                 f"{prefix}/base/grasp/achieved_axis",
                 rr.Arrows3D(origins=[p - ARROW_M * ax], vectors=[ARROW_M * ax], colors=[colour]),
@@ -252,7 +271,9 @@ def record_diagnosis(path, robot, dataset, diagnosis, scene=None, *, force: bool
             req = d.approach.nearest(ax)
             rec.log(
                 f"{prefix}/base/grasp/required_axis",
-                rr.Arrows3D(origins=[p - ARROW_M * req], vectors=[ARROW_M * req], colors=[[220, 40, 40]]),
+                rr.Arrows3D(
+                    origins=[p - ARROW_M * req], vectors=[ARROW_M * req], colors=[[220, 40, 40]]
+                ),
                 static=True,
             )
             rec.log(f"{prefix}/verdict", rr.TextDocument(f"{e.verdict}: {e.reason}"), static=True)

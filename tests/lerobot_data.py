@@ -629,7 +629,9 @@ def _write(
         }
         (root / "meta" / "episodes" / "chunk-000").rmdir()  # v2.1 has no meta/episodes/
         (root / "meta" / "episodes").rmdir()
-        lines = [json.dumps({k: r[k] for k in ("episode_index", "tasks", "length")}) for r in ep_rows]
+        lines = [
+            json.dumps({k: r[k] for k in ("episode_index", "tasks", "length")}) for r in ep_rows
+        ]
         (root / "meta" / "episodes.jsonl").write_text("\n".join(lines) + "\n")
         stats_lines = []
         for e, (st, ac) in enumerate(zip(all_state, all_action, strict=True)):
@@ -638,7 +640,9 @@ def _write(
                 stats["action"] = _stats(ac)
             stats_lines.append(json.dumps({"episode_index": e, "stats": stats}))
         (root / "meta" / "episodes_stats.jsonl").write_text("\n".join(stats_lines) + "\n")
-        (root / "meta" / "tasks.jsonl").write_text(json.dumps({"task_index": 0, "task": task}) + "\n")
+        (root / "meta" / "tasks.jsonl").write_text(
+            json.dumps({"task_index": 0, "task": task}) + "\n"
+        )
     else:
         pq.write_table(
             pa.Table.from_pylist(ep_rows),

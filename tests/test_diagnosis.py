@@ -239,7 +239,9 @@ def _episodes(robot, point, required, n=(40, 33, 52, 45)):
         (_tilt(required, 15.0), None, "off-target"),
         (None, aside, "off-target"),
     ]
-    return target_episodes(robot, point, required, demos, n_approach=list(n), noise_deg=0.05, seed=3)
+    return target_episodes(
+        robot, point, required, demos, n_approach=list(n), noise_deg=0.05, seed=3
+    )
 
 
 def _verdicts(argv, capsys) -> dict:
@@ -308,7 +310,12 @@ def test_v21_so_dataset_without_units_is_refused(layouts, capsys):
     ("name", "argv", "units", "basis"),
     [
         ("v21_deg", ["--units", "degrees"], "degrees", "given (--units)"),
-        ("v21_range", ["--units", "range_m100_100", "--calibration", "CAL"], "range_m100_100", "given"),
+        (
+            "v21_range",
+            ["--units", "range_m100_100", "--calibration", "CAL"],
+            "range_m100_100",
+            "given",
+        ),
         ("v21_servo_deg", [], "degrees", "sits on the degree mode's servo step"),
         ("v30_range_040", ["--calibration", "CAL"], "range_m100_100", "default of so101_follower"),
         ("v30_deg_044", [], "degrees", "default of so_follower from lerobot 0.4.4 on"),
@@ -328,9 +335,22 @@ def test_values_beyond_100_are_degrees(layouts, so101, tmp_path, capsys):
     peak = max(float(np.abs(np.degrees(e.q)).max()) for e in wide)
     assert peak > 110.0
     out = _verdicts([str(root), "--task", task], capsys)
-    assert out["units"] == "degrees" and out["units_basis"].startswith(f"arm values reach {peak:.1f}")
+    assert out["units"] == "degrees" and out["units_basis"].startswith(
+        f"arm values reach {peak:.1f}"
+    )
     # read as -100..100 they would be out of that mode's range: refused
-    e = _err([str(root), "--task", task, "--units", "range_m100_100", "--calibration", str(layouts["cal"])], capsys)
+    e = _err(
+        [
+            str(root),
+            "--task",
+            task,
+            "--units",
+            "range_m100_100",
+            "--calibration",
+            str(layouts["cal"]),
+        ],
+        capsys,
+    )
     assert f"arm values reach {peak:.1f}, beyond -100..100: they are not range_m100_100" in e
 
 
@@ -339,8 +359,16 @@ def test_robot_types_of_each_arm(layouts, so101, tmp_path, capsys):
     e = _err([str(layouts["v30_koch"]), "--task", task], capsys)
     assert "recorded with robot_type 'koch_follower' (koch) but the task is for 'so101'" in e
     assert "--robot so101 if the dataset's robot_type is wrong" in e
-    _exact(_verdicts([str(layouts["v30_koch"]), "--task", task, "--robot", "so101", "--units", "degrees"], capsys), layouts["truths"])
-    assert "(so100) but the task is for 'so101'" in _err([str(layouts["v30_so100"]), "--task", task], capsys)
+    _exact(
+        _verdicts(
+            [str(layouts["v30_koch"]), "--task", task, "--robot", "so101", "--units", "degrees"],
+            capsys,
+        ),
+        layouts["truths"],
+    )
+    assert "(so100) but the task is for 'so101'" in _err(
+        [str(layouts["v30_so100"]), "--task", task], capsys
+    )
     # so_follower is either SO arm
     so100_task = tmp_path / "so100.toml"
     so100_task.write_text(layouts["task"].read_text().replace('robot = "so101"', 'robot = "so100"'))
@@ -406,10 +434,28 @@ def test_bimanual_pick_an_arm(bimanual, capsys):
         _exact(out, truths)
     task, _ = bimanual["left"]
     e = _err([root, "--task", str(task)], capsys)
-    assert "a bimanual dataset (robot_type 'bi_so_follower'): choose one arm with --arm left or --arm right" in e
+    assert (
+        "a bimanual dataset (robot_type 'bi_so_follower'): choose one arm with --arm left or --arm right"
+        in e
+    )
     # lerobot 0.3.x's bimanual SO-100 (v2.1): -100..100 by default, and an SO-100
-    assert "(so100) but the task is for 'so101'" in _err([str(bimanual["v21"]), "--task", str(task), "--arm", "left"], capsys)
-    out = _verdicts([str(bimanual["v21"]), "--task", str(task), "--arm", "left", "--robot", "so101", "--units", "degrees"], capsys)
+    assert "(so100) but the task is for 'so101'" in _err(
+        [str(bimanual["v21"]), "--task", str(task), "--arm", "left"], capsys
+    )
+    out = _verdicts(
+        [
+            str(bimanual["v21"]),
+            "--task",
+            str(task),
+            "--arm",
+            "left",
+            "--robot",
+            "so101",
+            "--units",
+            "degrees",
+        ],
+        capsys,
+    )
     _exact(out, bimanual["left"][1])
 
 

@@ -244,9 +244,7 @@ def test_feature_names_that_do_not_match_the_robot(so101, lekiwi, small):
     for key in ("observation.state", "action"):
         info["features"][key]["names"] = names
     (small / "meta/info.json").write_text(json.dumps(info))
-    with pytest.raises(
-        DatasetError, match="the dataset of robot_type 'so_follower' has joint_1"
-    ):
+    with pytest.raises(DatasetError, match="the dataset of robot_type 'so_follower' has joint_1"):
         read_dataset(small, so101)
 
 

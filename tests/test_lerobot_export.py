@@ -55,7 +55,15 @@ INFO_KEYS = [
     "video_path",
     "features",
 ]
-FEATURES = ["action", "observation.state", "timestamp", "frame_index", "episode_index", "index", "task_index"]
+FEATURES = [
+    "action",
+    "observation.state",
+    "timestamp",
+    "frame_index",
+    "episode_index",
+    "index",
+    "task_index",
+]
 STATS = ["min", "max", "mean", "std", "count", "q01", "q10", "q50", "q90", "q99"]
 EPISODE_COLUMNS = (
     [
@@ -123,7 +131,11 @@ def test_layout_is_lerobot_04s(planned, tmp_path):
         + [(k, pa.int64()) for k in FEATURES[3:]]
     )
     hf = json.loads(data.schema.metadata[b"huggingface"])["info"]["features"]
-    assert hf["action"] == {"feature": {"dtype": "float32", "_type": "Value"}, "length": 6, "_type": "List"}
+    assert hf["action"] == {
+        "feature": {"dtype": "float32", "_type": "Value"},
+        "length": 6,
+        "_type": "List",
+    }
     assert hf["timestamp"] == {"dtype": "float32", "_type": "Value"}
     cols = data.to_pydict()
     assert cols["index"] == list(range(2 * K))
@@ -138,7 +150,9 @@ def test_layout_is_lerobot_04s(planned, tmp_path):
     assert eps.schema.field("stats/frame_index/min").type.value_type == pa.int64()
     assert eps.schema.field("stats/action/mean").type.value_type == pa.float64()
     rows = eps.to_pylist()
-    assert [(r["tasks"], r["length"], r["dataset_from_index"], r["dataset_to_index"]) for r in rows] == [
+    assert [
+        (r["tasks"], r["length"], r["dataset_from_index"], r["dataset_to_index"]) for r in rows
+    ] == [
         (["pick the part"], K, 0, K),
         (["pick it again"], K, K, 2 * K),
     ]
@@ -165,7 +179,9 @@ def test_layout_is_lerobot_04s(planned, tmp_path):
     np.testing.assert_allclose(stats["index"]["mean"], [(2 * K - 1) / 2], rtol=1e-12)
     both = np.concatenate([table.action, table.action]).astype(np.float32)
     np.testing.assert_allclose(stats["action"]["std"], both.std(axis=0), rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(stats["action"]["q50"], np.quantile(both, 0.5, axis=0, method="inverted_cdf"), atol=1e-5)
+    np.testing.assert_allclose(
+        stats["action"]["q50"], np.quantile(both, 0.5, axis=0, method="inverted_cdf"), atol=1e-5
+    )
 
 
 def test_round_trip_through_the_reader(planned, so101, tmp_path):
@@ -288,7 +304,11 @@ def test_writer_refuses_to_overwrite(planned, tmp_path):
         write_lerobot_dataset(tmp_path / "x", [ep], names=SO_NAMES, fps=29.97, robot_type=None)
     with pytest.raises(InputError, match="5 values per frame but 6 names"):
         write_lerobot_dataset(
-            tmp_path / "x", [LeRobotEpisode("t", np.zeros((3, 5)))], names=SO_NAMES, fps=30, robot_type=None
+            tmp_path / "x",
+            [LeRobotEpisode("t", np.zeros((3, 5)))],
+            names=SO_NAMES,
+            fps=30,
+            robot_type=None,
         )
     with pytest.raises(InputError, match="NaN"):
         LeRobotEpisode("t", np.full((2, 6), np.nan))
@@ -297,9 +317,7 @@ def test_writer_refuses_to_overwrite(planned, tmp_path):
 def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
     problem = "problems/pick_cube_into_bin.toml"
     out = tmp_path / "ds"
-    code = main(
-        ["trajectory", problem, "--lerobot", str(out), "--repo-id", "me/cube", "--json"]
-    )
+    code = main(["trajectory", problem, "--lerobot", str(out), "--repo-id", "me/cube", "--json"])
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["lerobot"]["repo_id"] == "me/cube" and doc["lerobot"]["episode"] == 0
@@ -324,7 +342,9 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
     assert "--arm chooses" in err("--arm", "left")
     assert "--repo-id names" in err("--repo-id", "me/x")
     assert "repo id must look like" in err("--lerobot", str(tmp_path / "n"), "--repo-id", "a b")
-    assert "--gripper-closed (70) must be below --gripper-open (50)" in err("--gripper-closed", "70")
+    assert "--gripper-closed (70) must be below --gripper-open (50)" in err(
+        "--gripper-closed", "70"
+    )
     assert "--gripper-open must be from 0 to 100" in err("--gripper-open", "150")
     assert not (tmp_path / "n").exists()
 

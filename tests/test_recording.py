@@ -54,7 +54,9 @@ def rrd_contents(path) -> tuple[dict[str, set[str]], dict[str, int]]:
 
 def test_plan_recording(tmp_path, capsys):
     rrd = tmp_path / "plan.rrd"
-    assert main(["trajectory", "problems/pick_cube_into_bin.toml", "--rrd", str(rrd), "--json"]) == 0
+    assert (
+        main(["trajectory", "problems/pick_cube_into_bin.toml", "--rrd", str(rrd), "--json"]) == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert doc["rrd"] == str(rrd)
     entities, rows = rrd_contents(rrd)
@@ -77,7 +79,10 @@ def test_plan_recording(tmp_path, capsys):
     # an existing recording is replaced only with --force
     assert main(["trajectory", "problems/pick_cube_into_bin.toml", "--rrd", str(rrd)]) == 2
     assert "exists; pass --force" in capsys.readouterr().err
-    assert main(["trajectory", "problems/pick_cube_into_bin.toml", "--rrd", str(tmp_path / "x.png")]) == 2
+    assert (
+        main(["trajectory", "problems/pick_cube_into_bin.toml", "--rrd", str(tmp_path / "x.png")])
+        == 2
+    )
     assert "unknown file type '.png'; use one of .rrd" in capsys.readouterr().err
 
 

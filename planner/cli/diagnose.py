@@ -16,6 +16,7 @@ from planner.errors import InputError
 from planner.io.plots import check_output_path
 from planner.lerobot import LeRobotUnits, load_dataset_info, load_limits, read_dataset
 from planner.lerobot.dataset import DatasetInfo
+from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.lerobot.robot_types import (
     BIMANUAL_ARMS,
     UnitsEvidence,
@@ -23,7 +24,6 @@ from planner.lerobot.robot_types import (
     recorded_units,
 )
 from planner.lerobot.units import NormMode
-from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.model import Robot
 from planner.problem import load_problem, resolve_targets, robot_for
 
@@ -229,9 +229,7 @@ def _units(args, info: DatasetInfo, robot: Robot, episodes):
         return units, evidence.basis, None
     # Read as degrees; keep it only if the data proves it.
     degrees = LeRobotUnits.for_robot(robot, "degrees", args.calibration)
-    dataset = read_dataset(
-        info.root, robot, units=degrees, episodes=episodes, arm_prefix=args.arm
-    )
+    dataset = read_dataset(info.root, robot, units=degrees, episodes=episodes, arm_prefix=args.arm)
     proven = recorded_units(info.codebase_version, info.robot_type, np.degrees(dataset.q))
     if proven.proven:
         return degrees, proven.basis, dataset
@@ -240,7 +238,11 @@ def _units(args, info: DatasetInfo, robot: Robot, episodes):
 
 def _refusal(info: DatasetInfo, evidence: UnitsEvidence) -> str:
     t = lerobot_type(info.robot_type)
-    what = f"a {t.name} dataset ({info.codebase_version})" if t else f"a {info.codebase_version} dataset"
+    what = (
+        f"a {t.name} dataset ({info.codebase_version})"
+        if t
+        else f"a {info.codebase_version} dataset"
+    )
     if evidence.mode is NormMode.RANGE_M100_100:
         why = f"{t.history}" if t else evidence.basis
         return (

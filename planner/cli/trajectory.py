@@ -271,7 +271,10 @@ def _positive(
 
 def _gripper(args: argparse.Namespace) -> GripperPlan:
     """The gripper options as a plan (grasp: the action is the target's, set later)."""
-    for flag, value in (("--gripper-open", args.gripper_open), ("--gripper-closed", args.gripper_closed)):
+    for flag, value in (
+        ("--gripper-open", args.gripper_open),
+        ("--gripper-closed", args.gripper_closed),
+    ):
         if not (math.isfinite(value) and 0.0 <= value <= 100.0):
             raise InputError(f"{flag} must be from 0 to 100 (LeRobot's gripper.pos), got {value:g}")
     _positive(args.gripper_close_s, "--gripper-close-s")
@@ -449,12 +452,16 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
     if args.arm is not None and args.lerobot is None:
-        raise InputError("--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR")
+        raise InputError(
+            "--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR"
+        )
     if args.repo_id is not None and args.lerobot is None:
         raise InputError("--repo-id names a --lerobot dataset; give --lerobot DIR")
     if args.lerobot is not None:
         if fps != int(fps):
-            raise InputError(f"--fps must be a whole number for --lerobot (LeRobot stores it so), got {fps:g}")
+            raise InputError(
+                f"--fps must be a whole number for --lerobot (LeRobot stores it so), got {fps:g}"
+            )
         check_dataset_folder(args.lerobot, args.force)
         repo_id = valid_repo_id(args.repo_id or f"local/{Path(args.lerobot).expanduser().name}")
     if args.rrd is not None:
@@ -471,7 +478,9 @@ def run(args: argparse.Namespace) -> int:
         meta = {"target": request.target.name, "validation": report.to_dict()}
         summary["out"] = str(write_trajectory(table, args.out, force=args.force, metadata=meta))
     if args.lerobot is not None:
-        root = write_lerobot([(table, request.task_text)], args.lerobot, arm=args.arm, force=args.force)
+        root = write_lerobot(
+            [(table, request.task_text)], args.lerobot, arm=args.arm, force=args.force
+        )
         summary["lerobot"] = {
             "root": str(root),
             "repo_id": repo_id,

@@ -254,7 +254,9 @@ def map_features(
     if any(i is None for i in arm):
         missing = [m for m, i in zip(motors[:5], arm, strict=True) if i is None]
         hint = ""
-        sides = [s for s in BIMANUAL_ARMS if all(_find(names, f"{s}_{m}") is not None for m in missing)]
+        sides = [
+            s for s in BIMANUAL_ARMS if all(_find(names, f"{s}_{m}") is not None for m in missing)
+        ]
         if sides and not arm_prefix:
             hint = f" (it is a bimanual dataset: choose an arm, {' or '.join(sides)})"
         elif all(_find(names, f"arm_{m}") is not None for m in missing):

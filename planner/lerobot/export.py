@@ -344,9 +344,7 @@ def write_lerobot_dataset(
         [pa.array(range(len(tasks)), pa.int64()), pa.array(tasks, pa.string())],
         names=["task_index", "__index_level_0__"],
     ).replace_schema_metadata({"pandas": _pandas_metadata(pa.__version__)})
-    stats_all = {
-        k: _lists(_aggregate([s[k] for s in ep_stats])) for k in features
-    }
+    stats_all = {k: _lists(_aggregate([s[k] for s in ep_stats])) for k in features}
     info = {
         "codebase_version": CODEBASE_VERSION,
         "robot_type": robot_type,

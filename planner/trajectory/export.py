@@ -115,7 +115,10 @@ class TrajectoryTable:
     def columns(self) -> tuple[str, ...]:
         """The CSV columns, in order."""
         return (
-            ("timestamp", "frame_index") + self.joint_columns + (self.gripper_column,) + TOOL_COLUMNS
+            ("timestamp", "frame_index")
+            + self.joint_columns
+            + (self.gripper_column,)
+            + TOOL_COLUMNS
         )
 
     @property

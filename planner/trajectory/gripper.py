@@ -65,7 +65,9 @@ class GripperPlan:
         try:
             c = float(self.close_s)
         except (TypeError, ValueError):
-            raise InputError(f"closing time must be a number of seconds, got {self.close_s!r}") from None
+            raise InputError(
+                f"closing time must be a number of seconds, got {self.close_s!r}"
+            ) from None
         if not math.isfinite(c) or not 0.0 < c <= MAX_CLOSE_S:
             raise InputError(
                 f"closing time must be > 0 and at most {MAX_CLOSE_S:g} s, got {self.close_s!r}"
