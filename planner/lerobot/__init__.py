@@ -7,6 +7,9 @@
   ``lerobot-find-joint-limits``.
 - :mod:`~planner.lerobot.dataset`: recorded datasets (pyarrow, the ``lerobot`` extra).
 - :mod:`~planner.lerobot.batch_fk`: batched FK over every recorded frame.
+- :mod:`~planner.lerobot.export`: writing datasets in the v3.0 layout lerobot 0.4 writes.
+- :mod:`~planner.lerobot.robot_types`: LeRobot's robot types, the built-in robots they
+  are, and what can be known of a dataset's unit mode.
 """
 
 from planner.lerobot.batch_fk import tool_track
@@ -28,7 +31,15 @@ from planner.lerobot.errors import (
     LimitsFileError,
     MissingDependency,
 )
+from planner.lerobot.export import LeRobotEpisode, write_lerobot_dataset
 from planner.lerobot.limits import MeasuredLimits, load_limits, parse_limits
+from planner.lerobot.robot_types import (
+    LEROBOT_ROBOT_TYPES,
+    LeRobotType,
+    UnitsEvidence,
+    recorded_units,
+    robot_type_for,
+)
 from planner.lerobot.units import (
     DEFAULT_MAX_RES,
     LeRobotUnits,
@@ -47,6 +58,9 @@ __all__ = [
     "DatasetInfo",
     "Episode",
     "FeatureMap",
+    "LEROBOT_ROBOT_TYPES",
+    "LeRobotEpisode",
+    "LeRobotType",
     "LeRobotUnits",
     "LimitsFileError",
     "MeasuredLimits",
@@ -55,6 +69,7 @@ __all__ = [
     "NaNRowsError",
     "NormMode",
     "Track",
+    "UnitsEvidence",
     "load_calibration",
     "load_dataset_info",
     "load_limits",
@@ -63,6 +78,9 @@ __all__ = [
     "parse_limits",
     "raw_to_value",
     "read_dataset",
+    "recorded_units",
+    "robot_type_for",
     "tool_track",
     "value_to_raw",
+    "write_lerobot_dataset",
 ]

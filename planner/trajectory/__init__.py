@@ -4,10 +4,14 @@ The flow::
 
     scene = Scene(table=Table(), obstacles=(Obstacle.box("fixture", ...),))
     sm = build_scene(robot, scene)                        # MjSpec: robot + table + obstacles
-    traj = plan_trajectory(sm, GraspTask(p, a, 0.02), q_goal=q_exact)   # mink
+    grip = GripperPlan("grasp")                           # closes in 0.5 s at the grasp
+    traj = plan_trajectory(sm, GraspTask(p, a, 0.02), q_goal=q_exact,
+                           settings=PlannerSettings(dwell=grip.dwell_s))   # mink
     report = replay(sm, traj)                             # MuJoCo kinematics, mj_geomDistance
-    write_trajectory(tabulate(sm, traj, fps=30), "approach.csv")
-    plot_key_frames(sm, traj, "frames.png")
+    table = tabulate(sm, traj, fps=30, gripper=grip)      # frames, tool poses, gripper.pos
+    write_trajectory(table, "approach.csv")
+    write_lerobot([(table, "pick the part")], "dataset")  # a LeRobot v3.0 episode
+    plot_key_frames(sm, traj, "frames.png", gripper=table.gripper_schedule)
 
 or, from a problem file, :func:`request_from_problem` (scene, task and exact-IK goal;
 ``fix=True`` applies the file's placement, turntable or base fix first).
@@ -21,13 +25,21 @@ from planner.trajectory.errors import (
     OutputExistsError,
     UnreachablePoseError,
 )
-from planner.trajectory.export import DEFAULT_FPS, TrajectoryTable, tabulate, write_trajectory
+from planner.trajectory.export import (
+    DEFAULT_FPS,
+    TrajectoryTable,
+    lerobot_names,
+    tabulate,
+    write_lerobot,
+    write_trajectory,
+)
 from planner.trajectory.from_problem import (
     TrajectoryRequest,
     fix_poses,
     request_from_problem,
     scene_from_problem,
 )
+from planner.trajectory.gripper import GripperPlan, GripperSchedule, schedule_gripper
 from planner.trajectory.picture import plot_key_frames
 from planner.trajectory.plan import (
     Phase,
@@ -52,6 +64,8 @@ __all__ = [
     "AcceptanceCriteria",
     "DEFAULT_FPS",
     "GraspTask",
+    "GripperPlan",
+    "GripperSchedule",
     "NoFixError",
     "NoProgressError",
     "ObjectClearance",
@@ -77,12 +91,15 @@ __all__ = [
     "build_scene",
     "fix_poses",
     "joint_speed_limits",
+    "lerobot_names",
     "plan_trajectory",
     "plot_key_frames",
     "replay",
     "request_from_problem",
     "scene_from_problem",
+    "schedule_gripper",
     "tabulate",
     "view",
+    "write_lerobot",
     "write_trajectory",
 ]
