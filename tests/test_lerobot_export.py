@@ -349,6 +349,33 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
     assert not (tmp_path / "n").exists()
 
 
+def test_cli_all_targets_one_episode_each(tmp_path, so101, capsys):
+    problem = "problems/pick_cube_into_bin.toml"
+    out = tmp_path / "all"
+    assert main(["trajectory", problem, "--lerobot", str(out), "--all-targets", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    names = [t["target"] for t in doc["targets"]]
+    assert names == ["grasp_cube", "release_over_bin"]
+    assert [e["episode"] for e in doc["lerobot"]["episodes"]] == [0, 1]
+    ds = read_dataset(out, so101)
+    assert ds.episode_indices == (0, 1)
+    for e, t in zip(ds.episodes, doc["targets"], strict=True):
+        assert e.n_frames == round(t["duration_s"] * 30) + 1
+    for argv, msg in (
+        (["--all-targets"], "give --lerobot DIR"),
+        (
+            ["--all-targets", "--lerobot", str(tmp_path / "x"), "--target", "grasp_cube"],
+            "leave out --target",
+        ),
+        (
+            ["--all-targets", "--lerobot", str(tmp_path / "x"), "--out", str(tmp_path / "a.csv")],
+            "--out take one target",
+        ),
+    ):
+        assert main(["trajectory", problem, *argv]) == 2
+        assert msg in capsys.readouterr().err
+
+
 def test_lerobot_loads_the_episode(planned, tmp_path):
     lerobot_dataset = pytest.importorskip(
         "lerobot.datasets.lerobot_dataset",

@@ -18,7 +18,7 @@ from planner.cli._common import (
     print_json,
     with_limits,
 )
-from planner.errors import InputError
+from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
@@ -75,7 +75,8 @@ With a LeKiwi the home pose may be inside the scene once the base is close: give
 names such as shoulder_pan.pos in LeRobot degrees, gripper.pos, tool pose in the base
 frame; the JSON file also holds the gripper's timing) or .npz.
 --lerobot writes it as one episode of a LeRobot v3.0 dataset folder (the layout lerobot
-0.4 records; action and observation.state as the robot's LeRobot driver names them), to
+0.4 records; action and observation.state as the robot's LeRobot driver names them;
+--all-targets: every target of the file, one episode each, in the file's order), to
 replay on the arm with 'lerobot-replay --dataset.repo_id=REPO_ID --dataset.root=DIR
 --dataset.episode=0' with the follower in degree mode (use_degrees=true); --arm left|right
 writes LeRobot's bimanual SO follower (bi_so_follower) with the plan on that arm.
@@ -89,7 +90,9 @@ fix (the fix applied in words, or null),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
 meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_s,
-close_stop_s), out, plot, lerobot, rrd. plan_time_ms is wall-clock time and differs
+close_stop_s), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
+--all-targets: targets (one such object per target) and lerobot (root, repo_id, episodes,
+replay). plan_time_ms is wall-clock time and differs
 between runs; the rest is the same, byte for byte, for the same input.
 
 exit status: 0 planned and the replay passes, 1 planned but the replay finds a failure
@@ -224,6 +227,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--lerobot",
         metavar="DIR",
         help="write the plan as a LeRobot v3.0 dataset folder (one episode)",
+    )
+    o.add_argument(
+        "--all-targets",
+        action="store_true",
+        help="plan every target of the file, each as one episode of the --lerobot dataset",
     )
     o.add_argument(
         "--repo-id",
@@ -469,6 +477,8 @@ def run(args: argparse.Namespace) -> int:
 
         check_rrd_path(args.rrd, args.force)
         require_rerun()
+    if args.all_targets:
+        return _run_all_targets(args, repo_id if args.lerobot is not None else None)
     request, sm, traj = _plan(args)
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
@@ -511,6 +521,68 @@ def run(args: argparse.Namespace) -> int:
             Console().print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:")
             Console().print(lr["replay"], soft_wrap=True, markup=False, highlight=False)
     return 0 if report.passed else 1
+
+
+def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
+    """Every target of the file planned in turn, written as the episodes of one dataset."""
+    if args.lerobot is None:
+        raise InputError(
+            "--all-targets writes the episodes of a --lerobot dataset; give --lerobot DIR"
+        )
+    if args.target is not None:
+        raise InputError("--all-targets plans every target; leave out --target")
+    single = [f for f, v in (("--out", args.out), ("--plot", args.plot), ("--rrd", args.rrd)) if v]
+    if single:
+        raise InputError(
+            f"{', '.join(single)} take one target; with --all-targets write only --lerobot "
+            "(or run once per --target)"
+        )
+    problem = load_problem(args.file)
+    tables, summaries, passed = [], [], True
+    for target in problem.targets:
+        args.target = target.name
+        try:
+            request, sm, traj = _plan(args)
+        except PlannerError as exc:
+            raise InputError(f"target {target.name!r}: {exc}") from None
+        report = replay(sm, traj)
+        passed = passed and report.passed
+        table = tabulate(sm, traj, args.fps, request.gripper)
+        tables.append((table, request.task_text))
+        summary = _summary(request, traj, report)
+        summary["gripper"] = table.gripper_schedule.to_dict()
+        summaries.append(summary)
+    args.target = None
+    root = write_lerobot(tables, args.lerobot, arm=args.arm, force=args.force)
+    robot = summaries[0]["robot"]
+    out = {
+        "targets": summaries,
+        "lerobot": {
+            "root": str(root),
+            "repo_id": repo_id,
+            "episodes": [
+                {"episode": i, "target": s["target"], "task": task}
+                for i, (s, (_, task)) in enumerate(zip(summaries, tables, strict=True))
+            ],
+            "replay": _replay_command(robot, args.arm, repo_id, root),
+        },
+    }
+    if args.json:
+        print_json(out)
+    else:
+        console = Console()
+        for i, s in enumerate(summaries):
+            v = s["validation"]
+            console.print(
+                f"episode {i}: target [bold]{s['target']}[/bold], {s['duration_s']:.2f} s, "
+                f"replay {v['status']}"
+            )
+        console.print(
+            f"wrote LeRobot dataset {root} ({len(summaries)} episodes); replay episode 0 with "
+            "(--dataset.episode=N for the others):"
+        )
+        console.print(out["lerobot"]["replay"], soft_wrap=True, markup=False, highlight=False)
+    return 0 if passed else 1
 
 
 def run_view(args: argparse.Namespace) -> int:
