@@ -61,13 +61,14 @@ LeKiwi dataset (-100..100 before lerobot 0.6) need --units unless the data prove
 --units degrees, or --units range_m100_100 --calibration FILE. The JSON's units_basis
 says which rule decided.
 
-JSON keys: dataset, robot, robot_type, arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
-tolerance_deg, tolerance_mm, reachable, best_error_deg, certified_bound_deg, best_q_deg,
-episodes (episode, n_frames, grasp_frame, grasp_time_s, detection, tool_point_m,
-approach_axis, position_error_mm, approach_error_deg, verdict, reason), summary (episodes,
-fine, compensating, off-target, approach_error_deg_median, approach_error_deg_max, text),
-timing_s (read, diagnose), rrd. timing_s is wall-clock time and differs between runs; the rest
-is the same, byte for byte, for the same input.
+JSON keys: dataset, robot, robot_type, arm, target, units, units_basis, target_point_m,
+approach_kind, approach_axis, tolerance_deg, tolerance_mm, reachable, best_error_deg,
+certified_bound_deg, best_q_deg, episodes (episode, n_frames, grasp_frame, grasp_time_s,
+detection, tool_point_m, approach_axis, position_error_mm, approach_error_deg, verdict,
+reason), summary (episodes, fine, compensating, off-target, approach_error_deg_median,
+approach_error_deg_max, text), timing_s (read, diagnose), rrd (with --rrd). timing_s is
+wall-clock time and differs between runs; the rest is the same, byte for byte, for the
+same input.
 
 exit status: 0 done, 2 bad input.
 """
@@ -97,7 +98,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--units",
         default=None,
         choices=("degrees", "range_m100_100"),
-        help="the arm joints' unit mode (default: degrees; range_m100_100 for Koch)",
+        help="the arm joints' unit mode (default: proven by the data or the robot type's default, see below)",
     )
     units.add_argument(
         "--calibration",

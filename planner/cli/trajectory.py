@@ -58,8 +58,9 @@ The arm goes from the start configuration (home: every joint at LeRobot's 0 deg,
 into the grasp (the exact-IK configuration), then, for a grasp target, holds still
 while the gripper closes (--gripper-close-s), then straight back out by RETREAT_MM when
 given. The gripper (LeRobot's gripper.pos, 0 closed .. 100 open) is at --gripper-open on
-the way in and closes to --gripper-closed at a grasp target; a contact target holds it. Joint speeds stay under {PLANNING_SPEED_FRACTION:g} of the servos' no-load speed
-(STS3215: 0.222 s/60 deg at 7.4 V).
+the way in and closes to --gripper-closed at a grasp target; a contact target holds it.
+Joint speeds stay under {PLANNING_SPEED_FRACTION:g} of the servos' no-load speed (STS3215:
+0.222 s/60 deg at 7.4 V).
 The plan is replayed in MuJoCo and measured: deviation from the approach line, approach
 axis over the last 2 cm, clearance to the scene, joint speeds, final pose against the
 target's tolerances.
@@ -92,8 +93,8 @@ approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed
 meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_s,
 close_stop_s), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
 --all-targets: targets (one such object per target) and lerobot (root, repo_id, episodes,
-replay). plan_time_ms is wall-clock time and differs
-between runs; the rest is the same, byte for byte, for the same input.
+replay). plan_time_ms is wall-clock time and differs between runs; the rest is the same,
+byte for byte, for the same input.
 
 exit status: 0 planned and the replay passes, 1 planned but the replay finds a failure
 (or the final pose misses the tolerances), 2 bad input or no trajectory (an obstacle in
