@@ -31,7 +31,8 @@ class PlannerSettings:
         approach_speed: peak tool speed on the approach and retreat lines [m/s]; the
             minimum-jerk law reaches it half way (duration = 1.875 * distance / speed).
         approach_duration: duration of the approach [s], instead of ``approach_speed``.
-        dwell: time held at the grasp before the retreat [s].
+        dwell: time held still at the grasp, before any retreat [s] (rounded up to whole
+            samples); a grasp's gripper closes in it.
         clearance: smallest distance the arm keeps from the scene [m].
         collision_margin: extra distance mink keeps on top of ``clearance`` [m], for the
             motion between two samples.
