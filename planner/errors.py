@@ -14,6 +14,9 @@ __all__ = [
     "RobotFileError",
     "UnknownRobot",
     "UnknownFrame",
+    "NoToolFrame",
+    "ConventionError",
+    "ToolAxisError",
     "TopologyError",
     "JointLimitError",
     "SolverError",
@@ -63,6 +66,57 @@ class UnknownFrame(PlannerError):
             f"unknown frame {name!r} in {where}; frames there are: "
             f"{', '.join(self.known) or '(none)'}"
         )
+
+
+class NoToolFrame(UnknownFrame):
+    """No tool frame was given and the file has none of the known tool-frame names.
+
+    Attributes:
+        known: the frames (sites, then bodies) the file has.
+        where: the file.
+        guesses: the names that were looked for.
+    """
+
+    def __init__(self, known: Iterable[str], where: str, guesses: Iterable[str]) -> None:
+        self.name = ""
+        self.known = tuple(known)
+        self.where = where
+        self.guesses = tuple(guesses)
+        PlannerError.__init__(
+            self,
+            f"{where}: no tool frame given, and no site or body has a known tool-frame name "
+            f"({', '.join(self.guesses)}); name the one at the fingertips; frames in {where}: "
+            f"{', '.join(self.known) or '(none)'}",
+        )
+
+
+class ConventionError(InputError):
+    """A user's file and the conventions asked for it do not fit (tool axis, joint names,
+    zero offsets).
+
+    Attributes:
+        option: the option that is wrong: ``tool_axis``, ``joint_names``, ``zero`` or
+            ``zero_offsets_deg``.
+    """
+
+    def __init__(self, message: str, option: str) -> None:
+        self.option = option
+        super().__init__(message)
+
+
+class ToolAxisError(ConventionError):
+    """The chosen approach axis of the tool frame does not run along the wrist_roll axis,
+    while another axis of that frame does.
+
+    Attributes:
+        chosen: the axis asked for (``z``...).
+        suggested: the frame's axis that runs along the wrist_roll axis out of the fingers.
+    """
+
+    def __init__(self, message: str, chosen: str, suggested: str) -> None:
+        self.chosen = chosen
+        self.suggested = suggested
+        super().__init__(message, "tool_axis")
 
 
 class TopologyError(PlannerError):

@@ -10,7 +10,8 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
-from collections.abc import Iterator, Mapping
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -22,7 +23,9 @@ import numpy as np
 from defusedxml import DefusedXmlException
 
 from planner.errors import (
+    ConventionError,
     JointLimitError,
+    NoToolFrame,
     RobotFileError,
     TopologyError,
     UnknownFrame,
@@ -30,11 +33,19 @@ from planner.errors import (
 )
 from planner.kinematics import fk, fk_position_axis, joint_frames
 from planner.model.chain import JOINT_ROLES, KinematicChain, extract_chain
+from planner.model.conventions import (
+    KNOWN_TOOL_FRAMES,
+    ConventionNote,
+    Conventions,
+    apply_to_spec,
+    builtin_conventions,
+    rename_joints,
+    resolve_conventions,
+)
 
-__all__ = ["Robot", "load_robot", "BUILTIN_ROBOTS", "builtin_robot_names"]
+__all__ = ["Robot", "load_robot", "robot_spec", "BUILTIN_ROBOTS", "builtin_robot_names"]
 
 _MAX_FILE_BYTES = 20_000_000
-_TOOL_FRAME_GUESSES = ("tool", "gripper_frame_link", "gripperframe", "gripper_tcp")
 
 
 @dataclass(frozen=True)
@@ -74,6 +85,8 @@ class Robot:
         T_world_base: (4, 4) pose of the robot base frame in the world (identity unless the
             arm sits on a mobile base).
         base_pose: (x [m], y [m], yaw [rad]) of a mobile base in the world, or None.
+        conventions: how the model relates to its file: the tool frame and its approach
+            axis, the file's joint names, the zero offsets (``q_file = q + offset``).
     """
 
     name: str
@@ -84,6 +97,7 @@ class Robot:
     upper: np.ndarray
     T_world_base: np.ndarray = field(repr=False)
     base_pose: tuple[float, float, float] | None = None
+    conventions: Conventions | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for attr in ("lower", "upper", "T_world_base"):
@@ -93,7 +107,8 @@ class Robot:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """The model's names of the five chain joints (LeRobot motor names for built-ins)."""
+        """The names of the five chain joints: LeRobot's motor names (``arm_`` prefixed on
+        the LeKiwi), also for a user's file whose own names differ (see ``conventions``)."""
         return self.chain.joint_names
 
     @property
@@ -115,11 +130,14 @@ class Robot:
         return joint_frames(self.chain, q)
 
     def joint_index(self, name: str) -> int:
-        """Index in the chain of a joint given by its model name or its LeRobot role."""
+        """Index in the chain of a joint given by its name, its LeRobot role or its name in
+        the user's file."""
         if name in self.joint_names:
             return self.joint_names.index(name)
         if name in JOINT_ROLES:
             return JOINT_ROLES.index(name)
+        if self.conventions is not None and name in self.conventions.file_joint_names:
+            return self.conventions.file_joint_names.index(name)
         raise JointLimitError(
             f"unknown joint {name!r} for robot {self.name!r}; joints are: "
             f"{', '.join(self.joint_names)}"
@@ -165,6 +183,7 @@ class Robot:
             upper,
             self.T_world_base,
             self.base_pose,
+            self.conventions,
         )
 
     def with_base_pose(self, x: float, y: float, yaw: float) -> Robot:
@@ -185,6 +204,7 @@ class Robot:
             self.upper,
             _body_pose_in_world(model, self.base_frame),
             (float(x), float(y), float(yaw)),
+            self.conventions,
         )
 
 
@@ -435,6 +455,18 @@ def prepare_mjcf(root: Element, path: Path) -> str:
 _MAX_OFFSET_M = 1000.0
 
 
+def _check_equal_limits(
+    chain: KinematicChain, file_limits: Mapping[str, tuple[float, float]], where: str
+) -> None:
+    for joint in chain.joint_names:
+        lo, hi = file_limits.get(joint, (0.0, 1.0))
+        if lo == hi:  # MuJoCo drops such a limit too; a chain joint cannot be locked
+            raise JointLimitError(
+                f"{where}: joint {joint!r} has equal lower and upper limits ({lo:g}); "
+                "a joint of the arm needs lower < upper"
+            )
+
+
 def _check_chain_numbers(chain: KinematicChain, where: str) -> None:
     """The chain's fixed transforms must be finite and of a robot's size: a file with
     numbers such as 1e308 compiles, but its kinematics overflow to inf and NaN."""
@@ -510,13 +542,52 @@ def _root_body_of(model: mujoco.MjModel, frame: str) -> str:
     return model.body(b).name
 
 
-def _builtin_model(spec: _Builtin) -> mujoco.MjModel:
+def _builtin_spec(spec: _Builtin) -> mujoco.MjSpec:
     models = resources.files("planner.model") / "builtin"
     main = mujoco.MjSpec.from_string((models / spec.file).read_text())
     if spec.arm_prefix:
         arm = mujoco.MjSpec.from_string((models / "so101.xml").read_text())
         main.attach(arm, prefix=spec.arm_prefix, site=main.site("arm_mount"))
-    return main.compile()
+    return main
+
+
+def _file_spec(root: Element, path: Path, conventions: Conventions | None) -> mujoco.MjSpec:
+    """A spec of a user's file: meshes and visuals stripped, the conventions applied."""
+    xml = prepare_urdf(root) if root.tag == "robot" else prepare_mjcf(root, path)
+    if conventions is not None:
+        rename_joints(root, conventions.renames)
+        xml = tostring(root, encoding="unicode")
+    try:
+        spec = mujoco.MjSpec.from_string(xml)
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "unknown error"
+        raise RobotFileError(f"{path}: MuJoCo could not read it: {first}") from None
+    if conventions is not None:
+        apply_to_spec(spec, conventions)
+    return spec
+
+
+def robot_spec(robot: Robot) -> mujoco.MjSpec:
+    """A fresh MuJoCo spec of the robot's description as :func:`load_robot` compiled it: a
+    built-in's file, or a user's file with meshes and visuals stripped and its conventions
+    applied (LeRobot joint names, zero offsets, the tool site of a non-z tool axis), so
+    that a scene built from it has the robot's joint names, angles and tool frame.
+
+    Raises:
+        RobotFileError: the file cannot be read again.
+    """
+    if robot.source.startswith("builtin:"):
+        return _builtin_spec(BUILTIN_ROBOTS[robot.source.split(":", 1)[1]])
+    path = Path(robot.source)
+    return _file_spec(read_xml(path), path, robot.conventions)
+
+
+def _compile_spec(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "unknown error"
+        raise RobotFileError(f"{where}: MuJoCo could not compile it: {first}") from None
 
 
 def load_robot(
@@ -526,26 +597,60 @@ def load_robot(
     base_frame: str | None = None,
     limits: Mapping[str, tuple[float, float]] | None = None,
     base_pose: tuple[float, float, float] | None = None,
+    tool_axis: str | None = None,
+    joint_names: Mapping[str, str] | None = None,
+    zero: str | None = None,
+    zero_offsets_deg: Mapping[str, float] | Sequence[float] | None = None,
 ) -> Robot:
     """Load a built-in robot by name or a user's URDF/MJCF file.
+
+    A user's file is brought into the planner's conventions (see
+    :mod:`planner.model.conventions`): LeRobot joint names, LeRobot degrees, the tool
+    frame's approach axis as z. What is chosen on the user's behalf is issued as a
+    :class:`~planner.model.conventions.ConventionNote` warning and kept in
+    ``robot.conventions``.
 
     Args:
         robot: a built-in name (``so101``, ``so100``, ``koch``, ``lekiwi``) or a path to a
             ``.urdf`` or ``.xml`` (MJCF) file. Mesh files it names need not exist.
         tool_frame: site or body (URDF link) that is the tool frame. Built-ins have one;
-            for files it defaults to the first of tool, gripper_frame_link, gripperframe,
-            gripper_tcp found in the file.
+            for files it defaults to the first site or body with a known tool-frame name
+            (tool, gripper_frame_link, gripperframe, gripper_tcp, tcp, ...).
         base_frame: body (URDF link) that is the robot base frame; defaults to the root
             body of the tool's tree.
         limits: joint limits to replace, ``{joint: (min_deg, max_deg)}`` in LeRobot degrees;
-            joints by model name or LeRobot role (``shoulder_pan``...).
+            joints by name, LeRobot role (``shoulder_pan``...) or the file's name.
         base_pose: (x [m], y [m], yaw [rad]) of a mobile base (LeKiwi) in the world.
+        tool_axis: the tool frame's axis that is the approach axis: ``x``, ``y``, ``z``
+            (default), ``-x``, ``-y``, ``-z``; it must run along the wrist_roll axis.
+        joint_names: ``{LeRobot name: file name}`` for the arm joints (default: LeRobot's
+            names if the file has them, else by their place in the chain).
+        zero: ``auto`` (default), ``file`` or ``middle``: where LeRobot's zero lies.
+        zero_offsets_deg: the file's joint angles at LeRobot's zero, ``{joint: deg}`` or five
+            numbers in LeRobot order: ``q_deg = q_file_deg - offset``.
 
     Raises:
-        UnknownRobot, RobotFileError, UnknownFrame, TopologyError, JointLimitError.
+        UnknownRobot, RobotFileError, UnknownFrame (NoToolFrame when none is given or
+        found), TopologyError, JointLimitError, ConventionError (ToolAxisError when the
+        approach axis is another of the frame's axes).
     """
     with _mujoco_warnings_collected():
-        return _load_robot(robot, tool_frame, base_frame, limits, base_pose)
+        robot_ = _load_robot(
+            robot,
+            tool_frame,
+            base_frame,
+            limits,
+            base_pose,
+            dict(
+                tool_axis=tool_axis,
+                joint_names=joint_names,
+                zero=zero,
+                zero_offsets_deg=zero_offsets_deg,
+            ),
+        )
+    for note in robot_.conventions.notes if robot_.conventions is not None else ():
+        warnings.warn(ConventionNote(note), stacklevel=2)
+    return robot_
 
 
 _WARNINGS_LOCK = threading.Lock()
@@ -566,22 +671,63 @@ def _mujoco_warnings_collected() -> Iterator[list[str]]:
             mujoco.set_mju_user_warning(previous)
 
 
+def _guess_tool_frame(frames: list[str]) -> str | None:
+    """The first frame with a known tool-frame name (case ignored; sites before bodies)."""
+    for guess in KNOWN_TOOL_FRAMES:
+        for frame in frames:
+            if frame.lower() == guess:
+                return frame
+    return None
+
+
+def _checked_chain(model: mujoco.MjModel, tool: str, base: str, where: str) -> KinematicChain:
+    frames = _frame_names(model)
+    if tool not in frames:
+        raise UnknownFrame(tool, frames, where)
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base) < 0:
+        bodies = [model.body(i).name for i in range(1, model.nbody)]
+        raise UnknownFrame(base, bodies, where)
+    try:
+        chain = extract_chain(model, tool, base)
+    except TopologyError as exc:
+        raise TopologyError(f"{where}: {exc}") from None
+    for j, adr in enumerate(chain.qpos_adr):
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, chain.joint_names[j]) < 0:
+            raise RobotFileError(
+                f"{where}: joint {j + 1} of the chain (qpos {adr}) has no name; name the "
+                "arm's five joints (the planner reports and overrides them by name)"
+            )
+    _check_chain_numbers(chain, where)
+    return chain
+
+
 def _load_robot(
     robot: str | Path,
     tool_frame: str | None,
     base_frame: str | None,
     limits: Mapping[str, tuple[float, float]] | None,
     base_pose: tuple[float, float, float] | None,
+    asked: dict,
 ) -> Robot:
     name = str(robot)
     if name in BUILTIN_ROBOTS:
         spec = BUILTIN_ROBOTS[name]
-        model = _builtin_model(spec)
+        given = [
+            k for k, v in asked.items() if v is not None and not (k == "tool_axis" and v == "z")
+        ]
+        if given:
+            raise ConventionError(
+                f"built-in robot {name!r} has LeRobot's joint names, zero and tool axis; "
+                f"{given[0]} goes with a user's file",
+                given[0],
+            )
+        model = _compile_spec(_builtin_spec(spec), f"built-in robot {name!r}")
         source = f"builtin:{name}"
-        tool = tool_frame or spec.tool_frame
-        base = base_frame or spec.base_body
         where = f"built-in robot {name!r}"
-        file_limits_by_name: dict[str, tuple[float, float]] = {}
+        chain = _checked_chain(
+            model, tool_frame or spec.tool_frame, base_frame or spec.base_body, where
+        )
+        conventions = builtin_conventions(chain.tool_frame, chain.joint_names)
     else:
         try:
             looks_like_path = any(ch in name for ch in "/\\.") or Path(name).exists()
@@ -604,41 +750,30 @@ def _load_robot(
         name = path.stem
         where = str(path)
         frames = _frame_names(model)
+        chosen = "given"
         if tool_frame is None:
-            tool = next((g for g in _TOOL_FRAME_GUESSES if g in frames), None)
+            tool = _guess_tool_frame(frames)
             if tool is None:
-                raise UnknownFrame("(none given)", frames, where)
+                raise NoToolFrame(frames, where, KNOWN_TOOL_FRAMES)
+            chosen = "known name"
         else:
             tool = tool_frame
-        if tool not in frames:
-            raise UnknownFrame(tool, frames, where)
-        base = base_frame or _root_body_of(model, tool)
+        base = base_frame or (_root_body_of(model, tool) if tool in frames else "")
+        chain = _checked_chain(model, tool, base, where)
+        _check_equal_limits(chain, file_limits_by_name, where)
+        conventions = resolve_conventions(model, chain, where, tool_frame_chosen=chosen, **asked)
+        if conventions.changes_model:
+            model = _compile_spec(_file_spec(root, path, conventions), where)
+            tool = conventions.tool_site.name if conventions.tool_site else tool
+            chain = _checked_chain(model, tool, base, where)
+            if chain.joint_names != conventions.model_joint_names:
+                raise RobotFileError(
+                    f"{where}: the arm's joints could not be renamed to LeRobot's names "
+                    f"(they are {', '.join(chain.joint_names)} after renaming); rename them "
+                    "in the file"
+                )
 
-    frames = _frame_names(model)
-    if tool not in frames:
-        raise UnknownFrame(tool, frames, where)
-    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base) < 0:
-        bodies = [model.body(i).name for i in range(1, model.nbody)]
-        raise UnknownFrame(base, bodies, where)
-    try:
-        chain = extract_chain(model, tool, base)
-    except TopologyError as exc:
-        raise TopologyError(f"{where}: {exc}") from None
-    for j, adr in enumerate(chain.qpos_adr):
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, chain.joint_names[j]) < 0:
-            raise RobotFileError(
-                f"{where}: joint {j + 1} of the chain (qpos {adr}) has no name; name the "
-                "arm's five joints (the planner reports and overrides them by name)"
-            )
-    _check_chain_numbers(chain, where)
     lower, upper = _limits_from_model(model, chain)
-    for joint in chain.joint_names:
-        lo, hi = file_limits_by_name.get(joint, (0.0, 1.0))
-        if lo == hi:  # MuJoCo drops such a limit too; a chain joint cannot be locked
-            raise JointLimitError(
-                f"{where}: joint {joint!r} has equal lower and upper limits ({lo:g}); "
-                "a joint of the arm needs lower < upper"
-            )
     if np.any(lower >= upper):
         bad = chain.joint_names[int(np.argmax(lower >= upper))]
         raise JointLimitError(f"{where}: joint {bad!r} has its lower limit above its upper limit")
@@ -650,8 +785,9 @@ def _load_robot(
         chain,
         lower,
         upper,
-        _body_pose_in_world(model, base),
+        _body_pose_in_world(model, chain.base_body),
         (0.0, 0.0, 0.0) if has_base else None,
+        conventions,
     )
     if limits:
         result = result.with_limits(limits)

@@ -13,7 +13,10 @@
       joint_4 = wrist_flex,    q_urdf = q_planner + 0.570795
       joint_5 = wrist_roll,    q_urdf = q_planner + 0
       joint_6 = gripper,       q_urdf = q_planner + 0.875
-  with the same axes and signs. The site "tool" is the URDF's gripper_tcp.
+  with the same axes and signs. The site "tool" sits at the URDF's gripper_tcp, turned half a
+  turn about its y axis: gripper_tcp's z axis points from the fingertips back into the
+  wrist, the site's z points out of the fingers (the approach axis) and its x away from the
+  moving jaw's hinge, as on the SO-101 (y is gripper_tcp's y).
   Collision geometry: capsules and boxes sized to the printed links and Dynamixel servos.
 -->
 <mujoco model="koch">
@@ -49,7 +52,7 @@
                             <joint name="wrist_roll" axis="0 0 -1" range="-3.14159 3.14159"/>
                             <geom name="gripper_body" class="servo" type="box" pos="0.002 -0.006 -0.018" size="0.017 0.019 0.016"/>
                             <geom name="fixed_jaw" type="capsule" fromto="-0.008 0 -0.036 -0.008 0 -0.060" size="0.005"/>
-                            <site name="tool" pos="-0.008 0 -0.065" size="0.004"/>
+                            <site name="tool" pos="-0.008 0 -0.065" euler="0 3.141592653589793 0" size="0.004"/>
                             <frame pos="0.007429 -0.017441 -0.013336">
                               <body name="gripper" axisangle="0 -1 0 0.875">
                                 <joint name="gripper" axis="0 -1 0" range="-0.875 0.875"/>
