@@ -39,6 +39,11 @@ REFERENCES = {
     ),
 }
 
+# The built-in tool frame in the reference tool frame: Koch's gripper_tcp points its z axis
+# from the fingertips back into the wrist, so the built-in site is turned half a turn about
+# its y axis (z out of the fingers, x away from the moving jaw, as on the SO-101).
+TOOL_TURN = {"so101": np.eye(4), "koch": np.diag([-1.0, 1.0, -1.0, 1.0])}
+
 # The documented zero of each built-in relative to its reference file:
 # q_reference = q_planner + ZERO_SHIFT (so101 uses the reference's own zero).
 ZERO_SHIFT = {"so101": "none", "koch": "middle", "so100": "middle"}
@@ -79,6 +84,7 @@ def test_tool_pose_matches_reference_urdf(name, request, reference_dir):
     urdf = read_urdf(reference_dir / file)
     q = robot.random_configurations(N_REFERENCE, seed=1)
     T_ref = urdf.link_frames(_reference_q(urdf, names, q, ZERO_SHIFT[name]), len(q))[tool_link]
+    T_ref = T_ref @ TOOL_TURN[name]
     T = fk(robot.chain, q)
     assert np.abs(T[:, :3, 3] - T_ref[:, :3, 3]).max() <= POS_TOL_M
     assert np.abs(T[:, :3, 2] - T_ref[:, :3, 2]).max() <= AXIS_TOL  # the approach axis

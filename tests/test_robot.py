@@ -13,6 +13,8 @@ from utils import URDF_WITH_FIVE_JOINTS, write_urdf
 
 from planner import (
     BUILTIN_ROBOTS,
+    ConventionNote,
+    NoToolFrame,
     JOINT_ROLES,
     JointLimitError,
     PlannerError,
@@ -125,9 +127,10 @@ def test_reference_mjcf_loads_without_its_meshes(so101, reference_dir, tmp_path)
     rpy values rounded to 1.5708 and 3.14159 (3.7e-6 and 2.7e-6 rad off): the tool points
     agree to 1e-9 m with the URDF once those values are exact, and to 1e-5 m with the
     rounded URDF the built-in so101 follows. Its site 'gripperframe' has the approach
-    axis along x where gripper_frame_link has it along z.
+    axis along x where gripper_frame_link has it along z: with tool_axis x the planner's
+    tool frame is gripper_frame_link's, jaw line included.
     """
-    mjcf = load_robot(_mjcf_reference(reference_dir), tool_frame="gripperframe")
+    mjcf = load_robot(_mjcf_reference(reference_dir), tool_frame="gripperframe", tool_axis="x")
     assert mjcf.joint_names == JOINT_ROLES
     assert mjcf.base_frame == "base"
     snapped = tmp_path / "so101_exact_angles.urdf"
@@ -137,9 +140,11 @@ def test_reference_mjcf_loads_without_its_meshes(so101, reference_dir, tmp_path)
     q = so101.random_configurations(N, seed=11)
     T_mj, T_exact, T_builtin = fk(mjcf.chain, q), fk(exact.chain, q), fk(so101.chain, q)
     assert np.abs(T_mj[:, :3, 3] - T_exact[:, :3, 3]).max() <= POS_TOL_M
-    assert np.abs(T_mj[:, :3, 0] - T_exact[:, :3, 2]).max() <= 1e-9
+    assert np.abs(T_mj[:, :3, 2] - T_exact[:, :3, 2]).max() <= 1e-9
+    # the jaw line: within the rounding of the MJCF's six-digit quaternions (1.5e-8)
+    assert np.abs(T_mj[:, :3, :3] - T_exact[:, :3, :3]).max() <= 1e-7
     assert np.abs(T_mj[:, :3, 3] - T_builtin[:, :3, 3]).max() <= 1e-5
-    assert np.abs(T_mj[:, :3, 0] - T_builtin[:, :3, 2]).max() <= 5e-5
+    assert np.abs(T_mj[:, :3, :3] - T_builtin[:, :3, :3]).max() <= 5e-5
     assert np.abs(mjcf.lower - so101.lower).max() <= 1e-5  # the URDF's 6-digit limits
 
 
@@ -147,14 +152,17 @@ def test_mjcf_loader_strips_meshes_from_a_copy(reference_dir):
     """Loading must not edit the user's file."""
     path = _mjcf_reference(reference_dir)
     before = path.read_bytes()
-    robot = load_robot(path, tool_frame="gripperframe")
+    robot = load_robot(path, tool_frame="gripperframe", tool_axis="x")
     assert path.read_bytes() == before
     assert all(robot.model.geom_type != mujoco.mjtGeom.mjGEOM_MESH)
 
 
-def test_own_urdf_loads_with_its_names(tmp_path):
-    robot = load_robot(write_urdf(tmp_path / "toy.urdf"), tool_frame="tool")
-    assert robot.joint_names == ("pan", "lift", "elbow", "wrist", "roll")
+def test_own_urdf_joints_get_lerobot_names_by_their_place(tmp_path):
+    with pytest.warns(ConventionNote, match="by their place in the chain .*: pan = shoulder_pan, "):
+        robot = load_robot(write_urdf(tmp_path / "toy.urdf"), tool_frame="tool")
+    assert robot.joint_names == JOINT_ROLES
+    assert robot.conventions.file_joint_names == ("pan", "lift", "elbow", "wrist", "roll")
+    assert robot.joint_index("elbow") == 2  # the file's names still name the joints
     # the toy arm at zero: tool 0.05 + 0.05 up, 0.1 + 0.1 + 0.03 + 0.05 out, approach +x
     T = fk(robot.chain, np.zeros(5))
     assert np.abs(T[:3, 3] - [0.28, 0.0, 0.1]).max() <= 1e-12
@@ -297,7 +305,7 @@ def test_unknown_tool_frame_lists_the_frames(reference_dir):
 
 def test_no_tool_frame_guessable(tmp_path):
     text = URDF_WITH_FIVE_JOINTS.replace('"tool"', '"flange"')
-    with pytest.raises(UnknownFrame, match="unknown frame '\\(none given\\)'.*flange"):
+    with pytest.raises(NoToolFrame, match="no tool frame given.*frames in .*arm.urdf: .*flange"):
         load_robot(write_urdf(tmp_path / "arm.urdf", text))
 
 

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from planner.cli import base as base_cmd
 from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
-from planner.cli._common import ArgumentParser, HelpFormatter
+from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
 from planner.errors import PlannerError
 
 __all__ = ["main", "build_parser"]
@@ -54,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
-        return int(args.run(args))
+        return run_with_notes(args.command, lambda: args.run(args))
     except PlannerError as exc:
         sys.stderr.write(f"planner {args.command}: error: {exc}\n")
         return 2

@@ -6,11 +6,20 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from typing import Any
 
-from planner.errors import InputError
-from planner.model import Robot, builtin_robot_names, load_robot
+from planner.errors import ConventionError, InputError, NoToolFrame, ToolAxisError
+from planner.model import (
+    JOINT_ROLES,
+    TOOL_AXES,
+    ZERO_CONVENTIONS,
+    ConventionNote,
+    Robot,
+    builtin_robot_names,
+    load_robot,
+)
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -42,7 +51,42 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         "--tool-frame",
         default=None,
         metavar="NAME",
-        help="tool site or link in --urdf (default: gripper_frame_link, gripper_tcp, ... if present)",
+        help="tool site or link in --urdf (default: the first of tool, gripper_frame_link, "
+        "gripperframe, gripper_tcp, tcp, ... in the file, said on stderr)",
+    )
+    group.add_argument(
+        "--tool-axis",
+        default=None,
+        choices=TOOL_AXES,
+        metavar="AXIS",
+        help="axis of the --urdf tool frame that is the approach axis: x, y, z (default), or "
+        "--tool-axis=-x, -y, -z; it must run along the wrist_roll axis out of the fingers",
+    )
+    group.add_argument(
+        "--joint-names",
+        nargs="+",
+        default=None,
+        metavar="ROLE=NAME",
+        help="the --urdf file's names of LeRobot's joints, e.g. shoulder_pan=Rotation "
+        "shoulder_lift=Pitch (default: LeRobot's names if the file has them, else by their "
+        "place in the chain, said on stderr)",
+    )
+    group.add_argument(
+        "--zero",
+        default=None,
+        choices=ZERO_CONVENTIONS,
+        help="where LeRobot's zero lies in the --urdf file: file (its own zero), middle (the "
+        "middle of each joint's range, LeRobot's degree mode), auto (default: file, unless a "
+        "range is centred over 10 deg off the file's zero: middle, said on stderr)",
+    )
+    group.add_argument(
+        "--zero-offsets-deg",
+        nargs=5,
+        type=float,
+        default=None,
+        metavar=("PAN", "LIFT", "ELBOW", "FLEX", "ROLL"),
+        help="the --urdf file's joint angles at LeRobot's zero [deg], LeRobot order: "
+        "q_deg = q_file_deg - offset",
     )
     add_limits_argument(group)
 
@@ -67,16 +111,92 @@ def with_limits(robot: Robot, limits: str | None) -> Robot:
     return load_limits(limits).apply(robot)
 
 
+_FILE_OPTIONS = ("tool_frame", "tool_axis", "joint_names", "zero", "zero_offsets_deg")
+
+
+def _flag(option: str) -> str:
+    return "--" + option.replace("_", "-")
+
+
+def _joint_names(values: list[str] | None) -> dict[str, str] | None:
+    if values is None:
+        return None
+    out: dict[str, str] = {}
+    for item in values:
+        role, sep, name = item.partition("=")
+        if not sep or not role or not name:
+            raise InputError(
+                f"--joint-names: {item!r} is not ROLE=NAME (roles: {', '.join(JOINT_ROLES)})"
+            )
+        if role in out:
+            raise InputError(f"--joint-names: {role} is given twice")
+        out[role] = name
+    return out
+
+
+def load_user_robot(args: argparse.Namespace) -> Robot:
+    """The --urdf file with the robot options, its errors worded with the flags to give."""
+    if args.zero_offsets_deg is not None:
+        finite_vector(args.zero_offsets_deg, "--zero-offsets-deg")
+    try:
+        return load_robot(
+            args.urdf,
+            tool_frame=args.tool_frame,
+            tool_axis=args.tool_axis,
+            joint_names=_joint_names(args.joint_names),
+            zero=args.zero,
+            zero_offsets_deg=args.zero_offsets_deg,
+        )
+    except ToolAxisError as exc:
+        raise InputError(f"{exc}; give --tool-axis={exc.suggested}") from None
+    except NoToolFrame as exc:
+        raise InputError(
+            f"{exc.where}: no tool frame given, and none has a known tool-frame name "
+            f"({', '.join(exc.guesses)}); give --tool-frame; frames in {exc.where}: "
+            f"{', '.join(exc.known) or '(none)'}"
+        ) from None
+    except ConventionError as exc:
+        raise InputError(f"{exc} ({_flag(exc.option)})") from None
+
+
 def robot_from_args(args: argparse.Namespace) -> Robot:
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     if args.urdf is not None:
-        robot = load_robot(args.urdf, tool_frame=args.tool_frame)
-    elif args.tool_frame is not None:
-        raise InputError("--tool-frame goes with --urdf PATH; built-in robots have their own")
+        robot = load_user_robot(args)
     else:
+        for option in _FILE_OPTIONS:
+            if getattr(args, option, None) is not None:
+                raise InputError(
+                    f"{_flag(option)} goes with --urdf PATH; built-in robots have their own"
+                )
         robot = load_robot(args.robot or "so101")
     return with_limits(robot, getattr(args, "limits", None))
+
+
+def run_with_notes(command: str, run: Callable[[], int]) -> int:
+    """Run a command, collecting the loader's notes (:class:`ConventionNote`: what it chose
+    on the user's behalf), and print each once on stderr, ``planner COMMAND: note: ...``,
+    when the command ends with status 0 or 1; a failing command prints its one-line error
+    alone."""
+    notes: list[str] = []
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, ConventionNote):
+                if str(message) not in notes:
+                    notes.append(str(message))
+            else:
+                shown(message, category, filename, lineno, file, line)
+
+        warnings.simplefilter("always", ConventionNote)
+        warnings.showwarning = show
+        code = int(run())
+    if code in (0, 1):
+        for note in notes:
+            sys.stderr.write(f"planner {command}: note: {note}\n")
+    return code
 
 
 MAX_MAGNITUDE = 1e6

@@ -16,12 +16,20 @@ EPILOG = """\
 examples:
   planner describe --robot so101
   planner describe --urdf so101_new_calib.urdf --tool-frame gripper_frame_link --json
+  planner describe --urdf so101.xml --tool-frame gripperframe --tool-axis x
+  planner describe --urdf so_arm100.xml --tool-frame Fixed_Jaw --zero middle
+
+A user's file is shown in LeRobot's conventions: LeRobot joint names (the file's own in
+the 'file joint' column), limits in LeRobot degrees, q_deg = q_file_deg - zero offset.
 
 JSON keys (one object, SI units as named; the README's table says what each is): robot,
 joint_names, joint_axes_at_zero, topology_ok, topology_issues, axis_angles_deg,
 pan_axis_point_m, pan_axis_direction, arm_plane_normal, lateral_offsets_m,
-tool_offset_from_roll_axis_m, tool_along_roll_axis_m, link_lengths_m, joint_limits_deg,
-max_horizontal_reach_m, tool_height_range_m, max_out_of_plane_axis, samples.
+tool_offset_from_roll_axis_m, tool_along_roll_axis_m, tool_point_side,
+tool_offset_toward_moving_jaw_m, link_lengths_m, joint_limits_deg, max_horizontal_reach_m,
+tool_height_range_m, max_out_of_plane_axis, samples, conventions (tool_frame,
+tool_frame_chosen, tool_axis, jaw_axis, tool_axis_off_roll_deg, joint_names_from,
+file_joint_names, zero, zero_offsets_deg, off_centre_joints).
 
 exit status: 0 done (also when the topology is not the one the planner handles; the
 report says why), 2 bad input.
@@ -48,7 +56,34 @@ def run(args: argparse.Namespace) -> int:
         print_json(g.to_dict())
         return 0
     console = Console()
-    console.print(f"[bold]{robot.name}[/bold] ({robot.source}), tool frame {robot.tool_frame!r}")
+    c = g.conventions
+    user = c.get("tool_frame_chosen") not in (None, "built-in")
+    head = f"[bold]{robot.name}[/bold] ({robot.source}), tool frame {c['tool_frame']!r}"
+    if user:
+        chosen = "given" if c["tool_frame_chosen"] == "given" else "found by its name"
+        head += (
+            f" ({chosen}), approach along its {c['tool_axis']} axis "
+            f"({c['tool_axis_off_roll_deg']:.4f} deg off the wrist_roll axis), jaw line its "
+            f"{c['jaw_axis']} axis"
+        )
+    console.print(head)
+    if user:
+        names = {
+            "lerobot": "the file's (LeRobot's)",
+            "chain order": "LeRobot's, by place in the chain",
+            "explicit": "LeRobot's, as mapped",
+        }[c["joint_names_from"]]
+        console.print(f"joint names: {names}")
+        zero = {
+            "file": "the file's",
+            "middle": "the middle of each range (LeRobot's degree mode)",
+            "offsets": "the given offsets",
+        }[c["zero"]]
+        far = c["off_centre_joints"]
+        console.print(
+            f"zero: {c['zero']!r}, {zero}: q_deg = q_file_deg - zero offset"
+            + (f"; ranges far from centred on the file's zero: {', '.join(far)}" if far else "")
+        )
     if g.topology_ok:
         console.print(
             "topology: shoulder_pan + three parallel flex joints + wrist_roll in the arm plane; "
@@ -60,18 +95,26 @@ def run(args: argparse.Namespace) -> int:
             console.print(f"  - {issue}")
 
     t = Table(title="joints (axes at zero, base frame; limits in LeRobot degrees)")
-    for col in ("joint", "axis", "min", "max", "travel"):
-        t.add_column(col, justify="right" if col in ("min", "max", "travel") else "left")
+    columns = ["joint", "axis", "min", "max", "travel"]
+    renamed = user and c["joint_names_from"] != "lerobot"
+    shifted = user and any(c["zero_offsets_deg"].values())
+    columns[1:1] = ["file joint"] * renamed + ["zero offset"] * shifted
+    for col in columns:
+        t.add_column(col, justify="left" if col in ("joint", "file joint", "axis") else "right")
     for name in g.joint_names:
         ax = g.joint_axes_at_zero[name]
         lo, hi = g.joint_limits_deg[name]
-        t.add_row(
+        row = [
             name,
             "(" + ", ".join(f"{a:+.3f}" for a in ax) + ")",
             f"{lo:.1f}",
             f"{hi:.1f}",
             f"{hi - lo:.1f}",
-        )
+        ]
+        row[1:1] = [c["file_joint_names"][name]] * renamed + [
+            f"{c['zero_offsets_deg'][name]:.3f}"
+        ] * shifted
+        t.add_row(*row)
     console.print(t)
 
     f = Table(title="geometry", show_header=False)
@@ -84,7 +127,12 @@ def run(args: argparse.Namespace) -> int:
     )
     for k, v in g.lateral_offsets_m.items():
         f.add_row(f"lateral offset: {k.replace('_', ' ')}", _mm(v))
-    f.add_row("tool point off the wrist_roll axis", _mm(g.tool_offset_from_roll_axis_m))
+    side = {
+        "fixed jaw": ", fixed-jaw side",
+        "moving jaw": ", moving-jaw side",
+        "on the roll axis": ", on the roll axis",
+    }.get(g.tool_point_side, " (no moving jaw in the model)")
+    f.add_row("tool point off the wrist_roll axis", _mm(g.tool_offset_from_roll_axis_m) + side)
     f.add_row("tool point along the wrist_roll axis", _mm(g.tool_along_roll_axis_m))
     for k, v in g.link_lengths_m.items():
         f.add_row(f"link length: {k.replace('_', ' ')}", _mm(v))

@@ -13,12 +13,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from planner.kinematics.forward import fk_position_axis, joint_frames
-from planner.model import JOINT_ROLES, Robot
+from planner.model import JOINT_ROLES, PARALLEL_TOL_RAD, Robot, find_moving_jaw
 
 __all__ = ["ArmGeometry", "analyse_geometry", "PARALLEL_TOL_RAD"]
-
-PARALLEL_TOL_RAD = 1e-3
-"""Angle [rad] within which two joint axes count as parallel or perpendicular."""
 
 _SAMPLES = 20_000
 
@@ -43,6 +40,11 @@ class ArmGeometry:
         tool_offset_from_roll_axis_m: distance of the tool point from the wrist_roll axis.
         tool_along_roll_axis_m: distance of the tool point along the wrist_roll axis from the
             wrist_roll joint frame (unsigned).
+        tool_point_side: which side of the wrist_roll axis the tool point sits on:
+            ``fixed jaw``, ``moving jaw``, ``on the roll axis`` (within 0.5 mm), or
+            ``unknown`` (no moving jaw in the model).
+        tool_offset_toward_moving_jaw_m: signed offset of the tool point from the wrist_roll
+            axis along the jaw line, positive toward the moving jaw (None without one).
         link_lengths_m: in-plane axis-to-axis distances lift-elbow (upper_arm) and
             elbow-wrist_flex (forearm).
         joint_limits_deg: [min, max] per joint, LeRobot degrees.
@@ -50,6 +52,9 @@ class ArmGeometry:
         tool_height_range_m: [lowest, highest] tool-point z in the base frame.
         max_out_of_plane_axis: largest |tool axis . arm-plane normal| over the samples.
         samples: number of random configurations (seeded, uniform inside the limits).
+        conventions: how the model relates to its file (tool frame and approach axis, the
+            file's joint names, zero convention and offsets), see
+            :class:`~planner.model.Conventions`.
     """
 
     robot: str
@@ -64,12 +69,15 @@ class ArmGeometry:
     lateral_offsets_m: dict[str, float]
     tool_offset_from_roll_axis_m: float
     tool_along_roll_axis_m: float
+    tool_point_side: str
+    tool_offset_toward_moving_jaw_m: float | None
     link_lengths_m: dict[str, float]
     joint_limits_deg: dict[str, list[float]]
     max_horizontal_reach_m: float
     tool_height_range_m: list[float]
     max_out_of_plane_axis: float
     samples: int
+    conventions: dict
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -109,7 +117,8 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
 
     The out-of-plane figure is ``max |z_tool . n(q)|`` over ``samples`` random
     configurations, where ``n(q)`` is the shoulder_lift axis at that configuration (the arm
-    plane's normal). Reach and height range are maximised by SLSQP from the best samples.
+    plane's normal); above ``sin(PARALLEL_TOL_RAD)`` it is a topology issue. Reach and height
+    range are maximised by SLSQP from the best samples.
     """
     chain = robot.chain
     F0 = joint_frames(chain, np.zeros(5))
@@ -171,10 +180,19 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
         "forearm": in_plane(origins[3] - origins[2]),
     }
 
+    side, toward_jaw = _tool_point_side(robot, p_tool - origins[4], u_roll)
+
     q = robot.random_configurations(samples, seed=seed)
     pos, tool_axis = fk_position_axis(chain, q)
     normals = joint_frames(chain, q)[:, 1, :3, 2]
     out_of_plane = float(np.max(np.abs(np.einsum("ij,ij->i", tool_axis, normals))))
+    if out_of_plane > math.sin(PARALLEL_TOL_RAD):
+        roll_off = math.degrees(_angle(F0[5, :3, 2], a_roll))
+        issues.append(
+            f"the tool's approach axis leaves the arm plane by up to "
+            f"{math.degrees(math.asin(min(1.0, out_of_plane))):.3f} deg (it is {roll_off:.3f} "
+            "deg off the wrist_roll axis)"
+        )
 
     def radius(qq: np.ndarray) -> np.ndarray:
         p, _ = fk_position_axis(chain, qq)
@@ -202,6 +220,8 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
         lateral_offsets_m=lateral,
         tool_offset_from_roll_axis_m=off_axis,
         tool_along_roll_axis_m=along,
+        tool_point_side=side,
+        tool_offset_toward_moving_jaw_m=toward_jaw,
         link_lengths_m=links,
         joint_limits_deg={
             nm: [math.degrees(lo), math.degrees(hi)]
@@ -211,4 +231,28 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
         tool_height_range_m=[z_lo, z_hi],
         max_out_of_plane_axis=out_of_plane,
         samples=samples,
+        conventions=robot.conventions.to_dict(names) if robot.conventions is not None else {},
     )
+
+
+_ON_AXIS_M = 5e-4
+
+
+def _tool_point_side(
+    robot: Robot, d_tool: np.ndarray, u_roll: np.ndarray
+) -> tuple[str, float | None]:
+    """Which jaw's side of the wrist_roll axis the tool point is on, and its signed offset
+    along the jaw line toward the moving jaw [m]; ``d_tool`` is the tool point from the
+    wrist_roll joint frame, base frame at q = 0."""
+    jaw = find_moving_jaw(robot.model, robot.chain)
+    if jaw is None:
+        return "unknown", None
+    # the jaw line in the base frame (find_moving_jaw gives it in the world frame)
+    line = robot.T_world_base[:3, :3].T @ jaw.toward_jaw
+    line = line - (line @ u_roll) * u_roll
+    line /= np.linalg.norm(line)
+    offset = float(d_tool @ line)
+    perpendicular = float(np.linalg.norm(d_tool - (d_tool @ u_roll) * u_roll))
+    if perpendicular < _ON_AXIS_M:
+        return "on the roll axis", offset
+    return ("moving jaw" if offset > 0 else "fixed jaw"), offset

@@ -3,17 +3,50 @@
 - :mod:`~planner.model.robot`: :class:`Robot` and :func:`load_robot`, one loading path
   through MuJoCo's compiler for every model.
 - :mod:`~planner.model.chain`: the kinematic chain extracted from the compiled model.
+- :mod:`~planner.model.conventions`: a user's file in the planner's conventions (tool axis,
+  joint names, zero, tool frame), checked and applied to the model.
 """
 
 from planner.model.chain import JOINT_ROLES, KinematicChain, extract_chain
-from planner.model.robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot
+from planner.model.conventions import (
+    KNOWN_TOOL_FRAMES,
+    OFF_CENTRE_DEG,
+    PARALLEL_TOL_RAD,
+    TOOL_AXES,
+    TOOL_AXIS_TOL_RAD,
+    ZERO_CONVENTIONS,
+    ConventionNote,
+    Conventions,
+    MovingJaw,
+    find_moving_jaw,
+    tool_axis_angles,
+)
+from planner.model.robot import (
+    BUILTIN_ROBOTS,
+    Robot,
+    builtin_robot_names,
+    load_robot,
+    robot_spec,
+)
 
 __all__ = [
     "BUILTIN_ROBOTS",
     "JOINT_ROLES",
+    "KNOWN_TOOL_FRAMES",
+    "OFF_CENTRE_DEG",
+    "PARALLEL_TOL_RAD",
+    "TOOL_AXES",
+    "TOOL_AXIS_TOL_RAD",
+    "ZERO_CONVENTIONS",
+    "ConventionNote",
+    "Conventions",
     "KinematicChain",
+    "MovingJaw",
     "Robot",
     "builtin_robot_names",
     "extract_chain",
+    "find_moving_jaw",
     "load_robot",
+    "robot_spec",
+    "tool_axis_angles",
 ]

@@ -13,7 +13,13 @@ from pydantic import (
     ValidationError,
 )
 
-from planner.errors import PlannerError, ProblemFileError
+from planner.errors import (
+    ConventionError,
+    NoToolFrame,
+    PlannerError,
+    ProblemFileError,
+    ToolAxisError,
+)
 from planner.io import path_kind
 from planner.model import Robot, load_robot
 
@@ -94,7 +100,9 @@ def parse_problem(
 
 
 def robot_for(problem: Problem) -> Robot:
-    """Load the problem's robot with its joint-limit overrides and mobile-base pose.
+    """Load the problem's robot with its joint-limit overrides and mobile-base pose, and a
+    user's file with the conventions of its robot table (``tool_axis``, ``joint_names``,
+    ``zero``, ``zero_offsets_deg``; see :func:`planner.model.load_robot`).
 
     Raises:
         ProblemFileError: the robot file does not load, a limit is invalid for its joints,
@@ -109,7 +117,25 @@ def robot_for(problem: Problem) -> Robot:
             source,
             tool_frame=spec.tool_frame,
             base_frame=spec.base_frame,
+            tool_axis=spec.tool_axis,
+            joint_names=spec.joint_names,
+            zero=spec.zero,
+            zero_offsets_deg=spec.zero_offsets_deg,
         )
+    except ToolAxisError as exc:
+        raise ProblemFileError(
+            problem.source, "robot.tool_axis", f'{exc}; give tool_axis = "{exc.suggested}"'
+        ) from None
+    except NoToolFrame as exc:
+        raise ProblemFileError(
+            problem.source,
+            "robot.tool_frame",
+            f"no tool frame given, and none has a known tool-frame name "
+            f'({", ".join(exc.guesses)}); give tool_frame = "NAME"; frames in {exc.where}: '
+            f"{', '.join(exc.known) or '(none)'}",
+        ) from None
+    except ConventionError as exc:
+        raise ProblemFileError(problem.source, f"robot.{exc.option}", str(exc)) from None
     except PlannerError as exc:
         raise ProblemFileError(problem.source, "robot", str(exc)) from None
     if problem.joint_limits_deg:

@@ -511,6 +511,9 @@ class Scene(_Table):
     mobile_base: MobileBase | None = None
 
 
+_FILE_KEYS = ("tool_frame", "base_frame", "tool_axis", "joint_names", "zero", "zero_offsets_deg")
+
+
 class RobotSpec(_Table):
     """The robot: a built-in by name, or a user's URDF/MJCF file with its tool frame."""
 
@@ -518,6 +521,23 @@ class RobotSpec(_Table):
     urdf: Path | None = Field(None, description="a URDF or MJCF file, relative to the problem file")
     tool_frame: Text | None = Field(None, description="the tool site or link in urdf")
     base_frame: Text | None = Field(None, description="the base body or link in urdf")
+    tool_axis: Literal["x", "y", "z", "-x", "-y", "-z"] | None = Field(
+        None,
+        description="the axis of tool_frame that is the approach axis: x, y, z (default), "
+        "-x, -y or -z",
+    )
+    joint_names: dict[str, Text] | None = Field(
+        None,
+        description="a table {shoulder_pan = \"NAME\", ...}: the file's names of LeRobot's joints",
+    )
+    zero: Literal["auto", "file", "middle"] | None = Field(
+        None, description="where LeRobot's zero lies in urdf: auto (default), file or middle"
+    )
+    zero_offsets_deg: dict[str, Finite] | None = Field(
+        None,
+        description="a table {joint = deg}: the file's joint angles at LeRobot's zero "
+        "(q_deg = q_file_deg - offset)",
+    )
 
     @field_validator("urdf", mode="before")
     @classmethod
@@ -555,9 +575,19 @@ class RobotSpec(_Table):
                     f"built-in robots are: {', '.join(BUILTIN_ROBOTS)} "
                     "(or give {urdf = PATH, tool_frame = NAME})",
                 )
-            for key in ("tool_frame", "base_frame"):
+            for key in _FILE_KEYS:
                 if getattr(self, key) is not None:
                     raise _fail(f"goes with urdf; the built-in {self.name!r} has its own", key)
+        for role in self.joint_names or {}:
+            if role not in JOINT_ROLES:
+                raise _fail(
+                    f"{role!r} is not a LeRobot joint{suggest(role, JOINT_ROLES)}; LeRobot's "
+                    f"joints are: {', '.join(JOINT_ROLES)}",
+                    "joint_names",
+                    role,
+                )
+        if self.zero is not None and self.zero_offsets_deg is not None:
+            raise _fail("give zero or zero_offsets_deg, not both", "zero_offsets_deg")
         return self
 
     @property

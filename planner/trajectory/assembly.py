@@ -2,8 +2,8 @@
 MuJoCo model, built with :class:`mujoco.MjSpec`, and the collision pairs that count.
 
 The robot's description is read again from its source (the built-in MJCF or the user's
-file, meshes stripped the same way :func:`planner.model.robot.load_robot` strips them) so that the
-scene model is a fresh spec; then
+file, meshes stripped and its conventions applied as :func:`planner.model.load_robot` does:
+:func:`planner.model.robot_spec`) so that the scene model is a fresh spec; then
 
 - joints outside the five-joint chain (the gripper, LeKiwi's wheels) are removed, so the
   scene model's ``qpos`` is the chain's ``q`` (5,) [rad] and mink has five variables;
@@ -28,14 +28,11 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from planner.errors import RobotFileError
-from planner.model import BUILTIN_ROBOTS, Robot
+from planner.model import Robot, robot_spec
 from planner.trajectory.scene import Obstacle, Scene
 
 __all__ = ["SceneModel", "build_scene", "SELF_PAIR_HOME_MARGIN_M"]
@@ -144,25 +141,8 @@ def _inverse(T: np.ndarray) -> np.ndarray:
 
 
 def _robot_spec(robot: Robot) -> mujoco.MjSpec:
-    """A fresh spec of the robot's description, read the way load_robot reads it."""
-    if robot.source.startswith("builtin:"):
-        spec = BUILTIN_ROBOTS[robot.source.split(":", 1)[1]]
-        models = resources.files("planner.model") / "builtin"
-        main = mujoco.MjSpec.from_string((models / spec.file).read_text())
-        if spec.arm_prefix:
-            arm = mujoco.MjSpec.from_string((models / "so101.xml").read_text())
-            main.attach(arm, prefix=spec.arm_prefix, site=main.site("arm_mount"))
-        return main
-    # A user's file: the same stripping of meshes and visuals as planner.model.robot applies.
-    from planner.model.robot import prepare_mjcf, prepare_urdf, read_xml
-
-    path = Path(robot.source)
-    root = read_xml(path)
-    xml = prepare_urdf(root) if root.tag == "robot" else prepare_mjcf(root, path)
-    try:
-        return mujoco.MjSpec.from_string(xml)
-    except ValueError as exc:
-        raise RobotFileError(f"{path}: MuJoCo cannot read it again for the scene ({exc})") from None
+    """A fresh spec of the robot's description, as load_robot compiled it."""
+    return robot_spec(robot)
 
 
 def _add_object(spec: mujoco.MjSpec, obj: Obstacle, T_world_base: np.ndarray) -> None:
