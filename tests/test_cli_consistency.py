@@ -3,8 +3,9 @@ the same things, documented JSON keys and documented exit statuses.
 
 - ``--help`` exits 0 and has an ``examples:`` section whose ``planner COMMAND ...`` lines
   parse with the subcommand's own parser;
-- one spelling per thing: ``--robot``/``--urdf``/``--tool-frame`` together and with the same
-  help, ``--limits FILE`` on every subcommand (they all have a robot), ``--json`` and
+- one spelling per thing: ``--robot``/``--urdf``/``--tool-frame`` (and the options of a
+  user's file: ``--tool-axis``, ``--joint-names``, ``--zero``, ``--zero-offsets-deg``)
+  together and with the same help, ``--limits FILE`` on every subcommand (they all have a robot), ``--json`` and
   ``--force`` as plain switches, ``--plot FILE.png``; a subcommand that writes a file has
   ``--force``; ``--json`` means a JSON section in the help;
 - every key of the JSON a subcommand prints (top level, and the entries of a list) is named
@@ -111,8 +112,17 @@ def test_one_spelling_per_thing():
         opts = _options(name)
         assert "--limits" in opts, f"planner {name} has no --limits"
         assert opts["--limits"].metavar == "FILE"
-        group = {"--robot", "--urdf", "--tool-frame"} & set(opts)
-        assert group in (set(), {"--robot", "--urdf", "--tool-frame"}), (name, group)
+        robot_flags = {
+            "--robot",
+            "--urdf",
+            "--tool-frame",
+            "--tool-axis",
+            "--joint-names",
+            "--zero",
+            "--zero-offsets-deg",
+        }
+        group = robot_flags & set(opts)
+        assert group in (set(), robot_flags), (name, group)
         for flag in group | {"--limits"}:
             robot_helps.setdefault(flag, set()).add(opts[flag].help)
         for flag in ("--json", "--force"):

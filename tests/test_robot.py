@@ -13,10 +13,10 @@ from utils import URDF_WITH_FIVE_JOINTS, write_urdf
 
 from planner import (
     BUILTIN_ROBOTS,
-    ConventionNote,
-    NoToolFrame,
     JOINT_ROLES,
+    ConventionNote,
     JointLimitError,
+    NoToolFrame,
     PlannerError,
     RobotFileError,
     TopologyError,

@@ -416,6 +416,27 @@ def test_scene_model_has_the_conventions(files, so101):
     assert np.abs(sm.tool_pose(data) - so101.fk(q)).max() <= 1e-9
 
 
+def test_degree_mjcf_keeps_its_units(files, so101, tmp_path):
+    """MuJoCo reads an MJCF's angles in degrees unless its compiler says radian: the zero
+    offsets, the limits and the trajectory scene's joint ranges are then in degrees too."""
+    text = files["x_site"].read_text().replace('angle="radian"', 'angle="degree"')
+
+    def to_degrees(m: re.Match) -> str:
+        return f'{m.group(1)}="{_fmt(math.degrees(float(v)) for v in m.group(2).split())}"'
+
+    path = tmp_path / "degrees.xml"
+    path.write_text(re.sub(r'(euler|range)="([^"]*)"', to_degrees, text))
+    robot = _load_quiet(path, tool_frame="gripperframe", tool_axis="x", zero="middle")
+    shift = np.array([0, 0, 0, 0, 0.5 * (so101.lower[4] + so101.upper[4])])
+    assert np.abs(robot.lower - (so101.lower - shift)).max() <= 1e-12
+    _same_fk(robot, so101, shift)
+    from planner.trajectory import build_scene
+
+    sm = build_scene(robot)
+    ranges = sm.model.jnt_range[[sm.model.joint(n).id for n in JOINT_ROLES]]
+    assert np.abs(ranges - np.column_stack([robot.lower, robot.upper])).max() <= 1e-12
+
+
 # ---------------------------------------------------------------- through the CLI
 
 

@@ -202,10 +202,11 @@ def build_scene(robot: Robot, scene: Scene | None = None) -> SceneModel:
     for joint in list(spec.joints):
         if joint.name not in chain_joints:
             spec.delete(joint)
+    unit = 180.0 / np.pi if spec.compiler.degree else 1.0  # an MJCF's default is degrees
     for name, lo, hi in zip(robot.joint_names, robot.lower, robot.upper, strict=True):
         joint = spec.joint(name)
         joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-        joint.range = [float(lo), float(hi)]
+        joint.range = [float(lo) * unit, float(hi) * unit]
     if robot.base_pose is not None:
         x, y, yaw = robot.base_pose
         base = spec.body("lekiwi_base")
