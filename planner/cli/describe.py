@@ -17,7 +17,7 @@ examples:
   planner describe --robot so101
   planner describe --urdf so101_new_calib.urdf --tool-frame gripper_frame_link --json
   planner describe --urdf so101.xml --tool-frame gripperframe --tool-axis x
-  planner describe --urdf so_arm100.xml --tool-frame Fixed_Jaw --zero middle
+  planner describe --urdf my_arm.xml --tool-frame jaw_tip --zero middle
 
 A user's file is shown in LeRobot's conventions: LeRobot joint names (the file's own in
 the 'file joint' column), limits in LeRobot degrees, q_deg = q_file_deg - zero offset.
