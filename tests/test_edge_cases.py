@@ -369,7 +369,7 @@ def test_wrist_flex_limit_decides_top_down(toy, margin_deg):
     ik = solve_ik(robot, p, DOWN, exact_position=True)
     assert ik.approach_error_rad == pytest.approx(expected, abs=1e-9)
     if margin_deg < 0:
-        assert "wrist.max" in ik.active_limits  # the toy's name for wrist_flex
+        assert "wrist_flex.max" in ik.active_limits  # outputs use LeRobot's names
     verdict = judge_target(robot, p, DOWN, tolerance_deg=1.0, tolerance_mm=1e-6)
     expected_deg = math.degrees(expected)
     want = "works" if expected_deg <= 1.0 else "marginal" if expected_deg <= 10 else "impossible"
