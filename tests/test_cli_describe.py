@@ -45,6 +45,10 @@ def test_describe_so101_json_acceptance(so101_json):
     assert d["tool_height_range_m"][1] == pytest.approx(0.5270, abs=5e-4)
     assert abs(d["lateral_offsets_m"]["wrist_roll_axis"]) < 5e-4
     assert d["tool_offset_from_roll_axis_m"] == pytest.approx(0.0079, abs=1e-4)
+    # at the fixed jaw: the whole offset is along the jaw line, away from the moving jaw
+    assert d["tool_point_side"] == "fixed jaw"
+    assert d["tool_offset_toward_moving_jaw_m"] == pytest.approx(-0.0079, abs=1e-4)
+    assert d["conventions"]["zero"] == "built-in" and d["conventions"]["tool_axis"] == "z"
 
 
 def test_describe_json_keys_are_documented_in_the_readme(so101_json, readme_text):
@@ -73,6 +77,32 @@ def test_describe_own_urdf_in_process(capsys, reference_dir):
     d = json.loads(capsys.readouterr().out)
     assert d["robot"] == "so101_new_calib"
     assert d["max_horizontal_reach_m"] == pytest.approx(0.4408, abs=5e-4)
+    assert d["tool_point_side"] == "fixed jaw"
+    assert d["tool_offset_toward_moving_jaw_m"] == pytest.approx(-0.0079, abs=1e-4)
+    c = d["conventions"]
+    assert (c["tool_frame_chosen"], c["joint_names_from"], c["zero"]) == (
+        "given",
+        "lerobot",
+        "file",
+    )
+
+
+def test_describe_mjcf_twin_needs_its_tool_axis(capsys, reference_dir):
+    """The MJCF beside the official URDF has its site 'gripperframe' with the approach along
+    x: refused as it is (naming x), and then the URDF's figures, in-plane to rounding."""
+    path = str(reference_dir / "so101" / "so101_new_calib.xml")
+    assert main(["describe", "--urdf", path, "--tool-frame", "gripperframe", "--json"]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and out.err.count("\n") == 1
+    assert "its x axis runs along that axis" in out.err
+    assert out.err.rstrip().endswith("give --tool-axis=x")
+    args = ["describe", "--urdf", path, "--tool-frame", "gripperframe", "--tool-axis", "x"]
+    assert main([*args, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["topology_ok"] is True
+    assert d["max_out_of_plane_axis"] <= 1e-9
+    assert d["conventions"]["tool_axis"] == "x" and d["conventions"]["jaw_axis"] == "-z"
+    assert d["tool_point_side"] == "fixed jaw"
 
 
 # ---------------------------------------------------------------- bad input
