@@ -158,7 +158,6 @@ class Conventions:
         zero_offsets_rad: (5,) the file's angle at LeRobot's zero, ``q_file = q + offset``.
         off_centre: the arm joints (LeRobot names) whose file range is centred more than
             :data:`OFF_CENTRE_DEG` from the file's zero.
-        file_limits_rad: (5, 2) the file's joint ranges [rad] (None for an unlimited joint).
         notes: the choices made on the user's behalf, one sentence each.
         tool_site: the site added to the model for a tool axis other than z, or None.
     """
@@ -173,7 +172,6 @@ class Conventions:
     zero: str
     zero_offsets_rad: tuple[float, ...]
     off_centre: tuple[str, ...] = ()
-    file_limits_rad: tuple[tuple[float, float] | None, ...] = ()
     notes: tuple[str, ...] = ()
     tool_site: ToolSite | None = field(default=None, repr=False)
 
@@ -701,7 +699,6 @@ def resolve_conventions(
         zero=mode,
         zero_offsets_rad=tuple(float(o) for o in offsets),
         off_centre=tuple(JOINT_ROLES[i] for i in far),
-        file_limits_rad=ranges,
         notes=tuple(notes),
         tool_site=site,
     )
