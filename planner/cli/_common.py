@@ -178,23 +178,19 @@ def run_with_notes(command: str, run: Callable[[], int]) -> int:
     """Run a command, collecting the loader's notes (:class:`ConventionNote`: what it chose
     on the user's behalf), and print each once on stderr, ``planner COMMAND: note: ...``,
     when the command ends with status 0 or 1; a failing command prints its one-line error
-    alone."""
-    notes: list[str] = []
-    with warnings.catch_warnings():
-        shown = warnings.showwarning
-
-        def show(message, category, filename, lineno, file=None, line=None):
-            if issubclass(category, ConventionNote):
-                if str(message) not in notes:
-                    notes.append(str(message))
-            else:
-                shown(message, category, filename, lineno, file, line)
-
-        warnings.simplefilter("always", ConventionNote)
-        warnings.showwarning = show
-        code = int(run())
+    alone. Other warnings are issued again as they came, after the command."""
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConventionNote)
+            code = int(run())
+    finally:
+        for w in caught:
+            if not issubclass(w.category, ConventionNote):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
     if code in (0, 1):
-        for note in notes:
+        notes = [str(w.message) for w in caught if issubclass(w.category, ConventionNote)]
+        for note in dict.fromkeys(notes):
             sys.stderr.write(f"planner {command}: note: {note}\n")
     return code
 
