@@ -21,13 +21,7 @@ from planner.model.conventions import (
     find_moving_jaw,
     tool_axis_angles,
 )
-from planner.model.robot import (
-    BUILTIN_ROBOTS,
-    Robot,
-    builtin_robot_names,
-    load_robot,
-    robot_spec,
-)
+from planner.model.robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot, robot_spec
 
 __all__ = [
     "BUILTIN_ROBOTS",
