@@ -18,7 +18,7 @@ with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not
         UnknownFrame,
         UnknownRobot,
     )
-    from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+    from planner.ik import DEFAULT_WEIGHTS, IKBatch, IKResult, solve_ik, solve_ik_batch
     from planner.kinematics import (
         ArmGeometry,
         analyse_geometry,
@@ -52,6 +52,7 @@ __all__ = [
     "ArmGeometry",
     "DEFAULT_WEIGHTS",
     "ExactApproach",
+    "IKBatch",
     "IKResult",
     "BUILTIN_ROBOTS",
     "InputError",
@@ -83,5 +84,6 @@ __all__ = [
     "resolve_targets",
     "robot_for",
     "solve_ik",
+    "solve_ik_batch",
     "__version__",
 ]

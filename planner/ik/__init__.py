@@ -1,20 +1,23 @@
 """Exact weighted inverse kinematics.
 
-- :mod:`~planner.ik.result`: :class:`IKResult` and :data:`DEFAULT_WEIGHTS`.
+- :mod:`~planner.ik.result`: :class:`IKResult`, :class:`IKBatch` and :data:`DEFAULT_WEIGHTS`.
 - :mod:`~planner.ik.nlp`: the CasADi NLP (:func:`build_ik_nlp`) and IPOPT on it.
 - :mod:`~planner.ik.seeds`: the starting points of the global search.
-- :mod:`~planner.ik.solve`: :func:`solve_ik`, the certified global weighted solve.
+- :mod:`~planner.ik.solve`: :func:`solve_ik_batch`, the certified global weighted solve of
+  many targets, and :func:`solve_ik`, the same for one.
 """
 
 from planner.ik.nlp import IPOPT_OPTIONS, build_ik_nlp
-from planner.ik.result import DEFAULT_WEIGHTS, IKResult
-from planner.ik.solve import as_approach_set, solve_ik
+from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
+from planner.ik.solve import as_approach_set, solve_ik, solve_ik_batch
 
 __all__ = [
     "DEFAULT_WEIGHTS",
+    "IKBatch",
     "IKResult",
     "IPOPT_OPTIONS",
     "as_approach_set",
     "build_ik_nlp",
     "solve_ik",
+    "solve_ik_batch",
 ]

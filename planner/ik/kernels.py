@@ -426,4 +426,139 @@ def scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, keep, sep, pool):
     return out[:k]
 
 
+@njit(cache=_CACHE)
+def weighted_batch(
+    A,
+    lo,
+    hi,
+    P,
+    AX,
+    XS,
+    WR,
+    wp,
+    wa,
+    S,
+    nS,
+    offsets,
+    box,
+    aim_first,
+    aim_count,
+    pans,
+    azimuth,
+    pan_pt,
+    flex,
+    Dq,
+    Dp,
+    Da,
+    box_steps,
+    box_keep,
+    iters,
+    kkt_tol,
+    scan_keep,
+    scan_sep,
+    scan_pool,
+    Q_out,
+    kkt_out,
+):
+    """The weighted IK's Newton stage (:func:`weighted_seeds`) for many targets P (N, 3),
+    each with its own axis AX (N, 3), jaw XS (N, 3) and jaw weight WR (N,).
+
+    Target i starts from its exact-position seeds S[i, :nS[i]] (nS[i] = 0: out of reach,
+    the flex spread ``flex`` aimed at it instead), the box spread ``box`` with rows
+    aim_first .. aim_first + aim_count - 1 aimed at it, and the scan_keep picks of the
+    table (Dq, Dp, Da) (:func:`scan_seeds`). The aimed pan is the one of ``pans`` whose
+    azimuth (``azimuth``, about the pan point ``pan_pt``) is closest to the target's. Its
+    answers go to rows offsets[i] .. of Q_out (M, 5) and kkt_out (M,) (the scaled
+    optimality residuals), as many as weighted_seeds returns."""
+    N = P.shape[0]
+    nb = box.shape[0]
+    nf = flex.shape[0]
+    bx = np.empty((nb + scan_keep, 5))
+    spread = np.empty((nf, 5))
+    mid4 = 0.5 * (lo[4] + hi[4])
+    for i in range(N):
+        p = P[i]
+        ap = aimed_pan(pans, azimuth, math.atan2(p[1] - pan_pt[1], p[0] - pan_pt[0]))
+        for r in range(nb):
+            for c in range(5):
+                bx[r, c] = box[r, c]
+        for r in range(aim_first, aim_first + aim_count):
+            bx[r, 0] = ap
+        picks = scan_seeds(Dq, Dp, Da, p, AX[i], wp, wa, scan_keep, scan_sep, scan_pool)
+        k = picks.shape[0]
+        for r in range(k):
+            for c in range(5):
+                bx[nb + r, c] = picks[r, c]
+        if nS[i] > 0:
+            seeds = S[i, : nS[i]]
+        else:
+            for r in range(nf):
+                spread[r, 0] = ap
+                spread[r, 1], spread[r, 2], spread[r, 3] = flex[r, 0], flex[r, 1], flex[r, 2]
+                spread[r, 4] = mid4
+            seeds = spread
+        out, _, kkt = weighted_seeds(
+            A,
+            lo,
+            hi,
+            seeds,
+            bx[: nb + k],
+            p,
+            AX[i],
+            XS[i],
+            wp,
+            wa,
+            WR[i],
+            box_steps,
+            box_keep,
+            iters,
+            kkt_tol,
+        )
+        o = offsets[i]
+        for r in range(out.shape[0]):
+            kkt_out[o + r] = kkt[r]
+            for c in range(5):
+                Q_out[o + r, c] = out[r, c]
+
+
+@njit(cache=_CACHE)
+def pick_batch(A, lo, hi, Q, offsets, P, C, blo, bhi, wp, wa, on_tol):
+    """:func:`pick_weighted` for many targets: the candidates of target i are the rows
+    offsets[i] .. offsets[i + 1] - 1 of Q (M, 5), its band has centre C[i] and angles
+    blo[i] .. bhi[i]. Returns (J, V, pos, axes, dist): the rows (indices into Q) of least
+    cost and of the verified on-target candidate (-1: none) per target, and the tool
+    points, axes (M, 3) and band distances (M,) of every row."""
+    N = P.shape[0]
+    M = Q.shape[0]
+    pos = np.empty((M, 3))
+    axes = np.empty((M, 3))
+    dist = np.empty(M)
+    J = np.empty(N, dtype=np.int64)
+    V = np.empty(N, dtype=np.int64)
+    for i in range(N):
+        o0, o1 = offsets[i], offsets[i + 1]
+        j, v, ps, ax, d = pick_weighted(
+            A, lo, hi, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa, on_tol
+        )
+        for r in range(o1 - o0):
+            dist[o0 + r] = d[r]
+            for c in range(3):
+                pos[o0 + r, c] = ps[r, c]
+                axes[o0 + r, c] = ax[r, c]
+        J[i] = o0 + j
+        V[i] = o0 + v if v >= 0 else -1
+    return J, V, pos, axes, dist
+
+
+@njit(cache=_CACHE)
+def band_distances_rows(Ax, C, blo, bhi):
+    """Angle [rad] from each unit axis Ax[i] (N, 3) to its own band (centre C[i], angles
+    blo[i] .. bhi[i]): :func:`planner.analytic.kernels.band_distances` row by row."""
+    N = Ax.shape[0]
+    out = np.empty(N)
+    for i in range(N):
+        out[i] = band_distances(Ax[i : i + 1], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i])[0]
+    return out
+
+
 # -------------------------------------------------------------- batched analytic IK

@@ -17,7 +17,19 @@ from planner.analytic import planar_arm
 from planner.ik import kernels as K
 from planner.model import Robot
 
-__all__ = ["aim_table", "aimed_pan", "box_and_corners", "box_seeds", "global_seeds", "spread_seeds"]
+__all__ = [
+    "SCAN_KEEP",
+    "SCAN_POOL",
+    "SCAN_SEP",
+    "aim_table",
+    "aimed_pan",
+    "box_and_corners",
+    "box_base",
+    "box_seeds",
+    "global_seeds",
+    "scan_table",
+    "spread_seeds",
+]
 
 
 _AIM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -86,6 +98,23 @@ def box_seeds(robot: Robot, n: int = 24) -> np.ndarray:
 _BOX_HALTON = 8  # quasi-random box seeds of the weighted solve
 
 
+def box_base(robot: Robot) -> tuple[np.ndarray, int, int]:
+    """The weighted solve's spread over the joint box before it is aimed (see
+    :func:`box_and_corners`): the (32, 5) array, read-only, and the first row and number of
+    the rows whose pan is set to the aimed pan."""
+    box = _BOX_CORNERS.get(robot)
+    if box is None:
+        lo, hi = robot.lower, robot.upper
+        bits = np.array(np.meshgrid(*[(0.0, 1.0)] * 4, indexing="ij")).reshape(4, -1).T
+        full = np.empty((len(bits), 5))
+        full[:, :4] = lo[:4] + bits * (hi[:4] - lo[:4])
+        full[:, 4] = 0.5 * (lo[4] + hi[4])
+        box = np.vstack([box_seeds(robot, _BOX_HALTON), aim_table(robot)[4], full])
+        box.setflags(write=False)
+        _BOX_CORNERS[robot] = box
+    return box, _BOX_HALTON, len(_CORNERS)
+
+
 def box_and_corners(robot: Robot, p: np.ndarray) -> np.ndarray:
     """The weighted solve's spread over the joint box, one (32, 5) array: eight
     quasi-random configurations, the eight flex corners aimed at p, and the sixteen
@@ -100,28 +129,24 @@ def box_and_corners(robot: Robot, p: np.ndarray) -> np.ndarray:
     place of sixteen more quasi-random seeds the planner's cost was never above
     120-start L-BFGS-B's on those 1,200 (above it on two without them).
     """
-    box = _BOX_CORNERS.get(robot)
-    if box is None:
-        lo, hi = robot.lower, robot.upper
-        bits = np.array(np.meshgrid(*[(0.0, 1.0)] * 4, indexing="ij")).reshape(4, -1).T
-        full = np.empty((len(bits), 5))
-        full[:, :4] = lo[:4] + bits * (hi[:4] - lo[:4])
-        full[:, 4] = 0.5 * (lo[4] + hi[4])
-        box = np.vstack([box_seeds(robot, _BOX_HALTON), aim_table(robot)[4], full])
-        _BOX_CORNERS[robot] = box
-    box = box.copy()
-    box[_BOX_HALTON : _BOX_HALTON + len(_CORNERS), 0] = aimed_pan(robot, p)
+    base, first, count = box_base(robot)
+    box = base.copy()
+    box[first : first + count, 0] = aimed_pan(robot, p)
     return box
 
 
 _BOX_CORNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _TABLE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _TABLE_SIZE = 4096  # configurations in the per-robot table the scan ranks
-_SCAN_KEEP = 4  # distinct table configurations added to the box spread
-_SCAN_SEP = 0.5  # [rad] how far apart (largest pan/flex difference) they must be
+SCAN_KEEP = 4
+"""Distinct table configurations added to the box spread."""
+SCAN_SEP = 0.5
+"""[rad] How far apart (largest pan/flex difference) the table's picks must be."""
+SCAN_POOL = 64
+"""Table configurations of least cost the picks are chosen from."""
 
 
-def _table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def scan_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per robot: _TABLE_SIZE quasi-random configurations (Halton) over the joint box,
     with their tool points and axes."""
     table = _TABLE.get(robot)
@@ -143,7 +168,7 @@ def global_seeds(robot: Robot, p: np.ndarray, axis: np.ndarray, wp: float, wa: f
     random problems against 120-start L-BFGS-B the table's picks found the two optima
     the box spread alone missed: pan, shoulder_lift and wrist_flex at limits, the tool
     point 3-9 mm off)."""
-    Dq, Dp, Da = _table(robot)
+    Dq, Dp, Da = scan_table(robot)
     picks = K.scan_seeds(
         Dq,
         Dp,
@@ -152,8 +177,8 @@ def global_seeds(robot: Robot, p: np.ndarray, axis: np.ndarray, wp: float, wa: f
         np.ascontiguousarray(axis, dtype=float),
         wp,
         wa,
-        _SCAN_KEEP,
-        _SCAN_SEP,
-        64,
+        SCAN_KEEP,
+        SCAN_SEP,
+        SCAN_POOL,
     )
     return np.vstack([box_and_corners(robot, p), picks])

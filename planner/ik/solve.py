@@ -22,16 +22,27 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
 from planner.analytic import planar_arm
-from planner.approach import ApproachSet, ExactApproach, best_approach
-from planner.errors import InputError, SolverError
+from planner.approach import ApproachSet, ExactApproach, best_approaches
+from planner.errors import InputError
 from planner.ik import kernels as K
 from planner.ik.nlp import solve_ipopt
-from planner.ik.result import DEFAULT_WEIGHTS, IKResult
-from planner.ik.seeds import box_seeds, global_seeds, spread_seeds
+from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
+from planner.ik.seeds import (
+    SCAN_KEEP,
+    SCAN_POOL,
+    SCAN_SEP,
+    aim_table,
+    box_base,
+    box_seeds,
+    global_seeds,
+    scan_table,
+    spread_seeds,
+)
 from planner.model import Robot
 
 __all__ = [
@@ -40,6 +51,7 @@ __all__ = [
     "newton",
     "pick_candidates",
     "solve_ik",
+    "solve_ik_batch",
     "with_verified",
 ]
 
@@ -113,14 +125,39 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     )
 
 
-def _active(robot: Robot, q: np.ndarray) -> tuple[str, ...]:
-    out = []
-    for name, v, lo, hi in zip(robot.joint_names, q, robot.lower, robot.upper, strict=True):
-        if v <= lo + 1e-7:
-            out.append(f"{name}.min")
-        elif v >= hi - 1e-7:
-            out.append(f"{name}.max")
-    return tuple(out)
+def _targets(targets) -> np.ndarray:
+    """Targets as a finite (N, 3) float array, or a one-line error."""
+    try:
+        P = np.array(targets, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("targets must be an (N, 3) array of numbers") from None
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise InputError(f"targets must be an (N, 3) array, got shape {P.shape}")
+    if not np.isfinite(P).all():
+        raise InputError("targets must be finite numbers")
+    if P.size and float(np.abs(P).max()) > _MAX_COORDINATE:
+        raise InputError("targets are too large; coordinates are at most 1e6")
+    return P
+
+
+def _approach_rows(approach, n: int) -> ApproachSet | list[ApproachSet]:
+    """One approach set for every target, or one per target: an :class:`ApproachSet`, a
+    sequence of n of them, one axis (3,) or n axes (n, 3)."""
+    if isinstance(approach, ApproachSet):
+        return approach
+    if isinstance(approach, (list, tuple)) and approach and isinstance(approach[0], ApproachSet):
+        if len(approach) != n or not all(isinstance(a, ApproachSet) for a in approach):
+            raise InputError(f"{n} targets need {n} approach sets, got {len(approach)}")
+        return list(approach)
+    try:
+        a = np.array(approach, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"approach must be an axis (3,), (N, 3) axes or approach sets, got {approach!r}") from None
+    if a.shape == (3,):
+        return as_approach_set(a)
+    if a.shape != (n, 3):
+        raise InputError(f"approach axes must have shape (3,) or ({n}, 3), got {a.shape}")
+    return [as_approach_set(row) for row in a]
 
 
 def solve_ik(
@@ -134,7 +171,8 @@ def solve_ik(
     solver: str = "auto",
     exact: ExactApproach | None = None,
 ) -> IKResult:
-    """The best configuration for a target point and a required approach.
+    """The best configuration for a target point and a required approach: row 0 of
+    :func:`solve_ik_batch` for this one target.
 
     Args:
         robot: the arm.
@@ -155,60 +193,306 @@ def solve_ik(
     t0 = time.perf_counter()
     p = _vec3(target, "target")
     aset = as_approach_set(approach)
+    batch = _solve_batch(
+        robot,
+        p[None],
+        aset,
+        weights,
+        exact_position,
+        roll_weight,
+        solver,
+        None if exact is None else [exact],
+        True,
+        t0,
+    )
+    return batch.result(0)
+
+
+def solve_ik_batch(
+    robot: Robot,
+    targets,
+    approach,
+    weights=DEFAULT_WEIGHTS,
+    *,
+    exact_position: bool = False,
+    roll_weight: float = 0.0,
+    solver: str = "auto",
+    exact: Sequence[ExactApproach] | None = None,
+    reach_distance: bool = True,
+) -> IKBatch:
+    """:func:`solve_ik` for many targets at once: the same global search, target by
+    target, with the exact-position analysis and the Newton stage compiled over the whole
+    batch. Row i of the answer is what ``solve_ik(robot, targets[i], approach_i, ...)``
+    returns (one code path: :func:`solve_ik` is this function on one target).
+
+    The search for one target (a single required axis; an approach set with a band of
+    axes takes the slower per-target path that aims every seed at its nearest member):
+
+    1. the certified exact-position analysis (:func:`planner.approach.best_approaches`):
+       the best configuration of every pan/roll/elbow branch with the tool point on the
+       target (out of reach: a spread of flex postures aimed at the target instead);
+    2. the box spread (:func:`planner.ik.seeds.box_and_corners`: quasi-random, flex-limit
+       and pan/flex-box corners) and the table picks (:func:`planner.ik.seeds.global_seeds`),
+       each given a few Newton steps, the best few kept;
+    3. projected Newton with the exact Hessian to the end from all of those, then from the
+       best answer with its roll at either limit and half a turn away;
+    4. the first-order optimality (KKT) check of every answer; any that fails goes to
+       IPOPT (solver "auto");
+    5. the answer of least true cost; the exact-position answer corrected by any answer
+       with the tool point on the target and a smaller error (:func:`with_verified`).
+
+    In exact-position mode the row is the corrected exact-position answer (pan free): the
+    tool point on the target, the smallest approach error, its certified lower bound;
+    out of reach, the configuration nearest the target.
+
+    Args:
+        robot: the arm.
+        targets: (N, 3) tool points [m], base frame.
+        approach: one axis (3,) for every target, (N, 3) axes, one :class:`ApproachSet`,
+            or a sequence of N of them.
+        weights, exact_position, roll_weight, solver: as for :func:`solve_ik`.
+        exact: N precomputed :func:`best_approach` results, one per target.
+        reach_distance: compute the distance to the reach of targets out of reach (a
+            position-only search from 88 starts per such target); False leaves it NaN
+            (and, in exact-position mode, such a row holds the weighted answer).
+
+    Returns:
+        IKBatch, one row per target.
+    """
+    t0 = time.perf_counter()
+    P = _targets(targets)
+    sets = _approach_rows(approach, len(P))
+    if exact is not None:
+        exact = [exact] if isinstance(exact, ExactApproach) else list(exact)
+        if len(exact) != len(P):
+            raise InputError(f"{len(P)} targets need {len(P)} exact-position answers")
+    return _solve_batch(
+        robot, P, sets, weights, exact_position, roll_weight, solver, exact, reach_distance, t0
+    )
+
+
+_STATUS_DTYPE = "<U12"
+
+
+def _solve_batch(
+    robot: Robot,
+    P: np.ndarray,
+    sets: ApproachSet | list[ApproachSet],
+    weights,
+    exact_position: bool,
+    roll_weight: float,
+    solver: str,
+    exact: list[ExactApproach] | None,
+    reach_distance: bool,
+    t0: float,
+) -> IKBatch:
+    """The one implementation behind :func:`solve_ik` and :func:`solve_ik_batch`."""
     wp, wa = _weights(weights)
     if solver not in ("auto", "ipopt", "newton"):
         raise InputError(f"unknown solver {solver!r}; use auto, ipopt or newton")
     wr = float(roll_weight)
     if not math.isfinite(wr) or wr < 0:
         raise InputError(f"roll weight must be finite and >= 0, got {roll_weight!r}")
-    xs = aset.jaw if aset.jaw is not None else np.zeros(3)
-    if aset.jaw is None:
-        wr = 0.0
-    arm = planar_arm(robot)
-    ex = exact if exact is not None else best_approach(arm, p, aset)
+    N = len(P)
+    one = isinstance(sets, ApproachSet)
+    rows = [sets] * N if one else sets
+    if one:
+        C = np.ascontiguousarray(np.broadcast_to(sets.centre, (N, 3)), dtype=float)
+        blo = np.full(N, sets.min_angle_rad)
+        bhi = np.full(N, sets.max_angle_rad)
+    else:
+        C = np.array([s.centre for s in rows], dtype=float).reshape(N, 3)
+        blo = np.array([s.min_angle_rad for s in rows], dtype=float)
+        bhi = np.array([s.max_angle_rad for s in rows], dtype=float)
+    exs = exact if exact is not None else (best_approaches(planar_arm(robot), P, sets) if N else [])
+
+    # the weighted search: candidates of every target, concatenated (target i: rows
+    # offsets[i] .. offsets[i + 1] - 1), their optimality residuals and the solver used
+    Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
+    A = np.ascontiguousarray(robot.chain.A)
+    J, V, pos, axes, dist = K.pick_batch(
+        A, robot.lower, robot.upper, Q, offsets, P, C, blo, bhi, wp, wa, _ON_TARGET_M
+    )
+
+    # the exact-position answers, corrected by the verified candidates (with_verified)
+    reach = np.array([ex.reachable for ex in exs], dtype=bool)
+    err = np.array([ex.error_rad for ex in exs], dtype=float)
+    lb = np.array([ex.lower_bound_rad for ex in exs], dtype=float)
+    az = np.array([ex.azimuth_error_rad for ex in exs], dtype=float)
+    phw = np.array([ex.pan_half_width_rad for ex in exs], dtype=float)
+    q_ex = np.full((N, 5), np.nan)
+    for i, ex in enumerate(exs):
+        if ex.reachable:
+            q_ex[i] = ex.q
+    has_v = V >= 0
+    d_v = np.where(has_v, dist[np.maximum(V, 0)], np.inf)
+    better = has_v & (~reach | (d_v < err))
+    if better.any():
+        err[better] = d_v[better]
+        lb[better] = np.minimum(lb[better], d_v[better])
+        az[better] = np.minimum(az[better], d_v[better])
+        q_ex[better] = Q[V[better]]
+        reach[better] = True
+
+    q, tp, ta, d = Q[J], pos[J], axes[J], dist[J]
+    r = tp - P
+    r2 = np.einsum("ij,ij->i", r, r)
+    perr = np.sqrt(r2)
+    status = np.where(kk[J] <= _KKT_TOL * 10, "optimal", "inaccurate").astype(_STATUS_DTYPE)
+    status[~reach & (status == "optimal")] = "out_of_reach"
+    cost = wp * r2 + wa * (2.0 - 2.0 * np.cos(d))
+    solvers = np.array(used, dtype=_STATUS_DTYPE)
+    far = np.zeros(N)
+    unreach = np.flatnonzero(~reach)
+    q_near = None
+    if len(unreach):
+        if reach_distance:
+            # the answer's own tool point is inside the reach, so the target is at most
+            # that far from it: near the reach boundary the nearest-point search stalls
+            # where the arm stretches (its Jacobian loses rank; it stopped 0.86 um short
+            # of a point the weighted answer reached to 2e-11 m)
+            q_near = _nearest_qs(robot, P[unreach])
+            d_near = np.linalg.norm(K.tool_point_axis(A, q_near)[0] - P[unreach], axis=1)
+            far[unreach] = np.minimum(d_near, perr[unreach])
+        else:
+            far[unreach] = np.nan
 
     if exact_position:
-        # the weighted optimum checks the analysis: it can put the tool point on the
-        # target with a smaller error where the analysis's samples miss an isolated
-        # feasible configuration (below), and it can be nearer when out of reach
-        w = solve_ik(robot, p, aset, weights, roll_weight=roll_weight, solver=solver, exact=ex)
-        ex = corrected_exact(robot, p, aset, ex, w.q)
-        if not ex.reachable:
-            q_near = _nearest_q(robot, p)
-            if w.position_error_m < np.linalg.norm(robot.fk_position_axis(q_near)[0] - p):
-                q_near = w.q
-            dist = float(np.linalg.norm(robot.fk_position_axis(q_near)[0] - p))
-            return _result(robot, p, aset, ex, q_near, "out_of_reach", "newton", math.nan, t0, dist)
-        return _result(robot, p, aset, ex, ex.q, "optimal", "analytic", math.nan, t0, 0.0)
+        q = np.where(reach[:, None], q_ex, q)
+        cost = np.full(N, np.nan)
+        status = np.where(reach, "optimal", "out_of_reach").astype(_STATUS_DTYPE)
+        solvers = np.where(reach, "analytic", "newton").astype(_STATUS_DTYPE)
+        if q_near is not None:  # the nearest configuration, or the weighted one if nearer
+            take = d_near <= perr[unreach]
+            q[unreach[take]] = q_near[take]
+        tp, ta = K.tool_point_axis(A, np.ascontiguousarray(q))
+        d = K.band_distances_rows(ta, C, blo, bhi)
+        r = tp - P
+        perr = np.sqrt(np.einsum("ij,ij->i", r, r))
+        far = np.where(reach, 0.0, far)
 
-    # the exact-position branches hold the optimum whenever it stays near the target; a
-    # fixed spread over the whole joint box finds the basins where it does not (pan or
-    # roll at a limit, the tool point far off)
-    if solver != "ipopt" and aset.is_single_axis:
-        # one compiled pass: the box spread's few steps, then the Newton solves
-        box = global_seeds(robot, p, aset.axis, wp, wa)
-        S = np.array(ex.seeds) if ex.reachable else spread_seeds(robot, p)
-        Q, _, kk = K.weighted_seeds(
-            np.ascontiguousarray(robot.chain.A),
-            robot.lower,
-            robot.upper,
-            np.ascontiguousarray(S, dtype=float),
-            box,
-            p,
-            np.ascontiguousarray(aset.axis, dtype=float),
-            np.ascontiguousarray(xs, dtype=float),
-            wp,
-            wa,
-            wr,
-            _BOX_STEPS,
-            _BOX_KEEP,
-            60,
-            _KKT_TOL,
+    at_limit = np.where(
+        q <= robot.lower + 1e-7, -1, np.where(q >= robot.upper - 1e-7, 1, 0)
+    ).astype(np.int8)
+    return IKBatch(
+        q=q,
+        joint_names=robot.joint_names,
+        targets=P,
+        tool_point=tp,
+        tool_axis=ta,
+        position_error_m=perr,
+        approach_error_rad=d,
+        lower_bound_rad=lb,
+        exact_error_rad=err,
+        azimuth_error_rad=az,
+        reachable=reach,
+        pan_half_width_rad=phw,
+        distance_to_reach_m=far,
+        at_limit=at_limit,
+        status=status,
+        solver=solvers,
+        cost=cost,
+        solve_time_s=time.perf_counter() - t0,
+    )
+
+
+def _candidates(robot, P, rows, exs, wp, wa, wr, solver):
+    """The weighted search's answers for every target (see :func:`solve_ik_batch`):
+    (Q (M, 5), their scaled optimality residuals (M,), offsets (N + 1,), the solver used
+    per target)."""
+    N = len(P)
+    XS = np.zeros((N, 3))
+    WR = np.zeros(N)
+    for i, s in enumerate(rows):
+        if s.jaw is not None:
+            XS[i] = s.jaw
+            WR[i] = wr
+    fast = np.array([solver != "ipopt" and s.is_single_axis for s in rows], dtype=bool)
+    parts_q: list[np.ndarray | None] = [None] * N
+    parts_k: list[np.ndarray | None] = [None] * N
+    used = ["newton"] * N
+    idx = np.flatnonzero(fast)
+    if len(idx):
+        # one compiled pass over every single-axis target: the box spread's few steps,
+        # then the Newton solves
+        Qf, kf, of = _weighted_single(robot, P[idx], [exs[i] for i in idx], rows, idx, XS, WR, wp, wa)
+        for n, i in enumerate(idx):
+            Qi, ki = Qf[of[n] : of[n + 1]], kf[of[n] : of[n + 1]]
+            if solver == "auto":
+                used[i] = _ipopt_fallback(
+                    robot, Qi, ki, P[i], rows[i].axis, XS[i], wp, wa, WR[i], used[i]
+                )
+            parts_q[i], parts_k[i] = Qi, ki
+        if len(idx) == N:
+            return Qf, kf, of, used
+    for i in np.flatnonzero(~fast):
+        parts_q[i], parts_k[i], used[i] = _candidates_one(
+            robot, P[i], rows[i], XS[i], wp, wa, WR[i], exs[i], solver
         )
-        used = "newton"
-        if solver == "auto":
-            used = _ipopt_fallback(robot, Q, kk, p, aset.axis, xs, wp, wa, wr, used)
-        return _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa)
+    counts = np.array([len(x) for x in parts_q], dtype=np.int64)
+    offsets = np.zeros(N + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    return np.concatenate(parts_q), np.concatenate(parts_k), offsets, used
+
+
+def _weighted_single(robot, P, exs, rows, idx, XS, WR, wp, wa):
+    """The compiled Newton stage (:func:`planner.ik.kernels.weighted_batch`) for targets
+    with one required axis each."""
+    n = len(P)
+    pans, azimuth, pan_pt, flex, _ = aim_table(robot)
+    box, aim_first, aim_count = box_base(robot)
+    Dq, Dp, Da = scan_table(robot)
+    n_seeds = np.array([len(ex.seeds) if ex.reachable else 0 for ex in exs], dtype=np.int64)
+    S = np.zeros((n, max(1, int(n_seeds.max(initial=0))), 5))
+    for k, ex in enumerate(exs):
+        if n_seeds[k]:
+            S[k, : n_seeds[k]] = ex.seeds
+    counts = np.where(n_seeds > 0, n_seeds, len(flex)) + min(_BOX_KEEP, len(box)) + 3
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    Q = np.empty((int(offsets[-1]), 5))
+    kk = np.empty(int(offsets[-1]))
+    AX = np.array([rows[i].axis for i in idx], dtype=float).reshape(n, 3)
+    K.weighted_batch(
+        np.ascontiguousarray(robot.chain.A),
+        robot.lower,
+        robot.upper,
+        np.ascontiguousarray(P),
+        AX,
+        np.ascontiguousarray(XS[idx]),
+        np.ascontiguousarray(WR[idx]),
+        wp,
+        wa,
+        S,
+        n_seeds,
+        offsets,
+        box,
+        aim_first,
+        aim_count,
+        pans,
+        azimuth,
+        pan_pt,
+        flex,
+        Dq,
+        Dp,
+        Da,
+        _BOX_STEPS,
+        _BOX_KEEP,
+        60,
+        _KKT_TOL,
+        SCAN_KEEP,
+        SCAN_SEP,
+        SCAN_POOL,
+        Q,
+        kk,
+    )
+    return Q, kk, offsets
+
+
+def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
+    """The weighted search for one target with an approach set (each seed aims at the
+    member of the set nearest its own axis, until the seeds stop moving), or with
+    IPOPT from every seed: (Q, residuals, solver used)."""
     seeds = list(ex.seeds) if ex.reachable else list(spread_seeds(robot, p))
     if solver != "ipopt":
         # the box spread: a few Newton steps each, and only the most promising few go on
@@ -221,6 +505,7 @@ def solve_ik(
     Q = np.array(seeds)
     a_star = aset.axis if aset.is_single_axis else None
     used = "newton"
+    kk = np.zeros(len(Q))
     for _outer in range(8):
         if a_star is not None:
             targets = np.broadcast_to(a_star, Q.shape[:1] + (3,))
@@ -235,7 +520,7 @@ def solve_ik(
                 qq, cc, okk = solve_ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
                 Qn[i], cn[i], kk[i] = qq[0], cc[0], 0.0 if okk[0] else 1.0
                 used = "ipopt"
-        if solver != "ipopt":  # an approach set (a single axis went the way above)
+        if solver != "ipopt":
             for i in range(len(Q)):
                 qq, cc, k1 = newton(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
                 Qn[i], cn[i], kk[i] = qq[0], cc[0], k1[0]
@@ -246,7 +531,7 @@ def solve_ik(
         Q = Qn
         if a_star is not None or moved < 1e-12:
             break
-    return _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa)
+    return Q, kk, used
 
 
 def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
@@ -259,28 +544,6 @@ def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
     Q[bad] = qq
     kk[bad] = np.where(okk, 0.0, kk[bad])
     return "newton+ipopt"
-
-
-def _finish(robot, p, aset, ex, Q, kk, used, t0, wp, wa) -> IKResult:
-    """The best of the solved candidates Q (N, 5) (kk: their scaled optimality
-    residuals) by the true cost, the distance to the approach set included."""
-    j, v, pos, axes, dset = pick_candidates(robot, p, aset, Q, wp, wa)
-    ex = with_verified(ex, Q, v, dset, axes)
-    status = "optimal" if kk[j] <= _KKT_TOL * 10 else "inaccurate"
-    r = pos[j] - p
-    position_error = math.sqrt(float(r @ r))
-    dist = 0.0
-    if not ex.reachable:
-        status = "out_of_reach" if status == "optimal" else status
-        # the answer's own tool point is inside the reach, so the target is at most that
-        # far from it: near the reach boundary the nearest-point search stalls where the
-        # arm stretches (its Jacobian loses rank; it stopped 0.86 um short of a point the
-        # weighted answer reached to 2e-11 m)
-        dist = min(_distance_to_reach(robot, p), position_error)
-    cost = wp * float(r @ r) + wa * (2.0 - 2.0 * math.cos(float(dset[j])))
-    return _result(
-        robot, p, aset, ex, Q[j], status, used, cost, t0, dist, pos[j], axes[j], float(dset[j])
-    )
 
 
 _ON_TARGET_M = 1e-10
@@ -350,52 +613,20 @@ def corrected_exact(
     return with_verified(ex, Q, v, dset, axes)
 
 
-def _nearest_q(robot: Robot, p: np.ndarray) -> np.ndarray:
-    """The configuration whose tool point is closest to p (position only), from the
-    aimed postures and the spread over the whole joint box."""
-    seeds = np.vstack([spread_seeds(robot, p), box_seeds(robot)])
-    Q, c, _ = newton(robot, seeds, p, np.array([1.0, 0, 0]), np.zeros(3), 1.0, 1e-9, 0.0)
-    return Q[int(np.argmin(c))]
+_NEAREST_CHUNK = 512  # targets per call of the nearest-configuration search
 
 
-def _distance_to_reach(robot: Robot, p: np.ndarray) -> float:
-    q = _nearest_q(robot, p)
-    return float(np.linalg.norm(robot.fk_position_axis(q)[0] - p))
-
-
-def _result(
-    robot, p, aset, ex, q, status, solver, cost, t0, dist, pos=None, axis=None, error=None
-) -> IKResult:
-    if pos is None or axis is None:
-        pos, axis = (
-            v[0]
-            for v in K.tool_point_axis(
-                np.ascontiguousarray(robot.chain.A), np.array([q], dtype=float)
-            )
-        )
-        error = None
-    r = pos - p
-    return IKResult(
-        q=np.array(q, dtype=float),
-        joint_names=robot.joint_names,
-        tool_point=pos,
-        tool_axis=axis,
-        position_error_m=math.sqrt(float(r @ r)),
-        approach_error_rad=float(aset.distance(axis)) if error is None else error,
-        lower_bound_rad=float(ex.lower_bound_rad),
-        exact_error_rad=float(ex.error_rad),
-        azimuth_error_rad=float(ex.azimuth_error_rad),
-        reachable=bool(ex.reachable),
-        pan_half_width_rad=float(ex.pan_half_width_rad),
-        distance_to_reach_m=float(dist),
-        active_limits=_active(robot, q),
-        status=status,
-        solver=solver,
-        cost=float(cost),
-        solve_time_s=time.perf_counter() - t0,
-    )
-
-
-def _check_solver_error(ok: bool, message: str) -> None:
-    if not ok:
-        raise SolverError(message)
+def _nearest_qs(robot: Robot, P: np.ndarray) -> np.ndarray:
+    """Per target of P (n, 3): the configuration whose tool point is closest to it
+    (position only), from the aimed postures and the spread over the whole joint box."""
+    box = box_seeds(robot)
+    out = np.empty((len(P), 5))
+    for s0 in range(0, len(P), _NEAREST_CHUNK):
+        block = P[s0 : s0 + _NEAREST_CHUNK]
+        seeds = np.vstack([np.vstack([spread_seeds(robot, p), box]) for p in block])
+        per = len(seeds) // len(block)
+        targets = np.repeat(block, per, axis=0)
+        Q, c, _ = newton(robot, seeds, targets, np.array([1.0, 0, 0]), np.zeros(3), 1.0, 1e-9, 0.0)
+        best = np.argmin(c.reshape(len(block), per), axis=1)
+        out[s0 : s0 + len(block)] = Q.reshape(len(block), per, 5)[np.arange(len(block)), best]
+    return out
