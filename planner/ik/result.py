@@ -3,7 +3,9 @@ and the default weights."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,6 +126,21 @@ class IKBatch:
 
     def __len__(self) -> int:
         return len(self.q)
+
+    @classmethod
+    def concatenate(cls, batches: Sequence[IKBatch]) -> IKBatch:
+        """The rows of several batches, in order (their solve times added)."""
+        if not batches:
+            raise ValueError("no batches to concatenate")
+        fields = {}
+        for f in dataclasses.fields(cls):
+            if f.name == "joint_names":
+                fields[f.name] = batches[0].joint_names
+            elif f.name == "solve_time_s":
+                fields[f.name] = float(sum(b.solve_time_s for b in batches))
+            else:
+                fields[f.name] = np.concatenate([getattr(b, f.name) for b in batches])
+        return cls(**fields)
 
     @property
     def approach_error_deg(self) -> np.ndarray:

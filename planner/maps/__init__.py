@@ -1,21 +1,36 @@
-"""What the arm can do over a region: maps in the arm plane, and the azimuth sweep.
+"""What the arm can do over a region: maps in the arm plane and on a desk, and the azimuth
+sweep.
 
+- :mod:`~planner.maps.cells`: grids with a size bound, and the one batched solve over their
+  cells (:func:`planner.ik.solve_ik_batch`).
 - :mod:`~planner.maps.arm_plane`: :func:`reach_map`, the approach error over radius and
   height for one kind of approach.
+- :mod:`~planner.maps.desk`: :func:`desk_map`, the approach error over a horizontal plane
+  for one world-fixed approach axis.
 - :mod:`~planner.maps.sweep`: :func:`azimuth_sweep`, how the best approach degrades as the
   required approach turns away from radial.
 """
 
-from planner.maps.arm_plane import ReachMap, map_approach, parse_approach, reach_map
+from planner.maps.arm_plane import ReachMap, arm_plane, map_approach, parse_approach, reach_map
+from planner.maps.cells import MAP_MODES, MAX_CELLS, solve_cells
+from planner.maps.desk import DeskMap, desk_frame, desk_map, desk_range
 from planner.maps.sweep import DEFAULT_OFFSETS_DEG, SweepRow, azimuth_sweep, offset_axis
 
 __all__ = [
     "DEFAULT_OFFSETS_DEG",
+    "DeskMap",
+    "MAP_MODES",
+    "MAX_CELLS",
     "ReachMap",
     "SweepRow",
+    "arm_plane",
     "azimuth_sweep",
+    "desk_frame",
+    "desk_map",
+    "desk_range",
     "map_approach",
     "offset_axis",
     "parse_approach",
     "reach_map",
+    "solve_cells",
 ]

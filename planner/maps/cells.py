@@ -1,0 +1,97 @@
+"""The cells of a map: grids with a size bound, and the one batched solve over them.
+
+Every map solves its cells with :func:`planner.ik.solve_ik_batch`, the solver behind
+``planner ik``: a cell's numbers are what ``planner ik`` (weighted mode) or
+``planner ik --exact-position`` (exact mode) prints for that point and approach. The
+cells go to the solver in chunks, so that progress can be shown and Ctrl-C is answered
+within a fraction of a second.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from planner.approach import ApproachSet
+from planner.errors import InputError
+from planner.ik import DEFAULT_WEIGHTS, IKBatch, solve_ik_batch
+from planner.model import Robot
+
+__all__ = ["MAP_MODES", "MAX_CELLS", "grid_axis", "check_cells", "solve_cells"]
+
+MAP_MODES = ("exact", "weighted")
+
+MAX_CELLS = 250_000
+"""Most cells a map may have (about 500 x 500): a few minutes on one core."""
+
+_CHUNK = 256  # cells per call of the batched solver
+
+
+def grid_axis(lo: float, hi: float, step: float, name: str) -> np.ndarray:
+    """The values lo, lo + step, ... <= hi of one side of a grid.
+
+    Args:
+        name: how the range is called in the error messages.
+    """
+    if not all(math.isfinite(v) for v in (lo, hi, step)):
+        raise InputError(f"{name} and the step must be finite numbers")
+    if step <= 0:
+        raise InputError(f"the grid step must be > 0 m, got {step:g}")
+    if hi <= lo:
+        raise InputError(f"{name}: the first value must be below the second, got {lo:g} {hi:g}")
+    n = math.floor((hi - lo) / step + 1e-9) + 1
+    if n > MAX_CELLS:
+        raise InputError(
+            f"{name} with step {step:g} m gives {n:,} cells along one side; a map has at most "
+            f"{MAX_CELLS:,} cells"
+        )
+    return lo + step * np.arange(n)
+
+
+def check_cells(n: int, what: str) -> None:
+    """A one-line error when a grid has more than :data:`MAX_CELLS` cells."""
+    if n > MAX_CELLS:
+        raise InputError(
+            f"{what} gives {n:,} cells; a map has at most {MAX_CELLS:,} (take a coarser step "
+            "or a smaller range)"
+        )
+
+
+def solve_cells(
+    robot: Robot,
+    P: np.ndarray,
+    approach: ApproachSet,
+    mode: str,
+    weights=DEFAULT_WEIGHTS,
+    progress: Callable[[int, int], None] | None = None,
+) -> IKBatch:
+    """:func:`planner.ik.solve_ik_batch` over the cells P (N, 3) [m], base frame, in chunks:
+    exact-position mode for ``mode`` "exact", the weighted optimum for "weighted". The
+    distance to the reach of cells out of reach is not computed (NaN).
+
+    Args:
+        progress: optional callable(done, total), called after every chunk.
+    """
+    if mode not in MAP_MODES:
+        raise InputError(f"map mode {mode!r}: expected exact or weighted")
+    P = np.ascontiguousarray(P, dtype=float).reshape(-1, 3)
+    check_cells(len(P), "the grid")
+    parts = []
+    for s0 in range(0, len(P), _CHUNK):
+        parts.append(
+            solve_ik_batch(
+                robot,
+                P[s0 : s0 + _CHUNK],
+                approach,
+                weights,
+                exact_position=mode == "exact",
+                reach_distance=False,
+            )
+        )
+        if progress is not None:
+            progress(min(len(P), s0 + _CHUNK), len(P))
+    if not parts:
+        raise InputError("the grid has no cells")
+    return IKBatch.concatenate(parts)
