@@ -294,6 +294,8 @@ def _solve_batch(
     if not math.isfinite(wr) or wr < 0:
         raise InputError(f"roll weight must be finite and >= 0, got {roll_weight!r}")
     N = len(P)
+    if N == 0:
+        return _empty_batch(robot, time.perf_counter() - t0)
     one = isinstance(sets, ApproachSet)
     rows = [sets] * N if one else sets
     if one:
@@ -304,7 +306,7 @@ def _solve_batch(
         C = np.array([s.centre for s in rows], dtype=float).reshape(N, 3)
         blo = np.array([s.min_angle_rad for s in rows], dtype=float)
         bhi = np.array([s.max_angle_rad for s in rows], dtype=float)
-    exs = exact if exact is not None else (best_approaches(planar_arm(robot), P, sets) if N else [])
+    exs = exact if exact is not None else best_approaches(planar_arm(robot), P, sets)
 
     # the weighted search: candidates of every target, concatenated (target i: rows
     # offsets[i] .. offsets[i + 1] - 1), their optimality residuals and the solver used
@@ -393,6 +395,15 @@ def _solve_batch(
         solver=solvers,
         cost=cost,
         solve_time_s=time.perf_counter() - t0,
+    )
+
+
+def _empty_batch(robot: Robot, elapsed: float) -> IKBatch:
+    v, m3 = np.zeros(0), np.zeros((0, 3))
+    s = np.zeros(0, dtype=_STATUS_DTYPE)
+    return IKBatch(
+        np.zeros((0, 5)), robot.joint_names, m3, m3, m3, v, v, v, v, v, np.zeros(0, bool), v, v,
+        np.zeros((0, 5), np.int8), s, s, v, elapsed,
     )
 
 
