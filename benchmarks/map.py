@@ -192,7 +192,9 @@ def main(argv: list[str] | None = None) -> dict:
         ("exact", "down", 0.04),
     ):
         m = reach_map(robot, kind, mode, (0.05, 0.45), (-0.10, 0.40), step)
-        after[f"{mode} {kind}"] = _disagreements(robot, m, map_approach(robot, parse_approach(kind)[1]))
+        after[f"{mode} {kind}"] = _disagreements(
+            robot, m, map_approach(robot, parse_approach(kind)[1])
+        )
 
     # the common practice on a few cells of a weighted map
     w = reach_map(robot, args.approach, "weighted", (0.05, 0.45), (-0.10, 0.40), 0.02)

@@ -152,7 +152,9 @@ def _approach_rows(approach, n: int) -> ApproachSet | list[ApproachSet]:
     try:
         a = np.array(approach, dtype=float)
     except (TypeError, ValueError):
-        raise InputError(f"approach must be an axis (3,), (N, 3) axes or approach sets, got {approach!r}") from None
+        raise InputError(
+            f"approach must be an axis (3,), (N, 3) axes or approach sets, got {approach!r}"
+        ) from None
     if a.shape == (3,):
         return as_approach_set(a)
     if a.shape != (n, 3):
@@ -402,8 +404,24 @@ def _empty_batch(robot: Robot, elapsed: float) -> IKBatch:
     v, m3 = np.zeros(0), np.zeros((0, 3))
     s = np.zeros(0, dtype=_STATUS_DTYPE)
     return IKBatch(
-        np.zeros((0, 5)), robot.joint_names, m3, m3, m3, v, v, v, v, v, np.zeros(0, bool), v, v,
-        np.zeros((0, 5), np.int8), s, s, v, elapsed,
+        np.zeros((0, 5)),
+        robot.joint_names,
+        m3,
+        m3,
+        m3,
+        v,
+        v,
+        v,
+        v,
+        v,
+        np.zeros(0, bool),
+        v,
+        v,
+        np.zeros((0, 5), np.int8),
+        s,
+        s,
+        v,
+        elapsed,
     )
 
 
@@ -426,7 +444,9 @@ def _candidates(robot, P, rows, exs, wp, wa, wr, solver):
     if len(idx):
         # one compiled pass over every single-axis target: the box spread's few steps,
         # then the Newton solves
-        Qf, kf, of = _weighted_single(robot, P[idx], [exs[i] for i in idx], rows, idx, XS, WR, wp, wa)
+        Qf, kf, of = _weighted_single(
+            robot, P[idx], [exs[i] for i in idx], rows, idx, XS, WR, wp, wa
+        )
         for n, i in enumerate(idx):
             Qi, ki = Qf[of[n] : of[n + 1]], kf[of[n] : of[n + 1]]
             if solver == "auto":

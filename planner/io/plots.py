@@ -105,8 +105,7 @@ def plot_map(path, robot_name: str, m) -> None:
     fig, ax = plt.subplots(figsize=(7.0, 5.6))
     extent = [m.radius_m[0], m.radius_m[-1], m.height_m[0], m.height_m[-1]]
     shown = np.clip(e, 0, 45)
-    cmap = plt.get_cmap("viridis_r").copy()
-    cmap.set_bad("0.8")
+    cmap = plt.get_cmap("viridis_r").with_extremes(bad="0.8")
     im = ax.imshow(
         shown,
         origin="lower",
@@ -162,8 +161,7 @@ def plot_desk_map(path, robot_name: str, m, tolerance_deg: float) -> None:
     hx = 0.5 * (m.x_m[1] - m.x_m[0]) if len(m.x_m) > 1 else 0.005
     hy = 0.5 * (m.y_m[1] - m.y_m[0]) if len(m.y_m) > 1 else 0.005
     extent = [m.x_m[0] - hx, m.x_m[-1] + hx, m.y_m[0] - hy, m.y_m[-1] + hy]
-    cmap = plt.get_cmap("viridis_r").copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap("viridis_r").with_extremes(bad="0.85")
     im = ax.imshow(
         np.clip(e, 0, 45),
         origin="lower",
@@ -216,7 +214,9 @@ def plot_desk_map(path, robot_name: str, m, tolerance_deg: float) -> None:
         arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.3},
     )
     handles.append(
-        plt.Line2D([], [], marker="s", color="k", mfc="none", ls="", label="arm base (arrow: its x)")
+        plt.Line2D(
+            [], [], marker="s", color="k", mfc="none", ls="", label="arm base (arrow: its x)"
+        )
     )
     ax.plot(*m.pan_xy, "o", color="tab:red", ms=8, mfc="none", mew=2)
     ax.plot(*m.pan_xy, "+", color="tab:red", ms=8, mew=2)
@@ -241,8 +241,10 @@ def plot_desk_map(path, robot_name: str, m, tolerance_deg: float) -> None:
     ax.set_xlabel(f"x [m], {m.frame} frame")
     ax.set_ylabel(f"y [m], {m.frame} frame")
     a = ", ".join(f"{v:+.2f}" for v in m.axis)
-    what = "exact position (planner ik --exact-position)" if m.mode == "exact" else (
-        "1000:1 weighted optimum (planner ik)"
+    what = (
+        "exact position (planner ik --exact-position)"
+        if m.mode == "exact"
+        else ("1000:1 weighted optimum (planner ik)")
     )
     ax.set_title(
         f"{robot_name}: approach axis ({a}) at height {m.height_m:.3f} m\n{what}", fontsize=10
