@@ -49,7 +49,7 @@ from sweep import scipy_multistart  # noqa: E402
 
 from planner import load_robot  # noqa: E402
 from planner.ik import solve_ik, solve_ik_batch  # noqa: E402
-from planner.maps import arm_plane, map_approach, parse_approach, reach_map  # noqa: E402
+from planner.maps import map_approach, map_plane, parse_approach, reach_map  # noqa: E402
 
 WEIGHTS = (1000.0, 1.0)
 TARGET_EXACT_S, TARGET_EXACT_RATIO = 2.0, 20.0
@@ -79,7 +79,7 @@ def _pin_to_one_core() -> int | None:
 
 def _cells(robot, m) -> np.ndarray:
     """(nz, nr, 3) the map's cells, base frame."""
-    pan_point, u = arm_plane(robot)
+    pan_point, u = map_plane(robot)
     RR, ZZ = np.meshgrid(m.radius_m, m.height_m)
     return pan_point + RR[..., None] * u + ZZ[..., None] * np.array([0.0, 0.0, 1.0])
 

@@ -169,13 +169,15 @@ def stubbed(monkeypatch):
     import planner.cli.diagnose
     import planner.cli.trajectory
     import planner.maps.arm_plane
+    import planner.maps.desk
     import planner.placement
     import planner.verdict.check
     import planner.viz.server
 
     for module, name in [
         (planner.cli.describe, "analyse_geometry"),
-        (planner.maps.arm_plane, "planar_arm"),
+        (planner.maps.arm_plane, "solve_cells"),
+        (planner.maps.desk, "solve_cells"),
         (planner.verdict.check, "best_approaches"),
         (planner.placement, "build_fixture_model"),
         (planner.placement, "choose_turntable_angle"),
@@ -352,6 +354,7 @@ def test_stubs_stand_where_the_commands_call_them(stubbed, files):
     for argv in (
         ["describe", "--robot", "so101"],
         ["map", "--step", "0.05"],
+        ["map", "--desk", "--height", "0.05", "--axis", "0", "1", "0"],
         ["check", problem],
         ["place", str(ROOT / "problems" / "fix_placement_usb_side_socket.toml")],
         ["place", str(ROOT / "problems" / "fix_turntable_mug_sideways.toml")],

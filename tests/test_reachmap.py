@@ -24,7 +24,7 @@ from planner.approach import ApproachSet
 from planner.cli import main
 from planner.errors import InputError
 from planner.ik import solve_ik
-from planner.maps import MAX_CELLS, arm_plane, map_approach, parse_approach, reach_map
+from planner.maps import MAX_CELLS, map_approach, map_plane, parse_approach, reach_map
 
 KINDS = ["down", "radial", "pitch:30", "pitch:60"]
 N_CELLS = 300  # random cells per approach kind and mode against solve_ik
@@ -37,7 +37,7 @@ GRID = ((0.0031, 0.4401), (-0.0987, 0.3993), 0.0231)
 
 
 def _cells(robot, m) -> np.ndarray:
-    pan_point, u = arm_plane(robot)
+    pan_point, u = map_plane(robot)
     RR, ZZ = np.meshgrid(m.radius_m, m.height_m)
     return pan_point + RR[..., None] * u + ZZ[..., None] * np.array([0.0, 0.0, 1.0])
 
@@ -183,7 +183,7 @@ def test_fixed_pan_kernel_against_dense_scan(so101):
     """The analytic fixed-pan kernel (closed-form arc ends, pan 0) against a dense scan of
     beta on random points of the arm plane."""
     arm = planar_arm(so101)
-    pan_point, u = arm_plane(so101)
+    pan_point, u = map_plane(so101)
     rng = np.random.default_rng(3)
     n = 12
     P = pan_point + rng.uniform(0.0, 0.45, (n, 1)) * u + rng.uniform(-0.1, 0.4, (n, 1)) * [0, 0, 1]

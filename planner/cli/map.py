@@ -180,8 +180,8 @@ def _grids(args: argparse.Namespace, robot) -> None:
             dx, dy = desk_range(robot, args.step)
             args.x = args.x or list(dx)
             args.y = args.y or list(dy)
-        X = grid_axis(*args.x, args.step, "--x")
-        Y = grid_axis(*args.y, args.step, "--y")
+        X = grid_axis(*args.x, args.step, "--x", "--step")
+        Y = grid_axis(*args.y, args.step, "--y", "--step")
         check_cells(len(X) * len(Y), f"--x, --y and --step ({len(X)} x {len(Y)})")
         return
     args.step = 0.005 if args.step is None else args.step
@@ -191,8 +191,8 @@ def _grids(args: argparse.Namespace, robot) -> None:
         parse_approach(args.approach or "down")
     except InputError as exc:
         raise InputError(f"--{exc}") from None
-    R = grid_axis(*args.radius, args.step, "--radius")
-    Z = grid_axis(*args.height, args.step, "--height")
+    R = grid_axis(*args.radius, args.step, "--radius", "--step")
+    Z = grid_axis(*args.height, args.step, "--height", "--step")
     if R[0] < 0:
         raise InputError(f"--radius must be >= 0 m, got {R[0]:g}")
     check_cells(len(R) * len(Z), f"--radius, --height and --step ({len(R)} x {len(Z)})")

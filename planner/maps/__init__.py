@@ -11,7 +11,7 @@ sweep.
   required approach turns away from radial.
 """
 
-from planner.maps.arm_plane import ReachMap, arm_plane, map_approach, parse_approach, reach_map
+from planner.maps.arm_plane import ReachMap, map_approach, map_plane, parse_approach, reach_map
 from planner.maps.cells import MAP_MODES, MAX_CELLS, solve_cells
 from planner.maps.desk import DeskMap, desk_frame, desk_map, desk_range
 from planner.maps.sweep import DEFAULT_OFFSETS_DEG, SweepRow, azimuth_sweep, offset_axis
@@ -23,7 +23,7 @@ __all__ = [
     "MAX_CELLS",
     "ReachMap",
     "SweepRow",
-    "arm_plane",
+    "map_plane",
     "azimuth_sweep",
     "desk_frame",
     "desk_map",

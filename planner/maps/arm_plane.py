@@ -32,7 +32,7 @@ from planner.ik import DEFAULT_WEIGHTS
 from planner.maps.cells import MAP_MODES, check_cells, grid_axis, solve_cells
 from planner.model import Robot
 
-__all__ = ["ReachMap", "arm_plane", "map_approach", "parse_approach", "reach_map"]
+__all__ = ["ReachMap", "map_approach", "map_plane", "parse_approach", "reach_map"]
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ def parse_approach(text: str) -> tuple[str, float]:
     raise InputError(f"approach {text!r}: expected down, radial or pitch:DEG (e.g. pitch:45)")
 
 
-def arm_plane(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+def map_plane(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """The map's plane: (the point (3,) where the pan axis crosses z = 0 of the base frame,
     the unit horizontal direction u (3,) the arm reaches along at q = 0)."""
     arm = planar_arm(robot)
@@ -110,7 +110,7 @@ def arm_plane(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 def map_approach(robot: Robot, pitch_deg: float) -> np.ndarray:
     """The map's required axis (3,), pitched ``pitch_deg`` below horizontal along u."""
-    _, u = arm_plane(robot)
+    _, u = map_plane(robot)
     p = math.radians(pitch_deg)
     return math.cos(p) * u - math.sin(p) * np.array([0.0, 0.0, 1.0])
 
@@ -144,7 +144,7 @@ def reach_map(
     if R[0] < 0:
         raise InputError(f"the radius must be >= 0 m, got {R[0]:g}")
     check_cells(len(R) * len(Z), f"{len(R)} radii x {len(Z)} heights")
-    pan_point, u = arm_plane(robot)
+    pan_point, u = map_plane(robot)
     aset = ApproachSet.single(map_approach(robot, pitch))
     RR, ZZ = np.meshgrid(R, Z)
     P = pan_point + RR.reshape(-1, 1) * u + ZZ.reshape(-1, 1) * np.array([0.0, 0.0, 1.0])

@@ -29,23 +29,25 @@ MAX_CELLS = 250_000
 _CHUNK = 256  # cells per call of the batched solver
 
 
-def grid_axis(lo: float, hi: float, step: float, name: str) -> np.ndarray:
+def grid_axis(
+    lo: float, hi: float, step: float, name: str, step_name: str = "the grid step"
+) -> np.ndarray:
     """The values lo, lo + step, ... <= hi of one side of a grid.
 
     Args:
-        name: how the range is called in the error messages.
+        name, step_name: how the range and the step are called in the error messages.
     """
     if not all(math.isfinite(v) for v in (lo, hi, step)):
-        raise InputError(f"{name} and the step must be finite numbers")
+        raise InputError(f"{name} and {step_name} must be finite numbers")
     if step <= 0:
-        raise InputError(f"the grid step must be > 0 m, got {step:g}")
+        raise InputError(f"{step_name} must be > 0 m, got {step:g}")
     if hi <= lo:
         raise InputError(f"{name}: the first value must be below the second, got {lo:g} {hi:g}")
     n = math.floor((hi - lo) / step + 1e-9) + 1
     if n > MAX_CELLS:
         raise InputError(
-            f"{name} with step {step:g} m gives {n:,} cells along one side; a map has at most "
-            f"{MAX_CELLS:,} cells"
+            f"{name} with {step_name} {step:g} m gives {n:,} cells along one side; a map has "
+            f"at most {MAX_CELLS:,} cells"
         )
     return lo + step * np.arange(n)
 
