@@ -131,10 +131,12 @@ def plot_map(path, robot_name: str, m) -> None:
         ax.clabel(cs, fmt={2.0: "2 deg", 10.0: "10 deg"}, fontsize=8)
     ax.plot([], [], "k-", label="reach boundary (tool point exactly on the cell)")
     if m.mode == "exact":
-        ax.fill([], [], color="0.8", label="out of reach")
+        ax.fill([], [], facecolor="0.8", edgecolor="k", lw=0.6, label="out of reach")
     ax.plot([], [], "-", color="white", label="2 deg")
     ax.plot([], [], "-", color="tab:red", label="10 deg")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8, frameon=False)
+    ax.legend(
+        loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8, facecolor="0.75"
+    )
     ax.set_xlabel("radius from the pan axis [m]")
     ax.set_ylabel("height, base frame [m]")
     what = (
@@ -234,7 +236,7 @@ def plot_desk_map(path, robot_name: str, m, tolerance_deg: float) -> None:
         bbox_to_anchor=(0.5, -0.1),
         ncol=2,
         fontsize=8,
-        frameon=False,
+        facecolor="0.75",
     )
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
