@@ -276,16 +276,34 @@ def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
 
 
 @njit(cache=_CACHE)
-def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol):
-    """The weighted IK's Newton stage for one target and one axis: box_steps Newton steps
-    from every box seed Bx (m, 5), the box_keep of lowest cost then solved to the end
-    together with the seeds S (n, 5), then three more from the best of those with its
-    roll at either limit and half a turn away. Returns the configurations
-    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first."""
+def weighted_seeds(
+    A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol, zero_cost
+):
+    """The weighted IK's Newton stage for one target and one axis: the seeds S (n, 5)
+    solved to the end; box_steps Newton steps from every box seed Bx (m, 5), the box_keep
+    of lowest cost then solved to the end; then three more from the best of all those
+    with its roll at either limit and half a turn away. Returns the configurations
+    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first.
+
+    The cost is never below 0, so an answer from S of cost <= zero_cost is the global
+    minimum to within zero_cost: the box seeds and the roll turns are then skipped and
+    the n answers of S alone returned."""
     ws = newton_workspace()
     m = Bx.shape[0]
     keep = min(box_keep, m)
     n = S.shape[0]
+    m2 = n + keep
+    out = np.empty((m2 + 3, 5))
+    cost = np.empty(m2 + 3)
+    kkt = np.empty(m2 + 3)
+    best = math.inf
+    for b in range(n):
+        cost[b], kkt[b] = newton_ws(
+            A, lo, hi, S[b], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
+        best = min(best, cost[b])
+    if n > 0 and best <= zero_cost:
+        return out[:n], cost[:n], kkt[:n]
     Qb = np.empty((m, 5))
     cb = np.empty(m)
     for b in range(m):
@@ -293,14 +311,9 @@ def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_kee
             A, lo, hi, Bx[b], ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb[b], ws
         )
     order = np.argsort(cb, kind="mergesort")  # stable: ties keep the seeds' order
-    m2 = n + keep
-    out = np.empty((m2 + 3, 5))
-    cost = np.empty(m2 + 3)
-    kkt = np.empty(m2 + 3)
-    for b in range(m2):
-        src = S[b] if b < n else Qb[order[b - n]]
+    for b in range(n, m2):
         cost[b], kkt[b] = newton_ws(
-            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+            A, lo, hi, Qb[order[b - n]], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
         )
     # the roll of the best answer turned to each end of its range and by half a turn:
     # wrist_roll only swings the tool point's small offset about the roll axis, so the
@@ -454,11 +467,13 @@ def weighted_batch(
     box_keep,
     iters,
     kkt_tol,
+    zero_cost,
     scan_keep,
     scan_sep,
     scan_pool,
     Q_out,
     kkt_out,
+    counts,
 ):
     """The weighted IK's Newton stage (:func:`weighted_seeds`) for many targets P (N, 3),
     each with its own axis AX (N, 3), jaw XS (N, 3) and jaw weight WR (N,).
@@ -469,7 +484,8 @@ def weighted_batch(
     table (Dq, Dp, Da) (:func:`scan_seeds`). The aimed pan is the one of ``pans`` whose
     azimuth (``azimuth``, about the pan point ``pan_pt``) is closest to the target's. Its
     answers go to rows offsets[i] .. of Q_out (M, 5) and kkt_out (M,) (the scaled
-    optimality residuals), as many as weighted_seeds returns."""
+    optimality residuals), as many as weighted_seeds returns (at most offsets[i + 1] -
+    offsets[i]; their number goes to counts[i])."""
     N = P.shape[0]
     nb = box.shape[0]
     nf = flex.shape[0]
@@ -513,8 +529,10 @@ def weighted_batch(
             box_keep,
             iters,
             kkt_tol,
+            zero_cost,
         )
         o = offsets[i]
+        counts[i] = out.shape[0]
         for r in range(out.shape[0]):
             kkt_out[o + r] = kkt[r]
             for c in range(5):

@@ -67,6 +67,11 @@ _BOX_STEPS = 6  # Newton steps for each box seed before the best few are kept
 _BOX_KEEP = 6
 
 
+_ZERO_COST = 1e-20
+"""Times the sum of the weights: a cost this small (the tool point 1e-10 m and the axis a
+few nrad off) is the global minimum of a cost that is never negative, to within itself."""
+
+
 def _vec3(v, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.shape != (3,) or not np.isfinite(a).all():
@@ -483,6 +488,7 @@ def _weighted_single(robot, P, exs, rows, idx, XS, WR, wp, wa):
     np.cumsum(counts, out=offsets[1:])
     Q = np.empty((int(offsets[-1]), 5))
     kk = np.empty(int(offsets[-1]))
+    got = np.empty(n, dtype=np.int64)
     AX = np.array([rows[i].axis for i in idx], dtype=float).reshape(n, 3)
     K.weighted_batch(
         np.ascontiguousarray(robot.chain.A),
@@ -511,12 +517,19 @@ def _weighted_single(robot, P, exs, rows, idx, XS, WR, wp, wa):
         _BOX_KEEP,
         60,
         _KKT_TOL,
+        _ZERO_COST * (wp + wa),
         SCAN_KEEP,
         SCAN_SEP,
         SCAN_POOL,
         Q,
         kk,
+        got,
     )
+    if np.any(got < counts):  # some targets stopped early at a cost of zero
+        keep = np.concatenate([np.arange(o, o + g) for o, g in zip(offsets[:-1], got)])
+        Q, kk = Q[keep], kk[keep]
+        offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(got, out=offsets[1:])
     return Q, kk, offsets
 
 
