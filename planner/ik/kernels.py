@@ -120,27 +120,30 @@ def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         J[1, i, 0], J[1, i, 1], J[1, i, 2] = cross3(
             Z[i, 0], Z[i, 1], Z[i, 2], R[0, 2], R[1, 2], R[2, 2]
         )
-        J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
-            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
-        )
+        if terms == 3:
+            J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
+                Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
+            )
     for i in range(5):
         g[i] = 0.0
-        for j in range(5):
+        for j in range(i, 5):
             H[i, j] = 0.0
     for t in range(terms):
         w2 = 2.0 * wts[t]
+        r0, r1, r2 = res[t, 0], res[t, 1], res[t, 2]
         for i in range(5):
-            g[i] += w2 * (J[t, i, 0] * res[t, 0] + J[t, i, 1] * res[t, 1] + J[t, i, 2] * res[t, 2])
-            # (r x z_i) . J_j for j >= i: the second-order part
-            c0, c1, c2 = cross3(res[t, 0], res[t, 1], res[t, 2], Z[i, 0], Z[i, 1], Z[i, 2])
-            for j in range(5):
-                gn = J[t, i, 0] * J[t, j, 0] + J[t, i, 1] * J[t, j, 1] + J[t, i, 2] * J[t, j, 2]
-                H[i, j] += w2 * gn
-                if j >= i:
-                    so = c0 * J[t, j, 0] + c1 * J[t, j, 1] + c2 * J[t, j, 2]
-                    H[i, j] += w2 * so
-                    if j > i:
-                        H[j, i] += w2 * so
+            a0, a1, a2 = J[t, i, 0], J[t, i, 1], J[t, i, 2]
+            g[i] += w2 * (a0 * r0 + a1 * r1 + a2 * r2)
+            # (r x z_i) . J_j for j >= i: the second-order part (the Hessian is symmetric:
+            # the upper triangle is summed, the lower copied)
+            c0, c1, c2 = cross3(r0, r1, r2, Z[i, 0], Z[i, 1], Z[i, 2])
+            for j in range(i, 5):
+                b0, b1, b2 = J[t, j, 0], J[t, j, 1], J[t, j, 2]
+                H[i, j] += w2 * (a0 * b0 + a1 * b1 + a2 * b2)
+                H[i, j] += w2 * (c0 * b0 + c1 * b1 + c2 * b2)
+    for i in range(5):
+        for j in range(i):
+            H[i, j] = H[j, i]
     return cost
 
 
