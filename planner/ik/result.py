@@ -39,8 +39,9 @@ class IKResult:
         status: "optimal", "out_of_reach" (the best the arm can do, the target being out of
             reach), or "inaccurate" (the optimality check did not pass; best verified
             answer).
-        solver: "newton" or "ipopt".
-        cost: the objective value.
+        solver: "newton", "newton+ipopt" (some seeds went to IPOPT), "ipopt" or
+            "analytic" (exact-position mode, the tool point on the target).
+        cost: the objective value (NaN in exact-position mode).
         solve_time_s: wall time of the solve.
     """
 

@@ -8,8 +8,10 @@ The problem, for a target tool point p* [m] and a required approach a* (unit):
 with p(q) the tool point, a(q) the tool (approach) axis and x(q) the jaw direction (tool x),
 the last two terms optional. :func:`build_ik_nlp` builds it as a CasADi NLP; IPOPT solves it.
 The default solver runs a projected Newton method with the exact Hessian of the same cost
-on all seeds at once (a few hundred microseconds), checks the first-order optimality
-conditions of the result, and hands any seed that does not pass to IPOPT.
+from every seed (compiled, over every target of a batch in one pass), checks the
+first-order optimality conditions of the result, and hands any seed that does not pass
+to IPOPT. :func:`solve_ik_batch` is the one implementation; :func:`solve_ik` is it on one
+target.
 
 Seeds come from the analytic branches (:mod:`planner.approach`): the best exact-position
 configuration of every pan/roll/elbow branch, which is where the weighted optimum lies for
@@ -238,11 +240,13 @@ def solve_ik_batch(
     1. the certified exact-position analysis (:func:`planner.approach.best_approaches`):
        the best configuration of every pan/roll/elbow branch with the tool point on the
        target (out of reach: a spread of flex postures aimed at the target instead);
-    2. the box spread (:func:`planner.ik.seeds.box_and_corners`: quasi-random, flex-limit
+    2. projected Newton with the exact Hessian from those to the end; an answer of cost
+       zero (1e-20 times the sum of the weights) is the global minimum, and the search of
+       that target ends there;
+    3. the box spread (:func:`planner.ik.seeds.box_and_corners`: quasi-random, flex-limit
        and pan/flex-box corners) and the table picks (:func:`planner.ik.seeds.global_seeds`),
-       each given a few Newton steps, the best few kept;
-    3. projected Newton with the exact Hessian to the end from all of those, then from the
-       best answer with its roll at either limit and half a turn away;
+       each given a few Newton steps, the best few solved to the end, then the best answer
+       of all with its roll at either limit and half a turn away;
     4. the first-order optimality (KKT) check of every answer; any that fails goes to
        IPOPT (solver "auto");
     5. the answer of least true cost; the exact-position answer corrected by any answer
@@ -526,7 +530,7 @@ def _weighted_single(robot, P, exs, rows, idx, XS, WR, wp, wa):
         got,
     )
     if np.any(got < counts):  # some targets stopped early at a cost of zero
-        keep = np.concatenate([np.arange(o, o + g) for o, g in zip(offsets[:-1], got)])
+        keep = np.concatenate([np.arange(o, o + g) for o, g in zip(offsets[:-1], got, strict=True)])
         Q, kk = Q[keep], kk[keep]
         offsets = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(got, out=offsets[1:])

@@ -134,9 +134,7 @@ def plot_map(path, robot_name: str, m) -> None:
         ax.fill([], [], facecolor="0.8", edgecolor="k", lw=0.6, label="out of reach")
     ax.plot([], [], "-", color="white", label="2 deg")
     ax.plot([], [], "-", color="tab:red", label="10 deg")
-    ax.legend(
-        loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8, facecolor="0.75"
-    )
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8, facecolor="0.75")
     ax.set_xlabel("radius from the pan axis [m]")
     ax.set_ylabel("height, base frame [m]")
     what = (

@@ -12,7 +12,7 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.approach import ApproachSet, best_approach
 from planner.errors import InputError
-from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik_batch
 from planner.model import Robot
 from planner.verdict import radial_direction
 
@@ -45,7 +45,8 @@ def azimuth_sweep(
     weights=DEFAULT_WEIGHTS,
     solver: str = "auto",
 ) -> list[SweepRow]:
-    """Weighted IK for a horizontal approach at each offset from radial."""
+    """Weighted IK for a horizontal approach at each offset from radial (one batch of the
+    same target, one row per offset)."""
     p = np.asarray(target, dtype=float)
     offsets = [float(o) for o in offsets_deg]
     if not offsets:
@@ -53,8 +54,8 @@ def azimuth_sweep(
     if not all(math.isfinite(o) for o in offsets):
         raise InputError(f"offsets must be finite numbers of degrees, got {offsets_deg!r}")
     sets = [ApproachSet.single(offset_axis(robot, p, o)) for o in offsets]
-    exact = best_approach(planar_arm(robot), p, sets)
+    exact = best_approach(planar_arm(robot), p, sets)  # one analysis of the point
+    b = solve_ik_batch(robot, np.tile(p, (len(sets), 1)), sets, weights, solver=solver, exact=exact)
     return [
-        SweepRow(o, s.axis, solve_ik(robot, p, s, weights, solver=solver, exact=ex))
-        for o, s, ex in zip(offsets, sets, exact, strict=True)
+        SweepRow(o, s.axis, b.result(i)) for i, (o, s) in enumerate(zip(offsets, sets, strict=True))
     ]
