@@ -12,8 +12,10 @@ pinned to one core:
    extrapolated (target >= 20x); the sampled cells must agree (0.01 deg, reachability);
 2. weighted map, 200 x 200 cells: the same (targets < 10 s and >= 10x), the sampled costs
    identical (1e-9 relative);
-3. ``solve_ik_batch`` throughput on random targets and axes over the workspace: global
-   weighted solves per second (target >= 5,000), and the loop of ``solve_ik`` on the same;
+3. ``solve_ik_batch`` throughput on random reachable targets (tool points of random
+   configurations) with random axes: global weighted solves per second (target >= 5,000),
+   and the loop of ``solve_ik`` on the same; and the share of a map cell's time that is
+   the exact-position analysis (``planner.approach.best_approaches``) alone;
 4. the map against per-cell ``solve_ik`` on the grids where the old map disagreed (2 cm,
    radius 0.05..0.45 m, height -0.10..0.40 m, weighted radial and pitch:45; 4 cm, exact
    radial and down): cells that disagree now, beside the counts measured on the old map
@@ -48,6 +50,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sweep import scipy_multistart  # noqa: E402
 
 from planner import load_robot  # noqa: E402
+from planner.analytic import planar_arm  # noqa: E402
+from planner.approach import ApproachSet, best_approaches  # noqa: E402
 from planner.ik import solve_ik, solve_ik_batch  # noqa: E402
 from planner.maps import map_approach, map_plane, parse_approach, reach_map  # noqa: E402
 
@@ -166,9 +170,19 @@ def main(argv: list[str] | None = None) -> dict:
             "reachable_cells": int(m.reachable.sum()),
         }
 
-    # batch throughput on random targets and axes
+    # where a cell's time goes: the exact-position analysis alone on a sample of the cells
+    m_cells = _cells(
+        robot, reach_map(robot, args.approach, "exact", (0.0, 0.398), (0.0, 0.02), 0.002)
+    )
+    sample = m_cells.reshape(-1, 3)
+    t0 = time.perf_counter()
+    best_approaches(planar_arm(robot), sample, ApproachSet.single(a))
+    analysis_ms = 1e3 * (time.perf_counter() - t0) / len(sample)
+
+    # batch throughput on random reachable targets (tool points of random configurations)
+    # and random axes
     n = args.batch
-    P = rng.uniform([-0.35, -0.35, -0.05], [0.45, 0.35, 0.40], (n, 3))
+    P = robot.fk_position_axis(robot.random_configurations(n, seed=5))[0]
     A = rng.normal(size=(n, 3))
     A /= np.linalg.norm(A, axis=1)[:, None]
     t0 = time.perf_counter()
@@ -233,6 +247,11 @@ def main(argv: list[str] | None = None) -> dict:
         f"{verdict(we['ratio'] >= TARGET_WEIGHTED_RATIO)} >= {TARGET_WEIGHTED_RATIO:g}x"
     )
     print(
+        f"of a cell's time, the exact-position analysis (planner.approach.best_approaches) "
+        f"alone: {analysis_ms:.3f} ms ({100 * analysis_ms / ex['per_cell_ms']:.0f} % of an exact "
+        f"cell, {100 * analysis_ms / we['per_cell_ms']:.0f} % of a weighted one)"
+    )
+    print(
         f"solve_ik_batch: {batch_rate:,.0f} global weighted solves/s over {n} random targets "
         f"({1e6 / batch_rate:.0f} us each; solve_ik loop {1e6 * t_single:.0f} us each, "
         f"{t_single * batch_rate:.1f}x); {verdict(batch_rate >= TARGET_BATCH_PER_S)} >= "
@@ -252,6 +271,7 @@ def main(argv: list[str] | None = None) -> dict:
         "approach": args.approach,
         "exact": ex,
         "weighted": we,
+        "analysis_ms_per_cell": analysis_ms,
         "batch_solves_per_s": batch_rate,
         "batch_targets": n,
         "single_solve_us": 1e6 * t_single,
