@@ -171,10 +171,9 @@ def main(argv: list[str] | None = None) -> dict:
         }
 
     # where a cell's time goes: the exact-position analysis alone on a sample of the cells
-    m_cells = _cells(
-        robot, reach_map(robot, args.approach, "exact", (0.0, 0.398), (0.0, 0.02), 0.002)
-    )
-    sample = m_cells.reshape(-1, 3)
+    pan_point, u = map_plane(robot)
+    rz = rng.uniform([GRID[0][0], GRID[1][0]], [GRID[0][1], GRID[1][1]], (2000, 2))
+    sample = pan_point + rz[:, :1] * u + rz[:, 1:] * np.array([0.0, 0.0, 1.0])
     t0 = time.perf_counter()
     best_approaches(planar_arm(robot), sample, ApproachSet.single(a))
     analysis_ms = 1e3 * (time.perf_counter() - t0) / len(sample)
