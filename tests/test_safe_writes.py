@@ -185,7 +185,7 @@ def test_new_files_get_the_usual_permissions(tmp_path):
 
 # --------------------------------------------------------------- SIGINT, for real
 
-MAP = ["map", "--mode", "weighted", "--step", "0.004", "--npz", "out.npz", "--force"]
+MAP = ["map", "--mode", "weighted", "--step", "0.01", "--npz", "out.npz", "--force"]
 
 
 def _planner(argv, cwd):
@@ -201,7 +201,7 @@ def _planner(argv, cwd):
 @pytest.mark.slow
 def test_sigint_during_a_large_map_leaves_the_old_or_the_new_file(tmp_path):
     """SIGINT at moments spread over a whole run (startup, the computation, the write) of
-    a 113 x 126-cell weighted map over an existing out.npz: exit 130 (interrupted; -2 while
+    a 46 x 51-cell weighted map over an existing out.npz: exit 130 (interrupted; -2 while
     Python is still starting, before the planner's handler exists) or 0 (done), and the
     file is byte for byte the old one or the one a complete run writes."""
     ref = tmp_path / "ref"

@@ -50,13 +50,15 @@ approach axis in that frame, the same direction in every cell. --plot draws it f
 above with the arm base and the pan axis, a contour at --tolerance DEG (default 5), and
 the cells out of reach marked.
 
-A map has at most {MAX_CELLS:,} cells; each takes about a millisecond on one core.
+A map has at most {MAX_CELLS:,} cells; a cell takes one to two milliseconds on one core.
 
-JSON keys (arm plane): robot, approach, mode, radius_m (list), height_m (list), error_deg
-(rows per height), position_error_mm, lower_bound_deg (same shape; null where out of reach
-in exact mode; lower_bound_deg null where out of reach).
-JSON keys (desk): robot, mode, frame, height_m, axis, x_m (list), y_m (list), error_deg
-(rows per y), position_error_mm, lower_bound_deg, reachable (same shape).
+JSON keys (arm plane): robot, approach, mode, radius_m (list), height_m (list), then
+error_deg, position_error_mm and lower_bound_deg as rows per height (error_deg and
+position_error_mm null where out of reach in exact mode, lower_bound_deg null where out
+of reach in either mode).
+JSON keys (desk): robot, mode, frame ("base" or "mobile base"), height_m, axis, x_m
+(list), y_m (list), then error_deg, position_error_mm, lower_bound_deg and reachable as
+rows per y (nulls as above).
 NPZ arrays: the same grids and arrays, and q_rad (joint angles per cell).
 
 exit status: 0 done, 2 bad input.
