@@ -120,27 +120,30 @@ def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         J[1, i, 0], J[1, i, 1], J[1, i, 2] = cross3(
             Z[i, 0], Z[i, 1], Z[i, 2], R[0, 2], R[1, 2], R[2, 2]
         )
-        J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
-            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
-        )
+        if terms == 3:
+            J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
+                Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
+            )
     for i in range(5):
         g[i] = 0.0
-        for j in range(5):
+        for j in range(i, 5):
             H[i, j] = 0.0
     for t in range(terms):
         w2 = 2.0 * wts[t]
+        r0, r1, r2 = res[t, 0], res[t, 1], res[t, 2]
         for i in range(5):
-            g[i] += w2 * (J[t, i, 0] * res[t, 0] + J[t, i, 1] * res[t, 1] + J[t, i, 2] * res[t, 2])
-            # (r x z_i) . J_j for j >= i: the second-order part
-            c0, c1, c2 = cross3(res[t, 0], res[t, 1], res[t, 2], Z[i, 0], Z[i, 1], Z[i, 2])
-            for j in range(5):
-                gn = J[t, i, 0] * J[t, j, 0] + J[t, i, 1] * J[t, j, 1] + J[t, i, 2] * J[t, j, 2]
-                H[i, j] += w2 * gn
-                if j >= i:
-                    so = c0 * J[t, j, 0] + c1 * J[t, j, 1] + c2 * J[t, j, 2]
-                    H[i, j] += w2 * so
-                    if j > i:
-                        H[j, i] += w2 * so
+            a0, a1, a2 = J[t, i, 0], J[t, i, 1], J[t, i, 2]
+            g[i] += w2 * (a0 * r0 + a1 * r1 + a2 * r2)
+            # (r x z_i) . J_j for j >= i: the second-order part (the Hessian is symmetric:
+            # the upper triangle is summed, the lower copied)
+            c0, c1, c2 = cross3(r0, r1, r2, Z[i, 0], Z[i, 1], Z[i, 2])
+            for j in range(i, 5):
+                b0, b1, b2 = J[t, j, 0], J[t, j, 1], J[t, j, 2]
+                H[i, j] += w2 * (a0 * b0 + a1 * b1 + a2 * b2)
+                H[i, j] += w2 * (c0 * b0 + c1 * b1 + c2 * b2)
+    for i in range(5):
+        for j in range(i):
+            H[i, j] = H[j, i]
     return cost
 
 
@@ -276,16 +279,34 @@ def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
 
 
 @njit(cache=_CACHE)
-def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol):
-    """The weighted IK's Newton stage for one target and one axis: box_steps Newton steps
-    from every box seed Bx (m, 5), the box_keep of lowest cost then solved to the end
-    together with the seeds S (n, 5), then three more from the best of those with its
-    roll at either limit and half a turn away. Returns the configurations
-    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first."""
+def weighted_seeds(
+    A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol, zero_cost
+):
+    """The weighted IK's Newton stage for one target and one axis: the seeds S (n, 5)
+    solved to the end; box_steps Newton steps from every box seed Bx (m, 5), the box_keep
+    of lowest cost then solved to the end; then three more from the best of all those
+    with its roll at either limit and half a turn away. Returns the configurations
+    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first.
+
+    The cost is never below 0, so an answer from S of cost <= zero_cost is the global
+    minimum to within zero_cost: the box seeds and the roll turns are then skipped and
+    the n answers of S alone returned."""
     ws = newton_workspace()
     m = Bx.shape[0]
     keep = min(box_keep, m)
     n = S.shape[0]
+    m2 = n + keep
+    out = np.empty((m2 + 3, 5))
+    cost = np.empty(m2 + 3)
+    kkt = np.empty(m2 + 3)
+    best = math.inf
+    for b in range(n):
+        cost[b], kkt[b] = newton_ws(
+            A, lo, hi, S[b], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+        )
+        best = min(best, cost[b])
+    if n > 0 and best <= zero_cost:
+        return out[:n], cost[:n], kkt[:n]
     Qb = np.empty((m, 5))
     cb = np.empty(m)
     for b in range(m):
@@ -293,14 +314,9 @@ def weighted_seeds(A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_kee
             A, lo, hi, Bx[b], ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb[b], ws
         )
     order = np.argsort(cb, kind="mergesort")  # stable: ties keep the seeds' order
-    m2 = n + keep
-    out = np.empty((m2 + 3, 5))
-    cost = np.empty(m2 + 3)
-    kkt = np.empty(m2 + 3)
-    for b in range(m2):
-        src = S[b] if b < n else Qb[order[b - n]]
+    for b in range(n, m2):
         cost[b], kkt[b] = newton_ws(
-            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+            A, lo, hi, Qb[order[b - n]], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
         )
     # the roll of the best answer turned to each end of its range and by half a turn:
     # wrist_roll only swings the tool point's small offset about the roll axis, so the
@@ -424,6 +440,146 @@ def scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, keep, sep, pool):
                 out[k, j] = Dq[i, j]
             k += 1
     return out[:k]
+
+
+@njit(cache=_CACHE)
+def weighted_batch(
+    A,
+    lo,
+    hi,
+    P,
+    AX,
+    XS,
+    WR,
+    wp,
+    wa,
+    S,
+    nS,
+    offsets,
+    box,
+    aim_first,
+    aim_count,
+    pans,
+    azimuth,
+    pan_pt,
+    flex,
+    Dq,
+    Dp,
+    Da,
+    box_steps,
+    box_keep,
+    iters,
+    kkt_tol,
+    zero_cost,
+    scan_keep,
+    scan_sep,
+    scan_pool,
+    Q_out,
+    kkt_out,
+    counts,
+):
+    """The weighted IK's Newton stage (:func:`weighted_seeds`) for many targets P (N, 3),
+    each with its own axis AX (N, 3), jaw XS (N, 3) and jaw weight WR (N,).
+
+    Target i starts from its exact-position seeds S[i, :nS[i]] (nS[i] = 0: out of reach,
+    the flex spread ``flex`` aimed at it instead), the box spread ``box`` with rows
+    aim_first .. aim_first + aim_count - 1 aimed at it, and the scan_keep picks of the
+    table (Dq, Dp, Da) (:func:`scan_seeds`). The aimed pan is the one of ``pans`` whose
+    azimuth (``azimuth``, about the pan point ``pan_pt``) is closest to the target's. Its
+    answers go to rows offsets[i] .. of Q_out (M, 5) and kkt_out (M,) (the scaled
+    optimality residuals), as many as weighted_seeds returns (at most offsets[i + 1] -
+    offsets[i]; their number goes to counts[i])."""
+    N = P.shape[0]
+    nb = box.shape[0]
+    nf = flex.shape[0]
+    bx = np.empty((nb + scan_keep, 5))
+    spread = np.empty((nf, 5))
+    mid4 = 0.5 * (lo[4] + hi[4])
+    for i in range(N):
+        p = P[i]
+        ap = aimed_pan(pans, azimuth, math.atan2(p[1] - pan_pt[1], p[0] - pan_pt[0]))
+        for r in range(nb):
+            for c in range(5):
+                bx[r, c] = box[r, c]
+        for r in range(aim_first, aim_first + aim_count):
+            bx[r, 0] = ap
+        picks = scan_seeds(Dq, Dp, Da, p, AX[i], wp, wa, scan_keep, scan_sep, scan_pool)
+        k = picks.shape[0]
+        for r in range(k):
+            for c in range(5):
+                bx[nb + r, c] = picks[r, c]
+        if nS[i] > 0:
+            seeds = S[i, : nS[i]]
+        else:
+            for r in range(nf):
+                spread[r, 0] = ap
+                spread[r, 1], spread[r, 2], spread[r, 3] = flex[r, 0], flex[r, 1], flex[r, 2]
+                spread[r, 4] = mid4
+            seeds = spread
+        out, _, kkt = weighted_seeds(
+            A,
+            lo,
+            hi,
+            seeds,
+            bx[: nb + k],
+            p,
+            AX[i],
+            XS[i],
+            wp,
+            wa,
+            WR[i],
+            box_steps,
+            box_keep,
+            iters,
+            kkt_tol,
+            zero_cost,
+        )
+        o = offsets[i]
+        counts[i] = out.shape[0]
+        for r in range(out.shape[0]):
+            kkt_out[o + r] = kkt[r]
+            for c in range(5):
+                Q_out[o + r, c] = out[r, c]
+
+
+@njit(cache=_CACHE)
+def pick_batch(A, lo, hi, Q, offsets, P, C, blo, bhi, wp, wa, on_tol):
+    """:func:`pick_weighted` for many targets: the candidates of target i are the rows
+    offsets[i] .. offsets[i + 1] - 1 of Q (M, 5), its band has centre C[i] and angles
+    blo[i] .. bhi[i]. Returns (J, V, pos, axes, dist): the rows (indices into Q) of least
+    cost and of the verified on-target candidate (-1: none) per target, and the tool
+    points, axes (M, 3) and band distances (M,) of every row."""
+    N = P.shape[0]
+    M = Q.shape[0]
+    pos = np.empty((M, 3))
+    axes = np.empty((M, 3))
+    dist = np.empty(M)
+    J = np.empty(N, dtype=np.int64)
+    V = np.empty(N, dtype=np.int64)
+    for i in range(N):
+        o0, o1 = offsets[i], offsets[i + 1]
+        j, v, ps, ax, d = pick_weighted(
+            A, lo, hi, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa, on_tol
+        )
+        for r in range(o1 - o0):
+            dist[o0 + r] = d[r]
+            for c in range(3):
+                pos[o0 + r, c] = ps[r, c]
+                axes[o0 + r, c] = ax[r, c]
+        J[i] = o0 + j
+        V[i] = o0 + v if v >= 0 else -1
+    return J, V, pos, axes, dist
+
+
+@njit(cache=_CACHE)
+def band_distances_rows(Ax, C, blo, bhi):
+    """Angle [rad] from each unit axis Ax[i] (N, 3) to its own band (centre C[i], angles
+    blo[i] .. bhi[i]): :func:`planner.analytic.kernels.band_distances` row by row."""
+    N = Ax.shape[0]
+    out = np.empty(N)
+    for i in range(N):
+        out[i] = band_distances(Ax[i : i + 1], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i])[0]
+    return out
 
 
 # -------------------------------------------------------------- batched analytic IK
