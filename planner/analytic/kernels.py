@@ -301,19 +301,212 @@ def _limit_roots(C, p1x, p1y, gx, gy, out):
     return n
 
 
+# ------------------------------------------------------------- the lateral equations
+#
+# The J1 z components of the tool point and the tool axis (planner.analytic.planar):
+#
+#     axis:      e0 + ec cos q0 + es sin q0 = H0 + Hc cos q4 + Hs sin q4
+#     position:  d0 + dc cos q0 + ds sin q0 =      Kc cos q4 + Ks sin q4
+#
+# (e: the asked axis, d: the target point less u_z + v_z + K0, both turned into J1 at pan
+# q0; H, K: the tool axis and the tool point in the roll frame). These are the one
+# implementation of them: the analytic IK, the exact-approach analysis and the placement's
+# exact-pose solve all call these kernels.
+
+LATERAL_ZERO = 1e-9
+"""[m] A roll sinusoid with a smaller amplitude counts as none: the tool point lies on the
+roll axis (or the tool axis along it), so the roll does not move it out of the arm plane,
+the pan alone puts it there, and the roll is free or set by the other equation."""
+
+VERTICAL_AXIS = 1e-5
+"""An asked axis whose component across the arm plane varies with pan by at most this
+(the axis is within about 1e-5 rad of the pan axis) lies in every arm plane: its solutions
+form a one-parameter family over pan, left to the caller."""
+
+
+@njit(cache=_CACHE)
+def roll_for_lateral(C, D, root):
+    """The roll angle at which the tool point's lateral offset ``Kc cos q4 + Ks sin q4``
+    equals D [m] (root 0 or 1), and whether that is real. Beyond the roll's reach, or on
+    an arm without the offset (amplitude clamped to _AMP_MIN), the nearest root."""
+    ratio = D / C[_AMP]
+    real = abs(ratio) <= 1.0 + 1e-12
+    d = math.acos(min(1.0, max(-1.0, ratio)))
+    return C[_KPH] + (d if root == 0 else -d), real
+
+
 @njit(cache=_CACHE)
 def _roll_root(C, q0, px, py, pz, root):
     """Roll angle putting the tool point at p's lateral position, and whether it is real
     and inside the roll limits (beyond reach laterally: the clipped, nearest root)."""
     _, _, p1z = j1_point(C, q0, px, py, pz)
-    ratio = (p1z - C[_UVZ] - C[_K0]) / C[_AMP]
-    real = abs(ratio) <= 1.0 + 1e-12
-    d = math.acos(min(1.0, max(-1.0, ratio)))
-    x = C[_KPH] + (d if root == 0 else -d)
+    x, real = roll_for_lateral(C, p1z - C[_UVZ] - C[_K0], root)
     lo, hi = C[_LO + 4], C[_HI + 4]
     k = math.ceil((lo - x) / TWO_PI - 1e-12)
     y = x + k * TWO_PI
     return y, real and y <= hi + 1e-12
+
+
+@njit(cache=_CACHE)
+def roll_roots_many(C, px, py, pz, q0s):
+    """Both roll roots (n, 2) for pan angles q0s (n,), wrapped into the roll limits, and
+    whether each is real and inside them (n, 2)."""
+    n = q0s.shape[0]
+    roots = np.empty((n, 2))
+    ok = np.zeros((n, 2), dtype=np.bool_)
+    for i in range(n):
+        for r in range(2):
+            roots[i, r], ok[i, r] = _roll_root(C, q0s[i], px, py, pz, r)
+    return roots, ok
+
+
+@njit(cache=_CACHE)
+def lateral_terms(C, px, py, pz, ax, ay, az):
+    """The coefficients (e0, ec, es, d0, dc, ds) of the lateral equations above for the
+    point p [m] and the unit axis a (base frame), in closed form: with x = R0^T a (or
+    R0^T (p - t0)) and r the last row of A1^-1, a J1 z component is r.(Rz(-q0) x) (+ t)."""
+    b = _A1IR + 6
+    r20, r21, r22 = C[b], C[b + 1], C[b + 2]
+    x = C[0] * ax + C[3] * ay + C[6] * az
+    y = C[1] * ax + C[4] * ay + C[7] * az
+    z = C[2] * ax + C[5] * ay + C[8] * az
+    e0, ec, es = r22 * z, r20 * x + r21 * y, r20 * y - r21 * x
+    dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
+    x = C[0] * dx + C[3] * dy + C[6] * dz
+    y = C[1] * dx + C[4] * dy + C[7] * dz
+    z = C[2] * dx + C[5] * dy + C[8] * dz
+    d0 = r22 * z + C[_A1IT + 2] - (C[_UVZ] + C[_K0])
+    dc, ds = r20 * x + r21 * y, r20 * y - r21 * x
+    return e0, ec, es, d0, dc, ds
+
+
+@njit(cache=_CACHE)
+def _sinusoid_root(c0, cc, cs, rhs, sign):
+    """x with c0 + cc cos x + cs sin x = rhs, the root phase + sign acos(.) (clipped), and
+    whether it is real (1e-12); a constant sinusoid: x = 0, real when it equals rhs."""
+    amp = math.hypot(cc, cs)
+    if amp < 1e-300:
+        return 0.0, abs(rhs - c0) <= 1e-12
+    r = (rhs - c0) / amp
+    d = math.acos(min(1.0, max(-1.0, r)))
+    return math.atan2(cs, cc) + sign * d, abs(r) <= 1.0 + 1e-12
+
+
+@njit(cache=_CACHE)
+def lateral_solve(C, e0, ec, es, d0, dc, ds, branch, iters):
+    """One (pan, roll) solution of the lateral equations (coefficients from lateral_terms):
+    branch 0..3 = 2 x pan root + roll root. Returns (q0, q4, ok); ok: both equations hold
+    to 1e-12.
+
+    With a roll offset (``hypot(Kc, Ks) >= LATERAL_ZERO``, the SO-101's 7.9 mm) the pan
+    comes from the axis equation and the roll from the position one, refined once, then
+    Newton on both (their coupling is the axis' tiny out-of-plane tilt). Without one the
+    position equation holds pan alone, so pan comes from it, the roll from the axis
+    equation (or, when the roll moves neither, it is free: 0 clamped into its limits,
+    one branch per pan root), then Newton where the roll matters.
+    """
+    sp = 1.0 if branch < 2 else -1.0
+    root = branch % 2
+    H0, Hc, Hs = C[_H0], C[_HC], C[_HS]
+    Kc, Ks = C[_KC], C[_KS]
+    kamp = math.hypot(Kc, Ks)
+    hamp = math.hypot(Hc, Hs)
+    q0 = 0.0
+    q4 = 0.0
+    newton = True
+    if kamp >= LATERAL_ZERO:
+        hz = 0.0
+        for _ in range(2):  # the ideal in-plane start, once refined; Newton does the rest
+            q0, real = _sinusoid_root(e0, ec, es, hz, sp)
+            if not real:
+                return 0.0, 0.0, False
+            q0 = q0 - TWO_PI * math.floor((q0 + math.pi) / TWO_PI)
+            q4, _ = roll_for_lateral(C, d0 + dc * math.cos(q0) + ds * math.sin(q0), root)
+            hz_new = H0 + Hc * math.cos(q4) + Hs * math.sin(q4)
+            done = abs(hz_new - hz) < 1e-17
+            hz = hz_new
+            if done:
+                break
+    else:
+        if math.hypot(dc, ds) > 1e-12:
+            q0, real = _sinusoid_root(d0, dc, ds, 0.0, sp)
+        else:  # p on the pan axis: its lateral position does not depend on pan
+            q0, real = _sinusoid_root(e0, ec, es, H0, sp)
+        if not real:
+            return 0.0, 0.0, False
+        q0 = q0 - TWO_PI * math.floor((q0 + math.pi) / TWO_PI)
+        if hamp >= LATERAL_ZERO:
+            sr = 1.0 if root == 0 else -1.0
+            q4, real = _sinusoid_root(H0, Hc, Hs, e0 + ec * math.cos(q0) + es * math.sin(q0), sr)
+            if not real:
+                return 0.0, 0.0, False
+        else:
+            if root == 1:
+                return 0.0, 0.0, False  # the roll is free: one representative
+            q4 = min(max(0.0, C[_LO + 4]), C[_HI + 4])
+            newton = False
+    c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
+    r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
+    r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
+    for _ in range(iters if newton else 0):
+        if abs(r1) < 1e-16 and abs(r2) < 1e-16:
+            break
+        j11 = -ec * s0 + es * c0
+        j12 = Hc * s4 - Hs * c4
+        j21 = -dc * s0 + ds * c0
+        j22 = Kc * s4 - Ks * c4
+        det = j11 * j22 - j12 * j21
+        if abs(det) < 1e-300:
+            break
+        step0 = (r1 * j22 - r2 * j12) / det
+        step4 = (j11 * r2 - j21 * r1) / det
+        q0 -= step0
+        q4 -= step4
+        c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
+        r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
+        r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
+        if abs(step0) + abs(step4) < 1e-15:  # converged to rounding
+            break
+    # without a roll offset the tool point stays within kamp (< LATERAL_ZERO) of where
+    # the pan alone puts it, whatever the roll
+    tol2 = 1e-12 if kamp >= LATERAL_ZERO else 1e-12 + 2.0 * kamp
+    return q0, q4, abs(r1) < 1e-12 and abs(r2) < tol2
+
+
+@njit(cache=_CACHE)
+def lateral_family(C, d0, dc, ds, fraction, branch):
+    """For an axis along the pan axis (every arm plane holds it): the (pan, roll) that put
+    the tool point ``fraction`` (in [-1, 1]) of the roll's lateral reach out of the arm
+    plane, branch as in lateral_solve. Returns (q0, q4, ok)."""
+    sp = 1.0 if branch < 2 else -1.0
+    kamp = math.hypot(C[_KC], C[_KS])
+    q0, real = _sinusoid_root(d0, dc, ds, fraction * kamp, sp)
+    d = math.acos(min(1.0, max(-1.0, fraction)))
+    q4 = C[_KPH] + (d if branch % 2 == 0 else -d)
+    return q0, q4, real
+
+
+@njit(cache=_CACHE)
+def lateral_many(C, P, A, fraction, iters):
+    """Every branch of the lateral equations for rows of points P (N, 3) and unit axes A
+    (N, 3): q0 (N, 4), q4 (N, 4), ok (N, 4), and whether the row's axis lies along the
+    pan axis (N,) (then lateral_family with the row's ``fraction`` (N,) is used)."""
+    N = P.shape[0]
+    q0 = np.zeros((N, 4))
+    q4 = np.zeros((N, 4))
+    ok = np.zeros((N, 4), dtype=np.bool_)
+    vertical = np.zeros(N, dtype=np.bool_)
+    for i in range(N):
+        e0, ec, es, d0, dc, ds = lateral_terms(
+            C, P[i, 0], P[i, 1], P[i, 2], A[i, 0], A[i, 1], A[i, 2]
+        )
+        vertical[i] = math.hypot(ec, es) <= VERTICAL_AXIS
+        for b in range(4):
+            if vertical[i]:
+                q0[i, b], q4[i, b], ok[i, b] = lateral_family(C, d0, dc, ds, fraction[i], b)
+            else:
+                q0[i, b], q4[i, b], ok[i, b] = lateral_solve(C, e0, ec, es, d0, dc, ds, b, iters)
+    return q0, q4, ok, vertical
 
 
 @njit(cache=_CACHE)
@@ -630,101 +823,42 @@ def analytic_query(C, px, py, pz, ax, ay, az, iters, out, cfg):
     """Every branch putting the tool point on p with tool axis a (unit): rows of out
     (8, 5); returns their number, or -1 when a lies along the pan axis (the family case,
     left to the caller). cfg: (2, 5) scratch."""
-    # the lateral components as sinusoids of pan, in closed form: with x = R0^T a (or
-    # R0^T (p - t0)) and r the last row of A1^-1, component = r.(Rz(-q0) x) (+ t)
-    b = _A1IR + 6
-    r20, r21, r22 = C[b], C[b + 1], C[b + 2]
-    x = C[0] * ax + C[3] * ay + C[6] * az
-    y = C[1] * ax + C[4] * ay + C[7] * az
-    z = C[2] * ax + C[5] * ay + C[8] * az
-    e0, ec, es = r22 * z, r20 * x + r21 * y, r20 * y - r21 * x
-    E = math.hypot(ec, es)
-    if E <= 1e-5:
+    e0, ec, es, d0, dc, ds = lateral_terms(C, px, py, pz, ax, ay, az)
+    if math.hypot(ec, es) <= VERTICAL_AXIS:
         return -1
-    dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
-    x = C[0] * dx + C[3] * dy + C[6] * dz
-    y = C[1] * dx + C[4] * dy + C[7] * dz
-    z = C[2] * dx + C[5] * dy + C[8] * dz
-    d0 = r22 * z + C[_A1IT + 2] - (C[_UVZ] + C[_K0])
-    dc, ds = r20 * x + r21 * y, r20 * y - r21 * x
-    H0, Hc, Hs = C[_H0], C[_HC], C[_HS]
-    Kc, Ks = C[_KC], C[_KS]
-    phase = math.atan2(es, ec)
     n = 0
-    for sign in range(2):
-        for root in range(2):
-            hz = 0.0
-            q0 = 0.0
-            q4 = 0.0
-            ok = True
-            for _ in range(2):  # the ideal in-plane start, once refined; Newton does the rest
-                r = (hz - e0) / E
-                if abs(r) > 1.0 + 1e-12:
-                    ok = False
-                    break
-                acr = math.acos(max(-1.0, min(1.0, r)))
-                q0 = phase + (acr if sign == 0 else -acr)
-                q0 = q0 - TWO_PI * math.floor((q0 + math.pi) / TWO_PI)
-                q4, _ = _roll_root(C, q0, px, py, pz, root)
-                hz_new = H0 + Hc * math.cos(q4) + Hs * math.sin(q4)
-                done = abs(hz_new - hz) < 1e-17
-                hz = hz_new
-                if done:
-                    break
-            if not ok:
+    for branch in range(4):
+        q0, q4, ok = lateral_solve(C, e0, ec, es, d0, dc, ds, branch, iters)
+        if not ok:
+            continue
+        a1x, a1y, _ = j1_vector(C, q0, ax, ay, az)
+        hx, hy, hz2 = m_rz(C, q4, _B5)
+        beta = math.atan2(a1y, a1x) - math.atan2(hy, hx)
+        m0, m1 = configurations(C, px, py, pz, q0, q4, beta, cfg)
+        cb, sb = math.cos(beta), math.sin(beta)
+        tx, ty, tz = base_from_j1(C, q0, cb * hx - sb * hy, sb * hx + cb * hy, hz2)
+        if (tx - ax) ** 2 + (ty - ay) ** 2 + (tz - az) ** 2 >= 1e-18:
+            continue
+        for e in range(2):
+            m = m0 if e == 0 else m1
+            if m < -1e-12:
                 continue
-            c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
-            r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
-            r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
-            for _ in range(iters):
-                if abs(r1) < 1e-16 and abs(r2) < 1e-16:
-                    break
-                j11 = -ec * s0 + es * c0
-                j12 = Hc * s4 - Hs * c4
-                j21 = -dc * s0 + ds * c0
-                j22 = Kc * s4 - Ks * c4
-                det = j11 * j22 - j12 * j21
-                if abs(det) < 1e-300:
-                    break
-                step0 = (r1 * j22 - r2 * j12) / det
-                step4 = (j11 * r2 - j21 * r1) / det
-                q0 -= step0
-                q4 -= step4
-                c0, s0, c4, s4 = math.cos(q0), math.sin(q0), math.cos(q4), math.sin(q4)
-                r1 = e0 + ec * c0 + es * s0 - (H0 + Hc * c4 + Hs * s4)
-                r2 = d0 + dc * c0 + ds * s0 - Kc * c4 - Ks * s4
-                if abs(step0) + abs(step4) < 1e-15:  # converged to rounding
-                    break
-            if abs(r1) >= 1e-12 or abs(r2) >= 1e-12:
+            lo4, hi4 = C[_LO + 4], C[_HI + 4]
+            if cfg[e, 4] < lo4 - 1e-12 or cfg[e, 4] > hi4 + 1e-12:
                 continue
-            a1x, a1y, _ = j1_vector(C, q0, ax, ay, az)
-            hx, hy, hz2 = m_rz(C, q4, _B5)
-            beta = math.atan2(a1y, a1x) - math.atan2(hy, hx)
-            m0, m1 = configurations(C, px, py, pz, q0, q4, beta, cfg)
-            cb, sb = math.cos(beta), math.sin(beta)
-            tx, ty, tz = base_from_j1(C, q0, cb * hx - sb * hy, sb * hx + cb * hy, hz2)
-            if (tx - ax) ** 2 + (ty - ay) ** 2 + (tz - az) ** 2 >= 1e-18:
+            if cfg[e, 0] < C[_LO] - 1e-12 or cfg[e, 0] > C[_HI] + 1e-12:
                 continue
-            for e in range(2):
-                m = m0 if e == 0 else m1
-                if m < -1e-12:
-                    continue
-                lo4, hi4 = C[_LO + 4], C[_HI + 4]
-                if cfg[e, 4] < lo4 - 1e-12 or cfg[e, 4] > hi4 + 1e-12:
-                    continue
-                if cfg[e, 0] < C[_LO] - 1e-12 or cfg[e, 0] > C[_HI] + 1e-12:
-                    continue
-                dup = False
-                for k in range(n):
-                    dmax = 0.0
-                    for j in range(5):
-                        dmax = max(dmax, abs(out[k, j] - cfg[e, j]))
-                    if dmax <= 1e-9:
-                        dup = True
-                if not dup:
-                    for j in range(5):
-                        out[n, j] = cfg[e, j]
-                    n += 1
+            dup = False
+            for k in range(n):
+                dmax = 0.0
+                for j in range(5):
+                    dmax = max(dmax, abs(out[k, j] - cfg[e, j]))
+                if dmax <= 1e-9:
+                    dup = True
+            if not dup:
+                for j in range(5):
+                    out[n, j] = cfg[e, j]
+                n += 1
     return n
 
 

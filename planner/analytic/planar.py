@@ -20,8 +20,15 @@ The in-plane parts then give beta in closed form and (q1, q2) from a two-link so
 and down), and q3 from beta. Nothing here assumes the roll axis or the tool axis lies
 exactly in the arm plane, or that the tool point lies on the roll axis: the tool point's
 7.9 mm offset from the roll axis on the SO-101, which lets wrist_roll shift the tool point
-out of the arm plane, is in g(q4) exactly. The one assumption is the topology itself: the
+out of the arm plane, is in g(q4) exactly (and an arm whose tool point lies on the roll
+axis, where it is zero, is solved too). The one assumption is the topology itself: the
 three flex axes parallel to each other (checked when the structure is built).
+
+The lateral equations have one implementation, compiled: :func:`planner.analytic.kernels.
+lateral_terms` (their coefficients), ``lateral_solve`` (pan and roll), ``pan_pieces``
+(the pan intervals that reach a point laterally) and ``roll_for_lateral`` (the roll that
+gives a lateral offset); :func:`pan_intervals` and :func:`roll_roots` here are their
+numpy faces.
 """
 
 from __future__ import annotations
@@ -210,35 +217,19 @@ def wrap_into(x: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarr
     return y, y <= hi + 1e-12
 
 
-def _sinusoid(f) -> tuple[float, float, float]:
-    """Coefficients (c0, cc, cs) of f(x) = c0 + cc cos x + cs sin x from three samples."""
-    f0, f1, f2 = f(0.0), f(math.pi / 2), f(math.pi)
-    c0 = 0.5 * (f0 + f2)
-    return c0, f0 - c0, f1 - c0
+def pan_intervals(arm: PlanarArm, p: np.ndarray) -> list[tuple[float, float]]:
+    """Pan angles (inside the pan limits) at which the tool point can reach the lateral
+    position of p, i.e. ``|p1_z(q0) - u_z - v_z - K0| <= hypot(Kc, Ks)`` (the compiled
+    :func:`planner.analytic.kernels.pan_pieces`, touching pieces merged). On an arm whose
+    tool point lies on the roll axis the amplitude is clamped to 1e-12 m, so the pan
+    angles that put p in the arm plane come back as intervals about 1e-12 rad wide."""
+    from planner.analytic import kernels as K
 
-
-def _cos_between(lo: float, hi: float) -> list[tuple[float, float]]:
-    """Sub-intervals of x in [-pi, pi] where lo <= cos(x) <= hi."""
-    lo, hi = max(lo, -1.0), min(hi, 1.0)
-    if lo > hi:
-        return []
-    a_hi = math.acos(hi)  # cos x <= hi  <=>  |x| >= a_hi
-    a_lo = math.acos(lo)  # cos x >= lo  <=>  |x| <= a_lo
-    if a_hi == 0.0:
-        return [(-a_lo, a_lo)]
-    return [(-a_lo, -a_hi), (a_hi, a_lo)]
-
-
-def _intersect(intervals: list[tuple[float, float]], lo: float, hi: float):
-    out = []
-    for a, b in intervals:
-        for k in (-1, 0, 1):
-            x, y = max(a + k * TWO_PI, lo), min(b + k * TWO_PI, hi)
-            if y > x:
-                out.append((x, y))
-    out.sort()
+    p = np.asarray(p, dtype=float)
+    buf = np.empty((6, 2))
+    n = K.pan_pieces(arm.packed, float(p[0]), float(p[1]), float(p[2]), buf)
     merged: list[tuple[float, float]] = []
-    for a, b in out:
+    for a, b in sorted((float(a), float(b)) for a, b in buf[:n]):
         if merged and a <= merged[-1][1] + 1e-15:
             merged[-1] = (merged[-1][0], max(merged[-1][1], b))
         else:
@@ -246,36 +237,15 @@ def _intersect(intervals: list[tuple[float, float]], lo: float, hi: float):
     return merged
 
 
-def pan_intervals(arm: PlanarArm, p: np.ndarray) -> list[tuple[float, float]]:
-    """Pan angles (inside the pan limits) at which the tool point can reach the lateral
-    position of p, i.e. ``|p1_z(q0) - u_z - v_z - K0| <= hypot(Kc, Ks)``."""
-    K0, Kc, Ks = arm.lateral_coeffs
-    amp = math.hypot(Kc, Ks)
-    c0, cc, cs = _sinusoid(lambda q: float(arm.J1_point(np.array([q]), p)[0, 2]))
-    c0 -= arm.u[2] + arm.v[2] + K0
-    H = math.hypot(cc, cs)
-    lo, hi = float(arm.lower[0]), float(arm.upper[0])
-    if H < 1e-15:  # p on the pan axis: the lateral position does not depend on pan
-        return [(lo, hi)] if abs(c0) <= amp else []
-    phase = math.atan2(cs, cc)
-    # -amp <= c0 + H cos(q - phase) <= amp
-    base = _cos_between((-amp - c0) / H, (amp - c0) / H)
-    return _intersect([(a + phase, b + phase) for a, b in base], lo, hi)
-
-
 def roll_roots(arm: PlanarArm, p: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The two roll angles (n, 2) that put the tool point at p's lateral position for pan
-    angles q0 (n,), and a validity mask (n, 2) (real root inside the roll limits)."""
-    K0, Kc, Ks = arm.lateral_coeffs
-    amp = math.hypot(Kc, Ks)
-    D = arm.J1_point(q0, p)[:, 2] - (arm.u[2] + arm.v[2] + K0)
-    ratio = D / amp
-    real = np.abs(ratio) <= 1.0 + 1e-12
-    d = np.arccos(np.clip(ratio, -1.0, 1.0))
-    phase = math.atan2(Ks, Kc)
-    roots = np.stack([phase + d, phase - d], axis=-1)
-    roots, inside = wrap_into(roots, float(arm.lower[4]), float(arm.upper[4]))
-    return roots, inside & real[:, None]
+    angles q0 (n,), wrapped into the roll limits, and a validity mask (n, 2) (real root
+    inside the roll limits); compiled: :func:`planner.analytic.kernels.roll_roots_many`."""
+    from planner.analytic import kernels as K
+
+    p = np.asarray(p, dtype=float)
+    q0 = np.ascontiguousarray(np.asarray(q0, dtype=float).reshape(-1))
+    return K.roll_roots_many(arm.packed, float(p[0]), float(p[1]), float(p[2]), q0)
 
 
 def solve_planar(
@@ -328,10 +298,9 @@ def analytic_ik(arm: PlanarArm, p: np.ndarray, a: np.ndarray, iters: int = 8) ->
     """Every configuration inside the limits that puts the tool point on p with tool axis a.
 
     a must lie in an achievable arm plane (to within what the wrist_roll offset allows);
-    otherwise the result is empty. Solves the lateral equations for (pan, roll) from the
-    ideal in-plane start by Newton's method (their coupling is the tiny out-of-plane tilt
-    of the tool axis), then the planar part in closed form (compiled:
-    :func:`planner.analytic.kernels.analytic_query`).
+    otherwise the result is empty. Solves the lateral equations for (pan, roll)
+    (:func:`planner.analytic.kernels.lateral_solve`), then the planar part in closed form
+    (compiled: :func:`planner.analytic.kernels.analytic_query`).
 
     Args:
         p: (3,) tool point [m], base frame.

@@ -123,19 +123,14 @@ def _rz3(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _sincos_solve(cc, cs, rhs, sign):
-    """x with cc cos x + cs sin x = rhs, the root phase + sign * acos(...) (NaN if none)."""
-    amp = np.hypot(cc, cs)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        r = rhs / amp
-    r = np.where(np.abs(r) <= 1 + 1e-12, np.clip(r, -1, 1), np.nan)
-    return np.arctan2(cs, cc) + sign * np.arccos(r)
-
-
 def exact_pose(
     frame: ArmFrame, P: np.ndarray, A: np.ndarray, lateral_fraction=0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact-pose IK for many targets at once, pan in the front half of its circle.
+
+    The lateral equations are solved by :func:`planner.analytic.kernels.lateral_many`
+    (the analytic IK's own kernel: right with and without the tool point's offset from
+    the roll axis), then the planar part in closed form with both elbows.
 
     Args:
         frame: the arm (see :func:`arm_frame`).
@@ -153,67 +148,15 @@ def exact_pose(
         two-link reach boundary (as :func:`planner.approach` measures it) [rad].
     """
     arm = frame.arm
-    P = np.atleast_2d(np.asarray(P, dtype=float))
-    A = np.broadcast_to(np.asarray(A, dtype=float), P.shape)
+    P = np.ascontiguousarray(np.atleast_2d(np.asarray(P, dtype=float)))
+    A = np.ascontiguousarray(np.broadcast_to(np.asarray(A, dtype=float), P.shape))
     n = len(P)
     R0, t0 = arm.A0[:3, :3], arm.A0[:3, 3]
     Mi, ti = arm.A1inv[:3, :3], arm.A1inv[:3, 3]
     x0 = (P - t0) @ R0
     a0 = A @ R0
-    m0, m1, m2 = Mi[2]
-    K0, Kc, Ks = arm.lateral_coeffs
-    H0, Hc, Hs = arm.axis_lateral_coeffs
-    amp = math.hypot(Kc, Ks)
-    phase4 = math.atan2(Ks, Kc)
-    const = arm.u[2] + arm.v[2] + K0
-    # lateral position D(q0) = dc cos q0 + ds sin q0 + d0, axis a1_z(q0) likewise
-    dc = m0 * x0[:, 0] + m1 * x0[:, 1]
-    ds = m0 * x0[:, 1] - m1 * x0[:, 0]
-    d0 = m2 * x0[:, 2] + ti[2] - const
-    ec = m0 * a0[:, 0] + m1 * a0[:, 1]
-    es = m0 * a0[:, 1] - m1 * a0[:, 0]
-    e0 = m2 * a0[:, 2]
-    vertical = np.hypot(ec, es) < VERTICAL_TOL
-    # four branches: pan root (+/-) x roll root (+/-)
-    sp = np.array([1.0, 1.0, -1.0, -1.0])
-    sr = np.array([1.0, -1.0, 1.0, -1.0])
-    DC, DS, D0 = (np.repeat(v[:, None], 4, 1) for v in (dc, ds, d0))
-    EC, ES, E0 = (np.repeat(v[:, None], 4, 1) for v in (ec, es, e0))
-    V = np.repeat(vertical[:, None], 4, 1)
-    f = np.clip(np.broadcast_to(np.asarray(lateral_fraction, dtype=float), (n,)), -1, 1)[:, None]
-    with np.errstate(invalid="ignore"):
-        # vertical rows: D(q0) = f amp, then the roll root that gives it
-        q0v = _sincos_solve(DC, DS, f * amp - D0, sp)
-        q4v = phase4 + sr * np.arccos(f)
-        # the rest: alternate the axis equation (for pan) and the position one (for roll)
-        hz = np.zeros((n, 4))
-        q0 = q4 = np.zeros((n, 4))
-        for _ in range(4):
-            q0 = _sincos_solve(EC, ES, hz - E0, sp)
-            D = DC * np.cos(q0) + DS * np.sin(q0) + D0
-            q4 = phase4 + sr * np.arccos(
-                np.where(np.abs(D / amp) <= 1 + 1e-12, np.clip(D / amp, -1, 1), np.nan)
-            )
-            hz = H0 + Hc * np.cos(q4) + Hs * np.sin(q4)
-        for _ in range(3):  # Newton on both lateral equations
-            c0, s0, c4, s4 = np.cos(q0), np.sin(q0), np.cos(q4), np.sin(q4)
-            f1 = EC * c0 + ES * s0 + E0 - (H0 + Hc * c4 + Hs * s4)
-            f2 = DC * c0 + DS * s0 + D0 - (Kc * c4 + Ks * s4)
-            j11, j12 = -EC * s0 + ES * c0, Hc * s4 - Hs * c4
-            j21, j22 = -DC * s0 + DS * c0, Kc * s4 - Ks * c4
-            det = j11 * j22 - j12 * j21
-            det = np.where(np.abs(det) < 1e-300, np.nan, det)
-            q0 = q0 - (f1 * j22 - f2 * j12) / det
-            q4 = q4 - (j11 * f2 - j21 * f1) / det
-        c0, s0, c4, s4 = np.cos(q0), np.sin(q0), np.cos(q4), np.sin(q4)
-        res = np.maximum(
-            np.abs(EC * c0 + ES * s0 + E0 - (H0 + Hc * c4 + Hs * s4)),
-            np.abs(DC * c0 + DS * s0 + D0 - (Kc * c4 + Ks * s4)),
-        )
-        q0 = np.where(V, q0v, q0)
-        q4 = np.where(V, q4v, q4)
-        res = np.where(V, 0.0, res)
-    good = np.isfinite(q0) & np.isfinite(q4) & (res < 1e-10)
+    f = np.clip(np.broadcast_to(np.asarray(lateral_fraction, dtype=float), (n,)), -1, 1)
+    q0, q4, good, _ = K.lateral_many(arm.packed, P, A, np.ascontiguousarray(f), 8)
     # pan: the front half of the circle about the middle of the range (the other half
     # points the arm plane away from the target)
     dq0 = np.mod(np.nan_to_num(q0) - frame.pan_mid_rad + math.pi, 2 * math.pi) - math.pi
@@ -394,13 +337,14 @@ def radial_reach(robot: Robot, z: float, axis_radial: float, axis_up: float) -> 
         result = RadialReach(z, 0.0, a_z, True, tuple(iv), (-math.inf, math.inf), 0.0, (0.0, 0.0))
         result = _with_pan_offsets(frame, result, configs)
     else:
-        centre, half = _lateral_range(frame, z, a_r, a_z, reach)
-        if half <= 0:
+        lateral = _lateral_range(frame, z, a_r, a_z, reach)
+        if lateral is None:
             result = RadialReach(z, a_r, a_z, False, (), (0.0, 0.0), 0.0, (0.0, 0.0))
         else:
+            centre, half = lateral
             w = _BAND_FRACTION * half
             band = (centre - w, centre + w)
-            configs = [(band[0], 0.0), (centre, 0.0), (band[1], 0.0)]
+            configs = list(dict.fromkeys([(band[0], 0.0), (centre, 0.0), (band[1], 0.0)]))
             iv = _intervals(frame, configs, z, a_r, a_z, reach, "all")
             result = RadialReach(z, a_r, a_z, False, tuple(iv), band, centre, (0.0, 0.0))
             result = _with_pan_offsets(frame, result, configs)
@@ -416,17 +360,54 @@ def _sum_of_links(frame: ArmFrame) -> float:
     return lu + lv + tool + a1 + 0.02
 
 
-def _lateral_range(frame, z, a_r, a_z, reach) -> tuple[float, float]:
+def plane_offset(frame: ArmFrame, z: float, a_r: float, a_z: float) -> float:
+    """The lateral offset [m] from the vertical plane through the pan axis along the arm
+    plane's direction at which a tool point with a horizontal-ish axis (a_r, a_z) lies in
+    the arm plane that holds that axis (the middle of what the roll allows; for an arm
+    whose tool point lies on the roll axis, the one offset it can have).
+
+    The axis equation of :func:`planner.analytic.kernels.lateral_terms` gives the pan
+    (the front root), then the position equation's residual there is the distance, along
+    the plane's normal, from the plane to a point on the radial line."""
+    arm = frame.arm
+    P, A = _rows(frame, np.array([0.2]), 0.0, z, a_r, a_z)
+    A = A / np.linalg.norm(A)
+    e0, ec, es, d0, dc, ds = K.lateral_terms(arm.packed, *P[0], *A)
+    H0 = arm.axis_lateral_coeffs[0]
+    amp = math.hypot(ec, es)
+    if amp < 1e-300:
+        return 0.0
+    d = math.acos(min(1.0, max(-1.0, (H0 - e0) / amp)))
+    best = None
+    for q0 in (math.atan2(es, ec) + d, math.atan2(es, ec) - d):
+        front = abs(math.remainder(q0 - frame.pan_mid_rad, 2 * math.pi))
+        if best is None or front < best[0]:
+            best = (front, q0)
+    q0 = best[1]
+    D = d0 + dc * math.cos(q0) + ds * math.sin(q0)
+    normal = np.array(K.plane_normal(arm.packed, q0))
+    e = frame.e_mid
+    along = float(normal[0] * -e[1] + normal[1] * e[0])  # d(D) / d(lateral offset)
+    return -D / along if abs(along) > 1e-9 else 0.0
+
+
+def _lateral_range(frame, z, a_r, a_z, reach) -> tuple[float, float] | None:
     """Centre and half width [m] of the lateral offsets reachable with the axis exact at
-    every sampled radial distance of the widest in-plane interval."""
+    every sampled radial distance of the widest in-plane interval; None when there are
+    none. An arm whose tool point lies on the roll axis (no lateral reach) has half width
+    0 at :func:`plane_offset`."""
     amp = frame.lateral_amplitude_m
+    if amp < K.LATERAL_ZERO:
+        centre = plane_offset(frame, z, a_r, a_z)
+        iv = _intervals(frame, [(centre, 0.0)], z, a_r, a_z, reach, "all")
+        return (centre, 0.0) if iv else None
     iv = []
     for lat in (0.0, 0.5 * amp, -0.5 * amp):  # the band need not contain 0
         iv = _intervals(frame, [(lat, 0.0)], z, a_r, a_z, reach, "all")
         if iv:
             break
     if not iv:
-        return 0.0, 0.0
+        return None
     lo, hi = max(iv, key=lambda t: t[1] - t[0])
     rho = np.linspace(lo, hi, 7)[1:-1]
     lats = np.linspace(-1.6 * amp, 1.6 * amp, 97)
@@ -435,7 +416,7 @@ def _lateral_range(frame, z, a_r, a_z, reach) -> tuple[float, float]:
     if not col.any():
         col = ok.any(axis=1)
         if not col.any():
-            return 0.0, 0.0
+            return None
     idx = np.nonzero(col)[0]
     runs = np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1)
     run = max(runs, key=len)
