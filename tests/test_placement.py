@@ -163,6 +163,7 @@ def test_a_keep_out_over_the_best_pose_is_avoided(side):
 
 def test_branch_and_bound_finds_a_side_of_a_keep_out(side):
     from planner.placement import fixture as F
+    from planner.placement import outer
 
     _problem, robot, r0 = side
     data = toml_data(SIDE)
@@ -170,14 +171,15 @@ def test_branch_and_bound_finds_a_side_of_a_keep_out(side):
     block = [[x - 0.03, y - 0.03], [x + 0.03, y - 0.03], [x + 0.03, y + 0.03], [x - 0.03, y + 0.03]]
     data["workpieces"]["hub"]["placement"]["keep_outs"].append(block)
     model = F.build_fixture_model(problem_from(data), robot=robot)
-    model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
+    model._stats = outer.new_stats()
+    search = F.FixtureSearch(model, 1.0)
     # the scan leaves keep-outs out: its best candidate at the old yaw overlaps the block
-    cands = F._scan(model, 1.0, model.combos())
-    root = min(cands, key=lambda c: abs(c.theta - r0.pose[2]))
-    assert F._clear_of(model, root, 1.0) is not None
-    node = F._branch_keep_outs(model, root, 1.0)
+    cands = outer.scan(search)
+    root = min(cands, key=lambda c: abs(c.yaw - r0.pose[2]))
+    assert search.violated_keep_out(root) is not None
+    node = outer.branch_keep_outs(search, root)
     assert model._stats["nodes"] > 0 and node.edges
-    assert F._clear_of(model, node, 1.0) is None
+    assert search.violated_keep_out(node) is None
     assert node.merit <= root.bound + 1e-9  # the relaxation bounds the branch
 
 
@@ -252,16 +254,12 @@ def test_the_program_is_built_apart_and_its_rows_hold_at_its_solution(side):
 def test_compiled_programs_solve_as_built_afresh(side):
     """A shape compiled once (cvxpy parameters, then the numbers written into Clarabel's
     data directly) has the layout cvxpy compiles, and gives the answer of the program
-    built afresh: block-diagonal pairs at several yaws, one with the proximal cone, to
-    1e-9."""
+    built afresh: block-diagonal pairs at several yaws, to 1e-9."""
     problem, robot, r = side
     model = build_fixture_model(problem, robot=robot)
     combo = model.combos()[0]
     y = model.y_of(np.array(r.pose[:2]), r.pose[2])
-    progs = [
-        build_program(model, combo, r.pose[2] + d, y, 0.1, 1.0, prox=p)
-        for d, p in ((0.0, 0.0), (0.4, 0.0), (-0.3, 0.0), (0.2, 0.5))
-    ]
+    progs = [build_program(model, combo, r.pose[2] + d, y, 0.1, 1.0) for d in (0.0, 0.4, -0.3, 0.2)]
     for pair in (progs[:2], progs[2:]):
         fresh = program.solve_blocks(pair, cached=False)
         compiled = program._solve_cached(pair)
@@ -401,24 +399,27 @@ def test_the_scan_bounds_hold_and_pruning_keeps_the_seeds(side, monkeypatch, ind
     every scan program gives (same choice and yaw, merit to 1e-7: the pairs solved
     together differ)."""
     from planner.placement import fixture as F
+    from planner.placement import outer
 
     model = build_fixture_model(problem_from(_scan_variants()[index]), robot=side[1])
-    thetas = F._scan_thetas(model)
     rng = np.random.default_rng(index)
     lo, hi = model.region.min(axis=0) - 0.3, model.region.max(axis=0) + 0.3
     origins = rng.uniform(lo, hi, size=(20_000, 2))
     for kappa in (0.0, 1.0):
+        search = F.FixtureSearch(model, kappa)
+        thetas = search.scan_thetas()
         for combo in model.combos():
-            ub = F._scan_bounds(model, combo, thetas, kappa)
+            ub = search.scan_bounds(combo, thetas)
             for th, bound in zip(thetas, ub, strict=True):
                 merit = fixture_merit(model, combo, origins, th, kappa)["merit"]
                 assert merit.max() <= bound + 1e-12
-        model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
-        pruned = F._pick_seeds(F._scan(model, kappa, model.combos()))
+        model._stats = outer.new_stats()
+        search = F.FixtureSearch(model, kappa)
+        pruned = outer.distinct_seeds(outer.scan(search))
         with monkeypatch.context() as m:
-            m.setattr(F, "_scan_bounds", lambda model, combo, th, kappa: np.full(len(th), np.inf))
-            every = F._pick_seeds(F._scan(model, kappa, model.combos()))
-        assert [(c.combo, c.theta) for c in pruned] == [(c.combo, c.theta) for c in every]
+            m.setattr(search, "scan_bounds", lambda combo, th: np.full(len(th), np.inf))
+            every = outer.distinct_seeds(outer.scan(search))
+        assert [(c.combo, c.yaw) for c in pruned] == [(c.combo, c.yaw) for c in every]
         assert np.allclose([c.merit for c in pruned], [c.merit for c in every], atol=1e-7)
 
 
@@ -427,3 +428,34 @@ def test_public_names_exist():
 
     for name in pl.__all__:
         assert hasattr(pl, name), name
+
+
+def test_best_combos_is_the_widest_of_the_full_product_and_bounded():
+    """best_combos equals sorting the full product of choices by their narrowest width
+    (ties in product order) and keeping MAX_COMBOS, on random small cases with ties; and
+    with 40 targets of 4 options (4**40 choices) it answers without the product."""
+    import itertools
+
+    from planner.placement.outer import MAX_COMBOS, best_combos
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        n_t = int(rng.integers(1, 5))
+        widths = [
+            list(rng.choice([0.01, 0.02, 0.05], size=int(rng.integers(1, 5)))) for _ in range(n_t)
+        ]
+        pieces = int(rng.integers(1, 4))
+        full = [
+            (r, o)
+            for r in range(pieces)
+            for o in itertools.product(*[range(len(w)) for w in widths])
+        ]
+        if len(full) > MAX_COMBOS:
+
+            def width(c, widths=widths):
+                return min(widths[i][j] for i, j in enumerate(c[1]))
+
+            full = sorted(full, key=width, reverse=True)[:MAX_COMBOS]
+        assert best_combos(widths, pieces) == full
+    big = best_combos([[0.01, 0.02, 0.02, 0.03]] * 40, 3)
+    assert len(big) == MAX_COMBOS and big[0] == (0, (3,) * 40)

@@ -150,6 +150,7 @@ def test_the_scan_bounds_hold_and_pruning_keeps_the_seeds(monkeypatch, index):
     at the bounds hands the SCP the seeds that solving every scan program gives (same
     choice and yaw, merit to 1e-7: the pairs solved together differ)."""
     from planner.placement import base as B
+    from planner.placement import outer
 
     data = [toml_data(FILES[0]), toml_data(FILES[1]), _walled_off()][index]
     problem = problem_from(data)
@@ -158,14 +159,15 @@ def test_the_scan_bounds_hold_and_pruning_keeps_the_seeds(monkeypatch, index):
     P = np.array([m.options[0].point for m in model.targets if m.options])
     centres = rng.uniform(P.min(axis=0) - 1.5, P.max(axis=0) + 1.5, size=(20_000, 2))
     yaws = model.current[2] + np.linspace(-math.pi, math.pi, 24, endpoint=False)
+    model._stats = outer.new_stats()
+    search = B.BaseSearch(model)
     for combo in model.combos():
-        ub = B._scan_bounds(model, combo, yaws)
+        ub = search.scan_bounds(combo, yaws)
         for yaw, bound in zip(yaws, ub, strict=True):
             assert B.base_merit(model, combo, centres, yaw)["merit"].max() <= bound + 1e-12
-    model._stats = {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
-    pruned = B._seeds(B._scan(model))
+    pruned = outer.distinct_seeds(outer.scan(search))
     with monkeypatch.context() as m:
-        m.setattr(B, "_scan_bounds", lambda model, combo, yaws: np.full(len(yaws), np.inf))
-        every = B._seeds(B._scan(model))
+        m.setattr(search, "scan_bounds", lambda combo, yaws: np.full(len(yaws), np.inf))
+        every = outer.distinct_seeds(outer.scan(search))
     assert [(c.combo, c.yaw) for c in pruned] == [(c.combo, c.yaw) for c in every]
     assert np.allclose([c.merit for c in pruned], [c.merit for c in every], atol=1e-7)

@@ -10,6 +10,9 @@ exact IK, and says why when nothing works:
 - :func:`place_base`: where to park the LeKiwi base (the same machinery), with the
   odometry spread (:func:`odometry_spread`);
 - :func:`fix_for`: whichever of these the problem file allows (for ``planner check``).
+
+Fixture and base placement run one outer loop (:mod:`planner.placement.outer`: scan,
+bound, branch and bound, SCP trust region, polish) on their own programs.
 """
 
 from planner.placement.base import build_base_model, footprint_radius, place_base

@@ -22,7 +22,8 @@ given.
 
 ``b = c - R(yaw) c_b`` is the one non-convex relation; it is linearised in the yaw with a
 trust region (SCP), after a scan of fixed-yaw programs, and the final program at the yaw
-found is exact. The winner is checked with exact IK at the moved base
+found is exact: the outer loop fixture placement shares (:mod:`planner.placement.outer`;
+:class:`BaseSearch` is this module's side of it). The winner is checked with exact IK at the moved base
 (``Robot.with_base_pose``), and the odometry spread is predicted and sampled
 (:mod:`planner.placement.odometry`).
 """
@@ -41,24 +42,31 @@ import numpy as np
 from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.convex import convex_pieces, halfplanes, signed_distance
-from planner.placement.fixture import (
-    N_SEEDS,
-    PAN_MARGIN_RAD,
-    distinct_seeds,
-    pan_violation,
-    rot2,
-    scan_in_bound_order,
-    yaw_frame_check,
-)
+from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
 from planner.placement.odometry import odometry_spread
 from planner.placement.options import TargetOption, target_options
-from planner.placement.program import Program, solve_blocks, unsolved
+from planner.placement.outer import (
+    FEAS_TOL,
+    Candidate,
+    best_combos,
+    merit_row,
+    new_stats,
+    search,
+)
+from planner.placement.program import Program, unsolved
 from planner.placement.reach import ArmFrame, arm_frame
 from planner.placement.results import BasePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
 
-__all__ = ["BaseModel", "build_base_model", "place_base", "base_merit", "footprint_radius"]
+__all__ = [
+    "BaseModel",
+    "BaseSearch",
+    "build_base_model",
+    "place_base",
+    "base_merit",
+    "footprint_radius",
+]
 
 R_BASE = 0.125
 W_PAN = 0.25
@@ -70,10 +78,6 @@ TL_CAP = 0.02
 W_LAT = 0.01
 BIG_M = 1000.0
 N_SCAN = 12
-SCP_ITERATIONS = 10
-SCP_TOL = 1e-6
-MAX_NODES = 40
-FEAS_TOL = 1e-6
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
@@ -207,8 +211,11 @@ class BaseModel:
         )
 
     def combos(self):
-        per = [range(len(m.options)) for m in self.targets]
-        return [(r, o) for r in range(len(self.region_pieces)) for o in itertools.product(*per)]
+        """The discrete choices (region piece, option per target) the scan tries: all,
+        or the MAX_COMBOS with the widest narrowest interval
+        (:func:`planner.placement.outer.best_combos`)."""
+        widths = [[o.interval[1] - o.interval[0] for o in m.options] for m in self.targets]
+        return best_combos(widths, len(self.region_pieces))
 
 
 def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
@@ -424,7 +431,7 @@ def build_base_program(
             AK, bK = model.keep_out_planes[ki]
             nv, beta = AK[ch[1]], bK[ch[1]]
         else:
-            nv, beta = ch[1], ch[2]
+            nv, beta = np.asarray(ch[1]), ch[2]
         # -n . (c - R_k c_b - d g) <= -beta - rad
         add(-nv, -beta - rad - nv @ rcb, "keep_out", d=float(nv @ g), **{f"s_keep:{k}": -1.0})
     return P
@@ -553,230 +560,138 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
 # ----------------------------------------------------------------------------- solve
 
 
-@dataclass
-class _Cand:
-    combo: tuple
-    yaw: float
-    c: np.ndarray
-    merit: float
-    edges: dict
-    info: dict
-    bound: float = math.inf
+class BaseSearch:
+    """The base's side of the shared outer loop
+    (:class:`planner.placement.outer.PlacementSearch`): the point is the pan axis in the
+    world ``c``, the yaw the base's."""
 
+    def __init__(self, model: BaseModel):
+        self.model = model
+        self.stats = model._stats
+        self._c_now = model.pan_axis_of(np.array(model.current[:2]), model.current[2])[0]
 
-def _solve(model, progs):
-    sols = solve_blocks(progs)
-    model._stats["programs"] += len(progs)
-    model._stats["statuses"].append(sols[0].status)
-    return sols
+    def scan_yaws(self) -> np.ndarray:
+        """A grid of yaws, and the yaws that put pan at the middle of its range for each
+        radial option."""
+        model = self.model
+        yaws = model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
+        for m in model.targets:
+            for opt in m.options:
+                if opt.kind == "radial":
+                    az = math.atan2(opt.e[1], opt.e[0])
+                    y = az - model.yaw_body_base - model.frame.azimuth_mid_rad
+                    yaws = np.append(
+                        yaws, model.current[2] + math.remainder(y - model.current[2], 2 * math.pi)
+                    )
+        return yaws
 
+    def scan_keys(self):
+        yaws = self.scan_yaws()
+        combos = self.model.combos()
+        keys = [(combo, float(y)) for combo in combos for y in yaws]
+        ub = np.concatenate([self.scan_bounds(combo, yaws) for combo in combos])
+        return keys, ub
 
-def _evaluate(model, combo, c, yaw, edges=None, bound=math.inf) -> _Cand:
-    b = model.base_of(np.atleast_2d(c), yaw)
-    ev = base_merit(model, combo, b, yaw)
-    return _Cand(
-        combo,
-        float(yaw),
-        np.array(c, dtype=float).reshape(2),
-        float(ev["merit"][0]),
-        dict(edges or {}),
-        ev,
-        bound,
-    )
+    def scan_bounds(self, combo, yaws: np.ndarray) -> np.ndarray:
+        """(Y,) upper bounds on the exact merit (:func:`base_merit`) of every base pose at
+        each yaw with this discrete choice: the caps of the margins, less the turn, and
+        for the radial targets (their pan is fixed by the yaw) the pan's departure from
+        the middle and 1000 x its violation, and the travel to the nearest pose that
+        brings a target's reach and lateral rows within reach.
 
+        The travel is 1-Lipschitz in the pan-axis position c, and a radial target's reach
+        and lateral violations add up to at least the distance (L1 in e, n) of c from the
+        box B where both hold, so travel + 1000 x those violations is at least the
+        distance from c0 (the pan axis with the base where it stands, turned to the yaw)
+        to B.
+        """
+        model = self.model
+        pan_v = np.zeros(len(yaws))
+        pm = np.zeros(len(yaws))
+        travel = np.zeros(len(yaws))
+        c0 = model.pan_axis_of(np.repeat([model.current[:2]], len(yaws), axis=0), yaws)
+        for m, oi in zip(model.targets, combo[1], strict=True):
+            opt = m.options[oi]
+            if opt.kind != "radial":
+                continue
+            pan = model.pan_of(math.atan2(opt.e[1], opt.e[0]), yaws)
+            pan_v = pan_v + pan_violation(model, opt, pan, 0.0)
+            pm = np.maximum(pm, np.abs(pan - model.frame.pan_mid_rad))
+            v = opt.point - c0
+            rho, lat = v @ opt.e, v @ opt.n
+            (lo, hi), (bl, bh) = opt.interval, opt.lateral_band
+            out_r = np.maximum(0, np.maximum(lo - rho, rho - hi))
+            out_l = np.maximum(0, np.maximum(bl - lat, lat - bh))
+            travel = np.maximum(travel, np.hypot(out_r, out_l))
+        turn = np.abs(yaws - model.current[2])
+        caps = W_T * T_CAP + W_LAT * TL_CAP
+        return caps - R_BASE * turn - W_PAN * pm - BIG_M * pan_v - travel
 
-def _scan_bounds(model: BaseModel, combo, yaws: np.ndarray) -> np.ndarray:
-    """(Y,) upper bounds on the exact merit (:func:`base_merit`) of every base pose at
-    each yaw with this discrete choice: the caps of the margins, less the turn, and for
-    the radial targets (their pan is fixed by the yaw) the pan's departure from the
-    middle and 1000 x its violation, and the travel to the nearest pose that brings a
-    target's reach and lateral rows within reach.
+    def scan_program(self, combo, yaw: float) -> Program:
+        return build_base_program(self.model, combo, yaw, self._c_now, 0.0)
 
-    The travel is 1-Lipschitz in the pan-axis position c, and a radial target's reach
-    and lateral violations add up to at least the distance (L1 in e, n) of c from the
-    box B where both hold, so travel + 1000 x those violations is at least the distance
-    from c0 (the pan axis with the base where it stands, turned to the yaw) to B.
-    """
-    pan_v = np.zeros(len(yaws))
-    pm = np.zeros(len(yaws))
-    travel = np.zeros(len(yaws))
-    c0 = model.pan_axis_of(np.repeat([model.current[:2]], len(yaws), axis=0), yaws)
-    for m, oi in zip(model.targets, combo[1], strict=True):
-        opt = m.options[oi]
-        if opt.kind != "radial":
-            continue
-        pan = model.pan_of(math.atan2(opt.e[1], opt.e[0]), yaws)
-        pan_v = pan_v + pan_violation(model, opt, pan, 0.0)
-        pm = np.maximum(pm, np.abs(pan - model.frame.pan_mid_rad))
-        v = opt.point - c0
-        rho, lat = v @ opt.e, v @ opt.n
-        (lo, hi), (bl, bh) = opt.interval, opt.lateral_band
-        out_r = np.maximum(0, np.maximum(lo - rho, rho - hi))
-        out_l = np.maximum(0, np.maximum(bl - lat, lat - bh))
-        travel = np.maximum(travel, np.hypot(out_r, out_l))
-    turn = np.abs(yaws - model.current[2])
-    caps = W_T * T_CAP + W_LAT * TL_CAP
-    return caps - R_BASE * turn - W_PAN * pm - BIG_M * pan_v - travel
+    def program(self, combo, yaw, point, trust, edges) -> Program:
+        return build_base_program(self.model, combo, yaw, point, trust, edges)
 
-
-def _scan(model: BaseModel) -> list[_Cand]:
-    """Fixed-yaw programs over a grid of yaws (and the yaws that put pan at the middle
-    of its range for each radial option) and every discrete choice, keep-outs left out,
-    solved in pairs in the order of :func:`_scan_bounds` until no program left can
-    change the seeds :func:`_seeds` takes (:func:`~planner.placement.fixture.
-    scan_in_bound_order`); the candidates come back in the grid's order."""
-    yaws = model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
-    for m in model.targets:
-        for opt in m.options:
-            if opt.kind == "radial":
-                az = math.atan2(opt.e[1], opt.e[0])
-                y = az - model.yaw_body_base - model.frame.azimuth_mid_rad
-                yaws = np.append(
-                    yaws, model.current[2] + math.remainder(y - model.current[2], 2 * math.pi)
+    def evaluate(self, combos, points, yaws, edges, bounds=None) -> list[Candidate]:
+        """Candidates with their exact merit (one merit evaluation per discrete choice)."""
+        model = self.model
+        cs = np.atleast_2d(np.asarray(points, dtype=float))
+        ys = np.atleast_1d(np.asarray(yaws, dtype=float))
+        out: list = [None] * len(combos)
+        for combo in dict.fromkeys(combos):
+            idx = [i for i, c in enumerate(combos) if c == combo]
+            ev = base_merit(model, combo, model.base_of(cs[idx], ys[idx]), ys[idx])
+            for r, i in enumerate(idx):
+                out[i] = Candidate(
+                    combo,
+                    float(ys[i]),
+                    cs[i].copy(),
+                    float(ev["merit"][r]),
+                    dict(edges[i]),
+                    merit_row(ev, r),
+                    math.inf if bounds is None else float(bounds[i]),
                 )
-    c_now = model.pan_axis_of(np.array(model.current[:2]), model.current[2])[0]
-    combos = model.combos()
-    keys = [(combo, float(y)) for combo in combos for y in yaws]
-    ub = np.concatenate([_scan_bounds(model, combo, yaws) for combo in combos])
-
-    def solve(batch: list[int]) -> dict[int, _Cand]:
-        progs = [build_base_program(model, keys[i][0], keys[i][1], c_now, 0.0) for i in batch]
-        out = {}
-        for i, sol in zip(batch, _solve(model, progs), strict=True):
-            if sol.x is not None:
-                combo, yaw = keys[i]
-                out[i] = _evaluate(model, combo, sol.x[:2], yaw, None, sol.objective)
         return out
 
-    found = scan_in_bound_order(ub, solve, _seeds)
-    return [found[i] for i in sorted(found)]
-
-
-def _violated_keep_out(model, cand: _Cand):
-    b = model.base_of(cand.c, cand.yaw)
-    worst, which = FEAS_TOL, None
-    for ki, (_k, K) in enumerate(model.keep_outs):
-        if ki in cand.edges:
-            continue
-        short = model.footprint_radius - float(
-            _point_polygon_distance(b, K, model.keep_out_planes[ki])[0]
-        )
-        if short > worst:
-            worst, which = short, ki
-    return which
-
-
-def _branch(model, root: _Cand) -> _Cand:
-    if not model.keep_outs or _violated_keep_out(model, root) is None:
-        return root
-    frontier, best, nodes = [root], None, 0
-    while frontier and nodes < MAX_NODES:
-        frontier.sort(key=lambda c: -c.bound)
-        node = frontier.pop(0)
-        if best is not None and node.bound <= best.merit + 1e-9:
-            break
-        ki = _violated_keep_out(model, node)
-        if ki is None:
-            if best is None or node.merit > best.merit:
-                best = node
-            continue
-        kids = [{**node.edges, ki: ("K", j)} for j in range(len(model.keep_outs[ki][1]))]
-        sols = _solve(
-            model, [build_base_program(model, node.combo, node.yaw, node.c, 0.0, e) for e in kids]
-        )
-        nodes += len(kids)
-        for sol, e in zip(sols, kids, strict=True):
-            if sol.x is not None:
-                frontier.append(_evaluate(model, node.combo, sol.x[:2], node.yaw, e, sol.objective))
-    model._stats["nodes"] += nodes
-    return best if best is not None else root
-
-
-def _tangent_edges(model, cand: _Cand) -> dict:
-    """The tangent at the point nearest the base, for every keep-out already chosen or
-    within 20 mm of touching the footprint (a separating line for a convex keep-out the
-    base centre is outside of)."""
-    out = dict(cand.edges)
-    b = model.base_of(cand.c, cand.yaw)[0]
-    for ki, (_k, K) in enumerate(model.keep_outs):
-        dist = signed_distance(b, K)
-        if dist <= 1e-9 or (ki not in out and dist > model.footprint_radius + 0.02):
-            continue  # inside (branch and bound's business) or too far to bind in a step
-        a, bb = K, np.roll(K, -1, axis=0)
-        ab = bb - a
-        t = np.clip(np.einsum("ij,ij->i", b - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
-        proj = a + t[:, None] * ab
-        j = int(np.argmin(np.linalg.norm(proj - b, axis=1)))
-        q = proj[j]
-        nv = (b - q) / np.linalg.norm(b - q)
-        out[ki] = ("N", nv, float(nv @ q))
-    return out
-
-
-def _scp(model, cands: list[_Cand]) -> list[_Cand]:
-    cur = list(cands)
-    trust = [math.radians(20.0)] * len(cur)
-    live = list(range(len(cur)))
-    for _ in range(SCP_ITERATIONS):
-        if not live:
-            break
-        progs = []
-        for i in live:
-            cur[i] = _Cand(
-                cur[i].combo,
-                cur[i].yaw,
-                cur[i].c,
-                cur[i].merit,
-                _tangent_edges(model, cur[i]),
-                cur[i].info,
-            )
-            progs.append(
-                build_base_program(
-                    model, cur[i].combo, cur[i].yaw, cur[i].c, trust[i], cur[i].edges
-                )
-            )
-        sols = _solve(model, progs)
-        model._stats["scp"] += 1
-        still = []
-        for i, prog, sol in zip(live, progs, sols, strict=True):
-            if sol.x is None:
+    def violated_keep_out(self, cand: Candidate):
+        model = self.model
+        b = model.base_of(cand.point, cand.yaw)
+        worst, which = FEAS_TOL, None
+        for ki, (_k, K) in enumerate(model.keep_outs):
+            if ki in cand.edges:
                 continue
-            d = float(sol.x[prog.index["d"]])
-            new = _evaluate(model, cur[i].combo, sol.x[:2], cur[i].yaw + d, cur[i].edges)
-            predicted = sol.objective - cur[i].merit
-            actual = new.merit - cur[i].merit
-            if predicted < SCP_TOL:
-                continue
-            if actual >= -1e-12:
-                cur[i] = new
-                if actual > 0.75 * predicted:
-                    trust[i] = min(2 * trust[i], math.radians(45.0))
-                if actual > SCP_TOL:
-                    still.append(i)
-            else:
-                trust[i] *= 0.3
-                if trust[i] > 1e-4:
-                    still.append(i)
-        live = still
-    progs = []
-    for i, c in enumerate(cur):
-        cur[i] = _Cand(c.combo, c.yaw, c.c, c.merit, _tangent_edges(model, c), c.info)
-        progs.append(
-            build_base_program(model, cur[i].combo, cur[i].yaw, cur[i].c, 0.0, cur[i].edges)
-        )
-    sols = _solve(model, progs)
-    out = []
-    for c, sol in zip(cur, sols, strict=True):
-        if sol.x is not None:
-            new = _evaluate(model, c.combo, sol.x[:2], c.yaw, c.edges)
-            if new.merit >= c.merit - 1e-9:
-                c = new
-        out.append(c)
-    return out
+            short = model.footprint_radius - float(
+                _point_polygon_distance(b, K, model.keep_out_planes[ki])[0]
+            )
+            if short > worst:
+                worst, which = short, ki
+        return which
 
+    def edge_choices(self, cand: Candidate, piece: int) -> list:
+        """Every edge of the keep-out piece."""
+        return [("K", j) for j in range(len(self.model.keep_outs[piece][1]))]
 
-def _seeds(cands: list[_Cand], n: int = N_SEEDS) -> list[_Cand]:
-    return distinct_seeds(cands, lambda c: c.yaw, n)
+    def refresh_edges(self, cand: Candidate) -> dict:
+        """The tangent at the point nearest the base, for every keep-out already chosen or
+        within 20 mm of touching the footprint (a separating line for a convex keep-out
+        the base centre is outside of)."""
+        model = self.model
+        out = dict(cand.edges)
+        b = model.base_of(cand.point, cand.yaw)[0]
+        for ki, (_k, K) in enumerate(model.keep_outs):
+            dist = signed_distance(b, K)
+            if dist <= 1e-9 or (ki not in out and dist > model.footprint_radius + 0.02):
+                continue  # inside (branch and bound's business) or too far to bind in a step
+            a, bb = K, np.roll(K, -1, axis=0)
+            ab = bb - a
+            t = np.clip(np.einsum("ij,ij->i", b - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+            proj = a + t[:, None] * ab
+            j = int(np.argmin(np.linalg.norm(proj - b, axis=1)))
+            q = proj[j]
+            nv = (b - q) / np.linalg.norm(b - q)
+            out[ki] = ("N", (float(nv[0]), float(nv[1])), float(nv @ q))
+        return out
 
 
 def place_base(
@@ -803,7 +718,7 @@ def place_base(
     """
     t0 = time.perf_counter()
     model = model or build_base_model(problem, robot)
-    model._stats = {"statuses": [], "programs": 0, "scp": 0, "nodes": 0}
+    model._stats = new_stats()
     rad = model.footprint_radius
     empty = [m.name for m in model.targets if not m.options]
     if empty:
@@ -813,15 +728,12 @@ def place_base(
             f"target {empty[0]!r}: at its height the arm cannot reach it with that approach at "
             "any distance from the pan axis, wherever the base stands",
         )
-    cands = _scan(model)
-    if not cands:
+    best = search(BaseSearch(model))
+    if best is None:
         raise unsolved("LeKiwi base placement", model._stats["statuses"])
-    seeds = [_branch(model, s) for s in _seeds(cands)]
-    done = _scp(model, seeds)
-    best = max(done, key=lambda c: c.merit)
     if best.info["violation"][0] > FEAS_TOL:
         return _infeasible(model, t0, _reason(model, best))
-    b = model.base_of(best.c, best.yaw)[0]
+    b = model.base_of(best.point, best.yaw)[0]
     pose = (float(b[0]), float(b[1]), float(best.yaw))
     ev = best.info
     pans = []
@@ -830,7 +742,7 @@ def place_base(
         if opt.kind == "radial":
             pans.append(float(model.pan_of(math.atan2(opt.e[1], opt.e[0]), best.yaw)))
         else:
-            v = opt.point - best.c
+            v = opt.point - best.point
             pans.append(float(model.pan_of(math.atan2(v[1], v[0]), best.yaw)))
     plo, phi = model.frame.pan_limits_rad
     depth = -math.inf
@@ -855,7 +767,7 @@ def place_base(
         notes = {}
         for m, oi in zip(model.targets, best.combo[1], strict=True):
             opt = m.options[oi]
-            v = opt.point - best.c
+            v = opt.point - best.point
             r = float(v @ opt.e) if opt.kind == "radial" else float(np.linalg.norm(v))
             notes[m.name] = (opt.describe(), min(r - opt.interval[0], opt.interval[1] - r))
         targets = check_targets(moved, after, notes)
@@ -922,7 +834,7 @@ _GROUP_TEXT = {
 }
 
 
-def _reason(model, c: _Cand) -> str:
+def _reason(model, c: Candidate) -> str:
     name, v = max(((k, float(a[0])) for k, a in c.info["groups"].items()), key=lambda kv: kv[1])
     kind, _, who = name.partition(":")
     text = _GROUP_TEXT.get(kind, name).format(n=who, r=1000 * model.footprint_radius)

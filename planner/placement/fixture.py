@@ -24,7 +24,9 @@ yaw found, which has no linearisation error. A scan of fixed-yaw programs over t
 range gives the starting yaws (solved in pairs from the highest of cheap upper bounds on
 their merit down, until no program left can change the seeds); the discrete choices
 (region piece, option per target: approach sign and interval) are enumerated in the
-scan, and the keep-out sides by best-first branch and bound at the chosen yaw.
+scan, and the keep-out sides by best-first branch and bound at the chosen yaw. That
+search is the outer loop the base placement shares (:mod:`planner.placement.outer`);
+:class:`FixtureSearch` is this module's side of it.
 
 Objective (maximised): the smallest reach margin ``t`` [m] after the placement error,
 + 0.1 x the lateral margin, - 0.01 x the distance moved [m] - 0.002 x the turn [rad] (ties
@@ -37,7 +39,6 @@ target positions that :func:`planner.problem.resolve_targets` gives for the new 
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -55,7 +56,15 @@ from planner.placement.convex import (
     signed_distance,
 )
 from planner.placement.options import TargetOption, target_options
-from planner.placement.program import Program, solve_blocks, unsolved
+from planner.placement.outer import (
+    FEAS_TOL,
+    Candidate,
+    best_combos,
+    merit_row,
+    new_stats,
+    search,
+)
+from planner.placement.program import Program, unsolved
 from planner.placement.reach import ArmFrame, arm_frame
 from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
@@ -63,6 +72,7 @@ from planner.problem import Problem, resolve_targets, robot_for
 
 __all__ = [
     "FixtureModel",
+    "FixtureSearch",
     "build_fixture_model",
     "place_fixture",
     "fixture_merit",
@@ -79,15 +89,6 @@ BIG_M = 1000.0
 T_CAP = 0.25
 TL_CAP = 0.02
 N_SCAN = 18
-N_SEEDS = 2  # scan candidates (distinct combo or 20 deg apart) taken on to the SCP
-SCAN_BATCH = 2  # scan programs per solve (the shape the SCP's pairs compile)
-SCP_ITERATIONS = 16
-POLISH_MIN_STEP_RAD = 1e-5  # a last step smaller than this leaves nothing to polish
-PROX_SCALE = 0.0  # the proximal weight starts at this x W_MOVE x |y| (0: pure trust region)
-SCP_TOL = 1e-8  # [m of merit] an SCP step must promise at least this much
-MAX_NODES = 40
-FEAS_TOL = 1e-6
-_MAX_COMBOS = 48
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
@@ -195,21 +196,11 @@ class FixtureModel:
         )
 
     def combos(self) -> list[tuple[int, tuple[int, ...]]]:
-        per = [range(len(m.options)) for m in self.movable]
-        out = []
-        for r in range(len(self.region_pieces)):
-            for opts in itertools.product(*per):
-                out.append((r, tuple(opts)))
-        if len(out) > _MAX_COMBOS:  # keep the widest intervals first
-
-            def width(c):
-                return min(
-                    m.options[i].interval[1] - m.options[i].interval[0]
-                    for m, i in zip(self.movable, c[1], strict=True)
-                )
-
-            out = sorted(out, key=width, reverse=True)[:_MAX_COMBOS]
-        return out
+        """The discrete choices (region piece, option per target) the scan tries: all,
+        or the MAX_COMBOS with the widest narrowest interval
+        (:func:`planner.placement.outer.best_combos`)."""
+        widths = [[o.interval[1] - o.interval[0] for o in m.options] for m in self.movable]
+        return best_combos(widths, len(self.region_pieces))
 
 
 def yaw_frame_check(T: np.ndarray, what: str) -> float:
@@ -320,7 +311,7 @@ def build_fixture_model(
 
 
 def _names(model: FixtureModel) -> tuple[str, ...]:
-    names = ["y0", "y1", "d", "w", "t", "tl", "mv", "tu", "s_region"]
+    names = ["y0", "y1", "d", "t", "tl", "mv", "tu", "s_region"]
     for m in model.movable:
         names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}", f"s_rob:{m.name}"]
     for k in sorted({k for k, _ in model.keep_outs}):
@@ -354,13 +345,8 @@ def build_program(
     kappa: float,
     edges: dict | None = None,
     pan_cones: bool = True,
-    prox: float = 0.0,
 ) -> Program:
     """The convex program at yaw theta_k + d (|d| <= trust, linearised about y_k).
-
-    With ``prox`` > 0 the objective also pays ``prox / 2 * d^2`` (through ``w >= d^2``,
-    a rotated cone): the curvature in the yaw that the linearisation leaves out, so that
-    the steps of the sequential programming do not all run to the trust region's edge.
 
     Args:
         model: the built problem.
@@ -370,7 +356,6 @@ def build_program(
         kappa: 1 to require robustness to the placement error, 0 for the nominal pose.
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
-        prox: the proximal weight on d^2 [merit / rad^2].
     """
     names = model.names
     P = Program(names)
@@ -403,15 +388,6 @@ def build_program(
     Vm[:, R.iy] = -Rk
     Vm[:, I["d"]] = -gk
     P.cone(np.eye(P.n)[I["mv"]], 0.0, Vm, model.c_world - np.array(model.current[:2]))
-    if prox > 0:  # w >= d^2:  ||(2 d, w - 1)|| <= w + 1
-        Vw = np.zeros((2, P.n))
-        Vw[0, I["d"]] = 2.0
-        Vw[1, I["w"]] = 1.0
-        P.cone(np.eye(P.n)[I["w"]], 1.0, Vw, np.array([0.0, -1.0]))
-        P.c[I["w"]] = -0.5 * prox
-        R.add(np.zeros((1, 2)), [1.0], "bounds", w=1.0)
-    else:
-        R.add(np.zeros((2, 2)), [0.0, 0.0], "bounds", w=np.array([1.0, -1.0]))
     # region: A o <= b with o = c - R_k y - d g_k
     A, b, _ = model.region_pieces[combo[0]]
     R.add(-(A @ Rk), b - A @ model.c_world, "region", d=-(A @ gk), s_region=-1.0)
@@ -747,270 +723,166 @@ def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[i
 # ----------------------------------------------------------------------------- solve
 
 
-@dataclass
-class _Candidate:
-    combo: tuple
-    theta: float
-    y: np.ndarray
-    merit: float
-    edges: dict
-    info: dict
-    bound: float = math.inf
-
-
-def _solve(model: FixtureModel, programs: list[Program]):
-    sols = solve_blocks(programs)
-    model._stats["programs"] += len(programs)
-    model._stats["calls"] += 1
-    model._stats["statuses"].append(sols[0].status)
-    return sols
-
-
-def _evaluate(model, combo, ys, thetas, kappa, edges=None, bounds=None) -> list[_Candidate]:
-    """Candidates with their exact merit, for pan-axis positions ys (N, 2) at yaws (N,)."""
-    ys = np.atleast_2d(ys)
-    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
-    ev = fixture_merit(model, combo, model.origin(ys, thetas), thetas, kappa)
-    out = []
-    for i in range(len(ys)):
-        info = {
-            k: (
-                v[i : i + 1]
-                if isinstance(v, np.ndarray)
-                else {g: a[i : i + 1] for g, a in v.items()}
-            )
-            for k, v in ev.items()
-        }
-        out.append(
-            _Candidate(
-                combo,
-                float(thetas[i]),
-                ys[i].copy(),
-                float(ev["merit"][i]),
-                dict(edges or {}),
-                info,
-                math.inf if bounds is None else float(bounds[i]),
-            )
-        )
-    return out
-
-
-def _evaluate_each(model, combos, ys, thetas, kappa, edges, bounds=None) -> list[_Candidate]:
-    """:func:`_evaluate` for rows with their own discrete choice and keep-out edges (one
-    merit evaluation per choice)."""
-    ys = np.atleast_2d(ys)
-    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
-    out: list = [None] * len(combos)
-    for combo in dict.fromkeys(combos):
-        idx = [i for i, c in enumerate(combos) if c == combo]
-        b = None if bounds is None else [bounds[i] for i in idx]
-        cands = _evaluate(model, combo, ys[idx], thetas[idx], kappa, None, b)
-        for i, cand in zip(idx, cands, strict=True):
-            cand.edges = dict(edges[i])
-            out[i] = cand
-    return out
-
-
-def _scan_thetas(model) -> np.ndarray:
-    if model.yaw_range is None:
-        return model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
-    lo, hi = model.yaw_range
-    n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
-    return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
-
-
-def _scan_bounds(model: FixtureModel, combo, thetas: np.ndarray, kappa: float) -> np.ndarray:
-    """(T,) upper bounds on the exact merit (:func:`fixture_merit`) of every pose at each
-    yaw with this discrete choice: the caps of the margins, less the turn and 1000 x a
-    lower bound on the violation.
-
-    A radial target's pan is fixed by the yaw, so its pan violation is exact. Its reach
-    and lateral violations add up to at least the distance (L1 in e, n) of y from the box
-    B where both hold; the region's rows being unit normals, the region violation moves
-    by at most that distance, so every y violates by at least the region violation of
-    the best point of B, which is at least ``max_i min_(corners v of B) A_i o(v) - b_i``.
-    The largest such bound over the radial targets counts; top-down targets and the
-    keep-outs add nothing (their violations are only known to be >= 0).
-    """
-    eth = kappa * model.error_rad
-    A, b, _ = model.region_pieces[combo[0]]
-    pan_v = np.zeros(len(thetas))
-    region_v = np.zeros(len(thetas))
-    c, s = np.cos(thetas), np.sin(thetas)
-    for m, oi in zip(model.movable, combo[1], strict=True):
-        opt = m.options[oi]
-        if opt.kind != "radial":
-            continue
-        pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), thetas)
-        pan_v = pan_v + pan_violation(model, opt, pan, eth)
-        corners = np.array(
-            [
-                opt.point - rho * opt.e - lat * opt.n
-                for rho in opt.interval
-                for lat in opt.lateral_band
-            ]
-        )  # (4, 2): y at the corners of B
-        ox = model.c_world[0] - (c[:, None] * corners[:, 0] - s[:, None] * corners[:, 1])
-        oy = model.c_world[1] - (s[:, None] * corners[:, 0] + c[:, None] * corners[:, 1])
-        rows = ox[:, :, None] * A[:, 0] + oy[:, :, None] * A[:, 1] - b  # (T, 4, rows)
-        region_v = np.maximum(region_v, rows.min(axis=1).max(axis=1))
-    lb = pan_v + np.maximum(region_v, 0.0)
-    turn = np.abs(thetas - model.current[2])
-    return T_CAP + W_LAT * TL_CAP - W_TURN * turn - BIG_M * lb
-
-
-def scan_in_bound_order(ub: np.ndarray, solve, seeds_of, batch: int = SCAN_BATCH) -> dict:
-    """The scan's programs solved from the highest upper bound on their merit down.
+class FixtureSearch:
+    """The fixture's side of the shared outer loop
+    (:class:`planner.placement.outer.PlacementSearch`) at one ``kappa``: the point is the
+    pan axis in the workpiece frame ``y``, the yaw the workpiece's ``theta``.
 
     Args:
-        ub: (K,) an upper bound on the exact merit of every pose each program stands for.
-        solve: indices (a batch) -> {index: candidate} for those solved (each candidate
-            has a ``merit``).
-        seeds_of: candidates -> the seeds the search goes on with, best first, at most
-            N_SEEDS.
-        batch: programs per solve.
-
-    Returns:
-        {index: candidate} of the programs solved: enough that solving the rest could not
-        change the seeds (the next bound is below the merit of the last of N_SEEDS seeds,
-        so every candidate left sorts after it).
+        model: the built problem (its ``_stats`` collect the counters).
+        kappa: 1 to require robustness to the placement error, 0 for the nominal pose.
+        combos: the discrete choices to scan (default :meth:`FixtureModel.combos`).
     """
-    order = np.argsort(-ub, kind="stable")
-    found: dict = {}
-    for s in range(0, len(order), batch):
-        seeds = seeds_of(list(found.values()))
-        if len(seeds) == N_SEEDS and ub[order[s]] < seeds[-1].merit:
-            break
-        found.update(solve([int(i) for i in order[s : s + batch]]))
-    return found
 
+    def __init__(self, model: FixtureModel, kappa: float, combos=None):
+        self.model = model
+        self.kappa = kappa
+        self.combos = model.combos() if combos is None else combos
+        self.stats = model._stats
+        self._centroid = model.region.mean(axis=0)
 
-def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
-    """Fixed-yaw programs over a grid of yaws and every discrete choice, keep-outs left
-    out (a relaxation), solved in pairs in the order of :func:`_scan_bounds` until no
-    program left can change the seeds :func:`_pick_seeds` takes
-    (:func:`scan_in_bound_order`); the candidates come back in the grid's order."""
-    thetas = _scan_thetas(model)
-    centroid = model.region.mean(axis=0)
-    keys = [(combo, float(th)) for combo in combos for th in thetas]
-    ub = np.concatenate([_scan_bounds(model, combo, thetas, kappa) for combo in combos])
+    def scan_thetas(self) -> np.ndarray:
+        """The scan's yaws: N_SCAN over the circle, or over the yaw range (and now)."""
+        model = self.model
+        if model.yaw_range is None:
+            return model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
+        lo, hi = model.yaw_range
+        n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
+        return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
 
-    def solve(batch: list[int]) -> dict[int, _Candidate]:
-        progs = []
-        for i in batch:
-            combo, th = keys[i]
-            y_k = model.y_of(centroid, th)  # linearise the inner bounds about the centroid
-            progs.append(build_program(model, combo, th, y_k, 0.0, kappa, pan_cones=False))
-        done = [
-            (i, sol)
-            for i, sol in zip(batch, _solve(model, progs), strict=True)
-            if sol.x is not None
-        ]
-        if not done:
-            return {}
-        cands = _evaluate_each(
-            model,
-            [keys[i][0] for i, _ in done],
-            np.array([sol.x[:2] for _, sol in done]),
-            [keys[i][1] for i, _ in done],
-            kappa,
-            [{}] * len(done),
-            [sol.objective for _, sol in done],
-        )
-        return {i: c for (i, _), c in zip(done, cands, strict=True)}
+    def scan_keys(self):
+        thetas = self.scan_thetas()
+        keys = [(combo, float(th)) for combo in self.combos for th in thetas]
+        ub = np.concatenate([self.scan_bounds(combo, thetas) for combo in self.combos])
+        return keys, ub
 
-    found = scan_in_bound_order(ub, solve, _pick_seeds)
-    return [found[i] for i in sorted(found)]
+    def scan_bounds(self, combo, thetas: np.ndarray) -> np.ndarray:
+        """(T,) upper bounds on the exact merit (:func:`fixture_merit`) of every pose at
+        each yaw with this discrete choice: the caps of the margins, less the turn and
+        1000 x a lower bound on the violation.
 
+        A radial target's pan is fixed by the yaw, so its pan violation is exact. Its
+        reach and lateral violations add up to at least the distance (L1 in e, n) of y
+        from the box B where both hold; the region's rows being unit normals, the region
+        violation moves by at most that distance, so every y violates by at least the
+        region violation of the best point of B, which is at least
+        ``max_i min_(corners v of B) A_i o(v) - b_i``. The largest such bound over the
+        radial targets counts; top-down targets and the keep-outs add nothing (their
+        violations are only known to be >= 0).
+        """
+        model = self.model
+        eth = self.kappa * model.error_rad
+        A, b, _ = model.region_pieces[combo[0]]
+        pan_v = np.zeros(len(thetas))
+        region_v = np.zeros(len(thetas))
+        c, s = np.cos(thetas), np.sin(thetas)
+        for m, oi in zip(model.movable, combo[1], strict=True):
+            opt = m.options[oi]
+            if opt.kind != "radial":
+                continue
+            pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), thetas)
+            pan_v = pan_v + pan_violation(model, opt, pan, eth)
+            corners = np.array(
+                [
+                    opt.point - rho * opt.e - lat * opt.n
+                    for rho in opt.interval
+                    for lat in opt.lateral_band
+                ]
+            )  # (4, 2): y at the corners of B
+            ox = model.c_world[0] - (c[:, None] * corners[:, 0] - s[:, None] * corners[:, 1])
+            oy = model.c_world[1] - (s[:, None] * corners[:, 0] + c[:, None] * corners[:, 1])
+            rows = ox[:, :, None] * A[:, 0] + oy[:, :, None] * A[:, 1] - b  # (T, 4, rows)
+            region_v = np.maximum(region_v, rows.min(axis=1).max(axis=1))
+        lb = pan_v + np.maximum(region_v, 0.0)
+        turn = np.abs(thetas - model.current[2])
+        return T_CAP + W_LAT * TL_CAP - W_TURN * turn - BIG_M * lb
 
-def _clear_of(model, c: _Candidate, kappa: float):
-    """The keep-out piece the candidate violates most (not yet constrained), or None."""
-    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
-    o = model.origin(c.y, c.theta)
-    worst, which = FEAS_TOL, None
-    for ki, (_k, K) in enumerate(model.keep_outs):
-        if ki in c.edges:
-            continue
-        short = clr - _piece_gap(model, o, c.theta, K)
-        if short > worst:
-            worst, which = short, ki
-    return which
+    def scan_program(self, combo, yaw: float) -> Program:
+        # the inner bounds of top-down targets linearised about the region's centroid
+        y_k = self.model.y_of(self._centroid, yaw)
+        return build_program(self.model, combo, yaw, y_k, 0.0, self.kappa, pan_cones=False)
 
+    def program(self, combo, yaw, point, trust, edges) -> Program:
+        return build_program(self.model, combo, yaw, point, trust, self.kappa, edges)
 
-def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
-    """Best-first branch and bound over the separating edge of each keep-out, at the
-    candidate's fixed yaw; the root is the candidate itself (its program has no keep-out
-    rows, so its objective bounds every node below it)."""
-    if not model.keep_outs or _clear_of(model, root, kappa) is None:
-        return root
-    frontier = [root]
-    best = None
-    nodes = 0
-    while frontier and nodes < MAX_NODES:
-        frontier.sort(key=lambda c: -c.bound)
-        node = frontier.pop(0)
-        if best is not None and node.bound <= best.merit + 1e-9:
-            break
-        ki = _clear_of(model, node, kappa)
-        if ki is None:
-            if best is None or node.merit > best.merit:
-                best = node
-            continue
-        K = model.keep_outs[ki][1]
-        choices: list[tuple] = [("K", j) for j in range(len(K))]
-        for a, F in enumerate(model.footprint or []):
-            choices += [("F", a, j) for j in range(len(F))]
-        kids = [{**node.edges, ki: ch} for ch in choices]
-        progs = [build_program(model, node.combo, node.theta, node.y, 0.0, kappa, e) for e in kids]
-        sols = _solve(model, progs)
-        nodes += len(kids)
-        done = [(sol, e) for sol, e in zip(sols, kids, strict=True) if sol.x is not None]
-        if done:
-            frontier += _evaluate_each(
-                model,
-                [node.combo] * len(done),
-                np.array([sol.x[:2] for sol, _ in done]),
-                [node.theta] * len(done),
-                kappa,
-                [e for _, e in done],
-                [sol.objective for sol, _ in done],
+    def evaluate(self, combos, points, yaws, edges, bounds=None) -> list[Candidate]:
+        """Candidates with their exact merit (one merit evaluation per discrete choice)."""
+        model = self.model
+        ys = np.atleast_2d(np.asarray(points, dtype=float))
+        thetas = np.atleast_1d(np.asarray(yaws, dtype=float))
+        out: list = [None] * len(combos)
+        for combo in dict.fromkeys(combos):
+            idx = [i for i, c in enumerate(combos) if c == combo]
+            ev = fixture_merit(
+                model, combo, model.origin(ys[idx], thetas[idx]), thetas[idx], self.kappa
             )
-    model._stats["nodes"] += nodes
-    return best if best is not None else root
+            for r, i in enumerate(idx):
+                out[i] = Candidate(
+                    combo,
+                    float(thetas[i]),
+                    ys[i].copy(),
+                    float(ev["merit"][r]),
+                    dict(edges[i]),
+                    merit_row(ev, r),
+                    math.inf if bounds is None else float(bounds[i]),
+                )
+        return out
 
+    def violated_keep_out(self, c: Candidate):
+        """The keep-out piece the candidate violates most (not yet constrained), or None."""
+        model = self.model
+        clr = self.kappa * (model.error_m + model.error_rad * model.footprint_radius)
+        o = model.origin(c.point, c.yaw)
+        worst, which = FEAS_TOL, None
+        for ki, (_k, K) in enumerate(model.keep_outs):
+            if ki in c.edges:
+                continue
+            short = clr - _piece_gap(model, o, c.yaw, K)
+            if short > worst:
+                worst, which = short, ki
+        return which
 
-def _refresh_edges(model, c: _Candidate, kappa: float) -> dict:
-    """The separating edge of each keep-out near the iterate: the edge (of the keep-out
-    or of the footprint) that separates them most at the iterate, for every keep-out
-    within 20 mm of the clearance asked for (the others cannot bind within a step)."""
-    if not model.keep_outs:
-        return c.edges
-    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
-    o = model.origin(c.y, c.theta)
-    R = rot2(c.theta)
-    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    out = dict(c.edges)
-    for ki, (_k, K) in enumerate(model.keep_outs):
-        AK, bK = model.keep_out_planes[ki]
-        best = -math.inf
-        choice: tuple | None = None
-        for fi, F in enumerate(feet):
-            Fw = F @ R.T + o
-            gaps = np.min(Fw @ AK.T, axis=0) - bK  # keep-out normals
-            j = int(np.argmax(gaps))
-            if gaps[j] > best:
-                best, choice = float(gaps[j]), ("K", j)
-            if len(F) >= 3:
-                AF, _ = model.footprint_planes[fi]
-                AFw = AF @ R.T
-                g2 = np.min(K @ AFw.T, axis=0) - np.max(Fw @ AFw.T, axis=0)
-                j2 = int(np.argmax(g2))
-                if g2[j2] > best:
-                    best, choice = float(g2[j2]), ("F", fi, j2)
-        if ki in out or best < clr + 0.02:
-            if best > 0 or ki not in out:
-                out[ki] = choice
-    return out
+    def edge_choices(self, c: Candidate, piece: int) -> list:
+        """Every edge of the keep-out piece, and every edge of each footprint piece."""
+        K = self.model.keep_outs[piece][1]
+        choices: list[tuple] = [("K", j) for j in range(len(K))]
+        for a, F in enumerate(self.model.footprint or []):
+            choices += [("F", a, j) for j in range(len(F))]
+        return choices
+
+    def refresh_edges(self, c: Candidate) -> dict:
+        """The separating edge of each keep-out near the iterate: the edge (of the keep-out
+        or of the footprint) that separates them most at the iterate, for every keep-out
+        within 20 mm of the clearance asked for (the others cannot bind within a step)."""
+        model = self.model
+        if not model.keep_outs:
+            return c.edges
+        clr = self.kappa * (model.error_m + model.error_rad * model.footprint_radius)
+        o = model.origin(c.point, c.yaw)
+        R = rot2(c.yaw)
+        feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+        out = dict(c.edges)
+        for ki, (_k, K) in enumerate(model.keep_outs):
+            AK, bK = model.keep_out_planes[ki]
+            best = -math.inf
+            choice: tuple | None = None
+            for fi, F in enumerate(feet):
+                Fw = F @ R.T + o
+                gaps = np.min(Fw @ AK.T, axis=0) - bK  # keep-out normals
+                j = int(np.argmax(gaps))
+                if gaps[j] > best:
+                    best, choice = float(gaps[j]), ("K", j)
+                if len(F) >= 3:
+                    AF, _ = model.footprint_planes[fi]
+                    AFw = AF @ R.T
+                    g2 = np.min(K @ AFw.T, axis=0) - np.max(Fw @ AFw.T, axis=0)
+                    j2 = int(np.argmax(g2))
+                    if g2[j2] > best:
+                        best, choice = float(g2[j2]), ("F", fi, j2)
+            if ki in out or best < clr + 0.02:
+                if best > 0 or ki not in out:
+                    out[ki] = choice
+        return out
 
 
 def _piece_gap(model, o, theta, K) -> float:
@@ -1029,125 +901,7 @@ def _point_gap(p, K) -> float:
     return float(np.max(A @ p - b))
 
 
-def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
-    """Sequential convex programming in the yaw from several candidates in lock step (one
-    block-diagonal solve per iteration), then a fixed-yaw solve of each (no
-    linearisation left)."""
-    cur = list(cands)
-    trust = [math.radians(20.0)] * len(cur)
-    prox = [PROX_SCALE * W_MOVE * max(float(np.linalg.norm(c.y)), 0.1) for c in cur]
-    live = list(range(len(cur)))
-    last = [trust[0]] * len(cur)
-    for _ in range(SCP_ITERATIONS):
-        if not live:
-            break
-        for i in live:
-            edges = _refresh_edges(model, cur[i], kappa)
-            if edges != cur[i].edges:  # re-judge the iterate with its new edges
-                cur[i] = _evaluate(model, cur[i].combo, cur[i].y, cur[i].theta, kappa, edges)[0]
-        progs = [
-            build_program(
-                model,
-                cur[i].combo,
-                cur[i].theta,
-                cur[i].y,
-                trust[i],
-                kappa,
-                cur[i].edges,
-                prox=prox[i],
-            )
-            for i in live
-        ]
-        sols = _solve(model, progs)
-        model._stats["scp"] += 1
-        still = []
-        done = [(i, p, s) for i, p, s in zip(live, progs, sols, strict=True) if s.x is not None]
-        steps = [float(sol.x[prog.index["d"]]) for _, prog, sol in done]
-        news = _evaluate_each(
-            model,
-            [cur[i].combo for i, _, _ in done],
-            np.array([sol.x[:2] for _, _, sol in done]).reshape(-1, 2),
-            [cur[i].theta + d for (i, _, _), d in zip(done, steps, strict=True)],
-            kappa,
-            [cur[i].edges for i, _, _ in done],
-        )
-        for (i, _prog, sol), d, new in zip(done, steps, news, strict=True):
-            last[i] = d
-            predicted = sol.objective - cur[i].merit
-            actual = new.merit - cur[i].merit
-            if predicted < SCP_TOL:  # nothing left to gain within the trust region
-                continue
-            if actual >= -1e-12:
-                cur[i] = new
-                if actual > 0.75 * predicted:
-                    trust[i] = min(2 * trust[i], math.radians(45.0))
-                    prox[i] *= 0.5
-                elif actual < 0.25 * predicted:
-                    prox[i] *= 4.0
-                if actual > SCP_TOL:
-                    still.append(i)
-            else:
-                trust[i] *= 0.3
-                prox[i] *= 4.0
-                if trust[i] > 1e-4:
-                    still.append(i)
-        live = still
-    # a last solve at each fixed yaw (exact: no linearisation), unless the last step was
-    # already too small to leave anything to gain
-    redo = [i for i in range(len(cur)) if abs(last[i]) > POLISH_MIN_STEP_RAD]
-    if redo:
-        progs = [
-            build_program(model, cur[i].combo, cur[i].theta, cur[i].y, 0.0, kappa, cur[i].edges)
-            for i in redo
-        ]
-        polished = [
-            (i, sol) for i, sol in zip(redo, _solve(model, progs), strict=True) if sol.x is not None
-        ]
-        news = _evaluate_each(
-            model,
-            [cur[i].combo for i, _ in polished],
-            np.array([sol.x[:2] for _, sol in polished]).reshape(-1, 2),
-            [cur[i].theta for i, _ in polished],
-            kappa,
-            [cur[i].edges for i, _ in polished],
-        )
-        for (i, _), new in zip(polished, news, strict=True):
-            if new.merit >= cur[i].merit - 1e-12:
-                cur[i] = new
-    return cur
-
-
-def distinct_seeds(cands: list, angle, n: int = N_SEEDS) -> list:
-    """The n scan candidates of highest merit that differ from every one taken before in
-    their discrete choices (``combo``) or by more than 20 deg in ``angle(candidate)``
-    [rad] (the fixture's or the base's yaw): the seeds taken on to the SCP."""
-    seeds: list = []
-    for c in sorted(cands, key=lambda c: -c.merit):
-        if all(
-            c.combo != s.combo
-            or abs(math.remainder(angle(c) - angle(s), 2 * math.pi)) > math.radians(20)
-            for s in seeds
-        ):
-            seeds.append(c)
-        if len(seeds) >= n:
-            break
-    return seeds
-
-
-def _pick_seeds(cands: list[_Candidate], n: int = N_SEEDS) -> list[_Candidate]:
-    return distinct_seeds(cands, lambda c: c.theta, n)
-
-
-def _solve_kappa(model, kappa, combos) -> _Candidate | None:
-    cands = _scan(model, kappa, combos)
-    if not cands:
-        return None
-    seeds = [_branch_keep_outs(model, s, kappa) for s in _pick_seeds(cands)]
-    done = _scp(model, seeds, kappa)
-    return max(done, key=lambda c: c.merit)
-
-
-def _feasible(c: _Candidate | None, robust: bool) -> bool:
+def _feasible(c: Candidate | None, robust: bool) -> bool:
     if c is None:
         return False
     if c.info["violation"][0] > FEAS_TOL:
@@ -1178,7 +932,7 @@ def place_fixture(
     """
     t0 = time.perf_counter()
     model = model or build_fixture_model(problem, workpiece, robot)
-    model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
+    model._stats = new_stats()
     robot = model.robot
     empty = [m.name for m in model.movable if not m.options]
     if empty:
@@ -1187,11 +941,11 @@ def place_fixture(
     robust_wanted = model.error_m > 0 or model.error_rad > 0
     best, status = None, "infeasible"
     if robust_wanted:
-        best = _solve_kappa(model, 1.0, combos)
+        best = search(FixtureSearch(model, 1.0, combos))
         if _feasible(best, True):
             status = "optimal"
     if status == "infeasible":
-        nominal = _solve_kappa(model, 0.0, combos)
+        nominal = search(FixtureSearch(model, 0.0, combos))
         if _feasible(nominal, False):
             best = nominal
             status = "not_robust" if robust_wanted else "optimal"
@@ -1202,8 +956,8 @@ def place_fixture(
     if status == "infeasible":
         return _infeasible(model, t0, _reason(model, best), best)
     kappa = 1.0 if status == "optimal" and robust_wanted else 0.0
-    o = model.origin(best.y, best.theta)
-    pose = (float(o[0]), float(o[1]), float(best.theta))
+    o = model.origin(best.point, best.yaw)
+    pose = (float(o[0]), float(o[1]), float(best.yaw))
     margins = _margins(model, best, kappa)
     targets: tuple[TargetCheck, ...] = ()
     before: tuple[TargetCheck, ...] = ()
@@ -1211,7 +965,7 @@ def place_fixture(
         notes = {}
         for m, oi in zip(model.movable, best.combo[1], strict=True):
             opt = m.options[oi]
-            notes[m.name] = (opt.describe(), _option_margin(model, opt, best.y))
+            notes[m.name] = (opt.describe(), _option_margin(model, opt, best.point))
         after = resolve_targets(problem, robot, workpiece_poses={model.workpiece: pose})
         targets = check_targets(robot, after, notes)
         before = check_targets(robot, resolve_targets(problem, robot))
@@ -1248,23 +1002,23 @@ def _option_margin(model, opt: TargetOption, y) -> float:
     return min(r - lo, hi - r)
 
 
-def _margins(model, c: _Candidate, kappa) -> dict:
-    o = model.origin(c.y, c.theta)
-    ev = fixture_merit(model, c.combo, o[None], c.theta, 0.0)
+def _margins(model, c: Candidate, kappa) -> dict:
+    o = model.origin(c.point, c.yaw)
+    ev = fixture_merit(model, c.combo, o[None], c.yaw, 0.0)
     pan_m = math.inf
     plo, phi = model.frame.pan_limits_rad
     for m, oi in zip(model.movable, c.combo[1], strict=True):
         opt = m.options[oi]
         if opt.kind == "radial":
-            pan = float(model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), c.theta))
+            pan = float(model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), c.yaw))
         else:
-            v = opt.point - c.y
-            pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.theta))
+            v = opt.point - c.point
+            pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.yaw))
         pan_m = min(pan_m, pan + opt.pan_offset[0] - plo, phi - pan - opt.pan_offset[1])
     keep = math.inf
     for _k, K in model.keep_outs:
         feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-        R = rot2(c.theta)
+        R = rot2(c.yaw)
         for F in feet:
             Fw = F @ R.T + o
             if len(F) >= 3:
@@ -1276,7 +1030,7 @@ def _margins(model, c: _Candidate, kappa) -> dict:
         depth = max(depth, -signed_distance(o, Vp))
     return {
         "reach_m": float(ev["t"][0]),
-        "reach_after_error_m": float(fixture_merit(model, c.combo, o[None], c.theta, 1.0)["t"][0]),
+        "reach_after_error_m": float(fixture_merit(model, c.combo, o[None], c.yaw, 1.0)["t"][0]),
         "lateral_m": float(ev["tl"][0]),
         "pan_from_limits_rad": float(pan_m),
         "keep_out_m": float(keep),
@@ -1331,7 +1085,7 @@ _GROUP_TEXT = {
 }
 
 
-def _reason(model, c: _Candidate) -> str:
+def _reason(model, c: Candidate) -> str:
     groups = c.info["groups"]
     name, v = max(((k, float(a[0])) for k, a in groups.items()), key=lambda kv: kv[1])
     kind, _, who = name.partition(":")

@@ -1,0 +1,422 @@
+"""The outer loop every pose placement shares: scan, bound, branch, SCP, polish.
+
+A placement decides a planar pose (a point and a yaw) of the thing it moves: the
+workpiece (:mod:`planner.placement.fixture`) or the LeKiwi base
+(:mod:`planner.placement.base`). For a fixed yaw and fixed discrete choices (the region
+piece, one option per target, a separating edge per keep-out) its problem is one convex
+program in the point; the yaw enters through one rotation, linearised with a trust
+region. Both solvers hand this module a :class:`PlacementSearch` (how to build and judge
+their programs) and it runs the same search on it:
+
+1. **scan**: fixed-yaw programs over a grid of yaws and every discrete choice, keep-outs
+   left out (a relaxation), solved in the order of an upper bound on their merit until
+   no program left can change the seeds (:func:`scan_in_bound_order`);
+2. **seeds**: the best scan candidates that differ in their choices or by 20 deg of yaw
+   (:func:`distinct_seeds`);
+3. **branch**: best-first branch and bound over the separating edge of each keep-out a
+   seed overlaps, at its fixed yaw (:func:`branch_keep_outs`);
+4. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
+   trust region grown on good agreement and cut on a worse merit (:func:`scp`);
+5. **polish**: a last program at each fixed yaw, which has no linearisation left.
+
+Every program's exact merit is recomputed by the caller's own function, so a step is
+accepted on the real objective, never on the model of it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+import numpy as np
+
+from planner.placement.program import Program, Solution, solve_blocks
+
+__all__ = [
+    "Candidate",
+    "PlacementSearch",
+    "search",
+    "scan",
+    "scan_in_bound_order",
+    "distinct_seeds",
+    "branch_keep_outs",
+    "scp",
+    "solve_counted",
+    "merit_row",
+    "new_stats",
+    "best_combos",
+    "N_SEEDS",
+    "SCAN_BATCH",
+    "SCP_ITERATIONS",
+    "SCP_TOL",
+    "MAX_NODES",
+    "MAX_COMBOS",
+    "FEAS_TOL",
+]
+
+N_SEEDS = 2
+"""Scan candidates (distinct choices, or 20 deg apart) taken on to the SCP."""
+SCAN_BATCH = 2
+"""Scan programs per solve (the shape the SCP's pairs compile)."""
+SCP_ITERATIONS = 16
+SCP_TOL = 1e-8
+"""[merit] An SCP step must promise at least this much to be taken."""
+PROMISE_NOISE = 1e-6
+"""[merit] A step that promised less than this and lost merit stops the candidate: the
+promise is within the conic solver's accuracy, and smaller steps promise less."""
+TRUST_START_RAD = math.radians(20.0)
+TRUST_MAX_RAD = math.radians(45.0)
+TRUST_MIN_RAD = 1e-4
+POLISH_MIN_STEP_RAD = 1e-5
+"""A last step smaller than this (with the keep-out edges unchanged) leaves nothing for
+the fixed-yaw polish to gain."""
+MAX_NODES = 40
+"""Programs branch and bound may solve per seed."""
+FEAS_TOL = 1e-6
+"""[m, rad] A pose whose summed violation (or keep-out overlap) is below this counts as
+clear."""
+MAX_COMBOS = 48
+"""Discrete choices (region piece x one option per target) the scan may try: the widest."""
+_SEED_APART_RAD = math.radians(20.0)
+
+
+@dataclass
+class Candidate:
+    """A pose the search has judged.
+
+    Attributes:
+        combo: the discrete choice (region piece, option index per target).
+        yaw: the yaw [rad] of the thing placed.
+        point: (2,) the program's point variable there (the pan axis, in the frame of
+            the thing placed or in the world) [m].
+        merit: the exact merit (the caller's function), larger is better.
+        edges: {keep-out piece: the separating edge its rows use}.
+        info: the caller's merit evaluation at this pose (one-row arrays).
+        bound: an upper bound on the merit of every pose below this one in the branch
+            and bound (the program's objective), or inf.
+    """
+
+    combo: tuple
+    yaw: float
+    point: np.ndarray
+    merit: float
+    edges: dict
+    info: dict
+    bound: float = math.inf
+
+
+class PlacementSearch(Protocol):
+    """What a placement solver gives the outer loop.
+
+    Attributes:
+        stats: counters the loop updates ({"statuses", "programs", "calls", "scp",
+            "nodes"}, see :func:`new_stats`).
+    """
+
+    stats: dict
+
+    def scan_keys(self) -> tuple[list[tuple[tuple, float]], np.ndarray]:
+        """The scan's (combo, yaw) programs and an upper bound (K,) on the exact merit of
+        every pose each stands for."""
+        ...
+
+    def scan_program(self, combo: tuple, yaw: float) -> Program:
+        """The fixed-yaw program of the scan (keep-outs left out)."""
+        ...
+
+    def program(
+        self, combo: tuple, yaw: float, point: np.ndarray, trust: float, edges: dict
+    ) -> Program:
+        """The program at yaw ``yaw + d``, ``|d| <= trust`` (0: exact at that yaw), its
+        rotation linearised about ``point``, with the keep-out rows of ``edges``. Its
+        variables start with the point (two) and include the yaw step "d"."""
+        ...
+
+    def evaluate(
+        self,
+        combos: Sequence[tuple],
+        points: np.ndarray,
+        yaws: Sequence[float],
+        edges: Sequence[dict],
+        bounds: Sequence[float] | None = None,
+    ) -> list[Candidate]:
+        """Candidates with their exact merit at points (N, 2) and yaws (N,)."""
+        ...
+
+    def violated_keep_out(self, cand: Candidate) -> int | None:
+        """The keep-out piece (not in ``cand.edges``) the pose overlaps most, or None."""
+        ...
+
+    def edge_choices(self, cand: Candidate, piece: int) -> list:
+        """The separating edges branch and bound may give one keep-out piece."""
+        ...
+
+    def refresh_edges(self, cand: Candidate) -> dict:
+        """The keep-out edges an SCP step from this pose should carry."""
+        ...
+
+
+def new_stats() -> dict:
+    """Fresh counters for :attr:`PlacementSearch.stats`."""
+    return {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
+
+
+def solve_counted(stats: dict, programs: list[Program]) -> list[Solution]:
+    """:func:`planner.placement.program.solve_blocks`, counted in ``stats``."""
+    sols = solve_blocks(programs)
+    stats["programs"] += len(programs)
+    stats["calls"] += 1
+    stats["statuses"].append(sols[0].status)
+    return sols
+
+
+def merit_row(ev: dict, r: int) -> dict:
+    """Row r of a merit evaluation (a dict of (N,) arrays and of dicts of them) as one-row
+    arrays: a :class:`Candidate`'s ``info``."""
+    return {
+        k: (v[r : r + 1] if isinstance(v, np.ndarray) else {g: a[r : r + 1] for g, a in v.items()})
+        for k, v in ev.items()
+    }
+
+
+def search(s: PlacementSearch) -> Candidate | None:
+    """Scan, seeds, branch and bound, SCP and polish (the module docstring); the best
+    candidate found, or None when the solver solved no scan program."""
+    cands = scan(s)
+    if not cands:
+        return None
+    seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands)]
+    done = scp(s, seeds)
+    return max(done, key=lambda c: c.merit)
+
+
+# ------------------------------------------------------------------------------ scan
+
+
+def distinct_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candidate]:
+    """The n candidates of highest merit that differ from every one taken before in
+    their discrete choices (``combo``) or by more than 20 deg of yaw: the seeds taken on
+    to the SCP."""
+    seeds: list[Candidate] = []
+    for c in sorted(cands, key=lambda c: -c.merit):
+        if all(
+            c.combo != s.combo or abs(math.remainder(c.yaw - s.yaw, 2 * math.pi)) > _SEED_APART_RAD
+            for s in seeds
+        ):
+            seeds.append(c)
+        if len(seeds) >= n:
+            break
+    return seeds
+
+
+def scan_in_bound_order(
+    ub: np.ndarray,
+    solve: Callable[[list[int]], dict],
+    seeds_of: Callable[[list], list] = distinct_seeds,
+    batch: int = SCAN_BATCH,
+) -> dict:
+    """Programs solved from the highest upper bound on their merit down.
+
+    Args:
+        ub: (K,) an upper bound on the exact merit of every pose each program stands for.
+        solve: indices (a batch) -> {index: candidate} for those solved (each candidate
+            has a ``merit``).
+        seeds_of: candidates -> the seeds the search goes on with, best first, at most
+            N_SEEDS.
+        batch: programs per solve.
+
+    Returns:
+        {index: candidate} of the programs solved: enough that solving the rest could not
+        change the seeds (the next bound is below the merit of the last of N_SEEDS seeds,
+        so every candidate left sorts after it).
+    """
+    order = np.argsort(-ub, kind="stable")
+    found: dict = {}
+    for s in range(0, len(order), batch):
+        seeds = seeds_of(list(found.values()))
+        if len(seeds) == N_SEEDS and ub[order[s]] < seeds[-1].merit:
+            break
+        found.update(solve([int(i) for i in order[s : s + batch]]))
+    return found
+
+
+def scan(s: PlacementSearch) -> list[Candidate]:
+    """The scan's candidates (:func:`scan_in_bound_order` over ``s.scan_keys()``), in
+    the order of the keys."""
+    keys, ub = s.scan_keys()
+
+    def solve(batch: list[int]) -> dict[int, Candidate]:
+        sols = solve_counted(s.stats, [s.scan_program(*keys[i]) for i in batch])
+        done = [(i, sol) for i, sol in zip(batch, sols, strict=True) if sol.x is not None]
+        if not done:
+            return {}
+        cands = s.evaluate(
+            [keys[i][0] for i, _ in done],
+            np.array([sol.x[:2] for _, sol in done]),
+            [keys[i][1] for i, _ in done],
+            [{}] * len(done),
+            [sol.objective for _, sol in done],
+        )
+        return {i: c for (i, _), c in zip(done, cands, strict=True)}
+
+    found = scan_in_bound_order(ub, solve)
+    return [found[i] for i in sorted(found)]
+
+
+# --------------------------------------------------------------------- branch and bound
+
+
+def branch_keep_outs(s: PlacementSearch, root: Candidate) -> Candidate:
+    """Best-first branch and bound over the separating edge of each keep-out piece the
+    pose overlaps, at the candidate's fixed yaw, at most :data:`MAX_NODES` programs; the
+    root is the candidate itself (its program has no rows for those pieces, so its
+    objective bounds every node below it). Returns the best clear node, or the root."""
+    if s.violated_keep_out(root) is None:
+        return root
+    frontier = [root]
+    best: Candidate | None = None
+    nodes = 0
+    while frontier and nodes < MAX_NODES:
+        frontier.sort(key=lambda c: -c.bound)
+        node = frontier.pop(0)
+        if best is not None and node.bound <= best.merit + 1e-9:
+            break
+        piece = s.violated_keep_out(node)
+        if piece is None:
+            if best is None or node.merit > best.merit:
+                best = node
+            continue
+        kids = [{**node.edges, piece: ch} for ch in s.edge_choices(node, piece)]
+        progs = [s.program(node.combo, node.yaw, node.point, 0.0, e) for e in kids]
+        sols = solve_counted(s.stats, progs)
+        nodes += len(kids)
+        done = [(sol, e) for sol, e in zip(sols, kids, strict=True) if sol.x is not None]
+        if done:
+            frontier += s.evaluate(
+                [node.combo] * len(done),
+                np.array([sol.x[:2] for sol, _ in done]),
+                [node.yaw] * len(done),
+                [e for _, e in done],
+                [sol.objective for sol, _ in done],
+            )
+    s.stats["nodes"] += nodes
+    return best if best is not None else root
+
+
+# ---------------------------------------------------------------------------- SCP
+
+
+def scp(s: PlacementSearch, cands: list[Candidate]) -> list[Candidate]:
+    """Sequential convex programming in the yaw from several candidates in lock step (one
+    block-diagonal solve per iteration), then the fixed-yaw polish of each.
+
+    A step is taken when its program promises at least :data:`SCP_TOL` and the exact
+    merit does not fall (1e-12); the trust region doubles (to 45 deg) when the merit
+    gains more than 3/4 of the promise and shrinks to 0.3x on a fall, stopping below
+    1e-4 rad or when the fallen step had promised less than :data:`PROMISE_NOISE`. The polish re-solves each candidate at its yaw with its edges refreshed,
+    unless the last step was below 1e-5 rad and the edges did not change, and is kept
+    when the merit does not fall.
+    """
+    cur = list(cands)
+    trust = [TRUST_START_RAD] * len(cur)
+    last = [TRUST_START_RAD] * len(cur)
+    live = list(range(len(cur)))
+    for _ in range(SCP_ITERATIONS):
+        if not live:
+            break
+        for i in live:
+            cur[i] = replace(cur[i], edges=s.refresh_edges(cur[i]))
+        progs = [
+            s.program(cur[i].combo, cur[i].yaw, cur[i].point, trust[i], cur[i].edges) for i in live
+        ]
+        sols = solve_counted(s.stats, progs)
+        s.stats["scp"] += 1
+        done = [(i, p, x) for i, p, x in zip(live, progs, sols, strict=True) if x.x is not None]
+        steps = [float(sol.x[prog.index["d"]]) for _, prog, sol in done]
+        news = s.evaluate(
+            [cur[i].combo for i, _, _ in done],
+            np.array([sol.x[:2] for _, _, sol in done]).reshape(-1, 2),
+            [cur[i].yaw + d for (i, _, _), d in zip(done, steps, strict=True)],
+            [cur[i].edges for i, _, _ in done],
+        )
+        still = []
+        for (i, _prog, sol), d, new in zip(done, steps, news, strict=True):
+            last[i] = d
+            predicted = sol.objective - cur[i].merit
+            actual = new.merit - cur[i].merit
+            if predicted < SCP_TOL:  # nothing left to gain within the trust region
+                continue
+            if actual >= -1e-12:
+                cur[i] = new
+                if actual > 0.75 * predicted:
+                    trust[i] = min(2 * trust[i], TRUST_MAX_RAD)
+                if actual > SCP_TOL:
+                    still.append(i)
+            else:
+                trust[i] *= 0.3
+                if trust[i] > TRUST_MIN_RAD and predicted >= PROMISE_NOISE:
+                    still.append(i)
+        live = still
+    redo = []
+    for i, c in enumerate(cur):
+        edges = s.refresh_edges(c)
+        if abs(last[i]) > POLISH_MIN_STEP_RAD or edges != c.edges:
+            cur[i] = replace(c, edges=edges)
+            redo.append(i)
+    if redo:
+        progs = [s.program(cur[i].combo, cur[i].yaw, cur[i].point, 0.0, cur[i].edges) for i in redo]
+        polished = [
+            (i, sol)
+            for i, sol in zip(redo, solve_counted(s.stats, progs), strict=True)
+            if sol.x is not None
+        ]
+        news = s.evaluate(
+            [cur[i].combo for i, _ in polished],
+            np.array([sol.x[:2] for _, sol in polished]).reshape(-1, 2),
+            [cur[i].yaw for i, _ in polished],
+            [cur[i].edges for i, _ in polished],
+        )
+        for (i, _), new in zip(polished, news, strict=True):
+            if new.merit >= cur[i].merit - 1e-12:
+                cur[i] = new
+    return cur
+
+
+# ------------------------------------------------------------------ discrete choices
+
+
+def best_combos(widths: Sequence[Sequence[float]], pieces: int, cap: int = MAX_COMBOS) -> list:
+    """The discrete choices (region piece, option index per target) the scan tries.
+
+    Every choice when there are at most ``cap``; otherwise the ``cap`` whose narrowest
+    interval is widest (``widths[i][j]``: the width of target i's option j), ties in the
+    order of ``itertools.product``. The work is bounded by about ``2 cap`` choices
+    whatever the number of targets and options (never the full product).
+    """
+    per = [list(w) for w in widths]
+    total = pieces * math.prod(len(w) for w in per)
+    if total == 0:
+        return []
+
+    def choices(keep) -> Iterator:
+        idx = [[j for j, w in enumerate(ws) if keep(w)] for ws in per]
+        return ((r, opts) for r in range(pieces) for opts in itertools.product(*idx))
+
+    if total <= cap:
+        return list(choices(lambda w: True))
+
+    def count(pred) -> int:
+        return pieces * math.prod(sum(1 for w in ws if pred(w)) for ws in per)
+
+    def width(c) -> float:
+        return min(per[i][j] for i, j in enumerate(c[1])) if per else math.inf
+
+    levels = sorted({w for ws in per for w in ws}, reverse=True)
+    t = next(w for w in levels if count(lambda x, w=w: x >= w) >= cap)
+    above = list(choices(lambda x: x > t))  # fewer than cap
+    need = cap - len(above)
+    ties = list(itertools.islice((c for c in choices(lambda x: x >= t) if width(c) == t), need))
+    return sorted(sorted(above + ties), key=width, reverse=True)
