@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from planner.approach import best_approach
-from planner.placement.options import as_approach_set
 from planner.problem import parse_problem, resolve_targets
 
 if sys.version_info >= (3, 11):
@@ -44,12 +43,12 @@ def exact_residuals(robot, resolved) -> list[tuple[float, float]]:
     here from best_approach and forward kinematics (not from the solver's own check)."""
     out = []
     for t in resolved:
-        ex = best_approach(robot, np.asarray(t.point), as_approach_set(t.approach))
+        ex = best_approach(robot, np.asarray(t.point), t.approach)
         if ex.q is None:
             out.append((math.inf, math.inf))
             continue
         pos, axis = robot.fk_position_axis(ex.q)
-        err = float(as_approach_set(t.approach).distance(axis))
+        err = float(t.approach.distance(axis))
         out.append((math.degrees(err), 1000 * float(np.linalg.norm(pos - t.point))))
     return out
 

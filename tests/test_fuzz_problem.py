@@ -40,7 +40,6 @@ from planner.errors import PlannerError, ProblemFileError
 from planner.ik import solve_ik
 from planner.model import BUILTIN_ROBOTS, load_robot
 from planner.problem import load_problem, parse_problem, resolve_targets, robot_for
-from planner.verdict.check import as_approach_set
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -98,7 +97,7 @@ def _check_valid(problem) -> None:
         assert np.all(np.isfinite(t.point)), t
         assert np.all(np.isfinite(t.T_base_frame)), t
         assert 0 < t.tolerance_deg < 180 and 0 < t.tolerance_mm
-        aset = as_approach_set(t.approach)
+        aset = t.approach
         ex = best_approach(arm, t.point, aset)
         if ex.reachable:
             assert math.isfinite(ex.error_rad) and 0 <= ex.error_rad <= math.pi + 1e-12

@@ -34,7 +34,6 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -43,6 +42,7 @@ from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.convex import convex_pieces, halfplanes, signed_distance
 from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
+from planner.placement.keepouts import KeepOuts
 from planner.placement.odometry import odometry_spread
 from planner.placement.options import TargetOption, target_options
 from planner.placement.outer import (
@@ -146,7 +146,9 @@ class BaseModel:
         yaw_body_base: yaw of the arm's base frame in the base body's frame [rad].
         footprint_radius: the base footprint's radius [m].
         region_pieces: convex pieces of the region (or one huge square when none).
-        keep_outs: [(k, V)] convex pieces of the keep-outs.
+        keep_outs: the keep-outs' convex pieces (:class:`~planner.placement.keepouts.
+            KeepOuts`), those the footprint cannot touch from the region dropped;
+            every_keep_out: all of them (for the reported clearance).
         targets: the world-fixed targets and their options (world frame).
         riding: names of targets given in the robot base frame (they ride along).
         odometry: (x [m], y [m], yaw [rad]) standard deviations, or None.
@@ -162,32 +164,30 @@ class BaseModel:
     footprint_radius: float
     region: np.ndarray | None
     region_pieces: list
-    keep_outs: list
+    keep_outs: KeepOuts
+    every_keep_out: KeepOuts
     targets: tuple[_Fixed, ...]
     riding: tuple[str, ...]
     odometry: tuple[float, float, float] | None
     t_required: float
     precompute_s: float = 0.0
     _stats: dict = field(default_factory=dict)
+    _names: dict = field(default_factory=dict)
 
-    @cached_property
-    def names(self) -> tuple[str, ...]:
-        names = ["c0", "c1", "d", "t", "tl", "tr", "tu", "pm", "s_region", "s_short"]
-        for m in self.targets:
-            names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}"]
-        for k in sorted({k for k, _ in self.keep_outs}):
-            names.append(f"s_keep:{k}")
-        return tuple(names)
-
-    @cached_property
-    def slack_index(self) -> np.ndarray:
-        return np.array(
-            [i for i, n in enumerate(self.names) if n.startswith("s_") and n != "s_short"]
-        )
-
-    @cached_property
-    def keep_out_planes(self) -> list:
-        return [halfplanes(K) for _, K in self.keep_outs]
+    def program_names(self, keep: tuple[int, ...] = ()) -> tuple[tuple[str, ...], np.ndarray]:
+        """The variables of a program whose keep-out rows belong to the keep-outs ``keep``
+        (one slack each), and the indices of its slacks (all but ``s_short``)."""
+        got = self._names.get(keep)
+        if got is None:
+            names = ["c0", "c1", "d", "t", "tl", "tr", "tu", "pm", "s_region", "s_short"]
+            for m in self.targets:
+                names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}"]
+            names += [f"s_keep:{k}" for k in keep]
+            slack = np.array(
+                [i for i, n in enumerate(names) if n.startswith("s_") and n != "s_short"]
+            )
+            got = self._names[keep] = (tuple(names), slack)
+        return got
 
     def base_of(self, c: np.ndarray, yaw) -> np.ndarray:
         """Base centre(s) (N, 2) for pan-axis position(s) c (N, 2) at yaw(s)."""
@@ -272,10 +272,9 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
     else:
         pieces_v = convex_pieces(region)
     pieces = [(*halfplanes(P), P) for P in pieces_v]
-    keep = []
-    for k, K in enumerate(mb.keep_outs):
-        for P in convex_pieces(np.array(K, dtype=float)):
-            keep.append((k, P))
+    radius = footprint_radius(robot)
+    every_keep_out = KeepOuts.from_polygons(mb.keep_outs)
+    keep = every_keep_out if region is None else every_keep_out.pruned(pieces_v, radius)
     odo = None
     t_req = T_MIN
     if mb.odometry_std is not None:
@@ -289,10 +288,11 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
         current=cur,
         c_body=c_body,
         yaw_body_base=yaw_bb,
-        footprint_radius=footprint_radius(robot),
+        footprint_radius=radius,
         region=region,
         region_pieces=pieces,
         keep_outs=keep,
+        every_keep_out=every_keep_out,
         targets=tuple(fixed),
         riding=tuple(riding),
         odometry=odo,
@@ -313,7 +313,9 @@ def build_base_program(
     edges: dict | None = None,
 ) -> Program:
     """The convex program at yaw yaw_k + d (|d| <= trust), linearised about c_k."""
-    P = Program(model.names)
+    edges = edges or {}
+    names, sl = model.program_names(tuple(sorted({int(model.keep_outs.owner[i]) for i in edges})))
+    P = Program(names)
     I = P.index
     n = P.n
     ic = [I["c0"], I["c1"]]
@@ -329,7 +331,6 @@ def build_base_program(
     Rk = rot2(yaw_k)
     rcb = Rk @ model.c_body
     g = J @ rcb  # d(R c_b)/d(yaw)
-    sl = model.slack_index
     G = np.zeros((len(sl), n))
     G[np.arange(len(sl)), sl] = -1.0
     P.le(G, 0.0, "slack")
@@ -423,12 +424,11 @@ def build_base_program(
             )
     # keep-outs: n . b >= beta + radius
     rad = model.footprint_radius
-    for ki, (k, _K) in enumerate(model.keep_outs):
-        if edges is None or ki not in edges:
-            continue
+    for ki in sorted(edges):
         ch = edges[ki]
+        k = int(model.keep_outs.owner[ki])
         if ch[0] == "K":
-            AK, bK = model.keep_out_planes[ki]
+            AK, bK = model.keep_outs.planes(ki)
             nv, beta = AK[ch[1]], bK[ch[1]]
         else:
             nv, beta = np.asarray(ch[1]), ch[2]
@@ -438,20 +438,6 @@ def build_base_program(
 
 
 # ----------------------------------------------------------------------------- merit
-
-
-def _point_polygon_distance(Pts: np.ndarray, K: np.ndarray, planes=None) -> np.ndarray:
-    """Signed distance (N,) from points to a convex polygon (negative inside)."""
-    A, b = planes if planes is not None else halfplanes(K)
-    depth = (Pts @ A.T - b).max(axis=1)
-    a = K
-    ab = np.roll(K, -1, axis=0) - a
-    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    rel = Pts[:, None, :] - a[None]
-    t = np.clip(np.einsum("nmk,mk->nm", rel, ab) / L2, 0, 1)
-    d = rel - t[..., None] * ab[None]
-    dist = np.sqrt(np.min(np.einsum("nmk,nmk->nm", d, d), axis=1))
-    return np.where(depth <= 0, depth, dist)
 
 
 def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
@@ -522,12 +508,19 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
         A, bb, _ = model.region_pieces[combo[0]]
         reg = np.max(b @ A.T - bb, axis=1)
     groups["region"] = np.maximum(0, reg)
-    clear: dict[int, np.ndarray] = {}
-    for ki, (k, K) in enumerate(model.keep_outs):
-        d = _point_polygon_distance(b, K, model.keep_out_planes[ki])
-        clear[k] = np.minimum(clear.get(k, np.inf), d)
-    for k, d in clear.items():
-        groups[f"keep_out:{k}"] = np.maximum(0, model.footprint_radius - d)
+    # keep-outs: the disc's overlap with each piece within its radius (the others are
+    # farther than the radius from the centre: no overlap)
+    keep = model.keep_outs
+    rad = model.footprint_radius
+    idx = keep.near(b, rad)
+    if len(idx):
+        d = keep.point_distances(b, idx)
+        far = (
+            np.linalg.norm(b[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > rad
+        )
+        d[far] = np.inf
+        for k, dk in keep.per_keep_out(d, idx).items():
+            groups[f"keep_out:{k}"] = np.maximum(0, rad - dk)
     travel = np.linalg.norm(b - np.array(model.current[:2]), axis=1)
     turn = np.abs(yaw - model.current[2])
     violation = sum(groups.values())
@@ -549,11 +542,6 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
         "travel": travel + R_BASE * turn,
         "violation": violation,
         "groups": groups,
-        "clearance": (
-            np.min(np.stack(list(clear.values())), axis=0) - model.footprint_radius
-            if clear
-            else np.full(len(b), np.inf)
-        ),
     }
 
 
@@ -656,41 +644,41 @@ class BaseSearch:
 
     def violated_keep_out(self, cand: Candidate):
         model = self.model
+        keep = model.keep_outs
         b = model.base_of(cand.point, cand.yaw)
-        worst, which = FEAS_TOL, None
-        for ki, (_k, K) in enumerate(model.keep_outs):
-            if ki in cand.edges:
-                continue
-            short = model.footprint_radius - float(
-                _point_polygon_distance(b, K, model.keep_out_planes[ki])[0]
-            )
-            if short > worst:
-                worst, which = short, ki
-        return which
+        idx = np.array(
+            [i for i in keep.near(b, model.footprint_radius) if i not in cand.edges], dtype=int
+        )
+        if not len(idx):
+            return None
+        short = model.footprint_radius - keep.point_distances(b, idx)[0]
+        j = int(np.argmax(short))
+        return int(idx[j]) if short[j] > FEAS_TOL else None
 
     def edge_choices(self, cand: Candidate, piece: int) -> list:
         """Every edge of the keep-out piece."""
-        return [("K", j) for j in range(len(self.model.keep_outs[piece][1]))]
+        return [("K", j) for j in range(len(self.model.keep_outs.planes(piece)[0]))]
 
     def refresh_edges(self, cand: Candidate) -> dict:
-        """The tangent at the point nearest the base, for every keep-out already chosen or
-        within 20 mm of touching the footprint (a separating line for a convex keep-out
-        the base centre is outside of)."""
+        """The tangent at the point nearest the base, for every keep-out piece already
+        chosen or within 20 mm of touching the footprint (a separating line for a convex
+        piece the base centre is outside of)."""
         model = self.model
+        keep = model.keep_outs
         out = dict(cand.edges)
         b = model.base_of(cand.point, cand.yaw)[0]
-        for ki, (_k, K) in enumerate(model.keep_outs):
-            dist = signed_distance(b, K)
-            if dist <= 1e-9 or (ki not in out and dist > model.footprint_radius + 0.02):
+        near = keep.near(b, model.footprint_radius + 0.02)
+        idx = np.union1d(near, np.array(sorted(out), dtype=int))
+        if not len(idx):
+            return out
+        dist = keep.point_distances(b, idx)[0]
+        q = keep.nearest_points(b, idx)
+        for i, d, qi in zip(idx, dist, q, strict=True):
+            i = int(i)
+            if d <= 1e-9 or (i not in out and d > model.footprint_radius + 0.02):
                 continue  # inside (branch and bound's business) or too far to bind in a step
-            a, bb = K, np.roll(K, -1, axis=0)
-            ab = bb - a
-            t = np.clip(np.einsum("ij,ij->i", b - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
-            proj = a + t[:, None] * ab
-            j = int(np.argmin(np.linalg.norm(proj - b, axis=1)))
-            q = proj[j]
-            nv = (b - q) / np.linalg.norm(b - q)
-            out[ki] = ("N", (float(nv[0]), float(nv[1])), float(nv @ q))
+            nv = (b - qi) / np.linalg.norm(b - qi)
+            out[i] = ("N", (float(nv[0]), float(nv[1])), float(nv @ qi))
         return out
 
 
@@ -754,7 +742,7 @@ def place_base(
         "lateral_m": float(ev["tl"][0]),
         "pan_from_limits_rad": float(min(min(p - plo, phi - p) for p in pans)),
         "pan_from_middle_rad": float(ev["pm"][0]),
-        "keep_out_m": float(ev["clearance"][0]),
+        "keep_out_m": _clearance(model, b),
         "region_m": float(depth) if model.region is not None else math.inf,
     }
     status = "optimal" if ev["t"][0] >= model.t_required - 1e-6 else "not_robust"
@@ -797,6 +785,14 @@ def place_base(
         reason=reason,
         log=_log(model, t0),
     )
+
+
+def _clearance(model: BaseModel, b: np.ndarray) -> float:
+    """[m] The footprint's clearance from the nearest keep-out (negative: overlap)."""
+    keep = model.every_keep_out
+    if not len(keep):
+        return math.inf
+    return float(keep.point_distances(b, np.arange(len(keep))).min()) - model.footprint_radius
 
 
 def _log(model, t0) -> SolverLog:

@@ -50,11 +50,10 @@ from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.convex import (
     convex_pieces,
-    convex_separation,
     halfplanes,
-    polygon_clearance,
     signed_distance,
 )
+from planner.placement.keepouts import KeepOuts
 from planner.placement.options import TargetOption, target_options
 from planner.placement.outer import (
     FEAS_TOL,
@@ -81,6 +80,11 @@ __all__ = [
 
 PAN_MARGIN_RAD = math.radians(5.0)
 """Pan is kept this far inside its limits (plus the yaw error)."""
+KEEP_OUT_REACH_M = 0.02
+"""[m] A keep-out piece whose bounding circle stays this far beyond the footprint's
+radius plus the clearance asked for counts as clear of the footprint at that pose (it is
+at least this far from it); nearer pieces are judged by their separating-axis gap, and
+get an edge in the SCP's programs."""
 
 W_LAT = 0.1
 W_MOVE = 0.01
@@ -115,7 +119,9 @@ class FixtureModel:
         yaw_world_base: yaw of the robot base frame in the world [rad].
         current: (x, y, yaw) now [m, m, rad].
         region: (V, 2) the region polygon; region_pieces: [(A, b, V)] its convex pieces.
-        keep_outs: [(k, V)] convex pieces of the keep-outs (k: the keep-out's index).
+        keep_outs: the keep-outs' convex pieces (:class:`~planner.placement.keepouts.
+            KeepOuts`), those that cannot touch the footprint anywhere in the region
+            dropped; every_keep_out: all of them (for the reported clearance).
         footprint: convex pieces of the footprint in the workpiece frame, or None (its
             origin only); footprint_radius: the largest distance of a footprint vertex
             from the origin [m].
@@ -134,7 +140,8 @@ class FixtureModel:
     current: tuple[float, float, float]
     region: np.ndarray
     region_pieces: list
-    keep_outs: list
+    keep_outs: KeepOuts
+    every_keep_out: KeepOuts
     footprint: list | None
     footprint_radius: float
     yaw_range: tuple[float, float] | None
@@ -146,13 +153,15 @@ class FixtureModel:
     _stats: dict = field(default_factory=dict)
     _static: dict = field(default_factory=dict)
 
-    @cached_property
-    def names(self) -> tuple[str, ...]:
-        return _names(self)
-
-    @cached_property
-    def slack_index(self) -> np.ndarray:
-        return np.array([i for i, n in enumerate(self.names) if n.startswith("s_")])
+    def program_names(self, keep: tuple[int, ...] = ()) -> tuple[tuple[str, ...], np.ndarray]:
+        """The variables of a program whose keep-out rows belong to the keep-outs ``keep``
+        (one slack each), and the indices of its slack variables."""
+        got = self._static.get(("names", keep))
+        if got is None:
+            names = _names(self, keep)
+            slack = np.array([i for i, n in enumerate(names) if n.startswith("s_")])
+            got = self._static[("names", keep)] = (names, slack)
+        return got
 
     @cached_property
     def foot_vertices(self) -> np.ndarray:
@@ -160,10 +169,6 @@ class FixtureModel:
         if self.footprint is None:
             return np.zeros((1, 2))
         return np.unique(np.vstack(self.footprint), axis=0)
-
-    @cached_property
-    def keep_out_planes(self) -> list:
-        return [halfplanes(K) for _, K in self.keep_outs]
 
     @cached_property
     def footprint_planes(self) -> list:
@@ -268,16 +273,17 @@ def build_fixture_model(
         )
     region = np.array(pl.region, dtype=float)
     pieces = [(*halfplanes(P), P) for P in convex_pieces(region)]
-    keep = []
-    for k, K in enumerate(pl.keep_outs):
-        for P in convex_pieces(np.array(K, dtype=float)):
-            keep.append((k, P))
     foot = None
     r_foot = 0.0
     if w.footprint is not None:
         F = np.array(w.footprint, dtype=float)
         foot = convex_pieces(F)
         r_foot = float(np.max(np.linalg.norm(F, axis=1)))
+    error_m, error_rad = pl.error_mm / 1000.0, math.radians(pl.error_deg)
+    every_keep_out = KeepOuts.from_polygons(pl.keep_outs)
+    keep = every_keep_out.pruned(
+        [P for *_, P in pieces], r_foot + error_m + error_rad * r_foot + KEEP_OUT_REACH_M
+    )
     yaw_range = None
     if pl.yaw_range_deg is not None:
         lo, hi = (math.radians(v) for v in pl.yaw_range_deg)
@@ -296,11 +302,12 @@ def build_fixture_model(
         region=region,
         region_pieces=pieces,
         keep_outs=keep,
+        every_keep_out=every_keep_out,
         footprint=foot,
         footprint_radius=r_foot,
         yaw_range=yaw_range,
-        error_m=pl.error_mm / 1000.0,
-        error_rad=math.radians(pl.error_deg),
+        error_m=error_m,
+        error_rad=error_rad,
         movable=tuple(movable),
         fixed=tuple(fixed),
         precompute_s=time.perf_counter() - t0,
@@ -310,12 +317,11 @@ def build_fixture_model(
 # ----------------------------------------------------------------------------- program
 
 
-def _names(model: FixtureModel) -> tuple[str, ...]:
+def _names(model: FixtureModel, keep: tuple[int, ...]) -> tuple[str, ...]:
     names = ["y0", "y1", "d", "t", "tl", "mv", "tu", "s_region"]
     for m in model.movable:
         names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}", f"s_rob:{m.name}"]
-    for k in sorted({k for k, _ in model.keep_outs}):
-        names.append(f"s_keep:{k}")
+    names += [f"s_keep:{k}" for k in keep]
     return tuple(names)
 
 
@@ -357,14 +363,16 @@ def build_program(
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
     """
-    names = model.names
+    edges = edges or {}
+    names, slack = model.program_names(
+        tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
+    )
     P = Program(names)
     I = P.index
     R = _Rows(P)
     Rk = rot2(theta_k)
     gk = J @ Rk @ y_k
     ep, eth = kappa * model.error_m, kappa * model.error_rad
-    slack = model.slack_index
     G = np.zeros((len(slack), P.n))
     G[np.arange(len(slack)), slack] = -1.0
     P.le(G, 0.0, "slack")
@@ -396,13 +404,12 @@ def build_program(
     # keep-outs
     clr = ep + eth * model.footprint_radius
     feet = model.foot_vertices
-    for ki, (k, K) in enumerate(model.keep_outs):
-        if edges is None or ki not in edges:
-            continue
+    keep = model.keep_outs
+    for ki in sorted(edges):
         choice = edges[ki]
-        sk = f"s_keep:{k}"
+        sk = f"s_keep:{int(keep.owner[ki])}"
         if choice[0] == "K":
-            AK, bK = model.keep_out_planes[ki]
+            AK, bK = keep.planes(ki)
             mvec, beta = AK[choice[1]], bK[choice[1]]
             mR = mvec @ Rk
             dcoef = (J @ Rk @ (y_k[None, :] - feet).T).T @ mvec
@@ -414,6 +421,7 @@ def build_program(
                 **{sk: -1.0},
             )
         else:
+            K = keep.pieces[ki]
             AF, bF = model.footprint_planes[choice[1]]
             mu, phi_ = AF[choice[2]], bF[choice[2]]
             W = (K - model.c_world) @ Rk  # rows: R_k^T (v - c)
@@ -433,7 +441,7 @@ def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, p
     p = opt.point
     lo, hi = opt.interval
     if opt.kind == "radial":
-        key = (m.name, id(opt), kappa)
+        key = (m.name, id(opt), kappa, P.n)  # the keep-out slacks come last: n varies
         static = model._static.get(key)
         if static is None:
             before = len(P.blocks)
@@ -643,7 +651,7 @@ def fixture_merit(
     groups["region"] = np.maximum(0, reg)
     # keep-outs: separating-axis gap of each footprint piece
     clr = ep + eth * model.footprint_radius
-    gaps = _keep_out_gaps(model, o, th)
+    gaps = _keep_out_gaps(model, o, th, clr)
     for k, gap in gaps.items():
         groups[f"keep_out:{k}"] = np.maximum(0, clr - gap)
     move = np.linalg.norm(o - np.array(model.current[:2]), axis=1)
@@ -678,46 +686,26 @@ def pan_violation(model, opt: TargetOption, pan, eth: float) -> np.ndarray:
     return np.maximum(0, np.maximum(pan + off_hi - (phi - mp), (plo + mp) - (pan + off_lo)))
 
 
-def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[int, np.ndarray]:
+def _feet(model: FixtureModel) -> list:
+    return model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+
+
+def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: float) -> dict:
     """{keep-out index: (N,) smallest separating-axis gap over its pieces and the
-    footprint's pieces} [m] (positive: clear by at least that much)."""
-    out: dict[int, np.ndarray] = {}
-    c, s = np.cos(th), np.sin(th)
-    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    for ki, (k, K) in enumerate(model.keep_outs):
-        AK, bK = model.keep_out_planes[ki]
-        worst = np.full(len(o), np.inf)
-        for fi, F in enumerate(feet):
-            # footprint vertices in the world: (N, m, 2)
-            Fw = (
-                np.stack(
-                    [
-                        c[:, None] * F[:, 0] - s[:, None] * F[:, 1],
-                        s[:, None] * F[:, 0] + c[:, None] * F[:, 1],
-                    ],
-                    -1,
-                )
-                + o[:, None, :]
-            )
-            # keep-out normals: min over footprint vertices of m . f - b
-            g1 = np.max(np.min(np.einsum("nmk,jk->nmj", Fw, AK), axis=1) - bK, axis=1)
-            gap = g1
-            if len(F) >= 3:
-                AF, _ = model.footprint_planes[fi]
-                # footprint normals turned into the world: (N, j, 2)
-                AFw = np.stack(
-                    [
-                        c[:, None] * AF[:, 0] - s[:, None] * AF[:, 1],
-                        s[:, None] * AF[:, 0] + c[:, None] * AF[:, 1],
-                    ],
-                    -1,
-                )
-                kk = np.einsum("njk,vk->njv", AFw, K).min(axis=2)
-                ff = np.einsum("njk,nmk->njm", AFw, Fw).max(axis=2)
-                gap = np.maximum(gap, np.max(kk - ff, axis=1))
-            worst = np.minimum(worst, gap)
-        out[k] = np.minimum(out.get(k, np.inf), worst)
-    return out
+    footprint's pieces} [m] (positive: clear by at least that much), for the keep-outs
+    with a piece whose bounding circle comes within the footprint's radius + ``clr`` +
+    KEEP_OUT_REACH_M of an origin; a piece farther from an origin counts as clear there
+    (it is at least KEEP_OUT_REACH_M from the footprint), whatever else is evaluated with
+    it."""
+    keep = model.keep_outs
+    reach = model.footprint_radius + clr + KEEP_OUT_REACH_M
+    idx = keep.near(o, reach)
+    if not len(idx):
+        return {}
+    g = keep.polygon_gaps(_feet(model), o, th, idx)
+    far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > reach
+    g[far] = np.inf
+    return keep.per_keep_out(g, idx)
 
 
 # ----------------------------------------------------------------------------- solve
@@ -828,77 +816,59 @@ class FixtureSearch:
                 )
         return out
 
+    def _clearance(self) -> float:
+        m = self.model
+        return self.kappa * (m.error_m + m.error_rad * m.footprint_radius)
+
     def violated_keep_out(self, c: Candidate):
         """The keep-out piece the candidate violates most (not yet constrained), or None."""
         model = self.model
-        clr = self.kappa * (model.error_m + model.error_rad * model.footprint_radius)
+        clr = self._clearance()
         o = model.origin(c.point, c.yaw)
-        worst, which = FEAS_TOL, None
-        for ki, (_k, K) in enumerate(model.keep_outs):
-            if ki in c.edges:
-                continue
-            short = clr - _piece_gap(model, o, c.yaw, K)
-            if short > worst:
-                worst, which = short, ki
-        return which
+        keep = model.keep_outs
+        idx = np.array(
+            [
+                i
+                for i in keep.near(o, model.footprint_radius + clr + KEEP_OUT_REACH_M)
+                if i not in c.edges
+            ],
+            dtype=int,
+        )
+        if not len(idx):
+            return None
+        short = clr - keep.polygon_gaps(_feet(model), o, np.array([c.yaw]), idx)[0]
+        j = int(np.argmax(short))
+        return int(idx[j]) if short[j] > FEAS_TOL else None
 
     def edge_choices(self, c: Candidate, piece: int) -> list:
         """Every edge of the keep-out piece, and every edge of each footprint piece."""
-        K = self.model.keep_outs[piece][1]
-        choices: list[tuple] = [("K", j) for j in range(len(K))]
+        choices: list[tuple] = [("K", j) for j in range(len(self.model.keep_outs.planes(piece)[0]))]
         for a, F in enumerate(self.model.footprint or []):
             choices += [("F", a, j) for j in range(len(F))]
         return choices
 
     def refresh_edges(self, c: Candidate) -> dict:
-        """The separating edge of each keep-out near the iterate: the edge (of the keep-out
-        or of the footprint) that separates them most at the iterate, for every keep-out
-        within 20 mm of the clearance asked for (the others cannot bind within a step)."""
+        """The separating edge of each keep-out piece near the iterate: the edge (of the
+        piece or of the footprint) that separates them most at the iterate, for every piece
+        already constrained or within 20 mm of the clearance asked for (the others cannot
+        bind within a step)."""
         model = self.model
-        if not model.keep_outs:
+        keep = model.keep_outs
+        if not len(keep):
             return c.edges
-        clr = self.kappa * (model.error_m + model.error_rad * model.footprint_radius)
+        clr = self._clearance()
         o = model.origin(c.point, c.yaw)
-        R = rot2(c.yaw)
-        feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+        near = keep.near(o, model.footprint_radius + clr + KEEP_OUT_REACH_M)
+        idx = np.union1d(near, np.array(sorted(c.edges), dtype=int))
         out = dict(c.edges)
-        for ki, (_k, K) in enumerate(model.keep_outs):
-            AK, bK = model.keep_out_planes[ki]
-            best = -math.inf
-            choice: tuple | None = None
-            for fi, F in enumerate(feet):
-                Fw = F @ R.T + o
-                gaps = np.min(Fw @ AK.T, axis=0) - bK  # keep-out normals
-                j = int(np.argmax(gaps))
-                if gaps[j] > best:
-                    best, choice = float(gaps[j]), ("K", j)
-                if len(F) >= 3:
-                    AF, _ = model.footprint_planes[fi]
-                    AFw = AF @ R.T
-                    g2 = np.min(K @ AFw.T, axis=0) - np.max(Fw @ AFw.T, axis=0)
-                    j2 = int(np.argmax(g2))
-                    if g2[j2] > best:
-                        best, choice = float(g2[j2]), ("F", fi, j2)
-            if ki in out or best < clr + 0.02:
-                if best > 0 or ki not in out:
-                    out[ki] = choice
+        for i, (best, choice) in zip(
+            idx, keep.polygon_edges(_feet(model), o, c.yaw, idx), strict=True
+        ):
+            i = int(i)
+            if i in out or best < clr + KEEP_OUT_REACH_M:
+                if best > 0 or i not in out:
+                    out[i] = choice
         return out
-
-
-def _piece_gap(model, o, theta, K) -> float:
-    R = rot2(theta)
-    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    worst = math.inf
-    for F in feet:
-        Fw = F @ R.T + o
-        gap = convex_separation(Fw, K)[0] if len(F) >= 3 else _point_gap(Fw[0], K)
-        worst = min(worst, gap)
-    return worst
-
-
-def _point_gap(p, K) -> float:
-    A, b = halfplanes(K)
-    return float(np.max(A @ p - b))
 
 
 def _feasible(c: Candidate | None, robust: bool) -> bool:
@@ -1016,15 +986,9 @@ def _margins(model, c: Candidate, kappa) -> dict:
             pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.yaw))
         pan_m = min(pan_m, pan + opt.pan_offset[0] - plo, phi - pan - opt.pan_offset[1])
     keep = math.inf
-    for _k, K in model.keep_outs:
-        feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-        R = rot2(c.yaw)
-        for F in feet:
-            Fw = F @ R.T + o
-            if len(F) >= 3:
-                keep = min(keep, polygon_clearance(Fw, K))
-            else:
-                keep = min(keep, signed_distance(Fw[0], K))
+    if len(model.every_keep_out):
+        every = np.arange(len(model.every_keep_out))
+        keep = float(model.every_keep_out.polygon_clearance(_feet(model), o, c.yaw, every).min())
     depth = -math.inf
     for _A, _b, Vp in model.region_pieces:
         depth = max(depth, -signed_distance(o, Vp))

@@ -26,7 +26,6 @@ import numpy as np
 
 from planner.errors import InputError
 from planner.model import Robot
-from planner.placement.options import as_approach_set
 from planner.placement.results import OdometrySpread
 
 __all__ = ["odometry_spread", "MC_SAMPLES", "MC_MODEL_CHECKS"]
@@ -101,7 +100,7 @@ def odometry_spread(
     for t, qi in zip(targets, q, strict=True):
         if qi is None:
             continue
-        aset = as_approach_set(t.approach)
+        aset = t.approach
         Tt = robot.fk(np.asarray(qi, dtype=float)[None])[0]  # base frame
         p_b, a_b = Tt[:3, 3], Tt[:3, 2]
         p_w = T[:, :3, :3] @ p_b + T[:, :3, 3]

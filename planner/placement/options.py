@@ -29,7 +29,7 @@ from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.reach import VERTICAL_TOL, RadialReach, radial_reach
 
-__all__ = ["TargetOption", "target_options", "as_approach_set"]
+__all__ = ["TargetOption", "target_options"]
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 _BAND_SAMPLES = 3  # pitches sampled across a band about the vertical
@@ -87,21 +87,6 @@ class TargetOption:
         return f"radial, {1000 * lo:.0f}-{1000 * hi:.0f} mm out along its approach"
 
 
-def as_approach_set(s) -> ApproachSet:
-    """An :class:`planner.approach.ApproachSet` from any object with the same fields
-    (the problem module's resolved sets)."""
-    if isinstance(s, ApproachSet):
-        return s
-    return ApproachSet(
-        s.kind,
-        np.array(s.axis),
-        np.array(s.centre),
-        float(s.min_angle_rad),
-        float(s.max_angle_rad),
-        None if s.jaw is None else np.array(s.jaw),
-    )
-
-
 def _members(aset: ApproachSet) -> list[tuple[str, np.ndarray]]:
     """Representative members of the set (in the set's frame): ("any_azimuth", axis)
     when the set holds the axis at every azimuth about the vertical, else ("axis", a)."""
@@ -128,7 +113,7 @@ def target_options(
     name: str,
     index: int,
     point_F: np.ndarray,
-    aset_F,
+    aset_F: ApproachSet,
     z_base: float,
     tolerance_rad: float,
     tolerance_m: float,
@@ -146,7 +131,7 @@ def target_options(
     Returns:
         The options (possibly none: then no placement can make the target exact).
     """
-    aset = as_approach_set(aset_F)
+    aset = aset_F
     p = np.asarray(point_F, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError(f"target {name!r}: point must be three finite numbers")

@@ -211,10 +211,9 @@ def plot_turntable(path, problem: Problem, robot, result: TurntableSolution) -> 
 
 
 def _reach_of(robot, t):
-    from planner.placement.options import as_approach_set
     from planner.placement.reach import radial_reach
 
-    a = as_approach_set(t.approach).axis
+    a = t.approach.axis
     rr = radial_reach(robot, float(t.point[2]), math.hypot(a[0], a[1]), float(a[2]))
     if rr.empty:
         return None

@@ -114,6 +114,11 @@ class Solution:
 _PARAMETRISED: OrderedDict = OrderedDict()
 _SEEN: dict = {}
 _PARAMETRISE_AFTER = 3  # solves of one shape before it pays to compile it with parameters
+_PARAMETRISE_MAX = 20_000
+"""Largest sum over the blocks of rows x variables compiled with parameters: cvxpy's
+parametrised canonicalisation keeps a coefficient tensor that grows with the product of
+the sizes (a program with 500 keep-out slacks asked for gigabytes), so larger programs are
+built afresh with sparse data every time (a few milliseconds)."""
 _LAYOUT_TOL = 1e-12  # [relative] _conic_data against the data cvxpy compiles
 
 
@@ -277,14 +282,19 @@ def solve_blocks(programs: list[Program], cached: bool = True) -> list[Solution]
     """Solve independent programs together as one block-diagonal program.
 
     With ``cached``, through a parametrised cvxpy problem kept for programs of these
-    shapes (fast when the same shapes come again); else built afresh with sparse data.
+    shapes (fast when the same shapes come again) unless they are large
+    (:data:`_PARAMETRISE_MAX`); else built afresh with sparse data.
     An infeasible block makes the whole solve infeasible, so blocks are built elastic
     (slack variables on every hard row) by their callers.
     """
     key = tuple(_signature(p) for p in programs)
-    _SEEN[key] = _SEEN.get(key, 0) + 1
-    if cached and (key in _PARAMETRISED or _SEEN[key] >= _PARAMETRISE_AFTER):
-        return _solve_cached(programs)
+    small = sum(n * (m + sum(1 + k for k in dims)) for n, m, dims in key) <= _PARAMETRISE_MAX
+    if cached and small:
+        if len(_SEEN) > 4 * _CACHE_SIZE and key not in _SEEN:  # a long run of new shapes
+            _SEEN.clear()
+        _SEEN[key] = _SEEN.get(key, 0) + 1
+        if key in _PARAMETRISED or _SEEN[key] >= _PARAMETRISE_AFTER:
+            return _solve_cached(programs)
     t0 = time.perf_counter()
     sizes = np.array([p.n for p in programs])
     offsets = np.concatenate([[0], np.cumsum(sizes)])

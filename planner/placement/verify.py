@@ -10,7 +10,6 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.approach import ExactApproach, best_approach
 from planner.model import Robot
-from planner.placement.options import as_approach_set
 from planner.placement.results import TargetCheck
 
 __all__ = ["check_targets"]
@@ -31,8 +30,7 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
     arm = planar_arm(robot)
     out = []
     for t in resolved:
-        aset = as_approach_set(t.approach)
-        ex = cast(ExactApproach, best_approach(arm, np.asarray(t.point, dtype=float), aset))
+        ex = cast(ExactApproach, best_approach(arm, np.asarray(t.point, dtype=float), t.approach))
         if ex.q is not None:
             pos, _ = robot.fk_position_axis(ex.q)
             perr = float(np.linalg.norm(pos - t.point))

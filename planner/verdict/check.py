@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from planner.analytic import planar_arm
-from planner.approach import ApproachSet, best_approaches
+from planner.approach import best_approaches
 from planner.errors import SolverError
 from planner.problem import load_problem, resolve_targets, robot_for
 from planner.verdict.judge import Verdict, judge_target
@@ -45,13 +45,6 @@ class CheckRow:
         }
 
 
-def as_approach_set(a) -> ApproachSet:
-    """The solver's ApproachSet for a resolved target's approach."""
-    if isinstance(a, ApproachSet):
-        return a
-    return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
-
-
 def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[CheckRow]:
     """Load a problem file and judge every target in it (file order); with ``fix``, the
     file's fix (workpiece placement, turntable angle or LeKiwi base pose, when the file
@@ -61,7 +54,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
     if limits is not None:  # measured joint limits (planner.lerobot.load_limits)
         robot = limits.apply(robot)
     targets = resolve_targets(problem, robot)
-    sets = [as_approach_set(t.approach) for t in targets]
+    sets = [t.approach for t in targets]
     import numpy as np
 
     exact = best_approaches(planar_arm(robot), np.array([t.point for t in targets]), sets)
