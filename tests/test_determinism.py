@@ -4,7 +4,7 @@ subcommand that has ``--json``, and byte-identical output files (map --npz, traj
 
 Each command runs twice as a real ``planner`` process, with different PYTHONHASHSEED values
 (so the order of a set of names cannot leak into the output), and once more twice in
-this process (warm caches: compiled kernels, IPOPT and cvxpy problems kept between
+this process (warm caches: compiled kernels, IPOPT problems and reach intervals kept between
 calls). The only keys allowed to differ are the wall-clock timings, which each command's
 ``--help`` names: ``solve_time_ms`` (ik), ``plan_time_ms`` (trajectory), ``timing_s``
 (diagnose) and ``time_ms``/``reach_precompute_ms`` under ``solver`` (place, base); with

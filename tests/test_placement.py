@@ -251,20 +251,23 @@ def test_the_program_is_built_apart_and_its_rows_hold_at_its_solution(side):
     assert abs(sol.x[prog.index["d"]]) < 1e-9  # the yaw is fixed at trust 0
 
 
-def test_compiled_programs_solve_as_built_afresh(side):
-    """A shape compiled once (cvxpy parameters, then the numbers written into Clarabel's
-    data directly) has the layout cvxpy compiles, and gives the answer of the program
-    built afresh: block-diagonal pairs at several yaws, to 1e-9."""
+def test_clarabel_direct_solves_as_cvxpy_does(side):
+    """The programs handed to Clarabel directly (program.conic_data) give the answer cvxpy
+    gives for the same programs (program.to_cvxpy, the reference): block-diagonal pairs
+    at several yaws, with and without keep-out rows and cones, to 1e-9."""
     problem, robot, r = side
     model = build_fixture_model(problem, robot=robot)
     combo = model.combos()[0]
     y = model.y_of(np.array(r.pose[:2]), r.pose[2])
-    progs = [build_program(model, combo, r.pose[2] + d, y, 0.1, 1.0) for d in (0.0, 0.4, -0.3, 0.2)]
-    for pair in (progs[:2], progs[2:]):
-        fresh = program.solve_blocks(pair, cached=False)
-        compiled = program._solve_cached(pair)
-        assert program._parametrised(pair).fast  # the layout check passed
-        for a, b in zip(compiled, fresh, strict=True):
+    edges = {0: ("K", 0), 1: ("F", 0, 2)}
+    progs = [
+        build_program(model, combo, r.pose[2] + d, y, 0.1, 1.0, e)
+        for d, e in ((0.0, None), (0.4, edges), (-0.3, None), (0.2, edges))
+    ]
+    for pair in (progs[:2], progs[2:], progs):
+        reference = program.solve_blocks(pair, reference=True)
+        direct = program.solve_blocks(pair)
+        for a, b in zip(direct, reference, strict=True):
             assert a.status == b.status == "optimal"
             assert abs(a.objective - b.objective) < 1e-9
             assert np.allclose(a.x, b.x, atol=1e-9)

@@ -40,7 +40,7 @@ def test_place_json_for_fixture_and_turntable(capsys, tmp_path):
     assert res["residual_after"]["position_error_mm"] < 0.5
     assert res["residual_before"]["approach_error_deg"] > 10
     assert any(a <= res["angle_deg"] <= b for a, b in res["feasible_intervals_deg"])
-    assert res["solver"]["solver"] == "cvxpy/CLARABEL"
+    assert res["solver"]["solver"] == "CLARABEL"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["place", str(SIDE), "--json"]) == 0
     (fx,) = json.loads(capsys.readouterr().out)

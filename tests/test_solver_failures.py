@@ -17,7 +17,6 @@ import cvxpy as cp
 import mink
 import numpy as np
 import pytest
-from cvxpy.reductions.solvers.solving_chain import SolvingChain
 
 import planner.ik.nlp as ik_module
 import planner.placement.program as program
@@ -140,7 +139,6 @@ STOPPED_EARLY = {"max_iter": 2}  # Clarabel's status: user_limit
 @pytest.fixture
 def clarabel_stopped_early(monkeypatch):
     monkeypatch.setattr(program, "SOLVER_OPTIONS", STOPPED_EARLY)
-    monkeypatch.setattr(program, "_PARAMETRISED", type(program._PARAMETRISED)())
 
 
 def test_placement_programs_unsolved_is_a_solver_error_not_infeasible(clarabel_stopped_early):
@@ -173,17 +171,32 @@ def test_placement_programs_unsolved_through_the_cli(clarabel_stopped_early):
 
 
 def test_clarabel_raising_is_a_one_line_error(monkeypatch):
-    """Clarabel raising (cvxpy's SolverError) is the planner's SolverError, exit 2."""
+    """Clarabel raising is the planner's SolverError, exit 2."""
+
+    class Broken:
+        def __init__(self, *args, **kwargs):
+            raise ValueError("Clarabel: the data are not valid")
+
+    monkeypatch.setattr(program.clarabel, "DefaultSolver", Broken)
+    rc, _, err = _run(["place", str(PROBLEMS / "fix_placement_usb_side_socket.toml")])
+    assert rc == 2
+    assert "CLARABEL failed on a placement program" in _one_line_error(err, "place")
+
+
+def test_clarabel_raising_through_cvxpy_is_a_solver_error(monkeypatch):
+    """The reference path (cvxpy) raising is the planner's SolverError too."""
+    from planner.placement import build_fixture_model
+    from planner.placement.fixture import build_program
 
     def broken(self, *args, **kwargs):
         raise cp.error.SolverError("Solver 'CLARABEL' failed. Try another solver.")
 
-    monkeypatch.setattr(cp.Problem, "solve", broken)  # programs built afresh
-    monkeypatch.setattr(SolvingChain, "solve_via_data", broken)  # compiled shapes
-    monkeypatch.setattr(program, "_PARAMETRISED", type(program._PARAMETRISED)())
-    rc, _, err = _run(["place", str(PROBLEMS / "fix_placement_usb_side_socket.toml")])
-    assert rc == 2
-    assert "CLARABEL failed on a placement program" in _one_line_error(err, "place")
+    problem = load_problem(PROBLEMS / "fix_placement_usb_side_socket.toml")
+    model = build_fixture_model(problem)
+    prog = build_program(model, model.combos()[0], 0.0, np.zeros(2), 0.0, 1.0)
+    monkeypatch.setattr(cp.Problem, "solve", broken)
+    with pytest.raises(SolverError, match="CLARABEL failed on a placement program"):
+        program.solve_blocks([prog], reference=True)
 
 
 def test_placement_with_some_programs_unsolved_is_verified(monkeypatch):
@@ -193,19 +206,17 @@ def test_placement_with_some_programs_unsolved_is_verified(monkeypatch):
     from planner.placement import place_fixture
 
     calls = {"n": 0}
-    real = program._run
+    real = program._solve_clarabel
 
-    def flaky(problem, compiled=None):
+    def flaky(programs):
         calls["n"] += 1
         if calls["n"] % 2 == 0:
             with monkeypatch.context() as m:
                 m.setattr(program, "SOLVER_OPTIONS", STOPPED_EARLY)
-                real(problem, compiled)
-        else:
-            real(problem, compiled)
+                return real(programs)
+        return real(programs)
 
-    monkeypatch.setattr(program, "_run", flaky)
-    monkeypatch.setattr(program, "_PARAMETRISED", type(program._PARAMETRISED)())
+    monkeypatch.setattr(program, "_solve_clarabel", flaky)
     problem = load_problem(PROBLEMS / "fix_placement_usb_side_socket.toml")
     try:
         result = place_fixture(problem)

@@ -27,7 +27,7 @@ feasible (true for optimal and not_robust), reason, current_pose and pose (x_m, 
 footprint_radius_mm, residual_after / residual_before (approach_error_deg,
 position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
 approach_rms_deg, ...), targets and targets_before (at the new and the current pose), and
-solver (cvxpy statuses, programs, time_ms,
+solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
 reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ
 between runs; the rest is the same, byte for byte, for the same input.
 

@@ -3,8 +3,8 @@
 Each solver makes the required approach radial or vertical, verifies the winner with
 exact IK, and says why when nothing works:
 
-- :func:`place_fixture`: where to put and how to turn a workpiece on the table (SOCPs in
-  cvxpy/Clarabel, SCP in the yaw, branch and bound over keep-out sides);
+- :func:`place_fixture`: where to put and how to turn a workpiece on the table (SOCPs solved
+  by Clarabel, SCP in the yaw, branch and bound over keep-out sides);
 - :func:`choose_turntable_angle`: the turntable angle (closed form, then bisection on the
   exact IK);
 - :func:`place_base`: where to park the LeKiwi base (the same machinery), with the

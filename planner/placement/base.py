@@ -49,6 +49,7 @@ from planner.placement.outer import (
     FEAS_TOL,
     Candidate,
     best_combos,
+    check_target_count,
     merit_row,
     new_stats,
     search,
@@ -243,6 +244,9 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
     c_body = (T_body_base @ np.array([*frame.pan_point, 0.0, 1.0]))[:2]
     T_wb = robot.T_world_base
     resolved = resolve_targets(problem, robot)
+    check_target_count(
+        sum(t.frame != "base" for t in resolved), f"{problem.source}: [scene.mobile_base]"
+    )
     fixed, riding = [], []
     for t in resolved:
         if t.frame == "base":

@@ -66,27 +66,38 @@ def convex_pieces(vertices: np.ndarray) -> list[np.ndarray]:
     """A simple counter-clockwise polygon as a few convex counter-clockwise pieces.
 
     Convex polygons come back whole. Others are triangulated (ear clipping) and the
-    triangles merged across shared diagonals while the union stays convex
-    (Hertel-Mehlhorn: at most four times the minimum number of pieces).
+    triangles merged across shared diagonals while the union stays convex, each diagonal
+    tried once (Hertel-Mehlhorn: at most four times the minimum number of pieces).
     """
     v = np.asarray(vertices, dtype=float)
     if _is_convex(v):
         return [v.copy()]
-    pieces = [list(t) for t in _triangulate(v)]
-    merged = True
-    while merged:
-        merged = False
-        for a in range(len(pieces)):
-            for b in range(a + 1, len(pieces)):
-                joined = _join(pieces[a], pieces[b], v)
-                if joined is not None:
-                    pieces[a] = joined
-                    pieces.pop(b)
-                    merged = True
-                    break
-            if merged:
-                break
-    return [v[p] for p in pieces]
+    pieces = {t: list(tri) for t, tri in enumerate(_triangulate(v))}
+    # every undirected edge -> the pieces that have it: a diagonal has two
+    owner: dict[frozenset, set[int]] = {}
+    for t, cyc in pieces.items():
+        for k in range(len(cyc)):
+            owner.setdefault(frozenset((cyc[k], cyc[(k + 1) % len(cyc)])), set()).add(t)
+    # one pass over the diagonals, in the order the triangulation made them: drop each one
+    # whose two pieces stay convex together (the pieces of a simple polygon share at most
+    # one edge, so the pair names the diagonal)
+    for e in list(owner):
+        ps = owner.get(e)
+        if ps is None or len(ps) != 2:
+            continue
+        a, b = sorted(ps)
+        joined = _join(pieces[a], pieces[b], v)
+        if joined is None:
+            continue
+        del owner[e]
+        cyc = pieces.pop(b)
+        for k in range(len(cyc)):
+            edge = frozenset((cyc[k], cyc[(k + 1) % len(cyc)]))
+            if edge in owner:
+                owner[edge].discard(b)
+                owner[edge].add(a)
+        pieces[a] = joined
+    return [v[pieces[t]] for t in sorted(pieces)]
 
 
 def _join(pa: list[int], pb: list[int], v: np.ndarray) -> list[int] | None:

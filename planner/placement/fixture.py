@@ -17,7 +17,7 @@ pan axis in the workpiece frame and ``theta`` for the yaw; the origin then stand
 - the region (a convex piece ``A o <= b``) and the keep-outs (one separating edge each,
   of the keep-out or of the footprint) are linear in ``y`` for a fixed ``theta``.
 
-So for a fixed yaw the problem is a small SOCP (cvxpy, Clarabel). The yaw is handled by
+So for a fixed yaw the problem is a small SOCP (:mod:`planner.placement.program`, Clarabel). The yaw is handled by
 sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k y_k`` with a trust
 region on ``d``, the step accepted on the exact merit, then a final solve at the fixed
 yaw found, which has no linearisation error. A scan of fixed-yaw programs over the yaw
@@ -59,6 +59,7 @@ from planner.placement.outer import (
     FEAS_TOL,
     Candidate,
     best_combos,
+    check_target_count,
     merit_row,
     new_stats,
     search,
@@ -251,6 +252,9 @@ def build_fixture_model(
     c_world = pan3[:2]
     current = (float(w.x), float(w.y), math.radians(w.yaw_deg))
     resolved = resolve_targets(problem, robot)
+    check_target_count(
+        sum(t.frame == workpiece for t in resolved), f"{problem.source}: workpiece {workpiece!r}"
+    )
     movable, fixed = [], []
     for t in resolved:
         if t.frame != workpiece:

@@ -33,6 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
+from planner.errors import InputError
 from planner.placement.program import Program, Solution, solve_blocks
 
 __all__ = [
@@ -54,6 +55,8 @@ __all__ = [
     "SCP_TOL",
     "MAX_NODES",
     "MAX_COMBOS",
+    "MAX_PLACED_TARGETS",
+    "check_target_count",
     "FEAS_TOL",
 ]
 
@@ -78,6 +81,9 @@ MAX_NODES = 40
 FEAS_TOL = 1e-6
 """[m, rad] A pose whose summed violation (or keep-out overlap) is below this counts as
 clear."""
+MAX_PLACED_TARGETS = 32
+"""Targets one placement moves at most (on the workpiece placed, or fixed in the world for
+the base): each brings its reach intervals and rows to every program."""
 MAX_COMBOS = 48
 """Discrete choices (region piece x one option per target) the scan may try: the widest."""
 _SEED_APART_RAD = math.radians(20.0)
@@ -157,6 +163,15 @@ class PlacementSearch(Protocol):
     def refresh_edges(self, cand: Candidate) -> dict:
         """The keep-out edges an SCP step from this pose should carry."""
         ...
+
+
+def check_target_count(count: int, what: str) -> None:
+    """Raise InputError when a placement would move more than MAX_PLACED_TARGETS targets
+    (``what``: the one-line error's subject, e.g. "FILE: workpiece 'hub'")."""
+    if count > MAX_PLACED_TARGETS:
+        raise InputError(
+            f"{what}: {count} targets to place; a placement takes at most {MAX_PLACED_TARGETS}"
+        )
 
 
 def new_stats() -> dict:

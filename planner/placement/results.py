@@ -80,7 +80,8 @@ class TargetCheck:
 
 @dataclass(frozen=True)
 class SolverLog:
-    """What the solvers did: cvxpy statuses in order, counts and wall time."""
+    """What the solvers did: the conic solver's statuses in order (cvxpy's words: optimal,
+    optimal_inaccurate, user_limit, ...), counts and wall time."""
 
     statuses: tuple[str, ...]
     programs: int
@@ -94,7 +95,7 @@ class SolverLog:
         for s in self.statuses:
             counts[s] = counts.get(s, 0) + 1
         return {
-            "solver": "cvxpy/CLARABEL",
+            "solver": "CLARABEL",
             "statuses": counts,
             "programs": self.programs,
             "scp_iterations": self.scp_iterations,
@@ -169,7 +170,8 @@ class TurntableSolution:
         targets / before: exact-IK checks at the chosen and the current angle.
         margins: reach and pan margins at the chosen angle.
         reason: why there is no angle, or a note.
-        log: solver statistics (the 1-D solve uses closed forms and bisection, no cvxpy).
+        log: solver statistics (the 1-D solve uses closed forms and bisection, no conic
+            programs).
     """
 
     status: str

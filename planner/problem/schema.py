@@ -186,6 +186,42 @@ Polygon = Annotated[
 ]
 """A simple polygon, stored counter-clockwise without a repeated closing vertex [m]."""
 
+MAX_PLACEMENT_VERTICES = 64
+"""Vertices of one placement polygon at most (a placement region, a keep-out, a
+footprint): the placement cuts each into convex pieces and runs programs per piece."""
+MAX_KEEP_OUTS = 1000
+"""Keep-outs of one placement table or mobile base at most."""
+MAX_KEEP_OUT_VERTICES = 8000
+"""Vertices of all the keep-outs of one placement table or mobile base at most."""
+
+
+def _at_most(n: int, what: str):
+    def check(v: Any) -> Any:
+        if isinstance(v, (list, tuple)) and len(v) > n:
+            raise _fail(f"has {len(v)} {what}; a placement takes at most {n}")
+        return v
+
+    return BeforeValidator(check)
+
+
+def _keep_out_vertices(v: tuple) -> tuple:
+    total = sum(len(K) for K in v)
+    if total > MAX_KEEP_OUT_VERTICES:
+        raise _fail(
+            f"have {total} vertices in all; a placement takes at most {MAX_KEEP_OUT_VERTICES}"
+        )
+    return v
+
+
+PlacementPolygon = Annotated[Polygon, _at_most(MAX_PLACEMENT_VERTICES, "vertices")]
+"""A polygon a placement uses: at most MAX_PLACEMENT_VERTICES vertices."""
+KeepOuts = Annotated[
+    tuple[PlacementPolygon, ...],
+    _at_most(MAX_KEEP_OUTS, "keep-outs"),
+    AfterValidator(_keep_out_vertices),
+]
+"""Keep-out polygons: at most MAX_KEEP_OUTS, MAX_KEEP_OUT_VERTICES vertices in all."""
+
 
 class _Table(BaseModel):
     """A TOML table: frozen, and unknown keys are rejected with a suggestion."""
@@ -326,10 +362,10 @@ class Target(_Table):
 class Placement(_Table):
     """Where a workpiece may be moved to (filled in by the placement optimiser)."""
 
-    region: Polygon = Field(
+    region: PlacementPolygon = Field(
         description="a polygon of [x, y] vertices in metres (world) for the workpiece origin"
     )
-    keep_outs: tuple[Polygon, ...] = Field(
+    keep_outs: KeepOuts = Field(
         (), description="polygons [m] (world) that the workpiece footprint must stay out of"
     )
     yaw_range_deg: Range | None = Field(
@@ -355,7 +391,7 @@ class Workpiece(_Table):
     z: Finite | None = Field(
         None, description="the height of the origin in metres (default: the table height)"
     )
-    footprint: Polygon | None = Field(
+    footprint: PlacementPolygon | None = Field(
         None, description="the outline [m] in the workpiece frame (default: its origin only)"
     )
     placement: Placement | None = None
@@ -482,10 +518,10 @@ class MobileBase(_Table):
     x: Finite = Field(0.0, description="the current x of the base centre in metres (world)")
     y: Finite = Field(0.0, description="the current y of the base centre in metres (world)")
     yaw_deg: Finite = Field(0.0, description="the current heading in degrees (world)")
-    region: Polygon | None = Field(
+    region: PlacementPolygon | None = Field(
         None, description="the floor area [m] (world) the base centre may drive in"
     )
-    keep_outs: tuple[Polygon, ...] = Field(
+    keep_outs: KeepOuts = Field(
         (), description="floor polygons [m] (world) the base footprint must stay out of"
     )
     odometry_std: OdometryStd | None = None
