@@ -31,10 +31,9 @@ rotation_deg, feasible_intervals_deg and margin_deg (to the nearest interval end
 (reach_mm, lateral_mm, pan_from_limits_deg, keep_out_mm, ...), residual_after /
 residual_before (approach_error_deg, position_error_mm), targets and targets_before (per
 target, at the new and the current pose: approach_error_deg, position_error_mm,
-lower_bound_deg, q_deg, ...), and
-solver (Clarabel's statuses in cvxpy's words, programs, time_ms, reach_precompute_ms). time_ms and
-reach_precompute_ms are wall-clock times and differ between runs; the rest is the same,
-byte for byte, for the same input.
+lower_bound_deg, q_deg, ...), and solver (Clarabel's statuses in cvxpy's words, programs,
+time_ms, reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and
+differ between runs; the rest is the same, byte for byte, for the same input.
 
 exit status: 0 done (also when no placement exists: status says so), 2 bad input.
 """

@@ -23,8 +23,8 @@ given.
 ``b = c - R(yaw) c_b`` is the one non-convex relation; it is linearised in the yaw with a
 trust region (SCP), after a scan of fixed-yaw programs, and the final program at the yaw
 found is exact: the outer loop fixture placement shares (:mod:`planner.placement.outer`;
-:class:`BaseSearch` is this module's side of it). The winner is checked with exact IK at the moved base
-(``Robot.with_base_pose``), and the odometry spread is predicted and sampled
+:class:`BaseSearch` is this module's side of it). The winner is checked with exact IK at the
+moved base (``Robot.with_base_pose``), and the odometry spread is predicted and sampled
 (:mod:`planner.placement.odometry`).
 """
 

@@ -17,13 +17,13 @@ pan axis in the workpiece frame and ``theta`` for the yaw; the origin then stand
 - the region (a convex piece ``A o <= b``) and the keep-outs (one separating edge each,
   of the keep-out or of the footprint) are linear in ``y`` for a fixed ``theta``.
 
-So for a fixed yaw the problem is a small SOCP (:mod:`planner.placement.program`, Clarabel). The yaw is handled by
-sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k y_k`` with a trust
-region on ``d``, the step accepted on the exact merit, then a final solve at the fixed
-yaw found, which has no linearisation error. A scan of fixed-yaw programs over the yaw
-range gives the starting yaws (solved in pairs from the highest of cheap upper bounds on
-their merit down, until no program left can change the seeds); the discrete choices
-(region piece, option per target: approach sign and interval) are enumerated in the
+So for a fixed yaw the problem is a small SOCP (:mod:`planner.placement.program`, Clarabel).
+The yaw is handled by sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k
+y_k`` with a trust region on ``d``, the step accepted on the exact merit, then a final solve
+at the fixed yaw found, which has no linearisation error. A scan of fixed-yaw programs over
+the yaw range gives the starting yaws (solved in pairs from the highest of cheap upper
+bounds on their merit down, until no program left can change the seeds); the discrete
+choices (region piece, option per target: approach sign and interval) are enumerated in the
 scan, and the keep-out sides by best-first branch and bound at the chosen yaw. That
 search is the outer loop the base placement shares (:mod:`planner.placement.outer`);
 :class:`FixtureSearch` is this module's side of it.

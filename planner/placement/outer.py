@@ -328,12 +328,12 @@ def scp(s: PlacementSearch, cands: list[Candidate]) -> list[Candidate]:
     """Sequential convex programming in the yaw from several candidates in lock step (one
     block-diagonal solve per iteration), then the fixed-yaw polish of each.
 
-    A step is taken when its program promises at least :data:`SCP_TOL` and the exact
-    merit does not fall (1e-12); the trust region doubles (to 45 deg) when the merit
-    gains more than 3/4 of the promise and shrinks to 0.3x on a fall, stopping below
-    1e-4 rad or when the fallen step had promised less than :data:`PROMISE_NOISE`. The polish re-solves each candidate at its yaw with its edges refreshed,
-    unless the last step was below 1e-5 rad and the edges did not change, and is kept
-    when the merit does not fall.
+    A step is taken when its program promises at least :data:`SCP_TOL` and the exact merit
+    does not fall (1e-12); the trust region doubles (to 45 deg) when the merit gains more
+    than 3/4 of the promise and shrinks to 0.3x on a fall, stopping below 1e-4 rad or when
+    the fallen step had promised less than :data:`PROMISE_NOISE`. The polish re-solves each
+    candidate at its yaw with its edges refreshed, unless the last step was below 1e-5 rad
+    and the edges did not change, and is kept when the merit does not fall.
     """
     cur = list(cands)
     trust = [TRUST_START_RAD] * len(cur)
