@@ -3,7 +3,8 @@ scalar ones of planner.placement.convex, placement among many keep-outs (propert
 over their number and size), the memory of 500 keep-outs (measured in a child process),
 and the size bounds of every placement input (one-line errors).
 
-Tolerances: packed and scalar clearances agree to 1e-12 m; a feasible pose's footprint
+Tolerances: packed and scalar clearances agree to 1e-9 m (their sums are in another
+order; a hull's short edges make its normals' rounding that large); a feasible pose's footprint
 overlaps no keep-out (exact polygon test, independent of the planner) and its targets are
 within tolerance by exact IK; the memory bound is 1 GiB of peak resident memory for
 ``planner place`` / ``check`` / ``base`` on a 500-keep-out file (the time bound is in
@@ -87,7 +88,7 @@ def convex_polygons(draw, n_min=3, n_max=9, span=0.3):
 @settings(max_examples=300, derandomize=True, database=None, deadline=None)
 def test_packed_clearances_are_the_scalar_ones(pieces, foot, poses, reach):
     """Separating-axis gaps, clearances and point distances of the packed pieces equal
-    the scalar functions' (1e-12 m), for polygon and point footprints; near() returns
+    the scalar functions' (1e-9 m), for polygon and point footprints; near() returns
     every piece whose bounding circle comes within reach (brute force)."""
     keep = KeepOuts(list(range(len(pieces))), pieces)
     every = np.arange(len(pieces))
@@ -102,12 +103,12 @@ def test_packed_clearances_are_the_scalar_ones(pieces, foot, poses, reach):
         Fw = foot @ np.array([[c, -s], [s, c]]).T + o[n]
         clr = keep.polygon_clearance([foot], o[n], th[n], every)
         for i, K in enumerate(pieces):
-            assert abs(gaps[n, i] - convex_separation(Fw, K)[0]) < 1e-12
-            assert abs(clr[i] - polygon_clearance(Fw, K)) < 1e-12
-            assert abs(dist[n, i] - signed_distance(o[n], K)) < 1e-12
+            assert abs(gaps[n, i] - convex_separation(Fw, K)[0]) < 1e-9
+            assert abs(clr[i] - polygon_clearance(Fw, K)) < 1e-9
+            assert abs(dist[n, i] - signed_distance(o[n], K)) < 1e-9
             A = keep.planes(i)[0]
             b = keep.planes(i)[1]
-            assert abs(points[n, i] - float(np.max(A @ o[n] - b))) < 1e-12
+            assert abs(points[n, i] - float(np.max(A @ o[n] - b))) < 1e-9
         near = set(keep.near(o[n : n + 1], reach).tolist())
         want = {
             i
@@ -241,7 +242,10 @@ def test_500_keep_outs_stay_under_a_gigabyte(argv):
     """planner place / check / base on a file with 500 keep-outs (benchmarks/problems)
     end normally, with a peak resident memory (getrusage in the child) under 1 GiB (it
     asked for 13.6 GB when every program carried every keep-out)."""
-    cmd = [sys.executable, "-c", _MEASURE, argv[0], str(CLUTTER / argv[1]), "--json"]
+    # through sh, which forks the measured process: a process forked from this one would
+    # inherit this one's peak (Linux keeps ru_maxrss across fork and exec)
+    cmd = ["sh", "-c", '"$@"; exit $?', "sh", sys.executable, "-c", _MEASURE, argv[0]]
+    cmd += [str(CLUTTER / argv[1]), "--json"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     kb = int(re.search(r"MAXRSS_KB (\d+)", proc.stderr).group(1))

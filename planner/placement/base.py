@@ -523,8 +523,10 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
             np.linalg.norm(b[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > rad
         )
         d[far] = np.inf
-        for k, dk in keep.per_keep_out(d, idx).items():
-            groups[f"keep_out:{k}"] = np.maximum(0, rad - dk)
+        owners, dk = keep.per_keep_out(d, idx)
+        short = np.maximum(0.0, rad - dk)
+        for j in np.nonzero(short.max(axis=0) > 0)[0]:  # keep-outs clear everywhere add 0
+            groups[f"keep_out:{owners[j]}"] = short[:, j]
     travel = np.linalg.norm(b - np.array(model.current[:2]), axis=1)
     turn = np.abs(yaw - model.current[2])
     violation = sum(groups.values())

@@ -371,6 +371,25 @@ def build_program(
     names, slack = model.program_names(
         tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
     )
+    key = ("base", combo, float(theta_k), np.asarray(y_k, float).tobytes(), trust, kappa)
+    key = (*key, pan_cones, names)
+    lru = model._static.setdefault("programs", {})
+    base = lru.get(key)
+    if base is None:  # the rows every keep-out choice shares (branch and bound's children)
+        base = _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones)
+        if len(lru) >= 8:
+            lru.clear()
+        lru[key] = base
+    P = Program(names, list(base.blocks), list(base.cones), base.c.copy())
+    if edges:
+        Rk = rot2(theta_k)
+        clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+        _keep_out_rows(model, P, edges, Rk, np.asarray(y_k, dtype=float), clr)
+    return P
+
+
+def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones) -> Program:
+    """build_program without the keep-out rows."""
     P = Program(names)
     I = P.index
     R = _Rows(P)
@@ -405,38 +424,44 @@ def build_program(
     R.add(-(A @ Rk), b - A @ model.c_world, "region", d=-(A @ gk), s_region=-1.0)
     for m, oi in zip(model.movable, combo[1], strict=True):
         _target_rows(model, R, m, m.options[oi], theta_k, y_k, trust, ep, eth, kappa, pan_cones)
-    # keep-outs
-    clr = ep + eth * model.footprint_radius
-    feet = model.foot_vertices
+    return P
+
+
+def _keep_out_rows(model, P: Program, edges: dict, Rk, y_k, clr) -> None:
+    """The keep-out rows of a program, one block: for each piece and its edge, the
+    footprint's vertices on the far side of the piece's edge ("K"), or the piece's vertices
+    on the far side of the footprint's edge ("F"), by the clearance, each with its
+    keep-out's slack; linear in y and the yaw step d (R(theta_k + d) ~ R_k + d J R_k)."""
     keep = model.keep_outs
+    feet = model.foot_vertices
+    iy = [P.index["y0"], P.index["y1"]]
+    rows_Y, rows_h, rows_d, rows_s = [], [], [], []
+    JR = J @ Rk
     for ki in sorted(edges):
         choice = edges[ki]
-        sk = f"s_keep:{int(keep.owner[ki])}"
+        slack = P.index[f"s_keep:{int(keep.owner[ki])}"]
         if choice[0] == "K":
             AK, bK = keep.planes(ki)
             mvec, beta = AK[choice[1]], bK[choice[1]]
             mR = mvec @ Rk
-            dcoef = (J @ Rk @ (y_k[None, :] - feet).T).T @ mvec
-            R.add(
-                np.repeat(mR[None], len(feet), 0),
-                mvec @ model.c_world + feet @ mR - beta - clr,
-                "keep_out",
-                d=dcoef,
-                **{sk: -1.0},
-            )
+            rows_Y.append(np.broadcast_to(mR, (len(feet), 2)))
+            rows_h.append(mvec @ model.c_world + feet @ mR - beta - clr)
+            rows_d.append((y_k[None, :] - feet) @ JR.T @ mvec)
         else:
             K = keep.pieces[ki]
             AF, bF = model.footprint_planes[choice[1]]
             mu, phi_ = AF[choice[2]], bF[choice[2]]
             W = (K - model.c_world) @ Rk  # rows: R_k^T (v - c)
-            R.add(
-                np.repeat(-mu[None], len(K), 0),
-                W @ mu - phi_ - clr,
-                "keep_out",
-                d=(W @ J.T) @ mu,
-                **{sk: -1.0},
-            )
-    return P
+            rows_Y.append(np.broadcast_to(-mu, (len(K), 2)))
+            rows_h.append(W @ mu - phi_ - clr)
+            rows_d.append((W @ J.T) @ mu)
+        rows_s.append(np.full(len(rows_h[-1]), slack))
+    Y = np.vstack(rows_Y)
+    G = np.zeros((len(Y), P.n))
+    G[:, iy] = Y
+    G[:, P.index["d"]] = np.concatenate(rows_d)
+    G[np.arange(len(Y)), np.concatenate(rows_s)] = -1.0
+    P.le(G, np.concatenate(rows_h), "keep_out")
 
 
 def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, pan_cones):
@@ -586,7 +611,8 @@ def fixture_merit(
     Returns:
         dict of (N,) arrays: ``merit`` (the objective less 1000 x the violations),
         ``t`` (reach margin), ``tl`` (lateral margin), ``violation`` (summed),
-        ``groups`` {name: (N,) violation}, ``move``, ``turn``.
+        ``groups`` {name: (N,) violation} (keep-outs only where one is violated), ``move``,
+        ``turn``.
     """
     o = np.atleast_2d(np.asarray(origin, dtype=float))
     th = np.broadcast_to(np.asarray(theta, dtype=float), (len(o),)).copy()
@@ -655,9 +681,11 @@ def fixture_merit(
     groups["region"] = np.maximum(0, reg)
     # keep-outs: separating-axis gap of each footprint piece
     clr = ep + eth * model.footprint_radius
-    gaps = _keep_out_gaps(model, o, th, clr)
-    for k, gap in gaps.items():
-        groups[f"keep_out:{k}"] = np.maximum(0, clr - gap)
+    owners, gaps = _keep_out_gaps(model, o, th, clr)
+    if len(owners):
+        short = np.maximum(0.0, clr - gaps)
+        for j in np.nonzero(short.max(axis=0) > 0)[0]:  # keep-outs clear everywhere add 0
+            groups[f"keep_out:{owners[j]}"] = short[:, j]
     move = np.linalg.norm(o - np.array(model.current[:2]), axis=1)
     turn = np.abs(th - model.current[2])
     violation = sum(groups.values())
@@ -694,18 +722,17 @@ def _feet(model: FixtureModel) -> list:
     return model.footprint if model.footprint is not None else [np.zeros((1, 2))]
 
 
-def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: float) -> dict:
-    """{keep-out index: (N,) smallest separating-axis gap over its pieces and the
-    footprint's pieces} [m] (positive: clear by at least that much), for the keep-outs
-    with a piece whose bounding circle comes within the footprint's radius + ``clr`` +
-    KEEP_OUT_REACH_M of an origin; a piece farther from an origin counts as clear there
-    (it is at least KEEP_OUT_REACH_M from the footprint), whatever else is evaluated with
-    it."""
+def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: float):
+    """The keep-outs (K,) with a piece whose bounding circle comes within the footprint's
+    radius + ``clr`` + KEEP_OUT_REACH_M of an origin, and their smallest separating-axis
+    gap over their pieces and the footprint's pieces (N, K) [m] (positive: clear by at
+    least that much). A piece farther from an origin counts as clear there (it is at
+    least KEEP_OUT_REACH_M from the footprint), whatever else is evaluated with it."""
     keep = model.keep_outs
     reach = model.footprint_radius + clr + KEEP_OUT_REACH_M
     idx = keep.near(o, reach)
     if not len(idx):
-        return {}
+        return np.zeros(0, dtype=int), np.zeros((len(o), 0))
     g = keep.polygon_gaps(_feet(model), o, th, idx)
     far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > reach
     g[far] = np.inf

@@ -63,6 +63,7 @@ class KeepOuts:
             self.centre[i] = 0.5 * (lo + hi)
             self.radius[i] = float(np.max(np.linalg.norm(p - self.centre[i], axis=1)))
         self._tree = cKDTree(self.centre) if n else None
+        self._near: dict = {}
         self._r_max = float(self.radius.max()) if n else 0.0
 
     @classmethod
@@ -105,6 +106,17 @@ class KeepOuts:
         if not len(self):
             return np.zeros(0, dtype=int)
         pts = np.atleast_2d(np.asarray(points, dtype=float))
+        key = (pts.tobytes(), float(reach))
+        got = self._near.get(key)
+        if got is not None:  # the search asks again about the pose it just judged
+            return got
+        got = self._near_query(pts, reach)
+        if len(self._near) >= 16:
+            self._near.clear()
+        self._near[key] = got
+        return got
+
+    def _near_query(self, pts: np.ndarray, reach: float) -> np.ndarray:
         c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
         r = float(np.max(np.linalg.norm(pts - c, axis=1))) + reach
         if not math.isfinite(r):
@@ -139,17 +151,20 @@ class KeepOuts:
                 cc, ss = c[sl, None], s[sl, None]
                 Fw = np.stack([cc * F[:, 0] - ss * F[:, 1], ss * F[:, 0] + cc * F[:, 1]], -1)
                 Fw = Fw + o[sl, None, :]  # (n, f, 2)
+                n, f = Fw.shape[:2]
+                S, m = A.shape[:2]
                 # the pieces' normals: min over footprint vertices of a . x - b
-                proj = np.einsum("nfk,sjk->nsjf", Fw, A).min(axis=3) - b[None]
-                gap = proj.max(axis=2)
+                proj = (Fw.reshape(n * f, 2) @ A.reshape(S * m, 2).T).reshape(n, f, S, m)
+                gap = (proj.min(axis=1) - b[None]).max(axis=2)
                 if len(F) >= 3:
-                    AF, _ = halfplanes(F)
+                    AF = _normals(F)
                     AFw = np.stack(
                         [cc * AF[:, 0] - ss * AF[:, 1], ss * AF[:, 0] + cc * AF[:, 1]], -1
                     )  # (n, j, 2)
-                    kk = np.einsum("njk,svk->nsjv", AFw, V).min(axis=3)
-                    ff = np.einsum("njk,nfk->njf", AFw, Fw).max(axis=2)
-                    gap = np.maximum(gap, (kk - ff[:, None, :]).max(axis=2))
+                    j = AFw.shape[1]
+                    kk = (AFw.reshape(n * j, 2) @ V.reshape(S * m, 2).T).reshape(n, j, S, m)
+                    ff = np.einsum("njk,nfk->njf", AFw, Fw).max(axis=2)  # (n, j)
+                    gap = np.maximum(gap, (kk.min(axis=3) - ff[:, :, None]).max(axis=1))
                 out[sl] = np.minimum(out[sl], gap)
         return out
 
@@ -174,7 +189,7 @@ class KeepOuts:
                 if g[r, j] > best_gap[r]:
                     best_gap[r], best[r] = float(g[r, j]), ("K", j)
             if len(F) >= 3:
-                AF, _ = halfplanes(F)
+                AF = _normals(F)
                 AFw = AF @ R.T
                 kk = np.einsum("jk,svk->sjv", AFw, self.V[idx]).min(axis=2)  # (S, j)
                 g2 = kk - (Fw @ AFw.T).max(axis=0)[None]
@@ -233,15 +248,28 @@ class KeepOuts:
         d = np.linalg.norm(proj - p, axis=2)
         return proj[np.arange(len(idx)), np.argmin(d, axis=1)]
 
-    def per_keep_out(self, values: np.ndarray, idx) -> dict[int, np.ndarray]:
-        """{keep-out: (N,) smallest value over its pieces} from values (N, S) over the
-        pieces idx."""
+    def per_keep_out(self, values: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray]:
+        """The keep-outs (K,) of the pieces idx (S,, sorted) and the smallest of ``values``
+        (N, S) over each one's pieces (N, K)."""
         idx = np.asarray(idx, dtype=int)
-        out: dict[int, np.ndarray] = {}
-        for col, i in enumerate(idx):
-            k = int(self.owner[i])
-            out[k] = values[:, col] if k not in out else np.minimum(out[k], values[:, col])
-        return out
+        if not len(idx):
+            return np.zeros(0, dtype=int), np.zeros((len(values), 0))
+        owners, starts = np.unique(self.owner[idx], return_index=True)
+        return owners, np.minimum.reduceat(values, starts, axis=1)
+
+
+_NORMALS: dict = {}
+
+
+def _normals(F: np.ndarray) -> np.ndarray:
+    """The unit outward normals of a footprint piece (cached: the footprint is fixed)."""
+    key = F.tobytes()
+    got = _NORMALS.get(key)
+    if got is None:
+        if len(_NORMALS) > 256:
+            _NORMALS.clear()
+        got = _NORMALS[key] = halfplanes(F)[0]
+    return got
 
 
 def _points_segments(pts: np.ndarray, polys: np.ndarray) -> np.ndarray:

@@ -126,27 +126,37 @@ def conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.nd
     m_lin = sum(len(h) for _, h in mats)
     m_cone = sum(1 + len(v) for p in programs for _, _, _, v in p.cones)
     N = sum(p.n for p in programs)
-    A = np.zeros((m_lin + m_cone, N))
+    rows, cols, vals = [], [], []
     b = np.empty(m_lin + m_cone)
     cones: list = [clarabel.NonnegativeConeT(m_lin)] if m_lin else []
-    r, rc, off = 0, m_lin, 0
+
+    def put(M, r0, c0, sign=1.0):
+        i, j = np.nonzero(M)
+        rows.append(i + r0)
+        cols.append(j + c0)
+        vals.append(sign * M[i, j])
+
+    r, off = 0, 0
     for p, (G, h) in zip(programs, mats, strict=True):
-        A[r : r + len(h), off : off + p.n] = G
+        put(G, r, off)
         b[r : r + len(h)] = h
         r += len(h)
         off += p.n
     off = 0
     for p in programs:
         for a, a0, V, v in p.cones:
-            A[rc, off : off + p.n] = -a
-            A[rc + 1 : rc + 1 + len(v), off : off + p.n] = -V
-            b[rc] = a0
-            b[rc + 1 : rc + 1 + len(v)] = v
-            rc += 1 + len(v)
+            put(np.atleast_2d(a), r, off, -1.0)
+            put(V, r + 1, off, -1.0)
+            b[r] = a0
+            b[r + 1 : r + 1 + len(v)] = v
+            r += 1 + len(v)
             cones.append(clarabel.SecondOrderConeT(1 + len(v)))
         off += p.n
-    # zeros left out: stored, they would enter Clarabel's factorisation (twice the time)
-    return sp.csc_array(A), b, -np.concatenate([p.c for p in programs]), cones
+    A = sp.csc_array(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(m_lin + m_cone, N),
+    )  # zeros left out: stored, they would enter Clarabel's factorisation (twice the time)
+    return A, b, -np.concatenate([p.c for p in programs]), cones
 
 
 def _solve_clarabel(programs: list[Program]) -> tuple[str, np.ndarray | None]:

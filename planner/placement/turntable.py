@@ -37,7 +37,13 @@ from planner.placement.results import SolverLog, TargetCheck, TurntableSolution
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
 
-__all__ = ["turntable_angles", "choose_turntable_angle", "MARGIN_DEG", "sinusoid_at_least"]
+__all__ = [
+    "turntable_angles",
+    "choose_turntable_angle",
+    "exact_feasible",
+    "MARGIN_DEG",
+    "sinusoid_at_least",
+]
 
 MARGIN_DEG = 2.0
 """The chosen angle stays this far inside its feasible interval (when it is wide enough)."""
@@ -251,7 +257,7 @@ def _target_intervals(model, ct: _Carried):
     return _merge(out)
 
 
-def _exact_ok(model, D: np.ndarray) -> np.ndarray:
+def exact_feasible(model, D: np.ndarray) -> np.ndarray:
     """Exact feasibility (every carried target, some option, pan inside its limits) at
     turns D (n,) [rad]."""
     D = np.atleast_1d(np.asarray(D, dtype=float))
@@ -312,7 +318,7 @@ def _refine(model, intervals, lo_r, hi_r):
     and add what an exact scan finds that the model missed."""
     step = math.radians(_SCAN_DEG)
     grid = np.arange(lo_r, hi_r + 1e-12, step)
-    okg = _exact_ok(model, grid)
+    okg = exact_feasible(model, grid)
     found = []
     if okg.any():
         idx = np.nonzero(okg)[0]
@@ -322,7 +328,7 @@ def _refine(model, intervals, lo_r, hi_r):
     if not ivs:
         return []
     mids = np.array([0.5 * (a + b) for a, b in ivs])
-    keep = _exact_ok(model, mids)
+    keep = exact_feasible(model, mids)
     ivs = [iv for iv, k in zip(ivs, keep, strict=True) if k]
     if not ivs:
         return []
@@ -330,8 +336,8 @@ def _refine(model, intervals, lo_r, hi_r):
     reach = math.radians(_REFINE_DEG)
     inside = np.array([v for a, b in ivs for v in (a, b)])
     outside = np.array([v for a, b in ivs for v in (max(lo_r, a - reach), min(hi_r, b + reach))])
-    fin = _exact_ok(model, inside)
-    fout = _exact_ok(model, outside)
+    fin = exact_feasible(model, inside)
+    fout = exact_feasible(model, outside)
     # an end the exact test rejects: bracket it from the interval's middle instead
     a = np.where(fin, inside, np.repeat(mids, 2))
     b = np.where(fin, outside, inside)
@@ -340,7 +346,7 @@ def _refine(model, intervals, lo_r, hi_r):
     frac = np.arange(1, k + 1) / (k + 1)
     for _ in range(_REFINE_ROUNDS):  # k points per bracket per round, every end at once
         pts = a[:, None] + (b - a)[:, None] * frac[None, :]
-        okp = _exact_ok(model, pts.reshape(-1)).reshape(pts.shape)
+        okp = exact_feasible(model, pts.reshape(-1)).reshape(pts.shape)
         # the first infeasible sample going out from a (a stays feasible)
         bad = ~okp
         first = np.where(bad.any(axis=1), np.argmax(bad, axis=1), k)
