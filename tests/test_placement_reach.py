@@ -20,6 +20,7 @@ from utils import write_urdf
 from planner import load_robot
 from planner.analytic import analytic_ik_many, planar_arm
 from planner.approach import ApproachSet, best_approach
+from planner.placement import place_fixture
 from planner.placement.reach import arm_frame, exact_pose, radial_reach
 from planner.problem import load_problem, robot_for
 
@@ -137,3 +138,41 @@ def test_top_down_radial_reach_without_a_tool_offset(toy):
         assert reach.vertical
         assert reach.margin(float(np.linalg.norm(p[:2] - arm_frame(toy).pan_point))) >= -1e-6
     assert tested >= 50
+
+
+TOY_FIXTURE = """\
+description = "the toy arm: a socket on the side of a block that may be moved"
+robot = { urdf = "toy.urdf", tool_frame = "tool" }
+
+[workpieces.block]
+x = 0.15
+y = 0.0
+footprint = [[-0.02, -0.02], [0.02, -0.02], [0.02, 0.02], [-0.02, 0.02]]
+
+[workpieces.block.placement]
+region = [[0.05, -0.2], [0.3, -0.2], [0.3, 0.2], [0.05, 0.2]]
+error_mm = 1.0
+error_deg = 1.0
+
+[[targets]]
+name = "side"
+frame = "block"
+point = [0.0, 0.025, 0.06]
+approach = { kind = "axis", axis = [0.0, -1.0, 0.0] }
+tolerance_deg = 2.0
+tolerance_mm = 1.0
+"""
+
+
+def test_fixture_placement_on_an_arm_without_a_tool_offset(tmp_path):
+    """The toy arm reaches a side socket once the block is turned (it was called
+    unplaceable when the reach intervals divided by the roll's zero lateral reach): the
+    placement is optimal and exact IK confirms it (approach error < 1e-6 deg, tool point
+    within 1e-6 mm)."""
+    write_urdf(tmp_path / "toy.urdf")
+    (tmp_path / "toy_fix.toml").write_text(TOY_FIXTURE)
+    problem = load_problem(tmp_path / "toy_fix.toml")
+    r = place_fixture(problem)
+    assert r.status == "optimal"
+    (t,) = r.targets
+    assert math.degrees(t.approach_error_rad) < 1e-6 and 1000 * t.position_error_m < 1e-6

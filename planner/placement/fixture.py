@@ -434,34 +434,39 @@ def _keep_out_rows(model, P: Program, edges: dict, Rk, y_k, clr) -> None:
     keep-out's slack; linear in y and the yaw step d (R(theta_k + d) ~ R_k + d J R_k)."""
     keep = model.keep_outs
     feet = model.foot_vertices
-    iy = [P.index["y0"], P.index["y1"]]
-    rows_Y, rows_h, rows_d, rows_s = [], [], [], []
     JR = J @ Rk
-    for ki in sorted(edges):
-        choice = edges[ki]
-        slack = P.index[f"s_keep:{int(keep.owner[ki])}"]
-        if choice[0] == "K":
-            AK, bK = keep.planes(ki)
-            mvec, beta = AK[choice[1]], bK[choice[1]]
-            mR = mvec @ Rk
-            rows_Y.append(np.broadcast_to(mR, (len(feet), 2)))
-            rows_h.append(mvec @ model.c_world + feet @ mR - beta - clr)
-            rows_d.append((y_k[None, :] - feet) @ JR.T @ mvec)
-        else:
-            K = keep.pieces[ki]
-            AF, bF = model.footprint_planes[choice[1]]
-            mu, phi_ = AF[choice[2]], bF[choice[2]]
-            W = (K - model.c_world) @ Rk  # rows: R_k^T (v - c)
-            rows_Y.append(np.broadcast_to(-mu, (len(K), 2)))
-            rows_h.append(W @ mu - phi_ - clr)
-            rows_d.append((W @ J.T) @ mu)
-        rows_s.append(np.full(len(rows_h[-1]), slack))
-    Y = np.vstack(rows_Y)
+    Ys, hs, ds, ss = [], [], [], []
+    pieces = sorted(edges)
+    slack_of = {k: P.index[f"s_keep:{k}"] for k in {int(keep.owner[i]) for i in pieces}}
+    kk = np.array([i for i in pieces if edges[i][0] == "K"], dtype=int)
+    if len(kk):  # the footprint's vertices beyond edge j of piece i
+        jj = np.array([edges[i][1] for i in kk], dtype=int)
+        M, beta = keep.A[kk, jj], keep.b[kk, jj]  # (E, 2), (E,)
+        mR = M @ Rk
+        nf = len(feet)
+        Ys.append(np.repeat(mR, nf, axis=0))
+        hs.append(((M @ model.c_world - beta - clr)[:, None] + mR @ feet.T).reshape(-1))
+        ds.append((M @ ((y_k[None, :] - feet) @ JR.T).T).reshape(-1))
+        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in kk], nf))
+    ff = np.array([i for i in pieces if edges[i][0] == "F"], dtype=int)
+    if len(ff):  # the piece's vertices beyond edge j of footprint piece f
+        counts = keep.counts[ff]
+        rows = np.repeat(ff, counts)
+        verts = np.concatenate([np.arange(c) for c in counts])
+        mu = np.array([model.footprint_planes[edges[i][1]][0][edges[i][2]] for i in ff])
+        phi = np.array([model.footprint_planes[edges[i][1]][1][edges[i][2]] for i in ff])
+        mu, phi = np.repeat(mu, counts, axis=0), np.repeat(phi, counts)
+        W = (keep.V[rows, verts] - model.c_world) @ Rk  # rows: R_k^T (v - c)
+        Ys.append(-mu)
+        hs.append(np.einsum("rk,rk->r", W, mu) - phi - clr)
+        ds.append(np.einsum("rk,rk->r", W @ J.T, mu))
+        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in ff], counts))
+    Y = np.vstack(Ys)
     G = np.zeros((len(Y), P.n))
-    G[:, iy] = Y
-    G[:, P.index["d"]] = np.concatenate(rows_d)
-    G[np.arange(len(Y)), np.concatenate(rows_s)] = -1.0
-    P.le(G, np.concatenate(rows_h), "keep_out")
+    G[:, [P.index["y0"], P.index["y1"]]] = Y
+    G[:, P.index["d"]] = np.concatenate(ds)
+    G[np.arange(len(Y)), np.concatenate(ss)] = -1.0
+    P.le(G, np.concatenate(hs), "keep_out")
 
 
 def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, pan_cones):

@@ -35,8 +35,9 @@ class KeepOuts:
     Attributes:
         owner: (P,) the keep-out (its index in the problem file) each piece cuts from.
         pieces: the P pieces, (m_i, 2) counter-clockwise vertices [m].
-        V: (P, m, 2) the vertices, padded; A: (P, m, 2) unit outward normals and b (P, m)
-            offsets (the piece is ``A x <= b``), padded.
+        V: (P, m, 2) the vertices, padded (counts: (P,) how many are the piece's own);
+            A: (P, m, 2) unit outward normals and b (P, m) offsets (the piece is
+            ``A x <= b``), padded.
         centre: (P, 2) and radius: (P,) each piece's bounding circle [m].
     """
 
@@ -50,6 +51,7 @@ class KeepOuts:
         self.b = np.zeros((n, m))
         self.centre = np.zeros((n, 2))
         self.radius = np.zeros(n)
+        self.counts = np.array([len(p) for p in self.pieces], dtype=int)
         self._planes = []
         for i, p in enumerate(self.pieces):
             k = len(p)

@@ -17,11 +17,11 @@ def _r(v, nd=4):
 
 
 def _deg(v):
-    return None if v is None or not math.isfinite(v) else round(math.degrees(v), 4)
+    return None if v is None or not math.isfinite(v) else round(math.degrees(v), 4) + 0.0
 
 
 def _mm(v):
-    return None if v is None or not math.isfinite(v) else round(1000 * v, 3)
+    return None if v is None or not math.isfinite(v) else round(1000 * v, 3) + 0.0  # no -0.0
 
 
 def _pose(p):
