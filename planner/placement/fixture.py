@@ -17,14 +17,16 @@ pan axis in the workpiece frame and ``theta`` for the yaw; the origin then stand
 - the region (a convex piece ``A o <= b``) and the keep-outs (one separating edge each,
   of the keep-out or of the footprint) are linear in ``y`` for a fixed ``theta``.
 
-So for a fixed yaw the problem is a small SOCP (cvxpy, Clarabel). The yaw is handled by
-sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k y_k`` with a trust
-region on ``d``, the step accepted on the exact merit, then a final solve at the fixed
-yaw found, which has no linearisation error. A scan of fixed-yaw programs over the yaw
-range gives the starting yaws (solved in pairs from the highest of cheap upper bounds on
-their merit down, until no program left can change the seeds); the discrete choices
-(region piece, option per target: approach sign and interval) are enumerated in the
-scan, and the keep-out sides by best-first branch and bound at the chosen yaw.
+So for a fixed yaw the problem is a small SOCP (:mod:`planner.placement.program`, Clarabel).
+The yaw is handled by sequential convex programming: ``R(theta_k + d) y ~ R_k y + d J R_k
+y_k`` with a trust region on ``d``, the step accepted on the exact merit, then a final solve
+at the fixed yaw found, which has no linearisation error. A scan of fixed-yaw programs over
+the yaw range gives the starting yaws (solved in pairs from the highest of cheap upper
+bounds on their merit down, until no program left can change the seeds); the discrete
+choices (region piece, option per target: approach sign and interval) are enumerated in the
+scan, and the keep-out sides by best-first branch and bound at the chosen yaw. That
+search is the outer loop the base placement shares (:mod:`planner.placement.outer`);
+:class:`FixtureSearch` is this module's side of it.
 
 Objective (maximised): the smallest reach margin ``t`` [m] after the placement error,
 + 0.1 x the lateral margin, - 0.01 x the distance moved [m] - 0.002 x the turn [rad] (ties
@@ -37,7 +39,6 @@ target positions that :func:`planner.problem.resolve_targets` gives for the new 
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -49,13 +50,21 @@ from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.convex import (
     convex_pieces,
-    convex_separation,
     halfplanes,
-    polygon_clearance,
     signed_distance,
 )
+from planner.placement.keepouts import KeepOuts
 from planner.placement.options import TargetOption, target_options
-from planner.placement.program import Program, solve_blocks, unsolved
+from planner.placement.outer import (
+    FEAS_TOL,
+    Candidate,
+    best_combos,
+    check_target_count,
+    merit_row,
+    new_stats,
+    search,
+)
+from planner.placement.program import Program, unsolved
 from planner.placement.reach import ArmFrame, arm_frame
 from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
@@ -63,6 +72,7 @@ from planner.problem import Problem, resolve_targets, robot_for
 
 __all__ = [
     "FixtureModel",
+    "FixtureSearch",
     "build_fixture_model",
     "place_fixture",
     "fixture_merit",
@@ -71,6 +81,11 @@ __all__ = [
 
 PAN_MARGIN_RAD = math.radians(5.0)
 """Pan is kept this far inside its limits (plus the yaw error)."""
+KEEP_OUT_REACH_M = 0.02
+"""[m] A keep-out piece whose bounding circle stays this far beyond the footprint's
+radius plus the clearance asked for counts as clear of the footprint at that pose (it is
+at least this far from it); nearer pieces are judged by their separating-axis gap, and
+get an edge in the SCP's programs."""
 
 W_LAT = 0.1
 W_MOVE = 0.01
@@ -79,15 +94,6 @@ BIG_M = 1000.0
 T_CAP = 0.25
 TL_CAP = 0.02
 N_SCAN = 18
-N_SEEDS = 2  # scan candidates (distinct combo or 20 deg apart) taken on to the SCP
-SCAN_BATCH = 2  # scan programs per solve (the shape the SCP's pairs compile)
-SCP_ITERATIONS = 16
-POLISH_MIN_STEP_RAD = 1e-5  # a last step smaller than this leaves nothing to polish
-PROX_SCALE = 0.0  # the proximal weight starts at this x W_MOVE x |y| (0: pure trust region)
-SCP_TOL = 1e-8  # [m of merit] an SCP step must promise at least this much
-MAX_NODES = 40
-FEAS_TOL = 1e-6
-_MAX_COMBOS = 48
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
@@ -114,7 +120,9 @@ class FixtureModel:
         yaw_world_base: yaw of the robot base frame in the world [rad].
         current: (x, y, yaw) now [m, m, rad].
         region: (V, 2) the region polygon; region_pieces: [(A, b, V)] its convex pieces.
-        keep_outs: [(k, V)] convex pieces of the keep-outs (k: the keep-out's index).
+        keep_outs: the keep-outs' convex pieces (:class:`~planner.placement.keepouts.
+            KeepOuts`), those that cannot touch the footprint anywhere in the region
+            dropped; every_keep_out: all of them (for the reported clearance).
         footprint: convex pieces of the footprint in the workpiece frame, or None (its
             origin only); footprint_radius: the largest distance of a footprint vertex
             from the origin [m].
@@ -133,7 +141,8 @@ class FixtureModel:
     current: tuple[float, float, float]
     region: np.ndarray
     region_pieces: list
-    keep_outs: list
+    keep_outs: KeepOuts
+    every_keep_out: KeepOuts
     footprint: list | None
     footprint_radius: float
     yaw_range: tuple[float, float] | None
@@ -145,13 +154,15 @@ class FixtureModel:
     _stats: dict = field(default_factory=dict)
     _static: dict = field(default_factory=dict)
 
-    @cached_property
-    def names(self) -> tuple[str, ...]:
-        return _names(self)
-
-    @cached_property
-    def slack_index(self) -> np.ndarray:
-        return np.array([i for i, n in enumerate(self.names) if n.startswith("s_")])
+    def program_names(self, keep: tuple[int, ...] = ()) -> tuple[tuple[str, ...], np.ndarray]:
+        """The variables of a program whose keep-out rows belong to the keep-outs ``keep``
+        (one slack each), and the indices of its slack variables."""
+        got = self._static.get(("names", keep))
+        if got is None:
+            names = _names(self, keep)
+            slack = np.array([i for i, n in enumerate(names) if n.startswith("s_")])
+            got = self._static[("names", keep)] = (names, slack)
+        return got
 
     @cached_property
     def foot_vertices(self) -> np.ndarray:
@@ -159,10 +170,6 @@ class FixtureModel:
         if self.footprint is None:
             return np.zeros((1, 2))
         return np.unique(np.vstack(self.footprint), axis=0)
-
-    @cached_property
-    def keep_out_planes(self) -> list:
-        return [halfplanes(K) for _, K in self.keep_outs]
 
     @cached_property
     def footprint_planes(self) -> list:
@@ -195,21 +202,11 @@ class FixtureModel:
         )
 
     def combos(self) -> list[tuple[int, tuple[int, ...]]]:
-        per = [range(len(m.options)) for m in self.movable]
-        out = []
-        for r in range(len(self.region_pieces)):
-            for opts in itertools.product(*per):
-                out.append((r, tuple(opts)))
-        if len(out) > _MAX_COMBOS:  # keep the widest intervals first
-
-            def width(c):
-                return min(
-                    m.options[i].interval[1] - m.options[i].interval[0]
-                    for m, i in zip(self.movable, c[1], strict=True)
-                )
-
-            out = sorted(out, key=width, reverse=True)[:_MAX_COMBOS]
-        return out
+        """The discrete choices (region piece, option per target) the scan tries: all,
+        or the MAX_COMBOS with the widest narrowest interval
+        (:func:`planner.placement.outer.best_combos`)."""
+        widths = [[o.interval[1] - o.interval[0] for o in m.options] for m in self.movable]
+        return best_combos(widths, len(self.region_pieces))
 
 
 def yaw_frame_check(T: np.ndarray, what: str) -> float:
@@ -255,6 +252,9 @@ def build_fixture_model(
     c_world = pan3[:2]
     current = (float(w.x), float(w.y), math.radians(w.yaw_deg))
     resolved = resolve_targets(problem, robot)
+    check_target_count(
+        sum(t.frame == workpiece for t in resolved), f"{problem.source}: workpiece {workpiece!r}"
+    )
     movable, fixed = [], []
     for t in resolved:
         if t.frame != workpiece:
@@ -277,16 +277,17 @@ def build_fixture_model(
         )
     region = np.array(pl.region, dtype=float)
     pieces = [(*halfplanes(P), P) for P in convex_pieces(region)]
-    keep = []
-    for k, K in enumerate(pl.keep_outs):
-        for P in convex_pieces(np.array(K, dtype=float)):
-            keep.append((k, P))
     foot = None
     r_foot = 0.0
     if w.footprint is not None:
         F = np.array(w.footprint, dtype=float)
         foot = convex_pieces(F)
         r_foot = float(np.max(np.linalg.norm(F, axis=1)))
+    error_m, error_rad = pl.error_mm / 1000.0, math.radians(pl.error_deg)
+    every_keep_out = KeepOuts.from_polygons(pl.keep_outs)
+    keep = every_keep_out.pruned(
+        [P for *_, P in pieces], r_foot + error_m + error_rad * r_foot + KEEP_OUT_REACH_M
+    )
     yaw_range = None
     if pl.yaw_range_deg is not None:
         lo, hi = (math.radians(v) for v in pl.yaw_range_deg)
@@ -305,11 +306,12 @@ def build_fixture_model(
         region=region,
         region_pieces=pieces,
         keep_outs=keep,
+        every_keep_out=every_keep_out,
         footprint=foot,
         footprint_radius=r_foot,
         yaw_range=yaw_range,
-        error_m=pl.error_mm / 1000.0,
-        error_rad=math.radians(pl.error_deg),
+        error_m=error_m,
+        error_rad=error_rad,
         movable=tuple(movable),
         fixed=tuple(fixed),
         precompute_s=time.perf_counter() - t0,
@@ -319,12 +321,11 @@ def build_fixture_model(
 # ----------------------------------------------------------------------------- program
 
 
-def _names(model: FixtureModel) -> tuple[str, ...]:
-    names = ["y0", "y1", "d", "w", "t", "tl", "mv", "tu", "s_region"]
+def _names(model: FixtureModel, keep: tuple[int, ...]) -> tuple[str, ...]:
+    names = ["y0", "y1", "d", "t", "tl", "mv", "tu", "s_region"]
     for m in model.movable:
         names += [f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}", f"s_rob:{m.name}"]
-    for k in sorted({k for k, _ in model.keep_outs}):
-        names.append(f"s_keep:{k}")
+    names += [f"s_keep:{k}" for k in keep]
     return tuple(names)
 
 
@@ -354,13 +355,8 @@ def build_program(
     kappa: float,
     edges: dict | None = None,
     pan_cones: bool = True,
-    prox: float = 0.0,
 ) -> Program:
     """The convex program at yaw theta_k + d (|d| <= trust, linearised about y_k).
-
-    With ``prox`` > 0 the objective also pays ``prox / 2 * d^2`` (through ``w >= d^2``,
-    a rotated cone): the curvature in the yaw that the linearisation leaves out, so that
-    the steps of the sequential programming do not all run to the trust region's edge.
 
     Args:
         model: the built problem.
@@ -370,16 +366,36 @@ def build_program(
         kappa: 1 to require robustness to the placement error, 0 for the nominal pose.
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
-        prox: the proximal weight on d^2 [merit / rad^2].
     """
-    names = model.names
+    edges = edges or {}
+    names, slack = model.program_names(
+        tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
+    )
+    key = ("base", combo, float(theta_k), np.asarray(y_k, float).tobytes(), trust, kappa)
+    key = (*key, pan_cones, names)
+    lru = model._static.setdefault("programs", {})
+    base = lru.get(key)
+    if base is None:  # the rows every keep-out choice shares (branch and bound's children)
+        base = _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones)
+        if len(lru) >= 8:
+            lru.clear()
+        lru[key] = base
+    P = Program(names, list(base.blocks), list(base.cones), base.c.copy())
+    if edges:
+        Rk = rot2(theta_k)
+        clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+        _keep_out_rows(model, P, edges, Rk, np.asarray(y_k, dtype=float), clr)
+    return P
+
+
+def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones) -> Program:
+    """build_program without the keep-out rows."""
     P = Program(names)
     I = P.index
     R = _Rows(P)
     Rk = rot2(theta_k)
     gk = J @ Rk @ y_k
     ep, eth = kappa * model.error_m, kappa * model.error_rad
-    slack = model.slack_index
     G = np.zeros((len(slack), P.n))
     G[np.arange(len(slack)), slack] = -1.0
     P.le(G, 0.0, "slack")
@@ -403,52 +419,54 @@ def build_program(
     Vm[:, R.iy] = -Rk
     Vm[:, I["d"]] = -gk
     P.cone(np.eye(P.n)[I["mv"]], 0.0, Vm, model.c_world - np.array(model.current[:2]))
-    if prox > 0:  # w >= d^2:  ||(2 d, w - 1)|| <= w + 1
-        Vw = np.zeros((2, P.n))
-        Vw[0, I["d"]] = 2.0
-        Vw[1, I["w"]] = 1.0
-        P.cone(np.eye(P.n)[I["w"]], 1.0, Vw, np.array([0.0, -1.0]))
-        P.c[I["w"]] = -0.5 * prox
-        R.add(np.zeros((1, 2)), [1.0], "bounds", w=1.0)
-    else:
-        R.add(np.zeros((2, 2)), [0.0, 0.0], "bounds", w=np.array([1.0, -1.0]))
     # region: A o <= b with o = c - R_k y - d g_k
     A, b, _ = model.region_pieces[combo[0]]
     R.add(-(A @ Rk), b - A @ model.c_world, "region", d=-(A @ gk), s_region=-1.0)
     for m, oi in zip(model.movable, combo[1], strict=True):
         _target_rows(model, R, m, m.options[oi], theta_k, y_k, trust, ep, eth, kappa, pan_cones)
-    # keep-outs
-    clr = ep + eth * model.footprint_radius
-    feet = model.foot_vertices
-    for ki, (k, K) in enumerate(model.keep_outs):
-        if edges is None or ki not in edges:
-            continue
-        choice = edges[ki]
-        sk = f"s_keep:{k}"
-        if choice[0] == "K":
-            AK, bK = model.keep_out_planes[ki]
-            mvec, beta = AK[choice[1]], bK[choice[1]]
-            mR = mvec @ Rk
-            dcoef = (J @ Rk @ (y_k[None, :] - feet).T).T @ mvec
-            R.add(
-                np.repeat(mR[None], len(feet), 0),
-                mvec @ model.c_world + feet @ mR - beta - clr,
-                "keep_out",
-                d=dcoef,
-                **{sk: -1.0},
-            )
-        else:
-            AF, bF = model.footprint_planes[choice[1]]
-            mu, phi_ = AF[choice[2]], bF[choice[2]]
-            W = (K - model.c_world) @ Rk  # rows: R_k^T (v - c)
-            R.add(
-                np.repeat(-mu[None], len(K), 0),
-                W @ mu - phi_ - clr,
-                "keep_out",
-                d=(W @ J.T) @ mu,
-                **{sk: -1.0},
-            )
     return P
+
+
+def _keep_out_rows(model, P: Program, edges: dict, Rk, y_k, clr) -> None:
+    """The keep-out rows of a program, one block: for each piece and its edge, the
+    footprint's vertices on the far side of the piece's edge ("K"), or the piece's vertices
+    on the far side of the footprint's edge ("F"), by the clearance, each with its
+    keep-out's slack; linear in y and the yaw step d (R(theta_k + d) ~ R_k + d J R_k)."""
+    keep = model.keep_outs
+    feet = model.foot_vertices
+    JR = J @ Rk
+    Ys, hs, ds, ss = [], [], [], []
+    pieces = sorted(edges)
+    slack_of = {k: P.index[f"s_keep:{k}"] for k in {int(keep.owner[i]) for i in pieces}}
+    kk = np.array([i for i in pieces if edges[i][0] == "K"], dtype=int)
+    if len(kk):  # the footprint's vertices beyond edge j of piece i
+        jj = np.array([edges[i][1] for i in kk], dtype=int)
+        M, beta = keep.A[kk, jj], keep.b[kk, jj]  # (E, 2), (E,)
+        mR = M @ Rk
+        nf = len(feet)
+        Ys.append(np.repeat(mR, nf, axis=0))
+        hs.append(((M @ model.c_world - beta - clr)[:, None] + mR @ feet.T).reshape(-1))
+        ds.append((M @ ((y_k[None, :] - feet) @ JR.T).T).reshape(-1))
+        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in kk], nf))
+    ff = np.array([i for i in pieces if edges[i][0] == "F"], dtype=int)
+    if len(ff):  # the piece's vertices beyond edge j of footprint piece f
+        counts = keep.counts[ff]
+        rows = np.repeat(ff, counts)
+        verts = np.concatenate([np.arange(c) for c in counts])
+        mu = np.array([model.footprint_planes[edges[i][1]][0][edges[i][2]] for i in ff])
+        phi = np.array([model.footprint_planes[edges[i][1]][1][edges[i][2]] for i in ff])
+        mu, phi = np.repeat(mu, counts, axis=0), np.repeat(phi, counts)
+        W = (keep.V[rows, verts] - model.c_world) @ Rk  # rows: R_k^T (v - c)
+        Ys.append(-mu)
+        hs.append(np.einsum("rk,rk->r", W, mu) - phi - clr)
+        ds.append(np.einsum("rk,rk->r", W @ J.T, mu))
+        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in ff], counts))
+    Y = np.vstack(Ys)
+    G = np.zeros((len(Y), P.n))
+    G[:, [P.index["y0"], P.index["y1"]]] = Y
+    G[:, P.index["d"]] = np.concatenate(ds)
+    G[np.arange(len(Y)), np.concatenate(ss)] = -1.0
+    P.le(G, np.concatenate(hs), "keep_out")
 
 
 def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, pan_cones):
@@ -457,7 +475,7 @@ def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, p
     p = opt.point
     lo, hi = opt.interval
     if opt.kind == "radial":
-        key = (m.name, id(opt), kappa)
+        key = (m.name, id(opt), kappa, P.n)  # the keep-out slacks come last: n varies
         static = model._static.get(key)
         if static is None:
             before = len(P.blocks)
@@ -598,7 +616,8 @@ def fixture_merit(
     Returns:
         dict of (N,) arrays: ``merit`` (the objective less 1000 x the violations),
         ``t`` (reach margin), ``tl`` (lateral margin), ``violation`` (summed),
-        ``groups`` {name: (N,) violation}, ``move``, ``turn``.
+        ``groups`` {name: (N,) violation} (keep-outs only where one is violated), ``move``,
+        ``turn``.
     """
     o = np.atleast_2d(np.asarray(origin, dtype=float))
     th = np.broadcast_to(np.asarray(theta, dtype=float), (len(o),)).copy()
@@ -667,9 +686,11 @@ def fixture_merit(
     groups["region"] = np.maximum(0, reg)
     # keep-outs: separating-axis gap of each footprint piece
     clr = ep + eth * model.footprint_radius
-    gaps = _keep_out_gaps(model, o, th)
-    for k, gap in gaps.items():
-        groups[f"keep_out:{k}"] = np.maximum(0, clr - gap)
+    owners, gaps = _keep_out_gaps(model, o, th, clr)
+    if len(owners):
+        short = np.maximum(0.0, clr - gaps)
+        for j in np.nonzero(short.max(axis=0) > 0)[0]:  # keep-outs clear everywhere add 0
+            groups[f"keep_out:{owners[j]}"] = short[:, j]
     move = np.linalg.norm(o - np.array(model.current[:2]), axis=1)
     turn = np.abs(th - model.current[2])
     violation = sum(groups.values())
@@ -702,452 +723,191 @@ def pan_violation(model, opt: TargetOption, pan, eth: float) -> np.ndarray:
     return np.maximum(0, np.maximum(pan + off_hi - (phi - mp), (plo + mp) - (pan + off_lo)))
 
 
-def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray) -> dict[int, np.ndarray]:
-    """{keep-out index: (N,) smallest separating-axis gap over its pieces and the
-    footprint's pieces} [m] (positive: clear by at least that much)."""
-    out: dict[int, np.ndarray] = {}
-    c, s = np.cos(th), np.sin(th)
-    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    for ki, (k, K) in enumerate(model.keep_outs):
-        AK, bK = model.keep_out_planes[ki]
-        worst = np.full(len(o), np.inf)
-        for fi, F in enumerate(feet):
-            # footprint vertices in the world: (N, m, 2)
-            Fw = (
-                np.stack(
-                    [
-                        c[:, None] * F[:, 0] - s[:, None] * F[:, 1],
-                        s[:, None] * F[:, 0] + c[:, None] * F[:, 1],
-                    ],
-                    -1,
-                )
-                + o[:, None, :]
-            )
-            # keep-out normals: min over footprint vertices of m . f - b
-            g1 = np.max(np.min(np.einsum("nmk,jk->nmj", Fw, AK), axis=1) - bK, axis=1)
-            gap = g1
-            if len(F) >= 3:
-                AF, _ = model.footprint_planes[fi]
-                # footprint normals turned into the world: (N, j, 2)
-                AFw = np.stack(
-                    [
-                        c[:, None] * AF[:, 0] - s[:, None] * AF[:, 1],
-                        s[:, None] * AF[:, 0] + c[:, None] * AF[:, 1],
-                    ],
-                    -1,
-                )
-                kk = np.einsum("njk,vk->njv", AFw, K).min(axis=2)
-                ff = np.einsum("njk,nmk->njm", AFw, Fw).max(axis=2)
-                gap = np.maximum(gap, np.max(kk - ff, axis=1))
-            worst = np.minimum(worst, gap)
-        out[k] = np.minimum(out.get(k, np.inf), worst)
-    return out
+def _feet(model: FixtureModel) -> list:
+    return model.footprint if model.footprint is not None else [np.zeros((1, 2))]
+
+
+def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: float):
+    """The keep-outs (K,) with a piece whose bounding circle comes within the footprint's
+    radius + ``clr`` + KEEP_OUT_REACH_M of an origin, and their smallest separating-axis
+    gap over their pieces and the footprint's pieces (N, K) [m] (positive: clear by at
+    least that much). A piece farther from an origin counts as clear there (it is at
+    least KEEP_OUT_REACH_M from the footprint), whatever else is evaluated with it."""
+    keep = model.keep_outs
+    reach = model.footprint_radius + clr + KEEP_OUT_REACH_M
+    idx = keep.near(o, reach)
+    if not len(idx):
+        return np.zeros(0, dtype=int), np.zeros((len(o), 0))
+    g = keep.polygon_gaps(_feet(model), o, th, idx)
+    far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > reach
+    g[far] = np.inf
+    return keep.per_keep_out(g, idx)
 
 
 # ----------------------------------------------------------------------------- solve
 
 
-@dataclass
-class _Candidate:
-    combo: tuple
-    theta: float
-    y: np.ndarray
-    merit: float
-    edges: dict
-    info: dict
-    bound: float = math.inf
-
-
-def _solve(model: FixtureModel, programs: list[Program]):
-    sols = solve_blocks(programs)
-    model._stats["programs"] += len(programs)
-    model._stats["calls"] += 1
-    model._stats["statuses"].append(sols[0].status)
-    return sols
-
-
-def _evaluate(model, combo, ys, thetas, kappa, edges=None, bounds=None) -> list[_Candidate]:
-    """Candidates with their exact merit, for pan-axis positions ys (N, 2) at yaws (N,)."""
-    ys = np.atleast_2d(ys)
-    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
-    ev = fixture_merit(model, combo, model.origin(ys, thetas), thetas, kappa)
-    out = []
-    for i in range(len(ys)):
-        info = {
-            k: (
-                v[i : i + 1]
-                if isinstance(v, np.ndarray)
-                else {g: a[i : i + 1] for g, a in v.items()}
-            )
-            for k, v in ev.items()
-        }
-        out.append(
-            _Candidate(
-                combo,
-                float(thetas[i]),
-                ys[i].copy(),
-                float(ev["merit"][i]),
-                dict(edges or {}),
-                info,
-                math.inf if bounds is None else float(bounds[i]),
-            )
-        )
-    return out
-
-
-def _evaluate_each(model, combos, ys, thetas, kappa, edges, bounds=None) -> list[_Candidate]:
-    """:func:`_evaluate` for rows with their own discrete choice and keep-out edges (one
-    merit evaluation per choice)."""
-    ys = np.atleast_2d(ys)
-    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
-    out: list = [None] * len(combos)
-    for combo in dict.fromkeys(combos):
-        idx = [i for i, c in enumerate(combos) if c == combo]
-        b = None if bounds is None else [bounds[i] for i in idx]
-        cands = _evaluate(model, combo, ys[idx], thetas[idx], kappa, None, b)
-        for i, cand in zip(idx, cands, strict=True):
-            cand.edges = dict(edges[i])
-            out[i] = cand
-    return out
-
-
-def _scan_thetas(model) -> np.ndarray:
-    if model.yaw_range is None:
-        return model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
-    lo, hi = model.yaw_range
-    n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
-    return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
-
-
-def _scan_bounds(model: FixtureModel, combo, thetas: np.ndarray, kappa: float) -> np.ndarray:
-    """(T,) upper bounds on the exact merit (:func:`fixture_merit`) of every pose at each
-    yaw with this discrete choice: the caps of the margins, less the turn and 1000 x a
-    lower bound on the violation.
-
-    A radial target's pan is fixed by the yaw, so its pan violation is exact. Its reach
-    and lateral violations add up to at least the distance (L1 in e, n) of y from the box
-    B where both hold; the region's rows being unit normals, the region violation moves
-    by at most that distance, so every y violates by at least the region violation of
-    the best point of B, which is at least ``max_i min_(corners v of B) A_i o(v) - b_i``.
-    The largest such bound over the radial targets counts; top-down targets and the
-    keep-outs add nothing (their violations are only known to be >= 0).
-    """
-    eth = kappa * model.error_rad
-    A, b, _ = model.region_pieces[combo[0]]
-    pan_v = np.zeros(len(thetas))
-    region_v = np.zeros(len(thetas))
-    c, s = np.cos(thetas), np.sin(thetas)
-    for m, oi in zip(model.movable, combo[1], strict=True):
-        opt = m.options[oi]
-        if opt.kind != "radial":
-            continue
-        pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), thetas)
-        pan_v = pan_v + pan_violation(model, opt, pan, eth)
-        corners = np.array(
-            [
-                opt.point - rho * opt.e - lat * opt.n
-                for rho in opt.interval
-                for lat in opt.lateral_band
-            ]
-        )  # (4, 2): y at the corners of B
-        ox = model.c_world[0] - (c[:, None] * corners[:, 0] - s[:, None] * corners[:, 1])
-        oy = model.c_world[1] - (s[:, None] * corners[:, 0] + c[:, None] * corners[:, 1])
-        rows = ox[:, :, None] * A[:, 0] + oy[:, :, None] * A[:, 1] - b  # (T, 4, rows)
-        region_v = np.maximum(region_v, rows.min(axis=1).max(axis=1))
-    lb = pan_v + np.maximum(region_v, 0.0)
-    turn = np.abs(thetas - model.current[2])
-    return T_CAP + W_LAT * TL_CAP - W_TURN * turn - BIG_M * lb
-
-
-def scan_in_bound_order(ub: np.ndarray, solve, seeds_of, batch: int = SCAN_BATCH) -> dict:
-    """The scan's programs solved from the highest upper bound on their merit down.
+class FixtureSearch:
+    """The fixture's side of the shared outer loop
+    (:class:`planner.placement.outer.PlacementSearch`) at one ``kappa``: the point is the
+    pan axis in the workpiece frame ``y``, the yaw the workpiece's ``theta``.
 
     Args:
-        ub: (K,) an upper bound on the exact merit of every pose each program stands for.
-        solve: indices (a batch) -> {index: candidate} for those solved (each candidate
-            has a ``merit``).
-        seeds_of: candidates -> the seeds the search goes on with, best first, at most
-            N_SEEDS.
-        batch: programs per solve.
-
-    Returns:
-        {index: candidate} of the programs solved: enough that solving the rest could not
-        change the seeds (the next bound is below the merit of the last of N_SEEDS seeds,
-        so every candidate left sorts after it).
+        model: the built problem (its ``_stats`` collect the counters).
+        kappa: 1 to require robustness to the placement error, 0 for the nominal pose.
+        combos: the discrete choices to scan (default :meth:`FixtureModel.combos`).
     """
-    order = np.argsort(-ub, kind="stable")
-    found: dict = {}
-    for s in range(0, len(order), batch):
-        seeds = seeds_of(list(found.values()))
-        if len(seeds) == N_SEEDS and ub[order[s]] < seeds[-1].merit:
-            break
-        found.update(solve([int(i) for i in order[s : s + batch]]))
-    return found
 
+    def __init__(self, model: FixtureModel, kappa: float, combos=None):
+        self.model = model
+        self.kappa = kappa
+        self.combos = model.combos() if combos is None else combos
+        self.stats = model._stats
+        self._centroid = model.region.mean(axis=0)
 
-def _scan(model: FixtureModel, kappa: float, combos) -> list[_Candidate]:
-    """Fixed-yaw programs over a grid of yaws and every discrete choice, keep-outs left
-    out (a relaxation), solved in pairs in the order of :func:`_scan_bounds` until no
-    program left can change the seeds :func:`_pick_seeds` takes
-    (:func:`scan_in_bound_order`); the candidates come back in the grid's order."""
-    thetas = _scan_thetas(model)
-    centroid = model.region.mean(axis=0)
-    keys = [(combo, float(th)) for combo in combos for th in thetas]
-    ub = np.concatenate([_scan_bounds(model, combo, thetas, kappa) for combo in combos])
+    def scan_thetas(self) -> np.ndarray:
+        """The scan's yaws: N_SCAN over the circle, or over the yaw range (and now)."""
+        model = self.model
+        if model.yaw_range is None:
+            return model.current[2] + np.linspace(-math.pi, math.pi, N_SCAN, endpoint=False)
+        lo, hi = model.yaw_range
+        n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
+        return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
 
-    def solve(batch: list[int]) -> dict[int, _Candidate]:
-        progs = []
-        for i in batch:
-            combo, th = keys[i]
-            y_k = model.y_of(centroid, th)  # linearise the inner bounds about the centroid
-            progs.append(build_program(model, combo, th, y_k, 0.0, kappa, pan_cones=False))
-        done = [
-            (i, sol)
-            for i, sol in zip(batch, _solve(model, progs), strict=True)
-            if sol.x is not None
-        ]
-        if not done:
-            return {}
-        cands = _evaluate_each(
-            model,
-            [keys[i][0] for i, _ in done],
-            np.array([sol.x[:2] for _, sol in done]),
-            [keys[i][1] for i, _ in done],
-            kappa,
-            [{}] * len(done),
-            [sol.objective for _, sol in done],
-        )
-        return {i: c for (i, _), c in zip(done, cands, strict=True)}
+    def scan_keys(self):
+        thetas = self.scan_thetas()
+        keys = [(combo, float(th)) for combo in self.combos for th in thetas]
+        ub = np.concatenate([self.scan_bounds(combo, thetas) for combo in self.combos])
+        return keys, ub
 
-    found = scan_in_bound_order(ub, solve, _pick_seeds)
-    return [found[i] for i in sorted(found)]
+    def scan_bounds(self, combo, thetas: np.ndarray) -> np.ndarray:
+        """(T,) upper bounds on the exact merit (:func:`fixture_merit`) of every pose at
+        each yaw with this discrete choice: the caps of the margins, less the turn and
+        1000 x a lower bound on the violation.
 
-
-def _clear_of(model, c: _Candidate, kappa: float):
-    """The keep-out piece the candidate violates most (not yet constrained), or None."""
-    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
-    o = model.origin(c.y, c.theta)
-    worst, which = FEAS_TOL, None
-    for ki, (_k, K) in enumerate(model.keep_outs):
-        if ki in c.edges:
-            continue
-        short = clr - _piece_gap(model, o, c.theta, K)
-        if short > worst:
-            worst, which = short, ki
-    return which
-
-
-def _branch_keep_outs(model, root: _Candidate, kappa: float) -> _Candidate:
-    """Best-first branch and bound over the separating edge of each keep-out, at the
-    candidate's fixed yaw; the root is the candidate itself (its program has no keep-out
-    rows, so its objective bounds every node below it)."""
-    if not model.keep_outs or _clear_of(model, root, kappa) is None:
-        return root
-    frontier = [root]
-    best = None
-    nodes = 0
-    while frontier and nodes < MAX_NODES:
-        frontier.sort(key=lambda c: -c.bound)
-        node = frontier.pop(0)
-        if best is not None and node.bound <= best.merit + 1e-9:
-            break
-        ki = _clear_of(model, node, kappa)
-        if ki is None:
-            if best is None or node.merit > best.merit:
-                best = node
-            continue
-        K = model.keep_outs[ki][1]
-        choices: list[tuple] = [("K", j) for j in range(len(K))]
-        for a, F in enumerate(model.footprint or []):
-            choices += [("F", a, j) for j in range(len(F))]
-        kids = [{**node.edges, ki: ch} for ch in choices]
-        progs = [build_program(model, node.combo, node.theta, node.y, 0.0, kappa, e) for e in kids]
-        sols = _solve(model, progs)
-        nodes += len(kids)
-        done = [(sol, e) for sol, e in zip(sols, kids, strict=True) if sol.x is not None]
-        if done:
-            frontier += _evaluate_each(
-                model,
-                [node.combo] * len(done),
-                np.array([sol.x[:2] for sol, _ in done]),
-                [node.theta] * len(done),
-                kappa,
-                [e for _, e in done],
-                [sol.objective for sol, _ in done],
-            )
-    model._stats["nodes"] += nodes
-    return best if best is not None else root
-
-
-def _refresh_edges(model, c: _Candidate, kappa: float) -> dict:
-    """The separating edge of each keep-out near the iterate: the edge (of the keep-out
-    or of the footprint) that separates them most at the iterate, for every keep-out
-    within 20 mm of the clearance asked for (the others cannot bind within a step)."""
-    if not model.keep_outs:
-        return c.edges
-    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
-    o = model.origin(c.y, c.theta)
-    R = rot2(c.theta)
-    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    out = dict(c.edges)
-    for ki, (_k, K) in enumerate(model.keep_outs):
-        AK, bK = model.keep_out_planes[ki]
-        best = -math.inf
-        choice: tuple | None = None
-        for fi, F in enumerate(feet):
-            Fw = F @ R.T + o
-            gaps = np.min(Fw @ AK.T, axis=0) - bK  # keep-out normals
-            j = int(np.argmax(gaps))
-            if gaps[j] > best:
-                best, choice = float(gaps[j]), ("K", j)
-            if len(F) >= 3:
-                AF, _ = model.footprint_planes[fi]
-                AFw = AF @ R.T
-                g2 = np.min(K @ AFw.T, axis=0) - np.max(Fw @ AFw.T, axis=0)
-                j2 = int(np.argmax(g2))
-                if g2[j2] > best:
-                    best, choice = float(g2[j2]), ("F", fi, j2)
-        if ki in out or best < clr + 0.02:
-            if best > 0 or ki not in out:
-                out[ki] = choice
-    return out
-
-
-def _piece_gap(model, o, theta, K) -> float:
-    R = rot2(theta)
-    feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-    worst = math.inf
-    for F in feet:
-        Fw = F @ R.T + o
-        gap = convex_separation(Fw, K)[0] if len(F) >= 3 else _point_gap(Fw[0], K)
-        worst = min(worst, gap)
-    return worst
-
-
-def _point_gap(p, K) -> float:
-    A, b = halfplanes(K)
-    return float(np.max(A @ p - b))
-
-
-def _scp(model, cands: list[_Candidate], kappa: float) -> list[_Candidate]:
-    """Sequential convex programming in the yaw from several candidates in lock step (one
-    block-diagonal solve per iteration), then a fixed-yaw solve of each (no
-    linearisation left)."""
-    cur = list(cands)
-    trust = [math.radians(20.0)] * len(cur)
-    prox = [PROX_SCALE * W_MOVE * max(float(np.linalg.norm(c.y)), 0.1) for c in cur]
-    live = list(range(len(cur)))
-    last = [trust[0]] * len(cur)
-    for _ in range(SCP_ITERATIONS):
-        if not live:
-            break
-        for i in live:
-            edges = _refresh_edges(model, cur[i], kappa)
-            if edges != cur[i].edges:  # re-judge the iterate with its new edges
-                cur[i] = _evaluate(model, cur[i].combo, cur[i].y, cur[i].theta, kappa, edges)[0]
-        progs = [
-            build_program(
-                model,
-                cur[i].combo,
-                cur[i].theta,
-                cur[i].y,
-                trust[i],
-                kappa,
-                cur[i].edges,
-                prox=prox[i],
-            )
-            for i in live
-        ]
-        sols = _solve(model, progs)
-        model._stats["scp"] += 1
-        still = []
-        done = [(i, p, s) for i, p, s in zip(live, progs, sols, strict=True) if s.x is not None]
-        steps = [float(sol.x[prog.index["d"]]) for _, prog, sol in done]
-        news = _evaluate_each(
-            model,
-            [cur[i].combo for i, _, _ in done],
-            np.array([sol.x[:2] for _, _, sol in done]).reshape(-1, 2),
-            [cur[i].theta + d for (i, _, _), d in zip(done, steps, strict=True)],
-            kappa,
-            [cur[i].edges for i, _, _ in done],
-        )
-        for (i, _prog, sol), d, new in zip(done, steps, news, strict=True):
-            last[i] = d
-            predicted = sol.objective - cur[i].merit
-            actual = new.merit - cur[i].merit
-            if predicted < SCP_TOL:  # nothing left to gain within the trust region
+        A radial target's pan is fixed by the yaw, so its pan violation is exact. Its
+        reach and lateral violations add up to at least the distance (L1 in e, n) of y
+        from the box B where both hold; the region's rows being unit normals, the region
+        violation moves by at most that distance, so every y violates by at least the
+        region violation of the best point of B, which is at least
+        ``max_i min_(corners v of B) A_i o(v) - b_i``. The largest such bound over the
+        radial targets counts; top-down targets and the keep-outs add nothing (their
+        violations are only known to be >= 0).
+        """
+        model = self.model
+        eth = self.kappa * model.error_rad
+        A, b, _ = model.region_pieces[combo[0]]
+        pan_v = np.zeros(len(thetas))
+        region_v = np.zeros(len(thetas))
+        c, s = np.cos(thetas), np.sin(thetas)
+        for m, oi in zip(model.movable, combo[1], strict=True):
+            opt = m.options[oi]
+            if opt.kind != "radial":
                 continue
-            if actual >= -1e-12:
-                cur[i] = new
-                if actual > 0.75 * predicted:
-                    trust[i] = min(2 * trust[i], math.radians(45.0))
-                    prox[i] *= 0.5
-                elif actual < 0.25 * predicted:
-                    prox[i] *= 4.0
-                if actual > SCP_TOL:
-                    still.append(i)
-            else:
-                trust[i] *= 0.3
-                prox[i] *= 4.0
-                if trust[i] > 1e-4:
-                    still.append(i)
-        live = still
-    # a last solve at each fixed yaw (exact: no linearisation), unless the last step was
-    # already too small to leave anything to gain
-    redo = [i for i in range(len(cur)) if abs(last[i]) > POLISH_MIN_STEP_RAD]
-    if redo:
-        progs = [
-            build_program(model, cur[i].combo, cur[i].theta, cur[i].y, 0.0, kappa, cur[i].edges)
-            for i in redo
-        ]
-        polished = [
-            (i, sol) for i, sol in zip(redo, _solve(model, progs), strict=True) if sol.x is not None
-        ]
-        news = _evaluate_each(
-            model,
-            [cur[i].combo for i, _ in polished],
-            np.array([sol.x[:2] for _, sol in polished]).reshape(-1, 2),
-            [cur[i].theta for i, _ in polished],
-            kappa,
-            [cur[i].edges for i, _ in polished],
+            pan = model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), thetas)
+            pan_v = pan_v + pan_violation(model, opt, pan, eth)
+            corners = np.array(
+                [
+                    opt.point - rho * opt.e - lat * opt.n
+                    for rho in opt.interval
+                    for lat in opt.lateral_band
+                ]
+            )  # (4, 2): y at the corners of B
+            ox = model.c_world[0] - (c[:, None] * corners[:, 0] - s[:, None] * corners[:, 1])
+            oy = model.c_world[1] - (s[:, None] * corners[:, 0] + c[:, None] * corners[:, 1])
+            rows = ox[:, :, None] * A[:, 0] + oy[:, :, None] * A[:, 1] - b  # (T, 4, rows)
+            region_v = np.maximum(region_v, rows.min(axis=1).max(axis=1))
+        lb = pan_v + np.maximum(region_v, 0.0)
+        turn = np.abs(thetas - model.current[2])
+        return T_CAP + W_LAT * TL_CAP - W_TURN * turn - BIG_M * lb
+
+    def scan_program(self, combo, yaw: float) -> Program:
+        # the inner bounds of top-down targets linearised about the region's centroid
+        y_k = self.model.y_of(self._centroid, yaw)
+        return build_program(self.model, combo, yaw, y_k, 0.0, self.kappa, pan_cones=False)
+
+    def program(self, combo, yaw, point, trust, edges) -> Program:
+        return build_program(self.model, combo, yaw, point, trust, self.kappa, edges)
+
+    def evaluate(self, combos, points, yaws, edges, bounds=None) -> list[Candidate]:
+        """Candidates with their exact merit (one merit evaluation per discrete choice)."""
+        model = self.model
+        ys = np.atleast_2d(np.asarray(points, dtype=float))
+        thetas = np.atleast_1d(np.asarray(yaws, dtype=float))
+        out: list = [None] * len(combos)
+        for combo in dict.fromkeys(combos):
+            idx = [i for i, c in enumerate(combos) if c == combo]
+            ev = fixture_merit(
+                model, combo, model.origin(ys[idx], thetas[idx]), thetas[idx], self.kappa
+            )
+            for r, i in enumerate(idx):
+                out[i] = Candidate(
+                    combo,
+                    float(thetas[i]),
+                    ys[i].copy(),
+                    float(ev["merit"][r]),
+                    dict(edges[i]),
+                    merit_row(ev, r),
+                    math.inf if bounds is None else float(bounds[i]),
+                )
+        return out
+
+    def _clearance(self) -> float:
+        m = self.model
+        return self.kappa * (m.error_m + m.error_rad * m.footprint_radius)
+
+    def violated_keep_out(self, c: Candidate):
+        """The keep-out piece the candidate violates most (not yet constrained), or None."""
+        model = self.model
+        clr = self._clearance()
+        o = model.origin(c.point, c.yaw)
+        keep = model.keep_outs
+        idx = np.array(
+            [
+                i
+                for i in keep.near(o, model.footprint_radius + clr + KEEP_OUT_REACH_M)
+                if i not in c.edges
+            ],
+            dtype=int,
         )
-        for (i, _), new in zip(polished, news, strict=True):
-            if new.merit >= cur[i].merit - 1e-12:
-                cur[i] = new
-    return cur
+        if not len(idx):
+            return None
+        short = clr - keep.polygon_gaps(_feet(model), o, np.array([c.yaw]), idx)[0]
+        j = int(np.argmax(short))
+        return int(idx[j]) if short[j] > FEAS_TOL else None
 
+    def edge_choices(self, c: Candidate, piece: int) -> list:
+        """Every edge of the keep-out piece, and every edge of each footprint piece."""
+        choices: list[tuple] = [("K", j) for j in range(len(self.model.keep_outs.planes(piece)[0]))]
+        for a, F in enumerate(self.model.footprint or []):
+            choices += [("F", a, j) for j in range(len(F))]
+        return choices
 
-def distinct_seeds(cands: list, angle, n: int = N_SEEDS) -> list:
-    """The n scan candidates of highest merit that differ from every one taken before in
-    their discrete choices (``combo``) or by more than 20 deg in ``angle(candidate)``
-    [rad] (the fixture's or the base's yaw): the seeds taken on to the SCP."""
-    seeds: list = []
-    for c in sorted(cands, key=lambda c: -c.merit):
-        if all(
-            c.combo != s.combo
-            or abs(math.remainder(angle(c) - angle(s), 2 * math.pi)) > math.radians(20)
-            for s in seeds
+    def refresh_edges(self, c: Candidate) -> dict:
+        """The separating edge of each keep-out piece near the iterate: the edge (of the
+        piece or of the footprint) that separates them most at the iterate, for every piece
+        already constrained or within 20 mm of the clearance asked for (the others cannot
+        bind within a step)."""
+        model = self.model
+        keep = model.keep_outs
+        if not len(keep):
+            return c.edges
+        clr = self._clearance()
+        o = model.origin(c.point, c.yaw)
+        near = keep.near(o, model.footprint_radius + clr + KEEP_OUT_REACH_M)
+        idx = np.union1d(near, np.array(sorted(c.edges), dtype=int))
+        out = dict(c.edges)
+        for i, (best, choice) in zip(
+            idx, keep.polygon_edges(_feet(model), o, c.yaw, idx), strict=True
         ):
-            seeds.append(c)
-        if len(seeds) >= n:
-            break
-    return seeds
+            i = int(i)
+            if i in out or best < clr + KEEP_OUT_REACH_M:
+                if best > 0 or i not in out:
+                    out[i] = choice
+        return out
 
 
-def _pick_seeds(cands: list[_Candidate], n: int = N_SEEDS) -> list[_Candidate]:
-    return distinct_seeds(cands, lambda c: c.theta, n)
-
-
-def _solve_kappa(model, kappa, combos) -> _Candidate | None:
-    cands = _scan(model, kappa, combos)
-    if not cands:
-        return None
-    seeds = [_branch_keep_outs(model, s, kappa) for s in _pick_seeds(cands)]
-    done = _scp(model, seeds, kappa)
-    return max(done, key=lambda c: c.merit)
-
-
-def _feasible(c: _Candidate | None, robust: bool) -> bool:
+def _feasible(c: Candidate | None, robust: bool) -> bool:
     if c is None:
         return False
     if c.info["violation"][0] > FEAS_TOL:
@@ -1178,7 +938,7 @@ def place_fixture(
     """
     t0 = time.perf_counter()
     model = model or build_fixture_model(problem, workpiece, robot)
-    model._stats = {"statuses": [], "programs": 0, "calls": 0, "scp": 0, "nodes": 0}
+    model._stats = new_stats()
     robot = model.robot
     empty = [m.name for m in model.movable if not m.options]
     if empty:
@@ -1187,11 +947,11 @@ def place_fixture(
     robust_wanted = model.error_m > 0 or model.error_rad > 0
     best, status = None, "infeasible"
     if robust_wanted:
-        best = _solve_kappa(model, 1.0, combos)
+        best = search(FixtureSearch(model, 1.0, combos))
         if _feasible(best, True):
             status = "optimal"
     if status == "infeasible":
-        nominal = _solve_kappa(model, 0.0, combos)
+        nominal = search(FixtureSearch(model, 0.0, combos))
         if _feasible(nominal, False):
             best = nominal
             status = "not_robust" if robust_wanted else "optimal"
@@ -1202,8 +962,8 @@ def place_fixture(
     if status == "infeasible":
         return _infeasible(model, t0, _reason(model, best), best)
     kappa = 1.0 if status == "optimal" and robust_wanted else 0.0
-    o = model.origin(best.y, best.theta)
-    pose = (float(o[0]), float(o[1]), float(best.theta))
+    o = model.origin(best.point, best.yaw)
+    pose = (float(o[0]), float(o[1]), float(best.yaw))
     margins = _margins(model, best, kappa)
     targets: tuple[TargetCheck, ...] = ()
     before: tuple[TargetCheck, ...] = ()
@@ -1211,7 +971,7 @@ def place_fixture(
         notes = {}
         for m, oi in zip(model.movable, best.combo[1], strict=True):
             opt = m.options[oi]
-            notes[m.name] = (opt.describe(), _option_margin(model, opt, best.y))
+            notes[m.name] = (opt.describe(), _option_margin(model, opt, best.point))
         after = resolve_targets(problem, robot, workpiece_poses={model.workpiece: pose})
         targets = check_targets(robot, after, notes)
         before = check_targets(robot, resolve_targets(problem, robot))
@@ -1248,35 +1008,29 @@ def _option_margin(model, opt: TargetOption, y) -> float:
     return min(r - lo, hi - r)
 
 
-def _margins(model, c: _Candidate, kappa) -> dict:
-    o = model.origin(c.y, c.theta)
-    ev = fixture_merit(model, c.combo, o[None], c.theta, 0.0)
+def _margins(model, c: Candidate, kappa) -> dict:
+    o = model.origin(c.point, c.yaw)
+    ev = fixture_merit(model, c.combo, o[None], c.yaw, 0.0)
     pan_m = math.inf
     plo, phi = model.frame.pan_limits_rad
     for m, oi in zip(model.movable, c.combo[1], strict=True):
         opt = m.options[oi]
         if opt.kind == "radial":
-            pan = float(model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), c.theta))
+            pan = float(model.pan_of_direction(math.atan2(opt.e[1], opt.e[0]), c.yaw))
         else:
-            v = opt.point - c.y
-            pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.theta))
+            v = opt.point - c.point
+            pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.yaw))
         pan_m = min(pan_m, pan + opt.pan_offset[0] - plo, phi - pan - opt.pan_offset[1])
     keep = math.inf
-    for _k, K in model.keep_outs:
-        feet = model.footprint if model.footprint is not None else [np.zeros((1, 2))]
-        R = rot2(c.theta)
-        for F in feet:
-            Fw = F @ R.T + o
-            if len(F) >= 3:
-                keep = min(keep, polygon_clearance(Fw, K))
-            else:
-                keep = min(keep, signed_distance(Fw[0], K))
+    if len(model.every_keep_out):
+        every = np.arange(len(model.every_keep_out))
+        keep = float(model.every_keep_out.polygon_clearance(_feet(model), o, c.yaw, every).min())
     depth = -math.inf
     for _A, _b, Vp in model.region_pieces:
         depth = max(depth, -signed_distance(o, Vp))
     return {
         "reach_m": float(ev["t"][0]),
-        "reach_after_error_m": float(fixture_merit(model, c.combo, o[None], c.theta, 1.0)["t"][0]),
+        "reach_after_error_m": float(fixture_merit(model, c.combo, o[None], c.yaw, 1.0)["t"][0]),
         "lateral_m": float(ev["tl"][0]),
         "pan_from_limits_rad": float(pan_m),
         "keep_out_m": float(keep),
@@ -1331,7 +1085,7 @@ _GROUP_TEXT = {
 }
 
 
-def _reason(model, c: _Candidate) -> str:
+def _reason(model, c: Candidate) -> str:
     groups = c.info["groups"]
     name, v = max(((k, float(a[0])) for k, a in groups.items()), key=lambda kv: kv[1])
     kind, _, who = name.partition(":")
