@@ -34,6 +34,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.io import check_output_file
+from planner.io.files import publish
 from planner.kinematics import joint_frames
 
 __all__ = ["RerunUnavailable", "check_rrd_path", "require_rerun", "record_plan", "record_diagnosis"]
@@ -79,8 +80,7 @@ def _recording(path: str | os.PathLike, name: str, force: bool):
         yield rr, rec
         rec.flush()
         rec.disconnect()
-        check_rrd_path(p, force)
-        os.replace(tmp, p)
+        publish(tmp, p, force, "recording")  # never over a file that appeared meanwhile
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -6,11 +6,13 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from planner._startup import Terminated, exit_status, stop_signals
 from planner.cli import base as base_cmd
 from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
 from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
 from planner.errors import PlannerError
+from planner.io.files import replacing
 
 __all__ = ["main", "build_parser"]
 
@@ -26,8 +28,9 @@ change the setup so that the task becomes possible.
 
 _EPILOG = """\
 exit status: 0 done, 2 bad input (one line on stderr saying what is wrong), 130 stopped
-with Ctrl-C; 1 only where a command says so (planner trajectory: planned, but the replay
-finds a failure). An answer of "impossible" is a result, not an error: exit 0.
+with Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (no partial or temporary file is left); 1 only
+where a command says so (planner trajectory: planned, but the replay finds a failure). An
+answer of "impossible" is a result, not an error: exit 0.
 run 'planner COMMAND --help' for each command's options, JSON keys and worked examples.
 """
 
@@ -53,38 +56,59 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
+    with stop_signals() as stop, replacing(bool(getattr(args, "force", False))):
+        rc = _run(args, stop)
+    asked = stop.stop()
+    if asked is not None and rc != exit_status(asked):
+        # a stop that a library swallowed (or Python, inside a finaliser): the run was
+        # asked to stop, so it did not finish as asked
+        rc = _stopped(args, asked)
+    return rc
+
+
+def _stopped(args: argparse.Namespace, exc: BaseException) -> int:
+    what = "interrupted" if not isinstance(exc, Terminated) else f"terminated ({exc})"
+    sys.stderr.write(f"planner {args.command}: {what}\n")
+    sys.stderr.flush()
+    return exit_status(exc)
+
+
+def _run(args: argparse.Namespace, stop: stop_signals) -> int:
     try:
-        return run_with_notes(args.command, lambda: args.run(args))
-    except PlannerError as exc:
-        sys.stderr.write(f"planner {args.command}: error: {exc}\n")
-        return 2
-    except OSError as exc:  # a file or socket the system refused: permissions, disk full
+        return int(run_with_notes(args.command, lambda: args.run(args)))
+    except (PlannerError, OSError) as exc:
+        if stop.stop() is not None:  # the error is what a library made of the stop
+            return _stopped(args, stop.stop())
+        if isinstance(exc, PlannerError):
+            sys.stderr.write(f"planner {args.command}: error: {exc}\n")
+            return 2
+        # a file or socket the system refused: permissions, disk full
         what = exc.strerror or type(exc).__name__
         name = f": {str(exc.filename)[:200]}" if exc.filename else ""
         sys.stderr.write(f"planner {args.command}: error: {what}{name}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"planner {args.command}: interrupted\n")
-        return 130
-    except (SystemError, ImportError) as exc:
-        # Ctrl-C inside a compiled (numba) kernel surfaces as "returned a result with an
-        # exception set", and while a C extension initialises (a lazy import) as
-        # "initialization failed": the KeyboardInterrupt at the bottom of the chain
-        if not _caused_by_interrupt(exc):
+    except (KeyboardInterrupt, Terminated) as exc:
+        return _stopped(args, stop.stop() or exc)
+    except Exception as exc:
+        # Ctrl-C inside a compiled (numba) kernel surfaces as SystemError "returned a
+        # result with an exception set", while a C extension initialises as ImportError
+        # "initialization failed", inside IPOPT as CasADi's RuntimeError: a stop signal
+        # received, or a KeyboardInterrupt at the bottom of the chain, says it was a stop
+        cause = stop.stop() or _stop_cause(exc)
+        if cause is None:
             raise
-        sys.stderr.write(f"planner {args.command}: interrupted\n")
-        return 130
+        return _stopped(args, cause)
 
 
-def _caused_by_interrupt(exc: BaseException) -> bool:
+def _stop_cause(exc: BaseException) -> BaseException | None:
     seen: set[int] = set()
     e: BaseException | None = exc
     while e is not None and id(e) not in seen:
-        if isinstance(e, KeyboardInterrupt):
-            return True
+        if isinstance(e, (KeyboardInterrupt, Terminated)):
+            return e
         seen.add(id(e))
         e = e.__cause__ or e.__context__
-    return False
+    return None
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,7 +17,7 @@ from planner.cli._common import (
     robot_from_args,
 )
 from planner.errors import InputError
-from planner.io.plots import check_output_path
+from planner.io import check_output_file
 from planner.maps import MAX_CELLS, desk_map, desk_range, parse_approach, reach_map
 from planner.maps.cells import check_cells, grid_axis
 
@@ -209,9 +209,9 @@ def run(args: argparse.Namespace) -> int:
             setattr(args, flag, finite_vector(value, f"--{flag}", nonzero=flag == "axis"))
     _grids(args, robot)
     if args.plot:
-        check_output_path(args.plot, ".png", force=args.force)
+        check_output_file(args.plot, (".png",), "plot", args.force)
     if args.npz:
-        check_output_path(args.npz, ".npz", force=args.force)
+        check_output_file(args.npz, (".npz",), "arrays", args.force)
     console = Console(stderr=True)
     with Progress(
         TextColumn("map"),
@@ -260,13 +260,15 @@ def _report_plane(args, robot, m) -> int:
 
         save_npz(
             args.npz,
-            radius_m=m.radius_m,
-            height_m=m.height_m,
-            error_deg=m.error_deg,
-            position_error_mm=m.position_error_mm,
-            lower_bound_deg=m.lower_bound_deg,
-            reachable=m.reachable,
-            q_rad=m.q,
+            {
+                "radius_m": m.radius_m,
+                "height_m": m.height_m,
+                "error_deg": m.error_deg,
+                "position_error_mm": m.position_error_mm,
+                "lower_bound_deg": m.lower_bound_deg,
+                "reachable": m.reachable,
+                "q_rad": m.q,
+            },
         )
     if args.json:
         print_json(
@@ -326,15 +328,17 @@ def _report_desk(args, robot, m) -> int:
 
         save_npz(
             args.npz,
-            x_m=m.x_m,
-            y_m=m.y_m,
-            height_m=np.array(m.height_m),
-            axis=m.axis,
-            error_deg=m.error_deg,
-            position_error_mm=m.position_error_mm,
-            lower_bound_deg=m.lower_bound_deg,
-            reachable=m.reachable,
-            q_rad=m.q,
+            {
+                "x_m": m.x_m,
+                "y_m": m.y_m,
+                "height_m": np.array(m.height_m),
+                "axis": m.axis,
+                "error_deg": m.error_deg,
+                "position_error_mm": m.position_error_mm,
+                "lower_bound_deg": m.lower_bound_deg,
+                "reachable": m.reachable,
+                "q_rad": m.q,
+            },
         )
     if args.json:
         print_json(

@@ -148,6 +148,11 @@ def _best_within_ball(
     return best_q, best_ok
 
 
+_LEAST_TOLERANCE = 1e-6
+"""Smallest tolerance [deg] and [mm] the verdict takes: below it the NLP's tolerance ball
+underflows (5e-324 mm gave NaN); task files and the page ask for at least 1e-3."""
+
+
 def judge_target(
     robot: Robot,
     point,
@@ -158,9 +163,13 @@ def judge_target(
 ) -> Verdict:
     """The verdict for one target (tool point in the base frame [m], approach set)."""
     tol_deg, tol_mm = float(tolerance_deg), float(tolerance_mm)
-    if not (math.isfinite(tol_deg) and tol_deg > 0 and math.isfinite(tol_mm) and tol_mm > 0):
+    least = _LEAST_TOLERANCE
+    if not (
+        math.isfinite(tol_deg) and tol_deg >= least and math.isfinite(tol_mm) and tol_mm >= least
+    ):
         raise InputError(
-            f"tolerances must be finite and > 0, got {tolerance_deg!r} deg and {tolerance_mm!r} mm"
+            f"tolerances must be finite and at least {least:g} deg and {least:g} mm, got "
+            f"{tolerance_deg!r} deg and {tolerance_mm!r} mm"
         )
     p = np.asarray(point, dtype=float)
     aset = as_approach_set(approach)
