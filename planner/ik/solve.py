@@ -105,7 +105,7 @@ def _weights(weights) -> tuple[float, float]:
 
 def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     """Projected Newton with exact Hessian and backtracking, on a batch of seeds
-    (compiled: :func:`planner.analytic.kernels.newton`).
+    (compiled: :func:`planner.ik.kernels.newton_many`).
 
     ps, as_, xs: (3,) or (B, 3) targets (one per seed allowed). Returns the final
     configurations (B, 5), their costs and their scaled first-order optimality residuals
@@ -599,7 +599,7 @@ _ON_TARGET_M = 1e-10
 
 
 def pick_candidates(robot: Robot, p: np.ndarray, aset: ApproachSet, Q: np.ndarray, wp=1.0, wa=1.0):
-    """Candidates Q (N, 5) scored (compiled :func:`planner.analytic.kernels.pick_weighted`): the
+    """Candidates Q (N, 5) scored (compiled :func:`planner.ik.kernels.pick_weighted`): the
     index of least weighted cost, the index of least approach error among those inside
     the limits with the tool point on the target (-1: none), their tool points, axes and
     distances to the approach set."""
