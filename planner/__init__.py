@@ -8,17 +8,20 @@ from planner._startup import deferred_interrupt as _deferred_interrupt
 with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not a traceback
     from planner.approach import ApproachSet, ExactApproach, best_approach, best_approaches
     from planner.errors import (
+        ConventionError,
         InputError,
         JointLimitError,
+        NoToolFrame,
         PlannerError,
         ProblemFileError,
         RobotFileError,
         SolverError,
+        ToolAxisError,
         TopologyError,
         UnknownFrame,
         UnknownRobot,
     )
-    from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+    from planner.ik import DEFAULT_WEIGHTS, IKBatch, IKResult, solve_ik, solve_ik_batch
     from planner.kinematics import (
         ArmGeometry,
         analyse_geometry,
@@ -30,6 +33,8 @@ with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not
     from planner.model import (
         BUILTIN_ROBOTS,
         JOINT_ROLES,
+        ConventionNote,
+        Conventions,
         KinematicChain,
         Robot,
         builtin_robot_names,
@@ -52,12 +57,17 @@ __all__ = [
     "ArmGeometry",
     "DEFAULT_WEIGHTS",
     "ExactApproach",
+    "IKBatch",
     "IKResult",
     "BUILTIN_ROBOTS",
+    "ConventionError",
+    "ConventionNote",
+    "Conventions",
     "InputError",
     "JOINT_ROLES",
     "JointLimitError",
     "KinematicChain",
+    "NoToolFrame",
     "PlannerError",
     "Problem",
     "ProblemFileError",
@@ -65,6 +75,7 @@ __all__ = [
     "Robot",
     "RobotFileError",
     "SolverError",
+    "ToolAxisError",
     "TopologyError",
     "UnknownFrame",
     "UnknownRobot",
@@ -83,5 +94,6 @@ __all__ = [
     "resolve_targets",
     "robot_for",
     "solve_ik",
+    "solve_ik_batch",
     "__version__",
 ]

@@ -30,7 +30,8 @@ from hypothesis import strategies as st
 from planner.errors import InputError
 from planner.io import DocumentError, parse_json, parse_toml
 from planner.io.documents import MAX_DEPTH, MAX_INT
-from planner.problem.polygon import MAX_POLYGON_VERTICES, validate_polygon
+from planner.problem import MAX_POLYGON_VERTICES
+from planner.problem.polygon import validate_polygon
 
 # ----------------------------------------------------------------------- sizes
 

@@ -217,7 +217,11 @@ def test_view_help_and_headless(pick, capsys, monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr("sys.platform", "linux")
     assert main(["view", str(pick)]) == 2
-    assert "needs a display" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "needs a display" in err and err.count("\n") == 1
+    # the suggestion is a command that exists, and it runs as printed
+    suggested = err.split("for a picture instead: ", 1)[1].split()
+    assert suggested[:3] == ["planner", "trajectory", str(pick)] and suggested[3] == "--plot"
 
 
 def test_trajectory_help(capsys):
@@ -233,8 +237,6 @@ def test_fix_poses_from_the_command_line(capsys):
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "problems" / "fix_placement_usb_side_socket.toml"
-    if not path.exists():
-        pytest.skip("problem file not shipped")
     assert main(["trajectory", str(path), "--json"]) == 1  # the tangential static optimum
     doc = json.loads(capsys.readouterr().out)
     assert doc["validation"]["status"] == "outside_tolerance"
@@ -254,8 +256,6 @@ def test_fix_flag(capsys):
 
     root = Path(__file__).resolve().parents[1] / "problems"
     tt, none = root / "fix_turntable_mug_sideways.toml", root / "valve_tangential.toml"
-    if not (tt.exists() and none.exists()):
-        pytest.skip("problem files not shipped")
     assert main(["trajectory", str(tt), "--fix", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["validation"]["status"] == "ok"

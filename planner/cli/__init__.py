@@ -10,7 +10,7 @@ from planner._startup import Terminated, exit_status, stop_signals
 from planner.cli import base as base_cmd
 from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
-from planner.cli._common import ArgumentParser, HelpFormatter
+from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
 from planner.errors import PlannerError
 from planner.io.files import replacing
 
@@ -75,7 +75,7 @@ def _stopped(args: argparse.Namespace, exc: BaseException) -> int:
 
 def _run(args: argparse.Namespace, stop: stop_signals) -> int:
     try:
-        return int(args.run(args))
+        return int(run_with_notes(args.command, lambda: args.run(args)))
     except (PlannerError, OSError) as exc:
         if stop.stop() is not None:  # the error is what a library made of the stop
             return _stopped(args, stop.stop())

@@ -23,8 +23,9 @@ from dataclasses import asdict, dataclass, field
 import mujoco
 import numpy as np
 
+from planner.settings import ReplayStatus
 from planner.trajectory.assembly import SceneModel
-from planner.trajectory.plan import Trajectory
+from planner.trajectory.result import Trajectory
 
 __all__ = ["AcceptanceCriteria", "ObjectClearance", "ReplayReport", "replay"]
 
@@ -138,13 +139,13 @@ class ReplayReport:
         return not self.failures
 
     @property
-    def status(self) -> str:
+    def status(self) -> ReplayStatus:
         """ "ok"; "outside_tolerance" (a clean trajectory to a final pose that misses the
         task's tolerances, e.g. a static optimum with an unavoidable error); "failed"."""
         if not self.failures:
-            return "ok"
+            return ReplayStatus.OK
         only_pose = all(f.startswith("final pose") for f in self.failures)
-        return "outside_tolerance" if only_pose else "failed"
+        return ReplayStatus.OUTSIDE_TOLERANCE if only_pose else ReplayStatus.FAILED
 
     def to_dict(self) -> dict:
         """JSON-ready figures (lists for vectors; degrees and millimetres named)."""
@@ -378,7 +379,7 @@ def replay(
     try:
         return _replay(sm, traj, data, substeps, clearance_cap, criteria)
     finally:
-        _give_back(sm, data)
+        give_back(sm, data)
 
 
 _DATA_CACHE: weakref.WeakKeyDictionary[SceneModel, list[mujoco.MjData]] = (
@@ -397,7 +398,7 @@ def _take_data(sm: SceneModel) -> mujoco.MjData:
     return mujoco.MjData(sm.model)
 
 
-def _give_back(sm: SceneModel, data: mujoco.MjData) -> None:
+def give_back(sm: SceneModel, data: mujoco.MjData) -> None:
     with _DATA_LOCK:
         free = _DATA_CACHE.setdefault(sm, [])
         if len(free) < 2:

@@ -7,9 +7,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from planner.analytic import planar_arm
-from planner.approach import ApproachSet, best_approaches
+from planner.approach import best_approaches
 from planner.errors import SolverError
 from planner.problem import load_problem, resolve_targets, robot_for
+from planner.settings import TargetVerdict
 from planner.verdict.judge import Verdict, judge_target
 
 __all__ = ["CheckRow", "check_problem"]
@@ -45,13 +46,6 @@ class CheckRow:
         }
 
 
-def as_approach_set(a) -> ApproachSet:
-    """The solver's ApproachSet for a resolved target's approach."""
-    if isinstance(a, ApproachSet):
-        return a
-    return ApproachSet(a.kind, a.axis, a.centre, a.min_angle_rad, a.max_angle_rad, a.jaw)
-
-
 def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[CheckRow]:
     """Load a problem file and judge every target in it (file order); with ``fix``, the
     file's fix (workpiece placement, turntable angle or LeKiwi base pose, when the file
@@ -61,7 +55,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
     if limits is not None:  # measured joint limits (planner.lerobot.load_limits)
         robot = limits.apply(robot)
     targets = resolve_targets(problem, robot)
-    sets = [as_approach_set(t.approach) for t in targets]
+    sets = [t.approach for t in targets]
     import numpy as np
 
     exact = best_approaches(planar_arm(robot), np.array([t.point for t in targets]), sets)
@@ -69,7 +63,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
     for t, s, ex in zip(targets, sets, exact, strict=True):
         v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
         out.append(CheckRow(str(path), t.name, v, t.tolerance_deg, t.tolerance_mm))
-    if fix and any(r.verdict.verdict != "works" for r in out):
+    if fix and any(r.verdict.verdict != TargetVerdict.WORKS for r in out):
         from dataclasses import replace
 
         from planner.placement import fix_for
@@ -80,5 +74,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
         except SolverError as exc:  # the verdicts stand; the fix is not known
             text = f"no fix found: {exc}"
         if text is not None:
-            out = [r if r.verdict.verdict == "works" else replace(r, fix=text) for r in out]
+            out = [
+                r if r.verdict.verdict == TargetVerdict.WORKS else replace(r, fix=text) for r in out
+            ]
     return out
