@@ -148,4 +148,15 @@ class ProblemFileError(PlannerError, ValueError):
 
 
 class OutputExistsError(InputError):
-    """An output file exists already and replacing it was not asked for (``--force``)."""
+    """An output file or folder exists already and replacing it was not asked for
+    (``force=True``, or :func:`planner.io.replacing`).
+
+    Attributes:
+        what: what the output is ("the plot", "dataset folder").
+        path: the path as given (at most 200 characters).
+    """
+
+    def __init__(self, what: str, path: str) -> None:
+        self.what = what
+        self.path = str(path)[:200]
+        super().__init__(f"{what} {self.path!r} exists and is kept (replacing it was not asked for)")

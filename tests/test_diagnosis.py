@@ -213,7 +213,7 @@ def test_diagnose_bad_input(scenes, so101, tmp_path, capsys):
     assert "recorded with robot_type 'so_follower' (so101 or so100) but the task is for " in err(
         str(kiwi), "--task", str(lekiwi_task)
     )
-    assert "use --robot so101 or so100" in err(
+    assert "take the robot so101 or so100" in err(
         str(kiwi), "--task", str(lekiwi_task), "--robot", "lekiwi"
     )
     assert "unknown file type '.jpg'; use one of .png" in err(

@@ -250,7 +250,7 @@ def test_feature_names_that_do_not_match_the_robot(so101, lekiwi, small):
 
 def test_lekiwi_dataset_read_as_an_arm(so101, lekiwi, tmp_path):
     root = write_dataset(tmp_path / "kiwi", lekiwi, smooth_random_episodes(lekiwi, 1, 5))
-    with pytest.raises(DatasetError, match="it is a LeKiwi dataset: use --robot lekiwi"):
+    with pytest.raises(DatasetError, match="it is a LeKiwi dataset: take the robot lekiwi"):
         read_dataset(root, so101)
 
 

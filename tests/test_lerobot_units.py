@@ -201,7 +201,7 @@ def test_calibration_for_another_robot_is_one_clear_line(so101, lekiwi, tmp_path
     msg = str(exc.value)
     assert "\n" not in msg
     assert "another robot" in msg and "arm_shoulder_pan" in msg and "bare arm" in msg
-    with pytest.raises(CalibrationError, match="use --robot lekiwi"):
+    with pytest.raises(CalibrationError, match="take the robot lekiwi"):
         LeRobotUnits.for_robot(so101, calibration=Calibration.from_dict(lekiwi_calibration()))
     with pytest.raises(CalibrationError, match="missing: wrist_roll"):
         cal = {k: v for k, v in SO101_CALIBRATION.items() if k != "wrist_roll"}

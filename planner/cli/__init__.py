@@ -11,7 +11,7 @@ from planner.cli import base as base_cmd
 from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
 from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
-from planner.errors import PlannerError
+from planner.errors import OutputExistsError, PlannerError
 from planner.io.files import replacing
 
 __all__ = ["main", "build_parser"]
@@ -79,6 +79,12 @@ def _run(args: argparse.Namespace, stop: stop_signals) -> int:
     except (PlannerError, OSError) as exc:
         if stop.stop() is not None:  # the error is what a library made of the stop
             return _stopped(args, stop.stop())
+        if isinstance(exc, OutputExistsError):  # the library does not name the flag
+            sys.stderr.write(
+                f"planner {args.command}: error: {exc.what} {exc.path!r} exists; "
+                "pass --force to replace it\n"
+            )
+            return 2
         if isinstance(exc, PlannerError):
             sys.stderr.write(f"planner {args.command}: error: {exc}\n")
             return 2

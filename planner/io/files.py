@@ -58,7 +58,7 @@ def replace_outputs(force: bool | None = None) -> bool:
 
 
 def _exists_error(what: str, p: Path) -> OutputExistsError:
-    return OutputExistsError(f"{what} {str(p)[:200]!r} exists; pass --force to replace it")
+    return OutputExistsError(what, str(p))
 
 
 def check_output_file(

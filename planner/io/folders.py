@@ -40,7 +40,7 @@ def check_output_folder(
     if kind != "folder":
         raise InputError(f"{what} {str(p)!r} is a file, not a folder")
     if not force:
-        raise OutputExistsError(f"{what} {str(p)!r} exists; pass --force to replace it")
+        raise OutputExistsError(what, str(p))
     if not (p / marker).is_file() and any(p.iterdir()):
         raise InputError(
             f"{what} {str(p)!r} exists and is not one to replace (it has no {marker}); "

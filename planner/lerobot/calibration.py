@@ -173,7 +173,7 @@ class Calibration(Mapping[str, MotorCalibration]):
             return
         hint = ""
         if all(f"arm_{n}" in self.motors for n in missing):
-            hint = " (its names are LeKiwi's arm_ names: use --robot lekiwi)"
+            hint = " (its names are LeKiwi's arm_ names: take the robot lekiwi)"
         elif all(n.startswith("arm_") and n[4:] in self.motors for n in missing):
             hint = " (it is a calibration of a bare arm, not of a LeKiwi)"
         raise CalibrationError(

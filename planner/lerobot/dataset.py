@@ -387,9 +387,9 @@ def map_features(
         if sides and not arm_prefix:
             hint = f" (it is a bimanual dataset: choose an arm, {' or '.join(sides)})"
         elif all(_find(names, f"arm_{m}") is not None for m in missing):
-            hint = " (it is a LeKiwi dataset: use --robot lekiwi)"
+            hint = " (it is a LeKiwi dataset: take the robot lekiwi)"
         elif all(m.startswith("arm_") and _find(names, m[4:]) is not None for m in missing):
-            hint = " (it is a bare-arm dataset, not a LeKiwi one: use --robot so101 or so100)"
+            hint = " (it is a bare-arm dataset, not a LeKiwi one: take the robot so101 or so100)"
         kind = f" of robot_type {info.robot_type!r}" if info.robot_type else ""
         raise DatasetError(
             f"{info.root}: {key} names do not match robot {robot.name!r}: it needs "
