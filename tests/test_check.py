@@ -56,7 +56,7 @@ def test_every_shipped_file_checks(capsys):
     files = sorted(str(p) for p in PROBLEMS.glob("*.toml"))
     assert len(files) >= 12
     assert main(["check", *files, "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+    rows = json.loads(capsys.readouterr().out)["results"]
     keys = {
         "file",
         "target",

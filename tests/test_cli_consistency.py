@@ -174,10 +174,14 @@ def json_commands(tmp_path_factory):
 
 
 def _keys(doc) -> set[str]:
-    """Top-level keys, and the keys of the entries of a top-level list."""
-    if isinstance(doc, list):
-        return {k for entry in doc if isinstance(entry, dict) for k in entry}
-    return set(doc)
+    """Top-level keys, and the keys of the entries of the lists under them (check's
+    results, sweep's rows, place's fixes, diagnose's episodes)."""
+    assert isinstance(doc, dict), "every --json prints one object"
+    keys = set(doc)
+    for v in doc.values():
+        if isinstance(v, list):
+            keys |= {k for entry in v if isinstance(entry, dict) for k in entry}
+    return keys
 
 
 def test_every_json_command_is_covered(json_commands):

@@ -70,7 +70,7 @@ def sweep_rows() -> list[dict]:
     )
     assert out.returncode == 0, out.stderr
     assert out.stderr == ""
-    return json.loads(out.stdout)
+    return json.loads(out.stdout)["rows"]
 
 
 def test_sweep_json_rows_and_keys(sweep_rows):
@@ -98,7 +98,7 @@ def test_sweep_json_acceptance_figures(sweep_rows):
 def test_sweep_offsets_option(capsys):
     code, out, err = _run(capsys, ["sweep", "--target", *TARGET, "--offsets", "30", "0", "--json"])
     assert code == 0, err
-    assert [r["offset_deg"] for r in json.loads(out)] == [30, 0]
+    assert [r["offset_deg"] for r in json.loads(out)["rows"]] == [30, 0]
 
 
 def test_ik_json_keys(capsys):

@@ -124,18 +124,18 @@ def test_desk_json_npz_plot(tmp_path, capsys):
     argv += ["--x", "-0.1", "0.3", "--y", "0", "0.4", "--step", "0.1"]
     assert main(argv + ["--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert {"x_m", "y_m", "error_deg", "position_error_mm", "lower_bound_deg", "frame"} <= set(d)
+    assert {"x_m", "y_m", "approach_error_deg", "position_error_mm", "lower_bound_deg", "frame"} <= set(d)
     assert d["x_m"] == pytest.approx([-0.1, 0.0, 0.1, 0.2, 0.3])
-    assert len(d["error_deg"]) == len(d["y_m"]) == 5
-    assert all(len(row) == 5 for row in d["error_deg"])
-    flat = [v for row in d["error_deg"] for v in row]
+    assert len(d["approach_error_deg"]) == len(d["y_m"]) == 5
+    assert all(len(row) == 5 for row in d["approach_error_deg"])
+    flat = [v for row in d["approach_error_deg"] for v in row]
     reach = [v for row in d["reachable"] for v in row]
     assert any(v is None for v in flat) and any(v is not None for v in flat)
     assert all((v is None) == (not r) for v, r in zip(flat, reach, strict=True))
     out = tmp_path / "d.npz"
     assert main(argv + ["--npz", str(out)]) == 0
     with np.load(out) as z:
-        assert z["error_deg"].shape == (5, 5) and z["q_rad"].shape == (5, 5, 5)
+        assert z["approach_error_deg"].shape == (5, 5) and z["q_rad"].shape == (5, 5, 5)
     png = tmp_path / "d.png"
     capsys.readouterr()
     assert main(argv + ["--plot", str(png), "--tolerance", "3", "--mode", "weighted"]) == 0

@@ -6,8 +6,8 @@ Each command runs twice as a real ``planner`` process, with different PYTHONHASH
 (so the order of a set of names cannot leak into the output), and once more twice in
 this process (warm caches: compiled kernels, IPOPT problems and reach intervals kept between
 calls). The only keys allowed to differ are the wall-clock timings, which each command's
-``--help`` names: ``solve_time_ms`` (ik), ``plan_time_ms`` (trajectory), ``timing_s``
-(diagnose) and ``time_ms``/``reach_precompute_ms`` under ``solver`` (place, base); with
+``--help`` names: ``solve_time_ms`` (ik), ``plan_time_ms`` (trajectory),
+``read_time_ms`` and ``diagnose_time_ms`` (diagnose) and ``time_ms``/``reach_precompute_ms`` under ``solver`` (place, base); with
 them set aside, the rest of the document is compared byte for byte.
 """
 
@@ -31,8 +31,11 @@ P = ROOT / "problems"
 WALL_CLOCK = {
     "ik": {("solve_time_ms",)},
     "trajectory": {("plan_time_ms",)},
-    "diagnose": {("timing_s",)},
-    "place": {("*", "solver", "time_ms"), ("*", "solver", "reach_precompute_ms")},
+    "diagnose": {("read_time_ms",), ("diagnose_time_ms",)},
+    "place": {
+        ("fixes", "*", "solver", "time_ms"),
+        ("fixes", "*", "solver", "reach_precompute_ms"),
+    },
     "base": {("solver", "time_ms"), ("solver", "reach_precompute_ms")},
 }
 """Per subcommand, the key paths ("*": any list index) of wall-clock timings."""

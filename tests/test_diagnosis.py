@@ -111,10 +111,10 @@ def test_diagnose_json_meets_the_acceptance(scenes, scene, capsys):
     if scene == "infeasible":
         # the best exact-position approach at that point, certified (reference: 28.2 deg
         # for the weighted problem, so the exact-position optimum is at least that)
-        assert 28.0 < out["certified_bound_deg"] <= out["best_error_deg"] < 30.0
+        assert 28.0 < out["lower_bound_deg"] <= out["exact_error_deg"] < 30.0
         assert "more demonstrations will not help" in out["summary"]["text"]
     else:
-        assert out["best_error_deg"] < 0.01
+        assert out["exact_error_deg"] < 0.01
 
 
 def test_diagnose_table_episodes_and_plot(scenes, tmp_path, capsys):

@@ -387,4 +387,4 @@ def test_cli_out_of_reach_exits_0_with_the_status(capsys):
         capsys, ["sweep", "--target", *map(str, FAR), "--offsets", "0", "30", "--json"]
     )
     assert code == 0, err
-    assert {row["status"] for row in json.loads(out)} == {"out_of_reach"}
+    assert {row["status"] for row in json.loads(out)["rows"]} == {"out_of_reach"}

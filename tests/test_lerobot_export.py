@@ -332,7 +332,7 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
         f"--robot.id=ID --dataset.repo_id=me/cube --dataset.root={out} --dataset.episode=0"
     )
     g = doc["gripper"]
-    assert g["action"] == "grasp" and g["close_stop_s"] - g["close_start_s"] == pytest.approx(0.5)
+    assert g["action"] == "grasp" and g["close_stop_ms"] - g["close_start_ms"] == pytest.approx(500.0)
     ds = read_dataset(out, __import__("planner").load_robot("so101"))
     assert ds.info.total_frames == len(ds.q)
 
@@ -365,7 +365,7 @@ def test_cli_all_targets_one_episode_each(tmp_path, so101, capsys):
     ds = read_dataset(out, so101)
     assert ds.episode_indices == (0, 1)
     for e, t in zip(ds.episodes, doc["targets"], strict=True):
-        assert e.n_frames == round(t["duration_s"] * 30) + 1
+        assert e.n_frames == round(t["duration_ms"] * 30 / 1000) + 1
     for argv, msg in (
         (["--all-targets"], "give --lerobot DIR"),
         (

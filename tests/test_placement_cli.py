@@ -34,7 +34,7 @@ def test_place_prints_the_move_and_the_residual(capsys):
 def test_place_json_for_fixture_and_turntable(capsys, tmp_path):
     png = tmp_path / "tt.png"
     assert main(["place", str(MUG), "--json", "--plot", str(png)]) == 0
-    (res,) = json.loads(capsys.readouterr().out)
+    (res,) = json.loads(capsys.readouterr().out)["fixes"]
     assert res["kind"] == "turntable" and res["status"] == "optimal"
     assert res["residual_after"]["approach_error_deg"] < 0.5
     assert res["residual_after"]["position_error_mm"] < 0.5
@@ -43,7 +43,7 @@ def test_place_json_for_fixture_and_turntable(capsys, tmp_path):
     assert res["solver"]["solver"] == "CLARABEL"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["place", str(SIDE), "--json"]) == 0
-    (fx,) = json.loads(capsys.readouterr().out)
+    (fx,) = json.loads(capsys.readouterr().out)["fixes"]
     assert fx["kind"] == "fixture" and set(fx["pose"]) == {"x_m", "y_m", "yaw_deg"}
     assert fx["margins"]["reach_mm"] > 0 and fx["solver"]["statuses"]
 

@@ -86,7 +86,7 @@ def test_force_replaces_a_symbolic_link_itself(tmp_path):
     assert not (tmp_path / "m.npz").is_symlink()
     assert real.read_bytes() == OLD  # not written through the link
     with np.load(tmp_path / "m.npz") as z:
-        assert "error_deg" in z.files
+        assert "approach_error_deg" in z.files
 
 
 def test_two_runs_writing_one_file_at_once_one_wins(tmp_path):
@@ -110,7 +110,7 @@ def test_two_runs_writing_one_file_at_once_one_wins(tmp_path):
     loser = next(err for rc, err in results if rc == 2)
     assert "exists; pass --force to replace it" in loser and len(loser.strip().splitlines()) == 1
     with np.load(tmp_path / "out.npz") as z:
-        assert z["error_deg"].ndim == 2
+        assert z["approach_error_deg"].ndim == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.npz"]
 
 

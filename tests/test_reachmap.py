@@ -289,20 +289,20 @@ def test_map_json_npz_and_force(tmp_path, capsys):
         "mode",
         "radius_m",
         "height_m",
-        "error_deg",
+        "approach_error_deg",
         "position_error_mm",
         "lower_bound_deg",
     } <= set(d)
-    assert len(d["error_deg"]) == len(d["height_m"]) == 3
-    assert len(d["error_deg"][0]) == len(d["radius_m"]) == 5
-    for row_e, row_b in zip(d["error_deg"], d["lower_bound_deg"], strict=True):
+    assert len(d["approach_error_deg"]) == len(d["height_m"]) == 3
+    assert len(d["approach_error_deg"][0]) == len(d["radius_m"]) == 5
+    for row_e, row_b in zip(d["approach_error_deg"], d["lower_bound_deg"], strict=True):
         for e, b in zip(row_e, row_b, strict=True):
             assert (e is None) == (b is None)
             assert e is None or b <= e + 1e-9
     out = tmp_path / "m.npz"
     assert main(argv + ["--npz", str(out)]) == 0
     with np.load(out) as z:
-        assert z["error_deg"].shape == (3, 5)
+        assert z["approach_error_deg"].shape == (3, 5)
         assert z["lower_bound_deg"].shape == (3, 5)
         assert z["q_rad"].shape == (3, 5, 5)
     capsys.readouterr()

@@ -74,7 +74,7 @@ def test_plan_recording(tmp_path, capsys):
     }
     for entity, archetype in expected.items():
         assert archetype in entities.get(entity, set()), (entity, sorted(entities))
-    frames = round(doc["duration_s"] * 30) + 1
+    frames = round(doc["duration_ms"] * 30 / 1000) + 1
     assert rows["/base/arm/links"] == frames and rows["/plot/gripper"] == frames
     # an existing recording is replaced only with --force
     assert main(["trajectory", "problems/pick_cube_into_bin.toml", "--rrd", str(rrd)]) == 2

@@ -125,7 +125,7 @@ def test_ipopt_not_converging_in_planner_check(ipopt_one_iteration):
     """planner check --json carries the status; exit 0 (the verdicts are there)."""
     rc, out, _ = _run(["check", str(PROBLEMS / "usb_socket_side_wall.toml"), "--json"])
     assert rc == 0
-    rows = json.loads(out)
+    rows = json.loads(out)["results"]
     assert rows and all(r["status"] in ("optimal", "inaccurate") for r in rows)
     assert any(r["status"] == "inaccurate" for r in rows if r["verdict"] != "works")
 
@@ -166,8 +166,11 @@ def test_placement_programs_unsolved_through_the_cli(clarabel_stopped_early):
         assert "solved none of its convex programs" in _one_line_error(err, command)
     rc, out, _ = _run(["check", str(PROBLEMS / "fix_placement_usb_side_socket.toml"), "--json"])
     assert rc == 0
-    rows = json.loads(out)
-    assert any((r["fix"] or "").startswith("no fix found: ") for r in rows)
+    rows = json.loads(out)["results"]
+    fixes = [r["fix"] for r in rows if r["fix"] is not None]
+    assert fixes and all(f["status"] == "error" and not f["feasible"] for f in fixes)
+    assert any(f["text"].startswith("no fix found: ") for f in fixes)
+    assert all(f["kind"] == "fixture" for f in fixes)
 
 
 def test_clarabel_raising_is_a_one_line_error(monkeypatch):

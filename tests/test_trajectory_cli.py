@@ -72,11 +72,11 @@ def test_trajectory_json(pick, tmp_path, capsys):
     assert v["approach_near_max_axis_deviation_deg"] <= 1.0
     assert v["min_clearance_mm"] >= 5.0 and v["max_speed_ratio"] <= 1.0
     assert list(doc["goal_q_deg"]) == [
-        "shoulder_pan.pos",
-        "shoulder_lift.pos",
-        "elbow_flex.pos",
-        "wrist_flex.pos",
-        "wrist_roll.pos",
+        "shoulder_pan",
+        "shoulder_lift",
+        "elbow_flex",
+        "wrist_flex",
+        "wrist_roll",
     ]
     assert doc["out"] == str(out)
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
@@ -259,7 +259,11 @@ def test_fix_flag(capsys):
     assert main(["trajectory", str(tt), "--fix", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["validation"]["status"] == "ok"
-    assert doc["fix"].startswith("turn the turntable to 90.0 deg")
+    fix = doc["fix"]
+    assert fix["text"].startswith("turn the turntable to 90.0 deg")
+    assert fix["kind"] == "turntable" and fix["feasible"] and fix["pose"] is None
+    assert fix["angle_deg"] == pytest.approx(90.0, abs=0.05)
+    assert fix["residuals"]["approach_error_deg"] < 0.5
     assert main(["trajectory", str(none), "--fix"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the file allows no fix" in err

@@ -21,7 +21,7 @@ near the middle of its range, its footprint clear of [scene.mobile_base] keep_ou
 odometry_std given, the spread of the tool point and of the approach error is predicted
 (linearised) and checked by a Monte Carlo run (--samples, seeded) through the model.
 
-JSON: one object: kind "base", status (optimal | not_robust | infeasible | unverified),
+JSON (one object; schema in docs/json/base.schema.json): file, kind "base", status (optimal | not_robust | infeasible | unverified),
 feasible (true for optimal and not_robust), reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
 (reach_mm, lateral_mm, pan_from_limits_deg, pan_from_middle_deg, keep_out_mm, ...),
 footprint_radius_mm, residual_after / residual_before (approach_error_deg,

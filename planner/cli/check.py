@@ -26,11 +26,14 @@ certified lower bound with the tool point exactly on target, and the reason.
 When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
 fix is printed next to every marginal or impossible verdict.
 
-JSON: a list of objects with file, target, verdict, approach_error_deg,
-position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg,
-fix: the fix in words, or null, and status: optimal, or inaccurate when a solver did not
-converge and the figures are those of the best configuration found, so the verdict can
-only be too pessimistic).
+JSON (one object; schema in docs/json/check.schema.json): results, a list with one object
+per target: file, target, verdict, approach_error_deg, position_error_mm,
+lower_bound_deg, reason, tolerance_deg, tolerance_mm, q_deg (by joint name), status
+(optimal, or inaccurate when a solver did not converge and the figures are those of the
+best configuration found, so the verdict can only be too pessimistic) and fix (null, or
+the fix as data: kind, status, feasible, text (the fix in words), workpiece, pose (x_m,
+y_m, yaw_deg), angle_deg, rotation_deg (turntable), residuals (approach_error_deg,
+position_error_mm, all_within_tolerance)).
 
 exit status: 0 whatever the verdicts, 2 bad input (a file that does not load: nothing is
 checked).
@@ -59,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     for f in args.files:
         rows.extend(check_problem(f, limits=limits))
     if args.json:
-        print_json([r.to_dict() for r in rows])
+        print_json({"results": [r.to_dict() for r in rows]})
         return 0
     t = Table(title="planner check")
     for col in (

@@ -22,7 +22,7 @@ examples:
 A user's file is shown in LeRobot's conventions: LeRobot joint names (the file's own in
 the 'file joint' column), limits in LeRobot degrees, q_deg = q_file_deg - zero offset.
 
-JSON keys (one object, SI units as named; the README's table says what each is): robot,
+JSON keys (one object, SI units as named; schema in docs/json/describe.schema.json; the README's table says what each is): robot,
 joint_names, joint_axes_at_zero, topology_ok, topology_issues, axis_angles_deg,
 pan_axis_point_m, pan_axis_direction, arm_plane_normal, lateral_offsets_m,
 tool_offset_from_roll_axis_m, tool_along_roll_axis_m, tool_point_side,

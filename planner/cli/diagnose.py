@@ -64,14 +64,16 @@ LeKiwi dataset (-100..100 before lerobot 0.6) need --units unless the data prove
 --units degrees, or --units range_m100_100 --calibration FILE. The JSON's units_basis
 says which rule decided.
 
-JSON keys: dataset, robot, robot_type, arm, target, units, units_basis, target_point_m,
-approach_kind, approach_axis, tolerance_deg, tolerance_mm, reachable, best_error_deg,
-certified_bound_deg, best_q_deg, episodes (episode, n_frames, grasp_frame, grasp_time_s,
+JSON (one object; schema in docs/json/diagnose.schema.json): dataset, robot, robot_type,
+arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
+tolerance_deg, tolerance_mm, reachable, exact_error_deg (the best approach error with the
+tool point exactly on the task point), lower_bound_deg (its certified lower bound),
+exact_q_deg (by joint name), episodes (episode, n_frames, grasp_frame, grasp_time_ms,
 detection, tool_point_m, approach_axis, position_error_mm, approach_error_deg, verdict,
-reason), summary (episodes, fine, compensating, off-target, approach_error_deg_median,
-approach_error_deg_max, text), timing_s (read, diagnose), rrd (with --rrd). timing_s is
-wall-clock time and differs between runs; the rest is the same, byte for byte, for the
-same input.
+reason), summary (episodes, fine, compensating, off_target, approach_error_deg_median,
+approach_error_deg_max, text), read_time_ms, diagnose_time_ms, rrd (with --rrd). The
+*_time_ms figures are wall-clock times and differ between runs; the rest is the same,
+byte for byte, for the same input.
 
 exit status: 0 done, 2 bad input.
 """
@@ -327,8 +329,9 @@ def run(args: argparse.Namespace) -> int:
             "target": target.name,
             "units": units.mode.value,
             "units_basis": basis,
-            **diagnosis.to_dict(),
-            "timing_s": {"read": round(t1 - t0, 4), "diagnose": round(t2 - t1, 4)},
+            **diagnosis.to_dict(robot.joint_names),
+            "read_time_ms": round(1000.0 * (t1 - t0), 1),
+            "diagnose_time_ms": round(1000.0 * (t2 - t1), 1),
         }
         if rrd is not None:
             out["rrd"] = rrd

@@ -34,7 +34,7 @@ the gripper travels into the part (normalised). Weighted mode minimises
 WP |p - p*|^2 + WA |a - a*|^2 (p in metres); --exact-position keeps the tool point on
 the target and minimises the approach error alone.
 
-JSON keys: q_deg (LeRobot joint names, LeRobot degrees), position_error_mm,
+JSON keys (one object; schema in docs/json/ik.schema.json): q_deg (LeRobot joint names, LeRobot degrees), position_error_mm,
 approach_error_deg, lower_bound_deg (certified bound with the tool point exactly on the
 target), exact_error_deg, azimuth_error_deg, reachable, distance_to_reach_mm,
 active_limits, status (optimal | out_of_reach | inaccurate), solver, tool_point_m,
@@ -54,7 +54,8 @@ examples:
 Each row asks for a horizontal approach turned by OFFSET degrees (counter-clockwise seen
 from above) from the radial direction through the pan axis, and solves the weighted IK.
 
-JSON: a list of rows with offset_deg, position_error_mm, approach_error_deg,
+JSON (one object; schema in docs/json/sweep.schema.json): robot, target_m, weights, and
+rows, one object per offset: offset_deg, position_error_mm, approach_error_deg,
 lower_bound_deg (exact-position bound), exact_error_deg, q_deg (LeRobot names), status.
 
 exit status: 0 done, 2 bad input.
@@ -247,7 +248,14 @@ def run_sweep(args: argparse.Namespace) -> int:
 
         plot_sweep(args.plot, robot.name, target, data)
     if args.json:
-        print_json(data)
+        print_json(
+            {
+                "robot": robot.name,
+                "target_m": target,
+                "weights": weights,
+                "rows": data,
+            }
+        )
         return 0
     c = Console()
     t = Table(

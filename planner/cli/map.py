@@ -52,13 +52,13 @@ the cells out of reach marked.
 
 A map has at most {MAX_CELLS:,} cells; a cell takes one to two milliseconds on one core.
 
-JSON keys (arm plane): robot, approach, mode, radius_m (list), height_m (list), then
-error_deg, position_error_mm and lower_bound_deg as rows per height (error_deg and
-position_error_mm null where out of reach in exact mode, lower_bound_deg null where out
-of reach in either mode).
-JSON keys (desk): robot, mode, frame ("base" or "mobile base"), height_m, axis, x_m
-(list), y_m (list), then error_deg, position_error_mm, lower_bound_deg and reachable as
-rows per y (nulls as above).
+JSON (one object; schema in docs/json/map.schema.json), arm plane: robot, approach, mode,
+radius_m (list), height_m (list), then approach_error_deg, position_error_mm and
+lower_bound_deg as rows per height (approach_error_deg and position_error_mm null where
+out of reach in exact mode, lower_bound_deg null where out of reach in either mode).
+Desk: robot, mode, frame ("base" or "mobile base"), height_m, axis, x_m (list), y_m
+(list), then approach_error_deg, position_error_mm, lower_bound_deg and reachable as rows
+per y (nulls as above).
 NPZ arrays: the same grids and arrays, and q_rad (joint angles per cell).
 
 exit status: 0 done, 2 bad input.
@@ -263,7 +263,7 @@ def _report_plane(args, robot, m) -> int:
             {
                 "radius_m": m.radius_m,
                 "height_m": m.height_m,
-                "error_deg": m.error_deg,
+                "approach_error_deg": m.error_deg,
                 "position_error_mm": m.position_error_mm,
                 "lower_bound_deg": m.lower_bound_deg,
                 "reachable": m.reachable,
@@ -278,7 +278,7 @@ def _report_plane(args, robot, m) -> int:
                 "mode": m.mode,
                 "radius_m": [float(v) for v in m.radius_m],
                 "height_m": [float(v) for v in m.height_m],
-                "error_deg": _rows(m.error_deg),
+                "approach_error_deg": _rows(m.error_deg),
                 "position_error_mm": _rows(m.position_error_mm),
                 "lower_bound_deg": _rows(m.lower_bound_deg),
             }
@@ -333,7 +333,7 @@ def _report_desk(args, robot, m) -> int:
                 "y_m": m.y_m,
                 "height_m": np.array(m.height_m),
                 "axis": m.axis,
-                "error_deg": m.error_deg,
+                "approach_error_deg": m.error_deg,
                 "position_error_mm": m.position_error_mm,
                 "lower_bound_deg": m.lower_bound_deg,
                 "reachable": m.reachable,
@@ -350,7 +350,7 @@ def _report_desk(args, robot, m) -> int:
                 "axis": [float(v) for v in m.axis],
                 "x_m": [float(v) for v in m.x_m],
                 "y_m": [float(v) for v in m.y_m],
-                "error_deg": _rows(m.error_deg),
+                "approach_error_deg": _rows(m.error_deg),
                 "position_error_mm": _rows(m.position_error_mm),
                 "lower_bound_deg": _rows(m.lower_bound_deg),
                 "reachable": [[bool(v) for v in row] for row in m.reachable],

@@ -24,7 +24,8 @@ and reachable with the most margin, robust to the stated placement error. A turn
 ([scene.turntable]) is turned to the feasible angle nearest the one it shows now. The
 answer is checked with exact IK at the new pose.
 
-JSON: a list with one object per fix: kind (fixture | turntable), status (optimal |
+JSON (one object; schema in docs/json/place.schema.json): file, and fixes, a list with one
+object per fix: file, kind (fixture | turntable), status (optimal |
 not_robust | infeasible | unverified), feasible (true for optimal and not_robust), reason,
 the pose (x_m, y_m, yaw_deg), or for a turntable current_angle_deg, angle_deg,
 rotation_deg, feasible_intervals_deg and margin_deg (to the nearest interval end), margins
@@ -89,7 +90,12 @@ def run(args: argparse.Namespace) -> int:
             else:
                 plot_turntable(path, problem, robot, res)
     if args.json:
-        print_json([result_dict(r, robot.joint_names, args.file) for r, _ in results])
+        print_json(
+            {
+                "file": args.file,
+                "fixes": [result_dict(r, robot.joint_names, args.file) for r, _ in results],
+            }
+        )
     else:
         for r, _ in results:
             print("\n".join(result_lines(r, args.file)))

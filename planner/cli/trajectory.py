@@ -86,13 +86,15 @@ writes LeRobot's bimanual SO follower (bi_so_follower) with the plan on that arm
 approach axes, the target, the scene and the gripper. Existing files and dataset folders
 are replaced only with --force.
 
-JSON keys (--json): target, robot, duration_s, samples, rate_hz, phases, mink_steps,
-plan_time_ms, goal_q_deg,
-fix (the fix applied in words, or null),
+JSON keys (--json; one object, schema in docs/json/trajectory.schema.json): target, robot,
+duration_ms, samples, rate_hz, phases (name, start_ms, stop_ms), mink_steps,
+plan_time_ms, goal_q_deg (by LeRobot motor name: shoulder_pan, ...), fix (null, or the
+fix applied as data: kind, status, feasible, text, workpiece, pose, angle_deg,
+rotation_deg, residuals),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
-meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_s,
-close_stop_s), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
+meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_ms,
+close_stop_ms), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
 --all-targets: targets (one such object per target) and lerobot (root, repo_id, episodes,
 replay). plan_time_ms is wall-clock time and differs between runs; the rest is the same,
 byte for byte, for the same input.
@@ -364,21 +366,22 @@ def _plan(args: argparse.Namespace):
 
 
 def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
-    names = [f"{n}.pos" for n in motor_names(request.robot)[:5]]
+    names = motor_names(request.robot)[:5]
+    ms = 1000.0 * traj.dt
     return {
         "target": request.target.name,
         "robot": request.robot.name,
-        "duration_s": traj.duration,
+        "duration_ms": 1000.0 * traj.duration,
         "samples": len(traj.q),
         "rate_hz": 1.0 / traj.dt,
         "phases": [
-            {"name": p.name, "start_s": p.start * traj.dt, "stop_s": p.stop * traj.dt}
+            {"name": p.name, "start_ms": p.start * ms, "stop_ms": p.stop * ms}
             for p in traj.phases
         ],
         "mink_steps": traj.stats.mink_steps,
         "plan_time_ms": traj.stats.wall_time * 1e3,
         "goal_q_deg": dict(zip(names, np.degrees(traj.q_goal).tolist(), strict=True)),
-        "fix": None if request.fix is None else request.fix.summary(),
+        "fix": None if request.fix is None else request.fix.to_dict(),
         "validation": report.to_dict(),
         "gripper": None,
     }
@@ -485,7 +488,7 @@ def run(args: argparse.Namespace) -> int:
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
     table = tabulate(sm, traj, fps, request.gripper)
-    summary["gripper"] = table.gripper_schedule.to_dict()
+    summary["gripper"] = table.gripper_schedule.to_dict(ms=True)
     if args.out is not None:
         meta = {"target": request.target.name, "validation": report.to_dict()}
         summary["out"] = str(write_trajectory(table, args.out, force=args.force, metadata=meta))
@@ -552,7 +555,7 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         table = tabulate(sm, traj, args.fps, request.gripper)
         tables.append((table, request.task_text))
         summary = _summary(request, traj, report)
-        summary["gripper"] = table.gripper_schedule.to_dict()
+        summary["gripper"] = table.gripper_schedule.to_dict(ms=True)
         summaries.append(summary)
     args.target = None
     root = write_lerobot(tables, args.lerobot, arm=args.arm, force=args.force)
@@ -576,7 +579,7 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         for i, s in enumerate(summaries):
             v = s["validation"]
             console.print(
-                f"episode {i}: target [bold]{s['target']}[/bold], {s['duration_s']:.2f} s, "
+                f"episode {i}: target [bold]{s['target']}[/bold], {s['duration_ms'] / 1000:.2f} s, "
                 f"replay {v['status']}"
             )
         console.print(

@@ -34,7 +34,7 @@ from planner.approach import ApproachSet, ExactApproach, best_approach
 from planner.errors import InputError
 from planner.lerobot.batch_fk import tool_track
 from planner.lerobot.dataset import Dataset, Episode
-from planner.model import Robot
+from planner.model import JOINT_ROLES, Robot
 
 __all__ = [
     "VERDICTS",
@@ -173,7 +173,7 @@ class EpisodeDiagnosis:
             "episode": self.episode,
             "n_frames": self.n_frames,
             "grasp_frame": self.grasp_frame,
-            "grasp_time_s": round(self.grasp_time_s, 6),
+            "grasp_time_ms": round(1000.0 * self.grasp_time_s, 3),
             "detection": self.detection,
             "tool_point_m": [round(float(v), 6) for v in self.tool_point_m],
             "approach_axis": [round(float(v), 6) for v in self.approach_axis],
@@ -292,8 +292,11 @@ class DatasetDiagnosis:
             f"{c['off-target']} miss it"
         )
 
-    def to_dict(self) -> dict:
+    def to_dict(self, joint_names: Sequence[str] | None = None) -> dict:
+        """JSON-ready; ``exact_q_deg`` keyed by ``joint_names`` (LeRobot's motor names;
+        default ``shoulder_pan`` ... ``wrist_roll``)."""
         errors = [e.approach_error_deg for e in self.episodes]
+        names = tuple(joint_names) if joint_names is not None else JOINT_ROLES
         return {
             "target_point_m": [round(float(v), 6) for v in self.point_m],
             "approach_kind": self.approach.kind,
@@ -301,15 +304,17 @@ class DatasetDiagnosis:
             "tolerance_deg": self.tolerance_deg,
             "tolerance_mm": self.tolerance_mm,
             "reachable": self.reachable,
-            "best_error_deg": _json_float(self.best_error_deg),
-            "certified_bound_deg": _json_float(self.certified_bound_deg),
-            "best_q_deg": None
+            "exact_error_deg": _json_float(self.best_error_deg),
+            "lower_bound_deg": _json_float(self.certified_bound_deg),
+            "exact_q_deg": None
             if self.best_q is None
-            else [round(math.degrees(v), 4) for v in self.best_q],
+            else {
+                n: round(math.degrees(v), 4) for n, v in zip(names, self.best_q, strict=True)
+            },
             "episodes": [e.to_dict() for e in self.episodes],
             "summary": {
                 "episodes": len(self.episodes),
-                **self.counts,
+                **{v.replace("-", "_"): n for v, n in self.counts.items()},
                 "approach_error_deg_median": _json_float(float(np.median(errors)))
                 if errors
                 else None,

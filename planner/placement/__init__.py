@@ -16,7 +16,7 @@ bound, branch and bound, SCP trust region, polish) on their own programs.
 """
 
 from planner.placement.base import build_base_model, footprint_radius, place_base
-from planner.placement.fix import Fix, fix_for, fix_kinds, fixes_for
+from planner.placement.fix import Fix, fix_for, fix_kinds, fix_record, fixes_for
 from planner.placement.fixture import build_fixture_model, place_fixture
 from planner.placement.odometry import odometry_spread
 from planner.placement.reach import RadialReach, radial_reach
@@ -46,6 +46,7 @@ __all__ = [
     "choose_turntable_angle",
     "fix_for",
     "fix_kinds",
+    "fix_record",
     "fixes_for",
     "footprint_radius",
     "odometry_spread",

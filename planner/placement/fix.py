@@ -13,11 +13,12 @@ from dataclasses import dataclass
 from planner.model import Robot
 from planner.placement.base import place_base
 from planner.placement.fixture import place_fixture
+from planner.placement.report import pose_dict, residual_dict
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 from planner.placement.turntable import choose_turntable_angle
 from planner.problem import Problem, robot_for
 
-__all__ = ["Fix", "fix_for", "fixes_for", "fix_kinds"]
+__all__ = ["Fix", "fix_for", "fixes_for", "fix_kinds", "fix_record"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,25 @@ class Fix:
 
     def targets(self) -> tuple:
         return self.result.targets
+
+    def to_dict(self) -> dict:
+        """The fix as data beside its words: kind, status, feasible, text (:meth:`summary`),
+        workpiece (fixture), pose (fixture, base: x_m, y_m, yaw_deg), angle_deg and
+        rotation_deg (turntable), residuals (the worst approach_error_deg and
+        position_error_mm after it, checked with exact IK, and all_within_tolerance)."""
+        r = self.result
+        turntable = isinstance(r, TurntableSolution)
+        return fix_record(
+            self.kind,
+            r.status,
+            bool(r.feasible),
+            self.summary(),
+            workpiece=r.workpiece if isinstance(r, FixturePlacement) else None,
+            pose=None if turntable else pose_dict(r.pose),
+            angle_deg=_finite(r.angle_deg) if turntable and r.feasible else None,
+            rotation_deg=_finite(r.rotation_deg) if turntable and r.feasible else None,
+            residuals=residual_dict(r.targets),
+        )
 
     def summary(self) -> str:
         """One line: the move, and the worst residual error after it."""
@@ -69,6 +89,37 @@ class Fix:
         else:
             return r.reason
         return f"{what}; then {after}"
+
+
+def fix_record(
+    kind: str | None,
+    status: str,
+    feasible: bool,
+    text: str,
+    *,
+    workpiece: str | None = None,
+    pose: dict | None = None,
+    angle_deg: float | None = None,
+    rotation_deg: float | None = None,
+    residuals: dict | None = None,
+) -> dict:
+    """One fix as JSON-ready data (the shape :meth:`Fix.to_dict` gives; ``status`` "error"
+    and ``kind`` None or the kind tried when the solver failed before any result)."""
+    return {
+        "kind": kind,
+        "status": status,
+        "feasible": feasible,
+        "text": text,
+        "workpiece": workpiece,
+        "pose": pose,
+        "angle_deg": angle_deg,
+        "rotation_deg": rotation_deg,
+        "residuals": residuals,
+    }
+
+
+def _finite(v) -> float | None:
+    return round(float(v), 4) if v is not None and math.isfinite(v) else None
 
 
 def _residual(checks) -> str:

@@ -6,7 +6,7 @@ import math
 
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 
-__all__ = ["result_dict", "result_lines"]
+__all__ = ["pose_dict", "residual_dict", "result_dict", "result_lines"]
 
 
 def _r(v, nd=4):
@@ -24,13 +24,16 @@ def _mm(v):
     return None if v is None or not math.isfinite(v) else round(1000 * v, 3) + 0.0  # no -0.0
 
 
-def _pose(p):
+def pose_dict(p) -> dict | None:
+    """``(x [m], y [m], yaw [rad])`` as ``{"x_m", "y_m", "yaw_deg"}`` (None stays None)."""
     if p is None:
         return None
     return {"x_m": _r(p[0], 5), "y_m": _r(p[1], 5), "yaw_deg": _deg(p[2])}
 
 
-def _residual(checks):
+def residual_dict(checks) -> dict | None:
+    """The worst approach and position errors over target checks, and whether all are
+    within their tolerances (None without checks)."""
     if not checks:
         return None
     return {
@@ -54,11 +57,15 @@ def _margins(m: dict) -> dict:
 
 def result_dict(result, joint_names, source: str = "") -> dict:
     """A fixture, turntable or base result as a dictionary (SI at the edges: mm, deg)."""
+    from planner.placement.fix import Fix  # the fix module builds on this one
+
+    kind = {FixturePlacement: "fixture", TurntableSolution: "turntable", BasePlacement: "base"}
     common = {
         "file": source,
         "status": result.status,
         "feasible": bool(result.feasible),
         "reason": result.reason,
+        "text": Fix(kind.get(type(result), ""), result).summary(),
     }
     after = [t.to_dict(joint_names) for t in result.targets]
     before = [t.to_dict(joint_names) for t in result.before]
@@ -68,14 +75,14 @@ def result_dict(result, joint_names, source: str = "") -> dict:
             **common,
             "kind": "fixture",
             "workpiece": result.workpiece,
-            "current_pose": _pose(result.current),
-            "pose": _pose(result.pose),
+            "current_pose": pose_dict(result.current),
+            "pose": pose_dict(result.pose),
             "move_mm": _mm(result.move_m),
             "turn_deg": _deg(result.turn_rad),
             "placement_error": {"mm": result.error_mm, "deg": result.error_deg},
             "margins": _margins(result.margins),
-            "residual_after": _residual(result.targets),
-            "residual_before": _residual(result.before),
+            "residual_after": residual_dict(result.targets),
+            "residual_before": residual_dict(result.before),
             "targets": after,
             "targets_before": before,
             "solver": log,
@@ -90,8 +97,8 @@ def result_dict(result, joint_names, source: str = "") -> dict:
             "feasible_intervals_deg": [[_r(a), _r(b)] for a, b in result.intervals_deg],
             "margin_deg": _r(result.margin_deg),
             "margins": _margins(result.margins),
-            "residual_after": _residual(result.targets),
-            "residual_before": _residual(result.before),
+            "residual_after": residual_dict(result.targets),
+            "residual_before": residual_dict(result.before),
             "targets": after,
             "targets_before": before,
             "solver": log,
@@ -100,14 +107,14 @@ def result_dict(result, joint_names, source: str = "") -> dict:
         return {
             **common,
             "kind": "base",
-            "current_pose": _pose(result.current),
-            "pose": _pose(result.pose),
+            "current_pose": pose_dict(result.current),
+            "pose": pose_dict(result.pose),
             "travel_m": _r(result.travel_m),
             "pan_deg": [_deg(p) for p in result.pan_rad],
             "footprint_radius_mm": _mm(result.footprint_radius_m),
             "margins": _margins(result.margins),
-            "residual_after": _residual(result.targets),
-            "residual_before": _residual(result.before),
+            "residual_after": residual_dict(result.targets),
+            "residual_before": residual_dict(result.before),
             "odometry": result.spread.to_dict() if result.spread is not None else None,
             "targets": after,
             "targets_before": before,

@@ -109,14 +109,22 @@ class GripperSchedule:
         s = np.clip((t - self.close_start_s) / p.close_s, 0.0, 1.0)
         return p.open_pct + (p.closed_pct - p.open_pct) * s
 
-    def to_dict(self) -> dict:
+    def to_dict(self, ms: bool = False) -> dict:
+        """JSON-ready; times in seconds (``close_start_s``, as the exported trajectory
+        files hold them) or, with ``ms``, in milliseconds (``close_start_ms``, as every
+        ``--json`` prints them)."""
         p = self.plan
+        unit, scale = ("ms", 1000.0) if ms else ("s", 1.0)
+
+        def t(v: float | None) -> float | None:
+            return None if v is None else round(scale * v, 9)
+
         return {
             "action": p.action,
             "open_pct": p.open_pct,
             "closed_pct": p.closed_pct if p.action == "grasp" else None,
-            "close_start_s": None if self.close_start_s is None else round(self.close_start_s, 9),
-            "close_stop_s": None if self.close_stop_s is None else round(self.close_stop_s, 9),
+            f"close_start_{unit}": t(self.close_start_s),
+            f"close_stop_{unit}": t(self.close_stop_s),
         }
 
     def describe(self) -> str:

@@ -26,8 +26,11 @@ class CheckRow:
     tolerance_deg: float
     tolerance_mm: float
     fix: str | None = None
+    fix_data: dict | None = None
 
     def to_dict(self) -> dict:
+        """JSON-ready; ``fix`` is the fix as data (kind, status, feasible, text, pose,
+        residuals, ...: :meth:`planner.placement.Fix.to_dict`), or None."""
         v = self.verdict
         lb = math.degrees(v.lower_bound_rad) if math.isfinite(v.lower_bound_rad) else None
         return {
@@ -40,7 +43,7 @@ class CheckRow:
             "reason": v.reason_text,
             "tolerance_deg": self.tolerance_deg,
             "tolerance_mm": self.tolerance_mm,
-            "fix": self.fix,
+            "fix": self.fix_data,
             "status": v.status,
             "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
         }
@@ -66,15 +69,19 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
     if fix and any(r.verdict.verdict != TargetVerdict.WORKS for r in out):
         from dataclasses import replace
 
-        from planner.placement import fix_for
+        from planner.placement import fix_for, fix_kinds, fix_record
 
         try:
             f = fix_for(problem, robot)
-            text = f.summary() if f is not None else None
+            data = f.to_dict() if f is not None else None
         except SolverError as exc:  # the verdicts stand; the fix is not known
-            text = f"no fix found: {exc}"
-        if text is not None:
+            kinds = fix_kinds(problem)
+            data = fix_record(kinds[0] if kinds else None, "error", False, f"no fix found: {exc}")
+        if data is not None:
             out = [
-                r if r.verdict.verdict == TargetVerdict.WORKS else replace(r, fix=text) for r in out
+                r
+                if r.verdict.verdict == TargetVerdict.WORKS
+                else replace(r, fix=data["text"], fix_data=data)
+                for r in out
             ]
     return out
