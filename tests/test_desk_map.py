@@ -124,7 +124,14 @@ def test_desk_json_npz_plot(tmp_path, capsys):
     argv += ["--x", "-0.1", "0.3", "--y", "0", "0.4", "--step", "0.1"]
     assert main(argv + ["--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert {"x_m", "y_m", "approach_error_deg", "position_error_mm", "lower_bound_deg", "frame"} <= set(d)
+    assert {
+        "x_m",
+        "y_m",
+        "approach_error_deg",
+        "position_error_mm",
+        "lower_bound_deg",
+        "frame",
+    } <= set(d)
     assert d["x_m"] == pytest.approx([-0.1, 0.0, 0.1, 0.2, 0.3])
     assert len(d["approach_error_deg"]) == len(d["y_m"]) == 5
     assert all(len(row) == 5 for row in d["approach_error_deg"])

@@ -332,7 +332,9 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
         f"--robot.id=ID --dataset.repo_id=me/cube --dataset.root={out} --dataset.episode=0"
     )
     g = doc["gripper"]
-    assert g["action"] == "grasp" and g["close_stop_ms"] - g["close_start_ms"] == pytest.approx(500.0)
+    assert g["action"] == "grasp" and g["close_stop_ms"] - g["close_start_ms"] == pytest.approx(
+        500.0
+    )
     ds = read_dataset(out, __import__("planner").load_robot("so101"))
     assert ds.info.total_frames == len(ds.q)
 

@@ -375,8 +375,7 @@ def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
         "samples": len(traj.q),
         "rate_hz": 1.0 / traj.dt,
         "phases": [
-            {"name": p.name, "start_ms": p.start * ms, "stop_ms": p.stop * ms}
-            for p in traj.phases
+            {"name": p.name, "start_ms": p.start * ms, "stop_ms": p.stop * ms} for p in traj.phases
         ],
         "mink_steps": traj.stats.mink_steps,
         "plan_time_ms": traj.stats.wall_time * 1e3,

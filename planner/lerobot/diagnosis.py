@@ -308,9 +308,7 @@ class DatasetDiagnosis:
             "lower_bound_deg": _json_float(self.certified_bound_deg),
             "exact_q_deg": None
             if self.best_q is None
-            else {
-                n: round(math.degrees(v), 4) for n, v in zip(names, self.best_q, strict=True)
-            },
+            else {n: round(math.degrees(v), 4) for n, v in zip(names, self.best_q, strict=True)},
             "episodes": [e.to_dict() for e in self.episodes],
             "summary": {
                 "episodes": len(self.episodes),
