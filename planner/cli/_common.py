@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+import textwrap
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -241,3 +243,73 @@ def print_json(obj: Any) -> None:
     error), with null where a number is NaN or infinite (:func:`json_ready`)."""
     text = json.dumps(json_ready(obj), indent=2, sort_keys=False, allow_nan=False)
     sys.stdout.write(text + "\n")
+
+
+DEFAULT_WIDTH = 80
+"""Width of human-readable output when it is not a terminal's and COLUMNS is unset."""
+
+
+def output_width(stream=None) -> int:
+    """Columns for human-readable output: COLUMNS when it is set (a whole number from 20
+    up), else the terminal's width when ``stream`` (default stdout) is a terminal, else
+    :data:`DEFAULT_WIDTH` (piped or redirected output reads the same in any pager, file or
+    log)."""
+    columns = os.environ.get("COLUMNS", "").strip()
+    if columns.isdigit() and int(columns) >= 20:
+        return int(columns)
+    stream = sys.stdout if stream is None else stream
+    try:
+        if stream.isatty():
+            return max(20, os.get_terminal_size(stream.fileno()).columns)
+    except (AttributeError, OSError, ValueError):
+        pass
+    return DEFAULT_WIDTH
+
+
+def console(stderr: bool = False):
+    """A rich Console for a command's human-readable output, :func:`output_width` wide
+    (rich alone would take the width of whichever of stdin, stdout, stderr is a terminal
+    when stdout is piped)."""
+    from rich.console import Console
+
+    stream = sys.stderr if stderr else sys.stdout
+    return Console(file=stream, width=output_width(stream))
+
+
+def wrap_lines(lines: Sequence[str], width: int | None = None, hang: int = 4) -> str:
+    """Lines of prose wrapped at spaces to ``width`` (default :func:`output_width`): a
+    number or a word is never split; a continuation line is indented ``hang`` columns more
+    than its line's own indent."""
+    width = output_width() if width is None else width
+    out = []
+    for line in lines:
+        indent = line[: len(line) - len(line.lstrip(" "))]
+        out.extend(
+            textwrap.wrap(
+                line.strip(" "),
+                width=width,
+                initial_indent=indent,
+                subsequent_indent=indent + " " * hang,
+                break_long_words=False,
+                break_on_hyphens=False,
+            )
+            or [""]
+        )
+    return "\n".join(out)
+
+
+def shell_lines(command: str, width: int | None = None) -> str:
+    """A long shell command split into lines of at most ``width`` columns (where the words
+    allow it), each ending in a backslash: it pastes into a shell as the one command."""
+    width = output_width() if width is None else width
+    words = command.split(" ")
+    lines: list[str] = []
+    line = ""
+    for w in words:
+        if line and len(line) + 1 + len(w) + 2 > width:
+            lines.append(line + " \\")
+            line = "  " + w
+        else:
+            line = f"{line} {w}" if line else w
+    lines.append(line)
+    return "\n".join(lines)

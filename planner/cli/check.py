@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rich.console import Console
+from rich import box
+from rich.markup import escape
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_limits_argument, print_json
+from planner.cli._common import HelpFormatter, add_limits_argument, console, print_json, wrap_lines
 from planner.verdict import check_problem
 
 HELP = "verdict per target of problem files: works, marginal or impossible, and why"
@@ -41,6 +42,80 @@ checked).
 
 _STYLE = {"works": "green", "marginal": "yellow", "impossible": "red"}
 
+_COLUMNS = (
+    "file",
+    "target",
+    "verdict",
+    "approach\nerror\n(deg)",
+    "position\nerror\n(mm)",
+    "bound\n(deg)",
+    "reason",
+)
+_REASON_MIN = 20
+"""The full table is printed when every column but the reason fits whole and the reason
+keeps at least this many columns; below that, one block per target."""
+
+
+def _cells(r) -> list[str]:
+    d = r.to_dict()
+    lb = "-" if d["lower_bound_deg"] is None else f"{d['lower_bound_deg']:.1f}"
+    return [
+        Path(d["file"]).name,
+        d["target"],
+        d["verdict"],
+        f"{d['approach_error_deg']:.1f}",
+        f"{d['position_error_mm']:.1f}",
+        lb,
+        d["reason"],
+    ]
+
+
+def _table_fits(cells: list[list[str]], width: int) -> bool:
+    """Whether the full table fits ``width`` columns: every column but the reason as wide as
+    its widest cell (numbers and names are never wrapped) or its header."""
+    need = _REASON_MIN + 3 * (len(_COLUMNS) - 1)  # columns apart by a space and padding
+    for i, head in enumerate(_COLUMNS[:-1]):
+        lines = max(len(w) for w in head.split("\n"))
+        need += max([lines, *(len(c[i]) for c in cells)])
+    return need <= width
+
+
+def _table(cells: list[list[str]]) -> Table:
+    t = Table(title="planner check", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False)
+    for col in _COLUMNS:
+        number = "(" in col
+        t.add_column(
+            col,
+            justify="right" if number else "left",
+            no_wrap=col != "reason",  # the reason wraps at spaces in what is left
+            min_width=_REASON_MIN if col == "reason" else None,
+        )
+    for c in cells:
+        style = _STYLE[c[2]]
+        row = [escape(v) for v in c]
+        row[2] = f"[{style}]{row[2]}[/{style}]"
+        t.add_row(*row)
+    return t
+
+
+def _stacked(out, cells: list[list[str]], width: int) -> None:
+    """One block per target: its name and verdict, the figures, the reason."""
+    out.print("[bold]planner check[/bold]")
+    for file, target, verdict, err, pos, lb, reason in cells:
+        style = _STYLE[verdict]
+        out.print(f"{escape(file)}, {escape(target)}: [{style}]{verdict}[/{style}]")
+        out.print(
+            wrap_lines(
+                [
+                    f"  approach error {err} deg, position error {pos} mm, lower bound {lb} deg",
+                    f"  {reason}",
+                ],
+                width,
+            ),
+            markup=False,
+            highlight=False,
+        )
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -64,46 +139,25 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"results": [r.to_dict() for r in rows]})
         return 0
-    t = Table(title="planner check")
-    for col in (
-        "file",
-        "target",
-        "verdict",
-        "approach error (deg)",
-        "position error (mm)",
-        "bound (deg)",
-        "reason",
-    ):
-        t.add_column(
-            col,
-            justify="right" if "(" in col else "left",
-            overflow="fold",
-            no_wrap=col in ("file", "target", "verdict"),
-        )
-    for r in rows:
-        d = r.to_dict()
-        lb = "-" if d["lower_bound_deg"] is None else f"{d['lower_bound_deg']:.1f}"
-        style = _STYLE[d["verdict"]]
-        t.add_row(
-            Path(d["file"]).name,
-            d["target"],
-            f"[{style}]{d['verdict']}[/{style}]",
-            f"{d['approach_error_deg']:.1f}",
-            f"{d['position_error_mm']:.1f}",
-            lb,
-            d["reason"],
-        )
-    console = Console()
-    console.print(t)
+    out = console()
+    width = out.width
+    cells = [_cells(r) for r in rows]
+    if _table_fits(cells, width):
+        out.print(_table(cells))
+    else:
+        _stacked(out, cells, width)
     shown = set()
+    lines = []
     for r in rows:
         if r.fix and (r.file, r.fix) not in shown:
             shown.add((r.file, r.fix))
-            console.print(f"fix for {Path(r.file).name}: {r.fix}")
+            lines.append(f"fix for {Path(r.file).name}: {r.fix}")
     for r in rows:
         if r.verdict.status == "inaccurate":
-            console.print(
+            lines.append(
                 f"{Path(r.file).name} {r.target}: the solver did not converge; the figures "
                 "are the best configuration found (an upper bound on the error)"
             )
+    if lines:
+        out.print(wrap_lines(lines, width), markup=False, highlight=False)
     return 0
