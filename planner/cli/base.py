@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli._common import (
+    HelpFormatter,
+    add_limits_argument,
+    print_json,
+    with_limits,
+    wrap_lines,
+)
 from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
@@ -78,5 +84,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result_dict(result, robot.joint_names, args.file))
     else:
-        print("\n".join(result_lines(result, args.file)))
+        print(wrap_lines(result_lines(result, args.file)))
     return 0

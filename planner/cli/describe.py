@@ -5,10 +5,15 @@ from __future__ import annotations
 import argparse
 import math
 
-from rich.console import Console
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, print_json, robot_from_args
+from planner.cli._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    print_json,
+    robot_from_args,
+)
+from planner.cli._common import console as make_console
 from planner.kinematics import analyse_geometry
 
 HELP = "measure an arm's geometry: axes, offsets, reach, the arm plane"
@@ -55,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(g.to_dict())
         return 0
-    console = Console()
+    console = make_console()
     c = g.conventions
     user = c.get("tool_frame_chosen") not in (None, "built-in")
     head = f"[bold]{robot.name}[/bold] ({robot.source}), tool frame {c['tool_frame']!r}"
@@ -119,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
 
     f = Table(title="geometry", show_header=False)
     f.add_column("figure")
-    f.add_column("value", justify="right")
+    f.add_column("value", justify="right", no_wrap=True)
     px, py = g.pan_axis_point_m
     f.add_row("pan axis crosses z = 0 at", f"({px:.5f}, {py:.5f}) m")
     f.add_row(

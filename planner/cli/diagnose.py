@@ -8,10 +8,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
+from planner.cli._common import HelpFormatter, add_robot_arguments, console, print_json
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.lerobot import (
@@ -338,9 +337,10 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
         return 0
     _print(robot, target.name, dataset.n_frames, diagnosis)
-    Console().print(f"units: {units.mode.value} ({basis})")
+    out = console()
+    out.print(f"units: {units.mode.value} ({basis})", markup=False, highlight=False)
     if rrd is not None:
-        Console().print(f"wrote {rrd}")
+        out.print(f"wrote {rrd}", markup=False, highlight=False)
     return 0
 
 
@@ -349,12 +349,12 @@ def _fmt_deg(v: float) -> str:
 
 
 def _print(robot: Robot, target: str, n_frames: int, d: DatasetDiagnosis) -> None:
-    console = Console()
-    console.print(
+    out = console()
+    out.print(
         f"[bold]{robot.name}[/bold]: {len(d.episodes)} episodes, {n_frames} frames, "
         f"against target {target!r} (tolerance {d.tolerance_deg:g} deg, {d.tolerance_mm:g} mm)"
     )
-    console.print(
+    out.print(
         f"best approach at the task point: {_fmt_deg(d.best_error_deg)} deg off "
         f"(certified >= {_fmt_deg(d.certified_bound_deg)} deg)"
     )
@@ -373,6 +373,6 @@ def _print(robot: Robot, target: str, n_frames: int, d: DatasetDiagnosis) -> Non
             f"{e.approach_error_deg:.1f}",
             f"[{colour[e.verdict]}]{e.verdict}[/{colour[e.verdict]}]",
         )
-    console.print(t)
-    console.print("frame: the grasp moment; mm off, deg off: position and approach errors there")
-    console.print(d.summary)
+    out.print(t)
+    out.print("frame: the grasp moment; mm off, deg off: position and approach errors there")
+    out.print(d.summary)

@@ -6,15 +6,16 @@ import argparse
 import math
 
 import numpy as np
-from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import (
     HelpFormatter,
     add_robot_arguments,
+    console,
     finite_vector,
     print_json,
     robot_from_args,
+    wrap_lines,
 )
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
@@ -172,6 +173,11 @@ def ik_dict(robot: Robot, r: IKResult) -> dict:
     }
 
 
+def _vec(v) -> str:
+    """A vector as one word per number, e.g. (0.3388, 0, 0.15)."""
+    return "(" + ", ".join(f"{float(x):g}" for x in v) + ")"
+
+
 def _fmt(v, spec=".2f") -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
@@ -190,10 +196,15 @@ def run_ik(args: argparse.Namespace) -> int:
         d["explanation"] = text
         print_json(d)
         return 0
-    c = Console()
-    t = Table(title=f"{robot.name}: target {target} m, approach {approach}")
+    c = console()
+    c.print(
+        wrap_lines([f"{robot.name}: target {_vec(target)} m, approach {_vec(approach)}"], c.width),
+        markup=False,
+        highlight=False,
+    )
+    t = Table()
     t.add_column("figure")
-    t.add_column("value", justify="right")
+    t.add_column("value", justify="right", no_wrap=True)
     t.add_row("status", r.status)
     t.add_row("position error", f"{r.position_error_mm:.3f} mm")
     t.add_row("approach error", f"{r.approach_error_deg:.3f} deg")
@@ -257,18 +268,27 @@ def run_sweep(args: argparse.Namespace) -> int:
             }
         )
         return 0
-    c = Console()
-    t = Table(
-        title=f"{robot.name}: horizontal approach at {target} m, weights {weights[0]:g} : {weights[1]:g}"
+    c = console()
+    c.print(
+        wrap_lines(
+            [
+                f"{robot.name}: horizontal approach at {_vec(target)} m, weights "
+                f"{weights[0]:g} : {weights[1]:g}"
+            ],
+            c.width,
+        ),
+        markup=False,
+        highlight=False,
     )
+    t = Table()
     for col in (
-        "offset (deg)",
-        "position error (mm)",
-        "approach error (deg)",
-        "exact-position bound (deg)",
+        "offset\n(deg)",
+        "position\nerror (mm)",
+        "approach\nerror (deg)",
+        "exact-position\nbound (deg)",
         "status",
     ):
-        t.add_column(col, justify="right")
+        t.add_column(col, justify="right", no_wrap=col != "status")
     for d in data:
         t.add_row(
             f"{d['offset_deg']:g}",

@@ -12,6 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from planner.cli._common import (
     HelpFormatter,
     add_robot_arguments,
+    console,
     finite_vector,
     print_json,
     robot_from_args,
@@ -212,13 +213,13 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.plot, (".png",), "plot", args.force)
     if args.npz:
         check_output_file(args.npz, (".npz",), "arrays", args.force)
-    console = Console(stderr=True)
+    err = Console(stderr=True)
     with Progress(
         TextColumn("map"),
         BarColumn(),
         TimeRemainingColumn(),
-        console=console,
-        disable=not console.is_terminal,
+        console=err,
+        disable=not err.is_terminal,
         transient=True,
     ) as bar:
         task = bar.add_task("map", total=1.0)
@@ -284,7 +285,7 @@ def _report_plane(args, robot, m) -> int:
             }
         )
         return 0
-    out = Console()
+    out = console()
     out.print(
         f"{robot.name}: approach {m.approach}, {m.mode} mode, {len(m.radius_m)} x "
         f"{len(m.height_m)} cells (radius {m.radius_m[0]:.3f}..{m.radius_m[-1]:.3f} m, height "
@@ -357,7 +358,7 @@ def _report_desk(args, robot, m) -> int:
             }
         )
         return 0
-    out = Console()
+    out = console()
     ax = ", ".join(f"{v:+.3f}" for v in m.axis)
     out.print(
         f"{robot.name}: desk at height {m.height_m:.3f} m ({m.frame} frame), axis ({ax}), "

@@ -6,7 +6,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli._common import (
+    HelpFormatter,
+    add_limits_argument,
+    print_json,
+    with_limits,
+    wrap_lines,
+)
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
@@ -98,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         )
     else:
         for r, _ in results:
-            print("\n".join(result_lines(r, args.file)))
+            print(wrap_lines(result_lines(r, args.file)))
     return 0
 
 

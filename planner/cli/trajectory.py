@@ -8,14 +8,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import (
     HelpFormatter,
     add_limits_argument,
+    console,
     finite_vector,
     print_json,
+    shell_lines,
     with_limits,
 )
 from planner.errors import InputError, PlannerError
@@ -387,16 +388,16 @@ def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
 
 
 def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
-    console = Console()
+    out = console()
     status = {"ok": "[green]ok[/green]", "outside_tolerance": "[yellow]outside tolerance[/yellow]"}
-    console.print(
+    out.print(
         f"[bold]{request.robot.name}[/bold], target [bold]{request.target.name}[/bold]: "
         f"{traj.duration:.2f} s, {len(traj.q)} samples at {1 / traj.dt:g} Hz "
         f"({', '.join(f'{p.name} {(p.stop - p.start) * traj.dt:.2f} s' for p in traj.phases)}); "
         f"replay {status.get(report.status, '[red]failed[/red]')}"
     )
     if request.fix is not None:
-        console.print(f"{request.fix.kind} fix applied: {request.fix.summary()}")
+        out.print(f"{request.fix.kind} fix applied: {request.fix.summary()}")
     c = report.criteria
     t = Table(title="replay in MuJoCo (units in parentheses)")
     t.add_column("figure")
@@ -449,9 +450,9 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
         f"{report.final_axis_error_deg:.4f}",
         f"<= {request.task.axis_tolerance_deg:g}",
     )
-    console.print(t)
+    out.print(t)
     for f in report.failures:
-        console.print(f"[red]- {f}[/red]")
+        out.print(f"[red]- {f}[/red]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -516,14 +517,16 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         _print_table(request, traj, report)
-        Console().print(table.gripper_schedule.describe())
+        out = console()
+        plain = {"markup": False, "highlight": False}
+        out.print(table.gripper_schedule.describe(), **plain)
         for key in ("out", "rrd", "plot"):
             if key in summary:
-                Console().print(f"wrote {summary[key]}")
+                out.print(f"wrote {summary[key]}", **plain)
         if "lerobot" in summary:
             lr = summary["lerobot"]
-            Console().print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:")
-            Console().print(lr["replay"], soft_wrap=True, markup=False, highlight=False)
+            out.print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:", **plain)
+            out.print(shell_lines(lr["replay"], out.width), soft_wrap=True, **plain)
     return 0 if report.passed else 1
 
 
@@ -559,7 +562,7 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
     args.target = None
     root = write_lerobot(tables, args.lerobot, arm=args.arm, force=args.force)
     robot = summaries[0]["robot"]
-    out = {
+    doc = {
         "targets": summaries,
         "lerobot": {
             "root": str(root),
@@ -572,20 +575,25 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         },
     }
     if args.json:
-        print_json(out)
+        print_json(doc)
     else:
-        console = Console()
+        out = console()
         for i, s in enumerate(summaries):
             v = s["validation"]
-            console.print(
+            out.print(
                 f"episode {i}: target [bold]{s['target']}[/bold], {s['duration_ms'] / 1000:.2f} s, "
                 f"replay {v['status']}"
             )
-        console.print(
+        out.print(
             f"wrote LeRobot dataset {root} ({len(summaries)} episodes); replay episode 0 with "
             "(--dataset.episode=N for the others):"
         )
-        console.print(out["lerobot"]["replay"], soft_wrap=True, markup=False, highlight=False)
+        out.print(
+            shell_lines(doc["lerobot"]["replay"], out.width),
+            soft_wrap=True,
+            markup=False,
+            highlight=False,
+        )
     return 0 if passed else 1
 
 
