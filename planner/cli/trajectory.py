@@ -401,8 +401,8 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
     c = report.criteria
     t = Table(title="replay in MuJoCo (units in parentheses)")
     t.add_column("figure")
-    t.add_column("value", justify="right")
-    t.add_column("required", justify="right")
+    t.add_column("value", justify="right", no_wrap=True)
+    t.add_column("required", justify="right", no_wrap=True)
     t.add_row(
         "largest distance from the approach line (mm)",
         f"{report.approach_max_lateral_deviation_m * 1e3:.4f}",

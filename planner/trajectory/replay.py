@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import threading
 import weakref
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -164,12 +164,10 @@ class ReplayReport:
             if self.retreat_max_lateral_deviation_m is None
             else self.retreat_max_lateral_deviation_m * 1e3,
             "min_clearance_mm": self.min_clearance_m * 1e3,
-            "min_clearance": None if self.min_clearance is None else asdict(self.min_clearance),
-            "clearances": [asdict(c) for c in self.clearances],
+            "min_clearance": _clearance_dict(self.min_clearance),
+            "clearances": [_clearance_dict(c) for c in self.clearances],
             "min_self_clearance_mm": self.min_self_clearance_m * 1e3,
-            "min_self_clearance": None
-            if self.min_self_clearance is None
-            else asdict(self.min_self_clearance),
+            "min_self_clearance": _clearance_dict(self.min_self_clearance),
             "clearance_cap_mm": self.clearance_cap_m * 1e3,
             "max_joint_speed_rad_s": self.max_joint_speed_rad_s.tolist(),
             "joint_speed_limit_rad_s": self.joint_speed_limit_rad_s.tolist(),
@@ -181,6 +179,18 @@ class ReplayReport:
             "failures": list(self.failures),
         }
         return d
+
+
+def _clearance_dict(c: ObjectClearance | None) -> dict | None:
+    """JSON-ready, in the units every --json uses (mm, ms)."""
+    if c is None:
+        return None
+    return {
+        "object": c.object,
+        "arm_geom": c.arm_geom,
+        "clearance_mm": 1000.0 * c.clearance_m,
+        "time_ms": 1000.0 * c.time_s,
+    }
 
 
 def _angles(Z: np.ndarray, a: np.ndarray) -> np.ndarray:
