@@ -293,7 +293,7 @@ def test_text_fits_the_width(outputs, case, width):
 
 def _whole(token: str, text: str) -> bool:
     """``token`` appears in ``text`` as a whole number: no digit, point or sign glued on."""
-    pattern = r"(?<![\w.+-])" + re.escape(token) + r"(?![\w]|\.\d)"
+    pattern = r"(?<![\w+-])(?<!\d\.)" + re.escape(token) + r"(?![\w]|\.\d)"
     return re.search(pattern, text) is not None
 
 

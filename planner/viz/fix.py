@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from planner.errors import InputError
 from planner.model import Robot
 
-__all__ = ["SceneMove", "find_fix", "scene_move"]
+__all__ = ["SceneMove", "find_fix", "fix_markdown", "scene_move"]
 
 Pose = tuple[float, float, float]  # x [m], y [m], yaw [rad] in the world
 
@@ -63,6 +63,26 @@ class SceneMove:
     def turntable_deg(self) -> float | None:
         """The turntable's angle at the end of the move, or None."""
         return None if self.turntable is None else float(self.turntable[3])
+
+    def goal_lines(self) -> list[str]:
+        """Where the fix puts things, in numbers: one line per moved workpiece, the
+        turntable's angle, the base's pose (empty when there is no fix)."""
+        if not self.feasible:
+            return []
+        lines = [
+            f"{name!r} to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg"
+            for name, (_, (x, y, yaw)) in self.workpieces.items()
+        ]
+        if self.turntable is not None:
+            _, names, a0, a1 = self.turntable
+            carried = f" (carrying {', '.join(map(repr, names))})" if names else ""
+            lines.append(
+                f"turntable to {a1:.2f} deg, {a1 - a0:+.2f} deg from {a0:.2f} deg{carried}"
+            )
+        if self.base is not None:
+            x, y, yaw = self.base[1]
+            lines.append(f"base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg")
+        return lines
 
     def base_pose(self, s: float) -> Pose | None:
         """The base pose at fraction s of the move, or None when the base does not move."""
@@ -145,3 +165,11 @@ def find_fix(problem, robot: Robot, **now) -> SceneMove:
             "table, a [scene.turntable] or a [scene.mobile_base] to let the planner fix it"
         )
     return scene_move(problem, fix, **now)
+
+
+def fix_markdown(move: SceneMove) -> str:
+    """The panel's account of a fix: the goal poses in numbers, then the planner's line."""
+    if not move.feasible:
+        return f"**no {move.kind} fix**: {move.summary}"
+    lines = [f"**{move.kind} fix**:"] + [f"- {line}" for line in move.goal_lines()]
+    return "\n".join([*lines, "", move.summary])

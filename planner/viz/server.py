@@ -30,7 +30,7 @@ from planner.errors import InputError, PlannerError
 from planner.ik import DEFAULT_WEIGHTS
 from planner.lerobot import MissingDependency
 from planner.model import Robot
-from planner.viz.fix import SceneMove, find_fix
+from planner.viz.fix import SceneMove, find_fix, fix_markdown
 from planner.viz.guard import InputSpec, OriginPolicy, PageGuard
 from planner.viz.meshes import robot_geom_meshes, sheet_mesh, sphere_mesh
 from planner.viz.reach import ReachSection, reach_section
@@ -46,6 +46,8 @@ from planner.viz.state import (
     matrix_to_wxyz,
     plane_pose,
     solve_view,
+    verdict_figures,
+    verdict_text,
     wxyz_for_axis,
     wxyz_to_matrix,
 )
@@ -271,6 +273,10 @@ class VizApp:
             "approach_error_deg": self.gui_approach_error.value,
             "position_error_mm": self.gui_position_error.value,
             "lower_bound_deg": self.gui_lower_bound.value if self.gui_lower_bound.visible else None,
+            "verdict_approach_error_deg": self.gui_verdict_error.value,
+            "verdict_position_error_mm": self.gui_verdict_position.value,
+            "verdict_text": self.gui_verdict.content,
+            "fix": self.gui_fix_info.content,
             "q_deg": {n: h.value for n, h in self.gui_joints.items()},
             "arrow_colour": tuple(int(c) for c in self.arrow.colors.reshape(-1, 3)[0]),
         }
@@ -456,20 +462,38 @@ class VizApp:
             )
         with gui.add_folder("Answer"):
             self.gui_verdict = gui.add_html(self._verdict_html("pending", ""))
+            # the verdict's own figures: the best approach with the tool point anywhere
+            # inside the position tolerance, and the bound with it exactly on the target
+            self.gui_verdict_error = gui.add_number(
+                "verdict: approach error (deg)",
+                0.0,
+                step=0.001,
+                disabled=True,
+                hint="the verdict's: the smallest approach error with the tool point within "
+                "the position tolerance",
+            )
+            self.gui_verdict_position = gui.add_number(
+                "verdict: position error (mm)",
+                0.0,
+                step=0.001,
+                disabled=True,
+                hint="the verdict's: where the tool point is for that approach",
+            )
+            self.gui_lower_bound = gui.add_number(
+                "lower bound, exact position (deg)",
+                0.0,
+                step=0.001,
+                disabled=True,
+                hint="certified: no configuration with the tool point exactly on the target "
+                "does better (with the position tolerance the verdict can do better)",
+            )
+            self.gui_arm_heading = gui.add_markdown(self._arm_heading())
             self.gui_status = gui.add_text("status", "", disabled=True)
             self.gui_approach_error = gui.add_number(
                 "approach error (deg)", 0.0, step=0.001, disabled=True
             )
             self.gui_position_error = gui.add_number(
                 "position error (mm)", 0.0, step=0.001, disabled=True
-            )
-            self.gui_lower_bound = gui.add_number(
-                "lower bound (deg)",
-                0.0,
-                step=0.001,
-                disabled=True,
-                hint="certified: no configuration with the tool point exactly on the target "
-                "does better",
             )
             self.gui_joints = {
                 n: gui.add_number(f"{n} (deg)", 0.0, step=0.01, disabled=True)
@@ -493,6 +517,7 @@ class VizApp:
             else self._fix_unavailable_reason(),
         )
         self.gui_fix.on_click(_quiet_callback(lambda _: self.run_fix()))
+        self.gui_fix_info = gui.add_markdown("")
         self._verdict_name = "pending"
         for h in (
             self.gui_target,
@@ -537,12 +562,19 @@ class VizApp:
             self.gui_status,
             self.gui_approach_error,
             self.gui_position_error,
+            self.gui_verdict_error,
+            self.gui_verdict_position,
             self.gui_lower_bound,
             *self.gui_joints.values(),
         ):
             specs.append((h, InputSpec.output(h.label)))
         # viser's handles know their uuid only as _impl.uuid (no public name)
         return {h._impl.uuid: spec for h, spec in specs}
+
+    @staticmethod
+    def _arm_heading(exact: bool = False) -> str:
+        mode = "exact position" if exact else "weighted"
+        return f"**The arm shown**: planner ik ({mode}), its own figures"
 
     @staticmethod
     def _verdict_html(verdict: str, reason: str) -> str:
@@ -703,13 +735,9 @@ class VizApp:
             self.gui_status.value = f["status"] + (
                 f" ({state.request.label})" if state.request.label else ""
             )
+            self.gui_arm_heading.content = self._arm_heading(state.request.exact_position)
             self.gui_approach_error.value = f["approach_error_deg"]
             self.gui_position_error.value = f["position_error_mm"]
-            if f["lower_bound_deg"] is None:
-                self.gui_lower_bound.visible = False
-            else:
-                self.gui_lower_bound.visible = True
-                self.gui_lower_bound.value = f["lower_bound_deg"]
             for n, v in f["q_deg"].items():
                 self.gui_joints[n].value = v
             self.gui_update.content = _update_html(seq, state.ik.solve_time_s)
@@ -721,12 +749,16 @@ class VizApp:
         v = state.verdict
         if v is None:
             return
-        reason = (
-            f"best {math.degrees(v.approach_error_rad):.2f} deg at "
-            f"{1000 * v.position_error_m:.2f} mm; {v.reason_text}"
-        )
-        html = self._verdict_html(v.verdict, reason)
+        figures = verdict_figures(v, state.request)
+        html = self._verdict_html(v.verdict, verdict_text(figures))
         with self.server.atomic():
+            self.gui_verdict_error.value = figures["approach_error_deg"]
+            self.gui_verdict_position.value = figures["position_error_mm"]
+            if figures["lower_bound_deg"] is None:
+                self.gui_lower_bound.visible = False
+            else:
+                self.gui_lower_bound.visible = True
+                self.gui_lower_bound.value = figures["lower_bound_deg"]
             if v.verdict != self._verdict_name:  # a new colour costs the page a frame
                 self.arrow.colors = np.array([state.arrow_colour], dtype=np.uint8)
                 self.target_ball.color = state.arrow_colour
@@ -852,11 +884,13 @@ class VizApp:
                 base_pose=self.robot.base_pose,
             )
             if not move.feasible:
+                self.gui_fix_info.content = fix_markdown(move)
                 self._show_error(f"no fix: {move.summary}")
                 self._notify("no fix", move.summary)
                 return move
             self.animate(move)
             self.last_fix = move
+            self.gui_fix_info.content = fix_markdown(move)
             self._notify("fix", move.summary)
             return move
         except PlannerError as exc:

@@ -43,6 +43,8 @@ __all__ = [
     "plane_pose",
     "request_from_gizmo",
     "solve_view",
+    "verdict_figures",
+    "verdict_text",
     "view_state",
     "wxyz_for_axis",
     "wxyz_to_matrix",
@@ -344,3 +346,40 @@ def judge_view(robot: Robot, state: ViewState) -> ViewState:
 def view_state(robot: Robot, request: ViewRequest) -> ViewState:
     """Everything the page shows for a request: IK, figures, poses and verdict."""
     return judge_view(robot, solve_view(robot, request))
+
+
+def verdict_figures(v: Verdict, request: ViewRequest) -> dict:
+    """The verdict's own figures, in ``planner check --json``'s names: the best approach
+    error with the tool point within the position tolerance and the position error there,
+    the attained and the certified (lower bound) error with the tool point exactly on the
+    target, and the tolerances they were judged against."""
+
+    def deg(rad: float) -> float | None:
+        return math.degrees(rad) if math.isfinite(rad) else None
+
+    return {
+        "verdict": v.verdict,
+        "approach_error_deg": math.degrees(v.approach_error_rad),
+        "position_error_mm": 1000.0 * v.position_error_m,
+        "exact_error_deg": deg(v.exact_error_rad),
+        "lower_bound_deg": deg(v.lower_bound_rad),
+        "tolerance_deg": request.tolerance_deg,
+        "tolerance_mm": request.tolerance_mm,
+        "reason": v.reason_text,
+    }
+
+
+def verdict_text(f: dict) -> str:
+    """The sentence beside the verdict, from :func:`verdict_figures` only: the figures the
+    verdict rests on, each named (the exact-position bound may exceed the error allowed
+    by the position tolerance, so it is said with the tool point exactly on target)."""
+    text = (
+        f"best approach error {f['approach_error_deg']:.3f} deg with the tool point "
+        f"{f['position_error_mm']:.3f} mm off the target (tolerances {f['tolerance_deg']:g} "
+        f"deg, {f['tolerance_mm']:g} mm)"
+    )
+    if f["lower_bound_deg"] is not None:
+        text += f"; exactly on the target: at least {f['lower_bound_deg']:.3f} deg (certified)"
+    else:
+        text += "; the tool point cannot reach the target exactly"
+    return f"{text}; {f['reason']}"
