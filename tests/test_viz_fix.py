@@ -11,7 +11,7 @@ import pytest
 from planner.errors import InputError
 from planner.problem import load_problem, resolve_targets, robot_for
 from planner.viz import ViewRequest, view_state
-from planner.viz.fix import find_fix
+from planner.viz.fix import find_fix, fix_markdown
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
@@ -53,6 +53,10 @@ def test_turntable_move_turns_about_the_centre():
         w = problem.workpieces[name]
         want = tt.carry(w.x, w.y, math.radians(w.yaw_deg), move.turntable_deg)
         assert pose == pytest.approx(want, abs=1e-12)
+    # the panel's account: the new angle in numbers, then the planner's line
+    (line,) = move.goal_lines()
+    assert line.startswith(f"turntable to {move.turntable_deg:.2f} deg")
+    assert fix_markdown(move).endswith(move.summary)
 
 
 def test_base_move_and_a_problem_without_a_fix():
@@ -60,6 +64,11 @@ def test_base_move_and_a_problem_without_a_fix():
     move = find_fix(problem, robot)
     assert move.kind == "base" and move.feasible
     np.testing.assert_allclose(move.base_pose(0.0), robot.base_pose, atol=1e-12)
+    x, y, yaw = move.base_pose(1.0)
+    assert move.goal_lines() == [
+        f"base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg"
+    ]
+    assert f"x {x:.3f} m" in fix_markdown(move)
     plain, plain_robot = _load("stack_blocks.toml")
     with pytest.raises(InputError, match="nothing may move"):
         find_fix(plain, plain_robot)

@@ -172,6 +172,19 @@ def test_problem_scene_and_targets(capsys):
         )
         assert a.displayed()["verdict"] == "impossible"  # the socket faces sideways
         assert math.isfinite(a.displayed()["approach_error_deg"])
+        # beside the verdict: the verdict's own figures, in its fields and its sentence
+        shown, v = a.displayed(), state.verdict
+        assert shown["verdict_approach_error_deg"] == pytest.approx(
+            math.degrees(v.approach_error_rad), abs=1e-9
+        )
+        assert shown["verdict_position_error_mm"] == pytest.approx(
+            1000 * v.position_error_m, abs=1e-9
+        )
+        assert shown["verdict_position_error_mm"] <= state.request.tolerance_mm + 1e-6
+        assert shown["lower_bound_deg"] == pytest.approx(math.degrees(v.lower_bound_rad), abs=1e-9)
+        for key in ("verdict_approach_error_deg", "verdict_position_error_mm", "lower_bound_deg"):
+            assert f"{shown[key]:.3f}" in shown["verdict_text"], key
+        assert "exactly on the target: at least" in shown["verdict_text"]
 
 
 def test_fix_button_moves_the_workpiece_and_the_target_works():
@@ -190,6 +203,9 @@ def test_fix_button_moves_the_workpiece_and_the_target_works():
         np.testing.assert_allclose(
             _pose(a.frame_nodes[name]), problem.T_world_workpiece(name, goal), atol=1e-12
         )
+        x, y, yaw = goal  # the fix's pose, in numbers on the panel
+        assert f"x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg" in shown["fix"]
+        assert a.last_fix.summary in shown["fix"]
         rt = resolve_targets(problem, a.robot, workpiece_poses={name: goal})[0]
         np.testing.assert_allclose(a.gizmo.position, rt.point, atol=1e-12)  # it moved along
 

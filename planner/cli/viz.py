@@ -18,13 +18,16 @@ examples:
 The page shows the arm (its collision geometry, one colour per link), the table, the arm
 plane as a translucent sheet and a target gizmo: its origin is the tool point, its z axis
 (the arrow) the approach. Drag it: the exact IK runs on every move and the arm follows;
-the panel shows the verdict, the approach and position errors and the certified lower
-bound (the same numbers as 'planner ik' for the same input), and the arrow turns green
-(works), amber (marginal) or red (impossible). 'exact position' switches between
+the panel shows the verdict beside its own figures (those of 'planner check': the best
+approach error with the tool point inside the position tolerance, the position error
+there, the certified lower bound with it exactly on the target), then the arm shown with
+its figures (the same numbers as 'planner ik' for the same input); the arrow turns green
+(works), amber (marginal) or red (impossible). 'exact position' switches the arm between
 'planner ik --exact-position' and the weighted trade-off; 'show map' overlays the
 exact-position error of the current approach over the arm plane. With a problem FILE the
-page shows its scene and targets (pick one in the panel), and 'fix' moves the workpiece or
-the LeKiwi base when the placement code is installed.
+page shows its scene and targets (pick one in the panel), and 'fix' moves the workpiece,
+the turntable or the LeKiwi base when the placement code is installed, and gives the new
+pose in numbers.
 
 Only the page itself may drive the server: a websocket must come from the page's own
 origin (http://127.0.0.1:PORT, or localhost) and name it as Host, so that no other web
