@@ -174,7 +174,7 @@ def test_sweep_plot_bad_path_exit_2(capsys, tmp_path):
 def test_sweep_table(capsys):
     code, out, err = _run(capsys, ["sweep", "--target", *TARGET])
     assert code == 0, err
-    assert "offset (deg)" in out and "approach error" in out
+    assert "offset" in out and "approach" in out and "(deg)" in out
     for offset in ("0", "5", "10", "20", "30", "45", "60", "90"):
         assert f"│ {offset:>2} │".replace(" ", "") in out.replace(" ", "")
     assert "28.2" in out

@@ -27,13 +27,16 @@ near the middle of its range, its footprint clear of [scene.mobile_base] keep_ou
 odometry_std given, the spread of the tool point and of the approach error is predicted
 (linearised) and checked by a Monte Carlo run (--samples, seeded) through the model.
 
-JSON (one object; schema in docs/json/base.schema.json): file, kind "base", status (optimal | not_robust | infeasible | unverified),
-feasible (true for optimal and not_robust), reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
-(reach_mm, lateral_mm, pan_from_limits_deg, pan_from_middle_deg, keep_out_mm, ...),
-footprint_radius_mm, residual_after / residual_before (approach_error_deg,
-position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
-approach_rms_deg, ...), targets and targets_before (at the new and the current pose), and
-solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
+JSON (one object; schema in docs/json/base.schema.json): file, kind "base", status
+(optimal | not_robust | infeasible | unverified), feasible (true for optimal and
+not_robust), reason, text (the fix in words), current_pose and pose (x_m, y_m, yaw_deg),
+travel_m, pan_deg, margins (reach_mm, lateral_mm, pan_from_limits_deg,
+pan_from_middle_deg, keep_out_mm, ...), footprint_radius_mm, residual_after /
+residual_before (approach_error_deg, position_error_mm), odometry (predicted and
+monte_carlo: position_rms_mm, approach_rms_deg, ...), targets and targets_before (at the
+new and the current pose: target, approach_error_deg, position_error_mm,
+lower_bound_deg, within_tolerance, option, reach_margin_mm, joint_margin_deg, q_deg),
+and solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
 reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ
 between runs; the rest is the same, byte for byte, for the same input.
 
