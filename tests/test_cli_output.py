@@ -334,3 +334,28 @@ def test_check_switches_from_blocks_to_a_table(outputs):
     narrow, wide = outputs["check"]["text"][80], outputs["check"]["text"][120]
     assert "lower bound" in narrow and "reason" not in narrow
     assert "reason" in wide and "verdict" in wide
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_help_prose_fits_the_width(width):
+    """Every --help at COLUMNS=80 and 120: prose filled to the width; only indented lines
+    (example commands, kept whole to paste, and table rows) may be longer."""
+    import argparse
+
+    from planner.cli import build_parser
+
+    old = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(width)
+    try:
+        parser = build_parser()
+        action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        helps = {"planner": parser.format_help()}
+        helps.update({name: p.format_help() for name, p in action.choices.items()})
+    finally:
+        if old is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old
+    for name, text in helps.items():
+        long = [line for line in text.splitlines() if len(line) > width and line[:1] != " "]
+        assert not long, f"{name} --help at {width} columns:\n" + "\n".join(long)

@@ -34,7 +34,36 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
-    pass
+    """Descriptions and epilogs with their prose filled to the help's width (COLUMNS, or
+    the terminal's), never splitting a word; indented lines (examples, tables) and blank
+    lines stay as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        out: list[str] = []
+        prose: list[str] = []
+
+        def flush() -> None:
+            if prose:
+                out.extend(
+                    textwrap.wrap(
+                        " ".join(" ".join(prose).split()),
+                        width=max(width, 40),
+                        initial_indent=indent,
+                        subsequent_indent=indent,
+                        break_long_words=False,
+                        break_on_hyphens=False,
+                    )
+                )
+                prose.clear()
+
+        for line in text.split("\n"):
+            if line.strip() and not line[:1].isspace():
+                prose.append(line)
+                continue
+            flush()  # a blank line, or an indented one (an example, a table row)
+            out.append(indent + line if line.strip() else "")
+        flush()
+        return "\n".join(out)
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:

@@ -27,14 +27,15 @@ examples:
 A user's file is shown in LeRobot's conventions: LeRobot joint names (the file's own in
 the 'file joint' column), limits in LeRobot degrees, q_deg = q_file_deg - zero offset.
 
-JSON keys (one object, SI units as named; schema in docs/json/describe.schema.json; the README's table says what each is): robot,
-joint_names, joint_axes_at_zero, topology_ok, topology_issues, axis_angles_deg,
-pan_axis_point_m, pan_axis_direction, arm_plane_normal, lateral_offsets_m,
-tool_offset_from_roll_axis_m, tool_along_roll_axis_m, tool_point_side,
-tool_offset_toward_moving_jaw_m, link_lengths_m, joint_limits_deg, max_horizontal_reach_m,
-tool_height_range_m, max_out_of_plane_axis, samples, conventions (tool_frame,
-tool_frame_chosen, tool_axis, jaw_axis, tool_axis_off_roll_deg, joint_names_from,
-file_joint_names, zero, zero_offsets_deg, off_centre_joints).
+JSON keys (one object, SI units as named; schema in docs/json/describe.schema.json; the
+README's table says what each is): robot, joint_names, joint_axes_at_zero, topology_ok,
+topology_issues, axis_angles_deg, pan_axis_point_m, pan_axis_direction,
+arm_plane_normal, lateral_offsets_m, tool_offset_from_roll_axis_m,
+tool_along_roll_axis_m, tool_point_side, tool_offset_toward_moving_jaw_m,
+link_lengths_m, joint_limits_deg, max_horizontal_reach_m, tool_height_range_m,
+max_out_of_plane_axis, samples, conventions (tool_frame, tool_frame_chosen, tool_axis,
+jaw_axis, tool_axis_off_roll_deg, joint_names_from, file_joint_names, zero,
+zero_offsets_deg, off_centre_joints).
 
 exit status: 0 done (also when the topology is not the one the planner handles; the
 report says why), 2 bad input.

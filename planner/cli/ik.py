@@ -35,12 +35,13 @@ the gripper travels into the part (normalised). Weighted mode minimises
 WP |p - p*|^2 + WA |a - a*|^2 (p in metres); --exact-position keeps the tool point on
 the target and minimises the approach error alone.
 
-JSON keys (one object; schema in docs/json/ik.schema.json): q_deg (LeRobot joint names, LeRobot degrees), position_error_mm,
-approach_error_deg, lower_bound_deg (certified bound with the tool point exactly on the
-target), exact_error_deg, azimuth_error_deg, reachable, distance_to_reach_mm,
-active_limits, status (optimal | out_of_reach | inaccurate), solver, tool_point_m,
-tool_axis, solve_time_ms, explanation. solve_time_ms is wall-clock time and differs
-between runs; the rest is the same, byte for byte, for the same input.
+JSON keys (one object; schema in docs/json/ik.schema.json): q_deg (LeRobot joint names,
+LeRobot degrees), position_error_mm, approach_error_deg, lower_bound_deg (certified
+bound with the tool point exactly on the target), exact_error_deg, azimuth_error_deg,
+reachable, distance_to_reach_mm, active_limits, status (optimal | out_of_reach |
+inaccurate), solver, tool_point_m, tool_axis, solve_time_ms, explanation. solve_time_ms
+is wall-clock time and differs between runs; the rest is the same, byte for byte, for
+the same input.
 
 exit status: 0 done (also when the target is out of reach: status says so), 2 bad input.
 """
