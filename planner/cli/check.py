@@ -24,6 +24,9 @@ position tolerance, but outside the task's own tolerance) or 'impossible', with 
 approach error with the tool point inside the position tolerance, its position error, the
 certified lower bound with the tool point exactly on target, and the reason.
 
+The text is a table when the width allows it (the terminal's, or COLUMNS; 80 when
+piped), else one block per target.
+
 When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
 fix is printed next to every marginal or impossible verdict.
 
