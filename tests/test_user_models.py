@@ -518,7 +518,7 @@ def test_cli_describe_says_the_conventions(files, capsys):
 def _sweep(args: list[str], capsys) -> list[dict]:
     code, out, _ = _cli(["sweep", *args, "--target", *TARGET, "--json"], capsys)
     assert code == 0
-    return json.loads(out)
+    return json.loads(out)["rows"]
 
 
 def _same_rows(rows: list[dict], expected: list[dict]) -> None:
