@@ -325,6 +325,9 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
     code = main(["trajectory", problem, "--lerobot", str(out), "--repo-id", "me/cube", "--json"])
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
+    from planner.cli.schemas import validate_output
+
+    validate_output("trajectory", doc)  # with the dataset written (lerobot)
     assert doc["lerobot"]["repo_id"] == "me/cube" and doc["lerobot"]["episode"] == 0
     assert doc["lerobot"]["task"] == "Pick a 30 mm cube off the table and drop it into a bin"
     assert doc["lerobot"]["replay"] == (
@@ -361,6 +364,10 @@ def test_cli_all_targets_one_episode_each(tmp_path, so101, capsys):
     out = tmp_path / "all"
     assert main(["trajectory", problem, "--lerobot", str(out), "--all-targets", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
+    pytest.importorskip("pydantic")
+    from planner.cli.schemas import validate_output
+
+    validate_output("trajectory", doc)  # the --all-targets document, by its schema
     names = [t["target"] for t in doc["targets"]]
     assert names == ["grasp_cube", "release_over_bin"]
     assert [e["episode"] for e in doc["lerobot"]["episodes"]] == [0, 1]
