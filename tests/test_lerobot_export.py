@@ -364,7 +364,6 @@ def test_cli_all_targets_one_episode_each(tmp_path, so101, capsys):
     out = tmp_path / "all"
     assert main(["trajectory", problem, "--lerobot", str(out), "--all-targets", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    pytest.importorskip("pydantic")
     from planner.cli.schemas import validate_output
 
     validate_output("trajectory", doc)  # the --all-targets document, by its schema
