@@ -110,7 +110,8 @@ def _stacked(out, cells: list[list[str]], width: int) -> None:
         out.print(
             wrap_lines(
                 [
-                    f"  approach error {err} deg, position error {pos} mm, lower bound {lb} deg",
+                    f"  approach error {err} deg, position error {pos} mm, "
+                    + (f"lower bound {lb} deg" if lb != "-" else "no exact-position bound"),
                     f"  {reason}",
                 ],
                 width,
