@@ -284,8 +284,10 @@ class PlacementCommon(Strict):
 
 
 class PlacementError(Strict):
-    mm: Number
-    deg: Number
+    """How precisely the workpiece is put down (the file's error_mm, error_deg)."""
+
+    position_mm: Number
+    yaw_deg: Number
 
 
 class FixturePlacement(PlacementCommon):

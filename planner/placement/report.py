@@ -79,7 +79,7 @@ def result_dict(result, joint_names, source: str = "") -> dict:
             "pose": pose_dict(result.pose),
             "move_mm": _mm(result.move_m),
             "turn_deg": _deg(result.turn_rad),
-            "placement_error": {"mm": result.error_mm, "deg": result.error_deg},
+            "placement_error": {"position_mm": result.error_mm, "yaw_deg": result.error_deg},
             "margins": _margins(result.margins),
             "residual_after": residual_dict(result.targets),
             "residual_before": residual_dict(result.before),
