@@ -33,15 +33,16 @@ answer is checked with exact IK at the new pose.
 JSON (one object; schema in docs/json/place.schema.json): file, and fixes, a list with
 one object per fix: file, kind (fixture | turntable), status (optimal | not_robust |
 infeasible | unverified), feasible (true for optimal and not_robust), reason, text (the
-fix in words), the pose (x_m, y_m, yaw_deg), or for a turntable current_angle_deg,
-angle_deg, rotation_deg, feasible_intervals_deg and margin_deg (to the nearest interval
-end), margins (reach_mm, lateral_mm, pan_from_limits_deg, keep_out_mm, ...),
-residual_after / residual_before (approach_error_deg, position_error_mm), targets and
-targets_before (per target, at the new and the current pose: approach_error_deg,
-position_error_mm, lower_bound_deg, q_deg, ...), and solver (Clarabel's statuses in
-cvxpy's words, programs, time_ms, reach_precompute_ms). time_ms and reach_precompute_ms
-are wall-clock times and differ between runs; the rest is the same, byte for byte, for
-the same input.
+fix in words), for a fixture workpiece, current_pose and pose (x_m, y_m, yaw_deg),
+move_mm, turn_deg and placement_error (position_mm, yaw_deg), or for a turntable
+current_angle_deg, angle_deg, rotation_deg, feasible_intervals_deg and margin_deg (to
+the nearest interval end), margins (reach_mm, lateral_mm, pan_from_limits_deg,
+keep_out_mm, ...), residual_after / residual_before (approach_error_deg,
+position_error_mm), targets and targets_before (per target, at the new and the current
+pose: approach_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and solver
+(Clarabel's statuses in cvxpy's words, programs, time_ms, reach_precompute_ms). time_ms
+and reach_precompute_ms are wall-clock times and differ between runs; the rest is the
+same, byte for byte, for the same input.
 
 exit status: 0 done (also when no placement exists: status says so), 2 bad input.
 """
