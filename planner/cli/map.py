@@ -12,6 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from planner.cli._common import (
     HelpFormatter,
     add_robot_arguments,
+    console,
     finite_vector,
     print_json,
     robot_from_args,
@@ -52,13 +53,13 @@ the cells out of reach marked.
 
 A map has at most {MAX_CELLS:,} cells; a cell takes one to two milliseconds on one core.
 
-JSON keys (arm plane): robot, approach, mode, radius_m (list), height_m (list), then
-error_deg, position_error_mm and lower_bound_deg as rows per height (error_deg and
-position_error_mm null where out of reach in exact mode, lower_bound_deg null where out
-of reach in either mode).
-JSON keys (desk): robot, mode, frame ("base" or "mobile base"), height_m, axis, x_m
-(list), y_m (list), then error_deg, position_error_mm, lower_bound_deg and reachable as
-rows per y (nulls as above).
+JSON (one object; schema in docs/json/map.schema.json), arm plane: robot, approach, mode,
+radius_m (list), height_m (list), then approach_error_deg, position_error_mm and
+lower_bound_deg as rows per height (approach_error_deg and position_error_mm null where
+out of reach in exact mode, lower_bound_deg null where out of reach in either mode).
+Desk: robot, mode, frame ("base" or "mobile base"), height_m, axis, x_m (list), y_m
+(list), then approach_error_deg, position_error_mm, lower_bound_deg and reachable as rows
+per y (nulls as above).
 NPZ arrays: the same grids and arrays, and q_rad (joint angles per cell).
 
 exit status: 0 done, 2 bad input.
@@ -212,13 +213,13 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.plot, (".png",), "plot", args.force)
     if args.npz:
         check_output_file(args.npz, (".npz",), "arrays", args.force)
-    console = Console(stderr=True)
+    err = Console(stderr=True)
     with Progress(
         TextColumn("map"),
         BarColumn(),
         TimeRemainingColumn(),
-        console=console,
-        disable=not console.is_terminal,
+        console=err,
+        disable=not err.is_terminal,
         transient=True,
     ) as bar:
         task = bar.add_task("map", total=1.0)
@@ -263,7 +264,7 @@ def _report_plane(args, robot, m) -> int:
             {
                 "radius_m": m.radius_m,
                 "height_m": m.height_m,
-                "error_deg": m.error_deg,
+                "approach_error_deg": m.error_deg,
                 "position_error_mm": m.position_error_mm,
                 "lower_bound_deg": m.lower_bound_deg,
                 "reachable": m.reachable,
@@ -278,13 +279,13 @@ def _report_plane(args, robot, m) -> int:
                 "mode": m.mode,
                 "radius_m": [float(v) for v in m.radius_m],
                 "height_m": [float(v) for v in m.height_m],
-                "error_deg": _rows(m.error_deg),
+                "approach_error_deg": _rows(m.error_deg),
                 "position_error_mm": _rows(m.position_error_mm),
                 "lower_bound_deg": _rows(m.lower_bound_deg),
             }
         )
         return 0
-    out = Console()
+    out = console()
     out.print(
         f"{robot.name}: approach {m.approach}, {m.mode} mode, {len(m.radius_m)} x "
         f"{len(m.height_m)} cells (radius {m.radius_m[0]:.3f}..{m.radius_m[-1]:.3f} m, height "
@@ -333,7 +334,7 @@ def _report_desk(args, robot, m) -> int:
                 "y_m": m.y_m,
                 "height_m": np.array(m.height_m),
                 "axis": m.axis,
-                "error_deg": m.error_deg,
+                "approach_error_deg": m.error_deg,
                 "position_error_mm": m.position_error_mm,
                 "lower_bound_deg": m.lower_bound_deg,
                 "reachable": m.reachable,
@@ -350,14 +351,14 @@ def _report_desk(args, robot, m) -> int:
                 "axis": [float(v) for v in m.axis],
                 "x_m": [float(v) for v in m.x_m],
                 "y_m": [float(v) for v in m.y_m],
-                "error_deg": _rows(m.error_deg),
+                "approach_error_deg": _rows(m.error_deg),
                 "position_error_mm": _rows(m.position_error_mm),
                 "lower_bound_deg": _rows(m.lower_bound_deg),
                 "reachable": [[bool(v) for v in row] for row in m.reachable],
             }
         )
         return 0
-    out = Console()
+    out = console()
     ax = ", ".join(f"{v:+.3f}" for v in m.axis)
     out.print(
         f"{robot.name}: desk at height {m.height_m:.3f} m ({m.frame} frame), axis ({ax}), "

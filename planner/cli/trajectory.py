@@ -8,14 +8,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import (
     HelpFormatter,
     add_limits_argument,
+    console,
     finite_vector,
     print_json,
+    shell_lines,
     with_limits,
 )
 from planner.errors import InputError, PlannerError
@@ -86,13 +87,15 @@ writes LeRobot's bimanual SO follower (bi_so_follower) with the plan on that arm
 approach axes, the target, the scene and the gripper. Existing files and dataset folders
 are replaced only with --force.
 
-JSON keys (--json): target, robot, duration_s, samples, rate_hz, phases, mink_steps,
-plan_time_ms, goal_q_deg,
-fix (the fix applied in words, or null),
+JSON keys (--json; one object, schema in docs/json/trajectory.schema.json): target, robot,
+duration_ms, samples, rate_hz, phases (name, start_ms, stop_ms), mink_steps,
+plan_time_ms, goal_q_deg (by LeRobot motor name: shoulder_pan, ...), fix (null, or the
+fix applied as data: kind, status, feasible, text, workpiece, pose, angle_deg,
+rotation_deg, residuals),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
-meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_s,
-close_stop_s), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
+meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_ms,
+close_stop_ms), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
 --all-targets: targets (one such object per target) and lerobot (root, repo_id, episodes,
 replay). plan_time_ms is wall-clock time and differs between runs; the rest is the same,
 byte for byte, for the same input.
@@ -364,42 +367,42 @@ def _plan(args: argparse.Namespace):
 
 
 def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
-    names = [f"{n}.pos" for n in motor_names(request.robot)[:5]]
+    names = motor_names(request.robot)[:5]
+    ms = 1000.0 * traj.dt
     return {
         "target": request.target.name,
         "robot": request.robot.name,
-        "duration_s": traj.duration,
+        "duration_ms": 1000.0 * traj.duration,
         "samples": len(traj.q),
         "rate_hz": 1.0 / traj.dt,
         "phases": [
-            {"name": p.name, "start_s": p.start * traj.dt, "stop_s": p.stop * traj.dt}
-            for p in traj.phases
+            {"name": p.name, "start_ms": p.start * ms, "stop_ms": p.stop * ms} for p in traj.phases
         ],
         "mink_steps": traj.stats.mink_steps,
         "plan_time_ms": traj.stats.wall_time * 1e3,
         "goal_q_deg": dict(zip(names, np.degrees(traj.q_goal).tolist(), strict=True)),
-        "fix": None if request.fix is None else request.fix.summary(),
+        "fix": None if request.fix is None else request.fix.to_dict(),
         "validation": report.to_dict(),
         "gripper": None,
     }
 
 
 def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
-    console = Console()
+    out = console()
     status = {"ok": "[green]ok[/green]", "outside_tolerance": "[yellow]outside tolerance[/yellow]"}
-    console.print(
+    out.print(
         f"[bold]{request.robot.name}[/bold], target [bold]{request.target.name}[/bold]: "
         f"{traj.duration:.2f} s, {len(traj.q)} samples at {1 / traj.dt:g} Hz "
         f"({', '.join(f'{p.name} {(p.stop - p.start) * traj.dt:.2f} s' for p in traj.phases)}); "
         f"replay {status.get(report.status, '[red]failed[/red]')}"
     )
     if request.fix is not None:
-        console.print(f"{request.fix.kind} fix applied: {request.fix.summary()}")
+        out.print(f"{request.fix.kind} fix applied: {request.fix.summary()}")
     c = report.criteria
     t = Table(title="replay in MuJoCo (units in parentheses)")
     t.add_column("figure")
-    t.add_column("value", justify="right")
-    t.add_column("required", justify="right")
+    t.add_column("value", justify="right", no_wrap=True)
+    t.add_column("required", justify="right", no_wrap=True)
     t.add_row(
         "largest distance from the approach line (mm)",
         f"{report.approach_max_lateral_deviation_m * 1e3:.4f}",
@@ -447,9 +450,9 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
         f"{report.final_axis_error_deg:.4f}",
         f"<= {request.task.axis_tolerance_deg:g}",
     )
-    console.print(t)
+    out.print(t)
     for f in report.failures:
-        console.print(f"[red]- {f}[/red]")
+        out.print(f"[red]- {f}[/red]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -485,7 +488,7 @@ def run(args: argparse.Namespace) -> int:
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
     table = tabulate(sm, traj, fps, request.gripper)
-    summary["gripper"] = table.gripper_schedule.to_dict()
+    summary["gripper"] = table.gripper_schedule.to_dict(ms=True)
     if args.out is not None:
         meta = {"target": request.target.name, "validation": report.to_dict()}
         summary["out"] = str(write_trajectory(table, args.out, force=args.force, metadata=meta))
@@ -514,14 +517,16 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         _print_table(request, traj, report)
-        Console().print(table.gripper_schedule.describe())
+        out = console()
+        plain = {"markup": False, "highlight": False}
+        out.print(table.gripper_schedule.describe(), **plain)
         for key in ("out", "rrd", "plot"):
             if key in summary:
-                Console().print(f"wrote {summary[key]}")
+                out.print(f"wrote {summary[key]}", **plain)
         if "lerobot" in summary:
             lr = summary["lerobot"]
-            Console().print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:")
-            Console().print(lr["replay"], soft_wrap=True, markup=False, highlight=False)
+            out.print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:", **plain)
+            out.print(shell_lines(lr["replay"], out.width), soft_wrap=True, **plain)
     return 0 if report.passed else 1
 
 
@@ -552,12 +557,12 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         table = tabulate(sm, traj, args.fps, request.gripper)
         tables.append((table, request.task_text))
         summary = _summary(request, traj, report)
-        summary["gripper"] = table.gripper_schedule.to_dict()
+        summary["gripper"] = table.gripper_schedule.to_dict(ms=True)
         summaries.append(summary)
     args.target = None
     root = write_lerobot(tables, args.lerobot, arm=args.arm, force=args.force)
     robot = summaries[0]["robot"]
-    out = {
+    doc = {
         "targets": summaries,
         "lerobot": {
             "root": str(root),
@@ -570,20 +575,25 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         },
     }
     if args.json:
-        print_json(out)
+        print_json(doc)
     else:
-        console = Console()
+        out = console()
         for i, s in enumerate(summaries):
             v = s["validation"]
-            console.print(
-                f"episode {i}: target [bold]{s['target']}[/bold], {s['duration_s']:.2f} s, "
+            out.print(
+                f"episode {i}: target [bold]{s['target']}[/bold], {s['duration_ms'] / 1000:.2f} s, "
                 f"replay {v['status']}"
             )
-        console.print(
+        out.print(
             f"wrote LeRobot dataset {root} ({len(summaries)} episodes); replay episode 0 with "
             "(--dataset.episode=N for the others):"
         )
-        console.print(out["lerobot"]["replay"], soft_wrap=True, markup=False, highlight=False)
+        out.print(
+            shell_lines(doc["lerobot"]["replay"], out.width),
+            soft_wrap=True,
+            markup=False,
+            highlight=False,
+        )
     return 0 if passed else 1
 
 
