@@ -117,13 +117,17 @@ def test_two_runs_writing_one_file_at_once_one_wins(tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
 @pytest.mark.parametrize("name", WRITERS)
 def test_sigterm_and_sighup_at_publishing_leave_the_old_file(
-    name, signum, demo, tmp_path, monkeypatch
+    name, signum, demo, tmp_path, monkeypatch, request
 ):
     """The signal arrives as the new file is about to replace the old one (--force): exit
     128 + the signal, one line, the old file kept, no temporary file."""
     argv = _writers(demo)[name]
     target = tmp_path / name
     target.write_bytes(OLD)
+    # under nohup (or a job started in the background) the signal is ignored, and the
+    # planner rightly leaves it so: the test needs it delivered
+    previous = signal.signal(signum, signal.SIG_DFL)
+    request.addfinalizer(lambda: signal.signal(signum, previous))
 
     def stopped(*args, **kwargs):
         os.kill(os.getpid(), signum)
