@@ -159,4 +159,6 @@ class OutputExistsError(InputError):
     def __init__(self, what: str, path: str) -> None:
         self.what = what
         self.path = str(path)[:200]
-        super().__init__(f"{what} {self.path!r} exists and is kept (replacing it was not asked for)")
+        super().__init__(
+            f"{what} {self.path!r} exists and is kept (replacing it was not asked for)"
+        )

@@ -25,6 +25,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, RootModel, StringConstraints
 
+from planner import settings
+
 __all__ = [
     "COMMANDS",
     "SCHEMA_DIR",
@@ -79,11 +81,14 @@ class Residuals(Strict):
     all_within_tolerance: bool
 
 
+FixStatus = Literal[(*settings.PlacementStatus.words(), "error")]
+
+
 class Fix(Strict):
     """A fix as data beside its words (``text``): what moves, where to, what is left."""
 
     kind: Literal["fixture", "turntable", "base"] | None
-    status: Literal["optimal", "not_robust", "infeasible", "unverified", "error"]
+    status: FixStatus
     feasible: bool
     text: str = Field(description="the fix in words, as the text output prints it")
     workpiece: str | None = Field(description="the workpiece moved (fixture)")
@@ -137,7 +142,7 @@ class Describe(Strict):
 
 # --------------------------------------------------------------------- ik, sweep
 
-IKStatus = Literal["optimal", "out_of_reach", "inaccurate"]
+IKStatus = Literal[settings.IKStatus.words()]
 
 
 class IK(Strict):
@@ -266,7 +271,7 @@ class SolverLog(Strict):
     reach_precompute_ms: float
 
 
-PlacementStatus = Literal["optimal", "not_robust", "infeasible", "unverified"]
+PlacementStatus = Literal[settings.PlacementStatus.words()]
 
 
 class PlacementCommon(Strict):
@@ -475,7 +480,7 @@ class DiagnosedEpisode(Strict):
     approach_axis: Vector3
     position_error_mm: float
     approach_error_deg: float
-    verdict: Literal["fine", "compensating", "off-target"]
+    verdict: Literal[settings.DemoVerdict.words()]
     reason: str
 
 

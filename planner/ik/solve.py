@@ -46,6 +46,7 @@ from planner.ik.seeds import (
     spread_seeds,
 )
 from planner.model import Robot
+from planner.settings import IKStatus
 
 __all__ = [
     "as_approach_set",
@@ -351,8 +352,9 @@ def _solve_batch(
     r = tp - P
     r2 = np.einsum("ij,ij->i", r, r)
     perr = np.sqrt(r2)
-    status = np.where(kk[J] <= _KKT_TOL * 10, "optimal", "inaccurate").astype(_STATUS_DTYPE)
-    status[~reach & (status == "optimal")] = "out_of_reach"
+    status = np.where(kk[J] <= _KKT_TOL * 10, IKStatus.OPTIMAL.value, IKStatus.INACCURATE.value)
+    status = status.astype(_STATUS_DTYPE)
+    status[~reach & (status == IKStatus.OPTIMAL)] = IKStatus.OUT_OF_REACH.value
     cost = wp * r2 + wa * (2.0 - 2.0 * np.cos(d))
     solvers = np.array(used, dtype=_STATUS_DTYPE)
     far = np.zeros(N)
@@ -373,7 +375,8 @@ def _solve_batch(
     if exact_position:
         q = np.where(reach[:, None], q_ex, q)
         cost = np.full(N, np.nan)
-        status = np.where(reach, "optimal", "out_of_reach").astype(_STATUS_DTYPE)
+        status = np.where(reach, IKStatus.OPTIMAL.value, IKStatus.OUT_OF_REACH.value)
+        status = status.astype(_STATUS_DTYPE)
         solvers = np.where(reach, "analytic", "newton").astype(_STATUS_DTYPE)
         if q_near is not None:  # the nearest configuration, or the weighted one if nearer
             take = d_near <= perr[unreach]

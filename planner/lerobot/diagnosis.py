@@ -35,6 +35,7 @@ from planner.errors import InputError
 from planner.lerobot.batch_fk import tool_track
 from planner.lerobot.dataset import Dataset, Episode
 from planner.model import JOINT_ROLES, Robot
+from planner.settings import DemoVerdict
 
 __all__ = [
     "VERDICTS",
@@ -47,7 +48,7 @@ __all__ = [
     "plot_diagnosis",
 ]
 
-VERDICTS = ("fine", "compensating", "off-target")
+VERDICTS = DemoVerdict.words()
 MIN_CLOSING = 10.0
 """Smallest gripper closing [LeRobot 0..100 units] that counts as a grasp."""
 _GAP = 2  # frames of a pause that still belong to one closing
@@ -209,19 +210,19 @@ def diagnose_episode(
     err_deg = math.degrees(float(approach.distance(axis)))
     bound_deg = _deg(exact.lower_bound_rad)
     if pos_mm > tolerance_mm:
-        verdict = "off-target"
+        verdict = DemoVerdict.OFF_TARGET
         reason = f"the grasp is {pos_mm:.1f} mm from the task point (tolerance {tolerance_mm:g} mm)"
     elif err_deg <= tolerance_deg:
-        verdict = "fine"
+        verdict = DemoVerdict.FINE
         reason = "meets the task's approach and position"
     elif bound_deg > tolerance_deg:
-        verdict = "compensating"
+        verdict = DemoVerdict.COMPENSATING
         reason = (
             f"approach {err_deg:.1f} deg off, and no approach at this point gets within "
             f"{bound_deg:.1f} deg (certified): the setup has to change, not the data"
         )
     else:
-        verdict = "off-target"
+        verdict = DemoVerdict.OFF_TARGET
         reason = (
             f"approach {err_deg:.1f} deg off where the arm can reach "
             f"{_deg(exact.error_rad):.1f} deg: a better demonstration would meet the task"

@@ -69,6 +69,7 @@ from planner.placement.reach import ArmFrame, arm_frame
 from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
+from planner.settings import PlacementStatus
 
 __all__ = [
     "FixtureModel",
@@ -945,23 +946,23 @@ def place_fixture(
         return _infeasible(model, t0, _no_option_reason(model, empty[0]))
     combos = model.combos()
     robust_wanted = model.error_m > 0 or model.error_rad > 0
-    best, status = None, "infeasible"
+    best, status = None, PlacementStatus.INFEASIBLE
     if robust_wanted:
         best = search(FixtureSearch(model, 1.0, combos))
         if _feasible(best, True):
-            status = "optimal"
-    if status == "infeasible":
+            status = PlacementStatus.OPTIMAL
+    if status == PlacementStatus.INFEASIBLE:
         nominal = search(FixtureSearch(model, 0.0, combos))
         if _feasible(nominal, False):
             best = nominal
-            status = "not_robust" if robust_wanted else "optimal"
+            status = PlacementStatus.NOT_ROBUST if robust_wanted else PlacementStatus.OPTIMAL
         elif nominal is not None:
             best = nominal
     if best is None:
         raise unsolved(f"fixture placement of {model.workpiece!r}", model._stats["statuses"])
-    if status == "infeasible":
+    if status == PlacementStatus.INFEASIBLE:
         return _infeasible(model, t0, _reason(model, best), best)
-    kappa = 1.0 if status == "optimal" and robust_wanted else 0.0
+    kappa = 1.0 if status == PlacementStatus.OPTIMAL and robust_wanted else 0.0
     o = model.origin(best.point, best.yaw)
     pose = (float(o[0]), float(o[1]), float(best.yaw))
     margins = _margins(model, best, kappa)
@@ -976,10 +977,10 @@ def place_fixture(
         targets = check_targets(robot, after, notes)
         before = check_targets(robot, resolve_targets(problem, robot))
         if not all(t.within_tolerance for t in targets):
-            status = "unverified"
+            status = PlacementStatus.UNVERIFIED
     log = _log(model, t0)
     reason = ""
-    if status == "not_robust":
+    if status == PlacementStatus.NOT_ROBUST:
         reason = (
             f"no pose keeps every target within tolerance under the full placement error "
             f"({1000 * model.error_m:g} mm, {math.degrees(model.error_rad):g} deg); this pose "
@@ -1052,7 +1053,7 @@ def _log(model, t0) -> SolverLog:
 
 def _infeasible(model, t0, reason, best=None) -> FixturePlacement:
     return FixturePlacement(
-        status="infeasible",
+        status=PlacementStatus.INFEASIBLE,
         workpiece=model.workpiece,
         current=model.current,
         pose=None,

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.settings import PlacementStatus
+
 __all__ = [
     "TargetCheck",
     "SolverLog",
@@ -29,7 +31,8 @@ __all__ = [
     "STATUSES",
 ]
 
-STATUSES = ("optimal", "not_robust", "infeasible", "unverified")
+STATUSES = PlacementStatus.words()
+_SOLVED = (PlacementStatus.OPTIMAL, PlacementStatus.NOT_ROBUST, PlacementStatus.UNVERIFIED)
 
 
 @dataclass(frozen=True)
@@ -141,7 +144,7 @@ class FixturePlacement:
 
     @property
     def feasible(self) -> bool:
-        return self.status in ("optimal", "not_robust", "unverified") and self.pose is not None
+        return self.status in _SOLVED and self.pose is not None
 
     @property
     def move_m(self) -> float:
@@ -284,7 +287,7 @@ class BasePlacement:
 
     @property
     def feasible(self) -> bool:
-        return self.pose is not None and self.status in ("optimal", "not_robust", "unverified")
+        return self.pose is not None and self.status in _SOLVED
 
 
 def _wrap(a: float) -> float:

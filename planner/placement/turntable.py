@@ -36,6 +36,7 @@ from planner.placement.reach import arm_frame, exact_pose
 from planner.placement.results import SolverLog, TargetCheck, TurntableSolution
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
+from planner.settings import PlacementStatus
 
 __all__ = [
     "turntable_angles",
@@ -386,7 +387,7 @@ def choose_turntable_angle(
         else:
             why = _infeasible_reason(model)
         return TurntableSolution(
-            "infeasible",
+            PlacementStatus.INFEASIBLE,
             tt.angle_deg,
             None,
             (),
@@ -412,7 +413,7 @@ def choose_turntable_angle(
     margins = _margins_at(model, best)
     targets: tuple[TargetCheck, ...] = ()
     before: tuple[TargetCheck, ...] = ()
-    status = "optimal"
+    status = PlacementStatus.OPTIMAL
     if verify:
         poses = {}
         for name in tt.carries:
@@ -426,7 +427,7 @@ def choose_turntable_angle(
         targets = check_targets(robot, after, notes)
         before = check_targets(robot, resolve_targets(problem, robot))
         if not all(t.within_tolerance for t in targets):
-            status = "unverified"
+            status = PlacementStatus.UNVERIFIED
     log = SolverLog(("closed_form+bisection",), 0, 0, 0, time.perf_counter() - t0, t_pre)
     return TurntableSolution(
         status=status,
