@@ -5,7 +5,12 @@
   certified exact-position analysis (pan free) and its :class:`ExactApproach` result.
 """
 
-from planner.approach.exact import ExactApproach, best_approach, best_approaches
+from planner.approach.exact import (
+    ExactApproach,
+    best_approach,
+    best_approach_errors,
+    best_approaches,
+)
 from planner.approach.sets import APPROACH_KINDS, ApproachSet, band_distance
 
 __all__ = [
@@ -14,5 +19,6 @@ __all__ = [
     "ExactApproach",
     "band_distance",
     "best_approach",
+    "best_approach_errors",
     "best_approaches",
 ]

@@ -30,7 +30,7 @@ from planner.approach.sets import ApproachSet
 from planner.errors import InputError
 from planner.model import Robot
 
-__all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approaches"]
+__all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approach_errors", "best_approaches"]
 
 _N_PAN = 33  # pan samples per reachable pan interval
 N_BETA = 360  # scan step on a beta circle (1 deg) when searching for the limits' arc ends
@@ -150,6 +150,45 @@ def best_approaches(
             )
         )
     return results
+
+
+def best_approach_errors(
+    robot: Robot | PlanarArm,
+    P: np.ndarray,
+    centres: np.ndarray,
+    min_angles_rad: np.ndarray,
+    max_angles_rad: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`best_approaches` reduced to its figures, for many rows at once: no result
+    objects, no seeds, no pan intervals (the rows of a Monte Carlo run).
+
+    Args:
+        P: (Q, 3) tool points [m], base frame.
+        centres: (Q, 3) unit centres of the approach bands; min_angles_rad,
+            max_angles_rad: (Q,) their angles (an :class:`ApproachSet`'s ``centre``,
+            ``min_angle_rad``, ``max_angle_rad``).
+
+    Returns:
+        (reachable (Q,) bool, error_rad (Q,) the attained exact-position approach error,
+        inf where unreachable, azimuth_error_rad (Q,)): what :func:`best_approaches` says
+        for those rows.
+    """
+    arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
+    P = np.ascontiguousarray(P, dtype=float)
+    C = np.ascontiguousarray(centres, dtype=float)
+    Q = len(P)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all() or C.shape != (Q, 3):
+        raise InputError(f"target points and centres must be finite (Q, 3), got {P.shape}, {C.shape}")
+    los = np.ascontiguousarray(np.broadcast_to(min_angles_rad, (Q,)), dtype=float)
+    his = np.ascontiguousarray(np.broadcast_to(max_angles_rad, (Q,)), dtype=float)
+    out, branch = K.exact_many(
+        arm.packed, P, C, los, his, _N_PAN, N_BETA, _ZOOM_POINTS, _ZOOM_ROUNDS, _PAN_TOL
+    )
+    _, axes, ok, _, _ = K.exact_finish(arm.packed, P, out, branch, False)
+    cross = np.linalg.norm(np.cross(axes, C), axis=1)
+    ang = np.arctan2(cross, np.einsum("ij,ij->i", axes, C))
+    err = np.maximum(0.0, np.maximum(los - ang, ang - his))
+    return ok, np.where(ok, err, np.inf), out[:, 5].copy()
 
 
 def best_approach(

@@ -541,6 +541,27 @@ class OdometryStd(_Table):
     x_mm: NonNegative = Field(0.0, description="the standard deviation in x, mm, >= 0")
     y_mm: NonNegative = Field(0.0, description="the standard deviation in y, mm, >= 0")
     yaw_deg: NonNegative = Field(0.0, description="the standard deviation in yaw, deg, >= 0")
+    mm_per_m: NonNegative = Field(
+        0.0, description="added standard deviation in x and in y per metre driven, mm, >= 0"
+    )
+    yaw_deg_per_m: NonNegative = Field(
+        0.0, description="added standard deviation in yaw per metre driven, deg, >= 0"
+    )
+    yaw_deg_per_rad: NonNegative = Field(
+        0.0, description="added standard deviation in yaw per radian turned, deg, >= 0"
+    )
+
+    def for_drive(self, distance_m: float, turn_rad: float) -> tuple[float, float, float]:
+        """(x [m], y [m], yaw [rad]) standard deviations after a drive of ``distance_m``
+        along the path that turns the base by ``turn_rad`` in all: each constant part and
+        its drift (linear in the distance and the turn) added in quadrature,
+        ``s_x = sqrt(x_mm^2 + (mm_per_m d)^2)`` (y alike) and
+        ``s_yaw = sqrt(yaw_deg^2 + (yaw_deg_per_m d)^2 + (yaw_deg_per_rad |turn|)^2)``."""
+        d, t = abs(float(distance_m)), abs(float(turn_rad))
+        sx = math.hypot(self.x_mm, self.mm_per_m * d) / 1000.0
+        sy = math.hypot(self.y_mm, self.mm_per_m * d) / 1000.0
+        syaw = math.hypot(self.yaw_deg, self.yaw_deg_per_m * d, self.yaw_deg_per_rad * t)
+        return sx, sy, math.radians(syaw)
 
 
 class MobileBase(_Table):

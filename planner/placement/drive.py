@@ -1,0 +1,677 @@
+"""LeKiwi's drive: a holonomic path (x, y, yaw) from where the base stands to its planned
+pose, with its footprint clear of the floor's keep-outs and obstacles.
+
+**The footprint** during the drive is a disc about the base centre: the larger of the
+base's own radius (:func:`planner.placement.footprint_radius`, from the model's wheels
+and plates) and the horizontal reach of the arm folded in its travel pose
+(:data:`TRAVEL_POSE_DEG`, checked in :func:`travel_envelope`). Because it is a disc, the
+yaw does not change what the base touches, and the path is planned for its centre.
+
+**The obstacles** (:func:`floor_obstacles`): every keep-out of ``[scene.mobile_base]``,
+and the floor outline of every scene obstacle and of the table whose lowest point is
+below the top of the robot in its travel pose (obstacles in the robot's base frame ride
+along and are left out). Each is grown by the footprint radius plus a margin (default
+50 mm).
+
+**The path** is the shortest one in the visibility graph of the grown obstacles (the
+classic exact method for a disc among polygons, Lozano-Perez and Wesley 1979): its nodes
+are the start, the goal and points on arcs about every convex corner of the obstacles,
+placed on the circumscribed polygon of the grown corner so that the straight line between
+two neighbours never cuts into it; an edge joins two nodes when the segment's exact
+distance from every obstacle piece is at least the grown radius (and it stays inside the
+floor region). The graph is searched with A* (Euclidean heuristic), edges evaluated when
+a node is expanded (lazily), so only the part of the graph towards the goal is built.
+Near the start and the goal the margin is what those poses have when they stand closer
+than the margin (never less than touching).
+
+**The profile** is time-optimal for a path with corners: the base stops at each corner
+(a holonomic base can, and must, to turn a corner without leaving the path) and drives
+each straight piece with a trapezoidal (or triangular) speed profile under the speed and
+acceleration limits; the turn from the start yaw to the goal yaw is shared among the
+pieces in proportion to their length and follows the same profile, so its rate and
+acceleration limits bound the piece's duration too.
+
+**Commands** (:meth:`DrivePlan.commands`) are LeKiwi's body-frame velocities
+``x.vel``, ``y.vel`` [m/s], ``theta.vel`` [rad/s here, deg/s in exports], one per frame,
+each the constant twist that carries the base from the pose of its frame to the pose of
+the next in one frame time (the SE(2) logarithm), so the commands integrated, as the
+driver holds each for a frame, end exactly on the planned poses.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from planner.errors import InputError
+from planner.model import Robot
+from planner.placement.keepouts import KeepOuts
+from planner.problem import Problem
+from planner.problem.polygon import point_in_polygon
+
+__all__ = [
+    "DEFAULT_MARGIN_M",
+    "DriveLimits",
+    "DrivePlan",
+    "FloorObstacles",
+    "MAX_DRIVE_NODES",
+    "TRAVEL_POSE_DEG",
+    "floor_obstacles",
+    "plan_drive",
+    "se2_exp",
+    "se2_log",
+    "travel_envelope",
+]
+
+DEFAULT_MARGIN_M = 0.05
+"""[m] Clearance of the footprint from every obstacle along the drive (default)."""
+TRAVEL_POSE_DEG = (0.0, -95.0, 45.0, -90.0, 0.0)
+"""The arm during the drive, LeRobot degrees: upper arm back against its stop, forearm
+and wrist folded up over the base; within the base's footprint and 26 mm clear of its own
+links on the built-in LeKiwi."""
+MAX_DRIVE_NODES = 4000
+"""Most nodes of the visibility graph (corner arc points); a scene past it is refused."""
+_ARC_STEP = math.radians(30.0)
+_NODE_OUT = 1e-3  # [m] nodes sit this far outside the grown obstacles
+_CHUNK = 4_000_000
+
+
+@dataclass(frozen=True)
+class DriveLimits:
+    """Speed and acceleration limits of the drive.
+
+    Defaults: LeRobot's fastest LeKiwi teleoperation level (0.3 m/s, 90 deg/s); the
+    accelerations (0.5 m/s^2, 180 deg/s^2) bring either to full speed in a third or half
+    of a second. The speed bounds the norm of (x.vel, y.vel).
+    """
+
+    speed_m_s: float = 0.3
+    yaw_rate_rad_s: float = math.radians(90.0)
+    accel_m_s2: float = 0.5
+    yaw_accel_rad_s2: float = math.radians(180.0)
+
+    def __post_init__(self) -> None:
+        bounds = {
+            "speed_m_s": 3.0,
+            "yaw_rate_rad_s": math.radians(720.0),
+            "accel_m_s2": 10.0,
+            "yaw_accel_rad_s2": math.radians(3600.0),
+        }
+        for name, most in bounds.items():
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= most):
+                raise InputError(f"drive limit {name} must be > 0 and at most {most:g}, got {v!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class FloorObstacles:
+    """What the base must keep clear of on the floor.
+
+    Attributes:
+        names: one per polygon (``keep_out[0]`` ..., an obstacle's name, ``table``).
+        polygons: floor polygons [m], world.
+        pieces: their convex pieces (:class:`~planner.placement.keepouts.KeepOuts`;
+            ``owner`` indexes ``names``).
+        travel_height_m: the robot's top in its travel pose; obstacles wholly above it
+            are left out.
+    """
+
+    names: tuple[str, ...]
+    polygons: tuple[np.ndarray, ...] = field(repr=False)
+    pieces: KeepOuts = field(repr=False)
+    travel_height_m: float = 0.0
+
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        """(N,) signed distance [m] of points (N, 2) from the nearest obstacle piece."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        if not len(self.pieces):
+            return np.full(len(P), math.inf)
+        return self.pieces.point_distances(P, np.arange(len(self.pieces))).min(axis=1)
+
+
+def travel_envelope(robot: Robot, q_deg: Sequence[float] = TRAVEL_POSE_DEG) -> tuple[float, float]:
+    """(radius [m], height [m]): the arm's horizontal reach from the base centre and its
+    top above the floor, folded at ``q_deg``, from the model's collision geometry (capsule
+    and box ends, other geoms' bounding spheres)."""
+    model = robot.model
+    if robot.base_pose is None:
+        raise InputError(f"robot {robot.name!r} has no mobile base")
+    data = mujoco.MjData(model)
+    adr = [model.joint(n).qposadr[0] for n in robot.joint_names]
+    data.qpos[adr] = np.radians(np.asarray(q_deg, dtype=float))
+    mujoco.mj_kinematics(model, data)
+    root = model.body("lekiwi_base").id
+    R0, p0 = data.xmat[root].reshape(3, 3), data.xpos[root]
+    arm = model.body(robot.chain.base_body).id
+    radius = height = 0.0
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        k = b
+        while k not in (0, arm):
+            k = int(model.body_parentid[k])
+        if k != arm:
+            continue
+        c, R, s = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
+        typ = model.geom_type[g]
+        if typ in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            pts, r = np.array([c + R[:, 2] * s[1], c - R[:, 2] * s[1]]), float(s[0])
+        elif typ == mujoco.mjtGeom.mjGEOM_BOX:
+            corners = np.array(list(itertools.product(*[(-a, a) for a in s[:3]])))
+            pts, r = corners @ R.T + c, 0.0
+        else:
+            pts, r = c[None], float(model.geom_rbound[g])
+        local = (pts - p0) @ R0
+        radius = max(radius, float(np.max(np.hypot(local[:, 0], local[:, 1]))) + r)
+        height = max(height, float(np.max(local[:, 2])) + r)
+    return radius, height
+
+
+def floor_obstacles(problem: Problem, travel_height_m: float) -> FloorObstacles:
+    """The keep-outs, and the floor outlines of the scene's obstacles and table that
+    reach below ``travel_height_m`` (world frame; the convex hull of each solid's
+    corners, a cylinder's end circles on their circumscribed 24-gons)."""
+    mb = problem.scene.mobile_base
+    names: list[str] = []
+    polys: list[np.ndarray] = []
+    if mb is not None:
+        for i, K in enumerate(mb.keep_outs):
+            names.append(f"keep_out[{i}]")
+            polys.append(np.asarray(K, dtype=float))
+    sc = problem.scene
+    for o in sc.obstacles:
+        if o.frame == "base":
+            continue  # rides along with the robot
+        T_world_frame = np.eye(4) if o.frame == "world" else problem.T_world_workpiece(o.frame)
+        T = T_world_frame @ o.T_frame_obstacle()
+        if o.shape == "box":
+            local = np.array(list(itertools.product(*[(-a / 2, a / 2) for a in o.size])))
+        else:
+            t = np.linspace(0.0, 2 * math.pi, 24, endpoint=False)
+            rr = o.radius / math.cos(math.pi / 24)
+            ring = np.column_stack([rr * np.cos(t), rr * np.sin(t)])
+            local = np.vstack(
+                [np.column_stack([ring, np.full(24, z)]) for z in (-o.length / 2, o.length / 2)]
+            )
+        W = local @ T[:3, :3].T + T[:3, 3]
+        if W[:, 2].min() >= travel_height_m:
+            continue
+        polys.append(_hull(W[:, :2]))
+        names.append(o.name)
+    tb = sc.table
+    if tb is not None and tb.region is not None and tb.height < travel_height_m:
+        polys.append(np.asarray(tb.region, dtype=float))
+        names.append("table")
+    owner, pieces = [], []
+    one = KeepOuts.from_polygons(polys) if polys else KeepOuts([], [])
+    owner, pieces = one.owner, one.pieces
+    return FloorObstacles(tuple(names), tuple(polys), KeepOuts(owner, pieces), travel_height_m)
+
+
+def _hull(xy: np.ndarray) -> np.ndarray:
+    try:
+        h = ConvexHull(xy)
+        return xy[h.vertices]
+    except Exception:  # a degenerate (flat) outline: thicken it by a millimetre
+        lo, hi = xy.min(axis=0) - 5e-4, xy.max(axis=0) + 5e-4
+        return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+
+
+# ----------------------------------------------------------------------------- SE(2)
+
+
+def se2_exp(pose: np.ndarray, twist: np.ndarray, dt: float) -> np.ndarray:
+    """The pose (x, y, yaw) after holding the body-frame twist (vx, vy, w) for dt."""
+    x, y, th = (float(v) for v in pose)
+    vx, vy, w = (float(v) * dt for v in twist)
+    if abs(w) < 1e-9:
+        a, b = 1.0 - w * w / 6.0, w / 2.0
+    else:
+        a, b = math.sin(w) / w, (1.0 - math.cos(w)) / w
+    dx, dy = a * vx - b * vy, b * vx + a * vy
+    c, s = math.cos(th), math.sin(th)
+    return np.array([x + c * dx - s * dy, y + s * dx + c * dy, th + w])
+
+
+def se2_log(p0: np.ndarray, p1: np.ndarray, dt: float) -> np.ndarray:
+    """The body-frame twist (vx, vy, w) that carries pose p0 to p1 in dt
+    (:func:`se2_exp` inverted)."""
+    x0, y0, t0 = (float(v) for v in p0)
+    x1, y1, t1 = (float(v) for v in p1)
+    c, s = math.cos(t0), math.sin(t0)
+    dxw, dyw = x1 - x0, y1 - y0
+    dx, dy = c * dxw + s * dyw, -s * dxw + c * dyw
+    w = t1 - t0
+    if abs(w) < 1e-9:
+        a, b = 1.0 - w * w / 6.0, w / 2.0
+    else:
+        a, b = math.sin(w) / w, (1.0 - math.cos(w)) / w
+    det = a * a + b * b
+    vx, vy = (a * dx + b * dy) / det, (-b * dx + a * dy) / det
+    return np.array([vx, vy, w]) / dt
+
+
+# ----------------------------------------------------------------------------- plan
+
+
+@dataclass(frozen=True, eq=False)
+class DrivePlan:
+    """A planned drive.
+
+    Attributes:
+        status: ``ok`` (a path), ``no_path`` (``reason`` says why) or ``none`` (the base
+            stands at its goal already).
+        start, goal: (x [m], y [m], yaw [rad]).
+        waypoints: (W, 3) the poses at the corners, start and goal included.
+        knot_times: (W,) [s] when the base is at each (at rest).
+        footprint_radius_m: the disc driven; margin_m: the clearance asked for.
+        min_clearance_m: the footprint's smallest clearance from any obstacle along the
+            path (exact on the segments), ``inf`` without obstacles.
+        nearest_obstacle: the obstacle it is nearest to ('' without).
+        limits: the :class:`DriveLimits`.
+        nodes, expanded: the visibility graph's size and the nodes A* expanded.
+    """
+
+    status: str
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    waypoints: np.ndarray = field(repr=False)
+    knot_times: np.ndarray = field(repr=False)
+    footprint_radius_m: float
+    margin_m: float
+    min_clearance_m: float
+    nearest_obstacle: str
+    limits: DriveLimits
+    reason: str = ""
+    nodes: int = 0
+    expanded: int = 0
+
+    @property
+    def feasible(self) -> bool:
+        return self.status in ("ok", "none")
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.knot_times[-1]) if len(self.knot_times) else 0.0
+
+    @property
+    def length_m(self) -> float:
+        w = self.waypoints
+        return float(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1).sum()) if len(w) else 0.0
+
+    @property
+    def turn_rad(self) -> float:
+        return float(self.waypoints[-1, 2] - self.waypoints[0, 2]) if len(self.waypoints) else 0.0
+
+    def pose_at(self, t) -> np.ndarray:
+        """(N, 3) planned poses at times t [s] (held at the ends)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        W, K = self.waypoints, self.knot_times
+        out = np.empty((len(t), 3))
+        if len(W) == 1:
+            out[:] = W[0]
+            return out
+        t = np.clip(t, 0.0, K[-1])
+        seg = np.clip(np.searchsorted(K, t, side="right") - 1, 0, len(W) - 2)
+        for i in np.unique(seg):
+            m = seg == i
+            T = K[i + 1] - K[i]
+            u = _trapezoid_fraction((t[m] - K[i]) / T if T > 0 else np.ones(m.sum()), *self._shape(i))
+            out[m] = W[i] + u[:, None] * (W[i + 1] - W[i])
+        return out
+
+    def _shape(self, i: int) -> tuple[float]:
+        """(fraction of the piece's time spent accelerating,) for piece i."""
+        d, th = self._piece(i)
+        _, acc_frac = _piece_profile(d, th, self.limits)
+        return (acc_frac,)
+
+    def _piece(self, i: int) -> tuple[float, float]:
+        a, b = self.waypoints[i], self.waypoints[i + 1]
+        return float(np.hypot(*(b[:2] - a[:2]))), float(b[2] - a[2])
+
+    def frame_times(self, fps: float) -> np.ndarray:
+        """(K,) frame times k / fps up to the first at or after the end."""
+        K = int(math.ceil(self.duration_s * fps - 1e-9)) + 1
+        return np.arange(K) / fps
+
+    def commands(self, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(times (K,), planned poses (K, 3), body twists (K, 3) [m/s, m/s, rad/s]): the
+        command of frame k carries the pose of frame k to that of frame k + 1 in 1 / fps
+        (the last frame's is zero: the base stands at its goal)."""
+        t = self.frame_times(fps)
+        poses = self.pose_at(t)
+        poses[-1] = self.waypoints[-1]
+        tw = np.zeros((len(t), 3))
+        for k in range(len(t) - 1):
+            tw[k] = se2_log(poses[k], poses[k + 1], 1.0 / fps)
+        return t, poses, tw
+
+
+def _piece_profile(d: float, th: float, lim: DriveLimits) -> tuple[float, float]:
+    """(duration [s], fraction of it accelerating) of one straight piece of length d [m]
+    turning th [rad], at rest at both ends; the path parameter u in [0, 1] has speed at
+    most min(v / d, w / |th|) and acceleration at most min(a / d, alpha / |th|)."""
+    vmax = min(lim.speed_m_s / d if d > 0 else math.inf, lim.yaw_rate_rad_s / abs(th) if th else math.inf)
+    amax = min(lim.accel_m_s2 / d if d > 0 else math.inf, lim.yaw_accel_rad_s2 / abs(th) if th else math.inf)
+    if not math.isfinite(vmax):
+        return 0.0, 0.5
+    if vmax * vmax / amax >= 1.0:  # triangular: never reaches the top speed
+        T = 2.0 * math.sqrt(1.0 / amax)
+        return T, 0.5
+    T = 1.0 / vmax + vmax / amax
+    return T, (vmax / amax) / T
+
+
+def _trapezoid_fraction(s: np.ndarray, acc_frac: float) -> np.ndarray:
+    """The path fraction u at time fraction s of a symmetric trapezoid (rest to rest)
+    that accelerates for the time fraction acc_frac."""
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    f = acc_frac
+    vpeak = 1.0 / (1.0 - f)  # the area under the profile is 1
+    acc = vpeak / f
+    u = np.where(
+        s < f,
+        0.5 * acc * s * s,
+        np.where(
+            s <= 1.0 - f,
+            0.5 * acc * f * f + vpeak * (s - f),
+            1.0 - 0.5 * acc * (1.0 - s) ** 2,
+        ),
+    )
+    return u
+
+
+def segments_clearance(
+    a: np.ndarray, b: np.ndarray, pieces: KeepOuts, idx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact distance [m] of segments a[i]-b[i] (E, 2) from the convex pieces (0 when
+    they touch or overlap), and the piece that is nearest: ((E,), (E,) piece index)."""
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    E = len(a)
+    if idx is None:
+        idx = np.arange(len(pieces))
+    if not len(idx) or not E:
+        return np.full(E, math.inf), np.full(E, -1)
+    V = pieces.V[idx]  # (S, m, 2)
+    A, bb = pieces.A[idx], pieces.b[idx]
+    S, m = V.shape[:2]
+    q0 = V.reshape(-1, 2)
+    q1 = np.roll(V, -1, axis=1).reshape(-1, 2)
+    out = np.empty(E)
+    arg = np.empty(E, dtype=int)
+    step = max(1, _CHUNK // max(1, S * m))
+    for r0 in range(0, E, step):
+        p0, p1 = a[r0 : r0 + step, None], b[r0 : r0 + step, None]
+        d = _seg_seg(p0, p1, q0[None], q1[None]).reshape(len(p0), S, m).min(axis=2)
+        # a segment wholly inside a piece crosses no edge: its end is inside
+        inside = (np.einsum("nk,sjk->nsj", a[r0 : r0 + step], A) - bb[None]).max(axis=2) <= 0
+        d = np.where(inside, 0.0, d)
+        j = np.argmin(d, axis=1)
+        out[r0 : r0 + step] = d[np.arange(len(d)), j]
+        arg[r0 : r0 + step] = np.asarray(idx)[j]
+    return out, arg
+
+
+def _point_seg(x, p0, p1):
+    d = p1 - p0
+    L2 = np.maximum((d * d).sum(-1), 1e-300)
+    t = np.clip(((x - p0) * d).sum(-1) / L2, 0.0, 1.0)
+    e = x - (p0 + t[..., None] * d)
+    return np.sqrt((e * e).sum(-1))
+
+
+def _cross(u, v):
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _seg_seg(p0, p1, q0, q1):
+    """Distance between segments p0-p1 and q0-q1 (broadcast over leading axes)."""
+    r, s = p1 - p0, q1 - q0
+    o1, o2 = _cross(r, q0 - p0), _cross(r, q1 - p0)
+    o3, o4 = _cross(s, p0 - q0), _cross(s, p1 - q0)
+    crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
+    d = np.minimum(
+        np.minimum(_point_seg(p0, q0, q1), _point_seg(p1, q0, q1)),
+        np.minimum(_point_seg(q0, p0, p1), _point_seg(q1, p0, p1)),
+    )
+    return np.where(crossing, 0.0, d)
+
+
+def _corner_nodes(polygons: Sequence[np.ndarray], grow: float) -> np.ndarray:
+    """Points about every convex corner of the polygons, on the circumscribed polygon of
+    the arc of radius ``grow`` (so the chords between neighbours stay outside it)."""
+    out = []
+    for P in polygons:
+        v = np.asarray(P, dtype=float)
+        if _signed_area(v) < 0:
+            v = v[::-1]
+        n = len(v)
+        for i in range(n):
+            prev, cur, nxt = v[i - 1], v[i], v[(i + 1) % n]
+            e0, e1 = cur - prev, nxt - cur
+            if _cross(e0, e1) <= 0:  # reflex or flat: a shortest path never bends there
+                continue
+            a0 = math.atan2(-e0[0], e0[1])  # outward normals (the polygon is CCW)
+            a1 = math.atan2(-e1[0], e1[1])
+            span = (a1 - a0) % (2 * math.pi)
+            k = max(1, math.ceil(span / _ARC_STEP))
+            step = span / k
+            rho = grow / math.cos(step / 2) + _NODE_OUT
+            for j in range(k + 1):
+                th = a0 + j * step
+                out.append(cur + rho * np.array([math.cos(th), math.sin(th)]))
+    return np.array(out).reshape(-1, 2)
+
+
+def _signed_area(v: np.ndarray) -> float:
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _region_nodes(region: np.ndarray | None) -> np.ndarray:
+    """The region's reflex corners (where a path inside it bends), a millimetre in."""
+    if region is None:
+        return np.zeros((0, 2))
+    v = np.asarray(region, dtype=float)
+    if _signed_area(v) < 0:
+        v = v[::-1]
+    out = []
+    n = len(v)
+    for i in range(n):
+        prev, cur, nxt = v[i - 1], v[i], v[(i + 1) % n]
+        e0, e1 = cur - prev, nxt - cur
+        if _cross(e0, e1) < 0:  # reflex: bend inwards around it
+            u0 = e0 / np.linalg.norm(e0)
+            u1 = e1 / np.linalg.norm(e1)
+            inward = (u1 - u0) / max(np.linalg.norm(u1 - u0), 1e-12)
+            out.append(cur + 1e-3 * inward)
+    return np.array(out).reshape(-1, 2)
+
+
+def _in_region(a: np.ndarray, b: np.ndarray, region: np.ndarray | None) -> np.ndarray:
+    """(E,) whether segments a-b lie inside the region (no crossing of its edges, the
+    ends inside)."""
+    E = len(a)
+    if region is None:
+        return np.ones(E, dtype=bool)
+    v = np.asarray(region, dtype=float)
+    q0, q1 = v, np.roll(v, -1, axis=0)
+    r, s = b - a, q1 - q0
+    o1 = _cross(r[:, None], q0[None] - a[:, None])
+    o2 = _cross(r[:, None], q1[None] - a[:, None])
+    o3 = _cross(s[None], a[:, None] - q0[None])
+    o4 = _cross(s[None], b[:, None] - q0[None])
+    crossing = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
+    ends = np.array([point_in_polygon(p, v) for p in a]) & np.array(
+        [point_in_polygon(p, v) for p in b]
+    )
+    return ends & ~crossing
+
+
+def plan_drive(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: FloorObstacles,
+    footprint_radius_m: float,
+    *,
+    region: np.ndarray | None = None,
+    margin_m: float = DEFAULT_MARGIN_M,
+    limits: DriveLimits | None = None,
+) -> DrivePlan:
+    """The shortest drive from ``start`` to ``goal`` (x [m], y [m], yaw [rad]) with the
+    footprint disc clear of the obstacles by ``margin_m``, and its time-optimal profile.
+
+    Raises:
+        InputError: a bad margin, or a scene with more than :data:`MAX_DRIVE_NODES` corner
+            points.
+    """
+    limits = limits or DriveLimits()
+    if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
+        raise InputError(f"the drive margin must be from 0 to 1000 mm, got {1000 * margin_m:g} mm")
+    s = np.array(start, dtype=float)
+    g = np.array(goal, dtype=float)
+    g[2] = s[2] + math.remainder(g[2] - s[2], 2 * math.pi)  # the shorter way round
+    R = float(footprint_radius_m)
+    grow = R + margin_m
+    pieces = obstacles.pieces
+    names = obstacles.names
+
+    def result(status, W, reason="", nodes=0, expanded=0):
+        W = np.asarray(W, dtype=float).reshape(-1, 3)
+        times = [0.0]
+        for i in range(len(W) - 1):
+            d = float(np.hypot(*(W[i + 1, :2] - W[i, :2])))
+            T, _ = _piece_profile(d, float(W[i + 1, 2] - W[i, 2]), limits)
+            times.append(times[-1] + T)
+        clear, who = math.inf, ""
+        if len(pieces) and len(W) > 1:
+            c, j = segments_clearance(W[:-1, :2], W[1:, :2], pieces)
+            k = int(np.argmin(c))
+            clear, who = float(c[k]) - R, names[int(pieces.owner[j[k]])]
+        elif len(pieces):
+            c = obstacles.clearance(W[:, :2])
+            clear = float(c.min()) - R
+            who = names[int(pieces.owner[int(np.argmin(
+                pieces.point_distances(W[:1, :2], np.arange(len(pieces)))[0]))])]
+        return DrivePlan(
+            status, tuple(s.tolist()), tuple(g.tolist()), W, np.array(times), R, margin_m,
+            clear, who, limits, reason, nodes, expanded,
+        )
+
+    for label, p in (("start", s), ("goal", g)):
+        if region is not None and not point_in_polygon(p[:2], np.asarray(region)):
+            return result("no_path", [s], f"the {label} pose ({p[0]:.3f}, {p[1]:.3f}) m is "
+                          "outside the floor region")
+        if len(pieces):
+            d = pieces.point_distances(p[None, :2], np.arange(len(pieces)))[0]
+            k = int(np.argmin(d))
+            if d[k] < R - 1e-9:
+                return result(
+                    "no_path", [s],
+                    f"at the {label} pose the footprint (radius {1000 * R:.0f} mm) overlaps "
+                    f"{names[int(pieces.owner[k])]} by {1000 * (R - d[k]):.1f} mm",
+                )
+    if np.hypot(*(g[:2] - s[:2])) < 1e-9 and abs(g[2] - s[2]) < 1e-9:
+        return result("none", [s])
+    # nodes: start, goal, then the corners
+    corners = _corner_nodes(obstacles.polygons, grow)
+    extra = _region_nodes(region)
+    X = np.vstack([s[None, :2], g[None, :2], corners, extra])
+    if len(X) > MAX_DRIVE_NODES:
+        raise InputError(
+            f"the floor's obstacles have {len(X)} corner points for the drive planner; it "
+            f"takes at most {MAX_DRIVE_NODES} (merge or simplify keep-outs)"
+        )
+    node_clear = obstacles.clearance(X) if len(pieces) else np.full(len(X), math.inf)
+    ok = node_clear >= grow - 1e-9
+    ok[:2] = True
+    if region is not None:
+        rg = np.asarray(region)
+        ok &= np.array([point_in_polygon(p, rg) for p in X])
+        ok[:2] = True
+    keep_idx = np.nonzero(ok)[0]
+    X = X[keep_idx]
+    # near the start and the goal the clearance asked for is what they have
+    need_end = [min(grow, float(node_clear[0])), min(grow, float(node_clear[1]))]
+    n = len(X)
+    dist = np.full(n, math.inf)
+    prev = np.full(n, -1)
+    dist[0] = 0.0
+    done = np.zeros(n, dtype=bool)
+    heap = [(float(np.linalg.norm(X[0] - X[1])), 0)]
+    expanded = 0
+    while heap:
+        _, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        expanded += 1
+        if u == 1:
+            break
+        cand = np.nonzero(~done)[0]
+        a = np.repeat(X[u][None], len(cand), axis=0)
+        b = X[cand]
+        L = np.linalg.norm(b - a, axis=1)
+        better = dist[u] + L < dist[cand] - 1e-12
+        cand, a, b, L = cand[better], a[better], b[better], L[better]
+        if not len(cand):
+            continue
+        need = np.full(len(cand), grow - 1e-9)
+        if u == 0:
+            need[:] = need_end[0] - 1e-9
+        need[cand == 1] = np.minimum(need[cand == 1], need_end[1] - 1e-9)
+        if len(pieces):
+            c, _ = segments_clearance(a, b, pieces)
+            good = c >= need
+        else:
+            good = np.ones(len(cand), dtype=bool)
+        good &= _in_region(a, b, region)
+        for j, Lj in zip(cand[good], L[good], strict=True):
+            nd = dist[u] + Lj
+            if nd < dist[j]:
+                dist[j] = nd
+                prev[j] = u
+                heapq.heappush(heap, (nd + float(np.linalg.norm(X[j] - X[1])), int(j)))
+    if not math.isfinite(dist[1]):
+        blockers = _blockers(s, g, obstacles, grow)
+        return result(
+            "no_path", [s],
+            f"no route keeps the footprint (radius {1000 * R:.0f} mm) {1000 * margin_m:.0f} mm "
+            f"clear of the obstacles: every way from the start to the goal passes between "
+            f"obstacles closer than {2000 * grow:.0f} mm apart or leaves the floor region"
+            + (f" (near: {', '.join(blockers)})" if blockers else ""),
+            n, expanded,
+        )
+    path = [1]
+    while path[-1] != 0:
+        path.append(int(prev[path[-1]]))
+    pts = X[path[::-1]]
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    frac = np.concatenate([[0.0], np.cumsum(seg)]) / max(seg.sum(), 1e-300)
+    if seg.sum() < 1e-12:
+        frac = np.linspace(0.0, 1.0, len(pts))
+    yaw = s[2] + frac * (g[2] - s[2])
+    W = np.column_stack([pts, yaw])
+    W[-1] = g
+    return result("ok", W, "", n, expanded)
+
+
+def _blockers(s, g, obstacles: FloorObstacles, grow: float) -> list[str]:
+    """Obstacles within two grown radii of the straight line from start to goal."""
+    if not len(obstacles.pieces):
+        return []
+    c, _ = segments_clearance(s[None, :2], g[None, :2], obstacles.pieces)
+    d = np.array(
+        [segments_clearance(s[None, :2], g[None, :2], obstacles.pieces, np.array([i]))[0][0]
+         for i in range(len(obstacles.pieces))]
+    )
+    owners = sorted({int(obstacles.pieces.owner[i]) for i in np.nonzero(d < 2 * grow)[0]})
+    return [obstacles.names[o] for o in owners[:20]]
