@@ -21,12 +21,23 @@ near the middle of its range, its footprint clear of [scene.mobile_base] keep_ou
 odometry_std given, the spread of the tool point and of the approach error is predicted
 (linearised) and checked by a Monte Carlo run (--samples, seeded) through the model.
 
+The drive there is planned too: the shortest path whose footprint (the base, or the arm
+folded in its travel pose) keeps --drive-margin-mm from the keep-outs and from the
+scene's obstacles, stopping at its corners, within the speed and acceleration limits.
+With odometry_std (its drift grown with the drive) the landings are sampled: from each
+the arm re-solves its IK, and the share that meets every tolerance is the success rate
+('works in N % of landings'); among the poses along the target's radial line the one
+with the highest rate is chosen. Below 95 % the output says what would help.
+
 JSON: one object: kind "base", status (optimal | not_robust | infeasible | unverified),
 feasible (true for optimal and not_robust), reason, current_pose and pose (x_m, y_m, yaw_deg), travel_m, pan_deg, margins
 (reach_mm, lateral_mm, pan_from_limits_deg, pan_from_middle_deg, keep_out_mm, ...),
 footprint_radius_mm, residual_after / residual_before (approach_error_deg,
 position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
-approach_rms_deg, ...), targets and targets_before (at the new and the current pose), and
+approach_rms_deg, ...), drive (status, length_m, turn_deg, duration_ms,
+waypoints, min_clearance_mm, limits), landing (success_rate, open_loop_success_rate,
+approach_p95_deg, limiting, failures, suggestions, time_ms, ...), screened_poses,
+targets and targets_before (at the new and the current pose), and
 solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
 reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ
 between runs; the rest is the same, byte for byte, for the same input.
@@ -51,7 +62,76 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="Monte Carlo samples of the odometry error (default 2000, seed 0)",
     )
+    add_drive_arguments(p)
     p.set_defaults(run=run)
+
+
+def add_drive_arguments(p: argparse.ArgumentParser) -> None:
+    """The drive's margin and limits (planner base, planner trajectory)."""
+    g = p.add_argument_group("LeKiwi drive")
+    g.add_argument(
+        "--drive-margin-mm",
+        type=float,
+        default=50.0,
+        metavar="MM",
+        help="clearance of the base's footprint from keep-outs and obstacles (default 50)",
+    )
+    g.add_argument(
+        "--drive-speed",
+        type=float,
+        default=0.3,
+        metavar="M_S",
+        help="top speed of the base, m/s (default 0.3: LeRobot's fastest teleop level)",
+    )
+    g.add_argument(
+        "--drive-yaw-rate",
+        type=float,
+        default=90.0,
+        metavar="DEG_S",
+        help="top turn rate of the base, deg/s (default 90)",
+    )
+    g.add_argument(
+        "--drive-accel",
+        type=float,
+        default=0.5,
+        metavar="M_S2",
+        help="acceleration of the base, m/s^2 (default 0.5)",
+    )
+    g.add_argument(
+        "--drive-yaw-accel",
+        type=float,
+        default=180.0,
+        metavar="DEG_S2",
+        help="turn acceleration of the base, deg/s^2 (default 180)",
+    )
+
+
+def drive_options(args: argparse.Namespace):
+    """(margin [m], DriveLimits) from the drive arguments; one-line errors."""
+    import math
+
+    from planner.errors import InputError
+    from planner.placement.drive import DriveLimits
+
+    m = args.drive_margin_mm
+    if not (math.isfinite(m) and 0.0 <= m <= 1000.0):
+        raise InputError(f"--drive-margin-mm must be from 0 to 1000, got {m:g}")
+    checks = (
+        ("--drive-speed", args.drive_speed, 3.0),
+        ("--drive-yaw-rate", args.drive_yaw_rate, 720.0),
+        ("--drive-accel", args.drive_accel, 10.0),
+        ("--drive-yaw-accel", args.drive_yaw_accel, 3600.0),
+    )
+    for flag, v, most in checks:
+        if not (math.isfinite(v) and 0.0 < v <= most):
+            raise InputError(f"{flag} must be > 0 and at most {most:g}, got {v:g}")
+    limits = DriveLimits(
+        args.drive_speed,
+        math.radians(args.drive_yaw_rate),
+        args.drive_accel,
+        math.radians(args.drive_yaw_accel),
+    )
+    return m / 1000.0, limits
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,9 +150,10 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: no [scene.mobile_base]; 'planner base' needs a LeKiwi problem with "
             "the base's current pose (use 'planner place' for fixtures and turntables)"
         )
+    margin, limits = drive_options(args)
     robot = with_limits(robot_for(problem), args.limits)
-    model = build_base_model(problem, robot)
-    result = place_base(problem, model=model, samples=args.samples)
+    model = build_base_model(problem, robot, margin_m=margin)
+    result = place_base(problem, model=model, samples=args.samples, drive_limits=limits)
     if args.plot is not None:
         plot_base(args.plot, problem, robot, result, model)
     if args.json:

@@ -24,11 +24,15 @@ approach error with the tool point inside the position tolerance, its position e
 certified lower bound with the tool point exactly on target, and the reason.
 
 When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
-fix is printed next to every marginal or impossible verdict.
+fix is printed next to every marginal or impossible verdict. A LeKiwi base fix says how
+often it works: the share of the base's landings (odometry_std, grown with the drive)
+from which the arm, re-solving its IK, meets every tolerance, with suggestions below 95 %.
 
 JSON: a list of objects with file, target, verdict, approach_error_deg,
 position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg,
-fix: the fix in words, or null, and status: optimal, or inaccurate when a solver did not
+fix: the fix in words, or null, fix_landing: for a LeKiwi base fix with odometry_std,
+the landings' figures (success_rate, open_loop_success_rate, limiting, suggestions, ...),
+else null, and status: optimal, or inaccurate when a solver did not
 converge and the figures are those of the best configuration found, so the verdict can
 only be too pessimistic).
 

@@ -41,8 +41,18 @@ import numpy as np
 from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.convex import convex_pieces, halfplanes, signed_distance
-from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
+from planner.placement.drive import (
+    DEFAULT_MARGIN_M,
+    DriveLimits,
+    DrivePlan,
+    FloorObstacles,
+    floor_obstacles,
+    plan_drive,
+    travel_envelope,
+)
 from planner.placement.keepouts import KeepOuts
+from planner.placement.landing import landing_success
+from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
 from planner.placement.odometry import odometry_spread
 from planner.placement.options import TargetOption, target_options
 from planner.placement.outer import (
@@ -152,8 +162,16 @@ class BaseModel:
             every_keep_out: all of them (for the reported clearance).
         targets: the world-fixed targets and their options (world frame).
         riding: names of targets given in the robot base frame (they ride along).
-        odometry: (x [m], y [m], yaw [rad]) standard deviations, or None.
+        odometry: (x [m], y [m], yaw [rad]) standard deviations, or None (the
+            constant part: the drive's drift is added once the drive is known).
         t_required: the reach margin asked for [m].
+        base_radius: the base's own footprint radius [m]; margin: the clearance kept
+            from every obstacle [m] (``footprint_radius`` is their sum: the disc kept
+            clear); travel_radius: the drive's footprint radius (the base or the folded
+            arm, whichever reaches further).
+        obstacles: the floor's keep-outs and obstacles
+            (:func:`~planner.placement.drive.floor_obstacles`); the keep-out pieces'
+            owners index its names.
     """
 
     problem: Problem
@@ -172,6 +190,10 @@ class BaseModel:
     odometry: tuple[float, float, float] | None
     t_required: float
     precompute_s: float = 0.0
+    base_radius: float = 0.0
+    margin: float = 0.0
+    obstacles: FloorObstacles | None = None
+    travel_radius: float = 0.0
     _stats: dict = field(default_factory=dict)
     _names: dict = field(default_factory=dict)
 
@@ -219,8 +241,14 @@ class BaseModel:
         return best_combos(widths, len(self.region_pieces))
 
 
-def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
+def build_base_model(
+    problem: Problem, robot: Robot | None = None, *, margin_m: float = DEFAULT_MARGIN_M
+) -> BaseModel:
     """Build the base-pose problem of a LeKiwi problem file.
+
+    The base's footprint is kept ``margin_m`` clear of the keep-outs and of the scene's
+    obstacles that reach below the robot's top in its travel pose (the same obstacles
+    and margin as its drive, :mod:`planner.placement.drive`).
 
     Raises:
         InputError: no ``[scene.mobile_base]``, or no target fixed in the world.
@@ -276,8 +304,13 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
     else:
         pieces_v = convex_pieces(region)
     pieces = [(*halfplanes(P), P) for P in pieces_v]
-    radius = footprint_radius(robot)
-    every_keep_out = KeepOuts.from_polygons(mb.keep_outs)
+    if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
+        raise InputError(f"the drive margin must be from 0 to 1000 mm, got {1000 * margin_m:g} mm")
+    base_radius = footprint_radius(robot)
+    arm_radius, travel_height = travel_envelope(robot)
+    obstacles = floor_obstacles(problem, travel_height)
+    radius = base_radius + margin_m
+    every_keep_out = obstacles.pieces
     keep = every_keep_out if region is None else every_keep_out.pruned(pieces_v, radius)
     odo = None
     t_req = T_MIN
@@ -302,6 +335,10 @@ def build_base_model(problem: Problem, robot: Robot | None = None) -> BaseModel:
         odometry=odo,
         t_required=min(t_req, T_CAP),
         precompute_s=time.perf_counter() - t0,
+        base_radius=base_radius,
+        margin=float(margin_m),
+        obstacles=obstacles,
+        travel_radius=max(base_radius, arm_radius),
     )
 
 
@@ -696,16 +733,30 @@ def place_base(
     model: BaseModel | None = None,
     samples: int = 2000,
     seed: int = 0,
+    drive_limits: DriveLimits | None = None,
 ) -> BasePlacement:
-    """Where to park the LeKiwi base so that every world-fixed target is exact.
+    """Where to park the LeKiwi base so that every world-fixed target is exact, the drive
+    there, and how often the plan works.
+
+    The search (:func:`~planner.placement.outer.search`) finds the pose of least travel.
+    When the file gives ``odometry_std``, the poses that keep the first radial target
+    radial (the pan axis slid along its radial line through the reachable interval,
+    :data:`N_RADIAL` of them, each checked against every constraint) are each given a
+    drive (:func:`~planner.placement.drive.plan_drive`) and a screening Monte Carlo run
+    of :data:`SCREEN_SAMPLES` landings (:func:`~planner.placement.landing.
+    landing_success`, the odometry grown with that drive); the one with the highest
+    success rate wins (ties within half a percent: the least travel), and is run again
+    with ``samples`` landings.
 
     Args:
         problem: a LeKiwi problem with ``[scene.mobile_base]``.
         robot: the robot at its current base pose (default :func:`robot_for`).
-        verify: check every target with exact IK at the new pose, and run the odometry
-            Monte Carlo when the file gives standard deviations.
+        verify: check every target with exact IK at the new pose, plan the drive, and run
+            the odometry Monte Carlo when the file gives standard deviations.
         model: a model from :func:`build_base_model` (skips building it again).
         samples, seed: the Monte Carlo run.
+        drive_limits: speed and acceleration limits of the drive (default
+            :class:`~planner.placement.drive.DriveLimits`).
 
     Returns:
         :class:`~planner.placement.results.BasePlacement`.
@@ -713,7 +764,7 @@ def place_base(
     t0 = time.perf_counter()
     model = model or build_base_model(problem, robot)
     model._stats = new_stats()
-    rad = model.footprint_radius
+    limits = drive_limits or DriveLimits()
     empty = [m.name for m in model.targets if not m.options]
     if empty:
         return _infeasible(
@@ -727,6 +778,16 @@ def place_base(
         raise unsolved("LeKiwi base placement", model._stats["statuses"])
     if best.info["violation"][0] > FEAS_TOL:
         return _infeasible(model, t0, _reason(model, best))
+    odo = problem.scene.mobile_base.odometry_std
+    screened: tuple = ()
+    drive = None
+    if verify:
+        if odo is not None:
+            best, drive, screened = _most_reliable(model, best, odo, limits, seed)
+        else:
+            drive = _drive_to(model, best, limits)
+        if not drive.feasible:
+            return _infeasible(model, t0, f"the base cannot drive there: {drive.reason}")
     b = model.base_of(best.point, best.yaw)[0]
     pose = (float(b[0]), float(b[1]), float(best.yaw))
     ev = best.info
@@ -755,6 +816,7 @@ def place_base(
     targets: tuple[TargetCheck, ...] = ()
     before: tuple[TargetCheck, ...] = ()
     spread = None
+    landing = None
     if verify:
         moved = model.robot.with_base_pose(*pose)
         after = resolve_targets(problem, moved)
@@ -768,9 +830,22 @@ def place_base(
         before = check_targets(model.robot, resolve_targets(problem, model.robot))
         if not all(t.within_tolerance for t in targets):
             status = "unverified"
-        if model.odometry is not None:
+        if odo is not None:
+            std = odo.for_drive(drive.length_m, drive.turn_rad)
             qs = [t.q for t in targets]
-            spread = odometry_spread(moved, after, qs, model.odometry, samples=samples, seed=seed)
+            spread = odometry_spread(moved, after, qs, std, samples=samples, seed=seed)
+            landing = landing_success(
+                moved,
+                after,
+                qs,
+                std,
+                samples=samples,
+                seed=seed,
+                obstacles=model.obstacles,
+                footprint_radius_m=model.base_radius,
+                drive_m=drive.length_m,
+                turn_rad=drive.turn_rad,
+            )
     reason = ""
     if status == "not_robust":
         reason = (
@@ -784,13 +859,90 @@ def place_base(
         travel_m=float(ev["travel"][0]),
         pan_rad=tuple(pans),
         margins=margins,
-        footprint_radius_m=rad,
+        footprint_radius_m=model.base_radius,
         targets=targets,
         before=before,
         spread=spread,
         reason=reason,
         log=_log(model, t0),
+        drive=drive,
+        landing=landing,
+        screened=screened,
+        margin_m=model.margin,
     )
+
+
+N_RADIAL = 7
+"""Poses along the radial line the success rate is screened at (besides the best one)."""
+SCREEN_SAMPLES = 400
+"""Landings per screened pose (the same seed for every pose)."""
+_TIE = 0.005
+
+
+def _drive_to(model: BaseModel, cand: Candidate, limits: DriveLimits) -> DrivePlan:
+    b = model.base_of(cand.point, cand.yaw)[0]
+    return plan_drive(
+        model.current,
+        (float(b[0]), float(b[1]), float(cand.yaw)),
+        model.obstacles,
+        model.travel_radius,
+        region=model.region,
+        margin_m=model.margin,
+        limits=limits,
+    )
+
+
+def _most_reliable(model: BaseModel, best: Candidate, odo, limits: DriveLimits, seed: int):
+    """(candidate, its drive, screened rows): among the poses along the radial line of
+    the first radial target that meet every constraint, the one whose landings succeed
+    most often. Rows: (pose, travel [m], drive length [m], success rate)."""
+    from dataclasses import replace
+
+    cands = [best]
+    for m, oi in zip(model.targets, best.combo[1], strict=True):
+        opt = m.options[oi]
+        if opt.kind != "radial":
+            continue
+        lo, hi = opt.interval
+        rho = float(opt.e @ (opt.point - best.point))
+        rhos = np.linspace(lo, hi, N_RADIAL + 2)[1:-1]
+        pts = best.point[None] - (rhos - rho)[:, None] * opt.e[None]
+        ev = base_merit(model, best.combo, model.base_of(pts, best.yaw), np.full(len(pts), best.yaw))
+        for i in np.nonzero(ev["violation"] <= FEAS_TOL)[0]:
+            cands.append(
+                replace(best, point=pts[i].copy(), merit=float(ev["merit"][i]), info=merit_row(ev, int(i)))
+            )
+        break
+    rows = []
+    scored = []
+    for c in cands:
+        drive = _drive_to(model, c, limits)
+        b = model.base_of(c.point, c.yaw)[0]
+        pose = (float(b[0]), float(b[1]), float(c.yaw))
+        if not drive.feasible:
+            rows.append((pose, float(c.info["travel"][0]), math.nan, math.nan))
+            continue
+        moved = model.robot.with_base_pose(*pose)
+        after = resolve_targets(model.problem, moved)
+        std = odo.for_drive(drive.length_m, drive.turn_rad)
+        st = landing_success(
+            moved,
+            after,
+            [None] * len(after),
+            std,
+            samples=SCREEN_SAMPLES,
+            seed=seed,
+            obstacles=model.obstacles,
+            footprint_radius_m=model.base_radius,
+        )
+        rows.append((pose, float(c.info["travel"][0]), drive.length_m, st.success_rate))
+        scored.append((st.success_rate, -float(c.info["travel"][0]), c, drive))
+    if not scored:
+        return best, _drive_to(model, best, limits), tuple(rows)
+    top = max(r for r, *_ in scored)
+    near = [x for x in scored if x[0] >= top - _TIE]
+    _, _, c, drive = max(near, key=lambda x: x[1])
+    return c, drive, tuple(rows)
 
 
 def _clearance(model: BaseModel, b: np.ndarray) -> float:
@@ -798,7 +950,7 @@ def _clearance(model: BaseModel, b: np.ndarray) -> float:
     keep = model.every_keep_out
     if not len(keep):
         return math.inf
-    return float(keep.point_distances(b, np.arange(len(keep))).min()) - model.footprint_radius
+    return float(keep.point_distances(b, np.arange(len(keep))).min()) - model.base_radius
 
 
 def _log(model, t0) -> SolverLog:
@@ -821,7 +973,7 @@ def _infeasible(model, t0, reason) -> BasePlacement:
         travel_m=math.nan,
         pan_rad=(),
         margins={},
-        footprint_radius_m=model.footprint_radius,
+        footprint_radius_m=model.base_radius,
         reason=f"no base pose works: {reason}",
         log=_log(model, t0),
     )
@@ -832,13 +984,17 @@ _GROUP_TEXT = {
     "reach": "target {n!r} cannot be brought inside its reachable distance together with the others",
     "lateral": "target {n!r} cannot be put on the arm's radial line together with the others",
     "pan": "target {n!r} would need shoulder_pan beyond its limits",
-    "keep_out": "keep-out {n} blocks every base pose from which the targets are exact (footprint radius {r:.0f} mm)",
+    "keep_out": "{n} blocks every base pose from which the targets are exact (footprint radius {r:.0f} mm and a {m:.0f} mm margin)",
 }
 
 
 def _reason(model, c: Candidate) -> str:
     name, v = max(((k, float(a[0])) for k, a in c.info["groups"].items()), key=lambda kv: kv[1])
     kind, _, who = name.partition(":")
-    text = _GROUP_TEXT.get(kind, name).format(n=who, r=1000 * model.footprint_radius)
+    if kind == "keep_out" and model.obstacles is not None and who.isdigit():
+        who = model.obstacles.names[int(who)]
+    text = _GROUP_TEXT.get(kind, name).format(
+        n=who, r=1000 * model.base_radius, m=1000 * model.margin
+    )
     unit, amount = ("deg", math.degrees(v)) if kind == "pan" else ("mm", 1000 * v)
     return f"{text} (short by {amount:.1f} {unit} at the best pose found)"

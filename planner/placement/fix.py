@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from planner.model import Robot
 from planner.placement.base import place_base
 from planner.placement.fixture import place_fixture
+from planner.placement.landing import SUCCESS_THRESHOLD
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 from planner.placement.turntable import choose_turntable_angle
 from planner.problem import Problem, robot_for
@@ -68,7 +69,21 @@ class Fix:
             )
         else:
             return r.reason
-        return f"{what}; then {after}"
+        text = f"{what}; then {after}"
+        if isinstance(r, BasePlacement) and r.landing is not None:
+            s = r.landing
+            text += f"; {s.works_text()}"
+            if s.limiting != "none" and not s.reliable:
+                text += f" (limited by {s.limiting}; below {100 * SUCCESS_THRESHOLD:g} %, try: "
+                text += "; or ".join(s.suggestions) + ")"
+        return text
+
+    def landing(self) -> dict | None:
+        """The base fix's landing figures (:meth:`LandingStats.to_dict`), else None."""
+        r = self.result
+        if isinstance(r, BasePlacement) and r.landing is not None:
+            return r.landing.to_dict()
+        return None
 
 
 def _residual(checks) -> str:

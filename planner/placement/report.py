@@ -6,7 +6,7 @@ import math
 
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 
-__all__ = ["result_dict", "result_lines"]
+__all__ = ["base_drive_lines", "result_dict", "result_lines"]
 
 
 def _r(v, nd=4):
@@ -109,6 +109,17 @@ def result_dict(result, joint_names, source: str = "") -> dict:
             "residual_after": _residual(result.targets),
             "residual_before": _residual(result.before),
             "odometry": result.spread.to_dict() if result.spread is not None else None,
+            "drive": result.drive_dict(),
+            "landing": result.landing.to_dict() if result.landing is not None else None,
+            "screened_poses": [
+                {
+                    "pose": _pose(p),
+                    "travel_m": _r(t),
+                    "drive_m": _r(d),
+                    "success_rate": _r(r),
+                }
+                for p, t, d, r in result.screened
+            ],
             "targets": after,
             "targets_before": before,
             "solver": log,
@@ -173,6 +184,8 @@ def result_lines(result, source: str = "") -> list[str]:
             f"deg predicted, {math.degrees(s.mc_approach_rms_rad):.2f} deg Monte Carlo "
             f"({s.samples} samples, seed {s.seed})"
         )
+    if isinstance(result, BasePlacement):
+        lines += base_drive_lines(result)
     if result.reason:
         lines.append(f"  note: {result.reason}")
     if result.log is not None:
@@ -180,4 +193,48 @@ def result_lines(result, source: str = "") -> list[str]:
             f"  solver: {result.log.programs} programs in {len(result.log.statuses)} calls, "
             f"{1000 * result.log.time_s:.0f} ms"
         )
+    return lines
+
+
+def _wrapped(text: str, indent: str = "  ", width: int = 80) -> list[str]:
+    import textwrap
+
+    return textwrap.wrap(
+        text, width, initial_indent=indent, subsequent_indent=indent + "  ",
+        break_long_words=False, break_on_hyphens=False,
+    )
+
+
+def base_drive_lines(result: BasePlacement) -> list[str]:
+    """The drive and the landings' success rate in words (80 columns)."""
+    lines: list[str] = []
+    d = result.drive
+    if d is not None and d.feasible:
+        clear = (
+            f"{1000 * d.min_clearance_m:.0f} mm from {d.nearest_obstacle}"
+            if math.isfinite(d.min_clearance_m)
+            else "no obstacles"
+        )
+        lines += _wrapped(
+            f"drive: {d.length_m:.2f} m, turn {math.degrees(d.turn_rad):+.1f} deg, "
+            f"{d.duration_s:.1f} s in {len(d.waypoints) - 1} straight pieces at up to "
+            f"{d.limits.speed_m_s:g} m/s and {math.degrees(d.limits.yaw_rate_rad_s):g} deg/s, "
+            f"arm folded; footprint clearance {clear} (margin "
+            f"{1000 * d.margin_m:.0f} mm)"
+        )
+    s = result.landing
+    if s is not None:
+        lines += _wrapped(
+            f"landings: {s.works_text()} ({s.samples} samples, seed {s.seed}; the arm "
+            f"re-solves its IK where the base lands; landing std "
+            f"{1000 * s.std[0]:.1f} mm, {1000 * s.std[1]:.1f} mm, "
+            f"{math.degrees(s.std[2]):.2f} deg after the drive); approach error p95 "
+            f"{math.degrees(s.approach_p95_rad):.2f} deg; replayed open loop "
+            f"{100 * s.open_loop_success_rate:.1f} % (tool point p95 "
+            f"{1000 * s.open_loop_position_p95_m:.1f} mm)"
+        )
+        if s.limiting != "none":
+            lines += _wrapped(f"limited by: {s.limiting} ({100 * s.failures[s.limiting]:.1f} % of landings fail by it)")
+        for tip in s.suggestions:
+            lines += _wrapped(f"- {tip}", "    ")
     return lines

@@ -267,6 +267,12 @@ class BasePlacement:
         targets / before: exact-IK checks after and before the move.
         spread: odometry sensitivity (None without odometry standard deviations).
         reason, log: as for :class:`FixturePlacement`.
+        drive: the :class:`~planner.placement.drive.DrivePlan` from the current pose.
+        landing: the :class:`~planner.placement.landing.LandingStats` of the pose (with
+            odometry standard deviations).
+        screened: the poses along the radial line that were screened, rows of (pose,
+            travel [m], drive length [m], success rate).
+        margin_m: the clearance kept from the obstacles.
     """
 
     status: str
@@ -281,10 +287,42 @@ class BasePlacement:
     spread: OdometrySpread | None = None
     reason: str = ""
     log: SolverLog | None = None
+    drive: object | None = None
+    landing: object | None = None
+    screened: tuple = ()
+    margin_m: float = 0.0
 
     @property
     def feasible(self) -> bool:
         return self.pose is not None and self.status in ("optimal", "not_robust", "unverified")
+
+    def drive_dict(self) -> dict | None:
+        """The drive's figures (mm, deg, ms), or None when not planned."""
+        d = self.drive
+        if d is None:
+            return None
+        lim = d.limits
+        return {
+            "status": d.status,
+            "reason": d.reason,
+            "length_m": round(d.length_m, 5),
+            "turn_deg": _deg(d.turn_rad),
+            "duration_ms": round(1000 * d.duration_s, 1),
+            "waypoints": [
+                {"x_m": round(float(w[0]), 5), "y_m": round(float(w[1]), 5), "yaw_deg": _deg(w[2])}
+                for w in d.waypoints
+            ],
+            "footprint_radius_mm": _mm(d.footprint_radius_m),
+            "margin_mm": _mm(d.margin_m),
+            "min_clearance_mm": _mm(d.min_clearance_m),
+            "nearest_obstacle": d.nearest_obstacle or None,
+            "limits": {
+                "speed_m_s": lim.speed_m_s,
+                "yaw_rate_deg_s": _deg(lim.yaw_rate_rad_s),
+                "accel_m_s2": lim.accel_m_s2,
+                "yaw_accel_deg_s2": _deg(lim.yaw_accel_rad_s2),
+            },
+        }
 
 
 def _wrap(a: float) -> float:

@@ -26,6 +26,7 @@ class CheckRow:
     tolerance_deg: float
     tolerance_mm: float
     fix: str | None = None
+    fix_landing: dict | None = None
 
     def to_dict(self) -> dict:
         v = self.verdict
@@ -41,6 +42,7 @@ class CheckRow:
             "tolerance_deg": self.tolerance_deg,
             "tolerance_mm": self.tolerance_mm,
             "fix": self.fix,
+            "fix_landing": self.fix_landing,
             "status": v.status,
             "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
         }
@@ -71,10 +73,14 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
         try:
             f = fix_for(problem, robot)
             text = f.summary() if f is not None else None
+            landing = f.landing() if f is not None else None
         except SolverError as exc:  # the verdicts stand; the fix is not known
-            text = f"no fix found: {exc}"
+            text, landing = f"no fix found: {exc}", None
         if text is not None:
             out = [
-                r if r.verdict.verdict == TargetVerdict.WORKS else replace(r, fix=text) for r in out
+                r
+                if r.verdict.verdict == TargetVerdict.WORKS
+                else replace(r, fix=text, fix_landing=landing)
+                for r in out
             ]
     return out
