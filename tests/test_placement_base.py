@@ -106,7 +106,9 @@ def _turned_world(name: str, a: float) -> dict:
 @pytest.mark.parametrize("angle_deg", [30.0, -75.0])
 def test_turning_the_world_turns_the_base_pose(solved, angle_deg):
     name = FILES[0]
-    _p, robot, r0 = solved[name]
+    problem, robot, _ = solved[name]
+    # the search's own pose (verify=True then prefers the most reliable radial pose)
+    r0 = place_base(problem, robot, verify=False)
     a = math.radians(angle_deg)
     r = place_base(problem_from(_turned_world(name, a)), verify=False)
     want = rotate_xy(r0.pose[:2], a)

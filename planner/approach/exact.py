@@ -178,7 +178,9 @@ def best_approach_errors(
     C = np.ascontiguousarray(centres, dtype=float)
     Q = len(P)
     if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all() or C.shape != (Q, 3):
-        raise InputError(f"target points and centres must be finite (Q, 3), got {P.shape}, {C.shape}")
+        raise InputError(
+            f"target points and centres must be finite (Q, 3), got {P.shape}, {C.shape}"
+        )
     los = np.ascontiguousarray(np.broadcast_to(min_angles_rad, (Q,)), dtype=float)
     his = np.ascontiguousarray(np.broadcast_to(max_angles_rad, (Q,)), dtype=float)
     out, branch = K.exact_many(

@@ -50,9 +50,9 @@ from planner.placement.drive import (
     plan_drive,
     travel_envelope,
 )
+from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
 from planner.placement.keepouts import KeepOuts
 from planner.placement.landing import landing_success
-from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
 from planner.placement.odometry import odometry_spread
 from planner.placement.options import TargetOption, target_options
 from planner.placement.outer import (
@@ -907,10 +907,17 @@ def _most_reliable(model: BaseModel, best: Candidate, odo, limits: DriveLimits, 
         rho = float(opt.e @ (opt.point - best.point))
         rhos = np.linspace(lo, hi, N_RADIAL + 2)[1:-1]
         pts = best.point[None] - (rhos - rho)[:, None] * opt.e[None]
-        ev = base_merit(model, best.combo, model.base_of(pts, best.yaw), np.full(len(pts), best.yaw))
+        ev = base_merit(
+            model, best.combo, model.base_of(pts, best.yaw), np.full(len(pts), best.yaw)
+        )
         for i in np.nonzero(ev["violation"] <= FEAS_TOL)[0]:
             cands.append(
-                replace(best, point=pts[i].copy(), merit=float(ev["merit"][i]), info=merit_row(ev, int(i)))
+                replace(
+                    best,
+                    point=pts[i].copy(),
+                    merit=float(ev["merit"][i]),
+                    info=merit_row(ev, int(i)),
+                )
             )
         break
     rows = []

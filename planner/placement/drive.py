@@ -78,6 +78,8 @@ and wrist folded up over the base; within the base's footprint and 26 mm clear o
 links on the built-in LeKiwi."""
 MAX_DRIVE_NODES = 4000
 """Most nodes of the visibility graph (corner arc points); a scene past it is refused."""
+MIN_COMMAND_FPS = 10.0
+"""Command rates from this up keep the per-frame twists within the speed limit."""
 _ARC_STEP = math.radians(30.0)
 _NODE_OUT = 1e-3  # [m] nodes sit this far outside the grown obstacles
 _CHUNK = 4_000_000
@@ -322,7 +324,9 @@ class DrivePlan:
         for i in np.unique(seg):
             m = seg == i
             T = K[i + 1] - K[i]
-            u = _trapezoid_fraction((t[m] - K[i]) / T if T > 0 else np.ones(m.sum()), *self._shape(i))
+            u = _trapezoid_fraction(
+                (t[m] - K[i]) / T if T > 0 else np.ones(m.sum()), *self._shape(i)
+            )
             out[m] = W[i] + u[:, None] * (W[i + 1] - W[i])
         return out
 
@@ -358,8 +362,14 @@ def _piece_profile(d: float, th: float, lim: DriveLimits) -> tuple[float, float]
     """(duration [s], fraction of it accelerating) of one straight piece of length d [m]
     turning th [rad], at rest at both ends; the path parameter u in [0, 1] has speed at
     most min(v / d, w / |th|) and acceleration at most min(a / d, alpha / |th|)."""
-    vmax = min(lim.speed_m_s / d if d > 0 else math.inf, lim.yaw_rate_rad_s / abs(th) if th else math.inf)
-    amax = min(lim.accel_m_s2 / d if d > 0 else math.inf, lim.yaw_accel_rad_s2 / abs(th) if th else math.inf)
+    # the speed a shade under the limit: a frame's constant twist runs along an arc, a
+    # factor of at most 1 + (w dt)^2 / 24 longer than the chord (1e-3 at 10 frames/s)
+    v_lim = lim.speed_m_s / (1.0 + (lim.yaw_rate_rad_s / MIN_COMMAND_FPS) ** 2 / 24.0)
+    vmax = min(v_lim / d if d > 0 else math.inf, lim.yaw_rate_rad_s / abs(th) if th else math.inf)
+    amax = min(
+        lim.accel_m_s2 / d if d > 0 else math.inf,
+        lim.yaw_accel_rad_s2 / abs(th) if th else math.inf,
+    )
     if not math.isfinite(vmax):
         return 0.0, 0.5
     if vmax * vmax / amax >= 1.0:  # triangular: never reaches the top speed
@@ -559,23 +569,43 @@ def plan_drive(
         elif len(pieces):
             c = obstacles.clearance(W[:, :2])
             clear = float(c.min()) - R
-            who = names[int(pieces.owner[int(np.argmin(
-                pieces.point_distances(W[:1, :2], np.arange(len(pieces)))[0]))])]
+            who = names[
+                int(
+                    pieces.owner[
+                        int(np.argmin(pieces.point_distances(W[:1, :2], np.arange(len(pieces)))[0]))
+                    ]
+                )
+            ]
         return DrivePlan(
-            status, tuple(s.tolist()), tuple(g.tolist()), W, np.array(times), R, margin_m,
-            clear, who, limits, reason, nodes, expanded,
+            status,
+            tuple(s.tolist()),
+            tuple(g.tolist()),
+            W,
+            np.array(times),
+            R,
+            margin_m,
+            clear,
+            who,
+            limits,
+            reason,
+            nodes,
+            expanded,
         )
 
     for label, p in (("start", s), ("goal", g)):
         if region is not None and not point_in_polygon(p[:2], np.asarray(region)):
-            return result("no_path", [s], f"the {label} pose ({p[0]:.3f}, {p[1]:.3f}) m is "
-                          "outside the floor region")
+            return result(
+                "no_path",
+                [s],
+                f"the {label} pose ({p[0]:.3f}, {p[1]:.3f}) m is outside the floor region",
+            )
         if len(pieces):
             d = pieces.point_distances(p[None, :2], np.arange(len(pieces)))[0]
             k = int(np.argmin(d))
             if d[k] < R - 1e-9:
                 return result(
-                    "no_path", [s],
+                    "no_path",
+                    [s],
                     f"at the {label} pose the footprint (radius {1000 * R:.0f} mm) overlaps "
                     f"{names[int(pieces.owner[k])]} by {1000 * (R - d[k]):.1f} mm",
                 )
@@ -643,12 +673,14 @@ def plan_drive(
     if not math.isfinite(dist[1]):
         blockers = _blockers(s, g, obstacles, grow)
         return result(
-            "no_path", [s],
+            "no_path",
+            [s],
             f"no route keeps the footprint (radius {1000 * R:.0f} mm) {1000 * margin_m:.0f} mm "
             f"clear of the obstacles: every way from the start to the goal passes between "
             f"obstacles closer than {2000 * grow:.0f} mm apart or leaves the floor region"
             + (f" (near: {', '.join(blockers)})" if blockers else ""),
-            n, expanded,
+            n,
+            expanded,
         )
     path = [1]
     while path[-1] != 0:
@@ -670,8 +702,10 @@ def _blockers(s, g, obstacles: FloorObstacles, grow: float) -> list[str]:
         return []
     c, _ = segments_clearance(s[None, :2], g[None, :2], obstacles.pieces)
     d = np.array(
-        [segments_clearance(s[None, :2], g[None, :2], obstacles.pieces, np.array([i]))[0][0]
-         for i in range(len(obstacles.pieces))]
+        [
+            segments_clearance(s[None, :2], g[None, :2], obstacles.pieces, np.array([i]))[0][0]
+            for i in range(len(obstacles.pieces))
+        ]
     )
     owners = sorted({int(obstacles.pieces.owner[i]) for i in np.nonzero(d < 2 * grow)[0]})
     return [obstacles.names[o] for o in owners[:20]]

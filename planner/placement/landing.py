@@ -118,7 +118,11 @@ class LandingStats:
             "threshold": SUCCESS_THRESHOLD,
             "samples": self.samples,
             "seed": self.seed,
-            "landing_std": {"x_mm": mm(self.std[0]), "y_mm": mm(self.std[1]), "yaw_deg": deg(self.std[2])},
+            "landing_std": {
+                "x_mm": mm(self.std[0]),
+                "y_mm": mm(self.std[1]),
+                "yaw_deg": deg(self.std[2]),
+            },
             "drive_m": round(self.drive_m, 4),
             "turn_deg": deg(self.turn_rad),
             "approach_p95_deg": deg(self.approach_p95_rad),
@@ -208,9 +212,7 @@ def landing_success(
         # the target and its band as the landed base sees them
         P = np.einsum("nij,nj->ni", Rt, Pw[None] - T[:, :3, 3])
         C = np.einsum("nij,j->ni", Rt, cw)
-        reach, err, az = best_approach_errors(
-            robot, P, C, aset.min_angle_rad, aset.max_angle_rad
-        )
+        reach, err, az = best_approach_errors(robot, P, C, aset.min_angle_rad, aset.max_angle_rad)
         good = reach & (err <= tol_a)
         rates[t.name] = float(good.mean())
         why = np.where(~reach, "reach", np.where(az > tol_a, "azimuth", "pitch"))

@@ -117,7 +117,7 @@ def odometry_spread(
         Jp = np.array([[1.0, 0.0, -ry], [0.0, 1.0, rx]])
         S = np.diag([sx * sx, sy * sy, syaw * syaw])
         cov = Jp @ S @ Jp.T
-        h = 1e-4
+        h = 1e-3  # [rad] large against the residual error the planned axis may keep
         a_plan_w = Tw[:3, :3] @ a_b
         dists = []
         for sgn in (1.0, -1.0):

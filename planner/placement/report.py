@@ -200,8 +200,12 @@ def _wrapped(text: str, indent: str = "  ", width: int = 80) -> list[str]:
     import textwrap
 
     return textwrap.wrap(
-        text, width, initial_indent=indent, subsequent_indent=indent + "  ",
-        break_long_words=False, break_on_hyphens=False,
+        text,
+        width,
+        initial_indent=indent,
+        subsequent_indent=indent + "  ",
+        break_long_words=False,
+        break_on_hyphens=False,
     )
 
 
@@ -234,7 +238,9 @@ def base_drive_lines(result: BasePlacement) -> list[str]:
             f"{1000 * s.open_loop_position_p95_m:.1f} mm)"
         )
         if s.limiting != "none":
-            lines += _wrapped(f"limited by: {s.limiting} ({100 * s.failures[s.limiting]:.1f} % of landings fail by it)")
+            lines += _wrapped(
+                f"limited by: {s.limiting} ({100 * s.failures[s.limiting]:.1f} % of landings fail by it)"
+            )
         for tip in s.suggestions:
             lines += _wrapped(f"- {tip}", "    ")
     return lines

@@ -1,0 +1,246 @@
+"""LeKiwi's drive and how often its landings work.
+
+Tolerances: the exported velocities, integrated here with 200 Euler sub-steps a frame in
+the world (not through the planner's SE(2) exponential), end at the planned pose to 1 mm
+and 0.1 deg; speeds stay within the limits to 1e-6 relative; the footprint's clearance
+from every keep-out, measured here by brute force on the polygons every millimetre of the
+path, is at least the margin less 1e-6 m; the final tool pose composed here from the base
+pose, the arm's mount and forward kinematics is within the target's tolerances; the
+open-loop success rate of a top-down target (yaw error zero, circular position error)
+matches 1 - exp(-tol^2 / (2 sigma^2)) to four standard errors of the 4000-sample run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from placement_helpers import PROBLEMS, inside, point_polygon_distance, problem_from, toml_data
+
+from planner.approach import best_approach_errors, best_approaches
+from planner.errors import InputError, ProblemFileError
+from planner.placement import footprint_radius, place_base
+from planner.placement.drive import (
+    DriveLimits,
+    floor_obstacles,
+    plan_drive,
+    travel_envelope,
+)
+from planner.placement.landing import landing_success
+from planner.problem import load_problem, resolve_targets, robot_for
+
+FILES = ["fix_lekiwi_valve.toml", "fix_lekiwi_wall_socket.toml"]
+
+
+@pytest.fixture(scope="module")
+def solved():
+    out = {}
+    for f in FILES:
+        problem = load_problem(PROBLEMS / f)
+        robot = robot_for(problem)
+        out[f] = (problem, robot, place_base(problem, robot))
+    return out
+
+
+def _integrate(pose0, twists, fps, sub=200):
+    """World-frame Euler integration of body twists held for a frame each."""
+    x, y, th = (float(v) for v in pose0)
+    h = 1.0 / fps / sub
+    for vx, vy, w in twists:
+        for _ in range(sub):
+            c, s = math.cos(th), math.sin(th)
+            x += h * (c * vx - s * vy)
+            y += h * (s * vx + c * vy)
+            th += h * w
+    return x, y, th
+
+
+def _clearance_brute(points, polygons):
+    """Signed clearance of points from polygons (negative inside), by brute force."""
+    out = []
+    for p in points:
+        best = math.inf
+        for V in polygons:
+            d = point_polygon_distance(p, V)
+            best = min(best, -d if inside(p, V) else d)
+        out.append(best)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_shipped_files_drive_and_land(solved, name):
+    _problem, _robot, r = solved[name]
+    assert r.feasible and r.drive is not None and r.drive.status == "ok"
+    s = r.landing
+    assert s is not None and s.samples == 2000
+    assert 0.0 <= s.open_loop_success_rate <= s.success_rate <= 1.0
+    assert s.success_rate >= 0.95  # both shipped files are reliable once re-solved
+    assert s.limiting in ("none", "azimuth", "pitch", "reach", "footprint")
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_drive_commands_integrate_to_the_planned_pose(solved, name):
+    _problem, _robot, r = solved[name]
+    d = r.drive
+    for fps in (30.0, 50.0):
+        t, poses, tw = d.commands(fps)
+        x, y, th = _integrate(poses[0], tw[:-1], fps)
+        gx, gy, gth = r.pose
+        assert math.hypot(x - gx, y - gy) <= 1e-3
+        assert abs(math.degrees(math.remainder(th - gth, 2 * math.pi))) <= 0.1
+        assert np.hypot(tw[:, 0], tw[:, 1]).max() <= d.limits.speed_m_s * (1 + 1e-6)
+        assert np.abs(tw[:, 2]).max() <= d.limits.yaw_rate_rad_s * (1 + 1e-6)
+        assert np.allclose(poses[0], r.current, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_footprint_never_enters_a_keep_out(solved, name):
+    problem, robot, r = solved[name]
+    d = r.drive
+    polys = [np.asarray(K, dtype=float) for K in problem.scene.mobile_base.keep_outs]
+    L = d.length_m
+    t = np.linspace(0.0, d.duration_s, max(50, int(L / 1e-3)))
+    pts = d.pose_at(t)[:, :2]
+    clear = _clearance_brute(pts, polys) - d.footprint_radius_m
+    start_clear = _clearance_brute([r.current[:2]], polys)[0] - d.footprint_radius_m
+    assert clear.min() >= min(d.margin_m, start_clear) - 1e-6
+    assert d.footprint_radius_m >= footprint_radius(robot) - 1e-12
+    # the goal keeps the full margin (the base search keeps it too)
+    goal_clear = _clearance_brute([r.pose[:2]], polys)[0] - footprint_radius(robot)
+    assert goal_clear >= d.margin_m - 1e-6
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_final_tool_pose_composed_independently_hits_the_target(solved, name):
+    problem, robot, r = solved[name]
+    x, y, yaw = r.pose
+    # the arm's mount in the base body's frame, read off the robot standing at the origin
+    at0 = robot.with_base_pose(0.0, 0.0, 0.0)
+    T_body_arm = np.asarray(at0.T_world_base)
+    c, s = math.cos(yaw), math.sin(yaw)
+    T_world_body = np.array([[c, -s, 0, x], [s, c, 0, y], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+    for check, target in zip(r.targets, problem.targets, strict=True):
+        T_tool = T_world_body @ T_body_arm @ at0.fk(np.asarray(check.q)[None])[0]
+        p = np.asarray(target.point)
+        assert np.linalg.norm(T_tool[:3, 3] - p) * 1000 <= target.tolerance_mm
+        a = np.asarray(target.approach.axis, dtype=float)
+        a /= np.linalg.norm(a)
+        ang = math.degrees(math.acos(np.clip(T_tool[:3, 2] @ a, -1, 1)))
+        assert ang <= target.tolerance_deg
+
+
+def _top_down_problem(sigma_mm, tol_mm):
+    data = toml_data(FILES[1])
+    data["targets"] = [
+        {
+            "name": "pick",
+            "frame": "world",
+            "point": [1.88, -0.50, 0.05],
+            "approach": {"kind": "vertical_any_yaw"},
+            "tolerance_deg": 5.0,
+            "tolerance_mm": tol_mm,
+        }
+    ]
+    data["scene"]["mobile_base"]["odometry_std"] = {"x_mm": sigma_mm, "y_mm": sigma_mm}
+    return problem_from(data)
+
+
+def test_success_rate_matches_the_closed_form_for_a_tolerance_disc():
+    sigma, tol = 8.0, 10.0
+    problem = _top_down_problem(sigma, tol)
+    robot = robot_for(problem).with_base_pose(1.65, -0.50, 0.0)
+    targets = resolve_targets(problem, robot)
+    ex = best_approaches(robot, np.array([t.point for t in targets]), [targets[0].approach])
+    n = 4000
+    s = landing_success(robot, targets, [ex[0].q], (sigma / 1e3, sigma / 1e3, 0.0), samples=n)
+    p = 1.0 - math.exp(-(tol**2) / (2 * sigma**2))
+    se = math.sqrt(p * (1 - p) / n)
+    assert s.open_loop_success_rate == pytest.approx(p, abs=4 * se)
+    # re-solving from the landing corrects the position: every landing works
+    assert s.success_rate == 1.0 and s.limiting == "none"
+
+
+def test_azimuth_limits_a_tight_horizontal_task():
+    data = toml_data(FILES[1])
+    data["targets"][0]["tolerance_deg"] = 1.0
+    problem = problem_from(data)
+    r = place_base(problem)
+    s = r.landing
+    assert s.success_rate < 0.95 and s.limiting == "azimuth" and s.suggestions
+    assert "works in" in s.works_text()
+
+
+def test_best_approach_errors_agree_with_best_approaches(lekiwi):
+    robot = lekiwi.with_base_pose(0.0, 0.0, 0.0)
+    problem = load_problem(PROBLEMS / FILES[1])
+    t = resolve_targets(problem, robot.with_base_pose(1.64, -0.495, 0.0))[0]
+    rng = np.random.default_rng(3)
+    P = t.point + rng.normal(0.0, 0.05, (40, 3))
+    ok, err, az = best_approach_errors(
+        robot, P, np.repeat(t.approach.centre[None], 40, axis=0), 0.0, 0.0
+    )
+    ref = best_approaches(robot, P, t.approach, seeds=False)
+    assert np.array_equal(ok, [e.reachable for e in ref])
+    for i, e in enumerate(ref):
+        if e.reachable:
+            assert err[i] == pytest.approx(e.error_rad, abs=1e-12)
+            assert az[i] == pytest.approx(e.azimuth_error_rad, abs=1e-12)
+
+
+def _fenced():
+    """The wall socket with a long keep-out between the base and its goal."""
+    data = toml_data(FILES[1])
+    mb = data["scene"]["mobile_base"]
+    mb["x"], mb["y"] = 1.0, 0.6
+    mb["keep_outs"] = [[[0.40, 0.0], [1.55, 0.0], [1.55, 0.10], [0.40, 0.10]]]
+    return data
+
+
+def test_drive_goes_around_a_keep_out():
+    problem = problem_from(_fenced())
+    robot = robot_for(problem)
+    radius, height = travel_envelope(robot)
+    R = max(radius, footprint_radius(robot))
+    obs = floor_obstacles(problem, height)
+    d = plan_drive((1.0, 0.6, 0.0), (1.0, -0.5, 0.0), obs, R, region=None)
+    assert d.status == "ok" and len(d.waypoints) > 2
+    assert d.length_m > 1.1 + 1e-3  # longer than the straight line through the fence
+    pts = d.pose_at(np.linspace(0, d.duration_s, 3000))[:, :2]
+    polys = [np.asarray(p) for p in obs.polygons]
+    assert (_clearance_brute(pts, polys) - R).min() >= d.margin_m - 1e-6
+
+
+def test_no_drive_when_the_goal_is_fenced_in():
+    problem = problem_from(_fenced())
+    robot = robot_for(problem)
+    _, height = travel_envelope(robot)
+    obs = floor_obstacles(problem, height)
+    ring = [
+        [[0.6, -1.0], [1.4, -1.0], [1.4, -0.9], [0.6, -0.9]],
+        [[0.6, 0.0], [1.4, 0.0], [1.4, 0.1], [0.6, 0.1]],
+        [[0.5, -1.0], [0.6, -1.0], [0.6, 0.1], [0.5, 0.1]],
+        [[1.4, -1.0], [1.5, -1.0], [1.5, 0.1], [1.4, 0.1]],
+    ]
+    data = _fenced()
+    data["scene"]["mobile_base"]["keep_outs"] = ring
+    obs = floor_obstacles(problem_from(data), height)
+    d = plan_drive((1.0, 0.6, 0.0), (1.0, -0.45, 0.0), obs, 0.15, region=None)
+    assert d.status == "no_path" and not d.feasible and "no route" in d.reason
+
+
+def test_drive_limits_and_odometry_model_are_checked():
+    with pytest.raises(InputError, match="speed_m_s"):
+        DriveLimits(speed_m_s=0.0)
+    problem = load_problem(PROBLEMS / FILES[1])
+    o = problem.scene.mobile_base.odometry_std.model_copy(
+        update={"mm_per_m": 20.0, "yaw_deg_per_m": 1.0, "yaw_deg_per_rad": 2.0}
+    )
+    sx, sy, syaw = o.for_drive(2.0, math.pi / 2)
+    assert sx == pytest.approx(math.hypot(10.0, 40.0) / 1e3, rel=1e-12)
+    assert sy == pytest.approx(sx, rel=1e-12)
+    assert math.degrees(syaw) == pytest.approx(math.sqrt(4 + 4 + (math.pi) ** 2), rel=1e-12)
+    data = toml_data(FILES[1])
+    data["scene"]["mobile_base"]["odometry_std"]["mm_per_m"] = -1.0
+    with pytest.raises(ProblemFileError, match="mm_per_m"):
+        problem_from(data)
