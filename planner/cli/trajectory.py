@@ -18,6 +18,7 @@ from planner.cli._common import (
     print_json,
     with_limits,
 )
+from planner.cli.base import add_drive_arguments
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
 from planner.lerobot import motor_names
@@ -179,6 +180,14 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         metavar="F",
         help=f"share of the servos' no-load speed to plan with (default {PLANNING_SPEED_FRACTION:g})",
     )
+    add_drive_arguments(p)
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=2000,
+        metavar="N",
+        help="Monte Carlo landings of a LeKiwi drive with odometry_std (default 2000, seed 0)",
+    )
     g.add_argument(
         "--clearance-mm",
         type=float,
@@ -250,6 +259,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     o.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording (the rerun extra)")
     o.add_argument("--plot", metavar="FILE.png", help="picture of the key frames (PNG)")
+    o.add_argument(
+        "--drive-plot",
+        metavar="FILE.png",
+        help="top-down picture of a LeKiwi drive, the keep-outs and the landing spread (PNG)",
+    )
     o.add_argument("--json", action="store_true", help="print the validation figures as JSON")
     o.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
@@ -341,6 +355,10 @@ def _plan(args: argparse.Namespace):
     if args.base_pose is not None:
         x, y, yaw = finite_vector(args.base_pose, "--base-pose")
         base = (x, y, math.radians(yaw))
+    mobile = fix = None
+    if problem.scene.mobile_base is not None and (args.fix or base is not None):
+        fix, drive, obstacles, landing, base = _lekiwi_drive(args, problem, base)
+        mobile = {"drive": drive, "obstacles": obstacles, "landing": landing}
     request = request_from_problem(
         problem,
         args.target,
@@ -348,19 +366,86 @@ def _plan(args: argparse.Namespace):
         retreat_distance=None if retreat is None else retreat / 1000.0,
         workpiece_poses=poses or None,
         base_pose=base,
-        fix=args.fix,
+        fix=args.fix and mobile is None,
         robot=with_limits(robot_for(problem), args.limits),
         gripper=gripper,
     )
+    if fix is not None:
+        request = replace(request, fix=fix)
     settings = replace(settings, dwell=request.gripper.dwell_s)
     q_start = None
     if args.start is not None:
         q_start = np.radians(finite_vector(args.start, "--start"))
+    if mobile is not None:
+        from planner.placement.drive import TRAVEL_POSE_DEG
+
+        q_start = np.radians(TRAVEL_POSE_DEG)
     sm = build_scene(request.robot, request.scene)
     traj = plan_trajectory(
         sm, request.task, q_start=q_start, q_goal=request.q_goal, settings=settings
     )
-    return request, sm, traj
+    return request, sm, traj, mobile
+
+
+def _lekiwi_drive(args, problem, base):
+    """For a LeKiwi file whose base moves (--fix, --base-pose): (the base fix or None,
+    the drive, the floor obstacles, the landing figures or None, the base pose)."""
+    from planner.cli.base import drive_options
+    from planner.placement import Fix, build_base_model, footprint_radius, place_base
+    from planner.placement.drive import floor_obstacles, plan_drive, travel_envelope
+    from planner.placement.landing import landing_success
+    from planner.problem import resolve_targets
+
+    margin, limits = drive_options(args)
+    if not 1 <= args.samples <= 1_000_000:
+        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
+    robot = with_limits(robot_for(problem), args.limits)
+    if args.start is not None:
+        raise InputError(
+            "with a LeKiwi drive the reach starts from the arm's travel pose; leave out --start"
+        )
+    if base is None:  # --fix: the base pose planner picks the pose and plans the drive
+        model = build_base_model(problem, robot, margin_m=margin)
+        result = place_base(problem, robot, model=model, samples=args.samples, drive_limits=limits)
+        if not result.feasible:
+            from planner.trajectory import NoFixError
+
+            raise NoFixError(f"{problem.source}: the base fix is infeasible: {result.reason}")
+        return Fix("base", result), result.drive, model.obstacles, result.landing, result.pose
+    arm_r, height = travel_envelope(robot)
+    obstacles = floor_obstacles(problem, height)
+    mb = problem.scene.mobile_base
+    region = None if mb.region is None else np.array(mb.region)
+    drive = plan_drive(
+        robot.base_pose,
+        base,
+        obstacles,
+        max(arm_r, footprint_radius(robot)),
+        region=region,
+        margin_m=margin,
+        limits=limits,
+    )
+    if not drive.feasible:
+        raise InputError(f"--base-pose: the base cannot drive there: {drive.reason}")
+    landing = None
+    if mb.odometry_std is not None:
+        from planner.ik import solve_ik
+
+        moved = robot.with_base_pose(*base)
+        after = resolve_targets(problem, moved)
+        qs = [solve_ik(moved, t.point, t.approach, exact_position=True).q for t in after]
+        landing = landing_success(
+            moved,
+            after,
+            qs,
+            mb.odometry_std.for_drive(drive.length_m, drive.turn_rad),
+            samples=args.samples,
+            obstacles=obstacles,
+            footprint_radius_m=footprint_radius(robot),
+            drive_m=drive.length_m,
+            turn_rad=drive.turn_rad,
+        )
+    return None, drive, obstacles, landing, base
 
 
 def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
@@ -481,10 +566,25 @@ def run(args: argparse.Namespace) -> int:
         require_rerun()
     if args.all_targets:
         return _run_all_targets(args, repo_id if args.lerobot is not None else None)
-    request, sm, traj = _plan(args)
+    request, sm, traj, mobile = _plan(args)
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
     table = tabulate(sm, traj, fps, request.gripper)
+    drive_replay = None
+    if mobile is not None:
+        from planner.trajectory.mobile import join_drive, replay_drive
+
+        drive = mobile["drive"]
+        drive_replay = replay_drive(drive, mobile["obstacles"], fps)
+        table = join_drive(table, drive)
+        summary["drive"] = _drive_summary(drive, drive_replay)
+        summary["landing"] = None if mobile["landing"] is None else mobile["landing"].to_dict()
+        summary["duration_s"] = float(table.timestamp[-1])
+        shift = (len(drive.frame_times(fps)) - 1) / fps
+        summary["phases"] = [{"name": "drive", "start_s": 0.0, "stop_s": shift}] + [
+            {**ph, "start_s": ph["start_s"] + shift, "stop_s": ph["stop_s"] + shift}
+            for ph in summary["phases"]
+        ]
     summary["gripper"] = table.gripper_schedule.to_dict()
     if args.out is not None:
         meta = {"target": request.target.name, "validation": report.to_dict()}
@@ -510,19 +610,68 @@ def run(args: argparse.Namespace) -> int:
         summary["plot"] = str(
             plot_key_frames(sm, traj, args.plot, force=args.force, gripper=table.gripper_schedule)
         )
+    if args.drive_plot is not None:
+        from planner.placement.plot import plot_drive
+
+        summary["drive_plot"] = str(
+            plot_drive(
+                args.drive_plot,
+                request.problem,
+                mobile["drive"],
+                mobile["obstacles"],
+                mobile["landing"],
+                force=args.force,
+            )
+        )
     if args.json:
         print_json(summary)
     else:
         _print_table(request, traj, report)
+        if mobile is not None:
+            _print_drive(summary, mobile)
         Console().print(table.gripper_schedule.describe())
-        for key in ("out", "rrd", "plot"):
+        for key in ("out", "rrd", "plot", "drive_plot"):
             if key in summary:
                 Console().print(f"wrote {summary[key]}")
         if "lerobot" in summary:
             lr = summary["lerobot"]
             Console().print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:")
             Console().print(lr["replay"], soft_wrap=True, markup=False, highlight=False)
-    return 0 if report.passed else 1
+    passed = report.passed and (drive_replay is None or drive_replay.passed)
+    return 0 if passed else 1
+
+
+def _drive_summary(drive, replayed) -> dict:
+    from planner.placement.results import BasePlacement
+
+    d = BasePlacement("optimal", drive.start, drive.goal, 0.0, (), {}, 0.0, drive=drive)
+    return {**d.drive_dict(), "replay": replayed.to_dict()}
+
+
+def _print_drive(summary: dict, mobile: dict) -> None:
+    import textwrap
+
+    d = summary["drive"]
+    rp = d["replay"]
+    lines = [
+        f"drive first: {d['length_m']:.2f} m, turn {d['turn_deg']:+.1f} deg, "
+        f"{d['duration_ms'] / 1000:.2f} s, the arm folded; replay {rp['status']}: "
+        f"ends {rp['final_position_error_mm']:.3f} mm and {rp['final_yaw_error_deg']:.4f} "
+        f"deg from the pose, footprint clearance {rp['min_clearance_mm']:.0f} mm "
+        f"(needs {rp['required_clearance_mm']:.0f}), top speed {rp['max_speed_m_s']:.3f} "
+        f"m/s, turn rate {rp['max_yaw_rate_deg_s']:.1f} deg/s"
+    ]
+    for f in rp["failures"]:
+        lines.append(f"- {f}")
+    landing = mobile["landing"]
+    if landing is not None:
+        text = f"landings: {landing.works_text()} ({landing.samples} samples, seed {landing.seed})"
+        if not landing.reliable:
+            text += f"; limited by {landing.limiting}; try: " + "; or ".join(landing.suggestions)
+        lines.append(text)
+    for line in lines:
+        for w in textwrap.wrap(line, 80, subsequent_indent="  ", break_on_hyphens=False):
+            Console().print(w, markup=False, highlight=False)
 
 
 def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
@@ -544,12 +693,19 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
     for target in problem.targets:
         args.target = target.name
         try:
-            request, sm, traj = _plan(args)
+            request, sm, traj, _mobile = _plan(args)
         except PlannerError as exc:
             raise InputError(f"target {target.name!r}: {exc}") from None
         report = replay(sm, traj)
         passed = passed and report.passed
         table = tabulate(sm, traj, args.fps, request.gripper)
+        if _mobile is not None:  # every episode starts where the base stands now
+            from planner.trajectory.mobile import join_drive, replay_drive
+
+            passed = (
+                passed and replay_drive(_mobile["drive"], _mobile["obstacles"], args.fps).passed
+            )
+            table = join_drive(table, _mobile["drive"])
         tables.append((table, request.task_text))
         summary = _summary(request, traj, report)
         summary["gripper"] = table.gripper_schedule.to_dict()
@@ -598,7 +754,7 @@ def run_view(args: argparse.Namespace) -> int:
         raise ViewerUnavailable(
             f"{exc}; for a picture instead: planner trajectory {args.file} --plot FILE.png"
         ) from None
-    _, sm, traj = _plan(args)
+    _, sm, traj, _ = _plan(args)
     view(sm, traj, loop=not args.once, speed=args.speed)
     return 0
 

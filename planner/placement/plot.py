@@ -13,7 +13,7 @@ from planner.io.plots import pyplot, save_figure
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 from planner.problem import Problem, resolve_targets
 
-__all__ = ["plot_fixture", "plot_turntable", "plot_base"]
+__all__ = ["plot_fixture", "plot_turntable", "plot_base", "plot_drive"]
 
 _ARROW = 0.06  # [m] length of an approach arrow
 
@@ -263,7 +263,95 @@ def plot_base(path, problem: Problem, robot, result: BasePlacement, model) -> No
             p = moved.T_world_base[:3, :3] @ t.point + moved.T_world_base[:3, 3]
             ax.plot([pan[0], p[0]], [pan[1], p[1]], color="tab:blue", lw=0.8)
         title = f"{Path(problem.source).name}: drive {result.travel_m:.2f} m"
+        if result.drive is not None and result.drive.feasible:
+            _draw_drive(ax, result.drive, result.landing)
+            title = f"{Path(problem.source).name}: drive {result.drive.length_m:.2f} m"
+        if result.landing is not None:
+            title += f", {result.landing.works_text()}"
     else:
         title = f"{Path(problem.source).name}: no base pose works"
     _finish(ax, fig, title, path)
     plt.close(fig)
+
+
+def _draw_drive(ax, drive, landing) -> None:
+    """The drive's path, its footprint every few centimetres, and the landing spread."""
+    from matplotlib.patches import Circle, Ellipse
+
+    W = drive.waypoints
+    ax.plot(W[:, 0], W[:, 1], "-", color="tab:purple", lw=1.5, label="drive (base centre)")
+    ax.plot(W[1:-1, 0], W[1:-1, 1], "o", color="tab:purple", ms=3)
+    n = max(2, int(drive.length_m / 0.05))
+    for x, y, _ in drive.pose_at(np.linspace(0.0, drive.duration_s, n)):
+        ax.add_patch(
+            Circle(
+                (x, y), drive.footprint_radius_m, fill=False, color="tab:purple", lw=0.4, alpha=0.35
+            )
+        )
+    ax.add_patch(
+        Circle(
+            (W[0, 0], W[0, 1]),
+            drive.footprint_radius_m + drive.margin_m,
+            fill=False,
+            color="tab:purple",
+            ls=":",
+            lw=0.8,
+            label="footprint + margin",
+        )
+    )
+    if landing is not None:
+        k = math.sqrt(5.991)  # the 95 % ellipse of a 2-D normal
+        sx, sy, _ = landing.std
+        ax.add_patch(
+            Ellipse(
+                (W[-1, 0], W[-1, 1]),
+                2 * k * sx,
+                2 * k * sy,
+                fill=True,
+                color="tab:orange",
+                alpha=0.35,
+                label="landing spread (95 %)",
+            )
+        )
+
+
+def plot_drive(path, problem: Problem, drive, obstacles, landing=None, *, force=None):
+    """Top-down picture of a LeKiwi drive: the floor region, the keep-outs and the floor
+    outlines of the obstacles, the path with its footprint, and the landing spread."""
+    from matplotlib.patches import Circle
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 6.0))
+    mb = problem.scene.mobile_base
+    if mb is not None and mb.region is not None:
+        _outline(ax, mb.region, color="tab:blue", ls="--", lw=1, label="floor region")
+    for name, P in zip(obstacles.names, obstacles.polygons, strict=True):
+        kind = "keep-out" if name.startswith("keep_out") else "obstacle (floor outline)"
+        _poly(ax, P, color="tab:red" if kind == "keep-out" else "tab:brown", alpha=0.35, label=kind)
+    _draw_drive(ax, drive, landing)
+    for pose, color, label in ((drive.start, "0.4", "base now"), (drive.goal, "tab:blue", "goal")):
+        x, y, yaw = pose
+        R = drive.footprint_radius_m
+        ax.add_patch(Circle((x, y), R, fill=False, color=color, lw=1.5, label=label))
+        ax.annotate(
+            "",
+            xy=(x + 0.8 * R * math.cos(yaw), y + 0.8 * R * math.sin(yaw)),
+            xytext=(x, y),
+            arrowprops={"arrowstyle": "->", "color": color},
+        )
+    title = f"{Path(problem.source).name}: drive {drive.length_m:.2f} m, {drive.duration_s:.1f} s"
+    if landing is not None:
+        title += f", {landing.works_text()}"
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m] (world)")
+    ax.set_ylabel("y [m] (world)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    seen = {}
+    for h, lab in zip(handles, labels, strict=True):
+        seen.setdefault(lab, h)
+    ax.legend(seen.values(), seen.keys(), fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    save_figure(fig, path, force)
+    plt.close(fig)
+    return Path(path)

@@ -56,6 +56,8 @@ DEFAULT_FPS = 30.0
 EXPORT_FORMATS = {".csv": "csv", ".json": "json", ".npz": "npz"}
 TOOL_COLUMNS = ("tool.x", "tool.y", "tool.z", "tool.qw", "tool.qx", "tool.qy", "tool.qz")
 """Tool pose columns: position [m] and unit quaternion (w, x, y, z), robot base frame."""
+BASE_POSE_COLUMNS = ("base.x", "base.y", "base.yaw")
+"""LeKiwi's planned base pose per frame: x, y [m] and yaw [deg] in the world."""
 
 _FORMAT_ID = "fiveaxis-planner trajectory"
 _FORMAT_VERSION = 1
@@ -78,8 +80,13 @@ class TrajectoryTable:
         tool_quat: (K, 4) tool orientation in the base frame, unit quaternion (w, x, y, z).
         phase: (K,) the phase each frame belongs to.
         base_frame: name of the robot base frame.
-        base_velocity_columns: LeKiwi's ``x.vel``, ``y.vel``, ``theta.vel`` (the base is
-            parked: zero in every frame); empty for a fixed arm.
+        base_velocity_columns: LeKiwi's ``x.vel``, ``y.vel``, ``theta.vel``; empty for a
+            fixed arm.
+        base_velocity: (K, 3) LeKiwi's commands: x.vel, y.vel [m/s] and theta.vel
+            [deg/s] in the base frame, as LeRobot's LeKiwi driver takes them (zero while
+            the base is parked), or None for a fixed arm.
+        base_pose: (K, 3) the planned base pose: base.x, base.y [m] and base.yaw [deg]
+            in the world, or None for a fixed arm.
     """
 
     robot: str
@@ -95,10 +102,22 @@ class TrajectoryTable:
     phase: np.ndarray = field(repr=False)
     base_frame: str
     base_velocity_columns: tuple[str, ...] = ()
+    base_velocity: np.ndarray | None = field(default=None, repr=False)
+    base_pose: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("timestamp", "q", "gripper", "tool_position", "tool_quat"):
             a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        K = len(self.timestamp)
+        for name in ("base_velocity", "base_pose"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            a = np.array(v, dtype=float)
+            if a.shape != (K, 3):
+                raise InputError(f"{name} must be ({K}, 3), got {a.shape}")
             a.setflags(write=False)
             object.__setattr__(self, name, a)
         p = np.array(self.phase, dtype=str)
@@ -118,7 +137,13 @@ class TrajectoryTable:
             + self.joint_columns
             + (self.gripper_column,)
             + TOOL_COLUMNS
+            + self._base_columns()
         )
+
+    def _base_columns(self) -> tuple[str, ...]:
+        if self.base_velocity is None:
+            return ()
+        return tuple(self.base_velocity_columns) + BASE_POSE_COLUMNS
 
     @property
     def action(self) -> np.ndarray:
@@ -128,8 +153,9 @@ class TrajectoryTable:
     def matrix(self) -> np.ndarray:
         """(K, len(columns)) the numeric table of the CSV."""
         K = len(self.timestamp)
+        base = [] if self.base_velocity is None else [self.base_velocity, self.base_pose]
         return np.column_stack(
-            [self.timestamp, np.arange(K), self.action, self.tool_position, self.tool_quat]
+            [self.timestamp, np.arange(K), self.action, self.tool_position, self.tool_quat, *base]
         )
 
     def phase_ranges(self) -> list[dict]:
@@ -217,6 +243,10 @@ def tabulate(
     for k in range(K):
         mujoco.mju_mat2Quat(quat[k], R_base[k].reshape(-1))
     motors = motor_names(sm.robot)
+    bp = sm.robot.base_pose
+    parked = None
+    if bp is not None:
+        parked = np.tile([bp[0], bp[1], math.degrees(bp[2])], (K, 1))
     return TrajectoryTable(
         robot=traj.robot,
         fps=fps,
@@ -230,7 +260,9 @@ def tabulate(
         tool_quat=quat,
         phase=phase,
         base_frame=sm.robot.base_frame,
-        base_velocity_columns=BASE_VELOCITY_NAMES if sm.robot.base_pose is not None else (),
+        base_velocity_columns=BASE_VELOCITY_NAMES if bp is not None else (),
+        base_velocity=None if bp is None else np.zeros((K, 3)),
+        base_pose=parked,
     )
 
 
@@ -262,6 +294,14 @@ def _json_bytes(table: TrajectoryTable, metadata: dict | None) -> bytes:
             "gripper": "LeRobot range_0_100 (0 closed, 100 open)",
             "tool position": "m",
             "tool quaternion": "w, x, y, z",
+            **(
+                {
+                    "base velocity": "x.vel, y.vel m/s, theta.vel deg/s (base frame)",
+                    "base pose": "base.x, base.y m, base.yaw deg (world)",
+                }
+                if table.base_velocity is not None
+                else {}
+            ),
         },
         "columns": list(table.columns),
         "phases": table.phase_ranges(),
@@ -272,11 +312,19 @@ def _json_bytes(table: TrajectoryTable, metadata: dict | None) -> bytes:
             **{c: table.q_deg[:, i].tolist() for i, c in enumerate(table.joint_columns)},
             table.gripper_column: table.gripper.tolist(),
             **{c: v.tolist() for c, v in zip(TOOL_COLUMNS, _tool_columns(table), strict=True)},
+            **_base_frames(table),
         },
     }
     if metadata:
         doc.update(metadata)
     return (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode()
+
+
+def _base_frames(table: TrajectoryTable) -> dict:
+    if table.base_velocity is None:
+        return {}
+    vals = np.column_stack([table.base_velocity, table.base_pose])
+    return {c: vals[:, i].tolist() for i, c in enumerate(table._base_columns())}
 
 
 def _tool_columns(table: TrajectoryTable) -> list[np.ndarray]:
@@ -298,6 +346,16 @@ def _npz_bytes(table: TrajectoryTable) -> bytes:
         phase=table.phase,
         fps=np.array(table.fps),
         robot=np.array(table.robot),
+        **(
+            {}
+            if table.base_velocity is None
+            else {
+                "base_velocity": table.base_velocity,
+                "base_velocity_columns": np.array(table.base_velocity_columns),
+                "base_pose": table.base_pose,
+                "base_pose_columns": np.array(BASE_POSE_COLUMNS),
+            }
+        ),
     )
     return buf.getvalue()
 
@@ -367,8 +425,8 @@ def write_lerobot(
     """Write plans as the episodes of one LeRobot v3.0 dataset (one episode per table).
 
     Each frame's ``action`` and ``observation.state`` are the plan's command: the joints
-    in LeRobot degrees, ``gripper.pos`` in 0..100 (LeKiwi: then its parked base's zero
-    velocities). With ``arm`` the dataset is LeRobot's bimanual SO follower's and the plan
+    in LeRobot degrees, ``gripper.pos`` in 0..100 (LeKiwi: then its base velocities
+    ``x.vel``, ``y.vel`` [m/s], ``theta.vel`` [deg/s], zero while it is parked). With ``arm`` the dataset is LeRobot's bimanual SO follower's and the plan
     moves that arm; the other one holds its home pose (every joint at 0 deg, the gripper
     at the plan's opening).
 
@@ -394,9 +452,12 @@ def write_lerobot(
         raise InputError(f"a LeRobot dataset's fps is a whole number, got {first.fps:g}")
     episodes = []
     for t, task in tables:
-        values = np.column_stack(
-            [t.action, np.zeros((len(t.timestamp), len(t.base_velocity_columns)))]
+        vel = (
+            t.base_velocity
+            if t.base_velocity is not None
+            else np.zeros((len(t.timestamp), len(t.base_velocity_columns)))
         )
+        values = np.column_stack([t.action, vel])
         if arm is not None:
             home = np.zeros_like(values)
             home[:, 5] = t.gripper_schedule.plan.open_pct
