@@ -244,3 +244,90 @@ def test_drive_limits_and_odometry_model_are_checked():
     data["scene"]["mobile_base"]["odometry_std"]["mm_per_m"] = -1.0
     with pytest.raises(ProblemFileError, match="mm_per_m"):
         problem_from(data)
+
+
+def test_sofa_drive_replays_within_its_limits():
+    from planner.trajectory.mobile import replay_drive
+
+    problem = load_problem(PROBLEMS / "fix_lekiwi_around_sofa.toml")
+    r = place_base(problem, samples=500)
+    d = r.drive
+    assert d.status == "ok" and len(d.waypoints) > 3  # round the sofa's end
+    assert any(p.kind == "arc" for p in d.pieces)  # corners blended, not stopped at
+    rp = replay_drive(d, floor_obstacles(problem, travel_envelope(robot_for(problem))[1]), 30.0)
+    assert rp.passed, rp.failures
+    assert rp.max_accel_m_s2 <= d.limits.accel_m_s2 * 1.02
+    assert rp.min_clearance_m >= d.margin_m - 1e-6
+
+
+def test_tight_socket_is_reported_unreliable():
+    problem = load_problem(PROBLEMS / "fix_lekiwi_tight_socket.toml")
+    r = place_base(problem, samples=1000)
+    s = r.landing
+    assert r.feasible and s.success_rate < 0.95 and s.limiting == "azimuth"
+    assert s.suggestions and any("marker" in t for t in s.suggestions)
+
+
+def test_trajectory_exports_the_drive_then_the_reach(tmp_path):
+    import csv
+    import json
+
+    from planner.cli import main
+
+    out = tmp_path / "plan.csv"
+    js = tmp_path / "plan.json"
+    ds = tmp_path / "ds"
+    f = str(PROBLEMS / "fix_lekiwi_around_sofa.toml")
+    assert main(["trajectory", f, "--fix", "--samples", "300", "--out", str(out)]) == 0
+    assert (
+        main(["trajectory", f, "--fix", "--samples", "300", "--out", str(js), "--lerobot", str(ds)])
+        == 0
+    )
+    rows = list(csv.DictReader(out.open()))
+    names = list(rows[0])
+    for n in (
+        "arm_shoulder_pan.pos",
+        "arm_gripper.pos",
+        "x.vel",
+        "y.vel",
+        "theta.vel",
+        "base.x",
+        "base.y",
+        "base.yaw",
+    ):
+        assert n in names
+    fps = 30.0
+    v = np.array(
+        [[float(r["x.vel"]), float(r["y.vel"]), math.radians(float(r["theta.vel"]))] for r in rows]
+    )
+    first = rows[0]
+    x, y, th = _integrate(
+        (float(first["base.x"]), float(first["base.y"]), math.radians(float(first["base.yaw"]))),
+        v[:-1],
+        fps,
+        sub=50,
+    )
+    last = rows[-1]
+    assert math.hypot(x - float(last["base.x"]), y - float(last["base.y"])) <= 1e-3
+    assert abs(math.degrees(th) - float(last["base.yaw"])) <= 0.1
+    # the drive comes first, the arm folded; the base is still during the reach
+    moving = np.hypot(v[:, 0], v[:, 1]) + np.abs(v[:, 2]) > 0
+    k = int(np.nonzero(moving)[0].max())
+    assert not moving[k + 1 :].any() and k + 1 < len(rows) - 10
+    q0 = [
+        float(rows[0][f"arm_{j}.pos"])
+        for j in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
+    ]
+    assert q0 == pytest.approx([0.0, -95.0, 45.0, -90.0, 0.0], abs=1e-9)
+    doc = json.loads(js.read_text())
+    assert doc["phases"][0]["name"] == "drive"
+    assert len(doc["frames"]["x.vel"]) == len(rows)
+    import pyarrow.parquet as pq
+
+    files = sorted(ds.rglob("*.parquet"))
+    table = pq.read_table([p for p in files if "data" in p.parts][0])
+    action = np.array(table.column("action").to_pylist())
+    info = json.loads((ds / "meta" / "info.json").read_text())
+    names = info["features"]["action"]["names"]
+    assert names[-3:] == ["x.vel", "y.vel", "theta.vel"]
+    assert np.allclose(action[:, -3], v[:, 0], atol=1e-6)

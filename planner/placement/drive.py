@@ -78,6 +78,9 @@ and wrist folded up over the base; within the base's footprint and 26 mm clear o
 links on the built-in LeKiwi."""
 MAX_DRIVE_NODES = 4000
 """Most nodes of the visibility graph (corner arc points); a scene past it is refused."""
+BLEND_M = 0.005
+"""[m] How far a corner's blend may leave the corner (less where the blend would come
+closer to an obstacle than the margin: then a quarter, a sixteenth, then a stop)."""
 MIN_COMMAND_FPS = 10.0
 """Command rates from this up keep the per-frame twists within the speed limit."""
 _ARC_STEP = math.radians(30.0)
@@ -262,6 +265,251 @@ def se2_log(p0: np.ndarray, p1: np.ndarray, dt: float) -> np.ndarray:
 # ----------------------------------------------------------------------------- plan
 
 
+@dataclass(frozen=True)
+class DrivePiece:
+    """One piece of a drive's path and its speed profile.
+
+    Attributes:
+        kind: ``line``, ``arc`` (a corner's blend, at constant speed) or ``turn`` (the
+            base turning on the spot).
+        p0: (2,) where it starts [m]; u: (2,) a line's unit direction; centre, radius,
+            a0, sweep: an arc's centre [m], radius [m], start angle and signed sweep [rad].
+        length: path length [m] (a turn's: the yaw turned [rad]); s0: path length before.
+        v0, v1, vpeak: speeds at its ends and its top speed [m/s] (a turn's in rad/s);
+            accel: the acceleration it uses.
+        t0, duration: when it starts and how long it takes [s].
+    """
+
+    kind: str
+    p0: tuple[float, float]
+    length: float
+    s0: float
+    v0: float
+    v1: float
+    vpeak: float
+    accel: float
+    t0: float
+    duration: float
+    u: tuple[float, float] = (0.0, 0.0)
+    corner: int = -1
+    centre: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.0
+    a0: float = 0.0
+    sweep: float = 0.0
+
+    def distance(self, tau: np.ndarray) -> np.ndarray:
+        """Path length covered [m] at local times tau (N,) [s]."""
+        tau = np.clip(tau, 0.0, self.duration)
+        if self.kind == "arc" or self.accel <= 0:
+            return np.minimum(self.v0 * tau, self.length)
+        a, v0, v1, vp = self.accel, self.v0, self.v1, self.vpeak
+        ta, td = (vp - v0) / a, (vp - v1) / a
+        da = (vp * vp - v0 * v0) / (2 * a)
+        dd = (vp * vp - v1 * v1) / (2 * a)
+        tc = max(0.0, self.duration - ta - td)
+        t2 = tau - ta - tc
+        s = np.where(
+            tau < ta,
+            v0 * tau + 0.5 * a * tau * tau,
+            np.where(
+                tau < ta + tc,
+                da + vp * (tau - ta),
+                self.length - dd + vp * t2 - 0.5 * a * t2 * t2,
+            ),
+        )
+        return np.clip(s, 0.0, self.length)
+
+    def points(self, d: np.ndarray) -> np.ndarray:
+        """(N, 2) points at path lengths d (N,) from the piece's start."""
+        if self.kind == "arc":
+            ang = self.a0 + np.sign(self.sweep) * d / self.radius
+            return np.column_stack(
+                [
+                    self.centre[0] + self.radius * np.cos(ang),
+                    self.centre[1] + self.radius * np.sin(ang),
+                ]
+            )
+        if self.kind == "turn":
+            return np.repeat(np.array(self.p0)[None], len(d), axis=0)
+        return np.array(self.p0)[None] + d[:, None] * np.array(self.u)[None]
+
+
+def _line_profile(L: float, v0: float, v1: float, vmax: float, a: float) -> tuple[float, float]:
+    """(duration [s], top speed) of a straight run of length L from speed v0 to v1 with
+    acceleration a and speed at most vmax (|v1^2 - v0^2| <= 2 a L)."""
+    if L <= 0:
+        return 0.0, max(v0, v1)
+    vp = min(vmax, math.sqrt(max(0.0, (2 * a * L + v0 * v0 + v1 * v1) / 2)))
+    vp = max(vp, v0, v1)
+    da = (vp * vp - v0 * v0) / (2 * a)
+    dd = (vp * vp - v1 * v1) / (2 * a)
+    dc = max(0.0, L - da - dd)
+    T = (vp - v0) / a + (vp - v1) / a + (dc / vp if vp > 0 else 0.0)
+    return T, vp
+
+
+def _blend(prev, c, nxt, delta, cap):
+    """The circular blend of the corner c between prev and nxt that leaves the corner by
+    at most delta [m] with tangent lengths at most cap: (t1, t2, centre, radius, a0,
+    sweep), or None (collinear, a reversal, or no room)."""
+    u1, u2 = c - prev, nxt - c
+    l1, l2 = float(np.linalg.norm(u1)), float(np.linalg.norm(u2))
+    if l1 < 1e-12 or l2 < 1e-12 or delta <= 0:
+        return None
+    u1, u2 = u1 / l1, u2 / l2
+    cr = float(_cross(u1, u2))
+    th = math.atan2(abs(cr), float(u1 @ u2))
+    if th < 1e-9 or th > math.pi - 1e-3:
+        return None
+    half = th / 2
+    r = delta * math.cos(half) / (1 - math.cos(half))
+    lt = r * math.tan(half)
+    if lt > cap:
+        lt = cap
+        r = lt / math.tan(half)
+    if r < 1e-6:
+        return None
+    sgn = 1.0 if cr > 0 else -1.0
+    t1, t2 = c - lt * u1, c + lt * u2
+    n1 = sgn * np.array([-u1[1], u1[0]])
+    centre = t1 + r * n1
+    a0 = math.atan2(t1[1] - centre[1], t1[0] - centre[0])
+    return t1, t2, centre, r, a0, sgn * th
+
+
+def _build_pieces(W: np.ndarray, deltas: Sequence[float], lim: DriveLimits) -> list[DrivePiece]:
+    """The pieces of the path through the corners W (K, 3) with blends of deviation
+    deltas[i] at inner corner i, and the time-optimal speed profile along them: a speed
+    cap from the speed, turn-rate and arc (centripetal) limits, a forward and a backward
+    pass over the pieces' end speeds, then the fastest profile on each line."""
+    xy = W[:, :2]
+    S_poly = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) if len(W) > 1 else 0.0
+    dyaw = float(W[-1, 2] - W[0, 2])
+    if S_poly < 1e-9:
+        if abs(dyaw) < 1e-12:
+            return []
+        T, vp = _line_profile(abs(dyaw), 0.0, 0.0, lim.yaw_rate_rad_s, lim.yaw_accel_rad_s2)
+        return [
+            DrivePiece(
+                "turn", tuple(xy[0]), abs(dyaw), 0.0, 0.0, 0.0, vp, lim.yaw_accel_rad_s2, 0.0, T
+            )
+        ]
+    geo = []  # (kind, p0, p1 or arc data, length)
+    cur = xy[0]
+    n = len(xy)
+    for i in range(1, n - 1):
+        prev, c, nxt = xy[i - 1], xy[i], xy[i + 1]
+        cap = 0.5 * min(np.linalg.norm(c - prev), np.linalg.norm(nxt - c))
+        b = _blend(prev, c, nxt, deltas[i - 1], cap)
+        if b is None:
+            geo.append(("line", cur, c))
+            geo.append(("stop", c, c))
+            cur = c
+            continue
+        t1, t2, centre, r, a0, sweep = b
+        geo.append(("line", cur, t1))
+        geo.append(("arc", t1, (centre, r, a0, sweep, i - 1)))
+        cur = t2
+    geo.append(("line", cur, xy[-1]))
+    lengths = []
+    for kind, p0, x in geo:
+        if kind == "line":
+            lengths.append(float(np.linalg.norm(x - p0)))
+        elif kind == "arc":
+            lengths.append(abs(x[1] * x[3]))
+        else:
+            lengths.append(0.0)
+    S = float(sum(lengths))
+    k = abs(dyaw) / S
+    vcap = min(lim.speed_m_s / _ARC_FACTOR(lim), lim.yaw_rate_rad_s / k if k > 0 else math.inf)
+    acap = min(lim.accel_m_s2, lim.yaw_accel_rad_s2 / k if k > 0 else math.inf)
+    # the speed at each piece's ends: arcs and stops hold one speed
+    hold = []
+    for (kind, _p0, x), _L in zip(geo, lengths, strict=True):
+        if kind == "arc":
+            hold.append(min(vcap, math.sqrt(acap * x[1])))
+        elif kind == "stop":
+            hold.append(0.0)
+        else:
+            hold.append(None)
+    m = len(geo)
+    v_in = [0.0] * m
+    v_out = [0.0] * m
+    for _ in range(2):  # forward then backward passes, twice for the arcs' coupling
+        v = 0.0
+        for i in range(m):
+            if hold[i] is None:
+                v_in[i] = v
+                v = math.sqrt(v * v + 2 * acap * lengths[i])
+                v_out[i] = v = min(v, _next_hold(hold, i, vcap))
+            else:
+                hold[i] = min(hold[i], v)
+                v_in[i] = v_out[i] = v = hold[i]
+        v = 0.0
+        for i in range(m - 1, -1, -1):
+            if hold[i] is None:
+                v_out[i] = min(v_out[i], v)
+                v = math.sqrt(v_out[i] ** 2 + 2 * acap * lengths[i])
+                v_in[i] = v = min(v_in[i], v)
+            else:
+                hold[i] = min(hold[i], v)
+                v_in[i] = v_out[i] = v = hold[i]
+    pieces: list[DrivePiece] = []
+    t = s0 = 0.0
+    for i, (kind, p0, x) in enumerate(geo):
+        L = lengths[i]
+        if kind == "stop":
+            continue
+        if kind == "line":
+            if L < 1e-12:
+                continue
+            T, vp = _line_profile(L, v_in[i], v_out[i], vcap, acap)
+            u = (x - p0) / L
+            pieces.append(
+                DrivePiece("line", tuple(p0), L, s0, v_in[i], v_out[i], vp, acap, t, T, u=tuple(u))
+            )
+        else:
+            centre, r, a0, sweep, _corner = x
+            v = hold[i]
+            T = L / v if v > 0 else 0.0
+            pieces.append(
+                DrivePiece(
+                    "arc",
+                    tuple(p0),
+                    L,
+                    s0,
+                    v,
+                    v,
+                    v,
+                    0.0,
+                    t,
+                    T,
+                    corner=x[4],
+                    centre=tuple(centre),
+                    radius=r,
+                    a0=a0,
+                    sweep=sweep,
+                )
+            )
+        t += pieces[-1].duration
+        s0 += L
+    return pieces
+
+
+def _next_hold(hold, i, vcap):
+    return (
+        hold[i + 1]
+        if i + 1 < len(hold) and hold[i + 1] is not None
+        else (0.0 if i + 1 == len(hold) else vcap)
+    )
+
+
+def _ARC_FACTOR(lim: DriveLimits) -> float:
+    # the speed a shade under the limit: a frame's constant twist runs along an arc, a
+    # factor of at most 1 + (w dt)^2 / 24 longer than the chord (1e-3 at 10 frames/s)
+    return 1.0 + (lim.yaw_rate_rad_s / MIN_COMMAND_FPS) ** 2 / 24.0
+
+
 @dataclass(frozen=True, eq=False)
 class DrivePlan:
     """A planned drive.
@@ -270,11 +518,12 @@ class DrivePlan:
         status: ``ok`` (a path), ``no_path`` (``reason`` says why) or ``none`` (the base
             stands at its goal already).
         start, goal: (x [m], y [m], yaw [rad]).
-        waypoints: (W, 3) the poses at the corners, start and goal included.
-        knot_times: (W,) [s] when the base is at each (at rest).
+        waypoints: (W, 3) the visibility graph's corners, start and goal included (the
+            base rounds each corner on a blend, ``pieces``).
+        pieces: the path's :class:`DrivePiece` (lines, corner blends, a turn on the spot).
         footprint_radius_m: the disc driven; margin_m: the clearance asked for.
         min_clearance_m: the footprint's smallest clearance from any obstacle along the
-            path (exact on the segments), ``inf`` without obstacles.
+            path (exact on the lines, every 2 mm on the blends), ``inf`` without obstacles.
         nearest_obstacle: the obstacle it is nearest to ('' without).
         limits: the :class:`DriveLimits`.
         nodes, expanded: the visibility graph's size and the nodes A* expanded.
@@ -284,7 +533,7 @@ class DrivePlan:
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
     waypoints: np.ndarray = field(repr=False)
-    knot_times: np.ndarray = field(repr=False)
+    pieces: tuple[DrivePiece, ...] = field(repr=False)
     footprint_radius_m: float
     margin_m: float
     min_clearance_m: float
@@ -300,45 +549,40 @@ class DrivePlan:
 
     @property
     def duration_s(self) -> float:
-        return float(self.knot_times[-1]) if len(self.knot_times) else 0.0
+        return self.pieces[-1].t0 + self.pieces[-1].duration if self.pieces else 0.0
 
     @property
     def length_m(self) -> float:
-        w = self.waypoints
-        return float(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1).sum()) if len(w) else 0.0
+        return float(sum(p.length for p in self.pieces if p.kind != "turn"))
 
     @property
     def turn_rad(self) -> float:
-        return float(self.waypoints[-1, 2] - self.waypoints[0, 2]) if len(self.waypoints) else 0.0
+        return float(self.goal[2] - self.start[2]) if self.status == "ok" else 0.0
 
     def pose_at(self, t) -> np.ndarray:
         """(N, 3) planned poses at times t [s] (held at the ends)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        W, K = self.waypoints, self.knot_times
         out = np.empty((len(t), 3))
-        if len(W) == 1:
-            out[:] = W[0]
+        s = np.array(self.start, dtype=float)
+        out[:] = s
+        if not self.pieces:
             return out
-        t = np.clip(t, 0.0, K[-1])
-        seg = np.clip(np.searchsorted(K, t, side="right") - 1, 0, len(W) - 2)
-        for i in np.unique(seg):
-            m = seg == i
-            T = K[i + 1] - K[i]
-            u = _trapezoid_fraction(
-                (t[m] - K[i]) / T if T > 0 else np.ones(m.sum()), *self._shape(i)
-            )
-            out[m] = W[i] + u[:, None] * (W[i + 1] - W[i])
+        g = np.array(self.goal, dtype=float)
+        S = self.length_m
+        t = np.clip(t, 0.0, self.duration_s)
+        starts = np.array([p.t0 for p in self.pieces])
+        idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+        for i in np.unique(idx):
+            m = idx == i
+            p = self.pieces[i]
+            d = p.distance(t[m] - p.t0)
+            out[m, :2] = p.points(d)
+            if p.kind == "turn":
+                out[m, 2] = s[2] + np.sign(g[2] - s[2]) * d
+            else:
+                out[m, 2] = s[2] + (g[2] - s[2]) * (p.s0 + d) / S
+        out[t >= self.duration_s] = g
         return out
-
-    def _shape(self, i: int) -> tuple[float]:
-        """(fraction of the piece's time spent accelerating,) for piece i."""
-        d, th = self._piece(i)
-        _, acc_frac = _piece_profile(d, th, self.limits)
-        return (acc_frac,)
-
-    def _piece(self, i: int) -> tuple[float, float]:
-        a, b = self.waypoints[i], self.waypoints[i + 1]
-        return float(np.hypot(*(b[:2] - a[:2]))), float(b[2] - a[2])
 
     def frame_times(self, fps: float) -> np.ndarray:
         """(K,) frame times k / fps up to the first at or after the end."""
@@ -351,51 +595,19 @@ class DrivePlan:
         (the last frame's is zero: the base stands at its goal)."""
         t = self.frame_times(fps)
         poses = self.pose_at(t)
-        poses[-1] = self.waypoints[-1]
+        poses[-1] = self.goal
         tw = np.zeros((len(t), 3))
         for k in range(len(t) - 1):
             tw[k] = se2_log(poses[k], poses[k + 1], 1.0 / fps)
         return t, poses, tw
 
-
-def _piece_profile(d: float, th: float, lim: DriveLimits) -> tuple[float, float]:
-    """(duration [s], fraction of it accelerating) of one straight piece of length d [m]
-    turning th [rad], at rest at both ends; the path parameter u in [0, 1] has speed at
-    most min(v / d, w / |th|) and acceleration at most min(a / d, alpha / |th|)."""
-    # the speed a shade under the limit: a frame's constant twist runs along an arc, a
-    # factor of at most 1 + (w dt)^2 / 24 longer than the chord (1e-3 at 10 frames/s)
-    v_lim = lim.speed_m_s / (1.0 + (lim.yaw_rate_rad_s / MIN_COMMAND_FPS) ** 2 / 24.0)
-    vmax = min(v_lim / d if d > 0 else math.inf, lim.yaw_rate_rad_s / abs(th) if th else math.inf)
-    amax = min(
-        lim.accel_m_s2 / d if d > 0 else math.inf,
-        lim.yaw_accel_rad_s2 / abs(th) if th else math.inf,
-    )
-    if not math.isfinite(vmax):
-        return 0.0, 0.5
-    if vmax * vmax / amax >= 1.0:  # triangular: never reaches the top speed
-        T = 2.0 * math.sqrt(1.0 / amax)
-        return T, 0.5
-    T = 1.0 / vmax + vmax / amax
-    return T, (vmax / amax) / T
-
-
-def _trapezoid_fraction(s: np.ndarray, acc_frac: float) -> np.ndarray:
-    """The path fraction u at time fraction s of a symmetric trapezoid (rest to rest)
-    that accelerates for the time fraction acc_frac."""
-    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    f = acc_frac
-    vpeak = 1.0 / (1.0 - f)  # the area under the profile is 1
-    acc = vpeak / f
-    u = np.where(
-        s < f,
-        0.5 * acc * s * s,
-        np.where(
-            s <= 1.0 - f,
-            0.5 * acc * f * f + vpeak * (s - f),
-            1.0 - 0.5 * acc * (1.0 - s) ** 2,
-        ),
-    )
-    return u
+    def path_points(self, step_m: float = 0.002) -> np.ndarray:
+        """(N, 2) points along the path every ``step_m`` or closer (the ends included)."""
+        pts = [np.array(self.start[:2])[None]]
+        for p in self.pieces:
+            n = max(1, int(math.ceil(p.length / step_m))) if p.kind != "turn" else 1
+            pts.append(p.points(np.linspace(0.0, p.length if p.kind != "turn" else 0.0, n + 1)))
+        return np.vstack(pts)
 
 
 def segments_clearance(
@@ -554,37 +766,57 @@ def plan_drive(
     pieces = obstacles.pieces
     names = obstacles.names
 
+    def clearance_of(pcs):
+        """(smallest clearance of the footprint [m], nearest obstacle, per arc piece its
+        smallest centre clearance [m])."""
+        if not len(pieces):
+            return math.inf, "", {}
+        best, who, arcs = math.inf, "", {}
+        lines = [p for p in pcs if p.kind == "line"]
+        if lines:
+            a0 = np.array([p.p0 for p in lines])
+            a1 = a0 + np.array([p.u for p in lines]) * np.array([p.length for p in lines])[:, None]
+            c, j = segments_clearance(a0, a1, pieces)
+            k = int(np.argmin(c))
+            best, who = float(c[k]), names[int(pieces.owner[j[k]])]
+        for i, p in enumerate(pcs):
+            if p.kind != "line":
+                n = max(2, int(math.ceil(p.length / 0.002)) + 1)
+                P = p.points(np.linspace(0.0, p.length if p.kind == "arc" else 0.0, n))
+                d = pieces.point_distances(P, np.arange(len(pieces)))
+                kk = np.unravel_index(int(np.argmin(d)), d.shape)
+                arcs[i] = float(d[kk])
+                if d[kk] < best:
+                    best, who = float(d[kk]), names[int(pieces.owner[kk[1]])]
+        if not pcs:
+            d = pieces.point_distances(s[None, :2], np.arange(len(pieces)))[0]
+            k = int(np.argmin(d))
+            best, who = float(d[k]), names[int(pieces.owner[k])]
+        return best, who, arcs
+
     def result(status, W, reason="", nodes=0, expanded=0):
         W = np.asarray(W, dtype=float).reshape(-1, 3)
-        times = [0.0]
-        for i in range(len(W) - 1):
-            d = float(np.hypot(*(W[i + 1, :2] - W[i, :2])))
-            T, _ = _piece_profile(d, float(W[i + 1, 2] - W[i, 2]), limits)
-            times.append(times[-1] + T)
-        clear, who = math.inf, ""
-        if len(pieces) and len(W) > 1:
-            c, j = segments_clearance(W[:-1, :2], W[1:, :2], pieces)
-            k = int(np.argmin(c))
-            clear, who = float(c[k]) - R, names[int(pieces.owner[j[k]])]
-        elif len(pieces):
-            c = obstacles.clearance(W[:, :2])
-            clear = float(c.min()) - R
-            who = names[
-                int(
-                    pieces.owner[
-                        int(np.argmin(pieces.point_distances(W[:1, :2], np.arange(len(pieces)))[0]))
-                    ]
-                )
-            ]
+        pcs: list = []
+        if status == "ok":
+            deltas = [BLEND_M] * max(0, len(W) - 2)
+            for attempt in range(4):
+                pcs = _build_pieces(W, deltas, limits)
+                _, _, arcs = clearance_of(pcs)
+                bad = [pcs[i].corner for i, c in arcs.items() if c < grow - 1e-9]
+                if not bad:
+                    break
+                for c in bad:
+                    deltas[c] = 0.0 if attempt >= 2 else deltas[c] / 4
+        clear, who, _ = clearance_of(pcs)
         return DrivePlan(
             status,
             tuple(s.tolist()),
             tuple(g.tolist()),
             W,
-            np.array(times),
+            tuple(pcs),
             R,
             margin_m,
-            clear,
+            clear - R,
             who,
             limits,
             reason,

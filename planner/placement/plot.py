@@ -279,8 +279,9 @@ def _draw_drive(ax, drive, landing) -> None:
     from matplotlib.patches import Circle, Ellipse
 
     W = drive.waypoints
-    ax.plot(W[:, 0], W[:, 1], "-", color="tab:purple", lw=1.5, label="drive (base centre)")
-    ax.plot(W[1:-1, 0], W[1:-1, 1], "o", color="tab:purple", ms=3)
+    P = drive.path_points(0.005)
+    ax.plot(P[:, 0], P[:, 1], "-", color="tab:purple", lw=1.5, label="drive (base centre)")
+    ax.plot(W[1:-1, 0], W[1:-1, 1], ".", color="tab:purple", ms=2)
     n = max(2, int(drive.length_m / 0.05))
     for x, y, _ in drive.pose_at(np.linspace(0.0, drive.duration_s, n)):
         ax.add_patch(

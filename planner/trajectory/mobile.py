@@ -118,7 +118,17 @@ def replay_drive(drive: DrivePlan, obstacles: FloorObstacles, fps: float) -> Dri
         ends = obstacles.clearance(np.array([drive.start[:2], drive.goal[:2]])) - R
         need = min(need, float(ends.min()))
     speed = np.hypot(tw[:, 0], tw[:, 1])
-    acc = np.diff(tw, axis=0) / dt if len(tw) > 1 else np.zeros((1, 3))
+    # accelerations in the world (the body frame turns with the base): each frame's
+    # velocity along its chord, the heading halfway through the frame
+    head = poses[:, 2] + 0.5 * tw[:, 2] * dt
+    vw = np.column_stack(
+        [
+            np.cos(head) * tw[:, 0] - np.sin(head) * tw[:, 1],
+            np.sin(head) * tw[:, 0] + np.cos(head) * tw[:, 1],
+            tw[:, 2],
+        ]
+    )
+    acc = np.diff(vw, axis=0) / dt if len(tw) > 1 else np.zeros((1, 3))
     lim = drive.limits
     fails = []
     if end_m > DRIVE_END_TOL_M or end_deg > DRIVE_END_TOL_DEG:
