@@ -69,6 +69,8 @@ def test_the_library_is_there():
         "fix_turntable_mug_sideways",
         "fix_lekiwi_valve",
         "fix_lekiwi_wall_socket",
+        "fix_lekiwi_around_sofa",
+        "fix_lekiwi_tight_socket",
     ):
         assert task in names
 
@@ -107,7 +109,12 @@ def test_issue5_files_are_marked_and_carry_their_freedom():
     turntable = load_problem(PROBLEMS / "fix_turntable_mug_sideways.toml")
     assert turntable.scene.turntable is not None
     assert turntable.scene.turntable.carries == ("mug",)
-    for name in ("fix_lekiwi_valve", "fix_lekiwi_wall_socket"):
+    for name in (
+        "fix_lekiwi_valve",
+        "fix_lekiwi_wall_socket",
+        "fix_lekiwi_around_sofa",
+        "fix_lekiwi_tight_socket",
+    ):
         p = load_problem(PROBLEMS / f"{name}.toml")
         assert p.robot.name == "lekiwi"
         assert p.scene.mobile_base is not None and p.scene.mobile_base.odometry_std is not None

@@ -221,7 +221,13 @@ def base_drive_lines(result: BasePlacement) -> list[str]:
         )
         lines += _wrapped(
             f"drive: {d.length_m:.2f} m, turn {math.degrees(d.turn_rad):+.1f} deg, "
-            f"{d.duration_s:.1f} s round {len(d.waypoints) - 2} corners at up to "
+            f"{d.duration_s:.1f} s "
+            + (
+                "in a straight line"
+                if len(d.waypoints) <= 2
+                else f"round {len(d.waypoints) - 2} corners"
+            )
+            + " at up to "
             f"{d.limits.speed_m_s:g} m/s and {math.degrees(d.limits.yaw_rate_rad_s):g} deg/s, "
             f"arm folded; footprint clearance {clear} (margin "
             f"{1000 * d.margin_m:.0f} mm)"

@@ -38,6 +38,8 @@ class SceneMove:
         turntable: (the problem's turntable, the names it carries, the angle now and the
             goal angle [deg]) for a turntable turn, or None.
         base: (start, goal) poses of the mobile base, or None.
+        drive: the base's planned drive (:class:`~planner.placement.drive.DrivePlan`)
+            when the move starts where the drive does: the base then follows it.
     """
 
     kind: str
@@ -47,6 +49,7 @@ class SceneMove:
     turntable: tuple | None = None
     base: tuple[Pose, Pose] | None = None
     file_poses: dict[str, Pose] = field(default_factory=dict, repr=False)
+    drive: object | None = field(default=None, repr=False)
 
     def workpiece_poses(self, s: float) -> dict[str, Pose]:
         """Workpiece poses at fraction s (0..1) of the move (only those that move)."""
@@ -68,6 +71,10 @@ class SceneMove:
         """The base pose at fraction s of the move, or None when the base does not move."""
         if self.base is None:
             return None
+        d = self.drive
+        if d is not None and d.pieces:  # along the drive, at the fraction s of its time
+            x, y, yaw = d.pose_at(min(max(s, 0.0), 1.0) * d.duration_s)[0]
+            return (float(x), float(y), float(yaw))
         return _lerp_pose(self.base[0], self.base[1], s)
 
 
@@ -119,11 +126,19 @@ def scene_move(
     if fix.kind == "base":
         x0, y0, yaw0 = r.current if base_pose is None else base_pose
         x1, y1, yaw1 = r.pose
+        drive = getattr(r, "drive", None)
+        if drive is not None and not (
+            drive.feasible
+            and math.hypot(drive.start[0] - x0, drive.start[1] - y0) < 1e-9
+            and abs(math.remainder(drive.start[2] - yaw0, 2 * math.pi)) < 1e-9
+        ):
+            drive = None  # the base stands elsewhere now: a straight move
         return SceneMove(
             "base",
             True,
             summary,
             base=((float(x0), float(y0), float(yaw0)), (float(x1), float(y1), float(yaw1))),
+            drive=drive,
         )
     raise InputError(f"unknown fix kind {fix.kind!r}; kinds are fixture, turntable, base")
 
