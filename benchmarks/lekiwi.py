@@ -86,7 +86,13 @@ def grid_path(start, goal, obstacles, radius, region):
     ys = np.arange(lo[1], hi[1] + GRID_M / 2, GRID_M)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     P = np.column_stack([X.ravel(), Y.ravel()])
-    free = obstacles.clearance(P) >= radius
+    clear = obstacles.clearance(P)
+    free = clear >= radius
+    # near the start and the goal, what they have (as the drive planner allows)
+    for end in (start, goal):
+        c_end = float(obstacles.clearance(end[None, :2])[0])
+        near = np.linalg.norm(P - end[:2], axis=1) < 0.3
+        free |= near & (clear >= min(radius, c_end) - 1e-9)
     nx, ny = len(xs), len(ys)
     idx = np.arange(nx * ny).reshape(nx, ny)
     rows, cols, w = [], [], []
@@ -227,7 +233,7 @@ def main(argv=None):
         "rows": rows,
         "python": sys.version.split()[0],
     }
-    print(json.dumps(result))
+    print(json.dumps(result, allow_nan=False))
     return result
 
 

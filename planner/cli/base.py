@@ -36,7 +36,7 @@ footprint_radius_mm, residual_after / residual_before (approach_error_deg,
 position_error_mm), odometry (predicted and monte_carlo: position_rms_mm,
 approach_rms_deg, ...), drive (status, length_m, turn_deg, duration_ms,
 waypoints, min_clearance_mm, limits), landing (success_rate, open_loop_success_rate,
-approach_p95_deg, limiting, failures, suggestions, time_ms, ...), screened_poses,
+approach_p95_deg, limiting, failures, suggestions, ...), screened_poses,
 targets and targets_before (at the new and the current pose), and
 solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
 reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ

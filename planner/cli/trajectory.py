@@ -71,8 +71,14 @@ target's tolerances.
 and plans with it applied: the workpiece where the fixture placement puts it, the
 workpieces where the chosen turntable angle carries them, or the LeKiwi base where it
 drives to. A file that allows no fix, or whose fix is infeasible, is an error (exit 2).
-With a LeKiwi the home pose may be inside the scene once the base is close: give --start
-(a tucked arm such as --start 0 -80 -90 -90 0).
+On a LeKiwi whose base moves (--fix, --base-pose) the timeline starts with the drive from
+where the file puts the base: the arm folded in its travel pose (0 -95 45 -90 0 deg), the
+base on the shortest path whose footprint keeps --drive-margin-mm from the keep-outs and
+the scene's obstacles, corners rounded, within --drive-speed and --drive-yaw-rate; then
+the reach from the travel pose. Each drive frame carries LeKiwi's x.vel, y.vel (m/s) and
+theta.vel (deg/s) in the base frame, and the planned base.x, base.y (m), base.yaw (deg);
+the drive is replayed from those commands (end within 1 mm and 0.1 deg, clearance,
+speeds). With odometry_std the landings' success rate is printed (--samples).
 
 --out writes the trajectory at FPS frames a second: .csv or .json (time, LeRobot action
 names such as shoulder_pan.pos in LeRobot degrees, gripper.pos, tool pose in the base
@@ -93,7 +99,12 @@ fix (the fix applied in words, or null),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
 meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_s,
-close_stop_s), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
+close_stop_s), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; for a
+LeKiwi that drives first (--fix, --base-pose): drive (length_m, turn_deg, duration_ms,
+waypoints, min_clearance_mm, limits, replay: status, final_position_error_mm,
+final_yaw_error_deg, min_clearance_mm, max_speed_m_s, max_accel_m_s2, failures, ...),
+landing (success_rate, open_loop_success_rate, limiting, suggestions, ...), drive_plot;
+phases then start with the drive; with
 --all-targets: targets (one such object per target) and lerobot (root, repo_id, episodes,
 replay). plan_time_ms is wall-clock time and differs between runs; the rest is the same,
 byte for byte, for the same input.

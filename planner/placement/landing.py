@@ -132,7 +132,6 @@ class LandingStats:
             "limiting": self.limiting,
             "target_success_rates": {k: round(v, 4) for k, v in self.target_rates.items()},
             "suggestions": list(self.suggestions),
-            "time_ms": round(1000 * self.time_s, 2),
         }
 
 
