@@ -331,3 +331,31 @@ def test_trajectory_exports_the_drive_then_the_reach(tmp_path):
     names = info["features"]["action"]["names"]
     assert names[-3:] == ["x.vel", "y.vel", "theta.vel"]
     assert np.allclose(action[:, -3], v[:, 0], atol=1e-6)
+
+
+def test_check_fix_and_the_3d_page_follow_the_drive():
+    from planner.verdict import check_problem
+    from planner.viz.fix import find_fix
+
+    path = PROBLEMS / "fix_lekiwi_around_sofa.toml"
+    rows = check_problem(path)
+    assert rows[0].fix is not None and "works in" in rows[0].fix
+    lr = rows[0].fix_landing
+    assert lr is not None and 0.0 <= lr["success_rate"] <= 1.0 and lr["samples"] == 2000
+    assert rows[0].to_dict()["fix_landing"] == lr
+    problem = load_problem(path)
+    move = find_fix(problem, robot_for(problem))
+    assert move.drive is not None
+    d = move.drive
+    np.testing.assert_allclose(move.base_pose(0.0), problem_start(problem), atol=1e-12)
+    np.testing.assert_allclose(move.base_pose(1.0), d.goal, atol=1e-12)
+    mid = move.base_pose(0.5)
+    np.testing.assert_allclose(mid, d.pose_at(0.5 * d.duration_s)[0], atol=1e-12)
+    # round the sofa, not through it
+    sofa = problem.scene.mobile_base.keep_outs[0]
+    assert not inside(mid[:2], sofa)
+
+
+def problem_start(problem):
+    mb = problem.scene.mobile_base
+    return (mb.x, mb.y, math.radians(mb.yaw_deg))

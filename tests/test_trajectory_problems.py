@@ -17,6 +17,7 @@ from planner.problem import load_problem
 from planner.trajectory import (
     NoFixError,
     ObstacleError,
+    UnreachablePoseError,
     build_scene,
     plan_trajectory,
     replay,
@@ -34,6 +35,8 @@ inside the scene, as on a LeKiwi driven up to a wall or a pipe."""
 EXPECTED = {
     ("bottle_cap_upright", "grasp_cap"): "plans_as_is",
     ("door_handle_facing_arm", "grasp_knob"): "plans_as_is",
+    ("fix_lekiwi_around_sofa", "plug_in"): "drives_to_fix",
+    ("fix_lekiwi_tight_socket", "plug_in"): "drives_to_fix",
     ("fix_lekiwi_valve", "grasp_handwheel"): "plans_fix",
     ("fix_lekiwi_wall_socket", "plug_in"): "plans_fix",
     ("fix_placement_usb_side_socket", "plug_in"): "plans_fix",
@@ -57,7 +60,8 @@ EXPECTED = {
 }
 """Each shipped target's outcome: "plans_as_is" (within its tolerances as the file stands,
 and the trajectory replays clean), "plans_fix" (beyond them as the file stands; the fix
-``planner check`` prints brings it within, and the trajectory then replays clean) or
+``planner check`` prints brings it within, and the trajectory then replays clean), "drives_to_fix" (out of reach as the file stands:
+a LeKiwi across the room; its base fix brings it within, as for "plans_fix") or
 "no_fix" (impossible as the file stands, and the file allows no fix: the request with
 ``fix=True`` is a one-line NoFixError)."""
 
@@ -89,9 +93,14 @@ def _plan(sm, request):
 )
 def test_shipped_targets(stem, target, outcome):
     problem = load_problem(ROOT / f"{stem}.toml")
-    request = request_from_problem(problem, target)
-    within = request.ik.approach_error_deg <= request.target.tolerance_deg
-    assert within == (outcome == "plans_as_is")
+    if outcome == "drives_to_fix":
+        with pytest.raises(UnreachablePoseError, match="out of reach"):
+            request_from_problem(problem, target)
+        outcome = "plans_fix"
+    else:
+        request = request_from_problem(problem, target)
+        within = request.ik.approach_error_deg <= request.target.tolerance_deg
+        assert within == (outcome == "plans_as_is")
     if outcome == "no_fix":
         assert not fix_kinds(problem)
         with pytest.raises(NoFixError, match="allows no fix") as info:
