@@ -319,6 +319,24 @@ def test_trajectory_exports_the_drive_then_the_reach(tmp_path):
         for j in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
     ]
     assert q0 == pytest.approx([0.0, -95.0, 45.0, -90.0, 0.0], abs=1e-9)
+    # the last frame's joints, composed through its base pose here, reach the target
+    problem = load_problem(PROBLEMS / "fix_lekiwi_around_sofa.toml")
+    at0 = robot_for(problem).with_base_pose(0.0, 0.0, 0.0)
+    bx, by, byaw = (float(last[k]) for k in ("base.x", "base.y", "base.yaw"))
+    c, s_ = math.cos(math.radians(byaw)), math.sin(math.radians(byaw))
+    T_world_body = np.array([[c, -s_, 0, bx], [s_, c, 0, by], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+    q_last = np.radians(
+        [
+            float(last[f"arm_{j}.pos"])
+            for j in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
+        ]
+    )
+    T_tool = T_world_body @ np.asarray(at0.T_world_base) @ at0.fk(q_last[None])[0]
+    target = problem.targets[0]
+    assert np.linalg.norm(T_tool[:3, 3] - np.asarray(target.point)) * 1000 <= target.tolerance_mm
+    axis = np.asarray(target.approach.axis, dtype=float)
+    ang = math.degrees(math.acos(np.clip(T_tool[:3, 2] @ axis / np.linalg.norm(axis), -1, 1)))
+    assert ang <= target.tolerance_deg
     doc = json.loads(js.read_text())
     assert doc["phases"][0]["name"] == "drive"
     assert len(doc["frames"]["x.vel"]) == len(rows)

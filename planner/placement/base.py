@@ -846,6 +846,8 @@ def place_base(
                 drive_m=drive.length_m,
                 turn_rad=drive.turn_rad,
             )
+    if landing is not None and landing.suggestions:
+        landing = _fit_suggestions(model, best, landing)
     reason = ""
     if status == "not_robust":
         reason = (
@@ -870,6 +872,21 @@ def place_base(
         screened=screened,
         margin_m=model.margin,
     )
+
+
+def _fit_suggestions(model: BaseModel, best: Candidate, landing):
+    """Drop the suggestion of a pose farther out when the pose is already as far out as
+    the reach margin asked for allows (within 5 mm)."""
+    from dataclasses import replace
+
+    for m, oi in zip(model.targets, best.combo[1], strict=True):
+        opt = m.options[oi]
+        if opt.kind == "radial":
+            rho = float(opt.e @ (opt.point - best.point))
+            if opt.interval[1] - rho < model.t_required + 0.005:
+                kept = tuple(t for t in landing.suggestions if not t.startswith("a pose farther"))
+                return replace(landing, suggestions=kept)
+    return landing
 
 
 N_RADIAL = 7

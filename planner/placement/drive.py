@@ -213,10 +213,8 @@ def floor_obstacles(problem: Problem, travel_height_m: float) -> FloorObstacles:
     if tb is not None and tb.region is not None and tb.height < travel_height_m:
         polys.append(np.asarray(tb.region, dtype=float))
         names.append("table")
-    owner, pieces = [], []
-    one = KeepOuts.from_polygons(polys) if polys else KeepOuts([], [])
-    owner, pieces = one.owner, one.pieces
-    return FloorObstacles(tuple(names), tuple(polys), KeepOuts(owner, pieces), travel_height_m)
+    pieces = KeepOuts.from_polygons(polys) if polys else KeepOuts([], [])
+    return FloorObstacles(tuple(names), tuple(polys), pieces, travel_height_m)
 
 
 def _hull(xy: np.ndarray) -> np.ndarray:
@@ -932,7 +930,6 @@ def _blockers(s, g, obstacles: FloorObstacles, grow: float) -> list[str]:
     """Obstacles within two grown radii of the straight line from start to goal."""
     if not len(obstacles.pieces):
         return []
-    c, _ = segments_clearance(s[None, :2], g[None, :2], obstacles.pieces)
     d = np.array(
         [
             segments_clearance(s[None, :2], g[None, :2], obstacles.pieces, np.array([i]))[0][0]
