@@ -377,3 +377,41 @@ def test_check_fix_and_the_3d_page_follow_the_drive():
 def problem_start(problem):
     mb = problem.scene.mobile_base
     return (mb.x, mb.y, math.radians(mb.yaw_deg))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_floors_keep_the_footprint_clear(seed):
+    """Random square keep-outs on a 3 m x 3 m floor: a drive found keeps the footprint's
+    margin along its whole path (brute force every 2 mm), and none found says why."""
+    from planner.placement.drive import FloorObstacles
+    from planner.placement.keepouts import KeepOuts
+
+    rng = np.random.default_rng(seed)
+    polys = []
+    while len(polys) < 12:
+        c = rng.uniform(0.3, 2.7, 2)
+        h = rng.uniform(0.05, 0.25)
+        sq = np.array([c + [-h, -h], c + [h, -h], c + [h, h], c + [-h, h]])
+        if (
+            np.linalg.norm(c - [0.2, 0.2]) > h * 1.5 + 0.3
+            and np.linalg.norm(c - [2.8, 2.8]) > h * 1.5 + 0.3
+        ):
+            polys.append(sq)
+    obs = FloorObstacles(
+        tuple(f"keep_out[{i}]" for i in range(len(polys))),
+        tuple(polys),
+        KeepOuts.from_polygons(polys),
+    )
+    region = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0], [0.0, 3.0]])
+    d = plan_drive((0.2, 0.2, 0.0), (2.8, 2.8, 2.0), obs, 0.12, region=region, margin_m=0.03)
+    if d.status != "ok":
+        assert d.status == "no_path" and d.reason
+        return
+    P = d.path_points(0.002)
+    clear = _clearance_brute(P, polys) - 0.12
+    ends = _clearance_brute([(0.2, 0.2), (2.8, 2.8)], polys) - 0.12
+    assert clear.min() >= min(0.03, ends.min()) - 1e-6
+    assert all(0.0 <= x <= 3.0 and 0.0 <= y <= 3.0 for x, y in P)
+    t, poses, tw = d.commands(30.0)
+    x, y, th = _integrate(poses[0], tw[:-1], 30.0)
+    assert math.hypot(x - 2.8, y - 2.8) <= 1e-3 and abs(math.degrees(th - 2.0)) <= 0.1

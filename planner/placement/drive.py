@@ -641,11 +641,12 @@ def segments_clearance(
 
 
 def _point_seg(x, p0, p1):
-    d = p1 - p0
-    L2 = np.maximum((d * d).sum(-1), 1e-300)
-    t = np.clip(((x - p0) * d).sum(-1) / L2, 0.0, 1.0)
-    e = x - (p0 + t[..., None] * d)
-    return np.sqrt((e * e).sum(-1))
+    dx, dy = p1[..., 0] - p0[..., 0], p1[..., 1] - p0[..., 1]
+    rx, ry = x[..., 0] - p0[..., 0], x[..., 1] - p0[..., 1]
+    L2 = np.maximum(dx * dx + dy * dy, 1e-300)
+    t = np.clip((rx * dx + ry * dy) / L2, 0.0, 1.0)
+    ex, ey = rx - t * dx, ry - t * dy
+    return np.sqrt(ex * ex + ey * ey)
 
 
 def _cross(u, v):
@@ -717,8 +718,8 @@ def _region_nodes(region: np.ndarray | None) -> np.ndarray:
 
 
 def _in_region(a: np.ndarray, b: np.ndarray, region: np.ndarray | None) -> np.ndarray:
-    """(E,) whether segments a-b lie inside the region (no crossing of its edges, the
-    ends inside)."""
+    """(E,) whether segments a-b, whose ends lie inside the region, stay inside it (cross
+    none of its edges)."""
     E = len(a)
     if region is None:
         return np.ones(E, dtype=bool)
@@ -729,11 +730,7 @@ def _in_region(a: np.ndarray, b: np.ndarray, region: np.ndarray | None) -> np.nd
     o2 = _cross(r[:, None], q1[None] - a[:, None])
     o3 = _cross(s[None], a[:, None] - q0[None])
     o4 = _cross(s[None], b[:, None] - q0[None])
-    crossing = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
-    ends = np.array([point_in_polygon(p, v) for p in a]) & np.array(
-        [point_in_polygon(p, v) for p in b]
-    )
-    return ends & ~crossing
+    return ~((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
 
 
 def plan_drive(
