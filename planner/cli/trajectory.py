@@ -338,6 +338,11 @@ def _clearance_m(clearance_mm: float) -> float:
 
 
 def _plan(args: argparse.Namespace):
+    from planner.cli.base import drive_options
+
+    drive_options(args)  # one-line errors for the drive's options, whatever the robot
+    if not 1 <= args.samples <= 1_000_000:
+        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
     line_mm = 1000.0 * MAX_LINE_M
     pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm)
     retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
@@ -408,8 +413,6 @@ def _lekiwi_drive(args, problem, base):
     from planner.problem import resolve_targets
 
     margin, limits = drive_options(args)
-    if not 1 <= args.samples <= 1_000_000:
-        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
     robot = with_limits(robot_for(problem), args.limits)
     if args.start is not None:
         raise InputError(
