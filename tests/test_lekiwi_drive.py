@@ -415,3 +415,28 @@ def test_random_floors_keep_the_footprint_clear(seed):
     t, poses, tw = d.commands(30.0)
     x, y, th = _integrate(poses[0], tw[:-1], 30.0)
     assert math.hypot(x - 2.8, y - 2.8) <= 1e-3 and abs(math.degrees(th - 2.0)) <= 0.1
+
+
+def test_the_scene_model_has_the_base_as_three_joints_held_still():
+    import mujoco
+
+    from planner.trajectory import build_scene, plan_trajectory, replay, request_from_problem
+    from planner.trajectory.assembly import BASE_JOINTS
+
+    problem = load_problem(PROBLEMS / FILES[1])
+    req = request_from_problem(problem, base_pose=(1.640, -0.495, 0.0011))
+    sm = build_scene(req.robot, req.scene)
+    assert len(sm.base_dofs) == 3
+    names = [sm.model.joint(j).name for j in range(sm.model.njnt)]
+    assert all(n in names for n, *_ in BASE_JOINTS)
+    # zero base joints put the base at its landing pose
+    data = mujoco.MjData(sm.model)
+    mujoco.mj_kinematics(sm.model, data)
+    b = sm.model.body("lekiwi_base").id
+    assert np.allclose(data.xpos[b][:2], (1.640, -0.495), atol=1e-12)
+    traj = plan_trajectory(
+        sm, req.task, q_start=np.radians([0.0, -95.0, 45.0, -90.0, 0.0]), q_goal=req.q_goal
+    )
+    rep = replay(sm, traj)
+    assert rep.passed, rep.failures
+    assert rep.final_position_error_m <= 1e-4

@@ -65,6 +65,10 @@ class SceneModel:
         object_geoms: scene object name -> geom id.
         scene_pairs: (arm geom id, scene geom id) pairs whose clearance counts.
         self_pairs: (geom id, geom id) pairs of robot geoms whose clearance counts.
+        base_dofs: a mobile base's three joints (``base_x``, ``base_y`` slides along
+            the landed base's own x and y, ``base_yaw`` about its vertical; zero at the
+            landing pose): their DOF indices, which the planner holds still (empty for a
+            fixed arm).
     """
 
     robot: Robot
@@ -79,6 +83,7 @@ class SceneModel:
     object_geoms: dict[str, int] = field(repr=False)
     scene_pairs: tuple[tuple[int, int], ...] = field(repr=False)
     self_pairs: tuple[tuple[int, int], ...] = field(repr=False)
+    base_dofs: tuple[int, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -212,6 +217,8 @@ def build_scene(robot: Robot, scene: Scene | None = None) -> SceneModel:
         base = spec.body("lekiwi_base")
         base.pos = [x, y, 0.0]
         base.quat = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        for jname, jtype, axis in BASE_JOINTS:
+            base.add_joint(name=jname, type=jtype, axis=axis)
     T_world_base = np.array(robot.T_world_base)
     for obj in scene.objects():
         _add_object(spec, obj, T_world_base)
@@ -270,7 +277,18 @@ def build_scene(robot: Robot, scene: Scene | None = None) -> SceneModel:
         object_geoms=object_geoms,
         scene_pairs=scene_pairs,
         self_pairs=tuple(self_pairs),
+        base_dofs=tuple(
+            int(model.joint(j).dofadr[0]) for j, *_ in BASE_JOINTS if robot.base_pose is not None
+        ),
     )
+
+
+BASE_JOINTS = (
+    ("base_x", mujoco.mjtJoint.mjJNT_SLIDE, [1.0, 0.0, 0.0]),
+    ("base_y", mujoco.mjtJoint.mjJNT_SLIDE, [0.0, 1.0, 0.0]),
+    ("base_yaw", mujoco.mjtJoint.mjJNT_HINGE, [0.0, 0.0, 1.0]),
+)
+"""A mobile base's joints in the scene model: (name, type, axis in the base's frame)."""
 
 
 def _body_pose(model: mujoco.MjModel, data: mujoco.MjData, body: str) -> np.ndarray:

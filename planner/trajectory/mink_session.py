@@ -94,6 +94,12 @@ class MinkSession:
         self.model = sm.model
         self.cfg = mink.Configuration(sm.model)
         self.adr = np.array(sm.qpos_adr)
+        # a mobile base's joints stand still while the arm moves
+        self.frozen = (
+            [mink.DofFreezingTask(sm.model, dof_indices=list(sm.base_dofs))]
+            if sm.base_dofs
+            else None
+        )
         kind = (
             mujoco.mjtObj.mjOBJ_SITE if sm.tool_frame_type == "site" else mujoco.mjtObj.mjOBJ_BODY
         )
@@ -203,7 +209,13 @@ class MinkSession:
                 lim.gain = collision_gain(h)
             try:
                 v = mink.solve_ik(
-                    self.cfg, tasks, h, self.settings.solver, damping=DAMPING, limits=limits
+                    self.cfg,
+                    tasks,
+                    h,
+                    self.settings.solver,
+                    damping=DAMPING,
+                    limits=limits,
+                    constraints=self.frozen,
                 )
             except mink.NoSolutionFound:
                 self.raise_blocked(phase, "mink's QP has no solution")
