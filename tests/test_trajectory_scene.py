@@ -26,7 +26,8 @@ def test_scene_model_fk_matches_chain(name):
     sm = build_scene(
         robot, Scene(obstacles=(Obstacle.box("block", (0.05, 0.05, 0.1), (0.2, 0.1, 0.05)),))
     )
-    assert sm.model.nq == 5  # gripper and wheel joints frozen out
+    # gripper and wheel joints frozen out; a mobile base is three joints, held still
+    assert sm.model.nq == 5 + (3 if name == "lekiwi" else 0) == 5 + len(sm.base_dofs)
     np.testing.assert_allclose(sm.T_world_base, robot.T_world_base, atol=1e-12)
     for q in robot.random_configurations(30, seed=1):
         np.testing.assert_allclose(_tool_pose(sm, q), robot.fk(q), atol=1e-12)
