@@ -46,9 +46,12 @@ from scipy.sparse import coo_matrix  # noqa: E402
 from scipy.sparse.csgraph import dijkstra  # noqa: E402
 
 from planner.ik import solve_ik, solve_ik_batch  # noqa: E402
-from planner.placement import place_base  # noqa: E402
-from planner.placement.drive import TRAVEL_POSE_DEG, plan_drive  # noqa: E402
-from planner.placement.landing import landing_success  # noqa: E402
+from planner.placement import (  # noqa: E402
+    TRAVEL_POSE_DEG,
+    landing_success,
+    place_base,  # noqa: E402
+    plan_drive,
+)
 from planner.problem import load_problem, resolve_targets, robot_for  # noqa: E402
 from planner.trajectory import (  # noqa: E402
     PlannerSettings,

@@ -111,7 +111,7 @@ def drive_options(args: argparse.Namespace):
     import math
 
     from planner.errors import InputError
-    from planner.placement.drive import DriveLimits
+    from planner.placement import DriveLimits
 
     m = args.drive_margin_mm
     if not (math.isfinite(m) and 0.0 <= m <= 1000.0):

@@ -393,7 +393,7 @@ def _plan(args: argparse.Namespace):
     if args.start is not None:
         q_start = np.radians(finite_vector(args.start, "--start"))
     if mobile is not None:
-        from planner.placement.drive import TRAVEL_POSE_DEG
+        from planner.placement import TRAVEL_POSE_DEG
 
         q_start = np.radians(TRAVEL_POSE_DEG)
     sm = build_scene(request.robot, request.scene)
@@ -407,9 +407,16 @@ def _lekiwi_drive(args, problem, base):
     """For a LeKiwi file whose base moves (--fix, --base-pose): (the base fix or None,
     the drive, the floor obstacles, the landing figures or None, the base pose)."""
     from planner.cli.base import drive_options
-    from planner.placement import Fix, build_base_model, footprint_radius, place_base
-    from planner.placement.drive import floor_obstacles, plan_drive, travel_envelope
-    from planner.placement.landing import landing_success
+    from planner.placement import (
+        Fix,
+        build_base_model,
+        floor_obstacles,
+        footprint_radius,
+        landing_success,
+        place_base,
+        plan_drive,
+        travel_envelope,
+    )
     from planner.problem import resolve_targets
 
     margin, limits = drive_options(args)
@@ -656,7 +663,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _drive_summary(drive, replayed) -> dict:
-    from planner.placement.results import BasePlacement
+    from planner.placement import BasePlacement
 
     d = BasePlacement("optimal", drive.start, drive.goal, 0.0, (), {}, 0.0, drive=drive)
     return {**d.drive_dict(), "replay": replayed.to_dict()}

@@ -57,7 +57,11 @@ from planner.problem import Problem
 from planner.problem.polygon import point_in_polygon
 
 __all__ = [
+    "BLEND_M",
     "DEFAULT_MARGIN_M",
+    "DrivePiece",
+    "MIN_COMMAND_FPS",
+    "segments_clearance",
     "DriveLimits",
     "DrivePlan",
     "FloorObstacles",

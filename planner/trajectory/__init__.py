@@ -41,6 +41,7 @@ from planner.trajectory.from_problem import (
 )
 from planner.trajectory.gripper import GripperPlan, GripperSchedule, schedule_gripper
 from planner.trajectory.limits import build_limits
+from planner.trajectory.mobile import DriveReplay, join_drive, replay_drive
 from planner.trajectory.picture import plot_key_frames
 from planner.trajectory.plan import plan_trajectory
 from planner.trajectory.replay import AcceptanceCriteria, ObjectClearance, ReplayReport, replay
@@ -58,6 +59,7 @@ from planner.trajectory.viewer import ViewerUnavailable, view
 
 __all__ = [
     "AcceptanceCriteria",
+    "DriveReplay",
     "DEFAULT_FPS",
     "GraspTask",
     "GripperPlan",
@@ -98,4 +100,6 @@ __all__ = [
     "view",
     "write_lerobot",
     "write_trajectory",
+    "join_drive",
+    "replay_drive",
 ]

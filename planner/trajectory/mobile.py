@@ -19,12 +19,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planner.errors import InputError
-from planner.placement.drive import DrivePlan, FloorObstacles
 from planner.trajectory.export import TrajectoryTable
+
+if TYPE_CHECKING:  # the placement package (cvxpy, Clarabel) only when a drive is planned
+    from planner.placement.drive import DrivePlan, FloorObstacles
 
 __all__ = ["DriveReplay", "join_drive", "replay_drive", "DRIVE_END_TOL_M", "DRIVE_END_TOL_DEG"]
 
