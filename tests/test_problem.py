@@ -69,6 +69,8 @@ def test_the_library_is_there():
         "fix_turntable_mug_sideways",
         "fix_lekiwi_valve",
         "fix_lekiwi_wall_socket",
+        "fix_lekiwi_around_sofa",
+        "fix_lekiwi_tight_socket",
     ):
         assert task in names
 
@@ -107,7 +109,12 @@ def test_issue5_files_are_marked_and_carry_their_freedom():
     turntable = load_problem(PROBLEMS / "fix_turntable_mug_sideways.toml")
     assert turntable.scene.turntable is not None
     assert turntable.scene.turntable.carries == ("mug",)
-    for name in ("fix_lekiwi_valve", "fix_lekiwi_wall_socket"):
+    for name in (
+        "fix_lekiwi_valve",
+        "fix_lekiwi_wall_socket",
+        "fix_lekiwi_around_sofa",
+        "fix_lekiwi_tight_socket",
+    ):
         p = load_problem(PROBLEMS / f"{name}.toml")
         assert p.robot.name == "lekiwi"
         assert p.scene.mobile_base is not None and p.scene.mobile_base.odometry_std is not None
@@ -481,7 +488,9 @@ def test_wrong_types(tmp_path, old, new, key, words):
 
 def test_targets_must_be_an_array_of_tables(tmp_path):
     message = error_of(write(tmp_path, 'robot = "so101"\n[targets]\nname = "x"\n'))
-    assert ": targets: expected one or more [[targets]] tables (at most 100), got a table" in message
+    assert (
+        ": targets: expected one or more [[targets]] tables (at most 100), got a table" in message
+    )
 
 
 @pytest.mark.parametrize(

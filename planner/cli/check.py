@@ -28,7 +28,9 @@ The text is a table when the width allows it (the terminal's, or COLUMNS; 80 whe
 piped), else one block per target.
 
 When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
-fix is printed next to every marginal or impossible verdict.
+fix is printed next to every marginal or impossible verdict. A LeKiwi base fix says how
+often it works: the share of the base's landings (odometry_std, grown with the drive)
+from which the arm, re-solving its IK, meets every tolerance, with suggestions below 95 %.
 
 JSON (one object; schema in docs/json/check.schema.json): results, a list with one object
 per target: file, target, verdict, approach_error_deg, position_error_mm,
@@ -37,7 +39,9 @@ lower_bound_deg, reason, tolerance_deg, tolerance_mm, q_deg (by joint name), sta
 best configuration found, so the verdict can only be too pessimistic) and fix (null, or
 the fix as data: kind, status, feasible, text (the fix in words), workpiece, pose (x_m,
 y_m, yaw_deg), angle_deg, rotation_deg (turntable), residuals (approach_error_deg,
-position_error_mm, all_within_tolerance)).
+position_error_mm, all_within_tolerance)) and fix_landing (null, or for a LeKiwi base
+fix with odometry_std the landings' figures: success_rate, open_loop_success_rate,
+limiting, suggestions, ...).
 
 exit status: 0 whatever the verdicts, 2 bad input (a file that does not load: nothing is
 checked).
