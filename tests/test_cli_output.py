@@ -275,8 +275,9 @@ def test_json_keys_follow_the_convention(outputs, case):
     assert not [k for k in keys if "-" in k.rsplit(".", 1)[-1]]
     assert not [k for k in last if k.endswith(".pos")]
     assert not {"certified_bound_deg", "timing_s", "best_q_deg", "error_deg"} & last
-    # times: *_ms; *_s only as a rate (rad_s)
-    assert not [k for k in last if k.endswith("_s") and not k.endswith("rad_s")], last
+    # times: *_ms; *_s only as a rate (rad_s, m_s, deg_s)
+    rates = ("rad_s", "m_s", "deg_s")
+    assert not [k for k in last if k.endswith("_s") and not k.endswith(rates)], last
 
 
 # ------------------------------------------------------------------ text at 80 and 120

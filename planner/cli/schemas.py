@@ -236,6 +236,7 @@ class CheckResult(Strict):
     tolerance_deg: float
     tolerance_mm: float
     fix: Fix | None
+    fix_landing: Landing | None = None
     status: Literal["optimal", "inaccurate"]
     q_deg: JointsDeg
 
@@ -342,6 +343,85 @@ class Odometry(Strict):
     monte_carlo: MonteCarlo
 
 
+class DriveLimits(Strict):
+    speed_m_s: float
+    yaw_rate_deg_s: float
+    accel_m_s2: float
+    yaw_accel_deg_s2: float
+
+
+class DriveReplay(Strict):
+    status: Literal["ok", "failed"]
+    final_position_error_mm: Number
+    final_yaw_error_deg: Number
+    min_clearance_mm: Number
+    nearest_obstacle: str | None
+    required_clearance_mm: Number
+    max_speed_m_s: Number
+    max_yaw_rate_deg_s: Number
+    max_accel_m_s2: Number
+    max_yaw_accel_deg_s2: Number
+    failures: list[str]
+
+
+class Drive(Strict):
+    """The LeKiwi's drive to the pose: its path, profile limits and clearance."""
+
+    status: str
+    reason: str
+    length_m: Number
+    turn_deg: Number
+    duration_ms: Number
+    waypoints: list[Pose]
+    footprint_radius_mm: Number
+    margin_mm: Number
+    min_clearance_mm: Number
+    nearest_obstacle: str | None
+    limits: DriveLimits
+    replay: DriveReplay | None = None
+
+
+class LandingStd(Strict):
+    x_mm: Number
+    y_mm: Number
+    yaw_deg: Number
+
+
+class LandingFailures(Strict):
+    azimuth: float
+    pitch: float
+    reach: float
+    footprint: float
+
+
+class Landing(Strict):
+    """The seeded Monte Carlo of the base's landings and the arm's IK from each."""
+
+    success_rate: float
+    open_loop_success_rate: float
+    reliable: bool
+    threshold: float
+    samples: int
+    seed: int
+    landing_std: LandingStd
+    drive_m: Number
+    turn_deg: Number
+    approach_p95_deg: Number
+    open_loop_position_p95_mm: Number
+    open_loop_approach_p95_deg: Number
+    failures: LandingFailures
+    limiting: str | None
+    target_success_rates: dict[str, float]
+    suggestions: list[str]
+
+
+class ScreenedPose(Strict):
+    pose: Pose
+    travel_m: Number
+    drive_m: Number
+    success_rate: Number
+
+
 class Base(PlacementCommon):
     """``planner base --json``: where to park the LeKiwi base."""
 
@@ -352,6 +432,9 @@ class Base(PlacementCommon):
     pan_deg: list[Number]
     footprint_radius_mm: Number
     odometry: Odometry | None
+    drive: Drive | None = None
+    landing: Landing | None = None
+    screened_poses: list[ScreenedPose] | None = None
 
 
 class Place(Strict):
@@ -440,6 +523,9 @@ class Plan(Strict):
     plot: str | None = None
     rrd: str | None = None
     lerobot: LeRobotEpisode | None = None
+    drive: Drive | None = None
+    landing: Landing | None = None
+    drive_plot: str | None = None
 
 
 class EpisodeWritten(Strict):
