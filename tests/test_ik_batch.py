@@ -153,3 +153,30 @@ def test_bad_options_raise(so101):
         solve_ik_batch(so101, P, [1, 0, 0], weights=(1.0, -1.0))
     with pytest.raises(InputError, match="exact-position answers"):
         solve_ik_batch(so101, P, [1, 0, 0], exact=[])
+
+
+def test_exact_position_answers_are_planner_ik_exact_position(so101):
+    """The exact-position answers every caller uses (placement checks, diagnosis) are
+    solve_ik's in exact-position mode, and never worse than the analysis alone."""
+    from planner.approach import best_approach
+    from planner.ik import exact_position_answers
+
+    rng = np.random.default_rng(11)
+    q = rng.uniform(so101.lower, so101.upper, size=(12, 5))
+    P = so101.fk_position_axis(q)[0] + rng.normal(0.0, 0.01, (12, 3))
+    axes = rng.normal(size=(12, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    sets = [ApproachSet.single(a) for a in axes]
+    answers = exact_position_answers(so101, P, sets)
+    for p, s, ex in zip(P, sets, answers, strict=True):
+        r = solve_ik(so101, p, s, exact_position=True)
+        raw = best_approach(so101, p, s)
+        assert ex.reachable == (r.status != "out_of_reach")
+        if not ex.reachable:
+            continue
+        assert ex.error_rad == pytest.approx(r.approach_error_rad, abs=1e-9)
+        assert ex.lower_bound_rad == pytest.approx(r.lower_bound_rad, abs=1e-9)
+        assert ex.error_rad <= raw.error_rad + 1e-12
+        tp, ta = so101.fk_position_axis(ex.q)
+        assert np.linalg.norm(tp - p) < 1e-8
+        assert s.distance(ta) == pytest.approx(ex.error_rad, abs=1e-9)

@@ -167,14 +167,21 @@ def test_request_validation():
         ViewRequest((0.1, 0.0, 0.1), (1, 0, 0), tolerance_deg=-1.0)
 
 
-def test_reach_section_cells_are_best_approach(so101):
+def test_reach_section_cells_are_planner_ik_exact_position(so101):
+    """Every cell is what planner ik --exact-position answers there (and never worse than
+    the analysis alone)."""
     aset = ApproachSet.single([1.0, 0.0, 0.0])
     T = plane_pose(so101, np.zeros(5))
     sec = reach_section(so101, aset, T, radii=(0.1, 0.25, 0.6), heights=(0.05, 0.15))
     assert len(sec.points) == 6 and not sec.reachable[4:].any()  # 0.6 m is out of reach
     for p, e in zip(sec.points, sec.error_rad, strict=True):
+        r = solve_ik(so101, p, aset, exact_position=True)
         ex = best_approach(so101, p, aset)
-        assert (e == math.inf) if not ex.reachable else e == pytest.approx(ex.error_rad, abs=TOL)
+        if r.status == "out_of_reach":
+            assert e == math.inf
+            continue
+        assert e == pytest.approx(r.approach_error_rad, abs=TOL)
+        assert e <= ex.error_rad + TOL
     deg = np.degrees(sec.error_rad)
     cols = sec.colours(2.0)
     for d, c in zip(deg, cols, strict=True):

@@ -9,7 +9,7 @@
 
 from planner.ik.nlp import IPOPT_OPTIONS, build_ik_nlp
 from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
-from planner.ik.solve import as_approach_set, solve_ik, solve_ik_batch
+from planner.ik.solve import as_approach_set, exact_position_answers, solve_ik, solve_ik_batch
 
 __all__ = [
     "DEFAULT_WEIGHTS",
@@ -18,6 +18,7 @@ __all__ = [
     "IPOPT_OPTIONS",
     "as_approach_set",
     "build_ik_nlp",
+    "exact_position_answers",
     "solve_ik",
     "solve_ik_batch",
 ]

@@ -51,6 +51,7 @@ from planner.settings import IKStatus
 __all__ = [
     "as_approach_set",
     "corrected_exact",
+    "exact_position_answers",
     "newton",
     "pick_candidates",
     "solve_ik",
@@ -281,6 +282,38 @@ def solve_ik_batch(
     return _solve_batch(
         robot, P, sets, weights, exact_position, roll_weight, solver, exact, reach_distance, t0
     )
+
+
+def exact_position_answers(robot: Robot, targets, approach) -> list[ExactApproach]:
+    """The exact-position answers ``planner ik --exact-position`` gives, one per target:
+    the certified analysis (:func:`planner.approach.best_approaches`) corrected by the
+    verified answers of the weighted search (:func:`with_verified`), as in
+    :func:`solve_ik_batch` with ``exact_position=True``.
+
+    Args:
+        targets: (N, 3) tool points [m], base frame.
+        approach: as for :func:`solve_ik_batch`.
+    """
+    P = _targets(targets)
+    sets = _approach_rows(approach, len(P))
+    exs = best_approaches(planar_arm(robot), P, sets)
+    b = solve_ik_batch(robot, P, sets, exact_position=True, exact=exs, reach_distance=False)
+    out = []
+    for i, ex in enumerate(exs):
+        if b.reachable[i] and (not ex.reachable or b.exact_error_rad[i] < ex.error_rad):
+            q = np.array(b.q[i], dtype=float)
+            ex = dataclasses.replace(
+                ex,
+                reachable=True,
+                error_rad=float(b.exact_error_rad[i]),
+                lower_bound_rad=float(b.lower_bound_rad[i]),
+                q=q,
+                axis=np.array(b.tool_axis[i], dtype=float),
+                azimuth_error_rad=float(b.azimuth_error_rad[i]),
+                seeds=(q.copy(), *ex.seeds),
+            )
+        out.append(ex)
+    return out
 
 
 _STATUS_DTYPE = "<U12"

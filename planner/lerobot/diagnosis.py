@@ -10,7 +10,8 @@ frame where the tool point comes nearest the task point. At that frame:
 - its error is its angle to the task's approach set, the position error the tool point's
   distance from the task point;
 - the best the arm could have done is the exact-position optimum at the task point
-  (:func:`planner.approach.best_approach`) with its certified lower bound, computed once.
+  as ``planner ik --exact-position`` gives it (:func:`planner.ik.exact_position_answers`),
+  with its certified lower bound, computed once.
 
 Verdicts per episode:
 
@@ -30,8 +31,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.approach import ApproachSet, ExactApproach, best_approach
+from planner.approach import ApproachSet, ExactApproach
 from planner.errors import InputError
+from planner.ik import exact_position_answers
 from planner.lerobot.batch_fk import tool_track
 from planner.lerobot.dataset import Dataset, Episode
 from planner.model import JOINT_ROLES, Robot
@@ -359,7 +361,7 @@ def diagnose_dataset(
     p = np.asarray(point, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError(f"target point must be three finite numbers, got {point!r}")
-    ex = exact if exact is not None else best_approach(robot, p, approach)
+    ex = exact if exact is not None else exact_position_answers(robot, p[None], approach)[0]
     positions, axes = tool_track(robot, dataset.q, workers=workers)
     out = []
     for ep, a, b in zip(dataset.episodes, dataset.starts[:-1], dataset.starts[1:], strict=True):

@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import math
-from typing import cast
 
 import numpy as np
 
-from planner.analytic import planar_arm
-from planner.approach import ExactApproach, best_approach
+from planner.ik import exact_position_answers
 from planner.model import Robot
 from planner.placement.results import TargetCheck
 
@@ -16,7 +14,8 @@ __all__ = ["check_targets"]
 
 
 def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[TargetCheck, ...]:
-    """Exact-position best approach (:func:`planner.approach.best_approach`) per target.
+    """The exact-position best approach per target, as ``planner ik --exact-position``
+    gives it (:func:`planner.ik.exact_position_answers`).
 
     Args:
         robot: the arm, posed (its ``T_world_base``) as in the placement.
@@ -27,10 +26,13 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
         One :class:`TargetCheck` per target, in order.
     """
     notes = notes or {}
-    arm = planar_arm(robot)
+    resolved = list(resolved)
+    if not resolved:
+        return ()
+    P = np.array([np.asarray(t.point, dtype=float) for t in resolved]).reshape(-1, 3)
+    exs = exact_position_answers(robot, P, [t.approach for t in resolved])
     out = []
-    for t in resolved:
-        ex = cast(ExactApproach, best_approach(arm, np.asarray(t.point, dtype=float), t.approach))
+    for t, ex in zip(resolved, exs, strict=True):
         if ex.q is not None:
             pos, _ = robot.fk_position_axis(ex.q)
             perr = float(np.linalg.norm(pos - t.point))

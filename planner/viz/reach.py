@@ -14,17 +14,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.analytic import planar_arm
-from planner.approach import ApproachSet, best_approach
-from planner.approach import exact as _approach
+from planner.approach import ApproachSet
 from planner.errors import InputError
+from planner.ik import solve_ik_batch
 from planner.model import Robot
 from planner.verdict import MARGINAL_DEG
 from planner.viz.state import VERDICT_COLOURS
 
 __all__ = ["ReachSection", "reach_section", "DEFAULT_RADII", "DEFAULT_HEIGHTS"]
 
-_CHUNK = 32  # cells per call of the vectorised analysis (and per cancellation check)
+_CHUNK = 32  # cells per call of the batched solve (and per cancellation check)
 
 DEFAULT_RADII = tuple(np.round(np.arange(0.04, 0.4601, 0.03), 6))
 """Radii [m] of the default grid, along the arm plane from the pan axis."""
@@ -99,19 +98,16 @@ def reach_section(
     R, H = np.meshgrid(r, h, indexing="ij")
     local = np.column_stack([R.ravel(), np.zeros(R.size), H.ravel()])
     points = local @ T[:3, :3].T + T[:3, 3]
-    arm = planar_arm(robot)
     err = np.full(len(points), math.inf)
-    batched = getattr(_approach, "best_approaches", None)  # the vectorised analysis, if any
-    step = _CHUNK if batched is not None else 1
-    for start in range(0, len(points), step):
+    for start in range(0, len(points), _CHUNK):
         if cancelled is not None and cancelled():
             return None
-        block = points[start : start + step]
-        if batched is not None:
-            exs = batched(arm, block, approach, seeds=False)
-        else:
-            exs = [best_approach(arm, p, approach) for p in block]
-        for i, ex in enumerate(exs):
-            if ex.reachable:
-                err[start + i] = ex.error_rad
+        b = solve_ik_batch(
+            robot,
+            points[start : start + _CHUNK],
+            approach,
+            exact_position=True,
+            reach_distance=False,
+        )
+        err[start : start + len(b.q)] = np.where(b.reachable, b.approach_error_rad, math.inf)
     return ReachSection(points, err, tuple(map(float, r)), tuple(map(float, h)), approach)
