@@ -3,11 +3,23 @@
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
 
 from planner import load_robot
+
+# Signals the tests deliver (Ctrl-C, SIGTERM, SIGHUP), to this process and to the commands
+# they start: under nohup, or in a job started in the background without job control, they
+# arrive ignored, the planner rightly leaves them so, and the tests could not deliver them.
+# Set here they reach every command as they do from a terminal (an exec resets a handled
+# signal to its default, and Python then installs its own Ctrl-C handler).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+for _signum in (signal.SIGTERM, signal.SIGHUP):
+    if signal.getsignal(_signum) is signal.SIG_IGN:
+        signal.signal(_signum, signal.SIG_DFL)
 
 
 def _find_reference() -> Path:
