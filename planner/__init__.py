@@ -1,56 +1,10 @@
 """fiveaxis-planner: motion and fixture planning for five-joint hobby arms.
 
-The public API; everything else is internal.
+The public API; everything else is internal. Each name is imported on first use
+(:func:`planner._lazy.lazy_exports`), so that a command loads only what it needs.
 """
 
-from planner._startup import deferred_interrupt as _deferred_interrupt
-
-with _deferred_interrupt():  # Ctrl-C during these imports: an interruption, not a traceback
-    from planner.approach import ApproachSet, ExactApproach, best_approach, best_approaches
-    from planner.errors import (
-        ConventionError,
-        InputError,
-        JointLimitError,
-        NoToolFrame,
-        PlannerError,
-        ProblemFileError,
-        RobotFileError,
-        SolverError,
-        ToolAxisError,
-        TopologyError,
-        UnknownFrame,
-        UnknownRobot,
-    )
-    from planner.ik import DEFAULT_WEIGHTS, IKBatch, IKResult, solve_ik, solve_ik_batch
-    from planner.kinematics import (
-        ArmGeometry,
-        analyse_geometry,
-        fk,
-        fk_casadi,
-        fk_position_axis,
-        joint_frames,
-    )
-    from planner.model import (
-        BUILTIN_ROBOTS,
-        JOINT_ROLES,
-        ConventionNote,
-        Conventions,
-        KinematicChain,
-        Robot,
-        builtin_robot_names,
-        extract_chain,
-        load_robot,
-    )
-    from planner.problem import (
-        Problem,
-        ResolvedTarget,
-        load_problem,
-        parse_problem,
-        resolve_targets,
-        robot_for,
-    )
-
-    __version__ = "0.1.0"
+from planner._lazy import lazy_exports
 
 __all__ = [
     "ApproachSet",
@@ -97,3 +51,53 @@ __all__ = [
     "solve_ik_batch",
     "__version__",
 ]
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner._version": ("__version__",),
+        "planner.approach": ("ApproachSet", "ExactApproach", "best_approach", "best_approaches"),
+        "planner.errors": (
+            "ConventionError",
+            "InputError",
+            "JointLimitError",
+            "NoToolFrame",
+            "PlannerError",
+            "ProblemFileError",
+            "RobotFileError",
+            "SolverError",
+            "ToolAxisError",
+            "TopologyError",
+            "UnknownFrame",
+            "UnknownRobot",
+        ),
+        "planner.ik": ("DEFAULT_WEIGHTS", "IKBatch", "IKResult", "solve_ik", "solve_ik_batch"),
+        "planner.kinematics": (
+            "ArmGeometry",
+            "analyse_geometry",
+            "fk",
+            "fk_casadi",
+            "fk_position_axis",
+            "joint_frames",
+        ),
+        "planner.model": (
+            "BUILTIN_ROBOTS",
+            "JOINT_ROLES",
+            "ConventionNote",
+            "Conventions",
+            "KinematicChain",
+            "Robot",
+            "builtin_robot_names",
+            "extract_chain",
+            "load_robot",
+        ),
+        "planner.problem": (
+            "Problem",
+            "ResolvedTarget",
+            "load_problem",
+            "parse_problem",
+            "resolve_targets",
+            "robot_for",
+        ),
+    },
+)

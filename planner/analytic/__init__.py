@@ -6,16 +6,7 @@
 - :mod:`~planner.analytic.kernels`: the same maths compiled (numba), one scalar at a time.
 """
 
-from planner.analytic.planar import (
-    PlanarArm,
-    analytic_ik,
-    analytic_ik_many,
-    pan_intervals,
-    planar_arm,
-    roll_roots,
-    solve_planar,
-    wrap_into,
-)
+from planner._lazy import lazy_exports
 
 __all__ = [
     "PlanarArm",
@@ -27,3 +18,20 @@ __all__ = [
     "solve_planar",
     "wrap_into",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.analytic.planar": (
+            "PlanarArm",
+            "analytic_ik",
+            "analytic_ik_many",
+            "pan_intervals",
+            "planar_arm",
+            "roll_roots",
+            "solve_planar",
+            "wrap_into",
+        ),
+    },
+)

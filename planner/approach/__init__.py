@@ -5,8 +5,7 @@
   certified exact-position analysis (pan free) and its :class:`ExactApproach` result.
 """
 
-from planner.approach.exact import ExactApproach, best_approach, best_approaches
-from planner.approach.sets import APPROACH_KINDS, ApproachSet, band_distance
+from planner._lazy import lazy_exports
 
 __all__ = [
     "APPROACH_KINDS",
@@ -16,3 +15,12 @@ __all__ = [
     "best_approach",
     "best_approaches",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.approach.exact": ("ExactApproach", "best_approach", "best_approaches"),
+        "planner.approach.sets": ("APPROACH_KINDS", "ApproachSet", "band_distance"),
+    },
+)

@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import importlib
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 from planner._startup import Terminated, exit_status, stop_signals
-from planner.cli import base as base_cmd
-from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
-from planner.cli import map as map_cmd
 from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
+from planner.cli.commands import COMMANDS, module_of
 from planner.errors import PlannerError
-from planner.io.files import replacing
 
 __all__ = ["main", "build_parser"]
-
-_SUBCOMMANDS = [describe, ik, map_cmd, check, place, base_cmd, trajectory, viz, diagnose]
 
 _DESCRIPTION = """\
 Motion and fixture planner for five-joint hobby arms (SO-100, SO-101, Koch v1.1, LeKiwi).
@@ -35,15 +32,47 @@ run 'planner COMMAND --help' for each command's options, JSON keys and worked ex
 """
 
 
-def build_parser() -> ArgumentParser:
+def build_parser(commands: Iterable[str] | None = None) -> ArgumentParser:
+    """The ``planner`` argument parser: every command in full, or only ``commands`` (and
+    the others of their modules) in full and the rest by name and help alone, which is
+    what ``planner --help`` lists; parsing then imports nothing another command needs."""
     parser = ArgumentParser(
         prog="planner", description=_DESCRIPTION, epilog=_EPILOG, formatter_class=HelpFormatter
     )
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
     sub.required = True
-    for module in _SUBCOMMANDS:
-        module.add_parser(sub)
+    chosen = None if commands is None else {module_of(c) for c in commands}
+    added: set[str] = set()
+    for c in COMMANDS:
+        if chosen is None or c.module in chosen:
+            if c.module not in added:
+                importlib.import_module(f"planner.cli.{c.module}").add_parser(sub)
+                added.add(c.module)
+        else:
+            sub.add_parser(c.name, help=c.help, description=c.help, add_help=False)
     return parser
+
+
+class _Version(argparse.Action):
+    """--version: the installed package's version on stdout, exit status 0 (the metadata
+    is read only when asked for)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kwargs) -> None:
+        kwargs.setdefault("help", "show the version and exit")
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from planner import __version__
+
+        sys.stdout.write(f"planner (fiveaxis-planner) {__version__}\n")
+        parser.exit(0)
+
+
+def _command_in(argv: Sequence[str]) -> str | None:
+    """The command named in ``argv``: its first word that is not an option (the top-level
+    parser's options take no value)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
@@ -52,10 +81,38 @@ def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentP
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        rc = _main(argv)
+        sys.stdout.flush()  # here, not at exit, where a closed pipe is reported on stderr
+    except BrokenPipeError:
+        return _quiet_after_broken_pipe()
+    except SystemExit as exc:
+        # rich's Console ends the run with SystemExit(1) when stdout is a closed pipe
+        if isinstance(exc.__context__, BrokenPipeError):
+            return _quiet_after_broken_pipe()
+        raise
+    return rc
+
+
+def _quiet_after_broken_pipe() -> int:
+    """The reader of stdout went away (``planner check ... | head -1``): what it read is
+    all that was wanted, so the run ends quietly with status 0. stdout is pointed at the
+    null device, so that the interpreter's flush at exit finds nothing to complain of."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return 0
+
+
+def _main(argv: list[str]) -> int:
+    command = _command_in(argv)
+    parser = build_parser([] if command is None else [command])
     args, extra = parser.parse_known_args(argv)
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
+    from planner.io.files import replacing
+
     with stop_signals() as stop, replacing(bool(getattr(args, "force", False))):
         rc = _run(args, stop)
     asked = stop.stop()
@@ -76,6 +133,8 @@ def _stopped(args: argparse.Namespace, exc: BaseException) -> int:
 def _run(args: argparse.Namespace, stop: stop_signals) -> int:
     try:
         return int(run_with_notes(args.command, lambda: args.run(args)))
+    except BrokenPipeError:
+        raise  # the reader of stdout went away: main ends the run quietly
     except (PlannerError, OSError) as exc:
         if stop.stop() is not None:  # the error is what a library made of the stop
             return _stopped(args, stop.stop())

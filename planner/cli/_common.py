@@ -8,20 +8,15 @@ import math
 import sys
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from planner.errors import ConventionError, InputError, NoToolFrame, ToolAxisError
-from planner.model import (
-    JOINT_ROLES,
-    TOOL_AXES,
-    ZERO_CONVENTIONS,
-    ConventionNote,
-    Robot,
-    builtin_robot_names,
-    load_robot,
-)
+
+if TYPE_CHECKING:
+    from planner.model import Robot
+
+# numpy and the robot models (MuJoCo) are imported where they are used, so that
+# 'planner --help' and the argument checks of a command do not wait for them
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -36,6 +31,8 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    from planner.model import TOOL_AXES, ZERO_CONVENTIONS, builtin_robot_names
+
     group = parser.add_argument_group("robot")
     group.add_argument(
         "--robot",
@@ -121,6 +118,8 @@ def _flag(option: str) -> str:
 
 
 def _joint_names(values: list[str] | None) -> dict[str, str] | None:
+    from planner.model import JOINT_ROLES
+
     if values is None:
         return None
     out: dict[str, str] = {}
@@ -138,6 +137,8 @@ def _joint_names(values: list[str] | None) -> dict[str, str] | None:
 
 def load_user_robot(args: argparse.Namespace) -> Robot:
     """The --urdf file with the robot options, its errors worded with the flags to give."""
+    from planner.model import load_robot
+
     if args.zero_offsets_deg is not None:
         finite_vector(args.zero_offsets_deg, "--zero-offsets-deg")
     try:
@@ -162,6 +163,8 @@ def load_user_robot(args: argparse.Namespace) -> Robot:
 
 
 def robot_from_args(args: argparse.Namespace) -> Robot:
+    from planner.model import load_robot
+
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     if args.urdf is not None:
@@ -181,6 +184,8 @@ def run_with_notes(command: str, run: Callable[[], int]) -> int:
     on the user's behalf), and print each once on stderr, ``planner COMMAND: note: ...``,
     when the command ends with status 0 or 1; a failing command prints its one-line error
     alone. Other warnings are issued again as they came, after the command."""
+    from planner.model import ConventionNote
+
     caught: list[warnings.WarningMessage] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -220,6 +225,8 @@ def json_ready(obj: Any) -> Any:
     """``obj`` with every NaN or infinity replaced by None (JSON's null) and numpy scalars
     and arrays turned into Python numbers and lists: JSON has no NaN or Infinity, and a
     reader that meets them (``NaN`` is what Python would print) fails."""
+    import numpy as np
+
     if isinstance(obj, (float, np.floating)):
         v = float(obj)
         return v if math.isfinite(v) else None

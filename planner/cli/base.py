@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 
 from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli.commands import command_help
 from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
-HELP = "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread"
+HELP = command_help("base")
 EPILOG = """\
 examples:
   planner base problems/fix_lekiwi_wall_socket.toml

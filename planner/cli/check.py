@@ -9,9 +9,10 @@ from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import HelpFormatter, add_limits_argument, print_json
+from planner.cli.commands import command_help
 from planner.verdict import check_problem
 
-HELP = "verdict per target of problem files: works, marginal or impossible, and why"
+HELP = command_help("check")
 EPILOG = """\
 examples:
   planner check problems/usb_socket_side_wall.toml

@@ -9,9 +9,10 @@ from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import HelpFormatter, add_robot_arguments, print_json, robot_from_args
+from planner.cli.commands import command_help
 from planner.kinematics import analyse_geometry
 
-HELP = "measure an arm's geometry: axes, offsets, reach, the arm plane"
+HELP = command_help("describe")
 EPILOG = """\
 examples:
   planner describe --robot so101

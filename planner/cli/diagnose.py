@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
+from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.lerobot import (
@@ -30,7 +31,7 @@ from planner.lerobot.robot_types import BIMANUAL_ARMS, lerobot_type
 from planner.model import Robot
 from planner.problem import load_problem, resolve_targets, robot_for
 
-HELP = "check recorded LeRobot demonstrations against a task's required approach"
+HELP = command_help("diagnose")
 EPILOG = """\
 examples:
   planner diagnose ~/datasets/pick_socket --task problems/socket.toml

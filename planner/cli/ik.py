@@ -16,13 +16,14 @@ from planner.cli._common import (
     print_json,
     robot_from_args,
 )
+from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
 from planner.model import Robot
 from planner.verdict import explain_ik
 
-IK_HELP = "best joint configuration for a target point and approach axis"
+IK_HELP = command_help("ik")
 IK_EPILOG = """\
 examples:
   planner ik --robot so101 --target 0.3388 0 0.15 --approach 1 0 0
@@ -44,7 +45,7 @@ between runs; the rest is the same, byte for byte, for the same input.
 exit status: 0 done (also when the target is out of reach: status says so), 2 bad input.
 """
 
-SWEEP_HELP = "approach error against the approach's azimuth offset from radial"
+SWEEP_HELP = command_help("sweep")
 SWEEP_EPILOG = """\
 examples:
   planner sweep --robot so101 --target 0.3388 0 0.15

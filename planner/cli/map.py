@@ -16,12 +16,13 @@ from planner.cli._common import (
     print_json,
     robot_from_args,
 )
+from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.maps import MAX_CELLS, desk_map, desk_range, parse_approach, reach_map
 from planner.maps.cells import check_cells, grid_axis
 
-HELP = "approach error over a grid: radius and height in the arm plane, or x and y on a desk"
+HELP = command_help("map")
 EPILOG = f"""\
 examples:
   planner map --robot so101 --approach down --plot down.png

@@ -7,11 +7,12 @@ from pathlib import Path
 from typing import Any
 
 from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
-HELP = "fixture placement and turntable angle that make every target exact"
+HELP = command_help("place")
 EPILOG = """\
 examples:
   planner place problems/fix_placement_usb_side_socket.toml

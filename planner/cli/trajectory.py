@@ -18,6 +18,7 @@ from planner.cli._common import (
     print_json,
     with_limits,
 )
+from planner.cli.commands import command_help
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
 from planner.lerobot import motor_names
@@ -42,7 +43,7 @@ from planner.trajectory import (
 from planner.trajectory.export import MAX_FPS, check_output_path
 from planner.trajectory.task import MAX_LINE_M
 
-HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
+HELP = command_help("trajectory")
 EPILOG = f"""\
 examples:
   planner trajectory problems/pick.toml
@@ -102,7 +103,7 @@ exit status: 0 planned and the replay passes, 1 planned but the replay finds a f
 the way, named; a pose out of reach; a stalled solver; --fix without a feasible fix).
 """
 
-VIEW_HELP = "play a problem's trajectory in MuJoCo's interactive viewer (needs a display)"
+VIEW_HELP = command_help("view")
 VIEW_EPILOG = """\
 examples:
   planner view problems/pick.toml

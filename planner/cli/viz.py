@@ -6,9 +6,10 @@ import argparse
 import sys
 
 from planner.cli._common import HelpFormatter, add_robot_arguments, robot_from_args
+from planner.cli.commands import command_help
 from planner.errors import InputError
 
-VIZ_HELP = "an interactive 3D page: drag a target, watch the arm and the verdict"
+VIZ_HELP = command_help("viz")
 VIZ_EPILOG = """\
 examples:
   planner viz                         # the SO-101 on http://127.0.0.1:8080

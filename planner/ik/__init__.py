@@ -7,9 +7,7 @@
   many targets, and :func:`solve_ik`, the same for one.
 """
 
-from planner.ik.nlp import IPOPT_OPTIONS, build_ik_nlp
-from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
-from planner.ik.solve import as_approach_set, solve_ik, solve_ik_batch
+from planner._lazy import lazy_exports
 
 __all__ = [
     "DEFAULT_WEIGHTS",
@@ -21,3 +19,13 @@ __all__ = [
     "solve_ik",
     "solve_ik_batch",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.ik.nlp": ("IPOPT_OPTIONS", "build_ik_nlp"),
+        "planner.ik.result": ("DEFAULT_WEIGHTS", "IKBatch", "IKResult"),
+        "planner.ik.solve": ("as_approach_set", "solve_ik", "solve_ik_batch"),
+    },
+)

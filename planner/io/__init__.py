@@ -4,16 +4,7 @@ escaping (:mod:`~planner.io.paths`), JSON and TOML documents parsed with bounded
 (:mod:`~planner.io.files`), and pictures (:mod:`~planner.io.plots`, matplotlib loaded only
 when a picture is drawn)."""
 
-from planner.io.documents import (
-    DocumentError,
-    check_tree,
-    decode_utf8,
-    parse_json,
-    parse_toml,
-    read_bounded,
-)
-from planner.io.files import atomic_write, check_output_file
-from planner.io.paths import path_kind
+from planner._lazy import lazy_exports
 
 __all__ = [
     "DocumentError",
@@ -26,3 +17,20 @@ __all__ = [
     "path_kind",
     "read_bounded",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.io.documents": (
+            "DocumentError",
+            "check_tree",
+            "decode_utf8",
+            "parse_json",
+            "parse_toml",
+            "read_bounded",
+        ),
+        "planner.io.files": ("atomic_write", "check_output_file"),
+        "planner.io.paths": ("path_kind",),
+    },
+)

@@ -6,7 +6,7 @@
   plane, offsets, link lengths): :func:`analyse_geometry`.
 """
 
-from planner.kinematics.forward import fk, fk_casadi, fk_position_axis, joint_frames
+from planner._lazy import lazy_exports
 
 __all__ = [
     "PARALLEL_TOL_RAD",
@@ -18,14 +18,12 @@ __all__ = [
     "joint_frames",
 ]
 
-_GEOMETRY = ("ArmGeometry", "PARALLEL_TOL_RAD", "analyse_geometry")
-
-
-def __getattr__(name: str):
-    # the geometry analysis needs the robot model, which needs the forward kinematics
-    # above: loaded on first use, so that importing the model does not go round in a circle
-    if name in _GEOMETRY:
-        from planner.kinematics import geometry
-
-        return getattr(geometry, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+# the geometry analysis needs the robot model, which needs the forward kinematics: each
+# loaded on first use, so that importing the model does not go round in a circle
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.kinematics.forward": ("fk", "fk_casadi", "fk_position_axis", "joint_frames"),
+        "planner.kinematics.geometry": ("ArmGeometry", "PARALLEL_TOL_RAD", "analyse_geometry"),
+    },
+)

@@ -8,10 +8,14 @@ two scaled sums and one (3 x 3) product per configuration, done for a whole batc
 
 from __future__ import annotations
 
-import casadi as ca
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from planner.model import KinematicChain
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 __all__ = ["fk", "fk_position_axis", "joint_frames", "fk_casadi"]
 
@@ -135,6 +139,8 @@ def joint_frames(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
 
 def fk_casadi(chain: KinematicChain, name: str = "fk") -> ca.Function:
     """The same chain as a CasADi function ``q (5,) -> T_base_tool (4, 4)`` over SX."""
+    import casadi as ca  # CasADi only where its expressions are built
+
     q = ca.SX.sym("q", 5)
     T = ca.SX(chain.A[0])
     for i in range(5):

@@ -12,42 +12,7 @@
   are, and what can be known of a dataset's unit mode.
 """
 
-from planner.lerobot.batch_fk import tool_track
-from planner.lerobot.calibration import Calibration, MotorCalibration, load_calibration
-from planner.lerobot.dataset import (
-    Dataset,
-    DatasetInfo,
-    Episode,
-    FeatureMap,
-    NaNRowsError,
-    Track,
-    load_dataset_info,
-    map_features,
-    read_dataset,
-)
-from planner.lerobot.errors import (
-    CalibrationError,
-    DatasetError,
-    LimitsFileError,
-    MissingDependency,
-)
-from planner.lerobot.export import LeRobotEpisode, write_lerobot_dataset
-from planner.lerobot.limits import MeasuredLimits, load_limits, parse_limits
-from planner.lerobot.robot_types import (
-    LEROBOT_ROBOT_TYPES,
-    LeRobotType,
-    UnitsEvidence,
-    recorded_units,
-    robot_type_for,
-)
-from planner.lerobot.units import (
-    DEFAULT_MAX_RES,
-    LeRobotUnits,
-    NormMode,
-    motor_names,
-    raw_to_value,
-    value_to_raw,
-)
+from planner._lazy import lazy_exports
 
 __all__ = [
     "Calibration",
@@ -84,3 +49,46 @@ __all__ = [
     "value_to_raw",
     "write_lerobot_dataset",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.lerobot.batch_fk": ("tool_track",),
+        "planner.lerobot.calibration": ("Calibration", "MotorCalibration", "load_calibration"),
+        "planner.lerobot.dataset": (
+            "Dataset",
+            "DatasetInfo",
+            "Episode",
+            "FeatureMap",
+            "NaNRowsError",
+            "Track",
+            "load_dataset_info",
+            "map_features",
+            "read_dataset",
+        ),
+        "planner.lerobot.errors": (
+            "CalibrationError",
+            "DatasetError",
+            "LimitsFileError",
+            "MissingDependency",
+        ),
+        "planner.lerobot.export": ("LeRobotEpisode", "write_lerobot_dataset"),
+        "planner.lerobot.limits": ("MeasuredLimits", "load_limits", "parse_limits"),
+        "planner.lerobot.robot_types": (
+            "LEROBOT_ROBOT_TYPES",
+            "LeRobotType",
+            "UnitsEvidence",
+            "recorded_units",
+            "robot_type_for",
+        ),
+        "planner.lerobot.units": (
+            "DEFAULT_MAX_RES",
+            "LeRobotUnits",
+            "NormMode",
+            "motor_names",
+            "raw_to_value",
+            "value_to_raw",
+        ),
+    },
+)

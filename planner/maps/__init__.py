@@ -11,10 +11,7 @@ sweep.
   required approach turns away from radial.
 """
 
-from planner.maps.arm_plane import ReachMap, map_approach, map_plane, parse_approach, reach_map
-from planner.maps.cells import MAP_MODES, MAX_CELLS, solve_cells
-from planner.maps.desk import DeskMap, desk_frame, desk_map, desk_range
-from planner.maps.sweep import DEFAULT_OFFSETS_DEG, SweepRow, azimuth_sweep, offset_axis
+from planner._lazy import lazy_exports
 
 __all__ = [
     "DEFAULT_OFFSETS_DEG",
@@ -34,3 +31,20 @@ __all__ = [
     "reach_map",
     "solve_cells",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.maps.arm_plane": (
+            "ReachMap",
+            "map_approach",
+            "map_plane",
+            "parse_approach",
+            "reach_map",
+        ),
+        "planner.maps.cells": ("MAP_MODES", "MAX_CELLS", "solve_cells"),
+        "planner.maps.desk": ("DeskMap", "desk_frame", "desk_map", "desk_range"),
+        "planner.maps.sweep": ("DEFAULT_OFFSETS_DEG", "SweepRow", "azimuth_sweep", "offset_axis"),
+    },
+)

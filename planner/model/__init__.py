@@ -7,21 +7,7 @@
   joint names, zero, tool frame), checked and applied to the model.
 """
 
-from planner.model.chain import JOINT_ROLES, KinematicChain, extract_chain
-from planner.model.conventions import (
-    KNOWN_TOOL_FRAMES,
-    OFF_CENTRE_DEG,
-    PARALLEL_TOL_RAD,
-    TOOL_AXES,
-    TOOL_AXIS_TOL_RAD,
-    ZERO_CONVENTIONS,
-    ConventionNote,
-    Conventions,
-    MovingJaw,
-    find_moving_jaw,
-    tool_axis_angles,
-)
-from planner.model.robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot, robot_spec
+from planner._lazy import lazy_exports
 
 __all__ = [
     "BUILTIN_ROBOTS",
@@ -44,3 +30,31 @@ __all__ = [
     "robot_spec",
     "tool_axis_angles",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.model.chain": ("JOINT_ROLES", "KinematicChain", "extract_chain"),
+        "planner.model.conventions": (
+            "KNOWN_TOOL_FRAMES",
+            "OFF_CENTRE_DEG",
+            "PARALLEL_TOL_RAD",
+            "TOOL_AXES",
+            "TOOL_AXIS_TOL_RAD",
+            "ZERO_CONVENTIONS",
+            "ConventionNote",
+            "Conventions",
+            "MovingJaw",
+            "find_moving_jaw",
+            "tool_axis_angles",
+        ),
+        "planner.model.robot": (
+            "BUILTIN_ROBOTS",
+            "Robot",
+            "builtin_robot_names",
+            "load_robot",
+            "robot_spec",
+        ),
+    },
+)

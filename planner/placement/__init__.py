@@ -15,21 +15,7 @@ Fixture and base placement run one outer loop (:mod:`planner.placement.outer`: s
 bound, branch and bound, SCP trust region, polish) on their own programs.
 """
 
-from planner.placement.base import build_base_model, footprint_radius, place_base
-from planner.placement.fix import Fix, fix_for, fix_kinds, fixes_for
-from planner.placement.fixture import build_fixture_model, place_fixture
-from planner.placement.odometry import odometry_spread
-from planner.placement.reach import RadialReach, radial_reach
-from planner.placement.results import (
-    STATUSES,
-    BasePlacement,
-    FixturePlacement,
-    OdometrySpread,
-    SolverLog,
-    TargetCheck,
-    TurntableSolution,
-)
-from planner.placement.turntable import choose_turntable_angle
+from planner._lazy import lazy_exports
 
 __all__ = [
     "BasePlacement",
@@ -53,3 +39,25 @@ __all__ = [
     "place_fixture",
     "radial_reach",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.placement.base": ("build_base_model", "footprint_radius", "place_base"),
+        "planner.placement.fix": ("Fix", "fix_for", "fix_kinds", "fixes_for"),
+        "planner.placement.fixture": ("build_fixture_model", "place_fixture"),
+        "planner.placement.odometry": ("odometry_spread",),
+        "planner.placement.reach": ("RadialReach", "radial_reach"),
+        "planner.placement.results": (
+            "STATUSES",
+            "BasePlacement",
+            "FixturePlacement",
+            "OdometrySpread",
+            "SolverLog",
+            "TargetCheck",
+            "TurntableSolution",
+        ),
+        "planner.placement.turntable": ("choose_turntable_angle",),
+    },
+)

@@ -7,30 +7,7 @@
 - :mod:`~planner.problem.poses`: the frames' poses; :mod:`~planner.problem.polygon`: outlines.
 """
 
-from planner.problem.frames import ResolvedTarget, resolve_targets
-from planner.problem.load import load_problem, parse_problem, robot_for
-from planner.problem.polygon import MAX_POLYGON_VERTICES
-from planner.problem.schema import (
-    APPROACH_KINDS,
-    MAX_FILE_BYTES,
-    MAX_OBSTACLES,
-    MAX_TARGETS,
-    MIN_POSITIVE,
-    MIN_TOLERANCE_DEG,
-    MIN_TOLERANCE_MM,
-    Approach,
-    MobileBase,
-    Obstacle,
-    OdometryStd,
-    Placement,
-    Problem,
-    RobotSpec,
-    Scene,
-    Table,
-    Target,
-    Turntable,
-    Workpiece,
-)
+from planner._lazy import lazy_exports
 
 __all__ = [
     "APPROACH_KINDS",
@@ -59,3 +36,34 @@ __all__ = [
     "resolve_targets",
     "robot_for",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.problem.frames": ("ResolvedTarget", "resolve_targets"),
+        "planner.problem.load": ("load_problem", "parse_problem", "robot_for"),
+        "planner.problem.polygon": ("MAX_POLYGON_VERTICES",),
+        "planner.problem.schema": (
+            "APPROACH_KINDS",
+            "MAX_FILE_BYTES",
+            "MAX_OBSTACLES",
+            "MAX_TARGETS",
+            "MIN_POSITIVE",
+            "MIN_TOLERANCE_DEG",
+            "MIN_TOLERANCE_MM",
+            "Approach",
+            "MobileBase",
+            "Obstacle",
+            "OdometryStd",
+            "Placement",
+            "Problem",
+            "RobotSpec",
+            "Scene",
+            "Table",
+            "Target",
+            "Turntable",
+            "Workpiece",
+        ),
+    },
+)

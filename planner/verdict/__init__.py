@@ -5,9 +5,7 @@
 - :mod:`~planner.verdict.explain`: where an approach error comes from, in words.
 """
 
-from planner.verdict.check import CheckRow, check_problem
-from planner.verdict.explain import explain_ik, radial_direction
-from planner.verdict.judge import MARGINAL_DEG, REASONS, Verdict, judge_target
+from planner._lazy import lazy_exports
 
 __all__ = [
     "MARGINAL_DEG",
@@ -19,3 +17,13 @@ __all__ = [
     "judge_target",
     "radial_direction",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.verdict.check": ("CheckRow", "check_problem"),
+        "planner.verdict.explain": ("explain_ik", "radial_direction"),
+        "planner.verdict.judge": ("MARGINAL_DEG", "REASONS", "Verdict", "judge_target"),
+    },
+)

@@ -8,18 +8,7 @@ server starts.
 
 from __future__ import annotations
 
-from planner.viz.reach import ReachSection, reach_section
-from planner.viz.state import (
-    DEFAULT_TOLERANCE_DEG,
-    DEFAULT_TOLERANCE_MM,
-    VERDICT_COLOURS,
-    ViewRequest,
-    ViewState,
-    judge_view,
-    request_from_gizmo,
-    solve_view,
-    view_state,
-)
+from planner._lazy import lazy_exports
 
 __all__ = [
     "DEFAULT_TOLERANCE_DEG",
@@ -36,10 +25,22 @@ __all__ = [
     "view_state",
 ]
 
-
-def __getattr__(name: str):
-    if name == "VizApp":  # the server, and with it viser, only when asked for
-        from planner.viz.server import VizApp
-
-        return VizApp
-    raise AttributeError(f"module 'planner.viz' has no attribute {name!r}")
+# the server, and with it viser, only when asked for
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.viz.reach": ("ReachSection", "reach_section"),
+        "planner.viz.server": ("VizApp",),
+        "planner.viz.state": (
+            "DEFAULT_TOLERANCE_DEG",
+            "DEFAULT_TOLERANCE_MM",
+            "VERDICT_COLOURS",
+            "ViewRequest",
+            "ViewState",
+            "judge_view",
+            "request_from_gizmo",
+            "solve_view",
+            "view_state",
+        ),
+    },
+)
