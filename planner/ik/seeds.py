@@ -27,9 +27,37 @@ __all__ = [
     "box_base",
     "box_seeds",
     "global_seeds",
+    "halton",
     "scan_table",
     "spread_seeds",
 ]
+
+
+_PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29)
+
+
+def halton(n: int, d: int = 5) -> np.ndarray:
+    """Points 1..n of the unscrambled Halton sequence in [0, 1)^d, (n, d): coordinate j of
+    point i is the radical inverse of i in the j-th prime base (its base-b digits mirrored
+    about the point). The same numbers as SciPy's ``qmc.Halton(d, scramble=False)``,
+    ``random(n + 1)[1:]``, without loading ``scipy.stats`` (over a second of start-up).
+
+    Args:
+        n: number of points (point 0, the origin, is left out).
+        d: dimension, at most 10.
+    """
+    if not 1 <= d <= len(_PRIMES):
+        raise ValueError(f"halton: d must be 1..{len(_PRIMES)}, got {d}")
+    out = np.zeros((n, d))
+    index = np.arange(1, n + 1)
+    for j, base in enumerate(_PRIMES[:d]):
+        i = index.copy()
+        scale = 1.0
+        while i.any():
+            scale /= base
+            i, digit = np.divmod(i, base)
+            out[:, j] += digit * scale
+    return out
 
 
 _AIM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -86,9 +114,7 @@ def box_seeds(robot: Robot, n: int = 24) -> np.ndarray:
     included."""
     cache = _BOX.setdefault(robot, {})
     if n not in cache:
-        from scipy.stats import qmc
-
-        u = qmc.Halton(d=5, scramble=False).random(n + 1)[1:]
+        u = halton(n)
         u[: n // 8, 0] = 0.0  # a few at each pan limit
         u[n // 8 : n // 4, 0] = 1.0
         cache[n] = robot.lower + u * (robot.upper - robot.lower)
@@ -151,9 +177,7 @@ def scan_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     with their tool points and axes."""
     table = _TABLE.get(robot)
     if table is None:
-        from scipy.stats import qmc
-
-        u = qmc.Halton(d=5, scramble=False).random(_TABLE_SIZE + 1)[1:]
+        u = halton(_TABLE_SIZE)
         Q = np.ascontiguousarray(robot.lower + u * (robot.upper - robot.lower))
         pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), Q)
         table = (Q, pos, axes)

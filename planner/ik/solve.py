@@ -32,7 +32,6 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet, ExactApproach, best_approaches
 from planner.errors import InputError
 from planner.ik import kernels as K
-from planner.ik.nlp import solve_ipopt
 from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
 from planner.ik.seeds import (
     SCAN_KEEP,
@@ -565,6 +564,8 @@ def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
         kk = np.empty(len(Q))
         for i in range(len(Q)):  # each seed has its own target axis in the set case
             if solver == "ipopt":
+                from planner.ik.nlp import solve_ipopt  # CasADi only when IPOPT runs
+
                 qq, cc, okk = solve_ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
                 Qn[i], cn[i], kk[i] = qq[0], cc[0], 0.0 if okk[0] else 1.0
                 used = "ipopt"
@@ -588,6 +589,8 @@ def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
     bad = kk > _KKT_TOL * 10
     if not bad.any():
         return used
+    from planner.ik.nlp import solve_ipopt  # CasADi only when IPOPT runs
+
     qq, _, okk = solve_ipopt(robot, Q[bad], p, axis, xs, wp, wa, wr)
     Q[bad] = qq
     kk[bad] = np.where(okk, 0.0, kk[bad])

@@ -19,7 +19,6 @@ import weakref
 from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from planner.analytic import planar_arm
@@ -100,6 +99,8 @@ BALL_IPOPT_OPTIONS: dict[str, Any] = {
 def _ball_solver(robot: Robot):
     """min |a - a*|^2  s.t.  |p - p*|^2 <= r^2, bounds; parameters p* (3), a* (3), r^2."""
     if robot not in _BALL:
+        import casadi as ca  # CasADi only when a target needs this NLP
+
         f = fk_casadi(robot.chain)
         q = ca.SX.sym("q", 5)
         P = ca.SX.sym("P", 7)
