@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from planner.warmup import watch_compiles
+
 _CACHE = True
 TWO_PI = 2.0 * math.pi
 # Least lateral reach [m] wrist_roll is taken to give. An arm whose tool point lies on the
@@ -909,3 +911,8 @@ def margins_many(C, P1, G, beta):
         m0, m1 = margins(C, P1[i, 0], P1[i, 1], G[i, 0], G[i, 1], beta[i], q[i])
         m[i, 0], m[i, 1] = m0, m1
     return m, q
+
+
+# the first run after an install compiles these kernels: planner.warmup says so while it
+# happens, from numba's compile events
+watch_compiles()

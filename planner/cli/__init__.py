@@ -112,9 +112,11 @@ def _main(argv: list[str]) -> int:
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     from planner.io.files import replacing
+    from planner.warmup import report_compiles
 
     with stop_signals() as stop, replacing(bool(getattr(args, "force", False))):
-        rc = _run(args, stop)
+        with report_compiles(sys.stderr):
+            rc = _run(args, stop)
     asked = stop.stop()
     if asked is not None and rc != exit_status(asked):
         # a stop that a library swallowed (or Python, inside a finaliser): the run was

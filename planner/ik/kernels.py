@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from planner.analytic.kernels import TWO_PI, band_distances, cross3, wrap_mid
+from planner.warmup import watch_compiles
 
 _CACHE = True
 
@@ -583,3 +584,8 @@ def band_distances_rows(Ax, C, blo, bhi):
 
 
 # -------------------------------------------------------------- batched analytic IK
+
+
+# the first run after an install compiles these kernels: planner.warmup says so while it
+# happens, from numba's compile events
+watch_compiles()

@@ -1,0 +1,182 @@
+"""The compiled kernels (numba): what compiling them costs, said while it happens, and
+``planner warm-up``, which compiles them all at once.
+
+Each kernel of :mod:`planner.analytic.kernels` and :mod:`planner.ik.kernels` is compiled
+the first time it is called and kept in numba's cache (``__pycache__`` beside the module,
+or ``NUMBA_CACHE_DIR``); later runs load only the kernels they call, from the cache. The
+first run after an install therefore compiles what its command needs, which takes from
+seconds to a minute: :func:`report_compiles` says so on a stream (the CLI's stderr), kernel
+by kernel, and :func:`warm_up` compiles every kernel up front.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import IO
+
+__all__ = ["KERNEL_MODULES", "kernels", "report_compiles", "warm_up", "watch_compiles"]
+
+KERNEL_MODULES = ("planner.analytic.kernels", "planner.ik.kernels")
+"""The modules whose numba kernels the planner compiles and caches."""
+
+_stream: IO[str] | None = None  # where compiles are reported (None: not reported)
+_state = {"compiled": 0, "announced": False, "started": 0.0, "width": 0}
+_watching = False
+
+
+def kernels() -> dict[str, object]:
+    """Every kernel of :data:`KERNEL_MODULES`, ``{"module.name": dispatcher}`` (imports
+    numba and the modules)."""
+    import importlib
+
+    from numba.core.registry import CPUDispatcher
+
+    out: dict[str, object] = {}
+    for name in KERNEL_MODULES:
+        module = importlib.import_module(name)
+        for attr, value in vars(module).items():
+            if isinstance(value, CPUDispatcher) and value.py_func.__module__ == name:
+                out[f"{name.rsplit('.', 2)[-2]}.{attr}"] = value
+    return out
+
+
+def watch_compiles() -> None:
+    """Listen to numba's compile events (a kernel module calls this once numba is
+    imported); what is heard is written only inside :func:`report_compiles`."""
+    global _watching
+    if _watching:
+        return
+    from numba.core import event
+
+    class _Listener(event.Listener):
+        def on_start(self, ev) -> None:
+            dispatcher = ev.data.get("dispatcher")
+            module = getattr(getattr(dispatcher, "py_func", None), "__module__", "")
+            if _stream is not None and module in KERNEL_MODULES:
+                _compiling(dispatcher.py_func.__name__)
+
+        def on_end(self, ev) -> None:
+            pass
+
+    event.register("numba:compile", _Listener())
+    _watching = True
+
+
+def _total() -> int:
+    return len(kernels())
+
+
+def _compiling(name: str) -> None:
+    assert _stream is not None
+    s = _state
+    if not s["announced"]:
+        s["announced"] = True
+        s["started"] = time.monotonic()
+        s["total"] = _total()
+        _stream.write(
+            "planner: compiling the numerical kernels this command needs, once after an "
+            "install (later runs load them from the cache; 'planner warm-up' does all)\n"
+        )
+    s["compiled"] += 1
+    done, total = min(s["compiled"], s["total"]), s["total"]
+    if _stream.isatty():
+        bar = "#" * round(20 * done / total) + "." * (20 - round(20 * done / total))
+        line = f"\r  [{bar}] {done}/{total} {name}"
+        pad = max(0, s["width"] - len(line))
+        s["width"] = len(line)
+        _stream.write(line + " " * pad)
+    else:
+        _stream.write(f"  compiling {done}/{total}: {name}\n")
+    _stream.flush()
+
+
+@contextmanager
+def report_compiles(stream: IO[str] | None = None) -> Iterator[None]:
+    """Within the block, each kernel compiled (not loaded from the cache) is reported on
+    ``stream`` (default stderr): a line saying what happens before the first, then a
+    progress bar on a terminal (one line per kernel elsewhere), and the time taken at the
+    end. Nothing is written when every kernel comes from the cache."""
+    global _stream
+    previous, _stream = _stream, stream if stream is not None else sys.stderr
+    _state.update(compiled=0, announced=False, started=0.0, width=0)
+    try:
+        yield
+    finally:
+        out, _stream = _stream, previous
+        if _state["announced"] and out is not None:
+            took = time.monotonic() - _state["started"]
+            end = "\n" if out.isatty() else ""
+            out.write(f"{end}  compiled {_state['compiled']} kernels in {took:.0f} s\n")
+            out.flush()
+
+
+def _steps() -> list[tuple[str, Callable[[], object]]]:
+    """The calls that reach every kernel: small inputs, every kind of query."""
+    import numpy as np
+
+    from planner.analytic import analytic_ik_many, pan_intervals, planar_arm, roll_roots
+    from planner.approach import ApproachSet, best_approaches
+    from planner.ik import solve_ik, solve_ik_batch
+    from planner.model import load_robot
+    from planner.placement import radial_reach
+
+    robot = load_robot("so101")
+    arm = planar_arm(robot)
+    p = np.array([0.25, 0.05, 0.12])
+    P = np.array([[0.25, 0.05, 0.12], [0.18, -0.1, 0.05], [0.30, 0.0, 0.20]])
+    down = np.array([0.0, 0.0, -1.0])
+    sideways = np.array([0.0, 1.0, 0.0])
+    sets = (
+        ApproachSet.single(sideways),
+        ApproachSet.free_roll(down),
+        ApproachSet.vertical(),
+        ApproachSet.symmetric_about(np.array([1.0, 0.0, 0.0]), down),
+        ApproachSet.within_cone(sideways, 20.0),
+    )
+
+    def analytic() -> None:
+        analytic_ik_many(arm, P, np.tile(down, (len(P), 1)))
+        pan_intervals(arm, p)
+        roll_roots(arm, p, np.zeros(5))
+
+    def weighted_sets() -> None:
+        for s in sets:
+            solve_ik(robot, p, s)
+        solve_ik(robot, p, sideways, exact_position=True)
+
+    def batched() -> None:
+        for s in sets:
+            solve_ik_batch(robot, P, s)
+        solve_ik_batch(robot, P, sideways, exact_position=True)
+
+    return [
+        ("closed-form IK", analytic),
+        ("exact-position analysis", lambda: [best_approaches(robot, P, s) for s in sets]),
+        ("weighted IK, one point", lambda: solve_ik(robot, p, sideways)),
+        ("weighted IK, sets of approaches", weighted_sets),
+        ("batched IK (maps, sweep, check)", batched),
+        ("radial reach (placement)", lambda: radial_reach(robot, 0.1, 1.0, 0.0)),
+    ]
+
+
+def warm_up(stream: IO[str] | None = None) -> dict[str, object]:
+    """Compile (or load from the cache) every kernel, reporting each step on ``stream``.
+
+    Returns:
+        ``{"kernels": N, "compiled": n, "seconds": s}``: the number of kernels in
+        :data:`KERNEL_MODULES`, how many were compiled by this call (0: all came from the
+        cache) and the time taken [s].
+    """
+    out = stream if stream is not None else sys.stderr
+    t0 = time.monotonic()
+    with report_compiles(out):
+        steps = _steps()
+        for i, (what, call) in enumerate(steps, 1):
+            out.write(f"planner warm-up: {i}/{len(steps)} {what}\n")
+            out.flush()
+            call()
+        compiled = _state["compiled"]
+    return {"kernels": _total(), "compiled": compiled, "seconds": time.monotonic() - t0}
