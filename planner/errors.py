@@ -47,11 +47,11 @@ class RobotFileError(PlannerError):
 class UnknownRobot(PlannerError):
     """A built-in robot name that does not exist."""
 
-    def __init__(self, name: str, known: Iterable[str]) -> None:
+    def __init__(self, name: str, known: Iterable[str], hint: str = "") -> None:
         self.name = name
         self.known = tuple(known)
         super().__init__(
-            f"unknown robot {name!r}; built-in robots are: {', '.join(self.known)} "
+            f"unknown robot {name!r}{hint}; built-in robots are: {', '.join(self.known)} "
             "(or give a URDF/MJCF path)"
         )
 

@@ -15,6 +15,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import IO
 
 __all__ = ["KERNEL_MODULES", "kernels", "report_compiles", "warm_up", "watch_compiles"]
@@ -23,7 +24,7 @@ KERNEL_MODULES = ("planner.analytic.kernels", "planner.ik.kernels")
 """The modules whose numba kernels the planner compiles and caches."""
 
 _stream: IO[str] | None = None  # where compiles are reported (None: not reported)
-_state = {"compiled": 0, "announced": False, "started": 0.0, "width": 0}
+_state: dict = {"compiled": set(), "announced": False, "started": 0.0, "width": 0}
 _watching = False
 
 
@@ -56,7 +57,7 @@ def watch_compiles() -> None:
             dispatcher = ev.data.get("dispatcher")
             module = getattr(getattr(dispatcher, "py_func", None), "__module__", "")
             if _stream is not None and module in KERNEL_MODULES:
-                _compiling(dispatcher.py_func.__name__)
+                _compiling(dispatcher.py_func.__name__, id(dispatcher))
 
         def on_end(self, ev) -> None:
             pass
@@ -69,19 +70,21 @@ def _total() -> int:
     return len(kernels())
 
 
-def _compiling(name: str) -> None:
+def _compiling(name: str, key: int) -> None:
     assert _stream is not None
     s = _state
+    if key in s["compiled"]:  # another version of a kernel already counted
+        return
     if not s["announced"]:
         s["announced"] = True
         s["started"] = time.monotonic()
         s["total"] = _total()
         _stream.write(
-            "planner: compiling the numerical kernels this command needs, once after an "
-            "install (later runs load them from the cache; 'planner warm-up' does all)\n"
+            "planner: compiling numerical kernels, once after an install (later runs load "
+            "them from the cache; 'planner warm-up' compiles them all)\n"
         )
-    s["compiled"] += 1
-    done, total = min(s["compiled"], s["total"]), s["total"]
+    s["compiled"].add(key)
+    done, total = min(len(s["compiled"]), s["total"]), s["total"]
     if _stream.isatty():
         bar = "#" * round(20 * done / total) + "." * (20 - round(20 * done / total))
         line = f"\r  [{bar}] {done}/{total} {name}"
@@ -100,16 +103,19 @@ def report_compiles(stream: IO[str] | None = None) -> Iterator[None]:
     progress bar on a terminal (one line per kernel elsewhere), and the time taken at the
     end. Nothing is written when every kernel comes from the cache."""
     global _stream
-    previous, _stream = _stream, stream if stream is not None else sys.stderr
-    _state.update(compiled=0, announced=False, started=0.0, width=0)
+    if _stream is not None:  # already reported (planner warm-up inside the CLI's block)
+        yield
+        return
+    _stream = stream if stream is not None else sys.stderr
+    _state.update(compiled=set(), announced=False, started=0.0, width=0)
     try:
         yield
     finally:
-        out, _stream = _stream, previous
-        if _state["announced"] and out is not None:
+        out, _stream = _stream, None
+        if _state["announced"]:
             took = time.monotonic() - _state["started"]
             end = "\n" if out.isatty() else ""
-            out.write(f"{end}  compiled {_state['compiled']} kernels in {took:.0f} s\n")
+            out.write(f"{end}  compiled {len(_state['compiled'])} kernels in {took:.0f} s\n")
             out.flush()
 
 
@@ -152,6 +158,16 @@ def _steps() -> list[tuple[str, Callable[[], object]]]:
             solve_ik_batch(robot, P, s)
         solve_ik_batch(robot, P, sideways, exact_position=True)
 
+    def task() -> None:
+        import tempfile
+
+        from planner.verdict import check_problem
+
+        with tempfile.TemporaryDirectory(prefix="planner-warm-up-") as folder:
+            path = Path(folder) / "warm_up.toml"
+            path.write_text(_TASK)
+            check_problem(path, fix=False)
+
     return [
         ("closed-form IK", analytic),
         ("exact-position analysis", lambda: [best_approaches(robot, P, s) for s in sets]),
@@ -159,7 +175,58 @@ def _steps() -> list[tuple[str, Callable[[], object]]]:
         ("weighted IK, sets of approaches", weighted_sets),
         ("batched IK (maps, sweep, check)", batched),
         ("radial reach (placement)", lambda: radial_reach(robot, 0.1, 1.0, 0.0)),
+        ("a task file, one target per kind of approach (check)", task),
     ]
+
+
+_TASK = """\
+robot = "so101"
+
+[workpieces.part]
+x = 0.22
+y = 0.06
+yaw_deg = 30.0
+
+[[targets]]
+name = "axis"
+frame = "part"
+point = [0.0, 0.0, 0.02]
+approach = { kind = "axis", axis = [0.0, 1.0, 0.0], jaw = [0.0, 0.0, 1.0] }
+tolerance_deg = 5.0
+tolerance_mm = 2.0
+
+[[targets]]
+name = "free_roll"
+frame = "part"
+point = [0.03, 0.0, 0.02]
+approach = { kind = "axis_free_roll", axis = [1.0, 0.0, 0.0] }
+tolerance_deg = 5.0
+tolerance_mm = 2.0
+
+[[targets]]
+name = "vertical"
+frame = "world"
+point = [0.2, -0.1, 0.03]
+approach = { kind = "vertical_any_yaw" }
+tolerance_deg = 5.0
+tolerance_mm = 2.0
+
+[[targets]]
+name = "symmetric"
+frame = "part"
+point = [0.0, 0.03, 0.05]
+approach = { kind = "symmetric", axis = [1.0, 0.0, 0.0], about = [0.0, 0.0, 1.0], jaw = [0.0, 1.0, 0.0] }
+tolerance_deg = 5.0
+tolerance_mm = 2.0
+
+[[targets]]
+name = "cone"
+frame = "base"
+point = [0.25, 0.0, 0.1]
+approach = { kind = "cone", axis = [0.0, 0.0, -1.0], half_angle_deg = 20.0 }
+tolerance_deg = 5.0
+tolerance_mm = 2.0
+"""
 
 
 def warm_up(stream: IO[str] | None = None) -> dict[str, object]:
@@ -178,5 +245,5 @@ def warm_up(stream: IO[str] | None = None) -> dict[str, object]:
             out.write(f"planner warm-up: {i}/{len(steps)} {what}\n")
             out.flush()
             call()
-        compiled = _state["compiled"]
+        compiled = len(_state["compiled"])
     return {"kernels": _total(), "compiled": compiled, "seconds": time.monotonic() - t0}

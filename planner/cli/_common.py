@@ -181,24 +181,30 @@ def robot_from_args(args: argparse.Namespace) -> Robot:
 
 def run_with_notes(command: str, run: Callable[[], int]) -> int:
     """Run a command, collecting the loader's notes (:class:`ConventionNote`: what it chose
-    on the user's behalf), and print each once on stderr, ``planner COMMAND: note: ...``,
-    when the command ends with status 0 or 1; a failing command prints its one-line error
-    alone. Other warnings are issued again as they came, after the command."""
-    from planner.model import ConventionNote
+    on the user's behalf) and the units warnings (:class:`UnitsWarning`: values that look
+    like radians), and print each once on stderr, ``planner COMMAND: note: ...`` or
+    ``planner COMMAND: warning: ...``, when the command ends with status 0 or 1; a failing
+    command prints its one-line error alone. Other warnings are issued again as they came, after the command."""
+    from planner.model import ConventionNote, UnitsWarning
 
     caught: list[warnings.WarningMessage] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConventionNote)
+            warnings.simplefilter("always", UnitsWarning)
             code = int(run())
     finally:
         for w in caught:
-            if not issubclass(w.category, ConventionNote):
+            if not issubclass(w.category, (ConventionNote, UnitsWarning)):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
     if code in (0, 1):
-        notes = [str(w.message) for w in caught if issubclass(w.category, ConventionNote)]
-        for note in dict.fromkeys(notes):
-            sys.stderr.write(f"planner {command}: note: {note}\n")
+        lines = [
+            f"{'warning' if issubclass(w.category, UnitsWarning) else 'note'}: {w.message}"
+            for w in caught
+            if issubclass(w.category, (ConventionNote, UnitsWarning))
+        ]
+        for line in dict.fromkeys(lines):
+            sys.stderr.write(f"planner {command}: {line}\n")
     return code
 
 
@@ -248,3 +254,15 @@ def print_json(obj: Any) -> None:
     error), with null where a number is NaN or infinite (:func:`json_ready`)."""
     text = json.dumps(json_ready(obj), indent=2, sort_keys=False, allow_nan=False)
     sys.stdout.write(text + "\n")
+
+
+def target_point(values: Sequence[float], name: str) -> list[float]:
+    """A target point [m] in the robot base frame from the command line: finite, and not
+    farther than 5 m from the base (a point in millimetres, most likely; one-line error)."""
+    from planner.model import millimetres_hint
+
+    p = finite_vector(values, name)
+    far = millimetres_hint(p, math.sqrt(sum(v * v for v in p)), name)
+    if far is not None:
+        raise InputError(far)
+    return p

@@ -28,7 +28,7 @@ from planner.lerobot import (
 from planner.lerobot.dataset import MAX_EPISODES
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.lerobot.robot_types import BIMANUAL_ARMS, lerobot_type
-from planner.model import Robot
+from planner.model import Robot, resolve_robot_name
 from planner.problem import load_problem, resolve_targets, robot_for
 
 HELP = command_help("diagnose")
@@ -178,6 +178,8 @@ def _robot(args: argparse.Namespace, problem) -> Robot:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     robot = robot_for(problem)
     named = args.robot if args.robot is not None else args.urdf and Path(args.urdf).stem
+    if args.robot is not None:  # LeRobot's names (so101_follower) are the built-in's
+        named = resolve_robot_name(args.robot)[0] or args.robot
     if named and named != robot.name:
         raise InputError(
             f"task {problem.source} is for robot {robot.name!r} but the command names "

@@ -15,6 +15,7 @@ from planner.cli._common import (
     finite_vector,
     print_json,
     robot_from_args,
+    target_point,
 )
 from planner.cli.commands import command_help
 from planner.errors import InputError
@@ -177,8 +178,8 @@ def _fmt(v, spec=".2f") -> str:
 
 
 def run_ik(args: argparse.Namespace) -> int:
+    target = target_point(args.target, "--target")
     robot = robot_from_args(args)
-    target = finite_vector(args.target, "--target")
     approach = finite_vector(args.approach, "--approach", nonzero=True)
     weights = finite_vector(args.weights, "--weights")
     r = solve_ik(
@@ -216,8 +217,8 @@ def run_ik(args: argparse.Namespace) -> int:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
+    target = target_point(args.target, "--target")
     robot = robot_from_args(args)
-    target = finite_vector(args.target, "--target")
     weights = finite_vector(args.weights, "--weights")
     offsets = finite_vector(args.offsets, "--offsets")
     if len(offsets) > MAX_OFFSETS:  # each is a solve: 20,000 offsets took 44 s

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from planner.io import check_output_file
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
+from planner.model import UnitsWarning, radians_hint
 from planner.problem import load_problem, robot_for
 from planner.trajectory import (
     DEFAULT_FPS,
@@ -356,7 +358,13 @@ def _plan(args: argparse.Namespace):
     settings = replace(settings, dwell=request.gripper.dwell_s)
     q_start = None
     if args.start is not None:
-        q_start = np.radians(finite_vector(args.start, "--start"))
+        start = finite_vector(args.start, "--start")
+        hint = radians_hint(
+            start, np.degrees(request.robot.lower), np.degrees(request.robot.upper), "--start"
+        )
+        if hint is not None:  # still read as degrees, as documented
+            warnings.warn(UnitsWarning(hint), stacklevel=1)
+        q_start = np.radians(start)
     sm = build_scene(request.robot, request.scene)
     traj = plan_trajectory(
         sm, request.task, q_start=q_start, q_goal=request.q_goal, settings=settings

@@ -147,7 +147,7 @@ class MeasuredLimits:
         """
         limits = self.joints_deg(robot)
         try:
-            return robot.with_limits(limits)
+            return robot.with_limits(limits, f"limits {self.source}")
         except JointLimitError as exc:
             raise LimitsFileError(f"limits {self.source}: {exc}") from None
 

@@ -21,14 +21,21 @@ __all__ = [
     "ConventionNote",
     "Conventions",
     "KinematicChain",
+    "MAX_TARGET_DISTANCE_M",
     "MovingJaw",
+    "ROBOT_ALIASES",
     "Robot",
+    "UnitsWarning",
     "builtin_robot_names",
     "extract_chain",
     "find_moving_jaw",
     "load_robot",
+    "millimetres_hint",
+    "radians_hint",
+    "resolve_robot_name",
     "robot_spec",
     "tool_axis_angles",
+    "unknown_robot_hint",
 ]
 
 
@@ -48,6 +55,15 @@ __getattr__, __dir__ = lazy_exports(
             "MovingJaw",
             "find_moving_jaw",
             "tool_axis_angles",
+        ),
+        "planner.model.mixups": (
+            "MAX_TARGET_DISTANCE_M",
+            "ROBOT_ALIASES",
+            "UnitsWarning",
+            "millimetres_hint",
+            "radians_hint",
+            "resolve_robot_name",
+            "unknown_robot_hint",
         ),
         "planner.model.robot": (
             "BUILTIN_ROBOTS",

@@ -43,6 +43,12 @@ from planner.model.conventions import (
     rename_joints,
     resolve_conventions,
 )
+from planner.model.mixups import (
+    UnitsWarning,
+    radians_hint,
+    resolve_robot_name,
+    unknown_robot_hint,
+)
 
 __all__ = ["Robot", "load_robot", "robot_spec", "BUILTIN_ROBOTS", "builtin_robot_names"]
 
@@ -153,9 +159,18 @@ class Robot:
         rng = np.random.default_rng(seed)
         return rng.uniform(self.lower, self.upper, size=(n, 5))
 
-    def with_limits(self, limits_deg: Mapping[str, tuple[float, float]]) -> Robot:
-        """A copy with some joint limits replaced (LeRobot degrees; names or roles)."""
+    def with_limits(
+        self, limits_deg: Mapping[str, tuple[float, float]], what: str = "joint limits"
+    ) -> Robot:
+        """A copy with some joint limits replaced (LeRobot degrees; names or roles).
+
+        Limits that look like radians (:func:`planner.model.radians_hint`: every value
+        within +-3.2 while the model's ranges are far wider) are still read as degrees,
+        with a :class:`~planner.model.UnitsWarning` that says so, naming ``what``.
+        """
         lower, upper = self.lower.copy(), self.upper.copy()
+        given: list[float] = []
+        joints: list[int] = []
         for name, bounds in limits_deg.items():
             i = self.joint_index(name)
             try:
@@ -175,6 +190,13 @@ class Robot:
                     f"limits for {name!r} span {hi - lo:g} deg; a joint turns at most 360 deg"
                 )
             lower[i], upper[i] = math.radians(lo), math.radians(hi)
+            given += [lo, hi]
+            joints += [i, i]
+        hint = radians_hint(
+            given, np.degrees(self.lower[joints]), np.degrees(self.upper[joints]), what
+        )
+        if hint is not None:
+            warnings.warn(UnitsWarning(hint), stacklevel=2)
         return Robot(
             self.name,
             self.source,
@@ -635,6 +657,11 @@ def load_robot(
         found), TopologyError, JointLimitError, ConventionError (ToolAxisError when the
         approach axis is another of the frame's axes).
     """
+    if isinstance(robot, str) and robot not in BUILTIN_ROBOTS and not _is_file(robot):
+        builtin, note = resolve_robot_name(robot)  # LeRobot's names, SO-101, ...
+        if builtin is not None:
+            warnings.warn(ConventionNote(note), stacklevel=2)
+            robot = builtin
     with _mujoco_warnings_collected():
         robot_ = _load_robot(
             robot,
@@ -652,6 +679,13 @@ def load_robot(
     for note in robot_.conventions.notes if robot_.conventions is not None else ():
         warnings.warn(ConventionNote(note), stacklevel=2)
     return robot_
+
+
+def _is_file(name: str) -> bool:
+    try:
+        return Path(name).exists()
+    except (OSError, ValueError):  # a name too long to be a path, a NUL byte
+        return False
 
 
 _WARNINGS_LOCK = threading.Lock()
@@ -735,7 +769,7 @@ def _load_robot(
         except (OSError, ValueError):  # a name too long to be a path, a NUL byte
             looks_like_path = True
         if not looks_like_path:
-            raise UnknownRobot(name, BUILTIN_ROBOTS)
+            raise UnknownRobot(name, BUILTIN_ROBOTS, unknown_robot_hint(name))
         path = Path(name)
         root = read_xml(path)
         if root.tag not in ("robot", "mujoco"):

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from planner.approach import ApproachSet
-from planner.errors import InputError
-from planner.model import Robot
+from planner.errors import InputError, ProblemFileError
+from planner.model import Robot, millimetres_hint
 
 if sys.version_info >= (3, 11):
     pass
@@ -89,7 +89,9 @@ def resolve_targets(
 
     Raises:
         InputError: a workpiece in ``workpiece_poses`` that the problem does not have.
-        ProblemFileError: the robot does not load (see :func:`robot_for`).
+        ProblemFileError: the robot does not load (see :func:`robot_for`), or a target
+            point is farther than 5 m from the robot base (millimetres, most likely:
+            :func:`planner.model.millimetres_hint`).
     """
     poses = dict(workpiece_poses or {})
     for name in poses:
@@ -112,6 +114,10 @@ def resolve_targets(
             T_base_frame = T_base_world @ problem.T_world_workpiece(t.frame, poses.get(t.frame))
         R = T_base_frame[:3, :3]
         point = T_base_frame[:3, :3] @ np.array(t.point) + T_base_frame[:3, 3]
+        # as the file has it (not at a search's trial pose): beyond 5 m, likely millimetres
+        far = None if poses else millimetres_hint(t.point, float(np.linalg.norm(point)), "point")
+        if far is not None:
+            raise ProblemFileError(problem.source, f"targets[{i}].point", far)
         out.append(
             ResolvedTarget(
                 name=t.name,

@@ -127,7 +127,9 @@ def robot_for(problem: Problem) -> Robot:
         raise ProblemFileError(problem.source, "robot", str(exc)) from None
     if problem.joint_limits_deg:
         try:
-            robot = robot.with_limits(problem.joint_limits_deg)
+            robot = robot.with_limits(
+                problem.joint_limits_deg, f"{problem.source}: joint_limits_deg"
+            )
         except PlannerError as exc:
             raise ProblemFileError(problem.source, "joint_limits_deg", str(exc)) from None
     mb = problem.scene.mobile_base

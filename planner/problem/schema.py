@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+import warnings
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -51,7 +52,13 @@ from pydantic_core import PydanticCustomError
 
 from planner.errors import InputError
 from planner.io import path_kind
-from planner.model import BUILTIN_ROBOTS, JOINT_ROLES
+from planner.model import (
+    BUILTIN_ROBOTS,
+    JOINT_ROLES,
+    ConventionNote,
+    resolve_robot_name,
+    unknown_robot_hint,
+)
 from planner.problem.polygon import MAX_POLYGON_VERTICES, point_in_polygon, validate_polygon
 
 if sys.version_info >= (3, 11):
@@ -630,6 +637,18 @@ class RobotSpec(_Table):
             raise _fail(f"not a regular file: {path}")
         return path
 
+    @field_validator("name", mode="after")
+    @classmethod
+    def _lerobot_name(cls, v: str | None) -> str | None:
+        """LeRobot's names (so101_follower) and spellings (SO-101) read as the built-in."""
+        if v is None or v in BUILTIN_ROBOTS:
+            return v
+        builtin, note = resolve_robot_name(v)
+        if builtin is None:
+            return v
+        warnings.warn(ConventionNote(note), stacklevel=2)
+        return builtin
+
     @model_validator(mode="after")
     def _one_source(self) -> RobotSpec:
         if self.name is None and self.urdf is None:
@@ -642,7 +661,7 @@ class RobotSpec(_Table):
         if self.name is not None:
             if self.name not in BUILTIN_ROBOTS:
                 raise _fail(
-                    f"unknown robot {self.name!r}{suggest(self.name, tuple(BUILTIN_ROBOTS))}; "
+                    f"unknown robot {self.name!r}{unknown_robot_hint(self.name)}; "
                     f"built-in robots are: {', '.join(BUILTIN_ROBOTS)} "
                     "(or give {urdf = PATH, tool_frame = NAME})",
                 )
