@@ -105,7 +105,8 @@ def best_approaches(
         seeds: also return every branch's best configuration (for the weighted IK).
     """
     arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
-    P = np.ascontiguousarray(P, dtype=float)
+    # a writeable copy: numba compiles a read-only array as another type, another kernel
+    P = np.array(P, dtype=float, order="C")
     if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
         raise InputError(f"target points must be finite (Q, 3), got shape {P.shape}")
     Q = len(P)

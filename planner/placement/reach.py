@@ -148,8 +148,9 @@ def exact_pose(
         two-link reach boundary (as :func:`planner.approach` measures it) [rad].
     """
     arm = frame.arm
-    P = np.ascontiguousarray(np.atleast_2d(np.asarray(P, dtype=float)))
-    A = np.ascontiguousarray(np.broadcast_to(np.asarray(A, dtype=float), P.shape))
+    # writeable copies: numba compiles a read-only array as another type, another kernel
+    P = np.array(np.atleast_2d(np.asarray(P, dtype=float)), order="C")
+    A = np.array(np.broadcast_to(np.asarray(A, dtype=float), P.shape), order="C")
     n = len(P)
     R0, t0 = arm.A0[:3, :3], arm.A0[:3, 3]
     Mi, ti = arm.A1inv[:3, :3], arm.A1inv[:3, 3]
