@@ -197,8 +197,9 @@ def global_seeds(robot: Robot, p: np.ndarray, axis: np.ndarray, wp: float, wa: f
         Dq,
         Dp,
         Da,
-        p,
-        np.ascontiguousarray(axis, dtype=float),
+        # writeable: a read-only array is another numba type (another compiled version)
+        np.require(p, dtype=float, requirements=["C", "W"]),
+        np.require(axis, dtype=float, requirements=["C", "W"]),
         wp,
         wa,
         SCAN_KEEP,

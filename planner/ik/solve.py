@@ -92,6 +92,13 @@ def as_approach_set(approach) -> ApproachSet:
     return ApproachSet.single(a)
 
 
+def _writeable(a) -> np.ndarray:
+    """``a`` as a C-contiguous, writeable float64 array (copied only when it is not): to
+    numba a read-only array is another type, and each type is one more compiled version
+    of a kernel and of every kernel it calls (tens of seconds on a first run)."""
+    return np.require(a, dtype=float, requirements=["C", "W"])
+
+
 def _weights(weights) -> tuple[float, float]:
     try:
         wp, wa = (float(w) for w in weights)
@@ -112,9 +119,7 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     """
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     B = len(Q)
-    ps, as_, xs = (
-        np.ascontiguousarray(np.broadcast_to(v, (B, 3)), dtype=float) for v in (ps, as_, xs)
-    )
+    ps, as_, xs = (_writeable(np.broadcast_to(v, (B, 3))) for v in (ps, as_, xs))
     return K.newton_many(
         np.ascontiguousarray(robot.chain.A),
         robot.lower,
@@ -322,6 +327,7 @@ def _solve_batch(
     # offsets[i] .. offsets[i + 1] - 1), their optimality residuals and the solver used
     Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
     A = np.ascontiguousarray(robot.chain.A)
+    P, C = _writeable(P), _writeable(C)
     J, V, pos, axes, dist = K.pick_batch(
         A, robot.lower, robot.upper, Q, offsets, P, C, blo, bhi, wp, wa, _ON_TARGET_M
     )
@@ -378,7 +384,7 @@ def _solve_batch(
             take = d_near <= perr[unreach]
             q[unreach[take]] = q_near[take]
         tp, ta = K.tool_point_axis(A, np.ascontiguousarray(q))
-        d = K.band_distances_rows(ta, C, blo, bhi)
+        d = K.band_distances_rows(ta, _writeable(C), blo, bhi)
         r = tp - P
         perr = np.sqrt(np.einsum("ij,ij->i", r, r))
         far = np.where(reach, 0.0, far)
