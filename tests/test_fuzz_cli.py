@@ -40,7 +40,6 @@ from hypothesis import event, given
 from hypothesis import strategies as st
 from utils import URDF_WITH_FIVE_JOINTS
 
-import planner.cli._common as common
 import planner.problem.load as problem_module
 from planner.cli import build_parser, main
 from planner.model import BUILTIN_ROBOTS, load_robot
@@ -170,6 +169,7 @@ def stubbed(monkeypatch):
     import planner.cli.trajectory
     import planner.maps.arm_plane
     import planner.maps.desk
+    import planner.model
     import planner.placement
     import planner.verdict.check
     import planner.viz.server
@@ -195,7 +195,7 @@ def stubbed(monkeypatch):
                 return _builtin(robot)
         return load_robot(robot, tool_frame=tool_frame, **kwargs)
 
-    monkeypatch.setattr(common, "load_robot", load)
+    monkeypatch.setattr(planner.model, "load_robot", load)  # the CLI imports it when it runs
     monkeypatch.setattr(problem_module, "load_robot", load)
 
 
