@@ -166,7 +166,10 @@ def test_bad_robot_file(tmp_path, kind, extra, pattern):
 @pytest.mark.parametrize(
     ("args", "pattern"),
     [
-        (["--robot", "so102"], "unknown robot 'so102'; built-in robots are: so101, so100, koch"),
+        (
+            ["--robot", "so102"],
+            r"unknown robot 'so102' \(did you mean 'so101'\?\); built-in robots are: so101, so100",
+        ),
         (["--robot", "so101", "--urdf", "x.urdf"], "either --robot NAME or --urdf PATH, not both"),
         (["--robot", "so101", "--tool-frame", "tool"], "--tool-frame goes with --urdf"),
         (["--robot"], "expected one argument"),

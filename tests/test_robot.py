@@ -315,8 +315,13 @@ def test_unknown_builtin_tool_frame():
 
 
 def test_unknown_robot_name():
-    with pytest.raises(UnknownRobot, match="unknown robot 'so102'; built-in robots are: so101"):
+    with pytest.raises(
+        UnknownRobot,
+        match=r"unknown robot 'so102' \(did you mean 'so101'\?\); built-in robots are: so101",
+    ):
         load_robot("so102")
+    with pytest.raises(UnknownRobot, match="unknown robot 'ur5'; built-in robots are: so101"):
+        load_robot("ur5")
 
 
 def test_every_error_is_one_line_and_a_planner_error(tmp_path):
