@@ -80,8 +80,7 @@ def _compiling(name: str, key: int) -> None:
         s["started"] = time.monotonic()
         s["total"] = _total()
         _stream.write(
-            "planner: compiling numerical kernels, once after an install (later runs load "
-            "them from the cache; 'planner warm-up' compiles them all)\n"
+            "planner: compiling numerical kernels, once after an install (then cached)\n"
         )
     s["compiled"].add(key)
     done, total = min(len(s["compiled"]), s["total"]), s["total"]
@@ -114,9 +113,16 @@ def report_compiles(stream: IO[str] | None = None) -> Iterator[None]:
         out, _stream = _stream, None
         if _state["announced"]:
             took = time.monotonic() - _state["started"]
-            end = "\n" if out.isatty() else ""
-            out.write(f"{end}  compiled {len(_state['compiled'])} kernels in {took:.0f} s\n")
+            _end_bar(out)
+            out.write(f"  compiled {len(_state['compiled'])} kernels in {took:.0f} s\n")
             out.flush()
+
+
+def _end_bar(out: IO[str]) -> None:
+    """End the progress bar's line (on a terminal), so that the next line starts afresh."""
+    if _state["width"]:
+        out.write("\n")
+        _state["width"] = 0
 
 
 def _steps() -> list[tuple[str, Callable[[], object]]]:
@@ -242,6 +248,7 @@ def warm_up(stream: IO[str] | None = None) -> dict[str, object]:
     with report_compiles(out):
         steps = _steps()
         for i, (what, call) in enumerate(steps, 1):
+            _end_bar(out)
             out.write(f"planner warm-up: {i}/{len(steps)} {what}\n")
             out.flush()
             call()
