@@ -11,11 +11,14 @@ process (``python -m planner ...``, the interpreter running this script):
 against the baseline ``python -c "import numpy, mujoco"`` (the two libraries every
 command but --help needs), timed the same way in the same run. Each figure is the median
 of --runs warm runs (one untimed run first fills the compiled-kernel cache and the disk
-cache). Absolute times on a shared machine are noise; the ratio to the baseline is what
-compares between runs and machines. The targets (absolute, on an idle machine): --help
-under 0.3 s, ik and check under 1.0 s, trajectory under 2 s; each is also given as a
-multiple of the baseline measured when they were set (0.45 s on the development machine),
-which is what "meets" is judged on.
+cache), run in rounds: each command once per round beside the baseline, and compared with
+that round's baseline, so that a burst of load on a shared machine weighs on both alike.
+
+Absolute times on a shared machine are noise; the ratio to the baseline is what compares
+between runs and machines. The targets are absolute, for an idle machine: --help under
+0.3 s, ik and check under 1.0 s, trajectory under 2 s. "meets" judges the ratio against
+the target divided by BASELINE_REF_S, an idle machine's baseline (an estimate: on the
+shared two-core development machine under loads of 4 to 12 the baseline took 0.65 to 6 s).
 
     python benchmarks/cli.py [--runs 5]
 
@@ -39,8 +42,8 @@ PY = sys.executable
 
 BASELINE = [PY, "-c", "import numpy, mujoco"]
 BASELINE_REF_S = 0.45
-"""The baseline on the machine the targets were set on [s]: the targets' ratios are the
-targets divided by this."""
+"""[s] The baseline on an idle machine (an estimate): the targets' ratios are the targets
+divided by this."""
 
 COMMANDS = {
     "--help": (["--help"], 0.3),
@@ -68,24 +71,29 @@ def _time(cmd: list[str]) -> float:
     return elapsed
 
 
-def _median(cmd: list[str], runs: int) -> float:
-    _time(cmd)  # warm: the kernel cache, the disk cache
-    return statistics.median(_time(cmd) for _ in range(runs))
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=5, help="timed runs per command (median)")
+    parser.add_argument("--runs", type=int, default=5, help="timed rounds (medians)")
     args = parser.parse_args(argv)
 
+    runs = {"baseline": BASELINE} | {
+        name: [PY, "-m", "planner", *cli] for name, (cli, _) in COMMANDS.items()
+    }
+    for cmd in runs.values():
+        _time(cmd)  # warm: the kernel cache, the disk cache
+    # in rounds, each command once per round beside the baseline, so that a burst of load
+    # on a shared machine weighs on one round's commands and baseline alike
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(args.runs):
+        for name, cmd in runs.items():
+            times[name].append(_time(cmd))
+    base = statistics.median(times["baseline"])
     figures: dict[str, dict[str, float | bool]] = {}
-    base = _median(BASELINE, args.runs)
-    for name, (cli, target_s) in COMMANDS.items():
-        t = _median([PY, "-m", "planner", *cli], args.runs)
-        ratio = t / base
+    for name, (_, target_s) in COMMANDS.items():
+        ratio = statistics.median(t / b for t, b in zip(times[name], times["baseline"], strict=True))
         target_ratio = target_s / BASELINE_REF_S
         figures[name] = {
-            "median_s": round(t, 3),
+            "median_s": round(statistics.median(times[name]), 3),
             "ratio": round(ratio, 2),
             "target_s": target_s,
             "target_ratio": round(target_ratio, 2),
