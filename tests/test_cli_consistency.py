@@ -70,6 +70,7 @@ def test_the_subcommands():
         "view",
         "viz",
         "diagnose",
+        "warm-up",
     }
 
 
@@ -110,8 +111,9 @@ def test_one_spelling_per_thing():
     robot_helps = {}
     for name in COMMANDS:
         opts = _options(name)
-        assert "--limits" in opts, f"planner {name} has no --limits"
-        assert opts["--limits"].metavar == "FILE"
+        if name != "warm-up":  # the one command without a robot (it compiles the kernels)
+            assert "--limits" in opts, f"planner {name} has no --limits"
+            assert opts["--limits"].metavar == "FILE"
         robot_flags = {
             "--robot",
             "--urdf",
@@ -123,7 +125,7 @@ def test_one_spelling_per_thing():
         }
         group = robot_flags & set(opts)
         assert group in (set(), robot_flags), (name, group)
-        for flag in group | {"--limits"}:
+        for flag in group | ({"--limits"} & set(opts)):
             robot_helps.setdefault(flag, set()).add(opts[flag].help)
         for flag in ("--json", "--force"):
             if flag in opts:
@@ -170,6 +172,7 @@ def json_commands(tmp_path_factory):
         "base": ["base", str(P / "fix_lekiwi_valve.toml"), "--samples", "200", "--json"],
         "trajectory": ["trajectory", str(P / "pick_cube_into_bin.toml"), "--json"],
         "diagnose": ["diagnose", str(dataset), "--task", str(task), "--json"],
+        "warm-up": ["warm-up", "--json"],
     }
 
 
@@ -185,7 +188,8 @@ def test_every_json_command_is_covered(json_commands):
 
 
 @pytest.mark.parametrize(
-    "name", ["describe", "ik", "sweep", "map", "check", "place", "base", "trajectory", "diagnose"]
+    "name",
+    ["describe", "ik", "sweep", "map", "check", "place", "base", "trajectory", "diagnose", "warm-up"],
 )
 def test_every_json_key_is_documented(name, json_commands):
     out = io.StringIO()

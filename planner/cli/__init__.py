@@ -86,13 +86,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         rc = _main(argv)
         sys.stdout.flush()  # here, not at exit, where a closed pipe is reported on stderr
     except BrokenPipeError:
+        if not _stdout_gone():
+            raise
         return _quiet_after_broken_pipe()
     except SystemExit as exc:
-        # rich's Console ends the run with SystemExit(1) when stdout is a closed pipe
+        # rich's Console ends the run with SystemExit(1) on a closed pipe, having pointed
+        # stdout at the null device itself
         if isinstance(exc.__context__, BrokenPipeError):
             return _quiet_after_broken_pipe()
         raise
     return rc
+
+
+def _stdout_gone() -> bool:
+    """Whether stdout is a pipe whose reader has gone (poll reports an error on it), so
+    that a broken pipe elsewhere (a socket, a child's pipe) stays an error."""
+    import select
+
+    if not hasattr(select, "poll"):  # no poll (Windows): take it to be stdout
+        return True
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poll.poll(0))
+    except (OSError, ValueError):  # stdout closed or replaced by an object without a file
+        return False
 
 
 def _quiet_after_broken_pipe() -> int:
@@ -135,9 +153,9 @@ def _stopped(args: argparse.Namespace, exc: BaseException) -> int:
 def _run(args: argparse.Namespace, stop: stop_signals) -> int:
     try:
         return int(run_with_notes(args.command, lambda: args.run(args)))
-    except BrokenPipeError:
-        raise  # the reader of stdout went away: main ends the run quietly
     except (PlannerError, OSError) as exc:
+        if isinstance(exc, BrokenPipeError) and _stdout_gone():
+            raise  # the reader of stdout went away: main ends the run quietly
         if stop.stop() is not None:  # the error is what a library made of the stop
             return _stopped(args, stop.stop())
         if isinstance(exc, PlannerError):

@@ -24,7 +24,7 @@ cached kernels and ends in a few seconds.
 JSON keys (--json): kernels (how many there are), compiled (how many this run compiled;
 0: all came from the cache), time_ms.
 
-exit status: 0 done.
+exit status: 0 done, 2 bad input (an option it does not take).
 """
 
 
