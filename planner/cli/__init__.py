@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Iterable, Sequence
 
-from planner._startup import Terminated, exit_status, stop_signals
+from planner._startup import Terminated, deferred_interrupt, exit_status, stop_signals
 from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
 from planner.cli.commands import COMMANDS, module_of
 from planner.errors import PlannerError
@@ -125,7 +125,10 @@ def _quiet_after_broken_pipe() -> int:
 
 def _main(argv: list[str]) -> int:
     command = _command_in(argv)
-    parser = build_parser([] if command is None else [command])
+    # the command's module imports its libraries: a Ctrl-C meanwhile waits for them (MuJoCo's
+    # bindings turn it into "ImportError: initialization failed" otherwise)
+    with deferred_interrupt():
+        parser = build_parser([] if command is None else [command])
     args, extra = parser.parse_known_args(argv)
     if extra:  # reported by the subcommand, which names its own --help
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
