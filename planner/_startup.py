@@ -2,7 +2,8 @@
 
 - :class:`deferred_interrupt`: a SIGINT that arrives while a C extension initialises
   (MuJoCo's bindings, for one) turns into "ImportError: initialization failed" with a
-  traceback and exit status 1, instead of an interruption. The package's imports run
+  traceback and exit status 1, instead of an interruption. The package's imports (each
+  public name on first use, :mod:`planner._lazy`, and a command's module in the CLI) run
   inside this block, which notes the signal and raises KeyboardInterrupt once they are
   done.
 - :class:`deferred_signals`: the same for a few statements that must not be cut in two
