@@ -6,7 +6,7 @@ the first time it is called and kept in numba's cache (``__pycache__`` beside th
 or ``NUMBA_CACHE_DIR``); later runs load only the kernels they call, from the cache. The
 first run after an install therefore compiles what its command needs, which takes from
 seconds to a minute: :func:`report_compiles` says so on a stream (the CLI's stderr), kernel
-by kernel, and :func:`warm_up` compiles every kernel up front.
+by kernel, and :func:`warm_up` compiles up front the kernels the commands use.
 """
 
 from __future__ import annotations
