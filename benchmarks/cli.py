@@ -13,6 +13,8 @@ command but --help needs), timed the same way in the same run. Each figure is th
 of --runs warm runs (one untimed run first fills the compiled-kernel cache and the disk
 cache), run in rounds: each command once per round beside the baseline, and compared with
 that round's baseline, so that a burst of load on a shared machine weighs on both alike.
+The CPU time (user + system) of each command is given beside it: it moves less than the
+wall time when other processes share the cores.
 
 Absolute times on a shared machine are noise; the ratio to the baseline is what compares
 between runs and machines. The targets are absolute, for an idle machine: --help under
@@ -32,6 +34,7 @@ import json
 import os
 import pathlib
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -61,14 +64,17 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _time(cmd: list[str]) -> float:
-    """Wall time of one run of ``cmd`` [s]; a run that fails stops the benchmark."""
+def _time(cmd: list[str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + system) of one run of ``cmd`` [s]; a run that fails
+    stops the benchmark."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     done = subprocess.run(cmd, cwd=ROOT, env=_env(), capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)}: exit {done.returncode}\n{done.stderr[-2000:]}")
-    return elapsed
+    return elapsed, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,28 +90,36 @@ def main(argv: list[str] | None = None) -> int:
     # in rounds, each command once per round beside the baseline, so that a burst of load
     # on a shared machine weighs on one round's commands and baseline alike
     times: dict[str, list[float]] = {name: [] for name in runs}
+    cpu: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(args.runs):
         for name, cmd in runs.items():
-            times[name].append(_time(cmd))
+            wall, used = _time(cmd)
+            times[name].append(wall)
+            cpu[name].append(used)
     base = statistics.median(times["baseline"])
+    base_cpu = statistics.median(cpu["baseline"])
     figures: dict[str, dict[str, float | bool]] = {}
     for name, (_, target_s) in COMMANDS.items():
         ratio = statistics.median(t / b for t, b in zip(times[name], times["baseline"], strict=True))
         target_ratio = target_s / BASELINE_REF_S
         figures[name] = {
             "median_s": round(statistics.median(times[name]), 3),
+            "cpu_s": round(statistics.median(cpu[name]), 3),
             "ratio": round(ratio, 2),
             "target_s": target_s,
             "target_ratio": round(target_ratio, 2),
             "meets": ratio <= target_ratio,
         }
 
-    print(f"baseline  python -c 'import numpy, mujoco'  {base:.3f} s (median of {args.runs})")
-    print(f"{'command':<12}{'median s':>10}{'x base':>9}{'target s':>10}{'target x':>10}  meets")
+    print(
+        f"baseline  python -c 'import numpy, mujoco'  {base:.3f} s, CPU {base_cpu:.3f} s "
+        f"(medians of {args.runs})"
+    )
+    print(f"{'command':<12}{'median s':>9}{'CPU s':>8}{'x base':>8}{'target s':>10}{'target x':>10}  meets")
     for name, f in figures.items():
         print(
-            f"{name:<12}{f['median_s']:>10.3f}{f['ratio']:>9.2f}{f['target_s']:>10.1f}"
-            f"{f['target_ratio']:>10.2f}  {'yes' if f['meets'] else 'no'}"
+            f"{name:<12}{f['median_s']:>9.3f}{f['cpu_s']:>8.3f}{f['ratio']:>8.2f}"
+            f"{f['target_s']:>10.1f}{f['target_ratio']:>10.2f}  {'yes' if f['meets'] else 'no'}"
         )
     print(
         json.dumps(
@@ -114,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
                 "python": platform.python_version(),
                 "runs": args.runs,
                 "baseline_s": round(base, 3),
+                "baseline_cpu_s": round(base_cpu, 3),
                 "commands": figures,
             }
         )
