@@ -10,20 +10,15 @@ import sys
 import textwrap
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from planner.errors import ConventionError, InputError, NoToolFrame, ToolAxisError
-from planner.model import (
-    JOINT_ROLES,
-    TOOL_AXES,
-    ZERO_CONVENTIONS,
-    ConventionNote,
-    Robot,
-    builtin_robot_names,
-    load_robot,
-)
+
+if TYPE_CHECKING:
+    from planner.model import Robot
+
+# numpy and the robot models (MuJoCo) are imported where they are used, so that
+# 'planner --help' and the argument checks of a command do not wait for them
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -67,6 +62,8 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    from planner.model import TOOL_AXES, ZERO_CONVENTIONS, builtin_robot_names
+
     group = parser.add_argument_group("robot")
     group.add_argument(
         "--robot",
@@ -152,6 +149,8 @@ def _flag(option: str) -> str:
 
 
 def _joint_names(values: list[str] | None) -> dict[str, str] | None:
+    from planner.model import JOINT_ROLES
+
     if values is None:
         return None
     out: dict[str, str] = {}
@@ -169,6 +168,8 @@ def _joint_names(values: list[str] | None) -> dict[str, str] | None:
 
 def load_user_robot(args: argparse.Namespace) -> Robot:
     """The --urdf file with the robot options, its errors worded with the flags to give."""
+    from planner.model import load_robot
+
     if args.zero_offsets_deg is not None:
         finite_vector(args.zero_offsets_deg, "--zero-offsets-deg")
     try:
@@ -193,6 +194,8 @@ def load_user_robot(args: argparse.Namespace) -> Robot:
 
 
 def robot_from_args(args: argparse.Namespace) -> Robot:
+    from planner.model import load_robot
+
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     if args.urdf is not None:
@@ -209,22 +212,30 @@ def robot_from_args(args: argparse.Namespace) -> Robot:
 
 def run_with_notes(command: str, run: Callable[[], int]) -> int:
     """Run a command, collecting the loader's notes (:class:`ConventionNote`: what it chose
-    on the user's behalf), and print each once on stderr, ``planner COMMAND: note: ...``,
-    when the command ends with status 0 or 1; a failing command prints its one-line error
-    alone. Other warnings are issued again as they came, after the command."""
+    on the user's behalf) and the units warnings (:class:`UnitsWarning`: values that look
+    like radians), and print each once on stderr, ``planner COMMAND: note: ...`` or
+    ``planner COMMAND: warning: ...``, when the command ends with status 0 or 1; a failing
+    command prints its one-line error alone. Other warnings are issued again as they came, after the command."""
+    from planner.model import ConventionNote, UnitsWarning
+
     caught: list[warnings.WarningMessage] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConventionNote)
+            warnings.simplefilter("always", UnitsWarning)
             code = int(run())
     finally:
         for w in caught:
-            if not issubclass(w.category, ConventionNote):
+            if not issubclass(w.category, (ConventionNote, UnitsWarning)):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
     if code in (0, 1):
-        notes = [str(w.message) for w in caught if issubclass(w.category, ConventionNote)]
-        for note in dict.fromkeys(notes):
-            sys.stderr.write(f"planner {command}: note: {note}\n")
+        lines = [
+            f"{'warning' if issubclass(w.category, UnitsWarning) else 'note'}: {w.message}"
+            for w in caught
+            if issubclass(w.category, (ConventionNote, UnitsWarning))
+        ]
+        for line in dict.fromkeys(lines):
+            sys.stderr.write(f"planner {command}: {line}\n")
     return code
 
 
@@ -251,6 +262,8 @@ def json_ready(obj: Any) -> Any:
     """``obj`` with every NaN or infinity replaced by None (JSON's null) and numpy scalars
     and arrays turned into Python numbers and lists: JSON has no NaN or Infinity, and a
     reader that meets them (``NaN`` is what Python would print) fails."""
+    import numpy as np
+
     if isinstance(obj, (float, np.floating)):
         v = float(obj)
         return v if math.isfinite(v) else None
@@ -342,3 +355,15 @@ def shell_lines(command: str, width: int | None = None) -> str:
             line = f"{line} {w}" if line else w
     lines.append(line)
     return "\n".join(lines)
+
+
+def target_point(values: Sequence[float], name: str) -> list[float]:
+    """A target point [m] in the robot base frame from the command line: finite, and not
+    farther than 5 m from the base (a point in millimetres, most likely; one-line error)."""
+    from planner.model import millimetres_hint
+
+    p = finite_vector(values, name)
+    far = millimetres_hint(p, math.sqrt(sum(v * v for v in p)), name)
+    if far is not None:
+        raise InputError(far)
+    return p

@@ -11,10 +11,11 @@ from planner.cli._common import (
     with_limits,
     wrap_lines,
 )
+from planner.cli.commands import command_help
 from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
-HELP = "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread"
+HELP = command_help("base")
 EPILOG = """\
 examples:
   planner base problems/fix_lekiwi_wall_socket.toml

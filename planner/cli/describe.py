@@ -14,9 +14,10 @@ from planner.cli._common import (
     robot_from_args,
 )
 from planner.cli._common import console as make_console
+from planner.cli.commands import command_help
 from planner.kinematics import analyse_geometry
 
-HELP = "measure an arm's geometry: axes, offsets, reach, the arm plane"
+HELP = command_help("describe")
 EPILOG = """\
 examples:
   planner describe --robot so101

@@ -15,15 +15,17 @@ from planner.cli._common import (
     finite_vector,
     print_json,
     robot_from_args,
+    target_point,
     wrap_lines,
 )
+from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
 from planner.model import Robot
 from planner.verdict import explain_ik
 
-IK_HELP = "best joint configuration for a target point and approach axis"
+IK_HELP = command_help("ik")
 IK_EPILOG = """\
 examples:
   planner ik --robot so101 --target 0.3388 0 0.15 --approach 1 0 0
@@ -46,7 +48,7 @@ the same input.
 exit status: 0 done (also when the target is out of reach: status says so), 2 bad input.
 """
 
-SWEEP_HELP = "approach error against the approach's azimuth offset from radial"
+SWEEP_HELP = command_help("sweep")
 SWEEP_EPILOG = """\
 examples:
   planner sweep --robot so101 --target 0.3388 0 0.15
@@ -184,8 +186,8 @@ def _fmt(v, spec=".2f") -> str:
 
 
 def run_ik(args: argparse.Namespace) -> int:
+    target = target_point(args.target, "--target")
     robot = robot_from_args(args)
-    target = finite_vector(args.target, "--target")
     approach = finite_vector(args.approach, "--approach", nonzero=True)
     weights = finite_vector(args.weights, "--weights")
     r = solve_ik(
@@ -228,8 +230,8 @@ def run_ik(args: argparse.Namespace) -> int:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
+    target = target_point(args.target, "--target")
     robot = robot_from_args(args)
-    target = finite_vector(args.target, "--target")
     weights = finite_vector(args.weights, "--weights")
     offsets = finite_vector(args.offsets, "--offsets")
     if len(offsets) > MAX_OFFSETS:  # each is a solve: 20,000 offsets took 44 s

@@ -13,11 +13,12 @@ from planner.cli._common import (
     with_limits,
     wrap_lines,
 )
+from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.problem import load_problem, robot_for
 
-HELP = "fixture placement and turntable angle that make every target exact"
+HELP = command_help("place")
 EPILOG = """\
 examples:
   planner place problems/fix_placement_usb_side_socket.toml

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,11 +22,13 @@ from planner.cli._common import (
     wrap_lines,
 )
 from planner.cli.base import add_drive_arguments
+from planner.cli.commands import command_help
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
+from planner.model import UnitsWarning, radians_hint
 from planner.problem import load_problem, robot_for
 from planner.trajectory import (
     DEFAULT_FPS,
@@ -45,7 +48,7 @@ from planner.trajectory import (
 from planner.trajectory.export import MAX_FPS, check_output_path
 from planner.trajectory.task import MAX_LINE_M
 
-HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
+HELP = command_help("trajectory")
 EPILOG = f"""\
 examples:
   planner trajectory problems/pick.toml
@@ -118,7 +121,7 @@ exit status: 0 planned and the replay passes, 1 planned but the replay finds a f
 the way, named; a pose out of reach; a stalled solver; --fix without a feasible fix).
 """
 
-VIEW_HELP = "play a problem's trajectory in MuJoCo's interactive viewer (needs a display)"
+VIEW_HELP = command_help("view")
 VIEW_EPILOG = """\
 examples:
   planner view problems/pick.toml
@@ -395,7 +398,13 @@ def _plan(args: argparse.Namespace):
     settings = replace(settings, dwell=request.gripper.dwell_s)
     q_start = None
     if args.start is not None:
-        q_start = np.radians(finite_vector(args.start, "--start"))
+        start = finite_vector(args.start, "--start")
+        hint = radians_hint(
+            start, np.degrees(request.robot.lower), np.degrees(request.robot.upper), "--start"
+        )
+        if hint is not None:  # still read as degrees, as documented
+            warnings.warn(UnitsWarning(hint), stacklevel=1)
+        q_start = np.radians(start)
     if mobile is not None:
         from planner.placement import TRAVEL_POSE_DEG
 

@@ -32,7 +32,6 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet, ExactApproach, best_approaches
 from planner.errors import InputError
 from planner.ik import kernels as K
-from planner.ik.nlp import solve_ipopt
 from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
 from planner.ik.seeds import (
     SCAN_KEEP,
@@ -95,6 +94,13 @@ def as_approach_set(approach) -> ApproachSet:
     return ApproachSet.single(a)
 
 
+def _writeable(a) -> np.ndarray:
+    """``a`` as a C-contiguous, writeable float64 array (copied only when it is not): to
+    numba a read-only array is another type, and each type is one more compiled version
+    of a kernel and of every kernel it calls (tens of seconds on a first run)."""
+    return np.require(a, dtype=float, requirements=["C", "W"])
+
+
 def _weights(weights) -> tuple[float, float]:
     try:
         wp, wa = (float(w) for w in weights)
@@ -115,9 +121,7 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     """
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     B = len(Q)
-    ps, as_, xs = (
-        np.ascontiguousarray(np.broadcast_to(v, (B, 3)), dtype=float) for v in (ps, as_, xs)
-    )
+    ps, as_, xs = (_writeable(np.broadcast_to(v, (B, 3))) for v in (ps, as_, xs))
     return K.newton_many(
         np.ascontiguousarray(robot.chain.A),
         robot.lower,
@@ -357,6 +361,7 @@ def _solve_batch(
     # offsets[i] .. offsets[i + 1] - 1), their optimality residuals and the solver used
     Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
     A = np.ascontiguousarray(robot.chain.A)
+    P, C = _writeable(P), _writeable(C)
     J, V, pos, axes, dist = K.pick_batch(
         A, robot.lower, robot.upper, Q, offsets, P, C, blo, bhi, wp, wa, _ON_TARGET_M
     )
@@ -415,7 +420,7 @@ def _solve_batch(
             take = d_near <= perr[unreach]
             q[unreach[take]] = q_near[take]
         tp, ta = K.tool_point_axis(A, np.ascontiguousarray(q))
-        d = K.band_distances_rows(ta, C, blo, bhi)
+        d = K.band_distances_rows(ta, _writeable(C), blo, bhi)
         r = tp - P
         perr = np.sqrt(np.einsum("ij,ij->i", r, r))
         far = np.where(reach, 0.0, far)
@@ -601,6 +606,8 @@ def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
         kk = np.empty(len(Q))
         for i in range(len(Q)):  # each seed has its own target axis in the set case
             if solver == "ipopt":
+                from planner.ik.nlp import solve_ipopt  # CasADi only when IPOPT runs
+
                 qq, cc, okk = solve_ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
                 Qn[i], cn[i], kk[i] = qq[0], cc[0], 0.0 if okk[0] else 1.0
                 used = "ipopt"
@@ -624,6 +631,8 @@ def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
     bad = kk > _KKT_TOL * 10
     if not bad.any():
         return used
+    from planner.ik.nlp import solve_ipopt  # CasADi only when IPOPT runs
+
     qq, _, okk = solve_ipopt(robot, Q[bad], p, axis, xs, wp, wa, wr)
     Q[bad] = qq
     kk[bad] = np.where(okk, 0.0, kk[bad])

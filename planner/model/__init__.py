@@ -7,21 +7,7 @@
   joint names, zero, tool frame), checked and applied to the model.
 """
 
-from planner.model.chain import JOINT_ROLES, KinematicChain, extract_chain
-from planner.model.conventions import (
-    KNOWN_TOOL_FRAMES,
-    OFF_CENTRE_DEG,
-    PARALLEL_TOL_RAD,
-    TOOL_AXES,
-    TOOL_AXIS_TOL_RAD,
-    ZERO_CONVENTIONS,
-    ConventionNote,
-    Conventions,
-    MovingJaw,
-    find_moving_jaw,
-    tool_axis_angles,
-)
-from planner.model.robot import BUILTIN_ROBOTS, Robot, builtin_robot_names, load_robot, robot_spec
+from planner._lazy import lazy_exports
 
 __all__ = [
     "BUILTIN_ROBOTS",
@@ -35,12 +21,56 @@ __all__ = [
     "ConventionNote",
     "Conventions",
     "KinematicChain",
+    "MAX_TARGET_DISTANCE_M",
     "MovingJaw",
+    "ROBOT_ALIASES",
     "Robot",
+    "UnitsWarning",
     "builtin_robot_names",
     "extract_chain",
     "find_moving_jaw",
     "load_robot",
+    "millimetres_hint",
+    "radians_hint",
+    "resolve_robot_name",
     "robot_spec",
     "tool_axis_angles",
+    "unknown_robot_hint",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.model.chain": ("JOINT_ROLES", "KinematicChain", "extract_chain"),
+        "planner.model.conventions": (
+            "KNOWN_TOOL_FRAMES",
+            "OFF_CENTRE_DEG",
+            "PARALLEL_TOL_RAD",
+            "TOOL_AXES",
+            "TOOL_AXIS_TOL_RAD",
+            "ZERO_CONVENTIONS",
+            "ConventionNote",
+            "Conventions",
+            "MovingJaw",
+            "find_moving_jaw",
+            "tool_axis_angles",
+        ),
+        "planner.model.mixups": (
+            "MAX_TARGET_DISTANCE_M",
+            "ROBOT_ALIASES",
+            "UnitsWarning",
+            "millimetres_hint",
+            "radians_hint",
+            "resolve_robot_name",
+            "unknown_robot_hint",
+        ),
+        "planner.model.robot": (
+            "BUILTIN_ROBOTS",
+            "Robot",
+            "builtin_robot_names",
+            "load_robot",
+            "robot_spec",
+        ),
+    },
+)

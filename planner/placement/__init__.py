@@ -17,41 +17,23 @@ Fixture and base placement run one outer loop (:mod:`planner.placement.outer`: s
 bound, branch and bound, SCP trust region, polish) on their own programs.
 """
 
-from planner.placement.base import build_base_model, footprint_radius, place_base
-from planner.placement.drive import (
-    TRAVEL_POSE_DEG,
-    DriveLimits,
-    DrivePiece,
-    DrivePlan,
-    FloorObstacles,
-    floor_obstacles,
-    plan_drive,
-    travel_envelope,
-)
-from planner.placement.fix import Fix, fix_for, fix_kinds, fix_record, fixes_for
-from planner.placement.fixture import build_fixture_model, place_fixture
-from planner.placement.landing import SUCCESS_THRESHOLD, LandingStats, landing_success
-from planner.placement.odometry import odometry_spread
-from planner.placement.reach import RadialReach, radial_reach
-from planner.placement.results import (
-    STATUSES,
-    BasePlacement,
-    FixturePlacement,
-    OdometrySpread,
-    SolverLog,
-    TargetCheck,
-    TurntableSolution,
-)
-from planner.placement.turntable import choose_turntable_angle
+from planner._lazy import lazy_exports
 
 __all__ = [
     "BasePlacement",
+    "DriveLimits",
+    "DrivePiece",
+    "DrivePlan",
     "Fix",
     "FixturePlacement",
+    "FloorObstacles",
+    "LandingStats",
     "OdometrySpread",
     "RadialReach",
     "STATUSES",
+    "SUCCESS_THRESHOLD",
     "SolverLog",
+    "TRAVEL_POSE_DEG",
     "TargetCheck",
     "TurntableSolution",
     "build_base_model",
@@ -61,20 +43,46 @@ __all__ = [
     "fix_kinds",
     "fix_record",
     "fixes_for",
+    "floor_obstacles",
     "footprint_radius",
+    "landing_success",
     "odometry_spread",
     "place_base",
     "place_fixture",
-    "radial_reach",
-    "DriveLimits",
-    "DrivePiece",
-    "DrivePlan",
-    "FloorObstacles",
-    "LandingStats",
-    "SUCCESS_THRESHOLD",
-    "TRAVEL_POSE_DEG",
-    "floor_obstacles",
-    "landing_success",
     "plan_drive",
+    "radial_reach",
     "travel_envelope",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "planner.placement.base": ("build_base_model", "footprint_radius", "place_base"),
+        "planner.placement.drive": (
+            "DriveLimits",
+            "DrivePiece",
+            "DrivePlan",
+            "FloorObstacles",
+            "TRAVEL_POSE_DEG",
+            "floor_obstacles",
+            "plan_drive",
+            "travel_envelope",
+        ),
+        "planner.placement.fix": ("Fix", "fix_for", "fix_kinds", "fix_record", "fixes_for"),
+        "planner.placement.fixture": ("build_fixture_model", "place_fixture"),
+        "planner.placement.landing": ("LandingStats", "SUCCESS_THRESHOLD", "landing_success"),
+        "planner.placement.odometry": ("odometry_spread",),
+        "planner.placement.reach": ("RadialReach", "radial_reach"),
+        "planner.placement.results": (
+            "BasePlacement",
+            "FixturePlacement",
+            "OdometrySpread",
+            "STATUSES",
+            "SolverLog",
+            "TargetCheck",
+            "TurntableSolution",
+        ),
+        "planner.placement.turntable": ("choose_turntable_angle",),
+    },
+)
