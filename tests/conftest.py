@@ -22,6 +22,18 @@ for _signum in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(_signum, signal.SIG_DFL)
 
 
+def pytest_configure(config):
+    """Compile the numerical kernels once, before any test (in the controlling process,
+    before the xdist workers start), as the README's first command does with planner
+    warm-up: a command's first run after an install reports its compiles on stderr,
+    which the tests of one-line errors and quiet output would otherwise see."""
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller did it
+        return
+    from planner.warmup import warm_up
+
+    warm_up()
+
+
 def _find_reference() -> Path:
     """The public reference descriptions: $PLANNER_REFERENCE, or ../shared/reference beside
     the checkout (they are test data only, never shipped or copied into the project)."""

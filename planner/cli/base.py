@@ -45,7 +45,7 @@ residual_before (approach_error_deg, position_error_mm), odometry (predicted and
 monte_carlo: position_rms_mm, approach_rms_deg, ...), drive (status, length_m,
 turn_deg, duration_ms, waypoints, min_clearance_mm, limits), landing (success_rate,
 open_loop_success_rate, approach_p95_deg, limiting, failures, suggestions, ...),
-screened_poses, targets and targets_before (at the
+screened_poses (pose, travel_m, drive_m, success_rate), targets and targets_before (at the
 new and the current pose: target, approach_error_deg, position_error_mm,
 lower_bound_deg, within_tolerance, option, reach_margin_mm, joint_margin_deg, q_deg),
 and solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
