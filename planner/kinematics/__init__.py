@@ -6,7 +6,13 @@
   plane, offsets, link lengths): :func:`analyse_geometry`.
 """
 
-from planner.kinematics.forward import fk, fk_casadi, fk_position_axis, joint_frames
+from planner.kinematics.forward import (
+    fk,
+    fk_casadi,
+    fk_position_axis,
+    joint_frames,
+    joint_frames_casadi,
+)
 
 __all__ = [
     "PARALLEL_TOL_RAD",
@@ -16,6 +22,7 @@ __all__ = [
     "fk_casadi",
     "fk_position_axis",
     "joint_frames",
+    "joint_frames_casadi",
 ]
 
 _GEOMETRY = ("ArmGeometry", "PARALLEL_TOL_RAD", "analyse_geometry")

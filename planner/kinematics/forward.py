@@ -13,7 +13,7 @@ import numpy as np
 
 from planner.model import KinematicChain
 
-__all__ = ["fk", "fk_position_axis", "joint_frames", "fk_casadi"]
+__all__ = ["fk", "fk_position_axis", "joint_frames", "fk_casadi", "joint_frames_casadi"]
 
 # Configurations per block: the working set stays in cache, and each block's
 # (4, 3) @ (3, 3n) product (m n k = 36 n = 147,456) stays below OpenBLAS's threshold for
@@ -143,3 +143,20 @@ def fk_casadi(chain: KinematicChain, name: str = "fk") -> ca.Function:
         Rz[0, 0], Rz[0, 1], Rz[1, 0], Rz[1, 1] = c, -s, s, c
         T = T @ Rz @ ca.SX(chain.A[i + 1])
     return ca.Function(name, [q], [T], ["q"], ["T_base_tool"])
+
+
+def joint_frames_casadi(chain: KinematicChain, q: ca.SX) -> list[ca.SX]:
+    """The frames of :func:`joint_frames` as CasADi expressions of ``q`` (5,): six (4, 4)
+    SX matrices, the five joint frames after their rotations and the tool frame, in the
+    base frame (the same product as :func:`fk_casadi`)."""
+    T = ca.SX(chain.A[0])
+    frames = []
+    for i in range(5):
+        c, s = ca.cos(q[i]), ca.sin(q[i])
+        Rz = ca.SX.eye(4)
+        Rz[0, 0], Rz[0, 1], Rz[1, 0], Rz[1, 1] = c, -s, s, c
+        T = T @ Rz
+        frames.append(T)
+        T = T @ ca.SX(chain.A[i + 1])
+    frames.append(T)
+    return frames

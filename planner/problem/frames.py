@@ -73,6 +73,7 @@ def resolve_targets(
     robot: Robot | None = None,
     *,
     workpiece_poses: Mapping[str, tuple[float, float, float]] | None = None,
+    workpiece_transforms: Mapping[str, np.ndarray] | None = None,
 ) -> list[ResolvedTarget]:
     """Every target of the problem in the robot base frame, in file order.
 
@@ -86,13 +87,16 @@ def resolve_targets(
             ``robot.with_base_pose(...)`` to try another).
         workpiece_poses: ``{name: (x [m], y [m], yaw [rad])}`` to use instead of the
             workpieces' current poses (for placement and turntable searches).
+        workpiece_transforms: ``{name: T_world_workpiece (4, 4)}``, full poses to use
+            instead (a workpiece held by the helper arm, whose pose is not planar).
 
     Raises:
         InputError: a workpiece in ``workpiece_poses`` that the problem does not have.
         ProblemFileError: the robot does not load (see :func:`robot_for`).
     """
     poses = dict(workpiece_poses or {})
-    for name in poses:
+    transforms = {k: np.asarray(v, dtype=float) for k, v in (workpiece_transforms or {}).items()}
+    for name in (*poses, *transforms):
         if name not in problem.workpieces:
             raise InputError(
                 f"workpiece_poses: {problem.source} has no workpiece {name!r}; workpieces "
@@ -108,6 +112,8 @@ def resolve_targets(
             T_base_frame = np.eye(4)
         elif t.frame == "world":
             T_base_frame = T_base_world
+        elif t.frame in transforms:
+            T_base_frame = T_base_world @ transforms[t.frame]
         else:
             T_base_frame = T_base_world @ problem.T_world_workpiece(t.frame, poses.get(t.frame))
         R = T_base_frame[:3, :3]

@@ -70,6 +70,9 @@ __all__ = [
     "MIN_TOLERANCE_DEG",
     "MIN_TOLERANCE_MM",
     "Approach",
+    "HeldByHelper",
+    "HelperArm",
+    "HelperBase",
     "MobileBase",
     "Obstacle",
     "OdometryStd",
@@ -413,11 +416,50 @@ class Placement(_Table):
         return v
 
 
+class HeldByHelper(_Table):
+    """How a workpiece sits in the helper arm's gripper, in the workpiece frame.
+
+    The workpiece's pose in the world is then ``T_world_helper_tool @ T_tool_workpiece``,
+    with the tool frame at ``point``, its z axis along ``approach`` and its x axis (the jaw
+    line) along ``jaw``.
+    """
+
+    point: Vec3 = Field(description="the helper's tool point [x, y, z] in metres, workpiece frame")
+    approach: Direction = Field(
+        description="the helper's approach axis [x, y, z] in the workpiece frame"
+    )
+    jaw: Direction = Field(
+        description="the helper's jaw line [x, y, z] in the workpiece frame, perpendicular "
+        "to approach"
+    )
+    error_mm: NonNegative = Field(
+        0.0, description="how far the part may sit off the stated grasp, in millimetres, >= 0"
+    )
+    error_deg: NonNegative = Field(
+        0.0, description="how far the part may be turned off the stated grasp, in degrees, >= 0"
+    )
+
+    @model_validator(mode="after")
+    def _jaw_perpendicular(self) -> HeldByHelper:
+        off = abs(90.0 - angle_deg(self.approach, self.jaw))
+        if off > _JAW_PERPENDICULAR_TOL_DEG:
+            raise _fail(
+                f"must be perpendicular to approach (within {_JAW_PERPENDICULAR_TOL_DEG:g} "
+                f"deg); it is {off:.1f} deg off",
+                "jaw",
+            )
+        return self
+
+
 class Workpiece(_Table):
     """A part or fixture on the table; targets may be given in its frame."""
 
-    x: Finite = Field(description="the current x of the workpiece origin in metres (world)")
-    y: Finite = Field(description="the current y of the workpiece origin in metres (world)")
+    x: Finite | None = Field(
+        None, description="the current x of the workpiece origin in metres (world)"
+    )
+    y: Finite | None = Field(
+        None, description="the current y of the workpiece origin in metres (world)"
+    )
     yaw_deg: Finite = Field(0.0, description="the current yaw about the vertical in degrees")
     z: Finite | None = Field(
         None, description="the height of the origin in metres (default: the table height)"
@@ -426,10 +468,39 @@ class Workpiece(_Table):
         None, description="the outline [m] in the workpiece frame (default: its origin only)"
     )
     placement: Placement | None = None
+    held_by_helper: HeldByHelper | None = None
     description: Text = ""
 
     @model_validator(mode="after")
     def _current_pose_allowed(self) -> Workpiece:
+        if self.held_by_helper is not None:
+            for key in ("x", "y", "z", "footprint"):
+                if getattr(self, key) is not None:
+                    raise _fail(
+                        "not used by a workpiece held by the helper arm: its pose comes from "
+                        "the helper's configuration and the grasp",
+                        key,
+                    )
+            if self.yaw_deg != 0.0:
+                raise _fail(
+                    "not used by a workpiece held by the helper arm: its pose comes from "
+                    "the helper's configuration and the grasp",
+                    "yaw_deg",
+                )
+            if self.placement is not None:
+                raise _fail(
+                    "a workpiece held by the helper arm cannot also have a placement table; "
+                    "give one or the other",
+                    "placement",
+                )
+            return self
+        for key in ("x", "y"):
+            if getattr(self, key) is None:
+                raise _fail(
+                    f"missing required key; expected the current {key} of the workpiece origin "
+                    "in metres (world), or a held_by_helper table",
+                    key,
+                )
         p = self.placement
         if p is None:
             return self
@@ -582,6 +653,15 @@ class Scene(_Table):
     mobile_base: MobileBase | None = None
 
 
+class HelperBase(_Table):
+    """Where the helper arm's base stands, in the working arm's base frame."""
+
+    x: Finite = Field(description="the x of the helper's base in metres (working arm's base frame)")
+    y: Finite = Field(description="the y of the helper's base in metres (working arm's base frame)")
+    z: Finite = Field(0.0, description="the z of the helper's base in metres (default 0)")
+    yaw_deg: Finite = Field(0.0, description="the helper base's heading in degrees")
+
+
 _FILE_KEYS = ("tool_frame", "base_frame", "tool_axis", "joint_names", "zero", "zero_offsets_deg")
 
 
@@ -666,6 +746,69 @@ class RobotSpec(_Table):
         return self.name is not None
 
 
+class HelperArm(_Table):
+    """A second arm that holds a workpiece (``held_by_helper``) while the robot works on it.
+
+    Attributes:
+        robot: the helper's robot, as ``robot`` (a built-in name or a file table).
+        side: its LeRobot bimanual prefix, "left" or "right"; the working arm takes the other.
+        base: its base pose in the working arm's base frame.
+        joint_limits_deg: limit overrides in LeRobot degrees, as for the working arm.
+        start_deg: the helper's joint angles now, in LeRobot degrees (default: all 0).
+    """
+
+    robot: RobotSpec = Field(
+        description=(
+            f"a built-in robot name ({', '.join(BUILTIN_ROBOTS)}) or a table "
+            "{urdf = PATH, tool_frame = NAME}"
+        )
+    )
+    side: Literal["left", "right"] = Field(
+        "left", description="the helper's LeRobot bimanual prefix: left or right"
+    )
+    base: HelperBase = Field(description="a table {x = ..., y = ..., yaw_deg = ...}")
+    joint_limits_deg: dict[str, Range] = Field(
+        default_factory=dict,
+        description="a table {joint = [min_deg, max_deg]} in LeRobot degrees",
+    )
+    start_deg: dict[str, Finite] = Field(
+        default_factory=dict,
+        description="a table {joint = deg}: the helper's joint angles now (default 0)",
+    )
+
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _name_to_table(cls, v: Any) -> Any:
+        return {"name": v} if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _joints(self) -> HelperArm:
+        if self.robot.name == "lekiwi":
+            raise _fail(
+                "the helper arm must be a fixed arm (so101, so100, koch or a file); "
+                "the LeKiwi base is not supported as a helper",
+                "robot",
+            )
+        if self.robot.name is not None:
+            for table in ("joint_limits_deg", "start_deg"):
+                for name in getattr(self, table):
+                    if name not in JOINT_ROLES:
+                        raise _fail(
+                            f"unknown joint{suggest(name, JOINT_ROLES)}; joints are: "
+                            f"{', '.join(JOINT_ROLES)}",
+                            table,
+                            name,
+                        )
+        for name, (lo, hi) in self.joint_limits_deg.items():
+            if hi - lo > 360.0 + 1e-9:
+                raise _fail(
+                    f"spans {hi - lo:g} deg; a joint turns at most 360 deg",
+                    "joint_limits_deg",
+                    name,
+                )
+        return self
+
+
 class Problem(_Table):
     """A whole problem file, validated. Load it with :func:`load_problem`.
 
@@ -699,6 +842,7 @@ class Problem(_Table):
         description=f"one or more [[targets]] tables (at most {MAX_TARGETS})",
     )
     scene: Scene = Field(default_factory=Scene)
+    helper_arm: HelperArm | None = None
 
     _source: str = PrivateAttr(default="<problem>")
 
@@ -796,6 +940,7 @@ class Problem(_Table):
                         "carries",
                         i,
                     )
+        self._check_helper()
         if self.robot.name is not None:
             spec = BUILTIN_ROBOTS[self.robot.name]
             joints = (*JOINT_ROLES, *(spec.arm_prefix + r for r in JOINT_ROLES if spec.arm_prefix))
@@ -821,6 +966,61 @@ class Problem(_Table):
                     "mobile_base",
                 )
         return self
+
+    def _check_helper(self) -> None:
+        held = [n for n, w in self.workpieces.items() if w.held_by_helper is not None]
+        if self.helper_arm is None:
+            if held:
+                raise _fail(
+                    "a workpiece held by the helper arm needs a [helper_arm] table (its robot, "
+                    "side and base)",
+                    "workpieces",
+                    held[0],
+                    "held_by_helper",
+                )
+            return
+        if not held:
+            raise _fail(
+                "no workpiece is held by it; give one a [workpieces.NAME.held_by_helper] table",
+                "helper_arm",
+            )
+        if len(held) > 1:
+            raise _fail(
+                f"the helper arm holds one workpiece; {held[0]!r} is already held",
+                "workpieces",
+                held[1],
+                "held_by_helper",
+            )
+        if self.robot.name == "lekiwi" or self.scene.mobile_base is not None:
+            raise _fail(
+                "a helper arm goes with a fixed working arm (so101, so100, koch or a file), "
+                "not with the LeKiwi base",
+                "helper_arm",
+            )
+        tt = self.scene.turntable
+        if tt is not None and held[0] in tt.carries:
+            raise _fail(
+                f"workpiece {held[0]!r} is held by the helper arm, so it cannot also stand on "
+                "the turntable; give one or the other",
+                "scene",
+                "turntable",
+                "carries",
+                tt.carries.index(held[0]),
+            )
+        if not any(t.frame == held[0] for t in self.targets):
+            raise _fail(
+                f"no target is given in the frame of the held workpiece {held[0]!r}; the "
+                "helper arm moves only targets on it",
+                "helper_arm",
+            )
+
+    @property
+    def held_workpiece(self) -> str | None:
+        """The name of the workpiece the helper arm holds, or None."""
+        for n, w in self.workpieces.items():
+            if w.held_by_helper is not None:
+                return n
+        return None
 
     # ---------------------------------------------------------------- conveniences
 
@@ -869,6 +1069,11 @@ class Problem(_Table):
                 f"{', '.join(self.workpieces) or '(none)'}"
             )
         w = self.workpieces[name]
+        if w.held_by_helper is not None and pose is None:
+            raise InputError(
+                f"{self.source}: workpiece {name!r} is held by the helper arm: its pose comes "
+                "from the helper's configuration (planner handover plans it)"
+            )
         x, y, yaw = pose if pose is not None else (w.x, w.y, math.radians(w.yaw_deg))
         return planar_pose(float(x), float(y), self.workpiece_z(name), float(yaw))
 

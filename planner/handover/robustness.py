@@ -1,0 +1,146 @@
+"""How the hand-over stands up to the grasp error: linearised, and a seeded Monte Carlo
+run through both arms' models.
+
+The part sits in the helper's gripper up to ``error_mm`` and ``error_deg`` off the stated
+grasp. A shift d and a small turn w (both in the part frame) move a target at ``p`` (part
+frame) by ``d + w x (p - g)`` and turn its approach by ``|w|`` at most, with g the grasp
+point; so the worst case is ``error_mm + error_rad |p - g|`` in position and ``error_deg``
+in approach (linearised). The Monte Carlo run draws grasps within the error
+(:func:`planner.handover.grasp.perturbed_grasps`), poses the part through the helper's
+forward kinematics at the planned hold, and measures, per target, (a) the working arm's
+planned configuration against the moved target (open loop: what the arm does if nobody
+looks) and (b) the working arm's exact IK at the moved target (re-aimed: what it can do
+if the part's pose is measured), within the target's tolerances or not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.analytic import planar_arm
+from planner.approach import best_approaches
+from planner.handover.grasp import Grasp, perturbed_grasps
+from planner.handover.setup import HandoverSetup
+
+__all__ = ["GraspRobustness", "grasp_robustness"]
+
+
+@dataclass(frozen=True)
+class GraspRobustness:
+    """The hand-over's sensitivity to the grasp error.
+
+    Attributes:
+        error_mm, error_deg: the stated grasp error.
+        linear_position_mm: (M,) worst-case tool-point miss per target, linearised.
+        linear_approach_deg: worst-case approach error, linearised (= error_deg).
+        samples, seed: the Monte Carlo run.
+        open_loop_position_p95_mm, open_loop_approach_p95_deg: (M,) 95th percentiles of
+            the planned configuration's errors against the moved targets.
+        open_loop_success: fraction of draws with every target within tolerance, open loop.
+        reaimed_approach_p95_deg: (M,) 95th percentile of the exact-IK approach error at
+            the moved targets.
+        reaimed_success: fraction of draws with every target within tolerance after
+            re-aiming with exact IK.
+    """
+
+    error_mm: float
+    error_deg: float
+    linear_position_mm: tuple[float, ...]
+    linear_approach_deg: float
+    samples: int
+    seed: int
+    open_loop_position_p95_mm: tuple[float, ...]
+    open_loop_approach_p95_deg: tuple[float, ...]
+    open_loop_success: float
+    reaimed_approach_p95_deg: tuple[float, ...]
+    reaimed_success: float
+
+    @property
+    def robust(self) -> bool:
+        """Every draw within tolerance after re-aiming."""
+        return self.reaimed_success >= 1.0
+
+    def to_dict(self, names: tuple[str, ...]) -> dict:
+        def per(v):
+            return {n: round(float(x), 4) for n, x in zip(names, v, strict=True)}
+
+        return {
+            "grasp_error": {"error_mm": self.error_mm, "error_deg": self.error_deg},
+            "linearised": {
+                "position_error_mm": per(self.linear_position_mm),
+                "approach_error_deg": round(self.linear_approach_deg, 4),
+            },
+            "monte_carlo": {
+                "samples": self.samples,
+                "seed": self.seed,
+                "open_loop_position_p95_mm": per(self.open_loop_position_p95_mm),
+                "open_loop_approach_p95_deg": per(self.open_loop_approach_p95_deg),
+                "open_loop_success_rate": round(self.open_loop_success, 4),
+                "reaimed_approach_p95_deg": per(self.reaimed_approach_p95_deg),
+                "reaimed_success_rate": round(self.reaimed_success, 4),
+            },
+        }
+
+
+def grasp_robustness(
+    setup: HandoverSetup,
+    grasp: Grasp,
+    q_helper: np.ndarray,
+    q_working: np.ndarray,
+    samples: int = 100,
+    seed: int = 0,
+) -> GraspRobustness:
+    """The hold's robustness to the grasp error (see the module docstring).
+
+    Args:
+        setup: the problem.
+        grasp: the grasp variant planned with.
+        q_helper: (5,) the planned hold [rad].
+        q_working: (M, 5) the working arm's planned configuration per target [rad].
+        samples: Monte Carlo draws.
+        seed: their seed.
+    """
+    g = grasp.T_part_tool[:3, 3]
+    lever = np.linalg.norm(setup.part_points - g, axis=1)
+    lin_p = 1000.0 * (grasp.error_m + grasp.error_rad * lever)
+    M = len(setup.part_targets)
+    Ts = perturbed_grasps(grasp, samples, seed)
+    T_tool = setup.T_world_helper @ setup.helper.fk(np.asarray(q_helper, dtype=float))
+    pos_w, axis_w = setup.working.fk_position_axis(np.asarray(q_working, dtype=float))
+    ol_p = np.empty((samples, M))
+    ol_a = np.empty((samples, M))
+    ol_ok = np.ones(samples, dtype=bool)
+    P = np.empty((samples * M, 3))
+    sets = []
+    tol = []
+    for k in range(samples):
+        resolved = setup.resolve(T_tool @ Ts[k])
+        for m, ti in enumerate(setup.part_targets):
+            t = resolved[ti]
+            ol_p[k, m] = 1000.0 * float(np.linalg.norm(pos_w[m] - t.point))
+            ol_a[k, m] = math.degrees(float(t.approach.distance(axis_w[m])))
+            ol_ok[k] &= ol_p[k, m] <= t.tolerance_mm and ol_a[k, m] <= t.tolerance_deg
+            P[k * M + m] = t.point
+            sets.append(t.approach)
+            tol.append(t.tolerance_deg)
+    exact = best_approaches(planar_arm(setup.working), P, sets, seeds=False)
+    re_a = np.array(
+        [math.degrees(e.error_rad) if e.reachable else math.inf for e in exact]
+    ).reshape(samples, M)
+    re_ok = (re_a <= np.array(tol).reshape(samples, M)).all(axis=1)
+    return GraspRobustness(
+        error_mm=1000.0 * grasp.error_m,
+        error_deg=math.degrees(grasp.error_rad),
+        linear_position_mm=tuple(float(v) for v in lin_p),
+        linear_approach_deg=math.degrees(grasp.error_rad),
+        samples=samples,
+        seed=seed,
+        open_loop_position_p95_mm=tuple(float(v) for v in np.percentile(ol_p, 95, axis=0)),
+        open_loop_approach_p95_deg=tuple(float(v) for v in np.percentile(ol_a, 95, axis=0)),
+        open_loop_success=float(ol_ok.mean()),
+        reaimed_approach_p95_deg=tuple(float(v) for v in np.percentile(re_a, 95, axis=0)),
+        reaimed_success=float(re_ok.mean()),
+    )

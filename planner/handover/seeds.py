@@ -1,0 +1,198 @@
+"""Starting points of the hand-over NLP, from the arms' structure.
+
+The working arm reaches a target exactly when its required approach lies in the arm
+plane through the target (radial, or top-down, which lies in every such plane) and the
+target is within reach. With the helper's first four joints fixed, its wrist_roll turns
+the held part about the helper's tool axis, so the angle between each target's required
+approach and the working arm's plane through the target is a function of that one angle.
+:func:`handover_seeds` scans it on a grid of the helper's other joints (batched forward
+kinematics), keeps the holds whose targets come closest to radial or top-down within the
+working arm's reach, and maps the best of them through the working arm's exact IK
+(:func:`planner.approach.best_approaches`, every branch) to full starting configurations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.analytic import planar_arm
+from planner.approach import best_approaches
+from planner.handover.grasp import Grasp
+from planner.handover.setup import HandoverSetup
+from planner.handover.spheres import sphere_centres
+from planner.kinematics import joint_frames
+from planner.model import Robot
+
+__all__ = ["Seed", "SeedScan", "handover_seeds", "working_reach"]
+
+_GRID = (7, 4, 4, 5)  # helper pan, lift, elbow, wrist_flex samples
+_ROLLS = 36
+_EDGE = 0.08  # grid samples stay this fraction of each range inside the limits
+
+
+@dataclass(frozen=True)
+class Seed:
+    """One start: the helper's joints, the working arm's per target, what the scan saw.
+
+    Attributes:
+        grasp: the grasp variant.
+        q_helper: (5,) [rad].
+        q_working: (M, 5) [rad], the working arm's exact-IK configuration per target.
+        plane_error_rad: the scan's sum over targets of the angle between the set and the
+            working arm's plane.
+        exact_error_rad: (M,) the working arm's exact-IK approach error per target.
+    """
+
+    grasp: Grasp
+    q_helper: np.ndarray
+    q_working: np.ndarray
+    plane_error_rad: float
+    exact_error_rad: np.ndarray
+
+
+@dataclass(frozen=True)
+class SeedScan:
+    """What the scan found, for the reasons when nothing works.
+
+    Attributes:
+        seeds: the starts, best first.
+        holds: helper configurations scanned.
+        in_reach: of those, how many put every target inside the working arm's reach.
+        closest_reach_m: the smallest distance by which a target fell outside the working
+            arm's reach over the scan (0 when some hold puts every target in reach).
+        best_plane_error_rad: the smallest plane error among holds in reach (inf if none).
+    """
+
+    seeds: tuple[Seed, ...]
+    holds: int
+    in_reach: int
+    closest_reach_m: float
+    best_plane_error_rad: float
+
+
+_REACH: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+
+
+def working_reach(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(pan axis point (3,), pan axis (3,), shoulder_lift axis point (3,), the largest
+    distance [m] of the tool point from that point) of an arm in its base frame, at q = 0
+    for the points and over 20,000 seeded samples inside the limits for the distance."""
+    key = robot.chain.A.tobytes() + robot.lower.tobytes() + robot.upper.tobytes()
+    if key not in _REACH:
+        F0 = joint_frames(robot.chain, np.zeros(5))
+        lift = F0[1, :3, 3]
+        P, _ = robot.fk_position_axis(robot.random_configurations(20000, seed=1))
+        _REACH[key] = (F0[0, :3, 3], F0[0, :3, 2], lift, float(np.linalg.norm(P - lift, axis=1).max()))
+    return _REACH[key]
+
+
+def _plane_error(setup: HandoverSetup, T_wp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) summed plane error [rad] and (N,) reach excess [m] of the held part's targets
+    for part poses (N, 4, 4)."""
+    robot = setup.working
+    o, k, lift, rmax = working_reach(robot)
+    Tb = np.linalg.inv(robot.T_world_base)
+    err = np.zeros(len(T_wp))
+    excess = np.zeros(len(T_wp))
+    for pt, s, fixed in zip(setup.part_points, setup.part_sets, setup.fixed_in_world, strict=True):
+        t = T_wp[:, :3, :3] @ pt + T_wp[:, :3, 3]
+        t = t @ Tb[:3, :3].T + Tb[:3, 3]
+        rad = (t - o) - ((t - o) @ k)[:, None] * k
+        rho = np.linalg.norm(rad, axis=1)
+        n = np.cross(k, rad / np.maximum(rho, 1e-9)[:, None])
+        c = np.broadcast_to(s.centre, t.shape) if fixed else T_wp[:, :3, :3] @ s.centre
+        c = c @ Tb[:3, :3].T
+        alpha = np.arcsin(np.clip(np.abs(np.sum(c * n, axis=1)), 0.0, 1.0))
+        if s.is_single_axis:
+            e = alpha
+        else:
+            theta = s.max_angle_rad if s.min_angle_rad == 0.0 else s.min_angle_rad
+            theta = min(theta, math.pi - theta)
+            e = np.maximum(0.0, alpha - theta)
+        err += e
+        excess = np.maximum(excess, np.linalg.norm(t - lift, axis=1) - 0.97 * rmax)
+        excess = np.maximum(excess, 0.05 - rho)
+    return err, excess
+
+
+def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 12) -> SeedScan:
+    """Starts for the hand-over NLP with one grasp variant (see the module docstring).
+
+    Args:
+        setup: the problem.
+        grasp: the grasp variant.
+        keep: how many holds to map through the working arm's exact IK.
+    """
+    h = setup.helper
+    lo, hi = h.lower, h.upper
+    axes = []
+    for j, n in enumerate(_GRID):
+        span = hi[j] - lo[j]
+        axes.append(np.linspace(lo[j] + _EDGE * span, hi[j] - _EDGE * span, n))
+    axes.append(np.linspace(lo[4], hi[4], _ROLLS, endpoint=False))
+    Q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 5)
+    F = joint_frames(h.chain, Q)
+    T_wp = setup.T_world_helper @ F[:, 5] @ grasp.T_tool_part
+    err, excess = _plane_error(setup, T_wp)
+    # the helper above the table, and the held part's corners
+    S = sphere_centres(setup.helper_spheres, F, setup.T_world_helper)
+    moving = setup.helper_spheres.link >= 1
+    low = (S[:, moving, 2] - setup.helper_spheres.radius[moving]).min(axis=1) - setup.table_height
+    if len(setup.part_corners):
+        C = T_wp[:, None, :3, :3] @ setup.part_corners[None, :, :, None]
+        low = np.minimum(low, (C[..., 2, 0] + T_wp[:, None, 2, 3]).min(axis=1) - setup.table_height)
+    ok = (excess <= 0.0) & (low >= 0.0)
+    in_reach = int(ok.sum())
+    closest = float(max(0.0, excess[low >= 0.0].min())) if (low >= 0.0).any() else math.inf
+    if not in_reach:
+        return SeedScan((), len(Q), 0, closest, math.inf)
+    # the best roll of each cell, then the best cells
+    cells = np.where(ok, err, np.inf).reshape(-1, _ROLLS)
+    best_roll = np.argmin(cells, axis=1)
+    cell_err = cells[np.arange(len(cells)), best_roll]
+    order = np.argsort(cell_err)[: 4 * keep]
+    order = order[np.isfinite(cell_err[order])]
+    span = hi - lo
+    picked: list[int] = []
+    for c in order:
+        i = int(c) * _ROLLS + int(best_roll[c])
+        if all(np.abs((Q[i] - Q[j]) / span).max() > 0.15 for j in picked):
+            picked.append(i)
+        if len(picked) == keep:
+            break
+    best_plane = float(cell_err[order[0]]) if len(order) else math.inf
+    # through the working arm's exact IK, every branch
+    M = len(setup.part_points)
+    P = np.empty((len(picked) * M, 3))
+    sets = []
+    for a, i in enumerate(picked):
+        resolved = setup.resolve(T_wp[i])
+        for m, ti in enumerate(setup.part_targets):
+            t = resolved[ti]
+            P[a * M + m] = t.point
+            sets.append(t.approach)
+    exact = best_approaches(planar_arm(setup.working), P, sets)
+    w = setup.working
+    seeds = []
+    for a, i in enumerate(picked):
+        qs, errs = [], []
+        for m in range(M):
+            ex = exact[a * M + m]
+            if ex.q is None:
+                break
+            # among branches as good as the best (within 1 deg), the most inside the limits
+            cands = [np.asarray(ex.q)] + [np.asarray(s) for s in ex.seeds]
+            pos_ax = [w.fk_position_axis(q) for q in cands]
+            e = [float(sets[a * M + m].distance(ax)) for _, ax in pos_ax]
+            best = min(e)
+            good = [q for q, ee in zip(cands, e, strict=True) if ee <= best + math.radians(1.0)]
+            qs.append(max(good, key=lambda q: float(np.min(np.minimum(q - w.lower, w.upper - q)))))
+            errs.append(best)
+        if len(qs) < M:
+            continue
+        seeds.append(Seed(grasp, Q[i].copy(), np.array(qs), float(err[i]), np.array(errs)))
+    seeds.sort(key=lambda s: float(s.exact_error_rad.sum()))
+    return SeedScan(tuple(seeds), len(Q), in_reach, 0.0, best_plane)

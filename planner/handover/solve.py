@@ -1,0 +1,337 @@
+"""The hand-over optimiser: :func:`plan_handover`.
+
+1. Starts from the structure (:func:`planner.handover.handover_seeds`): holds where each
+   target's approach comes out radial or top-down for the working arm, within its reach,
+   mapped through the working arm's exact IK; both variants of the grasp (jaw reversed).
+2. The NLP (:func:`planner.handover.build_handover_nlp`) from the best few starts: the
+   targets exact, the arms apart, the smallest joint margin and the clearance largest.
+3. The best converged answer verified on the models: forward kinematics of both arms
+   (numpy), the working arm's exact IK at the part's pose (approach error and certified
+   bound), the helper's exact IK at the tool pose the hold needs, MuJoCo's distances
+   between the arms' geoms and to the scene.
+4. The grasp error's effect (:func:`planner.handover.grasp_robustness`).
+
+Where no hold exists the reason says which constraint stands in the way: the helper
+cannot bring the targets into the working arm's reach, cannot turn the part so that their
+approaches become radial or top-down, or every such hold makes the arms collide.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import cast
+
+import numpy as np
+
+from planner.analytic import planar_arm
+from planner.approach import ApproachSet, ExactApproach, best_approach, best_approaches
+from planner.handover.cell import HandoverCell, build_cell
+from planner.handover.grasp import Grasp
+from planner.handover.nlp import cached_nlp, margin_objective, nlp_parameters, set_kind
+from planner.handover.result import HandoverPlan, HandoverTarget, Residual, SolverFigures
+from planner.handover.robustness import grasp_robustness
+from planner.handover.seeds import Seed, handover_seeds, working_reach
+from planner.handover.setup import HandoverSetup, handover_setup
+from planner.problem import Problem
+
+__all__ = ["ARM_CLEARANCE_M", "plan_handover", "solve_nlp"]
+
+ARM_CLEARANCE_M = 0.005
+"""The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
+_STARTS = 4
+_POSITION_CHECK_M = 1e-6
+_FEASIBLE_G = 1e-6
+
+
+def _joint_margin(robot, q) -> float:
+    q = np.asarray(q, dtype=float)
+    return float(np.min(np.minimum(q - robot.lower, robot.upper - q)))
+
+
+def solve_nlp(
+    setup: HandoverSetup, seed: Seed, d_min: float = ARM_CLEARANCE_M
+) -> tuple[np.ndarray, dict, bool, float]:
+    """IPOPT on the hand-over NLP from one start.
+
+    Returns:
+        (x, stats, feasible, objective): the variables [q_h, q_w..., t_j, t_c], IPOPT's
+        statistics, whether the answer meets every constraint (to 1e-6) and its margin
+        objective (:func:`planner.handover.margin_objective`; -inf when not feasible).
+    """
+    kinds = tuple(set_kind(s) for s in setup.part_sets)
+    nlp = cached_nlp(
+        setup.working,
+        setup.helper,
+        setup.working_spheres,
+        setup.helper_spheres,
+        kinds,
+        len(setup.part_corners),
+    )
+    p = _parameters(setup, seed.grasp, d_min)
+    lbx, ubx = nlp.bounds(setup.working, setup.helper)
+    x0 = np.concatenate([seed.q_helper, seed.q_working.reshape(-1), [0.0, 0.0]])
+    x0 = np.clip(x0, lbx, ubx)
+    j, c, _ = (float(v) for v in nlp.margins(x0, p))
+    x0[-2], x0[-1] = j, min(1.0, max(0.0, c / 0.05))
+    sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    stats = nlp.solver.stats()
+    x = np.array(sol["x"]).reshape(-1)
+    g = np.array(sol["g"]).reshape(-1)
+    viol = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg, initial=0.0)))
+    ok = bool(stats.get("success", False)) and viol <= _FEASIBLE_G
+    j, c, _ = (float(v) for v in nlp.margins(x, p))
+    return x, stats, ok, margin_objective(j, c) if ok else -math.inf
+
+
+def _parameters(setup: HandoverSetup, grasp: Grasp, d_min: float) -> np.ndarray:
+    return nlp_parameters(
+        setup.T_world_helper,
+        grasp.T_tool_part,
+        setup.table_height,
+        d_min,
+        setup.working,
+        setup.helper,
+        setup.part_points,
+        setup.part_sets,
+        setup.fixed_in_world,
+        setup.part_corners,
+    )
+
+
+def _residuals(setup: HandoverSetup, T_world_part: np.ndarray, qs: dict[int, np.ndarray] | None):
+    """Per target: (Residual, exact-IK result, resolved target, q reported)."""
+    resolved = setup.resolve(T_world_part)
+    arm = planar_arm(setup.working)
+    exact = best_approaches(
+        arm, np.array([t.point for t in resolved]), [t.approach for t in resolved]
+    )
+    out = []
+    for t, ex in zip(resolved, exact, strict=True):
+        q = None
+        if qs is not None and t.index in qs:
+            q = qs[t.index]
+        elif ex.q is not None:
+            q = np.asarray(ex.q)
+        if q is not None:
+            pos, ax = setup.working.fk_position_axis(q)
+            r = Residual(float(t.approach.distance(ax)), float(np.linalg.norm(pos - t.point)),
+                         float(ex.lower_bound_rad))
+        else:
+            r = Residual(math.inf, math.inf, float(ex.lower_bound_rad))
+        out.append((r, ex, t, q))
+    return out
+
+
+def plan_handover(
+    problem: Problem | HandoverSetup,
+    *,
+    starts: int = _STARTS,
+    d_min: float = ARM_CLEARANCE_M,
+    samples: int = 100,
+    seed: int = 0,
+) -> HandoverPlan:
+    """Where the helper should hold the part so that every target on it becomes exact.
+
+    Args:
+        problem: a problem file with a helper arm (or its :class:`HandoverSetup`).
+        starts: NLP starts (the best holds of the scan, both grasp variants together).
+        d_min: the smallest distance the arms' covering spheres keep [m].
+        samples: Monte Carlo draws of the grasp error.
+        seed: their seed.
+
+    Returns:
+        The :class:`HandoverPlan`; ``status`` infeasible with the reason when no hold
+        exists (not an error).
+    """
+    t0 = time.perf_counter()
+    setup = problem if isinstance(problem, HandoverSetup) else handover_setup(problem)
+    cell = build_cell(setup)
+    if cell.base_distance_m < 0.0:
+        from planner.errors import ProblemFileError
+
+        raise ProblemFileError(
+            setup.problem.source,
+            "helper_arm.base",
+            f"the helper's base overlaps the working arm's base by "
+            f"{-1000 * cell.base_distance_m:.0f} mm; put it further away",
+        )
+    build0 = time.perf_counter()
+    kinds = tuple(set_kind(s) for s in setup.part_sets)
+    cached_nlp(setup.working, setup.helper, setup.working_spheres, setup.helper_spheres, kinds,
+               len(setup.part_corners))
+    build_ms = 1000 * (time.perf_counter() - build0)
+    t_scan = time.perf_counter()
+    scans = [handover_seeds(setup, g) for g in setup.grasps]
+    all_seeds = sorted(
+        (s for sc in scans for s in sc.seeds), key=lambda s: float(s.exact_error_rad.sum())
+    )
+    scan_ms = 1000 * (time.perf_counter() - t_scan)
+    t_nlp = time.perf_counter()
+    statuses, iters = [], []
+    best = None
+    for s in all_seeds[: max(1, starts)]:
+        x, stats, ok, obj = solve_nlp(setup, s, d_min)
+        statuses.append(str(stats.get("return_status", "unknown")))
+        iters.append(int(stats.get("iter_count", 0)))
+        if ok and (best is None or obj > best[2]):
+            best = (s, x, obj)
+    nlp_ms = 1000 * (time.perf_counter() - t_nlp)
+    converged = sum(st in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for st in statuses)
+    holds = sum(sc.holds for sc in scans)
+
+    t_ver = time.perf_counter()
+    before = _residuals(setup, setup.T_world_part(setup.q_start, setup.grasps[0]), None)
+    reason = ""
+    if best is None:
+        reason = _why_not(setup, scans, all_seeds, starts, d_min)
+        targets = tuple(
+            _target_row(setup, cell, r_b, None, None, math.inf) for r_b in before
+        )
+        verify_ms = 1000 * (time.perf_counter() - t_ver)
+        figures = SolverFigures(holds, len(statuses), converged, tuple(statuses), tuple(iters),
+                                build_ms, scan_ms, nlp_ms, verify_ms, 0.0,
+                                1000 * (time.perf_counter() - t0))
+        return HandoverPlan("infeasible", reason, setup.workpiece, setup.helper_side,
+                            setup.working_side, None, setup.q_start, False, None, math.inf,
+                            -math.inf, targets, -math.inf, None, figures,
+                            setup.helper.joint_names, setup.working.joint_names)
+
+    s, x, obj = best
+    grasp = s.grasp
+    qh = x[:5]
+    M = len(setup.part_targets)
+    qw = x[5 : 5 + 5 * M].reshape(M, 5)
+    T_wp = setup.T_world_part(qh, grasp)
+    qs = {ti: qw[m] for m, ti in enumerate(setup.part_targets)}
+    after = _residuals(setup, T_wp, qs)
+    targets = tuple(
+        _target_row(setup, cell, rb, ra, qh, 0.0) for rb, ra in zip(before, after, strict=True)
+    )
+    # the helper's exact IK at the tool pose the hold needs
+    T_tool = setup.helper.fk(qh)
+    hex_ = cast(
+        ExactApproach,
+        best_approach(setup.helper, T_tool[:3, 3], ApproachSet.single(T_tool[:3, 2])),
+    )
+    verify_ms = 1000 * (time.perf_counter() - t_ver)
+    t_rob = time.perf_counter()
+    rob = grasp_robustness(setup, grasp, qh, qw, samples=samples, seed=seed)
+    rob_ms = 1000 * (time.perf_counter() - t_rob)
+
+    moved = [t for t in targets if t.moved]
+    verified = (
+        all(t.within_tolerance for t in moved)
+        and all(t.after.position_error_m <= max(_POSITION_CHECK_M, 1e-3 * t.tolerance_mm) for t in moved)
+        and all(t.arm_clearance_m >= d_min - 1e-4 for t in moved)
+        and all(t.scene_clearance_m >= -1e-4 for t in moved)
+        and hex_.reachable
+        and math.degrees(hex_.error_rad) <= 0.01
+    )
+    if not verified:
+        status = "unverified"
+        reason = _unverified_reason(moved, hex_, d_min)
+    elif not rob.robust:
+        status = "not_robust"
+        reason = (
+            f"the stated grasp error ({rob.error_mm:g} mm, {rob.error_deg:g} deg) moves the "
+            f"targets by up to {max(rob.linear_position_mm):.1f} mm and "
+            f"{rob.linear_approach_deg:.1f} deg; re-aimed with exact IK, "
+            f"{100 * rob.reaimed_success:.0f} % of {rob.samples} draws stay within tolerance"
+        )
+    else:
+        status = "optimal"
+    figures = SolverFigures(holds, len(statuses), converged, tuple(statuses), tuple(iters),
+                            build_ms, scan_ms, nlp_ms, verify_ms, rob_ms,
+                            1000 * (time.perf_counter() - t0))
+    return HandoverPlan(
+        status, reason, setup.workpiece, setup.helper_side, setup.working_side, qh.copy(),
+        setup.q_start, grasp.flipped, T_wp, float(hex_.error_rad),
+        _joint_margin(setup.helper, qh), targets, obj, rob, figures,
+        setup.helper.joint_names, setup.working.joint_names,
+    )
+
+
+def _target_row(setup: HandoverSetup, cell: HandoverCell, before, after, qh, _unused) -> HandoverTarget:
+    rb, _, t, _ = before
+    moved = t.index in setup.part_targets
+    if after is None:
+        r = Residual(math.inf, math.inf, math.inf)
+        return HandoverTarget(t.name, moved, None, r, math.inf, rb, False, t.tolerance_deg,
+                              t.tolerance_mm, -math.inf, -math.inf, -math.inf, ("", ""),
+                              -math.inf)
+    ra, ex, t, q = after
+    if q is None:
+        return HandoverTarget(t.name, moved, None, ra, math.inf, rb, False, t.tolerance_deg,
+                              t.tolerance_mm, -math.inf, -math.inf, -math.inf, ("", ""),
+                              -math.inf)
+    ok = (
+        math.degrees(ra.approach_error_rad) <= t.tolerance_deg
+        and 1000 * ra.position_error_m <= t.tolerance_mm
+    )
+    _, _, lift, rmax = working_reach(setup.working)
+    reach = 0.97 * rmax - float(np.linalg.norm(t.point - lift))
+    clear, gw, gh = cell.clearance(q, qh)
+    scene, _ = cell.scene_clearance(q, qh)
+    return HandoverTarget(
+        t.name, moved, np.asarray(q), ra, float(ex.error_rad), rb, bool(ok), t.tolerance_deg,
+        t.tolerance_mm, _joint_margin(setup.working, q), reach, clear, (gw, gh), scene,
+    )
+
+
+def _unverified_reason(moved, hex_, d_min: float) -> str:
+    bad = []
+    for t in moved:
+        if not t.within_tolerance:
+            bad.append(
+                f"{t.name}: {math.degrees(t.after.approach_error_rad):.2f} deg, "
+                f"{1000 * t.after.position_error_m:.2f} mm"
+            )
+        if t.arm_clearance_m < d_min - 1e-4:
+            bad.append(
+                f"{t.name}: the arms {1000 * t.arm_clearance_m:.1f} mm apart "
+                f"({t.closest_geoms[0]} and {t.closest_geoms[1]})"
+            )
+        if t.scene_clearance_m < -1e-4:
+            bad.append(f"{t.name}: an arm {-1000 * t.scene_clearance_m:.1f} mm into the scene")
+    if not hex_.reachable or math.degrees(hex_.error_rad) > 0.01:
+        bad.append("the helper's exact IK does not confirm its hold")
+    return "the models do not confirm the NLP's answer: " + "; ".join(bad)
+
+
+def _why_not(setup: HandoverSetup, scans, seeds, starts: int, d_min: float) -> str:
+    if not any(sc.in_reach for sc in scans):
+        closest = min(sc.closest_reach_m for sc in scans)
+        where = (
+            f"the nearest hold leaves a target {1000 * closest:.0f} mm outside it"
+            if math.isfinite(closest)
+            else "no hold keeps the helper and the part above the table"
+        )
+        return (
+            "out of the helper's reach: no hold of the helper puts every target on the part "
+            f"inside the working arm's reach ({where})"
+        )
+    if not seeds:
+        return (
+            "no hold puts every target where the working arm's exact IK reaches it; "
+            "the helper cannot bring the part into the working arm's workspace"
+        )
+    # exact without the arms' clearance? then the arms are what stands in the way
+    for s in seeds[: max(1, starts)]:
+        x, _, ok, _ = solve_nlp(setup, s, d_min=-1.0)
+        if ok:
+            M = len(setup.part_targets)
+            qh, qw = x[:5], x[5 : 5 + 5 * M].reshape(M, 5)
+            cell = build_cell(setup)
+            d, gw, gh = min(cell.clearance(q, qh) for q in qw)
+            return (
+                "the arms collide: the holds that make every target exact bring the arms "
+                f"within {max(0.0, 1000 * d):.0f} mm of each other ({gw} and {gh}); the "
+                f"hand-over needs {1000 * d_min:.0f} mm"
+            )
+    err = min(float(s.exact_error_rad.max()) for s in seeds)
+    return (
+        "the helper cannot turn the part so that every target's approach becomes radial "
+        f"or top-down for the working arm within reach: the best hold leaves "
+        f"{math.degrees(err):.1f} deg"
+    )
