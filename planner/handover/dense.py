@@ -24,13 +24,13 @@ from planner.handover.setup import HandoverSetup
 __all__ = ["DenseResult", "dense_search", "hold_objective"]
 
 
-def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float):
+def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float, slots):
     kinds = tuple(set_kind(s) for s in setup.part_sets)
     nlp = cached_nlp(setup.working, setup.helper, setup.working_spheres, setup.helper_spheres,
                      kinds, len(setup.part_corners))
     p = nlp_parameters(setup.T_world_helper, grasp.T_tool_part, setup.table_height, d_min,
                        setup.working, setup.helper, setup.part_points, setup.part_sets,
-                       setup.fixed_in_world, setup.part_corners)
+                       setup.fixed_in_world, setup.part_corners, slots)
     return nlp, p
 
 
@@ -42,7 +42,10 @@ def hold_objective(
     margins, evaluated by the NLP's own expressions); -inf when an arm or the part's
     obstacles go below the table or the arms' spheres come closer than ``d_min``. The
     targets' exactness is not part of it (the caller checks that)."""
-    nlp, p = _nlp_and_parameters(setup, grasp, d_min)
+    from planner.handover.solve import hold_slots
+
+    slots, _ = hold_slots(setup, q_helper, q_working)
+    nlp, p = _nlp_and_parameters(setup, grasp, d_min, slots)
     x = np.concatenate([q_helper, np.asarray(q_working).reshape(-1), [0.0, 0.0]])
     j, c, t = (float(v) for v in nlp.margins(x, p))
     return -math.inf if t < -1e-9 else margin_objective(j, c)

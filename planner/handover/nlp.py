@@ -43,8 +43,11 @@ __all__ = [
     "HANDOVER_IPOPT_OPTIONS",
     "W_CLEARANCE",
     "HandoverNLP",
+    "N_SLOTS",
     "build_handover_nlp",
     "cached_nlp",
+    "clearance_slots",
+    "idle_slots",
     "margin_objective",
     "nlp_parameters",
     "set_kind",
@@ -65,10 +68,26 @@ HANDOVER_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.constr_viol_tol": 1e-10,
     "ipopt.max_iter": 150,
     "ipopt.bound_relax_factor": 0.0,
+    # the starts are close to an answer already: a small first barrier parameter and the
+    # adaptive update took 16-22 iterations instead of 20-30
+    "ipopt.mu_strategy": "adaptive",
+    "ipopt.mu_init": 1e-3,
 }
 """IPOPT's options for the hand-over NLP."""
 
 _PER_TARGET = 14  # p (3), c (3), u (3), v (3), fixed (1), cos (1)
+N_SLOTS = 12
+"""Sphere pairs per target the NLP keeps apart: the closest ones at the start, renewed
+from the answer until no other pair is closer (see :func:`clearance_slots`)."""
+_PER_SLOT = 19  # helper frame one-hot (6), centre (3), working one-hot (6), centre (3), radii
+
+
+def _slot_centre(onehot, c, frames, T_world_base):
+    """A slot's sphere centre in the world: frame ``onehot`` (base, joint 0..4) of an arm."""
+    p = 0
+    for w, F in zip(ca.vertsplit(onehot), frames, strict=True):
+        p = p + w * (F[:3, :3] @ c + F[:3, 3])
+    return T_world_base[:3, :3] @ p + T_world_base[:3, 3]
 
 
 def set_kind(s: ApproachSet) -> str:
@@ -159,7 +178,8 @@ def build_handover_nlp(
     """
     M = len(kinds)
     x = ca.SX.sym("x", 5 + 5 * M + 2)
-    p = ca.SX.sym("p", 12 + 12 + 2 + 20 + _PER_TARGET * M + 3 * n_corners)
+    n_slots = N_SLOTS * _PER_SLOT * M
+    p = ca.SX.sym("p", 12 + 12 + 2 + 20 + _PER_TARGET * M + 3 * n_corners + n_slots)
     qh = x[0:5]
     tj, tc = x[5 + 5 * M], x[6 + 5 * M]
     T_wh = _pose(p[0:12])
@@ -172,6 +192,7 @@ def build_handover_nlp(
     T_wp = T_wh @ Fh[5] @ T_tp
     R_wp = T_wp[:3, :3]
     sh = _centres(helper_spheres, Fh, T_wh)
+    Fh_all = [ca.SX.eye(4), *Fh[:5]]
     T_ww = ca.SX(np.asarray(working.T_world_base))
 
     g, lbg, ubg = [], [], []
@@ -197,7 +218,8 @@ def build_handover_nlp(
     for k, (link, c) in enumerate(zip(helper_spheres.link, sh, strict=True)):
         if link >= 1:
             above(c[2] - helper_spheres.radius[k] - table)
-    corners = p[off + _PER_TARGET * M :]
+    corners = p[off + _PER_TARGET * M : off + _PER_TARGET * M + 3 * n_corners]
+    slots = p[off + _PER_TARGET * M + 3 * n_corners :]
     for i in range(n_corners):
         pc = T_wp @ ca.vertcat(corners[3 * i : 3 * i + 3], 1.0)
         above(pc[2] - table)
@@ -208,6 +230,7 @@ def build_handover_nlp(
         P = p[off + _PER_TARGET * i : off + _PER_TARGET * (i + 1)]
         pt, c, u, v, fixed, cosv = P[0:3], P[3:6], P[6:9], P[9:12], P[12], P[13]
         Fw = joint_frames_casadi(working.chain, qw)
+        Fw_all = [ca.SX.eye(4), *Fw[:5]]
         T_tool = T_ww @ Fw[5]
         tool_p, a = T_tool[:3, 3], T_tool[:3, 2]
         target = T_wp @ ca.vertcat(pt, 1.0)
@@ -231,14 +254,14 @@ def build_handover_nlp(
         for k, (link, cwk) in enumerate(zip(working_spheres.link, sw, strict=True)):
             if link >= 1:
                 above(cwk[2] - working_spheres.radius[k] - table)
-        for a_k, (la, ca_) in enumerate(zip(helper_spheres.link, sh, strict=True)):
-            for b_k, (lb, cb) in enumerate(zip(working_spheres.link, sw, strict=True)):
-                if la < 0 and lb < 0:
-                    continue  # both bases: fixed, checked when the problem is set up
-                d = ca.sqrt(ca.sumsqr(ca_ - cb) + 1e-12)
-                rr = helper_spheres.radius[a_k] + working_spheres.radius[b_k]
-                clear_m.append(d - rr - dmin)
-                add(clear_m[-1] - CLEARANCE_SCALE_M * tc, 0.0, ca.inf)
+        S = slots[i * N_SLOTS * _PER_SLOT : (i + 1) * N_SLOTS * _PER_SLOT]
+        for k in range(N_SLOTS):
+            sl = S[k * _PER_SLOT : (k + 1) * _PER_SLOT]
+            ch = _slot_centre(sl[0:6], sl[6:9], Fh_all, T_wh)
+            cw_ = _slot_centre(sl[9:15], sl[15:18], Fw_all, T_ww)
+            d = ca.sqrt(ca.sumsqr(ch - cw_) + 1e-12)
+            clear_m.append(d - sl[18] - dmin)
+            add(clear_m[-1] - CLEARANCE_SCALE_M * tc, 0.0, ca.inf)
         mid = (lo_w + hi_w) / 2
         cost += ca.sumsqr((qw - mid) / (hi_w - lo_w))
     cost += ca.sumsqr((qh - (lo_h + hi_h) / 2) / (hi_h - lo_h))
@@ -306,8 +329,10 @@ def nlp_parameters(
     sets: tuple[ApproachSet, ...],
     fixed: np.ndarray,
     corners: np.ndarray,
+    slots: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The parameter vector of :func:`build_handover_nlp`."""
+    """The parameter vector of :func:`build_handover_nlp`; ``slots`` (M, N_SLOTS, 19) from
+    :func:`clearance_slots` (default: every slot idle)."""
     parts = [
         _flat(T_world_helper),
         _flat(T_tool_part),
@@ -323,6 +348,9 @@ def nlp_parameters(
         angle = s.max_angle_rad if set_kind(s) == "cone" else s.min_angle_rad
         parts += [pt, c, u, v, [1.0 if fx else 0.0, np.cos(angle)]]
     parts.append(np.asarray(corners, dtype=float).reshape(-1))
+    if slots is None:
+        slots = idle_slots(len(sets))
+    parts.append(np.asarray(slots, dtype=float).reshape(-1))
     return np.concatenate([np.asarray(a, dtype=float).reshape(-1) for a in parts])
 
 
@@ -333,3 +361,33 @@ def margin_objective(joint: float, clearance_m: float) -> float:
     if not np.isfinite(clearance_m) or clearance_m < -1e-9:
         return -np.inf
     return float(joint) + W_CLEARANCE * min(1.0, max(0.0, clearance_m / CLEARANCE_SCALE_M))
+
+
+def idle_slots(n_targets: int) -> np.ndarray:
+    """(M, N_SLOTS, 19) slots that constrain nothing (their radii sum is -1e3 m)."""
+    out = np.zeros((n_targets, N_SLOTS, _PER_SLOT))
+    out[:, :, 0] = out[:, :, 9] = 1.0
+    out[:, :, 18] = -1e3
+    return out
+
+
+def clearance_slots(
+    helper_spheres: ArmSpheres,
+    working_spheres: ArmSpheres,
+    gaps: np.ndarray,
+) -> np.ndarray:
+    """(N_SLOTS, 19) the slots of one target: the N_SLOTS sphere pairs with the smallest
+    gaps (Kh, Kw) (:func:`planner.handover.spheres.pair_gaps`), closest first."""
+    out = idle_slots(1)[0]
+    flat = np.argsort(gaps, axis=None)[:N_SLOTS]
+    for k, f in enumerate(flat):
+        a, b = np.unravel_index(int(f), gaps.shape)
+        if not np.isfinite(gaps[a, b]):
+            break
+        out[k, :] = 0.0
+        out[k, 1 + int(helper_spheres.link[a])] = 1.0
+        out[k, 6:9] = helper_spheres.centre[a]
+        out[k, 9 + 1 + int(working_spheres.link[b])] = 1.0
+        out[k, 15:18] = working_spheres.centre[b]
+        out[k, 18] = helper_spheres.radius[a] + working_spheres.radius[b]
+    return out

@@ -22,14 +22,13 @@ from planner.analytic import planar_arm
 from planner.approach import best_approaches
 from planner.handover.grasp import Grasp
 from planner.handover.setup import HandoverSetup
-from planner.handover.spheres import sphere_centres
 from planner.kinematics import joint_frames
 from planner.model import Robot
 
 __all__ = ["Seed", "SeedScan", "handover_seeds", "working_reach"]
 
-_GRID = (7, 4, 4, 5)  # helper pan, lift, elbow, wrist_flex samples
-_ROLLS = 36
+_GRID = (6, 4, 4, 4)  # helper pan, lift, elbow, wrist_flex samples
+_ROLLS = 30
 _EDGE = 0.08  # grid samples stay this fraction of each range inside the limits
 
 
@@ -118,7 +117,7 @@ def _plane_error(setup: HandoverSetup, T_wp: np.ndarray) -> tuple[np.ndarray, np
     return err, excess
 
 
-def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 12) -> SeedScan:
+def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 8) -> SeedScan:
     """Starts for the hand-over NLP with one grasp variant (see the module docstring).
 
     Args:
@@ -134,16 +133,12 @@ def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 12) -> SeedSc
         axes.append(np.linspace(lo[j] + _EDGE * span, hi[j] - _EDGE * span, n))
     axes.append(np.linspace(lo[4], hi[4], _ROLLS, endpoint=False))
     Q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 5)
-    F = joint_frames(h.chain, Q)
-    T_wp = setup.T_world_helper @ F[:, 5] @ grasp.T_tool_part
+    T_wp = setup.T_world_helper @ h.fk(Q) @ grasp.T_tool_part
     err, excess = _plane_error(setup, T_wp)
-    # the helper above the table, and the held part's corners
-    S = sphere_centres(setup.helper_spheres, F, setup.T_world_helper)
-    moving = setup.helper_spheres.link >= 1
-    low = (S[:, moving, 2] - setup.helper_spheres.radius[moving]).min(axis=1) - setup.table_height
-    if len(setup.part_corners):
-        C = T_wp[:, None, :3, :3] @ setup.part_corners[None, :, :, None]
-        low = np.minimum(low, (C[..., 2, 0] + T_wp[:, None, 2, 3]).min(axis=1) - setup.table_height)
+    # the held part above the table (the arms' own spheres are the NLP's business)
+    low = np.full(len(Q), np.inf)
+    for c in setup.part_corners:
+        low = np.minimum(low, T_wp[:, 2, :3] @ c + T_wp[:, 2, 3] - setup.table_height)
     ok = (excess <= 0.0) & (low >= 0.0)
     in_reach = int(ok.sum())
     closest = float(max(0.0, excess[low >= 0.0].min())) if (low >= 0.0).any() else math.inf

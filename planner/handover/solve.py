@@ -28,18 +28,27 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet, ExactApproach, best_approach, best_approaches
 from planner.handover.cell import HandoverCell, build_cell
 from planner.handover.grasp import Grasp
-from planner.handover.nlp import cached_nlp, margin_objective, nlp_parameters, set_kind
+from planner.handover.nlp import (
+    CLEARANCE_SCALE_M,
+    cached_nlp,
+    clearance_slots,
+    margin_objective,
+    nlp_parameters,
+    set_kind,
+)
 from planner.handover.result import HandoverPlan, HandoverTarget, Residual, SolverFigures
 from planner.handover.robustness import grasp_robustness
 from planner.handover.seeds import Seed, handover_seeds, working_reach
 from planner.handover.setup import HandoverSetup, handover_setup
+from planner.handover.spheres import pair_gaps, sphere_centres
+from planner.kinematics import joint_frames
 from planner.problem import Problem
 
-__all__ = ["ARM_CLEARANCE_M", "plan_handover", "solve_nlp"]
+__all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "solve_nlp"]
 
 ARM_CLEARANCE_M = 0.005
 """The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
-_STARTS = 4
+_STARTS = 3
 _POSITION_CHECK_M = 1e-6
 _FEASIBLE_G = 1e-6
 
@@ -49,15 +58,36 @@ def _joint_margin(robot, q) -> float:
     return float(np.min(np.minimum(q - robot.lower, robot.upper - q)))
 
 
+def hold_slots(setup: HandoverSetup, q_helper: np.ndarray, q_working: np.ndarray) -> np.ndarray:
+    """(M, N_SLOTS, 19) the NLP's clearance slots for a configuration: per target the
+    closest sphere pairs between the helper at ``q_helper`` and the working arm at
+    ``q_working[m]``, and the smallest gap over all pairs per target (M,)."""
+    Fh = joint_frames(setup.helper.chain, np.asarray(q_helper, dtype=float)[None])
+    Sh = sphere_centres(setup.helper_spheres, Fh, setup.T_world_helper)[0]
+    Fw = joint_frames(setup.working.chain, np.asarray(q_working, dtype=float).reshape(-1, 5))
+    Sw = sphere_centres(setup.working_spheres, Fw, np.asarray(setup.working.T_world_base))
+    slots, smallest = [], []
+    for m in range(len(Sw)):
+        gaps = pair_gaps(setup.helper_spheres, Sh, setup.working_spheres, Sw[m])
+        slots.append(clearance_slots(setup.helper_spheres, setup.working_spheres, gaps))
+        smallest.append(float(gaps.min()))
+    return np.array(slots), np.array(smallest)
+
+
 def solve_nlp(
-    setup: HandoverSetup, seed: Seed, d_min: float = ARM_CLEARANCE_M
+    setup: HandoverSetup, seed: Seed, d_min: float = ARM_CLEARANCE_M, rounds: int = 3
 ) -> tuple[np.ndarray, dict, bool, float]:
     """IPOPT on the hand-over NLP from one start.
 
+    The NLP keeps the N_SLOTS closest sphere pairs per target apart (closest at the
+    start); when another pair is closer than d_min at the answer, the slots are renewed
+    there and IPOPT runs again from it (at most ``rounds`` times in all).
+
     Returns:
         (x, stats, feasible, objective): the variables [q_h, q_w..., t_j, t_c], IPOPT's
-        statistics, whether the answer meets every constraint (to 1e-6) and its margin
-        objective (:func:`planner.handover.margin_objective`; -inf when not feasible).
+        statistics (of the last run; ``iter_count`` summed), whether the answer meets
+        every constraint (to 1e-6) with every sphere pair apart, and its margin objective
+        (:func:`planner.handover.margin_objective`; -inf when not feasible).
     """
     kinds = tuple(set_kind(s) for s in setup.part_sets)
     nlp = cached_nlp(
@@ -68,23 +98,40 @@ def solve_nlp(
         kinds,
         len(setup.part_corners),
     )
-    p = _parameters(setup, seed.grasp, d_min)
+    M = len(kinds)
     lbx, ubx = nlp.bounds(setup.working, setup.helper)
-    x0 = np.concatenate([seed.q_helper, seed.q_working.reshape(-1), [0.0, 0.0]])
-    x0 = np.clip(x0, lbx, ubx)
-    j, c, _ = (float(v) for v in nlp.margins(x0, p))
-    x0[-2], x0[-1] = j, min(1.0, max(0.0, c / 0.05))
-    sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    stats = nlp.solver.stats()
-    x = np.array(sol["x"]).reshape(-1)
-    g = np.array(sol["g"]).reshape(-1)
-    viol = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg, initial=0.0)))
-    ok = bool(stats.get("success", False)) and viol <= _FEASIBLE_G
-    j, c, _ = (float(v) for v in nlp.margins(x, p))
-    return x, stats, ok, margin_objective(j, c) if ok else -math.inf
+    x = np.concatenate([seed.q_helper, seed.q_working.reshape(-1), [0.0, 0.0]])
+    x = np.clip(x, lbx, ubx)
+    iters = 0
+    stats: dict = {}
+    ok = False
+    for _ in range(max(1, rounds)):
+        slots, _ = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
+        p = _parameters(setup, seed.grasp, d_min, slots)
+        j, c, _ = (float(v) for v in nlp.margins(x, p))
+        x[-2], x[-1] = min(j, 0.5), min(1.0, max(0.0, c / CLEARANCE_SCALE_M))
+        sol = nlp.solver(x0=x, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        stats = dict(nlp.solver.stats())
+        iters += int(stats.get("iter_count", 0))
+        x = np.array(sol["x"]).reshape(-1)
+        g = np.array(sol["g"]).reshape(-1)
+        viol = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg, initial=0.0)))
+        ok = bool(stats.get("success", False)) and viol <= _FEASIBLE_G
+        _, smallest = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
+        if not ok or float(smallest.min()) >= d_min - _FEASIBLE_G:
+            break
+        ok = False  # a pair outside the slots came too close: renew them here
+    stats["iter_count"] = iters
+    if not ok:
+        return x, stats, False, -math.inf
+    slots, smallest = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
+    j, c, _ = (float(v) for v in nlp.margins(x, _parameters(setup, seed.grasp, d_min, slots)))
+    return x, stats, True, margin_objective(j, c)
 
 
-def _parameters(setup: HandoverSetup, grasp: Grasp, d_min: float) -> np.ndarray:
+def _parameters(
+    setup: HandoverSetup, grasp: Grasp, d_min: float, slots: np.ndarray | None = None
+) -> np.ndarray:
     return nlp_parameters(
         setup.T_world_helper,
         grasp.T_tool_part,
@@ -96,6 +143,7 @@ def _parameters(setup: HandoverSetup, grasp: Grasp, d_min: float) -> np.ndarray:
         setup.part_sets,
         setup.fixed_in_world,
         setup.part_corners,
+        slots,
     )
 
 

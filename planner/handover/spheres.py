@@ -22,7 +22,7 @@ import numpy as np
 from planner.kinematics import joint_frames
 from planner.model import Robot
 
-__all__ = ["INFLATE_M", "ArmSpheres", "arm_spheres", "sphere_centres"]
+__all__ = ["INFLATE_M", "ArmSpheres", "arm_spheres", "pair_gaps", "sphere_centres"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,10 +145,26 @@ def sphere_centres(spheres: ArmSpheres, frames: np.ndarray, T_world_base: np.nda
     frames = np.asarray(frames, dtype=float)
     N = frames.shape[0]
     out = np.empty((N, len(spheres.link), 3))
-    for k, (link, c) in enumerate(zip(spheres.link, spheres.centre, strict=True)):
+    for link in np.unique(spheres.link):
+        idx = np.flatnonzero(spheres.link == link)
+        C = spheres.centre[idx]  # (k, 3)
         if link < 0:
-            out[:, k] = c
+            out[:, idx] = C
         else:
-            F = frames[:, link]
-            out[:, k] = F[:, :3, :3] @ c + F[:, :3, 3]
-    return out @ T_world_base[:3, :3].T + T_world_base[:3, 3]
+            F = frames[:, int(link)]
+            R = np.ascontiguousarray(F[:, :3, :3]).reshape(3 * N, 3)  # one BLAS product
+            out[:, idx] = (R @ C.T).reshape(N, 3, len(idx)).transpose(0, 2, 1) + F[:, None, :3, 3]
+    flat = out.reshape(-1, 3) @ np.asarray(T_world_base)[:3, :3].T + np.asarray(T_world_base)[:3, 3]
+    return flat.reshape(out.shape)
+
+
+def pair_gaps(
+    a: ArmSpheres, centres_a: np.ndarray, b: ArmSpheres, centres_b: np.ndarray
+) -> np.ndarray:
+    """(Ka, Kb) gaps [m] between the spheres of two arms (centre distance less both radii)
+    from their centres (Ka, 3) and (Kb, 3) in one frame; pairs of two base spheres
+    (neither moves) are +inf."""
+    d = np.linalg.norm(centres_a[:, None, :] - centres_b[None, :, :], axis=2)
+    gap = d - a.radius[:, None] - b.radius[None, :]
+    gap[np.ix_(a.link < 0, b.link < 0)] = np.inf
+    return gap
