@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 from planner._startup import Terminated, exit_status, stop_signals
 from planner.cli import base as base_cmd
-from planner.cli import check, describe, diagnose, ik, place, trajectory, viz
+from planner.cli import check, describe, diagnose, handover, ik, place, trajectory, viz
 from planner.cli import map as map_cmd
 from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
 from planner.errors import PlannerError
@@ -16,7 +16,7 @@ from planner.io.files import replacing
 
 __all__ = ["main", "build_parser"]
 
-_SUBCOMMANDS = [describe, ik, map_cmd, check, place, base_cmd, trajectory, viz, diagnose]
+_SUBCOMMANDS = [describe, ik, map_cmd, check, place, base_cmd, handover, trajectory, viz, diagnose]
 
 _DESCRIPTION = """\
 Motion and fixture planner for five-joint hobby arms (SO-100, SO-101, Koch v1.1, LeKiwi).

@@ -60,8 +60,8 @@ class GraspRobustness:
 
     @property
     def robust(self) -> bool:
-        """Every draw within tolerance after re-aiming."""
-        return self.reaimed_success >= 1.0
+        """Every draw within tolerance after re-aiming (True without draws: not judged)."""
+        return self.samples == 0 or self.reaimed_success >= 1.0
 
     def to_dict(self, names: tuple[str, ...]) -> dict:
         def per(v):
@@ -73,7 +73,9 @@ class GraspRobustness:
                 "position_error_mm": per(self.linear_position_mm),
                 "approach_error_deg": round(self.linear_approach_deg, 4),
             },
-            "monte_carlo": {
+            "monte_carlo": None
+            if self.samples == 0
+            else {
                 "samples": self.samples,
                 "seed": self.seed,
                 "open_loop_position_p95_mm": per(self.open_loop_position_p95_mm),
@@ -107,6 +109,11 @@ def grasp_robustness(
     lever = np.linalg.norm(setup.part_points - g, axis=1)
     lin_p = 1000.0 * (grasp.error_m + grasp.error_rad * lever)
     M = len(setup.part_targets)
+    if samples <= 0:
+        nan = tuple(math.nan for _ in range(M))
+        return GraspRobustness(1000.0 * grasp.error_m, math.degrees(grasp.error_rad),
+                               tuple(float(v) for v in lin_p), math.degrees(grasp.error_rad),
+                               0, seed, nan, nan, math.nan, nan, math.nan)
     Ts = perturbed_grasps(grasp, samples, seed)
     T_tool = setup.T_world_helper @ setup.helper.fk(np.asarray(q_helper, dtype=float))
     pos_w, axis_w = setup.working.fk_position_axis(np.asarray(q_working, dtype=float))

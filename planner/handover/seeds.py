@@ -30,6 +30,7 @@ __all__ = ["Seed", "SeedScan", "handover_seeds", "working_reach"]
 _GRID = (6, 4, 4, 4)  # helper pan, lift, elbow, wrist_flex samples
 _ROLLS = 30
 _EDGE = 0.08  # grid samples stay this fraction of each range inside the limits
+_REACH_SLACK = 0.03  # starts keep every target this fraction of the longest reach inside it
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,8 @@ class SeedScan:
         holds: helper configurations scanned.
         in_reach: of those, how many put every target inside the working arm's reach.
         closest_reach_m: the smallest distance by which a target fell outside the working
-            arm's reach over the scan (0 when some hold puts every target in reach).
+            arm's longest reach over the scan (0 when some hold puts every target in
+            reach).
         best_plane_error_rad: the smallest plane error among holds in reach (inf if none).
     """
 
@@ -95,7 +97,7 @@ def _plane_error(setup: HandoverSetup, T_wp: np.ndarray) -> tuple[np.ndarray, np
     o, k, lift, rmax = working_reach(robot)
     Tb = np.linalg.inv(robot.T_world_base)
     err = np.zeros(len(T_wp))
-    excess = np.zeros(len(T_wp))
+    excess = np.full(len(T_wp), -np.inf)
     for pt, s, fixed in zip(setup.part_points, setup.part_sets, setup.fixed_in_world, strict=True):
         t = T_wp[:, :3, :3] @ pt + T_wp[:, :3, 3]
         t = t @ Tb[:3, :3].T + Tb[:3, 3]
@@ -112,7 +114,7 @@ def _plane_error(setup: HandoverSetup, T_wp: np.ndarray) -> tuple[np.ndarray, np
             theta = min(theta, math.pi - theta)
             e = np.maximum(0.0, alpha - theta)
         err += e
-        excess = np.maximum(excess, np.linalg.norm(t - lift, axis=1) - 0.97 * rmax)
+        excess = np.maximum(excess, np.linalg.norm(t - lift, axis=1) - rmax)
         excess = np.maximum(excess, 0.05 - rho)
     return err, excess
 
@@ -139,7 +141,7 @@ def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 8) -> SeedSca
     low = np.full(len(Q), np.inf)
     for c in setup.part_corners:
         low = np.minimum(low, T_wp[:, 2, :3] @ c + T_wp[:, 2, 3] - setup.table_height)
-    ok = (excess <= 0.0) & (low >= 0.0)
+    ok = (excess <= -_REACH_SLACK * working_reach(setup.working)[3]) & (low >= 0.0)
     in_reach = int(ok.sum())
     closest = float(max(0.0, excess[low >= 0.0].min())) if (low >= 0.0).any() else math.inf
     if not in_reach:

@@ -147,6 +147,26 @@ def _parameters(
     )
 
 
+def _before(setup: HandoverSetup):
+    """Per target, as :func:`_residuals`, with the helper at its start configuration and
+    the figures of ``planner check`` (the best approach with the tool point within the
+    position tolerance, :func:`planner.verdict.judge_target`)."""
+    from planner.verdict import judge_target
+
+    resolved = setup.resolve(setup.T_world_part(setup.q_start, setup.grasps[0]))
+    arm = planar_arm(setup.working)
+    exact = best_approaches(
+        arm, np.array([t.point for t in resolved]), [t.approach for t in resolved]
+    )
+    out = []
+    for t, ex in zip(resolved, exact, strict=True):
+        v = judge_target(setup.working, t.point, t.approach, t.tolerance_deg, t.tolerance_mm,
+                         exact=ex)
+        out.append((Residual(v.approach_error_rad, v.position_error_m, v.lower_bound_rad), ex,
+                    t, None))
+    return out
+
+
 def _residuals(setup: HandoverSetup, T_world_part: np.ndarray, qs: dict[int, np.ndarray] | None):
     """Per target: (Residual, exact-IK result, resolved target, q reported)."""
     resolved = setup.resolve(T_world_part)
@@ -229,7 +249,7 @@ def plan_handover(
     holds = sum(sc.holds for sc in scans)
 
     t_ver = time.perf_counter()
-    before = _residuals(setup, setup.T_world_part(setup.q_start, setup.grasps[0]), None)
+    before = _before(setup)
     reason = ""
     if best is None:
         reason = _why_not(setup, scans, all_seeds, starts, d_min)
@@ -350,8 +370,10 @@ def _unverified_reason(moved, hex_, d_min: float) -> str:
 def _why_not(setup: HandoverSetup, scans, seeds, starts: int, d_min: float) -> str:
     if not any(sc.in_reach for sc in scans):
         closest = min(sc.closest_reach_m for sc in scans)
+        holds = sum(sc.holds for sc in scans)
         where = (
-            f"the nearest hold leaves a target {1000 * closest:.0f} mm outside it"
+            f"the nearest of {holds} holds scanned leaves a target {1000 * closest:.0f} mm "
+            "beyond its longest reach"
             if math.isfinite(closest)
             else "no hold keeps the helper and the part above the table"
         )

@@ -1,0 +1,172 @@
+"""planner handover: where a second arm should hold the part so that every target on it
+becomes exact for the working arm."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import textwrap
+from pathlib import Path
+
+from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.errors import InputError
+from planner.io import check_output_file
+from planner.problem import load_problem, robot_for
+
+HELP = "hand-over: where a helper arm holds the part so that every target becomes exact"
+EPILOG = """\
+examples:
+  planner handover problems/handover_usb_side_socket.toml
+  planner handover problems/handover_mug_sideways.toml --json
+  planner handover problems/handover_usb_side_socket.toml --plot handover.png
+
+The file has a [helper_arm] table (its robot, LeRobot side and base pose) and one
+workpiece with a [workpieces.NAME.held_by_helper] table (where the part sits in the
+helper's gripper, and how well). The helper's five joints put the part in a
+five-parameter family of poses; the planner chooses the hold that makes every target on
+the part exact for the working arm (the tool point on it, the approach in its set), both
+arms within their limits and apart, with the largest joint margins and clearance. It
+starts from holds where each approach comes out radial or top-down for the working arm,
+solves a CasADi NLP (IPOPT) from the best few, and checks the answer with both arms'
+models and the working arm's exact IK. The grasp error is then spread through both arms
+(linearised, and a seeded Monte Carlo run: open loop, and re-aimed with exact IK).
+
+JSON: one object with file, status (optimal | not_robust | infeasible | unverified),
+feasible, reason, workpiece, helper (side, q_deg and q_start_deg by LeRobot motor name,
+jaw_reversed, exact_error_deg, joint_margin_deg), working_side, part_pose (x_m, y_m,
+z_m, rpy_deg: the held part in the working arm's base frame), objective,
+residual_before / residual_after (the worst approach_error_deg, position_error_mm,
+lower_bound_deg over the targets on the part), margins (arm_clearance_mm,
+joint_margin_deg, helper_joint_margin_deg, reach_margin_mm, scene_clearance_mm),
+targets (a list: per target q_deg, approach_error_deg, position_error_mm,
+lower_bound_deg, exact_error_deg, residual_before, residual_after, margins, ...),
+robustness (linearised and monte_carlo figures) and solver (IPOPT's statuses,
+iterations, build_ms, scan_ms, nlp_ms, verify_ms, robustness_ms, total_ms). Times are
+wall-clock and differ between runs; the rest is the same for the same input.
+
+--limits applies measured limits to the working arm; the helper's come from its table.
+
+exit status: 0 done (also when no hold exists: status and reason say so), 2 bad input.
+"""
+
+MAX_SAMPLES = 10_000
+MAX_STARTS = 32
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "handover", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    p.add_argument("file", metavar="FILE", help="problem file (.toml) with a [helper_arm]")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_limits_argument(p)
+    p.add_argument("--plot", metavar="FILE.png", default=None, help="write a picture")
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=100,
+        metavar="N",
+        help=f"Monte Carlo draws of the grasp error (0 to {MAX_SAMPLES}; default 100; 0 "
+        "skips the run, and the status then does not judge robustness)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="the Monte Carlo seed (default 0)")
+    p.add_argument(
+        "--starts",
+        type=int,
+        default=3,
+        metavar="N",
+        help=f"NLP starts (1 to {MAX_STARTS}; default 3)",
+    )
+    p.add_argument("--force", action="store_true", help="replace existing output files")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from planner.handover import handover_setup, plan_handover
+    from planner.handover.plot import plot_handover
+
+    if not 0 <= args.samples <= MAX_SAMPLES:
+        raise InputError(f"--samples must be 0 to {MAX_SAMPLES}, got {args.samples}")
+    if not 1 <= args.starts <= MAX_STARTS:
+        raise InputError(f"--starts must be 1 to {MAX_STARTS}, got {args.starts}")
+    if not 0 <= args.seed < 2**32:
+        raise InputError(f"--seed must be 0 to {2**32 - 1}, got {args.seed}")
+    if args.plot is not None:
+        check_output_file(args.plot, (".png", ".svg", ".pdf"), "plot", args.force)
+    problem = load_problem(args.file)
+    if problem.helper_arm is None:
+        raise InputError(
+            f"{args.file}: no helper arm: give a [helper_arm] table and a "
+            "[workpieces.NAME.held_by_helper] table"
+        )
+    setup = handover_setup(problem, with_limits(robot_for(problem), args.limits))
+    plan = plan_handover(setup, starts=args.starts, samples=args.samples, seed=args.seed)
+    if args.plot is not None:
+        plot_handover(args.plot, setup, plan, args.force)
+    if args.json:
+        print_json(plan.to_dict(args.file))
+    else:
+        print("\n".join(handover_lines(plan, args.file)))
+    return 0
+
+
+def _wrap(text: str, indent: str = "  ") -> list[str]:
+    return textwrap.wrap(text, 80, subsequent_indent=indent, break_long_words=False,
+                         break_on_hyphens=False)
+
+
+def _fmt(v: float | None, unit: str, digits: int = 2) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f} {unit}"
+
+
+def handover_lines(plan, file: str) -> list[str]:
+    """The hand-over in words, at most 80 columns."""
+    d = plan.to_dict(file)
+    out = _wrap(f"{Path(file).name}: hand-over {d['status']}")
+    if d["reason"]:
+        out += _wrap(d["reason"])
+    h = d["helper"]
+    if h["q_deg"] is not None:
+        joints = ", ".join(f"{k} {v:.1f}" for k, v in h["q_deg"].items())
+        flip = " (jaw line reversed)" if h["jaw_reversed"] else ""
+        out += _wrap(f"the {h['side']} arm holds {d['workpiece']}{flip}: {joints} deg")
+        pp = d["part_pose"]
+        rpy = ", ".join(f"{a:.1f}" for a in pp["rpy_deg"])
+        out += _wrap(
+            f"part pose: x {pp['x_m']:.3f} m, y {pp['y_m']:.3f} m, z {pp['z_m']:.3f} m, "
+            f"rpy [{rpy}] deg"
+        )
+    for t in d["targets"]:
+        b, a = t["residual_before"], t["residual_after"]
+        before = (
+            f"before {_fmt(b['approach_error_deg'], 'deg')}, "
+            f"{_fmt(b['position_error_mm'], 'mm')}"
+        )
+        if t["q_deg"] is None:
+            out += _wrap(f"{t['target']}: {before}; no configuration found")
+            continue
+        joints = ", ".join(f"{k} {v:.1f}" for k, v in t["q_deg"].items())
+        out += _wrap(
+            f"{t['target']}: {before}; after {_fmt(a['approach_error_deg'], 'deg')}, "
+            f"{_fmt(a['position_error_mm'], 'mm')} (bound "
+            f"{_fmt(a['lower_bound_deg'], 'deg')}); arms "
+            f"{_fmt(t['arm_clearance_mm'], 'mm', 1)} apart; joint margin "
+            f"{_fmt(t['joint_margin_deg'], 'deg', 1)}; {d['working_side']} arm: {joints} deg"
+        )
+    r = d["robustness"]
+    if r is not None and r["monte_carlo"] is not None:
+        mc = r["monte_carlo"]
+        lin = max(r["linearised"]["position_error_mm"].values())
+        out += _wrap(
+            f"grasp error {r['grasp_error']['error_mm']:g} mm, "
+            f"{r['grasp_error']['error_deg']:g} deg: up to {lin:.1f} mm and "
+            f"{r['linearised']['approach_error_deg']:.1f} deg at a target (linearised); "
+            f"{mc['samples']} draws: {100 * mc['open_loop_success_rate']:.0f} % within "
+            f"tolerance open loop, {100 * mc['reaimed_success_rate']:.0f} % re-aimed"
+        )
+    s = d["solver"]
+    out += _wrap(
+        f"solver: {s['starts']} IPOPT starts, {s['converged']} converged, "
+        f"{s['holds_scanned']} holds scanned, {s['total_ms']:.0f} ms"
+    )
+    return out

@@ -1,0 +1,247 @@
+"""The hand-over optimiser: answers re-checked by forward kinematics independent of the
+solver (both arms), the working arm's error against its exact IK at the part's pose, the
+NLP against a dense grid over the helper's joints, collisions between the arms caught,
+and the grasp-error figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from utils import read_urdf
+
+from planner.analytic import planar_arm
+from planner.approach import best_approach
+from planner.handover import (
+    ARM_CLEARANCE_M,
+    build_cell,
+    dense_search,
+    handover_setup,
+    hold_objective,
+    plan_handover,
+    sphere_centres,
+)
+from planner.handover.spheres import pair_gaps
+from planner.kinematics import joint_frames
+from planner.problem import load_problem
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+FEASIBLE = ("handover_usb_side_socket", "handover_mug_sideways", "handover_peg_tangential_pitched")
+POS_TOL_M = 1e-6  # tool point on the target, re-checked [m]
+AXIS_TOL_DEG = 1e-3  # approach in its set, re-checked [deg]
+EXACT_TOL_DEG = 0.01  # the NLP's error against the working arm's exact IK [deg]
+
+
+@pytest.fixture(scope="module", params=FEASIBLE)
+def solved(request):
+    setup = handover_setup(load_problem(PROBLEMS / f"{request.param}.toml"))
+    return setup, plan_handover(setup, samples=40, seed=3)
+
+
+def _site_pose(model, data, name):
+    sid = model.site(name).id
+    T = np.eye(4)
+    T[:3, :3] = data.site_xmat[sid].reshape(3, 3)
+    T[:3, 3] = data.site_xpos[sid]
+    return T
+
+
+def test_shipped_files_are_solved_exact(solved):
+    setup, plan = solved
+    assert plan.status in ("optimal", "not_robust")
+    assert plan.feasible
+    for t in plan.targets:
+        assert t.moved and t.within_tolerance
+        assert math.degrees(t.after.approach_error_rad) <= AXIS_TOL_DEG
+        assert t.after.position_error_m <= POS_TOL_M
+        assert t.arm_clearance_m >= ARM_CLEARANCE_M
+        assert t.scene_clearance_m >= 0.0
+    assert math.degrees(plan.helper_exact_error_rad) <= EXACT_TOL_DEG
+    assert plan.objective > 0.0
+
+
+def test_answer_rechecked_by_mujoco_forward_kinematics_of_both_arms(solved):
+    """Both arms posed in the two-arm MuJoCo model (its own FK, not the planner's): the
+    part hangs where the helper's tool site puts it, and the working arm's tool site is on
+    each target with its approach in the set."""
+    setup, plan = solved
+    cell = build_cell(setup)
+    grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+    for t in plan.targets:
+        d = cell.data(t.q, plan.q_helper)
+        T_helper_tool = _site_pose(cell.model, d, cell.prefixes[1] + "tool")
+        T_part = T_helper_tool @ grasp.T_tool_part
+        assert np.abs(T_part - plan.T_world_part).max() <= 1e-9
+        resolved = {r.name: r for r in setup.resolve(T_part)}[t.name]
+        T_tool = _site_pose(cell.model, d, cell.prefixes[0] + "tool")
+        assert np.linalg.norm(T_tool[:3, 3] - resolved.point) <= POS_TOL_M
+        assert math.degrees(float(resolved.approach.distance(T_tool[:3, 2]))) <= AXIS_TOL_DEG
+
+
+def test_answer_rechecked_by_the_reference_urdf(solved, reference_dir):
+    """The same with the test suite's own URDF reader and FK (standard library + numpy)
+    on the reference SO-101 description, for both arms."""
+    setup, plan = solved
+    urdf = read_urdf(reference_dir / "so101/so101_new_calib.urdf")
+    names = setup.helper.joint_names
+
+    def tool(q):
+        frames = urdf.link_frames({n: np.array([v]) for n, v in zip(names, q, strict=True)}, 1)
+        return frames["gripper_frame_link"][0]
+
+    grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+    T_part = setup.T_world_helper @ tool(plan.q_helper) @ grasp.T_tool_part
+    assert np.abs(T_part - plan.T_world_part).max() <= 1e-8
+    for t in plan.targets:
+        resolved = {r.name: r for r in setup.resolve(T_part)}[t.name]
+        T_tool = tool(t.q)
+        assert np.linalg.norm(T_tool[:3, 3] - resolved.point) <= POS_TOL_M
+        assert math.degrees(float(resolved.approach.distance(T_tool[:3, 2]))) <= AXIS_TOL_DEG
+
+
+def test_working_arm_error_equals_its_exact_ik_at_the_part_pose(solved):
+    setup, plan = solved
+    arm = planar_arm(setup.working)
+    for t, r in zip(plan.targets, setup.resolve(plan.T_world_part), strict=True):
+        ex = best_approach(arm, r.point, r.approach)
+        assert ex.reachable
+        assert math.degrees(abs(ex.error_rad - t.after.approach_error_rad)) <= EXACT_TOL_DEG
+        assert t.exact_error_rad == pytest.approx(ex.error_rad, abs=1e-12)
+        assert ex.lower_bound_rad <= t.after.approach_error_rad + 1e-9
+
+
+def test_nlp_reaches_at_least_the_dense_grid_objective():
+    """A 4-per-joint grid over the helper's five joints (both grasp variants, 2,048 holds,
+    each scored with the working arm's exact IK and the NLP's own objective, targets
+    within their tolerance, which the NLP's exact targets are not allowed): the NLP's
+    answer is at least as good."""
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    plan = plan_handover(setup, samples=0)
+    grid = dense_search(setup, 4)
+    assert grid.points == 2 * 4**5
+    assert plan.objective >= grid.objective - 1e-9
+    # and the grid's objective is the NLP's objective function at the grid's hold
+    if grid.q_helper is not None:
+        again = hold_objective(setup, grid.grasp, grid.q_helper, grid.q_working)
+        assert again == pytest.approx(grid.objective, abs=1e-12)
+    # the NLP's objective re-evaluated on its own answer
+    grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+    qw = np.array([t.q for t in plan.targets])
+    assert hold_objective(setup, grasp, plan.q_helper, qw) == pytest.approx(plan.objective, abs=1e-9)
+
+
+def test_spheres_contain_the_arms_geometry_so_collisions_are_caught():
+    """On random configurations of both arms 0.25 m apart, the spheres' smallest gap is
+    never larger than MuJoCo's distance between the arms' geoms, so every collision of
+    the geoms (a negative distance) is a negative sphere gap too; some draws collide."""
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    cell = build_cell(setup)
+    rng = np.random.default_rng(7)
+    collided = 0
+    for _ in range(150):
+        qh = rng.uniform(setup.helper.lower, setup.helper.upper)
+        qw = rng.uniform(setup.working.lower, setup.working.upper)
+        Sh = sphere_centres(setup.helper_spheres, joint_frames(setup.helper.chain, qh[None]),
+                            setup.T_world_helper)[0]
+        Sw = sphere_centres(setup.working_spheres, joint_frames(setup.working.chain, qw[None]),
+                            np.eye(4))[0]
+        gap = float(pair_gaps(setup.helper_spheres, Sh, setup.working_spheres, Sw).min())
+        d, _, _ = cell.clearance(qw, qh)
+        assert gap <= d + 1e-9
+        if d < 0:
+            collided += 1
+            assert gap < 0
+            assert hold_objective(setup, setup.grasps[0], qh, qw[None]) == -math.inf
+    assert collided > 0
+
+
+def test_colliding_arms_are_reported_by_the_cell():
+    """The two arms folded into the same space: MuJoCo's distance is negative and names
+    the geoms."""
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    cell = build_cell(setup)
+    # both arms reaching to the middle between their bases at the same height
+    target = np.array([0.15, 0.20, 0.10])
+    arm = planar_arm(setup.working)
+    from planner.approach import ApproachSet
+
+    qw = best_approach(arm, target, ApproachSet.single([0.0, 0.0, -1.0])).q
+    qh = best_approach(
+        planar_arm(setup.helper), target - setup.T_world_helper[:3, 3],
+        ApproachSet.single([0.0, 0.0, -1.0]),
+    ).q
+    d, gw, gh = cell.clearance(qw, qh)
+    assert d < 0
+    assert gw.startswith(cell.prefixes[0]) and gh.startswith(cell.prefixes[1])
+
+
+def test_no_hand_over_says_why():
+    plan = plan_handover(load_problem(PROBLEMS / "handover_out_of_reach.toml"), samples=0)
+    assert plan.status == "infeasible"
+    assert not plan.feasible
+    assert plan.reason.startswith("out of the helper's reach")
+    assert "mm beyond its longest reach" in plan.reason
+    d = plan.to_dict("x.toml")
+    assert d["helper"]["q_deg"] is None and d["part_pose"] is None
+
+
+def test_grasp_error_figures(solved):
+    """The linearised worst case bounds what the Monte Carlo run sees open loop (within
+    the second-order term of a turn of error_deg: 1 %), and re-aiming never does worse
+    than holding the plan, for the approach."""
+    setup, plan = solved
+    r = plan.robustness
+    assert r is not None and r.samples == 40
+    for lin, p95 in zip(r.linear_position_mm, r.open_loop_position_p95_mm, strict=True):
+        assert p95 <= 1.01 * lin + 1e-9
+    for a_ol, a_re in zip(r.open_loop_approach_p95_deg, r.reaimed_approach_p95_deg, strict=True):
+        assert a_ol <= r.linear_approach_deg * 1.01 + 1e-9
+        assert a_re <= a_ol + 1e-6
+    assert 0.0 <= r.open_loop_success <= r.reaimed_success <= 1.0
+
+
+def test_json_follows_the_conventions(solved):
+    setup, plan = solved
+    d = plan.to_dict("f.toml")
+    assert set(d["helper"]["q_deg"]) == set(setup.helper.joint_names)
+    assert isinstance(d["targets"], list)
+    for t in d["targets"]:
+        assert set(t["q_deg"]) == set(setup.working.joint_names)
+        for key in ("approach_error_deg", "position_error_mm", "lower_bound_deg",
+                    "residual_before", "residual_after", "arm_clearance_mm"):
+            assert key in t
+    assert set(d["part_pose"]) == {"x_m", "y_m", "z_m", "rpy_deg"}
+    assert all(k.endswith("_ms") for k in d["solver"] if "ms" in k)
+
+    def keys(o):
+        if isinstance(o, dict):
+            for k, v in o.items():
+                assert "-" not in k
+                keys(v)
+        elif isinstance(o, list):
+            for v in o:
+                keys(v)
+
+    keys(d)
+
+
+def test_rpy_of_the_part_pose_turns_back_into_its_rotation(solved):
+    from planner.problem.poses import rpy_matrix
+
+    _, plan = solved
+    rpy = plan.part_pose()["rpy_deg"]
+    R = rpy_matrix(*(math.radians(a) for a in rpy))
+    assert np.abs(R - plan.T_world_part[:3, :3]).max() <= 1e-5
+
+
+def test_mujoco_cell_has_bimanual_names():
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    cell = build_cell(setup)
+    names = {cell.model.joint(i).name for i in range(cell.model.njnt)}
+    for n in setup.working.joint_names:
+        assert "right_" + n in names and "left_" + n in names
+    assert cell.base_distance_m > 0
+    assert mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_GEOM, "scene/table") >= 0
