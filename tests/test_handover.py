@@ -130,7 +130,9 @@ def test_nlp_reaches_at_least_the_dense_grid_objective():
     # the NLP's objective re-evaluated on its own answer
     grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
     qw = np.array([t.q for t in plan.targets])
-    assert hold_objective(setup, grasp, plan.q_helper, qw) == pytest.approx(plan.objective, abs=1e-9)
+    assert hold_objective(setup, grasp, plan.q_helper, qw) == pytest.approx(
+        plan.objective, abs=1e-9
+    )
 
 
 def test_spheres_contain_the_arms_geometry_so_collisions_are_caught():
@@ -144,10 +146,12 @@ def test_spheres_contain_the_arms_geometry_so_collisions_are_caught():
     for _ in range(150):
         qh = rng.uniform(setup.helper.lower, setup.helper.upper)
         qw = rng.uniform(setup.working.lower, setup.working.upper)
-        Sh = sphere_centres(setup.helper_spheres, joint_frames(setup.helper.chain, qh[None]),
-                            setup.T_world_helper)[0]
-        Sw = sphere_centres(setup.working_spheres, joint_frames(setup.working.chain, qw[None]),
-                            np.eye(4))[0]
+        Sh = sphere_centres(
+            setup.helper_spheres, joint_frames(setup.helper.chain, qh[None]), setup.T_world_helper
+        )[0]
+        Sw = sphere_centres(
+            setup.working_spheres, joint_frames(setup.working.chain, qw[None]), np.eye(4)
+        )[0]
         gap = float(pair_gaps(setup.helper_spheres, Sh, setup.working_spheres, Sw).min())
         d, _, _ = cell.clearance(qw, qh)
         assert gap <= d + 1e-9
@@ -170,7 +174,8 @@ def test_colliding_arms_are_reported_by_the_cell():
 
     qw = best_approach(arm, target, ApproachSet.single([0.0, 0.0, -1.0])).q
     qh = best_approach(
-        planar_arm(setup.helper), target - setup.T_world_helper[:3, 3],
+        planar_arm(setup.helper),
+        target - setup.T_world_helper[:3, 3],
         ApproachSet.single([0.0, 0.0, -1.0]),
     ).q
     d, gw, gh = cell.clearance(qw, qh)
@@ -210,8 +215,14 @@ def test_json_follows_the_conventions(solved):
     assert isinstance(d["targets"], list)
     for t in d["targets"]:
         assert set(t["q_deg"]) == set(setup.working.joint_names)
-        for key in ("approach_error_deg", "position_error_mm", "lower_bound_deg",
-                    "residual_before", "residual_after", "arm_clearance_mm"):
+        for key in (
+            "approach_error_deg",
+            "position_error_mm",
+            "lower_bound_deg",
+            "residual_before",
+            "residual_after",
+            "arm_clearance_mm",
+        ):
             assert key in t
     assert set(d["part_pose"]) == {"x_m", "y_m", "z_m", "rpy_deg"}
     assert all(k.endswith("_ms") for k in d["solver"] if "ms" in k)

@@ -111,8 +111,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _wrap(text: str, indent: str = "  ") -> list[str]:
-    return textwrap.wrap(text, 80, subsequent_indent=indent, break_long_words=False,
-                         break_on_hyphens=False)
+    return textwrap.wrap(
+        text, 80, subsequent_indent=indent, break_long_words=False, break_on_hyphens=False
+    )
 
 
 def _fmt(v: float | None, unit: str, digits: int = 2) -> str:
@@ -139,8 +140,7 @@ def handover_lines(plan, file: str) -> list[str]:
     for t in d["targets"]:
         b, a = t["residual_before"], t["residual_after"]
         before = (
-            f"before {_fmt(b['approach_error_deg'], 'deg')}, "
-            f"{_fmt(b['position_error_mm'], 'mm')}"
+            f"before {_fmt(b['approach_error_deg'], 'deg')}, {_fmt(b['position_error_mm'], 'mm')}"
         )
         if t["q_deg"] is None:
             out += _wrap(f"{t['target']}: {before}; no configuration found")

@@ -100,7 +100,8 @@ def _arm_geoms(model: mujoco.MjModel, prefix: str, robot: Robot) -> tuple[list[i
     geoms = [
         g
         for g in range(model.ngeom)
-        if int(model.geom_bodyid[g]) in tree and (model.geom_contype[g] or model.geom_conaffinity[g])
+        if int(model.geom_bodyid[g]) in tree
+        and (model.geom_contype[g] or model.geom_conaffinity[g])
     ]
     return geoms, [g for g in geoms if int(model.geom_bodyid[g]) in moving_bodies]
 
@@ -135,7 +136,11 @@ def build_cell(setup: HandoverSetup) -> HandoverCell:
             gtype = mujoco.mjtGeom.mjGEOM_CYLINDER
             size = [float(o.radius or 0.0), float(o.length or 0.0) / 2, 0.0]
         spec.worldbody.add_geom(
-            name="scene/" + o.name, type=gtype, size=size, pos=T[:3, 3], quat=quat,
+            name="scene/" + o.name,
+            type=gtype,
+            size=size,
+            pos=T[:3, 3],
+            quat=quat,
             rgba=[0.85, 0.25, 0.2, 0.8],
         )
     model = spec.compile()
@@ -143,9 +148,7 @@ def build_cell(setup: HandoverSetup) -> HandoverCell:
     hq = tuple(int(model.joint(ph + n).qposadr[0]) for n in setup.helper.joint_names)
     w_all, w_moving = _arm_geoms(model, pw, setup.working)
     h_all, h_moving = _arm_geoms(model, ph, setup.helper)
-    pairs = tuple(
-        (a, b) for a in w_all for b in h_all if a in w_moving or b in h_moving
-    )
+    pairs = tuple((a, b) for a in w_all for b in h_all if a in w_moving or b in h_moving)
     scene = [g for g in range(model.ngeom) if model.geom(g).name.startswith("scene/")]
     scene_pairs = tuple((a, s) for a in (*w_moving, *h_moving) for s in scene)
     cell = HandoverCell(model, wq, hq, (pw, ph), pairs, scene_pairs)

@@ -26,16 +26,35 @@ __all__ = ["DenseResult", "dense_search", "hold_objective"]
 
 def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float, slots):
     kinds = tuple(set_kind(s) for s in setup.part_sets)
-    nlp = cached_nlp(setup.working, setup.helper, setup.working_spheres, setup.helper_spheres,
-                     kinds, len(setup.part_corners))
-    p = nlp_parameters(setup.T_world_helper, grasp.T_tool_part, setup.table_height, d_min,
-                       setup.working, setup.helper, setup.part_points, setup.part_sets,
-                       setup.fixed_in_world, setup.part_corners, slots)
+    nlp = cached_nlp(
+        setup.working,
+        setup.helper,
+        setup.working_spheres,
+        setup.helper_spheres,
+        kinds,
+        len(setup.part_corners),
+    )
+    p = nlp_parameters(
+        setup.T_world_helper,
+        grasp.T_tool_part,
+        setup.table_height,
+        d_min,
+        setup.working,
+        setup.helper,
+        setup.part_points,
+        setup.part_sets,
+        setup.fixed_in_world,
+        setup.part_corners,
+        slots,
+    )
     return nlp, p
 
 
 def hold_objective(
-    setup: HandoverSetup, grasp: Grasp, q_helper: np.ndarray, q_working: np.ndarray,
+    setup: HandoverSetup,
+    grasp: Grasp,
+    q_helper: np.ndarray,
+    q_working: np.ndarray,
     d_min: float = 0.005,
 ) -> float:
     """The NLP's objective of a hold (:func:`planner.handover.margin_objective` of its
@@ -110,5 +129,6 @@ def dense_search(
             obj = hold_objective(setup, grasp, Q[i], qw, d_min)
             if obj > best[0]:
                 best = (obj, Q[i].copy(), qw, grasp, float(err[i * M : (i + 1) * M].max()))
-    return DenseResult(best[0], best[1], best[2], best[3], best[4], 2 * len(Q), qualified,
-                       time.perf_counter() - t0)
+    return DenseResult(
+        best[0], best[1], best[2], best[3], best[4], 2 * len(Q), qualified, time.perf_counter() - t0
+    )

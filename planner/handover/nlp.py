@@ -271,7 +271,11 @@ def build_handover_nlp(
     margin_fn = ca.Function(
         "handover_margins",
         [x, p],
-        [ca.mmin(ca.vertcat(*joint_m)), ca.mmin(ca.vertcat(*clear_m)), ca.mmin(ca.vertcat(*table_m))]
+        [
+            ca.mmin(ca.vertcat(*joint_m)),
+            ca.mmin(ca.vertcat(*clear_m)),
+            ca.mmin(ca.vertcat(*table_m)),
+        ]
         if table_m
         else [ca.mmin(ca.vertcat(*joint_m)), ca.mmin(ca.vertcat(*clear_m)), ca.SX(np.inf)],
         ["x", "p"],

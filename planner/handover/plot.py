@@ -18,7 +18,9 @@ def _chain_points(robot, q, T_world_base) -> np.ndarray:
     return P @ T_world_base[:3, :3].T + T_world_base[:3, 3]
 
 
-def plot_handover(path, setup: HandoverSetup, plan: HandoverPlan, force: bool | None = None) -> None:
+def plot_handover(
+    path, setup: HandoverSetup, plan: HandoverPlan, force: bool | None = None
+) -> None:
     """Write the picture of ``plan`` to ``path`` (.png, .svg or .pdf)."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
@@ -28,14 +30,21 @@ def plot_handover(path, setup: HandoverSetup, plan: HandoverPlan, force: bool | 
         ax.axhline(setup.table_height if j == 2 else np.nan, color="0.6", lw=1)
         q_h = plan.q_helper if plan.q_helper is not None else plan.q_helper_start
         H = _chain_points(setup.helper, q_h, setup.T_world_helper)
-        ax.plot(H[:, i], H[:, j], "-o", color="tab:orange", ms=3,
-                label=f"helper ({setup.helper_side})")
+        ax.plot(
+            H[:, i], H[:, j], "-o", color="tab:orange", ms=3, label=f"helper ({setup.helper_side})"
+        )
         for t in plan.targets:
             if t.q is None:
                 continue
             W = _chain_points(setup.working, t.q, I)
-            ax.plot(W[:, i], W[:, j], "-o", color="tab:blue", ms=3,
-                    label=f"working arm ({setup.working_side})")
+            ax.plot(
+                W[:, i],
+                W[:, j],
+                "-o",
+                color="tab:blue",
+                ms=3,
+                label=f"working arm ({setup.working_side})",
+            )
             break
         if plan.T_world_part is not None:
             T = plan.T_world_part

@@ -263,20 +263,14 @@ class HandoverPlan:
             "residual_after": self.worst("after") if feasible else None,
             "margins": {
                 "arm_clearance_mm": _mm(min(clear)) if feasible and clear else None,
-                "joint_margin_deg": _deg(
-                    min(t.joint_margin_rad for t in self.targets if t.moved)
-                )
+                "joint_margin_deg": _deg(min(t.joint_margin_rad for t in self.targets if t.moved))
                 if feasible
                 else None,
-                "helper_joint_margin_deg": _deg(self.helper_joint_margin_rad)
-                if feasible
-                else None,
+                "helper_joint_margin_deg": _deg(self.helper_joint_margin_rad) if feasible else None,
                 "reach_margin_mm": _mm(min(t.reach_margin_m for t in self.targets if t.moved))
                 if feasible
                 else None,
-                "scene_clearance_mm": _mm(
-                    min(t.scene_clearance_m for t in self.targets if t.moved)
-                )
+                "scene_clearance_mm": _mm(min(t.scene_clearance_m for t in self.targets if t.moved))
                 if feasible
                 else None,
             },

@@ -111,9 +111,19 @@ def grasp_robustness(
     M = len(setup.part_targets)
     if samples <= 0:
         nan = tuple(math.nan for _ in range(M))
-        return GraspRobustness(1000.0 * grasp.error_m, math.degrees(grasp.error_rad),
-                               tuple(float(v) for v in lin_p), math.degrees(grasp.error_rad),
-                               0, seed, nan, nan, math.nan, nan, math.nan)
+        return GraspRobustness(
+            1000.0 * grasp.error_m,
+            math.degrees(grasp.error_rad),
+            tuple(float(v) for v in lin_p),
+            math.degrees(grasp.error_rad),
+            0,
+            seed,
+            nan,
+            nan,
+            math.nan,
+            nan,
+            math.nan,
+        )
     Ts = perturbed_grasps(grasp, samples, seed)
     T_tool = setup.T_world_helper @ setup.helper.fk(np.asarray(q_helper, dtype=float))
     pos_w, axis_w = setup.working.fk_position_axis(np.asarray(q_working, dtype=float))

@@ -86,7 +86,12 @@ def working_reach(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
         F0 = joint_frames(robot.chain, np.zeros(5))
         lift = F0[1, :3, 3]
         P, _ = robot.fk_position_axis(robot.random_configurations(20000, seed=1))
-        _REACH[key] = (F0[0, :3, 3], F0[0, :3, 2], lift, float(np.linalg.norm(P - lift, axis=1).max()))
+        _REACH[key] = (
+            F0[0, :3, 3],
+            F0[0, :3, 2],
+            lift,
+            float(np.linalg.norm(P - lift, axis=1).max()),
+        )
     return _REACH[key]
 
 

@@ -68,17 +68,17 @@ class HandoverSetup:
 
     def T_world_part(self, q_helper: np.ndarray, grasp: Grasp) -> np.ndarray:
         """(4, 4) the held part's pose for the helper at ``q_helper`` (5,) [rad]."""
-        return self.T_world_helper @ self.helper.fk(np.asarray(q_helper, dtype=float)) @ (
-            grasp.T_tool_part
+        return (
+            self.T_world_helper
+            @ self.helper.fk(np.asarray(q_helper, dtype=float))
+            @ (grasp.T_tool_part)
         )
 
     def resolve(self, T_world_part: np.ndarray) -> list[ResolvedTarget]:
         """Every target of the problem in the working arm's base frame, the held part at
         ``T_world_part`` (4, 4)."""
         T = np.asarray(self.working.T_world_base) @ np.asarray(T_world_part, dtype=float)
-        return resolve_targets(
-            self.problem, self.working, workpiece_transforms={self.workpiece: T}
-        )
+        return resolve_targets(self.problem, self.working, workpiece_transforms={self.workpiece: T})
 
 
 def _rekeyed(exc: ProblemFileError, prefix: str) -> ProblemFileError:
@@ -141,7 +141,9 @@ def handover_setup(problem: Problem, working: Robot | None = None) -> HandoverSe
         try:
             q_start[helper.joint_index(name)] = math.radians(deg)
         except PlannerError as exc:
-            raise ProblemFileError(problem.source, f"helper_arm.start_deg.{name}", str(exc)) from None
+            raise ProblemFileError(
+                problem.source, f"helper_arm.start_deg.{name}", str(exc)
+            ) from None
     if not helper.within_limits(q_start, tol=1e-9):
         raise ProblemFileError(
             problem.source,

@@ -160,10 +160,12 @@ def _before(setup: HandoverSetup):
     )
     out = []
     for t, ex in zip(resolved, exact, strict=True):
-        v = judge_target(setup.working, t.point, t.approach, t.tolerance_deg, t.tolerance_mm,
-                         exact=ex)
-        out.append((Residual(v.approach_error_rad, v.position_error_m, v.lower_bound_rad), ex,
-                    t, None))
+        v = judge_target(
+            setup.working, t.point, t.approach, t.tolerance_deg, t.tolerance_mm, exact=ex
+        )
+        out.append(
+            (Residual(v.approach_error_rad, v.position_error_m, v.lower_bound_rad), ex, t, None)
+        )
     return out
 
 
@@ -183,8 +185,11 @@ def _residuals(setup: HandoverSetup, T_world_part: np.ndarray, qs: dict[int, np.
             q = np.asarray(ex.q)
         if q is not None:
             pos, ax = setup.working.fk_position_axis(q)
-            r = Residual(float(t.approach.distance(ax)), float(np.linalg.norm(pos - t.point)),
-                         float(ex.lower_bound_rad))
+            r = Residual(
+                float(t.approach.distance(ax)),
+                float(np.linalg.norm(pos - t.point)),
+                float(ex.lower_bound_rad),
+            )
         else:
             r = Residual(math.inf, math.inf, float(ex.lower_bound_rad))
         out.append((r, ex, t, q))
@@ -226,8 +231,14 @@ def plan_handover(
         )
     build0 = time.perf_counter()
     kinds = tuple(set_kind(s) for s in setup.part_sets)
-    cached_nlp(setup.working, setup.helper, setup.working_spheres, setup.helper_spheres, kinds,
-               len(setup.part_corners))
+    cached_nlp(
+        setup.working,
+        setup.helper,
+        setup.working_spheres,
+        setup.helper_spheres,
+        kinds,
+        len(setup.part_corners),
+    )
     build_ms = 1000 * (time.perf_counter() - build0)
     t_scan = time.perf_counter()
     scans = [handover_seeds(setup, g) for g in setup.grasps]
@@ -253,17 +264,40 @@ def plan_handover(
     reason = ""
     if best is None:
         reason = _why_not(setup, scans, all_seeds, starts, d_min)
-        targets = tuple(
-            _target_row(setup, cell, r_b, None, None, math.inf) for r_b in before
-        )
+        targets = tuple(_target_row(setup, cell, r_b, None, None, math.inf) for r_b in before)
         verify_ms = 1000 * (time.perf_counter() - t_ver)
-        figures = SolverFigures(holds, len(statuses), converged, tuple(statuses), tuple(iters),
-                                build_ms, scan_ms, nlp_ms, verify_ms, 0.0,
-                                1000 * (time.perf_counter() - t0))
-        return HandoverPlan("infeasible", reason, setup.workpiece, setup.helper_side,
-                            setup.working_side, None, setup.q_start, False, None, math.inf,
-                            -math.inf, targets, -math.inf, None, figures,
-                            setup.helper.joint_names, setup.working.joint_names)
+        figures = SolverFigures(
+            holds,
+            len(statuses),
+            converged,
+            tuple(statuses),
+            tuple(iters),
+            build_ms,
+            scan_ms,
+            nlp_ms,
+            verify_ms,
+            0.0,
+            1000 * (time.perf_counter() - t0),
+        )
+        return HandoverPlan(
+            "infeasible",
+            reason,
+            setup.workpiece,
+            setup.helper_side,
+            setup.working_side,
+            None,
+            setup.q_start,
+            False,
+            None,
+            math.inf,
+            -math.inf,
+            targets,
+            -math.inf,
+            None,
+            figures,
+            setup.helper.joint_names,
+            setup.working.joint_names,
+        )
 
     s, x, obj = best
     grasp = s.grasp
@@ -290,7 +324,9 @@ def plan_handover(
     moved = [t for t in targets if t.moved]
     verified = (
         all(t.within_tolerance for t in moved)
-        and all(t.after.position_error_m <= max(_POSITION_CHECK_M, 1e-3 * t.tolerance_mm) for t in moved)
+        and all(
+            t.after.position_error_m <= max(_POSITION_CHECK_M, 1e-3 * t.tolerance_mm) for t in moved
+        )
         and all(t.arm_clearance_m >= d_min - 1e-4 for t in moved)
         and all(t.scene_clearance_m >= -1e-4 for t in moved)
         and hex_.reachable
@@ -309,30 +345,81 @@ def plan_handover(
         )
     else:
         status = "optimal"
-    figures = SolverFigures(holds, len(statuses), converged, tuple(statuses), tuple(iters),
-                            build_ms, scan_ms, nlp_ms, verify_ms, rob_ms,
-                            1000 * (time.perf_counter() - t0))
+    figures = SolverFigures(
+        holds,
+        len(statuses),
+        converged,
+        tuple(statuses),
+        tuple(iters),
+        build_ms,
+        scan_ms,
+        nlp_ms,
+        verify_ms,
+        rob_ms,
+        1000 * (time.perf_counter() - t0),
+    )
     return HandoverPlan(
-        status, reason, setup.workpiece, setup.helper_side, setup.working_side, qh.copy(),
-        setup.q_start, grasp.flipped, T_wp, float(hex_.error_rad),
-        _joint_margin(setup.helper, qh), targets, obj, rob, figures,
-        setup.helper.joint_names, setup.working.joint_names,
+        status,
+        reason,
+        setup.workpiece,
+        setup.helper_side,
+        setup.working_side,
+        qh.copy(),
+        setup.q_start,
+        grasp.flipped,
+        T_wp,
+        float(hex_.error_rad),
+        _joint_margin(setup.helper, qh),
+        targets,
+        obj,
+        rob,
+        figures,
+        setup.helper.joint_names,
+        setup.working.joint_names,
     )
 
 
-def _target_row(setup: HandoverSetup, cell: HandoverCell, before, after, qh, _unused) -> HandoverTarget:
+def _target_row(
+    setup: HandoverSetup, cell: HandoverCell, before, after, qh, _unused
+) -> HandoverTarget:
     rb, _, t, _ = before
     moved = t.index in setup.part_targets
     if after is None:
         r = Residual(math.inf, math.inf, math.inf)
-        return HandoverTarget(t.name, moved, None, r, math.inf, rb, False, t.tolerance_deg,
-                              t.tolerance_mm, -math.inf, -math.inf, -math.inf, ("", ""),
-                              -math.inf)
+        return HandoverTarget(
+            t.name,
+            moved,
+            None,
+            r,
+            math.inf,
+            rb,
+            False,
+            t.tolerance_deg,
+            t.tolerance_mm,
+            -math.inf,
+            -math.inf,
+            -math.inf,
+            ("", ""),
+            -math.inf,
+        )
     ra, ex, t, q = after
     if q is None:
-        return HandoverTarget(t.name, moved, None, ra, math.inf, rb, False, t.tolerance_deg,
-                              t.tolerance_mm, -math.inf, -math.inf, -math.inf, ("", ""),
-                              -math.inf)
+        return HandoverTarget(
+            t.name,
+            moved,
+            None,
+            ra,
+            math.inf,
+            rb,
+            False,
+            t.tolerance_deg,
+            t.tolerance_mm,
+            -math.inf,
+            -math.inf,
+            -math.inf,
+            ("", ""),
+            -math.inf,
+        )
     ok = (
         math.degrees(ra.approach_error_rad) <= t.tolerance_deg
         and 1000 * ra.position_error_m <= t.tolerance_mm
@@ -342,8 +429,20 @@ def _target_row(setup: HandoverSetup, cell: HandoverCell, before, after, qh, _un
     clear, gw, gh = cell.clearance(q, qh)
     scene, _ = cell.scene_clearance(q, qh)
     return HandoverTarget(
-        t.name, moved, np.asarray(q), ra, float(ex.error_rad), rb, bool(ok), t.tolerance_deg,
-        t.tolerance_mm, _joint_margin(setup.working, q), reach, clear, (gw, gh), scene,
+        t.name,
+        moved,
+        np.asarray(q),
+        ra,
+        float(ex.error_rad),
+        rb,
+        bool(ok),
+        t.tolerance_deg,
+        t.tolerance_mm,
+        _joint_margin(setup.working, q),
+        reach,
+        clear,
+        (gw, gh),
+        scene,
     )
 
 
