@@ -89,8 +89,9 @@ def test_every_shipped_file_loads_and_resolves(path):
             assert abs(t.approach.jaw @ t.approach.axis) < 1e-12
         assert 0 < t.tolerance_deg < 180 and t.tolerance_mm > 0
         # on the desk in front of the arm: 0.1 to 0.4 m from the pan axis, above the table
+        # (a part held by a helper arm starts where the helper's start pose holds it)
         r = math.hypot(t.point[0] - 0.0388, t.point[1])
-        assert 0.10 < r < 0.40 or problem.scene.mobile_base is not None
+        assert 0.10 < r < 0.40 or problem.scene.mobile_base is not None or problem.helper_arm
         assert t.point[2] >= -1e-9 or problem.scene.mobile_base is not None
 
 

@@ -40,6 +40,11 @@ EXPECTED = {
     ("fix_turntable_mug_sideways", "grasp_handle"): "plans_fix",
     ("fold_cloth", "pinch_left_edge"): "plans_as_is",
     ("fold_cloth", "lay_on_right_edge"): "plans_as_is",
+    ("handover_mug_sideways", "grasp_handle"): "handover",
+    ("handover_out_of_reach", "plug_in"): "handover",
+    ("handover_peg_tangential_pitched", "peg_entrance"): "handover",
+    ("handover_peg_tangential_pitched", "peg_in"): "handover",
+    ("handover_usb_side_socket", "plug_in"): "handover",
     ("marker_in_cup", "grasp_marker"): "plans_as_is",
     ("marker_in_cup", "marker_into_cup"): "plans_as_is",
     ("mug_handle_sideways", "grasp_handle"): "no_fix",
@@ -57,9 +62,11 @@ EXPECTED = {
 }
 """Each shipped target's outcome: "plans_as_is" (within its tolerances as the file stands,
 and the trajectory replays clean), "plans_fix" (beyond them as the file stands; the fix
-``planner check`` prints brings it within, and the trajectory then replays clean) or
+``planner check`` prints brings it within, and the trajectory then replays clean),
 "no_fix" (impossible as the file stands, and the file allows no fix: the request with
-``fix=True`` is a one-line NoFixError)."""
+``fix=True`` is a one-line NoFixError) or "handover" (a helper arm holds the part: the
+fix moves both arms, which ``planner handover`` plans; the one-arm request with
+``fix=True`` is a one-line NoFixError that says so)."""
 
 
 def _shipped_targets() -> set[tuple[str, str]]:
@@ -89,6 +96,12 @@ def _plan(sm, request):
 )
 def test_shipped_targets(stem, target, outcome):
     problem = load_problem(ROOT / f"{stem}.toml")
+    if outcome == "handover":
+        assert fix_kinds(problem) == ["handover"]
+        with pytest.raises(NoFixError, match="planner handover") as info:
+            request_from_problem(problem, target, fix=True)
+        assert "\n" not in str(info.value)
+        return
     request = request_from_problem(problem, target)
     within = request.ik.approach_error_deg <= request.target.tolerance_deg
     assert within == (outcome == "plans_as_is")

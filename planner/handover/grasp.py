@@ -1,11 +1,7 @@
 """The grasp of the held part: where it sits in the helper's gripper.
 
 The helper's tool frame has its z axis along the helper's approach and its x axis along
-the jaw line, so in the workpiece frame
-
-    T_part_tool = [[jaw, approach x jaw, approach], point]
-
-and the part's pose in the world is ``T_world_part = T_world_helper @ T_helper_tool(q) @
+the jaw line (:meth:`planner.problem.HeldByHelper.T_part_tool`), and the part's pose in the world is ``T_world_part = T_world_helper @ T_helper_tool(q) @
 T_tool_part`` with ``T_tool_part = inv(T_part_tool)``. The jaw line has no sign (the two
 fingertips close along it), so a grasp has two variants: the stated jaw and its reverse
 (the part turned half a turn about the approach axis).
@@ -58,34 +54,20 @@ def _inverse(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def grasp_variants(
-    point, approach, jaw, error_mm: float = 0.0, error_deg: float = 0.0
-) -> tuple[Grasp, Grasp]:
-    """The two variants (jaw as given, jaw reversed) of a grasp given in the part frame.
+def grasp_variants(held, error_mm: float = 0.0, error_deg: float = 0.0) -> tuple[Grasp, Grasp]:
+    """The two variants (jaw as given, jaw reversed) of a grasp.
 
     Args:
-        point: (3,) the helper's tool point [m], part frame.
-        approach: (3,) the helper's approach axis, part frame.
-        jaw: (3,) the helper's jaw line, part frame (made perpendicular to approach).
+        held: the file's :class:`planner.problem.HeldByHelper` (its tool frame in the part
+            frame: :meth:`~planner.problem.HeldByHelper.T_part_tool`).
         error_mm, error_deg: the grasp's stated error.
     """
-    z = np.asarray(approach, dtype=float)
-    z = z / np.linalg.norm(z)
-    out = []
-    for sign in (1.0, -1.0):
-        x = sign * np.asarray(jaw, dtype=float)
-        x = x - (x @ z) * z
-        n = np.linalg.norm(x)
-        if n < 1e-9:
-            raise InputError("the grasp's jaw line must not be parallel to its approach")
-        x = x / n
-        T_part_tool = np.eye(4)
-        T_part_tool[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-        T_part_tool[:3, 3] = np.asarray(point, dtype=float)
-        out.append(
-            Grasp(_inverse(T_part_tool), sign < 0, error_mm / 1000.0, math.radians(error_deg))
+    return tuple(  # type: ignore[return-value]
+        Grasp(
+            _inverse(held.T_part_tool(sign)), sign < 0, error_mm / 1000.0, math.radians(error_deg)
         )
-    return out[0], out[1]
+        for sign in (1.0, -1.0)
+    )
 
 
 def perturbed_grasps(grasp: Grasp, samples: int, seed: int) -> np.ndarray:

@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.approach import ApproachSet
-from planner.errors import PlannerError, ProblemFileError
+from planner.errors import ProblemFileError
 from planner.handover.grasp import Grasp, grasp_variants
 from planner.handover.spheres import ArmSpheres, arm_spheres
 from planner.model import Robot
 from planner.problem import Problem, ResolvedTarget, resolve_targets, robot_for
-from planner.problem.poses import planar_pose
+from planner.problem.held import T_base_helper, helper_robot, helper_start
 
 __all__ = ["HandoverSetup", "handover_setup", "rpy_deg_of"]
 
@@ -81,14 +81,6 @@ class HandoverSetup:
         return resolve_targets(self.problem, self.working, workpiece_transforms={self.workpiece: T})
 
 
-def _rekeyed(exc: ProblemFileError, prefix: str) -> ProblemFileError:
-    """The same error, its key under ``prefix`` (the helper's table)."""
-    head = f"{exc.file}: {exc.key}: " if exc.key else f"{exc.file}: "
-    message = str(exc)[len(head) :]
-    key = f"{prefix}.{exc.key}" if exc.key else prefix
-    return ProblemFileError(exc.file, key, message)
-
-
 def _corners(problem: Problem, frame: str) -> np.ndarray:
     out = []
     for o in problem.scene.obstacles:
@@ -129,32 +121,12 @@ def handover_setup(problem: Problem, working: Robot | None = None) -> HandoverSe
             "[workpieces.NAME.held_by_helper])",
         )
     working = working if working is not None else robot_for(problem)
-    as_working = problem.model_copy(
-        update={"robot": h.robot, "joint_limits_deg": h.joint_limits_deg}
-    )
-    try:
-        helper = robot_for(as_working)
-    except ProblemFileError as exc:
-        raise _rekeyed(exc, "helper_arm") from None
-    q_start = np.zeros(5)
-    for name, deg in h.start_deg.items():
-        try:
-            q_start[helper.joint_index(name)] = math.radians(deg)
-        except PlannerError as exc:
-            raise ProblemFileError(
-                problem.source, f"helper_arm.start_deg.{name}", str(exc)
-            ) from None
-    if not helper.within_limits(q_start, tol=1e-9):
-        raise ProblemFileError(
-            problem.source,
-            "helper_arm.start_deg",
-            "the helper's start configuration is outside its joint limits",
-        )
-    b = h.base
-    T_world_helper = planar_pose(b.x, b.y, b.z, math.radians(b.yaw_deg))
+    helper = helper_robot(problem)
+    q_start = helper_start(problem, helper)
+    T_world_helper = T_base_helper(problem)
     wp = problem.workpieces[held].held_by_helper
     assert wp is not None  # held_workpiece says so
-    grasps = grasp_variants(wp.point, wp.approach, wp.jaw, wp.error_mm, wp.error_deg)
+    grasps = grasp_variants(wp, wp.error_mm, wp.error_deg)
     in_part = resolve_targets(
         problem, working, workpiece_transforms={held: np.asarray(working.T_world_base)}
     )

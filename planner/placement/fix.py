@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from planner.model import Robot
 from planner.placement.base import place_base
@@ -25,12 +26,13 @@ class Fix:
     """One fix: what kind, the solver's result, and its summary in words.
 
     Attributes:
-        kind: "fixture", "turntable" or "base".
+        kind: "fixture", "turntable", "base" or "handover" (a helper arm holds the part:
+            :func:`planner.handover.plan_handover`).
         result: the solver's result object.
     """
 
     kind: str
-    result: FixturePlacement | TurntableSolution | BasePlacement
+    result: Any
 
     @property
     def feasible(self) -> bool:
@@ -48,6 +50,8 @@ class Fix:
         r = self.result
         if not r.feasible:
             return r.reason
+        if self.kind == "handover":
+            return _handover_summary(r)
         after = _residual(r.targets)
         if isinstance(r, FixturePlacement) and r.pose is not None:
             x, y, yaw = r.pose
@@ -71,6 +75,20 @@ class Fix:
         return f"{what}; then {after}"
 
 
+def _handover_summary(r) -> str:
+    d = r.to_dict()
+    joints = ", ".join(f"{k} {v:.1f}" for k, v in d["helper"]["q_deg"].items())
+    pp = d["part_pose"]
+    after = d["residual_after"]
+    note = f" ({r.reason})" if r.reason else ""
+    return (
+        f"hold {r.workpiece!r} with the {r.helper_side} arm at {joints} deg (the part at "
+        f"x {pp['x_m']:.3f} m, y {pp['y_m']:.3f} m, z {pp['z_m']:.3f} m); then approach "
+        f"error {after['approach_error_deg']:.2f} deg, position error "
+        f"{after['position_error_mm']:.2f} mm (exact IK){note}"
+    )
+
+
 def _residual(checks) -> str:
     if not checks:
         return "(not verified)"
@@ -80,7 +98,7 @@ def _residual(checks) -> str:
 
 
 def fix_kinds(problem: Problem) -> list[str]:
-    """What the file allows moving: any of "fixture", "turntable", "base"."""
+    """What the file allows moving: any of "fixture", "turntable", "base", "handover"."""
     kinds = []
     if any(w.placement is not None for w in problem.workpieces.values()):
         kinds.append("fixture")
@@ -88,6 +106,8 @@ def fix_kinds(problem: Problem) -> list[str]:
         kinds.append("turntable")
     if problem.scene.mobile_base is not None:
         kinds.append("base")
+    if problem.helper_arm is not None:
+        kinds.append("handover")
     return kinds
 
 
@@ -106,6 +126,10 @@ def fixes_for(problem: Problem, robot: Robot | None = None) -> list[Fix]:
         out.append(Fix("turntable", choose_turntable_angle(problem, robot)))
     if "base" in kinds:
         out.append(Fix("base", place_base(problem, robot)))
+    if "handover" in kinds:
+        from planner.handover import handover_setup, plan_handover
+
+        out.append(Fix("handover", plan_handover(handover_setup(problem, robot))))
     return out
 
 

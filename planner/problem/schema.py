@@ -439,6 +439,20 @@ class HeldByHelper(_Table):
         0.0, description="how far the part may be turned off the stated grasp, in degrees, >= 0"
     )
 
+    def T_part_tool(self, jaw_sign: float = 1.0) -> np.ndarray:
+        """(4, 4) the helper's tool frame in the workpiece frame: origin at ``point``, z along
+        ``approach``, x along ``jaw`` (times ``jaw_sign``: the jaw line has no sign, and -1
+        gives the other way the part can sit), made exactly perpendicular to z."""
+        z = np.array(self.approach, dtype=float)
+        z /= np.linalg.norm(z)
+        x = float(jaw_sign) * np.array(self.jaw, dtype=float)
+        x -= (x @ z) * z
+        x /= np.linalg.norm(x)
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        T[:3, 3] = self.point
+        return T
+
     @model_validator(mode="after")
     def _jaw_perpendicular(self) -> HeldByHelper:
         off = abs(90.0 - angle_deg(self.approach, self.jaw))
@@ -845,6 +859,7 @@ class Problem(_Table):
     helper_arm: HelperArm | None = None
 
     _source: str = PrivateAttr(default="<problem>")
+    _held_pose: Any = PrivateAttr(default=None)
 
     @model_validator(mode="before")
     @classmethod
@@ -1059,6 +1074,10 @@ class Problem(_Table):
     ) -> np.ndarray:
         """(4, 4) pose of a workpiece frame in the world.
 
+        A workpiece held by the helper arm is where the helper at its start configuration
+        (``helper_arm.start_deg``) holds it with the stated grasp
+        (:func:`planner.problem.held.held_pose`).
+
         Args:
             name: the workpiece.
             pose: (x [m], y [m], yaw [rad]) to use instead of its current pose.
@@ -1069,11 +1088,17 @@ class Problem(_Table):
                 f"{', '.join(self.workpieces) or '(none)'}"
             )
         w = self.workpieces[name]
-        if w.held_by_helper is not None and pose is None:
-            raise InputError(
-                f"{self.source}: workpiece {name!r} is held by the helper arm: its pose comes "
-                "from the helper's configuration (planner handover plans it)"
-            )
+        if w.held_by_helper is not None:
+            if pose is not None:
+                raise InputError(
+                    f"{self.source}: workpiece {name!r} is held by the helper arm: its pose "
+                    "comes from the helper's configuration, not from a planar pose"
+                )
+            if self._held_pose is None:
+                from planner.problem.held import held_pose  # loads the helper's model
+
+                self._held_pose = held_pose(self)
+            return self._held_pose.copy()
         x, y, yaw = pose if pose is not None else (w.x, w.y, math.radians(w.yaw_deg))
         return planar_pose(float(x), float(y), self.workpiece_z(name), float(yaw))
 

@@ -189,6 +189,12 @@ def fix_poses(
         raise NoFixError(
             f"{problem.source}: the {fix.kind} fix is infeasible: {fix.result.reason}", fix=fix
         )
+    if fix.kind == "handover":
+        raise NoFixError(
+            f"{problem.source}: the fix is a hand-over by the helper arm, which moves both "
+            "arms; plan it with 'planner handover FILE --trajectory OUT'",
+            fix=fix,
+        )
     r = fix.result
     if isinstance(r, FixturePlacement):
         return fix, {r.workpiece: tuple(r.pose)}, None

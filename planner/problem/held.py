@@ -1,0 +1,98 @@
+"""A workpiece held by the helper arm: the helper's model and where it holds the part.
+
+The helper's base stands at ``helper_arm.base`` in the working arm's base frame, so
+
+    T_world_part = T_world_base T_base_helper T_helper_tool(q) T_tool_part
+
+with ``T_tool_part`` the inverse of :meth:`planner.problem.HeldByHelper.T_part_tool`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.errors import PlannerError, ProblemFileError
+from planner.model import Robot
+from planner.problem.load import robot_for
+from planner.problem.poses import planar_pose
+from planner.problem.schema import Problem
+
+__all__ = ["T_base_helper", "held_pose", "helper_robot", "helper_start"]
+
+
+def _rekeyed(exc: ProblemFileError, prefix: str) -> ProblemFileError:
+    head = f"{exc.file}: {exc.key}: " if exc.key else f"{exc.file}: "
+    message = str(exc)[len(head) :]
+    return ProblemFileError(exc.file, f"{prefix}.{exc.key}" if exc.key else prefix, message)
+
+
+def _helper_table(problem: Problem):
+    if problem.helper_arm is None or problem.held_workpiece is None:
+        raise ProblemFileError(
+            problem.source,
+            "helper_arm",
+            "missing: this file has no helper arm holding a workpiece ([helper_arm] and "
+            "[workpieces.NAME.held_by_helper])",
+        )
+    return problem.helper_arm
+
+
+def helper_robot(problem: Problem) -> Robot:
+    """The helper arm's robot with the limits of its table.
+
+    Raises:
+        ProblemFileError: no helper arm, or its robot does not load (the key named under
+            ``helper_arm``).
+    """
+    h = _helper_table(problem)
+    as_working = problem.model_copy(
+        update={"robot": h.robot, "joint_limits_deg": h.joint_limits_deg}
+    )
+    try:
+        return robot_for(as_working)
+    except ProblemFileError as exc:
+        raise _rekeyed(exc, "helper_arm") from None
+
+
+def helper_start(problem: Problem, helper: Robot) -> np.ndarray:
+    """(5,) the helper's start configuration [rad] (``start_deg``, others 0).
+
+    Raises:
+        ProblemFileError: an unknown joint, or a start outside the helper's limits.
+    """
+    h = _helper_table(problem)
+    q = np.zeros(5)
+    for name, deg in h.start_deg.items():
+        try:
+            q[helper.joint_index(name)] = math.radians(deg)
+        except PlannerError as exc:
+            raise ProblemFileError(
+                problem.source, f"helper_arm.start_deg.{name}", str(exc)
+            ) from None
+    if not helper.within_limits(q, tol=1e-9):
+        raise ProblemFileError(
+            problem.source,
+            "helper_arm.start_deg",
+            "the helper's start configuration is outside its joint limits",
+        )
+    return q
+
+
+def T_base_helper(problem: Problem) -> np.ndarray:
+    """(4, 4) the helper's base in the working arm's base frame."""
+    b = _helper_table(problem).base
+    return planar_pose(b.x, b.y, b.z, math.radians(b.yaw_deg))
+
+
+def held_pose(problem: Problem, q_helper: np.ndarray | None = None) -> np.ndarray:
+    """(4, 4) the held workpiece's pose in the world, the helper at ``q_helper`` (5,) [rad]
+    (default: its start configuration) holding it with the stated grasp."""
+    helper = helper_robot(problem)
+    q = helper_start(problem, helper) if q_helper is None else np.asarray(q_helper, dtype=float)
+    held = problem.workpieces[str(problem.held_workpiece)].held_by_helper
+    if held is None:  # held_workpiece says it is held
+        raise ProblemFileError(problem.source, "workpieces", "no held workpiece")
+    T_world_base = np.asarray(robot_for(problem).T_world_base)
+    return T_world_base @ T_base_helper(problem) @ helper.fk(q) @ np.linalg.inv(held.T_part_tool())
