@@ -19,6 +19,7 @@ examples:
   planner handover problems/handover_usb_side_socket.toml
   planner handover problems/handover_mug_sideways.toml --json
   planner handover problems/handover_usb_side_socket.toml --plot handover.png
+  planner handover problems/handover_usb_side_socket.toml --trajectory both_arms.csv
 
 The file has a [helper_arm] table (its robot, LeRobot side and base pose) and one
 workpiece with a [workpieces.NAME.held_by_helper] table (where the part sits in the
@@ -44,12 +45,22 @@ robustness (linearised and monte_carlo figures) and solver (IPOPT's statuses,
 iterations, build_ms, scan_ms, nlp_ms, verify_ms, robustness_ms, total_ms). Times are
 wall-clock and differ between runs; the rest is the same for the same input.
 
+--trajectory OUT plans both arms (mink in MuJoCo, one arm at a time, the other frozen in
+the scene): the helper from its start to the hold, then the working arm from its start
+to the pre-grasp point and straight in; each phase is replayed (approach line within 1
+mm, 5 mm from the scene and the other arm, speeds within the servo limits) and the whole
+timeline again in one MuJoCo model with both arms. The file has one row per frame:
+timestamp, frame_index, left_shoulder_pan.pos ... left_gripper.pos, right_... (LeRobot
+degrees, grippers 0..100) and phase (helper | working); JSON adds the replay figures.
+
 --limits applies measured limits to the working arm; the helper's come from its table.
 
-exit status: 0 done (also when no hold exists: status and reason say so), 2 bad input.
+exit status: 0 done (also when no hold exists: status and reason say so), 1 the motion
+was planned but its replay fails, 2 bad input.
 """
 
 MAX_SAMPLES = 10_000
+MAX_FPS = 1000.0
 MAX_STARTS = 32
 
 
@@ -77,6 +88,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help=f"NLP starts (1 to {MAX_STARTS}; default 3)",
     )
+    p.add_argument(
+        "--trajectory",
+        metavar="OUT",
+        default=None,
+        help="plan both arms' motion (the helper to the hold, then the working arm in) and "
+        "write it: .csv, .json or .npz with LeRobot's bimanual names",
+    )
+    p.add_argument(
+        "--target", default=None, help="the target the motion goes to (default: the first)"
+    )
+    p.add_argument(
+        "--fps", type=float, default=30.0, help="frames per second of --trajectory (default 30)"
+    )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
 
@@ -93,6 +117,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--seed must be 0 to {2**32 - 1}, got {args.seed}")
     if args.plot is not None:
         check_output_file(args.plot, (".png", ".svg", ".pdf"), "plot", args.force)
+    if args.trajectory is not None:
+        check_output_file(args.trajectory, (".csv", ".json", ".npz"), "trajectory", args.force)
+        if not (math.isfinite(args.fps) and 1.0 <= args.fps <= MAX_FPS):
+            raise InputError(f"--fps must be 1 to {MAX_FPS:g}, got {args.fps:g}")
     problem = load_problem(args.file)
     if problem.helper_arm is None:
         raise InputError(
@@ -103,11 +131,30 @@ def run(args: argparse.Namespace) -> int:
     plan = plan_handover(setup, starts=args.starts, samples=args.samples, seed=args.seed)
     if args.plot is not None:
         plot_handover(args.plot, setup, plan, args.force)
+    motion = None
+    if args.trajectory is not None:
+        from planner.handover.motion import plan_handover_motion, write_handover_motion
+
+        if not plan.feasible:
+            raise InputError(f"{args.file}: no hand-over to plan a motion for: {plan.reason}")
+        motion = plan_handover_motion(setup, plan, args.target, fps=args.fps)
+        write_handover_motion(motion, args.trajectory, args.force)
     if args.json:
-        print_json(plan.to_dict(args.file))
+        d = plan.to_dict(args.file)
+        d["trajectory"] = None if motion is None else motion.to_dict()
+        print_json(d)
     else:
-        print("\n".join(handover_lines(plan, args.file)))
-    return 0
+        lines = handover_lines(plan, args.file)
+        if motion is not None:
+            m = motion.to_dict()
+            verdict = "passes" if m["passed"] else "fails: " + "; ".join(m["failures"])
+            lines += _wrap(
+                f"motion to {m['target']}: {m['duration_s']:.2f} s, {m['frames']} frames, "
+                f"arms at least {m['arm_clearance_mm']:.1f} mm apart; the replay {verdict}; "
+                f"written to {args.trajectory}"
+            )
+        print("\n".join(lines))
+    return 1 if motion is not None and not motion.passed else 0
 
 
 def _wrap(text: str, indent: str = "  ") -> list[str]:

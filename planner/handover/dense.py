@@ -24,7 +24,7 @@ from planner.handover.setup import HandoverSetup
 __all__ = ["DenseResult", "dense_search", "hold_objective"]
 
 
-def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float, slots):
+def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float, slots, selfs):
     kinds = tuple(set_kind(s) for s in setup.part_sets)
     nlp = cached_nlp(
         setup.working,
@@ -46,6 +46,7 @@ def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float, slots)
         setup.fixed_in_world,
         setup.part_corners,
         slots,
+        selfs,
     )
     return nlp, p
 
@@ -59,12 +60,13 @@ def hold_objective(
 ) -> float:
     """The NLP's objective of a hold (:func:`planner.handover.margin_objective` of its
     margins, evaluated by the NLP's own expressions); -inf when an arm or the part's
-    obstacles go below the table or the arms' spheres come closer than ``d_min``. The
+    obstacles go below the table, the arms' spheres come closer than ``d_min``, or an
+    arm's own spheres do (its self pairs). The
     targets' exactness is not part of it (the caller checks that)."""
     from planner.handover.solve import hold_slots
 
-    slots, _ = hold_slots(setup, q_helper, q_working)
-    nlp, p = _nlp_and_parameters(setup, grasp, d_min, slots)
+    slots, _, selfs, _ = hold_slots(setup, q_helper, q_working)
+    nlp, p = _nlp_and_parameters(setup, grasp, d_min, slots, selfs)
     x = np.concatenate([q_helper, np.asarray(q_working).reshape(-1), [0.0, 0.0]])
     j, c, t = (float(v) for v in nlp.margins(x, p))
     return -math.inf if t < -1e-9 else margin_objective(j, c)

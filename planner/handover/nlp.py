@@ -16,7 +16,13 @@ variables. With ``T_world_part(q_h) = T_world_helper T_helper_tool(q_h) T_tool_p
                                                  for every pair of collision spheres
                 z(s) - r >= table height for the spheres past each shoulder, and the
                 held part's obstacle corners above the table
+                |s_a - s_b| - r_a - r_b >= SELF_CLEARANCE_M for an arm's own self pairs
                 joint limits as bounds.
+
+The sphere pairs enter through slots (parameters: which frame, which centre): the
+N_SLOTS closest pairs between the arms per target and the N_SELF closest self pairs per
+arm configuration, chosen at the start and renewed at the answer until no other pair is
+too close (:func:`planner.handover.solve_nlp`).
 
 t_j is the smallest joint margin (a fraction of each joint's range, at most 0.5), t_c the
 arms' sphere clearance beyond ``d_min``, counted up to ``CLEARANCE_SCALE``. Numbers that
@@ -43,13 +49,16 @@ __all__ = [
     "HANDOVER_IPOPT_OPTIONS",
     "W_CLEARANCE",
     "HandoverNLP",
+    "N_SELF",
     "N_SLOTS",
+    "SELF_CLEARANCE_M",
     "build_handover_nlp",
     "cached_nlp",
     "clearance_slots",
     "idle_slots",
     "margin_objective",
     "nlp_parameters",
+    "self_slots_of",
     "set_kind",
 ]
 
@@ -66,7 +75,7 @@ HANDOVER_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.sb": "yes",
     "ipopt.tol": 1e-9,
     "ipopt.constr_viol_tol": 1e-10,
-    "ipopt.max_iter": 150,
+    "ipopt.max_iter": 100,  # answers took 20-90 iterations; starts that fail take more
     "ipopt.bound_relax_factor": 0.0,
     # the starts are close to an answer already: a small first barrier parameter and the
     # adaptive update took 16-22 iterations instead of 20-30
@@ -79,6 +88,10 @@ _PER_TARGET = 14  # p (3), c (3), u (3), v (3), fixed (1), cos (1)
 N_SLOTS = 12
 """Sphere pairs per target the NLP keeps apart: the closest ones at the start, renewed
 from the answer until no other pair is closer (see :func:`clearance_slots`)."""
+N_SELF = 4
+"""The same for each arm's own self pairs, per configuration."""
+SELF_CLEARANCE_M = 0.002
+"""The gap an arm's own self pairs keep [m] (the one-arm planner asks for 1 mm)."""
 _PER_SLOT = 19  # helper frame one-hot (6), centre (3), working one-hot (6), centre (3), radii
 
 
@@ -112,7 +125,8 @@ class HandoverNLP:
         n_corners: held-part obstacle corners kept above the table.
         margins: CasADi function ``(x, p) -> (joint, clearance, table)``: the smallest
             joint margin (fraction of the range), the smallest sphere clearance beyond
-            d_min [m] and the smallest height above the table [m] of a configuration
+            d_min [m] between the arms, and the smallest of the heights above the table
+            and the self-clearances beyond SELF_CLEARANCE_M [m] of a configuration
             (the epigraph variables at their best for it are ``t_j = joint`` and
             ``t_c = clip(clearance / CLEARANCE_SCALE_M, 0, 1)``).
     """
@@ -179,7 +193,8 @@ def build_handover_nlp(
     M = len(kinds)
     x = ca.SX.sym("x", 5 + 5 * M + 2)
     n_slots = N_SLOTS * _PER_SLOT * M
-    p = ca.SX.sym("p", 12 + 12 + 2 + 20 + _PER_TARGET * M + 3 * n_corners + n_slots)
+    n_self = N_SELF * _PER_SLOT * (M + 1)
+    p = ca.SX.sym("p", 12 + 12 + 2 + 20 + _PER_TARGET * M + 3 * n_corners + n_slots + n_self)
     qh = x[0:5]
     tj, tc = x[5 + 5 * M], x[6 + 5 * M]
     T_wh = _pose(p[0:12])
@@ -219,7 +234,24 @@ def build_handover_nlp(
         if link >= 1:
             above(c[2] - helper_spheres.radius[k] - table)
     corners = p[off + _PER_TARGET * M : off + _PER_TARGET * M + 3 * n_corners]
-    slots = p[off + _PER_TARGET * M + 3 * n_corners :]
+    slots = p[
+        off + _PER_TARGET * M + 3 * n_corners : off + _PER_TARGET * M + 3 * n_corners + n_slots
+    ]
+    selfs = p[off + _PER_TARGET * M + 3 * n_corners + n_slots :]
+
+    def self_apart(k0, frames, T):
+        for k in range(N_SELF):
+            sl = selfs[(k0 * N_SELF + k) * _PER_SLOT : (k0 * N_SELF + k + 1) * _PER_SLOT]
+            d = ca.sqrt(
+                ca.sumsqr(
+                    _slot_centre(sl[0:6], sl[6:9], frames, T)
+                    - _slot_centre(sl[9:15], sl[15:18], frames, T)
+                )
+                + 1e-12
+            )
+            above(d - sl[18] - SELF_CLEARANCE_M)
+
+    self_apart(0, Fh_all, T_wh)
     for i in range(n_corners):
         pc = T_wp @ ca.vertcat(corners[3 * i : 3 * i + 3], 1.0)
         above(pc[2] - table)
@@ -254,6 +286,7 @@ def build_handover_nlp(
         for k, (link, cwk) in enumerate(zip(working_spheres.link, sw, strict=True)):
             if link >= 1:
                 above(cwk[2] - working_spheres.radius[k] - table)
+        self_apart(i + 1, Fw_all, T_ww)
         S = slots[i * N_SLOTS * _PER_SLOT : (i + 1) * N_SLOTS * _PER_SLOT]
         for k in range(N_SLOTS):
             sl = S[k * _PER_SLOT : (k + 1) * _PER_SLOT]
@@ -334,9 +367,11 @@ def nlp_parameters(
     fixed: np.ndarray,
     corners: np.ndarray,
     slots: np.ndarray | None = None,
+    self_slots: np.ndarray | None = None,
 ) -> np.ndarray:
     """The parameter vector of :func:`build_handover_nlp`; ``slots`` (M, N_SLOTS, 19) from
-    :func:`clearance_slots` (default: every slot idle)."""
+    :func:`clearance_slots` and ``self_slots`` (M + 1, N_SELF, 19) from
+    :func:`self_slots_of` (the helper's first; default: every slot idle)."""
     parts = [
         _flat(T_world_helper),
         _flat(T_tool_part),
@@ -355,6 +390,9 @@ def nlp_parameters(
     if slots is None:
         slots = idle_slots(len(sets))
     parts.append(np.asarray(slots, dtype=float).reshape(-1))
+    if self_slots is None:
+        self_slots = idle_slots(len(sets) + 1, N_SELF)
+    parts.append(np.asarray(self_slots, dtype=float).reshape(-1))
     return np.concatenate([np.asarray(a, dtype=float).reshape(-1) for a in parts])
 
 
@@ -367,9 +405,9 @@ def margin_objective(joint: float, clearance_m: float) -> float:
     return float(joint) + W_CLEARANCE * min(1.0, max(0.0, clearance_m / CLEARANCE_SCALE_M))
 
 
-def idle_slots(n_targets: int) -> np.ndarray:
-    """(M, N_SLOTS, 19) slots that constrain nothing (their radii sum is -1e3 m)."""
-    out = np.zeros((n_targets, N_SLOTS, _PER_SLOT))
+def idle_slots(n: int, per: int = N_SLOTS) -> np.ndarray:
+    """(n, per, 19) slots that constrain nothing (their radii sum is -1e3 m)."""
+    out = np.zeros((n, per, _PER_SLOT))
     out[:, :, 0] = out[:, :, 9] = 1.0
     out[:, :, 18] = -1e3
     return out
@@ -394,4 +432,19 @@ def clearance_slots(
         out[k, 9 + 1 + int(working_spheres.link[b])] = 1.0
         out[k, 15:18] = working_spheres.centre[b]
         out[k, 18] = helper_spheres.radius[a] + working_spheres.radius[b]
+    return out
+
+
+def self_slots_of(spheres: ArmSpheres, gaps: np.ndarray) -> np.ndarray:
+    """(N_SELF, 19) the self slots of one arm configuration: its N_SELF self pairs with the
+    smallest gaps (P,) (:func:`planner.handover.spheres.self_gaps`)."""
+    out = idle_slots(1, N_SELF)[0]
+    for k, f in enumerate(np.argsort(gaps)[:N_SELF]):
+        a, b = spheres.self_pairs[int(f)]
+        out[k, :] = 0.0
+        out[k, 1 + int(spheres.link[a])] = 1.0
+        out[k, 6:9] = spheres.centre[a]
+        out[k, 9 + 1 + int(spheres.link[b])] = 1.0
+        out[k, 15:18] = spheres.centre[b]
+        out[k, 18] = spheres.radius[a] + spheres.radius[b]
     return out

@@ -128,7 +128,8 @@ class SolverFigures:
         statuses: IPOPT's return status per start.
         iterations: IPOPT's iterations per start.
         build_ms: building the NLP (0 when it was cached); scan_ms, nlp_ms, verify_ms,
-            robustness_ms, total_ms: wall-clock times.
+            robustness_ms, before_ms (the figures with the helper at its start), total_ms:
+            wall-clock times. The solve itself is scan + nlp + verify (:attr:`solve_ms`).
     """
 
     holds_scanned: int
@@ -142,6 +143,11 @@ class SolverFigures:
     verify_ms: float
     robustness_ms: float
     total_ms: float
+    before_ms: float = 0.0
+
+    @property
+    def solve_ms(self) -> float:
+        return self.scan_ms + self.nlp_ms + self.verify_ms
 
     def to_dict(self) -> dict:
         counts: dict[str, int] = {}
@@ -159,6 +165,8 @@ class SolverFigures:
             "nlp_ms": round(self.nlp_ms, 2),
             "verify_ms": round(self.verify_ms, 2),
             "robustness_ms": round(self.robustness_ms, 2),
+            "before_ms": round(self.before_ms, 2),
+            "solve_ms": round(self.solve_ms, 2),
             "total_ms": round(self.total_ms, 2),
         }
 

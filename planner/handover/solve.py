@@ -30,17 +30,19 @@ from planner.handover.cell import HandoverCell, build_cell
 from planner.handover.grasp import Grasp
 from planner.handover.nlp import (
     CLEARANCE_SCALE_M,
+    SELF_CLEARANCE_M,
     cached_nlp,
     clearance_slots,
     margin_objective,
     nlp_parameters,
+    self_slots_of,
     set_kind,
 )
 from planner.handover.result import HandoverPlan, HandoverTarget, Residual, SolverFigures
 from planner.handover.robustness import grasp_robustness
 from planner.handover.seeds import Seed, handover_seeds, working_reach
 from planner.handover.setup import HandoverSetup, handover_setup
-from planner.handover.spheres import pair_gaps, sphere_centres
+from planner.handover.spheres import pair_gaps, self_gaps, sphere_centres
 from planner.kinematics import joint_frames
 from planner.problem import Problem
 
@@ -49,6 +51,7 @@ __all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "solve_nlp"]
 ARM_CLEARANCE_M = 0.005
 """The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
 _STARTS = 3
+_TRIES = 3  # starts tried at most, per start asked for, until that many converge
 _POSITION_CHECK_M = 1e-6
 _FEASIBLE_G = 1e-6
 
@@ -58,20 +61,30 @@ def _joint_margin(robot, q) -> float:
     return float(np.min(np.minimum(q - robot.lower, robot.upper - q)))
 
 
-def hold_slots(setup: HandoverSetup, q_helper: np.ndarray, q_working: np.ndarray) -> np.ndarray:
-    """(M, N_SLOTS, 19) the NLP's clearance slots for a configuration: per target the
-    closest sphere pairs between the helper at ``q_helper`` and the working arm at
-    ``q_working[m]``, and the smallest gap over all pairs per target (M,)."""
+def hold_slots(
+    setup: HandoverSetup, q_helper: np.ndarray, q_working: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The NLP's collision slots for a configuration: ``(slots, smallest, self_slots,
+    smallest_self)``: per target the closest sphere pairs between the helper at
+    ``q_helper`` and the working arm at ``q_working[m]`` (M, N_SLOTS, 19) and the smallest
+    gap over all pairs (M,); each arm configuration's closest self pairs (M + 1, N_SELF,
+    19), the helper's first, and the smallest self gap over all of them [m]."""
     Fh = joint_frames(setup.helper.chain, np.asarray(q_helper, dtype=float)[None])
     Sh = sphere_centres(setup.helper_spheres, Fh, setup.T_world_helper)[0]
     Fw = joint_frames(setup.working.chain, np.asarray(q_working, dtype=float).reshape(-1, 5))
     Sw = sphere_centres(setup.working_spheres, Fw, np.asarray(setup.working.T_world_base))
     slots, smallest = [], []
+    g = self_gaps(setup.helper_spheres, Sh)
+    selfs = [self_slots_of(setup.helper_spheres, g)]
+    small_self = float(g.min()) if len(g) else np.inf
     for m in range(len(Sw)):
         gaps = pair_gaps(setup.helper_spheres, Sh, setup.working_spheres, Sw[m])
         slots.append(clearance_slots(setup.helper_spheres, setup.working_spheres, gaps))
         smallest.append(float(gaps.min()))
-    return np.array(slots), np.array(smallest)
+        g = self_gaps(setup.working_spheres, Sw[m])
+        selfs.append(self_slots_of(setup.working_spheres, g))
+        small_self = min(small_self, float(g.min()) if len(g) else np.inf)
+    return np.array(slots), np.array(smallest), np.array(selfs), small_self
 
 
 def solve_nlp(
@@ -106,8 +119,8 @@ def solve_nlp(
     stats: dict = {}
     ok = False
     for _ in range(max(1, rounds)):
-        slots, _ = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
-        p = _parameters(setup, seed.grasp, d_min, slots)
+        slots, _, selfs, _ = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
+        p = _parameters(setup, seed.grasp, d_min, slots, selfs)
         j, c, _ = (float(v) for v in nlp.margins(x, p))
         x[-2], x[-1] = min(j, 0.5), min(1.0, max(0.0, c / CLEARANCE_SCALE_M))
         sol = nlp.solver(x0=x, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
@@ -117,20 +130,28 @@ def solve_nlp(
         g = np.array(sol["g"]).reshape(-1)
         viol = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg, initial=0.0)))
         ok = bool(stats.get("success", False)) and viol <= _FEASIBLE_G
-        _, smallest = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
-        if not ok or float(smallest.min()) >= d_min - _FEASIBLE_G:
+        _, smallest, _, small_self = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
+        if not ok or (
+            float(smallest.min()) >= d_min - _FEASIBLE_G
+            and small_self >= SELF_CLEARANCE_M - _FEASIBLE_G
+        ):
             break
         ok = False  # a pair outside the slots came too close: renew them here
     stats["iter_count"] = iters
     if not ok:
         return x, stats, False, -math.inf
-    slots, smallest = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
-    j, c, _ = (float(v) for v in nlp.margins(x, _parameters(setup, seed.grasp, d_min, slots)))
+    slots, _, selfs, _ = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
+    p = _parameters(setup, seed.grasp, d_min, slots, selfs)
+    j, c, _ = (float(v) for v in nlp.margins(x, p))
     return x, stats, True, margin_objective(j, c)
 
 
 def _parameters(
-    setup: HandoverSetup, grasp: Grasp, d_min: float, slots: np.ndarray | None = None
+    setup: HandoverSetup,
+    grasp: Grasp,
+    d_min: float,
+    slots: np.ndarray | None = None,
+    selfs: np.ndarray | None = None,
 ) -> np.ndarray:
     return nlp_parameters(
         setup.T_world_helper,
@@ -144,6 +165,7 @@ def _parameters(
         setup.fixed_in_world,
         setup.part_corners,
         slots,
+        selfs,
     )
 
 
@@ -208,7 +230,9 @@ def plan_handover(
 
     Args:
         problem: a problem file with a helper arm (or its :class:`HandoverSetup`).
-        starts: NLP starts (the best holds of the scan, both grasp variants together).
+        starts: NLP answers wanted: the best holds of the scan (both grasp variants
+            together) are tried in order until this many converge (at most three times
+            as many tries); the best answer is kept.
         d_min: the smallest distance the arms' covering spheres keep [m].
         samples: Monte Carlo draws of the grasp error.
         seed: their seed.
@@ -249,18 +273,24 @@ def plan_handover(
     t_nlp = time.perf_counter()
     statuses, iters = [], []
     best = None
-    for s in all_seeds[: max(1, starts)]:
+    solved = 0
+    for s in all_seeds[: _TRIES * max(1, starts)]:
         x, stats, ok, obj = solve_nlp(setup, s, d_min)
         statuses.append(str(stats.get("return_status", "unknown")))
         iters.append(int(stats.get("iter_count", 0)))
         if ok and (best is None or obj > best[2]):
             best = (s, x, obj)
+        solved += ok
+        if solved >= starts:
+            break
     nlp_ms = 1000 * (time.perf_counter() - t_nlp)
     converged = sum(st in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for st in statuses)
     holds = sum(sc.holds for sc in scans)
 
-    t_ver = time.perf_counter()
+    t_before = time.perf_counter()
     before = _before(setup)
+    before_ms = 1000 * (time.perf_counter() - t_before)
+    t_ver = time.perf_counter()
     reason = ""
     if best is None:
         reason = _why_not(setup, scans, all_seeds, starts, d_min)
@@ -278,6 +308,7 @@ def plan_handover(
             verify_ms,
             0.0,
             1000 * (time.perf_counter() - t0),
+            before_ms,
         )
         return HandoverPlan(
             "infeasible",
@@ -357,6 +388,7 @@ def plan_handover(
         verify_ms,
         rob_ms,
         1000 * (time.perf_counter() - t0),
+        before_ms,
     )
     return HandoverPlan(
         status,

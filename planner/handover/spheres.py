@@ -14,7 +14,7 @@ is checked on the model's own geometry (:mod:`planner.handover.cell`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -22,7 +22,7 @@ import numpy as np
 from planner.kinematics import joint_frames
 from planner.model import Robot
 
-__all__ = ["INFLATE_M", "ArmSpheres", "arm_spheres", "pair_gaps", "sphere_centres"]
+__all__ = ["INFLATE_M", "ArmSpheres", "arm_spheres", "pair_gaps", "self_gaps", "sphere_centres"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,12 +35,17 @@ class ArmSpheres:
         centre: (K, 3) the centres [m] in that frame.
         radius: (K,) the radii [m].
         geom: (K,) the model geom each sphere covers (its name).
+        self_pairs: (P, 2) sphere index pairs of the arm itself that must stay apart: the
+            spheres of geom pairs the one-arm planner checks for self-collision
+            (:func:`planner.trajectory.build_scene`: not on one body or on neighbouring
+            bodies, and apart at the zero pose).
     """
 
     link: np.ndarray
     centre: np.ndarray
     radius: np.ndarray
     geom: tuple[str, ...]
+    self_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
 
     @property
     def moving(self) -> np.ndarray:
@@ -133,8 +138,22 @@ def arm_spheres(robot: Robot, inflate: float = INFLATE_M) -> ArmSpheres:
             centres.append(T[:3, :3] @ c + T[:3, 3])
             radii.append(r)
             names.append(name)
+    from planner.trajectory import build_scene  # the one rule for self-collision pairs
+
+    sm = build_scene(robot)
+    eligible = {frozenset((sm.model.geom(a).name, sm.model.geom(b).name)) for a, b in sm.self_pairs}
+    pairs = [
+        (i, j)
+        for i in range(len(names))
+        for j in range(i + 1, len(names))
+        if names[i] != names[j] and frozenset((names[i], names[j])) in eligible
+    ]
     return ArmSpheres(
-        np.array(links, dtype=int), np.array(centres, dtype=float), np.array(radii), tuple(names)
+        np.array(links, dtype=int),
+        np.array(centres, dtype=float),
+        np.array(radii),
+        tuple(names),
+        np.array(pairs, dtype=int).reshape(-1, 2),
     )
 
 
@@ -168,3 +187,11 @@ def pair_gaps(
     gap = d - a.radius[:, None] - b.radius[None, :]
     gap[np.ix_(a.link < 0, b.link < 0)] = np.inf
     return gap
+
+
+def self_gaps(spheres: ArmSpheres, centres: np.ndarray) -> np.ndarray:
+    """(P,) gaps [m] of an arm's self pairs (:attr:`ArmSpheres.self_pairs`) from its sphere
+    centres (K, 3)."""
+    i, j = spheres.self_pairs[:, 0], spheres.self_pairs[:, 1]
+    d = np.linalg.norm(centres[i] - centres[j], axis=1)
+    return d - spheres.radius[i] - spheres.radius[j]
