@@ -41,8 +41,8 @@ def _subparsers() -> dict[str, argparse.ArgumentParser]:
 
 SUB = _subparsers()
 COMMANDS = sorted(SUB)
-EXIT_ONE = {"trajectory"}  # planned, but the replay finds a failure (its --help says so)
-WRITERS = {"--plot", "--out", "--npz"}
+EXIT_ONE = {"trajectory", "handover"}  # planned, but the replay finds a failure (--help says)
+WRITERS = {"--plot", "--out", "--npz", "--trajectory"}
 
 
 def _help(name: str) -> str:
@@ -70,6 +70,7 @@ def test_the_subcommands():
         "view",
         "viz",
         "diagnose",
+        "handover",
     }
 
 
@@ -170,6 +171,7 @@ def json_commands(tmp_path_factory):
         "base": ["base", str(P / "fix_lekiwi_valve.toml"), "--samples", "200", "--json"],
         "trajectory": ["trajectory", str(P / "pick_cube_into_bin.toml"), "--json"],
         "diagnose": ["diagnose", str(dataset), "--task", str(task), "--json"],
+        "handover": ["handover", str(P / "handover_usb_side_socket.toml"), "--json"],
     }
 
 
@@ -185,7 +187,19 @@ def test_every_json_command_is_covered(json_commands):
 
 
 @pytest.mark.parametrize(
-    "name", ["describe", "ik", "sweep", "map", "check", "place", "base", "trajectory", "diagnose"]
+    "name",
+    [
+        "describe",
+        "ik",
+        "sweep",
+        "map",
+        "check",
+        "place",
+        "base",
+        "trajectory",
+        "diagnose",
+        "handover",
+    ],
 )
 def test_every_json_key_is_documented(name, json_commands):
     out = io.StringIO()

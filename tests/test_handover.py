@@ -114,21 +114,28 @@ def test_working_arm_error_equals_its_exact_ik_at_the_part_pose(solved):
 
 
 def test_nlp_reaches_at_least_the_dense_grid_objective():
-    """A 4-per-joint grid over the helper's five joints (both grasp variants, 2,048 holds,
-    each scored with the working arm's exact IK and the NLP's own objective, targets
-    within their tolerance, which the NLP's exact targets are not allowed): the NLP's
-    answer is at least as good."""
+    """Dense grids over the helper's five joints, each hold scored with the working arm's
+    exact IK and the NLP's own objective. Over the whole joint box (4 per joint, both grasp
+    variants, 2,048 holds) no hold even brings the target within 1 deg; on the small case
+    of the box 6 deg either side of the NLP's hold (4 per joint, its grasp, 1,024 holds;
+    holds within 1 deg, looser than the NLP's exact target) the NLP's answer is at least
+    as good as the grid's best, which is some way from the joint limits too."""
     setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
     plan = plan_handover(setup, samples=0)
-    grid = dense_search(setup, 4)
-    assert grid.points == 2 * 4**5
-    assert plan.objective >= grid.objective - 1e-9
-    # and the grid's objective is the NLP's objective function at the grid's hold
-    if grid.q_helper is not None:
-        again = hold_objective(setup, grid.grasp, grid.q_helper, grid.q_working)
-        assert again == pytest.approx(grid.objective, abs=1e-12)
-    # the NLP's objective re-evaluated on its own answer
     grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+    full = dense_search(setup, 4, max_error_deg=1.0)
+    assert full.points == 2 * 4**5
+    assert plan.objective >= full.objective - 1e-9
+    local = dense_search(
+        setup, 4, max_error_deg=1.0, around=plan.q_helper, half_width_deg=6.0, grasps=[grasp]
+    )
+    assert local.points == 4**5 and local.qualified > 0
+    assert local.objective > 0.0
+    assert plan.objective >= local.objective - 1e-9
+    # the grid's objective is the NLP's objective function at the grid's hold
+    again = hold_objective(setup, local.grasp, local.q_helper, local.q_working)
+    assert again == pytest.approx(local.objective, abs=1e-12)
+    # and the NLP's objective re-evaluated on its own answer
     qw = np.array([t.q for t in plan.targets])
     assert hold_objective(setup, grasp, plan.q_helper, qw) == pytest.approx(
         plan.objective, abs=1e-9

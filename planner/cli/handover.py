@@ -42,8 +42,10 @@ joint_margin_deg, helper_joint_margin_deg, reach_margin_mm, scene_clearance_mm),
 targets (a list: per target q_deg, approach_error_deg, position_error_mm,
 lower_bound_deg, exact_error_deg, residual_before, residual_after, margins, ...),
 robustness (linearised and monte_carlo figures) and solver (IPOPT's statuses,
-iterations, build_ms, scan_ms, nlp_ms, verify_ms, robustness_ms, total_ms). Times are
-wall-clock and differ between runs; the rest is the same for the same input.
+iterations, build_ms, scan_ms, nlp_ms, verify_ms, robustness_ms, before_ms, solve_ms,
+total_ms), and trajectory (null, or with --trajectory the motion's figures: passed,
+failures, duration_s, frames, arm_clearance_mm, helper_phase, working_phase, plan_ms).
+Times are wall-clock and differ between runs; the rest is the same for the same input.
 
 --trajectory OUT plans both arms (mink in MuJoCo, one arm at a time, the other frozen in
 the scene): the helper from its start to the hold, then the working arm from its start
@@ -55,8 +57,8 @@ degrees, grippers 0..100) and phase (helper | working); JSON adds the replay fig
 
 --limits applies measured limits to the working arm; the helper's come from its table.
 
-exit status: 0 done (also when no hold exists: status and reason say so), 1 the motion
-was planned but its replay fails, 2 bad input.
+exit status: 0 done (also when no hold exists: status and reason say so), 1 planned,
+but the replay of the --trajectory motion finds a failure, 2 bad input.
 """
 
 MAX_SAMPLES = 10_000

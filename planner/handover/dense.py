@@ -100,18 +100,28 @@ def dense_search(
     *,
     max_error_deg: float | None = None,
     d_min: float = 0.005,
+    around: np.ndarray | None = None,
+    half_width_deg: float = 5.0,
+    grasps=None,
 ) -> DenseResult:
-    """The best hold on an ``n``-per-joint grid over the helper's five joints (both grasp
-    variants), ends of each range included."""
+    """The best hold on an ``n``-per-joint grid over the helper's five joints, ends of each
+    range included: the whole joint box, or with ``around`` (5,) [rad] the box of
+    ``half_width_deg`` about it (inside the limits); both grasp variants, or ``grasps``."""
     t0 = time.perf_counter()
     h = setup.helper
-    axes = [np.linspace(h.lower[j], h.upper[j], n) for j in range(5)]
+    lo, hi = np.array(h.lower), np.array(h.upper)
+    if around is not None:
+        w = np.radians(half_width_deg)
+        lo = np.maximum(lo, np.asarray(around, dtype=float) - w)
+        hi = np.minimum(hi, np.asarray(around, dtype=float) + w)
+    axes = [np.linspace(lo[j], hi[j], n) for j in range(5)]
     Q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 5)
     M = len(setup.part_targets)
     arm = planar_arm(setup.working)
     best = (-math.inf, None, None, None, math.inf)
     qualified = 0
-    for grasp in setup.grasps:
+    grasps = setup.grasps if grasps is None else tuple(grasps)
+    for grasp in grasps:
         Ts = setup.T_world_helper @ h.fk(Q) @ grasp.T_tool_part
         P = np.empty((len(Q) * M, 3))
         sets, tol = [], []
@@ -132,5 +142,12 @@ def dense_search(
             if obj > best[0]:
                 best = (obj, Q[i].copy(), qw, grasp, float(err[i * M : (i + 1) * M].max()))
     return DenseResult(
-        best[0], best[1], best[2], best[3], best[4], 2 * len(Q), qualified, time.perf_counter() - t0
+        best[0],
+        best[1],
+        best[2],
+        best[3],
+        best[4],
+        len(grasps) * len(Q),
+        qualified,
+        time.perf_counter() - t0,
     )

@@ -1,0 +1,131 @@
+"""The hand-over optimiser against a dense grid over the helper's joints, and the two-arm
+trajectory, in one run.
+
+For each shipped hand-over file (``problems/handover_*.toml`` with a hold):
+
+1. ``plan_handover`` (the analytic scan, IPOPT from the best starts, the checks on both
+   arms' models), the NLP built once before the timed runs: the median CPU time (this
+   process) and wall time (which on a shared machine also counts waiting for a core) of
+   ``--repeats`` solves, as ``solve`` (scan + NLP + verification) and ``total`` (with
+   the figures at the helper's start; no Monte Carlo run);
+2. for the one-target files, the dense grid (:func:`planner.handover.dense_search`):
+   ``n`` samples per helper joint (ends included, both grasp variants), each hold scored
+   with the working arm's exact IK and the NLP's own objective, targets within their
+   tolerance (looser than the NLP's exact targets). The grid grows (n = 3, 4, ...
+   ``--max-n``) until its best objective reaches the NLP's; the ratio of times is taken
+   against that grid, or, when none reaches it, against the largest one run (then a lower
+   bound on the speed-up: ``grid_reached`` false);
+3. ``plan_handover_motion`` (both arms planned with mink and replayed, the whole timeline
+   again in the two-arm model): median wall and CPU time of ``--repeats`` runs.
+
+Targets: one solve < 300 ms for a one-target file, >= 50x faster than the grid that
+reaches the same objective, the two-arm trajectory < 500 ms.
+
+    python benchmarks/handover.py [--repeats 5] [--max-n 5]
+
+Prints a table, then one JSON line with every figure. Absolute times on shared machines
+are noise; the ratios are the result.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from planner.handover import dense_search, handover_setup, plan_handover  # noqa: E402
+from planner.handover.motion import plan_handover_motion  # noqa: E402
+from planner.problem import load_problem  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _timed(fn, repeats: int):
+    walls, cpus, out = [], [], None
+    for _ in range(repeats):
+        w, c = time.perf_counter(), time.process_time()
+        out = fn()
+        walls.append(1000 * (time.perf_counter() - w))
+        cpus.append(1000 * (time.process_time() - c))
+    return out, statistics.median(walls), statistics.median(cpus)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--max-n", type=int, default=5)
+    args = ap.parse_args()
+    rows = []
+    for path in sorted((ROOT / "problems").glob("handover_*.toml")):
+        setup = handover_setup(load_problem(path))
+        first = plan_handover(setup, samples=0)  # builds the NLP
+        if not first.feasible:
+            continue
+        solve_parts = []
+
+        def run(setup=setup, solve_parts=solve_parts):
+            p = plan_handover(setup, samples=0)
+            solve_parts.append(p.solver)
+            return p
+
+        plan, wall, cpu = _timed(run, args.repeats)
+        row = {
+            "file": path.name,
+            "targets": len(setup.part_targets),
+            "objective": plan.objective,
+            "residual_after_deg": plan.worst("after")["approach_error_deg"],
+            "residual_after_mm": plan.worst("after")["position_error_mm"],
+            "residual_before_deg": plan.worst("before")["approach_error_deg"],
+            "solve_wall_ms": statistics.median(s.solve_ms for s in solve_parts),
+            "total_wall_ms": wall,
+            "total_cpu_ms": cpu,
+            "build_ms": first.solver.build_ms,
+        }
+        if len(setup.part_targets) == 1:
+            grids = []
+            for n in range(3, args.max_n + 1):
+                c = time.process_time()
+                g = dense_search(setup, n)
+                grids.append((n, g, 1000 * g.time_s, 1000 * (time.process_time() - c)))
+                if g.objective >= plan.objective - 1e-9:
+                    break
+            n, g, gw, gc = grids[-1]
+            row.update(
+                grid_n=n,
+                grid_points=g.points,
+                grid_objective=g.objective,
+                grid_reached=bool(g.objective >= plan.objective - 1e-9),
+                grid_wall_ms=gw,
+                grid_cpu_ms=gc,
+                ratio_wall=gw / row["solve_wall_ms"],
+                ratio_cpu=gc / cpu,
+                grids=[
+                    {"n": nn, "objective": gg.objective, "wall_ms": w_, "qualified": gg.qualified}
+                    for nn, gg, w_, _ in grids
+                ],
+            )
+        motion, mw, mc = _timed(lambda s=setup, p=plan: plan_handover_motion(s, p), args.repeats)
+        row.update(trajectory_wall_ms=mw, trajectory_cpu_ms=mc, trajectory_passed=motion.passed)
+        rows.append(row)
+
+    print(f"{'file':38} {'solve ms':>9} {'cpu ms':>7} {'grid ms':>9} {'ratio':>7} {'traj ms':>8}")
+    for r in rows:
+        grid = f"{r['grid_wall_ms']:9.0f}" if "grid_wall_ms" in r else f"{'-':>9}"
+        ratio = f"{r['ratio_wall']:7.1f}" if "ratio_wall" in r else f"{'-':>7}"
+        print(
+            f"{r['file']:38} {r['solve_wall_ms']:9.0f} {r['total_cpu_ms']:7.0f} {grid} {ratio} "
+            f"{r['trajectory_wall_ms']:8.0f}"
+        )
+    print(json.dumps({"benchmark": "handover", "rows": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
