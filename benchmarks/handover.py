@@ -9,12 +9,17 @@ For each shipped hand-over file (``problems/handover_*.toml`` with a hold):
    ``--repeats`` solves, as ``solve`` (scan + NLP + verification) and ``total`` (with
    the figures at the helper's start; no Monte Carlo run);
 2. for the one-target files, the dense grid (:func:`planner.handover.dense_search`):
-   ``n`` samples per helper joint (ends included, both grasp variants), each hold scored
-   with the working arm's exact IK and the NLP's own objective, targets within their
-   tolerance (looser than the NLP's exact targets). The grid grows (n = 3, 4, ...
-   ``--max-n``) until its best objective reaches the NLP's; the ratio of times is taken
-   against that grid, or, when none reaches it, against the largest one run (then a lower
-   bound on the speed-up: ``grid_reached`` false);
+   ``n`` samples per helper joint (ends included), each hold scored with the working
+   arm's exact IK and the NLP's own objective, targets within their tolerance (looser
+   than the NLP's exact targets). Over the whole joint box (both grasp variants) the grid
+   grows (n = 3, 4, ... ``--max-n``) until its best objective reaches the NLP's; when
+   none does, the ratio against the largest one run is a lower bound on the speed-up
+   (``grid_reached`` false). Then the same grid on the box ``--box-deg`` either side of
+   the NLP's own hold (told where to look: the grid's best case), n = 4, 6, 8 ... (even,
+   so that the NLP's hold is not a grid point) until its best objective comes within
+   ``--reach-tol`` of the NLP's (``local_*``). From the spacing of that grid, the grid
+   over the whole joint box with the same spacing: its size and its CPU time at the
+   measured cost per hold (``box_grid_*``, an extrapolation);
 3. ``plan_handover_motion`` (both arms planned with mink and replayed, the whole timeline
    again in the two-arm model): median wall and CPU time of ``--repeats`` runs.
 
@@ -40,6 +45,8 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 from planner.handover import dense_search, handover_setup, plan_handover  # noqa: E402
 from planner.handover.motion import plan_handover_motion  # noqa: E402
 from planner.problem import load_problem  # noqa: E402
@@ -61,6 +68,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--max-n", type=int, default=5)
+    ap.add_argument("--box-deg", type=float, default=4.0)
+    ap.add_argument("--local-max-n", type=int, default=9)
+    ap.add_argument("--reach-tol", type=float, default=0.005)
     args = ap.parse_args()
     rows = []
     for path in sorted((ROOT / "problems").glob("handover_*.toml")):
@@ -111,18 +121,64 @@ def main() -> int:
                     for nn, gg, w_, _ in grids
                 ],
             )
+        if len(setup.part_targets) == 1:
+            grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+            local = []
+            for n in range(4, args.local_max_n + 1, 2):  # even: the NLP's hold is no grid point
+                c = time.process_time()
+                g = dense_search(
+                    setup, n, around=plan.q_helper, half_width_deg=args.box_deg, grasps=[grasp]
+                )
+                local.append((n, g, 1000 * g.time_s, 1000 * (time.process_time() - c)))
+                if g.objective >= plan.objective - args.reach_tol:
+                    break
+            n, g, gw, gc = local[-1]
+            row.update(
+                local_n=n,
+                local_points=g.points,
+                local_objective=g.objective,
+                local_reached=bool(g.objective >= plan.objective - args.reach_tol),
+                local_wall_ms=gw,
+                local_cpu_ms=gc,
+                local_ratio_wall=gw / row["solve_wall_ms"],
+                local_ratio_cpu=gc / cpu,
+                box_grid_n=[
+                    int(np.ceil((hi - lo) / (2 * np.radians(args.box_deg) / (n - 1)))) + 1
+                    for lo, hi in zip(setup.helper.lower, setup.helper.upper, strict=True)
+                ],
+                local_grids=[
+                    {"n": nn, "objective": gg.objective, "wall_ms": w_, "qualified": gg.qualified}
+                    for nn, gg, w_, _ in local
+                ],
+            )
+        if "box_grid_n" in row:
+            holds = 2 * float(np.prod(row["box_grid_n"]))
+            per_hold = row["local_cpu_ms"] / row["local_points"]
+            row.update(
+                box_grid_holds=holds,
+                box_grid_cpu_s=holds * per_hold / 1000.0,
+                box_grid_ratio_cpu=holds * per_hold / cpu,
+            )
         motion, mw, mc = _timed(lambda s=setup, p=plan: plan_handover_motion(s, p), args.repeats)
         row.update(trajectory_wall_ms=mw, trajectory_cpu_ms=mc, trajectory_passed=motion.passed)
         rows.append(row)
 
-    print(f"{'file':38} {'solve ms':>9} {'cpu ms':>7} {'grid ms':>9} {'ratio':>7} {'traj ms':>8}")
+    print(
+        f"{'file':36} {'solve':>6} {'cpu':>5} {'grid':>7} {'ratio':>6} {'local':>7} "
+        f"{'ratio':>6} {'traj':>5} {'cpu':>4}"
+    )
     for r in rows:
-        grid = f"{r['grid_wall_ms']:9.0f}" if "grid_wall_ms" in r else f"{'-':>9}"
-        ratio = f"{r['ratio_wall']:7.1f}" if "ratio_wall" in r else f"{'-':>7}"
+
+        def f(key, fmt, width, r=r):
+            return format(r[key], fmt) if key in r else "-".rjust(width)
+
         print(
-            f"{r['file']:38} {r['solve_wall_ms']:9.0f} {r['total_cpu_ms']:7.0f} {grid} {ratio} "
-            f"{r['trajectory_wall_ms']:8.0f}"
+            f"{r['file']:36} {r['solve_wall_ms']:6.0f} {r['total_cpu_ms']:5.0f} "
+            f"{f('grid_wall_ms', '7.0f', 7)} {f('ratio_cpu', '6.1f', 6)} "
+            f"{f('local_wall_ms', '7.0f', 7)} {f('local_ratio_cpu', '6.1f', 6)} "
+            f"{r['trajectory_wall_ms']:5.0f} {r['trajectory_cpu_ms']:4.0f}"
         )
+    print("(ms; ratios of CPU times; grid: whole joint box, local: about the NLP's hold)")
     print(json.dumps({"benchmark": "handover", "rows": rows}))
     return 0
 

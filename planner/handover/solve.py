@@ -169,6 +169,14 @@ def _parameters(
     )
 
 
+def _seed_rank(setup: HandoverSetup, seed: Seed) -> tuple[bool, float]:
+    """Starts whose arms collide (with each other or themselves, on the spheres) last, then
+    by the working arm's exact-IK error."""
+    _, smallest, _, small_self = hold_slots(setup, seed.q_helper, seed.q_working)
+    collides = float(smallest.min()) < 0.0 or small_self < 0.0
+    return (collides, float(seed.exact_error_rad.sum()))
+
+
 def _before(setup: HandoverSetup):
     """Per target, as :func:`_residuals`, with the helper at its start configuration and
     the figures of ``planner check`` (the best approach with the tool point within the
@@ -266,9 +274,7 @@ def plan_handover(
     build_ms = 1000 * (time.perf_counter() - build0)
     t_scan = time.perf_counter()
     scans = [handover_seeds(setup, g) for g in setup.grasps]
-    all_seeds = sorted(
-        (s for sc in scans for s in sc.seeds), key=lambda s: float(s.exact_error_rad.sum())
-    )
+    all_seeds = sorted((s for sc in scans for s in sc.seeds), key=lambda s: _seed_rank(setup, s))
     scan_ms = 1000 * (time.perf_counter() - t_scan)
     t_nlp = time.perf_counter()
     statuses, iters = [], []
