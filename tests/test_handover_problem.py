@@ -189,3 +189,22 @@ def test_cli_plot(tmp_path, capsys):
     assert main(["handover", str(USB), "--samples", "0", "--plot", str(png)]) == 0
     assert png.stat().st_size > 1000
     _one_line_error(capsys, ["handover", str(USB), "--samples", "0", "--plot", str(png)])
+
+
+def test_the_3d_page_scene_shows_the_helper_holding_the_part():
+    """problem_scene adds the helper's geoms (base frame), its base where the file puts
+    it, and the held part's frame where the helper's start configuration holds it."""
+    from planner.handover import handover_setup
+    from planner.problem import robot_for
+    from planner.viz.scene import problem_scene
+
+    problem = load_problem(USB)
+    sc = problem_scene(problem, robot_for(problem))
+    helper = [i for i in sc.items if i.name.startswith("helper_")]
+    assert len(helper) >= 6 and all(i.frame == "base" for i in helper)
+    base = next(i for i in helper if i.name == "helper_base")
+    centre = base.vertices.mean(axis=0)
+    assert abs(centre[1] - 0.40) < 0.05 and abs(centre[0]) < 0.1
+    setup = handover_setup(problem)
+    T = setup.T_world_part(setup.q_start, setup.grasps[0])
+    assert abs(sc.T_world_frames["hub"] - T).max() < 1e-9

@@ -20,6 +20,7 @@ __all__ = [
     "TargetMarker",
     "ProblemScene",
     "default_table",
+    "helper_items",
     "problem_scene",
     "TABLE_THICKNESS",
 ]
@@ -143,6 +144,8 @@ def problem_scene(problem, robot: Robot) -> ProblemScene:
         items.append(
             SceneItem(f"obstacle_{ob.name}", ob.frame, _transform(v, T), f, _OBSTACLE_COLOUR, 0.8)
         )
+    if getattr(problem, "helper_arm", None) is not None:
+        items.extend(helper_items(problem))
     markers = []
     for i, t in enumerate(problem.targets):
         axis = _nominal_axis(t)
@@ -160,3 +163,32 @@ def _nominal_axis(target) -> np.ndarray:
     v = np.asarray(axis, dtype=float)
     n = float(np.linalg.norm(v))
     return v / n if n > 0 and math.isfinite(n) else np.array([0.0, 0.0, -1.0])
+
+
+_HELPER_OPACITY = 0.85
+
+
+def helper_items(problem, q_helper: np.ndarray | None = None) -> list[SceneItem]:
+    """The helper arm of a problem with a ``[helper_arm]``, as meshes in the working arm's
+    base frame, at ``q_helper`` (5,) [rad] (default: its start configuration, where it
+    holds the part drawn in the held workpiece's frame)."""
+    import mujoco
+
+    from planner.problem.held import T_base_helper, helper_robot, helper_start
+    from planner.viz.meshes import robot_geom_meshes
+
+    helper = helper_robot(problem)
+    q = helper_start(problem, helper) if q_helper is None else np.asarray(q_helper, dtype=float)
+    model = helper.model
+    data = mujoco.MjData(model)
+    data.qpos[list(helper.chain.qpos_adr)] = q
+    mujoco.mj_kinematics(model, data)
+    T_base = T_base_helper(problem) @ np.linalg.inv(np.asarray(helper.T_world_base))
+    out = []
+    for g in robot_geom_meshes(helper):
+        T = np.eye(4)
+        T[:3, :3] = data.xmat[g.body_id].reshape(3, 3)
+        T[:3, 3] = data.xpos[g.body_id]
+        v = _transform(g.vertices, T_base @ T)
+        out.append(SceneItem(f"helper_{g.name}", "base", v, g.faces, g.colour, _HELPER_OPACITY))
+    return out
