@@ -208,3 +208,25 @@ def test_the_3d_page_scene_shows_the_helper_holding_the_part():
     setup = handover_setup(problem)
     T = setup.T_world_part(setup.q_start, setup.grasps[0])
     assert abs(sc.T_world_frames["hub"] - T).max() < 1e-9
+
+
+def test_size_bounds_of_a_hand_over(tmp_path, capsys):
+    start = TEXT.index("[[targets]]")
+    end = TEXT.index("[scene.table]")
+    block = TEXT[start:end]
+    many = "".join(block.replace('name = "plug_in"', f'name = "t{i}"') for i in range(9))
+    path = _write(tmp_path, TEXT[:start] + many + TEXT[end:])
+    with pytest.raises(ProblemFileError, match="targets: 9 targets .* at most 8"):
+        handover_setup(load_problem(path))
+    assert "at most 8" in _one_line_error(capsys, ["handover", str(path)])
+
+
+def test_the_page_fix_for_a_hand_over_is_its_summary():
+    from planner.problem import robot_for
+    from planner.viz.fix import find_fix
+
+    problem = load_problem(USB)
+    move = find_fix(problem, robot_for(problem))
+    assert move.kind == "handover" and move.feasible
+    assert move.summary.startswith("hold 'hub' with the left arm at shoulder_pan")
+    assert move.workpiece_poses(0.5) == {} and move.base_pose(0.5) is None

@@ -31,7 +31,13 @@ from planner.handover.nlp import (
 from planner.handover.result import HANDOVER_STATUSES, HandoverPlan, HandoverTarget, Residual
 from planner.handover.robustness import GraspRobustness, grasp_robustness
 from planner.handover.seeds import Seed, SeedScan, handover_seeds
-from planner.handover.setup import HandoverSetup, handover_setup, rpy_deg_of
+from planner.handover.setup import (
+    MAX_HANDOVER_TARGETS,
+    MAX_HELD_OBSTACLES,
+    HandoverSetup,
+    handover_setup,
+    rpy_deg_of,
+)
 from planner.handover.solve import ARM_CLEARANCE_M, plan_handover, solve_nlp
 from planner.handover.spheres import ArmSpheres, arm_spheres, sphere_centres
 
@@ -39,6 +45,8 @@ __all__ = [
     "ARM_CLEARANCE_M",
     "CLEARANCE_SCALE_M",
     "HANDOVER_STATUSES",
+    "MAX_HANDOVER_TARGETS",
+    "MAX_HELD_OBSTACLES",
     "W_CLEARANCE",
     "ArmSpheres",
     "DenseResult",

@@ -21,7 +21,20 @@ from planner.model import Robot
 from planner.problem import Problem, ResolvedTarget, resolve_targets, robot_for
 from planner.problem.held import T_base_helper, helper_robot, helper_start
 
-__all__ = ["HandoverSetup", "handover_setup", "rpy_deg_of"]
+__all__ = [
+    "MAX_HANDOVER_TARGETS",
+    "MAX_HELD_OBSTACLES",
+    "HandoverSetup",
+    "handover_setup",
+    "rpy_deg_of",
+]
+
+MAX_HANDOVER_TARGETS = 8
+"""Targets on the held part a hand-over plans at most (the NLP has 5 + 5 M variables and
+builds in about a second per target)."""
+MAX_HELD_OBSTACLES = 16
+"""Obstacles in the held part's frame at most (their 8 corners each are kept above the
+table)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,6 +144,21 @@ def handover_setup(problem: Problem, working: Robot | None = None) -> HandoverSe
         problem, working, workpiece_transforms={held: np.asarray(working.T_world_base)}
     )
     idx = tuple(t.index for t in in_part if t.frame == held)
+    if len(idx) > MAX_HANDOVER_TARGETS:
+        raise ProblemFileError(
+            problem.source,
+            "targets",
+            f"{len(idx)} targets are given in the frame of the held workpiece {held!r}; a "
+            f"hand-over plans at most {MAX_HANDOVER_TARGETS}",
+        )
+    n_held = sum(o.frame == held for o in problem.scene.obstacles)
+    if n_held > MAX_HELD_OBSTACLES:
+        raise ProblemFileError(
+            problem.source,
+            "scene.obstacles",
+            f"{n_held} obstacles are given in the frame of the held workpiece {held!r}; a "
+            f"hand-over takes at most {MAX_HELD_OBSTACLES}",
+        )
     sets = tuple(in_part[i].approach for i in idx)
     return HandoverSetup(
         problem=problem,

@@ -30,7 +30,8 @@ class SceneMove:
     """A fix as a path of the scene.
 
     Attributes:
-        kind: "fixture", "turntable" or "base".
+        kind: "fixture", "turntable", "base" or "handover" (no move on the page: the
+            summary says how the helper holds the part).
         feasible: whether the planner found a fix (if not, ``summary`` says why and the
             move is empty).
         summary: the planner's one line (the move and the residual errors after it).
@@ -90,7 +91,9 @@ def scene_move(
         base_pose: the base's pose now, if not the file's.
     """
     file_poses = {
-        n: (float(w.x), float(w.y), math.radians(w.yaw_deg)) for n, w in problem.workpieces.items()
+        n: (float(w.x), float(w.y), math.radians(w.yaw_deg))
+        for n, w in problem.workpieces.items()
+        if getattr(w, "held_by_helper", None) is None  # a held part has no planar pose
     }
     now = dict(file_poses)
     now.update(workpiece_poses or {})
@@ -116,6 +119,8 @@ def scene_move(
             turntable=(tt, names, a_now, float(r.angle_deg)),
             file_poses=file_poses,
         )
+    if fix.kind == "handover":  # both arms move: the page says where the helper holds it
+        return SceneMove("handover", True, summary)
     if fix.kind == "base":
         x0, y0, yaw0 = r.current if base_pose is None else base_pose
         x1, y1, yaw1 = r.pose
@@ -125,7 +130,7 @@ def scene_move(
             summary,
             base=((float(x0), float(y0), float(yaw0)), (float(x1), float(y1), float(yaw1))),
         )
-    raise InputError(f"unknown fix kind {fix.kind!r}; kinds are fixture, turntable, base")
+    raise InputError(f"unknown fix kind {fix.kind!r}; kinds are fixture, turntable, base, handover")
 
 
 def find_fix(problem, robot: Robot, **now) -> SceneMove:
