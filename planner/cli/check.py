@@ -23,8 +23,9 @@ position tolerance, but outside the task's own tolerance) or 'impossible', with 
 approach error with the tool point inside the position tolerance, its position error, the
 certified lower bound with the tool point exactly on target, and the reason.
 
-When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
-fix is printed next to every marginal or impossible verdict.
+When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base, a
+helper arm that holds the part), the fix is printed next to every marginal or impossible
+verdict.
 
 JSON: a list of objects with file, target, verdict, approach_error_deg,
 position_error_mm, lower_bound_deg, reason (plus tolerance_deg, tolerance_mm, q_deg,

@@ -246,7 +246,6 @@ def plan_handover_motion(
     # phase 2: the working arm, the helper frozen at the hold with the part
     resolved = {t.name: t for t in setup.resolve(plan.T_world_part)}[row.name]
     w_objects = _moved(base_objects, np.eye(4), held_names)
-    grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
     for o in problem.scene.obstacles:
         if o.frame != setup.workpiece:
             continue
@@ -254,7 +253,6 @@ def plan_handover_motion(
         rpy = tuple(math.radians(a) for a in rpy_deg_of(P[:3, :3]))
         size = tuple(o.size) if o.shape == "box" else (o.radius, o.length)
         w_objects.append(Obstacle(o.name, o.shape, size, tuple(P[:3, 3]), rpy, "workpiece"))
-    del grasp
     w_objects += _arm_obstacles(
         setup.helper, plan.q_helper, setup.helper_side + "_", setup.T_world_helper
     )

@@ -300,7 +300,7 @@ def plan_handover(
     reason = ""
     if best is None:
         reason = _why_not(setup, scans, all_seeds, starts, d_min)
-        targets = tuple(_target_row(setup, cell, r_b, None, None, math.inf) for r_b in before)
+        targets = tuple(_target_row(setup, cell, r_b, None, None) for r_b in before)
         verify_ms = 1000 * (time.perf_counter() - t_ver)
         figures = SolverFigures(
             holds,
@@ -345,7 +345,7 @@ def plan_handover(
     qs = {ti: qw[m] for m, ti in enumerate(setup.part_targets)}
     after = _residuals(setup, T_wp, qs)
     targets = tuple(
-        _target_row(setup, cell, rb, ra, qh, 0.0) for rb, ra in zip(before, after, strict=True)
+        _target_row(setup, cell, rb, ra, qh) for rb, ra in zip(before, after, strict=True)
     )
     # the helper's exact IK at the tool pose the hold needs
     T_tool = setup.helper.fk(qh)
@@ -417,9 +417,7 @@ def plan_handover(
     )
 
 
-def _target_row(
-    setup: HandoverSetup, cell: HandoverCell, before, after, qh, _unused
-) -> HandoverTarget:
+def _target_row(setup: HandoverSetup, cell: HandoverCell, before, after, qh) -> HandoverTarget:
     rb, _, t, _ = before
     moved = t.index in setup.part_targets
     if after is None:
