@@ -145,10 +145,13 @@ def test_bad_options_give_one_line(capsys, flag):
     _one_line_error(capsys, ["handover", str(USB), *flag])
 
 
-def test_held_workpiece_pose_is_not_planar():
+def test_held_workpiece_pose_is_where_the_helper_start_holds_it():
     problem = load_problem(USB)
+    setup = handover_setup(problem)
+    T = problem.T_world_workpiece("hub")
+    assert abs(T - setup.T_world_part(setup.q_start, setup.grasps[0])).max() < 1e-12
     with pytest.raises(Exception, match="held by the helper arm"):
-        problem.T_world_workpiece("hub")
+        problem.T_world_workpiece("hub", (0.3, 0.0, 0.0))
 
 
 def test_helper_limits_and_start_are_applied(tmp_path):
