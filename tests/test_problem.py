@@ -482,9 +482,7 @@ def test_wrong_types(tmp_path, old, new, key, words):
 
 def test_targets_must_be_an_array_of_tables(tmp_path):
     message = error_of(write(tmp_path, 'robot = "so101"\n[targets]\nname = "x"\n'))
-    assert (
-        ": targets: expected one or more [[targets]] tables (at most 100), got a table" in message
-    )
+    assert ": targets: expected one or more [[targets]] tables (at most 100), got a table" in message
 
 
 @pytest.mark.parametrize(
