@@ -111,10 +111,10 @@ def test_diagnose_json_meets_the_acceptance(scenes, scene, capsys):
     if scene == "infeasible":
         # the best exact-position approach at that point, certified (reference: 28.2 deg
         # for the weighted problem, so the exact-position optimum is at least that)
-        assert 28.0 < out["certified_bound_deg"] <= out["best_error_deg"] < 30.0
+        assert 28.0 < out["lower_bound_deg"] <= out["exact_error_deg"] < 30.0
         assert "more demonstrations will not help" in out["summary"]["text"]
     else:
-        assert out["best_error_deg"] < 0.01
+        assert out["exact_error_deg"] < 0.01
 
 
 def test_diagnose_table_episodes_and_plot(scenes, tmp_path, capsys):
@@ -213,7 +213,7 @@ def test_diagnose_bad_input(scenes, so101, tmp_path, capsys):
     assert "recorded with robot_type 'so_follower' (so101 or so100) but the task is for " in err(
         str(kiwi), "--task", str(lekiwi_task)
     )
-    assert "use --robot so101 or so100" in err(
+    assert "take the robot so101 or so100" in err(
         str(kiwi), "--task", str(lekiwi_task), "--robot", "lekiwi"
     )
     assert "unknown file type '.jpg'; use one of .png" in err(

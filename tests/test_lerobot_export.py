@@ -325,6 +325,9 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
     code = main(["trajectory", problem, "--lerobot", str(out), "--repo-id", "me/cube", "--json"])
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
+    from planner.cli.schemas import validate_output
+
+    validate_output("trajectory", doc)  # with the dataset written (lerobot)
     assert doc["lerobot"]["repo_id"] == "me/cube" and doc["lerobot"]["episode"] == 0
     assert doc["lerobot"]["task"] == "Pick a 30 mm cube off the table and drop it into a bin"
     assert doc["lerobot"]["replay"] == (
@@ -332,7 +335,9 @@ def test_cli_writes_a_dataset_and_refuses_bad_options(tmp_path, capsys):
         f"--robot.id=ID --dataset.repo_id=me/cube --dataset.root={out} --dataset.episode=0"
     )
     g = doc["gripper"]
-    assert g["action"] == "grasp" and g["close_stop_s"] - g["close_start_s"] == pytest.approx(0.5)
+    assert g["action"] == "grasp" and g["close_stop_ms"] - g["close_start_ms"] == pytest.approx(
+        500.0
+    )
     ds = read_dataset(out, __import__("planner").load_robot("so101"))
     assert ds.info.total_frames == len(ds.q)
 
@@ -359,13 +364,16 @@ def test_cli_all_targets_one_episode_each(tmp_path, so101, capsys):
     out = tmp_path / "all"
     assert main(["trajectory", problem, "--lerobot", str(out), "--all-targets", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
+    from planner.cli.schemas import validate_output
+
+    validate_output("trajectory", doc)  # the --all-targets document, by its schema
     names = [t["target"] for t in doc["targets"]]
     assert names == ["grasp_cube", "release_over_bin"]
     assert [e["episode"] for e in doc["lerobot"]["episodes"]] == [0, 1]
     ds = read_dataset(out, so101)
     assert ds.episode_indices == (0, 1)
     for e, t in zip(ds.episodes, doc["targets"], strict=True):
-        assert e.n_frames == round(t["duration_s"] * 30) + 1
+        assert e.n_frames == round(t["duration_ms"] * 30 / 1000) + 1
     for argv, msg in (
         (["--all-targets"], "give --lerobot DIR"),
         (

@@ -86,7 +86,7 @@ def test_force_replaces_a_symbolic_link_itself(tmp_path):
     assert not (tmp_path / "m.npz").is_symlink()
     assert real.read_bytes() == OLD  # not written through the link
     with np.load(tmp_path / "m.npz") as z:
-        assert "error_deg" in z.files
+        assert "approach_error_deg" in z.files
 
 
 def test_two_runs_writing_one_file_at_once_one_wins(tmp_path):
@@ -110,20 +110,24 @@ def test_two_runs_writing_one_file_at_once_one_wins(tmp_path):
     loser = next(err for rc, err in results if rc == 2)
     assert "exists; pass --force to replace it" in loser and len(loser.strip().splitlines()) == 1
     with np.load(tmp_path / "out.npz") as z:
-        assert z["error_deg"].ndim == 2
+        assert z["approach_error_deg"].ndim == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.npz"]
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
 @pytest.mark.parametrize("name", WRITERS)
 def test_sigterm_and_sighup_at_publishing_leave_the_old_file(
-    name, signum, demo, tmp_path, monkeypatch
+    name, signum, demo, tmp_path, monkeypatch, request
 ):
     """The signal arrives as the new file is about to replace the old one (--force): exit
     128 + the signal, one line, the old file kept, no temporary file."""
     argv = _writers(demo)[name]
     target = tmp_path / name
     target.write_bytes(OLD)
+    # under nohup (or a job started in the background) the signal is ignored, and the
+    # planner rightly leaves it so: the test needs it delivered
+    previous = signal.signal(signum, signal.SIG_DFL)
+    request.addfinalizer(lambda: signal.signal(signum, previous))
 
     def stopped(*args, **kwargs):
         os.kill(os.getpid(), signum)

@@ -5,10 +5,15 @@ from __future__ import annotations
 import argparse
 import math
 
-from rich.console import Console
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, print_json, robot_from_args
+from planner.cli._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    print_json,
+    robot_from_args,
+)
+from planner.cli._common import console as make_console
 from planner.kinematics import analyse_geometry
 
 HELP = "measure an arm's geometry: axes, offsets, reach, the arm plane"
@@ -22,14 +27,15 @@ examples:
 A user's file is shown in LeRobot's conventions: LeRobot joint names (the file's own in
 the 'file joint' column), limits in LeRobot degrees, q_deg = q_file_deg - zero offset.
 
-JSON keys (one object, SI units as named; the README's table says what each is): robot,
-joint_names, joint_axes_at_zero, topology_ok, topology_issues, axis_angles_deg,
-pan_axis_point_m, pan_axis_direction, arm_plane_normal, lateral_offsets_m,
-tool_offset_from_roll_axis_m, tool_along_roll_axis_m, tool_point_side,
-tool_offset_toward_moving_jaw_m, link_lengths_m, joint_limits_deg, max_horizontal_reach_m,
-tool_height_range_m, max_out_of_plane_axis, samples, conventions (tool_frame,
-tool_frame_chosen, tool_axis, jaw_axis, tool_axis_off_roll_deg, joint_names_from,
-file_joint_names, zero, zero_offsets_deg, off_centre_joints).
+JSON keys (one object, SI units as named; schema in docs/json/describe.schema.json; the
+README's table says what each is): robot, joint_names, joint_axes_at_zero, topology_ok,
+topology_issues, axis_angles_deg, pan_axis_point_m, pan_axis_direction,
+arm_plane_normal, lateral_offsets_m, tool_offset_from_roll_axis_m,
+tool_along_roll_axis_m, tool_point_side, tool_offset_toward_moving_jaw_m,
+link_lengths_m, joint_limits_deg, max_horizontal_reach_m, tool_height_range_m,
+max_out_of_plane_axis, samples, conventions (tool_frame, tool_frame_chosen, tool_axis,
+jaw_axis, tool_axis_off_roll_deg, joint_names_from, file_joint_names, zero,
+zero_offsets_deg, off_centre_joints).
 
 exit status: 0 done (also when the topology is not the one the planner handles; the
 report says why), 2 bad input.
@@ -55,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(g.to_dict())
         return 0
-    console = Console()
+    console = make_console()
     c = g.conventions
     user = c.get("tool_frame_chosen") not in (None, "built-in")
     head = f"[bold]{robot.name}[/bold] ({robot.source}), tool frame {c['tool_frame']!r}"
@@ -119,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
 
     f = Table(title="geometry", show_header=False)
     f.add_column("figure")
-    f.add_column("value", justify="right")
+    f.add_column("value", justify="right", no_wrap=True)
     px, py = g.pan_axis_point_m
     f.add_row("pan axis crosses z = 0 at", f"({px:.5f}, {py:.5f}) m")
     f.add_row(

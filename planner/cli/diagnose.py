@@ -8,10 +8,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, print_json
+from planner.cli._common import HelpFormatter, add_robot_arguments, console, print_json
 from planner.errors import InputError
 from planner.io import check_output_file
 from planner.lerobot import (
@@ -64,14 +63,16 @@ LeKiwi dataset (-100..100 before lerobot 0.6) need --units unless the data prove
 --units degrees, or --units range_m100_100 --calibration FILE. The JSON's units_basis
 says which rule decided.
 
-JSON keys: dataset, robot, robot_type, arm, target, units, units_basis, target_point_m,
-approach_kind, approach_axis, tolerance_deg, tolerance_mm, reachable, best_error_deg,
-certified_bound_deg, best_q_deg, episodes (episode, n_frames, grasp_frame, grasp_time_s,
+JSON (one object; schema in docs/json/diagnose.schema.json): dataset, robot, robot_type,
+arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
+tolerance_deg, tolerance_mm, reachable, exact_error_deg (the best approach error with the
+tool point exactly on the task point), lower_bound_deg (its certified lower bound),
+exact_q_deg (by joint name), episodes (episode, n_frames, grasp_frame, grasp_time_ms,
 detection, tool_point_m, approach_axis, position_error_mm, approach_error_deg, verdict,
-reason), summary (episodes, fine, compensating, off-target, approach_error_deg_median,
-approach_error_deg_max, text), timing_s (read, diagnose), rrd (with --rrd). timing_s is
-wall-clock time and differs between runs; the rest is the same, byte for byte, for the
-same input.
+reason), summary (episodes, fine, compensating, off_target, approach_error_deg_median,
+approach_error_deg_max, text), read_time_ms, diagnose_time_ms, rrd (with --rrd). The
+*_time_ms figures are wall-clock times and differ between runs; the rest is the same,
+byte for byte, for the same input.
 
 exit status: 0 done, 2 bad input.
 """
@@ -327,17 +328,19 @@ def run(args: argparse.Namespace) -> int:
             "target": target.name,
             "units": units.mode.value,
             "units_basis": basis,
-            **diagnosis.to_dict(),
-            "timing_s": {"read": round(t1 - t0, 4), "diagnose": round(t2 - t1, 4)},
+            **diagnosis.to_dict(robot.joint_names),
+            "read_time_ms": round(1000.0 * (t1 - t0), 1),
+            "diagnose_time_ms": round(1000.0 * (t2 - t1), 1),
         }
         if rrd is not None:
             out["rrd"] = rrd
         print_json(out)
         return 0
     _print(robot, target.name, dataset.n_frames, diagnosis)
-    Console().print(f"units: {units.mode.value} ({basis})")
+    out = console()
+    out.print(f"units: {units.mode.value} ({basis})", markup=False, highlight=False)
     if rrd is not None:
-        Console().print(f"wrote {rrd}")
+        out.print(f"wrote {rrd}", markup=False, highlight=False)
     return 0
 
 
@@ -346,12 +349,12 @@ def _fmt_deg(v: float) -> str:
 
 
 def _print(robot: Robot, target: str, n_frames: int, d: DatasetDiagnosis) -> None:
-    console = Console()
-    console.print(
+    out = console()
+    out.print(
         f"[bold]{robot.name}[/bold]: {len(d.episodes)} episodes, {n_frames} frames, "
         f"against target {target!r} (tolerance {d.tolerance_deg:g} deg, {d.tolerance_mm:g} mm)"
     )
-    console.print(
+    out.print(
         f"best approach at the task point: {_fmt_deg(d.best_error_deg)} deg off "
         f"(certified >= {_fmt_deg(d.certified_bound_deg)} deg)"
     )
@@ -370,6 +373,6 @@ def _print(robot: Robot, target: str, n_frames: int, d: DatasetDiagnosis) -> Non
             f"{e.approach_error_deg:.1f}",
             f"[{colour[e.verdict]}]{e.verdict}[/{colour[e.verdict]}]",
         )
-    console.print(t)
-    console.print("frame: the grasp moment; mm off, deg off: position and approach errors there")
-    console.print(d.summary)
+    out.print(t)
+    out.print("frame: the grasp moment; mm off, deg off: position and approach errors there")
+    out.print(d.summary)

@@ -39,12 +39,15 @@ z_m, rpy_deg: the held part in the working arm's base frame), objective,
 residual_before / residual_after (the worst approach_error_deg, position_error_mm,
 lower_bound_deg over the targets on the part), margins (arm_clearance_mm,
 joint_margin_deg, helper_joint_margin_deg, reach_margin_mm, scene_clearance_mm),
-targets (a list: per target q_deg, approach_error_deg, position_error_mm,
-lower_bound_deg, exact_error_deg, residual_before, residual_after, margins, ...),
-robustness (linearised and monte_carlo figures) and solver (IPOPT's statuses,
-iterations, build_ms, scan_ms, nlp_ms, verify_ms, robustness_ms, before_ms, solve_ms,
-total_ms), and trajectory (null, or with --trajectory the motion's figures: passed,
-failures, duration_s, frames, arm_clearance_mm, helper_phase, working_phase, plan_ms).
+targets (a list, every target of the file: target, moved_by_helper, q_deg,
+approach_error_deg, position_error_mm, lower_bound_deg, exact_error_deg,
+within_tolerance, tolerance_deg, tolerance_mm, residual_before, residual_after,
+joint_margin_deg, reach_margin_mm, arm_clearance_mm, closest_geoms (the working arm's
+and the helper's geoms nearest each other), scene_clearance_mm),
+robustness (grasp_error: position_mm, rotation_deg; linearised and monte_carlo
+figures), solver (IPOPT's statuses, iterations, build_ms, scan_ms, nlp_ms, verify_ms,
+robustness_ms, before_ms, solve_ms, total_ms) and trajectory (null, or with --trajectory the motion's figures: passed,
+failures, duration_ms, frames, arm_clearance_mm, helper_phase, working_phase, plan_ms).
 Times are wall-clock and differ between runs; the rest is the same for the same input.
 
 --trajectory OUT plans both arms (mink in MuJoCo, one arm at a time, the other frozen in
@@ -151,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
             m = motion.to_dict()
             verdict = "passes" if m["passed"] else "fails: " + "; ".join(m["failures"])
             lines += _wrap(
-                f"motion to {m['target']}: {m['duration_s']:.2f} s, {m['frames']} frames, "
+                f"motion to {m['target']}: {m['duration_ms'] / 1000:.2f} s, {m['frames']} frames, "
                 f"arms at least {m['arm_clearance_mm']:.1f} mm apart; the replay {verdict}; "
                 f"written to {args.trajectory}"
             )
@@ -160,8 +163,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _wrap(text: str, indent: str = "  ") -> list[str]:
+    from planner.cli._common import output_width
+
     return textwrap.wrap(
-        text, 80, subsequent_indent=indent, break_long_words=False, break_on_hyphens=False
+        text,
+        output_width(),
+        subsequent_indent=indent,
+        break_long_words=False,
+        break_on_hyphens=False,
     )
 
 
@@ -207,8 +216,8 @@ def handover_lines(plan, file: str) -> list[str]:
         mc = r["monte_carlo"]
         lin = max(r["linearised"]["position_error_mm"].values())
         out += _wrap(
-            f"grasp error {r['grasp_error']['error_mm']:g} mm, "
-            f"{r['grasp_error']['error_deg']:g} deg: up to {lin:.1f} mm and "
+            f"grasp error {r['grasp_error']['position_mm']:g} mm, "
+            f"{r['grasp_error']['rotation_deg']:g} deg: up to {lin:.1f} mm and "
             f"{r['linearised']['approach_error_deg']:.1f} deg at a target (linearised); "
             f"{mc['samples']} draws: {100 * mc['open_loop_success_rate']:.0f} % within "
             f"tolerance open loop, {100 * mc['reaimed_success_rate']:.0f} % re-aimed"

@@ -6,15 +6,16 @@ import argparse
 import math
 
 import numpy as np
-from rich.console import Console
 from rich.table import Table
 
 from planner.cli._common import (
     HelpFormatter,
     add_robot_arguments,
+    console,
     finite_vector,
     print_json,
     robot_from_args,
+    wrap_lines,
 )
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
@@ -34,12 +35,13 @@ the gripper travels into the part (normalised). Weighted mode minimises
 WP |p - p*|^2 + WA |a - a*|^2 (p in metres); --exact-position keeps the tool point on
 the target and minimises the approach error alone.
 
-JSON keys: q_deg (LeRobot joint names, LeRobot degrees), position_error_mm,
-approach_error_deg, lower_bound_deg (certified bound with the tool point exactly on the
-target), exact_error_deg, azimuth_error_deg, reachable, distance_to_reach_mm,
-active_limits, status (optimal | out_of_reach | inaccurate), solver, tool_point_m,
-tool_axis, solve_time_ms, explanation. solve_time_ms is wall-clock time and differs
-between runs; the rest is the same, byte for byte, for the same input.
+JSON keys (one object; schema in docs/json/ik.schema.json): q_deg (LeRobot joint names,
+LeRobot degrees), position_error_mm, approach_error_deg, lower_bound_deg (certified
+bound with the tool point exactly on the target), exact_error_deg, azimuth_error_deg,
+reachable, distance_to_reach_mm, active_limits, status (optimal | out_of_reach |
+inaccurate), solver, tool_point_m, tool_axis, solve_time_ms, explanation. solve_time_ms
+is wall-clock time and differs between runs; the rest is the same, byte for byte, for
+the same input.
 
 exit status: 0 done (also when the target is out of reach: status says so), 2 bad input.
 """
@@ -54,7 +56,8 @@ examples:
 Each row asks for a horizontal approach turned by OFFSET degrees (counter-clockwise seen
 from above) from the radial direction through the pan axis, and solves the weighted IK.
 
-JSON: a list of rows with offset_deg, position_error_mm, approach_error_deg,
+JSON (one object; schema in docs/json/sweep.schema.json): robot, target_m, weights, and
+rows, one object per offset: offset_deg, position_error_mm, approach_error_deg,
 lower_bound_deg (exact-position bound), exact_error_deg, q_deg (LeRobot names), status.
 
 exit status: 0 done, 2 bad input.
@@ -171,6 +174,11 @@ def ik_dict(robot: Robot, r: IKResult) -> dict:
     }
 
 
+def _vec(v) -> str:
+    """A vector as one word per number, e.g. (0.3388, 0, 0.15)."""
+    return "(" + ", ".join(f"{float(x):g}" for x in v) + ")"
+
+
 def _fmt(v, spec=".2f") -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
@@ -189,10 +197,15 @@ def run_ik(args: argparse.Namespace) -> int:
         d["explanation"] = text
         print_json(d)
         return 0
-    c = Console()
-    t = Table(title=f"{robot.name}: target {target} m, approach {approach}")
+    c = console()
+    c.print(
+        wrap_lines([f"{robot.name}: target {_vec(target)} m, approach {_vec(approach)}"], c.width),
+        markup=False,
+        highlight=False,
+    )
+    t = Table()
     t.add_column("figure")
-    t.add_column("value", justify="right")
+    t.add_column("value", justify="right", no_wrap=True)
     t.add_row("status", r.status)
     t.add_row("position error", f"{r.position_error_mm:.3f} mm")
     t.add_row("approach error", f"{r.approach_error_deg:.3f} deg")
@@ -247,20 +260,36 @@ def run_sweep(args: argparse.Namespace) -> int:
 
         plot_sweep(args.plot, robot.name, target, data)
     if args.json:
-        print_json(data)
+        print_json(
+            {
+                "robot": robot.name,
+                "target_m": target,
+                "weights": weights,
+                "rows": data,
+            }
+        )
         return 0
-    c = Console()
-    t = Table(
-        title=f"{robot.name}: horizontal approach at {target} m, weights {weights[0]:g} : {weights[1]:g}"
+    c = console()
+    c.print(
+        wrap_lines(
+            [
+                f"{robot.name}: horizontal approach at {_vec(target)} m, weights "
+                f"{weights[0]:g} : {weights[1]:g}"
+            ],
+            c.width,
+        ),
+        markup=False,
+        highlight=False,
     )
+    t = Table()
     for col in (
-        "offset (deg)",
-        "position error (mm)",
-        "approach error (deg)",
-        "exact-position bound (deg)",
+        "offset\n(deg)",
+        "position\nerror (mm)",
+        "approach\nerror (deg)",
+        "exact-position\nbound (deg)",
         "status",
     ):
-        t.add_column(col, justify="right")
+        t.add_column(col, justify="right", no_wrap=col != "status")
     for d in data:
         t.add_row(
             f"{d['offset_deg']:g}",

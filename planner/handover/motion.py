@@ -139,7 +139,7 @@ class HandoverMotion:
             "target": self.target,
             "passed": self.passed,
             "failures": list(self.failures),
-            "duration_s": round(float(self.timestamp[-1]), 4),
+            "duration_ms": round(1000 * float(self.timestamp[-1]), 2),
             "frames": len(self.timestamp),
             "fps": self.fps,
             "arm_clearance_mm": round(1000 * self.arm_clearance_m, 4),

@@ -68,7 +68,7 @@ class GraspRobustness:
             return {n: round(float(x), 4) for n, x in zip(names, v, strict=True)}
 
         return {
-            "grasp_error": {"error_mm": self.error_mm, "error_deg": self.error_deg},
+            "grasp_error": {"position_mm": self.error_mm, "rotation_deg": self.error_deg},
             "linearised": {
                 "position_error_mm": per(self.linear_position_mm),
                 "approach_error_deg": round(self.linear_approach_deg, 4),
