@@ -25,6 +25,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, RootModel, StringConstraints
 
+from planner import settings
+
 __all__ = [
     "COMMANDS",
     "SCHEMA_DIR",
@@ -79,11 +81,14 @@ class Residuals(Strict):
     all_within_tolerance: bool
 
 
+FixStatus = Literal[(*settings.PlacementStatus.words(), "error")]
+
+
 class Fix(Strict):
     """A fix as data beside its words (``text``): what moves, where to, what is left."""
 
     kind: Literal["fixture", "turntable", "base", "handover"] | None
-    status: Literal["optimal", "not_robust", "infeasible", "unverified", "error"]
+    status: FixStatus
     feasible: bool
     text: str = Field(description="the fix in words, as the text output prints it")
     workpiece: str | None = Field(
@@ -139,7 +144,7 @@ class Describe(Strict):
 
 # --------------------------------------------------------------------- ik, sweep
 
-IKStatus = Literal["optimal", "out_of_reach", "inaccurate"]
+IKStatus = Literal[settings.IKStatus.words()]
 
 
 class IK(Strict):
@@ -233,6 +238,7 @@ class CheckResult(Strict):
     tolerance_deg: float
     tolerance_mm: float
     fix: Fix | None
+    fix_landing: Landing | None = None
     status: Literal["optimal", "inaccurate"]
     q_deg: JointsDeg
 
@@ -268,7 +274,7 @@ class SolverLog(Strict):
     reach_precompute_ms: float
 
 
-PlacementStatus = Literal["optimal", "not_robust", "infeasible", "unverified"]
+PlacementStatus = Literal[settings.PlacementStatus.words()]
 
 
 class PlacementCommon(Strict):
@@ -339,6 +345,85 @@ class Odometry(Strict):
     monte_carlo: MonteCarlo
 
 
+class DriveLimits(Strict):
+    speed_m_s: float
+    yaw_rate_deg_s: float
+    accel_m_s2: float
+    yaw_accel_deg_s2: float
+
+
+class DriveReplay(Strict):
+    status: Literal["ok", "failed"]
+    final_position_error_mm: Number
+    final_yaw_error_deg: Number
+    min_clearance_mm: Number
+    nearest_obstacle: str | None
+    required_clearance_mm: Number
+    max_speed_m_s: Number
+    max_yaw_rate_deg_s: Number
+    max_accel_m_s2: Number
+    max_yaw_accel_deg_s2: Number
+    failures: list[str]
+
+
+class Drive(Strict):
+    """The LeKiwi's drive to the pose: its path, profile limits and clearance."""
+
+    status: str
+    reason: str
+    length_m: Number
+    turn_deg: Number
+    duration_ms: Number
+    waypoints: list[Pose]
+    footprint_radius_mm: Number
+    margin_mm: Number
+    min_clearance_mm: Number
+    nearest_obstacle: str | None
+    limits: DriveLimits
+    replay: DriveReplay | None = None
+
+
+class LandingStd(Strict):
+    x_mm: Number
+    y_mm: Number
+    yaw_deg: Number
+
+
+class LandingFailures(Strict):
+    azimuth: float
+    pitch: float
+    reach: float
+    footprint: float
+
+
+class Landing(Strict):
+    """The seeded Monte Carlo of the base's landings and the arm's IK from each."""
+
+    success_rate: float
+    open_loop_success_rate: float
+    reliable: bool
+    threshold: float
+    samples: int
+    seed: int
+    landing_std: LandingStd
+    drive_m: Number
+    turn_deg: Number
+    approach_p95_deg: Number
+    open_loop_position_p95_mm: Number
+    open_loop_approach_p95_deg: Number
+    failures: LandingFailures
+    limiting: str | None
+    target_success_rates: dict[str, float]
+    suggestions: list[str]
+
+
+class ScreenedPose(Strict):
+    pose: Pose
+    travel_m: Number
+    drive_m: Number
+    success_rate: Number
+
+
 class Base(PlacementCommon):
     """``planner base --json``: where to park the LeKiwi base."""
 
@@ -349,6 +434,9 @@ class Base(PlacementCommon):
     pan_deg: list[Number]
     footprint_radius_mm: Number
     odometry: Odometry | None
+    drive: Drive | None = None
+    landing: Landing | None = None
+    screened_poses: list[ScreenedPose] | None = None
 
 
 class Place(Strict):
@@ -437,6 +525,9 @@ class Plan(Strict):
     plot: str | None = None
     rrd: str | None = None
     lerobot: LeRobotEpisode | None = None
+    drive: Drive | None = None
+    landing: Landing | None = None
+    drive_plot: str | None = None
 
 
 class EpisodeWritten(Strict):
@@ -477,7 +568,7 @@ class DiagnosedEpisode(Strict):
     approach_axis: Vector3
     position_error_mm: float
     approach_error_deg: float
-    verdict: Literal["fine", "compensating", "off-target"]
+    verdict: Literal[settings.DemoVerdict.words()]
     reason: str
 
 

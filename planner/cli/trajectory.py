@@ -18,7 +18,9 @@ from planner.cli._common import (
     print_json,
     shell_lines,
     with_limits,
+    wrap_lines,
 )
+from planner.cli.base import add_drive_arguments
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
 from planner.lerobot import motor_names
@@ -71,8 +73,14 @@ target's tolerances.
 and plans with it applied: the workpiece where the fixture placement puts it, the
 workpieces where the chosen turntable angle carries them, or the LeKiwi base where it
 drives to. A file that allows no fix, or whose fix is infeasible, is an error (exit 2).
-With a LeKiwi the home pose may be inside the scene once the base is close: give --start
-(a tucked arm such as --start 0 -80 -90 -90 0).
+On a LeKiwi whose base moves (--fix, --base-pose) the timeline starts with the drive from
+where the file puts the base: the arm folded in its travel pose (0 -95 45 -90 0 deg), the
+base on the shortest path whose footprint keeps --drive-margin-mm from the keep-outs and
+the scene's obstacles, corners rounded, within --drive-speed and --drive-yaw-rate; then
+the reach from the travel pose. Each drive frame carries LeKiwi's x.vel, y.vel (m/s) and
+theta.vel (deg/s) in the base frame, and the planned base.x, base.y (m), base.yaw (deg);
+the drive is replayed from those commands (end within 1 mm and 0.1 deg, clearance,
+speeds). With odometry_std the landings' success rate is printed (--samples).
 
 --out writes the trajectory at FPS frames a second: .csv or .json (time, LeRobot action
 names such as shoulder_pan.pos in LeRobot degrees, gripper.pos, tool pose in the base
@@ -95,7 +103,12 @@ rotation_deg, residuals),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
 approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
 meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_ms,
-close_stop_ms), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; with
+close_stop_ms), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; for a
+LeKiwi that drives first (--fix, --base-pose): drive (length_m, turn_deg, duration_ms,
+waypoints, min_clearance_mm, limits, replay: status, final_position_error_mm,
+final_yaw_error_deg, min_clearance_mm, max_speed_m_s, max_accel_m_s2, failures, ...),
+landing (success_rate, open_loop_success_rate, limiting, suggestions, ...), drive_plot;
+phases then start with the drive; with
 --all-targets: targets (one such object per target) and lerobot (root, repo_id, episodes,
 replay). plan_time_ms is wall-clock time and differs between runs; the rest is the same,
 byte for byte, for the same input.
@@ -182,6 +195,14 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         metavar="F",
         help=f"share of the servos' no-load speed to plan with (default {PLANNING_SPEED_FRACTION:g})",
     )
+    add_drive_arguments(p)
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=2000,
+        metavar="N",
+        help="Monte Carlo landings of a LeKiwi drive with odometry_std (default 2000, seed 0)",
+    )
     g.add_argument(
         "--clearance-mm",
         type=float,
@@ -253,6 +274,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     o.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording (the rerun extra)")
     o.add_argument("--plot", metavar="FILE.png", help="picture of the key frames (PNG)")
+    o.add_argument(
+        "--drive-plot",
+        metavar="FILE.png",
+        help="top-down picture of a LeKiwi drive, the keep-outs and the landing spread (PNG)",
+    )
     o.add_argument("--json", action="store_true", help="print the validation figures as JSON")
     o.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
@@ -316,6 +342,11 @@ def _clearance_m(clearance_mm: float) -> float:
 
 
 def _plan(args: argparse.Namespace):
+    from planner.cli.base import drive_options
+
+    drive_options(args)  # one-line errors for the drive's options, whatever the robot
+    if not 1 <= args.samples <= 1_000_000:
+        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
     line_mm = 1000.0 * MAX_LINE_M
     pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm)
     retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
@@ -344,6 +375,10 @@ def _plan(args: argparse.Namespace):
     if args.base_pose is not None:
         x, y, yaw = finite_vector(args.base_pose, "--base-pose")
         base = (x, y, math.radians(yaw))
+    mobile = fix = None
+    if problem.scene.mobile_base is not None and (args.fix or base is not None):
+        fix, drive, obstacles, landing, base = _lekiwi_drive(args, problem, base)
+        mobile = {"drive": drive, "obstacles": obstacles, "landing": landing}
     request = request_from_problem(
         problem,
         args.target,
@@ -351,19 +386,91 @@ def _plan(args: argparse.Namespace):
         retreat_distance=None if retreat is None else retreat / 1000.0,
         workpiece_poses=poses or None,
         base_pose=base,
-        fix=args.fix,
+        fix=args.fix and mobile is None,
         robot=with_limits(robot_for(problem), args.limits),
         gripper=gripper,
     )
+    if fix is not None:
+        request = replace(request, fix=fix)
     settings = replace(settings, dwell=request.gripper.dwell_s)
     q_start = None
     if args.start is not None:
         q_start = np.radians(finite_vector(args.start, "--start"))
+    if mobile is not None:
+        from planner.placement import TRAVEL_POSE_DEG
+
+        q_start = np.radians(TRAVEL_POSE_DEG)
     sm = build_scene(request.robot, request.scene)
     traj = plan_trajectory(
         sm, request.task, q_start=q_start, q_goal=request.q_goal, settings=settings
     )
-    return request, sm, traj
+    return request, sm, traj, mobile
+
+
+def _lekiwi_drive(args, problem, base):
+    """For a LeKiwi file whose base moves (--fix, --base-pose): (the base fix or None,
+    the drive, the floor obstacles, the landing figures or None, the base pose)."""
+    from planner.cli.base import drive_options
+    from planner.placement import (
+        Fix,
+        build_base_model,
+        floor_obstacles,
+        footprint_radius,
+        landing_success,
+        place_base,
+        plan_drive,
+        travel_envelope,
+    )
+    from planner.problem import resolve_targets
+
+    margin, limits = drive_options(args)
+    robot = with_limits(robot_for(problem), args.limits)
+    if args.start is not None:
+        raise InputError(
+            "with a LeKiwi drive the reach starts from the arm's travel pose; leave out --start"
+        )
+    if base is None:  # --fix: the base pose planner picks the pose and plans the drive
+        model = build_base_model(problem, robot, margin_m=margin)
+        result = place_base(problem, robot, model=model, samples=args.samples, drive_limits=limits)
+        if not result.feasible:
+            from planner.trajectory import NoFixError
+
+            raise NoFixError(f"{problem.source}: the base fix is infeasible: {result.reason}")
+        return Fix("base", result), result.drive, model.obstacles, result.landing, result.pose
+    arm_r, height = travel_envelope(robot)
+    obstacles = floor_obstacles(problem, height)
+    mb = problem.scene.mobile_base
+    region = None if mb.region is None else np.array(mb.region)
+    drive = plan_drive(
+        robot.base_pose,
+        base,
+        obstacles,
+        max(arm_r, footprint_radius(robot)),
+        region=region,
+        margin_m=margin,
+        limits=limits,
+    )
+    if not drive.feasible:
+        raise InputError(f"--base-pose: the base cannot drive there: {drive.reason}")
+    landing = None
+    if mb.odometry_std is not None:
+        from planner.ik import solve_ik
+
+        moved = robot.with_base_pose(*base)
+        after = resolve_targets(problem, moved)
+        qs = [solve_ik(moved, t.point, t.approach, exact_position=True).q for t in after]
+        landing = landing_success(
+            moved,
+            after,
+            qs,
+            mb.odometry_std.for_drive(drive.length_m, drive.turn_rad),
+            samples=args.samples,
+            obstacles=obstacles,
+            footprint_radius_m=footprint_radius(robot),
+            drive_m=drive.length_m,
+            turn_rad=drive.turn_rad,
+        )
+    return None, drive, obstacles, landing, base
 
 
 def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:
@@ -484,10 +591,25 @@ def run(args: argparse.Namespace) -> int:
         require_rerun()
     if args.all_targets:
         return _run_all_targets(args, repo_id if args.lerobot is not None else None)
-    request, sm, traj = _plan(args)
+    request, sm, traj, mobile = _plan(args)
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
     table = tabulate(sm, traj, fps, request.gripper)
+    drive_replay = None
+    if mobile is not None:
+        from planner.trajectory.mobile import join_drive, replay_drive
+
+        drive = mobile["drive"]
+        drive_replay = replay_drive(drive, mobile["obstacles"], fps)
+        table = join_drive(table, drive)
+        summary["drive"] = _drive_summary(drive, drive_replay)
+        summary["landing"] = None if mobile["landing"] is None else mobile["landing"].to_dict()
+        summary["duration_ms"] = 1000.0 * float(table.timestamp[-1])
+        shift = 1000.0 * (len(drive.frame_times(fps)) - 1) / fps
+        summary["phases"] = [{"name": "drive", "start_ms": 0.0, "stop_ms": shift}] + [
+            {**ph, "start_ms": ph["start_ms"] + shift, "stop_ms": ph["stop_ms"] + shift}
+            for ph in summary["phases"]
+        ]
     summary["gripper"] = table.gripper_schedule.to_dict(ms=True)
     if args.out is not None:
         meta = {"target": request.target.name, "validation": report.to_dict()}
@@ -513,21 +635,66 @@ def run(args: argparse.Namespace) -> int:
         summary["plot"] = str(
             plot_key_frames(sm, traj, args.plot, force=args.force, gripper=table.gripper_schedule)
         )
+    if args.drive_plot is not None:
+        from planner.placement.plot import plot_drive
+
+        summary["drive_plot"] = str(
+            plot_drive(
+                args.drive_plot,
+                request.problem,
+                mobile["drive"],
+                mobile["obstacles"],
+                mobile["landing"],
+                force=args.force,
+            )
+        )
     if args.json:
         print_json(summary)
     else:
         _print_table(request, traj, report)
         out = console()
         plain = {"markup": False, "highlight": False}
+        if mobile is not None:
+            _print_drive(summary, mobile, out)
         out.print(table.gripper_schedule.describe(), **plain)
-        for key in ("out", "rrd", "plot"):
+        for key in ("out", "rrd", "plot", "drive_plot"):
             if key in summary:
                 out.print(f"wrote {summary[key]}", **plain)
         if "lerobot" in summary:
             lr = summary["lerobot"]
             out.print(f"wrote LeRobot dataset {lr['root']} (episode 0); replay it with:", **plain)
             out.print(shell_lines(lr["replay"], out.width), soft_wrap=True, **plain)
-    return 0 if report.passed else 1
+    passed = report.passed and (drive_replay is None or drive_replay.passed)
+    return 0 if passed else 1
+
+
+def _drive_summary(drive, replayed) -> dict:
+    from planner.placement import BasePlacement
+
+    d = BasePlacement("optimal", drive.start, drive.goal, 0.0, (), {}, 0.0, drive=drive)
+    return {**d.drive_dict(), "replay": replayed.to_dict()}
+
+
+def _print_drive(summary: dict, mobile: dict, out) -> None:
+    d = summary["drive"]
+    rp = d["replay"]
+    lines = [
+        f"drive first: {d['length_m']:.2f} m, turn {d['turn_deg']:+.1f} deg, "
+        f"{d['duration_ms'] / 1000:.2f} s, the arm folded; replay {rp['status']}: "
+        f"ends {rp['final_position_error_mm']:.3f} mm and {rp['final_yaw_error_deg']:.4f} "
+        f"deg from the pose, footprint clearance {rp['min_clearance_mm']:.0f} mm "
+        f"(needs {rp['required_clearance_mm']:.0f}), top speed {rp['max_speed_m_s']:.3f} "
+        f"m/s, turn rate {rp['max_yaw_rate_deg_s']:.1f} deg/s"
+    ]
+    for f in rp["failures"]:
+        lines.append(f"- {f}")
+    landing = mobile["landing"]
+    if landing is not None:
+        text = f"landings: {landing.works_text()} ({landing.samples} samples, seed {landing.seed})"
+        if not landing.reliable:
+            text += f"; limited by {landing.limiting}; try: " + "; or ".join(landing.suggestions)
+        lines.append(text)
+    out.print(wrap_lines(lines, out.width, hang=2), markup=False, highlight=False)
 
 
 def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
@@ -549,12 +716,19 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
     for target in problem.targets:
         args.target = target.name
         try:
-            request, sm, traj = _plan(args)
+            request, sm, traj, _mobile = _plan(args)
         except PlannerError as exc:
             raise InputError(f"target {target.name!r}: {exc}") from None
         report = replay(sm, traj)
         passed = passed and report.passed
         table = tabulate(sm, traj, args.fps, request.gripper)
+        if _mobile is not None:  # every episode starts where the base stands now
+            from planner.trajectory.mobile import join_drive, replay_drive
+
+            passed = (
+                passed and replay_drive(_mobile["drive"], _mobile["obstacles"], args.fps).passed
+            )
+            table = join_drive(table, _mobile["drive"])
         tables.append((table, request.task_text))
         summary = _summary(request, traj, report)
         summary["gripper"] = table.gripper_schedule.to_dict(ms=True)
@@ -608,7 +782,7 @@ def run_view(args: argparse.Namespace) -> int:
         raise ViewerUnavailable(
             f"{exc}; for a picture instead: planner trajectory {args.file} --plot FILE.png"
         ) from None
-    _, sm, traj = _plan(args)
+    _, sm, traj, _ = _plan(args)
     view(sm, traj, loop=not args.once, speed=args.speed)
     return 0
 

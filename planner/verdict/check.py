@@ -27,6 +27,7 @@ class CheckRow:
     tolerance_mm: float
     fix: str | None = None
     fix_data: dict | None = None
+    fix_landing: dict | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready; ``fix`` is the fix as data (kind, status, feasible, text, pose,
@@ -44,6 +45,7 @@ class CheckRow:
             "tolerance_deg": self.tolerance_deg,
             "tolerance_mm": self.tolerance_mm,
             "fix": self.fix_data,
+            "fix_landing": self.fix_landing,
             "status": v.status,
             "q_deg": dict(zip(v.ik.joint_names, (math.degrees(x) for x in v.q), strict=True)),
         }
@@ -74,14 +76,16 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
         try:
             f = fix_for(problem, robot)
             data = f.to_dict() if f is not None else None
+            landing = f.landing() if f is not None else None
         except SolverError as exc:  # the verdicts stand; the fix is not known
             kinds = fix_kinds(problem)
             data = fix_record(kinds[0] if kinds else None, "error", False, f"no fix found: {exc}")
+            landing = None
         if data is not None:
             out = [
                 r
                 if r.verdict.verdict == TargetVerdict.WORKS
-                else replace(r, fix=data["text"], fix_data=data)
+                else replace(r, fix=data["text"], fix_data=data, fix_landing=landing)
                 for r in out
             ]
     return out
