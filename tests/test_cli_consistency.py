@@ -41,8 +41,8 @@ def _subparsers() -> dict[str, argparse.ArgumentParser]:
 
 SUB = _subparsers()
 COMMANDS = sorted(SUB)
-EXIT_ONE = {"trajectory"}  # planned, but the replay finds a failure (its --help says so)
-WRITERS = {"--plot", "--out", "--npz"}
+EXIT_ONE = {"trajectory", "handover"}  # planned, but the replay finds a failure (--help says)
+WRITERS = {"--plot", "--out", "--npz", "--trajectory"}
 
 
 def _help(name: str) -> str:
@@ -71,6 +71,7 @@ def test_the_subcommands():
         "viz",
         "diagnose",
         "warm-up",
+        "handover",
     }
 
 
@@ -173,6 +174,7 @@ def json_commands(tmp_path_factory):
         "trajectory": ["trajectory", str(P / "pick_cube_into_bin.toml"), "--json"],
         "diagnose": ["diagnose", str(dataset), "--task", str(task), "--json"],
         "warm-up": ["warm-up", "--json"],
+        "handover": ["handover", str(P / "handover_usb_side_socket.toml"), "--json"],
     }
 
 
@@ -204,6 +206,7 @@ def test_every_json_command_is_covered(json_commands):
         "trajectory",
         "diagnose",
         "warm-up",
+        "handover",
     ],
 )
 def test_every_json_key_is_documented(name, json_commands):

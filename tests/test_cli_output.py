@@ -143,6 +143,20 @@ def _diagnose(d) -> Shown:
         yield e["approach_error_deg"], _f(".1f")
 
 
+def _handover(d) -> Shown:
+    for v in d["helper"]["q_deg"].values():
+        yield v, _f(".1f")
+    for k in ("x_m", "y_m", "z_m"):
+        yield d["part_pose"][k], _f(".3f")
+    for t in d["targets"]:
+        yield t["residual_after"]["approach_error_deg"], _f(".2f")
+        yield t["residual_after"]["position_error_mm"], _f(".2f")
+        yield t["arm_clearance_mm"], _f(".1f")
+        yield t["joint_margin_deg"], _f(".1f")
+        for v in t["q_deg"].values():
+            yield v, _f(".1f")
+
+
 SHOWN = {
     "describe": _describe,
     "ik": _ik,
@@ -153,6 +167,7 @@ SHOWN = {
     "base": _base,
     "trajectory": _trajectory,
     "diagnose": _diagnose,
+    "handover": _handover,
 }
 
 
@@ -178,6 +193,7 @@ def _cases(dataset: Path, task: Path) -> dict[str, list[str]]:
         "base": ["base", str(P / "fix_lekiwi_valve.toml"), "--samples", "200"],
         "trajectory": ["trajectory", str(P / "pick_cube_into_bin.toml")],
         "diagnose": ["diagnose", str(dataset), "--task", str(task)],
+        "handover": ["handover", str(P / "handover_usb_side_socket.toml"), "--samples", "20"],
     }
 
 

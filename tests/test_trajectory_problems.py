@@ -43,6 +43,11 @@ EXPECTED = {
     ("fix_turntable_mug_sideways", "grasp_handle"): "plans_fix",
     ("fold_cloth", "pinch_left_edge"): "plans_as_is",
     ("fold_cloth", "lay_on_right_edge"): "plans_as_is",
+    ("handover_mug_sideways", "grasp_handle"): "handover",
+    ("handover_out_of_reach", "plug_in"): "handover",
+    ("handover_peg_tangential_pitched", "peg_entrance"): "handover",
+    ("handover_peg_tangential_pitched", "peg_in"): "handover",
+    ("handover_usb_side_socket", "plug_in"): "handover",
     ("marker_in_cup", "grasp_marker"): "plans_as_is",
     ("marker_in_cup", "marker_into_cup"): "plans_as_is",
     ("mug_handle_sideways", "grasp_handle"): "no_fix",
@@ -60,10 +65,13 @@ EXPECTED = {
 }
 """Each shipped target's outcome: "plans_as_is" (within its tolerances as the file stands,
 and the trajectory replays clean), "plans_fix" (beyond them as the file stands; the fix
-``planner check`` prints brings it within, and the trajectory then replays clean), "drives_to_fix" (out of reach as the file stands:
-a LeKiwi across the room; its base fix brings it within, as for "plans_fix") or
-"no_fix" (impossible as the file stands, and the file allows no fix: the request with
-``fix=True`` is a one-line NoFixError)."""
+``planner check`` prints brings it within, and the trajectory then replays clean),
+"drives_to_fix" (out of reach as the file stands: a LeKiwi across the room; its base fix
+brings it within, as for "plans_fix"), "no_fix" (impossible as the file stands, and the
+file allows no fix: the request with ``fix=True`` is a one-line NoFixError) or
+"handover" (a helper arm holds the part: the
+fix moves both arms, which ``planner handover`` plans; the one-arm request with
+``fix=True`` is a one-line NoFixError that says so)."""
 
 
 def _shipped_targets() -> set[tuple[str, str]]:
@@ -93,6 +101,12 @@ def _plan(sm, request):
 )
 def test_shipped_targets(stem, target, outcome):
     problem = load_problem(ROOT / f"{stem}.toml")
+    if outcome == "handover":
+        assert fix_kinds(problem) == ["handover"]
+        with pytest.raises(NoFixError, match="planner handover|handover fix is infeasible") as info:
+            request_from_problem(problem, target, fix=True)
+        assert "\n" not in str(info.value)
+        return
     if outcome == "drives_to_fix":
         with pytest.raises(UnreachablePoseError, match="out of reach"):
             request_from_problem(problem, target)

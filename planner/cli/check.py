@@ -28,10 +28,11 @@ certified lower bound with the tool point exactly on target, and the reason.
 The text is a table when the width allows it (the terminal's, or COLUMNS; 80 when
 piped), else one block per target.
 
-When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base), the
-fix is printed next to every marginal or impossible verdict. A LeKiwi base fix says how
-often it works: the share of the base's landings (odometry_std, grown with the drive)
-from which the arm, re-solving its IK, meets every tolerance, with suggestions below 95 %.
+When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi base, a
+helper arm that holds the part), the fix is printed next to every marginal or impossible
+verdict. A LeKiwi base fix says how often it works: the share of the base's landings
+(odometry_std, grown with the drive) from which the arm, re-solving its IK, meets every
+tolerance, with suggestions below 95 %.
 
 JSON (one object; schema in docs/json/check.schema.json): results, a list with one object
 per target: file, target, verdict, approach_error_deg, position_error_mm,

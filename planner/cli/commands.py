@@ -50,6 +50,11 @@ COMMANDS: tuple[Command, ...] = (
         "LeKiwi base pose that makes every world-fixed target exact, with the odometry spread",
     ),
     Command(
+        "handover",
+        "handover",
+        "hand-over: where a helper arm holds the part so that every target becomes exact",
+    ),
+    Command(
         "trajectory",
         "trajectory",
         "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)",

@@ -87,11 +87,13 @@ FixStatus = Literal[(*settings.PlacementStatus.words(), "error")]
 class Fix(Strict):
     """A fix as data beside its words (``text``): what moves, where to, what is left."""
 
-    kind: Literal["fixture", "turntable", "base"] | None
+    kind: Literal["fixture", "turntable", "base", "handover"] | None
     status: FixStatus
     feasible: bool
     text: str = Field(description="the fix in words, as the text output prints it")
-    workpiece: str | None = Field(description="the workpiece moved (fixture)")
+    workpiece: str | None = Field(
+        description="the workpiece moved (fixture), or held by the helper (handover)"
+    )
     pose: Pose | None = Field(description="where the workpiece or the base goes")
     angle_deg: Number = Field(description="the turntable's new angle")
     rotation_deg: Number = Field(description="the turntable's turn from its current angle")
@@ -606,6 +608,151 @@ class Diagnose(Strict):
     rrd: str | None = None
 
 
+# --------------------------------------------------------------------- handover
+
+HandoverStatus = Literal["optimal", "not_robust", "infeasible", "unverified"]
+
+
+class HandoverErrors(Strict):
+    approach_error_deg: Number
+    position_error_mm: Number
+    lower_bound_deg: Number
+
+
+class HandoverHelper(Strict):
+    side: Literal["left", "right"]
+    q_deg: JointsDeg | None
+    q_start_deg: JointsDeg
+    jaw_reversed: bool
+    exact_error_deg: Number
+    joint_margin_deg: Number
+
+
+class PartPose(Strict):
+    """The held part's pose in the working arm's base frame."""
+
+    x_m: float
+    y_m: float
+    z_m: float
+    rpy_deg: Vector3
+
+
+class HandoverMargins(Strict):
+    arm_clearance_mm: Number
+    joint_margin_deg: Number
+    helper_joint_margin_deg: Number
+    reach_margin_mm: Number
+    scene_clearance_mm: Number
+
+
+class HandoverTarget(Strict):
+    target: str
+    moved_by_helper: bool
+    q_deg: JointsDeg | None
+    approach_error_deg: Number
+    position_error_mm: Number
+    lower_bound_deg: Number
+    exact_error_deg: Number
+    within_tolerance: bool
+    tolerance_deg: float
+    tolerance_mm: float
+    residual_before: HandoverErrors
+    residual_after: HandoverErrors
+    joint_margin_deg: Number
+    reach_margin_mm: Number
+    arm_clearance_mm: Number
+    closest_geoms: Annotated[list[str], Field(min_length=2, max_length=2)]
+    scene_clearance_mm: Number
+
+
+class GraspError(Strict):
+    """The stated grasp error: how far the part may sit off the grasp, and be turned."""
+
+    position_mm: float
+    rotation_deg: float
+
+
+class Linearised(Strict):
+    position_error_mm: dict[str, float]
+    approach_error_deg: float
+
+
+class GraspMonteCarlo(Strict):
+    samples: int
+    seed: int
+    open_loop_position_p95_mm: dict[str, float]
+    open_loop_approach_p95_deg: dict[str, float]
+    open_loop_success_rate: float
+    reaimed_approach_p95_deg: dict[str, float]
+    reaimed_success_rate: float
+
+
+class HandoverRobustness(Strict):
+    grasp_error: GraspError
+    linearised: Linearised
+    monte_carlo: GraspMonteCarlo | None
+
+
+class HandoverSolver(Strict):
+    solver: Literal["IPOPT"]
+    holds_scanned: int
+    starts: int
+    converged: int
+    statuses: dict[str, int]
+    iterations: list[int]
+    build_ms: float
+    scan_ms: float
+    nlp_ms: float
+    verify_ms: float
+    robustness_ms: float
+    before_ms: float
+    solve_ms: float
+    total_ms: float
+
+
+class PhaseReplay(Strict):
+    passed: bool
+    approach_max_lateral_deviation_mm: float
+    min_clearance_mm: float
+    max_speed_ratio: float
+    failures: list[str]
+
+
+class HandoverMotion(Strict):
+    target: str
+    passed: bool
+    failures: list[str]
+    duration_ms: float
+    frames: int
+    fps: float
+    arm_clearance_mm: float
+    helper_phase: PhaseReplay
+    working_phase: PhaseReplay
+    plan_ms: float
+
+
+class Handover(Strict):
+    """``planner handover --json``: where the helper holds the part, and the working arm
+    per target."""
+
+    file: str | None
+    status: HandoverStatus
+    feasible: bool
+    reason: str
+    workpiece: str
+    helper: HandoverHelper
+    working_side: Literal["left", "right"]
+    part_pose: PartPose | None
+    objective: Number
+    residual_before: HandoverErrors
+    residual_after: HandoverErrors | None
+    margins: HandoverMargins
+    targets: list[HandoverTarget]
+    robustness: HandoverRobustness | None
+    solver: HandoverSolver
+    trajectory: HandoverMotion | None
+
+
 # --------------------------------------------------------------------- the registry
 
 COMMANDS: dict[str, type[BaseModel]] = {
@@ -618,6 +765,7 @@ COMMANDS: dict[str, type[BaseModel]] = {
     "base": Base,
     "trajectory": Trajectory,
     "diagnose": Diagnose,
+    "handover": Handover,
 }
 """Each command with --json and the model of what it prints."""
 

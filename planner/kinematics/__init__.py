@@ -9,13 +9,14 @@
 from planner._lazy import lazy_exports
 
 __all__ = [
-    "PARALLEL_TOL_RAD",
     "ArmGeometry",
+    "PARALLEL_TOL_RAD",
     "analyse_geometry",
     "fk",
     "fk_casadi",
     "fk_position_axis",
     "joint_frames",
+    "joint_frames_casadi",
 ]
 
 # the geometry analysis needs the robot model, which needs the forward kinematics: each
@@ -23,7 +24,13 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(
     __name__,
     {
-        "planner.kinematics.forward": ("fk", "fk_casadi", "fk_position_axis", "joint_frames"),
+        "planner.kinematics.forward": (
+            "fk",
+            "fk_casadi",
+            "fk_position_axis",
+            "joint_frames",
+            "joint_frames_casadi",
+        ),
         "planner.kinematics.geometry": ("ArmGeometry", "PARALLEL_TOL_RAD", "analyse_geometry"),
     },
 )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from planner.model import Robot
 from planner.placement.base import place_base
@@ -27,12 +28,13 @@ class Fix:
     """One fix: what kind, the solver's result, and its summary in words.
 
     Attributes:
-        kind: "fixture", "turntable" or "base".
+        kind: "fixture", "turntable", "base" or "handover" (a helper arm holds the part:
+            :func:`planner.handover.plan_handover`).
         result: the solver's result object.
     """
 
     kind: str
-    result: FixturePlacement | TurntableSolution | BasePlacement
+    result: Any
 
     @property
     def feasible(self) -> bool:
@@ -47,10 +49,32 @@ class Fix:
 
     def to_dict(self) -> dict:
         """The fix as data beside its words: kind, status, feasible, text (:meth:`summary`),
-        workpiece (fixture), pose (fixture, base: x_m, y_m, yaw_deg), angle_deg and
+        workpiece (fixture, handover: the held one), pose (fixture, base: x_m, y_m,
+        yaw_deg; null for a hand-over, whose part pose is in ``planner handover``), angle_deg and
         rotation_deg (turntable), residuals (the worst approach_error_deg and
         position_error_mm after it, checked with exact IK, and all_within_tolerance)."""
         r = self.result
+        if self.kind == "handover":  # the part's pose is not planar: see planner handover
+            after = [t for t in r.targets if t.moved]
+            residuals = None
+            if r.feasible and after:
+                residuals = {
+                    "approach_error_deg": _finite(
+                        max(math.degrees(t.after.approach_error_rad) for t in after)
+                    ),
+                    "position_error_mm": _finite(
+                        max(1000 * t.after.position_error_m for t in after)
+                    ),
+                    "all_within_tolerance": all(t.within_tolerance for t in after),
+                }
+            return fix_record(
+                self.kind,
+                r.status,
+                bool(r.feasible),
+                self.summary(),
+                workpiece=r.workpiece,
+                residuals=residuals,
+            )
         turntable = isinstance(r, TurntableSolution)
         return fix_record(
             self.kind,
@@ -69,6 +93,8 @@ class Fix:
         r = self.result
         if not r.feasible:
             return r.reason
+        if self.kind == "handover":
+            return _handover_summary(r)
         after = _residual(r.targets)
         if isinstance(r, FixturePlacement) and r.pose is not None:
             x, y, yaw = r.pose
@@ -137,6 +163,20 @@ def _finite(v) -> float | None:
     return round(float(v), 4) if v is not None and math.isfinite(v) else None
 
 
+def _handover_summary(r) -> str:
+    d = r.to_dict()
+    joints = ", ".join(f"{k} {v:.1f}" for k, v in d["helper"]["q_deg"].items())
+    pp = d["part_pose"]
+    after = d["residual_after"]
+    note = f" ({r.reason})" if r.reason else ""
+    return (
+        f"hold {r.workpiece!r} with the {r.helper_side} arm at {joints} deg (the part at "
+        f"x {pp['x_m']:.3f} m, y {pp['y_m']:.3f} m, z {pp['z_m']:.3f} m); then approach "
+        f"error {after['approach_error_deg']:.2f} deg, position error "
+        f"{after['position_error_mm']:.2f} mm (exact IK){note}"
+    )
+
+
 def _residual(checks) -> str:
     if not checks:
         return "(not verified)"
@@ -146,7 +186,7 @@ def _residual(checks) -> str:
 
 
 def fix_kinds(problem: Problem) -> list[str]:
-    """What the file allows moving: any of "fixture", "turntable", "base"."""
+    """What the file allows moving: any of "fixture", "turntable", "base", "handover"."""
     kinds = []
     if any(w.placement is not None for w in problem.workpieces.values()):
         kinds.append("fixture")
@@ -154,6 +194,8 @@ def fix_kinds(problem: Problem) -> list[str]:
         kinds.append("turntable")
     if problem.scene.mobile_base is not None:
         kinds.append("base")
+    if problem.helper_arm is not None:
+        kinds.append("handover")
     return kinds
 
 
@@ -172,6 +214,10 @@ def fixes_for(problem: Problem, robot: Robot | None = None) -> list[Fix]:
         out.append(Fix("turntable", choose_turntable_angle(problem, robot)))
     if "base" in kinds:
         out.append(Fix("base", place_base(problem, robot)))
+    if "handover" in kinds:
+        from planner.handover import handover_setup, plan_handover
+
+        out.append(Fix("handover", plan_handover(handover_setup(problem, robot))))
     return out
 
 
