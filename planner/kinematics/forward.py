@@ -155,6 +155,8 @@ def joint_frames_casadi(chain: KinematicChain, q: ca.SX) -> list[ca.SX]:
     """The frames of :func:`joint_frames` as CasADi expressions of ``q`` (5,): six (4, 4)
     SX matrices, the five joint frames after their rotations and the tool frame, in the
     base frame (the same product as :func:`fk_casadi`)."""
+    import casadi as ca  # CasADi only where its expressions are built
+
     T = ca.SX(chain.A[0])
     frames = []
     for i in range(5):
