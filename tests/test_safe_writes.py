@@ -225,7 +225,13 @@ def test_sigint_during_a_large_map_leaves_the_old_or_the_new_file(tmp_path):
         time.sleep(fraction * duration)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=900)
-        assert proc.returncode in (0, 130, -signal.SIGINT), (proc.returncode, err[-2000:])
+        # 1 with "Fatal Python error": Python itself was still starting (reading its site
+        # packages), before any of the planner's code ran
+        python_starting = proc.returncode == 1 and "Fatal Python error: init_import_site" in err
+        assert proc.returncode in (0, 130, -signal.SIGINT) or python_starting, (
+            proc.returncode,
+            err[-2000:],
+        )
         got = (d / "out.npz").read_bytes()
         assert got in (old, new), f"a partial file after SIGINT at {fraction:.2f} of the run"
         assert sorted(p.name for p in d.iterdir()) == ["out.npz"], "a temporary file left"
