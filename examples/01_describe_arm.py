@@ -3,9 +3,10 @@
 For each built-in robot (SO-101, SO-100, Koch v1.1, LeKiwi) this measures the geometry on
 the kinematic chain, the same analysis as ``planner describe``, and says what each figure
 means for a task: the arm plane that shoulder_pan aims, how far the tool point can leave
-it, how far out and how high the arm reaches. Then it moves the LeKiwi base, and, when
-the public SO-101 description sits beside the checkout (``../shared/reference``), loads
-that URDF through the same path as a user's own file and compares it with the built-in.
+it, how far out and how high the arm reaches. Then it moves the LeKiwi base, and loads
+an SO-101 description named as MuJoCo Menagerie names its joints (a copy of the built-in
+model that the example writes into a temporary folder) through the same path as a user's
+own file, and compares it with the built-in.
 
 Run it from anywhere:
 
@@ -15,14 +16,23 @@ Run it from anywhere:
 from __future__ import annotations
 
 import math
+import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from planner import analyse_geometry, builtin_robot_names, fk, load_robot
+import planner
+from planner import ConventionNote, analyse_geometry, builtin_robot_names, fk, load_robot
 
-HERE = Path(__file__).resolve().parent
-REFERENCE_URDF = HERE.parent.parent / "shared" / "reference" / "so101" / "so101_new_calib.urdf"
+BUILTIN_SO101 = Path(planner.__file__).resolve().parent / "model" / "builtin" / "so101.xml"
+MENAGERIE_NAMES = {
+    "shoulder_pan": "Rotation",
+    "shoulder_lift": "Pitch",
+    "elbow_flex": "Elbow",
+    "wrist_flex": "Wrist_Pitch",
+    "wrist_roll": "Wrist_Roll",
+}
 
 
 def describe(name: str) -> None:
@@ -83,18 +93,30 @@ def move_lekiwi() -> None:
         )
 
 
-def compare_with_reference() -> None:
-    """Load the public URDF as a user's own file and check it against the built-in."""
-    if not REFERENCE_URDF.is_file():
-        print(f"== (no reference URDF at {REFERENCE_URDF}; skipping the comparison)")
-        return
-    own = load_robot(REFERENCE_URDF, tool_frame="gripper_frame_link")
+def compare_with_own_file() -> None:
+    """Load a description with other joint names as a user's own file; check it."""
+    text = BUILTIN_SO101.read_text()
+    for lerobot_name, file_name in MENAGERIE_NAMES.items():
+        text = text.replace(f'joint name="{lerobot_name}"', f'joint name="{file_name}"')
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "my_so101.xml"
+        path.write_text(text)
+        with warnings.catch_warnings(record=True) as notes:
+            warnings.simplefilter("always", ConventionNote)
+            own = load_robot(path, tool_frame="tool")
     builtin = load_robot("so101")
     q = builtin.random_configurations(10_000, seed=0)
     err = np.abs(fk(own.chain, q)[:, :3, 3] - fk(builtin.chain, q)[:, :3, 3]).max()
+    c = own.conventions
     print(
-        f"== {REFERENCE_URDF.name} loaded as a user's file (no meshes needed): tool point "
-        f"matches the built-in so101 within {err:.1e} m over 10,000 configurations"
+        f"== my_so101.xml (joints {', '.join(c.file_joint_names)}) loaded as a user's file: "
+        f"joint names from {c.joint_names_from}, now {', '.join(own.joint_names)}"
+    )
+    for note in notes:
+        print(f"   note: {note.message}")
+    print(
+        f"   tool point matches the built-in so101 within {err:.1e} m over 10,000 "
+        "configurations"
     )
 
 
@@ -102,7 +124,7 @@ def main() -> None:
     for name in builtin_robot_names():
         describe(name)
     move_lekiwi()
-    compare_with_reference()
+    compare_with_own_file()
 
 
 if __name__ == "__main__":
