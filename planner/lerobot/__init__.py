@@ -7,6 +7,7 @@
   ``lerobot-find-joint-limits``.
 - :mod:`~planner.lerobot.dataset`: recorded datasets (pyarrow, the ``lerobot`` extra).
 - :mod:`~planner.lerobot.batch_fk`: batched FK over every recorded frame.
+- :mod:`~planner.lerobot.diagnosis`: recorded demonstrations against a task's approach.
 - :mod:`~planner.lerobot.export`: writing datasets in the v3.0 layout lerobot 0.4 writes.
 - :mod:`~planner.lerobot.robot_types`: LeRobot's robot types, the built-in robots they
   are, and what can be known of a dataset's unit mode.
@@ -54,9 +55,11 @@ __all__ = [
     "CalibrationError",
     "DEFAULT_MAX_RES",
     "Dataset",
+    "DatasetDiagnosis",
     "DatasetError",
     "DatasetInfo",
     "Episode",
+    "EpisodeDiagnosis",
     "FeatureMap",
     "LEROBOT_ROBOT_TYPES",
     "LeRobotEpisode",
@@ -70,6 +73,7 @@ __all__ = [
     "NormMode",
     "Track",
     "UnitsEvidence",
+    "diagnose_dataset",
     "load_calibration",
     "load_dataset_info",
     "load_limits",
@@ -84,3 +88,15 @@ __all__ = [
     "value_to_raw",
     "write_lerobot_dataset",
 ]
+
+# The diagnosis needs the exact-approach analysis; loaded when first asked for, so that
+# reading units, limits and datasets stays light.
+_DIAGNOSIS = ("DatasetDiagnosis", "EpisodeDiagnosis", "diagnose_dataset")
+
+
+def __getattr__(name: str):
+    if name in _DIAGNOSIS:
+        from planner.lerobot import diagnosis
+
+        return getattr(diagnosis, name)
+    raise AttributeError(f"module 'planner.lerobot' has no attribute {name!r}")
