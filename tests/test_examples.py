@@ -1,11 +1,13 @@
 """Every example runs, from a directory of its own, and is documented.
 
-New examples (``examples/NN_name.py``) are picked up automatically.
+New examples (``examples/NN_name.py``) are picked up automatically; each needs its key
+line in ``KEY_LINES``.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,9 +17,21 @@ import pytest
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SCRIPTS = sorted(EXAMPLES.glob("[0-9][0-9]_*.py"))
 
+# A line (a regular expression) each example must print: its answer, not just any output.
+KEY_LINES = {
+    "01_describe_arm.py": r"tool point matches the built-in so101 within \d\.\de[+-]\d+ m",
+    "02_check_task.py": r"usb_socket_side_wall\.toml: plug_in: impossible, approach error 8\d\.\d deg",
+    "03_place_fixture.py": r"plug_in: approach error 8\d\.\d\d deg -> 0\.0\d\d deg.*within tolerance: True",
+    "04_turn_turntable.py": r"turn the turntable from 0\.0 deg to 9\d\.\d deg",
+    "05_lekiwi_base.py": r"plug_in: approach error 3\d\.\d\d deg -> 0\.0\d\d deg, within tolerance: True",
+    "06_approach_trajectory.py": r"target grasp_cube, \d+ frames at 30 fps \(\d\.\d\d s\); replay ok",
+    "07_diagnose_dataset.py": r"3 of 4 episodes compensate",
+}
+
 
 def test_there_are_examples():
     assert SCRIPTS, f"no examples/NN_*.py in {EXAMPLES}"
+    assert sorted(KEY_LINES) == [s.name for s in SCRIPTS], "every example has a key line"
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])
@@ -46,4 +60,6 @@ def test_example_runs(script, tmp_path):
     )
     assert out.returncode == 0, f"{script.name} failed:\n{out.stdout[-2000:]}\n{out.stderr[-4000:]}"
     assert "Traceback" not in out.stderr
-    assert out.stdout.strip(), f"{script.name} printed nothing"
+    assert re.search(KEY_LINES[script.name], out.stdout), (
+        f"{script.name} did not print /{KEY_LINES[script.name]}/:\n{out.stdout[-3000:]}"
+    )
