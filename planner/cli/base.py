@@ -13,7 +13,7 @@ EPILOG = """\
 examples:
   planner base problems/fix_lekiwi_wall_socket.toml
   planner base problems/fix_lekiwi_valve.toml --json
-  planner base problems/fix_lekiwi_valve.toml --plot base.png
+  planner base problems/fix_lekiwi_valve.toml --plot base.png --force
 
 The base is driven to the pose (x, y, yaw) that makes every target fixed in the world
 radial (or top-down) and reachable, with the least travel from where it stands and pan

@@ -15,14 +15,18 @@ HELP = "measure an arm's geometry: axes, offsets, reach, the arm plane"
 EPILOG = """\
 examples:
   planner describe --robot so101
-  planner describe --urdf so101_new_calib.urdf --tool-frame gripper_frame_link --json
-  planner describe --urdf so101.xml --tool-frame gripperframe --tool-axis x
-  planner describe --urdf my_arm.xml --tool-frame jaw_tip --zero middle
+  planner describe --robot koch --json
+  planner describe --urdf planner/model/builtin/so100.xml --tool-frame tool \\
+      --zero middle
+
+Your own file: --urdf so101_new_calib.urdf --tool-frame gripper_frame_link (the official
+SO-101 URDF); --urdf so101.xml --tool-frame gripperframe --tool-axis x (MuJoCo
+Menagerie's SO-101, whose approach is the site's x axis).
 
 A user's file is shown in LeRobot's conventions: LeRobot joint names (the file's own in
 the 'file joint' column), limits in LeRobot degrees, q_deg = q_file_deg - zero offset.
 
-JSON keys (one object, SI units as named; the README's table says what each is): robot,
+JSON keys (one object, SI units as named; docs/describe.md says what each is): robot,
 joint_names, joint_axes_at_zero, topology_ok, topology_issues, axis_angles_deg,
 pan_axis_point_m, pan_axis_direction, arm_plane_normal, lateral_offsets_m,
 tool_offset_from_roll_axis_m, tool_along_roll_axis_m, tool_point_side,

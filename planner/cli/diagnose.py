@@ -33,10 +33,17 @@ from planner.problem import load_problem, resolve_targets, robot_for
 HELP = "check recorded LeRobot demonstrations against a task's required approach"
 EPILOG = """\
 examples:
-  planner diagnose ~/datasets/pick_socket --task problems/socket.toml
-  planner diagnose DATASET --robot so101 --task task.toml --episodes 0,3,7 --json
-  planner diagnose DATASET --task task.toml --units range_m100_100 --calibration koch.json
-  planner diagnose BIMANUAL_DATASET --task left_task.toml --arm left --rrd demo.rrd
+  python examples/07_diagnose_dataset.py mug_demos   # four demonstrations
+  planner diagnose mug_demos --task problems/mug_handle_sideways.toml
+  planner diagnose mug_demos --task problems/mug_handle_sideways.toml \\
+      --episodes 0,3 --json
+  planner diagnose mug_demos --task problems/mug_handle_sideways.toml \\
+      --plot diag.png --force
+  planner diagnose mug_demos --task problems/mug_handle_sideways.toml \\
+      --rrd demo.rrd --force
+
+Your own recording: planner diagnose ~/datasets/NAME --task FILE.toml; a Koch dataset
+adds --units range_m100_100 --calibration FILE.json; a bimanual one --arm left|right.
 
 For every episode: batched FK over every frame; the grasp moment (the start of the
 gripper's closing after the approach, or the frame nearest the task point when the gripper

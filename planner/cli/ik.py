@@ -27,7 +27,8 @@ IK_EPILOG = """\
 examples:
   planner ik --robot so101 --target 0.3388 0 0.15 --approach 1 0 0
   planner ik --robot so101 --target 0.3388 0 0.15 --approach 0.866 0.5 0 --json
-  planner ik --robot so101 --target 0.25 0 0.05 --approach 0 0 -1 --exact-position
+  planner ik --robot so101 --target 0.25 0 0.05 --approach 0 0 -1 \\
+      --exact-position
 
 The target is the tool point [m] in the robot base frame; the approach is the direction
 the gripper travels into the part (normalised). Weighted mode minimises
@@ -49,7 +50,7 @@ SWEEP_EPILOG = """\
 examples:
   planner sweep --robot so101 --target 0.3388 0 0.15
   planner sweep --robot so101 --target 0.3388 0 0.15 --offsets 0 30 --json
-  planner sweep --robot so101 --target 0.3388 0 0.15 --plot sweep.png
+  planner sweep --robot so101 --target 0.3388 0 0.15 --plot sweep.png --force
 
 Each row asks for a horizontal approach turned by OFFSET degrees (counter-clockwise seen
 from above) from the radial direction through the pan axis, and solves the weighted IK.

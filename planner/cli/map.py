@@ -24,11 +24,14 @@ from planner.maps.cells import check_cells, grid_axis
 HELP = "approach error over a grid: radius and height in the arm plane, or x and y on a desk"
 EPILOG = f"""\
 examples:
-  planner map --robot so101 --approach down --plot down.png
-  planner map --robot so101 --approach radial --mode weighted --step 0.01 --json
-  planner map --robot so101 --approach pitch:45 --radius 0.1 0.4 --height 0 0.3 --npz map.npz
-  planner map --robot so101 --desk --height 0.05 --axis 0 1 0 --plot desk.png
-  planner map --robot lekiwi --desk --height 0.10 --axis 1 0 0 --x 0 0.5 --y -0.3 0.3 --json
+  planner map --robot so101 --approach down --plot down.png --force
+  planner map --robot so101 --approach radial --mode weighted --json
+  planner map --robot so101 --approach pitch:45 --radius 0.1 0.4 \\
+      --height 0 0.3 --npz map.npz --force
+  planner map --robot so101 --desk --height 0.05 --axis 0 1 0 \\
+      --plot desk.png --force
+  planner map --robot lekiwi --desk --height 0.10 --axis 1 0 0 --x 0 0.5 \\
+      --y -0.3 0.3 --json
 
 What a cell means: the number planner ik prints for that point and approach, over all five
 joints (shoulder_pan included). --mode exact (default): the smallest approach error with

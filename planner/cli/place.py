@@ -16,7 +16,8 @@ EPILOG = """\
 examples:
   planner place problems/fix_placement_usb_side_socket.toml
   planner place problems/fix_turntable_mug_sideways.toml --json
-  planner place problems/fix_placement_usb_side_socket.toml --plot placement.png
+  planner place problems/fix_placement_usb_side_socket.toml \\
+      --plot placement.png --force
 
 A workpiece with a [workpieces.NAME.placement] table is moved and turned inside its
 region, clear of the keep-outs, so that every target on it becomes radial (or top-down)

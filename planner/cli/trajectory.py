@@ -45,14 +45,19 @@ from planner.trajectory.task import MAX_LINE_M
 HELP = "plan a collision-free approach trajectory for a problem file (mink in MuJoCo)"
 EPILOG = f"""\
 examples:
-  planner trajectory problems/pick.toml
-  planner trajectory problems/pick.toml --target peg --out approach.csv --fps 30
-  planner trajectory problems/pick.toml --out approach.json --plot frames.png --force
-  planner trajectory problems/pick.toml --pre-grasp-mm 40 --retreat-mm 40 --json
-  planner trajectory problems/hub.toml --workpiece-pose hub 0.40 0 90   (after a fix)
+  planner trajectory problems/pick_cube_into_bin.toml
+  planner trajectory problems/pick_cube_into_bin.toml \\
+      --target release_over_bin --out approach.csv --fps 30 --force
+  planner trajectory problems/pick_cube_into_bin.toml --out approach.json \\
+      --plot frames.png --force
+  planner trajectory problems/pick_cube_into_bin.toml --pre-grasp-mm 40 \\
+      --retreat-mm 40 --json
+  planner trajectory problems/fix_placement_usb_side_socket.toml \\
+      --workpiece-pose hub 0.417 -0.161 67
   planner trajectory problems/fix_turntable_mug_sideways.toml --fix
-  planner trajectory problems/pick.toml --lerobot ~/datasets/pick_plan --repo-id me/pick_plan
-  planner trajectory problems/pick.toml --rrd plan.rrd
+  planner trajectory problems/pick_cube_into_bin.toml --lerobot pick_plan \\
+      --repo-id me/pick_plan --force
+  planner trajectory problems/pick_cube_into_bin.toml --rrd plan.rrd --force
 
 The arm goes from the start configuration (home: every joint at LeRobot's 0 deg, or
 --start) to the pre-grasp pose PRE_GRASP_MM back along the approach axis, then straight
@@ -105,8 +110,8 @@ the way, named; a pose out of reach; a stalled solver; --fix without a feasible 
 VIEW_HELP = "play a problem's trajectory in MuJoCo's interactive viewer (needs a display)"
 VIEW_EPILOG = """\
 examples:
-  planner view problems/pick.toml
-  planner view problems/pick.toml --target peg --once
+  planner view problems/pick_cube_into_bin.toml
+  planner view problems/marker_in_cup.toml --target marker_into_cup --once
 
 Plans the trajectory as 'planner trajectory' does and plays it in real time; the red
 line is the approach line. Close the window to quit. On macOS run it with mjpython.
