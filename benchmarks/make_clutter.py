@@ -45,7 +45,7 @@ def write(source, name, header, table_key, squares, keep_first):
     kept = "\n".join(m.group(1).split("\n")[:keep_first])
     new = f"keep_outs = [\n{kept}\n{rows}\n]"
     body = text[: start + m.start()] + new + text[start + m.end() :]
-    body = "\n".join(line for line in body.split("\n") if not line.startswith("# ISSUE"))
+    body = "\n".join(line for line in body.split("\n") if not line.startswith("# A fix to find"))
     (OUT / name).write_text(header + body)
 
 

@@ -113,7 +113,7 @@ def test_issue5_files_are_marked_and_carry_their_freedom():
         assert p.scene.mobile_base is not None and p.scene.mobile_base.odometry_std is not None
         assert all(t.frame == "world" for t in p.targets)
     for path in PROBLEMS.glob("fix_*.toml"):
-        assert path.read_text().startswith("# ISSUE 5")
+        assert path.read_text().startswith("# A fix to find")
 
 
 def test_readme_example_loads(tmp_path):
