@@ -1,4 +1,4 @@
-"""How fast the model loader rejects hostile robot files (issue 8: under 1 s each).
+"""How fast the model loader rejects hostile robot files (target: under 1 s each).
 
 The hostile documents are the fuzz tests' own (``tests/test_fuzz_robot.py``:
 ``hostile_documents``): entity expansion (billion laughs, quadratic blow-up), external and
