@@ -1,6 +1,6 @@
 """Azimuth sweep: the planner against scipy multi-start L-BFGS-B, in the same run.
 
-The sweep of the docs (docs/sweep.md) at (0.3388, 0, 0.15) m on the SO-101: a horizontal approach turned by
+The sweep of docs/sweep.md at (0.3388, 0, 0.15) m on the SO-101: a horizontal approach turned by
 0 5 10 20 30 45 60 90 deg from radial, cost ``1000 |p - p*|^2 + |a - a*|^2``, joint limits
 as bounds. Measured here, one thread pinned to one core:
 
