@@ -1,4 +1,4 @@
-"""The files the README's examples name but the repository does not ship: the demonstration
+"""A demonstration dataset the tests write (it was the README's first diagnose example): the
 dataset ``pick_mug_side`` and its task ``mug_side.toml`` of the ``planner diagnose``
 example (a sideways approach to a mug handle, 30 deg off radial, demonstrated four times:
 three compensate with the radial approach, one grasps 40 mm aside).
