@@ -88,8 +88,12 @@ def doc_commands(doc: Path) -> list[tuple[str, int]]:
         elif lang is not None and line.startswith("```"):
             if lang in ("bash", "sh", "shell"):
                 lines = [b for b in body if b.strip() and not b.lstrip().startswith("#")]
-            elif lang == "console":
-                lines = [b[2:] for b in body if b.startswith("$ ")]
+            elif lang == "console":  # the $ lines, and the lines a trailing \ continues
+                lines, more = [], False
+                for b in body:
+                    if b.startswith("$ ") or more:
+                        lines.append(b[2:] if b.startswith("$ ") else b)
+                    more = (b.startswith("$ ") or more) and b.rstrip().endswith("\\")
             else:
                 lines = []
             for command in _join_continuations(lines):
@@ -138,8 +142,9 @@ def _groups() -> dict[str, list[tuple[str, int]]]:
 
 GROUPS = _groups()
 RUN = {
-    name: [(c, e) for c, e in cmds if c.startswith(RUNS) and not c.startswith(NOT_RUN)]
+    name: run
     for name, cmds in GROUPS.items()
+    if (run := [(c, e) for c, e in cmds if c.startswith(RUNS) and not c.startswith(NOT_RUN)])
 }
 
 
@@ -208,14 +213,16 @@ def _outputs(command: str) -> list[str]:
 @pytest.mark.slow
 @pytest.mark.parametrize("group", sorted(RUN), ids=sorted(RUN))
 def test_commands_run_twice(group, tmp_path):
-    if not RUN[group]:
-        pytest.skip(f"{group}: no command to run (only viz/view)")
     if any("diagnose" in c or "--lerobot" in c for c, _ in RUN[group]):
         pytest.importorskip("pyarrow")
     if any("--rrd" in c for c, _ in RUN[group]):
         pytest.importorskip("rerun")
     cwd = _copy_project(tmp_path / "project")
+    done = set()
     for command, expect in RUN[group]:
+        if command in done:  # shown again further down the page: it has run twice already
+            continue
+        done.add(command)
         for attempt in ("first", "second"):
             result = subprocess.run(
                 ["bash", "-c", command],
