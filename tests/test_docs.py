@@ -240,3 +240,16 @@ def test_commands_run_twice(group, tmp_path):
             assert "Traceback" not in result.stderr, result.stderr[-3000:]
         for name in _outputs(command):
             assert (cwd / name).exists(), f"{group}: `{command}` did not write {name}"
+
+
+def test_links_point_at_files():
+    """Every relative link of README.md, docs/*.md, examples/ and problems/ READMEs names a
+    file or folder of the project."""
+    pages = [*DOCS, ROOT / "examples" / "README.md", ROOT / "problems" / "README.md"]
+    broken = []
+    for page in pages:
+        for m in re.finditer(r"\]\(([^)#\s]+)(#[^)]*)?\)", page.read_text()):
+            target = m.group(1)
+            if "://" not in target and not (page.parent / target).exists():
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+    assert not broken, broken
