@@ -140,12 +140,35 @@ def _groups() -> dict[str, list[tuple[str, int]]]:
     return groups
 
 
+def _writes(command: str) -> bool:
+    """Whether a command writes files that a later one may read."""
+    return command.startswith("python ") or any(
+        flag in command.split() for flag in ("--plot", "--out", "--npz", "--rrd", "--lerobot")
+    )
+
+
+def _to_run(groups: dict[str, list[tuple[str, int]]]) -> dict[str, list[tuple[str, int]]]:
+    """The commands each group runs: not viz/view; a command that writes nothing and that
+    an earlier group already runs (the README's tour again on a command's page, a page's
+    example again in --help) runs there only."""
+    seen: set[tuple[str, int]] = set()
+    out = {}
+    for name, cmds in groups.items():
+        run = []
+        for c, e in cmds:
+            if not c.startswith(RUNS) or c.startswith(NOT_RUN):
+                continue
+            if (c, e) in seen and not _writes(c):
+                continue
+            seen.add((c, e))
+            run.append((c, e))
+        if run:
+            out[name] = run
+    return out
+
+
 GROUPS = _groups()
-RUN = {
-    name: run
-    for name, cmds in GROUPS.items()
-    if (run := [(c, e) for c, e in cmds if c.startswith(RUNS) and not c.startswith(NOT_RUN)])
-}
+RUN = _to_run(GROUPS)
 
 
 def test_the_commands_are_found():
