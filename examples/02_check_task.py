@@ -16,6 +16,7 @@ Run it from anywhere:
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -26,17 +27,31 @@ from planner.verdict import check_problem, radial_direction
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 
+def say(text: str) -> None:
+    """Print text wrapped to 80 columns, continuation lines indented under it."""
+    indent = text[: len(text) - len(text.lstrip())]
+    lines = textwrap.wrap(
+        text.lstrip(),
+        80,
+        initial_indent=indent,
+        subsequent_indent=indent + "  ",
+        break_long_words=False,
+        break_on_hyphens=False,
+    )
+    print("\n".join(lines))
+
+
 def check(name: str) -> None:
     for row in check_problem(PROBLEMS / name):
         v = row.verdict
-        print(
+        say(
             f"{name}: {row.target}: {v.verdict}, approach error "
             f"{math.degrees(v.approach_error_rad):.1f} deg at {v.position_error_m * 1000:.1f} mm "
             f"(tolerance {row.tolerance_deg:g} deg, {row.tolerance_mm:g} mm; certified >= "
             f"{math.degrees(v.lower_bound_rad):.1f} deg): {v.reason_text}"
         )
         if row.fix:
-            print(f"   fix: {row.fix}")
+            say(f"   fix: {row.fix}")
 
 
 def turn_to_radial(name: str) -> None:
@@ -47,7 +62,7 @@ def turn_to_radial(name: str) -> None:
     radial = radial_direction(robot, target.point)
     for label, axis in (("as required", target.approach.axis), ("turned radial", radial)):
         r = solve_ik(robot, target.point, axis, exact_position=True)
-        print(
+        say(
             f"{name}: {target.name} {label} (axis {np.round(axis, 3).tolist()}): approach "
             f"error {math.degrees(r.approach_error_rad):.2f} deg with the tool point on it"
         )

@@ -15,6 +15,7 @@ Run it from anywhere:
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 from planner import load_problem
@@ -23,20 +24,34 @@ from planner.placement import choose_turntable_angle
 PROBLEM = Path(__file__).resolve().parent.parent / "problems" / "fix_turntable_mug_sideways.toml"
 
 
+def say(text: str) -> None:
+    """Print text wrapped to 80 columns, continuation lines indented under it."""
+    indent = text[: len(text) - len(text.lstrip())]
+    lines = textwrap.wrap(
+        text.lstrip(),
+        80,
+        initial_indent=indent,
+        subsequent_indent=indent + "  ",
+        break_long_words=False,
+        break_on_hyphens=False,
+    )
+    print("\n".join(lines))
+
+
 def main() -> None:
     problem = load_problem(PROBLEM)
     result = choose_turntable_angle(problem)
-    print(f"{PROBLEM.name}: status {result.status}")
+    say(f"{PROBLEM.name}: status {result.status}")
     if result.angle_deg is None:
-        print(f"   no angle: {result.reason}")
+        say(f"   no angle: {result.reason}")
         return
     spans = ", ".join(f"{a:.1f}..{b:.1f}" for a, b in result.intervals_deg)
-    print(
+    say(
         f"   turn the turntable from {result.current_deg:.1f} deg to {result.angle_deg:.1f} deg "
         f"(angles that work: {spans} deg)"
     )
     for before, after in zip(result.before, result.targets, strict=True):
-        print(
+        say(
             f"   {after.name}: approach error {math.degrees(before.approach_error_rad):.2f} deg "
             f"-> {math.degrees(after.approach_error_rad):.3f} deg, within tolerance: "
             f"{after.within_tolerance}"

@@ -16,6 +16,7 @@ Run it from anywhere:
 from __future__ import annotations
 
 import tempfile
+import textwrap
 from pathlib import Path
 
 from planner import load_problem
@@ -33,6 +34,20 @@ from planner.trajectory import (
 PROBLEM = Path(__file__).resolve().parent.parent / "problems" / "pick_cube_into_bin.toml"
 
 
+def say(text: str) -> None:
+    """Print text wrapped to 80 columns, continuation lines indented under it."""
+    indent = text[: len(text) - len(text.lstrip())]
+    lines = textwrap.wrap(
+        text.lstrip(),
+        80,
+        initial_indent=indent,
+        subsequent_indent=indent + "  ",
+        break_long_words=False,
+        break_on_hyphens=False,
+    )
+    print("\n".join(lines))
+
+
 def main() -> None:
     problem = load_problem(PROBLEM)
     request = request_from_problem(problem, "grasp_cube", pre_grasp_distance=0.02)
@@ -46,11 +61,11 @@ def main() -> None:
     report = replay(scene, traj)
     table = tabulate(scene, traj, 30.0, request.gripper)
     duration = table.timestamp[-1] - table.timestamp[0]
-    print(
+    say(
         f"{PROBLEM.name}: target {request.target.name}, {len(table.timestamp)} frames at 30 fps "
         f"({duration:.2f} s); replay {report.status}"
     )
-    print(
+    say(
         f"   on the approach line within {report.approach_max_lateral_deviation_m * 1000:.3f} mm; "
         f"final position error {report.final_position_error_m * 1000:.3f} mm, approach axis "
         f"{report.final_axis_error_deg:.3f} deg off; clearance to the scene >= "
@@ -59,10 +74,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         csv = write_trajectory(table, Path(tmp) / "approach.csv")
         header = csv.read_text().splitlines()[0]
-        print(f"   {csv.name}: columns {header}")
+        say(f"   {csv.name}: columns {', '.join(header.split(','))}")
         root = write_lerobot([(table, request.task_text)], Path(tmp) / "pick_plan")
         files = sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
-        print(f"   LeRobot dataset {root.name}/: {', '.join(files)}")
+        say(f"   LeRobot dataset {root.name}/: {', '.join(files)}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import sys
 import tempfile
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,20 @@ from planner.lerobot import (
 
 PROBLEM = Path(__file__).resolve().parent.parent / "problems" / "mug_handle_sideways.toml"
 FPS = 30
+
+
+def say(text: str) -> None:
+    """Print text wrapped to 80 columns, continuation lines indented under it."""
+    indent = text[: len(text) - len(text.lstrip())]
+    lines = textwrap.wrap(
+        text.lstrip(),
+        80,
+        initial_indent=indent,
+        subsequent_indent=indent + "  ",
+        break_long_words=False,
+        break_on_hyphens=False,
+    )
+    print("\n".join(lines))
 
 
 def demonstration(q_grasp: np.ndarray, n_approach: int, rng: np.random.Generator) -> np.ndarray:
@@ -78,18 +93,18 @@ def diagnose(root: Path) -> None:
     result = diagnose_dataset(
         robot, dataset, target.point, target.approach, target.tolerance_deg, target.tolerance_mm
     )
-    print(
+    say(
         f"{root.name}: {len(dataset.episodes)} episodes, {len(dataset.q)} frames, against "
         f"{PROBLEM.name}, target {target.name} (tolerance {target.tolerance_deg:g} deg, "
         f"{target.tolerance_mm:g} mm); the best approach there is "
         f"{result.best_error_deg:.1f} deg off"
     )
     for ep in result.episodes:
-        print(
+        say(
             f"   episode {ep.episode}: grasp at frame {ep.grasp_frame}, "
             f"{ep.position_error_mm:.1f} mm and {ep.approach_error_deg:.1f} deg off: {ep.verdict}"
         )
-    print(f"   {result.summary}")
+    say(f"   {result.summary}")
 
 
 def main() -> None:

@@ -60,6 +60,9 @@ def test_example_runs(script, tmp_path):
     )
     assert out.returncode == 0, f"{script.name} failed:\n{out.stdout[-2000:]}\n{out.stderr[-4000:]}"
     assert "Traceback" not in out.stderr
-    assert re.search(KEY_LINES[script.name], out.stdout), (
+    wide = [line for line in out.stdout.splitlines() if len(line) > 80]
+    assert not wide, f"{script.name}: lines over 80 columns: {wide}"
+    text = " ".join(out.stdout.split())  # the output is wrapped to 80 columns
+    assert re.search(KEY_LINES[script.name], text), (
         f"{script.name} did not print /{KEY_LINES[script.name]}/:\n{out.stdout[-3000:]}"
     )
