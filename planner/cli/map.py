@@ -24,8 +24,8 @@ from planner.maps.cells import check_cells, grid_axis
 HELP = "approach error over a grid: radius and height in the arm plane, or x and y on a desk"
 EPILOG = f"""\
 examples:
-  planner map --robot so101 --approach down --plot down.png --force
-  planner map --robot so101 --approach radial --mode weighted --json
+  planner map --robot so101 --approach down --step 0.01 --plot down.png --force
+  planner map --robot so101 --approach radial --mode weighted --step 0.01 --json
   planner map --robot so101 --approach pitch:45 --radius 0.1 0.4 \\
       --height 0 0.3 --npz map.npz --force
   planner map --robot so101 --desk --height 0.05 --axis 0 1 0 \\
