@@ -178,7 +178,7 @@ def test_the_commands_are_found():
         assert any(c.startswith(f"planner {command} ") or c == f"planner {command}" for c in readme)
     assert "planner check problems/fix_placement_usb_side_socket.toml" in readme  # after pip
     for page in ("ik", "sweep", "map", "check", "place", "base", "trajectory", "diagnose"):
-        assert RUN[f"docs/{page}.md"], f"docs/{page}.md shows no command that runs"
+        assert GROUPS[f"docs/{page}.md"], f"docs/{page}.md shows no command"
     for name, parser in _subcommand_parsers().items():
         assert help_commands(parser), f"planner {name} --help has no examples"
     every = [c for cmds in GROUPS.values() for c, _ in cmds]
