@@ -16,7 +16,7 @@ from planner.cli import main
 
 @pytest.fixture(scope="module")
 def readme_text() -> str:
-    return (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    return (Path(__file__).resolve().parents[1] / "docs" / "describe.md").read_text()
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +52,8 @@ def test_describe_so101_json_acceptance(so101_json):
 
 
 def test_describe_json_keys_are_documented_in_the_readme(so101_json, readme_text):
-    """Every key of ``describe --json`` (and of its nested objects) has a README row."""
-    section = readme_text[readme_text.index("## planner describe") :]
+    """Every key of ``describe --json`` (and of its nested objects) has a row in docs/describe.md."""
+    section = readme_text[readme_text.index("# planner describe") :]
     for key, value in so101_json.items():
         assert f"`{key}`" in section, key
         if isinstance(value, dict) and key not in ("joint_axes_at_zero", "joint_limits_deg"):

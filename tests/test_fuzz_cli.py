@@ -66,8 +66,14 @@ COMMANDS = sorted(SUBPARSERS)
 def _examples(name: str) -> list[list[str]]:
     """The worked examples in a subcommand's epilog, as argument lists."""
     out = []
-    for line in (SUBPARSERS[name].epilog or "").splitlines():
-        line = line.strip()
+    lines, pending = [], ""
+    for line in (SUBPARSERS[name].epilog or "").splitlines():  # join "\\" continuations
+        if line.rstrip().endswith("\\"):
+            pending += line.strip()[:-1] + " "
+            continue
+        lines.append(pending + line.strip())
+        pending = ""
+    for line in lines:
         if not line.startswith(f"planner {name}"):
             continue
         line = line.split("#")[0].split("  (")[0]

@@ -259,8 +259,9 @@ def test_fk_rejects_wrong_shapes(so101, bad):
 
 
 def test_readme_zero_mapping_matches_the_reference_files(reference_dir):
-    """The README's table of zeros and names is the mapping these tests use (1e-12 rad)."""
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    """The docs' table of zeros and names (docs/robots.md) is the mapping these tests use
+    (1e-12 rad)."""
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "robots.md").read_text()
     rows = re.findall(
         r"^\| `(\w+)` \| `(\w+)` \| ([-\d.]+) \| `(\w+)` \| ([-\d.]+) \|$", readme, re.M
     )
