@@ -7,6 +7,7 @@
   ``lerobot-find-joint-limits``.
 - :mod:`~planner.lerobot.dataset`: recorded datasets (pyarrow, the ``lerobot`` extra).
 - :mod:`~planner.lerobot.batch_fk`: batched FK over every recorded frame.
+- :mod:`~planner.lerobot.diagnosis`: recorded demonstrations against a task's approach.
 - :mod:`~planner.lerobot.export`: writing datasets in the v3.0 layout lerobot 0.4 writes.
 - :mod:`~planner.lerobot.robot_types`: LeRobot's robot types, the built-in robots they
   are, and what can be known of a dataset's unit mode.
@@ -19,9 +20,11 @@ __all__ = [
     "CalibrationError",
     "DEFAULT_MAX_RES",
     "Dataset",
+    "DatasetDiagnosis",
     "DatasetError",
     "DatasetInfo",
     "Episode",
+    "EpisodeDiagnosis",
     "FeatureMap",
     "LEROBOT_ROBOT_TYPES",
     "LeRobotEpisode",
@@ -35,6 +38,7 @@ __all__ = [
     "NormMode",
     "Track",
     "UnitsEvidence",
+    "diagnose_dataset",
     "load_calibration",
     "load_dataset_info",
     "load_limits",
@@ -56,6 +60,7 @@ __getattr__, __dir__ = lazy_exports(
     {
         "planner.lerobot.batch_fk": ("tool_track",),
         "planner.lerobot.calibration": ("Calibration", "MotorCalibration", "load_calibration"),
+        "planner.lerobot.diagnosis": ("DatasetDiagnosis", "EpisodeDiagnosis", "diagnose_dataset"),
         "planner.lerobot.dataset": (
             "Dataset",
             "DatasetInfo",
