@@ -80,9 +80,11 @@ def test_help_has_worked_examples_that_parse(name):
     text = _help(name)
     assert text.startswith("usage: planner ")
     assert "\nexamples:\n" in text, f"planner {name} --help has no 'examples:' section"
+    # a long example goes on over lines ending in a backslash, as it pastes into a shell
+    block = re.sub(r"\\\n\s*", " ", text.split("\nexamples:\n", 1)[1])
     examples = [
         line.strip()
-        for line in text.split("\nexamples:\n", 1)[1].splitlines()
+        for line in block.splitlines()
         if line.strip().startswith(f"planner {name}")
     ]
     assert examples, name
