@@ -178,6 +178,7 @@ def stubbed(monkeypatch):
     import planner.model
     import planner.placement
     import planner.verdict.check
+    import planner.viz
     import planner.viz.server
 
     for module, name in [
@@ -191,6 +192,7 @@ def stubbed(monkeypatch):
         (planner.cli.trajectory, "build_scene"),
         (planner.cli.diagnose, "diagnose_dataset"),
         (planner.viz.server, "VizApp"),
+        (planner.viz, "VizApp"),  # the command takes it from the package
     ]:
         monkeypatch.setattr(module, name, _reach)
     monkeypatch.setattr(planner.viz.server, "_can_bind", lambda host, port: True)
