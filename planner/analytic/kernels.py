@@ -170,32 +170,12 @@ def _feasible(C, p1x, p1y, gx, gy, beta, scratch):
     return max(m0, m1) >= 0.0
 
 
-WORK_SIZE = 256
-"""Length of the float64 work array :func:`best_on_circle` takes (its callers allocate it
-once, not once per circle)."""
-
-_W_CANDS, _W_ROOTS, _W_REL, _W_VALS, _W_WHERE = 0, 8, 48, 88, 168
-
-
 @njit(cache=_CACHE)
-def _arc_min(Cc, A, s0, s1, lo, hi):
-    """The least distance to the band (lo, hi) over the arc [s0, s1] of a circle whose
-    cosine to the band's centre is Cc + A cos(x) (A >= 0, s0 in [0, 2 pi), s1 - s0 <= 2 pi):
-    the cosine's range over the arc, in closed form, turned into angles."""
-    c0, c1 = math.cos(s0), math.cos(s1)
-    cmax = 1.0 if (s0 <= 0.0 or s1 >= TWO_PI) else max(c0, c1)
-    cmin = -1.0 if (s0 <= math.pi <= s1 or s1 >= 3.0 * math.pi) else min(c0, c1)
-    phi_lo = math.acos(min(1.0, max(-1.0, Cc + A * cmax)))
-    phi_hi = math.acos(min(1.0, max(-1.0, Cc + A * cmin)))
-    return max(0.0, max(lo - phi_hi, phi_lo - hi))
-
-
-@njit(cache=_CACHE)
-def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, slack, scratch, work):
+def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack):
     """Smallest distance to the band (lo, hi) about c over the feasible beta of one
     (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
-    ``floor``. slack[0] collects the widest final bracket; scratch (2, 3) and work
-    (:data:`WORK_SIZE`,) are work space."""
+    ``floor``. slack[0] collects the widest final bisection bracket."""
+    scratch = np.empty((2, 3))
     p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
@@ -206,37 +186,25 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, slack, scra
     Q = c1y * hx - c1x * hy
     A = math.hypot(P, Q)
     b0 = math.atan2(Q, P)
-    # the unconstrained candidates, relative to b0: the nearest and farthest points of the
-    # circle to the band's centre, and where the circle crosses the band's edges
-    cands = work[_W_CANDS : _W_CANDS + 6]
-    dc = work[_W_VALS : _W_VALS + 6]
+    cands = np.empty(6)
     n = 2
-    cands[0], cands[1] = 0.0, math.pi
+    cands[0], cands[1] = b0, b0 + math.pi
     if A > 0.0:
         for edge in (lo, hi):
             r = (math.cos(edge) - Cc) / A
             if abs(r) <= 1.0:
                 a = math.acos(r)
-                cands[n] = a
-                cands[n + 1] = TWO_PI - a
+                cands[n] = b0 + a
+                cands[n + 1] = b0 - a
                 n += 2
     d_free = math.inf
-    for i in range(n):
-        dc[i] = band_dist(Cc + A * math.cos(cands[i]), lo, hi)
-        d_free = min(d_free, dc[i])
     best = math.inf
     best_b = math.nan
-    for _ in range(n):  # the feasible candidate of least distance, best first
-        j = 0
-        for i in range(1, n):
-            if dc[i] < dc[j]:
-                j = i
-        if dc[j] == math.inf:
-            break
-        if _feasible(C, p1x, p1y, gx, gy, b0 + cands[j], scratch):
-            best, best_b = dc[j], b0 + cands[j]
-            break
-        dc[j] = math.inf
+    for i in range(n):
+        d = band_dist(Cc + A * math.cos(cands[i] - b0), lo, hi)
+        d_free = min(d_free, d)
+        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch):
+            best, best_b = d, cands[i]
     if best <= d_free + 1e-15:
         return best, best_b
     if d_free >= floor:
@@ -244,78 +212,47 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, slack, scra
     # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
     # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
     # feasibility of the circle changes only at those roots; one test between each pair
-    # of consecutive roots tells whether an arc is feasible. A root can also be feasible
-    # on its own: where shoulder_lift, elbow_flex and wrist_flex meet their limits
-    # together the feasible set of the circle is that one beta, between two roots that
-    # coincide. The least distance over an arc and at a root are closed form, so arcs and
-    # roots are visited best first, only until one passes its feasibility test.
-    roots = work[_W_ROOTS : _W_ROOTS + 40]
+    # of consecutive roots tells which arcs are feasible. On a feasible arc the distance
+    # is smallest at an unconstrained candidate inside it or at one of its ends.
+    roots = np.empty(40)
     nr = _limit_roots(C, p1x, p1y, gx, gy, roots)
     if nr == 0:
         return best, best_b  # feasibility is the same all round: the candidates decided
-    rel = work[_W_REL : _W_REL + nr]
+    rel = np.empty(nr)
     for i in range(nr):
         x = roots[i] - b0
         rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
+        # a root can be feasible on its own: where the joints meet their limits together
+        # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
+        # circle is that one beta, between two roots that coincide, so no arc holds it
+        m0, m1 = margins(C, p1x, p1y, gx, gy, roots[i], scratch)
+        if max(m0, m1) >= -1e-12:
+            d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
+            if d < best:
+                best, best_b = d, roots[i]
     rel.sort()
-    # items 0..nr-1: the roots; nr..2nr-1: the arcs [rel[i], rel[i + 1]]
-    # (for one axis, lo = hi = 0, the distance grows with |x| on (-pi, pi], so the items
-    # are ordered by their least |x|, without a transcendental function per item)
-    one_axis = lo == 0.0 and hi == 0.0
-    vals = work[_W_VALS : _W_VALS + 2 * nr]
     for i in range(nr):
         s0 = rel[i]
         s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
-        if one_axis:
-            vals[i] = min(s0, TWO_PI - s0)
-            if s1 - s0 < 1e-14:
-                vals[nr + i] = math.inf
-            elif s1 >= TWO_PI:
-                vals[nr + i] = 0.0
-            else:
-                vals[nr + i] = min(vals[i], min(s1, TWO_PI - s1))
-        else:
-            vals[i] = band_dist(Cc + A * math.cos(s0), lo, hi)
-            vals[nr + i] = math.inf if s1 - s0 < 1e-14 else _arc_min(Cc, A, s0, s1, lo, hi)
-    for _ in range(2 * nr):
-        j = 0
-        for i in range(1, 2 * nr):
-            if vals[i] < vals[j]:
-                j = i
-        if vals[j] == math.inf:
-            break
-        v = band_dist(Cc + A * math.cos(vals[j]), lo, hi) if one_axis else vals[j]
-        if not v < best:
-            break
-        if j < nr:
-            m0, m1 = margins(C, p1x, p1y, gx, gy, b0 + rel[j], scratch)
-            if max(m0, m1) >= -1e-12:
-                best, best_b = v, b0 + rel[j]
-                break
-        else:
-            i = j - nr
-            s0 = rel[i]
-            s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
-            if _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch):
-                # where on the arc: its ends, nudged inside, or a candidate inside it
-                eps = min(1e-12, 0.25 * (s1 - s0))
-                d_arc, x_arc = math.inf, math.nan
-                for e in (s0 + eps, s1 - eps):
-                    d = band_dist(Cc + A * math.cos(e), lo, hi)
-                    if d < d_arc:
-                        d_arc, x_arc = d, e
-                for k in range(n):
-                    x = cands[k]
-                    if x < s0:
-                        x += TWO_PI
-                    if s0 <= x <= s1:
-                        d = band_dist(Cc + A * math.cos(x), lo, hi)
-                        if d < d_arc:
-                            d_arc, x_arc = d, x
-                if d_arc < best:
-                    best, best_b = d_arc, b0 + x_arc
-                break
-        vals[j] = math.inf
+        if s1 - s0 < 1e-14:
+            continue
+        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch):
+            continue
+        # the arc [s0, s1] (relative to b0) is feasible: its ends, nudged inside
+        eps = min(1e-12, 0.25 * (s1 - s0))
+        for e in (s0 + eps, s1 - eps):
+            d = band_dist(Cc + A * math.cos(e), lo, hi)
+            if d < best:
+                best, best_b = d, b0 + e
+        for k in range(n):  # unconstrained candidates inside the arc
+            x = cands[k] - b0
+            x = x - TWO_PI * math.floor(x / TWO_PI)
+            if x < s0:
+                x += TWO_PI
+            if s0 <= x <= s1:
+                d = band_dist(Cc + A * math.cos(x), lo, hi)
+                if d < best:
+                    best, best_b = d, b0 + x
     slack[0] = max(slack[0], 1e-12)
     return best, best_b
 
@@ -624,8 +561,6 @@ def exact_query(
     pieces = np.empty((6, 2))
     npc = pan_pieces(C, px, py, pz, pieces)
     slack = np.zeros(1)
-    scratch = np.empty((2, 3))
-    work = np.empty(WORK_SIZE)
     for i in range(12):
         seeds_out[i, 0] = math.inf
     az = math.inf
@@ -657,7 +592,7 @@ def exact_query(
                     continue
                 s = k * 2 + root
                 d, beta = best_on_circle(
-                    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, math.inf, slack, scratch, work
+                    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, math.inf, n_beta, slack
                 )
                 vals[s, i], q4s[s, i], betas[s, i] = d, q4, beta
                 if d < seeds_out[s, 0]:
@@ -695,7 +630,7 @@ def exact_query(
                     if not ok:
                         continue
                     d, beta = best_on_circle(
-                        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, best, slack, scratch, work
+                        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, best, n_beta, slack
                     )
                     if d <= vb:
                         tb, vb = t, d
@@ -824,8 +759,6 @@ def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
     out = np.empty((Q, 4))
     for i in prange(Q):
         slack = np.zeros(1)
-        scratch = np.empty((2, 3))
-        work = np.empty(WORK_SIZE)
         best, bq4, bb = math.inf, 0.0, 0.0
         for root in range(2):
             q4, ok = _roll_root(C, q0, P[i, 0], P[i, 1], P[i, 2], root)
@@ -844,9 +777,8 @@ def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
                 lo,
                 hi,
                 best,
+                n_beta,
                 slack,
-                scratch,
-                work,
             )
             if d < best:
                 best, bq4, bb = d, q4, beta
