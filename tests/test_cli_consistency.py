@@ -83,9 +83,7 @@ def test_help_has_worked_examples_that_parse(name):
     # a long example goes on over lines ending in a backslash, as it pastes into a shell
     block = re.sub(r"\\\n\s*", " ", text.split("\nexamples:\n", 1)[1])
     examples = [
-        line.strip()
-        for line in block.splitlines()
-        if line.strip().startswith(f"planner {name}")
+        line.strip() for line in block.splitlines() if line.strip().startswith(f"planner {name}")
     ]
     assert examples, name
     for line in examples:

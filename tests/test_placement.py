@@ -37,10 +37,15 @@ SIDE = "fix_placement_usb_side_socket.toml"
 PAN_AXIS = (0.0388353, 0.0)  # SO-101, reference figures
 
 
+PLACEMENT_KINDS = {"fixture", "turntable", "base"}
+
+
 def _fixable():
+    """The shipped files with a placement fix (a hand-over's exactness is
+    tests/test_handover.py's)."""
     out = []
     for f in sorted(glob.glob(str(PROBLEMS / "*.toml"))):
-        if fix_kinds(load_problem(f)):
+        if set(fix_kinds(load_problem(f))) & PLACEMENT_KINDS:
             out.append(f)
     return out
 
@@ -53,8 +58,9 @@ def side():
 
 
 def test_the_library_ships_a_fix_of_every_kind():
-    kinds = {k for f in _fixable() for k in fix_kinds(load_problem(f))}
-    assert kinds == {"fixture", "turntable", "base"}
+    files = sorted(glob.glob(str(PROBLEMS / "*.toml")))
+    kinds = {k for f in files for k in fix_kinds(load_problem(f))}
+    assert kinds == PLACEMENT_KINDS | {"handover"}
 
 
 @pytest.mark.parametrize("path", _fixable(), ids=lambda p: p.split("/")[-1])

@@ -104,7 +104,7 @@ def test_shipped_files_state_no_verdicts():
             assert word not in text, f"{path.name} mentions {word!r}"
 
 
-def test_issue5_files_are_marked_and_carry_their_freedom():
+def test_fix_files_are_marked_and_carry_their_freedom():
     placement = load_problem(PROBLEMS / "fix_placement_usb_side_socket.toml")
     assert placement.workpieces["hub"].placement is not None
     turntable = load_problem(PROBLEMS / "fix_turntable_mug_sideways.toml")

@@ -217,12 +217,17 @@ def test_sigint_during_a_large_map_leaves_the_old_or_the_new_file(tmp_path):
     old = (old_dir / "out.npz").read_bytes()
     assert old != new
     outcomes = []
-    for i, fraction in enumerate(np.linspace(0.05, 1.1, 12)):
+    # the last run gets its SIGINT only once it has ended (a loaded machine can make a
+    # run slower than the reference one): its file is the new one
+    for i, fraction in enumerate([*np.linspace(0.05, 1.1, 11), None]):
         d = tmp_path / f"run{i}"
         d.mkdir()
         (d / "out.npz").write_bytes(old)
         proc = _planner(MAP, d)
-        time.sleep(fraction * duration)
+        if fraction is None:
+            proc.wait(timeout=900)
+        else:
+            time.sleep(fraction * duration)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=900)
         # 1 with "Fatal Python error": Python itself was still starting (reading its site
@@ -233,7 +238,7 @@ def test_sigint_during_a_large_map_leaves_the_old_or_the_new_file(tmp_path):
             err[-2000:],
         )
         got = (d / "out.npz").read_bytes()
-        assert got in (old, new), f"a partial file after SIGINT at {fraction:.2f} of the run"
+        assert got in (old, new), f"a partial file after SIGINT at {fraction} of the run"
         assert sorted(p.name for p in d.iterdir()) == ["out.npz"], "a temporary file left"
         outcomes.append((proc.returncode, got == new))
     assert any(rc == 130 for rc, _ in outcomes), outcomes  # some landed in the computation

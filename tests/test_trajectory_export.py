@@ -148,7 +148,7 @@ def test_output_paths(planned, tmp_path):
         write_trajectory(table, tmp_path / "d.csv")
     target = tmp_path / "a.csv"
     target.write_text("keep me\n")
-    with pytest.raises(OutputExistsError, match="--force"):
+    with pytest.raises(OutputExistsError, match="exists and is kept"):
         write_trajectory(table, target)
     assert target.read_text() == "keep me\n"
     write_trajectory(table, target, force=True)

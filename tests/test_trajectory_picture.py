@@ -33,7 +33,7 @@ def test_png_of_key_frames(planned, tmp_path):
     assert head[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
     assert width > 800 and height > 400
-    with pytest.raises(OutputExistsError, match="--force"):
+    with pytest.raises(OutputExistsError, match="exists and is kept"):
         plot_key_frames(sm, traj, path)
     plot_key_frames(sm, traj, path, force=True, title="again")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames.png"]

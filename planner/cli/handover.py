@@ -19,8 +19,8 @@ EPILOG = """\
 examples:
   planner handover problems/handover_usb_side_socket.toml
   planner handover problems/handover_mug_sideways.toml --json
-  planner handover problems/handover_usb_side_socket.toml --plot handover.png
-  planner handover problems/handover_usb_side_socket.toml --trajectory both_arms.csv
+  planner handover problems/handover_usb_side_socket.toml --plot handover.png --force
+  planner handover problems/handover_usb_side_socket.toml --trajectory both_arms.csv --force
 
 The file has a [helper_arm] table (its robot, LeRobot side and base pose) and one
 workpiece with a [workpieces.NAME.held_by_helper] table (where the part sits in the

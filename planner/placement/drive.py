@@ -845,62 +845,84 @@ def plan_drive(
     # nodes: start, goal, then the corners
     corners = _corner_nodes(obstacles.polygons, grow)
     extra = _region_nodes(region)
-    X = np.vstack([s[None, :2], g[None, :2], corners, extra])
-    if len(X) > MAX_DRIVE_NODES:
-        raise InputError(
-            f"the floor's obstacles have {len(X)} corner points for the drive planner; it "
-            f"takes at most {MAX_DRIVE_NODES} (merge or simplify keep-outs)"
-        )
-    node_clear = obstacles.clearance(X) if len(pieces) else np.full(len(X), math.inf)
-    ok = node_clear >= grow - 1e-9
-    ok[:2] = True
-    if region is not None:
-        rg = np.asarray(region)
-        ok &= np.array([point_in_polygon(p, rg) for p in X])
+    nodes_all = np.vstack([corners, extra])
+    # Only corners inside the ellipse |x - s| + |x - g| <= bound can lie on a path no
+    # longer than the bound; a path found among them that is no longer than the bound is
+    # therefore the shortest of all (the shortest one's corners were all there). Else the
+    # bound doubles, up to every corner.
+    sums = np.linalg.norm(nodes_all - s[:2], axis=1) + np.linalg.norm(nodes_all - g[:2], axis=1)
+    straight = float(np.linalg.norm(g[:2] - s[:2]))
+    bound = max(2.0 * straight, straight + 4.0 * grow)
+
+    def search(chosen):
+        nonlocal keep_idx
+        X = np.vstack([s[None, :2], g[None, :2], chosen])
+        if len(X) > MAX_DRIVE_NODES:
+            raise InputError(
+                f"the floor's obstacles have {len(X)} corner points for the drive planner; it "
+                f"takes at most {MAX_DRIVE_NODES} (merge or simplify keep-outs)"
+            )
+        node_clear = obstacles.clearance(X) if len(pieces) else np.full(len(X), math.inf)
+        ok = node_clear >= grow - 1e-9
         ok[:2] = True
-    keep_idx = np.nonzero(ok)[0]
-    X = X[keep_idx]
-    # near the start and the goal the clearance asked for is what they have
-    need_end = [min(grow, float(node_clear[0])), min(grow, float(node_clear[1]))]
-    n = len(X)
-    dist = np.full(n, math.inf)
-    prev = np.full(n, -1)
-    dist[0] = 0.0
-    done = np.zeros(n, dtype=bool)
-    heap = [(float(np.linalg.norm(X[0] - X[1])), 0)]
-    expanded = 0
-    while heap:
-        _, u = heapq.heappop(heap)
-        if done[u]:
-            continue
-        done[u] = True
-        expanded += 1
-        if u == 1:
+        if region is not None:
+            rg = np.asarray(region)
+            ok &= np.array([point_in_polygon(p, rg) for p in X])
+            ok[:2] = True
+        keep_idx = np.nonzero(ok)[0]
+        X = X[keep_idx]
+        # near the start and the goal the clearance asked for is what they have
+        need_end = [min(grow, float(node_clear[0])), min(grow, float(node_clear[1]))]
+        n = len(X)
+        dist = np.full(n, math.inf)
+        prev = np.full(n, -1)
+        dist[0] = 0.0
+        done = np.zeros(n, dtype=bool)
+        heap = [(float(np.linalg.norm(X[0] - X[1])), 0)]
+        expanded = 0
+        while heap:
+            _, u = heapq.heappop(heap)
+            if done[u]:
+                continue
+            done[u] = True
+            expanded += 1
+            if u == 1:
+                break
+            cand = np.nonzero(~done)[0]
+            a = np.repeat(X[u][None], len(cand), axis=0)
+            b = X[cand]
+            L = np.linalg.norm(b - a, axis=1)
+            better = dist[u] + L < dist[cand] - 1e-12
+            cand, a, b, L = cand[better], a[better], b[better], L[better]
+            if not len(cand):
+                continue
+            need = np.full(len(cand), grow - 1e-9)
+            if u == 0:
+                need[:] = need_end[0] - 1e-9
+            need[cand == 1] = np.minimum(need[cand == 1], need_end[1] - 1e-9)
+            if len(pieces):
+                c, _ = segments_clearance(a, b, pieces)
+                good = c >= need
+            else:
+                good = np.ones(len(cand), dtype=bool)
+            good &= _in_region(a, b, region)
+            for j, Lj in zip(cand[good], L[good], strict=True):
+                nd = dist[u] + Lj
+                if nd < dist[j]:
+                    dist[j] = nd
+                    prev[j] = u
+                    heapq.heappush(heap, (nd + float(np.linalg.norm(X[j] - X[1])), int(j)))
+        return X, dist, prev, n, expanded, node_clear
+
+    keep_idx = None
+    while True:
+        every = bool(np.all(sums <= bound))
+        X, dist, prev, n, expanded, node_clear = search(
+            nodes_all if every else nodes_all[sums <= bound]
+        )
+        if every or (math.isfinite(dist[1]) and dist[1] <= bound):
             break
-        cand = np.nonzero(~done)[0]
-        a = np.repeat(X[u][None], len(cand), axis=0)
-        b = X[cand]
-        L = np.linalg.norm(b - a, axis=1)
-        better = dist[u] + L < dist[cand] - 1e-12
-        cand, a, b, L = cand[better], a[better], b[better], L[better]
-        if not len(cand):
-            continue
-        need = np.full(len(cand), grow - 1e-9)
-        if u == 0:
-            need[:] = need_end[0] - 1e-9
-        need[cand == 1] = np.minimum(need[cand == 1], need_end[1] - 1e-9)
-        if len(pieces):
-            c, _ = segments_clearance(a, b, pieces)
-            good = c >= need
-        else:
-            good = np.ones(len(cand), dtype=bool)
-        good &= _in_region(a, b, region)
-        for j, Lj in zip(cand[good], L[good], strict=True):
-            nd = dist[u] + Lj
-            if nd < dist[j]:
-                dist[j] = nd
-                prev[j] = u
-                heapq.heappush(heap, (nd + float(np.linalg.norm(X[j] - X[1])), int(j)))
+        bound *= 2.0
     if not math.isfinite(dist[1]):
         blockers = _blockers(s, g, obstacles, grow)
         return result(
