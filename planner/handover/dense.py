@@ -18,37 +18,14 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.approach import best_approaches
 from planner.handover.grasp import Grasp
-from planner.handover.nlp import cached_nlp, margin_objective, nlp_parameters, set_kind
+from planner.handover.nlp import margin_objective, setup_nlp, setup_parameters
 from planner.handover.setup import HandoverSetup
 
 __all__ = ["DenseResult", "dense_search", "hold_objective"]
 
 
 def _nlp_and_parameters(setup: HandoverSetup, grasp: Grasp, d_min: float, slots, selfs):
-    kinds = tuple(set_kind(s) for s in setup.part_sets)
-    nlp = cached_nlp(
-        setup.working,
-        setup.helper,
-        setup.working_spheres,
-        setup.helper_spheres,
-        kinds,
-        len(setup.part_corners),
-    )
-    p = nlp_parameters(
-        setup.T_world_helper,
-        grasp.T_tool_part,
-        setup.table_height,
-        d_min,
-        setup.working,
-        setup.helper,
-        setup.part_points,
-        setup.part_sets,
-        setup.fixed_in_world,
-        setup.part_corners,
-        slots,
-        selfs,
-    )
-    return nlp, p
+    return setup_nlp(setup), setup_parameters(setup, grasp, d_min, slots, selfs)
 
 
 def hold_objective(

@@ -57,6 +57,8 @@ __all__ = [
     "clearance_slots",
     "idle_slots",
     "margin_objective",
+    "setup_nlp",
+    "setup_parameters",
     "nlp_parameters",
     "self_slots_of",
     "set_kind",
@@ -448,3 +450,40 @@ def self_slots_of(spheres: ArmSpheres, gaps: np.ndarray) -> np.ndarray:
         out[k, 15:18] = spheres.centre[b]
         out[k, 18] = spheres.radius[a] + spheres.radius[b]
     return out
+
+
+def setup_nlp(setup) -> HandoverNLP:
+    """The (cached) NLP of a :class:`~planner.handover.setup.HandoverSetup`: its two arms,
+    their spheres, the kinds of its targets' approach sets and its part's corners."""
+    return cached_nlp(
+        setup.working,
+        setup.helper,
+        setup.working_spheres,
+        setup.helper_spheres,
+        tuple(set_kind(s) for s in setup.part_sets),
+        len(setup.part_corners),
+    )
+
+
+def setup_parameters(
+    setup,
+    grasp,
+    d_min: float,
+    slots: np.ndarray | None = None,
+    selfs: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`nlp_parameters` of a hand-over setup, for one grasp (``grasp.T_tool_part``)."""
+    return nlp_parameters(
+        setup.T_world_helper,
+        grasp.T_tool_part,
+        setup.table_height,
+        d_min,
+        setup.working,
+        setup.helper,
+        setup.part_points,
+        setup.part_sets,
+        setup.fixed_in_world,
+        setup.part_corners,
+        slots,
+        selfs,
+    )

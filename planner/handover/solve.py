@@ -27,16 +27,14 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.approach import ApproachSet, ExactApproach, best_approach, best_approaches
 from planner.handover.cell import HandoverCell, build_cell
-from planner.handover.grasp import Grasp
 from planner.handover.nlp import (
     CLEARANCE_SCALE_M,
     SELF_CLEARANCE_M,
-    cached_nlp,
     clearance_slots,
     margin_objective,
-    nlp_parameters,
     self_slots_of,
-    set_kind,
+    setup_nlp,
+    setup_parameters,
 )
 from planner.handover.result import HandoverPlan, HandoverTarget, Residual, SolverFigures
 from planner.handover.robustness import grasp_robustness
@@ -102,16 +100,8 @@ def solve_nlp(
         every constraint (to 1e-6) with every sphere pair apart, and its margin objective
         (:func:`planner.handover.margin_objective`; -inf when not feasible).
     """
-    kinds = tuple(set_kind(s) for s in setup.part_sets)
-    nlp = cached_nlp(
-        setup.working,
-        setup.helper,
-        setup.working_spheres,
-        setup.helper_spheres,
-        kinds,
-        len(setup.part_corners),
-    )
-    M = len(kinds)
+    nlp = setup_nlp(setup)
+    M = len(setup.part_sets)
     lbx, ubx = nlp.bounds(setup.working, setup.helper)
     x = np.concatenate([seed.q_helper, seed.q_working.reshape(-1), [0.0, 0.0]])
     x = np.clip(x, lbx, ubx)
@@ -120,7 +110,7 @@ def solve_nlp(
     ok = False
     for _ in range(max(1, rounds)):
         slots, _, selfs, _ = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
-        p = _parameters(setup, seed.grasp, d_min, slots, selfs)
+        p = setup_parameters(setup, seed.grasp, d_min, slots, selfs)
         j, c, _ = (float(v) for v in nlp.margins(x, p))
         x[-2], x[-1] = min(j, 0.5), min(1.0, max(0.0, c / CLEARANCE_SCALE_M))
         sol = nlp.solver(x0=x, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
@@ -141,32 +131,9 @@ def solve_nlp(
     if not ok:
         return x, stats, False, -math.inf
     slots, _, selfs, _ = hold_slots(setup, x[:5], x[5 : 5 + 5 * M])
-    p = _parameters(setup, seed.grasp, d_min, slots, selfs)
+    p = setup_parameters(setup, seed.grasp, d_min, slots, selfs)
     j, c, _ = (float(v) for v in nlp.margins(x, p))
     return x, stats, True, margin_objective(j, c)
-
-
-def _parameters(
-    setup: HandoverSetup,
-    grasp: Grasp,
-    d_min: float,
-    slots: np.ndarray | None = None,
-    selfs: np.ndarray | None = None,
-) -> np.ndarray:
-    return nlp_parameters(
-        setup.T_world_helper,
-        grasp.T_tool_part,
-        setup.table_height,
-        d_min,
-        setup.working,
-        setup.helper,
-        setup.part_points,
-        setup.part_sets,
-        setup.fixed_in_world,
-        setup.part_corners,
-        slots,
-        selfs,
-    )
 
 
 def _seed_rank(setup: HandoverSetup, seed: Seed) -> tuple[bool, float]:
@@ -262,15 +229,7 @@ def plan_handover(
             f"{-1000 * cell.base_distance_m:.0f} mm; put it further away",
         )
     build0 = time.perf_counter()
-    kinds = tuple(set_kind(s) for s in setup.part_sets)
-    cached_nlp(
-        setup.working,
-        setup.helper,
-        setup.working_spheres,
-        setup.helper_spheres,
-        kinds,
-        len(setup.part_corners),
-    )
+    setup_nlp(setup)  # built once per pair of arms and kinds of target, then cached
     build_ms = 1000 * (time.perf_counter() - build0)
     t_scan = time.perf_counter()
     scans = [handover_seeds(setup, g) for g in setup.grasps]
