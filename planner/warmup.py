@@ -29,18 +29,20 @@ _watching = False
 
 
 def kernels() -> dict[str, object]:
-    """Every kernel of :data:`KERNEL_MODULES`, ``{"module.name": dispatcher}`` (imports
-    numba and the modules)."""
+    """Every kernel of :data:`KERNEL_MODULES`, ``{"module.name": implementation}`` (imports
+    the modules; the implementations are numba's dispatchers once the process runs
+    compiled, see :mod:`planner.jit`)."""
     import importlib
 
-    from numba.core.registry import CPUDispatcher
+    from planner import jit
 
-    out: dict[str, object] = {}
     for name in KERNEL_MODULES:
-        module = importlib.import_module(name)
-        for attr, value in vars(module).items():
-            if isinstance(value, CPUDispatcher) and value.py_func.__module__ == name:
-                out[f"{name.rsplit('.', 2)[-2]}.{attr}"] = value
+        importlib.import_module(name)
+    out: dict[str, object] = {}
+    for k in jit.kernels():
+        module = k.py_func.__module__
+        if module in KERNEL_MODULES:
+            out[f"{module.rsplit('.', 2)[-2]}.{k.__name__}"] = k.impl or k
     return out
 
 
@@ -241,8 +243,18 @@ def warm_up(stream: IO[str] | None = None) -> dict[str, object]:
         :data:`KERNEL_MODULES`, how many were compiled by this call (0: all came from the
         cache) and the time taken [s].
     """
+    from planner import jit
+    from planner.errors import PlannerError
+
     out = stream if stream is not None else sys.stderr
     t0 = time.monotonic()
+    for name in KERNEL_MODULES:
+        __import__(name)
+    if jit.resolve(jit.COMPILED) != jit.COMPILED:
+        raise PlannerError(
+            f"the kernels run interpreted in this process ({jit.ENV}="
+            f"{jit.mode()}): there is nothing to compile"
+        )
     with report_compiles(out):
         steps = _steps()
         for i, (what, call) in enumerate(steps, 1):

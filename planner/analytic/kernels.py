@@ -11,9 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
-from planner.warmup import watch_compiles
+from planner.jit import njit, prange
 
 _CACHE = True
 TWO_PI = 2.0 * math.pi
@@ -913,6 +912,3 @@ def margins_many(C, P1, G, beta):
     return m, q
 
 
-# the first run after an install compiles these kernels: planner.warmup says so while it
-# happens, from numba's compile events
-watch_compiles()

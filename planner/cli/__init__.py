@@ -9,6 +9,7 @@ import sys
 from collections.abc import Iterable, Sequence
 
 from planner._startup import Terminated, deferred_interrupt, exit_status, stop_signals
+from planner.cli import _common
 from planner.cli._common import ArgumentParser, HelpFormatter, run_with_notes
 from planner.cli.commands import COMMANDS, module_of
 from planner.errors import OutputExistsError, PlannerError
@@ -81,6 +82,11 @@ def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentP
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``planner`` command. Run as the process's own command line (``argv`` None),
+    it also chooses how the kernels run for the work ahead (:func:`choose_kernels`);
+    called with arguments inside a program, it leaves that to the program."""
+    if argv is None:
+        _common.OWN_PROCESS = True
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         rc = _main(argv)

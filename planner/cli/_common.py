@@ -210,6 +210,47 @@ def robot_from_args(args: argparse.Namespace) -> Robot:
     return with_limits(robot, getattr(args, "limits", None))
 
 
+SMALL, MEDIUM, LARGE = "small", "medium", "large"
+"""How much kernel work a command has ahead (:func:`choose_kernels`)."""
+
+
+OWN_PROCESS = False
+"""Whether the CLI runs as its process's command line (not called inside a program, whose
+kernels stay as that program runs them)."""
+
+
+def choose_kernels(work: str) -> str:
+    """Choose how the kernels run for the work ahead, before the first one runs
+    (:mod:`planner.jit`): small work (a few hundred kernel calls: one IK, a file without a
+    fix to search) runs interpreted, sooner than numba loads; large work compiled; medium
+    work (a fixture or turntable search) compiled when numba's cache holds the kernels,
+    else interpreted (seconds, against a minute of compiling). Only when the CLI is its
+    process's command line (:data:`OWN_PROCESS`). Returns the mode that will run."""
+    from planner import jit
+
+    if not OWN_PROCESS:
+        return jit.mode() or jit.COMPILED
+    if work == SMALL:
+        return jit.prefer(jit.INTERPRETED)
+    if work == MEDIUM:
+        return jit.prefer(jit.COMPILED if jit.cache_warm() else jit.INTERPRETED)
+    return jit.prefer(jit.COMPILED)
+
+
+def problem_work(problems) -> str:
+    """The kernel work of checking (or planning for) problem files: large with a LeKiwi
+    base or a helper arm to place, medium with a fixture or a turntable (or over 40
+    targets), small otherwise."""
+    from planner.problem import fix_kinds
+
+    kinds = {k for p in problems for k in fix_kinds(p)}
+    if kinds & {"base", "handover"}:
+        return LARGE
+    if kinds or sum(len(p.targets) for p in problems) > 40:
+        return MEDIUM
+    return SMALL
+
+
 def run_with_notes(command: str, run: Callable[[], int]) -> int:
     """Run a command, collecting the loader's notes (:class:`ConventionNote`: what it chose
     on the user's behalf) and the units warnings (:class:`UnitsWarning`: values that look

@@ -9,8 +9,17 @@ from rich import box
 from rich.markup import escape
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_limits_argument, console, print_json, wrap_lines
+from planner.cli._common import (
+    HelpFormatter,
+    add_limits_argument,
+    choose_kernels,
+    console,
+    print_json,
+    problem_work,
+    wrap_lines,
+)
 from planner.cli.commands import command_help
+from planner.problem import load_problem
 from planner.verdict import check_problem
 
 HELP = command_help("check")
@@ -143,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
         from planner.lerobot import load_limits
 
         limits = load_limits(args.limits)
+    choose_kernels(problem_work([load_problem(f) for f in args.files]))
     rows = []
     for f in args.files:
         rows.extend(check_problem(f, limits=limits))

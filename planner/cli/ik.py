@@ -9,8 +9,11 @@ import numpy as np
 from rich.table import Table
 
 from planner.cli._common import (
+    LARGE,
+    SMALL,
     HelpFormatter,
     add_robot_arguments,
+    choose_kernels,
     console,
     finite_vector,
     print_json,
@@ -191,6 +194,7 @@ def run_ik(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     approach = finite_vector(args.approach, "--approach", nonzero=True)
     weights = finite_vector(args.weights, "--weights")
+    choose_kernels(SMALL)  # one solve: a few hundred kernel calls
     r = solve_ik(
         robot, target, approach, weights, exact_position=args.exact_position, solver=args.solver
     )
@@ -241,6 +245,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         from planner.io import check_output_file
 
         check_output_file(args.plot, (".png",), "plot", args.force)
+    choose_kernels(SMALL if len(offsets) <= 16 else LARGE)  # one solve per offset
     rows = azimuth_sweep(robot, target, offsets, weights, solver=args.solver)
     data = [
         {

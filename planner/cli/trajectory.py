@@ -14,9 +14,11 @@ from rich.table import Table
 from planner.cli._common import (
     HelpFormatter,
     add_limits_argument,
+    choose_kernels,
     console,
     finite_vector,
     print_json,
+    problem_work,
     shell_lines,
     with_limits,
     wrap_lines,
@@ -365,6 +367,7 @@ def _plan(args: argparse.Namespace):
     )
     gripper = _gripper(args)
     problem = load_problem(args.file)
+    choose_kernels(problem_work([problem]))
     poses = {}
     for name, *xyz in args.workpiece_pose or ():
         try:

@@ -10,10 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from planner.analytic.kernels import TWO_PI, band_distances, cross3, wrap_mid
-from planner.warmup import watch_compiles
+from planner.jit import njit
 
 _CACHE = True
 
@@ -586,6 +585,3 @@ def band_distances_rows(Ax, C, blo, bhi):
 # -------------------------------------------------------------- batched analytic IK
 
 
-# the first run after an install compiles these kernels: planner.warmup says so while it
-# happens, from numba's compile events
-watch_compiles()

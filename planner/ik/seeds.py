@@ -15,6 +15,7 @@ import numpy as np
 
 from planner.analytic import planar_arm
 from planner.ik import kernels as K
+from planner.kinematics import fk_position_axis
 from planner.model import Robot
 
 __all__ = [
@@ -179,7 +180,10 @@ def scan_table(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if table is None:
         u = halton(_TABLE_SIZE)
         Q = np.ascontiguousarray(robot.lower + u * (robot.upper - robot.lower))
-        pos, axes = K.tool_point_axis(np.ascontiguousarray(robot.chain.A), Q)
+        # the batched numpy FK: one pass over the table, as fast as the compiled loop
+        # and free of it where the kernels run interpreted
+        pos, axes = fk_position_axis(robot.chain, Q)
+        pos, axes = np.ascontiguousarray(pos), np.ascontiguousarray(axes)
         table = (Q, pos, axes)
         _TABLE[robot] = table
     return table

@@ -18,9 +18,9 @@ from planner.placement.landing import SUCCESS_THRESHOLD
 from planner.placement.report import pose_dict, residual_dict
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 from planner.placement.turntable import choose_turntable_angle
-from planner.problem import Problem, robot_for
+from planner.problem import Problem, fix_kinds, robot_for
 
-__all__ = ["Fix", "fix_for", "fixes_for", "fix_kinds", "fix_record"]
+__all__ = ["Fix", "fix_for", "fixes_for", "fix_record"]
 
 
 @dataclass(frozen=True)
@@ -183,20 +183,6 @@ def _residual(checks) -> str:
     a = max(math.degrees(t.approach_error_rad) for t in checks)
     p = max(1000 * t.position_error_m for t in checks)
     return f"approach error {a:.2f} deg, position error {p:.2f} mm (exact IK)"
-
-
-def fix_kinds(problem: Problem) -> list[str]:
-    """What the file allows moving: any of "fixture", "turntable", "base", "handover"."""
-    kinds = []
-    if any(w.placement is not None for w in problem.workpieces.values()):
-        kinds.append("fixture")
-    if problem.scene.turntable is not None:
-        kinds.append("turntable")
-    if problem.scene.mobile_base is not None:
-        kinds.append("base")
-    if problem.helper_arm is not None:
-        kinds.append("handover")
-    return kinds
 
 
 def fixes_for(problem: Problem, robot: Robot | None = None) -> list[Fix]:

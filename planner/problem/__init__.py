@@ -37,6 +37,7 @@ __all__ = [
     "load_problem",
     "parse_problem",
     "resolve_targets",
+    "fix_kinds",
     "robot_for",
 ]
 
@@ -70,6 +71,7 @@ __getattr__, __dir__ = lazy_exports(
             "Target",
             "Turntable",
             "Workpiece",
+            "fix_kinds",
         ),
     },
 )

@@ -71,6 +71,7 @@ from planner.problem.poses import angle_deg, planar_pose, rpy_matrix
 
 __all__ = [
     "APPROACH_KINDS",
+    "fix_kinds",
     "MAX_OBSTACLES",
     "MAX_TARGETS",
     "MIN_POSITIVE",
@@ -1186,3 +1187,17 @@ def _names(names, limit: int = 20) -> str:
 
 def _unknown_frame(name: str, frames: tuple[str, ...]) -> str:
     return f"unknown frame {name[:60]!r}{suggest(name, frames)}; frames are: {_names(frames)}"
+
+
+def fix_kinds(problem: Problem) -> list[str]:
+    """What the file allows moving: any of "fixture", "turntable", "base", "handover"."""
+    kinds = []
+    if any(w.placement is not None for w in problem.workpieces.values()):
+        kinds.append("fixture")
+    if problem.scene.turntable is not None:
+        kinds.append("turntable")
+    if problem.scene.mobile_base is not None:
+        kinds.append("base")
+    if problem.helper_arm is not None:
+        kinds.append("handover")
+    return kinds

@@ -1,0 +1,205 @@
+"""How the planner's inner loops run: compiled by numba, or the same Python source run by
+the interpreter.
+
+The kernels of :data:`planner.warmup.KERNEL_MODULES` are written once, in the subset of
+Python that numba compiles, and decorated with :func:`njit` from here. Each process then
+runs them in one of two modes, chosen once, before the first kernel runs:
+
+- ``compiled``: numba compiles each kernel the first time it is called (or loads it from
+  its cache) - microseconds per call, but importing numba and loading the cached kernels
+  costs about a second per process, and compiling them after an install about a minute;
+- ``interpreted``: the Python functions themselves - about a hundred times slower per
+  call, no start-up cost. A command that makes a few hundred kernel calls (``planner ik``
+  for one point, ``planner check`` on a file without a fix to search) answers sooner so.
+
+Both run the same source, so they give the same answers (to rounding: the tests compare
+them on random inputs). The library runs compiled unless told otherwise; the CLI asks for
+the interpreter when a command's work is small (:func:`prefer`). The environment variable
+``PLANNER_KERNELS`` (``compiled`` or ``interpreted``) overrides both.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import threading
+from pathlib import Path
+
+__all__ = [
+    "COMPILED",
+    "INTERPRETED",
+    "Kernel",
+    "cache_warm",
+    "kernels",
+    "mode",
+    "njit",
+    "prange",
+    "prefer",
+    "resolve",
+]
+
+COMPILED = "compiled"
+INTERPRETED = "interpreted"
+ENV = "PLANNER_KERNELS"
+
+prange = range
+"""The parallel loop: ``range`` when interpreted, numba's ``prange`` once compiled (each
+kernel module's global is rebound)."""
+
+_lock = threading.RLock()
+_registry: list[Kernel] = []
+_mode: str | None = None  # the mode in force, once resolved
+_preferred: str | None = None
+
+
+class Kernel:
+    """A kernel before the mode is chosen: calling it chooses the mode (:func:`resolve`)
+    and runs the chosen implementation. Once chosen, the kernel module's own global is
+    rebound to that implementation (numba's dispatcher or the function itself), so kernels
+    call each other directly; a :class:`Kernel` kept elsewhere forwards."""
+
+    def __init__(self, py_func, options: dict) -> None:
+        self.py_func = py_func
+        self.options = options
+        self.impl = None
+        self.__name__ = py_func.__name__
+        self.__qualname__ = py_func.__qualname__
+        self.__doc__ = py_func.__doc__
+
+    def __call__(self, *args):
+        impl = self.impl
+        if impl is None:
+            resolve()
+            impl = self.impl
+        return impl(*args)
+
+    def __repr__(self) -> str:
+        return f"<kernel {self.py_func.__module__}.{self.__qualname__} ({_mode or 'unresolved'})>"
+
+
+def njit(*args, **options):
+    """``numba.njit`` for the planner's kernels (``@njit`` or ``@njit(cache=True, ...)``):
+    the options go to numba when the process runs compiled."""
+    if args and callable(args[0]) and not options:
+        return _register(args[0], {})
+
+    def decorate(fn):
+        return _register(fn, options)
+
+    return decorate
+
+
+def _register(fn, options: dict):
+    with _lock:
+        k = Kernel(fn, options)
+        _registry.append(k)
+        if _mode is not None:  # a module imported after the choice: bind it at once
+            _bind(k, _numba() if _mode == COMPILED else None)
+            return k.impl
+        return k
+
+
+def mode() -> str | None:
+    """The mode in force (``compiled`` or ``interpreted``), or None before any kernel ran."""
+    return _mode
+
+
+def _env_mode() -> str | None:
+    value = os.environ.get(ENV, "").strip().lower()
+    if not value:
+        return None
+    if value not in (COMPILED, INTERPRETED):
+        from planner.errors import InputError
+
+        raise InputError(f"{ENV}={value!r}: use {COMPILED} or {INTERPRETED}")
+    return value
+
+
+def prefer(wanted: str) -> str:
+    """Ask for a mode before any kernel runs (the environment's ``PLANNER_KERNELS`` still
+    decides when set); returns the mode that will be in force. Once chosen, a mode stays
+    for the life of the process."""
+    global _preferred
+    if wanted not in (COMPILED, INTERPRETED):
+        raise ValueError(f"unknown kernel mode {wanted!r}")
+    with _lock:
+        if _mode is not None:
+            return _mode
+        _preferred = wanted
+        return _env_mode() or wanted
+
+
+def resolve(wanted: str | None = None) -> str:
+    """Choose the mode now (the environment's, else ``wanted``, else the one preferred,
+    else compiled) and bind every kernel; returns the mode in force. A process whose mode
+    is chosen already keeps it."""
+    global _mode
+    with _lock:
+        if _mode is not None:
+            return _mode
+        chosen = _env_mode() or wanted or _preferred or COMPILED
+        numba = _numba() if chosen == COMPILED else None
+        _mode = chosen
+        for k in list(_registry):
+            _bind(k, numba)
+        if numba is not None:
+            from planner.warmup import watch_compiles
+
+            watch_compiles()
+        return _mode
+
+
+def _numba():
+    import numba
+
+    return numba
+
+
+def _bind(k: Kernel, numba) -> None:
+    """Bind one kernel to its implementation, and rebind its module's globals (the kernel
+    itself, kernels imported from other kernel modules, and ``prange``)."""
+    if k.impl is None:
+        k.impl = k.py_func if numba is None else numba.njit(**k.options)(k.py_func)
+    g = k.py_func.__globals__
+    for name, value in list(g.items()):
+        if isinstance(value, Kernel):
+            if value.impl is None:
+                _bind(value, numba)
+            g[name] = value.impl
+    if "prange" in g and g["prange"] is range and numba is not None:
+        g["prange"] = numba.prange
+
+
+def kernels() -> list[Kernel]:
+    """Every kernel registered so far (those of the kernel modules imported)."""
+    return list(_registry)
+
+
+def cache_warm() -> bool:
+    """Whether numba's cache (under ``NUMBA_CACHE_DIR`` when set, else beside each module)
+    holds most registered kernels (at least half; a command calls only some of them),
+    judged by their index files alone, without importing numba: a compiled run would then
+    mostly load kernels instead of compiling them. Only a choice of speed rests on it. (A
+    cache elsewhere, such as numba's user-wide one, is not looked at: it counts as cold.)"""
+    tag = f"py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}"
+    user_dir = os.environ.get("NUMBA_CACHE_DIR")
+    folders: dict[str, list[Path]] = {}
+    cached = 0
+    for k in kernels():
+        source = Path(k.py_func.__code__.co_filename)
+        places = folders.get(str(source))
+        if places is None:
+            places = [source.parent / "__pycache__"]
+            if user_dir:  # numba's _UserProvidedCacheLocator (first): folder name + SHA1
+                folder = os.path.dirname(os.path.abspath(source))
+                digest = hashlib.sha1(folder.encode()).hexdigest()
+                sub = "_".join([os.path.split(folder)[-1], digest])
+                places = [Path(os.path.abspath(user_dir)) / sub]
+            folders[str(source)] = places
+        name = (
+            f"{source.stem}.{k.py_func.__qualname__.replace('<', '').replace('>', '')}"
+            f"-{k.py_func.__code__.co_firstlineno}.{tag}.nbi"
+        )
+        cached += any((place / name).is_file() for place in places)
+    return bool(_registry) and 2 * cached >= len(_registry)
