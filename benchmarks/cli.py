@@ -8,7 +8,10 @@ process (``python -m planner ...``, the interpreter running this script):
 - ``planner check`` on one shipped problem file;
 - ``planner trajectory`` on a shipped problem file;
 
-against the baseline ``python -c "import numpy, mujoco"`` (the two libraries every
+and the README's first command (``planner check`` on the fixture-placement file) as the
+first run after an install, with numba's cache empty (``NUMBA_CACHE_DIR`` a fresh folder;
+target < 30 s: it may not wait for the kernels to compile), against the baseline
+``python -c "import numpy, mujoco"`` (the two libraries every
 command but --help needs), timed the same way in the same run. Each figure is the median
 of --runs warm runs (one untimed run first fills the compiled-kernel cache and the disk
 cache), run in rounds: each command once per round beside the baseline, and compared with
@@ -38,6 +41,7 @@ import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -71,6 +75,10 @@ COMMANDS = {
 }
 
 
+FIRST_RUN = (["check", "problems/fix_placement_usb_side_socket.toml"], 30.0)
+"""The README's first command, timed once with numba's cache empty, and its target [s]."""
+
+
 def _env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
@@ -78,12 +86,12 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _time(cmd: list[str]) -> tuple[float, float]:
+def _time(cmd: list[str], **extra: str) -> tuple[float, float]:
     """Wall time and CPU time (user + system) of one run of ``cmd`` [s]; a run that fails
     stops the benchmark."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    done = subprocess.run(cmd, cwd=ROOT, env=_env(), capture_output=True, text=True)
+    done = subprocess.run(cmd, cwd=ROOT, env=_env() | extra, capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode not in (0, 1):
@@ -99,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = {"baseline": BASELINE} | {
         name: [PY, "-m", "planner", *cli] for name, (cli, _) in COMMANDS.items()
     }
+    with tempfile.TemporaryDirectory(prefix="planner-cold-cache-") as cold:
+        first_s, first_cpu = _time([PY, "-m", "planner", *FIRST_RUN[0]], NUMBA_CACHE_DIR=cold)
     for cmd in runs.values():
         _time(cmd)  # warm: the kernel cache, the disk cache
     # in rounds, each command once per round beside the baseline, so that a burst of load
@@ -139,6 +149,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{name:<12}{f['median_s']:>9.3f}{f['cpu_s']:>8.3f}{f['ratio']:>8.2f}"
             f"{f['target_s']:>10.1f}{f['target_ratio']:>10.2f}  {'yes' if f['meets'] else 'no'}"
         )
+    first_meets = first_s < FIRST_RUN[1]
+    print(
+        f"first run, numba's cache empty: planner {' '.join(FIRST_RUN[0])}  {first_s:.2f} s, "
+        f"CPU {first_cpu:.2f} s (target < {FIRST_RUN[1]:.0f} s: "
+        f"{'meets' if first_meets else 'misses'})"
+    )
     print(
         json.dumps(
             {
@@ -148,6 +164,13 @@ def main(argv: list[str] | None = None) -> int:
                 "baseline_s": round(base, 3),
                 "baseline_cpu_s": round(base_cpu, 3),
                 "commands": figures,
+                "first_run": {
+                    "command": " ".join(FIRST_RUN[0]),
+                    "wall_s": round(first_s, 3),
+                    "cpu_s": round(first_cpu, 3),
+                    "target_s": FIRST_RUN[1],
+                    "meets": first_meets,
+                },
             }
         )
     )

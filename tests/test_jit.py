@@ -209,3 +209,14 @@ def test_a_kernel_kept_before_the_choice_forwards_to_the_chosen_one():
     assert K.wrap_mid is kept.impl  # the module's own name is the chosen implementation
     assert solve_ik_batch(robot, np.array([[0.25, 0.0, 0.1]]), ApproachSet.vertical()).q.shape
     assert best_approaches(robot, np.array([[0.25, 0.0, 0.1]]), ApproachSet.vertical())
+
+
+def test_a_fixture_search_compiles_only_when_the_cache_is_warm(tmp_path):
+    fix = "problems/fix_placement_usb_side_socket.toml"
+    warm = _own("check", fix)
+    assert (warm["code"], warm["mode"]) == (0, "compiled")
+    # the first run after an install: numba's cache is empty, so it does not wait for
+    # the kernels to compile
+    cold = _own("check", fix, NUMBA_CACHE_DIR=str(tmp_path))
+    assert cold == {"code": 0, "mode": "interpreted", "numba": False}
+    assert not any(tmp_path.iterdir())

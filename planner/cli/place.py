@@ -7,8 +7,10 @@ from pathlib import Path
 from typing import Any
 
 from planner.cli._common import (
+    MEDIUM,
     HelpFormatter,
     add_limits_argument,
+    choose_kernels,
     print_json,
     with_limits,
     wrap_lines,
@@ -70,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
     problem = load_problem(args.file)
+    choose_kernels(MEDIUM)  # a fixture or turntable search
     movable = [n for n, w in problem.workpieces.items() if w.placement is not None]
     tt = problem.scene.turntable
     if args.plot is not None:  # one picture per fix: every name checked before any work

@@ -17,9 +17,12 @@ examples:
 The planner's inner loops are compiled (numba) the first time they run and kept in
 numba's cache (__pycache__ beside the installed package, or NUMBA_CACHE_DIR); every
 later run loads from there only what its command needs. Without a warm-up, the first
-command after an install compiles what it needs and says so on stderr. Run it again
-after upgrading numba or the planner: it then compiles again; otherwise it loads the
-cached kernels and ends in a few seconds.
+command after an install that needs them compiles them and says so on stderr. Short
+jobs (one ik, a check without a fix to search, a trajectory) do not: they run the same
+kernels in the Python interpreter, sooner than numba loads (so do fixture and
+turntable searches until the cache is warm). PLANNER_KERNELS=compiled or interpreted
+sets the mode for every command. Run it again after upgrading numba or the planner: it
+then compiles again; otherwise it loads the cached kernels and ends in a few seconds.
 
 JSON keys (--json): kernels (how many there are), compiled (how many this run compiled;
 0: all came from the cache), time_ms.

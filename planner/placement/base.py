@@ -69,6 +69,7 @@ from planner.placement.reach import ArmFrame, arm_frame
 from planner.placement.results import BasePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
+from planner.settings import PlacementStatus
 
 __all__ = [
     "BaseModel",
@@ -812,7 +813,8 @@ def place_base(
         "keep_out_m": _clearance(model, b),
         "region_m": float(depth) if model.region is not None else math.inf,
     }
-    status = "optimal" if ev["t"][0] >= model.t_required - 1e-6 else "not_robust"
+    robust = ev["t"][0] >= model.t_required - 1e-6
+    status = PlacementStatus.OPTIMAL if robust else PlacementStatus.NOT_ROBUST
     targets: tuple[TargetCheck, ...] = ()
     before: tuple[TargetCheck, ...] = ()
     spread = None
@@ -829,7 +831,7 @@ def place_base(
         targets = check_targets(moved, after, notes)
         before = check_targets(model.robot, resolve_targets(problem, model.robot))
         if not all(t.within_tolerance for t in targets):
-            status = "unverified"
+            status = PlacementStatus.UNVERIFIED
         if odo is not None:
             std = odo.for_drive(drive.length_m, drive.turn_rad)
             qs = [t.q for t in targets]
@@ -849,7 +851,7 @@ def place_base(
     if landing is not None and landing.suggestions:
         landing = _fit_suggestions(model, best, landing)
     reason = ""
-    if status == "not_robust":
+    if status == PlacementStatus.NOT_ROBUST:
         reason = (
             f"the best pose keeps only {1000 * ev['t'][0]:.1f} mm of reach margin, less than the "
             f"{1000 * model.t_required:.0f} mm asked for (two standard deviations of the odometry)"
@@ -991,7 +993,7 @@ def _log(model, t0) -> SolverLog:
 
 def _infeasible(model, t0, reason) -> BasePlacement:
     return BasePlacement(
-        status="infeasible",
+        status=PlacementStatus.INFEASIBLE,
         current=model.current,
         pose=None,
         travel_m=math.nan,
