@@ -180,8 +180,8 @@ def test_exact_map_turns_the_pan(so101):
 
 
 def test_fixed_pan_kernel_against_dense_scan(so101):
-    """The analytic fixed-pan kernel (closed-form arc ends, pan 0) against a dense scan of
-    beta on random points of the arm plane."""
+    """The best approach on one (pan, roll) circle (closed-form arc ends, pan 0, both roll
+    roots) against a dense scan of beta on random points of the arm plane."""
     arm = planar_arm(so101)
     pan_point, u = map_plane(so101)
     rng = np.random.default_rng(3)
@@ -191,26 +191,30 @@ def test_fixed_pan_kernel_against_dense_scan(so101):
     betas = np.linspace(-math.pi, math.pi, 3601)  # 0.1 deg
     for pitch in (0.0, 90.0):
         a = map_approach(so101, pitch)
-        out = K.fixed_pan_many(arm.packed, P, a, 0.0, 0.0, 0.0, 360)
         s = ApproachSet.single(a)
         for i in range(n):
             feasible = []
+            exact = math.inf
             for root in (0, 1):
                 q4, ok = K._roll_root(arm.packed, 0.0, *P[i], root)
                 if not ok:
                     continue
+                d, _ = K.best_on_circle(
+                    arm.packed, *P[i], 0.0, q4, *a, 0.0, 0.0, math.inf, 360, np.zeros(1)
+                )
+                exact = min(exact, d)
                 cfg = np.empty((2, 5))
                 for beta in betas:
                     mm = K.configurations(arm.packed, *P[i], 0.0, q4, beta, cfg)
                     feasible.extend(cfg[e].copy() for e in (0, 1) if mm[e] >= 0)
             if not feasible:
-                assert math.isinf(out[i, 0])
+                assert math.isinf(exact)
                 continue
             best = float(np.min(s.distance(so101.fk(np.array(feasible))[:, :3, 2])))
             # the scan samples the feasible set: never better than the exact arcs, and
             # within its step of them
-            assert out[i, 0] <= best + 1e-9
-            assert best - out[i, 0] < math.radians(0.11)
+            assert exact <= best + 1e-9
+            assert best - exact < math.radians(0.11)
 
 
 @pytest.mark.parametrize(

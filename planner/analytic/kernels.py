@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from planner.jit import njit, prange
+from planner.jit import njit
 
 _CACHE = True
 TWO_PI = 2.0 * math.pi
@@ -746,42 +746,6 @@ def band_distances(A, cx, cy, cz, lo, hi):
         x0, x1, x2 = cross3(ax, ay, az, cx, cy, cz)
         phi = math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), ax * cx + ay * cy + az * cz)
         out[i] = max(0.0, max(lo - phi, phi - hi))
-    return out
-
-
-@njit(cache=_CACHE, parallel=True)
-def fixed_pan_many(C, P, centre, lo, hi, q0, n_beta):
-    """Best distance with the pan fixed at q0 (both roll roots) for every point: (Q, 4)
-    rows of [distance, q4, beta, bisection slack] (inf where unreachable). Rows run in
-    parallel."""
-    Q = P.shape[0]
-    out = np.empty((Q, 4))
-    for i in prange(Q):
-        slack = np.zeros(1)
-        best, bq4, bb = math.inf, 0.0, 0.0
-        for root in range(2):
-            q4, ok = _roll_root(C, q0, P[i, 0], P[i, 1], P[i, 2], root)
-            if not ok:
-                continue
-            d, beta = best_on_circle(
-                C,
-                P[i, 0],
-                P[i, 1],
-                P[i, 2],
-                q0,
-                q4,
-                centre[0],
-                centre[1],
-                centre[2],
-                lo,
-                hi,
-                best,
-                n_beta,
-                slack,
-            )
-            if d < best:
-                best, bq4, bb = d, q4, beta
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = best, bq4, bb, slack[0]
     return out
 
 
