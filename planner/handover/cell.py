@@ -56,13 +56,36 @@ class HandoverCell:
         """(smallest distance [m] between the arms (negative: overlap), working geom name,
         helper geom name) for one configuration of each."""
         d = self.data(q_working, q_helper)
+        dist, a, b = self._closest(d, distmax, np.empty(6))
+        if a < 0:
+            return (np.inf, "", "")
+        return (dist, self.model.geom(a).name, self.model.geom(b).name)
+
+    def clearances(
+        self, q_working: np.ndarray, q_helper: np.ndarray, distmax: float = 0.5
+    ) -> np.ndarray:
+        """(K,) the smallest distance [m] between the arms, as :meth:`clearance`, for K
+        configurations of each (q_working, q_helper: (K, 5) [rad]), in one ``MjData``."""
+        Qw = np.asarray(q_working, dtype=float).reshape(-1, 5)
+        Qh = np.asarray(q_helper, dtype=float).reshape(-1, 5)
+        d = mujoco.MjData(self.model)
         fromto = np.empty(6)
-        best = (np.inf, "", "")
+        out = np.empty(len(Qw))
+        wq, hq = list(self.working_qpos), list(self.helper_qpos)
+        for k in range(len(Qw)):
+            d.qpos[wq] = Qw[k]
+            d.qpos[hq] = Qh[k]
+            mujoco.mj_kinematics(self.model, d)
+            out[k] = self._closest(d, distmax, fromto)[0]
+        return out
+
+    def _closest(self, d: mujoco.MjData, distmax: float, fromto: np.ndarray):
+        best, ga, gb = np.inf, -1, -1
         for a, b in self.arm_pairs:
             dist = mujoco.mj_geomDistance(self.model, d, a, b, distmax, fromto)
-            if dist < best[0]:
-                best = (float(dist), self.model.geom(a).name, self.model.geom(b).name)
-        return best
+            if dist < best:
+                best, ga, gb = float(dist), a, b
+        return best, ga, gb
 
     def scene_clearance(self, q_working: np.ndarray, q_helper: np.ndarray) -> tuple[float, str]:
         """(smallest distance [m] from a moving geom of either arm to the table or an

@@ -281,7 +281,7 @@ def plan_handover_motion(
 
     # the whole timeline in the two-arm model: the arms' own geoms
     cell = build_cell(setup)
-    clear = min(cell.clearance(working_q[k], helper_q[k])[0] for k in range(0, K1 + K2))
+    clear = float(cell.clearances(working_q, helper_q).min())
     failures = [f"helper phase: {f}" for f in rep_h.failures]
     failures += [f"working phase: {f}" for f in rep_w.failures]
     if clear < min_arm_clearance_m:

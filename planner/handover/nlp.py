@@ -83,6 +83,10 @@ HANDOVER_IPOPT_OPTIONS: dict[str, Any] = {
     # adaptive update took 16-22 iterations instead of 20-30
     "ipopt.mu_strategy": "adaptive",
     "ipopt.mu_init": 1e-3,
+    # MUMPS's own scaling and permutation of the tiny KKT system cost a tenth of a solve
+    # and changed no answer of the shipped files
+    "ipopt.mumps_permuting_scaling": 0,
+    "ipopt.mumps_scaling": 0,
 }
 """IPOPT's options for the hand-over NLP."""
 
