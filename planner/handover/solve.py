@@ -3,8 +3,9 @@
 1. Starts from the structure (:func:`planner.handover.handover_seeds`): holds where each
    target's approach comes out radial or top-down for the working arm, within its reach,
    mapped through the working arm's exact IK; both variants of the grasp (jaw reversed).
-2. The NLP (:func:`planner.handover.build_handover_nlp`) from the best few starts: the
-   targets exact, the arms apart, the smallest joint margin and the clearance largest.
+2. The NLP (:func:`planner.handover.build_handover_nlp`) from the best starts in turn
+   until one converges: the targets exact, the arms apart, the smallest joint margin and
+   the clearance largest.
 3. The best converged answer verified on the models: forward kinematics of both arms
    (numpy), the working arm's exact IK at the part's pose (approach error and certified
    bound), the helper's exact IK at the tool pose the hold needs, MuJoCo's distances
@@ -48,8 +49,9 @@ __all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "solve_nlp"]
 
 ARM_CLEARANCE_M = 0.005
 """The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
-_STARTS = 3
-_TRIES = 3  # starts tried at most, per start asked for, until that many converge
+_STARTS = 1
+_MAX_TRIES = 9  # starts tried at most (three per answer asked for, if more) until that many converge
+_PROBES = 3  # starts tried without the arms' clearance when none converged, for the reason
 _POSITION_CHECK_M = 1e-6
 _FEASIBLE_G = 1e-6
 
@@ -206,8 +208,10 @@ def plan_handover(
     Args:
         problem: a problem file with a helper arm (or its :class:`HandoverSetup`).
         starts: NLP answers wanted: the best holds of the scan (both grasp variants
-            together) are tried in order until this many converge (at most three times
-            as many tries); the best answer is kept.
+            together) are tried in order until this many converge (at most nine tries,
+            or three per answer asked for if that is more); the best answer is kept.
+            One by default: on the shipped files further answers never raised the
+            objective by more than 1e-6 (IPOPT's tolerance), and each costs a solve.
         d_min: the smallest distance the arms' covering spheres keep [m].
         samples: Monte Carlo draws of the grasp error.
         seed: their seed.
@@ -239,7 +243,7 @@ def plan_handover(
     statuses, iters = [], []
     best = None
     solved = 0
-    for s in all_seeds[: _TRIES * max(1, starts)]:
+    for s in all_seeds[: max(_MAX_TRIES, 3 * starts)]:
         x, stats, ok, obj = solve_nlp(setup, s, d_min)
         statuses.append(str(stats.get("return_status", "unknown")))
         iters.append(int(stats.get("iter_count", 0)))
@@ -258,7 +262,7 @@ def plan_handover(
     t_ver = time.perf_counter()
     reason = ""
     if best is None:
-        reason = _why_not(setup, scans, all_seeds, starts, d_min)
+        reason = _why_not(setup, scans, all_seeds, max(_PROBES, starts), d_min)
         targets = tuple(_target_row(setup, cell, r_b, None, None) for r_b in before)
         verify_ms = 1000 * (time.perf_counter() - t_ver)
         figures = SolverFigures(
