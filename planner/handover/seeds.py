@@ -178,17 +178,24 @@ def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 8) -> SeedSca
             sets.append(t.approach)
     exact = best_approaches(planar_arm(setup.working), P, sets)
     w = setup.working
+    # every branch of every target in one batch of forward kinematics
+    cands_of = [
+        [np.asarray(ex.q)] + [np.asarray(s) for s in ex.seeds] if ex.q is not None else []
+        for ex in exact
+    ]
+    flat = [q for cands in cands_of for q in cands]
+    axes_all = w.fk_position_axis(np.array(flat).reshape(-1, 5))[1] if flat else np.empty((0, 3))
+    first = np.cumsum([0] + [len(c) for c in cands_of])
     seeds = []
     for a, i in enumerate(picked):
         qs, errs = [], []
         for m in range(M):
-            ex = exact[a * M + m]
-            if ex.q is None:
+            k = a * M + m
+            if exact[k].q is None:
                 break
             # among branches as good as the best (within 1 deg), the most inside the limits
-            cands = [np.asarray(ex.q)] + [np.asarray(s) for s in ex.seeds]
-            pos_ax = [w.fk_position_axis(q) for q in cands]
-            e = [float(sets[a * M + m].distance(ax)) for _, ax in pos_ax]
+            cands = cands_of[k]
+            e = [float(v) for v in sets[k].distance(axes_all[first[k] : first[k + 1]])]
             best = min(e)
             good = [q for q, ee in zip(cands, e, strict=True) if ee <= best + math.radians(1.0)]
             qs.append(max(good, key=lambda q: float(np.min(np.minimum(q - w.lower, w.upper - q)))))
