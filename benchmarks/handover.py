@@ -67,7 +67,7 @@ def _timed(fn, repeats: int):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--max-n", type=int, default=5)
+    ap.add_argument("--max-n", type=int, default=7)
     ap.add_argument("--box-deg", type=float, default=4.0)
     ap.add_argument("--local-max-n", type=int, default=9)
     ap.add_argument("--reach-tol", type=float, default=0.005)

@@ -19,9 +19,12 @@ from planner.handover import (
     ARM_CLEARANCE_M,
     build_cell,
     dense_search,
+    handover_seeds,
     handover_setup,
     hold_objective,
+    hold_slots,
     plan_handover,
+    rank_seeds,
     sphere_centres,
 )
 from planner.handover.spheres import pair_gaps
@@ -263,3 +266,19 @@ def test_mujoco_cell_has_bimanual_names():
         assert "right_" + n in names and "left_" + n in names
     assert cell.base_distance_m > 0
     assert mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_GEOM, "scene/table") >= 0
+
+
+@pytest.mark.parametrize("name", FEASIBLE)
+def test_starts_ranked_in_one_batch_as_hold_slots_measures_them_one_by_one(name):
+    """The batched ranking of the starts against :func:`hold_slots` on each start: the
+    same order (arms' or an arm's own spheres overlapping last, then by exact-IK error)."""
+    setup = handover_setup(load_problem(PROBLEMS / f"{name}.toml"))
+    seeds = [s for g in setup.grasps for s in handover_seeds(setup, g).seeds]
+
+    def key(s):
+        _, smallest, _, small_self = hold_slots(setup, s.q_helper, s.q_working)
+        return (float(smallest.min()) < 0.0 or small_self < 0.0, float(s.exact_error_rad.sum()))
+
+    ranked = rank_seeds(setup, seeds)
+    assert [id(s) for s in ranked] == [id(s) for s in sorted(seeds, key=key)]
+    assert len({key(s)[0] for s in seeds}) == 2  # both kinds of start occur

@@ -38,7 +38,13 @@ from planner.handover.setup import (
     handover_setup,
     rpy_deg_of,
 )
-from planner.handover.solve import ARM_CLEARANCE_M, plan_handover, solve_nlp
+from planner.handover.solve import (
+    ARM_CLEARANCE_M,
+    hold_slots,
+    plan_handover,
+    rank_seeds,
+    solve_nlp,
+)
 from planner.handover.spheres import ArmSpheres, arm_spheres, sphere_centres
 
 __all__ = [
@@ -69,9 +75,11 @@ __all__ = [
     "handover_seeds",
     "handover_setup",
     "hold_objective",
+    "hold_slots",
     "margin_objective",
     "perturbed_grasps",
     "plan_handover",
+    "rank_seeds",
     "rpy_deg_of",
     "solve_nlp",
     "sphere_centres",

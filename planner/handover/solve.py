@@ -45,12 +45,12 @@ from planner.handover.spheres import pair_gaps, self_gaps, sphere_centres
 from planner.kinematics import joint_frames
 from planner.problem import Problem
 
-__all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "solve_nlp"]
+__all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "rank_seeds", "solve_nlp"]
 
 ARM_CLEARANCE_M = 0.005
 """The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
 _STARTS = 1
-_MAX_TRIES = 9  # starts tried at most (three per answer asked for, if more) until that many converge
+_MAX_TRIES = 9  # starts tried at most (three per answer asked for, if more)
 _PROBES = 3  # starts tried without the arms' clearance when none converged, for the reason
 _POSITION_CHECK_M = 1e-6
 _FEASIBLE_G = 1e-6
@@ -138,12 +138,39 @@ def solve_nlp(
     return x, stats, True, margin_objective(j, c)
 
 
-def _seed_rank(setup: HandoverSetup, seed: Seed) -> tuple[bool, float]:
-    """Starts whose arms collide (with each other or themselves, on the spheres) last, then
-    by the working arm's exact-IK error."""
-    _, smallest, _, small_self = hold_slots(setup, seed.q_helper, seed.q_working)
-    collides = float(smallest.min()) < 0.0 or small_self < 0.0
-    return (collides, float(seed.exact_error_rad.sum()))
+def rank_seeds(setup: HandoverSetup, seeds: list[Seed]) -> list[Seed]:
+    """The starts in the order they are tried: those whose arms collide (with each other or
+    themselves, on the spheres) last, then by the working arm's exact-IK error; the gaps
+    of every start in one batch (those :func:`hold_slots` measures one at a time)."""
+    if not seeds:
+        return []
+    hs, ws = setup.helper_spheres, setup.working_spheres
+    N, M = len(seeds), len(setup.part_targets)
+    Qh = np.array([s.q_helper for s in seeds], dtype=float)
+    Qw = np.array([s.q_working for s in seeds], dtype=float).reshape(N * M, 5)
+    Sh = sphere_centres(hs, joint_frames(setup.helper.chain, Qh), setup.T_world_helper)
+    Sw = sphere_centres(
+        ws, joint_frames(setup.working.chain, Qw), np.asarray(setup.working.T_world_base)
+    )
+    Sw4 = Sw.reshape(N, M, len(ws.link), 3)
+    gap = np.linalg.norm(Sh[:, None, :, None, :] - Sw4[:, :, None, :, :], axis=-1)
+    gap = gap - hs.radius[:, None] - ws.radius[None, :]
+    base_pairs = np.ix_(hs.link < 0, ws.link < 0)
+    gap[:, :, base_pairs[0], base_pairs[1]] = np.inf
+    collides = gap.reshape(N, -1).min(axis=1) < 0.0
+
+    def self_min(spheres, S):
+        if not len(spheres.self_pairs):
+            return np.full(len(S), np.inf)
+        i, j = spheres.self_pairs[:, 0], spheres.self_pairs[:, 1]
+        g = np.linalg.norm(S[:, i] - S[:, j], axis=-1) - spheres.radius[i] - spheres.radius[j]
+        return g.min(axis=1)
+
+    collides |= self_min(hs, Sh) < 0.0
+    collides |= (self_min(ws, Sw).reshape(N, M) < 0.0).any(axis=1)
+    keys = [(bool(c), float(s.exact_error_rad.sum())) for c, s in zip(collides, seeds, strict=True)]
+    order = sorted(range(N), key=lambda k: keys[k])
+    return [seeds[k] for k in order]
 
 
 def _before(setup: HandoverSetup):
@@ -237,7 +264,7 @@ def plan_handover(
     build_ms = 1000 * (time.perf_counter() - build0)
     t_scan = time.perf_counter()
     scans = [handover_seeds(setup, g) for g in setup.grasps]
-    all_seeds = sorted((s for sc in scans for s in sc.seeds), key=lambda s: _seed_rank(setup, s))
+    all_seeds = rank_seeds(setup, [s for sc in scans for s in sc.seeds])
     scan_ms = 1000 * (time.perf_counter() - t_scan)
     t_nlp = time.perf_counter()
     statuses, iters = [], []
