@@ -282,3 +282,20 @@ def test_starts_ranked_in_one_batch_as_hold_slots_measures_them_one_by_one(name)
     ranked = rank_seeds(setup, seeds)
     assert [id(s) for s in ranked] == [id(s) for s in sorted(seeds, key=key)]
     assert len({key(s)[0] for s in seeds}) == 2  # both kinds of start occur
+
+
+def test_cell_clearances_of_a_batch_equal_one_by_one():
+    """:meth:`HandoverCell.clearances` (pairs skipped by their bounding spheres) gives
+    exactly :meth:`HandoverCell.clearance` per configuration, near and far ones alike."""
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    cell = build_cell(setup)
+    rng = np.random.default_rng(7)  # the draws of the sphere test above, some colliding
+    Qh, Qw = [], []
+    for _ in range(150):
+        Qh.append(rng.uniform(setup.helper.lower, setup.helper.upper))
+        Qw.append(rng.uniform(setup.working.lower, setup.working.upper))
+    Qh, Qw = np.array(Qh), np.array(Qw)
+    got = cell.clearances(Qw, Qh)
+    want = np.array([cell.clearance(qw, qh)[0] for qw, qh in zip(Qw, Qh, strict=True)])
+    assert np.array_equal(got, want)
+    assert (want < 0).any() and (want > 0.05).any()

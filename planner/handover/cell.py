@@ -65,18 +65,37 @@ class HandoverCell:
         self, q_working: np.ndarray, q_helper: np.ndarray, distmax: float = 0.5
     ) -> np.ndarray:
         """(K,) the smallest distance [m] between the arms, as :meth:`clearance`, for K
-        configurations of each (q_working, q_helper: (K, 5) [rad]), in one ``MjData``."""
+        configurations of each (q_working, q_helper: (K, 5) [rad]), in one ``MjData``.
+
+        The same minimum with fewer distance calls: a pair's geoms are at least their
+        centres' distance less both bounding radii apart, so pairs are measured nearest
+        bound first and the rest skipped once that bound reaches the smallest distance
+        measured."""
         Qw = np.asarray(q_working, dtype=float).reshape(-1, 5)
         Qh = np.asarray(q_helper, dtype=float).reshape(-1, 5)
-        d = mujoco.MjData(self.model)
+        model = self.model
+        d = mujoco.MjData(model)
         fromto = np.empty(6)
-        out = np.empty(len(Qw))
+        out = np.full(len(Qw), np.inf)
+        A = np.array([a for a, _ in self.arm_pairs], dtype=int)
+        B = np.array([b for _, b in self.arm_pairs], dtype=int)
+        rb = np.asarray(model.geom_rbound)[A] + np.asarray(model.geom_rbound)[B]
+        unbounded = (np.asarray(model.geom_rbound)[A] <= 0) | (
+            np.asarray(model.geom_rbound)[B] <= 0
+        )
         wq, hq = list(self.working_qpos), list(self.helper_qpos)
         for k in range(len(Qw)):
             d.qpos[wq] = Qw[k]
             d.qpos[hq] = Qh[k]
-            mujoco.mj_kinematics(self.model, d)
-            out[k] = self._closest(d, distmax, fromto)[0]
+            mujoco.mj_kinematics(model, d)
+            lb = np.linalg.norm(d.geom_xpos[A] - d.geom_xpos[B], axis=1) - rb
+            lb[unbounded] = -np.inf
+            best = np.inf
+            for i in np.argsort(lb, kind="stable"):
+                if lb[i] >= best:
+                    break
+                best = min(best, mujoco.mj_geomDistance(model, d, A[i], B[i], distmax, fromto))
+            out[k] = best
         return out
 
     def _closest(self, d: mujoco.MjData, distmax: float, fromto: np.ndarray):
