@@ -7,14 +7,16 @@ For each shipped hand-over file (``problems/handover_*.toml`` with a hold):
    arms' models), the NLP built once before the timed runs: the median CPU time (this
    process) and wall time (which on a shared machine also counts waiting for a core) of
    ``--repeats`` solves, as ``solve`` (scan + NLP + verification) and ``total`` (with
-   the figures at the helper's start; no Monte Carlo run);
+   the figures at the helper's start; no Monte Carlo run); once more with three
+   converged starts asked for (``*_3_converged``: what the default of one gives up);
 2. for the one-target files, the dense grid (:func:`planner.handover.dense_search`):
    ``n`` samples per helper joint (ends included), each hold scored with the working
    arm's exact IK and the NLP's own objective, targets within their tolerance (looser
    than the NLP's exact targets). Over the whole joint box (both grasp variants) the grid
    grows (n = 3, 4, ... ``--max-n``) until its best objective reaches the NLP's; when
-   none does, the ratio against the largest one run is a lower bound on the speed-up
-   (``grid_reached`` false). Then the same grid on the box ``--box-deg`` either side of
+   none does, the ratio against the largest one run is a measured lower bound on the
+   speed-up (``grid_reached`` false: a grid of this family that reaches the objective
+   has more samples per joint, so more holds, than every grid run). Then the same grid on the box ``--box-deg`` either side of
    the NLP's own hold (told where to look: the grid's best case), n = 4, 6, 8 ... (even,
    so that the NLP's hold is not a grid point) until its best objective comes within
    ``--reach-tol`` of the NLP's (``local_*``). From the spacing of that grid, the grid
@@ -26,7 +28,7 @@ For each shipped hand-over file (``problems/handover_*.toml`` with a hold):
 Targets: one solve < 300 ms for a one-target file, >= 50x faster than the grid that
 reaches the same objective, the two-arm trajectory < 500 ms.
 
-    python benchmarks/handover.py [--repeats 5] [--max-n 5]
+    python benchmarks/handover.py [--repeats 5] [--max-n 7]
 
 Prints a table, then one JSON line with every figure. Absolute times on shared machines
 are noise; the ratios are the result.
@@ -86,6 +88,11 @@ def main() -> int:
             return p
 
         plan, wall, cpu = _timed(run, args.repeats)
+        # what the default of one converged start gives up: three converged (at most nine
+        # tries), the rule before
+        c3 = time.process_time()
+        more = plan_handover(setup, samples=0, starts=3)
+        more_cpu = 1000 * (time.process_time() - c3)
         row = {
             "file": path.name,
             "targets": len(setup.part_targets),
@@ -97,6 +104,10 @@ def main() -> int:
             "total_wall_ms": wall,
             "total_cpu_ms": cpu,
             "build_ms": first.solver.build_ms,
+            "starts": plan.solver.starts,
+            "objective_3_converged": more.objective,
+            "total_cpu_ms_3_converged": more_cpu,
+            "starts_3_converged": more.solver.starts,
         }
         if len(setup.part_targets) == 1:
             grids = []
