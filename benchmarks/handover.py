@@ -32,6 +32,14 @@ reaches the same objective, the two-arm trajectory < 500 ms.
 
 Prints a table, then one JSON line with every figure. Absolute times on shared machines
 are noise; the ratios are the result.
+
+Measured (``--repeats 3``, two shared cores, load average 3.5 to 5.5; CPU times, wall in
+brackets): a plan of the USB file 122 ms (solve 339 ms wall), of the mug file 137 ms
+(135 ms), of the two-target peg file 372 ms (667 ms); three converged starts instead of
+one: 203, 658 and 706 ms, the same objectives to 1e-6. No whole-box grid up to 7 per
+joint (33,614 holds, 19 to 22 s) finds a hold, so the speed-up is at least 152 (USB) and
+157 (mug); the local grid told where to look is 19 and 25 times slower. The two-arm
+trajectory: 147 to 188 ms (229 to 567 ms).
 """
 
 from __future__ import annotations
