@@ -10,7 +10,7 @@ import pytest
 
 from planner.cli import main
 from planner.errors import ProblemFileError
-from planner.handover import handover_setup, plan_handover
+from planner.handover import DEFAULT_STARTS, handover_setup, plan_handover
 from planner.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -233,3 +233,16 @@ def test_the_page_fix_for_a_hand_over_is_its_summary():
     assert move.kind == "handover" and move.feasible
     assert move.summary.startswith("hold 'hub' with the left arm at shoulder_pan")
     assert move.workpiece_poses(0.5) == {} and move.base_pose(0.5) is None
+
+
+def test_cli_starts_default_is_the_librarys(capsys):
+    """``--starts`` left out asks :func:`plan_handover` for its own default, which the
+    help names (the USB file's first start converges)."""
+    with pytest.raises(SystemExit):
+        main(["handover", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert f"default {DEFAULT_STARTS})" in out
+    f = str(PROBLEMS / "handover_usb_side_socket.toml")
+    assert main(["handover", f, "--samples", "0", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["solver"]["converged"] == DEFAULT_STARTS

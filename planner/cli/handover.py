@@ -29,8 +29,8 @@ five-parameter family of poses; the planner chooses the hold that makes every ta
 the part exact for the working arm (the tool point on it, the approach in its set), both
 arms within their limits and apart, with the largest joint margins and clearance. It
 starts from holds where each approach comes out radial or top-down for the working arm,
-solves a CasADi NLP (IPOPT) from the best few, and checks the answer with both arms'
-models and the working arm's exact IK. The grasp error is then spread through both arms
+solves a CasADi NLP (IPOPT) from the best in turn until one converges, and checks the
+answer with both arms' models and the working arm's exact IK. The grasp error is then spread through both arms
 (linearised, and a seeded Monte Carlo run: open loop, and re-aimed with exact IK).
 
 JSON: one object with file, status (optimal | not_robust | infeasible | unverified),
@@ -90,9 +90,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--starts",
         type=int,
-        default=3,
+        default=None,
         metavar="N",
-        help=f"NLP starts (1 to {MAX_STARTS}; default 3)",
+        help=f"NLP answers wanted: the best starts are tried in turn until this many "
+        f"converge, the best answer kept (1 to {MAX_STARTS}; default 1)",
     )
     p.add_argument(
         "--trajectory",
@@ -117,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.samples <= MAX_SAMPLES:
         raise InputError(f"--samples must be 0 to {MAX_SAMPLES}, got {args.samples}")
-    if not 1 <= args.starts <= MAX_STARTS:
+    if args.starts is not None and not 1 <= args.starts <= MAX_STARTS:
         raise InputError(f"--starts must be 1 to {MAX_STARTS}, got {args.starts}")
     if not 0 <= args.seed < 2**32:
         raise InputError(f"--seed must be 0 to {2**32 - 1}, got {args.seed}")
@@ -134,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
             "[workpieces.NAME.held_by_helper] table"
         )
     setup = handover_setup(problem, with_limits(robot_for(problem), args.limits))
-    plan = plan_handover(setup, starts=args.starts, samples=args.samples, seed=args.seed)
+    starts = {} if args.starts is None else {"starts": args.starts}  # else the library's
+    plan = plan_handover(setup, samples=args.samples, seed=args.seed, **starts)
     if args.plot is not None:
         plot_handover(args.plot, setup, plan, args.force)
     motion = None
@@ -225,7 +227,8 @@ def handover_lines(plan, file: str) -> list[str]:
         )
     s = d["solver"]
     out += _wrap(
-        f"solver: {s['starts']} IPOPT starts, {s['converged']} converged, "
+        f"solver: {s['starts']} IPOPT start{'' if s['starts'] == 1 else 's'}, "
+        f"{s['converged']} converged, "
         f"{s['holds_scanned']} holds scanned, {s['total_ms']:.0f} ms"
     )
     return out

@@ -40,6 +40,7 @@ from planner.handover.setup import (
 )
 from planner.handover.solve import (
     ARM_CLEARANCE_M,
+    DEFAULT_STARTS,
     hold_slots,
     plan_handover,
     rank_seeds,
@@ -50,6 +51,7 @@ from planner.handover.spheres import ArmSpheres, arm_spheres, sphere_centres
 __all__ = [
     "ARM_CLEARANCE_M",
     "CLEARANCE_SCALE_M",
+    "DEFAULT_STARTS",
     "HANDOVER_STATUSES",
     "MAX_HANDOVER_TARGETS",
     "MAX_HELD_OBSTACLES",

@@ -45,11 +45,20 @@ from planner.handover.spheres import pair_gaps, self_gaps, sphere_centres
 from planner.kinematics import joint_frames
 from planner.problem import Problem
 
-__all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "rank_seeds", "solve_nlp"]
+__all__ = [
+    "ARM_CLEARANCE_M",
+    "DEFAULT_STARTS",
+    "hold_slots",
+    "plan_handover",
+    "rank_seeds",
+    "solve_nlp",
+]
 
 ARM_CLEARANCE_M = 0.005
 """The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
-_STARTS = 1
+DEFAULT_STARTS = 1
+"""NLP answers :func:`plan_handover` asks for by default (the starts are tried in turn until
+this many converge)."""
 _MAX_TRIES = 9  # starts tried at most (three per answer asked for, if more)
 _PROBES = 3  # starts tried without the arms' clearance when none converged, for the reason
 _POSITION_CHECK_M = 1e-6
@@ -225,7 +234,7 @@ def _residuals(setup: HandoverSetup, T_world_part: np.ndarray, qs: dict[int, np.
 def plan_handover(
     problem: Problem | HandoverSetup,
     *,
-    starts: int = _STARTS,
+    starts: int = DEFAULT_STARTS,
     d_min: float = ARM_CLEARANCE_M,
     samples: int = 100,
     seed: int = 0,
