@@ -246,8 +246,9 @@ def plan_handover(
         starts: NLP answers wanted: the best holds of the scan (both grasp variants
             together) are tried in order until this many converge (at most nine tries,
             or three per answer asked for if that is more); the best answer is kept.
-            One by default: on the shipped files further answers never raised the
-            objective by more than 1e-6 (IPOPT's tolerance), and each costs a solve.
+            One by default (the speed target): on the shipped files further answers
+            never raised the objective by more than 1e-6, but on some variants of them
+            three answers raise the margins (docs/handover.md says by how much).
         d_min: the smallest distance the arms' covering spheres keep [m].
         samples: Monte Carlo draws of the grasp error.
         seed: their seed.
