@@ -38,12 +38,20 @@ from planner.handover.setup import (
     handover_setup,
     rpy_deg_of,
 )
-from planner.handover.solve import ARM_CLEARANCE_M, plan_handover, solve_nlp
+from planner.handover.solve import (
+    ARM_CLEARANCE_M,
+    DEFAULT_STARTS,
+    hold_slots,
+    plan_handover,
+    rank_seeds,
+    solve_nlp,
+)
 from planner.handover.spheres import ArmSpheres, arm_spheres, sphere_centres
 
 __all__ = [
     "ARM_CLEARANCE_M",
     "CLEARANCE_SCALE_M",
+    "DEFAULT_STARTS",
     "HANDOVER_STATUSES",
     "MAX_HANDOVER_TARGETS",
     "MAX_HELD_OBSTACLES",
@@ -69,9 +77,11 @@ __all__ = [
     "handover_seeds",
     "handover_setup",
     "hold_objective",
+    "hold_slots",
     "margin_objective",
     "perturbed_grasps",
     "plan_handover",
+    "rank_seeds",
     "rpy_deg_of",
     "solve_nlp",
     "sphere_centres",

@@ -3,8 +3,9 @@
 1. Starts from the structure (:func:`planner.handover.handover_seeds`): holds where each
    target's approach comes out radial or top-down for the working arm, within its reach,
    mapped through the working arm's exact IK; both variants of the grasp (jaw reversed).
-2. The NLP (:func:`planner.handover.build_handover_nlp`) from the best few starts: the
-   targets exact, the arms apart, the smallest joint margin and the clearance largest.
+2. The NLP (:func:`planner.handover.build_handover_nlp`) from the best starts in turn
+   until one converges: the targets exact, the arms apart, the smallest joint margin and
+   the clearance largest.
 3. The best converged answer verified on the models: forward kinematics of both arms
    (numpy), the working arm's exact IK at the part's pose (approach error and certified
    bound), the helper's exact IK at the tool pose the hold needs, MuJoCo's distances
@@ -44,12 +45,22 @@ from planner.handover.spheres import pair_gaps, self_gaps, sphere_centres
 from planner.kinematics import joint_frames
 from planner.problem import Problem
 
-__all__ = ["ARM_CLEARANCE_M", "hold_slots", "plan_handover", "solve_nlp"]
+__all__ = [
+    "ARM_CLEARANCE_M",
+    "DEFAULT_STARTS",
+    "hold_slots",
+    "plan_handover",
+    "rank_seeds",
+    "solve_nlp",
+]
 
 ARM_CLEARANCE_M = 0.005
 """The smallest distance between the two arms a hold may leave [m] (as the replay asks)."""
-_STARTS = 3
-_TRIES = 3  # starts tried at most, per start asked for, until that many converge
+DEFAULT_STARTS = 1
+"""NLP answers :func:`plan_handover` asks for by default (the starts are tried in turn until
+this many converge)."""
+_MAX_TRIES = 9  # starts tried at most (three per answer asked for, if more)
+_PROBES = 3  # starts tried without the arms' clearance when none converged, for the reason
 _POSITION_CHECK_M = 1e-6
 _FEASIBLE_G = 1e-6
 
@@ -136,12 +147,39 @@ def solve_nlp(
     return x, stats, True, margin_objective(j, c)
 
 
-def _seed_rank(setup: HandoverSetup, seed: Seed) -> tuple[bool, float]:
-    """Starts whose arms collide (with each other or themselves, on the spheres) last, then
-    by the working arm's exact-IK error."""
-    _, smallest, _, small_self = hold_slots(setup, seed.q_helper, seed.q_working)
-    collides = float(smallest.min()) < 0.0 or small_self < 0.0
-    return (collides, float(seed.exact_error_rad.sum()))
+def rank_seeds(setup: HandoverSetup, seeds: list[Seed]) -> list[Seed]:
+    """The starts in the order they are tried: those whose arms collide (with each other or
+    themselves, on the spheres) last, then by the working arm's exact-IK error; the gaps
+    of every start in one batch (those :func:`hold_slots` measures one at a time)."""
+    if not seeds:
+        return []
+    hs, ws = setup.helper_spheres, setup.working_spheres
+    N, M = len(seeds), len(setup.part_targets)
+    Qh = np.array([s.q_helper for s in seeds], dtype=float)
+    Qw = np.array([s.q_working for s in seeds], dtype=float).reshape(N * M, 5)
+    Sh = sphere_centres(hs, joint_frames(setup.helper.chain, Qh), setup.T_world_helper)
+    Sw = sphere_centres(
+        ws, joint_frames(setup.working.chain, Qw), np.asarray(setup.working.T_world_base)
+    )
+    Sw4 = Sw.reshape(N, M, len(ws.link), 3)
+    gap = np.linalg.norm(Sh[:, None, :, None, :] - Sw4[:, :, None, :, :], axis=-1)
+    gap = gap - hs.radius[:, None] - ws.radius[None, :]
+    base_pairs = np.ix_(hs.link < 0, ws.link < 0)
+    gap[:, :, base_pairs[0], base_pairs[1]] = np.inf
+    collides = gap.reshape(N, -1).min(axis=1) < 0.0
+
+    def self_min(spheres, S):
+        if not len(spheres.self_pairs):
+            return np.full(len(S), np.inf)
+        i, j = spheres.self_pairs[:, 0], spheres.self_pairs[:, 1]
+        g = np.linalg.norm(S[:, i] - S[:, j], axis=-1) - spheres.radius[i] - spheres.radius[j]
+        return g.min(axis=1)
+
+    collides |= self_min(hs, Sh) < 0.0
+    collides |= (self_min(ws, Sw).reshape(N, M) < 0.0).any(axis=1)
+    keys = [(bool(c), float(s.exact_error_rad.sum())) for c, s in zip(collides, seeds, strict=True)]
+    order = sorted(range(N), key=lambda k: keys[k])
+    return [seeds[k] for k in order]
 
 
 def _before(setup: HandoverSetup):
@@ -196,7 +234,7 @@ def _residuals(setup: HandoverSetup, T_world_part: np.ndarray, qs: dict[int, np.
 def plan_handover(
     problem: Problem | HandoverSetup,
     *,
-    starts: int = _STARTS,
+    starts: int = DEFAULT_STARTS,
     d_min: float = ARM_CLEARANCE_M,
     samples: int = 100,
     seed: int = 0,
@@ -206,8 +244,11 @@ def plan_handover(
     Args:
         problem: a problem file with a helper arm (or its :class:`HandoverSetup`).
         starts: NLP answers wanted: the best holds of the scan (both grasp variants
-            together) are tried in order until this many converge (at most three times
-            as many tries); the best answer is kept.
+            together) are tried in order until this many converge (at most nine tries,
+            or three per answer asked for if that is more); the best answer is kept.
+            One by default (the speed target): on the shipped files further answers
+            never raised the objective by more than 1e-6, but on some variants of them
+            three answers raise the margins (docs/handover.md says by how much).
         d_min: the smallest distance the arms' covering spheres keep [m].
         samples: Monte Carlo draws of the grasp error.
         seed: their seed.
@@ -233,13 +274,13 @@ def plan_handover(
     build_ms = 1000 * (time.perf_counter() - build0)
     t_scan = time.perf_counter()
     scans = [handover_seeds(setup, g) for g in setup.grasps]
-    all_seeds = sorted((s for sc in scans for s in sc.seeds), key=lambda s: _seed_rank(setup, s))
+    all_seeds = rank_seeds(setup, [s for sc in scans for s in sc.seeds])
     scan_ms = 1000 * (time.perf_counter() - t_scan)
     t_nlp = time.perf_counter()
     statuses, iters = [], []
     best = None
     solved = 0
-    for s in all_seeds[: _TRIES * max(1, starts)]:
+    for s in all_seeds[: max(_MAX_TRIES, 3 * starts)]:
         x, stats, ok, obj = solve_nlp(setup, s, d_min)
         statuses.append(str(stats.get("return_status", "unknown")))
         iters.append(int(stats.get("iter_count", 0)))
@@ -258,7 +299,7 @@ def plan_handover(
     t_ver = time.perf_counter()
     reason = ""
     if best is None:
-        reason = _why_not(setup, scans, all_seeds, starts, d_min)
+        reason = _why_not(setup, scans, all_seeds, max(_PROBES, starts), d_min)
         targets = tuple(_target_row(setup, cell, r_b, None, None) for r_b in before)
         verify_ms = 1000 * (time.perf_counter() - t_ver)
         figures = SolverFigures(
