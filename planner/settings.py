@@ -57,7 +57,7 @@ class TargetVerdict(Words):
 
 
 class PlacementStatus(Words):
-    """A placement solver's answer (fixture, turntable, base)."""
+    """A placement solver's answer (fixture, turntable, base, hand-over)."""
 
     OPTIMAL = "optimal"
     NOT_ROBUST = "not_robust"

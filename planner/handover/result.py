@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.handover.robustness import GraspRobustness
+from planner.settings import PlacementStatus
 
 __all__ = ["HANDOVER_STATUSES", "HandoverPlan", "HandoverTarget", "SolverFigures"]
 
-HANDOVER_STATUSES = ("optimal", "not_robust", "infeasible", "unverified")
+HANDOVER_STATUSES = tuple(s.value for s in PlacementStatus)
 
 
 def _deg(v: float) -> float | None:
@@ -216,7 +217,7 @@ class HandoverPlan:
 
     @property
     def feasible(self) -> bool:
-        return self.q_helper is not None and self.status in ("optimal", "not_robust", "unverified")
+        return self.q_helper is not None and self.status != PlacementStatus.INFEASIBLE
 
     def part_pose(self) -> dict | None:
         """The part's pose: x_m, y_m, z_m and rpy_deg (URDF convention)."""

@@ -44,6 +44,7 @@ from planner.handover.setup import HandoverSetup, handover_setup
 from planner.handover.spheres import pair_gaps, self_gaps, sphere_centres
 from planner.kinematics import joint_frames
 from planner.problem import Problem
+from planner.settings import PlacementStatus
 
 __all__ = [
     "ARM_CLEARANCE_M",
@@ -317,7 +318,7 @@ def plan_handover(
             before_ms,
         )
         return HandoverPlan(
-            "infeasible",
+            PlacementStatus.INFEASIBLE,
             reason,
             setup.workpiece,
             setup.helper_side,
@@ -370,10 +371,10 @@ def plan_handover(
         and math.degrees(hex_.error_rad) <= 0.01
     )
     if not verified:
-        status = "unverified"
+        status = PlacementStatus.UNVERIFIED
         reason = _unverified_reason(moved, hex_, d_min)
     elif not rob.robust:
-        status = "not_robust"
+        status = PlacementStatus.NOT_ROBUST
         reason = (
             f"the stated grasp error ({rob.error_mm:g} mm, {rob.error_deg:g} deg) moves the "
             f"targets by up to {max(rob.linear_position_mm):.1f} mm and "
@@ -381,7 +382,7 @@ def plan_handover(
             f"{100 * rob.reaimed_success:.0f} % of {rob.samples} draws stay within tolerance"
         )
     else:
-        status = "optimal"
+        status = PlacementStatus.OPTIMAL
     figures = SolverFigures(
         holds,
         len(statuses),
