@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import socket
 from pathlib import Path
 
@@ -128,14 +129,14 @@ def test_port_in_use_names_a_free_port(so101, capsys):
         free = info.value.free
         assert free != busy
         assert str(info.value) == (
-            f"port {busy} on 127.0.0.1 is already in use; port {free} is free: --port {free}"
+            f"port {busy} on 127.0.0.1 is already in use; port {free} is free"
         )
         with socket.socket() as t:  # it really is free
             t.bind(("127.0.0.1", free))
         assert main(["viz", "--port", str(busy)]) == 2
         err = capsys.readouterr().err
-        assert err.startswith(f"planner viz: error: port {busy} on 127.0.0.1 is already in use")
-        assert err.count("\n") == 1
+        pattern = rf"planner viz: error: port {busy} on 127\.0\.0\.1 is already in use; port (\d+) is free: pass --port \1\n"
+        assert re.fullmatch(pattern, err)
 
 
 def test_problem_file_errors_are_the_loaders(tmp_path, capsys):

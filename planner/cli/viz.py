@@ -77,7 +77,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def open_app(args: argparse.Namespace):
     """The running page for parsed arguments (bad input raises before anything listens)."""
     from planner.viz import VizApp
-    from planner.viz.server import check_port, require_viser
+    from planner.viz.server import PortInUse, check_port, require_viser
 
     require_viser()
     problem = None
@@ -95,10 +95,13 @@ def open_app(args: argparse.Namespace):
         resolve_targets(problem, robot)
     else:
         robot = robot_from_args(args)
-    check_port(args.host, args.port)
-    return VizApp(
-        robot, problem, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin)
-    )
+    try:
+        check_port(args.host, args.port)
+        return VizApp(
+            robot, problem, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin)
+        )
+    except PortInUse as exc:  # the library does not name the flag
+        raise InputError(f"{exc}: pass --port {exc.free}") from None
 
 
 def run_viz(args: argparse.Namespace) -> int:

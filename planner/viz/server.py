@@ -70,7 +70,7 @@ class PortInUse(InputError):
     def __init__(self, host: str, port: int, free: int) -> None:
         self.host, self.port, self.free = host, port, free
         super().__init__(
-            f"port {port} on {host} is already in use; port {free} is free: --port {free}"
+            f"port {port} on {host} is already in use; port {free} is free"
         )
 
 
@@ -114,7 +114,7 @@ def free_port(host: str = "127.0.0.1", near: int | None = None) -> int:
 def check_port(host: str, port: int) -> None:
     """Raise :class:`PortInUse` (naming a free port) if ``port`` is taken on ``host``."""
     if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
-        raise InputError(f"--port must be an integer from 0 to 65535, got {port!r}")
+        raise InputError(f"the port must be an integer from 0 to 65535, got {port!r}")
     if port != 0 and not _can_bind(host, port):
         raise PortInUse(host, port, free_port(host, port))
 
