@@ -125,36 +125,43 @@ def wrap_mid(x, lo, hi):
 
 
 @njit(cache=_CACHE)
-def margins(C, p1x, p1y, gx, gy, beta, out_q):
-    """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
-    their q1..q3 into out_q (2, 3)."""
+def _wrist(C, p1x, p1y, gx, gy, beta):
+    """The two-link part of margins: (reach margin 1 - |cos|, the elbow angle acos, the
+    wrist point's angle) for the wrist point W = p1 - Rz(beta) g."""
     cb, sb = math.cos(beta), math.sin(beta)
     Wx = p1x - (cb * gx - sb * gy)
     Wy = p1y - (sb * gx + cb * gy)
     c = (Wx * Wx + Wy * Wy - C[_L2]) * C[_INV2]
-    real = 1.0 - abs(c)
-    acc = math.acos(min(1.0, max(-1.0, c)))
-    angW = math.atan2(Wy, Wx)
+    return 1.0 - abs(c), math.acos(min(1.0, max(-1.0, c))), math.atan2(Wy, Wx)
+
+
+@njit(cache=_CACHE)
+def _branch_margin(C, real, acc, angW, beta, e, out_q):
+    """The limit margin of elbow branch e (at most ``real``); writes its q1..q3 into
+    out_q[e]."""
     ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
-    best0 = real
-    best1 = real
-    for e in range(2):
-        phi = (acc if e == 0 else -acc) - C[_DELTA]
-        cp, sp = math.cos(phi), math.sin(phi)
-        q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
-        q2 = C[_S2] * phi
-        q3 = C[_S3] * (beta - q1 - phi)
-        m = real
-        for i in range(3):
-            qi = q1 if i == 0 else (q2 if i == 1 else q3)
-            lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
-            y = wrap_mid(qi, lo, hi)
-            m = min(m, min(y - lo, hi - y))
-            out_q[e, i] = y
-        if e == 0:
-            best0 = m
-        else:
-            best1 = m
+    phi = (acc if e == 0 else -acc) - C[_DELTA]
+    cp, sp = math.cos(phi), math.sin(phi)
+    q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
+    q2 = C[_S2] * phi
+    q3 = C[_S3] * (beta - q1 - phi)
+    m = real
+    for i in range(3):
+        qi = q1 if i == 0 else (q2 if i == 1 else q3)
+        lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
+        y = wrap_mid(qi, lo, hi)
+        m = min(m, min(y - lo, hi - y))
+        out_q[e, i] = y
+    return m
+
+
+@njit(cache=_CACHE)
+def margins(C, p1x, p1y, gx, gy, beta, out_q):
+    """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
+    their q1..q3 into out_q (2, 3)."""
+    real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
+    best0 = _branch_margin(C, real, acc, angW, beta, 0, out_q)
+    best1 = _branch_margin(C, real, acc, angW, beta, 1, out_q)
     return best0, best1
 
 
@@ -165,9 +172,21 @@ def band_dist(t, lo, hi):
 
 
 @njit(cache=_CACHE)
-def _feasible(C, p1x, p1y, gx, gy, beta, scratch):
-    m0, m1 = margins(C, p1x, p1y, gx, gy, beta, scratch)
-    return max(m0, m1) >= 0.0
+def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
+    """max(margins(...)) >= tol, without the second branch when the first passes (both
+    margins are at most the reach margin)."""
+    real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
+    if real < tol:
+        return False
+    if _branch_margin(C, real, acc, angW, beta, 0, scratch) >= tol:
+        return True
+    return _branch_margin(C, real, acc, angW, beta, 1, scratch) >= tol
+
+
+@njit(cache=_CACHE)
+def circle_workspace():
+    """Scratch space for best_on_circle_ws: (2, 3) and (86,)."""
+    return np.empty((2, 3)), np.empty(86)
 
 
 @njit(cache=_CACHE)
@@ -175,7 +194,20 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     """Smallest distance to the band (lo, hi) about c over the feasible beta of one
     (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
     ``floor``. slack[0] collects the widest final bisection bracket."""
-    scratch = np.empty((2, 3))
+    scratch, work = circle_workspace()
+    return best_on_circle_ws(
+        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
+    )
+
+
+@njit(cache=_CACHE)
+def best_on_circle_ws(
+    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
+):
+    """best_on_circle with its scratch space (circle_workspace()) given."""
+    cands = work[0:6]
+    roots = work[6:46]
+    rel = work[46:86]
     p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
@@ -186,7 +218,6 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     Q = c1y * hx - c1x * hy
     A = math.hypot(P, Q)
     b0 = math.atan2(Q, P)
-    cands = np.empty(6)
     n = 2
     cands[0], cands[1] = b0, b0 + math.pi
     if A > 0.0:
@@ -203,7 +234,7 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     for i in range(n):
         d = band_dist(Cc + A * math.cos(cands[i] - b0), lo, hi)
         d_free = min(d_free, d)
-        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch):
+        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch, 0.0):
             best, best_b = d, cands[i]
     if best <= d_free + 1e-15:
         return best, best_b
@@ -213,33 +244,44 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
     # feasibility of the circle changes only at those roots; one test between each pair
     # of consecutive roots tells which arcs are feasible. On a feasible arc the distance
-    # is smallest at an unconstrained candidate inside it or at one of its ends.
-    roots = np.empty(40)
+    # is smallest at an unconstrained candidate inside it or at one of its ends. (Only
+    # what could beat the best so far is tested for feasibility: the same answer.)
     nr = _limit_roots(C, p1x, p1y, gx, gy, roots)
     if nr == 0:
         return best, best_b  # feasibility is the same all round: the candidates decided
-    rel = np.empty(nr)
     for i in range(nr):
         x = roots[i] - b0
         rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
         # a root can be feasible on its own: where the joints meet their limits together
         # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
         # circle is that one beta, between two roots that coincide, so no arc holds it
-        m0, m1 = margins(C, p1x, p1y, gx, gy, roots[i], scratch)
-        if max(m0, m1) >= -1e-12:
-            d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
-            if d < best:
-                best, best_b = d, roots[i]
-    rel.sort()
+        d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
+        if d < best and _feasible(C, p1x, p1y, gx, gy, roots[i], scratch, -1e-12):
+            best, best_b = d, roots[i]
+    rel[:nr].sort()
     for i in range(nr):
         s0 = rel[i]
         s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
         if s1 - s0 < 1e-14:
             continue
-        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch):
-            continue
-        # the arc [s0, s1] (relative to b0) is feasible: its ends, nudged inside
+        # the arc [s0, s1] (relative to b0): its ends, nudged inside, and the
+        # unconstrained candidates inside it; tested only when one beats the best
         eps = min(1e-12, 0.25 * (s1 - s0))
+        d_arc = min(
+            band_dist(Cc + A * math.cos(s0 + eps), lo, hi),
+            band_dist(Cc + A * math.cos(s1 - eps), lo, hi),
+        )
+        for k in range(n):
+            x = cands[k] - b0
+            x = x - TWO_PI * math.floor(x / TWO_PI)
+            if x < s0:
+                x += TWO_PI
+            if s0 <= x <= s1:
+                d_arc = min(d_arc, band_dist(Cc + A * math.cos(x), lo, hi))
+        if not d_arc < best:
+            continue
+        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch, 0.0):
+            continue
         for e in (s0 + eps, s1 - eps):
             d = band_dist(Cc + A * math.cos(e), lo, hi)
             if d < best:
@@ -561,6 +603,7 @@ def exact_query(
     pieces = np.empty((6, 2))
     npc = pan_pieces(C, px, py, pz, pieces)
     slack = np.zeros(1)
+    scratch, work = circle_workspace()
     for i in range(12):
         seeds_out[i, 0] = math.inf
     az = math.inf
@@ -591,8 +634,23 @@ def exact_query(
                 if not ok:
                     continue
                 s = k * 2 + root
-                d, beta = best_on_circle(
-                    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, math.inf, n_beta, slack
+                d, beta = best_on_circle_ws(
+                    C,
+                    px,
+                    py,
+                    pz,
+                    q0,
+                    q4,
+                    cx,
+                    cy,
+                    cz,
+                    lo,
+                    hi,
+                    math.inf,
+                    n_beta,
+                    slack,
+                    scratch,
+                    work,
                 )
                 vals[s, i], q4s[s, i], betas[s, i] = d, q4, beta
                 if d < seeds_out[s, 0]:
@@ -629,8 +687,23 @@ def exact_query(
                     q4, ok = _roll_root(C, q0, px, py, pz, root)
                     if not ok:
                         continue
-                    d, beta = best_on_circle(
-                        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, best, n_beta, slack
+                    d, beta = best_on_circle_ws(
+                        C,
+                        px,
+                        py,
+                        pz,
+                        q0,
+                        q4,
+                        cx,
+                        cy,
+                        cz,
+                        lo,
+                        hi,
+                        best,
+                        n_beta,
+                        slack,
+                        scratch,
+                        work,
                     )
                     if d <= vb:
                         tb, vb = t, d
