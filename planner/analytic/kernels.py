@@ -185,8 +185,8 @@ def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
 
 @njit(cache=_CACHE)
 def circle_workspace():
-    """Scratch space for best_on_circle_ws: (2, 3) and (86,)."""
-    return np.empty((2, 3)), np.empty(86)
+    """Scratch space for best_on_circle_ws: (2, 3) and (88,)."""
+    return np.empty((2, 3)), np.empty(88)
 
 
 @njit(cache=_CACHE)
@@ -204,7 +204,11 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
 def best_on_circle_ws(
     C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
 ):
-    """best_on_circle with its scratch space (circle_workspace()) given."""
+    """best_on_circle with its scratch space (circle_workspace()) given. Leaves in
+    work[86] the least distance over the circle's unconstrained candidates and in
+    work[87] 1.0 when those decided the answer (whatever the floor), else 0.0: with a
+    floor at or below that least distance the answer is (inf, nan), with one above it the
+    same as with any other such floor."""
     cands = work[0:6]
     roots = work[6:46]
     rel = work[46:86]
@@ -236,6 +240,8 @@ def best_on_circle_ws(
         d_free = min(d_free, d)
         if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch, 0.0):
             best, best_b = d, cands[i]
+    work[86] = d_free
+    work[87] = 1.0 if best <= d_free + 1e-15 else 0.0
     if best <= d_free + 1e-15:
         return best, best_b
     if d_free >= floor:
@@ -589,6 +595,9 @@ def pan_pieces(C, px, py, pz, out):
     return n
 
 
+_RECALL = 32  # evaluations the zoom remembers (two rounds of nine and more)
+
+
 @njit(cache=_CACHE)
 def exact_query(
     C, px, py, pz, cx, cy, cz, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, seeds_out
@@ -660,6 +669,14 @@ def exact_query(
                     best, bq0, bq4, bb = d, q0, q4, beta
     if best == math.inf:
         return best, 0.0, 0.0, 0.0, 0.0, az, npc
+    # the zoom's evaluations, last _RECALL of them: (branch, pan) -> (real root, roll,
+    # distance, beta, work[86], work[87]); a zoom round repeats the previous round's best
+    # point and often its neighbours, bit for bit, and the floor only comes down, so
+    # best_on_circle's answer there follows from what it said before
+    rec_s = np.full(_RECALL, -1, dtype=np.int64)
+    rec_q0 = np.empty(_RECALL)
+    rec = np.empty((_RECALL, 6))
+    n_rec = 0
     final_width = 0.0
     for s in range(2 * npc):
         k, root = s // 2, s % 2
@@ -684,27 +701,46 @@ def exact_query(
                 for j in range(zoom_points):
                     t = tlo + (thi - tlo) * j / (zoom_points - 1)
                     q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * t))
-                    q4, ok = _roll_root(C, q0, px, py, pz, root)
-                    if not ok:
-                        continue
-                    d, beta = best_on_circle_ws(
-                        C,
-                        px,
-                        py,
-                        pz,
-                        q0,
-                        q4,
-                        cx,
-                        cy,
-                        cz,
-                        lo,
-                        hi,
-                        best,
-                        n_beta,
-                        slack,
-                        scratch,
-                        work,
-                    )
+                    hit = -1
+                    for r in range(min(n_rec, _RECALL)):
+                        if rec_s[r] == s and rec_q0[r] == q0:
+                            hit = r
+                            break
+                    if hit >= 0:
+                        if rec[hit, 0] == 0.0:
+                            continue
+                        q4 = rec[hit, 1]
+                        if rec[hit, 5] == 0.0 and rec[hit, 4] >= best:
+                            d, beta = math.inf, math.nan
+                        else:
+                            d, beta = rec[hit, 2], rec[hit, 3]
+                    else:
+                        r = n_rec % _RECALL
+                        n_rec += 1
+                        q4, ok = _roll_root(C, q0, px, py, pz, root)
+                        rec_s[r], rec_q0[r] = s, q0
+                        rec[r, 0], rec[r, 1] = (1.0 if ok else 0.0), q4
+                        if not ok:
+                            continue
+                        d, beta = best_on_circle_ws(
+                            C,
+                            px,
+                            py,
+                            pz,
+                            q0,
+                            q4,
+                            cx,
+                            cy,
+                            cz,
+                            lo,
+                            hi,
+                            best,
+                            n_beta,
+                            slack,
+                            scratch,
+                            work,
+                        )
+                        rec[r, 2], rec[r, 3], rec[r, 4], rec[r, 5] = d, beta, work[86], work[87]
                     if d <= vb:
                         tb, vb = t, d
                     if d <= best:
