@@ -30,7 +30,8 @@ _K0, _KC, _KS, _UVZ = 69, 70, 71, 72
 _L2, _INV2, _DELTA = 73, 74, 75
 _H0, _HC, _HS = 76, 77, 78
 _AMP, _KPH = 79, 80  # the roll sinusoid's amplitude (at least _AMP_MIN) and phase
-_SIZE = 81
+_LIM = 81  # 18 constants of the limit roots on a circle (see _limit_constants)
+_SIZE = 99
 
 
 def pack_arm(arm) -> np.ndarray:
@@ -58,6 +59,7 @@ def pack_arm(arm) -> np.ndarray:
     C[_H0], C[_HC], C[_HS] = arm.axis_lateral_coeffs
     C[_AMP] = max(math.hypot(Kc, Ks), _AMP_MIN)
     C[_KPH] = math.atan2(Ks, Kc)
+    _limit_constants(C)
     return C
 
 
@@ -306,18 +308,24 @@ def best_on_circle_ws(
 
 
 @njit(cache=_CACHE)
-def _circle_roots(Xx, Xy, Yx, Yy, r2, out, n):
-    """Roots beta of |X - Rz(beta) Y|^2 = r2, appended to out from n; returns the new n."""
+def _circle_base(Xx, Xy, Yx, Yy):
+    """What the roots of |X - Rz(beta) Y|^2 = r2 share for every r2: (A, gamma, |X|^2 +
+    |Y|^2), |X - Rz(beta) Y|^2 = |X|^2 + |Y|^2 - 2 A cos(beta - gamma)."""
     dot = Xx * Yx + Xy * Yy
     crs = Xy * Yx - Xx * Yy
-    A = math.hypot(dot, crs)
+    return math.hypot(dot, crs), math.atan2(crs, dot), Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy
+
+
+@njit(cache=_CACHE)
+def _circle_roots(A, gam, sq, r2, out, n):
+    """Roots beta of |X - Rz(beta) Y|^2 = r2 (A, gam, sq from _circle_base), appended to
+    out from n; returns the new n."""
     if A < 1e-300:
         return n
-    kappa = 0.5 * (Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy - r2)
+    kappa = 0.5 * (sq - r2)
     ratio = kappa / A
     if abs(ratio) > 1.0:
         return n
-    gam = math.atan2(crs, dot)
     d = math.acos(ratio)
     out[n] = gam + d
     out[n + 1] = gam - d
@@ -325,29 +333,51 @@ def _circle_roots(Xx, Xy, Yx, Yy, r2, out, n):
 
 
 @njit(cache=_CACHE)
+def _limit_constants(C):
+    """The arm's constants of _limit_roots into C[_LIM:_LIM + 18]: the squared radii of
+    the two-link reach (2) and of q2 at its limits (2, negative: none), the elbow Rz(q1)
+    u at q1's limits (2 x 2), the four products (c vx, s vy, s vx, c vy) of the forearm
+    Rz(-s3 q3) v at q3's limits (2 x 4), lv^2 and lu^2."""
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+    C[_LIM] = (lu + lv) ** 2
+    C[_LIM + 1] = (lu - lv) ** 2
+    for j in range(2):
+        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
+        C[_LIM + 2 + j] = C[_L2] + 2.0 * lu * lv * math.cos(C[_S2] * lim + C[_DELTA])
+        lim = C[_LO + 1] if j == 0 else C[_HI + 1]
+        c, s = math.cos(lim), math.sin(lim)
+        C[_LIM + 4 + 2 * j], C[_LIM + 5 + 2 * j] = c * ux - s * uy, s * ux + c * uy
+        lim = C[_LO + 3] if j == 0 else C[_HI + 3]
+        c, s = math.cos(-C[_S3] * lim), math.sin(-C[_S3] * lim)
+        b = _LIM + 8 + 4 * j
+        C[b], C[b + 1], C[b + 2], C[b + 3] = c * vx, s * vy, s * vx, c * vy
+    C[_LIM + 16] = lv * lv
+    C[_LIM + 17] = lu * lu
+
+
+@njit(cache=_CACHE)
 def _limit_roots(C, p1x, p1y, gx, gy, out):
     """The beta at which the two-link reach or a limit of q1, q2 or q3 is met on one
     circle (wrist point W = p1 - Rz(beta) g)."""
-    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
-    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+    L = _LIM
+    A, gam, sq = _circle_base(p1x, p1y, gx, gy)
     n = 0
     # two-link reach: |W| = lu + lv, |lu - lv|
-    n = _circle_roots(p1x, p1y, gx, gy, (lu + lv) ** 2, out, n)
-    n = _circle_roots(p1x, p1y, gx, gy, (lu - lv) ** 2, out, n)
+    n = _circle_roots(A, gam, sq, C[L], out, n)
+    n = _circle_roots(A, gam, sq, C[L + 1], out, n)
     for j in range(2):
         # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
-        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
-        r2 = C[_L2] + 2.0 * lu * lv * math.cos(C[_S2] * lim + C[_DELTA])
+        r2 = C[L + 2 + j]
         if r2 >= 0.0:
-            n = _circle_roots(p1x, p1y, gx, gy, r2, out, n)
+            n = _circle_roots(A, gam, sq, r2, out, n)
         # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
-        lim = C[_LO + 1] if j == 0 else C[_HI + 1]
-        c, s = math.cos(lim), math.sin(lim)
-        n = _circle_roots(p1x - (c * ux - s * uy), p1y - (s * ux + c * uy), gx, gy, lv * lv, out, n)
+        A1, gam1, sq1 = _circle_base(p1x - C[L + 4 + 2 * j], p1y - C[L + 5 + 2 * j], gx, gy)
+        n = _circle_roots(A1, gam1, sq1, C[L + 16], out, n)
         # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
-        lim = C[_LO + 3] if j == 0 else C[_HI + 3]
-        c, s = math.cos(-C[_S3] * lim), math.sin(-C[_S3] * lim)
-        n = _circle_roots(p1x, p1y, gx + c * vx - s * vy, gy + s * vx + c * vy, lu * lu, out, n)
+        b = L + 8 + 4 * j
+        A3, gam3, sq3 = _circle_base(p1x, p1y, gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3])
+        n = _circle_roots(A3, gam3, sq3, C[L + 17], out, n)
     return n
 
 
