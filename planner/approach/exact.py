@@ -131,6 +131,12 @@ def best_approaches(
         _PAN_TOL,
     )
     qbest, axes, ok, seed_q, n_seeds = K.exact_finish(arm.packed, P, out, branch, bool(seeds))
+    # the attained errors: one call for the rows that share a set (the same kernel, row by
+    # row, as each set's own distance)
+    if Q and all(st is sets[0] for st in sets):
+        errors = np.asarray(sets[0].distance(axes), dtype=float).reshape(Q)
+    else:
+        errors = None
     results = []
     for i in range(Q):
         val, slack, az = float(out[i, 0]), float(out[i, 4]), float(out[i, 5])
@@ -141,7 +147,7 @@ def best_approaches(
         results.append(
             ExactApproach(
                 reachable=True,
-                error_rad=float(sets[i].distance(axes[i])),
+                error_rad=float(sets[i].distance(axes[i]) if errors is None else errors[i]),
                 lower_bound_rad=max(0.0, val - slack),
                 q=qbest[i],
                 axis=axes[i],
