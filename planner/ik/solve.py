@@ -497,9 +497,13 @@ def _candidates(robot, P, rows, exs, wp, wa, wr, solver):
         Qf, kf, of = _weighted_single(
             robot, P[idx], [exs[i] for i in idx], rows, idx, XS, WR, wp, wa
         )
+        # the targets with an answer that fails the optimality check (the others keep
+        # their Newton answers as they are)
+        n_bad = np.concatenate([[0], np.cumsum(kf > _KKT_TOL * 10)])
+        any_bad = n_bad[of[1:]] > n_bad[of[:-1]]
         for n, i in enumerate(idx):
             Qi, ki = Qf[of[n] : of[n + 1]], kf[of[n] : of[n + 1]]
-            if solver == "auto":
+            if solver == "auto" and any_bad[n]:
                 used[i] = _ipopt_fallback(
                     robot, Qi, ki, P[i], rows[i].axis, XS[i], wp, wa, WR[i], used[i]
                 )
