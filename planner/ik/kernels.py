@@ -410,13 +410,30 @@ def scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, keep, sep, pool):
     ``sep`` [rad] in some flex or pan joint (roll is left out: it barely moves the tool).
     Returns (k, 5), k <= keep."""
     N = Dq.shape[0]
+    cost = np.empty(N)
+    px, py, pz, ax, ay, az = ps[0], ps[1], ps[2], as_[0], as_[1], as_[2]
+    for i in range(N):
+        dx, dy, dz = Dp[i, 0] - px, Dp[i, 1] - py, Dp[i, 2] - pz
+        ex, ey, ez = Da[i, 0] - ax, Da[i, 1] - ay, Da[i, 2] - az
+        cost[i] = wp * (dx * dx + dy * dy + dz * dz) + wa * (ex * ex + ey * ey + ez * ez)
+    # An upper bound on the pool-th least cost: the largest of the least costs of pool
+    # disjoint blocks of rows (each block holds a cost at most that). Rows above it are
+    # never in the pool, so the ranking in row order below skips them: the same pool, in
+    # the same order (ties by row), for a fraction of the insertions.
+    bound = math.inf
+    size = N // pool if pool > 0 else 0
+    if size > 0:
+        bound = -math.inf
+        for b in range(pool):
+            m = math.inf
+            for i in range(b * size, (b + 1) * size):
+                m = min(m, cost[i])
+            bound = max(bound, m)
     best_c = np.full(pool, math.inf)
     best_i = np.zeros(pool, dtype=np.int64)
     for i in range(N):
-        dx, dy, dz = Dp[i, 0] - ps[0], Dp[i, 1] - ps[1], Dp[i, 2] - ps[2]
-        ex, ey, ez = Da[i, 0] - as_[0], Da[i, 1] - as_[1], Da[i, 2] - as_[2]
-        c = wp * (dx * dx + dy * dy + dz * dz) + wa * (ex * ex + ey * ey + ez * ez)
-        if c < best_c[pool - 1]:
+        c = cost[i]
+        if c <= bound and c < best_c[pool - 1]:
             j = pool - 1
             while j > 0 and best_c[j - 1] > c:
                 best_c[j], best_i[j] = best_c[j - 1], best_i[j - 1]
