@@ -186,6 +186,19 @@ def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
 
 
 @njit(cache=_CACHE)
+def _insertion_sort(a, n):
+    """Sort a[:n] in place, ascending (for the few roots of a circle: a fifth of the time
+    of ndarray.sort there)."""
+    for i in range(1, n):
+        v = a[i]
+        j = i
+        while j > 0 and a[j - 1] > v:
+            a[j] = a[j - 1]
+            j -= 1
+        a[j] = v
+
+
+@njit(cache=_CACHE)
 def circle_workspace():
     """Scratch space for best_on_circle_ws: (2, 3) and (88,)."""
     return np.empty((2, 3)), np.empty(88)
@@ -266,7 +279,7 @@ def best_on_circle_ws(
         d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
         if d < best and _feasible(C, p1x, p1y, gx, gy, roots[i], scratch, -1e-12):
             best, best_b = d, roots[i]
-    rel[:nr].sort()
+    _insertion_sort(rel, nr)
     for i in range(nr):
         s0 = rel[i]
         s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
