@@ -138,23 +138,31 @@ def _wrist(C, p1x, p1y, gx, gy, beta):
 
 
 @njit(cache=_CACHE)
-def _branch_margin(C, real, acc, angW, beta, e, out_q):
+def _joint_margin(C, i, q, out_q, e):
+    """The limit margin of q1..q3's joint i at angle q (wrapped next to its range, into
+    out_q[e, i])."""
+    lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
+    y = wrap_mid(q, lo, hi)
+    out_q[e, i] = y
+    return min(y - lo, hi - y)
+
+
+@njit(cache=_CACHE)
+def _branch_margin(C, real, acc, angW, beta, e, out_q, stop):
     """The limit margin of elbow branch e (at most ``real``); writes its q1..q3 into
-    out_q[e]."""
+    out_q[e]. Returns as soon as the margin is below ``stop`` (q2 first: it needs no
+    trigonometry), then with some of out_q[e] unwritten; stop = -inf: the whole margin."""
     ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
     phi = (acc if e == 0 else -acc) - C[_DELTA]
+    m = min(real, _joint_margin(C, 1, C[_S2] * phi, out_q, e))
+    if m < stop:
+        return m
     cp, sp = math.cos(phi), math.sin(phi)
     q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
-    q2 = C[_S2] * phi
-    q3 = C[_S3] * (beta - q1 - phi)
-    m = real
-    for i in range(3):
-        qi = q1 if i == 0 else (q2 if i == 1 else q3)
-        lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
-        y = wrap_mid(qi, lo, hi)
-        m = min(m, min(y - lo, hi - y))
-        out_q[e, i] = y
-    return m
+    m = min(m, _joint_margin(C, 0, q1, out_q, e))
+    if m < stop:
+        return m
+    return min(m, _joint_margin(C, 2, C[_S3] * (beta - q1 - phi), out_q, e))
 
 
 @njit(cache=_CACHE)
@@ -162,8 +170,8 @@ def margins(C, p1x, p1y, gx, gy, beta, out_q):
     """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
     their q1..q3 into out_q (2, 3)."""
     real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
-    best0 = _branch_margin(C, real, acc, angW, beta, 0, out_q)
-    best1 = _branch_margin(C, real, acc, angW, beta, 1, out_q)
+    best0 = _branch_margin(C, real, acc, angW, beta, 0, out_q, -math.inf)
+    best1 = _branch_margin(C, real, acc, angW, beta, 1, out_q, -math.inf)
     return best0, best1
 
 
@@ -180,9 +188,9 @@ def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
     real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
     if real < tol:
         return False
-    if _branch_margin(C, real, acc, angW, beta, 0, scratch) >= tol:
+    if _branch_margin(C, real, acc, angW, beta, 0, scratch, tol) >= tol:
         return True
-    return _branch_margin(C, real, acc, angW, beta, 1, scratch) >= tol
+    return _branch_margin(C, real, acc, angW, beta, 1, scratch, tol) >= tol
 
 
 @njit(cache=_CACHE)
