@@ -89,11 +89,17 @@ def _frames(A, q, Z, O, R, p):
 def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
     """Cost; gradient g (5,) and exact Hessian H (5, 5) when want_h. work: (40, 3)
     scratch."""
+    _frames(A, q, work[0:5], work[5:10], work[10:13], work[13])
+    return _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work)
+
+
+@njit(cache=_CACHE)
+def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
+    """_terms with the frames of q already in work[0:14] (from _frames)."""
     Z = work[0:5]
     O = work[5:10]
     R = work[10:13]
     p = work[13]
-    _frames(A, q, Z, O, R, p)
     rp = work[14]
     ra = work[15]
     rx = work[16]
@@ -239,11 +245,14 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
                 trial[i] = min(hi[i], max(lo[i], q[i] + t * d[i]))
                 dec += g[i] * (trial[i] - q[i])
                 moved = max(moved, abs(trial[i] - q[i]))
-            # the full step is usually taken: its gradient and Hessian come with it
+            # the full step is usually taken: its gradient and Hessian come with it, from
+            # the frames the cost was measured on (nothing else writes work in between)
             full = _ls == 0
-            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, full, work)
+            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, False, work)
             if ct <= cost + 1e-4 * dec + 1e-15 * scale:
                 accepted = True
+                if full:
+                    ct = _terms_at_frames(ps, as_, xs, wp, wa, wr, gt, Ht, True, work)
                 break
             t *= 0.5
         if not accepted or moved < 1e-15:
@@ -256,8 +265,8 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
                 g[i] = gt[i]
                 for j in range(5):
                     H[i, j] = Ht[i, j]
-        else:
-            cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+        else:  # work still holds the frames of the accepted trial, now q
+            cost = _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, True, work)
     for i in range(5):
         q_out[i] = q[i]
     return cost, _pgrad_max(g, q, lo, hi) / scale
