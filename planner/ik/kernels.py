@@ -215,16 +215,16 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
     for _ in range(iters):
         if _pgrad_max(g, q, lo, hi) / scale < kkt_tol:
             break
+        free = 0  # bit i: joint i is free (not held at a limit by its gradient)
         for i in range(5):
-            free_i = not (
-                (q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0)
-            )
+            if not ((q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0)):
+                free |= 1 << i
+        for i in range(5):
+            free_i = (free >> i) & 1 == 1
             rhs[i] = -g[i] if free_i else 0.0
             for j in range(5):
-                free_j = not (
-                    (q[j] <= lo[j] + 1e-9 and g[j] > 0) or (q[j] >= hi[j] - 1e-9 and g[j] < 0)
-                )
-                Hf[i, j] = H[i, j] if (free_i and free_j) else (1.0 if i == j else 0.0)
+                both = free_i and (free >> j) & 1 == 1
+                Hf[i, j] = H[i, j] if both else (1.0 if i == j else 0.0)
         # the smallest shift (doubling) that makes the free Hessian positive definite,
         # the search started from an eighth of the last one (the Hessian changes little
         # from one step to the next: it was ~13 Cholesky tries per step from far seeds)
