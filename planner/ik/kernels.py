@@ -114,40 +114,51 @@ def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         cost += wr * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2])
     if not want_h:
         return cost
-    terms = 3 if wr > 0 else 2
-    J = work[17:32].reshape((3, 5, 3))  # per term: column i is d(vector)/dq_i
-    res = work[32:35]
-    wts = work[35]
-    for k in range(3):
-        res[0, k], res[1, k], res[2, k] = rp[k], ra[k], rx[k]
-    wts[0], wts[1], wts[2] = wp, wa, wr
+    # rows t * 5 + i of J: d(vector t)/dq_i, the vectors being the tool point, the axis
+    # and the jaw direction. The gradient and the upper triangle of the Hessian are summed
+    # term by term in locals (the same sums in the same order as adding into g and H).
+    three = wr > 0
+    J = work[17:32]
     for i in range(5):
+        z0, z1, z2 = Z[i, 0], Z[i, 1], Z[i, 2]
         dx, dy, dz = p[0] - O[i, 0], p[1] - O[i, 1], p[2] - O[i, 2]
-        J[0, i, 0], J[0, i, 1], J[0, i, 2] = cross3(Z[i, 0], Z[i, 1], Z[i, 2], dx, dy, dz)
-        J[1, i, 0], J[1, i, 1], J[1, i, 2] = cross3(
-            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 2], R[1, 2], R[2, 2]
-        )
-        if terms == 3:
-            J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
-                Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
-            )
+        J[i, 0], J[i, 1], J[i, 2] = cross3(z0, z1, z2, dx, dy, dz)
+        J[5 + i, 0], J[5 + i, 1], J[5 + i, 2] = cross3(z0, z1, z2, R[0, 2], R[1, 2], R[2, 2])
+        if three:
+            J[10 + i, 0], J[10 + i, 1], J[10 + i, 2] = cross3(z0, z1, z2, R[0, 0], R[1, 0], R[2, 0])
+    w0, w1, w2 = 2.0 * wp, 2.0 * wa, 2.0 * wr
+    p0, p1, p2 = rp[0], rp[1], rp[2]
+    e0, e1, e2 = ra[0], ra[1], ra[2]
+    x0, x1, x2 = rx[0], rx[1], rx[2]
     for i in range(5):
-        g[i] = 0.0
+        z0, z1, z2 = Z[i, 0], Z[i, 1], Z[i, 2]
+        a00, a01, a02 = J[i, 0], J[i, 1], J[i, 2]
+        a10, a11, a12 = J[5 + i, 0], J[5 + i, 1], J[5 + i, 2]
+        # (r x z_i) . J_j for j >= i: the second-order part
+        c00, c01, c02 = cross3(p0, p1, p2, z0, z1, z2)
+        c10, c11, c12 = cross3(e0, e1, e2, z0, z1, z2)
+        gi = 0.0
+        gi += w0 * (a00 * p0 + a01 * p1 + a02 * p2)
+        gi += w1 * (a10 * e0 + a11 * e1 + a12 * e2)
+        a20 = a21 = a22 = c20 = c21 = c22 = 0.0
+        if three:
+            a20, a21, a22 = J[10 + i, 0], J[10 + i, 1], J[10 + i, 2]
+            c20, c21, c22 = cross3(x0, x1, x2, z0, z1, z2)
+            gi += w2 * (a20 * x0 + a21 * x1 + a22 * x2)
+        g[i] = gi
         for j in range(i, 5):
-            H[i, j] = 0.0
-    for t in range(terms):
-        w2 = 2.0 * wts[t]
-        r0, r1, r2 = res[t, 0], res[t, 1], res[t, 2]
-        for i in range(5):
-            a0, a1, a2 = J[t, i, 0], J[t, i, 1], J[t, i, 2]
-            g[i] += w2 * (a0 * r0 + a1 * r1 + a2 * r2)
-            # (r x z_i) . J_j for j >= i: the second-order part (the Hessian is symmetric:
-            # the upper triangle is summed, the lower copied)
-            c0, c1, c2 = cross3(r0, r1, r2, Z[i, 0], Z[i, 1], Z[i, 2])
-            for j in range(i, 5):
-                b0, b1, b2 = J[t, j, 0], J[t, j, 1], J[t, j, 2]
-                H[i, j] += w2 * (a0 * b0 + a1 * b1 + a2 * b2)
-                H[i, j] += w2 * (c0 * b0 + c1 * b1 + c2 * b2)
+            b0, b1, b2 = J[j, 0], J[j, 1], J[j, 2]
+            h = 0.0
+            h += w0 * (a00 * b0 + a01 * b1 + a02 * b2)
+            h += w0 * (c00 * b0 + c01 * b1 + c02 * b2)
+            b0, b1, b2 = J[5 + j, 0], J[5 + j, 1], J[5 + j, 2]
+            h += w1 * (a10 * b0 + a11 * b1 + a12 * b2)
+            h += w1 * (c10 * b0 + c11 * b1 + c12 * b2)
+            if three:
+                b0, b1, b2 = J[10 + j, 0], J[10 + j, 1], J[10 + j, 2]
+                h += w2 * (a20 * b0 + a21 * b1 + a22 * b2)
+                h += w2 * (c20 * b0 + c21 * b1 + c22 * b2)
+            H[i, j] = h
     for i in range(5):
         for j in range(i):
             H[i, j] = H[j, i]
