@@ -29,7 +29,8 @@ _K0, _KC, _KS, _UVZ = 69, 70, 71, 72
 _L2, _INV2, _DELTA = 73, 74, 75
 _H0, _HC, _HS = 76, 77, 78
 _AMP, _KPH = 79, 80  # the roll sinusoid's amplitude (at least _AMP_MIN) and phase
-_SIZE = 81
+_LIM = 81  # 18 constants of the limit roots on a circle (see _limit_constants)
+_SIZE = 99
 
 
 def pack_arm(arm) -> np.ndarray:
@@ -57,6 +58,7 @@ def pack_arm(arm) -> np.ndarray:
     C[_H0], C[_HC], C[_HS] = arm.axis_lateral_coeffs
     C[_AMP] = max(math.hypot(Kc, Ks), _AMP_MIN)
     C[_KPH] = math.atan2(Ks, Kc)
+    _limit_constants(C)
     return C
 
 
@@ -124,36 +126,51 @@ def wrap_mid(x, lo, hi):
 
 
 @njit(cache=_CACHE)
-def margins(C, p1x, p1y, gx, gy, beta, out_q):
-    """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
-    their q1..q3 into out_q (2, 3)."""
+def _wrist(C, p1x, p1y, gx, gy, beta):
+    """The two-link part of margins: (reach margin 1 - |cos|, the elbow angle acos, the
+    wrist point's angle) for the wrist point W = p1 - Rz(beta) g."""
     cb, sb = math.cos(beta), math.sin(beta)
     Wx = p1x - (cb * gx - sb * gy)
     Wy = p1y - (sb * gx + cb * gy)
     c = (Wx * Wx + Wy * Wy - C[_L2]) * C[_INV2]
-    real = 1.0 - abs(c)
-    acc = math.acos(min(1.0, max(-1.0, c)))
-    angW = math.atan2(Wy, Wx)
+    return 1.0 - abs(c), math.acos(min(1.0, max(-1.0, c))), math.atan2(Wy, Wx)
+
+
+@njit(cache=_CACHE)
+def _joint_margin(C, i, q, out_q, e):
+    """The limit margin of q1..q3's joint i at angle q (wrapped next to its range, into
+    out_q[e, i])."""
+    lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
+    y = wrap_mid(q, lo, hi)
+    out_q[e, i] = y
+    return min(y - lo, hi - y)
+
+
+@njit(cache=_CACHE)
+def _branch_margin(C, real, acc, angW, beta, e, out_q, stop):
+    """The limit margin of elbow branch e (at most ``real``); writes its q1..q3 into
+    out_q[e]. Returns as soon as the margin is below ``stop`` (q2 first: it needs no
+    trigonometry), then with some of out_q[e] unwritten; stop = -inf: the whole margin."""
     ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
-    best0 = real
-    best1 = real
-    for e in range(2):
-        phi = (acc if e == 0 else -acc) - C[_DELTA]
-        cp, sp = math.cos(phi), math.sin(phi)
-        q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
-        q2 = C[_S2] * phi
-        q3 = C[_S3] * (beta - q1 - phi)
-        m = real
-        for i in range(3):
-            qi = q1 if i == 0 else (q2 if i == 1 else q3)
-            lo, hi = C[_LO + 1 + i], C[_HI + 1 + i]
-            y = wrap_mid(qi, lo, hi)
-            m = min(m, min(y - lo, hi - y))
-            out_q[e, i] = y
-        if e == 0:
-            best0 = m
-        else:
-            best1 = m
+    phi = (acc if e == 0 else -acc) - C[_DELTA]
+    m = min(real, _joint_margin(C, 1, C[_S2] * phi, out_q, e))
+    if m < stop:
+        return m
+    cp, sp = math.cos(phi), math.sin(phi)
+    q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
+    m = min(m, _joint_margin(C, 0, q1, out_q, e))
+    if m < stop:
+        return m
+    return min(m, _joint_margin(C, 2, C[_S3] * (beta - q1 - phi), out_q, e))
+
+
+@njit(cache=_CACHE)
+def margins(C, p1x, p1y, gx, gy, beta, out_q):
+    """Limit margins of both elbow branches (>= 0 when real and inside limits); writes
+    their q1..q3 into out_q (2, 3)."""
+    real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
+    best0 = _branch_margin(C, real, acc, angW, beta, 0, out_q, -math.inf)
+    best1 = _branch_margin(C, real, acc, angW, beta, 1, out_q, -math.inf)
     return best0, best1
 
 
@@ -164,9 +181,34 @@ def band_dist(t, lo, hi):
 
 
 @njit(cache=_CACHE)
-def _feasible(C, p1x, p1y, gx, gy, beta, scratch):
-    m0, m1 = margins(C, p1x, p1y, gx, gy, beta, scratch)
-    return max(m0, m1) >= 0.0
+def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
+    """max(margins(...)) >= tol, without the second branch when the first passes (both
+    margins are at most the reach margin)."""
+    real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
+    if real < tol:
+        return False
+    if _branch_margin(C, real, acc, angW, beta, 0, scratch, tol) >= tol:
+        return True
+    return _branch_margin(C, real, acc, angW, beta, 1, scratch, tol) >= tol
+
+
+@njit(cache=_CACHE)
+def _insertion_sort(a, n):
+    """Sort a[:n] in place, ascending (for the few roots of a circle: a fifth of the time
+    of ndarray.sort there)."""
+    for i in range(1, n):
+        v = a[i]
+        j = i
+        while j > 0 and a[j - 1] > v:
+            a[j] = a[j - 1]
+            j -= 1
+        a[j] = v
+
+
+@njit(cache=_CACHE)
+def circle_workspace():
+    """Scratch space for best_on_circle_ws: (2, 3) and (88,)."""
+    return np.empty((2, 3)), np.empty(88)
 
 
 @njit(cache=_CACHE)
@@ -174,7 +216,24 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     """Smallest distance to the band (lo, hi) about c over the feasible beta of one
     (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
     ``floor``. slack[0] collects the widest final bisection bracket."""
-    scratch = np.empty((2, 3))
+    scratch, work = circle_workspace()
+    return best_on_circle_ws(
+        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
+    )
+
+
+@njit(cache=_CACHE)
+def best_on_circle_ws(
+    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
+):
+    """best_on_circle with its scratch space (circle_workspace()) given. Leaves in
+    work[86] the least distance over the circle's unconstrained candidates and in
+    work[87] 1.0 when those decided the answer (whatever the floor), else 0.0: with a
+    floor at or below that least distance the answer is (inf, nan), with one above it the
+    same as with any other such floor."""
+    cands = work[0:6]
+    roots = work[6:46]
+    rel = work[46:86]
     p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
@@ -185,7 +244,6 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     Q = c1y * hx - c1x * hy
     A = math.hypot(P, Q)
     b0 = math.atan2(Q, P)
-    cands = np.empty(6)
     n = 2
     cands[0], cands[1] = b0, b0 + math.pi
     if A > 0.0:
@@ -202,8 +260,10 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     for i in range(n):
         d = band_dist(Cc + A * math.cos(cands[i] - b0), lo, hi)
         d_free = min(d_free, d)
-        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch):
+        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch, 0.0):
             best, best_b = d, cands[i]
+    work[86] = d_free
+    work[87] = 1.0 if best <= d_free + 1e-15 else 0.0
     if best <= d_free + 1e-15:
         return best, best_b
     if d_free >= floor:
@@ -212,33 +272,44 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
     # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
     # feasibility of the circle changes only at those roots; one test between each pair
     # of consecutive roots tells which arcs are feasible. On a feasible arc the distance
-    # is smallest at an unconstrained candidate inside it or at one of its ends.
-    roots = np.empty(40)
+    # is smallest at an unconstrained candidate inside it or at one of its ends. (Only
+    # what could beat the best so far is tested for feasibility: the same answer.)
     nr = _limit_roots(C, p1x, p1y, gx, gy, roots)
     if nr == 0:
         return best, best_b  # feasibility is the same all round: the candidates decided
-    rel = np.empty(nr)
     for i in range(nr):
         x = roots[i] - b0
         rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
         # a root can be feasible on its own: where the joints meet their limits together
         # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
         # circle is that one beta, between two roots that coincide, so no arc holds it
-        m0, m1 = margins(C, p1x, p1y, gx, gy, roots[i], scratch)
-        if max(m0, m1) >= -1e-12:
-            d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
-            if d < best:
-                best, best_b = d, roots[i]
-    rel.sort()
+        d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
+        if d < best and _feasible(C, p1x, p1y, gx, gy, roots[i], scratch, -1e-12):
+            best, best_b = d, roots[i]
+    _insertion_sort(rel, nr)
     for i in range(nr):
         s0 = rel[i]
         s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
         if s1 - s0 < 1e-14:
             continue
-        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch):
-            continue
-        # the arc [s0, s1] (relative to b0) is feasible: its ends, nudged inside
+        # the arc [s0, s1] (relative to b0): its ends, nudged inside, and the
+        # unconstrained candidates inside it; tested only when one beats the best
         eps = min(1e-12, 0.25 * (s1 - s0))
+        d_arc = min(
+            band_dist(Cc + A * math.cos(s0 + eps), lo, hi),
+            band_dist(Cc + A * math.cos(s1 - eps), lo, hi),
+        )
+        for k in range(n):
+            x = cands[k] - b0
+            x = x - TWO_PI * math.floor(x / TWO_PI)
+            if x < s0:
+                x += TWO_PI
+            if s0 <= x <= s1:
+                d_arc = min(d_arc, band_dist(Cc + A * math.cos(x), lo, hi))
+        if not d_arc < best:
+            continue
+        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch, 0.0):
+            continue
         for e in (s0 + eps, s1 - eps):
             d = band_dist(Cc + A * math.cos(e), lo, hi)
             if d < best:
@@ -257,18 +328,24 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slac
 
 
 @njit(cache=_CACHE)
-def _circle_roots(Xx, Xy, Yx, Yy, r2, out, n):
-    """Roots beta of |X - Rz(beta) Y|^2 = r2, appended to out from n; returns the new n."""
+def _circle_base(Xx, Xy, Yx, Yy):
+    """What the roots of |X - Rz(beta) Y|^2 = r2 share for every r2: (A, gamma, |X|^2 +
+    |Y|^2), |X - Rz(beta) Y|^2 = |X|^2 + |Y|^2 - 2 A cos(beta - gamma)."""
     dot = Xx * Yx + Xy * Yy
     crs = Xy * Yx - Xx * Yy
-    A = math.hypot(dot, crs)
+    return math.hypot(dot, crs), math.atan2(crs, dot), Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy
+
+
+@njit(cache=_CACHE)
+def _circle_roots(A, gam, sq, r2, out, n):
+    """Roots beta of |X - Rz(beta) Y|^2 = r2 (A, gam, sq from _circle_base), appended to
+    out from n; returns the new n."""
     if A < 1e-300:
         return n
-    kappa = 0.5 * (Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy - r2)
+    kappa = 0.5 * (sq - r2)
     ratio = kappa / A
     if abs(ratio) > 1.0:
         return n
-    gam = math.atan2(crs, dot)
     d = math.acos(ratio)
     out[n] = gam + d
     out[n + 1] = gam - d
@@ -276,29 +353,51 @@ def _circle_roots(Xx, Xy, Yx, Yy, r2, out, n):
 
 
 @njit(cache=_CACHE)
+def _limit_constants(C):
+    """The arm's constants of _limit_roots into C[_LIM:_LIM + 18]: the squared radii of
+    the two-link reach (2) and of q2 at its limits (2, negative: none), the elbow Rz(q1)
+    u at q1's limits (2 x 2), the four products (c vx, s vy, s vx, c vy) of the forearm
+    Rz(-s3 q3) v at q3's limits (2 x 4), lv^2 and lu^2."""
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+    C[_LIM] = (lu + lv) ** 2
+    C[_LIM + 1] = (lu - lv) ** 2
+    for j in range(2):
+        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
+        C[_LIM + 2 + j] = C[_L2] + 2.0 * lu * lv * math.cos(C[_S2] * lim + C[_DELTA])
+        lim = C[_LO + 1] if j == 0 else C[_HI + 1]
+        c, s = math.cos(lim), math.sin(lim)
+        C[_LIM + 4 + 2 * j], C[_LIM + 5 + 2 * j] = c * ux - s * uy, s * ux + c * uy
+        lim = C[_LO + 3] if j == 0 else C[_HI + 3]
+        c, s = math.cos(-C[_S3] * lim), math.sin(-C[_S3] * lim)
+        b = _LIM + 8 + 4 * j
+        C[b], C[b + 1], C[b + 2], C[b + 3] = c * vx, s * vy, s * vx, c * vy
+    C[_LIM + 16] = lv * lv
+    C[_LIM + 17] = lu * lu
+
+
+@njit(cache=_CACHE)
 def _limit_roots(C, p1x, p1y, gx, gy, out):
     """The beta at which the two-link reach or a limit of q1, q2 or q3 is met on one
     circle (wrist point W = p1 - Rz(beta) g)."""
-    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
-    lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
+    L = _LIM
+    A, gam, sq = _circle_base(p1x, p1y, gx, gy)
     n = 0
     # two-link reach: |W| = lu + lv, |lu - lv|
-    n = _circle_roots(p1x, p1y, gx, gy, (lu + lv) ** 2, out, n)
-    n = _circle_roots(p1x, p1y, gx, gy, (lu - lv) ** 2, out, n)
+    n = _circle_roots(A, gam, sq, C[L], out, n)
+    n = _circle_roots(A, gam, sq, C[L + 1], out, n)
     for j in range(2):
         # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
-        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
-        r2 = C[_L2] + 2.0 * lu * lv * math.cos(C[_S2] * lim + C[_DELTA])
+        r2 = C[L + 2 + j]
         if r2 >= 0.0:
-            n = _circle_roots(p1x, p1y, gx, gy, r2, out, n)
+            n = _circle_roots(A, gam, sq, r2, out, n)
         # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
-        lim = C[_LO + 1] if j == 0 else C[_HI + 1]
-        c, s = math.cos(lim), math.sin(lim)
-        n = _circle_roots(p1x - (c * ux - s * uy), p1y - (s * ux + c * uy), gx, gy, lv * lv, out, n)
+        A1, gam1, sq1 = _circle_base(p1x - C[L + 4 + 2 * j], p1y - C[L + 5 + 2 * j], gx, gy)
+        n = _circle_roots(A1, gam1, sq1, C[L + 16], out, n)
         # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
-        lim = C[_LO + 3] if j == 0 else C[_HI + 3]
-        c, s = math.cos(-C[_S3] * lim), math.sin(-C[_S3] * lim)
-        n = _circle_roots(p1x, p1y, gx + c * vx - s * vy, gy + s * vx + c * vy, lu * lu, out, n)
+        b = L + 8 + 4 * j
+        A3, gam3, sq3 = _circle_base(p1x, p1y, gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3])
+        n = _circle_roots(A3, gam3, sq3, C[L + 17], out, n)
     return n
 
 
@@ -546,6 +645,9 @@ def pan_pieces(C, px, py, pz, out):
     return n
 
 
+_RECALL = 32  # evaluations the zoom remembers (two rounds of nine and more)
+
+
 @njit(cache=_CACHE)
 def exact_query(
     C, px, py, pz, cx, cy, cz, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, seeds_out
@@ -560,6 +662,7 @@ def exact_query(
     pieces = np.empty((6, 2))
     npc = pan_pieces(C, px, py, pz, pieces)
     slack = np.zeros(1)
+    scratch, work = circle_workspace()
     for i in range(12):
         seeds_out[i, 0] = math.inf
     az = math.inf
@@ -590,8 +693,23 @@ def exact_query(
                 if not ok:
                     continue
                 s = k * 2 + root
-                d, beta = best_on_circle(
-                    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, math.inf, n_beta, slack
+                d, beta = best_on_circle_ws(
+                    C,
+                    px,
+                    py,
+                    pz,
+                    q0,
+                    q4,
+                    cx,
+                    cy,
+                    cz,
+                    lo,
+                    hi,
+                    math.inf,
+                    n_beta,
+                    slack,
+                    scratch,
+                    work,
                 )
                 vals[s, i], q4s[s, i], betas[s, i] = d, q4, beta
                 if d < seeds_out[s, 0]:
@@ -601,6 +719,14 @@ def exact_query(
                     best, bq0, bq4, bb = d, q0, q4, beta
     if best == math.inf:
         return best, 0.0, 0.0, 0.0, 0.0, az, npc
+    # the zoom's evaluations, last _RECALL of them: (branch, pan) -> (real root, roll,
+    # distance, beta, work[86], work[87]); a zoom round repeats the previous round's best
+    # point and often its neighbours, bit for bit, and the floor only comes down, so
+    # best_on_circle's answer there follows from what it said before
+    rec_s = np.full(_RECALL, -1, dtype=np.int64)
+    rec_q0 = np.empty(_RECALL)
+    rec = np.empty((_RECALL, 6))
+    n_rec = 0
     final_width = 0.0
     for s in range(2 * npc):
         k, root = s // 2, s % 2
@@ -625,12 +751,46 @@ def exact_query(
                 for j in range(zoom_points):
                     t = tlo + (thi - tlo) * j / (zoom_points - 1)
                     q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * t))
-                    q4, ok = _roll_root(C, q0, px, py, pz, root)
-                    if not ok:
-                        continue
-                    d, beta = best_on_circle(
-                        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, best, n_beta, slack
-                    )
+                    hit = -1
+                    for r in range(min(n_rec, _RECALL)):
+                        if rec_s[r] == s and rec_q0[r] == q0:
+                            hit = r
+                            break
+                    if hit >= 0:
+                        if rec[hit, 0] == 0.0:
+                            continue
+                        q4 = rec[hit, 1]
+                        if rec[hit, 5] == 0.0 and rec[hit, 4] >= best:
+                            d, beta = math.inf, math.nan
+                        else:
+                            d, beta = rec[hit, 2], rec[hit, 3]
+                    else:
+                        r = n_rec % _RECALL
+                        n_rec += 1
+                        q4, ok = _roll_root(C, q0, px, py, pz, root)
+                        rec_s[r], rec_q0[r] = s, q0
+                        rec[r, 0], rec[r, 1] = (1.0 if ok else 0.0), q4
+                        if not ok:
+                            continue
+                        d, beta = best_on_circle_ws(
+                            C,
+                            px,
+                            py,
+                            pz,
+                            q0,
+                            q4,
+                            cx,
+                            cy,
+                            cz,
+                            lo,
+                            hi,
+                            best,
+                            n_beta,
+                            slack,
+                            scratch,
+                            work,
+                        )
+                        rec[r, 2], rec[r, 3], rec[r, 4], rec[r, 5] = d, beta, work[86], work[87]
                     if d <= vb:
                         tb, vb = t, d
                     if d <= best:

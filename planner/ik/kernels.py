@@ -88,11 +88,17 @@ def _frames(A, q, Z, O, R, p):
 def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
     """Cost; gradient g (5,) and exact Hessian H (5, 5) when want_h. work: (40, 3)
     scratch."""
+    _frames(A, q, work[0:5], work[5:10], work[10:13], work[13])
+    return _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work)
+
+
+@njit(cache=_CACHE)
+def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
+    """_terms with the frames of q already in work[0:14] (from _frames)."""
     Z = work[0:5]
     O = work[5:10]
     R = work[10:13]
     p = work[13]
-    _frames(A, q, Z, O, R, p)
     rp = work[14]
     ra = work[15]
     rx = work[16]
@@ -107,40 +113,51 @@ def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         cost += wr * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2])
     if not want_h:
         return cost
-    terms = 3 if wr > 0 else 2
-    J = work[17:32].reshape((3, 5, 3))  # per term: column i is d(vector)/dq_i
-    res = work[32:35]
-    wts = work[35]
-    for k in range(3):
-        res[0, k], res[1, k], res[2, k] = rp[k], ra[k], rx[k]
-    wts[0], wts[1], wts[2] = wp, wa, wr
+    # rows t * 5 + i of J: d(vector t)/dq_i, the vectors being the tool point, the axis
+    # and the jaw direction. The gradient and the upper triangle of the Hessian are summed
+    # term by term in locals (the same sums in the same order as adding into g and H).
+    three = wr > 0
+    J = work[17:32]
     for i in range(5):
+        z0, z1, z2 = Z[i, 0], Z[i, 1], Z[i, 2]
         dx, dy, dz = p[0] - O[i, 0], p[1] - O[i, 1], p[2] - O[i, 2]
-        J[0, i, 0], J[0, i, 1], J[0, i, 2] = cross3(Z[i, 0], Z[i, 1], Z[i, 2], dx, dy, dz)
-        J[1, i, 0], J[1, i, 1], J[1, i, 2] = cross3(
-            Z[i, 0], Z[i, 1], Z[i, 2], R[0, 2], R[1, 2], R[2, 2]
-        )
-        if terms == 3:
-            J[2, i, 0], J[2, i, 1], J[2, i, 2] = cross3(
-                Z[i, 0], Z[i, 1], Z[i, 2], R[0, 0], R[1, 0], R[2, 0]
-            )
+        J[i, 0], J[i, 1], J[i, 2] = cross3(z0, z1, z2, dx, dy, dz)
+        J[5 + i, 0], J[5 + i, 1], J[5 + i, 2] = cross3(z0, z1, z2, R[0, 2], R[1, 2], R[2, 2])
+        if three:
+            J[10 + i, 0], J[10 + i, 1], J[10 + i, 2] = cross3(z0, z1, z2, R[0, 0], R[1, 0], R[2, 0])
+    w0, w1, w2 = 2.0 * wp, 2.0 * wa, 2.0 * wr
+    p0, p1, p2 = rp[0], rp[1], rp[2]
+    e0, e1, e2 = ra[0], ra[1], ra[2]
+    x0, x1, x2 = rx[0], rx[1], rx[2]
     for i in range(5):
-        g[i] = 0.0
+        z0, z1, z2 = Z[i, 0], Z[i, 1], Z[i, 2]
+        a00, a01, a02 = J[i, 0], J[i, 1], J[i, 2]
+        a10, a11, a12 = J[5 + i, 0], J[5 + i, 1], J[5 + i, 2]
+        # (r x z_i) . J_j for j >= i: the second-order part
+        c00, c01, c02 = cross3(p0, p1, p2, z0, z1, z2)
+        c10, c11, c12 = cross3(e0, e1, e2, z0, z1, z2)
+        gi = 0.0
+        gi += w0 * (a00 * p0 + a01 * p1 + a02 * p2)
+        gi += w1 * (a10 * e0 + a11 * e1 + a12 * e2)
+        a20 = a21 = a22 = c20 = c21 = c22 = 0.0
+        if three:
+            a20, a21, a22 = J[10 + i, 0], J[10 + i, 1], J[10 + i, 2]
+            c20, c21, c22 = cross3(x0, x1, x2, z0, z1, z2)
+            gi += w2 * (a20 * x0 + a21 * x1 + a22 * x2)
+        g[i] = gi
         for j in range(i, 5):
-            H[i, j] = 0.0
-    for t in range(terms):
-        w2 = 2.0 * wts[t]
-        r0, r1, r2 = res[t, 0], res[t, 1], res[t, 2]
-        for i in range(5):
-            a0, a1, a2 = J[t, i, 0], J[t, i, 1], J[t, i, 2]
-            g[i] += w2 * (a0 * r0 + a1 * r1 + a2 * r2)
-            # (r x z_i) . J_j for j >= i: the second-order part (the Hessian is symmetric:
-            # the upper triangle is summed, the lower copied)
-            c0, c1, c2 = cross3(r0, r1, r2, Z[i, 0], Z[i, 1], Z[i, 2])
-            for j in range(i, 5):
-                b0, b1, b2 = J[t, j, 0], J[t, j, 1], J[t, j, 2]
-                H[i, j] += w2 * (a0 * b0 + a1 * b1 + a2 * b2)
-                H[i, j] += w2 * (c0 * b0 + c1 * b1 + c2 * b2)
+            b0, b1, b2 = J[j, 0], J[j, 1], J[j, 2]
+            h = 0.0
+            h += w0 * (a00 * b0 + a01 * b1 + a02 * b2)
+            h += w0 * (c00 * b0 + c01 * b1 + c02 * b2)
+            b0, b1, b2 = J[5 + j, 0], J[5 + j, 1], J[5 + j, 2]
+            h += w1 * (a10 * b0 + a11 * b1 + a12 * b2)
+            h += w1 * (c10 * b0 + c11 * b1 + c12 * b2)
+            if three:
+                b0, b1, b2 = J[10 + j, 0], J[10 + j, 1], J[10 + j, 2]
+                h += w2 * (a20 * b0 + a21 * b1 + a22 * b2)
+                h += w2 * (c20 * b0 + c21 * b1 + c22 * b2)
+            H[i, j] = h
     for i in range(5):
         for j in range(i):
             H[i, j] = H[j, i]
@@ -208,16 +225,16 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
     for _ in range(iters):
         if _pgrad_max(g, q, lo, hi) / scale < kkt_tol:
             break
+        free = 0  # bit i: joint i is free (not held at a limit by its gradient)
         for i in range(5):
-            free_i = not (
-                (q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0)
-            )
+            if not ((q[i] <= lo[i] + 1e-9 and g[i] > 0) or (q[i] >= hi[i] - 1e-9 and g[i] < 0)):
+                free |= 1 << i
+        for i in range(5):
+            free_i = (free >> i) & 1 == 1
             rhs[i] = -g[i] if free_i else 0.0
             for j in range(5):
-                free_j = not (
-                    (q[j] <= lo[j] + 1e-9 and g[j] > 0) or (q[j] >= hi[j] - 1e-9 and g[j] < 0)
-                )
-                Hf[i, j] = H[i, j] if (free_i and free_j) else (1.0 if i == j else 0.0)
+                both = free_i and (free >> j) & 1 == 1
+                Hf[i, j] = H[i, j] if both else (1.0 if i == j else 0.0)
         # the smallest shift (doubling) that makes the free Hessian positive definite,
         # the search started from an eighth of the last one (the Hessian changes little
         # from one step to the next: it was ~13 Cholesky tries per step from far seeds)
@@ -238,11 +255,14 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
                 trial[i] = min(hi[i], max(lo[i], q[i] + t * d[i]))
                 dec += g[i] * (trial[i] - q[i])
                 moved = max(moved, abs(trial[i] - q[i]))
-            # the full step is usually taken: its gradient and Hessian come with it
+            # the full step is usually taken: its gradient and Hessian come with it, from
+            # the frames the cost was measured on (nothing else writes work in between)
             full = _ls == 0
-            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, full, work)
+            ct = _terms(A, trial, ps, as_, xs, wp, wa, wr, gt, Ht, False, work)
             if ct <= cost + 1e-4 * dec + 1e-15 * scale:
                 accepted = True
+                if full:
+                    ct = _terms_at_frames(ps, as_, xs, wp, wa, wr, gt, Ht, True, work)
                 break
             t *= 0.5
         if not accepted or moved < 1e-15:
@@ -255,8 +275,8 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
                 g[i] = gt[i]
                 for j in range(5):
                     H[i, j] = Ht[i, j]
-        else:
-            cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
+        else:  # work still holds the frames of the accepted trial, now q
+            cost = _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, True, work)
     for i in range(5):
         q_out[i] = q[i]
     return cost, _pgrad_max(g, q, lo, hi) / scale
@@ -409,13 +429,30 @@ def scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, keep, sep, pool):
     ``sep`` [rad] in some flex or pan joint (roll is left out: it barely moves the tool).
     Returns (k, 5), k <= keep."""
     N = Dq.shape[0]
+    cost = np.empty(N)
+    px, py, pz, ax, ay, az = ps[0], ps[1], ps[2], as_[0], as_[1], as_[2]
+    for i in range(N):
+        dx, dy, dz = Dp[i, 0] - px, Dp[i, 1] - py, Dp[i, 2] - pz
+        ex, ey, ez = Da[i, 0] - ax, Da[i, 1] - ay, Da[i, 2] - az
+        cost[i] = wp * (dx * dx + dy * dy + dz * dz) + wa * (ex * ex + ey * ey + ez * ez)
+    # An upper bound on the pool-th least cost: the largest of the least costs of pool
+    # disjoint blocks of rows (each block holds a cost at most that). Rows above it are
+    # never in the pool, so the ranking in row order below skips them: the same pool, in
+    # the same order (ties by row), for a fraction of the insertions.
+    bound = math.inf
+    size = N // pool if pool > 0 else 0
+    if size > 0:
+        bound = -math.inf
+        for b in range(pool):
+            m = math.inf
+            for i in range(b * size, (b + 1) * size):
+                m = min(m, cost[i])
+            bound = max(bound, m)
     best_c = np.full(pool, math.inf)
     best_i = np.zeros(pool, dtype=np.int64)
     for i in range(N):
-        dx, dy, dz = Dp[i, 0] - ps[0], Dp[i, 1] - ps[1], Dp[i, 2] - ps[2]
-        ex, ey, ez = Da[i, 0] - as_[0], Da[i, 1] - as_[1], Da[i, 2] - as_[2]
-        c = wp * (dx * dx + dy * dy + dz * dz) + wa * (ex * ex + ey * ey + ez * ez)
-        if c < best_c[pool - 1]:
+        c = cost[i]
+        if c <= bound and c < best_c[pool - 1]:
             j = pool - 1
             while j > 0 and best_c[j - 1] > c:
                 best_c[j], best_i[j] = best_c[j - 1], best_i[j - 1]
