@@ -1034,5 +1034,3 @@ def margins_many(C, P1, G, beta):
         m0, m1 = margins(C, P1[i, 0], P1[i, 1], G[i, 0], G[i, 1], beta[i], q[i])
         m[i, 0], m[i, 1] = m0, m1
     return m, q
-
-

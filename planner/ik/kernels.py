@@ -620,5 +620,3 @@ def band_distances_rows(Ax, C, blo, bhi):
 
 
 # -------------------------------------------------------------- batched analytic IK
-
-

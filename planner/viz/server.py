@@ -69,9 +69,7 @@ class PortInUse(InputError):
 
     def __init__(self, host: str, port: int, free: int) -> None:
         self.host, self.port, self.free = host, port, free
-        super().__init__(
-            f"port {port} on {host} is already in use; port {free} is free"
-        )
+        super().__init__(f"port {port} on {host} is already in use; port {free} is free")
 
 
 def require_viser():
