@@ -95,6 +95,8 @@ def open_app(args: argparse.Namespace):
         resolve_targets(problem, robot)
     else:
         robot = robot_from_args(args)
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"--port must be an integer from 0 to 65535, got {args.port}")
     try:
         check_port(args.host, args.port)
         return VizApp(
