@@ -269,3 +269,13 @@ def test_fix_flag(capsys):
     assert err.count("\n") == 1 and "the file allows no fix" in err
     assert main(["trajectory", str(tt), "--fix", "--workpiece-pose", "mug", "0", "0", "0"]) == 2
     assert "leave out --workpiece-pose" in capsys.readouterr().err
+
+
+def test_a_hand_over_fix_points_at_the_command_that_plans_both_arms(capsys):
+    file = "problems/handover_usb_side_socket.toml"
+    assert main(["trajectory", file, "--fix"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"planner trajectory: error: {file}: the fix is a hand-over by the helper arm, "
+        f"which moves both arms; plan both with 'planner handover {file} --trajectory OUT'\n"
+    )

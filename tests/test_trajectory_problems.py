@@ -103,7 +103,9 @@ def test_shipped_targets(stem, target, outcome):
     problem = load_problem(ROOT / f"{stem}.toml")
     if outcome == "handover":
         assert fix_kinds(problem) == ["handover"]
-        with pytest.raises(NoFixError, match="planner handover|handover fix is infeasible") as info:
+        with pytest.raises(
+            NoFixError, match="plan_handover_motion|handover fix is infeasible"
+        ) as info:
             request_from_problem(problem, target, fix=True)
         assert "\n" not in str(info.value)
         return

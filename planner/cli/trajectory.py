@@ -36,6 +36,7 @@ from planner.trajectory import (
     DEFAULT_FPS,
     PLANNING_SPEED_FRACTION,
     GripperPlan,
+    NoFixError,
     PlannerSettings,
     ReplayReport,
     Trajectory,
@@ -390,17 +391,26 @@ def _plan(args: argparse.Namespace):
     if problem.scene.mobile_base is not None and (args.fix or base is not None):
         fix, drive, obstacles, landing, base = _lekiwi_drive(args, problem, base)
         mobile = {"drive": drive, "obstacles": obstacles, "landing": landing}
-    request = request_from_problem(
-        problem,
-        args.target,
-        pre_grasp_distance=pre / 1000.0,
-        retreat_distance=None if retreat is None else retreat / 1000.0,
-        workpiece_poses=poses or None,
-        base_pose=base,
-        fix=args.fix and mobile is None,
-        robot=with_limits(robot_for(problem), args.limits),
-        gripper=gripper,
-    )
+    try:
+        request = request_from_problem(
+            problem,
+            args.target,
+            pre_grasp_distance=pre / 1000.0,
+            retreat_distance=None if retreat is None else retreat / 1000.0,
+            workpiece_poses=poses or None,
+            base_pose=base,
+            fix=args.fix and mobile is None,
+            robot=with_limits(robot_for(problem), args.limits),
+            gripper=gripper,
+        )
+    except NoFixError as exc:  # the library names no command
+        if exc.fix is None or exc.fix.kind != "handover" or not exc.fix.feasible:
+            raise
+        raise NoFixError(
+            f"{problem.source}: the fix is a hand-over by the helper arm, which moves both "
+            f"arms; plan both with 'planner handover {args.file} --trajectory OUT'",
+            fix=exc.fix,
+        ) from None
     if fix is not None:
         request = replace(request, fix=fix)
     settings = replace(settings, dwell=request.gripper.dwell_s)
@@ -450,8 +460,6 @@ def _lekiwi_drive(args, problem, base):
         model = build_base_model(problem, robot, margin_m=margin)
         result = place_base(problem, robot, model=model, samples=args.samples, drive_limits=limits)
         if not result.feasible:
-            from planner.trajectory import NoFixError
-
             raise NoFixError(f"{problem.source}: the base fix is infeasible: {result.reason}")
         return Fix("base", result), result.drive, model.obstacles, result.landing, result.pose
     arm_r, height = travel_envelope(robot)

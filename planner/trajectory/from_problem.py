@@ -192,7 +192,7 @@ def fix_poses(
     if fix.kind == "handover":
         raise NoFixError(
             f"{problem.source}: the fix is a hand-over by the helper arm, which moves both "
-            "arms; plan it with 'planner handover FILE --trajectory OUT'",
+            "arms; plan both with planner.handover.plan_handover_motion",
             fix=fix,
         )
     r = fix.result
