@@ -152,10 +152,11 @@ def run(args: argparse.Namespace) -> int:
         from planner.lerobot import load_limits
 
         limits = load_limits(args.limits)
-    choose_kernels(problem_work([load_problem(f) for f in args.files]))
+    problems = [load_problem(f) for f in args.files]
+    choose_kernels(problem_work(problems))
     rows = []
-    for f in args.files:
-        rows.extend(check_problem(f, limits=limits))
+    for problem in problems:
+        rows.extend(check_problem(problem, limits=limits))
     if args.json:
         print_json({"results": [r.to_dict() for r in rows]})
         return 0

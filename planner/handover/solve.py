@@ -297,13 +297,9 @@ def plan_handover(
     t_before = time.perf_counter()
     before = _before(setup)
     before_ms = 1000 * (time.perf_counter() - t_before)
-    t_ver = time.perf_counter()
-    reason = ""
-    if best is None:
-        reason = _why_not(setup, scans, all_seeds, max(_PROBES, starts), d_min)
-        targets = tuple(_target_row(setup, cell, r_b, None, None) for r_b in before)
-        verify_ms = 1000 * (time.perf_counter() - t_ver)
-        figures = SolverFigures(
+
+    def solver_figures(verify_ms: float, rob_ms: float) -> SolverFigures:
+        return SolverFigures(
             holds,
             len(statuses),
             converged,
@@ -313,10 +309,17 @@ def plan_handover(
             scan_ms,
             nlp_ms,
             verify_ms,
-            0.0,
+            rob_ms,
             1000 * (time.perf_counter() - t0),
             before_ms,
         )
+
+    t_ver = time.perf_counter()
+    reason = ""
+    if best is None:
+        reason = _why_not(setup, scans, all_seeds, max(_PROBES, starts), d_min)
+        targets = tuple(_target_row(setup, cell, r_b, None, None) for r_b in before)
+        figures = solver_figures(1000 * (time.perf_counter() - t_ver), 0.0)
         return HandoverPlan(
             PlacementStatus.INFEASIBLE,
             reason,
@@ -383,20 +386,7 @@ def plan_handover(
         )
     else:
         status = PlacementStatus.OPTIMAL
-    figures = SolverFigures(
-        holds,
-        len(statuses),
-        converged,
-        tuple(statuses),
-        tuple(iters),
-        build_ms,
-        scan_ms,
-        nlp_ms,
-        verify_ms,
-        rob_ms,
-        1000 * (time.perf_counter() - t0),
-        before_ms,
-    )
+    figures = solver_figures(verify_ms, rob_ms)
     return HandoverPlan(
         status,
         reason,

@@ -9,7 +9,7 @@ from pathlib import Path
 from planner.analytic import planar_arm
 from planner.approach import best_approaches
 from planner.errors import SolverError
-from planner.problem import load_problem, resolve_targets, robot_for
+from planner.problem import Problem, load_problem, resolve_targets, robot_for
 from planner.settings import TargetVerdict
 from planner.verdict.judge import Verdict, judge_target
 
@@ -51,11 +51,12 @@ class CheckRow:
         }
 
 
-def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[CheckRow]:
-    """Load a problem file and judge every target in it (file order); with ``fix``, the
-    file's fix (workpiece placement, turntable angle or LeKiwi base pose, when the file
-    allows one) goes next to every marginal or impossible verdict."""
-    problem = load_problem(path)
+def check_problem(path: str | Path | Problem, fix: bool = True, limits=None) -> list[CheckRow]:
+    """Load a problem file (or take one loaded already) and judge every target in it (file
+    order); with ``fix``, the file's fix (workpiece placement, turntable angle or LeKiwi
+    base pose, when the file allows one) goes next to every marginal or impossible
+    verdict."""
+    problem = path if isinstance(path, Problem) else load_problem(path)
     robot = robot_for(problem)
     if limits is not None:  # measured joint limits (planner.lerobot.load_limits)
         robot = limits.apply(robot)
@@ -67,7 +68,7 @@ def check_problem(path: str | Path, fix: bool = True, limits=None) -> list[Check
     out = []
     for t, s, ex in zip(targets, sets, exact, strict=True):
         v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
-        out.append(CheckRow(str(path), t.name, v, t.tolerance_deg, t.tolerance_mm))
+        out.append(CheckRow(problem.source, t.name, v, t.tolerance_deg, t.tolerance_mm))
     if fix and any(r.verdict.verdict != TargetVerdict.WORKS for r in out):
         from dataclasses import replace
 
