@@ -151,7 +151,12 @@ def resolve(wanted: str | None = None) -> str:
 
 
 def _numba():
-    import numba
+    from planner._startup import deferred_signals
+
+    # a stop signal while numba's C extensions (llvmlite, scipy.linalg) initialise crashed
+    # the process (SIGSEGV): it is held until the import is done, then acted on
+    with deferred_signals():
+        import numba
 
     return numba
 
