@@ -649,8 +649,47 @@ _RECALL = 32  # evaluations the zoom remembers (two rounds of nine and more)
 
 
 @njit(cache=_CACHE)
+def _exact_pose_first(C, px, py, pz, cx, cy, cz, lo, hi, seeds_out):
+    """The closed-form pose solve (analytic_query) for the band's centre, where the band
+    holds it (lo <= 0): the configurations inside the limits that put the tool point on p
+    with the centre's axis exactly, written as [distance, q0, q4, beta] rows of seeds_out.
+    Returns (their number, the least distance and its row); 0 rows when none does (or the
+    centre lies along the pan axis, a family the scan handles)."""
+    if lo > 0.0:
+        return 0, math.inf, -1
+    sols = np.empty((8, 5))
+    cfg = np.empty((2, 5))
+    n = analytic_query(C, px, py, pz, cx, cy, cz, 8, sols, cfg)
+    best, arg = math.inf, -1
+    for k in range(max(0, n)):
+        q0, q4 = sols[k, 0], sols[k, 4]
+        beta = sols[k, 1] + C[_S2] * sols[k, 2] + C[_S3] * sols[k, 3]
+        tx, ty, tz = tool_axis_planar(C, q0, q4, beta)
+        d = band_dist(tx * cx + ty * cy + tz * cz, lo, hi)
+        seeds_out[k, 0], seeds_out[k, 1], seeds_out[k, 2], seeds_out[k, 3] = d, q0, q4, beta
+        if d < best:
+            best, arg = d, k
+    return max(0, n), best, arg
+
+
+@njit(cache=_CACHE)
 def exact_query(
-    C, px, py, pz, cx, cy, cz, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, seeds_out
+    C,
+    px,
+    py,
+    pz,
+    cx,
+    cy,
+    cz,
+    lo,
+    hi,
+    n_pan,
+    n_beta,
+    zoom_points,
+    zoom_rounds,
+    pan_tol,
+    seeds_out,
+    pose_first,
 ):
     """The exact-position best approach for one (point, band) query.
 
@@ -658,6 +697,11 @@ def exact_query(
     found (inf when unreachable), slack bounds how much it can exceed the true minimum
     (the last pan bracket plus the bisection tolerance). seeds_out (12, 4) receives, per
     (piece, root), [distance, q0, q4, beta] of its best pan sample (inf where none).
+
+    pose_first: first solve for the band's centre in closed form (_exact_pose_first);
+    where a configuration inside the limits attains it, the distance is zero up to
+    rounding (the minimum, its bound 0), the scan is skipped, and seeds_out holds those
+    configurations instead of every branch's best.
     """
     pieces = np.empty((6, 2))
     npc = pan_pieces(C, px, py, pz, pieces)
@@ -675,6 +719,12 @@ def exact_query(
             d = max(0.0, max(ang - hi, lo - (math.pi - ang)))
             az = min(az, d - (b - a) / 64.0)
     az = max(0.0, az) if npc > 0 else math.inf
+    if pose_first and npc > 0:
+        n0, d0, k0 = _exact_pose_first(C, px, py, pz, cx, cy, cz, lo, hi, seeds_out)
+        if n0 > 0:
+            # the distance of an exact pose is rounding (acos near 1: about 1e-8 rad), so
+            # it is also what the bound gives up: the bound is 0
+            return d0, seeds_out[k0, 1], seeds_out[k0, 2], seeds_out[k0, 3], d0, min(az, d0), npc
     # Pan samples cluster at the piece ends, t -> a + (b - a)(1 - cos(pi t)) / 2: there the
     # two roll roots meet and the roll angle (so the axis) moves like the square root of
     # the distance to the end. Every local minimum of every branch's samples is then
@@ -804,7 +854,9 @@ def exact_query(
 
 
 @njit(cache=_CACHE)
-def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol):
+def exact_many(
+    C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, pose_first
+):
     """exact_query for every row; returns (Q, 7) results and (Q, 12, 4) seeds."""
     Q = P.shape[0]
     out = np.empty((Q, 7))
@@ -826,6 +878,7 @@ def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, p
             zoom_rounds,
             pan_tol,
             seeds[i],
+            pose_first,
         )
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = r[0], r[1], r[2], r[3]
         out[i, 4], out[i, 5], out[i, 6] = r[4], r[5], float(r[6])

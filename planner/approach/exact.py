@@ -94,6 +94,7 @@ def best_approaches(
     *,
     pan_samples: int = _N_PAN,
     seeds: bool = True,
+    pose_first: bool = True,
 ) -> list[ExactApproach]:
     """:func:`best_approach` for many queries at once: point ``P[i]`` with ``sets[i]`` (one
     set is used for every point).
@@ -103,6 +104,9 @@ def best_approaches(
         sets: Q approach sets, or one.
         pan_samples: pan samples per reachable pan piece before zooming in.
         seeds: also return every branch's best configuration (for the weighted IK).
+        pose_first: where the arm attains a set's centre axis exactly (closed form), answer
+            with those configurations at once (error zero up to rounding, bound 0): their
+            seeds are then those exact configurations only, not every branch's best.
     """
     arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
     # a writeable copy: numba compiles a read-only array as another type, another kernel
@@ -129,6 +133,7 @@ def best_approaches(
         _ZOOM_POINTS,
         _ZOOM_ROUNDS,
         _PAN_TOL,
+        bool(pose_first),
     )
     qbest, axes, ok, seed_q, n_seeds = K.exact_finish(arm.packed, P, out, branch, bool(seeds))
     # the attained errors: one call for the rows that share a set (the same kernel, row by
@@ -191,7 +196,7 @@ def best_approach_errors(
     los = np.ascontiguousarray(np.broadcast_to(min_angles_rad, (Q,)), dtype=float)
     his = np.ascontiguousarray(np.broadcast_to(max_angles_rad, (Q,)), dtype=float)
     out, branch = K.exact_many(
-        arm.packed, P, C, los, his, _N_PAN, N_BETA, _ZOOM_POINTS, _ZOOM_ROUNDS, _PAN_TOL
+        arm.packed, P, C, los, his, _N_PAN, N_BETA, _ZOOM_POINTS, _ZOOM_ROUNDS, _PAN_TOL, True
     )
     _, axes, ok, _, _ = K.exact_finish(arm.packed, P, out, branch, False)
     cross = np.linalg.norm(np.cross(axes, C), axis=1)

@@ -176,7 +176,8 @@ def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 8) -> SeedSca
             t = resolved[ti]
             P[a * M + m] = t.point
             sets.append(t.approach)
-    exact = best_approaches(planar_arm(setup.working), P, sets)
+    # every branch's best, not only the exact poses: the hold is chosen among branches
+    exact = best_approaches(planar_arm(setup.working), P, sets, pose_first=False)
     w = setup.working
     # every branch of every target in one batch of forward kinematics
     cands_of = [
