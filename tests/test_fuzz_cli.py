@@ -179,6 +179,7 @@ def stubbed(monkeypatch):
     import planner.placement
     import planner.verdict.check
     import planner.viz
+    import planner.viz.ports
     import planner.viz.server
 
     for module, name in [
@@ -195,7 +196,7 @@ def stubbed(monkeypatch):
         (planner.viz, "VizApp"),  # the command takes it from the package
     ]:
         monkeypatch.setattr(module, name, _reach)
-    monkeypatch.setattr(planner.viz.server, "_can_bind", lambda host, port: True)
+    monkeypatch.setattr(planner.viz.ports, "_can_bind", lambda host, port: True)
 
     def load(robot, tool_frame=None, **kwargs):
         if isinstance(robot, str) and robot in BUILTIN_ROBOTS and not tool_frame:
