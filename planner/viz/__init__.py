@@ -3,7 +3,11 @@
 :mod:`planner.viz.state` holds the pure part (target pose and mode in, what the page shows
 out), usable and testable without a browser or viser; :mod:`planner.viz.server` the viser
 server (the ``viz`` extra: ``pip install 'fiveaxis-planner[viz]'``), imported only when a
-server starts.
+server starts. The server's parts: :mod:`planner.viz.ports` (is the port free),
+:mod:`planner.viz.drawing` (the 3D scene), :mod:`planner.viz.gui` (the panel and the
+request it makes), :mod:`planner.viz.worker` (the solver thread and the map),
+:mod:`planner.viz.guard` (who may drive the page) and :mod:`planner.viz.fix` (the fix as a
+move of the scene).
 """
 
 from __future__ import annotations
