@@ -854,9 +854,7 @@ def exact_query(
 
 
 @njit(cache=_CACHE)
-def exact_many(
-    C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, pose_first
-):
+def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, pose_first):
     """exact_query for every row; returns (Q, 7) results and (Q, 12, 4) seeds."""
     Q = P.shape[0]
     out = np.empty((Q, 7))
