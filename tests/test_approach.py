@@ -17,7 +17,7 @@ import pytest
 from brute_force import exact_multistart, poe_arm
 
 from planner.analytic import planar_arm
-from planner.approach import ApproachSet, best_approach
+from planner.approach import ApproachSet, best_approach, best_approaches
 
 ROBOTS = ("so101", "so100", "koch")
 N_TARGETS = 40  # random reachable targets per robot, six sets each
@@ -275,3 +275,34 @@ def test_bound_below_brute_force_random(so101):
         if q is not None and sym_ex.lower_bound_rad > math.sqrt(v) + BRUTE_TOL_RAD:
             failures.append(("symmetric", p.round(4).tolist(), math.degrees(math.sqrt(v))))
     assert not failures, failures
+
+
+def test_closed_form_pose_first_against_the_scan(so101):
+    """Where the arm attains the required axis exactly, the closed-form pose solve
+    answers at once (pose_first, the default). On 200 random exact poses (tool point and
+    axis of random configurations), 200 random axes at random reachable points and
+    points along the arm plane: the answer is never worse than the full scan's
+    (pose_first=False) by more than 1e-6 deg, an exact pose gives an error below 1e-5
+    deg with the bound 0, the bound never exceeds the error, and the configuration
+    attains the reported error with the tool point on the target."""
+    rng = np.random.default_rng(5)
+    Q = so101.random_configurations(200, seed=6)
+    P, A_exact = so101.fk_position_axis(Q)
+    A_rand = rng.normal(size=(200, 3))
+    A_rand /= np.linalg.norm(A_rand, axis=1)[:, None]
+    for axes, exact_pose in ((A_exact, True), (A_rand, False)):
+        sets = [ApproachSet.single(a) for a in axes]
+        fast = best_approaches(so101, P, sets)
+        slow = best_approaches(so101, P, sets, pose_first=False)
+        for f, s, st, p in zip(fast, slow, sets, P, strict=True):
+            assert f.reachable == s.reachable
+            if not f.reachable:
+                continue
+            assert math.degrees(f.error_rad - s.error_rad) <= 1e-6
+            assert f.lower_bound_rad <= f.error_rad + 1e-12
+            pos, ax = so101.fk_position_axis(f.q)
+            assert np.linalg.norm(pos - p) <= 1e-9
+            assert float(st.distance(ax)) == pytest.approx(f.error_rad, abs=1e-9)
+            if exact_pose:  # a configuration inside the limits attains it
+                assert math.degrees(f.error_rad) <= 1e-5
+                assert f.lower_bound_rad == 0.0

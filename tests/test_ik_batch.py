@@ -180,3 +180,31 @@ def test_exact_position_answers_are_planner_ik_exact_position(so101):
         tp, ta = so101.fk_position_axis(ex.q)
         assert np.linalg.norm(tp - p) < 1e-8
         assert s.distance(ta) == pytest.approx(ex.error_rad, abs=1e-9)
+
+
+def test_exact_mode_search_only_out_of_reach_loses_nothing(so101):
+    """Exact-position mode runs the weighted search only where the analysis finds the
+    target out of reach. On 300 random reachable targets with random axes, and on map-like
+    targets along the arm plane (radial, pitched and down), the weighted mode's fully
+    corrected exact-position answer (every candidate of the whole search checked) is
+    never better than exact mode's by more than 1e-7 deg, and reaches the same targets."""
+    rng = np.random.default_rng(23)
+    P = so101.fk_position_axis(so101.random_configurations(300, seed=24))[0]
+    A = rng.normal(size=(300, 3))
+    A /= np.linalg.norm(A, axis=1)[:, None]
+    r = np.linspace(0.02, 0.40, 12)
+    z = np.linspace(-0.08, 0.28, 10)
+    R, Z = np.meshgrid(r, z)
+    Pm = np.stack([R.ravel(), np.zeros(R.size), Z.ravel()], axis=1)
+    cases = [(P, A)]
+    for pitch in (0.0, 45.0, 90.0):
+        p = math.radians(pitch)
+        cases.append((Pm, np.array([math.cos(p), 0.0, -math.sin(p)])))
+    for PP, AA in cases:
+        ex = solve_ik_batch(so101, PP, AA, WEIGHTS, exact_position=True, reach_distance=False)
+        w = solve_ik_batch(so101, PP, AA, WEIGHTS, reach_distance=False)
+        assert np.array_equal(ex.reachable, w.reachable)
+        m = ex.reachable
+        gain = np.degrees(ex.exact_error_rad[m] - w.exact_error_rad[m])
+        assert gain.max(initial=0.0) <= 1e-7
+        assert np.all(ex.lower_bound_rad[m] <= ex.approach_error_rad[m] + 1e-12)
