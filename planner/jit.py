@@ -146,8 +146,51 @@ def resolve(wanted: str | None = None) -> str:
         if numba is not None:
             from planner.warmup import watch_compiles
 
+            _hold_signals_while_compiling()
             watch_compiles()
         return _mode
+
+
+_holding = False
+
+
+def _hold_signals_while_compiling() -> None:
+    """Hold the main thread's stop signals while numba holds its compiler lock (every
+    compile and every load from the cache runs under it; numba's event API announces it),
+    and act on them once it is released. A Ctrl-C raised as KeyboardInterrupt in there
+    lands inside llvmlite's object handling (in its finalisers, which Python then
+    reports as ignored) and left half-disposed objects behind: the process crashed with
+    SIGSEGV, before it could say it was interrupted."""
+    global _holding
+    if _holding:
+        return
+    from numba.core import event
+
+    from planner._startup import deferred_signals
+
+    class _Hold(event.Listener):
+        def __init__(self) -> None:
+            self.depth = 0
+            self.block: deferred_signals | None = None
+
+        def on_start(self, ev) -> None:  # noqa: ARG002 - the listener's signature
+            if threading.current_thread() is not threading.main_thread():
+                return
+            self.depth += 1
+            if self.depth == 1:
+                self.block = deferred_signals()
+                self.block.__enter__()
+
+        def on_end(self, ev) -> None:  # noqa: ARG002
+            if threading.current_thread() is not threading.main_thread() or self.depth == 0:
+                return
+            self.depth -= 1
+            if self.depth == 0 and self.block is not None:
+                block, self.block = self.block, None
+                block.__exit__(None, None, None)  # a held signal acts here, lock released
+
+    event.register("numba:compiler_lock", _Hold())
+    _holding = True
 
 
 def _numba():

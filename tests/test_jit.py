@@ -220,3 +220,26 @@ def test_a_fixture_search_compiles_only_when_the_cache_is_warm(tmp_path):
     cold = _own("check", fix, NUMBA_CACHE_DIR=str(tmp_path))
     assert cold == {"code": 0, "mode": "interpreted", "numba": False}
     assert not any(tmp_path.iterdir())
+
+
+def test_a_ctrl_c_while_numba_compiles_waits_for_the_compile():
+    """A SIGINT while numba holds its compiler lock (a compile or a load from the cache:
+    raised in there, it crashed the process with SIGSEGV) is held until the lock is
+    released, then raised as KeyboardInterrupt; and Python's handler is back after."""
+    import signal
+    import time
+
+    from numba.core import event
+
+    assert jit.resolve() == jit.COMPILED  # the test process runs compiled
+    event.start_event("numba:compiler_lock")
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs between these statements: it only notes it
+        held = True
+    except KeyboardInterrupt:
+        held = False
+    with pytest.raises(KeyboardInterrupt):
+        event.end_event("numba:compiler_lock")
+    assert held
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
