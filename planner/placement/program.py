@@ -126,36 +126,33 @@ def conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.nd
     m_lin = sum(len(h) for _, h in mats)
     m_cone = sum(1 + len(v) for p in programs for _, _, _, v in p.cones)
     N = sum(p.n for p in programs)
-    rows, cols, vals = [], [], []
+    # the block-diagonal matrix, transposed (its rows are A's columns), dense: the programs
+    # are small (a few dozen rows and variables each)
+    At = np.zeros((N, m_lin + m_cone))
     b = np.empty(m_lin + m_cone)
     cones: list = [clarabel.NonnegativeConeT(m_lin)] if m_lin else []
-
-    def put(M, r0, c0, sign=1.0):
-        i, j = np.nonzero(M)
-        rows.append(i + r0)
-        cols.append(j + c0)
-        vals.append(sign * M[i, j])
-
     r, off = 0, 0
     for p, (G, h) in zip(programs, mats, strict=True):
-        put(G, r, off)
+        At[off : off + p.n, r : r + len(h)] = G.T
         b[r : r + len(h)] = h
         r += len(h)
         off += p.n
     off = 0
     for p in programs:
         for a, a0, V, v in p.cones:
-            put(np.atleast_2d(a), r, off, -1.0)
-            put(V, r + 1, off, -1.0)
+            At[off : off + p.n, r] = -a
+            At[off : off + p.n, r + 1 : r + 1 + len(v)] = -V.T
             b[r] = a0
             b[r + 1 : r + 1 + len(v)] = v
             r += 1 + len(v)
             cones.append(clarabel.SecondOrderConeT(1 + len(v)))
         off += p.n
-    A = sp.csc_array(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(m_lin + m_cone, N),
-    )  # zeros left out: stored, they would enter Clarabel's factorisation (twice the time)
+    # zeros left out: stored, they would enter Clarabel's factorisation (twice the time);
+    # nonzero() of the transpose walks A column by column, rows ascending (CSC's order)
+    col, row = np.nonzero(At)
+    indptr = np.zeros(N + 1, dtype=np.int64)
+    np.cumsum(np.bincount(col, minlength=N), out=indptr[1:])
+    A = sp.csc_array((At[col, row], row.astype(np.int64), indptr), shape=(m_lin + m_cone, N))
     return A, b, -np.concatenate([p.c for p in programs]), cones
 
 
@@ -166,8 +163,11 @@ def _solve_clarabel(programs: list[Program]) -> tuple[str, np.ndarray | None]:
     for key, value in SOLVER_OPTIONS.items():
         setattr(settings, key, value)
     n = A.shape[1]
+    P = sp.csc_array(
+        (np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(n + 1, dtype=np.int64)), shape=(n, n)
+    )
     try:
-        solution = clarabel.DefaultSolver(sp.csc_array((n, n)), c, A, b, cones, settings).solve()
+        solution = clarabel.DefaultSolver(P, c, A, b, cones, settings).solve()
     except Exception as exc:  # Clarabel's errors on bad data have no common type
         raise SolverError(f"{SOLVER} failed on a placement program: {exc}") from None
     status = STATUS.get(str(solution.status), "solver_error")
