@@ -197,6 +197,7 @@ class BaseModel:
     travel_radius: float = 0.0
     _stats: dict = field(default_factory=dict)
     _names: dict = field(default_factory=dict)
+    _programs: dict = field(default_factory=dict)
 
     def program_names(self, keep: tuple[int, ...] = ()) -> tuple[tuple[str, ...], np.ndarray]:
         """The variables of a program whose keep-out rows belong to the keep-outs ``keep``
@@ -346,6 +347,92 @@ def build_base_model(
 # ----------------------------------------------------------------------------- program
 
 
+def _static_rows(model: BaseModel, combo, names: tuple[str, ...], sl: np.ndarray) -> dict:
+    """The parts of :func:`build_base_program` that depend only on the discrete choice and
+    the variables (cached on the model): the objective, the rows that do not move with
+    the yaw or the linearisation point, and the coefficients of those whose right-hand
+    sides (and yaw-step column) do."""
+    key = (combo, names)
+    got = model._programs.get(key)
+    if got is not None:
+        return got
+    index = {nm: i for i, nm in enumerate(names)}
+    n = len(names)
+    ic = [index["c0"], index["c1"]]
+
+    def rows(C2, label, **extra):
+        C2 = np.atleast_2d(np.asarray(C2, dtype=float))
+        G = np.zeros((len(C2), n))
+        G[:, ic] = C2
+        for name, coef in extra.items():
+            G[:, index[name]] += coef
+        return G
+
+    c = np.zeros(n)
+    c[sl] = -BIG_M
+    c[index["s_short"]] = -W_SHORT
+    c[index["tr"]], c[index["tu"]], c[index["pm"]] = -1.0, -R_BASE, -W_PAN
+    c[index["t"]], c[index["tl"]] = W_T, W_LAT
+    G = np.zeros((len(sl), n))
+    G[np.arange(len(sl)), sl] = -1.0
+    fixed = [(G, np.zeros(len(sl)), "slack")]
+    fixed.append((np.eye(n)[index["s_short"]][None] * -1.0, np.zeros(1), "slack"))
+    bounds = rows(
+        np.zeros((7, 2)),
+        "bounds",
+        t=np.array([1, 0, 0, 0, 0, 0, -1.0]),
+        tl=np.array([0, 1, 0, 0, 0, 0, 0.0]),
+        d=np.array([0, 0, 1, -1, 1, -1, 0.0]),
+        tu=np.array([0, 0, 0, 0, -1, -1, 0.0]),
+        s_short=np.array([0, 0, 0, 0, 0, 0, -1.0]),
+    )
+    A, b, _ = model.region_pieces[combo[0]]
+    region = rows(A, "region", s_region=-1.0)
+    targets = []
+    for m, oi in zip(model.targets, combo[1], strict=True):
+        opt = m.options[oi]
+        sr, sla, spn = f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}"
+        if opt.kind != "radial":
+            targets.append(None)
+            continue
+        p = opt.point
+        lo, hi = opt.interval
+        e, nn = opt.e, opt.n
+        ep, np_ = float(e @ p), float(nn @ p)
+        bl, bh = opt.lateral_band
+        blocks = [
+            (rows(np.array([e, -e]), "", **{sr: -1.0}), [ep - lo, hi - ep], "reach"),
+            (rows(np.array([e, -e]), "", t=1.0), [ep - lo, hi - ep], "margin"),
+            (rows(np.array([-nn, nn]), "", **{sla: -1.0}), [bh - np_, np_ - bl], "lateral"),
+            (rows(np.array([nn, -nn]), "", tl=1.0), [np_ - bl, bh - np_], "lateral_margin"),
+        ]
+        blocks = [(G, np.asarray(h, dtype=float), label) for G, h, label in blocks]
+        dp = -model.frame.pan_sign
+        pan = rows(
+            np.zeros((4, 2)),
+            "pan",
+            d=np.array([dp, -dp, dp, -dp]),
+            **{spn: np.array([-1.0, -1.0, 0, 0])},
+            pm=np.array([0, 0, -1.0, -1.0]),
+        )
+        targets.append((blocks, pan, float(math.atan2(e[1], e[0]))))
+    got = {
+        "index": index,
+        "c": c,
+        "fixed": fixed,
+        "bounds": bounds,
+        "region": region,
+        "targets": targets,
+        "keep": {
+            k: index[f"s_keep:{k}"] for k in (nm[7:] for nm in names if nm.startswith("s_keep:"))
+        },
+    }
+    if len(model._programs) >= 64:
+        model._programs.clear()
+    model._programs[key] = got
+    return got
+
+
 def build_base_program(
     model: BaseModel,
     combo,
@@ -357,7 +444,8 @@ def build_base_program(
     """The convex program at yaw yaw_k + d (|d| <= trust), linearised about c_k."""
     edges = edges or {}
     names, sl = model.program_names(tuple(sorted({int(model.keep_outs.owner[i]) for i in edges})))
-    P = Program(names)
+    st = _static_rows(model, combo, names, sl)
+    P = Program(names, list(st["fixed"]), [], st["c"].copy())
     I = P.index
     n = P.n
     ic = [I["c0"], I["c1"]]
@@ -373,24 +461,13 @@ def build_base_program(
     Rk = rot2(yaw_k)
     rcb = Rk @ model.c_body
     g = J @ rcb  # d(R c_b)/d(yaw)
-    G = np.zeros((len(sl), n))
-    G[np.arange(len(sl)), sl] = -1.0
-    P.le(G, 0.0, "slack")
-    P.le(np.eye(n)[I["s_short"]] * -1.0, 0.0, "slack")
-    P.c[sl] = -BIG_M
-    P.c[I["s_short"]] = -W_SHORT
-    P.c[I["tr"]], P.c[I["tu"]], P.c[I["pm"]] = -1.0, -R_BASE, -W_PAN
-    P.c[I["t"]], P.c[I["tl"]] = W_T, W_LAT
     dyaw = yaw_k - model.current[2]
-    add(
-        np.zeros((7, 2)),
-        [T_CAP, TL_CAP, trust, trust, -dyaw, dyaw, -model.t_required],
-        "bounds",
-        t=np.array([1, 0, 0, 0, 0, 0, -1.0]),
-        tl=np.array([0, 1, 0, 0, 0, 0, 0.0]),
-        d=np.array([0, 0, 1, -1, 1, -1, 0.0]),
-        tu=np.array([0, 0, 0, 0, -1, -1, 0.0]),
-        s_short=np.array([0, 0, 0, 0, 0, 0, -1.0]),
+    P.blocks.append(
+        (
+            st["bounds"],
+            np.array([T_CAP, TL_CAP, trust, trust, -dyaw, dyaw, -model.t_required], dtype=float),
+            "bounds",
+        )
     )
     # b = c - R_k c_b - d g;  travel |b - b0| <= tr
     V = np.zeros((2, n))
@@ -398,39 +475,29 @@ def build_base_program(
     V[:, I["d"]] = -g
     P.cone(np.eye(n)[I["tr"]], 0.0, V, -rcb - np.array(model.current[:2]))
     A, b, _ = model.region_pieces[combo[0]]
-    add(A, b + A @ rcb, "region", d=-(A @ g), s_region=-1.0)
+    G = st["region"].copy()
+    G[:, I["d"]] += -(A @ g)
+    P.blocks.append((G, np.asarray(b + A @ rcb, dtype=float), "region"))
     plo, phi = model.frame.pan_limits_rad
     s_pan = model.frame.pan_sign
     pmid = model.frame.pan_mid_rad
-    for m, oi in zip(model.targets, combo[1], strict=True):
+    for m, oi, fixed in zip(model.targets, combo[1], st["targets"], strict=True):
         opt = m.options[oi]
-        sr, sla, spn = f"s_reach:{m.name}", f"s_lat:{m.name}", f"s_pan:{m.name}"
+        sr, spn = f"s_reach:{m.name}", f"s_pan:{m.name}"
         p = opt.point
         lo, hi = opt.interval
         off_lo, off_hi = opt.pan_offset
-        if opt.kind == "radial":
-            e, nn = opt.e, opt.n
-            ep, np_ = float(e @ p), float(nn @ p)
-            bl, bh = opt.lateral_band
-            add(np.array([e, -e]), [ep - lo, hi - ep], "reach", **{sr: -1.0})
-            add(np.array([e, -e]), [ep - lo, hi - ep], "margin", t=1.0)
-            add(np.array([-nn, nn]), [bh - np_, np_ - bl], "lateral", **{sla: -1.0})
-            add(np.array([nn, -nn]), [np_ - bl, bh - np_], "lateral_margin", tl=1.0)
-            pan_k = float(model.pan_of(math.atan2(e[1], e[0]), yaw_k))
-            dp = -s_pan  # d(pan)/d(yaw)
-            add(
-                np.zeros((4, 2)),
-                [
-                    phi - PAN_MARGIN_RAD - off_hi - pan_k,
-                    pan_k + off_lo - plo - PAN_MARGIN_RAD,
-                    pmid - pan_k,
-                    pan_k - pmid,
-                ],
-                "pan",
-                d=np.array([dp, -dp, dp, -dp]),
-                **{spn: np.array([-1.0, -1.0, 0, 0])},
-                pm=np.array([0, 0, -1.0, -1.0]),
-            )
+        if fixed is not None:
+            blocks, pan_G, az = fixed
+            P.blocks.extend(blocks)
+            pan_k = float(model.pan_of(az, yaw_k))
+            h = [
+                phi - PAN_MARGIN_RAD - off_hi - pan_k,
+                pan_k + off_lo - plo - PAN_MARGIN_RAD,
+                pmid - pan_k,
+                pan_k - pmid,
+            ]
+            P.blocks.append((pan_G, np.array(h, dtype=float), "pan"))
         else:
             Vm = np.zeros((2, n))
             Vm[:, ic] = -np.eye(2)
@@ -464,18 +531,26 @@ def build_base_program(
                 **{spn: np.array([-1.0, -1.0, 0, 0])},
                 pm=np.array([0, 0, -1.0, -1.0]),
             )
-    # keep-outs: n . b >= beta + radius
-    rad = model.footprint_radius
-    for ki in sorted(edges):
-        ch = edges[ki]
-        k = int(model.keep_outs.owner[ki])
-        if ch[0] == "K":
-            AK, bK = model.keep_outs.planes(ki)
-            nv, beta = AK[ch[1]], bK[ch[1]]
-        else:
-            nv, beta = np.asarray(ch[1]), ch[2]
-        # -n . (c - R_k c_b - d g) <= -beta - rad
-        add(-nv, -beta - rad - nv @ rcb, "keep_out", d=float(nv @ g), **{f"s_keep:{k}": -1.0})
+    # keep-outs: n . b >= beta + radius, one row per piece:
+    # -n . (c - R_k c_b - d g) <= -beta - rad
+    if edges:
+        rad = model.footprint_radius
+        order = sorted(edges)
+        G = np.zeros((len(order), n))
+        h = np.empty(len(order))
+        for r, ki in enumerate(order):
+            ch = edges[ki]
+            k = int(model.keep_outs.owner[ki])
+            if ch[0] == "K":
+                AK, bK = model.keep_outs.planes(ki)
+                nv, beta = AK[ch[1]], bK[ch[1]]
+            else:
+                nv, beta = np.asarray(ch[1]), ch[2]
+            G[r, ic] = -nv
+            G[r, I["d"]] = float(nv @ g)
+            G[r, st["keep"][str(k)]] = -1.0
+            h[r] = -beta - rad - nv @ rcb
+        P.blocks.append((G, h, "keep_out"))
     return P
 
 
