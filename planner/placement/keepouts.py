@@ -3,8 +3,9 @@
 A placement's keep-outs arrive as polygons; each is cut into convex pieces
 (:func:`planner.placement.convex.convex_pieces`) and every piece is stored once in padded
 arrays (vertices, unit outward normals, offsets) so that the clearance of a footprint
-from many pieces is one numpy expression, not a Python loop per piece. A k-d tree over
-the pieces' bounding circles answers "which pieces come within r of this point", so each
+from many pieces is one numpy expression, not a Python loop per piece. A test of every
+piece's bounding circle (a k-d tree over them, for many pieces) answers "which pieces
+come within r of this point", so each
 step of the search looks only at the pieces that can matter there: the cost of a
 placement grows with the keep-outs near the poses it visits, plus one linear pass to
 build. Pieces that cannot touch the footprint anywhere its origin may go are dropped when
@@ -27,6 +28,9 @@ from planner.placement.convex import convex_pieces, halfplanes
 __all__ = ["KeepOuts"]
 
 _CHUNK = 2_000_000  # elements per intermediate array of the vectorised clearances
+_BRUTE_MAX = 4096
+"""Pieces up to which :meth:`KeepOuts.near` tests every piece's bounding circle rather
+than query the k-d tree (the same answer; below this the query's overhead costs more)."""
 
 
 class KeepOuts:
@@ -123,6 +127,9 @@ class KeepOuts:
         r = float(np.max(np.linalg.norm(pts - c, axis=1))) + reach
         if not math.isfinite(r):
             return np.arange(len(self))
+        if len(self) <= _BRUTE_MAX:  # every piece's circle: cheaper than the tree's query
+            d = np.linalg.norm(self.centre - c, axis=1) - self.radius
+            return np.flatnonzero(d <= r)
         cand = np.asarray(self._tree.query_ball_point(c, r + self._r_max), dtype=int)
         if not len(cand):
             return cand
