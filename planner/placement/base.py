@@ -740,6 +740,9 @@ class BaseSearch:
     def program(self, combo, yaw, point, trust, edges) -> Program:
         return build_base_program(self.model, combo, yaw, point, trust, edges)
 
+    def programs(self, combo, yaw, point, trust, edges) -> list[Program]:
+        return [build_base_program(self.model, combo, yaw, point, trust, e) for e in edges]
+
     def evaluate(self, combos, points, yaws, edges, bounds=None) -> list[Candidate]:
         """Candidates with their exact merit (one merit evaluation per discrete choice)."""
         model = self.model

@@ -368,25 +368,44 @@ def build_program(
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
     """
-    edges = edges or {}
-    names, slack = model.program_names(
-        tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
-    )
-    key = ("base", combo, float(theta_k), np.asarray(y_k, float).tobytes(), trust, kappa)
-    key = (*key, pan_cones, names)
-    lru = model._static.setdefault("programs", {})
-    base = lru.get(key)
-    if base is None:  # the rows every keep-out choice shares (branch and bound's children)
-        base = _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones)
-        if len(lru) >= 8:
-            lru.clear()
-        lru[key] = base
-    P = Program(names, list(base.blocks), list(base.cones), base.c.copy())
-    if edges:
-        Rk = rot2(theta_k)
-        clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
-        _keep_out_rows(model, P, edges, Rk, np.asarray(y_k, dtype=float), clr)
-    return P
+    return build_programs(model, combo, theta_k, y_k, trust, kappa, [edges or {}], pan_cones)[0]
+
+
+def build_programs(
+    model: FixtureModel,
+    combo: tuple[int, tuple[int, ...]],
+    theta_k: float,
+    y_k: np.ndarray,
+    trust: float,
+    kappa: float,
+    edges_list: list[dict],
+    pan_cones: bool = True,
+) -> list[Program]:
+    """:func:`build_program` for several keep-out edge choices at one linearisation
+    (branch and bound's children), their keep-out rows computed together."""
+    Rk = rot2(theta_k)
+    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+    y_k = np.asarray(y_k, dtype=float)
+    pairs = list(dict.fromkeys((i, e[i]) for e in edges_list for i in sorted(e)))
+    parts = _keep_out_parts(model, pairs, Rk, y_k, clr) if pairs else {}
+    out = []
+    for edges in edges_list:
+        names, slack = model.program_names(
+            tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
+        )
+        key = ("base", combo, float(theta_k), y_k.tobytes(), trust, kappa, pan_cones, names)
+        lru = model._static.setdefault("programs", {})
+        base = lru.get(key)
+        if base is None:  # the rows every keep-out choice shares (branch and bound's children)
+            base = _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones)
+            if len(lru) >= 8:
+                lru.clear()
+            lru[key] = base
+        P = Program(names, list(base.blocks), list(base.cones), base.c.copy())
+        if edges:
+            _keep_out_rows(model, P, edges, parts)
+        out.append(P)
+    return out
 
 
 def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones) -> Program:
@@ -428,46 +447,59 @@ def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_co
     return P
 
 
-def _keep_out_rows(model, P: Program, edges: dict, Rk, y_k, clr) -> None:
-    """The keep-out rows of a program, one block: for each piece and its edge, the
+def _keep_out_parts(model, pairs: list, Rk, y_k, clr) -> dict:
+    """The keep-out rows of (piece, edge) pairs, (Y (r, 2), h (r,), d (r,)) each: the
     footprint's vertices on the far side of the piece's edge ("K"), or the piece's vertices
-    on the far side of the footprint's edge ("F"), by the clearance, each with its
-    keep-out's slack; linear in y and the yaw step d (R(theta_k + d) ~ R_k + d J R_k)."""
+    on the far side of the footprint's edge ("F"), by the clearance; linear in y and the
+    yaw step d (R(theta_k + d) ~ R_k + d J R_k). Computed together for every pair."""
     keep = model.keep_outs
     feet = model.foot_vertices
     JR = J @ Rk
-    Ys, hs, ds, ss = [], [], [], []
-    pieces = sorted(edges)
-    slack_of = {k: P.index[f"s_keep:{k}"] for k in {int(keep.owner[i]) for i in pieces}}
-    kk = np.array([i for i in pieces if edges[i][0] == "K"], dtype=int)
-    if len(kk):  # the footprint's vertices beyond edge j of piece i
-        jj = np.array([edges[i][1] for i in kk], dtype=int)
+    out = {}
+    kp = [(i, e) for i, e in pairs if e[0] == "K"]
+    if kp:  # the footprint's vertices beyond edge j of piece i
+        kk = np.array([i for i, _ in kp], dtype=int)
+        jj = np.array([e[1] for _, e in kp], dtype=int)
         M, beta = keep.A[kk, jj], keep.b[kk, jj]  # (E, 2), (E,)
         mR = M @ Rk
-        nf = len(feet)
-        Ys.append(np.repeat(mR, nf, axis=0))
-        hs.append(((M @ model.c_world - beta - clr)[:, None] + mR @ feet.T).reshape(-1))
-        ds.append((M @ ((y_k[None, :] - feet) @ JR.T).T).reshape(-1))
-        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in kk], nf))
-    ff = np.array([i for i in pieces if edges[i][0] == "F"], dtype=int)
-    if len(ff):  # the piece's vertices beyond edge j of footprint piece f
+        Y = np.repeat(mR[:, None, :], len(feet), axis=1)
+        h = (M @ model.c_world - beta - clr)[:, None] + mR @ feet.T
+        d = M @ ((y_k[None, :] - feet) @ JR.T).T
+        for r, pair in enumerate(kp):
+            out[pair] = (Y[r], h[r], d[r])
+    fp = [(i, e) for i, e in pairs if e[0] == "F"]
+    if fp:  # the piece's vertices beyond edge j of footprint piece f
+        ff = np.array([i for i, _ in fp], dtype=int)
         counts = keep.counts[ff]
         rows = np.repeat(ff, counts)
         verts = np.concatenate([np.arange(c) for c in counts])
-        mu = np.array([model.footprint_planes[edges[i][1]][0][edges[i][2]] for i in ff])
-        phi = np.array([model.footprint_planes[edges[i][1]][1][edges[i][2]] for i in ff])
+        mu = np.array([model.footprint_planes[e[1]][0][e[2]] for _, e in fp])
+        phi = np.array([model.footprint_planes[e[1]][1][e[2]] for _, e in fp])
         mu, phi = np.repeat(mu, counts, axis=0), np.repeat(phi, counts)
         W = (keep.V[rows, verts] - model.c_world) @ Rk  # rows: R_k^T (v - c)
-        Ys.append(-mu)
-        hs.append(np.einsum("rk,rk->r", W, mu) - phi - clr)
-        ds.append(np.einsum("rk,rk->r", W @ J.T, mu))
-        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in ff], counts))
-    Y = np.vstack(Ys)
+        h = np.einsum("rk,rk->r", W, mu) - phi - clr
+        d = np.einsum("rk,rk->r", W @ J.T, mu)
+        ends = np.cumsum(counts)
+        for r, pair in enumerate(fp):
+            sl = slice(ends[r] - counts[r], ends[r])
+            out[pair] = (-mu[sl], h[sl], d[sl])
+    return out
+
+
+def _keep_out_rows(model, P: Program, edges: dict, parts: dict) -> None:
+    """The keep-out rows of a program (:func:`_keep_out_parts`), one block: the "K" pieces
+    then the "F" pieces, each in piece order, each row with its keep-out's slack."""
+    keep = model.keep_outs
+    pieces = sorted(edges)
+    order = [i for i in pieces if edges[i][0] == "K"] + [i for i in pieces if edges[i][0] == "F"]
+    got = [parts[(i, edges[i])] for i in order]
+    Y = np.concatenate([g[0] for g in got])
     G = np.zeros((len(Y), P.n))
     G[:, [P.index["y0"], P.index["y1"]]] = Y
-    G[:, P.index["d"]] = np.concatenate(ds)
-    G[np.arange(len(Y)), np.concatenate(ss)] = -1.0
-    P.le(G, np.concatenate(hs), "keep_out")
+    G[:, P.index["d"]] = np.concatenate([g[2] for g in got])
+    slack = [P.index[f"s_keep:{int(keep.owner[i])}"] for i in order]
+    G[np.arange(len(Y)), np.repeat(slack, [len(g[1]) for g in got])] = -1.0
+    P.le(G, np.concatenate([g[1] for g in got]), "keep_out")
 
 
 def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, pan_cones):
@@ -829,6 +861,9 @@ class FixtureSearch:
 
     def program(self, combo, yaw, point, trust, edges) -> Program:
         return build_program(self.model, combo, yaw, point, trust, self.kappa, edges)
+
+    def programs(self, combo, yaw, point, trust, edges) -> list[Program]:
+        return build_programs(self.model, combo, yaw, point, trust, self.kappa, list(edges))
 
     def evaluate(self, combos, points, yaws, edges, bounds=None) -> list[Candidate]:
         """Candidates with their exact merit (one merit evaluation per discrete choice)."""

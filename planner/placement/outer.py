@@ -141,6 +141,13 @@ class PlacementSearch(Protocol):
         variables start with the point (two) and include the yaw step "d"."""
         ...
 
+    def programs(
+        self, combo: tuple, yaw: float, point: np.ndarray, trust: float, edges: Sequence[dict]
+    ) -> list[Program]:
+        """:meth:`program` for each of several keep-out edge choices (branch and bound's
+        children), built together."""
+        ...
+
     def evaluate(
         self,
         combos: Sequence[tuple],
@@ -305,7 +312,7 @@ def branch_keep_outs(s: PlacementSearch, root: Candidate) -> Candidate:
                 best = node
             continue
         kids = [{**node.edges, piece: ch} for ch in s.edge_choices(node, piece)]
-        progs = [s.program(node.combo, node.yaw, node.point, 0.0, e) for e in kids]
+        progs = s.programs(node.combo, node.yaw, node.point, 0.0, kids)
         sols = solve_counted(s.stats, progs)
         nodes += len(kids)
         done = [(sol, e) for sol, e in zip(sols, kids, strict=True) if sol.x is not None]
