@@ -410,31 +410,39 @@ def build_programs(
 
 def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones) -> Program:
     """build_program without the keep-out rows."""
-    P = Program(names)
+    key = ("fixed", names)
+    fixed = model._static.get(key)
+    if fixed is None:  # the rows and objective that depend on the variables alone
+        P = Program(names)
+        I = P.index
+        G = np.zeros((len(slack), P.n))
+        G[np.arange(len(slack)), slack] = -1.0
+        P.le(G, 0.0, "slack")
+        P.c[slack] = -BIG_M
+        P.c[I["t"]], P.c[I["tl"]], P.c[I["mv"]], P.c[I["tu"]] = 1.0, W_LAT, -W_MOVE, -W_TURN
+        _Rows(P).add(
+            np.zeros((6, 2)),
+            np.zeros(6),
+            "bounds",
+            t=np.array([1, 0, 0, 0, 0, 0.0]),
+            tl=np.array([0, 1, 0, 0, 0, 0.0]),
+            d=np.array([0, 0, 1, -1, 1, -1.0]),
+            tu=np.array([0, 0, 0, 0, -1, -1.0]),
+        )
+        fixed = model._static[key] = (P.blocks[0], P.blocks[1][0], P.c)
+    P = Program(names, [fixed[0]], [], fixed[2].copy())
     I = P.index
     R = _Rows(P)
     Rk = rot2(theta_k)
     gk = J @ Rk @ y_k
     ep, eth = kappa * model.error_m, kappa * model.error_rad
-    G = np.zeros((len(slack), P.n))
-    G[np.arange(len(slack)), slack] = -1.0
-    P.le(G, 0.0, "slack")
-    P.c[slack] = -BIG_M
-    P.c[I["t"]], P.c[I["tl"]], P.c[I["mv"]], P.c[I["tu"]] = 1.0, W_LAT, -W_MOVE, -W_TURN
     hi_d = lo_d = trust
     if model.yaw_range is not None:
         hi_d = min(hi_d, model.yaw_range[1] - theta_k)
         lo_d = min(lo_d, theta_k - model.yaw_range[0])
     dth = theta_k - model.current[2]
-    R.add(
-        np.zeros((6, 2)),
-        [T_CAP, TL_CAP, max(hi_d, 0.0), max(lo_d, 0.0), -dth, dth],
-        "bounds",
-        t=np.array([1, 0, 0, 0, 0, 0.0]),
-        tl=np.array([0, 1, 0, 0, 0, 0.0]),
-        d=np.array([0, 0, 1, -1, 1, -1.0]),
-        tu=np.array([0, 0, 0, 0, -1, -1.0]),
-    )
+    h = np.array([T_CAP, TL_CAP, max(hi_d, 0.0), max(lo_d, 0.0), -dth, dth], dtype=float)
+    P.blocks.append((fixed[1], h, "bounds"))
     Vm = np.zeros((2, P.n))
     Vm[:, R.iy] = -Rk
     Vm[:, I["d"]] = -gk
@@ -523,13 +531,15 @@ def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, p
         plo, phi = model.frame.pan_limits_rad
         off_lo, off_hi = opt.pan_offset
         mp = PAN_MARGIN_RAD + eth
-        R.add(
-            np.zeros((2, 2)),
-            [phi - mp - off_hi - pan_k, pan_k + off_lo - plo - mp],
-            "pan",
-            d=np.array([s, -s]),
-            **{spn: -1.0},
-        )
+        key = ("pan", m.name, P.names)
+        G = model._static.get(key)
+        if G is None:
+            G = np.zeros((2, P.n))
+            G[:, P.index["d"]] += np.array([s, -s])
+            G[:, P.index[spn]] += -1.0
+            model._static[key] = G
+        h = np.array([phi - mp - off_hi - pan_k, pan_k + off_lo - plo - mp], dtype=float)
+        P.blocks.append((G, h, "pan"))
         return
     _annulus_rows(model, R, opt, p, lo, hi, y_k, theta_k, trust, ep, eth, pan_cones, sr, spn)
 
