@@ -597,6 +597,9 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
                 pan = model.pan_of(np.arctan2(v[:, 1], v[:, 0]), yaw)
             pan_v = pan_violation(model, opt, pan, 0.0)
             pm = np.abs(pan - pmid)
+            if len(choices) == 1:  # nothing to choose between
+                best = (None, t, tl, pm, reach_v, lat_v, pan_v)
+                continue
             viol = reach_v + lat_v + pan_v
             score = (
                 W_T * np.minimum(t, T_CAP)

@@ -703,6 +703,9 @@ def fixture_merit(
                 pan = model.pan_of_direction(np.arctan2(v[:, 1], v[:, 0]), th)
                 rob_v = np.zeros(len(o))
             pan_v = pan_violation(model, opt, pan, eth)
+            if len(choices) == 1:  # nothing to choose between
+                best = (None, t, tl, reach_v, lat_v, pan_v, rob_v)
+                continue
             viol = reach_v + lat_v + pan_v + rob_v
             score = np.minimum(t, T_CAP) + W_LAT * np.minimum(tl, TL_CAP) - BIG_M * viol
             cand = (score, t, tl, reach_v, lat_v, pan_v, rob_v)
