@@ -68,6 +68,9 @@ class KeepOuts:
             lo, hi = p.min(axis=0), p.max(axis=0)
             self.centre[i] = 0.5 * (lo + hi)
             self.radius[i] = float(np.max(np.linalg.norm(p - self.centre[i], axis=1)))
+        # each edge's vector to the next vertex and its squared length (_points_segments)
+        self._AB = np.roll(self.V, -1, axis=1) - self.V
+        self._L2 = np.maximum((self._AB * self._AB).sum(-1), 1e-300)
         self._tree = cKDTree(self.centre) if n else None
         self._near: dict = {}
         self._r_max = float(self.radius.max()) if n else 0.0
@@ -242,7 +245,7 @@ class KeepOuts:
         for r0 in range(0, len(P), step):
             pts = P[r0 : r0 + step]
             depth = (np.einsum("nk,sjk->nsj", pts, A) - b[None]).max(axis=2)
-            dist = _points_segments(pts[None], V).T  # (n, S)
+            dist = _points_segments(pts[None], V, self._AB[idx], self._L2[idx]).T  # (n, S)
             out[r0 : r0 + step] = np.where(depth <= 0, depth, dist)
         return out
 
@@ -281,13 +284,16 @@ def _normals(F: np.ndarray) -> np.ndarray:
     return got
 
 
-def _points_segments(pts: np.ndarray, polys: np.ndarray) -> np.ndarray:
+def _points_segments(pts: np.ndarray, polys: np.ndarray, ab=None, L2=None) -> np.ndarray:
     """(S, v) distance from each of the points pts (S or 1, v, 2) to the closed boundary
-    of the polygon polys[s] (S or 1, m, 2): the smallest over its edges."""
+    of the polygon polys[s] (S or 1, m, 2): the smallest over its edges (``ab``: (S, m, 2)
+    each edge's vector and ``L2``: (S, m) its squared length, if already known)."""
     a = polys[:, None, :, :]  # (S, 1, m, 2)
-    ab = np.roll(polys, -1, axis=1)[:, None, :, :] - a
+    if ab is None:
+        ab = np.roll(polys, -1, axis=1) - polys
+        L2 = np.maximum((ab * ab).sum(-1), 1e-300)
+    ab, L2 = ab[:, None, :, :], L2[:, None, :]
     rel = pts[:, :, None, :] - a  # (S, v, m, 2)
-    L2 = np.maximum((ab * ab).sum(-1), 1e-300)
     t = np.clip((rel * ab).sum(-1) / L2, 0.0, 1.0)
     d = rel - t[..., None] * ab
     return np.sqrt((d * d).sum(-1).min(axis=2))

@@ -37,6 +37,7 @@ SOLVER_OPTIONS: dict = {}
 """Clarabel settings passed on every solve (empty: Clarabel's defaults); tests set
 ``max_iter`` here to force a solver that stops early."""
 _OK = ("optimal", "optimal_inaccurate")
+_ZERO: dict = {}
 
 
 @dataclass
@@ -163,9 +164,12 @@ def _solve_clarabel(programs: list[Program]) -> tuple[str, np.ndarray | None]:
     for key, value in SOLVER_OPTIONS.items():
         setattr(settings, key, value)
     n = A.shape[1]
-    P = sp.csc_array(
-        (np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(n + 1, dtype=np.int64)), shape=(n, n)
-    )
+    P = _ZERO.get(n)
+    if P is None:  # the objective's quadratic part: none (Clarabel keeps no reference to it)
+        P = _ZERO[n] = sp.csc_array((n, n))
+        if len(_ZERO) > 64:
+            _ZERO.clear()
+            _ZERO[n] = P
     try:
         solution = clarabel.DefaultSolver(P, c, A, b, cones, settings).solve()
     except Exception as exc:  # Clarabel's errors on bad data have no common type
