@@ -1071,9 +1071,17 @@ def _margins(model, c: Candidate, kappa) -> dict:
             pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.yaw))
         pan_m = min(pan_m, pan + opt.pan_offset[0] - plo, phi - pan - opt.pan_offset[1])
     keep = math.inf
-    if len(model.every_keep_out):
-        every = np.arange(len(model.every_keep_out))
-        keep = float(model.every_keep_out.polygon_clearance(_feet(model), o, c.yaw, every).min())
+    every = model.every_keep_out
+    if len(every):
+        # the clearance from a piece is at least its bounding circle's distance from the
+        # footprint's (lb); the smallest is found among the pieces whose circles meet the
+        # footprint's, the nearest few, and any other whose lb is below the best of those
+        lb = np.linalg.norm(every.centre - o, axis=1) - every.radius - model.footprint_radius
+        first = np.union1d(np.flatnonzero(lb <= 0.0), np.argsort(lb, kind="stable")[:8])
+        keep = float(every.polygon_clearance(_feet(model), o, c.yaw, first).min())
+        rest = np.setdiff1d(np.flatnonzero(lb < keep), first)
+        if len(rest):
+            keep = min(keep, float(every.polygon_clearance(_feet(model), o, c.yaw, rest).min()))
     depth = -math.inf
     for _A, _b, Vp in model.region_pieces:
         depth = max(depth, -signed_distance(o, Vp))

@@ -82,12 +82,14 @@ class Program:
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """(G, h, row labels)."""
+        G, h = self.rows()
+        return G, h, [b[2] for b in self.blocks for _ in range(len(b[0]))]
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(G, h): the linear rows, every block's in turn."""
         if not self.blocks:
-            return np.zeros((0, self.n)), np.zeros(0), []
-        G = np.vstack([b[0] for b in self.blocks])
-        h = np.concatenate([b[1] for b in self.blocks])
-        labels = [b[2] for b in self.blocks for _ in range(len(b[0]))]
-        return G, h, labels
+            return np.zeros((0, self.n)), np.zeros(0)
+        return np.vstack([b[0] for b in self.blocks]), np.concatenate([b[1] for b in self.blocks])
 
     def solve(self) -> Solution:
         """Solve with Clarabel (:func:`solve_blocks`)."""
@@ -123,7 +125,7 @@ def conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.nd
     ``A x + s = b``, s in the cones) of the block-diagonal program: every block's linear
     rows (one nonnegative cone), then every block's cones (``s = [a . x + a0; V x + v]``),
     the variables block after block."""
-    mats = [p.matrices()[:2] for p in programs]
+    mats = [p.rows() for p in programs]
     m_lin = sum(len(h) for _, h in mats)
     m_cone = sum(1 + len(v) for p in programs for _, _, _, v in p.cones)
     N = sum(p.n for p in programs)
