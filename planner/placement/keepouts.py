@@ -190,25 +190,31 @@ class KeepOuts:
         c, s = math.cos(th), math.sin(th)
         R = np.array([[c, -s], [s, c]])
         best_gap = np.full(len(idx), -np.inf)
-        best: list = [None] * len(idx)
+        # the edge of each row: "K" (foot = -1) or "F" of footprint piece foot; its index
+        foot = np.full(len(idx), -2)
+        edge = np.zeros(len(idx), dtype=int)
+        rows = np.arange(len(idx))
         for fi, F in enumerate(feet):
             F = np.asarray(F, dtype=float)
             Fw = F @ R.T + o
             g = np.einsum("fk,sjk->sjf", Fw, self.A[idx]).min(axis=2) - self.b[idx]  # (S, m)
-            for r, i in enumerate(idx):
-                k = len(self._planes[i][0])
-                j = int(np.argmax(g[r, :k]))
-                if g[r, j] > best_gap[r]:
-                    best_gap[r], best[r] = float(g[r, j]), ("K", j)
+            # the padding repeats each piece's first plane, so the first largest entry of
+            # a row is among the piece's own planes
+            j = np.argmax(g, axis=1)
+            better = g[rows, j] > best_gap
+            best_gap[better], foot[better], edge[better] = g[rows, j][better], -1, j[better]
             if len(F) >= 3:
                 AF = _normals(F)
                 AFw = AF @ R.T
                 kk = np.einsum("jk,svk->sjv", AFw, self.V[idx]).min(axis=2)  # (S, j)
                 g2 = kk - (Fw @ AFw.T).max(axis=0)[None]
                 j2 = np.argmax(g2, axis=1)
-                for r in range(len(idx)):
-                    if g2[r, j2[r]] > best_gap[r]:
-                        best_gap[r], best[r] = float(g2[r, j2[r]]), ("F", fi, int(j2[r]))
+                better = g2[rows, j2] > best_gap
+                best_gap[better], foot[better], edge[better] = g2[rows, j2][better], fi, j2[better]
+        best = [
+            None if f == -2 else ("K", j) if f == -1 else ("F", f, j)
+            for f, j in zip(foot.tolist(), edge.tolist(), strict=True)
+        ]
         return list(zip(best_gap.tolist(), best, strict=True))
 
     def polygon_clearance(self, feet: Sequence[np.ndarray], o: np.ndarray, th: float, idx):
