@@ -126,8 +126,11 @@ class KeepOuts:
         return got
 
     def _near_query(self, pts: np.ndarray, reach: float) -> np.ndarray:
-        c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        r = float(np.max(np.linalg.norm(pts - c, axis=1))) + reach
+        if len(pts) == 1:  # the circle of one point: the point itself (exactly)
+            c, r = pts[0], float(reach)
+        else:
+            c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+            r = float(np.max(np.linalg.norm(pts - c, axis=1))) + reach
         if not math.isfinite(r):
             return np.arange(len(self))
         if len(self) <= _BRUTE_MAX:  # every piece's circle: cheaper than the tree's query

@@ -153,9 +153,9 @@ def conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.nd
     # zeros left out: stored, they would enter Clarabel's factorisation (twice the time);
     # nonzero() of the transpose walks A column by column, rows ascending (CSC's order)
     col, row = np.nonzero(At)
-    indptr = np.zeros(N + 1, dtype=np.int64)
+    indptr = np.zeros(N + 1, dtype=np.int32)  # scipy's own choice at these sizes
     np.cumsum(np.bincount(col, minlength=N), out=indptr[1:])
-    A = sp.csc_array((At[col, row], row.astype(np.int64), indptr), shape=(m_lin + m_cone, N))
+    A = sp.csc_array((At[col, row], row.astype(np.int32), indptr), shape=(m_lin + m_cone, N))
     return A, b, -np.concatenate([p.c for p in programs]), cones
 
 
