@@ -29,7 +29,7 @@ from placement_helpers import (
 import planner.placement.program as program
 from planner.placement import build_fixture_model, fix_for, fix_kinds, place_fixture
 from planner.placement.convex import convex_pieces
-from planner.placement.fixture import build_program, fixture_merit
+from planner.placement.fixture import build_program, build_programs, fixture_merit
 from planner.problem import load_problem, resolve_targets, robot_for
 from planner.problem.polygon import polygon_area, validate_polygon
 
@@ -277,6 +277,23 @@ def test_clarabel_direct_solves_as_cvxpy_does(side):
             assert a.status == b.status == "optimal"
             assert abs(a.objective - b.objective) < 1e-9
             assert np.allclose(a.x, b.x, atol=1e-9)
+
+
+def test_programs_built_together_are_the_ones_built_apart(side):
+    """build_programs (branch and bound's children, their keep-out rows computed in one
+    pass) gives each program build_program gives for its edges, row for row (exactly)."""
+    problem, robot, r = side
+    model = build_fixture_model(problem, robot=robot)
+    combo = model.combos()[0]
+    y = model.y_of(np.array(r.pose[:2]), r.pose[2])
+    kids = [{}, {0: ("K", 0)}, {0: ("K", 1), 1: ("F", 0, 2)}, {0: ("F", 0, 1), 1: ("K", 2)}]
+    together = build_programs(model, combo, r.pose[2], y, 0.0, 1.0, kids)
+    for edges, P in zip(kids, together, strict=True):
+        Q = build_program(model, combo, r.pose[2], y, 0.0, 1.0, edges)
+        assert P.names == Q.names
+        for a, b in zip(P.matrices(), Q.matrices(), strict=True):
+            assert np.array_equal(np.asarray(a), np.asarray(b))
+        assert np.array_equal(P.c, Q.c)
 
 
 def test_convex_pieces_of_an_l_shape_cover_it():

@@ -122,6 +122,25 @@ def test_packed_clearances_are_the_scalar_ones(pieces, foot, poses, reach):
         assert want <= near
 
 
+def test_near_is_the_same_with_the_tree_and_without(monkeypatch):
+    """near() gives the same pieces from its k-d tree (many pieces) as from testing every
+    piece's bounding circle (up to 4096 pieces), for one point and for several."""
+    rng = np.random.default_rng(3)
+    corners = rng.uniform(-1, 1, (600, 2))
+    sides = rng.uniform(0.005, 0.05, 600)
+    squares = [
+        c + s * np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
+        for c, s in zip(corners, sides, strict=True)
+    ]
+    queries = [(rng.uniform(-1, 1, (k, 2)), r) for k in (1, 1, 2, 8) for r in (0.0, 0.05, 0.3)]
+    direct = [KeepOuts(range(600), squares).near(p, r) for p, r in queries]
+    monkeypatch.setattr("planner.placement.keepouts._BRUTE_MAX", 0)
+    tree = [KeepOuts(range(600), squares).near(p, r) for p, r in queries]
+    for a, b in zip(direct, tree, strict=True):
+        assert np.array_equal(a, b)
+    assert sum(len(a) for a in direct) > 0
+
+
 # --------------------------------------------------------- placement among keep-outs
 
 
