@@ -635,10 +635,12 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
     idx = keep.near(b, rad)
     if len(idx):
         d = keep.point_distances(b, idx)
-        far = (
-            np.linalg.norm(b[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > rad
-        )
-        d[far] = np.inf
+        if len(b) > 1:  # near() of one point is already the test below
+            far = (
+                np.linalg.norm(b[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx]
+                > rad
+            )
+            d[far] = np.inf
         owners, dk = keep.per_keep_out(d, idx)
         short = np.maximum(0.0, rad - dk)
         for j in np.nonzero(short.max(axis=0) > 0)[0]:  # keep-outs clear everywhere add 0

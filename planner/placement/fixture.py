@@ -785,8 +785,9 @@ def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: floa
     if not len(idx):
         return np.zeros(0, dtype=int), np.zeros((len(o), 0))
     g = keep.polygon_gaps(_feet(model), o, th, idx)
-    far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > reach
-    g[far] = np.inf
+    if len(o) > 1:  # near() of one origin is already the test below
+        far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx]
+        g[far > reach] = np.inf
     return keep.per_keep_out(g, idx)
 
 

@@ -262,7 +262,7 @@ class KeepOuts:
         """(S, 2) the boundary point of each piece in idx nearest the point p (2,)."""
         idx = np.asarray(idx, dtype=int)
         a = self.V[idx]
-        ab = np.roll(a, -1, axis=1) - a
+        ab = self._AB[idx]
         L2 = np.maximum(np.einsum("sjk,sjk->sj", ab, ab), 1e-300)
         t = np.clip(np.einsum("sjk,sjk->sj", p[None, None] - a, ab) / L2, 0.0, 1.0)
         proj = a + t[..., None] * ab
