@@ -368,54 +368,81 @@ def build_program(
         edges: {keep-out piece index: ("K", edge) | ("F", footprint piece, edge)}.
         pan_cones: add the (linearised) pan-limit cones of top-down targets.
     """
-    edges = edges or {}
-    names, slack = model.program_names(
-        tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
-    )
-    key = ("base", combo, float(theta_k), np.asarray(y_k, float).tobytes(), trust, kappa)
-    key = (*key, pan_cones, names)
-    lru = model._static.setdefault("programs", {})
-    base = lru.get(key)
-    if base is None:  # the rows every keep-out choice shares (branch and bound's children)
-        base = _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones)
-        if len(lru) >= 8:
-            lru.clear()
-        lru[key] = base
-    P = Program(names, list(base.blocks), list(base.cones), base.c.copy())
-    if edges:
-        Rk = rot2(theta_k)
-        clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
-        _keep_out_rows(model, P, edges, Rk, np.asarray(y_k, dtype=float), clr)
-    return P
+    return build_programs(model, combo, theta_k, y_k, trust, kappa, [edges or {}], pan_cones)[0]
+
+
+def build_programs(
+    model: FixtureModel,
+    combo: tuple[int, tuple[int, ...]],
+    theta_k: float,
+    y_k: np.ndarray,
+    trust: float,
+    kappa: float,
+    edges_list: list[dict],
+    pan_cones: bool = True,
+) -> list[Program]:
+    """:func:`build_program` for several keep-out edge choices at one linearisation
+    (branch and bound's children), their keep-out rows computed together."""
+    Rk = rot2(theta_k)
+    clr = kappa * (model.error_m + model.error_rad * model.footprint_radius)
+    y_k = np.asarray(y_k, dtype=float)
+    pairs = list(dict.fromkeys((i, e[i]) for e in edges_list for i in sorted(e)))
+    parts = _keep_out_parts(model, pairs, Rk, y_k, clr) if pairs else {}
+    out = []
+    for edges in edges_list:
+        names, slack = model.program_names(
+            tuple(sorted({int(model.keep_outs.owner[i]) for i in edges}))
+        )
+        key = ("base", combo, float(theta_k), y_k.tobytes(), trust, kappa, pan_cones, names)
+        lru = model._static.setdefault("programs", {})
+        base = lru.get(key)
+        if base is None:  # the rows every keep-out choice shares (branch and bound's children)
+            base = _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones)
+            if len(lru) >= 8:
+                lru.clear()
+            lru[key] = base
+        P = Program(names, list(base.blocks), list(base.cones), base.c.copy())
+        if edges:
+            _keep_out_rows(model, P, edges, parts)
+        out.append(P)
+    return out
 
 
 def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_cones) -> Program:
     """build_program without the keep-out rows."""
-    P = Program(names)
+    key = ("fixed", names)
+    fixed = model._static.get(key)
+    if fixed is None:  # the rows and objective that depend on the variables alone
+        P = Program(names)
+        I = P.index
+        G = np.zeros((len(slack), P.n))
+        G[np.arange(len(slack)), slack] = -1.0
+        P.le(G, 0.0, "slack")
+        P.c[slack] = -BIG_M
+        P.c[I["t"]], P.c[I["tl"]], P.c[I["mv"]], P.c[I["tu"]] = 1.0, W_LAT, -W_MOVE, -W_TURN
+        _Rows(P).add(
+            np.zeros((6, 2)),
+            np.zeros(6),
+            "bounds",
+            t=np.array([1, 0, 0, 0, 0, 0.0]),
+            tl=np.array([0, 1, 0, 0, 0, 0.0]),
+            d=np.array([0, 0, 1, -1, 1, -1.0]),
+            tu=np.array([0, 0, 0, 0, -1, -1.0]),
+        )
+        fixed = model._static[key] = (P.blocks[0], P.blocks[1][0], P.c)
+    P = Program(names, [fixed[0]], [], fixed[2].copy())
     I = P.index
     R = _Rows(P)
     Rk = rot2(theta_k)
     gk = J @ Rk @ y_k
     ep, eth = kappa * model.error_m, kappa * model.error_rad
-    G = np.zeros((len(slack), P.n))
-    G[np.arange(len(slack)), slack] = -1.0
-    P.le(G, 0.0, "slack")
-    P.c[slack] = -BIG_M
-    P.c[I["t"]], P.c[I["tl"]], P.c[I["mv"]], P.c[I["tu"]] = 1.0, W_LAT, -W_MOVE, -W_TURN
     hi_d = lo_d = trust
     if model.yaw_range is not None:
         hi_d = min(hi_d, model.yaw_range[1] - theta_k)
         lo_d = min(lo_d, theta_k - model.yaw_range[0])
     dth = theta_k - model.current[2]
-    R.add(
-        np.zeros((6, 2)),
-        [T_CAP, TL_CAP, max(hi_d, 0.0), max(lo_d, 0.0), -dth, dth],
-        "bounds",
-        t=np.array([1, 0, 0, 0, 0, 0.0]),
-        tl=np.array([0, 1, 0, 0, 0, 0.0]),
-        d=np.array([0, 0, 1, -1, 1, -1.0]),
-        tu=np.array([0, 0, 0, 0, -1, -1.0]),
-    )
+    h = np.array([T_CAP, TL_CAP, max(hi_d, 0.0), max(lo_d, 0.0), -dth, dth], dtype=float)
+    P.blocks.append((fixed[1], h, "bounds"))
     Vm = np.zeros((2, P.n))
     Vm[:, R.iy] = -Rk
     Vm[:, I["d"]] = -gk
@@ -428,46 +455,59 @@ def _base_program(model, names, slack, combo, theta_k, y_k, trust, kappa, pan_co
     return P
 
 
-def _keep_out_rows(model, P: Program, edges: dict, Rk, y_k, clr) -> None:
-    """The keep-out rows of a program, one block: for each piece and its edge, the
+def _keep_out_parts(model, pairs: list, Rk, y_k, clr) -> dict:
+    """The keep-out rows of (piece, edge) pairs, (Y (r, 2), h (r,), d (r,)) each: the
     footprint's vertices on the far side of the piece's edge ("K"), or the piece's vertices
-    on the far side of the footprint's edge ("F"), by the clearance, each with its
-    keep-out's slack; linear in y and the yaw step d (R(theta_k + d) ~ R_k + d J R_k)."""
+    on the far side of the footprint's edge ("F"), by the clearance; linear in y and the
+    yaw step d (R(theta_k + d) ~ R_k + d J R_k). Computed together for every pair."""
     keep = model.keep_outs
     feet = model.foot_vertices
     JR = J @ Rk
-    Ys, hs, ds, ss = [], [], [], []
-    pieces = sorted(edges)
-    slack_of = {k: P.index[f"s_keep:{k}"] for k in {int(keep.owner[i]) for i in pieces}}
-    kk = np.array([i for i in pieces if edges[i][0] == "K"], dtype=int)
-    if len(kk):  # the footprint's vertices beyond edge j of piece i
-        jj = np.array([edges[i][1] for i in kk], dtype=int)
+    out = {}
+    kp = [(i, e) for i, e in pairs if e[0] == "K"]
+    if kp:  # the footprint's vertices beyond edge j of piece i
+        kk = np.array([i for i, _ in kp], dtype=int)
+        jj = np.array([e[1] for _, e in kp], dtype=int)
         M, beta = keep.A[kk, jj], keep.b[kk, jj]  # (E, 2), (E,)
         mR = M @ Rk
-        nf = len(feet)
-        Ys.append(np.repeat(mR, nf, axis=0))
-        hs.append(((M @ model.c_world - beta - clr)[:, None] + mR @ feet.T).reshape(-1))
-        ds.append((M @ ((y_k[None, :] - feet) @ JR.T).T).reshape(-1))
-        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in kk], nf))
-    ff = np.array([i for i in pieces if edges[i][0] == "F"], dtype=int)
-    if len(ff):  # the piece's vertices beyond edge j of footprint piece f
+        Y = np.repeat(mR[:, None, :], len(feet), axis=1)
+        h = (M @ model.c_world - beta - clr)[:, None] + mR @ feet.T
+        d = M @ ((y_k[None, :] - feet) @ JR.T).T
+        for r, pair in enumerate(kp):
+            out[pair] = (Y[r], h[r], d[r])
+    fp = [(i, e) for i, e in pairs if e[0] == "F"]
+    if fp:  # the piece's vertices beyond edge j of footprint piece f
+        ff = np.array([i for i, _ in fp], dtype=int)
         counts = keep.counts[ff]
         rows = np.repeat(ff, counts)
         verts = np.concatenate([np.arange(c) for c in counts])
-        mu = np.array([model.footprint_planes[edges[i][1]][0][edges[i][2]] for i in ff])
-        phi = np.array([model.footprint_planes[edges[i][1]][1][edges[i][2]] for i in ff])
+        mu = np.array([model.footprint_planes[e[1]][0][e[2]] for _, e in fp])
+        phi = np.array([model.footprint_planes[e[1]][1][e[2]] for _, e in fp])
         mu, phi = np.repeat(mu, counts, axis=0), np.repeat(phi, counts)
         W = (keep.V[rows, verts] - model.c_world) @ Rk  # rows: R_k^T (v - c)
-        Ys.append(-mu)
-        hs.append(np.einsum("rk,rk->r", W, mu) - phi - clr)
-        ds.append(np.einsum("rk,rk->r", W @ J.T, mu))
-        ss.append(np.repeat([slack_of[int(keep.owner[i])] for i in ff], counts))
-    Y = np.vstack(Ys)
+        h = np.einsum("rk,rk->r", W, mu) - phi - clr
+        d = np.einsum("rk,rk->r", W @ J.T, mu)
+        ends = np.cumsum(counts)
+        for r, pair in enumerate(fp):
+            sl = slice(ends[r] - counts[r], ends[r])
+            out[pair] = (-mu[sl], h[sl], d[sl])
+    return out
+
+
+def _keep_out_rows(model, P: Program, edges: dict, parts: dict) -> None:
+    """The keep-out rows of a program (:func:`_keep_out_parts`), one block: the "K" pieces
+    then the "F" pieces, each in piece order, each row with its keep-out's slack."""
+    keep = model.keep_outs
+    pieces = sorted(edges)
+    order = [i for i in pieces if edges[i][0] == "K"] + [i for i in pieces if edges[i][0] == "F"]
+    got = [parts[(i, edges[i])] for i in order]
+    Y = np.concatenate([g[0] for g in got])
     G = np.zeros((len(Y), P.n))
     G[:, [P.index["y0"], P.index["y1"]]] = Y
-    G[:, P.index["d"]] = np.concatenate(ds)
-    G[np.arange(len(Y)), np.concatenate(ss)] = -1.0
-    P.le(G, np.concatenate(hs), "keep_out")
+    G[:, P.index["d"]] = np.concatenate([g[2] for g in got])
+    slack = [P.index[f"s_keep:{int(keep.owner[i])}"] for i in order]
+    G[np.arange(len(Y)), np.repeat(slack, [len(g[1]) for g in got])] = -1.0
+    P.le(G, np.concatenate([g[1] for g in got]), "keep_out")
 
 
 def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, pan_cones):
@@ -491,13 +531,15 @@ def _target_rows(model, R: _Rows, m, opt, theta_k, y_k, trust, ep, eth, kappa, p
         plo, phi = model.frame.pan_limits_rad
         off_lo, off_hi = opt.pan_offset
         mp = PAN_MARGIN_RAD + eth
-        R.add(
-            np.zeros((2, 2)),
-            [phi - mp - off_hi - pan_k, pan_k + off_lo - plo - mp],
-            "pan",
-            d=np.array([s, -s]),
-            **{spn: -1.0},
-        )
+        key = ("pan", m.name, P.names)
+        G = model._static.get(key)
+        if G is None:
+            G = np.zeros((2, P.n))
+            G[:, P.index["d"]] += np.array([s, -s])
+            G[:, P.index[spn]] += -1.0
+            model._static[key] = G
+        h = np.array([phi - mp - off_hi - pan_k, pan_k + off_lo - plo - mp], dtype=float)
+        P.blocks.append((G, h, "pan"))
         return
     _annulus_rows(model, R, opt, p, lo, hi, y_k, theta_k, trust, ep, eth, pan_cones, sr, spn)
 
@@ -661,6 +703,9 @@ def fixture_merit(
                 pan = model.pan_of_direction(np.arctan2(v[:, 1], v[:, 0]), th)
                 rob_v = np.zeros(len(o))
             pan_v = pan_violation(model, opt, pan, eth)
+            if len(choices) == 1:  # nothing to choose between
+                best = (None, t, tl, reach_v, lat_v, pan_v, rob_v)
+                continue
             viol = reach_v + lat_v + pan_v + rob_v
             score = np.minimum(t, T_CAP) + W_LAT * np.minimum(tl, TL_CAP) - BIG_M * viol
             cand = (score, t, tl, reach_v, lat_v, pan_v, rob_v)
@@ -740,8 +785,9 @@ def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: floa
     if not len(idx):
         return np.zeros(0, dtype=int), np.zeros((len(o), 0))
     g = keep.polygon_gaps(_feet(model), o, th, idx)
-    far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx] > reach
-    g[far] = np.inf
+    if len(o) > 1:  # near() of one origin is already the test below
+        far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx]
+        g[far > reach] = np.inf
     return keep.per_keep_out(g, idx)
 
 
@@ -829,6 +875,9 @@ class FixtureSearch:
 
     def program(self, combo, yaw, point, trust, edges) -> Program:
         return build_program(self.model, combo, yaw, point, trust, self.kappa, edges)
+
+    def programs(self, combo, yaw, point, trust, edges) -> list[Program]:
+        return build_programs(self.model, combo, yaw, point, trust, self.kappa, list(edges))
 
     def evaluate(self, combos, points, yaws, edges, bounds=None) -> list[Candidate]:
         """Candidates with their exact merit (one merit evaluation per discrete choice)."""
@@ -1023,9 +1072,17 @@ def _margins(model, c: Candidate, kappa) -> dict:
             pan = float(model.pan_of_direction(math.atan2(v[1], v[0]), c.yaw))
         pan_m = min(pan_m, pan + opt.pan_offset[0] - plo, phi - pan - opt.pan_offset[1])
     keep = math.inf
-    if len(model.every_keep_out):
-        every = np.arange(len(model.every_keep_out))
-        keep = float(model.every_keep_out.polygon_clearance(_feet(model), o, c.yaw, every).min())
+    every = model.every_keep_out
+    if len(every):
+        # the clearance from a piece is at least its bounding circle's distance from the
+        # footprint's (lb); the smallest is found among the pieces whose circles meet the
+        # footprint's, the nearest few, and any other whose lb is below the best of those
+        lb = np.linalg.norm(every.centre - o, axis=1) - every.radius - model.footprint_radius
+        first = np.union1d(np.flatnonzero(lb <= 0.0), np.argsort(lb, kind="stable")[:8])
+        keep = float(every.polygon_clearance(_feet(model), o, c.yaw, first).min())
+        rest = np.setdiff1d(np.flatnonzero(lb < keep), first)
+        if len(rest):
+            keep = min(keep, float(every.polygon_clearance(_feet(model), o, c.yaw, rest).min()))
     depth = -math.inf
     for _A, _b, Vp in model.region_pieces:
         depth = max(depth, -signed_distance(o, Vp))

@@ -3,8 +3,9 @@
 A placement's keep-outs arrive as polygons; each is cut into convex pieces
 (:func:`planner.placement.convex.convex_pieces`) and every piece is stored once in padded
 arrays (vertices, unit outward normals, offsets) so that the clearance of a footprint
-from many pieces is one numpy expression, not a Python loop per piece. A k-d tree over
-the pieces' bounding circles answers "which pieces come within r of this point", so each
+from many pieces is one numpy expression, not a Python loop per piece. A test of every
+piece's bounding circle (a k-d tree over them, for many pieces) answers "which pieces
+come within r of this point", so each
 step of the search looks only at the pieces that can matter there: the cost of a
 placement grows with the keep-outs near the poses it visits, plus one linear pass to
 build. Pieces that cannot touch the footprint anywhere its origin may go are dropped when
@@ -27,6 +28,9 @@ from planner.placement.convex import convex_pieces, halfplanes
 __all__ = ["KeepOuts"]
 
 _CHUNK = 2_000_000  # elements per intermediate array of the vectorised clearances
+_BRUTE_MAX = 4096
+"""Pieces up to which :meth:`KeepOuts.near` tests every piece's bounding circle rather
+than query the k-d tree (the same answer; below this the query's overhead costs more)."""
 
 
 class KeepOuts:
@@ -64,6 +68,9 @@ class KeepOuts:
             lo, hi = p.min(axis=0), p.max(axis=0)
             self.centre[i] = 0.5 * (lo + hi)
             self.radius[i] = float(np.max(np.linalg.norm(p - self.centre[i], axis=1)))
+        # each edge's vector to the next vertex and its squared length (_points_segments)
+        self._AB = np.roll(self.V, -1, axis=1) - self.V
+        self._L2 = np.maximum((self._AB * self._AB).sum(-1), 1e-300)
         self._tree = cKDTree(self.centre) if n else None
         self._near: dict = {}
         self._r_max = float(self.radius.max()) if n else 0.0
@@ -119,10 +126,16 @@ class KeepOuts:
         return got
 
     def _near_query(self, pts: np.ndarray, reach: float) -> np.ndarray:
-        c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        r = float(np.max(np.linalg.norm(pts - c, axis=1))) + reach
+        if len(pts) == 1:  # the circle of one point: the point itself (exactly)
+            c, r = pts[0], float(reach)
+        else:
+            c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+            r = float(np.max(np.linalg.norm(pts - c, axis=1))) + reach
         if not math.isfinite(r):
             return np.arange(len(self))
+        if len(self) <= _BRUTE_MAX:  # every piece's circle: cheaper than the tree's query
+            d = np.linalg.norm(self.centre - c, axis=1) - self.radius
+            return np.flatnonzero(d <= r)
         cand = np.asarray(self._tree.query_ball_point(c, r + self._r_max), dtype=int)
         if not len(cand):
             return cand
@@ -180,25 +193,31 @@ class KeepOuts:
         c, s = math.cos(th), math.sin(th)
         R = np.array([[c, -s], [s, c]])
         best_gap = np.full(len(idx), -np.inf)
-        best: list = [None] * len(idx)
+        # the edge of each row: "K" (foot = -1) or "F" of footprint piece foot; its index
+        foot = np.full(len(idx), -2)
+        edge = np.zeros(len(idx), dtype=int)
+        rows = np.arange(len(idx))
         for fi, F in enumerate(feet):
             F = np.asarray(F, dtype=float)
             Fw = F @ R.T + o
             g = np.einsum("fk,sjk->sjf", Fw, self.A[idx]).min(axis=2) - self.b[idx]  # (S, m)
-            for r, i in enumerate(idx):
-                k = len(self._planes[i][0])
-                j = int(np.argmax(g[r, :k]))
-                if g[r, j] > best_gap[r]:
-                    best_gap[r], best[r] = float(g[r, j]), ("K", j)
+            # the padding repeats each piece's first plane, so the first largest entry of
+            # a row is among the piece's own planes
+            j = np.argmax(g, axis=1)
+            better = g[rows, j] > best_gap
+            best_gap[better], foot[better], edge[better] = g[rows, j][better], -1, j[better]
             if len(F) >= 3:
                 AF = _normals(F)
                 AFw = AF @ R.T
                 kk = np.einsum("jk,svk->sjv", AFw, self.V[idx]).min(axis=2)  # (S, j)
                 g2 = kk - (Fw @ AFw.T).max(axis=0)[None]
                 j2 = np.argmax(g2, axis=1)
-                for r in range(len(idx)):
-                    if g2[r, j2[r]] > best_gap[r]:
-                        best_gap[r], best[r] = float(g2[r, j2[r]]), ("F", fi, int(j2[r]))
+                better = g2[rows, j2] > best_gap
+                best_gap[better], foot[better], edge[better] = g2[rows, j2][better], fi, j2[better]
+        best = [
+            None if f == -2 else ("K", j) if f == -1 else ("F", f, j)
+            for f, j in zip(foot.tolist(), edge.tolist(), strict=True)
+        ]
         return list(zip(best_gap.tolist(), best, strict=True))
 
     def polygon_clearance(self, feet: Sequence[np.ndarray], o: np.ndarray, th: float, idx):
@@ -235,7 +254,7 @@ class KeepOuts:
         for r0 in range(0, len(P), step):
             pts = P[r0 : r0 + step]
             depth = (np.einsum("nk,sjk->nsj", pts, A) - b[None]).max(axis=2)
-            dist = _points_segments(pts[None], V).T  # (n, S)
+            dist = _points_segments(pts[None], V, self._AB[idx], self._L2[idx]).T  # (n, S)
             out[r0 : r0 + step] = np.where(depth <= 0, depth, dist)
         return out
 
@@ -243,7 +262,7 @@ class KeepOuts:
         """(S, 2) the boundary point of each piece in idx nearest the point p (2,)."""
         idx = np.asarray(idx, dtype=int)
         a = self.V[idx]
-        ab = np.roll(a, -1, axis=1) - a
+        ab = self._AB[idx]
         L2 = np.maximum(np.einsum("sjk,sjk->sj", ab, ab), 1e-300)
         t = np.clip(np.einsum("sjk,sjk->sj", p[None, None] - a, ab) / L2, 0.0, 1.0)
         proj = a + t[..., None] * ab
@@ -274,13 +293,16 @@ def _normals(F: np.ndarray) -> np.ndarray:
     return got
 
 
-def _points_segments(pts: np.ndarray, polys: np.ndarray) -> np.ndarray:
+def _points_segments(pts: np.ndarray, polys: np.ndarray, ab=None, L2=None) -> np.ndarray:
     """(S, v) distance from each of the points pts (S or 1, v, 2) to the closed boundary
-    of the polygon polys[s] (S or 1, m, 2): the smallest over its edges."""
+    of the polygon polys[s] (S or 1, m, 2): the smallest over its edges (``ab``: (S, m, 2)
+    each edge's vector and ``L2``: (S, m) its squared length, if already known)."""
     a = polys[:, None, :, :]  # (S, 1, m, 2)
-    ab = np.roll(polys, -1, axis=1)[:, None, :, :] - a
+    if ab is None:
+        ab = np.roll(polys, -1, axis=1) - polys
+        L2 = np.maximum((ab * ab).sum(-1), 1e-300)
+    ab, L2 = ab[:, None, :, :], L2[:, None, :]
     rel = pts[:, :, None, :] - a  # (S, v, m, 2)
-    L2 = np.maximum((ab * ab).sum(-1), 1e-300)
     t = np.clip((rel * ab).sum(-1) / L2, 0.0, 1.0)
     d = rel - t[..., None] * ab
     return np.sqrt((d * d).sum(-1).min(axis=2))
