@@ -86,6 +86,8 @@ FILES = [
     ("turntable", "problems/fix_turntable_mug_sideways.toml", None, None),
     ("base", "problems/fix_lekiwi_valve.toml", None, None),
     ("base", "problems/fix_lekiwi_wall_socket.toml", None, None),
+    ("base", "problems/fix_lekiwi_around_sofa.toml", None, None),
+    ("base", "problems/fix_lekiwi_tight_socket.toml", None, None),
     ("base", "benchmarks/problems/base_clutter_500.toml", 20.0, 6.0),
 ]
 END_TO_END = [
