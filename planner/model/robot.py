@@ -476,6 +476,7 @@ def prepare_mjcf(root: Element, path: Path) -> str:
 
 
 _MAX_OFFSET_M = 1000.0
+_MIN_LINK_M = 0.001  # upper arm and forearm, across the joint axis
 
 
 def _check_equal_limits(
@@ -505,6 +506,16 @@ def _check_chain_numbers(chain: KinematicChain, where: str) -> None:
             f"{chain.base_body!r} to {chain.tool_frame!r}; robot descriptions are in metres "
             f"and offsets up to {_MAX_OFFSET_M:g} m"
         )
+    # The upper arm (lift -> elbow) and the forearm (elbow -> wrist_flex), each measured
+    # across its joint's axis (the local z): the closed-form solve divides by them.
+    for link, segment in (("upper arm", chain.A[2]), ("forearm", chain.A[3])):
+        length = float(np.hypot(segment[0, 3], segment[1, 3]))
+        if length < _MIN_LINK_M:
+            raise RobotFileError(
+                f"{where}: the {link} in the chain from {chain.base_body!r} to "
+                f"{chain.tool_frame!r} is {1000 * length:.3g} mm long across its joint's "
+                f"axis; the arm's links must be at least {1000 * _MIN_LINK_M:g} mm long"
+            )
 
 
 def _number(text: str | None, default: float) -> float | None:

@@ -1,0 +1,70 @@
+"""Hostile inputs found by a sweep over every subcommand that the other fuzz tests had not
+reached: each must end in one line on stderr naming what is wrong and how to fix it, with
+exit status 2 and no traceback, and must not overwrite anything.
+
+Each case runs the real command through :func:`planner.cli.main` (no stubs).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+import pytest
+from fuzzing import in_directory
+from utils import URDF_WITH_FIVE_JOINTS
+
+from planner.cli import main
+
+
+def _run(argv: list[str], folder: Path) -> tuple[object, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with in_directory(folder), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            result: object = main(argv)
+        except SystemExit as exc:
+            result = exc.code
+    return result, out.getvalue(), err.getvalue()
+
+
+def _refused(argv: list[str], folder: Path, *words: str) -> str:
+    """Run argv; assert exit status 2 and one stderr line holding every word; return it."""
+    result, _out, err = _run(argv, folder)
+    lines = [line for line in err.strip("\n").split("\n") if ": note: " not in line]
+    assert result == 2, (argv, result, err[-2000:])
+    assert "Traceback" not in err, err[-2000:]
+    assert len(lines) == 1 and lines[0].startswith(f"planner {argv[0]}: error: "), err
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    return lines[0]
+
+
+# ------------------------------------------------------------------------ robot files
+
+
+def _zero_length_urdf() -> str:
+    """The five-joint test arm with every joint offset zero: the upper arm and the forearm
+    have no length (the closed-form solve divided by them)."""
+    text = URDF_WITH_FIVE_JOINTS
+    for xyz in ('xyz="0.1 0 0"', 'xyz="0 0 0.05"', 'xyz="0.03 0 0"', 'xyz="0.05 0 0" rpy'):
+        text = text.replace(xyz, 'xyz="0 0 0"' + (" rpy" if xyz.endswith("rpy") else ""))
+    return text
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["ik", "--urdf", "zero.urdf", "--target", "0.01", "0", "0.05", "--approach", "1", "0", "0"],
+        ["describe", "--urdf", "zero.urdf"],
+        ["check", "task.toml"],
+    ],
+    ids=["ik", "describe", "check"],
+)
+def test_a_robot_file_with_zero_length_links_is_refused(tmp_path, argv):
+    (tmp_path / "zero.urdf").write_text(_zero_length_urdf())
+    (tmp_path / "task.toml").write_text(
+        'robot = { urdf = "zero.urdf" }\n[[targets]]\nname = "t"\npoint = [0.0, 0, 0.0]\n'
+        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
+    )
+    _refused(argv, tmp_path, "upper arm", "0 mm", "at least 1 mm")
