@@ -68,3 +68,60 @@ def test_a_robot_file_with_zero_length_links_is_refused(tmp_path, argv):
         'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
     )
     _refused(argv, tmp_path, "upper arm", "0 mm", "at least 1 mm")
+
+
+# ------------------------------------------------------------------------- handover
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+
+
+@pytest.mark.parametrize(
+    "extra,flag",
+    [(["--target", "nope"], "--target"), (["--fps", "nan"], "--fps"), (["--fps", "0"], "--fps")],
+)
+def test_handover_motion_options_need_a_trajectory(tmp_path, extra, flag):
+    """--target and --fps choose the motion of --trajectory; without it they were ignored
+    (a misspelt target name gave exit 0)."""
+    argv = ["handover", str(PROBLEMS / "handover_mug_sideways.toml"), *extra]
+    _refused(argv, tmp_path, flag, "goes with --trajectory")
+
+
+# ---------------------------------------------------------------------- LeKiwi drive
+
+
+@pytest.mark.parametrize(
+    "flag,value,unit",
+    [
+        ("--drive-speed", "1e-300", "0.01 to 3 m/s"),
+        ("--drive-yaw-rate", "1e-300", "1 to 720 deg/s"),
+        ("--drive-accel", "1e-300", "0.01 to 10 m/s^2"),
+        ("--drive-yaw-accel", "0.5", "1 to 3600 deg/s^2"),
+    ],
+)
+@pytest.mark.parametrize("command", ["base", "trajectory"])
+def test_drive_limits_have_a_least_value(tmp_path, command, flag, value, unit):
+    """A drive speed of 1e-300 m/s made 'planner base' report a drive of 5e302 ms and
+    'planner trajectory --fix' end in a ValueError traceback (an array of 1e300 frames)."""
+    argv = [command, str(PROBLEMS / "fix_lekiwi_valve.toml"), flag, value]
+    if command == "trajectory":
+        argv.append("--fix")
+    _refused(argv, tmp_path, flag, unit)
+
+
+def test_a_drive_of_too_many_frames_is_refused(tmp_path):
+    """A slow turn at 1000 frames a second: 90 s of drive, 90,000 frames (about 10 kB each
+    in memory)."""
+    argv = [
+        "trajectory",
+        str(PROBLEMS / "fix_lekiwi_valve.toml"),
+        "--fix",
+        "--drive-yaw-rate",
+        "1",
+        "--fps",
+        "1000",
+        "--out",
+        "t.csv",
+    ]
+    _refused(argv, tmp_path, "frames at --fps 1000", "60,000", "lower --fps")
+    assert not (tmp_path / "t.csv").exists()

@@ -126,15 +126,17 @@ def drive_options(args: argparse.Namespace):
     m = args.drive_margin_mm
     if not (math.isfinite(m) and 0.0 <= m <= 1000.0):
         raise InputError(f"--drive-margin-mm must be from 0 to 1000, got {m:g}")
+    # The least values keep a drive's time (and a trajectory's frames) finite and bounded:
+    # 1e-300 m/s made the drive last 1e300 s.
     checks = (
-        ("--drive-speed", args.drive_speed, 3.0),
-        ("--drive-yaw-rate", args.drive_yaw_rate, 720.0),
-        ("--drive-accel", args.drive_accel, 10.0),
-        ("--drive-yaw-accel", args.drive_yaw_accel, 3600.0),
+        ("--drive-speed", args.drive_speed, 0.01, 3.0, "m/s"),
+        ("--drive-yaw-rate", args.drive_yaw_rate, 1.0, 720.0, "deg/s"),
+        ("--drive-accel", args.drive_accel, 0.01, 10.0, "m/s^2"),
+        ("--drive-yaw-accel", args.drive_yaw_accel, 1.0, 3600.0, "deg/s^2"),
     )
-    for flag, v, most in checks:
-        if not (math.isfinite(v) and 0.0 < v <= most):
-            raise InputError(f"{flag} must be > 0 and at most {most:g}, got {v:g}")
+    for flag, v, least, most, unit in checks:
+        if not (math.isfinite(v) and least <= v <= most):
+            raise InputError(f"{flag} must be from {least:g} to {most:g} {unit}, got {v:g}")
     limits = DriveLimits(
         args.drive_speed,
         math.radians(args.drive_yaw_rate),

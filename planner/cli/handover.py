@@ -106,7 +106,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--target", default=None, help="the target the motion goes to (default: the first)"
     )
     p.add_argument(
-        "--fps", type=float, default=30.0, help="frames per second of --trajectory (default 30)"
+        "--fps", type=float, default=None, help="frames per second of --trajectory (default 30)"
     )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
@@ -124,8 +124,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--seed must be 0 to {2**32 - 1}, got {args.seed}")
     if args.plot is not None:
         check_output_file(args.plot, (".png", ".svg", ".pdf"), "plot", args.force)
-    if args.trajectory is not None:
+    if args.trajectory is None:
+        for flag, value in (("--target", args.target), ("--fps", args.fps)):
+            if value is not None:  # else it would be ignored without a word
+                raise InputError(f"{flag} goes with --trajectory OUT (the motion it plans)")
+    else:
         check_output_file(args.trajectory, (".csv", ".json", ".npz"), "trajectory", args.force)
+        args.fps = 30.0 if args.fps is None else args.fps
         if not (math.isfinite(args.fps) and 1.0 <= args.fps <= MAX_FPS):
             raise InputError(f"--fps must be 1 to {MAX_FPS:g}, got {args.fps:g}")
     problem = load_problem(args.file)

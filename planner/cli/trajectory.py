@@ -434,6 +434,24 @@ def _plan(args: argparse.Namespace):
     return request, sm, traj, mobile
 
 
+MAX_DRIVE_FRAMES = 60_000
+"""Most frames of a LeKiwi drive (as many as the longest arm phase, 60 s at 1000 fps):
+a slow drive at a high --fps would otherwise fill the memory (about 10 kB a frame)."""
+
+
+def _check_drive_frames(drive, args) -> None:
+    fps = getattr(args, "fps", None)  # planner view plays the drive, it writes no frames
+    if fps is None:
+        return
+    frames = math.ceil(drive.duration_s * fps - 1e-9) + 1
+    if frames > MAX_DRIVE_FRAMES:
+        raise InputError(
+            f"the drive lasts {drive.duration_s:.1f} s: {frames:,} frames at --fps {fps:g}, "
+            f"more than the {MAX_DRIVE_FRAMES:,} a drive may have; lower --fps or raise "
+            "the --drive-speed, --drive-yaw-rate and --drive-accel limits"
+        )
+
+
 def _lekiwi_drive(args, problem, base):
     """For a LeKiwi file whose base moves (--fix, --base-pose): (the base fix or None,
     the drive, the floor obstacles, the landing figures or None, the base pose)."""
@@ -461,6 +479,7 @@ def _lekiwi_drive(args, problem, base):
         result = place_base(problem, robot, model=model, samples=args.samples, drive_limits=limits)
         if not result.feasible:
             raise NoFixError(f"{problem.source}: the base fix is infeasible: {result.reason}")
+        _check_drive_frames(result.drive, args)
         return Fix("base", result), result.drive, model.obstacles, result.landing, result.pose
     arm_r, height = travel_envelope(robot)
     obstacles = floor_obstacles(problem, height)
@@ -477,6 +496,7 @@ def _lekiwi_drive(args, problem, base):
     )
     if not drive.feasible:
         raise InputError(f"--base-pose: the base cannot drive there: {drive.reason}")
+    _check_drive_frames(drive, args)
     landing = None
     if mb.odometry_std is not None:
         from planner.ik import solve_ik
