@@ -125,3 +125,36 @@ def test_a_drive_of_too_many_frames_is_refused(tmp_path):
     ]
     _refused(argv, tmp_path, "frames at --fps 1000", "60,000", "lower --fps")
     assert not (tmp_path / "t.csv").exists()
+
+
+# ------------------------------------------------------------------- trajectory outputs
+
+
+@pytest.mark.parametrize(
+    "problem,extra",
+    [
+        ("pick_cube_into_bin.toml", []),  # no base to drive: a TypeError traceback
+        ("fix_placement_usb_side_socket.toml", ["--fix"]),  # a fixture fix, not a drive
+    ],
+)
+def test_a_drive_plot_without_a_drive_is_refused(tmp_path, problem, extra):
+    argv = ["trajectory", str(PROBLEMS / problem), *extra, "--drive-plot", "d.png"]
+    argv += ["--out", "t.csv"]
+    _refused(argv, tmp_path, "--drive-plot", "--fix or --base-pose")
+    assert not (tmp_path / "t.csv").exists() and not (tmp_path / "d.png").exists()
+
+
+def test_an_existing_drive_plot_is_refused_before_the_work(tmp_path):
+    """It was found only after the trajectory had been planned and --out written."""
+    (tmp_path / "d.png").write_bytes(b"old")
+    argv = ["trajectory", str(PROBLEMS / "fix_lekiwi_valve.toml"), "--fix"]
+    argv += ["--drive-plot", "d.png", "--out", "t.csv"]
+    _refused(argv, tmp_path, "'d.png' exists", "--force")
+    assert (tmp_path / "d.png").read_bytes() == b"old"
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_all_targets_refuses_a_drive_plot(tmp_path):
+    argv = ["trajectory", str(PROBLEMS / "fix_lekiwi_valve.toml"), "--fix", "--all-targets"]
+    argv += ["--lerobot", "ds", "--drive-plot", "d.png"]
+    _refused(argv, tmp_path, "--drive-plot", "--all-targets")

@@ -607,6 +607,12 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
         out.print(f"[red]- {f}[/red]")
 
 
+_NO_DRIVE_TO_PLOT = (
+    "--drive-plot draws a LeKiwi drive: it goes with --fix or --base-pose X Y YAW_DEG on a "
+    "problem with a [scene.mobile_base]"
+)
+
+
 def run(args: argparse.Namespace) -> int:
     fps = args.fps
     if not math.isfinite(fps) or fps <= 0 or fps > MAX_FPS:
@@ -616,6 +622,10 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.out, args.force)
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
+    if args.drive_plot is not None:
+        if not (args.fix or args.base_pose):
+            raise InputError(_NO_DRIVE_TO_PLOT)
+        check_output_file(args.drive_plot, (".png",), "drive plot", args.force)
     if args.arm is not None and args.lerobot is None:
         raise InputError(
             "--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR"
@@ -637,6 +647,8 @@ def run(args: argparse.Namespace) -> int:
     if args.all_targets:
         return _run_all_targets(args, repo_id if args.lerobot is not None else None)
     request, sm, traj, mobile = _plan(args)
+    if args.drive_plot is not None and mobile is None:  # --fix of a fixture, not a base
+        raise InputError(_NO_DRIVE_TO_PLOT)
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
     table = tabulate(sm, traj, fps, request.gripper)
@@ -750,7 +762,16 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         )
     if args.target is not None:
         raise InputError("--all-targets plans every target; leave out --target")
-    single = [f for f, v in (("--out", args.out), ("--plot", args.plot), ("--rrd", args.rrd)) if v]
+    single = [
+        f
+        for f, v in (
+            ("--out", args.out),
+            ("--plot", args.plot),
+            ("--drive-plot", args.drive_plot),
+            ("--rrd", args.rrd),
+        )
+        if v
+    ]
     if single:
         raise InputError(
             f"{', '.join(single)} take one target; with --all-targets write only --lerobot "
