@@ -103,8 +103,9 @@ def test_trajectory_table_outputs_and_force(pick, tmp_path, capsys):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--fps", "0"], "--fps must be > 0"),
-        (["--fps", "-5"], "--fps must be > 0"),
+        (["--fps", "0"], "--fps must be from 1 to 1000"),
+        (["--fps", "-5"], "--fps must be from 1 to 1000"),
+        (["--fps", "1e-300"], "--fps must be from 1 to 1000"),
         (["--pre-grasp-mm", "0"], "--pre-grasp-mm must be > 0"),
         (["--pre-grasp-mm", "-3"], "--pre-grasp-mm must be > 0"),
         (["--out", "/nonexistent-folder/a.csv"], "does not exist"),

@@ -141,6 +141,8 @@ line is the approach line. Close the window to quit. On macOS run it with mjpyth
 exit status: 0 done, 2 bad input, no trajectory, or no display.
 """
 
+MIN_FPS = 1.0  # frames a second of --out, at least
+
 
 def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="problem file (.toml)")
@@ -258,7 +260,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=DEFAULT_FPS,
         metavar="N",
-        help=f"frames per second of --out (default {DEFAULT_FPS:g})",
+        help=f"frames per second of --out, {MIN_FPS:g} to {MAX_FPS:g} (default {DEFAULT_FPS:g})",
     )
     o.add_argument(
         "--lerobot",
@@ -615,8 +617,11 @@ _NO_DRIVE_TO_PLOT = (
 
 def run(args: argparse.Namespace) -> int:
     fps = args.fps
-    if not math.isfinite(fps) or fps <= 0 or fps > MAX_FPS:
-        raise InputError(f"--fps must be > 0 and at most {MAX_FPS:g}, got {fps:g}")
+    # At least one frame a second: at 1e-300 the file held the start frame alone.
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise InputError(
+            f"--fps must be from {MIN_FPS:g} to {MAX_FPS:g} frames a second, got {fps:g}"
+        )
     # Check the output paths before the work, so a typo costs nothing.
     if args.out is not None:
         check_output_path(args.out, args.force)
