@@ -158,3 +158,62 @@ def test_all_targets_refuses_a_drive_plot(tmp_path):
     argv = ["trajectory", str(PROBLEMS / "fix_lekiwi_valve.toml"), "--fix", "--all-targets"]
     argv += ["--lerobot", "ds", "--drive-plot", "d.png"]
     _refused(argv, tmp_path, "--drive-plot", "--all-targets")
+
+
+# ------------------------------------------------------------------------- datasets
+
+
+def _dataset(folder: Path, edit_info=None, edit_table=None) -> Path:
+    """A one-episode so101 dataset at folder/ds, info.json and the data file edited."""
+    import json
+
+    import numpy as np
+    import pyarrow.parquet as pq
+    from lerobot_data import EpisodeData, write_dataset
+
+    from planner.model import load_robot
+
+    robot = load_robot("so101")
+    q = robot.random_configurations(30, seed=0)
+    root = write_dataset(folder / "ds", robot, [EpisodeData(q, np.linspace(80, 10, 30))])
+    if edit_info is not None:
+        info = json.loads((root / "meta" / "info.json").read_text())
+        edit_info(info)
+        (root / "meta" / "info.json").write_text(json.dumps(info))
+    if edit_table is not None:
+        data = root / "data" / "chunk-000" / "file-000.parquet"
+        pq.write_table(edit_table(pq.read_table(data)), data)
+    (folder / "task.toml").write_text(
+        'robot = "so101"\n[[targets]]\nname = "t"\npoint = [0.25, 0.0, 0.05]\n'
+        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
+    )
+    return root
+
+
+def test_a_dataset_path_template_of_a_huge_width_is_refused(tmp_path):
+    """{chunk_index:999999999d} formatted a 1 GB string (2 GB peak, 20 s) before the
+    dataset was found incomplete."""
+    pytest.importorskip("pyarrow")
+
+    def wide(info):
+        info["data_path"] = "data/{chunk_index:999999999d}.parquet"
+
+    _dataset(tmp_path, edit_info=wide)
+    _refused(["diagnose", "ds", "--task", "task.toml"], tmp_path, "too wide", "at most 20")
+
+
+def test_a_stray_episode_index_is_named(tmp_path):
+    """An episode_index of 2^62 in the place of 0: the message said 'missing: 0' alone."""
+    pa = pytest.importorskip("pyarrow")
+
+    def stray(table):
+        i = table.schema.get_field_index("episode_index")
+        return table.set_column(i, "episode_index", pa.array([2**62] * len(table), pa.int64()))
+
+    _dataset(tmp_path, edit_table=stray)
+    _refused(
+        ["diagnose", "ds", "--task", "task.toml"],
+        tmp_path,
+        "missing: 0",
+        f"unexpected: {2**62}",
+    )

@@ -23,6 +23,7 @@ pyarrow is an optional dependency (the ``lerobot`` extra), imported when a datas
 from __future__ import annotations
 
 import math
+import re
 import string
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -74,6 +75,7 @@ MAX_JOINT_VALUE = 1e5
 the gripper's 0..100, base velocities): beyond it a value is corrupt, not a pose."""
 _MAX_FPS = 10_000.0
 _MAX_WILDCARD_PARTS = 3  # path components of data_path with placeholders
+_MAX_FIELD_WIDTH = 20  # of a placeholder's format ({chunk_index:03d} has 3)
 _TEMPLATE_FIELDS = {
     "data_path": ("chunk_index", "file_index", "episode_chunk", "episode_index"),
     "video_path": ("video_key", "chunk_index", "file_index", "episode_chunk", "episode_index"),
@@ -187,6 +189,12 @@ def _template_glob(info_file: Path, key: str, template: Any) -> str:
             raise DatasetError(
                 f"{where} {_shown(template)} uses the placeholder {{{name[:40]}}}; "
                 f"the placeholders are: {', '.join(known)}"
+            )
+        widths = [int(n) for n in re.findall(r"\d+", spec or "")]
+        if any(w > _MAX_FIELD_WIDTH for w in widths):  # {chunk_index:999999999d}: 1 GB
+            raise DatasetError(
+                f"{where} {_shown(template)}: {{{name}:{spec[:40]}}} is too wide; a "
+                f"placeholder's width is at most {_MAX_FIELD_WIDTH} (LeRobot's: 03d)"
             )
         try:
             format(0 if name != "video_key" else "x", spec or "")
@@ -713,10 +721,9 @@ def read_dataset(
                 if len(missing) >= _MAX_LISTED:
                     break
                 prev = e
-            detail = (
-                f"missing: {_listing(missing, n_missing - len(missing))}"
-                if n_missing
-                else f"unexpected: {_listing(extra)}"
+            detail = "; ".join(  # both, if both: a stray index made "missing: 0" alone
+                ([f"missing: {_listing(missing, n_missing - len(missing))}"] if n_missing else [])
+                + ([f"unexpected: {_listing(extra)}"] if extra else [])
             )
             raise DatasetError(
                 f"{info.root}: info.json lists {total} episodes but the data "
