@@ -217,3 +217,53 @@ def test_a_stray_episode_index_is_named(tmp_path):
         "missing: 0",
         f"unexpected: {2**62}",
     )
+
+
+# ------------------------------------------------------------------ standard streams
+
+
+def _closing(fd: int):
+    import os
+
+    return lambda: os.close(fd)
+
+
+def _child(argv: list[str], close: int, tmp_path: Path):
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.PIPE if close != 1 else None
+    err = subprocess.PIPE if close != 2 else None
+    return subprocess.run(
+        [sys.executable, "-m", "planner", *argv],
+        stdout=out,
+        stderr=err,
+        preexec_fn=_closing(close),
+        cwd=tmp_path,
+        env=env,
+        timeout=120,
+    )
+
+
+IK = ["ik", "--robot", "so101", "--target", "0.3", "0", "0.1", "--approach", "1", "0", "0"]
+
+
+def test_a_closed_stdout_is_one_line_and_status_2(tmp_path):
+    """Started with stdout closed (planner ... >&-), the run ended in an AttributeError
+    traceback (sys.stdout is None)."""
+    run = _child(IK, 1, tmp_path)
+    err = run.stderr.decode()
+    assert run.returncode == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("planner ik: error: standard output is closed"), err
+
+
+def test_a_closed_stderr_keeps_the_status_of_a_bad_input(tmp_path):
+    """Started with stderr closed (2>&-), a bad input ended with status 1 (the one-line
+    error could not be written); the answer of a good one still reaches stdout."""
+    bad = IK[:4] + ["nan"] + IK[5:]
+    assert _child(bad, 2, tmp_path).returncode == 2
+    good = _child(IK, 2, tmp_path)
+    assert good.returncode == 0 and b"optimal" in good.stdout

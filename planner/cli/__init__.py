@@ -88,6 +88,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv is None:
         _common.OWN_PROCESS = True
     argv = list(sys.argv[1:] if argv is None else argv)
+    if sys.stderr is None:  # started with 2>&-
+        sys.stderr = _null_stream(2)
+    if sys.stdout is None:  # started with stdout closed (planner ... >&-): nowhere to answer
+        if sys.stderr is not None:
+            command = _command_in(argv)
+            sys.stderr.write(
+                f"planner{' ' + command if command else ''}: error: standard output is "
+                "closed; run planner with it open (redirect it to /dev/null to discard it)\n"
+            )
+        return 2
     try:
         rc = _main(argv)
         sys.stdout.flush()  # here, not at exit, where a closed pipe is reported on stderr
@@ -102,6 +112,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _quiet_after_broken_pipe()
         raise
     return rc
+
+
+def _null_stream(fd: int):
+    """A text stream on the null device in the place of standard stream ``fd``, which the
+    process was started without: so that a file the planner opens does not take that
+    number (a library's message to stderr would land in it), and an error message written
+    to it is dropped instead of raising (the exit status still tells)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    if devnull != fd:
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    return open(fd, "w", encoding="utf-8", errors="backslashreplace", closefd=False)
 
 
 def _stdout_gone() -> bool:
