@@ -267,3 +267,13 @@ def test_a_closed_stderr_keeps_the_status_of_a_bad_input(tmp_path):
     assert _child(bad, 2, tmp_path).returncode == 2
     good = _child(IK, 2, tmp_path)
     assert good.returncode == 0 and b"optimal" in good.stdout
+
+
+# ------------------------------------------------------------------------------ viz
+
+
+def test_viz_checks_the_host_with_port_0(tmp_path):
+    """--port 0 (any free port) skipped the check of --host: with a host that is no
+    address the server started, printed nothing and never answered."""
+    pytest.importorskip("viser")
+    _refused(["viz", "--port", "0", "--host", "not a host"], tmp_path, "cannot listen on")

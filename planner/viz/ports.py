@@ -55,5 +55,6 @@ def check_port(host: str, port: int) -> None:
     """Raise :class:`PortInUse` (naming a free port) if ``port`` is taken on ``host``."""
     if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
         raise InputError(f"the port must be an integer from 0 to 65535, got {port!r}")
-    if port != 0 and not _can_bind(host, port):
+    free = _can_bind(host, port)  # port 0 too: that checks the host (else the server hung)
+    if port != 0 and not free:
         raise PortInUse(host, port, free_port(host, port))
