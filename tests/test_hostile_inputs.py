@@ -277,3 +277,13 @@ def test_viz_checks_the_host_with_port_0(tmp_path):
     address the server started, printed nothing and never answered."""
     pytest.importorskip("viser")
     _refused(["viz", "--port", "0", "--host", "not a host"], tmp_path, "cannot listen on")
+
+
+# ---------------------------------------------------------------------------- check
+
+
+def test_check_takes_at_most_100_files(tmp_path):
+    """Every file is read whole (up to 1 MB) before the verdicts: 3,000 of them took
+    minutes and a gigabyte of memory per 1,000."""
+    (tmp_path / "a.toml").write_text("")  # never read: the count is checked first
+    _refused(["check", *["a.toml"] * 101], tmp_path, "101 problem files", "at most 100")

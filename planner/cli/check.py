@@ -19,6 +19,7 @@ from planner.cli._common import (
     wrap_lines,
 )
 from planner.cli.commands import command_help
+from planner.errors import InputError
 from planner.problem import load_problem
 from planner.verdict import check_problem
 
@@ -140,13 +141,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "check", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
     )
-    p.add_argument("files", nargs="+", metavar="FILE", help="problem files (.toml)")
+    p.add_argument(
+        "files", nargs="+", metavar="FILE", help=f"problem files (.toml), at most {MAX_FILES}"
+    )
     p.add_argument("--json", action="store_true", help="print the verdicts as JSON")
     add_limits_argument(p)
     p.set_defaults(run=run)
 
 
+MAX_FILES = 100
+"""Most problem files of one run: each is read whole (up to 1 MB) before the verdicts."""
+
+
 def run(args: argparse.Namespace) -> int:
+    if len(args.files) > MAX_FILES:
+        raise InputError(
+            f"{len(args.files):,} problem files; one run checks at most {MAX_FILES} (run it "
+            f"in batches, e.g. with xargs -n {MAX_FILES})"
+        )
     limits = None
     if args.limits is not None:
         from planner.lerobot import load_limits
