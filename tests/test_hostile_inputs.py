@@ -287,3 +287,21 @@ def test_check_takes_at_most_100_files(tmp_path):
     minutes and a gigabyte of memory per 1,000."""
     (tmp_path / "a.toml").write_text("")  # never read: the count is checked first
     _refused(["check", *["a.toml"] * 101], tmp_path, "101 problem files", "at most 100")
+
+
+def test_a_desk_height_out_of_range_names_the_range(tmp_path):
+    """1e6 m was refused as 'not a finite number of metres'."""
+    argv = ["map", "--robot", "so101", "--desk", "--height", "1e6", "--axis", "0", "0", "-1"]
+    _refused(argv, tmp_path, "at most 1000", "1e+06")
+
+
+# -------------------------------------------------------------------------- outputs
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+def test_an_output_in_a_folder_that_takes_no_files_names_the_output(tmp_path):
+    """A plot in /proc (a folder where no file can be made): the message named the
+    temporary file (/proc/.x.png.pol1v3_d.tmp) instead of the plot."""
+    argv = ["sweep", "--robot", "so101", "--target", "0.3", "0", "0.1", "--plot", "/proc/x.png"]
+    line = _refused(argv, tmp_path, "/proc/x.png")
+    assert ".tmp" not in line, line

@@ -183,9 +183,14 @@ def atomic_write(
     fd = tmp = None
     try:
         with deferred_signals():  # a stop now would leave a temporary file nobody removes
-            fd, tmp = tempfile.mkstemp(
-                dir=p.parent if str(p.parent) else ".", prefix=f".{p.name[:100]}.", suffix=".tmp"
-            )
+            try:
+                fd, tmp = tempfile.mkstemp(
+                    dir=p.parent if str(p.parent) else ".",
+                    prefix=f".{p.name[:100]}.",
+                    suffix=".tmp",
+                )
+            except OSError as exc:  # named by the file asked for, not the temporary one
+                raise OSError(exc.errno, exc.strerror, str(p)) from None
         with os.fdopen(fd, "wb") as fh:
             fd = None  # the file object closes it
             fh.write(payload)

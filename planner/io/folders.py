@@ -60,7 +60,10 @@ def output_folder(
             the end, in case the folder appeared meanwhile).
     """
     p = check_output_folder(path, marker, what, force)
-    tmp = Path(tempfile.mkdtemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}."))
+    try:
+        tmp = Path(tempfile.mkdtemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}."))
+    except OSError as exc:  # named by the folder asked for, not the temporary one
+        raise OSError(exc.errno, exc.strerror, str(p)) from None
     try:
         yield tmp
         check_output_folder(p, marker, what, force)

@@ -143,7 +143,10 @@ def desk_map(
         raise InputError(f"map mode {mode!r}: expected exact or weighted")
     z = float(height)
     if not math.isfinite(z) or abs(z) > _MAX_COORDINATE:
-        raise InputError(f"the height must be a finite number of metres, got {height!r}")
+        raise InputError(
+            f"the height must be a finite number of metres, at most {_MAX_COORDINATE:g} in "
+            f"size, got {z:g}"
+        )
     a = np.asarray(axis, dtype=float).reshape(-1)
     if a.shape != (3,) or not np.isfinite(a).all() or float(np.abs(a).max()) > 1e6:
         raise InputError(f"the approach axis must be three finite numbers, got {axis!r}")
