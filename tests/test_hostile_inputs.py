@@ -305,3 +305,10 @@ def test_an_output_in_a_folder_that_takes_no_files_names_the_output(tmp_path):
     argv = ["sweep", "--robot", "so101", "--target", "0.3", "0", "0.1", "--plot", "/proc/x.png"]
     line = _refused(argv, tmp_path, "/proc/x.png")
     assert ".tmp" not in line, line
+
+
+@pytest.mark.parametrize("command", ["base", "trajectory"])
+def test_landing_samples_are_bounded_by_their_memory(tmp_path, command):
+    """1,000,000 landings were accepted: 1.9 GB and 50 s."""
+    argv = [command, str(PROBLEMS / "fix_lekiwi_valve.toml"), "--samples", "1000000"]
+    _refused(argv, tmp_path, "--samples", "1 to 100,000")

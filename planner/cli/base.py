@@ -70,10 +70,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=int,
         default=2000,
         metavar="N",
-        help="Monte Carlo samples of the odometry error (default 2000, seed 0)",
+        help="Monte Carlo samples of the odometry error, at most 100,000 (default 2000, seed 0)",
     )
     add_drive_arguments(p)
     p.set_defaults(run=run)
+
+
+MAX_LANDING_SAMPLES = 100_000
+"""Most Monte Carlo landings of a drive (--samples): about 2 kB each while they are
+simulated (1,000,000 took 1.9 GB and 50 s; 100,000 take 0.4 GB and 8 s)."""
 
 
 def add_drive_arguments(p: argparse.ArgumentParser) -> None:
@@ -154,8 +159,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
-    if not 1 <= args.samples <= 1_000_000:  # 1e11 samples asked for 2 TiB of memory
-        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
+    if not 1 <= args.samples <= MAX_LANDING_SAMPLES:  # about 2 kB a sample
+        raise InputError(f"--samples must be from 1 to {MAX_LANDING_SAMPLES:,}, got {args.samples}")
     problem = load_problem(args.file)
     if problem.scene.mobile_base is None:
         raise InputError(

@@ -23,7 +23,7 @@ from planner.cli._common import (
     with_limits,
     wrap_lines,
 )
-from planner.cli.base import add_drive_arguments
+from planner.cli.base import MAX_LANDING_SAMPLES, add_drive_arguments
 from planner.cli.commands import command_help
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
@@ -214,7 +214,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=int,
         default=2000,
         metavar="N",
-        help="Monte Carlo landings of a LeKiwi drive with odometry_std (default 2000, seed 0)",
+        help="Monte Carlo landings of a LeKiwi drive with odometry_std, at most 100,000 "
+        "(default 2000, seed 0)",
     )
     g.add_argument(
         "--clearance-mm",
@@ -358,8 +359,8 @@ def _plan(args: argparse.Namespace):
     from planner.cli.base import drive_options
 
     drive_options(args)  # one-line errors for the drive's options, whatever the robot
-    if not 1 <= args.samples <= 1_000_000:
-        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
+    if not 1 <= args.samples <= MAX_LANDING_SAMPLES:  # about 2 kB a sample
+        raise InputError(f"--samples must be from 1 to {MAX_LANDING_SAMPLES:,}, got {args.samples}")
     line_mm = 1000.0 * MAX_LINE_M
     pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm)
     retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
