@@ -312,3 +312,28 @@ def test_landing_samples_are_bounded_by_their_memory(tmp_path, command):
     """1,000,000 landings were accepted: 1.9 GB and 50 s."""
     argv = [command, str(PROBLEMS / "fix_lekiwi_valve.toml"), "--samples", "1000000"]
     _refused(argv, tmp_path, "--samples", "1 to 100,000")
+
+
+# ----------------------------------------------------------------------- robot names
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["describe", "--robot", ""],
+        ["ik", "--urdf", " ", "--target", "0.3", "0", "0.1", "--approach", "1", "0", "0"],
+    ],
+    ids=["describe --robot ''", "ik --urdf ' '"],
+)
+def test_an_empty_robot_name_is_refused(tmp_path, argv):
+    """--robot '' (an unset shell variable) described the default so101, exit 0; --urdf ''
+    was read as the current folder."""
+    flag = argv[1]
+    _refused(argv, tmp_path, f"{flag} is empty", "so101")
+
+
+def test_diagnose_refuses_an_empty_robot_name(tmp_path):
+    pytest.importorskip("pyarrow")
+    _dataset(tmp_path)
+    argv = ["diagnose", "ds", "--task", "task.toml", "--robot", ""]
+    _refused(argv, tmp_path, "--robot is empty")

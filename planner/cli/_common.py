@@ -193,9 +193,21 @@ def load_user_robot(args: argparse.Namespace) -> Robot:
         raise InputError(f"{exc} ({_flag(exc.option)})") from None
 
 
+def check_robot_names(args: argparse.Namespace) -> None:
+    """An empty --robot or --urdf is a mistake (an unset shell variable), not the default
+    robot: it was read as so101, or as the current folder."""
+    for flag, value in (("--robot", args.robot), ("--urdf", args.urdf)):
+        if value is not None and not value.strip():
+            raise InputError(
+                f"{flag} is empty; give a built-in robot name (so101, so100, koch, lekiwi) "
+                "with --robot or a robot file with --urdf PATH"
+            )
+
+
 def robot_from_args(args: argparse.Namespace) -> Robot:
     from planner.model import load_robot
 
+    check_robot_names(args)
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     if args.urdf is not None:

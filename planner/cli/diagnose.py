@@ -10,7 +10,13 @@ from pathlib import Path
 import numpy as np
 from rich.table import Table
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, console, print_json
+from planner.cli._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    check_robot_names,
+    console,
+    print_json,
+)
 from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.io import check_output_file
@@ -182,6 +188,7 @@ def parse_episodes(text: str | None) -> list[int] | None:
 def _robot(args: argparse.Namespace, problem) -> Robot:
     """The task's robot (with its limits and base pose), then --limits; --robot/--urdf
     must name the same robot."""
+    check_robot_names(args)
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     robot = robot_for(problem)
