@@ -337,3 +337,24 @@ def test_diagnose_refuses_an_empty_robot_name(tmp_path):
     _dataset(tmp_path)
     argv = ["diagnose", "ds", "--task", "task.toml", "--robot", ""]
     _refused(argv, tmp_path, "--robot is empty")
+
+
+# ------------------------------------------------------------------- negative numbers
+
+
+def test_negative_numbers_in_scientific_notation_are_values(tmp_path):
+    """argparse took -1e-3 for an option: --target 0.3 -1e-3 0.1 ended in 'expected 3
+    arguments' although it is a valid target."""
+    argv = ["ik", "--robot", "so101", "--target", "0.3", "-1e-3", "0.1"]
+    argv += ["--approach", "1", "0", "-1E-2", "--json"]
+    result, out, err = _run(argv, tmp_path)
+    assert result == 0, err
+    import json
+
+    doc = json.loads(out)
+    assert doc["tool_point_m"][1] == pytest.approx(-1e-3, abs=1e-6)
+
+
+def test_a_negative_infinity_is_refused_as_not_finite(tmp_path):
+    argv = ["ik", "--robot", "so101", "--target", "-inf", "0", "0.1", "--approach", "1", "0", "0"]
+    _refused(argv, tmp_path, "--target must be finite")

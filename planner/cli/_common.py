@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import textwrap
 import warnings
@@ -21,8 +22,17 @@ if TYPE_CHECKING:
 # 'planner --help' and the argument checks of a command do not wait for them
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with one-line errors (exit status 2) that point at --help."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # -1e-3, -.5 and -inf are values too (argparse's own pattern knows only -1 and
+        # -0.5): else --target 0.3 -1e-3 0.1 ended in "expected 3 arguments"
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
