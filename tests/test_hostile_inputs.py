@@ -283,8 +283,8 @@ def test_viz_checks_the_host_with_port_0(tmp_path):
 
 
 def test_check_takes_at_most_100_files(tmp_path):
-    """Every file is read whole (up to 1 MB) before the verdicts: 3,000 of them took
-    minutes and a gigabyte of memory per 1,000."""
+    """Every file is read whole (up to 1 MB) before the verdicts: 300 files of 1 MB took
+    36 s and 360 MB, and nothing bounded the count."""
     (tmp_path / "a.toml").write_text("")  # never read: the count is checked first
     _refused(["check", *["a.toml"] * 101], tmp_path, "101 problem files", "at most 100")
 
