@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import textwrap
 import warnings
@@ -21,8 +22,17 @@ if TYPE_CHECKING:
 # 'planner --help' and the argument checks of a command do not wait for them
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with one-line errors (exit status 2) that point at --help."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # -1e-3, -.5 and -inf are values too (argparse's own pattern knows only -1 and
+        # -0.5): else --target 0.3 -1e-3 0.1 ended in "expected 3 arguments"
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -193,9 +203,21 @@ def load_user_robot(args: argparse.Namespace) -> Robot:
         raise InputError(f"{exc} ({_flag(exc.option)})") from None
 
 
+def check_robot_names(args: argparse.Namespace) -> None:
+    """An empty --robot or --urdf is a mistake (an unset shell variable), not the default
+    robot: it was read as so101, or as the current folder."""
+    for flag, value in (("--robot", args.robot), ("--urdf", args.urdf)):
+        if value is not None and not value.strip():
+            raise InputError(
+                f"{flag} is empty; give a built-in robot name (so101, so100, koch, lekiwi) "
+                "with --robot or a robot file with --urdf PATH"
+            )
+
+
 def robot_from_args(args: argparse.Namespace) -> Robot:
     from planner.model import load_robot
 
+    check_robot_names(args)
     if args.urdf is not None and args.robot is not None:
         raise InputError("give either --robot NAME or --urdf PATH, not both")
     if args.urdf is not None:

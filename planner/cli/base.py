@@ -70,10 +70,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=int,
         default=2000,
         metavar="N",
-        help="Monte Carlo samples of the odometry error (default 2000, seed 0)",
+        help="Monte Carlo samples of the odometry error, at most 100,000 (default 2000, seed 0)",
     )
     add_drive_arguments(p)
     p.set_defaults(run=run)
+
+
+MAX_LANDING_SAMPLES = 100_000
+"""Most Monte Carlo landings of a drive (--samples): about 2 kB each while they are
+simulated (1,000,000 took 1.9 GB and 50 s; 100,000 take 0.4 GB and 8 s)."""
 
 
 def add_drive_arguments(p: argparse.ArgumentParser) -> None:
@@ -126,15 +131,17 @@ def drive_options(args: argparse.Namespace):
     m = args.drive_margin_mm
     if not (math.isfinite(m) and 0.0 <= m <= 1000.0):
         raise InputError(f"--drive-margin-mm must be from 0 to 1000, got {m:g}")
+    # The least values keep a drive's time (and a trajectory's frames) finite and bounded:
+    # 1e-300 m/s made the drive last 1e300 s.
     checks = (
-        ("--drive-speed", args.drive_speed, 3.0),
-        ("--drive-yaw-rate", args.drive_yaw_rate, 720.0),
-        ("--drive-accel", args.drive_accel, 10.0),
-        ("--drive-yaw-accel", args.drive_yaw_accel, 3600.0),
+        ("--drive-speed", args.drive_speed, 0.01, 3.0, "m/s"),
+        ("--drive-yaw-rate", args.drive_yaw_rate, 1.0, 720.0, "deg/s"),
+        ("--drive-accel", args.drive_accel, 0.01, 10.0, "m/s^2"),
+        ("--drive-yaw-accel", args.drive_yaw_accel, 1.0, 3600.0, "deg/s^2"),
     )
-    for flag, v, most in checks:
-        if not (math.isfinite(v) and 0.0 < v <= most):
-            raise InputError(f"{flag} must be > 0 and at most {most:g}, got {v:g}")
+    for flag, v, least, most, unit in checks:
+        if not (math.isfinite(v) and least <= v <= most):
+            raise InputError(f"{flag} must be from {least:g} to {most:g} {unit}, got {v:g}")
     limits = DriveLimits(
         args.drive_speed,
         math.radians(args.drive_yaw_rate),
@@ -152,8 +159,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
-    if not 1 <= args.samples <= 1_000_000:  # 1e11 samples asked for 2 TiB of memory
-        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
+    if not 1 <= args.samples <= MAX_LANDING_SAMPLES:  # about 2 kB a sample
+        raise InputError(f"--samples must be from 1 to {MAX_LANDING_SAMPLES:,}, got {args.samples}")
     problem = load_problem(args.file)
     if problem.scene.mobile_base is None:
         raise InputError(

@@ -23,7 +23,7 @@ from planner.cli._common import (
     with_limits,
     wrap_lines,
 )
-from planner.cli.base import add_drive_arguments
+from planner.cli.base import MAX_LANDING_SAMPLES, add_drive_arguments
 from planner.cli.commands import command_help
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file
@@ -141,6 +141,8 @@ line is the approach line. Close the window to quit. On macOS run it with mjpyth
 exit status: 0 done, 2 bad input, no trajectory, or no display.
 """
 
+MIN_FPS = 1.0  # frames a second of --out, at least
+
 
 def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="problem file (.toml)")
@@ -212,7 +214,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=int,
         default=2000,
         metavar="N",
-        help="Monte Carlo landings of a LeKiwi drive with odometry_std (default 2000, seed 0)",
+        help="Monte Carlo landings of a LeKiwi drive with odometry_std, at most 100,000 "
+        "(default 2000, seed 0)",
     )
     g.add_argument(
         "--clearance-mm",
@@ -258,7 +261,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=DEFAULT_FPS,
         metavar="N",
-        help=f"frames per second of --out (default {DEFAULT_FPS:g})",
+        help=f"frames per second of --out, {MIN_FPS:g} to {MAX_FPS:g} (default {DEFAULT_FPS:g})",
     )
     o.add_argument(
         "--lerobot",
@@ -356,8 +359,8 @@ def _plan(args: argparse.Namespace):
     from planner.cli.base import drive_options
 
     drive_options(args)  # one-line errors for the drive's options, whatever the robot
-    if not 1 <= args.samples <= 1_000_000:
-        raise InputError(f"--samples must be from 1 to 1000000, got {args.samples}")
+    if not 1 <= args.samples <= MAX_LANDING_SAMPLES:  # about 2 kB a sample
+        raise InputError(f"--samples must be from 1 to {MAX_LANDING_SAMPLES:,}, got {args.samples}")
     line_mm = 1000.0 * MAX_LINE_M
     pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm)
     retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
@@ -434,6 +437,24 @@ def _plan(args: argparse.Namespace):
     return request, sm, traj, mobile
 
 
+MAX_DRIVE_FRAMES = 60_000
+"""Most frames of a LeKiwi drive (as many as the longest arm phase, 60 s at 1000 fps):
+a slow drive at a high --fps would otherwise fill the memory (about 10 kB a frame)."""
+
+
+def _check_drive_frames(drive, args) -> None:
+    fps = getattr(args, "fps", None)  # planner view plays the drive, it writes no frames
+    if fps is None:
+        return
+    frames = math.ceil(drive.duration_s * fps - 1e-9) + 1
+    if frames > MAX_DRIVE_FRAMES:
+        raise InputError(
+            f"the drive lasts {drive.duration_s:.1f} s: {frames:,} frames at --fps {fps:g}, "
+            f"more than the {MAX_DRIVE_FRAMES:,} a drive may have; lower --fps or raise "
+            "the --drive-speed, --drive-yaw-rate and --drive-accel limits"
+        )
+
+
 def _lekiwi_drive(args, problem, base):
     """For a LeKiwi file whose base moves (--fix, --base-pose): (the base fix or None,
     the drive, the floor obstacles, the landing figures or None, the base pose)."""
@@ -461,6 +482,7 @@ def _lekiwi_drive(args, problem, base):
         result = place_base(problem, robot, model=model, samples=args.samples, drive_limits=limits)
         if not result.feasible:
             raise NoFixError(f"{problem.source}: the base fix is infeasible: {result.reason}")
+        _check_drive_frames(result.drive, args)
         return Fix("base", result), result.drive, model.obstacles, result.landing, result.pose
     arm_r, height = travel_envelope(robot)
     obstacles = floor_obstacles(problem, height)
@@ -477,6 +499,7 @@ def _lekiwi_drive(args, problem, base):
     )
     if not drive.feasible:
         raise InputError(f"--base-pose: the base cannot drive there: {drive.reason}")
+    _check_drive_frames(drive, args)
     landing = None
     if mb.odometry_std is not None:
         from planner.ik import solve_ik
@@ -587,15 +610,28 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
         out.print(f"[red]- {f}[/red]")
 
 
+_NO_DRIVE_TO_PLOT = (
+    "--drive-plot draws a LeKiwi drive: it goes with --fix or --base-pose X Y YAW_DEG on a "
+    "problem with a [scene.mobile_base]"
+)
+
+
 def run(args: argparse.Namespace) -> int:
     fps = args.fps
-    if not math.isfinite(fps) or fps <= 0 or fps > MAX_FPS:
-        raise InputError(f"--fps must be > 0 and at most {MAX_FPS:g}, got {fps:g}")
+    # At least one frame a second: at 1e-300 the file held the start frame alone.
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise InputError(
+            f"--fps must be from {MIN_FPS:g} to {MAX_FPS:g} frames a second, got {fps:g}"
+        )
     # Check the output paths before the work, so a typo costs nothing.
     if args.out is not None:
         check_output_path(args.out, args.force)
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
+    if args.drive_plot is not None:
+        if not (args.fix or args.base_pose):
+            raise InputError(_NO_DRIVE_TO_PLOT)
+        check_output_file(args.drive_plot, (".png",), "drive plot", args.force)
     if args.arm is not None and args.lerobot is None:
         raise InputError(
             "--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR"
@@ -617,6 +653,8 @@ def run(args: argparse.Namespace) -> int:
     if args.all_targets:
         return _run_all_targets(args, repo_id if args.lerobot is not None else None)
     request, sm, traj, mobile = _plan(args)
+    if args.drive_plot is not None and mobile is None:  # --fix of a fixture, not a base
+        raise InputError(_NO_DRIVE_TO_PLOT)
     report = replay(sm, traj)
     summary = _summary(request, traj, report)
     table = tabulate(sm, traj, fps, request.gripper)
@@ -730,7 +768,16 @@ def _run_all_targets(args: argparse.Namespace, repo_id: str | None) -> int:
         )
     if args.target is not None:
         raise InputError("--all-targets plans every target; leave out --target")
-    single = [f for f, v in (("--out", args.out), ("--plot", args.plot), ("--rrd", args.rrd)) if v]
+    single = [
+        f
+        for f, v in (
+            ("--out", args.out),
+            ("--plot", args.plot),
+            ("--drive-plot", args.drive_plot),
+            ("--rrd", args.rrd),
+        )
+        if v
+    ]
     if single:
         raise InputError(
             f"{', '.join(single)} take one target; with --all-targets write only --lerobot "

@@ -1,0 +1,360 @@
+"""Hostile inputs found by a sweep over every subcommand that the other fuzz tests had not
+reached: each must end in one line on stderr naming what is wrong and how to fix it, with
+exit status 2 and no traceback, and must not overwrite anything.
+
+Each case runs the real command through :func:`planner.cli.main` (no stubs).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+import pytest
+from fuzzing import in_directory
+from utils import URDF_WITH_FIVE_JOINTS
+
+from planner.cli import main
+
+
+def _run(argv: list[str], folder: Path) -> tuple[object, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with in_directory(folder), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            result: object = main(argv)
+        except SystemExit as exc:
+            result = exc.code
+    return result, out.getvalue(), err.getvalue()
+
+
+def _refused(argv: list[str], folder: Path, *words: str) -> str:
+    """Run argv; assert exit status 2 and one stderr line holding every word; return it."""
+    result, _out, err = _run(argv, folder)
+    lines = [line for line in err.strip("\n").split("\n") if ": note: " not in line]
+    assert result == 2, (argv, result, err[-2000:])
+    assert "Traceback" not in err, err[-2000:]
+    assert len(lines) == 1 and lines[0].startswith(f"planner {argv[0]}: error: "), err
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    return lines[0]
+
+
+# ------------------------------------------------------------------------ robot files
+
+
+def _zero_length_urdf() -> str:
+    """The five-joint test arm with every joint offset zero: the upper arm and the forearm
+    have no length (the closed-form solve divided by them)."""
+    text = URDF_WITH_FIVE_JOINTS
+    for xyz in ('xyz="0.1 0 0"', 'xyz="0 0 0.05"', 'xyz="0.03 0 0"', 'xyz="0.05 0 0" rpy'):
+        text = text.replace(xyz, 'xyz="0 0 0"' + (" rpy" if xyz.endswith("rpy") else ""))
+    return text
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["ik", "--urdf", "zero.urdf", "--target", "0.01", "0", "0.05", "--approach", "1", "0", "0"],
+        ["describe", "--urdf", "zero.urdf"],
+        ["check", "task.toml"],
+    ],
+    ids=["ik", "describe", "check"],
+)
+def test_a_robot_file_with_zero_length_links_is_refused(tmp_path, argv):
+    (tmp_path / "zero.urdf").write_text(_zero_length_urdf())
+    (tmp_path / "task.toml").write_text(
+        'robot = { urdf = "zero.urdf" }\n[[targets]]\nname = "t"\npoint = [0.0, 0, 0.0]\n'
+        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
+    )
+    _refused(argv, tmp_path, "upper arm", "0 mm", "at least 1 mm")
+
+
+# ------------------------------------------------------------------------- handover
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+
+
+@pytest.mark.parametrize(
+    "extra,flag",
+    [(["--target", "nope"], "--target"), (["--fps", "nan"], "--fps"), (["--fps", "0"], "--fps")],
+)
+def test_handover_motion_options_need_a_trajectory(tmp_path, extra, flag):
+    """--target and --fps choose the motion of --trajectory; without it they were ignored
+    (a misspelt target name gave exit 0)."""
+    argv = ["handover", str(PROBLEMS / "handover_mug_sideways.toml"), *extra]
+    _refused(argv, tmp_path, flag, "goes with --trajectory")
+
+
+# ---------------------------------------------------------------------- LeKiwi drive
+
+
+@pytest.mark.parametrize(
+    "flag,value,unit",
+    [
+        ("--drive-speed", "1e-300", "0.01 to 3 m/s"),
+        ("--drive-yaw-rate", "1e-300", "1 to 720 deg/s"),
+        ("--drive-accel", "1e-300", "0.01 to 10 m/s^2"),
+        ("--drive-yaw-accel", "0.5", "1 to 3600 deg/s^2"),
+    ],
+)
+@pytest.mark.parametrize("command", ["base", "trajectory"])
+def test_drive_limits_have_a_least_value(tmp_path, command, flag, value, unit):
+    """A drive speed of 1e-300 m/s made 'planner base' report a drive of 5e302 ms and
+    'planner trajectory --fix' end in a ValueError traceback (an array of 1e300 frames)."""
+    argv = [command, str(PROBLEMS / "fix_lekiwi_valve.toml"), flag, value]
+    if command == "trajectory":
+        argv.append("--fix")
+    _refused(argv, tmp_path, flag, unit)
+
+
+def test_a_drive_of_too_many_frames_is_refused(tmp_path):
+    """A slow turn at 1000 frames a second: 90 s of drive, 90,000 frames (about 10 kB each
+    in memory)."""
+    argv = [
+        "trajectory",
+        str(PROBLEMS / "fix_lekiwi_valve.toml"),
+        "--fix",
+        "--drive-yaw-rate",
+        "1",
+        "--fps",
+        "1000",
+        "--out",
+        "t.csv",
+    ]
+    _refused(argv, tmp_path, "frames at --fps 1000", "60,000", "lower --fps")
+    assert not (tmp_path / "t.csv").exists()
+
+
+# ------------------------------------------------------------------- trajectory outputs
+
+
+@pytest.mark.parametrize(
+    "problem,extra",
+    [
+        ("pick_cube_into_bin.toml", []),  # no base to drive: a TypeError traceback
+        ("fix_placement_usb_side_socket.toml", ["--fix"]),  # a fixture fix, not a drive
+    ],
+)
+def test_a_drive_plot_without_a_drive_is_refused(tmp_path, problem, extra):
+    argv = ["trajectory", str(PROBLEMS / problem), *extra, "--drive-plot", "d.png"]
+    argv += ["--out", "t.csv"]
+    _refused(argv, tmp_path, "--drive-plot", "--fix or --base-pose")
+    assert not (tmp_path / "t.csv").exists() and not (tmp_path / "d.png").exists()
+
+
+def test_an_existing_drive_plot_is_refused_before_the_work(tmp_path):
+    """It was found only after the trajectory had been planned and --out written."""
+    (tmp_path / "d.png").write_bytes(b"old")
+    argv = ["trajectory", str(PROBLEMS / "fix_lekiwi_valve.toml"), "--fix"]
+    argv += ["--drive-plot", "d.png", "--out", "t.csv"]
+    _refused(argv, tmp_path, "'d.png' exists", "--force")
+    assert (tmp_path / "d.png").read_bytes() == b"old"
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_all_targets_refuses_a_drive_plot(tmp_path):
+    argv = ["trajectory", str(PROBLEMS / "fix_lekiwi_valve.toml"), "--fix", "--all-targets"]
+    argv += ["--lerobot", "ds", "--drive-plot", "d.png"]
+    _refused(argv, tmp_path, "--drive-plot", "--all-targets")
+
+
+# ------------------------------------------------------------------------- datasets
+
+
+def _dataset(folder: Path, edit_info=None, edit_table=None) -> Path:
+    """A one-episode so101 dataset at folder/ds, info.json and the data file edited."""
+    import json
+
+    import numpy as np
+    import pyarrow.parquet as pq
+    from lerobot_data import EpisodeData, write_dataset
+
+    from planner.model import load_robot
+
+    robot = load_robot("so101")
+    q = robot.random_configurations(30, seed=0)
+    root = write_dataset(folder / "ds", robot, [EpisodeData(q, np.linspace(80, 10, 30))])
+    if edit_info is not None:
+        info = json.loads((root / "meta" / "info.json").read_text())
+        edit_info(info)
+        (root / "meta" / "info.json").write_text(json.dumps(info))
+    if edit_table is not None:
+        data = root / "data" / "chunk-000" / "file-000.parquet"
+        pq.write_table(edit_table(pq.read_table(data)), data)
+    (folder / "task.toml").write_text(
+        'robot = "so101"\n[[targets]]\nname = "t"\npoint = [0.25, 0.0, 0.05]\n'
+        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
+    )
+    return root
+
+
+def test_a_dataset_path_template_of_a_huge_width_is_refused(tmp_path):
+    """{chunk_index:999999999d} formatted a 1 GB string (2 GB peak, 20 s) before the
+    dataset was found incomplete."""
+    pytest.importorskip("pyarrow")
+
+    def wide(info):
+        info["data_path"] = "data/{chunk_index:999999999d}.parquet"
+
+    _dataset(tmp_path, edit_info=wide)
+    _refused(["diagnose", "ds", "--task", "task.toml"], tmp_path, "too wide", "at most 20")
+
+
+def test_a_stray_episode_index_is_named(tmp_path):
+    """An episode_index of 2^62 in the place of 0: the message said 'missing: 0' alone."""
+    pa = pytest.importorskip("pyarrow")
+
+    def stray(table):
+        i = table.schema.get_field_index("episode_index")
+        return table.set_column(i, "episode_index", pa.array([2**62] * len(table), pa.int64()))
+
+    _dataset(tmp_path, edit_table=stray)
+    _refused(
+        ["diagnose", "ds", "--task", "task.toml"],
+        tmp_path,
+        "missing: 0",
+        f"unexpected: {2**62}",
+    )
+
+
+# ------------------------------------------------------------------ standard streams
+
+
+def _closing(fd: int):
+    import os
+
+    return lambda: os.close(fd)
+
+
+def _child(argv: list[str], close: int, tmp_path: Path):
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.PIPE if close != 1 else None
+    err = subprocess.PIPE if close != 2 else None
+    return subprocess.run(
+        [sys.executable, "-m", "planner", *argv],
+        stdout=out,
+        stderr=err,
+        preexec_fn=_closing(close),
+        cwd=tmp_path,
+        env=env,
+        timeout=120,
+    )
+
+
+IK = ["ik", "--robot", "so101", "--target", "0.3", "0", "0.1", "--approach", "1", "0", "0"]
+
+
+def test_a_closed_stdout_is_one_line_and_status_2(tmp_path):
+    """Started with stdout closed (planner ... >&-), the run ended in an AttributeError
+    traceback (sys.stdout is None)."""
+    run = _child(IK, 1, tmp_path)
+    err = run.stderr.decode()
+    assert run.returncode == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("planner ik: error: standard output is closed"), err
+
+
+def test_a_closed_stderr_keeps_the_status_of_a_bad_input(tmp_path):
+    """Started with stderr closed (2>&-), a bad input ended with status 1 (the one-line
+    error could not be written); the answer of a good one still reaches stdout."""
+    bad = IK[:4] + ["nan"] + IK[5:]
+    assert _child(bad, 2, tmp_path).returncode == 2
+    good = _child(IK, 2, tmp_path)
+    assert good.returncode == 0 and b"optimal" in good.stdout
+
+
+# ------------------------------------------------------------------------------ viz
+
+
+def test_viz_checks_the_host_with_port_0(tmp_path):
+    """--port 0 (any free port) skipped the check of --host: with a host that is no
+    address the server started, printed nothing and never answered."""
+    pytest.importorskip("viser")
+    _refused(["viz", "--port", "0", "--host", "not a host"], tmp_path, "cannot listen on")
+
+
+# ---------------------------------------------------------------------------- check
+
+
+def test_check_takes_at_most_100_files(tmp_path):
+    """Every file is read whole (up to 1 MB) before the verdicts: 300 files of 1 MB took
+    36 s and 360 MB, and nothing bounded the count."""
+    (tmp_path / "a.toml").write_text("")  # never read: the count is checked first
+    _refused(["check", *["a.toml"] * 101], tmp_path, "101 problem files", "at most 100")
+
+
+def test_a_desk_height_out_of_range_names_the_range(tmp_path):
+    """1e6 m was refused as 'not a finite number of metres'."""
+    argv = ["map", "--robot", "so101", "--desk", "--height", "1e6", "--axis", "0", "0", "-1"]
+    _refused(argv, tmp_path, "at most 1000", "1e+06")
+
+
+# -------------------------------------------------------------------------- outputs
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+def test_an_output_in_a_folder_that_takes_no_files_names_the_output(tmp_path):
+    """A plot in /proc (a folder where no file can be made): the message named the
+    temporary file (/proc/.x.png.pol1v3_d.tmp) instead of the plot."""
+    argv = ["sweep", "--robot", "so101", "--target", "0.3", "0", "0.1", "--plot", "/proc/x.png"]
+    line = _refused(argv, tmp_path, "/proc/x.png")
+    assert ".tmp" not in line, line
+
+
+@pytest.mark.parametrize("command", ["base", "trajectory"])
+def test_landing_samples_are_bounded_by_their_memory(tmp_path, command):
+    """1,000,000 landings were accepted: 1.9 GB and 50 s."""
+    argv = [command, str(PROBLEMS / "fix_lekiwi_valve.toml"), "--samples", "1000000"]
+    _refused(argv, tmp_path, "--samples", "1 to 100,000")
+
+
+# ----------------------------------------------------------------------- robot names
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["describe", "--robot", ""],
+        ["ik", "--urdf", " ", "--target", "0.3", "0", "0.1", "--approach", "1", "0", "0"],
+    ],
+    ids=["describe --robot ''", "ik --urdf ' '"],
+)
+def test_an_empty_robot_name_is_refused(tmp_path, argv):
+    """--robot '' (an unset shell variable) described the default so101, exit 0; --urdf ''
+    was read as the current folder."""
+    flag = argv[1]
+    _refused(argv, tmp_path, f"{flag} is empty", "so101")
+
+
+def test_diagnose_refuses_an_empty_robot_name(tmp_path):
+    pytest.importorskip("pyarrow")
+    _dataset(tmp_path)
+    argv = ["diagnose", "ds", "--task", "task.toml", "--robot", ""]
+    _refused(argv, tmp_path, "--robot is empty")
+
+
+# ------------------------------------------------------------------- negative numbers
+
+
+def test_negative_numbers_in_scientific_notation_are_values(tmp_path):
+    """argparse took -1e-3 for an option: --target 0.3 -1e-3 0.1 ended in 'expected 3
+    arguments' although it is a valid target."""
+    argv = ["ik", "--robot", "so101", "--target", "0.3", "-1e-3", "0.1"]
+    argv += ["--approach", "1", "0", "-1E-2", "--json"]
+    result, out, err = _run(argv, tmp_path)
+    assert result == 0, err
+    import json
+
+    doc = json.loads(out)
+    assert doc["tool_point_m"][1] == pytest.approx(-1e-3, abs=1e-6)
+
+
+def test_a_negative_infinity_is_refused_as_not_finite(tmp_path):
+    argv = ["ik", "--robot", "so101", "--target", "-inf", "0", "0.1", "--approach", "1", "0", "0"]
+    _refused(argv, tmp_path, "--target must be finite")
