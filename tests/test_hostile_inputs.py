@@ -358,3 +358,17 @@ def test_negative_numbers_in_scientific_notation_are_values(tmp_path):
 def test_a_negative_infinity_is_refused_as_not_finite(tmp_path):
     argv = ["ik", "--robot", "so101", "--target", "-inf", "0", "0.1", "--approach", "1", "0", "0"]
     _refused(argv, tmp_path, "--target must be finite")
+
+
+def test_a_huge_argument_is_not_echoed_whole(tmp_path):
+    """A 100,000-character robot file name: one line naming the file by its first and
+    last characters, not a line of hundreds of kilobytes."""
+    name = "r" * 60_000 + "s" * 40_000
+    line = _refused(
+        ["ik", "--urdf", name, "--target", "0.2", "0", "0.1", "--approach", "1", "0", "0"],
+        tmp_path,
+        "cannot be opened",
+        "r" * 100 + "...",
+        "..." + "s" * 30,
+    )
+    assert len(line) < 1000, len(line)

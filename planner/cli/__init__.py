@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Iterable, Sequence
 
@@ -196,7 +197,7 @@ def _run(args: argparse.Namespace, stop: stop_signals) -> int:
             )
             return 2
         if isinstance(exc, PlannerError):
-            sys.stderr.write(f"planner {args.command}: error: {exc}\n")
+            sys.stderr.write(f"planner {args.command}: error: {_shorten_words(str(exc))}\n")
             return 2
         # a file or socket the system refused: permissions, disk full
         what = exc.strerror or type(exc).__name__
@@ -214,6 +215,20 @@ def _run(args: argparse.Namespace, stop: stop_signals) -> int:
         if cause is None:
             raise
         return _stopped(args, cause)
+
+
+_LONGEST_WORD = 200  # characters of one word of an error message shown whole
+
+
+def _shorten_words(text: str) -> str:
+    """``text`` with every word (a run without spaces) longer than 200 characters cut to
+    its first 120 and last 40 characters around "...": an argument of 100,000 characters
+    echoed in an error would make a line of hundreds of kilobytes."""
+    if len(text) <= _LONGEST_WORD:
+        return text
+    return re.sub(
+        rf"\S{{{_LONGEST_WORD + 1},}}", lambda m: f"{m.group()[:120]}...{m.group()[-40:]}", text
+    )
 
 
 def _stop_cause(exc: BaseException) -> BaseException | None:
