@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 from pathlib import Path
 
 import pytest
@@ -372,3 +373,29 @@ def test_a_huge_argument_is_not_echoed_whole(tmp_path):
         "..." + "s" * 30,
     )
     assert len(line) < 1000, len(line)
+
+
+def test_a_joint_without_limits_is_said(tmp_path):
+    """An arm joint with no <limit> in its URDF (or one of a turn or more) is taken as a
+    full turn, and the load says so, naming the joint; the file's other limits stand."""
+    import re
+    import warnings
+
+    from planner import load_robot
+    from planner.model.conventions import ConventionNote
+
+    path = tmp_path / "a.urdf"
+    path.write_text(re.sub(r"<limit[^>]*/>", "", URDF_WITH_FIVE_JOINTS, count=1))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = load_robot(str(path), tool_frame="tool")
+    notes = [str(w.message) for w in caught if issubclass(w.category, ConventionNote)]
+    said = [n for n in notes if "no limits" in n]
+    assert len(said) == 1 and "shoulder_pan" in said[0] and "-180 to 180 deg" in said[0]
+    assert robot.lower[0] == pytest.approx(-math.pi) and robot.upper[0] == pytest.approx(math.pi)
+    assert robot.upper[1] == pytest.approx(1.5)
+    with warnings.catch_warnings(record=True) as caught:  # the file with all its limits
+        warnings.simplefilter("always")
+        (tmp_path / "b.urdf").write_text(URDF_WITH_FIVE_JOINTS)
+        load_robot(str(tmp_path / "b.urdf"), tool_frame="tool")
+    assert not [w for w in caught if "no limits" in str(w.message)]

@@ -846,6 +846,20 @@ def _load_robot(
     )
     if limits:
         result = result.with_limits(limits)
+    full = [
+        n
+        for n, lo, hi in zip(result.joint_names, result.lower, result.upper, strict=True)
+        if lo == -math.pi and hi == math.pi
+    ]
+    if full and not source.startswith("builtin:"):
+        warnings.warn(
+            ConventionNote(
+                f"{where}: {', '.join(full)} {'has' if len(full) == 1 else 'have'} no limits "
+                "(or a range of a turn or more) in the file: taken as -180 to 180 deg; give "
+                "the measured range as limits (lerobot-find-joint-limits)"
+            ),
+            stacklevel=3,
+        )
     if base_pose is not None:
         result = result.with_base_pose(*base_pose)
     return result
