@@ -399,3 +399,16 @@ def test_a_joint_without_limits_is_said(tmp_path):
         (tmp_path / "b.urdf").write_text(URDF_WITH_FIVE_JOINTS)
         load_robot(str(tmp_path / "b.urdf"), tool_frame="tool")
     assert not [w for w in caught if "no limits" in str(w.message)]
+
+
+def test_an_approach_shorter_than_a_control_step_is_refused(tmp_path):
+    """--approach-s 1e-300 named a singular configuration as the likely cause; it is
+    shorter than one control step, and the error says that, before any planning."""
+    problem = Path(__file__).resolve().parents[1] / "problems" / "usb_socket_side_wall.toml"
+    _refused(
+        ["trajectory", str(problem), "--approach-s", "1e-300", "--out", "t.csv"],
+        tmp_path,
+        "at least one control step",
+        "1e-300 s",
+    )
+    assert not (tmp_path / "t.csv").exists()

@@ -70,6 +70,13 @@ class PlannerSettings:
             math.isfinite(self.approach_duration) and self.approach_duration > 0
         ):
             raise InputError(f"approach duration must be > 0 s, got {self.approach_duration!r}")
+        if self.approach_duration is not None and self.approach_duration < 1.0 / self.rate_hz:
+            # shorter than one control step: nothing can follow it (the plan failed with a
+            # guess at a singular configuration instead)
+            raise InputError(
+                f"approach duration must be at least one control step (1 / {self.rate_hz:g} Hz "
+                f"= {1.0 / self.rate_hz:.3g} s), got {self.approach_duration:g} s"
+            )
         # one mink step per sample: the bounds keep a plan to minutes of work, not days
         for name, v, most in (
             ("rate_hz", self.rate_hz, MAX_RATE_HZ),
