@@ -914,8 +914,11 @@ def exact_finish(C, P, out, branch, with_seeds):
             continue
         ok[i] = True
         for j in range(5):
-            qbest[i, j] = cfg[e, j]
-            seeds[i, 0, j] = cfg[e, j]
+            # inside the limits exactly: a branch passes with a margin down to -1e-12 rad
+            # (joints at their limits), so its angles are clipped by at most that much
+            v = min(max(cfg[e, j], C[_LO + j]), C[_HI + j])
+            qbest[i, j] = v
+            seeds[i, 0, j] = v
         axis[i, 0], axis[i, 1], axis[i, 2] = tool_axis_planar(C, q0, q4, beta)
         n = 1
         if with_seeds:
@@ -935,7 +938,7 @@ def exact_finish(C, P, out, branch, with_seeds):
                 for e2, m in ((0, m0), (1, m1)):
                     if m >= -1e-12:
                         for j in range(5):
-                            seeds[i, n, j] = cfg[e2, j]
+                            seeds[i, n, j] = min(max(cfg[e2, j], C[_LO + j]), C[_HI + j])
                         n += 1
         count[i] = n
     return qbest, axis, ok, seeds, count
