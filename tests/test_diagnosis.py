@@ -462,3 +462,21 @@ def test_bimanual_pick_an_arm(bimanual, capsys):
 def test_arm_on_a_one_arm_dataset(layouts, capsys):
     e = _err([str(layouts["v30_deg_044"]), "--task", str(layouts["task"]), "--arm", "left"], capsys)
     assert "--arm picks an arm of a bimanual dataset, but robot_type 'so_follower' has one arm" in e
+
+
+def test_a_format_version_the_planner_does_not_know_has_no_default_units():
+    """The units a release wrote by default are known for LeRobot's v2.x and v3.x
+    datasets only: a later (or unknown) codebase_version gets no default, so the units
+    must come from the data's proof or --units, instead of v3.0's default in its name."""
+    from planner.lerobot.robot_types import recorded_units
+    from planner.lerobot.units import NormMode
+
+    assert recorded_units("v3.0", "so_follower").mode is NormMode.DEGREES
+    assert recorded_units("v2.1", "koch_follower").mode is NormMode.RANGE_M100_100
+    for version in ("v9.0", "4.0", "banana", ""):
+        ev = recorded_units(version, "so_follower")
+        assert ev.mode is None and "knows no default" in ev.basis, version
+    # the data's proof still decides: a value beyond +-100 cannot be -100..100
+    state = np.zeros((10, 5))
+    state[3, 1] = 150.0
+    assert recorded_units("v9.0", "so_follower", state).mode is NormMode.DEGREES

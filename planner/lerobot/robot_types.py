@@ -28,6 +28,7 @@ gripper is 0..100 in every release.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,7 +195,13 @@ def recorded_units(
     if t is None:
         what = f"robot_type {robot_type!r}" if robot_type else "no robot_type"
         return UnitsEvidence(None, f"{what}: the planner knows no default for it")
-    v2 = str(codebase_version).startswith("v2") or str(codebase_version).startswith("v1")
+    version = str(codebase_version)
+    if not re.fullmatch(r"v[123](\.\d+)*", version):
+        # a format the planner does not know (a later release): its defaults are unknown
+        return UnitsEvidence(
+            None, f"codebase_version {version[:40]!r}: the planner knows no default for it"
+        )
+    v2 = version[:2] in ("v1", "v2")
     mode = t.default_v2 if v2 else t.default_v3
     if mode is None:
         return UnitsEvidence(None, f"{t.name} datasets of {codebase_version}: {t.history}")
