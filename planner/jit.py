@@ -95,7 +95,13 @@ def _register(fn, options: dict):
         k = Kernel(fn, options)
         _registry.append(k)
         if _mode is not None:  # a module imported after the choice: bind it at once
-            _bind(k, _numba() if _mode == COMPILED else None)
+            if _mode == COMPILED:
+                from planner._startup import deferred_signals
+
+                with deferred_signals():  # as in resolve: the first dispatcher sets up LLVM
+                    _bind(k, _numba())
+            else:
+                _bind(k, None)
             return k.impl
         return k
 
@@ -139,11 +145,22 @@ def resolve(wanted: str | None = None) -> str:
         if _mode is not None:
             return _mode
         chosen = _env_mode() or wanted or _preferred or COMPILED
-        numba = _numba() if chosen == COMPILED else None
-        _mode = chosen
-        for k in list(_registry):
-            _bind(k, numba)
-        if numba is not None:
+        if chosen != COMPILED:
+            _mode = chosen
+            for k in list(_registry):
+                _bind(k, None)
+            return _mode
+        from planner._startup import deferred_signals
+
+        # numba's import, its CPU target's set-up (LLVM's code generator, made with the
+        # first dispatcher) and the listeners, with the stop signals held: a Ctrl-C raised
+        # half-way through left them half made, and the first kernel call crashed the
+        # process (SIGSEGV); a held signal acts once they are complete
+        with deferred_signals():
+            numba = _numba()
+            _mode = chosen
+            for k in list(_registry):
+                _bind(k, numba)
             from planner.warmup import watch_compiles
 
             _hold_signals_while_compiling()

@@ -243,3 +243,37 @@ def test_a_ctrl_c_while_numba_compiles_waits_for_the_compile():
         event.end_event("numba:compiler_lock")
     assert held
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_ctrl_c_while_the_kernels_are_bound_waits_for_the_binding():
+    """A SIGINT while numba is imported and the kernels bound (the first dispatcher sets
+    up LLVM's code generator; cut half-way, the first kernel call crashed the process)
+    is held until every kernel is bound, then raised as KeyboardInterrupt."""
+    code = """
+import os, signal, sys
+from planner import jit
+import planner.analytic.kernels, planner.ik.kernels  # register the kernels
+bind = jit._bind
+sent = []
+def bind_and_interrupt(k, numba):
+    if not sent:
+        sent.append(1)
+        os.kill(os.getpid(), signal.SIGINT)
+    bind(k, numba)
+jit._bind = bind_and_interrupt
+try:
+    jit.resolve("compiled")
+except KeyboardInterrupt:
+    unbound = [k.__name__ for k in jit.kernels() if k.impl is None]
+    print("interrupted after binding; unbound:", len(unbound))
+    sys.exit(0)
+print("not interrupted")
+sys.exit(1)
+"""
+    env = dict(os.environ)
+    env.pop("PLANNER_KERNELS", None)
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert r.returncode == 0, r.stdout + r.stderr[-2000:]
+    assert "interrupted after binding; unbound: 0" in r.stdout, r.stdout
