@@ -31,6 +31,7 @@ __all__ = [
     "INTERPRETED",
     "Kernel",
     "cache_warm",
+    "held_call",
     "kernels",
     "mode",
     "njit",
@@ -208,6 +209,18 @@ def _hold_signals_while_compiling() -> None:
 
     event.register("numba:compiler_lock", _Hold())
     _holding = True
+
+
+def held_call(kernel, *args):
+    """``kernel(*args)`` with the main thread's stop signals held until it returns (then
+    acted on). numba boxes a kernel's returned tuple item by item; a KeyboardInterrupt
+    raised meanwhile left a NULL item in it, and unpacking the tuple crashed the process
+    (SIGSEGV, seen in a core dump of a map run stopped by Ctrl-C). For the calls of the
+    kernels that return tuples."""
+    from planner._startup import deferred_signals
+
+    with deferred_signals():
+        return kernel(*args)
 
 
 def _numba():

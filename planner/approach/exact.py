@@ -28,6 +28,7 @@ from planner.analytic import PlanarArm, planar_arm
 from planner.analytic import kernels as K
 from planner.approach.sets import ApproachSet
 from planner.errors import InputError
+from planner.jit import held_call
 from planner.model import Robot
 
 __all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approach_errors", "best_approaches"]
@@ -122,7 +123,8 @@ def best_approaches(
     centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
     los = np.array([st.min_angle_rad for st in sets], dtype=float)
     his = np.array([st.max_angle_rad for st in sets], dtype=float)
-    out, branch = K.exact_many(
+    out, branch = held_call(
+        K.exact_many,
         arm.packed,
         P,
         centres,
@@ -135,7 +137,9 @@ def best_approaches(
         _PAN_TOL,
         bool(pose_first),
     )
-    qbest, axes, ok, seed_q, n_seeds = K.exact_finish(arm.packed, P, out, branch, bool(seeds))
+    qbest, axes, ok, seed_q, n_seeds = held_call(
+        K.exact_finish, arm.packed, P, out, branch, bool(seeds)
+    )
     # the attained errors: one call for the rows that share a set (the same kernel, row by
     # row, as each set's own distance)
     if Q and all(st is sets[0] for st in sets):
@@ -195,10 +199,21 @@ def best_approach_errors(
         )
     los = np.ascontiguousarray(np.broadcast_to(min_angles_rad, (Q,)), dtype=float)
     his = np.ascontiguousarray(np.broadcast_to(max_angles_rad, (Q,)), dtype=float)
-    out, branch = K.exact_many(
-        arm.packed, P, C, los, his, _N_PAN, N_BETA, _ZOOM_POINTS, _ZOOM_ROUNDS, _PAN_TOL, True
+    out, branch = held_call(
+        K.exact_many,
+        arm.packed,
+        P,
+        C,
+        los,
+        his,
+        _N_PAN,
+        N_BETA,
+        _ZOOM_POINTS,
+        _ZOOM_ROUNDS,
+        _PAN_TOL,
+        True,
     )
-    _, axes, ok, _, _ = K.exact_finish(arm.packed, P, out, branch, False)
+    _, axes, ok, _, _ = held_call(K.exact_finish, arm.packed, P, out, branch, False)
     cross = np.linalg.norm(np.cross(axes, C), axis=1)
     ang = np.arctan2(cross, np.einsum("ij,ij->i", axes, C))
     err = np.maximum(0.0, np.maximum(los - ang, ang - his))

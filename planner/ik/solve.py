@@ -44,6 +44,7 @@ from planner.ik.seeds import (
     scan_table,
     spread_seeds,
 )
+from planner.jit import held_call
 from planner.model import Robot
 from planner.settings import IKStatus
 
@@ -122,7 +123,8 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     B = len(Q)
     ps, as_, xs = (_writeable(np.broadcast_to(v, (B, 3))) for v in (ps, as_, xs))
-    return K.newton_many(
+    return held_call(
+        K.newton_many,
         np.ascontiguousarray(robot.chain.A),
         robot.lower,
         robot.upper,
@@ -374,8 +376,8 @@ def _solve_batch(
         Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
     A = np.ascontiguousarray(robot.chain.A)
     P, C = _writeable(P), _writeable(C)
-    J, V, pos, axes, dist = K.pick_batch(
-        A, robot.lower, robot.upper, Q, offsets, P, C, blo, bhi, wp, wa, _ON_TARGET_M
+    J, V, pos, axes, dist = held_call(
+        K.pick_batch, A, robot.lower, robot.upper, Q, offsets, P, C, blo, bhi, wp, wa, _ON_TARGET_M
     )
 
     # the exact-position answers, corrected by the verified candidates (with_verified)
@@ -417,7 +419,7 @@ def _solve_batch(
             # where the arm stretches (its Jacobian loses rank; it stopped 0.86 um short
             # of a point the weighted answer reached to 2e-11 m)
             q_near = _nearest_qs(robot, P[unreach])
-            d_near = np.linalg.norm(K.tool_point_axis(A, q_near)[0] - P[unreach], axis=1)
+            d_near = np.linalg.norm(held_call(K.tool_point_axis, A, q_near)[0] - P[unreach], axis=1)
             far[unreach] = np.minimum(d_near, perr[unreach])
         else:
             far[unreach] = np.nan
@@ -431,7 +433,7 @@ def _solve_batch(
         if q_near is not None:  # the nearest configuration, or the weighted one if nearer
             take = d_near <= perr[unreach]
             q[unreach[take]] = q_near[take]
-        tp, ta = K.tool_point_axis(A, np.ascontiguousarray(q))
+        tp, ta = held_call(K.tool_point_axis, A, np.ascontiguousarray(q))
         d = K.band_distances_rows(ta, _writeable(C), blo, bhi)
         r = tp - P
         perr = np.sqrt(np.einsum("ij,ij->i", r, r))
@@ -693,7 +695,8 @@ def pick_candidates(robot: Robot, p: np.ndarray, aset: ApproachSet, Q: np.ndarra
     index of least weighted cost, the index of least approach error among those inside
     the limits with the tool point on the target (-1: none), their tool points, axes and
     distances to the approach set."""
-    return K.pick_weighted(
+    return held_call(
+        K.pick_weighted,
         np.ascontiguousarray(robot.chain.A),
         robot.lower,
         robot.upper,
