@@ -224,12 +224,9 @@ def held_call(kernel, *args):
 
 
 def _numba():
-    from planner._startup import deferred_signals
-
-    # a stop signal while numba's C extensions (llvmlite, scipy.linalg) initialise crashed
-    # the process (SIGSEGV): it is held until the import is done, then acted on
-    with deferred_signals():
-        import numba
+    """numba, imported. Its callers hold the stop signals: one while numba's C extensions
+    (llvmlite, scipy.linalg) initialise crashed the process (SIGSEGV)."""
+    import numba
 
     return numba
 
