@@ -21,6 +21,8 @@ TWO_PI = 2.0 * math.pi
 # whose zero-width intervals were dropped, so every target came out unreachable.
 _AMP_MIN = 1e-12
 
+_COINCIDENT = 1e-6  # [rad] roots of a circle this close may hold a feasible beta alone
+
 # layout of the packed constants
 _R0, _T0, _A1IR, _A1IT, _A1R = 0, 9, 12, 21, 24
 _U, _V, _W, _M, _T5, _B5 = 33, 36, 39, 42, 51, 54
@@ -29,8 +31,8 @@ _K0, _KC, _KS, _UVZ = 69, 70, 71, 72
 _L2, _INV2, _DELTA = 73, 74, 75
 _H0, _HC, _HS = 76, 77, 78
 _AMP, _KPH = 79, 80  # the roll sinusoid's amplitude (at least _AMP_MIN) and phase
-_LIM = 81  # 18 constants of the limit roots on a circle (see _limit_constants)
-_SIZE = 99
+_LIM = 81  # 21 constants of the limit roots on a circle (see _limit_constants)
+_SIZE = 102
 
 
 def pack_arm(arm) -> np.ndarray:
@@ -193,29 +195,31 @@ def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
 
 
 @njit(cache=_CACHE)
-def _insertion_sort(a, n):
-    """Sort a[:n] in place, ascending (for the few roots of a circle: a fifth of the time
-    of ndarray.sort there)."""
+def _insertion_sort(a, b, n):
+    """Sort a[:n] in place, ascending, b[:n] along with it (for the few roots of a
+    circle: a fifth of the time of ndarray.sort there)."""
     for i in range(1, n):
-        v = a[i]
+        v, w = a[i], b[i]
         j = i
         while j > 0 and a[j - 1] > v:
             a[j] = a[j - 1]
+            b[j] = b[j - 1]
             j -= 1
         a[j] = v
+        b[j] = w
 
 
 @njit(cache=_CACHE)
 def circle_workspace():
-    """Scratch space for best_on_circle_ws: (2, 3) and (88,)."""
-    return np.empty((2, 3)), np.empty(88)
+    """Scratch space for best_on_circle_ws: (2, 3) and (128,)."""
+    return np.empty((2, 3)), np.empty(128)
 
 
 @njit(cache=_CACHE)
 def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack):
     """Smallest distance to the band (lo, hi) about c over the feasible beta of one
     (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
-    ``floor``. slack[0] collects the widest final bisection bracket."""
+    ``floor``. slack[0] collects the arcs' rounding (1e-12: their ends are nudged inside)."""
     scratch, work = circle_workspace()
     return best_on_circle_ws(
         C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
@@ -234,6 +238,7 @@ def best_on_circle_ws(
     cands = work[0:6]
     roots = work[6:46]
     rel = work[46:86]
+    labels = work[88:128]
     p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
@@ -270,26 +275,42 @@ def best_on_circle_ws(
         return math.inf, math.nan
     # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
     # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
-    # feasibility of the circle changes only at those roots; one test between each pair
-    # of consecutive roots tells which arcs are feasible. On a feasible arc the distance
-    # is smallest at an unconstrained candidate inside it or at one of its ends. (Only
-    # what could beat the best so far is tested for feasibility: the same answer.)
-    nr = _limit_roots(C, p1x, p1y, gx, gy, roots)
+    # feasibility of the circle changes only at those roots, and at each root only in the
+    # bits of the equation's own joint and elbow branch (_flip). One full test (_status)
+    # on the first arc that needs it gives every bit; walking round the circle, each root
+    # flips its bits, and the walk starts again from a full test after a root whose flip
+    # is not known (the reach). On a feasible arc the distance is smallest at an
+    # unconstrained candidate inside it or at one of its ends. (Only what could beat the
+    # best so far is tested for feasibility: the same answer.)
+    nr = _limit_roots(C, p1x, p1y, gx, gy, roots, labels)
     if nr == 0:
         return best, best_b  # feasibility is the same all round: the candidates decided
     for i in range(nr):
         x = roots[i] - b0
         rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
-        # a root can be feasible on its own: where the joints meet their limits together
-        # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
-        # circle is that one beta, between two roots that coincide, so no arc holds it
-        d = band_dist(Cc + A * math.cos(rel[i]), lo, hi)
-        if d < best and _feasible(C, p1x, p1y, gx, gy, roots[i], scratch, -1e-12):
-            best, best_b = d, roots[i]
-    _insertion_sort(rel, nr)
+    _insertion_sort(rel, labels, nr)
+    track = C[_LIM + 20] > 0.5
+    known = False
+    mask = 0
     for i in range(nr):
         s0 = rel[i]
         s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
+        if known:
+            f = _flip(C, p1x, p1y, gx, gy, b0 + s0, int(labels[i])) if track else -1
+            if f < 0:
+                known = False
+            else:
+                mask ^= f
+        # a root can be feasible on its own: where the joints meet their limits together
+        # (shoulder_lift, elbow_flex and wrist_flex all at a limit) the feasible set of the
+        # circle is that one beta, between roots that coincide, so no arc holds it. Away
+        # from every other root it cannot be: a constraint violated on both sides of it
+        # is violated at it, unless that constraint has a root there too.
+        prev = rel[i - 1] if i > 0 else rel[nr - 1] - TWO_PI
+        if min(s0 - prev, s1 - s0) <= _COINCIDENT:
+            d = band_dist(Cc + A * math.cos(s0), lo, hi)
+            if d < best and _feasible(C, p1x, p1y, gx, gy, b0 + s0, scratch, -1e-12):
+                best, best_b = d, b0 + s0
         if s1 - s0 < 1e-14:
             continue
         # the arc [s0, s1] (relative to b0): its ends, nudged inside, and the
@@ -308,7 +329,10 @@ def best_on_circle_ws(
                 d_arc = min(d_arc, band_dist(Cc + A * math.cos(x), lo, hi))
         if not d_arc < best:
             continue
-        if not _feasible(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch, 0.0):
+        if not known:
+            mask = _status(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch)
+            known = True
+        if not _mask_ok(mask):
             continue
         for e in (s0 + eps, s1 - eps):
             d = band_dist(Cc + A * math.cos(e), lo, hi)
@@ -354,10 +378,11 @@ def _circle_roots(A, gam, sq, r2, out, n):
 
 @njit(cache=_CACHE)
 def _limit_constants(C):
-    """The arm's constants of _limit_roots into C[_LIM:_LIM + 18]: the squared radii of
+    """The arm's constants of _limit_roots into C[_LIM:_LIM + 21]: the squared radii of
     the two-link reach (2) and of q2 at its limits (2, negative: none), the elbow Rz(q1)
     u at q1's limits (2 x 2), the four products (c vx, s vy, s vx, c vy) of the forearm
-    Rz(-s3 q3) v at q3's limits (2 x 4), lv^2 and lu^2."""
+    Rz(-s3 q3) v at q3's limits (2 x 4), lv^2 and lu^2; then the mask bits of the elbow
+    branch at each q2 limit (2) and whether the arcs' feasibility can be tracked (1)."""
     ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
     lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
     C[_LIM] = (lu + lv) ** 2
@@ -374,31 +399,130 @@ def _limit_constants(C):
         C[b], C[b + 1], C[b + 2], C[b + 3] = c * vx, s * vy, s * vx, c * vy
     C[_LIM + 16] = lv * lv
     C[_LIM + 17] = lu * lu
+    # the elbow branch whose q2 meets each q2 limit on its circle |W|^2 = r2: branch 0
+    # where the elbow angle acos(c) = s2 lim + delta, branch 1 where it is the opposite
+    # (both where the two meet, at a straight elbow); as bits of _status' mask
+    for j in range(2):
+        lim = C[_LO + 2] if j == 0 else C[_HI + 2]
+        x = C[_S2] * lim + C[_DELTA]
+        x = x - TWO_PI * math.floor((x + math.pi) / TWO_PI)
+        if abs(x) < 1e-9 or math.pi - abs(x) < 1e-9:
+            C[_LIM + 18 + j] = float(_Q2_BIT | (_Q2_BIT << 3))
+        elif x > 0.0:
+            C[_LIM + 18 + j] = float(_Q2_BIT)
+        else:
+            C[_LIM + 18 + j] = float(_Q2_BIT << 3)
+    # whether the arcs' feasibility can follow the roots' flips (see _flip): q1..q3 each
+    # with a range shorter than a turn (their wrap-around then lies outside the range)
+    # and a two-link part that cannot fold onto the shoulder (else the wrist point's
+    # angle jumps where it passes through it)
+    ok = abs(lu - lv) > 1e-9 and abs(C[_S2]) == 1.0 and abs(C[_S3]) == 1.0
+    for i in range(1, 4):
+        ok = ok and C[_HI + i] - C[_LO + i] < TWO_PI - 1e-6
+    C[_LIM + 20] = 1.0 if ok else 0.0
 
 
 @njit(cache=_CACHE)
-def _limit_roots(C, p1x, p1y, gx, gy, out):
+def _label(labels, n0, n, code):
+    for i in range(n0, n):
+        labels[i] = code
+    return n
+
+
+@njit(cache=_CACHE)
+def _limit_roots(C, p1x, p1y, gx, gy, out, labels):
     """The beta at which the two-link reach or a limit of q1, q2 or q3 is met on one
-    circle (wrist point W = p1 - Rz(beta) g)."""
+    circle (wrist point W = p1 - Rz(beta) g), into out; labels receives each root's
+    equation (see _flip): 0 the reach, 1 + j q2's limit j, 3 + j q1's, 5 + j q3's."""
     L = _LIM
     A, gam, sq = _circle_base(p1x, p1y, gx, gy)
     n = 0
     # two-link reach: |W| = lu + lv, |lu - lv|
-    n = _circle_roots(A, gam, sq, C[L], out, n)
-    n = _circle_roots(A, gam, sq, C[L + 1], out, n)
+    n = _label(labels, n, _circle_roots(A, gam, sq, C[L], out, n), 0.0)
+    n = _label(labels, n, _circle_roots(A, gam, sq, C[L + 1], out, n), 0.0)
     for j in range(2):
         # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
         r2 = C[L + 2 + j]
         if r2 >= 0.0:
-            n = _circle_roots(A, gam, sq, r2, out, n)
+            n = _label(labels, n, _circle_roots(A, gam, sq, r2, out, n), 1.0 + j)
         # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
         A1, gam1, sq1 = _circle_base(p1x - C[L + 4 + 2 * j], p1y - C[L + 5 + 2 * j], gx, gy)
-        n = _circle_roots(A1, gam1, sq1, C[L + 16], out, n)
+        n = _label(labels, n, _circle_roots(A1, gam1, sq1, C[L + 16], out, n), 3.0 + j)
         # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
         b = L + 8 + 4 * j
         A3, gam3, sq3 = _circle_base(p1x, p1y, gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3])
-        n = _circle_roots(A3, gam3, sq3, C[L + 17], out, n)
+        n = _label(labels, n, _circle_roots(A3, gam3, sq3, C[L + 17], out, n), 5.0 + j)
     return n
+
+
+# _status' mask: what is violated at one beta of a circle
+_REACH_BIT = 1  # the two-link reach (then the joints' bits are not computed)
+_Q1_BIT, _Q2_BIT, _Q3_BIT = 2, 4, 8  # elbow branch 0; branch 1: the same shifted by 3
+_BRANCH0, _BRANCH1 = 14, 112
+
+
+@njit(cache=_CACHE)
+def _status(C, p1x, p1y, gx, gy, beta, scratch):
+    """What is violated at beta (wrist point W = p1 - Rz(beta) g), as a bit mask: the
+    reach alone, or each joint limit of q1..q3 of both elbow branches. Feasible (the
+    margins of _feasible with tolerance 0) where _mask_ok holds."""
+    real, acc, angW = _wrist(C, p1x, p1y, gx, gy, beta)
+    if real < 0.0:
+        return _REACH_BIT
+    ux, uy, vx, vy = C[_U], C[_U + 1], C[_V], C[_V + 1]
+    mask = 0
+    for e in range(2):
+        shift = 3 * e
+        phi = (acc if e == 0 else -acc) - C[_DELTA]
+        if _joint_margin(C, 1, C[_S2] * phi, scratch, e) < 0.0:
+            mask |= _Q2_BIT << shift
+        cp, sp = math.cos(phi), math.sin(phi)
+        q1 = angW - math.atan2(uy + sp * vx + cp * vy, ux + cp * vx - sp * vy)
+        if _joint_margin(C, 0, q1, scratch, e) < 0.0:
+            mask |= _Q1_BIT << shift
+        if _joint_margin(C, 2, C[_S3] * (beta - q1 - phi), scratch, e) < 0.0:
+            mask |= _Q3_BIT << shift
+    return mask
+
+
+@njit(cache=_CACHE)
+def _mask_ok(mask):
+    return (mask & _REACH_BIT) == 0 and ((mask & _BRANCH0) == 0 or (mask & _BRANCH1) == 0)
+
+
+@njit(cache=_CACHE)
+def _flip(C, p1x, p1y, gx, gy, beta, code):
+    """The bits of _status' mask that change where the circle crosses the root beta of
+    equation ``code`` (_limit_roots' labels); -1 where that is not known (the reach: the
+    joints' bits on its other side are new; an elbow too near straight to tell its
+    branch).
+
+    A q2 limit belongs to one elbow branch by the arm's constants alone. At a q1 or q3
+    limit the elbow is at a known point E (Rz(q1) u, or where the forearm at its limit
+    puts it), and the branch is the side of the line to the wrist point it lies on: branch
+    0 has cross(E, W) = lu lv sin(acos c) > 0, branch 1 the opposite."""
+    if code == 0:
+        return -1
+    if code <= 2:
+        return int(C[_LIM + code + 17])
+    cb, sb = math.cos(beta), math.sin(beta)
+    Wx = p1x - (cb * gx - sb * gy)
+    Wy = p1y - (sb * gx + cb * gy)
+    if code <= 4:
+        j = code - 3
+        Ex, Ey = C[_LIM + 4 + 2 * j], C[_LIM + 5 + 2 * j]
+        bit = _Q1_BIT
+    else:
+        b = _LIM + 8 + 4 * (code - 5)
+        fx, fy = gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3]
+        Ex = p1x - (cb * fx - sb * fy)
+        Ey = p1y - (sb * fx + cb * fy)
+        bit = _Q3_BIT
+    cr = Ex * Wy - Ey * Wx
+    # |cr| = |E| |W| sin(angle): lu |W| |sin| with |W| >= |lu - lv|
+    if abs(cr) < 1e-9 * C[_LIM + 17]:
+        return -1
+    return bit if cr > 0.0 else bit << 3
 
 
 # ------------------------------------------------------------- the lateral equations
@@ -645,7 +769,8 @@ def pan_pieces(C, px, py, pz, out):
     return n
 
 
-_RECALL = 32  # evaluations the zoom remembers (two rounds of nine and more)
+_ROLL_TOL = 1e-4  # [rad] the zoom's final bracket in roll (about pi times its width in t)
+_CGOLD = 0.3819660112501051  # the golden section's step, (3 - sqrt 5) / 2
 
 
 @njit(cache=_CACHE)
@@ -685,8 +810,7 @@ def exact_query(
     hi,
     n_pan,
     n_beta,
-    zoom_points,
-    zoom_rounds,
+    zoom_evals,
     pan_tol,
     seeds_out,
     pose_first,
@@ -695,8 +819,9 @@ def exact_query(
 
     Returns (value, q0, q4, beta, slack, azimuth, n_pieces): value is the smallest distance
     found (inf when unreachable), slack bounds how much it can exceed the true minimum
-    (the last pan bracket plus the bisection tolerance). seeds_out (12, 4) receives, per
-    (piece, root), [distance, q0, q4, beta] of its best pan sample (inf where none).
+    (the widest final bracket, in pan and roll, plus the arcs' rounding). seeds_out
+    (12, 4) receives, per (piece, root), [distance, q0, q4, beta] of its best pan sample
+    (inf where none).
 
     pose_first: first solve for the band's centre in closed form (_exact_pose_first);
     where a configuration inside the limits attains it, the distance is zero up to
@@ -769,14 +894,9 @@ def exact_query(
                     best, bq0, bq4, bb = d, q0, q4, beta
     if best == math.inf:
         return best, 0.0, 0.0, 0.0, 0.0, az, npc
-    # the zoom's evaluations, last _RECALL of them: (branch, pan) -> (real root, roll,
-    # distance, beta, work[86], work[87]); a zoom round repeats the previous round's best
-    # point and often its neighbours, bit for bit, and the floor only comes down, so
-    # best_on_circle's answer there follows from what it said before
-    rec_s = np.full(_RECALL, -1, dtype=np.int64)
-    rec_q0 = np.empty(_RECALL)
-    rec = np.empty((_RECALL, 6))
-    n_rec = 0
+    # every local minimum of a branch's samples: Brent's minimisation (golden sections and
+    # parabolic steps) in t on its bracket, until the bracket spans at most pan_tol of pan;
+    # with the floor at the best so far, a circle that cannot beat it counts as infinite
     final_width = 0.0
     for s in range(2 * npc):
         k, root = s // 2, s % 2
@@ -791,70 +911,93 @@ def exact_query(
                 continue  # not a local minimum of this branch's samples
             ti = i / (n_pan - 1)
             w = 1.0 / (n_pan - 1)
-            tlo, thi = max(0.0, ti - w), min(1.0, ti + w)
-            tb, vb = ti, v
-            for _ in range(zoom_rounds):
-                qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tlo))
-                qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * thi))
-                if qb - qa <= pan_tol:
+            ta, tb = max(0.0, ti - w), min(1.0, ti + w)
+            x = wx = vx = ti
+            fx = fw = fv = v
+            dstep = 0.0
+            e = 0.0
+            for _ in range(zoom_evals):
+                qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * ta))
+                qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tb))
+                if qb - qa <= pan_tol and math.pi * (tb - ta) <= _ROLL_TOL:
                     break
-                for j in range(zoom_points):
-                    t = tlo + (thi - tlo) * j / (zoom_points - 1)
-                    q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * t))
-                    hit = -1
-                    for r in range(min(n_rec, _RECALL)):
-                        if rec_s[r] == s and rec_q0[r] == q0:
-                            hit = r
-                            break
-                    if hit >= 0:
-                        if rec[hit, 0] == 0.0:
-                            continue
-                        q4 = rec[hit, 1]
-                        if rec[hit, 5] == 0.0 and rec[hit, 4] >= best:
-                            d, beta = math.inf, math.nan
-                        else:
-                            d, beta = rec[hit, 2], rec[hit, 3]
+                xm = 0.5 * (ta + tb)
+                # the least step in t: a quarter of the roll tolerance (the roll turns
+                # about pi per unit of t, the pan much less)
+                tol1 = max(1e-12, min(0.25 * _ROLL_TOL / math.pi, 0.1 * (tb - ta)))
+                golden = True
+                if abs(e) > tol1 and fx < math.inf and fw < math.inf and fv < math.inf:
+                    r = (x - wx) * (fx - fv)
+                    q = (x - vx) * (fx - fw)
+                    pp = (x - vx) * q - (x - wx) * r
+                    q = 2.0 * (q - r)
+                    if q > 0.0:
+                        pp = -pp
+                    q = abs(q)
+                    etemp = e
+                    e = dstep
+                    # the parabola's step: smaller than half the step before last, and
+                    # inside the bracket
+                    if abs(pp) < abs(0.5 * q * etemp) and q * (ta - x) < pp < q * (tb - x):
+                        dstep = pp / q
+                        u = x + dstep
+                        if u - ta < 2.0 * tol1 or tb - u < 2.0 * tol1:
+                            dstep = tol1 if xm >= x else -tol1
+                        golden = False
+                if golden:
+                    e = (ta - x) if x >= xm else (tb - x)
+                    dstep = _CGOLD * e
+                u = x + dstep if abs(dstep) >= tol1 else x + (tol1 if dstep >= 0.0 else -tol1)
+                u = min(max(u, ta), tb)
+                q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * u))
+                q4, ok = _roll_root(C, q0, px, py, pz, root)
+                fu = math.inf
+                if ok:
+                    fu, beta = best_on_circle_ws(
+                        C,
+                        px,
+                        py,
+                        pz,
+                        q0,
+                        q4,
+                        cx,
+                        cy,
+                        cz,
+                        lo,
+                        hi,
+                        best,
+                        n_beta,
+                        slack,
+                        scratch,
+                        work,
+                    )
+                    if fu <= best:
+                        best, bq0, bq4, bb = fu, q0, q4, beta
+                if fu <= fx:
+                    if u >= x:
+                        ta = x
                     else:
-                        r = n_rec % _RECALL
-                        n_rec += 1
-                        q4, ok = _roll_root(C, q0, px, py, pz, root)
-                        rec_s[r], rec_q0[r] = s, q0
-                        rec[r, 0], rec[r, 1] = (1.0 if ok else 0.0), q4
-                        if not ok:
-                            continue
-                        d, beta = best_on_circle_ws(
-                            C,
-                            px,
-                            py,
-                            pz,
-                            q0,
-                            q4,
-                            cx,
-                            cy,
-                            cz,
-                            lo,
-                            hi,
-                            best,
-                            n_beta,
-                            slack,
-                            scratch,
-                            work,
-                        )
-                        rec[r, 2], rec[r, 3], rec[r, 4], rec[r, 5] = d, beta, work[86], work[87]
-                    if d <= vb:
-                        tb, vb = t, d
-                    if d <= best:
-                        best, bq0, bq4, bb = d, q0, q4, beta
-                w = (thi - tlo) / (zoom_points - 1)
-                tlo, thi = max(0.0, tb - w), min(1.0, tb + w)
-            qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tlo))
-            qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * thi))
-            final_width = max(final_width, qb - qa)
+                        tb = x
+                    vx, wx, x = wx, x, u
+                    fv, fw, fx = fw, fx, fu
+                else:
+                    if u < x:
+                        ta = u
+                    else:
+                        tb = u
+                    if fu <= fw or wx == x:
+                        vx, wx = wx, u
+                        fv, fw = fw, fu
+                    elif fu <= fv or vx == x or vx == wx:
+                        vx, fv = u, fu
+            qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * ta))
+            qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tb))
+            final_width = max(final_width, qb - qa, math.pi * (tb - ta))
     return best, bq0, bq4, bb, final_width + slack[0], az, npc
 
 
 @njit(cache=_CACHE)
-def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, pan_tol, pose_first):
+def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_evals, pan_tol, pose_first):
     """exact_query for every row; returns (Q, 7) results and (Q, 12, 4) seeds."""
     Q = P.shape[0]
     out = np.empty((Q, 7))
@@ -872,8 +1015,7 @@ def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_points, zoom_rounds, p
             hi[i],
             n_pan,
             n_beta,
-            zoom_points,
-            zoom_rounds,
+            zoom_evals,
             pan_tol,
             seeds[i],
             pose_first,

@@ -6,14 +6,15 @@ SO-101), the roll angle that goes with it (two roots), the planar angle beta of 
 and the elbow branch. The tool axis is then ``R_base_J1(q0) Rz(beta) h(q4)`` (see
 :mod:`planner.analytic`). For a fixed pan and roll the axis sweeps a circle as beta turns,
 so its distance to a required axis is a closed-form function of beta; the joint limits cut
-that circle into arcs, whose ends are found by bisection. Minimising over pan (a grid, then
-zooming in on the best bracket) gives the smallest approach error reachable with the tool
-point exactly on the target, together with a configuration that attains it.
+that circle into arcs, whose ends are closed-form roots. Minimising over pan (samples
+spread evenly in roll, then Brent's minimisation on the bracket of every local minimum)
+gives the smallest approach error reachable with the tool point exactly on the target,
+together with a configuration that attains it.
 
-The certified lower bound is that minimum over the reachable-axis set, less the width of
-the last pan bracket and the bisection tolerance (each bounds how much the sampled minimum
-can exceed the true one, since the axis moves at most one radian per radian of pan or
-beta). The attained error is measured on the returned configuration.
+The certified lower bound is that minimum over the reachable-axis set, less the widest
+final bracket (in pan and in roll) and the arcs' rounding (each bounds how much the
+sampled minimum can exceed the true one, since the axis moves at most one radian per
+radian of pan or beta). The attained error is measured on the returned configuration.
 """
 
 from __future__ import annotations
@@ -35,8 +36,7 @@ __all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approach_errors", "
 
 _N_PAN = 33  # pan samples per reachable pan interval
 N_BETA = 360  # scan step on a beta circle (1 deg) when searching for the limits' arc ends
-_ZOOM_ROUNDS = 12
-_ZOOM_POINTS = 9
+_ZOOM_EVALS = 108  # most circles the refinement of one local minimum may evaluate
 _PAN_TOL = 2e-5  # [rad] final width of the pan bracket
 
 
@@ -132,8 +132,7 @@ def best_approaches(
         his,
         max(3, int(pan_samples)),
         N_BETA,
-        _ZOOM_POINTS,
-        _ZOOM_ROUNDS,
+        _ZOOM_EVALS,
         _PAN_TOL,
         bool(pose_first),
     )
@@ -208,8 +207,7 @@ def best_approach_errors(
         his,
         _N_PAN,
         N_BETA,
-        _ZOOM_POINTS,
-        _ZOOM_ROUNDS,
+        _ZOOM_EVALS,
         _PAN_TOL,
         True,
     )
