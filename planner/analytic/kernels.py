@@ -774,6 +774,32 @@ _CGOLD = 0.3819660112501051  # the golden section's step, (3 - sqrt 5) / 2
 
 
 @njit(cache=_CACHE)
+def pan_intervals_many(C, P):
+    """The reachable pan intervals of every point P (Q, 3) (pan_pieces), sorted and merged
+    where they touch (1e-12): (Q, 6, 2) and their counts (Q,)."""
+    Q = P.shape[0]
+    out = np.zeros((Q, 6, 2))
+    count = np.zeros(Q, dtype=np.int64)
+    buf = np.empty((6, 2))
+    lo = np.empty(6)
+    hi = np.empty(6)
+    for i in range(Q):
+        n = pan_pieces(C, P[i, 0], P[i, 1], P[i, 2], buf)
+        for k in range(n):
+            lo[k], hi[k] = buf[k, 0], buf[k, 1]
+        _insertion_sort(lo, hi, n)
+        m = 0
+        for k in range(n):
+            if m > 0 and lo[k] <= out[i, m - 1, 1] + 1e-12:
+                out[i, m - 1, 1] = max(out[i, m - 1, 1], hi[k])
+            else:
+                out[i, m, 0], out[i, m, 1] = lo[k], hi[k]
+                m += 1
+        count[i] = m
+    return out, count
+
+
+@njit(cache=_CACHE)
 def _exact_pose_first(C, px, py, pz, cx, cy, cz, lo, hi, seeds_out):
     """The closed-form pose solve (analytic_query) for the band's centre, where the band
     holds it (lo <= 0): the configurations inside the limits that put the tool point on p
@@ -1102,6 +1128,17 @@ def band_distances(A, cx, cy, cz, lo, hi):
         x0, x1, x2 = cross3(ax, ay, az, cx, cy, cz)
         phi = math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), ax * cx + ay * cy + az * cz)
         out[i] = max(0.0, max(lo - phi, phi - hi))
+    return out
+
+
+@njit(cache=_CACHE)
+def band_distances_rows(Ax, C, blo, bhi):
+    """Angle [rad] from each unit axis Ax[i] (N, 3) to its own band (centre C[i], angles
+    blo[i] .. bhi[i]): band_distances row by row."""
+    N = Ax.shape[0]
+    out = np.empty(N)
+    for i in range(N):
+        out[i] = band_distances(Ax[i : i + 1], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i])[0]
     return out
 
 

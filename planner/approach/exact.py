@@ -75,19 +75,6 @@ class ExactApproach:
         )
 
 
-def _pieces(arm: PlanarArm, p: np.ndarray) -> tuple[tuple[float, float], ...]:
-    """The reachable pan intervals of one point, merged where they touch."""
-    buf = np.empty((6, 2))
-    n = K.pan_pieces(arm.packed, float(p[0]), float(p[1]), float(p[2]), buf)
-    merged: list[tuple[float, float]] = []
-    for a, b in sorted((float(buf[i, 0]), float(buf[i, 1])) for i in range(n)):
-        if merged and a <= merged[-1][1] + 1e-12:
-            merged[-1] = (merged[-1][0], max(merged[-1][1], b))
-        else:
-            merged.append((a, b))
-    return tuple(merged)
-
-
 def best_approaches(
     robot: Robot | PlanarArm,
     P: np.ndarray,
@@ -139,23 +126,21 @@ def best_approaches(
     qbest, axes, ok, seed_q, n_seeds = held_call(
         K.exact_finish, arm.packed, P, out, branch, bool(seeds)
     )
-    # the attained errors: one call for the rows that share a set (the same kernel, row by
-    # row, as each set's own distance)
-    if Q and all(st is sets[0] for st in sets):
-        errors = np.asarray(sets[0].distance(axes), dtype=float).reshape(Q)
-    else:
-        errors = None
+    # the attained errors: each set's own distance (ApproachSet.distance), row by row in
+    # one call
+    errors = K.band_distances_rows(axes, centres, los, his) if Q else np.zeros(0)
+    iv, n_iv = held_call(K.pan_intervals_many, arm.packed, P)
     results = []
     for i in range(Q):
         val, slack, az = float(out[i, 0]), float(out[i, 4]), float(out[i, 5])
-        pieces = _pieces(arm, P[i])
+        pieces = tuple(map(tuple, iv[i, : n_iv[i]].tolist()))
         if not ok[i]:
             results.append(ExactApproach(False, math.inf, math.inf, None, None, az, pieces))
             continue
         results.append(
             ExactApproach(
                 reachable=True,
-                error_rad=float(sets[i].distance(axes[i]) if errors is None else errors[i]),
+                error_rad=float(errors[i]),
                 lower_bound_rad=max(0.0, val - slack),
                 q=qbest[i],
                 axis=axes[i],

@@ -11,7 +11,13 @@ import math
 
 import numpy as np
 
-from planner.analytic.kernels import TWO_PI, band_distances, cross3, wrap_mid
+from planner.analytic.kernels import (  # noqa: F401 (band_distances_rows: for callers)
+    TWO_PI,
+    band_distances,
+    band_distances_rows,
+    cross3,
+    wrap_mid,
+)
 from planner.jit import njit
 
 _CACHE = True
@@ -606,17 +612,6 @@ def pick_batch(A, lo, hi, Q, offsets, P, C, blo, bhi, wp, wa, on_tol):
         J[i] = o0 + j
         V[i] = o0 + v if v >= 0 else -1
     return J, V, pos, axes, dist
-
-
-@njit(cache=_CACHE)
-def band_distances_rows(Ax, C, blo, bhi):
-    """Angle [rad] from each unit axis Ax[i] (N, 3) to its own band (centre C[i], angles
-    blo[i] .. bhi[i]): :func:`planner.analytic.kernels.band_distances` row by row."""
-    N = Ax.shape[0]
-    out = np.empty(N)
-    for i in range(N):
-        out[i] = band_distances(Ax[i : i + 1], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i])[0]
-    return out
 
 
 # -------------------------------------------------------------- batched analytic IK
