@@ -34,7 +34,7 @@ from planner.model import Robot
 
 __all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approach_errors", "best_approaches"]
 
-_N_PAN = 33  # pan samples per reachable pan interval
+_N_PAN = 17  # pan samples per reachable pan interval (and roll root), spread evenly in roll
 N_BETA = 360  # scan step on a beta circle (1 deg) when searching for the limits' arc ends
 _ZOOM_EVALS = 108  # most circles the refinement of one local minimum may evaluate
 _PAN_TOL = 2e-5  # [rad] final width of the pan bracket
@@ -90,7 +90,7 @@ def best_approaches(
     Args:
         P: (Q, 3) tool points [m], base frame.
         sets: Q approach sets, or one.
-        pan_samples: pan samples per reachable pan piece before zooming in.
+        pan_samples: pan samples per reachable pan piece and roll root before zooming in.
         seeds: also return every branch's best configuration (for the weighted IK).
         pose_first: where the arm attains a set's centre axis exactly (closed form), answer
             with those configurations at once (error zero up to rounding, bound 0): their
