@@ -878,8 +878,8 @@ def exact_query(
             return d0, seeds_out[k0, 1], seeds_out[k0, 2], seeds_out[k0, 3], d0, min(az, d0), npc
     # Pan samples cluster at the piece ends, t -> a + (b - a)(1 - cos(pi t)) / 2: there the
     # two roll roots meet and the roll angle (so the axis) moves like the square root of
-    # the distance to the end. Every local minimum of every branch's samples is then
-    # refined by zooming in on its bracket (in t).
+    # the distance to the end, so the samples are spread evenly in roll. Every local
+    # minimum of every branch's samples is then refined on its bracket (in t).
     vals = np.full((12, n_pan), math.inf)
     q4s = np.zeros((12, n_pan))
     betas = np.zeros((12, n_pan))

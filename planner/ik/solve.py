@@ -14,9 +14,12 @@ to IPOPT. :func:`solve_ik_batch` is the one implementation; :func:`solve_ik` is 
 target.
 
 Seeds come from the analytic branches (:mod:`planner.approach`): the best exact-position
-configuration of every pan/roll/elbow branch, which is where the weighted optimum lies for
-any target the arm can reach; for targets out of reach, from a fixed spread of postures
-aimed at the target.
+configuration of every pan/roll/elbow branch (for targets out of reach, a fixed spread of
+postures aimed at the target), and from a box spread over the joints, a few Newton steps
+each, whose best few go on. The box is not a formality: on 2,000 random reachable targets
+with random axes it found a lower cost than every branch's seed on 121 of them (the
+weighted optimum trades millimetres of position for degrees of approach, and can lie
+where no exact-position branch is near).
 """
 
 from __future__ import annotations
