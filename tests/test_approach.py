@@ -306,3 +306,37 @@ def test_closed_form_pose_first_against_the_scan(so101):
             if exact_pose:  # a configuration inside the limits attains it
                 assert math.degrees(f.error_rad) <= 1e-5
                 assert f.lower_bound_rad == 0.0
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_pan_search_against_a_four_times_denser_scan(request, name):
+    """The pan search (17 samples per pan interval and roll root, each local minimum
+    refined) against the same search from 4 x 17 samples, on random targets near the
+    reach and random axes and bands: reachability the same, the attained errors within
+    2e-3 deg of each other, and each bound at most the other's attained error."""
+    robot = request.getfixturevalue(name)
+    arm = planar_arm(robot)
+    rng = np.random.default_rng(31)
+    n = 300
+    q = rng.uniform(robot.lower, robot.upper, (n, 5))
+    P = robot.fk_position_axis(q)[0] + rng.uniform(-0.01, 0.01, (n, 3))
+    sets = []
+    for _ in range(n):
+        axis = _unit(rng.normal(size=3))
+        sets.append(
+            ApproachSet.single(axis)
+            if rng.random() < 0.5
+            else ApproachSet.symmetric_about(axis, _unit(rng.normal(size=3)))
+        )
+    fast = best_approaches(arm, P, sets, seeds=False)
+    dense = best_approaches(arm, P, sets, seeds=False, pan_samples=68)
+    compared = 0
+    for f, d in zip(fast, dense, strict=True):
+        assert f.reachable == d.reachable
+        if not f.reachable:
+            continue
+        assert abs(f.error_rad - d.error_rad) <= math.radians(2e-3)
+        assert f.lower_bound_rad <= d.error_rad + 1e-9
+        assert d.lower_bound_rad <= f.error_rad + 1e-9
+        compared += 1
+    assert compared > n // 2
