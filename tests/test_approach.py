@@ -340,3 +340,25 @@ def test_pan_search_against_a_four_times_denser_scan(request, name):
         assert d.lower_bound_rad <= f.error_rad + 1e-9
         compared += 1
     assert compared > n // 2
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_pan_search_on_map_grids_against_a_denser_one(request, name):
+    """The same on the arm-plane maps' cells (2 cm grid, down, radial, pitch 30 and 60):
+    there the best approach often lies at a roll limit, where a refinement that let the
+    floor hide the circles' values missed it by 0.04 deg."""
+    from planner.maps import map_approach, map_plane
+
+    robot = request.getfixturevalue(name)
+    arm = planar_arm(robot)
+    pan_point, u = map_plane(robot)
+    R, Z = np.meshgrid(np.arange(0.0, 0.45, 0.02), np.arange(-0.1, 0.4, 0.02))
+    P = pan_point + R.reshape(-1, 1) * u + Z.reshape(-1, 1) * np.array([0.0, 0.0, 1.0])
+    for pitch in (0.0, 30.0, 60.0, 90.0):
+        s = ApproachSet.single(map_approach(robot, pitch))
+        fast = best_approaches(arm, P, s, seeds=False)
+        dense = best_approaches(arm, P, s, seeds=False, pan_samples=68)
+        for f, d in zip(fast, dense, strict=True):
+            assert f.reachable == d.reachable
+            if f.reachable:
+                assert abs(f.error_rad - d.error_rad) <= math.radians(2e-3), (pitch, f, d)

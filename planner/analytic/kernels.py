@@ -921,8 +921,9 @@ def exact_query(
     if best == math.inf:
         return best, 0.0, 0.0, 0.0, 0.0, az, npc
     # every local minimum of a branch's samples: Brent's minimisation (golden sections and
-    # parabolic steps) in t on its bracket, until the bracket spans at most pan_tol of pan;
-    # with the floor at the best so far, a circle that cannot beat it counts as infinite
+    # parabolic steps) in t on its bracket, until the bracket spans at most pan_tol of pan
+    # and _ROLL_TOL of roll; a pan whose roll root is outside the roll limits counts as
+    # infinite (a minimum at a roll limit is then approached from inside)
     final_width = 0.0
     for s in range(2 * npc):
         k, root = s // 2, s % 2
@@ -979,6 +980,9 @@ def exact_query(
                 q4, ok = _roll_root(C, q0, px, py, pz, root)
                 fu = math.inf
                 if ok:
+                    # no floor: a circle that cannot beat the best so far would answer
+                    # inf, and Brent would shrink its bracket blind to where it falls
+                    # (it missed a minimum at a roll limit so)
                     fu, beta = best_on_circle_ws(
                         C,
                         px,
@@ -991,7 +995,7 @@ def exact_query(
                         cz,
                         lo,
                         hi,
-                        best,
+                        math.inf,
                         n_beta,
                         slack,
                         scratch,
