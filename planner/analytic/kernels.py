@@ -519,8 +519,9 @@ def _flip(C, p1x, p1y, gx, gy, beta, code):
         Ey = p1y - (sb * fx + cb * fy)
         bit = _Q3_BIT
     cr = Ex * Wy - Ey * Wx
-    # |cr| = |E| |W| sin(angle): lu |W| |sin| with |W| >= |lu - lv|
-    if abs(cr) < 1e-9 * C[_LIM + 17]:
+    # |cr| = |E| |W| sin(angle) = lu |W| |sin|, |W| >= |lu - lv|: an elbow within about
+    # 1e-6 rad of straight (or folded) is left to a full test
+    if abs(cr) < 1e-6 * C[_LIM + 17]:
         return -1
     return bit if cr > 0.0 else bit << 3
 

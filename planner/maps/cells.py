@@ -24,7 +24,7 @@ __all__ = ["MAP_MODES", "MAX_CELLS", "grid_axis", "check_cells", "solve_cells"]
 MAP_MODES = ("exact", "weighted")
 
 MAX_CELLS = 250_000
-"""Most cells a map may have (about 500 x 500): a few minutes on one core."""
+"""Most cells a map may have (about 500 x 500): one to two minutes on one core."""
 
 _CHUNK = 256  # cells per call of the batched solver
 
