@@ -147,3 +147,24 @@ def test_best_on_circle_against_a_dense_scan(name):
         compared += 1
     assert compared > 40
     assert wide >= compared - 3  # within the scan's step of it, but for the narrowest arcs
+
+
+def test_the_walk_without_flips_gives_the_same_answers():
+    """An arm whose arcs cannot be tracked (a flex joint with a full turn of range) tests
+    every arc in full: on the SO-101's circles with tracking switched off, the same best
+    approach and beta as with it."""
+    robot = load_robot("so101")
+    rng = np.random.default_rng(14)
+    arm, circles = _random_circles(robot, 300, rng)
+    C = arm.packed
+    C_full = C.copy()
+    C_full[K._LIM + 20] = 0.0
+    for p, q0, q4 in circles:
+        c = rng.normal(size=3)
+        c /= np.linalg.norm(c)
+        lo = float(rng.choice([0.0, rng.uniform(0.0, 0.6)]))
+        for Cx in (C, C_full):
+            d, beta = K.best_on_circle(Cx, *p, q0, q4, *c, lo, lo, math.inf, 360, np.zeros(1))
+            if Cx is C:
+                d0, b0 = d, beta
+        assert d == d0 and (beta == b0 or (math.isnan(beta) and math.isnan(b0)))
