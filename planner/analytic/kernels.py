@@ -211,34 +211,26 @@ def _insertion_sort(a, b, n):
 
 @njit(cache=_CACHE)
 def circle_workspace():
-    """Scratch space for best_on_circle_ws: (2, 3) and (128,)."""
-    return np.empty((2, 3)), np.empty(128)
+    """Scratch space for best_on_circle_ws: (2, 3) and (126,)."""
+    return np.empty((2, 3)), np.empty(126)
 
 
 @njit(cache=_CACHE)
-def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack):
+def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, nbeta, slack):
     """Smallest distance to the band (lo, hi) about c over the feasible beta of one
-    (pan, roll) circle; (inf, nan) when no beta is feasible or the circle cannot beat
-    ``floor``. slack[0] collects the arcs' rounding (1e-12: their ends are nudged inside)."""
+    (pan, roll) circle; (inf, nan) when no beta is feasible. slack[0] collects the arcs'
+    rounding (1e-12: their ends are nudged inside)."""
     scratch, work = circle_workspace()
-    return best_on_circle_ws(
-        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
-    )
+    return best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, nbeta, slack, scratch, work)
 
 
 @njit(cache=_CACHE)
-def best_on_circle_ws(
-    C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, floor, nbeta, slack, scratch, work
-):
-    """best_on_circle with its scratch space (circle_workspace()) given. Leaves in
-    work[86] the least distance over the circle's unconstrained candidates and in
-    work[87] 1.0 when those decided the answer (whatever the floor), else 0.0: with a
-    floor at or below that least distance the answer is (inf, nan), with one above it the
-    same as with any other such floor."""
+def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, nbeta, slack, scratch, work):
+    """best_on_circle with its scratch space (circle_workspace()) given."""
     cands = work[0:6]
     roots = work[6:46]
     rel = work[46:86]
-    labels = work[88:128]
+    labels = work[86:126]
     p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
@@ -267,12 +259,8 @@ def best_on_circle_ws(
         d_free = min(d_free, d)
         if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch, 0.0):
             best, best_b = d, cands[i]
-    work[86] = d_free
-    work[87] = 1.0 if best <= d_free + 1e-15 else 0.0
     if best <= d_free + 1e-15:
-        return best, best_b
-    if d_free >= floor:
-        return math.inf, math.nan
+        return best, best_b  # the unconstrained best is feasible
     # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
     # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
     # feasibility of the circle changes only at those roots, and at each root only in the
@@ -825,6 +813,25 @@ def _exact_pose_first(C, px, py, pz, cx, cy, cz, lo, hi, seeds_out):
 
 
 @njit(cache=_CACHE)
+def _pan_at(a, b, t):
+    """The pan at t in [0, 1] of the piece [a, b], clustered at its ends (see exact_query)."""
+    return a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * t))
+
+
+@njit(cache=_CACHE)
+def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, n_beta, slack, scratch, work):
+    """The circle of pan q0 and roll root ``root``: (its best distance, the roll, the
+    beta); inf where the root is not real or outside the roll limits."""
+    q4, ok = _roll_root(C, q0, px, py, pz, root)
+    if not ok:
+        return math.inf, q4, math.nan
+    d, beta = best_on_circle_ws(
+        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, n_beta, slack, scratch, work
+    )
+    return d, q4, beta
+
+
+@njit(cache=_CACHE)
 def exact_query(
     C,
     px,
@@ -882,38 +889,18 @@ def exact_query(
     # the distance to the end, so the samples are spread evenly in roll. Every local
     # minimum of every branch's samples is then refined on its bracket (in t).
     vals = np.full((12, n_pan), math.inf)
-    q4s = np.zeros((12, n_pan))
-    betas = np.zeros((12, n_pan))
     best = math.inf
     bq0, bq4, bb = 0.0, 0.0, 0.0
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
         for i in range(n_pan):
-            q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * i / (n_pan - 1)))
+            q0 = _pan_at(a, b, i / (n_pan - 1))
             for root in range(2):
-                q4, ok = _roll_root(C, q0, px, py, pz, root)
-                if not ok:
-                    continue
                 s = k * 2 + root
-                d, beta = best_on_circle_ws(
-                    C,
-                    px,
-                    py,
-                    pz,
-                    q0,
-                    q4,
-                    cx,
-                    cy,
-                    cz,
-                    lo,
-                    hi,
-                    math.inf,
-                    n_beta,
-                    slack,
-                    scratch,
-                    work,
+                d, q4, beta = _circle_at(
+                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, n_beta, slack, scratch, work
                 )
-                vals[s, i], q4s[s, i], betas[s, i] = d, q4, beta
+                vals[s, i] = d
                 if d < seeds_out[s, 0]:
                     seeds_out[s, 0], seeds_out[s, 1] = d, q0
                     seeds_out[s, 2], seeds_out[s, 3] = q4, beta
@@ -945,9 +932,10 @@ def exact_query(
             dstep = 0.0
             e = 0.0
             for _ in range(zoom_evals):
-                qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * ta))
-                qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tb))
-                if qb - qa <= pan_tol and math.pi * (tb - ta) <= _ROLL_TOL:
+                if (
+                    _pan_at(a, b, tb) - _pan_at(a, b, ta) <= pan_tol
+                    and math.pi * (tb - ta) <= _ROLL_TOL
+                ):
                     break
                 xm = 0.5 * (ta + tb)
                 # the least step in t: a quarter of the roll tolerance (the roll turns
@@ -977,33 +965,15 @@ def exact_query(
                     dstep = _CGOLD * e
                 u = x + dstep if abs(dstep) >= tol1 else x + (tol1 if dstep >= 0.0 else -tol1)
                 u = min(max(u, ta), tb)
-                q0 = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * u))
-                q4, ok = _roll_root(C, q0, px, py, pz, root)
-                fu = math.inf
-                if ok:
-                    # no floor: a circle that cannot beat the best so far would answer
-                    # inf, and Brent would shrink its bracket blind to where it falls
-                    # (it missed a minimum at a roll limit so)
-                    fu, beta = best_on_circle_ws(
-                        C,
-                        px,
-                        py,
-                        pz,
-                        q0,
-                        q4,
-                        cx,
-                        cy,
-                        cz,
-                        lo,
-                        hi,
-                        math.inf,
-                        n_beta,
-                        slack,
-                        scratch,
-                        work,
-                    )
-                    if fu <= best:
-                        best, bq0, bq4, bb = fu, q0, q4, beta
+                q0 = _pan_at(a, b, u)
+                # no floor: a circle that cannot beat the best so far would answer inf,
+                # and Brent would shrink its bracket blind to where it falls (it missed a
+                # minimum at a roll limit so)
+                fu, q4, beta = _circle_at(
+                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, n_beta, slack, scratch, work
+                )
+                if fu <= best:
+                    best, bq0, bq4, bb = fu, q0, q4, beta
                 if fu <= fx:
                     if u >= x:
                         ta = x
@@ -1021,9 +991,9 @@ def exact_query(
                         fv, fw = fw, fu
                     elif fu <= fv or vx == x or vx == wx:
                         vx, fv = u, fu
-            qa = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * ta))
-            qb = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * tb))
-            final_width = max(final_width, qb - qa, math.pi * (tb - ta))
+            final_width = max(
+                final_width, _pan_at(a, b, tb) - _pan_at(a, b, ta), math.pi * (tb - ta)
+            )
     return best, bq0, bq4, bb, final_width + slack[0], az, npc
 
 

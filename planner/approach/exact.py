@@ -197,9 +197,7 @@ def best_approach_errors(
         True,
     )
     _, axes, ok, _, _ = held_call(K.exact_finish, arm.packed, P, out, branch, False)
-    cross = np.linalg.norm(np.cross(axes, C), axis=1)
-    ang = np.arctan2(cross, np.einsum("ij,ij->i", axes, C))
-    err = np.maximum(0.0, np.maximum(los - ang, ang - his))
+    err = K.band_distances_rows(axes, C, los, his)
     return ok, np.where(ok, err, np.inf), out[:, 5].copy()
 
 
