@@ -24,6 +24,13 @@ import signal
 import sys
 import threading
 
+try:  # the C functions under ``signal``: the module's wrappers turn every number and
+    # handler into an enum and back, five times the cost (the held kernel calls of one
+    # ``solve_ik`` swapped handlers 24 times, about 0.1 ms)
+    from _signal import signal as _set_handler
+except ImportError:  # pragma: no cover - CPython has it
+    _set_handler = signal.signal
+
 __all__ = [
     "Terminated",
     "deferred_interrupt",
@@ -92,12 +99,12 @@ class deferred_signals:  # noqa: N801 - used as a context manager, like a functi
         if _in_main_thread():
             for s in self._signals:
                 if self._holds(s):
-                    self._previous[s] = signal.signal(s, self._note)
+                    self._previous[s] = _set_handler(s, self._note)
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         for s, handler in self._previous.items():
-            signal.signal(s, handler)  # type: ignore[arg-type]
+            _set_handler(s, handler)  # type: ignore[arg-type]
         noted, self._noted = self._noted, None
         if noted is None or exc_type is not None:
             return

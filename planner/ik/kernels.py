@@ -209,6 +209,43 @@ def _solve_spd(H, rhs, shift, L, x):
 
 
 @njit(cache=_CACHE)
+def _least_shift(H, rhs, s0, L, x):
+    """The least s0 * 2**k (k >= 0) for which H + s I is positive definite (by Cholesky),
+    with (H + s I) x = rhs solved at it; returns s.
+
+    The same shift as trying k = 0, 1, 2, ... in turn (definiteness only grows with the
+    shift), found by bisection on k below Gershgorin's bound (H + s I is positive definite
+    once s exceeds every row's off-diagonal sum less its diagonal): about 25 Cholesky
+    tries fell to about 6 on the first steps from far seeds."""
+    if _solve_spd(H, rhs, s0, L, x):
+        return s0
+    g = 0.0
+    for i in range(5):
+        r = -H[i, i]
+        for j in range(5):
+            if j != i:
+                r += abs(H[i, j])
+        g = max(g, r)
+    lo = 0  # H + s0 2**lo I is known not to be positive definite
+    hi = 1
+    if g > s0:  # the least k with s0 2**k >= 2 g
+        hi = max(1, int(math.ceil(math.log2(2.0 * g / s0))))
+    while not _solve_spd(H, rhs, math.ldexp(s0, hi), L, x):  # rounding: keep doubling
+        lo = hi
+        hi += 1
+    last = hi  # the k of the last try (x holds its solution when it succeeded)
+    while hi - lo > 1:
+        last = (lo + hi) // 2
+        if _solve_spd(H, rhs, math.ldexp(s0, last), L, x):
+            hi = last
+        else:
+            lo = last
+    if last != hi:  # the last try failed: solve at the least shift again
+        _solve_spd(H, rhs, math.ldexp(s0, hi), L, x)
+    return math.ldexp(s0, hi)
+
+
+@njit(cache=_CACHE)
 def newton_workspace():
     """Scratch space for newton_ws: (work (40, 3), vectors (6, 5), matrices (5, 5, 5))."""
     return np.empty((40, 3)), np.empty((6, 5)), np.empty((5, 5, 5))
@@ -246,9 +283,7 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
         # from one step to the next: it was ~13 Cholesky tries per step from far seeds)
         shift = 0.0
         if not _solve_spd(Hf, rhs, 0.0, L, d):
-            shift = max(last_shift / 8.0, 1e-8 * scale)
-            while not _solve_spd(Hf, rhs, shift, L, d):
-                shift *= 2.0
+            shift = _least_shift(Hf, rhs, max(last_shift / 8.0, 1e-8 * scale), L, d)
         last_shift = shift
         t = 1.0
         accepted = False
