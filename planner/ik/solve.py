@@ -409,7 +409,7 @@ def _solve_batch(
     perr = np.sqrt(r2)
     status = np.where(kk[J] <= _KKT_TOL * 10, IKStatus.OPTIMAL.value, IKStatus.INACCURATE.value)
     status = status.astype(_STATUS_DTYPE)
-    status[~reach & (status == IKStatus.OPTIMAL)] = IKStatus.OUT_OF_REACH.value
+    status[~reach & (status == IKStatus.OPTIMAL.value)] = IKStatus.OUT_OF_REACH.value
     cost = wp * r2 + wa * (2.0 - 2.0 * np.cos(d))
     solvers = np.array(used, dtype=_STATUS_DTYPE)
     far = np.zeros(N)
