@@ -319,6 +319,26 @@ def test_episode_count_must_match_info(so101, small):
         read_dataset(small, so101)
 
 
+def test_frame_count_must_match_info(so101, small):
+    # frames lost from the end of an episode: every episode is still there, but part of
+    # the demonstrations is not, and the reader says so instead of judging the rest
+    path = small / "data/chunk-000/file-000.parquet"
+    table = pq.read_table(path)
+    n = table.num_rows
+    ep = np.asarray(table.column("episode_index"))
+    last_of_0 = int(np.flatnonzero(ep == 0)[-1])
+    keep = np.ones(n, bool)
+    keep[last_of_0] = False
+    pq.write_table(table.filter(pa.array(keep)), path)
+    with pytest.raises(
+        DatasetError, match=rf"lists {n} frames but the data files hold {n - 1}; the dataset"
+    ):
+        read_dataset(small, so101)
+    # a chosen subset of the episodes is read as it is
+    ds = read_dataset(small, so101, episodes=[1])
+    assert ds.n_frames == int(np.sum(ep == 1))
+
+
 def test_duplicate_frames(so101, small):
     path = small / "data/chunk-000/file-000.parquet"
     table = pq.read_table(path)

@@ -685,7 +685,8 @@ def read_dataset(
 
     Raises:
         DatasetError: not a LeRobot dataset (names the missing file), feature names that
-            do not match the robot, episodes that are not there, malformed columns.
+            do not match the robot, episodes that are not there, fewer or more frames
+            than info.json's total_frames (all episodes read), malformed columns.
         NaNRowsError: NaN or missing joint values, with every bad (episode, frame).
         MissingDependency: pyarrow is not installed.
         CalibrationError: ``mode``/``calibration`` do not fit the robot.
@@ -759,6 +760,13 @@ def read_dataset(
         i = int(np.flatnonzero(same)[0])
         raise DatasetError(
             f"{info.root}: frame {int(fr[i])} of episode {int(ep[i])} appears more than once"
+        )
+    if episodes is None and info.total_frames is not None and ep.shape[0] != info.total_frames:
+        # frames lost from a data file (or metadata from another recording): a diagnosis
+        # would judge only part of the demonstrations and not say so
+        raise DatasetError(
+            f"{info.root}: info.json lists {info.total_frames} frames but the data files "
+            f"hold {ep.shape[0]}; the dataset is incomplete (or info.json is not its own)"
         )
     ts = take(data["timestamp"]).astype(float, copy=False)
     tracks_in = {STATE: take(data[STATE])}
