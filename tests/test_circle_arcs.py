@@ -128,7 +128,7 @@ def test_best_on_circle_against_a_dense_scan(name):
         c /= np.linalg.norm(c)
         lo = float(rng.choice([0.0, rng.uniform(0.0, 0.6)]))
         hi = lo + float(rng.choice([0.0, rng.uniform(0.0, 0.6)]))
-        d, beta = K.best_on_circle(C, *p, q0, q4, *c, lo, hi, 360, np.zeros(1))
+        d, beta = K.best_on_circle(C, *p, q0, q4, *c, lo, hi, np.zeros(1))
         p1x, p1y, gx, gy = _circle(C, p, q0, q4)
         feasible = [b for b in betas if max(K.margins(C, p1x, p1y, gx, gy, float(b), qq)) >= 0.0]
         if not feasible:
@@ -164,7 +164,7 @@ def test_the_walk_without_flips_gives_the_same_answers():
         c /= np.linalg.norm(c)
         lo = float(rng.choice([0.0, rng.uniform(0.0, 0.6)]))
         for Cx in (C, C_full):
-            d, beta = K.best_on_circle(Cx, *p, q0, q4, *c, lo, lo, 360, np.zeros(1))
+            d, beta = K.best_on_circle(Cx, *p, q0, q4, *c, lo, lo, np.zeros(1))
             if Cx is C:
                 d0, b0 = d, beta
         assert d == d0 and (beta == b0 or (math.isnan(beta) and math.isnan(b0)))

@@ -199,7 +199,7 @@ def test_fixed_pan_kernel_against_dense_scan(so101):
                 q4, ok = K._roll_root(arm.packed, 0.0, *P[i], root)
                 if not ok:
                     continue
-                d, _ = K.best_on_circle(arm.packed, *P[i], 0.0, q4, *a, 0.0, 0.0, 360, np.zeros(1))
+                d, _ = K.best_on_circle(arm.packed, *P[i], 0.0, q4, *a, 0.0, 0.0, np.zeros(1))
                 exact = min(exact, d)
                 cfg = np.empty((2, 5))
                 for beta in betas:

@@ -216,16 +216,16 @@ def circle_workspace():
 
 
 @njit(cache=_CACHE)
-def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, nbeta, slack):
+def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack):
     """Smallest distance to the band (lo, hi) about c over the feasible beta of one
     (pan, roll) circle; (inf, nan) when no beta is feasible. slack[0] collects the arcs'
     rounding (1e-12: their ends are nudged inside)."""
     scratch, work = circle_workspace()
-    return best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, nbeta, slack, scratch, work)
+    return best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work)
 
 
 @njit(cache=_CACHE)
-def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, nbeta, slack, scratch, work):
+def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work):
     """best_on_circle with its scratch space (circle_workspace()) given."""
     cands = work[0:6]
     roots = work[6:46]
@@ -819,14 +819,14 @@ def _pan_at(a, b, t):
 
 
 @njit(cache=_CACHE)
-def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, n_beta, slack, scratch, work):
+def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work):
     """The circle of pan q0 and roll root ``root``: (its best distance, the roll, the
     beta); inf where the root is not real or outside the roll limits."""
     q4, ok = _roll_root(C, q0, px, py, pz, root)
     if not ok:
         return math.inf, q4, math.nan
     d, beta = best_on_circle_ws(
-        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, n_beta, slack, scratch, work
+        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work
     )
     return d, q4, beta
 
@@ -843,7 +843,6 @@ def exact_query(
     lo,
     hi,
     n_pan,
-    n_beta,
     zoom_evals,
     pan_tol,
     seeds_out,
@@ -898,7 +897,7 @@ def exact_query(
             for root in range(2):
                 s = k * 2 + root
                 d, q4, beta = _circle_at(
-                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, n_beta, slack, scratch, work
+                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
                 )
                 vals[s, i] = d
                 if d < seeds_out[s, 0]:
@@ -970,7 +969,7 @@ def exact_query(
                 # and Brent would shrink its bracket blind to where it falls (it missed a
                 # minimum at a roll limit so)
                 fu, q4, beta = _circle_at(
-                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, n_beta, slack, scratch, work
+                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
                 )
                 if fu <= best:
                     best, bq0, bq4, bb = fu, q0, q4, beta
@@ -998,7 +997,7 @@ def exact_query(
 
 
 @njit(cache=_CACHE)
-def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_evals, pan_tol, pose_first):
+def exact_many(C, P, centres, lo, hi, n_pan, zoom_evals, pan_tol, pose_first):
     """exact_query for every row; returns (Q, 7) results and (Q, 12, 4) seeds."""
     Q = P.shape[0]
     out = np.empty((Q, 7))
@@ -1015,7 +1014,6 @@ def exact_many(C, P, centres, lo, hi, n_pan, n_beta, zoom_evals, pan_tol, pose_f
             lo[i],
             hi[i],
             n_pan,
-            n_beta,
             zoom_evals,
             pan_tol,
             seeds[i],

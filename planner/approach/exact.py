@@ -32,10 +32,9 @@ from planner.errors import InputError
 from planner.jit import held_call
 from planner.model import Robot
 
-__all__ = ["ExactApproach", "N_BETA", "best_approach", "best_approach_errors", "best_approaches"]
+__all__ = ["ExactApproach", "best_approach", "best_approach_errors", "best_approaches"]
 
 _N_PAN = 17  # pan samples per reachable pan interval (and roll root), spread evenly in roll
-N_BETA = 360  # scan step on a beta circle (1 deg) when searching for the limits' arc ends
 _ZOOM_EVALS = 108  # most circles the refinement of one local minimum may evaluate
 _PAN_TOL = 2e-5  # [rad] final width of the pan bracket
 
@@ -118,7 +117,6 @@ def best_approaches(
         los,
         his,
         max(3, int(pan_samples)),
-        N_BETA,
         _ZOOM_EVALS,
         _PAN_TOL,
         bool(pose_first),
@@ -191,7 +189,6 @@ def best_approach_errors(
         los,
         his,
         _N_PAN,
-        N_BETA,
         _ZOOM_EVALS,
         _PAN_TOL,
         True,
