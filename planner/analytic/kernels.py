@@ -1240,3 +1240,116 @@ def margins_many(C, P1, G, beta):
         m0, m1 = margins(C, P1[i, 0], P1[i, 1], G[i, 0], G[i, 1], beta[i], q[i])
         m[i, 0], m[i, 1] = m0, m1
     return m, q
+
+
+@njit(cache=_CACHE)
+def _corner_point(F, k, q4, out):
+    """The tool point (out[0:3]) and axis (out[3:6]) of corner k of F (flex_corners) at
+    roll q4, in the pan frame after the pan's rotation."""
+    c, s = math.cos(q4), math.sin(q4)
+    for j in range(3):
+        out[j] = F[k, 0, j] + F[k, 1, j] * c + F[k, 2, j] * s
+        out[3 + j] = F[k, 3, j] + F[k, 4, j] * c + F[k, 5, j] * s
+
+
+@njit(cache=_CACHE)
+def _corner_rolls(F, k, yz, ry, lo4, hi4, rolls):
+    """Candidate rolls of corner k for a target at height yz and radius ry (pan frame):
+    the roots of the height equation (a sinusoid in q4); where the height does not move
+    with the roll (the roll axis along the pan axis), the roots of the radius equation
+    (sampled, then bisected); where neither moves (the tool point on the roll axis), the
+    ends of the roll range and its middle. Returns their number."""
+    az_c, az_s = F[k, 1, 2], F[k, 2, 2]
+    amp = math.hypot(az_c, az_s)
+    if amp > 1e-12:
+        x = (yz - F[k, 0, 2]) / amp
+        if abs(x) > 1.0 + 1e-9:
+            return 0
+        phi = math.atan2(az_s, az_c)
+        d = math.acos(min(1.0, max(-1.0, x)))
+        rolls[0], rolls[1] = phi + d, phi - d
+        return 2
+    out = np.empty(6)
+    n = 0
+    f_prev = 0.0
+    t_prev = lo4
+    for i in range(73):
+        t = lo4 + (hi4 - lo4) * i / 72.0
+        _corner_point(F, k, t, out)
+        f = math.hypot(out[0], out[1]) - ry
+        if i > 0 and (f == 0.0 or (f > 0.0) != (f_prev > 0.0)) and n < 8:
+            a, b, fa = t_prev, t, f_prev
+            for _ in range(60):
+                m = 0.5 * (a + b)
+                _corner_point(F, k, m, out)
+                fm = math.hypot(out[0], out[1]) - ry
+                if (fm > 0.0) == (fa > 0.0):
+                    a, fa = m, fm
+                else:
+                    b = m
+            rolls[n] = 0.5 * (a + b)
+            n += 1
+        f_prev, t_prev = f, t
+    if n == 0:
+        rolls[0], rolls[1], rolls[2] = lo4, hi4, 0.5 * (lo4 + hi4)
+        n = 3
+    return n
+
+
+@njit(cache=_CACHE)
+def flex_corners_many(F, R0, t0, lo, hi, P, centres, blo, bhi, tol):
+    """The configurations with shoulder_lift, elbow_flex and wrist_flex each at a limit
+    (the corners F of :attr:`planner.analytic.PlanarArm.flex_corners`) that put the tool
+    point within tol [m] of each target P (Q, 3), inside the pan and roll limits: per
+    target, the one whose tool axis is nearest its band (centre centres[i], angles
+    blo[i] .. bhi[i]). R0, t0: the pan joint's frame in the base frame (rotation, origin).
+
+    The height and the distance from the pan axis of a corner's tool point depend on the
+    roll alone: the roll comes from the height (or the distance), the pan from the
+    azimuth. Returns (q (Q, 5), axes (Q, 3), found (Q,)); rows without one hold NaN."""
+    Q = P.shape[0]
+    q = np.full((Q, 5), math.nan)
+    axes = np.full((Q, 3), math.nan)
+    found = np.zeros(Q, dtype=np.bool_)
+    rolls = np.empty(8)
+    out = np.empty(6)
+    for i in range(Q):
+        dx, dy, dz = P[i, 0] - t0[0], P[i, 1] - t0[1], P[i, 2] - t0[2]
+        yx = R0[0, 0] * dx + R0[1, 0] * dy + R0[2, 0] * dz
+        yy = R0[0, 1] * dx + R0[1, 1] * dy + R0[2, 1] * dz
+        yz = R0[0, 2] * dx + R0[1, 2] * dy + R0[2, 2] * dz
+        ry = math.hypot(yx, yy)
+        best = math.inf
+        for k in range(8):
+            n = _corner_rolls(F, k, yz, ry, lo[4], hi[4], rolls)
+            for r in range(n):
+                q4 = wrap_mid(rolls[r], lo[4], hi[4])
+                if q4 < lo[4] or q4 > hi[4]:
+                    continue
+                _corner_point(F, k, q4, out)
+                rY = math.hypot(out[0], out[1])
+                if math.hypot(out[2] - yz, rY - ry) > tol:
+                    continue
+                # the pan that turns the tool point to the target's azimuth (any pan on
+                # the pan axis itself)
+                q0 = 0.0
+                if rY > 1e-12 and ry > 1e-12:
+                    q0 = math.atan2(yy, yx) - math.atan2(out[1], out[0])
+                q0 = wrap_mid(q0, lo[0], hi[0])
+                if q0 < lo[0] or q0 > hi[0]:
+                    continue
+                c0, s0 = math.cos(q0), math.sin(q0)
+                ax, ay, az = c0 * out[3] - s0 * out[4], s0 * out[3] + c0 * out[4], out[5]
+                bx = R0[0, 0] * ax + R0[0, 1] * ay + R0[0, 2] * az
+                by = R0[1, 0] * ax + R0[1, 1] * ay + R0[1, 2] * az
+                bz = R0[2, 0] * ax + R0[2, 1] * ay + R0[2, 2] * az
+                d = band_dist(
+                    bx * centres[i, 0] + by * centres[i, 1] + bz * centres[i, 2], blo[i], bhi[i]
+                )
+                if d < best:
+                    best = d
+                    found[i] = True
+                    q[i, 0], q[i, 4] = q0, q4
+                    q[i, 1], q[i, 2], q[i, 3] = F[k, 6, 0], F[k, 6, 1], F[k, 6, 2]
+                    axes[i, 0], axes[i, 1], axes[i, 2] = bx, by, bz
+    return q, axes, found

@@ -102,6 +102,33 @@ class PlanarArm:
             vy,
         )
 
+    @cached_property
+    def flex_corners(self) -> np.ndarray:
+        """(8, 7, 3) the arm with shoulder_lift, elbow_flex and wrist_flex each at a limit
+        (the eight corners of their box), for :func:`planner.analytic.kernels.
+        flex_corners_many`: per corner, in the pan frame after the pan's rotation, the tool
+        point ``K + Pc cos q4 + Ps sin q4`` (rows 0-2) and the tool axis ``Ak + Ac cos q4
+        + As sin q4`` (rows 3-5), then the three joint angles (row 6).
+
+        There the flex joints cannot move, so the tool points the arm reaches form a
+        surface (pan and roll), which no sampling of the arm plane meets: the analysis
+        solves it in closed form."""
+        R1, t1 = self.A1[:3, :3], self.A1[:3, 3]
+        out = np.empty((8, 7, 3))
+        for k in range(8):
+            c = [self.lower[1 + j] if (k >> j) & 1 == 0 else self.upper[1 + j] for j in range(3)]
+            beta = c[0] + self.s2 * c[1] + self.s3 * c[2]
+            W = _rz(c[0]) @ self.u + _rz(c[0] + self.s2 * c[1]) @ self.v
+            N = R1 @ _rz(beta) @ self.M
+            for row, v in ((1, self.t5), (4, self.b5)):
+                out[k, row] = N[:, 0] * v[0] + N[:, 1] * v[1]
+                out[k, row + 1] = -N[:, 0] * v[1] + N[:, 1] * v[0]
+            out[k, 0] = R1 @ (W + _rz(beta) @ self.w) + t1 + N[:, 2] * self.t5[2]
+            out[k, 3] = N[:, 2] * self.b5[2]
+            out[k, 6] = c
+        out.setflags(write=False)
+        return out
+
     # g_z(q4) = K0 + Kc cos q4 + Ks sin q4 ; h_z(q4) = H0 + Hc cos q4 + Hs sin q4
     @property
     def lateral_coeffs(self) -> tuple[float, float, float]:
@@ -156,6 +183,11 @@ class PlanarArm:
             [c * x0[..., 0] + s * x0[..., 1], -s * x0[..., 0] + c * x0[..., 1], x0[..., 2]], -1
         )
         return xr @ self.A1inv[:3, :3].T
+
+
+def _rz(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 _ARMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

@@ -127,6 +127,7 @@ def best_approaches(
     # the attained errors: each set's own distance (ApproachSet.distance), row by row in
     # one call
     errors = K.band_distances_rows(axes, centres, los, his) if Q else np.zeros(0)
+    corner = _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors)
     iv, n_iv = held_call(K.pan_intervals_many, arm.packed, P)
     results = []
     for i in range(Q):
@@ -135,19 +136,63 @@ def best_approaches(
         if not ok[i]:
             results.append(ExactApproach(False, math.inf, math.inf, None, None, az, pieces))
             continue
+        bound = max(0.0, val - slack)
+        branch_seeds = tuple(seed_q[i, : n_seeds[i]])
+        if corner[i]:
+            e = float(errors[i])
+            bound, az = min(bound, e), min(az, e)
+            branch_seeds = (qbest[i].copy(), *branch_seeds)
         results.append(
             ExactApproach(
                 reachable=True,
                 error_rad=float(errors[i]),
-                lower_bound_rad=max(0.0, val - slack),
+                lower_bound_rad=bound,
                 q=qbest[i],
                 axis=axes[i],
                 azimuth_error_rad=az,
                 pan_intervals_rad=pieces,
-                seeds=tuple(seed_q[i, : n_seeds[i]]),
+                seeds=branch_seeds,
             )
         )
     return results
+
+
+_ON_TARGET_M = 1e-10
+"""[m] A flex-limit corner's tool point this close to the target counts as on it."""
+
+
+def _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors) -> np.ndarray:
+    """Where the arm reaches a target with shoulder_lift, elbow_flex and wrist_flex all at
+    a limit (:func:`planner.analytic.kernels.flex_corners_many`) with a smaller error
+    than the scan found, or where the scan found none: that configuration, in place of
+    qbest, axes, ok and errors. Returns the rows replaced.
+
+    With those three joints at their limits the tool points form a surface of pan and
+    roll, which no sampling of the arm plane meets (of 3,000 tool points of random such
+    poses of the SO-101, the scan alone found 10 out of reach, and the weighted search
+    none of them)."""
+    if not len(P):
+        return np.zeros(0, dtype=bool)
+    qc, ac, found = held_call(
+        K.flex_corners_many,
+        arm.flex_corners,
+        np.ascontiguousarray(arm.A0[:3, :3]),
+        np.ascontiguousarray(arm.A0[:3, 3]),
+        arm.lower,
+        arm.upper,
+        P,
+        centres,
+        los,
+        his,
+        _ON_TARGET_M,
+    )
+    if not found.any():
+        return found
+    ec = K.band_distances_rows(np.where(found[:, None], ac, 1.0), centres, los, his)
+    better = found & (~ok | (ec < errors))
+    qbest[better], axes[better], errors[better] = qc[better], ac[better], ec[better]
+    ok[better] = True
+    return better
 
 
 def best_approach_errors(
@@ -193,9 +238,11 @@ def best_approach_errors(
         _PAN_TOL,
         True,
     )
-    _, axes, ok, _, _ = held_call(K.exact_finish, arm.packed, P, out, branch, False)
+    qbest, axes, ok, _, _ = held_call(K.exact_finish, arm.packed, P, out, branch, False)
     err = K.band_distances_rows(axes, C, los, his)
-    return ok, np.where(ok, err, np.inf), out[:, 5].copy()
+    corner = _flex_corners(arm, P, C, los, his, qbest, axes, ok, err)
+    az = np.where(corner, np.minimum(out[:, 5], err), out[:, 5])
+    return ok, np.where(ok, err, np.inf), az
 
 
 def best_approach(

@@ -419,34 +419,24 @@ def tool_point_axis(A, Q):
 
 
 @njit(cache=_CACHE)
-def pick_weighted(A, lo, hi, Q, p, cx, cy, cz, blo, bhi, wp, wa, on_tol):
+def pick_weighted(A, Q, p, cx, cy, cz, blo, bhi, wp, wa):
     """Score candidate configurations Q (N, 5) of the weighted problem for the target p
     and the approach band (centre c, angles blo..bhi): the true cost
-    w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)), d the angle to the band. Returns (j, v,
-    pos, axes, dist): the first candidate of least cost, the first of least d among those
-    inside the limits with the tool point within on_tol [m] of p (-1 if none), the tool
-    points and axes (N, 3) and the distances d (N,)."""
+    w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)), d the angle to the band. Returns (j, pos,
+    axes, dist): the first candidate of least cost, the tool points and axes (N, 3) and
+    the distances d (N,)."""
     pos, axes = tool_point_axis(A, Q)
     N = Q.shape[0]
     dist = band_distances(axes, cx, cy, cz, blo, bhi)
     best = math.inf
     j = 0
-    v = -1
-    dv = math.inf
     for i in range(N):
         dx, dy, dz = pos[i, 0] - p[0], pos[i, 1] - p[1], pos[i, 2] - p[2]
         r2 = dx * dx + dy * dy + dz * dz
         c = wp * r2 + wa * (2.0 - 2.0 * math.cos(dist[i]))
         if c < best:
             best, j = c, i
-        if r2 <= on_tol * on_tol and dist[i] < dv:
-            inside = True
-            for k in range(5):
-                if Q[i, k] < lo[k] or Q[i, k] > hi[k]:
-                    inside = False
-            if inside:
-                dv, v = dist[i], i
-    return j, v, pos, axes, dist
+    return j, pos, axes, dist
 
 
 @njit(cache=_CACHE)
@@ -621,23 +611,21 @@ def weighted_batch(
 
 
 @njit(cache=_CACHE)
-def pick_batch(A, lo, hi, Q, offsets, P, C, blo, bhi, wp, wa, on_tol):
+def pick_batch(A, Q, offsets, P, C, blo, bhi, wp, wa):
     """:func:`pick_weighted` for many targets: the candidates of target i are the rows
     offsets[i] .. offsets[i + 1] - 1 of Q (M, 5), its band has centre C[i] and angles
-    blo[i] .. bhi[i]. Returns (J, V, pos, axes, dist): the rows (indices into Q) of least
-    cost and of the verified on-target candidate (-1: none) per target, and the tool
-    points, axes (M, 3) and band distances (M,) of every row."""
+    blo[i] .. bhi[i]. Returns (J, pos, axes, dist): the row (index into Q) of least cost
+    per target, and the tool points, axes (M, 3) and band distances (M,) of every row."""
     N = P.shape[0]
     M = Q.shape[0]
     pos = np.empty((M, 3))
     axes = np.empty((M, 3))
     dist = np.empty(M)
     J = np.empty(N, dtype=np.int64)
-    V = np.empty(N, dtype=np.int64)
     for i in range(N):
         o0, o1 = offsets[i], offsets[i + 1]
-        j, v, ps, ax, d = pick_weighted(
-            A, lo, hi, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa, on_tol
+        j, ps, ax, d = pick_weighted(
+            A, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa
         )
         for r in range(o1 - o0):
             dist[o0 + r] = d[r]
@@ -645,8 +633,7 @@ def pick_batch(A, lo, hi, Q, offsets, P, C, blo, bhi, wp, wa, on_tol):
                 pos[o0 + r, c] = ps[r, c]
                 axes[o0 + r, c] = ax[r, c]
         J[i] = o0 + j
-        V[i] = o0 + v if v >= 0 else -1
-    return J, V, pos, axes, dist
+    return J, pos, axes, dist
 
 
 # -------------------------------------------------------------- batched analytic IK

@@ -24,7 +24,6 @@ where no exact-position branch is near).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -53,13 +52,10 @@ from planner.settings import IKStatus
 
 __all__ = [
     "as_approach_set",
-    "corrected_exact",
     "exact_position_answers",
     "newton",
-    "pick_candidates",
     "solve_ik",
     "solve_ik_batch",
-    "with_verified",
 ]
 
 _MAX_COORDINATE = 1e6
@@ -260,18 +256,20 @@ def solve_ik_batch(
        of all with its roll at either limit and half a turn away;
     4. the first-order optimality (KKT) check of every answer; any that fails goes to
        IPOPT (solver "auto");
-    5. the answer of least true cost; the exact-position answer corrected by any answer
-       with the tool point on the target and a smaller error (:func:`with_verified`).
+    5. the answer of least true cost.
 
-    In exact-position mode the row is the corrected exact-position answer (pan free): the
-    tool point on the target, the smallest approach error, its certified lower bound;
-    out of reach, the configuration nearest the target. The weighted search (2 to 5) then
-    runs only for the targets the analysis finds out of reach: there an answer with the
-    tool point on the target (the stretched arm at the edge of the reach) is a set of
-    measure zero the analysis' samples can miss. Where the analysis reaches the target its
-    answer stands; on 9,000 map cells and 3,000 random queries the search bettered it only
-    where the least error is zero, by at most 3e-4 deg, and the analysis now solves those
-    in closed form.
+    The exact-position fields of a row (reachable, exact error, its bound, the azimuth
+    error) are the analysis' in both modes, so ``planner ik``, ``planner ik
+    --exact-position`` and the exact maps give the same numbers. (The weighted search's
+    answers with the tool point on the target no longer correct them: on 18,000 weighted
+    solves, three arms, random, flex-limit, near-reach and own-axis targets, they never
+    bettered the analysis nor reached a target it found out of reach.)
+
+    In exact-position mode the row is the exact-position answer (pan free): the tool
+    point on the target, the smallest approach error, its certified lower bound; out of
+    reach, the configuration nearest the target, found by the weighted search (2 to 5)
+    and a position-only one, which run only for those targets and only with
+    ``reach_distance``.
 
     Args:
         robot: the arm.
@@ -282,7 +280,7 @@ def solve_ik_batch(
         exact: N precomputed :func:`best_approach` results, one per target.
         reach_distance: compute the distance to the reach of targets out of reach (a
             position-only search from 88 starts per such target); False leaves it NaN
-            (and, in exact-position mode, such a row holds the weighted answer).
+            (and, in exact-position mode, such a row holds no configuration: NaN).
 
     Returns:
         IKBatch, one row per target.
@@ -301,34 +299,15 @@ def solve_ik_batch(
 
 def exact_position_answers(robot: Robot, targets, approach) -> list[ExactApproach]:
     """The exact-position answers ``planner ik --exact-position`` gives, one per target:
-    the certified analysis (:func:`planner.approach.best_approaches`) corrected by the
-    verified answers of the weighted search (:func:`with_verified`), as in
-    :func:`solve_ik_batch` with ``exact_position=True``.
+    the certified analysis (:func:`planner.approach.best_approaches`), whose fields every
+    row of :func:`solve_ik_batch` carries in both modes.
 
     Args:
         targets: (N, 3) tool points [m], base frame.
         approach: as for :func:`solve_ik_batch`.
     """
     P = _targets(targets)
-    sets = _approach_rows(approach, len(P))
-    exs = best_approaches(planar_arm(robot), P, sets)
-    b = solve_ik_batch(robot, P, sets, exact_position=True, exact=exs, reach_distance=False)
-    out = []
-    for i, ex in enumerate(exs):
-        if b.reachable[i] and (not ex.reachable or b.exact_error_rad[i] < ex.error_rad):
-            q = np.array(b.q[i], dtype=float)
-            ex = dataclasses.replace(
-                ex,
-                reachable=True,
-                error_rad=float(b.exact_error_rad[i]),
-                lower_bound_rad=float(b.lower_bound_rad[i]),
-                q=q,
-                axis=np.array(b.tool_axis[i], dtype=float),
-                azimuth_error_rad=float(b.azimuth_error_rad[i]),
-                seeds=(q.copy(), *ex.seeds),
-            )
-        out.append(ex)
-    return out
+    return best_approaches(planar_arm(robot), P, _approach_rows(approach, len(P)))
 
 
 _STATUS_DTYPE = "<U12"
@@ -370,21 +349,22 @@ def _solve_batch(
 
     # the weighted search: candidates of every target, concatenated (target i: rows
     # offsets[i] .. offsets[i + 1] - 1), their optimality residuals and the solver used;
-    # in exact-position mode only for the targets the analysis finds out of reach (the
-    # others keep the analysis' configuration, their one candidate)
+    # in exact-position mode only for the targets the analysis finds out of reach, and
+    # only when their distance to the reach is asked for (the others keep the analysis'
+    # configuration, or none, as their one candidate)
+    reach = np.array([ex.reachable for ex in exs], dtype=bool)
     if exact_position:
-        search = np.array([not ex.reachable for ex in exs], dtype=bool)
+        search = ~reach if reach_distance else np.zeros(N, dtype=bool)
         Q, kk, offsets, used = _candidates_where(robot, P, rows, exs, wp, wa, wr, solver, search)
     else:
         Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
     A = np.ascontiguousarray(robot.chain.A)
     P, C = _writeable(P), _writeable(C)
-    J, V, pos, axes, dist = held_call(
-        K.pick_batch, A, robot.lower, robot.upper, Q, offsets, P, C, blo, bhi, wp, wa, _ON_TARGET_M
+    J, pos, axes, dist = held_call(
+        K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa
     )
 
-    # the exact-position answers, corrected by the verified candidates (with_verified)
-    reach = np.array([ex.reachable for ex in exs], dtype=bool)
+    # the exact-position answers: the analysis' (the same in both modes)
     err = np.array([ex.error_rad for ex in exs], dtype=float)
     lb = np.array([ex.lower_bound_rad for ex in exs], dtype=float)
     az = np.array([ex.azimuth_error_rad for ex in exs], dtype=float)
@@ -393,15 +373,6 @@ def _solve_batch(
     for i, ex in enumerate(exs):
         if ex.reachable:
             q_ex[i] = ex.q
-    has_v = V >= 0
-    d_v = np.where(has_v, dist[np.maximum(V, 0)], np.inf)
-    better = has_v & (~reach | (d_v < err))
-    if better.any():
-        err[better] = d_v[better]
-        lb[better] = np.minimum(lb[better], d_v[better])
-        az[better] = np.minimum(az[better], d_v[better])
-        q_ex[better] = Q[V[better]]
-        reach[better] = True
 
     q, tp, ta, d = Q[J], pos[J], axes[J], dist[J]
     r = tp - P
@@ -432,7 +403,7 @@ def _solve_batch(
         cost = np.full(N, np.nan)
         status = np.where(reach, IKStatus.OPTIMAL.value, IKStatus.OUT_OF_REACH.value)
         status = status.astype(_STATUS_DTYPE)
-        solvers = np.where(reach, "analytic", "newton").astype(_STATUS_DTYPE)
+        solvers = np.where(reach | ~search, "analytic", "newton").astype(_STATUS_DTYPE)
         if q_near is not None:  # the nearest configuration, or the weighted one if nearer
             take = d_near <= perr[unreach]
             q[unreach[take]] = q_near[take]
@@ -559,7 +530,9 @@ def _candidates_where(robot, P, rows, exs, wp, wa, wr, solver, search):
     Q = np.empty((int(offsets[-1]), 5))
     kk = np.zeros(int(offsets[-1]))
     rest = np.flatnonzero(~search)
-    Q[offsets[rest]] = np.array([exs[i].q for i in rest], dtype=float).reshape(-1, 5)
+    Q[offsets[rest]] = np.array(
+        [np.full(5, np.nan) if exs[i].q is None else exs[i].q for i in rest], dtype=float
+    ).reshape(-1, 5)
     for n, i in enumerate(idx):
         Q[offsets[i] : offsets[i + 1]] = Qs[os_[n] : os_[n + 1]]
         kk[offsets[i] : offsets[i + 1]] = ks[os_[n] : os_[n + 1]]
@@ -687,74 +660,6 @@ def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
     Q[bad] = qq
     kk[bad] = np.where(okk, 0.0, kk[bad])
     return "newton+ipopt"
-
-
-_ON_TARGET_M = 1e-10
-"""A configuration whose tool point is this close to the target [m] counts as on it."""
-
-
-def pick_candidates(robot: Robot, p: np.ndarray, aset: ApproachSet, Q: np.ndarray, wp=1.0, wa=1.0):
-    """Candidates Q (N, 5) scored (compiled :func:`planner.ik.kernels.pick_weighted`): the
-    index of least weighted cost, the index of least approach error among those inside
-    the limits with the tool point on the target (-1: none), their tool points, axes and
-    distances to the approach set."""
-    return held_call(
-        K.pick_weighted,
-        np.ascontiguousarray(robot.chain.A),
-        robot.lower,
-        robot.upper,
-        np.ascontiguousarray(np.atleast_2d(Q), dtype=float),
-        np.ascontiguousarray(p, dtype=float),
-        float(aset.centre[0]),
-        float(aset.centre[1]),
-        float(aset.centre[2]),
-        aset.min_angle_rad,
-        aset.max_angle_rad,
-        float(wp),
-        float(wa),
-        _ON_TARGET_M,
-    )
-
-
-def with_verified(
-    ex: ExactApproach, Q: np.ndarray, v: int, dist: np.ndarray, axes: np.ndarray
-) -> ExactApproach:
-    """The exact-position answer, corrected by the configuration Q[v] (v from
-    :func:`_pick`: inside the limits, the tool point on the target, the least approach
-    error dist[v] of those) when it does better than the analysis found.
-
-    The analysis samples pan and the arm plane's pitch, so a feasible set of measure zero
-    escapes it: the stretched arm at the edge of the reach, or shoulder_lift, elbow_flex
-    and wrist_flex all at a limit together (it reported 69.4 deg, "certified", for a
-    pose the arm holds exactly). A certified lower bound never exceeds an error some
-    configuration attains, so the bound comes down with it.
-    """
-    if v < 0:
-        return ex
-    e = float(dist[v])
-    if ex.reachable and e >= ex.error_rad:
-        return ex
-    q = np.array(Q[v], dtype=float)
-    return dataclasses.replace(
-        ex,
-        reachable=True,
-        error_rad=e,
-        lower_bound_rad=min(ex.lower_bound_rad, e),
-        q=q,
-        axis=axes[v].copy(),
-        azimuth_error_rad=min(ex.azimuth_error_rad, e),
-        seeds=(q.copy(), *ex.seeds),
-    )
-
-
-def corrected_exact(
-    robot: Robot, p: np.ndarray, aset: ApproachSet, ex: ExactApproach, q: np.ndarray
-) -> ExactApproach:
-    """The exact-position answer ex corrected by one configuration q (5,)
-    (:func:`_with_verified`)."""
-    Q = np.asarray(q, dtype=float).reshape(1, 5)
-    _, v, _, axes, dset = pick_candidates(robot, p, aset, Q)
-    return with_verified(ex, Q, v, dset, axes)
 
 
 _NEAREST_CHUNK = 512  # targets per call of the nearest-configuration search

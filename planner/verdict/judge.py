@@ -25,7 +25,6 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet, ExactApproach, best_approach
 from planner.errors import InputError
 from planner.ik import IKResult, as_approach_set, solve_ik
-from planner.ik.solve import corrected_exact
 from planner.kinematics import fk_casadi
 from planner.model import Robot
 from planner.settings import IKStatus, TargetVerdict
@@ -176,7 +175,6 @@ def judge_target(
     aset = as_approach_set(approach)
     ex = exact if exact is not None else best_approach(planar_arm(robot), p, aset)
     ik = solve_ik(robot, p, aset, exact=ex)
-    ex = corrected_exact(robot, p, aset, ex, ik.q)  # what the analysis missed
     r = tol_mm / 1000.0
     if ex.reachable and math.degrees(ex.error_rad) <= tol_deg:  # works with the point exact
         return Verdict(
