@@ -362,3 +362,53 @@ def test_pan_search_on_map_grids_against_a_denser_one(request, name):
             assert f.reachable == d.reachable
             if f.reachable:
                 assert abs(f.error_rad - d.error_rad) <= math.radians(2e-3), (pitch, f, d)
+
+
+@pytest.mark.parametrize(
+    ("name", "index", "attained_deg"), [("so101", 485, 76.4570), ("koch", 452, 20.0530)]
+)
+def test_narrow_feasible_pans_are_not_missed(request, name, index, attained_deg):
+    """Two targets where the pans with any feasible beta form a window narrower than the
+    pan samples' step (Koch: 5 % of the pan interval, between two samples), or where the
+    least error lies just before feasibility ends (SO-101: 86.1 deg at the last feasible
+    sample, 76.5 at the edge). The 17-sample search reported 153.1 and 85.1 deg there;
+    the configurations attaining the errors given were checked by forward kinematics
+    (tool point on the target, inside the limits). Now: at most those errors (0.01 deg),
+    attained by the configuration returned (forward kinematics, 1e-9 m)."""
+    robot = request.getfixturevalue(name)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(robot.lower, robot.upper, (3000, 5))
+    P = robot.fk_position_axis(q)[0]
+    A = rng.normal(size=(3000, 3))
+    A /= np.linalg.norm(A, axis=1)[:, None]
+    p, a = P[index], A[index]
+    ex = best_approaches(planar_arm(robot), p[None], ApproachSet.single(a))[0]
+    assert ex.reachable
+    assert math.degrees(ex.error_rad) <= attained_deg + 0.01
+    pos, ax = robot.fk_position_axis(ex.q[None])
+    assert np.linalg.norm(pos[0] - p) <= 1e-9 and robot.within_limits(ex.q)
+    assert math.degrees(math.acos(min(1.0, float(ax[0] @ a)))) == pytest.approx(
+        math.degrees(ex.error_rad), abs=1e-5
+    )
+    assert ex.lower_bound_rad <= ex.error_rad
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_pan_search_against_a_denser_one_on_many_targets(request, name):
+    """3,000 random tool points of each arm with random axes, against the search from
+    4 x 17 samples: reachability the same, errors within 2e-3 deg. (The search without
+    the probes of the infeasible steps failed here on the SO-101 and the Koch, once each,
+    by 8.6 and 133 deg.)"""
+    robot = request.getfixturevalue(name)
+    arm = planar_arm(robot)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(robot.lower, robot.upper, (3000, 5))
+    P = robot.fk_position_axis(q)[0]
+    A = rng.normal(size=(3000, 3))
+    A /= np.linalg.norm(A, axis=1)[:, None]
+    sets = [ApproachSet.single(a) for a in A]
+    fast = best_approaches(arm, P, sets, seeds=False)
+    dense = best_approaches(arm, P, sets, seeds=False, pan_samples=68)
+    worst = max(abs(f.error_rad - d.error_rad) for f, d in zip(fast, dense, strict=True))
+    assert all(f.reachable == d.reachable for f, d in zip(fast, dense, strict=True))
+    assert math.degrees(worst) <= 2e-3

@@ -759,6 +759,7 @@ def pan_pieces(C, px, py, pz, out):
 
 
 _ROLL_TOL = 1e-4  # [rad] the zoom's final bracket in roll (about pi times its width in t)
+_PROBES = 3  # more pan samples inside each step of the samples that has an infeasible end
 _CGOLD = 0.3819660112501051  # the golden section's step, (3 - sqrt 5) / 2
 
 
@@ -905,27 +906,62 @@ def exact_query(
                     seeds_out[s, 2], seeds_out[s, 3] = q4, beta
                 if d < best:
                     best, bq0, bq4, bb = d, q0, q4, beta
+    # Where a sample's circle has no feasible beta, the feasible pans can be a window
+    # narrower than the samples' step (5 % of a Koch pan interval, between two samples),
+    # and where feasibility ends the least error often lies at the edge (a limit turns
+    # active; the SO-101 went from 86.1 deg at a sample to 76.5 just before the edge):
+    # every step with an infeasible end gets _PROBES more samples inside it.
+    m = n_pan + _PROBES * (n_pan - 1)
+    ts = np.empty((12, m))
+    vs = np.empty((12, m))
+    cnt = np.zeros(12, dtype=np.int64)
+    for k in range(npc):
+        a, b = pieces[k, 0], pieces[k, 1]
+        for root in range(2):
+            s = k * 2 + root
+            c = 0
+            for i in range(n_pan):
+                ts[s, c], vs[s, c] = i / (n_pan - 1), vals[s, i]
+                c += 1
+                if i + 1 == n_pan or (vals[s, i] < math.inf and vals[s, i + 1] < math.inf):
+                    continue
+                for j in range(1, _PROBES + 1):
+                    t = (i + j / (_PROBES + 1.0)) / (n_pan - 1)
+                    q0 = _pan_at(a, b, t)
+                    d, q4, beta = _circle_at(
+                        C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
+                    )
+                    ts[s, c], vs[s, c] = t, d
+                    c += 1
+                    if d < seeds_out[s, 0]:
+                        seeds_out[s, 0], seeds_out[s, 1] = d, q0
+                        seeds_out[s, 2], seeds_out[s, 3] = q4, beta
+                    if d < best:
+                        best, bq0, bq4, bb = d, q0, q4, beta
+            cnt[s] = c
     if best == math.inf:
         return best, 0.0, 0.0, 0.0, 0.0, az, npc
     # every local minimum of a branch's samples: Brent's minimisation (golden sections and
-    # parabolic steps) in t on its bracket, until the bracket spans at most pan_tol of pan
-    # and _ROLL_TOL of roll; a pan whose roll root is outside the roll limits counts as
-    # infinite (a minimum at a roll limit is then approached from inside)
+    # parabolic steps) in t on its bracket (the neighbouring samples), until the bracket
+    # spans at most pan_tol of pan and _ROLL_TOL of roll; a pan whose roll root is outside
+    # the roll limits counts as infinite (a minimum at a roll limit is then approached
+    # from inside)
     final_width = 0.0
     for s in range(2 * npc):
         k, root = s // 2, s % 2
         a, b = pieces[k, 0], pieces[k, 1]
-        for i in range(n_pan):
-            v = vals[s, i]
+        n_s = cnt[s]
+        for i in range(n_s):
+            v = vs[s, i]
             if v == math.inf:
                 continue
-            left = vals[s, i - 1] if i > 0 else math.inf
-            right = vals[s, i + 1] if i + 1 < n_pan else math.inf
+            left = vs[s, i - 1] if i > 0 else math.inf
+            right = vs[s, i + 1] if i + 1 < n_s else math.inf
             if v > left or v > right:
                 continue  # not a local minimum of this branch's samples
-            ti = i / (n_pan - 1)
-            w = 1.0 / (n_pan - 1)
-            ta, tb = max(0.0, ti - w), min(1.0, ti + w)
+            ti = ts[s, i]
+            ta = ts[s, i - 1] if i > 0 else ti
+            tb = ts[s, i + 1] if i + 1 < n_s else ti
             x = wx = vx = ti
             fx = fw = fv = v
             dstep = 0.0
