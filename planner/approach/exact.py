@@ -7,9 +7,12 @@ and the elbow branch. The tool axis is then ``R_base_J1(q0) Rz(beta) h(q4)`` (se
 :mod:`planner.analytic`). For a fixed pan and roll the axis sweeps a circle as beta turns,
 so its distance to a required axis is a closed-form function of beta; the joint limits cut
 that circle into arcs, whose ends are closed-form roots. Minimising over pan (samples
-spread evenly in roll, then Brent's minimisation on the bracket of every local minimum)
-gives the smallest approach error reachable with the tool point exactly on the target,
-together with a configuration that attains it.
+spread evenly in roll, three more inside every step with an infeasible end, then Brent's
+minimisation on the bracket of every local minimum) gives the smallest approach error
+reachable with the tool point exactly on the target, together with a configuration that
+attains it. Where shoulder_lift, elbow_flex and wrist_flex are all at a limit the arm is
+rigid but for pan and roll; those poses' tool points form surfaces no pan sample meets,
+and are solved in closed form (:attr:`planner.analytic.PlanarArm.flex_corners`).
 
 The certified lower bound is that minimum over the reachable-axis set, less the widest
 final bracket (in pan and in roll) and the arcs' rounding (each bounds how much the
