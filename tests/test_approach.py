@@ -395,20 +395,26 @@ def test_narrow_feasible_pans_are_not_missed(request, name, index, attained_deg)
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_pan_search_against_a_denser_one_on_many_targets(request, name):
-    """3,000 random tool points of each arm with random axes, against the search from
-    4 x 17 samples: reachability the same, errors within 2e-3 deg. (The search without
-    the probes of the infeasible steps failed here on the SO-101 and the Koch, once each,
-    by 8.6 and 133 deg.)"""
+    """3,000 random tool points of each arm with random axes (seeds 1 and 11), against the
+    search from 8 x 17 samples: reachability the same, errors within 2e-3 deg. (Without
+    the probes of the infeasible steps the search failed on seed 1 on the SO-101 and the
+    Koch, once each, by 8.6 and 133 deg; without the bisection of the feasibility edges,
+    on seed 11 on the SO-101, by 11.4 deg.)"""
     robot = request.getfixturevalue(name)
     arm = planar_arm(robot)
-    rng = np.random.default_rng(1)
+    for seed in (1, 11):
+        _against_denser(robot, arm, seed)
+
+
+def _against_denser(robot, arm, seed):
+    rng = np.random.default_rng(seed)
     q = rng.uniform(robot.lower, robot.upper, (3000, 5))
     P = robot.fk_position_axis(q)[0]
     A = rng.normal(size=(3000, 3))
     A /= np.linalg.norm(A, axis=1)[:, None]
     sets = [ApproachSet.single(a) for a in A]
     fast = best_approaches(arm, P, sets, seeds=False)
-    dense = best_approaches(arm, P, sets, seeds=False, pan_samples=68)
+    dense = best_approaches(arm, P, sets, seeds=False, pan_samples=136)
     worst = max(abs(f.error_rad - d.error_rad) for f, d in zip(fast, dense, strict=True))
     assert all(f.reachable == d.reachable for f, d in zip(fast, dense, strict=True))
     assert math.degrees(worst) <= 2e-3

@@ -826,9 +826,7 @@ def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
     q4, ok = _roll_root(C, q0, px, py, pz, root)
     if not ok:
         return math.inf, q4, math.nan
-    d, beta = best_on_circle_ws(
-        C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work
-    )
+    d, beta = best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work)
     return d, q4, beta
 
 
@@ -909,8 +907,12 @@ def exact_query(
     # Where a sample's circle has no feasible beta, the feasible pans can be a window
     # narrower than the samples' step (5 % of a Koch pan interval, between two samples),
     # and where feasibility ends the least error often lies at the edge (a limit turns
-    # active; the SO-101 went from 86.1 deg at a sample to 76.5 just before the edge):
-    # every step with an infeasible end gets _PROBES more samples inside it.
+    # active; the SO-101 went from 86.1 deg at a sample to 76.5 just before the edge, and
+    # from 55.0 to 41.8 in the last 0.5 % of the interval before it): every step with an
+    # infeasible end gets _PROBES more samples inside it, and every edge between a
+    # feasible and an infeasible sample is then bisected to the zoom's tolerances, each
+    # circle on the way a candidate (the last feasible one as near the edge as pan_tol
+    # and _ROLL_TOL).
     m = n_pan + _PROBES * (n_pan - 1)
     ts = np.empty((12, m))
     vs = np.empty((12, m))
@@ -939,6 +941,40 @@ def exact_query(
                     if d < best:
                         best, bq0, bq4, bb = d, q0, q4, beta
             cnt[s] = c
+    edge_width = 0.0
+    for k in range(npc):
+        a, b = pieces[k, 0], pieces[k, 1]
+        for root in range(2):
+            s = k * 2 + root
+            for j in range(cnt[s] - 1):
+                if (vs[s, j] < math.inf) == (vs[s, j + 1] < math.inf):
+                    continue
+                tf, tn = (
+                    (ts[s, j], ts[s, j + 1]) if vs[s, j] < math.inf else (ts[s, j + 1], ts[s, j])
+                )
+                for _ in range(60):
+                    if (
+                        abs(_pan_at(a, b, tn) - _pan_at(a, b, tf)) <= pan_tol
+                        and math.pi * abs(tn - tf) <= _ROLL_TOL
+                    ):
+                        break
+                    t = 0.5 * (tf + tn)
+                    q0 = _pan_at(a, b, t)
+                    d, q4, beta = _circle_at(
+                        C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
+                    )
+                    if d == math.inf:
+                        tn = t
+                        continue
+                    tf = t
+                    if d < seeds_out[s, 0]:
+                        seeds_out[s, 0], seeds_out[s, 1] = d, q0
+                        seeds_out[s, 2], seeds_out[s, 3] = q4, beta
+                    if d < best:
+                        best, bq0, bq4, bb = d, q0, q4, beta
+                edge_width = max(
+                    edge_width, abs(_pan_at(a, b, tn) - _pan_at(a, b, tf)), math.pi * abs(tn - tf)
+                )
     if best == math.inf:
         return best, 0.0, 0.0, 0.0, 0.0, az, npc
     # every local minimum of a branch's samples: Brent's minimisation (golden sections and
@@ -946,7 +982,7 @@ def exact_query(
     # spans at most pan_tol of pan and _ROLL_TOL of roll; a pan whose roll root is outside
     # the roll limits counts as infinite (a minimum at a roll limit is then approached
     # from inside)
-    final_width = 0.0
+    final_width = edge_width
     for s in range(2 * npc):
         k, root = s // 2, s % 2
         a, b = pieces[k, 0], pieces[k, 1]
