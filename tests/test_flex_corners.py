@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from planner import load_robot
-from planner.analytic import planar_arm
 from planner.analytic import kernels as K
+from planner.analytic import planar_arm
 from planner.approach import ApproachSet, best_approach_errors, best_approaches
 from planner.ik import solve_ik, solve_ik_batch
 
