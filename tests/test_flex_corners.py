@@ -59,9 +59,7 @@ def test_corner_poses_are_reached_and_beaten(name):
         assert np.all(err <= _angle(own, axes) + 1e-7), what
         assert all(e.lower_bound_rad <= e.error_rad for e in exs), what
         # the figures-only face says the same
-        ok, err2, _ = best_approach_errors(
-            robot, P, axes, np.zeros(len(P)), np.zeros(len(P))
-        )
+        ok, err2, _ = best_approach_errors(robot, P, axes, np.zeros(len(P)), np.zeros(len(P)))
         assert ok.all() and np.allclose(err2, err, atol=1e-12, rtol=0), what
 
 

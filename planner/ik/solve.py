@@ -360,9 +360,7 @@ def _solve_batch(
         Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
     A = np.ascontiguousarray(robot.chain.A)
     P, C = _writeable(P), _writeable(C)
-    J, pos, axes, dist = held_call(
-        K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa
-    )
+    J, pos, axes, dist = held_call(K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa)
 
     # the exact-position answers: the analysis' (the same in both modes)
     err = np.array([ex.error_rad for ex in exs], dtype=float)
