@@ -55,8 +55,9 @@ approach axis in that frame, the same direction in every cell. --plot draws it f
 above with the arm base and the pan axis, a contour at --tolerance DEG (default 5), and
 the cells out of reach marked.
 
-A map has at most {MAX_CELLS:,} cells; a cell takes about 0.2 ms (exact) to
-0.4 ms (weighted) on an idle core, so the largest map takes one to two minutes.
+A map has at most {MAX_CELLS:,} cells; an SO-101 cell takes about 0.1 ms (exact)
+to 0.35 ms (weighted) on an idle core (a Koch exact cell up to three times that), so
+the largest map takes up to about two minutes.
 
 JSON (one object; schema in docs/json/map.schema.json), arm plane: robot, approach, mode,
 radius_m (list), height_m (list), then approach_error_deg, position_error_mm and
