@@ -851,9 +851,9 @@ def exact_query(
 
     Returns (value, q0, q4, beta, slack, azimuth, n_pieces): value is the smallest distance
     found (inf when unreachable), slack bounds how much it can exceed the true minimum
-    (the widest final bracket, in pan and roll, plus the arcs' rounding). seeds_out
-    (12, 4) receives, per (piece, root), [distance, q0, q4, beta] of its best pan sample
-    (inf where none).
+    (the widest final bracket, in pan and roll, of the refinements and the feasibility
+    edges, plus the arcs' rounding). seeds_out (12, 4) receives, per (piece, root),
+    [distance, q0, q4, beta] of its best pan sample (inf where none).
 
     pose_first: first solve for the band's centre in closed form (_exact_pose_first);
     where a configuration inside the limits attains it, the distance is zero up to

@@ -508,8 +508,8 @@ def _candidates(robot, P, rows, exs, wp, wa, wr, solver):
 
 def _candidates_where(robot, P, rows, exs, wp, wa, wr, solver, search):
     """:func:`_candidates` for the targets where ``search`` (N,) holds; every other target
-    has one candidate, its exact-position configuration (residual 0, solver
-    "analytic")."""
+    has one candidate, its exact-position configuration (NaN where it has none; residual
+    0, solver "analytic")."""
     N = len(P)
     idx = np.flatnonzero(search)
     if len(idx) == N:
