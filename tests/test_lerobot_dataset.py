@@ -339,6 +339,25 @@ def test_frame_count_must_match_info(so101, small):
     assert ds.n_frames == int(np.sum(ep == 1))
 
 
+def test_timestamps_must_grow_within_an_episode(so101, small):
+    path = small / "data/chunk-000/file-000.parquet"
+    table = pq.read_table(path)
+    ts = np.asarray(table.column("timestamp")).copy()
+    ep = np.asarray(table.column("episode_index"))
+    fr = np.asarray(table.column("frame_index"))
+    i = int(np.flatnonzero((ep == 1) & (fr == 4))[0])
+    ts[i] = ts[i - 1] - 0.01  # frame 4 of episode 1 before frame 3
+    j = table.schema.get_field_index("timestamp")
+    pq.write_table(table.set_column(j, "timestamp", pa.array(ts, pa.float32())), path)
+    with pytest.raises(
+        NaNRowsError,
+        match=r"timestamp has out-of-order values \(not after the frame before\) in 1 "
+        r"frames \(episode:frame\) 1:4;",
+    ) as e:
+        read_dataset(small, so101)
+    assert _one_line(e)
+
+
 def test_duplicate_frames(so101, small):
     path = small / "data/chunk-000/file-000.parquet"
     table = pq.read_table(path)

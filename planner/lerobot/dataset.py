@@ -778,6 +778,17 @@ def read_dataset(
         raise NaNRowsError(
             info.root, "timestamp", [(int(ep[i]), int(fr[i])) for i in bad], "values"
         )
+    # frames in order, so an episode's time must grow from frame to frame (lerobot writes
+    # frame_index / fps, and refuses timestamps out of step with it when it loads)
+    bad = np.flatnonzero((np.diff(ep) == 0) & (np.diff(ts) <= 0)) + 1
+    if bad.size:
+        raise NaNRowsError(
+            info.root,
+            "timestamp",
+            [(int(ep[i]), int(fr[i])) for i in bad],
+            "values (not after the frame before)",
+            "out-of-order",
+        )
     for key, fmap in ((STATE, state_map), (ACTION, action_map)):
         if fmap is None:
             continue
