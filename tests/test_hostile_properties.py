@@ -279,6 +279,7 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
     final = {(row, col if column != "timestamp" else 0): x for row, col, x in edits}
     non_finite, too_big = set(), set()
     offset = 0
+    rows = []  # (episode, frame, timestamp) of every row, for the order check
     for path in sorted((work / "data").rglob("*.parquet")):
         t = pq.read_table(path)
         n = t.num_rows
@@ -298,12 +299,20 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
                 elif column != "timestamp":
                     too_big.add(frame)
         if column == "timestamp":
+            rows.extend(zip(ep.tolist(), fr.tolist(), v[:, 0].tolist(), strict=True))
             new = pa.array(v[:, 0])
         else:
             new = pa.FixedSizeListArray.from_arrays(pa.array(v.ravel()), v.shape[1])
         pq.write_table(t.set_column(t.schema.get_field_index(column), column, new), path)
         offset += n
-    if not (non_finite or too_big):  # a finite timestamp, however large: read as it is
+    # finite timestamps, however large, must still grow from frame to frame in an episode
+    rows.sort()
+    out_of_order = {
+        (e, f)
+        for (e0, _, t0), (e, f, t) in zip(rows, rows[1:], strict=False)
+        if e == e0 and not t > t0
+    }
+    if not (non_finite or too_big or out_of_order):
         assert read_dataset(work, robot).n_frames == 36
         return
     with pytest.raises(NaNRowsError) as info:
@@ -314,6 +323,9 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
     if non_finite:
         assert set(info.value.frames) == non_finite
         assert "NaN, infinite or missing" in str(info.value)
+    elif out_of_order:
+        assert set(info.value.frames) == out_of_order
+        assert "out-of-order" in str(info.value)
     else:
         assert set(info.value.frames) == too_big
         assert "out-of-range" in str(info.value)
