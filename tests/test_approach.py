@@ -418,3 +418,35 @@ def _against_denser(robot, arm, seed):
     worst = max(abs(f.error_rad - d.error_rad) for f, d in zip(fast, dense, strict=True))
     assert all(f.reachable == d.reachable for f, d in zip(fast, dense, strict=True))
     assert math.degrees(worst) <= 2e-3
+
+
+@pytest.mark.parametrize("name", ("so101", "koch"))
+def test_analysis_against_multistart_ipopt(request, name):
+    """An independent optimiser: IPOPT on the exact-position NLP (tool point constrained
+    onto the target, the approach error minimised) from 12 starts, one of them the pose
+    the target came from. On 40 random tool points and axes its best on-target answer
+    inside the limits (forward kinematics, 1e-9 m) is never more than 0.01 deg below the
+    analysis, and never below the certified bound (1e-9 rad)."""
+    from planner.ik.nlp import solve_ipopt
+
+    robot = request.getfixturevalue(name)
+    arm = planar_arm(robot)
+    rng = np.random.default_rng(8)
+    n = 40
+    q = rng.uniform(robot.lower, robot.upper, (n, 5))
+    P = robot.fk_position_axis(q)[0]
+    A = rng.normal(size=(n, 3))
+    A /= np.linalg.norm(A, axis=1)[:, None]
+    exs = best_approaches(arm, P, [ApproachSet.single(a) for a in A], seeds=False)
+    for i in range(n):
+        starts = np.vstack([q[i : i + 1], rng.uniform(robot.lower, robot.upper, (11, 5))])
+        Q, _, _ = solve_ipopt(robot, starts, P[i], A[i], np.zeros(3), 0.0, 1.0, 0.0, True)
+        tp, ta = robot.fk_position_axis(Q)
+        on = (np.linalg.norm(tp - P[i], axis=1) <= 1e-9) & robot.within_limits(Q, tol=1e-12)
+        assert exs[i].reachable  # the pose the target came from reaches it
+        if on.any():
+            e = float(
+                np.min(np.arctan2(np.linalg.norm(np.cross(ta[on], A[i]), axis=1), ta[on] @ A[i]))
+            )
+            assert exs[i].error_rad <= e + math.radians(0.01), (i, math.degrees(e))
+            assert exs[i].lower_bound_rad <= e + 1e-9, (i, math.degrees(e))
