@@ -70,13 +70,7 @@ def test_the_corner_solve_against_forward_kinematics(name):
     corners' surfaces) get none."""
     robot = load_robot(name)
     arm = planar_arm(robot)
-    args = (
-        arm.flex_corners,
-        np.ascontiguousarray(arm.A0[:3, :3]),
-        np.ascontiguousarray(arm.A0[:3, 3]),
-        arm.lower,
-        arm.upper,
-    )
+    args = (arm.packed, arm.flex_corners)
     for q, want in ((_corner_poses(robot, 300, seed=3), True), (None, False)):
         if q is None:
             q = np.random.default_rng(4).uniform(robot.lower, robot.upper, (300, 5))

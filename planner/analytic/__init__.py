@@ -15,6 +15,7 @@ __all__ = [
     "pan_intervals",
     "planar_arm",
     "roll_roots",
+    "rot_z",
     "solve_planar",
     "wrap_into",
 ]
@@ -30,6 +31,7 @@ __getattr__, __dir__ = lazy_exports(
             "pan_intervals",
             "planar_arm",
             "roll_roots",
+            "rot_z",
             "solve_planar",
             "wrap_into",
         ),

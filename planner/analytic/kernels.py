@@ -68,11 +68,19 @@ def pack_arm(arm) -> np.ndarray:
 
 
 @njit(cache=_CACHE)
-def j1_point(C, q0, px, py, pz):
+def pan_frame_point(C, px, py, pz):
+    """A base-frame point in the pan joint's frame before its rotation: R0^T (p - t0)."""
     dx, dy, dz = px - C[_T0], py - C[_T0 + 1], pz - C[_T0 + 2]
-    x = C[0] * dx + C[3] * dy + C[6] * dz
-    y = C[1] * dx + C[4] * dy + C[7] * dz
-    z = C[2] * dx + C[5] * dy + C[8] * dz
+    return (
+        C[0] * dx + C[3] * dy + C[6] * dz,
+        C[1] * dx + C[4] * dy + C[7] * dz,
+        C[2] * dx + C[5] * dy + C[8] * dz,
+    )
+
+
+@njit(cache=_CACHE)
+def j1_point(C, q0, px, py, pz):
+    x, y, z = pan_frame_point(C, px, py, pz)
     c, s = math.cos(q0), math.sin(q0)
     xr, yr = c * x + s * y, -s * x + c * y
     b = _A1IR
@@ -1316,8 +1324,8 @@ def margins_many(C, P1, G, beta):
 
 @njit(cache=_CACHE)
 def _corner_point(F, k, q4, out):
-    """The tool point (out[0:3]) and axis (out[3:6]) of corner k of F (flex_corners) at
-    roll q4, in the pan frame after the pan's rotation."""
+    """The tool point (out[0:3], in the pan frame after the pan's rotation) and axis
+    (out[3:6], J1 coordinates) of corner k of F (flex_corners) at roll q4."""
     c, s = math.cos(q4), math.sin(q4)
     for j in range(3):
         out[j] = F[k, 0, j] + F[k, 1, j] * c + F[k, 2, j] * s
@@ -1369,12 +1377,12 @@ def _corner_rolls(F, k, yz, ry, lo4, hi4, rolls):
 
 
 @njit(cache=_CACHE)
-def flex_corners_many(F, R0, t0, lo, hi, P, centres, blo, bhi, tol):
+def flex_corners_many(C, F, P, centres, blo, bhi, tol):
     """The configurations with shoulder_lift, elbow_flex and wrist_flex each at a limit
     (the corners F of :attr:`planner.analytic.PlanarArm.flex_corners`) that put the tool
     point within tol [m] of each target P (Q, 3), inside the pan and roll limits: per
     target, the one whose tool axis is nearest its band (centre centres[i], angles
-    blo[i] .. bhi[i]). R0, t0: the pan joint's frame in the base frame (rotation, origin).
+    blo[i] .. bhi[i]).
 
     The height and the distance from the pan axis of a corner's tool point depend on the
     roll alone: the roll comes from the height (or the distance), the pan from the
@@ -1385,18 +1393,16 @@ def flex_corners_many(F, R0, t0, lo, hi, P, centres, blo, bhi, tol):
     found = np.zeros(Q, dtype=np.bool_)
     rolls = np.empty(8)
     out = np.empty(6)
+    lo0, hi0, lo4, hi4 = C[_LO], C[_HI], C[_LO + 4], C[_HI + 4]
     for i in range(Q):
-        dx, dy, dz = P[i, 0] - t0[0], P[i, 1] - t0[1], P[i, 2] - t0[2]
-        yx = R0[0, 0] * dx + R0[1, 0] * dy + R0[2, 0] * dz
-        yy = R0[0, 1] * dx + R0[1, 1] * dy + R0[2, 1] * dz
-        yz = R0[0, 2] * dx + R0[1, 2] * dy + R0[2, 2] * dz
+        yx, yy, yz = pan_frame_point(C, P[i, 0], P[i, 1], P[i, 2])
         ry = math.hypot(yx, yy)
         best = math.inf
         for k in range(8):
-            n = _corner_rolls(F, k, yz, ry, lo[4], hi[4], rolls)
+            n = _corner_rolls(F, k, yz, ry, lo4, hi4, rolls)
             for r in range(n):
-                q4 = wrap_mid(rolls[r], lo[4], hi[4])
-                if q4 < lo[4] or q4 > hi[4]:
+                q4 = wrap_mid(rolls[r], lo4, hi4)
+                if q4 < lo4 or q4 > hi4:
                     continue
                 _corner_point(F, k, q4, out)
                 rY = math.hypot(out[0], out[1])
@@ -1407,14 +1413,10 @@ def flex_corners_many(F, R0, t0, lo, hi, P, centres, blo, bhi, tol):
                 q0 = 0.0
                 if rY > 1e-12 and ry > 1e-12:
                     q0 = math.atan2(yy, yx) - math.atan2(out[1], out[0])
-                q0 = wrap_mid(q0, lo[0], hi[0])
-                if q0 < lo[0] or q0 > hi[0]:
+                q0 = wrap_mid(q0, lo0, hi0)
+                if q0 < lo0 or q0 > hi0:
                     continue
-                c0, s0 = math.cos(q0), math.sin(q0)
-                ax, ay, az = c0 * out[3] - s0 * out[4], s0 * out[3] + c0 * out[4], out[5]
-                bx = R0[0, 0] * ax + R0[0, 1] * ay + R0[0, 2] * az
-                by = R0[1, 0] * ax + R0[1, 1] * ay + R0[1, 2] * az
-                bz = R0[2, 0] * ax + R0[2, 1] * ay + R0[2, 2] * az
+                bx, by, bz = base_from_j1(C, q0, out[3], out[4], out[5])
                 d = band_dist(
                     bx * centres[i, 0] + by * centres[i, 1] + bz * centres[i, 2], blo[i], bhi[i]
                 )

@@ -47,6 +47,7 @@ __all__ = [
     "PlanarArm",
     "planar_arm",
     "pan_intervals",
+    "rot_z",
     "roll_roots",
     "solve_planar",
     "analytic_ik",
@@ -106,9 +107,9 @@ class PlanarArm:
     def flex_corners(self) -> np.ndarray:
         """(8, 7, 3) the arm with shoulder_lift, elbow_flex and wrist_flex each at a limit
         (the eight corners of their box), for :func:`planner.analytic.kernels.
-        flex_corners_many`: per corner, in the pan frame after the pan's rotation, the tool
-        point ``K + Pc cos q4 + Ps sin q4`` (rows 0-2) and the tool axis ``Ak + Ac cos q4
-        + As sin q4`` (rows 3-5), then the three joint angles (row 6).
+        flex_corners_many`: per corner, the tool point ``K + Pc cos q4 + Ps sin q4`` in the
+        pan frame after the pan's rotation (rows 0-2), the tool axis ``Ak + Ac cos q4 + As
+        sin q4`` in J1 coordinates (rows 3-5), then the three joint angles (row 6).
 
         There the flex joints cannot move, so the tool points the arm reaches form a
         surface (pan and roll), which no sampling of the arm plane meets: the analysis
@@ -118,13 +119,11 @@ class PlanarArm:
         for k in range(8):
             c = [self.lower[1 + j] if (k >> j) & 1 == 0 else self.upper[1 + j] for j in range(3)]
             beta = c[0] + self.s2 * c[1] + self.s3 * c[2]
-            W = _rz(c[0]) @ self.u + _rz(c[0] + self.s2 * c[1]) @ self.v
-            N = R1 @ _rz(beta) @ self.M
-            for row, v in ((1, self.t5), (4, self.b5)):
-                out[k, row] = N[:, 0] * v[0] + N[:, 1] * v[1]
-                out[k, row + 1] = -N[:, 0] * v[1] + N[:, 1] * v[0]
-            out[k, 0] = R1 @ (W + _rz(beta) @ self.w) + t1 + N[:, 2] * self.t5[2]
-            out[k, 3] = N[:, 2] * self.b5[2]
+            W = rot_z(c[0]) @ self.u + rot_z(c[0] + self.s2 * c[1]) @ self.v
+            N1 = rot_z(beta) @ self.M  # the roll frame at roll 0, J1 coordinates
+            out[k, 0:3] = _rz_terms(R1 @ N1, self.t5)
+            out[k, 0] = R1 @ (W + rot_z(beta) @ self.w) + t1 + out[k, 0]
+            out[k, 3:6] = _rz_terms(N1, self.b5)
             out[k, 6] = c
         out.setflags(write=False)
         return out
@@ -185,7 +184,15 @@ class PlanarArm:
         return xr @ self.A1inv[:3, :3].T
 
 
-def _rz(t: float) -> np.ndarray:
+def _rz_terms(N: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(3, 3) the rows (constant, cos, sin) of ``N Rz(q4) v`` as a sinusoid in q4."""
+    return np.array(
+        [N[:, 2] * v[2], N[:, 0] * v[0] + N[:, 1] * v[1], -N[:, 0] * v[1] + N[:, 1] * v[0]]
+    )
+
+
+def rot_z(t: float) -> np.ndarray:
+    """(3, 3) the rotation by t [rad] about z (every joint of the chain turns so)."""
     c, s = math.cos(t), math.sin(t)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 

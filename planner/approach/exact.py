@@ -178,11 +178,8 @@ def _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors) -> np.ndar
         return np.zeros(0, dtype=bool)
     qc, ac, found = held_call(
         K.flex_corners_many,
+        arm.packed,
         arm.flex_corners,
-        np.ascontiguousarray(arm.A0[:3, :3]),
-        np.ascontiguousarray(arm.A0[:3, 3]),
-        arm.lower,
-        arm.upper,
         P,
         centres,
         los,

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.analytic import PlanarArm, planar_arm, wrap_into
+from planner.analytic import PlanarArm, planar_arm, rot_z, wrap_into
 from planner.analytic import kernels as K
 from planner.model import Robot
 
@@ -101,7 +101,7 @@ def arm_frame(robot: Robot) -> ArmFrame:
     p, _ = robot.fk_position_axis(q)
     d = np.array([p[0] - t0[0], p[1] - t0[1]])
     if np.linalg.norm(d) < 1e-6:  # folded over the pan axis: use the plane's own axes
-        x = (R0 @ _rz3(mid[0]) @ arm.A1[:3, :3])[:, 0]
+        x = (R0 @ rot_z(mid[0]) @ arm.A1[:3, :3])[:, 0]
         d = x[:2]
     e_mid = d / np.linalg.norm(d)
     K0, Kc, Ks = arm.lateral_coeffs
@@ -116,11 +116,6 @@ def arm_frame(robot: Robot) -> ArmFrame:
     )
     _FRAMES[robot] = frame
     return frame
-
-
-def _rz3(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def exact_pose(
