@@ -828,6 +828,20 @@ def _pan_at(a, b, t):
 
 
 @njit(cache=_CACHE)
+def _bracket_widths(a, b, t0, t1):
+    """How far apart t0 and t1 of the piece [a, b] are in pan and (about) in roll [rad]:
+    the roll turns about pi per unit of t (see exact_query)."""
+    return abs(_pan_at(a, b, t1) - _pan_at(a, b, t0)), math.pi * abs(t1 - t0)
+
+
+@njit(cache=_CACHE)
+def _keep(row, d, q0, q4, beta):
+    """row = [d, q0, q4, beta] where d is below row[0]."""
+    if d < row[0]:
+        row[0], row[1], row[2], row[3] = d, q0, q4, beta
+
+
+@njit(cache=_CACHE)
 def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work):
     """The circle of pan q0 and roll root ``root``: (its best distance, the roll, the
     beta); inf where the root is not real or outside the roll limits."""
@@ -894,9 +908,9 @@ def exact_query(
     # two roll roots meet and the roll angle (so the axis) moves like the square root of
     # the distance to the end, so the samples are spread evenly in roll. Every local
     # minimum of every branch's samples is then refined on its bracket (in t).
+    # top: [distance, q0, q4, beta] of the best circle so far
+    top = np.array([math.inf, 0.0, 0.0, 0.0])
     vals = np.full((12, n_pan), math.inf)
-    best = math.inf
-    bq0, bq4, bb = 0.0, 0.0, 0.0
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
         for i in range(n_pan):
@@ -907,11 +921,8 @@ def exact_query(
                     C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
                 )
                 vals[s, i] = d
-                if d < seeds_out[s, 0]:
-                    seeds_out[s, 0], seeds_out[s, 1] = d, q0
-                    seeds_out[s, 2], seeds_out[s, 3] = q4, beta
-                if d < best:
-                    best, bq0, bq4, bb = d, q0, q4, beta
+                _keep(seeds_out[s], d, q0, q4, beta)
+                _keep(top, d, q0, q4, beta)
     # Where a sample's circle has no feasible beta, the feasible pans can be a window
     # narrower than the samples' step (5 % of a Koch pan interval, between two samples),
     # and where feasibility ends the least error often lies at the edge (a limit turns
@@ -925,6 +936,7 @@ def exact_query(
     ts = np.empty((12, m))
     vs = np.empty((12, m))
     cnt = np.zeros(12, dtype=np.int64)
+    edge_width = 0.0
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
         for root in range(2):
@@ -943,28 +955,18 @@ def exact_query(
                     )
                     ts[s, c], vs[s, c] = t, d
                     c += 1
-                    if d < seeds_out[s, 0]:
-                        seeds_out[s, 0], seeds_out[s, 1] = d, q0
-                        seeds_out[s, 2], seeds_out[s, 3] = q4, beta
-                    if d < best:
-                        best, bq0, bq4, bb = d, q0, q4, beta
+                    _keep(seeds_out[s], d, q0, q4, beta)
+                    _keep(top, d, q0, q4, beta)
             cnt[s] = c
-    edge_width = 0.0
-    for k in range(npc):
-        a, b = pieces[k, 0], pieces[k, 1]
-        for root in range(2):
-            s = k * 2 + root
-            for j in range(cnt[s] - 1):
+            for j in range(c - 1):
                 if (vs[s, j] < math.inf) == (vs[s, j + 1] < math.inf):
                     continue
                 tf, tn = (
                     (ts[s, j], ts[s, j + 1]) if vs[s, j] < math.inf else (ts[s, j + 1], ts[s, j])
                 )
                 for _ in range(60):
-                    if (
-                        abs(_pan_at(a, b, tn) - _pan_at(a, b, tf)) <= pan_tol
-                        and math.pi * abs(tn - tf) <= _ROLL_TOL
-                    ):
+                    pw, rw = _bracket_widths(a, b, tf, tn)
+                    if pw <= pan_tol and rw <= _ROLL_TOL:
                         break
                     t = 0.5 * (tf + tn)
                     q0 = _pan_at(a, b, t)
@@ -975,16 +977,12 @@ def exact_query(
                         tn = t
                         continue
                     tf = t
-                    if d < seeds_out[s, 0]:
-                        seeds_out[s, 0], seeds_out[s, 1] = d, q0
-                        seeds_out[s, 2], seeds_out[s, 3] = q4, beta
-                    if d < best:
-                        best, bq0, bq4, bb = d, q0, q4, beta
-                edge_width = max(
-                    edge_width, abs(_pan_at(a, b, tn) - _pan_at(a, b, tf)), math.pi * abs(tn - tf)
-                )
-    if best == math.inf:
-        return best, 0.0, 0.0, 0.0, 0.0, az, npc
+                    _keep(seeds_out[s], d, q0, q4, beta)
+                    _keep(top, d, q0, q4, beta)
+                pw, rw = _bracket_widths(a, b, tf, tn)
+                edge_width = max(edge_width, pw, rw)
+    if top[0] == math.inf:
+        return math.inf, 0.0, 0.0, 0.0, 0.0, az, npc
     # every local minimum of a branch's samples: Brent's minimisation (golden sections and
     # parabolic steps) in t on its bracket (the neighbouring samples), until the bracket
     # spans at most pan_tol of pan and _ROLL_TOL of roll; a pan whose roll root is outside
@@ -1011,10 +1009,8 @@ def exact_query(
             dstep = 0.0
             e = 0.0
             for _ in range(zoom_evals):
-                if (
-                    _pan_at(a, b, tb) - _pan_at(a, b, ta) <= pan_tol
-                    and math.pi * (tb - ta) <= _ROLL_TOL
-                ):
+                pw, rw = _bracket_widths(a, b, ta, tb)
+                if pw <= pan_tol and rw <= _ROLL_TOL:
                     break
                 xm = 0.5 * (ta + tb)
                 # the least step in t: a quarter of the roll tolerance (the roll turns
@@ -1051,8 +1047,8 @@ def exact_query(
                 fu, q4, beta = _circle_at(
                     C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
                 )
-                if fu <= best:
-                    best, bq0, bq4, bb = fu, q0, q4, beta
+                if fu <= top[0]:
+                    top[0], top[1], top[2], top[3] = fu, q0, q4, beta
                 if fu <= fx:
                     if u >= x:
                         ta = x
@@ -1070,10 +1066,9 @@ def exact_query(
                         fv, fw = fw, fu
                     elif fu <= fv or vx == x or vx == wx:
                         vx, fv = u, fu
-            final_width = max(
-                final_width, _pan_at(a, b, tb) - _pan_at(a, b, ta), math.pi * (tb - ta)
-            )
-    return best, bq0, bq4, bb, final_width + slack[0], az, npc
+            pw, rw = _bracket_widths(a, b, ta, tb)
+            final_width = max(final_width, pw, rw)
+    return top[0], top[1], top[2], top[3], final_width + slack[0], az, npc
 
 
 @njit(cache=_CACHE)
