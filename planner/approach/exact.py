@@ -112,46 +112,25 @@ def best_approaches(
     centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
     los = np.array([st.min_angle_rad for st in sets], dtype=float)
     his = np.array([st.max_angle_rad for st in sets], dtype=float)
-    out, branch = held_call(
-        K.exact_many,
-        arm.packed,
-        P,
-        centres,
-        los,
-        his,
-        max(3, int(pan_samples)),
-        _ZOOM_EVALS,
-        _PAN_TOL,
-        bool(pose_first),
-    )
-    qbest, axes, ok, seed_q, n_seeds = held_call(
-        K.exact_finish, arm.packed, P, out, branch, bool(seeds)
-    )
-    # the attained errors: each set's own distance (ApproachSet.distance), row by row in
-    # one call
-    errors = K.band_distances_rows(axes, centres, los, his) if Q else np.zeros(0)
-    corner = _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors)
+    a = _analysis(arm, P, centres, los, his, max(3, int(pan_samples)), pose_first, seeds)
     iv, n_iv = held_call(K.pan_intervals_many, arm.packed, P)
     results = []
     for i in range(Q):
-        val, slack, az = float(out[i, 0]), float(out[i, 4]), float(out[i, 5])
+        az = float(a.azimuth[i])
         pieces = tuple(map(tuple, iv[i, : n_iv[i]].tolist()))
-        if not ok[i]:
+        if not a.ok[i]:
             results.append(ExactApproach(False, math.inf, math.inf, None, None, az, pieces))
             continue
-        bound = max(0.0, val - slack)
-        branch_seeds = tuple(seed_q[i, : n_seeds[i]])
-        if corner[i]:
-            e = float(errors[i])
-            bound, az = min(bound, e), min(az, e)
-            branch_seeds = (qbest[i].copy(), *branch_seeds)
+        branch_seeds = tuple(a.seed_q[i, : a.n_seeds[i]])
+        if a.corner[i]:
+            branch_seeds = (a.q[i].copy(), *branch_seeds)
         results.append(
             ExactApproach(
                 reachable=True,
-                error_rad=float(errors[i]),
-                lower_bound_rad=bound,
-                q=qbest[i],
-                axis=axes[i],
+                error_rad=float(a.error[i]),
+                lower_bound_rad=float(a.bound[i]),
+                q=a.q[i],
+                axis=a.axis[i],
                 azimuth_error_rad=az,
                 pan_intervals_rad=pieces,
                 seeds=branch_seeds,
@@ -160,15 +139,61 @@ def best_approaches(
     return results
 
 
+@dataclass(frozen=True)
+class _Analysis:
+    """The arrays behind :func:`best_approaches` and :func:`best_approach_errors`, per row:
+    the configuration, its axis, whether any was found, its error, the certified bound,
+    the azimuth error, every branch's seeds and their count, and whether the flex-limit
+    corners gave the answer."""
+
+    q: np.ndarray
+    axis: np.ndarray
+    ok: np.ndarray
+    error: np.ndarray
+    bound: np.ndarray
+    azimuth: np.ndarray
+    seed_q: np.ndarray
+    n_seeds: np.ndarray
+    corner: np.ndarray
+
+
+def _analysis(arm, P, centres, los, his, n_pan, pose_first, seeds) -> _Analysis:
+    """The exact-position analysis of rows P (Q, 3) with bands (centres, los, his): the pan
+    search (:func:`planner.analytic.kernels.exact_many`), the configurations behind it,
+    the attained errors (each band's own distance, row by row in one call) and the
+    flex-limit corners."""
+    out, branch = held_call(
+        K.exact_many,
+        arm.packed,
+        P,
+        centres,
+        los,
+        his,
+        n_pan,
+        _ZOOM_EVALS,
+        _PAN_TOL,
+        bool(pose_first),
+    )
+    qbest, axes, ok, seed_q, n_seeds = held_call(
+        K.exact_finish, arm.packed, P, out, branch, bool(seeds)
+    )
+    errors = K.band_distances_rows(axes, centres, los, his) if len(P) else np.zeros(0)
+    bound = np.maximum(0.0, out[:, 0] - out[:, 4])
+    azimuth = out[:, 5].copy()
+    corner = _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors, bound, azimuth)
+    return _Analysis(qbest, axes, ok, errors, bound, azimuth, seed_q, n_seeds, corner)
+
+
 _ON_TARGET_M = 1e-10
 """[m] A flex-limit corner's tool point this close to the target counts as on it."""
 
 
-def _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors) -> np.ndarray:
+def _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors, bound, azimuth):
     """Where the arm reaches a target with shoulder_lift, elbow_flex and wrist_flex all at
     a limit (:func:`planner.analytic.kernels.flex_corners_many`) with a smaller error
     than the scan found, or where the scan found none: that configuration, in place of
-    qbest, axes, ok and errors. Returns the rows replaced.
+    qbest, axes, ok and errors, and the bound and the azimuth error at most its error.
+    Returns the rows replaced.
 
     With those three joints at their limits the tool points form a surface of pan and
     roll, which no sampling of the arm plane meets (of 3,000 tool points of random such
@@ -192,6 +217,8 @@ def _flex_corners(arm, P, centres, los, his, qbest, axes, ok, errors) -> np.ndar
     better = found & (~ok | (ec < errors))
     qbest[better], axes[better], errors[better] = qc[better], ac[better], ec[better]
     ok[better] = True
+    bound[better] = np.minimum(bound[better], ec[better])
+    azimuth[better] = np.minimum(azimuth[better], ec[better])
     return better
 
 
@@ -226,23 +253,8 @@ def best_approach_errors(
         )
     los = np.ascontiguousarray(np.broadcast_to(min_angles_rad, (Q,)), dtype=float)
     his = np.ascontiguousarray(np.broadcast_to(max_angles_rad, (Q,)), dtype=float)
-    out, branch = held_call(
-        K.exact_many,
-        arm.packed,
-        P,
-        C,
-        los,
-        his,
-        _N_PAN,
-        _ZOOM_EVALS,
-        _PAN_TOL,
-        True,
-    )
-    qbest, axes, ok, _, _ = held_call(K.exact_finish, arm.packed, P, out, branch, False)
-    err = K.band_distances_rows(axes, C, los, his)
-    corner = _flex_corners(arm, P, C, los, his, qbest, axes, ok, err)
-    az = np.where(corner, np.minimum(out[:, 5], err), out[:, 5])
-    return ok, np.where(ok, err, np.inf), az
+    a = _analysis(arm, P, C, los, his, _N_PAN, True, False)
+    return a.ok, np.where(a.ok, a.error, np.inf), a.azimuth
 
 
 def best_approach(
