@@ -11,13 +11,7 @@ import math
 
 import numpy as np
 
-from planner.analytic.kernels import (  # noqa: F401 (band_distances_rows: for callers)
-    TWO_PI,
-    band_distances,
-    band_distances_rows,
-    cross3,
-    wrap_mid,
-)
+from planner.analytic.kernels import TWO_PI, band_distances, cross3, wrap_mid
 from planner.jit import njit
 
 _CACHE = True

@@ -31,6 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from planner.analytic import planar_arm
+from planner.analytic.kernels import band_distances_rows
 from planner.approach import ApproachSet, ExactApproach, best_approaches
 from planner.errors import InputError
 from planner.ik import kernels as K
@@ -406,7 +407,7 @@ def _solve_batch(
             take = d_near <= perr[unreach]
             q[unreach[take]] = q_near[take]
         tp, ta = held_call(K.tool_point_axis, A, np.ascontiguousarray(q))
-        d = K.band_distances_rows(ta, _writeable(C), blo, bhi)
+        d = band_distances_rows(ta, _writeable(C), blo, bhi)
         r = tp - P
         perr = np.sqrt(np.einsum("ij,ij->i", r, r))
         far = np.where(reach, 0.0, far)
