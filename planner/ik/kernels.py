@@ -18,10 +18,12 @@ _CACHE = True
 
 
 @njit(cache=_CACHE)
-def _frames(A, q, Z, O, R, p):
-    """Joint axes Z (5, 3), joint origins O (5, 3), tool rotation R (3, 3) and tool point
-    p (3,) for the chain A (6, 4, 4) at q (5,). (The running rotation and point are kept
-    in locals: the same operations in the same order as R = R Rz(q_i) A_i+1.)"""
+def _frames(A, q, W):
+    """The frames of the chain A (6, 4, 4) at q (5,), into rows 0..13 of W: the joint axes
+    (rows 0..4), the joint origins (5..9), the tool rotation (10..12) and the tool point
+    (13). (The running rotation and point are kept in locals: the same operations in the
+    same order as R = R Rz(q_i) A_i+1. W is indexed directly: slicing it into views cost
+    a fifth of the time of the whole.)"""
     r00, r01, r02 = A[0, 0, 0], A[0, 0, 1], A[0, 0, 2]
     r10, r11, r12 = A[0, 1, 0], A[0, 1, 1], A[0, 1, 2]
     r20, r21, r22 = A[0, 2, 0], A[0, 2, 1], A[0, 2, 2]
@@ -54,8 +56,8 @@ def _frames(A, q, Z, O, R, p):
         r00, r01 = c * r00 + s * r01, c * r01 - s * r00
         r10, r11 = c * r10 + s * r11, c * r11 - s * r10
         r20, r21 = c * r20 + s * r21, c * r21 - s * r20
-        Z[i, 0], Z[i, 1], Z[i, 2] = r02, r12, r22
-        O[i, 0], O[i, 1], O[i, 2] = px, py, pz
+        W[i, 0], W[i, 1], W[i, 2] = r02, r12, r22
+        W[5 + i, 0], W[5 + i, 1], W[5 + i, 2] = px, py, pz
         t0, t1, t2 = A[i + 1, 0, 3], A[i + 1, 1, 3], A[i + 1, 2, 3]
         px += r00 * t0 + r01 * t1 + r02 * t2
         py += r10 * t0 + r11 * t1 + r12 * t2
@@ -78,61 +80,52 @@ def _frames(A, q, Z, O, R, p):
             r20 * b01 + r21 * b11 + r22 * b21,
             r20 * b02 + r21 * b12 + r22 * b22,
         )
-    R[0, 0], R[0, 1], R[0, 2] = r00, r01, r02
-    R[1, 0], R[1, 1], R[1, 2] = r10, r11, r12
-    R[2, 0], R[2, 1], R[2, 2] = r20, r21, r22
-    p[0], p[1], p[2] = px, py, pz
+    W[10, 0], W[10, 1], W[10, 2] = r00, r01, r02
+    W[11, 0], W[11, 1], W[11, 2] = r10, r11, r12
+    W[12, 0], W[12, 1], W[12, 2] = r20, r21, r22
+    W[13, 0], W[13, 1], W[13, 2] = px, py, pz
 
 
 @njit(cache=_CACHE)
 def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
     """Cost; gradient g (5,) and exact Hessian H (5, 5) when want_h. work: (40, 3)
     scratch."""
-    _frames(A, q, work[0:5], work[5:10], work[10:13], work[13])
+    _frames(A, q, work)
     return _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work)
 
 
 @njit(cache=_CACHE)
 def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
-    """_terms with the frames of q already in work[0:14] (from _frames)."""
-    Z = work[0:5]
-    O = work[5:10]
-    R = work[10:13]
-    p = work[13]
-    rp = work[14]
-    ra = work[15]
-    rx = work[16]
-    for k in range(3):
-        rp[k] = p[k] - ps[k]
-        ra[k] = R[k, 2] - as_[k]
-        rx[k] = R[k, 0] - xs[k]
-    cost = wp * (rp[0] * rp[0] + rp[1] * rp[1] + rp[2] * rp[2]) + wa * (
-        ra[0] * ra[0] + ra[1] * ra[1] + ra[2] * ra[2]
-    )
+    """_terms with the frames of q already in work[0:14] (from _frames); rows 17..31 of
+    work receive the Jacobian."""
+    p0, p1, p2 = work[13, 0] - ps[0], work[13, 1] - ps[1], work[13, 2] - ps[2]
+    e0, e1, e2 = work[10, 2] - as_[0], work[11, 2] - as_[1], work[12, 2] - as_[2]
+    x0, x1, x2 = work[10, 0] - xs[0], work[11, 0] - xs[1], work[12, 0] - xs[2]
+    cost = wp * (p0 * p0 + p1 * p1 + p2 * p2) + wa * (e0 * e0 + e1 * e1 + e2 * e2)
     if wr > 0:
-        cost += wr * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2])
+        cost += wr * (x0 * x0 + x1 * x1 + x2 * x2)
     if not want_h:
         return cost
-    # rows t * 5 + i of J: d(vector t)/dq_i, the vectors being the tool point, the axis
-    # and the jaw direction. The gradient and the upper triangle of the Hessian are summed
-    # term by term in locals (the same sums in the same order as adding into g and H).
+    # rows 17 + t * 5 + i of work: d(vector t)/dq_i (the Jacobian), the vectors being the
+    # tool point, the axis and the jaw direction. The gradient and the upper triangle of
+    # the Hessian are summed term by term in locals (the same sums in the same order as
+    # adding into g and H).
     three = wr > 0
-    J = work[17:32]
+    tx, ty, tz = work[13, 0], work[13, 1], work[13, 2]
+    ax, ay, az = work[10, 2], work[11, 2], work[12, 2]
+    jx, jy, jz = work[10, 0], work[11, 0], work[12, 0]
     for i in range(5):
-        z0, z1, z2 = Z[i, 0], Z[i, 1], Z[i, 2]
-        dx, dy, dz = p[0] - O[i, 0], p[1] - O[i, 1], p[2] - O[i, 2]
-        J[i, 0], J[i, 1], J[i, 2] = cross3(z0, z1, z2, dx, dy, dz)
-        J[5 + i, 0], J[5 + i, 1], J[5 + i, 2] = cross3(z0, z1, z2, R[0, 2], R[1, 2], R[2, 2])
+        z0, z1, z2 = work[i, 0], work[i, 1], work[i, 2]
+        dx, dy, dz = tx - work[5 + i, 0], ty - work[5 + i, 1], tz - work[5 + i, 2]
+        work[17 + i, 0], work[17 + i, 1], work[17 + i, 2] = cross3(z0, z1, z2, dx, dy, dz)
+        work[22 + i, 0], work[22 + i, 1], work[22 + i, 2] = cross3(z0, z1, z2, ax, ay, az)
         if three:
-            J[10 + i, 0], J[10 + i, 1], J[10 + i, 2] = cross3(z0, z1, z2, R[0, 0], R[1, 0], R[2, 0])
+            work[27 + i, 0], work[27 + i, 1], work[27 + i, 2] = cross3(z0, z1, z2, jx, jy, jz)
     w0, w1, w2 = 2.0 * wp, 2.0 * wa, 2.0 * wr
-    p0, p1, p2 = rp[0], rp[1], rp[2]
-    e0, e1, e2 = ra[0], ra[1], ra[2]
-    x0, x1, x2 = rx[0], rx[1], rx[2]
     for i in range(5):
-        z0, z1, z2 = Z[i, 0], Z[i, 1], Z[i, 2]
-        a00, a01, a02 = J[i, 0], J[i, 1], J[i, 2]
-        a10, a11, a12 = J[5 + i, 0], J[5 + i, 1], J[5 + i, 2]
+        z0, z1, z2 = work[i, 0], work[i, 1], work[i, 2]
+        a00, a01, a02 = work[17 + i, 0], work[17 + i, 1], work[17 + i, 2]
+        a10, a11, a12 = work[22 + i, 0], work[22 + i, 1], work[22 + i, 2]
         # (r x z_i) . J_j for j >= i: the second-order part
         c00, c01, c02 = cross3(p0, p1, p2, z0, z1, z2)
         c10, c11, c12 = cross3(e0, e1, e2, z0, z1, z2)
@@ -141,20 +134,20 @@ def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         gi += w1 * (a10 * e0 + a11 * e1 + a12 * e2)
         a20 = a21 = a22 = c20 = c21 = c22 = 0.0
         if three:
-            a20, a21, a22 = J[10 + i, 0], J[10 + i, 1], J[10 + i, 2]
+            a20, a21, a22 = work[27 + i, 0], work[27 + i, 1], work[27 + i, 2]
             c20, c21, c22 = cross3(x0, x1, x2, z0, z1, z2)
             gi += w2 * (a20 * x0 + a21 * x1 + a22 * x2)
         g[i] = gi
         for j in range(i, 5):
-            b0, b1, b2 = J[j, 0], J[j, 1], J[j, 2]
+            b0, b1, b2 = work[17 + j, 0], work[17 + j, 1], work[17 + j, 2]
             h = 0.0
             h += w0 * (a00 * b0 + a01 * b1 + a02 * b2)
             h += w0 * (c00 * b0 + c01 * b1 + c02 * b2)
-            b0, b1, b2 = J[5 + j, 0], J[5 + j, 1], J[5 + j, 2]
+            b0, b1, b2 = work[22 + j, 0], work[22 + j, 1], work[22 + j, 2]
             h += w1 * (a10 * b0 + a11 * b1 + a12 * b2)
             h += w1 * (c10 * b0 + c11 * b1 + c12 * b2)
             if three:
-                b0, b1, b2 = J[10 + j, 0], J[10 + j, 1], J[10 + j, 2]
+                b0, b1, b2 = work[27 + j, 0], work[27 + j, 1], work[27 + j, 2]
                 h += w2 * (a20 * b0 + a21 * b1 + a22 * b2)
                 h += w2 * (c20 * b0 + c21 * b1 + c22 * b2)
             H[i, j] = h
@@ -405,7 +398,7 @@ def tool_point_axis(A, Q):
     axis = np.empty((B, 3))
     work = np.empty((14, 3))
     for b in range(B):
-        _frames(A, Q[b], work[0:5], work[5:10], work[10:13], work[13])
+        _frames(A, Q[b], work)
         for k in range(3):
             pos[b, k] = work[13, k]
             axis[b, k] = work[10 + k, 2]
