@@ -202,3 +202,35 @@ def test_help_documents_the_json_keys(capsys):
     text = capsys.readouterr().out
     for key in SWEEP_KEYS:
         assert key in text, key
+
+
+@pytest.mark.parametrize("text", ["1_0", "0.1_5", "\u0663", "\uff10.2", "0x10", "1,5"])
+def test_numbers_are_plain_ascii_decimals(capsys, text):
+    """float() reads 1_0 as 10 and other scripts' digits as digits; on a command line
+    those are slips, refused in one line."""
+    with pytest.raises(SystemExit) as exc:
+        main(["ik", "--robot", "so101", "--target", text, "0", "0.1", "--approach", "0", "0", "-1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "invalid number value" in err[0] and repr(text) in err[0], err
+
+
+def test_number_types_read_plain_numbers():
+    from planner.cli._common import integer, number
+
+    assert number("-2.5e-3") == pytest.approx(-0.0025, abs=0)
+    assert number(".5") == 0.5 and number("+3") == 3.0
+    assert number("inf") == float("inf")  # the finite checks name it later
+    assert integer("12") == 12
+    for bad in ("1.5", "\uff11", "1_000"):
+        with pytest.raises(ValueError):
+            integer(bad)
+
+
+def test_episode_list_takes_ascii_digits_only():
+    from planner.cli.diagnose import parse_episodes
+    from planner.errors import InputError
+
+    assert parse_episodes("0,2-4") == [0, 2, 3, 4]
+    with pytest.raises(InputError, match="not an episode index"):
+        parse_episodes("\uff10")

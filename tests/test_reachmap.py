@@ -236,6 +236,7 @@ def test_library_errors_name_no_flags(so101):
         {"step": 0.0},
         {"radius": (0.3, 0.1)},
         {"radius": (0.0, 10.0), "step": 0.0001},
+        {"radius": (0.0, 0.45), "step": 10.0},
     ):
         with pytest.raises(InputError) as exc:
             reach_map(so101, **kwargs)
@@ -252,7 +253,17 @@ def test_library_errors_name_no_flags(so101):
         (["map", "--radius", "-0.1", "0.1"], "--radius"),
         (["map", "--height", "nan", "0.1"], "--height"),
         (["map", "--height", "0.1"], "--height"),
-        (["map", "--radius", "0", "10", "--step", "0.001"], "cells"),
+        (["map", "--radius", "0", "4", "--step", "0.0001"], "cells"),
+        # a step wider than the range: one cell (the range cut to its first value)
+        (["map", "--step", "10"], "wider than --radius"),
+        (["map", "--desk", "--height", "0.05", "--axis", "0", "0", "-1", "--step", "5"], "reach"),
+        # millimetres for metres: the grid would lie beyond any reach
+        (["map", "--desk", "--height", "50", "--axis", "0", "0", "-1"], "millimetres"),
+        (
+            ["map", "--desk", "--height", "0.05", "--axis", "0", "0", "-1", "--x", "100", "200"],
+            "millimetres",
+        ),
+        (["map", "--radius", "0", "450"], "millimetres"),
         (["map", "--axis", "0", "1", "0"], "--desk"),
         (["map", "--tolerance", "3"], "--desk"),
     ],

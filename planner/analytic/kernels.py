@@ -247,9 +247,9 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
     # feasible, and the roots need not be sought (out-of-reach targets: half the time of
     # the analysis went to such circles)
     rp, rg = math.hypot(p1x, p1y), math.hypot(gx, gy)
-    if ((rp - rg) ** 2 - C[_L2]) * C[_INV2] > 1.0 + 1e-9 or (
-        (rp + rg) ** 2 - C[_L2]
-    ) * C[_INV2] < -1.0 - 1e-9:
+    if ((rp - rg) ** 2 - C[_L2]) * C[_INV2] > 1.0 + 1e-9 or ((rp + rg) ** 2 - C[_L2]) * C[
+        _INV2
+    ] < -1.0 - 1e-9:
         return math.inf, math.nan
     hx, hy, hz = m_rz(C, q4, _B5)
     c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)

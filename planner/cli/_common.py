@@ -25,6 +25,32 @@ if TYPE_CHECKING:
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
 
 
+_NUMBER = re.compile(
+    r"[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?|[-+]?(inf|infinity|nan)", re.IGNORECASE | re.ASCII
+)
+_INTEGER = re.compile(r"[-+]?\d+", re.ASCII)
+
+
+def number(text: str) -> float:
+    """argparse type: a number written in plain ASCII decimal (``0.15``, ``-2e-3``, ``inf``).
+    Python's float() also reads ``1_0`` as 10 and other scripts' digits (Arabic-Indic,
+    full-width) as digits; on a command line those are typing slips, not numbers."""
+    if not _NUMBER.fullmatch(text.strip()):
+        raise ValueError(text)
+    return float(text)
+
+
+def integer(text: str) -> int:
+    """argparse type: a whole number in plain ASCII digits (see :func:`number`)."""
+    if not _INTEGER.fullmatch(text.strip()):
+        raise ValueError(text)
+    return int(text)
+
+
+number.__name__ = "number"
+integer.__name__ = "whole-number"
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with one-line errors (exit status 2) that point at --help."""
 
@@ -122,7 +148,7 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--zero-offsets-deg",
         nargs=5,
-        type=float,
+        type=number,
         default=None,
         metavar=("PAN", "LIFT", "ELBOW", "FLEX", "ROLL"),
         help="the --urdf file's joint angles at LeRobot's zero [deg], LeRobot order: "

@@ -7,6 +7,8 @@ import argparse
 from planner.cli._common import (
     HelpFormatter,
     add_limits_argument,
+    integer,
+    number,
     print_json,
     with_limits,
     wrap_lines,
@@ -67,7 +69,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.add_argument(
         "--samples",
-        type=int,
+        type=integer,
         default=2000,
         metavar="N",
         help="Monte Carlo samples of the odometry error, at most 100,000 (default 2000, seed 0)",
@@ -86,35 +88,35 @@ def add_drive_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("LeKiwi drive")
     g.add_argument(
         "--drive-margin-mm",
-        type=float,
+        type=number,
         default=50.0,
         metavar="MM",
         help="clearance of the base's footprint from keep-outs and obstacles (default 50)",
     )
     g.add_argument(
         "--drive-speed",
-        type=float,
+        type=number,
         default=0.3,
         metavar="M_S",
         help="top speed of the base, m/s (default 0.3: LeRobot's fastest teleop level)",
     )
     g.add_argument(
         "--drive-yaw-rate",
-        type=float,
+        type=number,
         default=90.0,
         metavar="DEG_S",
         help="top turn rate of the base, deg/s (default 90)",
     )
     g.add_argument(
         "--drive-accel",
-        type=float,
+        type=number,
         default=0.5,
         metavar="M_S2",
         help="acceleration of the base, m/s^2 (default 0.5)",
     )
     g.add_argument(
         "--drive-yaw-accel",
-        type=float,
+        type=number,
         default=180.0,
         metavar="DEG_S2",
         help="turn acceleration of the base, deg/s^2 (default 180)",

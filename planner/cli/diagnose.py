@@ -15,6 +15,7 @@ from planner.cli._common import (
     add_robot_arguments,
     check_robot_names,
     console,
+    integer,
     print_json,
 )
 from planner.cli.commands import command_help
@@ -161,11 +162,11 @@ def parse_episodes(text: str | None) -> list[int] | None:
             if len(part) > 40:
                 raise ValueError
             if "-" in part:
-                a, b = (int(x) for x in part.split("-", 1))
+                a, b = (integer(x) for x in part.split("-", 1))
                 if b < a:
                     raise ValueError
             else:
-                a = b = int(part)
+                a = b = integer(part)
         except ValueError:
             raise InputError(
                 f"--episodes: {shown!r} is not an episode index or a range like 2-5"

@@ -8,7 +8,14 @@ import math
 import textwrap
 from pathlib import Path
 
-from planner.cli._common import HelpFormatter, add_limits_argument, print_json, with_limits
+from planner.cli._common import (
+    HelpFormatter,
+    add_limits_argument,
+    integer,
+    number,
+    print_json,
+    with_limits,
+)
 from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.io import check_output_file
@@ -80,16 +87,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write a picture")
     p.add_argument(
         "--samples",
-        type=int,
+        type=integer,
         default=100,
         metavar="N",
         help=f"Monte Carlo draws of the grasp error (0 to {MAX_SAMPLES}; default 100; 0 "
         "skips the run, and the status then does not judge robustness)",
     )
-    p.add_argument("--seed", type=int, default=0, help="the Monte Carlo seed (default 0)")
+    p.add_argument("--seed", type=integer, default=0, help="the Monte Carlo seed (default 0)")
     p.add_argument(
         "--starts",
-        type=int,
+        type=integer,
         default=None,
         metavar="N",
         help=f"NLP answers wanted: the best starts are tried in turn until this many "
@@ -106,7 +113,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--target", default=None, help="the target the motion goes to (default: the first)"
     )
     p.add_argument(
-        "--fps", type=float, default=None, help="frames per second of --trajectory (default 30)"
+        "--fps", type=number, default=None, help="frames per second of --trajectory (default 30)"
     )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)

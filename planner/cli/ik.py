@@ -16,6 +16,7 @@ from planner.cli._common import (
     choose_kernels,
     console,
     finite_vector,
+    number,
     print_json,
     robot_from_args,
     target_point,
@@ -78,7 +79,7 @@ def _add_weights(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--weights",
         nargs=2,
-        type=float,
+        type=number,
         metavar=("WP", "WA"),
         default=list(DEFAULT_WEIGHTS),
         help="weights of position [1/m^2] and approach-axis error (default 1000 1)",
@@ -93,7 +94,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--target",
         nargs=3,
-        type=float,
+        type=number,
         required=True,
         metavar=("X", "Y", "Z"),
         help="tool point [m], base frame",
@@ -101,7 +102,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--approach",
         nargs=3,
-        type=float,
+        type=number,
         required=True,
         metavar=("AX", "AY", "AZ"),
         help="approach axis (normalised)",
@@ -130,7 +131,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.add_argument(
         "--target",
         nargs=3,
-        type=float,
+        type=number,
         required=True,
         metavar=("X", "Y", "Z"),
         help="tool point [m], base frame",
@@ -138,7 +139,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.add_argument(
         "--offsets",
         nargs="+",
-        type=float,
+        type=number,
         default=list(DEFAULT_OFFSETS_DEG),
         metavar="DEG",
         help="azimuth offsets from radial [deg], at most 1000 (default 0 5 10 20 30 45 60 90)",

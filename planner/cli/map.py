@@ -14,6 +14,7 @@ from planner.cli._common import (
     add_robot_arguments,
     console,
     finite_vector,
+    number,
     print_json,
     robot_from_args,
 )
@@ -91,7 +92,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--axis",
         nargs=3,
-        type=float,
+        type=number,
         default=None,
         metavar=("AX", "AY", "AZ"),
         help="desk map: required approach axis, map frame",
@@ -105,7 +106,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--radius",
         nargs=2,
-        type=float,
+        type=number,
         default=None,
         metavar=("R0", "R1"),
         help="arm-plane map: radius range from the pan axis [m] (default 0 0.45)",
@@ -113,28 +114,38 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--height",
         nargs="+",
-        type=float,
+        type=number,
         default=None,
         metavar="Z",
         help="arm-plane map: height range Z0 Z1, base frame [m] (default -0.10 0.40); "
         "desk map: the plane's height Z [m] (required)",
     )
     p.add_argument(
-        "--x", nargs=2, type=float, default=None, metavar=("X0", "X1"), help="desk map: x range [m]"
+        "--x",
+        nargs=2,
+        type=number,
+        default=None,
+        metavar=("X0", "X1"),
+        help="desk map: x range [m]",
     )
     p.add_argument(
-        "--y", nargs=2, type=float, default=None, metavar=("Y0", "Y1"), help="desk map: y range [m]"
+        "--y",
+        nargs=2,
+        type=number,
+        default=None,
+        metavar=("Y0", "Y1"),
+        help="desk map: y range [m]",
     )
     p.add_argument(
         "--step",
-        type=float,
+        type=number,
         default=None,
         metavar="M",
         help="grid step [m] (default 0.005 in the arm plane, 0.02 on the desk)",
     )
     p.add_argument(
         "--tolerance",
-        type=float,
+        type=number,
         default=None,
         metavar="DEG",
         help="desk map: the plot's contour [deg] (default 5)",
@@ -180,9 +191,26 @@ def _check_args(args: argparse.Namespace) -> None:
         raise InputError(f"--step must be > 0 m, got {args.step:g}")
 
 
+def _in_metres(values, flag: str) -> None:
+    """A one-line error when a range or height of the grid lies beyond any reach: the
+    values were most likely given in millimetres."""
+    from planner.model import MAX_TARGET_DISTANCE_M
+
+    if values and max(abs(v) for v in values) > MAX_TARGET_DISTANCE_M:
+        shown = " ".join(f"{v:g}" for v in values)
+        metres = " ".join(f"{v / 1000:g}" for v in values)
+        raise InputError(
+            f"{flag} {shown} lies beyond any reach (more than {MAX_TARGET_DISTANCE_M:g} m from "
+            f"the base); positions are in metres: are these millimetres? ({metres} in metres)"
+        )
+
+
 def _grids(args: argparse.Namespace, robot) -> None:
     """The grid, checked with this command's flags (the library checks it again in its own
     words); fills in the defaults."""
+    for flag, values in (("--x", args.x), ("--y", args.y), ("--radius", args.radius)):
+        _in_metres(values, flag)
+    _in_metres(args.height, "--height")
     if args.desk:
         args.step = 0.02 if args.step is None else args.step
         if args.x is None or args.y is None:

@@ -17,6 +17,8 @@ from planner.cli._common import (
     choose_kernels,
     console,
     finite_vector,
+    integer,
+    number,
     print_json,
     problem_work,
     shell_lines,
@@ -151,28 +153,28 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("trajectory")
     g.add_argument(
         "--pre-grasp-mm",
-        type=float,
+        type=number,
         default=20.0,
         metavar="MM",
         help="length of the straight approach, back along the approach axis (default 20)",
     )
     g.add_argument(
         "--retreat-mm",
-        type=float,
+        type=number,
         default=None,
         metavar="MM",
         help="straight retreat after the grasp (default: none)",
     )
     g.add_argument(
         "--approach-s",
-        type=float,
+        type=number,
         default=None,
         metavar="S",
         help="duration of the straight approach (default: peak tool speed 50 mm/s)",
     )
     g.add_argument(
         "--start",
-        type=float,
+        type=number,
         nargs=5,
         default=None,
         metavar="DEG",
@@ -189,7 +191,7 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--base-pose",
-        type=float,
+        type=number,
         nargs=3,
         default=None,
         metavar=("X", "Y", "YAW_DEG"),
@@ -203,7 +205,7 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--speed-fraction",
-        type=float,
+        type=number,
         default=PLANNING_SPEED_FRACTION,
         metavar="F",
         help=f"share of the servos' no-load speed to plan with (default {PLANNING_SPEED_FRACTION:g})",
@@ -211,7 +213,7 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     add_drive_arguments(p)
     p.add_argument(
         "--samples",
-        type=int,
+        type=integer,
         default=2000,
         metavar="N",
         help="Monte Carlo landings of a LeKiwi drive with odometry_std, at most 100,000 "
@@ -219,7 +221,7 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--clearance-mm",
-        type=float,
+        type=number,
         default=5.0,
         metavar="MM",
         help="distance the arm keeps from the scene (default 5)",
@@ -228,21 +230,21 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     gr = p.add_argument_group("gripper (LeRobot's gripper.pos: 0 closed .. 100 open)")
     gr.add_argument(
         "--gripper-open",
-        type=float,
+        type=number,
         default=d.open_pct,
         metavar="PCT",
         help=f"opening on the way in (default {d.open_pct:g})",
     )
     gr.add_argument(
         "--gripper-closed",
-        type=float,
+        type=number,
         default=d.closed_pct,
         metavar="PCT",
         help=f"command once closed at a grasp target (default {d.closed_pct:g})",
     )
     gr.add_argument(
         "--gripper-close-s",
-        type=float,
+        type=number,
         default=d.close_s,
         metavar="S",
         help=f"time the gripper takes to close, the arm still at the grasp (default {d.close_s:g})",
@@ -258,7 +260,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--out", metavar="PATH", help="write the trajectory: .csv, .json or .npz")
     o.add_argument(
         "--fps",
-        type=float,
+        type=number,
         default=DEFAULT_FPS,
         metavar="N",
         help=f"frames per second of --out, {MIN_FPS:g} to {MAX_FPS:g} (default {DEFAULT_FPS:g})",
@@ -306,7 +308,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     _add_plan_arguments(v)
     v.add_argument("--once", action="store_true", help="play once instead of looping")
-    v.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    v.add_argument("--speed", type=number, default=1.0, help="playback speed (default 1)")
     v.set_defaults(run=run_view)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, robot_from_args
+from planner.cli._common import HelpFormatter, add_robot_arguments, integer, robot_from_args
 from planner.cli.commands import command_help
 from planner.errors import InputError
 
@@ -54,7 +54,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_arguments(p)
     p.add_argument(
-        "--port", type=int, default=8080, metavar="N", help="port to listen on (default 8080)"
+        "--port", type=integer, default=8080, metavar="N", help="port to listen on (default 8080)"
     )
     p.add_argument(
         "--host",

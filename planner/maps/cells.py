@@ -43,6 +43,11 @@ def grid_axis(
         raise InputError(f"{step_name} must be > 0 m, got {step:g}")
     if hi <= lo:
         raise InputError(f"{name}: the first value must be below the second, got {lo:g} {hi:g}")
+    if step > hi - lo + 1e-12:
+        raise InputError(
+            f"{step_name} {step:g} m is wider than {name} {lo:g}..{hi:g} m: the grid would be "
+            "one cell (take a step below the range's width)"
+        )
     n = math.floor((hi - lo) / step + 1e-9) + 1
     if n > MAX_CELLS:
         raise InputError(

@@ -109,6 +109,11 @@ def desk_range(robot: Robot, step: float) -> tuple[tuple[float, float], tuple[fl
     Q = robot.random_configurations(4096, seed=0)
     pos = robot.fk_position_axis(Q)[0] @ T[:3, :3].T + T[:3, 3]
     reach = float(np.max(np.hypot(pos[:, 0] - pan[0], pos[:, 1] - pan[1]))) + 0.02
+    if step > reach:  # the edges, on multiples of the step, would lie far outside the reach
+        raise InputError(
+            f"the grid step {step:g} m is wider than the arm's reach ({reach:.2f} m from the "
+            "pan axis): take a step of a few centimetres"
+        )
     out = []
     for c in pan:
         lo = math.floor((c - reach) / step) * step
