@@ -95,11 +95,61 @@ def _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, want_h, work):
 
 
 @njit(cache=_CACHE)
+def nearest_member(ax, ay, az, band):
+    """The member of a band of axes nearest the unit axis a, and whether a is inside the
+    band (then the member is a itself). band (8,): the centre c (3), the angles lo, hi
+    [rad] about it, and a unit vector across c (the side taken when a lies on c's line).
+    (:meth:`planner.approach.ApproachSet.nearest`, compiled.)"""
+    cx, cy, cz, lo, hi = band[0], band[1], band[2], band[3], band[4]
+    dot = ax * cx + ay * cy + az * cz
+    kx, ky, kz = cross3(ax, ay, az, cx, cy, cz)
+    phi = math.atan2(math.sqrt(kx * kx + ky * ky + kz * kz), dot)
+    if lo <= phi <= hi:
+        return ax, ay, az, True
+    t = min(max(phi, lo), hi)
+    sx, sy, sz = ax - dot * cx, ay - dot * cy, az - dot * cz
+    n = math.sqrt(sx * sx + sy * sy + sz * sz)
+    if n < 1e-12:
+        sx, sy, sz = band[5], band[6], band[7]
+    else:
+        sx, sy, sz = sx / n, sy / n, sz / n
+    c, s = math.cos(t), math.sin(t)
+    return c * cx + s * sx, c * cy + s * sy, c * cz + s * sz, False
+
+
+@njit(cache=_CACHE)
 def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
     """_terms with the frames of q already in work[0:14] (from _frames); rows 17..31 of
-    work receive the Jacobian."""
+    work receive the Jacobian. as_: the target axis (3,), or a band of axes (8, see
+    nearest_member): its member nearest the tool axis is then the target, and the
+    derivatives are those at that member held fixed, which for the gradient are the true
+    cost's (the member is the nearest: its own motion changes the distance only to second
+    order)."""
     p0, p1, p2 = work[13, 0] - ps[0], work[13, 1] - ps[1], work[13, 2] - ps[2]
-    e0, e1, e2 = work[10, 2] - as_[0], work[11, 2] - as_[1], work[12, 2] - as_[2]
+    band = False  # the band's own derivatives (below) replace the fixed member's
+    k1 = k2 = 0.0
+    if as_.shape[0] > 3:  # a band of axes: the member nearest the tool axis is the target
+        m0, m1, m2, inside = nearest_member(work[10, 2], work[11, 2], work[12, 2], as_)
+        if inside:  # the approach term is zero, and so are its derivatives
+            wa = 0.0
+        e0, e1, e2 = work[10, 2] - m0, work[11, 2] - m1, work[12, 2] - m2
+        if not inside and want_h:
+            # outside: the term is w_a (2 - 2 cos(phi - h)), phi the angle to the centre c
+            # and h the band's nearest edge; with u = a . c = cos phi its gradient is
+            # k1 du and its Hessian k2 du du^T + k1 d2u (the fixed member's Hessian
+            # missed the band's curvature: Newton crawled along the band's edge)
+            dot = work[10, 2] * as_[0] + work[11, 2] * as_[1] + work[12, 2] * as_[2]
+            kx, ky, kz = cross3(work[10, 2], work[11, 2], work[12, 2], as_[0], as_[1], as_[2])
+            sphi = math.sqrt(kx * kx + ky * ky + kz * kz)
+            if sphi > 1e-9:  # on the centre's line the edge is every way alike: no Hessian
+                phi = math.atan2(sphi, dot)
+                h = min(max(phi, as_[3]), as_[4])
+                sd, cd = math.sin(phi - h), math.cos(phi - h)
+                k1 = -2.0 * wa * sd / sphi
+                k2 = 2.0 * wa * (cd / (sphi * sphi) - sd * math.cos(phi) / (sphi * sphi * sphi))
+                band = True
+    else:
+        e0, e1, e2 = work[10, 2] - as_[0], work[11, 2] - as_[1], work[12, 2] - as_[2]
     x0, x1, x2 = work[10, 0] - xs[0], work[11, 0] - xs[1], work[12, 0] - xs[2]
     cost = wp * (p0 * p0 + p1 * p1 + p2 * p2) + wa * (e0 * e0 + e1 * e1 + e2 * e2)
     if wr > 0:
@@ -121,7 +171,7 @@ def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
         work[22 + i, 0], work[22 + i, 1], work[22 + i, 2] = cross3(z0, z1, z2, ax, ay, az)
         if three:
             work[27 + i, 0], work[27 + i, 1], work[27 + i, 2] = cross3(z0, z1, z2, jx, jy, jz)
-    w0, w1, w2 = 2.0 * wp, 2.0 * wa, 2.0 * wr
+    w0, w1, w2 = 2.0 * wp, (0.0 if band else 2.0 * wa), 2.0 * wr
     for i in range(5):
         z0, z1, z2 = work[i, 0], work[i, 1], work[i, 2]
         a00, a01, a02 = work[17 + i, 0], work[17 + i, 1], work[17 + i, 2]
@@ -151,6 +201,17 @@ def _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, want_h, work):
                 h += w2 * (a20 * b0 + a21 * b1 + a22 * b2)
                 h += w2 * (c20 * b0 + c21 * b1 + c22 * b2)
             H[i, j] = h
+    if band:
+        cx, cy, cz = as_[0], as_[1], as_[2]
+        for i in range(5):  # du_i = (z_i x a) . c, into work[32 + i, 0]
+            work[32 + i, 0] = work[22 + i, 0] * cx + work[22 + i, 1] * cy + work[22 + i, 2] * cz
+        for i in range(5):
+            g[i] += k1 * work[32 + i, 0]
+            # d2u_ij = c . (z_i x (z_j x a)) = (c x z_i) . (z_j x a), j >= i
+            r0, r1, r2 = cross3(cx, cy, cz, work[i, 0], work[i, 1], work[i, 2])
+            for j in range(i, 5):
+                d2 = r0 * work[22 + j, 0] + r1 * work[22 + j, 1] + r2 * work[22 + j, 2]
+                H[i, j] += k2 * work[32 + i, 0] * work[32 + j, 0] + k1 * d2
     for i in range(5):
         for j in range(i):
             H[i, j] = H[j, i]
@@ -392,27 +453,30 @@ def weighted_seeds(
 
 @njit(cache=_CACHE)
 def tool_point_axis(A, Q):
-    """Tool points (B, 3) and axes (B, 3) for configurations Q (B, 5)."""
+    """Tool points (B, 3), tool (approach) axes (B, 3) and jaw directions (tool x, (B, 3))
+    for configurations Q (B, 5)."""
     B = Q.shape[0]
     pos = np.empty((B, 3))
     axis = np.empty((B, 3))
+    jaw = np.empty((B, 3))
     work = np.empty((14, 3))
     for b in range(B):
         _frames(A, Q[b], work)
         for k in range(3):
             pos[b, k] = work[13, k]
             axis[b, k] = work[10 + k, 2]
-    return pos, axis
+            jaw[b, k] = work[10 + k, 0]
+    return pos, axis, jaw
 
 
 @njit(cache=_CACHE)
-def pick_weighted(A, Q, p, cx, cy, cz, blo, bhi, wp, wa):
-    """Score candidate configurations Q (N, 5) of the weighted problem for the target p
-    and the approach band (centre c, angles blo..bhi): the true cost
-    w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)), d the angle to the band. Returns (j, pos,
-    axes, dist): the first candidate of least cost, the tool points and axes (N, 3) and
-    the distances d (N,)."""
-    pos, axes = tool_point_axis(A, Q)
+def pick_weighted(A, Q, p, cx, cy, cz, blo, bhi, wp, wa, xs, wr):
+    """Score candidate configurations Q (N, 5) of the weighted problem for the target p,
+    the approach band (centre c, angles blo..bhi) and the jaw direction xs with weight wr:
+    the true cost w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)) + w_r |x(q) - xs|^2, d the angle
+    to the band, x the tool x axis. Returns (j, pos, axes, dist): the first candidate of
+    least cost, the tool points and axes (N, 3) and the distances d (N,)."""
+    pos, axes, jaws = tool_point_axis(A, Q)
     N = Q.shape[0]
     dist = band_distances(axes, cx, cy, cz, blo, bhi)
     best = math.inf
@@ -421,6 +485,9 @@ def pick_weighted(A, Q, p, cx, cy, cz, blo, bhi, wp, wa):
         dx, dy, dz = pos[i, 0] - p[0], pos[i, 1] - p[1], pos[i, 2] - p[2]
         r2 = dx * dx + dy * dy + dz * dz
         c = wp * r2 + wa * (2.0 - 2.0 * math.cos(dist[i]))
+        if wr > 0:
+            ex, ey, ez = jaws[i, 0] - xs[0], jaws[i, 1] - xs[1], jaws[i, 2] - xs[2]
+            c += wr * (ex * ex + ey * ey + ez * ez)
         if c < best:
             best, j = c, i
     return j, pos, axes, dist
@@ -598,11 +665,12 @@ def weighted_batch(
 
 
 @njit(cache=_CACHE)
-def pick_batch(A, Q, offsets, P, C, blo, bhi, wp, wa):
+def pick_batch(A, Q, offsets, P, C, blo, bhi, wp, wa, XS, WR):
     """:func:`pick_weighted` for many targets: the candidates of target i are the rows
     offsets[i] .. offsets[i + 1] - 1 of Q (M, 5), its band has centre C[i] and angles
-    blo[i] .. bhi[i]. Returns (J, pos, axes, dist): the row (index into Q) of least cost
-    per target, and the tool points, axes (M, 3) and band distances (M,) of every row."""
+    blo[i] .. bhi[i], its jaw direction XS[i] has weight WR[i]. Returns (J, pos, axes,
+    dist): the row (index into Q) of least cost per target, and the tool points, axes
+    (M, 3) and band distances (M,) of every row."""
     N = P.shape[0]
     M = Q.shape[0]
     pos = np.empty((M, 3))
@@ -612,7 +680,7 @@ def pick_batch(A, Q, offsets, P, C, blo, bhi, wp, wa):
     for i in range(N):
         o0, o1 = offsets[i], offsets[i + 1]
         j, ps, ax, d = pick_weighted(
-            A, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa
+            A, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa, XS[i], WR[i]
         )
         for r in range(o1 - o0):
             dist[o0 + r] = d[r]

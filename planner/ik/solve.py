@@ -31,7 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from planner.analytic import planar_arm
-from planner.analytic.kernels import band_distances_rows
+from planner.analytic.kernels import band_distances_rows, wrap_mid
 from planner.approach import ApproachSet, ExactApproach, best_approaches
 from planner.errors import InputError
 from planner.ik import kernels as K
@@ -116,13 +116,17 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     """Projected Newton with exact Hessian and backtracking, on a batch of seeds
     (compiled: :func:`planner.ik.kernels.newton_many`).
 
-    ps, as_, xs: (3,) or (B, 3) targets (one per seed allowed). Returns the final
+    ps, as_, xs: (3,) or (B, 3) targets (one per seed allowed); as_ may instead be a band
+    of axes, (8,) or (B, 8) (:func:`band_row`), whose member nearest the tool axis is the
+    target at every step. Returns the final
     configurations (B, 5), their costs and their scaled first-order optimality residuals
     (the largest projected-gradient component divided by the sum of weights).
     """
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     B = len(Q)
-    ps, as_, xs = (_writeable(np.broadcast_to(v, (B, 3))) for v in (ps, as_, xs))
+    ps, xs = (_writeable(np.broadcast_to(v, (B, 3))) for v in (ps, xs))
+    as_ = np.asarray(as_, dtype=float)
+    as_ = _writeable(np.broadcast_to(as_, (B, as_.shape[-1])))
     return held_call(
         K.newton_many,
         np.ascontiguousarray(robot.chain.A),
@@ -347,6 +351,13 @@ def _solve_batch(
         blo = np.array([s.min_angle_rad for s in rows], dtype=float)
         bhi = np.array([s.max_angle_rad for s in rows], dtype=float)
     exs = exact if exact is not None else best_approaches(planar_arm(robot), P, sets)
+    # the jaw term: the jaw direction and its weight per target (weight 0 without a jaw)
+    XS = np.zeros((N, 3))
+    WR = np.zeros(N)
+    for i, s in enumerate(rows):
+        if s.jaw is not None:
+            XS[i] = s.jaw
+            WR[i] = wr
 
     # the weighted search: candidates of every target, concatenated (target i: rows
     # offsets[i] .. offsets[i + 1] - 1), their optimality residuals and the solver used;
@@ -356,12 +367,14 @@ def _solve_batch(
     reach = np.array([ex.reachable for ex in exs], dtype=bool)
     if exact_position:
         search = ~reach if reach_distance else np.zeros(N, dtype=bool)
-        Q, kk, offsets, used = _candidates_where(robot, P, rows, exs, wp, wa, wr, solver, search)
+        Q, kk, offsets, used = _candidates_where(
+            robot, P, rows, exs, wp, wa, XS, WR, solver, search
+        )
     else:
-        Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, wr, solver)
+        Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, XS, WR, solver)
     A = np.ascontiguousarray(robot.chain.A)
     P, C = _writeable(P), _writeable(C)
-    J, pos, axes, dist = held_call(K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa)
+    J, pos, axes, dist = held_call(K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa, XS, WR)
 
     # the exact-position answers: the analysis' (the same in both modes)
     err = np.array([ex.error_rad for ex in exs], dtype=float)
@@ -381,6 +394,9 @@ def _solve_batch(
     status = status.astype(_STATUS_DTYPE)
     status[~reach & (status == IKStatus.OPTIMAL.value)] = IKStatus.OUT_OF_REACH.value
     cost = wp * r2 + wa * (2.0 - 2.0 * np.cos(d))
+    if WR.any():  # the jaw term of the cost, where a target has a jaw direction
+        jaw = held_call(K.tool_point_axis, A, np.ascontiguousarray(q))[2] - XS
+        cost = cost + WR * np.einsum("ij,ij->i", jaw, jaw)
     solvers = np.array(used, dtype=_STATUS_DTYPE)
     far = np.zeros(N)
     unreach = np.flatnonzero(~reach)
@@ -406,7 +422,7 @@ def _solve_batch(
         if q_near is not None:  # the nearest configuration, or the weighted one if nearer
             take = d_near <= perr[unreach]
             q[unreach[take]] = q_near[take]
-        tp, ta = held_call(K.tool_point_axis, A, np.ascontiguousarray(q))
+        tp, ta, _ = held_call(K.tool_point_axis, A, np.ascontiguousarray(q))
         d = band_distances_rows(ta, _writeable(C), blo, bhi)
         r = tp - P
         perr = np.sqrt(np.einsum("ij,ij->i", r, r))
@@ -462,17 +478,11 @@ def _empty_batch(robot: Robot, elapsed: float) -> IKBatch:
     )
 
 
-def _candidates(robot, P, rows, exs, wp, wa, wr, solver):
-    """The weighted search's answers for every target (see :func:`solve_ik_batch`):
-    (Q (M, 5), their scaled optimality residuals (M,), offsets (N + 1,), the solver used
-    per target)."""
+def _candidates(robot, P, rows, exs, wp, wa, XS, WR, solver):
+    """The weighted search's answers for every target (see :func:`solve_ik_batch`), each
+    with its jaw direction XS[i] and weight WR[i]: (Q (M, 5), their scaled optimality
+    residuals (M,), offsets (N + 1,), the solver used per target)."""
     N = len(P)
-    XS = np.zeros((N, 3))
-    WR = np.zeros(N)
-    for i, s in enumerate(rows):
-        if s.jaw is not None:
-            XS[i] = s.jaw
-            WR[i] = wr
     fast = np.array([solver != "ipopt" and s.is_single_axis for s in rows], dtype=bool)
     parts_q: list[np.ndarray | None] = [None] * N
     parts_k: list[np.ndarray | None] = [None] * N
@@ -507,19 +517,27 @@ def _candidates(robot, P, rows, exs, wp, wa, wr, solver):
     return np.concatenate(parts_q), np.concatenate(parts_k), offsets, used
 
 
-def _candidates_where(robot, P, rows, exs, wp, wa, wr, solver, search):
+def _candidates_where(robot, P, rows, exs, wp, wa, XS, WR, solver, search):
     """:func:`_candidates` for the targets where ``search`` (N,) holds; every other target
     has one candidate, its exact-position configuration (NaN where it has none; residual
     0, solver "analytic")."""
     N = len(P)
     idx = np.flatnonzero(search)
     if len(idx) == N:
-        return _candidates(robot, P, rows, exs, wp, wa, wr, solver)
+        return _candidates(robot, P, rows, exs, wp, wa, XS, WR, solver)
     counts = np.ones(N, dtype=np.int64)
     used = ["analytic"] * N
     if len(idx):
         Qs, ks, os_, us = _candidates(
-            robot, P[idx], [rows[i] for i in idx], [exs[i] for i in idx], wp, wa, wr, solver
+            robot,
+            P[idx],
+            [rows[i] for i in idx],
+            [exs[i] for i in idx],
+            wp,
+            wa,
+            XS[idx],
+            WR[idx],
+            solver,
         )
         counts[idx] = np.diff(os_)
         for n, i in enumerate(idx):
@@ -600,51 +618,107 @@ def _weighted_single(robot, P, exs, rows, idx, XS, WR, wp, wa):
     return Q, kk, offsets
 
 
+def band_row(aset: ApproachSet) -> np.ndarray:
+    """An approach set as the band the Newton kernels aim at (8,): its centre, its angles
+    lo and hi [rad] about it, and a unit vector across the centre (see
+    :func:`planner.ik.kernels.nearest_member`)."""
+    c = np.asarray(aset.centre, dtype=float)
+    e = np.eye(3)[int(np.argmin(np.abs(c)))]
+    side = e - (e @ c) * c
+    side /= np.linalg.norm(side)
+    return np.concatenate([c, [aset.min_angle_rad, aset.max_angle_rad], side])
+
+
+_RING = 8  # members on each edge ring of a band, for the single-axis searches
+
+
+def band_members(aset: ApproachSet) -> np.ndarray:
+    """Members spread over a band of axes (k, 3): its centre where the band holds it, and
+    _RING axes on each edge ring (at the band's least and greatest angle to the centre)."""
+    c = np.asarray(aset.centre, dtype=float)
+    e = np.eye(3)[int(np.argmin(np.abs(c)))]
+    u = e - (e @ c) * c
+    u /= np.linalg.norm(u)
+    v = np.cross(c, u)
+    out = [c] if aset.min_angle_rad <= 0.0 else []
+    turns = 2.0 * math.pi * np.arange(_RING) / _RING
+    for angle in sorted({aset.min_angle_rad, aset.max_angle_rad} - {0.0}):
+        ring = np.cos(turns)[:, None] * u + np.sin(turns)[:, None] * v
+        out.extend(math.cos(angle) * c + math.sin(angle) * ring)
+    return np.array(out).reshape(-1, 3)
+
+
 def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
-    """The weighted search for one target with an approach set (each seed aims at the
-    member of the set nearest its own axis, until the seeds stop moving), or with
-    IPOPT from every seed: (Q, residuals, solver used)."""
+    """The weighted search for one target with an approach set (Newton on the band's own
+    cost: each step aims at the member of the set nearest the tool axis), or with IPOPT
+    from every seed: (Q, residuals, solver used)."""
     seeds = list(ex.seeds) if ex.reachable else list(spread_seeds(robot, p))
-    if solver != "ipopt":
-        # the box spread: a few Newton steps each, and only the most promising few go on
-        a_box = aset.nearest(aset.axis)
-        box = global_seeds(robot, p, a_box, wp, wa)
-        Qb, cb, _ = newton(robot, box, p, a_box, xs, wp, wa, wr, iters=_BOX_STEPS)
-        seeds.extend(Qb[np.argsort(cb)[:_BOX_KEEP]])
-    else:
+    if solver == "ipopt":
         seeds.extend(box_seeds(robot))
-    Q = np.array(seeds)
-    a_star = aset.axis if aset.is_single_axis else None
+        return _ipopt_solves(robot, np.array(seeds), p, aset, xs, wp, wa, wr)
+    aim = aset.axis if aset.is_single_axis else band_row(aset)
+    # the box spread: a few Newton steps each, and only the most promising few go on
+    box = global_seeds(robot, p, aset.nearest(aset.axis), wp, wa)
+    Qb, cb, _ = newton(robot, box, p, aim, xs, wp, wa, wr, iters=_BOX_STEPS)
+    seeds.extend(Qb[np.argsort(cb, kind="stable")[:_BOX_KEEP]])
+    if not aset.is_single_axis:
+        # the single-axis search's answers for members spread over the set (its centre,
+        # rings at its edges): the band's optimum can lie in a basin none of the seeds
+        # above is in (the pan turned by half a turn and the elbow flipped, 12 % below the
+        # planner's cost, on one of six random cones)
+        M = band_members(aset)
+        sub = _solve_batch(
+            robot,
+            np.repeat(p[None], len(M), axis=0),
+            [ApproachSet.single(m, jaw=aset.jaw) for m in M],
+            (wp, wa),
+            False,
+            wr,
+            solver,
+            None,
+            False,
+            time.perf_counter(),
+        )
+        seeds.extend(sub.q)
+    Q, c, kk = newton(robot, np.array(seeds), p, aim, xs, wp, wa, wr)
+    # as in the single-axis search (planner.ik.kernels.weighted_seeds): the best answer
+    # with its roll at either end of its range and half a turn away (the cost in the roll
+    # can have a second minimum no seed is near)
+    lo4, hi4 = robot.lower[4], robot.upper[4]
+    best = Q[int(np.argmin(c))]
+    turns = np.repeat(best[None], 3, axis=0)
+    turns[:, 4] = lo4, hi4, wrap_mid(best[4] + math.pi, lo4, hi4)
+    Qt, _, kt = newton(robot, turns, p, aim, xs, wp, wa, wr)
+    Q, kk = np.vstack([Q, Qt]), np.concatenate([kk, kt])
     used = "newton"
+    if solver == "auto":  # IPOPT aims at the member of the set nearest the first failure's axis
+        bad = kk > _KKT_TOL * 10
+        if bad.any():
+            axis = robot.fk_position_axis(Q[bad][:1])[1][0]
+            used = _ipopt_fallback(robot, Q, kk, p, aset.nearest(axis), xs, wp, wa, wr, used)
+    return Q, kk, used
+
+
+def _ipopt_solves(robot, Q, p, aset, xs, wp, wa, wr):
+    """IPOPT from every row of Q, each aimed at the member of the set nearest its own axis
+    and aimed again until the answers stop moving (at most eight rounds; a single axis:
+    one): (answers, optimality residuals, "ipopt")."""
+    from planner.ik.nlp import solve_ipopt  # CasADi only when IPOPT runs
+
     kk = np.zeros(len(Q))
     for _outer in range(8):
-        if a_star is not None:
-            targets = np.broadcast_to(a_star, Q.shape[:1] + (3,))
-        else:  # sets: the nearest member of the set to each seed's axis
-            axes = robot.fk_position_axis(Q)[1]
-            targets = np.array([aset.nearest(ax) for ax in axes])
+        axes = robot.fk_position_axis(Q)[1]
+        targets = np.array([aset.nearest(ax) for ax in axes]).reshape(-1, 3)
         Qn = np.empty_like(Q)
-        cn = np.empty(len(Q))
         kk = np.empty(len(Q))
         for i in range(len(Q)):  # each seed has its own target axis in the set case
-            if solver == "ipopt":
-                from planner.ik.nlp import solve_ipopt  # CasADi only when IPOPT runs
-
-                qq, cc, okk = solve_ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
-                Qn[i], cn[i], kk[i] = qq[0], cc[0], 0.0 if okk[0] else 1.0
-                used = "ipopt"
-        if solver != "ipopt":
-            for i in range(len(Q)):
-                qq, cc, k1 = newton(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
-                Qn[i], cn[i], kk[i] = qq[0], cc[0], k1[0]
-            if solver == "auto":  # IPOPT aims at the first failing seed's member of the set
-                first_bad = int(np.argmax(kk > _KKT_TOL * 10))
-                used = _ipopt_fallback(robot, Qn, kk, p, targets[first_bad], xs, wp, wa, wr, used)
+            qq, _, okk = solve_ipopt(robot, Q[i : i + 1], p, targets[i], xs, wp, wa, wr)
+            Qn[i], kk[i] = qq[0], 0.0 if okk[0] else 1.0
         moved = np.max(np.abs(Qn - Q)) if len(Q) else 0.0
         Q = Qn
-        if a_star is not None or moved < 1e-12:
+        if aset.is_single_axis or moved < 1e-12:
             break
-    return Q, kk, used
+    return Q, kk, "ipopt"
 
 
 def _ipopt_fallback(robot, Q, kk, p, axis, xs, wp, wa, wr, used: str) -> str:
