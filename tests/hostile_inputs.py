@@ -430,6 +430,50 @@ def hostile_cases(
     # ------------------------------------------------------------------ dataset
     import pyarrow.parquet as pq
 
+    # a key given twice: json.loads keeps the last one without a word
+    d = _dataset_copy(demo, f, "ds_fps_twice")
+    text = (d / "meta/info.json").read_text()
+    assert text.count('"fps": 30') == 1
+    (d / "meta/info.json").write_text(text.replace('"fps": 30', '"fps": 1000, "fps": 30'))
+    add(
+        "dataset",
+        "fps twice in info.json",
+        ["diagnose", d, "--task", task],
+        2,
+        'meta/info.json: the key "fps" is given twice; JSON keys are unique: keep one',
+    )
+    d = _dataset_copy(demo, f, "ds_names_twice")
+    info = _info(d)
+    text = json.dumps(info).replace('"names": [', '"names": ["x"], "names": [', 1)
+    (d / "meta/info.json").write_text(text)
+    add(
+        "dataset",
+        "names twice in a feature",
+        ["diagnose", d, "--task", task],
+        2,
+        'the key "names" is given twice in the object features.',
+    )
+    (f / "twice_limits.json").write_text(
+        '{"joints": {"shoulder_pan": [-90, 90], "shoulder_pan": [-10, 10]}}'
+    )
+    add(
+        "dataset",
+        "a joint twice in limits (JSON)",
+        ["check", task, "--limits", f / "twice_limits.json"],
+        2,
+        'twice_limits.json: the key "shoulder_pan" is given twice in the object joints',
+    )
+    (f / "twice_cal.json").write_text(
+        cal.replace('"range_max": 3320', '"range_max": 3320, "range_max": 4000', 1)
+    )
+    add(
+        "dataset",
+        "range_max twice in a calibration",
+        [*calib, f / "twice_cal.json"],
+        2,
+        'twice_cal.json: the key "range_max" is given twice in the object shoulder_pan',
+    )
+
     d = _dataset_copy(demo, f, "ds_zero")
     for p in sorted((d / "data").rglob("*.parquet")):
         pq.write_table(pq.read_table(p).slice(0, 0), p)

@@ -241,6 +241,90 @@ def test_deep_json_text_never_recurses(k, opener):
         assert levels <= MAX_DEPTH
 
 
+def _pairs_text(node) -> str:
+    """JSON text of a tree whose objects are lists of (key, value) pairs (keys may repeat)."""
+    if isinstance(node, tuple):
+        return "{" + ", ".join(f"{json.dumps(k)}: {_pairs_text(v)}" for k, v in node) + "}"
+    if isinstance(node, list):
+        return "[" + ", ".join(_pairs_text(v) for v in node) + "]"
+    return json.dumps(node)
+
+
+def _first_duplicate(node, path=()):
+    """(path of the object, key) of the first object, in parse order (inner objects end
+    first), that gives a key twice; None when there is none."""
+    children = node if isinstance(node, list) else [v for _, v in node] if isinstance(node, tuple) else []
+    steps = range(len(node)) if isinstance(node, list) else [k for k, _ in node] if isinstance(node, tuple) else []
+    for step, child in zip(steps, children):
+        hit = _first_duplicate(child, (*path, step))
+        if hit is not None:
+            return hit
+    if isinstance(node, tuple):
+        keys = [k for k, _ in node]
+        for i, k in enumerate(keys):
+            if k in keys[:i]:
+                return path, k
+    return None
+
+
+_KEYS = st.sampled_from(["fps", "names", "a", "x y"])
+_PAIR_TREES = st.recursive(
+    st.integers(-5, 5) | st.text("ab", max_size=2),
+    lambda inner: st.lists(inner, max_size=3)
+    | st.lists(st.tuples(_KEYS, inner), max_size=4).map(tuple),
+    max_leaves=12,
+)
+
+
+@fuzz_settings(0.1)
+@given(st.lists(st.tuples(_KEYS, _PAIR_TREES), max_size=4).map(tuple))
+def test_json_objects_with_a_key_twice_are_refused_naming_it(tree):
+    from planner.io import DuplicateKeyError
+    from planner.io.documents import key_path
+
+    text = _pairs_text(tree)
+    hit = _first_duplicate(tree)
+    try:
+        got = parse_json(text)
+    except DuplicateKeyError as exc:
+        assert_one_line_error(exc)
+        assert hit is not None, text
+        path, key = hit
+        assert exc.key == key
+        where = f" in the object {key_path(list(path))}" if path else ""
+        assert str(exc) == (
+            f"the key {json.dumps(key)} is given twice{where}; JSON keys are unique: keep one"
+        )
+        return
+    assert hit is None, text
+    assert got == json.loads(text)
+
+
+def test_every_json_reader_of_the_package_refuses_keys_given_twice():
+    """json.load/json.loads appear only in planner/io/documents.py, with the hook, so
+    info.json, limits and calibration files all refuse a key given twice."""
+    import re
+    from pathlib import Path
+
+    from planner.io import unique_keys
+
+    root = Path(__file__).resolve().parents[1] / "planner"
+    readers = {
+        str(p.relative_to(root.parent))
+        for p in root.rglob("*.py")
+        if re.search(r"\bjson\.loads?\(|JSONDecoder\(", p.read_text())
+    }
+    assert readers == {"planner/io/documents.py"}
+    assert parse_json('{"a": {"b": 1}}') == {"a": {"b": 1}}
+    with pytest.raises(DocumentError, match='the key "b" is given twice in the object a;'):
+        parse_json('{"a": {"b": 1, "b": 1}}')
+    with pytest.raises(DocumentError, match='^the key "fps" is given twice; JSON keys'):
+        parse_json('{"fps": 30, "features": {}, "fps": 30}')
+    with pytest.raises(DocumentError, match='^the key "b" is given twice; JSON keys'):
+        parse_json('{"a": {"b": 1, "b": 2}, "c": NaN}')  # a fault after it: the key alone
+    assert unique_keys([("a", 1), ("b", 2)]) == {"a": 1, "b": 2}
+
+
 # ----------------------------------------------------------------------- non-finite values
 
 

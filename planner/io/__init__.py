@@ -8,6 +8,7 @@ from planner._lazy import lazy_exports
 
 __all__ = [
     "DocumentError",
+    "DuplicateKeyError",
     "atomic_write",
     "check_output_file",
     "check_tree",
@@ -16,6 +17,7 @@ __all__ = [
     "parse_toml",
     "path_kind",
     "read_bounded",
+    "unique_keys",
 ]
 
 
@@ -24,11 +26,13 @@ __getattr__, __dir__ = lazy_exports(
     {
         "planner.io.documents": (
             "DocumentError",
+            "DuplicateKeyError",
             "check_tree",
             "decode_utf8",
             "parse_json",
             "parse_toml",
             "read_bounded",
+            "unique_keys",
         ),
         "planner.io.files": ("atomic_write", "check_output_file"),
         "planner.io.paths": ("path_kind",),

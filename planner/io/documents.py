@@ -13,7 +13,8 @@ UTF-8 byte-order mark. Every document therefore goes through one path here:
 - :func:`parse_json` / :func:`parse_toml`: the parsed document, checked by
   :func:`check_tree`: at most :data:`MAX_DEPTH` levels of arrays and tables, integers of at
   most :data:`MAX_INT_DIGITS` digits and magnitude below :data:`MAX_INT`, and (JSON) only
-  finite numbers.
+  finite numbers and no key twice in one object (:func:`unique_keys`; Python's parser
+  keeps the last silently, TOML refuses a key given twice by itself).
 
 Each raises :class:`DocumentError` with a message that names the place (line, or key
 path) but not the file: the loaders prefix the file and wrap it in their own error class.
@@ -37,6 +38,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 
 __all__ = [
     "DocumentError",
+    "DuplicateKeyError",
     "MAX_DEPTH",
     "MAX_INT",
     "MAX_INT_DIGITS",
@@ -47,6 +49,7 @@ __all__ = [
     "parse_json",
     "parse_toml",
     "read_bounded",
+    "unique_keys",
 ]
 
 MAX_DEPTH = 32
@@ -59,6 +62,38 @@ MAX_INT_DIGITS = 30
 
 class DocumentError(InputError):
     """A document that cannot be read or parsed, or that exceeds a bound; one line."""
+
+
+class DuplicateKeyError(DocumentError):
+    """A JSON object that gives one key twice (Python's parser would keep the last).
+
+    Attributes:
+        key: the key given more than once.
+    """
+
+    def __init__(self, key: str, where: str | None = None) -> None:
+        self.key = key
+        shown = json.dumps(key if len(key) <= 80 else key[:77] + "...")
+        place = f" in the object {where}" if where else ""
+        super().__init__(f"the key {shown} is given twice{place}; JSON keys are unique: keep one")
+
+
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` for :func:`json.loads`: the object as a dict, refusing a key
+    given twice (by default the last one would win without a word: ``{"fps": 30,
+    "fps": 3}`` read as 3 fps).
+
+    Raises:
+        DuplicateKeyError: a key appears more than once in the object.
+    """
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise DuplicateKeyError(key)
+            seen.add(key)
+    return out
 
 
 def read_bounded(path: str | os.PathLike, max_bytes: int, what: str = "this file") -> bytes:
@@ -197,12 +232,20 @@ def parse_json(text: str) -> Any:
     beyond the float range are refused.
 
     Raises:
-        DocumentError: ``not valid JSON (...)`` or a bound exceeded.
+        DocumentError: ``not valid JSON (...)``, a bound exceeded, or
+            :class:`DuplicateKeyError`: a key given twice in one object (the message names
+            it and the key path of its object).
     """
     try:
         data = json.loads(
-            text, parse_int=_json_int, parse_float=_json_float, parse_constant=_json_constant
+            text,
+            parse_int=_json_int,
+            parse_float=_json_float,
+            parse_constant=_json_constant,
+            object_pairs_hook=unique_keys,
         )
+    except DuplicateKeyError as exc:
+        raise DuplicateKeyError(exc.key, _duplicate_place(text)) from None
     except json.JSONDecodeError as exc:
         raise DocumentError(f"not valid JSON ({exc})") from None
     except _Number as exc:
@@ -212,6 +255,47 @@ def parse_json(text: str) -> Any:
             f"nested deeper than {MAX_DEPTH} levels of arrays and objects"
         ) from None
     return check_tree(data)
+
+
+class _Pairs(list):
+    """A JSON object kept as its list of (key, value) pairs, repeats and all."""
+
+
+def _duplicate_place(text: str) -> str | None:
+    """Where the first object with a key given twice sits (``features.action``), found by
+    parsing again with every object kept as its pairs, so that an object dropped by a
+    repeated key further out is found too (only after :func:`unique_keys` refused: the
+    common path parses once); None at the top level."""
+    marked: list[_Pairs] = []
+
+    def keep(pairs: list[tuple[str, Any]]) -> _Pairs:
+        out = _Pairs(pairs)
+        if not marked and len({k for k, _ in pairs}) != len(pairs):
+            marked.append(out)
+        return out
+
+    try:
+        data = json.loads(
+            text,
+            parse_int=_json_int,
+            parse_float=_json_float,
+            parse_constant=_json_constant,
+            object_pairs_hook=keep,
+        )
+    except (ValueError, RecursionError):  # a fault after the repeated key: name the key alone
+        return None
+    if not marked:
+        return None
+    stack: list[tuple[Any, list[str | int]]] = [(data, [])]
+    while stack:
+        node, path = stack.pop()
+        if node is marked[0]:
+            return _shown(path) if path else None
+        if type(node) is _Pairs:
+            stack.extend((v, [*path, k]) for k, v in node)
+        elif type(node) is list:
+            stack.extend((v, [*path, i]) for i, v in enumerate(node))
+    return None
 
 
 def parse_toml(text: str) -> dict[str, Any]:
