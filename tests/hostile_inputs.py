@@ -430,6 +430,22 @@ def hostile_cases(
     # ------------------------------------------------------------------ dataset
     import pyarrow.parquet as pq
 
+    def _in_radians(t):
+        a = t.column("observation.state").combine_chunks()
+        v = np.asarray(a.flatten()).reshape(len(a), -1).astype(np.float64).copy()
+        v[:, :5] = np.radians(v[:, :5])
+        return pa.FixedSizeListArray.from_arrays(pa.array(v.ravel()), v.shape[1])
+
+    d = _dataset_copy(demo, f, "ds_radians")
+    _edit_column(d, "observation.state", _in_radians)
+    add(
+        "dataset",
+        "arm joints in radians",
+        ["diagnose", d, "--task", task, "--units", "degrees"],
+        2,
+        "observation.state: every arm joint value lies within",
+    )
+
     # a key given twice: json.loads keeps the last one without a word
     d = _dataset_copy(demo, f, "ds_fps_twice")
     text = (d / "meta/info.json").read_text()

@@ -386,6 +386,147 @@ def test_robot_types_of_each_arm(layouts, so101, tmp_path, capsys):
     assert "lerobot before 0.6 records LeKiwi in -100..100" in e
 
 
+def _with_robot_type(src, dst, robot_type):
+    """A copy of dataset ``src`` whose info.json gives ``robot_type`` (None: null)."""
+    import shutil
+
+    shutil.copytree(src, dst)
+    info = json.loads((dst / "meta/info.json").read_text())
+    info["robot_type"] = robot_type
+    (dst / "meta/info.json").write_text(json.dumps(info, indent=4))
+    return dst
+
+
+def test_unknown_robot_type_is_an_error_naming_the_known_ones(layouts, tmp_path, capsys):
+    task = str(layouts["task"])
+    src = layouts["v30_deg_044"]
+    for robot_type, hint in (
+        ("so10_follower", " (did you mean 'so101_follower'?)"),
+        ("SO101_Follower", " (did you mean 'so101_follower'?)"),
+        ("franka_panda", ""),
+    ):
+        d = _with_robot_type(src, tmp_path / robot_type, robot_type)
+        for units in ([], ["--units", "degrees"]):  # refused before the units are sought
+            e = _err([str(d), "--task", task, *units], capsys)
+            assert e.startswith(
+                f"planner diagnose: error: {d}: info.json's robot_type {robot_type!r} is not "
+                f"a LeRobot robot type of these arms{hint}; they are: so_follower, "
+                "so101_follower, so100_follower, bi_so_follower, bi_so100_follower, "
+                "koch_follower, lekiwi, lekiwi_client, so100, so101, koch, koch_bimanual, "
+                "so_leader, so101_leader, so100_leader, koch_leader, bi_so_leader, "
+                "bi_so100_leader; fix it in meta/info.json, or pass --robot so101 if the "
+                "dataset is the task's so101\n"
+            ), e
+        # naming the robot overrides it, and the verdicts are the real ones
+        out = _verdicts([str(d), "--task", task, "--robot", "so101", "--units", "degrees"], capsys)
+        assert out["robot_type"] == robot_type and out["units"] == "degrees"
+        _exact(out, layouts["truths"])
+        # its units are still to be given: no default is guessed for an unknown type
+        e = _err([str(d), "--task", task, "--robot", "so101"], capsys)
+        assert f"robot_type {robot_type!r}: the planner knows no default for it" in e
+    d = _with_robot_type(src, tmp_path / "number", 101)
+    e = _err([str(d), "--task", task], capsys)
+    assert "meta/info.json: robot_type must be a string or null, got 101" in e
+
+
+@pytest.mark.parametrize(
+    ("robot_type", "layout"),
+    [
+        ("so_follower", "v3.0"),
+        ("so101_follower", "v3.0"),
+        ("so101_follower", "v2.1"),
+        ("so101_leader", "v3.0"),
+        ("so_leader", "v3.0"),
+        ("so101", "v2.1"),  # lerobot before 0.3
+        ("unknown", "v3.0"),  # lerobot's word for no robot
+        (None, "v2.1"),
+    ],
+)
+def test_robot_types_lerobot_writes_for_the_arm_are_accepted(
+    layouts, robot_type, layout, tmp_path, capsys
+):
+    task = str(layouts["task"])
+    src = layouts["v30_deg_044" if layout == "v3.0" else "v21_deg"]
+    d = _with_robot_type(src, tmp_path / "ds", robot_type)
+    out = _verdicts([str(d), "--task", task, "--units", "degrees"], capsys)
+    assert out["robot_type"] == robot_type
+    _exact(out, layouts["truths"])
+
+
+def test_leader_and_old_robot_types_of_another_arm_are_refused(layouts, tmp_path, capsys):
+    task = str(layouts["task"])
+    for robot_type, robots in (("koch_leader", "koch"), ("so100", "so100"), ("koch", "koch")):
+        d = _with_robot_type(layouts["v21_deg"], tmp_path / robot_type, robot_type)
+        e = _err([str(d), "--task", task, "--units", "degrees"], capsys)
+        assert (
+            f"recorded with robot_type {robot_type!r} ({robots}) but the task is for 'so101'" in e
+        )
+
+
+def _radians_message(root, peak: float) -> str:
+    return (
+        f"{root}: observation.state: every arm joint value lies within ±{peak:.2f}, inside "
+        "±3.2, while the joints' ranges span up to 320 deg: they look like radians, but "
+        "LeRobot records the arm in degrees or -100..100; convert the arm columns to degrees "
+        "(times 180/pi) and read the dataset again"
+    )
+
+
+def test_arm_values_in_radians_are_refused(layouts, so101, tmp_path, capsys):
+    """Degrees turned into radians before writing: every arm value within +-3.2. Read as
+    degrees every episode was off-target with exit status 0."""
+    from lerobot_data import EpisodeData
+
+    from planner.lerobot import DatasetError
+
+    task = str(layouts["task"])
+    episodes, _ = _episodes(so101, *_task_point_axis(so101))
+    # written as degrees of np.radians(q): the file holds q's values in radians
+    as_radians = [EpisodeData(np.radians(e.q), e.gripper) for e in episodes]
+    peak = max(float(np.abs(e.q).max()) for e in episodes)
+    assert 0.5 < peak < 3.2
+    for layout in ("v3.0", "v2.1"):
+        root = write_dataset(tmp_path / layout, so101, as_radians, layout=layout)
+        message = _radians_message(root, peak)
+        for units in (
+            [],  # v3.0 so_follower: degrees by default; v2.1: the units refusal came first
+            ["--units", "degrees"],
+            ["--units", "range_m100_100", "--calibration", str(layouts["cal"])],
+        ):
+            e = _err([str(root), "--task", task, *units], capsys)
+            assert e == f"planner diagnose: error: {message}\n", e
+        with pytest.raises(DatasetError) as info:
+            read_dataset(root, so101)
+        assert str(info.value) == message
+
+
+def test_small_degree_and_normalised_values_are_not_radians(layouts, so101, tmp_path, capsys):
+    """The rule trips only when every value is within +-3.2: a recording in degrees or in
+    -100..100 whose largest value is just beyond that reads as it did."""
+    from lerobot_data import EpisodeData
+
+    q = np.zeros((60, 5))
+    q[:, 1] = np.radians(np.linspace(0.0, 3.3, 60))  # shoulder_lift 0 .. 3.3 deg
+    small = [EpisodeData(q, np.full(60, 50.0))]
+    root = write_dataset(tmp_path / "small", so101, small)
+    ds = read_dataset(root, so101)
+    assert np.allclose(np.degrees(ds.q[:, 1]), np.linspace(0.0, 3.3, 60), atol=1e-5)
+    # the same poses in -100..100 are far beyond +-3.2
+    from planner.lerobot import LeRobotUnits
+
+    rng = LeRobotUnits.for_robot(so101, "range_m100_100", layouts["cal"])
+    episodes, _ = _episodes(so101, *_task_point_axis(so101))
+    root = write_dataset(tmp_path / "rng", so101, episodes, units=rng, robot_type="so101_follower")
+    ds = read_dataset(root, so101, units=rng)
+    assert float(np.abs(rng.from_radians(ds.q)).max()) > 3.2
+
+
+def _task_point_axis(robot):
+    c = pan_axis_point(robot)
+    point = np.array([c[0] + 0.30, c[1], 0.15])
+    return point, radial_axis(robot, point)
+
+
 def load_robot_cached(name):
     from planner import load_robot
 

@@ -253,9 +253,13 @@ def _pairs_text(node) -> str:
 def _first_duplicate(node, path=()):
     """(path of the object, key) of the first object, in parse order (inner objects end
     first), that gives a key twice; None when there is none."""
-    children = node if isinstance(node, list) else [v for _, v in node] if isinstance(node, tuple) else []
-    steps = range(len(node)) if isinstance(node, list) else [k for k, _ in node] if isinstance(node, tuple) else []
-    for step, child in zip(steps, children):
+    if isinstance(node, list):
+        steps = list(enumerate(node))
+    elif isinstance(node, tuple):
+        steps = list(node)
+    else:
+        steps = []
+    for step, child in steps:
         hit = _first_duplicate(child, (*path, step))
         if hit is not None:
             return hit
@@ -270,8 +274,9 @@ def _first_duplicate(node, path=()):
 _KEYS = st.sampled_from(["fps", "names", "a", "x y"])
 _PAIR_TREES = st.recursive(
     st.integers(-5, 5) | st.text("ab", max_size=2),
-    lambda inner: st.lists(inner, max_size=3)
-    | st.lists(st.tuples(_KEYS, inner), max_size=4).map(tuple),
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.lists(st.tuples(_KEYS, inner), max_size=4).map(tuple)
+    ),
     max_leaves=12,
 )
 

@@ -32,7 +32,13 @@ from planner.lerobot import (
 )
 from planner.lerobot.dataset import MAX_EPISODES
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
-from planner.lerobot.robot_types import BIMANUAL_ARMS, lerobot_type
+from planner.lerobot.robot_types import (
+    BIMANUAL_ARMS,
+    LEROBOT_ROBOT_TYPES,
+    lerobot_type,
+    names_no_robot,
+    unknown_type_hint,
+)
 from planner.model import Robot, resolve_robot_name
 from planner.problem import load_problem, resolve_targets, robot_for
 
@@ -62,10 +68,13 @@ task's approach set and the position error; and a verdict:
 
 The robot is the task file's; --robot/--urdf must name the same one. info.json's
 robot_type must fit it (so_follower, so101_follower, so100_follower: SO arms; koch_follower;
-lekiwi, lekiwi_client; bi_so_follower, bi_so100_follower: two SO arms), else it is an
-error; --robot NAME overrides a wrong robot_type. Of a bimanual dataset --arm left|right
-picks one arm (left_shoulder_pan.pos ...): the task's robot is that arm, its base pose the
-task file's.
+lekiwi, lekiwi_client; bi_so_follower, bi_so100_follower: two SO arms; the leader arms'
+so_leader ... bi_so100_leader and lerobot 0.2's so100, so101, koch, koch_bimanual), else it
+is an error, and so is a robot_type the planner does not know (a typo such as
+so10_follower: the error names the closest known type); null or "unknown" names no robot
+and is not checked. --robot NAME overrides a wrong or unknown robot_type. Of a bimanual
+dataset --arm left|right picks one arm (left_shoulder_pan.pos ...): the task's robot is
+that arm, its base pose the task file's.
 
 Units of the arm joints (info.json does not record them): --units says; else the data
 proves degrees (a value beyond +-100, or servo readings all on the degree mode's step of
@@ -75,7 +84,9 @@ so100_follower/so101_follower in v3.0 (lerobot 0.4.0-0.4.2, needs --calibration)
 arm's v2.x dataset (lerobot 0.3.x, whose SO followers defaulted to use_degrees=false) and a
 LeKiwi dataset (-100..100 before lerobot 0.6) need --units unless the data proves them:
 --units degrees, or --units range_m100_100 --calibration FILE. The JSON's units_basis
-says which rule decided.
+says which rule decided. Arm values that are all within +-3.2 (at least one 0.5 or more)
+look like radians, degrees converted before they were written: an error, whatever
+--units says; convert them to degrees.
 
 JSON (one object; schema in docs/json/diagnose.schema.json): dataset, robot, robot_type,
 arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
@@ -224,6 +235,16 @@ def _pick_target(targets, name: str | None, source: str):
 def _check_robot_type(args: argparse.Namespace, info: DatasetInfo, robot: Robot) -> None:
     """info.json's robot_type against the task's robot and --arm (--robot overrides)."""
     t = lerobot_type(info.robot_type)
+    named = args.robot is not None or args.urdf is not None
+    if t is None and not names_no_robot(info.robot_type) and not named:
+        if robot.name in _BUILTIN:  # a typo (so10_follower) or another robot's dataset
+            known = ", ".join(LEROBOT_ROBOT_TYPES)
+            raise InputError(
+                f"{info.root}: info.json's robot_type {info.robot_type!r} is not a LeRobot "
+                f"robot type of these arms{unknown_type_hint(info.robot_type)}; they are: "
+                f"{known}; fix it in meta/info.json, or pass --robot {robot.name} if the "
+                f"dataset is the task's {robot.name}"
+            )
     if t is not None and t.bimanual and args.arm is None:
         raise InputError(
             f"{info.root}: a bimanual dataset (robot_type {t.name!r}): choose one arm with "
@@ -235,7 +256,7 @@ def _check_robot_type(args: argparse.Namespace, info: DatasetInfo, robot: Robot)
             f"{info.root}: --arm picks an arm of a bimanual dataset, but robot_type "
             f"{t.name!r} has one arm; leave out --arm"
         )
-    if t is None or args.robot is not None or robot.name not in _BUILTIN:
+    if t is None or named or robot.name not in _BUILTIN:
         return
     if robot.name not in t.robots:
         raise InputError(

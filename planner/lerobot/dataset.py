@@ -37,7 +37,8 @@ from planner.lerobot.calibration import Calibration
 from planner.lerobot.errors import DatasetError, MissingDependency
 from planner.lerobot.robot_types import BIMANUAL_ARMS
 from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
-from planner.model import Robot
+from planner.model import Robot, radians_hint
+from planner.model.mixups import RADIANS_BOUND
 
 __all__ = [
     "MAX_DATA_FILES",
@@ -291,6 +292,11 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
             f"{info_file}: total_episodes must be a whole number from 0 to {MAX_EPISODES}, "
             f"got {_shown(total)}"
         )
+    robot_type = info.get("robot_type")
+    if robot_type is not None and not isinstance(robot_type, str):
+        raise DatasetError(
+            f"{info_file}: robot_type must be a string or null, got {_shown(robot_type)}"
+        )
     version = info.get("codebase_version", "v3.0")
     if not isinstance(version, str):
         raise DatasetError(f"{info_file}: codebase_version must be a string, got {_shown(version)}")
@@ -323,7 +329,7 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
     return DatasetInfo(
         root=r,
         codebase_version=version,
-        robot_type=info.get("robot_type"),
+        robot_type=robot_type,
         fps=float(fps),
         total_episodes=int(total),
         total_frames=int(total_frames) if isinstance(total_frames, int) else None,
@@ -656,6 +662,27 @@ def _used_columns(fmap: FeatureMap) -> list[int]:
     return cols
 
 
+def _refuse_radians(root: Path, key: str, arm: np.ndarray, robot: Robot) -> None:
+    """Refuse arm values (N, 5) that look like radians by :func:`planner.model.radians_hint`'s
+    rule (every value within +-3.2, one of 0.5 or more, joints whose ranges span more than
+    45 deg): degrees turned into radians before they were written. Read as degrees (or
+    -100..100) they are a pose near zero in every frame, and every episode would miss.
+    Real recordings move the arm by far more than 3.2 degrees or 3.2 % of a range."""
+    if arm.size == 0:
+        return
+    peaks = np.abs(arm).max(axis=0)
+    lower, upper = np.degrees(robot.lower), np.degrees(robot.upper)
+    if radians_hint(peaks.tolist(), lower, upper, key) is None:
+        return
+    raise DatasetError(
+        f"{root}: {key}: every arm joint value lies within ±{float(peaks.max()):.2f}, inside "
+        f"±{RADIANS_BOUND:g}, while the joints' ranges span up to "
+        f"{float(np.max(upper - lower)):.0f} deg: they look like radians, but LeRobot "
+        "records the arm in degrees or -100..100; convert the arm columns to degrees "
+        "(times 180/pi) and read the dataset again"
+    )
+
+
 def read_dataset(
     root: str | Path,
     robot: Robot,
@@ -688,6 +715,8 @@ def read_dataset(
             do not match the robot, episodes that are not there, fewer or more frames
             than info.json's total_frames (all episodes read), malformed columns.
         NaNRowsError: NaN or missing joint values, with every bad (episode, frame).
+        DatasetError: arm values that look like radians (every one within +-3.2, see
+            :func:`planner.model.radians_hint`).
         MissingDependency: pyarrow is not installed.
         CalibrationError: ``mode``/``calibration`` do not fit the robot.
     """
@@ -806,6 +835,7 @@ def read_dataset(
                 f"joint values (beyond ±{MAX_JOINT_VALUE:g} in LeRobot units)",
                 "out-of-range",
             )
+        _refuse_radians(info.root, key, tracks_in[key][:, list(fmap.arm)], robot)
 
     state = _track(tracks_in[STATE], state_map, units)
     action = _track(tracks_in[ACTION], action_map, units) if action_map is not None else None

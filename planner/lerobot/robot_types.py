@@ -14,7 +14,16 @@ SO-101 alike)                 0.4.4 and later (v3.0)      degrees
 ``bi_so_follower``            0.4.3; 0.4.4 and later      -100..100; degrees
 ``koch_follower``             every release               -100..100
 ``lekiwi``, ``lekiwi_client`` 0.3.x-0.5.x; 0.6 and later  -100..100; degrees
+``so100``, ``so101``,         before 0.3 (v2.0, v2.1)     unknown here (degrees of the
+``koch``, ``koch_bimanual``                               old calibration)
+``so100_leader`` ...          the leader arms' names      unknown here
 ============================  ==========================  ==============================
+
+The leader (teleoperation) arms are the same arms: ``so100_leader``, ``so101_leader``,
+``so_leader``, ``koch_leader``, ``bi_so100_leader``, ``bi_so_leader``. A ``robot_type``
+of null or ``"unknown"`` (what lerobot writes for a dataset recorded or ported without a
+robot) names no robot (:func:`names_no_robot`); any other name the table does not hold is
+unknown, and :func:`unknown_type_hint` suggests the closest known one.
 
 ``use_degrees`` was a command-line option in every release, so a default is only a
 default. :func:`recorded_units` says what can be known: the mode when the data proves it
@@ -28,6 +37,7 @@ gripper is 0..100 in every release.
 
 from __future__ import annotations
 
+import difflib
 import re
 from dataclasses import dataclass
 
@@ -42,8 +52,11 @@ __all__ = [
     "UnitsEvidence",
     "degrees_proof",
     "lerobot_type",
+    "NO_ROBOT_TYPES",
+    "names_no_robot",
     "recorded_units",
     "robot_type_for",
+    "unknown_type_hint",
 ]
 
 BIMANUAL_ARMS = ("left", "right")
@@ -80,6 +93,11 @@ _SO_NEW = (
     "use_degrees says otherwise"
 )
 _KIWI = "lerobot before 0.6 records LeKiwi in -100..100, 0.6 and later in degrees"
+_OLD = (
+    "lerobot before 0.3 recorded it in degrees of its own calibration, whose zero pose is "
+    "not today's; the planner knows no default for it"
+)
+_LEADER = "a leader arm's recording; the planner knows no default for it"
 
 LEROBOT_ROBOT_TYPES: dict[str, LeRobotType] = {
     t.name: t
@@ -99,15 +117,48 @@ LEROBOT_ROBOT_TYPES: dict[str, LeRobotType] = {
         ),
         LeRobotType("lekiwi", ("lekiwi",), False, _M100, None, _KIWI),
         LeRobotType("lekiwi_client", ("lekiwi",), False, _M100, None, _KIWI),
+        # lerobot before 0.3 named the robot by its config type, in degrees of an older
+        # calibration whose zero pose is not today's: no default here
+        LeRobotType("so100", ("so100",), False, None, None, _OLD),
+        LeRobotType("so101", ("so101",), False, None, None, _OLD),
+        LeRobotType("koch", ("koch",), False, None, None, _OLD),
+        LeRobotType("koch_bimanual", ("koch",), True, None, None, _OLD),
+        # the leader (teleoperation) arms: the same arms, their defaults not known here
+        LeRobotType("so_leader", ("so101", "so100"), False, None, None, _LEADER),
+        LeRobotType("so101_leader", ("so101",), False, None, None, _LEADER),
+        LeRobotType("so100_leader", ("so100",), False, None, None, _LEADER),
+        LeRobotType("koch_leader", ("koch",), False, None, None, _LEADER),
+        LeRobotType("bi_so_leader", ("so101", "so100"), True, None, None, _LEADER),
+        LeRobotType("bi_so100_leader", ("so100",), True, None, None, _LEADER),
     )
 }
+
+NO_ROBOT_TYPES = ("unknown",)
+"""``robot_type`` values that name no robot: lerobot writes ``"unknown"`` for a dataset
+made without one (``LeRobotDataset.create(robot_type=None)``, the v1 to v2 converter)."""
 
 _WRITTEN = {"so101": "so_follower", "so100": "so_follower", "koch": "koch_follower"}
 
 
 def lerobot_type(robot_type: str | None) -> LeRobotType | None:
     """The entry for a ``robot_type`` (None for types the planner does not know)."""
-    return LEROBOT_ROBOT_TYPES.get(robot_type) if robot_type else None
+    return LEROBOT_ROBOT_TYPES.get(robot_type) if isinstance(robot_type, str) else None
+
+
+def names_no_robot(robot_type: str | None) -> bool:
+    """True for a ``robot_type`` that names no robot: null, empty or ``"unknown"``
+    (:data:`NO_ROBOT_TYPES`)."""
+    return not robot_type or robot_type.strip().lower() in NO_ROBOT_TYPES
+
+
+def unknown_type_hint(robot_type: str) -> str:
+    """``" (did you mean 'so101_follower'?)"`` for a ``robot_type`` close to a known one
+    (a typo such as ``so10_follower``), else ""."""
+    key = str(robot_type).strip().lower().replace("-", "_")
+    if key in LEROBOT_ROBOT_TYPES and key != robot_type:
+        return f" (did you mean {key!r}?)"
+    close = difflib.get_close_matches(key, list(LEROBOT_ROBOT_TYPES), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def robot_type_for(robot_name: str, bimanual: bool = False) -> str:
