@@ -183,3 +183,22 @@ def test_cli_limits_option(tmp_path, capsys):
     assert main(["describe", "--robot", "so101", "--limits", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown joint 'elbow'" in err
+
+
+def test_limits_over_a_problem_files_limits_are_noted(tmp_path, capsys):
+    """--limits replaces the problem file's joint_limits_deg for the joints it names: said
+    on stderr, not silently (the verdict changed with no word)."""
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "problems" / "usb_socket_facing_arm.toml"
+    problem = tmp_path / "p.toml"
+    problem.write_text(src.read_text() + "\n[joint_limits_deg]\nshoulder_pan = [-100.0, 100.0]\n")
+    limits = tmp_path / "l.toml"
+    limits.write_text("[joints]\nshoulder_pan = [-90, 90]\n")
+    assert main(["check", str(problem), "--limits", str(limits)]) == 0
+    err = capsys.readouterr().err
+    assert "sets shoulder_pan: its limits replace those of the problem file's" in err
+    other = tmp_path / "o.toml"
+    other.write_text("[joints]\nelbow_flex = [-90, 90]\n")
+    assert main(["check", str(problem), "--limits", str(other)]) == 0
+    assert "replace" not in capsys.readouterr().err

@@ -193,6 +193,10 @@ def test_limit_overrides_in_lerobot_degrees(so101):
         ({"elbow_flex": (0, float("nan"))}, "must be finite"),
         ({"elbow_flex": (1,)}, "two numbers"),
         ({"elbow": (-10, 10)}, "unknown joint 'elbow'.*joints are: shoulder_pan"),
+        # beyond a turn from zero, or wholly outside the joint's range on the model
+        ({"wrist_roll": (-720, -360)}, "beyond a full turn"),
+        ({"wrist_roll": (400, 500)}, "beyond a full turn"),
+        ({"shoulder_pan": (179, 181)}, r"wholly outside the joint's range.*-110\.0\.\.110\.0"),
     ],
 )
 def test_bad_limit_overrides(so101, limits, match):
@@ -392,3 +396,15 @@ def test_base_pose_needs_a_mobile_base(so101, lekiwi):
         so101.with_base_pose(0.1, 0.0, 0.0)
     with pytest.raises(JointLimitError, match="yaw must be finite"):
         lekiwi.with_base_pose(0.0, 0.0, float("inf"))
+
+
+def test_a_joint_named_twice_is_refused():
+    """A LeKiwi joint by its role and by its prefixed name: the last one used to win."""
+    lekiwi = load_robot("lekiwi")
+    limits = {"shoulder_pan": (-5.0, 5.0), "arm_shoulder_pan": (-100.0, 100.0)}
+    with pytest.raises(
+        JointLimitError, match="given twice, as 'shoulder_pan' and 'arm_shoulder_pan'"
+    ):
+        lekiwi.with_limits(limits)
+    narrow = lekiwi.with_limits({"arm_shoulder_pan": (-5.0, 5.0)})
+    assert math.degrees(narrow.upper[0]) == pytest.approx(5.0, abs=1e-12)

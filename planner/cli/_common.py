@@ -168,13 +168,38 @@ def add_limits_argument(parser) -> None:
     )
 
 
-def with_limits(robot: Robot, limits: str | None) -> Robot:
-    """The robot with the measured limits of --limits FILE applied (unchanged without)."""
+def with_limits(robot: Robot, limits: str | None, problem=None) -> Robot:
+    """The robot with the measured limits of --limits FILE applied (unchanged without).
+    With the problem file the robot came from: a note names the joints whose limits in
+    the file's ``joint_limits_deg`` the measured ones replace."""
     if limits is None:
         return robot
     from planner.lerobot import load_limits
 
-    return load_limits(limits).apply(robot)
+    measured = load_limits(limits)
+    if problem is not None:
+        note_replaced_limits(problem, measured, robot, limits)
+    return measured.apply(robot)
+
+
+def note_replaced_limits(problem, measured, robot: Robot, path: str) -> None:
+    """A :class:`ConventionNote` when --limits FILE names joints the problem file's
+    ``joint_limits_deg`` also sets: the measured limits win for them."""
+    from planner.model import ConventionNote
+
+    if not problem.joint_limits_deg:
+        return
+    ours = {robot.joint_index(n) for n in problem.joint_limits_deg}
+    both = sorted({robot.joint_index(n) for n in measured.joints} & ours)
+    if both:
+        names = ", ".join(robot.joint_names[i] for i in both)
+        warnings.warn(
+            ConventionNote(
+                f"--limits {path} sets {names}: its limits replace those of the problem "
+                f"file's joint_limits_deg ({problem.source})"
+            ),
+            stacklevel=2,
+        )
 
 
 _FILE_OPTIONS = ("tool_frame", "tool_axis", "joint_names", "zero", "zero_offsets_deg")

@@ -170,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
             "the base's current pose (use 'planner place' for fixtures and turntables)"
         )
     margin, limits = drive_options(args)
-    robot = with_limits(robot_for(problem), args.limits)
+    robot = with_limits(robot_for(problem), args.limits, problem)
     model = build_base_model(problem, robot, margin_m=margin)
     result = place_base(problem, model=model, samples=args.samples, drive_limits=limits)
     if args.plot is not None:

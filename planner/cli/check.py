@@ -14,13 +14,14 @@ from planner.cli._common import (
     add_limits_argument,
     choose_kernels,
     console,
+    note_replaced_limits,
     print_json,
     problem_work,
     wrap_lines,
 )
 from planner.cli.commands import command_help
 from planner.errors import InputError
-from planner.problem import load_problem
+from planner.problem import load_problem, robot_for
 from planner.verdict import check_problem
 
 HELP = command_help("check")
@@ -168,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
     choose_kernels(problem_work(problems))
     rows = []
     for problem in problems:
+        if limits is not None:
+            note_replaced_limits(problem, limits, robot_for(problem), args.limits)
         rows.extend(check_problem(problem, limits=limits))
     if args.json:
         print_json({"results": [r.to_dict() for r in rows]})

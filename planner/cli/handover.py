@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: no helper arm: give a [helper_arm] table and a "
             "[workpieces.NAME.held_by_helper] table"
         )
-    setup = handover_setup(problem, with_limits(robot_for(problem), args.limits))
+    setup = handover_setup(problem, with_limits(robot_for(problem), args.limits, problem))
     starts = {} if args.starts is None else {"starts": args.starts}  # else the library's
     plan = plan_handover(setup, samples=args.samples, seed=args.seed, **starts)
     if args.plot is not None:

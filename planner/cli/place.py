@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: nothing to place: no workpiece has a [workpieces.NAME.placement] "
             f"table and there is no [scene.turntable]{hint}"
         )
-    robot = with_limits(robot_for(problem), args.limits)
+    robot = with_limits(robot_for(problem), args.limits, problem)
     results: list[tuple[Any, Any]] = []
     for name in movable:
         model = build_fixture_model(problem, name, robot)

@@ -405,7 +405,7 @@ def _plan(args: argparse.Namespace):
             workpiece_poses=poses or None,
             base_pose=base,
             fix=args.fix and mobile is None,
-            robot=with_limits(robot_for(problem), args.limits),
+            robot=with_limits(robot_for(problem), args.limits, problem),
             gripper=gripper,
         )
     except NoFixError as exc:  # the library names no command
@@ -474,7 +474,7 @@ def _lekiwi_drive(args, problem, base):
     from planner.problem import resolve_targets
 
     margin, limits = drive_options(args)
-    robot = with_limits(robot_for(problem), args.limits)
+    robot = with_limits(robot_for(problem), args.limits, problem)
     if args.start is not None:
         raise InputError(
             "with a LeKiwi drive the reach starts from the arm's travel pose; leave out --start"

@@ -648,6 +648,15 @@ def band_members(aset: ApproachSet) -> np.ndarray:
     return np.array(out).reshape(-1, 3)
 
 
+def _jaw_across(jaw, axis) -> np.ndarray | None:
+    """The jaw direction for a single-axis search about ``axis``: None where it lies
+    along the axis (it then says nothing about the roll)."""
+    if jaw is None:
+        return None
+    j = np.asarray(jaw, dtype=float)
+    return j if np.linalg.norm(j - (j @ axis) * axis) > 1e-6 else None
+
+
 def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
     """The weighted search for one target with an approach set (Newton on the band's own
     cost: each step aims at the member of the set nearest the tool axis), or with IPOPT
@@ -670,7 +679,7 @@ def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
         sub = _solve_batch(
             robot,
             np.repeat(p[None], len(M), axis=0),
-            [ApproachSet.single(m, jaw=aset.jaw) for m in M],
+            [ApproachSet.single(m, jaw=_jaw_across(aset.jaw, m)) for m in M],
             (wp, wa),
             False,
             wr,

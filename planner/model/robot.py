@@ -171,8 +171,15 @@ class Robot:
         lower, upper = self.lower.copy(), self.upper.copy()
         given: list[float] = []
         joints: list[int] = []
+        named: dict[int, str] = {}
         for name, bounds in limits_deg.items():
             i = self.joint_index(name)
+            if i in named:  # a role and its prefixed name (shoulder_pan, arm_shoulder_pan)
+                raise JointLimitError(
+                    f"limits for joint {self.joint_names[i]!r} are given twice, as "
+                    f"{named[i]!r} and {name!r}; keep one"
+                )
+            named[i] = name
             try:
                 lo, hi = (float(b) for b in bounds)
             except (TypeError, ValueError):
@@ -188,6 +195,18 @@ class Robot:
             if hi - lo > 360.0 + 1e-9:
                 raise JointLimitError(
                     f"limits for {name!r} span {hi - lo:g} deg; a joint turns at most 360 deg"
+                )
+            if max(abs(lo), abs(hi)) > 360.0:
+                raise JointLimitError(
+                    f"limits for {name!r} [{lo:g}, {hi:g}] deg lie beyond a full turn from "
+                    "zero; LeRobot's joint angles are within -360..360 deg"
+                )
+            m_lo, m_hi = math.degrees(self.lower[i]), math.degrees(self.upper[i])
+            if lo > m_hi + 1e-9 or hi < m_lo - 1e-9:
+                raise JointLimitError(
+                    f"limits for {name!r} [{lo:g}, {hi:g}] deg lie wholly outside the joint's "
+                    f"range on this model ({m_lo:.1f}..{m_hi:.1f} deg): are they another "
+                    "joint's, or in other units?"
                 )
             lower[i], upper[i] = math.radians(lo), math.radians(hi)
             given += [lo, hi]
