@@ -234,3 +234,11 @@ def test_episode_list_takes_ascii_digits_only():
     assert parse_episodes("0,2-4") == [0, 2, 3, 4]
     with pytest.raises(InputError, match="not an episode index"):
         parse_episodes("\uff10")
+
+
+def test_weights_with_exact_position_are_noted(capsys):
+    argv = ["ik", "--robot", "so101", "--target", "0.2", "0", "0.1", "--approach", "0", "0", "-1"]
+    assert main([*argv, "--exact-position", "--weights", "1", "1000"]) == 0
+    assert "--weights has no effect with --exact-position" in capsys.readouterr().err
+    assert main([*argv, "--exact-position"]) == 0
+    assert "--weights" not in capsys.readouterr().err

@@ -250,6 +250,23 @@ def test_fix_poses_from_the_command_line(capsys):
     assert "X Y YAW_DEG must be numbers" in capsys.readouterr().err
     assert main(["trajectory", str(path), "--base-pose", "0", "0", "0"]) == 2
     assert "no mobile base" in capsys.readouterr().err
+    twice = ["--workpiece-pose", "hub", "0.40", "0", "90", "--workpiece-pose", "hub", "0.1", "0.1"]
+    assert main(["trajectory", str(path), *twice, "0"]) == 2
+    assert "--workpiece-pose hub is given twice" in capsys.readouterr().err
+
+
+def test_plot_and_drive_plot_must_differ(tmp_path, capsys):
+    """One picture silently overwrote the other (with --force), or the run failed after
+    all its work (without)."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "problems" / "fix_lekiwi_valve.toml"
+    png = str(tmp_path / "same.png")
+    argv = ["trajectory", str(path), "--fix", "--plot", png, "--drive-plot", png, "--force"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "both name" in err[0], err
+    assert not (tmp_path / "same.png").exists()
 
 
 def test_fix_flag(capsys):

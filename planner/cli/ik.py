@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import warnings
 
 import numpy as np
 from rich.table import Table
@@ -81,7 +82,7 @@ def _add_weights(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=number,
         metavar=("WP", "WA"),
-        default=list(DEFAULT_WEIGHTS),
+        default=None,
         help="weights of position [1/m^2] and approach-axis error (default 1000 1)",
     )
 
@@ -194,7 +195,17 @@ def run_ik(args: argparse.Namespace) -> int:
     target = target_point(args.target, "--target")
     robot = robot_from_args(args)
     approach = finite_vector(args.approach, "--approach", nonzero=True)
-    weights = finite_vector(args.weights, "--weights")
+    weights = finite_vector(args.weights or DEFAULT_WEIGHTS, "--weights")
+    if args.exact_position and args.weights is not None:
+        from planner.model import ConventionNote
+
+        warnings.warn(
+            ConventionNote(
+                "--weights has no effect with --exact-position: the tool point is held on the "
+                "target and the approach error alone is made least"
+            ),
+            stacklevel=1,
+        )
     choose_kernels(SMALL)  # one solve: a few hundred kernel calls
     r = solve_ik(
         robot, target, approach, weights, exact_position=args.exact_position, solver=args.solver
@@ -238,7 +249,7 @@ def run_ik(args: argparse.Namespace) -> int:
 def run_sweep(args: argparse.Namespace) -> int:
     target = target_point(args.target, "--target")
     robot = robot_from_args(args)
-    weights = finite_vector(args.weights, "--weights")
+    weights = finite_vector(args.weights or DEFAULT_WEIGHTS, "--weights")
     offsets = finite_vector(args.offsets, "--offsets")
     if len(offsets) > MAX_OFFSETS:  # each is a solve: 20,000 offsets took 44 s
         raise InputError(f"--offsets: at most {MAX_OFFSETS} values, got {len(offsets)}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -376,6 +377,10 @@ def _plan(args: argparse.Namespace):
     choose_kernels(problem_work([problem]))
     poses = {}
     for name, *xyz in args.workpiece_pose or ():
+        if name in poses:  # the last one used to win without a word
+            raise InputError(
+                f"--workpiece-pose {name} is given twice; give each workpiece one pose"
+            )
         try:
             numbers = [float(v) for v in xyz]
         except ValueError:
@@ -634,6 +639,13 @@ def run(args: argparse.Namespace) -> int:
         if not (args.fix or args.base_pose):
             raise InputError(_NO_DRIVE_TO_PLOT)
         check_output_file(args.drive_plot, (".png",), "drive plot", args.force)
+        if args.plot is not None and os.path.realpath(args.plot) == os.path.realpath(
+            args.drive_plot
+        ):
+            raise InputError(
+                f"--plot and --drive-plot both name {args.plot}: one picture would overwrite "
+                "the other; give each its own file"
+            )
     if args.arm is not None and args.lerobot is None:
         raise InputError(
             "--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR"
