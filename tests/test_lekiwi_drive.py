@@ -265,6 +265,7 @@ def test_tight_socket_is_reported_unreliable():
     r = place_base(problem, samples=1000)
     s = r.landing
     assert r.feasible and s.success_rate < 0.95 and s.limiting == "azimuth"
+    assert r.status == "not_robust" and "landings miss" in r.reason
     assert s.suggestions and any("marker" in t for t in s.suggestions)
 
 

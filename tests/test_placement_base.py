@@ -173,3 +173,30 @@ def test_the_scan_bounds_hold_and_pruning_keeps_the_seeds(monkeypatch, index):
         every = outer.distinct_seeds(outer.scan(search))
     assert [(c.combo, c.yaw) for c in pruned] == [(c.combo, c.yaw) for c in every]
     assert np.allclose([c.merit for c in pruned], [c.merit for c in every], atol=1e-7)
+
+
+def _valve_with_odometry(**std):
+    data = toml_data(FILES[0])
+    data["scene"]["mobile_base"]["odometry_std"].update(std)
+    return problem_from(data)
+
+
+def test_a_pose_most_landings_miss_is_not_robust():
+    """60 mm of odometry error sideways: the pose is exact (0.01 deg, 0.01 mm), but 46.3 %
+    of 2000 landings (seed 0) succeed, below the 95 % threshold: not_robust, and the reason
+    gives the rate and the threshold (the rate to 0.02)."""
+    r = place_base(_valve_with_odometry(x_mm=60.0, y_mm=60.0))
+    assert r.status == "not_robust" and r.feasible
+    assert r.landing.success_rate == pytest.approx(0.463, abs=0.02)
+    assert all(t.within_tolerance for t in r.targets)
+    assert max(math.degrees(t.approach_error_rad) for t in r.targets) < 0.01
+    assert r.reason.startswith("most landings miss: the plan works in ")
+    assert f"{100 * r.landing.success_rate:.1f} % of landings" in r.reason
+    assert "below the 95 % threshold" in r.reason
+
+
+def test_a_pose_most_landings_reach_stays_optimal():
+    """The shipped 10 mm: 99.9 % of landings succeed (>= 95 %), status optimal, no note."""
+    r = place_base(_valve_with_odometry())
+    assert r.landing.success_rate >= 0.95
+    assert r.status == "optimal" and r.reason == ""

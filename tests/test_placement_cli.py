@@ -123,3 +123,46 @@ def test_bad_options_give_one_line(capsys, tmp_path):
     )
     assert "--samples" in _one_line_error(capsys, ["base", str(WALL), "--samples", "0"])
     assert "no such file" in _one_line_error(capsys, ["place", str(tmp_path / "missing.toml")])
+
+
+VALVE = PROBLEMS / "fix_lekiwi_valve.toml"
+
+
+def _valve_odometry(tmp_path, x_mm: str, y_mm: str = "10.0"):
+    p = _edited(tmp_path, VALVE, r"^x_mm = 10\.0$", f"x_mm = {x_mm}", "odo.toml")
+    return _edited(tmp_path, p, r"^y_mm = 10\.0$", f"y_mm = {y_mm}", "odo.toml")
+
+
+def test_base_and_check_say_not_robust_when_most_landings_miss(capsys, tmp_path):
+    """46.3 % of the landings succeed (below 95 %): not_robust (still feasible: the pose
+    is exact) in planner base's JSON and text and in planner check's fix, with the rate."""
+    f = str(_valve_odometry(tmp_path, "60.0", "60.0"))
+    assert main(["base", f, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["status"] == "not_robust" and res["feasible"] is True
+    assert res["landing"]["success_rate"] == pytest.approx(0.463, abs=0.02)
+    assert res["landing"]["reliable"] is False
+    assert "most landings miss" in res["reason"] and "95 %" in res["reason"]
+    assert "most landings miss" in res["text"]
+    assert main(["base", f]) == 0
+    out = capsys.readouterr().out
+    assert "[not_robust]" in out and "most landings miss" in out
+    assert main(["check", f, "--json"]) == 0
+    fix = json.loads(capsys.readouterr().out)["results"][0]["fix"]
+    assert fix["status"] == "not_robust" and "most landings miss" in fix["text"]
+    assert main(["check", f]) == 0
+    assert "most landings miss" in " ".join(capsys.readouterr().out.split())
+
+
+def test_base_prints_no_infinite_figures(capsys, tmp_path):
+    """1 m of odometry error in x: nearly every landing leaves the target out of reach, so
+    there is no approach error p95; the text says so instead of 'inf deg'."""
+    f = str(_valve_odometry(tmp_path, "1000.0"))
+    assert main(["base", f]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert not re.search(r"\b(inf|nan)\b", out), out
+    assert "[not_robust]" in out and "no approach error p95" in out
+    assert main(["base", f, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["status"] == "not_robust" and res["landing"]["success_rate"] < 0.05
+    assert res["landing"]["approach_p95_deg"] is None

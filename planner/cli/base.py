@@ -34,11 +34,13 @@ scene's obstacles, stopping at its corners, within the speed and acceleration li
 With odometry_std (its drift grown with the drive) the landings are sampled: from each
 the arm re-solves its IK, and the share that meets every tolerance is the success rate
 ('works in N % of landings'); among the poses along the target's radial line the one
-with the highest rate is chosen. Below 95 % the output says what would help.
+with the highest rate is chosen. Below 95 % the status is not_robust: the pose is exact,
+but too many landings miss, and the output gives the rate and what would help.
 
 JSON (one object; schema in docs/json/base.schema.json): file, kind "base", status
-(optimal | not_robust | infeasible | unverified), feasible (true for optimal and
-not_robust), reason, text (the fix in words), current_pose and pose (x_m, y_m, yaw_deg),
+(optimal | not_robust | infeasible | unverified; not_robust: exact at the pose, but the
+landings' success rate is below 95 % or the reach margin is under two odometry standard
+deviations), feasible (true for optimal and not_robust), reason, text (the fix in words), current_pose and pose (x_m, y_m, yaw_deg),
 travel_m, pan_deg, margins (reach_mm, lateral_mm, pan_from_limits_deg,
 pan_from_middle_deg, keep_out_mm, ...), footprint_radius_mm, residual_after /
 residual_before (approach_error_deg, position_error_mm), odometry (predicted and

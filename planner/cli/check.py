@@ -42,7 +42,8 @@ When the file allows a fix (a workpiece placement region, a turntable, a LeKiwi 
 helper arm that holds the part), the fix is printed next to every marginal or impossible
 verdict. A LeKiwi base fix says how often it works: the share of the base's landings
 (odometry_std, grown with the drive) from which the arm, re-solving its IK, meets every
-tolerance, with suggestions below 95 %.
+tolerance; below 95 % the fix's status is not_robust, and its text says that too many
+landings miss, with the rate and suggestions.
 
 JSON (one object; schema in docs/json/check.schema.json): results, a list with one object
 per target: file, target, verdict, approach_error_deg, position_error_mm,

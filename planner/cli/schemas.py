@@ -610,7 +610,7 @@ class Diagnose(Strict):
 
 # --------------------------------------------------------------------- handover
 
-HandoverStatus = Literal["optimal", "not_robust", "infeasible", "unverified"]
+HandoverStatus = Literal[settings.PlacementStatus.words()]
 
 
 class HandoverErrors(Strict):

@@ -933,12 +933,18 @@ def place_base(
             )
     if landing is not None and landing.suggestions:
         landing = _fit_suggestions(model, best, landing)
-    reason = ""
+    why = []
     if status == PlacementStatus.NOT_ROBUST:
-        reason = (
+        why.append(
             f"the best pose keeps only {1000 * ev['t'][0]:.1f} mm of reach margin, less than the "
             f"{1000 * model.t_required:.0f} mm asked for (two standard deviations of the odometry)"
         )
+    if landing is not None and not landing.reliable:
+        # exact as planned, but the odometry makes the plan miss too often
+        if status == PlacementStatus.OPTIMAL:
+            status = PlacementStatus.NOT_ROBUST
+        why.insert(0, landing.shortfall_text())
+    reason = "; ".join(why)
     return BasePlacement(
         status=status,
         current=model.current,

@@ -14,7 +14,6 @@ from typing import Any
 from planner.model import Robot
 from planner.placement.base import place_base
 from planner.placement.fixture import place_fixture
-from planner.placement.landing import SUCCESS_THRESHOLD
 from planner.placement.report import pose_dict, residual_dict
 from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
 from planner.placement.turntable import choose_turntable_angle
@@ -118,10 +117,12 @@ class Fix:
         text = f"{what}; then {after}"
         if isinstance(r, BasePlacement) and r.landing is not None:
             s = r.landing
-            text += f"; {s.works_text()}"
-            if s.limiting != "none" and not s.reliable:
-                text += f" (limited by {s.limiting}; below {100 * SUCCESS_THRESHOLD:g} %, try: "
-                text += "; or ".join(s.suggestions) + ")"
+            if s.reliable:
+                text += f"; {s.works_text()}"
+            else:
+                text += f"; but {s.shortfall_text()}"
+                if s.suggestions:
+                    text += "; try: " + "; or ".join(s.suggestions)
         return text
 
     def landing(self) -> dict | None:

@@ -26,7 +26,8 @@ For comparison, ``open_loop_success_rate`` replays the planned joints unchanged 
 exported plan as it is): the tool point then misses by the landing's displacement of the
 tool, and a success needs the position within ``tolerance_mm`` too.
 
-Below :data:`SUCCESS_THRESHOLD` the result carries suggestions for what would help.
+Below :data:`SUCCESS_THRESHOLD` the base placement's status is ``not_robust`` and the
+result carries suggestions for what would help.
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ __all__ = [
 ]
 
 SUCCESS_THRESHOLD = 0.95
-"""Below this share of successful landings the verdict suggests what would help."""
+"""Below this share of successful landings the plan is ``not_robust`` (the base placement's
+status) and the result suggests what would help."""
 LANDING_CAUSES = ("azimuth", "pitch", "reach", "footprint")
 MAX_SAMPLES = 1_000_000
 
@@ -103,6 +105,26 @@ class LandingStats:
         pct = 100.0 * self.success_rate
         text = f"{pct:.0f}" if pct >= 99.95 or pct == 0 else f"{pct:.1f}"
         return f"works in {text} % of landings"
+
+    def shortfall_text(self) -> str:
+        """Below :data:`SUCCESS_THRESHOLD`, the shortfall in plain words ("most landings
+        miss: the plan works in 46.3 % of landings, below the 95 % threshold (most fail by
+        azimuth)"); "" at or above it."""
+        if self.reliable:
+            return ""
+        if self.success_rate == 0.0:
+            lead = "every landing misses"
+        elif self.success_rate < 0.5:
+            lead = "most landings miss"
+        else:
+            lead = "too many landings miss"
+        text = (
+            f"{lead}: the plan {self.works_text()}, below the "
+            f"{100 * SUCCESS_THRESHOLD:g} % threshold"
+        )
+        if self.limiting != "none":
+            text += f" (most fail by {self.limiting})"
+        return text
 
     def to_dict(self) -> dict:
         def deg(v):

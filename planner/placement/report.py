@@ -245,10 +245,18 @@ def base_drive_lines(result: BasePlacement) -> list[str]:
             f"landings: {s.works_text()} ({s.samples} samples, seed {s.seed}; the arm "
             f"re-solves its IK where the base lands; landing std "
             f"{1000 * s.std[0]:.1f} mm, {1000 * s.std[1]:.1f} mm, "
-            f"{math.degrees(s.std[2]):.2f} deg after the drive); approach error p95 "
-            f"{math.degrees(s.approach_p95_rad):.2f} deg; replayed open loop "
-            f"{100 * s.open_loop_success_rate:.1f} % (tool point p95 "
-            f"{1000 * s.open_loop_position_p95_m:.1f} mm)"
+            f"{math.degrees(s.std[2]):.2f} deg after the drive); "
+            + (
+                f"approach error p95 {math.degrees(s.approach_p95_rad):.2f} deg"
+                if math.isfinite(s.approach_p95_rad)
+                else "no approach error p95: over 5 % of landings leave a target out of reach"
+            )
+            + f"; replayed open loop {100 * s.open_loop_success_rate:.1f} % "
+            + (
+                f"(tool point p95 {1000 * s.open_loop_position_p95_m:.1f} mm)"
+                if math.isfinite(s.open_loop_position_p95_m)
+                else "(a target has no planned joints to replay)"
+            )
         )
         if s.limiting != "none":
             lines += _wrapped(

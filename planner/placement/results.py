@@ -5,7 +5,9 @@ Statuses:
 - ``optimal``: a pose was found, every target verified exact with exact IK, and the
   margins are robust to the stated placement error;
 - ``not_robust``: as optimal, but no pose keeps every target within tolerance under the
-  full stated error (the nominal pose is still exact);
+  full stated error (the nominal pose is still exact); for a LeKiwi base also when fewer
+  than :data:`~planner.placement.landing.SUCCESS_THRESHOLD` (95 %) of the sampled
+  landings meet every tolerance;
 - ``infeasible``: no pose makes every target exact; ``reason`` says which constraint
   stands in the way and by how much;
 - ``unverified``: the optimiser found a pose but exact IK did not confirm a target (a
