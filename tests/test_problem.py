@@ -826,3 +826,66 @@ def test_problem_errors_are_planner_errors():
     err = ProblemFileError("a.toml", "targets[0].point", "expected 3 numbers\nnot 2")
     assert str(err) == "a.toml: targets[0].point: expected 3 numbers not 2"
     assert (err.file, err.key) == ("a.toml", "targets[0].point")
+
+
+# ------------------------------------------------------------ bounds of placement inputs
+
+_LEKIWI = GOOD.replace('"so101"', '"lekiwi"') + "\n[scene.mobile_base]\nx = 0.0\ny = 0.0\n"
+
+
+@pytest.mark.parametrize(
+    ("line", "key", "words"),
+    [
+        ("x_mm = 1e6", "x_mm", "must be <= 1000, got 1e+06"),
+        ("y_mm = 1000.5", "y_mm", "must be <= 1000, got 1000.5"),
+        ("yaw_deg = 91", "yaw_deg", "must be <= 90, got 91"),
+        ("mm_per_m = 5000", "mm_per_m", "must be <= 1000, got 5000"),
+        ("yaw_deg_per_m = 100", "yaw_deg_per_m", "must be <= 90, got 100"),
+        ("yaw_deg_per_rad = 1e5", "yaw_deg_per_rad", "must be <= 90, got 100000"),
+        ("x_mm = nan", "x_mm", "expected a finite number, got nan"),
+        ("y_mm = -0.1", "y_mm", "must be >= 0, got -0.1"),
+    ],
+)
+def test_odometry_std_is_bounded(tmp_path, line, key, words):
+    text = _LEKIWI + f"\n[scene.mobile_base.odometry_std]\n{line}\n"
+    message = error_of(write(tmp_path, text))
+    assert f": scene.mobile_base.odometry_std.{key}: {words}" in message
+
+
+def test_odometry_std_at_its_bounds_loads(tmp_path):
+    text = _LEKIWI + (
+        "\n[scene.mobile_base.odometry_std]\nx_mm = 1000\ny_mm = 0\nyaw_deg = 90\n"
+        "mm_per_m = 1000\nyaw_deg_per_m = 90\nyaw_deg_per_rad = 90\n"
+    )
+    o = load_problem(write(tmp_path, text)).scene.mobile_base.odometry_std
+    assert (o.x_mm, o.yaw_deg, o.yaw_deg_per_rad) == (1000.0, 90.0, 90.0)
+
+
+def test_placement_and_grasp_yaw_errors_are_at_most_a_half_turn(tmp_path):
+    placed = GOOD + (
+        '\n[workpieces.hub]\nx = 0.3\ny = 0.0\n\n[workpieces.hub.placement]\n'
+        "region = [[0.2, -0.1], [0.4, -0.1], [0.4, 0.1], [0.2, 0.1]]\nerror_deg = V\n"
+    )
+    assert load_problem(write(tmp_path, placed.replace("= V", "= 180"))).workpieces["hub"]
+    message = error_of(write(tmp_path, placed.replace("= V", "= 1e5")))
+    assert ": workpieces.hub.placement.error_deg: must be <= 180, got 100000" in message
+    held = (PROBLEMS / "handover_mug_sideways.toml").read_text()
+    at = held.index("[workpieces.mug.held_by_helper]")
+    assert "error_deg = 3.0" in held[at:]
+    held = held[:at] + held[at:].replace("error_deg = 3.0", "error_deg = 181.0", 1)
+    message = error_of(write(tmp_path, held))
+    assert ": workpieces.mug.held_by_helper.error_deg: must be <= 180, got 181" in message
+
+
+def test_turntable_radius_covers_what_it_carries(tmp_path):
+    """A target 50 mm from the centre on a turntable of radius 1 mm: refused, the key and
+    the distance named (the shipped turntable's radius is 100 mm)."""
+    mug = (PROBLEMS / "fix_turntable_mug_sideways.toml").read_text()
+    assert load_problem(write(tmp_path, mug)).scene.turntable.radius == 0.10
+    small = mug.replace("radius = 0.10\n", "radius = 0.001\n", 1)
+    message = error_of(write(tmp_path, small))
+    assert ": scene.turntable.radius: 1 mm, but target 'grasp_handle' on workpiece 'mug'" in message
+    assert "is 50.0 mm from the turntable's centre" in message
+    off = GOOD + TURNTABLE.replace("x = 0.35", "x = 0.5")  # the origin 150 mm out
+    message = error_of(write(tmp_path, off))
+    assert "scene.turntable.radius: 100 mm, but workpiece 'mug''s origin is 150.0 mm" in message

@@ -261,6 +261,21 @@ KeepOuts = Annotated[
 """Keep-out polygons: at most MAX_KEEP_OUTS, MAX_KEEP_OUT_VERTICES vertices in all."""
 
 
+MAX_ERROR_DEG = 180.0
+"""Largest placement or grasp yaw error [deg] (``error_deg``): a half turn is already
+any yaw at all."""
+MAX_ODOMETRY_MM = 1000.0
+"""Largest odometry standard deviation in x or y [mm] (and per metre driven): a metre,
+beyond which the base has no idea where it stands."""
+MAX_ODOMETRY_DEG = 90.0
+"""Largest odometry standard deviation in yaw [deg] (and per metre driven, per radian
+turned): a quarter turn, beyond which the heading is unknown."""
+
+ErrorDeg = Annotated[NonNegative, Field(le=MAX_ERROR_DEG)]
+OdometryMm = Annotated[NonNegative, Field(le=MAX_ODOMETRY_MM)]
+OdometryDeg = Annotated[NonNegative, Field(le=MAX_ODOMETRY_DEG)]
+
+
 class _Table(BaseModel):
     """A TOML table: frozen, and unknown keys are rejected with a suggestion."""
 
@@ -414,7 +429,9 @@ class Placement(_Table):
         None, description="the allowed yaw [min, max] in degrees (any yaw if absent)"
     )
     error_mm: NonNegative = Field(0.0, description="the placement error in millimetres, >= 0")
-    error_deg: NonNegative = Field(0.0, description="the placement yaw error in degrees, >= 0")
+    error_deg: ErrorDeg = Field(
+        0.0, description=f"the placement yaw error in degrees, 0 to {MAX_ERROR_DEG:g}"
+    )
 
     @field_validator("yaw_range_deg")
     @classmethod
@@ -443,8 +460,10 @@ class HeldByHelper(_Table):
     error_mm: NonNegative = Field(
         0.0, description="how far the part may sit off the stated grasp, in millimetres, >= 0"
     )
-    error_deg: NonNegative = Field(
-        0.0, description="how far the part may be turned off the stated grasp, in degrees, >= 0"
+    error_deg: ErrorDeg = Field(
+        0.0,
+        description="how far the part may be turned off the stated grasp, in degrees, "
+        f"0 to {MAX_ERROR_DEG:g}",
     )
 
     def T_part_tool(self, jaw_sign: float = 1.0) -> np.ndarray:
@@ -629,19 +648,32 @@ class Turntable(_Table):
 
 
 class OdometryStd(_Table):
-    """Standard deviations of the mobile base's pose error after driving."""
+    """Standard deviations of the mobile base's pose error after driving, each from 0 to
+    :data:`MAX_ODOMETRY_MM` (lengths) or :data:`MAX_ODOMETRY_DEG` (yaw)."""
 
-    x_mm: NonNegative = Field(0.0, description="the standard deviation in x, mm, >= 0")
-    y_mm: NonNegative = Field(0.0, description="the standard deviation in y, mm, >= 0")
-    yaw_deg: NonNegative = Field(0.0, description="the standard deviation in yaw, deg, >= 0")
-    mm_per_m: NonNegative = Field(
-        0.0, description="added standard deviation in x and in y per metre driven, mm, >= 0"
+    x_mm: OdometryMm = Field(
+        0.0, description=f"the standard deviation in x, mm, 0 to {MAX_ODOMETRY_MM:g}"
     )
-    yaw_deg_per_m: NonNegative = Field(
-        0.0, description="added standard deviation in yaw per metre driven, deg, >= 0"
+    y_mm: OdometryMm = Field(
+        0.0, description=f"the standard deviation in y, mm, 0 to {MAX_ODOMETRY_MM:g}"
     )
-    yaw_deg_per_rad: NonNegative = Field(
-        0.0, description="added standard deviation in yaw per radian turned, deg, >= 0"
+    yaw_deg: OdometryDeg = Field(
+        0.0, description=f"the standard deviation in yaw, deg, 0 to {MAX_ODOMETRY_DEG:g}"
+    )
+    mm_per_m: OdometryMm = Field(
+        0.0,
+        description="added standard deviation in x and in y per metre driven, mm, "
+        f"0 to {MAX_ODOMETRY_MM:g}",
+    )
+    yaw_deg_per_m: OdometryDeg = Field(
+        0.0,
+        description="added standard deviation in yaw per metre driven, deg, "
+        f"0 to {MAX_ODOMETRY_DEG:g}",
+    )
+    yaw_deg_per_rad: OdometryDeg = Field(
+        0.0,
+        description="added standard deviation in yaw per radian turned, deg, "
+        f"0 to {MAX_ODOMETRY_DEG:g}",
     )
 
     def for_drive(self, distance_m: float, turn_rad: float) -> tuple[float, float, float]:
@@ -1069,6 +1101,43 @@ class Problem(_Table):
                 "helper arm moves only targets on it",
                 "helper_arm",
             )
+
+    @model_validator(mode="after")
+    def _turntable_carries_within_radius(self) -> Problem:
+        """What the turntable carries stands on its top: every carried workpiece's origin,
+        footprint and targets lie within ``radius`` of its centre (1 um of slack)."""
+        tt = self.scene.turntable
+        if tt is None:
+            return self
+        cx, cy = tt.centre
+        worst = (0.0, "")
+        for name in tt.carries:
+            w = self.workpieces[name]
+            if w.x is None or w.y is None:  # a held workpiece: refused elsewhere
+                continue
+            c, s = math.cos(math.radians(w.yaw_deg)), math.sin(math.radians(w.yaw_deg))
+            points = [((0.0, 0.0), f"workpiece {name!r}'s origin")]
+            points += [(v, f"workpiece {name!r}'s footprint") for v in w.footprint or ()]
+            points += [
+                (t.point[:2], f"target {t.name!r} on workpiece {name!r}")
+                for t in self.targets
+                if t.frame == name
+            ]
+            for (px, py), what in points:
+                d = math.hypot(w.x + c * px - s * py - cx, w.y + s * px + c * py - cy)
+                if d > worst[0]:
+                    worst = (d, what)
+        d, what = worst
+        if d > tt.radius + 1e-6:
+            raise _fail(
+                f"{1000 * tt.radius:g} mm, but {what} is {1000 * d:.1f} mm from the turntable's "
+                "centre: what the turntable carries stands on its top; give its real radius "
+                f"(at least {d:.4g} m), or carry the workpiece nearer the centre",
+                "scene",
+                "turntable",
+                "radius",
+            )
+        return self
 
     @property
     def held_workpiece(self) -> str | None:
