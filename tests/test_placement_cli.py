@@ -166,3 +166,28 @@ def test_base_prints_no_infinite_figures(capsys, tmp_path):
     res = json.loads(capsys.readouterr().out)
     assert res["status"] == "not_robust" and res["landing"]["success_rate"] < 0.05
     assert res["landing"]["approach_p95_deg"] is None
+
+
+def test_fix_yaws_are_wrapped_into_a_half_turn_either_way(capsys, tmp_path):
+    """A hub that stands at yaw 370 deg (10 deg) is turned +57.0 deg to 67.0 deg (was
+    printed 427.0 deg); a base heading 1e6 deg (-80 deg) is driven to -89.9 deg (was
+    999990.064). Yaws to 0.05 deg in the text and 0.01 deg in the JSON."""
+    f = str(_edited(tmp_path, SIDE, r"^yaw_deg = 10\.0$", "yaw_deg = 370.0", "hub.toml"))
+    assert main(["place", f, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    res = res["fixes"][0] if "fixes" in res else res
+    assert -180.0 < res["pose"]["yaw_deg"] <= 180.0
+    assert res["pose"]["yaw_deg"] == pytest.approx(67.0, abs=0.05)
+    assert res["current_pose"]["yaw_deg"] == pytest.approx(10.0, abs=1e-9)
+    assert res["turn_deg"] == pytest.approx(57.0, abs=0.05)
+    assert "yaw 67.0 deg" in res["text"]
+    assert main(["place", f]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "67.0 deg (move" in out and "427" not in out and "370" not in out
+    b = str(_edited(tmp_path, VALVE, r"^yaw_deg = 0\.0$", "yaw_deg = 1e6", "base.toml"))
+    assert main(["base", b, "--json", "--samples", "200"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["pose"]["yaw_deg"] == pytest.approx(-89.94, abs=0.01)
+    assert res["current_pose"]["yaw_deg"] == pytest.approx(-80.0, abs=1e-9)
+    assert all(-180.0 < w["yaw_deg"] <= 180.0 for w in res["drive"]["waypoints"])
+    assert "yaw -89.9 deg" in res["text"] and "99999" not in json.dumps(res["pose"])

@@ -40,7 +40,7 @@ but too many landings miss, and the output gives the rate and what would help.
 JSON (one object; schema in docs/json/base.schema.json): file, kind "base", status
 (optimal | not_robust | infeasible | unverified; not_robust: exact at the pose, but the
 landings' success rate is below 95 % or the reach margin is under two odometry standard
-deviations), feasible (true for optimal and not_robust), reason, text (the fix in words), current_pose and pose (x_m, y_m, yaw_deg),
+deviations), feasible (true for optimal and not_robust), reason, text (the fix in words), current_pose and pose (x_m, y_m, yaw_deg, wrapped into (-180, 180]),
 travel_m, pan_deg, margins (reach_mm, lateral_mm, pan_from_limits_deg,
 pan_from_middle_deg, keep_out_mm, ...), footprint_radius_mm, residual_after /
 residual_before (approach_error_deg, position_error_mm), odometry (predicted and

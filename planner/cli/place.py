@@ -37,8 +37,8 @@ answer is checked with exact IK at the new pose.
 JSON (one object; schema in docs/json/place.schema.json): file, and fixes, a list with
 one object per fix: file, kind (fixture | turntable), status (optimal | not_robust |
 infeasible | unverified), feasible (true for optimal and not_robust), reason, text (the
-fix in words), for a fixture workpiece, current_pose and pose (x_m, y_m, yaw_deg),
-move_mm, turn_deg and placement_error (position_mm, yaw_deg), or for a turntable
+fix in words), for a fixture workpiece, current_pose and pose (x_m, y_m, yaw_deg; yaws
+printed and in JSON wrapped into (-180, 180]), move_mm, turn_deg and placement_error (position_mm, yaw_deg), or for a turntable
 current_angle_deg, angle_deg, rotation_deg, feasible_intervals_deg and margin_deg (to
 the nearest interval end), margins (reach_mm, lateral_mm, pan_from_limits_deg,
 keep_out_mm, ...), residual_after / residual_before (approach_error_deg,

@@ -15,7 +15,12 @@ from planner.model import Robot
 from planner.placement.base import place_base
 from planner.placement.fixture import place_fixture
 from planner.placement.report import pose_dict, residual_dict
-from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.placement.results import (
+    BasePlacement,
+    FixturePlacement,
+    TurntableSolution,
+    heading_deg,
+)
 from planner.placement.turntable import choose_turntable_angle
 from planner.problem import Problem, fix_kinds, robot_for
 
@@ -98,7 +103,7 @@ class Fix:
         if isinstance(r, FixturePlacement) and r.pose is not None:
             x, y, yaw = r.pose
             what = (
-                f"put {r.workpiece!r} at x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
+                f"put {r.workpiece!r} at x {x:.3f} m, y {y:.3f} m, yaw {heading_deg(yaw, 1):.1f} deg "
                 f"(move {1000 * r.move_m:.0f} mm, turn {math.degrees(r.turn_rad):+.1f} deg)"
             )
         elif isinstance(r, TurntableSolution):
@@ -109,7 +114,7 @@ class Fix:
         elif isinstance(r, BasePlacement) and r.pose is not None:
             x, y, yaw = r.pose
             what = (
-                f"drive the base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
+                f"drive the base to x {x:.3f} m, y {y:.3f} m, yaw {heading_deg(yaw, 1):.1f} deg "
                 f"(travel {r.travel_m:.2f} m)"
             )
         else:

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import math
 
-from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.placement.results import (
+    BasePlacement,
+    FixturePlacement,
+    TurntableSolution,
+    heading_deg,
+)
 
 __all__ = ["base_drive_lines", "pose_dict", "residual_dict", "result_dict", "result_lines"]
 
@@ -25,10 +30,12 @@ def _mm(v):
 
 
 def pose_dict(p) -> dict | None:
-    """``(x [m], y [m], yaw [rad])`` as ``{"x_m", "y_m", "yaw_deg"}`` (None stays None)."""
+    """``(x [m], y [m], yaw [rad])`` as ``{"x_m", "y_m", "yaw_deg"}``, the yaw wrapped into
+    (-180, 180] deg (None stays None)."""
     if p is None:
         return None
-    return {"x_m": _r(p[0], 5), "y_m": _r(p[1], 5), "yaw_deg": _deg(p[2])}
+    yaw = heading_deg(p[2]) if math.isfinite(p[2]) else None
+    return {"x_m": _r(p[0], 5), "y_m": _r(p[1], 5), "yaw_deg": yaw}
 
 
 def residual_dict(checks) -> dict | None:

@@ -31,6 +31,7 @@ __all__ = [
     "BasePlacement",
     "OdometrySpread",
     "STATUSES",
+    "heading_deg",
 ]
 
 STATUSES = PlacementStatus.words()
@@ -314,7 +315,7 @@ class BasePlacement:
             "turn_deg": _deg(d.turn_rad),
             "duration_ms": round(1000 * d.duration_s, 1),
             "waypoints": [
-                {"x_m": round(float(w[0]), 5), "y_m": round(float(w[1]), 5), "yaw_deg": _deg(w[2])}
+                {"x_m": round(float(w[0]), 5), "y_m": round(float(w[1]), 5), "yaw_deg": heading_deg(w[2])}
                 for w in d.waypoints
             ],
             "footprint_radius_mm": _mm(d.footprint_radius_m),
@@ -328,6 +329,13 @@ class BasePlacement:
                 "yaw_accel_deg_s2": _deg(lim.yaw_accel_rad_s2),
             },
         }
+
+
+def heading_deg(yaw_rad: float, ndigits: int = 4) -> float:
+    """A heading [rad] in degrees, rounded to ``ndigits`` and wrapped into (-180, 180]
+    (after the rounding, so that -179.99999 shows as 180, not -180)."""
+    d = round(math.degrees(float(yaw_rad)), ndigits)
+    return round(d - 360.0 * math.ceil((d - 180.0) / 360.0), ndigits) + 0.0  # no -0.0
 
 
 def _wrap(a: float) -> float:

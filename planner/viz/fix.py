@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from planner.errors import InputError
 from planner.model import Robot
+from planner.placement.results import heading_deg
 
 __all__ = ["SceneMove", "find_fix", "fix_markdown", "scene_move"]
 
@@ -74,7 +75,7 @@ class SceneMove:
         if not self.feasible:
             return []
         lines = [
-            f"{name!r} to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg"
+            f"{name!r} to x {x:.3f} m, y {y:.3f} m, yaw {heading_deg(yaw, 1):.1f} deg"
             for name, (_, (x, y, yaw)) in self.workpieces.items()
         ]
         if self.turntable is not None:
@@ -85,7 +86,7 @@ class SceneMove:
             )
         if self.base is not None:
             x, y, yaw = self.base[1]
-            lines.append(f"base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg")
+            lines.append(f"base to x {x:.3f} m, y {y:.3f} m, yaw {heading_deg(yaw, 1):.1f} deg")
         return lines
 
     def base_pose(self, s: float) -> Pose | None:
