@@ -191,3 +191,50 @@ def test_fix_yaws_are_wrapped_into_a_half_turn_either_way(capsys, tmp_path):
     assert res["current_pose"]["yaw_deg"] == pytest.approx(-80.0, abs=1e-9)
     assert all(-180.0 < w["yaw_deg"] <= 180.0 for w in res["drive"]["waypoints"])
     assert "yaw -89.9 deg" in res["text"] and "99999" not in json.dumps(res["pose"])
+
+
+_KEEP_OUTS = re.compile(r"(?s)^keep_outs = \[\n.*?^\]$", re.M)
+
+
+def test_infeasible_placements_name_the_real_reason(capsys, tmp_path):
+    """One target, so never 'together with the others': a keep-out over the whole region
+    and a footprint of 6 x 10 m (metres for centimetres) are said to cover the region."""
+    covered = _edited(
+        tmp_path,
+        SIDE,
+        _KEEP_OUTS.pattern,
+        "keep_outs = [[[0.1, -0.3], [0.5, -0.3], [0.5, 0.3], [0.1, 0.3]]]",
+        "cover.toml",
+    )
+    big = _edited(
+        tmp_path,
+        SIDE,
+        r"^footprint = .*$",
+        "footprint = [[-3,-5],[3,-5],[3,5],[-3,5]]",
+        "big.toml",
+    )
+    for f, extra in ((covered, ""), (big, "6 x 10 m, is larger than the region")):
+        assert main(["place", str(f), "--json"]) == 0
+        res = json.loads(capsys.readouterr().out)["fixes"][0]
+        assert res["status"] == "infeasible"
+        assert "the keep-outs cover the placement region" in res["reason"]
+        assert extra in res["reason"]
+        assert "together with the others" not in res["reason"]
+        assert "outside the placement region" not in res["reason"]
+
+
+def test_a_turntable_range_that_misses_the_working_angles_says_so(capsys, tmp_path):
+    """range_deg [0, 45] while the mug works at 88.7-91.3 deg (to 0.1 deg): the reason
+    gives those angles and the range, not 'never radial'."""
+    f = _edited(tmp_path, MUG, r"^range_deg = .*$", "range_deg = [0.0, 45.0]", "tt.toml")
+    assert main(["place", str(f), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)["fixes"][0]
+    assert res["status"] == "infeasible" and "never radial" not in res["reason"]
+    m = re.search(
+        r"\(([-\d.]+)\.\.([-\d.]+) deg\) lie outside the turntable's range_deg "
+        r"\[0, 45\]",
+        res["reason"],
+    )
+    assert m, res["reason"]
+    assert float(m.group(1)) == pytest.approx(88.7, abs=0.1)
+    assert float(m.group(2)) == pytest.approx(91.3, abs=0.1)

@@ -863,7 +863,7 @@ def test_odometry_std_at_its_bounds_loads(tmp_path):
 
 def test_placement_and_grasp_yaw_errors_are_at_most_a_half_turn(tmp_path):
     placed = GOOD + (
-        '\n[workpieces.hub]\nx = 0.3\ny = 0.0\n\n[workpieces.hub.placement]\n'
+        "\n[workpieces.hub]\nx = 0.3\ny = 0.0\n\n[workpieces.hub.placement]\n"
         "region = [[0.2, -0.1], [0.4, -0.1], [0.4, 0.1], [0.2, 0.1]]\nerror_deg = V\n"
     )
     assert load_problem(write(tmp_path, placed.replace("= V", "= 180"))).workpieces["hub"]

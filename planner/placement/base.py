@@ -1111,5 +1111,12 @@ def _reason(model, c: Candidate) -> str:
     text = _GROUP_TEXT.get(kind, name).format(
         n=who, r=1000 * model.base_radius, m=1000 * model.margin
     )
+    if kind in ("reach", "lateral") and len(model.targets) == 1:
+        # the base's yaw makes one target radial and in reach from somewhere: what stands
+        # in the way is where the base may stand
+        text = (
+            f"target {who!r} cannot be made radial and in reach from any base pose inside "
+            "the floor region with the footprint clear of the keep-outs and obstacles"
+        )
     unit, amount = ("deg", math.degrees(v)) if kind == "pan" else ("mm", 1000 * v)
     return f"{text} (short by {amount:.1f} {unit} at the best pose found)"

@@ -1143,11 +1143,63 @@ _GROUP_TEXT = {
 }
 
 
+_COVER_GRID = 40
+"""Origins per side of the grid over the region, and yaws (over the allowed range), at
+which the diagnosis looks for a footprint clear of the keep-outs."""
+
+
+def _covered_reason(model) -> str:
+    """When the keep-outs leave no room in the region (whatever the targets): the reason,
+    else "". Looked for on a grid of origins inside the region and yaws; a gap narrower
+    than the grid is missed, and then the targets' reason is given."""
+    keep = model.keep_outs
+    if not len(keep):
+        return ""
+    V = np.asarray(model.region, dtype=float)
+    (x0, y0), (x1, y1) = V.min(axis=0), V.max(axis=0)
+    gx, gy = np.meshgrid(np.linspace(x0, x1, _COVER_GRID), np.linspace(y0, y1, _COVER_GRID))
+    o = np.column_stack([gx.ravel(), gy.ravel()])
+    o = o[[any(np.all(A @ p - b <= 1e-9) for A, b, _ in model.region_pieces) for p in o]]
+    if not len(o):
+        return ""
+    lo, hi = model.yaw_range or (0.0, 2 * math.pi)
+    for th in np.linspace(lo, hi, _COVER_GRID):
+        owners, gaps = _keep_out_gaps(model, o, np.full(len(o), th), 0.0)
+        if not len(owners) or (gaps.min(axis=1) >= 0.0).any():
+            return ""  # some pose clears every keep-out
+    size = ""
+    F = model.problem.workpieces[model.workpiece].footprint
+    if F is not None:
+        w, h = np.ptp(np.asarray(F, dtype=float), axis=0)
+        if max(w, h) > max(x1 - x0, y1 - y0):
+            size = (
+                f" (its footprint, {w:.3g} x {h:.3g} m, is larger than the region; "
+                "footprints are in metres)"
+            )
+    return (
+        f"the keep-outs cover the placement region: {model.workpiece!r} overlaps a keep-out "
+        f"wherever its origin stands in the region{size}"
+    )
+
+
+_ALONE_TEXT = (
+    "target {n!r} cannot be made radial and in reach from any pose inside the placement "
+    "region and clear of the keep-outs{yaws}"
+)
+
+
 def _reason(model, c: Candidate) -> str:
+    covered = _covered_reason(model)
+    if covered:
+        return f"no placement exists: {covered}"
     groups = c.info["groups"]
     name, v = max(((k, float(a[0])) for k, a in groups.items()), key=lambda kv: kv[1])
     kind, _, who = name.partition(":")
     text = _GROUP_TEXT.get(kind, name).format(n=who)
+    if kind in ("reach", "lateral") and len(model.movable) == 1:
+        # one target alone can always be made radial and in reach by the pose: what stands
+        # in the way is where the pose may go
+        text = _ALONE_TEXT.format(n=who, yaws=" at the allowed yaws" if model.yaw_range else "")
     unit = "deg" if kind == "pan" else "mm"
     amount = math.degrees(v) if kind == "pan" else 1000 * v
     return f"no placement exists: {text} (short by {amount:.1f} {unit} at the best pose found)"

@@ -315,7 +315,11 @@ class BasePlacement:
             "turn_deg": _deg(d.turn_rad),
             "duration_ms": round(1000 * d.duration_s, 1),
             "waypoints": [
-                {"x_m": round(float(w[0]), 5), "y_m": round(float(w[1]), 5), "yaw_deg": heading_deg(w[2])}
+                {
+                    "x_m": round(float(w[0]), 5),
+                    "y_m": round(float(w[1]), 5),
+                    "yaw_deg": heading_deg(w[2]),
+                }
                 for w in d.waypoints
             ],
             "footprint_radius_mm": _mm(d.footprint_radius_m),

@@ -385,7 +385,7 @@ def choose_turntable_angle(
                 "reach it with that approach, whatever the turn"
             )
         else:
-            why = _infeasible_reason(model)
+            why = _outside_range_reason(model) or _infeasible_reason(model)
         return TurntableSolution(
             PlacementStatus.INFEASIBLE,
             tt.angle_deg,
@@ -486,6 +486,29 @@ def _margins_at(model, D) -> dict:
         "lateral_m": lat,
         "reach_by_target_m": reach,
     }
+
+
+def _outside_range_reason(model) -> str:
+    """When angles outside ``range_deg`` would work: which (the exact intervals over the
+    whole turn, in the turntable's degrees), else ""."""
+    tt = model["turntable"]
+    lo_r, hi_r = -math.pi, math.pi
+    full = {**model, "range": (lo_r, hi_r)}
+    total = [(lo_r, hi_r)]
+    for ct in model["carried"]:
+        total = _intersect(total, _target_intervals(full, ct))
+    ivs = _refine(full, total, lo_r, hi_r)
+    if not ivs:
+        return ""
+    shown = ", ".join(
+        f"{tt.angle_deg + math.degrees(a):.1f}..{tt.angle_deg + math.degrees(b):.1f}"
+        for a, b in ivs
+    )
+    lo, hi = tt.range_deg
+    return (
+        f"the angles that make every target exact ({shown} deg) lie outside the turntable's "
+        f"range_deg [{lo:g}, {hi:g}]; widen the range to include them"
+    )
 
 
 def _infeasible_reason(model) -> str:
