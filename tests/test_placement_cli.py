@@ -123,3 +123,118 @@ def test_bad_options_give_one_line(capsys, tmp_path):
     )
     assert "--samples" in _one_line_error(capsys, ["base", str(WALL), "--samples", "0"])
     assert "no such file" in _one_line_error(capsys, ["place", str(tmp_path / "missing.toml")])
+
+
+VALVE = PROBLEMS / "fix_lekiwi_valve.toml"
+
+
+def _valve_odometry(tmp_path, x_mm: str, y_mm: str = "10.0"):
+    p = _edited(tmp_path, VALVE, r"^x_mm = 10\.0$", f"x_mm = {x_mm}", "odo.toml")
+    return _edited(tmp_path, p, r"^y_mm = 10\.0$", f"y_mm = {y_mm}", "odo.toml")
+
+
+def test_base_and_check_say_not_robust_when_most_landings_miss(capsys, tmp_path):
+    """46.3 % of the landings succeed (below 95 %): not_robust (still feasible: the pose
+    is exact) in planner base's JSON and text and in planner check's fix, with the rate."""
+    f = str(_valve_odometry(tmp_path, "60.0", "60.0"))
+    assert main(["base", f, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["status"] == "not_robust" and res["feasible"] is True
+    assert res["landing"]["success_rate"] == pytest.approx(0.463, abs=0.02)
+    assert res["landing"]["reliable"] is False
+    assert "most landings miss" in res["reason"] and "95 %" in res["reason"]
+    assert "most landings miss" in res["text"]
+    assert main(["base", f]) == 0
+    out = capsys.readouterr().out
+    assert "[not_robust]" in out and "most landings miss" in out
+    assert main(["check", f, "--json"]) == 0
+    fix = json.loads(capsys.readouterr().out)["results"][0]["fix"]
+    assert fix["status"] == "not_robust" and "most landings miss" in fix["text"]
+    assert main(["check", f]) == 0
+    assert "most landings miss" in " ".join(capsys.readouterr().out.split())
+
+
+def test_base_prints_no_infinite_figures(capsys, tmp_path):
+    """1 m of odometry error in x: nearly every landing leaves the target out of reach, so
+    there is no approach error p95; the text says so instead of 'inf deg'."""
+    f = str(_valve_odometry(tmp_path, "1000.0"))
+    assert main(["base", f]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert not re.search(r"\b(inf|nan)\b", out), out
+    assert "[not_robust]" in out and "no approach error p95" in out
+    assert main(["base", f, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["status"] == "not_robust" and res["landing"]["success_rate"] < 0.05
+    assert res["landing"]["approach_p95_deg"] is None
+
+
+def test_fix_yaws_are_wrapped_into_a_half_turn_either_way(capsys, tmp_path):
+    """A hub that stands at yaw 370 deg (10 deg) is turned +57.0 deg to 67.0 deg (was
+    printed 427.0 deg); a base heading 1e6 deg (-80 deg) is driven to -89.9 deg (was
+    999990.064). Yaws to 0.05 deg in the text and 0.01 deg in the JSON."""
+    f = str(_edited(tmp_path, SIDE, r"^yaw_deg = 10\.0$", "yaw_deg = 370.0", "hub.toml"))
+    assert main(["place", f, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    res = res["fixes"][0] if "fixes" in res else res
+    assert -180.0 < res["pose"]["yaw_deg"] <= 180.0
+    assert res["pose"]["yaw_deg"] == pytest.approx(67.0, abs=0.05)
+    assert res["current_pose"]["yaw_deg"] == pytest.approx(10.0, abs=1e-9)
+    assert res["turn_deg"] == pytest.approx(57.0, abs=0.05)
+    assert "yaw 67.0 deg" in res["text"]
+    assert main(["place", f]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "67.0 deg (move" in out and "427" not in out and "370" not in out
+    b = str(_edited(tmp_path, VALVE, r"^yaw_deg = 0\.0$", "yaw_deg = 1e6", "base.toml"))
+    assert main(["base", b, "--json", "--samples", "200"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["pose"]["yaw_deg"] == pytest.approx(-89.94, abs=0.01)
+    assert res["current_pose"]["yaw_deg"] == pytest.approx(-80.0, abs=1e-9)
+    assert all(-180.0 < w["yaw_deg"] <= 180.0 for w in res["drive"]["waypoints"])
+    assert "yaw -89.9 deg" in res["text"] and "99999" not in json.dumps(res["pose"])
+
+
+_KEEP_OUTS = re.compile(r"(?s)^keep_outs = \[\n.*?^\]$", re.M)
+
+
+def test_infeasible_placements_name_the_real_reason(capsys, tmp_path):
+    """One target, so never 'together with the others': a keep-out over the whole region
+    and a footprint of 6 x 10 m (metres for centimetres) are said to cover the region."""
+    covered = _edited(
+        tmp_path,
+        SIDE,
+        _KEEP_OUTS.pattern,
+        "keep_outs = [[[0.1, -0.3], [0.5, -0.3], [0.5, 0.3], [0.1, 0.3]]]",
+        "cover.toml",
+    )
+    big = _edited(
+        tmp_path,
+        SIDE,
+        r"^footprint = .*$",
+        "footprint = [[-3,-5],[3,-5],[3,5],[-3,5]]",
+        "big.toml",
+    )
+    for f, extra in ((covered, ""), (big, "6 x 10 m, is larger than the region")):
+        assert main(["place", str(f), "--json"]) == 0
+        res = json.loads(capsys.readouterr().out)["fixes"][0]
+        assert res["status"] == "infeasible"
+        assert "the keep-outs cover the placement region" in res["reason"]
+        assert extra in res["reason"]
+        assert "together with the others" not in res["reason"]
+        assert "outside the placement region" not in res["reason"]
+
+
+def test_a_turntable_range_that_misses_the_working_angles_says_so(capsys, tmp_path):
+    """range_deg [0, 45] while the mug works at 88.7-91.3 deg (to 0.1 deg): the reason
+    gives those angles and the range, not 'never radial'."""
+    f = _edited(tmp_path, MUG, r"^range_deg = .*$", "range_deg = [0.0, 45.0]", "tt.toml")
+    assert main(["place", str(f), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)["fixes"][0]
+    assert res["status"] == "infeasible" and "never radial" not in res["reason"]
+    m = re.search(
+        r"\(([-\d.]+)\.\.([-\d.]+) deg\) lie outside the turntable's range_deg "
+        r"\[0, 45\]",
+        res["reason"],
+    )
+    assert m, res["reason"]
+    assert float(m.group(1)) == pytest.approx(88.7, abs=0.1)
+    assert float(m.group(2)) == pytest.approx(91.3, abs=0.1)

@@ -933,12 +933,18 @@ def place_base(
             )
     if landing is not None and landing.suggestions:
         landing = _fit_suggestions(model, best, landing)
-    reason = ""
+    why = []
     if status == PlacementStatus.NOT_ROBUST:
-        reason = (
+        why.append(
             f"the best pose keeps only {1000 * ev['t'][0]:.1f} mm of reach margin, less than the "
             f"{1000 * model.t_required:.0f} mm asked for (two standard deviations of the odometry)"
         )
+    if landing is not None and not landing.reliable:
+        # exact as planned, but the odometry makes the plan miss too often
+        if status == PlacementStatus.OPTIMAL:
+            status = PlacementStatus.NOT_ROBUST
+        why.insert(0, landing.shortfall_text())
+    reason = "; ".join(why)
     return BasePlacement(
         status=status,
         current=model.current,
@@ -1105,5 +1111,12 @@ def _reason(model, c: Candidate) -> str:
     text = _GROUP_TEXT.get(kind, name).format(
         n=who, r=1000 * model.base_radius, m=1000 * model.margin
     )
+    if kind in ("reach", "lateral") and len(model.targets) == 1:
+        # the base's yaw makes one target radial and in reach from somewhere: what stands
+        # in the way is where the base may stand
+        text = (
+            f"target {who!r} cannot be made radial and in reach from any base pose inside "
+            "the floor region with the footprint clear of the keep-outs and obstacles"
+        )
     unit, amount = ("deg", math.degrees(v)) if kind == "pan" else ("mm", 1000 * v)
     return f"{text} (short by {amount:.1f} {unit} at the best pose found)"

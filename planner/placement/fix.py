@@ -14,9 +14,13 @@ from typing import Any
 from planner.model import Robot
 from planner.placement.base import place_base
 from planner.placement.fixture import place_fixture
-from planner.placement.landing import SUCCESS_THRESHOLD
 from planner.placement.report import pose_dict, residual_dict
-from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.placement.results import (
+    BasePlacement,
+    FixturePlacement,
+    TurntableSolution,
+    heading_deg,
+)
 from planner.placement.turntable import choose_turntable_angle
 from planner.problem import Problem, fix_kinds, robot_for
 
@@ -99,7 +103,7 @@ class Fix:
         if isinstance(r, FixturePlacement) and r.pose is not None:
             x, y, yaw = r.pose
             what = (
-                f"put {r.workpiece!r} at x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
+                f"put {r.workpiece!r} at x {x:.3f} m, y {y:.3f} m, yaw {heading_deg(yaw, 1):.1f} deg "
                 f"(move {1000 * r.move_m:.0f} mm, turn {math.degrees(r.turn_rad):+.1f} deg)"
             )
         elif isinstance(r, TurntableSolution):
@@ -110,7 +114,7 @@ class Fix:
         elif isinstance(r, BasePlacement) and r.pose is not None:
             x, y, yaw = r.pose
             what = (
-                f"drive the base to x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg "
+                f"drive the base to x {x:.3f} m, y {y:.3f} m, yaw {heading_deg(yaw, 1):.1f} deg "
                 f"(travel {r.travel_m:.2f} m)"
             )
         else:
@@ -118,10 +122,12 @@ class Fix:
         text = f"{what}; then {after}"
         if isinstance(r, BasePlacement) and r.landing is not None:
             s = r.landing
-            text += f"; {s.works_text()}"
-            if s.limiting != "none" and not s.reliable:
-                text += f" (limited by {s.limiting}; below {100 * SUCCESS_THRESHOLD:g} %, try: "
-                text += "; or ".join(s.suggestions) + ")"
+            if s.reliable:
+                text += f"; {s.works_text()}"
+            else:
+                text += f"; but {s.shortfall_text()}"
+                if s.suggestions:
+                    text += "; try: " + "; or ".join(s.suggestions)
         return text
 
     def landing(self) -> dict | None:

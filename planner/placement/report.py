@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import math
 
-from planner.placement.results import BasePlacement, FixturePlacement, TurntableSolution
+from planner.placement.results import (
+    BasePlacement,
+    FixturePlacement,
+    TurntableSolution,
+    heading_deg,
+)
 
 __all__ = ["base_drive_lines", "pose_dict", "residual_dict", "result_dict", "result_lines"]
 
@@ -25,10 +30,12 @@ def _mm(v):
 
 
 def pose_dict(p) -> dict | None:
-    """``(x [m], y [m], yaw [rad])`` as ``{"x_m", "y_m", "yaw_deg"}`` (None stays None)."""
+    """``(x [m], y [m], yaw [rad])`` as ``{"x_m", "y_m", "yaw_deg"}``, the yaw wrapped into
+    (-180, 180] deg (None stays None)."""
     if p is None:
         return None
-    return {"x_m": _r(p[0], 5), "y_m": _r(p[1], 5), "yaw_deg": _deg(p[2])}
+    yaw = heading_deg(p[2]) if math.isfinite(p[2]) else None
+    return {"x_m": _r(p[0], 5), "y_m": _r(p[1], 5), "yaw_deg": yaw}
 
 
 def residual_dict(checks) -> dict | None:
@@ -245,10 +252,18 @@ def base_drive_lines(result: BasePlacement) -> list[str]:
             f"landings: {s.works_text()} ({s.samples} samples, seed {s.seed}; the arm "
             f"re-solves its IK where the base lands; landing std "
             f"{1000 * s.std[0]:.1f} mm, {1000 * s.std[1]:.1f} mm, "
-            f"{math.degrees(s.std[2]):.2f} deg after the drive); approach error p95 "
-            f"{math.degrees(s.approach_p95_rad):.2f} deg; replayed open loop "
-            f"{100 * s.open_loop_success_rate:.1f} % (tool point p95 "
-            f"{1000 * s.open_loop_position_p95_m:.1f} mm)"
+            f"{math.degrees(s.std[2]):.2f} deg after the drive); "
+            + (
+                f"approach error p95 {math.degrees(s.approach_p95_rad):.2f} deg"
+                if math.isfinite(s.approach_p95_rad)
+                else "no approach error p95: over 5 % of landings leave a target out of reach"
+            )
+            + f"; replayed open loop {100 * s.open_loop_success_rate:.1f} % "
+            + (
+                f"(tool point p95 {1000 * s.open_loop_position_p95_m:.1f} mm)"
+                if math.isfinite(s.open_loop_position_p95_m)
+                else "(a target has no planned joints to replay)"
+            )
         )
         if s.limiting != "none":
             lines += _wrapped(
