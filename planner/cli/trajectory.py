@@ -749,7 +749,9 @@ def _drive_summary(drive, replayed) -> dict:
     from planner.placement import BasePlacement
     from planner.settings import PlacementStatus
 
-    d = BasePlacement(PlacementStatus.OPTIMAL, drive.start, drive.goal, 0.0, (), {}, 0.0, drive=drive)
+    d = BasePlacement(
+        PlacementStatus.OPTIMAL, drive.start, drive.goal, 0.0, (), {}, 0.0, drive=drive
+    )
     return {**d.drive_dict(), "replay": replayed.to_dict()}
 
 
