@@ -93,6 +93,19 @@ BAD = [
         TEXT.replace('side = "left"', 'side = "left"\nstart_deg = { wrist_flex = 1e9 }'),
         "helper_arm.start_deg.wrist_flex",
     ),
+    # millimetres for metres, named at their own key (the solve used to blame a target)
+    (
+        TEXT.replace("base = { x = 0.0, y = 0.40,", "base = { x = 0.0, y = 400,"),
+        "helper_arm.base: 0 400 0 puts its distance from the robot base at 400.0 m",
+    ),
+    (
+        TEXT.replace("point = [0.0, -0.03, 0.06]", "point = [0.0, -30, 60]"),
+        "workpieces.hub.held_by_helper.point: 0 -30 60 puts the grasp point's distance",
+    ),
+    (
+        TEXT.replace("error_mm = 2.0", "error_mm = 6000"),
+        "workpieces.hub.held_by_helper.error_mm: must be <= 500",
+    ),
 ]
 
 

@@ -271,7 +271,15 @@ MAX_ODOMETRY_DEG = 90.0
 """Largest odometry standard deviation in yaw [deg] (and per metre driven, per radian
 turned): a quarter turn, beyond which the heading is unknown."""
 
+MAX_ERROR_MM = 500.0
+"""Largest placement or grasp position error [mm] (``error_mm``): half a metre, beyond
+which the part could be anywhere within the arm's reach."""
+MAX_HELPER_M = 5.0
+"""Farthest a helper arm's base, or its grasp point on a part, may lie [m]: beyond it the
+numbers were most likely given in millimetres."""
+
 ErrorDeg = Annotated[NonNegative, Field(le=MAX_ERROR_DEG)]
+ErrorMm = Annotated[NonNegative, Field(le=MAX_ERROR_MM)]
 OdometryMm = Annotated[NonNegative, Field(le=MAX_ODOMETRY_MM)]
 OdometryDeg = Annotated[NonNegative, Field(le=MAX_ODOMETRY_DEG)]
 
@@ -428,7 +436,9 @@ class Placement(_Table):
     yaw_range_deg: Range | None = Field(
         None, description="the allowed yaw [min, max] in degrees (any yaw if absent)"
     )
-    error_mm: NonNegative = Field(0.0, description="the placement error in millimetres, >= 0")
+    error_mm: ErrorMm = Field(
+        0.0, description=f"the placement error in millimetres, 0 to {MAX_ERROR_MM:g}"
+    )
     error_deg: ErrorDeg = Field(
         0.0, description=f"the placement yaw error in degrees, 0 to {MAX_ERROR_DEG:g}"
     )
@@ -457,14 +467,22 @@ class HeldByHelper(_Table):
         description="the helper's jaw line [x, y, z] in the workpiece frame, perpendicular "
         "to approach"
     )
-    error_mm: NonNegative = Field(
-        0.0, description="how far the part may sit off the stated grasp, in millimetres, >= 0"
+    error_mm: ErrorMm = Field(
+        0.0,
+        description="how far the part may sit off the stated grasp, in millimetres, 0 to "
+        f"{MAX_ERROR_MM:g}",
     )
     error_deg: ErrorDeg = Field(
         0.0,
         description="how far the part may be turned off the stated grasp, in degrees, "
         f"0 to {MAX_ERROR_DEG:g}",
     )
+
+    @field_validator("point")
+    @classmethod
+    def _near(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        _within_helper_reach(v, "the grasp point's distance from the part's origin")
+        return v
 
     def T_part_tool(self, jaw_sign: float = 1.0) -> np.ndarray:
         """(4, 4) the helper's tool frame in the workpiece frame: origin at ``point``, z along
@@ -735,6 +753,24 @@ class HelperBase(_Table):
     y: Finite = Field(description="the y of the helper's base in metres (working arm's base frame)")
     z: Finite = Field(0.0, description="the z of the helper's base in metres (default 0)")
     yaw_deg: Finite = Field(0.0, description="the helper base's heading in degrees")
+
+    @model_validator(mode="after")
+    def _near(self) -> HelperBase:
+        _within_helper_reach((self.x, self.y, self.z), "its distance from the robot base")
+        return self
+
+
+def _within_helper_reach(v, what: str) -> None:
+    """A one-line error for a helper position farther than MAX_HELPER_M (millimetres,
+    most likely)."""
+    d = math.sqrt(sum(float(x) ** 2 for x in v))
+    if d > MAX_HELPER_M:
+        shown = " ".join(f"{float(x):g}" for x in v)
+        metres = " ".join(f"{float(x) / 1000:g}" for x in v)
+        raise _fail(
+            f"{shown} puts {what} at {d:.1f} m (at most {MAX_HELPER_M:g} m); positions are in "
+            f"metres: are these millimetres? ({metres} in metres)"
+        )
 
 
 _FILE_KEYS = ("tool_frame", "base_frame", "tool_axis", "joint_names", "zero", "zero_offsets_deg")
