@@ -889,3 +889,14 @@ def test_turntable_radius_covers_what_it_carries(tmp_path):
     off = GOOD + TURNTABLE.replace("x = 0.35", "x = 0.5")  # the origin 150 mm out
     message = error_of(write(tmp_path, off))
     assert "scene.turntable.radius: 100 mm, but workpiece 'mug''s origin is 150.0 mm" in message
+
+
+def test_an_empty_urdf_path_is_named(tmp_path):
+    """An empty path is the problem file's own folder to pathlib: 'not a regular file: .'"""
+    src = Path(__file__).resolve().parents[1] / "problems" / "usb_socket_facing_arm.toml"
+    text = src.read_text().replace('robot = "so101"', 'robot = { urdf = "" }')
+    assert 'urdf = ""' in text
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(ProblemFileError, match=r"robot\.urdf: is empty: give the path"):
+        load_problem(path)

@@ -297,3 +297,12 @@ def test_a_hand_over_fix_points_at_the_command_that_plans_both_arms(capsys):
         f"planner trajectory: error: {file}: the fix is a hand-over by the helper arm, "
         f"which moves both arms; plan both with 'planner handover {file} --trajectory OUT'\n"
     )
+
+
+def test_approach_duration_bound_names_the_option(capsys):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "problems" / "pick_cube_into_bin.toml"
+    assert main(["trajectory", str(path), "--approach-s", "61"]) == 2
+    err = capsys.readouterr().err
+    assert "--approach-s must be at most 60" in err and "planner setting" not in err

@@ -52,6 +52,7 @@ from planner.trajectory import (
     write_trajectory,
 )
 from planner.trajectory.export import MAX_FPS, check_output_path
+from planner.trajectory.settings import MAX_PHASE_S
 from planner.trajectory.task import MAX_LINE_M
 
 HELP = command_help("trajectory")
@@ -369,7 +370,9 @@ def _plan(args: argparse.Namespace):
     retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
     settings = PlannerSettings(
         speed_fraction=args.speed_fraction,
-        approach_duration=_positive(args.approach_s, "--approach-s", allow_none=True),
+        approach_duration=_positive(
+            args.approach_s, "--approach-s", allow_none=True, at_most=MAX_PHASE_S
+        ),
         clearance=_clearance_m(args.clearance_mm),
     )
     gripper = _gripper(args)

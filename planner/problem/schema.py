@@ -808,6 +808,8 @@ class RobotSpec(_Table):
             return v
         if not isinstance(v, str):
             raise _fail(f"expected a path (a string), got {show_value(v)}")
+        if not v.strip():  # Path("") is the problem file's own folder
+            raise _fail("is empty: give the path of a URDF or MJCF file")
         base_dir = Path((info.context or {}).get("base_dir", "."))
         path = Path(v).expanduser()
         if not path.is_absolute():
