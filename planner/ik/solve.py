@@ -629,20 +629,23 @@ def band_row(aset: ApproachSet) -> np.ndarray:
     return np.concatenate([c, [aset.min_angle_rad, aset.max_angle_rad], side])
 
 
-_RING = 8  # members on each edge ring of a band, for the single-axis searches
+_RING = 4  # members on each edge ring of a band, for the single-axis searches
 
 
 def band_members(aset: ApproachSet) -> np.ndarray:
-    """Members spread over a band of axes (k, 3): its centre where the band holds it, and
-    _RING axes on each edge ring (at the band's least and greatest angle to the centre)."""
+    """Members spread over a band of axes (k, 3): its centre where the band holds it (a
+    cone), else _RING axes on each edge ring (at the band's least and greatest angle to
+    the centre)."""
     c = np.asarray(aset.centre, dtype=float)
     e = np.eye(3)[int(np.argmin(np.abs(c)))]
     u = e - (e @ c) * c
     u /= np.linalg.norm(u)
     v = np.cross(c, u)
-    out = [c] if aset.min_angle_rad <= 0.0 else []
+    if aset.min_angle_rad <= 0.0:
+        return c[None].copy()
+    out = []
     turns = 2.0 * math.pi * np.arange(_RING) / _RING
-    for angle in sorted({aset.min_angle_rad, aset.max_angle_rad} - {0.0}):
+    for angle in sorted({aset.min_angle_rad, aset.max_angle_rad}):
         ring = np.cos(turns)[:, None] * u + np.sin(turns)[:, None] * v
         out.extend(math.cos(angle) * c + math.sin(angle) * ring)
     return np.array(out).reshape(-1, 3)
@@ -671,8 +674,8 @@ def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
     Qb, cb, _ = newton(robot, box, p, aim, xs, wp, wa, wr, iters=_BOX_STEPS)
     seeds.extend(Qb[np.argsort(cb, kind="stable")[:_BOX_KEEP]])
     if not aset.is_single_axis:
-        # the single-axis search's answers for members spread over the set (its centre,
-        # rings at its edges): the band's optimum can lie in a basin none of the seeds
+        # the single-axis search's answers for members spread over the set (a cone's
+        # centre, else rings at its edges): the band's optimum can lie in a basin none of the seeds
         # above is in (the pan turned by half a turn and the elbow flipped, 12 % below the
         # planner's cost, on one of six random cones)
         M = band_members(aset)
