@@ -291,9 +291,10 @@ def test_check_takes_at_most_100_files(tmp_path):
 
 
 def test_a_desk_height_out_of_range_names_the_range(tmp_path):
-    """1e6 m was refused as 'not a finite number of metres'."""
+    """1e6 m was refused as 'not a finite number of metres'; now as beyond any reach,
+    with the millimetres reading."""
     argv = ["map", "--robot", "so101", "--desk", "--height", "1e6", "--axis", "0", "0", "-1"]
-    _refused(argv, tmp_path, "at most 1000", "1e+06")
+    _refused(argv, tmp_path, "beyond any reach", "1e+06")
 
 
 # -------------------------------------------------------------------------- outputs
