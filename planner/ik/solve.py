@@ -247,7 +247,9 @@ def solve_ik_batch(
     returns (one code path: :func:`solve_ik` is this function on one target).
 
     The search for one target (a single required axis; an approach set with a band of
-    axes takes the slower per-target path that aims every seed at its nearest member):
+    axes takes a slower per-target path: Newton on the band's own cost, each step aimed
+    at the member nearest the tool axis, from the same seeds and from the single-axis
+    search's answers for a cone's centre or for members on the band's edge rings):
 
     1. the certified exact-position analysis (:func:`planner.approach.best_approaches`):
        the best configuration of every pan/roll/elbow branch with the tool point on the
