@@ -246,6 +246,15 @@ def test_feature_names_that_do_not_match_the_robot(so101, lekiwi, small):
     (small / "meta/info.json").write_text(json.dumps(info))
     with pytest.raises(DatasetError, match="the dataset of robot_type 'so_follower' has joint_1"):
         read_dataset(small, so101)
+    # lerobot before 0.3 named the follower's joints main_*, calibrated to another zero
+    old = ["main_shoulder_pan", "main_shoulder_lift", "main_elbow_flex", "main_wrist_flex"]
+    old += ["main_wrist_roll", "main_gripper"]
+    for key in ("observation.state", "action"):
+        info["features"][key]["names"] = old
+    (small / "meta/info.json").write_text(json.dumps(info))
+    with pytest.raises(DatasetError, match="recorded with lerobot before 0.3") as e:
+        read_dataset(small, so101)
+    _one_line(e)
 
 
 def test_lekiwi_dataset_read_as_an_arm(so101, lekiwi, tmp_path):

@@ -404,6 +404,12 @@ def map_features(
             hint = " (it is a LeKiwi dataset: take the robot lekiwi)"
         elif all(m.startswith("arm_") and _find(names, m[4:]) is not None for m in missing):
             hint = " (it is a bare-arm dataset, not a LeKiwi one: take the robot so101 or so100)"
+        elif all(_find(names, f"main_{m}") is not None for m in missing):
+            hint = (
+                " (it was recorded with lerobot before 0.3, whose joints are main_*: their "
+                "calibration puts zero elsewhere, which the dataset does not record; "
+                "re-record with a current lerobot)"
+            )
         kind = f" of robot_type {info.robot_type!r}" if info.robot_type else ""
         raise DatasetError(
             f"{info.root}: {key} names do not match robot {robot.name!r}: it needs "
