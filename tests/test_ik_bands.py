@@ -203,3 +203,24 @@ def test_band_answers_against_multistart(name):
         r = solve_ik(robot, target, aset, (1000.0, 1.0))
         ref = _multistart(robot, target, aset, 1000.0, 1.0, 40, k)
         assert r.cost <= ref * (1 + 1e-6) + 1e-12, (k, r.cost, ref)
+
+
+def test_compiled_nearest_member_is_the_sets_own():
+    """planner.ik.kernels.nearest_member (the Newton kernel's target) against
+    ApproachSet.nearest, on random axes and bands, and inside a band: the axis itself."""
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        c = rng.normal(size=3)
+        c /= np.linalg.norm(c)
+        lo = float(rng.uniform(0.0, 1.5))
+        hi = float(rng.uniform(lo, math.pi))
+        kind = "symmetric" if rng.random() < 0.3 else "cone"
+        aset = ApproachSet(kind, c, c, lo, lo if kind == "symmetric" else hi)
+        a = rng.normal(size=3)
+        a /= np.linalg.norm(a)
+        m0, m1, m2, inside = K.nearest_member(a[0], a[1], a[2], band_row(aset))
+        if inside:
+            assert aset.distance(a) == pytest.approx(0.0, abs=1e-12)
+            assert (m0, m1, m2) == tuple(a)
+        else:
+            assert np.allclose([m0, m1, m2], aset.nearest(a), atol=1e-12)
