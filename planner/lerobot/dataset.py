@@ -1,6 +1,7 @@
 """Reading recorded LeRobot datasets into the planner's joint angles.
 
-The layout (``LeRobotDataset`` v3.0; v2.x differs only in its ``data_path``)::
+The layout (``LeRobotDataset`` v3.0; of v2.x, whose metadata are JSON Lines files, this
+reader needs only what differs in its ``data_path``)::
 
     DATASET/
       meta/info.json                         fps, total_episodes, features and their names
@@ -814,7 +815,7 @@ def read_dataset(
             info.root, "timestamp", [(int(ep[i]), int(fr[i])) for i in bad], "values"
         )
     # frames in order, so an episode's time must grow from frame to frame (lerobot writes
-    # frame_index / fps, and refuses timestamps out of step with it when it loads)
+    # frame_index / fps; its v2.x loader refused timestamps out of step with it)
     bad = np.flatnonzero((np.diff(ep) == 0) & (np.diff(ts) <= 0)) + 1
     if bad.size:
         raise NaNRowsError(
