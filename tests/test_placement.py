@@ -485,3 +485,22 @@ def test_best_combos_is_the_widest_of_the_full_product_and_bounded():
         assert best_combos(widths, pieces) == full
     big = best_combos([[0.01, 0.02, 0.02, 0.03]] * 40, 3)
     assert len(big) == MAX_COMBOS and big[0] == (0, (3,) * 40)
+
+
+@pytest.mark.parametrize("side_m", [0.010, 0.014])
+def test_two_targets_side_by_side_get_the_wider_lateral_band(side_m):
+    """Two sockets 10-14 mm apart side by side: the options, which hold across the middle
+    60 % of the lateral range the roll allows, found no pose ('short by 0.3 mm') where an
+    independent grid found hundreds of exact ones. The second search over a wider band
+    finds one, and exact IK confirms every target there."""
+    data = toml_data("fix_placement_usb_side_socket.toml")
+    second = dict(data["targets"][0])
+    second["name"] = "second"
+    second["point"] = [side_m, 0.083, 0.06]
+    data["targets"].append(second)
+    result = place_fixture(problem_from(data))
+    assert result.status == "optimal", result.reason
+    assert len(result.targets) == 2
+    assert all(t.within_tolerance for t in result.targets)
+    for t in result.targets:
+        assert math.degrees(t.approach_error_rad) == pytest.approx(0.0, abs=0.01)

@@ -200,3 +200,21 @@ def test_a_pose_most_landings_reach_stays_optimal():
     r = place_base(_valve_with_odometry())
     assert r.landing.success_rate >= 0.95
     assert r.status == "optimal" and r.reason == ""
+
+
+def test_two_sockets_side_by_side_get_the_wider_lateral_band():
+    """A second socket 10 mm beside the first (and 50 mm lower): the usual lateral band
+    said 'short by 0.7 mm' where an independent grid found thousands of exact base poses;
+    the second search over a wider band finds one, confirmed by exact IK."""
+    data = toml_data("fix_lekiwi_wall_socket.toml")
+    del data["scene"]["mobile_base"]["odometry_std"]
+    second = dict(data["targets"][0])
+    second["name"] = "second"
+    second["point"] = [1.967, -0.49, 0.25]
+    data["targets"].append(second)
+    result = place_base(problem_from(data))
+    assert result.status == "optimal", result.reason
+    assert len(result.targets) == 2
+    assert all(t.within_tolerance for t in result.targets)
+    for t in result.targets:
+        assert math.degrees(t.approach_error_rad) == pytest.approx(0.0, abs=0.01)

@@ -65,7 +65,7 @@ from planner.placement.outer import (
     search,
 )
 from planner.placement.program import Program, unsolved
-from planner.placement.reach import ArmFrame, arm_frame
+from planner.placement.reach import WIDE_BAND, ArmFrame, arm_frame
 from planner.placement.results import BasePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
@@ -195,6 +195,7 @@ class BaseModel:
     margin: float = 0.0
     obstacles: FloorObstacles | None = None
     travel_radius: float = 0.0
+    band_fraction: float = 0.6
     _stats: dict = field(default_factory=dict)
     _names: dict = field(default_factory=dict)
     _programs: dict = field(default_factory=dict)
@@ -244,9 +245,14 @@ class BaseModel:
 
 
 def build_base_model(
-    problem: Problem, robot: Robot | None = None, *, margin_m: float = DEFAULT_MARGIN_M
+    problem: Problem,
+    robot: Robot | None = None,
+    *,
+    margin_m: float = DEFAULT_MARGIN_M,
+    band_fraction: float = 0.6,
 ) -> BaseModel:
-    """Build the base-pose problem of a LeKiwi problem file.
+    """Build the base-pose problem of a LeKiwi problem file (``band_fraction``: see
+    :func:`planner.placement.options.target_options`).
 
     The base's footprint is kept ``margin_m`` clear of the keep-outs and of the scene's
     obstacles that reach below the robot's top in its travel pose (the same obstacles
@@ -292,6 +298,7 @@ def build_base_model(
             float(t.point[2]),
             t.tolerance_rad,
             t.tolerance_m,
+            band_fraction,
         )
         fixed.append(_Fixed(t.name, t.index, tuple(opts)))
     if not fixed:
@@ -341,6 +348,7 @@ def build_base_model(
         margin=float(margin_m),
         obstacles=obstacles,
         travel_radius=max(base_radius, arm_radius),
+        band_fraction=band_fraction,
     )
 
 
@@ -809,6 +817,26 @@ class BaseSearch:
         return out
 
 
+def _wide_search(problem: Problem, model: BaseModel):
+    """(model, candidate) of a search with the options over :data:`WIDE_BAND` of the
+    lateral range, where it finds a pose at which exact IK puts every target within
+    tolerance; else None."""
+    if model.band_fraction >= WIDE_BAND:
+        return None
+    wide = build_base_model(problem, model.robot, margin_m=model.margin, band_fraction=WIDE_BAND)
+    wide._stats = model._stats
+    if not all(m.options for m in wide.targets):
+        return None
+    best = search(BaseSearch(wide))
+    if best is None or best.info["violation"][0] > FEAS_TOL:
+        return None
+    b = wide.base_of(best.point, best.yaw)[0]
+    moved = wide.robot.with_base_pose(float(b[0]), float(b[1]), float(best.yaw))
+    if not all(t.within_tolerance for t in check_targets(moved, resolve_targets(problem, moved))):
+        return None
+    return wide, best
+
+
 def place_base(
     problem: Problem,
     robot: Robot | None = None,
@@ -861,7 +889,12 @@ def place_base(
     if best is None:
         raise unsolved("LeKiwi base placement", model._stats["statuses"])
     if best.info["violation"][0] > FEAS_TOL:
-        return _infeasible(model, t0, _reason(model, best))
+        # as for fixtures (planner.placement.fixture.place_fixture): a second search over
+        # a wider lateral band, taken only where exact IK confirms every target
+        wide = _wide_search(problem, model)
+        if wide is None:
+            return _infeasible(model, t0, _reason(model, best))
+        model, best = wide
     odo = problem.scene.mobile_base.odometry_std
     screened: tuple = ()
     drive = None

@@ -65,7 +65,7 @@ from planner.placement.outer import (
     search,
 )
 from planner.placement.program import Program, unsolved
-from planner.placement.reach import ArmFrame, arm_frame
+from planner.placement.reach import WIDE_BAND, ArmFrame, arm_frame
 from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
@@ -152,6 +152,7 @@ class FixtureModel:
     movable: tuple[_Movable, ...]
     fixed: tuple[str, ...]
     precompute_s: float = 0.0
+    band_fraction: float = 0.6
     _stats: dict = field(default_factory=dict)
     _static: dict = field(default_factory=dict)
 
@@ -219,9 +220,13 @@ def yaw_frame_check(T: np.ndarray, what: str) -> float:
 
 
 def build_fixture_model(
-    problem: Problem, workpiece: str | None = None, robot: Robot | None = None
+    problem: Problem,
+    workpiece: str | None = None,
+    robot: Robot | None = None,
+    band_fraction: float = 0.6,
 ) -> FixtureModel:
-    """Build the placement problem of one workpiece that has a placement table.
+    """Build the placement problem of one workpiece that has a placement table
+    (``band_fraction``: see :func:`planner.placement.options.target_options`).
 
     Raises:
         InputError: no workpiece with a placement table, an unknown name, or a
@@ -268,7 +273,15 @@ def build_fixture_model(
         pF = T_F_base[:3, :3] @ t.point + T_F_base[:3, 3]
         aset_F = t.approach.rotated(R)
         opts = target_options(
-            robot, t.name, t.index, pF, aset_F, float(t.point[2]), t.tolerance_rad, t.tolerance_m
+            robot,
+            t.name,
+            t.index,
+            pF,
+            aset_F,
+            float(t.point[2]),
+            t.tolerance_rad,
+            t.tolerance_m,
+            band_fraction,
         )
         movable.append(_Movable(t.name, t.index, tuple(opts)))
     if not movable:
@@ -316,6 +329,7 @@ def build_fixture_model(
         movable=tuple(movable),
         fixed=tuple(fixed),
         precompute_s=time.perf_counter() - t0,
+        band_fraction=band_fraction,
     )
 
 
@@ -993,20 +1007,24 @@ def place_fixture(
     empty = [m.name for m in model.movable if not m.options]
     if empty:
         return _infeasible(model, t0, _no_option_reason(model, empty[0]))
-    combos = model.combos()
     robust_wanted = model.error_m > 0 or model.error_rad > 0
-    best, status = None, PlacementStatus.INFEASIBLE
-    if robust_wanted:
-        best = search(FixtureSearch(model, 1.0, combos))
-        if _feasible(best, True):
-            status = PlacementStatus.OPTIMAL
-    if status == PlacementStatus.INFEASIBLE:
-        nominal = search(FixtureSearch(model, 0.0, combos))
-        if _feasible(nominal, False):
-            best = nominal
-            status = PlacementStatus.NOT_ROBUST if robust_wanted else PlacementStatus.OPTIMAL
-        elif nominal is not None:
-            best = nominal
+    best, status = _searched(model, robust_wanted)
+    if status == PlacementStatus.INFEASIBLE and model.band_fraction < WIDE_BAND:
+        # the options hold across the middle of the lateral range the roll allows; two
+        # targets side by side can need more of it (10 mm apart: infeasible by 0.3 mm,
+        # where exact poses exist). A second search over a wider band, taken only where
+        # exact IK confirms every target at its pose.
+        wide = build_fixture_model(problem, model.workpiece, robot, WIDE_BAND)
+        wide._stats = model._stats
+        if all(m.options for m in wide.movable):
+            w_best, w_status = _searched(wide, robust_wanted)
+            if w_status != PlacementStatus.INFEASIBLE and w_best is not None:
+                o = wide.origin(w_best.point, w_best.yaw)
+                after = resolve_targets(
+                    problem, robot, workpiece_poses={model.workpiece: (o[0], o[1], w_best.yaw)}
+                )
+                if all(t.within_tolerance for t in check_targets(robot, after)):
+                    model, best, status = wide, w_best, w_status
     if best is None:
         raise unsolved(f"fixture placement of {model.workpiece!r}", model._stats["statuses"])
     if status == PlacementStatus.INFEASIBLE:
@@ -1049,6 +1067,25 @@ def place_fixture(
         error_mm=1000 * model.error_m,
         error_deg=math.degrees(model.error_rad),
     )
+
+
+def _searched(model: FixtureModel, robust_wanted: bool) -> tuple[Candidate | None, str]:
+    """The outer search, robust first when the placement has an error, then nominal:
+    (the best candidate, its status)."""
+    combos = model.combos()
+    best, status = None, PlacementStatus.INFEASIBLE
+    if robust_wanted:
+        best = search(FixtureSearch(model, 1.0, combos))
+        if _feasible(best, True):
+            status = PlacementStatus.OPTIMAL
+    if status == PlacementStatus.INFEASIBLE:
+        nominal = search(FixtureSearch(model, 0.0, combos))
+        if _feasible(nominal, False):
+            best = nominal
+            status = PlacementStatus.NOT_ROBUST if robust_wanted else PlacementStatus.OPTIMAL
+        elif nominal is not None:
+            best = nominal
+    return best, status
 
 
 def _option_margin(model, opt: TargetOption, y) -> float:

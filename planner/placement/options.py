@@ -117,6 +117,7 @@ def target_options(
     z_base: float,
     tolerance_rad: float,
     tolerance_m: float,
+    band_fraction: float = 0.6,
 ) -> list[TargetOption]:
     """Every way to make one target exact, in the moving frame F.
 
@@ -127,6 +128,8 @@ def target_options(
         aset_F: its approach set in F.
         z_base: its height in the robot base frame [m].
         tolerance_rad, tolerance_m: its tolerances.
+        band_fraction: of the lateral range the roll allows, the band a horizontal axis'
+            options hold across (:func:`planner.placement.reach.radial_reach`).
 
     Returns:
         The options (possibly none: then no placement can make the target exact).
@@ -166,7 +169,7 @@ def target_options(
             continue
         for sign in (1.0, -1.0):
             e = sign * h / hn
-            reach = radial_reach(robot, z_base, sign * hn, float(a[2]))
+            reach = radial_reach(robot, z_base, sign * hn, float(a[2]), band_fraction)
             for iv in reach.intervals_m:
                 out.append(
                     TargetOption(

@@ -36,6 +36,7 @@ __all__ = [
     "exact_pose",
     "radial_reach",
     "VERTICAL_TOL",
+    "WIDE_BAND",
 ]
 
 VERTICAL_TOL = 1e-5
@@ -45,7 +46,11 @@ axis itself is 2.7e-6 rad off the base frame's z)."""
 _STEP = 0.002  # [m] grid step of the radial sweep
 _SECTIONS, _ROUNDS = 16, 3  # brackets cut into 16, three times: 2 mm / 16**3 = 0.5 um
 _LATERAL_FRACTIONS = (-0.6, 0.0, 0.6)  # of the roll offset, for vertical axes (any works)
-_BAND_FRACTION = 0.6  # the lateral band used for horizontal axes, of its full half width
+WIDE_BAND = 0.95
+"""The lateral band [of its full half width] of a second search where the usual one (0.6:
+the reach intervals hold across it with room to spare) finds no pose: two targets 10 mm
+apart side by side need more than 0.6 x 2 x 7.9 mm. Its answers hold only once exact IK
+has checked them."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -300,15 +305,18 @@ def _intervals(frame, configs, z, a_r, a_z, r_max, combine):
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def radial_reach(robot: Robot, z: float, axis_radial: float, axis_up: float) -> RadialReach:
+def radial_reach(
+    robot: Robot, z: float, axis_radial: float, axis_up: float, band_fraction: float = 0.6
+) -> RadialReach:
     """The feasible distances from the pan axis for a target at height z with a tool axis
     (axis_radial along the arm plane's horizontal direction, axis_up along +z).
 
     For a horizontal (non-vertical) axis the intervals hold at every lateral offset in
-    the returned band (the middle 60 % of what the roll allows); for a vertical axis they
-    are the distances at which some roll works.
+    the returned band (the middle ``band_fraction`` of what the roll allows: 60 % by
+    default, :data:`WIDE_BAND` for the second search); for a vertical axis they are the
+    distances at which some roll works.
 
-    Results are cached per robot and (z, axis) to 1e-9.
+    Results are cached per robot, (z, axis) to 1e-9 and band.
 
     Args:
         robot: the arm.
@@ -321,7 +329,7 @@ def radial_reach(robot: Robot, z: float, axis_radial: float, axis_up: float) -> 
     frame = arm_frame(robot)
     nrm = math.hypot(axis_radial, axis_up)
     a_r, a_z = axis_radial / nrm, axis_up / nrm
-    key = (round(z, 9), round(a_r, 9), round(a_z, 9))
+    key = (round(z, 9), round(a_r, 9), round(a_z, 9), band_fraction)
     cache = _CACHE.setdefault(robot, {})
     if key in cache:
         return cache[key]
@@ -338,7 +346,7 @@ def radial_reach(robot: Robot, z: float, axis_radial: float, axis_up: float) -> 
             result = RadialReach(z, a_r, a_z, False, (), (0.0, 0.0), 0.0, (0.0, 0.0))
         else:
             centre, half = lateral
-            w = _BAND_FRACTION * half
+            w = band_fraction * half
             band = (centre - w, centre + w)
             configs = list(dict.fromkeys([(band[0], 0.0), (centre, 0.0), (band[1], 0.0)]))
             iv = _intervals(frame, configs, z, a_r, a_z, reach, "all")
