@@ -406,7 +406,7 @@ def _extreme_cases():
         (["map", "--step", "1e-9"], "--step"),
         (["trajectory", p, "--pre-grasp-mm", "1e9"], "--pre-grasp-mm"),
         (["trajectory", p, "--retreat-mm", "1e9"], "--retreat-mm"),
-        (["trajectory", p, "--approach-s", "1e9"], "approach_duration"),
+        (["trajectory", p, "--approach-s", "1e9"], "--approach-s must be at most 60"),
         (["trajectory", p, "--fps", "1e9"], "--fps"),
         (["trajectory", p, "--speed-fraction", "nan"], "speed fraction"),
         (["trajectory", p, "--clearance-mm", "1e9"], "--clearance-mm"),
