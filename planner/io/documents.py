@@ -227,6 +227,17 @@ def _json_constant(name: str) -> Any:
     raise _Number(f"{name} is not a JSON number (JSON numbers are finite)")
 
 
+def _loads(text: str, object_pairs_hook) -> Any:
+    """json.loads with the number rules of :func:`parse_json` and the given object hook."""
+    return json.loads(
+        text,
+        parse_int=_json_int,
+        parse_float=_json_float,
+        parse_constant=_json_constant,
+        object_pairs_hook=object_pairs_hook,
+    )
+
+
 def parse_json(text: str) -> Any:
     """Parse JSON text with the bounds of :func:`check_tree`; NaN, Infinity and numbers
     beyond the float range are refused.
@@ -237,13 +248,7 @@ def parse_json(text: str) -> Any:
             it and the key path of its object).
     """
     try:
-        data = json.loads(
-            text,
-            parse_int=_json_int,
-            parse_float=_json_float,
-            parse_constant=_json_constant,
-            object_pairs_hook=unique_keys,
-        )
+        data = _loads(text, unique_keys)
     except DuplicateKeyError as exc:
         raise DuplicateKeyError(exc.key, _duplicate_place(text)) from None
     except json.JSONDecodeError as exc:
@@ -275,13 +280,7 @@ def _duplicate_place(text: str) -> str | None:
         return out
 
     try:
-        data = json.loads(
-            text,
-            parse_int=_json_int,
-            parse_float=_json_float,
-            parse_constant=_json_constant,
-            object_pairs_hook=keep,
-        )
+        data = _loads(text, keep)
     except (ValueError, RecursionError):  # a fault after the repeated key: name the key alone
         return None
     if not marked:
