@@ -180,6 +180,12 @@ class ApproachSet:
 
     error = distance
 
+    @property
+    def across(self) -> np.ndarray:
+        """(3,) a unit vector across the centre: the side :meth:`nearest` takes for an
+        axis on the centre's line (any side will do)."""
+        return _any_perpendicular(self.centre)
+
     def nearest(self, axis: np.ndarray) -> np.ndarray:
         """(3,) the member of the set closest to a unit ``axis`` (3,)."""
         a = np.asarray(axis, dtype=float)
@@ -187,7 +193,7 @@ class ApproachSet:
         target = min(max(phi, self.min_angle_rad), self.max_angle_rad)
         side = a - (a @ self.centre) * self.centre
         if np.linalg.norm(side) < 1e-12:  # on the centre line: any side will do
-            side = _any_perpendicular(self.centre)
+            side = self.across
         side = side / np.linalg.norm(side)
         return math.cos(target) * self.centre + math.sin(target) * side
 

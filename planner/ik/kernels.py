@@ -474,8 +474,9 @@ def pick_weighted(A, Q, p, cx, cy, cz, blo, bhi, wp, wa, xs, wr):
     """Score candidate configurations Q (N, 5) of the weighted problem for the target p,
     the approach band (centre c, angles blo..bhi) and the jaw direction xs with weight wr:
     the true cost w_p |p(q) - p|^2 + w_a (2 - 2 cos d(q)) + w_r |x(q) - xs|^2, d the angle
-    to the band, x the tool x axis. Returns (j, pos, axes, dist): the first candidate of
-    least cost, the tool points and axes (N, 3) and the distances d (N,)."""
+    to the band, x the tool x axis. Returns (j, pos, axes, jaws, dist): the first
+    candidate of least cost, the tool points, axes and jaw directions (N, 3) and the
+    distances d (N,)."""
     pos, axes, jaws = tool_point_axis(A, Q)
     N = Q.shape[0]
     dist = band_distances(axes, cx, cy, cz, blo, bhi)
@@ -490,7 +491,7 @@ def pick_weighted(A, Q, p, cx, cy, cz, blo, bhi, wp, wa, xs, wr):
             c += wr * (ex * ex + ey * ey + ez * ez)
         if c < best:
             best, j = c, i
-    return j, pos, axes, dist
+    return j, pos, axes, jaws, dist
 
 
 @njit(cache=_CACHE)
@@ -669,17 +670,18 @@ def pick_batch(A, Q, offsets, P, C, blo, bhi, wp, wa, XS, WR):
     """:func:`pick_weighted` for many targets: the candidates of target i are the rows
     offsets[i] .. offsets[i + 1] - 1 of Q (M, 5), its band has centre C[i] and angles
     blo[i] .. bhi[i], its jaw direction XS[i] has weight WR[i]. Returns (J, pos, axes,
-    dist): the row (index into Q) of least cost per target, and the tool points, axes
-    (M, 3) and band distances (M,) of every row."""
+    jaws, dist): the row (index into Q) of least cost per target, and the tool points,
+    axes, jaw directions (M, 3) and band distances (M,) of every row."""
     N = P.shape[0]
     M = Q.shape[0]
     pos = np.empty((M, 3))
     axes = np.empty((M, 3))
+    jaws = np.empty((M, 3))
     dist = np.empty(M)
     J = np.empty(N, dtype=np.int64)
     for i in range(N):
         o0, o1 = offsets[i], offsets[i + 1]
-        j, ps, ax, d = pick_weighted(
+        j, ps, ax, jw, d = pick_weighted(
             A, Q[o0:o1], P[i], C[i, 0], C[i, 1], C[i, 2], blo[i], bhi[i], wp, wa, XS[i], WR[i]
         )
         for r in range(o1 - o0):
@@ -687,8 +689,9 @@ def pick_batch(A, Q, offsets, P, C, blo, bhi, wp, wa, XS, WR):
             for c in range(3):
                 pos[o0 + r, c] = ps[r, c]
                 axes[o0 + r, c] = ax[r, c]
+                jaws[o0 + r, c] = jw[r, c]
         J[i] = o0 + j
-    return J, pos, axes, dist
+    return J, pos, axes, jaws, dist
 
 
 # -------------------------------------------------------------- batched analytic IK

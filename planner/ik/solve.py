@@ -376,7 +376,9 @@ def _solve_batch(
         Q, kk, offsets, used = _candidates(robot, P, rows, exs, wp, wa, XS, WR, solver)
     A = np.ascontiguousarray(robot.chain.A)
     P, C = _writeable(P), _writeable(C)
-    J, pos, axes, dist = held_call(K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa, XS, WR)
+    J, pos, axes, jaws, dist = held_call(
+        K.pick_batch, A, Q, offsets, P, C, blo, bhi, wp, wa, XS, WR
+    )
 
     # the exact-position answers: the analysis' (the same in both modes)
     err = np.array([ex.error_rad for ex in exs], dtype=float)
@@ -397,7 +399,7 @@ def _solve_batch(
     status[~reach & (status == IKStatus.OPTIMAL.value)] = IKStatus.OUT_OF_REACH.value
     cost = wp * r2 + wa * (2.0 - 2.0 * np.cos(d))
     if WR.any():  # the jaw term of the cost, where a target has a jaw direction
-        jaw = held_call(K.tool_point_axis, A, np.ascontiguousarray(q))[2] - XS
+        jaw = jaws[J] - XS
         cost = cost + WR * np.einsum("ij,ij->i", jaw, jaw)
     solvers = np.array(used, dtype=_STATUS_DTYPE)
     far = np.zeros(N)
@@ -625,10 +627,7 @@ def band_row(aset: ApproachSet) -> np.ndarray:
     lo and hi [rad] about it, and a unit vector across the centre (see
     :func:`planner.ik.kernels.nearest_member`)."""
     c = np.asarray(aset.centre, dtype=float)
-    e = np.eye(3)[int(np.argmin(np.abs(c)))]
-    side = e - (e @ c) * c
-    side /= np.linalg.norm(side)
-    return np.concatenate([c, [aset.min_angle_rad, aset.max_angle_rad], side])
+    return np.concatenate([c, [aset.min_angle_rad, aset.max_angle_rad], aset.across])
 
 
 _RING = 4  # members on each edge ring of a band, for the single-axis searches
@@ -639,12 +638,10 @@ def band_members(aset: ApproachSet) -> np.ndarray:
     cone), else _RING axes on each edge ring (at the band's least and greatest angle to
     the centre)."""
     c = np.asarray(aset.centre, dtype=float)
-    e = np.eye(3)[int(np.argmin(np.abs(c)))]
-    u = e - (e @ c) * c
-    u /= np.linalg.norm(u)
-    v = np.cross(c, u)
     if aset.min_angle_rad <= 0.0:
         return c[None].copy()
+    u = aset.across
+    v = np.cross(c, u)
     out = []
     turns = 2.0 * math.pi * np.arange(_RING) / _RING
     for angle in sorted({aset.min_angle_rad, aset.max_angle_rad}):
@@ -681,17 +678,14 @@ def _candidates_one(robot, p, aset, xs, wp, wa, wr, ex, solver):
         # above is in (the pan turned by half a turn and the elbow flipped, 12 % below the
         # planner's cost, on one of six random cones)
         M = band_members(aset)
-        sub = _solve_batch(
+        sub = solve_ik_batch(
             robot,
             np.repeat(p[None], len(M), axis=0),
             [ApproachSet.single(m, jaw=_jaw_across(aset.jaw, m)) for m in M],
             (wp, wa),
-            False,
-            wr,
-            solver,
-            None,
-            False,
-            time.perf_counter(),
+            roll_weight=wr,
+            solver=solver,
+            reach_distance=False,
         )
         seeds.extend(sub.q)
     Q, c, kk = newton(robot, np.array(seeds), p, aim, xs, wp, wa, wr)
