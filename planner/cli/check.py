@@ -170,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
     choose_kernels(problem_work(problems))
     rows = []
     for problem in problems:
-        if limits is not None:
+        if limits is not None and problem.joint_limits_deg:
             note_replaced_limits(problem, limits, robot_for(problem), args.limits)
         rows.extend(check_problem(problem, limits=limits))
     if args.json:

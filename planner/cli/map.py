@@ -193,16 +193,13 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def _in_metres(values, flag: str) -> None:
     """A one-line error when a range or height of the grid lies beyond any reach: the
-    values were most likely given in millimetres."""
-    from planner.model import MAX_TARGET_DISTANCE_M
+    values were most likely given in millimetres (:func:`planner.model.millimetres_hint`)."""
+    from planner.model import millimetres_hint
 
-    if values and max(abs(v) for v in values) > MAX_TARGET_DISTANCE_M:
-        shown = " ".join(f"{v:g}" for v in values)
-        metres = " ".join(f"{v / 1000:g}" for v in values)
-        raise InputError(
-            f"{flag} {shown} lies beyond any reach (more than {MAX_TARGET_DISTANCE_M:g} m from "
-            f"the base); positions are in metres: are these millimetres? ({metres} in metres)"
-        )
+    if values:
+        far = millimetres_hint(values, max(abs(v) for v in values), flag)
+        if far is not None:
+            raise InputError(far)
 
 
 def _grids(args: argparse.Namespace, robot) -> None:
