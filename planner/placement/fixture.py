@@ -1009,22 +1009,10 @@ def place_fixture(
         return _infeasible(model, t0, _no_option_reason(model, empty[0]))
     robust_wanted = model.error_m > 0 or model.error_rad > 0
     best, status = _searched(model, robust_wanted)
-    if status == PlacementStatus.INFEASIBLE and model.band_fraction < WIDE_BAND:
-        # the options hold across the middle of the lateral range the roll allows; two
-        # targets side by side can need more of it (10 mm apart: infeasible by 0.3 mm,
-        # where exact poses exist). A second search over a wider band, taken only where
-        # exact IK confirms every target at its pose.
-        wide = build_fixture_model(problem, model.workpiece, robot, WIDE_BAND)
-        wide._stats = model._stats
-        if all(m.options for m in wide.movable):
-            w_best, w_status = _searched(wide, robust_wanted)
-            if w_status != PlacementStatus.INFEASIBLE and w_best is not None:
-                o = wide.origin(w_best.point, w_best.yaw)
-                after = resolve_targets(
-                    problem, robot, workpiece_poses={model.workpiece: (o[0], o[1], w_best.yaw)}
-                )
-                if all(t.within_tolerance for t in check_targets(robot, after)):
-                    model, best, status = wide, w_best, w_status
+    if status == PlacementStatus.INFEASIBLE:
+        wide = _wide_search(problem, model, robust_wanted)
+        if wide is not None:
+            model, best, status = wide
     if best is None:
         raise unsolved(f"fixture placement of {model.workpiece!r}", model._stats["statuses"])
     if status == PlacementStatus.INFEASIBLE:
@@ -1067,6 +1055,29 @@ def place_fixture(
         error_mm=1000 * model.error_m,
         error_deg=math.degrees(model.error_rad),
     )
+
+
+def _wide_search(problem: Problem, model: FixtureModel, robust_wanted: bool):
+    """(model, candidate, status) of a search with the options over :data:`WIDE_BAND` of
+    the lateral range, where it finds a pose at which exact IK puts every target within
+    tolerance; else None. The options hold across the middle of the lateral range the
+    roll allows; two targets side by side can need more of it (10 mm apart: infeasible by
+    0.3 mm, where exact poses exist)."""
+    if model.band_fraction >= WIDE_BAND:
+        return None
+    wide = build_fixture_model(problem, model.workpiece, model.robot, WIDE_BAND)
+    wide._stats = model._stats
+    if not all(m.options for m in wide.movable):
+        return None
+    best, status = _searched(wide, robust_wanted)
+    if status == PlacementStatus.INFEASIBLE or best is None:
+        return None
+    o = wide.origin(best.point, best.yaw)
+    pose = (float(o[0]), float(o[1]), float(best.yaw))
+    after = resolve_targets(problem, model.robot, workpiece_poses={model.workpiece: pose})
+    if not all(t.within_tolerance for t in check_targets(model.robot, after)):
+        return None
+    return wide, best, status
 
 
 def _searched(model: FixtureModel, robust_wanted: bool) -> tuple[Candidate | None, str]:
