@@ -65,7 +65,7 @@ from planner.placement.outer import (
     search,
 )
 from planner.placement.program import Program, unsolved
-from planner.placement.reach import WIDE_BAND, ArmFrame, arm_frame
+from planner.placement.reach import LATERAL_BAND, WIDE_BAND, ArmFrame, arm_frame
 from planner.placement.results import BasePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
@@ -195,7 +195,7 @@ class BaseModel:
     margin: float = 0.0
     obstacles: FloorObstacles | None = None
     travel_radius: float = 0.0
-    band_fraction: float = 0.6
+    band_fraction: float = LATERAL_BAND
     _stats: dict = field(default_factory=dict)
     _names: dict = field(default_factory=dict)
     _programs: dict = field(default_factory=dict)
@@ -249,7 +249,7 @@ def build_base_model(
     robot: Robot | None = None,
     *,
     margin_m: float = DEFAULT_MARGIN_M,
-    band_fraction: float = 0.6,
+    band_fraction: float = LATERAL_BAND,
 ) -> BaseModel:
     """Build the base-pose problem of a LeKiwi problem file (``band_fraction``: see
     :func:`planner.placement.options.target_options`).

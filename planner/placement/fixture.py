@@ -65,7 +65,7 @@ from planner.placement.outer import (
     search,
 )
 from planner.placement.program import Program, unsolved
-from planner.placement.reach import WIDE_BAND, ArmFrame, arm_frame
+from planner.placement.reach import LATERAL_BAND, WIDE_BAND, ArmFrame, arm_frame
 from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
 from planner.problem import Problem, resolve_targets, robot_for
@@ -152,7 +152,7 @@ class FixtureModel:
     movable: tuple[_Movable, ...]
     fixed: tuple[str, ...]
     precompute_s: float = 0.0
-    band_fraction: float = 0.6
+    band_fraction: float = LATERAL_BAND
     _stats: dict = field(default_factory=dict)
     _static: dict = field(default_factory=dict)
 
@@ -223,7 +223,7 @@ def build_fixture_model(
     problem: Problem,
     workpiece: str | None = None,
     robot: Robot | None = None,
-    band_fraction: float = 0.6,
+    band_fraction: float = LATERAL_BAND,
 ) -> FixtureModel:
     """Build the placement problem of one workpiece that has a placement table
     (``band_fraction``: see :func:`planner.placement.options.target_options`).

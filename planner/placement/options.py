@@ -27,7 +27,7 @@ import numpy as np
 from planner.approach import ApproachSet
 from planner.errors import InputError
 from planner.model import Robot
-from planner.placement.reach import VERTICAL_TOL, RadialReach, radial_reach
+from planner.placement.reach import LATERAL_BAND, VERTICAL_TOL, RadialReach, radial_reach
 
 __all__ = ["TargetOption", "target_options"]
 
@@ -117,7 +117,7 @@ def target_options(
     z_base: float,
     tolerance_rad: float,
     tolerance_m: float,
-    band_fraction: float = 0.6,
+    band_fraction: float = LATERAL_BAND,
 ) -> list[TargetOption]:
     """Every way to make one target exact, in the moving frame F.
 

@@ -35,6 +35,7 @@ __all__ = [
     "arm_frame",
     "exact_pose",
     "radial_reach",
+    "LATERAL_BAND",
     "VERTICAL_TOL",
     "WIDE_BAND",
 ]
@@ -46,11 +47,13 @@ axis itself is 2.7e-6 rad off the base frame's z)."""
 _STEP = 0.002  # [m] grid step of the radial sweep
 _SECTIONS, _ROUNDS = 16, 3  # brackets cut into 16, three times: 2 mm / 16**3 = 0.5 um
 _LATERAL_FRACTIONS = (-0.6, 0.0, 0.6)  # of the roll offset, for vertical axes (any works)
+LATERAL_BAND = 0.6
+"""The lateral band used for horizontal axes, of its full half width: the reach intervals
+hold across it with room to spare."""
 WIDE_BAND = 0.95
-"""The lateral band [of its full half width] of a second search where the usual one (0.6:
-the reach intervals hold across it with room to spare) finds no pose: two targets 10 mm
-apart side by side need more than 0.6 x 2 x 7.9 mm. Its answers hold only once exact IK
-has checked them."""
+"""The lateral band [of its full half width] of a second search where the usual one
+(:data:`LATERAL_BAND`) finds no pose: two targets 10 mm apart side by side need more than
+0.6 x 2 x 7.9 mm. Its answers hold only once exact IK has checked them."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,7 +309,11 @@ _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def radial_reach(
-    robot: Robot, z: float, axis_radial: float, axis_up: float, band_fraction: float = 0.6
+    robot: Robot,
+    z: float,
+    axis_radial: float,
+    axis_up: float,
+    band_fraction: float = LATERAL_BAND,
 ) -> RadialReach:
     """The feasible distances from the pan axis for a target at height z with a tool axis
     (axis_radial along the arm plane's horizontal direction, axis_up along +z).
