@@ -29,7 +29,7 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS
-from planner.maps.cells import MAP_MODES, check_cells, grid_axis, solve_cells
+from planner.maps.cells import MAP_MODES, check_cells, grid_axis, grid_fields, solve_cells
 from planner.model import Robot
 
 __all__ = ["ReachMap", "map_approach", "map_plane", "parse_approach", "reach_map"]
@@ -149,14 +149,16 @@ def reach_map(
     RR, ZZ = np.meshgrid(R, Z)
     P = pan_point + RR.reshape(-1, 1) * u + ZZ.reshape(-1, 1) * np.array([0.0, 0.0, 1.0])
     b = solve_cells(robot, P, aset, mode, weights, progress)
-    shape = (len(Z), len(R))
-    reach = b.reachable.reshape(shape)
-    err = b.approach_error_deg.reshape(shape)
-    perr = b.position_error_mm.reshape(shape)
-    q = b.q.reshape(shape + (5,))
-    if mode == "exact":
-        err = np.where(reach, err, np.nan)
-        perr = np.where(reach, perr, np.nan)
-        q = np.where(reach[..., None], q, np.nan)
-    lb = np.where(reach, b.lower_bound_deg.reshape(shape), np.nan)
-    return ReachMap(R, Z, name, mode, err, perr, q, reach, lb, b.cost.reshape(shape))
+    f = grid_fields(b, (len(Z), len(R)), mode)
+    return ReachMap(
+        R,
+        Z,
+        name,
+        mode,
+        f.error_deg,
+        f.position_error_mm,
+        f.q,
+        f.reachable,
+        f.lower_bound_deg,
+        f.cost,
+    )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,7 +20,15 @@ from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKBatch, solve_ik_batch
 from planner.model import Robot
 
-__all__ = ["MAP_MODES", "MAX_CELLS", "grid_axis", "check_cells", "solve_cells"]
+__all__ = [
+    "MAP_MODES",
+    "MAX_CELLS",
+    "CellFields",
+    "check_cells",
+    "grid_axis",
+    "grid_fields",
+    "solve_cells",
+]
 
 MAP_MODES = ("exact", "weighted")
 
@@ -102,3 +111,31 @@ def solve_cells(
     if not parts:
         raise InputError("the grid has no cells")
     return IKBatch.concatenate(parts)
+
+
+class CellFields(NamedTuple):
+    """A map's solved cells on its grid (rows, columns): what every map holds."""
+
+    reachable: np.ndarray
+    error_deg: np.ndarray
+    position_error_mm: np.ndarray
+    lower_bound_deg: np.ndarray
+    q: np.ndarray
+    cost: np.ndarray
+
+
+def grid_fields(b: IKBatch, shape: tuple[int, int], mode: str) -> CellFields:
+    """The rows of :func:`solve_cells` on a grid of ``shape``: in exact mode the approach
+    error, position error and configuration are NaN where the cell is out of reach (no
+    configuration puts the tool point there); the lower bound is NaN out of reach in
+    both modes."""
+    reach = b.reachable.reshape(shape)
+    err = b.approach_error_deg.reshape(shape)
+    perr = b.position_error_mm.reshape(shape)
+    q = b.q.reshape(shape + (5,))
+    if mode == "exact":
+        err = np.where(reach, err, np.nan)
+        perr = np.where(reach, perr, np.nan)
+        q = np.where(reach[..., None], q, np.nan)
+    lb = np.where(reach, b.lower_bound_deg.reshape(shape), np.nan)
+    return CellFields(reach, err, perr, lb, q, b.cost.reshape(shape))

@@ -28,7 +28,7 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS
-from planner.maps.cells import MAP_MODES, check_cells, grid_axis, solve_cells
+from planner.maps.cells import MAP_MODES, check_cells, grid_axis, grid_fields, solve_cells
 from planner.model import Robot
 
 __all__ = ["DeskMap", "desk_frame", "desk_map", "desk_range"]
@@ -177,14 +177,19 @@ def desk_map(
     P = cells @ T_base_map[:3, :3].T + T_base_map[:3, 3]
     aset = ApproachSet.single(T_base_map[:3, :3] @ a)
     b = solve_cells(robot, P, aset, mode, weights, progress)
-    shape = (len(Y), len(X))
-    reach = b.reachable.reshape(shape)
-    err = b.approach_error_deg.reshape(shape)
-    perr = b.position_error_mm.reshape(shape)
-    q = b.q.reshape(shape + (5,))
-    if mode == "exact":
-        err = np.where(reach, err, np.nan)
-        perr = np.where(reach, perr, np.nan)
-        q = np.where(reach[..., None], q, np.nan)
-    lb = np.where(reach, b.lower_bound_deg.reshape(shape), np.nan)
-    return DeskMap(X, Y, z, a, frame, mode, err, perr, lb, reach, q, T, _pan_axis(robot, T, z))
+    f = grid_fields(b, (len(Y), len(X)), mode)
+    return DeskMap(
+        X,
+        Y,
+        z,
+        a,
+        frame,
+        mode,
+        f.error_deg,
+        f.position_error_mm,
+        f.lower_bound_deg,
+        f.reachable,
+        f.q,
+        T,
+        _pan_axis(robot, T, z),
+    )
