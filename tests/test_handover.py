@@ -11,6 +11,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from placement_helpers import problem_from, toml_data
 from utils import read_urdf
 
 from planner.analytic import planar_arm
@@ -122,8 +123,13 @@ def test_nlp_reaches_at_least_the_dense_grid_objective():
     variants, 2,048 holds) no hold even brings the target within 1 deg; on the small case
     of the box 6 deg either side of the NLP's hold (4 per joint, its grasp, 1,024 holds;
     holds within 1 deg, looser than the NLP's exact target) the NLP's answer is at least
-    as good as the grid's best, which is some way from the joint limits too."""
-    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    as good as the grid's best, which is some way from the joint limits too. (The grid
+    scores the approach axis alone, so the target's jaw line is left out of both here;
+    with it the NLP's answer is exact too: test_shipped_files_are_solved_exact.)"""
+    data = toml_data("handover_usb_side_socket.toml")
+    for t in data["targets"]:
+        t["approach"].pop("jaw", None)
+    setup = handover_setup(problem_from(data))
     plan = plan_handover(setup, samples=0)
     grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
     full = dense_search(setup, 4, max_error_deg=1.0)

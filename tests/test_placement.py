@@ -494,6 +494,7 @@ def test_two_targets_side_by_side_get_the_wider_lateral_band(side_m):
     independent grid found hundreds of exact ones. The second search over a wider band
     finds one, and exact IK confirms every target there."""
     data = toml_data("fix_placement_usb_side_socket.toml")
+    del data["targets"][0]["approach"]["jaw"]  # the roll free: the pose can be exact
     second = dict(data["targets"][0])
     second["name"] = "second"
     second["point"] = [side_m, 0.083, 0.06]

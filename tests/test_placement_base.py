@@ -65,8 +65,10 @@ def test_odometry_spread_prediction_matches_monte_carlo(solved, name):
     assert s is not None and s.samples == 2000 and s.checked_with_model > 0
     assert s.mc_position_rms_m == pytest.approx(s.position_rms_m, rel=0.1)
     assert s.mc_approach_rms_rad == pytest.approx(s.approach_rms_rad, rel=0.1)
-    # a horizontal approach turns one for one with the base: RMS = yaw std
-    assert s.approach_rms_rad == pytest.approx(s.std[2], rel=0.02)
+    # a horizontal approach turns one for one with the base: RMS = yaw std, in quadrature
+    # with the planned axis' own error (a target with a jaw line keeps one)
+    e0 = max(c.approach_error_rad for c in r.targets)
+    assert s.approach_rms_rad == pytest.approx(math.hypot(e0, s.std[2]), rel=0.02)
 
 
 def test_odometry_spread_is_zero_without_error_and_rejects_negative(solved):
@@ -75,8 +77,12 @@ def test_odometry_spread_is_zero_without_error_and_rejects_negative(solved):
     after = resolve_targets(problem, moved)
     q = [t.q for t in r.targets]
     s = odometry_spread(moved, after, q, (0.0, 0.0, 0.0), samples=50)
-    # what is left is the planned configuration's own residual (exact IK: < 1e-5 rad)
-    assert s.mc_position_rms_m < 1e-9 and s.mc_approach_rms_rad < 1e-5
+    # what is left is the planned configuration's own residual: its approach error (with
+    # a jaw line required, the axis keeps one), the prediction the same
+    e0 = max(c.approach_error_rad for c in r.targets)
+    assert s.mc_position_rms_m < 1e-9
+    assert s.mc_approach_rms_rad == pytest.approx(e0, abs=1e-9)
+    assert s.approach_rms_rad == pytest.approx(e0, abs=1e-9)
     with pytest.raises(InputError):
         odometry_spread(moved, after, q, (-0.001, 0.0, 0.0))
 
@@ -208,6 +214,7 @@ def test_two_sockets_side_by_side_get_the_wider_lateral_band():
     the second search over a wider band finds one, confirmed by exact IK."""
     data = toml_data("fix_lekiwi_wall_socket.toml")
     del data["scene"]["mobile_base"]["odometry_std"]
+    del data["targets"][0]["approach"]["jaw"]  # the roll free: the pose can be exact
     second = dict(data["targets"][0])
     second["name"] = "second"
     second["point"] = [1.967, -0.49, 0.25]

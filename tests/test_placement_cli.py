@@ -28,7 +28,9 @@ def test_place_prints_the_move_and_the_residual(capsys):
     assert main(["place", str(SIDE)]) == 0
     out = capsys.readouterr().out
     assert "move 'hub'" in out and "[optimal]" in out
-    assert "-> 0.000 deg" in out
+    # the socket requires a jaw line: the placement makes its axis exact with the roll
+    # free, and the exact-IK check with the jaw line reports what is left
+    assert "within tolerance" in out and "jaw" in out
 
 
 def test_place_json_for_fixture_and_turntable(capsys, tmp_path):
@@ -36,8 +38,10 @@ def test_place_json_for_fixture_and_turntable(capsys, tmp_path):
     assert main(["place", str(MUG), "--json", "--plot", str(png)]) == 0
     (res,) = json.loads(capsys.readouterr().out)["fixes"]
     assert res["kind"] == "turntable" and res["status"] == "optimal"
-    assert res["residual_after"]["approach_error_deg"] < 0.5
-    assert res["residual_after"]["position_error_mm"] < 0.5
+    # the handle requires a jaw line: what is left with it is within the 8 deg tolerance
+    after = res["residual_after"]
+    assert after["all_within_tolerance"] and after["position_error_mm"] < 1e-6
+    assert 0.0 < after["approach_error_deg"] < 3.0 and 0.0 < after["jaw_error_deg"] < 3.0
     assert res["residual_before"]["approach_error_deg"] > 10
     assert any(a <= res["angle_deg"] <= b for a, b in res["feasible_intervals_deg"])
     assert res["solver"]["solver"] == "CLARABEL"
@@ -54,7 +58,9 @@ def test_base_json_has_the_odometry_spread(capsys, tmp_path):
     res = json.loads(capsys.readouterr().out)
     assert res["kind"] == "base" and res["status"] == "optimal"
     assert res["odometry"]["monte_carlo"]["samples"] == 300
-    assert res["residual_after"]["approach_error_deg"] < 0.5
+    after = res["residual_after"]  # the socket's jaw line is required: within tolerance
+    assert after["all_within_tolerance"] and after["jaw_error_deg"] is not None
+    assert after["approach_error_deg"] < 2.0 and after["jaw_error_deg"] < 2.0
     assert png.stat().st_size > 1000
 
 

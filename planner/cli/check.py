@@ -34,7 +34,10 @@ examples:
 Per target: 'works' (within the task's tolerance), 'marginal' (within 10 deg and the
 position tolerance, but outside the task's own tolerance) or 'impossible', with the best
 approach error with the tool point inside the position tolerance, its position error, the
-certified lower bound with the tool point exactly on target, and the reason.
+certified lower bound with the tool point exactly on target, and the reason. Where the
+target requires a jaw line (approach with jaw), the roll is not free: the jaw error (the
+angle from the jaw line to the required one) is given too, the verdict is on the larger
+of the two errors, and the figures are those of the configuration that makes it least.
 
 The text is a table when the width allows it (the terminal's, or COLUMNS; 80 when
 piped), else one block per target.
@@ -47,7 +50,8 @@ tolerance; below 95 % the fix's status is not_robust, and its text says that too
 landings miss, with the rate and suggestions.
 
 JSON (one object; schema in docs/json/check.schema.json): results, a list with one object
-per target: file, target, verdict, approach_error_deg, position_error_mm,
+per target: file, target, verdict, approach_error_deg, jaw_error_deg (null where the
+roll is free), position_error_mm,
 lower_bound_deg, reason, tolerance_deg, tolerance_mm, q_deg (by joint name), status
 (optimal, or inaccurate when a solver did not converge and the figures are those of the
 best configuration found, so the verdict can only be too pessimistic) and fix (null, or
@@ -68,11 +72,12 @@ _COLUMNS = (
     "target",
     "verdict",
     "approach\nerror\n(deg)",
+    "jaw\nerror\n(deg)",
     "position\nerror\n(mm)",
     "bound\n(deg)",
     "reason",
 )
-_REASON_MIN = 20
+_REASON_MIN = 14
 """The full table is printed when every column but the reason fits whole and the reason
 keeps at least this many columns; below that, one block per target."""
 
@@ -81,21 +86,35 @@ def _cells(r) -> list[str]:
     d = r.to_dict()
     lb = "-" if d["lower_bound_deg"] is None else f"{d['lower_bound_deg']:.1f}"
     return [
-        Path(d["file"]).name,
+        Path(d["file"]).stem,
         d["target"],
         d["verdict"],
         f"{d['approach_error_deg']:.1f}",
+        "-" if d["jaw_error_deg"] is None else f"{d['jaw_error_deg']:.1f}",
         f"{d['position_error_mm']:.1f}",
         lb,
         d["reason"],
     ]
 
 
+_JAW = 4  # the jaw column's place in _COLUMNS and in a row's cells
+
+
+def _columns(cells: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+    """The table's columns and cells: the jaw column only where a target requires a jaw
+    line (elsewhere every cell of it would be '-')."""
+    if any(c[_JAW] != "-" for c in cells):
+        return list(_COLUMNS), cells
+    keep = [i for i in range(len(_COLUMNS)) if i != _JAW]
+    return [_COLUMNS[i] for i in keep], [[c[i] for i in keep] for c in cells]
+
+
 def _table_fits(cells: list[list[str]], width: int) -> bool:
     """Whether the full table fits ``width`` columns: every column but the reason as wide as
     its widest cell (numbers and names are never wrapped) or its header."""
-    need = _REASON_MIN + 3 * (len(_COLUMNS) - 1)  # columns apart by a space and padding
-    for i, head in enumerate(_COLUMNS[:-1]):
+    columns, cells = _columns(cells)
+    need = _REASON_MIN + 3 * (len(columns) - 1)  # columns apart by a space and padding
+    for i, head in enumerate(columns[:-1]):
         lines = max(len(w) for w in head.split("\n"))
         need += max([lines, *(len(c[i]) for c in cells)])
     return need <= width
@@ -103,7 +122,8 @@ def _table_fits(cells: list[list[str]], width: int) -> bool:
 
 def _table(cells: list[list[str]]) -> Table:
     t = Table(title="planner check", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False)
-    for col in _COLUMNS:
+    columns, cells = _columns(cells)
+    for col in columns:
         number = "(" in col
         t.add_column(
             col,
@@ -122,13 +142,15 @@ def _table(cells: list[list[str]]) -> Table:
 def _stacked(out, cells: list[list[str]], width: int) -> None:
     """One block per target: its name and verdict, the figures, the reason."""
     out.print("[bold]planner check[/bold]")
-    for file, target, verdict, err, pos, lb, reason in cells:
+    for file, target, verdict, err, jaw, pos, lb, reason in cells:
         style = _STYLE[verdict]
         out.print(f"{escape(file)}, {escape(target)}: [{style}]{verdict}[/{style}]")
         out.print(
             wrap_lines(
                 [
-                    f"  approach error {err} deg, position error {pos} mm, "
+                    f"  approach error {err} deg, "
+                    + (f"jaw error {jaw} deg, " if jaw != "-" else "")
+                    + f"position error {pos} mm, "
                     + (f"lower bound {lb} deg" if lb != "-" else "no exact-position bound"),
                     f"  {reason}",
                 ],

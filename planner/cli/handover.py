@@ -44,12 +44,13 @@ JSON: one object with file, status (optimal | not_robust | infeasible | unverifi
 feasible, reason, workpiece, helper (side, q_deg and q_start_deg by LeRobot motor name,
 jaw_reversed, exact_error_deg, joint_margin_deg), working_side, part_pose (x_m, y_m,
 z_m, rpy_deg: the held part in the working arm's base frame), objective,
-residual_before / residual_after (the worst approach_error_deg, position_error_mm,
-lower_bound_deg over the targets on the part), margins (arm_clearance_mm,
+residual_before / residual_after (the worst approach_error_deg, jaw_error_deg (null
+where no target requires a jaw line), position_error_mm, lower_bound_deg over the
+targets on the part), margins (arm_clearance_mm,
 joint_margin_deg, helper_joint_margin_deg, reach_margin_mm, scene_clearance_mm),
 targets (a list, every target of the file: target, moved_by_helper, q_deg,
-approach_error_deg, position_error_mm, lower_bound_deg, exact_error_deg,
-within_tolerance, tolerance_deg, tolerance_mm, residual_before, residual_after,
+approach_error_deg, jaw_error_deg, position_error_mm, lower_bound_deg, exact_error_deg,
+within_tolerance (with a jaw line: the larger of the two errors), tolerance_deg, tolerance_mm, residual_before, residual_after,
 joint_margin_deg, reach_margin_mm, arm_clearance_mm, closest_geoms (the working arm's
 and the helper's geoms nearest each other), scene_clearance_mm),
 robustness (grasp_error: position_mm, rotation_deg; linearised and monte_carlo
@@ -189,6 +190,12 @@ def _wrap(text: str, indent: str = "  ") -> list[str]:
     )
 
 
+def _jaw(r: dict) -> str:
+    """' (jaw line X deg)' where the target requires a jaw line, else ''."""
+    v = r.get("jaw_error_deg")
+    return "" if v is None else f" (jaw line {_fmt(v, 'deg')})"
+
+
 def _fmt(v: float | None, unit: str, digits: int = 2) -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f} {unit}"
 
@@ -213,14 +220,15 @@ def handover_lines(plan, file: str) -> list[str]:
     for t in d["targets"]:
         b, a = t["residual_before"], t["residual_after"]
         before = (
-            f"before {_fmt(b['approach_error_deg'], 'deg')}, {_fmt(b['position_error_mm'], 'mm')}"
+            f"before {_fmt(b['approach_error_deg'], 'deg')}{_jaw(b)}, "
+            f"{_fmt(b['position_error_mm'], 'mm')}"
         )
         if t["q_deg"] is None:
             out += _wrap(f"{t['target']}: {before}; no configuration found")
             continue
         joints = ", ".join(f"{k} {v:.1f}" for k, v in t["q_deg"].items())
         out += _wrap(
-            f"{t['target']}: {before}; after {_fmt(a['approach_error_deg'], 'deg')}, "
+            f"{t['target']}: {before}; after {_fmt(a['approach_error_deg'], 'deg')}{_jaw(a)}, "
             f"{_fmt(a['position_error_mm'], 'mm')} (bound "
             f"{_fmt(a['lower_bound_deg'], 'deg')}); arms "
             f"{_fmt(t['arm_clearance_mm'], 'mm', 1)} apart; joint margin "

@@ -74,9 +74,11 @@ class Pose(Strict):
 
 
 class Residuals(Strict):
-    """The worst errors over the targets at a pose, checked with exact IK."""
+    """The worst errors over the targets at a pose, checked with exact IK (the jaw error
+    null where no target requires a jaw line)."""
 
     approach_error_deg: Number
+    jaw_error_deg: Number
     position_error_mm: Number
     all_within_tolerance: bool
 
@@ -232,6 +234,7 @@ class CheckResult(Strict):
     target: str
     verdict: Literal["works", "marginal", "impossible"]
     approach_error_deg: float
+    jaw_error_deg: float | None
     position_error_mm: float
     lower_bound_deg: Number
     reason: str
@@ -255,6 +258,7 @@ class Check(Strict):
 class TargetAtPose(Strict):
     target: str
     approach_error_deg: Number
+    jaw_error_deg: Number
     lower_bound_deg: Number
     position_error_mm: Number
     within_tolerance: bool
@@ -486,6 +490,7 @@ class Validation(Strict):
     within_joint_limits: bool
     final_position_error_mm: float
     final_axis_error_deg: float
+    final_jaw_error_deg: float | None
     meets_tolerances: bool
     failures: list[str]
 
@@ -615,6 +620,7 @@ HandoverStatus = Literal[settings.PlacementStatus.words()]
 
 class HandoverErrors(Strict):
     approach_error_deg: Number
+    jaw_error_deg: Number
     position_error_mm: Number
     lower_bound_deg: Number
 
@@ -650,6 +656,7 @@ class HandoverTarget(Strict):
     moved_by_helper: bool
     q_deg: JointsDeg | None
     approach_error_deg: Number
+    jaw_error_deg: Number
     position_error_mm: Number
     lower_bound_deg: Number
     exact_error_deg: Number

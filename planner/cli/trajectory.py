@@ -615,6 +615,12 @@ def _print_table(request, traj: Trajectory, report: ReplayReport) -> None:
         f"{report.final_axis_error_deg:.4f}",
         f"<= {request.task.axis_tolerance_deg:g}",
     )
+    if report.final_jaw_error_deg is not None:
+        t.add_row(
+            "final jaw-line error (deg)",
+            f"{report.final_jaw_error_deg:.4f}",
+            f"<= {request.task.axis_tolerance_deg:g}",
+        )
     out.print(t)
     for f in report.failures:
         out.print(f"[red]- {f}[/red]")

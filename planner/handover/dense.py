@@ -83,7 +83,9 @@ def dense_search(
 ) -> DenseResult:
     """The best hold on an ``n``-per-joint grid over the helper's five joints, ends of each
     range included: the whole joint box, or with ``around`` (5,) [rad] the box of
-    ``half_width_deg`` about it (inside the limits); both grasp variants, or ``grasps``."""
+    ``half_width_deg`` about it (inside the limits); both grasp variants, or ``grasps``.
+    Each hold is scored by the working arm's exact-position approach error with the roll
+    free: a target's jaw line is not scored (compare with a problem without one)."""
     t0 = time.perf_counter()
     h = setup.helper
     lo, hi = np.array(h.lower), np.array(h.upper)

@@ -8,6 +8,7 @@ variables. With ``T_world_part(q_h) = T_world_helper T_helper_tool(q_h) T_tool_p
     subject to  p_w(q_w[i]) = T_world_part(q_h) p_i                  (tool point on target)
                 a_w(q_w[i]) in the approach set of target i, turned with the part:
                     one axis c:  a . u = 0, a . v = 0, a . c >= 0     (u, v ⊥ c)
+                    with a jaw line j too: also x . w = 0  (x the tool x, w = c × j)
                     symmetric:   a . c = cos(theta)
                     cone:        a . c >= cos(half angle)
                 t_j <= (q - lower) / (upper - lower), t_j <= (upper - q) / (upper - lower)
@@ -90,7 +91,7 @@ HANDOVER_IPOPT_OPTIONS: dict[str, Any] = {
 }
 """IPOPT's options for the hand-over NLP."""
 
-_PER_TARGET = 14  # p (3), c (3), u (3), v (3), fixed (1), cos (1)
+_PER_TARGET = 17  # p (3), c (3), u (3), v (3), fixed (1), cos (1), w (3)
 N_SLOTS = 12
 """Sphere pairs per target the NLP keeps apart: the closest ones at the start, renewed
 from the answer until no other pair is closer (see :func:`clearance_slots`)."""
@@ -110,10 +111,10 @@ def _slot_centre(onehot, c, frames, T_world_base):
 
 
 def set_kind(s: ApproachSet) -> str:
-    """How an approach set enters the NLP: "axis" (one axis, any roll rule), "symmetric"
-    (a circle of axes) or "cone"."""
+    """How an approach set enters the NLP: "axis" (one axis, roll free), "axis_jaw" (one
+    axis and a jaw line), "symmetric" (a circle of axes) or "cone"."""
     if s.is_single_axis:
-        return "axis"
+        return "axis" if s.jaw is None else "axis_jaw"
     if s.min_angle_rad == s.max_angle_rad:
         return "symmetric"
     return "cone"
@@ -266,11 +267,11 @@ def build_handover_nlp(
     for i, kind in enumerate(kinds):
         qw = x[5 + 5 * i : 10 + 5 * i]
         P = p[off + _PER_TARGET * i : off + _PER_TARGET * (i + 1)]
-        pt, c, u, v, fixed, cosv = P[0:3], P[3:6], P[6:9], P[9:12], P[12], P[13]
+        pt, c, u, v, fixed, cosv, w = P[0:3], P[3:6], P[6:9], P[9:12], P[12], P[13], P[14:17]
         Fw = joint_frames_casadi(working.chain, qw)
         Fw_all = [ca.SX.eye(4), *Fw[:5]]
         T_tool = T_ww @ Fw[5]
-        tool_p, a = T_tool[:3, 3], T_tool[:3, 2]
+        tool_p, a, jaw_x = T_tool[:3, 3], T_tool[:3, 2], T_tool[:3, 0]
         target = T_wp @ ca.vertcat(pt, 1.0)
         for r in range(3):
             add(tool_p[r] - target[r], 0.0, 0.0)
@@ -279,10 +280,12 @@ def build_handover_nlp(
             return fixed * w + (1.0 - fixed) * (R_wp @ w)  # noqa: B023
 
         cw = turned(c)
-        if kind == "axis":
+        if kind in ("axis", "axis_jaw"):
             add(ca.dot(a, turned(u)), 0.0, 0.0)
             add(ca.dot(a, turned(v)), 0.0, 0.0)
             add(ca.dot(a, cw), 0.0, ca.inf)
+            if kind == "axis_jaw":  # the jaw line along j: the tool x has no part along w
+                add(ca.dot(jaw_x, turned(w)), 0.0, 0.0)
         elif kind == "symmetric":
             add(ca.dot(a, cw) - cosv, 0.0, 0.0)
         else:
@@ -391,7 +394,10 @@ def nlp_parameters(
         c = np.asarray(s.centre, dtype=float)
         u, v = _basis(c)
         angle = s.max_angle_rad if set_kind(s) == "cone" else s.min_angle_rad
-        parts += [pt, c, u, v, [1.0 if fx else 0.0, np.cos(angle)]]
+        w = np.zeros(3)
+        if s.jaw is not None and s.is_single_axis:
+            w = np.cross(c, s.jaw_for(c))
+        parts += [pt, c, u, v, [1.0 if fx else 0.0, np.cos(angle)], w]
     parts.append(np.asarray(corners, dtype=float).reshape(-1))
     if slots is None:
         slots = idle_slots(len(sets))

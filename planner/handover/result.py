@@ -47,15 +47,27 @@ class Residual:
         approach_error_rad: the approach error of the configuration reported.
         position_error_m: its tool point's distance from the target.
         lower_bound_rad: the certified lower bound with the tool point on the target.
+        jaw_error_rad: where the target requires a jaw line, the angle from the jaw line
+            of the configuration reported to it (None: roll free); the configuration is
+            then the one whose larger error, axis or jaw, is least.
     """
 
     approach_error_rad: float
     position_error_m: float
     lower_bound_rad: float
+    jaw_error_rad: float | None = None
+
+    @property
+    def error_rad(self) -> float:
+        """The approach error, or with a jaw line the larger of the approach and jaw errors."""
+        if self.jaw_error_rad is None:
+            return self.approach_error_rad
+        return max(self.approach_error_rad, self.jaw_error_rad)
 
     def to_dict(self) -> dict:
         return {
             "approach_error_deg": _deg(self.approach_error_rad),
+            "jaw_error_deg": None if self.jaw_error_rad is None else _deg(self.jaw_error_rad),
             "position_error_mm": _mm(self.position_error_m),
             "lower_bound_deg": _deg(self.lower_bound_rad),
         }
@@ -243,6 +255,7 @@ class HandoverPlan:
 
         return {
             "approach_error_deg": mx([r.to_dict()["approach_error_deg"] for r in rows]),
+            "jaw_error_deg": mx([r.to_dict()["jaw_error_deg"] for r in rows]),
             "position_error_mm": mx([r.to_dict()["position_error_mm"] for r in rows]),
             "lower_bound_deg": mx([r.to_dict()["lower_bound_deg"] for r in rows]),
         }

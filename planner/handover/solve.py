@@ -117,6 +117,7 @@ def solve_nlp(
     lbx, ubx = nlp.bounds(setup.working, setup.helper)
     x = np.concatenate([seed.q_helper, seed.q_working.reshape(-1), [0.0, 0.0]])
     x = np.clip(x, lbx, ubx)
+    _roll_to_jaws(setup, seed, x)
     iters = 0
     stats: dict = {}
     ok = False
@@ -146,6 +147,31 @@ def solve_nlp(
     p = setup_parameters(setup, seed.grasp, d_min, slots, selfs)
     j, c, _ = (float(v) for v in nlp.margins(x, p))
     return x, stats, True, margin_objective(j, c)
+
+
+def _roll_to_jaws(setup: HandoverSetup, seed: Seed, x: np.ndarray) -> None:
+    """Where a target on the part requires a jaw line, turn the working arm's roll in the
+    start x (in place) to the sample of its range (73) whose jaw line is nearest the one
+    required at the seed's hold: the starts come from exact IK with the roll free, and
+    IPOPT from a roll half a turn from any jaw-true pose did not converge."""
+    if not any(s.jaw is not None for s in setup.part_sets):
+        return
+    resolved = setup.resolve(setup.T_world_part(seed.q_helper, seed.grasp))
+    by_index = {t.index: t for t in resolved}
+    robot = setup.working
+    rolls = np.linspace(robot.lower[4], robot.upper[4], 73)
+    for m, ti in enumerate(setup.part_targets):
+        aset = by_index[ti].approach
+        if aset.jaw is None:
+            continue
+        Q = np.repeat(x[None, 5 + 5 * m : 10 + 5 * m], len(rolls), axis=0)
+        Q[:, 4] = rolls
+        T = robot.fk(Q)
+        off = [
+            abs(float(T[k, :3, 0] @ np.cross(T[k, :3, 2], aset.jaw_for(aset.nearest(T[k, :3, 2])))))
+            for k in range(len(rolls))
+        ]
+        x[5 + 5 * m + 4] = rolls[int(np.argmin(off))]
 
 
 def rank_seeds(setup: HandoverSetup, seeds: list[Seed]) -> list[Seed]:
@@ -200,7 +226,14 @@ def _before(setup: HandoverSetup):
             setup.working, t.point, t.approach, t.tolerance_deg, t.tolerance_mm, exact=ex
         )
         out.append(
-            (Residual(v.approach_error_rad, v.position_error_m, v.lower_bound_rad), ex, t, None)
+            (
+                Residual(
+                    v.approach_error_rad, v.position_error_m, v.lower_bound_rad, v.jaw_error_rad
+                ),
+                ex,
+                t,
+                None,
+            )
         )
     return out
 
@@ -219,6 +252,22 @@ def _residuals(setup: HandoverSetup, T_world_part: np.ndarray, qs: dict[int, np.
             q = qs[t.index]
         elif ex.q is not None:
             q = np.asarray(ex.q)
+        if t.approach.jaw is not None:  # the jaw line too: the best pose for both
+            from planner.ik import best_jaw_pose
+
+            jp = best_jaw_pose(
+                setup.working, t.point, t.approach, 0.0, exact=ex, seeds=[] if q is None else [q]
+            )
+            if jp is not None:
+                r = Residual(
+                    jp.axis_error_rad,
+                    jp.position_error_m,
+                    float(ex.lower_bound_rad),
+                    jp.jaw_error_rad,
+                )
+                out.append((r, ex, t, np.asarray(jp.q)))
+                continue
+            q = None
         if q is not None:
             pos, ax = setup.working.fk_position_axis(q)
             r = Residual(
@@ -448,7 +497,7 @@ def _target_row(setup: HandoverSetup, cell: HandoverCell, before, after, qh) -> 
             -math.inf,
         )
     ok = (
-        math.degrees(ra.approach_error_rad) <= t.tolerance_deg
+        math.degrees(ra.error_rad) <= t.tolerance_deg
         and 1000 * ra.position_error_m <= t.tolerance_mm
     )
     _, _, lift, rmax = working_reach(setup.working)

@@ -3,6 +3,8 @@
 - :mod:`~planner.ik.result`: :class:`IKResult`, :class:`IKBatch` and :data:`DEFAULT_WEIGHTS`.
 - :mod:`~planner.ik.nlp`: the CasADi NLP (:func:`build_ik_nlp`) and IPOPT on it.
 - :mod:`~planner.ik.seeds`: the starting points of the global search.
+- :mod:`~planner.ik.jaw`: :func:`best_jaw_pose`, the best pose when the jaw line is
+  required too.
 - :mod:`~planner.ik.solve`: :func:`solve_ik_batch`, the certified global weighted solve of
   many targets, and :func:`solve_ik`, the same for one.
 """
@@ -14,9 +16,12 @@ __all__ = [
     "IKBatch",
     "IKResult",
     "IPOPT_OPTIONS",
+    "JawPose",
     "as_approach_set",
+    "best_jaw_pose",
     "build_ik_nlp",
     "exact_position_answers",
+    "jaw_error_rad",
     "solve_ik",
     "solve_ik_batch",
 ]
@@ -25,6 +30,7 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(
     __name__,
     {
+        "planner.ik.jaw": ("JawPose", "best_jaw_pose", "jaw_error_rad"),
         "planner.ik.nlp": ("IPOPT_OPTIONS", "build_ik_nlp"),
         "planner.ik.result": ("DEFAULT_WEIGHTS", "IKBatch", "IKResult"),
         "planner.ik.solve": (

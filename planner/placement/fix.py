@@ -62,10 +62,12 @@ class Fix:
             after = [t for t in r.targets if t.moved]
             residuals = None
             if r.feasible and after:
+                jaws = [t.after.jaw_error_rad for t in after if t.after.jaw_error_rad is not None]
                 residuals = {
                     "approach_error_deg": _finite(
                         max(math.degrees(t.after.approach_error_rad) for t in after)
                     ),
+                    "jaw_error_deg": _finite(math.degrees(max(jaws))) if jaws else None,
                     "position_error_mm": _finite(
                         max(1000 * t.after.position_error_m for t in after)
                     ),
@@ -188,7 +190,9 @@ def _residual(checks) -> str:
         return "(not verified)"
     a = max(math.degrees(t.approach_error_rad) for t in checks)
     p = max(1000 * t.position_error_m for t in checks)
-    return f"approach error {a:.2f} deg, position error {p:.2f} mm (exact IK)"
+    jaws = [math.degrees(t.jaw_error_rad) for t in checks if t.jaw_error_rad is not None]
+    jaw = f"jaw error {max(jaws):.2f} deg, " if jaws else ""
+    return f"approach error {a:.2f} deg, {jaw}position error {p:.2f} mm (exact IK)"
 
 
 def fixes_for(problem: Problem, robot: Robot | None = None) -> list[Fix]:

@@ -7,7 +7,9 @@ the arm at its planned joints, puts the tool point off by (to first order)
 
 (b: the base centre, p: the tool point, world) and turns the approach axis by ``dyaw``
 about the vertical, so a single-axis approach is off by ``|dyaw| |a_horizontal|`` while a
-top-down one is not off at all. With independent normal errors of standard deviations
+top-down one is not off at all (the predicted approach RMS is the expected squared
+distance of the turned axis to the set, by quadrature over the yaw error: a planned axis
+with a residual error adds to it in quadrature). With independent normal errors of standard deviations
 (sx, sy, syaw) the covariance of dp is ``J diag(s^2) J^T``.
 
 The Monte Carlo check draws seeded samples of the pose error, re-poses the robot through
@@ -27,6 +29,9 @@ import numpy as np
 from planner.errors import InputError
 from planner.model import Robot
 from planner.placement.results import OdometrySpread
+
+_GH_NODES, _GH_WEIGHTS = np.polynomial.hermite.hermgauss(16)
+_SQRT2 = math.sqrt(2.0)
 
 __all__ = ["odometry_spread", "MC_SAMPLES", "MC_MODEL_CHECKS"]
 
@@ -117,22 +122,22 @@ def odometry_spread(
         Jp = np.array([[1.0, 0.0, -ry], [0.0, 1.0, rx]])
         S = np.diag([sx * sx, sy * sy, syaw * syaw])
         cov = Jp @ S @ Jp.T
-        h = 1e-3  # [rad] large against the residual error the planned axis may keep
+        # the axis turns with the yaw error alone: its expected squared distance to the
+        # set, by Gauss-Hermite quadrature over the yaw's normal law (a planned axis with
+        # a residual error, as where a jaw line is required too, adds to it in quadrature)
         a_plan_w = Tw[:3, :3] @ a_b
-        dists = []
-        for sgn in (1.0, -1.0):
-            c, s = math.cos(sgn * h), math.sin(sgn * h)
+        d2 = 0.0
+        for x, w in zip(_GH_NODES, _GH_WEIGHTS, strict=True):
+            c, s = math.cos(_SQRT2 * syaw * x), math.sin(_SQRT2 * syaw * x)
             ar = np.array(
                 [c * a_plan_w[0] - s * a_plan_w[1], s * a_plan_w[0] + c * a_plan_w[1], a_plan_w[2]]
             )
-            dists.append(
-                float(aset.distance(ar @ Tw[:3, :3])) - float(aset.distance(a_plan_w @ Tw[:3, :3]))
-            )
-        slope = max(0.0, 0.5 * (dists[0] + dists[1]) / h)
+            d2 += w * float(aset.distance(ar @ Tw[:3, :3])) ** 2
+        approach_rms = math.sqrt(d2 / math.sqrt(math.pi))
         fig = (
             math.sqrt(max(0.0, float(np.trace(cov)))),
             (math.sqrt(max(cov[0, 0], 0.0)), math.sqrt(max(cov[1, 1], 0.0))),
-            slope * syaw,
+            approach_rms,
             float(np.sqrt(np.mean(pos_err**2))),
             float(np.sqrt(np.mean(app_err**2))),
             float(np.percentile(pos_err, 95)),

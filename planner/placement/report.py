@@ -39,12 +39,15 @@ def pose_dict(p) -> dict | None:
 
 
 def residual_dict(checks) -> dict | None:
-    """The worst approach and position errors over target checks, and whether all are
-    within their tolerances (None without checks)."""
+    """The worst approach, jaw (None where no target requires a jaw line) and position
+    errors over target checks, and whether all are within their tolerances (None without
+    checks)."""
     if not checks:
         return None
+    jaws = [math.degrees(t.jaw_error_rad) for t in checks if t.jaw_error_rad is not None]
     return {
         "approach_error_deg": _r(max(math.degrees(t.approach_error_rad) for t in checks), 5),
+        "jaw_error_deg": _r(max(jaws), 5) if jaws else None,
         "position_error_mm": _r(max(1000 * t.position_error_m for t in checks), 5),
         "all_within_tolerance": all(t.within_tolerance for t in checks),
     }
@@ -183,9 +186,14 @@ def result_lines(result, source: str = "") -> list[str]:
             if before is not None and math.isfinite(before.approach_error_rad)
             else "unreachable"
         )
+        jaw = (
+            ""
+            if after.jaw_error_rad is None
+            else f" (jaw line {math.degrees(after.jaw_error_rad):.3f} deg)"
+        )
         lines.append(
-            f"  {after.name}: approach error {b} -> {math.degrees(after.approach_error_rad):.3f} deg, "
-            f"position error {1000 * after.position_error_m:.3f} mm "
+            f"  {after.name}: approach error {b} -> {math.degrees(after.approach_error_rad):.3f} deg"
+            f"{jaw}, position error {1000 * after.position_error_m:.3f} mm "
             f"({'within' if after.within_tolerance else 'OUTSIDE'} tolerance; {after.option})"
         )
     if isinstance(result, BasePlacement) and result.spread is not None:

@@ -48,11 +48,15 @@ class TargetCheck:
         lower_bound_rad: the certified lower bound there.
         position_error_m: |FK(q) tool point - target|.
         q: (5,) the configuration [rad] (None when unreachable).
-        within_tolerance: approach and position errors within the target's tolerances.
+        within_tolerance: approach and position errors (and the jaw error, where the target
+            requires a jaw line) within the target's tolerances.
         option: how the placement made it exact ("radial ..." / "top-down ..."), or
             "not moved" for a target fixed to the robot or the world.
         reach_margin_m: distance of the target inside its reachable interval [m].
         joint_margin_rad: the configuration's smallest distance from a joint limit.
+        jaw_error_rad: where the target requires a jaw line, the angle from the jaw line at
+            ``q`` to it, ``q`` being then the configuration with the tool point on the
+            target whose larger error, axis or jaw, is least (None: roll free).
     """
 
     name: str
@@ -64,11 +68,13 @@ class TargetCheck:
     option: str
     reach_margin_m: float
     joint_margin_rad: float
+    jaw_error_rad: float | None = None
 
     def to_dict(self, joint_names) -> dict:
         return {
             "target": self.name,
             "approach_error_deg": _deg(self.approach_error_rad),
+            "jaw_error_deg": None if self.jaw_error_rad is None else _deg(self.jaw_error_rad),
             "lower_bound_deg": _deg(self.lower_bound_rad),
             "position_error_mm": _mm(self.position_error_m),
             "within_tolerance": bool(self.within_tolerance),

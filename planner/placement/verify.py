@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from planner.ik import exact_position_answers
+from planner.ik import best_jaw_pose, exact_position_answers
 from planner.model import Robot
 from planner.placement.results import TargetCheck
 
@@ -15,7 +15,9 @@ __all__ = ["check_targets"]
 
 def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[TargetCheck, ...]:
     """The exact-position best approach per target, as ``planner ik --exact-position``
-    gives it (:func:`planner.ik.exact_position_answers`).
+    gives it (:func:`planner.ik.exact_position_answers`); for a target that requires a
+    jaw line, the configuration with the tool point on the target whose larger error, axis
+    or jaw, is least (:func:`planner.ik.best_jaw_pose`), both errors within tolerance.
 
     Args:
         robot: the arm, posed (its ``T_world_base``) as in the placement.
@@ -33,6 +35,9 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
     exs = exact_position_answers(robot, P, [t.approach for t in resolved])
     out = []
     for t, ex in zip(resolved, exs, strict=True):
+        if t.approach.jaw is not None:
+            out.append(_jaw_check(robot, t, ex, notes))
+            continue
         if ex.q is not None:
             pos, _ = robot.fk_position_axis(ex.q)
             perr = float(np.linalg.norm(pos - t.point))
@@ -59,3 +64,39 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
             )
         )
     return tuple(out)
+
+
+def _jaw_check(robot: Robot, t, ex, notes: dict) -> TargetCheck:
+    """check_targets' row for a target with a required jaw line."""
+    option, margin = notes.get(t.name, ("not moved", math.nan))
+    jp = best_jaw_pose(robot, t.point, t.approach, 0.0, exact=ex) if ex.reachable else None
+    if jp is None:
+        return TargetCheck(
+            name=t.name,
+            approach_error_rad=math.inf,
+            lower_bound_rad=float(ex.lower_bound_rad),
+            position_error_m=math.inf,
+            q=None,
+            within_tolerance=False,
+            option=option,
+            reach_margin_m=float(margin),
+            joint_margin_rad=-math.inf,
+            jaw_error_rad=math.inf,
+        )
+    ok = (
+        math.degrees(jp.error_rad) <= t.tolerance_deg
+        and 1000 * jp.position_error_m <= t.tolerance_mm
+    )
+    jm = float(np.min(np.minimum(jp.q - robot.lower, robot.upper - jp.q)))
+    return TargetCheck(
+        name=t.name,
+        approach_error_rad=jp.axis_error_rad,
+        lower_bound_rad=float(ex.lower_bound_rad),
+        position_error_m=jp.position_error_m,
+        q=np.array(jp.q),
+        within_tolerance=bool(ok),
+        option=option,
+        reach_margin_m=float(margin),
+        joint_margin_rad=jm,
+        jaw_error_rad=jp.jaw_error_rad,
+    )

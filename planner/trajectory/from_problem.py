@@ -19,7 +19,9 @@ the chosen turntable angle carries the workpieces to, or the LeKiwi base pose.
 The goal configuration comes from the exact IK (:func:`planner.ik.solve_ik` with the tool
 point exactly on the target); the approach line runs along the axis it reaches, and the
 task's axis is the member of the accepted set nearest to it, so the final-pose check is the
-distance to the set.
+distance to the set. Where the target requires a jaw line, the goal is the configuration
+with the tool point on the target whose larger error, axis or jaw, is least
+(:func:`planner.ik.best_jaw_pose`); the task then holds its roll and checks its jaw line.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 
 from planner.approach import ApproachSet
 from planner.errors import InputError
-from planner.ik import IKResult, solve_ik
+from planner.ik import IKResult, best_jaw_pose, solve_ik
 from planner.model import Robot
 from planner.problem import Problem, ResolvedTarget, resolve_targets, robot_for
 from planner.trajectory.errors import NoFixError, UnreachablePoseError
@@ -56,7 +58,9 @@ class TrajectoryRequest:
         scene: the scene in the robot base frame.
         target: the chosen target, resolved into the base frame.
         task: the grasp task for the planner.
-        ik: the exact-IK answer whose configuration is the goal.
+        ik: the exact-IK answer (the goal, unless the target requires a jaw line).
+        goal: the goal configuration (5,) [rad] where it is not ``ik``'s: the best pose
+            with the required jaw line (:func:`planner.ik.best_jaw_pose`).
         fix: the :class:`~planner.placement.Fix` applied (``fix=True``), else None.
         gripper: the gripper plan; its action is the target's (``grasp`` or ``contact``).
     """
@@ -69,10 +73,11 @@ class TrajectoryRequest:
     ik: IKResult = field(repr=False)
     fix: object | None = field(default=None, repr=False)
     gripper: GripperPlan = field(default_factory=GripperPlan)
+    goal: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q_goal(self) -> np.ndarray:
-        return np.asarray(self.ik.q)
+        return np.asarray(self.ik.q if self.goal is None else self.goal)
 
     @property
     def task_text(self) -> str:
@@ -268,7 +273,22 @@ def request_from_problem(
             position_error_m=ik.distance_to_reach_m,
             axis_error_deg=math.nan,
         )
+    goal = None
+    jaw = None
     axis = aset.nearest(np.asarray(ik.tool_axis))
+    if aset.jaw is not None:
+        jp = best_jaw_pose(robot, chosen.point, aset, 0.0, seeds=[ik.q])
+        if jp is None:
+            raise UnreachablePoseError(
+                f"target {chosen.name!r}: no configuration puts the tool point on "
+                f"({', '.join(f'{v:.3f}' for v in chosen.point)}) m with the jaw line",
+                phase="goal",
+                position_error_m=ik.position_error_m,
+                axis_error_deg=math.nan,
+            )
+        goal = jp.q
+        axis = aset.nearest(robot.fk_position_axis(goal)[1])
+        jaw = aset.jaw_for(axis)
     task = GraspTask(
         chosen.point,
         axis,
@@ -277,7 +297,8 @@ def request_from_problem(
         position_tolerance=chosen.tolerance_m,
         axis_tolerance_deg=chosen.tolerance_deg,
         roll_free=aset.roll_free,
+        jaw=jaw,
     )
     scene = scene_from_problem(problem, robot, chosen.frame, workpiece_poses)
     grip = replace(gripper if gripper is not None else GripperPlan(), action=chosen.action)
-    return TrajectoryRequest(problem, robot, scene, chosen, task, ik, applied, grip)
+    return TrajectoryRequest(problem, robot, scene, chosen, task, ik, applied, grip, goal)

@@ -93,7 +93,9 @@ class ReplayReport:
         within_joint_limits: every sample inside the joint limits.
         final_position_error_m: tool point at the end of the approach vs the task's point.
         final_axis_error_deg: tool z there vs the task's approach axis.
-        meets_tolerances: both within the task's tolerances.
+        final_jaw_error_deg: the jaw line (tool x) there vs the task's jaw line, or None
+            where the task leaves the roll free.
+        meets_tolerances: all within the task's tolerances (the jaw's the axis' angle).
         failures: the acceptance criteria that are not met, one sentence each.
     """
 
@@ -121,6 +123,7 @@ class ReplayReport:
     meets_tolerances: bool
     failures: tuple[str, ...]
     criteria: AcceptanceCriteria = field(repr=False)
+    final_jaw_error_deg: float | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -175,6 +178,7 @@ class ReplayReport:
             "within_joint_limits": self.within_joint_limits,
             "final_position_error_mm": self.final_position_error_m * 1e3,
             "final_axis_error_deg": self.final_axis_error_deg,
+            "final_jaw_error_deg": self.final_jaw_error_deg,
             "meets_tolerances": self.meets_tolerances,
             "failures": list(self.failures),
         }
@@ -509,6 +513,13 @@ def _replay(
     pos_err = float(np.linalg.norm(T_end[:3, 3] - task.position))
     ax_err = math.degrees(float(_angles(T_end[None, :3, 2], task.approach)[0]))
     meets = pos_err <= task.position_tolerance and ax_err <= task.axis_tolerance_deg
+    jaw_err = None
+    if task.jaw is not None:  # a line: the angle to it either way round
+        x = T_end[:3, 0]
+        jaw_err = math.degrees(
+            math.atan2(float(np.linalg.norm(np.cross(x, task.jaw))), abs(float(x @ task.jaw)))
+        )
+        meets = meets and jaw_err <= task.axis_tolerance_deg
 
     max_lat = float(np.max(lateral))
     near_axis = float(np.max(axis_dev[near])) if np.any(near) else 0.0
@@ -545,9 +556,11 @@ def _replay(
     if not inside:
         failures.append("a sample lies outside the joint limits")
     if not meets:
+        jaw_text = "" if jaw_err is None else f", jaw line {jaw_err:.3f} deg"
         failures.append(
-            f"final pose misses the task: {pos_err * 1e3:.3f} mm and {ax_err:.3f} deg "
-            f"(tolerances {task.position_tolerance * 1e3:.3f} mm, {task.axis_tolerance_deg} deg)"
+            f"final pose misses the task: {pos_err * 1e3:.3f} mm and {ax_err:.3f} deg"
+            f"{jaw_text} (tolerances {task.position_tolerance * 1e3:.3f} mm, "
+            f"{task.axis_tolerance_deg} deg)"
         )
 
     return ReplayReport(
@@ -575,4 +588,5 @@ def _replay(
         meets_tolerances=meets,
         failures=tuple(failures),
         criteria=criteria,
+        final_jaw_error_deg=jaw_err,
     )

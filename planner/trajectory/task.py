@@ -59,6 +59,9 @@ class GraspTask:
         axis_tolerance_deg: largest acceptable final approach-axis error [deg].
         roll_free: True when the jaw's turn about the approach axis does not matter (only
             the axis is a task); False holds the goal configuration's full orientation.
+        jaw: (3,) the required jaw line (tool x, either way round) at the goal, or None;
+            with it the final pose is checked against it too (the same angle tolerance),
+            and the roll is not free.
     """
 
     position: np.ndarray
@@ -68,6 +71,7 @@ class GraspTask:
     position_tolerance: float = 0.001
     axis_tolerance_deg: float = 1.0
     roll_free: bool = True
+    jaw: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         p = _vector3(self.position, "grasp position [m]")
@@ -101,6 +105,15 @@ class GraspTask:
             _positive(self.axis_tolerance_deg, "approach-axis tolerance [deg]"),
         )
         object.__setattr__(self, "roll_free", bool(self.roll_free))
+        if self.jaw is not None:
+            j = _vector3(self.jaw, "jaw line")
+            n = float(np.linalg.norm(j))
+            if n < 1e-9:
+                raise InputError("the jaw line must not be the zero vector")
+            j = j / n
+            j.setflags(write=False)
+            object.__setattr__(self, "jaw", j)
+            object.__setattr__(self, "roll_free", False)
 
     @property
     def pre_grasp_position(self) -> np.ndarray:

@@ -39,6 +39,7 @@ class CheckRow:
             "target": self.target,
             "verdict": v.verdict,
             "approach_error_deg": v.approach_error_deg,
+            "jaw_error_deg": v.jaw_error_deg,
             "position_error_mm": 1000.0 * v.position_error_m,
             "lower_bound_deg": lb,
             "reason": v.reason_text,

@@ -40,6 +40,7 @@ REASONS = {
     "pitch": "pitch outside the wrist's range at that radius and height",
     "reach": "out of reach",
     "joint_limits": "joint limits",
+    "jaw": "the jaw line: the roll that sets it also swings the tool point, or is at a limit",
 }
 
 
@@ -61,6 +62,10 @@ class Verdict:
             position-tolerance problem, or the weighted IK): the figures are then those of
             the best configuration found, checked by forward kinematics, an upper bound on
             the best error; the verdict can only be too pessimistic.
+        jaw_error_rad: where the set requires a jaw line, the angle between the jaw line
+            at ``q`` and the required one (None: roll free). The verdict is then on the
+            larger of the two errors, and ``q`` is the configuration that makes that
+            larger error least (:func:`planner.ik.best_jaw_pose`).
     """
 
     verdict: str
@@ -73,10 +78,23 @@ class Verdict:
     q: np.ndarray
     ik: IKResult
     status: str = "optimal"
+    jaw_error_rad: float | None = None
 
     @property
     def reason_text(self) -> str:
         return REASONS[self.reason]
+
+    @property
+    def jaw_error_deg(self) -> float | None:
+        return None if self.jaw_error_rad is None else math.degrees(self.jaw_error_rad)
+
+    @property
+    def error_rad(self) -> float:
+        """What the verdict is judged on: the approach error, or with a required jaw line
+        the larger of the approach and jaw errors."""
+        if self.jaw_error_rad is None:
+            return self.approach_error_rad
+        return max(self.approach_error_rad, self.jaw_error_rad)
 
     @property
     def approach_error_deg(self) -> float:
@@ -176,6 +194,8 @@ def judge_target(
     ex = exact if exact is not None else best_approach(planar_arm(robot), p, aset)
     ik = solve_ik(robot, p, aset, exact=ex)
     r = tol_mm / 1000.0
+    if aset.jaw is not None:
+        return _judge_with_jaw(robot, p, aset, tol_deg, r, ex, ik)
     if ex.reachable and math.degrees(ex.error_rad) <= tol_deg:  # works with the point exact
         return Verdict(
             TargetVerdict.WORKS,
@@ -222,15 +242,7 @@ def judge_target(
         verdict, reason = TargetVerdict.WORKS, "none"
     else:
         verdict = TargetVerdict.MARGINAL if deg <= MARGINAL_DEG else TargetVerdict.IMPOSSIBLE
-        az = math.degrees(ex.azimuth_error_rad) if math.isfinite(ex.azimuth_error_rad) else 0.0
-        if not ex.reachable:
-            reason = "reach"
-        elif az >= 0.5 * deg:
-            reason = "azimuth"
-        elif _pan_limited(robot, ex):
-            reason = "joint_limits"
-        else:
-            reason = "pitch"
+        reason = _reason(robot, ex, deg)
     return Verdict(
         verdict,
         err,
@@ -242,6 +254,69 @@ def judge_target(
         q,
         ik,
         status,
+    )
+
+
+def _reason(robot: Robot, ex: ExactApproach, deg: float) -> str:
+    """Why the approach error is ``deg``: reach, azimuth, joint limits or pitch."""
+    az = math.degrees(ex.azimuth_error_rad) if math.isfinite(ex.azimuth_error_rad) else 0.0
+    if not ex.reachable:
+        return "reach"
+    if az >= 0.5 * deg:
+        return "azimuth"
+    if _pan_limited(robot, ex):
+        return "joint_limits"
+    return "pitch"
+
+
+def _judge_with_jaw(
+    robot: Robot, p, aset: ApproachSet, tol_deg: float, r: float, ex: ExactApproach, ik
+) -> Verdict:
+    """The verdict where the jaw line is required too: on the larger of the approach and
+    jaw errors, at the configuration that makes it least with the tool point within r."""
+    from planner.ik import best_jaw_pose, jaw_error_rad
+
+    jp = (
+        best_jaw_pose(robot, p, aset, r, exact=ex, seeds=[ik.q])
+        if (ex.reachable or ik.distance_to_reach_m <= r)
+        else None
+    )
+    if jp is None:  # nothing puts the tool point within tolerance
+        q = ik.q
+        pos, ax = robot.fk_position_axis(q)
+        return Verdict(
+            TargetVerdict.IMPOSSIBLE,
+            float(aset.distance(ax)),
+            float(np.linalg.norm(pos - p)),
+            ex.lower_bound_rad,
+            ex.error_rad,
+            ex.azimuth_error_rad,
+            "reach",
+            q,
+            ik,
+            IKStatus.INACCURATE if ik.status == IKStatus.INACCURATE else IKStatus.OPTIMAL,
+            jaw_error_rad(robot, q, aset),
+        )
+    deg = math.degrees(jp.error_rad)
+    if deg <= tol_deg:
+        verdict, reason = TargetVerdict.WORKS, "none"
+    else:
+        verdict = TargetVerdict.MARGINAL if deg <= MARGINAL_DEG else TargetVerdict.IMPOSSIBLE
+        # the jaw is the cause where the axis alone (roll free) is within tolerance
+        roll_free_ok = ex.reachable and math.degrees(ex.error_rad) <= tol_deg
+        reason = "jaw" if roll_free_ok else _reason(robot, ex, deg)
+    return Verdict(
+        verdict,
+        jp.axis_error_rad,
+        jp.position_error_m,
+        ex.lower_bound_rad,
+        ex.error_rad,
+        ex.azimuth_error_rad,
+        reason,
+        jp.q,
+        ik,
+        IKStatus.OPTIMAL if jp.converged else IKStatus.INACCURATE,
+        jp.jaw_error_rad,
     )
 
 

@@ -1,0 +1,241 @@
+"""The best pose for a target whose jaw line is required too (the roll is then not free).
+
+An approach set with a ``jaw`` asks for the tool axis a on the set and the jaw line x (the
+tool x axis, the line the fingertips close along: it has no sign) along the jaw the set
+requires with that axis (:meth:`planner.approach.ApproachSet.jaw_for`). These arms set
+five numbers of the tool's pose; point, axis and jaw are six, so in general the arm can
+only come near. Its best is the configuration whose larger error, axis or jaw, is
+smallest:
+
+    minimise    t
+    subject to  |a(q) - a*|^2 <= t,   |x(q) - s x*|^2 <= t     (s = +1 or -1: the line)
+                |p(q) - p*| <= r                               (p(q) = p* when r = 0)
+                lower <= q <= upper
+
+(the chord |u - v|^2 = 2 - 2 cos(angle) grows with the angle, so the least t is the least
+larger angle), an NLP solved by IPOPT from the global weighted solve with the jaw term
+(:func:`planner.ik.solve_ik` with ``roll_weight``, both signs of the jaw) and from the
+exact-position branches. For a set of several axes the target axis is the member nearest
+the tool axis, aimed again until it stops moving.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.approach import ApproachSet, ExactApproach
+from planner.errors import InputError
+from planner.model import Robot
+
+__all__ = ["JawPose", "best_jaw_pose", "jaw_error_rad"]
+
+_SOLVERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+_SAME_RAD = 1e-7
+"""[rad] Answers this close count as equally good (the one on the target is then taken)."""
+
+_POLISH_RAD = 1e-3
+"""[rad] Below this larger error an answer on the target is polished by least squares: the
+epigraph's t is an angle squared, so IPOPT's tolerance leaves angles near 1e-6 rad where
+the pose is exact."""
+
+_IPOPT = {
+    "ipopt.print_level": 0,
+    "print_time": 0,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-12,
+    "ipopt.acceptable_tol": 1e-9,
+    "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.max_iter": 300,
+    "ipopt.bound_relax_factor": 0.0,
+}
+
+
+@dataclass(frozen=True)
+class JawPose:
+    """The best configuration for a target with a required jaw line.
+
+    Attributes:
+        q: (5,) [rad].
+        axis_error_rad: angle from the tool axis to the approach set.
+        jaw_error_rad: angle between the jaw line and the one the set requires with the
+            achieved axis (lines: at most 90 deg).
+        position_error_m: the tool point's distance from the target.
+        converged: IPOPT converged to the answer (else it is the best seen, checked by
+            forward kinematics: an upper bound on the best).
+    """
+
+    q: np.ndarray
+    axis_error_rad: float
+    jaw_error_rad: float
+    position_error_m: float
+    converged: bool
+
+    @property
+    def error_rad(self) -> float:
+        """The larger of the axis and jaw errors: what the verdict is judged on."""
+        return max(self.axis_error_rad, self.jaw_error_rad)
+
+
+def jaw_error_rad(robot: Robot, q, aset: ApproachSet) -> float:
+    """Angle [rad] between the jaw line of configuration q (5,) and the jaw line the set
+    requires with q's tool axis (0 where the set leaves the roll free)."""
+    if aset.jaw is None:
+        return 0.0
+    T = robot.fk(np.asarray(q, dtype=float))
+    axis, x = T[:3, 2], T[:3, 0]
+    want = aset.jaw_for(aset.nearest(axis))
+    c = abs(float(np.clip(x @ want, -1.0, 1.0)))
+    return math.atan2(float(np.linalg.norm(np.cross(x, want))), c)
+
+
+def _solver(robot: Robot, exact: bool):
+    cache = _SOLVERS.setdefault(robot, {})
+    if exact not in cache:
+        import casadi as ca  # CasADi only when a jaw target is solved
+
+        from planner.kinematics import fk_casadi
+
+        f = fk_casadi(robot.chain)
+        z = ca.SX.sym("z", 6)  # q (5), t
+        P = ca.SX.sym("P", 10)  # p* (3), a* (3), x* (3), r^2
+        T = f(z[:5])
+        p, a, x = T[:3, 3], T[:3, 2], T[:3, 0]
+        orient = [ca.sumsqr(a - P[3:6]) - z[5], ca.sumsqr(x - P[6:9]) - z[5]]
+        # the ball scaled to be dimensionless (IPOPT's constraint tolerance is then
+        # relative to the radius); with r = 0 the tool point is on the target
+        place = [p - P[0:3]] if exact else [ca.sumsqr(p - P[0:3]) / P[9] - 1]
+        nlp = {"x": z, "p": P, "f": z[5], "g": ca.vertcat(*orient, *place)}
+        n_place = 3 if exact else 1
+        lbg = np.concatenate([[-np.inf, -np.inf], np.zeros(3) if exact else [-np.inf]])
+        ubg = np.zeros(2 + n_place)
+        cache[exact] = (ca.nlpsol("jaw_pose", "ipopt", nlp, dict(_IPOPT)), lbg, ubg)
+    return cache[exact]
+
+
+def _axis_jaw(robot: Robot, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    T = robot.fk(np.asarray(q, dtype=float))
+    return T[:3, 3], T[:3, 2], T[:3, 0]
+
+
+def best_jaw_pose(
+    robot: Robot,
+    point,
+    aset: ApproachSet,
+    radius_m: float = 0.0,
+    *,
+    exact: ExactApproach | None = None,
+    seeds=(),
+) -> JawPose | None:
+    """The configuration whose larger error (tool axis to the set, jaw line to the one
+    required) is least, with the tool point within ``radius_m`` of ``point`` (on it when
+    0); None where no seed's answer puts the tool point there (out of reach).
+
+    Args:
+        robot: the arm.
+        point: (3,) target tool point [m], base frame.
+        aset: the approach set; it must have a ``jaw``.
+        radius_m: the position tolerance [m] (0: exact position).
+        exact: the exact-position analysis for this point and set (its branches are seeds).
+        seeds: more starting configurations (k, 5).
+    """
+    from planner.ik.solve import solve_ik  # the global weighted solve, for the seeds
+
+    if aset.jaw is None:
+        raise InputError("best_jaw_pose needs an approach set with a jaw line")
+    r = float(radius_m)
+    if not math.isfinite(r) or r < 0:
+        raise InputError(f"the position tolerance must be finite and >= 0 m, got {radius_m!r}")
+    p = np.asarray(point, dtype=float)
+    start = [np.asarray(s, dtype=float) for s in seeds]
+    if exact is not None and exact.reachable:
+        start.extend(np.asarray(s, dtype=float) for s in exact.seeds)
+    # the weighted optimum with the jaw term, the jaw either way round (a line)
+    member = aset.axis
+    if exact is not None and exact.axis is not None:
+        member = aset.nearest(np.asarray(exact.axis, dtype=float))
+    for sign in (1.0, -1.0):
+        jaw = sign * aset.jaw_for(member)
+        one = ApproachSet.single(member, jaw=jaw)
+        start.append(np.asarray(solve_ik(robot, p, one, roll_weight=1.0).q, dtype=float))
+    on = _best_from(robot, p, aset, 0.0, start)  # the tool point on the target
+    best = on
+    if r > 0.0:
+        # within the ball; the answer on the target stands where the ball's is no better
+        # (the ball's optimum is then not unique, and the one on the target is the
+        # natural pick among them)
+        ball = _best_from(robot, p, aset, r, start + ([] if on is None else [on[1]]))
+        if ball is not None and (on is None or ball[0] < on[0] - _SAME_RAD):
+            best = ball
+    if best is None:
+        return None
+    _, q, ok = best
+    pos, ax, _ = _axis_jaw(robot, q)
+    return JawPose(
+        q=q,
+        axis_error_rad=float(aset.distance(ax)),
+        jaw_error_rad=jaw_error_rad(robot, q, aset),
+        position_error_m=float(np.linalg.norm(pos - p)),
+        converged=ok,
+    )
+
+
+def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start):
+    """(larger error, q, converged) of the best answer of the NLP from every start, the
+    jaw either way round; None where no answer has the tool point within r."""
+    solver, lbg, ubg = _solver(robot, r == 0.0)
+    best: tuple[float, np.ndarray, bool] | None = None
+    for q0 in start:
+        for sign in (1.0, -1.0):
+            q = np.clip(q0, robot.lower, robot.upper)
+            ok = False
+            for _outer in range(1 if aset.is_single_axis else 6):
+                _, a_now, _ = _axis_jaw(robot, q)
+                target = aset.axis if aset.is_single_axis else aset.nearest(a_now)
+                want = sign * aset.jaw_for(target)
+                t0 = max(float(np.sum((a_now - target) ** 2)), 1e-12)
+                sol = solver(
+                    x0=np.concatenate([q, [4.0 * t0 + 4.0]]),
+                    p=np.concatenate([p, target, want, [max(r * r, 1e-300)]]),
+                    lbx=np.concatenate([robot.lower, [0.0]]),
+                    ubx=np.concatenate([robot.upper, [4.0]]),
+                    lbg=lbg,
+                    ubg=ubg,
+                )
+                ok = bool(solver.stats().get("success", False))
+                q_new = np.clip(np.array(sol["x"]).reshape(-1)[:5], robot.lower, robot.upper)
+                moved = float(np.max(np.abs(q_new - q)))
+                q = q_new
+                if moved < 1e-10:
+                    break
+            pos, ax, _ = _axis_jaw(robot, q)
+            if np.linalg.norm(pos - p) > max(r * (1 + 1e-6), 1e-9) + 1e-9:
+                continue
+            e = max(float(aset.distance(ax)), jaw_error_rad(robot, q, aset))
+            if r == 0.0 and e < _POLISH_RAD:
+                q, e = _polish(robot, p, aset, q, e, sign)
+            if best is None or e < best[0] - 1e-15:
+                best = (e, q, ok)
+    return best
+
+
+def _polish(robot: Robot, p, aset: ApproachSet, q, e: float, sign: float):
+    """An answer on the target with a small larger error e, polished where the pose is
+    exact: Newton with the exact Hessian on |p - p*|^2 + |a - a*|^2 + |x - x*|^2 (its
+    residual is zero there, and Newton converges to rounding), kept where the tool point
+    stays on the target and e drops. Returns (q, e)."""
+    from planner.ik.solve import newton
+
+    target = aset.nearest(_axis_jaw(robot, q)[1])
+    want = sign * aset.jaw_for(target)
+    Q, _, _ = newton(robot, q[None], p, target, want, 1.0, 1.0, 1.0)
+    q2 = np.clip(Q[0], robot.lower, robot.upper)
+    pos, ax, _ = _axis_jaw(robot, q2)
+    if np.linalg.norm(pos - p) > 2e-9:
+        return q, e
+    e2 = max(float(aset.distance(ax)), jaw_error_rad(robot, q2, aset))
+    return (q2, e2) if e2 < e else (q, e)
