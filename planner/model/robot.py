@@ -303,11 +303,14 @@ def read_xml(path: Path) -> Element:
         size = path.stat().st_size
     except (OSError, ValueError) as exc:  # a name too long, a NUL byte in it
         raise RobotFileError(f"robot file {str(path)[:200]!r} cannot be opened ({exc})") from None
+    if path.suffix.lower() == ".xacro":
+        raise _xacro_error(path)
     if size > _MAX_FILE_BYTES:
         raise RobotFileError(
             f"{path}: {size} bytes is too large for a robot description "
             f"(limit {_MAX_FILE_BYTES} bytes)"
         )
+    text = b""
     try:
         text = path.read_bytes()
         root = _parse_checked(text, path)
@@ -316,6 +319,8 @@ def read_xml(path: Path) -> Element:
             f"{path}: rejected XML with a DTD, entities or external references ({type(exc).__name__})"
         ) from None
     except ParseError as exc:
+        if b"xacro:" in text:  # xacro elements without the xacro namespace declared
+            raise _xacro_error(path) from None
         raise RobotFileError(f"{path}: malformed XML ({exc})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotFileError(f"{path}: cannot be read ({exc})") from None
@@ -342,6 +347,25 @@ _NON_FINITE = frozenset({"nan", "inf", "infinity"})
 # elements that make MuJoCo open another file (MJCF), and XInclude
 _OUTSIDE = ("include", "model")
 _XINCLUDE = "{http://www.w3.org/2001/XInclude}"
+# MJCF elements that MuJoCo's compiler expands into many bodies, or a deformable: none
+# belongs in an arm's description, and their counts multiply past every bound above
+_GENERATORS = ("composite", "flexcomp")
+
+
+def _xacro_error(path: Path) -> RobotFileError:
+    return RobotFileError(
+        f"{path}: this is a xacro file; expand it first: xacro {path} > robot.urdf "
+        "(then give robot.urdf)"
+    )
+
+
+def _copies(element: Element) -> int:
+    """How many copies of its children an MJCF ``<replicate>`` makes (1 for a count that
+    is not a whole number: MuJoCo's compiler reports it)."""
+    try:
+        return max(int(element.get("count", "1")), 1)
+    except ValueError:
+        return 1
 
 
 class _Chunks:
@@ -366,40 +390,63 @@ def _parse_checked(text: bytes, path: Path) -> Element:
     """Parse the document (no DTD, no entities), checking each element as the parser
     reaches it, so that a document over a bound is rejected without reading the rest
     (300,000 elements: 1.1 s to parse in full, then rejected): nesting deeper than
-    _MAX_DEPTH, more than _MAX_ELEMENTS elements or _MAX_BODIES bodies/links, an element
-    with more than _MAX_ATTRIBUTES attributes, a number that is not finite, an element
-    that names another file."""
+    _MAX_DEPTH, more than _MAX_ELEMENTS elements or _MAX_BODIES bodies/links (the copies
+    an MJCF <replicate> makes counted), an element with more than _MAX_ATTRIBUTES
+    attributes, a number that is not finite, an element that names another file, an MJCF
+    <composite> or <flexcomp>, a xacro element or namespace."""
     depth = count = bodies = 0
     root_tag = None
     root = None
+    # copies[-1]: how many times the open element is made, the <replicate> counts around it
+    # multiplied (MuJoCo expands them at compile time: 20,000 copies of one body took
+    # minutes)
+    copies = [1]
     events = SafeET.iterparse(
-        _Chunks(text), events=("start", "end"), forbid_dtd=True, forbid_entities=True
+        _Chunks(text),
+        events=("start", "end", "start-ns"),
+        forbid_dtd=True,
+        forbid_entities=True,
     )
     for event, element in events:
+        if event == "start-ns":
+            if "xacro" in str(element[1]).lower():
+                raise _xacro_error(path)
+            continue
         if event == "end":
             depth -= 1
+            copies.pop()
             continue
         depth += 1
-        count += 1
         tag = element.tag if isinstance(element.tag, str) else ""
         if root is None:
             root, root_tag = element, tag
+        made = copies[-1]
+        copies.append(made * _copies(element) if tag == "replicate" else made)
+        count += made
+        if tag.startswith("{") and "xacro" in tag.lower():
+            raise _xacro_error(path)
+        if root_tag == "mujoco" and tag in _GENERATORS:
+            raise RobotFileError(
+                f"{path}: <{tag}> makes a grid of bodies or a deformable when MuJoCo compiles "
+                "it; an arm's description (its scene included) needs none: remove it"
+            )
         if depth > _MAX_DEPTH:
             raise RobotFileError(
                 f"{path}: elements nested more than {_MAX_DEPTH} deep; a robot description "
                 "needs far fewer levels"
             )
+        replicated = " (counting the copies <replicate> makes)" if made > 1 else ""
         if count > _MAX_ELEMENTS:
             raise RobotFileError(
-                f"{path}: more than {_MAX_ELEMENTS} XML elements; a robot description for "
-                "the planner has far fewer"
+                f"{path}: more than {_MAX_ELEMENTS} XML elements{replicated}; a robot "
+                "description for the planner has far fewer"
             )
         if tag in ("body", "link"):
-            bodies += 1
+            bodies += made
             if bodies > _MAX_BODIES:
                 raise RobotFileError(
-                    f"{path}: more than {_MAX_BODIES} bodies or links; a five-joint arm's "
-                    "description (its scene included) has far fewer"
+                    f"{path}: more than {_MAX_BODIES} bodies or links{replicated}; a "
+                    "five-joint arm's description (its scene included) has far fewer"
                 )
         if len(element.attrib) > _MAX_ATTRIBUTES:
             raise RobotFileError(
