@@ -4,12 +4,13 @@ Each is refused with a one-line error that names the fix, before any answer is g
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
 from utils import URDF_WITH_FIVE_JOINTS, write_urdf
 
-from planner import RobotFileError, load_robot
+from planner import JointLimitError, RobotFileError, load_robot
 
 
 def _reference_mjcf(reference_dir) -> str:
@@ -120,3 +121,133 @@ def test_xacro_files_are_refused_with_the_command_to_expand_them(tmp_path, name,
         f"{path}: this is a xacro file; expand it first: xacro {path} > robot.urdf "
         "(then give robot.urdf)"
     )
+
+
+# ------------------------------------------------------------------------- millimetres
+
+
+def _scaled_xyz(text: str, factor: float, count: int = 0) -> str:
+    def scale(m: re.Match) -> str:
+        return 'xyz="' + " ".join(f"{float(v) * factor:g}" for v in m.group(1).split()) + '"'
+
+    return re.sub(r'(?<=<origin )xyz="([^"]+)"', scale, text, count=count)
+
+
+def _scaled_pos(text: str, factor: float) -> str:
+    def scale(m: re.Match) -> str:
+        return ' pos="' + " ".join(f"{float(v) * factor:.9g}" for v in m.group(1).split()) + '"'
+
+    return re.sub(r' pos="([^"]+)"', scale, text)
+
+
+@pytest.mark.parametrize(
+    "text, longest",
+    [
+        (_scaled_xyz(URDF_WITH_FIVE_JOINTS, 1000), r"\(lift to elbow\) 100 m"),
+        # one origin in millimetres, the others in metres
+        (
+            URDF_WITH_FIVE_JOINTS.replace('xyz="0.1 0 0"', 'xyz="100 0 0"', 1),
+            r"lift to elbow\) 100 m",
+        ),
+        # every segment under 2 m, 6.84 m in all
+        (_scaled_xyz(URDF_WITH_FIVE_JOINTS, 18), "the arm is 6.84 m long"),
+    ],
+    ids=["all", "one", "long"],
+)
+def test_lengths_in_millimetres_are_refused(tmp_path, text, longest):
+    """A URDF in millimetres loaded, reached 440 m and answered "optimal" with wrong angles;
+    a target in metres was then refused as millimetres."""
+    assert text != URDF_WITH_FIVE_JOINTS
+    with pytest.raises(RobotFileError, match=longest) as info:
+        load_robot(write_urdf(tmp_path / "mm.urdf", text), tool_frame="tool")
+    assert str(info.value).endswith(
+        "the lengths look like millimetres; robot files are in metres: scale every length "
+        "in the file by 0.001"
+    )
+
+
+def test_a_long_arm_within_the_bounds_loads(tmp_path):
+    """Ten times the toy arm (0.38 m -> 3.8 m, segments up to 1 m) is no millimetre file."""
+    robot = load_robot(
+        write_urdf(tmp_path / "big.urdf", _scaled_xyz(URDF_WITH_FIVE_JOINTS, 10)), tool_frame="tool"
+    )
+    assert robot.chain.A[2, 0, 3] == pytest.approx(1.0)
+
+
+def test_mjcf_in_millimetres_is_refused(reference_dir, tmp_path):
+    path = tmp_path / "mm.xml"
+    path.write_text(_scaled_pos(_reference_mjcf(reference_dir), 1000))
+    with pytest.raises(RobotFileError, match="the lengths look like millimetres"):
+        load_robot(path, tool_axis="x")
+
+
+def test_cli_refuses_a_millimetre_file_in_one_line(tmp_path):
+    from test_hostile_inputs import _refused
+
+    write_urdf(tmp_path / "mm.urdf", _scaled_xyz(URDF_WITH_FIVE_JOINTS, 1000))
+    argv = ["ik", "--urdf", "mm.urdf", "--tool-frame", "tool", "--target", "0.2", "0", "0.1"]
+    _refused(argv + ["--approach", "1", "0", "0", "--json"], tmp_path, "look like millimetres")
+
+
+# ------------------------------------------------------------------------ angle units
+
+
+def test_mjcf_radian_ranges_read_as_degrees_are_refused(reference_dir, tmp_path):
+    """Without <compiler angle="radian"> MuJoCo read the SO-101's ranges as +-1.9 deg: every
+    target was out of reach."""
+    text = _reference_mjcf(reference_dir)
+    path = tmp_path / "noangle.xml"
+    path.write_text(text.replace(' angle="radian"', "", 1))
+    assert path.read_text() != text
+    with pytest.raises(JointLimitError) as info:
+        load_robot(path, tool_axis="x")
+    message = str(info.value)
+    assert "every arm joint's range is within +-3.2 deg (shoulder_pan -1.92..1.92" in message
+    assert message.endswith(
+        'add angle="radian" to its <compiler> element (or write the ranges in degrees)'
+    )
+
+
+def _ranges_in_degrees(text: str) -> str:
+    def degrees(m: re.Match) -> str:
+        return (
+            'range="' + " ".join(f"{math.degrees(float(v)):.3f}" for v in m.group(1).split()) + '"'
+        )
+
+    return re.sub(r'range="([^"]+)"', degrees, text)
+
+
+def test_mjcf_degree_ranges_under_angle_radian_are_refused(reference_dir, tmp_path):
+    path = tmp_path / "deg.xml"
+    path.write_text(_ranges_in_degrees(_reference_mjcf(reference_dir)))
+    with pytest.raises(JointLimitError) as info:
+        load_robot(path, tool_axis="x")
+    message = str(info.value)
+    assert "joint 'shoulder_pan' has the range -110 110 (and 4 more arm joints)" in message
+    assert "it looks like degrees; write the ranges in radians (-1.92 1.92)" in message
+
+
+def test_urdf_limits_in_degrees_are_refused(tmp_path):
+    """URDF limits are radians; -110 110 was taken as "a turn or more", -180..180 deg."""
+    text = URDF_WITH_FIVE_JOINTS.replace('lower="-1.5" upper="1.5"', 'lower="-86" upper="86"')
+    with pytest.raises(JointLimitError) as info:
+        load_robot(write_urdf(tmp_path / "deg.urdf", text), tool_frame="tool")
+    assert str(info.value) == (
+        f"{tmp_path / 'deg.urdf'}: joint 'pan' has limits -86 86 (and 3 more arm joints), "
+        "more than two turns from zero in radians (URDF limits are radians): they look like "
+        "degrees; write them in radians (-1.501 1.501)"
+    )
+
+
+@pytest.mark.parametrize("bound", ["3.14159", "6.2832", "12.566"])
+def test_urdf_limits_up_to_two_turns_are_radians(tmp_path, bound):
+    """Half a turn each way is a range; a turn or two each way (a continuous joint written
+    with limits) is a full turn, with a note, as before."""
+    text = URDF_WITH_FIVE_JOINTS.replace(
+        'lower="-3" upper="3"', f'lower="-{bound}" upper="{bound}"'
+    )
+    with pytest.warns(UserWarning) as caught:
+        robot = load_robot(write_urdf(tmp_path / "roll.urdf", text), tool_frame="tool")
+    assert robot.upper[4] == pytest.approx(min(float(bound), math.pi), abs=1e-5)
+    full_turn = [w for w in caught if "taken as -180 to 180 deg" in str(w.message)]
+    assert len(full_turn) == (0 if bound == "3.14159" else 1)

@@ -14,6 +14,15 @@
 - **Millimetres for metres.** A target point farther than :data:`MAX_TARGET_DISTANCE_M`
   (5 m) from the robot base is out of any of these arms' reach by a factor of ten or more,
   and is what a point in millimetres looks like: :func:`millimetres_hint` words the error.
+  A robot file whose chain has a segment (joint to joint) longer than
+  :data:`MAX_SEGMENT_M` (2 m), or is longer than :data:`MAX_CHAIN_M` (5 m) end to end,
+  is in millimetres (these arms' segments are 0.03-0.12 m, 0.5 m in all):
+  :func:`millimetre_lengths_error` words the error.
+- **Angles in the other unit in a robot file.** URDF limits are radians, and so are MJCF
+  ranges under ``<compiler angle="radian">``; MJCF's default unit is degrees. Ranges read
+  as radians that reach beyond :data:`MAX_LIMIT_RAD` (two turns) from zero are degrees;
+  ranges read as degrees that are all within +-:data:`RADIANS_BOUND` deg are radians
+  (:func:`angle_units_error`).
 """
 
 from __future__ import annotations
@@ -24,10 +33,15 @@ import re
 from collections.abc import Sequence
 
 __all__ = [
+    "MAX_CHAIN_M",
+    "MAX_LIMIT_RAD",
+    "MAX_SEGMENT_M",
     "MAX_TARGET_DISTANCE_M",
     "RADIANS_BOUND",
     "ROBOT_ALIASES",
     "UnitsWarning",
+    "angle_units_error",
+    "millimetre_lengths_error",
     "millimetres_hint",
     "radians_hint",
     "resolve_robot_name",
@@ -65,6 +79,20 @@ _RANGE_WIDER_DEG = 45.0  # the model's widest range of those joints spans more t
 MAX_TARGET_DISTANCE_M = 5.0
 """[m] A target point farther than this from the robot base is refused as a likely
 point in millimetres (these arms reach 0.3-0.5 m)."""
+
+
+MAX_SEGMENT_M = 2.0
+"""[m] A chain segment (base to pan joint, joint to joint, roll joint to tool) longer than
+this is refused as a likely length in millimetres (these arms' are 0.03-0.12 m)."""
+
+MAX_CHAIN_M = 5.0
+"""[m] A chain whose segments add up to more than this is refused as a likely description
+in millimetres (these arms' add up to about 0.5 m)."""
+
+MAX_LIMIT_RAD = 4 * math.pi
+"""[rad] A joint limit read as radians beyond this (two turns, 720 deg) from zero is
+refused as a likely limit in degrees. A range of a turn or more within it is a full turn
+(``-180..180 deg``), as a continuous joint is."""
 
 
 class UnitsWarning(UserWarning):
@@ -161,4 +189,71 @@ def millimetres_hint(point_m: Sequence[float], distance_m: float, what: str) -> 
         f"{what} {shown} is {distance_m:.1f} m from the robot base, beyond any reach "
         f"(at most {MAX_TARGET_DISTANCE_M:g} m here); positions are in metres: are these "
         f"millimetres? ({metres} in metres)"
+    )
+
+
+def millimetre_lengths_error(
+    segments_m: Sequence[float], labels: Sequence[str], where: str
+) -> str | None:
+    """The one-line error for a chain whose lengths look like millimetres, else None.
+
+    Args:
+        segments_m: the lengths of the chain's segments [m], as read.
+        labels: what each segment is (``"elbow_flex to wrist_flex"``).
+        where: the file.
+    """
+    lengths = [float(x) for x in segments_m]
+    i = max(range(len(lengths)), key=lengths.__getitem__)
+    total = sum(lengths)
+    if lengths[i] <= MAX_SEGMENT_M and total <= MAX_CHAIN_M:
+        return None
+    return (
+        f"{where}: the arm is {total:.3g} m long from base to tool, its longest segment "
+        f"({labels[i]}) {lengths[i]:.3g} m, where these arms are under 1 m (segments over "
+        f"{MAX_SEGMENT_M:g} m or {MAX_CHAIN_M:g} m in all are refused): the lengths look like "
+        "millimetres; robot files are in metres: scale every length in the file by 0.001"
+    )
+
+
+def angle_units_error(
+    ranges: Sequence[tuple[str, float, float]], file_unit: str, where: str
+) -> str | None:
+    """The one-line error for a file's joint ranges that look like the other angle unit.
+
+    Args:
+        ranges: ``(joint, lo, hi)`` of the arm joints that have a range, in the file's unit.
+        file_unit: ``"urdf"`` (radians by the URDF spec), ``"mjcf-radian"`` (MJCF under
+            ``<compiler angle="radian">``) or ``"mjcf-degree"`` (MJCF's default).
+        where: the file.
+    """
+    if not ranges:
+        return None
+    if file_unit == "mjcf-degree":
+        largest = max(max(abs(lo), abs(hi)) for _n, lo, hi in ranges)
+        if largest > RADIANS_BOUND or largest < _RADIANS_LEAST:
+            return None
+        shown = ", ".join(f"{n} {lo:.3g}..{hi:.3g}" for n, lo, hi in ranges[:5])
+        return (
+            f"{where}: every arm joint's range is within +-{RADIANS_BOUND:g} deg ({shown}): "
+            "they look like radians, but MJCF reads angles in degrees unless the file has "
+            '<compiler angle="radian">; add angle="radian" to its <compiler> element (or '
+            "write the ranges in degrees)"
+        )
+    beyond = [(n, lo, hi) for n, lo, hi in ranges if max(abs(lo), abs(hi)) > MAX_LIMIT_RAD]
+    if not beyond:
+        return None
+    n, lo, hi = beyond[0]
+    more = f" (and {len(beyond) - 1} more arm joints)" if len(beyond) > 1 else ""
+    radians = f"{math.radians(lo):.4g} {math.radians(hi):.4g}"
+    if file_unit == "urdf":
+        return (
+            f"{where}: joint {n!r} has limits {lo:g} {hi:g}{more}, more than two turns from "
+            "zero in radians (URDF limits are radians): they look like degrees; write them "
+            f"in radians ({radians})"
+        )
+    return (
+        f"{where}: joint {n!r} has the range {lo:g} {hi:g}{more}, more than two turns from "
+        'zero in radians (the file has <compiler angle="radian">): it looks like degrees; '
+        f'write the ranges in radians ({radians}), or drop angle="radian" if every angle '
+        "in the file is in degrees"
     )

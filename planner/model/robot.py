@@ -45,6 +45,8 @@ from planner.model.conventions import (
 )
 from planner.model.mixups import (
     UnitsWarning,
+    angle_units_error,
+    millimetre_lengths_error,
     radians_hint,
     resolve_robot_name,
     unknown_robot_hint,
@@ -572,6 +574,15 @@ def _check_chain_numbers(chain: KinematicChain, where: str) -> None:
             f"{chain.base_body!r} to {chain.tool_frame!r}; robot descriptions are in metres "
             f"and offsets up to {_MAX_OFFSET_M:g} m"
         )
+    names = chain.joint_names
+    labels = [
+        f"{chain.base_body} to {names[0]}",
+        *(f"{a} to {b}" for a, b in zip(names, names[1:], strict=False)),
+        f"{names[-1]} to {chain.tool_frame}",
+    ]
+    millimetres = millimetre_lengths_error(np.linalg.norm(chain.A[:, :3, 3], axis=1), labels, where)
+    if millimetres is not None:
+        raise RobotFileError(millimetres)
     # The upper arm (lift -> elbow) and the forearm (elbow -> wrist_flex), each measured
     # across its joint's axis (the local z): the closed-form solve divides by them.
     for link, segment in (("upper arm", chain.A[2]), ("forearm", chain.A[3])):
@@ -624,6 +635,38 @@ def _check_file_limits(limits: list[tuple[str, float, float]], where: str) -> No
             raise JointLimitError(
                 f"{where}: joint {name!r} has its lower limit {lo:g} above its upper limit {hi:g}"
             )
+
+
+def _file_angle_unit(root: Element) -> str:
+    """How the file's joint ranges are read: ``urdf`` (radians), ``mjcf-radian`` or
+    ``mjcf-degree`` (MJCF's default)."""
+    if root.tag == "robot":
+        return "urdf"
+    angle = "degree"
+    for compiler in root.iter("compiler"):
+        angle = compiler.get("angle", angle)
+    return "mjcf-radian" if angle.strip().lower() == "radian" else "mjcf-degree"
+
+
+def _check_angle_units(
+    model: mujoco.MjModel, chain: KinematicChain, root: Element, where: str
+) -> None:
+    """The arm joints' ranges must not look like the other angle unit
+    (:func:`planner.model.mixups.angle_units_error`): degrees in a URDF, radians in an MJCF
+    read in degrees. The ranges are the compiled ones (defaults applied), in the file's
+    unit."""
+    unit = _file_angle_unit(root)
+    ranges = []
+    for name in chain.joint_names:
+        j = model.joint(name).id
+        if model.jnt_limited[j]:
+            lo, hi = (float(v) for v in model.jnt_range[j])
+            if unit == "mjcf-degree":
+                lo, hi = math.degrees(lo), math.degrees(hi)
+            ranges.append((name, lo, hi))
+    message = angle_units_error(ranges, unit, where)
+    if message is not None:
+        raise JointLimitError(message)
 
 
 def _compile(xml: str, where: str) -> mujoco.MjModel:
@@ -882,6 +925,7 @@ def _load_robot(
         base = base_frame or (_root_body_of(model, tool) if tool in frames else "")
         chain = _checked_chain(model, tool, base, where)
         _check_equal_limits(chain, file_limits_by_name, where)
+        _check_angle_units(model, chain, root, where)
         conventions = resolve_conventions(model, chain, where, tool_frame_chosen=chosen, **asked)
         if conventions.changes_model:
             model = _compile_spec(_file_spec(root, path, conventions), where)
