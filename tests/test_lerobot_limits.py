@@ -202,3 +202,44 @@ def test_limits_over_a_problem_files_limits_are_noted(tmp_path, capsys):
     other.write_text("[joints]\nelbow_flex = [-90, 90]\n")
     assert main(["check", str(problem), "--limits", str(other)]) == 0
     assert "replace" not in capsys.readouterr().err
+
+
+def test_a_calibration_file_given_as_limits_names_the_fix(tmp_path, capsys):
+    """A LeRobot calibration file is no limits file; it was refused as "unknown key
+    'shoulder_pan'"."""
+    path = _write(tmp_path, "my_follower.json", json.dumps(SO101_CALIBRATION))
+    with pytest.raises(LimitsFileError) as info:
+        load_limits(path)
+    assert str(info.value) == (
+        f"limits {path} is a LeRobot calibration file (id, drive_mode, homing_offset, "
+        "range_min, range_max per motor), not joint limits: give limits in degrees (a "
+        "[joints] table, or the lines lerobot-find-joint-limits prints), or for limits in "
+        '-100..100 a limits file with units = "range_m100_100", calibration = '
+        '"my_follower.json" and a [joints] table'
+    )
+    argv = ["ik", "--robot", "so101", "--limits", str(path), "--target", "0.2", "0", "0.1"]
+    assert main([*argv, "--approach", "1", "0", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a LeRobot calibration file" in err
+
+
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("bare.json", '{"shoulder_pan": [-100, 100], "elbow_flex": [-90, 90]}'),
+        ("bare.toml", "shoulder_pan = [-100, 100]\nelbow_flex = [-90, 90]\n"),
+    ],
+)
+def test_limits_without_their_joints_table_name_the_fix(tmp_path, name, text):
+    with pytest.raises(LimitsFileError) as info:
+        load_limits(_write(tmp_path, name, text))
+    assert str(info.value).endswith(
+        ": shoulder_pan, elbow_flex at the top level; joint limits go in a joints table: a "
+        '[joints] line above them in TOML, {"joints": {"shoulder_pan": [min, max], ...}} in JSON'
+    )
+    wrapped = {"joints": json.loads(text) if name.endswith(".json") else None}
+    if wrapped["joints"] is not None:  # the fix the message names is a file that loads
+        assert load_limits(_write(tmp_path, "ok.json", json.dumps(wrapped))).joints == {
+            "shoulder_pan": (-100.0, 100.0),
+            "elbow_flex": (-90.0, 90.0),
+        }

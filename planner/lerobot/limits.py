@@ -186,6 +186,36 @@ def _vector(value: Any, n: tuple[int, ...], where: str) -> list[float]:
     return [_number(v, where) for v in value]
 
 
+_CALIBRATION_KEYS = ("id", "drive_mode", "homing_offset", "range_min", "range_max")
+
+
+def _other_shape(data: Mapping[str, Any], unknown: list, source: str) -> str | None:
+    """The error for two files often given as limits: a LeRobot calibration file (per motor
+    id, drive_mode, homing_offset, range_min, range_max) and a bare ``{joint: [min, max]}``
+    map without its ``joints`` table; None for anything else."""
+    if not unknown:
+        return None
+    values = [data[k] for k in unknown]
+    if all(isinstance(v, Mapping) for v in values) and any(
+        "homing_offset" in v or ("range_min" in v and "range_max" in v) for v in values
+    ):
+        name = Path(source).name if source != "<dict>" else "FILE.json"
+        return (
+            f"limits {source} is a LeRobot calibration file ({', '.join(_CALIBRATION_KEYS)} "
+            "per motor), not joint limits: give limits in degrees (a [joints] table, or the "
+            "lines lerobot-find-joint-limits prints), or for limits in -100..100 a limits "
+            f'file with units = "range_m100_100", calibration = "{name}" and a [joints] table'
+        )
+    if all(isinstance(v, (list, tuple)) and len(v) == 2 for v in values):
+        shown = ", ".join(str(k)[:40] for k in unknown[:3]) + (" ..." if len(unknown) > 3 else "")
+        return (
+            f"limits {source}: {shown} at the top level; joint limits go in a joints table: "
+            'a [joints] line above them in TOML, {"joints": {"shoulder_pan": [min, max], '
+            "...}} in JSON"
+        )
+    return None
+
+
 def parse_limits(
     data: Mapping[str, Any],
     source: str = "<dict>",
@@ -209,6 +239,9 @@ def parse_limits(
     except DocumentError as exc:
         raise LimitsFileError(f"limits {source}: {exc}") from None
     unknown = [k for k in data if k not in _KEYS]
+    shape = _other_shape(data, unknown, source)
+    if shape is not None:
+        raise LimitsFileError(shape)
     if unknown:
         raise LimitsFileError(
             f"limits {source}: unknown key {_shown(unknown[0])}; keys are: {', '.join(_KEYS)}"
