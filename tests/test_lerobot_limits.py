@@ -243,3 +243,28 @@ def test_limits_without_their_joints_table_name_the_fix(tmp_path, name, text):
             "shoulder_pan": (-100.0, 100.0),
             "elbow_flex": (-90.0, 90.0),
         }
+
+
+def test_limits_given_for_a_full_turn_joint_take_its_note_away(tmp_path, capsys):
+    """A file's joint without limits is noted as taken to be -180..180 deg; the note stood
+    when --limits then replaced that joint's limits."""
+    from utils import URDF_WITH_FIVE_JOINTS
+
+    no_pan_roll = URDF_WITH_FIVE_JOINTS
+    for joint in ("pan", "roll"):
+        no_pan_roll = no_pan_roll.replace(
+            f'name="{joint}" type="revolute"', f'name="{joint}" type="continuous"'
+        )
+    urdf = _write(tmp_path, "arm.urdf", no_pan_roll)
+    pan = _write(tmp_path, "pan.toml", "[joints]\nshoulder_pan = [-100, 100]\n")
+    both = _write(tmp_path, "both.toml", "[joints]\npan = [-100, 100]\nroll = [-150, 150]\n")
+    argv = ["describe", "--urdf", str(urdf), "--tool-frame", "tool", "--json"]
+
+    def notes(*extra: str) -> list[str]:
+        assert main([*argv, *extra]) == 0
+        return [line for line in capsys.readouterr().err.splitlines() if "-180 to 180" in line]
+
+    assert len(notes()) == 1 and ": shoulder_pan, wrist_roll have no limits" in notes()[0]
+    said = notes("--limits", str(pan))
+    assert len(said) == 1 and f"{urdf}: wrist_roll has no limits (or a range" in said[0]
+    assert notes("--limits", str(both)) == []

@@ -111,7 +111,9 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         "--urdf",
         default=None,
         metavar="PATH",
-        help="load your own URDF or MJCF file instead of a built-in (mesh files may be absent)",
+        help="load your own URDF or MJCF file instead of a built-in (mesh files may be "
+        'absent), in metres and radians (MJCF: degrees unless <compiler angle="radian">); '
+        "expand a xacro file first",
     )
     group.add_argument(
         "--tool-frame",
@@ -164,7 +166,8 @@ def add_limits_argument(parser) -> None:
         default=None,
         metavar="FILE",
         help="joint limits measured with lerobot-find-joint-limits (TOML or JSON, LeRobot "
-        "degrees); they replace the model's limits",
+        "degrees: its printed lines, or a [joints] table; not the calibration file itself); "
+        "they replace the model's limits",
     )
 
 
@@ -331,10 +334,12 @@ def run_with_notes(command: str, run: Callable[[], int]) -> int:
     ``planner COMMAND: warning: ...``, when the command ends with status 0 or 1; a failing
     command prints its one-line error alone. Other warnings are issued again as they came, after the command."""
     from planner.model import ConventionNote, UnitsWarning
+    from planner.model.robot import FullTurnNote, limits_replaced_recorded
 
     caught: list[warnings.WarningMessage] = []
+    replaced: dict[str, set[str]] = {}
     try:
-        with warnings.catch_warnings(record=True) as caught:
+        with warnings.catch_warnings(record=True) as caught, limits_replaced_recorded() as replaced:
             warnings.simplefilter("always", ConventionNote)
             warnings.simplefilter("always", UnitsWarning)
             code = int(run())
@@ -343,10 +348,15 @@ def run_with_notes(command: str, run: Callable[[], int]) -> int:
             if not issubclass(w.category, (ConventionNote, UnitsWarning)):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
     if code in (0, 1):
-        lines = [
-            f"{'warning' if issubclass(w.category, UnitsWarning) else 'note'}: {w.message}"
+        # a file's joints taken as a full turn are not noted when limits were given for them
+        messages = [
+            w.message.without(replaced) if isinstance(w.message, FullTurnNote) else w.message
             for w in caught
-            if issubclass(w.category, (ConventionNote, UnitsWarning))
+        ]
+        lines = [
+            f"{'warning' if isinstance(m, UnitsWarning) else 'note'}: {m}"
+            for m in messages
+            if isinstance(m, (ConventionNote, UnitsWarning))
         ]
         for line in dict.fromkeys(lines):
             sys.stderr.write(f"planner {command}: {line}\n")

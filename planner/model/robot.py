@@ -13,6 +13,7 @@ import threading
 import warnings
 from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -52,7 +53,15 @@ from planner.model.mixups import (
     unknown_robot_hint,
 )
 
-__all__ = ["Robot", "load_robot", "robot_spec", "BUILTIN_ROBOTS", "builtin_robot_names"]
+__all__ = [
+    "Robot",
+    "load_robot",
+    "robot_spec",
+    "BUILTIN_ROBOTS",
+    "builtin_robot_names",
+    "FullTurnNote",
+    "limits_replaced_recorded",
+]
 
 _MAX_FILE_BYTES = 20_000_000
 
@@ -78,6 +87,53 @@ BUILTIN_ROBOTS: dict[str, _Builtin] = {
 
 def builtin_robot_names() -> tuple[str, ...]:
     return tuple(BUILTIN_ROBOTS)
+
+
+class FullTurnNote(ConventionNote):
+    """Arm joints of a file that have no limits (or a range of a turn or more): taken as
+    -180..180 deg.
+
+    Attributes:
+        where: the file, as the message names it.
+        source: the robot's ``source`` (the file's path).
+        joints: the joints' LeRobot names.
+    """
+
+    def __init__(self, where: str, source: str, joints: Sequence[str]) -> None:
+        self.where = where
+        self.source = source
+        self.joints = tuple(joints)
+        super().__init__(
+            f"{where}: {', '.join(self.joints)} {'has' if len(self.joints) == 1 else 'have'} "
+            "no limits (or a range of a turn or more) in the file: taken as -180 to 180 deg; "
+            "give the measured range as limits (lerobot-find-joint-limits)"
+        )
+
+    def without(self, replaced: Mapping[str, set[str]]) -> FullTurnNote | None:
+        """The note for the joints whose limits were not replaced later (see
+        :func:`limits_replaced_recorded`), or None when every one was."""
+        left = [j for j in self.joints if j not in replaced.get(self.source, set())]
+        if len(left) == len(self.joints):
+            return self
+        return FullTurnNote(self.where, self.source, left) if left else None
+
+
+_LIMITS_REPLACED: ContextVar[dict[str, set[str]] | None] = ContextVar(
+    "limits_replaced", default=None
+)
+
+
+@contextlib.contextmanager
+def limits_replaced_recorded() -> Iterator[dict[str, set[str]]]:
+    """Record, while inside, which joints :meth:`Robot.with_limits` gives new limits:
+    ``{robot source: {joint, ...}}``. The CLI loads a robot, then applies ``--limits`` or a
+    task file's limits; a :class:`FullTurnNote` issued by the load is then reworded with
+    :meth:`FullTurnNote.without`, so that it names no joint whose limits were given."""
+    token = _LIMITS_REPLACED.set({})
+    try:
+        yield _LIMITS_REPLACED.get()  # type: ignore[misc]
+    finally:
+        _LIMITS_REPLACED.reset(token)
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,6 +274,9 @@ class Robot:
         )
         if hint is not None:
             warnings.warn(UnitsWarning(hint), stacklevel=2)
+        record = _LIMITS_REPLACED.get()
+        if record is not None:
+            record.setdefault(self.source, set()).update(self.joint_names[i] for i in named)
         return Robot(
             self.name,
             self.source,
@@ -962,14 +1021,7 @@ def _load_robot(
         if lo == -math.pi and hi == math.pi
     ]
     if full and not source.startswith("builtin:"):
-        warnings.warn(
-            ConventionNote(
-                f"{where}: {', '.join(full)} {'has' if len(full) == 1 else 'have'} no limits "
-                "(or a range of a turn or more) in the file: taken as -180 to 180 deg; give "
-                "the measured range as limits (lerobot-find-joint-limits)"
-            ),
-            stacklevel=3,
-        )
+        warnings.warn(FullTurnNote(where, source, full), stacklevel=3)
     if base_pose is not None:
         result = result.with_base_pose(*base_pose)
     return result
