@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from lerobot_data import SO101_CALIBRATION
 
+from planner import JOINT_ROLES, ConventionNote, load_robot
 from planner.cli import main
 from planner.lerobot import LimitsFileError, MeasuredLimits, NormMode, load_limits, parse_limits
 
@@ -268,3 +270,35 @@ def test_limits_given_for_a_full_turn_joint_take_its_note_away(tmp_path, capsys)
     said = notes("--limits", str(pan))
     assert len(said) == 1 and f"{urdf}: wrist_roll has no limits (or a range" in said[0]
     assert notes("--limits", str(both)) == []
+
+
+def _koch_limits(tmp_path, robot_key: str) -> Path:
+    """Normalised limits of a Koch whose shoulder_lift motor has drive_mode 1 (Dynamixel:
+    LeRobot does not invert it; the Feetech bus of the SO arms would)."""
+    cal = {
+        name: {"id": i + 1, "drive_mode": int(name == "shoulder_lift"), "homing_offset": 0}
+        | {"range_min": 1000, "range_max": 3000}
+        for i, name in enumerate((*JOINT_ROLES, "gripper"))
+    }
+    (tmp_path / "koch_cal.json").write_text(json.dumps(cal))
+    text = f'{robot_key}units = "range_m100_100"\ncalibration = "koch_cal.json"\n'
+    return _write(tmp_path, "koch.toml", text + "[joints]\nshoulder_lift = [-90, 30]\n")
+
+
+def test_the_limits_file_names_the_robot_type_of_a_robot_file(koch, reference_dir, tmp_path):
+    """The bus convention came from the robot's name: a Koch URDF file (not named koch) got
+    the SO arms' and mirrored shoulder_lift limits against the built-in koch."""
+    urdf = reference_dir / "koch_v1_1" / "follower_arm_v1.1_kinematics.urdf"
+    with pytest.warns(UserWarning):
+        file_robot = load_robot(urdf, tool_axis="-z")
+    builtin = load_limits(_koch_limits(tmp_path, "")).apply(koch).upper[1]
+    typed = load_limits(_koch_limits(tmp_path, 'robot = "koch_follower"\n'))
+    assert typed.apply(file_robot).upper[1] == pytest.approx(builtin, abs=1e-12)
+    untyped = load_limits(_koch_limits(tmp_path, ""))
+    with pytest.warns(ConventionNote, match='Feetech bus .* add robot = "koch" to the limits'):
+        mirrored = untyped.apply(file_robot).upper[1]
+    assert mirrored != pytest.approx(builtin, abs=1e-3)  # said, as it was not before
+    with pytest.raises(LimitsFileError, match="are for robot 'koch' .*, not 'so101'"):
+        typed.apply(load_robot("so101"))
+    with pytest.raises(LimitsFileError, match="robot must be a built-in robot type"):
+        load_limits(_koch_limits(tmp_path, 'robot = "ur5"\n'))

@@ -22,6 +22,8 @@ form names each joint (TOML or JSON with the same keys)::
 
     units = "degrees"              # or "range_m100_100", which needs a calibration:
     # calibration = "my_follower.json"   (relative to this file)
+    # robot = "koch"               # the robot type whose bus conventions apply (a user's
+    #                                robot file: default the SO arms' Feetech bus)
 
     [joints]                       # [min, max] per motor, LeRobot names
     shoulder_pan = [-98.5, 97.1]
@@ -42,6 +44,7 @@ Normalised values are turned into LeRobot degrees with the calibration file
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,11 +65,21 @@ from planner.io import (
 from planner.lerobot.calibration import Calibration, load_calibration
 from planner.lerobot.errors import CalibrationError, LimitsFileError
 from planner.lerobot.units import LeRobotUnits, NormMode, raw_to_value, value_to_raw
-from planner.model import JOINT_ROLES, Robot
+from planner.model import JOINT_ROLES, ConventionNote, Robot, resolve_robot_name
 
 __all__ = ["MeasuredLimits", "load_limits", "parse_limits"]
 
-_KEYS = ("units", "calibration", "joints", "tool", "min_pos", "max_pos", "min_ee", "max_ee")
+_KEYS = (
+    "units",
+    "calibration",
+    "robot",
+    "joints",
+    "tool",
+    "min_pos",
+    "max_pos",
+    "min_ee",
+    "max_ee",
+)
 _MOTOR_ORDER = (*JOINT_ROLES, "gripper")
 _MAX_FILE_BYTES = 1_000_000
 _MAX_VALUE = 1e6  # degrees, -100..100 units, metres: larger values are typos or hostile
@@ -90,6 +103,9 @@ class MeasuredLimits:
         tool_max_m: (3,) highest x, y, z [m], or None.
         tool_frame: the frame whose origin the tool bounds are of, when the file says.
         source: the file they came from.
+        robot_type: the built-in robot type whose bus conventions turn normalised values
+            into degrees (``robot = "koch"`` in the file), or None: the robot's own (a
+            user's file: the Feetech bus of the SO arms, said in a note).
     """
 
     joints: Mapping[str, tuple[float, float]]
@@ -100,6 +116,7 @@ class MeasuredLimits:
     tool_max_m: np.ndarray | None = field(default=None, repr=False)
     tool_frame: str | None = None
     source: str = "<dict>"
+    robot_type: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "joints", dict(self.joints))
@@ -125,8 +142,26 @@ class MeasuredLimits:
         """
         if self.units is NormMode.DEGREES:
             return dict(self.joints)
+        builtin = robot.source.startswith("builtin:")
+        if self.robot_type is not None and builtin and self.robot_type != robot.name:
+            raise LimitsFileError(
+                f"limits {self.source} are for robot {self.robot_type!r} (its robot key), "
+                f"not {robot.name!r}; give the limits measured on this robot"
+            )
+        if self.robot_type is None and not builtin:
+            warnings.warn(
+                ConventionNote(
+                    f"limits {self.source}: normalised values turned into degrees with the "
+                    "Feetech bus convention of the SO arms and LeKiwi (drive_mode 1 inverts "
+                    f"a motor) for {robot.source}; for a Koch (Dynamixel bus) add "
+                    'robot = "koch" to the limits file'
+                ),
+                stacklevel=2,
+            )
         try:
-            units = LeRobotUnits.for_robot(robot, self.units, self.calibration)
+            units = LeRobotUnits.for_robot(
+                robot, self.units, self.calibration, robot_type=self.robot_type
+            )
             out = {}
             for name, (lo, hi) in self.joints.items():
                 j = robot.joint_index(name)
@@ -269,6 +304,16 @@ def parse_limits(
         except CalibrationError as exc:
             raise LimitsFileError(f"limits {source}: {exc}") from None
 
+    robot_type = None
+    if "robot" in data:
+        given = data["robot"]
+        robot_type = resolve_robot_name(given)[0] if isinstance(given, str) else None
+        if robot_type is None:
+            raise LimitsFileError(
+                f"limits {source}: robot must be a built-in robot type (so101, so100, koch, "
+                f"lekiwi; LeRobot's koch_follower ... too), got {_shown(given)}"
+            )
+
     named = "joints" in data
     flat = "min_pos" in data or "max_pos" in data
     if named and flat:
@@ -334,7 +379,7 @@ def parse_limits(
                     f"limits {source}: tool {axis} min {a:g} m is above max {b:g} m"
                 )
     return MeasuredLimits(
-        joints, mode, calibration, gripper, tool_min, tool_max, tool_frame, source
+        joints, mode, calibration, gripper, tool_min, tool_max, tool_frame, source, robot_type
     )
 
 

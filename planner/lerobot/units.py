@@ -244,6 +244,7 @@ class LeRobotUnits:
         *,
         max_res: int = DEFAULT_MAX_RES,
         apply_drive_mode: bool | None = None,
+        robot_type: str | None = None,
     ) -> LeRobotUnits:
         """Units for ``robot``, with LeRobot's defaults for its bus.
 
@@ -254,12 +255,17 @@ class LeRobotUnits:
             calibration: a :class:`Calibration` or the path of a calibration file.
             max_res: encoder resolution - 1.
             apply_drive_mode: default True (Feetech bus), False for Koch (Dynamixel bus).
+            robot_type: the built-in robot whose bus defaults apply (``koch``...); default
+                the robot's name (a user's file: its stem, so the Feetech defaults unless
+                the file is named like a built-in).
 
         Raises:
             CalibrationError: a normalised mode without a calibration, or a calibration
                 whose motor names are not this robot's.
         """
-        default_mode, default_drive = _DEFAULTS.get(robot.name, (NormMode.DEGREES, True))
+        default_mode, default_drive = _DEFAULTS.get(
+            robot_type or robot.name, (NormMode.DEGREES, True)
+        )
         if calibration is not None and not isinstance(calibration, Calibration):
             calibration = load_calibration(calibration)
         names = motor_names(robot)
