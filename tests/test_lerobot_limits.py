@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from lerobot_data import SO101_CALIBRATION
 
+from planner import JOINT_ROLES, ConventionNote, load_robot
 from planner.cli import main
 from planner.lerobot import LimitsFileError, MeasuredLimits, NormMode, load_limits, parse_limits
 
@@ -202,3 +204,101 @@ def test_limits_over_a_problem_files_limits_are_noted(tmp_path, capsys):
     other.write_text("[joints]\nelbow_flex = [-90, 90]\n")
     assert main(["check", str(problem), "--limits", str(other)]) == 0
     assert "replace" not in capsys.readouterr().err
+
+
+def test_a_calibration_file_given_as_limits_names_the_fix(tmp_path, capsys):
+    """A LeRobot calibration file is no limits file; it was refused as "unknown key
+    'shoulder_pan'"."""
+    path = _write(tmp_path, "my_follower.json", json.dumps(SO101_CALIBRATION))
+    with pytest.raises(LimitsFileError) as info:
+        load_limits(path)
+    assert str(info.value) == (
+        f"limits {path} is a LeRobot calibration file (id, drive_mode, homing_offset, "
+        "range_min, range_max per motor), not joint limits: give limits in degrees (a "
+        "[joints] table, or the lines lerobot-find-joint-limits prints), or for limits in "
+        '-100..100 a limits file with units = "range_m100_100", calibration = '
+        '"my_follower.json" and a [joints] table'
+    )
+    argv = ["ik", "--robot", "so101", "--limits", str(path), "--target", "0.2", "0", "0.1"]
+    assert main([*argv, "--approach", "1", "0", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a LeRobot calibration file" in err
+
+
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("bare.json", '{"shoulder_pan": [-100, 100], "elbow_flex": [-90, 90]}'),
+        ("bare.toml", "shoulder_pan = [-100, 100]\nelbow_flex = [-90, 90]\n"),
+    ],
+)
+def test_limits_without_their_joints_table_name_the_fix(tmp_path, name, text):
+    with pytest.raises(LimitsFileError) as info:
+        load_limits(_write(tmp_path, name, text))
+    assert str(info.value).endswith(
+        ": shoulder_pan, elbow_flex at the top level; joint limits go in a joints table: a "
+        '[joints] line above them in TOML, {"joints": {"shoulder_pan": [min, max], ...}} in JSON'
+    )
+    wrapped = {"joints": json.loads(text) if name.endswith(".json") else None}
+    if wrapped["joints"] is not None:  # the fix the message names is a file that loads
+        assert load_limits(_write(tmp_path, "ok.json", json.dumps(wrapped))).joints == {
+            "shoulder_pan": (-100.0, 100.0),
+            "elbow_flex": (-90.0, 90.0),
+        }
+
+
+def test_limits_given_for_a_full_turn_joint_take_its_note_away(tmp_path, capsys):
+    """A file's joint without limits is noted as taken to be -180..180 deg; the note stood
+    when --limits then replaced that joint's limits."""
+    from utils import URDF_WITH_FIVE_JOINTS
+
+    no_pan_roll = URDF_WITH_FIVE_JOINTS
+    for joint in ("pan", "roll"):
+        no_pan_roll = no_pan_roll.replace(
+            f'name="{joint}" type="revolute"', f'name="{joint}" type="continuous"'
+        )
+    urdf = _write(tmp_path, "arm.urdf", no_pan_roll)
+    pan = _write(tmp_path, "pan.toml", "[joints]\nshoulder_pan = [-100, 100]\n")
+    both = _write(tmp_path, "both.toml", "[joints]\npan = [-100, 100]\nroll = [-150, 150]\n")
+    argv = ["describe", "--urdf", str(urdf), "--tool-frame", "tool", "--json"]
+
+    def notes(*extra: str) -> list[str]:
+        assert main([*argv, *extra]) == 0
+        return [line for line in capsys.readouterr().err.splitlines() if "-180 to 180" in line]
+
+    assert len(notes()) == 1 and ": shoulder_pan, wrist_roll have no limits" in notes()[0]
+    said = notes("--limits", str(pan))
+    assert len(said) == 1 and f"{urdf}: wrist_roll has no limits (or a range" in said[0]
+    assert notes("--limits", str(both)) == []
+
+
+def _koch_limits(tmp_path, robot_key: str) -> Path:
+    """Normalised limits of a Koch whose shoulder_lift motor has drive_mode 1 (Dynamixel:
+    LeRobot does not invert it; the Feetech bus of the SO arms would)."""
+    cal = {
+        name: {"id": i + 1, "drive_mode": int(name == "shoulder_lift"), "homing_offset": 0}
+        | {"range_min": 1000, "range_max": 3000}
+        for i, name in enumerate((*JOINT_ROLES, "gripper"))
+    }
+    (tmp_path / "koch_cal.json").write_text(json.dumps(cal))
+    text = f'{robot_key}units = "range_m100_100"\ncalibration = "koch_cal.json"\n'
+    return _write(tmp_path, "koch.toml", text + "[joints]\nshoulder_lift = [-90, 30]\n")
+
+
+def test_the_limits_file_names_the_robot_type_of_a_robot_file(koch, reference_dir, tmp_path):
+    """The bus convention came from the robot's name: a Koch URDF file (not named koch) got
+    the SO arms' and mirrored shoulder_lift limits against the built-in koch."""
+    urdf = reference_dir / "koch_v1_1" / "follower_arm_v1.1_kinematics.urdf"
+    with pytest.warns(UserWarning):
+        file_robot = load_robot(urdf, tool_axis="-z")
+    builtin = load_limits(_koch_limits(tmp_path, "")).apply(koch).upper[1]
+    typed = load_limits(_koch_limits(tmp_path, 'robot = "koch_follower"\n'))
+    assert typed.apply(file_robot).upper[1] == pytest.approx(builtin, abs=1e-12)
+    untyped = load_limits(_koch_limits(tmp_path, ""))
+    with pytest.warns(ConventionNote, match='Feetech bus .* add robot = "koch" to the limits'):
+        mirrored = untyped.apply(file_robot).upper[1]
+    assert mirrored != pytest.approx(builtin, abs=1e-3)  # said, as it was not before
+    with pytest.raises(LimitsFileError, match="are for robot 'koch' .*, not 'so101'"):
+        typed.apply(load_robot("so101"))
+    with pytest.raises(LimitsFileError, match="robot must be a built-in robot type"):
+        load_limits(_koch_limits(tmp_path, 'robot = "ur5"\n'))

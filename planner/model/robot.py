@@ -13,6 +13,7 @@ import threading
 import warnings
 from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -45,12 +46,22 @@ from planner.model.conventions import (
 )
 from planner.model.mixups import (
     UnitsWarning,
+    angle_units_error,
+    millimetre_lengths_error,
     radians_hint,
     resolve_robot_name,
     unknown_robot_hint,
 )
 
-__all__ = ["Robot", "load_robot", "robot_spec", "BUILTIN_ROBOTS", "builtin_robot_names"]
+__all__ = [
+    "Robot",
+    "load_robot",
+    "robot_spec",
+    "BUILTIN_ROBOTS",
+    "builtin_robot_names",
+    "FullTurnNote",
+    "limits_replaced_recorded",
+]
 
 _MAX_FILE_BYTES = 20_000_000
 
@@ -76,6 +87,53 @@ BUILTIN_ROBOTS: dict[str, _Builtin] = {
 
 def builtin_robot_names() -> tuple[str, ...]:
     return tuple(BUILTIN_ROBOTS)
+
+
+class FullTurnNote(ConventionNote):
+    """Arm joints of a file that have no limits (or a range of a turn or more): taken as
+    -180..180 deg.
+
+    Attributes:
+        where: the file, as the message names it.
+        source: the robot's ``source`` (the file's path).
+        joints: the joints' LeRobot names.
+    """
+
+    def __init__(self, where: str, source: str, joints: Sequence[str]) -> None:
+        self.where = where
+        self.source = source
+        self.joints = tuple(joints)
+        super().__init__(
+            f"{where}: {', '.join(self.joints)} {'has' if len(self.joints) == 1 else 'have'} "
+            "no limits (or a range of a turn or more) in the file: taken as -180 to 180 deg; "
+            "give the measured range as limits (lerobot-find-joint-limits)"
+        )
+
+    def without(self, replaced: Mapping[str, set[str]]) -> FullTurnNote | None:
+        """The note for the joints whose limits were not replaced later (see
+        :func:`limits_replaced_recorded`), or None when every one was."""
+        left = [j for j in self.joints if j not in replaced.get(self.source, set())]
+        if len(left) == len(self.joints):
+            return self
+        return FullTurnNote(self.where, self.source, left) if left else None
+
+
+_LIMITS_REPLACED: ContextVar[dict[str, set[str]] | None] = ContextVar(
+    "limits_replaced", default=None
+)
+
+
+@contextlib.contextmanager
+def limits_replaced_recorded() -> Iterator[dict[str, set[str]]]:
+    """Record, while inside, which joints :meth:`Robot.with_limits` gives new limits:
+    ``{robot source: {joint, ...}}``. The CLI loads a robot, then applies ``--limits`` or a
+    task file's limits; a :class:`FullTurnNote` issued by the load is then reworded with
+    :meth:`FullTurnNote.without`, so that it names no joint whose limits were given."""
+    token = _LIMITS_REPLACED.set({})
+    try:
+        yield _LIMITS_REPLACED.get()  # type: ignore[misc]
+    finally:
+        _LIMITS_REPLACED.reset(token)
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,6 +274,9 @@ class Robot:
         )
         if hint is not None:
             warnings.warn(UnitsWarning(hint), stacklevel=2)
+        record = _LIMITS_REPLACED.get()
+        if record is not None:
+            record.setdefault(self.source, set()).update(self.joint_names[i] for i in named)
         return Robot(
             self.name,
             self.source,
@@ -303,11 +364,14 @@ def read_xml(path: Path) -> Element:
         size = path.stat().st_size
     except (OSError, ValueError) as exc:  # a name too long, a NUL byte in it
         raise RobotFileError(f"robot file {str(path)[:200]!r} cannot be opened ({exc})") from None
+    if path.suffix.lower() == ".xacro":
+        raise _xacro_error(path)
     if size > _MAX_FILE_BYTES:
         raise RobotFileError(
             f"{path}: {size} bytes is too large for a robot description "
             f"(limit {_MAX_FILE_BYTES} bytes)"
         )
+    text = b""
     try:
         text = path.read_bytes()
         root = _parse_checked(text, path)
@@ -316,6 +380,8 @@ def read_xml(path: Path) -> Element:
             f"{path}: rejected XML with a DTD, entities or external references ({type(exc).__name__})"
         ) from None
     except ParseError as exc:
+        if b"xacro:" in text:  # xacro elements without the xacro namespace declared
+            raise _xacro_error(path) from None
         raise RobotFileError(f"{path}: malformed XML ({exc})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotFileError(f"{path}: cannot be read ({exc})") from None
@@ -342,6 +408,25 @@ _NON_FINITE = frozenset({"nan", "inf", "infinity"})
 # elements that make MuJoCo open another file (MJCF), and XInclude
 _OUTSIDE = ("include", "model")
 _XINCLUDE = "{http://www.w3.org/2001/XInclude}"
+# MJCF elements that MuJoCo's compiler expands into many bodies, or a deformable: none
+# belongs in an arm's description, and their counts multiply past every bound above
+_GENERATORS = ("composite", "flexcomp")
+
+
+def _xacro_error(path: Path) -> RobotFileError:
+    return RobotFileError(
+        f"{path}: this is a xacro file; expand it first: xacro {path} > robot.urdf "
+        "(then give robot.urdf)"
+    )
+
+
+def _copies(element: Element) -> int:
+    """How many copies of its children an MJCF ``<replicate>`` makes (1 for a count that
+    is not a whole number: MuJoCo's compiler reports it)."""
+    try:
+        return max(int(element.get("count", "1")), 1)
+    except ValueError:
+        return 1
 
 
 class _Chunks:
@@ -366,40 +451,63 @@ def _parse_checked(text: bytes, path: Path) -> Element:
     """Parse the document (no DTD, no entities), checking each element as the parser
     reaches it, so that a document over a bound is rejected without reading the rest
     (300,000 elements: 1.1 s to parse in full, then rejected): nesting deeper than
-    _MAX_DEPTH, more than _MAX_ELEMENTS elements or _MAX_BODIES bodies/links, an element
-    with more than _MAX_ATTRIBUTES attributes, a number that is not finite, an element
-    that names another file."""
+    _MAX_DEPTH, more than _MAX_ELEMENTS elements or _MAX_BODIES bodies/links (the copies
+    an MJCF <replicate> makes counted), an element with more than _MAX_ATTRIBUTES
+    attributes, a number that is not finite, an element that names another file, an MJCF
+    <composite> or <flexcomp>, a xacro element or namespace."""
     depth = count = bodies = 0
     root_tag = None
     root = None
+    # copies[-1]: how many times the open element is made, the <replicate> counts around it
+    # multiplied (MuJoCo expands them at compile time: 20,000 copies of one body took
+    # minutes)
+    copies = [1]
     events = SafeET.iterparse(
-        _Chunks(text), events=("start", "end"), forbid_dtd=True, forbid_entities=True
+        _Chunks(text),
+        events=("start", "end", "start-ns"),
+        forbid_dtd=True,
+        forbid_entities=True,
     )
     for event, element in events:
+        if event == "start-ns":
+            if "xacro" in str(element[1]).lower():
+                raise _xacro_error(path)
+            continue
         if event == "end":
             depth -= 1
+            copies.pop()
             continue
         depth += 1
-        count += 1
         tag = element.tag if isinstance(element.tag, str) else ""
         if root is None:
             root, root_tag = element, tag
+        made = copies[-1]
+        copies.append(made * _copies(element) if tag == "replicate" else made)
+        count += made
+        if tag.startswith("{") and "xacro" in tag.lower():
+            raise _xacro_error(path)
+        if root_tag == "mujoco" and tag in _GENERATORS:
+            raise RobotFileError(
+                f"{path}: <{tag}> makes a grid of bodies or a deformable when MuJoCo compiles "
+                "it; an arm's description (its scene included) needs none: remove it"
+            )
         if depth > _MAX_DEPTH:
             raise RobotFileError(
                 f"{path}: elements nested more than {_MAX_DEPTH} deep; a robot description "
                 "needs far fewer levels"
             )
+        replicated = " (counting the copies <replicate> makes)" if made > 1 else ""
         if count > _MAX_ELEMENTS:
             raise RobotFileError(
-                f"{path}: more than {_MAX_ELEMENTS} XML elements; a robot description for "
-                "the planner has far fewer"
+                f"{path}: more than {_MAX_ELEMENTS} XML elements{replicated}; a robot "
+                "description for the planner has far fewer"
             )
         if tag in ("body", "link"):
-            bodies += 1
+            bodies += made
             if bodies > _MAX_BODIES:
                 raise RobotFileError(
-                    f"{path}: more than {_MAX_BODIES} bodies or links; a five-joint arm's "
-                    "description (its scene included) has far fewer"
+                    f"{path}: more than {_MAX_BODIES} bodies or links{replicated}; a "
+                    "five-joint arm's description (its scene included) has far fewer"
                 )
         if len(element.attrib) > _MAX_ATTRIBUTES:
             raise RobotFileError(
@@ -525,6 +633,15 @@ def _check_chain_numbers(chain: KinematicChain, where: str) -> None:
             f"{chain.base_body!r} to {chain.tool_frame!r}; robot descriptions are in metres "
             f"and offsets up to {_MAX_OFFSET_M:g} m"
         )
+    names = chain.joint_names
+    labels = [
+        f"{chain.base_body} to {names[0]}",
+        *(f"{a} to {b}" for a, b in zip(names, names[1:], strict=False)),
+        f"{names[-1]} to {chain.tool_frame}",
+    ]
+    millimetres = millimetre_lengths_error(np.linalg.norm(chain.A[:, :3, 3], axis=1), labels, where)
+    if millimetres is not None:
+        raise RobotFileError(millimetres)
     # The upper arm (lift -> elbow) and the forearm (elbow -> wrist_flex), each measured
     # across its joint's axis (the local z): the closed-form solve divides by them.
     for link, segment in (("upper arm", chain.A[2]), ("forearm", chain.A[3])):
@@ -577,6 +694,38 @@ def _check_file_limits(limits: list[tuple[str, float, float]], where: str) -> No
             raise JointLimitError(
                 f"{where}: joint {name!r} has its lower limit {lo:g} above its upper limit {hi:g}"
             )
+
+
+def _file_angle_unit(root: Element) -> str:
+    """How the file's joint ranges are read: ``urdf`` (radians), ``mjcf-radian`` or
+    ``mjcf-degree`` (MJCF's default)."""
+    if root.tag == "robot":
+        return "urdf"
+    angle = "degree"
+    for compiler in root.iter("compiler"):
+        angle = compiler.get("angle", angle)
+    return "mjcf-radian" if angle.strip().lower() == "radian" else "mjcf-degree"
+
+
+def _check_angle_units(
+    model: mujoco.MjModel, chain: KinematicChain, root: Element, where: str
+) -> None:
+    """The arm joints' ranges must not look like the other angle unit
+    (:func:`planner.model.mixups.angle_units_error`): degrees in a URDF, radians in an MJCF
+    read in degrees. The ranges are the compiled ones (defaults applied), in the file's
+    unit."""
+    unit = _file_angle_unit(root)
+    ranges = []
+    for name in chain.joint_names:
+        j = model.joint(name).id
+        if model.jnt_limited[j]:
+            lo, hi = (float(v) for v in model.jnt_range[j])
+            if unit == "mjcf-degree":
+                lo, hi = math.degrees(lo), math.degrees(hi)
+            ranges.append((name, lo, hi))
+    message = angle_units_error(ranges, unit, where)
+    if message is not None:
+        raise JointLimitError(message)
 
 
 def _compile(xml: str, where: str) -> mujoco.MjModel:
@@ -835,6 +984,7 @@ def _load_robot(
         base = base_frame or (_root_body_of(model, tool) if tool in frames else "")
         chain = _checked_chain(model, tool, base, where)
         _check_equal_limits(chain, file_limits_by_name, where)
+        _check_angle_units(model, chain, root, where)
         conventions = resolve_conventions(model, chain, where, tool_frame_chosen=chosen, **asked)
         if conventions.changes_model:
             model = _compile_spec(_file_spec(root, path, conventions), where)
@@ -871,14 +1021,7 @@ def _load_robot(
         if lo == -math.pi and hi == math.pi
     ]
     if full and not source.startswith("builtin:"):
-        warnings.warn(
-            ConventionNote(
-                f"{where}: {', '.join(full)} {'has' if len(full) == 1 else 'have'} no limits "
-                "(or a range of a turn or more) in the file: taken as -180 to 180 deg; give "
-                "the measured range as limits (lerobot-find-joint-limits)"
-            ),
-            stacklevel=3,
-        )
+        warnings.warn(FullTurnNote(where, source, full), stacklevel=3)
     if base_pose is not None:
         result = result.with_base_pose(*base_pose)
     return result
