@@ -460,6 +460,11 @@ class Clearance(Strict):
     arm_geom: str
     clearance_mm: float
     time_ms: float
+    workpiece: bool = Field(
+        description="a part of the workpiece being grasped: the figure is the closest "
+        "approach of the gripper outside the approach, dwell and retreat (where it may touch "
+        "the part) and of the rest of the arm throughout"
+    )
 
 
 class Validation(Strict):

@@ -16,8 +16,13 @@ Collision pairs (geom id pairs, used both by mink's CollisionAvoidanceLimit and 
 replay):
 
 - scene pairs: every moving arm geom (bodies from the first chain joint on) with every scene
-  object, except gripper geoms (bodies from the wrist_roll joint on) with a workpiece, which
-  they are meant to touch;
+  object, except gripper geoms (bodies from the wrist_roll joint on) with a workpiece part;
+- contact pairs: those gripper geoms with the workpiece parts (the obstacles of the
+  workpiece being grasped). The gripper may touch its workpiece only where it is meant to:
+  in the :data:`CONTACT_PHASES` (the goal configuration, the straight approach into it, the
+  dwell there and the straight retreat out of it). Everywhere else (the start, the transfer
+  to the pre-grasp configuration, the pre-grasp configuration itself) they count exactly as
+  scene pairs do, with the same clearance;
 - self pairs: arm geoms with other robot geoms, except geoms on the same rigid body, on
   adjacent bodies (parent and child, which touch at the joint by construction), and pairs
   already within 2 mm of each other at the model's zero pose (overlaps of the simplified
@@ -35,10 +40,16 @@ import numpy as np
 from planner.model import Robot, robot_spec
 from planner.trajectory.scene import Obstacle, Scene
 
-__all__ = ["SceneModel", "build_scene", "SELF_PAIR_HOME_MARGIN_M"]
+__all__ = ["CONTACT_PHASES", "SceneModel", "build_scene", "SELF_PAIR_HOME_MARGIN_M"]
 
 SELF_PAIR_HOME_MARGIN_M = 0.002
 """Robot geom pairs closer than this [m] at the zero pose are not self-collision pairs."""
+
+CONTACT_PHASES = frozenset({"goal", "approach", "dwell", "retreat"})
+"""The phases in which the gripper may touch its workpiece (:attr:`SceneModel.contact_pairs`
+do not count): the goal configuration, the straight approach into it, the dwell at it and
+the straight retreat out of it. Not the start, not the transfer to the pre-grasp
+configuration, not the pre-grasp configuration (where the transfer ends)."""
 
 _COLOURS = {
     "table": (0.72, 0.58, 0.42, 1.0),
@@ -61,9 +72,12 @@ class SceneModel:
             ("site" or "body"), as mink names frames.
         T_world_base: (4, 4) pose of the robot base frame in the model's world.
         arm_geoms: ids of the moving arm's collision geoms.
-        gripper_geoms: the subset of ``arm_geoms`` allowed to touch a workpiece.
+        gripper_geoms: the subset of ``arm_geoms`` allowed to touch a workpiece in the
+            :data:`CONTACT_PHASES`.
         object_geoms: scene object name -> geom id.
-        scene_pairs: (arm geom id, scene geom id) pairs whose clearance counts.
+        scene_pairs: (arm geom id, scene geom id) pairs whose clearance always counts.
+        contact_pairs: (gripper geom id, workpiece part geom id) pairs whose clearance
+            counts outside the :data:`CONTACT_PHASES` (:meth:`counted_scene_pairs`).
         self_pairs: (geom id, geom id) pairs of robot geoms whose clearance counts.
         base_dofs: a mobile base's three joints (``base_x``, ``base_y`` slides along
             the landed base's own x and y, ``base_yaw`` about its vertical; zero at the
@@ -84,6 +98,18 @@ class SceneModel:
     scene_pairs: tuple[tuple[int, int], ...] = field(repr=False)
     self_pairs: tuple[tuple[int, int], ...] = field(repr=False)
     base_dofs: tuple[int, ...] = ()
+    contact_pairs: tuple[tuple[int, int], ...] = field(default=(), repr=False)
+
+    def counted_scene_pairs(self, phase: str) -> tuple[tuple[int, int], ...]:
+        """The arm-vs-scene pairs whose clearance counts in ``phase``: the scene pairs, and
+        the contact pairs unless the phase is one of the :data:`CONTACT_PHASES`."""
+        if phase in CONTACT_PHASES:
+            return self.scene_pairs
+        return self.scene_pairs + self.contact_pairs
+
+    def is_workpiece(self, name: str) -> bool:
+        """True for a scene object that is a part of the workpiece being grasped."""
+        return any(o.name == name and o.role == "workpiece" for o in self.scene.obstacles)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -249,6 +275,7 @@ def build_scene(robot: Robot, scene: Scene | None = None) -> SceneModel:
     scene_pairs = tuple(
         (a, s) for a in arm for s in object_geoms.values() if not (a in gripper and s in workpieces)
     )
+    contact_pairs = tuple((a, s) for a in gripper for s in object_geoms.values() if s in workpieces)
 
     data = mujoco.MjData(model)
     data.qpos[list(qpos_adr)] = np.clip(0.0, robot.lower, robot.upper)
@@ -277,6 +304,7 @@ def build_scene(robot: Robot, scene: Scene | None = None) -> SceneModel:
         object_geoms=object_geoms,
         scene_pairs=scene_pairs,
         self_pairs=tuple(self_pairs),
+        contact_pairs=contact_pairs,
         base_dofs=tuple(
             int(model.joint(j).dofadr[0]) for j, *_ in BASE_JOINTS if robot.base_pose is not None
         ),

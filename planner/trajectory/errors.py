@@ -23,7 +23,7 @@ class ObstacleError(PlannerError):
     Attributes:
         obstacle: name of the scene object (or robot part) in the way.
         arm_geom: name of the arm's collision geom that meets it.
-        phase: "goal", "transfer", "approach" or "retreat".
+        phase: "start", "goal", "pre-grasp", "transfer", "approach" or "retreat".
         distance_m: the smallest distance between the two that the planner could keep [m]
             (negative when they overlap).
     """

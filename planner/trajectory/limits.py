@@ -37,8 +37,9 @@ def build_limits(
     sm: SceneModel, settings: PlannerSettings, speed_limit: np.ndarray
 ) -> dict[str, mink.Limit]:
     """The mink limits of a plan at ``dt = 1 / settings.rate_hz``, by name:
-    ``configuration``, ``velocity`` and, with collision avoidance on, ``scene_collision``
-    and ``self_collision``."""
+    ``configuration``, ``velocity`` and, with collision avoidance on, ``scene_collision``,
+    ``contact_collision`` (the gripper against its workpiece: used outside the
+    :data:`~planner.trajectory.assembly.CONTACT_PHASES` only) and ``self_collision``."""
     model = sm.model
     limits: dict[str, mink.Limit] = {
         "configuration": mink.ConfigurationLimit(model, gain=0.95),
@@ -50,6 +51,14 @@ def build_limits(
         limits["scene_collision"] = CollisionLimit(
             model,
             [([a], [b]) for a, b in sm.scene_pairs],
+            gain=collision_gain(1.0 / settings.rate_hz),
+            minimum_distance_from_collisions=settings.clearance + settings.collision_margin,
+            collision_detection_distance=settings.detection_distance,
+        )
+    if settings.collision_avoidance and sm.contact_pairs:
+        limits["contact_collision"] = CollisionLimit(
+            model,
+            [([a], [b]) for a, b in sm.contact_pairs],
             gain=collision_gain(1.0 / settings.rate_hz),
             minimum_distance_from_collisions=settings.clearance + settings.collision_margin,
             collision_detection_distance=settings.detection_distance,
@@ -67,7 +76,7 @@ def build_limits(
 
 class PairBounds:
     """Cheap lower bounds (n,) on the distance of every collision pair of a scene model,
-    scene pairs first, then self pairs: the arm geom's bounding sphere against the static
+    scene pairs first, then contact pairs, then self pairs: the arm geom's bounding sphere against the static
     scene solid's own box (a cylinder's bounding box; other shapes are never bounded), or
     two bounding spheres. Memoised on ``data.qpos`` (mink's Configuration keeps the
     kinematics in step with it), so the guard's check after a step and the collision
@@ -76,9 +85,10 @@ class PairBounds:
     def __init__(self, sm: SceneModel):
         model = sm.model
         rb = model.geom_rbound
-        self.n_scene = len(sm.scene_pairs)
-        self.arm = np.array([a for a, _ in sm.scene_pairs], dtype=int)
-        obj = np.array([b for _, b in sm.scene_pairs], dtype=int)
+        static = tuple(sm.scene_pairs) + tuple(sm.contact_pairs)  # arm geom, static solid
+        self.n_scene = len(static)
+        self.arm = np.array([a for a, _ in static], dtype=int)
+        obj = np.array([b for _, b in static], dtype=int)
         self.obj_c = model.geom_pos[obj].reshape(-1, 3).copy()
         R = np.empty((len(obj), 3, 3))
         m = np.empty(9)
@@ -98,8 +108,7 @@ class PairBounds:
         self.self_b = np.array([b for _, b in sm.self_pairs], dtype=int)
         self.rb_self = rb[self.self_a] + rb[self.self_b]
         self.index = {
-            (min(a, b), max(a, b)): j
-            for j, (a, b) in enumerate(tuple(sm.scene_pairs) + tuple(sm.self_pairs))
+            (min(a, b), max(a, b)): j for j, (a, b) in enumerate(static + tuple(sm.self_pairs))
         }
         self._key: bytes | None = None
         self._value = np.zeros(0)
@@ -132,7 +141,11 @@ class PairBounds:
 class ClearanceGuard:
     """Checks a step's result against the hard floor: no scene pair closer than
     ``clearance``, no self pair overlapping, unless that pair was already that close and
-    did not get closer (a start near an obstacle may move away from it).
+    did not get closer (a start near an obstacle may move away from it). The contact
+    pairs (the gripper against its workpiece) are scene pairs here, except in the
+    :data:`~planner.trajectory.assembly.CONTACT_PHASES` (``check(data, contact=False)``).
+
+    ``pairs`` are the scene pairs, then the contact pairs, then the self pairs.
 
     mink's collision limit is a linearisation; around box corners and edges its witness
     points jump, and a step can cut into an obstacle while the QP believes it slides along.
@@ -142,10 +155,11 @@ class ClearanceGuard:
     def __init__(self, sm: SceneModel, clearance: float, bounds: PairBounds):
         self.sm = sm
         self.bounds = bounds
-        self.pairs = tuple(sm.scene_pairs) + tuple(sm.self_pairs)
-        self.need = np.array(
-            [clearance] * len(sm.scene_pairs) + [0.0] * len(sm.self_pairs), dtype=float
-        )
+        n_static = len(sm.scene_pairs) + len(sm.contact_pairs)
+        self.pairs = tuple(sm.scene_pairs) + tuple(sm.contact_pairs) + tuple(sm.self_pairs)
+        self.need = np.array([clearance] * n_static + [0.0] * len(sm.self_pairs), dtype=float)
+        self.contact = np.zeros(len(self.pairs), dtype=bool)
+        self.contact[len(sm.scene_pairs) : n_static] = True
         self.prev = np.full(len(self.pairs), np.inf)
         self._fromto = np.empty(6)
 
@@ -159,13 +173,17 @@ class ClearanceGuard:
             a, b = self.pairs[j]
             self.prev[j] = mujoco.mj_geomDistance(self.sm.model, data, a, b, 1.0, self._fromto)
 
-    def check(self, data: mujoco.MjData) -> tuple[int, float] | None:
+    def check(self, data: mujoco.MjData, contact: bool = True) -> tuple[int, float] | None:
         """None when the configuration in ``data`` is acceptable, else (pair index,
-        distance) of the worst offender; remembers the distances for the next check."""
+        distance) of the worst offender; remembers the distances for the next check.
+        Without ``contact`` (in a contact phase) the contact pairs are not checked."""
         if not self.pairs:
             return None
         lower = self.bounds(data)
-        cand = np.flatnonzero(lower < self.need).tolist()
+        near = lower < self.need
+        if not contact:
+            near &= ~self.contact
+        cand = np.flatnonzero(near).tolist()
         now = np.full(len(self.pairs), np.inf)
         worst = None
         model, fromto, need, prev = self.sm.model, self._fromto, self.need, self.prev

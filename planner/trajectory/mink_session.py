@@ -12,7 +12,7 @@ import mink
 import mujoco
 import numpy as np
 
-from planner.trajectory.assembly import SceneModel
+from planner.trajectory.assembly import CONTACT_PHASES, SceneModel
 from planner.trajectory.errors import NoProgressError, ObstacleError
 from planner.trajectory.limits import (
     ActiveRows,
@@ -130,6 +130,14 @@ class MinkSession:
             else lim
             for lim in self.limits.values()
         ]
+        # In the contact phases (the straight lines into and out of the goal) the gripper
+        # may touch its workpiece: the contact pairs' limit is left out.
+        contact = self.limits.get("contact_collision")
+        self.line_limits = [
+            lim
+            for lim in self.all_limits
+            if not (isinstance(lim, ActiveRows) and contact is not None and lim.inner is contact)
+        ]
         self.static_limits = [
             lim
             for lim in self.all_limits
@@ -198,6 +206,7 @@ class MinkSession:
         segment the step integrates along, each one checked against the floor in turn;
         they are left in ``self.span_samples`` (span, 5)."""
         guard = self.guard if phase != "goal" else None
+        contact = phase not in CONTACT_PHASES  # the contact pairs count in this phase
         qpos0 = self._qpos.copy()
         q_from = self.q()
         prev0 = guard.prev.copy() if guard is not None else None
@@ -229,12 +238,12 @@ class MinkSession:
                 q_end = self._qpos.copy()
                 for q in samples[:-1]:
                     self.cfg.update(self.qpos_of(q))
-                    hit = guard.check(self.cfg.data)
+                    hit = guard.check(self.cfg.data, contact)
                     if hit is not None:
                         break
                 self.cfg.update(q_end)
             if hit is None:
-                hit = guard.check(self.cfg.data)
+                hit = guard.check(self.cfg.data, contact)
             if hit is None:
                 break
             self.blocked = hit
@@ -278,16 +287,17 @@ class MinkSession:
         self.frame.set_target(mink.SE3(wxyz_xyz=self._wxyz_xyz))
 
     # -- diagnosis ---------------------------------------------------------------------------
-    def closest_pair(self, margin: bool = True) -> tuple[float, int, int] | None:
+    def closest_pair(self, phase: str, margin: bool = True) -> tuple[float, int, int] | None:
         """(distance beyond what it must keep [m], arm geom, other geom) of the tightest
-        collision pair at the current configuration, or None without pairs. ``margin``
-        adds the planning margin to the scene clearance."""
+        collision pair that counts in ``phase`` at the current configuration, or None
+        without pairs. ``margin`` adds the planning margin to the scene clearance."""
         sm, st = self.sm, self.settings
-        pairs = tuple(sm.scene_pairs) + tuple(sm.self_pairs)
+        scene = sm.counted_scene_pairs(phase)
+        pairs = tuple(scene) + tuple(sm.self_pairs)
         if not pairs:
             return None
         d = sm.distances(self.cfg.data, pairs, st.detection_distance)
-        n_scene = len(sm.scene_pairs)
+        n_scene = len(scene)
         need = np.full(len(pairs), st.self_clearance)
         need[:n_scene] = st.clearance + (st.collision_margin if margin else 0.0)
         i = int(np.argmin(d - need))
@@ -298,9 +308,10 @@ class MinkSession:
                 g1, g2 = g2, g1
         return float(d[i] - need[i]), g1, g2
 
-    def blocking_obstacle(self, slack: float = 5e-4) -> tuple[str, str, float] | None:
-        """(object, arm geom, distance [m]) of a collision constraint that is active, or None."""
-        hit = self.closest_pair()
+    def blocking_obstacle(self, phase: str, slack: float = 5e-4) -> tuple[str, str, float] | None:
+        """(object, arm geom, distance [m]) of a collision constraint of ``phase`` that is
+        active, or None."""
+        hit = self.closest_pair(phase)
         if hit is None or hit[0] > slack:
             return None
         _, arm, other = hit
@@ -308,10 +319,10 @@ class MinkSession:
         return self.sm.geom_label(other), self.sm.geom_label(arm), dist
 
     def raise_blocked(self, phase: str, what: str, remaining: float = math.nan) -> None:
-        hit = self.blocking_obstacle()
+        hit = self.blocking_obstacle(phase)
         if hit is not None:
             obj, arm, dist = hit
-            who = f"{obj!r}" if obj in self.sm.object_geoms else f"the arm's own {obj}"
+            who = self.describe(obj, phase)
             raise ObstacleError(
                 f"{phase}: {who} blocks the way: the arm's {arm} stays {dist * 1000:.2f} mm "
                 f"from it (clearance {self.clearance_for(obj) * 1000:.1f} mm) and mink cannot "
@@ -327,11 +338,22 @@ class MinkSession:
             remaining_rad=remaining,
         )
 
+    def describe(self, obj: str, phase: str) -> str:
+        """A scene object's or robot part's name for a message about ``phase``."""
+        if obj not in self.sm.object_geoms:
+            return f"the arm's own {obj}"
+        if phase not in CONTACT_PHASES and self.sm.is_workpiece(obj):
+            return (
+                f"{obj!r} (a part of the workpiece, which the gripper may touch only on the "
+                "straight approach, the dwell and the retreat)"
+            )
+        return f"{obj!r}"
+
     def guard_labels(self, j: int) -> tuple[str, str]:
         """(other, arm geom) labels of the guard's pair j."""
         sm = self.sm
         g1, g2 = self.guard.pairs[j]
-        if j >= len(sm.scene_pairs) and (
+        if j >= len(sm.scene_pairs) + len(sm.contact_pairs) and (
             g1 not in sm.arm_geoms
             or (g2 in sm.arm_geoms and sm.model.geom_bodyid[g2] > sm.model.geom_bodyid[g1])
         ):
@@ -344,10 +366,11 @@ class MinkSession:
             return self.settings.clearance
         return self.settings.self_clearance
 
-    def pair_violation(self) -> tuple[str, str, float] | None:
-        """(object, arm geom, distance) of the pair furthest inside its clearance (scene
-        pairs: ``clearance``, self pairs: ``self_clearance``) at the current configuration."""
-        hit = self.closest_pair(margin=False)
+    def pair_violation(self, phase: str) -> tuple[str, str, float] | None:
+        """(object, arm geom, distance) of the pair of ``phase`` furthest inside its
+        clearance (scene pairs: ``clearance``, self pairs: ``self_clearance``) at the
+        current configuration."""
+        hit = self.closest_pair(phase, margin=False)
         if hit is None or hit[0] >= 0.0:
             return None
         _, arm, other = hit
@@ -364,21 +387,22 @@ class MinkSession:
             if q[i] - lo[i] < tol or hi[i] - q[i] < tol
         ]
 
-    def check_clear(self, q: np.ndarray, phase: str, need: float) -> None:
-        """Raise ObstacleError when the arm at q is closer than ``need`` to the scene, or
-        when its own non-adjacent links overlap (the start) or come closer than
-        ``self_clearance`` (the goal)."""
+    def check_clear(self, q: np.ndarray, phase: str, need: float, self_pairs: bool = True) -> None:
+        """Raise ObstacleError when the arm at q is closer than ``need`` to the scene (the
+        pairs that count in ``phase``: a start inside the workpiece is refused like a start
+        inside any obstacle), or, with ``self_pairs``, when its own non-adjacent links
+        overlap (the start) or come closer than ``self_clearance`` (the goal)."""
         sm = self.sm
         self.set_q(q)
-        if sm.scene_pairs:
-            d = sm.distances(self.cfg.data, sm.scene_pairs, 1.0)
+        scene = sm.counted_scene_pairs(phase)
+        if scene:
+            d = sm.distances(self.cfg.data, scene, 1.0)
             i = int(np.argmin(d))
             if d[i] < need - 1e-9:
-                a, b = sm.scene_pairs[i]
-                self._raise_at(
-                    phase, f"{sm.geom_label(b)!r}", sm.geom_label(b), a, float(d[i]), need
-                )
-        if sm.self_pairs:
+                a, b = scene[i]
+                obj = sm.geom_label(b)
+                self._raise_at(phase, self.describe(obj, phase), obj, a, float(d[i]), need)
+        if self_pairs and sm.self_pairs:
             need_self = 0.0 if phase == "start" else self.settings.self_clearance
             d = sm.distances(self.cfg.data, sm.self_pairs, 1.0)
             i = int(np.argmin(d))
@@ -397,6 +421,11 @@ class MinkSession:
         near = "" if d < 0 else " from it"
         if phase == "start":
             tail = "; start from another configuration"
+        elif phase == "pre-grasp":
+            tail = (
+                f" (clearance {need * 1000:.1f} mm; the transfer ends there, so with a longer "
+                "pre-grasp distance it may end clear of it)"
+            )
         elif d >= 0:
             tail = (
                 f" (clearance {need * 1000:.1f} mm; if the grasp is meant to come this "

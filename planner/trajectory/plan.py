@@ -37,6 +37,13 @@ Phases:
 4. Optional dwell at the grasp (where the gripper closes) and straight retreat (the
    approach's tracking, outward).
 
+The gripper may touch the workpiece it works on (the scene model's contact pairs) only in
+the goal configuration, on the straight approach, in the dwell and on the retreat
+(:data:`~planner.trajectory.assembly.CONTACT_PHASES`): the lines are planned and checked
+without those pairs. The start, the transfer and the pre-grasp configuration where it ends
+keep the same clearance from the workpiece as from any obstacle (a start inside it is
+refused; a start too close may only move away from it).
+
 When the goal configuration fails (an obstacle, a line out of reach), the other
 configurations with the same tool pose are tried (another roll about a roll-free axis,
 another elbow) before the first failure is raised.
@@ -256,7 +263,7 @@ def _track_line(
         along = float(abs((p - p_t) @ a))
         axis_err = angle(R[:, 2], a)
         if watch_pairs and violation is None:
-            hit = mk.pair_violation()
+            hit = mk.pair_violation(phase)
             if hit is not None:
                 violation = (*hit, back)
         if lateral > _TRACK_LATERAL_TOL or along > _TRACK_ALONG_TOL or axis_err > _TRACK_AXIS_TOL:
@@ -285,7 +292,7 @@ def _plan_line(
     if duration is None or phase == "retreat":
         duration = 1.875 * distance / st.approach_speed
     for retime in range(_MAX_RETIMES + 1):
-        res = _track_line(mk, q_goal, distance, duration, hold_roll, mk.all_limits, phase)
+        res = _track_line(mk, q_goal, distance, duration, hold_roll, mk.line_limits, phase)
         if res.status == "ok":
             return res.samples, duration, retime
         if res.status == "off_line":
@@ -303,7 +310,7 @@ def _plan_line(
     # line again without collision avoidance and see which pair comes too close first.
     probe = res
     if res.violation is None and mk.collision_limits:
-        free = [lim for lim in mk.all_limits if not isinstance(lim, ActiveRows)]
+        free = [lim for lim in mk.line_limits if not isinstance(lim, ActiveRows)]
         probe = _track_line(
             mk, q_goal, distance, duration, hold_roll, free, phase, watch_pairs=True
         )
@@ -450,6 +457,8 @@ def _plan_with(
         hold = not task.roll_free
         out, duration, retimes = _plan_line(mk, qg, task.pre_grasp_distance, "approach", hold)
         approach = out[::-1]
+        # The transfer ends at the pre-grasp configuration: clear of the workpiece too.
+        mk.check_clear(approach[0], "pre-grasp", settings.clearance, self_pairs=False)
         transfer = _transfer(mk, q_start, approach[0].copy())
         pieces = [("transfer", transfer), ("approach", approach)]
         if task.retreat_distance is not None:

@@ -11,10 +11,17 @@ Clearance is exact below ``clearance_cap`` (default 50 mm): a pair is measured w
 ``mj_geomDistance`` wherever a cheap lower bound (the arm geom's bounding sphere against the
 scene box or cylinder itself, or two bounding spheres) says it could be closer than the
 cap; a figure equal to the cap means "at least the cap".
+
+The gripper may touch the workpiece it works on in the contact phases only (the straight
+approach, the dwell and the retreat: :data:`~planner.trajectory.assembly.CONTACT_PHASES`).
+So a workpiece part's clearance is the closest approach of the gripper to it outside those
+phases (the transfer from the start to the pre-grasp configuration, both ends included)
+and of the rest of the arm throughout; it counts against ``min_clearance`` like any other.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import weakref
@@ -24,7 +31,7 @@ import mujoco
 import numpy as np
 
 from planner.settings import ReplayStatus
-from planner.trajectory.assembly import SceneModel
+from planner.trajectory.assembly import CONTACT_PHASES, SceneModel
 from planner.trajectory.result import Trajectory
 
 __all__ = ["AcceptanceCriteria", "ObjectClearance", "ReplayReport", "replay"]
@@ -56,12 +63,17 @@ class AcceptanceCriteria:
 
 @dataclass(frozen=True)
 class ObjectClearance:
-    """The closest the arm comes to one scene object (or, for self pairs, a robot part)."""
+    """The closest the arm comes to one scene object (or, for self pairs, a robot part).
+
+    For a part of the workpiece being grasped (``workpiece``), the closest approach of the
+    gripper outside the contact phases (the approach, the dwell and the retreat, where it
+    may touch it) and of the rest of the arm throughout."""
 
     object: str
     arm_geom: str
     clearance_m: float
     time_s: float
+    workpiece: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,9 +93,10 @@ class ReplayReport:
         pre_grasp_error_m: distance of the approach's first tool point from the pre-grasp
             point ``grasp - pre_grasp_distance * axis``.
         retreat_max_lateral_deviation_m: the same on the retreat, or None without one.
-        min_clearance_m: smallest arm-to-scene distance (at most ``clearance_cap_m``).
+        min_clearance_m: smallest arm-to-scene distance (at most ``clearance_cap_m``); for
+            the workpiece's parts, the gripper counts outside the contact phases only.
         min_clearance: where it happens, or None for an empty scene.
-        clearances: the closest approach to each scene object.
+        clearances: the closest approach to each scene object (:class:`ObjectClearance`).
         min_self_clearance_m: smallest distance between non-adjacent robot links.
         min_self_clearance: where it happens, or None.
         clearance_cap_m: distances at or above this are reported as this.
@@ -190,6 +203,7 @@ def _clearance_dict(c: ObjectClearance | None) -> dict | None:
         "arm_geom": c.arm_geom,
         "clearance_mm": 1000.0 * c.clearance_m,
         "time_ms": 1000.0 * c.time_s,
+        "workpiece": c.workpiece,
     }
 
 
@@ -355,6 +369,15 @@ def _clearances(
     return overall.clearance_m, overall, ordered
 
 
+def _merge(clearances: tuple[ObjectClearance, ...]) -> tuple[ObjectClearance, ...]:
+    """The smallest figure per object, the closest object first."""
+    best: dict[str, ObjectClearance] = {}
+    for c in clearances:
+        if c.object not in best or c.clearance_m < best[c.object].clearance_m:
+            best[c.object] = c
+    return tuple(sorted(best.values(), key=lambda c: c.clearance_m))
+
+
 def _geom_motion(xpos: np.ndarray, xmat: np.ndarray, rbound: np.ndarray) -> np.ndarray:
     """(M - 1, ngeom) bound on how far any point of each geom moves between two replay
     points: |dc| + theta * rbound, theta the geom's rotation angle between them [m]."""
@@ -486,9 +509,36 @@ def _replay(
 
     motion = _geom_motion(xpos, xmat, model.geom_rbound)
     is_sample = np.abs(frac - np.round(frac)) < 1e-9
-    scene_min, scene_where, per_object = _clearances(
+    _, _, per_object = _clearances(
         sm, Q, is_sample, xpos, motion, times, sm.scene_pairs, True, clearance_cap, data
     )
+    # The gripper against its workpiece: on the points of the phases where it may not
+    # touch it (the transfer, its ends included).
+    counted = np.zeros(M, dtype=bool)
+    for ph in traj.phases:
+        if ph.name not in CONTACT_PHASES:
+            counted |= (frac >= ph.start - 1e-9) & (frac <= ph.stop + 1e-9)
+    if sm.contact_pairs and counted.any():
+        cum = np.concatenate([np.zeros((1, motion.shape[1])), np.cumsum(motion, axis=0)])
+        _, _, contact = _clearances(
+            sm,
+            Q[counted],
+            is_sample[counted],
+            xpos[counted],
+            np.diff(cum[counted], axis=0),  # how far the geoms move between kept points
+            times[counted],
+            sm.contact_pairs,
+            True,
+            clearance_cap,
+            data,
+        )
+        per_object = _merge(per_object + contact)
+    per_object = tuple(
+        dataclasses.replace(c, workpiece=True) if sm.is_workpiece(c.object) else c
+        for c in per_object
+    )
+    scene_where = per_object[0] if per_object else None
+    scene_min = scene_where.clearance_m if scene_where is not None else clearance_cap
     self_min, self_where, _ = _clearances(
         sm, Q, is_sample, xpos, motion, times, sm.self_pairs, False, clearance_cap, data
     )
@@ -525,9 +575,15 @@ def _replay(
         )
     if scene_min < criteria.min_clearance:
         assert scene_where is not None
+        part = (
+            ", a part of the workpiece, which the gripper may touch only on the approach, "
+            "the dwell and the retreat,"
+            if scene_where.workpiece
+            else ""
+        )
         failures.append(
             f"clearance {scene_min * 1e3:.2f} mm between {scene_where.arm_geom} and "
-            f"{scene_where.object!r} at t = {scene_where.time_s:.2f} s "
+            f"{scene_where.object!r}{part} at t = {scene_where.time_s:.2f} s "
             f"(needs {criteria.min_clearance * 1e3:.1f} mm)"
         )
     if self_min < 0.0:
