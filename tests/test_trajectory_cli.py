@@ -306,3 +306,83 @@ def test_approach_duration_bound_names_the_option(capsys):
     assert main(["trajectory", str(path), "--approach-s", "61"]) == 2
     err = capsys.readouterr().err
     assert "--approach-s must be at most 60" in err and "planner setting" not in err
+
+
+_LID_IN_BIN = textwrap.dedent(
+    """\
+    robot = "so101"
+
+    [workpieces.bin]
+    x = 0.16
+    y = 0.17
+    yaw_deg = 30.0
+
+    [[targets]]
+    name = "release_over_bin"
+    frame = "bin"
+    point = [0.0, 0.0, 0.09]
+    approach = {{ kind = "cone", axis = [0.0, 0.0, -1.0], half_angle_deg = 20.0 }}
+    tolerance_deg = 5.0
+    tolerance_mm = 10.0
+
+    [scene.table]
+    height = 0.0
+    region = [[-0.10, -0.45], [0.60, -0.45], [0.60, 0.45], [-0.10, 0.45]]
+
+    [[scene.obstacles]]
+    name = "bin"
+    frame = "bin"
+    shape = "box"
+    position = [0.0, 0.0, 0.03]
+    size = [0.12, 0.09, 0.06]
+
+    [[scene.obstacles]]
+    name = "lid"
+    frame = "{frame}"
+    shape = "box"
+    position = {position}
+    rpy_deg = [0.0, 0.0, {yaw}]
+    size = [0.12, 0.09, 0.01]
+    """
+)
+
+
+def test_a_lid_over_the_target_in_either_frame(tmp_path, capsys):
+    """The audit's lid over the bin, with the release point inside it. Given in the world
+    it is an obstacle at the goal: refused. Given in the bin's own frame it is a part of
+    the workpiece, which the gripper may touch only on the straight approach, the dwell
+    and the retreat: the transfer keeps the clearance from it (it used to be exempt for the
+    whole motion and reported at the 50 mm cap), and the lid's figure is that true
+    closest approach, measured here independently."""
+    world = tmp_path / "lid_world.toml"
+    world.write_text(_LID_IN_BIN.format(frame="world", position="[0.16, 0.17, 0.09]", yaw=30.0))
+    assert main(["trajectory", str(world), "--target", "release_over_bin"]) == 2
+    assert "goal: 'lid' is in the way" in capsys.readouterr().err
+
+    own = tmp_path / "lid_bin.toml"
+    own.write_text(_LID_IN_BIN.format(frame="bin", position="[0.0, 0.0, 0.09]", yaw=0.0))
+    assert main(["trajectory", str(own), "--target", "release_over_bin", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    lid = next(c for c in out["validation"]["clearances"] if c["object"] == "lid")
+    assert lid["workpiece"] and 5.0 <= lid["clearance_mm"] < out["validation"]["clearance_cap_mm"]
+
+    from planner.trajectory import plan_trajectory
+
+    request = request_from_problem(load_problem(own), "release_over_bin")
+    sm = build_scene(request.robot, request.scene)
+    traj = plan_trajectory(sm, request.task, q_goal=request.q_goal)
+    g = sm.object_geoms["lid"]
+    data = mujoco.MjData(sm.model)
+    fromto = np.empty(6)
+    q = np.asarray(traj.q)
+    stop = traj.phase("transfer").stop
+    best = np.inf
+    for k in range(len(q)):  # the samples: the replay's figure is at most this
+        data.qpos[:] = q[k]
+        mujoco.mj_kinematics(sm.model, data)
+        pairs = [p for p in sm.scene_pairs if p[1] == g]
+        pairs += [p for p in sm.contact_pairs if p[1] == g] if k <= stop else []
+        for a, b in pairs:
+            best = min(best, mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto))
+    assert lid["clearance_mm"] <= 1000 * best + 1e-6
+    assert lid["clearance_mm"] >= 1000 * best - 2.0  # the points between samples

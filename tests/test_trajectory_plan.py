@@ -356,3 +356,54 @@ def test_mink_has_the_broadphase_hook_the_collision_limit_narrows():
     assert list(inspect.signature(hook).parameters) == ["self", "data"]
     assert CollisionLimit._broadphase_survivors is not hook
     assert "broadphase_min_pairs" in inspect.getsource(mink.CollisionAvoidanceLimit.__init__)
+
+
+def _gripper_box_at(sm, q, name, half=0.015):
+    """A workpiece box of side 2 * half [m] centred on the fixed jaw at q."""
+    import mujoco
+
+    data = mujoco.MjData(sm.model)
+    data.qpos[list(sm.qpos_adr)] = q
+    mujoco.mj_kinematics(sm.model, data)
+    c = data.geom_xpos[sm.model.geom("fixed_jaw").id]
+    return Obstacle.box(name, (2 * half,) * 3, tuple(float(v) for v in c), role="workpiece")
+
+
+def test_start_inside_the_workpiece_is_refused(so101):
+    """The gripper may touch its workpiece only on the approach, the dwell and the
+    retreat: a start with the jaw inside a workpiece part is refused like a start inside
+    any obstacle."""
+    sm0 = build_scene(so101, Scene())
+    part = _gripper_box_at(sm0, np.zeros(5), "panel")
+    sm = build_scene(so101, Scene(obstacles=(part,)))
+    with pytest.raises(ObstacleError, match="start: 'panel' \\(a part of the workpiece") as info:
+        plan_trajectory(sm, GraspTask(*TOP_DOWN, 0.025), q_goal=_exact_q(so101, TOP_DOWN))
+    assert info.value.phase == "start" and info.value.distance_m < 0
+
+
+def test_workpiece_on_the_transfer_is_avoided_or_named(so101):
+    """A workpiece part across the transfer (far from the grasp) is an obstacle there:
+    the plan goes round it with the clearance, or the part is named; it never passes
+    through (before: the gripper swept through it and the replay said ok)."""
+    q_goal = _exact_q(so101, TOP_DOWN)
+    task = GraspTask(*TOP_DOWN, 0.025)
+    free = plan_trajectory(build_scene(so101, Scene()), task, q_goal=q_goal)
+    mid = free.phase("transfer").stop // 2
+    sm0 = build_scene(so101, Scene())
+    part = _gripper_box_at(sm0, free.q[mid], "housing", half=0.01)
+    sm = build_scene(so101, Scene(obstacles=(part,)))
+    try:
+        traj = plan_trajectory(sm, task, q_goal=q_goal)
+    except ObstacleError as exc:
+        assert exc.obstacle == "housing" and exc.phase in ("transfer", "pre-grasp")
+        return
+    rep = replay(sm, traj)
+    _assert_acceptance(rep)
+    housing = next(c for c in rep.clearances if c.object == "housing")
+    assert housing.workpiece and 5e-3 <= housing.clearance_m < rep.clearance_cap_m
+    # The same as the same box given as an ordinary obstacle (it is nowhere near the
+    # approach line, where the two differ).
+    plain = build_scene(so101, Scene(obstacles=(dataclasses.replace(part, role="obstacle"),)))
+    other = plan_trajectory(plain, task, q_goal=q_goal)
+    np.testing.assert_allclose(other.q, traj.q, atol=1e-9)
+    assert replay(plain, other).min_clearance_m == pytest.approx(housing.clearance_m, abs=1e-9)

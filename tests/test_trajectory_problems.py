@@ -29,7 +29,8 @@ PROBLEMS = sorted(ROOT.glob("*.toml"))
 
 TUCKED_DEG = (0.0, -80.0, -90.0, -90.0, 0.0)
 """A folded arm: the start when home (every joint at 0 deg, the arm stretched out) is
-inside the scene, as on a LeKiwi driven up to a wall or a pipe."""
+inside the scene, as on a LeKiwi driven up to a wall or a pipe, or in
+door_handle_facing_arm, whose home pose has the fixed jaw inside the door panel."""
 
 
 EXPECTED = {
@@ -192,3 +193,18 @@ def test_goal_self_collision_is_named(so101):
     with pytest.raises(ObstacleError, match="the arm's own shoulder is in the way") as info:
         plan_trajectory(sm, req.task, q_goal=req.q_goal)
     assert info.value.phase == "goal" and info.value.distance_m < 0
+
+
+def test_a_start_inside_the_workpiece_is_refused():
+    """door_handle_facing_arm: at home (every joint at 0 deg) the fixed jaw is 19 mm inside
+    the door panel, a part of the workpiece. The gripper may touch the workpiece only on
+    the approach, the dwell and the retreat, so that start is refused like a start inside
+    any obstacle (it used to plan, the overlap exempt and reported at the 50 mm cap);
+    from a tucked arm the task plans (test_shipped_targets)."""
+    request = request_from_problem(load_problem(ROOT / "door_handle_facing_arm.toml"))
+    sm = build_scene(request.robot, request.scene)
+    with pytest.raises(
+        ObstacleError, match="start: 'door_panel' \\(a part of the workpiece"
+    ) as info:
+        plan_trajectory(sm, request.task, q_goal=request.q_goal)
+    assert info.value.phase == "start" and info.value.distance_m < -0.015

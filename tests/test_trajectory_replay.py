@@ -138,3 +138,61 @@ def test_report_to_dict_is_json_ready(planned):
         ["final_position_error_mm", "final_axis_error_deg", "meets_tolerances"],
     ):
         assert key in d
+
+
+def _brute_force(sm, traj, name, substeps=3):
+    """The closest approach to scene object ``name``: the rest of the arm over every
+    replayed point, the gripper over the transfer's points (its ends included)."""
+    q = np.asarray(traj.q)
+    fr = np.arange(substeps + 1) / (substeps + 1)
+    idx = [i + f for i in range(len(q) - 1) for f in fr] + [len(q) - 1.0]
+    stop = traj.phase("transfer").stop
+    data = mujoco.MjData(sm.model)
+    fromto = np.empty(6)
+    g = sm.object_geoms[name]
+    best = np.inf
+    for x in idx:
+        i, f = int(x), x - int(x)
+        data.qpos[:] = q[i] if f == 0 else q[i] * (1 - f) + q[i + 1] * f
+        mujoco.mj_kinematics(sm.model, data)
+        pairs = [p for p in sm.scene_pairs if p[1] == g]
+        if x <= stop + 1e-9:
+            pairs += [p for p in sm.contact_pairs if p[1] == g]
+        for a, b in pairs:
+            best = min(best, mujoco.mj_geomDistance(sm.model, data, a, b, 1.0, fromto))
+    return best
+
+
+def test_a_workpiece_crossed_on_the_transfer_is_caught(so101):
+    """The gripper may touch its workpiece on the approach only: a plan whose transfer
+    sweeps the jaws through a workpiece part fails the replay, and the part's figure is
+    the true closest approach (it was the 50 mm cap), not the contact at the grasp."""
+    top_down = ((0.25, 0.0, 0.05), (0.0, 0.0, -1.0))
+    q_goal = solve_ik(so101, np.array(top_down[0]), np.array(top_down[1]), exact_position=True).q
+    free = build_scene(so101, Scene())
+    traj = plan_trajectory(free, GraspTask(*top_down, 0.025), q_goal=q_goal)
+    data = mujoco.MjData(free.model)
+    data.qpos[:] = traj.q[traj.phase("transfer").stop // 2]
+    mujoco.mj_kinematics(free.model, data)
+    c = tuple(float(v) for v in data.geom_xpos[free.model.geom("fixed_jaw").id])
+    crossed = Obstacle.box("housing", (0.02, 0.02, 0.02), c, role="workpiece")
+    # A part around the grasp, entered on the approach only: no failure of its own.
+    held = Obstacle.cylinder("part", 0.012, 0.04, (0.25, 0.0, 0.03), role="workpiece")
+    sm = build_scene(so101, Scene(obstacles=(crossed, held)))
+    rep = replay(sm, traj)
+    figures = {c.object: c for c in rep.clearances}
+    assert figures["housing"].workpiece and figures["part"].workpiece
+    assert not figures["table"].workpiece
+    assert figures["housing"].clearance_m < 0 and figures["housing"].arm_geom in (
+        "fixed_jaw",
+        "moving_jaw",
+        "gripper_body",
+    )
+    assert rep.min_clearance.object == "housing" and rep.status == "failed"
+    assert any("'housing', a part of the workpiece" in f for f in rep.failures)
+    for name in ("housing", "part"):
+        best = min(_brute_force(sm, traj, name), rep.clearance_cap_m)
+        assert best <= figures[name].clearance_m <= best + _CLEARANCE_RESOLUTION
+    assert figures["part"].clearance_m >= 5e-3  # the grasp's contact does not count
+    # Without the crossed part the same plan replays clean.
+    assert replay(build_scene(so101, Scene(obstacles=(held,))), traj).passed

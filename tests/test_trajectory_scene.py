@@ -78,6 +78,12 @@ def test_collision_pairs(so101):
     gripper = {sm.geom_label(g) for g in sm.gripper_geoms}
     assert gripper == {"gripper_body", "fixed_jaw", "moving_jaw"}
     assert {a for a, b in labels if b == "part"} == arm_names - gripper
+    # ... and only in the contact phases: outside them its pairs count like the others.
+    contact = {(sm.geom_label(a), sm.geom_label(b)) for a, b in sm.contact_pairs}
+    assert contact == {(g, "part") for g in gripper}
+    assert sm.counted_scene_pairs("approach") == sm.scene_pairs
+    assert sm.counted_scene_pairs("transfer") == sm.scene_pairs + sm.contact_pairs
+    assert sm.counted_scene_pairs("start") == sm.scene_pairs + sm.contact_pairs
     # No self pair on one body or on a parent-child pair; far links are paired.
     self_labels = {frozenset((sm.geom_label(a), sm.geom_label(b))) for a, b in sm.self_pairs}
     assert frozenset(("shoulder", "upper_arm")) not in self_labels
