@@ -116,7 +116,9 @@ plan_time_ms, goal_q_deg (by LeRobot motor name: shoulder_pan, ...), fix (null, 
 fix applied as data: kind, status, feasible, text, workpiece, pose, angle_deg,
 rotation_deg, residuals),
 validation (status ok | outside_tolerance | failed, approach_max_lateral_deviation_mm,
-approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, max_speed_ratio,
+approach_near_max_axis_deviation_deg, min_clearance_mm, min_clearance, clearances (object,
+arm_geom, clearance_mm, time_ms, workpiece: a part of the grasped workpiece, whose figure
+leaves out the gripper on the approach, dwell and retreat), max_speed_ratio,
 meets_tolerances, failures, ...), gripper (action, open_pct, closed_pct, close_start_ms,
 close_stop_ms), out, plot, lerobot (root, repo_id, episode, task, replay), rrd; for a
 LeKiwi that drives first (--fix, --base-pose): drive (length_m, turn_deg, duration_ms,

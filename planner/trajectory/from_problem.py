@@ -7,7 +7,9 @@ The mapping (all into the robot base frame, through ``robot.T_world_base``):
   3 cm thick.
 - ``scene.obstacles``: boxes and cylinders in their ``frame`` (world, base or a
   workpiece); obstacles given in the frame of the workpiece being grasped are parts of it
-  (the gripper may touch them, the rest of the arm may not).
+  (role ``"workpiece"``: the gripper may touch them only at the goal, on the straight
+  approach, in the dwell and on the retreat, the rest of the arm never; see
+  :data:`~planner.trajectory.assembly.CONTACT_PHASES`).
 - ``scene.turntable``: a cylinder named ``turntable`` from the table up to its top
   ``height`` (none when its top is flush with the table).
 - ``scene.mobile_base``: the LeKiwi base pose (already in the robot from ``robot_for``).

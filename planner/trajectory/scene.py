@@ -107,8 +107,10 @@ class Obstacle:
         position: (3,) centre in the base frame [m].
         rpy: (3,) orientation, roll-pitch-yaw about fixed X, Y, Z [rad].
         role: "obstacle", or "workpiece" for the part being grasped: the gripper (the
-            bodies from the wrist_roll link on) may touch a workpiece, the rest of the arm
-            may not.
+            bodies from the wrist_roll link on) may touch a workpiece at the goal, on the
+            straight approach, in the dwell and on the retreat
+            (:data:`~planner.trajectory.assembly.CONTACT_PHASES`), and must keep the
+            clearance from it everywhere else; the rest of the arm always.
     """
 
     name: str
