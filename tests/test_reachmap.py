@@ -254,6 +254,17 @@ def test_library_errors_name_no_flags(so101):
         (["map", "--height", "nan", "0.1"], "--height"),
         (["map", "--height", "0.1"], "--height"),
         (["map", "--radius", "0", "4", "--step", "0.0001"], "cells"),
+        # steps so fine that the range over the step overflows (was a traceback)
+        (["map", "--step", "1e-310"], "1 um"),
+        (
+            ["map", "--desk", "--height", "0.05", "--axis", "0", "1", "0", "--step", "5e-324"],
+            "1 um",
+        ),
+        (
+            ["map", "--desk", "--height", "0.05", "--axis", "0", "1", "0"]
+            + ["--x", "0", "0.3", "--y", "0", "0.3", "--step", "1e-309"],
+            "1 um",
+        ),
         # a step wider than the range: one cell (the range cut to its first value)
         (["map", "--step", "10"], "wider than --radius"),
         (["map", "--desk", "--height", "0.05", "--axis", "0", "0", "-1", "--step", "5"], "reach"),

@@ -85,7 +85,10 @@ def plot_map(path, robot_name: str, m) -> None:
     plt = pyplot()
     e = np.array(m.error_deg, dtype=float)
     fig, ax = plt.subplots(figsize=(7.0, 5.6))
-    extent = [m.radius_m[0], m.radius_m[-1], m.height_m[0], m.height_m[-1]]
+    # the cells are centred on their grid points: the image spans half a step beyond them
+    hr = 0.5 * (m.radius_m[1] - m.radius_m[0]) if len(m.radius_m) > 1 else 0.005
+    hz = 0.5 * (m.height_m[1] - m.height_m[0]) if len(m.height_m) > 1 else 0.005
+    extent = [m.radius_m[0] - hr, m.radius_m[-1] + hr, m.height_m[0] - hz, m.height_m[-1] + hz]
     shown = np.clip(e, 0, 45)
     cmap = plt.get_cmap("viridis_r").with_extremes(bad="0.8")
     im = ax.imshow(

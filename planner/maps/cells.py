@@ -24,13 +24,18 @@ __all__ = [
     "MAP_MODES",
     "MAX_CELLS",
     "CellFields",
+    "MIN_STEP_M",
     "check_cells",
+    "check_step",
     "grid_axis",
     "grid_fields",
     "solve_cells",
 ]
 
 MAP_MODES = ("exact", "weighted")
+
+MIN_STEP_M = 1e-6
+"""The finest grid step [m] a map takes (1 um; far finer steps overflow the cell count)."""
 
 MAX_CELLS = 250_000
 """Most cells a map may have (about 500 x 500): one to two minutes on one core."""
@@ -48,8 +53,7 @@ def grid_axis(
     """
     if not all(math.isfinite(v) for v in (lo, hi, step)):
         raise InputError(f"{name} and {step_name} must be finite numbers")
-    if step <= 0:
-        raise InputError(f"{step_name} must be > 0 m, got {step:g}")
+    check_step(step, step_name)
     if hi <= lo:
         raise InputError(f"{name}: the first value must be below the second, got {lo:g} {hi:g}")
     if step > hi - lo + 1e-12:
@@ -64,6 +68,17 @@ def grid_axis(
             f"at most {MAX_CELLS:,} cells"
         )
     return lo + step * np.arange(n)
+
+
+def check_step(step: float, step_name: str = "the grid step") -> None:
+    """A one-line error unless step is a finite number of at least :data:`MIN_STEP_M`."""
+    if not math.isfinite(step) or step <= 0:
+        raise InputError(f"{step_name} must be a number > 0 m, got {step:g}")
+    if step < MIN_STEP_M:
+        raise InputError(
+            f"{step_name} {step:g} m is below {MIN_STEP_M:g} m (1 um): take a step of "
+            "millimetres (a map has at most 250,000 cells)"
+        )
 
 
 def check_cells(n: int, what: str) -> None:

@@ -28,7 +28,14 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS
-from planner.maps.cells import MAP_MODES, check_cells, grid_axis, grid_fields, solve_cells
+from planner.maps.cells import (
+    MAP_MODES,
+    check_cells,
+    check_step,
+    grid_axis,
+    grid_fields,
+    solve_cells,
+)
 from planner.model import Robot
 
 __all__ = ["DeskMap", "desk_frame", "desk_map", "desk_range"]
@@ -104,6 +111,7 @@ def desk_range(robot: Robot, step: float) -> tuple[tuple[float, float], tuple[fl
     """The default grid: a square about the pan axis, as wide as the arm reaches (its
     farthest tool point from the pan axis over 4,096 configurations, plus 2 cm), its edges
     on multiples of ``step``."""
+    check_step(step)
     T, _ = desk_frame(robot)
     pan = _pan_axis(robot, T, 0.0)
     Q = robot.random_configurations(4096, seed=0)
