@@ -45,7 +45,8 @@ weighted optimum, as planner ik gives it, in every cell (out of reach, the tool 
 stops short of the cell).
 
 Arm-plane map (default): the grid lies in the vertical plane through the pan axis that the
-arm reaches along at q = 0 (--radius from the pan axis, --height Z0 Z1 in the base frame).
+arm reaches along at q = 0 (--radius from the pan axis, --height Z0 Z1 in the arm's base frame;
+for LeKiwi that is the arm's mount, 89 mm above the floor the desk map measures from).
 --approach: down (straight down), radial (horizontal, outward) or pitch:DEG (DEG below
 horizontal), the same in every cell.
 
