@@ -176,11 +176,16 @@ def _handover_summary(r) -> str:
     joints = ", ".join(f"{k} {v:.1f}" for k, v in d["helper"]["q_deg"].items())
     pp = d["part_pose"]
     after = d["residual_after"]
+    jaw = (
+        ""
+        if after.get("jaw_error_deg") is None
+        else f"jaw error {after['jaw_error_deg']:.2f} deg, "
+    )
     note = f" ({r.reason})" if r.reason else ""
     return (
         f"hold {r.workpiece!r} with the {r.helper_side} arm at {joints} deg (the part at "
         f"x {pp['x_m']:.3f} m, y {pp['y_m']:.3f} m, z {pp['z_m']:.3f} m); then approach "
-        f"error {after['approach_error_deg']:.2f} deg, position error "
+        f"error {after['approach_error_deg']:.2f} deg, {jaw}position error "
         f"{after['position_error_mm']:.2f} mm (exact IK){note}"
     )
 
