@@ -281,7 +281,12 @@ def test_fix_flag(capsys):
     assert fix["text"].startswith("turn the turntable to 90.0 deg")
     assert fix["kind"] == "turntable" and fix["feasible"] and fix["pose"] is None
     assert fix["angle_deg"] == pytest.approx(90.0, abs=0.05)
-    assert fix["residuals"]["approach_error_deg"] < 0.5
+    # the handle requires a jaw line: what the roll leaves of it is within the 8 deg
+    res = fix["residuals"]
+    assert res["all_within_tolerance"] and res["approach_error_deg"] < 3.0
+    assert res["jaw_error_deg"] is not None and res["jaw_error_deg"] < 3.0
+    v = doc["validation"]
+    assert v["final_jaw_error_deg"] is not None and v["final_jaw_error_deg"] < 3.0
     assert main(["trajectory", str(none), "--fix"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the file allows no fix" in err

@@ -150,6 +150,11 @@ exit status: 0 done, 2 bad input, no trajectory, or no display.
 MIN_FPS = 1.0  # frames a second of --out, at least
 
 
+_FAR_WORLD_M = 10.0
+"""[m] A --workpiece-pose farther than this from the world origin is refused
+(millimetres, most likely)."""
+
+
 def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="problem file (.toml)")
     p.add_argument("--target", metavar="NAME", help="which target (default: the first)")
@@ -387,12 +392,18 @@ def _plan(args: argparse.Namespace):
                 f"--workpiece-pose {name} is given twice; give each workpiece one pose"
             )
         try:
-            numbers = [float(v) for v in xyz]
+            numbers = [number(v) for v in xyz]
         except ValueError:
             raise InputError(
                 f"--workpiece-pose {name}: X Y YAW_DEG must be numbers, got {' '.join(xyz)}"
             ) from None
         x, y, yaw = finite_vector(numbers, f"--workpiece-pose {name}")
+        if math.hypot(x, y) > _FAR_WORLD_M:  # (a world pose: a base may be metres away)
+            raise InputError(
+                f"--workpiece-pose {name} {x:g} {y:g} is {math.hypot(x, y):.1f} m from the "
+                f"world origin, beyond any scene (at most {_FAR_WORLD_M:g} m here); positions "
+                f"are in metres: are these millimetres? ({x / 1000:g} {y / 1000:g} in metres)"
+            )
         poses[name] = (x, y, math.radians(yaw))
     base = None
     if args.fix and (poses or args.base_pose is not None):

@@ -123,6 +123,7 @@ def resolve_targets(
         # as the file has it (not at a search's trial pose): beyond 5 m, likely millimetres
         far = None if poses else millimetres_hint(t.point, float(np.linalg.norm(point)), "point")
         if far is not None:
+            _far_workpiece(problem, t.frame, T_base_world)  # its own pose, when that is why
             raise ProblemFileError(problem.source, f"targets[{i}].point", far)
         out.append(
             ResolvedTarget(
@@ -164,3 +165,34 @@ def _resolve_approach(a: Approach, R: np.ndarray, R_base_world: np.ndarray) -> A
     if a.kind == "axis_free_roll":
         return ApproachSet.free_roll(axis)
     return ApproachSet.single(axis, jaw=turn(a.jaw))
+
+
+def _far_workpiece(problem: Problem, frame: str, T_base_world: np.ndarray) -> None:
+    """Raise the millimetres hint at a workpiece's own x, y (and z) where its origin is
+    farther than 5 m from the robot base: a target in its frame is then far because of it,
+    not because of its own point."""
+    w = problem.workpieces.get(frame)
+    if w is None or w.held_by_helper is not None:
+        return
+    origin = problem.T_world_workpiece(frame)[:3, 3]
+    in_base = T_base_world[:3, :3] @ origin + T_base_world[:3, 3]
+    if w.z is None:  # its height is the turntable's top or the table's: is that the cause?
+        tt = problem.scene.turntable
+        if tt is not None and frame in tt.carries and tt.height is not None:
+            key, z = "scene.turntable.height", float(tt.height)
+        else:
+            key, z = "scene.table.height", float(problem.table_height)
+        flat = in_base.copy()
+        flat[2] -= z
+        if abs(z) > 1.0 and float(np.linalg.norm(flat)) <= 5.0:
+            raise ProblemFileError(
+                problem.source,
+                key,
+                f"{z:g} m puts workpiece {frame!r} {abs(z):.1f} m up, beyond any reach; "
+                f"heights are in metres: is this millimetres? ({z / 1000:g} in metres)",
+            )
+    d = float(np.linalg.norm(in_base))
+    given = [v for v in (w.x, w.y, w.z) if v is not None]
+    hint = millimetres_hint(given, d, f"workpiece {frame!r} at")
+    if hint is not None:
+        raise ProblemFileError(problem.source, f"workpieces.{frame}", hint)

@@ -589,6 +589,12 @@ class Table(_Table):
     )
 
 
+_OBSTACLE_FAR_M = 10.0
+"""[m] An obstacle centre farther than this from its frame's origin is refused (mm?)."""
+_OBSTACLE_BIG_M = 10.0
+"""[m] An obstacle length above this is refused (millimetres, most likely)."""
+
+
 class Obstacle(_Table):
     """A box or cylinder the arm must not touch, named so that reports can say which."""
 
@@ -619,6 +625,29 @@ class Obstacle(_Table):
                 raise _fail(f"missing; a {self.shape} needs {' and '.join(needs)}", key)
             if given and key not in needs:
                 raise _fail(f"not used by a {self.shape}, which takes {', '.join(needs)}", key)
+        # millimetres for metres: an obstacle that far away or that big is in no arm's way
+        # (and would be silently ignored, or fill the room)
+        far = math.sqrt(sum(v * v for v in self.position))
+        if far > _OBSTACLE_FAR_M:
+            shown = " ".join(f"{v:g}" for v in self.position)
+            metres = " ".join(f"{v / 1000:g}" for v in self.position)
+            raise _fail(
+                f"{shown} is {far:.1f} m from the origin of its frame, beyond any arm's scene "
+                f"(at most {_OBSTACLE_FAR_M:g} m here); positions are in metres: are these "
+                f"millimetres? ({metres} in metres)",
+                "position",
+            )
+        for key in ("size", "radius", "length"):
+            v = getattr(self, key)
+            values = () if v is None else (v if isinstance(v, tuple) else (v,))
+            if values and max(values) > _OBSTACLE_BIG_M:
+                shown = " ".join(f"{x:g}" for x in values)
+                metres = " ".join(f"{x / 1000:g}" for x in values)
+                raise _fail(
+                    f"{shown} m is larger than a room (at most {_OBSTACLE_BIG_M:g} m here); "
+                    f"lengths are in metres: are these millimetres? ({metres} in metres)",
+                    key,
+                )
         return self
 
     def T_frame_obstacle(self) -> np.ndarray:
