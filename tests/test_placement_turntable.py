@@ -16,6 +16,7 @@ from placement_helpers import PROBLEMS, exact_residuals, problem_from, rotate_xy
 
 from planner.placement import choose_turntable_angle
 from planner.placement.turntable import MARGIN_DEG, sinusoid_at_least
+from planner.placement.verify import check_targets
 from planner.problem import load_problem, resolve_targets, robot_for
 
 MUG = "fix_turntable_mug_sideways.toml"
@@ -100,3 +101,38 @@ def test_a_small_shift_gives_a_small_change(mug):
     data["workpieces"]["mug"]["y"] += 0.001
     r = choose_turntable_angle(problem_from(data), robot)
     assert abs(r.angle_deg - r0.angle_deg) < 0.5
+
+
+@pytest.mark.parametrize("top_deg,works", [(85.0, True), (60.0, False)])
+def test_best_angle_in_range_when_none_is_exact(top_deg, works):
+    """The exact angles (88.7..91.3 deg) lie outside a range [0, 85]: the range's best
+    angle (its end, 4.4 deg off against an 8 deg tolerance) is the answer, said not exact;
+    [0, 60] leaves 30 deg at best, and no angle works."""
+    data = toml_data("fix_turntable_mug_sideways.toml")
+    data["scene"]["turntable"]["range_deg"] = [0.0, top_deg]
+    problem = problem_from(data)
+    robot = robot_for(problem)
+    sol = choose_turntable_angle(problem, robot)
+    if not works:
+        assert not sol.feasible and "outside the turntable's range" in sol.reason
+        return
+    assert sol.feasible and sol.status == "optimal" and sol.intervals_deg == ()
+    assert sol.angle_deg == pytest.approx(top_deg, abs=0.05)
+    assert "exact" in sol.reason
+    (t,) = sol.targets
+    assert (
+        t.within_tolerance and 2.0 < math.degrees(max(t.approach_error_rad, t.jaw_error_rad)) < 8.0
+    )
+    # no angle of the range does better (a scan of its last 10 deg)
+    for a in np.linspace(top_deg - 10.0, top_deg, 11):
+        poses = {
+            n: problem.scene.turntable.carry(
+                problem.workpieces[n].x, problem.workpieces[n].y, 0.0, float(a)
+            )
+            for n in problem.scene.turntable.carries
+        }
+        (c,) = check_targets(robot, resolve_targets(problem, robot, workpiece_poses=poses))
+        assert (
+            max(c.approach_error_rad, c.jaw_error_rad)
+            >= max(t.approach_error_rad, t.jaw_error_rad) - 1e-6
+        )

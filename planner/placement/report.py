@@ -162,9 +162,13 @@ def result_lines(result, source: str = "") -> list[str]:
         lines.append(
             f"{head}turn the turntable from {d['current_angle_deg']:g} deg to "
             f"{d['angle_deg']:.2f} deg ({d['rotation_deg']:+.2f} deg) [{result.status}]; "
-            "feasible angles: "
-            + ", ".join(f"{a:.1f}..{b:.1f}" for a, b in d["feasible_intervals_deg"])
-            + " deg"
+            + (
+                "feasible angles: "
+                + ", ".join(f"{a:.1f}..{b:.1f}" for a, b in d["feasible_intervals_deg"])
+                + " deg"
+                if d["feasible_intervals_deg"]
+                else "no angle in the range is exact: the best within tolerance"
+            )
         )
     else:
         p, c = d["pose"], d["current_pose"]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -386,6 +387,11 @@ def choose_turntable_angle(
             )
         else:
             why = _outside_range_reason(model) or _infeasible_reason(model)
+            near = _within_tolerance_in_range(problem, model, t0, t_pre) if verify else None
+            if near is not None:
+                return replace(
+                    near, reason=f"no angle in the range makes every target exact ({why})"
+                )
         return TurntableSolution(
             PlacementStatus.INFEASIBLE,
             tt.angle_deg,
@@ -523,3 +529,79 @@ def _infeasible_reason(model) -> str:
             "offset allows, or its distance leaves the reachable interval)"
         )
     return "each target works at some angle, but no angle suits all of them at once"
+
+
+_SCAN = 181  # angles over the range for the best one within tolerance
+_GOLDEN_ROUNDS = 40
+
+
+def _within_tolerance_in_range(problem, model, t0: float, t_pre: float):
+    """Where no angle in the range makes every target exact: the angle of the range whose
+    worst target (its exact-position approach error over its tolerance) is least, by a
+    scan of the range and a golden-section search about the best sample, returned as the
+    solution when exact IK there (with any jaw line) puts every target within tolerance;
+    else None."""
+    from planner.ik import exact_position_answers
+
+    tt = model["turntable"]
+    robot = model["robot"]
+    lo_r, hi_r = model["range"]
+
+    def resolved_at(d: float):
+        angle = tt.angle_deg + math.degrees(d)
+        poses = {}
+        for name in tt.carries:
+            w = problem.workpieces[name]
+            poses[name] = tt.carry(w.x, w.y, math.radians(w.yaw_deg), angle)
+        return resolve_targets(problem, robot, workpiece_poses=poses)
+
+    def worst(d: float) -> float:
+        after = resolved_at(d)
+        exs = exact_position_answers(
+            robot, np.array([t.point for t in after]), [t.approach for t in after]
+        )
+        return max(
+            (ex.error_rad / math.radians(t.tolerance_deg)) if ex.reachable else math.inf
+            for t, ex in zip(after, exs, strict=True)
+        )
+
+    ds = np.linspace(lo_r, hi_r, _SCAN)
+    vals = [worst(float(d)) for d in ds]
+    k = int(np.argmin(vals))
+    if not math.isfinite(vals[k]):
+        return None
+    a, b = float(ds[max(k - 1, 0)]), float(ds[min(k + 1, len(ds) - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    best_d, best_v = float(ds[k]), vals[k]
+    c, e = b - g * (b - a), a + g * (b - a)
+    fc, fe = worst(c), worst(e)
+    for _ in range(_GOLDEN_ROUNDS):
+        if fc < fe:
+            b, e, fe = e, c, fc
+            c = b - g * (b - a)
+            fc = worst(c)
+        else:
+            a, c, fc = c, e, fe
+            e = a + g * (b - a)
+            fe = worst(e)
+    for d, v in ((c, fc), (e, fe)):
+        if v < best_v:
+            best_d, best_v = d, v
+    notes = {ct.name: ("best in range, not exact", math.nan) for ct in model["carried"]}
+    targets = check_targets(robot, resolved_at(best_d), notes)
+    if not all(t.within_tolerance for t in targets):
+        return None
+    angle = tt.angle_deg + math.degrees(best_d)
+    log = SolverLog(("closed_form+bisection",), 0, 0, 0, time.perf_counter() - t0, t_pre)
+    return TurntableSolution(
+        status=PlacementStatus.OPTIMAL,
+        current_deg=tt.angle_deg,
+        angle_deg=angle,
+        intervals_deg=(),
+        margin_deg=0.0,
+        targets=targets,
+        before=check_targets(robot, resolve_targets(problem, robot)),
+        margins={k: v for k, v in _margins_at(model, best_d).items() if k != "reach_by_target_m"},
+        reason="",
+        log=log,
+    )
