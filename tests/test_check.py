@@ -91,3 +91,39 @@ def test_check_bad_file_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bad.toml" in err[0]
     assert main(["check", str(tmp_path / "missing.toml")]) == 2
+
+
+@pytest.mark.parametrize(
+    "where",
+    ["below the table", "inside a world obstacle", "inside a base-frame cylinder"],
+)
+def test_a_point_inside_the_scene_is_impossible(where):
+    """A target the arm reaches, but whose point is under the table top or inside an
+    obstacle of the world or base frame (more than its position tolerance deep), is
+    impossible whatever the arm does; obstacles in a workpiece's frame are its parts, which
+    the gripper may enter (the bin around the release point stays as it was)."""
+    from placement_helpers import problem_from, toml_data
+
+    data = toml_data("pick_cube_into_bin.toml")
+    cube = data["targets"][0]
+    if where == "below the table":
+        cube["point"] = [cube["point"][0], cube["point"][1], -0.05]
+    elif where == "inside a world obstacle":
+        data["scene"]["obstacles"].append(
+            {"name": "blocker", "shape": "box", "position": cube["point"], "size": [0.05] * 3}
+        )
+    else:
+        data["scene"]["obstacles"].append(
+            {
+                "name": "post",
+                "frame": "base",
+                "shape": "cylinder",
+                "position": [0.23, -0.05, 0.0],
+                "radius": 0.03,
+                "length": 0.2,
+            }
+        )
+    rows = check_problem(problem_from(data), fix=False)
+    by = {r.target: r.verdict for r in rows}
+    assert by["grasp_cube"].verdict == "impossible" and by["grasp_cube"].reason == "inside"
+    assert by["release_over_bin"].verdict == "works"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,6 +70,8 @@ def check_problem(path: str | Path | Problem, fix: bool = True, limits=None) -> 
     out = []
     for t, s, ex in zip(targets, sets, exact, strict=True):
         v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
+        if _inside_scene(problem, robot, t):  # no arm can put the tool there
+            v = dataclasses.replace(v, verdict=TargetVerdict.IMPOSSIBLE, reason="inside")
         out.append(CheckRow(problem.source, t.name, v, t.tolerance_deg, t.tolerance_mm))
     if fix and any(r.verdict.verdict != TargetVerdict.WORKS for r in out):
         from dataclasses import replace
@@ -91,3 +94,33 @@ def check_problem(path: str | Path | Problem, fix: bool = True, limits=None) -> 
                 for r in out
             ]
     return out
+
+
+def _inside_scene(problem: Problem, robot, t) -> bool:
+    """Whether target t's point lies deeper than its position tolerance inside the table
+    (below its top, over its region) or inside an obstacle given in the world or base
+    frame (obstacles in a workpiece's frame are parts of it, which the gripper may enter).
+    """
+    import numpy as np
+
+    from planner.problem.polygon import point_in_polygon
+
+    tol = t.tolerance_mm / 1000.0
+    T = np.asarray(robot.T_world_base)
+    p = T[:3, :3] @ np.asarray(t.point, dtype=float) + T[:3, 3]
+    table = problem.scene.table
+    if table is not None and p[2] < table.height - tol:
+        if table.region is None or point_in_polygon(p[:2], np.asarray(table.region, dtype=float)):
+            return True
+    for o in problem.scene.obstacles:
+        if o.frame not in ("world", "base"):
+            continue
+        T_wf = T if o.frame == "base" else np.eye(4)
+        T_wo = T_wf @ o.T_frame_obstacle()
+        local = T_wo[:3, :3].T @ (p - T_wo[:3, 3])
+        if o.shape == "box":
+            if np.all(np.abs(local) < 0.5 * np.asarray(o.size, dtype=float) - tol):
+                return True
+        elif np.hypot(local[0], local[1]) < o.radius - tol and abs(local[2]) < 0.5 * o.length - tol:
+            return True
+    return False

@@ -41,6 +41,7 @@ REASONS = {
     "reach": "out of reach",
     "joint_limits": "joint limits",
     "jaw": "the jaw line: the roll that sets it also swings the tool point, or is at a limit",
+    "inside": "the point lies inside the table or an obstacle of the scene",
 }
 
 
