@@ -158,6 +158,15 @@ def grasp_robustness(
         open_loop_position_p95_mm=tuple(float(v) for v in np.percentile(ol_p, 95, axis=0)),
         open_loop_approach_p95_deg=tuple(float(v) for v in np.percentile(ol_a, 95, axis=0)),
         open_loop_success=float(ol_ok.mean()),
-        reaimed_approach_p95_deg=tuple(float(v) for v in np.percentile(re_a, 95, axis=0)),
+        reaimed_approach_p95_deg=tuple(float(v) for v in _p95(re_a)),
         reaimed_success=float(re_ok.mean()),
     )
+
+
+def _p95(a: np.ndarray) -> np.ndarray:
+    """95th percentile per column of errors that may be inf (a re-aim out of reach): inf
+    where the percentile falls among them (numpy's interpolation gives inf - inf = nan,
+    with a RuntimeWarning on stderr)."""
+    with np.errstate(invalid="ignore"):
+        p = np.percentile(a, 95, axis=0)
+    return np.where(np.isnan(p), np.inf, p)

@@ -77,6 +77,20 @@ def helper_start(problem: Problem, helper: Robot) -> np.ndarray:
             "helper_arm.start_deg",
             "the helper's start configuration is outside its joint limits",
         )
+    if h.start_deg:  # values that look like radians: said, and read as degrees (as --start)
+        import warnings
+
+        from planner.model import UnitsWarning, radians_hint
+
+        idx = [helper.joint_index(n) for n in h.start_deg]
+        hint = radians_hint(
+            list(h.start_deg.values()),
+            np.degrees(helper.lower[idx]),
+            np.degrees(helper.upper[idx]),
+            f"{problem.source}: helper_arm.start_deg",
+        )
+        if hint is not None:
+            warnings.warn(UnitsWarning(hint), stacklevel=2)
     return q
 
 
