@@ -53,8 +53,13 @@ def main() -> None:
     for before, after in zip(result.before, result.targets, strict=True):
         say(
             f"   {after.name}: approach error {math.degrees(before.approach_error_rad):.2f} deg "
-            f"-> {math.degrees(after.approach_error_rad):.3f} deg, within tolerance: "
-            f"{after.within_tolerance}"
+            f"-> {math.degrees(after.approach_error_rad):.3f} deg"
+            + (
+                ""
+                if after.jaw_error_rad is None
+                else f" (jaw line {math.degrees(after.jaw_error_rad):.3f} deg)"
+            )
+            + f", within tolerance: {after.within_tolerance}"
         )
     s = result.spread
     if s is not None:

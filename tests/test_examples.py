@@ -23,7 +23,11 @@ KEY_LINES = {
     "02_check_task.py": r"usb_socket_side_wall\.toml: plug_in: impossible, approach error 8\d\.\d deg",
     "03_place_fixture.py": r"plug_in: approach error 8\d\.\d\d deg -> 0\.0\d\d deg.*within tolerance: True",
     "04_turn_turntable.py": r"turn the turntable from 0\.0 deg to 9\d\.\d deg",
-    "05_lekiwi_base.py": r"plug_in: approach error 3\d\.\d\d deg -> 0\.0\d\d deg, within tolerance: True",
+    # the socket requires a jaw line: with the axis made exact, the roll leaves about 1 deg
+    "05_lekiwi_base.py": (
+        r"plug_in: approach error 3\d\.\d\d deg -> \d\.\d\d\d deg \(jaw line \d\.\d\d\d deg\), "
+        r"within tolerance: True"
+    ),
     "06_approach_trajectory.py": r"target grasp_cube, \d+ frames at 30 fps \(\d\.\d\d s\); replay ok",
     "07_diagnose_dataset.py": r"3 of 4 episodes compensate",
 }

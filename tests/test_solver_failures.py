@@ -18,6 +18,7 @@ import mink
 import numpy as np
 import pytest
 
+import planner.ik.jaw as jaw_module
 import planner.ik.nlp as ik_module
 import planner.placement.program as program
 import planner.verdict.judge as verdict_module
@@ -62,6 +63,8 @@ def ipopt_one_iteration(monkeypatch):
     monkeypatch.setitem(verdict_module.BALL_IPOPT_OPTIONS, "ipopt.max_iter", 1)
     monkeypatch.setattr(ik_module, "_IPOPT", weakref.WeakKeyDictionary())
     monkeypatch.setattr(verdict_module, "_BALL", weakref.WeakKeyDictionary())
+    monkeypatch.setitem(jaw_module.JAW_IPOPT_OPTIONS, "ipopt.max_iter", 1)
+    monkeypatch.setattr(jaw_module, "_SOLVERS", weakref.WeakKeyDictionary())
 
 
 def _check_verified(robot, r, target, approach) -> None:

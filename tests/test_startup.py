@@ -80,7 +80,9 @@ def test_ik_loads_only_what_it_uses():
 
 
 def test_check_loads_no_trajectory_or_plot_library():
-    got = _loaded("check", "problems/usb_socket_facing_arm.toml")
+    # targets that work with the tool point exact and the roll free need no NLP (CasADi):
+    # a required jaw line does (planner.ik.best_jaw_pose), as the socket files have
+    got = _loaded("check", "problems/pick_cube_into_bin.toml")
     assert got["code"] == 0
     assert not got["stats"]
     assert [m for m in ("matplotlib", "mink", "casadi") if m in got["loaded"]] == []

@@ -45,12 +45,13 @@ landings' success rate is below 95 % or the reach margin is under two odometry s
 deviations), feasible (true for optimal and not_robust), reason, text (the fix in words), current_pose and pose (x_m, y_m, yaw_deg, wrapped into (-180, 180]),
 travel_m, pan_deg, margins (reach_mm, lateral_mm, pan_from_limits_deg,
 pan_from_middle_deg, keep_out_mm, ...), footprint_radius_mm, residual_after /
-residual_before (approach_error_deg, position_error_mm), odometry (predicted and
+residual_before (approach_error_deg, jaw_error_deg (null where no target requires a jaw
+line), position_error_mm), odometry (predicted and
 monte_carlo: position_rms_mm, approach_rms_deg, ...), drive (status, length_m,
 turn_deg, duration_ms, waypoints, min_clearance_mm, limits), landing (success_rate,
 open_loop_success_rate, approach_p95_deg, limiting, failures, suggestions, ...),
 screened_poses (pose, travel_m, drive_m, success_rate), targets and targets_before (at the
-new and the current pose: target, approach_error_deg, position_error_mm,
+new and the current pose: target, approach_error_deg, jaw_error_deg, position_error_mm,
 lower_bound_deg, within_tolerance, option, reach_margin_mm, joint_margin_deg, q_deg),
 and solver (Clarabel's statuses in cvxpy's words, programs, time_ms,
 reach_precompute_ms). time_ms and reach_precompute_ms are wall-clock times and differ

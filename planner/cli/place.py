@@ -41,9 +41,10 @@ fix in words), for a fixture workpiece, current_pose and pose (x_m, y_m, yaw_deg
 printed and in JSON wrapped into (-180, 180]), move_mm, turn_deg and placement_error (position_mm, yaw_deg), or for a turntable
 current_angle_deg, angle_deg, rotation_deg, feasible_intervals_deg and margin_deg (to
 the nearest interval end), margins (reach_mm, lateral_mm, pan_from_limits_deg,
-keep_out_mm, ...), residual_after / residual_before (approach_error_deg,
-position_error_mm), targets and targets_before (per target, at the new and the current
-pose: approach_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and solver
+keep_out_mm, ...), residual_after / residual_before (approach_error_deg, jaw_error_deg
+(null where no target requires a jaw line), position_error_mm), targets and
+targets_before (per target, at the new and the current pose: approach_error_deg,
+jaw_error_deg, position_error_mm, lower_bound_deg, q_deg, ...), and solver
 (Clarabel's statuses in cvxpy's words, programs, time_ms, reach_precompute_ms). time_ms
 and reach_precompute_ms are wall-clock times and differ between runs; the rest is the
 same, byte for byte, for the same input.

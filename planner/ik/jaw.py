@@ -31,7 +31,7 @@ from planner.approach import ApproachSet, ExactApproach
 from planner.errors import InputError
 from planner.model import Robot
 
-__all__ = ["JawPose", "best_jaw_pose", "jaw_error_rad"]
+__all__ = ["JAW_IPOPT_OPTIONS", "JawPose", "best_jaw_pose", "jaw_error_rad"]
 
 _SOLVERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -43,7 +43,7 @@ _POLISH_RAD = 1e-3
 epigraph's t is an angle squared, so IPOPT's tolerance leaves angles near 1e-6 rad where
 the pose is exact."""
 
-_IPOPT = {
+JAW_IPOPT_OPTIONS: dict = {
     "ipopt.print_level": 0,
     "print_time": 0,
     "ipopt.sb": "yes",
@@ -53,6 +53,7 @@ _IPOPT = {
     "ipopt.max_iter": 300,
     "ipopt.bound_relax_factor": 0.0,
 }
+"""IPOPT's options for the jaw-pose NLP (read when a robot's solver is first built)."""
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,7 @@ def _solver(robot: Robot, exact: bool):
         n_place = 3 if exact else 1
         lbg = np.concatenate([[-np.inf, -np.inf], np.zeros(3) if exact else [-np.inf]])
         ubg = np.zeros(2 + n_place)
-        cache[exact] = (ca.nlpsol("jaw_pose", "ipopt", nlp, dict(_IPOPT)), lbg, ubg)
+        cache[exact] = (ca.nlpsol("jaw_pose", "ipopt", nlp, dict(JAW_IPOPT_OPTIONS)), lbg, ubg)
     return cache[exact]
 
 
@@ -130,6 +131,7 @@ def best_jaw_pose(
     *,
     exact: ExactApproach | None = None,
     seeds=(),
+    tie_rad: float = _SAME_RAD,
 ) -> JawPose | None:
     """The configuration whose larger error (tool axis to the set, jaw line to the one
     required) is least, with the tool point within ``radius_m`` of ``point`` (on it when
@@ -142,6 +144,9 @@ def best_jaw_pose(
         radius_m: the position tolerance [m] (0: exact position).
         exact: the exact-position analysis for this point and set (its branches are seeds).
         seeds: more starting configurations (k, 5).
+        tie_rad: answers within this of the least error count as equally good; of those,
+            the one furthest from the joint limits is returned (a trajectory's goal takes
+            0.01 deg: a goal at a limit can leave no straight line into it).
     """
     from planner.ik.solve import solve_ik  # the global weighted solve, for the seeds
 
@@ -162,13 +167,16 @@ def best_jaw_pose(
         jaw = sign * aset.jaw_for(member)
         one = ApproachSet.single(member, jaw=jaw)
         start.append(np.asarray(solve_ik(robot, p, one, roll_weight=1.0).q, dtype=float))
-    on = _best_from(robot, p, aset, 0.0, start)  # the tool point on the target
+    exact_pose = _exact_from(robot, p, aset, start)
+    if exact_pose is not None:  # errors of zero, to rounding: the minimum, found without IPOPT
+        return exact_pose
+    on = _best_from(robot, p, aset, 0.0, start, tie_rad)  # the tool point on the target
     best = on
     if r > 0.0:
         # within the ball; the answer on the target stands where the ball's is no better
         # (the ball's optimum is then not unique, and the one on the target is the
         # natural pick among them)
-        ball = _best_from(robot, p, aset, r, start + ([] if on is None else [on[1]]))
+        ball = _best_from(robot, p, aset, r, start + ([] if on is None else [on[1]]), tie_rad)
         if ball is not None and (on is None or ball[0] < on[0] - _SAME_RAD):
             best = ball
     if best is None:
@@ -184,11 +192,51 @@ def best_jaw_pose(
     )
 
 
-def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start):
+def _margin(robot: Robot, q) -> float:
+    return float(np.min(np.minimum(q - robot.lower, robot.upper - q)))
+
+
+def _exact_from(robot: Robot, p, aset: ApproachSet, start) -> JawPose | None:
+    """Where the pose can be met exactly (tool point, axis and jaw line), its configuration
+    without IPOPT: Newton with the exact Hessian on |p - p*|^2 + |a - a*|^2 + |x - x*|^2
+    from every start, the jaw either way round; an answer with the tool point on the target
+    (2e-9 m) and both errors below 1e-7 rad is the minimum of errors that are never
+    negative. Among such answers, the one furthest from the joint limits; None where there
+    is none (or the set is a band: its member moves with the axis)."""
+    if not aset.is_single_axis or not start:
+        return None
+    from planner.ik.solve import newton
+
+    best: tuple[float, np.ndarray] | None = None
+    for sign in (1.0, -1.0):
+        want = sign * aset.jaw_for(aset.axis)
+        Q, _, _ = newton(robot, np.array(start), p, aset.axis, want, 1.0, 1.0, 1.0)
+        for q in np.clip(Q, robot.lower, robot.upper):
+            pos, ax, _ = _axis_jaw(robot, q)
+            if np.linalg.norm(pos - p) > 2e-9:
+                continue
+            e = max(float(aset.distance(ax)), jaw_error_rad(robot, q, aset))
+            if e < _SAME_RAD and (best is None or _margin(robot, q) > best[0]):
+                best = (_margin(robot, q), q)
+    if best is None:
+        return None
+    q = best[1]
+    pos, ax, _ = _axis_jaw(robot, q)
+    return JawPose(
+        q=q,
+        axis_error_rad=float(aset.distance(ax)),
+        jaw_error_rad=jaw_error_rad(robot, q, aset),
+        position_error_m=float(np.linalg.norm(pos - p)),
+        converged=True,
+    )
+
+
+def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start, tie: float = _SAME_RAD):
     """(larger error, q, converged) of the best answer of the NLP from every start, the
-    jaw either way round; None where no answer has the tool point within r."""
+    jaw either way round (of those within ``tie`` [rad] of the least error, the one
+    furthest from the joint limits); None where no answer has the tool point within r."""
     solver, lbg, ubg = _solver(robot, r == 0.0)
-    best: tuple[float, np.ndarray, bool] | None = None
+    found: list[tuple[float, np.ndarray, bool]] = []
     for q0 in start:
         for sign in (1.0, -1.0):
             q = np.clip(q0, robot.lower, robot.upper)
@@ -218,9 +266,12 @@ def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start):
             e = max(float(aset.distance(ax)), jaw_error_rad(robot, q, aset))
             if r == 0.0 and e < _POLISH_RAD:
                 q, e = _polish(robot, p, aset, q, e, sign)
-            if best is None or e < best[0] - 1e-15:
-                best = (e, q, ok)
-    return best
+            found.append((e, q, ok))
+    if not found:
+        return None
+    # among answers as good as the best (within tie), the one furthest from the limits
+    least = min(e for e, _, _ in found)
+    return max((f for f in found if f[0] <= least + tie), key=lambda f: _margin(robot, f[1]))
 
 
 def _polish(robot: Robot, p, aset: ApproachSet, q, e: float, sign: float):

@@ -46,6 +46,10 @@ from planner.trajectory.task import GraspTask
 
 __all__ = ["TrajectoryRequest", "fix_poses", "request_from_problem", "scene_from_problem"]
 
+_GOAL_TIE_RAD = math.radians(0.01)
+"""Goals with a jaw line this close to the best count as equally good; the one furthest
+from the joint limits is taken (the best, 87 deg of wrist_flex's 95, left no straight
+approach line into it on stack_blocks)."""
 _DEFAULT_TABLE_HALF_M = 0.6
 _TABLE_THICKNESS_M = 0.03
 
@@ -279,7 +283,7 @@ def request_from_problem(
     jaw = None
     axis = aset.nearest(np.asarray(ik.tool_axis))
     if aset.jaw is not None:
-        jp = best_jaw_pose(robot, chosen.point, aset, 0.0, seeds=[ik.q])
+        jp = best_jaw_pose(robot, chosen.point, aset, 0.0, seeds=[ik.q], tie_rad=_GOAL_TIE_RAD)
         if jp is None:
             raise UnreachablePoseError(
                 f"target {chosen.name!r}: no configuration puts the tool point on "
