@@ -251,3 +251,27 @@ def test_urdf_limits_up_to_two_turns_are_radians(tmp_path, bound):
     assert robot.upper[4] == pytest.approx(min(float(bound), math.pi), abs=1e-5)
     full_turn = [w for w in caught if "taken as -180 to 180 deg" in str(w.message)]
     assert len(full_turn) == (0 if bound == "3.14159" else 1)
+
+
+def test_a_tool_frame_off_the_roll_axis_is_said(reference_dir, tmp_path):
+    """A tool frame turned 17 deg off the wrist_roll axis, with no axis of it along the
+    roll: the arm-plane analysis does not hold, and loading says so (it answered 'optimal'
+    with an explanation that the approach lies in the arm plane)."""
+    from planner.model import ConventionNote
+
+    text = (reference_dir / "so101" / "so101_new_calib.urdf").read_text()
+    line = '<origin xyz="-0.0079 -0.000218121 -0.0981274" rpy="0 3.14159 0"/>'
+    assert line in text
+    path = tmp_path / "tilted.urdf"
+    path.write_text(text.replace(line, line.replace('rpy="0 3.14159 0"', 'rpy="0.3 3.14159 0.2"')))
+    with pytest.warns(ConventionNote, match=r"1\d\.\d deg off the wrist_roll axis"):
+        load_robot(str(path), tool_frame="gripper_frame_link")
+    # the reference file itself: no such note
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_robot(
+            str(reference_dir / "so101" / "so101_new_calib.urdf"), tool_frame="gripper_frame_link"
+        )
+    assert not any("off the wrist_roll axis" in str(w.message) for w in caught)

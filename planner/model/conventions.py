@@ -684,6 +684,17 @@ def resolve_conventions(
             f"name (known tool-frame names: {', '.join(KNOWN_TOOL_FRAMES)})",
         )
 
+    if off_roll > TOOL_AXIS_TOL_RAD:  # no axis of the frame runs along the roll axis
+        notes.append(
+            f"{where}: the approach axis ({axis} of tool frame {chain.tool_frame!r}) is "
+            f"{math.degrees(off_roll):.1f} deg off the wrist_roll axis, and no axis of that "
+            "frame runs along it: the approach leaves the arm plane as wrist_roll turns, "
+            "which the planner's analysis assumes it does not (the exact-position figures, "
+            "their bounds and the explanations do not hold; the weighted answer is the NLP's "
+            "alone); give the tool frame whose axis runs along wrist_roll (planner describe "
+            "shows the topology)"
+        )
+
     jaw_axis, site = "x", None
     if axis != "z":
         frames = [model.site(i).name for i in range(model.nsite)]
