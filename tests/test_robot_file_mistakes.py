@@ -275,3 +275,29 @@ def test_a_tool_frame_off_the_roll_axis_is_said(reference_dir, tmp_path):
             str(reference_dir / "so101" / "so101_new_calib.urdf"), tool_frame="gripper_frame_link"
         )
     assert not any("off the wrist_roll axis" in str(w.message) for w in caught)
+
+
+def test_a_root_link_away_from_the_arm_base_is_said(reference_dir, tmp_path):
+    """A URDF whose root is a table link 0.75 m below the arm's base link: targets are read
+    in the root link's frame, which is said (the audit's targets were all 0.75 m off, out of
+    reach, without a word); naming the base frame reads them in the arm's, without a note."""
+    import warnings
+
+    from planner.model import ConventionNote
+
+    text = (reference_dir / "so101" / "so101_new_calib.urdf").read_text()
+    head = '<link name="base_link">'
+    assert head in text
+    table = (
+        '<link name="table_link"/>\n  <joint name="table_to_base" type="fixed">\n'
+        '    <origin xyz="0 0 0.75" rpy="0 0 0.3"/>\n    <parent link="table_link"/>\n'
+        '    <child link="base_link"/>\n  </joint>\n  '
+    )
+    path = tmp_path / "on_table.urdf"
+    path.write_text(text.replace(head, table + head, 1))
+    with pytest.warns(ConventionNote, match=r"root link 'table_link'.*750\.0 mm and 17\.2 deg"):
+        load_robot(str(path), tool_frame="gripper_frame_link")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_robot(str(path), tool_frame="gripper_frame_link", base_frame="base_link")
+    assert not any("root link" in str(w.message) for w in caught)

@@ -257,7 +257,9 @@ def test_no_axis_along_the_roll_axis_is_not_fine(files, tmp_path):
     site.set("quat", _fmt(_mul(q, [math.cos(tilt / 2), 0.0, math.sin(tilt / 2), 0.0])))
     path = tmp_path / "tilted.xml"
     path.write_text(ET.tostring(root, encoding="unicode"))
-    robot = _load_quiet(path, tool_frame="gripperframe", tool_axis="x")
+    # loading says so too (a note: the arm-plane analysis assumes the axis along the roll)
+    with pytest.warns(ConventionNote, match=r"2\.0 deg off the wrist_roll axis"):
+        robot = load_robot(str(path), tool_frame="gripperframe", tool_axis="x")
     assert robot.conventions.tool_axis_off_roll_deg == pytest.approx(2.0, abs=1e-3)
     g = analyse_geometry(robot, samples=2000)
     assert g.max_out_of_plane_axis > math.sin(TOOL_AXIS_TOL_RAD)

@@ -14,7 +14,7 @@ import warnings
 from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
 from contextvars import ContextVar
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from xml.etree.ElementTree import Element, ParseError, SubElement, tostring
@@ -331,6 +331,33 @@ def _body_pose_in_world(model: mujoco.MjModel, body: str) -> np.ndarray:
     T[:3, :3] = data.xmat[bid].reshape(3, 3)
     T[:3, 3] = data.xpos[bid]
     return T
+
+
+def _root_base_note(model: mujoco.MjModel, chain, where: str) -> str | None:
+    """A note when the base frame (the file's root link, no base frame given) is not the
+    link the arm's first joint hangs from and lies away from it: targets are then read in
+    a frame the user may not mean (a table link 0.75 m below the arm read every target
+    0.75 m off)."""
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, chain.joint_names[0])
+    if jid < 0:
+        return None
+    parent = int(model.body_parentid[int(model.jnt_bodyid[jid])])
+    arm_base = model.body(parent).name
+    if parent == 0 or arm_base == chain.base_body or not arm_base:
+        return None
+    T_root = _body_pose_in_world(model, chain.base_body)
+    T_arm = _body_pose_in_world(model, arm_base)
+    T = np.linalg.inv(T_root) @ T_arm
+    moved = float(np.linalg.norm(T[:3, 3]))
+    turned = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(T[:3, :3]) - 1.0) / 2.0))))
+    if moved < 1e-6 and turned < 1e-4:
+        return None
+    return (
+        f"{where}: targets are read in the frame of the file's root link "
+        f"{chain.base_body!r}, not of {arm_base!r} that the arm's first joint hangs from "
+        f"({moved * 1000:.1f} mm and {turned:.1f} deg from it); give base_frame = "
+        f'"{arm_base}" in a task file (load_robot(..., base_frame=...) in the library) to read them there'
+    )
 
 
 def _frame_names(model: mujoco.MjModel) -> list[str]:
@@ -996,6 +1023,11 @@ def _load_robot(
                     f"(they are {', '.join(chain.joint_names)} after renaming); rename them "
                     "in the file"
                 )
+
+        if base_frame is None:  # the file's root link is the base frame: say so if unusual
+            note = _root_base_note(model, chain, where)
+            if note is not None:
+                conventions = replace(conventions, notes=(*conventions.notes, note))
 
     lower, upper = _limits_from_model(model, chain)
     if np.any(lower >= upper):
