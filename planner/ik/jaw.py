@@ -15,8 +15,11 @@ smallest:
 (the chord |u - v|^2 = 2 - 2 cos(angle) grows with the angle, so the least t is the least
 larger angle), an NLP solved by IPOPT from the global weighted solve with the jaw term
 (:func:`planner.ik.solve_ik` with ``roll_weight``, both signs of the jaw) and from the
-exact-position branches. For a set of several axes the target axis is the member nearest
-the tool axis, aimed again until it stops moving.
+exact-position branches. Where the pose can be met exactly, Newton on the least-squares
+cost from the same starts finds it first (errors of zero are the minimum: IPOPT is not
+needed); among answers as good as the best, the one furthest from the joint limits is
+taken. For a set of several axes the target axis is the member nearest the tool axis,
+aimed again until it stops moving.
 """
 
 from __future__ import annotations
