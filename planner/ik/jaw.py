@@ -90,11 +90,43 @@ def jaw_error_rad(robot: Robot, q, aset: ApproachSet) -> float:
     requires with q's tool axis (0 where the set leaves the roll free)."""
     if aset.jaw is None:
         return 0.0
-    T = robot.fk(np.asarray(q, dtype=float))
+    return _jaw_error_at(robot.fk(np.asarray(q, dtype=float)), aset)
+
+
+def _jaw_error_at(T: np.ndarray, aset: ApproachSet) -> float:
+    """:func:`jaw_error_rad` of the tool pose T (4, 4)."""
     axis, x = T[:3, 2], T[:3, 0]
     want = aset.jaw_for(aset.nearest(axis))
     c = abs(float(np.clip(x @ want, -1.0, 1.0)))
     return math.atan2(float(np.linalg.norm(np.cross(x, want))), c)
+
+
+def _pose(robot: Robot, p, aset: ApproachSet, q, converged: bool) -> JawPose:
+    """The figures of configuration q (5,) for target p and the set, from one FK."""
+    T = robot.fk(np.asarray(q, dtype=float))
+    return JawPose(
+        q=q,
+        axis_error_rad=float(aset.distance(T[:3, 2])),
+        jaw_error_rad=_jaw_error_at(T, aset),
+        position_error_m=float(np.linalg.norm(T[:3, 3] - p)),
+        converged=converged,
+    )
+
+
+_ON_TARGET_M = 2e-9
+"""[m] A Newton answer with the tool point this close to the target counts as on it."""
+
+
+def _newton_on_target(robot: Robot, p, aset: ApproachSet, Q, axis, jaw) -> list[JawPose]:
+    """Newton with the exact Hessian on |p - p*|^2 + |a - a*|^2 + |x - x*|^2 (a* = axis,
+    x* = jaw) from every row of Q (k, 5): the answers with the tool point on the target
+    (its residual is zero where the pose can be met exactly, and Newton converges to
+    rounding there)."""
+    from planner.ik.solve import newton
+
+    out, _, _ = newton(robot, np.asarray(Q, dtype=float), p, axis, jaw, 1.0, 1.0, 1.0)
+    poses = [_pose(robot, p, aset, q, True) for q in np.clip(out, robot.lower, robot.upper)]
+    return [jp for jp in poses if jp.position_error_m <= _ON_TARGET_M]
 
 
 def _solver(robot: Robot, exact: bool):
@@ -119,11 +151,6 @@ def _solver(robot: Robot, exact: bool):
         ubg = np.zeros(2 + n_place)
         cache[exact] = (ca.nlpsol("jaw_pose", "ipopt", nlp, dict(JAW_IPOPT_OPTIONS)), lbg, ubg)
     return cache[exact]
-
-
-def _axis_jaw(robot: Robot, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    T = robot.fk(np.asarray(q, dtype=float))
-    return T[:3, 3], T[:3, 2], T[:3, 0]
 
 
 def best_jaw_pose(
@@ -185,14 +212,7 @@ def best_jaw_pose(
     if best is None:
         return None
     _, q, ok = best
-    pos, ax, _ = _axis_jaw(robot, q)
-    return JawPose(
-        q=q,
-        axis_error_rad=float(aset.distance(ax)),
-        jaw_error_rad=jaw_error_rad(robot, q, aset),
-        position_error_m=float(np.linalg.norm(pos - p)),
-        converged=ok,
-    )
+    return _pose(robot, p, aset, q, ok)
 
 
 def _margin(robot: Robot, q) -> float:
@@ -208,30 +228,17 @@ def _exact_from(robot: Robot, p, aset: ApproachSet, start) -> JawPose | None:
     is none (or the set is a band: its member moves with the axis)."""
     if not aset.is_single_axis or not start:
         return None
-    from planner.ik.solve import newton
-
-    best: tuple[float, np.ndarray] | None = None
-    for sign in (1.0, -1.0):
-        want = sign * aset.jaw_for(aset.axis)
-        Q, _, _ = newton(robot, np.array(start), p, aset.axis, want, 1.0, 1.0, 1.0)
-        for q in np.clip(Q, robot.lower, robot.upper):
-            pos, ax, _ = _axis_jaw(robot, q)
-            if np.linalg.norm(pos - p) > 2e-9:
-                continue
-            e = max(float(aset.distance(ax)), jaw_error_rad(robot, q, aset))
-            if e < _SAME_RAD and (best is None or _margin(robot, q) > best[0]):
-                best = (_margin(robot, q), q)
-    if best is None:
+    exact = [
+        jp
+        for sign in (1.0, -1.0)
+        for jp in _newton_on_target(
+            robot, p, aset, start, aset.axis, sign * aset.jaw_for(aset.axis)
+        )
+        if jp.error_rad < _SAME_RAD
+    ]
+    if not exact:
         return None
-    q = best[1]
-    pos, ax, _ = _axis_jaw(robot, q)
-    return JawPose(
-        q=q,
-        axis_error_rad=float(aset.distance(ax)),
-        jaw_error_rad=jaw_error_rad(robot, q, aset),
-        position_error_m=float(np.linalg.norm(pos - p)),
-        converged=True,
-    )
+    return max(exact, key=lambda jp: _margin(robot, jp.q))
 
 
 def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start, tie: float = _SAME_RAD):
@@ -245,7 +252,7 @@ def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start, tie: float =
             q = np.clip(q0, robot.lower, robot.upper)
             ok = False
             for _outer in range(1 if aset.is_single_axis else 6):
-                _, a_now, _ = _axis_jaw(robot, q)
+                a_now = robot.fk_position_axis(q)[1]
                 target = aset.axis if aset.is_single_axis else aset.nearest(a_now)
                 want = sign * aset.jaw_for(target)
                 t0 = max(float(np.sum((a_now - target) ** 2)), 1e-12)
@@ -263,10 +270,10 @@ def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start, tie: float =
                 q = q_new
                 if moved < 1e-10:
                     break
-            pos, ax, _ = _axis_jaw(robot, q)
-            if np.linalg.norm(pos - p) > max(r * (1 + 1e-6), 1e-9) + 1e-9:
+            jp = _pose(robot, p, aset, q, ok)
+            if jp.position_error_m > max(r * (1 + 1e-6), 1e-9) + 1e-9:
                 continue
-            e = max(float(aset.distance(ax)), jaw_error_rad(robot, q, aset))
+            e = jp.error_rad
             if r == 0.0 and e < _POLISH_RAD:
                 q, e = _polish(robot, p, aset, q, e, sign)
             found.append((e, q, ok))
@@ -279,17 +286,9 @@ def _best_from(robot: Robot, p, aset: ApproachSet, r: float, start, tie: float =
 
 def _polish(robot: Robot, p, aset: ApproachSet, q, e: float, sign: float):
     """An answer on the target with a small larger error e, polished where the pose is
-    exact: Newton with the exact Hessian on |p - p*|^2 + |a - a*|^2 + |x - x*|^2 (its
-    residual is zero there, and Newton converges to rounding), kept where the tool point
-    stays on the target and e drops. Returns (q, e)."""
-    from planner.ik.solve import newton
-
-    target = aset.nearest(_axis_jaw(robot, q)[1])
-    want = sign * aset.jaw_for(target)
-    Q, _, _ = newton(robot, q[None], p, target, want, 1.0, 1.0, 1.0)
-    q2 = np.clip(Q[0], robot.lower, robot.upper)
-    pos, ax, _ = _axis_jaw(robot, q2)
-    if np.linalg.norm(pos - p) > 2e-9:
-        return q, e
-    e2 = max(float(aset.distance(ax)), jaw_error_rad(robot, q2, aset))
-    return (q2, e2) if e2 < e else (q, e)
+    exact (:func:`_newton_on_target` from it), kept where e drops. Returns (q, e)."""
+    target = aset.nearest(robot.fk_position_axis(q)[1])
+    for jp in _newton_on_target(robot, p, aset, q[None], target, sign * aset.jaw_for(target)):
+        if jp.error_rad < e:
+            return jp.q, jp.error_rad
+    return q, e
