@@ -217,21 +217,7 @@ def judge_target(
     )
     status = IKStatus.OPTIMAL if converged else IKStatus.INACCURATE
     if q is None:  # nothing puts the tool point within tolerance
-        q = ik.q
-        status = IKStatus.INACCURATE if ik.status == IKStatus.INACCURATE else IKStatus.OPTIMAL
-        pos, ax = robot.fk_position_axis(q)
-        return Verdict(
-            TargetVerdict.IMPOSSIBLE,
-            float(aset.distance(ax)),
-            float(np.linalg.norm(pos - p)),
-            ex.lower_bound_rad,
-            ex.error_rad,
-            ex.azimuth_error_rad,
-            "reach",
-            q,
-            ik,
-            status,
-        )
+        return _out_of_reach(robot, p, aset, ex, ik, None)
     if ex.reachable and ex.error_rad < float(aset.distance(robot.fk_position_axis(q)[1])):
         q = ex.q  # the exact-position answer is better (the NLP stopped in a worse basin)
         status = IKStatus.OPTIMAL if converged else status
@@ -255,6 +241,25 @@ def judge_target(
         q,
         ik,
         status,
+    )
+
+
+def _out_of_reach(robot: Robot, p, aset: ApproachSet, ex: ExactApproach, ik, jaw) -> Verdict:
+    """The verdict where nothing puts the tool point within tolerance: impossible, with the
+    figures of the weighted IK's configuration (``jaw``: its jaw error, or None)."""
+    pos, ax = robot.fk_position_axis(ik.q)
+    return Verdict(
+        TargetVerdict.IMPOSSIBLE,
+        float(aset.distance(ax)),
+        float(np.linalg.norm(pos - p)),
+        ex.lower_bound_rad,
+        ex.error_rad,
+        ex.azimuth_error_rad,
+        "reach",
+        ik.q,
+        ik,
+        IKStatus.INACCURATE if ik.status == IKStatus.INACCURATE else IKStatus.OPTIMAL,
+        jaw,
     )
 
 
@@ -283,21 +288,7 @@ def _judge_with_jaw(
         else None
     )
     if jp is None:  # nothing puts the tool point within tolerance
-        q = ik.q
-        pos, ax = robot.fk_position_axis(q)
-        return Verdict(
-            TargetVerdict.IMPOSSIBLE,
-            float(aset.distance(ax)),
-            float(np.linalg.norm(pos - p)),
-            ex.lower_bound_rad,
-            ex.error_rad,
-            ex.azimuth_error_rad,
-            "reach",
-            q,
-            ik,
-            IKStatus.INACCURATE if ik.status == IKStatus.INACCURATE else IKStatus.OPTIMAL,
-            jaw_error_rad(robot, q, aset),
-        )
+        return _out_of_reach(robot, p, aset, ex, ik, jaw_error_rad(robot, ik.q, aset))
     deg = math.degrees(jp.error_rad)
     if deg <= tol_deg:
         verdict, reason = TargetVerdict.WORKS, "none"
