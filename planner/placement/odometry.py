@@ -126,14 +126,14 @@ def odometry_spread(
         # set, by Gauss-Hermite quadrature over the yaw's normal law (a planned axis with
         # a residual error, as where a jaw line is required too, adds to it in quadrature)
         a_plan_w = Tw[:3, :3] @ a_b
-        d2 = 0.0
-        for x, w in zip(_GH_NODES, _GH_WEIGHTS, strict=True):
-            c, s = math.cos(_SQRT2 * syaw * x), math.sin(_SQRT2 * syaw * x)
-            ar = np.array(
-                [c * a_plan_w[0] - s * a_plan_w[1], s * a_plan_w[0] + c * a_plan_w[1], a_plan_w[2]]
-            )
-            d2 += w * float(aset.distance(ar @ Tw[:3, :3])) ** 2
-        approach_rms = math.sqrt(d2 / math.sqrt(math.pi))
+        turn = _SQRT2 * syaw * _GH_NODES
+        c, s = np.cos(turn), np.sin(turn)
+        ar = np.column_stack(
+            [c * a_plan_w[0] - s * a_plan_w[1], s * a_plan_w[0] + c * a_plan_w[1]]
+            + [np.full(len(turn), a_plan_w[2])]
+        )
+        d = aset.distance(ar @ Tw[:3, :3])
+        approach_rms = math.sqrt(float(_GH_WEIGHTS @ (d * d)) / math.sqrt(math.pi))
         fig = (
             math.sqrt(max(0.0, float(np.trace(cov)))),
             (math.sqrt(max(cov[0, 0], 0.0)), math.sqrt(max(cov[1, 1], 0.0))),
