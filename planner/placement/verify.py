@@ -35,68 +35,38 @@ def check_targets(robot: Robot, resolved, notes: dict | None = None) -> tuple[Ta
     exs = exact_position_answers(robot, P, [t.approach for t in resolved])
     out = []
     for t, ex in zip(resolved, exs, strict=True):
+        jaw = None  # the jaw error, where the target requires a jaw line
+        q, err = (None if ex.q is None else np.array(ex.q)), float(ex.error_rad)
         if t.approach.jaw is not None:
-            out.append(_jaw_check(robot, t, ex, notes))
-            continue
-        if ex.q is not None:
-            pos, _ = robot.fk_position_axis(ex.q)
+            jp = best_jaw_pose(robot, t.point, t.approach, 0.0, exact=ex) if ex.reachable else None
+            q = None if jp is None else np.array(jp.q)
+            err = math.inf if jp is None else jp.axis_error_rad
+            jaw = math.inf if jp is None else jp.jaw_error_rad
+        if q is not None:
+            pos, _ = robot.fk_position_axis(q)
             perr = float(np.linalg.norm(pos - t.point))
-            jm = float(np.min(np.minimum(ex.q - robot.lower, robot.upper - ex.q)))
+            jm = float(np.min(np.minimum(q - robot.lower, robot.upper - q)))
         else:
             perr, jm = math.inf, -math.inf
         option, margin = notes.get(t.name, ("not moved", math.nan))
+        worst = err if jaw is None else max(err, jaw)
         ok = (
-            ex.reachable
-            and math.degrees(ex.error_rad) <= t.tolerance_deg
+            q is not None
+            and math.degrees(worst) <= t.tolerance_deg
             and 1000 * perr <= t.tolerance_mm
         )
         out.append(
             TargetCheck(
                 name=t.name,
-                approach_error_rad=float(ex.error_rad),
+                approach_error_rad=err,
                 lower_bound_rad=float(ex.lower_bound_rad),
                 position_error_m=perr,
-                q=None if ex.q is None else np.array(ex.q),
+                q=q,
                 within_tolerance=bool(ok),
                 option=option,
                 reach_margin_m=float(margin),
                 joint_margin_rad=jm,
+                jaw_error_rad=jaw,
             )
         )
     return tuple(out)
-
-
-def _jaw_check(robot: Robot, t, ex, notes: dict) -> TargetCheck:
-    """check_targets' row for a target with a required jaw line."""
-    option, margin = notes.get(t.name, ("not moved", math.nan))
-    jp = best_jaw_pose(robot, t.point, t.approach, 0.0, exact=ex) if ex.reachable else None
-    if jp is None:
-        return TargetCheck(
-            name=t.name,
-            approach_error_rad=math.inf,
-            lower_bound_rad=float(ex.lower_bound_rad),
-            position_error_m=math.inf,
-            q=None,
-            within_tolerance=False,
-            option=option,
-            reach_margin_m=float(margin),
-            joint_margin_rad=-math.inf,
-            jaw_error_rad=math.inf,
-        )
-    ok = (
-        math.degrees(jp.error_rad) <= t.tolerance_deg
-        and 1000 * jp.position_error_m <= t.tolerance_mm
-    )
-    jm = float(np.min(np.minimum(jp.q - robot.lower, robot.upper - jp.q)))
-    return TargetCheck(
-        name=t.name,
-        approach_error_rad=jp.axis_error_rad,
-        lower_bound_rad=float(ex.lower_bound_rad),
-        position_error_m=jp.position_error_m,
-        q=np.array(jp.q),
-        within_tolerance=bool(ok),
-        option=option,
-        reach_margin_m=float(margin),
-        joint_margin_rad=jm,
-        jaw_error_rad=jp.jaw_error_rad,
-    )
