@@ -47,30 +47,24 @@ def build_limits(
             model, {n: float(v) for n, v in zip(sm.joint_names, speed_limit, strict=True)}
         ),
     }
-    if settings.collision_avoidance and sm.scene_pairs:
-        limits["scene_collision"] = CollisionLimit(
+
+    def collision(pairs, minimum: float) -> CollisionLimit:
+        return CollisionLimit(
             model,
-            [([a], [b]) for a, b in sm.scene_pairs],
+            [([g1], [g2]) for g1, g2 in pairs],
             gain=collision_gain(1.0 / settings.rate_hz),
-            minimum_distance_from_collisions=settings.clearance + settings.collision_margin,
+            minimum_distance_from_collisions=minimum,
             collision_detection_distance=settings.detection_distance,
         )
-    if settings.collision_avoidance and sm.contact_pairs:
-        limits["contact_collision"] = CollisionLimit(
-            model,
-            [([a], [b]) for a, b in sm.contact_pairs],
-            gain=collision_gain(1.0 / settings.rate_hz),
-            minimum_distance_from_collisions=settings.clearance + settings.collision_margin,
-            collision_detection_distance=settings.detection_distance,
-        )
-    if settings.collision_avoidance and sm.self_pairs:
-        limits["self_collision"] = CollisionLimit(
-            model,
-            [([a], [b]) for a, b in sm.self_pairs],
-            gain=collision_gain(1.0 / settings.rate_hz),
-            minimum_distance_from_collisions=settings.self_clearance,
-            collision_detection_distance=settings.detection_distance,
-        )
+
+    scene_min = settings.clearance + settings.collision_margin
+    for name, pairs, minimum in (
+        ("scene_collision", sm.scene_pairs, scene_min),
+        ("contact_collision", sm.contact_pairs, scene_min),
+        ("self_collision", sm.self_pairs, settings.self_clearance),
+    ):
+        if settings.collision_avoidance and pairs:
+            limits[name] = collision(pairs, minimum)
     return limits
 
 
