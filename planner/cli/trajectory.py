@@ -33,7 +33,7 @@ from planner.io import check_output_file
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
-from planner.model import UnitsWarning, radians_hint
+from planner.model import UnitsWarning, millimetres_hint, radians_hint
 from planner.problem import load_problem, robot_for
 from planner.trajectory import (
     DEFAULT_FPS,
@@ -398,12 +398,15 @@ def _plan(args: argparse.Namespace):
                 f"--workpiece-pose {name}: X Y YAW_DEG must be numbers, got {' '.join(xyz)}"
             ) from None
         x, y, yaw = finite_vector(numbers, f"--workpiece-pose {name}")
-        if math.hypot(x, y) > _FAR_WORLD_M:  # (a world pose: a base may be metres away)
-            raise InputError(
-                f"--workpiece-pose {name} {x:g} {y:g} is {math.hypot(x, y):.1f} m from the "
-                f"world origin, beyond any scene (at most {_FAR_WORLD_M:g} m here); positions "
-                f"are in metres: are these millimetres? ({x / 1000:g} {y / 1000:g} in metres)"
-            )
+        far = millimetres_hint(  # a world pose: a mobile base may be metres away
+            (x, y),
+            math.hypot(x, y),
+            f"--workpiece-pose {name}",
+            origin="the world origin",
+            bound_m=_FAR_WORLD_M,
+        )
+        if far is not None:
+            raise InputError(far)
         poses[name] = (x, y, math.radians(yaw))
     base = None
     if args.fix and (poses or args.base_pose is not None):

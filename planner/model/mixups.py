@@ -172,22 +172,31 @@ def radians_hint(
     )
 
 
-def millimetres_hint(point_m: Sequence[float], distance_m: float, what: str) -> str | None:
-    """The one-line error for a target point farther than :data:`MAX_TARGET_DISTANCE_M`
-    from the robot base, else None.
+def millimetres_hint(
+    point_m: Sequence[float],
+    distance_m: float,
+    what: str,
+    *,
+    origin: str = "the robot base",
+    bound_m: float = MAX_TARGET_DISTANCE_M,
+) -> str | None:
+    """The one-line error for a point farther than ``bound_m`` (a target:
+    :data:`MAX_TARGET_DISTANCE_M`) from ``origin``, else None.
 
     Args:
         point_m: the point as given [m].
-        distance_m: its distance from the robot base [m].
+        distance_m: its distance from ``origin`` [m].
         what: where it was given (``"--target"``).
+        origin: what the distance is from, in words.
+        bound_m: the farthest a point may be.
     """
-    if not distance_m > MAX_TARGET_DISTANCE_M:
+    if not distance_m > bound_m:
         return None
     shown = " ".join(f"{float(x):g}" for x in point_m)
     metres = " ".join(f"{float(x) / 1000:g}" for x in point_m)
     return (
-        f"{what} {shown} is {distance_m:.1f} m from the robot base, beyond any reach "
-        f"(at most {MAX_TARGET_DISTANCE_M:g} m here); positions are in metres: are these "
+        f"{what} {shown} is {distance_m:.1f} m from {origin}, beyond any reach "
+        f"(at most {bound_m:g} m here); positions are in metres: are these "
         f"millimetres? ({metres} in metres)"
     )
 

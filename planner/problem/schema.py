@@ -56,6 +56,7 @@ from planner.model import (
     BUILTIN_ROBOTS,
     JOINT_ROLES,
     ConventionNote,
+    millimetres_hint,
     resolve_robot_name,
     unknown_robot_hint,
 )
@@ -627,16 +628,15 @@ class Obstacle(_Table):
                 raise _fail(f"not used by a {self.shape}, which takes {', '.join(needs)}", key)
         # millimetres for metres: an obstacle that far away or that big is in no arm's way
         # (and would be silently ignored, or fill the room)
-        far = math.sqrt(sum(v * v for v in self.position))
-        if far > _OBSTACLE_FAR_M:
-            shown = " ".join(f"{v:g}" for v in self.position)
-            metres = " ".join(f"{v / 1000:g}" for v in self.position)
-            raise _fail(
-                f"{shown} is {far:.1f} m from the origin of its frame, beyond any arm's scene "
-                f"(at most {_OBSTACLE_FAR_M:g} m here); positions are in metres: are these "
-                f"millimetres? ({metres} in metres)",
-                "position",
-            )
+        far = millimetres_hint(
+            self.position,
+            math.sqrt(sum(v * v for v in self.position)),
+            "the centre",
+            origin="the origin of its frame",
+            bound_m=_OBSTACLE_FAR_M,
+        )
+        if far is not None:
+            raise _fail(far, "position")
         for key in ("size", "radius", "length"):
             v = getattr(self, key)
             values = () if v is None else (v if isinstance(v, tuple) else (v,))
