@@ -532,13 +532,12 @@ def _infeasible_reason(model) -> str:
 
 
 _SCAN = 181  # angles over the range for the best one within tolerance
-_GOLDEN_ROUNDS = 40
 
 
 def _within_tolerance_in_range(problem, model, t0: float, t_pre: float):
     """Where no angle in the range makes every target exact: the angle of the range whose
     worst target (its exact-position approach error over its tolerance) is least, by a
-    scan of the range and a golden-section search about the best sample, returned as the
+    scan of the range and Brent's bounded search about the best sample, returned as the
     solution when exact IK there (with any jaw line) puts every target within tolerance;
     else None."""
     from planner.ik import exact_position_answers
@@ -570,23 +569,20 @@ def _within_tolerance_in_range(problem, model, t0: float, t_pre: float):
     k = int(np.argmin(vals))
     if not math.isfinite(vals[k]):
         return None
+    from scipy.optimize import minimize_scalar
+
     a, b = float(ds[max(k - 1, 0)]), float(ds[min(k + 1, len(ds) - 1)])
-    g = (math.sqrt(5.0) - 1.0) / 2.0
     best_d, best_v = float(ds[k]), vals[k]
-    c, e = b - g * (b - a), a + g * (b - a)
-    fc, fe = worst(c), worst(e)
-    for _ in range(_GOLDEN_ROUNDS):
-        if fc < fe:
-            b, e, fe = e, c, fc
-            c = b - g * (b - a)
-            fc = worst(c)
-        else:
-            a, c, fc = c, e, fe
-            e = a + g * (b - a)
-            fe = worst(e)
-    for d, v in ((c, fc), (e, fe)):
-        if v < best_v:
-            best_d, best_v = d, v
+    # Brent's bounded search on the bracket of the best sample (out of reach counts as a
+    # huge finite value: inf would make its parabolic steps NaN)
+    res = minimize_scalar(
+        lambda d: min(worst(float(d)), 1e300),
+        bounds=(a, b),
+        method="bounded",
+        options={"xatol": 1e-9},
+    )
+    if float(res.fun) < best_v:
+        best_d, best_v = float(res.x), float(res.fun)
     notes = {ct.name: ("best in range, not exact", math.nan) for ct in model["carried"]}
     targets = check_targets(robot, resolved_at(best_d), notes)
     if not all(t.within_tolerance for t in targets):
