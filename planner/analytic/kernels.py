@@ -1013,6 +1013,13 @@ def exact_query(
             ti = ts[s, i]
             ta = ts[s, i - 1] if i > 0 else ti
             tb = ts[s, i + 1] if i + 1 < n_s else ti
+            # a minimum that cannot beat the best so far is not refined: on its bracket
+            # the error is at least v less the bracket's widths in pan and roll (the
+            # axis moves at most one radian per radian of either), and the best so far
+            # only falls
+            pw, rw = _bracket_widths(a, b, ta, tb)
+            if v - (pw + rw) > top[0]:
+                continue
             x = wx = vx = ti
             fx = fw = fv = v
             dstep = 0.0
