@@ -441,3 +441,68 @@ def test_the_scene_model_has_the_base_as_three_joints_held_still():
     rep = replay(sm, traj)
     assert rep.passed, rep.failures
     assert rep.final_position_error_m <= 1e-4
+
+
+def test_any_within_matches_every_pair():
+    """KeepOuts.any_within (k-d tree over the points) against point_distances on every
+    point and piece."""
+    from planner.placement.keepouts import KeepOuts
+
+    rng = np.random.default_rng(3)
+    polys = []
+    for _ in range(40):
+        c = rng.uniform(0.0, 2.0, 2)
+        V = c + rng.uniform(-0.1, 0.1, (5, 2))
+        polys.append(V[np.argsort(np.arctan2(*(V - V.mean(0)).T[::-1]))])
+    ko = KeepOuts.from_polygons(polys)
+    P = rng.uniform(-0.2, 2.2, (3000, 2))
+    for r in (0.0, 0.05, 0.2):
+        brute = (ko.point_distances(P, np.arange(len(ko))) < r).any(axis=1)
+        assert np.array_equal(ko.any_within(P, r), brute)
+
+
+def test_corners_inside_other_keep_outs_do_not_count_against_the_node_bound():
+    """A grid of small keep-outs packed closer than the footprint: thousands of corner
+    points, nearly all inside a neighbour's grown outline. The drive goes round the
+    block, and the bound counts only the corners a path can use."""
+    from planner.placement.drive import MAX_DRIVE_NODES, FloorObstacles
+    from planner.placement.keepouts import KeepOuts
+
+    polys = []
+    for i in range(40):
+        for j in range(30):
+            c = np.array([0.5 + 0.03 * i, 0.5 + 0.03 * j])
+            sq = [[-0.005, -0.005], [0.005, -0.005], [0.005, 0.005], [-0.005, 0.005]]
+            polys.append(c + np.array(sq))
+    obs = FloorObstacles(
+        tuple(f"keep_out[{i}]" for i in range(len(polys))),
+        tuple(polys),
+        KeepOuts.from_polygons(polys),
+    )
+    # every square's four corners get arcs of four points (30 deg steps over 90 deg)
+    assert 16 * len(polys) > MAX_DRIVE_NODES
+    d = plan_drive((0.2, 1.0, 0.0), (2.0, 1.0, 0.0), obs, 0.12, region=None, margin_m=0.03)
+    assert d.status == "ok"
+    # the clearance from axis-aligned squares in closed form: |max(|p - c| - h, 0)|
+    P = d.path_points(0.002)
+    centres = np.array([V.mean(axis=0) for V in polys])
+    gap = np.maximum(np.abs(P[:, None] - centres[None]) - 0.005, 0.0)
+    assert (np.linalg.norm(gap, axis=2).min(axis=1) - 0.12).min() >= 0.03 - 1e-6
+    assert d.length_m > 1.8 + 0.05  # round the block, not through it
+
+
+def test_segments_clear_matches_the_exact_clearance():
+    """segments_clear (bounding circles first) against segments_clearance on every pair."""
+    from planner.placement.drive import segments_clear, segments_clearance
+    from planner.placement.keepouts import KeepOuts
+
+    rng = np.random.default_rng(4)
+    polys = [
+        c + rng.uniform(-0.05, 0.05) * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+        for c in rng.uniform(0.0, 2.0, (60, 2))
+    ]
+    ko = KeepOuts.from_polygons(polys)
+    a, b = rng.uniform(-0.2, 2.2, (2, 2000, 2))
+    need = rng.uniform(0.0, 0.3, 2000)
+    c, _ = segments_clearance(a, b, ko)
+    assert np.array_equal(segments_clear(a, b, ko, need), c >= need)

@@ -61,6 +61,7 @@ __all__ = [
     "DEFAULT_MARGIN_M",
     "DrivePiece",
     "MIN_COMMAND_FPS",
+    "segments_clear",
     "segments_clearance",
     "DriveLimits",
     "DrivePlan",
@@ -81,7 +82,8 @@ TRAVEL_POSE_DEG = (0.0, -95.0, 45.0, -90.0, 0.0)
 and wrist folded up over the base; within the base's footprint and 26 mm clear of its own
 links on the built-in LeKiwi."""
 MAX_DRIVE_NODES = 4000
-"""Most nodes of the visibility graph (corner arc points); a scene past it is refused."""
+"""Most nodes of the visibility graph (corner arc points clear of every obstacle and
+inside the region); a scene past it is refused."""
 BLEND_M = 0.005
 """[m] How far a corner's blend may leave the corner (less where the blend would come
 closer to an obstacle than the margin: then a quarter, a sixteenth, then a stop)."""
@@ -622,6 +624,7 @@ def segments_clearance(
     E = len(a)
     if idx is None:
         idx = np.arange(len(pieces))
+    idx = np.asarray(idx, dtype=int)
     if not len(idx) or not E:
         return np.full(E, math.inf), np.full(E, -1)
     V = pieces.V[idx]  # (S, m, 2)
@@ -640,8 +643,38 @@ def segments_clearance(
         d = np.where(inside, 0.0, d)
         j = np.argmin(d, axis=1)
         out[r0 : r0 + step] = d[np.arange(len(d)), j]
-        arg[r0 : r0 + step] = np.asarray(idx)[j]
+        arg[r0 : r0 + step] = idx[j]
     return out, arg
+
+
+def segments_clear(a: np.ndarray, b: np.ndarray, pieces: KeepOuts, need: np.ndarray) -> np.ndarray:
+    """(E,) whether each segment a[i]-b[i] (E, 2) keeps at least need[i] [m] from every
+    piece: :func:`segments_clearance` >= need, measuring only the pairs whose bounding
+    circles come that close, the nearest circle first (on a cluttered floor most segments
+    that fail, fail there), so the work goes with the pieces near each segment."""
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    need = np.broadcast_to(np.asarray(need, dtype=float), (len(a),))
+    ok = np.ones(len(a), dtype=bool)
+    if not len(pieces) or not len(a):
+        return ok
+    # a segment's distance from a piece is at least its distance from the bounding circle
+    lb = _point_seg(pieces.centre[None], a[:, None], b[:, None]) - pieces.radius[None]
+    near = lb < need[:, None]
+
+    def fails(e, k):
+        d = _seg_seg(a[e, None], b[e, None], pieces.V[k], np.roll(pieces.V[k], -1, axis=1))
+        inside = (np.einsum("nk,njk->nj", a[e], pieces.A[k]) - pieces.b[k]).max(axis=1) <= 0
+        return np.where(inside, 0.0, d.min(axis=1)) < need[e]
+
+    e = np.flatnonzero(near.any(axis=1))
+    first = np.argmin(lb[e], axis=1)
+    ok[e[fails(e, first)]] = False
+    near[e, first] = False
+    e, k = np.nonzero(near & ok[:, None])
+    if len(e):
+        ok[e[fails(e, k)]] = False
+    return ok
 
 
 def _point_seg(x, p0, p1):
@@ -846,6 +879,13 @@ def plan_drive(
     corners = _corner_nodes(obstacles.polygons, grow)
     extra = _region_nodes(region)
     nodes_all = np.vstack([corners, extra])
+    # a corner inside another obstacle's grown outline, or off the floor region, is on no
+    # path: dropped before the node bound is counted (in clutter most of them are)
+    if len(pieces) and len(nodes_all):
+        nodes_all = nodes_all[~pieces.any_within(nodes_all, grow - 1e-9)]
+    if region is not None and len(nodes_all):
+        rg = np.asarray(region)
+        nodes_all = nodes_all[[point_in_polygon(p, rg) for p in nodes_all]]
     # Only corners inside the ellipse |x - s| + |x - g| <= bound can lie on a path no
     # longer than the bound; a path found among them that is no longer than the bound is
     # therefore the shortest of all (the shortest one's corners were all there). Else the
@@ -855,22 +895,13 @@ def plan_drive(
     bound = max(2.0 * straight, straight + 4.0 * grow)
 
     def search(chosen):
-        nonlocal keep_idx
         X = np.vstack([s[None, :2], g[None, :2], chosen])
         if len(X) > MAX_DRIVE_NODES:
             raise InputError(
-                f"the floor's obstacles have {len(X)} corner points for the drive planner; it "
-                f"takes at most {MAX_DRIVE_NODES} (merge or simplify keep-outs)"
+                f"the floor's obstacles have {len(X)} usable corner points for the drive "
+                f"planner; it takes at most {MAX_DRIVE_NODES} (merge or simplify keep-outs)"
             )
-        node_clear = obstacles.clearance(X) if len(pieces) else np.full(len(X), math.inf)
-        ok = node_clear >= grow - 1e-9
-        ok[:2] = True
-        if region is not None:
-            rg = np.asarray(region)
-            ok &= np.array([point_in_polygon(p, rg) for p in X])
-            ok[:2] = True
-        keep_idx = np.nonzero(ok)[0]
-        X = X[keep_idx]
+        node_clear = obstacles.clearance(X[:2]) if len(pieces) else np.full(2, math.inf)
         # near the start and the goal the clearance asked for is what they have
         need_end = [min(grow, float(node_clear[0])), min(grow, float(node_clear[1]))]
         n = len(X)
@@ -901,8 +932,7 @@ def plan_drive(
                 need[:] = need_end[0] - 1e-9
             need[cand == 1] = np.minimum(need[cand == 1], need_end[1] - 1e-9)
             if len(pieces):
-                c, _ = segments_clearance(a, b, pieces)
-                good = c >= need
+                good = segments_clear(a, b, pieces, need)
             else:
                 good = np.ones(len(cand), dtype=bool)
             good &= _in_region(a, b, region)
@@ -914,7 +944,6 @@ def plan_drive(
                     heapq.heappush(heap, (nd + float(np.linalg.norm(X[j] - X[1])), int(j)))
         return X, dist, prev, n, expanded, node_clear
 
-    keep_idx = None
     while True:
         every = bool(np.all(sums <= bound))
         X, dist, prev, n, expanded, node_clear = search(

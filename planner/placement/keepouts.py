@@ -258,6 +258,24 @@ class KeepOuts:
             out[r0 : r0 + step] = np.where(depth <= 0, depth, dist)
         return out
 
+    def any_within(self, P: np.ndarray, r: float) -> np.ndarray:
+        """(N,) whether some piece's signed distance from the point P[i] (N, 2) is below
+        r [m]: :meth:`point_distances` on the pairs whose bounding circles come that close
+        only (a k-d tree over the points), so a cluttered floor costs about its pieces
+        times their neighbouring points, not every point against every piece."""
+        P = np.atleast_2d(np.asarray(P, dtype=float))
+        out = np.zeros(len(P), dtype=bool)
+        if not len(P) or not len(self):
+            return out
+        tree = cKDTree(P)
+        near = tree.query_ball_point(self.centre, self.radius + max(r, 0.0) + 1e-9)
+        for s, idx in enumerate(near):
+            idx = np.asarray(idx, dtype=int)
+            idx = idx[~out[idx]]
+            if len(idx):
+                out[idx] |= self.point_distances(P[idx], [s])[:, 0] < r
+        return out
+
     def nearest_points(self, p: np.ndarray, idx) -> np.ndarray:
         """(S, 2) the boundary point of each piece in idx nearest the point p (2,)."""
         idx = np.asarray(idx, dtype=int)
