@@ -12,11 +12,13 @@ import io
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fuzzing import in_directory
 from utils import URDF_WITH_FIVE_JOINTS
 
 from planner.cli import main
+from planner.errors import InputError
 
 
 def _run(argv: list[str], folder: Path) -> tuple[object, str, str]:
@@ -413,3 +415,30 @@ def test_an_approach_shorter_than_a_control_step_is_refused(tmp_path):
         "1e-300 s",
     )
     assert not (tmp_path / "t.csv").exists()
+
+
+# -------------------------------------------------------------------------- weights
+
+
+@pytest.mark.parametrize("command", ["ik", "sweep"])
+def test_weights_too_small_for_the_solver_are_refused(tmp_path, command):
+    """--weights 1e-320 1e-320 (positive, finite) ended in an OverflowError traceback:
+    the solver's least shift scales with the sum of the weights, which underflowed."""
+    argv = [command, "--robot", "so101", "--target", "0.3", "0", "0.15", "--weights"]
+    argv += ["1e-320", "1e-320"]
+    if command == "ik":
+        argv += ["--approach", "1", "0", "0"]
+    _refused(argv, tmp_path, "weights", "from 1e-09", "only their ratio matters")
+
+
+def test_the_page_takes_the_weights_of_the_solver():
+    """The 3D page's request checked weights > 0 alone, its own copy of the solver's
+    check: one check now, with the solver's bounds."""
+    from planner.viz.state import ViewRequest
+
+    with pytest.raises(InputError, match="from 1e-09"):
+        ViewRequest(
+            target=np.array([0.3, 0.0, 0.15]),
+            approach=np.array([1.0, 0, 0]),
+            weights=(1e-320, 1e-320),
+        )

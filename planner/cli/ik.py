@@ -83,7 +83,8 @@ def _add_weights(p: argparse.ArgumentParser) -> None:
         type=number,
         metavar=("WP", "WA"),
         default=None,
-        help="weights of position [1/m^2] and approach-axis error (default 1000 1)",
+        help="weights of position [1/m^2] and approach-axis error, each from 1e-9 to 1e6 "
+        "(default 1000 1)",
     )
 
 

@@ -102,13 +102,23 @@ def _writeable(a) -> np.ndarray:
     return np.require(a, dtype=float, requirements=["C", "W"])
 
 
-def _weights(weights) -> tuple[float, float]:
+MIN_WEIGHT, MAX_WEIGHT = 1e-9, 1e12
+"""The range of each weight (w_p, w_a): only their ratio matters, but the solver's steps
+scale with their sum, which underflowed to zero at 1e-320 (an OverflowError)."""
+
+
+def check_weights(weights) -> tuple[float, float]:
+    """(w_p, w_a) as floats, or a one-line :class:`InputError`: each finite and from
+    :data:`MIN_WEIGHT` to :data:`MAX_WEIGHT`."""
     try:
         wp, wa = (float(w) for w in weights)
     except (TypeError, ValueError):
         raise InputError(f"weights must be two numbers WP WA, got {weights!r}") from None
-    if not (math.isfinite(wp) and math.isfinite(wa)) or wp <= 0 or wa <= 0:
-        raise InputError(f"weights must be finite and > 0, got {wp:g} {wa:g}")
+    if not all(math.isfinite(w) and MIN_WEIGHT <= w <= MAX_WEIGHT for w in (wp, wa)):
+        raise InputError(
+            f"weights must be finite and from {MIN_WEIGHT:g} to {MAX_WEIGHT:g} (only their "
+            f"ratio matters), got {wp:g} {wa:g}"
+        )
     return wp, wa
 
 
@@ -333,7 +343,7 @@ def _solve_batch(
     t0: float,
 ) -> IKBatch:
     """The one implementation behind :func:`solve_ik` and :func:`solve_ik_batch`."""
-    wp, wa = _weights(weights)
+    wp, wa = check_weights(weights)
     if solver not in ("auto", "ipopt", "newton"):
         raise InputError(f"unknown solver {solver!r}; use auto, ipopt or newton")
     wr = float(roll_weight)

@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from planner.approach import ApproachSet
-from planner.ik import DEFAULT_WEIGHTS
+from planner.ik import DEFAULT_WEIGHTS, MAX_WEIGHT, MIN_WEIGHT
 from planner.model import Robot
 from planner.viz.drawing import START_APPROACH, START_TARGET
 from planner.viz.guard import InputSpec
@@ -296,7 +296,10 @@ class Panel:
             (self.target, InputSpec.vector("point (m)", 3, (-big,) * 3, (big,) * 3)),
             (self.approach, InputSpec.vector("approach", 3, (-1e3,) * 3, (1e3,) * 3)),
             (self.exact, InputSpec.boolean("exact position")),
-            (self.weights, InputSpec.vector("weights WP WA", 2, (1e-9,) * 2, (1e12,) * 2)),
+            (
+                self.weights,
+                InputSpec.vector("weights WP WA", 2, (MIN_WEIGHT,) * 2, (MAX_WEIGHT,) * 2),
+            ),
             (
                 self.tolerance,
                 InputSpec.vector(

@@ -25,7 +25,7 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.approach import ApproachSet, ExactApproach, best_approach
 from planner.errors import InputError
-from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
+from planner.ik import DEFAULT_WEIGHTS, IKResult, check_weights, solve_ik
 from planner.model import Robot
 from planner.problem import MIN_TOLERANCE_DEG, MIN_TOLERANCE_MM
 from planner.verdict import Verdict, judge_target
@@ -162,13 +162,7 @@ class ViewRequest:
         if not isinstance(a, ApproachSet):
             a = ApproachSet.single(np.asarray(a, dtype=float))
         object.__setattr__(self, "approach", a)
-        try:
-            wp, wa = (float(w) for w in self.weights)
-        except (TypeError, ValueError):
-            raise InputError(f"weights must be two numbers WP WA, got {self.weights!r}") from None
-        if not (math.isfinite(wp) and math.isfinite(wa) and wp > 0 and wa > 0):
-            raise InputError(f"weights must be finite and > 0, got {wp:g} {wa:g}")
-        object.__setattr__(self, "weights", (wp, wa))
+        object.__setattr__(self, "weights", check_weights(self.weights))
         for name, least in (
             ("tolerance_deg", MIN_TOLERANCE_DEG),
             ("tolerance_mm", MIN_TOLERANCE_MM),
