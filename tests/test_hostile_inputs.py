@@ -442,3 +442,14 @@ def test_the_page_takes_the_weights_of_the_solver():
             approach=np.array([1.0, 0, 0]),
             weights=(1e-320, 1e-320),
         )
+
+
+def test_viz_refuses_an_empty_host(tmp_path):
+    """--host '' (an unset shell variable) listened on every interface (0.0.0.0 and ::)
+    and printed http://:8080."""
+    pytest.importorskip("viser")
+    _refused(["viz", "--port", "0", "--host", ""], tmp_path, "--host is empty", "0.0.0.0")
+    from planner.viz.ports import check_port
+
+    with pytest.raises(InputError, match="every interface"):
+        check_port(" ", 0)

@@ -60,7 +60,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--host",
         default="127.0.0.1",
         metavar="ADDR",
-        help="address to listen on (default 127.0.0.1: this machine only)",
+        help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0: every "
+        "interface)",
     )
     p.add_argument(
         "--allow-origin",
@@ -97,6 +98,11 @@ def open_app(args: argparse.Namespace):
         robot = robot_from_args(args)
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port must be an integer from 0 to 65535, got {args.port}")
+    if not args.host.strip():  # an unset shell variable: it listened on every interface
+        raise InputError(
+            "--host is empty, which would listen on every interface; give --host 127.0.0.1 "
+            "(the default: this machine only) or --host 0.0.0.0 (every interface)"
+        )
     try:
         check_port(args.host, args.port)
         return VizApp(

@@ -55,6 +55,13 @@ def check_port(host: str, port: int) -> None:
     """Raise :class:`PortInUse` (naming a free port) if ``port`` is taken on ``host``."""
     if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
         raise InputError(f"the port must be an integer from 0 to 65535, got {port!r}")
+    if not isinstance(host, str) or not host.strip():
+        # an empty host binds every interface (0.0.0.0 and ::), the page open to the
+        # network, while the URL printed (http://:8080) said nothing of it
+        raise InputError(
+            f"the address to listen on is empty ({host!r}), which would listen on every "
+            "interface; give 127.0.0.1 (this machine only) or 0.0.0.0 (every interface)"
+        )
     free = _can_bind(host, port)  # port 0 too: that checks the host (else the server hung)
     if port != 0 and not free:
         raise PortInUse(host, port, free_port(host, port))
