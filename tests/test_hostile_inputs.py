@@ -453,3 +453,63 @@ def test_viz_refuses_an_empty_host(tmp_path):
 
     with pytest.raises(InputError, match="every interface"):
         check_port(" ", 0)
+
+
+# ----------------------------------------------------------------------- empty paths
+
+_CUBE = str(PROBLEMS / "pick_cube_into_bin.toml")
+
+
+@pytest.mark.parametrize(
+    "argv,flag",
+    [
+        (["trajectory", _CUBE, "--out", ""], "--out"),
+        (["trajectory", _CUBE, "--lerobot", " "], "--lerobot"),
+        (["sweep", "--robot", "so101", "--target", "0.3", "0", "0.1", "--plot", ""], "--plot"),
+        (["check", _CUBE, "--limits", ""], "--limits"),
+        (["check", ""], "FILE"),
+        (["diagnose", "", "--task", _CUBE], "DATASET"),
+    ],
+    ids=["--out", "--lerobot", "--plot", "--limits", "check FILE", "diagnose DATASET"],
+)
+def test_an_empty_path_is_refused(tmp_path, argv, flag):
+    """An empty path (an unset shell variable) was the current folder: --out '' was
+    'output '.': unknown file type', diagnose '' read the current folder, check ''
+    said ': not a regular file'."""
+    _refused(argv, tmp_path, f"argument {flag}: is empty")
+
+
+@pytest.mark.parametrize("name", [".", "..", "sub/.."])
+def test_a_dataset_folder_without_a_name_of_its_own_is_refused(tmp_path, name):
+    """--lerobot . --force (run inside a dataset) failed on renaming '.' ('Device or
+    resource busy') and left an empty ..old.XXXX folder inside the dataset."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "meta").mkdir()
+    (tmp_path / "meta" / "info.json").write_text("{}")  # the folder is a dataset to replace
+    argv = ["trajectory", _CUBE, "--lerobot", name, "--force", "--repo-id", "me/x"]
+    _refused(argv, tmp_path, "names no folder of its own")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["meta", "sub"]
+
+
+def test_a_failed_folder_swap_leaves_the_old_folder_and_nothing_else(tmp_path, monkeypatch):
+    """When the new folder cannot take the old one's name, the old folder goes back and
+    no temporary folder is left beside it."""
+    import os
+
+    from planner.io.folders import output_folder
+
+    target = tmp_path / "ds"
+    (target / "meta").mkdir(parents=True)
+    (target / "meta" / "info.json").write_text("old")
+    real_rename = os.rename
+
+    def rename(src, dst):
+        if Path(dst) == target and Path(src).name != "d":  # the new folder's move fails
+            raise OSError(18, "Invalid cross-device link", str(dst))
+        real_rename(src, dst)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OSError), output_folder(target, "meta/info.json", force=True) as tmp:
+        (tmp / "new").write_text("new")
+    assert (target / "meta" / "info.json").read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["ds"]

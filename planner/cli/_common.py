@@ -47,6 +47,18 @@ def integer(text: str) -> int:
     return int(text)
 
 
+def path(text: str) -> str:
+    """argparse type: the name of a file or folder to read or write. An empty one is a
+    slip (an unset shell variable), not the current folder that ``Path("")`` names:
+    ``--out ''`` was reported as output '.', and ``--lerobot '' --force`` set out to
+    replace the current folder."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "is empty (an unset shell variable?); give a file or folder name"
+        )
+    return text
+
+
 number.__name__ = "number"
 integer.__name__ = "whole-number"
 
@@ -163,6 +175,7 @@ def add_limits_argument(parser) -> None:
     """--limits FILE, on every subcommand that has a robot (the problem file's or --robot)."""
     parser.add_argument(
         "--limits",
+        type=path,
         default=None,
         metavar="FILE",
         help="joint limits measured with lerobot-find-joint-limits (TOML or JSON, LeRobot "

@@ -9,6 +9,7 @@ from planner.cli._common import (
     add_limits_argument,
     integer,
     number,
+    path,
     print_json,
     with_limits,
     wrap_lines,
@@ -65,10 +66,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "base", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
     )
-    p.add_argument("file", metavar="FILE", help="problem file (.toml) with [scene.mobile_base]")
+    p.add_argument(
+        "file", type=path, metavar="FILE", help="problem file (.toml) with [scene.mobile_base]"
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_limits_argument(p)
-    p.add_argument("--plot", metavar="FILE.png", default=None, help="write a top-down picture")
+    p.add_argument(
+        "--plot", type=path, metavar="FILE.png", default=None, help="write a top-down picture"
+    )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.add_argument(
         "--samples",

@@ -15,6 +15,7 @@ from planner.cli._common import (
     choose_kernels,
     console,
     note_replaced_limits,
+    path,
     print_json,
     problem_work,
     wrap_lines,
@@ -168,7 +169,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "check", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
     )
     p.add_argument(
-        "files", nargs="+", metavar="FILE", help=f"problem files (.toml), at most {MAX_FILES}"
+        "files",
+        nargs="+",
+        type=path,
+        metavar="FILE",
+        help=f"problem files (.toml), at most {MAX_FILES}",
     )
     p.add_argument("--json", action="store_true", help="print the verdicts as JSON")
     add_limits_argument(p)

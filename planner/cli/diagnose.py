@@ -16,6 +16,7 @@ from planner.cli._common import (
     check_robot_names,
     console,
     integer,
+    path,
     print_json,
 )
 from planner.cli.commands import command_help
@@ -108,8 +109,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "diagnose", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
     )
-    p.add_argument("dataset", metavar="DATASET", help="a LeRobot dataset folder (meta/, data/)")
-    p.add_argument("--task", required=True, metavar="FILE", help="the task's problem file (TOML)")
+    p.add_argument(
+        "dataset", type=path, metavar="DATASET", help="a LeRobot dataset folder (meta/, data/)"
+    )
+    p.add_argument(
+        "--task", required=True, type=path, metavar="FILE", help="the task's problem file (TOML)"
+    )
     p.add_argument(
         "--target",
         default=None,
@@ -132,6 +137,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     units.add_argument(
         "--calibration",
+        type=path,
         default=None,
         metavar="FILE",
         help="the robot's LeRobot calibration JSON (needed for range_m100_100)",
@@ -149,8 +155,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="the arm of a bimanual dataset (bi_so_follower) to check",
     )
     p.add_argument("--json", action="store_true", help="print the diagnosis as JSON")
-    p.add_argument("--rrd", default=None, metavar="FILE.rrd", help="write a rerun recording of it")
-    p.add_argument("--plot", default=None, metavar="FILE.png", help="write a picture of it")
+    p.add_argument(
+        "--rrd", type=path, default=None, metavar="FILE.rrd", help="write a rerun recording of it"
+    )
+    p.add_argument(
+        "--plot", type=path, default=None, metavar="FILE.png", help="write a picture of it"
+    )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
 

@@ -13,6 +13,7 @@ from planner.cli._common import (
     add_limits_argument,
     integer,
     number,
+    path,
     print_json,
     with_limits,
 )
@@ -82,10 +83,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "handover", help=HELP, description=HELP, epilog=EPILOG, formatter_class=HelpFormatter
     )
-    p.add_argument("file", metavar="FILE", help="problem file (.toml) with a [helper_arm]")
+    p.add_argument(
+        "file", type=path, metavar="FILE", help="problem file (.toml) with a [helper_arm]"
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_limits_argument(p)
-    p.add_argument("--plot", metavar="FILE.png", default=None, help="write a picture")
+    p.add_argument("--plot", type=path, metavar="FILE.png", default=None, help="write a picture")
     p.add_argument(
         "--samples",
         type=integer,
@@ -105,6 +108,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--trajectory",
+        type=path,
         metavar="OUT",
         default=None,
         help="plan both arms' motion (the helper to the hold, then the working arm in) and "

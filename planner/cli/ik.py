@@ -18,6 +18,7 @@ from planner.cli._common import (
     console,
     finite_vector,
     number,
+    path,
     print_json,
     robot_from_args,
     target_point,
@@ -151,7 +152,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--solver", choices=("auto", "ipopt", "newton"), default="auto", help="NLP solver"
     )
     s.add_argument("--json", action="store_true", help="print the rows as JSON")
-    s.add_argument("--plot", metavar="FILE.png", help="save a plot of error against offset")
+    s.add_argument(
+        "--plot", type=path, metavar="FILE.png", help="save a plot of error against offset"
+    )
     s.add_argument("--force", action="store_true", help="replace existing output files")
     s.set_defaults(run=run_sweep)
 

@@ -15,6 +15,7 @@ from planner.cli._common import (
     console,
     finite_vector,
     number,
+    path,
     print_json,
     robot_from_args,
 )
@@ -151,10 +152,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="DEG",
         help="desk map: the plot's contour [deg] (default 5)",
     )
-    p.add_argument("--plot", metavar="FILE.png", help="save the map as a heat map")
+    p.add_argument("--plot", type=path, metavar="FILE.png", help="save the map as a heat map")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the map as JSON")
-    out.add_argument("--npz", metavar="FILE", help="save the arrays to an .npz file")
+    out.add_argument("--npz", type=path, metavar="FILE", help="save the arrays to an .npz file")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(run=run)
 

@@ -20,6 +20,7 @@ from planner.cli._common import (
     finite_vector,
     integer,
     number,
+    path,
     print_json,
     problem_work,
     shell_lines,
@@ -156,7 +157,7 @@ _FAR_WORLD_M = 10.0
 
 
 def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", metavar="FILE", help="problem file (.toml)")
+    p.add_argument("file", type=path, metavar="FILE", help="problem file (.toml)")
     p.add_argument("--target", metavar="NAME", help="which target (default: the first)")
     add_limits_argument(p)
     g = p.add_argument_group("trajectory")
@@ -266,7 +267,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     _add_plan_arguments(p)
     o = p.add_argument_group("output")
-    o.add_argument("--out", metavar="PATH", help="write the trajectory: .csv, .json or .npz")
+    o.add_argument(
+        "--out", type=path, metavar="PATH", help="write the trajectory: .csv, .json or .npz"
+    )
     o.add_argument(
         "--fps",
         type=number,
@@ -276,6 +279,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     o.add_argument(
         "--lerobot",
+        type=path,
         metavar="DIR",
         help="write the plan as a LeRobot v3.0 dataset folder (one episode)",
     )
@@ -297,10 +301,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="write a bimanual SO follower dataset (bi_so_follower) with the plan on this arm",
     )
-    o.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording (the rerun extra)")
-    o.add_argument("--plot", metavar="FILE.png", help="picture of the key frames (PNG)")
+    o.add_argument(
+        "--rrd", type=path, metavar="FILE.rrd", help="write a rerun recording (the rerun extra)"
+    )
+    o.add_argument("--plot", type=path, metavar="FILE.png", help="picture of the key frames (PNG)")
     o.add_argument(
         "--drive-plot",
+        type=path,
         metavar="FILE.png",
         help="top-down picture of a LeKiwi drive, the keep-outs and the landing spread (PNG)",
     )

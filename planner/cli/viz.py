@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, integer, robot_from_args
+from planner.cli._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    integer,
+    path,
+    robot_from_args,
+)
 from planner.cli.commands import command_help
 from planner.errors import InputError
 
@@ -50,7 +56,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "viz", help=VIZ_HELP, description=VIZ_HELP, epilog=VIZ_EPILOG, formatter_class=HelpFormatter
     )
     p.add_argument(
-        "problem", nargs="?", default=None, metavar="FILE", help="a problem file (.toml) to show"
+        "problem",
+        nargs="?",
+        type=path,
+        default=None,
+        metavar="FILE",
+        help="a problem file (.toml) to show",
     )
     add_robot_arguments(p)
     p.add_argument(

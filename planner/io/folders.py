@@ -29,6 +29,11 @@ def check_output_folder(
     way, or the folder exists (without ``force``; with it, unless it holds ``marker`` or
     nothing)."""
     p = Path(path).expanduser()
+    if p.name in ("", ".."):  # ".", "..", "/", "a/..": a folder that has no name of its own
+        raise InputError(
+            f"{what} {str(path)[:200]!r} names no folder of its own (the folder itself can "
+            "be neither made nor replaced); give the new folder's name, such as ./my_dataset"
+        )
     parent = p.parent if str(p.parent) else Path(".")
     if path_kind(parent)[0] != "folder":
         raise InputError(f"{what} {str(parent)[:200]!r} does not exist (create it first)")
@@ -70,8 +75,17 @@ def output_folder(
         os.chmod(tmp, 0o777 & ~_umask())
         if p.exists():
             old = Path(tempfile.mkdtemp(dir=tmp.parent, prefix=f".{p.name}.old."))
-            os.rename(p, old / "d")
-            os.rename(tmp, p)
+            try:
+                os.rename(p, old / "d")
+            except OSError:  # the old folder stays where it is; no empty folder beside it
+                old.rmdir()
+                raise
+            try:
+                os.rename(tmp, p)
+            except OSError:  # the old folder goes back
+                os.rename(old / "d", p)
+                old.rmdir()
+                raise
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.rename(tmp, p)
