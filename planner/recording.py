@@ -86,10 +86,13 @@ def _recording(path: str | os.PathLike, name: str, force: bool):
             os.unlink(tmp)
 
 
-def _columns(rr, frames: np.ndarray, fps: float) -> list:
+def _columns(rr, frames: np.ndarray, times: np.ndarray) -> list:
+    """The two timelines: the frame index and the time [s] of each frame (a dataset's
+    recorded timestamps, not frame / fps: info.json's fps may disagree with them, and the
+    diagnosis's times are the timestamps)."""
     return [
         rr.TimeColumn("frame", sequence=np.asarray(frames, dtype=np.int64)),
-        rr.TimeColumn("time", duration=np.asarray(frames, dtype=np.float64) / float(fps)),
+        rr.TimeColumn("time", duration=np.asarray(times, dtype=np.float64)),
     ]
 
 
@@ -102,10 +105,12 @@ def arm_points(robot, q: np.ndarray) -> np.ndarray:
     return P
 
 
-def _log_arm(rr, rec, prefix: str, robot, q: np.ndarray, frames: np.ndarray, fps: float) -> None:
+def _log_arm(
+    rr, rec, prefix: str, robot, q: np.ndarray, frames: np.ndarray, times: np.ndarray
+) -> None:
     P = arm_points(robot, q).astype(np.float32)
     n, k = P.shape[0], P.shape[1]
-    idx = _columns(rr, frames, fps)
+    idx = _columns(rr, frames, times)
     rec.send_columns(
         f"{prefix}/arm/links",
         indexes=idx,
@@ -119,10 +124,12 @@ def _log_arm(rr, rec, prefix: str, robot, q: np.ndarray, frames: np.ndarray, fps
     rec.log(f"{prefix}/tool_path", rr.LineStrips3D([P[:, -1]], colors=[[40, 40, 40]]), static=True)
 
 
-def _scalars(rr, rec, entity: str, values: np.ndarray, frames: np.ndarray, fps: float) -> None:
+def _scalars(
+    rr, rec, entity: str, values: np.ndarray, frames: np.ndarray, times: np.ndarray
+) -> None:
     v = np.asarray(values, dtype=np.float64)
     rec.send_columns(
-        entity, indexes=_columns(rr, frames, fps), columns=rr.Scalars.columns(scalars=v)
+        entity, indexes=_columns(rr, frames, times), columns=rr.Scalars.columns(scalars=v)
     )
 
 
@@ -202,7 +209,7 @@ def record_plan(path, sm, traj, table, request, *, force: bool = False) -> Path:
     with _recording(path, f"plan-{request.target.name}", force) as (rr, rec):
         _log_scene(rr, rec, sm.scene)
         _log_task(rr, rec, "base", request.task.position, request.task.approach)
-        _log_arm(rr, rec, "base", robot, table.q, frames, table.fps)
+        _log_arm(rr, rec, "base", robot, table.q, frames, table.timestamp)
         _, axes = robot.fk_position_axis(table.q)
         q_goal = np.asarray(traj.q_goal)
         p_g, a_g = robot.fk_position_axis(q_goal)
@@ -217,8 +224,8 @@ def record_plan(path, sm, traj, table, request, *, force: bool = False) -> Path:
         err = np.degrees(
             np.arctan2(np.linalg.norm(np.cross(axes, required), axis=1), axes @ required)
         )
-        _scalars(rr, rec, "plot/approach_error_deg", err, frames, table.fps)
-        _scalars(rr, rec, "plot/gripper", table.gripper, frames, table.fps)
+        _scalars(rr, rec, "plot/approach_error_deg", err, frames, table.timestamp)
+        _scalars(rr, rec, "plot/gripper", table.gripper, frames, table.timestamp)
     return Path(path)
 
 
@@ -242,7 +249,6 @@ def record_diagnosis(path, robot, dataset, diagnosis, scene=None, *, force: bool
     from planner.lerobot import tool_track
 
     d = diagnosis
-    fps = dataset.info.fps
     positions, axes = tool_track(robot, dataset.q)
     err_deg = np.degrees(d.approach.distance(axes))
     pos_mm = np.linalg.norm(positions - d.point_m, axis=1) * 1000.0
@@ -255,10 +261,10 @@ def record_diagnosis(path, robot, dataset, diagnosis, scene=None, *, force: bool
         ):
             sl = slice(int(a), int(b))
             prefix = f"episodes/{ep.index:06d}"
-            frames = np.asarray(ep.frame_index)
-            _log_arm(rr, rec, f"{prefix}/base", robot, dataset.q[sl], frames, fps)
-            _scalars(rr, rec, f"{prefix}/plot/approach_error_deg", err_deg[sl], frames, fps)
-            _scalars(rr, rec, f"{prefix}/plot/position_error_mm", pos_mm[sl], frames, fps)
+            frames, t = np.asarray(ep.frame_index), np.asarray(ep.timestamp)
+            _log_arm(rr, rec, f"{prefix}/base", robot, dataset.q[sl], frames, t)
+            _scalars(rr, rec, f"{prefix}/plot/approach_error_deg", err_deg[sl], frames, t)
+            _scalars(rr, rec, f"{prefix}/plot/position_error_mm", pos_mm[sl], frames, t)
             p, ax = np.asarray(e.tool_point_m), np.asarray(e.approach_axis)
             colour = {"fine": [40, 160, 60], "compensating": [230, 160, 30]}.get(
                 e.verdict, [220, 40, 40]

@@ -114,3 +114,39 @@ def test_diagnosis_recording(so101, tmp_path, capsys):
         assert "TextDocument" in entities[f"{prefix}/verdict"]
         assert rows[f"{prefix}/plot/position_error_mm"] == len(ep.q)
     assert "Arrows3D" in entities["/base/grasp/required_axis"]
+
+
+def test_diagnosis_recording_times_are_the_timestamps(so101, tmp_path, monkeypatch):
+    """The recording's time axis was frame_index / info.json's fps: with an fps that
+    disagrees with the recorded timestamps (10 written, 30 Hz recorded) it ran three times
+    too slow, while the diagnosis's times (t (s)) are the timestamps."""
+    import rerun as rr
+
+    c = pan_axis_point(so101)
+    point = np.array([c[0] + 0.30, c[1], 0.15])
+    radial = radial_axis(so101, point)
+    episodes, _ = target_episodes(so101, point, radial, [(radial, None, "fine")])
+    root = write_dataset(tmp_path / "ds", so101, episodes, fps=30)
+    info = json.loads((root / "meta" / "info.json").read_text())
+    info["fps"] = 10
+    (root / "meta" / "info.json").write_text(json.dumps(info))
+    task = tmp_path / "t.toml"
+    vec = ", ".join(repr(float(v)) for v in point)
+    ax = ", ".join(repr(float(v)) for v in radial)
+    task.write_text(
+        f'robot = "so101"\n[[targets]]\nname = "g"\npoint = [{vec}]\n'
+        f'approach = {{ kind = "axis_free_roll", axis = [{ax}] }}\ntolerance_deg = 3\ntolerance_mm = 5\n'
+    )
+    durations = []
+    real = rr.TimeColumn
+
+    def time_column(name, **kw):
+        if "duration" in kw:
+            durations.append(np.asarray(kw["duration"], dtype=float))
+        return real(name, **kw)
+
+    monkeypatch.setattr(rr, "TimeColumn", time_column)
+    rrd = tmp_path / "d.rrd"
+    assert main(["diagnose", str(root), "--task", str(task), "--rrd", str(rrd)]) == 0
+    last = (len(episodes[0].q) - 1) / 30.0
+    assert durations and all(d.max() == pytest.approx(last, abs=1e-6) for d in durations)
