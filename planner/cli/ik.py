@@ -18,6 +18,7 @@ from planner.cli._common import (
     console,
     finite_vector,
     number,
+    path,
     print_json,
     robot_from_args,
     target_point,
@@ -83,7 +84,8 @@ def _add_weights(p: argparse.ArgumentParser) -> None:
         type=number,
         metavar=("WP", "WA"),
         default=None,
-        help="weights of position [1/m^2] and approach-axis error (default 1000 1)",
+        help="weights of position [1/m^2] and approach-axis error, each from 1e-9 to 1e6 "
+        "(default 1000 1)",
     )
 
 
@@ -150,7 +152,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--solver", choices=("auto", "ipopt", "newton"), default="auto", help="NLP solver"
     )
     s.add_argument("--json", action="store_true", help="print the rows as JSON")
-    s.add_argument("--plot", metavar="FILE.png", help="save a plot of error against offset")
+    s.add_argument(
+        "--plot", type=path, metavar="FILE.png", help="save a plot of error against offset"
+    )
     s.add_argument("--force", action="store_true", help="replace existing output files")
     s.set_defaults(run=run_sweep)
 

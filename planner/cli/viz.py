@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planner.cli._common import HelpFormatter, add_robot_arguments, integer, robot_from_args
+from planner.cli._common import (
+    HelpFormatter,
+    add_robot_arguments,
+    integer,
+    path,
+    robot_from_args,
+)
 from planner.cli.commands import command_help
 from planner.errors import InputError
 
@@ -50,7 +56,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "viz", help=VIZ_HELP, description=VIZ_HELP, epilog=VIZ_EPILOG, formatter_class=HelpFormatter
     )
     p.add_argument(
-        "problem", nargs="?", default=None, metavar="FILE", help="a problem file (.toml) to show"
+        "problem",
+        nargs="?",
+        type=path,
+        default=None,
+        metavar="FILE",
+        help="a problem file (.toml) to show",
     )
     add_robot_arguments(p)
     p.add_argument(
@@ -60,7 +71,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--host",
         default="127.0.0.1",
         metavar="ADDR",
-        help="address to listen on (default 127.0.0.1: this machine only)",
+        help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0: every "
+        "interface)",
     )
     p.add_argument(
         "--allow-origin",
@@ -97,6 +109,11 @@ def open_app(args: argparse.Namespace):
         robot = robot_from_args(args)
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port must be an integer from 0 to 65535, got {args.port}")
+    if not args.host.strip():  # an unset shell variable: it listened on every interface
+        raise InputError(
+            "--host is empty, which would listen on every interface; give --host 127.0.0.1 "
+            "(the default: this machine only) or --host 0.0.0.0 (every interface)"
+        )
     try:
         check_port(args.host, args.port)
         return VizApp(
