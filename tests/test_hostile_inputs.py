@@ -513,3 +513,12 @@ def test_a_failed_folder_swap_leaves_the_old_folder_and_nothing_else(tmp_path, m
         (tmp / "new").write_text("new")
     assert (target / "meta" / "info.json").read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+
+
+@pytest.mark.parametrize("flag", ["--pre-grasp-mm", "--retreat-mm"])
+@pytest.mark.parametrize("value", ["1e-300", "0.5"])
+def test_a_straight_line_under_a_millimetre_is_refused(tmp_path, flag, value):
+    """--pre-grasp-mm 1e-300 planned an approach of no length, whose 'axis over the last
+    20 mm' read 0.0000 deg without meaning anything."""
+    argv = ["trajectory", str(PROBLEMS / "stack_blocks.toml"), flag, value]
+    _refused(argv, tmp_path, flag, "at least 1 mm")

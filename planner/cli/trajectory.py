@@ -56,6 +56,8 @@ from planner.trajectory.export import MAX_FPS, check_output_path
 from planner.trajectory.settings import MAX_PHASE_S
 from planner.trajectory.task import MAX_LINE_M
 
+MIN_LINE_MM = 1.0  # the shortest straight approach or retreat [mm]
+
 HELP = command_help("trajectory")
 EPILOG = f"""\
 examples:
@@ -166,14 +168,15 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=number,
         default=20.0,
         metavar="MM",
-        help="length of the straight approach, back along the approach axis (default 20)",
+        help="length of the straight approach, back along the approach axis (default 20, "
+        "at least 1)",
     )
     g.add_argument(
         "--retreat-mm",
         type=number,
         default=None,
         metavar="MM",
-        help="straight retreat after the grasp (default: none)",
+        help="straight retreat after the grasp (default: none; at least 1)",
     )
     g.add_argument(
         "--approach-s",
@@ -329,12 +332,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _positive(
-    value: float | None, what: str, allow_none: bool = False, at_most: float = math.inf
+    value: float | None,
+    what: str,
+    allow_none: bool = False,
+    at_most: float = math.inf,
+    at_least: float = 0.0,
+    why: str = "",
 ) -> float | None:
     if value is None and allow_none:
         return None
     if value is None or not math.isfinite(value) or value <= 0:
         raise InputError(f"{what} must be > 0, got {value}")
+    if value < at_least:
+        raise InputError(f"{what} must be at least {at_least:g}{why}, got {value:g}")
     if value > at_most:
         raise InputError(f"{what} must be at most {at_most:g}, got {value:g}")
     return value
@@ -380,8 +390,18 @@ def _plan(args: argparse.Namespace):
     if not 1 <= args.samples <= MAX_LANDING_SAMPLES:  # about 2 kB a sample
         raise InputError(f"--samples must be from 1 to {MAX_LANDING_SAMPLES:,}, got {args.samples}")
     line_mm = 1000.0 * MAX_LINE_M
-    pre = _positive(args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm)
-    retreat = _positive(args.retreat_mm, "--retreat-mm", allow_none=True, at_most=line_mm)
+    short = " mm (a shorter straight line is nothing to check)"
+    pre = _positive(
+        args.pre_grasp_mm, "--pre-grasp-mm", at_most=line_mm, at_least=MIN_LINE_MM, why=short
+    )
+    retreat = _positive(
+        args.retreat_mm,
+        "--retreat-mm",
+        allow_none=True,
+        at_most=line_mm,
+        at_least=MIN_LINE_MM,
+        why=short,
+    )
     settings = PlannerSettings(
         speed_fraction=args.speed_fraction,
         approach_duration=_positive(
