@@ -522,3 +522,23 @@ def test_a_straight_line_under_a_millimetre_is_refused(tmp_path, flag, value):
     20 mm' read 0.0000 deg without meaning anything."""
     argv = ["trajectory", str(PROBLEMS / "stack_blocks.toml"), flag, value]
     _refused(argv, tmp_path, flag, "at least 1 mm")
+
+
+def test_dropped_frames_are_noted(tmp_path):
+    """frame_index 0..19 then 25..29: the frames there are are judged, and the gap is said
+    (it was accepted without a word)."""
+    pytest.importorskip("pyarrow")
+
+    def drop(table):
+        keep = [i for i in range(len(table)) if not 20 <= i < 25]
+        return table.take(keep)
+
+    def fewer(info):
+        info["total_frames"] = 25
+
+    _dataset(tmp_path, edit_info=fewer, edit_table=drop)
+    result, out, err = _run(["diagnose", "ds", "--task", "task.toml"], tmp_path)
+    assert result in (0, 1), err
+    notes = [line for line in err.splitlines() if ": note: " in line and "frame_index" in line]
+    assert len(notes) == 1, err
+    assert "jumps from 19 to 25" in notes[0] and "5 frames" in notes[0], notes[0]

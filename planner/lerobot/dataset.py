@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import re
 import string
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +39,7 @@ from planner.lerobot.calibration import Calibration
 from planner.lerobot.errors import DatasetError, MissingDependency
 from planner.lerobot.robot_types import BIMANUAL_ARMS
 from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
-from planner.model import Robot, radians_hint
+from planner.model import ConventionNote, Robot, radians_hint
 from planner.model.mixups import RADIANS_BOUND
 
 __all__ = [
@@ -796,6 +797,20 @@ def read_dataset(
         i = int(np.flatnonzero(same)[0])
         raise DatasetError(
             f"{info.root}: frame {int(fr[i])} of episode {int(ep[i])} appears more than once"
+        )
+    gaps = np.flatnonzero((np.diff(ep) == 0) & (np.diff(fr) > 1))
+    if gaps.size:
+        # dropped frames: the diagnosis judges the frames there are, on their timestamps
+        i = int(gaps[0])
+        lost = int(np.sum(np.diff(fr)[gaps] - 1))
+        more = f", and {gaps.size - 1} more gaps" if gaps.size > 1 else ""
+        warnings.warn(
+            ConventionNote(
+                f"{info.root}: episode {int(ep[i])}'s frame_index jumps from {int(fr[i])} to "
+                f"{int(fr[i + 1])}{more} ({lost} frames in all are not in the data files); "
+                "the frames there are are judged, on their timestamps"
+            ),
+            stacklevel=2,
         )
     if episodes is None and info.total_frames is not None and ep.shape[0] != info.total_frames:
         # frames lost from a data file (or metadata from another recording): a diagnosis
