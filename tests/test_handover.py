@@ -204,9 +204,82 @@ def test_no_hand_over_says_why():
     assert plan.status == "infeasible"
     assert not plan.feasible
     assert plan.reason.startswith("out of the helper's reach")
-    assert "mm beyond its longest reach" in plan.reason
+    assert "mm out of it" in plan.reason
     d = plan.to_dict("x.toml")
     assert d["helper"]["q_deg"] is None and d["part_pose"] is None
+
+
+GAP_TOL_M = 1e-5  # the planner's reach gap against the independent search [m]
+
+
+def test_reach_gap_equals_an_independent_search(reference_dir):
+    """How far out of reach handover_out_of_reach.toml leaves its target, against a
+    search that shares nothing with the planner: the test suite's own URDF reader and FK
+    on the reference SO-101 description, the file read with tomllib, SciPy's SLSQP over
+    both arms' ten joints (within the URDF's limits) from seeded random starts, both
+    grasp variants, the table not counted (the part is well above it at the answer, so
+    the planner's figure, which keeps the part above the table, is the same). The
+    scan's sphere test put it at 11 mm; the arms leave 2.48 mm."""
+    import tomllib
+
+    from scipy.optimize import minimize
+
+    from planner.handover import reach_gap
+
+    path = PROBLEMS / "handover_out_of_reach.toml"
+    setup = handover_setup(load_problem(path))
+    scans = [handover_seeds(setup, g) for g in setup.grasps]
+    assert not any(sc.in_reach for sc in scans)
+    starts = [(g, q) for g, sc in zip(setup.grasps, scans, strict=True) for q in sc.nearest_holds]
+    gap = reach_gap(setup, starts)
+    assert gap is not None
+
+    urdf = read_urdf(reference_dir / "so101/so101_new_calib.urdf")
+    names = ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"]
+    lo = np.array([urdf.joints[n].lower for n in names] * 2)
+    hi = np.array([urdf.joints[n].upper for n in names] * 2)
+
+    def tools(Q):
+        frames = urdf.link_frames({n: Q[:, i] for i, n in enumerate(names)}, len(Q))
+        return frames["gripper_frame_link"]
+
+    data = tomllib.loads(path.read_text())
+    base = np.array([data["helper_arm"]["base"]["x"], data["helper_arm"]["base"]["y"], 0.0])
+    assert data["helper_arm"]["base"]["yaw_deg"] == 0.0
+    held = data["workpieces"]["hub"]["held_by_helper"]
+    target = np.array(data["targets"][0]["point"])
+    z = np.array(held["approach"], dtype=float)
+    rng = np.random.default_rng(0)
+    best = math.inf
+    for sign in (1.0, -1.0):
+        x = sign * np.array(held["jaw"], dtype=float)
+        R_part_tool = np.column_stack([x, np.cross(z, x), z])
+        local = R_part_tool.T @ (target - np.array(held["point"]))  # in the helper's tool
+
+        def squared(V, local=local):
+            Th, Tw = tools(V[:, :5]), tools(V[:, 5:])
+            t = Th[:, :3, :3] @ local + Th[:, :3, 3] + base
+            return np.sum((Tw[:, :3, 3] - t) ** 2, axis=1)
+
+        def f(v, squared=squared):
+            return float(squared(v[None])[0])
+
+        def jac(v, squared=squared, h=1e-7):
+            g = squared(np.vstack([v, v + h * np.eye(10)]))
+            return (g[1:] - g[0]) / h
+
+        for _ in range(6):
+            r = minimize(
+                f,
+                rng.uniform(lo, hi),
+                jac=jac,
+                method="SLSQP",
+                bounds=list(zip(lo, hi, strict=True)),
+                options={"ftol": 1e-16, "maxiter": 300},
+            )
+            best = min(best, math.sqrt(max(float(r.fun), 0.0)))
+    assert abs(gap.distance_m - best) <= GAP_TOL_M
+    assert abs(gap.distance_m - 0.00248) <= 5e-5  # the figure the reason prints, 2.5 mm
 
 
 def test_grasp_error_figures(solved):

@@ -13,6 +13,8 @@ spreads.
 - :mod:`~planner.handover.seeds`: :func:`handover_seeds`, starts from the arms' structure.
 - :mod:`~planner.handover.cell`: :func:`build_cell`, both arms in one MuJoCo model.
 - :mod:`~planner.handover.robustness`: :func:`grasp_robustness`.
+- :mod:`~planner.handover.reach`: :func:`reach_gap`, how far out of reach the targets
+  stay when no hold brings them in.
 - :mod:`~planner.handover.solve`: :func:`plan_handover`, all of it.
 - :mod:`~planner.handover.dense`: :func:`dense_search`, the grid over the helper's joints
   the NLP is measured against.
@@ -27,6 +29,13 @@ from planner.handover.nlp import (
     HandoverNLP,
     build_handover_nlp,
     margin_objective,
+)
+from planner.handover.reach import (
+    REACH_IPOPT_OPTIONS,
+    ReachGap,
+    ReachNLP,
+    build_reach_nlp,
+    reach_gap,
 )
 from planner.handover.result import HANDOVER_STATUSES, HandoverPlan, HandoverTarget, Residual
 from planner.handover.robustness import GraspRobustness, grasp_robustness
@@ -55,6 +64,7 @@ __all__ = [
     "HANDOVER_STATUSES",
     "MAX_HANDOVER_TARGETS",
     "MAX_HELD_OBSTACLES",
+    "REACH_IPOPT_OPTIONS",
     "W_CLEARANCE",
     "ArmSpheres",
     "DenseResult",
@@ -65,12 +75,15 @@ __all__ = [
     "HandoverPlan",
     "HandoverSetup",
     "HandoverTarget",
+    "ReachGap",
+    "ReachNLP",
     "Residual",
     "Seed",
     "SeedScan",
     "arm_spheres",
     "build_cell",
     "build_handover_nlp",
+    "build_reach_nlp",
     "dense_search",
     "grasp_robustness",
     "grasp_variants",
@@ -82,6 +95,7 @@ __all__ = [
     "perturbed_grasps",
     "plan_handover",
     "rank_seeds",
+    "reach_gap",
     "rpy_deg_of",
     "solve_nlp",
     "sphere_centres",

@@ -14,7 +14,7 @@ working arm's reach, and maps the best of them through the working arm's exact I
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,6 +31,7 @@ _GRID = (6, 4, 4, 4)  # helper pan, lift, elbow, wrist_flex samples
 _ROLLS = 30
 _EDGE = 0.08  # grid samples stay this fraction of each range inside the limits
 _REACH_SLACK = 0.03  # starts keep every target this fraction of the longest reach inside it
+_NEAREST = 6  # holds kept for the reach measurement when none is in reach
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,12 @@ class SeedScan:
             arm's longest reach over the scan (0 when some hold puts every target in
             reach).
         best_plane_error_rad: the smallest plane error among holds in reach (inf if none).
+        nearest_holds: (K, 5) [rad] when no hold is in reach, the holds (part above the
+            table, well apart) whose targets came nearest the sphere, nearest first: the
+            starts of :func:`planner.handover.reach_gap`, which measures how far out of
+            reach the targets really are (the sphere is a quick test for starts, not
+            the arm's reach: it is off by millimetres where the pan turns the shoulder
+            away from where the sphere was measured).
     """
 
     seeds: tuple[Seed, ...]
@@ -72,6 +79,7 @@ class SeedScan:
     in_reach: int
     closest_reach_m: float
     best_plane_error_rad: float
+    nearest_holds: np.ndarray = field(default_factory=lambda: np.empty((0, 5)))
 
 
 _REACH: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
@@ -124,6 +132,19 @@ def _plane_error(setup: HandoverSetup, T_wp: np.ndarray) -> tuple[np.ndarray, np
     return err, excess
 
 
+def _nearest(Q, excess, allowed, lo, hi) -> np.ndarray:
+    """(K, 5) the allowed holds of least excess, each at least 15 % of a joint's range
+    from those before it in some joint (distinct starts, not one basin K times)."""
+    span = hi - lo
+    picked: list[int] = []
+    for i in np.argsort(np.where(allowed, excess, np.inf)):
+        if not allowed[i] or len(picked) == _NEAREST:
+            break
+        if all(np.abs((Q[i] - Q[j]) / span).max() > 0.15 for j in picked):
+            picked.append(int(i))
+    return Q[picked].copy().reshape(-1, 5)
+
+
 def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 8) -> SeedScan:
     """Starts for the hand-over NLP with one grasp variant (see the module docstring).
 
@@ -150,7 +171,7 @@ def handover_seeds(setup: HandoverSetup, grasp: Grasp, keep: int = 8) -> SeedSca
     in_reach = int(ok.sum())
     closest = float(max(0.0, excess[low >= 0.0].min())) if (low >= 0.0).any() else math.inf
     if not in_reach:
-        return SeedScan((), len(Q), 0, closest, math.inf)
+        return SeedScan((), len(Q), 0, closest, math.inf, _nearest(Q, excess, low >= 0.0, lo, hi))
     # the best roll of each cell, then the best cells
     cells = np.where(ok, err, np.inf).reshape(-1, _ROLLS)
     best_roll = np.argmin(cells, axis=1)

@@ -37,6 +37,7 @@ from planner.handover.nlp import (
     setup_nlp,
     setup_parameters,
 )
+from planner.handover.reach import reach_gap
 from planner.handover.result import HandoverPlan, HandoverTarget, Residual, SolverFigures
 from planner.handover.robustness import grasp_robustness
 from planner.handover.seeds import Seed, handover_seeds, working_reach
@@ -64,6 +65,7 @@ _MAX_TRIES = 9  # starts tried at most (three per answer asked for, if more)
 _PROBES = 3  # starts tried without the arms' clearance when none converged, for the reason
 _POSITION_CHECK_M = 1e-6
 _FEASIBLE_G = 1e-6
+_IN_REACH_M = 1e-5  # a reach gap this small is the reach NLP's tolerance, not a gap
 
 
 def _joint_margin(robot, q) -> float:
@@ -544,17 +546,30 @@ def _unverified_reason(moved, hex_, d_min: float) -> str:
 
 def _why_not(setup: HandoverSetup, scans, seeds, starts: int, d_min: float) -> str:
     if not any(sc.in_reach for sc in scans):
-        closest = min(sc.closest_reach_m for sc in scans)
         holds = sum(sc.holds for sc in scans)
-        where = (
-            f"the nearest of {holds} holds scanned leaves a target {1000 * closest:.0f} mm "
-            "beyond its longest reach"
-            if math.isfinite(closest)
-            else "no hold keeps the helper and the part above the table"
-        )
+        starts = [
+            (g, q) for g, sc in zip(setup.grasps, scans, strict=True) for q in sc.nearest_holds
+        ]
+        gap = reach_gap(setup, starts)
+        if gap is None:
+            return (
+                "out of the helper's reach: no hold of the helper puts every target on the "
+                f"part inside the working arm's reach (no hold of the {holds} scanned keeps "
+                "the helper and the part above the table)"
+            )
+        if gap.distance_m <= _IN_REACH_M:
+            return (
+                "no start found: the scan's quick reach test (a sphere about the working "
+                f"arm's shoulder) passed none of {holds} holds, but a hold brings every "
+                "target within the working arm's reach (the arms' joints within their "
+                "limits, the part above the table); the planner had no start near it"
+            )
         return (
             "out of the helper's reach: no hold of the helper puts every target on the part "
-            f"inside the working arm's reach ({where})"
+            "inside the working arm's reach; the best hold leaves a target "
+            f"{1000 * gap.distance_m:.1f} mm out of it (both arms' joints within their "
+            "limits and the part above the table; the approach and the arms' collisions "
+            "not counted)"
         )
     if not seeds:
         return (
