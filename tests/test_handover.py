@@ -285,15 +285,20 @@ def test_reach_gap_equals_an_independent_search(reference_dir):
 def test_grasp_error_figures(solved):
     """The linearised worst case bounds what the Monte Carlo run sees open loop (within
     the second-order term of a turn of error_deg: 1 %), and re-aiming never does worse
-    than holding the plan, for the approach."""
+    than holding the plan, for the approach of a target with the roll free. (With a jaw
+    line it can: re-aimed, the tool point is on the moved target and five joints pay for
+    it in the axis or the jaw, while open loop it misses by millimetres.)"""
     setup, plan = solved
     r = plan.robustness
     assert r is not None and r.samples == 40
     for lin, p95 in zip(r.linear_position_mm, r.open_loop_position_p95_mm, strict=True):
         assert p95 <= 1.01 * lin + 1e-9
-    for a_ol, a_re in zip(r.open_loop_approach_p95_deg, r.reaimed_approach_p95_deg, strict=True):
+    for a_ol, a_re, s in zip(
+        r.open_loop_approach_p95_deg, r.reaimed_approach_p95_deg, setup.part_sets, strict=True
+    ):
         assert a_ol <= r.linear_approach_deg * 1.01 + 1e-9
-        assert a_re <= a_ol + 1e-6
+        if s.jaw is None:
+            assert a_re <= a_ol + 1e-6
     assert 0.0 <= r.open_loop_success <= r.reaimed_success <= 1.0
 
 
@@ -378,3 +383,43 @@ def test_cell_clearances_of_a_batch_equal_one_by_one():
     want = np.array([cell.clearance(qw, qh)[0] for qw, qh in zip(Qw, Qh, strict=True)])
     assert np.array_equal(got, want)
     assert (want < 0).any() and (want > 0.05).any()
+
+
+P95_TOL_DEG = 1e-6  # the Monte Carlo percentiles against the same draws solved here [deg]
+
+
+def test_grasp_error_honours_the_jaw_line():
+    """A target with a required jaw line (the USB stick's jaws close vertically): open loop
+    and re-aimed, the Monte Carlo figures count the larger of the approach and jaw errors,
+    as the rest of the hand-over does. Re-aimed, against best_jaw_pose with its full
+    search (the global weighted solves too) on the same draws; the approach alone, the
+    figure before, is several times smaller there."""
+    from planner.handover import grasp_robustness, perturbed_grasps
+    from planner.ik import best_jaw_pose, jaw_error_rad
+
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    plan = plan_handover(setup, samples=0)
+    grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+    (t_plan,) = [t for t in plan.targets if t.moved]
+    qw = np.asarray(t_plan.q)[None]
+    samples = 8
+    rob = grasp_robustness(setup, grasp, plan.q_helper, qw, samples=samples, seed=5)
+    T_tool = setup.T_world_helper @ setup.helper.fk(plan.q_helper)
+    arm = planar_arm(setup.working)
+    reaimed, axis_only, open_loop = [], [], []
+    for T in perturbed_grasps(grasp, samples, 5):
+        (t,) = [r for r in setup.resolve(T_tool @ T) if r.index == setup.part_targets[0]]
+        assert t.approach.jaw is not None
+        ex = best_approach(arm, t.point, t.approach)
+        jp = best_jaw_pose(setup.working, t.point, t.approach, 0.0, exact=ex, seeds=[qw[0]])
+        assert jp is not None and jp.position_error_m <= POS_TOL_M
+        reaimed.append(math.degrees(jp.error_rad))
+        axis_only.append(math.degrees(ex.error_rad))
+        axis = setup.working.fk_position_axis(qw[0])[1]
+        e = max(float(t.approach.distance(axis)), jaw_error_rad(setup.working, qw[0], t.approach))
+        open_loop.append(math.degrees(e))
+    assert abs(rob.reaimed_approach_p95_deg[0] - np.percentile(reaimed, 95)) <= P95_TOL_DEG
+    assert abs(rob.open_loop_approach_p95_deg[0] - np.percentile(open_loop, 95)) <= P95_TOL_DEG
+    assert np.percentile(reaimed, 95) >= 2.0 * np.percentile(axis_only, 95)
+    tol = t_plan.tolerance_deg
+    assert rob.reaimed_success == pytest.approx(np.mean(np.array(reaimed) <= tol), abs=1e-12)

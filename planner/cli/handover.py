@@ -38,7 +38,8 @@ arms within their limits and apart, with the largest joint margins and clearance
 starts from holds where each approach comes out radial or top-down for the working arm,
 solves a CasADi NLP (IPOPT) from the best in turn until one converges, and checks the
 answer with both arms' models and the working arm's exact IK. The grasp error is then spread through both arms
-(linearised, and a seeded Monte Carlo run: open loop, and re-aimed with exact IK).
+(linearised, and a seeded Monte Carlo run: open loop, and re-aimed with exact IK;
+with a jaw line, the larger of the approach and jaw errors).
 
 JSON: one object with file, status (optimal | not_robust | infeasible | unverified),
 feasible, reason, workpiece, helper (side, q_deg and q_start_deg by LeRobot motor name,

@@ -10,7 +10,12 @@ in approach (linearised). The Monte Carlo run draws grasps within the error
 forward kinematics at the planned hold, and measures, per target, (a) the working arm's
 planned configuration against the moved target (open loop: what the arm does if nobody
 looks) and (b) the working arm's exact IK at the moved target (re-aimed: what it can do
-if the part's pose is measured), within the target's tolerances or not.
+if the part's pose is measured), within the target's tolerances or not. Where a target
+requires a jaw line, both count its error the way the rest of the hand-over does
+(:attr:`planner.handover.Residual.error_rad`, the larger of the approach and jaw errors):
+open loop the planned configuration's, re-aimed the best pose for both with the tool point
+on the moved target (:func:`planner.ik.best_jaw_pose`, from the planned configuration and
+the exact analysis' branches).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from planner.analytic import planar_arm
 from planner.approach import best_approaches
 from planner.handover.grasp import Grasp, perturbed_grasps
 from planner.handover.setup import HandoverSetup
+from planner.ik import best_jaw_pose, jaw_error_rad
 
 __all__ = ["GraspRobustness", "grasp_robustness"]
 
@@ -38,10 +44,12 @@ class GraspRobustness:
         linear_approach_deg: worst-case approach error, linearised (= error_deg).
         samples, seed: the Monte Carlo run.
         open_loop_position_p95_mm, open_loop_approach_p95_deg: (M,) 95th percentiles of
-            the planned configuration's errors against the moved targets.
+            the planned configuration's errors against the moved targets (the approach
+            error, or with a jaw line the larger of the approach and jaw errors).
         open_loop_success: fraction of draws with every target within tolerance, open loop.
         reaimed_approach_p95_deg: (M,) 95th percentile of the exact-IK approach error at
-            the moved targets.
+            the moved targets (with a jaw line: the larger of the approach and jaw errors
+            of the best pose for both).
         reaimed_success: fraction of draws with every target within tolerance after
             re-aiming with exact IK.
     """
@@ -133,20 +141,32 @@ def grasp_robustness(
     P = np.empty((samples * M, 3))
     sets = []
     tol = []
+    qw = np.asarray(q_working, dtype=float).reshape(M, 5)
     for k in range(samples):
         resolved = setup.resolve(T_tool @ Ts[k])
         for m, ti in enumerate(setup.part_targets):
             t = resolved[ti]
             ol_p[k, m] = 1000.0 * float(np.linalg.norm(pos_w[m] - t.point))
-            ol_a[k, m] = math.degrees(float(t.approach.distance(axis_w[m])))
+            e = float(t.approach.distance(axis_w[m]))
+            if t.approach.jaw is not None:
+                e = max(e, jaw_error_rad(setup.working, qw[m], t.approach))
+            ol_a[k, m] = math.degrees(e)
             ol_ok[k] &= ol_p[k, m] <= t.tolerance_mm and ol_a[k, m] <= t.tolerance_deg
             P[k * M + m] = t.point
             sets.append(t.approach)
             tol.append(t.tolerance_deg)
-    exact = best_approaches(planar_arm(setup.working), P, sets, seeds=False)
-    re_a = np.array(
-        [math.degrees(e.error_rad) if e.reachable else math.inf for e in exact]
-    ).reshape(samples, M)
+    jawed = [i for i, s in enumerate(sets) if s.jaw is not None]
+    # the branches' configurations are starts of the jaw-pose search
+    exact = best_approaches(planar_arm(setup.working), P, sets, seeds=bool(jawed))
+    re = [e.error_rad if e.reachable else math.inf for e in exact]
+    for i in jawed:
+        jp = None
+        if exact[i].reachable:
+            jp = best_jaw_pose(
+                setup.working, P[i], sets[i], 0.0, exact=exact[i], seeds=[qw[i % M]], search=False
+            )
+        re[i] = math.inf if jp is None else jp.error_rad
+    re_a = np.degrees(np.array(re)).reshape(samples, M)
     re_ok = (re_a <= np.array(tol).reshape(samples, M)).all(axis=1)
     return GraspRobustness(
         error_mm=1000.0 * grasp.error_m,

@@ -162,6 +162,7 @@ def best_jaw_pose(
     exact: ExactApproach | None = None,
     seeds=(),
     tie_rad: float = _SAME_RAD,
+    search: bool = True,
 ) -> JawPose | None:
     """The configuration whose larger error (tool axis to the set, jaw line to the one
     required) is least, with the tool point within ``radius_m`` of ``point`` (on it when
@@ -177,6 +178,11 @@ def best_jaw_pose(
         tie_rad: answers within this of the least error count as equally good; of those,
             the one furthest from the joint limits is returned (a trajectory's goal takes
             0.01 deg: a goal at a limit can leave no straight line into it).
+        search: also start from the global weighted solve with the jaw term, both ways
+            round (two :func:`planner.ik.solve_ik` calls). False starts from ``seeds``
+            and the exact analysis' branches alone: for many targets near one whose
+            answer is known (the grasp-error draws of a hand-over re-aimed from the
+            planned configuration), where those starts found the same answer.
     """
     from planner.ik.solve import solve_ik  # the global weighted solve, for the seeds
 
@@ -193,10 +199,11 @@ def best_jaw_pose(
     member = aset.axis
     if exact is not None and exact.axis is not None:
         member = aset.nearest(np.asarray(exact.axis, dtype=float))
-    for sign in (1.0, -1.0):
+    for sign in (1.0, -1.0) if search else ():
         jaw = sign * aset.jaw_for(member)
         one = ApproachSet.single(member, jaw=jaw)
         start.append(np.asarray(solve_ik(robot, p, one, roll_weight=1.0).q, dtype=float))
+    start = _distinct(start)
     exact_pose = _exact_from(robot, p, aset, start)
     if exact_pose is not None:  # errors of zero, to rounding: the minimum, found without IPOPT
         return exact_pose
@@ -213,6 +220,17 @@ def best_jaw_pose(
         return None
     _, q, ok = best
     return _pose(robot, p, aset, q, ok)
+
+
+def _distinct(start: list[np.ndarray]) -> list[np.ndarray]:
+    """The starts without repeats (the exact analysis lists a branch's configuration once
+    per root it came from): the same start gives the same answer, so a repeat only costs
+    its IPOPT runs."""
+    out: list[np.ndarray] = []
+    for q in start:
+        if not any(np.array_equal(q, o) for o in out):
+            out.append(q)
+    return out
 
 
 def _margin(robot: Robot, q) -> float:
