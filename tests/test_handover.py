@@ -221,7 +221,6 @@ def test_reach_gap_equals_an_independent_search(reference_dir):
     the planner's figure, which keeps the part above the table, is the same). The
     scan's sphere test put it at 11 mm; the arms leave 2.48 mm."""
     import tomllib
-
     from scipy.optimize import minimize
 
     from planner.handover import reach_gap

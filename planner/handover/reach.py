@@ -198,7 +198,9 @@ def reach_gap(setup: HandoverSetup, starts: list[tuple[Grasp, np.ndarray]]) -> R
         )
         d0 = _distance(setup, grasp, qh, qw)
         x0 = np.concatenate([qh, qw.reshape(-1), [d0 * d0]])
-        sol = nlp.solver(x0=np.clip(x0, lbx, ubx), p=par, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        sol = nlp.solver(
+            x0=np.clip(x0, lbx, ubx), p=par, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg
+        )
         runs += 1
         converged += bool(nlp.solver.stats().get("success", False))
         x = np.clip(np.array(sol["x"]).reshape(-1), lbx, ubx)
