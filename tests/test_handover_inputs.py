@@ -9,18 +9,8 @@ import numpy as np
 import pytest
 from placement_helpers import problem_from, toml_data
 
-from planner.handover.robustness import _p95
 from planner.model import UnitsWarning
 from planner.problem.held import helper_start
-
-
-def test_p95_of_errors_with_re_aims_out_of_reach_is_inf_without_a_warning():
-    a = np.array([[1.0, 2.0], [np.inf, 3.0], [np.inf, 4.0], [2.0, 5.0]])
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        p = _p95(a)
-    assert p[0] == np.inf
-    assert p[1] == pytest.approx(np.percentile(a[:, 1], 95))
 
 
 def test_helper_start_that_looks_like_radians_is_said():

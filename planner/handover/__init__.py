@@ -13,6 +13,8 @@ spreads.
 - :mod:`~planner.handover.seeds`: :func:`handover_seeds`, starts from the arms' structure.
 - :mod:`~planner.handover.cell`: :func:`build_cell`, both arms in one MuJoCo model.
 - :mod:`~planner.handover.robustness`: :func:`grasp_robustness`.
+- :mod:`~planner.handover.brackets`: :func:`bracketed_figures`, the Monte Carlo run's
+  success rate and percentiles with only the draws that decide them solved exactly.
 - :mod:`~planner.handover.reach`: :func:`reach_gap`, how far out of reach the targets
   stay when no hold brings them in.
 - :mod:`~planner.handover.solve`: :func:`plan_handover`, all of it.
@@ -20,6 +22,7 @@ spreads.
   the NLP is measured against.
 """
 
+from planner.handover.brackets import BracketedFigures, bracketed_figures
 from planner.handover.cell import HandoverCell, build_cell
 from planner.handover.dense import DenseResult, dense_search, hold_objective
 from planner.handover.grasp import Grasp, grasp_variants, perturbed_grasps
@@ -67,6 +70,7 @@ __all__ = [
     "REACH_IPOPT_OPTIONS",
     "W_CLEARANCE",
     "ArmSpheres",
+    "BracketedFigures",
     "DenseResult",
     "Grasp",
     "GraspRobustness",
@@ -81,6 +85,7 @@ __all__ = [
     "Seed",
     "SeedScan",
     "arm_spheres",
+    "bracketed_figures",
     "build_cell",
     "build_handover_nlp",
     "build_reach_nlp",

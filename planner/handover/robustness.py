@@ -15,7 +15,12 @@ requires a jaw line, both count its error the way the rest of the hand-over does
 (:attr:`planner.handover.Residual.error_rad`, the larger of the approach and jaw errors):
 open loop the planned configuration's, re-aimed the best pose for both with the tool point
 on the moved target (:func:`planner.ik.best_jaw_pose`, from the planned configuration and
-the exact analysis' branches).
+the exact analysis' branches). That pose is solved only for the draws that decide the
+success rate and the percentile (:func:`planner.handover.bracketed_figures`), each draw
+bracketed from below by the exact analysis' certified bound on the approach error alone
+and from above by a few batched Newton poses on the target
+(:func:`planner.ik.jaw_error_upper_bounds`): the figures are those of every draw solved,
+at a few solves instead of one per draw.
 """
 
 from __future__ import annotations
@@ -27,9 +32,10 @@ import numpy as np
 
 from planner.analytic import planar_arm
 from planner.approach import best_approaches
+from planner.handover.brackets import bracketed_figures
 from planner.handover.grasp import Grasp, perturbed_grasps
 from planner.handover.setup import HandoverSetup
-from planner.ik import best_jaw_pose, jaw_error_rad
+from planner.ik import best_jaw_pose, jaw_error_rad, jaw_error_upper_bounds
 
 __all__ = ["GraspRobustness", "grasp_robustness"]
 
@@ -155,19 +161,22 @@ def grasp_robustness(
             P[k * M + m] = t.point
             sets.append(t.approach)
             tol.append(t.tolerance_deg)
-    jawed = [i for i, s in enumerate(sets) if s.jaw is not None]
     # the branches' configurations are starts of the jaw-pose search
-    exact = best_approaches(planar_arm(setup.working), P, sets, seeds=bool(jawed))
-    re = [e.error_rad if e.reachable else math.inf for e in exact]
-    for i in jawed:
-        jp = None
-        if exact[i].reachable:
-            jp = best_jaw_pose(
-                setup.working, P[i], sets[i], 0.0, exact=exact[i], seeds=[qw[i % M]], search=False
-            )
-        re[i] = math.inf if jp is None else jp.error_rad
-    re_a = np.degrees(np.array(re)).reshape(samples, M)
-    re_ok = (re_a <= np.array(tol).reshape(samples, M)).all(axis=1)
+    exact = best_approaches(
+        planar_arm(setup.working), P, sets, seeds=any(s.jaw is not None for s in sets)
+    )
+    lower, upper = _reaimed_brackets(setup, P, sets, exact, qw)
+
+    def solve(k: int, m: int) -> float:
+        i = k * M + m
+        jp = best_jaw_pose(
+            setup.working, P[i], sets[i], 0.0, exact=exact[i], seeds=[qw[m]], search=False
+        )
+        return math.inf if jp is None else math.degrees(jp.error_rad)
+
+    re = bracketed_figures(
+        lower.reshape(samples, M), upper.reshape(samples, M), np.reshape(tol, (samples, M)), solve
+    )
     return GraspRobustness(
         error_mm=1000.0 * grasp.error_m,
         error_deg=math.degrees(grasp.error_rad),
@@ -178,15 +187,37 @@ def grasp_robustness(
         open_loop_position_p95_mm=tuple(float(v) for v in np.percentile(ol_p, 95, axis=0)),
         open_loop_approach_p95_deg=tuple(float(v) for v in np.percentile(ol_a, 95, axis=0)),
         open_loop_success=float(ol_ok.mean()),
-        reaimed_approach_p95_deg=tuple(float(v) for v in _p95(re_a)),
-        reaimed_success=float(re_ok.mean()),
+        reaimed_approach_p95_deg=tuple(float(v) for v in re.percentile),
+        reaimed_success=re.success,
     )
 
 
-def _p95(a: np.ndarray) -> np.ndarray:
-    """95th percentile per column of errors that may be inf (a re-aim out of reach): inf
-    where the percentile falls among them (numpy's interpolation gives inf - inf = nan,
-    with a RuntimeWarning on stderr)."""
-    with np.errstate(invalid="ignore"):
-        p = np.percentile(a, 95, axis=0)
-    return np.where(np.isnan(p), np.inf, p)
+def _reaimed_brackets(setup: HandoverSetup, P, sets, exact, qw: np.ndarray):
+    """Bounds [deg] on each draw's re-aimed error, (N,) each. Roll free, the exact
+    analysis' error (lower = upper). With a jaw line, below the certified bound on the
+    approach error alone (the larger of axis and jaw errors is never less, with the tool
+    point on the target) and above the error of the best of a few batched Newton poses on
+    the target (:func:`planner.ik.jaw_error_upper_bounds`, from the planned configuration
+    and the exact branches, the starts of :func:`planner.ik.best_jaw_pose`). Out of reach,
+    inf."""
+    M = len(qw)
+    lower = np.array([e.error_rad if e.reachable else math.inf for e in exact])
+    upper = lower.copy()
+    jawed = [
+        i
+        for i, (s, e) in enumerate(zip(sets, exact, strict=True))
+        if s.jaw is not None and e.reachable
+    ]
+    if jawed:
+        starts = [[qw[i % M], *exact[i].seeds] for i in jawed]
+        lower[jawed] = [max(exact[i].lower_bound_rad - _SLACK_RAD, 0.0) for i in jawed]
+        upper[jawed] = jaw_error_upper_bounds(
+            setup.working, P[jawed], [sets[i] for i in jawed], starts
+        )
+    return np.degrees(lower), np.degrees(upper)
+
+
+_SLACK_RAD = 1e-9
+"""[rad] The lower bounds lowered by this: the jaw pose's tool point is on the target to
+IPOPT's tolerance, not exactly, so its axis error may fall short of the exact bound by a
+rounding."""

@@ -22,6 +22,7 @@ __all__ = [
     "build_ik_nlp",
     "exact_position_answers",
     "jaw_error_rad",
+    "jaw_error_upper_bounds",
     "solve_ik",
     "solve_ik_batch",
 ]
@@ -30,7 +31,12 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(
     __name__,
     {
-        "planner.ik.jaw": ("JawPose", "best_jaw_pose", "jaw_error_rad"),
+        "planner.ik.jaw": (
+            "JawPose",
+            "best_jaw_pose",
+            "jaw_error_rad",
+            "jaw_error_upper_bounds",
+        ),
         "planner.ik.nlp": ("IPOPT_OPTIONS", "build_ik_nlp"),
         "planner.ik.result": ("DEFAULT_WEIGHTS", "IKBatch", "IKResult"),
         "planner.ik.solve": (

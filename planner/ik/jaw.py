@@ -34,7 +34,13 @@ from planner.approach import ApproachSet, ExactApproach
 from planner.errors import InputError
 from planner.model import Robot
 
-__all__ = ["JAW_IPOPT_OPTIONS", "JawPose", "best_jaw_pose", "jaw_error_rad"]
+__all__ = [
+    "JAW_IPOPT_OPTIONS",
+    "JawPose",
+    "best_jaw_pose",
+    "jaw_error_rad",
+    "jaw_error_upper_bounds",
+]
 
 _SOLVERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -127,6 +133,97 @@ def _newton_on_target(robot: Robot, p, aset: ApproachSet, Q, axis, jaw) -> list[
     out, _, _ = newton(robot, np.asarray(Q, dtype=float), p, axis, jaw, 1.0, 1.0, 1.0)
     poses = [_pose(robot, p, aset, q, True) for q in np.clip(out, robot.lower, robot.upper)]
     return [jp for jp in poses if jp.position_error_m <= _ON_TARGET_M]
+
+
+_BOUND_ROLL_WEIGHTS = (0.1, 0.316, 1.0, 3.16, 10.0)
+"""Jaw-to-axis weight ratios of the least-squares poses in :func:`jaw_error_upper_bounds`:
+their answers lie along the trade-off between the two errors, and the best of five comes
+within about 1 % of the least larger error on the shipped hand-over draws."""
+
+_BOUND_POSITION_WEIGHT = 1e4
+"""The position weight of those least-squares poses (relative to 1 on the axis chord)."""
+
+
+def jaw_error_upper_bounds(robot: Robot, points, sets, starts) -> np.ndarray:
+    """Upper bounds [rad] on the least larger error (axis or jaw) with the tool point on
+    each target, from a few batched Newton poses: cheap next to :func:`best_jaw_pose`.
+
+    From every start and both signs of the jaw line (a line), Newton on
+    ``1e4 |p - p*|^2 + |a - a*|^2 + w |x - x*|^2`` for each weight ratio w in
+    :data:`_BOUND_ROLL_WEIGHTS`, then on ``|p - p*|^2`` alone to put the tool point on the
+    target. Any configuration within the limits with the tool point on the target (2e-9 m)
+    bounds the least error from above, measured as :class:`JawPose` measures it (the set's
+    ``distance`` and :func:`jaw_error_rad`); a point with no such answer gets inf. a* is the
+    member of the set nearest the start's tool axis. The bound is raised by
+    best_jaw_pose's default ``tie_rad`` (1e-7 rad): of the answers within that of the least
+    it finds, it returns the one furthest from the joint limits.
+
+    Args:
+        robot: the arm.
+        points: (N, 3) target tool points [m], base frame.
+        sets: N approach sets, each with a ``jaw``.
+        starts: N sequences of (5,) starting configurations [rad] (the planned
+            configuration, the exact analysis' branches).
+
+    Returns:
+        (N,) the least larger error found per point, plus the tie [rad] (inf where no
+        answer is on the target).
+    """
+    from planner.ik.solve import newton
+
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(sets) != len(P) or len(starts) != len(P):
+        raise InputError(f"{len(P)} points need as many approach sets and start lists")
+    if any(a.jaw is None for a in sets):
+        raise InputError("jaw_error_upper_bounds needs approach sets with a jaw line")
+    rows, Q0 = [], []
+    for k, st in enumerate(starts):
+        for q in _distinct([np.asarray(s, dtype=float) for s in st]):
+            rows.append(k)
+            Q0.append(np.clip(q, robot.lower, robot.upper))
+    bound = np.full(len(P), np.inf)
+    if not rows:
+        return bound
+    rows_a, Q0_a = np.array(rows), np.array(Q0)
+    T0 = robot.fk(Q0_a)
+    A = np.array([sets[k].nearest(a) for k, a in zip(rows, T0[:, :3, 2], strict=True)])
+    X = np.array([sets[k].jaw_for(a) for k, a in zip(rows, A, strict=True)])
+    X *= np.where(np.sum(X * T0[:, :3, 0], axis=1) < 0, -1.0, 1.0)[:, None]
+    rows_a, Q0_a = np.concatenate([rows_a, rows_a]), np.concatenate([Q0_a, Q0_a])
+    A, X = np.concatenate([A, A]), np.concatenate([X, -X])
+    Pr = P[rows_a]
+    for w in _BOUND_ROLL_WEIGHTS:
+        Q, _, _ = newton(robot, Q0_a, Pr, A, X, _BOUND_POSITION_WEIGHT, 1.0, w, 30)
+        Q, _, _ = newton(robot, Q, Pr, A, X, 1.0, 0.0, 0.0, 20)
+        Q = np.clip(Q, robot.lower, robot.upper)
+        T = robot.fk(Q)
+        e = np.where(
+            np.linalg.norm(T[:, :3, 3] - Pr, axis=1) <= _ON_TARGET_M,
+            _larger_errors(T, [sets[k] for k in rows_a], A, X),
+            np.inf,
+        )
+        np.minimum.at(bound, rows_a, e)
+    return bound + _SAME_RAD
+
+
+def _angle(u: np.ndarray, v: np.ndarray, line: bool = False) -> np.ndarray:
+    """Angles [rad] between the rows of u and v (N, 3), as ``atan2(|u x v|, u . v)``
+    (exact down to the smallest angles); between lines (at most 90 deg) when ``line``."""
+    c = np.sum(u * v, axis=1)
+    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.abs(c) if line else c)
+
+
+def _larger_errors(T: np.ndarray, sets, A: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """The larger of the axis and jaw errors [rad] of the tool poses T (N, 4, 4), as
+    :func:`_pose` measures them. For a single-axis set the member is the axis whatever the
+    tool axis and the jaw wanted is fixed, so the rows A and X (N, 3) of the targets are
+    the set's axis and jaw (up to sign) and the angles are taken in one go; other sets
+    row by row."""
+    e = np.maximum(_angle(T[:, :3, 2], A), _angle(T[:, :3, 0], X, line=True))
+    for i, aset in enumerate(sets):
+        if not aset.is_single_axis:
+            e[i] = max(float(aset.distance(T[i, :3, 2])), _jaw_error_at(T[i], aset))
+    return e
 
 
 def _solver(robot: Robot, exact: bool):
