@@ -204,23 +204,100 @@ def test_no_hand_over_says_why():
     assert plan.status == "infeasible"
     assert not plan.feasible
     assert plan.reason.startswith("out of the helper's reach")
-    assert "mm beyond its longest reach" in plan.reason
+    assert "mm out of it" in plan.reason
     d = plan.to_dict("x.toml")
     assert d["helper"]["q_deg"] is None and d["part_pose"] is None
+
+
+GAP_TOL_M = 1e-5  # the planner's reach gap against the independent search [m]
+
+
+def test_reach_gap_equals_an_independent_search(reference_dir):
+    """How far out of reach handover_out_of_reach.toml leaves its target, against a
+    search that shares nothing with the planner: the test suite's own URDF reader and FK
+    on the reference SO-101 description, the file read with tomllib, SciPy's SLSQP over
+    both arms' ten joints (within the URDF's limits) from seeded random starts, both
+    grasp variants, the table not counted (the part is well above it at the answer, so
+    the planner's figure, which keeps the part above the table, is the same). The
+    scan's sphere test put it at 11 mm; the arms leave 2.48 mm."""
+    import tomllib
+    from scipy.optimize import minimize
+
+    from planner.handover import reach_gap
+
+    path = PROBLEMS / "handover_out_of_reach.toml"
+    setup = handover_setup(load_problem(path))
+    scans = [handover_seeds(setup, g) for g in setup.grasps]
+    assert not any(sc.in_reach for sc in scans)
+    starts = [(g, q) for g, sc in zip(setup.grasps, scans, strict=True) for q in sc.nearest_holds]
+    gap = reach_gap(setup, starts)
+    assert gap is not None
+
+    urdf = read_urdf(reference_dir / "so101/so101_new_calib.urdf")
+    names = ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"]
+    lo = np.array([urdf.joints[n].lower for n in names] * 2)
+    hi = np.array([urdf.joints[n].upper for n in names] * 2)
+
+    def tools(Q):
+        frames = urdf.link_frames({n: Q[:, i] for i, n in enumerate(names)}, len(Q))
+        return frames["gripper_frame_link"]
+
+    data = tomllib.loads(path.read_text())
+    base = np.array([data["helper_arm"]["base"]["x"], data["helper_arm"]["base"]["y"], 0.0])
+    assert data["helper_arm"]["base"]["yaw_deg"] == 0.0
+    held = data["workpieces"]["hub"]["held_by_helper"]
+    target = np.array(data["targets"][0]["point"])
+    z = np.array(held["approach"], dtype=float)
+    rng = np.random.default_rng(0)
+    best = math.inf
+    for sign in (1.0, -1.0):
+        x = sign * np.array(held["jaw"], dtype=float)
+        R_part_tool = np.column_stack([x, np.cross(z, x), z])
+        local = R_part_tool.T @ (target - np.array(held["point"]))  # in the helper's tool
+
+        def squared(V, local=local):
+            Th, Tw = tools(V[:, :5]), tools(V[:, 5:])
+            t = Th[:, :3, :3] @ local + Th[:, :3, 3] + base
+            return np.sum((Tw[:, :3, 3] - t) ** 2, axis=1)
+
+        def f(v, squared=squared):
+            return float(squared(v[None])[0])
+
+        def jac(v, squared=squared, h=1e-7):
+            g = squared(np.vstack([v, v + h * np.eye(10)]))
+            return (g[1:] - g[0]) / h
+
+        for _ in range(6):
+            r = minimize(
+                f,
+                rng.uniform(lo, hi),
+                jac=jac,
+                method="SLSQP",
+                bounds=list(zip(lo, hi, strict=True)),
+                options={"ftol": 1e-16, "maxiter": 300},
+            )
+            best = min(best, math.sqrt(max(float(r.fun), 0.0)))
+    assert abs(gap.distance_m - best) <= GAP_TOL_M
+    assert abs(gap.distance_m - 0.00248) <= 5e-5  # the figure the reason prints, 2.5 mm
 
 
 def test_grasp_error_figures(solved):
     """The linearised worst case bounds what the Monte Carlo run sees open loop (within
     the second-order term of a turn of error_deg: 1 %), and re-aiming never does worse
-    than holding the plan, for the approach."""
+    than holding the plan, for the approach of a target with the roll free. (With a jaw
+    line it can: re-aimed, the tool point is on the moved target and five joints pay for
+    it in the axis or the jaw, while open loop it misses by millimetres.)"""
     setup, plan = solved
     r = plan.robustness
     assert r is not None and r.samples == 40
     for lin, p95 in zip(r.linear_position_mm, r.open_loop_position_p95_mm, strict=True):
         assert p95 <= 1.01 * lin + 1e-9
-    for a_ol, a_re in zip(r.open_loop_approach_p95_deg, r.reaimed_approach_p95_deg, strict=True):
+    for a_ol, a_re, s in zip(
+        r.open_loop_approach_p95_deg, r.reaimed_approach_p95_deg, setup.part_sets, strict=True
+    ):
         assert a_ol <= r.linear_approach_deg * 1.01 + 1e-9
-        assert a_re <= a_ol + 1e-6
+        if s.jaw is None:
+            assert a_re <= a_ol + 1e-6
     assert 0.0 <= r.open_loop_success <= r.reaimed_success <= 1.0
 
 
@@ -305,3 +382,43 @@ def test_cell_clearances_of_a_batch_equal_one_by_one():
     want = np.array([cell.clearance(qw, qh)[0] for qw, qh in zip(Qw, Qh, strict=True)])
     assert np.array_equal(got, want)
     assert (want < 0).any() and (want > 0.05).any()
+
+
+P95_TOL_DEG = 1e-6  # the Monte Carlo percentiles against the same draws solved here [deg]
+
+
+def test_grasp_error_honours_the_jaw_line():
+    """A target with a required jaw line (the USB stick's jaws close vertically): open loop
+    and re-aimed, the Monte Carlo figures count the larger of the approach and jaw errors,
+    as the rest of the hand-over does. Re-aimed, against best_jaw_pose with its full
+    search (the global weighted solves too) on the same draws; the approach alone, the
+    figure before, is several times smaller there."""
+    from planner.handover import grasp_robustness, perturbed_grasps
+    from planner.ik import best_jaw_pose, jaw_error_rad
+
+    setup = handover_setup(load_problem(PROBLEMS / "handover_usb_side_socket.toml"))
+    plan = plan_handover(setup, samples=0)
+    grasp = setup.grasps[1] if plan.jaw_reversed else setup.grasps[0]
+    (t_plan,) = [t for t in plan.targets if t.moved]
+    qw = np.asarray(t_plan.q)[None]
+    samples = 8
+    rob = grasp_robustness(setup, grasp, plan.q_helper, qw, samples=samples, seed=5)
+    T_tool = setup.T_world_helper @ setup.helper.fk(plan.q_helper)
+    arm = planar_arm(setup.working)
+    reaimed, axis_only, open_loop = [], [], []
+    for T in perturbed_grasps(grasp, samples, 5):
+        (t,) = [r for r in setup.resolve(T_tool @ T) if r.index == setup.part_targets[0]]
+        assert t.approach.jaw is not None
+        ex = best_approach(arm, t.point, t.approach)
+        jp = best_jaw_pose(setup.working, t.point, t.approach, 0.0, exact=ex, seeds=[qw[0]])
+        assert jp is not None and jp.position_error_m <= POS_TOL_M
+        reaimed.append(math.degrees(jp.error_rad))
+        axis_only.append(math.degrees(ex.error_rad))
+        axis = setup.working.fk_position_axis(qw[0])[1]
+        e = max(float(t.approach.distance(axis)), jaw_error_rad(setup.working, qw[0], t.approach))
+        open_loop.append(math.degrees(e))
+    assert abs(rob.reaimed_approach_p95_deg[0] - np.percentile(reaimed, 95)) <= P95_TOL_DEG
+    assert abs(rob.open_loop_approach_p95_deg[0] - np.percentile(open_loop, 95)) <= P95_TOL_DEG
+    assert np.percentile(reaimed, 95) >= 2.0 * np.percentile(axis_only, 95)
+    tol = t_plan.tolerance_deg
+    assert rob.reaimed_success == pytest.approx(np.mean(np.array(reaimed) <= tol), abs=1e-12)
