@@ -96,11 +96,11 @@ BAD = [
     # millimetres for metres, named at their own key (the solve used to blame a target)
     (
         TEXT.replace("base = { x = 0.0, y = 0.40,", "base = { x = 0.0, y = 400,"),
-        "helper_arm.base: 0 400 0 puts its distance from the robot base at 400.0 m",
+        "helper_arm.base: the helper's base 0 400 0 is 400.0 m from the robot base",
     ),
     (
         TEXT.replace("point = [0.0, -0.03, 0.06]", "point = [0.0, -30, 60]"),
-        "workpieces.hub.held_by_helper.point: 0 -30 60 puts the grasp point's distance",
+        "workpieces.hub.held_by_helper.point: the grasp point 0 -30 60 is 67.1 m from the part's",
     ),
     (
         TEXT.replace("error_mm = 2.0", "error_mm = 6000"),

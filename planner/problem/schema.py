@@ -482,7 +482,7 @@ class HeldByHelper(_Table):
     @field_validator("point")
     @classmethod
     def _near(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
-        _within_helper_reach(v, "the grasp point's distance from the part's origin")
+        _within_helper_reach(v, "the grasp point", "the part's origin")
         return v
 
     def T_part_tool(self, jaw_sign: float = 1.0) -> np.ndarray:
@@ -785,21 +785,18 @@ class HelperBase(_Table):
 
     @model_validator(mode="after")
     def _near(self) -> HelperBase:
-        _within_helper_reach((self.x, self.y, self.z), "its distance from the robot base")
+        _within_helper_reach((self.x, self.y, self.z), "the helper's base", "the robot base")
         return self
 
 
-def _within_helper_reach(v, what: str) -> None:
-    """A one-line error for a helper position farther than MAX_HELPER_M (millimetres,
-    most likely)."""
-    d = math.sqrt(sum(float(x) ** 2 for x in v))
-    if d > MAX_HELPER_M:
-        shown = " ".join(f"{float(x):g}" for x in v)
-        metres = " ".join(f"{float(x) / 1000:g}" for x in v)
-        raise _fail(
-            f"{shown} puts {what} at {d:.1f} m (at most {MAX_HELPER_M:g} m); positions are in "
-            f"metres: are these millimetres? ({metres} in metres)"
-        )
+def _within_helper_reach(v, what: str, origin: str) -> None:
+    """A one-line error for a helper position farther than MAX_HELPER_M from ``origin``
+    (millimetres, most likely)."""
+    far = millimetres_hint(
+        v, math.sqrt(sum(float(x) ** 2 for x in v)), what, origin=origin, bound_m=MAX_HELPER_M
+    )
+    if far is not None:
+        raise _fail(far)
 
 
 _FILE_KEYS = ("tool_frame", "base_frame", "tool_axis", "joint_names", "zero", "zero_offsets_deg")
