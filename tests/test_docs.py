@@ -233,9 +233,21 @@ def _outputs(command: str) -> list[str]:
     return [tokens[i + 1] for i, t in enumerate(tokens[:-1]) if t in flags]
 
 
+def _tree(root: Path) -> dict[str, tuple[int, int]]:
+    """Every file under root with its modification time and size."""
+    out = {}
+    for folder, _dirs, files in os.walk(root):
+        for name in files:
+            st = os.stat(os.path.join(folder, name), follow_symlinks=False)
+            out[os.path.join(folder, name)] = (st.st_mtime_ns, st.st_size)
+    return out
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("group", sorted(RUN), ids=sorted(RUN))
 def test_commands_run_twice(group, tmp_path):
+    """Every command the docs print runs as printed (the status they show), and a command
+    that writes files runs again over what it wrote."""
     if any("diagnose" in c or "--lerobot" in c for c, _ in RUN[group]):
         pytest.importorskip("pyarrow")
     if any("--rrd" in c for c, _ in RUN[group]):
@@ -246,7 +258,10 @@ def test_commands_run_twice(group, tmp_path):
         if command in done:  # shown again further down the page: it has run twice already
             continue
         done.add(command)
+        before = _tree(cwd)
         for attempt in ("first", "second"):
+            if attempt == "second" and _tree(cwd) == before:
+                break  # it wrote nothing: a second run would do the same work again
             result = subprocess.run(
                 ["bash", "-c", command],
                 cwd=cwd,
