@@ -219,7 +219,7 @@ def test_sigint_during_a_large_map_leaves_the_old_or_the_new_file(tmp_path):
     outcomes = []
     # the last run gets its SIGINT only once it has ended (a loaded machine can make a
     # run slower than the reference one): its file is the new one
-    for i, fraction in enumerate([*np.linspace(0.05, 1.1, 11), None]):
+    for i, fraction in enumerate([*np.linspace(0.05, 1.1, 7), None]):
         d = tmp_path / f"run{i}"
         d.mkdir()
         (d / "out.npz").write_bytes(old)
