@@ -542,3 +542,24 @@ def test_dropped_frames_are_noted(tmp_path):
     notes = [line for line in err.splitlines() if ": note: " in line and "frame_index" in line]
     assert len(notes) == 1, err
     assert "jumps from 19 to 25" in notes[0] and "5 frames" in notes[0], notes[0]
+
+
+@pytest.mark.parametrize("kind", ["folder", "loop", "fifo"])
+def test_an_info_json_that_is_no_file_is_named(tmp_path, kind):
+    """meta/info.json as a folder, a link to itself or a pipe was reported 'missing'."""
+    import os
+
+    meta = tmp_path / "ds" / "meta"
+    meta.mkdir(parents=True)
+    info = meta / "info.json"
+    if kind == "folder":
+        info.mkdir()
+    elif kind == "loop":
+        info.symlink_to("info.json")
+    else:
+        os.mkfifo(info)
+    (tmp_path / "task.toml").write_text(
+        'robot = "so101"\n[[targets]]\nname = "t"\npoint = [0.25, 0.0, 0.05]\n'
+        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
+    )
+    _refused(["diagnose", "ds", "--task", "task.toml"], tmp_path, "not a regular file")

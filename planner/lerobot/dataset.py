@@ -262,8 +262,14 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
     if kind != "folder":
         raise DatasetError(f"{r} is not a folder; a LeRobot dataset is a folder with {INFO_PATH}")
     info_file = r / INFO_PATH
-    if not info_file.is_file():
+    kind, detail = path_kind(info_file)
+    if kind == "missing":
         raise DatasetError(f"{r} is not a LeRobot dataset: {INFO_PATH} is missing")
+    if kind != "file":  # a folder, a pipe, a link to itself: not what lerobot writes
+        what = {"folder": "a folder", "other": "a device, pipe or socket"}.get(kind, detail)
+        raise DatasetError(
+            f"{info_file}: not a regular file ({what}); lerobot writes a JSON file there"
+        )
     _inside(r, info_file, INFO_PATH)
     try:
         info = parse_json(decode_utf8(read_bounded(info_file, MAX_INFO_BYTES, "an info.json")))
