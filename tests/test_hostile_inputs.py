@@ -563,3 +563,9 @@ def test_an_info_json_that_is_no_file_is_named(tmp_path, kind):
         'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
     )
     _refused(["diagnose", "ds", "--task", "task.toml"], tmp_path, "not a regular file")
+
+
+def test_an_empty_repo_id_is_refused(tmp_path):
+    """--repo-id '' fell back to the default name without a word."""
+    argv = ["trajectory", str(PROBLEMS / "stack_blocks.toml"), "--lerobot", "out", "--repo-id", ""]
+    _refused(argv, tmp_path, "--repo-id is empty")

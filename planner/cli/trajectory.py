@@ -710,6 +710,11 @@ def run(args: argparse.Namespace) -> int:
                 f"--fps must be a whole number for --lerobot (LeRobot stores it so), got {fps:g}"
             )
         check_dataset_folder(args.lerobot, args.force)
+        if args.repo_id is not None and not args.repo_id.strip():
+            raise InputError(
+                "--repo-id is empty (an unset shell variable?); give a name such as "
+                "me/pick_plan, or leave it out for local/<folder name>"
+            )
         repo_id = valid_repo_id(args.repo_id or f"local/{Path(args.lerobot).expanduser().name}")
     if args.rrd is not None:
         from planner.recording import check_rrd_path, require_rerun
