@@ -24,6 +24,7 @@ from placement_helpers import (
     rotate_polygon,
     rotate_xy,
     toml_data,
+    tomllib,
 )
 
 import planner.placement.program as program
@@ -241,6 +242,55 @@ def test_the_optimiser_beats_a_grid_over_the_same_variables(side):
     ev = fixture_merit(model, None, np.column_stack([X.ravel(), Y.ravel()]), T.ravel(), kappa)
     mine = fixture_merit(model, None, np.array([r.pose[:2]]), r.pose[2], kappa)
     assert float(mine["merit"][0]) >= float(ev["merit"].max()) - 1e-9
+
+
+# A large footprint (212 x 299 mm) among three keep-outs: at the scan's yaws (20 deg apart)
+# the footprint overlaps a keep-out wherever the socket is radial and mid-reach; a window of
+# a few degrees near -237 deg clears them all. Found by an audit against a dense grid.
+_WINDOW = """
+robot = "so101"
+[workpieces.wp]
+x = 0.32
+y = -0.03
+yaw_deg = -167.1551
+footprint = [[-0.106259, -0.149721], [0.106259, -0.149721], [0.106259, 0.149721],
+             [-0.106259, 0.149721]]
+[workpieces.wp.placement]
+region = [[0.15, -0.332123], [0.450527, -0.332123], [0.450527, 0.329707], [0.15, 0.329707]]
+keep_outs = [
+    [[0.32926, -0.188536], [0.346254, -0.091026], [0.251993, -0.074598], [0.234999, -0.172108]],
+    [[0.418226, -0.02622], [0.343566, 0.158643], [0.185034, 0.094617], [0.259694, -0.090246]],
+    [[0.416415, -0.267481], [0.49806, -0.256138], [0.478003, -0.111769], [0.396357, -0.123112]],
+]
+error_mm = 0.0
+error_deg = 2.0
+[[targets]]
+name = "plug_in"
+frame = "wp"
+point = [-0.033974, 0.169721, 0.102055]
+approach = { kind = "axis_free_roll", axis = [0.0, -1.0, 0.0] }
+tolerance_deg = 5.0
+tolerance_mm = 2.0
+[scene.table]
+height = 0.0
+region = [[-0.35, -0.6], [0.85, -0.6], [0.85, 0.6], [-0.35, 0.6]]
+"""
+_WINDOW_GRID = 0.105236
+"""The best merit of an independent judge over that file: the documented objective on a
+6 mm x 3 deg grid of poses (x, y, yaw), refined locally, every pose clear of the keep-outs,
+robust to the placement error, and exact by exact IK at the best one. Before the sweep
+the planner answered 0.0555 (a pose squeezed between two keep-outs)."""
+
+
+def test_a_narrow_yaw_window_clear_of_the_keep_outs_is_found(so101):
+    """The sweep's seeds: the answer is at least the judge's best grid pose (every grid
+    pose is a pose the planner could return: to 1e-6) and above it by no more than the
+    refined grid could hide (1 mm of margin: 1e-3)."""
+    problem = problem_from(tomllib.loads(_WINDOW), "window.toml")
+    r = place_fixture(problem, robot=so101)
+    assert r.status == "optimal"
+    assert _WINDOW_GRID - 1e-6 <= r.objective <= _WINDOW_GRID + 1e-3
+    assert all(t.within_tolerance for t in r.targets)
 
 
 def test_the_program_is_built_apart_and_its_rows_hold_at_its_solution(side):

@@ -565,13 +565,15 @@ def build_base_program(
 # ----------------------------------------------------------------------------- merit
 
 
-def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
+def base_merit(model: BaseModel, combo, b: np.ndarray, yaw, keep_outs: bool = True) -> dict:
     """The exact objective (maximised: minus the cost) and violations at base poses.
 
     Args:
         combo: the discrete choice, or None for the best option of each target and the
             best region piece at each pose.
         b: (N, 2) base centres [m]; yaw: (N,) [rad].
+        keep_outs: False leaves the keep-outs out (an upper bound on the merit, cheap
+            among many keep-outs).
     """
     b = np.atleast_2d(np.asarray(b, dtype=float))
     yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (len(b),)).copy()
@@ -640,7 +642,7 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw) -> dict:
     # farther than the radius from the centre: no overlap)
     keep = model.keep_outs
     rad = model.footprint_radius
-    idx = keep.near(b, rad)
+    idx = keep.near(b, rad) if keep_outs else ()
     if len(idx):
         d = keep.point_distances(b, idx)
         if len(b) > 1:  # near() of one point is already the test below
@@ -704,6 +706,17 @@ class BaseSearch:
                         yaws, model.current[2] + math.remainder(y - model.current[2], 2 * math.pi)
                     )
         return yaws
+
+    def sweep_yaws(self, step: float) -> np.ndarray:
+        """Yaws ``step`` [rad] apart over the circle."""
+        n = int(math.ceil(2 * math.pi / step))
+        return self.model.current[2] + np.linspace(-math.pi, math.pi, n, endpoint=False)
+
+    def merits(self, combo, points, yaws, keep_outs: bool = True):
+        """The exact merit and violation (:func:`base_merit`) at pan-axis positions c."""
+        model = self.model
+        ev = base_merit(model, combo, model.base_of(points, yaws), yaws, keep_outs)
+        return ev["merit"], ev["violation"]
 
     def scan_keys(self):
         yaws = self.scan_yaws()

@@ -22,7 +22,9 @@ The yaw is handled by sequential convex programming: ``R(theta_k + d) y ~ R_k y 
 y_k`` with a trust region on ``d``, the step accepted on the exact merit, then a final solve
 at the fixed yaw found, which has no linearisation error. A scan of fixed-yaw programs over
 the yaw range gives the starting yaws (solved in pairs from the highest of cheap upper
-bounds on their merit down, until no program left can change the seeds); the discrete
+bounds on their merit down, until no program left can change the seeds), and the scan's points turned through a fine
+grid of yaws and judged by the exact merit add the yaws between (a narrow window where a
+large footprint clears the keep-outs); the discrete
 choices (region piece, option per target: approach sign and interval) are enumerated in the
 scan, and the keep-out sides by best-first branch and bound at the chosen yaw. That
 search is the outer loop the base placement shares (:mod:`planner.placement.outer`);
@@ -660,6 +662,7 @@ def fixture_merit(
     origin: np.ndarray,
     theta,
     kappa: float,
+    keep_outs: bool = True,
 ) -> dict:
     """The exact objective and constraint violations at poses (vectorised).
 
@@ -669,6 +672,8 @@ def fixture_merit(
             best region piece at each pose (what a grid search over poses evaluates).
         origin: (N, 2) workpiece origins [m]; theta: (N,) yaws [rad].
         kappa: 1 robust, 0 nominal.
+        keep_outs: False leaves the keep-outs out (an upper bound on the merit, cheap
+            among many keep-outs).
 
     Returns:
         dict of (N,) arrays: ``merit`` (the objective less 1000 x the violations),
@@ -746,7 +751,7 @@ def fixture_merit(
     groups["region"] = np.maximum(0, reg)
     # keep-outs: separating-axis gap of each footprint piece
     clr = ep + eth * model.footprint_radius
-    owners, gaps = _keep_out_gaps(model, o, th, clr)
+    owners, gaps = _keep_out_gaps(model, o, th, clr) if keep_outs else ((), None)
     if len(owners):
         short = np.maximum(0.0, clr - gaps)
         for j in np.nonzero(short.max(axis=0) > 0)[0]:  # keep-outs clear everywhere add 0
@@ -834,6 +839,22 @@ class FixtureSearch:
         lo, hi = model.yaw_range
         n = max(2, int(math.ceil((hi - lo) / (2 * math.pi / N_SCAN))) + 1)
         return np.unique(np.concatenate([np.linspace(lo, hi, n), [model.current[2]]]))
+
+    def sweep_yaws(self, step: float) -> np.ndarray:
+        """Yaws ``step`` [rad] apart over the circle, or over the yaw range."""
+        model = self.model
+        if model.yaw_range is None:
+            n = int(math.ceil(2 * math.pi / step))
+            return model.current[2] + np.linspace(-math.pi, math.pi, n, endpoint=False)
+        lo, hi = model.yaw_range
+        return np.linspace(lo, hi, max(2, int(math.ceil((hi - lo) / step)) + 1))
+
+    def merits(self, combo, points, yaws, keep_outs: bool = True):
+        """The exact merit and violation (:func:`fixture_merit`) at pan-axis positions y."""
+        model = self.model
+        o = model.origin(points, yaws)
+        ev = fixture_merit(model, combo, o, yaws, self.kappa, keep_outs)
+        return ev["merit"], ev["violation"]
 
     def scan_keys(self):
         thetas = self.scan_thetas()

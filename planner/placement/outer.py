@@ -1,4 +1,4 @@
-"""The outer loop every pose placement shares: scan, bound, branch, SCP, polish.
+"""The outer loop every pose placement shares: scan, sweep, bound, branch, SCP, polish.
 
 A placement decides a planar pose (a point and a yaw) of the thing it moves: the
 workpiece (:mod:`planner.placement.fixture`) or the LeKiwi base
@@ -15,9 +15,13 @@ their programs) and it runs the same search on it:
    (:func:`distinct_seeds`);
 3. **branch**: best-first branch and bound over the separating edge of each keep-out a
    seed overlaps, at its fixed yaw (:func:`branch_keep_outs`);
-4. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
+4. **sweep**: every point the scan found, turned through a fine grid of yaws and judged
+   by the exact merit (:func:`sweep`); the best poses clear of everything compete with
+   the branched seeds for the seeds' places (the scan's yaws can step over a window of
+   a few degrees where a large footprint clears the keep-outs);
+5. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
    trust region grown on good agreement and cut on a worse merit (:func:`scp`);
-5. **polish**: a last program at each fixed yaw, which has no linearisation left.
+6. **polish**: a last program at each fixed yaw, which has no linearisation left.
 
 Every program's exact merit is recomputed by the caller's own function, so a step is
 accepted on the real objective, never on the model of it.
@@ -43,6 +47,8 @@ __all__ = [
     "scan",
     "scan_in_bound_order",
     "distinct_seeds",
+    "sweep",
+    "N_SWEPT",
     "branch_keep_outs",
     "scp",
     "solve_counted",
@@ -62,6 +68,15 @@ __all__ = [
 
 N_SEEDS = 2
 """Scan candidates (distinct choices, or 20 deg apart) taken on to the SCP."""
+N_SWEPT = 2
+"""Poses the sweep offers (distinct from each other and better than the scan's seeds
+near them)."""
+SWEEP_STEP_RAD = math.radians(2.5)
+"""[rad] The sweep's yaw step."""
+SWEEP_EXACT = 96
+"""Swept poses the sweep judges with the keep-outs at most."""
+SWEEP_BATCH = 32
+"""Swept poses judged with the keep-outs per merit evaluation."""
 SCAN_BATCH = 2
 """Scan programs per solve (the shape the SCP's pairs compile)."""
 SCP_ITERATIONS = 16
@@ -148,6 +163,20 @@ class PlacementSearch(Protocol):
         children), built together."""
         ...
 
+    def sweep_yaws(self, step: float) -> np.ndarray:
+        """(Y,) the yaws [rad] the sweep turns the scan's points through, about ``step``
+        apart over the yaws allowed."""
+        ...
+
+    def merits(
+        self, combo: tuple, points: np.ndarray, yaws: np.ndarray, keep_outs: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) the exact merit at points (N, 2) and yaws (N,) with one discrete choice
+        (what :meth:`evaluate` puts in a candidate's ``merit``), and (N,) the summed
+        violation, vectorised; ``keep_outs=False`` leaves the keep-outs out (an upper
+        bound on the merit, a lower bound on the violation)."""
+        ...
+
     def evaluate(
         self,
         combos: Sequence[tuple],
@@ -205,12 +234,15 @@ def merit_row(ev: dict, r: int) -> dict:
 
 
 def search(s: PlacementSearch) -> Candidate | None:
-    """Scan, seeds, branch and bound, SCP and polish (the module docstring); the best
-    candidate found, or None when the solver solved no scan program."""
+    """Scan, seeds, branch and bound, sweep, SCP and polish (the module docstring); the
+    best candidate found, or None when the solver solved no scan program."""
     cands = scan(s)
     if not cands:
         return None
     seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands)]
+    swept = sweep(s, cands, seeds)  # clear of every keep-out: nothing to branch on
+    if swept:
+        seeds = distinct_seeds(seeds + swept)
     done = scp(s, seeds)
     return max(done, key=lambda c: c.merit)
 
@@ -232,6 +264,87 @@ def distinct_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candida
         if len(seeds) >= n:
             break
     return seeds
+
+
+def sweep(
+    s: PlacementSearch, cands: Sequence[Candidate], seeds: Sequence[Candidate], n: int = N_SWEPT
+) -> list[Candidate]:
+    """Up to n more seeds: the scan's points turned through the yaws of
+    ``s.sweep_yaws`` (each point with its own discrete choice), judged by the exact merit.
+
+    For a fixed discrete choice the target rows hold at the scan's point whatever the
+    yaw (they are in the frame of the thing placed, or in the world); the yaw moves what
+    the footprint covers, where it stands in the region and pan. The scan's 20-deg yaws
+    can step over a window of yaws a few degrees wide in which the footprint clears the
+    keep-outs, and branch and bound and the SCP, at their seeds' yaws, cannot cross the
+    keep-outs to it.
+
+    Only poses that violate nothing (:data:`FEAS_TOL`) are picked. They are judged in the
+    order of their merit without the keep-outs (an upper bound), at most
+    :data:`SWEEP_EXACT` of them with the keep-outs, skipping those whose bound is no better
+    than a seed or a pick of the same discrete choice within 20 deg. Returned: the best
+    picks, each better than every seed of its discrete choice within 20 deg of it and
+    than every other pick there.
+    """
+    yaws = s.sweep_yaws(SWEEP_STEP_RAD)
+    if n <= 0 or not len(yaws):
+        return []
+    by_combo: dict = {}
+    for c in cands:
+        by_combo.setdefault(c.combo, {})[tuple(np.round(c.point, 4))] = c.point
+    combos = list(by_combo)
+    ci, pts, yy, ub = [], [], [], []
+    for k, combo in enumerate(combos):
+        P = np.array(list(by_combo[combo].values()))
+        pp, ys = np.repeat(P, len(yaws), axis=0), np.tile(yaws, len(P))
+        m, v = s.merits(combo, pp, ys, keep_outs=False)
+        ok = v <= FEAS_TOL
+        ci.append(np.full(int(ok.sum()), k))
+        pts.append(pp[ok])
+        yy.append(ys[ok])
+        ub.append(m[ok])
+    ci, pts, yy, ub = (np.concatenate(a) for a in (ci, pts, yy, ub))
+    order = np.argsort(-ub, kind="stable")
+    # (merit, combo index, yaw, row): the seeds (row -1) and the picks, one per window
+    held = [(c.merit, combos.index(c.combo), c.yaw, -1) for c in seeds if c.combo in by_combo]
+    picks: list = []
+
+    def close(h, k: int, yaw: float) -> bool:
+        return h[1] == k and abs(math.remainder(yaw - h[2], 2 * math.pi)) <= _SEED_APART_RAD
+
+    def beaten(row: int, merit: float) -> bool:
+        k, yaw = int(ci[row]), float(yy[row])
+        return any(close(h, k, yaw) and h[0] >= merit - 1e-12 for h in held + picks)
+
+    judged, at = 0, 0
+    while at < len(order) and judged < SWEEP_EXACT:
+        if len(picks) >= n and ub[order[at]] <= min(p[0] for p in picks):
+            break
+        batch = []
+        while at < len(order) and len(batch) < SWEEP_BATCH:
+            row = int(order[at])
+            at += 1
+            if not beaten(row, float(ub[row])):
+                batch.append(row)
+        if not batch:
+            continue
+        judged += len(batch)
+        rows = np.array(batch)
+        merit, viol = np.empty(len(rows)), np.empty(len(rows))
+        for k in np.unique(ci[rows]):
+            sel = ci[rows] == k
+            merit[sel], viol[sel] = s.merits(combos[k], pts[rows[sel]], yy[rows[sel]])
+        for row, m, v in zip(batch, merit, viol, strict=True):
+            if v > FEAS_TOL or beaten(row, float(m)):
+                continue
+            k, yaw = int(ci[row]), float(yy[row])
+            picks = [p for p in picks if not close(p, k, yaw)]
+            picks.append((float(m), k, yaw, row))
+        picks = sorted(picks, key=lambda p: -p[0])[:n]
+    if not picks:
+        return []
+    rows = [p[3] for p in picks]
+    return s.evaluate([combos[ci[r]] for r in rows], pts[rows], yy[rows], [{}] * len(rows))
 
 
 def scan_in_bound_order(
