@@ -48,7 +48,9 @@ __all__ = [
     "scan_in_bound_order",
     "distinct_seeds",
     "sweep",
+    "promising",
     "N_SWEPT",
+    "N_PROMISING",
     "branch_keep_outs",
     "scp",
     "solve_counted",
@@ -68,6 +70,11 @@ __all__ = [
 
 N_SEEDS = 2
 """Scan candidates (distinct choices, or 20 deg apart) taken on to the SCP."""
+N_PROMISING = 2
+"""Scan candidates beyond the seeds that branch and bound may try (their bound above the
+seeds' best merit)."""
+PROMISING_NODES = 12
+"""Programs branch and bound may solve for each of them."""
 N_SWEPT = 2
 """Poses the sweep offers (distinct from each other and better than the scan's seeds
 near them)."""
@@ -240,9 +247,9 @@ def search(s: PlacementSearch) -> Candidate | None:
     if not cands:
         return None
     seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands)]
+    seeds += promising(s, cands, seeds)
     swept = sweep(s, cands, seeds)  # clear of every keep-out: nothing to branch on
-    if swept:
-        seeds = distinct_seeds(seeds + swept)
+    seeds = distinct_seeds(seeds + swept)
     done = scp(s, seeds)
     return max(done, key=lambda c: c.merit)
 
@@ -264,6 +271,38 @@ def distinct_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candida
         if len(seeds) >= n:
             break
     return seeds
+
+
+def promising(
+    s: PlacementSearch, cands: Sequence[Candidate], seeds: Sequence[Candidate], n: int = N_PROMISING
+) -> list[Candidate]:
+    """Branch and bound (:func:`branch_keep_outs`) from up to n more scan candidates: those
+    whose bound (their program's objective, keep-outs left out) is above the best merit
+    of the seeds after theirs, highest bound first, each away from the seeds and from
+    those taken (another discrete choice, or 20 deg of yaw).
+
+    The seeds are the scan candidates of highest exact merit, and a candidate's merit
+    counts what its pose overlaps: among keep-outs every scan pose may overlap one, and
+    the least overlap says little of what branch and bound makes of it (the yaw that puts
+    pan at the middle of its range can overlap more, and clear far better).
+    """
+    if n <= 0 or not seeds:
+        return []
+    best = max(c.merit for c in seeds)
+    taken: list[Candidate] = list(seeds)
+    out = []
+    for c in sorted(cands, key=lambda c: -c.bound):
+        if len(out) >= n or c.bound <= best + SCP_TOL:
+            break
+        if any(
+            c.combo == t.combo
+            and abs(math.remainder(c.yaw - t.yaw, 2 * math.pi)) <= _SEED_APART_RAD
+            for t in taken
+        ):
+            continue
+        taken.append(c)
+        out.append(branch_keep_outs(s, c, PROMISING_NODES))
+    return out
 
 
 def sweep(
@@ -404,9 +443,9 @@ def scan(s: PlacementSearch) -> list[Candidate]:
 # --------------------------------------------------------------------- branch and bound
 
 
-def branch_keep_outs(s: PlacementSearch, root: Candidate) -> Candidate:
+def branch_keep_outs(s: PlacementSearch, root: Candidate, max_nodes: int = MAX_NODES) -> Candidate:
     """Best-first branch and bound over the separating edge of each keep-out piece the
-    pose overlaps, at the candidate's fixed yaw, at most :data:`MAX_NODES` programs; the
+    pose overlaps, at the candidate's fixed yaw, at most ``max_nodes`` programs; the
     root is the candidate itself (its program has no rows for those pieces, so its
     objective bounds every node below it). Returns the best clear node, or the root."""
     if s.violated_keep_out(root) is None:
@@ -414,7 +453,7 @@ def branch_keep_outs(s: PlacementSearch, root: Candidate) -> Candidate:
     frontier = [root]
     best: Candidate | None = None
     nodes = 0
-    while frontier and nodes < MAX_NODES:
+    while frontier and nodes < max_nodes:
         frontier.sort(key=lambda c: -c.bound)
         node = frontier.pop(0)
         if best is not None and node.bound <= best.merit + 1e-9:
