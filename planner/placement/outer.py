@@ -51,6 +51,7 @@ __all__ = [
     "promising",
     "N_SWEPT",
     "N_PROMISING",
+    "N_MORE",
     "branch_keep_outs",
     "scp",
     "solve_counted",
@@ -73,6 +74,9 @@ N_SEEDS = 2
 N_PROMISING = 2
 """Scan candidates beyond the seeds that branch and bound may try (their bound above the
 seeds' best merit)."""
+N_MORE = 2
+"""Seeds beyond the scan's N_SEEDS the SCP runs: the best distinct of branch and bound's
+from :func:`promising` and of :func:`sweep`'s."""
 PROMISING_NODES = 12
 """Programs branch and bound may solve for each of them."""
 N_SWEPT = 2
@@ -247,9 +251,11 @@ def search(s: PlacementSearch) -> Candidate | None:
     if not cands:
         return None
     seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands)]
-    seeds += promising(s, cands, seeds)
-    swept = sweep(s, cands, seeds)  # clear of every keep-out: nothing to branch on
-    seeds = distinct_seeds(seeds + swept)
+    more = promising(s, cands, seeds)
+    more += sweep(s, cands, seeds + more)  # clear of every keep-out: nothing to branch on
+    # the seeds stay (the SCP from a worse start can end higher); the others add the best
+    # of theirs
+    seeds += distinct_seeds(more, N_MORE)
     done = scp(s, seeds)
     return max(done, key=lambda c: c.merit)
 
