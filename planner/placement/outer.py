@@ -14,11 +14,13 @@ their programs) and it runs the same search on it:
 2. **seeds**: the best scan candidates that differ in their choices or by 20 deg of yaw
    (:func:`distinct_seeds`);
 3. **branch**: best-first branch and bound over the separating edge of each keep-out a
-   seed overlaps, at its fixed yaw (:func:`branch_keep_outs`);
+   seed overlaps, at its fixed yaw (:func:`branch_keep_outs`), and from the scan
+   candidate of highest bound above the seeds' best merit (:func:`promising`: the least
+   overlap at the scan says little of what branching makes of a pose);
 4. **sweep**: every point the scan found, turned through a fine grid of yaws and judged
-   by the exact merit (:func:`sweep`); the best poses clear of everything compete with
-   the branched seeds for the seeds' places (the scan's yaws can step over a window of
-   a few degrees where a large footprint clears the keep-outs);
+   by the exact merit (:func:`sweep`): the scan's yaws can step over a window of a few
+   degrees where a large footprint clears the keep-outs. The best distinct of these
+   and of the promising ones join the seeds (:data:`N_MORE`);
 5. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
    trust region grown on good agreement and cut on a worse merit (:func:`scp`);
 6. **polish**: a last program at each fixed yaw, which has no linearisation left.
