@@ -1,4 +1,4 @@
-"""The outer loop every pose placement shares: scan, sweep, bound, branch, SCP, polish.
+"""The outer loop every pose placement shares: scan, bound, branch, sweep, SCP, polish.
 
 A placement decides a planar pose (a point and a yaw) of the thing it moves: the
 workpiece (:mod:`planner.placement.fixture`) or the LeKiwi base
@@ -15,7 +15,7 @@ their programs) and it runs the same search on it:
    (:func:`distinct_seeds`);
 3. **branch**: best-first branch and bound over the separating edge of each keep-out a
    seed overlaps, at its fixed yaw (:func:`branch_keep_outs`), and from the scan
-   candidate of highest bound above the seeds' best merit (:func:`promising`: the least
+   candidates of highest bound above the seeds' best merit (:func:`promising`: the least
    overlap at the scan says little of what branching makes of a pose);
 4. **sweep**: every point the scan found, turned through a fine grid of yaws and judged
    by the exact merit (:func:`sweep`): the scan's yaws can step over a window of a few
