@@ -219,7 +219,7 @@ def test_reach_gap_equals_an_independent_search(reference_dir):
     both arms' ten joints (within the URDF's limits) from seeded random starts, both
     grasp variants, the table not counted (the part is well above it at the answer, so
     the planner's figure, which keeps the part above the table, is the same). The
-    scan's sphere test put it at 11 mm; the arms leave 2.48 mm."""
+    scan's conservative test puts its nearest hold at 11 mm; the arms leave 2.48 mm."""
     import tomllib
     from scipy.optimize import minimize
 

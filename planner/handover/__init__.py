@@ -42,7 +42,14 @@ from planner.handover.reach import (
 )
 from planner.handover.result import HANDOVER_STATUSES, HandoverPlan, HandoverTarget, Residual
 from planner.handover.robustness import GraspRobustness, grasp_robustness
-from planner.handover.seeds import Seed, SeedScan, handover_seeds
+from planner.handover.seeds import (
+    Seed,
+    SeedScan,
+    WorkingReach,
+    handover_seeds,
+    map_holds,
+    working_reach,
+)
 from planner.handover.setup import (
     MAX_HANDOVER_TARGETS,
     MAX_HELD_OBSTACLES,
@@ -84,6 +91,7 @@ __all__ = [
     "Residual",
     "Seed",
     "SeedScan",
+    "WorkingReach",
     "arm_spheres",
     "bracketed_figures",
     "build_cell",
@@ -96,6 +104,7 @@ __all__ = [
     "handover_setup",
     "hold_objective",
     "hold_slots",
+    "map_holds",
     "margin_objective",
     "perturbed_grasps",
     "plan_handover",
@@ -104,4 +113,5 @@ __all__ = [
     "rpy_deg_of",
     "solve_nlp",
     "sphere_centres",
+    "working_reach",
 ]

@@ -18,9 +18,11 @@ the working arm at each start at its configuration nearest each target (exact-po
 arms' collisions and the arms' own clearance of the table are not counted: the figure is
 the reach alone, so no hold does better.
 
-The scan's own test is a sphere about the working arm's shoulder_lift point, a quick
-filter for starts: on ``problems/handover_out_of_reach.toml`` it put the nearest hold
-11 mm beyond the reach, where the arms leave 2.5 mm.
+The scan's own test (:class:`planner.handover.WorkingReach`) is conservative and on its
+grid of holds only: on ``problems/handover_out_of_reach.toml`` it puts the nearest
+scanned hold 11 mm beyond the reach, where the arms leave 2.5 mm. When this NLP closes
+the gap (a hold between the grid's holds), :func:`planner.handover.plan_handover` starts
+the hand-over NLP from its answer.
 """
 
 from __future__ import annotations

@@ -88,8 +88,10 @@ class HandoverTarget:
         before: the errors with the helper at its start configuration.
         within_tolerance: ``after`` within the target's tolerances.
         joint_margin_rad: the configuration's smallest distance from a joint limit.
-        reach_margin_m: the target's distance inside the working arm's outer reach
-            (a sphere about the shoulder_lift axis point).
+        reach_margin_m: how much further from the working arm's shoulder_lift axis point
+            (at the pan of ``q``) the target could be before the arm is fully stretched:
+            the longest shoulder-to-tool distance the arm attains less the target's
+            (:meth:`planner.handover.WorkingReach.margin`).
         arm_clearance_m: the distance between the two arms' collision geoms (MuJoCo).
         closest_geoms: (working geom, helper geom) of that distance.
         scene_clearance_m: the smallest distance of either arm to the table or obstacles.

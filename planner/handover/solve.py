@@ -37,10 +37,10 @@ from planner.handover.nlp import (
     setup_nlp,
     setup_parameters,
 )
-from planner.handover.reach import reach_gap
+from planner.handover.reach import ReachGap, reach_gap
 from planner.handover.result import HandoverPlan, HandoverTarget, Residual, SolverFigures
 from planner.handover.robustness import grasp_robustness
-from planner.handover.seeds import Seed, handover_seeds, working_reach
+from planner.handover.seeds import Seed, handover_seeds, map_holds, working_reach
 from planner.handover.setup import HandoverSetup, handover_setup
 from planner.handover.spheres import pair_gaps, self_gaps, sphere_centres
 from planner.kinematics import joint_frames
@@ -341,6 +341,22 @@ def plan_handover(
         solved += ok
         if solved >= starts:
             break
+    gap = None
+    if not all_seeds:
+        # no scanned hold brings every target in reach; between the grid's holds one may
+        # still do: the reach NLP finds it, and the hand-over starts there
+        nearest = [
+            (g, q) for g, sc in zip(setup.grasps, scans, strict=True) for q in sc.nearest_holds
+        ]
+        gap = reach_gap(setup, nearest)
+        if gap is not None and gap.distance_m <= _IN_REACH_M:
+            for s in map_holds(setup, gap.grasp, gap.q_helper[None]):  # one start at most
+                x, stats, ok, obj = solve_nlp(setup, s, d_min)
+                statuses.append(str(stats.get("return_status", "unknown")))
+                iters.append(int(stats.get("iter_count", 0)))
+                all_seeds.append(s)
+                if ok:
+                    best = (s, x, obj)
     nlp_ms = 1000 * (time.perf_counter() - t_nlp)
     converged = sum(st in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for st in statuses)
     holds = sum(sc.holds for sc in scans)
@@ -368,7 +384,7 @@ def plan_handover(
     t_ver = time.perf_counter()
     reason = ""
     if best is None:
-        reason = _why_not(setup, scans, all_seeds, max(_PROBES, starts), d_min)
+        reason = _why_not(setup, scans, all_seeds, max(_PROBES, starts), d_min, gap)
         targets = tuple(_target_row(setup, cell, r_b, None, None) for r_b in before)
         figures = solver_figures(1000 * (time.perf_counter() - t_ver), 0.0)
         return HandoverPlan(
@@ -502,8 +518,7 @@ def _target_row(setup: HandoverSetup, cell: HandoverCell, before, after, qh) -> 
         math.degrees(ra.error_rad) <= t.tolerance_deg
         and 1000 * ra.position_error_m <= t.tolerance_mm
     )
-    _, _, lift, rmax = working_reach(setup.working)
-    reach = 0.97 * rmax - float(np.linalg.norm(t.point - lift))
+    reach = working_reach(setup.working).margin(t.point, q)
     clear, gw, gh = cell.clearance(q, qh)
     scene, _ = cell.scene_clearance(q, qh)
     return HandoverTarget(
@@ -544,32 +559,22 @@ def _unverified_reason(moved, hex_, d_min: float) -> str:
     return "the models do not confirm the NLP's answer: " + "; ".join(bad)
 
 
-def _why_not(setup: HandoverSetup, scans, seeds, starts: int, d_min: float) -> str:
-    if not any(sc.in_reach for sc in scans):
-        holds = sum(sc.holds for sc in scans)
-        starts = [
-            (g, q) for g, sc in zip(setup.grasps, scans, strict=True) for q in sc.nearest_holds
-        ]
-        gap = reach_gap(setup, starts)
-        if gap is None:
-            return (
-                "out of the helper's reach: no hold of the helper puts every target on the "
-                f"part inside the working arm's reach (no hold of the {holds} scanned keeps "
-                "the helper and the part above the table)"
-            )
-        if gap.distance_m <= _IN_REACH_M:
-            return (
-                "no start found: the scan's quick reach test (a sphere about the working "
-                f"arm's shoulder) passed none of {holds} holds, but a hold brings every "
-                "target within the working arm's reach (the arms' joints within their "
-                "limits, the part above the table); the planner had no start near it"
-            )
+def _why_not(
+    setup: HandoverSetup, scans, seeds, starts: int, d_min: float, gap: ReachGap | None
+) -> str:
+    if gap is not None and gap.distance_m > _IN_REACH_M:
         return (
             "out of the helper's reach: no hold of the helper puts every target on the part "
             "inside the working arm's reach; the best hold leaves a target "
             f"{1000 * gap.distance_m:.1f} mm out of it (both arms' joints within their "
             "limits and the part above the table; the approach and the arms' collisions "
             "not counted)"
+        )
+    if gap is None and not seeds and not any(len(sc.nearest_holds) for sc in scans):
+        return (
+            "out of the helper's reach: no hold of the helper puts every target on the "
+            f"part inside the working arm's reach (no hold of the {sum(sc.holds for sc in scans)} "
+            "scanned keeps the helper and the part above the table)"
         )
     if not seeds:
         return (
