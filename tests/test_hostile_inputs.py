@@ -428,7 +428,15 @@ def test_weights_too_small_for_the_solver_are_refused(tmp_path, command):
     argv += ["1e-320", "1e-320"]
     if command == "ik":
         argv += ["--approach", "1", "0", "0"]
-    _refused(argv, tmp_path, "weights", "from 1e-09", "only their ratio matters")
+    _refused(argv, tmp_path, "weights", "from 1e-09 to 1e+06", "only their ratio matters")
+
+
+@pytest.mark.parametrize("weights", [["1e12", "1"], ["1", "2e6"]])
+def test_weights_too_large_name_the_range_help_gives(tmp_path, weights):
+    """The too-small message gave the library's range (to 1e12), the too-large one the
+    command line's (1e6): one message, the range --help gives."""
+    argv = ["ik", "--target", "0.3", "0", "0.15", "--approach", "1", "0", "0", "--weights"]
+    _refused(argv + weights, tmp_path, "from 1e-09 to 1e+06", "only their ratio matters")
 
 
 def test_the_page_takes_the_weights_of_the_solver():

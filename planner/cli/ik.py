@@ -11,6 +11,7 @@ from rich.table import Table
 
 from planner.cli._common import (
     LARGE,
+    MAX_MAGNITUDE,
     SMALL,
     HelpFormatter,
     add_robot_arguments,
@@ -195,11 +196,25 @@ def _fmt(v, spec=".2f") -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
 
+def _weights(args: argparse.Namespace) -> list[float]:
+    """--weights, each from the solver's least weight to the command line's largest
+    number (the range --help gives)."""
+    from planner.ik import MIN_WEIGHT
+
+    weights = [float(w) for w in (args.weights or DEFAULT_WEIGHTS)]
+    if not all(math.isfinite(w) and MIN_WEIGHT <= w <= MAX_MAGNITUDE for w in weights):
+        raise InputError(
+            f"--weights must each be from {MIN_WEIGHT:g} to {MAX_MAGNITUDE:g} (only their "
+            f"ratio matters), got {' '.join(f'{w:g}' for w in weights)}"
+        )
+    return weights
+
+
 def run_ik(args: argparse.Namespace) -> int:
     target = target_point(args.target, "--target")
     robot = robot_from_args(args)
     approach = finite_vector(args.approach, "--approach", nonzero=True)
-    weights = finite_vector(args.weights or DEFAULT_WEIGHTS, "--weights")
+    weights = _weights(args)
     if args.exact_position and args.weights is not None:
         from planner.model import ConventionNote
 
@@ -253,7 +268,7 @@ def run_ik(args: argparse.Namespace) -> int:
 def run_sweep(args: argparse.Namespace) -> int:
     target = target_point(args.target, "--target")
     robot = robot_from_args(args)
-    weights = finite_vector(args.weights or DEFAULT_WEIGHTS, "--weights")
+    weights = _weights(args)
     offsets = finite_vector(args.offsets, "--offsets")
     if len(offsets) > MAX_OFFSETS:  # each is a solve: 20,000 offsets took 44 s
         raise InputError(f"--offsets: at most {MAX_OFFSETS} values, got {len(offsets)}")
