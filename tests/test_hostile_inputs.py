@@ -577,3 +577,17 @@ def test_an_empty_repo_id_is_refused(tmp_path):
     """--repo-id '' fell back to the default name without a word."""
     argv = ["trajectory", str(PROBLEMS / "stack_blocks.toml"), "--lerobot", "out", "--repo-id", ""]
     _refused(argv, tmp_path, "--repo-id is empty")
+
+
+@pytest.mark.parametrize("value", ["1e-300", "0.005"])
+def test_a_gripper_closing_faster_than_a_servo_is_refused(tmp_path, value):
+    """--gripper-close-s 1e-300 was rounded up to one frame without a word."""
+    argv = ["trajectory", str(PROBLEMS / "stack_blocks.toml"), "--gripper-close-s", value]
+    _refused(argv, tmp_path, "--gripper-close-s", "at least 0.01 s")
+
+
+def test_the_gripper_plan_takes_the_same_least_closing_time():
+    from planner.trajectory import GripperPlan
+
+    with pytest.raises(InputError, match="from 0.01 to 10 s"):
+        GripperPlan("grasp", close_s=1e-300)

@@ -53,6 +53,7 @@ from planner.trajectory import (
     write_trajectory,
 )
 from planner.trajectory.export import MAX_FPS, check_output_path
+from planner.trajectory.gripper import MAX_CLOSE_S, MIN_CLOSE_S
 from planner.trajectory.settings import MAX_PHASE_S
 from planner.trajectory.task import MAX_LINE_M
 
@@ -260,7 +261,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=number,
         default=d.close_s,
         metavar="S",
-        help=f"time the gripper takes to close, the arm still at the grasp (default {d.close_s:g})",
+        help="time the gripper takes to close, the arm still at the grasp, "
+        f"{MIN_CLOSE_S:g} to {MAX_CLOSE_S:g} (default {d.close_s:g})",
     )
 
 
@@ -358,7 +360,13 @@ def _gripper(args: argparse.Namespace) -> GripperPlan:
     ):
         if not (math.isfinite(value) and 0.0 <= value <= 100.0):
             raise InputError(f"{flag} must be from 0 to 100 (LeRobot's gripper.pos), got {value:g}")
-    _positive(args.gripper_close_s, "--gripper-close-s")
+    _positive(
+        args.gripper_close_s,
+        "--gripper-close-s",
+        at_most=MAX_CLOSE_S,
+        at_least=MIN_CLOSE_S,
+        why=" s (no hobby servo closes a jaw faster)",
+    )
     if args.gripper_closed >= args.gripper_open:
         raise InputError(
             f"--gripper-closed ({args.gripper_closed:g}) must be below --gripper-open "

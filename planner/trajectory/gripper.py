@@ -27,6 +27,9 @@ __all__ = ["GRIPPER_ACTIONS", "GripperPlan", "GripperSchedule", "schedule_grippe
 GRIPPER_ACTIONS = ("grasp", "contact")
 MAX_CLOSE_S = 10.0
 """Longest closing time [s] (an STS3215 closes the SO-101's jaw in well under a second)."""
+MIN_CLOSE_S = 0.01
+"""Shortest closing time [s]: no hobby servo closes a jaw faster (1e-300 s was taken and
+rounded up to one frame without a word)."""
 
 
 def _pct(value, what: str) -> float:
@@ -68,9 +71,10 @@ class GripperPlan:
             raise InputError(
                 f"closing time must be a number of seconds, got {self.close_s!r}"
             ) from None
-        if not math.isfinite(c) or not 0.0 < c <= MAX_CLOSE_S:
+        if not math.isfinite(c) or not MIN_CLOSE_S <= c <= MAX_CLOSE_S:
             raise InputError(
-                f"closing time must be > 0 and at most {MAX_CLOSE_S:g} s, got {self.close_s!r}"
+                f"closing time must be from {MIN_CLOSE_S:g} to {MAX_CLOSE_S:g} s, got "
+                f"{self.close_s!r}"
             )
         object.__setattr__(self, "close_s", c)
         if self.action == "grasp" and self.closed_pct >= self.open_pct:
