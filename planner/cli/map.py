@@ -59,8 +59,9 @@ above with the arm base and the pan axis, a contour at --tolerance DEG (default 
 the cells out of reach marked.
 
 A map has at most {MAX_CELLS:,} cells; an SO-101 cell takes about 0.1 ms (exact)
-to 0.35 ms (weighted) on an idle core, a cell out of reach about twice that (a Koch
-exact cell up to four times that), so the largest map takes up to about two minutes.
+to 0.35 ms (weighted) on an idle core, a cell out of reach about 0.2 ms (exact) to
+0.9 ms (weighted) (a Koch exact cell up to four times that), so the largest map takes
+from under a minute to about four minutes.
 
 JSON (one object; schema in docs/json/map.schema.json), arm plane: robot, approach, mode,
 radius_m (list), height_m (list), then approach_error_deg, position_error_mm and

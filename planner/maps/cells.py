@@ -38,7 +38,8 @@ MIN_STEP_M = 1e-6
 """The finest grid step [m] a map takes (1 um; far finer steps overflow the cell count)."""
 
 MAX_CELLS = 250_000
-"""Most cells a map may have (about 500 x 500): one to two minutes on one core."""
+"""Most cells a map may have (about 500 x 500): under a minute to about four minutes on
+one core (weighted cells out of reach are the slowest, about 0.9 ms each)."""
 
 _CHUNK = 256  # cells per call of the batched solver
 
