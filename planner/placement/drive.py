@@ -630,17 +630,11 @@ def segments_clearance(
     V = pieces.V[idx]  # (S, m, 2)
     A, bb = pieces.A[idx], pieces.b[idx]
     S, m = V.shape[:2]
-    q0 = V.reshape(-1, 2)
-    q1 = np.roll(V, -1, axis=1).reshape(-1, 2)
     out = np.empty(E)
     arg = np.empty(E, dtype=int)
     step = max(1, _CHUNK // max(1, S * m))
     for r0 in range(0, E, step):
-        p0, p1 = a[r0 : r0 + step, None], b[r0 : r0 + step, None]
-        d = _seg_seg(p0, p1, q0[None], q1[None]).reshape(len(p0), S, m).min(axis=2)
-        # a segment wholly inside a piece crosses no edge: its end is inside
-        inside = (np.einsum("nk,sjk->nsj", a[r0 : r0 + step], A) - bb[None]).max(axis=2) <= 0
-        d = np.where(inside, 0.0, d)
+        d = _piece_distances(a[r0 : r0 + step, None], b[r0 : r0 + step, None], V, A, bb)
         j = np.argmin(d, axis=1)
         out[r0 : r0 + step] = d[np.arange(len(d)), j]
         arg[r0 : r0 + step] = idx[j]
@@ -663,9 +657,7 @@ def segments_clear(a: np.ndarray, b: np.ndarray, pieces: KeepOuts, need: np.ndar
     near = lb < need[:, None]
 
     def fails(e, k):
-        d = _seg_seg(a[e, None], b[e, None], pieces.V[k], np.roll(pieces.V[k], -1, axis=1))
-        inside = (np.einsum("nk,njk->nj", a[e], pieces.A[k]) - pieces.b[k]).max(axis=1) <= 0
-        return np.where(inside, 0.0, d.min(axis=1)) < need[e]
+        return _piece_distances(a[e], b[e], pieces.V[k], pieces.A[k], pieces.b[k]) < need[e]
 
     e = np.flatnonzero(near.any(axis=1))
     first = np.argmin(lb[e], axis=1)
@@ -675,6 +667,17 @@ def segments_clear(a: np.ndarray, b: np.ndarray, pieces: KeepOuts, need: np.ndar
     if len(e):
         ok[e[fails(e, k)]] = False
     return ok
+
+
+def _piece_distances(a, b, V, A, bb):
+    """Distance of segments a-b (..., 2) from convex pieces with vertices V (..., m, 2) and
+    halfplanes A x <= bb (A (..., m, 2), bb (..., m)), broadcast over the leading axes; 0
+    where they touch or overlap."""
+    p0, p1 = a[..., None, :], b[..., None, :]
+    d = _seg_seg(p0, p1, V, np.roll(V, -1, axis=-2)).min(axis=-1)
+    # a segment wholly inside a piece crosses no edge: its end is inside
+    inside = ((p0 * A).sum(axis=-1) - bb).max(axis=-1) <= 0
+    return np.where(inside, 0.0, d)
 
 
 def _point_seg(x, p0, p1):
