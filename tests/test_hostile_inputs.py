@@ -166,6 +166,14 @@ def test_all_targets_refuses_a_drive_plot(tmp_path):
 # ------------------------------------------------------------------------- datasets
 
 
+def _task(folder: Path) -> None:
+    """folder/task.toml: one so101 target, approached from above."""
+    (folder / "task.toml").write_text(
+        'robot = "so101"\n[[targets]]\nname = "t"\npoint = [0.25, 0.0, 0.05]\n'
+        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
+    )
+
+
 def _dataset(folder: Path, edit_info=None, edit_table=None) -> Path:
     """A one-episode so101 dataset at folder/ds, info.json and the data file edited."""
     import json
@@ -186,10 +194,7 @@ def _dataset(folder: Path, edit_info=None, edit_table=None) -> Path:
     if edit_table is not None:
         data = root / "data" / "chunk-000" / "file-000.parquet"
         pq.write_table(edit_table(pq.read_table(data)), data)
-    (folder / "task.toml").write_text(
-        'robot = "so101"\n[[targets]]\nname = "t"\npoint = [0.25, 0.0, 0.05]\n'
-        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
-    )
+    _task(folder)
     return root
 
 
@@ -566,10 +571,7 @@ def test_an_info_json_that_is_no_file_is_named(tmp_path, kind):
         info.symlink_to("info.json")
     else:
         os.mkfifo(info)
-    (tmp_path / "task.toml").write_text(
-        'robot = "so101"\n[[targets]]\nname = "t"\npoint = [0.25, 0.0, 0.05]\n'
-        'approach = { kind = "vertical_any_yaw" }\ntolerance_deg = 5\ntolerance_mm = 3\n'
-    )
+    _task(tmp_path)
     _refused(["diagnose", "ds", "--task", "task.toml"], tmp_path, "not a regular file")
 
 

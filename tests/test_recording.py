@@ -86,6 +86,18 @@ def test_plan_recording(tmp_path, capsys):
     assert "unknown file type '.png'; use one of .rrd" in capsys.readouterr().err
 
 
+def _task_file(folder, point, axis):
+    """folder/t.toml: an so101 task at point (3,) [m] approached along axis, roll free."""
+    task = folder / "t.toml"
+    vec = ", ".join(repr(float(v)) for v in point)
+    ax = ", ".join(repr(float(v)) for v in axis)
+    task.write_text(
+        f'robot = "so101"\n[[targets]]\nname = "g"\npoint = [{vec}]\n'
+        f'approach = {{ kind = "axis_free_roll", axis = [{ax}] }}\ntolerance_deg = 3\ntolerance_mm = 5\n'
+    )
+    return task
+
+
 def test_diagnosis_recording(so101, tmp_path, capsys):
     c = pan_axis_point(so101)
     point = np.array([c[0] + 0.30, c[1], 0.15])
@@ -94,13 +106,7 @@ def test_diagnosis_recording(so101, tmp_path, capsys):
         so101, point, radial, [(radial, None, "fine"), (None, np.array([0, 0.04, 0]), "off-target")]
     )
     root = write_dataset(tmp_path / "ds", so101, episodes)
-    task = tmp_path / "t.toml"
-    vec = ", ".join(repr(float(v)) for v in point)
-    ax = ", ".join(repr(float(v)) for v in radial)
-    task.write_text(
-        f'robot = "so101"\n[[targets]]\nname = "g"\npoint = [{vec}]\n'
-        f'approach = {{ kind = "axis_free_roll", axis = [{ax}] }}\ntolerance_deg = 3\ntolerance_mm = 5\n'
-    )
+    task = _task_file(tmp_path, point, radial)
     rrd = tmp_path / "d.rrd"
     assert main(["diagnose", str(root), "--task", str(task), "--rrd", str(rrd)]) == 0
     assert f"wrote {rrd}" in capsys.readouterr().out
@@ -130,13 +136,7 @@ def test_diagnosis_recording_times_are_the_timestamps(so101, tmp_path, monkeypat
     info = json.loads((root / "meta" / "info.json").read_text())
     info["fps"] = 10
     (root / "meta" / "info.json").write_text(json.dumps(info))
-    task = tmp_path / "t.toml"
-    vec = ", ".join(repr(float(v)) for v in point)
-    ax = ", ".join(repr(float(v)) for v in radial)
-    task.write_text(
-        f'robot = "so101"\n[[targets]]\nname = "g"\npoint = [{vec}]\n'
-        f'approach = {{ kind = "axis_free_roll", axis = [{ax}] }}\ntolerance_deg = 3\ntolerance_mm = 5\n'
-    )
+    task = _task_file(tmp_path, point, radial)
     durations = []
     real = rr.TimeColumn
 
