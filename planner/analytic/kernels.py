@@ -219,8 +219,8 @@ def _insertion_sort(a, b, n):
 
 @njit(cache=_CACHE)
 def circle_workspace():
-    """Scratch space for best_on_circle_ws: (2, 3) and (126,)."""
-    return np.empty((2, 3)), np.empty(126)
+    """Scratch space for best_on_circle_ws: (2, 3) and (132,)."""
+    return np.empty((2, 3)), np.empty(132)
 
 
 @njit(cache=_CACHE)
@@ -268,14 +268,29 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
                 cands[n] = b0 + a
                 cands[n + 1] = b0 - a
                 n += 2
-    d_free = math.inf
+    # Where the band holds its centre (lo <= 0) the distance band_dist(t) falls as the
+    # cosine t to the centre grows, so a point can beat the best so far only where its t
+    # is above the best's: the comparisons are made on t first and the arccosine is taken
+    # only for the points that pass (the same answers; the arccosines were a third of a
+    # circle's time). Elsewhere (a band about its centre) every distance is taken.
+    mono = lo <= 0.0
     best = math.inf
+    best_t = -math.inf
     best_b = math.nan
+    t_free = -math.inf
+    d_free = math.inf
     for i in range(n):
-        d = band_dist(Cc + A * math.cos(cands[i] - b0), lo, hi)
+        t = Cc + A * math.cos(cands[i] - b0)
+        if mono:
+            t_free = max(t_free, t)
+            if t <= best_t:
+                continue
+        d = band_dist(t, lo, hi)
         d_free = min(d_free, d)
         if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch, 0.0):
-            best, best_b = d, cands[i]
+            best, best_t, best_b = d, t, cands[i]
+    if mono:
+        d_free = band_dist(t_free, lo, hi)
     if best <= d_free + 1e-15:
         return best, best_b  # the unconstrained best is feasible
     # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
@@ -294,6 +309,11 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
         x = roots[i] - b0
         rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
     _insertion_sort(rel, labels, nr)
+    # the unconstrained candidates relative to b0, in [0, 2 pi)
+    crel = work[126:132]
+    for k in range(n):
+        x = cands[k] - b0
+        crel[k] = x - TWO_PI * math.floor(x / TWO_PI)
     track = C[_LIM + 20] > 0.5
     known = False
     mask = 0
@@ -313,25 +333,36 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
         # is violated at it, unless that constraint has a root there too.
         prev = rel[i - 1] if i > 0 else rel[nr - 1] - TWO_PI
         if min(s0 - prev, s1 - s0) <= _COINCIDENT:
-            d = band_dist(Cc + A * math.cos(s0), lo, hi)
-            if d < best and _feasible(C, p1x, p1y, gx, gy, b0 + s0, scratch, -1e-12):
-                best, best_b = d, b0 + s0
+            t = Cc + A * math.cos(s0)
+            if not mono or t > best_t:
+                d = band_dist(t, lo, hi)
+                if d < best and _feasible(C, p1x, p1y, gx, gy, b0 + s0, scratch, -1e-12):
+                    best, best_t, best_b = d, t, b0 + s0
         if s1 - s0 < 1e-14:
             continue
         # the arc [s0, s1] (relative to b0): its ends, nudged inside, and the
         # unconstrained candidates inside it; tested only when one beats the best
         eps = min(1e-12, 0.25 * (s1 - s0))
-        d_arc = min(
-            band_dist(Cc + A * math.cos(s0 + eps), lo, hi),
-            band_dist(Cc + A * math.cos(s1 - eps), lo, hi),
-        )
+        t0 = Cc + A * math.cos(s0 + eps)
+        t1 = Cc + A * math.cos(s1 - eps)
+        t_arc = max(t0, t1)
+        d_arc = math.inf
+        if not mono:
+            d_arc = min(band_dist(t0, lo, hi), band_dist(t1, lo, hi))
         for k in range(n):
-            x = cands[k] - b0
-            x = x - TWO_PI * math.floor(x / TWO_PI)
+            x = crel[k]
             if x < s0:
                 x += TWO_PI
             if s0 <= x <= s1:
-                d_arc = min(d_arc, band_dist(Cc + A * math.cos(x), lo, hi))
+                t = Cc + A * math.cos(x)
+                if mono:
+                    t_arc = max(t_arc, t)
+                else:
+                    d_arc = min(d_arc, band_dist(t, lo, hi))
+        if mono:
+            if not t_arc > best_t:
+                continue
+            d_arc = band_dist(t_arc, lo, hi)
         if not d_arc < best:
             continue
         if not known:
@@ -339,19 +370,25 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
             known = True
         if not _mask_ok(mask):
             continue
-        for e in (s0 + eps, s1 - eps):
-            d = band_dist(Cc + A * math.cos(e), lo, hi)
+        for j in range(2):
+            e = s0 + eps if j == 0 else s1 - eps
+            t = t0 if j == 0 else t1
+            if mono and not t > best_t:
+                continue
+            d = band_dist(t, lo, hi)
             if d < best:
-                best, best_b = d, b0 + e
+                best, best_t, best_b = d, t, b0 + e
         for k in range(n):  # unconstrained candidates inside the arc
-            x = cands[k] - b0
-            x = x - TWO_PI * math.floor(x / TWO_PI)
+            x = crel[k]
             if x < s0:
                 x += TWO_PI
             if s0 <= x <= s1:
-                d = band_dist(Cc + A * math.cos(x), lo, hi)
+                t = Cc + A * math.cos(x)
+                if mono and not t > best_t:
+                    continue
+                d = band_dist(t, lo, hi)
                 if d < best:
-                    best, best_b = d, b0 + x
+                    best, best_t, best_b = d, t, b0 + x
     slack[0] = max(slack[0], 1e-12)
     return best, best_b
 
