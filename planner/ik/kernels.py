@@ -229,8 +229,14 @@ def _pgrad_max(g, q, lo, hi):
 
 
 @njit(cache=_CACHE)
-def _solve_spd(H, rhs, shift, L, x):
-    """Solve (H + shift I) x = rhs by Cholesky; False if not positive definite."""
+def _factor_spd(H, shift, L, w):
+    """Cholesky factor of H + shift I (5, 5) into L. Returns -inf where it is positive
+    definite; else a lower bound on the shift it needs (w: (5,) scratch).
+
+    The bound: where the factorisation stops at pivot i (its Schur complement ``acc`` <=
+    0), the vector v = (-B11^-1 b, 1) of the leading block [[B11, b], [b^T, c]] has
+    v^T (H + shift I) v = acc, so H + s I is not positive definite for any s <= shift -
+    acc / |v|^2."""
     n = 5
     for i in range(n):
         for j in range(i + 1):
@@ -239,10 +245,25 @@ def _solve_spd(H, rhs, shift, L, x):
                 acc -= L[i, k] * L[j, k]
             if i == j:
                 if acc <= 0.0:
-                    return False
+                    # w = B11^-1 b = L11^-T y, y = L[i, :i] (row i of the factor so far)
+                    vv = 1.0
+                    for k in range(i - 1, -1, -1):
+                        t = L[i, k]
+                        for m in range(k + 1, i):
+                            t -= L[m, k] * w[m]
+                        w[k] = t / L[k, k]
+                        vv += w[k] * w[k]
+                    return shift - acc / vv
                 L[i, i] = math.sqrt(acc)
             else:
                 L[i, j] = acc / L[j, j]
+    return -math.inf
+
+
+@njit(cache=_CACHE)
+def _solve_factored(L, rhs, x):
+    """Solve L L^T x = rhs (L from _factor_spd)."""
+    n = 5
     for i in range(n):  # forward
         acc = rhs[i]
         for k in range(i):
@@ -253,44 +274,53 @@ def _solve_spd(H, rhs, shift, L, x):
         for k in range(i + 1, n):
             acc -= L[k, i] * x[k]
         x[i] = acc / L[i, i]
+
+
+@njit(cache=_CACHE)
+def _solve_spd(H, rhs, shift, L, x):
+    """Solve (H + shift I) x = rhs by Cholesky; False if not positive definite."""
+    if _factor_spd(H, shift, L, x) > -math.inf:
+        return False
+    _solve_factored(L, rhs, x)
     return True
 
 
 @njit(cache=_CACHE)
-def _least_shift(H, rhs, s0, L, x):
-    """The least s0 * 2**k (k >= 0) for which H + s I is positive definite (by Cholesky),
-    with (H + s I) x = rhs solved at it; returns s.
+def _above(s0, need):
+    """The least k >= 0 with s0 2**k > need (s0 > 0)."""
+    if not need >= s0:  # also for need = -inf or nan
+        return 0
+    k = max(1, int(math.floor(math.log2(need / s0))))
+    while math.ldexp(s0, k - 1) > need:  # the logarithm's rounding, either way
+        k -= 1
+    while not math.ldexp(s0, k) > need:
+        k += 1
+    return k
 
-    The same shift as trying k = 0, 1, 2, ... in turn (definiteness only grows with the
-    shift), found by bisection on k below Gershgorin's bound (H + s I is positive definite
-    once s exceeds every row's off-diagonal sum less its diagonal): about 25 Cholesky
-    tries fell to about 6 on the first steps from far seeds."""
-    if _solve_spd(H, rhs, s0, L, x):
-        return s0
-    g = 0.0
-    for i in range(5):
-        r = -H[i, i]
-        for j in range(5):
-            if j != i:
-                r += abs(H[i, j])
-        g = max(g, r)
-    lo = 0  # H + s0 2**lo I is known not to be positive definite
-    hi = 1
-    if g > s0:  # the least k with s0 2**k >= 2 g
-        hi = max(1, int(math.ceil(math.log2(2.0 * g / s0))))
-    while not _solve_spd(H, rhs, math.ldexp(s0, hi), L, x):  # rounding: keep doubling
-        lo = hi
-        hi += 1
-    last = hi  # the k of the last try (x holds its solution when it succeeded)
-    while hi - lo > 1:
-        last = (lo + hi) // 2
-        if _solve_spd(H, rhs, math.ldexp(s0, last), L, x):
-            hi = last
-        else:
-            lo = last
-    if last != hi:  # the last try failed: solve at the least shift again
-        _solve_spd(H, rhs, math.ldexp(s0, hi), L, x)
-    return math.ldexp(s0, hi)
+
+@njit(cache=_CACHE)
+def _least_shift(H, rhs, s0, L, x, need):
+    """The least s0 * 2**k (k >= 0) for which H + s I is positive definite (by Cholesky),
+    with (H + s I) x = rhs solved at it; returns s. ``need``: a shift H + s I is known to
+    need (-inf: none known).
+
+    Each failed factorisation bounds the shift from below (_factor_spd), and the next try
+    is the least s0 2**k above that bound: every smaller k is known to fail, so this is
+    the shift of trying k = 0, 1, 2, ... in turn, found in about two tries (a bisection
+    below Gershgorin's bound took about six)."""
+    k = _above(s0, need)
+    for _ in range(64):
+        s = math.ldexp(s0, k)
+        need = _factor_spd(H, s, L, x)
+        if need == -math.inf:
+            _solve_factored(L, rhs, x)
+            return s
+        k = max(k + 1, _above(s0, need))
+    # not reached on finite matrices (the bound at least doubles the shift every try):
+    # keep doubling
+    while not _solve_spd(H, rhs, math.ldexp(s0, k), L, x):
+        k += 1
+    return math.ldexp(s0, k)
 
 
 @njit(cache=_CACHE)
@@ -330,8 +360,11 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
         # the search started from an eighth of the last one (the Hessian changes little
         # from one step to the next: it was ~13 Cholesky tries per step from far seeds)
         shift = 0.0
-        if not _solve_spd(Hf, rhs, 0.0, L, d):
-            shift = _least_shift(Hf, rhs, max(last_shift / 8.0, 1e-8 * scale), L, d)
+        need = _factor_spd(Hf, 0.0, L, d)
+        if need == -math.inf:
+            _solve_factored(L, rhs, d)
+        else:
+            shift = _least_shift(Hf, rhs, max(last_shift / 8.0, 1e-8 * scale), L, d, need)
         last_shift = shift
         t = 1.0
         accepted = False
