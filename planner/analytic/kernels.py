@@ -203,18 +203,18 @@ def _feasible(C, p1x, p1y, gx, gy, beta, scratch, tol):
 
 
 @njit(cache=_CACHE)
-def _insertion_sort(a, b, n):
-    """Sort a[:n] in place, ascending, b[:n] along with it (for the few roots of a
-    circle: a fifth of the time of ndarray.sort there)."""
+def _insertion_sort(x, ia, ib, n):
+    """Sort x[ia:ia + n] in place, ascending, x[ib:ib + n] along with it (for the few
+    roots of a circle: a fifth of the time of ndarray.sort there; offsets, not views)."""
     for i in range(1, n):
-        v, w = a[i], b[i]
+        v, w = x[ia + i], x[ib + i]
         j = i
-        while j > 0 and a[j - 1] > v:
-            a[j] = a[j - 1]
-            b[j] = b[j - 1]
+        while j > 0 and x[ia + j - 1] > v:
+            x[ia + j] = x[ia + j - 1]
+            x[ib + j] = x[ib + j - 1]
             j -= 1
-        a[j] = v
-        b[j] = w
+        x[ia + j] = v
+        x[ib + j] = w
 
 
 @njit(cache=_CACHE)
@@ -235,10 +235,10 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack):
 @njit(cache=_CACHE)
 def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work):
     """best_on_circle with its scratch space (circle_workspace()) given."""
-    cands = work[0:6]
-    roots = work[6:46]
-    rel = work[46:86]
-    labels = work[86:126]
+    # work holds the candidates (0..5), the roots (6..45), their angles relative to b0
+    # (46..85), their labels (86..125) and the candidates relative to b0 (126..131),
+    # indexed in place (a slice is a view, and each view an atomic reference count: a
+    # tenth of a circle's time)
     p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
@@ -259,14 +259,14 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
     A = math.hypot(P, Q)
     b0 = math.atan2(Q, P)
     n = 2
-    cands[0], cands[1] = b0, b0 + math.pi
+    work[0], work[1] = b0, b0 + math.pi
     if A > 0.0:
         for edge in (lo, hi):
             r = (math.cos(edge) - Cc) / A
             if abs(r) <= 1.0:
                 a = math.acos(r)
-                cands[n] = b0 + a
-                cands[n + 1] = b0 - a
+                work[n] = b0 + a
+                work[n + 1] = b0 - a
                 n += 2
     # Where the band holds its centre (lo <= 0) the distance band_dist(t) falls as the
     # cosine t to the centre grows, so a point can beat the best so far only where its t
@@ -280,15 +280,15 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
     t_free = -math.inf
     d_free = math.inf
     for i in range(n):
-        t = Cc + A * math.cos(cands[i] - b0)
+        t = Cc + A * math.cos(work[i] - b0)
         if mono:
             t_free = max(t_free, t)
             if t <= best_t:
                 continue
         d = band_dist(t, lo, hi)
         d_free = min(d_free, d)
-        if d < best and _feasible(C, p1x, p1y, gx, gy, cands[i], scratch, 0.0):
-            best, best_t, best_b = d, t, cands[i]
+        if d < best and _feasible(C, p1x, p1y, gx, gy, work[i], scratch, 0.0):
+            best, best_t, best_b = d, t, work[i]
     if mono:
         d_free = band_dist(t_free, lo, hi)
     if best <= d_free + 1e-15:
@@ -302,26 +302,25 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
     # is not known (the reach). On a feasible arc the distance is smallest at an
     # unconstrained candidate inside it or at one of its ends. (Only what could beat the
     # best so far is tested for feasibility: the same answer.)
-    nr = _limit_roots(C, p1x, p1y, gx, gy, roots, labels)
+    nr = _limit_roots(C, p1x, p1y, gx, gy, work, 6)
     if nr == 0:
         return best, best_b  # feasibility is the same all round: the candidates decided
     for i in range(nr):
-        x = roots[i] - b0
-        rel[i] = x - TWO_PI * math.floor(x / TWO_PI)
-    _insertion_sort(rel, labels, nr)
+        x = work[6 + i] - b0
+        work[46 + i] = x - TWO_PI * math.floor(x / TWO_PI)
+    _insertion_sort(work, 46, 86, nr)
     # the unconstrained candidates relative to b0, in [0, 2 pi)
-    crel = work[126:132]
     for k in range(n):
-        x = cands[k] - b0
-        crel[k] = x - TWO_PI * math.floor(x / TWO_PI)
+        x = work[k] - b0
+        work[126 + k] = x - TWO_PI * math.floor(x / TWO_PI)
     track = C[_LIM + 20] > 0.5
     known = False
     mask = 0
     for i in range(nr):
-        s0 = rel[i]
-        s1 = rel[i + 1] if i + 1 < nr else rel[0] + TWO_PI
+        s0 = work[46 + i]
+        s1 = work[47 + i] if i + 1 < nr else work[46] + TWO_PI
         if known:
-            f = _flip(C, p1x, p1y, gx, gy, b0 + s0, int(labels[i])) if track else -1
+            f = _flip(C, p1x, p1y, gx, gy, b0 + s0, int(work[86 + i])) if track else -1
             if f < 0:
                 known = False
             else:
@@ -331,7 +330,7 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
         # circle is that one beta, between roots that coincide, so no arc holds it. Away
         # from every other root it cannot be: a constraint violated on both sides of it
         # is violated at it, unless that constraint has a root there too.
-        prev = rel[i - 1] if i > 0 else rel[nr - 1] - TWO_PI
+        prev = work[45 + i] if i > 0 else work[45 + nr] - TWO_PI
         if min(s0 - prev, s1 - s0) <= _COINCIDENT:
             t = Cc + A * math.cos(s0)
             if not mono or t > best_t:
@@ -350,7 +349,7 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
         if not mono:
             d_arc = min(band_dist(t0, lo, hi), band_dist(t1, lo, hi))
         for k in range(n):
-            x = crel[k]
+            x = work[126 + k]
             if x < s0:
                 x += TWO_PI
             if s0 <= x <= s1:
@@ -379,7 +378,7 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
             if d < best:
                 best, best_t, best_b = d, t, b0 + e
         for k in range(n):  # unconstrained candidates inside the arc
-            x = crel[k]
+            x = work[126 + k]
             if x < s0:
                 x += TWO_PI
             if s0 <= x <= s1:
@@ -403,9 +402,9 @@ def _circle_base(Xx, Xy, Yx, Yy):
 
 
 @njit(cache=_CACHE)
-def _circle_roots(A, gam, sq, r2, out, n):
-    """Roots beta of |X - Rz(beta) Y|^2 = r2 (A, gam, sq from _circle_base), appended to
-    out from n; returns the new n."""
+def _circle_roots(A, gam, sq, r2, out, o, n):
+    """Roots beta of |X - Rz(beta) Y|^2 = r2 (A, gam, sq from _circle_base), written to
+    out[o + n], out[o + n + 1]; returns the new n."""
     if A < 1e-300:
         return n
     kappa = 0.5 * (sq - r2)
@@ -413,8 +412,8 @@ def _circle_roots(A, gam, sq, r2, out, n):
     if abs(ratio) > 1.0:
         return n
     d = math.acos(ratio)
-    out[n] = gam + d
-    out[n + 1] = gam - d
+    out[o + n] = gam + d
+    out[o + n + 1] = gam - d
     return n + 2
 
 
@@ -465,35 +464,37 @@ def _limit_constants(C):
 
 
 @njit(cache=_CACHE)
-def _label(labels, n0, n, code):
+def _label(out, o, n0, n, code):
+    """out[o + 80 + i] = code for the roots n0 .. n - 1 just found (_limit_roots)."""
     for i in range(n0, n):
-        labels[i] = code
+        out[o + 80 + i] = code
     return n
 
 
 @njit(cache=_CACHE)
-def _limit_roots(C, p1x, p1y, gx, gy, out, labels):
+def _limit_roots(C, p1x, p1y, gx, gy, out, o):
     """The beta at which the two-link reach or a limit of q1, q2 or q3 is met on one
-    circle (wrist point W = p1 - Rz(beta) g), into out; labels receives each root's
-    equation (see _flip): 0 the reach, 1 + j q2's limit j, 3 + j q1's, 5 + j q3's."""
+    circle (wrist point W = p1 - Rz(beta) g), into out[o:]; out[o + 80:] receives each
+    root's equation (see _flip): 0 the reach, 1 + j q2's limit j, 3 + j q1's, 5 + j
+    q3's. Returns their number (at most 40)."""
     L = _LIM
     A, gam, sq = _circle_base(p1x, p1y, gx, gy)
     n = 0
     # two-link reach: |W| = lu + lv, |lu - lv|
-    n = _label(labels, n, _circle_roots(A, gam, sq, C[L], out, n), 0.0)
-    n = _label(labels, n, _circle_roots(A, gam, sq, C[L + 1], out, n), 0.0)
+    n = _label(out, o, n, _circle_roots(A, gam, sq, C[L], out, o, n), 0.0)
+    n = _label(out, o, n, _circle_roots(A, gam, sq, C[L + 1], out, o, n), 0.0)
     for j in range(2):
         # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
         r2 = C[L + 2 + j]
         if r2 >= 0.0:
-            n = _label(labels, n, _circle_roots(A, gam, sq, r2, out, n), 1.0 + j)
+            n = _label(out, o, n, _circle_roots(A, gam, sq, r2, out, o, n), 1.0 + j)
         # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
         A1, gam1, sq1 = _circle_base(p1x - C[L + 4 + 2 * j], p1y - C[L + 5 + 2 * j], gx, gy)
-        n = _label(labels, n, _circle_roots(A1, gam1, sq1, C[L + 16], out, n), 3.0 + j)
+        n = _label(out, o, n, _circle_roots(A1, gam1, sq1, C[L + 16], out, o, n), 3.0 + j)
         # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
         b = L + 8 + 4 * j
         A3, gam3, sq3 = _circle_base(p1x, p1y, gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3])
-        n = _label(labels, n, _circle_roots(A3, gam3, sq3, C[L + 17], out, n), 5.0 + j)
+        n = _label(out, o, n, _circle_roots(A3, gam3, sq3, C[L + 17], out, o, n), 5.0 + j)
     return n
 
 
@@ -825,13 +826,14 @@ def pan_intervals_many(C, P):
     out = np.zeros((Q, 6, 2))
     count = np.zeros(Q, dtype=np.int64)
     buf = np.empty((6, 2))
-    lo = np.empty(6)
-    hi = np.empty(6)
+    lohi = np.empty(12)  # the pieces' starts (0..5) and ends (6..11)
+    lo = lohi[0:6]
+    hi = lohi[6:12]
     for i in range(Q):
         n = pan_pieces(C, P[i, 0], P[i, 1], P[i, 2], buf)
         for k in range(n):
             lo[k], hi[k] = buf[k, 0], buf[k, 1]
-        _insertion_sort(lo, hi, n)
+        _insertion_sort(lohi, 0, 6, n)
         m = 0
         for k in range(n):
             if m > 0 and lo[k] <= out[i, m - 1, 1] + 1e-12:
@@ -881,10 +883,11 @@ def _bracket_widths(a, b, t0, t1):
 
 
 @njit(cache=_CACHE)
-def _keep(row, d, q0, q4, beta):
-    """row = [d, q0, q4, beta] where d is below row[0]."""
-    if d < row[0]:
-        row[0], row[1], row[2], row[3] = d, q0, q4, beta
+def _keep(rows, s, d, q0, q4, beta):
+    """rows[s] = [d, q0, q4, beta] where d is below rows[s, 0] (a row index, not a view:
+    each view is an atomic reference count)."""
+    if d < rows[s, 0]:
+        rows[s, 0], rows[s, 1], rows[s, 2], rows[s, 3] = d, q0, q4, beta
 
 
 @njit(cache=_CACHE)
@@ -955,7 +958,8 @@ def exact_query(
     # the distance to the end, so the samples are spread evenly in roll. Every local
     # minimum of every branch's samples is then refined on its bracket (in t).
     # top: [distance, q0, q4, beta] of the best circle so far
-    top = np.array([math.inf, 0.0, 0.0, 0.0])
+    top = np.empty((1, 4))
+    top[0, 0], top[0, 1], top[0, 2], top[0, 3] = math.inf, 0.0, 0.0, 0.0
     vals = np.full((12, n_pan), math.inf)
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
@@ -967,8 +971,8 @@ def exact_query(
                     C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
                 )
                 vals[s, i] = d
-                _keep(seeds_out[s], d, q0, q4, beta)
-                _keep(top, d, q0, q4, beta)
+                _keep(seeds_out, s, d, q0, q4, beta)
+                _keep(top, 0, d, q0, q4, beta)
     # Where a sample's circle has no feasible beta, the feasible pans can be a window
     # narrower than the samples' step (5 % of a Koch pan interval, between two samples),
     # and where feasibility ends the least error often lies at the edge (a limit turns
@@ -1001,8 +1005,8 @@ def exact_query(
                     )
                     ts[s, c], vs[s, c] = t, d
                     c += 1
-                    _keep(seeds_out[s], d, q0, q4, beta)
-                    _keep(top, d, q0, q4, beta)
+                    _keep(seeds_out, s, d, q0, q4, beta)
+                    _keep(top, 0, d, q0, q4, beta)
             cnt[s] = c
             for j in range(c - 1):
                 if (vs[s, j] < math.inf) == (vs[s, j + 1] < math.inf):
@@ -1023,11 +1027,11 @@ def exact_query(
                         tn = t
                         continue
                     tf = t
-                    _keep(seeds_out[s], d, q0, q4, beta)
-                    _keep(top, d, q0, q4, beta)
+                    _keep(seeds_out, s, d, q0, q4, beta)
+                    _keep(top, 0, d, q0, q4, beta)
                 pw, rw = _bracket_widths(a, b, tf, tn)
                 edge_width = max(edge_width, pw, rw)
-    if top[0] == math.inf:
+    if top[0, 0] == math.inf:
         return math.inf, 0.0, 0.0, 0.0, 0.0, az, npc
     # every local minimum of a branch's samples: Brent's minimisation (golden sections and
     # parabolic steps) in t on its bracket (the neighbouring samples), until the bracket
@@ -1055,7 +1059,7 @@ def exact_query(
             # axis moves at most one radian per radian of either), and the best so far
             # only falls
             pw, rw = _bracket_widths(a, b, ta, tb)
-            if v - (pw + rw) > top[0]:
+            if v - (pw + rw) > top[0, 0]:
                 continue
             x = wx = vx = ti
             fx = fw = fv = v
@@ -1100,8 +1104,8 @@ def exact_query(
                 fu, q4, beta = _circle_at(
                     C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
                 )
-                if fu <= top[0]:
-                    top[0], top[1], top[2], top[3] = fu, q0, q4, beta
+                if fu <= top[0, 0]:
+                    top[0, 0], top[0, 1], top[0, 2], top[0, 3] = fu, q0, q4, beta
                 if fu <= fx:
                     if u >= x:
                         ta = x
@@ -1121,7 +1125,7 @@ def exact_query(
                         vx, fv = u, fu
             pw, rw = _bracket_widths(a, b, ta, tb)
             final_width = max(final_width, pw, rw)
-    return top[0], top[1], top[2], top[3], final_width + slack[0], az, npc
+    return top[0, 0], top[0, 1], top[0, 2], top[0, 3], final_width + slack[0], az, npc
 
 
 @njit(cache=_CACHE)
