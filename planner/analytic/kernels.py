@@ -21,6 +21,7 @@ TWO_PI = 2.0 * math.pi
 # whose zero-width intervals were dropped, so every target came out unreachable.
 _AMP_MIN = 1e-12
 
+_TWO_OVER_PI2 = 2.0 / math.pi**2
 _COINCIDENT = 1e-6  # [rad] roots of a circle this close may hold a feasible beta alone
 
 # layout of the packed constants
@@ -342,6 +343,16 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
         # the arc [s0, s1] (relative to b0): its ends, nudged inside, and the
         # unconstrained candidates inside it; tested only when one beats the best
         eps = min(1e-12, 0.25 * (s1 - s0))
+        if mono and best_t > -math.inf:
+            # an arc that cannot beat the best, told without a cosine: on it t is at most
+            # Cc + A cos(x) at x its nearest angle to 0 (mod 2 pi), and cos x is at most
+            # both 1 - x^2/2 + x^4/24 and 1 - 2 x^2 / pi^2 (0 <= x <= pi); the margin
+            # covers the rounding of the cosines below
+            xn = 0.0 if s0 <= 0.0 or s1 >= TWO_PI else min(s0, TWO_PI - s1)
+            x2 = xn * xn
+            c_up = min(1.0 - 0.5 * x2 + x2 * x2 / 24.0, 1.0 - x2 * _TWO_OVER_PI2)
+            if Cc + A * c_up + 1e-12 <= best_t:
+                continue
         t0 = Cc + A * math.cos(s0 + eps)
         t1 = Cc + A * math.cos(s1 - eps)
         t_arc = max(t0, t1)
@@ -361,8 +372,11 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
         if mono:
             if not t_arc > best_t:
                 continue
-            d_arc = band_dist(t_arc, lo, hi)
-        if not d_arc < best:
+            if best < math.inf:  # (every distance beats none)
+                d_arc = band_dist(t_arc, lo, hi)
+                if not d_arc < best:
+                    continue
+        elif not d_arc < best:
             continue
         if not known:
             mask = _status(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch)
