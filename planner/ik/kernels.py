@@ -325,20 +325,33 @@ def _least_shift(H, rhs, s0, L, x, need):
 
 @njit(cache=_CACHE)
 def newton_workspace():
-    """Scratch space for newton_ws: (work (40, 3), vectors (6, 5), matrices (5, 5, 5))."""
-    return np.empty((40, 3)), np.empty((6, 5)), np.empty((5, 5, 5))
+    """Scratch space for newton_ws: work (40, 3), six vectors (5,) and four matrices (5,
+    5), each an array of its own (a view taken on every call is an atomic reference
+    count: they were a twentieth of the weighted solve's time)."""
+    return (
+        np.empty((40, 3)),
+        np.empty(5),
+        np.empty(5),
+        np.empty(5),
+        np.empty(5),
+        np.empty(5),
+        np.empty(5),
+        np.empty((5, 5)),
+        np.empty((5, 5)),
+        np.empty((5, 5)),
+        np.empty((5, 5)),
+    )
 
 
 @njit(cache=_CACHE)
-def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, ws):
-    """Projected Newton (exact Hessian, shifted Cholesky, backtracking) from q_in; writes
-    the answer into q_out and returns (cost, scaled optimality residual). ws: a
-    newton_workspace()."""
-    work, vec, mat = ws
-    q, g, gt, trial, rhs, d = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
-    H, Ht, Hf, L = mat[0], mat[1], mat[2], mat[3]
+def newton_ws(A, lo, hi, Q_in, i_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, Q_out, i_out, ws):
+    """Projected Newton (exact Hessian, shifted Cholesky, backtracking) from row i_in of
+    Q_in; writes the answer into row i_out of Q_out and returns (cost, scaled optimality
+    residual). ws: a newton_workspace(). (Rows by index, not views: see
+    newton_workspace.)"""
+    work, q, g, gt, trial, rhs, d, H, Ht, Hf, L = ws
     for i in range(5):
-        q[i] = min(hi[i], max(lo[i], q_in[i]))
+        q[i] = min(hi[i], max(lo[i], Q_in[i_in, i]))
     scale = wp + wa + wr
     cost = _terms(A, q, ps, as_, xs, wp, wa, wr, g, H, True, work)
     ct = cost
@@ -400,7 +413,7 @@ def newton_ws(A, lo, hi, q_in, ps, as_, xs, wp, wa, wr, iters, kkt_tol, q_out, w
         else:  # work still holds the frames of the accepted trial, now q
             cost = _terms_at_frames(ps, as_, xs, wp, wa, wr, g, H, True, work)
     for i in range(5):
-        q_out[i] = q[i]
+        Q_out[i_out, i] = q[i]
     return cost, _pgrad_max(g, q, lo, hi) / scale
 
 
@@ -414,7 +427,7 @@ def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
     ws = newton_workspace()
     for b in range(B):
         c, k = newton_ws(
-            A, lo, hi, Q[b], PS[b], AS[b], XS[b], wp, wa, wr, iters, kkt_tol, out[b], ws
+            A, lo, hi, Q, b, PS[b], AS[b], XS[b], wp, wa, wr, iters, kkt_tol, out, b, ws
         )
         cost[b], kkt[b] = c, k
     return out, cost, kkt
@@ -444,7 +457,7 @@ def weighted_seeds(
     best = math.inf
     for b in range(n):
         cost[b], kkt[b] = newton_ws(
-            A, lo, hi, S[b], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+            A, lo, hi, S, b, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out, b, ws
         )
         best = min(best, cost[b])
     if n > 0 and best <= zero_cost:
@@ -453,12 +466,12 @@ def weighted_seeds(
     cb = np.empty(m)
     for b in range(m):
         cb[b], _ = newton_ws(
-            A, lo, hi, Bx[b], ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb[b], ws
+            A, lo, hi, Bx, b, ps, as_, xs, wp, wa, wr, box_steps, kkt_tol, Qb, b, ws
         )
     order = np.argsort(cb, kind="mergesort")  # stable: ties keep the seeds' order
     for b in range(n, m2):
         cost[b], kkt[b] = newton_ws(
-            A, lo, hi, Qb[order[b - n]], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[b], ws
+            A, lo, hi, Qb, order[b - n], ps, as_, xs, wp, wa, wr, iters, kkt_tol, out, b, ws
         )
     # the roll of the best answer turned to each end of its range and by half a turn:
     # wrist_roll only swings the tool point's small offset about the roll axis, so the
@@ -468,18 +481,18 @@ def weighted_seeds(
     for b in range(1, m2):
         if cost[b] < cost[j]:
             j = b
-    src = np.empty(5)
+    src = np.empty((1, 5))
     for t in range(3):
         for i in range(5):
-            src[i] = out[j, i] if m2 > 0 else 0.5 * (lo[i] + hi[i])
+            src[0, i] = out[j, i] if m2 > 0 else 0.5 * (lo[i] + hi[i])
         if t == 0:
-            src[4] = lo[4]
+            src[0, 4] = lo[4]
         elif t == 1:
-            src[4] = hi[4]
+            src[0, 4] = hi[4]
         else:
-            src[4] = wrap_mid(src[4] + math.pi, lo[4], hi[4])
+            src[0, 4] = wrap_mid(src[0, 4] + math.pi, lo[4], hi[4])
         cost[m2 + t], kkt[m2 + t] = newton_ws(
-            A, lo, hi, src, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out[m2 + t], ws
+            A, lo, hi, src, 0, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out, m2 + t, ws
         )
     return out, cost, kkt
 
