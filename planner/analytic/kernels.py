@@ -1079,9 +1079,16 @@ def exact_query(
             fx = fw = fv = v
             dstep = 0.0
             e = 0.0
+            beaten = False
             for _ in range(zoom_evals):
                 pw, rw = _bracket_widths(a, b, ta, tb)
                 if pw <= pan_tol and rw <= _ROLL_TOL:
+                    break
+                # the same test as above on the bracket as it shrinks: once it cannot
+                # beat the best so far it is left (nothing in it can, so it bounds
+                # nothing either)
+                if fx - (pw + rw) > top[0, 0]:
+                    beaten = True
                     break
                 xm = 0.5 * (ta + tb)
                 # the least step in t: a quarter of the roll tolerance (the roll turns
@@ -1137,8 +1144,9 @@ def exact_query(
                         fv, fw = fw, fu
                     elif fu <= fv or vx == x or vx == wx:
                         vx, fv = u, fu
-            pw, rw = _bracket_widths(a, b, ta, tb)
-            final_width = max(final_width, pw, rw)
+            if not beaten:
+                pw, rw = _bracket_widths(a, b, ta, tb)
+                final_width = max(final_width, pw, rw)
     return top[0, 0], top[0, 1], top[0, 2], top[0, 3], final_width + slack[0], az, npc
 
 
