@@ -61,11 +61,12 @@ def test_root_flips_follow_the_full_test(name):
     C = arm.packed
     assert C[K._LIM + 20] == 1.0  # the built-in arms can be tracked
     scratch = np.empty((2, 3))
-    roots, labels = np.empty(40), np.empty(40)
+    work = np.empty(120)  # the roots at 0..39, their labels at 80..119
     checked = 0
     for p, q0, q4 in circles:
         p1x, p1y, gx, gy = _circle(C, p, q0, q4)
-        nr = K._limit_roots(C, p1x, p1y, gx, gy, roots, labels)
+        nr = K._limit_roots(C, p1x, p1y, gx, gy, work, 0)
+        roots, labels = work[:40], work[80:120]
         if nr < 2:
             continue
         order = np.argsort(roots[:nr] % (2 * math.pi))
