@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -35,7 +35,14 @@ from planner.errors import InputError
 from planner.jit import held_call
 from planner.model import Robot
 
-__all__ = ["ExactApproach", "best_approach", "best_approach_errors", "best_approaches"]
+__all__ = [
+    "ExactApproach",
+    "ExactRows",
+    "best_approach",
+    "best_approach_errors",
+    "best_approaches",
+    "exact_rows",
+]
 
 _N_PAN = 17  # pan samples per reachable pan interval (and roll root), spread evenly in roll
 _ZOOM_EVALS = 108  # most circles the refinement of one local minimum may evaluate
@@ -77,6 +84,99 @@ class ExactApproach:
         )
 
 
+@dataclass(frozen=True)
+class ExactRows:
+    """:func:`best_approaches`' answers as arrays, one row per query (what the batched
+    solver reads; :meth:`row` gives one as an :class:`ExactApproach`).
+
+    Attributes:
+        reachable: (Q,) whether any configuration inside the limits puts the tool point
+            there.
+        error_rad, lower_bound_rad: (Q,) as in :class:`ExactApproach` (inf out of reach).
+        q, axis: (Q, 5) and (Q, 3); NaN out of reach.
+        azimuth_error_rad: (Q,).
+        intervals, n_intervals: (Q, 6, 2) the reachable pan intervals of each row, and
+            their number (Q,).
+        seeds, n_seeds: (Q, K, 5) every branch's best configuration, rows 0 ..
+            n_seeds - 1 of each query (none out of reach).
+    """
+
+    reachable: np.ndarray
+    error_rad: np.ndarray
+    lower_bound_rad: np.ndarray
+    q: np.ndarray
+    axis: np.ndarray
+    azimuth_error_rad: np.ndarray
+    intervals: np.ndarray
+    n_intervals: np.ndarray
+    seeds: np.ndarray
+    n_seeds: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.reachable)
+
+    @property
+    def pan_half_width_rad(self) -> np.ndarray:
+        """(Q,) :attr:`ExactApproach.pan_half_width_rad` of every row."""
+        k = np.arange(self.intervals.shape[1])[None, :] < self.n_intervals[:, None]
+        half = np.where(k, 0.5 * (self.intervals[:, :, 1] - self.intervals[:, :, 0]), -np.inf)
+        return np.maximum(half.max(axis=1, initial=-np.inf), 0.0) if len(self) else np.zeros(0)
+
+    def row(self, i: int) -> ExactApproach:
+        """Row i as an :class:`ExactApproach`."""
+        az = float(self.azimuth_error_rad[i])
+        pieces = tuple(map(tuple, self.intervals[i, : self.n_intervals[i]].tolist()))
+        if not self.reachable[i]:
+            return ExactApproach(False, math.inf, math.inf, None, None, az, pieces)
+        return ExactApproach(
+            reachable=True,
+            error_rad=float(self.error_rad[i]),
+            lower_bound_rad=float(self.lower_bound_rad[i]),
+            q=self.q[i],
+            axis=self.axis[i],
+            azimuth_error_rad=az,
+            pan_intervals_rad=pieces,
+            seeds=tuple(self.seeds[i, : self.n_seeds[i]]),
+        )
+
+    def take(self, idx: np.ndarray) -> ExactRows:
+        """The rows idx, in that order."""
+        return ExactRows(*(getattr(self, f.name)[idx] for f in fields(self)))
+
+    @classmethod
+    def from_answers(cls, answers: Sequence[ExactApproach]) -> ExactRows:
+        """The rows of a list of :class:`ExactApproach` (the inverse of :meth:`row`)."""
+        Q = len(answers)
+        k = max((len(a.seeds) for a in answers), default=0)
+        seeds = np.zeros((Q, max(1, k), 5))
+        n_seeds = np.zeros(Q, dtype=np.int64)
+        q = np.full((Q, 5), np.nan)
+        axis = np.full((Q, 3), np.nan)
+        intervals = np.zeros((Q, 6, 2))
+        n_intervals = np.zeros(Q, dtype=np.int64)
+        for i, a in enumerate(answers):
+            if a.reachable:
+                q[i], axis[i] = a.q, a.axis
+                n_seeds[i] = len(a.seeds)
+                if a.seeds:
+                    seeds[i, : len(a.seeds)] = a.seeds
+            n_intervals[i] = len(a.pan_intervals_rad)
+            if a.pan_intervals_rad:
+                intervals[i, : n_intervals[i]] = a.pan_intervals_rad
+        return cls(
+            reachable=np.array([a.reachable for a in answers], dtype=bool),
+            error_rad=np.array([a.error_rad for a in answers], dtype=float),
+            lower_bound_rad=np.array([a.lower_bound_rad for a in answers], dtype=float),
+            q=q,
+            axis=axis,
+            azimuth_error_rad=np.array([a.azimuth_error_rad for a in answers], dtype=float),
+            intervals=intervals,
+            n_intervals=n_intervals,
+            seeds=seeds,
+            n_seeds=n_seeds,
+        )
+
+
 def best_approaches(
     robot: Robot | PlanarArm,
     P: np.ndarray,
@@ -98,6 +198,21 @@ def best_approaches(
             with those configurations at once (error zero up to rounding, bound 0): their
             seeds are then those exact configurations only, not every branch's best.
     """
+    rows = exact_rows(robot, P, sets, pan_samples=pan_samples, seeds=seeds, pose_first=pose_first)
+    return [rows.row(i) for i in range(len(rows))]
+
+
+def exact_rows(
+    robot: Robot | PlanarArm,
+    P: np.ndarray,
+    sets: Sequence[ApproachSet] | ApproachSet,
+    *,
+    pan_samples: int = _N_PAN,
+    seeds: bool = True,
+    pose_first: bool = True,
+) -> ExactRows:
+    """:func:`best_approaches` as arrays (:class:`ExactRows`), without a result object per
+    query; the same arguments."""
     arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
     # a writeable copy: numba compiles a read-only array as another type, another kernel
     P = np.array(P, dtype=float, order="C")
@@ -105,38 +220,40 @@ def best_approaches(
         raise InputError(f"target points must be finite (Q, 3), got shape {P.shape}")
     Q = len(P)
     if isinstance(sets, ApproachSet):
-        sets = [sets] * Q
-    sets = list(sets)
-    if len(sets) != Q:
-        raise InputError(f"{Q} points but {len(sets)} approach sets")
-    centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
-    los = np.array([st.min_angle_rad for st in sets], dtype=float)
-    his = np.array([st.max_angle_rad for st in sets], dtype=float)
+        centres = np.ascontiguousarray(np.broadcast_to(sets.centre, (Q, 3)), dtype=float)
+        los = np.full(Q, sets.min_angle_rad, dtype=float)
+        his = np.full(Q, sets.max_angle_rad, dtype=float)
+    else:
+        sets = list(sets)
+        if len(sets) != Q:
+            raise InputError(f"{Q} points but {len(sets)} approach sets")
+        centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
+        los = np.array([st.min_angle_rad for st in sets], dtype=float)
+        his = np.array([st.max_angle_rad for st in sets], dtype=float)
     a = _analysis(arm, P, centres, los, his, max(3, int(pan_samples)), pose_first, seeds)
     iv, n_iv = held_call(K.pan_intervals_many, arm.packed, P)
-    results = []
-    for i in range(Q):
-        az = float(a.azimuth[i])
-        pieces = tuple(map(tuple, iv[i, : n_iv[i]].tolist()))
-        if not a.ok[i]:
-            results.append(ExactApproach(False, math.inf, math.inf, None, None, az, pieces))
-            continue
-        branch_seeds = tuple(a.seed_q[i, : a.n_seeds[i]])
-        if a.corner[i]:
-            branch_seeds = (a.q[i].copy(), *branch_seeds)
-        results.append(
-            ExactApproach(
-                reachable=True,
-                error_rad=float(a.error[i]),
-                lower_bound_rad=float(a.bound[i]),
-                q=a.q[i],
-                axis=a.axis[i],
-                azimuth_error_rad=az,
-                pan_intervals_rad=pieces,
-                seeds=branch_seeds,
-            )
-        )
-    return results
+    ok = a.ok
+    # the flex-limit corner's configuration first where it gave the answer
+    seed_q, n_seeds = a.seed_q, a.n_seeds.copy()
+    if a.corner.any():
+        c = np.flatnonzero(a.corner)
+        seed_q = np.concatenate([a.seed_q, np.zeros((Q, 1, 5))], axis=1)
+        seed_q[c, 0] = a.q[c]
+        seed_q[c, 1:] = a.seed_q[c]
+        n_seeds[c] += 1
+    n_seeds[~ok] = 0
+    return ExactRows(
+        reachable=ok.copy(),
+        error_rad=np.where(ok, a.error, math.inf),
+        lower_bound_rad=np.where(ok, a.bound, math.inf),
+        q=np.where(ok[:, None], a.q, np.nan),
+        axis=np.where(ok[:, None], a.axis, np.nan),
+        azimuth_error_rad=a.azimuth.astype(float),
+        intervals=iv,
+        n_intervals=n_iv,
+        seeds=seed_q,
+        n_seeds=n_seeds,
+    )
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.analytic.kernels import band_distances_rows, wrap_mid
 from planner.approach import ApproachSet, ExactApproach, best_approaches
+from planner.approach.exact import ExactRows, exact_rows
 from planner.errors import InputError
 from planner.ik import kernels as K
 from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
@@ -362,7 +363,11 @@ def _solve_batch(
         C = np.array([s.centre for s in rows], dtype=float).reshape(N, 3)
         blo = np.array([s.min_angle_rad for s in rows], dtype=float)
         bhi = np.array([s.max_angle_rad for s in rows], dtype=float)
-    exs = exact if exact is not None else best_approaches(planar_arm(robot), P, sets)
+    exs = (
+        ExactRows.from_answers(exact)
+        if exact is not None
+        else exact_rows(planar_arm(robot), P, sets)
+    )
     # the jaw term: the jaw direction and its weight per target (weight 0 without a jaw)
     XS = np.zeros((N, 3))
     WR = np.zeros(N)
@@ -376,7 +381,7 @@ def _solve_batch(
     # in exact-position mode only for the targets the analysis finds out of reach, and
     # only when their distance to the reach is asked for (the others keep the analysis'
     # configuration, or none, as their one candidate)
-    reach = np.array([ex.reachable for ex in exs], dtype=bool)
+    reach = exs.reachable
     if exact_position:
         search = ~reach if reach_distance else np.zeros(N, dtype=bool)
         Q, kk, offsets, used = _candidates_where(
@@ -391,14 +396,9 @@ def _solve_batch(
     )
 
     # the exact-position answers: the analysis' (the same in both modes)
-    err = np.array([ex.error_rad for ex in exs], dtype=float)
-    lb = np.array([ex.lower_bound_rad for ex in exs], dtype=float)
-    az = np.array([ex.azimuth_error_rad for ex in exs], dtype=float)
-    phw = np.array([ex.pan_half_width_rad for ex in exs], dtype=float)
-    q_ex = np.full((N, 5), np.nan)
-    for i, ex in enumerate(exs):
-        if ex.reachable:
-            q_ex[i] = ex.q
+    err, lb, az = exs.error_rad, exs.lower_bound_rad, exs.azimuth_error_rad
+    phw = exs.pan_half_width_rad
+    q_ex = exs.q
 
     q, tp, ta, d = Q[J], pos[J], axes[J], dist[J]
     r = tp - P
@@ -505,9 +505,7 @@ def _candidates(robot, P, rows, exs, wp, wa, XS, WR, solver):
     if len(idx):
         # one compiled pass over every single-axis target: the box spread's few steps,
         # then the Newton solves
-        Qf, kf, of = _weighted_single(
-            robot, P[idx], [exs[i] for i in idx], rows, idx, XS, WR, wp, wa
-        )
+        Qf, kf, of = _weighted_single(robot, P[idx], exs.take(idx), rows, idx, XS, WR, wp, wa)
         # the targets with an answer that fails the optimality check (the others keep
         # their Newton answers as they are)
         n_bad = np.concatenate([[0], np.cumsum(kf > _KKT_TOL * 10)])
@@ -523,7 +521,7 @@ def _candidates(robot, P, rows, exs, wp, wa, XS, WR, solver):
             return Qf, kf, of, used
     for i in np.flatnonzero(~fast):
         parts_q[i], parts_k[i], used[i] = _candidates_one(
-            robot, P[i], rows[i], XS[i], wp, wa, WR[i], exs[i], solver
+            robot, P[i], rows[i], XS[i], wp, wa, WR[i], exs.row(i), solver
         )
     counts = np.array([len(x) for x in parts_q], dtype=np.int64)
     offsets = np.zeros(N + 1, dtype=np.int64)
@@ -546,7 +544,7 @@ def _candidates_where(robot, P, rows, exs, wp, wa, XS, WR, solver, search):
             robot,
             P[idx],
             [rows[i] for i in idx],
-            [exs[i] for i in idx],
+            exs.take(idx),
             wp,
             wa,
             XS[idx],
@@ -561,9 +559,7 @@ def _candidates_where(robot, P, rows, exs, wp, wa, XS, WR, solver, search):
     Q = np.empty((int(offsets[-1]), 5))
     kk = np.zeros(int(offsets[-1]))
     rest = np.flatnonzero(~search)
-    Q[offsets[rest]] = np.array(
-        [np.full(5, np.nan) if exs[i].q is None else exs[i].q for i in rest], dtype=float
-    ).reshape(-1, 5)
+    Q[offsets[rest]] = exs.q[rest]
     for n, i in enumerate(idx):
         Q[offsets[i] : offsets[i + 1]] = Qs[os_[n] : os_[n + 1]]
         kk[offsets[i] : offsets[i + 1]] = ks[os_[n] : os_[n + 1]]
@@ -577,11 +573,8 @@ def _weighted_single(robot, P, exs, rows, idx, XS, WR, wp, wa):
     pans, azimuth, pan_pt, flex, _ = aim_table(robot)
     box, aim_first, aim_count = box_base(robot)
     Dq, Dp, Da = scan_table(robot)
-    n_seeds = np.array([len(ex.seeds) if ex.reachable else 0 for ex in exs], dtype=np.int64)
-    S = np.zeros((n, max(1, int(n_seeds.max(initial=0))), 5))
-    for k, ex in enumerate(exs):
-        if n_seeds[k]:
-            S[k, : n_seeds[k]] = ex.seeds
+    n_seeds = np.where(exs.reachable, exs.n_seeds, 0).astype(np.int64)
+    S = np.ascontiguousarray(exs.seeds[:, : max(1, int(n_seeds.max(initial=0)))])
     counts = np.where(n_seeds > 0, n_seeds, len(flex)) + min(_BOX_KEEP, len(box)) + 3
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
