@@ -2,7 +2,8 @@
 
 - :mod:`~planner.approach.sets`: :class:`ApproachSet`, the set of tool axes that do a task.
 - :mod:`~planner.approach.exact`: :func:`best_approach` / :func:`best_approaches`, the
-  certified exact-position analysis (pan free) and its :class:`ExactApproach` result.
+  certified exact-position analysis (pan free) and its :class:`ExactApproach` result
+  (:func:`exact_rows`: the same as arrays, :class:`ExactRows`).
 """
 
 from planner._lazy import lazy_exports
@@ -11,10 +12,12 @@ __all__ = [
     "APPROACH_KINDS",
     "ApproachSet",
     "ExactApproach",
+    "ExactRows",
     "band_distance",
     "best_approach",
     "best_approach_errors",
     "best_approaches",
+    "exact_rows",
 ]
 
 
@@ -23,9 +26,11 @@ __getattr__, __dir__ = lazy_exports(
     {
         "planner.approach.exact": (
             "ExactApproach",
+            "ExactRows",
             "best_approach",
             "best_approach_errors",
             "best_approaches",
+            "exact_rows",
         ),
         "planner.approach.sets": ("APPROACH_KINDS", "ApproachSet", "band_distance"),
     },

@@ -32,8 +32,7 @@ import numpy as np
 
 from planner.analytic import planar_arm
 from planner.analytic.kernels import band_distances_rows, wrap_mid
-from planner.approach import ApproachSet, ExactApproach, best_approaches
-from planner.approach.exact import ExactRows, exact_rows
+from planner.approach import ApproachSet, ExactApproach, ExactRows, best_approaches, exact_rows
 from planner.errors import InputError
 from planner.ik import kernels as K
 from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
