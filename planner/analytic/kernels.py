@@ -236,11 +236,18 @@ def best_on_circle(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack):
 @njit(cache=_CACHE)
 def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work):
     """best_on_circle with its scratch space (circle_workspace()) given."""
+    p1x, p1y, _ = j1_point(C, q0, px, py, pz)
+    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
+    return _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, work)
+
+
+@njit(cache=_CACHE)
+def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, work):
+    """best_on_circle_ws with the point and the band's centre already in J1 (p1, c1)."""
     # work holds the candidates (0..5), the roots (6..45), their angles relative to b0
     # (46..85), their labels (86..125) and the candidates relative to b0 (126..131),
     # indexed in place (a slice is a view, and each view an atomic reference count: a
     # tenth of a circle's time)
-    p1x, p1y, _ = j1_point(C, q0, px, py, pz)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
     # the two-link reach on the whole circle: |W| runs between ||p1| - |g|| and |p1| + |g|;
@@ -253,7 +260,6 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
     ] < -1.0 - 1e-9:
         return math.inf, math.nan
     hx, hy, hz = m_rz(C, q4, _B5)
-    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
     Cc = c1z * hz
     P = c1x * hx + c1y * hy
     Q = c1y * hx - c1x * hy
@@ -611,10 +617,16 @@ def roll_for_lateral(C, D, root):
     """The roll angle at which the tool point's lateral offset ``Kc cos q4 + Ks sin q4``
     equals D [m] (root 0 or 1), and whether that is real. Beyond the roll's reach, or on
     an arm without the offset (amplitude clamped to _AMP_MIN), the nearest root."""
+    d, real = _roll_offset(C, D)
+    return C[_KPH] + (d if root == 0 else -d), real
+
+
+@njit(cache=_CACHE)
+def _roll_offset(C, D):
+    """The two roots of roll_for_lateral are C[_KPH] +- d: (d, whether they are real)."""
     ratio = D / C[_AMP]
     real = abs(ratio) <= 1.0 + 1e-12
-    d = math.acos(min(1.0, max(-1.0, ratio)))
-    return C[_KPH] + (d if root == 0 else -d), real
+    return math.acos(min(1.0, max(-1.0, ratio))), real
 
 
 @njit(cache=_CACHE)
@@ -623,6 +635,13 @@ def _roll_root(C, q0, px, py, pz, root):
     and inside the roll limits (beyond reach laterally: the clipped, nearest root)."""
     _, _, p1z = j1_point(C, q0, px, py, pz)
     x, real = roll_for_lateral(C, p1z - C[_UVZ] - C[_K0], root)
+    return _roll_into_limits(C, x, real)
+
+
+@njit(cache=_CACHE)
+def _roll_into_limits(C, x, real):
+    """The roll angle x turned into its range's first turn, and whether it is real and
+    inside the roll limits."""
     lo, hi = C[_LO + 4], C[_HI + 4]
     k = math.ceil((lo - x) / TWO_PI - 1e-12)
     y = x + k * TWO_PI
@@ -916,6 +935,25 @@ def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
 
 
 @njit(cache=_CACHE)
+def _circle_pair(C, px, py, pz, q0, cx, cy, cz, lo, hi, slack, scratch, work, out):
+    """_circle_at for both roll roots of pan q0, into out (2, 3) rows [distance, roll,
+    beta]: what they share (the point and the centre in J1, the roll's arccosine) is
+    computed once."""
+    p1x, p1y, p1z = j1_point(C, q0, px, py, pz)
+    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
+    d, real = _roll_offset(C, p1z - C[_UVZ] - C[_K0])  # both roots of roll_for_lateral
+    for root in range(2):
+        q4, ok = _roll_into_limits(C, C[_KPH] + (d if root == 0 else -d), real)
+        out[root, 1] = q4
+        if not ok:
+            out[root, 0], out[root, 2] = math.inf, math.nan
+            continue
+        out[root, 0], out[root, 2] = _best_on_circle_j1(
+            C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, work
+        )
+
+
+@njit(cache=_CACHE)
 def exact_query(
     C,
     px,
@@ -954,12 +992,16 @@ def exact_query(
     az = math.inf
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
+        # the distance below grows with |n . c|: the least of the 65 samples' is the
+        # distance of the least |n . c| (one arcsine, not 65)
+        least = math.inf
         for i in range(65):
             q0 = a + (b - a) * i / 64.0
             nx, ny, nz = plane_normal(C, q0)
-            ang = math.asin(min(1.0, abs(nx * cx + ny * cy + nz * cz)))
-            d = max(0.0, max(ang - hi, lo - (math.pi - ang)))
-            az = min(az, d - (b - a) / 64.0)
+            least = min(least, abs(nx * cx + ny * cy + nz * cz))
+        ang = math.asin(min(1.0, least))
+        d = max(0.0, max(ang - hi, lo - (math.pi - ang)))
+        az = min(az, d - (b - a) / 64.0)
     az = max(0.0, az) if npc > 0 else math.inf
     if pose_first and npc > 0:
         n0, d0, k0 = _exact_pose_first(C, px, py, pz, cx, cy, cz, lo, hi, seeds_out)
@@ -975,15 +1017,15 @@ def exact_query(
     top = np.empty((1, 4))
     top[0, 0], top[0, 1], top[0, 2], top[0, 3] = math.inf, 0.0, 0.0, 0.0
     vals = np.full((12, n_pan), math.inf)
+    pair = np.empty((2, 3))
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
         for i in range(n_pan):
             q0 = _pan_at(a, b, i / (n_pan - 1))
+            _circle_pair(C, px, py, pz, q0, cx, cy, cz, lo, hi, slack, scratch, work, pair)
             for root in range(2):
                 s = k * 2 + root
-                d, q4, beta = _circle_at(
-                    C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work
-                )
+                d, q4, beta = pair[root, 0], pair[root, 1], pair[root, 2]
                 vals[s, i] = d
                 _keep(seeds_out, s, d, q0, q4, beta)
                 _keep(top, 0, d, q0, q4, beta)
