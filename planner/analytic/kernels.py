@@ -220,8 +220,8 @@ def _insertion_sort(x, ia, ib, n):
 
 @njit(cache=_CACHE)
 def circle_workspace():
-    """Scratch space for best_on_circle_ws: (2, 3) and (132,)."""
-    return np.empty((2, 3)), np.empty(132)
+    """Scratch space for best_on_circle_ws: (2, 3) and (138,)."""
+    return np.empty((2, 3)), np.empty(138)
 
 
 @njit(cache=_CACHE)
@@ -245,9 +245,10 @@ def best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch,
 def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, work):
     """best_on_circle_ws with the point and the band's centre already in J1 (p1, c1)."""
     # work holds the candidates (0..5), the roots (6..45), their angles relative to b0
-    # (46..85), their labels (86..125) and the candidates relative to b0 (126..131),
-    # indexed in place (a slice is a view, and each view an atomic reference count: a
-    # tenth of a circle's time)
+    # (46..85), their labels (86..125), the candidates relative to b0 (126..131) and
+    # their cosines to the centre on the arc being walked (132..137), indexed in place
+    # (a slice is a view, and each view an atomic reference count: a tenth of a circle's
+    # time)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
     # the two-link reach on the whole circle: |W| runs between ||p1| - |g|| and |p1| + |g|;
@@ -269,6 +270,8 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
     work[0], work[1] = b0, b0 + math.pi
     if A > 0.0:
         for edge in (lo, hi):
+            if edge == lo and n > 2:
+                break  # a single angle (lo == hi): its candidates are in already
             r = (math.cos(edge) - Cc) / A
             if abs(r) <= 1.0:
                 a = math.acos(r)
@@ -287,7 +290,8 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
     t_free = -math.inf
     d_free = math.inf
     for i in range(n):
-        t = Cc + A * math.cos(work[i] - b0)
+        # (the cosines of the first two, at 0 and about pi from b0, are 1 and -1 exactly)
+        t = Cc + A if i == 0 else (Cc - A if i == 1 else Cc + A * math.cos(work[i] - b0))
         if mono:
             t_free = max(t_free, t)
             if t <= best_t:
@@ -369,8 +373,10 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
             x = work[126 + k]
             if x < s0:
                 x += TWO_PI
+            work[132 + k] = -math.inf  # its t where it is inside the arc (kept for below)
             if s0 <= x <= s1:
                 t = Cc + A * math.cos(x)
+                work[132 + k] = t
                 if mono:
                     t_arc = max(t_arc, t)
                 else:
@@ -402,7 +408,7 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
             if x < s0:
                 x += TWO_PI
             if s0 <= x <= s1:
-                t = Cc + A * math.cos(x)
+                t = work[132 + k]
                 if mono and not t > best_t:
                     continue
                 d = band_dist(t, lo, hi)
