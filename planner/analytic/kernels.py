@@ -353,6 +353,15 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
         # the arc [s0, s1] (relative to b0): its ends, nudged inside, and the
         # unconstrained candidates inside it; tested only when one beats the best
         eps = min(1e-12, 0.25 * (s1 - s0))
+        if best == math.inf:
+            # nothing feasible yet: every arc beats it, so its feasibility is what
+            # decides, and it is told first (the distances below are then taken only on
+            # feasible arcs)
+            if not known:
+                mask = _status(C, p1x, p1y, gx, gy, b0 + 0.5 * (s0 + s1), scratch)
+                known = True
+            if not _mask_ok(mask):
+                continue
         if mono and best_t > -math.inf:
             # an arc that cannot beat the best, told without a cosine: on it t is at most
             # Cc + A cos(x) at x its nearest angle to 0 (mod 2 pi), and cos x is at most
