@@ -429,23 +429,26 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
 
 @njit(cache=_CACHE)
 def _circle_base(Xx, Xy, Yx, Yy):
-    """What the roots of |X - Rz(beta) Y|^2 = r2 share for every r2: (A, gamma, |X|^2 +
-    |Y|^2), |X - Rz(beta) Y|^2 = |X|^2 + |Y|^2 - 2 A cos(beta - gamma)."""
+    """What the roots of |X - Rz(beta) Y|^2 = r2 share for every r2: (A, X . Y, X x Y,
+    |X|^2 + |Y|^2), |X - Rz(beta) Y|^2 = |X|^2 + |Y|^2 - 2 A cos(beta - gamma) with A =
+    hypot(X . Y, X x Y) and gamma = atan2(X x Y, X . Y) (taken only where there are
+    roots)."""
     dot = Xx * Yx + Xy * Yy
     crs = Xy * Yx - Xx * Yy
-    return math.hypot(dot, crs), math.atan2(crs, dot), Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy
+    return math.hypot(dot, crs), dot, crs, Xx * Xx + Xy * Xy + Yx * Yx + Yy * Yy
 
 
 @njit(cache=_CACHE)
-def _circle_roots(A, gam, sq, r2, out, o, n):
-    """Roots beta of |X - Rz(beta) Y|^2 = r2 (A, gam, sq from _circle_base), written to
-    out[o + n], out[o + n + 1]; returns the new n."""
+def _circle_roots(A, dot, crs, sq, r2, out, o, n):
+    """Roots beta of |X - Rz(beta) Y|^2 = r2 (A, dot, crs, sq from _circle_base), written
+    to out[o + n], out[o + n + 1]; returns the new n."""
     if A < 1e-300:
         return n
     kappa = 0.5 * (sq - r2)
     ratio = kappa / A
     if abs(ratio) > 1.0:
         return n
+    gam = math.atan2(crs, dot)
     d = math.acos(ratio)
     out[o + n] = gam + d
     out[o + n + 1] = gam - d
@@ -513,23 +516,23 @@ def _limit_roots(C, p1x, p1y, gx, gy, out, o):
     root's equation (see _flip): 0 the reach, 1 + j q2's limit j, 3 + j q1's, 5 + j
     q3's. Returns their number (at most 40)."""
     L = _LIM
-    A, gam, sq = _circle_base(p1x, p1y, gx, gy)
+    A, dot, crs, sq = _circle_base(p1x, p1y, gx, gy)
     n = 0
     # two-link reach: |W| = lu + lv, |lu - lv|
-    n = _label(out, o, n, _circle_roots(A, gam, sq, C[L], out, o, n), 0.0)
-    n = _label(out, o, n, _circle_roots(A, gam, sq, C[L + 1], out, o, n), 0.0)
+    n = _label(out, o, n, _circle_roots(A, dot, crs, sq, C[L], out, o, n), 0.0)
+    n = _label(out, o, n, _circle_roots(A, dot, crs, sq, C[L + 1], out, o, n), 0.0)
     for j in range(2):
         # q2 at a limit: |W|^2 = lu^2 + lv^2 + 2 lu lv cos(s2 q2 + delta)
         r2 = C[L + 2 + j]
         if r2 >= 0.0:
-            n = _label(out, o, n, _circle_roots(A, gam, sq, r2, out, o, n), 1.0 + j)
+            n = _label(out, o, n, _circle_roots(A, dot, crs, sq, r2, out, o, n), 1.0 + j)
         # q1 at a limit: the elbow at Rz(q1) u, so |W - Rz(q1) u| = lv
-        A1, gam1, sq1 = _circle_base(p1x - C[L + 4 + 2 * j], p1y - C[L + 5 + 2 * j], gx, gy)
-        n = _label(out, o, n, _circle_roots(A1, gam1, sq1, C[L + 16], out, o, n), 3.0 + j)
+        A1, dot1, crs1, sq1 = _circle_base(p1x - C[L + 4 + 2 * j], p1y - C[L + 5 + 2 * j], gx, gy)
+        n = _label(out, o, n, _circle_roots(A1, dot1, crs1, sq1, C[L + 16], out, o, n), 3.0 + j)
         # q3 at a limit: the forearm at beta - s3 q3, so |p1 - Rz(beta)(g + Rz(-s3 q3) v)| = lu
         b = L + 8 + 4 * j
-        A3, gam3, sq3 = _circle_base(p1x, p1y, gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3])
-        n = _label(out, o, n, _circle_roots(A3, gam3, sq3, C[L + 17], out, o, n), 5.0 + j)
+        A3, dot3, crs3, sq3 = _circle_base(p1x, p1y, gx + C[b] - C[b + 1], gy + C[b + 2] + C[b + 3])
+        n = _label(out, o, n, _circle_roots(A3, dot3, crs3, sq3, C[L + 17], out, o, n), 5.0 + j)
     return n
 
 
