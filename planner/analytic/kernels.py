@@ -1088,16 +1088,9 @@ def exact_query(
                 tf, tn = (
                     (ts[s, j], ts[s, j + 1]) if vs[s, j] < math.inf else (ts[s, j + 1], ts[s, j])
                 )
-                vf = min(vs[s, j], vs[s, j + 1])  # the value at tf
-                beaten = False
                 for _ in range(60):
                     pw, rw = _bracket_widths(a, b, tf, tn)
                     if pw <= pan_tol and rw <= _ROLL_TOL:
-                        break
-                    # as for the minima below: once nothing between tf and tn can beat
-                    # this branch's best (so neither the best so far), the edge is left
-                    if vf - (pw + rw) > seeds_out[s, 0]:
-                        beaten = True
                         break
                     t = 0.5 * (tf + tn)
                     q0 = _pan_at(a, b, t)
@@ -1107,12 +1100,11 @@ def exact_query(
                     if d == math.inf:
                         tn = t
                         continue
-                    tf, vf = t, d
+                    tf = t
                     _keep(seeds_out, s, d, q0, q4, beta)
                     _keep(top, 0, d, q0, q4, beta)
-                if not beaten:
-                    pw, rw = _bracket_widths(a, b, tf, tn)
-                    edge_width = max(edge_width, pw, rw)
+                pw, rw = _bracket_widths(a, b, tf, tn)
+                edge_width = max(edge_width, pw, rw)
     if top[0, 0] == math.inf:
         return math.inf, 0.0, 0.0, 0.0, 0.0, az, npc
     # every local minimum of a branch's samples: Brent's minimisation (golden sections and
