@@ -134,8 +134,13 @@ def main(argv: list[str] | None = None) -> dict:
     # warm-up: load (or compile) the kernels and build the per-robot tables
     for mode in ("exact", "weighted"):
         reach_map(robot, args.approach, mode, (0.1, 0.12), (0.0, 0.02), 0.01)
-    solve_ik(robot, [0.2, 0.0, 0.1], a)
-    solve_ik(robot, [0.2, 0.0, 0.1], a, exact_position=True)
+    # (and a target out of reach in both modes: its nearest-configuration search is a
+    # kernel of its own, which loaded inside the timed loop made that loop look 4 times
+    # slower)
+    pan_point, u = map_plane(robot)
+    for p in ([0.2, 0.0, 0.1], pan_point + 2.0 * u):
+        solve_ik(robot, p, a)
+        solve_ik(robot, p, a, exact_position=True)
 
     rows = {}
     for mode in ("exact", "weighted"):
@@ -171,7 +176,6 @@ def main(argv: list[str] | None = None) -> dict:
         }
 
     # where a cell's time goes: the exact-position analysis alone on a sample of the cells
-    pan_point, u = map_plane(robot)
     rz = rng.uniform([GRID[0][0], GRID[1][0]], [GRID[0][1], GRID[1][1]], (2000, 2))
     sample = pan_point + rz[:, :1] * u + rz[:, 1:] * np.array([0.0, 0.0, 1.0])
     t0 = time.perf_counter()
