@@ -287,27 +287,23 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
     best = math.inf
     best_t = -math.inf
     best_b = math.nan
-    # the unconstrained best: the candidate of least distance (the first of them); where
-    # it is feasible it is the answer. Else the walk below finds the best (it takes every
-    # candidate inside a feasible arc): testing the other candidates here first was
-    # wasted on nearly every circle (the unconstrained best was feasible on 2 %)
-    d_free = math.inf
     t_free = -math.inf
-    i_free = 0
+    d_free = math.inf
     for i in range(n):
         # (the cosines of the first two, at 0 and about pi from b0, are 1 and -1 exactly)
         t = Cc + A if i == 0 else (Cc - A if i == 1 else Cc + A * math.cos(work[i] - b0))
-        if mono:  # the distance falls as t grows: one arccosine, of the greatest t
-            if t > t_free:
-                t_free, i_free = t, i
-            continue
+        if mono:
+            t_free = max(t_free, t)
+            if t <= best_t:
+                continue
         d = band_dist(t, lo, hi)
-        if d < d_free:
-            d_free, i_free = d, i
+        d_free = min(d_free, d)
+        if d < best and _feasible(C, p1x, p1y, gx, gy, work[i], scratch, 0.0):
+            best, best_t, best_b = d, t, work[i]
     if mono:
         d_free = band_dist(t_free, lo, hi)
-    if _feasible(C, p1x, p1y, gx, gy, work[i_free], scratch, 0.0):
-        return d_free, work[i_free]  # the unconstrained best is feasible
+    if best <= d_free + 1e-15:
+        return best, best_b  # the unconstrained best is feasible
     # The feasible arcs, exactly: every joint limit and the two-link reach turn into an
     # equation |X - Rz(beta) Y| = r in beta (closed form, up to two roots each), so the
     # feasibility of the circle changes only at those roots, and at each root only in the
