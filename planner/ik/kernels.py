@@ -287,8 +287,9 @@ def _solve_spd(H, rhs, shift, L, x):
 
 @njit(cache=_CACHE)
 def _above(s0, need):
-    """The least k >= 0 with s0 2**k > need (s0 > 0)."""
-    if not need >= s0:  # also for need = -inf or nan
+    """The least k >= 0 with s0 2**k > need (s0 > 0); 0 for a need that is not a number
+    or too large for a power of two above it (the caller then counts up from 0)."""
+    if not s0 <= need <= 1e300:  # also for need = -inf, inf or nan
         return 0
     k = max(1, int(math.floor(math.log2(need / s0))))
     while math.ldexp(s0, k - 1) > need:  # the logarithm's rounding, either way
@@ -315,6 +316,8 @@ def _least_shift(H, rhs, s0, L, x, need):
         if need == -math.inf:
             _solve_factored(L, rhs, x)
             return s
+        if not need < math.inf:  # an overflowed bound (a hostile Hessian): keep doubling
+            break
         k = max(k + 1, _above(s0, need))
     # not reached on finite matrices (the bound at least doubles the shift every try):
     # keep doubling
