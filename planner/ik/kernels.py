@@ -438,33 +438,68 @@ def newton_many(A, lo, hi, Q, PS, AS, XS, wp, wa, wr, iters, kkt_tol):
 
 @njit(cache=_CACHE)
 def weighted_seeds(
-    A, lo, hi, S, Bx, ps, as_, xs, wp, wa, wr, box_steps, box_keep, iters, kkt_tol, zero_cost
+    A,
+    lo,
+    hi,
+    S,
+    Bx,
+    nb,
+    Dq,
+    Dp,
+    Da,
+    scan_keep,
+    scan_sep,
+    scan_pool,
+    ps,
+    as_,
+    xs,
+    wp,
+    wa,
+    wr,
+    box_steps,
+    box_keep,
+    iters,
+    kkt_tol,
+    zero_cost,
 ):
     """The weighted IK's Newton stage for one target and one axis: the seeds S (n, 5)
-    solved to the end; box_steps Newton steps from every box seed Bx (m, 5), the box_keep
-    of lowest cost then solved to the end; then three more from the best of all those
-    with its roll at either limit and half a turn away. Returns the configurations
-    (n + keep + 3, 5), their costs and scaled optimality residuals, the seeds S first.
+    solved to the end; box_steps Newton steps from every box seed (the nb rows of Bx, then
+    the scan_keep picks of the table (Dq, Dp, Da) written after them, :func:`scan_seeds`),
+    the box_keep of lowest cost then solved to the end; then three more from the best of
+    all those with its roll at either limit and half a turn away. Returns the
+    configurations (n + keep + 3, 5), their costs and scaled optimality residuals, the
+    seeds S first.
 
     The cost is never below 0, so an answer from S of cost <= zero_cost is the global
-    minimum to within zero_cost: the box seeds and the roll turns are then skipped and
-    the n answers of S alone returned."""
+    minimum to within zero_cost: the table's picks, the box seeds and the roll turns are
+    then skipped and the n answers of S alone returned."""
     ws = newton_workspace()
-    m = Bx.shape[0]
-    keep = min(box_keep, m)
     n = S.shape[0]
+    out_s = np.empty((n, 5))
+    cost_s = np.empty(n)
+    kkt_s = np.empty(n)
+    best = math.inf
+    for b in range(n):
+        cost_s[b], kkt_s[b] = newton_ws(
+            A, lo, hi, S, b, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out_s, b, ws
+        )
+        best = min(best, cost_s[b])
+    if n > 0 and best <= zero_cost:
+        return out_s, cost_s, kkt_s
+    picks = scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, scan_keep, scan_sep, scan_pool)
+    for r in range(picks.shape[0]):
+        for c in range(5):
+            Bx[nb + r, c] = picks[r, c]
+    m = nb + picks.shape[0]
+    keep = min(box_keep, m)
     m2 = n + keep
     out = np.empty((m2 + 3, 5))
     cost = np.empty(m2 + 3)
     kkt = np.empty(m2 + 3)
-    best = math.inf
     for b in range(n):
-        cost[b], kkt[b] = newton_ws(
-            A, lo, hi, S, b, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out, b, ws
-        )
-        best = min(best, cost[b])
-    if n > 0 and best <= zero_cost:
-        return out[:n], cost[:n], kkt[:n]
+        cost[b], kkt[b] = cost_s[b], kkt_s[b]
+        for c in range(5):
+            out[b, c] = out_s[b, c]
     Qb = np.empty((m, 5))
     cb = np.empty(m)
     for b in range(m):
@@ -675,11 +710,6 @@ def weighted_batch(
                 bx[r, c] = box[r, c]
         for r in range(aim_first, aim_first + aim_count):
             bx[r, 0] = ap
-        picks = scan_seeds(Dq, Dp, Da, p, AX[i], wp, wa, scan_keep, scan_sep, scan_pool)
-        k = picks.shape[0]
-        for r in range(k):
-            for c in range(5):
-                bx[nb + r, c] = picks[r, c]
         if nS[i] > 0:
             seeds = S[i, : nS[i]]
         else:
@@ -693,7 +723,14 @@ def weighted_batch(
             lo,
             hi,
             seeds,
-            bx[: nb + k],
+            bx,
+            nb,
+            Dq,
+            Dp,
+            Da,
+            scan_keep,
+            scan_sep,
+            scan_pool,
             p,
             AX[i],
             XS[i],
