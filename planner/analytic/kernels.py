@@ -247,8 +247,8 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
     # work holds the candidates (0..5), the roots (6..45), their angles relative to b0
     # (46..85), their labels (86..125), the candidates relative to b0 (126..131) and
     # their cosines to the centre on the arc being walked (132..137), indexed in place
-    # (a slice is a view, and each view an atomic reference count: a tenth of a circle's
-    # time)
+    # (a slice is a view, and each view an atomic reference count: `perf` put the
+    # reference counts at about 8 % of the exact map)
     g0, g1, g2 = m_rz(C, q4, _T5)
     gx, gy = g0 + C[_W], g1 + C[_W + 1]
     # the two-link reach on the whole circle: |W| runs between ||p1| - |g|| and |p1| + |g|;
@@ -281,8 +281,8 @@ def _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, w
     # Where the band holds its centre (lo <= 0) the distance band_dist(t) falls as the
     # cosine t to the centre grows, so a point can beat the best so far only where its t
     # is above the best's: the comparisons are made on t first and the arccosine is taken
-    # only for the points that pass (the same answers; the arccosines were a third of a
-    # circle's time). Elsewhere (a band about its centre) every distance is taken.
+    # only for the points that pass (the same answers, the exact map about 7 % faster).
+    # Elsewhere (a band about its centre) every distance is taken.
     mono = lo <= 0.0
     best = math.inf
     best_t = -math.inf

@@ -330,7 +330,7 @@ def _least_shift(H, rhs, s0, L, x, need):
 def newton_workspace():
     """Scratch space for newton_ws: work (40, 3), six vectors (5,) and four matrices (5,
     5), each an array of its own (a view taken on every call is an atomic reference
-    count: they were a twentieth of the weighted solve's time)."""
+    count, a few per cent of the weighted solve's time)."""
     return (
         np.empty((40, 3)),
         np.empty(5),
