@@ -945,30 +945,21 @@ def _keep(rows, s, d, q0, q4, beta):
 def _circle_at(C, px, py, pz, q0, root, cx, cy, cz, lo, hi, slack, scratch, work):
     """The circle of pan q0 and roll root ``root``: (its best distance, the roll, the
     beta); inf where the root is not real or outside the roll limits."""
-    q4, ok = _roll_root(C, q0, px, py, pz, root)
-    if not ok:
-        return math.inf, q4, math.nan
-    d, beta = best_on_circle_ws(C, px, py, pz, q0, q4, cx, cy, cz, lo, hi, slack, scratch, work)
-    return d, q4, beta
+    p1x, p1y, p1z = j1_point(C, q0, px, py, pz)
+    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
+    d, real = _roll_offset(C, p1z - C[_UVZ] - C[_K0])
+    return _circle_j1(C, p1x, p1y, c1x, c1y, c1z, d, real, root, lo, hi, slack, scratch, work)
 
 
 @njit(cache=_CACHE)
-def _circle_pair(C, px, py, pz, q0, cx, cy, cz, lo, hi, slack, scratch, work, out):
-    """_circle_at for both roll roots of pan q0, into out (2, 3) rows [distance, roll,
-    beta]: what they share (the point and the centre in J1, the roll's arccosine) is
-    computed once."""
-    p1x, p1y, p1z = j1_point(C, q0, px, py, pz)
-    c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
-    d, real = _roll_offset(C, p1z - C[_UVZ] - C[_K0])  # both roots of roll_for_lateral
-    for root in range(2):
-        q4, ok = _roll_into_limits(C, C[_KPH] + (d if root == 0 else -d), real)
-        out[root, 1] = q4
-        if not ok:
-            out[root, 0], out[root, 2] = math.inf, math.nan
-            continue
-        out[root, 0], out[root, 2] = _best_on_circle_j1(
-            C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, work
-        )
+def _circle_j1(C, p1x, p1y, c1x, c1y, c1z, d, real, root, lo, hi, slack, scratch, work):
+    """_circle_at with what a pan's two roll roots share already computed: the point and
+    the band's centre in J1 (p1, c1) and the roll's offset d from _roll_offset."""
+    q4, ok = _roll_into_limits(C, C[_KPH] + (d if root == 0 else -d), real)
+    if not ok:
+        return math.inf, q4, math.nan
+    dist, beta = _best_on_circle_j1(C, p1x, p1y, q4, c1x, c1y, c1z, lo, hi, slack, scratch, work)
+    return dist, q4, beta
 
 
 @njit(cache=_CACHE)
@@ -1035,15 +1026,20 @@ def exact_query(
     top = np.empty((1, 4))
     top[0, 0], top[0, 1], top[0, 2], top[0, 3] = math.inf, 0.0, 0.0, 0.0
     vals = np.full((12, n_pan), math.inf)
-    pair = np.empty((2, 3))
     for k in range(npc):
         a, b = pieces[k, 0], pieces[k, 1]
         for i in range(n_pan):
             q0 = _pan_at(a, b, i / (n_pan - 1))
-            _circle_pair(C, px, py, pz, q0, cx, cy, cz, lo, hi, slack, scratch, work, pair)
+            # the two roll roots of a sample share the point and the centre in J1 and
+            # the roll's arccosine
+            p1x, p1y, p1z = j1_point(C, q0, px, py, pz)
+            c1x, c1y, c1z = j1_vector(C, q0, cx, cy, cz)
+            off, real = _roll_offset(C, p1z - C[_UVZ] - C[_K0])
             for root in range(2):
                 s = k * 2 + root
-                d, q4, beta = pair[root, 0], pair[root, 1], pair[root, 2]
+                d, q4, beta = _circle_j1(
+                    C, p1x, p1y, c1x, c1y, c1z, off, real, root, lo, hi, slack, scratch, work
+                )
                 vals[s, i] = d
                 _keep(seeds_out, s, d, q0, q4, beta)
                 _keep(top, 0, d, q0, q4, beta)
