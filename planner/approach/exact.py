@@ -120,7 +120,7 @@ class ExactRows:
         """(Q,) :attr:`ExactApproach.pan_half_width_rad` of every row."""
         k = np.arange(self.intervals.shape[1])[None, :] < self.n_intervals[:, None]
         half = np.where(k, 0.5 * (self.intervals[:, :, 1] - self.intervals[:, :, 0]), -np.inf)
-        return np.maximum(half.max(axis=1, initial=-np.inf), 0.0) if len(self) else np.zeros(0)
+        return np.maximum(half.max(axis=1, initial=-np.inf), 0.0)
 
     def row(self, i: int) -> ExactApproach:
         """Row i as an :class:`ExactApproach`."""

@@ -277,15 +277,6 @@ def _solve_factored(L, rhs, x):
 
 
 @njit(cache=_CACHE)
-def _solve_spd(H, rhs, shift, L, x):
-    """Solve (H + shift I) x = rhs by Cholesky; False if not positive definite."""
-    if _factor_spd(H, shift, L, x) > -math.inf:
-        return False
-    _solve_factored(L, rhs, x)
-    return True
-
-
-@njit(cache=_CACHE)
 def _above(s0, need):
     """The least k >= 0 with s0 2**k > need (s0 > 0); 0 for a need that is not a number
     or too large for a power of two above it (the caller then counts up from 0)."""
@@ -321,8 +312,9 @@ def _least_shift(H, rhs, s0, L, x, need):
         k = max(k + 1, _above(s0, need))
     # not reached on finite matrices (the bound at least doubles the shift every try):
     # keep doubling
-    while not _solve_spd(H, rhs, math.ldexp(s0, k), L, x):
+    while _factor_spd(H, math.ldexp(s0, k), L, x) > -math.inf:
         k += 1
+    _solve_factored(L, rhs, x)
     return math.ldexp(s0, k)
 
 
@@ -475,17 +467,18 @@ def weighted_seeds(
     then skipped and the n answers of S alone returned."""
     ws = newton_workspace()
     n = S.shape[0]
-    out_s = np.empty((n, 5))
-    cost_s = np.empty(n)
-    kkt_s = np.empty(n)
+    size = n + min(box_keep, nb + scan_keep) + 3  # the most rows the answer can have
+    out = np.empty((size, 5))
+    cost = np.empty(size)
+    kkt = np.empty(size)
     best = math.inf
     for b in range(n):
-        cost_s[b], kkt_s[b] = newton_ws(
-            A, lo, hi, S, b, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out_s, b, ws
+        cost[b], kkt[b] = newton_ws(
+            A, lo, hi, S, b, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out, b, ws
         )
-        best = min(best, cost_s[b])
+        best = min(best, cost[b])
     if n > 0 and best <= zero_cost:
-        return out_s, cost_s, kkt_s
+        return out[:n], cost[:n], kkt[:n]
     picks = scan_seeds(Dq, Dp, Da, ps, as_, wp, wa, scan_keep, scan_sep, scan_pool)
     for r in range(picks.shape[0]):
         for c in range(5):
@@ -493,13 +486,6 @@ def weighted_seeds(
     m = nb + picks.shape[0]
     keep = min(box_keep, m)
     m2 = n + keep
-    out = np.empty((m2 + 3, 5))
-    cost = np.empty(m2 + 3)
-    kkt = np.empty(m2 + 3)
-    for b in range(n):
-        cost[b], kkt[b] = cost_s[b], kkt_s[b]
-        for c in range(5):
-            out[b, c] = out_s[b, c]
     Qb = np.empty((m, 5))
     cb = np.empty(m)
     for b in range(m):
@@ -532,7 +518,7 @@ def weighted_seeds(
         cost[m2 + t], kkt[m2 + t] = newton_ws(
             A, lo, hi, src, 0, ps, as_, xs, wp, wa, wr, iters, kkt_tol, out, m2 + t, ws
         )
-    return out, cost, kkt
+    return out[: m2 + 3], cost[: m2 + 3], kkt[: m2 + 3]
 
 
 @njit(cache=_CACHE)
