@@ -77,7 +77,7 @@ _COLUMNS = (
     "approach\nerror\n(deg)",
     "jaw\nerror\n(deg)",
     "position\nerror\n(mm)",
-    "bound\n(deg)",
+    "exact\nbound\n(deg)",
     "reason",
 )
 _REASON_MIN = 14
@@ -154,7 +154,11 @@ def _stacked(out, cells: list[list[str]], width: int) -> None:
                     f"  approach error {err} deg, "
                     + (f"jaw error {jaw} deg, " if jaw != "-" else "")
                     + f"position error {pos} mm, "
-                    + (f"lower bound {lb} deg" if lb != "-" else "no exact-position bound"),
+                    + (
+                        f"exact-position lower bound {lb} deg"
+                        if lb != "-"
+                        else "no exact-position bound"
+                    ),
                     f"  {reason}",
                 ],
                 width,

@@ -234,7 +234,7 @@ def handover_lines(plan, file: str) -> list[str]:
         joints = ", ".join(f"{k} {v:.1f}" for k, v in t["q_deg"].items())
         out += _wrap(
             f"{t['target']}: {before}; after {_fmt(a['approach_error_deg'], 'deg')}{_jaw(a)}, "
-            f"{_fmt(a['position_error_mm'], 'mm')} (bound "
+            f"{_fmt(a['position_error_mm'], 'mm')} (exact-position bound "
             f"{_fmt(a['lower_bound_deg'], 'deg')}); arms "
             f"{_fmt(t['arm_clearance_mm'], 'mm', 1)} apart; joint margin "
             f"{_fmt(t['joint_margin_deg'], 'deg', 1)}; {d['working_side']} arm: {joints} deg"
