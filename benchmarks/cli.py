@@ -12,7 +12,9 @@ and the README's first command (``planner check`` on the fixture-placement file)
 first run after an install, with numba's cache empty (``NUMBA_CACHE_DIR`` a fresh folder;
 target < 30 s: it may not wait for the kernels to compile), against the baseline
 ``python -c "import numpy, mujoco"`` (the two libraries every
-command but --help needs), timed the same way in the same run. Each figure is the median
+command but --help needs), timed the same way in the same run. The baseline imports mujoco
+as a user's script does, GLFW and its version probe (a Python subprocess) included; the
+``planner`` command turns MuJoCo's OpenGL off (it never renders with it), 0.1-0.3 s less. Each figure is the median
 of --runs warm runs (one untimed run first fills the compiled-kernel cache and the disk
 cache), run in rounds: each command once per round beside the baseline, and compared with
 that round's baseline, so that a burst of load on a shared machine weighs on both alike.

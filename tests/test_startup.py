@@ -79,6 +79,27 @@ def test_ik_loads_only_what_it_uses():
     ] == []
 
 
+def test_the_command_leaves_mujocos_opengl_unloaded():
+    """planner never renders with MuJoCo: its import must not load GLFW (which starts a
+    subprocess to read the library's version, half a second of every command), unless the
+    user asks for a GL backend with MUJOCO_GL."""
+    argv = ["ik", "--target", "0.3388", "0", "0.15", "--approach", "1", "0", "0"]
+    env = _env()
+    env.pop("MUJOCO_GL", None)
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "planner", *argv],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    imported = [line.rsplit("|", 1)[-1].strip() for line in done.stderr.splitlines()]
+    assert "mujoco" in imported  # the robot is a MuJoCo model
+    assert not [m for m in imported if m.split(".")[0] == "glfw"]
+
+
 def test_check_loads_no_trajectory_or_plot_library():
     # targets that work with the tool point exact and the roll free need no NLP (CasADi):
     # a required jaw line does (planner.ik.best_jaw_pose), as the socket files have

@@ -88,6 +88,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     called with arguments inside a program, it leaves that to the program."""
     if argv is None:
         _common.OWN_PROCESS = True
+        # The planner draws with matplotlib, never with MuJoCo's OpenGL. Left to its
+        # default, importing mujoco loads GLFW, which starts a Python subprocess to read
+        # the library's version: about half a second of every command that loads a robot.
+        os.environ.setdefault("MUJOCO_GL", "disable")
     argv = list(sys.argv[1:] if argv is None else argv)
     if sys.stderr is None:  # started with 2>&-
         sys.stderr = _null_stream(2)
