@@ -302,3 +302,18 @@ def test_the_limits_file_names_the_robot_type_of_a_robot_file(koch, reference_di
         typed.apply(load_robot("so101"))
     with pytest.raises(LimitsFileError, match="robot must be a built-in robot type"):
         load_limits(_koch_limits(tmp_path, 'robot = "ur5"\n'))
+
+
+def test_a_degrees_file_measured_on_another_robot_is_refused(tmp_path):
+    """The robot check held only for normalised files: a degrees file with robot = "koch"
+    replaced an SO-101's pan range with the Koch's without a word."""
+    path = _write(
+        tmp_path,
+        "koch_deg.toml",
+        'units = "degrees"\nrobot = "koch"\n[joints]\nshoulder_pan = [-5.0, 5.0]\n',
+    )
+    limits = load_limits(path)
+    with pytest.raises(LimitsFileError, match="are for robot 'koch' .*, not 'so101'"):
+        limits.apply(load_robot("so101"))
+    koch = load_robot("koch")
+    assert math.degrees(limits.apply(koch).upper[0]) == pytest.approx(5.0, abs=1e-9)

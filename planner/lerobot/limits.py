@@ -140,14 +140,14 @@ class MeasuredLimits:
         bus (:class:`~planner.lerobot.units.LeRobotUnits`); an inverted motor swaps min and
         max.
         """
-        if self.units is NormMode.DEGREES:
-            return dict(self.joints)
         builtin = robot.source.startswith("builtin:")
         if self.robot_type is not None and builtin and self.robot_type != robot.name:
             raise LimitsFileError(
                 f"limits {self.source} are for robot {self.robot_type!r} (its robot key), "
                 f"not {robot.name!r}; give the limits measured on this robot"
             )
+        if self.units is NormMode.DEGREES:
+            return dict(self.joints)
         if self.robot_type is None and not builtin:
             warnings.warn(
                 ConventionNote(
