@@ -95,14 +95,22 @@ def test_check_bad_file_exits_2(tmp_path, capsys):
 
 @pytest.mark.parametrize(
     "where",
-    ["below the table", "inside a world obstacle", "inside a base-frame cylinder"],
+    [
+        "below the table",
+        "inside a world obstacle",
+        "inside a base-frame cylinder",
+        "inside a box in another workpiece's frame",
+    ],
 )
 def test_a_point_inside_the_scene_is_impossible(where):
     """A target the arm reaches, but whose point is under the table top or inside an
-    obstacle of the world or base frame (more than its position tolerance deep), is
-    impossible whatever the arm does; obstacles in a workpiece's frame are its parts, which
-    the gripper may enter (the bin around the release point stays as it was)."""
+    obstacle of the world or base frame, or of another workpiece's frame (more than its
+    position tolerance deep), is impossible whatever the arm does; obstacles in the
+    target's own workpiece's frame are its parts, which the gripper may enter (the bin
+    around the release point stays as it was)."""
     from placement_helpers import problem_from, toml_data
+
+    from planner.problem import resolve_targets, robot_for
 
     data = toml_data("pick_cube_into_bin.toml")
     cube = data["targets"][0]
@@ -111,6 +119,23 @@ def test_a_point_inside_the_scene_is_impossible(where):
     elif where == "inside a world obstacle":
         data["scene"]["obstacles"].append(
             {"name": "blocker", "shape": "box", "position": cube["point"], "size": [0.05] * 3}
+        )
+    elif where == "inside a box in another workpiece's frame":
+        # the same box as the world obstacle's, written in the bin's frame: it was skipped
+        problem = problem_from(data)
+        robot = robot_for(problem)
+        T_world_bin = problem.T_world_workpiece("bin")
+        grasp = next(t for t in resolve_targets(problem, robot) if t.name == "grasp_cube")
+        world = robot.T_world_base[:3, :3] @ grasp.point + robot.T_world_base[:3, 3]
+        local = T_world_bin[:3, :3].T @ (world - T_world_bin[:3, 3])
+        data["scene"]["obstacles"].append(
+            {
+                "name": "block",
+                "frame": "bin",
+                "shape": "box",
+                "position": local.tolist(),
+                "size": [0.05] * 3,
+            }
         )
     else:
         data["scene"]["obstacles"].append(

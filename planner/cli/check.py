@@ -37,10 +37,11 @@ position tolerance, but outside the task's own tolerance) or 'impossible', with 
 approach error with the tool point inside the position tolerance (for a target that works
 with the tool point exactly on it, that exact answer's), its position error, the certified
 lower bound with the tool point exactly on target, and the reason (a point inside the
-table or an obstacle of the world or base frame is impossible whatever the arm). Where the
-target requires a jaw line (approach with jaw), the roll is not free: the jaw error (the
-angle from the jaw line to the required one) is given too, the verdict is on the larger
-of the two errors, and the figures are those of the configuration that makes it least.
+table or an obstacle, but for the parts of the target's own workpiece, is impossible
+whatever the arm). Where the target requires a jaw line (approach with jaw), the roll is
+not free: the jaw error (the angle from the jaw line to the required one) is given too,
+the verdict is on the larger of the two errors, and the figures are those of the
+configuration that makes it least.
 
 The text is a table when the width allows it (the terminal's, or COLUMNS; 80 when
 piped), else one block per target.

@@ -98,8 +98,10 @@ def check_problem(path: str | Path | Problem, fix: bool = True, limits=None) -> 
 
 def _inside_scene(problem: Problem, robot, t) -> bool:
     """Whether target t's point lies deeper than its position tolerance inside the table
-    (below its top, over its region) or inside an obstacle given in the world or base
-    frame (obstacles in a workpiece's frame are parts of it, which the gripper may enter).
+    (below its top, over its region) or inside an obstacle. An obstacle given in the
+    frame of the target's own workpiece is a part of it, which the gripper may enter; one
+    in the frame of another workpiece is as solid as one in the world or base frame (it
+    was skipped, and a target inside a box written in a bin's frame "worked").
     """
     import numpy as np
 
@@ -113,9 +115,14 @@ def _inside_scene(problem: Problem, robot, t) -> bool:
         if table.region is None or point_in_polygon(p[:2], np.asarray(table.region, dtype=float)):
             return True
     for o in problem.scene.obstacles:
-        if o.frame not in ("world", "base"):
+        if o.frame == t.frame and o.frame not in ("world", "base"):
             continue
-        T_wf = T if o.frame == "base" else np.eye(4)
+        if o.frame == "world":
+            T_wf = np.eye(4)
+        elif o.frame == "base":
+            T_wf = T
+        else:
+            T_wf = problem.T_world_workpiece(o.frame)
         T_wo = T_wf @ o.T_frame_obstacle()
         local = T_wo[:3, :3].T @ (p - T_wo[:3, 3])
         if o.shape == "box":
