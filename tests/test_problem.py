@@ -464,6 +464,12 @@ def test_unknown_key_without_a_near_miss(tmp_path):
         ),
         ('name = "grasp"', "name = 7", "targets[0].name", "expected a string, got 7"),
         ('name = "grasp"', 'name = "a grasp"', "targets[0].name", "expected a name of letters"),
+        (
+            'name = "grasp"',
+            'name = "' + "g" * 101 + '"',
+            "targets[0].name",
+            "a name is at most 100 characters, got one of 101",
+        ),
         ('robot = "so101"', "robot = 3", "robot", "expected a built-in robot name"),
         (
             'approach = { kind = "axis", axis = [1.0, 0.0, 0.0] }',

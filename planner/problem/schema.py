@@ -158,7 +158,18 @@ def _polygon(v: tuple[tuple[float, float], ...]) -> tuple[tuple[float, float], .
     return tuple((float(x), float(y)) for x, y in ccw)
 
 
+MAX_NAME_LENGTH = 100
+"""Most characters of a name (target, workpiece, obstacle, ...): names are printed in
+tables and wrapped lines, whose layout of one unbreakable word grew with the square of its
+length (a name of 40,000 letters took 32 s to print)."""
+
+
 def _name(v: str) -> str:
+    if len(v) > MAX_NAME_LENGTH:
+        raise _fail(
+            f"a name is at most {MAX_NAME_LENGTH} characters, got one of {len(v):,} "
+            f"({show_value(v)})"
+        )
     if not _NAME_RE.fullmatch(v):
         raise _fail(f"expected a name of letters, digits, '_', '-' or '.', got {show_value(v)}")
     return v
