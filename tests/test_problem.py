@@ -906,3 +906,28 @@ def test_an_empty_urdf_path_is_named(tmp_path):
     path.write_text(text)
     with pytest.raises(ProblemFileError, match=r"robot\.urdf: is empty: give the path"):
         load_problem(path)
+
+
+@pytest.mark.parametrize(
+    ("table", "refused"),
+    [
+        ("height = 0.4", True),  # the table's height above the floor, in the world frame
+        ("height = 0.75", True),
+        ("height = 0.005", False),  # within 1 cm of the base plate
+        ("height = -0.3", False),  # the arm on a riser above the table top
+        # the arm beside a higher table, not on it
+        ("height = 0.4\nregion = [[0.2, -0.3], [0.6, -0.3], [0.6, 0.3], [0.2, 0.3]]", False),
+        ("height = 0.4\nregion = [[-0.2, -0.3], [0.6, -0.3], [0.6, 0.3], [-0.2, 0.3]]", True),
+    ],
+)
+def test_a_table_top_above_a_fixed_arms_base_is_refused(tmp_path, table, refused):
+    """check found every target of such a file inside the table, while the trajectory's
+    3 cm table top let the arm move under it ("replay ok"): one line names the mix-up."""
+    problem = load_problem(write(tmp_path, GOOD + f"\n[scene.table]\n{table}\n"))
+    robot = robot_for(problem)
+    if not refused:
+        assert len(resolve_targets(problem, robot)) == 1
+        return
+    with pytest.raises(ProblemFileError, match="scene.table.height: the table top at z = ") as e:
+        resolve_targets(problem, robot)
+    assert "mm above the base plate of the arm" in str(e.value) and "\n" not in str(e.value)

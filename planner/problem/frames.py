@@ -106,6 +106,7 @@ def resolve_targets(
             )
     if robot is None:
         robot = robot_for(problem)
+    _check_table_under_base(problem, robot)
     T_base_world = np.linalg.inv(robot.T_world_base)
     R_base_world = T_base_world[:3, :3]
     out = []
@@ -139,6 +140,39 @@ def resolve_targets(
             )
         )
     return out
+
+
+_TABLE_ABOVE_BASE_M = 0.01
+"""[m] How far a table top may lie above the base plate of a fixed arm standing on it."""
+
+
+def _check_table_under_base(problem: Problem, robot: Robot) -> None:
+    """A one-line error where the table top lies above the base plate of a fixed arm that
+    stands on it (over the table's region, or with no region): the arm would be inside the
+    table. It is the table's height above the floor given in the world frame, most likely,
+    where the built-in arms' base plate is at z = 0 (``planner check`` found every target
+    inside the table, while the trajectory's 3 cm table top let the arm move under it)."""
+    from planner.problem.polygon import point_in_polygon
+
+    table = problem.scene.table
+    if table is None or robot.base_pose is not None:  # a mobile base drives beside it
+        return
+    base = np.asarray(robot.T_world_base, dtype=float)[:3, 3]
+    above = float(table.height) - float(base[2])
+    if above <= _TABLE_ABOVE_BASE_M:
+        return
+    if table.region is not None and not point_in_polygon(
+        base[:2], np.asarray(table.region, dtype=float)
+    ):
+        return
+    raise ProblemFileError(
+        problem.source,
+        "scene.table.height",
+        f"the table top at z = {float(table.height):g} m is {above * 1000:.0f} mm above the "
+        f"base plate of the arm, which stands on the table (z = {float(base[2]):g} m in the "
+        "world): the height is the top's z in the world frame, not its height above the "
+        f"floor ({float(base[2]):g} for an arm standing on the table)",
+    )
 
 
 def _resolve_approach(a: Approach, R: np.ndarray, R_base_world: np.ndarray) -> ApproachSet:
