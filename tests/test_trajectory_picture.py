@@ -61,3 +61,14 @@ def test_viewer_without_a_display(planned, monkeypatch):
     monkeypatch.setattr("sys.platform", "linux")
     with pytest.raises(ViewerUnavailable, match="needs a display"):
         view(sm, traj)
+
+
+def test_viewer_on_a_display_that_does_not_open(planned, monkeypatch):
+    """A display set but gone (a stale SSH forwarding): one planner line, not MuJoCo's
+    "ERROR: could not initialize GLFW" and status 1."""
+    sm, traj = planned
+    monkeypatch.setenv("DISPLAY", ":987")  # no X server behind it
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(ViewerUnavailable, match="cannot open the display ':987'"):
+        view(sm, traj)

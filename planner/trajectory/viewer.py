@@ -25,11 +25,35 @@ class ViewerUnavailable(PlannerError):
 
 
 def check_display() -> None:
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
+    """A one-line :class:`ViewerUnavailable` unless a display is set and GLFW, which
+    MuJoCo's viewer opens its window with, can open it. (On a stale display, an SSH
+    forwarding whose X server is gone, the viewer printed its own "ERROR: could not
+    initialize GLFW" and ended the process with status 1.)"""
+    if not sys.platform.startswith("linux"):
+        return
+    name = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if not name:
         raise ViewerUnavailable(
             "the viewer needs a display and none is set (DISPLAY/WAYLAND_DISPLAY)"
+        )
+    try:
+        import glfw
+    except ImportError:  # pragma: no cover - a dependency of the mujoco wheel's viewer
+        return
+    if not getattr(glfw, "_glfw", None):  # pragma: no cover - no GLFW library: the viewer's
+        return  # own import says so
+    reporting = glfw.ERROR_REPORTING
+    glfw.ERROR_REPORTING = "ignore"  # the failure is said below, in one line
+    try:
+        ok = glfw.init()
+        if ok:
+            glfw.terminate()
+    finally:
+        glfw.ERROR_REPORTING = reporting
+    if not ok:
+        raise ViewerUnavailable(
+            f"cannot open the display {name!r} (GLFW could not initialise it: is its X or "
+            "Wayland server running?)"
         )
 
 
