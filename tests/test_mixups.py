@@ -15,6 +15,7 @@ from planner.model import (
     ConventionNote,
     UnitsWarning,
     millimetres_hint,
+    radian_angles_hint,
     radians_hint,
     resolve_robot_name,
 )
@@ -152,6 +153,43 @@ def test_start_in_radians_is_warned_about(capsys):
 )
 def test_the_radians_rule(values, lower, upper, flagged):
     assert (radians_hint(values, lower, upper, "q") is not None) == flagged
+
+
+@pytest.mark.parametrize(
+    "values, flagged",
+    [
+        ([-3.1416, 3.1416], True),  # +-pi
+        ([-3.14, 3.14], True),
+        ([0.0, 1.5708], True),
+        ([-1.57], True),
+        ([6.28], True),
+        ([0.785], True),
+        ([-3.0, 3.0], False),  # a small yaw allowance in degrees
+        ([0.0], False),
+        ([-180.0, 180.0], False),
+        ([90.0], False),
+        ([2.0, 7.0], False),  # beyond 2 pi: degrees
+        ([0.349], False),  # 20 deg in radians, but no multiple of pi/4
+    ],
+)
+def test_the_radian_angles_rule(values, flagged):
+    assert (radian_angles_hint(values, "yaw") is not None) == flagged
+
+
+def test_radian_angles_in_a_task_file_are_warned_about(tmp_path, capsys):
+    """A turntable range of [-3.1416, 3.1416] read as degrees: "no turntable angle works"
+    without a word; now said, and still read as degrees."""
+    text = (ROOT / "problems" / "fix_turntable_mug_sideways.toml").read_text()
+    assert text.count("range_deg = [-180.0, 180.0]") == 1
+    path = tmp_path / "tt.toml"
+    path.write_text(text.replace("range_deg = [-180.0, 180.0]", "range_deg = [-3.1416, 3.1416]"))
+    assert main(["check", str(path), "--json"]) == 0
+    err = capsys.readouterr().err
+    assert (
+        f"planner check: warning: {path}: scene.turntable.range_deg (-3.1416 3.1416) look like "
+        "radians (multiples of pi/4); they are read as degrees (were they radians, in "
+        "degrees: -180.0 180.0)"
+    ) in err
 
 
 def test_a_target_in_millimetres_is_refused(capsys):

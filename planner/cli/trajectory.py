@@ -34,7 +34,7 @@ from planner.io import check_output_file
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
-from planner.model import UnitsWarning, millimetres_hint, radians_hint
+from planner.model import UnitsWarning, millimetres_hint, radian_angles_hint, radians_hint
 from planner.problem import load_problem, robot_for
 from planner.trajectory import (
     DEFAULT_FPS,
@@ -442,6 +442,7 @@ def _plan(args: argparse.Namespace):
         )
         if far is not None:
             raise InputError(far)
+        _radian_yaw(yaw, f"--workpiece-pose {name} YAW_DEG")
         poses[name] = (x, y, math.radians(yaw))
     base = None
     if args.fix and (poses or args.base_pose is not None):
@@ -450,6 +451,7 @@ def _plan(args: argparse.Namespace):
         )
     if args.base_pose is not None:
         x, y, yaw = finite_vector(args.base_pose, "--base-pose")
+        _radian_yaw(yaw, "--base-pose YAW_DEG")
         base = (x, y, math.radians(yaw))
     mobile = fix = None
     if problem.scene.mobile_base is not None and (args.fix or base is not None):
@@ -963,3 +965,11 @@ def _replay_command(robot: str, arm: str | None, repo_id: str, root) -> str:
         f"lerobot-replay {robot_args} --dataset.repo_id={repo_id} "
         f"--dataset.root={root} --dataset.episode=0"
     )
+
+
+def _radian_yaw(yaw_deg: float, what: str) -> None:
+    """A UnitsWarning where a yaw given in degrees looks like radians (a base fix's
+    -89.9 deg typed as -1.57)."""
+    hint = radian_angles_hint([yaw_deg], what)
+    if hint is not None:
+        warnings.warn(UnitsWarning(hint), stacklevel=2)

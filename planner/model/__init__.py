@@ -67,6 +67,7 @@ __getattr__, __dir__ = lazy_exports(
             "ROBOT_ALIASES",
             "UnitsWarning",
             "millimetres_hint",
+            "radian_angles_hint",
             "radians_hint",
             "resolve_robot_name",
             "unknown_robot_hint",

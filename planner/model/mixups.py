@@ -43,6 +43,7 @@ __all__ = [
     "angle_units_error",
     "millimetre_lengths_error",
     "millimetres_hint",
+    "radian_angles_hint",
     "radians_hint",
     "resolve_robot_name",
     "unknown_robot_hint",
@@ -169,6 +170,47 @@ def radians_hint(
         f"{what} ({shown}) look like radians: every value is within +-{RADIANS_BOUND:g} "
         f"while the joints' ranges span up to {widest:.0f} deg; they are read as LeRobot "
         f"degrees (in degrees they would be {as_deg})"
+    )
+
+
+_PI_QUARTERS_TOL = 0.005
+"""How near a multiple of pi/4 (1 to 8 of them) an angle read as degrees must be to look
+like radians: pi and pi/2 as people write them (3.1416, 3.14, 1.5708, 1.57, 6.28)."""
+
+
+def radian_angles_hint(values_deg: Sequence[float], what: str) -> str | None:
+    """A one-line warning when angles read as degrees (a yaw, a turntable's range) look
+    like radians, else None.
+
+    The rule: at least one value within :data:`_PI_QUARTERS_TOL` of a nonzero multiple of
+    pi/4 up to 2 pi in size (3.1416, 1.5708, 0.785, -3.14, ...), every value at most
+    2 pi + that tolerance in size. Degrees written so are rare; radians so are the rule
+    (a turntable range of [-3.1416, 3.1416] read as degrees turned the table 6 deg in all).
+
+    Args:
+        values_deg: the angles as given (read as degrees).
+        what: what they are, for the message (``"scene.turntable.range_deg"``).
+    """
+    v = [float(x) for x in values_deg]
+    if not v or not all(math.isfinite(x) for x in v):
+        return None
+    top = 2.0 * math.pi + _PI_QUARTERS_TOL
+    if max(abs(x) for x in v) > top:
+        return None
+    quarter = math.pi / 4.0
+
+    def near_quarters(x: float) -> bool:
+        k = round(abs(x) / quarter)
+        return 1 <= k <= 8 and abs(abs(x) - k * quarter) <= _PI_QUARTERS_TOL
+
+    if not any(near_quarters(x) for x in v):
+        return None
+    shown = " ".join(f"{x:g}" for x in v)
+    as_deg = " ".join(f"{math.degrees(x):.1f}" for x in v)
+    return (
+        f"{what} ({shown}) {'looks' if len(v) == 1 else 'look'} like radians (multiples of "
+        f"pi/4); {'it is' if len(v) == 1 else 'they are'} read as degrees (were "
+        f"{'it' if len(v) == 1 else 'they'} radians, in degrees: {as_deg})"
     )
 
 

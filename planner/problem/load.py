@@ -83,7 +83,38 @@ def parse_problem(
             message += f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
         raise ProblemFileError(source, key, message) from None
     problem._source = source
+    _radian_looking_angles(problem)
     return problem
+
+
+def _radian_looking_angles(problem: Problem) -> None:
+    """A :class:`~planner.model.UnitsWarning` for each angle of the file read in degrees
+    that looks like radians (:func:`planner.model.radian_angles_hint`): yaws, the
+    turntable's range and angle, obstacle orientations. Joint values have their own rule
+    (:func:`planner.model.radians_hint`)."""
+    import warnings
+
+    from planner.model import UnitsWarning, radian_angles_hint
+
+    fields: list[tuple[str, tuple[float, ...]]] = []
+    for name, w in problem.workpieces.items():
+        fields.append((f"workpieces.{name}.yaw_deg", (w.yaw_deg,)))
+        if w.placement is not None and w.placement.yaw_range_deg is not None:
+            fields.append((f"workpieces.{name}.placement.yaw_range_deg", w.placement.yaw_range_deg))
+    sc = problem.scene
+    if sc.turntable is not None:
+        fields.append(("scene.turntable.range_deg", sc.turntable.range_deg))
+        fields.append(("scene.turntable.angle_deg", (sc.turntable.angle_deg,)))
+    if sc.mobile_base is not None:
+        fields.append(("scene.mobile_base.yaw_deg", (sc.mobile_base.yaw_deg,)))
+    for i, o in enumerate(sc.obstacles):
+        fields.append((f"scene.obstacles[{i}].rpy_deg", o.rpy_deg))
+    if problem.helper_arm is not None:
+        fields.append(("helper_arm.base.yaw_deg", (problem.helper_arm.base.yaw_deg,)))
+    for key, values in fields:
+        hint = radian_angles_hint(values, f"{problem.source}: {key}")
+        if hint is not None:
+            warnings.warn(UnitsWarning(hint), stacklevel=3)
 
 
 def robot_for(problem: Problem) -> Robot:
