@@ -361,6 +361,7 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
     import pyarrow.parquet as pq
 
     from planner.lerobot import NaNRowsError, read_dataset
+    from planner.lerobot.dataset import MAX_TIMESTAMP
 
     robot, root = small_dataset
     work = tmp_path_factory.mktemp("nfcase") / "ds"
@@ -385,7 +386,7 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
                 frame = (int(ep[row - offset]), int(fr[row - offset]))
                 if not math.isfinite(x):
                     non_finite.add(frame)
-                elif column != "timestamp":
+                elif column != "timestamp" or not 0.0 <= x <= MAX_TIMESTAMP:
                     too_big.add(frame)
         if column == "timestamp":
             rows.extend(zip(ep.tolist(), fr.tolist(), v[:, 0].tolist(), strict=True))
@@ -394,7 +395,7 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
             new = pa.FixedSizeListArray.from_arrays(pa.array(v.ravel()), v.shape[1])
         pq.write_table(t.set_column(t.schema.get_field_index(column), column, new), path)
         offset += n
-    # finite timestamps, however large, must still grow from frame to frame in an episode
+    # timestamps in range must still grow from frame to frame in an episode
     rows.sort()
     out_of_order = {
         (e, f)
@@ -412,12 +413,12 @@ def test_bad_values_anywhere_are_reported_by_episode_and_frame(
     if non_finite:
         assert set(info.value.frames) == non_finite
         assert "NaN, infinite or missing" in str(info.value)
-    elif out_of_order:
-        assert set(info.value.frames) == out_of_order
-        assert "out-of-order" in str(info.value)
-    else:
+    elif too_big:
         assert set(info.value.frames) == too_big
         assert "out-of-range" in str(info.value)
+    else:
+        assert set(info.value.frames) == out_of_order
+        assert "out-of-order" in str(info.value)
 
 
 @fuzz_settings(0.05)

@@ -32,7 +32,7 @@ from planner.lerobot import (
     read_dataset,
     recorded_units,
 )
-from planner.lerobot.dataset import MAX_EPISODES
+from planner.lerobot.dataset import MAX_EPISODES, MAX_FRAMES, MAX_JOINT_VALUE, MAX_TIMESTAMP
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.lerobot.robot_types import (
     BIMANUAL_ARMS,
@@ -45,7 +45,7 @@ from planner.model import Robot, resolve_robot_name
 from planner.problem import load_problem, resolve_targets, robot_for
 
 HELP = command_help("diagnose")
-EPILOG = """\
+EPILOG = f"""\
 examples:
   python examples/07_diagnose_dataset.py mug_demos   # four demonstrations
   planner diagnose mug_demos --task problems/mug_handle_sideways.toml
@@ -89,6 +89,11 @@ LeKiwi dataset (-100..100 before lerobot 0.6) need --units unless the data prove
 says which rule decided. Arm values that are all within +-3.2 (at least one 0.5 or more)
 look like radians, degrees converted before they were written: an error, whatever
 --units says; convert them to degrees.
+
+At most {MAX_FRAMES:,} frames are read at once (of the whole dataset, or of the
+episodes --episodes names), counted before the data is read: check a larger dataset a
+part of its episodes at a time. Timestamps are seconds (from each episode's start, or Unix
+time), from 0 to {MAX_TIMESTAMP:.0e}; joint values are within +-{MAX_JOINT_VALUE:,.0f} (LeRobot units).
 
 JSON (one object; schema in docs/json/diagnose.schema.json): dataset, robot, robot_type,
 arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
@@ -320,6 +325,15 @@ def _refusal(info: DatasetInfo, evidence: UnitsEvidence) -> str:
     )
 
 
+def _peak_value(units: LeRobotUnits, q: np.ndarray, block: int = 1 << 16) -> float:
+    """The largest arm value of ``q`` [rad] in ``units``, a block of frames at a time (no
+    temporary array of every frame)."""
+    peak = 0.0
+    for start in range(0, q.shape[0], block):
+        peak = max(peak, float(np.abs(units.from_radians(q[start : start + block])).max()))
+    return peak
+
+
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
@@ -342,7 +356,7 @@ def run(args: argparse.Namespace) -> int:
             info.root, robot, units=units, episodes=episodes, arm_prefix=args.arm
         )
     if units.mode is NormMode.RANGE_M100_100:
-        peak = float(np.abs(units.from_radians(dataset.q)).max()) if dataset.n_frames else 0.0
+        peak = _peak_value(units, dataset.q)
         if peak > 100.0 + 1e-3:
             raise InputError(
                 f"{info.root}: arm values reach {peak:.1f}, beyond -100..100: they are not "

@@ -44,9 +44,12 @@ from planner.model.mixups import RADIANS_BOUND
 
 __all__ = [
     "MAX_DATA_FILES",
+    "MAX_DATASET_FRAMES",
     "MAX_EPISODES",
+    "MAX_FRAMES",
     "MAX_INFO_BYTES",
     "MAX_JOINT_VALUE",
+    "MAX_TIMESTAMP",
     "DatasetInfo",
     "FeatureMap",
     "Track",
@@ -76,6 +79,25 @@ MAX_DATA_FILES = 100_000
 MAX_JOINT_VALUE = 1e5
 """Largest size of a recorded value the reader uses (LeRobot degrees, -100..100 units,
 the gripper's 0..100, base velocities): beyond it a value is corrupt, not a pose."""
+MAX_TIMESTAMP = 1e10
+"""Latest ``timestamp`` [s] of a frame. LeRobot writes ``frame_index / fps``, seconds from
+the start of each episode (0); converted recordings may keep Unix time (about 1.7e9 s), so
+a timestamp is from 0 to at most 1e10 s (the year 2286 in Unix time); a negative one, or a
+later one (1e30 s once came out as a grasp 1.3e33 ms into its episode), is corrupt."""
+MAX_FRAMES = 5_000_000
+"""Most frames read at once: of the episodes asked for, or of the whole dataset when none
+are (46 hours at 30 fps). They are counted before any data is read, from the parquet
+files' metadata (with episodes asked for, from their episode_index column, a batch at a
+time). ``planner diagnose`` takes about 225 bytes of memory per frame for an SO-101 (its
+observation.state and action in float32), 270 for a LeKiwi (with its base velocities),
+above about 350 MB: peak RSS 1.45 GB and 1.70 GB at the bound (one 5,000,000-frame
+episode). A larger dataset is checked a part of its episodes at a time (``planner
+diagnose --episodes``)."""
+MAX_DATASET_FRAMES = 100_000_000
+"""Most frames the data files may hold when episodes are asked for (the largest public
+LeRobot datasets hold about 30 million); their episode_index column is streamed to count
+the frames asked for."""
+_BATCH_ROWS = 1 << 16  # rows of a file decoded at a time
 _MAX_FPS = 10_000.0
 _MAX_WILDCARD_PARTS = 3  # path components of data_path with placeholders
 _MAX_FIELD_WIDTH = 20  # of a placeholder's format ({chunk_index:03d} has 3)
@@ -523,36 +545,46 @@ class Dataset:
 
 
 class NaNRowsError(DatasetError):
-    """Frames whose joint values (or timestamps) are NaN, infinite or missing; nothing is
-    dropped silently and no such frame reaches a verdict.
+    """Frames whose joint values or timestamps are NaN, infinite, missing, out of range
+    or (timestamps) out of order; nothing is dropped silently and no such frame reaches a
+    verdict.
 
     Attributes:
         feature: the feature with the bad values.
-        frames: ``(episode_index, frame_index)`` of every bad frame.
+        frames: ``(episode_index, frame_index)`` of every bad frame (a list built when
+            asked for: the error itself keeps them as one (k, 2) array).
     """
 
     def __init__(
         self,
         root: Path,
         feature: str,
-        frames: list[tuple[int, int]],
+        frames: Sequence[tuple[int, int]] | np.ndarray,
         what: str = "joint values",
         problem: str = "NaN, infinite or missing",
     ) -> None:
         self.feature = feature
-        self.frames = frames
-        listed = _listing([f"{e}:{f}" for e, f in frames])
+        self._frames = np.asarray(frames, dtype=np.int64).reshape(-1, 2)
+        n = self._frames.shape[0]
+        listed = _listing([f"{e}:{f}" for e, f in self._frames[:_MAX_LISTED].tolist()])
+        more = f" and {n - _MAX_LISTED} more" if n > _MAX_LISTED else ""
         super().__init__(
-            f"{root}: {feature} has {problem} {what} in {len(frames)} frames "
-            f"(episode:frame) {listed}; fix or remove those frames"
+            f"{root}: {feature} has {problem} {what} in {n} frames "
+            f"(episode:frame) {listed}{more}; fix or remove those frames"
         )
+
+    @property
+    def frames(self) -> list[tuple[int, int]]:
+        return [(e, f) for e, f in self._frames.tolist()]
 
 
 # --------------------------------------------------------------------------- reading
 
 
-def _matrix(pa, column, width: int, where: str) -> tuple[np.ndarray, np.ndarray]:
-    """A list column -> (n, width) float64 values and an (n,) mask of null rows."""
+def _matrix(pa, column, width: int, where: str, offset: int = 0) -> np.ndarray:
+    """A list column (one batch of rows) -> (n, width) values, NaN in null rows: float32
+    for float32 (or float16) lists, LeRobot's, else float64. Rows are numbered from
+    ``offset`` in the messages."""
     arr = column.combine_chunks() if hasattr(column, "combine_chunks") else column
     t = arr.type
     if pa.types.is_fixed_size_list(t):
@@ -564,7 +596,7 @@ def _matrix(pa, column, width: int, where: str) -> tuple[np.ndarray, np.ndarray]
         bad = np.flatnonzero(valid & (lengths != width))
         if bad.size:
             raise DatasetError(
-                f"{where}: row {int(bad[0])} has {int(lengths[bad[0]])} values, "
+                f"{where}: row {offset + int(bad[0])} has {int(lengths[bad[0]])} values, "
                 f"info.json names {width}"
             )
     else:
@@ -574,14 +606,15 @@ def _matrix(pa, column, width: int, where: str) -> tuple[np.ndarray, np.ndarray]
         raise DatasetError(
             f"{where}: expected a list of numbers per row, got a list of {vt} (type {t})"
         )
-    null_rows = np.asarray(arr.is_null()) if arr.null_count else np.zeros(len(arr), bool)
+    dtype = np.float32 if pa.types.is_float32(vt) or pa.types.is_float16(vt) else np.float64
     if arr.null_count:
-        out = np.full((len(arr), width), np.nan)
+        null_rows = np.asarray(arr.is_null())
+        out = np.full((len(arr), width), np.nan, dtype)
         present = pa.compute.filter(arr, pa.array(~null_rows))
         out[~null_rows] = present.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)
-        return out, null_rows
+        return out
     values = arr.flatten().to_numpy(zero_copy_only=False)
-    return values.reshape(-1, width).astype(float, copy=False), null_rows
+    return values.reshape(-1, width).astype(dtype, copy=False)
 
 
 def _episode_list(episodes: Iterable[int], root: Path) -> np.ndarray:
@@ -594,75 +627,282 @@ def _episode_list(episodes: Iterable[int], root: Path) -> np.ndarray:
         out.append(int(e))
         if len(out) > MAX_EPISODES:
             raise DatasetError(f"{root}: at most {MAX_EPISODES} episodes may be asked for at once")
+    if not out:
+        raise DatasetError(f"{root}: no episodes asked for")
     return np.unique(np.array(out, dtype=np.int64))
 
 
-def _scalar_column(pa, col, name: str, where: str) -> np.ndarray:
-    """A column of one number per row: episode_index and frame_index whole numbers from 0
-    (an integer type, or floats that are all whole: a NaN index once named episode
-    -9223372036854775808), timestamp any number type."""
+def _scalar_column(pa, col, name: str, where: str, offset: int = 0) -> np.ndarray:
+    """A column of one number per row (one batch of rows, numbered from ``offset`` in the
+    messages), none missing: episode_index and frame_index whole numbers from 0 (an
+    integer type, or floats that are all whole: a NaN index once named episode
+    -9223372036854775808), timestamp any number type (as float64)."""
+    if col.null_count:
+        row = int(np.flatnonzero(np.asarray(col.is_null()))[0])
+        raise DatasetError(f"{where}: {name} is missing in row {offset + row}")
     t = col.type
     if not (pa.types.is_integer(t) or pa.types.is_floating(t)):
         raise DatasetError(f"{where}: {name} must hold numbers, got type {t}")
-    a = col.to_numpy()
+    a = col.to_numpy(zero_copy_only=False)
     if name == "timestamp":
         return a.astype(float, copy=False)
     if pa.types.is_floating(t):
         bad = np.flatnonzero(~np.isfinite(a) | (a != np.round(a)) | (np.abs(a) >= 2.0**53))
         if bad.size:
             raise DatasetError(
-                f"{where}: {name} must hold whole numbers, got {float(a[bad[0]])!r} in row {int(bad[0])}"
+                f"{where}: {name} must hold whole numbers, got {float(a[bad[0]])!r} in row "
+                f"{offset + int(bad[0])}"
             )
     a = a.astype(np.int64, copy=False)
     neg = np.flatnonzero(a < 0)
     if neg.size:
         raise DatasetError(
-            f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {int(neg[0])}"
+            f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {offset + int(neg[0])}"
         )
     return a
 
 
-def _read_files(info: DatasetInfo, keys: list[tuple[str, int]]):
-    pa, pq = _pyarrow()
+@dataclass(frozen=True)
+class _DataFile:
+    """A data file, with its number of rows from its parquet metadata."""
 
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in _REQUIRED_COLUMNS}
-    mats: dict[str, list[np.ndarray]] = {k: [] for k, _ in keys}
-    wanted = list(_REQUIRED_COLUMNS) + [k for k, _ in keys]
+    path: Path
+    where: str  # "DATASET: data/chunk-000/file-000.parquet", for messages
+    rows: int
+
+
+def _unreadable(where: str, exc: Exception) -> DatasetError:
+    return DatasetError(f"{where} is not a readable parquet file ({exc})")
+
+
+def _data_files(
+    pa, pq, info: DatasetInfo, columns: list[str], widths: Mapping[str, int]
+) -> tuple[list[_DataFile], dict[str, type]]:
+    """Each data file's rows, counted from its parquet metadata (no data is read), and
+    the type each vector feature is kept in (float32 when every file holds float32, as
+    LeRobot writes, else float64). Every column must be there, once, and a vector feature
+    may not hold far more values than ``rows * width``."""
+    files = []
+    dtypes: dict[str, type] = dict.fromkeys(widths, np.float32)
     for path in info.data_files:
-        rel = path.relative_to(info.root)
+        where = f"{info.root}: {path.relative_to(info.root)}"
         try:
-            schema = pq.read_schema(path)
-            absent = [c for c in wanted if c not in schema.names]
-            if absent:
-                raise DatasetError(
-                    f"{info.root}: {rel} has no column {absent[0]!r}; its columns are: "
-                    f"{', '.join(schema.names)}"
-                )
-            table = pq.read_table(path, columns=wanted)
+            with pq.ParquetFile(path) as pf:
+                md = pf.metadata
+                schema = pf.schema_arrow
         except (OSError, pa.ArrowException) as exc:
+            raise _unreadable(where, exc) from None
+        absent = [c for c in columns if c not in schema.names]
+        if absent:
             raise DatasetError(
-                f"{info.root}: {rel} is not a readable parquet file ({exc})"
-            ) from None
-        for c in _REQUIRED_COLUMNS:
-            col = table.column(c)
-            if col.null_count:
-                row = int(np.flatnonzero(np.asarray(col.is_null()))[0])
-                raise DatasetError(f"{info.root}: {rel}: {c} is missing in row {row}")
-            cols[c].append(_scalar_column(pa, col, c, f"{info.root}: {rel}"))
-        for key, width in keys:
-            m, _ = _matrix(pa, table.column(key), width, f"{info.root}: {rel}: {key}")
-            mats[key].append(m)
-    out = {c: np.concatenate(v) for c, v in cols.items()}
-    out.update({k: np.concatenate(v) for k, v in mats.items()})
-    return out
+                f"{where} has no column {absent[0]!r}; its columns are: {', '.join(schema.names)}"
+            )
+        twice = [c for c in columns if len(schema.get_all_field_indices(c)) > 1]
+        if twice:
+            raise DatasetError(f"{where} has the column {twice[0]!r} more than once")
+        groups = [md.row_group(g) for g in range(md.num_row_groups)]
+        rows = sum(g.num_rows for g in groups)
+        leaves = [md.schema.column(j).path for j in range(md.num_columns)]
+        for key, width in widths.items():
+            vt = getattr(schema.field(key).type, "value_type", None)
+            if vt is None or not (pa.types.is_float32(vt) or pa.types.is_float16(vt)):
+                dtypes[key] = np.float64
+            mine = [j for j, leaf in enumerate(leaves) if leaf.startswith(key + ".")]
+            if len(mine) == 1:  # a list of numbers has one leaf column
+                # far more values than rows * width: rows of millions of values, which
+                # would be decoded before a row could be refused ("row N has M values"
+                # names a row that is merely too long)
+                values = sum(g.column(mine[0]).num_values for g in groups)
+                if values > 2 * rows * max(width, 1) + _BATCH_ROWS:
+                    raise DatasetError(
+                        f"{where}: {key} holds {values:,} values in {rows:,} rows, far "
+                        f"more than the {width} per row that info.json names"
+                    )
+        files.append(_DataFile(path, where, rows))
+    return files, dtypes
+
+
+def _batches(pa, pq, f: _DataFile, columns: list[str]):
+    """(first row, record batch) of ``columns`` of a data file, at most
+    :data:`_BATCH_ROWS` rows at a time (memory: a batch, not the file)."""
+    try:
+        with pq.ParquetFile(f.path) as pf:
+            first = 0
+            for batch in pf.iter_batches(batch_size=_BATCH_ROWS, columns=columns):
+                yield first, batch
+                first += batch.num_rows
+    except (OSError, pa.ArrowException) as exc:
+        raise _unreadable(f.where, exc) from None
+
+
+def _members(values: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
+    """``np.isin(values, sorted_set)`` for a sorted ``sorted_set``, without sorting it
+    again for every batch."""
+    i = np.searchsorted(sorted_set, values)
+    return sorted_set[np.minimum(i, sorted_set.size - 1)] == values
+
+
+def _no_frames(info: DatasetInfo) -> DatasetError:
+    return DatasetError(
+        f"{info.root}: the data files hold no frames (info.json lists "
+        f"{info.total_episodes} episodes)"
+    )
+
+
+def _too_many_frames(info: DatasetInfo, frames: int, asked: np.ndarray | None) -> DatasetError:
+    """The one-line refusal of more than :data:`MAX_FRAMES` frames, with what to do."""
+    bound = f"more than the {MAX_FRAMES:,} frames read at once"
+    if asked is not None and asked.size == 1:
+        return DatasetError(
+            f"{info.root}: episode {int(asked[0])} holds {frames:,} frames, {bound}; an "
+            "episode that long is not one demonstration: split the recording into episodes"
+        )
+    if asked is not None:
+        return DatasetError(
+            f"{info.root}: the {asked.size:,} episodes asked for hold {frames:,} frames, "
+            f"{bound}; ask for fewer episodes at a time (--episodes)"
+        )
+    if info.total_episodes <= 1:
+        return DatasetError(
+            f"{info.root}: the data files hold {frames:,} frames, {bound}, in "
+            f"{info.total_episodes} episode: split the recording into episodes"
+        )
+    part = max(1, MAX_FRAMES * info.total_episodes // frames)
+    return DatasetError(
+        f"{info.root}: the data files hold {frames:,} frames, {bound}; check its "
+        f"{info.total_episodes:,} episodes a part at a time with --episodes "
+        f"(e.g. --episodes 0-{part - 1})"
+    )
+
+
+def _asked_frames(
+    pa, pq, info: DatasetInfo, files: list[_DataFile], asked: np.ndarray
+) -> tuple[list[int], np.ndarray]:
+    """The frames of the episodes ``asked`` in each file, and every episode index the
+    files hold, from their episode_index column alone, a batch at a time."""
+    counts = []
+    found: list[np.ndarray] = []
+    n_found = 0
+    for f in files:
+        count = 0
+        for first, batch in _batches(pa, pq, f, ["episode_index"]):
+            ep = _scalar_column(pa, batch.column(0), "episode_index", f.where, first)
+            count += int(np.count_nonzero(_members(ep, asked)))
+            found.append(np.unique(ep))
+            n_found += found[-1].size
+            if n_found > 2 * MAX_EPISODES:
+                found = [np.unique(np.concatenate(found))]
+                n_found = found[0].size
+                if n_found > MAX_EPISODES:
+                    raise DatasetError(
+                        f"{info.root}: the data files hold more than {MAX_EPISODES} "
+                        "episodes; a dataset has at most that many"
+                    )
+        counts.append(count)
+    present = np.unique(np.concatenate(found)) if found else np.empty(0, np.int64)
+    return counts, present
+
+
+def _read_files(
+    info: DatasetInfo, maps: Mapping[str, FeatureMap], episodes: Iterable[int] | None
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The frames of the episodes asked for (all by default), in file order: the scalar
+    columns (int64 indices, float64 timestamps) and, per feature, its used columns in
+    :func:`_used_columns`' order (float32 or float64), and every episode index the data
+    files hold.
+
+    The frames are counted from the parquet metadata (with ``episodes``, from the
+    episode_index column) and refused beyond :data:`MAX_FRAMES` before any other data is
+    read; the arrays are allocated once, and the files are read a batch at a time.
+    """
+    pa, pq = _pyarrow()
+    widths = {k: m.width for k, m in maps.items()}
+    columns = list(_REQUIRED_COLUMNS) + list(maps)
+    files, dtypes = _data_files(pa, pq, info, columns, widths)
+    total = sum(f.rows for f in files)
+    asked = None if episodes is None else _episode_list(episodes, info.root)
+    if asked is None:
+        if total > MAX_FRAMES:
+            raise _too_many_frames(info, total, None)
+        counts = [f.rows for f in files]
+    else:
+        if total > MAX_DATASET_FRAMES:
+            raise DatasetError(
+                f"{info.root}: the data files hold {total:,} frames, more than the "
+                f"{MAX_DATASET_FRAMES:,} a dataset may hold; split it into datasets"
+            )
+        counts, present = _asked_frames(pa, pq, info, files, asked)
+        if present.size == 0:
+            raise _no_frames(info)
+        absent = asked[~_members(asked, present)].tolist()
+        if absent:
+            raise DatasetError(
+                f"{info.root}: no episode {absent[0]}; the dataset has episodes "
+                f"{_listing(present.tolist())}"
+            )
+        if sum(counts) > MAX_FRAMES:
+            raise _too_many_frames(info, sum(counts), asked)
+    n = sum(counts)
+    out = {
+        "episode_index": np.empty(n, np.int64),
+        "frame_index": np.empty(n, np.int64),
+        "timestamp": np.empty(n),
+    }
+    used = {k: _used_columns(m) for k, m in maps.items()}
+    out.update({k: np.empty((n, len(used[k])), dtypes[k]) for k in maps})
+    at = 0
+    for f, count in zip(files, counts, strict=True):
+        if count == 0:
+            continue
+        for first, batch in _batches(pa, pq, f, columns):
+            part = {
+                c: _scalar_column(pa, batch.column(c), c, f.where, first) for c in _REQUIRED_COLUMNS
+            }
+            for k in maps:
+                m = _matrix(pa, batch.column(k), widths[k], f"{f.where}: {k}", first)
+                part[k] = m[:, used[k]]
+            if asked is not None:
+                keep = _members(part["episode_index"], asked)
+                part = {c: a[keep] for c, a in part.items()}
+            size = part["episode_index"].shape[0]
+            if at + size > n:
+                raise DatasetError(f"{f.where}: holds more rows than its metadata says")
+            for c, a in part.items():
+                out[c][at : at + size] = a
+            at += size
+    if at != n:
+        raise DatasetError(
+            f"{info.root}: the data files hold {at:,} frames of the episodes read, their "
+            f"metadata {n:,}; a file is damaged"
+        )
+    if asked is None:
+        present = np.unique(out["episode_index"])
+    return out, present
+
+
+def _blocks(n: int):
+    for start in range(0, n, _BATCH_ROWS):
+        yield slice(start, min(start + _BATCH_ROWS, n))
+
+
+def _rows_where(values: np.ndarray, test) -> np.ndarray:
+    """Rows of ``values`` (n, k) where ``test`` of a block of rows is true in some column,
+    a block at a time (no temporary array of every frame)."""
+    parts = [np.flatnonzero(test(values[b]).any(axis=1)) + b.start for b in _blocks(len(values))]
+    return np.concatenate(parts) if parts else np.empty(0, np.int64)
 
 
 def _track(values: np.ndarray, fmap: FeatureMap, units: LeRobotUnits) -> Track:
-    q = units.to_radians(values[:, list(fmap.arm)])
-    gripper = values[:, fmap.gripper].copy() if fmap.gripper is not None else None
+    """A feature's used columns (arm, gripper, base velocity: :func:`_used_columns`) ->
+    its :class:`Track`, converted a block of rows at a time."""
+    q = np.empty((values.shape[0], 5))
+    for b in _blocks(values.shape[0]):
+        q[b] = units.to_radians(values[b, :5])
+    gripper = values[:, 5].astype(float) if fmap.gripper is not None else None
     base = None
     if fmap.base_velocity is not None:
-        base = values[:, list(fmap.base_velocity)].copy()
+        col = 5 if gripper is None else 6
+        base = values[:, col : col + 3].astype(float)
         base[:, 2] = np.radians(base[:, 2])  # LeRobot records theta.vel in deg/s
     return Track(_frozen(q), _frozen(gripper), _frozen(base))  # type: ignore[arg-type]
 
@@ -684,7 +924,9 @@ def _refuse_radians(root: Path, key: str, arm: np.ndarray, robot: Robot) -> None
     Real recordings move the arm by far more than 3.2 degrees or 3.2 % of a range."""
     if arm.size == 0:
         return
-    peaks = np.abs(arm).max(axis=0)
+    peaks = np.zeros(arm.shape[1])
+    for b in _blocks(arm.shape[0]):
+        peaks = np.maximum(peaks, np.abs(arm[b]).max(axis=0))
     lower, upper = np.degrees(robot.lower), np.degrees(robot.upper)
     if radians_hint(peaks.tolist(), lower, upper, key) is None:
         return
@@ -727,8 +969,13 @@ def read_dataset(
     Raises:
         DatasetError: not a LeRobot dataset (names the missing file), feature names that
             do not match the robot, episodes that are not there, fewer or more frames
-            than info.json's total_frames (all episodes read), malformed columns.
-        NaNRowsError: NaN or missing joint values, with every bad (episode, frame).
+            than info.json's total_frames (all episodes read), more than
+            :data:`MAX_FRAMES` frames to read (counted before they are read), malformed
+            columns.
+        NaNRowsError: NaN or missing joint values, joint values beyond
+            :data:`MAX_JOINT_VALUE`, timestamps that are not finite, below 0 or beyond
+            :data:`MAX_TIMESTAMP`, or that do not grow within an episode, with every bad
+            (episode, frame).
         DatasetError: arm values that look like radians (every one within +-3.2, see
             :func:`planner.model.radians_hint`).
         MissingDependency: pyarrow is not installed.
@@ -739,19 +986,15 @@ def read_dataset(
         units = LeRobotUnits.for_robot(robot, mode, calibration)
     state_map = map_features(info, robot, STATE, arm_prefix)
     action_map = map_features(info, robot, ACTION, arm_prefix) if ACTION in info.features else None
-    keys = [(STATE, state_map.width)]
+    maps = {STATE: state_map}
     if action_map is not None:
-        keys.append((ACTION, action_map.width))
-    data = _read_files(info, keys)
+        maps[ACTION] = action_map
+    data, present = _read_files(info, maps, episodes)
 
-    ep = data["episode_index"]
-    fr = data["frame_index"]
+    ep = data.pop("episode_index")
+    fr = data.pop("frame_index")
     if ep.shape[0] == 0:
-        raise DatasetError(
-            f"{info.root}: the data files hold no frames (info.json lists "
-            f"{info.total_episodes} episodes)"
-        )
-    present = np.unique(ep)
+        raise _no_frames(info)
     if episodes is None:
         total = info.total_episodes
         if present.size != total or int(present[0]) != 0 or int(present[-1]) != total - 1:
@@ -773,31 +1016,16 @@ def read_dataset(
                 f"{info.root}: info.json lists {total} episodes but the data "
                 f"files hold {present.size} ({detail})"
             )
-        keep = None
-    else:
-        wanted = _episode_list(episodes, info.root)
-        absent = wanted[~np.isin(wanted, present)].tolist()
-        if absent:
-            raise DatasetError(
-                f"{info.root}: no episode {absent[0]}; the dataset has episodes "
-                f"{_listing(present.tolist())}"
-            )
-        keep = np.isin(ep, wanted)
-        if keep.all():
-            keep = None
+    del present
 
-    order = None
     dep, dfr = np.diff(ep), np.diff(fr)
     if not np.all((dep > 0) | ((dep == 0) & (dfr > 0))):
         order = np.lexsort((fr, ep))
-    index = (
-        order if keep is None else (np.flatnonzero(keep) if order is None else order[keep[order]])
-    )
-
-    def take(a: np.ndarray) -> np.ndarray:
-        return a if index is None else a[index]
-
-    ep, fr = take(ep), take(fr)
+        ep, fr = ep[order], fr[order]
+        for c in list(data):  # one array at a time: the unsorted one is freed
+            data[c] = data[c][order]
+        del order
+    del dep, dfr
     same = (np.diff(ep) == 0) & (np.diff(fr) == 0)
     if same.any():
         i = int(np.flatnonzero(same)[0])
@@ -825,15 +1053,22 @@ def read_dataset(
             f"{info.root}: info.json lists {info.total_frames} frames but the data files "
             f"hold {ep.shape[0]}; the dataset is incomplete (or info.json is not its own)"
         )
-    ts = take(data["timestamp"]).astype(float, copy=False)
-    tracks_in = {STATE: take(data[STATE])}
-    if action_map is not None:
-        tracks_in[ACTION] = take(data[ACTION])
+    ts = data.pop("timestamp")
+
+    def frames(rows: np.ndarray) -> np.ndarray:  # (k, 2) episode, frame of the rows
+        return np.stack([ep[rows], fr[rows]], axis=1)
 
     bad = np.flatnonzero(~np.isfinite(ts))
     if bad.size:
+        raise NaNRowsError(info.root, "timestamp", frames(bad), "values")
+    bad = np.flatnonzero((ts < 0.0) | (ts > MAX_TIMESTAMP))
+    if bad.size:  # 1e30 s once came out as a grasp 1.3e33 ms into its episode
         raise NaNRowsError(
-            info.root, "timestamp", [(int(ep[i]), int(fr[i])) for i in bad], "values"
+            info.root,
+            "timestamp",
+            frames(bad),
+            f"values (below 0 or beyond {MAX_TIMESTAMP:.0e} s)",
+            "out-of-range",
         )
     # frames in order, so an episode's time must grow from frame to frame (lerobot writes
     # frame_index / fps; its v2.x loader refused timestamps out of step with it)
@@ -842,31 +1077,31 @@ def read_dataset(
         raise NaNRowsError(
             info.root,
             "timestamp",
-            [(int(ep[i]), int(fr[i])) for i in bad],
+            frames(bad),
             "values (not after the frame before)",
             "out-of-order",
         )
-    for key, fmap in ((STATE, state_map), (ACTION, action_map)):
-        if fmap is None:
-            continue
-        bad = np.flatnonzero(~np.isfinite(tracks_in[key][:, _used_columns(fmap)]).all(axis=1))
+    tracks: dict[str, Track] = {}
+    for key, fmap in maps.items():
+        values = data.pop(key)  # the used columns only, see _read_files
+        bad = _rows_where(values, lambda b: ~np.isfinite(b))
         if bad.size:
-            raise NaNRowsError(info.root, key, [(int(ep[i]), int(fr[i])) for i in bad])
-
-        used = tracks_in[key][:, _used_columns(fmap)]
-        bad = np.flatnonzero((np.abs(used) > MAX_JOINT_VALUE).any(axis=1))
+            raise NaNRowsError(info.root, key, frames(bad))
+        bad = _rows_where(values, lambda b: np.abs(b) > MAX_JOINT_VALUE)
         if bad.size:  # finite garbage (1e308 degrees) would reach a verdict as a pose
             raise NaNRowsError(
                 info.root,
                 key,
-                [(int(ep[i]), int(fr[i])) for i in bad],
+                frames(bad),
                 f"joint values (beyond ±{MAX_JOINT_VALUE:g} in LeRobot units)",
                 "out-of-range",
             )
-        _refuse_radians(info.root, key, tracks_in[key][:, list(fmap.arm)], robot)
+        _refuse_radians(info.root, key, values[:, :5], robot)
+        tracks[key] = _track(values, fmap, units)
+        del values  # the raw values of one feature at a time
 
-    state = _track(tracks_in[STATE], state_map, units)
-    action = _track(tracks_in[ACTION], action_map, units) if action_map is not None else None
+    state = tracks[STATE]
+    action = tracks.get(ACTION)
     _frozen(ep)
     _frozen(fr)
     _frozen(ts)
