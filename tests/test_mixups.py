@@ -8,7 +8,7 @@ import warnings
 
 import pytest
 
-from planner import load_robot
+from planner import PlannerError, load_robot
 from planner.cli import main
 from planner.model import (
     MAX_TARGET_DISTANCE_M,
@@ -221,3 +221,44 @@ def test_the_millimetres_rule():
 
 def test_units_warning_is_a_user_warning():
     assert issubclass(UnitsWarning, UserWarning)
+
+
+def test_the_millimetres_hint_converts_only_the_values_out_of_scale():
+    """A workpiece at x 0.3191, y -0.0348 m with z = 20 (millimetres): the hint divided the
+    right x and y too, and a user pasting it got a new wrong file."""
+    hint = millimetres_hint((0.3191, -0.0348, 20.0), 20.0, "workpiece 'hub' at")
+    assert hint is not None and hint.endswith("(0.3191 -0.0348 0.02 in metres)")
+    hint = millimetres_hint((260.0, 100.0, 0.0), 278.6, "--target")
+    assert hint is not None and hint.endswith("(0.26 0.1 0 in metres)")
+
+
+@pytest.mark.parametrize(
+    "old, new, key, words",
+    [
+        (
+            "region = [[-0.10, -0.45], [0.60, -0.45], [0.60, 0.45], [-0.10, 0.45]]",
+            "region = [[-100, -450], [600, -450], [600, 450], [-100, 450]]",
+            "scene.table.region",
+            "vertex 0 -100 -450 is 461.0 m from the world origin",
+        ),
+        ("radius = 0.10\n", "radius = 100.0\n", "scene.turntable.radius", "100 m is larger than"),
+        (
+            "centre = [0.3888, 0.0]",
+            "centre = [388.8, 0.0]",
+            "scene.turntable.centre",
+            "(0.3888 0 in metres)",
+        ),
+    ],
+)
+def test_millimetres_in_the_table_and_turntable_are_refused(tmp_path, old, new, key, words):
+    from planner.problem import load_problem
+
+    text = (ROOT / "problems" / "fix_turntable_mug_sideways.toml").read_text()
+    assert text.count(old) == 1, old
+    path = tmp_path / "mm.toml"
+    path.write_text(text.replace(old, new))
+    with pytest.raises(PlannerError) as e:
+        load_problem(path)
+    message = str(e.value)
+    assert f": {key}: " in message and words in message and "millimetres?" in message
+    assert "\n" not in message

@@ -214,6 +214,14 @@ def radian_angles_hint(values_deg: Sequence[float], what: str) -> str | None:
     )
 
 
+def _as_metres(values: Sequence[float]) -> list[float]:
+    """Values that look like millimetres, in metres: all of them divided by 1000 where
+    none is a nonzero value under 1 in size (260 100 50); else only those over 1 (a
+    height of 20 beside an x of 0.3191 m: the x was right, the height was not)."""
+    small = any(0.0 < abs(x) < 1.0 for x in values)
+    return [x / 1000.0 if not small or abs(x) > 1.0 else x for x in values]
+
+
 def millimetres_hint(
     point_m: Sequence[float],
     distance_m: float,
@@ -235,7 +243,7 @@ def millimetres_hint(
     if not distance_m > bound_m:
         return None
     shown = " ".join(f"{float(x):g}" for x in point_m)
-    metres = " ".join(f"{float(x) / 1000:g}" for x in point_m)
+    metres = " ".join(f"{x:g}" for x in _as_metres([float(x) for x in point_m]))
     return (
         f"{what} {shown} is {distance_m:.1f} m from {origin}, beyond any reach "
         f"(at most {bound_m:g} m here); positions are in metres: are these "

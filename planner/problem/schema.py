@@ -592,6 +592,14 @@ class Workpiece(_Table):
         return self
 
 
+_SCENE_FAR_M = 10.0
+"""[m] A table or turntable point farther than this from the world origin is refused
+(millimetres, most likely: a table region of [[-100, -450], [600, -450], ...] was a table
+700 m long)."""
+_TURNTABLE_BIG_M = 5.0
+"""[m] A turntable radius above this is refused (millimetres, most likely)."""
+
+
 class Table(_Table):
     """The table top: a horizontal surface at ``height`` in the world."""
 
@@ -599,6 +607,20 @@ class Table(_Table):
     region: Polygon | None = Field(
         None, description="the outline of the table top, [x, y] vertices in metres (world)"
     )
+
+    @model_validator(mode="after")
+    def _in_metres(self) -> Table:
+        for i, v in enumerate(self.region or ()):
+            far = millimetres_hint(
+                v,
+                math.hypot(*v),
+                f"vertex {i}",
+                origin="the world origin",
+                bound_m=_SCENE_FAR_M,
+            )
+            if far is not None:
+                raise _fail(far, "region")
+        return self
 
 
 _OBSTACLE_FAR_M = 10.0
@@ -687,6 +709,22 @@ class Turntable(_Table):
 
     @model_validator(mode="after")
     def _angle_in_range(self) -> Turntable:
+        far = millimetres_hint(
+            self.centre,
+            math.hypot(*self.centre),
+            "the centre",
+            origin="the world origin",
+            bound_m=_SCENE_FAR_M,
+        )
+        if far is not None:
+            raise _fail(far, "centre")
+        if self.radius > _TURNTABLE_BIG_M:
+            raise _fail(
+                f"{self.radius:g} m is larger than a room (at most {_TURNTABLE_BIG_M:g} m "
+                f"here); lengths are in metres: is this millimetres? ({self.radius / 1000:g} "
+                "in metres)",
+                "radius",
+            )
         lo, hi = self.range_deg
         if hi - lo > 360.0 + 1e-9:
             raise _fail(f"spans {hi - lo:g} deg; a range covers at most 360 deg", "range_deg")
