@@ -803,11 +803,43 @@ def _keep_out_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, clr: floa
     idx = keep.near(o, reach)
     if not len(idx):
         return np.zeros(0, dtype=int), np.zeros((len(o), 0))
-    g = keep.polygon_gaps(_feet(model), o, th, idx)
-    if len(o) > 1:  # near() of one origin is already the test below
-        far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx]
-        g[far > reach] = np.inf
+    if len(o) == 1:  # near() of one origin is already the test of _near_gaps
+        g = keep.polygon_gaps(_feet(model), o, th, idx)
+    else:
+        g = _near_gaps(model, o, th, idx, reach)
     return keep.per_keep_out(g, idx)
+
+
+GAP_CELL_ORIGINS = 4096
+"""Origins per block of :func:`_near_gaps` at most (a cell with more is cut up)."""
+
+
+def _near_gaps(model: FixtureModel, o: np.ndarray, th: np.ndarray, idx, reach: float):
+    """The gaps (N, S) of :func:`_keep_out_gaps` for many origins: the separating-axis
+    gap where a piece's bounding circle comes within ``reach`` of the origin, inf
+    elsewhere. Only those pairs are computed: the origins go by square cells ``reach``
+    wide, each cell's block against the pieces near one of its origins, so the work is
+    the origins times the pieces near them, not times every piece near any origin (each
+    pair's gap is the same, whatever else is computed with it)."""
+    keep = model.keep_outs
+    far = np.linalg.norm(o[:, None, :] - keep.centre[idx][None], axis=2) - keep.radius[idx]
+    near = ~(far > reach)
+    g = np.full((len(o), len(idx)), np.inf)
+    if not near.any():
+        return g
+    cell = np.floor((o - o.min(axis=0)) / max(reach, 1e-9)).astype(np.int64)
+    _, which = np.unique(cell, axis=0, return_inverse=True)
+    order = np.argsort(which.reshape(-1), kind="stable")
+    ends = np.flatnonzero(np.diff(which.reshape(-1)[order])) + 1
+    feet = _feet(model)
+    for group in np.split(order, ends):
+        for r0 in range(0, len(group), GAP_CELL_ORIGINS):
+            rows = group[r0 : r0 + GAP_CELL_ORIGINS]
+            cols = np.flatnonzero(near[rows].any(axis=0))
+            if len(cols):
+                g[np.ix_(rows, cols)] = keep.polygon_gaps(feet, o[rows], th[rows], idx[cols])
+    g[~near] = np.inf  # the pairs of a block whose pieces are near another of its origins
+    return g
 
 
 # ----------------------------------------------------------------------------- solve

@@ -124,38 +124,54 @@ def conic_data(programs: list[Program]) -> tuple[sp.csc_array, np.ndarray, np.nd
     """Clarabel's ``A``, ``b``, ``c`` and cones (minimise ``c . x`` subject to
     ``A x + s = b``, s in the cones) of the block-diagonal program: every block's linear
     rows (one nonnegative cone), then every block's cones (``s = [a . x + a0; V x + v]``),
-    the variables block after block."""
-    mats = [p.rows() for p in programs]
-    m_lin = sum(len(h) for _, h in mats)
+    the variables block after block.
+
+    Assembled block by block: each block's own columns (its variables) are dense over its
+    own rows only, so the memory is the sum of the blocks' sizes, never the product of the
+    whole program's rows and variables (branch and bound solves dozens of children
+    together, each with every target's rows)."""
+    m_lin = sum(len(blk[1]) for p in programs for blk in p.blocks)
     m_cone = sum(1 + len(v) for p in programs for _, _, _, v in p.cones)
     N = sum(p.n for p in programs)
-    # the block-diagonal matrix, transposed (its rows are A's columns), dense: the programs
-    # are small (a few dozen rows and variables each)
-    At = np.zeros((N, m_lin + m_cone))
     b = np.empty(m_lin + m_cone)
     cones: list = [clarabel.NonnegativeConeT(m_lin)] if m_lin else []
-    r, off = 0, 0
-    for p, (G, h) in zip(programs, mats, strict=True):
-        At[off : off + p.n, r : r + len(h)] = G.T
-        b[r : r + len(h)] = h
-        r += len(h)
-        off += p.n
-    off = 0
+    soc: list = []
+    cols, rows, vals = [], [], []
+    r_lin, r_cone, off = 0, m_lin, 0
     for p in programs:
+        G, h = p.rows()
+        k_lin = len(h)
+        k_cone = sum(1 + len(v) for _, _, _, v in p.cones)
+        # this block's columns of A, transposed (its rows are A's columns): its linear
+        # rows, then its cones' rows; dense, the block is small
+        At = np.zeros((p.n, k_lin + k_cone))
+        At[:, :k_lin] = G.T
+        b[r_lin : r_lin + k_lin] = h
+        r = k_lin
         for a, a0, V, v in p.cones:
-            At[off : off + p.n, r] = -a
-            At[off : off + p.n, r + 1 : r + 1 + len(v)] = -V.T
-            b[r] = a0
-            b[r + 1 : r + 1 + len(v)] = v
+            At[:, r] = -a
+            At[:, r + 1 : r + 1 + len(v)] = -V.T
+            b[r_cone + r - k_lin] = a0
+            b[r_cone + r - k_lin + 1 : r_cone + r - k_lin + 1 + len(v)] = v
             r += 1 + len(v)
-            cones.append(clarabel.SecondOrderConeT(1 + len(v)))
+            soc.append(clarabel.SecondOrderConeT(1 + len(v)))
+        # zeros left out: stored, they would enter Clarabel's factorisation (twice the
+        # time); nonzero() of the transpose walks A column by column, rows ascending
+        # (CSC's order), and the map to the whole program's rows keeps that order
+        col, row = np.nonzero(At)
+        vals.append(At[col, row])
+        cols.append(col + off)
+        rows.append(np.where(row < k_lin, row + r_lin, row - k_lin + r_cone))
+        r_lin += k_lin
+        r_cone += k_cone
         off += p.n
-    # zeros left out: stored, they would enter Clarabel's factorisation (twice the time);
-    # nonzero() of the transpose walks A column by column, rows ascending (CSC's order)
-    col, row = np.nonzero(At)
+    cones += soc
+    col = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
+    row = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+    data = np.concatenate(vals) if vals else np.zeros(0)
     indptr = np.zeros(N + 1, dtype=np.int32)  # scipy's own choice at these sizes
     np.cumsum(np.bincount(col, minlength=N), out=indptr[1:])
-    A = sp.csc_array((At[col, row], row.astype(np.int32), indptr), shape=(m_lin + m_cone, N))
+    A = sp.csc_array((data, row.astype(np.int32), indptr), shape=(m_lin + m_cone, N))
     return A, b, -np.concatenate([p.c for p in programs]), cones
 
 
