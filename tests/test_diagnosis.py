@@ -621,3 +621,33 @@ def test_a_format_version_the_planner_does_not_know_has_no_default_units():
     state = np.zeros((10, 5))
     state[3, 1] = 150.0
     assert recorded_units("v9.0", "so_follower", state).mode is NormMode.DEGREES
+
+
+def test_arm_values_far_beyond_the_limits_are_said(so101, tmp_path, capsys):
+    """400 deg added to elbow_flex (a wrong zero or homing) gave confident 'off-target'
+    verdicts without a word: the frames beyond the limits by more than 20 deg are said."""
+    from lerobot_data import EpisodeData
+
+    from planner.cli.diagnose import outside_limits_hint
+
+    episodes = smooth_random_episodes(so101, 2, 30, seed=4)
+    assert (
+        outside_limits_hint(
+            so101, read_dataset(write_dataset(tmp_path / "ok", so101, episodes), so101)
+        )
+        is None
+    )
+    shifted = [EpisodeData(e.q.copy(), e.gripper) for e in episodes]
+    shifted[1].q[5:, 2] += math.radians(400.0)  # episode 1 from frame 5 on
+    root = write_dataset(tmp_path / "bad", so101, shifted)
+    dataset = read_dataset(root, so101)
+    hint = outside_limits_hint(so101, dataset)
+    assert hint is not None and hint.startswith(
+        "25 frames hold arm values more than 20 deg beyond the joint limits (the first at "
+        "episode:frame 1:5; elbow_flex up to "
+    )
+    worst = max(math.degrees(v - so101.upper[2]) for v in dataset.episodes[1].state.q[:, 2])
+    assert f"elbow_flex up to {worst:.1f} deg beyond" in hint
+    task = _task(tmp_path / "t.toml", [*(pan_axis_point(so101) + [0.25, 0.0]), 0.05], [1.0, 0, 0])
+    assert main(["diagnose", str(root), "--task", str(task), "--json"]) == 0
+    assert "warning: " in capsys.readouterr().err

@@ -274,3 +274,19 @@ def test_shapes_are_checked(so101):
     with pytest.raises(CalibrationError, match=r"\(\.\.\., 5\)"):
         units.to_radians(np.zeros((4, 6)))
     assert math.isclose(float(units.to_radians(np.full(5, 90.0))[0]), math.pi / 2, abs_tol=1e-15)
+
+
+def test_a_calibrated_range_wider_than_one_encoder_turn_is_refused(so101, koch):
+    """range_max 99999 (the encoder reads 0..4095) mapped an elbow over 8,700 deg and
+    changed every verdict without a word."""
+    wide = json.loads(json.dumps(SO101_CALIBRATION))
+    wide["elbow_flex"]["range_max"] = 99999
+    with pytest.raises(CalibrationError, match="motor 'elbow_flex': range_min .* spans more"):
+        LeRobotUnits.for_robot(so101, "range_m100_100", Calibration.from_dict(wide))
+    full = json.loads(json.dumps(SO101_CALIBRATION))
+    full["elbow_flex"]["range_min"], full["elbow_flex"]["range_max"] = 0, 4095  # one turn
+    units = LeRobotUnits.for_robot(so101, "range_m100_100", Calibration.from_dict(full))
+    assert units.calibration["elbow_flex"].range_max == 4095
+    koch_cal = Calibration.from_dict(koch_calibration())
+    koch_units = LeRobotUnits.for_robot(koch, "range_m100_100", koch_cal)
+    assert koch_units.calibration is not None  # a real layout passes

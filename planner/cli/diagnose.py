@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ from planner.lerobot.robot_types import (
     names_no_robot,
     unknown_type_hint,
 )
-from planner.model import Robot, resolve_robot_name
+from planner.model import Robot, UnitsWarning, resolve_robot_name
 from planner.problem import load_problem, resolve_targets, robot_for
 
 HELP = command_help("diagnose")
@@ -334,6 +335,44 @@ def _peak_value(units: LeRobotUnits, q: np.ndarray, block: int = 1 << 16) -> flo
     return peak
 
 
+OUTSIDE_LIMITS_DEG = 20.0
+"""[deg] How far beyond a joint limit a recorded arm value must lie to be said: small
+excursions are calibration drift, large ones a wrong zero, homing or units."""
+
+
+def outside_limits_hint(robot: Robot, dataset, block: int = 1 << 16) -> str | None:
+    """What to say when recorded arm values lie more than :data:`OUTSIDE_LIMITS_DEG` beyond
+    the robot's joint limits (a wrong zero or homing: 400 deg added to elbow_flex gave
+    confident "off-target" verdicts without a word), else None. Counted a block of frames
+    at a time."""
+    q = dataset.q
+    margin = math.radians(OUTSIDE_LIMITS_DEG)
+    lo, hi = robot.lower - margin, robot.upper + margin
+    count, first, worst = 0, None, np.zeros(5)
+    for start in range(0, q.shape[0], block):
+        part = q[start : start + block]
+        excess = np.maximum(lo - part, part - hi)  # > 0 beyond the margin
+        bad = np.flatnonzero((excess > 0).any(axis=1))
+        if bad.size:
+            count += bad.size
+            first = start + int(bad[0]) if first is None else first
+            worst = np.maximum(worst, excess.max(axis=0))
+    if not count:
+        return None
+    e = int(np.searchsorted(dataset.starts, first, side="right") - 1)
+    episode = dataset.episodes[e]
+    frame = int(episode.frame_index[first - int(dataset.starts[e])])
+    j = int(np.argmax(worst))
+    beyond = math.degrees(worst[j]) + OUTSIDE_LIMITS_DEG
+    return (
+        f"{count:,} frames hold arm values more than {OUTSIDE_LIMITS_DEG:g} deg beyond the "
+        f"joint limits (the first at episode:frame {episode.index}:{frame}; "
+        f"{robot.joint_names[j]} up to {beyond:.1f} deg beyond its range "
+        f"{math.degrees(robot.lower[j]):.1f}..{math.degrees(robot.upper[j]):.1f}): a wrong "
+        "zero, homing or calibration? Their verdicts are of poses the arm cannot take"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
@@ -362,6 +401,9 @@ def run(args: argparse.Namespace) -> int:
                 f"{info.root}: arm values reach {peak:.1f}, beyond -100..100: they are not "
                 "range_m100_100; try --units degrees"
             )
+    hint = outside_limits_hint(robot, dataset)
+    if hint is not None:
+        warnings.warn(UnitsWarning(f"{info.root}: {hint}"), stacklevel=1)
     t1 = time.perf_counter()
     diagnosis = diagnose_dataset(
         robot,

@@ -228,6 +228,16 @@ class LeRobotUnits:
             raise CalibrationError(f"max_res must be positive, got {self.max_res}")
         if self.calibration is not None:
             self.calibration.require(self.motors, f"robot {self.robot!r}")
+            # a calibrated range spans at most one turn of the encoder (0..max_res
+            # steps): range_max 99999 mapped an elbow over 8,700 deg without a word
+            for name in self.motors:
+                c = self.calibration[name]
+                if c.range_max - c.range_min > int(self.max_res):
+                    raise CalibrationError(
+                        f"motor {name!r}: range_min {c.range_min} .. range_max {c.range_max} "
+                        f"spans more than the encoder's one turn of {int(self.max_res)} "
+                        "steps; give the calibration file of this robot"
+                    )
         elif self.mode is not NormMode.DEGREES:
             raise CalibrationError(
                 f"robot {self.robot!r} values in {self.mode.value} (normalised -100..100) "
