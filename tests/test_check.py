@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
@@ -152,3 +153,21 @@ def test_a_point_inside_the_scene_is_impossible(where):
     by = {r.target: r.verdict for r in rows}
     assert by["grasp_cube"].verdict == "impossible" and by["grasp_cube"].reason == "inside"
     assert by["release_over_bin"].verdict == "works"
+
+
+def test_files_that_share_a_name_are_told_apart_in_the_text(tmp_path, capsys, monkeypatch):
+    """Two task files named alike in two folders read as one in the table (its stem);
+    where stems collide the text names each file by its path."""
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        shutil.copy(PROBLEMS / "pick_cube_into_bin.toml", tmp_path / folder)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("COLUMNS", "200")
+    assert main(["check", "a/pick_cube_into_bin.toml", "b/pick_cube_into_bin.toml"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("a/pick_cube_into_bin.toml ") == 2  # its two targets
+    assert out.count("b/pick_cube_into_bin.toml ") == 2
+    monkeypatch.chdir(PROBLEMS.parent)
+    assert main(["check", "problems/pick_cube_into_bin.toml"]) == 0
+    out = capsys.readouterr().out
+    assert "pick_cube_into_bin " in out and "problems/" not in out

@@ -86,11 +86,19 @@ _REASON_MIN = 14
 keeps at least this many columns; below that, one block per target."""
 
 
-def _cells(r) -> list[str]:
+def _labels(rows) -> dict[str, str]:
+    """How each file is named in the text: its stem, or the path as given where two files
+    share a stem (a/task.toml and b/task.toml would read alike)."""
+    files = list(dict.fromkeys(r.file for r in rows))
+    stems = [Path(f).stem for f in files]
+    return {f: (s if stems.count(s) == 1 else str(f)) for f, s in zip(files, stems, strict=True)}
+
+
+def _cells(r, label: str) -> list[str]:
     d = r.to_dict()
     lb = "-" if d["lower_bound_deg"] is None else f"{d['lower_bound_deg']:.1f}"
     return [
-        Path(d["file"]).stem,
+        label,
         d["target"],
         d["verdict"],
         f"{d['approach_error_deg']:.1f}",
@@ -212,7 +220,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     out = console()
     width = out.width
-    cells = [_cells(r) for r in rows]
+    labels = _labels(rows)
+    cells = [_cells(r, labels[r.file]) for r in rows]
     if _table_fits(cells, width):
         out.print(_table(cells))
     else:
@@ -222,7 +231,8 @@ def run(args: argparse.Namespace) -> int:
     for r in rows:
         if r.fix and (r.file, r.fix) not in shown:
             shown.add((r.file, r.fix))
-            lines.append(f"fix for {Path(r.file).name}: {r.fix}")
+            name = Path(r.file).name if labels[r.file] == Path(r.file).stem else r.file
+            lines.append(f"fix for {name}: {r.fix}")
     for r in rows:
         if r.verdict.status == "inaccurate":
             lines.append(
