@@ -409,6 +409,7 @@ def _extreme_cases():
         (["trajectory", p, "--approach-s", "1e9"], "--approach-s must be at most 60"),
         (["trajectory", p, "--fps", "1e9"], "--fps"),
         (["trajectory", p, "--speed-fraction", "nan"], "speed fraction"),
+        (["trajectory", p, "--speed-fraction", "1e-9"], "speed fraction must be from 0.05 to 1"),
         (["trajectory", p, "--clearance-mm", "1e9"], "--clearance-mm"),
         (["trajectory", p, "--start", "1e300", "0", "0", "0", "0"], "--start"),
         (["trajectory", p, "--workpiece-pose", "bin", "1e300", "0", "0"], "--workpiece-pose"),

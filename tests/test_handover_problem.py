@@ -259,3 +259,20 @@ def test_cli_starts_default_is_the_librarys(capsys):
     assert main(["handover", f, "--samples", "0", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["solver"]["converged"] == DEFAULT_STARTS
+
+
+def test_radians_in_the_helpers_limits_name_the_helpers_key(tmp_path):
+    """The warning named joint_limits_deg, the working arm's table, for the helper's."""
+    from planner.model import UnitsWarning
+    from planner.problem.held import helper_robot
+
+    text = TEXT.replace(
+        'side = "left"',
+        'side = "left"\njoint_limits_deg = { shoulder_pan = [-1.9, 1.9], elbow_flex = [-1.7, 1.7] }',
+    )
+    problem = load_problem(_write(tmp_path, text))
+    with pytest.warns(UnitsWarning) as record:
+        helper_robot(problem)
+    assert [str(w.message) for w in record if "radians" in str(w.message)][0].startswith(
+        f"{problem.source}: helper_arm.joint_limits_deg (-1.9 1.9 -1.7 1.7) look like radians"
+    )

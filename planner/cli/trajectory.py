@@ -222,7 +222,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=number,
         default=PLANNING_SPEED_FRACTION,
         metavar="F",
-        help=f"share of the servos' no-load speed to plan with (default {PLANNING_SPEED_FRACTION:g})",
+        help="share of the servos' no-load speed to plan with, 0.05 to 1 (default "
+        f"{PLANNING_SPEED_FRACTION:g})",
     )
     add_drive_arguments(p)
     p.add_argument(

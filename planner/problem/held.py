@@ -50,10 +50,20 @@ def helper_robot(problem: Problem) -> Robot:
     as_working = problem.model_copy(
         update={"robot": h.robot, "joint_limits_deg": h.joint_limits_deg}
     )
+    import warnings
+
     try:
-        return robot_for(as_working)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            robot = robot_for(as_working)
     except ProblemFileError as exc:
         raise _rekeyed(exc, "helper_arm") from None
+    for w in caught:  # the notes name the helper's own table, not the working arm's
+        text = str(w.message).replace(
+            f"{problem.source}: joint_limits_deg", f"{problem.source}: helper_arm.joint_limits_deg"
+        )
+        warnings.warn(type(w.message)(text), stacklevel=2)
+    return robot
 
 
 def helper_start(problem: Problem, helper: Robot) -> np.ndarray:

@@ -25,6 +25,7 @@ from planner.model import Robot
 __all__ = [
     "STS3215_NO_LOAD_SPEED_RAD_S",
     "XL430_NO_LOAD_SPEED_RAD_S",
+    "MIN_SPEED_FRACTION",
     "PLANNING_SPEED_FRACTION",
     "servo_no_load_speed",
     "joint_speed_limits",
@@ -38,6 +39,9 @@ XL430_NO_LOAD_SPEED_RAD_S = 57.0 * 2.0 * math.pi / 60.0
 
 PLANNING_SPEED_FRACTION = 0.5
 """Fraction of the no-load speed that plans use (loaded servos are slower; margin for lag)."""
+MIN_SPEED_FRACTION = 0.05
+"""Least speed fraction: slower, a plan's straight approach outlasts the planner's longest
+segment (1e-9 was refused as "a singular configuration on the way?")."""
 
 _ROBOT_SERVO = {
     "so101": STS3215_NO_LOAD_SPEED_RAD_S,
@@ -62,7 +66,8 @@ def joint_speed_limits(
 
     Args:
         robot: the arm.
-        fraction: share of the servos' no-load speed to plan with, in (0, 1].
+        fraction: share of the servos' no-load speed to plan with, from
+            :data:`MIN_SPEED_FRACTION` to 1.
         max_speed: an explicit limit [rad/s] for every joint instead (must not exceed the
             no-load speed).
     """
@@ -76,6 +81,9 @@ def joint_speed_limits(
             )
         return np.full(5, v)
     f = float(fraction)
-    if not (math.isfinite(f) and 0.0 < f <= 1.0):
-        raise InputError(f"speed fraction must be in (0, 1], got {fraction!r}")
+    if not (math.isfinite(f) and MIN_SPEED_FRACTION <= f <= 1.0):
+        raise InputError(
+            f"speed fraction must be from {MIN_SPEED_FRACTION:g} to 1 (a share of the servos' "
+            f"no-load speed), got {fraction!r}"
+        )
     return np.full(5, f * no_load)
