@@ -244,3 +244,18 @@ def test_a_turntable_range_that_misses_the_working_angles_says_so(capsys, tmp_pa
     assert m, res["reason"]
     assert float(m.group(1)) == pytest.approx(88.7, abs=0.1)
     assert float(m.group(2)) == pytest.approx(91.3, abs=0.1)
+
+
+def test_landings_times_targets_are_bounded(capsys, monkeypatch):
+    """Each landing re-solves every target: 100,000 landings of 32 targets took 91 s, so
+    the product has a bound of its own, said before any work."""
+    import planner.cli.base as base_cli
+
+    with pytest.raises(Exception, match="at most 1,000,000 .take --samples 31,250 or fewer"):
+        base_cli.check_landing_work(100_000, 32)
+    base_cli.check_landing_work(31_250, 32)  # at the bound
+    monkeypatch.setattr(base_cli, "MAX_LANDING_SOLVES", 1000)
+    assert main(["base", str(PROBLEMS / "fix_lekiwi_valve.toml"), "--samples", "2000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "--samples 2,000 with 1 target is 2,000 landing solves; at most 1,000" in err

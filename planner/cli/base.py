@@ -80,7 +80,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=integer,
         default=2000,
         metavar="N",
-        help="Monte Carlo samples of the odometry error, at most 100,000 (default 2000, seed 0)",
+        help="Monte Carlo samples of the odometry error, at most 100,000 and 1,000,000 "
+        "divided by the targets (default 2000, seed 0)",
     )
     add_drive_arguments(p)
     p.set_defaults(run=run)
@@ -89,6 +90,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 MAX_LANDING_SAMPLES = 100_000
 """Most Monte Carlo landings of a drive (--samples): about 2 kB each while they are
 simulated (1,000,000 took 1.9 GB and 50 s; 100,000 take 0.4 GB and 8 s)."""
+MAX_LANDING_SOLVES = 1_000_000
+"""Most landing IK solves, --samples times the targets (each landing re-solves every
+target): 100,000 landings of 32 targets took 91 s; 1,000,000 solves take about 30 s."""
+
+
+def check_landing_work(samples: int, n_targets: int) -> None:
+    """A one-line error when ``samples`` landings of ``n_targets`` targets exceed
+    :data:`MAX_LANDING_SOLVES`."""
+    from planner.errors import InputError
+
+    if samples * n_targets > MAX_LANDING_SOLVES:
+        raise InputError(
+            f"--samples {samples:,} with {n_targets} target{'s' if n_targets != 1 else ''} is "
+            f"{samples * n_targets:,} landing "
+            f"solves; at most {MAX_LANDING_SOLVES:,} (take --samples "
+            f"{MAX_LANDING_SOLVES // n_targets:,} or fewer)"
+        )
 
 
 def add_drive_arguments(p: argparse.ArgumentParser) -> None:
@@ -177,6 +195,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: no [scene.mobile_base]; 'planner base' needs a LeKiwi problem with "
             "the base's current pose (use 'planner place' for fixtures and turntables)"
         )
+    check_landing_work(args.samples, len(problem.targets))
     margin, limits = drive_options(args)
     robot = with_limits(robot_for(problem), args.limits, problem)
     model = build_base_model(problem, robot, margin_m=margin)
