@@ -913,7 +913,9 @@ def test_an_empty_urdf_path_is_named(tmp_path):
     [
         ("height = 0.4", True),  # the table's height above the floor, in the world frame
         ("height = 0.75", True),
-        ("height = 0.005", False),  # within 1 cm of the base plate
+        ("height = 0.02", False),  # a board under the workpieces
+        ("height = 0.1", False),  # within 10 cm of the base plate
+        ("height = 0.11", True),
         ("height = -0.3", False),  # the arm on a riser above the table top
         # the arm beside a higher table, not on it
         ("height = 0.4\nregion = [[0.2, -0.3], [0.6, -0.3], [0.6, 0.3], [0.2, 0.3]]", False),

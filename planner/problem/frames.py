@@ -142,8 +142,10 @@ def resolve_targets(
     return out
 
 
-_TABLE_ABOVE_BASE_M = 0.01
-"""[m] How far a table top may lie above the base plate of a fixed arm standing on it."""
+_TABLE_ABOVE_BASE_M = 0.10
+"""[m] How far a table top may lie above the base plate of a fixed arm standing on it (a
+board of a few centimetres under the workpieces is a table top too; a desk's height
+above the floor, 0.4-0.8 m, is the mix-up)."""
 
 
 def _check_table_under_base(problem: Problem, robot: Robot) -> None:
