@@ -408,3 +408,20 @@ def test_a_joint_named_twice_is_refused():
         lekiwi.with_limits(limits)
     narrow = lekiwi.with_limits({"arm_shoulder_pan": (-5.0, 5.0)})
     assert math.degrees(narrow.upper[0]) == pytest.approx(5.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "pose, words",
+    [
+        ((0.5, 0.2, -89.9), "yaw -89.9 is more than a turn in radians"),  # planner base's degrees
+        ((500.0, 200.0, 0.3), "are these millimetres? (0.5 0.2 in metres)"),
+        ((1.0, 2.0), "base_pose must be three numbers"),
+    ],
+)
+def test_a_base_pose_in_other_units_is_refused(pose, words):
+    """load_robot's base_pose is (x [m], y [m], yaw [rad]): planner base prints the yaw in
+    degrees, and its -89.9 read as radians turned the base by -110.9 deg without a word."""
+    with pytest.raises(JointLimitError) as e:
+        load_robot("lekiwi", base_pose=pose)
+    assert words in str(e.value) and "\n" not in str(e.value)
+    assert load_robot("lekiwi", base_pose=(0.5, 0.2, -1.569)).base_pose == (0.5, 0.2, -1.569)

@@ -48,6 +48,7 @@ from planner.model.mixups import (
     UnitsWarning,
     angle_units_error,
     millimetre_lengths_error,
+    millimetres_hint,
     radians_hint,
     resolve_robot_name,
     unknown_robot_hint,
@@ -1055,5 +1056,33 @@ def _load_robot(
     if full and not source.startswith("builtin:"):
         warnings.warn(FullTurnNote(where, source, full), stacklevel=3)
     if base_pose is not None:
-        result = result.with_base_pose(*base_pose)
+        result = result.with_base_pose(*_checked_base_pose(base_pose))
     return result
+
+
+_BASE_FAR_M = 100.0
+"""[m] A base position farther than this from the world origin looks like millimetres."""
+
+
+def _checked_base_pose(base_pose) -> tuple[float, float, float]:
+    """(x [m], y [m], yaw [rad]) as floats, or a one-line error: three finite numbers, the
+    position within :data:`_BASE_FAR_M` of the origin (millimetres, most likely) and the
+    yaw within a turn (degrees, most likely: ``planner base`` prints the yaw in degrees,
+    and -89.9 read as radians turned the base by -110.9 deg)."""
+    try:
+        x, y, yaw = (float(v) for v in base_pose)
+    except (TypeError, ValueError):
+        raise JointLimitError(
+            f"base_pose must be three numbers (x [m], y [m], yaw [rad]), got {base_pose!r}"
+        ) from None
+    far = millimetres_hint(
+        (x, y), math.hypot(x, y), "base_pose", origin="the world origin", bound_m=_BASE_FAR_M
+    )
+    if far is not None:
+        raise JointLimitError(far)
+    if math.isfinite(yaw) and abs(yaw) > 2.0 * math.pi + 1e-9:
+        raise JointLimitError(
+            f"base_pose yaw {yaw:g} is more than a turn in radians: the yaw is in radians "
+            f"(degrees, most likely: {yaw:g} deg is {math.radians(yaw):.6g} rad)"
+        )
+    return x, y, yaw
