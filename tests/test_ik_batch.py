@@ -208,3 +208,37 @@ def test_exact_mode_search_only_out_of_reach_loses_nothing(so101):
         gain = np.degrees(ex.exact_error_rad[m] - w.exact_error_rad[m])
         assert gain.max(initial=0.0) <= 1e-7
         assert np.all(ex.lower_bound_rad[m] <= ex.approach_error_rad[m] + 1e-12)
+
+
+def test_a_batch_is_solved_in_passes_with_the_same_answers(so101, monkeypatch):
+    """Past _BATCH_CHUNK targets the batch runs in passes (a stop signal waits for one
+    pass, not for the whole batch); the rows are those of one pass."""
+    import planner.ik.solve as solve_mod
+
+    P = so101.fk_position_axis(so101.random_configurations(20, seed=8))[0]
+    rng = np.random.default_rng(8)
+    A = rng.normal(size=(20, 3))
+    A /= np.linalg.norm(A, axis=1)[:, None]
+    whole = solve_ik_batch(so101, P, A)
+    monkeypatch.setattr(solve_mod, "_BATCH_CHUNK", 7)
+    passes = solve_ik_batch(so101, P, A)
+    for field in ("q", "cost", "approach_error_rad", "lower_bound_rad", "position_error_m"):
+        np.testing.assert_array_equal(getattr(passes, field), getattr(whole, field))
+    assert list(passes.status) == list(whole.status)
+
+
+def test_batch_inputs_that_cannot_be_right(so101, monkeypatch):
+    import planner.ik.solve as solve_mod
+    from planner.model import UnitsWarning
+
+    with pytest.raises(InputError, match="robot must be a Robot, got the str 'so101'"):
+        solve_ik_batch("so101", np.zeros((1, 3)), [1.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="robot must be a Robot"):
+        solve_ik("so101", [0.2, 0.0, 0.1], [1.0, 0.0, 0.0])
+    monkeypatch.setattr(solve_mod, "MAX_BATCH_TARGETS", 10)
+    with pytest.raises(InputError, match="11 targets in one call; at most 10"):
+        solve_ik_batch(so101, np.zeros((11, 3)), [1.0, 0.0, 0.0])
+    # millimetres: said (the CLI refuses them; the library answers, out of reach)
+    with pytest.warns(UnitsWarning, match="1 of 2 targets are more than 5 m .* millimetres"):
+        b = solve_ik_batch(so101, [[250.0, 0.0, 100.0], [0.25, 0.0, 0.1]], [1.0, 0.0, 0.0])
+    assert list(b.status[:1]) == ["out_of_reach"]

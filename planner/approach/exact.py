@@ -33,7 +33,7 @@ from planner.analytic import kernels as K
 from planner.approach.sets import ApproachSet
 from planner.errors import InputError
 from planner.jit import held_call
-from planner.model import Robot
+from planner.model import Robot, require_robot
 
 __all__ = [
     "ExactApproach",
@@ -213,7 +213,7 @@ def exact_rows(
 ) -> ExactRows:
     """:func:`best_approaches` as arrays (:class:`ExactRows`), without a result object per
     query; the same arguments."""
-    arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
+    arm = robot if isinstance(robot, PlanarArm) else planar_arm(require_robot(robot))
     # a writeable copy: numba compiles a read-only array as another type, another kernel
     P = np.array(P, dtype=float, order="C")
     if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
@@ -360,7 +360,7 @@ def best_approach_errors(
         inf where unreachable, azimuth_error_rad (Q,)): what :func:`best_approaches` says
         for those rows.
     """
-    arm = robot if isinstance(robot, PlanarArm) else planar_arm(robot)
+    arm = robot if isinstance(robot, PlanarArm) else planar_arm(require_robot(robot))
     P = np.ascontiguousarray(P, dtype=float)
     C = np.ascontiguousarray(centres, dtype=float)
     Q = len(P)

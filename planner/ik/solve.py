@@ -48,7 +48,7 @@ from planner.ik.seeds import (
     spread_seeds,
 )
 from planner.jit import held_call
-from planner.model import Robot
+from planner.model import MAX_TARGET_DISTANCE_M, Robot, require_robot
 from planner.settings import IKStatus
 
 __all__ = [
@@ -154,6 +154,41 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     )
 
 
+MAX_BATCH_TARGETS = 250_000
+"""Most targets of one :func:`solve_ik_batch` call (a map's most cells): about 0.5 ms and
+2 kB a weighted target on one core, two minutes at the bound (10^6 took 8 minutes and
+3.5 GB)."""
+
+_BATCH_CHUNK = 4096
+"""Targets per pass of the compiled stages: a stop signal (Ctrl-C) waits for the pass it
+arrives in, a second or two at most (a pass over 100,000 targets held one for 86 s)."""
+
+
+def _far_targets(P: np.ndarray) -> None:
+    """A :class:`~planner.model.UnitsWarning` when targets lie farther from the robot base
+    than any arm reaches (:data:`planner.model.MAX_TARGET_DISTANCE_M`): millimetres, most
+    likely (the CLI refuses them; a script got "out of reach by 370 m")."""
+    if not len(P):
+        return
+    d = np.sqrt(np.einsum("ij,ij->i", P, P))
+    far = d > MAX_TARGET_DISTANCE_M
+    if far.any():
+        import warnings
+
+        from planner.model import UnitsWarning
+
+        i = int(np.argmax(d))
+        warnings.warn(
+            UnitsWarning(
+                f"{int(far.sum()):,} of {len(P):,} targets are more than "
+                f"{MAX_TARGET_DISTANCE_M:g} m from the robot base (the farthest "
+                f"{' '.join(f'{v:g}' for v in P[i])}, {d[i]:.1f} m): positions are in "
+                "metres; are these millimetres?"
+            ),
+            stacklevel=3,
+        )
+
+
 def _targets(targets) -> np.ndarray:
     """Targets as a finite (N, 3) float array, or a one-line error."""
     try:
@@ -166,6 +201,11 @@ def _targets(targets) -> np.ndarray:
         raise InputError("targets must be finite numbers")
     if P.size and float(np.abs(P).max()) > _MAX_COORDINATE:
         raise InputError("targets are too large; coordinates are at most 1e6")
+    if len(P) > MAX_BATCH_TARGETS:
+        raise InputError(
+            f"{len(P):,} targets in one call; at most {MAX_BATCH_TARGETS:,} (solve them a part "
+            "at a time)"
+        )
     return P
 
 
@@ -222,7 +262,9 @@ def solve_ik(
         IKResult. A target out of reach gives status "out_of_reach" with the distance.
     """
     t0 = time.perf_counter()
+    robot = require_robot(robot)
     p = _vec3(target, "target")
+    _far_targets(p[None])
     aset = as_approach_set(approach)
     batch = _solve_batch(
         robot,
@@ -303,15 +345,36 @@ def solve_ik_batch(
         IKBatch, one row per target.
     """
     t0 = time.perf_counter()
+    robot = require_robot(robot)
     P = _targets(targets)
+    _far_targets(P)
     sets = _approach_rows(approach, len(P))
     if exact is not None:
         exact = [exact] if isinstance(exact, ExactApproach) else list(exact)
         if len(exact) != len(P):
             raise InputError(f"{len(P)} targets need {len(P)} exact-position answers")
-    return _solve_batch(
-        robot, P, sets, weights, exact_position, roll_weight, solver, exact, reach_distance, t0
-    )
+    if len(P) <= _BATCH_CHUNK:
+        return _solve_batch(
+            robot, P, sets, weights, exact_position, roll_weight, solver, exact, reach_distance, t0
+        )
+    parts = []
+    for s0 in range(0, len(P), _BATCH_CHUNK):
+        part = slice(s0, s0 + _BATCH_CHUNK)
+        parts.append(
+            _solve_batch(
+                robot,
+                P[part],
+                sets if isinstance(sets, ApproachSet) else sets[part],
+                weights,
+                exact_position,
+                roll_weight,
+                solver,
+                None if exact is None else exact[part],
+                reach_distance,
+                time.perf_counter(),
+            )
+        )
+    return IKBatch.concatenate(parts)
 
 
 def exact_position_answers(robot: Robot, targets, approach) -> list[ExactApproach]:

@@ -30,7 +30,7 @@ from planner.approach import ApproachSet
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS
 from planner.maps.cells import MAP_MODES, check_cells, grid_axis, grid_fields, solve_cells
-from planner.model import Robot
+from planner.model import Robot, require_robot
 
 __all__ = ["ReachMap", "map_approach", "map_plane", "parse_approach", "reach_map"]
 
@@ -136,6 +136,7 @@ def reach_map(
             :data:`planner.maps.cells.MAX_CELLS` cells.
         progress: optional callable(done, total) for long runs.
     """
+    robot = require_robot(robot)
     name, pitch = parse_approach(approach)
     if mode not in MAP_MODES:
         raise InputError(f"map mode {mode!r}: expected exact or weighted")

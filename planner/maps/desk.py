@@ -36,7 +36,7 @@ from planner.maps.cells import (
     grid_fields,
     solve_cells,
 )
-from planner.model import Robot
+from planner.model import Robot, require_robot
 
 __all__ = ["DeskMap", "desk_frame", "desk_map", "desk_range"]
 
@@ -152,6 +152,7 @@ def desk_map(
         mode: "exact" or "weighted".
         progress: optional callable(done, total) for long runs.
     """
+    robot = require_robot(robot)
     if mode not in MAP_MODES:
         raise InputError(f"map mode {mode!r}: expected exact or weighted")
     z = float(height)

@@ -57,6 +57,7 @@ from planner.model.mixups import (
 __all__ = [
     "Robot",
     "load_robot",
+    "require_robot",
     "robot_spec",
     "BUILTIN_ROBOTS",
     "builtin_robot_names",
@@ -818,6 +819,21 @@ def _compile_spec(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
     except ValueError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "unknown error"
         raise RobotFileError(f"{where}: MuJoCo could not compile it: {first}") from None
+
+
+def require_robot(robot) -> Robot:
+    """``robot`` if it is a :class:`Robot`, else a one-line :class:`InputError` (a name or a
+    path given where a loaded robot is read: ``load_robot`` it first)."""
+    if isinstance(robot, Robot):
+        return robot
+    from planner.errors import InputError
+
+    if isinstance(robot, (str, Path)):
+        raise InputError(
+            f"robot must be a Robot, got the {type(robot).__name__} {str(robot)[:80]!r}: "
+            f"load it first, planner.load_robot({str(robot)[:80]!r})"
+        )
+    raise InputError(f"robot must be a Robot (planner.load_robot), got {type(robot).__name__}")
 
 
 def load_robot(
