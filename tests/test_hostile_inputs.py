@@ -593,3 +593,36 @@ def test_the_gripper_plan_takes_the_same_least_closing_time():
 
     with pytest.raises(InputError, match="from 0.01 to 10 s"):
         GripperPlan("grasp", close_s=1e-300)
+
+
+def test_api_arguments_of_the_wrong_kind_get_one_line_errors(tmp_path):
+    """A robot name where a Robot is read, a file's path where a Problem is, "down" as an
+    axis, one episode index: each was a numpy or attribute error from deep inside."""
+    from planner import InputError, load_robot
+    from planner.ik import solve_ik
+    from planner.lerobot import read_dataset
+    from planner.maps import reach_map
+    from planner.placement import place_base, place_fixture
+    from planner.problem import load_problem
+
+    so101 = load_robot("so101")
+    problems = Path(__file__).resolve().parents[1] / "problems"
+    cases = [
+        (lambda: solve_ik(so101, "abc", [1.0, 0.0, 0.0]), "target must be three numbers"),
+        (lambda: solve_ik(so101, [0.2, 0.0, 0.1], "down"), "approach axis must be three"),
+        (lambda: reach_map("so101"), "robot must be a Robot, got the str 'so101'"),
+        (
+            lambda: place_fixture(str(problems / "fix_placement_usb_side_socket.toml")),
+            "problem must be a Problem, got the str",
+        ),
+        (
+            lambda: place_base(load_problem(problems / "fix_lekiwi_valve.toml"), samples=-1),
+            "samples must be a whole number >= 1, got -1",
+        ),
+        (lambda: read_dataset(tmp_path, so101, episodes=0), "episodes must be a list"),
+        (lambda: read_dataset(tmp_path, "so101"), "robot must be a Robot"),
+    ]
+    for call, words in cases:
+        with pytest.raises(InputError) as e:
+            call()
+        assert words in str(e.value) and "\n" not in str(e.value)

@@ -77,7 +77,10 @@ few nrad off) is the global minimum of a cost that is never negative, to within 
 
 
 def _vec3(v, name: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float).reshape(-1)
+    try:
+        a = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be three numbers, got {v!r:.80}") from None
     if a.shape != (3,) or not np.isfinite(a).all():
         raise InputError(f"{name} must be three finite numbers, got {v!r}")
     if float(np.abs(a).max()) > _MAX_COORDINATE:  # squares overflow to inf beyond ~1e154

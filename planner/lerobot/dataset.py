@@ -34,12 +34,13 @@ from typing import Any
 
 import numpy as np
 
+from planner.errors import InputError
 from planner.io import DocumentError, decode_utf8, parse_json, path_kind, read_bounded
 from planner.lerobot.calibration import Calibration
 from planner.lerobot.errors import DatasetError, MissingDependency
 from planner.lerobot.robot_types import BIMANUAL_ARMS
 from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
-from planner.model import ConventionNote, Robot, radians_hint
+from planner.model import ConventionNote, Robot, radians_hint, require_robot
 from planner.model.mixups import RADIANS_BOUND
 
 __all__ = [
@@ -981,6 +982,12 @@ def read_dataset(
         MissingDependency: pyarrow is not installed.
         CalibrationError: ``mode``/``calibration`` do not fit the robot.
     """
+    robot = require_robot(robot)
+    if episodes is not None and (isinstance(episodes, (str, bytes)) or np.ndim(episodes) == 0):
+        raise InputError(
+            f"episodes must be a list of episode indices (episodes=[{episodes!r}] for one), "
+            f"got {episodes!r:.40}"
+        )
     info = load_dataset_info(root)
     if units is None:
         units = LeRobotUnits.for_robot(robot, mode, calibration)

@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from planner.errors import InputError
-from planner.model import Robot
+from planner.model import Robot, require_robot
 from planner.placement.convex import convex_pieces, halfplanes, signed_distance
 from planner.placement.drive import (
     DEFAULT_MARGIN_M,
@@ -68,7 +68,7 @@ from planner.placement.program import Program, unsolved
 from planner.placement.reach import LATERAL_BAND, WIDE_BAND, ArmFrame, arm_frame
 from planner.placement.results import BasePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
-from planner.problem import Problem, resolve_targets, robot_for
+from planner.problem import Problem, require_problem, resolve_targets, robot_for
 from planner.settings import PlacementStatus
 
 __all__ = [
@@ -887,6 +887,11 @@ def place_base(
         :class:`~planner.placement.results.BasePlacement`.
     """
     t0 = time.perf_counter()
+    problem = require_problem(problem)
+    if robot is not None:
+        robot = require_robot(robot)
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise InputError(f"samples must be a whole number >= 1, got {samples!r}")
     model = model or build_base_model(problem, robot)
     model._stats = new_stats()
     limits = drive_limits or DriveLimits()

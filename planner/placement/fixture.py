@@ -49,7 +49,7 @@ from functools import cached_property
 import numpy as np
 
 from planner.errors import InputError
-from planner.model import Robot
+from planner.model import Robot, require_robot
 from planner.placement.convex import (
     convex_pieces,
     halfplanes,
@@ -70,7 +70,7 @@ from planner.placement.program import Program, unsolved
 from planner.placement.reach import LATERAL_BAND, WIDE_BAND, ArmFrame, arm_frame
 from planner.placement.results import FixturePlacement, SolverLog, TargetCheck
 from planner.placement.verify import check_targets
-from planner.problem import Problem, resolve_targets, robot_for
+from planner.problem import Problem, require_problem, resolve_targets, robot_for
 from planner.settings import PlacementStatus
 
 __all__ = [
@@ -1054,6 +1054,9 @@ def place_fixture(
         reason when no pose makes every target exact.
     """
     t0 = time.perf_counter()
+    problem = require_problem(problem)
+    if robot is not None:
+        robot = require_robot(robot)
     model = model or build_fixture_model(problem, workpiece, robot)
     model._stats = new_stats()
     robot = model.robot

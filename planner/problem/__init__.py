@@ -35,6 +35,7 @@ __all__ = [
     "Turntable",
     "Workpiece",
     "load_problem",
+    "require_problem",
     "parse_problem",
     "resolve_targets",
     "fix_kinds",
@@ -46,7 +47,7 @@ __getattr__, __dir__ = lazy_exports(
     __name__,
     {
         "planner.problem.frames": ("ResolvedTarget", "resolve_targets"),
-        "planner.problem.load": ("load_problem", "parse_problem", "robot_for"),
+        "planner.problem.load": ("load_problem", "parse_problem", "require_problem", "robot_for"),
         "planner.problem.polygon": ("MAX_POLYGON_VERTICES",),
         "planner.problem.schema": (
             "APPROACH_KINDS",

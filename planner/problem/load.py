@@ -24,7 +24,7 @@ from planner.model import Robot, load_robot
 from planner.problem.messages import describe_error, primary_errors
 from planner.problem.schema import MAX_FILE_BYTES, Problem
 
-__all__ = ["load_problem", "parse_problem", "robot_for"]
+__all__ = ["load_problem", "parse_problem", "require_problem", "robot_for"]
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -115,6 +115,23 @@ def _radian_looking_angles(problem: Problem) -> None:
         hint = radian_angles_hint(values, f"{problem.source}: {key}")
         if hint is not None:
             warnings.warn(UnitsWarning(hint), stacklevel=3)
+
+
+def require_problem(problem) -> Problem:
+    """``problem`` if it is a :class:`Problem`, else a one-line :class:`InputError` (a
+    file's path given where a loaded problem is read: ``load_problem`` it first)."""
+    if isinstance(problem, Problem):
+        return problem
+    from planner.errors import InputError
+
+    if isinstance(problem, (str, Path)):
+        raise InputError(
+            f"problem must be a Problem, got the {type(problem).__name__} "
+            f"{str(problem)[:80]!r}: load it first, planner.load_problem({str(problem)[:80]!r})"
+        )
+    raise InputError(
+        f"problem must be a Problem (planner.load_problem), got {type(problem).__name__}"
+    )
 
 
 def robot_for(problem: Problem) -> Robot:
