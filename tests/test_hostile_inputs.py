@@ -626,3 +626,21 @@ def test_api_arguments_of_the_wrong_kind_get_one_line_errors(tmp_path):
         with pytest.raises(InputError) as e:
             call()
         assert words in str(e.value) and "\n" not in str(e.value)
+
+
+def test_ranges_and_sample_counts_are_taken_whole_or_refused():
+    """A third value of a map range was dropped, and pan_samples 0 raised to 3, silently."""
+    from planner import InputError, load_robot
+    from planner.approach import ApproachSet, best_approaches
+    from planner.maps import reach_map
+    from planner.maps.desk import desk_map
+
+    so101 = load_robot("so101")
+    with pytest.raises(InputError, match="the radius range must be two numbers"):
+        reach_map(so101, radius=(0.1, 0.2, 0.3))
+    with pytest.raises(InputError, match="the x range must be two numbers"):
+        desk_map(so101, 0.05, [0.0, 1.0, 0.0], x=(0.1, 0.2, 0.3), y=(0.0, 0.1))
+    aset = ApproachSet.single([1.0, 0.0, 0.0])
+    for bad in (0, -5, 2.5, True):
+        with pytest.raises(InputError, match="pan_samples must be"):
+            best_approaches(so101, np.array([[0.25, 0.0, 0.1]]), aset, pan_samples=bad)

@@ -230,7 +230,11 @@ def exact_rows(
         centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
         los = np.array([st.min_angle_rad for st in sets], dtype=float)
         his = np.array([st.max_angle_rad for st in sets], dtype=float)
-    a = _analysis(arm, P, centres, los, his, max(3, int(pan_samples)), pose_first, seeds)
+    if isinstance(pan_samples, bool) or not isinstance(pan_samples, (int, np.integer)):
+        raise InputError(f"pan_samples must be a whole number >= 3, got {pan_samples!r}")
+    if not 3 <= pan_samples <= 10_000:  # it was raised to 3 without a word
+        raise InputError(f"pan_samples must be from 3 to 10,000, got {pan_samples}")
+    a = _analysis(arm, P, centres, los, his, int(pan_samples), pose_first, seeds)
     iv, n_iv = held_call(K.pan_intervals_many, arm.packed, P)
     ok = a.ok
     # the flex-limit corner's configuration first where it gave the answer

@@ -29,7 +29,14 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS
-from planner.maps.cells import MAP_MODES, check_cells, grid_axis, grid_fields, solve_cells
+from planner.maps.cells import (
+    MAP_MODES,
+    check_cells,
+    grid_axis,
+    grid_fields,
+    grid_range,
+    solve_cells,
+)
 from planner.model import Robot, require_robot
 
 __all__ = ["ReachMap", "map_approach", "map_plane", "parse_approach", "reach_map"]
@@ -140,8 +147,8 @@ def reach_map(
     name, pitch = parse_approach(approach)
     if mode not in MAP_MODES:
         raise InputError(f"map mode {mode!r}: expected exact or weighted")
-    R = grid_axis(float(radius[0]), float(radius[1]), float(step), "radius range")
-    Z = grid_axis(float(height[0]), float(height[1]), float(step), "height range")
+    R = grid_axis(*grid_range(radius, "radius range"), float(step), "radius range")
+    Z = grid_axis(*grid_range(height, "height range"), float(step), "height range")
     if R[0] < 0:
         raise InputError(f"the radius must be >= 0 m, got {R[0]:g}")
     check_cells(len(R) * len(Z), f"{len(R)} radii x {len(Z)} heights")

@@ -29,6 +29,7 @@ __all__ = [
     "check_step",
     "grid_axis",
     "grid_fields",
+    "grid_range",
     "solve_cells",
 ]
 
@@ -69,6 +70,18 @@ def grid_axis(
             f"at most {MAX_CELLS:,} cells"
         )
     return lo + step * np.arange(n)
+
+
+def grid_range(v, name: str) -> tuple[float, float]:
+    """A range (lo, hi) [m] as two floats, or a one-line error: exactly two numbers (a third
+    was dropped without a word)."""
+    try:
+        lo, hi = (float(x) for x in v)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"the {name} must be two numbers (from, to) in metres, got {v!r:.60}"
+        ) from None
+    return lo, hi
 
 
 def check_step(step: float, step_name: str = "the grid step") -> None:

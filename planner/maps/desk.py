@@ -34,6 +34,7 @@ from planner.maps.cells import (
     check_step,
     grid_axis,
     grid_fields,
+    grid_range,
     solve_cells,
 )
 from planner.model import Robot, require_robot
@@ -171,8 +172,8 @@ def desk_map(
     if not math.isfinite(step) or step <= 0:
         raise InputError(f"the grid step must be > 0 m, got {step:g}")
     dx, dy = desk_range(robot, step) if x is None or y is None else (None, None)
-    xr = tuple(map(float, x)) if x is not None else dx
-    yr = tuple(map(float, y)) if y is not None else dy
+    xr = grid_range(x, "x range") if x is not None else dx
+    yr = grid_range(y, "y range") if y is not None else dy
     for name, r in (("x range", xr), ("y range", yr)):
         if not all(math.isfinite(v) and abs(v) <= _MAX_COORDINATE for v in r):
             raise InputError(f"the {name} must be finite numbers of metres, at most 1000 in size")
