@@ -242,3 +242,16 @@ def test_batch_inputs_that_cannot_be_right(so101, monkeypatch):
     with pytest.warns(UnitsWarning, match="1 of 2 targets are more than 5 m .* millimetres"):
         b = solve_ik_batch(so101, [[250.0, 0.0, 100.0], [0.25, 0.0, 0.1]], [1.0, 0.0, 0.0])
     assert list(b.status[:1]) == ["out_of_reach"]
+
+
+def test_truth_values_are_not_numbers(so101):
+    """[True, False, True] was taken as the point (1, 0, 1) m, and exact_position="no" as
+    True (a non-empty string)."""
+    with pytest.raises(InputError, match="target must be numbers, got truth values"):
+        solve_ik(so101, [True, False, True], [1.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="targets must be numbers, got truth values"):
+        solve_ik_batch(so101, np.ones((2, 3), dtype=bool), [1.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="exact_position must be True or False, got 'no'"):
+        solve_ik(so101, [0.25, 0.0, 0.1], [1.0, 0.0, 0.0], exact_position="no")
+    r = solve_ik(so101, [0.25, 0.0, 0.1], [1.0, 0.0, 0.0], exact_position=np.bool_(True))
+    assert r.position_error_m == pytest.approx(0.0, abs=1e-9)

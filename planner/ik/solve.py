@@ -76,7 +76,16 @@ _ZERO_COST = 1e-20
 few nrad off) is the global minimum of a cost that is never negative, to within itself."""
 
 
+def _no_booleans(v, name: str) -> None:
+    """A one-line error for truth values where numbers are read (True read as 1.0 m)."""
+    if isinstance(v, (bool, np.bool_)) or (
+        isinstance(v, (list, tuple, np.ndarray)) and np.asarray(v).dtype.kind == "b"
+    ):
+        raise InputError(f"{name} must be numbers, got truth values {v!r:.80}")
+
+
 def _vec3(v, name: str) -> np.ndarray:
+    _no_booleans(v, name)
     try:
         a = np.asarray(v, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -194,6 +203,7 @@ def _far_targets(P: np.ndarray) -> None:
 
 def _targets(targets) -> np.ndarray:
     """Targets as a finite (N, 3) float array, or a one-line error."""
+    _no_booleans(targets, "targets")
     try:
         P = np.array(targets, dtype=float)
     except (TypeError, ValueError):
@@ -409,6 +419,8 @@ def _solve_batch(
     t0: float,
 ) -> IKBatch:
     """The one implementation behind :func:`solve_ik` and :func:`solve_ik_batch`."""
+    if not isinstance(exact_position, (bool, np.bool_)):  # "no" would have counted as True
+        raise InputError(f"exact_position must be True or False, got {exact_position!r:.40}")
     wp, wa = check_weights(weights)
     if solver not in ("auto", "ipopt", "newton"):
         raise InputError(f"unknown solver {solver!r}; use auto, ipopt or newton")
