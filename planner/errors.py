@@ -6,6 +6,7 @@ print it as it is and exit with status 2.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "SolverError",
     "ProblemFileError",
     "OutputExistsError",
+    "require_loaded",
 ]
 
 
@@ -162,3 +164,21 @@ class OutputExistsError(InputError):
         super().__init__(
             f"{what} {self.path!r} exists and is kept (replacing it was not asked for)"
         )
+
+
+def require_loaded(value, cls: type, loader: str):
+    """``value`` if it is a ``cls``, else a one-line :class:`InputError`: a name or a path
+    given where a loaded object is read says to load it first with ``planner.<loader>``
+    (:func:`planner.model.require_robot`, :func:`planner.problem.require_problem`)."""
+    if isinstance(value, cls):
+        return value
+    what = cls.__name__.lower()
+    if isinstance(value, (str, os.PathLike)):
+        shown = repr(str(value)[:80])
+        raise InputError(
+            f"{what} must be a {cls.__name__}, got the {type(value).__name__} {shown}: load "
+            f"it first, planner.{loader}({shown})"
+        )
+    raise InputError(
+        f"{what} must be a {cls.__name__} (planner.{loader}), got {type(value).__name__}"
+    )

@@ -32,6 +32,7 @@ from planner.errors import (
     TopologyError,
     UnknownFrame,
     UnknownRobot,
+    require_loaded,
 )
 from planner.kinematics import fk, fk_position_axis, joint_frames
 from planner.model.chain import JOINT_ROLES, KinematicChain, extract_chain
@@ -824,16 +825,7 @@ def _compile_spec(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
 def require_robot(robot) -> Robot:
     """``robot`` if it is a :class:`Robot`, else a one-line :class:`InputError` (a name or a
     path given where a loaded robot is read: ``load_robot`` it first)."""
-    if isinstance(robot, Robot):
-        return robot
-    from planner.errors import InputError
-
-    if isinstance(robot, (str, Path)):
-        raise InputError(
-            f"robot must be a Robot, got the {type(robot).__name__} {str(robot)[:80]!r}: "
-            f"load it first, planner.load_robot({str(robot)[:80]!r})"
-        )
-    raise InputError(f"robot must be a Robot (planner.load_robot), got {type(robot).__name__}")
+    return require_loaded(robot, Robot, "load_robot")
 
 
 def load_robot(

@@ -22,12 +22,6 @@ from planner.problem.schema import Problem
 __all__ = ["T_base_helper", "held_pose", "helper_robot", "helper_start"]
 
 
-def _rekeyed(exc: ProblemFileError, prefix: str) -> ProblemFileError:
-    head = f"{exc.file}: {exc.key}: " if exc.key else f"{exc.file}: "
-    message = str(exc)[len(head) :]
-    return ProblemFileError(exc.file, f"{prefix}.{exc.key}" if exc.key else prefix, message)
-
-
 def _helper_table(problem: Problem):
     if problem.helper_arm is None or problem.held_workpiece is None:
         raise ProblemFileError(
@@ -50,20 +44,7 @@ def helper_robot(problem: Problem) -> Robot:
     as_working = problem.model_copy(
         update={"robot": h.robot, "joint_limits_deg": h.joint_limits_deg}
     )
-    import warnings
-
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            robot = robot_for(as_working)
-    except ProblemFileError as exc:
-        raise _rekeyed(exc, "helper_arm") from None
-    for w in caught:  # the notes name the helper's own table, not the working arm's
-        text = str(w.message).replace(
-            f"{problem.source}: joint_limits_deg", f"{problem.source}: helper_arm.joint_limits_deg"
-        )
-        warnings.warn(type(w.message)(text), stacklevel=2)
-    return robot
+    return robot_for(as_working, table="helper_arm")
 
 
 def helper_start(problem: Problem, helper: Robot) -> np.ndarray:

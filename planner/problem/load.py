@@ -18,6 +18,7 @@ from planner.errors import (
     PlannerError,
     ProblemFileError,
     ToolAxisError,
+    require_loaded,
 )
 from planner.io import DocumentError, check_tree, decode_utf8, parse_toml, path_kind, read_bounded
 from planner.model import Robot, load_robot
@@ -120,33 +121,30 @@ def _radian_looking_angles(problem: Problem) -> None:
 def require_problem(problem) -> Problem:
     """``problem`` if it is a :class:`Problem`, else a one-line :class:`InputError` (a
     file's path given where a loaded problem is read: ``load_problem`` it first)."""
-    if isinstance(problem, Problem):
-        return problem
-    from planner.errors import InputError
-
-    if isinstance(problem, (str, Path)):
-        raise InputError(
-            f"problem must be a Problem, got the {type(problem).__name__} "
-            f"{str(problem)[:80]!r}: load it first, planner.load_problem({str(problem)[:80]!r})"
-        )
-    raise InputError(
-        f"problem must be a Problem (planner.load_problem), got {type(problem).__name__}"
-    )
+    return require_loaded(problem, Problem, "load_problem")
 
 
-def robot_for(problem: Problem) -> Robot:
+def robot_for(problem: Problem, *, table: str = "") -> Robot:
     """Load the problem's robot with its joint-limit overrides and mobile-base pose, and a
     user's file with the conventions of its robot table (``tool_axis``, ``joint_names``,
     ``zero``, ``zero_offsets_deg``; see :func:`planner.model.load_robot`).
+
+    Args:
+        table: the key path of the table these keys sit in, for the messages (the helper
+            arm's ``"helper_arm"``); "" for the file's top level.
 
     Raises:
         ProblemFileError: the robot file does not load, a limit is invalid for its joints,
             or a mobile base is given for a robot without one.
     """
+
+    def key(k: str) -> str:
+        return f"{table}.{k}" if table else k
+
     spec = problem.robot
     source = spec.name if spec.name is not None else spec.urdf
     if source is None:  # only a model built without validation gets here
-        raise ProblemFileError(problem.source, "robot", "give a built-in name or a urdf file")
+        raise ProblemFileError(problem.source, key("robot"), "give a built-in name or a urdf file")
     try:
         robot = load_robot(
             source,
@@ -159,31 +157,31 @@ def robot_for(problem: Problem) -> Robot:
         )
     except ToolAxisError as exc:
         raise ProblemFileError(
-            problem.source, "robot.tool_axis", f'{exc}; give tool_axis = "{exc.suggested}"'
+            problem.source, key("robot.tool_axis"), f'{exc}; give tool_axis = "{exc.suggested}"'
         ) from None
     except NoToolFrame as exc:
         raise ProblemFileError(
             problem.source,
-            "robot.tool_frame",
+            key("robot.tool_frame"),
             f"no tool frame given, and none has a known tool-frame name "
             f'({", ".join(exc.guesses)}); give tool_frame = "NAME"; frames in {exc.where}: '
             f"{', '.join(exc.known) or '(none)'}",
         ) from None
     except ConventionError as exc:
-        raise ProblemFileError(problem.source, f"robot.{exc.option}", str(exc)) from None
+        raise ProblemFileError(problem.source, key(f"robot.{exc.option}"), str(exc)) from None
     except PlannerError as exc:
-        raise ProblemFileError(problem.source, "robot", str(exc)) from None
+        raise ProblemFileError(problem.source, key("robot"), str(exc)) from None
     if problem.joint_limits_deg:
         try:
             robot = robot.with_limits(
-                problem.joint_limits_deg, f"{problem.source}: joint_limits_deg"
+                problem.joint_limits_deg, f"{problem.source}: {key('joint_limits_deg')}"
             )
         except PlannerError as exc:
-            raise ProblemFileError(problem.source, "joint_limits_deg", str(exc)) from None
+            raise ProblemFileError(problem.source, key("joint_limits_deg"), str(exc)) from None
     mb = problem.scene.mobile_base
     if mb is not None:
         try:
             robot = robot.with_base_pose(mb.x, mb.y, math.radians(mb.yaw_deg))
         except PlannerError as exc:
-            raise ProblemFileError(problem.source, "scene.mobile_base", str(exc)) from None
+            raise ProblemFileError(problem.source, key("scene.mobile_base"), str(exc)) from None
     return robot
