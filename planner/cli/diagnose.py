@@ -33,7 +33,13 @@ from planner.lerobot import (
     read_dataset,
     recorded_units,
 )
-from planner.lerobot.dataset import MAX_EPISODES, MAX_FRAMES, MAX_JOINT_VALUE, MAX_TIMESTAMP
+from planner.lerobot.dataset import (
+    MAX_EPISODES,
+    MAX_FRAMES,
+    MAX_JOINT_VALUE,
+    MAX_TIMESTAMP,
+    row_blocks,
+)
 from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
 from planner.lerobot.robot_types import (
     BIMANUAL_ARMS,
@@ -326,12 +332,12 @@ def _refusal(info: DatasetInfo, evidence: UnitsEvidence) -> str:
     )
 
 
-def _peak_value(units: LeRobotUnits, q: np.ndarray, block: int = 1 << 16) -> float:
+def _peak_value(units: LeRobotUnits, q: np.ndarray) -> float:
     """The largest arm value of ``q`` [rad] in ``units``, a block of frames at a time (no
     temporary array of every frame)."""
     peak = 0.0
-    for start in range(0, q.shape[0], block):
-        peak = max(peak, float(np.abs(units.from_radians(q[start : start + block])).max()))
+    for b in row_blocks(q.shape[0]):
+        peak = max(peak, float(np.abs(units.from_radians(q[b])).max()))
     return peak
 
 
@@ -340,7 +346,7 @@ OUTSIDE_LIMITS_DEG = 20.0
 excursions are calibration drift, large ones a wrong zero, homing or units."""
 
 
-def outside_limits_hint(robot: Robot, dataset, block: int = 1 << 16) -> str | None:
+def outside_limits_hint(robot: Robot, dataset) -> str | None:
     """What to say when recorded arm values lie more than :data:`OUTSIDE_LIMITS_DEG` beyond
     the robot's joint limits (a wrong zero or homing: 400 deg added to elbow_flex gave
     confident "off-target" verdicts without a word), else None. Counted a block of frames
@@ -349,13 +355,13 @@ def outside_limits_hint(robot: Robot, dataset, block: int = 1 << 16) -> str | No
     margin = math.radians(OUTSIDE_LIMITS_DEG)
     lo, hi = robot.lower - margin, robot.upper + margin
     count, first, worst = 0, None, np.zeros(5)
-    for start in range(0, q.shape[0], block):
-        part = q[start : start + block]
+    for b in row_blocks(q.shape[0]):
+        part = q[b]
         excess = np.maximum(lo - part, part - hi)  # > 0 beyond the margin
         bad = np.flatnonzero((excess > 0).any(axis=1))
         if bad.size:
             count += bad.size
-            first = start + int(bad[0]) if first is None else first
+            first = b.start + int(bad[0]) if first is None else first
             worst = np.maximum(worst, excess.max(axis=0))
     if not count:
         return None

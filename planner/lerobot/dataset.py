@@ -60,6 +60,7 @@ __all__ = [
     "load_dataset_info",
     "map_features",
     "read_dataset",
+    "row_blocks",
 ]
 
 INFO_PATH = "meta/info.json"
@@ -881,7 +882,9 @@ def _read_files(
     return out, present
 
 
-def _blocks(n: int):
+def row_blocks(n: int):
+    """Slices of :data:`_BATCH_ROWS` rows covering rows 0..n: work over every frame a
+    block at a time, with no temporary array of every frame."""
     for start in range(0, n, _BATCH_ROWS):
         yield slice(start, min(start + _BATCH_ROWS, n))
 
@@ -889,7 +892,7 @@ def _blocks(n: int):
 def _rows_where(values: np.ndarray, test) -> np.ndarray:
     """Rows of ``values`` (n, k) where ``test`` of a block of rows is true in some column,
     a block at a time (no temporary array of every frame)."""
-    parts = [np.flatnonzero(test(values[b]).any(axis=1)) + b.start for b in _blocks(len(values))]
+    parts = [np.flatnonzero(test(values[b]).any(axis=1)) + b.start for b in row_blocks(len(values))]
     return np.concatenate(parts) if parts else np.empty(0, np.int64)
 
 
@@ -897,7 +900,7 @@ def _track(values: np.ndarray, fmap: FeatureMap, units: LeRobotUnits) -> Track:
     """A feature's used columns (arm, gripper, base velocity: :func:`_used_columns`) ->
     its :class:`Track`, converted a block of rows at a time."""
     q = np.empty((values.shape[0], 5))
-    for b in _blocks(values.shape[0]):
+    for b in row_blocks(values.shape[0]):
         q[b] = units.to_radians(values[b, :5])
     gripper = values[:, 5].astype(float) if fmap.gripper is not None else None
     base = None
@@ -926,7 +929,7 @@ def _refuse_radians(root: Path, key: str, arm: np.ndarray, robot: Robot) -> None
     if arm.size == 0:
         return
     peaks = np.zeros(arm.shape[1])
-    for b in _blocks(arm.shape[0]):
+    for b in row_blocks(arm.shape[0]):
         peaks = np.maximum(peaks, np.abs(arm[b]).max(axis=0))
     lower, upper = np.degrees(robot.lower), np.degrees(robot.upper)
     if radians_hint(peaks.tolist(), lower, upper, key) is None:
