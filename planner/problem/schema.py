@@ -593,11 +593,24 @@ class Workpiece(_Table):
 
 
 _SCENE_FAR_M = 10.0
-"""[m] A table or turntable point farther than this from the world origin is refused
-(millimetres, most likely: a table region of [[-100, -450], [600, -450], ...] was a table
-700 m long)."""
-_TURNTABLE_BIG_M = 5.0
-"""[m] A turntable radius above this is refused (millimetres, most likely)."""
+"""[m] A point of the scene (a table-region vertex, the turntable's centre, an obstacle's
+centre in its frame) farther than this from its origin is refused (millimetres, most
+likely: a table region of [[-100, -450], [600, -450], ...] was a table 700 m long)."""
+_ROOM_M = 10.0
+"""[m] A length of the scene (an obstacle's, the turntable's diameter) above this is
+refused (millimetres, most likely)."""
+
+
+def _room_sized(values: tuple[float, ...], bound_m: float, key: str) -> None:
+    """A one-line error, at ``key``, for lengths [m] above ``bound_m``."""
+    if values and max(values) > bound_m:
+        shown = " ".join(f"{x:g}" for x in values)
+        metres = " ".join(f"{x / 1000:g}" for x in values)
+        raise _fail(
+            f"{shown} m is larger than a room (at most {bound_m:g} m here); lengths are in "
+            f"metres: are these millimetres? ({metres} in metres)",
+            key,
+        )
 
 
 class Table(_Table):
@@ -621,12 +634,6 @@ class Table(_Table):
             if far is not None:
                 raise _fail(far, "region")
         return self
-
-
-_OBSTACLE_FAR_M = 10.0
-"""[m] An obstacle centre farther than this from its frame's origin is refused (mm?)."""
-_OBSTACLE_BIG_M = 10.0
-"""[m] An obstacle length above this is refused (millimetres, most likely)."""
 
 
 class Obstacle(_Table):
@@ -666,21 +673,14 @@ class Obstacle(_Table):
             math.sqrt(sum(v * v for v in self.position)),
             "the centre",
             origin="the origin of its frame",
-            bound_m=_OBSTACLE_FAR_M,
+            bound_m=_SCENE_FAR_M,
         )
         if far is not None:
             raise _fail(far, "position")
         for key in ("size", "radius", "length"):
             v = getattr(self, key)
             values = () if v is None else (v if isinstance(v, tuple) else (v,))
-            if values and max(values) > _OBSTACLE_BIG_M:
-                shown = " ".join(f"{x:g}" for x in values)
-                metres = " ".join(f"{x / 1000:g}" for x in values)
-                raise _fail(
-                    f"{shown} m is larger than a room (at most {_OBSTACLE_BIG_M:g} m here); "
-                    f"lengths are in metres: are these millimetres? ({metres} in metres)",
-                    key,
-                )
+            _room_sized(values, _ROOM_M, key)
         return self
 
     def T_frame_obstacle(self) -> np.ndarray:
@@ -718,13 +718,7 @@ class Turntable(_Table):
         )
         if far is not None:
             raise _fail(far, "centre")
-        if self.radius > _TURNTABLE_BIG_M:
-            raise _fail(
-                f"{self.radius:g} m is larger than a room (at most {_TURNTABLE_BIG_M:g} m "
-                f"here); lengths are in metres: is this millimetres? ({self.radius / 1000:g} "
-                "in metres)",
-                "radius",
-            )
+        _room_sized((self.radius,), 0.5 * _ROOM_M, "radius")
         lo, hi = self.range_deg
         if hi - lo > 360.0 + 1e-9:
             raise _fail(f"spans {hi - lo:g} deg; a range covers at most 360 deg", "range_deg")
@@ -1291,6 +1285,21 @@ class Problem(_Table):
         if tt is not None and tt.height is not None and name in tt.carries:
             return tt.height
         return self.table_height
+
+    def T_world_frame(
+        self,
+        frame: str,
+        T_world_base: np.ndarray,
+        pose: tuple[float, float, float] | None = None,
+    ) -> np.ndarray:
+        """(4, 4) pose in the world of a frame positions may be given in: ``world``, the
+        robot's ``base`` (at ``T_world_base``) or a workpiece (:meth:`T_world_workpiece`,
+        at ``pose`` when given)."""
+        if frame == "world":
+            return np.eye(4)
+        if frame == "base":
+            return np.array(T_world_base, dtype=float)
+        return self.T_world_workpiece(frame, pose)
 
     def T_world_workpiece(
         self, name: str, pose: tuple[float, float, float] | None = None

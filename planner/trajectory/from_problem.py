@@ -145,12 +145,7 @@ def scene_from_problem(
         objects.append(_in_base("table", "box", size, T_base_world @ T))
     workpieces = set(problem.workpieces)
     for o in sc.obstacles:
-        if o.frame == "world":
-            T_world_frame = np.eye(4)
-        elif o.frame == "base":
-            T_world_frame = np.array(robot.T_world_base)
-        else:
-            T_world_frame = problem.T_world_workpiece(o.frame, poses.get(o.frame))
+        T_world_frame = problem.T_world_frame(o.frame, robot.T_world_base, poses.get(o.frame))
         T = T_base_world @ T_world_frame @ o.T_frame_obstacle()
         role = "workpiece" if o.frame in workpieces and o.frame == grasped_frame else "obstacle"
         size = tuple(o.size) if o.shape == "box" else (o.radius, o.length)

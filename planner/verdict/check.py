@@ -117,13 +117,7 @@ def _inside_scene(problem: Problem, robot, t) -> bool:
     for o in problem.scene.obstacles:
         if o.frame == t.frame and o.frame not in ("world", "base"):
             continue
-        if o.frame == "world":
-            T_wf = np.eye(4)
-        elif o.frame == "base":
-            T_wf = T
-        else:
-            T_wf = problem.T_world_workpiece(o.frame)
-        T_wo = T_wf @ o.T_frame_obstacle()
+        T_wo = problem.T_world_frame(o.frame, T) @ o.T_frame_obstacle()
         local = T_wo[:3, :3].T @ (p - T_wo[:3, 3])
         if o.shape == "box":
             if np.all(np.abs(local) < 0.5 * np.asarray(o.size, dtype=float) - tol):
