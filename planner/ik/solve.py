@@ -48,7 +48,7 @@ from planner.ik.seeds import (
     spread_seeds,
 )
 from planner.jit import held_call
-from planner.model import MAX_TARGET_DISTANCE_M, Robot, require_robot
+from planner.model import MAX_TARGET_DISTANCE_M, Robot, millimetres_hint, require_robot
 from planner.settings import IKStatus
 
 __all__ = [
@@ -183,22 +183,20 @@ def _far_targets(P: np.ndarray) -> None:
     if not len(P):
         return
     d = np.sqrt(np.einsum("ij,ij->i", P, P))
-    far = d > MAX_TARGET_DISTANCE_M
-    if far.any():
+    i = int(np.argmax(d))
+    n_far = int(np.count_nonzero(d > MAX_TARGET_DISTANCE_M))
+    hint = millimetres_hint(
+        P[i],
+        float(d[i]),
+        f"{n_far:,} of {len(P):,} targets are more than {MAX_TARGET_DISTANCE_M:g} m from the "
+        "robot base; the farthest,",
+    )
+    if hint is not None:
         import warnings
 
         from planner.model import UnitsWarning
 
-        i = int(np.argmax(d))
-        warnings.warn(
-            UnitsWarning(
-                f"{int(far.sum()):,} of {len(P):,} targets are more than "
-                f"{MAX_TARGET_DISTANCE_M:g} m from the robot base (the farthest "
-                f"{' '.join(f'{v:g}' for v in P[i])}, {d[i]:.1f} m): positions are in "
-                "metres; are these millimetres?"
-            ),
-            stacklevel=3,
-        )
+        warnings.warn(UnitsWarning(hint), stacklevel=3)
 
 
 def _targets(targets) -> np.ndarray:
