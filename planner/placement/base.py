@@ -63,6 +63,7 @@ from planner.placement.outer import (
     merit_row,
     new_stats,
     search,
+    wrapped_yaws,
 )
 from planner.placement.program import Program, unsolved
 from planner.placement.reach import LATERAL_BAND, WIDE_BAND, ArmFrame, arm_frame
@@ -623,7 +624,9 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw, keep_outs: bool = Tr
             else:
                 better = score > best[0]
                 best = tuple(np.where(better, x, y) for x, y in zip(cand, best, strict=True))
-        if best is None:
+        if best is None:  # no option: no pose makes this target exact (a grid over
+            # poses judged so would otherwise count it met)
+            groups[f"reach:{m.name}"] = np.full(len(b), np.inf)
             continue
         _, t, tl, pm, reach_v, lat_v, pan_v = best
         t_all = np.minimum(t_all, t)
@@ -690,6 +693,7 @@ class BaseSearch:
     def __init__(self, model: BaseModel):
         self.model = model
         self.stats = model._stats
+        self.combos = model.combos()
         self._c_now = model.pan_axis_of(np.array(model.current[:2]), model.current[2])[0]
 
     def scan_yaws(self) -> np.ndarray:
@@ -720,9 +724,8 @@ class BaseSearch:
 
     def scan_keys(self):
         yaws = self.scan_yaws()
-        combos = self.model.combos()
-        keys = [(combo, float(y)) for combo in combos for y in yaws]
-        ub = np.concatenate([self.scan_bounds(combo, yaws) for combo in combos])
+        keys = [(combo, float(y)) for combo in self.combos for y in yaws]
+        ub = np.concatenate([self.scan_bounds(combo, yaws) for combo in self.combos])
         return keys, ub
 
     def scan_bounds(self, combo, yaws: np.ndarray) -> np.ndarray:
@@ -773,7 +776,7 @@ class BaseSearch:
         """Candidates with their exact merit (one merit evaluation per discrete choice)."""
         model = self.model
         cs = np.atleast_2d(np.asarray(points, dtype=float))
-        ys = np.atleast_1d(np.asarray(yaws, dtype=float))
+        ys = wrapped_yaws(np.atleast_1d(np.asarray(yaws, dtype=float)), model.current[2])
         out: list = [None] * len(combos)
         for combo in dict.fromkeys(combos):
             idx = [i for i, c in enumerate(combos) if c == combo]

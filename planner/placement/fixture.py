@@ -65,6 +65,7 @@ from planner.placement.outer import (
     merit_row,
     new_stats,
     search,
+    wrapped_yaws,
 )
 from planner.placement.program import Program, unsolved
 from planner.placement.reach import LATERAL_BAND, WIDE_BAND, ArmFrame, arm_frame
@@ -733,7 +734,9 @@ def fixture_merit(
             else:
                 better = score > best[0]
                 best = tuple(np.where(better, c, b) for c, b in zip(cand, best, strict=True))
-        if best is None:
+        if best is None:  # no option: no pose makes this target exact (a grid over
+            # poses judged so would otherwise count it met)
+            groups[f"reach:{m.name}"] = np.full(len(o), np.inf)
             continue
         _, t, tl, reach_v, lat_v, pan_v, rob_v = best
         t_all = np.minimum(t_all, t)
@@ -951,6 +954,8 @@ class FixtureSearch:
         model = self.model
         ys = np.atleast_2d(np.asarray(points, dtype=float))
         thetas = np.atleast_1d(np.asarray(yaws, dtype=float))
+        if model.yaw_range is None:
+            thetas = wrapped_yaws(thetas, model.current[2])
         out: list = [None] * len(combos)
         for combo in dict.fromkeys(combos):
             idx = [i for i, c in enumerate(combos) if c == combo]

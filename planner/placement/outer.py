@@ -23,7 +23,9 @@ their programs) and it runs the same search on it:
    and of the promising ones join the seeds (:data:`N_MORE`);
 5. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
    trust region grown on good agreement and cut on a worse merit (:func:`scp`);
-6. **polish**: a last program at each fixed yaw, which has no linearisation left.
+6. **polish**: a last program at each fixed yaw, which has no linearisation left;
+7. **re-choice**: at the best pose, the discrete choice of best exact merit there; where
+   it is another, branch and bound and the SCP again from it (:func:`rechosen`).
 
 Every program's exact merit is recomputed by the caller's own function, so a step is
 accepted on the real objective, never on the model of it.
@@ -46,6 +48,8 @@ __all__ = [
     "Candidate",
     "PlacementSearch",
     "search",
+    "rechosen",
+    "wrapped_yaws",
     "scan",
     "scan_in_bound_order",
     "distinct_seeds",
@@ -72,7 +76,10 @@ __all__ = [
 ]
 
 N_SEEDS = 2
-"""Scan candidates (distinct choices, or 20 deg apart) taken on to the SCP."""
+"""Scan candidates (distinct choices, or 20 deg apart) taken on to the SCP. (A third found
+one more optimum of an audit of 260 random problems against a dense grid, a region piece
+whose basin was the scan's third best, and took the 500-keep-out fixture file over its
+100 ms.)"""
 N_PROMISING = 2
 """Scan candidates beyond the seeds that branch and bound may try (their bound above the
 seeds' best merit)."""
@@ -92,7 +99,15 @@ SWEEP_BATCH = 32
 """Swept poses judged with the keep-outs per merit evaluation."""
 SCAN_BATCH = 2
 """Scan programs per solve (the shape the SCP's pairs compile)."""
-SCP_ITERATIONS = 16
+SCP_ITERATIONS = 64
+"""SCP steps at most (16 stopped five of 260 audited problems while they still gained, up
+to 0.0002 below the grid's best; switching keep-out edges takes steps)."""
+SCP_ALL_ITERATIONS = 16
+"""SCP steps every candidate may take; past them only those within :data:`SCP_BEHIND` of
+the best merit go on (a seed far below creeps on at a small trust region)."""
+SCP_BEHIND = 1e-3
+"""[merit] How far below the best a candidate may be to go on past
+:data:`SCP_ALL_ITERATIONS`."""
 SCP_TOL = 1e-8
 """[merit] An SCP step must promise at least this much to be taken."""
 PROMISE_NOISE = 1e-6
@@ -148,9 +163,11 @@ class PlacementSearch(Protocol):
     Attributes:
         stats: counters the loop updates ({"statuses", "programs", "calls", "scp",
             "nodes"}, see :func:`new_stats`).
+        combos: the discrete choices (region piece, option index per target) searched.
     """
 
     stats: dict
+    combos: list
 
     def scan_keys(self) -> tuple[list[tuple[tuple, float]], np.ndarray]:
         """The scan's (combo, yaw) programs and an upper bound (K,) on the exact merit of
@@ -214,6 +231,15 @@ class PlacementSearch(Protocol):
         ...
 
 
+def wrapped_yaws(yaws: np.ndarray, yaw0: float) -> np.ndarray:
+    """Yaws [rad] as the turns from ``yaw0`` within half a turn either way: the same poses,
+    with the turn the merit counts the short way (an SCP step past yaw0 - 180 deg was a
+    turn of 183.5 deg where 176.5 reach the same pose)."""
+    return (
+        yaw0 + np.remainder(np.asarray(yaws, dtype=float) - yaw0 + math.pi, 2 * math.pi) - math.pi
+    )
+
+
 def check_target_count(count: int, what: str) -> None:
     """Raise InputError when a placement would move more than MAX_PLACED_TARGETS targets
     (``what``: the one-line error's subject, e.g. "FILE: workpiece 'hub'")."""
@@ -254,12 +280,32 @@ def search(s: PlacementSearch) -> Candidate | None:
         return None
     seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands)]
     more = promising(s, cands, seeds)
-    more += sweep(s, cands, seeds + more)  # clear of every keep-out: nothing to branch on
-    # the seeds stay (the SCP from a worse start can end higher); the others add the best
-    # of theirs
-    seeds += distinct_seeds(more, N_MORE)
+    swept = sweep(s, cands, seeds + more)  # clear of every keep-out: nothing to branch on
+    # the seeds stay (the SCP from a worse start can end higher), and so does every
+    # promising start (the highest bound's branch and bound can end below the sweep's
+    # picks and its SCP above them); the sweep adds the best of its own
+    seeds += more + distinct_seeds(swept, N_MORE)
     done = scp(s, seeds)
-    return max(done, key=lambda c: c.merit)
+    return rechosen(s, max(done, key=lambda c: c.merit))
+
+
+def rechosen(s: PlacementSearch, best: Candidate) -> Candidate:
+    """``best``, or better: the discrete choice of highest exact merit at its pose, and
+    where that is another one, branch and bound and the SCP again from it there.
+
+    The SCP keeps its start's choice (one option per target), and at the pose it ends
+    at another option of a target can be better, or the only one that holds (a cone
+    target's: "infeasible" where that pose with the other option was clear)."""
+    pts, yaw = best.point[None], np.array([best.yaw])
+    top, choice = best.merit, None
+    for combo in s.combos:
+        m = float(s.merits(combo, pts, yaw)[0][0])
+        if m > top + 1e-12:
+            top, choice = m, combo
+    if choice is None or choice == best.combo:
+        return best
+    start = branch_keep_outs(s, s.evaluate([choice], pts, [best.yaw], [{}])[0])
+    return max([best, *scp(s, [start])], key=lambda c: c.merit)
 
 
 # ------------------------------------------------------------------------------ scan
@@ -498,7 +544,9 @@ def scp(s: PlacementSearch, cands: list[Candidate]) -> list[Candidate]:
     A step is taken when its program promises at least :data:`SCP_TOL` and the exact merit
     does not fall (1e-12); the trust region doubles (to 45 deg) when the merit gains more
     than 3/4 of the promise and shrinks to 0.3x on a fall, stopping below 1e-4 rad or when
-    the fallen step had promised less than :data:`PROMISE_NOISE`. The polish re-solves each
+    the fallen step had promised less than :data:`PROMISE_NOISE`; a program whose optimum
+    lies below the merit it starts from (by more than :data:`PROMISE_NOISE`) shrinks the
+    region too, where the candidate had stopped. The polish re-solves each
     candidate at its yaw with its edges refreshed, unless the last step was below 1e-5 rad
     and the edges did not change, and is kept when the merit does not fall.
     """
@@ -506,7 +554,10 @@ def scp(s: PlacementSearch, cands: list[Candidate]) -> list[Candidate]:
     trust = [TRUST_START_RAD] * len(cur)
     last = [TRUST_START_RAD] * len(cur)
     live = list(range(len(cur)))
-    for _ in range(SCP_ITERATIONS):
+    for it in range(SCP_ITERATIONS):
+        if it >= SCP_ALL_ITERATIONS:  # past these, only the candidates near the best go on
+            top = max(c.merit for c in cur)
+            live = [i for i in live if cur[i].merit >= top - SCP_BEHIND]
         if not live:
             break
         for i in live:
@@ -530,6 +581,12 @@ def scp(s: PlacementSearch, cands: list[Candidate]) -> list[Candidate]:
             predicted = sol.objective - cur[i].merit
             actual = new.merit - cur[i].merit
             if predicted < SCP_TOL:  # nothing left to gain within the trust region
+                if predicted < -PROMISE_NOISE and trust[i] * 0.3 > TRUST_MIN_RAD:
+                    # the program is below the merit where it stands: its trust-region
+                    # rows are more conservative than the exact merit at this radius
+                    # (the pan cones shrink with it), and a smaller region less so
+                    trust[i] *= 0.3
+                    still.append(i)
                 continue
             if actual >= -1e-12:
                 cur[i] = new
