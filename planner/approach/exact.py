@@ -36,6 +36,8 @@ from planner.jit import held_call
 from planner.model import Robot, require_robot
 
 __all__ = [
+    "MAX_FIGURE_ROWS",
+    "MAX_QUERIES",
     "ExactApproach",
     "ExactRows",
     "best_approach",
@@ -43,6 +45,15 @@ __all__ = [
     "best_approaches",
     "exact_rows",
 ]
+
+MAX_QUERIES = 250_000
+"""Most (point, set) queries of one :func:`best_approaches` / :func:`exact_rows` call (as
+:func:`planner.ik.solve_ik_batch` takes at most): about 0.1 ms and 1.2 kB each, half a
+minute at the bound (10^7 points had taken 5.3 GB after 17 minutes)."""
+
+MAX_FIGURE_ROWS = 1_000_000
+"""Most rows of one :func:`best_approach_errors` call (no seeds kept: about 0.3 kB a row;
+the landing Monte Carlo of ``planner base`` makes at most this many)."""
 
 _N_PAN = 17  # pan samples per reachable pan interval (and roll root), spread evenly in roll
 _ZOOM_EVALS = 108  # most circles the refinement of one local minimum may evaluate
@@ -219,6 +230,7 @@ def exact_rows(
     if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
         raise InputError(f"target points must be finite (Q, 3), got shape {P.shape}")
     Q = len(P)
+    _check_rows(Q, MAX_QUERIES, "points")
     if isinstance(sets, ApproachSet):
         centres = np.ascontiguousarray(np.broadcast_to(sets.centre, (Q, 3)), dtype=float)
         los = np.full(Q, sets.min_angle_rad, dtype=float)
@@ -258,6 +270,11 @@ def exact_rows(
         seeds=seed_q,
         n_seeds=n_seeds,
     )
+
+
+def _check_rows(n: int, bound: int, what: str) -> None:
+    if n > bound:
+        raise InputError(f"{n:,} {what} in one call; at most {bound:,} (take them a part at a time)")
 
 
 @dataclass(frozen=True)
@@ -372,6 +389,7 @@ def best_approach_errors(
         raise InputError(
             f"target points and centres must be finite (Q, 3), got {P.shape}, {C.shape}"
         )
+    _check_rows(Q, MAX_FIGURE_ROWS, "rows")
     los = np.ascontiguousarray(np.broadcast_to(min_angles_rad, (Q,)), dtype=float)
     his = np.ascontiguousarray(np.broadcast_to(max_angles_rad, (Q,)), dtype=float)
     a = _analysis(arm, P, C, los, his, _N_PAN, True, False)

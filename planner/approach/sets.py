@@ -173,6 +173,9 @@ class ApproachSet:
         if a.shape[-1:] != (3,):
             raise InputError(f"tool axes must have shape (..., 3), got {a.shape}")
         flat = np.ascontiguousarray(a.reshape(-1, 3))
+        norms = np.sqrt(np.einsum("ij,ij->i", flat, flat))
+        if not (np.isfinite(norms).all() and (norms > 1e-12).all()):  # NaN read as 0 rad
+            raise InputError("tool axes must be finite and non-zero vectors")
         d = K.band_distances(
             flat, c[0], c[1], c[2], self.min_angle_rad, self.max_angle_rad
         ).reshape(a.shape[:-1])

@@ -25,12 +25,41 @@ __all__ = ["fk", "fk_position_axis", "joint_frames", "fk_casadi", "joint_frames_
 _CHUNK = 1 << 12
 
 
-def _as_batch(q: np.ndarray) -> tuple[np.ndarray, bool]:
-    q = np.asarray(q, dtype=float)
+_ONE_TURN = 2.0 * np.pi + 0.1
+"""[rad] No joint of these arms turns further from zero: larger angles are degrees."""
+
+
+def _as_batch(q: np.ndarray, finite: bool = False) -> tuple[np.ndarray, bool]:
+    """q as (N, 5) floats and whether it was one configuration; a one-line InputError for
+    another shape (and, with ``finite``, for values that are not finite numbers: the
+    batched kernels below carry NaN rows through as NaN), a UnitsWarning for angles
+    beyond a turn (LeRobot's degrees read as radians: 90 deg made a plausible pose)."""
+    from planner.errors import InputError
+
+    try:
+        q = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("joint angles must be numbers, (5,) or (N, 5) [rad]") from None
     single = q.ndim == 1
     q2 = q.reshape(1, -1) if single else q
     if q2.ndim != 2 or q2.shape[1] != 5:
-        raise ValueError(f"joint angles must have shape (5,) or (N, 5), got {q.shape}")
+        raise InputError(f"joint angles must have shape (5,) or (N, 5), got {q.shape}")
+    if q2.size:
+        if finite and not np.isfinite(q2).all():
+            raise InputError("joint angles must be finite numbers [rad]")
+        top = float(np.nanmax(np.abs(q2))) if not np.isnan(q2).all() else 0.0
+        if top > _ONE_TURN:
+            import warnings
+
+            from planner.model.mixups import UnitsWarning
+
+            warnings.warn(
+                UnitsWarning(
+                    f"joint angles up to {top:g} rad are more than a turn: are these degrees? "
+                    "(forward kinematics reads radians; np.radians converts)"
+                ),
+                stacklevel=3,
+            )
     return q2, single
 
 
@@ -88,7 +117,7 @@ def fk(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
     Returns:
         (N, 4, 4) or (4, 4) homogeneous transforms ``T_base_tool``.
     """
-    q2, single = _as_batch(q)
+    q2, single = _as_batch(q, finite=True)
     N = q2.shape[0]
     T = np.empty((N, 4, 4))  # each block's pages are written once, while in cache
     for start in range(0, N, _CHUNK):

@@ -20,6 +20,7 @@ shoulder_pan included:
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -37,7 +38,7 @@ from planner.maps.cells import (
     grid_range,
     solve_cells,
 )
-from planner.model import Robot, require_robot
+from planner.model import Robot, UnitsWarning, radian_angles_hint, require_robot
 
 __all__ = ["ReachMap", "map_approach", "map_plane", "parse_approach", "reach_map"]
 
@@ -95,6 +96,9 @@ def parse_approach(text: str) -> tuple[str, float]:
             deg = math.nan
         if not math.isfinite(deg) or not -90.0 <= deg <= 90.0:
             raise InputError(f"approach {text!r}: pitch must be a number of degrees in [-90, 90]")
+        hint = radian_angles_hint([deg], f"the pitch of approach {text!r}")
+        if hint is not None:  # pitch:1.5708 mapped a pitch of 1.6 deg
+            warnings.warn(UnitsWarning(hint), stacklevel=2)
         return f"pitch:{deg:g}", deg
     raise InputError(f"approach {text!r}: expected down, radial or pitch:DEG (e.g. pitch:45)")
 

@@ -4,6 +4,7 @@ from the radial direction."""
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -13,7 +14,7 @@ from planner.analytic import planar_arm
 from planner.approach import ApproachSet, best_approach
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik_batch
-from planner.model import Robot
+from planner.model import Robot, UnitsWarning, radian_angles_hint
 from planner.verdict import radial_direction
 
 __all__ = ["SweepRow", "azimuth_sweep", "DEFAULT_OFFSETS_DEG", "offset_axis"]
@@ -53,6 +54,9 @@ def azimuth_sweep(
         raise InputError("give at least one offset")
     if not all(math.isfinite(o) for o in offsets):
         raise InputError(f"offsets must be finite numbers of degrees, got {offsets_deg!r}")
+    hint = radian_angles_hint(offsets, "the azimuth offsets")
+    if hint is not None:  # 0 0.7854 1.5708 read as degrees: every row "optimal" at 0 deg
+        warnings.warn(UnitsWarning(hint), stacklevel=2)
     sets = [ApproachSet.single(offset_axis(robot, p, o)) for o in offsets]
     exact = best_approach(planar_arm(robot), p, sets)  # one analysis of the point
     b = solve_ik_batch(robot, np.tile(p, (len(sets), 1)), sets, weights, solver=solver, exact=exact)

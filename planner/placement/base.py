@@ -906,6 +906,9 @@ def place_base(
             f"target {empty[0]!r}: at its height the arm cannot reach it with that approach at "
             "any distance from the pan axis, wherever the base stands",
         )
+    inside = _inside_scene(problem, model.robot)
+    if inside is not None:
+        return _infeasible(model, t0, inside)
     best = search(BaseSearch(model))
     if best is None:
         raise unsolved("LeKiwi base placement", model._stats["statuses"])
@@ -1132,6 +1135,21 @@ def _log(model, t0) -> SolverLog:
         time.perf_counter() - t0,
         model.precompute_s,
     )
+
+
+def _inside_scene(problem: Problem, robot: Robot) -> str | None:
+    """The reason no base pose helps, where a target fixed in the world lies inside the
+    table or an obstacle (:func:`planner.verdict.inside_scene`; ``planner check`` calls it
+    impossible), else None."""
+    from planner.verdict import inside_scene  # the verdicts import the fixes
+
+    for t in resolve_targets(problem, robot):
+        if t.frame == "base":  # it moves with the base
+            continue
+        where = inside_scene(problem, robot, t)
+        if where is not None:
+            return f"target {t.name!r} lies inside {where}"
+    return None
 
 
 def _infeasible(model, t0, reason) -> BasePlacement:

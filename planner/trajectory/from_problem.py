@@ -265,6 +265,18 @@ def request_from_problem(
         problem.target(target)  # one-line error naming the targets
         chosen = next(t for t in targets if t.name == target)
     aset = _approach_set(chosen)
+    from planner.verdict import inside_scene
+
+    where = inside_scene(problem, robot, chosen)
+    if where is not None:  # (the 3 cm table top let the arm reach under a LeKiwi's table)
+        raise UnreachablePoseError(
+            f"target {chosen.name!r}: the tool point "
+            f"({', '.join(f'{v:.3f}' for v in chosen.point)}) m lies inside {where}, where "
+            "planner check calls it impossible",
+            phase="goal",
+            position_error_m=math.nan,
+            axis_error_deg=math.nan,
+        )
     ik = solve_ik(robot, chosen.point, aset, exact_position=True)
     if ik.status == "out_of_reach":
         raise UnreachablePoseError(

@@ -14,6 +14,7 @@ __all__ = [
     "Verdict",
     "check_problem",
     "explain_ik",
+    "inside_scene",
     "judge_target",
     "radial_direction",
 ]
@@ -22,7 +23,7 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(
     __name__,
     {
-        "planner.verdict.check": ("CheckRow", "check_problem"),
+        "planner.verdict.check": ("CheckRow", "check_problem", "inside_scene"),
         "planner.verdict.explain": ("explain_ik", "radial_direction"),
         "planner.verdict.judge": ("MARGINAL_DEG", "REASONS", "Verdict", "judge_target"),
     },

@@ -14,7 +14,7 @@ from planner.problem import Problem, load_problem, resolve_targets, robot_for
 from planner.settings import TargetVerdict
 from planner.verdict.judge import Verdict, judge_target
 
-__all__ = ["CheckRow", "check_problem"]
+__all__ = ["CheckRow", "check_problem", "inside_scene"]
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ def check_problem(path: str | Path | Problem, fix: bool = True, limits=None) -> 
     out = []
     for t, s, ex in zip(targets, sets, exact, strict=True):
         v = judge_target(robot, t.point, s, t.tolerance_deg, t.tolerance_mm, exact=ex)
-        if _inside_scene(problem, robot, t):  # no arm can put the tool there
+        if inside_scene(problem, robot, t) is not None:  # no arm can put the tool there
             v = dataclasses.replace(v, verdict=TargetVerdict.IMPOSSIBLE, reason="inside")
         out.append(CheckRow(problem.source, t.name, v, t.tolerance_deg, t.tolerance_mm))
     if fix and any(r.verdict.verdict != TargetVerdict.WORKS for r in out):
@@ -96,12 +96,22 @@ def check_problem(path: str | Path | Problem, fix: bool = True, limits=None) -> 
     return out
 
 
-def _inside_scene(problem: Problem, robot, t) -> bool:
-    """Whether target t's point lies deeper than its position tolerance inside the table
-    (below its top, over its region) or inside an obstacle. An obstacle given in the
+def inside_scene(problem: Problem, robot, t) -> str | None:
+    """Where target t's point lies deeper than its position tolerance inside the table
+    (below its top, over its region) or inside an obstacle, in words ("the table, 570 mm
+    below its top", "obstacle 'box'"); None where it does not. An obstacle given in the
     frame of the target's own workpiece is a part of it, which the gripper may enter; one
     in the frame of another workpiece is as solid as one in the world or base frame (it
     was skipped, and a target inside a box written in a bin's frame "worked").
+
+    The verdict (impossible), the LeKiwi base placement (no base pose helps a target
+    fixed in the world) and the trajectory (refused) read this one rule: the trajectory's
+    3 cm table top had let the arm reach under a LeKiwi's table to a target ``check``
+    called inside it.
+
+    Args:
+        robot: the robot at the base pose the target was resolved for.
+        t: a resolved target (:func:`planner.problem.resolve_targets`).
     """
     import numpy as np
 
@@ -113,7 +123,7 @@ def _inside_scene(problem: Problem, robot, t) -> bool:
     table = problem.scene.table
     if table is not None and p[2] < table.height - tol:
         if table.region is None or point_in_polygon(p[:2], np.asarray(table.region, dtype=float)):
-            return True
+            return f"the table, {1000 * (table.height - p[2]):.0f} mm below its top"
     for o in problem.scene.obstacles:
         if o.frame == t.frame and o.frame not in ("world", "base"):
             continue
@@ -121,7 +131,7 @@ def _inside_scene(problem: Problem, robot, t) -> bool:
         local = T_wo[:3, :3].T @ (p - T_wo[:3, 3])
         if o.shape == "box":
             if np.all(np.abs(local) < 0.5 * np.asarray(o.size, dtype=float) - tol):
-                return True
+                return f"obstacle {o.name!r}"
         elif np.hypot(local[0], local[1]) < o.radius - tol and abs(local[2]) < 0.5 * o.length - tol:
-            return True
-    return False
+            return f"obstacle {o.name!r}"
+    return None
