@@ -19,7 +19,7 @@ from planner.cli._common import (
 )
 from planner.cli.commands import command_help
 from planner.errors import InputError
-from planner.io import check_output_file
+from planner.io import check_output_file, check_output_paths
 from planner.problem import load_problem, robot_for
 
 HELP = command_help("handover")
@@ -135,6 +135,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--starts must be 1 to {MAX_STARTS}, got {args.starts}")
     if not 0 <= args.seed < 2**32:
         raise InputError(f"--seed must be 0 to {2**32 - 1}, got {args.seed}")
+    check_output_paths(  # against each other and the files read, even with --force
+        [("--plot", args.plot, False), ("--trajectory", args.trajectory, False)],
+        [("problem file", args.file), ("--limits file", args.limits)],
+    )
     if args.plot is not None:
         check_output_file(args.plot, (".png", ".svg", ".pdf"), "plot", args.force)
     if args.trajectory is None:
@@ -153,6 +157,13 @@ def run(args: argparse.Namespace) -> int:
             "[workpieces.NAME.held_by_helper] table"
         )
     setup = handover_setup(problem, with_limits(robot_for(problem), args.limits, problem))
+    if args.target is not None:  # before the solve, which takes seconds
+        on_part = [problem.targets[i].name for i in setup.part_targets]
+        if args.target not in on_part:
+            raise InputError(
+                f"--target {args.target!r} is not a target on the held part; those are: "
+                f"{', '.join(on_part)}"
+            )
     starts = {} if args.starts is None else {"starts": args.starts}  # else the library's
     plan = plan_handover(setup, samples=args.samples, seed=args.seed, **starts)
     if args.plot is not None:

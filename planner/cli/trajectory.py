@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -30,7 +29,7 @@ from planner.cli._common import (
 from planner.cli.base import MAX_LANDING_SAMPLES, add_drive_arguments
 from planner.cli.commands import command_help
 from planner.errors import InputError, PlannerError
-from planner.io import check_output_file
+from planner.io import check_output_file, check_output_paths
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
@@ -693,7 +692,18 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"--fps must be from {MIN_FPS:g} to {MAX_FPS:g} frames a second, got {fps:g}"
         )
-    # Check the output paths before the work, so a typo costs nothing.
+    # Check the output paths before the work, so a typo costs nothing: first against each
+    # other and the files read (--force replaces outputs, never an input), then each.
+    check_output_paths(
+        [
+            ("--out", args.out, False),
+            ("--plot", args.plot, False),
+            ("--drive-plot", args.drive_plot, False),
+            ("--rrd", args.rrd, False),
+            ("--lerobot", args.lerobot, True),
+        ],
+        [("problem file", args.file), ("--limits file", args.limits)],
+    )
     if args.out is not None:
         check_output_path(args.out, args.force)
     if args.plot is not None:
@@ -702,13 +712,6 @@ def run(args: argparse.Namespace) -> int:
         if not (args.fix or args.base_pose):
             raise InputError(_NO_DRIVE_TO_PLOT)
         check_output_file(args.drive_plot, (".png",), "drive plot", args.force)
-        if args.plot is not None and os.path.realpath(args.plot) == os.path.realpath(
-            args.drive_plot
-        ):
-            raise InputError(
-                f"--plot and --drive-plot both name {args.plot}: one picture would overwrite "
-                "the other; give each its own file"
-            )
     if args.arm is not None and args.lerobot is None:
         raise InputError(
             "--arm chooses the arm of a bimanual --lerobot dataset; give --lerobot DIR"

@@ -11,6 +11,7 @@ __all__ = [
     "DuplicateKeyError",
     "atomic_write",
     "check_output_file",
+    "check_output_paths",
     "check_tree",
     "decode_utf8",
     "parse_json",
@@ -34,7 +35,7 @@ __getattr__, __dir__ = lazy_exports(
             "read_bounded",
             "unique_keys",
         ),
-        "planner.io.files": ("atomic_write", "check_output_file"),
+        "planner.io.files": ("atomic_write", "check_output_file", "check_output_paths"),
         "planner.io.paths": ("path_kind",),
     },
 )

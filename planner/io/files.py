@@ -29,14 +29,26 @@ import errno
 import functools
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from planner._startup import deferred_signals
 from planner.errors import InputError, OutputExistsError
 from planner.io.paths import path_kind
 
-__all__ = ["atomic_write", "check_output_file", "publish", "replacing", "replace_outputs"]
+__all__ = [
+    "DATASET_MARKER",
+    "atomic_write",
+    "check_output_file",
+    "check_output_paths",
+    "publish",
+    "replacing",
+    "replace_outputs",
+]
+
+DATASET_MARKER = os.path.join("meta", "info.json")
+"""The file that makes a folder a LeRobot dataset (``planner.lerobot.dataset.INFO_PATH``):
+no single-file output is written into a folder below one that holds it."""
 
 _REPLACE: contextvars.ContextVar[bool] = contextvars.ContextVar("replace_outputs", default=False)
 
@@ -61,6 +73,110 @@ def _exists_error(what: str, p: Path) -> OutputExistsError:
     return OutputExistsError(what, str(p))
 
 
+def _shown(path: str | os.PathLike) -> str:
+    """A path as an error message quotes it (at most 200 characters)."""
+    return repr(os.fspath(path)[:200])
+
+
+def _real(path: str | os.PathLike, folder: bool) -> tuple[str, str] | None:
+    """(the path as the writer uses it, its resolved form), or None for a name the system
+    refuses (a NUL byte; the path's own check says so)."""
+    try:
+        p = os.fspath(path)
+        if folder:  # output folders are taken with ~ expanded (check_output_folder)
+            p = os.path.expanduser(p)
+        return p, os.path.realpath(p)
+    except (ValueError, OSError):
+        return None
+
+
+def _same(a: tuple[str, str], b: tuple[str, str]) -> bool:
+    """One file or folder: the same resolved path, or (both existing) the same inode,
+    which also catches a hard link."""
+    if a[1] == b[1]:
+        return True
+    try:
+        return os.path.samefile(a[0], b[0])
+    except (OSError, ValueError):
+        return False
+
+
+def _inside(inner: tuple[str, str], outer: tuple[str, str]) -> bool:
+    return inner[1] != outer[1] and Path(inner[1]).is_relative_to(outer[1])
+
+
+def check_output_paths(
+    outputs: Iterable[tuple[str, str | os.PathLike | None, bool]],
+    inputs: Iterable[tuple[str, str | os.PathLike | None]] = (),
+) -> None:
+    """A one-line error, before any work, for a command's outputs that clash: two of them
+    naming one path, one inside an output folder (written as a whole, so the file would
+    be deleted), or one that is a file the command reads (even with ``force``: ``force``
+    replaces outputs, never an input) or an output folder holding one.
+
+    Args:
+        outputs: (flag, path or None when not given, True for an output folder).
+        inputs: (what, path or None) of the files the command reads, such as
+            ("problem file", FILE).
+    """
+    outs = [(flag, p, folder) for flag, p, folder in outputs if p is not None]
+    ins = [(what, q) for what, q in inputs if q is not None]
+    for i, (flag, p, folder) in enumerate(outs):
+        me = _real(p, folder)
+        if me is None:
+            continue
+        for what, q in ins:
+            other = _real(q, False)
+            if other is None or not os.path.exists(other[0]):  # its own check says so
+                continue
+            if _same(me, other):
+                raise InputError(
+                    f"{flag} {_shown(p)} is the {what} being read; write the output "
+                    "elsewhere (--force replaces outputs, never an input)"
+                )
+            if folder and _inside(other, me):
+                raise InputError(
+                    f"{flag} {_shown(p)} holds the {what} {_shown(q)} being read, and "
+                    "writing the folder would delete it; choose another folder"
+                )
+        for flag2, p2, folder2 in outs[i + 1 :]:
+            other = _real(p2, folder2)
+            if other is None:
+                continue
+            if _same(me, other):
+                raise InputError(
+                    f"{flag} and {flag2} both name {os.fspath(p)[:200]}: one output would "
+                    "overwrite the other; give each its own path"
+                )
+            for (fa, pa, a), (fb, pb, b), outer_folder in (
+                ((flag, p, me), (flag2, p2, other), folder2),
+                ((flag2, p2, other), (flag, p, me), folder),
+            ):
+                if outer_folder and _inside(a, b):
+                    raise InputError(
+                        f"{fa} {_shown(pa)} is inside the {fb} folder {_shown(pb)}, which is "
+                        "written as a whole (the file would be deleted); write it elsewhere"
+                    )
+
+
+def _dataset_holding(folder: Path, below: bool = False) -> str | None:
+    """The LeRobot dataset folder (one with :data:`DATASET_MARKER`) that is ``folder`` or
+    holds it (``below``: that holds it, not the folder itself), as the user would name it,
+    or None."""
+    try:
+        real = Path(os.path.realpath(folder))
+    except (ValueError, OSError):
+        return None
+    for d in real.parents if below else (real, *real.parents):
+        if path_kind(d / DATASET_MARKER)[0] == "file":
+            try:
+                rel = os.path.relpath(d)
+            except ValueError:
+                rel = ".."
+            return str(d) if rel.startswith("..") else rel
+    return None
+
+
 def check_output_file(
     path: str | os.PathLike,
     suffixes: tuple[str, ...],
@@ -68,8 +184,10 @@ def check_output_file(
     force: bool | None = None,
 ) -> Path:
     """The path, or a one-line error: unknown suffix, missing folder, a folder in the way,
-    or an existing entry (a file, or a symbolic link even if it points nowhere) without
-    ``force`` (None: :func:`replace_outputs`)."""
+    a path in a folder of a LeRobot dataset (its meta/ or data/: a file written there
+    would corrupt it; even with ``force``; beside them at its top is allowed), or an existing entry (a file, or a symbolic link even if it points
+    nowhere) without ``force`` (None: :func:`replace_outputs`). A command's outputs
+    against each other and against its inputs: :func:`check_output_paths`."""
     p = Path(path)
     if p.suffix.lower() not in suffixes:
         raise InputError(
@@ -84,6 +202,12 @@ def check_output_file(
         raise InputError(f"{what} {str(p)[:200]!r} is a folder, not a file")
     if kind == "bad_name":
         raise InputError(f"{what} {str(p)[:200]!r} cannot be written ({detail})")
+    dataset = _dataset_holding(parent, below=True)  # (a plot beside meta/ harms nothing)
+    if dataset is not None:
+        raise InputError(
+            f"{what} {str(p)[:200]!r} is inside the LeRobot dataset {dataset[:200]!r} (it "
+            f"has {DATASET_MARKER}): a file written there would corrupt it; write it elsewhere"
+        )
     if (kind != "missing" or os.path.lexists(p)) and not replace_outputs(force):
         raise _exists_error(what, p)
     return p
