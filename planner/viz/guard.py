@@ -14,12 +14,21 @@ share tunnel.
   websocket, its own ``Origin`` (:class:`OriginPolicy`: the address the server listens
   on; for loopback also ``localhost``, ``127.0.0.1`` and ``[::1]``; plus every origin
   given with ``planner viz --allow-origin``); anything else gets HTTP 403;
+- at most :data:`MAX_CONNECTIONS` (64) websockets are open at once (a page needs one
+  per open tab; each costs the server about 240 kB, the whole scene sent again); a
+  further one gets HTTP 503, and the log one line each time the page becomes full;
 - every message a client sends is checked before viser sees it: a binary viser message
   of at most :data:`MAX_MESSAGE_BYTES`, of a type the page takes (GUI input, the target
   gizmo, the camera), for an input of this page (never an answer field), with a value of
-  the right shape, finite and in range (:class:`InputSpec`). Anything else is dropped and
-  the reason logged in one line (``planner.viz`` logger; at most
-  :data:`MAX_LOGGED_PER_CLIENT` lines per client, then a count).
+  the right shape, finite and in range (:class:`InputSpec`; a quaternion's components
+  within :data:`MAX_QUATERNION_COMPONENT`, its norm at least 1e-6). Anything else is
+  dropped and the reason logged in one line (``planner.viz`` logger; at most
+  :data:`MAX_LOGGED_PER_CLIENT` lines per client, then a count);
+- an input (a GUI update, a gizmo move) is taken only from a connection that has sent its
+  camera first, as the page does: viser counts a client as connected from its first
+  camera message on, and for a connection it does not count yet it would store the new
+  value and send it to every viewer without running the page's callbacks (a field
+  changed that no answer is for).
 
 viser has no hook for this, so :meth:`PageGuard.serving` wraps ``websockets``' ``serve``
 while viser starts its server, adding the handshake check (``process_request``) and a
@@ -45,8 +54,10 @@ from planner.errors import InputError
 
 __all__ = [
     "InputSpec",
+    "MAX_CONNECTIONS",
     "MAX_LOGGED_PER_CLIENT",
     "MAX_MESSAGE_BYTES",
+    "MAX_QUATERNION_COMPONENT",
     "OriginPolicy",
     "PageGuard",
     "normalise_origin",
@@ -58,10 +69,25 @@ MAX_MESSAGE_BYTES = 1 << 20
 """Largest message a client may send [bytes] (the page's are under a kilobyte)."""
 MAX_LOGGED_PER_CLIENT = 20
 """Refused messages logged per client; later ones are counted, not logged."""
+MAX_CONNECTIONS = 64
+"""Most websockets open at once; more get HTTP 503. A page needs one per open tab; 64
+leaves room for ``benchmarks/hostile.py``'s 50 flooding clients and its watcher, and
+bounds the server's memory for them at about 15 MB (about 240 kB a connection)."""
+MAX_QUATERNION_COMPONENT = 1e3
+"""Largest component of an orientation quaternion a client sends (the page's are unit)."""
+_MIN_QUATERNION_NORM = 1e-6
 _MAX_COORDINATE = 100.0  # [m] gizmo positions and camera poses
 _LOOPBACK_NAMES = ("localhost", "127.0.0.1", "[::1]")
 _ANY_ADDRESS = ("0.0.0.0", "[::]", "")
-_ANY_ADDRESS = ("0.0.0.0", "[::]", "")
+_INPUTS = frozenset(
+    (
+        "GuiUpdateMessage",
+        "TransformControlsUpdateMessage",
+        "TransformControlsDragStartMessage",
+        "TransformControlsDragEndMessage",
+    )
+)
+"""The messages that change the page (those viser ignores before a client's camera)."""
 
 
 # ----------------------------------------------------------------------- origins
@@ -217,6 +243,16 @@ def _numbers(v: Any, n: int, what: str, bound: float = math.inf) -> tuple[float,
     return tuple(_finite(x, what, bound) for x in v)
 
 
+def _quaternion(v: Any, what: str) -> tuple[float, ...]:
+    """Four finite components, each within :data:`MAX_QUATERNION_COMPONENT`, of a norm
+    of at least 1e-6 (a rotation once normalised)."""
+    q = _numbers(v, 4, what, MAX_QUATERNION_COMPONENT)
+    norm = math.sqrt(math.fsum(c * c for c in q))
+    if not norm >= _MIN_QUATERNION_NORM:
+        raise Refused(f"{what} is not a rotation (a quaternion of norm {norm:.3g})")
+    return q
+
+
 @dataclass(frozen=True)
 class InputSpec:
     """What one GUI input accepts.
@@ -297,6 +333,11 @@ class PageGuard:
         self.refused: dict[str, int] = {}
         self.accepted = 0
         self.handshakes_refused = 0
+        self.max_connections = MAX_CONNECTIONS
+        self.connections_refused = 0
+        self._open = 0  # websockets past the handshake check and not yet closed
+        self._full_logged = False  # the refusal line of the current full spell is out
+        self._open_lock = threading.Lock()
         self._clients = itertools.count(1)
         self._messages = None
 
@@ -314,8 +355,11 @@ class PageGuard:
             self._messages = _messages
         return self._messages
 
-    def check(self, raw: Any) -> Any:
+    def check(self, raw: Any, camera_seen: bool = True) -> Any:
         """The message if a client may send ``raw``, else raise :class:`Refused`.
+
+        ``camera_seen``: whether the connection has sent its first camera message (viser's
+        mark of a connected client); an input from one that has not is refused.
 
         The wire form (msgpack of a mapping with a ``type``) is checked first, field by
         field, so that viser's decoder (which warns on stderr about a field of the wrong
@@ -342,6 +386,11 @@ class PageGuard:
         if not required <= keys <= set(fields):
             odd = sorted(str(k)[:30] for k in (keys ^ required) - (keys & set(fields)))
             raise Refused(f"a {kind} with the wrong fields ({', '.join(odd)})")
+        if kind in _INPUTS and not camera_seen:
+            raise Refused(
+                f"a {kind} before the connection's first camera message "
+                "(viser would show it to every viewer without answering it)"
+            )
         if kind == "GuiUpdateMessage":
             self._gui_update(d)
         elif kind.startswith("TransformControls"):
@@ -351,12 +400,10 @@ class PageGuard:
             if not isinstance(d.get("owner", ""), str):
                 raise Refused(f"{kind} with an owner that is not a string")
             if kind == "TransformControlsUpdateMessage":
-                wxyz = _numbers(d["wxyz"], 4, "gizmo orientation")
-                if math.sqrt(sum(c * c for c in wxyz)) < 1e-6:
-                    raise Refused("gizmo orientation is not a rotation (a zero quaternion)")
+                _quaternion(d["wxyz"], "gizmo orientation")
                 _numbers(d["position"], 3, "gizmo position", _MAX_COORDINATE)
         elif kind == "ViewerCameraMessage":
-            _numbers(d["wxyz"], 4, "camera orientation")
+            _quaternion(d["wxyz"], "camera orientation")
             _numbers(d["position"], 3, "camera position", 1e4)
             _numbers(d["look_at"], 3, "camera look_at", 1e4)
             _numbers(d["up_direction"], 3, "camera up_direction")
@@ -393,22 +440,62 @@ class PageGuard:
     def _count(self, reason_kind: str) -> None:
         self.refused[reason_kind] = self.refused.get(reason_kind, 0) + 1
 
+    @property
+    def open_connections(self) -> int:
+        """Websockets open now (counted against :attr:`max_connections`)."""
+        return self._open
+
     def process_request(self, inner):
         """A ``process_request`` for websockets: refuse a request of another origin or
-        host with HTTP 403, then hand the others to ``inner`` (viser's file server)."""
+        host with HTTP 403, a websocket beyond :attr:`max_connections` open ones
+        (:data:`MAX_CONNECTIONS`) with HTTP 503, then hand the others to ``inner``
+        (viser's file server)."""
 
         def process(connection, request):
             try:
                 reason = self.policy.refusal(request.headers)
+                upgrade = any(v.lower() == "websocket" for v in _all(request.headers, "Upgrade"))
             except Exception as exc:  # noqa: BLE001 - a request we cannot read is refused
-                reason = f"unreadable headers ({type(exc).__name__})"
+                reason, upgrade = f"unreadable headers ({type(exc).__name__})", False
             if reason is not None:
                 self.handshakes_refused += 1
                 log.warning("planner viz: refused a connection: %s", reason)
                 return connection.respond(http.HTTPStatus.FORBIDDEN, f"refused: {reason}\n")
+            if upgrade and not self._admit(connection):
+                return connection.respond(
+                    http.HTTPStatus.SERVICE_UNAVAILABLE,
+                    f"refused: {self.max_connections} connections are open already\n",
+                )
             return inner(connection, request) if inner is not None else None
 
         return process
+
+    def _admit(self, connection) -> bool:
+        """Count a websocket in, or refuse it (one logged line while the page stays full)."""
+        with self._open_lock:
+            if self._open < self.max_connections:
+                self._open += 1
+                connection._planner_counted = True
+                return True
+            self.connections_refused += 1
+            self.handshakes_refused += 1
+            first = not self._full_logged
+            self._full_logged = True
+        if first:
+            log.warning(
+                "planner viz: refused a connection: %d are open already (at most %d); "
+                "further ones are refused without a line each while none closes",
+                self.max_connections,
+                self.max_connections,
+            )
+        return False
+
+    def _release(self, connection) -> None:
+        with self._open_lock:
+            if getattr(connection, "_planner_counted", False):
+                connection._planner_counted = False
+                self._open -= 1
+                self._full_logged = False
 
     def connection_class(self, base):
         """A subclass of websockets' ``ServerConnection`` whose ``recv`` returns only the
@@ -421,15 +508,25 @@ class PageGuard:
                 super().__init__(protocol, *args, **kwargs)
                 self._planner_client = next(guard._clients)
                 self._planner_logged = 0
+                self._planner_counted = False  # counted in guard.open_connections
+                self._planner_camera = False  # its first camera message has come
+
+            def connection_lost(self, exc) -> None:
+                try:
+                    super().connection_lost(exc)
+                finally:
+                    guard._release(self)
 
             async def recv(self, decode=None):  # type: ignore[override]
                 while True:
                     raw = await super().recv(decode)
                     try:
-                        guard.check(raw)
+                        message = guard.check(raw, camera_seen=self._planner_camera)
                     except Refused as why:
                         guard._refuse(self, str(why))
                         continue
+                    if isinstance(message, guard._viser_messages().ViewerCameraMessage):
+                        self._planner_camera = True
                     guard.accepted += 1
                     return raw
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import html
 import logging
 import math
 import threading
@@ -82,6 +83,15 @@ def _verdict_html(verdict: str, reason: str) -> str:
         f'<div style="padding:4px 8px;border-radius:4px;background:rgb({r},{g},{b});'
         f'color:white;font-weight:600">verdict: {text}</div>'
         f'<div style="font-size:0.85em;padding:2px 8px">{reason}</div>'
+    )
+
+
+def _notes_html(notes: Sequence[str]) -> str:
+    """The units warnings of the answer shown, under the verdict."""
+    return "".join(
+        '<div style="font-size:0.85em;padding:2px 8px;color:rgb(180,95,6);font-weight:600">'
+        f"warning: {html.escape(n)}</div>"
+        for n in notes
     )
 
 
@@ -163,7 +173,9 @@ class Panel:
                 hint="the verdict's tolerances: works within them, marginal up to 10 deg",
             )
         with gui.add_folder("Answer"):
-            self.verdict = gui.add_html(_verdict_html("pending", ""))
+            self._verdict_body = _verdict_html("pending", "")  # the verdict or an error
+            self._notes = ""  # the answer's units warnings, under it
+            self.verdict = gui.add_html(self._verdict_body)
             # the verdict's own figures: the best approach with the tool point anywhere
             # inside the position tolerance, and the bound with it exactly on the target
             self.verdict_error = gui.add_number(
@@ -349,7 +361,7 @@ class Panel:
     def show_verdict(self, verdict: str, figures: dict, text: str) -> None:
         """Write a verdict (its name, :func:`planner.viz.state.verdict_figures` and
         :func:`planner.viz.state.verdict_text`) into the fields."""
-        html = _verdict_html(verdict, text)
+        self._verdict_body = _verdict_html(verdict, text)
         self.verdict_error.value = figures["approach_error_deg"]
         self.verdict_position.value = figures["position_error_mm"]
         if figures["lower_bound_deg"] is None:
@@ -357,16 +369,26 @@ class Panel:
         else:
             self.lower_bound.visible = True
             self.lower_bound.value = figures["lower_bound_deg"]
-        if html != self.verdict.content:
-            self.verdict.content = html
+        self._render_verdict()
         self.verdict_name = verdict
 
     def show_error(self, message: str) -> None:
         """Show ``message`` where the verdict stands."""
-        self.verdict.content = (
+        self._verdict_body = (
             '<div style="padding:4px 8px;color:rgb(214,39,40);font-weight:600">'
             f"error: {message}</div>"
         )
+        self._render_verdict()
+
+    def show_notes(self, notes: Sequence[str]) -> None:
+        """Show the answer's warnings (one-line texts; none: no line) under the verdict."""
+        self._notes = _notes_html(notes)
+        self._render_verdict()
+
+    def _render_verdict(self) -> None:
+        content = self._verdict_body + self._notes
+        if content != self.verdict.content:  # a resend costs the page a frame
+            self.verdict.content = content
 
     def displayed(self) -> dict:
         """The figures as the fields hold them (what a viewer reads)."""

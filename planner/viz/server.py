@@ -161,6 +161,7 @@ class VizApp:
 
         self._state: ViewState | None = None
         self._error: str | None = None
+        self._notes: tuple[str, ...] = ()
         self._workpiece_poses: dict = {}  # workpieces moved by a fix: name -> (x, y, yaw)
         self._turntable_deg: float | None = None  # the turntable's angle after a fix
         self._file_robot = robot  # the robot as the problem puts it (before any fix)
@@ -225,6 +226,12 @@ class VizApp:
         """The message shown for the last request that failed, or None."""
         return self._error
 
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """The units warnings of the last request answered (a target 5 m or more from the
+        base: millimetres?), as shown under the verdict and logged, one line each."""
+        return self._notes
+
     def set_target(self, target, approach=None) -> None:
         """Set the target (tool point [m] and approach axis, base frame) through the page's
         GUI fields, exactly as typing them on the page does."""
@@ -272,6 +279,8 @@ class VizApp:
                 selected = (self._resolved[self._selected], self._nominal_base(self._selected))
             req = self.panel.request(selected)
         except PlannerError as exc:
+            self._notes = ()  # the warnings were the last answer's
+            self.panel.show_notes(())
             self._show_error(str(exc))
             return
         self.solver.submit(self.robot, req)
@@ -343,7 +352,11 @@ class VizApp:
             self.server.flush()
         self._request_map()
 
-    def _outcome(self, message: str | None) -> None:
+    def _outcome(self, message: str | None, notes: tuple[str, ...] = ()) -> None:
+        for text in notes:
+            log.warning("planner viz: warning: %s", text)
+        self._notes = tuple(notes)
+        self.panel.show_notes(notes)
         if message is None:
             self._error = None
         else:

@@ -5,20 +5,55 @@
 newer request is waiting, :func:`planner.viz.state.judge_view` and hands the verdict over.
 :class:`MapWorker` computes :func:`planner.viz.reach.reach_section` on a thread per request,
 each new request cancelling the one before. Neither touches the page: they call back.
+
+The units warnings a solve raises (:class:`planner.model.UnitsWarning`: a target 5 m or
+more from the base, millimetres most likely) are collected, not printed (Python prints
+each as two lines, with a source line): the solver hands them over with the outcome, for
+the page to show and log in one line each.
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Iterator
 
 from planner.errors import PlannerError
 from planner.model import Robot
 from planner.viz.reach import ReachSection, reach_section
 from planner.viz.state import ViewRequest, ViewState, judge_view, solve_view
 
-__all__ = ["MapWorker", "Solver"]
+__all__ = ["MapWorker", "Solver", "units_warnings"]
+
+_WARNINGS_LOCK = threading.Lock()
+"""``warnings.catch_warnings`` swaps process-wide state: one collector at a time."""
+
+
+@contextlib.contextmanager
+def units_warnings(notes: list[str]) -> Iterator[list[str]]:
+    """Within the block, append the text of every :class:`~planner.model.UnitsWarning`
+    to ``notes`` (on one line, once each) instead of printing it; other warnings are
+    issued again as they came, after the block."""
+    from planner.model import UnitsWarning
+
+    with _WARNINGS_LOCK:
+        caught: list[warnings.WarningMessage] = []
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", UnitsWarning)
+                yield notes
+        finally:
+            for w in caught:
+                if issubclass(w.category, UnitsWarning):
+                    text = " ".join(str(w.message).split())
+                    if text not in notes:
+                        notes.append(text)
+                else:
+                    warnings.warn_explicit(
+                        w.message, w.category, w.filename, w.lineno, source=w.source
+                    )
 
 
 class Solver:
@@ -28,7 +63,8 @@ class Solver:
         on_solved: called with the IK's state and the request's number, to draw it.
         on_judged: called with the state and its verdict, when no newer request waits.
         on_outcome: called with None when a request was answered, with the message when
-            it failed (a planner error's message; another exception's type and message).
+            it failed (a planner error's message; another exception's type and message),
+            and the request's units warnings (a tuple of one-line texts, maybe empty).
 
     Attributes:
         submitted: how many requests have been made.
@@ -39,7 +75,7 @@ class Solver:
         self,
         on_solved: Callable[[ViewState, int], None],
         on_judged: Callable[[ViewState], None],
-        on_outcome: Callable[[str | None], None],
+        on_outcome: Callable[[str | None, tuple[str, ...]], None],
     ) -> None:
         self._on_solved, self._on_judged, self._on_outcome = on_solved, on_judged, on_outcome
         self._cv = threading.Condition()
@@ -94,20 +130,23 @@ class Solver:
                     continue
                 seq, robot, req = item
                 self._busy = True
+            notes: list[str] = []
             try:
                 t0 = time.perf_counter()
-                state = solve_view(robot, req)
+                with units_warnings(notes):
+                    state = solve_view(robot, req)
                 self._on_solved(state, seq)
                 self.update_times_s.append(time.perf_counter() - t0)
                 if not self._newer():
-                    state = judge_view(robot, state)
+                    with units_warnings(notes):
+                        state = judge_view(robot, state)
                     if not self._newer():
                         self._on_judged(state)
-                self._on_outcome(None)
+                self._on_outcome(None, tuple(notes))
             except PlannerError as exc:
-                self._on_outcome(str(exc))
+                self._on_outcome(str(exc), tuple(notes))
             except Exception as exc:  # keep the page alive; say what failed
-                self._on_outcome(f"{type(exc).__name__}: {exc}")
+                self._on_outcome(f"{type(exc).__name__}: {exc}", tuple(notes))
             finally:
                 with self._cv:
                     self._busy = False
