@@ -95,3 +95,54 @@ def test_a_lekiwi_target_inside_the_table_is_impossible_everywhere():
     assert "inside the table" in r.reason
     with pytest.raises(UnreachablePoseError, match="inside the table"):
         request_from_problem(problem)
+
+
+def test_workpiece_poses_and_transforms_are_checked():
+    from planner.problem import load_problem, resolve_targets, robot_for
+
+    problem = load_problem("problems/pick_cube_into_bin.toml")
+    robot = robot_for(problem)
+    with pytest.raises(InputError, match="millimetres"):
+        resolve_targets(problem, robot, workpiece_poses={"bin": (160.0, 170.0, 0.5)})
+    with pytest.raises(InputError, match="finite"):
+        resolve_targets(problem, robot, workpiece_poses={"bin": (np.nan, 0.17, 0.5)})
+    with pytest.raises(InputError, match=r"\(x \[m\], y \[m\], yaw \[rad\]\)"):
+        resolve_targets(problem, robot, workpiece_poses={"bin": (0.1, 0.17)})
+    with pytest.raises(InputError, match="both a pose and a transform"):
+        resolve_targets(
+            problem,
+            robot,
+            workpiece_poses={"bin": (0.1, 0.17, 0.5)},
+            workpiece_transforms={"bin": np.eye(4)},
+        )
+    shear = np.eye(4)
+    shear[0, 1] = 1.0
+    with pytest.raises(InputError, match="not a rigid transform"):
+        resolve_targets(problem, robot, workpiece_transforms={"bin": shear})
+    with pytest.raises(InputError, match=r"\(4, 4\)"):
+        resolve_targets(problem, robot, workpiece_transforms={"bin": np.eye(3)})
+    with pytest.warns(UnitsWarning, match="degrees"):
+        resolve_targets(problem, robot, workpiece_poses={"bin": (0.1, 0.17, 30.0)})
+    turned = resolve_targets(problem, robot, workpiece_poses={"bin": (0.1, 0.17, 0.5)})
+    assert len(turned) == len(problem.targets)
+
+
+def test_wrong_arguments_get_one_line_errors(so101):
+    from planner import analyse_geometry, best_approach, parse_problem, solve_ik_batch
+
+    down = ApproachSet.single([0.0, 0.0, -1.0])
+    for call, words in [
+        (lambda: analyse_geometry(so101, samples=0), "samples"),
+        (lambda: analyse_geometry(so101, samples=10**7), "at most"),
+        (lambda: analyse_geometry(so101, samples=100, seed="x"), "seed"),
+        (lambda: parse_problem(None), "mapping"),
+        (lambda: parse_problem("robot = 'so101'"), "tomllib.loads"),
+        (lambda: parse_problem({"robot": "so101"}, base_dir=5), "base_dir"),
+        (lambda: solve_ik_batch(so101, [[0.3, 0, 0.1], [0.25, 0.05]], down), r"\(N, 3\)"),
+        (
+            lambda: best_approach(so101, np.array([0.3, 0, 0.1]), np.array([0, 0, -1.0])),
+            "ApproachSet",
+        ),
+    ]:
+        with pytest.raises(InputError, match=words):
+            call()

@@ -239,6 +239,10 @@ def exact_rows(
         sets = list(sets)
         if len(sets) != Q:
             raise InputError(f"{Q} points but {len(sets)} approach sets")
+        if not all(isinstance(st, ApproachSet) for st in sets):
+            raise InputError(
+                "approach sets must be ApproachSet objects (ApproachSet.single(axis) for one axis)"
+            )
         centres = np.ascontiguousarray([st.centre for st in sets], dtype=float).reshape(Q, 3)
         los = np.array([st.min_angle_rad for st in sets], dtype=float)
         his = np.array([st.max_angle_rad for st in sets], dtype=float)
@@ -274,7 +278,9 @@ def exact_rows(
 
 def _check_rows(n: int, bound: int, what: str) -> None:
     if n > bound:
-        raise InputError(f"{n:,} {what} in one call; at most {bound:,} (take them a part at a time)")
+        raise InputError(
+            f"{n:,} {what} in one call; at most {bound:,} (take them a part at a time)"
+        )
 
 
 @dataclass(frozen=True)

@@ -78,9 +78,12 @@ few nrad off) is the global minimum of a cost that is never negative, to within 
 
 def _no_booleans(v, name: str) -> None:
     """A one-line error for truth values where numbers are read (True read as 1.0 m)."""
-    if isinstance(v, (bool, np.bool_)) or (
-        isinstance(v, (list, tuple, np.ndarray)) and np.asarray(v).dtype.kind == "b"
-    ):
+    if isinstance(v, (list, tuple)):
+        try:
+            v = np.asarray(v)
+        except (TypeError, ValueError):  # ragged: the number check says so
+            return
+    if isinstance(v, (bool, np.bool_)) or (isinstance(v, np.ndarray) and v.dtype.kind == "b"):
         raise InputError(f"{name} must be numbers, got truth values {v!r:.80}")
 
 

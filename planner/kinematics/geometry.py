@@ -18,6 +18,7 @@ from planner.model import JOINT_ROLES, PARALLEL_TOL_RAD, Robot, find_moving_jaw
 __all__ = ["ArmGeometry", "analyse_geometry", "PARALLEL_TOL_RAD"]
 
 _SAMPLES = 20_000
+_MAX_SAMPLES = 200_000  # random configurations at most (about 0.8 kB each while measured)
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,14 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
     plane's normal); above ``sin(PARALLEL_TOL_RAD)`` it is a topology issue. Reach and height
     range are maximised by SLSQP from the best samples.
     """
+    from planner.errors import InputError
+
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise InputError(f"samples must be a whole number >= 1, got {samples!r:.40}")
+    if samples > _MAX_SAMPLES:
+        raise InputError(f"samples: at most {_MAX_SAMPLES:,}, got {samples:,}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a whole number >= 0, got {seed!r:.40}")
     chain = robot.chain
     F0 = joint_frames(chain, np.zeros(5))
     axes = F0[:5, :3, 2]

@@ -68,6 +68,69 @@ class ResolvedTarget:
         return self.tolerance_mm / 1000.0
 
 
+_POSE_FAR_M = 100.0
+"""[m] A workpiece pose given to :func:`resolve_targets` lies within this of the world
+origin (farther: millimetres, most likely; (160, 170, 30) put a target 160 m out)."""
+
+
+def _planar_pose(name: str, v) -> tuple[float, float, float]:
+    """A workpiece pose (x [m], y [m], yaw [rad]) as three floats, or a one-line error."""
+    try:
+        x, y, yaw = (float(c) for c in np.asarray(v, dtype=float).reshape(-1))
+    except (TypeError, ValueError):
+        raise InputError(
+            f"workpiece_poses[{name!r}] must be (x [m], y [m], yaw [rad]), got {v!r:.60}"
+        ) from None
+    if not all(math.isfinite(c) for c in (x, y, yaw)):
+        raise InputError(f"workpiece_poses[{name!r}] must be finite numbers, got {v!r:.60}")
+    far = millimetres_hint(
+        (x, y),
+        math.hypot(x, y),
+        f"workpiece_poses[{name!r}]",
+        origin="the world origin",
+        bound_m=_POSE_FAR_M,
+    )
+    if far is not None:
+        raise InputError(far)
+    if abs(yaw) > 4 * math.pi:  # two turns (a search's yaws pass a turn)
+        import warnings
+
+        from planner.model import UnitsWarning
+
+        warnings.warn(
+            UnitsWarning(
+                f"workpiece_poses[{name!r}]: a yaw of {yaw:g} rad is more than two turns: is it "
+                "degrees? (the yaw is read in radians)"
+            ),
+            stacklevel=3,
+        )
+    return x, y, yaw
+
+
+def _rigid(name: str, v) -> np.ndarray:
+    """A workpiece transform as a (4, 4) rigid transform (a rotation and a translation), or
+    a one-line error."""
+    try:
+        T = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"workpiece_transforms[{name!r}] must be a (4, 4) array") from None
+    if T.shape != (4, 4) or not np.isfinite(T).all():
+        raise InputError(
+            f"workpiece_transforms[{name!r}] must be a finite (4, 4) transform, got shape {T.shape}"
+        )
+    R = T[:3, :3]
+    if (
+        not np.allclose(R.T @ R, np.eye(3), atol=1e-6)
+        or np.linalg.det(R) < 0
+        or not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0])
+    ):
+        raise InputError(
+            f"workpiece_transforms[{name!r}] is not a rigid transform (a rotation and a "
+            "translation, last row 0 0 0 1)"
+        )
+    return T
+
+
 def resolve_targets(
     problem: Problem,
     robot: Robot | None = None,
@@ -96,8 +159,11 @@ def resolve_targets(
             point is farther than 5 m from the robot base (millimetres, most likely:
             :func:`planner.model.millimetres_hint`).
     """
-    poses = dict(workpiece_poses or {})
-    transforms = {k: np.asarray(v, dtype=float) for k, v in (workpiece_transforms or {}).items()}
+    poses = {k: _planar_pose(k, v) for k, v in (workpiece_poses or {}).items()}
+    transforms = {k: _rigid(k, v) for k, v in (workpiece_transforms or {}).items()}
+    both = sorted(set(poses) & set(transforms))
+    if both:  # the pose was dropped without a word
+        raise InputError(f"workpiece {both[0]!r} has both a pose and a transform; give one of them")
     for name in (*poses, *transforms):
         if name not in problem.workpieces:
             raise InputError(

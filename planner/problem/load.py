@@ -4,6 +4,7 @@ its robot with the file's limits and base pose."""
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,7 @@ from pydantic import (
 
 from planner.errors import (
     ConventionError,
+    InputError,
     NoToolFrame,
     PlannerError,
     ProblemFileError,
@@ -70,6 +72,13 @@ def parse_problem(
         ProblemFileError: one line, the first thing wrong (and how many more there are);
             nesting and integer sizes are bounded as in :func:`planner.io.check_tree`.
     """
+    if not isinstance(data, Mapping):  # None, a list, the TOML text itself
+        raise InputError(
+            f"a problem is a mapping (what tomllib.loads returns), got {type(data).__name__}; "
+            "for a file or its text use load_problem or tomllib.loads"
+        )
+    if base_dir is not None and not isinstance(base_dir, (str, os.PathLike)):
+        raise InputError(f"base_dir must be a folder's path, got {base_dir!r:.60}")
     context = {"base_dir": Path(base_dir) if base_dir is not None else Path.cwd()}
     try:
         check_tree(data)  # a document parsed elsewhere gets the same bounds
