@@ -146,3 +146,20 @@ def test_wrong_arguments_get_one_line_errors(so101):
     ]:
         with pytest.raises(InputError, match=words):
             call()
+
+
+def test_numpy_values_in_a_problem_read_as_python_ones():
+    """np.bool_(True) was a tolerance of 1 mm where True is refused; an array point was
+    refused where a list is read."""
+    from planner import parse_problem
+
+    data = toml_data("pick_cube_into_bin.toml")
+    data["targets"][0]["tolerance_mm"] = np.bool_(True)
+    with pytest.raises(ProblemFileError, match="expected a number"):
+        parse_problem(data)
+    data = toml_data("pick_cube_into_bin.toml")
+    data["targets"][0]["point"] = np.array([0.23, -0.05, 0.015])
+    data["targets"][0]["tolerance_mm"] = np.float32(4.0)
+    p = parse_problem(data)
+    assert p.targets[0].point == pytest.approx((0.23, -0.05, 0.015), abs=1e-15)
+    assert p.targets[0].tolerance_mm == pytest.approx(4.0, abs=1e-12)

@@ -58,6 +58,24 @@ def load_problem(path: str | Path) -> Problem:
     return parse_problem(data, source=where, base_dir=p.parent)
 
 
+def _plain(v: Any) -> Any:
+    """A document with numpy's scalars and arrays as Python's (what tomllib gives): a
+    numpy bool was taken for the number 1 (a tolerance of 1 mm) where True is refused, an
+    array point was refused where a list is read. (Called after check_tree bounds the
+    nesting.)"""
+    import numpy as np
+
+    if isinstance(v, Mapping):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
 def parse_problem(
     data: Mapping[str, Any], source: str = "<problem>", base_dir: str | Path | None = None
 ) -> Problem:
@@ -84,6 +102,7 @@ def parse_problem(
         check_tree(data)  # a document parsed elsewhere gets the same bounds
     except DocumentError as exc:
         raise ProblemFileError(source, "", str(exc)) from None
+    data = _plain(data)
     try:
         problem = Problem.model_validate(dict(data), context=context)
     except ValidationError as exc:
