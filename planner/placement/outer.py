@@ -53,6 +53,7 @@ __all__ = [
     "scan",
     "scan_in_bound_order",
     "distinct_seeds",
+    "piece_seeds",
     "sweep",
     "promising",
     "N_SWEPT",
@@ -278,7 +279,7 @@ def search(s: PlacementSearch) -> Candidate | None:
     cands = scan(s)
     if not cands:
         return None
-    seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands)]
+    seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands) + piece_seeds(cands)]
     more = promising(s, cands, seeds)
     swept = sweep(s, cands, seeds + more)  # clear of every keep-out: nothing to branch on
     # the seeds stay (the SCP from a worse start can end higher), and so does every
@@ -325,6 +326,20 @@ def distinct_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candida
         if len(seeds) >= n:
             break
     return seeds
+
+
+def piece_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candidate]:
+    """The best scan candidate of each region piece (``combo[0]``) that the n seeds of
+    :func:`distinct_seeds` leave out: a piece of an L-shaped region whose basin ranked
+    third was never searched (0.0708 where 0.0714 was possible, in an audit of 260 random
+    problems). None for a convex region."""
+    taken = {c.combo[0] for c in distinct_seeds(cands, n)}
+    best: dict = {}
+    for c in cands:
+        k = c.combo[0]
+        if k not in taken and (k not in best or c.merit > best[k].merit):
+            best[k] = c
+    return [best[k] for k in sorted(best)]
 
 
 def promising(
