@@ -66,6 +66,10 @@ def test_export_has_bimanual_names(motion, tmp_path):
     write_handover_motion(m, tmp_path / "a.npz")
     z = np.load(tmp_path / "a.npz")
     assert np.allclose(z["left_shoulder_pan_pos"], m.matrix()[:, 2])
+    # the file says its units, columns and rate (a reader had to guess degrees)
+    assert "degrees" in str(z["units"]) and "degrees" in doc["units"]
+    assert list(z["columns"]) == list(m.columns)
+    assert float(z["fps"]) == pytest.approx(m.fps, abs=1e-12)
     with pytest.raises(InputError):
         write_handover_motion(m, tmp_path / "a.csv")  # exists, no force
     with pytest.raises(InputError):

@@ -313,10 +313,14 @@ def plan_handover_motion(
     )
 
 
+_UNITS = "timestamp s; arm joints LeRobot degrees; grippers 0..100"
+"""The units of the written columns (:meth:`HandoverMotion.matrix`)."""
+
+
 def write_handover_motion(motion: HandoverMotion, path, force: bool | None = None) -> Path:
     """Write the frames to ``path``: ``.csv`` (a header row of :attr:`HandoverMotion.columns`
-    and ``phase``), ``.json`` (columns, frames, phases, the replay figures) or ``.npz``
-    (one array per column, plus ``phase``)."""
+    and ``phase``), ``.json`` (columns, units, fps, frames, phases, the replay figures) or
+    ``.npz`` (one array per column, plus ``phase``, ``columns``, ``fps`` and ``units``)."""
     p = check_output_file(path, (".csv", ".json", ".npz"), "trajectory", force)
     M = motion.matrix()
     cols = list(motion.columns)
@@ -334,6 +338,7 @@ def write_handover_motion(motion: HandoverMotion, path, force: bool | None = Non
             "version": 1,
             "robot_type": "bi_so_follower",
             "fps": motion.fps,
+            "units": _UNITS,
             "columns": cols,
             "frames": [[round(float(v), 6) for v in row] for row in M],
             "phase": motion.phase.tolist(),
@@ -344,6 +349,10 @@ def write_handover_motion(motion: HandoverMotion, path, force: bool | None = Non
         buf = io.BytesIO()
         arrays = {c.replace(".", "_"): M[:, i] for i, c in enumerate(cols)}
         arrays["phase"] = motion.phase.astype(str)
+        # what the trajectory's .npz says of itself too (a reader had to guess degrees)
+        arrays["columns"] = np.array(cols)
+        arrays["fps"] = np.array(motion.fps)
+        arrays["units"] = np.array(_UNITS)
         np.savez(buf, **arrays)
         payload = buf.getvalue()
     return atomic_write(p, payload, force, "trajectory")
