@@ -12,7 +12,8 @@ their programs) and it runs the same search on it:
    left out (a relaxation), solved in the order of an upper bound on their merit until
    no program left can change the seeds (:func:`scan_in_bound_order`);
 2. **seeds**: the best scan candidates that differ in their choices or by 20 deg of yaw
-   (:func:`distinct_seeds`);
+   (:func:`distinct_seeds`), and the best of every region piece they leave out
+   (:func:`piece_seeds`);
 3. **branch**: best-first branch and bound over the separating edge of each keep-out a
    seed overlaps, at its fixed yaw (:func:`branch_keep_outs`), and from the scan
    candidates of highest bound above the seeds' best merit (:func:`promising`: the least
@@ -20,9 +21,10 @@ their programs) and it runs the same search on it:
 4. **sweep**: every point the scan found, turned through a fine grid of yaws and judged
    by the exact merit (:func:`sweep`): the scan's yaws can step over a window of a few
    degrees where a large footprint clears the keep-outs. The best distinct of these
-   and of the promising ones join the seeds (:data:`N_MORE`);
+   (:data:`N_MORE`) and every promising one join the seeds;
 5. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
-   trust region grown on good agreement and cut on a worse merit (:func:`scp`);
+   trust region grown on good agreement and cut on a worse merit or a program below its
+   start (:func:`scp`), the candidates near the best going on longest;
 6. **polish**: a last program at each fixed yaw, which has no linearisation left;
 7. **re-choice**: at the best pose, the discrete choice of best exact merit there; where
    it is another, branch and bound and the SCP again from it (:func:`rechosen`).
