@@ -163,3 +163,17 @@ def test_numpy_values_in_a_problem_read_as_python_ones():
     p = parse_problem(data)
     assert p.targets[0].point == pytest.approx((0.23, -0.05, 0.015), abs=1e-15)
     assert p.targets[0].tolerance_mm == pytest.approx(4.0, abs=1e-12)
+
+
+def test_targets_are_resolved_for_the_problems_own_robot():
+    """An SO-101 file resolved against the LeKiwi (its base elsewhere) or the Koch gave
+    targets without a word."""
+    from planner.problem import load_problem, resolve_targets
+
+    problem = load_problem("problems/pick_cube_into_bin.toml")
+    for other in ("lekiwi", "koch"):
+        with pytest.raises(
+            InputError, match=f"is for the so101, but the robot given is the {other}"
+        ):
+            resolve_targets(problem, load_robot(other))
+    assert len(resolve_targets(problem, load_robot("so101"))) == len(problem.targets)

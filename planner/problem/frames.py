@@ -68,6 +68,21 @@ class ResolvedTarget:
         return self.tolerance_mm / 1000.0
 
 
+def _check_robot(problem: Problem, robot: Robot) -> None:
+    """A one-line error where a built-in robot other than the problem's is given: an SO-101
+    file resolved against the LeKiwi (its base at the world origin) or the Koch, without a
+    word."""
+    want = problem.robot.name
+    source = str(getattr(robot, "source", ""))
+    if want is None or not source.startswith("builtin:"):
+        return  # a user's robot file: its own name
+    if robot.name != want:
+        raise InputError(
+            f"{problem.source} is for the {want}, but the robot given is the {robot.name} "
+            "(robot_for(problem) loads the problem's own)"
+        )
+
+
 _POSE_FAR_M = 100.0
 """[m] A workpiece pose given to :func:`resolve_targets` lies within this of the world
 origin (farther: millimetres, most likely; (160, 170, 30) put a target 160 m out)."""
@@ -172,6 +187,7 @@ def resolve_targets(
             )
     if robot is None:
         robot = robot_for(problem)
+    _check_robot(problem, robot)
     _check_table_under_base(problem, robot)
     T_base_world = np.linalg.inv(robot.T_world_base)
     R_base_world = T_base_world[:3, :3]
