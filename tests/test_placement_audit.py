@@ -6,9 +6,10 @@ its best poses) with the solver's own exact merit. On these files the solver end
 the grid's best pose, or called the problem infeasible where that pose is clear: a piece
 of an L-shaped region whose basin ranked third left out of the seeds, an SCP
 stopped by its iteration cap or by a program below its start, no re-choice of a target's
-option at the final pose, a promising start dropped, and a yaw that turned the long way
-round. Each pose below is the
-grid's; its merit is computed here with the merit function, and the solver must reach it.
+option at the final pose, a promising start dropped, a narrow window of yaws where a
+large footprint clears the keep-outs that no clear swept pose was in, and a yaw that
+turned the long way round. Each pose below is the grid's; its merit is computed here with
+the merit function, and the solver must reach it.
 """
 
 from __future__ import annotations
@@ -36,8 +37,10 @@ GRID_POSES = {
     "bs_6042": (0.35473729942904275, 0.1848076004679879, 0.9943209087223752),
     "bs_6044": (0.7879145095983162, -0.37542756646078235, 1.0979148007706405),
     "fx_1020": (0.3681987992468635, 0.23699998064042957, -2.4879505891475295),
+    "fx_1024": (0.30239999999615724, -0.18499999993989724, -4.860453227205552),
     "fx_1025": (0.2896973387208092, 0.11391996272984221, 1.0978121220825292),
     "fx_1076": (0.28349172199820827, 0.06758385099788267, 1.6371170552667316),
+    "fx_2030": (0.2574709659956175, -0.2960965956618523, -0.528999889500001),
     "fx_2051": (0.38699971001378786, -0.266999999995692, -2.245226473344947),
 }
 

@@ -21,7 +21,8 @@ their programs) and it runs the same search on it:
 4. **sweep**: every point the scan found, turned through a fine grid of yaws and judged
    by the exact merit (:func:`sweep`): the scan's yaws can step over a window of a few
    degrees where a large footprint clears the keep-outs. The best distinct of these
-   (:data:`N_MORE`) and every promising one join the seeds;
+   (:data:`N_MORE`) and every promising one join the seeds, and so does branch and bound
+   from the best swept poses that overlap a keep-out (:func:`swept_overlapping`);
 5. **SCP**: sequential convex programming in the yaw from the seeds in lock step, the
    trust region grown on good agreement and cut on a worse merit or a program below its
    start (:func:`scp`), the candidates near the best going on longest;
@@ -57,6 +58,7 @@ __all__ = [
     "distinct_seeds",
     "piece_seeds",
     "sweep",
+    "swept_overlapping",
     "promising",
     "N_SWEPT",
     "N_PROMISING",
@@ -284,9 +286,10 @@ def search(s: PlacementSearch) -> Candidate | None:
     seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands) + piece_seeds(cands)]
     more = promising(s, cands, seeds)
     swept = sweep(s, cands, seeds + more)  # clear of every keep-out: nothing to branch on
+    more += swept_overlapping(s, cands, seeds + more)
     # the seeds stay (the SCP from a worse start can end higher), and so does every
-    # promising start (the highest bound's branch and bound can end below the sweep's
-    # picks and its SCP above them); the sweep adds the best of its own
+    # start of branch and bound (the highest bound's can end below the sweep's picks and
+    # its SCP above them); the sweep adds the best of its own
     seeds += more + distinct_seeds(swept, N_MORE)
     done = scp(s, seeds)
     return rechosen(s, max(done, key=lambda c: c.merit))
@@ -396,27 +399,14 @@ def sweep(
     picks, each better than every seed of its discrete choice within 20 deg of it and
     than every other pick there.
     """
-    yaws = s.sweep_yaws(SWEEP_STEP_RAD)
-    if n <= 0 or not len(yaws):
+    if n <= 0:
         return []
-    by_combo: dict = {}
-    for c in cands:
-        by_combo.setdefault(c.combo, {})[tuple(np.round(c.point, 4))] = c.point
-    combos = list(by_combo)
-    ci, pts, yy, ub = [], [], [], []
-    for k, combo in enumerate(combos):
-        P = np.array(list(by_combo[combo].values()))
-        pp, ys = np.repeat(P, len(yaws), axis=0), np.tile(yaws, len(P))
-        m, v = s.merits(combo, pp, ys, keep_outs=False)
-        ok = v <= FEAS_TOL
-        ci.append(np.full(int(ok.sum()), k))
-        pts.append(pp[ok])
-        yy.append(ys[ok])
-        ub.append(m[ok])
-    ci, pts, yy, ub = (np.concatenate(a) for a in (ci, pts, yy, ub))
+    combos, ci, pts, yy, ub = _swept(s, cands)
+    if not len(ub):
+        return []
     order = np.argsort(-ub, kind="stable")
     # (merit, combo index, yaw, row): the seeds (row -1) and the picks, one per window
-    held = [(c.merit, combos.index(c.combo), c.yaw, -1) for c in seeds if c.combo in by_combo]
+    held = [(c.merit, combos.index(c.combo), c.yaw, -1) for c in seeds if c.combo in combos]
     picks: list = []
 
     def close(h, k: int, yaw: float) -> bool:
@@ -455,6 +445,66 @@ def sweep(
         return []
     rows = [p[3] for p in picks]
     return s.evaluate([combos[ci[r]] for r in rows], pts[rows], yy[rows], [{}] * len(rows))
+
+
+def _swept(s: PlacementSearch, cands: Sequence[Candidate]) -> tuple:
+    """The scan's points turned through ``s.sweep_yaws``, those that violate nothing with
+    the keep-outs left out: (the discrete choices, each row's choice index, points (R, 2),
+    yaws (R,), merits without the keep-outs (R,), an upper bound on the merit)."""
+    yaws = s.sweep_yaws(SWEEP_STEP_RAD)
+    by_combo: dict = {}
+    for c in cands:
+        by_combo.setdefault(c.combo, {})[tuple(np.round(c.point, 4))] = c.point
+    combos = list(by_combo)
+    ci, pts, yy, ub = [np.zeros(0, int)], [np.zeros((0, 2))], [np.zeros(0)], [np.zeros(0)]
+    for k, combo in enumerate(combos):
+        if not len(yaws):
+            break
+        P = np.array(list(by_combo[combo].values()))
+        pp, ys = np.repeat(P, len(yaws), axis=0), np.tile(yaws, len(P))
+        m, v = s.merits(combo, pp, ys, keep_outs=False)
+        ok = v <= FEAS_TOL
+        ci.append(np.full(int(ok.sum()), k))
+        pts.append(pp[ok])
+        yy.append(ys[ok])
+        ub.append(m[ok])
+    ci, pts, yy, ub = (np.concatenate(a) for a in (ci, pts, yy, ub))
+    return combos, ci, pts, yy, ub
+
+
+def swept_overlapping(
+    s: PlacementSearch, cands: Sequence[Candidate], seeds: Sequence[Candidate], n: int = N_SWEPT
+) -> list[Candidate]:
+    """Branch and bound (:func:`branch_keep_outs`) from up to n of the swept poses
+    (:func:`sweep`'s) that overlap a keep-out, highest bound first, each above the seeds'
+    best merit and away from them and from those taken (another discrete choice, or 20
+    deg of yaw).
+
+    The sweep takes only poses clear of every keep-out; with a large footprint among
+    keep-outs the yaws where one fits can be a window no swept pose clears at the scan's
+    point, while a separating edge from a swept yaw finds it (0.0856 where 0.0961 was
+    possible, in an audit of 260 random problems against a dense grid)."""
+    if n <= 0 or not seeds:
+        return []
+    combos, ci, pts, yy, ub = _swept(s, cands)
+    best = max(c.merit for c in seeds)
+    taken: list = [(c.combo, c.yaw) for c in seeds]
+    out: list[Candidate] = []
+    for row in np.argsort(-ub, kind="stable"):
+        if len(out) >= n or ub[row] <= best + SCP_TOL:
+            break
+        combo, yaw = combos[ci[row]], float(yy[row])
+        if any(
+            t[0] == combo and abs(math.remainder(yaw - t[1], 2 * math.pi)) <= _SEED_APART_RAD
+            for t in taken
+        ):
+            continue
+        c = s.evaluate([combo], pts[row][None], [yaw], [{}], [float(ub[row])])[0]
+        if s.violated_keep_out(c) is None:
+            continue  # clear of every keep-out: the sweep's own
+        taken.append((combo, yaw))
+        out.append(branch_keep_outs(s, c, PROMISING_NODES))
+    return out
 
 
 def scan_in_bound_order(
