@@ -185,9 +185,10 @@ def check_output_file(
 ) -> Path:
     """The path, or a one-line error: unknown suffix, missing folder, a folder in the way,
     a path in a folder of a LeRobot dataset (its meta/ or data/: a file written there
-    would corrupt it; even with ``force``; beside them at its top is allowed), or an existing entry (a file, or a symbolic link even if it points
-    nowhere) without ``force`` (None: :func:`replace_outputs`). A command's outputs
-    against each other and against its inputs: :func:`check_output_paths`."""
+    would corrupt it; even with ``force``; beside them at its top is allowed), or an
+    existing entry (a file, or a symbolic link even if it points nowhere) without
+    ``force`` (None: :func:`replace_outputs`). A command's outputs against each other and
+    against its inputs: :func:`check_output_paths`."""
     p = Path(path)
     if p.suffix.lower() not in suffixes:
         raise InputError(
