@@ -39,6 +39,14 @@ def test_png_of_key_frames(planned, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames.png"]
 
 
+def test_svg_and_pdf_of_key_frames(planned, tmp_path):
+    """As every other plot of the planner (the hand-over's took .svg and .pdf; this one
+    only .png)."""
+    sm, traj = planned
+    assert plot_key_frames(sm, traj, tmp_path / "f.svg").read_bytes().lstrip().startswith(b"<?xml")
+    assert plot_key_frames(sm, traj, tmp_path / "f.pdf").read_bytes()[:5] == b"%PDF-"
+
+
 def test_png_bad_paths(planned, tmp_path):
     sm, traj = planned
     with pytest.raises(InputError, match="does not exist"):

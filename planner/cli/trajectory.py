@@ -30,6 +30,7 @@ from planner.cli.base import MAX_LANDING_SAMPLES, add_drive_arguments
 from planner.cli.commands import command_help
 from planner.errors import InputError, PlannerError
 from planner.io import check_output_file, check_output_paths
+from planner.io.plots import FIGURE_SUFFIXES
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
@@ -309,7 +310,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument(
         "--rrd", type=path, metavar="FILE.rrd", help="write a rerun recording (the rerun extra)"
     )
-    o.add_argument("--plot", type=path, metavar="FILE.png", help="picture of the key frames (PNG)")
+    o.add_argument(
+        "--plot",
+        type=path,
+        metavar="FILE.png",
+        help="picture of the key frames (.png, .svg or .pdf)",
+    )
     o.add_argument(
         "--drive-plot",
         type=path,
@@ -707,7 +713,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_output_path(args.out, args.force)
     if args.plot is not None:
-        check_output_file(args.plot, (".png",), "plot", args.force)
+        check_output_file(args.plot, FIGURE_SUFFIXES, "plot", args.force)
     if args.drive_plot is not None:
         if not (args.fix or args.base_pose):
             raise InputError(_NO_DRIVE_TO_PLOT)

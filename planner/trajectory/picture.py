@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from planner.io import atomic_write, check_output_file
+from planner.io.plots import FIGURE_SUFFIXES
 from planner.trajectory.assembly import SceneModel
 from planner.trajectory.result import Trajectory
 
@@ -124,12 +125,13 @@ def plot_key_frames(
     force: bool = False,
     gripper=None,
 ) -> Path:
-    """Draw the arm at start, pre-grasp and grasp with the approach line, as a PNG.
+    """Draw the arm at start, pre-grasp and grasp with the approach line, as a picture.
 
     Args:
         sm: the scene model.
         traj: the planned trajectory.
-        path: a ``.png`` file; its folder must exist.
+        path: a ``.png``, ``.svg`` or ``.pdf`` file (as every plot of the planner); its
+            folder must exist.
         title: the figure title (default: robot and grasp point).
         force: replace an existing file.
         gripper: the gripper's :class:`~planner.trajectory.gripper.GripperSchedule`, named
@@ -141,7 +143,7 @@ def plot_key_frames(
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    p = check_output_file(path, (".png",), "plot", force)
+    p = check_output_file(path, FIGURE_SUFFIXES, "plot", force)
 
     model = sm.model
     data = mujoco.MjData(model)
@@ -269,5 +271,5 @@ def plot_key_frames(
     fig.suptitle(heading)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format=p.suffix.lstrip(".").lower())
     return atomic_write(p, buf.getvalue(), force, "plot")
