@@ -1,15 +1,16 @@
-"""Placements that an audit of 260 random problems found below a dense grid search.
+"""Placements that audits of random problems found below a dense grid search.
 
-The audit (fixture and LeKiwi base problems: random targets, approaches, footprints,
-keep-outs and regions) scored a grid over the pose (10-15 mm, 3-4 deg, then refined about
-its best poses) with the solver's own exact merit. On these files the solver ended below
-the grid's best pose, or called the problem infeasible where that pose is clear: a piece
-of an L-shaped region whose basin ranked third left out of the seeds, an SCP
-stopped by its iteration cap or by a program below its start, no re-choice of a target's
-option at the final pose, a promising start dropped, a narrow window of yaws where a
-large footprint clears the keep-outs that no clear swept pose was in, and a yaw that
-turned the long way round. Each pose below is the grid's; its merit is computed here with
-the merit function, and the solver must reach it.
+The audits (260 fixture and LeKiwi base problems, then 150 new ones: random targets,
+approaches, footprints, keep-outs and regions) scored a grid over the pose (10-15 mm, 3-4
+deg, then refined about its best poses) with the solver's own exact merit. On these files
+the solver ended below the grid's best pose, or called the problem infeasible where that
+pose is clear: a piece of an L-shaped region whose basin ranked third left out of the
+seeds, an SCP stopped by its iteration cap or by a program below its start, no re-choice
+of a target's option at the final pose, a promising start dropped, a narrow window of
+yaws where a large footprint clears the keep-outs that no clear swept pose was in, a yaw
+that turned the long way round, and a LeKiwi yaw whose scan program judged a top-down
+target out of reach from a tangent drawn elsewhere. Each pose below is the grid's; its
+merit is computed here with the merit function, and the solver must reach it.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ DATA = Path(__file__).parent / "data" / "placement_audit"
 
 # file: the grid's pose (x [m], y [m], yaw [rad]) of the thing placed
 GRID_POSES = {
+    "bs_47028": (0.7978235694518819, 0.12545894865408327, 2.0740874880160725),
     "bs_5031": (0.7822838571018791, 0.14223265631412102, 3.9269703268135583),
     "bs_6010": (0.5939667995420795, 0.1707840714440283, -1.1628187473025853),
     "bs_6015": (1.618583532743811, 0.3070528631438262, -2.768356439368523),

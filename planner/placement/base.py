@@ -690,6 +690,11 @@ class BaseSearch:
     (:class:`planner.placement.outer.PlacementSearch`): the point is the pan axis in the
     world ``c``, the yaw the base's."""
 
+    scan_again = True
+    """The scan solves a program whose pose violates a row once more at its own point
+    (:func:`planner.placement.outer.scan`; the fixture's 500-keep-out file would pass
+    100 ms)."""
+
     def __init__(self, model: BaseModel):
         self.model = model
         self.stats = model._stats

@@ -555,10 +555,42 @@ def scan(s: PlacementSearch) -> list[Candidate]:
             [{}] * len(done),
             [sol.objective for _, sol in done],
         )
-        return {i: c for (i, _), c in zip(done, cands, strict=True)}
+        found = {i: c for (i, _), c in zip(done, cands, strict=True)}
+        if getattr(s, "scan_again", False):
+            _scan_again(s, keys, found)
+        return found
 
     found = scan_in_bound_order(ub, solve)
     return [found[i] for i in sorted(found)]
+
+
+def _scan_again(s: PlacementSearch, keys: list, found: dict) -> None:
+    """Solve once more, linearised at its own point, each scan program whose pose violates
+    a row (in place, where the merit rises). A top-down target's inner reach bound is a
+    tangent line at the program's point, and the scan draws it at one point for every
+    yaw: a LeKiwi base yaw whose pose is clear was judged 0.04 m out of reach, and the
+    search ended 0.074 of merit below it."""
+    again = [i for i, c in found.items() if c.info["violation"][0] > FEAS_TOL]
+    if not again:
+        return
+    progs = [s.program(keys[i][0], keys[i][1], found[i].point, 0.0, {}) for i in again]
+    done = [
+        (i, sol)
+        for i, sol in zip(again, solve_counted(s.stats, progs), strict=True)
+        if sol.x is not None
+    ]
+    if not done:
+        return
+    news = s.evaluate(
+        [keys[i][0] for i, _ in done],
+        np.array([sol.x[:2] for _, sol in done]),
+        [keys[i][1] for i, _ in done],
+        [{}] * len(done),
+        [max(sol.objective, found[i].bound) for i, sol in done],  # either bounds it
+    )
+    for (i, _), new in zip(done, news, strict=True):
+        if new.merit > found[i].merit:
+            found[i] = new
 
 
 # --------------------------------------------------------------------- branch and bound
