@@ -37,6 +37,7 @@ __all__ = [
     "MAX_LIMIT_RAD",
     "MAX_SEGMENT_M",
     "MAX_TARGET_DISTANCE_M",
+    "MAX_WORLD_DISTANCE_M",
     "RADIANS_BOUND",
     "ROBOT_ALIASES",
     "UnitsWarning",
@@ -80,6 +81,11 @@ _RANGE_WIDER_DEG = 45.0  # the model's widest range of those joints spans more t
 MAX_TARGET_DISTANCE_M = 5.0
 """[m] A target point farther than this from the robot base is refused as a likely
 point in millimetres (these arms reach 0.3-0.5 m)."""
+
+MAX_WORLD_DISTANCE_M = 100.0
+"""[m] A LeKiwi base's position, the floor region it drives in, and a workpiece pose given
+to :func:`planner.problem.resolve_targets` lie within this of the world origin; farther is
+refused as a likely position in millimetres."""
 
 
 MAX_SEGMENT_M = 2.0

@@ -46,6 +46,7 @@ from planner.model.conventions import (
     resolve_conventions,
 )
 from planner.model.mixups import (
+    MAX_WORLD_DISTANCE_M,
     UnitsWarning,
     angle_units_error,
     millimetre_lengths_error,
@@ -1068,13 +1069,9 @@ def _load_robot(
     return result
 
 
-_BASE_FAR_M = 100.0
-"""[m] A base position farther than this from the world origin looks like millimetres."""
-
-
 def _checked_base_pose(base_pose) -> tuple[float, float, float]:
     """(x [m], y [m], yaw [rad]) as floats, or a one-line error: three finite numbers, the
-    position within :data:`_BASE_FAR_M` of the origin (millimetres, most likely) and the
+    position within :data:`~planner.model.mixups.MAX_WORLD_DISTANCE_M` of the origin (millimetres, most likely) and the
     yaw within a turn (degrees, most likely: ``planner base`` prints the yaw in degrees,
     and -89.9 read as radians turned the base by -110.9 deg)."""
     try:
@@ -1084,7 +1081,11 @@ def _checked_base_pose(base_pose) -> tuple[float, float, float]:
             f"base_pose must be three numbers (x [m], y [m], yaw [rad]), got {base_pose!r}"
         ) from None
     far = millimetres_hint(
-        (x, y), math.hypot(x, y), "base_pose", origin="the world origin", bound_m=_BASE_FAR_M
+        (x, y),
+        math.hypot(x, y),
+        "base_pose",
+        origin="the world origin",
+        bound_m=MAX_WORLD_DISTANCE_M,
     )
     if far is not None:
         raise JointLimitError(far)

@@ -12,7 +12,7 @@ import numpy as np
 
 from planner.approach import ApproachSet
 from planner.errors import InputError, ProblemFileError
-from planner.model import Robot, millimetres_hint
+from planner.model import MAX_WORLD_DISTANCE_M, Robot, millimetres_hint
 
 if sys.version_info >= (3, 11):
     pass
@@ -83,11 +83,6 @@ def _check_robot(problem: Problem, robot: Robot) -> None:
         )
 
 
-_POSE_FAR_M = 100.0
-"""[m] A workpiece pose given to :func:`resolve_targets` lies within this of the world
-origin (farther: millimetres, most likely; (160, 170, 30) put a target 160 m out)."""
-
-
 def _planar_pose(name: str, v) -> tuple[float, float, float]:
     """A workpiece pose (x [m], y [m], yaw [rad]) as three floats, or a one-line error."""
     try:
@@ -103,7 +98,7 @@ def _planar_pose(name: str, v) -> tuple[float, float, float]:
         math.hypot(x, y),
         f"workpiece_poses[{name!r}]",
         origin="the world origin",
-        bound_m=_POSE_FAR_M,
+        bound_m=MAX_WORLD_DISTANCE_M,  # (160, 170, 30) put a target 160 m out
     )
     if far is not None:
         raise InputError(far)

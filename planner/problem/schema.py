@@ -55,6 +55,7 @@ from planner.io import path_kind
 from planner.model import (
     BUILTIN_ROBOTS,
     JOINT_ROLES,
+    MAX_WORLD_DISTANCE_M,
     ConventionNote,
     millimetres_hint,
     resolve_robot_name,
@@ -596,9 +597,6 @@ _SCENE_FAR_M = 10.0
 """[m] A point of the scene (a table-region vertex, the turntable's centre, an obstacle's
 centre in its frame) farther than this from its origin is refused (millimetres, most
 likely: a table region of [[-100, -450], [600, -450], ...] was a table 700 m long)."""
-_BASE_FAR_M = 100.0
-"""[m] The LeKiwi base's position and the floor region it drives in are within this of the
-world origin (as :func:`planner.load_robot`'s ``base_pose``): farther is millimetres."""
 _ROOM_M = 10.0
 """[m] A length of the scene (an obstacle's, the turntable's diameter) above this is
 refused (millimetres, most likely)."""
@@ -803,13 +801,17 @@ class MobileBase(_Table):
             math.hypot(self.x, self.y),
             "the base's position",
             origin="the world origin",
-            bound_m=_BASE_FAR_M,
+            bound_m=MAX_WORLD_DISTANCE_M,
         )
         if far is not None:  # (383, 280) was blamed on the region
             raise _fail(far, "x")
         for i, v in enumerate(self.region or ()):
             far = millimetres_hint(
-                v, math.hypot(*v), f"vertex {i}", origin="the world origin", bound_m=_BASE_FAR_M
+                v,
+                math.hypot(*v),
+                f"vertex {i}",
+                origin="the world origin",
+                bound_m=MAX_WORLD_DISTANCE_M,
             )
             if far is not None:
                 raise _fail(far, "region")
