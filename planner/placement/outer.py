@@ -285,8 +285,9 @@ def search(s: PlacementSearch) -> Candidate | None:
         return None
     seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands) + piece_seeds(cands)]
     more = promising(s, cands, seeds)
-    swept = sweep(s, cands, seeds + more)  # clear of every keep-out: nothing to branch on
-    more += swept_overlapping(s, cands, seeds + more)
+    rows = _swept(s, cands)  # the scan's points turned through the sweep's yaws
+    swept = sweep(s, cands, seeds + more, swept=rows)  # clear of every keep-out
+    more += swept_overlapping(s, cands, seeds + more, swept=rows)
     # the seeds stay (the SCP from a worse start can end higher), and so does every
     # start of branch and bound (the highest bound's can end below the sweep's picks and
     # its SCP above them); the sweep adds the best of its own
@@ -380,7 +381,11 @@ def promising(
 
 
 def sweep(
-    s: PlacementSearch, cands: Sequence[Candidate], seeds: Sequence[Candidate], n: int = N_SWEPT
+    s: PlacementSearch,
+    cands: Sequence[Candidate],
+    seeds: Sequence[Candidate],
+    n: int = N_SWEPT,
+    swept: tuple | None = None,
 ) -> list[Candidate]:
     """Up to n more seeds: the scan's points turned through the yaws of
     ``s.sweep_yaws`` (each point with its own discrete choice), judged by the exact merit.
@@ -401,7 +406,7 @@ def sweep(
     """
     if n <= 0:
         return []
-    combos, ci, pts, yy, ub = _swept(s, cands)
+    combos, ci, pts, yy, ub = _swept(s, cands) if swept is None else swept
     if not len(ub):
         return []
     order = np.argsort(-ub, kind="stable")
@@ -450,7 +455,8 @@ def sweep(
 def _swept(s: PlacementSearch, cands: Sequence[Candidate]) -> tuple:
     """The scan's points turned through ``s.sweep_yaws``, those that violate nothing with
     the keep-outs left out: (the discrete choices, each row's choice index, points (R, 2),
-    yaws (R,), merits without the keep-outs (R,), an upper bound on the merit)."""
+    yaws (R,), merits without the keep-outs (R,), an upper bound on the merit): what
+    :func:`sweep` and :func:`swept_overlapping` take (``swept``) from one evaluation."""
     yaws = s.sweep_yaws(SWEEP_STEP_RAD)
     by_combo: dict = {}
     for c in cands:
@@ -473,7 +479,11 @@ def _swept(s: PlacementSearch, cands: Sequence[Candidate]) -> tuple:
 
 
 def swept_overlapping(
-    s: PlacementSearch, cands: Sequence[Candidate], seeds: Sequence[Candidate], n: int = N_SWEPT
+    s: PlacementSearch,
+    cands: Sequence[Candidate],
+    seeds: Sequence[Candidate],
+    n: int = N_SWEPT,
+    swept: tuple | None = None,
 ) -> list[Candidate]:
     """Branch and bound (:func:`branch_keep_outs`) from up to n of the swept poses
     (:func:`sweep`'s) that overlap a keep-out, highest bound first, each above the seeds'
@@ -486,7 +496,7 @@ def swept_overlapping(
     possible, in an audit of 260 random problems against a dense grid)."""
     if n <= 0 or not seeds:
         return []
-    combos, ci, pts, yy, ub = _swept(s, cands)
+    combos, ci, pts, yy, ub = _swept(s, cands) if swept is None else swept
     best = max(c.merit for c in seeds)
     taken: list = [(c.combo, c.yaw) for c in seeds]
     out: list[Candidate] = []
