@@ -174,6 +174,8 @@ class BaseModel:
         obstacles: the floor's keep-outs and obstacles
             (:func:`~planner.placement.drive.floor_obstacles`); the keep-out pieces'
             owners index its names.
+        inside: where a world-fixed target lies inside the table or an obstacle, the
+            reason no base pose helps (:func:`planner.verdict.inside_scene`), else None.
     """
 
     problem: Problem
@@ -197,6 +199,7 @@ class BaseModel:
     obstacles: FloorObstacles | None = None
     travel_radius: float = 0.0
     band_fraction: float = LATERAL_BAND
+    inside: str | None = None
     _stats: dict = field(default_factory=dict)
     _names: dict = field(default_factory=dict)
     _programs: dict = field(default_factory=dict)
@@ -350,6 +353,7 @@ def build_base_model(
         obstacles=obstacles,
         travel_radius=max(base_radius, arm_radius),
         band_fraction=band_fraction,
+        inside=_inside_scene(problem, robot, resolved),
     )
 
 
@@ -911,9 +915,8 @@ def place_base(
             f"target {empty[0]!r}: at its height the arm cannot reach it with that approach at "
             "any distance from the pan axis, wherever the base stands",
         )
-    inside = _inside_scene(problem, model.robot)
-    if inside is not None:
-        return _infeasible(model, t0, inside)
+    if model.inside is not None:
+        return _infeasible(model, t0, model.inside)
     best = search(BaseSearch(model))
     if best is None:
         raise unsolved("LeKiwi base placement", model._stats["statuses"])
@@ -1142,13 +1145,14 @@ def _log(model, t0) -> SolverLog:
     )
 
 
-def _inside_scene(problem: Problem, robot: Robot) -> str | None:
-    """The reason no base pose helps, where a target fixed in the world lies inside the
-    table or an obstacle (:func:`planner.verdict.inside_scene`; ``planner check`` calls it
-    impossible), else None."""
+def _inside_scene(problem: Problem, robot: Robot, resolved) -> str | None:
+    """The reason no base pose helps, where a target fixed in the world (of ``resolved``,
+    the problem's targets at the current pose) lies inside the table or an obstacle
+    (:func:`planner.verdict.inside_scene`; ``planner check`` calls it impossible), else
+    None."""
     from planner.verdict import inside_scene  # the verdicts import the fixes
 
-    for t in resolve_targets(problem, robot):
+    for t in resolved:
         if t.frame == "base":  # it moves with the base
             continue
         where = inside_scene(problem, robot, t)

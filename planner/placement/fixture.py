@@ -859,6 +859,10 @@ class FixtureSearch:
         combos: the discrete choices to scan (default :meth:`FixtureModel.combos`).
     """
 
+    scan_again = False
+    """The scan takes each program's answer as it is (solved again at its own point, the
+    500-keep-out file reached 94 ms; :attr:`planner.placement.base.BaseSearch.scan_again`)."""
+
     def __init__(self, model: FixtureModel, kappa: float, combos=None):
         self.model = model
         self.kappa = kappa

@@ -137,6 +137,14 @@ MAX_COMBOS = 48
 _SEED_APART_RAD = math.radians(20.0)
 
 
+def _near(choice_a, yaw_a: float, choice_b, yaw_b: float) -> bool:
+    """One discrete choice, and yaws within 20 deg (:data:`_SEED_APART_RAD`) of each other
+    on the circle: the rule by which seeds, promising starts and swept picks keep apart."""
+    return choice_a == choice_b and abs(math.remainder(yaw_a - yaw_b, 2 * math.pi)) <= (
+        _SEED_APART_RAD
+    )
+
+
 @dataclass
 class Candidate:
     """A pose the search has judged.
@@ -169,10 +177,13 @@ class PlacementSearch(Protocol):
         stats: counters the loop updates ({"statuses", "programs", "calls", "scp",
             "nodes"}, see :func:`new_stats`).
         combos: the discrete choices (region piece, option index per target) searched.
+        scan_again: solve a scan program whose pose violates a row once more, linearised
+            at its own point (:func:`scan`).
     """
 
     stats: dict
     combos: list
+    scan_again: bool
 
     def scan_keys(self) -> tuple[list[tuple[tuple, float]], np.ndarray]:
         """The scan's (combo, yaw) programs and an upper bound (K,) on the exact merit of
@@ -283,7 +294,8 @@ def search(s: PlacementSearch) -> Candidate | None:
     cands = scan(s)
     if not cands:
         return None
-    seeds = [branch_keep_outs(s, c) for c in distinct_seeds(cands) + piece_seeds(cands)]
+    chosen = distinct_seeds(cands)
+    seeds = [branch_keep_outs(s, c) for c in chosen + piece_seeds(cands, chosen)]
     more = promising(s, cands, seeds)
     rows = _swept(s, cands)  # the scan's points turned through the sweep's yaws
     swept = sweep(s, cands, seeds + more, swept=rows)  # clear of every keep-out
@@ -324,22 +336,19 @@ def distinct_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candida
     to the SCP."""
     seeds: list[Candidate] = []
     for c in sorted(cands, key=lambda c: -c.merit):
-        if all(
-            c.combo != s.combo or abs(math.remainder(c.yaw - s.yaw, 2 * math.pi)) > _SEED_APART_RAD
-            for s in seeds
-        ):
+        if not any(_near(c.combo, c.yaw, s.combo, s.yaw) for s in seeds):
             seeds.append(c)
         if len(seeds) >= n:
             break
     return seeds
 
 
-def piece_seeds(cands: Sequence[Candidate], n: int = N_SEEDS) -> list[Candidate]:
-    """The best scan candidate of each region piece (``combo[0]``) that the n seeds of
-    :func:`distinct_seeds` leave out: a piece of an L-shaped region whose basin ranked
+def piece_seeds(cands: Sequence[Candidate], seeds: Sequence[Candidate]) -> list[Candidate]:
+    """The best scan candidate of each region piece (``combo[0]``) that the seeds
+    (:func:`distinct_seeds`) leave out: a piece of an L-shaped region whose basin ranked
     third was never searched (0.0708 where 0.0714 was possible, in an audit of 260 random
     problems). None for a convex region."""
-    taken = {c.combo[0] for c in distinct_seeds(cands, n)}
+    taken = {c.combo[0] for c in seeds}
     best: dict = {}
     for c in cands:
         k = c.combo[0]
@@ -369,11 +378,7 @@ def promising(
     for c in sorted(cands, key=lambda c: -c.bound):
         if len(out) >= n or c.bound <= best + SCP_TOL:
             break
-        if any(
-            c.combo == t.combo
-            and abs(math.remainder(c.yaw - t.yaw, 2 * math.pi)) <= _SEED_APART_RAD
-            for t in taken
-        ):
+        if any(_near(c.combo, c.yaw, t.combo, t.yaw) for t in taken):
             continue
         taken.append(c)
         out.append(branch_keep_outs(s, c, PROMISING_NODES))
@@ -415,7 +420,7 @@ def sweep(
     picks: list = []
 
     def close(h, k: int, yaw: float) -> bool:
-        return h[1] == k and abs(math.remainder(yaw - h[2], 2 * math.pi)) <= _SEED_APART_RAD
+        return _near(h[1], h[2], k, yaw)
 
     def beaten(row: int, merit: float) -> bool:
         k, yaw = int(ci[row]), float(yy[row])
@@ -504,10 +509,7 @@ def swept_overlapping(
         if len(out) >= n or ub[row] <= best + SCP_TOL:
             break
         combo, yaw = combos[ci[row]], float(yy[row])
-        if any(
-            t[0] == combo and abs(math.remainder(yaw - t[1], 2 * math.pi)) <= _SEED_APART_RAD
-            for t in taken
-        ):
+        if any(_near(t[0], t[1], combo, yaw) for t in taken):
             continue
         c = s.evaluate([combo], pts[row][None], [yaw], [{}], [float(ub[row])])[0]
         if s.violated_keep_out(c) is None:
@@ -566,7 +568,7 @@ def scan(s: PlacementSearch) -> list[Candidate]:
             [sol.objective for _, sol in done],
         )
         found = {i: c for (i, _), c in zip(done, cands, strict=True)}
-        if getattr(s, "scan_again", False):
+        if s.scan_again:
             _scan_again(s, keys, found)
         return found
 
