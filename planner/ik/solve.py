@@ -33,6 +33,7 @@ import numpy as np
 from planner.analytic import planar_arm
 from planner.analytic.kernels import band_distances_rows, wrap_mid
 from planner.approach import ApproachSet, ExactApproach, ExactRows, best_approaches, exact_rows
+from planner.approach.exact import MAX_QUERIES
 from planner.errors import InputError
 from planner.ik import kernels as K
 from planner.ik.result import DEFAULT_WEIGHTS, IKBatch, IKResult
@@ -169,10 +170,10 @@ def newton(robot, Q, ps, as_, xs, wp, wa, wr, iters=60):
     )
 
 
-MAX_BATCH_TARGETS = 250_000
-"""Most targets of one :func:`solve_ik_batch` call (a map's most cells): about 0.5 ms and
-2 kB a weighted target on one core, two minutes at the bound (10^6 took 8 minutes and
-3.5 GB)."""
+MAX_BATCH_TARGETS = MAX_QUERIES
+"""Most targets of one :func:`solve_ik_batch` call (a map's most cells; the exact-position
+analysis it runs on them takes as many): about 0.5 ms and 2 kB a weighted target on one
+core, two minutes at the bound (10^6 took 8 minutes and 3.5 GB)."""
 
 _BATCH_CHUNK = 4096
 """Targets per pass of the compiled stages: a stop signal (Ctrl-C) waits for the pass it

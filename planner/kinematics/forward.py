@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from planner.errors import InputError
 from planner.model import KinematicChain
 
 if TYPE_CHECKING:
@@ -34,8 +35,6 @@ def _as_batch(q: np.ndarray, finite: bool = False) -> tuple[np.ndarray, bool]:
     another shape (and, with ``finite``, for values that are not finite numbers: the
     batched kernels below carry NaN rows through as NaN), a UnitsWarning for angles
     beyond a turn (LeRobot's degrees read as radians: 90 deg made a plausible pose)."""
-    from planner.errors import InputError
-
     try:
         q = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
@@ -47,7 +46,7 @@ def _as_batch(q: np.ndarray, finite: bool = False) -> tuple[np.ndarray, bool]:
     if q2.size:
         if finite and not np.isfinite(q2).all():
             raise InputError("joint angles must be finite numbers [rad]")
-        top = float(np.nanmax(np.abs(q2))) if not np.isnan(q2).all() else 0.0
+        top = float(np.fmax.reduce(np.abs(q2), axis=None))  # NaN rows left out
         if top > _ONE_TURN:
             import warnings
 

@@ -73,8 +73,7 @@ def _check_robot(problem: Problem, robot: Robot) -> None:
     file resolved against the LeKiwi (its base at the world origin) or the Koch, without a
     word."""
     want = problem.robot.name
-    source = str(getattr(robot, "source", ""))
-    if want is None or not source.startswith("builtin:"):
+    if want is None or not robot.source.startswith("builtin:"):
         return  # a user's robot file: its own name
     if robot.name != want:
         raise InputError(

@@ -614,6 +614,17 @@ def _room_sized(values: tuple[float, ...], bound_m: float, key: str) -> None:
         )
 
 
+def _region_in_metres(region, bound_m: float) -> None:
+    """A one-line error, at ``region``, for a vertex [m] farther than ``bound_m`` from the
+    world origin (millimetres, most likely)."""
+    for i, v in enumerate(region or ()):
+        far = millimetres_hint(
+            v, math.hypot(*v), f"vertex {i}", origin="the world origin", bound_m=bound_m
+        )
+        if far is not None:
+            raise _fail(far, "region")
+
+
 class Table(_Table):
     """The table top: a horizontal surface at ``height`` in the world."""
 
@@ -624,16 +635,7 @@ class Table(_Table):
 
     @model_validator(mode="after")
     def _in_metres(self) -> Table:
-        for i, v in enumerate(self.region or ()):
-            far = millimetres_hint(
-                v,
-                math.hypot(*v),
-                f"vertex {i}",
-                origin="the world origin",
-                bound_m=_SCENE_FAR_M,
-            )
-            if far is not None:
-                raise _fail(far, "region")
+        _region_in_metres(self.region, _SCENE_FAR_M)
         return self
 
 
@@ -805,16 +807,7 @@ class MobileBase(_Table):
         )
         if far is not None:  # (383, 280) was blamed on the region
             raise _fail(far, "x")
-        for i, v in enumerate(self.region or ()):
-            far = millimetres_hint(
-                v,
-                math.hypot(*v),
-                f"vertex {i}",
-                origin="the world origin",
-                bound_m=MAX_WORLD_DISTANCE_M,
-            )
-            if far is not None:
-                raise _fail(far, "region")
+        _region_in_metres(self.region, MAX_WORLD_DISTANCE_M)
         if self.region is not None and not point_in_polygon(
             (self.x, self.y), np.array(self.region)
         ):
