@@ -32,6 +32,7 @@ __all__ = [
     "Kernel",
     "cache_warm",
     "held_call",
+    "holding",
     "kernels",
     "mode",
     "njit",
@@ -211,15 +212,46 @@ def _hold_signals_while_compiling() -> None:
     _holding = True
 
 
+_held = threading.local()  # .depth: open blocks of `holding` in this thread
+
+
+class holding:  # noqa: N801 - used as a function, like contextlib's
+    """A block within which the main thread's stop signals are held (see
+    :func:`held_call`), entered once for many kernel calls: each :func:`held_call` inside
+    it is then a plain call. Setting the three handlers and restoring them costs about
+    15 us, which, paid by each of a single IK solve's six kernel calls, was a tenth of
+    the solve. Nested blocks hold once."""
+
+    def __enter__(self):
+        depth = getattr(_held, "depth", 0)
+        _held.depth = depth + 1
+        self._block = None
+        if depth == 0:
+            from planner._startup import deferred_signals
+
+            self._block = deferred_signals()
+            try:
+                self._block.__enter__()
+            except BaseException:
+                _held.depth = depth
+                raise
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        _held.depth -= 1
+        if self._block is not None:
+            self._block.__exit__(exc_type, exc, tb)  # a held signal acts here
+
+
 def held_call(kernel, *args):
     """``kernel(*args)`` with the main thread's stop signals held until it returns (then
     acted on). numba boxes a kernel's returned tuple item by item; a KeyboardInterrupt
     raised meanwhile left a NULL item in it, and unpacking the tuple crashed the process
     (SIGSEGV, seen in a core dump of a map run stopped by Ctrl-C). For the calls of the
-    kernels that return tuples."""
-    from planner._startup import deferred_signals
-
-    with deferred_signals():
+    kernels that return tuples; inside a :class:`holding` block, a plain call."""
+    if getattr(_held, "depth", 0):
+        return kernel(*args)
+    with holding():
         return kernel(*args)
 
 

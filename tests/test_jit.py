@@ -277,3 +277,31 @@ sys.exit(1)
     )
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]
     assert "interrupted after binding; unbound: 0" in r.stdout, r.stdout
+
+
+def test_holding_defers_a_stop_to_the_end_of_the_outermost_block(request):
+    """Inside ``holding``, a held_call is a plain call: a SIGINT that arrives in it is
+    acted on when the outermost block ends, not when the call returns."""
+    import signal
+    import time
+
+    from planner.jit import held_call, holding
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    request.addfinalizer(lambda: signal.signal(signal.SIGINT, previous))
+    seen = []
+
+    def kernel():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler would run here
+        seen.append("kernel")
+        return 7
+
+    with pytest.raises(KeyboardInterrupt):
+        with holding():
+            with holding():
+                assert held_call(kernel) == 7
+                seen.append("inner block")
+            seen.append("outer block")
+    assert seen == ["kernel", "inner block", "outer block"]
+    assert held_call(lambda: 3) == 3  # and outside a block a call holds on its own again

@@ -48,7 +48,7 @@ from planner.ik.seeds import (
     scan_table,
     spread_seeds,
 )
-from planner.jit import held_call
+from planner.jit import held_call, holding
 from planner.model import MAX_TARGET_DISTANCE_M, Robot, millimetres_hint, require_robot
 from planner.settings import IKStatus
 
@@ -281,18 +281,19 @@ def solve_ik(
     p = _vec3(target, "target")
     _far_targets(p[None])
     aset = as_approach_set(approach)
-    batch = _solve_batch(
-        robot,
-        p[None],
-        aset,
-        weights,
-        exact_position,
-        roll_weight,
-        solver,
-        None if exact is None else [exact],
-        True,
-        t0,
-    )
+    with holding():  # the stop signals held once for the solve's kernels
+        batch = _solve_batch(
+            robot,
+            p[None],
+            aset,
+            weights,
+            exact_position,
+            roll_weight,
+            solver,
+            None if exact is None else [exact],
+            True,
+            t0,
+        )
     return batch.result(0)
 
 
@@ -369,26 +370,37 @@ def solve_ik_batch(
         if len(exact) != len(P):
             raise InputError(f"{len(P)} targets need {len(P)} exact-position answers")
     if len(P) <= _BATCH_CHUNK:
-        return _solve_batch(
-            robot, P, sets, weights, exact_position, roll_weight, solver, exact, reach_distance, t0
-        )
-    parts = []
-    for s0 in range(0, len(P), _BATCH_CHUNK):
-        part = slice(s0, s0 + _BATCH_CHUNK)
-        parts.append(
-            _solve_batch(
+        with holding():  # the stop signals held once for the pass's kernels
+            return _solve_batch(
                 robot,
-                P[part],
-                sets if isinstance(sets, ApproachSet) else sets[part],
+                P,
+                sets,
                 weights,
                 exact_position,
                 roll_weight,
                 solver,
-                None if exact is None else exact[part],
+                exact,
                 reach_distance,
-                time.perf_counter(),
+                t0,
             )
-        )
+    parts = []
+    for s0 in range(0, len(P), _BATCH_CHUNK):
+        part = slice(s0, s0 + _BATCH_CHUNK)
+        with holding():  # a stop signal acts between the passes
+            parts.append(
+                _solve_batch(
+                    robot,
+                    P[part],
+                    sets if isinstance(sets, ApproachSet) else sets[part],
+                    weights,
+                    exact_position,
+                    roll_weight,
+                    solver,
+                    None if exact is None else exact[part],
+                    reach_distance,
+                    time.perf_counter(),
+                )
+            )
     return IKBatch.concatenate(parts)
 
 
