@@ -20,6 +20,18 @@ then in each SCP iteration the tangent to the keep-out at the point nearest the 
 (so the disc can slide round corners). The base centre stays in the region if one is
 given.
 
+A target given in the robot's base frame rides along: moving the base does not change
+how the arm reaches it, but it moves the point through the room, and where the base
+stands it must not lie inside the table or an obstacle (:func:`planner.verdict.
+inside_scene`, the rule ``planner check`` and ``planner trajectory`` judge it by). Its
+height never changes, so the solids at that height are floor polygons
+(:func:`~planner.placement.drive.scene_sections`) that the point ``b + R(yaw) q_b``
+(``q_b``: the point in the base body's frame) is kept :data:`RIDING_CLEAR_M` out of,
+like a keep-out of a disc of that radius at an offset from the base centre (the same
+branch and bound over edges, then tangents). Where it lies inside a solid wherever the
+base stands (a table without a region, an obstacle in the base frame), no pose helps and
+the placement says so; the pose found is checked by that rule once more.
+
 ``b = c - R(yaw) c_b`` is the one non-convex relation; it is linearised in the yaw with a
 trust region (SCP), after a scan of fixed-yaw programs, and the final program at the yaw
 found is exact: the outer loop fixture placement shares (:mod:`planner.placement.outer`;
@@ -48,6 +60,7 @@ from planner.placement.drive import (
     FloorObstacles,
     floor_obstacles,
     plan_drive,
+    scene_sections,
     travel_envelope,
 )
 from planner.placement.fixture import PAN_MARGIN_RAD, pan_violation, rot2, yaw_frame_check
@@ -92,6 +105,10 @@ W_LAT = 0.01
 BIG_M = 1000.0
 N_SCAN = 12
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
+RIDING_CLEAR_M = 0.001
+"""[m] How far a target given in the base frame is kept outside the floor polygon of a
+solid it would otherwise lie inside (:func:`~planner.placement.drive.scene_sections`):
+the boundary counts as inside, and the programs are solved to about 1e-6."""
 
 
 def footprint_radius(robot: Robot) -> float:
@@ -164,6 +181,12 @@ class BaseModel:
             every_keep_out: all of them (for the reported clearance).
         targets: the world-fixed targets and their options (world frame).
         riding: names of targets given in the robot base frame (they ride along).
+        riding_offsets: (R, 2) those targets' points in the base body's frame (from its
+            centre) [m]: at pose (b, yaw) the point stands at ``b + R(yaw) q`` in the world.
+        riding_keep_outs: the convex pieces of the floor polygons each riding target
+            must stay out of (:func:`~planner.placement.drive.scene_sections` at its
+            height); their owners index ``riding_sections``, rows (riding target index,
+            the solid in words). Edge keys past ``len(keep_outs)`` are these pieces.
         odometry: (x [m], y [m], yaw [rad]) standard deviations, or None (the
             constant part: the drive's drift is added once the drive is known).
         t_required: the reach margin asked for [m].
@@ -174,8 +197,9 @@ class BaseModel:
         obstacles: the floor's keep-outs and obstacles
             (:func:`~planner.placement.drive.floor_obstacles`); the keep-out pieces'
             owners index its names.
-        inside: where a world-fixed target lies inside the table or an obstacle, the
-            reason no base pose helps (:func:`planner.verdict.inside_scene`), else None.
+        inside: where a world-fixed target lies inside the table or an obstacle, or a
+            target in the base frame does wherever the base stands, the reason no base
+            pose helps (:func:`planner.verdict.inside_scene`), else None.
     """
 
     problem: Problem
@@ -200,6 +224,9 @@ class BaseModel:
     travel_radius: float = 0.0
     band_fraction: float = LATERAL_BAND
     inside: str | None = None
+    riding_offsets: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    riding_keep_outs: KeepOuts = field(default_factory=lambda: KeepOuts([], []))
+    riding_sections: tuple[tuple[int, str], ...] = ()
     _stats: dict = field(default_factory=dict)
     _names: dict = field(default_factory=dict)
     _programs: dict = field(default_factory=dict)
@@ -218,6 +245,46 @@ class BaseModel:
             )
             got = self._names[keep] = (tuple(names), slack)
         return got
+
+    def slack_keys(self, edges) -> tuple:
+        """The keep-outs whose rows ``edges`` (piece keys) brings, for
+        :meth:`program_names`: the keep-outs' indices (sorted), then ``"rK"`` for each
+        riding section K (:attr:`riding_sections`)."""
+        n = len(self.keep_outs)
+        ko = sorted({int(self.keep_outs.owner[i]) for i in edges if i < n})
+        rd = sorted({int(self.riding_keep_outs.owner[i - n]) for i in edges if i >= n})
+        return (*ko, *(f"r{k}" for k in rd))
+
+    def riding_piece_target(self, j: int) -> int:
+        """The riding target (index into :attr:`riding_offsets`) of riding piece j."""
+        return self.riding_sections[int(self.riding_keep_outs.owner[j])][0]
+
+    def riding_points(self, b: np.ndarray, yaw) -> np.ndarray:
+        """(R, N, 2) the world x, y of each riding target with the base at b (N, 2), yaw
+        (N,)."""
+        b = np.atleast_2d(np.asarray(b, dtype=float))
+        yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (len(b),))
+        co, si = np.cos(yaw), np.sin(yaw)
+        q = self.riding_offsets
+        return b[None] + np.stack(
+            [
+                co[None] * q[:, 0:1] - si[None] * q[:, 1:2],
+                si[None] * q[:, 0:1] + co[None] * q[:, 1:2],
+            ],
+            axis=-1,
+        )
+
+    def riding_distances(self, b: np.ndarray, yaw, pieces=None) -> np.ndarray:
+        """(N, P) signed distance [m] of each riding piece (all, or the keys ``pieces``
+        index, 0-based among the riding pieces) from its target's point at the poses
+        (negative: inside)."""
+        keep = self.riding_keep_outs
+        idx = np.arange(len(keep)) if pieces is None else np.asarray(pieces, dtype=int)
+        W = self.riding_points(b, yaw)
+        out = np.empty((W.shape[1], len(idx)))
+        for k, j in enumerate(idx):
+            out[:, k] = keep.point_distances(W[self.riding_piece_target(int(j))], [int(j)])[:, 0]
+        return out
 
     def base_of(self, c: np.ndarray, yaw) -> np.ndarray:
         """Base centre(s) (N, 2) for pan-axis position(s) c (N, 2) at yaw(s)."""
@@ -288,9 +355,16 @@ def build_base_model(
         sum(t.frame != "base" for t in resolved), f"{problem.source}: [scene.mobile_base]"
     )
     fixed, riding = [], []
+    offsets, sections, section_polys = [], [], []
     for t in resolved:
         if t.frame == "base":
+            # it rides along: at its (fixed) height, where it must not stand in the room
             riding.append(t.name)
+            offsets.append((T_body_base @ np.array([*t.point, 1.0]))[:2])
+            z = float((T_wb @ np.array([*t.point, 1.0]))[2])
+            for label, P in zip(*scene_sections(problem, z, t.tolerance_m), strict=True):
+                sections.append((len(riding) - 1, label))
+                section_polys.append(P)
             continue
         Pw = T_wb[:3, :3] @ t.point + T_wb[:3, 3]
         opts = target_options(
@@ -354,6 +428,11 @@ def build_base_model(
         travel_radius=max(base_radius, arm_radius),
         band_fraction=band_fraction,
         inside=_inside_scene(problem, robot, resolved),
+        riding_offsets=np.array(offsets, dtype=float).reshape(-1, 2),
+        riding_keep_outs=KeepOuts.from_polygons(section_polys)
+        if section_polys
+        else KeepOuts([], []),
+        riding_sections=tuple(sections),
     )
 
 
@@ -456,7 +535,7 @@ def build_base_program(
 ) -> Program:
     """The convex program at yaw yaw_k + d (|d| <= trust), linearised about c_k."""
     edges = edges or {}
-    names, sl = model.program_names(tuple(sorted({int(model.keep_outs.owner[i]) for i in edges})))
+    names, sl = model.program_names(model.slack_keys(edges))
     st = _static_rows(model, combo, names, sl)
     P = Program(names, list(st["fixed"]), [], st["c"].copy())
     I = P.index
@@ -546,23 +625,32 @@ def build_base_program(
             )
     # keep-outs: n . b >= beta + radius, one row per piece:
     # -n . (c - R_k c_b - d g) <= -beta - rad
+    # a riding target's piece alike for its point b + R q = c - R (c_b - q), radius
+    # RIDING_CLEAR_M
     if edges:
-        rad = model.footprint_radius
+        n_keep = len(model.keep_outs)
         order = sorted(edges)
         G = np.zeros((len(order), n))
         h = np.empty(len(order))
         for r, ki in enumerate(order):
             ch = edges[ki]
-            k = int(model.keep_outs.owner[ki])
+            if ki < n_keep:
+                pieces, j, rad = model.keep_outs, ki, model.footprint_radius
+                slack, lever, gl = str(int(model.keep_outs.owner[ki])), rcb, g
+            else:
+                pieces, j, rad = model.riding_keep_outs, ki - n_keep, RIDING_CLEAR_M
+                slack = f"r{int(pieces.owner[j])}"
+                lever = Rk @ (model.c_body - model.riding_offsets[model.riding_piece_target(j)])
+                gl = J @ lever
             if ch[0] == "K":
-                AK, bK = model.keep_outs.planes(ki)
+                AK, bK = pieces.planes(j)
                 nv, beta = AK[ch[1]], bK[ch[1]]
             else:
                 nv, beta = np.asarray(ch[1]), ch[2]
             G[r, ic] = -nv
-            G[r, I["d"]] = float(nv @ g)
-            G[r, st["keep"][str(k)]] = -1.0
-            h[r] = -beta - rad - nv @ rcb
+            G[r, I["d"]] = float(nv @ gl)
+            G[r, st["keep"][slack]] = -1.0
+            h[r] = -beta - rad - nv @ lever
         P.blocks.append((G, h, "keep_out"))
     return P
 
@@ -662,6 +750,13 @@ def base_merit(model: BaseModel, combo, b: np.ndarray, yaw, keep_outs: bool = Tr
         short = np.maximum(0.0, rad - dk)
         for j in np.nonzero(short.max(axis=0) > 0)[0]:  # keep-outs clear everywhere add 0
             groups[f"keep_out:{owners[j]}"] = short[:, j]
+    # targets in the base frame: each point out of the solids at its height
+    if keep_outs and len(model.riding_keep_outs):
+        riding = model.riding_keep_outs
+        owners, dk = riding.per_keep_out(model.riding_distances(b, yaw), np.arange(len(riding)))
+        short = np.maximum(0.0, RIDING_CLEAR_M - dk)
+        for j in np.nonzero(short.max(axis=0) > 0)[0]:
+            groups[f"scene:{owners[j]}"] = short[:, j]
     travel = np.linalg.norm(b - np.array(model.current[:2]), axis=1)
     turn = np.abs(yaw - model.current[2])
     violation = sum(groups.values())
@@ -803,21 +898,36 @@ class BaseSearch:
         return out
 
     def violated_keep_out(self, cand: Candidate):
+        """The piece (a keep-out's, or past ``len(keep_outs)`` a riding target's) not in
+        ``cand.edges`` that the pose overlaps most, or None."""
         model = self.model
         keep = model.keep_outs
         b = model.base_of(cand.point, cand.yaw)
+        best, top = None, FEAS_TOL
         idx = np.array(
             [i for i in keep.near(b, model.footprint_radius) if i not in cand.edges], dtype=int
         )
-        if not len(idx):
-            return None
-        short = model.footprint_radius - keep.point_distances(b, idx)[0]
-        j = int(np.argmax(short))
-        return int(idx[j]) if short[j] > FEAS_TOL else None
+        if len(idx):
+            short = model.footprint_radius - keep.point_distances(b, idx)[0]
+            j = int(np.argmax(short))
+            if short[j] > top:
+                best, top = int(idx[j]), float(short[j])
+        n_keep = len(keep)
+        free = [j for j in range(len(model.riding_keep_outs)) if n_keep + j not in cand.edges]
+        if free:
+            short = RIDING_CLEAR_M - model.riding_distances(b, cand.yaw, free)[0]
+            j = int(np.argmax(short))
+            if short[j] > top:
+                best = n_keep + free[j]
+        return best
 
     def edge_choices(self, cand: Candidate, piece: int) -> list:
-        """Every edge of the keep-out piece."""
-        return [("K", j) for j in range(len(self.model.keep_outs.planes(piece)[0]))]
+        """Every edge of the keep-out piece (or riding piece)."""
+        model = self.model
+        n_keep = len(model.keep_outs)
+        if piece >= n_keep:
+            return [("K", j) for j in range(len(model.riding_keep_outs.planes(piece - n_keep)[0]))]
+        return [("K", j) for j in range(len(model.keep_outs.planes(piece)[0]))]
 
     def refresh_edges(self, cand: Candidate) -> dict:
         """The tangent at the point nearest the base, for every keep-out piece already
@@ -827,18 +937,30 @@ class BaseSearch:
         keep = model.keep_outs
         out = dict(cand.edges)
         b = model.base_of(cand.point, cand.yaw)[0]
+        n_keep = len(keep)
         near = keep.near(b, model.footprint_radius + 0.02)
-        idx = np.union1d(near, np.array(sorted(out), dtype=int))
-        if not len(idx):
-            return out
-        dist = keep.point_distances(b, idx)[0]
-        q = keep.nearest_points(b, idx)
-        for i, d, qi in zip(idx, dist, q, strict=True):
-            i = int(i)
-            if d <= 1e-9 or (i not in out and d > model.footprint_radius + 0.02):
-                continue  # inside (branch and bound's business) or too far to bind in a step
-            nv = (b - qi) / np.linalg.norm(b - qi)
-            out[i] = ("N", (float(nv[0]), float(nv[1])), float(nv @ qi))
+        idx = np.union1d(near, np.array(sorted(k for k in out if k < n_keep), dtype=int))
+        if len(idx):
+            dist = keep.point_distances(b, idx)[0]
+            q = keep.nearest_points(b, idx)
+            for i, d, qi in zip(idx, dist, q, strict=True):
+                i = int(i)
+                if d <= 1e-9 or (i not in out and d > model.footprint_radius + 0.02):
+                    continue  # inside (branch and bound's business) or too far to bind
+                nv = (b - qi) / np.linalg.norm(b - qi)
+                out[i] = ("N", (float(nv[0]), float(nv[1])), float(nv @ qi))
+        riding = model.riding_keep_outs
+        if len(riding):
+            W = model.riding_points(b, cand.yaw)[:, 0]
+            dist = model.riding_distances(b, cand.yaw)[0]
+            for j, d in enumerate(dist):
+                key = n_keep + j
+                if d <= 1e-9 or (key not in out and d > RIDING_CLEAR_M + 0.02):
+                    continue
+                w = W[model.riding_piece_target(j)]
+                qi = riding.nearest_points(w, [j])[0]
+                nv = (w - qi) / np.linalg.norm(w - qi)
+                out[key] = ("N", (float(nv[0]), float(nv[1])), float(nv @ qi))
         return out
 
 
@@ -939,6 +1061,9 @@ def place_base(
             return _infeasible(model, t0, f"the base cannot drive there: {drive.reason}")
     b = model.base_of(best.point, best.yaw)[0]
     pose = (float(b[0]), float(b[1]), float(best.yaw))
+    where = _riding_inside(model, pose)
+    if where is not None:  # the planner's own rule, once more at the pose found
+        return _infeasible(model, t0, where)
     ev = best.info
     pans = []
     for m, oi in zip(model.targets, best.combo[1], strict=True):
@@ -976,6 +1101,7 @@ def place_base(
             v = opt.point - best.point
             r = float(v @ opt.e) if opt.kind == "radial" else float(np.linalg.norm(v))
             notes[m.name] = (opt.describe(), min(r - opt.interval[0], opt.interval[1] - r))
+        notes.update(_riding_notes(model, b, best.yaw))
         targets = check_targets(moved, after, notes)
         before = check_targets(model.robot, resolve_targets(problem, model.robot))
         if not all(t.within_tolerance for t in targets):
@@ -1146,19 +1272,85 @@ def _log(model, t0) -> SolverLog:
 
 
 def _inside_scene(problem: Problem, robot: Robot, resolved) -> str | None:
-    """The reason no base pose helps, where a target fixed in the world (of ``resolved``,
-    the problem's targets at the current pose) lies inside the table or an obstacle
-    (:func:`planner.verdict.inside_scene`; ``planner check`` calls it impossible), else
-    None."""
+    """The reason no base pose helps, where a target (of ``resolved``, the problem's
+    targets at the current pose) lies inside the table or an obstacle
+    (:func:`planner.verdict.inside_scene`; ``planner check`` calls it impossible)
+    wherever the base stands, else None: a target fixed in the world inside any of them;
+    a target in the base frame (it moves with the base) inside what is there at every
+    pose, a table without a region or an obstacle in the base frame (the others are its
+    floor polygons, :func:`~planner.placement.drive.scene_sections`)."""
     from planner.verdict import inside_scene  # the verdicts import the fixes
 
+    everywhere = None
     for t in resolved:
-        if t.frame == "base":  # it moves with the base
+        if t.frame != "base":
+            where = inside_scene(problem, robot, t)
+            if where is not None:
+                return f"target {t.name!r} lies inside {where}"
             continue
-        where = inside_scene(problem, robot, t)
+        if everywhere is None:
+            everywhere = _everywhere(problem)
+        where = inside_scene(everywhere, robot, t)
         if where is not None:
-            return f"target {t.name!r} lies inside {where}"
+            return (
+                f"target {t.name!r} lies inside {where} wherever the base stands (it is given "
+                "in the base frame, so it moves with the base)"
+            )
     return None
+
+
+def _everywhere(problem: Problem) -> Problem:
+    """The problem with only the solids a point that moves with the base meets at every
+    base pose, where it meets them at one: a table without a region, the obstacles given
+    in the base frame."""
+    sc = problem.scene
+    table = sc.table if sc.table is not None and sc.table.region is None else None
+    obstacles = tuple(o for o in sc.obstacles if o.frame == "base")
+    scene = sc.model_copy(update={"table": table, "obstacles": obstacles})
+    return problem.model_copy(update={"scene": scene})
+
+
+def _riding_inside(model: BaseModel, pose) -> str | None:
+    """Where a target given in the base frame lies inside the table or an obstacle with
+    the base at ``pose`` (x, y, yaw) by :func:`planner.verdict.inside_scene`, the reason
+    in words, else None."""
+    if not model.riding:
+        return None
+    from planner.verdict import inside_scene
+
+    moved = model.robot.with_base_pose(*pose)
+    for t in resolve_targets(model.problem, moved):
+        if t.frame != "base":
+            continue
+        where = inside_scene(model.problem, moved, t)
+        if where is not None:
+            return (
+                f"target {t.name!r}, given in the base frame, lies inside {where} at the best "
+                "base pose found"
+            )
+    return None
+
+
+def _riding_notes(model: BaseModel, b: np.ndarray, yaw: float) -> dict:
+    """``{name: (option text, nan)}`` for each target in the base frame that a solid at its
+    height could hold (:func:`~planner.placement.drive.scene_sections`): how far out of
+    the nearest one's floor outline the base at (b, yaw) puts it."""
+    riding = model.riding_keep_outs
+    if not len(riding):
+        return {}
+    owners, dk = riding.per_keep_out(model.riding_distances(b, yaw), np.arange(len(riding)))
+    near: dict = {}
+    for k, d in zip(owners, dk[0], strict=True):
+        ti, what = model.riding_sections[int(k)]
+        if ti not in near or d < near[ti][0]:
+            near[ti] = (float(d), what)
+    return {
+        model.riding[ti]: (
+            f"moves with the base; in plan {1000 * d:.1f} mm outside {what}",
+            math.nan,
+        )
+        for ti, (d, what) in near.items()
+    }
 
 
 def _infeasible(model, t0, reason) -> BasePlacement:
@@ -1187,6 +1379,13 @@ _GROUP_TEXT = {
 def _reason(model, c: Candidate) -> str:
     name, v = max(((k, float(a[0])) for k, a in c.info["groups"].items()), key=lambda kv: kv[1])
     kind, _, who = name.partition(":")
+    if kind == "scene":  # a target in the base frame, inside a solid
+        ti, what = model.riding_sections[int(who)]
+        return (
+            f"target {model.riding[ti]!r} is given in the base frame and moves with the base: "
+            f"from every base pose that makes the other targets exact it lies inside {what} "
+            f"({1000 * (v - RIDING_CLEAR_M):.1f} mm inside its floor outline at the best pose found)"
+        )
     if kind == "keep_out" and model.obstacles is not None and who.isdigit():
         who = model.obstacles.names[int(who)]
     text = _GROUP_TEXT.get(kind, name).format(

@@ -13,6 +13,11 @@ below the top of the robot in its travel pose (obstacles in the robot's base fra
 along and are left out). Each is grown by the footprint radius plus a margin (default
 50 mm).
 
+**The scene at a height** (:func:`scene_sections`): the floor-plan polygons where a
+point at a given height lies inside the table or an obstacle fixed in the world (the
+rule of :func:`planner.verdict.inside_scene`); the base placement keeps a target given
+in the robot's base frame, which moves with the base, out of them.
+
 **The path** is the shortest one in the visibility graph of the grown obstacles (the
 classic exact method for a disc among polygons, Lozano-Perez and Wesley 1979): its nodes
 are the start, the goal and points on arcs about every convex corner of the obstacles,
@@ -71,6 +76,7 @@ __all__ = [
     "floor_obstacles",
     "plan_drive",
     "se2_exp",
+    "scene_sections",
     "se2_log",
     "travel_envelope",
 ]
@@ -221,6 +227,87 @@ def floor_obstacles(problem: Problem, travel_height_m: float) -> FloorObstacles:
         names.append("table")
     pieces = KeepOuts.from_polygons(polys) if polys else KeepOuts([], [])
     return FloorObstacles(tuple(names), tuple(polys), pieces, travel_height_m)
+
+
+SECTION_SIDES = 32
+"""Sides of the polygon a cylinder's circular ends are drawn on (circumscribed) when a
+solid is cut at a height (:func:`scene_sections`)."""
+
+
+def scene_sections(
+    problem: Problem, z_m: float, tolerance_m: float
+) -> tuple[tuple[str, ...], tuple[np.ndarray, ...]]:
+    """(labels, polygons): where in the floor plan a point at height ``z_m`` [m] (world)
+    lies inside a solid of the scene fixed in the world, by the rule of
+    :func:`planner.verdict.inside_scene`: deeper than ``tolerance_m`` inside the table
+    (below its top, over its region) or inside an obstacle given in the world or a
+    workpiece frame.
+
+    Each polygon (counter-clockwise, world [m]) holds the horizontal section at ``z_m`` of
+    one solid shrunk by the tolerance: the table's region, where ``z_m`` lies more than
+    the tolerance below its top; a box's section exactly; a cylinder's that of the prism
+    on its ends' circumscribed :data:`SECTION_SIDES`-gons (a little larger, never
+    smaller). A solid that does not reach the height, or whose section has no area, gives
+    none. The labels are the words of ``inside_scene`` ("the table, 111 mm below its
+    top", "obstacle 'box'"). Left out: a table without a region (it is everywhere) and
+    obstacles in the robot's base frame (they ride along): a point that moves with the
+    base meets those wherever the base stands.
+    """
+    z = float(z_m)
+    tol = float(tolerance_m)
+    labels: list[str] = []
+    polys: list[np.ndarray] = []
+    tb = problem.scene.table
+    if tb is not None and tb.region is not None and z < tb.height - tol:
+        labels.append(f"the table, {1000 * (tb.height - z):.0f} mm below its top")
+        polys.append(np.asarray(tb.region, dtype=float))
+    for o in problem.scene.obstacles:
+        if o.frame == "base":
+            continue  # rides along with the robot
+        if o.shape == "box":
+            half = 0.5 * np.asarray(o.size, dtype=float) - tol
+            if np.any(half <= 0):
+                continue
+            local = np.array(list(itertools.product(*[(-a, a) for a in half])))
+        else:
+            r, h = o.radius - tol, 0.5 * o.length - tol
+            if r <= 0 or h <= 0:
+                continue
+            t = np.linspace(0.0, 2 * math.pi, SECTION_SIDES, endpoint=False)
+            rr = r / math.cos(math.pi / SECTION_SIDES)
+            ring = np.column_stack([rr * np.cos(t), rr * np.sin(t)])
+            local = np.vstack([np.column_stack([ring, np.full(len(t), e)]) for e in (-h, h)])
+        T_world_frame = np.eye(4) if o.frame == "world" else problem.T_world_workpiece(o.frame)
+        T = T_world_frame @ o.T_frame_obstacle()
+        section = _section(local @ T[:3, :3].T + T[:3, 3], z)
+        if section is not None:
+            labels.append(f"obstacle {o.name!r}")
+            polys.append(section)
+    return tuple(labels), tuple(polys)
+
+
+def _section(W: np.ndarray, z: float) -> np.ndarray | None:
+    """The section at height z of the convex hull of the points W (N, 3): the convex hull
+    of the points where the segments between points on either side of z cross it (with
+    the points at z), counter-clockwise; None when it has no area."""
+    dz = W[:, 2] - z
+    on = np.abs(dz) <= 1e-12
+    lo, hi = np.nonzero((dz < 0) & ~on)[0], np.nonzero((dz > 0) & ~on)[0]
+    pts = [W[on, :2]]
+    if len(lo) and len(hi):
+        a, b = W[lo][:, None], W[hi][None]
+        s = (z - a[..., 2]) / (b[..., 2] - a[..., 2])
+        pts.append((a[..., :2] + s[..., None] * (b[..., :2] - a[..., :2])).reshape(-1, 2))
+    xy = np.vstack(pts)
+    if len(xy) < 3:
+        return None
+    try:
+        h = ConvexHull(xy)
+    except Exception:  # flat: the plane touches an edge or a face only
+        return None
+    if h.volume <= 1e-12:  # the hull's area, in 2-D
+        return None
+    return xy[h.vertices]
 
 
 def _hull(xy: np.ndarray) -> np.ndarray:
