@@ -22,7 +22,7 @@ from planner.cli._common import (
 )
 from planner.cli.commands import command_help
 from planner.errors import InputError
-from planner.io import check_output_file
+from planner.io import check_output_file, check_output_paths
 from planner.lerobot import (
     DatasetInfo,
     LeRobotUnits,
@@ -40,7 +40,12 @@ from planner.lerobot.dataset import (
     MAX_TIMESTAMP,
     row_blocks,
 )
-from planner.lerobot.diagnosis import DatasetDiagnosis, diagnose_dataset, plot_diagnosis
+from planner.lerobot.diagnosis import (
+    DatasetDiagnosis,
+    diagnose_dataset,
+    frozen_state,
+    plot_diagnosis,
+)
 from planner.lerobot.robot_types import (
     BIMANUAL_ARMS,
     LEROBOT_ROBOT_TYPES,
@@ -85,6 +90,25 @@ and is not checked. --robot NAME overrides a wrong or unknown robot_type. Of a b
 dataset --arm left|right picks one arm (left_shoulder_pan.pos ...): the task's robot is
 that arm, its base pose the task file's.
 
+A LeKiwi's base is followed: observation.state's x.vel, y.vel [m/s] and theta.vel [deg/s]
+(the base's own frame, x forward, y left) are integrated over each episode's timestamps
+from the task file's scene.mobile_base pose at its first frame (each frame's velocity
+held until the next, as LeRobot's driver holds it and planner trajectory --fix writes
+it), and every frame is judged with the base where it is, the best approach with the base
+where it stood at the grasp; the table's "base m" and the JSON's episodes[].base say how
+far it drove. Timestamps then must step at about 1/fps (within a factor 1.5), else it is
+an error: the drive would come out that many times too far or too short. Without those columns the base
+stands at the task's pose. --rrd draws the arm with the base at the task's pose (a
+warning says so when it drove).
+
+An observation.state whose arm joints hold one pose in every frame of every episode while
+action moves them (by more than 1 deg) is an error: the state was not recorded, and its
+verdicts would judge that pose. When only some episodes are so, a warning names them.
+
+--plot and --rrd may not name the dataset folder, the task, --calibration, --limits or
+--urdf file, nor each other: an error even with --force (it replaces outputs, never an
+input).
+
 Units of the arm joints (info.json does not record them): --units says; else the data
 proves degrees (a value beyond +-100, or servo readings all on the degree mode's step of
 360/4095 deg); else the default of the lerobot releases that wrote that robot_type and
@@ -107,8 +131,11 @@ arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
 tolerance_deg, tolerance_mm, reachable, exact_error_deg (the best approach error with the
 tool point exactly on the task point), lower_bound_deg (its certified lower bound),
 exact_q_deg (by joint name), episodes (episode, n_frames, grasp_frame, grasp_time_ms,
-detection, tool_point_m, approach_axis, position_error_mm, approach_error_deg, verdict,
-reason), summary (episodes, fine, compensating, off_target, approach_error_deg_median,
+detection, tool_point_m and approach_axis in the task's base frame, position_error_mm,
+approach_error_deg, verdict, reason; base, with a LeKiwi's velocities: travel_m,
+turn_deg, at_grasp (x_m, y_m, yaw_deg in the world), moved_mm (at the grasp, from the
+start), exact_error_deg and lower_bound_deg with the base there), summary (episodes,
+fine, compensating, off_target, approach_error_deg_median,
 approach_error_deg_max, text), read_time_ms, diagnose_time_ms, rrd (with --rrd). The
 *_time_ms figures are wall-clock times and differ between runs; the rest is the same,
 byte for byte, for the same input.
@@ -379,7 +406,63 @@ def outside_limits_hint(robot: Robot, dataset) -> str | None:
     )
 
 
+def frozen_state_check(dataset, robot: Robot) -> None:
+    """An ``observation.state`` whose arm holds one pose in every frame of every episode
+    while ``action`` moves: a one-line error (its verdicts would all be of that pose);
+    such episodes among others that move: a warning naming them."""
+    f = frozen_state(dataset)
+    if f is None:
+        return
+    joint = robot.joint_names[f.joint]
+    moves = f"action moves up to {f.action_deg:.0f} deg ({joint} in episode {f.where})"
+    if f.every_episode:
+        what = "all 0" if f.all_zero else "one pose in every frame"
+        raise InputError(
+            f"{dataset.info.root}: observation.state does not move in any episode ({what}) "
+            f"while {moves}: was the state recorded (the follower connected)? Its verdicts "
+            "would judge that pose, not the demonstrations"
+        )
+    shown = ", ".join(str(e) for e in f.episodes[:10]) + (
+        f" and {len(f.episodes) - 10} more" if len(f.episodes) > 10 else ""
+    )
+    warnings.warn(
+        UnitsWarning(
+            f"{dataset.info.root}: observation.state holds one arm pose in every frame of "
+            f"episode{'s' if len(f.episodes) > 1 else ''} {shown} while {moves}: was the "
+            "state recorded there? Their verdicts judge that pose"
+        ),
+        stacklevel=1,
+    )
+
+
+def _base_line(robot: Robot, d: DatasetDiagnosis) -> str | None:
+    """What the text output says of a mobile base's recorded drive, or None."""
+    bases = [e.base for e in d.episodes if e.base is not None]
+    if not bases or robot.base_pose is None:
+        return None
+    x, y, yaw = robot.base_pose
+    start = f"the task's base pose (x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.1f} deg)"
+    if not any(b.travel_m > 0.0 or b.turn_deg > 0.0 for b in bases):
+        return f"base m: x.vel, y.vel, theta.vel are 0 in every episode; it stands at {start}"
+    return (
+        f"base m: how far the base drove, its x.vel, y.vel, theta.vel integrated from {start} "
+        "at each episode's first frame; every frame is judged with the base where it is"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
+    # Before any work: the outputs against each other and against every file read
+    # (--force replaces outputs, never an input), then each.
+    check_output_paths(
+        [("--plot", args.plot, False), ("--rrd", args.rrd, False)],
+        [
+            ("dataset", args.dataset),
+            ("task file", args.task),
+            ("calibration file", args.calibration),
+            ("--limits file", args.limits),
+            ("--urdf file", args.urdf),
+        ],
+    )
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
     if args.rrd is not None:
@@ -407,6 +490,7 @@ def run(args: argparse.Namespace) -> int:
                 f"{info.root}: arm values reach {peak:.1f}, beyond -100..100: they are not "
                 "range_m100_100; try --units degrees"
             )
+    frozen_state_check(dataset, robot)
     hint = outside_limits_hint(robot, dataset)
     if hint is not None:
         warnings.warn(UnitsWarning(f"{info.root}: {hint}"), stacklevel=1)
@@ -428,6 +512,16 @@ def run(args: argparse.Namespace) -> int:
         from planner.recording import record_diagnosis
         from planner.trajectory import scene_from_problem
 
+        drove = max((e.base.travel_m for e in diagnosis.episodes if e.base), default=0.0)
+        if drove > 0.0:
+            warnings.warn(
+                UnitsWarning(
+                    f"--rrd: the recording draws the arm, its tool path and its error curves "
+                    f"with the base at the task's pose in every frame; the base drove up to "
+                    f"{drove:.3f} m, which only the verdicts account for"
+                ),
+                stacklevel=1,
+            )
         scene = scene_from_problem(problem, robot, target.frame)
         rrd = str(record_diagnosis(args.rrd, robot, dataset, diagnosis, scene, force=args.force))
     if args.json:
@@ -465,25 +559,34 @@ def _print(robot: Robot, target: str, n_frames: int, d: DatasetDiagnosis) -> Non
         f"[bold]{robot.name}[/bold]: {len(d.episodes)} episodes, {n_frames} frames, "
         f"against target {target!r} (tolerance {d.tolerance_deg:g} deg, {d.tolerance_mm:g} mm)"
     )
+    base = _base_line(robot, d)
+    drove = any(e.base is not None and e.base.moved for e in d.episodes)
     out.print(
-        f"best approach at the task point: {_fmt_deg(d.best_error_deg)} deg off "
-        f"(certified >= {_fmt_deg(d.certified_bound_deg)} deg)"
+        f"best approach at the task point{' with the base at the task pose' if drove else ''}: "
+        f"{_fmt_deg(d.best_error_deg)} deg off (certified >= {_fmt_deg(d.certified_bound_deg)} deg)"
     )
     t = Table()
-    for col in ("episode", "frame", "t (s)", "found by", "mm off", "deg off"):
+    cols = ["episode", "frame", "t (s)", "found by", "mm off", "deg off"]
+    if base is not None:
+        cols.append("base m")
+    for col in cols:
         t.add_column(col, justify="left" if col == "found by" else "right")
     t.add_column("verdict", no_wrap=True, min_width=12)
     colour = {"fine": "green", "compensating": "yellow", "off-target": "red"}
     for e in d.episodes:
-        t.add_row(
+        row = [
             str(e.episode),
             str(e.grasp_frame),
             f"{e.grasp_time_s:.2f}",
             e.detection,
             f"{e.position_error_mm:.1f}",
             f"{e.approach_error_deg:.1f}",
-            f"[{colour[e.verdict]}]{e.verdict}[/{colour[e.verdict]}]",
-        )
+        ]
+        if base is not None:
+            row.append("-" if e.base is None else f"{e.base.travel_m:.3f}")
+        t.add_row(*row, f"[{colour[e.verdict]}]{e.verdict}[/{colour[e.verdict]}]")
     out.print(t)
     out.print("frame: the grasp moment; mm off, deg off: position and approach errors there")
+    if base is not None:
+        out.print(base, markup=False, highlight=False)
     out.print(d.summary)

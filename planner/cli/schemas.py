@@ -568,6 +568,19 @@ class Trajectory(RootModel[Plan | AllTargets]):
 # --------------------------------------------------------------------- diagnose
 
 
+class DiagnosedBase(Strict):
+    """Where a LeKiwi base drove during an episode (its recorded velocities integrated from
+    the task's base pose): the path's length, the turn, its pose at the grasp, how far
+    that moved the tool point, and the arm's best exact-position error and bound there."""
+
+    travel_m: float
+    turn_deg: float
+    at_grasp: Pose
+    moved_mm: float
+    exact_error_deg: Number
+    lower_bound_deg: Number
+
+
 class DiagnosedEpisode(Strict):
     episode: int
     n_frames: int
@@ -580,6 +593,7 @@ class DiagnosedEpisode(Strict):
     approach_error_deg: float
     verdict: Literal[settings.DemoVerdict.words()]
     reason: str
+    base: DiagnosedBase | None = None
 
 
 class DiagnosisSummary(Strict):
