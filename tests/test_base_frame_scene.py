@@ -67,12 +67,23 @@ def pad_problem():
 
 
 @pytest.fixture(scope="module")
+def pad_problem_exact():
+    """The same without the odometry error: the pose is then the exact optimum, the pad
+    kept just clear of the table (with the error, the landings choose a pose farther off,
+    see test_with_odometry_the_landings_keep_the_pad_well_clear)."""
+    data = _with_pad()
+    del data["scene"]["mobile_base"]["odometry_std"]
+    return problem_from(data, "valve_with_pad_exact.toml")
+
+
+@pytest.fixture(scope="module")
 def pad_height(pad_problem) -> float:
     T = np.asarray(robot_for(pad_problem).T_world_base)
     return float(T[2, 3] + PAD["point"][2])
 
 
-def test_the_pad_is_kept_out_of_the_table_at_the_pose_found(pad_problem, pad_height):
+def test_the_pad_is_kept_out_of_the_table_at_the_pose_found(pad_problem_exact, pad_height):
+    pad_problem = pad_problem_exact
     r = place_base(pad_problem, samples=200)
     assert r.status == "optimal", r.reason
     at = _world_points(pad_problem, r.pose)
@@ -95,7 +106,19 @@ def test_the_pad_is_kept_out_of_the_table_at_the_pose_found(pad_problem, pad_hei
     assert float(m.group(2)) == pytest.approx(1000 * (TABLE_TOP - pad_height), abs=1.0)
 
 
-def test_check_offers_a_fix_that_keeps_the_pad_out_of_the_table(pad_problem):
+def test_with_odometry_the_landings_keep_the_pad_well_clear(pad_problem):
+    """With 10 mm of odometry error a pad 1 mm clear lands in the table about half the
+    time; the landings counted, the pose chosen keeps it clear in every landing."""
+    r = place_base(pad_problem, samples=400)
+    assert r.status == "optimal", r.reason
+    pad, where = _world_points(pad_problem, r.pose)["press_pad"]
+    assert where is None
+    assert pad[1] - TABLE_EDGE_Y > 0.02
+    assert r.landing is not None and r.landing.success_rate >= 0.99
+
+
+def test_check_offers_a_fix_that_keeps_the_pad_out_of_the_table(pad_problem_exact):
+    pad_problem = pad_problem_exact
     rows = {r.target: r for r in check_problem(pad_problem)}
     assert rows["press_pad"].verdict.verdict == "impossible"  # inside the table now
     fix = rows["press_pad"].fix_data

@@ -398,6 +398,7 @@ class LandingFailures(Strict):
     pitch: float
     reach: float
     footprint: float
+    scene: float = 0.0  # only where a target given in the base frame was checked
 
 
 class Landing(Strict):

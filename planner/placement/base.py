@@ -1121,6 +1121,7 @@ def place_base(
                 footprint_radius_m=model.base_radius,
                 drive_m=drive.length_m,
                 turn_rad=drive.turn_rad,
+                problem=problem,
             )
     if landing is not None and landing.suggestions:
         landing = _fit_suggestions(model, best, landing)
@@ -1240,6 +1241,7 @@ def _most_reliable(model: BaseModel, best: Candidate, odo, limits: DriveLimits, 
             seed=seed,
             obstacles=model.obstacles,
             footprint_radius_m=model.base_radius,
+            problem=model.problem,
         )
         rows.append((pose, float(c.info["travel"][0]), drive.length_m, st.success_rate))
         scored.append((st.success_rate, -float(c.info["travel"][0]), c, drive))
