@@ -274,3 +274,24 @@ def test_without_a_target_in_the_base_frame_nothing_changes():
     assert set(given.failures) == {"azimuth", "pitch", "reach", "footprint"}
     a, b = plain.to_dict(), given.to_dict()
     assert a == b
+
+
+def test_the_odometry_spread_of_a_target_that_rides_along_is_zero(repro):
+    """The spread ``planner base`` prints is the worst target's: a target in the base frame
+    moves with the arm, so its spread is zero and the handwheel's is the figure (before,
+    the pad was taken as fixed in the world: 17 mm of spread of its own)."""
+    from planner.placement.odometry import odometry_spread
+
+    problem, moved, targets, qs = repro
+    both = odometry_spread(moved, targets, qs, STD, samples=2000, seed=0)
+    wheel = [i for i, t in enumerate(targets) if t.frame != "base"]
+    alone = odometry_spread(
+        moved, [targets[i] for i in wheel], [qs[i] for i in wheel], STD, samples=2000, seed=0
+    )
+    assert both.mc_position_rms_m == pytest.approx(alone.mc_position_rms_m, rel=1e-12)
+    assert both.position_rms_m == pytest.approx(alone.position_rms_m, rel=1e-12)
+    pad = [i for i, t in enumerate(targets) if t.frame == "base"]
+    only = odometry_spread(
+        moved, [targets[i] for i in pad], [qs[i] for i in pad], STD, samples=2000, seed=0
+    )
+    assert only.mc_position_rms_m == 0.0 and only.mc_approach_rms_rad == 0.0

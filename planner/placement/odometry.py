@@ -105,6 +105,13 @@ def odometry_spread(
     for t, qi in zip(targets, q, strict=True):
         if qi is None:
             continue
+        if t.frame == "base":
+            # a target given in the base frame rides along: an odometry error moves it
+            # with the arm, so the tool point stays on it
+            fig = (0.0, (0.0, 0.0), 0.0, 0.0, 0.0, 0.0, 0.0)
+            if worst is None:
+                worst = fig
+            continue
         aset = t.approach
         Tt = robot.fk(np.asarray(qi, dtype=float)[None])[0]  # base frame
         p_b, a_b = Tt[:3, 3], Tt[:3, 2]
