@@ -62,8 +62,9 @@ failures, duration_ms, frames, arm_clearance_mm, helper_phase, working_phase, pl
 Times are wall-clock and differ between runs; the rest is the same for the same input.
 
 --trajectory OUT plans both arms (mink in MuJoCo, one arm at a time, the other frozen in
-the scene): the helper from its start to the hold, then the working arm from its start
-to the pre-grasp point and straight in; each phase is replayed (approach line within 1
+the scene): the helper from its start to the hold, then the working arm from home
+(every joint at 0 deg; working-arm limits that exclude 0 are refused) to the pre-grasp
+point and straight in; each phase is replayed (approach line within 1
 mm, 5 mm from the scene and the other arm, speeds within the servo limits) and the whole
 timeline again in one MuJoCo model with both arms. The file has one row per frame:
 timestamp, frame_index, left_shoulder_pan.pos ... left_gripper.pos, right_... (LeRobot
@@ -157,6 +158,17 @@ def run(args: argparse.Namespace) -> int:
             "[workpieces.NAME.held_by_helper] table"
         )
     setup = handover_setup(problem, with_limits(robot_for(problem), args.limits, problem))
+    if args.trajectory is not None:  # the motion starts the working arm at home, not clipped
+        from planner.trajectory.plan import home_start
+
+        w = setup.working
+        home_start(
+            w.lower,
+            w.upper,
+            w.joint_names,
+            "the hand-over motion starts the working arm there: give it limits that "
+            "contain 0 (--limits, joint_limits_deg)",
+        )
     if args.target is not None:  # before the solve, which takes seconds
         on_part = [problem.targets[i].name for i in setup.part_targets]
         if args.target not in on_part:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -34,16 +35,24 @@ from planner.io.plots import FIGURE_SUFFIXES
 from planner.lerobot import motor_names
 from planner.lerobot.export import check_dataset_folder, valid_repo_id
 from planner.lerobot.robot_types import BIMANUAL_ARMS
-from planner.model import UnitsWarning, millimetres_hint, radian_angles_hint, radians_hint
+from planner.model import (
+    MAX_WORLD_DISTANCE_M,
+    UnitsWarning,
+    millimetres_hint,
+    radian_angles_hint,
+    radians_hint,
+)
 from planner.problem import load_problem, robot_for
 from planner.trajectory import (
     DEFAULT_FPS,
     PLANNING_SPEED_FRACTION,
     GripperPlan,
     NoFixError,
+    ObstacleError,
     PlannerSettings,
     ReplayReport,
     Trajectory,
+    UnreachablePoseError,
     build_scene,
     plan_trajectory,
     replay,
@@ -53,11 +62,15 @@ from planner.trajectory import (
     write_trajectory,
 )
 from planner.trajectory.export import MAX_FPS, check_output_path
-from planner.trajectory.gripper import MAX_CLOSE_S, MIN_CLOSE_S
+from planner.trajectory.gripper import LIBRARY_OPENING, MAX_CLOSE_S, MIN_CLOSE_S, fraction_hint
+from planner.trajectory.plan import home_start
 from planner.trajectory.settings import MAX_PHASE_S
 from planner.trajectory.task import MAX_LINE_M
 
 MIN_LINE_MM = 1.0  # the shortest straight approach or retreat [mm]
+MIN_CLEARANCE_MM = 0.1
+"""[mm] A --clearance-mm below this is warned about: 0.005 is metres for millimetres (a
+5 um clearance), far below what the arm's collision model is good for."""
 
 HELP = command_help("trajectory")
 EPILOG = f"""\
@@ -192,7 +205,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         nargs=5,
         default=None,
         metavar="DEG",
-        help="start configuration, five joints in LeRobot degrees (default: home, all 0)",
+        help="start configuration, five joints in LeRobot degrees (default: home, all 0; "
+        "limits that exclude 0 then ask for --start)",
     )
     g.add_argument(
         "--workpiece-pose",
@@ -239,7 +253,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=number,
         default=5.0,
         metavar="MM",
-        help="distance the arm keeps from the scene (default 5)",
+        help="distance the arm keeps from the scene (default 5; under 0.1 is warned about "
+        "as metres)",
     )
     d = GripperPlan()
     gr = p.add_argument_group("gripper (LeRobot's gripper.pos: 0 closed .. 100 open)")
@@ -248,7 +263,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
         type=number,
         default=d.open_pct,
         metavar="PCT",
-        help=f"opening on the way in (default {d.open_pct:g})",
+        help=f"opening on the way in (default {d.open_pct:g}; up to 1 is warned about as a "
+        "fraction: 0.5 is all but closed, half open is 50)",
     )
     gr.add_argument(
         "--gripper-closed",
@@ -378,6 +394,9 @@ def _gripper(args: argparse.Namespace) -> GripperPlan:
             f"--gripper-closed ({args.gripper_closed:g}) must be below --gripper-open "
             f"({args.gripper_open:g}): 0 is closed, 100 open"
         )
+    hint = fraction_hint(args.gripper_open, "--gripper-open")
+    if hint is not None:  # 0.5 for 50: the gripper all but shut on the way in
+        warnings.warn(UnitsWarning(hint), stacklevel=2)
     return GripperPlan("grasp", args.gripper_open, args.gripper_closed, args.gripper_close_s)
 
 
@@ -394,10 +413,28 @@ def _clearance_m(clearance_mm: float) -> float:
             f"{1000 * d.detection_distance:g} mm less the {1000 * d.collision_margin:g} mm "
             f"margin), got {value:g}"
         )
+    if value < MIN_CLEARANCE_MM:  # 0.005: metres for millimetres, a 5 um clearance
+        warnings.warn(
+            UnitsWarning(
+                f"--clearance-mm {value:g} is {1000 * value:g} um, below "
+                f"{MIN_CLEARANCE_MM:g} mm: the clearance is in millimetres (default "
+                f"{1000 * d.clearance:g}); was it given in metres? It is read as {value:g} mm"
+            ),
+            stacklevel=2,
+        )
     return value / 1000.0
 
 
 def _plan(args: argparse.Namespace):
+    """The request, the scene model, the plan and the LeKiwi drive (or None) for the
+    options; the library's own gripper-fraction warning is left out (:func:`_gripper`
+    says it naming --gripper-open)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=re.escape(LIBRARY_OPENING), category=UnitsWarning)
+        return _plan_options(args)
+
+
+def _plan_options(args: argparse.Namespace):
     from planner.cli.base import drive_options
 
     drive_options(args)  # one-line errors for the drive's options, whatever the robot
@@ -457,6 +494,15 @@ def _plan(args: argparse.Namespace):
         )
     if args.base_pose is not None:
         x, y, yaw = finite_vector(args.base_pose, "--base-pose")
+        far = millimetres_hint(  # as the file's scene.mobile_base position
+            (x, y),
+            math.hypot(x, y),
+            "--base-pose",
+            origin="the world origin",
+            bound_m=MAX_WORLD_DISTANCE_M,
+        )
+        if far is not None:  # (1640 -495 was "outside the floor region")
+            raise InputError(far)
         _radian_yaw(yaw, "--base-pose YAW_DEG")
         base = (x, y, math.radians(yaw))
     mobile = fix = None
@@ -475,6 +521,9 @@ def _plan(args: argparse.Namespace):
             robot=with_limits(robot_for(problem), args.limits, problem),
             gripper=gripper,
         )
+    except (UnreachablePoseError, ObstacleError) as exc:
+        _say_handover(exc, problem, args)
+        raise
     except NoFixError as exc:  # the library names no command
         if exc.fix is None or exc.fix.kind != "handover" or not exc.fix.feasible:
             raise
@@ -499,11 +548,42 @@ def _plan(args: argparse.Namespace):
         from planner.placement import TRAVEL_POSE_DEG
 
         q_start = np.radians(TRAVEL_POSE_DEG)
+    if q_start is None:  # home, refused as --start 0 0 0 0 0 is when limits exclude 0
+        r = request.robot
+        q_start = home_start(
+            r.lower,
+            r.upper,
+            r.joint_names,
+            "give a start within the limits with --start (five joints in LeRobot degrees)",
+        )
     sm = build_scene(request.robot, request.scene)
-    traj = plan_trajectory(
-        sm, request.task, q_start=q_start, q_goal=request.q_goal, settings=settings
-    )
+    try:
+        traj = plan_trajectory(
+            sm, request.task, q_start=q_start, q_goal=request.q_goal, settings=settings
+        )
+    except (UnreachablePoseError, ObstacleError) as exc:
+        _say_handover(exc, problem, args)
+        raise
     return request, sm, traj, mobile
+
+
+def _say_handover(exc: PlannerError, problem, args: argparse.Namespace) -> None:
+    """Where the target is on the part the helper arm holds (a hand-over problem), add to
+    ``exc``'s message that the part is where the helper's start holds it, and the command
+    that plans both arms."""
+    held = problem.held_workpiece
+    if held is None:
+        return
+    target = problem.targets[0] if args.target is None else problem.target(args.target)
+    if target.frame != held:
+        return
+    also = "" if args.target is None else f" --target {args.target}"
+    exc.args = (
+        f"{exc.args[0]}; {args.file} is a hand-over problem: target {target.name!r} is on "
+        f"{held!r}, held by the helper arm, which planner trajectory leaves at its start "
+        f"configuration; plan both arms with 'planner handover {args.file} --trajectory "
+        f"OUT{also}'",
+    )
 
 
 MAX_DRIVE_FRAMES = 60_000
@@ -567,7 +647,9 @@ def _lekiwi_drive(args, problem, base):
         limits=limits,
     )
     if not drive.feasible:
-        raise InputError(f"--base-pose: the base cannot drive there: {drive.reason}")
+        raise InputError(
+            f"--base-pose: the base cannot drive there: {drive.reason}{_mm_in_region(base, region)}"
+        )
     _check_drive_frames(drive, args)
     landing = None
     if mb.odometry_std is not None:
@@ -588,6 +670,22 @@ def _lekiwi_drive(args, problem, base):
             turn_rad=drive.turn_rad,
         )
     return None, drive, obstacles, landing, base
+
+
+def _mm_in_region(base, region) -> str:
+    """'; are X Y millimetres? ...' where a --base-pose outside the floor region would lie
+    inside it in metres (50 -30 for 0.05 -0.03), else ''."""
+    from planner.problem.polygon import point_in_polygon
+
+    if region is None or point_in_polygon(base[:2], region):
+        return ""
+    x, y = (v / 1000.0 for v in base[:2])
+    if not point_in_polygon((x, y), region):
+        return ""
+    return (
+        f"; positions are in metres: are {base[0]:g} {base[1]:g} millimetres? "
+        f"({x:g} {y:g} in metres lies in the floor region)"
+    )
 
 
 def _summary(request, traj: Trajectory, report: ReplayReport) -> dict:

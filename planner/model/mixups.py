@@ -10,7 +10,9 @@
   (pi, rounded up), at least one is 0.5 or more in size, and the model's ranges of those
   joints in degrees are far wider (the widest spans over 45 deg):
   :func:`radians_hint` says so in a one-line :class:`UnitsWarning`; the values are still
-  read as degrees.
+  read as degrees. Other angles read in degrees (yaws, a turntable's range, a cone's half
+  angle, a tolerance) look like radians when one lies near a multiple of pi/12 (15 deg
+  steps) up to 2 pi and none is beyond 2 pi: :func:`radian_angles_hint`.
 - **Millimetres for metres.** A target point farther than :data:`MAX_TARGET_DISTANCE_M`
   (5 m) from the robot base is out of any of these arms' reach by a factor of ten or more,
   and is what a point in millimetres looks like: :func:`millimetres_hint` words the error.
@@ -180,22 +182,44 @@ def radians_hint(
 
 
 _PI_QUARTERS_TOL = 0.005
-"""How near a multiple of pi/4 (1 to 8 of them) an angle read as degrees must be to look
-like radians: pi and pi/2 as people write them (3.1416, 3.14, 1.5708, 1.57, 6.28)."""
+"""How near a multiple of pi/12 (1 to 24 of them: 15 deg steps) an angle read as degrees
+must be to look like radians: pi, pi/2, pi/3, pi/6 as people write them (3.1416, 3.14,
+1.5708, 1.57, 1.0472, 0.5236, 6.28)."""
+
+_PI_TWELFTHS = 24
+"""The multiples of pi/12 that look like radians: 1 to 24 (pi/12 to 2 pi)."""
 
 
-def radian_angles_hint(values_deg: Sequence[float], what: str) -> str | None:
-    """A one-line warning when angles read as degrees (a yaw, a turntable's range) look
-    like radians, else None.
+def _plural(what: str) -> bool:
+    """True when ``what`` names several things (its last word an English plural: "the
+    azimuth offsets"), so the verb agrees with it whatever the count of values; a key
+    (``scene.turntable.range_deg``) or a single word ("yaw") is not."""
+    words = what.split()
+    last = words[-1].strip("'\"()[]{}:,.") if words else ""
+    return (
+        last.isalpha()
+        and last.lower().endswith("s")
+        and not last.lower().endswith(("ss", "us", "is"))
+    )
+
+
+def radian_angles_hint(
+    values_deg: Sequence[float], what: str, *, plural: bool | None = None
+) -> str | None:
+    """A one-line warning when angles read as degrees (a yaw, a turntable's range, a cone's
+    half angle, a tolerance) look like radians, else None.
 
     The rule: at least one value within :data:`_PI_QUARTERS_TOL` of a nonzero multiple of
-    pi/4 up to 2 pi in size (3.1416, 1.5708, 0.785, -3.14, ...), every value at most
-    2 pi + that tolerance in size. Degrees written so are rare; radians so are the rule
-    (a turntable range of [-3.1416, 3.1416] read as degrees turned the table 6 deg in all).
+    pi/12 up to 2 pi in size (3.1416, 1.5708, 1.0472, 0.785, 0.5236, -3.14, ...), every
+    value at most 2 pi + that tolerance in size. Degrees written so are rare; radians so
+    are the rule (a turntable range of [-3.1416, 3.1416] read as degrees turned the table
+    6 deg in all; a cone of 0.7854 read as degrees made a task that works impossible).
 
     Args:
         values_deg: the angles as given (read as degrees).
         what: what they are, for the message (``"scene.turntable.range_deg"``).
+        plural: whether ``what`` names several things, for the verb ("the azimuth offsets
+            (0.7854) look like"); default: a plural last word, or more than one value.
     """
     v = [float(x) for x in values_deg]
     if not v or not all(math.isfinite(x) for x in v):
@@ -203,20 +227,25 @@ def radian_angles_hint(values_deg: Sequence[float], what: str) -> str | None:
     top = 2.0 * math.pi + _PI_QUARTERS_TOL
     if max(abs(x) for x in v) > top:
         return None
-    quarter = math.pi / 4.0
+    twelfth = math.pi / 12.0
 
-    def near_quarters(x: float) -> bool:
-        k = round(abs(x) / quarter)
-        return 1 <= k <= 8 and abs(abs(x) - k * quarter) <= _PI_QUARTERS_TOL
+    def twelfths(x: float) -> int | None:
+        """The multiple of pi/12 that x lies near, or None."""
+        k = round(abs(x) / twelfth)
+        close = abs(abs(x) - k * twelfth) <= _PI_QUARTERS_TOL
+        return k if 1 <= k <= _PI_TWELFTHS and close else None
 
-    if not any(near_quarters(x) for x in v):
+    near = [k for k in map(twelfths, v) if k is not None]
+    if not near:
         return None
+    step = "pi/4" if all(k % 3 == 0 for k in near) else "pi/12"
+    many = (len(v) > 1 or _plural(what)) if plural is None else bool(plural)
     shown = " ".join(f"{x:g}" for x in v)
     as_deg = " ".join(f"{math.degrees(x):.1f}" for x in v)
     return (
-        f"{what} ({shown}) {'looks' if len(v) == 1 else 'look'} like radians (multiples of "
-        f"pi/4); {'it is' if len(v) == 1 else 'they are'} read as degrees (were "
-        f"{'it' if len(v) == 1 else 'they'} radians, in degrees: {as_deg})"
+        f"{what} ({shown}) {'look' if many else 'looks'} like radians (multiples of "
+        f"{step}); {'they are' if many else 'it is'} read as degrees (were "
+        f"{'they' if many else 'it'} radians, in degrees: {as_deg})"
     )
 
 

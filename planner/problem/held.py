@@ -51,22 +51,34 @@ def helper_start(problem: Problem, helper: Robot) -> np.ndarray:
     """(5,) the helper's start configuration [rad] (``start_deg``, others 0).
 
     Raises:
-        ProblemFileError: an unknown joint, or a start outside the helper's limits.
+        ProblemFileError: an unknown joint, or a start outside the helper's limits (the
+            joint, its value and its limits named).
     """
     h = _helper_table(problem)
     q = np.zeros(5)
+    given: dict[int, str] = {}
     for name, deg in h.start_deg.items():
         try:
-            q[helper.joint_index(name)] = math.radians(deg)
+            i = helper.joint_index(name)
         except PlannerError as exc:
             raise ProblemFileError(
                 problem.source, f"helper_arm.start_deg.{name}", str(exc)
             ) from None
-    if not helper.within_limits(q, tol=1e-9):
+        q[i] = math.radians(deg)
+        given[i] = name
+    outside = np.where((q < helper.lower - 1e-9) | (q > helper.upper + 1e-9))[0]
+    if outside.size:  # the joint, its value and its limits, as --start names them
+        i = int(outside[0])
+        name = given.get(i, helper.joint_names[i])
+        limits = f"[{math.degrees(helper.lower[i]):.2f}, {math.degrees(helper.upper[i]):.2f}] deg"
+        if i in given:
+            what = f"{name} = {math.degrees(q[i]):.2f} deg is outside its limits {limits}"
+        else:
+            what = f"{name} is not given, so 0 deg, which is outside its limits {limits}"
         raise ProblemFileError(
             problem.source,
             "helper_arm.start_deg",
-            "the helper's start configuration is outside its joint limits",
+            f"the helper's start configuration: {what}; give start_deg.{name} within them",
         )
     if h.start_deg:  # values that look like radians: said, and read as degrees (as --start)
         import warnings

@@ -37,9 +37,19 @@ def load_problem(path: str | Path) -> Problem:
         path: a ``.toml`` file; paths inside it (``robot.urdf``) are relative to it.
 
     Raises:
+        InputError: ``path`` is no path (None, a number, a loaded problem).
         ProblemFileError: the file is missing, unreadable, not TOML, or not a valid
             problem; the one-line message names the file and the key.
     """
+    if isinstance(path, Problem):
+        raise InputError(
+            f"load_problem reads a problem file's path; {path.source} is loaded already: "
+            "pass the Problem itself where it is read"
+        )
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(
+            f"load_problem takes a problem file's path (a str or a Path), got {type(path).__name__}"
+        )
     where = str(path)
     p = Path(path)
     kind, detail = path_kind(p)
@@ -118,28 +128,53 @@ def parse_problem(
 
 def _radian_looking_angles(problem: Problem) -> None:
     """A :class:`~planner.model.UnitsWarning` for each angle of the file read in degrees
-    that looks like radians (:func:`planner.model.radian_angles_hint`): yaws, the
-    turntable's range and angle, obstacle orientations. Joint values have their own rule
-    (:func:`planner.model.radians_hint`)."""
+    that looks like radians (:func:`planner.model.radian_angles_hint`): every ``*_deg`` key
+    that is no joint value (yaws, the turntable's range and angle, obstacle orientations,
+    a cone's half angle, the targets' tolerances, placement and grasp errors, the odometry's
+    yaw deviations, a robot file's zero offsets). Joint values (limits, the helper's start)
+    have their own rule (:func:`planner.model.radians_hint`)."""
     import warnings
 
     from planner.model import UnitsWarning, radian_angles_hint
 
     fields: list[tuple[str, tuple[float, ...]]] = []
+
+    def robot_offsets(spec, key: str) -> None:
+        if spec.zero_offsets_deg:
+            fields.append((key, tuple(spec.zero_offsets_deg.values())))
+
+    robot_offsets(problem.robot, "robot.zero_offsets_deg")
+    for i, t in enumerate(problem.targets):
+        if t.approach.half_angle_deg is not None:
+            fields.append((f"targets[{i}].approach.half_angle_deg", (t.approach.half_angle_deg,)))
+        fields.append((f"targets[{i}].tolerance_deg", (t.tolerance_deg,)))
     for name, w in problem.workpieces.items():
         fields.append((f"workpieces.{name}.yaw_deg", (w.yaw_deg,)))
-        if w.placement is not None and w.placement.yaw_range_deg is not None:
-            fields.append((f"workpieces.{name}.placement.yaw_range_deg", w.placement.yaw_range_deg))
+        if w.placement is not None:
+            if w.placement.yaw_range_deg is not None:
+                fields.append(
+                    (f"workpieces.{name}.placement.yaw_range_deg", w.placement.yaw_range_deg)
+                )
+            fields.append((f"workpieces.{name}.placement.error_deg", (w.placement.error_deg,)))
+        if w.held_by_helper is not None:
+            fields.append(
+                (f"workpieces.{name}.held_by_helper.error_deg", (w.held_by_helper.error_deg,))
+            )
     sc = problem.scene
     if sc.turntable is not None:
         fields.append(("scene.turntable.range_deg", sc.turntable.range_deg))
         fields.append(("scene.turntable.angle_deg", (sc.turntable.angle_deg,)))
     if sc.mobile_base is not None:
         fields.append(("scene.mobile_base.yaw_deg", (sc.mobile_base.yaw_deg,)))
+        odo = sc.mobile_base.odometry_std
+        if odo is not None:
+            for key in ("yaw_deg", "yaw_deg_per_m", "yaw_deg_per_rad"):
+                fields.append((f"scene.mobile_base.odometry_std.{key}", (getattr(odo, key),)))
     for i, o in enumerate(sc.obstacles):
         fields.append((f"scene.obstacles[{i}].rpy_deg", o.rpy_deg))
     if problem.helper_arm is not None:
         fields.append(("helper_arm.base.yaw_deg", (problem.helper_arm.base.yaw_deg,)))
+        robot_offsets(problem.helper_arm.robot, "helper_arm.robot.zero_offsets_deg")
     for key, values in fields:
         hint = radian_angles_hint(values, f"{problem.source}: {key}")
         if hint is not None:
@@ -162,9 +197,12 @@ def robot_for(problem: Problem, *, table: str = "") -> Robot:
             arm's ``"helper_arm"``); "" for the file's top level.
 
     Raises:
+        InputError: ``problem`` is no loaded :class:`Problem` (a file's path: pass the
+            loaded problem, ``load_problem(path)``).
         ProblemFileError: the robot file does not load, a limit is invalid for its joints,
             or a mobile base is given for a robot without one.
     """
+    problem = require_problem(problem)
 
     def key(k: str) -> str:
         return f"{table}.{k}" if table else k

@@ -11,18 +11,28 @@ command is scheduled on the plan's phases, in LeRobot's ``gripper.pos`` units (t
 
 A grasp needs a dwell of at least ``close_s`` (``PlannerSettings(dwell=...)``): closing
 while the arm moves would drag the part.
+
+An opening in (0, 1] is most likely a fraction of 1 for the 0..100 scale (0.5 for 50):
+it is read as given, with a :class:`~planner.model.UnitsWarning` (:func:`fraction_hint`).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from planner.errors import InputError
 
-__all__ = ["GRIPPER_ACTIONS", "GripperPlan", "GripperSchedule", "schedule_gripper"]
+__all__ = [
+    "GRIPPER_ACTIONS",
+    "GripperPlan",
+    "GripperSchedule",
+    "fraction_hint",
+    "schedule_gripper",
+]
 
 GRIPPER_ACTIONS = ("grasp", "contact")
 MAX_CLOSE_S = 10.0
@@ -42,13 +52,42 @@ def _pct(value, what: str) -> float:
     return v
 
 
+MAX_FRACTION = 1.0
+"""An opening above 0 and at most this looks like a fraction of 1 for the 0..100 scale."""
+
+LIBRARY_OPENING = "GripperPlan open_pct"
+"""What :class:`GripperPlan`'s own warning calls the opening (the CLI names its option)."""
+
+
+def fraction_hint(open_pct: float, what: str) -> str | None:
+    """A one-line warning when a gripper opening (LeRobot's gripper.pos, 0 closed .. 100
+    open) looks like a fraction of 1, else None.
+
+    The rule: above 0 and at most :data:`MAX_FRACTION` (0.5 is far more likely half open
+    than a jaw opened by half a percent, all but shut on the way in).
+
+    Args:
+        open_pct: the opening as given.
+        what: where it was given, for the message (``"--gripper-open"``).
+    """
+    v = float(open_pct)
+    if not (math.isfinite(v) and 0.0 < v <= MAX_FRACTION):
+        return None
+    return (
+        f"{what} {v:g} looks like a fraction of 1, but gripper.pos runs from 0 (closed) to "
+        f"100 (open): {v:g} is all but closed on the way in; it is read as {v:g} (for "
+        f"{100 * v:g} % open give {100 * v:g})"
+    )
+
+
 @dataclass(frozen=True)
 class GripperPlan:
     """What the gripper does over a plan.
 
     Attributes:
         action: ``"grasp"`` (closes at the grasp) or ``"contact"`` (held open).
-        open_pct: opening on the way in, LeRobot's gripper.pos (0 closed .. 100 open).
+        open_pct: opening on the way in, LeRobot's gripper.pos (0 closed .. 100 open);
+            a value in (0, 1] is warned about as a likely fraction (:func:`fraction_hint`).
         closed_pct: the command once closed (grasp only); 0 presses the jaws on the part.
         close_s: how long the closing takes [s] (grasp only).
     """
@@ -82,6 +121,11 @@ class GripperPlan:
                 f"a grasp closes the gripper: the closed command ({self.closed_pct:g}) must be "
                 f"below the opening ({self.open_pct:g}); 0 is closed, 100 open"
             )
+        hint = fraction_hint(self.open_pct, LIBRARY_OPENING)
+        if hint is not None:  # (the dataclass's __init__ calls this: stacklevel 3)
+            from planner.model import UnitsWarning
+
+            warnings.warn(UnitsWarning(hint), stacklevel=3)
 
     @property
     def dwell_s(self) -> float:

@@ -72,7 +72,7 @@ from planner.trajectory.settings import PlannerSettings
 from planner.trajectory.speed import joint_speed_limits
 from planner.trajectory.task import GraspTask
 
-__all__ = ["plan_trajectory"]
+__all__ = ["home_start", "plan_trajectory"]
 
 
 _TRACK_LATERAL_TOL = 5e-4  # the planner's own line-tracking check [m] (acceptance: 1 mm)
@@ -111,6 +111,39 @@ def _check_q(q, robot_lower, robot_upper, names, what: str) -> np.ndarray:
             f"[{math.degrees(robot_lower[i]):.2f}, {math.degrees(robot_upper[i]):.2f}] deg"
         )
     return arr
+
+
+def home_start(
+    lower: np.ndarray,
+    upper: np.ndarray,
+    names,
+    fix: str = "give a start configuration within them (q_start)",
+) -> np.ndarray:
+    """The default start, home: every joint at LeRobot's 0 [rad], (5,).
+
+    Home is not moved into the limits: a replay from the real home pose would start with
+    a jump the plan never checked (for collisions or speed), so limits that exclude 0 are
+    refused as an explicit start outside them is.
+
+    Args:
+        lower, upper: (5,) the joint limits [rad].
+        names: the joints' names, for the message.
+        fix: what to do instead, for the message (the CLI's: ``--start``).
+
+    Raises:
+        JointLimitError: a joint's limits exclude 0 (the joint, 0 and its limits named).
+    """
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    bad = np.where((lower > 1e-9) | (upper < -1e-9))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise JointLimitError(
+            f"start configuration: the default start is home (every joint at 0 deg), but "
+            f"{names[i]} = 0.00 deg is outside its limits [{math.degrees(lower[i]):.2f}, "
+            f"{math.degrees(upper[i]):.2f}] deg; {fix}"
+        )
+    return np.zeros(5)
 
 
 def _static_solutions(
@@ -394,7 +427,9 @@ def plan_trajectory(
     Args:
         sm: the robot and its scene (:func:`~planner.trajectory.assembly.build_scene`).
         task: grasp point, approach axis, pre-grasp and retreat distances, tolerances.
-        q_start: (5,) start configuration [rad]; home (zeros, clipped to the limits) if None.
+        q_start: (5,) start configuration [rad]; home (every joint at 0) if None, which
+            limits that exclude 0 refuse (:func:`home_start`), as they refuse a start
+            given outside them.
         q_goal: (5,) goal configuration [rad] from exact IK; mink's own static solution if
             None. The approach line is the tool z at ``q_goal`` (the static optimum).
         settings: planner settings.
@@ -403,7 +438,8 @@ def plan_trajectory(
         The :class:`Trajectory`; check it with :func:`~planner.trajectory.replay.replay`.
 
     Raises:
-        JointLimitError: start or goal outside the joint limits.
+        JointLimitError: start or goal outside the joint limits (the default start, home,
+            too).
         InputError: malformed input.
         ObstacleError: an obstacle at the goal or blocking a phase (named).
         UnreachablePoseError: the grasp or the pre-grasp point out of reach.
@@ -415,9 +451,8 @@ def plan_trajectory(
         raise InputError(f"task must be a GraspTask, got {type(task).__name__}")
     robot = sm.robot
     names = robot.joint_names
-    home = np.clip(np.zeros(5), robot.lower, robot.upper)
     q_start = (
-        home
+        home_start(robot.lower, robot.upper, names)
         if q_start is None
         else _check_q(q_start, robot.lower, robot.upper, names, "start configuration")
     )
