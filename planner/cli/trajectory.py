@@ -668,6 +668,7 @@ def _lekiwi_drive(args, problem, base):
             footprint_radius_m=footprint_radius(robot),
             drive_m=drive.length_m,
             turn_rad=drive.turn_rad,
+            problem=problem,
         )
     return None, drive, obstacles, landing, base
 

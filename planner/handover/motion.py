@@ -52,6 +52,7 @@ from planner.trajectory import (
     scene_from_problem,
     tabulate,
 )
+from planner.trajectory.plan import home_start
 
 __all__ = ["HandoverMotion", "plan_handover_motion", "write_handover_motion"]
 
@@ -231,7 +232,12 @@ def plan_handover_motion(
     problem = setup.problem
     held_names = {o.name for o in problem.scene.obstacles if o.frame == setup.workpiece}
     base_objects = scene_from_problem(problem, setup.working).obstacles
-    q_w_start = np.clip(np.zeros(5), setup.working.lower, setup.working.upper)
+    q_w_start = home_start(  # not moved into the limits: a jump the plan never checked
+        setup.working.lower,
+        setup.working.upper,
+        setup.working.joint_names,
+        "the working arm starts at home; give it limits that hold 0",
+    )
 
     # phase 1: the helper, the working arm frozen at its start
     T_h_w = np.linalg.inv(setup.T_world_helper)
