@@ -160,3 +160,23 @@ def test_planner_handover_names_the_helper_joint(tmp_path, capsys):
         "configuration: shoulder_lift = 150.00 deg is outside its limits ["
     )
     assert err.endswith("deg; give start_deg.shoulder_lift within them\n")
+
+
+def test_a_lekiwi_drive_names_the_travel_pose_its_reach_starts_from(tmp_path, capsys):
+    """With a drive the reach starts from the travel pose, which no --start may replace:
+    limits that exclude it are refused naming that pose (the message had named a start
+    nobody gave)."""
+    limits = tmp_path / "limits.toml"
+    limits.write_text("[joints]\nshoulder_lift = [-80.0, 80.0]\n")
+    out = tmp_path / "t.csv"
+    lekiwi = str(PROBLEMS / "fix_lekiwi_wall_socket.toml")
+    code = main(["trajectory", lekiwi, "--fix", "--limits", str(limits), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err == (
+        "planner trajectory: error: start configuration: with a LeKiwi drive the reach "
+        "starts from the arm's travel pose (0 -95 45 -90 0 deg), but arm_shoulder_lift = "
+        "-95.00 deg is outside its limits [-80.00, 80.00] deg; give limits that hold the "
+        "travel pose\n"
+    )
+    assert not out.exists()

@@ -548,6 +548,17 @@ def _plan_options(args: argparse.Namespace):
         from planner.placement import TRAVEL_POSE_DEG
 
         q_start = np.radians(TRAVEL_POSE_DEG)
+        r = request.robot
+        out = np.flatnonzero((q_start < r.lower - 1e-9) | (q_start > r.upper + 1e-9))
+        if out.size:  # the generic message named a start nobody gave
+            i = int(out[0])
+            raise InputError(
+                f"start configuration: with a LeKiwi drive the reach starts from the arm's "
+                f"travel pose ({' '.join(f'{v:g}' for v in TRAVEL_POSE_DEG)} deg), but "
+                f"{r.joint_names[i]} = {TRAVEL_POSE_DEG[i]:.2f} deg is outside its limits "
+                f"[{math.degrees(r.lower[i]):.2f}, {math.degrees(r.upper[i]):.2f}] deg; give "
+                "limits that hold the travel pose"
+            )
     if q_start is None:  # home, refused as --start 0 0 0 0 0 is when limits exclude 0
         r = request.robot
         q_start = home_start(
