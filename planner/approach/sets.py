@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from numbers import Real
 
 import numpy as np
 
@@ -19,10 +20,63 @@ from planner.errors import InputError
 __all__ = ["APPROACH_KINDS", "ApproachSet", "band_distance"]
 
 
+_NAMED_HINT = (
+    ": straight down is (0, 0, -1), ApproachSet.vertical() for any yaw; the names down, "
+    "radial and pitch:DEG are the reach map's (planner.maps.reach_map(approach=...))"
+)
+"""Said where an approach axis is given by a name: an ApproachSet takes vectors (the maps'
+:func:`planner.maps.parse_approach` reads the names)."""
+
+
+def _numbers(v, name: str, shape: tuple[int, ...] | None = None, finite: bool = True):
+    """``v`` as a float array (of ``shape`` when given; finite with ``finite``), or a
+    one-line InputError for anything but real numbers: a string or None is refused, not
+    parsed (``"0"`` would be 0.0, and a name such as ``"down"`` raised numpy's ValueError)."""
+    a = None
+    try:
+        raw = np.asarray(v)
+        kind = raw.dtype.kind
+        if kind == "O":  # Python objects: real numbers only (not bools)
+            ok = all(isinstance(c, Real) and not isinstance(c, bool) for c in raw.reshape(-1))
+        else:
+            ok = kind in "iuf"
+        if ok:
+            a = raw.astype(float, copy=False)
+            if shape == (3,):
+                a = a.reshape(-1)
+    except (TypeError, ValueError):  # ragged nesting
+        a = None
+    if (
+        a is not None
+        and (shape is None or a.shape == shape)
+        and (not finite or np.isfinite(a).all())
+    ):
+        return a
+    if shape == (3,):
+        need = "three finite numbers (x, y, z)"
+    elif shape is not None:
+        need = f"a finite {shape} array of numbers"
+    else:
+        need = "numbers"
+    if isinstance(v, str):
+        shown = f"the str {v[:40]!r}" + (_NAMED_HINT if name == "approach axis" else "")
+    elif a is not None and shape is not None and a.shape != shape:
+        shown = f"shape {a.shape}"
+    else:
+        shown = f"{v!r:.60}"
+    raise InputError(f"{name} must be {need}, got {shown}")
+
+
+def _is_number(v) -> bool:
+    """True for one real number (an int, a float, a numpy scalar or 0-d array of them), not
+    a bool or a string (``float("30")`` parses)."""
+    if isinstance(v, np.ndarray):
+        return v.ndim == 0 and v.dtype.kind in "iuf"
+    return isinstance(v, Real) and not isinstance(v, (bool, np.bool_))
+
+
 def _unit(v, name: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (3,) or not np.isfinite(a).all():
-        raise InputError(f"{name} must be three finite numbers, got {v!r}")
+    a = _numbers(v, name, (3,))
     n = math.sqrt(float(a @ a))
     if n < 1e-12:
         raise InputError(f"{name} must not be the zero vector")
@@ -88,6 +142,9 @@ class ApproachSet:
         axis = _unit(self.axis, "approach axis")
         same = self.centre is self.axis  # one vector given for both (single, free roll)
         centre = axis if same else _unit(self.centre, "approach centre")
+        for v in (self.min_angle_rad, self.max_angle_rad):
+            if not _is_number(v):
+                raise InputError(f"approach angles must be numbers [rad], got {v!r:.40}")
         lo, hi = float(self.min_angle_rad), float(self.max_angle_rad)
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi > math.pi or lo > hi:
             raise InputError(
@@ -135,6 +192,11 @@ class ApproachSet:
 
     @classmethod
     def within_cone(cls, axis, half_angle_deg: float) -> ApproachSet:
+        """Every axis within ``half_angle_deg`` [deg] of ``axis``."""
+        if not _is_number(half_angle_deg):
+            raise InputError(
+                f"cone half angle must be a number of degrees in [0, 180), got {half_angle_deg!r:.40}"
+            )
         h = math.radians(float(half_angle_deg))
         if not math.isfinite(h) or h < 0 or h >= math.pi:
             raise InputError(f"cone half angle must be in [0, 180) deg, got {half_angle_deg!r}")
@@ -143,9 +205,7 @@ class ApproachSet:
     def rotated(self, R) -> ApproachSet:
         """The same set in a frame turned by the rotation R (3, 3): every direction v of
         it (axis, centre, jaw) becomes ``R v``; the angles and the roll rule stay."""
-        R = np.asarray(R, dtype=float)
-        if R.shape != (3, 3) or not np.isfinite(R).all():
-            raise InputError(f"a rotation must be a finite (3, 3) matrix, got shape {R.shape}")
+        R = _numbers(R, "a rotation", (3, 3))
         axis = R @ self.axis
         centre = axis if self.centre is self.axis else R @ self.centre
         jaw = None if self.jaw is None else R @ self.jaw
@@ -168,7 +228,7 @@ class ApproachSet:
         angles: ``arccos(a . c)`` cannot tell 1e-9 rad from 0 (the cosine rounds to 1;
         its smallest non-zero answer is 1.5e-8 rad).
         """
-        a = np.asarray(a, dtype=float)
+        a = _numbers(a, "tool axes", finite=False)  # the norms below say it
         c = self.centre
         if a.shape[-1:] != (3,):
             raise InputError(f"tool axes must have shape (..., 3), got {a.shape}")

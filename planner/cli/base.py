@@ -15,7 +15,7 @@ from planner.cli._common import (
     wrap_lines,
 )
 from planner.cli.commands import command_help
-from planner.io import check_output_file
+from planner.io import check_output_file, check_output_paths
 from planner.problem import load_problem, robot_for
 
 HELP = command_help("base")
@@ -185,6 +185,10 @@ def run(args: argparse.Namespace) -> int:
     from planner.placement.plot import plot_base
     from planner.placement.report import result_dict, result_lines
 
+    inputs = [("problem file", args.file), ("--limits file", args.limits)]
+    # --force replaces outputs, never an input: a problem file named base.png with
+    # --plot base.png was replaced by the picture
+    check_output_paths([("--plot", args.plot, False)], inputs)
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
     if not 1 <= args.samples <= MAX_LANDING_SAMPLES:  # about 2 kB a sample
@@ -195,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: no [scene.mobile_base]; 'planner base' needs a LeKiwi problem with "
             "the base's current pose (use 'planner place' for fixtures and turntables)"
         )
+    check_output_paths([("--plot", args.plot, False)], [("robot file", problem.robot.urdf)])
     check_landing_work(args.samples, len(problem.targets))
     margin, limits = drive_options(args)
     robot = with_limits(robot_for(problem), args.limits, problem)

@@ -18,7 +18,7 @@ from planner.cli._common import (
 )
 from planner.cli.commands import command_help
 from planner.errors import InputError
-from planner.io import check_output_file
+from planner.io import check_output_file, check_output_paths
 from planner.problem import load_problem, robot_for
 
 HELP = command_help("place")
@@ -73,6 +73,10 @@ def run(args: argparse.Namespace) -> int:
     from planner.placement.plot import plot_fixture, plot_turntable
     from planner.placement.report import result_dict, result_lines
 
+    inputs = [("problem file", args.file), ("--limits file", args.limits)]
+    # --force replaces outputs, never an input: a problem file named task.png with
+    # --plot task.png was replaced by the picture
+    check_output_paths([("--plot", args.plot, False)], inputs)
     if args.plot is not None:
         check_output_file(args.plot, (".png",), "plot", args.force)
     problem = load_problem(args.file)
@@ -80,8 +84,14 @@ def run(args: argparse.Namespace) -> int:
     movable = [n for n, w in problem.workpieces.items() if w.placement is not None]
     tt = problem.scene.turntable
     if args.plot is not None:  # one picture per fix: every name checked before any work
-        for i in range(1, len(movable) + (tt is not None)):
-            check_output_file(_numbered(args.plot, i), (".png",), "plot", args.force)
+        n_fixes = len(movable) + (tt is not None)
+        plots = [args.plot] + [_numbered(args.plot, i) for i in range(1, n_fixes)]
+        check_output_paths(
+            [("--plot", p, False) for p in plots],
+            [*inputs, ("robot file", problem.robot.urdf)],
+        )
+        for p in plots[1:]:
+            check_output_file(p, (".png",), "plot", args.force)
     if not movable and tt is None:
         hint = (
             "; for the LeKiwi base use 'planner base'"

@@ -4,10 +4,15 @@ The chain is ``T_base_tool(q) = A0 Rz(q0) A1 Rz(q1) ... A4 Rz(q4) A5``. The nump
 works on the rotation's columns (a turn about z mixes only the first two), so a joint costs
 two scaled sums and one (3 x 3) product per configuration, done for a whole batch at once
 (``benchmarks/fk.py`` measures it).
+
+Each function takes the chain or the loaded :class:`~planner.model.Robot` (its ``.chain``),
+as ``solve_ik`` takes the robot; a robot's name or anything else is a one-line InputError.
 """
 
 from __future__ import annotations
 
+import os
+from numbers import Real
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,6 +22,8 @@ from planner.model import KinematicChain
 
 if TYPE_CHECKING:
     import casadi as ca
+
+    from planner.model import Robot
 
 __all__ = ["fk", "fk_position_axis", "joint_frames", "fk_casadi", "joint_frames_casadi"]
 
@@ -30,11 +37,66 @@ _ONE_TURN = 2.0 * np.pi + 0.1
 """[rad] No joint of these arms turns further from zero: larger angles are degrees."""
 
 
+def _as_chain(chain: KinematicChain | Robot) -> KinematicChain:
+    """The kinematic chain of ``chain``: a :class:`KinematicChain` as it is, a loaded
+    :class:`~planner.model.Robot` its ``.chain`` (``solve_ik`` takes the robot, so
+    ``fk(robot, q)`` is the natural call); a one-line InputError for anything else (a
+    robot's name or path: ``load_robot`` it first)."""
+    if isinstance(chain, KinematicChain):
+        return chain
+    inner = getattr(chain, "chain", None)  # a Robot (read by duck type: no import cycle)
+    if isinstance(inner, KinematicChain):
+        return inner
+    if isinstance(chain, (str, os.PathLike)):
+        shown = repr(str(chain)[:80])
+        raise InputError(
+            f"chain must be a Robot or its KinematicChain, got the {type(chain).__name__} "
+            f"{shown}: load it first, planner.load_robot({shown})"
+        )
+    raise InputError(
+        "chain must be a Robot or its KinematicChain (planner.load_robot), got "
+        f"{type(chain).__name__}"
+    )
+
+
+_NUMERIC_KINDS = "iuf"
+"""numpy dtype kinds read as angles: integers and floats (strings, None, booleans and
+complex numbers are refused, not converted: ``np.asarray(["0"] * 5, float)`` parses)."""
+
+
+def _refuse_non_numbers(q) -> None:
+    """A one-line InputError where ``q`` holds anything but real numbers (integers or
+    floats): strings, None, booleans, complex numbers; ragged nesting is left to the
+    conversion that follows."""
+    try:
+        a = np.asarray(q)
+    except (TypeError, ValueError):  # ragged nesting: the caller's message
+        return
+    kind = a.dtype.kind
+    if kind in _NUMERIC_KINDS:
+        return
+    flat = a.reshape(-1)
+    if kind == "O":  # Python objects: every one a real number (not a bool)?
+        bad = [v for v in flat if isinstance(v, bool) or not isinstance(v, Real)]
+        if not bad:
+            return
+        shown = bad[0]
+    elif flat.size:
+        shown = flat[0].item() if kind != "U" and kind != "S" else str(flat[0])
+    else:
+        return  # an empty array of another dtype: the shape check speaks
+    got = "None" if shown is None else f"the {type(shown).__name__} {str(shown)[:40]!r}"
+    raise InputError(f"joint angles must be numbers, (5,) or (N, 5) [rad], got {got}")
+
+
 def _as_batch(q: np.ndarray, finite: bool = False) -> tuple[np.ndarray, bool]:
     """q as (N, 5) floats and whether it was one configuration; a one-line InputError for
-    another shape (and, with ``finite``, for values that are not finite numbers: the
+    values that are not real numbers (strings, None, booleans: ``["0"] * 5`` would parse)
+    or another shape (and, with ``finite``, for values that are not finite numbers: the
     batched kernels below carry NaN rows through as NaN), a UnitsWarning for angles
     beyond a turn (LeRobot's degrees read as radians: 90 deg made a plausible pose)."""
+    if not (isinstance(q, np.ndarray) and q.dtype.kind in _NUMERIC_KINDS):
+        _refuse_non_numbers(q)
     try:
         q = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
@@ -106,16 +168,22 @@ def _chain_block(
     return M.transpose(2, 1, 0), p.T
 
 
-def fk(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
+def fk(chain: KinematicChain | Robot, q: np.ndarray) -> np.ndarray:
     """Tool poses for a batch of joint configurations.
 
     Args:
-        chain: the arm's kinematic chain.
-        q: (N, 5) or (5,) joint angles [rad], LeRobot motor order.
+        chain: the arm's kinematic chain, or the loaded robot (its ``.chain``).
+        q: (N, 5) or (5,) joint angles [rad], LeRobot motor order: real numbers (a
+            string or None is an InputError, not parsed).
 
     Returns:
         (N, 4, 4) or (4, 4) homogeneous transforms ``T_base_tool``.
+
+    Raises:
+        InputError: ``chain`` is neither a Robot nor a KinematicChain (a robot's name:
+            ``load_robot`` it first), or ``q`` is not finite numbers of that shape.
     """
+    chain = _as_chain(chain)
     q2, single = _as_batch(q, finite=True)
     N = q2.shape[0]
     T = np.empty((N, 4, 4))  # each block's pages are written once, while in cache
@@ -130,8 +198,10 @@ def fk(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
     return T[0] if single else T
 
 
-def fk_position_axis(chain: KinematicChain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tool-point positions (N, 3) [m] and approach axes (N, 3) (tool z) in the base frame."""
+def fk_position_axis(chain: KinematicChain | Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tool-point positions (N, 3) [m] and approach axes (N, 3) (tool z) in the base frame;
+    ``chain`` and ``q`` as for :func:`fk` (NaN rows give NaN rows)."""
+    chain = _as_chain(chain)
     q2, single = _as_batch(q)
     N = q2.shape[0]
     pos = np.empty((N, 3))
@@ -144,14 +214,16 @@ def fk_position_axis(chain: KinematicChain, q: np.ndarray) -> tuple[np.ndarray, 
     return (pos[0], axis[0]) if single else (pos, axis)
 
 
-def joint_frames(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
-    """Frames of the five joints and the tool for a batch of configurations.
+def joint_frames(chain: KinematicChain | Robot, q: np.ndarray) -> np.ndarray:
+    """Frames of the five joints and the tool for a batch of configurations; ``chain`` and
+    ``q`` as for :func:`fk` (NaN rows give NaN rows).
 
     Returns:
         (N, 6, 4, 4) or (6, 4, 4): ``[:, i]`` for i < 5 is the frame of joint i after its
         rotation (z is the joint axis, the origin lies on it), ``[:, 5]`` the tool frame,
         all in the base frame.
     """
+    chain = _as_chain(chain)
     q2, single = _as_batch(q)
     N = q2.shape[0]
     F = np.zeros((N, 6, 4, 4))
@@ -165,9 +237,12 @@ def joint_frames(chain: KinematicChain, q: np.ndarray) -> np.ndarray:
     return F[0] if single else F
 
 
-def fk_casadi(chain: KinematicChain, name: str = "fk") -> ca.Function:
-    """The same chain as a CasADi function ``q (5,) -> T_base_tool (4, 4)`` over SX."""
+def fk_casadi(chain: KinematicChain | Robot, name: str = "fk") -> ca.Function:
+    """The same chain as a CasADi function ``q (5,) -> T_base_tool (4, 4)`` over SX;
+    ``chain`` as for :func:`fk`."""
     import casadi as ca  # CasADi only where its expressions are built
+
+    chain = _as_chain(chain)
 
     q = ca.SX.sym("q", 5)
     T = ca.SX(chain.A[0])
@@ -179,11 +254,13 @@ def fk_casadi(chain: KinematicChain, name: str = "fk") -> ca.Function:
     return ca.Function(name, [q], [T], ["q"], ["T_base_tool"])
 
 
-def joint_frames_casadi(chain: KinematicChain, q: ca.SX) -> list[ca.SX]:
+def joint_frames_casadi(chain: KinematicChain | Robot, q: ca.SX) -> list[ca.SX]:
     """The frames of :func:`joint_frames` as CasADi expressions of ``q`` (5,): six (4, 4)
     SX matrices, the five joint frames after their rotations and the tool frame, in the
-    base frame (the same product as :func:`fk_casadi`)."""
+    base frame (the same product as :func:`fk_casadi`; ``chain`` as for :func:`fk`)."""
     import casadi as ca  # CasADi only where its expressions are built
+
+    chain = _as_chain(chain)
 
     T = ca.SX(chain.A[0])
     frames = []

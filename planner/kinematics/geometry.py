@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from planner.kinematics.forward import fk_position_axis, joint_frames
-from planner.model import JOINT_ROLES, PARALLEL_TOL_RAD, Robot, find_moving_jaw
+from planner.model import JOINT_ROLES, PARALLEL_TOL_RAD, Robot, find_moving_jaw, require_robot
 
 __all__ = ["ArmGeometry", "analyse_geometry", "PARALLEL_TOL_RAD"]
 
@@ -120,9 +120,14 @@ def analyse_geometry(robot: Robot, samples: int = _SAMPLES, seed: int = 0) -> Ar
     configurations, where ``n(q)`` is the shoulder_lift axis at that configuration (the arm
     plane's normal); above ``sin(PARALLEL_TOL_RAD)`` it is a topology issue. Reach and height
     range are maximised by SLSQP from the best samples.
+
+    Raises:
+        InputError: ``robot`` is not a loaded :class:`Robot` (a name or a path:
+            ``load_robot`` it first), or ``samples`` / ``seed`` are not whole numbers in range.
     """
     from planner.errors import InputError
 
+    robot = require_robot(robot)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise InputError(f"samples must be a whole number >= 1, got {samples!r:.40}")
     if samples > _MAX_SAMPLES:

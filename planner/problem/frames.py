@@ -12,14 +12,14 @@ import numpy as np
 
 from planner.approach import ApproachSet
 from planner.errors import InputError, ProblemFileError
-from planner.model import MAX_WORLD_DISTANCE_M, Robot, millimetres_hint
+from planner.model import MAX_WORLD_DISTANCE_M, Robot, millimetres_hint, require_robot
 
 if sys.version_info >= (3, 11):
     pass
 else:  # pragma: no cover - exercised on 3.10 only
     pass
 
-from planner.problem.load import robot_for
+from planner.problem.load import require_problem, robot_for
 from planner.problem.schema import Approach, Problem
 
 __all__ = ["ResolvedTarget", "resolve_targets"]
@@ -140,6 +140,18 @@ def _rigid(name: str, v) -> np.ndarray:
     return T
 
 
+def _mapping(value, name: str) -> list[tuple[str, Any]]:
+    """The items of an optional ``{workpiece name: value}`` mapping, or a one-line error
+    (a list of poses has no names to say which workpiece each one is for)."""
+    if value is None:
+        return []
+    if not isinstance(value, Mapping):
+        raise InputError(
+            f"{name} must be a mapping {{workpiece name: value}}, got {type(value).__name__}"
+        )
+    return list(value.items())
+
+
 def resolve_targets(
     problem: Problem,
     robot: Robot | None = None,
@@ -163,13 +175,21 @@ def resolve_targets(
             instead (a workpiece held by the helper arm, whose pose is not planar).
 
     Raises:
-        InputError: a workpiece in ``workpiece_poses`` that the problem does not have.
+        InputError: ``problem`` is not a loaded :class:`Problem` or ``robot`` not a loaded
+            :class:`Robot` (a path or a name: ``load_problem`` / ``load_robot`` it first),
+            the poses or transforms are not mappings, or a workpiece in them that the
+            problem does not have.
         ProblemFileError: the robot does not load (see :func:`robot_for`), or a target
             point is farther than 5 m from the robot base (millimetres, most likely:
             :func:`planner.model.millimetres_hint`).
     """
-    poses = {k: _planar_pose(k, v) for k, v in (workpiece_poses or {}).items()}
-    transforms = {k: _rigid(k, v) for k, v in (workpiece_transforms or {}).items()}
+    problem = require_problem(problem)
+    if robot is not None:
+        robot = require_robot(robot)
+    poses = {k: _planar_pose(k, v) for k, v in _mapping(workpiece_poses, "workpiece_poses")}
+    transforms = {
+        k: _rigid(k, v) for k, v in _mapping(workpiece_transforms, "workpiece_transforms")
+    }
     both = sorted(set(poses) & set(transforms))
     if both:  # the pose was dropped without a word
         raise InputError(f"workpiece {both[0]!r} has both a pose and a transform; give one of them")
