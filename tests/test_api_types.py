@@ -250,3 +250,37 @@ def test_approach_sets_still_read_numbers_of_every_kind():
     assert down.distance([[0, 0, 1], [0, 0, -1]]) == pytest.approx([math.pi, 0.0], abs=1e-12)
     with pytest.raises(InputError, match="finite and non-zero"):
         down.distance([0.0, 0.0, np.nan])
+
+
+# ------------------------------------------- the analysis, the robot, its chain
+
+
+@pytest.mark.parametrize(
+    "call, words",
+    [
+        (lambda r: __import__("planner").best_approach(r, [0.2, 0, 0.1], None), "NoneType"),
+        # a name was read as a sequence of four sets: "1 points but 4 approach sets"
+        (
+            lambda r: __import__("planner").best_approaches(r, [[0.2, 0, 0.1]], "down"),
+            "got the str 'down'",
+        ),
+        (lambda r: __import__("planner").load_robot(r), "already loaded"),
+        (lambda r: __import__("planner").load_robot(3), "got the int 3"),
+        (
+            lambda r: __import__("planner").model.extract_chain("so101", "a", "b"),
+            "compiled mujoco.MjModel",
+        ),
+    ],
+)
+def test_the_analysis_and_the_robot_refuse_what_is_not_theirs(call, words):
+    from planner import load_robot
+
+    _one_line(lambda: call(load_robot("so101")), words)
+
+
+def test_with_limits_refuses_what_is_not_a_mapping():
+    from planner import load_robot
+    from planner.errors import JointLimitError
+
+    with pytest.raises(JointLimitError, match=r"^joint limits must be a mapping .* the str 'x'$"):
+        load_robot("so101").with_limits("x")  # 'str' object has no attribute 'items'

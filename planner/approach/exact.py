@@ -236,7 +236,7 @@ def exact_rows(
         los = np.full(Q, sets.min_angle_rad, dtype=float)
         his = np.full(Q, sets.max_angle_rad, dtype=float)
     else:
-        sets = list(sets)
+        sets = _set_list(sets)
         if len(sets) != Q:
             raise InputError(f"{Q} points but {len(sets)} approach sets")
         if not all(isinstance(st, ApproachSet) for st in sets):
@@ -274,6 +274,17 @@ def exact_rows(
         seeds=seed_q,
         n_seeds=n_seeds,
     )
+
+
+def _set_list(sets) -> list:
+    """A sequence of approach sets as a list, or a one-line error (a name such as 'down' was
+    read as a sequence of four; None raised a TypeError)."""
+    if isinstance(sets, (str, bytes)) or not hasattr(sets, "__iter__"):
+        raise InputError(
+            "approach sets must be an ApproachSet or a sequence of them "
+            f"(ApproachSet.single(axis) for one axis), got the {type(sets).__name__} {sets!r:.60}"
+        )
+    return list(sets)
 
 
 def _check_rows(n: int, bound: int, what: str) -> None:
@@ -416,7 +427,7 @@ def best_approach(
         One :class:`ExactApproach` per set (or a single one for a single set).
     """
     single = isinstance(sets, ApproachSet)
-    sets_l = [sets] if single else list(sets)
+    sets_l = [sets] if single else _set_list(sets)
     p = np.asarray(p, dtype=float)
     if p.shape != (3,) or not np.isfinite(p).all():
         raise InputError(f"target point must be three finite numbers, got {p!r}")

@@ -110,6 +110,13 @@ def extract_chain(model: mujoco.MjModel, tool_frame: str, base_body: str) -> Kin
         KeyError: the tool frame or base body name is not in the model (callers turn this
             into UnknownFrame with the list of names).
     """
+    if not isinstance(model, mujoco.MjModel):  # mj_name2id's TypeError named its overloads
+        from planner.errors import InputError
+
+        raise InputError(
+            f"extract_chain reads a compiled mujoco.MjModel, got the {type(model).__name__} "
+            f"{model!r:.60} (for a robot by name or file: planner.load_robot)"
+        )
     tool_body, T_body_tool = _tool_offset(model, tool_frame)
     base_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base_body)
     if base_id < 0:

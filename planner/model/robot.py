@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import threading
 import warnings
 from collections import Counter
@@ -26,6 +27,7 @@ from defusedxml import DefusedXmlException
 
 from planner.errors import (
     ConventionError,
+    InputError,
     JointLimitError,
     NoToolFrame,
     RobotFileError,
@@ -230,6 +232,11 @@ class Robot:
         within +-3.2 while the model's ranges are far wider) are still read as degrees,
         with a :class:`~planner.model.UnitsWarning` that says so, naming ``what``.
         """
+        if not isinstance(limits_deg, Mapping):  # a str had no .items()
+            raise JointLimitError(
+                f"{what} must be a mapping {{joint: (min_deg, max_deg)}}, got the "
+                f"{type(limits_deg).__name__} {limits_deg!r:.60}"
+            )
         lower, upper = self.lower.copy(), self.upper.copy()
         given: list[float] = []
         joints: list[int] = []
@@ -873,6 +880,16 @@ def load_robot(
         found), TopologyError, JointLimitError, ConventionError (ToolAxisError when the
         approach axis is another of the frame's axes).
     """
+    if isinstance(robot, Robot):  # "robot file not found: Robot(name=..., ...)"
+        raise InputError(
+            f"robot {robot.name!r} is already loaded; pass it on as it is (load_robot takes a "
+            "name or a file)"
+        )
+    if not isinstance(robot, (str, os.PathLike)):
+        raise InputError(
+            f"robot must be a built-in name or a file path, got the {type(robot).__name__} "
+            f"{robot!r:.60}"
+        )
     if isinstance(robot, str) and robot not in BUILTIN_ROBOTS and not _is_file(robot):
         builtin, note = resolve_robot_name(robot)  # LeRobot's names, SO-101, ...
         if builtin is not None:
