@@ -18,12 +18,21 @@ LeRobot degrees, float32, as LeRobot records them). Then, each timed apart:
   diagnosis and the rerun recording (:func:`planner.recording.record_diagnosis`: the arm,
   the errors over time, the axes at every grasp), where rerun-sdk is installed.
 
+- many small files: ``planner diagnose`` (a subprocess each: wall and CPU time, peak RSS,
+  its ``read_time_ms``) on a v2.1 dataset of ``--files`` episodes of ``--file-frames``
+  frames, one parquet file each as lerobot 0.3 writes them: the whole dataset (at most
+  :data:`~planner.lerobot.dataset.MAX_FILES_READ` files are read at once; beyond it the
+  one-line refusal is timed, then the first that many episodes) and ``--episodes 0-10``
+  (only those episodes' files are opened).
+
 Targets: at least 1,000,000 frames per second of FK; ``diagnose --rrd`` on 100,000 frames
-under 5 s. Absolute rates on shared machines are noise; the ratios are the result.
+under 5 s; a dataset of ``MAX_FILES_READ`` small files diagnosed in under 15 s. Absolute
+rates on shared machines are noise; the ratios are the result.
 
     python benchmarks/diagnose.py [--robot so101] [--frames 1000000] [--episodes 1000]
                                   [--repeats 3] [--workers N] [--loop-n 20000]
-                                  [--rrd-frames 100000]
+                                  [--rrd-frames 100000] [--files 10000] [--file-frames 3]
+                                  [--part all|fk|files]
 
 Prints a table, then one JSON line with the figures.
 """
@@ -32,7 +41,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import subprocess
 import sys
 import tempfile
 import time
@@ -50,10 +61,78 @@ from planner import load_robot  # noqa: E402
 from planner.approach import ApproachSet  # noqa: E402
 from planner.lerobot import read_dataset, tool_track  # noqa: E402
 from planner.lerobot.batch_fk import default_workers  # noqa: E402
+from planner.lerobot.dataset import MAX_FILES_READ  # noqa: E402
 from planner.lerobot.diagnosis import diagnose_dataset  # noqa: E402
 
 TARGET_PER_S = 1_000_000
 RRD_TARGET_S = 5.0
+FILES_TARGET_S = 15.0
+TASK = HERE.parent / "problems" / "mug_handle_sideways.toml"  # an SO-101 task
+
+
+_CHILD = """
+import sys
+from planner.cli import main
+try:
+    code = main(sys.argv[1:])
+finally:
+    try:  # this process's own peak (ru_maxrss would count the parent it was forked from)
+        hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM:")][0].split()[1]
+    except (OSError, IndexError):
+        import resource
+        hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    sys.stderr.write(f"\\npeak-rss-kb {hwm}\\n")
+sys.exit(code)
+"""
+
+
+def _run_diagnose(root: Path, extra: list[str]) -> dict:
+    """``planner diagnose`` in a subprocess: status, wall and CPU time, peak RSS (its
+    own, VmHWM), and its read_time_ms (or its one-line error)."""
+    cmd = [sys.executable, "-c", _CHILD, "diagnose", str(root), "--task", str(TASK)]
+    cmd += ["--units", "degrees", "--json", *extra]
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    peak = [line for line in lines if line.startswith("peak-rss-kb ")]
+    lines = [line for line in lines if not line.startswith("peak-rss-kb ")]
+    result = {
+        "args": extra,
+        "status": proc.returncode,
+        "wall_s": round(wall, 3),
+        "cpu_s": round(usage.ru_utime + usage.ru_stime, 3),
+        "peak_rss_mb": round(int(peak[-1].split()[1]) / 1024, 1) if peak else None,
+    }
+    if proc.returncode == 0:
+        j = json.loads(stdout)
+        result["read_time_ms"] = j["read_time_ms"]
+        result["diagnose_time_ms"] = j["diagnose_time_ms"]
+        result["episodes"] = j["summary"]["episodes"]
+    else:
+        result["error"] = lines[-1][:300] if lines else ""
+    return result
+
+
+def _many_files(robot, n_files: int, frames: int, tmp: Path) -> dict:
+    """``planner diagnose`` on a v2.1 dataset of ``n_files`` episodes of ``frames``
+    frames, one file each: the whole of it (or its refusal and its first
+    MAX_FILES_READ episodes) and --episodes 0-10."""
+    t0 = time.perf_counter()
+    episodes = smooth_random_episodes(robot, n_files, frames, seed=1)
+    root = write_dataset(tmp / "many", robot, episodes, layout="v2.1")
+    write_s = time.perf_counter() - t0
+    runs = [_run_diagnose(root, [])]
+    if n_files > MAX_FILES_READ:
+        runs.append(_run_diagnose(root, ["--episodes", f"0-{MAX_FILES_READ - 1}"]))
+    runs.append(_run_diagnose(root, ["--episodes", "0-10"]))
+    return {"files": n_files, "frames_per_file": frames, "write_s": round(write_s, 2), "runs": runs}
 
 
 def _rrd(robot, root: Path, per_episode: int, frames: int, path: Path) -> dict | None:
@@ -108,18 +187,8 @@ def _mujoco_loop(robot, q: np.ndarray) -> np.ndarray:
     return out @ T_base_world[:3, :3].T + T_base_world[:3, 3]
 
 
-def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--robot", default="so101")
-    ap.add_argument("--frames", type=int, default=1_000_000)
-    ap.add_argument("--episodes", type=int, default=1000)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--loop-n", type=int, default=20_000)
-    ap.add_argument("--rrd-frames", type=int, default=100_000)
-    args = ap.parse_args(argv)
-
-    robot = load_robot(args.robot)
+def _fk_part(args, robot) -> dict:
+    """The read, FK, diagnosis and --rrd figures on ``--frames`` frames (printed)."""
     per_episode = -(-args.frames // args.episodes)
     workers = args.workers or default_workers()
     with tempfile.TemporaryDirectory(prefix="planner-diagnose-bench-") as tmp:
@@ -223,6 +292,65 @@ def main(argv: list[str] | None = None) -> dict:
         "rrd_target_s": RRD_TARGET_S,
         "rrd_meets_target": None if rrd is None else bool(rrd["total_s"] < RRD_TARGET_S),
     }
+    return result
+
+
+def _files_part(args, robot) -> dict:
+    """The many-small-files figures (printed)."""
+    with tempfile.TemporaryDirectory(prefix="planner-diagnose-files-") as tmp:
+        many = _many_files(robot, args.files, args.file_frames, Path(tmp))
+    print(
+        f"many small files: {many['files']:,} episodes of {many['frames_per_file']} frames, "
+        f"one v2.1 file each (written in {many['write_s']:.1f} s); at most "
+        f"{MAX_FILES_READ:,} files read at once"
+    )
+    for run in many["runs"]:
+        what = " ".join(run["args"]) or "all episodes"
+        if run["status"] == 0:
+            detail = (
+                f"read {run['read_time_ms'] / 1000:.2f} s, diagnose "
+                f"{run['diagnose_time_ms'] / 1000:.2f} s, {run['episodes']:,} episodes"
+            )
+        else:
+            detail = f"status {run['status']}: {run['error']}"
+        print(
+            f"  diagnose {what:22s} wall {run['wall_s']:7.2f} s  CPU {run['cpu_s']:7.2f} s  "
+            f"peak RSS {run['peak_rss_mb'] or 0:6.0f} MB  ({detail})"
+        )
+    whole = next((r for r in many["runs"] if r["status"] == 0), None)
+    many["max_files_read"] = MAX_FILES_READ
+    many["target_s"] = FILES_TARGET_S
+    many["meets_target"] = bool(whole is not None and whole["wall_s"] < FILES_TARGET_S)
+    print(
+        f"target: {FILES_TARGET_S:g} s for the files read at once: "
+        f"{'meets' if many['meets_target'] else 'MISSES'}"
+    )
+    return many
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="so101")
+    ap.add_argument("--frames", type=int, default=1_000_000)
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--loop-n", type=int, default=20_000)
+    ap.add_argument("--rrd-frames", type=int, default=100_000)
+    ap.add_argument("--files", type=int, default=MAX_FILES_READ)
+    ap.add_argument("--file-frames", type=int, default=3)
+    ap.add_argument("--part", choices=("all", "fk", "files"), default="all")
+    args = ap.parse_args(argv)
+
+    robot = load_robot(args.robot)
+    result: dict = {"benchmark": "diagnose_fk", "robot": args.robot}
+    if args.part in ("all", "fk"):
+        result.update(_fk_part(args, robot))
+    if args.part in ("all", "files") and args.files > 0:
+        if args.robot != "so101":
+            print("many small files: measured on so101 only (its task file)")
+        else:
+            result["many_files"] = _files_part(args, robot)
     print(json.dumps(result))
     return result
 

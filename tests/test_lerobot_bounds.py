@@ -13,6 +13,7 @@ from lerobot_data import smooth_random_episodes, write_dataset  # noqa: E402
 import planner.lerobot.dataset as dataset_mod  # noqa: E402
 from planner.cli import main  # noqa: E402
 from planner.lerobot import DatasetError, NaNRowsError, read_dataset  # noqa: E402
+from planner.model import UnitsWarning  # noqa: E402
 
 DATA = "data/chunk-000/file-000.parquet"
 
@@ -193,7 +194,11 @@ def test_timestamps_below_zero_and_at_the_bound(so101, three):
 
     _set_timestamps(three, late)
     assert read_dataset(three, so101).n_frames == 36
-    assert read_dataset(three, so101, episodes=[0]).episodes[0].timestamp[-1] == 1e10
+    # (a 1 s step at 30 fps is warned about; the times handed on are into the episode,
+    # counted from its first frame, for such a clock as for Unix time)
+    with pytest.warns(UnitsWarning):
+        late_ep = read_dataset(three, so101, episodes=[0]).episodes[0]
+    assert late_ep.timestamp[-1] == pytest.approx(11.0, abs=1e-9)
     _set_timestamps(three, lambda ts: ts.__setitem__(11, np.nextafter(1e10, 2e10)))
     with pytest.raises(NaNRowsError, match="out-of-range values") as e:
         read_dataset(three, so101)

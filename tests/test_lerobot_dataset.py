@@ -263,6 +263,26 @@ def test_lekiwi_dataset_read_as_an_arm(so101, lekiwi, tmp_path):
         read_dataset(root, so101)
 
 
+def test_a_prefix_written_twice_is_named_as_such(lekiwi, tmp_path):
+    """arm_arm_shoulder_pan.pos read as LeKiwi: the robot is right, the names carry its
+    prefix twice (it had said "it is a LeKiwi dataset: take the robot lekiwi")."""
+    root = write_dataset(tmp_path / "kiwi", lekiwi, smooth_random_episodes(lekiwi, 1, 5))
+    info = json.loads((root / "meta/info.json").read_text())
+    for key in ("observation.state", "action"):
+        info["features"][key]["names"] = [
+            f"arm_{n}" if n.startswith("arm_") else n for n in info["features"][key]["names"]
+        ]
+    (root / "meta/info.json").write_text(json.dumps(info))
+    with pytest.raises(DatasetError) as e:
+        read_dataset(root, lekiwi)
+    msg = _one_line(e)
+    assert msg.endswith(
+        "(its names carry the arm_ prefix twice, arm_arm_shoulder_pan.pos for "
+        "arm_shoulder_pan.pos: rename them in meta/info.json)"
+    ), msg
+    assert "take the robot lekiwi" not in msg
+
+
 def test_nan_rows_are_reported_with_their_indices(so101, small):
     path = small / "data/chunk-000/file-000.parquet"
     table = pq.read_table(path)

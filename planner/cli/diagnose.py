@@ -123,8 +123,9 @@ look like radians, degrees converted before they were written: an error, whateve
 
 At most {MAX_FRAMES:,} frames are read at once (of the whole dataset, or of the
 episodes --episodes names), counted before the data is read: check a larger dataset a
-part of its episodes at a time. Timestamps are seconds (from each episode's start, or Unix
-time), from 0 to {MAX_TIMESTAMP:.0e}; joint values are within +-{MAX_JOINT_VALUE:,.0f} (LeRobot units).
+part of its episodes at a time. Timestamps are seconds, from 0 to {MAX_TIMESTAMP:.0e},
+checked against fps (milliseconds are refused); times are reported into each episode (Unix
+times from its first frame). Joint values are within +-{MAX_JOINT_VALUE:,.0f} (LeRobot units).
 
 JSON (one object; schema in docs/json/diagnose.schema.json): dataset, robot, robot_type,
 arm, target, units, units_basis, target_point_m, approach_kind, approach_axis,
@@ -136,9 +137,10 @@ approach_error_deg, verdict, reason; base, with a LeKiwi's velocities: travel_m,
 turn_deg, at_grasp (x_m, y_m, yaw_deg in the world), moved_mm (at the grasp, from the
 start), exact_error_deg and lower_bound_deg with the base there), summary (episodes,
 fine, compensating, off_target, approach_error_deg_median,
-approach_error_deg_max, text), read_time_ms, diagnose_time_ms, rrd (with --rrd). The
-*_time_ms figures are wall-clock times and differ between runs; the rest is the same,
-byte for byte, for the same input.
+approach_error_deg_max, text), read_time_ms, diagnose_time_ms, rrd (with --rrd).
+grasp_time_ms is the time into its episode; read_time_ms and diagnose_time_ms are
+wall-clock times and differ between runs; the rest is the same, byte for byte, for the
+same input.
 
 exit status: 0 done, 2 bad input.
 """
@@ -332,7 +334,7 @@ def _units(args, info: DatasetInfo, robot: Robot, episodes):
         return units, evidence.basis, None
     # Read as degrees; keep it only if the data proves it.
     degrees = LeRobotUnits.for_robot(robot, "degrees", args.calibration)
-    dataset = read_dataset(info.root, robot, units=degrees, episodes=episodes, arm_prefix=args.arm)
+    dataset = read_dataset(info, robot, units=degrees, episodes=episodes, arm_prefix=args.arm)
     proven = recorded_units(info.codebase_version, info.robot_type, np.degrees(dataset.q))
     if proven.proven:
         return degrees, proven.basis, dataset
@@ -480,9 +482,7 @@ def run(args: argparse.Namespace) -> int:
     _check_robot_type(args, info, robot)
     units, basis, dataset = _units(args, info, robot, episodes)
     if dataset is None:
-        dataset = read_dataset(
-            info.root, robot, units=units, episodes=episodes, arm_prefix=args.arm
-        )
+        dataset = read_dataset(info, robot, units=units, episodes=episodes, arm_prefix=args.arm)
     if units.mode is NormMode.RANGE_M100_100:
         peak = _peak_value(units, dataset.q)
         if peak > 100.0 + 1e-3:

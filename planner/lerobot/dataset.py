@@ -9,6 +9,10 @@ reader needs only what differs in its ``data_path``)::
       data/chunk-000/file-000.parquet        one row per frame: observation.state, action,
       data/chunk-000/file-001.parquet        episode_index, frame_index, timestamp, ...
 
+v2.x writes one data file per episode, named by it (``data/chunk-000/episode_000007.parquet``):
+an episode selection opens only its episodes' files, each of which must hold that episode
+alone. At most :data:`MAX_FILES_READ` files are opened at once.
+
 ``info.json`` names the entries of the vector features, e.g. ``observation.state`` of an
 SO-101 is ``shoulder_pan.pos, shoulder_lift.pos, elbow_flex.pos, wrist_flex.pos,
 wrist_roll.pos, gripper.pos``; a LeKiwi's is ``arm_shoulder_pan.pos ... arm_gripper.pos,
@@ -24,7 +28,9 @@ pyarrow is an optional dependency (the ``lerobot`` extra), imported when a datas
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import string
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -40,11 +46,12 @@ from planner.lerobot.calibration import Calibration
 from planner.lerobot.errors import DatasetError, MissingDependency
 from planner.lerobot.robot_types import BIMANUAL_ARMS
 from planner.lerobot.units import LeRobotUnits, NormMode, motor_names
-from planner.model import ConventionNote, Robot, radians_hint, require_robot
+from planner.model import ConventionNote, Robot, UnitsWarning, radians_hint, require_robot
 from planner.model.mixups import RADIANS_BOUND
 
 __all__ = [
     "MAX_DATA_FILES",
+    "MAX_FILES_READ",
     "MAX_DATASET_FRAMES",
     "MAX_EPISODES",
     "MAX_FRAMES",
@@ -77,7 +84,15 @@ MAX_EPISODES = 1_000_000
 """Most episodes a dataset's ``total_episodes`` may list (the largest public LeRobot
 datasets hold about 100,000); 1e13 once asked for 72.8 TiB."""
 MAX_DATA_FILES = 100_000
-"""Most data files a dataset may have."""
+"""Most data files a dataset may have (v2.x writes one a episode: a dataset of 100,000
+episodes has 100,000 files)."""
+MAX_FILES_READ = 10_000
+"""Most data files opened at once: the dataset's, or, of a dataset whose files are named
+by their episode (v2.x), those of the episodes asked for (``planner diagnose
+--episodes``); checked before any is opened. A file costs about 0.5 ms however few frames
+it holds (opened twice: its footer, to count the frames before any data is read, then its
+data; 25,000 files of 3 frames took 35 s when every file was read alone and every file's
+episode_index was read for ``--episodes``): 10,000 files read in about 5 to 8 s."""
 MAX_JOINT_VALUE = 1e5
 """Largest size of a recorded value the reader uses (LeRobot degrees, -100..100 units,
 the gripper's 0..100, base velocities): beyond it a value is corrupt, not a pose."""
@@ -85,21 +100,25 @@ MAX_TIMESTAMP = 1e10
 """Latest ``timestamp`` [s] of a frame. LeRobot writes ``frame_index / fps``, seconds from
 the start of each episode (0); converted recordings may keep Unix time (about 1.7e9 s), so
 a timestamp is from 0 to at most 1e10 s (the year 2286 in Unix time); a negative one, or a
-later one (1e30 s once came out as a grasp 1.3e33 ms into its episode), is corrupt."""
+later one (1e30 s once came out as a grasp 1.3e33 ms into its episode), is corrupt. The
+steps are then checked against ``fps`` and the times made time into each episode
+(:func:`_into_episodes`)."""
 MAX_FRAMES = 5_000_000
 """Most frames read at once: of the episodes asked for, or of the whole dataset when none
 are (46 hours at 30 fps). They are counted before any data is read, from the parquet
-files' metadata (with episodes asked for, from their episode_index column, a batch at a
-time). ``planner diagnose`` takes about 225 bytes of memory per frame for an SO-101 (its
+files' metadata (with episodes asked for in files of several episodes each, from their
+episode_index column, a batch at a time). ``planner diagnose`` takes about 225 bytes of memory per frame for an SO-101 (its
 observation.state and action in float32), 270 for a LeKiwi (with its base velocities),
 above about 350 MB: peak RSS 1.45 GB and 1.70 GB at the bound (one 5,000,000-frame
 episode). A larger dataset is checked a part of its episodes at a time (``planner
 diagnose --episodes``)."""
 MAX_DATASET_FRAMES = 100_000_000
-"""Most frames the data files may hold when episodes are asked for (the largest public
-LeRobot datasets hold about 30 million); their episode_index column is streamed to count
-the frames asked for."""
+"""Most frames the data files may hold when episodes are asked for in files of several
+episodes each (v3.0; the largest public LeRobot datasets hold about 30 million): their
+episode_index column is streamed to count the frames asked for. Files named by their
+episode (v2.x) are found by their names."""
 _BATCH_ROWS = 1 << 16  # rows of a file decoded at a time
+_JOIN_FILES = 512  # small files whose rows are joined into one batch, at most
 _MAX_FPS = 10_000.0
 _MAX_WILDCARD_PARTS = 3  # path components of data_path with placeholders
 _MAX_FIELD_WIDTH = 20  # of a placeholder's format ({chunk_index:03d} has 3)
@@ -144,6 +163,9 @@ class DatasetInfo:
         total_frames: number of frames the metadata lists (None when absent).
         features: the ``features`` object (name -> dtype, shape, names).
         data_files: the data parquet files, in order.
+        file_episodes: the episode index each data file's name gives (``data_path``
+            names files by ``{episode_index}``, as v2.x does: one episode a file), or
+            None. An episode selection then opens only its own files.
     """
 
     root: Path
@@ -154,6 +176,7 @@ class DatasetInfo:
     total_frames: int | None
     features: Mapping[str, Mapping[str, Any]] = field(repr=False)
     data_files: tuple[Path, ...] = field(repr=False)
+    file_episodes: tuple[int, ...] | None = field(default=None, repr=False)
 
     def feature_names(self, key: str) -> tuple[str, ...]:
         """The entry names of a vector feature (``observation.state``, ``action``)."""
@@ -270,6 +293,81 @@ def _inside(root: Path, path: Path, what: str) -> Path:
     return real
 
 
+def _list_data_files(root: Path, pattern: str, info_file: Path) -> list[Path]:
+    """The regular files that match ``pattern``, sorted, each inside ``root`` once its
+    symbolic links are resolved: one ``lstat`` a file, each folder resolved once (a
+    resolve of every file's path took 0.3 ms a file, 8 s for 25,000 files)."""
+    files = []
+    folders: dict[str, bool] = {}  # folder -> it lies inside root, resolved
+    top = root.resolve()
+    for p in _glob(root, pattern, info_file):
+        if len(files) >= MAX_DATA_FILES:
+            raise DatasetError(
+                f"{root}: more than {MAX_DATA_FILES:,} files match {pattern}; a dataset has "
+                f"at most {MAX_DATA_FILES:,} data files"
+            )
+        try:
+            mode = p.lstat().st_mode
+        except OSError:
+            continue
+        if stat.S_ISLNK(mode):
+            if p.is_file():  # a link to a file: where it leads must be inside
+                _inside(root, p, str(p.relative_to(root)))
+                files.append(p)
+            continue
+        if not stat.S_ISREG(mode):
+            continue
+        folder = os.path.dirname(p)
+        inside = folders.get(folder)
+        if inside is None:
+            real = p.parent.resolve()
+            inside = folders[folder] = real == top or top in real.parents
+        if not inside:  # the one-line refusal, naming where the file leads
+            _inside(root, p, str(p.relative_to(root)))
+        files.append(p)
+    files.sort(key=lambda p: p.parts)  # Path order, with a key (not __lt__ per comparison)
+    return files
+
+
+def _named_episodes(root: Path, template: str, files: Sequence[Path]) -> tuple[int, ...] | None:
+    """The episode index each data file's name gives, when ``data_path`` names files by
+    ``{episode_index}`` (v2.x: ``data/chunk-000/episode_000007.parquet`` holds episode 7
+    alone) and every file found fits it; else None."""
+    pattern = ""
+    seen = False
+    after_field = False
+    for literal, name, spec, _ in string.Formatter().parse(template):
+        pattern += re.escape(literal)
+        if name is None:
+            continue
+        if not re.fullmatch(r"0?\d*d?", spec or ""):  # a number in decimal digits
+            return None
+        if after_field and not literal:  # {episode_chunk}{episode_index}: no telling apart
+            return None
+        after_field = True
+        if name != "episode_index":
+            pattern += r"\d+"
+        elif seen:
+            pattern += r"(?P=e)"
+        else:
+            pattern += r"(?P<e>\d+)"
+            seen = True
+    if not seen:
+        return None
+    rx = re.compile(pattern)
+    top = str(root)
+    cut = 0 if top == "." else len(top) + (not top.endswith(os.sep))
+    out = []
+    for p in files:
+        text = str(p)
+        rel = text[cut:] if cut == 0 or text.startswith(top) else str(p.relative_to(root))
+        m = rx.fullmatch(rel if os.sep == "/" else rel.replace(os.sep, "/"))
+        if m is None or len(m.group("e")) > 18:
+            return None
+        out.append(int(m.group("e")))
+    return tuple(out)
+
+
 def load_dataset_info(root: str | Path) -> DatasetInfo:
     """Read ``meta/info.json`` and find the data files.
 
@@ -340,17 +438,7 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
         raise DatasetError(
             f"{info_file}: data_path {_shown(template)} does not name .parquet files"
         )
-    files = []
-    for p in _glob(r, pattern, info_file):
-        if len(files) >= MAX_DATA_FILES:
-            raise DatasetError(
-                f"{r}: more than {MAX_DATA_FILES} files match {pattern}; a dataset has at "
-                f"most {MAX_DATA_FILES} data files"
-            )
-        if p.is_file():
-            _inside(r, p, str(p.relative_to(r)))
-            files.append(p)
-    files.sort()
+    files = _list_data_files(r, pattern, info_file)
     if not files:
         example = template.format(chunk_index=0, file_index=0, episode_chunk=0, episode_index=0)
         raise DatasetError(
@@ -367,6 +455,7 @@ def load_dataset_info(root: str | Path) -> DatasetInfo:
         total_frames=int(total_frames) if isinstance(total_frames, int) else None,
         features=dict(features),
         data_files=tuple(files),
+        file_episodes=_named_episodes(r, template, files),
     )
 
 
@@ -430,7 +519,16 @@ def map_features(
         sides = [
             s for s in BIMANUAL_ARMS if all(_find(names, f"{s}_{m}") is not None for m in missing)
         ]
-        if sides and not arm_prefix:
+        # a prefix written twice (arm_arm_shoulder_pan.pos for a LeKiwi's arm_shoulder_pan,
+        # left_left_... for a bimanual arm): the robot is right, the names are not
+        prefixed = arm_prefix or all(m.startswith("arm_") for m in missing)
+        doubled = [f"{m.split('_', 1)[0]}_{m}" for m in missing]
+        if prefixed and all(_find(names, d) is not None for d in doubled):
+            hint = (
+                f" (its names carry the {missing[0].split('_', 1)[0]}_ prefix twice, "
+                f"{doubled[0]}.pos for {missing[0]}.pos: rename them in meta/info.json)"
+            )
+        elif sides and not arm_prefix:
             hint = f" (it is a bimanual dataset: choose an arm, {' or '.join(sides)})"
         elif all(_find(names, f"arm_{m}") is not None for m in missing):
             hint = " (it is a LeKiwi dataset: take the robot lekiwi)"
@@ -490,7 +588,9 @@ class Episode:
     Attributes:
         index: its ``episode_index``.
         frame_index: (N,) ``frame_index`` of each frame.
-        timestamp: (N,) time of each frame [s] from the episode's start.
+        timestamp: (N,) time of each frame [s] from the episode's start (LeRobot's
+            ``frame_index / fps`` as recorded; Unix times and other clocks from the
+            episode's first frame).
         state: the ``observation.state`` track (what the arm did).
         action: the ``action`` track (what was commanded), or None.
     """
@@ -583,30 +683,57 @@ class NaNRowsError(DatasetError):
 # --------------------------------------------------------------------------- reading
 
 
-def _matrix(pa, column, width: int, where: str, offset: int = 0) -> np.ndarray:
+class _Rows:
+    """The rows of a batch, which may join several small files: names a row by its file
+    and its row there, for messages. ``spans`` holds (file, its first row in the batch
+    taken from the file, rows), in batch order."""
+
+    __slots__ = ("spans",)
+
+    def __init__(self, spans: list[tuple[_DataFile, int, int]]) -> None:
+        self.spans = spans
+
+    @property
+    def where(self) -> str:
+        return self.spans[0][0].where
+
+    def at(self, row: int) -> tuple[str, int]:
+        """(file, row in the file) of row ``row`` of the batch."""
+        for f, first, n in self.spans:
+            if row < n:
+                return f.where, first + row
+            row -= n
+        raise IndexError(row)
+
+
+def _matrix(pa, column, width: int, rows: _Rows, key: str) -> np.ndarray:
     """A list column (one batch of rows) -> (n, width) values, NaN in null rows: float32
-    for float32 (or float16) lists, LeRobot's, else float64. Rows are numbered from
-    ``offset`` in the messages."""
+    for float32 (or float16) lists, LeRobot's, else float64. ``rows`` names the rows in
+    the messages."""
     arr = column.combine_chunks() if hasattr(column, "combine_chunks") else column
     t = arr.type
     if pa.types.is_fixed_size_list(t):
         if t.list_size != width:
-            raise DatasetError(f"{where}: rows have {t.list_size} values, info.json names {width}")
+            raise DatasetError(
+                f"{rows.where}: {key}: rows have {t.list_size} values, info.json names {width}"
+            )
     elif pa.types.is_list(t) or pa.types.is_large_list(t):
         lengths = np.diff(np.asarray(arr.offsets))
         valid = ~np.asarray(arr.is_null()) if arr.null_count else np.ones(len(arr), bool)
         bad = np.flatnonzero(valid & (lengths != width))
         if bad.size:
+            where, row = rows.at(int(bad[0]))
             raise DatasetError(
-                f"{where}: row {offset + int(bad[0])} has {int(lengths[bad[0]])} values, "
+                f"{where}: {key}: row {row} has {int(lengths[bad[0]])} values, "
                 f"info.json names {width}"
             )
     else:
-        raise DatasetError(f"{where}: expected a list of numbers per row, got type {t}")
+        raise DatasetError(f"{rows.where}: {key}: expected a list of numbers per row, got type {t}")
     vt = t.value_type
     if not (pa.types.is_floating(vt) or pa.types.is_integer(vt)):
         raise DatasetError(
-            f"{where}: expected a list of numbers per row, got a list of {vt} (type {t})"
+            f"{rows.where}: {key}: expected a list of numbers per row, got a list of {vt} "
+            f"(type {t})"
         )
     dtype = np.float32 if pa.types.is_float32(vt) or pa.types.is_float16(vt) else np.float64
     if arr.null_count:
@@ -634,107 +761,206 @@ def _episode_list(episodes: Iterable[int], root: Path) -> np.ndarray:
     return np.unique(np.array(out, dtype=np.int64))
 
 
-def _scalar_column(pa, col, name: str, where: str, offset: int = 0) -> np.ndarray:
-    """A column of one number per row (one batch of rows, numbered from ``offset`` in the
+def _scalar_column(pa, col, name: str, rows: _Rows) -> np.ndarray:
+    """A column of one number per row (one batch of rows, named by ``rows`` in the
     messages), none missing: episode_index and frame_index whole numbers from 0 (an
     integer type, or floats that are all whole: a NaN index once named episode
     -9223372036854775808), timestamp any number type (as float64)."""
     if col.null_count:
-        row = int(np.flatnonzero(np.asarray(col.is_null()))[0])
-        raise DatasetError(f"{where}: {name} is missing in row {offset + row}")
+        where, row = rows.at(int(np.flatnonzero(np.asarray(col.is_null()))[0]))
+        raise DatasetError(f"{where}: {name} is missing in row {row}")
     t = col.type
     if not (pa.types.is_integer(t) or pa.types.is_floating(t)):
-        raise DatasetError(f"{where}: {name} must hold numbers, got type {t}")
+        raise DatasetError(f"{rows.where}: {name} must hold numbers, got type {t}")
     a = col.to_numpy(zero_copy_only=False)
     if name == "timestamp":
         return a.astype(float, copy=False)
     if pa.types.is_floating(t):
         bad = np.flatnonzero(~np.isfinite(a) | (a != np.round(a)) | (np.abs(a) >= 2.0**53))
         if bad.size:
+            where, row = rows.at(int(bad[0]))
             raise DatasetError(
-                f"{where}: {name} must hold whole numbers, got {float(a[bad[0]])!r} in row "
-                f"{offset + int(bad[0])}"
+                f"{where}: {name} must hold whole numbers, got {float(a[bad[0]])!r} in row {row}"
             )
     a = a.astype(np.int64, copy=False)
     neg = np.flatnonzero(a < 0)
     if neg.size:
-        raise DatasetError(
-            f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {offset + int(neg[0])}"
-        )
+        where, row = rows.at(int(neg[0]))
+        raise DatasetError(f"{where}: {name} must be >= 0, got {int(a[neg[0]])} in row {row}")
     return a
 
 
-@dataclass(frozen=True)
 class _DataFile:
-    """A data file, with its number of rows from its parquet metadata."""
+    """A data file, with its number of rows from its parquet metadata, and the episode
+    its name gives (v2.x) or None."""
 
-    path: Path
-    where: str  # "DATASET: data/chunk-000/file-000.parquet", for messages
-    rows: int
+    __slots__ = ("path", "root", "rows", "episode")
+
+    def __init__(self, path: Path, root: Path, rows: int, episode: int | None = None) -> None:
+        self.path = path
+        self.root = root
+        self.rows = rows
+        self.episode = episode
+
+    @property
+    def where(self) -> str:
+        """``DATASET: data/chunk-000/file-000.parquet``, for messages (made when one is)."""
+        return f"{self.root}: {self.path.relative_to(self.root)}"
 
 
 def _unreadable(where: str, exc: Exception) -> DatasetError:
     return DatasetError(f"{where} is not a readable parquet file ({exc})")
 
 
+def _open(pa, pq, path: Path):
+    """A parquet file opened as an OS file (pyarrow's file-system lookup for a path cost
+    more than the rest of opening a small file), read without pre-buffering (pyarrow's
+    I/O threads took longer to hand over a small file's columns than to read them)."""
+    return pq.ParquetFile(pa.OSFile(str(path)), pre_buffer=False)
+
+
 def _data_files(
-    pa, pq, info: DatasetInfo, columns: list[str], widths: Mapping[str, int]
+    pa,
+    pq,
+    info: DatasetInfo,
+    paths: Sequence[Path],
+    episodes: Sequence[int] | None,
+    columns: list[str],
+    widths: Mapping[str, int],
 ) -> tuple[list[_DataFile], dict[str, type]]:
     """Each data file's rows, counted from its parquet metadata (no data is read), and
     the type each vector feature is kept in (float32 when every file holds float32, as
     LeRobot writes, else float64). Every column must be there, once, and a vector feature
-    may not hold far more values than ``rows * width``."""
+    may not hold far more values than ``rows * width``. Files written alike (the same
+    parquet schema and key-value metadata, as a recording's are) are checked once."""
     files = []
     dtypes: dict[str, type] = dict.fromkeys(widths, np.float32)
-    for path in info.data_files:
-        where = f"{info.root}: {path.relative_to(info.root)}"
+    known = None  # (parquet schema, key-value metadata, leaf column of each feature)
+    for k, path in enumerate(paths):
+        f = _DataFile(path, info.root, 0, None if episodes is None else episodes[k])
         try:
-            with pq.ParquetFile(path) as pf:
+            with _open(pa, pq, path) as pf:
                 md = pf.metadata
-                schema = pf.schema_arrow
+                kv = md.metadata
+                if known is not None and kv == known[1] and md.schema.equals(known[0]):
+                    leaf = known[2]
+                else:
+                    leaf = _check_schema(pa, f, md, pf.schema_arrow, columns, widths, dtypes)
+                    known = (md.schema, kv, leaf)
         except (OSError, pa.ArrowException) as exc:
-            raise _unreadable(where, exc) from None
-        absent = [c for c in columns if c not in schema.names]
-        if absent:
-            raise DatasetError(
-                f"{where} has no column {absent[0]!r}; its columns are: {', '.join(schema.names)}"
-            )
-        twice = [c for c in columns if len(schema.get_all_field_indices(c)) > 1]
-        if twice:
-            raise DatasetError(f"{where} has the column {twice[0]!r} more than once")
+            raise _unreadable(f.where, exc) from None
         groups = [md.row_group(g) for g in range(md.num_row_groups)]
         rows = sum(g.num_rows for g in groups)
-        leaves = [md.schema.column(j).path for j in range(md.num_columns)]
         for key, width in widths.items():
-            vt = getattr(schema.field(key).type, "value_type", None)
-            if vt is None or not (pa.types.is_float32(vt) or pa.types.is_float16(vt)):
-                dtypes[key] = np.float64
-            mine = [j for j, leaf in enumerate(leaves) if leaf.startswith(key + ".")]
-            if len(mine) == 1:  # a list of numbers has one leaf column
+            if leaf[key] is not None:
                 # far more values than rows * width: rows of millions of values, which
                 # would be decoded before a row could be refused ("row N has M values"
                 # names a row that is merely too long)
-                values = sum(g.column(mine[0]).num_values for g in groups)
+                values = sum(g.column(leaf[key]).num_values for g in groups)
                 if values > 2 * rows * max(width, 1) + _BATCH_ROWS:
                     raise DatasetError(
-                        f"{where}: {key} holds {values:,} values in {rows:,} rows, far "
+                        f"{f.where}: {key} holds {values:,} values in {rows:,} rows, far "
                         f"more than the {width} per row that info.json names"
                     )
-        files.append(_DataFile(path, where, rows))
+        f.rows = rows
+        files.append(f)
     return files, dtypes
 
 
+def _check_schema(
+    pa, f: _DataFile, md, schema, columns: list[str], widths: Mapping[str, int], dtypes: dict
+) -> dict[str, int | None]:
+    """Check a data file's columns (each there, once), note in ``dtypes`` a vector
+    feature not in float32, and give each feature's leaf column (None unless it has one,
+    as a list of numbers has)."""
+    names = schema.names
+    absent = [c for c in columns if c not in names]
+    if absent:
+        raise DatasetError(
+            f"{f.where} has no column {absent[0]!r}; its columns are: {', '.join(names)}"
+        )
+    twice = [c for c in columns if names.count(c) > 1]
+    if twice:
+        raise DatasetError(f"{f.where} has the column {twice[0]!r} more than once")
+    leaves = [md.schema.column(j).path for j in range(md.num_columns)]
+    out: dict[str, int | None] = {}
+    for key in widths:
+        vt = getattr(schema.field(key).type, "value_type", None)
+        if vt is None or not (pa.types.is_float32(vt) or pa.types.is_float16(vt)):
+            dtypes[key] = np.float64
+        mine = [j for j, leaf in enumerate(leaves) if leaf.startswith(key + ".")]
+        out[key] = mine[0] if len(mine) == 1 else None
+    return out
+
+
 def _batches(pa, pq, f: _DataFile, columns: list[str]):
-    """(first row, record batch) of ``columns`` of a data file, at most
-    :data:`_BATCH_ROWS` rows at a time (memory: a batch, not the file)."""
+    """(first row, record batch) of ``columns`` of a data file: a file of at most
+    :data:`_BATCH_ROWS` rows in one read, a larger one that many rows at a time (memory:
+    a batch, not the file)."""
     try:
-        with pq.ParquetFile(f.path) as pf:
+        with _open(pa, pq, f.path) as pf:
+            if f.rows <= _BATCH_ROWS:
+                table = pf.read(columns=columns, use_threads=False)
+                if any(c.num_chunks > 1 for c in table.columns):
+                    table = table.combine_chunks()
+                if table.num_rows > f.rows:
+                    raise DatasetError(f"{f.where}: holds more rows than its metadata says")
+                first = 0
+                for batch in table.to_batches():
+                    yield first, batch
+                    first += batch.num_rows
+                return
             first = 0
             for batch in pf.iter_batches(batch_size=_BATCH_ROWS, columns=columns):
                 yield first, batch
                 first += batch.num_rows
     except (OSError, pa.ArrowException) as exc:
         raise _unreadable(f.where, exc) from None
+
+
+def _joined(pa, pq, files: Sequence[_DataFile], counts: Sequence[int], columns: list[str]):
+    """(rows, record batch) of ``columns`` over the files whose count is not 0, in file
+    order: the rows of small files joined into batches of up to :data:`_BATCH_ROWS` rows
+    and :data:`_JOIN_FILES` files (the checks and conversions then cost per batch, not
+    per file: 25,000 files of 3 rows took 0.6 ms a file one at a time), a large file's a
+    batch at a time."""
+    group: list = []
+    spans: list[tuple[_DataFile, int, int]] = []
+    size = 0
+    schema = None
+
+    def flush():
+        joined = None
+        if len(group) > 1:
+            try:
+                arrays = [pa.concat_arrays([b.column(c) for b in group]) for c in columns]
+                joined = pa.RecordBatch.from_arrays(arrays, names=columns)
+            except pa.ArrowException:  # columns pyarrow cannot join: one file at a time
+                joined = None
+        if joined is not None:
+            yield _Rows(spans), joined
+            return
+        for b, span in zip(group, spans, strict=True):
+            yield _Rows([span]), b
+
+    for f, count in zip(files, counts, strict=True):
+        if count == 0:
+            continue
+        for first, b in _batches(pa, pq, f, columns):
+            n = b.num_rows
+            if group and (
+                size + n > _BATCH_ROWS
+                or len(group) >= _JOIN_FILES
+                or not b.schema.equals(schema, check_metadata=False)
+            ):
+                yield from flush()
+                group, spans, size = [], [], 0
+            if not group:
+                schema = b.schema
+            group.append(b)
+            spans.append((f, first, n))
+            size += n
+    yield from flush()
 
 
 def _members(values: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
@@ -777,6 +1003,28 @@ def _too_many_frames(info: DatasetInfo, frames: int, asked: np.ndarray | None) -
     )
 
 
+def _too_many_files(info: DatasetInfo, n: int, asked: np.ndarray | None) -> DatasetError:
+    """The one-line refusal of more than :data:`MAX_FILES_READ` data files to read, with
+    what to do."""
+    bound = f"more than the {MAX_FILES_READ:,} read at once"
+    if info.file_episodes is None:  # files of many episodes each (v3.0)
+        return DatasetError(
+            f"{info.root}: the dataset has {n:,} data files, {bound}; a dataset whose "
+            f"files hold several episodes each has at most that many (lerobot's hold up "
+            "to 100 MB each): merge its files or split it into datasets"
+        )
+    if asked is not None:
+        return DatasetError(
+            f"{info.root}: the {asked.size:,} episodes asked for are in {n:,} data files, "
+            f"{bound} (one episode a file); ask for fewer episodes at a time (--episodes)"
+        )
+    return DatasetError(
+        f"{info.root}: the dataset has {n:,} data files (one episode a file), {bound}; "
+        f"check its {info.total_episodes:,} episodes a part at a time with --episodes "
+        f"(e.g. --episodes 0-{MAX_FILES_READ - 1})"
+    )
+
+
 def _asked_frames(
     pa, pq, info: DatasetInfo, files: list[_DataFile], asked: np.ndarray
 ) -> tuple[list[int], np.ndarray]:
@@ -788,7 +1036,8 @@ def _asked_frames(
     for f in files:
         count = 0
         for first, batch in _batches(pa, pq, f, ["episode_index"]):
-            ep = _scalar_column(pa, batch.column(0), "episode_index", f.where, first)
+            rows = _Rows([(f, first, batch.num_rows)])
+            ep = _scalar_column(pa, batch.column(0), "episode_index", rows)
             count += int(np.count_nonzero(_members(ep, asked)))
             found.append(np.unique(ep))
             n_found += found[-1].size
@@ -805,6 +1054,18 @@ def _asked_frames(
     return counts, present
 
 
+def _absent(info: DatasetInfo, asked: np.ndarray, present: np.ndarray) -> DatasetError | None:
+    if present.size == 0:
+        return _no_frames(info)
+    absent = asked[~_members(asked, present)].tolist()
+    if absent:
+        return DatasetError(
+            f"{info.root}: no episode {absent[0]}; the dataset has episodes "
+            f"{_listing(present.tolist())}"
+        )
+    return None
+
+
 def _read_files(
     info: DatasetInfo, maps: Mapping[str, FeatureMap], episodes: Iterable[int] | None
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -813,19 +1074,34 @@ def _read_files(
     :func:`_used_columns`' order (float32 or float64), and every episode index the data
     files hold.
 
-    The frames are counted from the parquet metadata (with ``episodes``, from the
-    episode_index column) and refused beyond :data:`MAX_FRAMES` before any other data is
-    read; the arrays are allocated once, and the files are read a batch at a time.
+    Files named by their episode (v2.x) are opened only for the episodes asked for, and
+    each must hold that episode's frames alone. At most :data:`MAX_FILES_READ` files are
+    opened. The frames are counted from the parquet metadata (with ``episodes`` in
+    files of several episodes, from the episode_index column) and refused beyond
+    :data:`MAX_FRAMES` before any other data is read; the arrays are allocated once, and
+    the files are read a batch at a time.
     """
     pa, pq = _pyarrow()
     widths = {k: m.width for k, m in maps.items()}
     columns = list(_REQUIRED_COLUMNS) + list(maps)
-    files, dtypes = _data_files(pa, pq, info, columns, widths)
-    total = sum(f.rows for f in files)
     asked = None if episodes is None else _episode_list(episodes, info.root)
-    if asked is None:
+    paths: Sequence[Path] = info.data_files
+    named = info.file_episodes
+    if named is not None and asked is not None:
+        names = np.asarray(named, dtype=np.int64)
+        refusal = _absent(info, asked, np.unique(names))
+        if refusal is not None:
+            raise refusal
+        pick = np.flatnonzero(_members(names, asked))
+        paths = [paths[i] for i in pick]
+        named = names[pick].tolist()
+    if len(paths) > MAX_FILES_READ:
+        raise _too_many_files(info, len(paths), asked)
+    files, dtypes = _data_files(pa, pq, info, paths, named, columns, widths)
+    total = sum(f.rows for f in files)
+    if asked is None or named is not None:  # every row of the files opened is read
         if total > MAX_FRAMES:
-            raise _too_many_frames(info, total, None)
+            raise _too_many_frames(info, total, asked)
         counts = [f.rows for f in files]
     else:
         if total > MAX_DATASET_FRAMES:
@@ -834,14 +1110,9 @@ def _read_files(
                 f"{MAX_DATASET_FRAMES:,} a dataset may hold; split it into datasets"
             )
         counts, present = _asked_frames(pa, pq, info, files, asked)
-        if present.size == 0:
-            raise _no_frames(info)
-        absent = asked[~_members(asked, present)].tolist()
-        if absent:
-            raise DatasetError(
-                f"{info.root}: no episode {absent[0]}; the dataset has episodes "
-                f"{_listing(present.tolist())}"
-            )
+        refusal = _absent(info, asked, present)
+        if refusal is not None:
+            raise refusal
         if sum(counts) > MAX_FRAMES:
             raise _too_many_frames(info, sum(counts), asked)
     n = sum(counts)
@@ -852,26 +1123,24 @@ def _read_files(
     }
     used = {k: _used_columns(m) for k, m in maps.items()}
     out.update({k: np.empty((n, len(used[k])), dtypes[k]) for k in maps})
+    filter_rows = asked is not None and named is None
     at = 0
-    for f, count in zip(files, counts, strict=True):
-        if count == 0:
-            continue
-        for first, batch in _batches(pa, pq, f, columns):
-            part = {
-                c: _scalar_column(pa, batch.column(c), c, f.where, first) for c in _REQUIRED_COLUMNS
-            }
-            for k in maps:
-                m = _matrix(pa, batch.column(k), widths[k], f"{f.where}: {k}", first)
-                part[k] = m[:, used[k]]
-            if asked is not None:
-                keep = _members(part["episode_index"], asked)
-                part = {c: a[keep] for c, a in part.items()}
-            size = part["episode_index"].shape[0]
-            if at + size > n:
-                raise DatasetError(f"{f.where}: holds more rows than its metadata says")
-            for c, a in part.items():
-                out[c][at : at + size] = a
-            at += size
+    for rows, batch in _joined(pa, pq, files, counts, columns):
+        part = {c: _scalar_column(pa, batch.column(c), c, rows) for c in _REQUIRED_COLUMNS}
+        if named is not None:
+            _check_named(rows, part["episode_index"])
+        for k in maps:
+            m = _matrix(pa, batch.column(k), widths[k], rows, k)
+            part[k] = m[:, used[k]]
+        if filter_rows:
+            keep = _members(part["episode_index"], asked)
+            part = {c: a[keep] for c, a in part.items()}
+        size = part["episode_index"].shape[0]
+        if at + size > n:
+            raise DatasetError(f"{rows.spans[-1][0].where}: holds more rows than its metadata says")
+        for c, a in part.items():
+            out[c][at : at + size] = a
+        at += size
     if at != n:
         raise DatasetError(
             f"{info.root}: the data files hold {at:,} frames of the episodes read, their "
@@ -879,7 +1148,27 @@ def _read_files(
         )
     if asked is None:
         present = np.unique(out["episode_index"])
+    elif named is not None:
+        present = asked
     return out, present
+
+
+def _check_named(rows: _Rows, ep: np.ndarray) -> None:
+    """Refuse a file named by its episode (``episode_000007.parquet``) that holds frames
+    of another episode: an episode selection opens files by their names."""
+    expected = np.repeat(
+        np.array([f.episode for f, _, _ in rows.spans], dtype=np.int64),
+        [n for _, _, n in rows.spans],
+    )
+    bad = np.flatnonzero(ep != expected)
+    if bad.size:
+        i = int(bad[0])
+        where, row = rows.at(i)
+        raise DatasetError(
+            f"{where}: row {row} is of episode {int(ep[i])}, but the file's name gives "
+            f"episode {int(expected[i])}; a file named by its episode holds that episode's "
+            "frames alone (as lerobot writes them)"
+        )
 
 
 def row_blocks(n: int):
@@ -943,8 +1232,110 @@ def _refuse_radians(root: Path, key: str, arm: np.ndarray, robot: Robot) -> None
     )
 
 
+_STEP_FACTOR = 1.5  # a median frame step within this factor of 1 / fps is in step
+_TIME_UNITS = (  # timestamps written in a smaller unit than seconds: steps this many times 1/fps
+    (1e3, "milliseconds", "1,000"),
+    (1e6, "microseconds", "1,000,000"),
+    (1e9, "nanoseconds", "1,000,000,000"),
+)
+_UNIT_FACTOR = 2.0  # a step within this factor of 1000 / fps is in milliseconds
+
+
+def _median_steps(fr: np.ndarray, ts: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Each episode's median time step per frame (``diff(timestamp) / diff(frame_index)``:
+    dropped frames do not count as slow ones), NaN for an episode of one frame. Episodes
+    are taken a block of about :data:`_BATCH_ROWS` rows at a time (one sort a block), a
+    longer one alone (one partition)."""
+    n_ep = starts.size - 1
+    med = np.full(n_ep, np.nan)
+    i = 0
+    while i < n_ep:
+        j = int(np.searchsorted(starts, starts[i] + _BATCH_ROWS, "right")) - 1
+        j = min(max(j, i + 1), n_ep)
+        a, b = int(starts[i]), int(starts[j])
+        d = np.diff(ts[a:b])
+        with np.errstate(divide="ignore", invalid="ignore"):  # across episodes: dropped
+            d /= np.diff(fr[a:b])
+        if j == i + 1:
+            if d.size:
+                med[i] = np.median(d, overwrite_input=True)
+        else:
+            lengths = np.diff(starts[i : j + 1])
+            gid = np.repeat(np.arange(j - i), lengths)[1:]  # the episode of each step's end
+            first = starts[i + 1 : j] - a - 1  # the steps across a boundary
+            keep = np.ones(d.size, bool)
+            keep[first] = False
+            d, gid = d[keep], gid[keep]
+            d = d[np.lexsort((d, gid))]
+            n_steps = np.bincount(gid, minlength=j - i)
+            off = np.concatenate([[0], np.cumsum(n_steps)[:-1]])
+            has = n_steps > 0
+            lo, hi = off[has] + (n_steps[has] - 1) // 2, off[has] + n_steps[has] // 2
+            med[i:j][has] = (d[lo] + d[hi]) / 2
+        i = j
+    return med
+
+
+def _into_episodes(
+    info: DatasetInfo, ep: np.ndarray, fr: np.ndarray, ts: np.ndarray, starts: np.ndarray
+) -> None:
+    """Check each episode's timestamps against ``fps`` and make them time into the
+    episode, in place.
+
+    Each episode's median step per frame is compared with ``1 / fps``: within a factor
+    :data:`_STEP_FACTOR` it is in step; about 1,000 (1,000,000, 1e9) times it (within a
+    factor :data:`_UNIT_FACTOR`) the timestamps are in milliseconds (micro-, nanoseconds),
+    a one-line error that says to divide them; any other step is a warning that fps and
+    the timestamps disagree (the times are then the timestamps').
+
+    Times are made time into the episode: LeRobot's own timestamps (frame_index / fps,
+    from 0 in each episode: the first frame's timestamp within half a step of its
+    frame_index times the step) are kept as they are, dropped frames and all; any others
+    (Unix time, a recorder's clock) are counted from the episode's first frame in the
+    data files.
+
+    Raises:
+        DatasetError: timestamps in milliseconds, microseconds or nanoseconds.
+    """
+    fps = info.fps
+    med = _median_steps(fr, ts, starts)
+    ratio = med * fps
+    episodes = ep[starts[:-1]]
+    n_ep = episodes.size
+    with np.errstate(invalid="ignore"):
+        for factor, unit, divisor in _TIME_UNITS:
+            hit = np.flatnonzero(np.abs(np.log(ratio / factor)) <= math.log(_UNIT_FACTOR))
+            if hit.size:
+                k = int(hit[0])
+                raise DatasetError(
+                    f"{info.root}: the timestamps look like {unit}, not seconds: episode "
+                    f"{int(episodes[k])} steps {med[k]:.4g} a frame where fps {fps:g} "
+                    f"gives {1 / fps:.4g} s ({ratio[k]:,.0f} times; {hit.size} of {n_ep} "
+                    "episodes so); LeRobot records seconds (frame_index / fps): divide the "
+                    f"timestamp column by {divisor}"
+                )
+        off = np.flatnonzero(np.abs(np.log(ratio)) > math.log(_STEP_FACTOR))
+    if off.size:
+        k = int(off[0])
+        warnings.warn(
+            UnitsWarning(
+                f"{info.root}: the timestamps step {med[k]:.4g} s a frame in episode "
+                f"{int(episodes[k])} ({off.size} of {n_ep} episodes so), {ratio[k]:.3g} "
+                f"times the {1 / fps:.4g} s of info.json's fps {fps:g}: the fps or the "
+                "timestamps are wrong; times are reported from the timestamps"
+            ),
+            stacklevel=3,
+        )
+    step = np.where(np.isfinite(med), med, 1.0 / fps)
+    t_first = ts[starts[:-1]]
+    lerobot = np.abs(t_first - fr[starts[:-1]] * step) <= 0.5 * step  # frame_index / fps
+    origin = np.where(lerobot, 0.0, t_first)
+    if np.any(origin != 0.0):
+        ts -= np.repeat(origin, np.diff(starts))
+
+
 def read_dataset(
-    root: str | Path,
+    root: str | Path | DatasetInfo,
     robot: Robot,
     *,
     units: LeRobotUnits | None = None,
@@ -956,7 +1347,9 @@ def read_dataset(
     """Read a LeRobot dataset for ``robot``: per-episode joint angles in radians.
 
     Args:
-        root: the dataset folder (the one holding ``meta/`` and ``data/``).
+        root: the dataset folder (the one holding ``meta/`` and ``data/``), or what
+            :func:`load_dataset_info` gave for it (its files are then not listed again:
+            100,000 files take about 1.5 s).
         robot: the robot that recorded it; its joints are matched by LeRobot motor name.
         units: how to convert the values; default :meth:`LeRobotUnits.for_robot` with
             ``mode`` and ``calibration`` (degrees for SO arms and LeKiwi, -100..100 with a
@@ -968,14 +1361,22 @@ def read_dataset(
 
     Returns:
         A :class:`Dataset`; ``observation.state`` gives each episode's ``state`` track,
-        ``action`` (when recorded) its ``action`` track.
+        ``action`` (when recorded) its ``action`` track; each episode's timestamps are
+        time into it (:func:`_into_episodes`: LeRobot's as they are, Unix times from the
+        episode's first frame).
+
+    Warns:
+        UnitsWarning: an episode's median frame step more than 1.5 times off ``1 / fps``
+            (the fps or the timestamps are wrong; the times are the timestamps').
 
     Raises:
         DatasetError: not a LeRobot dataset (names the missing file), feature names that
             do not match the robot, episodes that are not there, fewer or more frames
             than info.json's total_frames (all episodes read), more than
-            :data:`MAX_FRAMES` frames to read (counted before they are read), malformed
-            columns.
+            :data:`MAX_FRAMES` frames to read (counted before they are read), more than
+            :data:`MAX_FILES_READ` data files to open, a file named by its episode that
+            holds another's frames, timestamps in milliseconds (or micro-, nanoseconds),
+            malformed columns.
         NaNRowsError: NaN or missing joint values, joint values beyond
             :data:`MAX_JOINT_VALUE`, timestamps that are not finite, below 0 or beyond
             :data:`MAX_TIMESTAMP`, or that do not grow within an episode, with every bad
@@ -991,7 +1392,7 @@ def read_dataset(
             f"episodes must be a list of episode indices (episodes=[{episodes!r}] for one), "
             f"got {episodes!r:.40}"
         )
-    info = load_dataset_info(root)
+    info = root if isinstance(root, DatasetInfo) else load_dataset_info(root)
     if units is None:
         units = LeRobotUnits.for_robot(robot, mode, calibration)
     state_map = map_features(info, robot, STATE, arm_prefix)
@@ -1091,6 +1492,8 @@ def read_dataset(
             "values (not after the frame before)",
             "out-of-order",
         )
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(ep)) + 1, [ep.shape[0]]]).astype(np.int64)
+    _into_episodes(info, ep, fr, ts, starts)
     tracks: dict[str, Track] = {}
     for key, fmap in maps.items():
         values = data.pop(key)  # the used columns only, see _read_files
@@ -1115,7 +1518,6 @@ def read_dataset(
     _frozen(ep)
     _frozen(fr)
     _frozen(ts)
-    starts = np.concatenate([[0], np.flatnonzero(np.diff(ep)) + 1, [ep.shape[0]]]).astype(np.int64)
     out = []
     for a, b in zip(starts[:-1], starts[1:], strict=True):
         sl = slice(int(a), int(b))
