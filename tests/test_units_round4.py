@@ -313,3 +313,18 @@ def test_load_problem_and_robot_for_refuse_the_wrong_kind_of_argument():
         robot_for(None)
     robot = robot_for(problem)  # the loaded problem still loads
     assert math.degrees(robot.upper[0] - robot.lower[0]) > 45.0
+
+
+@pytest.mark.parametrize("name", ["clearance", "collision_margin", "self_clearance"])
+def test_planner_settings_say_metres_where_millimetres_were_given(name):
+    """PlannerSettings(clearance=5.0) meant 5 mm; it had been refused as "collision
+    detection distance must exceed clearance + margin", which names neither the unit nor
+    the fix."""
+    from planner.trajectory.settings import PlannerSettings
+
+    with pytest.raises(InputError) as e:
+        PlannerSettings(**{name: 5.0})
+    assert str(e.value) == (
+        f"planner setting {name} is in metres, got 5 (5 m, more than 0.5 m); for 5 mm give 0.005"
+    )
+    assert getattr(PlannerSettings(**{name: 0.004}), name) == 0.004

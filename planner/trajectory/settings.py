@@ -18,6 +18,10 @@ MAX_RATE_HZ = 1000.0
 MAX_PHASE_S = 60.0
 """Longest straight approach (or dwell) [s]: 20 mm in a minute is already a crawl."""
 
+MAX_DISTANCE_M = 0.5
+"""[m] The largest clearance, margin or detection distance of a plan: more than a hobby
+arm's reach, so a larger one is millimetres given as metres."""
+
 
 @dataclass(frozen=True)
 class PlannerSettings:
@@ -66,6 +70,13 @@ class PlannerSettings:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise InputError(f"planner setting {name} must be >= 0, got {v!r}")
+        for name in ("clearance", "collision_margin", "self_clearance", "detection_distance"):
+            v = getattr(self, name)
+            if v > MAX_DISTANCE_M:  # 5.0 meant as 5 mm: "detection distance must exceed ..."
+                raise InputError(
+                    f"planner setting {name} is in metres, got {v:g} ({v:g} m, more than "
+                    f"{MAX_DISTANCE_M:g} m); for {v:g} mm give {v / 1000.0:g}"
+                )
         if self.approach_duration is not None and not (
             math.isfinite(self.approach_duration) and self.approach_duration > 0
         ):
