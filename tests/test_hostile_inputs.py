@@ -557,6 +557,26 @@ def test_dropped_frames_are_noted(tmp_path):
     assert "jumps from 19 to 25" in notes[0] and "5 frames" in notes[0], notes[0]
 
 
+def test_frames_missing_before_an_episodes_first_are_noted(tmp_path):
+    """frame_index 3..29: a gap before the first frame kept is noted like one inside (it
+    was accepted without a word)."""
+    pytest.importorskip("pyarrow")
+
+    def drop(table):
+        return table.take(list(range(3, len(table))))
+
+    def fewer(info):
+        info["total_frames"] = 27
+
+    _dataset(tmp_path, edit_info=fewer, edit_table=drop)
+    result, out, err = _run(["diagnose", "ds", "--task", "task.toml"], tmp_path)
+    assert result in (0, 1), err
+    notes = [line for line in err.splitlines() if ": note: " in line and "frame_index" in line]
+    assert len(notes) == 1, err
+    assert "episode 0 starts at frame_index 3" in notes[0], notes[0]
+    assert "its first 3 frames are not in the data files" in notes[0], notes[0]
+
+
 @pytest.mark.parametrize("kind", ["folder", "loop", "fifo"])
 def test_an_info_json_that_is_no_file_is_named(tmp_path, kind):
     """meta/info.json as a folder, a link to itself or a pipe was reported 'missing'."""

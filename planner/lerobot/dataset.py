@@ -1457,6 +1457,20 @@ def read_dataset(
             ),
             stacklevel=2,
         )
+    if ep.shape[0]:
+        first = np.concatenate([[0], np.flatnonzero(np.diff(ep) != 0) + 1])
+        late = first[fr[first] > 0]
+        if late.size:  # frames lost before an episode's first one kept (not a gap inside)
+            i = int(late[0])
+            more = f", and {late.size - 1} more episodes so" if late.size > 1 else ""
+            warnings.warn(
+                ConventionNote(
+                    f"{info.root}: episode {int(ep[i])} starts at frame_index {int(fr[i])}"
+                    f"{more} (its first {int(fr[i])} frames are not in the data files); the "
+                    "frames there are are judged, on their timestamps"
+                ),
+                stacklevel=2,
+            )
     if episodes is None and info.total_frames is not None and ep.shape[0] != info.total_frames:
         # frames lost from a data file (or metadata from another recording): a diagnosis
         # would judge only part of the demonstrations and not say so
