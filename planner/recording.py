@@ -106,9 +106,22 @@ def arm_points(robot, q: np.ndarray) -> np.ndarray:
 
 
 def _log_arm(
-    rr, rec, prefix: str, robot, q: np.ndarray, frames: np.ndarray, times: np.ndarray
+    rr,
+    rec,
+    prefix: str,
+    robot,
+    q: np.ndarray,
+    frames: np.ndarray,
+    times: np.ndarray,
+    transforms: np.ndarray | None = None,
 ) -> None:
-    P = arm_points(robot, q).astype(np.float32)
+    """The arm's links, joints and tool path over time; ``transforms`` (N, 4, 4), where
+    given, take each frame's points into the frame they are drawn in (a LeKiwi base that
+    drives: :func:`planner.lerobot.diagnosis.start_frame_transforms`)."""
+    P = arm_points(robot, q)
+    if transforms is not None:
+        P = np.einsum("nij,nkj->nki", transforms[:, :3, :3], P) + transforms[:, None, :3, 3]
+    P = P.astype(np.float32)
     n, k = P.shape[0], P.shape[1]
     idx = _columns(rr, frames, times)
     rec.send_columns(
@@ -247,9 +260,22 @@ def record_diagnosis(path, robot, dataset, diagnosis, scene=None, *, force: bool
         InputError, OutputExistsError: a bad path, an existing file without ``force``.
     """
     from planner.lerobot import tool_track
+    from planner.lerobot.diagnosis import integrate_base, start_frame_transforms
 
     d = diagnosis
     positions, axes = tool_track(robot, dataset.q)
+    # a LeKiwi base that drives: each frame's arm drawn where the base took it, in the arm
+    # base frame at the episode's start (the frame the task and the scene are drawn in)
+    moves: dict[int, np.ndarray] = {}
+    for ep, a, b in zip(dataset.episodes, dataset.starts[:-1], dataset.starts[1:], strict=True):
+        v = ep.state.base_velocity
+        if robot.base_pose is None or v is None or not np.any(v[:-1] != 0.0):
+            continue
+        M = start_frame_transforms(robot, integrate_base(v, ep.timestamp))
+        moves[ep.index] = M
+        sl = slice(int(a), int(b))
+        positions[sl] = np.einsum("nij,nj->ni", M[:, :3, :3], positions[sl]) + M[:, :3, 3]
+        axes[sl] = np.einsum("nij,nj->ni", M[:, :3, :3], axes[sl])
     err_deg = np.degrees(d.approach.distance(axes))
     pos_mm = np.linalg.norm(positions - d.point_m, axis=1) * 1000.0
     with _recording(path, "diagnosis", force) as (rr, rec):
@@ -262,7 +288,9 @@ def record_diagnosis(path, robot, dataset, diagnosis, scene=None, *, force: bool
             sl = slice(int(a), int(b))
             prefix = f"episodes/{ep.index:06d}"
             frames, t = np.asarray(ep.frame_index), np.asarray(ep.timestamp)
-            _log_arm(rr, rec, f"{prefix}/base", robot, dataset.q[sl], frames, t)
+            _log_arm(
+                rr, rec, f"{prefix}/base", robot, dataset.q[sl], frames, t, moves.get(ep.index)
+            )
             _scalars(rr, rec, f"{prefix}/plot/approach_error_deg", err_deg[sl], frames, t)
             _scalars(rr, rec, f"{prefix}/plot/position_error_mm", pos_mm[sl], frames, t)
             p, ax = np.asarray(e.tool_point_m), np.asarray(e.approach_axis)

@@ -287,14 +287,41 @@ def test_a_robot_without_a_mobile_base_warns_that_velocities_are_ignored(tmp_pat
     )
 
 
-def test_rrd_says_it_draws_the_base_at_the_task_pose(drive, tmp_path, capsys):
+def test_rrd_draws_the_arm_where_the_base_drove(drive, tmp_path, capsys, monkeypatch):
+    """The recording's position-error curve and arm are in the arm's frame at the start,
+    the base's drive included: at the grasp the curve is the verdict's figure (it had
+    drawn the arm with the base at the task's pose, the tool point a drive away)."""
     pytest.importorskip("rerun")
+    import planner.recording as recording
+
+    curves, arms = {}, {}
+    real_scalars, real_arm = recording._scalars, recording._log_arm
+
+    def scalars(rr, rec, entity, values, frames, times):
+        curves[entity] = np.asarray(values, dtype=float)
+        return real_scalars(rr, rec, entity, values, frames, times)
+
+    def log_arm(rr, rec, prefix, robot, q, frames, times, transforms=None):
+        arms[prefix] = transforms
+        return real_arm(rr, rec, prefix, robot, q, frames, times, transforms)
+
+    monkeypatch.setattr(recording, "_scalars", scalars)
+    monkeypatch.setattr(recording, "_log_arm", log_arm)
     rrd = tmp_path / "d.rrd"
     argv = [str(drive["drives"]), "--task", str(drive["task"]), "--rrd", str(rrd)]
     out, err = _json(argv, capsys)
     assert rrd.stat().st_size > 0 and out["rrd"] == str(rrd)
-    travel = math.hypot(*TWIST[:2]) * N_DRIVE / FPS
-    assert f"the base drove up to {travel:.3f} m, which only the verdicts account for" in err
+    assert err == ""  # (it had warned that only the verdicts count the drive)
+    for e in out["episodes"]:
+        prefix = f"episodes/{e['episode']:06d}"
+        curve = curves[f"{prefix}/plot/position_error_mm"]
+        # (the JSON figure is rounded to 1e-4 mm)
+        assert curve[e["grasp_frame"]] == pytest.approx(e["position_error_mm"], abs=1e-3)
+        M = arms[f"{prefix}/base"]
+        assert M is not None and np.allclose(M[0], np.eye(4), atol=1e-12)
+        # the arm's frame at the grasp, a drive (about 0.3 m) from where it started
+        assert np.linalg.norm(M[e["grasp_frame"], :2, 3]) > 0.25
+        assert abs(M[e["grasp_frame"], 2, 3]) < 1e-12  # the floor is flat
 
 
 # ----------------------------------------------------------------- the planner's own plan

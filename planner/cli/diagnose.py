@@ -98,8 +98,8 @@ it), and every frame is judged with the base where it is, the best approach with
 where it stood at the grasp; the table's "base m" and the JSON's episodes[].base say how
 far it drove. Timestamps then must step at about 1/fps (within a factor 1.5), else it is
 an error: the drive would come out that many times too far or too short. Without those columns the base
-stands at the task's pose. --rrd draws the arm with the base at the task's pose (a
-warning says so when it drove).
+stands at the task's pose. --rrd draws each frame's arm where the base took it, in the
+arm's base frame at the episode's start (where the task and the scene are drawn).
 
 An observation.state whose arm joints hold one pose in every frame of every episode while
 action moves them (by more than 1 deg) is an error: the state was not recorded, and its
@@ -512,16 +512,6 @@ def run(args: argparse.Namespace) -> int:
         from planner.recording import record_diagnosis
         from planner.trajectory import scene_from_problem
 
-        drove = max((e.base.travel_m for e in diagnosis.episodes if e.base), default=0.0)
-        if drove > 0.0:
-            warnings.warn(
-                UnitsWarning(
-                    f"--rrd: the recording draws the arm, its tool path and its error curves "
-                    f"with the base at the task's pose in every frame; the base drove up to "
-                    f"{drove:.3f} m, which only the verdicts account for"
-                ),
-                stacklevel=1,
-            )
         scene = scene_from_problem(problem, robot, target.frame)
         rrd = str(record_diagnosis(args.rrd, robot, dataset, diagnosis, scene, force=args.force))
     if args.json:

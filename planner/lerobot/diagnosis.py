@@ -65,6 +65,7 @@ __all__ = [
     "FrozenState",
     "detect_grasp",
     "integrate_base",
+    "start_frame_transforms",
     "diagnose_episode",
     "diagnose_dataset",
     "frozen_state",
@@ -245,6 +246,26 @@ def _to_start(
     q = turn(positions @ Rm.T + tm)
     q[:, :2] += poses[:, :2]
     return (q - tm) @ Rm, turn(axes @ Rm.T) @ Rm
+
+
+def start_frame_transforms(robot: Robot, poses: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) the arm base frame of each frame, with the mobile base at ``poses`` (N, 3:
+    x, y [m], yaw [rad] relative to its start, :func:`integrate_base`), in the arm base
+    frame at the start: what turns a frame's tool point, or its arm, into the frame the
+    task is judged in.
+
+    Raises:
+        InputError: a robot without a mobile base.
+    """
+    if robot.base_pose is None:
+        raise InputError(f"robot {robot.name!r} has no mobile base")
+    mount = _mount(robot)
+    inv = np.linalg.inv(mount)
+    P = np.asarray(poses, dtype=float).reshape(-1, 3)
+    out = np.empty((len(P), 4, 4))
+    for k, (x, y, yaw) in enumerate(P):
+        out[k] = inv @ _planar(float(x), float(y), float(yaw)) @ mount
+    return out
 
 
 def _from_start(
