@@ -9,15 +9,17 @@ it reads the dataset back and diagnoses every episode, as ``planner diagnose`` d
 batched FK over every frame, the grasp moment, the approach used there, and a verdict
 (fine, compensating or off-target).
 
-The dataset goes into a temporary folder, or into FOLDER when one is given (a dataset
-there is replaced), to try ``planner diagnose FOLDER --task
-problems/mug_handle_sideways.toml`` on it:
+The dataset goes into a temporary folder, or into FOLDER when one is given, to try
+``planner diagnose FOLDER --task problems/mug_handle_sideways.toml`` on it. An existing
+FOLDER is left as it is unless ``--force`` is given (then a dataset there is replaced;
+a folder that is not a dataset never is):
 
-    python examples/07_diagnose_dataset.py [FOLDER]
+    python examples/07_diagnose_dataset.py [FOLDER] [--force]
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 import textwrap
@@ -26,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from planner import best_approach, load_problem, resolve_targets, robot_for
+from planner.errors import PlannerError
 from planner.lerobot import (
     LeRobotEpisode,
     diagnose_dataset,
@@ -64,7 +67,7 @@ def demonstration(q_grasp: np.ndarray, n_approach: int, rng: np.random.Generator
     return np.column_stack([q_deg, gripper])
 
 
-def write_demos(folder: Path) -> Path:
+def write_demos(folder: Path, force: bool = False) -> Path:
     problem = load_problem(PROBLEM)
     robot = robot_for(problem)
     target = resolve_targets(problem, robot)[0]
@@ -81,7 +84,7 @@ def write_demos(folder: Path) -> Path:
         )
     names = [f"{m}.pos" for m in motor_names(robot)]
     return write_lerobot_dataset(
-        folder, episodes, names=names, fps=FPS, robot_type="so_follower", force=True
+        folder, episodes, names=names, fps=FPS, robot_type="so_follower", force=force
     )
 
 
@@ -108,12 +111,19 @@ def diagnose(root: Path) -> None:
 
 
 def main() -> None:
-    if len(sys.argv) > 1:
-        root = write_demos(Path(sys.argv[1]))
-        diagnose(root)
-        return
-    with tempfile.TemporaryDirectory() as tmp:
-        diagnose(write_demos(Path(tmp) / "mug_sideways_demos"))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", nargs="?", type=Path, help="where to write the dataset")
+    ap.add_argument("--force", action="store_true", help="replace a dataset in FOLDER")
+    args = ap.parse_args()
+    try:
+        if args.folder is not None:
+            diagnose(write_demos(args.folder, args.force))
+            return
+        with tempfile.TemporaryDirectory() as tmp:
+            diagnose(write_demos(Path(tmp) / "mug_sideways_demos"))
+    except PlannerError as e:  # an existing folder, a file in the way: one line
+        print(f"07_diagnose_dataset.py: error: {e}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":

@@ -70,3 +70,28 @@ def test_example_runs(script, tmp_path):
     assert re.search(KEY_LINES[script.name], text), (
         f"{script.name} did not print /{KEY_LINES[script.name]}/:\n{out.stdout[-3000:]}"
     )
+
+
+def test_the_dataset_example_keeps_an_existing_folder(tmp_path):
+    """examples/07 FOLDER had replaced whatever dataset was there (force=True), a user's
+    own README and data included, without being asked."""
+    script = EXAMPLES / "07_diagnose_dataset.py"
+    mine = tmp_path / "mine"
+    (mine / "meta").mkdir(parents=True)
+    (mine / "meta" / "info.json").write_text("{}")
+    (mine / "README.md").write_text("my notes")
+    out = subprocess.run(
+        [sys.executable, str(script), str(mine)], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr, out.stderr
+    assert "exists and is kept" in out.stderr
+    assert (mine / "README.md").read_text() == "my notes"
+    out = subprocess.run(
+        [sys.executable, str(script), str(mine), "--force"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    assert re.search(KEY_LINES["07_diagnose_dataset.py"], out.stdout), out.stdout
