@@ -630,3 +630,21 @@ def test_task_file_no_tool_frame(files, tmp_path):
 def test_task_file_builtin_takes_no_conventions(tmp_path):
     with pytest.raises(ProblemFileError, match="robot.tool_axis: goes with urdf"):
         _problem({"name": "so101", "tool_axis": "x"}, tmp_path)
+
+
+def test_a_urdf_origin_in_degrees_is_refused(files, tmp_path):
+    """rpy="0 90 0" (degrees) in a URDF: 90 rad, the tool turned 26.6 deg off the roll axis,
+    and `planner ik` printed a "certified lower bound" its own 0 deg answer disproved."""
+    from planner.errors import RobotFileError
+
+    root = ET.fromstring(files["urdf"].read_text())
+    joint = root.findall(".//joint[@type='revolute']")[-1]  # the roll (its file's name)
+    joint.find("origin").set("rpy", "0 90 0")
+    path = tmp_path / "rpy_in_degrees.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    with pytest.raises(RobotFileError) as e:
+        load_robot(path)
+    assert str(e.value).endswith(
+        f"joint {joint.get('name')!r}: rpy=\"0 90 0\" is read in radians (the file's unit) "
+        "and turns more than a full turn: degrees? In radians they are 0 1.5708 0; write those"
+    ), str(e.value)

@@ -764,6 +764,42 @@ def _check_angle_units(
     message = angle_units_error(ranges, unit, where)
     if message is not None:
         raise JointLimitError(message)
+    _check_origin_angles(root, unit, where)
+
+
+_TURN_TOL = 1e-6  # [rad] an orientation angle beyond a turn by more than this is refused
+
+
+def _check_origin_angles(root: Element, unit: str, where: str) -> None:
+    """Joint origins' orientation angles in radians (a URDF's ``rpy``; an MJCF's ``euler``
+    under ``angle="radian"``) beyond a turn in size: degrees, most likely. ``rpy="0 90 0"``
+    turned the tool 90 rad, its axis 26.6 deg off the roll axis, and the certified bounds
+    of that arm did not hold."""
+    if unit == "urdf":
+        items = [
+            (f"joint {j.get('name', '?')!r}", o.get("rpy"))
+            for j in root.iter("joint")
+            for o in j.findall("origin")
+        ]
+    elif unit == "mjcf-radian":
+        items = [(f"body {b.get('name', '?')!r}", b.get("euler")) for b in root.iter("body")]
+    else:
+        return
+    for what, text in items:
+        if not text:
+            continue
+        try:
+            values = [float(v) for v in text.split()]
+        except ValueError:
+            continue  # MuJoCo names the malformed attribute itself
+        if any(math.isfinite(v) and abs(v) > 2.0 * math.pi + _TURN_TOL for v in values):
+            attr = "rpy" if unit == "urdf" else "euler"
+            as_rad = " ".join(f"{math.radians(v):.6g}" for v in values)
+            raise RobotFileError(
+                f'{where}: {what}: {attr}="{text.strip()}" is read in radians (the file\'s '
+                f"unit) and turns more than a full turn: degrees? In radians they are {as_rad}; "
+                "write those"
+            )
 
 
 def _compile(xml: str, where: str) -> mujoco.MjModel:
