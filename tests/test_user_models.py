@@ -645,6 +645,6 @@ def test_a_urdf_origin_in_degrees_is_refused(files, tmp_path):
     with pytest.raises(RobotFileError) as e:
         load_robot(path)
     assert str(e.value).endswith(
-        f"joint {joint.get('name')!r}: rpy=\"0 90 0\" is read in radians (the file's unit) "
+        f'joint {joint.get("name")!r}: rpy="0 90 0" is read in radians (the file\'s unit) '
         "and turns more than a full turn: degrees? In radians they are 0 1.5708 0; write those"
     ), str(e.value)
