@@ -194,3 +194,18 @@ def test_desk_library_errors(so101):
         with pytest.raises(InputError) as exc:
             desk_map(so101, **args)
         assert "--" not in str(exc.value)
+
+
+def test_a_lekiwi_desk_below_the_floor_is_refused(lekiwi, so101, capsys):
+    """The LeKiwi desk map's frame is on the floor: --height -0.05 had reported 93 of 420
+    cells reached, below the floor (a height from the arm's mount, most likely)."""
+    argv = ["map", "--robot", "lekiwi", "--desk", "--height", "-0.05", "--axis", "0", "0", "-1"]
+    assert main([*argv, "--step", "0.05"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "planner map: error: the height -0.05 m is below the floor: a lekiwi desk map's frame "
+        "is on the floor under the base centre (z up); give the height above the floor"
+    ], err
+    # a fixed arm's frame is its base: below it is a place like any other
+    m = desk_map(so101, -0.02, [0, 0, -1], x=(0.2, 0.24), y=(0.0, 0.04), step=0.02)
+    assert m.height_m == -0.02

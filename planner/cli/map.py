@@ -43,7 +43,9 @@ the tool point exactly on the cell, as planner ik --exact-position gives it, wit
 certified lower bound; null/NaN where no configuration inside the joint limits puts the
 tool point there. --mode weighted: the approach and position errors of the 1000 : 1
 weighted optimum, as planner ik gives it, in every cell (out of reach, the tool point
-stops short of the cell).
+stops short of the cell). Like planner ik, a map knows the joints and their limits, not
+the scene: a cell inside the table, the chassis or the arm's own links can count as
+reached (planner check and planner trajectory judge those).
 
 Arm-plane map (default): the grid lies in the vertical plane through the pan axis that the
 arm reaches along at q = 0 (--radius from the pan axis, --height Z0 Z1 in the arm's base frame;
@@ -53,7 +55,8 @@ horizontal), the same in every cell.
 
 Desk map (--desk): the grid is x and y (--x, --y; default a square about the pan axis as
 wide as the reach) at --height Z, in the base frame of a fixed arm or in the mobile base's
-frame for LeKiwi (on the floor under the base centre, x forward); --axis is the required
+frame for LeKiwi (on the floor under the base centre, x forward: a height below 0 is
+refused); --axis is the required
 approach axis in that frame, the same direction in every cell. --plot draws it from
 above with the arm base and the pan axis, a contour at --tolerance DEG (default 5), and
 the cells out of reach marked.

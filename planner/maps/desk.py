@@ -162,6 +162,11 @@ def desk_map(
             f"the height must be a finite number of metres, at most {_MAX_COORDINATE:g} in "
             f"size, got {z:g}"
         )
+    if robot.base_pose is not None and z < 0.0:  # the mobile base's frame is on the floor
+        raise InputError(
+            f"the height {z:g} m is below the floor: a {robot.name} desk map's frame is on the "
+            "floor under the base centre (z up); give the height above the floor"
+        )
     a = np.asarray(axis, dtype=float).reshape(-1)
     if a.shape != (3,) or not np.isfinite(a).all() or float(np.abs(a).max()) > 1e6:
         raise InputError(f"the approach axis must be three finite numbers, got {axis!r}")
