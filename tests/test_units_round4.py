@@ -328,3 +328,32 @@ def test_planner_settings_say_metres_where_millimetres_were_given(name):
         f"planner setting {name} is in metres, got 5 (5 m, more than 0.5 m); for 5 mm give 0.005"
     )
     assert getattr(PlannerSettings(**{name: 0.004}), name) == 0.004
+
+
+def test_a_direction_given_as_angles_is_warned_about_everywhere(capsys):
+    """--approach 90 0 0 was read as 1 0 0 without a word, 0 0 -90 as straight down, and a
+    file's axis = [0, 90, 0] as +y; each still reads as a direction, now with one line."""
+    from planner.model import axis_angles_hint
+
+    assert axis_angles_hint([0.866, 0.5, 0], "x") is None
+    assert axis_angles_hint([1, 1, -1], "x") is None  # small integers are directions
+    words = "looks like angles in degrees: it is a direction, read as the unit vector"
+    argv = ["ik", "--robot", "so101", "--target", "0.25", "0", "0.05", "--approach", "0", "0"]
+    assert main([*argv, "-90"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"planner ik: warning: --approach (0 0 -90) {words} (0 0 -1); give the axis's "
+        "components (0 0 -1 is straight down)"
+    ], err
+    assert main([*argv, "-1"]) == 0
+    assert capsys.readouterr().err == ""
+    argv = ["map", "--desk", "--height", "0.05", "--axis", "0", "90", "0", "--step", "0.1"]
+    assert main(argv) == 0
+    assert f"--axis (0 90 0) {words} (0 1 0)" in capsys.readouterr().err
+    data = _data("usb_socket_side_wall.toml")
+    data["targets"][0]["approach"]["axis"] = [0.0, 90.0, 0.0]
+    with pytest.warns(UnitsWarning, match=r"targets\[0\]\.approach\.axis \(0 90 0\) looks like"):
+        parse_problem(data, "side.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnitsWarning)
+        parse_problem(_data("usb_socket_side_wall.toml"), "side.toml")

@@ -59,7 +59,7 @@ from planner.problem import load_problem, resolve_targets, robot_for
 HELP = command_help("diagnose")
 EPILOG = f"""\
 examples:
-  python examples/07_diagnose_dataset.py mug_demos   # four demonstrations
+  python examples/07_diagnose_dataset.py mug_demos --force   # four demonstrations
   planner diagnose mug_demos --task problems/mug_handle_sideways.toml
   planner diagnose mug_demos --task problems/mug_handle_sideways.toml \\
       --episodes 0,3 --json

@@ -29,7 +29,7 @@ from planner.cli.commands import command_help
 from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
-from planner.model import Robot
+from planner.model import Robot, UnitsWarning, axis_angles_hint
 from planner.verdict import explain_ik
 
 IK_HELP = command_help("ik")
@@ -214,6 +214,9 @@ def run_ik(args: argparse.Namespace) -> int:
     target = target_point(args.target, "--target")
     robot = robot_from_args(args)
     approach = finite_vector(args.approach, "--approach", nonzero=True)
+    hint = axis_angles_hint(approach, "--approach")
+    if hint is not None:  # still read as a direction, as documented
+        warnings.warn(UnitsWarning(hint), stacklevel=1)
     weights = _weights(args)
     if args.exact_position and args.weights is not None:
         from planner.model import ConventionNote

@@ -24,6 +24,7 @@ from planner.errors import InputError
 from planner.io import check_output_file
 from planner.maps import MAX_CELLS, desk_map, desk_range, parse_approach, reach_map
 from planner.maps.cells import check_cells, grid_axis
+from planner.model import axis_angles_hint
 
 HELP = command_help("map")
 EPILOG = f"""\
@@ -176,6 +177,13 @@ def _check_args(args: argparse.Namespace) -> None:
                 raise InputError(f"{flag} goes with the arm-plane map; the desk map takes --axis")
         if args.axis is None:
             raise InputError("--desk needs --axis AX AY AZ (the required approach axis)")
+        hint = axis_angles_hint(args.axis, "--axis")
+        if hint is not None:  # still read as a direction
+            import warnings
+
+            from planner.model import UnitsWarning
+
+            warnings.warn(UnitsWarning(hint), stacklevel=1)
         if args.height is None or len(args.height) != 1:
             raise InputError("--desk needs --height Z (one height, metres)")
         if args.tolerance is not None and not (

@@ -35,6 +35,7 @@ import re
 from collections.abc import Sequence
 
 __all__ = [
+    "ANGLE_LIKE_COMPONENT",
     "MAX_CHAIN_M",
     "MAX_LIMIT_RAD",
     "MAX_SEGMENT_M",
@@ -47,6 +48,7 @@ __all__ = [
     "millimetre_lengths_error",
     "millimetres_hint",
     "radian_angles_hint",
+    "axis_angles_hint",
     "radians_hint",
     "resolve_robot_name",
     "unknown_robot_hint",
@@ -246,6 +248,36 @@ def radian_angles_hint(
         f"{what} ({shown}) {'look' if many else 'looks'} like radians (multiples of "
         f"{step}); {'they are' if many else 'it is'} read as degrees (were "
         f"{'they' if many else 'it'} radians, in degrees: {as_deg})"
+    )
+
+
+ANGLE_LIKE_COMPONENT = 10.0
+"""A direction given with a component this large in size (90 0 0, 0 0 -90, 0 30 45) looks
+like angles in degrees: directions are written as unit vectors or small integers."""
+
+
+def axis_angles_hint(vector: Sequence[float], what: str) -> str | None:
+    """A one-line warning when a direction (read as a vector and normalised) looks like
+    angles in degrees, else None.
+
+    The rule: some component at least :data:`ANGLE_LIKE_COMPONENT` in size. ``--approach
+    90 0 0`` was read as 1 0 0, and 90 -30 0 as (0.95, -0.32, 0), without a word.
+
+    Args:
+        vector: the three numbers as given.
+        what: what they are, for the message (``"--approach"``).
+    """
+    v = [float(x) for x in vector]
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        return None
+    if max(abs(x) for x in v) < ANGLE_LIKE_COMPONENT:
+        return None
+    n = math.sqrt(sum(x * x for x in v))
+    shown = " ".join(f"{x:g}" for x in v)
+    unit = " ".join(f"{x / n:.3g}" for x in v)
+    return (
+        f"{what} ({shown}) looks like angles in degrees: it is a direction, read as the unit "
+        f"vector ({unit}); give the axis's components (0 0 -1 is straight down)"
     )
 
 

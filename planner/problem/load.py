@@ -123,7 +123,29 @@ def parse_problem(
         raise ProblemFileError(source, key, message) from None
     problem._source = source
     _radian_looking_angles(problem)
+    _angle_looking_axes(data, source)
     return problem
+
+
+def _angle_looking_axes(data: Mapping[str, Any], source: str) -> None:
+    """A :class:`~planner.model.UnitsWarning` for each target's approach direction (axis,
+    jaw, about) as written that looks like angles in degrees
+    (:func:`planner.model.axis_angles_hint`): ``axis = [0, 90, 0]`` was read as +y without
+    a word (the file is valid: the directions are normalised)."""
+    import warnings
+
+    from planner.model import UnitsWarning, axis_angles_hint
+
+    for i, t in enumerate(data.get("targets") or ()):
+        approach = t.get("approach") if isinstance(t, Mapping) else None
+        if not isinstance(approach, Mapping):
+            continue
+        for key in ("axis", "jaw", "about"):
+            v = approach.get(key)
+            if isinstance(v, (list, tuple)) and len(v) == 3:
+                hint = axis_angles_hint(v, f"{source}: targets[{i}].approach.{key}")
+                if hint is not None:
+                    warnings.warn(UnitsWarning(hint), stacklevel=4)
 
 
 def _radian_looking_angles(problem: Problem) -> None:
