@@ -357,3 +357,12 @@ def test_a_direction_given_as_angles_is_warned_about_everywhere(capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("error", UnitsWarning)
         parse_problem(_data("usb_socket_side_wall.toml"), "side.toml")
+
+
+def test_a_desk_map_tolerance_in_radians_is_warned_about(capsys):
+    argv = ["map", "--desk", "--height", "0.05", "--axis", "0", "1", "0", "--step", "0.1"]
+    assert main([*argv, "--tolerance", "0.7854"]) == 0
+    err = capsys.readouterr().err
+    assert "--tolerance (0.7854) looks like radians (multiples of pi/4)" in err, err
+    assert main([*argv, "--tolerance", "5"]) == 0
+    assert "radians" not in capsys.readouterr().err

@@ -190,6 +190,16 @@ def _check_args(args: argparse.Namespace) -> None:
             math.isfinite(args.tolerance) and 0 < args.tolerance <= 180
         ):
             raise InputError(f"--tolerance must be in (0, 180] deg, got {args.tolerance:g}")
+        if args.tolerance is not None:
+            from planner.model import radian_angles_hint
+
+            hint = radian_angles_hint([args.tolerance], "--tolerance")
+            if hint is not None:  # still read as degrees
+                import warnings
+
+                from planner.model import UnitsWarning
+
+                warnings.warn(UnitsWarning(hint), stacklevel=1)
     else:
         for flag, value in (
             ("--axis", args.axis),
