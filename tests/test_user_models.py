@@ -247,7 +247,7 @@ def test_tool_frame_found_by_its_name_is_said(files):
     ]
 
 
-def test_no_axis_along_the_roll_axis_is_not_fine(files, tmp_path):
+def test_no_axis_along_the_roll_axis_is_not_fine(files, tmp_path, capsys):
     """A tool frame turned 2 deg off the roll axis: no axis passes, so it loads, and describe
     reports the out-of-plane residual as a topology issue (never 'fine')."""
     root = ET.fromstring(files["x_site"].read_text())
@@ -265,6 +265,15 @@ def test_no_axis_along_the_roll_axis_is_not_fine(files, tmp_path):
     assert g.max_out_of_plane_axis > math.sin(TOOL_AXIS_TOL_RAD)
     assert not g.topology_ok
     assert any("leaves the arm plane by up to" in i for i in g.topology_issues)
+    # and planner ik does not call its exact-position bound certified there
+    from planner.cli import main
+
+    argv = ["ik", "--urdf", str(path), "--tool-frame", "gripperframe", "--tool-axis", "x"]
+    assert main([*argv, "--target", "0.25", "0", "0.05", "--approach", "0", "0", "-1"]) == 0
+    cap = capsys.readouterr()
+    assert "do not hold" in cap.err  # the loader's note, as before
+    assert "uncertified lower bound (exact position)" in cap.out, cap.out
+    assert re.search(r"(?<!un)certified lower bound", cap.out) is None, cap.out
 
 
 def test_builtins_point_z_out_of_the_fingers_and_x_away_from_the_jaw(so101, so100, koch, lekiwi):

@@ -30,6 +30,7 @@ from planner.errors import InputError
 from planner.ik import DEFAULT_WEIGHTS, IKResult, solve_ik
 from planner.maps import DEFAULT_OFFSETS_DEG, azimuth_sweep
 from planner.model import Robot, UnitsWarning, axis_angles_hint
+from planner.model.conventions import TOOL_AXIS_TOL_RAD
 from planner.verdict import explain_ik
 
 IK_HELP = command_help("ik")
@@ -251,7 +252,15 @@ def run_ik(args: argparse.Namespace) -> int:
     t.add_row("position error", f"{r.position_error_mm:.3f} mm")
     t.add_row("approach error", f"{r.approach_error_deg:.3f} deg")
     t.add_row("exact-position error", _fmt(math.degrees(r.exact_error_rad), ".3f") + " deg")
-    t.add_row("certified lower bound (exact position)", _fmt(r.lower_bound_deg, ".3f") + " deg")
+    conv = robot.conventions
+    if conv is not None and math.radians(conv.tool_axis_off_roll_deg) > TOOL_AXIS_TOL_RAD:
+        # the approach leaves the arm plane as wrist_roll turns: the note says the
+        # exact-position figures do not hold, and the table must not call them certified
+        t.add_row(
+            "uncertified lower bound (exact position)", _fmt(r.lower_bound_deg, ".3f") + " deg"
+        )
+    else:
+        t.add_row("certified lower bound (exact position)", _fmt(r.lower_bound_deg, ".3f") + " deg")
     if not r.reachable:
         t.add_row("distance to reach", f"{1000 * r.distance_to_reach_m:.1f} mm")
     t.add_row("active limits", ", ".join(r.active_limits) or "none")
