@@ -366,3 +366,17 @@ def test_a_desk_map_tolerance_in_radians_is_warned_about(capsys):
     assert "--tolerance (0.7854) looks like radians (multiples of pi/4)" in err, err
     assert main([*argv, "--tolerance", "5"]) == 0
     assert "radians" not in capsys.readouterr().err
+
+
+def test_a_sweep_on_the_pan_axis_says_radial_has_no_direction(capsys):
+    """A target on the pan axis took 'radial' as +x without a word (0.1 mm off, the rows
+    were another sweep: 62.6 deg where 83.7 deg at offset 0)."""
+    from planner import load_robot
+
+    pan = load_robot("so101").chain.A[0, :3, 3]
+    argv = ["sweep", "--robot", "so101", "--target", repr(float(pan[0])), repr(float(pan[1]))]
+    assert main([*argv, "0.3"]) == 0
+    err = capsys.readouterr().err
+    assert "mm from the pan axis, where 'radial' has no direction" in err, err
+    assert main(["sweep", "--robot", "so101", "--target", "0.3", "0", "0.15"]) == 0
+    assert "pan axis" not in capsys.readouterr().err

@@ -20,6 +20,9 @@ from planner.verdict import radial_direction
 __all__ = ["SweepRow", "azimuth_sweep", "DEFAULT_OFFSETS_DEG", "offset_axis"]
 
 DEFAULT_OFFSETS_DEG = (0.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0)
+ON_PAN_AXIS_M = 1e-3
+"""[m] A target nearer the pan axis than this (horizontally) has no radial direction to
+speak of: the sweep turns its offsets from +x and says so."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,17 @@ def azimuth_sweep(
     hint = radian_angles_hint(offsets, "the azimuth offsets")
     if hint is not None:  # 0 0.7854 1.5708 read as degrees: every row "optimal" at 0 deg
         warnings.warn(UnitsWarning(hint), stacklevel=2)
+    pan = robot.chain.A[0, :3, 3]
+    off_axis = math.hypot(float(p[0] - pan[0]), float(p[1] - pan[1]))
+    if off_axis < ON_PAN_AXIS_M:  # radial has no direction there: +x, and 0.1 mm off another
+        warnings.warn(
+            UnitsWarning(
+                f"the target is {1000 * off_axis:.2g} mm from the pan axis, where 'radial' has "
+                "no direction: the offsets are turned from the base frame's +x "
+                "(move the target off the axis for the radial sweep)"
+            ),
+            stacklevel=2,
+        )
     sets = [ApproachSet.single(offset_axis(robot, p, o)) for o in offsets]
     exact = best_approach(planar_arm(robot), p, sets)  # one analysis of the point
     b = solve_ik_batch(robot, np.tile(p, (len(sets), 1)), sets, weights, solver=solver, exact=exact)
