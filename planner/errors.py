@@ -166,19 +166,24 @@ class OutputExistsError(InputError):
         )
 
 
-def require_loaded(value, cls: type, loader: str):
+def require_loaded(
+    value, cls: type, loader: str, *, what: str | None = None, expected: str | None = None
+):
     """``value`` if it is a ``cls``, else a one-line :class:`InputError`: a name or a path
     given where a loaded object is read says to load it first with ``planner.<loader>``
-    (:func:`planner.model.require_robot`, :func:`planner.problem.require_problem`)."""
+    (:func:`planner.model.require_robot`, :func:`planner.problem.require_problem`).
+
+    Args:
+        what: the argument's name in the message (default: the class's, lower case).
+        expected: what it must be, in words (default: "a <class>")."""
     if isinstance(value, cls):
         return value
-    what = cls.__name__.lower()
+    what = what or cls.__name__.lower()
+    expected = expected or f"a {cls.__name__}"
     if isinstance(value, (str, os.PathLike)):
         shown = repr(str(value)[:80])
         raise InputError(
-            f"{what} must be a {cls.__name__}, got the {type(value).__name__} {shown}: load "
-            f"it first, planner.{loader}({shown})"
+            f"{what} must be {expected}, got the {type(value).__name__} {shown}: load it "
+            f"first, planner.{loader}({shown})"
         )
-    raise InputError(
-        f"{what} must be a {cls.__name__} (planner.{loader}), got {type(value).__name__}"
-    )
+    raise InputError(f"{what} must be {expected} (planner.{loader}), got {type(value).__name__}")

@@ -11,13 +11,12 @@ as ``solve_ik`` takes the robot; a robot's name or anything else is a one-line I
 
 from __future__ import annotations
 
-import os
 from numbers import Real
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from planner.errors import InputError
+from planner.errors import InputError, require_loaded
 from planner.model import KinematicChain
 
 if TYPE_CHECKING:
@@ -42,20 +41,11 @@ def _as_chain(chain: KinematicChain | Robot) -> KinematicChain:
     :class:`~planner.model.Robot` its ``.chain`` (``solve_ik`` takes the robot, so
     ``fk(robot, q)`` is the natural call); a one-line InputError for anything else (a
     robot's name or path: ``load_robot`` it first)."""
-    if isinstance(chain, KinematicChain):
-        return chain
     inner = getattr(chain, "chain", None)  # a Robot (read by duck type: no import cycle)
     if isinstance(inner, KinematicChain):
         return inner
-    if isinstance(chain, (str, os.PathLike)):
-        shown = repr(str(chain)[:80])
-        raise InputError(
-            f"chain must be a Robot or its KinematicChain, got the {type(chain).__name__} "
-            f"{shown}: load it first, planner.load_robot({shown})"
-        )
-    raise InputError(
-        "chain must be a Robot or its KinematicChain (planner.load_robot), got "
-        f"{type(chain).__name__}"
+    return require_loaded(
+        chain, KinematicChain, "load_robot", what="chain", expected="a Robot or its KinematicChain"
     )
 
 

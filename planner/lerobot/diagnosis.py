@@ -54,6 +54,7 @@ from planner.ik import exact_position_answers
 from planner.lerobot.batch_fk import tool_track
 from planner.lerobot.dataset import Dataset, Episode
 from planner.model import JOINT_ROLES, Robot, UnitsWarning
+from planner.problem.poses import planar_pose
 from planner.settings import DemoVerdict
 
 __all__ = [
@@ -218,18 +219,11 @@ def integrate_base(velocity: np.ndarray, timestamp: np.ndarray) -> np.ndarray:
     return out
 
 
-def _planar(x: float, y: float, yaw: float) -> np.ndarray:
-    T = np.eye(4)
-    c, s = math.cos(yaw), math.sin(yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:2, 3] = [x, y]
-    return T
-
-
 def _mount(robot: Robot) -> np.ndarray:
     """(4, 4) the arm's base frame in the mobile base's own frame (the base centre on the
     floor, x forward)."""
-    return np.linalg.inv(_planar(*robot.base_pose)) @ robot.T_world_base  # type: ignore[misc]
+    x, y, yaw = robot.base_pose  # type: ignore[misc]
+    return np.linalg.inv(planar_pose(x, y, 0.0, yaw)) @ robot.T_world_base
 
 
 def _to_start(
@@ -264,7 +258,7 @@ def start_frame_transforms(robot: Robot, poses: np.ndarray) -> np.ndarray:
     P = np.asarray(poses, dtype=float).reshape(-1, 3)
     out = np.empty((len(P), 4, 4))
     for k, (x, y, yaw) in enumerate(P):
-        out[k] = inv @ _planar(float(x), float(y), float(yaw)) @ mount
+        out[k] = inv @ planar_pose(float(x), float(y), 0.0, float(yaw)) @ mount
     return out
 
 
@@ -273,7 +267,7 @@ def _from_start(
 ) -> tuple[np.ndarray, ApproachSet]:
     """The task point and approach set (in the arm base frame at the start) in the arm
     base frame with the base at ``pose`` (3,) relative to its start."""
-    D = _planar(float(pose[0]), float(pose[1]), float(pose[2]))
+    D = planar_pose(float(pose[0]), float(pose[1]), 0.0, float(pose[2]))
     M = np.linalg.inv(mount) @ D @ mount  # arm frame there -> arm frame at the start
     Mi = np.linalg.inv(M)
     return Mi[:3, :3] @ point + Mi[:3, 3], approach.rotated(Mi[:3, :3])
