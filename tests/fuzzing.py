@@ -97,6 +97,21 @@ def in_directory(path: Path) -> Iterator[Path]:
         os.chdir(old)
 
 
+def run_cli(argv: list[str], folder: Path) -> tuple[object, str, str]:
+    """``planner ARGV`` in this process from ``folder``: (exit status, stdout, stderr)."""
+    import io
+
+    from planner.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with in_directory(folder), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            result: object = main(argv)
+        except SystemExit as exc:
+            result = exc.code
+    return result, out.getvalue(), err.getvalue()
+
+
 # ----------------------------------------------------------------------------- TOML
 
 

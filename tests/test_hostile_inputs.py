@@ -7,28 +7,17 @@ Each case runs the real command through :func:`planner.cli.main` (no stubs).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fuzzing import in_directory
+from fuzzing import run_cli
 from utils import URDF_WITH_FIVE_JOINTS
 
-from planner.cli import main
 from planner.errors import InputError
 
-
-def _run(argv: list[str], folder: Path) -> tuple[object, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with in_directory(folder), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            result: object = main(argv)
-        except SystemExit as exc:
-            result = exc.code
-    return result, out.getvalue(), err.getvalue()
+_run = run_cli
 
 
 def _refused(argv: list[str], folder: Path, *words: str) -> str:

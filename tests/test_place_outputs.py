@@ -13,15 +13,11 @@ changed, even with --force (which replaces outputs, never an input).
 
 from __future__ import annotations
 
-import contextlib
-import io
-import os
 from pathlib import Path
 
 import pytest
+from fuzzing import run_cli
 from utils import write_urdf
-
-from planner.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 P = ROOT / "problems"
@@ -32,19 +28,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 READ = "being read; write the output elsewhere (--force replaces outputs, never an input)"
 
 
-def _run(argv: list[str], cwd: Path) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    old = os.getcwd()
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                rc = main(argv)
-            except SystemExit as exc:
-                rc = exc.code
-    finally:
-        os.chdir(old)
-    return rc, out.getvalue(), err.getvalue()
+_run = run_cli
 
 
 def _files(folder: Path) -> dict[str, bytes]:

@@ -14,8 +14,6 @@ new one, never a part, and no temporary file behind.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import signal
 import subprocess
@@ -25,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fuzzing import run_cli
 
 import planner.io.files as files_module
-from planner.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 P = ROOT / "problems"
@@ -45,19 +43,7 @@ class _OsWith:
         return self._replaced[name] if name in self._replaced else getattr(os, name)
 
 
-def _run(argv, cwd: Path):
-    out, err = io.StringIO(), io.StringIO()
-    old = os.getcwd()
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                rc = main(argv)
-            except SystemExit as exc:
-                rc = exc.code
-    finally:
-        os.chdir(old)
-    return rc, out.getvalue(), err.getvalue()
+_run = run_cli
 
 
 @pytest.fixture(scope="module")
