@@ -20,6 +20,19 @@ else:  # pragma: no cover
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
+PAD = {
+    "name": "press_pad",
+    "frame": "base",
+    "point": [0.25, 0.0, 0.05],
+    "approach": {"kind": "vertical_any_yaw"},
+    "tolerance_deg": 6.0,
+    "tolerance_mm": 4.0,
+}
+"""A LeKiwi target given in the base frame: a pad 0.25 m ahead of the arm's base and 50 mm
+above it, which rides along with the base (added to fix_lekiwi_valve.toml, it lies under
+the table's top)."""
+
+
 def toml_data(name: str) -> dict:
     return tomllib.loads((PROBLEMS / name).read_text())
 

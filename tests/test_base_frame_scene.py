@@ -26,21 +26,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from placement_helpers import problem_from, toml_data
+from placement_helpers import PAD, problem_from, toml_data
 
 from planner.placement import place_base
 from planner.problem import resolve_targets, robot_for
 from planner.problem.polygon import point_in_polygon
 from planner.verdict import check_problem, inside_scene
 
-PAD = {
-    "name": "press_pad",
-    "frame": "base",
-    "point": [0.25, 0.0, 0.05],
-    "approach": {"kind": "vertical_any_yaw"},
-    "tolerance_deg": 6.0,
-    "tolerance_mm": 4.0,
-}
 TABLE_TOP = 0.25
 TABLE_EDGE_Y = 0.35
 

@@ -28,7 +28,7 @@ import re
 
 import numpy as np
 import pytest
-from placement_helpers import problem_from, toml_data
+from placement_helpers import PAD, problem_from, toml_data
 from scipy.special import ndtr
 
 from planner.approach import best_approach
@@ -36,14 +36,6 @@ from planner.placement.landing import LANDING_CAUSES, landing_success
 from planner.problem import resolve_targets, robot_for
 from planner.verdict import inside_scene
 
-PAD = {
-    "name": "press_pad",
-    "frame": "base",
-    "point": [0.25, 0.0, 0.05],
-    "approach": {"kind": "vertical_any_yaw"},
-    "tolerance_deg": 6.0,
-    "tolerance_mm": 4.0,
-}
 POSE = (0.6953940897, 0.6291645264, -1.5696790153)
 """Where ``planner base`` parks the base for the valve and the pad (the pad 1 mm out)."""
 STD = (0.010, 0.010, math.radians(2.0))  # the file's odometry_std; it does not grow
