@@ -63,7 +63,7 @@ from planner.trajectory import (
 )
 from planner.trajectory.export import MAX_FPS, check_output_path
 from planner.trajectory.gripper import LIBRARY_OPENING, MAX_CLOSE_S, MIN_CLOSE_S, fraction_hint
-from planner.trajectory.plan import home_start
+from planner.trajectory.plan import home_start, preset_start
 from planner.trajectory.settings import MAX_PHASE_S
 from planner.trajectory.task import MAX_LINE_M
 
@@ -547,18 +547,16 @@ def _plan_options(args: argparse.Namespace):
     if mobile is not None:
         from planner.placement import TRAVEL_POSE_DEG
 
-        q_start = np.radians(TRAVEL_POSE_DEG)
         r = request.robot
-        out = np.flatnonzero((q_start < r.lower - 1e-9) | (q_start > r.upper + 1e-9))
-        if out.size:  # the generic message named a start nobody gave
-            i = int(out[0])
-            raise InputError(
-                f"start configuration: with a LeKiwi drive the reach starts from the arm's "
-                f"travel pose ({' '.join(f'{v:g}' for v in TRAVEL_POSE_DEG)} deg), but "
-                f"{r.joint_names[i]} = {TRAVEL_POSE_DEG[i]:.2f} deg is outside its limits "
-                f"[{math.degrees(r.lower[i]):.2f}, {math.degrees(r.upper[i]):.2f}] deg; give "
-                "limits that hold the travel pose"
-            )
+        q_start = preset_start(  # (the generic message named a start nobody gave)
+            np.radians(TRAVEL_POSE_DEG),
+            r.lower,
+            r.upper,
+            r.joint_names,
+            "with a LeKiwi drive the reach starts from the arm's travel pose "
+            f"({' '.join(f'{v:g}' for v in TRAVEL_POSE_DEG)} deg)",
+            "give limits that hold the travel pose",
+        )
     if q_start is None:  # home, refused as --start 0 0 0 0 0 is when limits exclude 0
         r = request.robot
         q_start = home_start(

@@ -72,7 +72,7 @@ from planner.trajectory.settings import PlannerSettings
 from planner.trajectory.speed import joint_speed_limits
 from planner.trajectory.task import GraspTask
 
-__all__ = ["home_start", "plan_trajectory"]
+__all__ = ["home_start", "plan_trajectory", "preset_start"]
 
 
 _TRACK_LATERAL_TOL = 5e-4  # the planner's own line-tracking check [m] (acceptance: 1 mm)
@@ -113,17 +113,46 @@ def _check_q(q, robot_lower, robot_upper, names, what: str) -> np.ndarray:
     return arr
 
 
+def preset_start(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, names, pose: str, fix: str
+) -> np.ndarray:
+    """A start the planner chooses itself (home, a mobile base's travel pose), (5,) [rad],
+    as it is: a preset start outside the limits is not moved into them (a replay from the
+    real pose would start with a jump the plan never checked, for collisions or speed)
+    but refused, naming the pose, the joint, its value and its limits.
+
+    Args:
+        q: (5,) the preset start [rad].
+        lower, upper: (5,) the joint limits [rad].
+        names: the joints' names, for the message.
+        pose: what the preset is, for the message ("the default start is home (...)").
+        fix: what to do instead, for the message.
+
+    Raises:
+        JointLimitError: a joint's limits exclude its preset value.
+    """
+    q = np.asarray(q, dtype=float)
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    bad = np.where((q < lower - 1e-9) | (q > upper + 1e-9))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise JointLimitError(
+            f"start configuration: {pose}, but {names[i]} = {math.degrees(q[i]):.2f} deg is "
+            f"outside its limits [{math.degrees(lower[i]):.2f}, {math.degrees(upper[i]):.2f}] "
+            f"deg; {fix}"
+        )
+    return q
+
+
 def home_start(
     lower: np.ndarray,
     upper: np.ndarray,
     names,
     fix: str = "give a start configuration within them (q_start)",
 ) -> np.ndarray:
-    """The default start, home: every joint at LeRobot's 0 [rad], (5,).
-
-    Home is not moved into the limits: a replay from the real home pose would start with
-    a jump the plan never checked (for collisions or speed), so limits that exclude 0 are
-    refused as an explicit start outside them is.
+    """The default start, home: every joint at LeRobot's 0 [rad], (5,); limits that exclude
+    0 are refused as an explicit start outside them is (:func:`preset_start`).
 
     Args:
         lower, upper: (5,) the joint limits [rad].
@@ -133,17 +162,14 @@ def home_start(
     Raises:
         JointLimitError: a joint's limits exclude 0 (the joint, 0 and its limits named).
     """
-    lower = np.asarray(lower, dtype=float)
-    upper = np.asarray(upper, dtype=float)
-    bad = np.where((lower > 1e-9) | (upper < -1e-9))[0]
-    if bad.size:
-        i = int(bad[0])
-        raise JointLimitError(
-            f"start configuration: the default start is home (every joint at 0 deg), but "
-            f"{names[i]} = 0.00 deg is outside its limits [{math.degrees(lower[i]):.2f}, "
-            f"{math.degrees(upper[i]):.2f}] deg; {fix}"
-        )
-    return np.zeros(5)
+    return preset_start(
+        np.zeros(5),
+        lower,
+        upper,
+        names,
+        "the default start is home (every joint at 0 deg)",
+        fix,
+    )
 
 
 def _static_solutions(
